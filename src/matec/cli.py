@@ -1,0 +1,67 @@
+"""The ``matec`` command line: thin wrappers, everything real lives in the library.
+
+Exit codes: 0 ok, 1 invalid input or a failed validation, 2 usage error, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from matec import __version__
+from matec.commands import COMMAND_MODULES
+from matec.errors import MatecError
+
+EPILOG = """\
+typical session:
+  matec instance show instances/paper-10x10-5t-3a.json      look at the warehouse
+  matec relax instances/paper-10x10-5t-3a.json              720 scenarios and their lower bounds
+  matec solve instances/paper-10x10-5t-3a.json --out out/   the exact Pareto front
+  matec schedule check out/front-1.json instances/paper-10x10-5t-3a.json
+
+Every command takes --help. Instances are JSON files (see README, 'Instance format')."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every available subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="matec",
+        description="Exact and heuristic routing of AGVs in a robotic mobile fulfillment system: "
+        "collision-free schedules that are best in running time and energy.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"matec {__version__}")
+    sub = parser.add_subparsers(title="commands", metavar="COMMAND")
+    for name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(f"matec.commands.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"matec.commands.{name}":
+                continue  # command not part of this build
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not hasattr(args, "func"):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except MatecError as exc:
+        print(f"matec: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("matec: interrupted (results written so far are kept)", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,64 @@
+"""``matec instance check|show``: validate an instance file, draw its grid."""
+
+from __future__ import annotations
+
+import argparse
+
+from matec.instance import Instance, load_instance
+
+LEGEND = "legend: . free  P pod  W workstation  # obstacle  1-9 AGV depot  a-z task pod"
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``matec instance``."""
+    parser = sub.add_parser("instance", help="check or show an instance file",
+                            description="Check an instance file or draw its warehouse.")
+    actions = parser.add_subparsers(title="actions", metavar="ACTION", required=True)
+    check = actions.add_parser("check", help="validate an instance file (exit 1 with the reason)")
+    check.add_argument("file", help="instance JSON file")
+    check.set_defaults(func=run_check)
+    show = actions.add_parser("show", help="draw the grid with depots, tasks and aisles")
+    show.add_argument("file", help="instance JSON file")
+    show.add_argument("--png", metavar="PATH", help="also write a PNG picture")
+    show.set_defaults(func=run_show)
+
+
+def summary(inst: Instance) -> str:
+    """One line of counts."""
+    p = inst.parameters
+    return (f"{inst.name}: {inst.grid.width}x{inst.grid.height} grid, {len(inst.tasks)} tasks, "
+            f"{len(inst.agvs)} AGVs, {len(inst.workstations)} workstations, energy model "
+            f"{p.energy_model}, return_to_depot={str(p.return_to_depot).lower()}")
+
+
+def ascii_picture(inst: Instance) -> str:
+    """The grid with AGV depots as digits and task pods as letters, plus a key."""
+    marks = {a.start: str(i + 1)[-1] for i, a in enumerate(inst.agvs)}
+    letters = "abcdefghijklmnopqrstuvwxyz"
+    marks.update({k.pod: letters[i % 26] for i, k in enumerate(inst.tasks)})
+    lines = [inst.grid.render(marks), LEGEND]
+    lines += [f"  {str(i + 1)[-1]} = {a.id} at {list(a.start)}" for i, a in enumerate(inst.agvs)]
+    lines += [f"  {letters[i % 26]} = {k.id} at {list(k.pod)}, aisle {inst.aisle_of(k.id)}"
+              for i, k in enumerate(inst.tasks)]
+    lines += [f"  W {w.id} at {list(w.cell)}" for w in inst.workstations]
+    return "\n".join(lines)
+
+
+def run_check(args: argparse.Namespace) -> int:
+    """Validate and print a one-line summary."""
+    inst = load_instance(args.file)
+    print(f"ok  {summary(inst)}")
+    return 0
+
+
+def run_show(args: argparse.Namespace) -> int:
+    """Print the ASCII picture (and write a PNG on request)."""
+    inst = load_instance(args.file)
+    print(summary(inst))
+    print(ascii_picture(inst))
+    if args.png:
+        from matec.render import draw_instance
+
+        draw_instance(inst, args.png)
+        print(f"wrote {args.png}")
+    return 0

@@ -1,0 +1,59 @@
+"""The four objectives G1..G4 and the per-AGV quantities they are made of.
+
+G1 = total running time, G2 = maximum running time, G3 = total energy, G4 = maximum energy; all
+minimised. Energies are in J, times in s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+OBJECTIVE_NAMES = ("G1", "G2", "G3", "G4")
+
+
+@dataclass(frozen=True)
+class Objectives:
+    """One point in objective space."""
+
+    G1: float
+    G2: float
+    G3: float
+    G4: float
+
+    @classmethod
+    def from_agvs(cls, times: Sequence[float], energies: Sequence[float]) -> Objectives:
+        """Aggregate per-AGV running times and energies (empty fleets give zeros)."""
+        return cls(
+            G1=sum(times),
+            G2=max(times, default=0),
+            G3=sum(energies),
+            G4=max(energies, default=0),
+        )
+
+    @classmethod
+    def from_dict(cls, data: dict[str, float]) -> Objectives:
+        """Read ``{"G1": .., "G2": .., "G3": .., "G4": ..}``."""
+        return cls(*(data[name] for name in OBJECTIVE_NAMES))
+
+    def as_tuple(self) -> tuple[float, float, float, float]:
+        """``(G1, G2, G3, G4)``."""
+        return (self.G1, self.G2, self.G3, self.G4)
+
+    def as_dict(self) -> dict[str, float]:
+        """``{"G1": .., ...}``."""
+        return dict(zip(OBJECTIVE_NAMES, self.as_tuple(), strict=True))
+
+    def weakly_dominates(self, other: Objectives) -> bool:
+        """True when no objective is worse than ``other``'s."""
+        return all(a <= b for a, b in zip(self.as_tuple(), other.as_tuple(), strict=True))
+
+    def dominates(self, other: Objectives) -> bool:
+        """True when no objective is worse and at least one is better."""
+        return self.weakly_dominates(other) and self.as_tuple() != other.as_tuple()
+
+
+def energy_of_seconds(loaded_seconds: float, unloaded_seconds: float, loaded_rate: float,
+                      unloaded_rate: float) -> float:
+    """Energy of a timeline under the ``per_second`` model."""
+    return loaded_rate * loaded_seconds + unloaded_rate * unloaded_seconds

@@ -1,0 +1,406 @@
+"""The schedule file and its independent validator — the judge of every solver and planner.
+
+A schedule gives, per AGV, its cell at every second from 0 to its finish and its service events
+(format ``matec-schedule/1``, see PROBLEM.md and the README). :func:`validate_schedule` checks it
+against the instance from first principles (it shares no routing code with the solvers) and reports
+*every* violation with AGV, second and cell; it also recomputes G1..G4 from the positions.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from matec.errors import MatecInputError
+from matec.grid import Cell, CellKind
+from matec.instance import Instance
+from matec.objectives import OBJECTIVE_NAMES, Objectives
+
+FORMAT = "matec-schedule/1"
+EVENT_KINDS = ("lift", "station", "release")
+OBJECTIVE_TOLERANCE = 1e-6
+
+
+@dataclass(frozen=True)
+class Event:
+    """The start of a service dwell."""
+
+    t: int
+    kind: str  # lift | station | release
+    task: str
+    station: str | None = None
+
+
+@dataclass
+class AGVRoute:
+    """One AGV's part of a schedule."""
+
+    id: str
+    tasks: tuple[str, ...]
+    positions: list[Cell]
+    events: list[Event]
+
+    @property
+    def finish(self) -> int:
+        """Running time: the last second of the position list."""
+        return len(self.positions) - 1
+
+
+@dataclass
+class Schedule:
+    """A complete timed plan for all AGVs of an instance."""
+
+    instance: str
+    agvs: list[AGVRoute]
+    objectives: Objectives | None = None
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def route(self, agv_id: str) -> AGVRoute:
+        """The route of one AGV."""
+        return next(r for r in self.agvs if r.id == agv_id)
+
+    def with_objectives(self, instance: Instance) -> Schedule:
+        """This schedule with its objectives recomputed from the positions."""
+        self.objectives = compute_objectives(self, instance)
+        return self
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One broken rule, located."""
+
+    kind: str
+    message: str
+    agv: str | None = None
+    t: int | None = None
+    cell: Cell | None = None
+
+    def __str__(self) -> str:
+        where = ", ".join(
+            part
+            for part in (
+                f"AGV {self.agv}" if self.agv else "",
+                f"t={self.t}" if self.t is not None else "",
+                f"cell {list(self.cell)}" if self.cell else "",
+            )
+            if part
+        )
+        return f"[{self.kind}] {where + ': ' if where else ''}{self.message}"
+
+
+@dataclass
+class ValidationReport:
+    """What the validator found, and the objectives recomputed from the positions."""
+
+    violations: list[Violation]
+    objectives: Objectives
+    agv_times: dict[str, int]
+    agv_energies: dict[str, float]
+
+    @property
+    def ok(self) -> bool:
+        """True when the schedule breaks no rule."""
+        return not self.violations
+
+    def kinds(self) -> set[str]:
+        """The kinds of violation found."""
+        return {v.kind for v in self.violations}
+
+    def summary(self) -> str:
+        """Human-readable verdict, one violation per line."""
+        head = "valid" if self.ok else f"INVALID: {len(self.violations)} violation(s)"
+        objs = "  ".join(f"{k}={v:g}" for k, v in self.objectives.as_dict().items())
+        return "\n".join([f"{head}; recomputed {objs}", *map(str, self.violations)])
+
+
+# ----- file I/O -------------------------------------------------------------------------------
+def schedule_to_dict(schedule: Schedule) -> dict[str, Any]:
+    """The JSON object of a schedule."""
+    data: dict[str, Any] = {"format": FORMAT, "instance": schedule.instance, "agvs": []}
+    for r in schedule.agvs:
+        events = []
+        for e in r.events:
+            item: dict[str, Any] = {"t": e.t, "kind": e.kind, "task": e.task}
+            if e.station is not None:
+                item["station"] = e.station
+            events.append(item)
+        data["agvs"].append(
+            {"id": r.id, "tasks": list(r.tasks), "positions": [list(c) for c in r.positions],
+             "events": events}
+        )
+    if schedule.objectives is not None:
+        data["objectives"] = schedule.objectives.as_dict()
+    if schedule.meta:
+        data["meta"] = schedule.meta
+    return data
+
+
+def _cell(value: Any, where: str) -> Cell:
+    if not (isinstance(value, list) and len(value) == 2 and all(
+            isinstance(v, int) and not isinstance(v, bool) for v in value)):
+        raise MatecInputError(where, f"must be a cell [x, y], got {json.dumps(value)[:40]}")
+    return (value[0], value[1])
+
+
+def schedule_from_dict(data: Any) -> Schedule:
+    """Parse the JSON object of a schedule (structure only; rules are the validator's job)."""
+    if not isinstance(data, dict):
+        raise MatecInputError("schedule", "must be a JSON object")
+    for key in data:
+        if key not in {"format", "instance", "agvs", "objectives", "meta"}:
+            raise MatecInputError(key, "unknown key")
+    if data.get("format") != FORMAT:
+        raise MatecInputError("format", f"must be {FORMAT!r}")
+    if not isinstance(data.get("agvs"), list):
+        raise MatecInputError("agvs", "must be a list")
+    routes = []
+    for i, item in enumerate(data["agvs"]):
+        where = f"agvs[{i}]"
+        if not isinstance(item, dict) or not {"id", "tasks", "positions", "events"} <= set(item):
+            raise MatecInputError(where, "must be an object with id, tasks, positions, events")
+        positions = [_cell(p, f"{where}.positions[{t}]") for t, p in enumerate(item["positions"])]
+        events = []
+        for j, e in enumerate(item["events"]):
+            if not isinstance(e, dict) or not isinstance(e.get("t"), int) or not isinstance(
+                    e.get("task"), str) or e.get("kind") not in EVENT_KINDS:
+                raise MatecInputError(f"{where}.events[{j}]", "needs integer t, kind lift|station|release, task")
+            events.append(Event(e["t"], e["kind"], e["task"], e.get("station")))
+        routes.append(AGVRoute(str(item["id"]), tuple(item["tasks"]), positions, events))
+    objectives = None
+    if "objectives" in data:
+        try:
+            objectives = Objectives.from_dict(data["objectives"])
+        except (KeyError, TypeError):
+            raise MatecInputError("objectives", f"must give {', '.join(OBJECTIVE_NAMES)}") from None
+    return Schedule(str(data.get("instance", "")), routes, objectives, dict(data.get("meta", {})))
+
+
+def save_schedule(schedule: Schedule, path: str | Path) -> None:
+    """Write a schedule file (one AGV position list per line)."""
+    Path(path).write_text(json.dumps(schedule_to_dict(schedule), indent=1) + "\n", encoding="utf-8")
+
+
+def load_schedule(path: str | Path) -> Schedule:
+    """Read a schedule file."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise MatecInputError(str(path), f"cannot read file ({exc.strerror})") from None
+    except json.JSONDecodeError as exc:
+        raise MatecInputError(str(path), f"malformed JSON at line {exc.lineno}: {exc.msg}") from None
+    return schedule_from_dict(data)
+
+
+# ----- objectives from positions --------------------------------------------------------------
+def _loaded_intervals(route: AGVRoute, instance: Instance) -> list[tuple[int, int]]:
+    """Half-open second ranges ``[lift end, release end)`` during which the AGV carries a pod."""
+    p = instance.parameters
+    lifts = {e.task: e.t for e in route.events if e.kind == "lift"}
+    releases = {e.task: e.t for e in route.events if e.kind == "release"}
+    return [(lifts[k] + p.lift_time, releases[k] + p.release_time) for k in lifts if k in releases]
+
+
+def agv_energy(route: AGVRoute, instance: Instance) -> float:
+    """Energy of one AGV from t = 0 to its finish under the instance's energy model."""
+    p = instance.parameters
+    intervals = _loaded_intervals(route, instance)
+    total = 0.0
+    for s in range(route.finish):
+        if p.energy_model == "per_metre" and route.positions[s] == route.positions[s + 1]:
+            continue
+        loaded = any(a <= s < b for a, b in intervals)
+        total += p.energy_loaded if loaded else p.energy_unloaded
+    return total
+
+
+def compute_objectives(schedule: Schedule, instance: Instance) -> Objectives:
+    """G1..G4 recomputed from the positions and events."""
+    routes = schedule.agvs
+    return Objectives.from_agvs([r.finish for r in routes], [agv_energy(r, instance) for r in routes])
+
+
+# ----- the validator --------------------------------------------------------------------------
+def _event_cell(event: Event, instance: Instance) -> Cell | None:
+    if event.kind == "station":
+        if event.station not in instance.workstation_index:
+            return None
+        return instance.workstation(event.station).cell
+    if event.task not in instance.task_index:
+        return None
+    return instance.task(event.task).pod
+
+
+def _check_route_shape(route: AGVRoute, instance: Instance, out: list[Violation]) -> None:
+    """Start cell, cells on the grid, steps of one cell or waits."""
+    grid = instance.grid
+    if not route.positions:
+        out.append(Violation("positions", "no positions", route.id))
+        return
+    start = instance.agv(route.id).start
+    if route.positions[0] != start:
+        out.append(Violation("start", f"starts at {list(route.positions[0])}, depot is {list(start)}",
+                             route.id, 0, route.positions[0]))
+    for t, cell in enumerate(route.positions):
+        if not grid.contains(cell):
+            out.append(Violation("off_grid", "cell is off the grid", route.id, t, cell))
+        elif grid.kind(cell) == CellKind.OBSTACLE:
+            out.append(Violation("forbidden_cell", "obstacle cell", route.id, t, cell))
+    for t in range(route.finish):
+        (x0, y0), (x1, y1) = route.positions[t], route.positions[t + 1]
+        if abs(x0 - x1) + abs(y0 - y1) > 1:
+            out.append(Violation("teleport", f"jumps to {[x1, y1]} in one second", route.id, t, (x0, y0)))
+
+
+def _check_events(route: AGVRoute, instance: Instance, out: list[Violation]) -> dict[int, set[Cell]]:
+    """Event order, dwells and service cells; returns the service cells allowed at each second."""
+    p = instance.parameters
+    dwell = {"lift": p.lift_time, "station": p.station_time, "release": p.release_time}
+    expected = [(kind, task) for task in route.tasks for kind in EVENT_KINDS]
+    got = [(e.kind, e.task) for e in route.events]
+    if got != expected:
+        out.append(Violation("event_order", f"events {got} do not follow lift, station, release for "
+                             f"each task of {list(route.tasks)} in order", route.id))
+    allowed: dict[int, set[Cell]] = defaultdict(set)
+    previous_cell: Cell | None = None
+    previous_end = 0
+    last = route.finish
+    for e in route.events:
+        cell = _event_cell(e, instance)
+        if cell is None:
+            out.append(Violation("event", f"{e.kind} event names unknown task/station "
+                                 f"{e.task}/{e.station}", route.id, e.t))
+            continue
+        if e.t < previous_end:
+            out.append(Violation("event_time", f"{e.kind} of {e.task} starts at {e.t}, before the "
+                                 f"previous dwell ends at {previous_end}", route.id, e.t, cell))
+        for t in range(previous_end, min(e.t, last) + 1):
+            allowed[t].update(c for c in (previous_cell, cell) if c is not None)
+        end = e.t + dwell[e.kind]
+        for t in range(e.t, end + 1):
+            allowed[t].add(cell)
+            if t > last:
+                out.append(Violation("dwell", f"{e.kind} of {e.task} lasts past the route's end",
+                                     route.id, t, cell))
+                break
+            if route.positions[t] != cell:
+                out.append(Violation("dwell", f"{e.kind} of {e.task} needs the AGV at {list(cell)} "
+                                     f"for {dwell[e.kind]} s", route.id, t, route.positions[t]))
+        previous_cell, previous_end = cell, max(end, previous_end)
+    for t in range(previous_end, last + 1):
+        if previous_cell is not None:
+            allowed[t].add(previous_cell)
+    return allowed
+
+
+def _check_service_cells(route: AGVRoute, instance: Instance, allowed: dict[int, set[Cell]],
+                         out: list[Violation]) -> None:
+    """Storage and workstation cells only as the origin/destination of the current leg."""
+    grid = instance.grid
+    for t, cell in enumerate(route.positions):
+        if not grid.contains(cell):
+            continue
+        kind = grid.kind(cell)
+        if kind in (CellKind.STORAGE, CellKind.WORKSTATION) and cell not in allowed.get(t, set()):
+            what = "pod cell" if kind == CellKind.STORAGE else "workstation"
+            out.append(Violation("forbidden_cell", f"{what} entered outside its own leg "
+                                 "(not the pod or station being served)", route.id, t, cell))
+
+
+def _check_finish(route: AGVRoute, instance: Instance, out: list[Violation]) -> None:
+    """Return to depot, or end exactly at the last release."""
+    p = instance.parameters
+    start = instance.agv(route.id).start
+    if p.return_to_depot:
+        if route.positions and route.positions[-1] != start:
+            out.append(Violation("return_to_depot", f"ends at {list(route.positions[-1])}, not at its "
+                                 f"depot {list(start)}", route.id, route.finish, route.positions[-1]))
+    elif route.events and route.events[-1].kind == "release":
+        end = route.events[-1].t + p.release_time
+        if route.finish != end:
+            out.append(Violation("finish", f"route ends at {route.finish}, last release ends at {end}",
+                                 route.id, route.finish))
+
+
+def _check_conflicts(routes: list[AGVRoute], out: list[Violation]) -> None:
+    """Vertex and swap conflicts; finished AGVs keep occupying their last cell."""
+    routes = [r for r in routes if r.positions]
+    horizon = max((r.finish for r in routes), default=0)
+
+    def at(r: AGVRoute, t: int) -> Cell:
+        return r.positions[min(t, r.finish)]
+
+    for t in range(horizon + 1):
+        occupants: dict[Cell, list[str]] = defaultdict(list)
+        for r in routes:
+            occupants[at(r, t)].append(r.id)
+        for cell, ids in occupants.items():
+            if len(ids) > 1:
+                out.append(Violation("vertex_conflict", f"AGVs {', '.join(ids)} share a cell",
+                                     ids[0], t, cell))
+        if t == horizon:
+            break
+        moves = {(at(r, t), at(r, t + 1)): r.id for r in routes if at(r, t) != at(r, t + 1)}
+        for (u, v), agv in moves.items():
+            other = moves.get((v, u))
+            if other is not None and agv < other:
+                out.append(Violation("swap_conflict", f"AGVs {agv} and {other} swap cells "
+                                     f"{list(u)} <-> {list(v)}", agv, t, u))
+
+
+def _check_assignment(schedule: Schedule, instance: Instance, out: list[Violation]) -> list[AGVRoute]:
+    """Every instance AGV exactly once, every task exactly once; returns the known routes."""
+    if schedule.instance and schedule.instance != instance.name:
+        out.append(Violation("instance", f"schedule is for {schedule.instance!r}, not {instance.name!r}"))
+    known: list[AGVRoute] = []
+    ids = [r.id for r in schedule.agvs]
+    for r in schedule.agvs:
+        if r.id not in instance.agv_index:
+            out.append(Violation("unknown_agv", f"unknown AGV id {r.id!r}", r.id))
+        elif all(r.id != k.id for k in known):
+            known.append(r)  # a repeated AGV is reported below and judged by its first route
+    for a in instance.agvs:
+        if ids.count(a.id) != 1:
+            out.append(Violation("agv_count", f"AGV appears {ids.count(a.id)} times (must be once)", a.id))
+    served: dict[str, list[str]] = defaultdict(list)
+    for r in known:
+        for k in r.tasks:
+            served[k].append(r.id)
+            if k not in instance.task_index:
+                out.append(Violation("unknown_task", f"unknown task id {k!r}", r.id))
+    for k in instance.tasks:
+        if len(served[k.id]) != 1:
+            out.append(Violation("task_count", f"task {k.id} served {len(served[k.id])} times "
+                                 "(must be exactly once)"))
+    if not instance.parameters.allow_idle_agvs:
+        for r in known:
+            if not r.tasks:
+                out.append(Violation("idle_agv", "AGV has no task but idle AGVs are not allowed", r.id))
+    return known
+
+
+def validate_schedule(schedule: Schedule, instance: Instance) -> ValidationReport:
+    """Check every rule of PROBLEM.md; report all violations and the recomputed objectives."""
+    out: list[Violation] = []
+    routes = _check_assignment(schedule, instance, out)
+    for r in routes:
+        _check_route_shape(r, instance, out)
+        if not r.positions:
+            continue
+        allowed = _check_events(r, instance, out)
+        _check_service_cells(r, instance, allowed, out)
+        _check_finish(r, instance, out)
+    _check_conflicts(routes, out)
+    valid_routes = [r for r in routes if r.positions]
+    times = {r.id: r.finish for r in valid_routes}
+    energies = {r.id: agv_energy(r, instance) for r in valid_routes}
+    objectives = Objectives.from_agvs(list(times.values()), list(energies.values()))
+    if schedule.objectives is not None:
+        for name, stated, real in zip(OBJECTIVE_NAMES, schedule.objectives.as_tuple(),
+                                      objectives.as_tuple(), strict=True):
+            if abs(stated - real) > OBJECTIVE_TOLERANCE * max(1.0, abs(real)):
+                out.append(Violation("objective", f"{name} stated {stated:g}, recomputed {real:g}"))
+    return ValidationReport(out, objectives, times, energies)
