@@ -1,0 +1,51 @@
+"""Pareto dominance and non-dominated filtering (minimisation), on moocore.
+
+Duplicates: two scenarios with the *same* objective vector do not dominate each other. By default
+:func:`nondominated_mask` keeps every copy (``keep_duplicates=True``), because different scenarios
+with equal bounds must all be carried forward by the Pareto refinement; pass ``False`` to keep only
+the first copy of each vector (for reporting a front as a set of points).
+"""
+
+from __future__ import annotations
+
+import moocore
+import numpy as np
+from numpy.typing import ArrayLike
+
+
+def _as_matrix(points: ArrayLike) -> np.ndarray:
+    array = np.asarray(points, dtype=float)
+    if array.ndim != 2:
+        raise ValueError("points must be a 2-D array: one row per point")
+    return array
+
+
+def nondominated_mask(points: ArrayLike, *, keep_duplicates: bool = True) -> np.ndarray:
+    """Boolean mask of the rows that no other row dominates."""
+    array = _as_matrix(points)
+    if len(array) == 0:
+        return np.zeros(0, dtype=bool)
+    return np.asarray(moocore.is_nondominated(array, keep_weakly=keep_duplicates), dtype=bool)
+
+
+def weakly_dominated_mask(points: ArrayLike, references: ArrayLike) -> np.ndarray:
+    """For each row of ``points``: is it weakly dominated (<= in every objective) by a reference?
+
+    This is the pruning test of the two-stage refinement: a lower-bound vector weakly dominated by
+    an achieved true point cannot lead to a new non-dominated point.
+    """
+    array = _as_matrix(points)
+    refs = _as_matrix(references) if len(np.asarray(references)) else np.zeros((0, array.shape[1]))
+    if len(refs) == 0 or len(array) == 0:
+        return np.zeros(len(array), dtype=bool)
+    out = np.zeros(len(array), dtype=bool)
+    for start in range(0, len(array), 4096):  # bounded memory for large candidate sets
+        block = array[start:start + 4096]
+        out[start:start + len(block)] = (refs[None, :, :] <= block[:, None, :]).all(axis=2).any(axis=1)
+    return out
+
+
+def dominates(a: ArrayLike, b: ArrayLike) -> bool:
+    """True when ``a`` is no worse than ``b`` everywhere and better somewhere."""
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return bool(np.all(x <= y) and np.any(x < y))

@@ -1,0 +1,1 @@
+"""The MDTSP relaxation: collision-free lower bounds and the scenario enumerator."""
