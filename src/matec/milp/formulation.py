@@ -1,0 +1,194 @@
+"""The plug-in interface between a MILP *formulation* and the solve layer.
+
+A formulation (``staged``, ``paper``) only builds a Pyomo model of the *constraints* of one
+scenario; it never sets an objective and never calls a solver. The solve layer
+(:mod:`matec.milp.solve`) adds the objective components G1..G4 (maxima through auxiliary
+variables), the lexicographic loop, weighted sums and epsilon constraints on top of *any*
+:class:`BuiltModel`, solves it, and calls :attr:`BuiltModel.extract` to get a schedule.
+
+How to write a formulation (the contract the solve layer relies on)
+-------------------------------------------------------------------
+A formulation is a module ``matec.milp.<name>`` with a function::
+
+    def build(instance: Instance, scenario: Scenario | None, horizon: int, *,
+              deadlines: dict[str, int] | None = None, **options) -> BuiltModel
+
+* ``horizon`` is the last second of the time grid (times ``0 .. horizon``). ``deadlines`` optionally
+  gives each AGV a latest finish time ``<= horizon`` (the solve layer passes the relaxation bound
+  plus a slack); a formulation may ignore it, and then reports ``deadlines = {a: horizon}``.
+* **Completeness**: the feasible set of the model must be *exactly* the valid schedules (in the sense
+  of :func:`matec.schedule.validate_schedule`) of the scenario in which every AGV ``a`` finishes at
+  or before ``BuiltModel.deadlines[a]`` — no more (every integer solution extracts to a valid
+  schedule) and no less (every such schedule is a solution). The horizon certificates of the solve
+  layer are only correct under this contract. Finished AGVs occupy their final cell until
+  ``horizon`` (which equals "until every AGV has finished", because nothing moves afterwards).
+* ``scenario=None`` means assignment free (the ``paper`` formulation on tiny instances); the
+  extracted schedule then also decides the task lists.
+* ``finish[a]`` is a linear Pyomo expression equal to AGV ``a``'s running time (PROBLEM.md:
+  the second it finishes; 0 for an idle AGV); ``energy[a]`` its energy in J under the instance's
+  energy model (``per_second``: every second from 0 to finish at the loaded / unloaded rate;
+  ``per_metre``: moves only). Both must be exact on integer solutions: the tests compare them with
+  the validator's recomputation.
+* ``extract()`` reads the *current* variable values of ``model`` (after a solve) and returns a
+  :class:`~matec.schedule.Schedule` (positions for ``t = 0 .. finish``, lift / station / release
+  events, objectives left ``None``: the solve layer recomputes them). Round values with a 0.5
+  threshold; do not trust them to be exactly 0/1.
+* Constraint and variable names should say what they mean (``eq17_vertex``, ``flow_balance``...).
+* Keep heavy imports (pyomo) inside functions of the builder module if it is imported by the CLI.
+
+The solve layer dispatches ``formulation="staged" | "paper"`` through :func:`get_builder`, importing
+``matec.milp.<name>`` lazily.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol
+
+from matec.errors import MatecInputError
+
+if TYPE_CHECKING:
+    import pyomo.environ as pyo
+
+    from matec.instance import Instance
+    from matec.objectives import Objectives
+    from matec.scenario import Scenario
+    from matec.schedule import Schedule
+
+FORMULATIONS = ("staged", "paper")
+SOLVERS = ("highs", "cpsat", "scip")
+STATUSES = ("optimal", "time_limit", "infeasible", "error")
+
+
+@dataclass
+class BuiltModel:
+    """A formulation's model of one scenario, ready for the solve layer to add an objective.
+
+    Attributes:
+        model: the Pyomo ConcreteModel with variables and constraints, no objective.
+        finish: AGV id -> linear expression of its running time (s).
+        energy: AGV id -> linear expression of its energy (J).
+        extract: reads the solved variable values into a Schedule (objectives None).
+        horizon: last second of the time grid.
+        deadlines: AGV id -> latest finish time the model allows (see the completeness contract).
+        formulation: the formulation's name (``"staged"``, ``"paper"``).
+        stats: sizes and build facts the formulation wants reported (e.g. ``{"nodes": ..}``);
+            the solve layer adds ``variables``, ``constraints``, ``build_seconds``.
+    """
+
+    model: pyo.ConcreteModel
+    finish: dict[str, Any]
+    energy: dict[str, Any]
+    extract: Callable[[], Schedule]
+    horizon: int
+    deadlines: dict[str, int]
+    formulation: str = ""
+    stats: dict[str, Any] = field(default_factory=dict)
+
+
+class Builder(Protocol):
+    """The ``build`` function every formulation module provides."""
+
+    def __call__(self, instance: Instance, scenario: Scenario | None, horizon: int, *,
+                 deadlines: dict[str, int] | None = None, **options: Any) -> BuiltModel: ...
+
+
+def get_builder(formulation: str) -> Builder:
+    """The ``build`` function of ``matec.milp.<formulation>`` (imported lazily)."""
+    if formulation not in FORMULATIONS:
+        raise MatecInputError("formulation", f"must be one of {list(FORMULATIONS)}, got {formulation!r}")
+    module = importlib.import_module(f"matec.milp.{formulation}")
+    return module.build
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """How to solve: solver, limits, options and the horizon search. Hashable; see :meth:`as_dict`.
+
+    Attributes:
+        solver: ``"highs"`` (through Pyomo's persistent HiGHS interface), ``"cpsat"`` (OR-Tools
+            CP-SAT on the MPS export) or ``"scip"`` (pyscipopt on the MPS export, if installed).
+        time_limit: seconds per solver call (None: no limit).
+        mip_gap: relative MIP gap at which the solver may stop (0: prove optimality).
+        threads: solver threads (None: solver default).
+        presolve: ``"off"``, ``"on"`` or ``"choose"`` (solver default); measured faster off for
+            the staged models (scripts/bench_milp_solvers.py).
+        log_file: write the solver log here (appended); None: no log.
+        verbose: echo the solver log to stdout.
+        slack: initial per-AGV slack (s) over the relaxation bound of its running time.
+        slack_step: how much the slack grows when a horizon is infeasible.
+        max_slack: give up (status ``time_limit``, "horizon limit") beyond this slack.
+    """
+
+    solver: str = "highs"
+    time_limit: float | None = 60.0
+    mip_gap: float = 0.0
+    threads: int | None = 1
+    presolve: str = "off"
+    log_file: str | None = None
+    verbose: bool = False
+    slack: int = 2
+    slack_step: int = 2
+    max_slack: int = 40
+
+    def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise MatecInputError("solver", f"must be one of {list(SOLVERS)}, got {self.solver!r}")
+        if self.presolve not in ("off", "on", "choose"):
+            raise MatecInputError("presolve", f"must be off, on or choose, got {self.presolve!r}")
+        if self.time_limit is not None and not self.time_limit > 0:
+            raise MatecInputError("time_limit", f"must be positive, got {self.time_limit!r}")
+        if not 0 <= self.mip_gap < 1:
+            raise MatecInputError("mip_gap", f"must be in [0, 1), got {self.mip_gap!r}")
+        if self.slack < 0 or self.slack_step < 1 or self.max_slack < self.slack:
+            raise MatecInputError("slack", "need 0 <= slack <= max_slack and slack_step >= 1")
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain JSON-able dict (a stable part of result-store keys)."""
+        return asdict(self)
+
+
+@dataclass
+class MilpResult:
+    """The outcome of solving one scenario (team contract).
+
+    Attributes:
+        status: ``"optimal"`` (proven, horizon-independent), ``"time_limit"`` (a solver time limit
+            or the horizon limit stopped the proof; a schedule may still be given), ``"infeasible"``
+            (proven: no valid schedule at any horizon) or ``"error"``.
+        objectives: G1..G4 recomputed from the schedule by the validator (None without one).
+        schedule: the validated schedule (None without one).
+        gap: relative MIP gap of the last level solved (0.0 when proven; None when unknown).
+        horizon: the last second of the time grid of the final model.
+        certificate: a human-readable proof (or the reason there is none).
+        stats: sizes and timings: variables, constraints, build_seconds, solve_seconds, ...
+        proof: structured certificate fields (slack, deadlines, per-level thresholds, ...).
+        scenario: the scenario key.
+        formulation: the formulation used.
+    """
+
+    status: str
+    objectives: Objectives | None
+    schedule: Schedule | None
+    gap: float | None
+    horizon: int
+    certificate: str
+    stats: dict[str, Any] = field(default_factory=dict)
+    proof: dict[str, Any] = field(default_factory=dict)
+    scenario: str = ""
+    formulation: str = "staged"
+
+    @property
+    def optimal(self) -> bool:
+        """True when the result is proven optimal."""
+        return self.status == "optimal"
+
+    def summary(self) -> str:
+        """A few lines for people: status, objectives, certificate."""
+        objs = ("  ".join(f"{k}={v:g}" for k, v in self.objectives.as_dict().items())
+                if self.objectives else "no schedule")
+        gap = "-" if self.gap is None else f"{self.gap:.3g}"
+        return (f"status {self.status}  horizon {self.horizon}  gap {gap}\n{objs}\n"
+                f"certificate: {self.certificate}")
