@@ -1,0 +1,48 @@
+"""``matec render SCHEDULE INSTANCE [--png out.png] [--html out.html]``: pictures of a schedule."""
+
+from __future__ import annotations
+
+import argparse
+
+from matec.errors import MatecInputError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``matec render``."""
+    parser = sub.add_parser(
+        "render", help="draw a schedule's routes (PNG) or write an HTML replay",
+        description="Draw the routes of a schedule over the warehouse (PNG) and/or write a "
+        "self-contained HTML page that replays it second by second (open it in a browser; "
+        "append #t=12 to the address to start at second 12). The schedule is validated first; "
+        "an invalid schedule is still drawn, and the replay lists its violations.")
+    parser.add_argument("schedule", help="schedule JSON file (matec-schedule/1)")
+    parser.add_argument("instance", help="instance JSON file")
+    parser.add_argument("--png", metavar="PATH", help="write a PNG of the routes")
+    parser.add_argument("--html", metavar="PATH", help="write an HTML/SVG replay")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate, then write the requested pictures."""
+    from matec.instance import load_instance
+    from matec.render import draw_schedule, write_schedule_html
+    from matec.schedule import load_schedule, validate_schedule
+
+    if not args.png and not args.html:
+        raise MatecInputError("--png/--html", "give at least one output file")
+    instance = load_instance(args.instance)
+    schedule = load_schedule(args.schedule)
+    unknown = sorted({r.id for r in schedule.agvs} - set(instance.agv_index))
+    if unknown:
+        raise MatecInputError("agvs", f"AGV ids {unknown} are not in instance {instance.name!r}")
+    report = validate_schedule(schedule, instance)
+    print(report.summary().splitlines()[0])
+    if not report.ok:
+        print("  (drawing it anyway; the HTML replay lists each violation at its second)")
+    if args.png:
+        draw_schedule(schedule, instance, args.png)
+        print(f"wrote {args.png}")
+    if args.html:
+        write_schedule_html(schedule, instance, args.html)
+        print(f"wrote {args.html}")
+    return 0
