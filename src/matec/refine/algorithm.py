@@ -1,0 +1,293 @@
+"""The two-stage Pareto refinement (the paper's Algorithm 1) and the bound-and-prune variant.
+
+Both work on the table of *all* scenarios with their relaxation lower bounds and on a
+:class:`~matec.refine.execute.SolveRunner` that solves the full problem for one fixed scenario.
+
+Algorithm 1 (paper, "Pareto Front Identification via Enumerative MDTSP-based Refinement"):
+
+1. all scenarios S and their lower-bound vectors LB(s);
+2. P_init = the scenarios whose LB is non-dominated (copies of equal vectors are all kept: two
+   scenarios with the same bound are different schedules and may end far apart);
+3. E_init = the full-problem solve of every scenario of P_init;
+4. C_add = every scenario outside P_init whose LB is *not weakly dominated* by a point of E_init;
+5. E_add = the solves of C_add;  P_final = the non-dominated points of E_init + E_add.
+
+Reading of step 4: the paper says "not dominated". We prune with *weak* dominance (e <= LB in every
+objective), which is what makes the result exact: every point z of a scenario satisfies
+z >= LB(s) >= e, so z is dominated by or equal to the achieved point e and cannot add a new
+non-dominated vector. Strict dominance would solve a few more scenarios for nothing.
+
+Bound-and-prune: one queue of all scenarios in *bound order* (default ``"sum"``: the sum of the
+bounds, each objective normalised to [0, 1] over all scenarios; ``"lex"``: lexicographic G1, G2,
+G3, G4; ties by key). A free solver slot takes the next scenario whose LB is not weakly dominated by
+any true point found so far; everything weakly dominated is dropped for good. By the same argument
+the set of non-dominated *vectors* equals Algorithm 1's (and that of solving every scenario), for
+any order and any number of workers; only the number of solves changes.
+
+The front is exact as a set of objective vectors. Its rows name the solved scenario(s) that reach
+each vector; a pruned scenario reaching an equal vector is not listed (its point adds nothing).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from matec.instance import Instance
+from matec.objectives import OBJECTIVE_NAMES, Objectives
+from matec.pareto import nondominated_mask, weakly_dominated_mask
+from matec.refine.evaluation import Evaluate, Evaluation, SolvedPoint, milp_evaluate
+from matec.refine.execute import ExecutorSpec, RunStats, SolveRunner, open_executor
+from matec.refine.store import ResultStore
+
+METHODS = ("algorithm1", "prune")
+ORDERS = ("sum", "lex")
+G = list(OBJECTIVE_NAMES)
+
+
+# ----- the table of all scenarios --------------------------------------------------------------
+def bound_table(instance: Instance) -> pd.DataFrame:
+    """All scenarios of the instance with their relaxation bounds: columns key, G1..G4."""
+    # TEMPORARY until matec.relaxation.enumerate lands (issue 3): itertools + scenario_bound.
+    from itertools import combinations, permutations
+
+    from matec.relaxation.bounds import scenario_bound
+    from matec.scenario import Scenario
+    from matec.travel import TravelGraph
+
+    travel = TravelGraph(instance)
+    tasks = [k.id for k in instance.tasks]
+    m, n = len(instance.agvs), len(tasks)
+    idle = instance.parameters.allow_idle_agvs
+    rows = []
+    for perm in permutations(tasks):
+        cuts_pool = range(0, n + 1) if idle else range(1, n)
+        for cuts in (combinations(cuts_pool, m - 1) if not idle else
+                     _multisets(cuts_pool, m - 1)):
+            bounds = (0, *cuts, n)
+            seqs = [perm[bounds[i]:bounds[i + 1]] for i in range(m)]
+            scenario = Scenario.from_lists(instance, seqs)
+            bound = scenario_bound(instance, scenario, travel).objectives
+            rows.append((scenario.key, *bound.as_tuple()))
+    return pd.DataFrame(rows, columns=["key", *G]).drop_duplicates("key").reset_index(drop=True)
+
+
+def _multisets(pool: range, size: int) -> Iterable[tuple[int, ...]]:
+    from itertools import combinations_with_replacement
+
+    return combinations_with_replacement(pool, size)
+
+
+# ----- results ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class FrontPoint:
+    """One row of the final front: a scenario, its achieved point, and whether it is proven."""
+
+    key: str
+    objectives: Objectives
+    status: str
+    schedule: dict | None
+
+    @property
+    def proven(self) -> bool:
+        """True when the MILP proved the point optimal for its scenario."""
+        return self.status == "optimal"
+
+
+@dataclass
+class Refinement:
+    """Everything a refinement run found, ready for the report."""
+
+    method: str
+    mode: str
+    bounds: pd.DataFrame  # key, G1..G4 of every scenario
+    p_init: list[str]
+    c_add: list[str]  # Algorithm 1 only
+    pruned: list[str]  # bound-and-prune only
+    evaluations: dict[str, Evaluation]
+    front: list[FrontPoint]
+    stats: RunStats
+    wall: float
+    order: str = ""
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def solved_keys(self) -> list[str]:
+        """Scenarios evaluated with the full problem (new solves and store hits)."""
+        return list(self.evaluations)
+
+    @property
+    def distinct_vectors(self) -> set[tuple[float, ...]]:
+        """The front as a set of objective vectors (what is exact)."""
+        return {p.objectives.as_tuple() for p in self.front}
+
+    @property
+    def unresolved(self) -> list[str]:
+        """Evaluated scenarios whose solve is not conclusive (time limit without proof, error)."""
+        return [k for k, e in self.evaluations.items() if not e.proven]
+
+    @property
+    def exact(self) -> bool:
+        """True when every needed solve was conclusive, so the front is proven exact."""
+        return not self.unresolved
+
+    def counts(self) -> dict[str, int]:
+        """The paper's counts plus what the run did."""
+        return {
+            "scenarios": len(self.bounds),
+            "p_init": len(self.p_init),
+            "c_add": len(self.c_add),
+            "pruned": len(self.pruned),
+            "candidates_solved": len(self.evaluations),
+            "front_points": len(self.front),
+            "front_vectors": len(self.distinct_vectors),
+            "new_solves": self.stats.solved,
+            "reused": self.stats.reused,
+            "failed": self.stats.failed,
+            "unproven": len(self.unresolved),
+        }
+
+
+# ----- building blocks -------------------------------------------------------------------------
+def init_mask(bounds: pd.DataFrame) -> np.ndarray:
+    """P_init: scenarios whose lower-bound vector is non-dominated (equal copies kept)."""
+    return nondominated_mask(bounds[G].to_numpy(float), keep_duplicates=True)
+
+
+def achieved_matrix(evaluations: Iterable[Evaluation]) -> np.ndarray:
+    """All achieved true points of the given evaluations, one row each."""
+    rows = [p.objectives.as_tuple() for e in evaluations for p in e.points]
+    return np.array(rows, dtype=float).reshape(-1, len(G))
+
+
+def final_front(evaluations: dict[str, Evaluation]) -> list[FrontPoint]:
+    """P_final: the non-dominated achieved points (all scenarios that reach each vector)."""
+    pairs: list[tuple[str, SolvedPoint]] = [
+        (k, p) for k, e in evaluations.items() for p in e.points]
+    if not pairs:
+        return []
+    matrix = np.array([p.objectives.as_tuple() for _, p in pairs], dtype=float)
+    mask = nondominated_mask(matrix, keep_duplicates=True)
+    front = [FrontPoint(k, p.objectives, p.status, p.schedule)
+             for (k, p), keep in zip(pairs, mask, strict=True) if keep]
+    return sorted(front, key=lambda f: (f.objectives.as_tuple(), f.key))
+
+
+def candidate_order(bounds: pd.DataFrame, order: str = "sum") -> np.ndarray:
+    """Row indices of ``bounds`` in the bound-and-prune evaluation order (ties: table order)."""
+    values = bounds[G].to_numpy(float)
+    rows = np.arange(len(values))
+    columns = [values[:, j] for j in range(values.shape[1])]
+    if order == "lex":
+        return np.lexsort([rows, *reversed(columns)])
+    if order != "sum":
+        raise ValueError(f"order must be one of {ORDERS}, got {order!r}")
+    low, high = values.min(axis=0), values.max(axis=0)
+    span = np.where(high > low, high - low, 1.0)
+    score = ((values - low) / span).sum(axis=1)
+    return np.lexsort([rows, *reversed(columns), score])
+
+
+def _picker(keys: Sequence[str]) -> Callable[[], str | None]:
+    iterator = iter(keys)
+    return lambda: next(iterator, None)
+
+
+# ----- the two methods -------------------------------------------------------------------------
+def algorithm1(bounds: pd.DataFrame, runner: SolveRunner) -> Refinement:
+    """The paper's Algorithm 1 (weak-dominance reading of its screening step)."""
+    start = time.perf_counter()
+    keys = bounds["key"].to_numpy()
+    in_init = init_mask(bounds)
+    p_init = list(keys[in_init])
+    evaluations: dict[str, Evaluation] = {}
+
+    def store(e: Evaluation) -> None:
+        evaluations[e.key] = e
+
+    runner.announce_total(len(p_init))
+    runner.drive(_picker(p_init), store)
+    achieved = achieved_matrix(evaluations.values())
+    covered = weakly_dominated_mask(bounds[G].to_numpy(float), achieved)
+    c_add = list(keys[~in_init & ~covered])
+    runner.announce_total(len(p_init) + len(c_add))
+    runner.drive(_picker(c_add), store)
+    return Refinement("algorithm1", runner.mode, bounds, p_init, c_add, [], evaluations,
+                      final_front(evaluations), runner.stats, time.perf_counter() - start)
+
+
+def bound_and_prune(bounds: pd.DataFrame, runner: SolveRunner, order: str = "sum") -> Refinement:
+    """Solve in bound order, dropping every candidate weakly dominated by a true point so far."""
+    start = time.perf_counter()
+    keys = bounds["key"].tolist()
+    values = bounds[G].to_numpy(float)
+    queue = iter(candidate_order(bounds, order).tolist())
+    alive = np.ones(len(keys), dtype=bool)  # not yet pruned, picked or solved
+    evaluations: dict[str, Evaluation] = {}
+    pruned: list[str] = []
+
+    def pick() -> str | None:
+        for i in queue:
+            if not alive[i]:
+                pruned.append(keys[i])
+                continue
+            alive[i] = False
+            return keys[i]
+        return None
+
+    def store(e: Evaluation) -> None:
+        evaluations[e.key] = e
+        points = achieved_matrix([e])
+        if len(points):
+            alive[alive] &= ~weakly_dominated_mask(values[alive], points)
+        runner.announce_total(len(evaluations) + int(alive.sum()))
+
+    runner.announce_total(len(keys))
+    runner.drive(pick, store)
+    p_init = list(bounds["key"].to_numpy()[init_mask(bounds)])
+    return Refinement("prune", runner.mode, bounds, p_init, [], pruned, evaluations,
+                      final_front(evaluations), runner.stats, time.perf_counter() - start, order)
+
+
+def refine(bounds: pd.DataFrame, runner: SolveRunner, method: str = "algorithm1",
+           order: str = "sum") -> Refinement:
+    """Run one of :data:`METHODS`."""
+    if method == "algorithm1":
+        return algorithm1(bounds, runner)
+    if method == "prune":
+        return bound_and_prune(bounds, runner, order)
+    raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+
+
+def solve_front(instance: Instance, *, method: str = "algorithm1", order: str = "sum",
+                mode: str = "lex", settings: Any = None, workers: int = 0,
+                scheduler: str | None = None, store: ResultStore | str | Path | None = None,
+                fresh: bool = False, evaluate: Evaluate = milp_evaluate,
+                bounds: pd.DataFrame | None = None,
+                on_result: Callable[[Evaluation], None] | None = None,
+                on_total: Callable[[int], None] | None = None) -> Refinement:
+    """The whole refinement of one instance: bounds, executor, store, method — in one call.
+
+    ``workers=0`` solves in this process; ``workers=N`` uses a local process pool; ``scheduler``
+    a Dask cluster. ``store`` (a path or an open :class:`ResultStore`) makes the run resumable.
+    """
+    started = time.perf_counter()
+    bounds = bound_table(instance) if bounds is None else bounds
+    opened = ResultStore(store) if isinstance(store, str | Path) else store
+    try:
+        with open_executor(ExecutorSpec(workers, scheduler)) as (executor, parallelism):
+            runner = SolveRunner(instance, executor, max_in_flight=parallelism, evaluate=evaluate,
+                                 mode=mode, settings=settings, store=opened, fresh=fresh,
+                                 on_result=on_result, on_total=on_total)
+            result = refine(bounds, runner, method, order)
+    finally:
+        if opened is not None and opened is not store:
+            opened.close()
+    result.wall = time.perf_counter() - started
+    return result

@@ -1,0 +1,139 @@
+"""What one per-scenario solve gives back, and the function that computes it with the MILP.
+
+An :class:`Evaluation` is the outcome of solving the full problem (MILP) for one fixed scenario:
+its status and zero or more achieved points (one with the lexicographic objective, the scenario's
+non-dominated set with ``mode="front"``). Every point carries the schedule that achieves it; the
+objective values are *recomputed from that schedule by the validator*, never taken from the
+solver. A schedule the validator rejects turns the evaluation into an ``"error"``.
+
+Evaluate functions have the signature ``(instance, scenario_key, mode, settings) -> Evaluation``
+and must be module-level functions so that process pools and Dask can ship them by name.
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from matec.instance import Instance
+from matec.objectives import Objectives
+
+MODES = ("lex", "front")
+STATUSES = ("optimal", "time_limit", "infeasible", "error")
+PROVEN_STATUSES = ("optimal", "infeasible")
+
+
+@dataclass(frozen=True)
+class SolvedPoint:
+    """One achieved objective vector of a scenario and the schedule behind it."""
+
+    objectives: Objectives
+    status: str  # "optimal" (proven for its objective) or "time_limit" (feasible, not proven)
+    schedule: dict[str, Any] | None = None
+    gap: float | None = None
+
+    @property
+    def proven(self) -> bool:
+        """True when the solver proved this point optimal."""
+        return self.status == "optimal"
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready form (the store's format)."""
+        return {"objectives": self.objectives.as_dict(), "status": self.status,
+                "gap": self.gap, "schedule": self.schedule}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> SolvedPoint:
+        """Inverse of :meth:`as_dict`."""
+        return cls(Objectives.from_dict(data["objectives"]), data["status"],
+                   data.get("schedule"), data.get("gap"))
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """The outcome of the full-problem solve(s) of one scenario."""
+
+    key: str
+    status: str
+    points: tuple[SolvedPoint, ...] = ()
+    wall: float = 0.0
+    message: str = ""
+    stats: dict[str, Any] = field(default_factory=dict)
+    from_store: bool = False
+
+    def __post_init__(self) -> None:
+        if self.status not in STATUSES:
+            raise ValueError(f"unknown status {self.status!r}")
+        if self.status == "optimal" and not self.points:
+            raise ValueError("an optimal evaluation needs at least one point")
+
+    @property
+    def proven(self) -> bool:
+        """True when the solve is conclusive (optimal, or proven infeasible)."""
+        return self.status in PROVEN_STATUSES
+
+
+Evaluate = Callable[[Instance, str, str, Any], Evaluation]
+
+
+def worst_status(statuses: list[str]) -> str:
+    """The least conclusive status of several solves (error > time_limit > optimal)."""
+    for status in ("error", "time_limit", "infeasible"):
+        if status in statuses:
+            return status
+    return "optimal"
+
+
+def checked_point(instance: Instance, schedule: Any, status: str, gap: float | None) -> SolvedPoint:
+    """Validate a solver's schedule and build its point from the *recomputed* objectives.
+
+    Raises ``ValueError`` with the validator's summary when the schedule breaks a rule.
+    """
+    from matec.schedule import schedule_to_dict, validate_schedule
+
+    report = validate_schedule(schedule, instance)
+    if not report.ok:
+        raise ValueError(f"solver schedule rejected by the validator: {report.summary()[:400]}")
+    schedule.objectives = report.objectives
+    return SolvedPoint(report.objectives, status, schedule_to_dict(schedule), gap)
+
+
+def _points_of(instance: Instance, results: list[Any]) -> tuple[list[SolvedPoint], list[str]]:
+    points, statuses = [], []
+    for result in results:
+        statuses.append(result.status)
+        if result.schedule is not None and result.status in ("optimal", "time_limit"):
+            points.append(checked_point(instance, result.schedule, result.status, result.gap))
+    return points, statuses
+
+
+def milp_evaluate(instance: Instance, key: str, mode: str, settings: Any) -> Evaluation:
+    """Solve the full problem for one fixed scenario with the MILP (issue 4's ``solve_scenario``).
+
+    ``mode="lex"``: the lexicographic optimum (one point); ``mode="front"``: the scenario's exact
+    non-dominated set by the epsilon-constraint method. Exceptions become ``"error"`` evaluations,
+    so one failing solve never stops a run.
+    """
+    from matec.milp.solve import solve_scenario, solve_scenario_front
+    from matec.scenario import Scenario
+
+    start = time.perf_counter()
+    try:
+        scenario = Scenario.from_key(instance, key)
+        if mode == "front":
+            results = list(solve_scenario_front(instance, scenario, settings=settings))
+        else:
+            results = [solve_scenario(instance, scenario, objective="lex", settings=settings)]
+        points, statuses = _points_of(instance, results)
+        status = worst_status(statuses) if results else "error"
+        if status == "optimal" and not points:
+            status = "error"
+        stats = {"solves": len(results), "horizon": [getattr(r, "horizon", None) for r in results]}
+        return Evaluation(key, status, tuple(points), time.perf_counter() - start, stats=stats)
+    except Exception as exc:  # noqa: BLE001 - a failed solve is recorded, the run goes on
+        message = f"{type(exc).__name__}: {exc}"
+        return Evaluation(key, "error", (), time.perf_counter() - start,
+                          message=message + "\n" + traceback.format_exc(limit=3)[-600:])

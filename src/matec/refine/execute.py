@@ -1,0 +1,225 @@
+"""Running per-scenario solves: executors (in-process, process pool, Dask) and the solve runner.
+
+The solves of the refinement are independent, so they go through a :mod:`concurrent.futures`
+executor: :class:`InlineExecutor` (``workers=0``: in this process, for debugging and small tests),
+a local :class:`~concurrent.futures.ProcessPoolExecutor` (``workers=N``, the default) or a Dask
+distributed cluster (``scheduler="tcp://host:8786"``, via ``Client.get_executor()``).
+
+:class:`SolveRunner` keeps up to ``max_in_flight`` solves running, serves stored results from the
+:class:`~matec.refine.store.ResultStore` without solving, and writes every finished solve to the
+store *at once* (from the main process, as results arrive), so an interrupted run loses nothing.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+import signal
+import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from typing import Any
+
+from matec.instance import Instance
+from matec.refine.evaluation import Evaluate, Evaluation, milp_evaluate
+from matec.refine.store import ResultStore, config_of
+
+
+class InlineExecutor(Executor):
+    """Runs each submitted call at once in the calling process (no parallelism)."""
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
+        future: Future = Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except BaseException as exc:  # KeyboardInterrupt must reach the caller
+            if isinstance(exc, KeyboardInterrupt):
+                raise
+            future.set_exception(exc)
+        return future
+
+
+def _ignore_sigint() -> None:
+    """Worker initializer: Ctrl-C is the main process's business (it stops the workers)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _pool_context() -> multiprocessing.context.BaseContext:
+    """``fork`` where available (fast start, nothing to re-import), else ``spawn``."""
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+
+
+@dataclass
+class ExecutorSpec:
+    """Where solves run: ``scheduler`` (Dask address) wins over ``workers`` (0 = in-process)."""
+
+    workers: int = field(default_factory=lambda: max(1, os.cpu_count() or 1))
+    scheduler: str | None = None
+
+    @property
+    def parallelism(self) -> int:
+        """How many solves to keep in flight (Dask: its total worker threads)."""
+        return max(1, self.workers)
+
+    def describe(self) -> str:
+        """One line for the report."""
+        if self.scheduler:
+            return f"dask scheduler {self.scheduler}"
+        return "in-process" if self.workers == 0 else f"process pool, {self.workers} worker(s)"
+
+
+@contextlib.contextmanager
+def open_executor(spec: ExecutorSpec) -> Iterator[tuple[Executor, int]]:
+    """An executor for ``spec`` and the number of solves to keep in flight; shut down on exit.
+
+    On an exception (including Ctrl-C) pending solves are cancelled and pool workers are
+    terminated rather than waited for.
+    """
+    if spec.scheduler:
+        from distributed import Client
+
+        client = Client(spec.scheduler, set_as_default=False)
+        try:
+            threads = sum(client.nthreads().values()) or 1
+            yield client.get_executor(), threads
+        finally:
+            client.close()
+        return
+    if spec.workers == 0:
+        yield InlineExecutor(), 1
+        return
+    pool = ProcessPoolExecutor(spec.workers, mp_context=_pool_context(), initializer=_ignore_sigint)
+    try:
+        yield pool, spec.workers
+    except BaseException:
+        _terminate(pool)
+        raise
+    else:
+        pool.shutdown(wait=True)
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    """Stop a process pool now: cancel what waits, kill what runs."""
+    processes = list(getattr(pool, "_processes", {}).values())  # no public API before 3.14
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        with contextlib.suppress(Exception):
+            process.terminate()
+    for process in processes:
+        with contextlib.suppress(Exception):
+            process.join(timeout=5)
+
+
+def run_one(evaluate: Evaluate, instance: Instance, key: str, mode: str,
+            settings: Any) -> Evaluation:
+    """The unit of work shipped to an executor: one scenario's solve(s)."""
+    return evaluate(instance, key, mode, settings)
+
+
+Pick = Callable[[], "str | None"]
+Done = Callable[[Evaluation], None]
+
+
+@dataclass
+class RunStats:
+    """What a runner did: new solves, results reused from the store, failures."""
+
+    solved: int = 0
+    reused: int = 0
+    failed: int = 0
+    solve_seconds: float = 0.0
+
+
+class SolveRunner:
+    """Evaluates scenarios through an executor, with the results store in front of it.
+
+    ``drive(pick, done)`` asks ``pick()`` for the next scenario key whenever a slot is free
+    (``None`` = nothing more for now) and calls ``done(evaluation)`` in the main process for
+    every result, in completion order. ``pick`` is called again after each result, so a caller
+    can prune its queue with what it has learnt (the bound-and-prune method).
+
+    ``on_result`` (optional) is called for every result after it has been stored
+    (``evaluation.from_store`` tells a reused one): the CLI's progress bar, the tests'
+    interruption hook. The methods call ``on_total(n)`` (optional) whenever they know better how
+    many evaluations the run will need.
+    """
+
+    def __init__(self, instance: Instance, executor: Executor, *, max_in_flight: int = 1,
+                 evaluate: Evaluate = milp_evaluate, mode: str = "lex", settings: Any = None,
+                 store: ResultStore | None = None, fresh: bool = False,
+                 on_result: Callable[[Evaluation], None] | None = None,
+                 on_total: Callable[[int], None] | None = None) -> None:
+        self.instance = instance
+        self.executor = executor
+        self.max_in_flight = max(1, max_in_flight)
+        self.evaluate = evaluate
+        self.mode = mode
+        self.settings = settings
+        self.store = store
+        self.on_result = on_result
+        self.on_total = on_total
+        self.config = config_of(mode, settings, f"{evaluate.__module__}.{evaluate.__qualname__}")
+        self.stats = RunStats()
+        self._cached: dict[str, Evaluation] = {}
+        if store is not None and not fresh:
+            self._cached = store.get_many(instance.content_hash, self.config)
+
+    @property
+    def stored_keys(self) -> set[str]:
+        """Keys whose results were found in the store at start."""
+        return set(self._cached)
+
+    def announce_total(self, total: int) -> None:
+        """Tell the progress display how many evaluations the run expects (may change)."""
+        if self.on_total is not None:
+            self.on_total(total)
+
+    def drive(self, pick: Pick, done: Done) -> None:
+        """Run until ``pick`` has nothing more and every submitted solve has finished."""
+        in_flight: dict[Future, tuple[str, float]] = {}
+        try:
+            while True:
+                while len(in_flight) < self.max_in_flight and (key := pick()) is not None:
+                    cached = self._cached.pop(key, None)
+                    if cached is not None:
+                        self.stats.reused += 1
+                        if self.on_result is not None:
+                            self.on_result(cached)
+                        done(cached)
+                        continue
+                    future = self.executor.submit(run_one, self.evaluate, self.instance, key,
+                                                  self.mode, self.settings)
+                    in_flight[future] = (key, time.perf_counter())
+                if not in_flight:
+                    return
+                finished, _ = wait(list(in_flight), return_when=FIRST_COMPLETED)
+                for future in finished:
+                    key, started = in_flight.pop(future)
+                    evaluation = self._collect(future, key, started)
+                    done(evaluation)
+        except BaseException:
+            for future in in_flight:
+                future.cancel()
+            raise
+
+    def _collect(self, future: Future, key: str, started: float) -> Evaluation:
+        try:
+            evaluation = future.result()
+        except BrokenProcessPool:
+            raise
+        except Exception as exc:  # noqa: BLE001 - recorded, the run goes on
+            evaluation = Evaluation(key, "error", (), time.perf_counter() - started,
+                                    message=f"{type(exc).__name__}: {exc}")
+        self.stats.solved += 1
+        self.stats.solve_seconds += evaluation.wall
+        if evaluation.status == "error":
+            self.stats.failed += 1
+        if self.store is not None:
+            self.store.put(self.instance.content_hash, self.instance.name, self.config, evaluation)
+        if self.on_result is not None:
+            self.on_result(evaluation)
+        return evaluation

@@ -1,0 +1,182 @@
+"""The refinement's report: console tables, CSV/JSON files and the picture of the front.
+
+Files written to the output folder:
+
+* ``front.csv`` — one row per front point: scenario key, G1..G4, status, proven, schedule file;
+* ``front-<i>.json`` — the schedule of front point *i* (format ``matec-schedule/1``, validated);
+* ``all_scenarios.csv`` — every scenario: bounds, role (P_init / C_add / pruned), solve status,
+  achieved point (lexicographic mode; the number of points in front mode), on the front or not;
+* ``points.csv`` — every achieved point of every solved scenario;
+* ``summary.json`` — the counts, method, settings and wall time;
+* ``front.png`` — pairwise scatter plots of G1..G4: lower bounds, achieved points, front.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from matec.objectives import OBJECTIVE_NAMES
+from matec.refine.algorithm import Refinement
+
+G = list(OBJECTIVE_NAMES)
+PAPER_COUNTS = {"scenarios": 720, "p_init": 22, "c_add": 42, "candidates_solved": 64,
+                "front_points": 16}
+PAPER_COLUMN = "paper (its own 10x10 layout)"
+COUNT_LABELS = {
+    "scenarios": "scenarios |S|",
+    "p_init": "|P_init| (non-dominated bounds)",
+    "c_add": "|C_add| (bounds not weakly dominated by E_init)",
+    "pruned": "pruned (bound-and-prune)",
+    "candidates_solved": "candidates solved",
+    "front_points": "|P_final| (front points)",
+    "front_vectors": "distinct front vectors",
+    "new_solves": "MILP solves this run",
+    "reused": "results reused from the store",
+    "failed": "failed solves",
+    "unproven": "solves not proven (time limit / error)",
+}
+
+
+def front_frame(result: Refinement) -> pd.DataFrame:
+    """The front as a table: scenario key, G1..G4, status, proven."""
+    rows = [{"point": i + 1, "key": p.key, **p.objectives.as_dict(), "status": p.status,
+             "proven": p.proven, "schedule": f"front-{i + 1}.json"}
+            for i, p in enumerate(result.front)]
+    return pd.DataFrame(rows, columns=["point", "key", *G, "status", "proven", "schedule"])
+
+
+def scenarios_frame(result: Refinement) -> pd.DataFrame:
+    """Every scenario with its bound, role, solve outcome and front membership."""
+    table = result.bounds.rename(columns={g: f"LB_{g}" for g in G}).copy()
+    p_init, c_add, pruned = set(result.p_init), set(result.c_add), set(result.pruned)
+    on_front = {p.key for p in result.front}
+    ev = result.evaluations
+    table["in_P_init"] = table["key"].isin(p_init)
+    table["in_C_add"] = table["key"].isin(c_add)
+    table["pruned"] = table["key"].isin(pruned)
+    table["solved"] = table["key"].isin(ev)
+    table["status"] = [ev[k].status if k in ev else "" for k in table["key"]]
+    table["n_points"] = [len(ev[k].points) if k in ev else 0 for k in table["key"]]
+    for g in G:
+        table[g] = [getattr(ev[k].points[0].objectives, g) if k in ev and len(ev[k].points) == 1
+                    else None for k in table["key"]]
+    table["on_front"] = table["key"].isin(on_front)
+    table["from_store"] = [bool(ev[k].from_store) if k in ev else False for k in table["key"]]
+    table["wall_s"] = [round(ev[k].wall, 3) if k in ev else None for k in table["key"]]
+    table["message"] = [ev[k].message.splitlines()[0] if k in ev and ev[k].message else ""
+                        for k in table["key"]]
+    return table
+
+
+def points_frame(result: Refinement) -> pd.DataFrame:
+    """Every achieved point of every solved scenario."""
+    front = {(p.key, p.objectives.as_tuple()) for p in result.front}
+    rows = [{"key": k, **p.objectives.as_dict(), "status": p.status,
+             "on_front": (k, p.objectives.as_tuple()) in front}
+            for k, e in result.evaluations.items() for p in e.points]
+    return pd.DataFrame(rows, columns=["key", *G, "status", "on_front"])
+
+
+def counts_frame(result: Refinement, *, with_paper: bool = True) -> pd.DataFrame:
+    """Our counts, with the paper's (its own 10x10 layout) beside them."""
+    counts = result.counts()
+    rows = [{"count": COUNT_LABELS[name], "ours": value, PAPER_COLUMN: PAPER_COUNTS.get(name, "")}
+            for name, value in counts.items()]
+    frame = pd.DataFrame(rows, columns=["count", "ours", PAPER_COLUMN])
+    return frame if with_paper else frame.drop(columns=[PAPER_COLUMN])
+
+
+def proof_lines(result: Refinement) -> list[str]:
+    """Which points are proven, and whether the front as a whole is."""
+    unproven_points = [i + 1 for i, p in enumerate(result.front) if not p.proven]
+    lines = []
+    if result.exact:
+        scope = "per-scenario lexicographic optima" if result.mode == "lex" else "whole problem"
+        lines.append(f"every solve was conclusive: the front is exact ({scope})")
+    else:
+        lines.append(f"NOT PROVEN: {len(result.unresolved)} solve(s) ended without proof "
+                     "(time limit or error); see all_scenarios.csv")
+    if unproven_points:
+        lines.append("front points not proven optimal (time-limited incumbents): "
+                     f"{unproven_points}")
+    return lines
+
+
+def format_report(result: Refinement, *, paper_reference: bool = True) -> str:
+    """The console report: the front, the counts beside the paper's, proof status, wall time."""
+    front = front_frame(result).drop(columns=["schedule"])
+    with pd.option_context("display.width", 200, "display.max_rows", 500,
+                           "display.max_colwidth", 60):
+        n_vectors = len(result.distinct_vectors)
+        head = f"front ({len(result.front)} points, {n_vectors} distinct vectors):"
+        parts = [head,
+                 front.to_string(index=False) if len(front) else "  (empty)", "",
+                 counts_frame(result, with_paper=paper_reference).to_string(index=False), ""]
+    parts += proof_lines(result)
+    order = f" ({result.order} order)" if result.order else ""
+    parts.append(f"method {result.method}{order}, "
+                 f"per-scenario objective {result.mode}, wall time {result.wall:.2f} s")
+    return "\n".join(parts)
+
+
+def write_outputs(result: Refinement, out: str | Path, *, extra: dict[str, Any] | None = None,
+                  picture: bool = True) -> list[Path]:
+    """Write every file of the report to ``out``; returns the paths written."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    for old in out.glob("front-*.json"):
+        old.unlink()
+    written = []
+    frames = (("front.csv", front_frame(result)), ("all_scenarios.csv", scenarios_frame(result)),
+              ("points.csv", points_frame(result)))
+    for name, frame in frames:
+        frame.to_csv(out / name, index=False)
+        written.append(out / name)
+    for i, point in enumerate(result.front):
+        if point.schedule is not None:
+            path = out / f"front-{i + 1}.json"
+            path.write_text(json.dumps(point.schedule, indent=1) + "\n", encoding="utf-8")
+            written.append(path)
+    summary = {"method": result.method, "order": result.order, "mode": result.mode,
+               "counts": result.counts(), "paper_counts": PAPER_COUNTS, "exact": result.exact,
+               "unresolved": result.unresolved, "wall_seconds": round(result.wall, 3),
+               **(extra or {})}
+    text = json.dumps(summary, indent=1, default=str) + "\n"
+    (out / "summary.json").write_text(text, encoding="utf-8")
+    written.append(out / "summary.json")
+    if picture:
+        written.append(draw_front(result, out / "front.png"))
+    return written
+
+
+def draw_front(result: Refinement, path: str | Path) -> Path:
+    """Pairwise scatter of G1..G4: all lower bounds, achieved points, front highlighted."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pairs = [(a, b) for i, a in enumerate(G) for b in G[i + 1:]]
+    points, front = points_frame(result), front_frame(result)
+    fig, axes = plt.subplots(2, 3, figsize=(13, 8))
+    for ax, (a, b) in zip(axes.flat, pairs, strict=True):
+        ax.scatter(result.bounds[a], result.bounds[b], s=6, c="#c8c8c8", label="lower bounds (all)")
+        if len(points):
+            ax.scatter(points[a], points[b], s=14, c="#4a7ab7", label="achieved (solved)")
+        if len(front):
+            ax.scatter(front[a], front[b], s=40, c="#d62728", edgecolors="black", linewidths=0.5,
+                       label="Pareto front", zorder=3)
+        ax.set_xlabel(f"{a} ({'s' if a in ('G1', 'G2') else 'J'})")
+        ax.set_ylabel(f"{b} ({'s' if b in ('G1', 'G2') else 'J'})")
+        ax.grid(alpha=0.3)
+    axes.flat[0].legend(fontsize=8, loc="best")
+    fig.suptitle(f"Pareto front: {len(result.front)} points ({result.method}, {result.mode})")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
