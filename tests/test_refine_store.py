@@ -1,0 +1,108 @@
+"""The SQLite results store: keys, durability, reuse rules, and resuming a refinement."""
+
+from __future__ import annotations
+
+import sqlite3
+
+import pytest
+
+from matec.objectives import Objectives
+from matec.refine.algorithm import algorithm1, bound_table
+from matec.refine.evaluation import Evaluation, SolvedPoint
+from matec.refine.execute import InlineExecutor, SolveRunner
+from matec.refine.store import ResultStore, config_hash, config_of
+
+HASH = "0" * 64
+LEX = config_of("lex", {"time_limit": 10.0, "log_file": "a.log"}, "tests.fake")
+
+
+def point(*values: float, status: str = "optimal") -> SolvedPoint:
+    return SolvedPoint(Objectives(*values), status, {"format": "matec-schedule/1", "agvs": []}, 0.0)
+
+
+def test_round_trip_keeps_points_and_status(tmp_path):
+    """What is put comes back equal (points, schedules, status, message), marked from_store."""
+    evaluation = Evaluation("A1:K1|A2:K2", "optimal", (point(1, 2, 3, 4), point(2, 1, 4, 3)),
+                            wall=1.5, message="ok", stats={"solves": 2})
+    with ResultStore(tmp_path / "r.sqlite") as store:
+        store.put(HASH, "tiny", LEX, evaluation)
+    with ResultStore(tmp_path / "r.sqlite") as store:  # a new connection: it was committed
+        back = store.get(HASH, LEX, "A1:K1|A2:K2")
+    assert back is not None and back.from_store
+    assert back.points == evaluation.points and back.status == "optimal"
+    assert (back.wall, back.message, back.stats) == (1.5, "ok", {"solves": 2})
+
+
+def test_key_separates_instance_settings_and_mode(tmp_path):
+    """Another instance hash, other solver settings or another objective mode miss the row;
+    the log file name is not part of the key."""
+    with ResultStore(tmp_path / "r.sqlite") as store:
+        store.put(HASH, "tiny", LEX, Evaluation("k", "optimal", (point(1, 1, 1, 1),)))
+        assert store.get(HASH, LEX, "k") is not None
+        assert store.get("1" * 64, LEX, "k") is None
+        assert store.get(HASH, config_of("lex", {"time_limit": 20.0}, "tests.fake"), "k") is None
+        assert store.get(HASH, config_of("front", {"time_limit": 10.0}, "tests.fake"), "k") is None
+        same = config_of("lex", {"time_limit": 10.0, "log_file": "other.log"}, "tests.fake")
+        assert config_hash(same) == config_hash(LEX)
+        assert store.get(HASH, same, "k") is not None
+        assert store.count(HASH) == 1 and store.count() == 1
+
+
+def test_errors_are_stored_but_solved_again(tmp_path):
+    """Time-limited and infeasible results are reused on resume; error rows are kept for the
+    record but not reused (an error may have been transient)."""
+    with ResultStore(tmp_path / "r.sqlite") as store:
+        limited = point(5, 5, 5, 5, status="time_limit")
+        store.put(HASH, "x", LEX, Evaluation("a", "time_limit", (limited,)))
+        store.put(HASH, "x", LEX, Evaluation("b", "infeasible"))
+        store.put(HASH, "x", LEX, Evaluation("c", "error", message="boom"))
+        assert set(store.get_many(HASH, LEX)) == {"a", "b"}
+        assert set(store.get_many(HASH, LEX, reusable_only=False)) == {"a", "b", "c"}
+        assert store.get(HASH, LEX, "c") is None
+        assert store.count(HASH, LEX) == 3
+
+
+def test_a_put_replaces_the_old_row(tmp_path):
+    """Solving a scenario again (after an error, or with --fresh) overwrites its row."""
+    with ResultStore(tmp_path / "r.sqlite") as store:
+        store.put(HASH, "x", LEX, Evaluation("a", "error", message="boom"))
+        store.put(HASH, "x", LEX, Evaluation("a", "optimal", (point(1, 1, 1, 1),)))
+        assert store.count() == 1
+        assert store.get(HASH, LEX, "a").status == "optimal"
+
+
+def test_rows_are_readable_while_a_run_writes(tmp_path):
+    """Each put is committed at once: another connection sees it immediately (WAL)."""
+    path = tmp_path / "r.sqlite"
+    with ResultStore(path) as store:
+        store.put(HASH, "x", LEX, Evaluation("a", "optimal", (point(1, 1, 1, 1),)))
+        other = sqlite3.connect(path)
+        assert other.execute("SELECT COUNT(*) FROM solves").fetchone()[0] == 1
+        other.close()
+
+
+def bound_plus_one(instance, key, mode, settings):  # noqa: ANN001
+    """A stand-in for the MILP for store bookkeeping tests: the bound plus one second/joule."""
+    from matec.relaxation.bounds import scenario_bound
+    from matec.scenario import Scenario
+
+    bound = scenario_bound(instance, Scenario.from_key(instance, key)).objectives
+    return Evaluation(key, "optimal", (SolvedPoint(Objectives(*(v + 1 for v in bound.as_tuple())),
+                                                   "optimal"),))
+
+
+@pytest.mark.parametrize("fresh", [False, True])
+def test_second_run_reads_the_store(tmp_path, reference, fresh):
+    """A repeated refinement takes every result from the store (no new solve) and finds the same
+    front; with ``fresh`` it ignores the store and solves everything again."""
+    bounds = bound_table(reference)
+    with ResultStore(tmp_path / "r.sqlite") as store:
+        first = algorithm1(bounds, SolveRunner(reference, InlineExecutor(), evaluate=bound_plus_one,
+                                               store=store))
+        again = algorithm1(bounds, SolveRunner(reference, InlineExecutor(), evaluate=bound_plus_one,
+                                               store=store, fresh=fresh))
+        assert store.count(reference.content_hash) == len(first.evaluations)
+    assert first.stats.solved == len(first.evaluations) > 0
+    assert (again.stats.solved, again.stats.reused) == (
+        (len(first.evaluations), 0) if fresh else (0, len(first.evaluations)))
+    assert again.distinct_vectors == first.distinct_vectors
