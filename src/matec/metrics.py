@@ -7,8 +7,9 @@ Hypervolume normalisation (shared by every front of one comparison)
     the maximum over the union. Each front is scaled to ``(f - ideal) / (nadir - ideal)`` (an
     objective with ``nadir == ideal`` is scaled by 1, so it becomes 0 everywhere) and its
     hypervolume is taken against the reference point ``1.1`` in every objective (moocore's exact
-    algorithm). A single front therefore has HV in ``[0, 1.1 ** d]``; values of fronts are comparable
-    only inside one call of :func:`hypervolumes`, never across comparisons with different unions.
+    algorithm). A single front therefore has HV in ``[0, 1.1 ** d]``; values of fronts are
+    comparable only inside one call of :func:`hypervolumes`, never across comparisons with
+    different unions.
 
 Coverage (the paper's equation for CSS)
     ``C(X, Y) = |{a_Y in Y : exists a_X in X with a_X <= a_Y}| / |Y|`` with ``<=`` in every

@@ -1,0 +1,149 @@
+"""Adaptive large neighbourhood search for the task assignment (Section 4.5, Algorithm 6).
+
+One iteration from the current solution ``I_S``:
+
+1. generate ``neighbours`` solutions, each by an operator drawn by roulette wheel on the weights
+   ``R_w`` (all equal at the start: "the possibility of choosing each one is equal 1/6");
+2. ``cur_best = I_S``; for each neighbour in turn, "if i dominates cur_best" it becomes
+   ``cur_best`` (dominance-based acceptance, Algorithm 6 lines 8-12);
+3. no neighbour dominated: a local optimum. The paper stops here ("break"); we *restart* from a new
+   random solution, keeping the weights and the archive, until the budget is spent;
+4. otherwise ``I_S = cur_best`` and the weights are updated.
+
+Weight update (the paper only says the winning operator "has a higher weight"): every operator used
+in the iteration gets ``w <- decay * w + (1 - decay) * score`` with score 3 for the operator whose
+neighbour became the new current solution, 1 for a neighbour that entered the archive, 0 otherwise
+(the usual Ropke-Pisinger scheme), with a floor so no operator's probability vanishes.
+
+Variants: *improved* uses all six operators (three random, three guided); *benchmark* uses the
+three random operators only. The archive of every non-dominated point evaluated is the result.
+
+Why not the ``alns`` package: it is built around one scalar objective (its acceptance criteria and
+its operator selection compare floats) and destroy/repair operator pairs; here acceptance is Pareto
+dominance, the result is an archive, and the operators are single moves — so the loop (one screen)
+is written here in the package's plug-in style instead.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from matec.assign.chromosome import random_sequences
+from matec.assign.evaluators import CachedEvaluator, Evaluation
+from matec.assign.front import Budget, BudgetSpent, HeuristicResult, SearchRun
+from matec.assign.operators import GUIDED, RANDOM, OperatorContext
+from matec.instance import Instance
+from matec.pareto import dominates
+
+VARIANTS = ("improved", "benchmark")
+SCORE_ACCEPTED, SCORE_NEW_IN_ARCHIVE = 3.0, 1.0
+
+
+@dataclass(frozen=True)
+class ALNSSettings:
+    """Neighbours per iteration, weight decay and the weight floor."""
+
+    neighbours: int = 6
+    decay: float = 0.8
+    min_weight: float = 0.05
+
+
+def roulette(weights: np.ndarray, rng: np.random.Generator) -> int:
+    """Index drawn with probability proportional to its weight."""
+    return int(rng.choice(len(weights), p=weights / weights.sum()))
+
+
+class ALNS:
+    """The paper's ALNS with restarts; ``variant``: six operators or the three random ones."""
+
+    def __init__(self, instance: Instance, evaluator: CachedEvaluator, *, variant: str = "improved",
+                 settings: ALNSSettings | None = None) -> None:
+        if variant not in VARIANTS:
+            raise ValueError(f"variant must be one of {VARIANTS}")
+        self.instance = instance
+        self.evaluator = evaluator
+        self.variant = variant
+        self.settings = settings or ALNSSettings()
+        self.operators = {**RANDOM, **(GUIDED if variant == "improved" else {})}
+        self.names = list(self.operators)
+        self.weights = np.ones(len(self.names))
+        self.min_tasks = 0 if instance.parameters.allow_idle_agvs else 1
+        self.aisle_of = {k.id: instance.aisle_of(k.id) for k in instance.tasks}
+        self.task_ids = [k.id for k in instance.tasks]
+
+    def run(self, budget: Budget, seed: int, *, quiet: bool = True) -> HeuristicResult:
+        """Iterate and restart until the budget is spent; the archive's front is the result."""
+        rng = np.random.default_rng(seed)
+        self.weights = np.ones(len(self.names))
+        search = SearchRun(self.instance, self.evaluator, budget, quiet=quiet,
+                           label=f"alns/{self.variant}")
+        iterations = 0
+        try:
+            current = search.evaluate(self._random(rng))
+            while True:
+                iterations += 1
+                moved = self._iterate(current, rng, search)
+                if moved is None:
+                    search.restarts += 1
+                    moved = search.evaluate(self._random(rng))
+                current = moved
+        except BudgetSpent:
+            pass
+        finally:
+            search.close()
+        return HeuristicResult(
+            self.instance.name, "alns", self.variant, self.evaluator.name, seed, str(budget),
+            search.archive.items(), search.spent, self.evaluator.distinct, search.seconds,
+            {"iterations": iterations, "restarts": search.restarts,
+             "weights": dict(zip(self.names, np.round(self.weights, 3).tolist(), strict=True))})
+
+    def _random(self, rng: np.random.Generator) -> tuple[tuple[str, ...], ...]:
+        return random_sequences(self.task_ids, len(self.instance.agvs), self.min_tasks, rng)
+
+    def _neighbour(self, current: Evaluation,
+                   rng: np.random.Generator) -> tuple[int, tuple[tuple[str, ...], ...]] | None:
+        """(operator index, neighbour) by roulette wheel; inapplicable draws are retried."""
+        context = OperatorContext(self.aisle_of, current.agv_times, self.min_tasks)
+        for _ in range(4 * len(self.names)):
+            index = roulette(self.weights, rng)
+            neighbour = self.operators[self.names[index]](current.sequences, context, rng)
+            if neighbour is not None:
+                return index, neighbour
+        return None
+
+    def _iterate(self, current: Evaluation, rng: np.random.Generator,
+                 search: SearchRun) -> Evaluation | None:
+        """One iteration of Algorithm 6; the new current solution, or None at a local optimum."""
+        scores: dict[int, float] = {}
+        best, best_op = current, None
+        for _ in range(self.settings.neighbours):
+            drawn = self._neighbour(current, rng)
+            if drawn is None:
+                break
+            index, sequences = drawn
+            evaluation = search.evaluate(sequences)
+            gained = SCORE_NEW_IN_ARCHIVE if search.last_added else 0.0
+            scores[index] = max(scores.get(index, 0.0), gained)
+            if evaluation.ok and dominates(evaluation.vector(), best.vector()):
+                best, best_op = evaluation, index
+        if best_op is not None:
+            scores[best_op] = SCORE_ACCEPTED
+        self._update(scores)
+        return None if best_op is None else best
+
+    def _update(self, scores: dict[int, float]) -> None:
+        s = self.settings
+        for index, score in scores.items():
+            blended = s.decay * self.weights[index] + (1 - s.decay) * score
+            self.weights[index] = max(s.min_weight, blended)
+
+
+def run_alns(instance: Instance, evaluator: CachedEvaluator, budget: Budget | str, *, seed: int,
+             variant: str = "improved", settings: ALNSSettings | None = None,
+             quiet: bool = True) -> HeuristicResult:
+    """Run ALNS once (convenience wrapper)."""
+    budget = Budget.parse(budget) if isinstance(budget, str) else budget
+    alns = ALNS(instance, evaluator, variant=variant, settings=settings)
+    return alns.run(budget, seed, quiet=quiet)

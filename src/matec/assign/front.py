@@ -1,0 +1,195 @@
+"""What both task-assignment algorithms share: the budget, the archive, the search bookkeeping
+and the result (front table, CSV and schedule files).
+
+Budgets: ``"500evals"`` counts evaluation *requests* (cache hits included, see
+:class:`~matec.assign.evaluators.CachedEvaluator`), so a run with an evaluation budget and a seed is
+reproducible; ``"60s"`` (or ``"2m"``) is wall time and is not.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from tqdm import tqdm
+
+from matec.assign.evaluators import CachedEvaluator, Evaluation
+from matec.errors import MatecInputError
+from matec.instance import Instance
+from matec.objectives import OBJECTIVE_NAMES
+from matec.scenario import Scenario
+from matec.schedule import save_schedule
+
+_BUDGET = re.compile(r"^\s*(\d+(?:\.\d+)?)\s*(evals?|s|m|h)\s*$")
+_SECONDS = {"s": 1, "m": 60, "h": 3600}
+
+
+@dataclass(frozen=True)
+class Budget:
+    """How long a search may run: ``kind`` is ``"evals"`` or ``"seconds"``."""
+
+    kind: str
+    amount: float
+
+    @classmethod
+    def parse(cls, text: str) -> Budget:
+        """Read ``500evals``, ``60s``, ``2m`` or ``1h``."""
+        match = _BUDGET.match(str(text))
+        if not match or float(match.group(1)) <= 0:
+            raise MatecInputError("budget", f"must look like 500evals or 60s, got {text!r}")
+        value, unit = float(match.group(1)), match.group(2)
+        if unit.startswith("eval"):
+            if value != int(value):
+                raise MatecInputError("budget", "an evaluation budget is a whole number")
+            return cls("evals", int(value))
+        return cls("seconds", value * _SECONDS[unit])
+
+    def __str__(self) -> str:
+        return f"{int(self.amount)}evals" if self.kind == "evals" else f"{self.amount:g}s"
+
+
+class Archive:
+    """All non-dominated evaluations found so far (one per objective vector, first one kept)."""
+
+    def __init__(self) -> None:
+        self._items: list[Evaluation] = []
+        self._points = np.zeros((0, len(OBJECTIVE_NAMES)))
+
+    def add(self, evaluation: Evaluation) -> bool:
+        """Insert unless weakly dominated by a member; drop members it dominates. True if added."""
+        if not evaluation.ok:
+            return False
+        point = evaluation.vector()
+        if len(self._points) and (self._points <= point).all(axis=1).any():
+            return False
+        keep = ~(point <= self._points).all(axis=1)
+        self._items = [e for e, k in zip(self._items, keep, strict=True) if k] + [evaluation]
+        self._points = np.vstack([self._points[keep], point])
+        return True
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def items(self) -> list[Evaluation]:
+        """Members sorted by (G1, G2, G3, G4, key)."""
+        return sorted(self._items, key=lambda e: (*e.vector(), e.key))
+
+    def points(self) -> np.ndarray:
+        """The members' objective vectors, sorted like :meth:`items`."""
+        return np.array([e.vector() for e in self.items()]).reshape(-1, len(OBJECTIVE_NAMES))
+
+
+class BudgetSpent(Exception):
+    """Raised inside a search when the budget runs out (caught by the algorithm's driver)."""
+
+
+class SearchRun:
+    """Evaluations through the cache, under a budget, into the archive, with a progress bar."""
+
+    def __init__(self, instance: Instance, evaluator: CachedEvaluator, budget: Budget, *,
+                 quiet: bool = True, label: str = "search") -> None:
+        self.instance = instance
+        self.evaluator = evaluator
+        self.budget = budget
+        self.archive = Archive()
+        self.start = time.perf_counter()
+        self.spent = 0
+        self.restarts = 0
+        self.last_added = False  # did the last evaluation enter the archive?
+        self._bar = tqdm(total=budget.amount, desc=label, disable=quiet, leave=False,
+                         unit="eval" if budget.kind == "evals" else "s")
+        self._shown = 0.0
+
+    @property
+    def seconds(self) -> float:
+        """Wall time since the start."""
+        return time.perf_counter() - self.start
+
+    def exhausted(self) -> bool:
+        """True once the budget is spent."""
+        if self.budget.kind == "evals":
+            return self.spent >= self.budget.amount
+        return self.seconds >= self.budget.amount
+
+    def evaluate(self, sequences: tuple[tuple[str, ...], ...]) -> Evaluation:
+        """Evaluate one solution; raises :class:`BudgetSpent` if there is no budget left."""
+        if self.exhausted():
+            raise BudgetSpent
+        scenario = Scenario(tuple(a.id for a in self.instance.agvs), sequences)
+        evaluation = self.evaluator(scenario)
+        self.spent += 1
+        self.last_added = self.archive.add(evaluation)
+        self._tick()
+        return evaluation
+
+    def _tick(self) -> None:
+        evals = self.budget.kind == "evals"
+        progress = self.spent if evals else min(self.seconds, self.budget.amount)
+        if progress - self._shown >= (1 if self.budget.kind == "evals" else 0.2):
+            self._bar.update(progress - self._shown)
+            self._bar.set_postfix(front=len(self.archive), refresh=False)
+            self._shown = progress
+
+    def close(self) -> None:
+        """Close the progress bar."""
+        self._bar.close()
+
+
+@dataclass
+class HeuristicResult:
+    """The outcome of one run: the archive's front and how it was obtained."""
+
+    instance: str
+    algorithm: str
+    variant: str
+    evaluator: str
+    seed: int
+    budget: str
+    front: list[Evaluation]
+    evaluations: int
+    distinct: int
+    seconds: float
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    def points(self) -> np.ndarray:
+        """The front's (G1, G2, G3, G4) rows."""
+        return np.array([e.vector() for e in self.front]).reshape(-1, len(OBJECTIVE_NAMES))
+
+    def table(self) -> pd.DataFrame:
+        """One row per front point: key and G1..G4."""
+        rows = [{"key": e.key, **e.objectives.as_dict()} for e in self.front if e.objectives]
+        return pd.DataFrame(rows, columns=["key", *OBJECTIVE_NAMES])
+
+    def summary(self) -> str:
+        """One line: what ran and what it found."""
+        return (f"{self.algorithm} ({self.variant}) with the {self.evaluator} evaluator on "
+                f"{self.instance}: {len(self.front)} front point(s) after {self.evaluations} "
+                f"evaluations ({self.distinct} distinct scenarios), {self.seconds:.1f} s, seed "
+                f"{self.seed}, budget {self.budget}")
+
+    def write(self, out: str | Path) -> list[Path]:
+        """Write ``front.csv``, ``run.json`` and ``front-<i>.json`` per point with a schedule."""
+        folder = Path(out)
+        folder.mkdir(parents=True, exist_ok=True)
+        table = self.table()
+        table.insert(0, "point", range(1, len(table) + 1))
+        table["schedule"] = [f"front-{i}.json" if e.schedule is not None else ""
+                             for i, e in enumerate(self.front, start=1)]
+        written = [folder / "front.csv"]
+        table.to_csv(written[0], index=False)
+        for i, e in enumerate(self.front, start=1):
+            if e.schedule is not None:
+                e.schedule.meta = {**e.schedule.meta, "scenario": e.key,
+                                   "algorithm": self.algorithm}
+                save_schedule(e.schedule, folder / f"front-{i}.json")
+                written.append(folder / f"front-{i}.json")
+        meta = {k: v for k, v in self.__dict__.items() if k != "front"}
+        (folder / "run.json").write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")
+        written.append(folder / "run.json")
+        return written

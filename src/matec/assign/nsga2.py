@@ -1,0 +1,174 @@
+"""NSGA-II for the task assignment (the paper's Section 4.4, Algorithm 5).
+
+One generation:
+
+1. rank the population by non-dominated sorting (``moocore.pareto_rank``) and crowding distance;
+2. choose ``m`` parents by binary tournament on (rank, crowding);
+3. ``floor(m/2)`` of them are paired for crossover: PMX on the task permutation, ARC on the tasks
+   per AGV (:mod:`matec.assign.chromosome`);
+4. the others each get one neighbourhood operator: a guided one (swap, insertion, arrangement,
+   uniformly; a guided operator that does not apply falls back to its random twin) in the
+   *improved* variant, a random one in the *benchmark* variant;
+5. survival: the best ``population`` distinct scenarios of parents plus offspring by (rank,
+   crowding), as in Deb et al.'s NSGA-II.
+
+The *benchmark* variant is exactly this algorithm with the random operators in step 4; crossover,
+selection and survival are identical. Every evaluated scenario also goes into an archive of all
+non-dominated points, which is the front returned. Step 5 keeps the parents (elitism) where the
+paper's line 9 writes ``I_S = m1 U m2``; the archive makes the returned front independent of that.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import moocore
+import numpy as np
+
+from matec.assign.chromosome import Chromosome, crossover, random_sequences
+from matec.assign.evaluators import CachedEvaluator, Evaluation
+from matec.assign.front import Budget, BudgetSpent, HeuristicResult, SearchRun
+from matec.assign.operators import GUIDED, RANDOM, OperatorContext, apply_operator
+from matec.instance import Instance
+
+VARIANTS = ("improved", "benchmark")
+
+
+@dataclass(frozen=True)
+class NSGA2Settings:
+    """Population size and the number ``m`` of parents per generation."""
+
+    population: int = 20
+    parents: int = 20
+
+
+def crowding_distance(points: np.ndarray) -> np.ndarray:
+    """Deb's crowding distance inside one front (boundary points get infinity).
+
+    moocore has non-dominated sorting but no crowding distance; this is the 10-line textbook
+    formula (sum over objectives of the normalised gap between a point's two neighbours).
+    """
+    n = len(points)
+    distance = np.zeros(n)
+    if n <= 2:
+        return np.full(n, np.inf)
+    for column in points.T:
+        order = np.argsort(column, kind="stable")
+        span = column[order[-1]] - column[order[0]]
+        distance[order[0]] = distance[order[-1]] = np.inf
+        if span > 0:
+            distance[order[1:-1]] += (column[order[2:]] - column[order[:-2]]) / span
+    return distance
+
+
+def rank_and_crowding(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pareto rank (0 = non-dominated) and crowding distance inside its rank, per row."""
+    finite = np.where(np.isfinite(points), points, np.nan)
+    worst = np.nanmax(finite) if np.isfinite(finite).any() else 0.0
+    ranks = np.asarray(moocore.pareto_rank(np.where(np.isfinite(points), points, 10 * worst + 1)))
+    crowding = np.zeros(len(points))
+    for rank in np.unique(ranks):
+        members = np.flatnonzero(ranks == rank)
+        crowding[members] = crowding_distance(points[members])
+    return ranks, crowding
+
+
+def survivors(points: np.ndarray, size: int) -> np.ndarray:
+    """Indices of the ``size`` best rows by (rank, larger crowding first)."""
+    ranks, crowding = rank_and_crowding(points)
+    order = np.lexsort((-crowding, ranks))
+    return order[:size]
+
+
+def tournament(ranks: np.ndarray, crowding: np.ndarray, count: int,
+               rng: np.random.Generator) -> list[int]:
+    """Binary tournaments: the lower rank wins, then the larger crowding distance."""
+    picks = []
+    for _ in range(count):
+        a, b = (int(v) for v in rng.integers(len(ranks), size=2))
+        better = a if (ranks[a], -crowding[a]) <= (ranks[b], -crowding[b]) else b
+        picks.append(better)
+    return picks
+
+
+class NSGA2:
+    """The paper's NSGA-II; ``variant``: guided (improved) or random (benchmark) operators."""
+
+    def __init__(self, instance: Instance, evaluator: CachedEvaluator, *, variant: str = "improved",
+                 settings: NSGA2Settings | None = None) -> None:
+        if variant not in VARIANTS:
+            raise ValueError(f"variant must be one of {VARIANTS}")
+        self.instance = instance
+        self.evaluator = evaluator
+        self.variant = variant
+        self.settings = settings or NSGA2Settings()
+        self.operators = list(GUIDED if variant == "improved" else RANDOM)
+        self.min_tasks = 0 if instance.parameters.allow_idle_agvs else 1
+        self.aisle_of = {k.id: instance.aisle_of(k.id) for k in instance.tasks}
+        self.task_ids = [k.id for k in instance.tasks]
+
+    def run(self, budget: Budget, seed: int, *, quiet: bool = True) -> HeuristicResult:
+        """Search until the budget is spent; the archive's front is the result."""
+        rng = np.random.default_rng(seed)
+        search = SearchRun(self.instance, self.evaluator, budget, quiet=quiet,
+                           label=f"nsga2/{self.variant}")
+        generations = 0
+        try:
+            population = [search.evaluate(self._random(rng))
+                          for _ in range(self.settings.population)]
+            while True:
+                offspring = self._offspring(population, rng, search)
+                population = self._survive(population + offspring)
+                generations += 1
+        except BudgetSpent:
+            pass
+        finally:
+            search.close()
+        return HeuristicResult(self.instance.name, "nsga2", self.variant, self.evaluator.name,
+                               seed, str(budget), search.archive.items(), search.spent,
+                               self.evaluator.distinct, search.seconds,
+                               {"generations": generations})
+
+    def _random(self, rng: np.random.Generator) -> tuple[tuple[str, ...], ...]:
+        return random_sequences(self.task_ids, len(self.instance.agvs), self.min_tasks, rng)
+
+    def _offspring(self, population: list[Evaluation], rng: np.random.Generator,
+                   search: SearchRun) -> list[Evaluation]:
+        points = np.array([e.vector() for e in population])
+        ranks, crowding = rank_and_crowding(points)
+        parents = tournament(ranks, crowding, self.settings.parents, rng)
+        n_cross = len(parents) // 2
+        children: list[Evaluation] = []
+        for i in range(0, n_cross, 2):
+            mother = Chromosome.from_sequences(population[parents[i]].sequences)
+            partner = (parents[i + 1] if i + 1 < n_cross
+                       else parents[int(rng.integers(len(parents)))])
+            father = Chromosome.from_sequences(population[partner].sequences)
+            pair = crossover(mother, father, rng)
+            for child in pair[: min(2, n_cross - i)]:
+                children.append(search.evaluate(child.sequences()))
+        for index in parents[n_cross:]:
+            children.append(search.evaluate(self._mutate(population[index], rng)))
+        return children
+
+    def _mutate(self, parent: Evaluation, rng: np.random.Generator) -> tuple[tuple[str, ...], ...]:
+        context = OperatorContext(self.aisle_of, parent.agv_times, self.min_tasks)
+        for name in rng.permutation(self.operators):
+            applied = apply_operator(str(name), parent.sequences, context, rng)
+            if applied is not None:
+                return applied[1]
+        return parent.sequences  # no operator applies (one AGV with one task)
+
+    def _survive(self, candidates: list[Evaluation]) -> list[Evaluation]:
+        distinct = list({e.key: e for e in candidates}.values())
+        points = np.array([e.vector() for e in distinct])
+        return [distinct[i] for i in survivors(points, self.settings.population)]
+
+
+def run_nsga2(instance: Instance, evaluator: CachedEvaluator, budget: Budget | str, *, seed: int,
+              variant: str = "improved", settings: NSGA2Settings | None = None,
+              quiet: bool = True) -> HeuristicResult:
+    """Run NSGA-II once (convenience wrapper)."""
+    budget = Budget.parse(budget) if isinstance(budget, str) else budget
+    nsga2 = NSGA2(instance, evaluator, variant=variant, settings=settings)
+    return nsga2.run(budget, seed, quiet=quiet)

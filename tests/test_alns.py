@@ -1,0 +1,101 @@
+"""ALNS: roulette wheel, dominance-based acceptance, restarts, archive, reproducibility."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from assign_support import exact_front, front_of
+from matec.assign import make_evaluator, run_alns
+from matec.assign.alns import ALNS, roulette
+from matec.assign.evaluators import Evaluation
+from matec.assign.front import Archive, Budget
+from matec.objectives import Objectives
+from matec.relaxation.bounds import scenario_bound
+from matec.travel import TravelGraph
+
+
+def _evaluation(key: str, *values: float) -> Evaluation:
+    return Evaluation(key, ((key,),), Objectives(*values), (1.0,))
+
+
+def test_roulette_follows_the_weights() -> None:
+    """Draw frequencies match weights 1:2:7; a zero weight is never drawn."""
+    rng = np.random.default_rng(0)
+    draws = np.bincount([roulette(np.array([1.0, 2.0, 7.0, 0.0]), rng) for _ in range(20_000)],
+                        minlength=4) / 20_000
+    assert draws == pytest.approx([0.1, 0.2, 0.7, 0.0], abs=0.01)
+
+
+def test_archive_keeps_only_non_dominated_points() -> None:
+    """A dominated point is refused, a dominating one evicts, an equal vector is not added twice."""
+    archive = Archive()
+    assert archive.add(_evaluation("a", 5, 5, 5, 5))
+    assert archive.add(_evaluation("b", 4, 6, 5, 5))
+    assert not archive.add(_evaluation("c", 6, 6, 6, 6))
+    assert not archive.add(_evaluation("d", 5, 5, 5, 5))
+    assert archive.add(_evaluation("e", 4, 5, 5, 5))   # dominates a and b
+    assert [e.key for e in archive.items()] == ["e"]
+    assert not archive.add(Evaluation("f", (("f",),), None, (1.0,)))
+
+
+def test_budget_parsing() -> None:
+    """500evals, 60s and 2m are read; nonsense is an input error naming the field."""
+    from matec.errors import MatecInputError
+
+    assert Budget.parse("500evals") == Budget("evals", 500)
+    assert Budget.parse("60s") == Budget("seconds", 60)
+    assert Budget.parse("2m").amount == 120
+    for bad in ("", "500", "-3s", "1.5evals", "fast"):
+        with pytest.raises(MatecInputError, match="budget"):
+            Budget.parse(bad)
+
+
+def test_alns_benchmark_uses_only_random_operators(reference) -> None:
+    """The benchmark variant has the three random operators; the improved one all six."""
+    evaluator = make_evaluator("relaxation", reference)
+    assert ALNS(reference, evaluator, variant="benchmark").names == [
+        "random_swap", "random_insertion", "random_arrangement"]
+    assert len(ALNS(reference, evaluator, variant="improved").names) == 6
+
+
+@pytest.mark.parametrize("variant", ["improved", "benchmark"])
+def test_alns_finds_the_relaxation_front_of_the_reference_case(reference, variant: str) -> None:
+    """With the relaxation evaluator ALNS finds exactly the front of all 720 scenarios."""
+    travel = TravelGraph(reference)
+    expected = exact_front(reference, lambda s: scenario_bound(reference, s, travel).objectives)
+    for seed in (1, 2):
+        result = run_alns(reference, make_evaluator("relaxation", reference), "1500evals",
+                          seed=seed, variant=variant)
+        assert front_of(result.points()) == expected
+        assert result.stats["restarts"] > 0 and result.evaluations == 1500
+
+
+def test_alns_moves_only_to_dominating_neighbours(reference) -> None:
+    """Between restarts each new current solution dominates the previous one (Algorithm 6)."""
+    evaluator = make_evaluator("relaxation", reference)
+    alns = ALNS(reference, evaluator)
+    trail: list[Evaluation] = []
+    original = alns._iterate
+
+    def recording(current, rng, search):
+        moved = original(current, rng, search)
+        trail.append((current, moved))
+        return moved
+
+    alns._iterate = recording
+    alns.run(Budget.parse("400evals"), seed=4)
+    moves = [(a, b) for a, b in trail if b is not None]
+    assert moves, "some iteration must move"
+    for before, after in moves:
+        new, old = after.vector(), before.vector()
+        assert (new <= old).all() and (new < old).any()
+
+
+def test_alns_is_reproducible(reference) -> None:
+    """Same seed and evaluation budget: the same front and the same evaluated scenarios."""
+    evaluators = [make_evaluator("relaxation", reference) for _ in range(2)]
+    runs = [run_alns(reference, ev, "150evals", seed=9) for ev in evaluators]
+    assert [e.key for e in runs[0].front] == [e.key for e in runs[1].front]
+    assert list(evaluators[0].cache) == list(evaluators[1].cache)
+    assert runs[0].stats["weights"] == runs[1].stats["weights"]

@@ -1,0 +1,88 @@
+"""Scenario evaluators: the relaxation one, the cache, names, and the planner/MILP ones."""
+
+from __future__ import annotations
+
+import importlib.util
+
+import pytest
+
+from matec.assign.evaluators import RelaxationEvaluator, make_evaluator
+from matec.errors import MatecInputError
+from matec.relaxation.bounds import scenario_bound
+from matec.scenario import Scenario
+from matec.schedule import validate_schedule
+
+KEY = "A1:K2,K5|A2:K1|A3:K3,K4"
+
+
+def _available(module: str) -> bool:
+    try:
+        return importlib.util.find_spec(module) is not None
+    except ModuleNotFoundError:
+        return False
+
+
+def test_relaxation_evaluator_is_the_scenario_bound(reference) -> None:
+    """Objectives and per-AGV times are the relaxation's; there is no schedule."""
+    scenario = Scenario.from_key(reference, KEY)
+    evaluation = RelaxationEvaluator(reference)(scenario)
+    bound = scenario_bound(reference, scenario)
+    assert evaluation.objectives == bound.objectives
+    assert evaluation.agv_times == tuple(float(a.time) for a in bound.agvs)
+    assert evaluation.key == KEY and evaluation.schedule is None and evaluation.ok
+    assert max(evaluation.agv_times) == evaluation.objectives.G2
+
+
+def test_cache_counts_requests_and_distinct_scenarios(reference) -> None:
+    """A repeated scenario is served from the cache: 3 requests, 2 real evaluations."""
+    evaluator = make_evaluator("relaxation", reference)
+    calls = []
+    inner = evaluator.inner.__call__
+
+    class Spy:
+        name = "spy"
+
+        def __call__(self, scenario):
+            calls.append(scenario.key)
+            return inner(scenario)
+
+    evaluator.inner = Spy()
+    first = evaluator(Scenario.from_key(reference, KEY))
+    again = evaluator(Scenario.from_key(reference, KEY))
+    evaluator(Scenario.from_key(reference, "A1:K1|A2:K2|A3:K3,K4,K5"))
+    assert first is again and calls == [KEY, "A1:K1|A2:K2|A3:K3,K4,K5"]
+    assert evaluator.requests == 3 and evaluator.distinct == 2
+
+
+def test_unknown_evaluator_name_is_an_input_error(reference) -> None:
+    """The message names the field and the choices."""
+    with pytest.raises(MatecInputError, match="evaluator.*relaxation, planner, milp"):
+        make_evaluator("oracle", reference)
+
+
+@pytest.mark.skipif(not _available("matec.heuristics.planner"), reason="planner not built yet")
+def test_planner_evaluator_gives_valid_schedules(reference) -> None:
+    """The planner's schedule passes the validator, its objectives are the recomputed ones and
+    they are no better than the relaxation bound."""
+    evaluator = make_evaluator("planner", reference)
+    scenario = Scenario.from_key(reference, KEY)
+    evaluation = evaluator(scenario)
+    assert evaluation.ok and evaluation.schedule is not None
+    report = validate_schedule(evaluation.schedule, reference)
+    assert report.ok, report.summary()
+    assert report.objectives == evaluation.objectives
+    bound = scenario_bound(reference, scenario).objectives
+    assert all(b <= v for b, v in zip(bound.as_tuple(), report.objectives.as_tuple(), strict=True))
+    assert evaluation.agv_times == tuple(float(report.agv_times[a]) for a in scenario.agv_ids)
+
+
+@pytest.mark.skipif(not _available("matec.milp.solve"), reason="MILP solve layer not built yet")
+def test_milp_evaluator_gives_valid_optimal_schedules(tiny) -> None:
+    """The MILP's schedule passes the validator and matches its objectives."""
+    evaluator = make_evaluator("milp", tiny)
+    scenario = Scenario.from_key(tiny, "A1:K1,K3|A2:K2")
+    evaluation = evaluator(scenario)
+    assert evaluation.ok and evaluation.schedule is not None
+    report = validate_schedule(evaluation.schedule, tiny)
+    assert report.ok, report.summary()
+    assert report.objectives == evaluation.objectives
