@@ -17,6 +17,7 @@ from matec.refine.algorithm import (
     bound_and_prune,
     bound_table,
     refine,
+    solve_front,
 )
 from matec.refine.evaluation import Evaluation, SolvedPoint, milp_evaluate
 from matec.refine.execute import ExecutorSpec, InlineExecutor, SolveRunner, open_executor
@@ -38,4 +39,5 @@ __all__ = [
     "milp_evaluate",
     "open_executor",
     "refine",
+    "solve_front",
 ]
