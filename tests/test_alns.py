@@ -99,3 +99,67 @@ def test_alns_is_reproducible(reference) -> None:
     assert [e.key for e in runs[0].front] == [e.key for e in runs[1].front]
     assert list(evaluators[0].cache) == list(evaluators[1].cache)
     assert runs[0].stats["weights"] == runs[1].stats["weights"]
+
+
+class SequentialEvaluator:
+    """A test evaluator with schedules: AGVs run one after another (the later ones wait at their
+    depots), built with the independent route helper of conftest; objectives recomputed."""
+
+    name = "sequential"
+
+    def __init__(self, instance) -> None:
+        self.instance = instance
+
+    def __call__(self, scenario):
+        from conftest import straight_route
+        from matec.schedule import Schedule, validate_schedule
+
+        routes, delay = [], 0
+        for agv, tasks in scenario.items():
+            route = straight_route(self.instance, agv, tasks, delay=delay)
+            routes.append(route)
+            delay = route.finish + 1
+        schedule = Schedule(self.instance.name, routes)
+        report = validate_schedule(schedule, self.instance)
+        if not report.ok:
+            return Evaluation(scenario.key, scenario.sequences, None, (0.0,) * len(routes))
+        schedule.objectives = report.objectives
+        times = tuple(float(r.finish) for r in routes)
+        return Evaluation(scenario.key, scenario.sequences, report.objectives, times, schedule)
+
+
+def test_front_files_hold_one_valid_schedule_per_point(tiny, tmp_path) -> None:
+    """front.csv lists the archive; every point's schedule file passes the validator and its
+    recomputed objectives are the row's."""
+    import pandas as pd
+
+    from matec.assign.evaluators import CachedEvaluator
+    from matec.schedule import load_schedule, validate_schedule
+
+    result = run_alns(tiny, CachedEvaluator(SequentialEvaluator(tiny)), "60evals", seed=2)
+    assert result.front
+    result.write(tmp_path)
+    table = pd.read_csv(tmp_path / "front.csv")
+    assert len(table) == len(result.front)
+    for row in table.itertuples():
+        schedule = load_schedule(tmp_path / row.schedule)
+        report = validate_schedule(schedule, tiny)
+        assert report.ok, report.summary()
+        assert report.objectives.as_tuple() == (row.G1, row.G2, row.G3, row.G4)
+        assert schedule.meta["scenario"] == row.key
+
+
+def test_cli_heuristic_prints_and_writes(reference, tmp_path, capsys) -> None:
+    """`matec heuristic` prints the front table, writes front.csv and rejects a bad budget."""
+    from conftest import INSTANCES
+
+    from matec.cli import main
+
+    path = str(INSTANCES / "paper-10x10-5t-3a.json")
+    code = main(["heuristic", path, "--algorithm", "alns", "--variant", "benchmark",
+                 "--budget", "800evals", "--seed", "3", "--quiet", "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert code == 0 and "alns (benchmark)" in out and "192" in out
+    assert (tmp_path / "front.csv").read_text().count("\n") == 4  # header + 3 points
+    assert main(["heuristic", path, "--seed", "1", "--budget", "soon"]) == 1
+    assert "budget" in capsys.readouterr().err

@@ -102,8 +102,9 @@ class SearchRun:
         self.spent = 0
         self.restarts = 0
         self.last_added = False  # did the last evaluation enter the archive?
+        timed = "{l_bar}{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}{postfix}]"
         self._bar = tqdm(total=budget.amount, desc=label, disable=quiet, leave=False,
-                         unit="eval" if budget.kind == "evals" else "s")
+                         unit="eval", bar_format=None if budget.kind == "evals" else timed)
         self._shown = 0.0
 
     @property
