@@ -152,7 +152,6 @@ def test_front_files_hold_one_valid_schedule_per_point(tiny, tmp_path) -> None:
 def test_cli_heuristic_prints_and_writes(reference, tmp_path, capsys) -> None:
     """`matec heuristic` prints the front table, writes front.csv and rejects a bad budget."""
     from conftest import INSTANCES
-
     from matec.cli import main
 
     path = str(INSTANCES / "paper-10x10-5t-3a.json")
