@@ -8,8 +8,11 @@ the first copy of each vector (for reporting a front as a set of points).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import moocore
 import numpy as np
+import pandas as pd
 from numpy.typing import ArrayLike
 
 
@@ -41,7 +44,8 @@ def weakly_dominated_mask(points: ArrayLike, references: ArrayLike) -> np.ndarra
     out = np.zeros(len(array), dtype=bool)
     for start in range(0, len(array), 4096):  # bounded memory for large candidate sets
         block = array[start:start + 4096]
-        out[start:start + len(block)] = (refs[None, :, :] <= block[:, None, :]).all(axis=2).any(axis=1)
+        covered = (refs[None, :, :] <= block[:, None, :]).all(axis=2)
+        out[start:start + len(block)] = covered.any(axis=1)
     return out
 
 
@@ -49,3 +53,23 @@ def dominates(a: ArrayLike, b: ArrayLike) -> bool:
     """True when ``a`` is no worse than ``b`` everywhere and better somewhere."""
     x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     return bool(np.all(x <= y) and np.any(x < y))
+
+
+def front_table(table: pd.DataFrame, objectives: Sequence[str] = ("G1", "G2", "G3", "G4"), *,
+                keep_duplicates: bool = True) -> pd.DataFrame:
+    """The rows of a table whose objective vectors are non-dominated, sorted by the objectives.
+
+    With ``keep_duplicates=True`` (default) every row whose vector equals a non-dominated vector is
+    kept (several scenarios may share one bound); with ``False`` only the first such row.
+    """
+    columns = list(objectives)
+    if table.empty:
+        return table.copy()
+    mask = nondominated_mask(table[columns].to_numpy(dtype=float), keep_duplicates=keep_duplicates)
+    return table.loc[mask].sort_values(columns, kind="stable")
+
+
+def distinct_count(points: ArrayLike) -> int:
+    """Number of distinct objective vectors among the rows."""
+    array = _as_matrix(points)
+    return int(len(np.unique(array, axis=0))) if len(array) else 0

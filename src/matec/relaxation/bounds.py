@@ -5,6 +5,22 @@ of each pod, the three dwell times and the return to the depot; no conflicts, no
 feasible schedule of the same scenario travels each leg at least this far and dwells at least this
 long, and every second/metre costs at least the relaxation's rate for its load status, so each
 AGV's time and energy — hence G1..G4 — are bounded below (PROBLEM.md).
+
+Why, per energy model (T = time, L = loaded seconds, U = T - L unloaded seconds of a real route;
+starred values are the relaxation's):
+
+* time: every leg is at least its shortest distance, the dwells are fixed, waiting only adds, so
+  T >= T*. With ``return_to_depot`` false the route ends at the last release in both.
+* ``per_second``: energy = E_L * L + E_UL * U. Between its lift and its release an AGV carries
+  the pod to a workstation and back (>= the round trip to the *nearest* one) and dwells at the
+  station and for the release, so L >= L*; the unloaded legs (depot -> pod, pod -> pod, pod ->
+  depot) last at least their shortest distances and the lift dwells are unloaded, so U >= U*.
+  Waiting only adds seconds to one of the two. Hence energy >= E_L L* + E_UL U*.
+* ``per_metre``: only moves cost; loaded metres >= the nearest round trips, unloaded metres >= the
+  shortest depot/pod/pod/depot distances, so energy >= E_L loaded* + E_UL unloaded*.
+
+Consequence under ``per_second``: L* is the same for every scenario, so G3* = E_UL G1* +
+(E_L - E_UL) * sum_k L*_k — G1 and G3 move together in the relaxation.
 """
 
 from __future__ import annotations
@@ -60,7 +76,8 @@ def agv_bound(travel: TravelGraph, agv_id: str, tasks: tuple[str, ...]) -> AGVBo
         energy = p.energy_loaded * loaded_s + p.energy_unloaded * unloaded_s
     else:
         energy = p.energy_loaded * loaded_m + p.energy_unloaded * unloaded_m
-    return AGVBound(agv_id, loaded_s + unloaded_s, energy, loaded_m, unloaded_m, loaded_s, unloaded_s)
+    return AGVBound(agv_id, loaded_s + unloaded_s, energy, loaded_m, unloaded_m, loaded_s,
+                    unloaded_s)
 
 
 def scenario_bound(instance: Instance, scenario: Scenario,

@@ -1,0 +1,111 @@
+"""``matec relax``: all scenarios, their MDTSP lower bounds and the relaxation's Pareto front."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from matec.errors import MatecInputError
+from matec.objectives import OBJECTIVE_NAMES
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``matec relax``."""
+    parser = sub.add_parser(
+        "relax", help="enumerate scenarios with their relaxation lower bounds",
+        description="Enumerate every scenario (ordered task list per AGV) of an instance, compute "
+        "its collision-free MDTSP lower bound G1..G4 and print the non-dominated relaxation "
+        "points. For instances too large to enumerate use --routing (OR-Tools).")
+    parser.add_argument("file", help="instance JSON file")
+    parser.add_argument("--method", choices=("cpsat", "direct"), default="cpsat",
+                        help="enumerator: OR-Tools CP-SAT (default) or the direct generator")
+    parser.add_argument("--idle", action=argparse.BooleanOptionalAction, default=None,
+                        help="allow AGVs without a task (default: the instance's allow_idle_agvs)")
+    parser.add_argument("--csv", metavar="PATH", help="write all scenarios with G1..G4 as CSV")
+    parser.add_argument("--parquet", metavar="PATH",
+                        help="write all scenarios as Parquet (needs pyarrow)")
+    parser.add_argument("--top", type=int, default=20, metavar="N",
+                        help="front rows to print (default 20)")
+    parser.add_argument("--limit", type=float, default=None, metavar="COUNT",
+                        help="largest scenario count to enumerate (default 5e6)")
+    routing = parser.add_argument_group("routing mode (instances too large to enumerate)")
+    routing.add_argument("--routing", action="store_true",
+                         help="solve one scalarisation with OR-Tools routing instead of "
+                         "enumerating")
+    routing.add_argument("--objective", choices=OBJECTIVE_NAMES, default=None,
+                         help="minimise one objective (default G1)")
+    routing.add_argument("--weights", metavar="G1=W,...", default=None,
+                         help="minimise a weighted sum, e.g. G1=1,G2=2")
+    routing.add_argument("--time-limit", type=float, default=5.0, metavar="S",
+                         help="routing search time in seconds (default 5)")
+    parser.set_defaults(func=run)
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    if args.parquet:
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise MatecInputError("--parquet", "writing Parquet needs pyarrow "
+                                  "(pip install pyarrow); use --csv instead") from None
+    for path in (args.csv, args.parquet):
+        if path and not Path(path).resolve().parent.is_dir():
+            raise MatecInputError(path, "the output folder does not exist")
+    if args.top < 0:
+        raise MatecInputError("--top", "must be >= 0")
+
+
+def run_routing(args: argparse.Namespace, instance) -> int:
+    """Routing mode: one scalarisation, its scenario and recomputed bound."""
+    from matec.relaxation.routing import parse_weights, solve_relaxation
+
+    weights = parse_weights(args.weights) if args.weights else None
+    result = solve_relaxation(instance, weights=weights, objective=args.objective,
+                              time_limit=args.time_limit, allow_idle=args.idle)
+    shown = " + ".join(f"{w:g}*{k}" for k, w in result.weights.items() if w)
+    print(f"routing relaxation of {instance.name}: minimise {shown} "
+          f"(guided local search, {result.seconds:.1f} s; a heuristic optimum)")
+    print(f"scenario  {result.scenario.key}")
+    print("bound     " + "  ".join(f"{k}={v:g}" for k, v in result.objectives.as_dict().items()))
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Enumerate, evaluate, print the front and write the table on request."""
+    from matec.instance import load_instance
+    from matec.pareto import distinct_count, front_table
+    from matec.relaxation.enumerate import ENUMERATION_LIMIT, count_for, scenario_table
+
+    instance = load_instance(args.file)
+    _check_outputs(args)
+    if args.routing:
+        return run_routing(args, instance)
+    idle = instance.parameters.allow_idle_agvs if args.idle is None else args.idle
+    if not idle and len(instance.tasks) < len(instance.agvs):
+        raise MatecInputError("--idle", "fewer tasks than AGVs: use --idle")
+    count = count_for(instance, idle)
+    limit = ENUMERATION_LIMIT if args.limit is None else args.limit
+    if count > limit:
+        raise MatecInputError(
+            "relax", f"{len(instance.tasks)} tasks / {len(instance.agvs)} AGVs give {count:,} "
+            f"scenarios, more than the limit {limit:,.0f}; use `matec relax {args.file} --routing "
+            "[--objective G1|--weights G1=1,G2=1]` to solve the relaxation with OR-Tools instead")
+    table = scenario_table(instance, method=args.method, allow_idle=idle)
+    front = front_table(table)
+    points = distinct_count(front[list(OBJECTIVE_NAMES)].to_numpy())
+    idle_text = "allowed" if idle else "not allowed"
+    print(f"{instance.name}: {len(table):,} scenarios ({args.method}, idle AGVs {idle_text}, "
+          f"energy model {instance.parameters.energy_model})")
+    print(f"non-dominated relaxation points: {points} ({len(front)} scenarios)")
+    if args.top:
+        shown = front.head(args.top)
+        print(shown.to_string(index=False, float_format=lambda v: f"{v:g}"))
+        if len(front) > len(shown):
+            print(f"... {len(front) - len(shown)} more (--top N)")
+    if args.csv:
+        table.to_csv(args.csv, index=False)
+        print(f"wrote {args.csv} ({len(table):,} rows)")
+    if args.parquet:
+        table.to_parquet(args.parquet, index=False)
+        print(f"wrote {args.parquet} ({len(table):,} rows)")
+    return 0

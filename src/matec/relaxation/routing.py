@@ -1,0 +1,205 @@
+"""The relaxation as an OR-Tools routing problem (multi-depot), for instances too big to enumerate.
+
+Nodes are the AGV depots and the tasks; vehicle ``i`` starts and ends at depot ``i``. Entering a
+task node costs the unloaded trip to its pod plus the task's fixed cost (lift dwell, the loaded
+round trip to the nearest workstation, station and release dwells); entering the end depot costs
+the unloaded return (zero without ``return_to_depot``). One scalarisation
+``w1 G1 + w2 G2 + w3 G3 + w4 G4`` is minimised: G1 and G3 through the arc costs, G2 and G4 through
+the global span cost of a time and an energy dimension (all cumuls start at 0, so the span is the
+largest AGV's value). Energies enter the solver rounded to whole joules and all weighted costs are
+scaled to integers; the returned bound is recomputed by :func:`scenario_bound`, never read from the
+solver.
+
+Guided local search is a heuristic: the scenario is a good relaxation point, not a proven optimum.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+from matec.errors import MatecInputError
+from matec.instance import Instance
+from matec.objectives import OBJECTIVE_NAMES, Objectives
+from matec.scenario import Scenario
+from matec.travel import TravelGraph
+
+from .bounds import ScenarioBound, scenario_bound
+from .vectorised import RelaxationCosts
+
+COST_SCALE = 1000  # weighted costs are multiplied by this before rounding to integers
+
+
+@dataclass(frozen=True)
+class RoutingResult:
+    """A scenario found by the routing solver and its (recomputed) relaxation bound."""
+
+    scenario: Scenario
+    bound: ScenarioBound
+    weights: dict[str, float]
+    solver_cost: int
+    seconds: float
+    stats: dict[str, object] = field(default_factory=dict)
+
+    @property
+    def objectives(self) -> Objectives:
+        """G1..G4 of the relaxation for the scenario."""
+        return self.bound.objectives
+
+    @property
+    def scalarised(self) -> float:
+        """``sum(w_i * G_i)`` of the recomputed bound."""
+        values = self.objectives.as_dict()
+        return sum(w * values[name] for name, w in self.weights.items())
+
+
+def normalise_weights(weights: Mapping[str, float] | None,
+                      objective: str | None) -> dict[str, float]:
+    """Weights on G1..G4 from either a mapping or one objective name (default G1)."""
+    if weights is None:
+        objective = objective or "G1"
+        if objective not in OBJECTIVE_NAMES:
+            raise MatecInputError("objective",
+                                  f"must be one of {list(OBJECTIVE_NAMES)}, got {objective!r}")
+        return {name: float(name == objective) for name in OBJECTIVE_NAMES}
+    unknown = set(weights) - set(OBJECTIVE_NAMES)
+    if unknown:
+        raise MatecInputError("weights", f"unknown objective(s) {sorted(unknown)}")
+    out = {name: float(weights.get(name, 0.0)) for name in OBJECTIVE_NAMES}
+    if any(w < 0 for w in out.values()) or not any(out.values()):
+        raise MatecInputError("weights", "weights must be >= 0 and not all zero")
+    return out
+
+
+def parse_weights(text: str) -> dict[str, float]:
+    """``"G1=1,G3=0.001"`` -> weights (for the CLI)."""
+    weights: dict[str, float] = {}
+    for part in text.split(","):
+        name, sep, value = part.partition("=")
+        try:
+            weights[name.strip()] = float(value)
+        except ValueError:
+            raise MatecInputError("--weights", f"{part!r} is not NAME=NUMBER") from None
+        if not sep:
+            raise MatecInputError("--weights", f"{part!r} is not NAME=NUMBER")
+    return normalise_weights(weights, None)
+
+
+class _ArcCosts:
+    """Time and energy of entering node ``v`` from node ``u`` (depots first, then tasks)."""
+
+    def __init__(self, costs: RelaxationCosts) -> None:
+        self.c = costs
+        self.m = costs.n_agvs
+
+    def parts(self, u: int, v: int) -> tuple[int, int, int]:
+        """``(unloaded metres, loaded metres, tasks entered)`` of the arc."""
+        m, c = self.m, self.c
+        if v >= m:  # into a task
+            k = v - m
+            metres = c.depot_to_task[u, k] if u < m else c.task_to_task[u - m, k]
+            return int(metres), int(c.loaded_metres[k]), 1
+        if u >= m:  # a task back to the end depot v
+            return int(c.task_to_depot[v, u - m]), 0, 0
+        return 0, 0, 0  # empty route
+
+    def time(self, u: int, v: int) -> int:
+        p = self.c.parameters
+        unloaded, loaded, tasks = self.parts(u, v)
+        return unloaded + loaded + p.service_time * tasks
+
+    def energy(self, u: int, v: int) -> int:
+        p = self.c.parameters
+        unloaded, loaded, tasks = self.parts(u, v)
+        if p.energy_model == "per_second":
+            value = (p.energy_unloaded * (unloaded + p.lift_time * tasks)
+                     + p.energy_loaded * (loaded + (p.station_time + p.release_time) * tasks))
+        else:
+            value = p.energy_unloaded * unloaded + p.energy_loaded * loaded
+        return round(value)
+
+
+def solve_relaxation(instance: Instance, *, weights: Mapping[str, float] | None = None,
+                     objective: str | None = None, time_limit: float = 2.0,
+                     allow_idle: bool | None = None) -> RoutingResult:
+    """Minimise one scalarisation of the relaxation with OR-Tools routing (guided local search)."""
+    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+
+    w = normalise_weights(weights, objective)
+    idle = instance.parameters.allow_idle_agvs if allow_idle is None else allow_idle
+    travel = TravelGraph(instance)
+    costs = RelaxationCosts.from_instance(instance, travel)
+    arc = _ArcCosts(costs)
+    m, n = costs.n_agvs, costs.n_tasks
+    nodes = m + n
+    time_of = [[arc.time(u, v) for v in range(nodes)] for u in range(nodes)]
+    energy_of = [[arc.energy(u, v) for v in range(nodes)] for u in range(nodes)]
+
+    manager = pywrapcp.RoutingIndexManager(nodes, m, list(range(m)), list(range(m)))
+    routing = pywrapcp.RoutingModel(manager)
+
+    def node_pair(i: int, j: int) -> tuple[int, int]:
+        return manager.IndexToNode(i), manager.IndexToNode(j)
+
+    def time_cb(i: int, j: int) -> int:
+        u, v = node_pair(i, j)
+        return time_of[u][v]
+
+    def energy_cb(i: int, j: int) -> int:
+        u, v = node_pair(i, j)
+        return energy_of[u][v]
+
+    def cost_cb(i: int, j: int) -> int:
+        u, v = node_pair(i, j)
+        return round(COST_SCALE * (w["G1"] * time_of[u][v] + w["G3"] * energy_of[u][v]))
+
+    time_index = routing.RegisterTransitCallback(time_cb)
+    energy_index = routing.RegisterTransitCallback(energy_cb)
+    routing.SetArcCostEvaluatorOfAllVehicles(routing.RegisterTransitCallback(cost_cb))
+    horizon_t = (n + 1) * max(max(row) for row in time_of) + 1
+    horizon_e = (n + 1) * max(max(row) for row in energy_of) + 1
+    routing.AddDimension(time_index, 0, horizon_t, True, "time")
+    routing.AddDimension(energy_index, 0, horizon_e, True, "energy")
+    for name, dimension in (("G2", "time"), ("G4", "energy")):
+        if w[name]:
+            span = routing.GetDimensionOrDie(dimension)
+            span.SetGlobalSpanCostCoefficient(round(COST_SCALE * w[name]))
+    if not idle:
+        if n < m:
+            raise MatecInputError("allow_idle", "fewer tasks than AGVs: some AGV must be idle")
+        demand = routing.RegisterUnaryTransitCallback(lambda i: int(manager.IndexToNode(i) >= m))
+        routing.AddDimension(demand, 0, n, True, "tasks")
+        served = routing.GetDimensionOrDie("tasks")
+        for vehicle in range(m):
+            routing.solver().Add(served.CumulVar(routing.End(vehicle)) >= 1)
+
+    params = pywrapcp.DefaultRoutingSearchParameters()
+    strategies = routing_enums_pb2.FirstSolutionStrategy
+    params.first_solution_strategy = strategies.PARALLEL_CHEAPEST_INSERTION
+    params.local_search_metaheuristic = (
+        routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH)
+    params.time_limit.FromMilliseconds(max(1, int(time_limit * 1000)))
+    started = time.perf_counter()
+    routing.CloseModelWithParameters(params)
+    # round-robin start: every AGV gets a task, so the "no idle AGV" constraint holds from the start
+    initial = routing.ReadAssignmentFromRoutes(
+        [[m + k for k in range(i, n, m)] for i in range(m)], True)
+    solution = routing.SolveFromAssignmentWithParameters(initial, params)
+    seconds = time.perf_counter() - started
+    if solution is None:
+        raise MatecInputError("routing", f"OR-Tools found no solution (status {routing.status()})")
+    sequences = []
+    for vehicle in range(m):
+        seq, index = [], solution.Value(routing.NextVar(routing.Start(vehicle)))
+        while not routing.IsEnd(index):
+            seq.append(costs.task_ids[manager.IndexToNode(index) - m])
+            index = solution.Value(routing.NextVar(index))
+        sequences.append(tuple(seq))
+    scenario = Scenario(costs.agv_ids, tuple(sequences))
+    if not idle and any(not s for s in sequences):
+        raise MatecInputError("routing",
+                              "OR-Tools left an AGV idle although idle AGVs are not allowed")
+    bound = scenario_bound(instance, scenario, travel)
+    return RoutingResult(scenario, bound, w, int(solution.ObjectiveValue()), seconds,
+                         {"status": int(routing.status()), "time_limit": time_limit})

@@ -1,0 +1,52 @@
+"""OR-Tools routing solve of the relaxation (multi-depot, one scalarisation)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+from matec.errors import MatecInputError
+from matec.relaxation.bounds import scenario_bound
+from matec.relaxation.enumerate import scenario_table
+from matec.relaxation.routing import normalise_weights, parse_weights, solve_relaxation
+
+
+@pytest.fixture(scope="module")
+def reference_table(reference):
+    """All 720 relaxation rows of the reference case."""
+    return scenario_table(reference)
+
+
+def test_g1_scalarisation_finds_the_true_minimum(reference, reference_table):
+    """Minimising G1 reaches the smallest G1 of the 720-row table; the bound is recomputed."""
+    result = solve_relaxation(reference, objective="G1", time_limit=1.0)
+    result.scenario.check(reference)
+    assert all(result.scenario.sequences)  # no idle AGV in the reference case
+    assert result.objectives == scenario_bound(reference, result.scenario).objectives
+    assert reference_table.G1.min() == result.objectives.G1
+    assert result.scalarised == result.objectives.G1
+
+
+def test_weighted_g1_g2_matches_the_table(reference, reference_table):
+    """G1 + G2 (arc costs plus the time dimension's span) reaches the table's minimum."""
+    result = solve_relaxation(reference, weights={"G1": 1, "G2": 1}, time_limit=1.0)
+    assert result.scalarised == (reference_table.G1 + reference_table.G2).min()
+
+
+def test_idle_agvs_when_allowed(reference):
+    """With one task and idle AGVs allowed, two AGVs stay idle and the best depot serves it."""
+    one = replace(reference, tasks=reference.tasks[:1],
+                  parameters=replace(reference.parameters, allow_idle_agvs=True))
+    result = solve_relaxation(one, objective="G1", time_limit=0.3)
+    assert sorted(len(s) for s in result.scenario.sequences) == [0, 0, 1]
+    assert scenario_table(one).G1.min() == result.objectives.G1
+
+
+def test_weights_are_checked():
+    """Unknown objectives, negative or all-zero weights are input errors."""
+    assert normalise_weights(None, "G3") == {"G1": 0, "G2": 0, "G3": 1, "G4": 0}
+    assert parse_weights("G1=1, G4=0.5") == {"G1": 1, "G2": 0, "G3": 0, "G4": 0.5}
+    for bad in ("G5=1", "G1=-1", "G1=0", "G1"):
+        with pytest.raises(MatecInputError):
+            parse_weights(bad)
