@@ -1,0 +1,286 @@
+"""Modified space-time A* for one leg (the paper's Algorithms 2 and 3).
+
+Nodes are ``(cell, t)``; ``g = t - start``; ``h`` is the exact shortest-path distance to the
+destination (:meth:`matec.travel.TravelGraph.distances_from`, admissible and consistent) or the
+Manhattan distance. Successors are the four moves and waiting; a successor that collides with the
+reservation table (vertex or swap conflict, a parked or waiting AGV) is not expanded.
+
+In-aisle rule (Algorithm 3, "Collision Resolve"): when the forward move inside a 1-wide aisle
+meets an *oncoming* AGV, the searching AGV backs out along the way it came (its ``camefrom``
+chain) until it is out of the aisle or the oncoming AGV no longer follows; the back-out node is
+added at ``time of the collision + added_time`` (= the chain node's own time + 2 x added_time).
+If the retreat runs into a third AGV, that is the paper's deadlock; the search records the wait
+``2 x added_time`` so that the caller can replan after waiting and keep the faster route.
+Every back-out step is checked against the reservation table, so routes stay conflict-free.
+See docs/heuristics.md for how Algorithms 2-3 are read.
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass, field
+
+from matec.aisles import find_aisles
+from matec.grid import Cell, CellKind
+from matec.heuristics.reservation import ReservationTable
+from matec.instance import Instance
+from matec.travel import TravelGraph
+
+HEURISTICS = ("exact", "manhattan")
+
+
+class Space:
+    """Integer-indexed cells of one instance: neighbours, aisles, distance maps (cached)."""
+
+    def __init__(self, instance: Instance, travel: TravelGraph | None = None) -> None:
+        grid = instance.grid
+        self.width, self.height = grid.width, grid.height
+        self.n_cells = self.width * self.height
+        self.travel = travel or TravelGraph(instance)
+        self.free = [grid.is_free(self.cell(i)) for i in range(self.n_cells)]
+        self.neighbours: list[tuple[int, ...]] = []
+        for i in range(self.n_cells):
+            cell = self.cell(i)
+            self.neighbours.append(tuple(
+                self.index(n) for n in grid.neighbours(cell) if grid.kind(n) != CellKind.OBSTACLE))
+        self.aisle = [-1] * self.n_cells
+        for number, aisle in enumerate(find_aisles(grid)):
+            for cell in aisle.cells:
+                self.aisle[self.index(cell)] = number
+        self._dist: dict[int, list[int]] = {}
+
+    def index(self, cell: Cell) -> int:
+        """Integer index of ``(x, y)``."""
+        return cell[1] * self.width + cell[0]
+
+    def cell(self, index: int) -> Cell:
+        """``(x, y)`` of an integer index."""
+        return (index % self.width, index // self.width)
+
+    def distances_to(self, dest: int) -> list[int]:
+        """Exact movement-rule distances of every cell to ``dest`` (-1: unreachable)."""
+        dist = self._dist.get(dest)
+        if dist is None:
+            dist = self.travel.distances_from(self.cell(dest)).ravel().tolist()
+            self._dist[dest] = dist
+        return dist
+
+    def manhattan_to(self, dest: int) -> list[int]:
+        """Manhattan distances to ``dest``, -1 where the exact map says unreachable."""
+        dx, dy = self.cell(dest)
+        exact = self.distances_to(dest)
+        return [-1 if exact[i] < 0 else abs(i % self.width - dx) + abs(i // self.width - dy)
+                for i in range(self.n_cells)]
+
+
+@dataclass(frozen=True)
+class LegRequest:
+    """One leg to route: ``agv`` leaves ``origin`` at ``start`` and dwells ``dwell`` s at ``dest``.
+
+    ``park``: the AGV stays at ``dest`` for ever after arriving (end of its route).
+    """
+
+    agv: int
+    origin: int
+    dest: int
+    start: int
+    dwell: int
+    park: bool = False
+
+
+@dataclass(frozen=True)
+class SearchLimits:
+    """When the search gives up: seconds of delay beyond the shortest path, node expansions."""
+
+    max_delay: int = 400
+    max_expansions: int = 60_000
+    heuristic: str = "exact"
+    aisle_rule: bool = True
+
+
+@dataclass
+class SearchStats:
+    """What one search did."""
+
+    expansions: int = 0
+    backouts: int = 0
+    deadlock_wait: int = 0  # 2 x added_time of the deepest deadlock met (0: none)
+
+
+@dataclass
+class LegPath:
+    """A routed leg: ``cells[i]`` is the AGV's cell at second ``start + i``."""
+
+    request: LegRequest
+    cells: list[int]
+    stats: SearchStats = field(default_factory=SearchStats)
+
+    @property
+    def start(self) -> int:
+        """Second the AGV leaves (is still at) the origin."""
+        return self.request.start
+
+    @property
+    def arrival(self) -> int:
+        """Second the AGV reaches the destination."""
+        return self.request.start + len(self.cells) - 1
+
+    @property
+    def end(self) -> int:
+        """Last second of the dwell at the destination."""
+        return self.arrival + self.request.dwell
+
+
+def _goal_ok(table: ReservationTable, req: LegRequest, t: int) -> bool:
+    if not table.window_free(req.dest, t + 1, t + req.dwell, req.agv):
+        return False
+    return not req.park or table.free_from(req.dest, t, req.agv)
+
+
+def _latest_arrival(table: ReservationTable, req: LegRequest) -> int:
+    """Last arrival second whose dwell ends before another AGV's open-ended block at ``dest``."""
+    starts = [s for s, agv in table.blocks.get(req.dest, ()) if agv != req.agv]
+    return min(starts, default=2**62) - req.dwell - 1
+
+
+def _earliest_park(table: ReservationTable, req: LegRequest) -> int | None:
+    """First second from which ``dest`` is free for ever (None: never, another AGV parks there)."""
+    if any(agv != req.agv for _, agv in table.blocks.get(req.dest, ())):
+        return None
+    others = [t for t, agv in table.times_at.get(req.dest, {}).items() if agv != req.agv]
+    return max(others, default=-1) + 1
+
+
+def find_path(space: Space, table: ReservationTable, req: LegRequest,
+              limits: SearchLimits | None = None) -> LegPath | None:
+    """Earliest-arrival conflict-free route of one leg, or None within the limits."""
+    limits = limits or SearchLimits()
+    nc = space.n_cells
+    me, origin, dest, t0 = req.agv, req.origin, req.dest, req.start
+    h = space.distances_to(dest) if limits.heuristic == "exact" else space.manhattan_to(dest)
+    if h[origin] < 0:
+        return None
+    latest = _latest_arrival(table, req)
+    if t0 + h[origin] > latest:
+        return None  # the destination is taken for good before the AGV can get there
+    not_before = t0
+    if req.park:
+        earliest = _earliest_park(table, req)
+        if earliest is None:
+            return None
+        not_before = max(t0, earliest)
+    free, nbrs, aisle = space.free, space.neighbours, space.aisle
+    timed, blocks = table.timed, table.blocks
+    max_t = min(max(t0 + h[origin], not_before) + limits.max_delay, latest)
+    stats = SearchStats()
+    start_key = t0 * nc + origin
+    parent: dict[int, int] = {start_key: -1}
+    macro: dict[int, list[int]] = {}
+    closed: set[int] = set()
+    heap = [(max(h[origin], not_before - t0), -t0, start_key)]
+
+    def owner(cell: int, t: int) -> int | None:
+        other = timed.get(t * nc + cell)
+        if other is not None and other != me:
+            return other
+        for s, agv in blocks.get(cell, ()):
+            if agv != me and t >= s:
+                return agv
+        return None
+
+    while heap:
+        _, negt, key = heapq.heappop(heap)
+        if key in closed:
+            continue
+        closed.add(key)
+        t = -negt
+        c = key - t * nc
+        if c == dest and t >= not_before and _goal_ok(table, req, t):
+            return LegPath(req, _reconstruct(parent, macro, key, nc), stats)
+        stats.expansions += 1
+        if stats.expansions > limits.max_expansions:
+            return None
+        nt = t + 1
+        if nt > max_t:
+            continue
+        base = nt * nc
+        for v in (c, *nbrs[c]):
+            if v != c and not free[v] and v != dest and v != origin:
+                continue
+            hv = h[v]
+            if hv < 0:
+                continue
+            nkey = base + v
+            if nkey in parent:
+                continue
+            other = owner(v, nt)
+            if other is None and v != c:
+                mover = timed.get(t * nc + v)
+                if mover is not None and mover != me and timed.get(base + c) == mover:
+                    other = mover
+            if other is not None:
+                if (limits.aisle_rule and v != c and aisle[c] >= 0 and aisle[v] == aisle[c]
+                        and _oncoming(timed, nc, other, c, v, t)):
+                    _back_out(space, table, req, parent, macro, heap, stats, key, other,
+                              h, not_before, t0)
+                continue
+            parent[nkey] = key
+            heapq.heappush(heap, (max(nt - t0 + hv, not_before - t0), -nt, nkey))
+    return None
+
+
+def _oncoming(timed: dict[int, int], nc: int, other: int, c: int, v: int, t: int) -> bool:
+    """Is ``other`` (in the way at ``v``) heading towards ``c`` — a head-on meeting in the aisle?"""
+    if timed.get(t * nc + v) == other and timed.get((t + 1) * nc + c) == other:
+        return True  # swap
+    return timed.get((t + 1) * nc + v) == other and timed.get((t + 2) * nc + c) == other
+
+
+def _back_out(space: Space, table: ReservationTable, req: LegRequest, parent: dict[int, int],
+              macro: dict[int, list[int]], heap: list, stats: SearchStats, key: int,
+              oncoming: int, h: list[int], not_before: int, t0: int) -> None:
+    """Algorithm 3: retreat along ``camefrom`` while ``oncoming`` pushes; add the back-out node."""
+    nc, aisle, me = space.n_cells, space.aisle, req.agv
+    t = key // nc
+    here = key - t * nc
+    lane = aisle[here]
+    chain_key = key
+    steps: list[int] = []
+    added_time = 0
+    while True:
+        previous = parent.get(chain_key, -1)
+        if previous < 0:
+            return  # back at the leg's start: nothing left to retreat along
+        added_time += 1
+        back = previous % nc
+        when = t + added_time
+        other = table.owner(back, when, me)
+        if other is None and back != here:
+            other = table.swap_owner(here, back, when - 1, me)
+        if other is not None:
+            if other != oncoming:  # a second AGV behind: deadlock, wait and replan instead
+                stats.deadlock_wait = max(stats.deadlock_wait, 2 * added_time)
+            return
+        steps.append(when * nc + back)
+        if aisle[back] != lane or table.owner(here, when + 1, me) != oncoming:
+            break  # out of the aisle, or the oncoming AGV no longer follows: resolved
+        chain_key, here = previous, back
+    node = steps[-1]
+    if node in parent:
+        return
+    parent[node] = key
+    macro[node] = steps[:-1]
+    stats.backouts += 1
+    hv = h[node % nc]
+    heapq.heappush(heap, (max(when - t0 + hv, not_before - t0), -when, node))
+
+
+def _reconstruct(parent: dict[int, int], macro: dict[int, list[int]], key: int, nc: int) -> list[int]:
+    cells: list[int] = []
+    while key >= 0:
+        cells.append(key % nc)
+        for step in reversed(macro.get(key, ())):
+            cells.append(step % nc)
+        key = parent[key]
+    cells.reverse()
+    return cells

@@ -1,0 +1,420 @@
+"""Route every AGV through its whole task sequence: the heuristic planner.
+
+Legs (:mod:`matec.travel`) are planned one at a time in the order of their start seconds (an event
+queue), each with the space-time A* of :mod:`matec.heuristics.astar` against a reservation table of
+everything planned so far. An AGV whose next leg is not planned yet holds its cell (depot, pod or
+workstation) as an open-ended block, so nothing planned earlier can run into it later; finished
+AGVs keep their cell for ever.
+
+When a leg cannot follow its shortest path because it meets the legs in progress of other AGVs,
+the AGVs involved form a :class:`~matec.heuristics.priority.Conflict`; the priority rule picks an
+order and the involved legs are re-planned in that order. Every committed step is checked against
+the table, so the schedule written is conflict-free by construction (and the tests run the
+validator on it). A leg without a route within the search limits ends the run with ``ok=False``.
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass, field
+from typing import Any
+
+from matec.heuristics.astar import LegPath, LegRequest, SearchLimits, Space, find_path
+from matec.heuristics.priority import Conflict, OrderCost, get_rule
+from matec.instance import Instance
+from matec.objectives import Objectives
+from matec.relaxation.bounds import scenario_bound
+from matec.scenario import Scenario
+from matec.schedule import AGVRoute, Event, Schedule, agv_energy, compute_objectives
+from matec.travel import TravelGraph
+
+WORKSTATION_CHOICES = ("nearest", "earliest")
+EVENT_OF_LEG = {"to_pod": "lift", "to_station": "station", "back_to_pod": "release"}
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """Knobs of the planner."""
+
+    workstation: str = "nearest"  # nearest | earliest (earliest arrival + way back to the pod)
+    max_group: int = 4  # at most this many AGVs per conflict (the paper saw at most 4)
+    limits: SearchLimits = field(default_factory=SearchLimits)
+
+
+@dataclass
+class PlanResult:
+    """What :func:`plan` produced; ``schedule`` is None unless ``ok``."""
+
+    schedule: Schedule | None
+    objectives: Objectives | None
+    ok: bool
+    message: str
+    wasted_time: dict[str, int] = field(default_factory=dict)
+    wasted_energy: dict[str, float] = field(default_factory=dict)
+    stats: dict[str, int] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class _LegSpec:
+    kind: str
+    task: str | None
+    loaded: bool
+    dwell: int
+    park: bool
+
+
+@dataclass
+class _Planned:
+    path: LegPath
+    station: str | None
+
+
+_SPACES: dict[int, tuple[Instance, Space]] = {}
+
+
+def space_of(instance: Instance) -> Space:
+    """The cached :class:`Space` of an instance (kept for the few most recent instances)."""
+    hit = _SPACES.get(id(instance))
+    if hit is not None and hit[0] is instance:
+        return hit[1]
+    if len(_SPACES) >= 8:
+        _SPACES.pop(next(iter(_SPACES)))
+    space = Space(instance, TravelGraph(instance))
+    _SPACES[id(instance)] = (instance, space)
+    return space
+
+
+def plan(instance: Instance, scenario: Scenario, *, rule: str = "energy",
+         options: PlannerOptions | None = None) -> PlanResult:
+    """Collision-free timed routes for a scenario (planning order decided by the priority rule)."""
+    scenario.check(instance)
+    run = _Run(instance, scenario, rule, options or PlannerOptions(), space_of(instance))
+    return run.result()
+
+
+class _Run:
+    """One planning run: reservation table, committed legs, event queue."""
+
+    def __init__(self, instance: Instance, scenario: Scenario, rule: str, options: PlannerOptions,
+                 space: Space) -> None:
+        from matec.heuristics.reservation import ReservationTable
+
+        self.instance, self.scenario, self.options, self.space = instance, scenario, options, space
+        self.rule = get_rule(rule)
+        self.params = instance.parameters
+        self.ids = [a.id for a in instance.agvs]
+        self.depot = [space.index(a.start) for a in instance.agvs]
+        self.tasks = [scenario.tasks_of(agv) for agv in self.ids]
+        self.specs = [self._specs(seq) for seq in self.tasks]
+        self.legs: list[list[_Planned]] = [[] for _ in self.ids]
+        self.table = ReservationTable(space.n_cells)
+        self.version = [0] * len(self.ids)
+        self.queue: list[tuple[int, int, int, int, int]] = []  # order, tie, agv, version, start
+        self.deferred = 0
+        self.stats = {"legs": 0, "searches": 0, "expansions": 0, "conflicts": 0, "reorders": 0,
+                      "backouts": 0, "deadlocks": 0}
+        for a, depot in enumerate(self.depot):
+            self.table.reserve(depot, 0, a)
+            self.table.block(depot, 0, a)
+            if self.specs[a]:
+                heapq.heappush(self.queue, (0, a, a, 0, 0))
+
+    # ----- leg specs and requests --------------------------------------------------------------
+    def _specs(self, tasks: tuple[str, ...]) -> list[_LegSpec]:
+        p = self.params
+        specs: list[_LegSpec] = []
+        for task in tasks:
+            specs += [_LegSpec("to_pod", task, False, p.lift_time, False),
+                      _LegSpec("to_station", task, True, p.station_time, False),
+                      _LegSpec("back_to_pod", task, True, p.release_time, False)]
+        if tasks and p.return_to_depot:
+            specs.append(_LegSpec("to_depot", None, False, 0, True))
+        elif tasks:
+            last = specs[-1]
+            specs[-1] = _LegSpec(last.kind, last.task, last.loaded, last.dwell, True)
+        return specs
+
+    def _origin(self, a: int, k: int) -> int:
+        return self.depot[a] if k == 0 else self.legs[a][k - 1].path.request.dest
+
+    def _destinations(self, a: int, k: int) -> list[tuple[int, str | None]]:
+        spec, inst, space = self.specs[a][k], self.instance, self.space
+        if spec.kind in ("to_pod", "back_to_pod"):
+            station = self.legs[a][k - 1].station if spec.kind == "back_to_pod" else None
+            return [(space.index(inst.task(spec.task).pod), station)]
+        if spec.kind == "to_depot":
+            return [(self.depot[a], None)]
+        pod = inst.task(spec.task).pod
+        if self.options.workstation == "nearest":
+            ws = self.space.travel.nearest_workstation(pod)
+            return [(space.index(ws.cell), ws.id)]
+        return [(space.index(w.cell), w.id) for w in inst.workstations]
+
+    def route(self, a: int, k: int, start: int) -> _Planned | None:
+        """A* for leg ``k`` of AGV ``a`` leaving at ``start`` (best workstation if there is a choice)."""
+        spec, origin = self.specs[a][k], self._origin(a, k)
+        best: tuple[int, _Planned] | None = None
+        for dest, station in self._destinations(a, k):
+            req = LegRequest(a, origin, dest, start, spec.dwell, spec.park)
+            path = self._search(req)
+            if path is None:
+                continue
+            score = path.arrival
+            if spec.kind == "to_station":
+                pod = self.space.index(self.instance.task(spec.task).pod)
+                score += self.space.distances_to(pod)[dest]
+            if best is None or score < best[0]:
+                best = (score, _Planned(path, station))
+        return None if best is None else best[1]
+
+    def _search(self, req: LegRequest) -> LegPath | None:
+        limits = self.options.limits
+        path = find_path(self.space, self.table, req, limits)
+        self._count(path)
+        if path is not None and path.stats.deadlock_wait:
+            self.stats["deadlocks"] += 1
+            wait = path.stats.deadlock_wait
+            if self.table.window_free(req.origin, req.start + 1, req.start + wait, req.agv):
+                later = LegRequest(req.agv, req.origin, req.dest, req.start + wait, req.dwell,
+                                   req.park)
+                retry = find_path(self.space, self.table, later, limits)
+                self._count(retry)
+                if retry is not None and retry.arrival < path.arrival:
+                    path = LegPath(req, [req.origin] * wait + retry.cells, retry.stats)
+        return path
+
+    def _count(self, path: LegPath | None) -> None:
+        self.stats["searches"] += 1
+        if path is not None:
+            self.stats["expansions"] += path.stats.expansions
+            self.stats["backouts"] += path.stats.backouts
+
+    # ----- committing legs to the reservation table --------------------------------------------
+    def _reserve(self, planned: _Planned) -> None:
+        path, table = planned.path, self.table
+        req, a = path.request, path.request.agv
+        for i, cell in enumerate(path.cells[1:], start=1):
+            table.reserve(cell, req.start + i, a)
+        for t in range(path.arrival + 1, path.end + 1):
+            table.reserve(req.dest, t, a)
+        table.unblock(req.origin, a)
+        table.block(req.dest, path.end, a)
+
+    def _unreserve(self, planned: _Planned) -> None:
+        path, table = planned.path, self.table
+        req, a = path.request, path.request.agv
+        for i, cell in enumerate(path.cells[1:], start=1):
+            table.release(cell, req.start + i, a)
+        for t in range(path.arrival + 1, path.end + 1):
+            table.release(req.dest, t, a)
+        table.unblock(req.dest, a)
+        table.block(req.origin, req.start, a)
+
+    def _commit(self, planned: _Planned) -> None:
+        a = planned.path.request.agv
+        self._reserve(planned)
+        self.legs[a].append(planned)
+        self.stats["legs"] += 1
+        self.version[a] += 1
+        if len(self.legs[a]) < len(self.specs[a]):
+            end = planned.path.end
+            heapq.heappush(self.queue, (end, a, a, self.version[a], end))
+
+    def _withdraw(self, a: int) -> _Planned:
+        planned = self.legs[a].pop()
+        self._unreserve(planned)
+        self.stats["legs"] -= 1
+        self.version[a] += 1
+        return planned
+
+    # ----- conflicts ---------------------------------------------------------------------------
+    def _shortest_cells(self, origin: int, dest: int) -> list[int]:
+        dist, nbrs, free = self.space.distances_to(dest), self.space.neighbours, self.space.free
+        cells = [origin]
+        while cells[-1] != dest:
+            here = cells[-1]
+            cells.append(next(n for n in nbrs[here] if dist[n] == dist[here] - 1
+                              and (free[n] or n == dest)))
+        return cells
+
+    def _conflict(self, a: int, planned: _Planned, start: int) -> Conflict | None:
+        """Other AGVs whose legs in progress block ``a``'s shortest route (None if none)."""
+        req, table = planned.path.request, self.table
+        cells = self._shortest_cells(req.origin, req.dest)
+        cells += [req.dest] * req.dwell
+        first: dict[int, tuple[int, int]] = {}
+        for i in range(1, len(cells)):
+            t = start + i
+            other = table.owner(cells[i], t, a)
+            if other is None:
+                other = table.swap_owner(cells[i - 1], cells[i], t - 1, a)
+            if other is None or other in first or not self._in_progress(other, t):
+                continue
+            first[other] = (t, cells[i])
+        if not first:
+            return None
+        involved = sorted(first, key=lambda b: first[b][0])[: self.options.max_group - 1]
+        arrival = {self.ids[a]: min(first[b][0] for b in involved)}
+        for b in involved:
+            arrival[self.ids[b]] = self._arrival_at(b, first[b][1])
+        ids = (self.ids[a], *(self.ids[b] for b in involved))
+        return Conflict(ids, arrival, {agv: self.ids.index(agv) for agv in ids})
+
+    def _in_progress(self, b: int, t: int) -> bool:
+        """Does ``b``'s presence at second ``t`` come from its last (re-plannable) leg?"""
+        return bool(self.legs[b]) and t >= self.legs[b][-1].path.start
+
+    def _arrival_at(self, b: int, cell: int) -> int:
+        path = self.legs[b][-1].path
+        return path.start + path.cells.index(cell) if cell in path.cells else path.arrival
+
+    def _leg_waste(self, planned: _Planned) -> tuple[int, float]:
+        """Seconds and energy lost by a leg against its shortest path (same destination)."""
+        path, p = planned.path, self.params
+        req = path.request
+        shortest = self.space.distances_to(req.dest)[req.origin]
+        seconds = path.arrival - req.start - shortest
+        loaded = self.specs[req.agv][len(self.legs[req.agv]) - 1].loaded
+        rate = p.energy_loaded if loaded else p.energy_unloaded
+        if p.energy_model == "per_second":
+            return seconds, rate * seconds
+        moves = sum(1 for u, v in zip(path.cells, path.cells[1:], strict=False) if u != v)
+        return seconds, rate * (moves - shortest)
+
+    def _try_order(self, order: tuple[int, ...], start: dict[int, int],
+                   withdrawn: dict[int, _Planned]) -> tuple[OrderCost, list[_Planned]]:
+        """Route the involved legs in ``order`` (others' legs already withdrawn), then undo."""
+        done: list[_Planned] = []
+        energy, seconds = 0.0, 0
+        for m in order:
+            planned = self.route(m, len(self.legs[m]), start[m])
+            if planned is None:
+                break
+            self._commit(planned)
+            done.append(planned)
+            lost_s, lost_e = self._leg_waste(planned)
+            seconds, energy = seconds + lost_s, energy + lost_e
+        for planned in reversed(done):
+            self._withdraw(planned.path.request.agv)
+        if len(done) < len(order):
+            return OrderCost.infeasible(), []
+        return OrderCost(energy, seconds), done
+
+    def _resolve(self, a: int, planned: _Planned, start: int, conflict: Conflict) -> bool:
+        """Apply the rule's order to the conflict; True when ``a``'s leg is committed."""
+        self.stats["conflicts"] += 1
+        index = {agv: i for i, agv in enumerate(self.ids)}
+        others = [index[agv] for agv in conflict.agvs[1:]]
+        withdrawn = {b: self._withdraw(b) for b in others}
+        starts = {b: withdrawn[b].path.start for b in others} | {a: start}
+        tried: dict[tuple[int, ...], tuple[OrderCost, list[_Planned]]] = {}
+
+        def evaluate(order_ids: tuple[str, ...]) -> OrderCost:
+            order = tuple(index[x] for x in order_ids)
+            if order not in tried:
+                tried[order] = self._try_order(order, starts, withdrawn)
+            return tried[order][0]
+
+        chosen = tuple(index[x] for x in self.rule(conflict, evaluate))
+        cost, plans = tried.get(chosen) or self._try_order(chosen, starts, withdrawn)
+        if not plans:  # the chosen order failed: keep the legs as they were
+            for b in others:
+                self._commit(withdrawn[b])
+            self._commit(planned)
+            return True
+        if chosen[-1] != a or any(withdrawn[b].path.cells != p.path.cells for b, p in
+                                  zip(chosen, plans, strict=False) if b != a):
+            self.stats["reorders"] += 1
+        for p in plans:
+            self._commit(p)
+        return True
+
+    # ----- the run -----------------------------------------------------------------------------
+    def result(self) -> PlanResult:
+        """Plan every leg, then build the schedule and the per-AGV waste."""
+        while self.queue:
+            order, _, a, version, start = heapq.heappop(self.queue)
+            if version != self.version[a]:
+                continue
+            k = len(self.legs[a])
+            planned = self.route(a, k, start)
+            if planned is None:
+                if self._defer(a, order, start):
+                    continue
+                return self._failure(a, k, start)
+            self.deferred = 0
+            req = planned.path.request
+            shortest = self.space.distances_to(req.dest)[req.origin]
+            conflict = None
+            if planned.path.arrival > start + shortest and self.options.max_group > 1:
+                conflict = self._conflict(a, planned, start)
+            if conflict is None:
+                self._commit(planned)
+            else:
+                self._resolve(a, planned, start, conflict)
+        return self._success()
+
+    def _defer(self, a: int, order: int, start: int) -> bool:
+        """Plan ``a``'s leg again after the pending leg of the AGV holding its destination (an
+        AGV waiting at a workstation frees it once its next leg is planned); False when no such
+        leg is pending or deferring keeps failing."""
+        live = {e[2]: e for e in self.queue if e[3] == self.version[e[2]]}
+        if not live or self.deferred > 4 * len(self.ids) + len(live):
+            return False
+        k = len(self.legs[a])
+        holders = {agv for dest, _ in self._destinations(a, k)
+                   for _, agv in self.table.blocks.get(dest, ()) if agv != a}
+        pending = [live[b] for b in holders if b in live] or [max(live.values())]
+        self.deferred += 1
+        self.stats["deferrals"] = self.stats.get("deferrals", 0) + 1
+        nxt = min(pending)
+        heapq.heappush(self.queue, (max(order, nxt[0]), nxt[1] + 1, a, self.version[a], start))
+        return True
+
+    def _failure(self, a: int, k: int, start: int) -> PlanResult:
+        spec = self.specs[a][k]
+        origin = self.space.cell(self._origin(a, k))
+        what = f"{spec.kind} leg of task {spec.task}" if spec.task else "return to depot"
+        message = (f"no conflict-free route for AGV {self.ids[a]}: {what} from {list(origin)} at "
+                   f"t={start} within the search limits (max_delay="
+                   f"{self.options.limits.max_delay} s, max_expansions="
+                   f"{self.options.limits.max_expansions}); no schedule written")
+        return PlanResult(None, None, False, message, stats=dict(self.stats))
+
+    def _success(self) -> PlanResult:
+        routes = [self._agv_route(a) for a in range(len(self.ids))]
+        schedule = Schedule(self.instance.name, routes,
+                            meta={"planner": "matec.heuristics", "rule": self.rule.name,
+                                  "scenario": self.scenario.key})
+        schedule.objectives = compute_objectives(schedule, self.instance)
+        bound = scenario_bound(self.instance, self.scenario, self.space.travel)
+        wasted_time: dict[str, int] = {}
+        wasted_energy: dict[str, float] = {}
+        for route, agv_bound in zip(routes, bound.agvs, strict=True):
+            wasted_time[route.id] = route.finish - agv_bound.time
+            wasted_energy[route.id] = agv_energy(route, self.instance) - agv_bound.energy
+        return PlanResult(schedule, schedule.objectives, True,
+                          f"planned {sum(map(len, self.legs))} legs with rule {self.rule.name}",
+                          wasted_time, wasted_energy, dict(self.stats))
+
+    def _agv_route(self, a: int) -> AGVRoute:
+        cell = self.space.cell
+        positions = [cell(self.depot[a])]
+        events: list[Event] = []
+        for spec, planned in zip(self.specs[a], self.legs[a], strict=True):
+            path = planned.path
+            positions += [cell(c) for c in path.cells[1:]]
+            if spec.kind in EVENT_OF_LEG:
+                events.append(Event(path.arrival, EVENT_OF_LEG[spec.kind], spec.task,
+                                    planned.station if spec.kind == "to_station" else None))
+            positions += [cell(path.request.dest)] * path.request.dwell
+        return AGVRoute(self.ids[a], self.tasks[a], positions, events)
+
+
+def describe(result: PlanResult) -> dict[str, Any]:
+    """A flat summary of a plan result (for tables)."""
+    row: dict[str, Any] = {"ok": result.ok, "message": result.message}
+    if result.objectives is not None:
+        row.update(result.objectives.as_dict())
+    row.update(result.stats)
+    return row

@@ -1,0 +1,82 @@
+"""Space-time reservation table of the routes already planned.
+
+Cells are integer indices ``y * width + x``. Two kinds of entries:
+
+- *timed* entries ``(t, cell) -> agv``: the AGV is at the cell at second ``t`` (moves, waits and
+  dwells of committed legs);
+- *blocks* ``cell -> [(from_t, agv), ...]``: the AGV stays at the cell from ``from_t`` on, for as
+  long as its next leg is not planned (forever once it has finished). Depots of AGVs whose first
+  leg is not planned yet are blocks from ``t = 0``; this is what keeps routes planned earlier off
+  the depots and parking cells of AGVs planned later.
+
+Conflicts follow PROBLEM.md: vertex (same cell, same second) and swap (two AGVs exchange cells in
+one step); following is allowed. Blocks are stationary, so they never swap.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+
+class ReservationTable:
+    """Who is where, when: timed entries plus open-ended blocks."""
+
+    def __init__(self, n_cells: int) -> None:
+        self.n_cells = n_cells
+        self.timed: dict[int, int] = {}
+        self.times_at: defaultdict[int, dict[int, int]] = defaultdict(dict)
+        self.blocks: defaultdict[int, list[tuple[int, int]]] = defaultdict(list)
+
+    # ----- queries (hot path of the A*) --------------------------------------------------------
+    def owner(self, cell: int, t: int, me: int) -> int | None:
+        """Another AGV at ``cell`` at second ``t`` (``me`` is ignored), or None."""
+        other = self.timed.get(t * self.n_cells + cell)
+        if other is not None and other != me:
+            return other
+        for start, agv in self.blocks.get(cell, ()):
+            if agv != me and t >= start:
+                return agv
+        return None
+
+    def swap_owner(self, u: int, v: int, t: int, me: int) -> int | None:
+        """Another AGV moving ``v -> u`` during step ``t -> t+1`` (while ``me`` moves u -> v)."""
+        nc = self.n_cells
+        other = self.timed.get(t * nc + v)
+        if other is not None and other != me and self.timed.get((t + 1) * nc + u) == other:
+            return other
+        return None
+
+    def free_from(self, cell: int, t: int, me: int) -> bool:
+        """True when no other AGV is at ``cell`` at any second ``>= t`` (safe to park forever)."""
+        if any(agv != me for _, agv in self.blocks.get(cell, ())):
+            return False
+        return all(s < t or agv == me for s, agv in self.times_at.get(cell, {}).items())
+
+    def window_free(self, cell: int, t_from: int, t_to: int, me: int) -> bool:
+        """True when ``cell`` is free for ``me`` at every second of ``t_from .. t_to``."""
+        return all(self.owner(cell, t, me) is None for t in range(t_from, t_to + 1))
+
+    # ----- updates -----------------------------------------------------------------------------
+    def reserve(self, cell: int, t: int, agv: int) -> None:
+        """Put ``agv`` at ``cell`` at second ``t``."""
+        self.timed[t * self.n_cells + cell] = agv
+        self.times_at[cell][t] = agv
+
+    def release(self, cell: int, t: int, agv: int) -> None:
+        """Remove ``agv``'s timed entry at ``(cell, t)`` (no-op if it is not there)."""
+        key = t * self.n_cells + cell
+        if self.timed.get(key) == agv:
+            del self.timed[key]
+            del self.times_at[cell][t]
+
+    def block(self, cell: int, start: int, agv: int) -> None:
+        """``agv`` stays at ``cell`` from second ``start`` on."""
+        self.blocks[cell].append((start, agv))
+
+    def unblock(self, cell: int, agv: int) -> None:
+        """Remove ``agv``'s block on ``cell``."""
+        entries = [e for e in self.blocks.get(cell, ()) if e[1] != agv]
+        if entries:
+            self.blocks[cell] = entries
+        else:
+            self.blocks.pop(cell, None)
