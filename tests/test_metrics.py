@@ -7,7 +7,14 @@ import itertools
 import numpy as np
 import pytest
 
-from matec.metrics import coverage, coverage_table, hypervolume, hypervolumes, ideal_nadir, normalise
+from matec.metrics import (
+    coverage,
+    coverage_table,
+    hypervolume,
+    hypervolumes,
+    ideal_nadir,
+    normalise,
+)
 
 
 def inclusion_exclusion_hv(points: np.ndarray, ref: float) -> float:
