@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import importlib.util
 
+import numpy as np
 import pytest
 
 from matec.assign.evaluators import RelaxationEvaluator, make_evaluator
 from matec.errors import MatecInputError
+from matec.pareto import nondominated_mask
 from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
 from matec.schedule import validate_schedule
@@ -86,3 +88,60 @@ def test_milp_evaluator_gives_valid_optimal_schedules(tiny) -> None:
     report = validate_schedule(evaluation.schedule, tiny)
     assert report.ok, report.summary()
     assert report.objectives == evaluation.objectives
+
+
+@pytest.fixture(scope="module")
+def tiny_milp(tiny):
+    """One cached MILP evaluator for the tiny case, and the exact front of its 12 scenarios."""
+    if not _available("matec.milp.solve"):
+        pytest.skip("MILP solve layer not built yet")
+    from assign_support import all_scenarios
+
+    evaluator = make_evaluator("milp", tiny)
+    scenarios = list(all_scenarios(tiny))
+    assert len(scenarios) == 12
+    points = np.array([evaluator(s).vector() for s in scenarios])
+    for s in scenarios:
+        schedule = evaluator(s).schedule
+        assert schedule is not None and validate_schedule(schedule, tiny).ok
+    return evaluator, {tuple(p) for p in points[nondominated_mask(points)]}
+
+
+@pytest.mark.slow  # 12 lexicographic MILP solves, about 40-60 s on the shared machine
+@pytest.mark.solver
+@pytest.mark.parametrize("algorithm", ["nsga2", "alns"])
+@pytest.mark.parametrize("variant", ["improved", "benchmark"])
+def test_both_algorithms_find_the_exact_front_of_the_tiny_case(tiny, tiny_milp, algorithm: str,
+                                                               variant: str) -> None:
+    """With the MILP evaluator each algorithm's front is the exact front over all 12 scenarios
+    (the evaluator's cache is shared, so no scenario is solved twice)."""
+    from assign_support import front_of
+    from matec.assign import run_alns, run_nsga2
+
+    evaluator, expected = tiny_milp
+    run = run_nsga2 if algorithm == "nsga2" else run_alns
+    result = run(tiny, evaluator, "80evals", seed=1, variant=variant)
+    assert front_of(result.points()) == expected
+    for point in result.front:
+        report = validate_schedule(point.schedule, tiny)
+        assert report.ok and report.objectives == point.objectives
+
+
+@pytest.mark.skipif(not _available("matec.heuristics.planner"), reason="planner not built yet")
+def test_nsga2_with_the_planner_writes_valid_schedules(reference, tmp_path) -> None:
+    """A short planner-evaluated run on the reference case: every front point has a schedule
+    file that passes the validator, with the objectives of the front table."""
+    import pandas as pd
+
+    from matec.assign import run_nsga2
+    from matec.schedule import load_schedule
+
+    result = run_nsga2(reference, make_evaluator("planner", reference), "40evals", seed=1)
+    assert result.front
+    result.write(tmp_path)
+    table = pd.read_csv(tmp_path / "front.csv")
+    assert table["schedule"].notna().all() and len(table) == len(result.front)
+    for row in table.itertuples():
+        report = validate_schedule(load_schedule(tmp_path / row.schedule), reference)
+        assert report.ok, report.summary()
+        assert report.objectives.as_tuple() == (row.G1, row.G2, row.G3, row.G4)
