@@ -53,35 +53,14 @@ G = list(OBJECTIVE_NAMES)
 
 # ----- the table of all scenarios --------------------------------------------------------------
 def bound_table(instance: Instance) -> pd.DataFrame:
-    """All scenarios of the instance with their relaxation bounds: columns key, G1..G4."""
-    # TEMPORARY until matec.relaxation.enumerate lands (issue 3): itertools + scenario_bound.
-    from itertools import combinations, permutations
+    """All scenarios of the instance with their relaxation bounds: columns key, G1..G4.
 
-    from matec.relaxation.bounds import scenario_bound
-    from matec.scenario import Scenario
-    from matec.travel import TravelGraph
+    Thin wrapper over :func:`matec.relaxation.enumerate.scenario_table` (numpy, chunked).
+    """
+    from matec.relaxation.enumerate import scenario_table
 
-    travel = TravelGraph(instance)
-    tasks = [k.id for k in instance.tasks]
-    m, n = len(instance.agvs), len(tasks)
-    idle = instance.parameters.allow_idle_agvs
-    rows = []
-    for perm in permutations(tasks):
-        cuts_pool = range(0, n + 1) if idle else range(1, n)
-        for cuts in (combinations(cuts_pool, m - 1) if not idle else
-                     _multisets(cuts_pool, m - 1)):
-            bounds = (0, *cuts, n)
-            seqs = [perm[bounds[i]:bounds[i + 1]] for i in range(m)]
-            scenario = Scenario.from_lists(instance, seqs)
-            bound = scenario_bound(instance, scenario, travel).objectives
-            rows.append((scenario.key, *bound.as_tuple()))
-    return pd.DataFrame(rows, columns=["key", *G]).drop_duplicates("key").reset_index(drop=True)
-
-
-def _multisets(pool: range, size: int) -> Iterable[tuple[int, ...]]:
-    from itertools import combinations_with_replacement
-
-    return combinations_with_replacement(pool, size)
+    table = scenario_table(instance)
+    return table[["key", *G]].reset_index(drop=True)
 
 
 # ----- results ---------------------------------------------------------------------------------
