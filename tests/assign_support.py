@@ -10,7 +10,9 @@ import numpy as np
 from matec.instance import Instance
 from matec.objectives import Objectives
 from matec.pareto import nondominated_mask
+from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
+from matec.travel import TravelGraph
 
 
 def all_scenarios(instance: Instance) -> Iterator[Scenario]:
@@ -38,3 +40,16 @@ def exact_front(instance: Instance,
 def front_of(points: np.ndarray) -> set[tuple[float, ...]]:
     """A result's front as a set of tuples."""
     return {tuple(float(v) for v in p) for p in points}
+
+
+_FRONTS: dict[str, frozenset[tuple[float, ...]]] = {}
+
+
+def relaxation_front(instance: Instance) -> frozenset[tuple[float, ...]]:
+    """The exact relaxation front over all scenarios (computed once per instance content)."""
+    key = instance.content_hash
+    if key not in _FRONTS:
+        travel = TravelGraph(instance)
+        _FRONTS[key] = frozenset(
+            exact_front(instance, lambda s: scenario_bound(instance, s, travel).objectives))
+    return _FRONTS[key]

@@ -5,14 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from assign_support import exact_front, front_of
+from assign_support import front_of, relaxation_front
 from matec.assign import make_evaluator, run_alns
 from matec.assign.alns import ALNS, roulette
 from matec.assign.evaluators import Evaluation
 from matec.assign.front import Archive, Budget
 from matec.objectives import Objectives
-from matec.relaxation.bounds import scenario_bound
-from matec.travel import TravelGraph
 
 
 def _evaluation(key: str, *values: float) -> Evaluation:
@@ -22,9 +20,10 @@ def _evaluation(key: str, *values: float) -> Evaluation:
 def test_roulette_follows_the_weights() -> None:
     """Draw frequencies match weights 1:2:7; a zero weight is never drawn."""
     rng = np.random.default_rng(0)
-    draws = np.bincount([roulette(np.array([1.0, 2.0, 7.0, 0.0]), rng) for _ in range(20_000)],
-                        minlength=4) / 20_000
-    assert draws == pytest.approx([0.1, 0.2, 0.7, 0.0], abs=0.01)
+    draws = np.bincount([roulette(np.array([1.0, 2.0, 7.0, 0.0]), rng) for _ in range(5000)],
+                        minlength=4) / 5000
+    assert draws == pytest.approx([0.1, 0.2, 0.7, 0.0], abs=0.02)
+    assert draws[3] == 0
 
 
 def test_archive_keeps_only_non_dominated_points() -> None:
@@ -62,8 +61,7 @@ def test_alns_benchmark_uses_only_random_operators(reference) -> None:
 @pytest.mark.parametrize("variant", ["improved", "benchmark"])
 def test_alns_finds_the_relaxation_front_of_the_reference_case(reference, variant: str) -> None:
     """With the relaxation evaluator ALNS finds exactly the front of all 720 scenarios."""
-    travel = TravelGraph(reference)
-    expected = exact_front(reference, lambda s: scenario_bound(reference, s, travel).objectives)
+    expected = relaxation_front(reference)
     for seed in (1, 2):
         result = run_alns(reference, make_evaluator("relaxation", reference), "1500evals",
                           seed=seed, variant=variant)

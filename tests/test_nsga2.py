@@ -5,12 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from assign_support import exact_front, front_of
+from assign_support import front_of, relaxation_front
 from matec.assign import make_evaluator, run_nsga2
 from matec.assign.chromosome import Chromosome, arc, crossover, pmx, random_counts, repair_counts
 from matec.assign.nsga2 import crowding_distance, rank_and_crowding, survivors
-from matec.relaxation.bounds import scenario_bound
-from matec.travel import TravelGraph
 
 
 def test_chromosome_paper_example() -> None:
@@ -98,8 +96,7 @@ def test_failed_evaluations_rank_last() -> None:
 @pytest.mark.parametrize("variant", ["improved", "benchmark"])
 def test_nsga2_finds_the_relaxation_front_of_the_reference_case(reference, variant: str) -> None:
     """With the relaxation evaluator NSGA-II finds exactly the front of all 720 scenarios."""
-    travel = TravelGraph(reference)
-    expected = exact_front(reference, lambda s: scenario_bound(reference, s, travel).objectives)
+    expected = relaxation_front(reference)
     for seed in (1, 2):
         result = run_nsga2(reference, make_evaluator("relaxation", reference), "1500evals",
                            seed=seed, variant=variant)
