@@ -143,9 +143,11 @@ def _check_cell_on_grid(grid: Grid, cell: Cell, where: str) -> None:
 
 def _check_ids(items: tuple[Any, ...], where: str, seen: dict[str, str]) -> None:
     for i, item in enumerate(items):
-        if not isinstance(item.id, str) or not item.id or any(c in item.id for c in ":,|- "):
+        if (not isinstance(item.id, str) or not item.id or any(c in item.id for c in ":,|-")
+                or not item.id.isprintable() or any(c.isspace() for c in item.id)):
             raise MatecInputError(
-                f"{where}[{i}].id", f"{item.id!r} is not a valid id (non-empty, no ':,|- ')"
+                f"{where}[{i}].id",
+                f"{item.id!r} is not a valid id (non-empty, printable, no spaces, no ':,|-')",
             )
         if item.id in seen:
             raise MatecInputError(
@@ -159,17 +161,20 @@ def _check_parameters(p: Parameters) -> None:
         value = getattr(p, name)
         if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
             raise MatecInputError(
-                f"parameters.{name}", f"must be a positive whole number of seconds, got {value!r}"
+                f"parameters.{name}",
+                f"must be a positive whole number of seconds, got {_show(value)}"
             )
     for name in ("energy_loaded", "energy_unloaded"):
         value = getattr(p, name)
         if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-            raise MatecInputError(f"parameters.{name}", f"must be a positive number, got {value!r}")
+            raise MatecInputError(f"parameters.{name}",
+                                  f"must be a positive number, got {_show(value)}")
         if not math.isfinite(value):
             raise MatecInputError(f"parameters.{name}", f"must be finite, got {value!r}")
     if p.energy_model not in ENERGY_MODELS:
         raise MatecInputError(
-            "parameters.energy_model", f"must be one of {list(ENERGY_MODELS)}, got {p.energy_model!r}"
+            "parameters.energy_model",
+            f"must be one of {list(ENERGY_MODELS)}, got {_show(p.energy_model)}"
         )
     for name in ("return_to_depot", "allow_idle_agvs"):
         if not isinstance(getattr(p, name), bool):
@@ -269,12 +274,39 @@ _TOP_KEYS = {"format", "name", "description", "grid", "workstations", "agvs", "t
 _REQUIRED = ("format", "name", "grid", "workstations", "agvs", "tasks")
 
 
+def _show(value: Any) -> str:
+    """A short JSON rendering of a bad value for an error message (never raises)."""
+    try:
+        return json.dumps(value)[:60]
+    except (RecursionError, ValueError, TypeError):
+        return type(value).__name__
+
+
 def _expect(value: Any, kind: type | tuple[type, ...], where: str, what: str) -> Any:
     if not isinstance(value, kind) or (isinstance(value, bool) and bool not in (
         kind if isinstance(kind, tuple) else (kind,)
     )):
-        raise MatecInputError(where, f"must be {what}, got {json.dumps(value)[:60]}")
+        raise MatecInputError(where, f"must be {what}, got {_show(value)}")
     return value
+
+
+def _check_text(value: Any, where: str) -> None:
+    """Every string (keys included) must be valid Unicode text (no lone surrogates)."""
+    stack = [(value, where)]
+    while stack:
+        item, here = stack.pop()
+        if isinstance(item, str):
+            try:
+                item.encode("utf-8")
+            except UnicodeEncodeError:
+                raise MatecInputError(here, "contains an invalid (lone surrogate) character") \
+                    from None
+        elif isinstance(item, list):
+            stack.extend((v, f"{here}[{i}]") for i, v in enumerate(item))
+        elif isinstance(item, dict):
+            for k, v in item.items():
+                stack.append((k, here))
+                stack.append((v, f"{here}.{_key(k)}" if here else _key(k)))
 
 
 def _parse_cell(value: Any, where: str) -> Cell:
@@ -283,15 +315,21 @@ def _parse_cell(value: Any, where: str) -> Cell:
         or len(value) != 2
         or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)
     ):
-        raise MatecInputError(where, f"must be a cell [x, y] of two integers, got {json.dumps(value)[:60]}")
+        raise MatecInputError(where, f"must be a cell [x, y] of two integers, got {_show(value)}")
     return (value[0], value[1])
+
+
+def _key(key: str) -> str:
+    """A key as it appears in a field path: bare when it is a plain name, else JSON-quoted."""
+    return key if key.isidentifier() and key.isascii() else json.dumps(key)
 
 
 def _check_keys(obj: Mapping[str, Any], allowed: set[str], required: tuple[str, ...], where: str) -> None:
     for key in obj:
         if key not in allowed:
             prefix = f"{where}." if where else ""
-            raise MatecInputError(f"{prefix}{key}", f"unknown key (allowed: {', '.join(sorted(allowed))})")
+            raise MatecInputError(f"{prefix}{_key(key)}",
+                                  f"unknown key (allowed: {', '.join(sorted(allowed))})")
     for key in required:
         if key not in obj:
             prefix = f"{where}." if where else ""
@@ -351,6 +389,7 @@ def _parse_grid(data: Any) -> Grid:
 def instance_from_dict(data: Any) -> Instance:
     """Parse and validate the JSON object of an instance."""
     _expect(data, dict, "instance", "a JSON object")
+    _check_text(data, "")
     _check_keys(data, _TOP_KEYS, _REQUIRED, "")
     if data["format"] != FORMAT:
         raise MatecInputError("format", f"must be {FORMAT!r}, got {data['format']!r}")
@@ -396,10 +435,20 @@ def load_instance(path: str | Path) -> Instance:
         raise MatecInputError(str(path), f"cannot read file ({exc.strerror})") from None
     except UnicodeDecodeError:
         raise MatecInputError(str(path), "file is not UTF-8 text") from None
+    return loads_instance(text, source=str(path))
+
+
+def loads_instance(text: str, *, source: str = "instance") -> Instance:
+    """Parse and validate the JSON text of an instance; ``source`` names it in errors."""
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise MatecInputError(str(path), f"malformed JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
+        raise MatecInputError(source, f"malformed JSON at line {exc.lineno} column {exc.colno}: "
+                                      f"{exc.msg}") from None
+    except RecursionError:
+        raise MatecInputError(source, "malformed JSON: nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer with more digits than Python converts
+        raise MatecInputError(source, f"malformed JSON: {exc}") from None
     return instance_from_dict(data)
 
 

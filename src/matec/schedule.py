@@ -145,6 +145,42 @@ def _cell(value: Any, where: str) -> Cell:
     return (value[0], value[1])
 
 
+def _int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _event(e: Any, where: str) -> Event:
+    if not isinstance(e, dict) or not _int(e.get("t")) or not isinstance(e.get("task"), str) \
+            or e.get("kind") not in EVENT_KINDS:
+        raise MatecInputError(where, "needs integer t, kind lift|station|release, task")
+    for key in e:
+        if key not in {"t", "kind", "task", "station"}:
+            raise MatecInputError(f"{where}.{key}", "unknown key")
+    station = e.get("station")
+    if station is not None and not isinstance(station, str):
+        raise MatecInputError(f"{where}.station", "must be a workstation id (string)")
+    return Event(e["t"], e["kind"], e["task"], station)
+
+
+def _route(item: Any, where: str) -> AGVRoute:
+    if not isinstance(item, dict) or not {"id", "tasks", "positions", "events"} <= set(item):
+        raise MatecInputError(where, "must be an object with id, tasks, positions, events")
+    if not isinstance(item["id"], str):
+        raise MatecInputError(f"{where}.id", "must be a string")
+    for key in ("tasks", "positions", "events"):
+        if not isinstance(item[key], list):
+            raise MatecInputError(f"{where}.{key}", "must be a list")
+    if not all(isinstance(k, str) for k in item["tasks"]):
+        raise MatecInputError(f"{where}.tasks", "must be a list of task ids (strings)")
+    positions = [_cell(p, f"{where}.positions[{t}]") for t, p in enumerate(item["positions"])]
+    events = [_event(e, f"{where}.events[{j}]") for j, e in enumerate(item["events"])]
+    return AGVRoute(item["id"], tuple(item["tasks"]), positions, events)
+
+
 def schedule_from_dict(data: Any) -> Schedule:
     """Parse the JSON object of a schedule (structure only; rules are the validator's job)."""
     if not isinstance(data, dict):
@@ -154,28 +190,21 @@ def schedule_from_dict(data: Any) -> Schedule:
             raise MatecInputError(key, "unknown key")
     if data.get("format") != FORMAT:
         raise MatecInputError("format", f"must be {FORMAT!r}")
+    if not isinstance(data.get("instance", ""), str):
+        raise MatecInputError("instance", "must be the instance name (string)")
     if not isinstance(data.get("agvs"), list):
         raise MatecInputError("agvs", "must be a list")
-    routes = []
-    for i, item in enumerate(data["agvs"]):
-        where = f"agvs[{i}]"
-        if not isinstance(item, dict) or not {"id", "tasks", "positions", "events"} <= set(item):
-            raise MatecInputError(where, "must be an object with id, tasks, positions, events")
-        positions = [_cell(p, f"{where}.positions[{t}]") for t, p in enumerate(item["positions"])]
-        events = []
-        for j, e in enumerate(item["events"]):
-            if not isinstance(e, dict) or not isinstance(e.get("t"), int) or not isinstance(
-                    e.get("task"), str) or e.get("kind") not in EVENT_KINDS:
-                raise MatecInputError(f"{where}.events[{j}]", "needs integer t, kind lift|station|release, task")
-            events.append(Event(e["t"], e["kind"], e["task"], e.get("station")))
-        routes.append(AGVRoute(str(item["id"]), tuple(item["tasks"]), positions, events))
+    routes = [_route(item, f"agvs[{i}]") for i, item in enumerate(data["agvs"])]
     objectives = None
     if "objectives" in data:
-        try:
-            objectives = Objectives.from_dict(data["objectives"])
-        except (KeyError, TypeError):
-            raise MatecInputError("objectives", f"must give {', '.join(OBJECTIVE_NAMES)}") from None
-    return Schedule(str(data.get("instance", "")), routes, objectives, dict(data.get("meta", {})))
+        raw = data["objectives"]
+        if not isinstance(raw, dict) or not all(_number(raw.get(n)) for n in OBJECTIVE_NAMES):
+            raise MatecInputError("objectives", f"must give numbers {', '.join(OBJECTIVE_NAMES)}")
+        objectives = Objectives.from_dict(raw)
+    meta = data.get("meta", {})
+    if not isinstance(meta, dict):
+        raise MatecInputError("meta", "must be an object")
+    return Schedule(data.get("instance", ""), routes, objectives, dict(meta))
 
 
 def save_schedule(schedule: Schedule, path: str | Path) -> None:
@@ -190,8 +219,12 @@ def load_schedule(path: str | Path) -> Schedule:
         data = json.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise MatecInputError(str(path), f"cannot read file ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise MatecInputError(str(path), "file is not UTF-8 text") from None
     except json.JSONDecodeError as exc:
         raise MatecInputError(str(path), f"malformed JSON at line {exc.lineno}: {exc.msg}") from None
+    except (RecursionError, ValueError) as exc:
+        raise MatecInputError(str(path), f"malformed JSON: {exc}") from None
     return schedule_from_dict(data)
 
 
@@ -273,6 +306,10 @@ def _check_events(route: AGVRoute, instance: Instance, out: list[Violation]) -> 
         if cell is None:
             out.append(Violation("event", f"{e.kind} event names unknown task/station "
                                  f"{e.task}/{e.station}", route.id, e.t))
+            continue
+        if e.t < 0:
+            out.append(Violation("event_time", f"{e.kind} of {e.task} starts at negative second "
+                                 f"{e.t}", route.id, e.t, cell))
             continue
         if e.t < previous_end:
             out.append(Violation("event_time", f"{e.kind} of {e.task} starts at {e.t}, before the "
