@@ -57,8 +57,10 @@ def _subset(instance: Instance, n: int, m: int, idle: bool) -> Instance:
                    parameters=replace(instance.parameters, allow_idle_agvs=idle))
 
 
-def _keys(instance: Instance, method: str, allow_idle: bool | None = None) -> list[str]:
-    return [s.key for s in enumerate_scenarios(instance, method=method, allow_idle=allow_idle)]
+def _keys(instance: Instance, method: str, allow_idle: bool | None = None,
+          model: str = "position") -> list[str]:
+    return [s.key for s in enumerate_scenarios(instance, method=method, allow_idle=allow_idle,
+                                               cpsat_model=model)]
 
 
 def test_cpsat_and_direct_agree_on_the_reference_case(reference):
@@ -71,11 +73,21 @@ def test_cpsat_and_direct_agree_on_the_reference_case(reference):
     assert all(":-" not in key for key in cpsat)
 
 
+def test_circuit_model_agrees_on_the_reference_case(reference):
+    """The MDTSP giant-tour CP-SAT model enumerates the same 720 scenarios, once each."""
+    circuit = _keys(reference, "cpsat", model="circuit")
+    assert len(circuit) == len(set(circuit)) == 720
+    assert set(circuit) == set(_keys(reference, "direct"))
+    with pytest.raises(MatecInputError):
+        enumerate_scenarios(reference, cpsat_model="tour")
+
+
+@pytest.mark.parametrize("model", ["position", "circuit"])
 @pytest.mark.parametrize(("n", "m"), [(5, 3), (3, 3), (2, 3), (4, 2), (3, 1)])
-def test_cpsat_and_direct_agree_with_idle_agvs(reference, n, m):
+def test_cpsat_and_direct_agree_with_idle_agvs(reference, n, m, model):
     """With idle AGVs allowed both enumerators give the n! C(n+m-1, m-1) same scenarios."""
     instance = _subset(reference, n, m, idle=True)
-    cpsat, direct = _keys(instance, "cpsat"), _keys(instance, "direct")
+    cpsat, direct = _keys(instance, "cpsat", model=model), _keys(instance, "direct")
     expected = scenario_count(n, m, allow_idle=True)
     assert len(cpsat) == len(set(cpsat)) == expected == count_for(instance)
     assert set(cpsat) == set(direct) and len(direct) == expected
@@ -190,3 +202,14 @@ def _path(instance: Instance):
     from conftest import INSTANCES
 
     return INSTANCES / f"{instance.name}.json"
+
+
+def test_keys_with_task_ids_of_different_lengths(reference):
+    """Ids of unequal length take the general key builder; keys still parse and match the loop."""
+    renamed = replace(reference, tasks=tuple(replace(k, id="T" * (i + 1)) for i, k
+                                             in enumerate(reference.tasks)))
+    table = scenario_table(renamed)
+    assert set(table.key) == set(_keys(renamed, "direct")) and len(table) == 720
+    assert "A1:T|A2:TT|A3:TTT,TTTT,TTTTT" in set(table.key)
+    expected = _bounds_by_loop(renamed, table.key)
+    assert np.array_equal(table[["G1", "G2", "G3", "G4"]].to_numpy(dtype=float), expected)

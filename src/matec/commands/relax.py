@@ -19,6 +19,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("file", help="instance JSON file")
     parser.add_argument("--method", choices=("cpsat", "direct"), default="cpsat",
                         help="enumerator: OR-Tools CP-SAT (default) or the direct generator")
+    parser.add_argument("--cpsat-model", choices=("position", "circuit"), default="position",
+                        help="CP-SAT formulation: task positions + counts (default) or the "
+                        "MDTSP giant-tour circuit")
     parser.add_argument("--idle", action=argparse.BooleanOptionalAction, default=None,
                         help="allow AGVs without a task (default: the instance's allow_idle_agvs)")
     parser.add_argument("--csv", metavar="PATH", help="write all scenarios with G1..G4 as CSV")
@@ -90,7 +93,8 @@ def run(args: argparse.Namespace) -> int:
             "relax", f"{len(instance.tasks)} tasks / {len(instance.agvs)} AGVs give {count:,} "
             f"scenarios, more than the limit {limit:,.0f}; use `matec relax {args.file} --routing "
             "[--objective G1|--weights G1=1,G2=1]` to solve the relaxation with OR-Tools instead")
-    table = scenario_table(instance, method=args.method, allow_idle=idle)
+    table = scenario_table(instance, method=args.method, allow_idle=idle,
+                           cpsat_model=args.cpsat_model)
     front = front_table(table)
     points = distinct_count(front[list(OBJECTIVE_NAMES)].to_numpy())
     idle_text = "allowed" if idle else "not allowed"

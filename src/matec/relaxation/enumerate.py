@@ -7,12 +7,19 @@ AGVs, as in the paper) and ``n! * C(n+m-1, m-1)`` when AGVs may stay idle.
 Two enumerators give the same set:
 
 * ``method="cpsat"`` — an OR-Tools CP-SAT model whose solutions are in bijection with scenarios,
-  enumerated with ``enumerate_all_solutions`` and streamed out of a ``CpSolverSolutionCallback``.
-  The model is the MDTSP's giant tour: one Hamiltonian circuit over the ``m`` depot nodes and the
-  ``n`` task nodes in which depot ``i`` is followed by AGV ``i``'s tasks in order and then by depot
-  ``i+1`` (cyclically). A label variable per task (the AGV serving it) enforces that order: an arc
-  into a task copies the label of its tail, an arc into depot ``j`` requires label ``j-1``. The
-  labels and successors are functions of the arcs, so every scenario is one solution, once.
+  enumerated with ``enumerate_all_solutions`` and streamed out of a ``CpSolverSolutionCallback``
+  (the solver runs in a thread and hands batches through a bounded queue). Two models:
+
+  - ``"position"`` (default): ``order[0..n-1]`` AllDifferent (the task lists concatenated in AGV
+    order) and ``count[i]`` tasks per AGV (>= 1, or >= 0 with idle AGVs, summing to ``n``). A
+    scenario determines both uniquely, and each solution decodes to a different scenario.
+  - ``"circuit"``: the MDTSP's giant tour, one Hamiltonian circuit over the ``m`` depot nodes and
+    the ``n`` task nodes in which depot ``i`` is followed by AGV ``i``'s tasks in order and then
+    by depot ``i+1`` (cyclically); a depot -> next depot arc means "AGV idle" and exists only
+    when allowed. A label per task (the AGV serving it) fixes the depot order: an arc into a task
+    copies the label of its tail, an arc into depot ``j`` requires label ``j-1``. Labels and
+    successors are functions of the arcs, so every scenario is one solution, once. It is about
+    twice as slow to enumerate as the position model (scripts/bench_relaxation.py).
 * ``method="direct"`` — permutations x compositions (see :mod:`matec.relaxation.vectorised`).
 
 :func:`scenario_table` evaluates all scenarios with numpy in bounded-memory chunks (Algorithm 1,
@@ -26,6 +33,7 @@ import math
 import queue
 import threading
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -48,6 +56,7 @@ from .vectorised import (
 )
 
 METHODS = ("cpsat", "direct")
+CPSAT_MODELS = ("position", "circuit")
 ENUMERATION_LIMIT = 5_000_000  # beyond this the CLI suggests --routing
 DEFAULT_CHUNK = 1 << 15  # permutations per numpy block
 
@@ -94,11 +103,41 @@ def _direct(instance: Instance, allow_idle: bool) -> Iterator[Scenario]:
 
 
 # ----- CP-SAT ----------------------------------------------------------------------------------
-def build_cpsat_model(instance: Instance, allow_idle: bool) -> tuple[Any, list[Any]]:
-    """The giant-tour circuit model; returns ``(model, successor variables per node)``.
+@dataclass(frozen=True)
+class CpsatModel:
+    """A CP-SAT model whose solutions are the scenarios, the variables to read, and the decoder."""
 
-    Nodes ``0..m-1`` are the depots, ``m..m+n-1`` the tasks in instance order.
-    """
+    model: Any
+    variables: list[Any]
+    decode: Callable[[list[int]], Scenario]
+
+
+def build_position_model(instance: Instance, allow_idle: bool) -> CpsatModel:
+    """``order[j]`` = task at position ``j`` of the concatenated lists (AllDifferent) and
+    ``count[i]`` = tasks of AGV ``i`` (>= 1 unless idle AGVs are allowed, sum ``n``)."""
+    from ortools.sat.python import cp_model
+
+    n = len(instance.tasks)
+    model = cp_model.CpModel()
+    order = [model.NewIntVar(0, n - 1, f"task_at_{j}") for j in range(n)]
+    model.AddAllDifferent(order)
+    counts = [model.NewIntVar(0 if allow_idle else 1, n, f"tasks_of_{a.id}") for a in instance.agvs]
+    model.Add(sum(counts) == n)
+    agv_ids = tuple(a.id for a in instance.agvs)
+    task_ids = [k.id for k in instance.tasks]
+
+    def decode(values: list[int]) -> Scenario:
+        sequences, start = [], 0
+        for count in values[n:]:
+            sequences.append(tuple(task_ids[k] for k in values[start:start + count]))
+            start += count
+        return Scenario(agv_ids, tuple(sequences))
+
+    return CpsatModel(model, order + counts, decode)
+
+
+def build_circuit_model(instance: Instance, allow_idle: bool) -> CpsatModel:
+    """The MDTSP giant tour: one circuit over depots ``0..m-1`` and tasks ``m..m+n-1``."""
     from ortools.sat.python import cp_model
 
     m, n = len(instance.agvs), len(instance.tasks)
@@ -122,82 +161,97 @@ def build_cpsat_model(instance: Instance, allow_idle: bool) -> tuple[Any, list[A
             else:
                 model.Add(label[u] == (v - 1) % m).OnlyEnforceIf(arc)
     model.AddCircuit(arcs)
-    return model, successor
+    agv_ids = tuple(a.id for a in instance.agvs)
+
+    def decode(succ: list[int]) -> Scenario:
+        sequences = []
+        for depot in range(m):
+            seq, node = [], succ[depot]
+            while node >= m:
+                seq.append(instance.tasks[node - m].id)
+                node = succ[node]
+            sequences.append(tuple(seq))
+        return Scenario(agv_ids, tuple(sequences))
+
+    return CpsatModel(model, successor, decode)
 
 
-def _tour_to_scenario(instance: Instance, succ: list[int]) -> Scenario:
-    m = len(instance.agvs)
-    sequences = []
-    for depot in range(m):
-        seq, node = [], succ[depot]
-        while node >= m:
-            seq.append(instance.tasks[node - m].id)
-            node = succ[node]
-        sequences.append(tuple(seq))
-    return Scenario(tuple(a.id for a in instance.agvs), tuple(sequences))
+def build_cpsat_model(instance: Instance, allow_idle: bool, kind: str = "position") -> CpsatModel:
+    """One of :data:`CPSAT_MODELS`."""
+    if kind not in CPSAT_MODELS:
+        raise MatecInputError("cpsat_model", f"must be one of {list(CPSAT_MODELS)}, got {kind!r}")
+    build = build_position_model if kind == "position" else build_circuit_model
+    return build(instance, allow_idle)
 
 
-def cpsat_solve_all(instance: Instance, allow_idle: bool,
-                    on_scenario: Callable[[Scenario], bool], *, workers: int = 1) -> str:
-    """Run the enumeration, calling ``on_scenario`` per solution (return False to stop).
+def cpsat_solve_all(built: CpsatModel, on_values: Callable[[list[int]], bool]) -> str:
+    """Enumerate every solution, calling ``on_values`` with the variables' values (False: stop).
 
-    Returns the CP-SAT status name (``OPTIMAL`` when the enumeration completed).
+    Linearisation, probing and symmetry detection are switched off: they cost time per solution
+    and never change the solution set. Returns the status name (``OPTIMAL`` = all enumerated).
     """
     from ortools.sat.python import cp_model
 
-    model, successor = build_cpsat_model(instance, allow_idle)
+    variables = built.variables
 
     class Streamer(cp_model.CpSolverSolutionCallback):
         def on_solution_callback(self) -> None:
-            scenario = _tour_to_scenario(instance, [self.Value(s) for s in successor])
-            if not on_scenario(scenario):
+            if not on_values([self.Value(v) for v in variables]):
                 self.StopSearch()
 
     solver = cp_model.CpSolver()
     solver.parameters.enumerate_all_solutions = True
-    solver.parameters.num_workers = workers
-    status = solver.Solve(model, Streamer())
+    solver.parameters.num_workers = 1
+    solver.parameters.linearization_level = 0
+    solver.parameters.cp_model_probing_level = 0
+    solver.parameters.symmetry_level = 0
+    status = solver.Solve(built.model, Streamer())
     return solver.StatusName(status)
 
 
-def _cpsat(instance: Instance, allow_idle: bool, buffer: int = 4096) -> Iterator[Scenario]:
-    """Stream CP-SAT's solutions through a bounded queue filled by the solver thread."""
-    items: queue.Queue[Any] = queue.Queue(maxsize=buffer)
+def _cpsat(instance: Instance, allow_idle: bool, kind: str, batch: int = 2048,
+           buffered_batches: int = 4) -> Iterator[Scenario]:
+    """Stream CP-SAT's solutions: the solver thread fills a bounded queue with batches of values."""
+    built = build_cpsat_model(instance, allow_idle, kind)
+    batches: queue.Queue[Any] = queue.Queue(maxsize=buffered_batches)
     stop = threading.Event()
     done = object()
     failure: list[BaseException] = []
+    pending: list[list[int]] = []
 
-    def push(scenario: Scenario) -> bool:
+    def put(item: Any) -> bool:
         while not stop.is_set():
             try:
-                items.put(scenario, timeout=0.1)
+                batches.put(item, timeout=0.1)
                 return True
             except queue.Full:
                 continue
         return False
 
+    def collect(values: list[int]) -> bool:
+        pending.append(values)
+        if len(pending) < batch:
+            return True
+        full = pending.copy()
+        pending.clear()
+        return put(full)
+
     def run() -> None:
         try:
-            cpsat_solve_all(instance, allow_idle, push)
-        except BaseException as exc:  # re-raised in the consumer
+            cpsat_solve_all(built, collect)
+            if pending:
+                put(pending.copy())
+        except BaseException as exc:  # handed to the consumer
             failure.append(exc)
         finally:
-            while True:
-                try:
-                    items.put(done, timeout=0.1)
-                    break
-                except queue.Full:
-                    if stop.is_set():
-                        break
+            put(done)
 
     thread = threading.Thread(target=run, name="matec-cpsat-enumeration", daemon=True)
     thread.start()
     try:
-        while True:
-            item = items.get()
-            if item is done:
-                break
-            yield item
+        while (item := batches.get()) is not done:
+            for values in item:
+                yield built.decode(values)
     finally:
         stop.set()
         thread.join()
@@ -206,14 +260,21 @@ def _cpsat(instance: Instance, allow_idle: bool, buffer: int = 4096) -> Iterator
 
 
 def enumerate_scenarios(instance: Instance, *, method: str = "cpsat",
-                        allow_idle: bool | None = None) -> Iterator[Scenario]:
-    """Every scenario of the instance, once each, streamed (``allow_idle=None``: the instance's)."""
+                        allow_idle: bool | None = None,
+                        cpsat_model: str = "position") -> Iterator[Scenario]:
+    """Every scenario of the instance, once each, streamed (``allow_idle=None``: the instance's).
+
+    ``cpsat_model`` picks the CP-SAT formulation (``"position"`` or the MDTSP ``"circuit"``).
+    """
     if method not in METHODS:
         raise MatecInputError("method", f"must be one of {list(METHODS)}, got {method!r}")
+    if cpsat_model not in CPSAT_MODELS:
+        raise MatecInputError("cpsat_model",
+                              f"must be one of {list(CPSAT_MODELS)}, got {cpsat_model!r}")
     idle = _idle(instance, allow_idle)
     if not idle and len(instance.tasks) < len(instance.agvs):
         raise MatecInputError("allow_idle", "fewer tasks than AGVs: some AGV must be idle")
-    return _cpsat(instance, idle) if method == "cpsat" else _direct(instance, idle)
+    return _cpsat(instance, idle, cpsat_model) if method == "cpsat" else _direct(instance, idle)
 
 
 # ----- the bounds table ------------------------------------------------------------------------
@@ -254,7 +315,8 @@ def _frame(keys: list[str], bounds: BlockBounds, agv_ids: tuple[str, ...],
 
 def iter_scenario_tables(instance: Instance, *, method: str = "direct",
                          allow_idle: bool | None = None, per_agv: bool = False,
-                         chunk: int = DEFAULT_CHUNK) -> Iterator[pd.DataFrame]:
+                         chunk: int = DEFAULT_CHUNK,
+                         cpsat_model: str = "position") -> Iterator[pd.DataFrame]:
     """The bounds table in pieces (key, G1..G4[, time_A/energy_A per AGV]) for streaming use."""
     costs = RelaxationCosts.from_instance(instance)
     if method == "direct":
@@ -262,7 +324,8 @@ def iter_scenario_tables(instance: Instance, *, method: str = "direct",
                                                      chunk=chunk, costs=costs):
             yield _frame(block_keys(costs, perms, comp), bounds, costs.agv_ids, per_agv)
         return
-    stream = enumerate_scenarios(instance, method=method, allow_idle=allow_idle)
+    stream = enumerate_scenarios(instance, method=method, allow_idle=allow_idle,
+                                 cpsat_model=cpsat_model)
     while batch := list(itertools.islice(stream, chunk)):
         perms, counts = encode(costs, batch)
         yield _frame([s.key for s in batch], evaluate_encoded(costs, perms, counts),
@@ -270,7 +333,8 @@ def iter_scenario_tables(instance: Instance, *, method: str = "direct",
 
 
 def scenario_table(instance: Instance, *, method: str = "direct", allow_idle: bool | None = None,
-                   per_agv: bool = False, chunk: int = DEFAULT_CHUNK) -> pd.DataFrame:
+                   per_agv: bool = False, chunk: int = DEFAULT_CHUNK,
+                   cpsat_model: str = "position") -> pd.DataFrame:
     """All scenarios with their relaxation bounds: columns key, G1, G2, G3, G4 (+ per AGV).
 
     ``method="direct"`` evaluates permutation blocks per composition (fastest); ``"cpsat"`` streams
@@ -279,7 +343,7 @@ def scenario_table(instance: Instance, *, method: str = "direct", allow_idle: bo
     if method not in METHODS:
         raise MatecInputError("method", f"must be one of {list(METHODS)}, got {method!r}")
     pieces = list(iter_scenario_tables(instance, method=method, allow_idle=allow_idle,
-                                       per_agv=per_agv, chunk=chunk))
+                                       per_agv=per_agv, chunk=chunk, cpsat_model=cpsat_model))
     if not pieces:
         columns = ["key", *OBJECTIVE_NAMES]
         return pd.DataFrame({c: [] for c in columns})
@@ -296,7 +360,8 @@ def evaluate_scenarios(instance: Instance, scenarios: list[Scenario], *,
 
 
 __all__ = [
-    "ENUMERATION_LIMIT", "METHODS", "compositions", "count_for", "decode", "enumerate_scenarios",
+    "CPSAT_MODELS", "ENUMERATION_LIMIT", "METHODS", "build_cpsat_model", "compositions",
+    "count_for", "decode", "enumerate_scenarios",
     "evaluate_scenarios", "iter_bound_blocks", "iter_scenario_tables", "scenario_count",
     "scenario_table",
 ]

@@ -193,18 +193,47 @@ def decode(costs: RelaxationCosts, perm: Sequence[int], composition: Sequence[in
 
 def block_keys(costs: RelaxationCosts, perms: np.ndarray, composition: Sequence[int]) -> list[str]:
     """Scenario keys (``A1:K2,K5|A2:K1|...``) of all permutations under one composition."""
+    if len({len(t) for t in costs.task_ids}) == 1:
+        return _fixed_width_keys(costs, perms, composition)
     from numpy.dtypes import StringDType
 
     tokens = np.array(costs.task_ids, dtype=StringDType())
     keys = np.full(len(perms), "", dtype=StringDType())
+    for piece, column in _key_layout(costs, composition):
+        keys = np.strings.add(keys, piece)
+        if column is not None:
+            keys = np.strings.add(keys, tokens[perms[:, column]])
+    return keys.tolist()
+
+
+def _key_layout(costs: RelaxationCosts,
+                composition: Sequence[int]) -> list[tuple[str, int | None]]:
+    """The key as (fixed text, permutation column or None) pieces, e.g. ``("A1:", 0), (",", 1)``."""
+    pieces: list[tuple[str, int | None]] = []
     start = 0
     for i, count in enumerate(composition):
         head = ("|" if i else "") + f"{costs.agv_ids[i]}:"
         if count == 0:
-            keys = np.strings.add(keys, head + "-")
-            continue
+            pieces.append((head + "-", None))
         for j in range(start, start + count):
-            keys = np.strings.add(keys, head if j == start else ",")
-            keys = np.strings.add(keys, tokens[perms[:, j]])
+            pieces.append((head if j == start else ",", j))
         start += count
-    return keys.tolist()
+    return pieces
+
+
+def _fixed_width_keys(costs: RelaxationCosts, perms: np.ndarray,
+                      composition: Sequence[int]) -> list[str]:
+    """Keys when every task id has the same length: UCS-4 code points assembled column-wise."""
+    width = len(costs.task_ids[0])
+    codes = np.array([[ord(c) for c in t] for t in costs.task_ids], dtype=np.uint32)
+    layout = _key_layout(costs, composition)
+    length = sum(len(text) + (width if column is not None else 0) for text, column in layout)
+    out = np.empty((len(perms), length), dtype=np.uint32)
+    at = 0
+    for text, column in layout:
+        out[:, at:at + len(text)] = [ord(c) for c in text]
+        at += len(text)
+        if column is not None:
+            out[:, at:at + width] = codes[perms[:, column]]
+            at += width
+    return out.view(f"<U{length}").ravel().tolist()
