@@ -14,8 +14,8 @@ draws per instance. Writes to ``--out``:
 * ``runs.csv``    one row per (instance, scenario, rule): key, ok, G1..G4, wasted energy, seconds;
 * ``table.csv`` / ``table.md``  the summary, computed from ``runs.csv`` by :func:`summarise`.
 
-    .venv/bin/python scripts/experiments_priority_rules.py [--scenarios 20] [--seed 1]
-        [--instances paper-21x47-36t-5a,...] [--out results/experiments/priority_rules]
+    .venv/bin/python scripts/experiments_priority_rules.py [--scenarios 50] [--seed 1]
+        [--instances paper-21x47-36t-5a,...] [--out out/experiments/priority_rules]
 """
 
 from __future__ import annotations
@@ -148,10 +148,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--instances", help="comma-separated instance names or paths "
                         "(default: the nine paper-21x47 sets)")
-    parser.add_argument("--scenarios", type=int, default=20,
-                        help="random scenarios per instance (paper: 50; default 20)")
+    parser.add_argument("--scenarios", type=int, default=50,
+                        help="random scenarios per instance (default 50, as in the paper)")
     parser.add_argument("--seed", type=int, default=1, help="seed of the scenario draws")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "experiments" /
+    parser.add_argument("--out", type=Path, default=ROOT / "out" / "experiments" /
                         "priority_rules", help="output folder")
     args = parser.parse_args(argv)
     if args.scenarios < 1:

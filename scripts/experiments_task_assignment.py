@@ -17,7 +17,7 @@ task seed 2025 + c - 1), ``--seeds`` runs several seeds per combination. Writes 
 (one row per run), ``hv_table.csv/.md``, ``css_table.csv/.md`` and ``css_runs.csv`` to ``--out``.
 
     .venv/bin/python scripts/experiments_task_assignment.py [--budget 40evals] [--seeds 1]
-        [--combinations 1] [--instances ...] [--out results/experiments/task_assignment]
+        [--combinations 1] [--instances ...] [--out out/experiments/task_assignment]
 """
 
 from __future__ import annotations
@@ -152,7 +152,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=1, help="seeds 1..N per combination")
     parser.add_argument("--combinations", type=int, default=1,
                         help="task sets per instance (paper: 30; default 1 = the shipped file)")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "experiments" /
+    parser.add_argument("--out", type=Path, default=ROOT / "out" / "experiments" /
                         "task_assignment", help="output folder")
     args = parser.parse_args(argv)
     if args.seeds < 1 or args.combinations < 1:

@@ -1,0 +1,74 @@
+"""``matec validate INSTANCE``: heuristic fronts (NSGA-II, ALNS) against the exact front."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from matec.errors import MatecInputError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``matec validate``."""
+    parser = sub.add_parser(
+        "validate", help="compare heuristic fronts with the exact front (HV, CSS, route gaps)",
+        description="Compute (or load from the results store of `matec solve`) the exact front "
+        "of a small instance, run the chosen task-assignment heuristics, and report for each: "
+        "hypervolume and its ratio to the exact front's, the coverages C(H,E) and C(E,H), how many "
+        "exact points it found, and how far the planner's routes are from the MILP optimum on the "
+        "heuristic's own scenarios. Writes validation.csv, route_gaps.csv, fronts.csv and "
+        "fronts.png.")
+    parser.add_argument("instance", help="instance JSON file (small enough for the MILP)")
+    heur = parser.add_argument_group("heuristics")
+    heur.add_argument("--algorithm", default="nsga2,alns", metavar="LIST",
+                      help="comma-separated: nsga2, alns (default both)")
+    heur.add_argument("--variant", default="improved,benchmark", metavar="LIST",
+                      help="comma-separated: improved, benchmark (default both)")
+    heur.add_argument("--budget", default="300evals",
+                      help="per run: 500evals (reproducible) or 30s (wall time); default 300evals")
+    heur.add_argument("--seed", type=int, default=1, help="random seed of every run (default 1)")
+    heur.add_argument("--rule", choices=("energy", "arrival"), default="energy",
+                      help="planner priority rule (default energy)")
+    exact = parser.add_argument_group("exact front")
+    exact.add_argument("--per-scenario-front", action="store_true",
+                       help="exact front of the whole problem (each scenario's own "
+                       "non-dominated set) instead of the scenarios' lexicographic optima")
+    exact.add_argument("--time-limit", type=float, metavar="S",
+                       help="time limit per MILP solver call (default: the MILP's default)")
+    exact.add_argument("--workers", type=int, default=0, metavar="N",
+                       help="worker processes for the exact front (default 0: in this process)")
+    exact.add_argument("--store", metavar="PATH",
+                       help="results store (default out/<instance name>/results.sqlite, the one "
+                       "`matec solve` writes)")
+    parser.add_argument("--out", metavar="DIR",
+                        help="output folder (default out/<instance name>/validate)")
+    parser.add_argument("--no-picture", action="store_true", help="skip fronts.png")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the validation, print the table, write the files."""
+    from matec.instance import load_instance
+    from matec.milp.formulation import SolverSettings
+    from matec.refine.store import ResultStore
+    from matec.validate import validate_heuristics
+
+    instance = load_instance(args.instance)
+    if args.time_limit is not None and args.time_limit <= 0:
+        raise MatecInputError("--time-limit", f"must be positive, got {args.time_limit}")
+    if args.workers < 0:
+        raise MatecInputError("--workers", f"must be >= 0, got {args.workers}")
+    settings = SolverSettings() if args.time_limit is None else SolverSettings(
+        time_limit=args.time_limit)
+    home = Path("out") / instance.name
+    out = Path(args.out) if args.out else home / "validate"
+    store_path = Path(args.store) if args.store else home / "results.sqlite"
+    with ResultStore(store_path) as store:
+        result = validate_heuristics(
+            instance, algorithms=args.algorithm, variants=args.variant, budget=args.budget,
+            seed=args.seed, rule=args.rule, mode="front" if args.per_scenario_front else "lex",
+            settings=settings, store=store, workers=args.workers, quiet=False)
+    print(result.summary())
+    files = result.write(out, picture=not args.no_picture)
+    print(f"wrote {', '.join(p.name for p in files)} to {out}/ (store: {store_path})")
+    return 0

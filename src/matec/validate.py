@@ -1,0 +1,274 @@
+"""Heuristic fronts against the exact front: how good are NSGA-II and ALNS, and their routes?
+
+:func:`validate_heuristics` does, for one instance small enough for the MILP:
+
+1. the **exact front** by the two-stage refinement (:func:`matec.refine.algorithm.solve_front`,
+   bound-and-prune; its results store is shared with ``matec solve``, so a front solved before is
+   loaded, not solved again);
+2. each chosen **heuristic** (algorithm x variant, same budget and seed), planner evaluator;
+3. per heuristic: hypervolume (one normalisation for every front of the comparison, see
+   :mod:`matec.metrics`), the HV ratio to the exact front, the coverages C(H, E) and C(E, H),
+   and how many exact vectors the heuristic found;
+4. the **route gap**: every scenario on a heuristic front is solved again with the MILP
+   (lexicographic, same store), and the planner's objectives are compared with the optimum of
+   the same scenario: ``gap_Gi = (planner Gi - MILP Gi) / MILP Gi``. The lexicographic optimum
+   minimises G1 first, so ``gap_G1 < 0`` would mean the planner beat the MILP (a bug in one of
+   them); such rows are flagged ``planner_better_G1``.
+
+What "exact" means (``mode``): ``"lex"`` (default, like ``matec solve``) is the non-dominated set of
+the scenarios' lexicographic optima; ``"front"`` solves each scenario's own non-dominated set and is
+the exact front of the whole problem. With ``"lex"`` a heuristic point may fall outside the exact
+front's dominated region (C(H, E) > 0 is then possible), because a planner schedule may trade G1
+for G2 within one scenario.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from matec.errors import MatecError, MatecInputError
+from matec.instance import Instance
+from matec.metrics import coverage, hypervolumes
+from matec.objectives import OBJECTIVE_NAMES
+
+G = list(OBJECTIVE_NAMES)
+ALGORITHMS = ("nsga2", "alns")
+VARIANTS = ("improved", "benchmark")
+EXACT = "exact"
+MATCH_TOLERANCE = 1e-6
+
+
+@dataclass
+class ExactFront:
+    """The exact front of an instance as the refinement found it."""
+
+    points: np.ndarray  # (n, 4) distinct vectors, sorted
+    keys: list[str]  # one scenario reaching each vector
+    mode: str
+    proven: bool
+    counts: dict[str, int]
+    wall: float
+
+
+@dataclass
+class Validation:
+    """Everything :func:`validate_heuristics` found, ready to print and write."""
+
+    instance: str
+    exact: ExactFront
+    runs: dict[str, Any]  # label -> matec.assign.front.HeuristicResult
+    gaps: pd.DataFrame  # one row per (label, scenario) of a heuristic front
+    table: pd.DataFrame  # one row per front (exact first)
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def fronts(self) -> dict[str, np.ndarray]:
+        """Every front by label, the exact one first."""
+        return {EXACT: self.exact.points, **{k: r.points() for k, r in self.runs.items()}}
+
+    def summary(self) -> str:
+        """The console report: settings, the table and the proof status."""
+        shown = self.table.copy()
+        with pd.option_context("display.width", 200, "display.max_columns", 30,
+                               "display.float_format", "{:.4g}".format):
+            body = shown.to_string(index=False)
+        e = self.exact
+        proof = ("exact front proven" if e.proven else
+                 "exact front NOT proven (some MILP solves hit a limit)")
+        lines = [f"{self.instance}: exact front ({e.mode}) has {len(e.points)} vectors; {proof}; "
+                 f"{e.counts.get('new_solves', 0)} new MILP solves, {e.counts.get('reused', 0)} "
+                 f"from the store, {e.wall:.1f} s",
+                 "heuristics: " + ", ".join(f"{k} {v}" for k, v in self.settings.items()),
+                 body]
+        bad = int(self.gaps["planner_better_G1"].sum()) if len(self.gaps) else 0
+        if bad:
+            lines.append(f"WARNING: on {bad} scenario(s) the planner beat the MILP's G1 optimum: "
+                         "a bug in the planner or the MILP (see route_gaps.csv)")
+        lines.append("HV: one normalisation over all fronts of this table (matec.metrics); "
+                     "C(H,E) = share of exact points weakly dominated by the heuristic, "
+                     "C(E,H) the reverse; route gap = planner vs MILP on the same scenarios")
+        return "\n".join(lines)
+
+    def write(self, out: str | Path, *, picture: bool = True) -> list[Path]:
+        """Write validation.csv, route_gaps.csv, fronts.csv and fronts.png to a folder."""
+        from matec.render import draw_fronts
+
+        folder = Path(out)
+        folder.mkdir(parents=True, exist_ok=True)
+        written = [folder / "validation.csv", folder / "route_gaps.csv", folder / "fronts.csv"]
+        self.table.to_csv(written[0], index=False)
+        self.gaps.to_csv(written[1], index=False)
+        fronts_frame(self).to_csv(written[2], index=False)
+        if picture:
+            written.append(draw_fronts(self.fronts(), folder / "fronts.png", exact=EXACT,
+                                       title=f"{self.instance}: heuristic fronts vs the exact "
+                                       "front"))
+        return written
+
+
+# ----- pieces -----------------------------------------------------------------------------------
+def exact_front(instance: Instance, *, mode: str = "lex", settings: Any = None,
+                store: Any = None, workers: int = 0, evaluate: Any = None) -> ExactFront:
+    """The exact front by bound-and-prune refinement (results store reused when given).
+
+    ``evaluate`` is the per-scenario solve (default the MILP, :func:`matec.refine.milp_evaluate`).
+    """
+    from matec.refine.algorithm import solve_front
+    from matec.refine.evaluation import milp_evaluate
+
+    result = solve_front(instance, method="prune", mode=mode, settings=settings,
+                         workers=workers, store=store, evaluate=evaluate or milp_evaluate)
+    if not result.front:
+        failed = [e for e in result.evaluations.values() if e.message]
+        reason = failed[0].message.splitlines()[0] if failed else "no scenario has a schedule"
+        raise MatecError(f"the exact front of {instance.name} is empty ({len(failed)} of "
+                         f"{len(result.evaluations)} MILP solves failed; first: {reason})")
+    by_vector: dict[tuple[float, ...], str] = {}
+    for point in result.front:
+        by_vector.setdefault(point.objectives.as_tuple(), point.key)
+    vectors = sorted(by_vector)
+    points = np.array(vectors, dtype=float).reshape(-1, len(G))
+    return ExactFront(points, [by_vector[v] for v in vectors], mode, result.exact,
+                      result.counts(), result.wall)
+
+
+def run_heuristics(instance: Instance, algorithms: Sequence[str], variants: Sequence[str],
+                   budget: str, seed: int, *, evaluator: str = "planner", rule: str = "energy",
+                   quiet: bool = True) -> dict[str, Any]:
+    """Run every algorithm x variant once with its own evaluator cache; label -> result."""
+    from matec.assign import make_evaluator, run_alns, run_nsga2
+
+    runners: dict[str, Callable[..., Any]] = {"nsga2": run_nsga2, "alns": run_alns}
+    options = {"rule": rule} if evaluator == "planner" else {}
+    runs = {}
+    for algorithm, variant in itertools.product(algorithms, variants):
+        cached = make_evaluator(evaluator, instance, **options)
+        runs[f"{algorithm}-{variant}"] = runners[algorithm](
+            instance, cached, budget, seed=seed, variant=variant, quiet=quiet)
+    return runs
+
+
+def milp_optima(instance: Instance, keys: Sequence[str], *, settings: Any = None,
+                store: Any = None, evaluate: Any = None) -> dict[str, Any]:
+    """The lexicographic MILP solve of each scenario (via the results store); key -> Evaluation."""
+    from matec.refine.evaluation import milp_evaluate
+    from matec.refine.execute import InlineExecutor, SolveRunner
+
+    runner = SolveRunner(instance, InlineExecutor(), evaluate=evaluate or milp_evaluate,
+                         mode="lex", settings=settings, store=store)
+    queue = list(dict.fromkeys(keys))
+    found: dict[str, Any] = {}
+    runner.drive(lambda: queue.pop(0) if queue else None,
+                 lambda evaluation: found.__setitem__(evaluation.key, evaluation))
+    return found
+
+
+def route_gaps(runs: dict[str, Any], optima: dict[str, Any]) -> pd.DataFrame:
+    """Planner vs MILP on every scenario of every heuristic front (see the module docstring)."""
+    rows = []
+    for label, run in runs.items():
+        for e in run.front:
+            if e.objectives is None:
+                continue
+            optimum = optima.get(e.key)
+            milp = optimum.points[0].objectives if optimum is not None and optimum.points else None
+            row: dict[str, Any] = {"front": label, "key": e.key,
+                                   "milp_status": optimum.status if optimum else "missing"}
+            for g in G:
+                planned = getattr(e.objectives, g)
+                best = getattr(milp, g) if milp is not None else np.nan
+                row[f"planner_{g}"] = planned
+                row[f"milp_{g}"] = best
+                row[f"gap_{g}"] = (planned - best) / best if best else np.nan
+            row["planner_better_G1"] = bool(milp is not None and row["gap_G1"] < -MATCH_TOLERANCE)
+            row["route_optimal"] = bool(milp is not None and all(
+                abs(row[f"planner_{g}"] - row[f"milp_{g}"]) <= MATCH_TOLERANCE for g in G))
+            rows.append(row)
+    columns = ["front", "key", "milp_status", *(f"{p}_{g}" for p in ("planner", "milp", "gap")
+                                                 for g in G), "planner_better_G1", "route_optimal"]
+    return pd.DataFrame(rows, columns=columns)
+
+
+def exact_points_found(front: np.ndarray, exact: np.ndarray) -> int:
+    """How many exact vectors appear (within tolerance) in a heuristic front."""
+    if len(front) == 0 or len(exact) == 0:
+        return 0
+    close = np.abs(exact[:, None, :] - front[None, :, :]) <= MATCH_TOLERANCE * np.maximum(
+        1.0, np.abs(exact[:, None, :]))
+    return int(close.all(axis=2).any(axis=1).sum())
+
+
+def comparison_table(exact: ExactFront, runs: dict[str, Any], gaps: pd.DataFrame) -> pd.DataFrame:
+    """One row per front: size, HV, HV ratio, coverages, exact points found, route gaps."""
+    fronts = {EXACT: exact.points, **{k: r.points() for k, r in runs.items()}}
+    hv = hypervolumes({k: v for k, v in fronts.items() if len(v)})
+    rows = [{"front": EXACT, "points": len(exact.points), "HV": hv[EXACT], "HV_ratio": 1.0,
+             "C(H,E)": np.nan, "C(E,H)": np.nan, "exact_found": len(exact.points),
+             "gap_G1_mean": 0.0, "gap_G1_max": 0.0, "gap_G3_mean": 0.0, "route_optimal": np.nan,
+             "evaluations": exact.counts.get("candidates_solved", 0), "seconds": exact.wall}]
+    for label, run in runs.items():
+        points = run.points()
+        mine = gaps[gaps["front"] == label]
+        rows.append({
+            "front": label, "points": len(points), "HV": hv.get(label, 0.0),
+            "HV_ratio": hv.get(label, 0.0) / hv[EXACT] if hv[EXACT] > 0 else np.nan,
+            "C(H,E)": coverage(points, exact.points) if len(exact.points) else np.nan,
+            "C(E,H)": coverage(exact.points, points) if len(points) else np.nan,
+            "exact_found": exact_points_found(points, exact.points),
+            "gap_G1_mean": mine["gap_G1"].mean(), "gap_G1_max": mine["gap_G1"].max(),
+            "gap_G3_mean": mine["gap_G3"].mean(), "route_optimal": int(mine["route_optimal"].sum()),
+            "evaluations": run.evaluations, "seconds": run.seconds})
+    return pd.DataFrame(rows)
+
+
+def fronts_frame(validation: Validation) -> pd.DataFrame:
+    """Every point of every front: front label, scenario key, G1..G4."""
+    rows = [{"front": EXACT, "key": k, **dict(zip(G, p, strict=True))}
+            for k, p in zip(validation.exact.keys, validation.exact.points, strict=True)]
+    for label, run in validation.runs.items():
+        rows += [{"front": label, "key": e.key, **e.objectives.as_dict()}
+                 for e in run.front if e.objectives is not None]
+    return pd.DataFrame(rows, columns=["front", "key", *G])
+
+
+def parse_choices(text: str | Sequence[str], allowed: Sequence[str], field_name: str) -> list[str]:
+    """``"nsga2,alns"`` -> ``["nsga2", "alns"]``, checked against the allowed names."""
+    items = [t.strip() for t in (text.split(",") if isinstance(text, str) else text) if t.strip()]
+    bad = [t for t in items if t not in allowed]
+    if not items or bad:
+        raise MatecInputError(field_name, f"must be a comma-separated subset of "
+                              f"{','.join(allowed)}, got {text!r}")
+    return list(dict.fromkeys(items))
+
+
+# ----- the whole validation ---------------------------------------------------------------------
+def validate_heuristics(instance: Instance, *, algorithms: Sequence[str] = ALGORITHMS,
+                        variants: Sequence[str] = VARIANTS, budget: str = "300evals",
+                        seed: int = 1, evaluator: str = "planner", rule: str = "energy",
+                        mode: str = "lex", settings: Any = None, store: Any = None,
+                        workers: int = 0, quiet: bool = True, evaluate: Any = None) -> Validation:
+    """Exact front, heuristic fronts, metrics and route gaps of one instance (module docstring).
+
+    ``evaluate`` replaces the MILP as the per-scenario solve (tests; default the MILP).
+    """
+    algorithms = parse_choices(algorithms, ALGORITHMS, "algorithm")
+    variants = parse_choices(variants, VARIANTS, "variant")
+    started = time.perf_counter()
+    exact = exact_front(instance, mode=mode, settings=settings, store=store, workers=workers,
+                        evaluate=evaluate)
+    runs = run_heuristics(instance, algorithms, variants, budget, seed, evaluator=evaluator,
+                          rule=rule, quiet=quiet)
+    keys = [e.key for run in runs.values() for e in run.front if e.objectives is not None]
+    optima = milp_optima(instance, keys, settings=settings, store=store, evaluate=evaluate)
+    gaps = route_gaps(runs, optima)
+    table = comparison_table(exact, runs, gaps)
+    return Validation(instance.name, exact, runs, gaps, table, {
+        "budget": budget, "seed": seed, "evaluator": evaluator, "rule": rule, "mode": mode,
+        "wall": f"{time.perf_counter() - started:.1f}s"})

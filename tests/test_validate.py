@@ -1,0 +1,190 @@
+"""Heuristic fronts vs exact fronts (matec.validate and ``matec validate``).
+
+Most tests replace the MILP by the *planner used as the exact solver* (``planner_as_exact``): the
+plumbing is then checked against facts known in advance (every route gap is zero, a heuristic that
+sees every scenario finds every exact point and has HV ratio 1). The tests marked ``solver`` use the
+real MILP.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from matec.assign.evaluators import Evaluation as HeuristicPoint
+from matec.assign.front import HeuristicResult
+from matec.cli import main
+from matec.errors import MatecError, MatecInputError
+from matec.instance import Instance
+from matec.metrics import coverage, hypervolumes
+from matec.objectives import Objectives
+from matec.refine.evaluation import Evaluation, SolvedPoint, checked_point
+from matec.scenario import Scenario
+from matec.validate import (
+    EXACT,
+    ExactFront,
+    comparison_table,
+    exact_points_found,
+    fronts_frame,
+    parse_choices,
+    route_gaps,
+    validate_heuristics,
+)
+
+G = ["G1", "G2", "G3", "G4"]
+
+
+def planner_as_exact(instance: Instance, key: str, mode: str, settings: object) -> Evaluation:
+    """A stand-in for the MILP: the planner's validated schedule, reported as 'optimal'."""
+    from matec.heuristics.planner import plan
+
+    started = time.perf_counter()
+    result = plan(instance, Scenario.from_key(instance, key))
+    if not result.ok:
+        return Evaluation(key, "error", (), message=result.message)
+    point = checked_point(instance, result.schedule, "optimal", 0.0)
+    return Evaluation(key, "optimal", (point,), time.perf_counter() - started)
+
+
+def failing_solve(instance: Instance, key: str, mode: str, settings: object) -> Evaluation:
+    """A solver that always fails."""
+    return Evaluation(key, "error", (), message="RuntimeError: no solver here")
+
+
+def heuristic_result(label: str, points: list[tuple[str, tuple[float, ...]]]) -> HeuristicResult:
+    """A hand-made heuristic run with the given (key, G1..G4) front."""
+    front = [HeuristicPoint(key, (), Objectives(*vector), ()) for key, vector in points]
+    algorithm, variant = label.split("-")
+    return HeuristicResult("hand", algorithm, variant, "planner", 1, "10evals", front, 10, 10, 0.1)
+
+
+def optimum(key: str, vector: tuple[float, ...]) -> Evaluation:
+    """A hand-made lexicographic optimum."""
+    return Evaluation(key, "optimal", (SolvedPoint(Objectives(*vector), "optimal"),))
+
+
+def test_route_gaps_are_relative_to_the_milp() -> None:
+    """gap = (planner - MILP) / MILP per objective; G1 below the MILP's optimum is flagged."""
+    runs = {"nsga2-improved": heuristic_result("nsga2-improved", [
+        ("s1", (110, 50, 2000, 900)), ("s2", (90, 40, 1800, 800))])}
+    optima = {"s1": optimum("s1", (100, 50, 1000, 900)), "s2": optimum("s2", (100, 40, 1800, 800))}
+    gaps = route_gaps(runs, optima)
+    assert list(gaps["key"]) == ["s1", "s2"]
+    assert gaps.loc[0, "gap_G1"] == pytest.approx(0.1) and gaps.loc[0, "gap_G3"] == pytest.approx(1)
+    assert gaps.loc[0, "gap_G2"] == 0 and not gaps.loc[0, "planner_better_G1"]
+    assert gaps.loc[1, "gap_G1"] == pytest.approx(-0.1) and gaps.loc[1, "planner_better_G1"]
+    assert not gaps["route_optimal"].any()
+
+
+def test_route_gaps_mark_missing_optima() -> None:
+    """A scenario the MILP did not solve has NaN gaps and status 'missing', never a zero gap."""
+    runs = {"alns-benchmark": heuristic_result("alns-benchmark", [("s1", (1, 1, 1, 1))])}
+    gaps = route_gaps(runs, {})
+    assert gaps.loc[0, "milp_status"] == "missing" and np.isnan(gaps.loc[0, "gap_G1"])
+    assert not gaps.loc[0, "route_optimal"]
+
+
+def test_exact_points_found_counts_equal_vectors_only() -> None:
+    """Only exact vectors reproduced by the heuristic count; dominated or nearby ones do not."""
+    exact = np.array([[1, 2, 3, 4], [2, 1, 3, 4], [3, 3, 1, 1]], dtype=float)
+    heuristic = np.array([[1, 2, 3, 4], [2, 1, 3, 4.5], [3, 3, 1, 1]], dtype=float)
+    assert exact_points_found(heuristic, exact) == 2
+    assert exact_points_found(np.zeros((0, 4)), exact) == 0
+
+
+def test_comparison_table_metrics() -> None:
+    """HV ratio, both coverages and the exact-point count agree with matec.metrics."""
+    exact_points = np.array([[10, 5, 100, 50], [12, 4, 110, 45]], dtype=float)
+    exact = ExactFront(exact_points, ["e1", "e2"], "lex", True,
+                       {"candidates_solved": 3}, 0.5)
+    runs = {"nsga2-improved": heuristic_result("nsga2-improved", [
+        ("e1", (10, 5, 100, 50)), ("h2", (14, 6, 120, 60))])}
+    gaps = route_gaps(runs, {"e1": optimum("e1", (10, 5, 100, 50)),
+                             "h2": optimum("h2", (13, 6, 115, 55))})
+    table = comparison_table(exact, runs, gaps).set_index("front")
+    heur = runs["nsga2-improved"].points()
+    hv = hypervolumes({EXACT: exact_points, "h": heur})
+    row = table.loc["nsga2-improved"]
+    assert row["HV"] == pytest.approx(hv["h"])
+    assert row["HV_ratio"] == pytest.approx(hv["h"] / hv[EXACT]) and row["HV_ratio"] < 1
+    assert row["C(H,E)"] == coverage(heur, exact_points) == 0.5
+    assert row["C(E,H)"] == coverage(exact_points, heur) == 1.0
+    assert row["exact_found"] == 1 and row["route_optimal"] == 1
+    assert row["gap_G1_max"] == pytest.approx(1 / 13)
+    assert table.loc[EXACT, "HV_ratio"] == 1.0
+
+
+def test_parse_choices() -> None:
+    """Comma lists are split, deduplicated and checked."""
+    assert parse_choices("nsga2, alns,nsga2", ("nsga2", "alns"), "algorithm") == ["nsga2", "alns"]
+    with pytest.raises(MatecInputError, match="algorithm"):
+        parse_choices("nsga3", ("nsga2", "alns"), "algorithm")
+    with pytest.raises(MatecInputError):
+        parse_choices("", ("nsga2", "alns"), "algorithm")
+
+
+@pytest.fixture(scope="module")
+def planner_validation(tiny: Instance):
+    """The whole validation of the tiny case with the planner standing in for the MILP."""
+    return validate_heuristics(tiny, budget="40evals", seed=2, evaluate=planner_as_exact)
+
+
+def test_with_planner_as_exact_every_gap_is_zero(planner_validation) -> None:
+    """When the 'exact' solver is the planner itself, the planner's routes are 'optimal'."""
+    gaps = planner_validation.gaps
+    assert len(gaps) == sum(len(r.front) for r in planner_validation.runs.values()) > 0
+    assert (gaps["milp_status"] == "optimal").all()
+    assert (gaps[[f"gap_{g}" for g in G]] == 0).all().all() and gaps["route_optimal"].all()
+
+
+def test_heuristics_that_see_every_scenario_find_the_exact_front(planner_validation,
+                                                                 tiny: Instance) -> None:
+    """40 evaluations cover the tiny case's 12 scenarios: every exact point found, ratio 1."""
+    table = planner_validation.table.set_index("front")
+    n_exact = len(planner_validation.exact.points)
+    assert n_exact >= 1 and planner_validation.exact.proven
+    assert list(table.index) == [EXACT, "nsga2-improved", "nsga2-benchmark", "alns-improved",
+                                 "alns-benchmark"]
+    for label, run in planner_validation.runs.items():
+        if run.distinct < 12:
+            continue  # the search did not visit every scenario: no claim
+        assert table.loc[label, "exact_found"] == n_exact
+        assert table.loc[label, "HV_ratio"] == pytest.approx(1.0)
+        assert table.loc[label, "C(H,E)"] == table.loc[label, "C(E,H)"] == 1.0
+    assert any(run.distinct == 12 for run in planner_validation.runs.values())
+
+
+def test_validation_files(planner_validation, tmp_path: Path) -> None:
+    """validation.csv is the table; fronts.csv holds every front; the picture is written."""
+    files = planner_validation.write(tmp_path)
+    assert {p.name for p in files} == {"validation.csv", "route_gaps.csv", "fronts.csv",
+                                       "fronts.png"}
+    table = pd.read_csv(tmp_path / "validation.csv")
+    assert list(table["front"]) == list(planner_validation.table["front"])
+    fronts = pd.read_csv(tmp_path / "fronts.csv")
+    expected = fronts_frame(planner_validation)
+    assert list(fronts["front"]) == list(expected["front"])
+    assert list(fronts["key"]) == list(expected["key"])
+    assert np.array_equal(fronts[G].to_numpy(float), expected[G].to_numpy(float))
+    exact = fronts[fronts["front"] == EXACT][G].to_numpy(float)
+    assert np.array_equal(exact, planner_validation.exact.points)
+    assert (tmp_path / "fronts.png").stat().st_size > 1000
+
+
+def test_empty_exact_front_is_a_clear_error(tiny: Instance) -> None:
+    """If every solve fails, the user learns why instead of getting a KeyError."""
+    with pytest.raises(MatecError, match="exact front of tiny-6x6-3t-2a is empty.*no solver here"):
+        validate_heuristics(tiny, budget="5evals", evaluate=failing_solve)
+
+
+def test_cli_validate_rejects_unknown_algorithms(capsys: pytest.CaptureFixture[str],
+                                                tmp_path: Path) -> None:
+    """A bad --algorithm gives one line on stderr and exit 1."""
+    code = main(["validate", "instances/tiny-6x6-3t-2a.json", "--algorithm", "nsga3",
+                 "--store", str(tmp_path / "s.sqlite"), "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 1 and "algorithm" in err and "Traceback" not in err
