@@ -20,8 +20,11 @@ from __future__ import annotations
 import heapq
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from matec.aisles import find_aisles
-from matec.grid import Cell, CellKind
+from matec.errors import MatecInputError
+from matec.grid import UNREACHABLE, Cell, CellKind
 from matec.heuristics.reservation import ReservationTable
 from matec.instance import Instance
 from matec.travel import TravelGraph
@@ -32,11 +35,11 @@ HEURISTICS = ("exact", "manhattan")
 class Space:
     """Integer-indexed cells of one instance: neighbours, aisles, distance maps (cached)."""
 
-    def __init__(self, instance: Instance, travel: TravelGraph | None = None) -> None:
+    def __init__(self, instance: Instance) -> None:
         grid = instance.grid
         self.width, self.height = grid.width, grid.height
         self.n_cells = self.width * self.height
-        self.travel = travel or TravelGraph(instance)
+        self.travel: TravelGraph = _SpaceTravelGraph(instance, self)
         self.free = [grid.is_free(self.cell(i)) for i in range(self.n_cells)]
         self.neighbours: list[tuple[int, ...]] = []
         for i in range(self.n_cells):
@@ -61,8 +64,31 @@ class Space:
         """Exact movement-rule distances of every cell to ``dest`` (-1: unreachable)."""
         dist = self._dist.get(dest)
         if dist is None:
-            dist = self.travel.distances_from(self.cell(dest)).ravel().tolist()
+            dist = self._bfs(dest)
             self._dist[dest] = dist
+        return dist
+
+    def _bfs(self, source: int) -> list[int]:
+        """Breadth-first distances from ``source`` under the movement rule, on integer indices.
+
+        Same result as :meth:`matec.grid.Grid.distances_from` (tested), several times faster:
+        paths run over free cells; the source and the last cell may be service cells.
+        """
+        dist = [-1] * self.n_cells
+        dist[source] = 0
+        free, nbrs = self.free, self.neighbours
+        frontier, d = [source], 0
+        while frontier:
+            d += 1
+            reached = []
+            for cell in frontier:
+                if cell != source and not free[cell]:
+                    continue
+                for n in nbrs[cell]:
+                    if dist[n] < 0:
+                        dist[n] = d
+                        reached.append(n)
+            frontier = reached
         return dist
 
     def manhattan_to(self, dest: int) -> list[int]:
@@ -71,6 +97,28 @@ class Space:
         exact = self.distances_to(dest)
         return [-1 if exact[i] < 0 else abs(i % self.width - dx) + abs(i // self.width - dy)
                 for i in range(self.n_cells)]
+
+
+class _SpaceTravelGraph(TravelGraph):
+    """The instance's travel graph, answering distances from the space's fast BFS maps."""
+
+    def __init__(self, instance: Instance, space: Space) -> None:
+        super().__init__(instance)
+        self._space = space
+
+    def distances_from(self, cell: Cell) -> np.ndarray:
+        """Distance array ``[y, x]`` from a cell (same values as the grid's BFS)."""
+        space = self._space
+        flat = space.distances_to(space.index(cell))
+        return np.asarray(flat, dtype=np.int64).reshape(space.height, space.width)
+
+    def distance(self, a: Cell, b: Cell) -> int:
+        """Shortest number of moves from ``a`` to ``b`` (raises if unreachable)."""
+        space = self._space
+        d = space.distances_to(space.index(a))[space.index(b)]
+        if d == UNREACHABLE:
+            raise MatecInputError("instance", f"cell {list(b)} is unreachable from {list(a)}")
+        return d
 
 
 @dataclass(frozen=True)
@@ -143,6 +191,19 @@ def _latest_arrival(table: ReservationTable, req: LegRequest) -> int:
     return min(starts, default=2**62) - req.dwell - 1
 
 
+def _earliest_window(table: ReservationTable, req: LegRequest, t_min: int) -> int:
+    """First arrival second ``>= t_min`` at which ``dest`` is free for the whole dwell."""
+    busy = sorted(t for t, agv in table.times_at.get(req.dest, {}).items()
+                  if agv != req.agv and t >= t_min)
+    arrival = t_min
+    for t in busy:
+        if t > arrival + req.dwell:
+            break
+        if t >= arrival:
+            arrival = t + 1
+    return arrival
+
+
 def _earliest_park(table: ReservationTable, req: LegRequest) -> int | None:
     """First second from which ``dest`` is free for ever (None: never, another AGV parks there)."""
     if any(agv != req.agv for _, agv in table.blocks.get(req.dest, ())):
@@ -160,15 +221,17 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
     h = space.distances_to(dest) if limits.heuristic == "exact" else space.manhattan_to(dest)
     if h[origin] < 0:
         return None
-    latest = _latest_arrival(table, req)
-    if t0 + h[origin] > latest:
-        return None  # the destination is taken for good before the AGV can get there
-    not_before = t0
+    # Arrival window at the destination: a lower bound ``not_before`` (earliest free dwell, or
+    # free for ever when parking) sharpens h to max(h, not_before - t), still consistent.
+    not_before = _earliest_window(table, req, t0 + h[origin])
     if req.park:
         earliest = _earliest_park(table, req)
         if earliest is None:
             return None
-        not_before = max(t0, earliest)
+        not_before = max(not_before, earliest)
+    latest = _latest_arrival(table, req)
+    if not_before > latest:
+        return None  # the destination is taken for good before the AGV can get there
     free, nbrs, aisle = space.free, space.neighbours, space.aisle
     timed, blocks = table.timed, table.blocks
     max_t = min(max(t0 + h[origin], not_before) + limits.max_delay, latest)
@@ -178,15 +241,6 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
     macro: dict[int, list[int]] = {}
     closed: set[int] = set()
     heap = [(max(h[origin], not_before - t0), -t0, start_key)]
-
-    def owner(cell: int, t: int) -> int | None:
-        other = timed.get(t * nc + cell)
-        if other is not None and other != me:
-            return other
-        for s, agv in blocks.get(cell, ()):
-            if agv != me and t >= s:
-                return agv
-        return None
 
     while heap:
         _, negt, key = heapq.heappop(heap)
@@ -213,7 +267,14 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
             nkey = base + v
             if nkey in parent:
                 continue
-            other = owner(v, nt)
+            other = timed.get(nkey)
+            if other == me:
+                other = None
+            if other is None and v in blocks:
+                for s, agv in blocks[v]:
+                    if agv != me and nt >= s:
+                        other = agv
+                        break
             if other is None and v != c:
                 mover = timed.get(t * nc + v)
                 if mover is not None and mover != me and timed.get(base + c) == mover:
@@ -262,8 +323,8 @@ def _back_out(space: Space, table: ReservationTable, req: LegRequest, parent: di
                 stats.deadlock_wait = max(stats.deadlock_wait, 2 * added_time)
             return
         steps.append(when * nc + back)
-        if aisle[back] != lane or table.owner(here, when + 1, me) != oncoming:
-            break  # out of the aisle, or the oncoming AGV no longer follows: resolved
+        if aisle[back] != lane or table.owner(back, when + 1, me) != oncoming:
+            break  # out of the aisle, or the oncoming AGV no longer pushes: resolved
         chain_key, here = previous, back
     node = steps[-1]
     if node in parent:
@@ -275,7 +336,8 @@ def _back_out(space: Space, table: ReservationTable, req: LegRequest, parent: di
     heapq.heappush(heap, (max(when - t0 + hv, not_before - t0), -when, node))
 
 
-def _reconstruct(parent: dict[int, int], macro: dict[int, list[int]], key: int, nc: int) -> list[int]:
+def _reconstruct(parent: dict[int, int], macro: dict[int, list[int]], key: int,
+                nc: int) -> list[int]:
     cells: list[int] = []
     while key >= 0:
         cells.append(key % nc)

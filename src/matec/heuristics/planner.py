@@ -25,8 +25,7 @@ from matec.instance import Instance
 from matec.objectives import Objectives
 from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
-from matec.schedule import AGVRoute, Event, Schedule, agv_energy, compute_objectives
-from matec.travel import TravelGraph
+from matec.schedule import AGVRoute, Event, Schedule
 
 WORKSTATION_CHOICES = ("nearest", "earliest")
 EVENT_OF_LEG = {"to_pod": "lift", "to_station": "station", "back_to_pod": "release"}
@@ -79,7 +78,7 @@ def space_of(instance: Instance) -> Space:
         return hit[1]
     if len(_SPACES) >= 8:
         _SPACES.pop(next(iter(_SPACES)))
-    space = Space(instance, TravelGraph(instance))
+    space = Space(instance)
     _SPACES[id(instance)] = (instance, space)
     return space
 
@@ -151,7 +150,7 @@ class _Run:
         return [(space.index(w.cell), w.id) for w in inst.workstations]
 
     def route(self, a: int, k: int, start: int) -> _Planned | None:
-        """A* for leg ``k`` of AGV ``a`` leaving at ``start`` (best workstation if there is a choice)."""
+        """A* for leg ``k`` of AGV ``a`` from ``start`` (best workstation if there is a choice)."""
         spec, origin = self.specs[a][k], self._origin(a, k)
         best: tuple[int, _Planned] | None = None
         for dest, station in self._destinations(a, k):
@@ -386,13 +385,14 @@ class _Run:
         schedule = Schedule(self.instance.name, routes,
                             meta={"planner": "matec.heuristics", "rule": self.rule.name,
                                   "scenario": self.scenario.key})
-        schedule.objectives = compute_objectives(schedule, self.instance)
+        energies = [route_energy(route, self.instance) for route in routes]
+        schedule.objectives = Objectives.from_agvs([r.finish for r in routes], energies)
         bound = scenario_bound(self.instance, self.scenario, self.space.travel)
         wasted_time: dict[str, int] = {}
         wasted_energy: dict[str, float] = {}
-        for route, agv_bound in zip(routes, bound.agvs, strict=True):
+        for route, energy, agv_bound in zip(routes, energies, bound.agvs, strict=True):
             wasted_time[route.id] = route.finish - agv_bound.time
-            wasted_energy[route.id] = agv_energy(route, self.instance) - agv_bound.energy
+            wasted_energy[route.id] = energy - agv_bound.energy
         return PlanResult(schedule, schedule.objectives, True,
                           f"planned {sum(map(len, self.legs))} legs with rule {self.rule.name}",
                           wasted_time, wasted_energy, dict(self.stats))
@@ -409,6 +409,28 @@ class _Run:
                                     planned.station if spec.kind == "to_station" else None))
             positions += [cell(path.request.dest)] * path.request.dwell
         return AGVRoute(self.ids[a], self.tasks[a], positions, events)
+
+
+def route_energy(route: AGVRoute, instance: Instance) -> float:
+    """Energy of one route, as :func:`matec.schedule.agv_energy` computes it, in O(events).
+
+    ``agv_energy`` scans every second; this sums the loaded intervals ``[lift end, release end)``
+    instead (the tests check both agree on every schedule the planner writes).
+    """
+    p = instance.parameters
+    lifts = {e.task: e.t + p.lift_time for e in route.events if e.kind == "lift"}
+    intervals = [(lifts[e.task], e.t + p.release_time) for e in route.events
+                 if e.kind == "release" and e.task in lifts]
+    if p.energy_model == "per_second":
+        loaded = sum(max(0, min(b, route.finish) - max(a, 0)) for a, b in intervals)
+        return float(p.energy_loaded * loaded + p.energy_unloaded * (route.finish - loaded))
+    total = 0.0
+    positions = route.positions
+    for s in range(route.finish):
+        if positions[s] != positions[s + 1]:
+            loaded = any(a <= s < b for a, b in intervals)
+            total += p.energy_loaded if loaded else p.energy_unloaded
+    return total
 
 
 def describe(result: PlanResult) -> dict[str, Any]:
