@@ -7,8 +7,8 @@ from pathlib import Path
 
 import jsonschema
 import pytest
-from conftest import INSTANCES
 
+from conftest import INSTANCES
 from matec.errors import MatecInputError
 from matec.instance import (
     FORMAT,
@@ -214,7 +214,7 @@ def test_schema_and_loader_agree_on_structural_errors(name):
 
 @pytest.mark.parametrize("name", SEMANTIC)
 def test_semantic_errors_need_the_loader(name):
-    """Faults a schema cannot see (cells, uniqueness, reachability) pass it; the loader catches them."""
+    """Faults a schema cannot see (cells, uniqueness, reachability) pass it; the loader does not."""
     data = json.loads((BAD / f"{name}.json").read_text())
     assert _validator().is_valid(data)
     with pytest.raises(MatecInputError):

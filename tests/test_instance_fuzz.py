@@ -10,10 +10,10 @@ from __future__ import annotations
 import copy
 import json
 
-from conftest import INSTANCES
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from conftest import INSTANCES
 from matec.errors import MatecInputError
 from matec.instance import Instance, dumps_instance, loads_instance
 
@@ -120,7 +120,7 @@ def test_random_text(text):
 
 
 def test_deep_nesting_is_an_input_error():
-    """JSON nested deeper than Python's recursion limit is reported, not raised as RecursionError."""
+    """JSON nested deeper than the recursion limit is an input error, not a RecursionError."""
     _must_not_crash("[" * 100_000 + "]" * 100_000)
     deep = copy.deepcopy(BASE)
     deep["description"] = json.loads("[" * 500 + "]" * 500)

@@ -438,6 +438,6 @@ def validate_schedule(schedule: Schedule, instance: Instance) -> ValidationRepor
     if schedule.objectives is not None:
         for name, stated, real in zip(OBJECTIVE_NAMES, schedule.objectives.as_tuple(),
                                       objectives.as_tuple(), strict=True):
-            if abs(stated - real) > OBJECTIVE_TOLERANCE * max(1.0, abs(real)):
+            if not abs(stated - real) <= OBJECTIVE_TOLERANCE * max(1.0, abs(real)):  # NaN too
                 out.append(Violation("objective", f"{name} stated {stated:g}, recomputed {real:g}"))
     return ValidationReport(out, objectives, times, energies)
