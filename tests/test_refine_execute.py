@@ -2,21 +2,36 @@
 
 from __future__ import annotations
 
+import zlib
+
 import pytest
 
-from matec.refine.algorithm import solve_front
-from matec.refine.evaluation import Evaluation
+from matec.objectives import Objectives
+from matec.refine.algorithm import bound_table, solve_front
+from matec.refine.evaluation import Evaluation, SolvedPoint
 from matec.refine.execute import ExecutorSpec, InlineExecutor, SolveRunner, open_executor
 from matec.refine.store import ResultStore
 
 
-def explode_on_k1_first(instance, key, mode, settings):  # noqa: ANN001
-    """An evaluate function that fails for every scenario where A1 starts with K1."""
-    if key.startswith("A1:K1"):
-        raise RuntimeError("simulated solver crash")
-    from matec.refine.evaluation import milp_evaluate
+def bound_plus_noise(instance, key, mode, settings):  # noqa: ANN001
+    """A cheap stand-in for the MILP (plumbing tests only): the bound plus a key-dependent delay
+    of 0..6 s, as if the AGVs had waited; energies grow with it at the unloaded rate."""
+    from matec.relaxation.bounds import scenario_bound
+    from matec.scenario import Scenario
 
-    return milp_evaluate(instance, key, mode, settings)
+    bound = scenario_bound(instance, Scenario.from_key(instance, key)).objectives
+    g1, g2, g3, g4 = bound.as_tuple()
+    delay = zlib.crc32(key.encode()) % 7
+    point = SolvedPoint(Objectives(g1 + delay, g2 + delay // 2, g3 + 200 * delay,
+                                   g4 + 100 * delay), "optimal")
+    return Evaluation(key, "optimal", (point,))
+
+
+def crash_when_a1_starts_with_k1(instance, key, mode, settings):  # noqa: ANN001
+    """Like :func:`bound_plus_noise`, but raises for every scenario where A1 starts with K1."""
+    if key.startswith("A1:K1,"):
+        raise RuntimeError("simulated solver crash")
+    return bound_plus_noise(instance, key, mode, settings)
 
 
 def test_inline_executor_runs_at_once_and_keeps_exceptions():
@@ -36,15 +51,87 @@ def test_open_executor_in_process_and_pool():
         assert sorted(executor.map(abs, [-3, 2])) == [2, 3]
 
 
-def test_runner_keeps_at_most_max_in_flight(tiny):
-    """The runner never asks for more scenarios than it has free slots."""
-    in_flight = []
-    picked = iter(["A1:K1|A2:K2,K3", "A1:K2|A2:K1,K3", "A1:K3|A2:K1,K2"])
+def test_runner_asks_for_work_only_when_a_slot_is_free(tiny):
+    """With one slot the runner picks, solves and reports one scenario at a time, in order."""
+    keys = ["A1:K1|A2:K2,K3", "A1:K2|A2:K1,K3", "A1:K3|A2:K1,K2"]
+    picked, done = iter(keys), []
 
     def fake(instance, key, mode, settings):  # noqa: ANN001
+        assert len(done) == keys.index(key)  # the previous one is reported before this starts
         return Evaluation(key, "infeasible")
 
     runner = SolveRunner(tiny, InlineExecutor(), max_in_flight=1, evaluate=fake)
-    runner.drive(lambda: next(picked, None), lambda e: in_flight.append(e.key))
-    assert in_flight == ["A1:K1|A2:K2,K3", "A1:K2|A2:K1,K3", "A1:K3|A2:K1,K2"]
-    assert runner.stats.solved == 3 and runner.stats.reused == 0
+    runner.drive(lambda: next(picked, None), lambda e: done.append(e.key))
+    assert done == keys
+    assert (runner.stats.solved, runner.stats.reused) == (3, 0)
+
+
+def test_failed_solves_in_a_pool_are_recorded_and_the_run_goes_on(reference, tmp_path):
+    """Scenarios whose evaluation raises in a worker process become 'error' rows in the store;
+    the other solves finish and the front is built from them."""
+    store = tmp_path / "r.sqlite"
+    result = solve_front(reference, method="algorithm1", workers=2, store=store,
+                         evaluate=crash_when_a1_starts_with_k1)
+    errors = [k for k, e in result.evaluations.items() if e.status == "error"]
+    assert errors and all(k.startswith("A1:K1,") for k in errors)
+    assert all("simulated solver crash" in result.evaluations[k].message for k in errors)
+    assert result.front and not result.exact and set(result.unresolved) == set(errors)
+    assert result.stats.failed == len(errors)
+    with ResultStore(store) as opened:
+        assert opened.count(reference.content_hash) == len(result.evaluations)
+
+
+class Interrupt(KeyboardInterrupt):
+    """What Ctrl-C raises, raised by the test after some solves."""
+
+
+@pytest.mark.parametrize("workers", [0, 2])
+def test_interrupted_run_resumes_with_the_same_front(reference, tmp_path, workers):
+    """Stop a run (as Ctrl-C would) after 5 new solves: they are in the store; the resumed run
+    reuses them, solves only the rest and finds the front of an uninterrupted run."""
+    bounds = bound_table(reference)
+    whole = solve_front(reference, method="prune", workers=workers, evaluate=bound_plus_noise,
+                        bounds=bounds)
+    seen = []
+
+    def stop_after_five(evaluation: Evaluation) -> None:
+        seen.append(evaluation.key)
+        if len(seen) == 5:
+            raise Interrupt
+
+    store = tmp_path / "r.sqlite"
+    with pytest.raises(KeyboardInterrupt):
+        solve_front(reference, method="prune", workers=workers, evaluate=bound_plus_noise,
+                    bounds=bounds, store=store, on_result=stop_after_five)
+    with ResultStore(store) as opened:
+        stored = opened.count(reference.content_hash)
+    assert 5 <= stored < len(whole.evaluations)
+    resumed = solve_front(reference, method="prune", workers=workers, evaluate=bound_plus_noise,
+                          bounds=bounds, store=store)
+    assert resumed.stats.reused == stored  # every stored solve is used again
+    assert resumed.distinct_vectors == whole.distinct_vectors
+    assert resumed.stats.solved + resumed.stats.reused == len(resumed.evaluations)
+
+
+# ----- the real MILP: in-process vs process pool vs Dask -------------------------------------
+@pytest.fixture(scope="module")
+def tiny_inline(tiny):
+    """Bound-and-prune on the tiny instance with the MILP, in process."""
+    pytest.importorskip("matec.milp.solve", reason="the MILP solve layer (issue 4) is not here")
+    return solve_front(tiny, method="prune", workers=0)
+
+
+@pytest.mark.solver
+def test_dask_cluster_gives_the_same_front(tiny, tiny_inline):
+    """A LocalCluster started here (one worker, two threads, in process) solves the scenarios
+    through ``--scheduler`` and finds the in-process front; the schedules are valid."""
+    distributed = pytest.importorskip("distributed")
+    from matec.schedule import schedule_from_dict, validate_schedule
+
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster:
+        result = solve_front(tiny, method="prune", scheduler=cluster.scheduler_address)
+    assert result.stats.solved == len(result.evaluations) > 0
+    assert result.distinct_vectors == tiny_inline.distinct_vectors
+    for point in result.front:
+        assert validate_schedule(schedule_from_dict(point.schedule), tiny).ok

@@ -19,10 +19,11 @@ non-dominated vector. Strict dominance would solve a few more scenarios for noth
 
 Bound-and-prune: one queue of all scenarios in *bound order* (default ``"sum"``: the sum of the
 bounds, each objective normalised to [0, 1] over all scenarios; ``"lex"``: lexicographic G1, G2,
-G3, G4; ties by key). A free solver slot takes the next scenario whose LB is not weakly dominated by
-any true point found so far; everything weakly dominated is dropped for good. By the same argument
-the set of non-dominated *vectors* equals Algorithm 1's (and that of solving every scenario), for
-any order and any number of workers; only the number of solves changes.
+G3, G4; ties by table order). A free solver slot takes the next scenario whose LB is not weakly
+dominated by any true point found so far; everything weakly dominated is dropped for good. On
+resume, stored results of any scenarios are taken first (they cost nothing and prune the queue).
+By the same argument the set of non-dominated *vectors* equals Algorithm 1's (and that of solving
+every scenario), for any order and any number of workers; only the number of solves changes.
 
 The front is exact as a set of objective vectors. Its rows name the solved scenario(s) that reach
 each vector; a pruned scenario reaching an equal vector is not listed (its point adds nothing).
@@ -207,6 +208,7 @@ def bound_and_prune(bounds: pd.DataFrame, runner: SolveRunner, order: str = "sum
     keys = bounds["key"].tolist()
     values = bounds[G].to_numpy(float)
     queue = iter(candidate_order(bounds, order).tolist())
+    keys_index = {k: i for i, k in enumerate(keys)}
     alive = np.ones(len(keys), dtype=bool)  # not yet pruned, picked or solved
     evaluations: dict[str, Evaluation] = {}
     pruned: list[str] = []
@@ -228,6 +230,11 @@ def bound_and_prune(bounds: pd.DataFrame, runner: SolveRunner, order: str = "sum
         runner.announce_total(len(evaluations) + int(alive.sum()))
 
     runner.announce_total(len(keys))
+    stored = set(runner.stored_keys)
+    resume_first = [keys[i] for i in candidate_order(bounds, order).tolist() if keys[i] in stored]
+    for key in resume_first:  # stored results are free: let them prune first (resume)
+        alive[keys_index[key]] = False
+    runner.drive(_picker(resume_first), store)
     runner.drive(pick, store)
     p_init = list(bounds["key"].to_numpy()[init_mask(bounds)])
     return Refinement("prune", runner.mode, bounds, p_init, [], pruned, evaluations,

@@ -117,16 +117,16 @@ def milp_evaluate(instance: Instance, key: str, mode: str, settings: Any) -> Eva
     non-dominated set by the epsilon-constraint method. Exceptions become ``"error"`` evaluations,
     so one failing solve never stops a run.
     """
-    from matec.milp.solve import solve_scenario, solve_scenario_front
+    from matec.milp import solve as milp
     from matec.scenario import Scenario
 
     start = time.perf_counter()
     try:
         scenario = Scenario.from_key(instance, key)
         if mode == "front":
-            results = list(solve_scenario_front(instance, scenario, settings=settings))
+            results = list(milp.solve_scenario_front(instance, scenario, settings=settings))
         else:
-            results = [solve_scenario(instance, scenario, objective="lex", settings=settings)]
+            results = [milp.solve_scenario(instance, scenario, objective="lex", settings=settings)]
         points, statuses = _points_of(instance, results)
         status = worst_status(statuses) if results else "error"
         if status == "optimal" and not points:
@@ -136,4 +136,4 @@ def milp_evaluate(instance: Instance, key: str, mode: str, settings: Any) -> Eva
     except Exception as exc:  # noqa: BLE001 - a failed solve is recorded, the run goes on
         message = f"{type(exc).__name__}: {exc}"
         return Evaluation(key, "error", (), time.perf_counter() - start,
-                          message=message + "\n" + traceback.format_exc(limit=3)[-600:])
+                          message=message + "\n" + traceback.format_exc(limit=-3)[-800:])

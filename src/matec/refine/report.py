@@ -46,7 +46,17 @@ def front_frame(result: Refinement) -> pd.DataFrame:
     rows = [{"point": i + 1, "key": p.key, **p.objectives.as_dict(), "status": p.status,
              "proven": p.proven, "schedule": f"front-{i + 1}.json"}
             for i, p in enumerate(result.front)]
-    return pd.DataFrame(rows, columns=["point", "key", *G, "status", "proven", "schedule"])
+    columns = ["point", "key", *G, "status", "proven", "schedule"]
+    return _integral(pd.DataFrame(rows, columns=columns))
+
+
+def _integral(frame: pd.DataFrame) -> pd.DataFrame:
+    """Show whole-number objective columns as integers (seconds, and joules with integer rates)."""
+    for g in G:
+        column = frame[g]
+        if len(column) and column.notna().all() and (column % 1 == 0).all():
+            frame[g] = column.astype("int64")
+    return frame
 
 
 def scenarios_frame(result: Refinement) -> pd.DataFrame:
@@ -78,7 +88,7 @@ def points_frame(result: Refinement) -> pd.DataFrame:
     rows = [{"key": k, **p.objectives.as_dict(), "status": p.status,
              "on_front": (k, p.objectives.as_tuple()) in front}
             for k, e in result.evaluations.items() for p in e.points]
-    return pd.DataFrame(rows, columns=["key", *G, "status", "on_front"])
+    return _integral(pd.DataFrame(rows, columns=["key", *G, "status", "on_front"]))
 
 
 def counts_frame(result: Refinement, *, with_paper: bool = True) -> pd.DataFrame:

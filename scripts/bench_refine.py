@@ -1,0 +1,141 @@
+"""Benchmark of the two-stage refinement (issue 5).
+
+1. The reference case (instances/paper-10x10-5t-3a.json): wall time of the whole refinement and
+   the number of MILP solves of Algorithm 1 vs bound-and-prune (both orders), side by side, each
+   from scratch (a fresh store), plus a check that all fronts are equal.
+2. The paper's 21 x 47 layout with growing task subsets (tasks x AGVs, default 5/3, 6/3, 7/3, 8/3,
+   tasks spread by a seed): `matec solve --method prune` in a child process under a time cap per
+   size (default 600 s), to find the largest instance whose exact front is found in time.
+
+Usage:  .venv/bin/python scripts/bench_refine.py [--workers 2] [--cap 600] [--sizes 5x3,6x3,8x3]
+        [--skip-reference] [--skip-layout] [--out out/bench_refine]
+Writes reference.csv, layout.csv and bench.json to --out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parents[1]
+REFERENCE = ROOT / "instances" / "paper-10x10-5t-3a.json"
+VARIANTS = (("algorithm1", "sum"), ("prune", "sum"), ("prune", "lex"))
+
+
+def bench_reference(workers: int) -> pd.DataFrame:
+    """Each method on the reference case from scratch: wall time, solves, front size."""
+    from matec.instance import load_instance
+    from matec.refine.algorithm import bound_table, solve_front
+
+    instance = load_instance(REFERENCE)
+    rows, fronts = [], {}
+    for method, order in VARIANTS:
+        with tempfile.TemporaryDirectory() as tmp:
+            started = time.perf_counter()
+            bounds = bound_table(instance)
+            result = solve_front(instance, method=method, order=order, workers=workers,
+                                 store=Path(tmp) / "r.sqlite", bounds=bounds)
+            wall = time.perf_counter() - started
+        counts = result.counts()
+        fronts[(method, order)] = result.distinct_vectors
+        rows.append({"method": method, "order": order if method == "prune" else "-",
+                     "workers": workers, "wall_s": round(wall, 2),
+                     "milp_solves": counts["new_solves"], "p_init": counts["p_init"],
+                     "c_add": counts["c_add"], "front_points": counts["front_points"],
+                     "front_vectors": counts["front_vectors"], "exact": result.exact})
+    table = pd.DataFrame(rows)
+    base = fronts[VARIANTS[0]]
+    table["same_front_as_algorithm1"] = [fronts[v] == base for v in VARIANTS]
+    return table
+
+
+def layout_instance_file(n_tasks: int, n_agvs: int, seed: int, folder: Path) -> Path:
+    """A task subset of the paper's 21x47 layout, written as an instance file."""
+    from matec.instance import save_instance
+    from matec.layouts import layout_instance, paper_layout
+
+    name = f"paper-21x47-{n_tasks}t-{n_agvs}a-s{seed}"
+    instance = layout_instance(paper_layout(), name=name, n_tasks=n_tasks, n_agvs=n_agvs, seed=seed)
+    path = folder / f"{name}.json"
+    save_instance(instance, path)
+    return path
+
+
+def bench_layout(sizes: list[tuple[int, int]], cap: float, workers: int, seed: int,
+                 folder: Path) -> pd.DataFrame:
+    """`matec solve --method prune` per size under a time cap (child process)."""
+    rows = []
+    for n_tasks, n_agvs in sizes:
+        path = layout_instance_file(n_tasks, n_agvs, seed, folder)
+        out = folder / path.stem
+        command = [sys.executable, "-m", "matec.cli", "solve", str(path), "--method", "prune",
+                   "--workers", str(workers), "--out", str(out), "--no-picture", "--fresh"]
+        started = time.perf_counter()
+        try:
+            proc = subprocess.run(command, capture_output=True, text=True, timeout=cap,
+                                  env={**os.environ, "PYTHONUNBUFFERED": "1"})
+            wall, finished = time.perf_counter() - started, proc.returncode == 0
+        except subprocess.TimeoutExpired:
+            wall, finished = cap, False
+        summary = json.loads((out / "summary.json").read_text()) if finished else {}
+        counts = summary.get("counts", {})
+        rows.append({"tasks": n_tasks, "agvs": n_agvs, "seed": seed,
+                     "scenarios": counts.get("scenarios"), "wall_s": round(wall, 1),
+                     "finished": finished, "exact": summary.get("exact", False),
+                     "milp_solves": counts.get("new_solves"), "pruned": counts.get("pruned"),
+                     "front_vectors": counts.get("front_vectors")})
+        print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
+        if not finished:
+            break  # larger sizes will not finish either
+    return pd.DataFrame(rows)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--cap", type=float, default=600.0, help="seconds per layout size")
+    parser.add_argument("--sizes", default="5x3,6x3,7x3,8x3", help="tasks x AGVs, comma-separated")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--skip-reference", action="store_true")
+    parser.add_argument("--skip-layout", action="store_true")
+    parser.add_argument("--out", default=str(ROOT / "out" / "bench_refine"))
+    args = parser.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    report: dict = {"workers": args.workers, "cpus": os.cpu_count()}
+    if not args.skip_reference:
+        table = bench_reference(args.workers)
+        table.to_csv(out / "reference.csv", index=False)
+        print("reference case (paper-10x10-5t-3a), each from scratch:")
+        print(table.to_string(index=False))
+        a1 = int(table.loc[0, "milp_solves"])
+        best = int(table["milp_solves"].iloc[1:].min())
+        print(f"MILP solves: Algorithm 1 {a1}, bound-and-prune {best} "
+              f"({a1 / max(best, 1):.1f}x fewer)\n")
+        report["reference"] = table.to_dict(orient="records")
+    if not args.skip_layout:
+        sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
+        print(f"21x47 layout, bound-and-prune, cap {args.cap:g} s per size:")
+        table = bench_layout(sizes, args.cap, args.workers, args.seed, out)
+        table.to_csv(out / "layout.csv", index=False)
+        done = table[table["finished"] & table["exact"]]
+        largest = (f"{int(done.iloc[-1]['tasks'])} tasks / {int(done.iloc[-1]['agvs'])} AGVs"
+                   if len(done) else "none")
+        print(f"largest exact front within {args.cap:g} s: {largest}")
+        report["layout"] = table.to_dict(orient="records")
+        report["largest_exact"] = largest
+    (out / "bench.json").write_text(json.dumps(report, indent=1, default=str) + "\n")
+    print(f"wrote {out}/")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,113 @@
+"""``matec solve``: the exact Pareto front of an instance by two-stage refinement (issue 5)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``matec solve``."""
+    parser = sub.add_parser(
+        "solve", help="exact Pareto front: relaxation bounds + MILP per scenario",
+        description="Enumerate every scenario with its relaxation lower bound, solve the full "
+        "problem (MILP, fixed scenario) for the candidates the bounds cannot rule out, and report "
+        "the non-dominated points (the paper's Algorithm 1, or bound-and-prune). Every finished "
+        "solve is stored at once; running the same command again resumes.",
+    )
+    parser.add_argument("instance", help="instance JSON file")
+    parser.add_argument("--out", metavar="DIR", help="output folder (default out/<instance name>)")
+    run = parser.add_argument_group("method")
+    run.add_argument("--method", choices=("algorithm1", "prune"), default="algorithm1",
+                     help="algorithm1: the paper's two stages (default); prune: bound order with "
+                     "pruning by every true point found (same front, fewer solves)")
+    run.add_argument("--order", choices=("sum", "lex"), default="sum",
+                     help="bound-and-prune order: sum of normalised bounds (default) or "
+                     "lexicographic")
+    run.add_argument("--per-scenario-front", action="store_true",
+                     help="solve each scenario's own non-dominated set (epsilon-constraint) "
+                     "instead of its lexicographic optimum: the result is the exact front of the "
+                     "whole problem")
+    run.add_argument("--time-limit", type=float, metavar="S",
+                     help="time limit per MILP solver call in seconds (default: the MILP's "
+                     "default)")
+    where = parser.add_argument_group("execution")
+    where.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="N",
+                       help="local worker processes (default: number of CPUs; 0 = in this process)")
+    where.add_argument("--scheduler", metavar="ADDR",
+                       help="Dask distributed scheduler address, e.g. tcp://host:8786 (needs the "
+                       "'distributed' extra); overrides --workers")
+    where.add_argument("--store", metavar="PATH", help="results store (default DIR/results.sqlite)")
+    where.add_argument("--fresh", action="store_true",
+                       help="ignore stored results and solve everything again (new results are "
+                       "still stored)")
+    where.add_argument("--no-picture", action="store_true", help="skip front.png")
+    parser.set_defaults(func=run_solve)
+
+
+def _settings(time_limit: float | None):  # noqa: ANN202 - SolverSettings, imported lazily
+    from matec.milp.formulation import SolverSettings
+
+    return SolverSettings() if time_limit is None else SolverSettings(time_limit=time_limit)
+
+
+def run_solve(args: argparse.Namespace) -> int:
+    """Run the refinement, print the front and the counts, write the files."""
+    from tqdm import tqdm
+
+    from matec.errors import MatecInputError
+    from matec.instance import load_instance
+    from matec.refine.algorithm import bound_table, solve_front
+    from matec.refine.execute import ExecutorSpec
+    from matec.refine.report import format_report, write_outputs
+    from matec.refine.store import ResultStore
+
+    instance = load_instance(args.instance)
+    if args.workers < 0:
+        raise MatecInputError("--workers", f"must be >= 0, got {args.workers}")
+    if args.time_limit is not None and args.time_limit <= 0:
+        raise MatecInputError("--time-limit", f"must be positive, got {args.time_limit}")
+    out = Path(args.out) if args.out else Path("out") / instance.name
+    store_path = Path(args.store) if args.store else out / "results.sqlite"
+    settings = _settings(args.time_limit)
+    mode = "front" if args.per_scenario_front else "lex"
+    spec = ExecutorSpec(workers=args.workers, scheduler=args.scheduler)
+    started = time.perf_counter()
+    bounds = bound_table(instance)
+    print(f"{instance.name}: {len(bounds)} scenarios with lower bounds; method {args.method}, "
+          f"per-scenario {mode}, {spec.describe()}", flush=True)
+    bar = tqdm(total=0, unit="solve", desc="MILP solves", file=sys.stderr, dynamic_ncols=True)
+
+    def on_total(total: int) -> None:
+        bar.total = total
+        bar.refresh()
+
+    def on_result(evaluation) -> None:  # noqa: ANN001 - an Evaluation
+        bar.update(1)
+        bar.set_postfix_str(f"{evaluation.status}{' (stored)' if evaluation.from_store else ''}")
+
+    with ResultStore(store_path) as store:
+        try:
+            result = solve_front(instance, method=args.method, order=args.order, mode=mode,
+                                 settings=settings, workers=args.workers, scheduler=args.scheduler,
+                                 store=store, fresh=args.fresh, bounds=bounds,
+                                 on_result=on_result, on_total=on_total)
+        except KeyboardInterrupt:
+            bar.close()
+            stored = store.count(instance.content_hash)
+            print(f"\ninterrupted: {stored} solve(s) of {instance.name} are stored in "
+                  f"{store_path}; run the same command again to resume", file=sys.stderr)
+            return 130
+    bar.close()
+    result.wall = time.perf_counter() - started
+    files = write_outputs(result, out, picture=not args.no_picture, extra={
+        "instance": instance.name, "instance_hash": instance.content_hash,
+        "executor": spec.describe(), "settings": settings.as_dict(), "store": str(store_path)})
+    paper_like = (len(instance.tasks), len(instance.agvs)) == (5, 3)
+    print(format_report(result, paper_reference=paper_like))
+    print(f"wrote {len(files)} files to {out}/ (front.csv, all_scenarios.csv, points.csv, "
+          f"summary.json, front-*.json{', front.png' if not args.no_picture else ''})")
+    return 0

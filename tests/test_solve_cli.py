@@ -1,0 +1,176 @@
+"""``matec solve``: files, validated schedules, methods agreeing, Ctrl-C and resume (real MILP)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from matec.cli import main
+from matec.instance import load_instance
+from matec.schedule import load_schedule, validate_schedule
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ROOT / "instances" / "tiny-6x6-3t-2a.json"
+REFERENCE = ROOT / "instances" / "paper-10x10-5t-3a.json"
+G = ["G1", "G2", "G3", "G4"]
+
+pytestmark = pytest.mark.solver
+pytest.importorskip("matec.milp.solve", reason="the MILP solve layer (issue 4) is not in this build")
+
+
+def front_vectors(out: Path) -> set[tuple[float, ...]]:
+    """The distinct objective vectors of a run's front.csv."""
+    front = pd.read_csv(out / "front.csv")
+    return {tuple(float(v) for v in row) for row in front[G].itertuples(index=False)}
+
+
+def assert_front_files_valid(out: Path, instance_path: Path) -> pd.DataFrame:
+    """Every front point's schedule file passes the validator and matches its row."""
+    instance = load_instance(instance_path)
+    front = pd.read_csv(out / "front.csv")
+    assert len(front) > 0
+    for row in front.itertuples(index=False):
+        schedule = load_schedule(out / row.schedule)
+        report = validate_schedule(schedule, instance)
+        assert report.ok, report.summary()
+        assert report.objectives.as_tuple() == (row.G1, row.G2, row.G3, row.G4)
+        key = "|".join(f"{r.id}:{','.join(r.tasks) or '-'}" for r in schedule.agvs)
+        assert key == row.key  # the schedule serves that scenario
+    return front
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory) -> Path:
+    """One Algorithm 1 run of the tiny instance, in process (shared by several tests)."""
+    out = tmp_path_factory.mktemp("tiny")
+    assert main(["solve", str(TINY), "--out", str(out), "--workers", "0"]) == 0
+    return out
+
+
+def test_tiny_run_writes_every_file(tiny_run, capsys):
+    """front.csv, all_scenarios.csv, points.csv, summary.json, front.png and one schedule per
+    front point; the counts in summary.json agree with the scenario table."""
+    for name in ("front.csv", "all_scenarios.csv", "points.csv", "summary.json", "front.png",
+                 "results.sqlite"):
+        assert (tiny_run / name).stat().st_size > 0, name
+    front = assert_front_files_valid(tiny_run, TINY)
+    table = pd.read_csv(tiny_run / "all_scenarios.csv")
+    summary = json.loads((tiny_run / "summary.json").read_text())
+    counts = summary["counts"]
+    assert len(table) == counts["scenarios"] == 12
+    assert table["in_P_init"].sum() == counts["p_init"] >= 1
+    solved_count = counts["p_init"] + counts["c_add"]
+    assert table["solved"].sum() == counts["candidates_solved"] == solved_count
+    assert table["on_front"].sum() == len(front) == counts["front_points"]
+    assert summary["exact"] and set(front["status"]) == {"optimal"}
+    # each solved scenario's point is at least its lower bound, objective by objective
+    solved = table[table["solved"]]
+    for g in G:
+        assert (solved[g] >= solved[f"LB_{g}"]).all()
+
+
+def test_front_is_the_nondominated_set_of_all_scenarios(tiny_run):
+    """Solving every one of the 12 scenarios (in process) gives no vector the front lacks."""
+    from matec.pareto import nondominated_mask
+    from matec.refine.algorithm import bound_table
+    from matec.refine.evaluation import milp_evaluate
+    from matec.refine.store import ResultStore, config_of
+
+    instance = load_instance(TINY)
+    points = []
+    with ResultStore(tiny_run / "results.sqlite") as store:
+        from matec.milp.formulation import SolverSettings
+
+        config = config_of("lex", SolverSettings(), "matec.refine.evaluation.milp_evaluate")
+        stored = store.get_many(instance.content_hash, config)
+        for key in bound_table(instance)["key"]:
+            evaluation = stored.get(key) or milp_evaluate(instance, key, "lex", SolverSettings())
+            points += [p.objectives.as_tuple() for p in evaluation.points]
+    matrix = pd.DataFrame(points).to_numpy(float)
+    every = {tuple(p) for p in matrix[nondominated_mask(matrix)]}
+    assert every == front_vectors(tiny_run)
+
+
+def test_prune_gives_the_same_front_as_algorithm1(tiny_run, tmp_path):
+    """Bound-and-prune with two worker processes, from scratch, finds Algorithm 1's front with
+    no more solves than scenarios and prints the same table."""
+    code = main(["solve", str(TINY), "--out", str(tmp_path), "--workers", "2", "--method", "prune",
+                 "--no-picture"])
+    assert code == 0
+    assert front_vectors(tmp_path) == front_vectors(tiny_run)
+    assert_front_files_valid(tmp_path, TINY)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["counts"]["reused"] == 0
+    assert summary["counts"]["pruned"] + summary["counts"]["candidates_solved"] == 12
+
+
+def test_second_run_resumes_from_the_store(tiny_run, tmp_path, capsys):
+    """Running the same command again solves nothing new; --fresh solves everything again."""
+    out = tmp_path / "again"
+    out.mkdir()
+    (out / "results.sqlite").write_bytes((tiny_run / "results.sqlite").read_bytes())
+    assert main(["solve", str(TINY), "--out", str(out), "--workers", "0", "--no-picture"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["counts"]["new_solves"] == 0
+    assert summary["counts"]["reused"] == summary["counts"]["candidates_solved"]
+    assert front_vectors(out) == front_vectors(tiny_run)
+    assert "MILP solves this run" in capsys.readouterr().out
+
+
+def test_ctrl_c_stops_cleanly_and_the_rerun_completes(tiny_run, tmp_path):
+    """SIGINT after the first stored solve: exit 130, a message naming the store; the rerun
+    reuses the stored solves and ends with the same front."""
+    out = tmp_path / "interrupted"
+    store = out / "results.sqlite"
+    command = [sys.executable, "-m", "matec.cli", "solve", str(TINY), "--out", str(out),
+               "--workers", "1", "--fresh", "--no-picture"]
+    child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    deadline = time.monotonic() + 120
+    stored = 0
+    while time.monotonic() < deadline and child.poll() is None and stored == 0:
+        time.sleep(0.05)
+        if store.exists():
+            with sqlite3.connect(store) as db:
+                try:
+                    stored = db.execute("SELECT COUNT(*) FROM solves").fetchone()[0]
+                except sqlite3.OperationalError:
+                    stored = 0
+    assert child.poll() is None, "the run finished before it could be interrupted"
+    os.kill(child.pid, signal.SIGINT)
+    _, err = child.communicate(timeout=60)
+    assert child.returncode == 130, err[-2000:]
+    assert "interrupted" in err and str(store) in err
+    with sqlite3.connect(store) as db:
+        kept = db.execute("SELECT COUNT(*) FROM solves").fetchone()[0]
+    assert kept >= 1
+    assert main(["solve", str(TINY), "--out", str(out), "--workers", "0", "--no-picture"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["counts"]["reused"] >= 1
+    assert summary["counts"]["new_solves"] + summary["counts"]["reused"] == \
+        summary["counts"]["candidates_solved"]
+    assert front_vectors(out) == front_vectors(tiny_run)
+
+
+@pytest.mark.parametrize("argv, field", [(["--workers", "-1"], "--workers"),
+                                         (["--time-limit", "0"], "--time-limit")])
+def test_bad_options_give_one_line(argv, field, capsys, tmp_path):
+    """Bad option values exit 1 with one line naming the option, no traceback."""
+    assert main(["solve", str(TINY), "--out", str(tmp_path), *argv]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and field in err
+
+
+def test_missing_instance_file(capsys, tmp_path):
+    """A missing instance file is a one-line error."""
+    assert main(["solve", str(tmp_path / "nope.json")]) == 1
+    assert "nope.json" in capsys.readouterr().err
