@@ -69,11 +69,6 @@ def test_idle_agv_costs_nothing(tiny):
     assert (bound.time, bound.energy) == (0, 0)
 
 
-def _variants(instance: Instance) -> list[Instance]:
-    return [instance.with_parameters(energy_model=model, return_to_depot=back)
-            for model in ("per_second", "per_metre") for back in (True, False)]
-
-
 def _sequential_schedule(instance: Instance, scenario: Scenario, order: list[int]) -> Schedule:
     """Straight routes run one after the other (in ``order``), each waiting for the previous."""
     routes, delay = {}, 0
@@ -85,31 +80,45 @@ def _sequential_schedule(instance: Instance, scenario: Scenario, order: list[int
     return Schedule(instance.name, [routes[a] for a in scenario.agv_ids])
 
 
-@pytest.mark.parametrize(("name", "sample", "needed"), [("tiny", 12, 30), ("reference", 24, 12)])
+def _meets_a_parked_agv(schedule: Schedule) -> bool:
+    """Quick pre-check: does any AGV ever share a cell with another (parked ones included)?"""
+    horizon = max(r.finish for r in schedule.agvs)
+    cells = np.array([[r.positions[min(t, r.finish)] for r in schedule.agvs]
+                      for t in range(horizon + 1)])
+    codes = cells[:, :, 0] * 10_000 + cells[:, :, 1]
+    return any(len(set(row)) < len(row) for row in codes.tolist())
+
+
+@pytest.mark.parametrize(("name", "sample", "needed"), [("tiny", 12, 20), ("reference", 24, 20)])
 def test_valid_straight_schedules_never_beat_the_bound(name, sample, needed, request):
-    """For random scenarios, every valid hand-made schedule is >= the bound (per AGV, G1..G4)."""
+    """For random scenarios, every valid hand-made schedule is >= the bound (per AGV, G1..G4),
+    under both energy models, with and without the return to the depot."""
     base = request.getfixturevalue(name)
     rng = np.random.default_rng(20261213)
     scenarios = list(enumerate_scenarios(base, method="direct"))
     checked = 0
-    for instance in _variants(base):
+    for back in (True, False):
+        models = [base.with_parameters(energy_model=model, return_to_depot=back)
+                  for model in ("per_second", "per_metre")]
         for index in rng.choice(len(scenarios), size=min(sample, len(scenarios)), replace=False):
-            scenario = Scenario(scenarios[index].agv_ids, scenarios[index].sequences)
-            bound = scenario_bound(instance, scenario)
+            scenario = scenarios[index]
             # waiting/finished AGVs sit on their depots: some orders make an AGV cross one
-            for order in itertools.permutations(range(len(scenario.agv_ids))):
-                report = validate_schedule(_sequential_schedule(instance, scenario, list(order)),
-                                           instance)
-                if report.ok:
-                    break
-            if not report.ok:
+            schedule = next((sched for order in itertools.permutations(range(len(scenario.agv_ids)))
+                             if not _meets_a_parked_agv(
+                                 sched := _sequential_schedule(models[0], scenario, list(order)))),
+                            None)
+            if schedule is None:
                 continue
             checked += 1
-            for agv in bound.agvs:
-                assert agv.time <= report.agv_times[agv.agv]
-                assert agv.energy <= report.agv_energies[agv.agv] + 1e-9
-            truth, low = report.objectives.as_tuple(), bound.objectives.as_tuple()
-            assert all(lo <= hi + 1e-9 for lo, hi in zip(low, truth, strict=True)), scenario.key
+            for instance in models:
+                report = validate_schedule(schedule, instance)
+                assert report.ok, report.summary()
+                bound = scenario_bound(instance, scenario)
+                for agv in bound.agvs:
+                    assert agv.time <= report.agv_times[agv.agv]
+                    assert agv.energy <= report.agv_energies[agv.agv] + 1e-9
+                truth, low = report.objectives.as_tuple(), bound.objectives.as_tuple()
+                assert all(lo <= hi + 1e-9 for lo, hi in zip(low, truth, strict=True)), scenario.key
     assert checked >= needed, f"only {checked} valid schedules were built: the test lost its teeth"
 
 
