@@ -1,10 +1,11 @@
-"""``matec instance check|show``: validate an instance file, draw its grid."""
+"""``matec instance check|show|import``: validate an instance file, draw its grid, import a map."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-from matec.instance import Instance, load_instance
+from matec.instance import Instance, dumps_instance, load_instance
 
 LEGEND = "legend: . free  P pod  W workstation  # obstacle  1-9 AGV depot  a-z task pod"
 
@@ -21,6 +22,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     show.add_argument("file", help="instance JSON file")
     show.add_argument("--png", metavar="PATH", help="also write a PNG picture")
     show.set_defaults(func=run_show)
+    imp = actions.add_parser(
+        "import", help="turn a MovingAI .map or an RHCR Kiva map into an instance file",
+        description="Shelves next to free cells become pods; workstations and depots are placed "
+        "by a seeded rule (Kiva: on 'r' cells), tasks drawn among the reachable pods.")
+    imp.add_argument("map", help="MovingAI .map file or RHCR Kiva map")
+    imp.add_argument("--tasks", type=int, required=True, help="number of tasks (pods to fetch)")
+    imp.add_argument("--agvs", type=int, default=3, help="number of AGVs (default %(default)s)")
+    imp.add_argument("--stations", type=int, default=2,
+                     help="number of workstations (default %(default)s)")
+    imp.add_argument("--seed", type=int, default=0, help="placement seed (default %(default)s)")
+    imp.add_argument("--name", help="instance name (default: the map's file name)")
+    imp.add_argument("--out", metavar="FILE", help="write here (default: print the JSON)")
+    imp.set_defaults(func=run_import)
 
 
 def summary(inst: Instance) -> str:
@@ -61,4 +75,18 @@ def run_show(args: argparse.Namespace) -> int:
 
         draw_instance(inst, args.png)
         print(f"wrote {args.png}")
+    return 0
+
+
+def run_import(args: argparse.Namespace) -> int:
+    """Import a map and write (or print) the instance."""
+    from matec.maps import map_instance, read_map
+
+    inst = map_instance(read_map(args.map), n_tasks=args.tasks, n_agvs=args.agvs,
+                        n_workstations=args.stations, seed=args.seed, name=args.name)
+    if args.out:
+        Path(args.out).write_text(dumps_instance(inst), encoding="utf-8")
+        print(f"wrote {args.out}: {summary(inst)}")
+    else:
+        print(dumps_instance(inst), end="")
     return 0
