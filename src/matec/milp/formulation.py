@@ -33,11 +33,20 @@ A formulation is a module ``matec.milp.<name>`` with a function::
   :class:`~matec.schedule.Schedule` (positions for ``t = 0 .. finish``, lift / station / release
   events, objectives left ``None``: the solve layer recomputes them). Round values with a 0.5
   threshold; do not trust them to be exactly 0/1.
+* Optional ``encode(schedule)``: the variable values (a list of ``(VarData, value)`` pairs covering
+  every variable of the formulation) that represent a given valid schedule of the scenario; the solve
+  layer passes them to the solver as a MIP start (e.g. from a quick prioritized-planning schedule).
+  Leave it ``None`` if the formulation cannot do that.
 * Constraint and variable names should say what they mean (``eq17_vertex``, ``flow_balance``...).
 * Keep heavy imports (pyomo) inside functions of the builder module if it is imported by the CLI.
 
 The solve layer dispatches ``formulation="staged" | "paper"`` through :func:`get_builder`, importing
 ``matec.milp.<name>`` lazily.
+
+Optional fast path: a formulation module may also provide ``build_matrix(instance, scenario,
+horizon, *, deadlines=None) -> LinearModel`` — the *same* model as plain sparse arrays, which the
+solve layer hands straight to highspy (``SolverSettings.backend = "direct"``), skipping Pyomo's
+expression system. Formulations without it are always solved through Pyomo.
 """
 
 from __future__ import annotations
@@ -76,6 +85,7 @@ class BuiltModel:
         formulation: the formulation's name (``"staged"``, ``"paper"``).
         stats: sizes and build facts the formulation wants reported (e.g. ``{"nodes": ..}``);
             the solve layer adds ``variables``, ``constraints``, ``build_seconds``.
+        encode: optional; schedule -> values of all formulation variables (a MIP start).
     """
 
     model: pyo.ConcreteModel
@@ -86,6 +96,43 @@ class BuiltModel:
     deadlines: dict[str, int]
     formulation: str = ""
     stats: dict[str, Any] = field(default_factory=dict)
+    encode: Callable[[Schedule], list[tuple[Any, float]]] | None = None
+
+
+@dataclass
+class LinearModel:
+    """A formulation's model as sparse arrays (row-wise CSR), for the direct HiGHS path.
+
+    Same contract as :class:`BuiltModel`: columns are the variables (``integer`` marks the
+    integer ones), rows ``row_lower <= A x <= row_upper``; ``finish[a]`` and ``energy[a]`` are
+    ``(column indices, coefficients)`` of the linear expressions; ``extract(values)`` turns a
+    solution vector into a Schedule, ``encode(schedule)`` a schedule into a solution vector.
+    """
+
+    col_lower: Any  # numpy arrays
+    col_upper: Any
+    integer: Any
+    row_start: Any
+    row_index: Any
+    row_value: Any
+    row_lower: Any
+    row_upper: Any
+    finish: dict[str, tuple[Any, Any]]
+    energy: dict[str, tuple[Any, Any]]
+    extract: Callable[[Any], Schedule]
+    horizon: int
+    deadlines: dict[str, int]
+    formulation: str = ""
+    stats: dict[str, Any] = field(default_factory=dict)
+    encode: Callable[[Schedule], Any] | None = None
+
+    @property
+    def n_cols(self) -> int:
+        return len(self.col_lower)
+
+    @property
+    def n_rows(self) -> int:
+        return len(self.row_lower)
 
 
 class Builder(Protocol):
@@ -115,8 +162,13 @@ class SolverSettings:
         threads: solver threads (None: solver default).
         presolve: ``"off"``, ``"on"`` or ``"choose"`` (solver default); measured faster off for
             the staged models (scripts/bench_milp_solvers.py).
+        backend: ``"direct"`` (default: formulations with a ``build_matrix`` go straight to
+            highspy; about 10x less overhead than Pyomo) or ``"pyomo"`` (always through Pyomo's
+            persistent HiGHS interface). CP-SAT and SCIP always read the Pyomo model's MPS export.
         log_file: write the solver log here (appended); None: no log.
         verbose: echo the solver log to stdout.
+        mip_start: hand a quick prioritized-planning schedule (and each lexicographic level's
+            solution to the next level) to the solver as a start (HiGHS only).
         slack: initial per-AGV slack (s) over the relaxation bound of its running time.
         slack_step: how much the slack grows when a horizon is infeasible.
         max_slack: give up (status ``time_limit``, "horizon limit") beyond this slack.
@@ -127,8 +179,10 @@ class SolverSettings:
     mip_gap: float = 0.0
     threads: int | None = 1
     presolve: str = "off"
+    backend: str = "direct"
     log_file: str | None = None
     verbose: bool = False
+    mip_start: bool = True
     slack: int = 2
     slack_step: int = 2
     max_slack: int = 40
@@ -138,6 +192,8 @@ class SolverSettings:
             raise MatecInputError("solver", f"must be one of {list(SOLVERS)}, got {self.solver!r}")
         if self.presolve not in ("off", "on", "choose"):
             raise MatecInputError("presolve", f"must be off, on or choose, got {self.presolve!r}")
+        if self.backend not in ("direct", "pyomo"):
+            raise MatecInputError("backend", f"must be direct or pyomo, got {self.backend!r}")
         if self.time_limit is not None and not self.time_limit > 0:
             raise MatecInputError("time_limit", f"must be positive, got {self.time_limit!r}")
         if not 0 <= self.mip_gap < 1:

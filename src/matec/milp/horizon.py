@@ -1,0 +1,156 @@
+"""Horizon arguments: how late can an AGV of a good schedule finish? (the certificates' maths)
+
+The staged model with deadlines ``D_a`` contains exactly the valid schedules in which every AGV
+``a`` finishes by ``D_a`` (the completeness contract of :mod:`matec.milp.formulation`). Any other
+schedule has some AGV finishing at ``T_a + delta`` with ``delta > D_a - T_a``, where ``T_a`` is the
+relaxation's bound of that AGV's running time. Such a schedule is bounded below, in every objective,
+by the vector :func:`delayed_bound` ``L(a, delta)``:
+
+* ``G1 >= LB_G1 + delta`` (the other AGVs need at least their bounds);
+* ``G2 >= max(max_b T_b, T_a + delta)``;
+* under ``per_second``: AGV ``a``'s loaded seconds are at least the bound's, its unloaded ones too,
+  and its ``delta`` extra seconds cost at least ``r = min(E_L, E_UL)`` each, so
+  ``G3 >= LB_G3 + r * delta`` and ``G4 >= max(max_b E_b, E_a + r * delta)``;
+* under ``per_metre`` waiting is free: a late AGV costs no more energy than its bound, so the
+  energies give ``G3 >= LB_G3``, ``G4 >= LB_G4`` and no horizon argument of their own.
+
+All four are non-decreasing in ``delta``. Hence for a (non-negatively) weighted objective ``w.G``
+and a value ``v`` reached by some schedule, :func:`containment_deadlines` gives per AGV the latest
+finish ``T_a + delta_a`` with ``w.L(a, delta_a) <= v``: every schedule with ``w.G <= v`` lies inside
+the model with these deadlines. If the model's deadlines are at least these, its optimum is the
+global optimum, and so are all later lexicographic levels (they optimise inside ``w.G = v*``). For a
+front, a point set ``P`` is complete when for every AGV ``a`` the vector ``L(a, D_a - T_a + 1)``
+is weakly dominated by some point of ``P`` (:func:`uncovered_agvs`): every schedule outside the
+model is then weakly dominated by a point already found.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from matec.instance import Instance
+from matec.objectives import OBJECTIVE_NAMES, Objectives
+from matec.relaxation.bounds import scenario_bound
+from matec.scenario import Scenario
+
+CAP = 100_000  # seconds of delay beyond which an argument is treated as "unbounded"
+
+
+@dataclass(frozen=True)
+class HorizonBounds:
+    """The relaxation's per-AGV bounds and the cost of one second of delay."""
+
+    times: dict[str, int]
+    energies: dict[str, float]
+    second_cost: float  # least energy of one extra second (0 under per_metre: waiting is free)
+
+    @classmethod
+    def of(cls, instance: Instance, scenario: Scenario) -> HorizonBounds:
+        """Bounds of the scenario's AGVs (idle ones have time and energy 0)."""
+        bound = scenario_bound(instance, scenario)
+        p = instance.parameters
+        rate = min(p.energy_loaded, p.energy_unloaded) if p.energy_model == "per_second" else 0.0
+        return cls({b.agv: b.time for b in bound.agvs}, {b.agv: b.energy for b in bound.agvs}, rate)
+
+    @property
+    def objectives(self) -> Objectives:
+        """The relaxation's G1..G4."""
+        return Objectives.from_agvs(list(self.times.values()), list(self.energies.values()))
+
+    def busy(self) -> list[str]:
+        """AGVs with at least one task (idle ones never move, so they have no horizon issue)."""
+        return [a for a, t in self.times.items() if t > 0]
+
+
+def delayed_bound(hb: HorizonBounds, agv: str, delta: int) -> Objectives:
+    """Lower bound of G1..G4 over schedules in which ``agv`` finishes ``delta`` s after its bound."""
+    lb = hb.objectives
+    return Objectives(
+        G1=lb.G1 + delta,
+        G2=max(lb.G2, hb.times[agv] + delta),
+        G3=lb.G3 + hb.second_cost * delta,
+        G4=max(lb.G4, hb.energies[agv] + hb.second_cost * delta),
+    )
+
+
+def weighted(obj: Objectives, weights: dict[str, float]) -> float:
+    """``sum_i w_i G_i``."""
+    values = obj.as_dict()
+    return sum(w * values[name] for name, w in weights.items())
+
+
+def tolerance(value: float) -> float:
+    """Absolute tolerance used when comparing objective values."""
+    return 1e-6 * max(1.0, abs(value))
+
+
+def max_delay(hb: HorizonBounds, agv: str, weights: dict[str, float], value: float) -> int | None:
+    """Largest ``delta`` with ``w.L(agv, delta) <= value`` (None: unbounded; -1: none at all)."""
+    limit = value + tolerance(value)
+    if weighted(delayed_bound(hb, agv, 0), weights) > limit:
+        return -1
+    if weighted(delayed_bound(hb, agv, CAP), weights) <= limit:
+        return None
+    lo, hi = 0, CAP  # f(lo) <= limit < f(hi)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if weighted(delayed_bound(hb, agv, mid), weights) <= limit:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def containment_deadlines(hb: HorizonBounds, weights: dict[str, float],
+                          value: float) -> dict[str, int] | None:
+    """Per AGV the latest finish of any schedule with ``w.G <= value`` (None: no such bound)."""
+    out = {}
+    for agv in hb.busy():
+        delta = max_delay(hb, agv, weights, value)
+        if delta is None:
+            return None
+        out[agv] = hb.times[agv] + max(delta, 0)
+    return out
+
+
+def covers(deadlines: dict[str, int], needed: dict[str, int]) -> bool:
+    """True when every AGV's model deadline is at least the needed one."""
+    return all(deadlines.get(a, 0) >= d for a, d in needed.items())
+
+
+def uncovered_agvs(hb: HorizonBounds, deadlines: dict[str, int], points: list[Objectives],
+                   names: tuple[str, ...]) -> list[str]:
+    """AGVs whose late schedules (beyond their deadline) are not weakly dominated by a point."""
+    out = []
+    for agv in hb.busy():
+        late = delayed_bound(hb, agv, deadlines[agv] - hb.times[agv] + 1).as_dict()
+        if not any(all(p.as_dict()[n] <= late[n] + tolerance(late[n]) for n in names) for p in points):
+            out.append(agv)
+    return out
+
+
+def front_delay_needed(hb: HorizonBounds, agv: str, points: list[Objectives],
+                       names: tuple[str, ...]) -> int | None:
+    """Least ``delta`` with ``L(agv, delta + 1)`` weakly dominated by a point (None: none)."""
+    def dominated(delta: int) -> bool:
+        late = delayed_bound(hb, agv, delta + 1).as_dict()
+        return any(all(p.as_dict()[n] <= late[n] + tolerance(late[n]) for n in names)
+                   for p in points)
+
+    if not dominated(CAP):
+        return None
+    lo, hi = -1, CAP  # not dominated(lo) (or lo = -1), dominated(hi)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if dominated(mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def unit_weights(name: str) -> dict[str, float]:
+    """The weight vector of a single objective."""
+    if name not in OBJECTIVE_NAMES:
+        raise ValueError(name)
+    return {name: 1.0}

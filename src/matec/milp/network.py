@@ -1,0 +1,282 @@
+"""Per-AGV time-expanded networks layered by leg, pruned by reachability (no Pyomo here).
+
+For one AGV and its task sequence the route is a chain of *layers*, one per leg (PROBLEM.md,
+:mod:`matec.travel`): ``to_pod(k)`` -> lift dwell -> ``to_station(k, w)`` -> station dwell ->
+``back_to_pod(k, w)`` -> release dwell -> ... -> ``to_depot`` (or an ``end`` layer that is just the
+last pod, without return_to_depot). The station legs exist once per workstation ``w`` (parallel
+sub-layers), so the choice of workstation is free per task and exact: the validator only allows the
+chosen workstation during its two legs, which is what a sub-layer's cell set says.
+
+A layer's cells are the free cells plus its origin and destination (the service cells of the leg);
+static blocks (depots of idle AGVs, occupied for the whole schedule) are removed. A node is
+``(layer, cell, t)``; it exists only when ``t`` lies in the cell's window
+``[entry_earliest + d(origin, cell), exit_latest - d(cell, destination)]`` computed from the
+AGV's start at ``t = 0`` and its deadline (latest finish). Arcs: wait, move (one step to a
+neighbour in the layer), dwell (the service at the destination, into the next layer), finish
+(only from the last layer's end cell; the AGV then stays parked there until the horizon).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from matec.grid import Cell, CellKind
+from matec.instance import Instance
+
+WAIT, MOVE, DWELL, FINISH = 0, 1, 2, 3
+EVENT_OF_LAYER = {"to_pod": "lift", "to_station": "station", "back_to_pod": "release"}
+
+
+@dataclass(frozen=True)
+class Layer:
+    """One leg of the route: where it runs, its load status and the dwell that ends it."""
+
+    kind: str  # to_pod | to_station | back_to_pod | to_depot | end
+    task: str | None
+    station: str | None
+    origin: Cell
+    destination: Cell
+    loaded: bool
+    dwell: int  # service seconds at the destination before the successors (0: to_depot, end)
+    successors: tuple[int, ...] = ()  # layer indices entered after the dwell; () = finish here
+
+
+@dataclass
+class Arc:
+    """One arc of an AGV's network."""
+
+    tail: int
+    head: int  # node id, or -1 for a finish arc
+    kind: int  # WAIT | MOVE | DWELL | FINISH
+    cell: Cell  # cell at t
+    to: Cell  # cell at t + duration
+    t: int
+    duration: int
+    energy: float
+    event: tuple[str, str, str | None] | None = None  # (kind, task, station) of a dwell arc
+
+
+@dataclass
+class AGVNetwork:
+    """The pruned time-expanded network of one AGV."""
+
+    agv: str
+    tasks: tuple[str, ...]
+    deadline: int
+    layers: list[Layer]
+    nodes: dict[tuple[int, Cell, int], int] = field(default_factory=dict)
+    arcs: list[Arc] = field(default_factory=list)
+    source: int = -1
+    out_arcs: list[list[int]] = field(default_factory=list)
+    in_arcs: list[list[int]] = field(default_factory=list)
+    unreachable: str | None = None  # why no route exists at all (structural), if so
+
+    @property
+    def end_cell(self) -> Cell:
+        """Where the AGV finishes (and stays parked)."""
+        return self.layers[-1].destination
+
+
+def layers_of(instance: Instance, agv_id: str, tasks: tuple[str, ...]) -> list[Layer]:
+    """The layer chain of an AGV's route, one station sub-layer pair per workstation."""
+    p = instance.parameters
+    here = instance.agv(agv_id).start
+    layers: list[Layer] = []
+    pending: list[int] = []  # layers whose successor is the next to_pod / final layer
+
+    def link(to_index: int) -> None:
+        for i in pending:
+            old = layers[i]
+            layers[i] = Layer(old.kind, old.task, old.station, old.origin, old.destination,
+                              old.loaded, old.dwell, (*old.successors, to_index))
+
+    for task_id in tasks:
+        pod = instance.task(task_id).pod
+        link(len(layers))
+        to_pod = len(layers)
+        layers.append(Layer("to_pod", task_id, None, here, pod, False, p.lift_time))
+        pending = []
+        for w in instance.workstations:
+            go = len(layers)
+            layers.append(Layer("to_station", task_id, w.id, pod, w.cell, True, p.station_time,
+                                (go + 1,)))
+            layers.append(Layer("back_to_pod", task_id, w.id, w.cell, pod, True, p.release_time))
+            pending.append(go + 1)
+        old = layers[to_pod]
+        layers[to_pod] = Layer(old.kind, old.task, None, old.origin, old.destination, False,
+                               old.dwell, tuple(range(to_pod + 1, len(layers), 2)))
+        here = pod
+    link(len(layers))
+    if p.return_to_depot:
+        layers.append(Layer("to_depot", None, None, here, instance.agv(agv_id).start, False, 0))
+    else:
+        layers.append(Layer("end", None, None, here, here, False, 0))
+    return layers
+
+
+def _layer_mask(instance: Instance, layer: Layer, blocked: frozenset[Cell]) -> np.ndarray:
+    """Cells an AGV may occupy during the leg: free cells, origin, destination, minus blocks."""
+    grid = instance.grid
+    mask = grid.free_mask.copy()
+    for c in blocked:
+        mask[c[1], c[0]] = False
+    if layer.kind == "end":
+        mask[:] = False
+    for c in (layer.origin, layer.destination):
+        mask[c[1], c[0]] = True
+    return mask
+
+
+def _bfs(instance: Instance, mask: np.ndarray, source: Cell) -> np.ndarray:
+    """Step distances within ``mask`` from ``source`` (-1 where unreachable)."""
+    grid = instance.grid
+    dist = np.full(mask.shape, -1, dtype=np.int64)
+    dist[source[1], source[0]] = 0
+    queue: deque[Cell] = deque([source])
+    while queue:
+        cell = queue.popleft()
+        d = dist[cell[1], cell[0]] + 1
+        for n in grid.neighbours(cell):
+            if mask[n[1], n[0]] and dist[n[1], n[0]] < 0:
+                dist[n[1], n[0]] = d
+                queue.append(n)
+    return dist
+
+
+def _energy_rate(instance: Instance, loaded: bool) -> float:
+    p = instance.parameters
+    return p.energy_loaded if loaded else p.energy_unloaded
+
+
+def _dwell_energy(instance: Instance, layer: Layer) -> float:
+    """Energy of the dwell ending ``layer``: lift unloaded, station and release loaded."""
+    p = instance.parameters
+    if p.energy_model == "per_metre":
+        return 0.0
+    return _energy_rate(instance, layer.kind != "to_pod") * layer.dwell
+
+
+def build_network(instance: Instance, agv_id: str, tasks: tuple[str, ...], deadline: int,
+                  blocked: frozenset[Cell] = frozenset()) -> AGVNetwork:
+    """The pruned time-expanded network of one AGV that must finish by ``deadline``."""
+    layers = layers_of(instance, agv_id, tasks)
+    net = AGVNetwork(agv_id, tasks, deadline, layers)
+    masks = [_layer_mask(instance, layer, blocked) for layer in layers]
+    d_from = [_bfs(instance, m, layer.origin) for m, layer in zip(masks, layers, strict=True)]
+    d_to = [_bfs(instance, m, layer.destination) for m, layer in zip(masks, layers, strict=True)]
+    big = 10**9
+    entry_e = [big] * len(layers)
+    entry_e[0] = 0
+    for i, layer in enumerate(layers):
+        span = int(d_from[i][layer.destination[1], layer.destination[0]])
+        if entry_e[i] >= big or span < 0:
+            continue
+        for s in layer.successors:
+            entry_e[s] = min(entry_e[s], entry_e[i] + span + layer.dwell)
+    exit_l = [-big] * len(layers)
+    exit_l[-1] = deadline
+    for i in range(len(layers) - 2, -1, -1):
+        layer = layers[i]
+        for s in layer.successors:
+            span = int(d_from[s][layers[s].destination[1], layers[s].destination[0]])
+            if span >= 0 and exit_l[s] > -big:
+                exit_l[i] = max(exit_l[i], exit_l[s] - span - layer.dwell)
+    last = layers[-1]
+    final_span = int(d_from[-1][last.destination[1], last.destination[0]])
+    if entry_e[-1] >= big or final_span < 0:
+        net.unreachable = _explain_unreachable(instance, agv_id, layers, d_from, entry_e, blocked)
+        return net
+    _add_nodes(net, instance, masks, d_from, d_to, entry_e, exit_l)
+    _add_arcs(net, instance, masks)
+    return net
+
+
+def _explain_unreachable(instance: Instance, agv_id: str, layers: list[Layer],
+                         d_from: list[np.ndarray], entry_e: list[int],
+                         blocked: frozenset[Cell]) -> str:
+    """A sentence naming the first leg that cannot be travelled at all."""
+    for i, layer in enumerate(layers):
+        if entry_e[i] >= 10**9:
+            continue
+        if d_from[i][layer.destination[1], layer.destination[0]] < 0:
+            if layer.kind == "to_station":
+                continue  # another workstation may still work; reported below if none does
+            what = {"to_pod": f"pod of task {layer.task}", "back_to_pod": f"pod of task {layer.task}",
+                    "to_depot": "its depot", "end": "its last pod"}[layer.kind]
+            return (f"AGV {agv_id} cannot reach the {what} at {list(layer.destination)} from "
+                    f"{list(layer.origin)}: the only access is through cell(s) "
+                    f"{sorted(map(list, blocked))} occupied by idle AGVs for the whole schedule")
+    return (f"AGV {agv_id} cannot reach any workstation from its pods: access is blocked by cell(s) "
+            f"{sorted(map(list, blocked))} occupied by idle AGVs for the whole schedule")
+
+
+def _add_nodes(net: AGVNetwork, instance: Instance, masks: list[np.ndarray],
+               d_from: list[np.ndarray], d_to: list[np.ndarray], entry_e: list[int],
+               exit_l: list[int]) -> None:
+    """Create every node whose time window is non-empty."""
+    for i, layer in enumerate(net.layers):
+        if entry_e[i] >= 10**9 or exit_l[i] < 0:
+            continue
+        ys, xs = np.nonzero(masks[i] & (d_from[i] >= 0) & (d_to[i] >= 0))
+        lo = entry_e[i] + d_from[i][ys, xs]
+        hi = exit_l[i] - d_to[i][ys, xs]
+        for x, y, a, b in zip(xs.tolist(), ys.tolist(), lo.tolist(), hi.tolist(), strict=True):
+            for t in range(a, b + 1):
+                net.nodes[(i, (x, y), t)] = len(net.nodes)
+    net.source = net.nodes.get((0, instance.agv(net.agv).start, 0), -1)
+
+
+def _add_arcs(net: AGVNetwork, instance: Instance, masks: list[np.ndarray]) -> None:
+    """Wait, move, dwell and finish arcs between existing nodes."""
+    grid = instance.grid
+    per_metre = instance.parameters.energy_model == "per_metre"
+    nodes = net.nodes
+    net.out_arcs = [[] for _ in range(len(nodes))]
+    net.in_arcs = [[] for _ in range(len(nodes))]
+
+    def add(arc: Arc) -> None:
+        net.out_arcs[arc.tail].append(len(net.arcs))
+        if arc.head >= 0:
+            net.in_arcs[arc.head].append(len(net.arcs))
+        net.arcs.append(arc)
+
+    neighbours = {}
+    for (i, cell, t), nid in nodes.items():
+        layer = net.layers[i]
+        rate = _energy_rate(instance, layer.loaded)
+        if layer.kind == "end" or (layer.kind == "to_depot" and cell == layer.destination):
+            add(Arc(nid, -1, FINISH, cell, cell, t, 0, 0.0))
+            if layer.kind == "end":
+                continue
+        key = (i, cell)
+        if key not in neighbours:
+            neighbours[key] = [n for n in grid.neighbours(cell) if masks[i][n[1], n[0]]]
+        head = nodes.get((i, cell, t + 1))
+        if head is not None:
+            add(Arc(nid, head, WAIT, cell, cell, t, 1, 0.0 if per_metre else rate))
+        for n in neighbours[key]:
+            head = nodes.get((i, n, t + 1))
+            if head is not None:
+                add(Arc(nid, head, MOVE, cell, n, t, 1, rate))
+        if cell == layer.destination and layer.kind in EVENT_OF_LAYER:
+            event = (EVENT_OF_LAYER[layer.kind], layer.task or "",
+                     layer.station if layer.kind == "to_station" else None)
+            for s in layer.successors:
+                head = nodes.get((s, cell, t + layer.dwell))
+                if head is not None:
+                    add(Arc(nid, head, DWELL, cell, cell, t, layer.dwell,
+                            _dwell_energy(instance, layer), event))
+
+
+def idle_blocks(instance: Instance, sequences: dict[str, tuple[str, ...]]) -> frozenset[Cell]:
+    """Depots of idle AGVs: occupied by them for the whole schedule."""
+    return frozenset(instance.agv(a).start for a, seq in sequences.items() if not seq)
+
+
+def service_cells(instance: Instance) -> set[Cell]:
+    """Storage and workstation cells of the grid."""
+    grid = instance.grid
+    return set(grid.cells(CellKind.STORAGE)) | set(grid.cells(CellKind.WORKSTATION))

@@ -1,0 +1,432 @@
+"""Solve one scenario exactly: horizon search, objectives, certificates, validated schedules.
+
+:func:`solve_scenario` (team contract) minimises G1..G4 lexicographically (default order G1, G3,
+G2, G4: each level re-solved with the previous ones fixed at their optimum), a weighted sum, or one
+objective, on any formulation (:mod:`matec.milp.formulation`). :func:`solve_scenario_front` returns
+the exact non-dominated set of one scenario for any subset of G1..G4.
+
+Horizon (see :mod:`matec.milp.horizon` for the maths): the model gets per-AGV deadlines. They come
+from a quick prioritized-planning schedule when one is found (its value bounds how late an AGV of an
+at-least-as-good schedule can finish), else from the relaxation bound plus a slack that grows in
+steps while the model is infeasible. After a solve, the deadlines are checked against the value
+found; if they do not contain every schedule that good, they are widened and the model is rebuilt.
+"Infeasible" is reported only with a structural proof (an idle AGV blocks the only access).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from matec.errors import MatecInputError
+from matec.instance import Instance
+from matec.milp import horizon as hz
+from matec.milp.formulation import BuiltModel, LinearModel, MilpResult, SolverSettings, get_builder
+from matec.milp.solvers import SolveOutcome, SolverSession
+from matec.objectives import OBJECTIVE_NAMES, Objectives
+from matec.scenario import Scenario
+from matec.schedule import Schedule, validate_schedule
+
+LEX_ORDER = ("G1", "G3", "G2", "G4")
+OBJECTIVE_MODES = ("lex", "weighted", *OBJECTIVE_NAMES)
+
+
+# ----- objective components on a built model ---------------------------------------------------
+class ObjectiveTerms:
+    """G1..G4 as Pyomo expressions on a BuiltModel (maxima through auxiliary variables)."""
+
+    def __init__(self, built: BuiltModel) -> None:
+        import pyomo.environ as pyo
+
+        m = built.model
+        self.built = built
+        agvs = list(built.finish)
+        m.G2_max = pyo.Var(domain=pyo.NonNegativeReals, doc="max running time (aux)")
+        m.G4_max = pyo.Var(domain=pyo.NonNegativeReals, doc="max energy (aux)")
+        m.g2_max = pyo.Constraint(agvs, rule=lambda _, a: m.G2_max >= built.finish[a],
+                                  doc="G2 is at least every AGV's running time")
+        m.g4_max = pyo.Constraint(agvs, rule=lambda _, a: m.G4_max >= built.energy[a],
+                                  doc="G4 is at least every AGV's energy")
+        self.expr = {"G1": pyo.quicksum(built.finish.values()), "G2": m.G2_max,
+                     "G3": pyo.quicksum(built.energy.values()), "G4": m.G4_max}
+        m.fixed_levels = pyo.ConstraintList(doc="lexicographic levels / epsilon constraints")
+        self._objective_count = 0
+
+    def set_objective(self, weights: dict[str, float]) -> None:
+        """Replace the active objective by ``sum_i w_i G_i``."""
+        import pyomo.environ as pyo
+
+        m = self.built.model
+        for obj in list(m.component_objects(pyo.Objective, active=True)):
+            obj.deactivate()
+        self._objective_count += 1
+        expr = pyo.quicksum(w * self.expr[n] for n, w in weights.items() if w)
+        m.add_component(f"objective_{self._objective_count}", pyo.Objective(expr=expr))
+
+    def bound_above(self, name: str, value: float) -> Any:
+        """Add ``G_name <= value`` (with a small tolerance); returns the constraint."""
+        return self.built.model.fixed_levels.add(self.expr[name] <= value + hz.tolerance(value))
+
+    def values(self) -> Objectives:
+        """G1..G4 from the current variable values (maxima over AGVs, not the aux variables)."""
+        import pyomo.environ as pyo
+
+        times = [pyo.value(e) for e in self.built.finish.values()]
+        energies = [pyo.value(e) for e in self.built.energy.values()]
+        return Objectives.from_agvs(times, energies)
+
+
+def model_size(model: Any) -> dict[str, int]:
+    """Numbers of variables, binaries and constraints of a Pyomo model."""
+    import pyomo.environ as pyo
+
+    variables = list(model.component_data_objects(pyo.Var, active=True))
+    return {"variables": len(variables), "binaries": sum(v.is_binary() for v in variables),
+            "constraints": sum(1 for _ in model.component_data_objects(pyo.Constraint, active=True))}
+
+
+# ----- one model at given deadlines: two backends behind one small interface ------------------
+class _PyomoHandle:
+    """A BuiltModel with objective terms and a solver session (HiGHS, CP-SAT or SCIP)."""
+
+    def __init__(self, built: BuiltModel, settings: SolverSettings) -> None:
+        self.built = built
+        self.terms = ObjectiveTerms(built)
+        self.session = SolverSession(built.model, settings)
+        self.deadlines, self.horizon = built.deadlines, built.horizon
+
+    def size(self) -> dict[str, Any]:
+        return {**model_size(self.built.model), **self.built.stats, "backend": "pyomo"}
+
+    def set_objective(self, weights: dict[str, float]) -> None:
+        self.terms.set_objective(weights)
+
+    def bound_above(self, name: str, value: float) -> None:
+        self.terms.bound_above(name, value)
+
+    def solve(self) -> SolveOutcome:
+        return self.session.solve()
+
+    def values(self) -> Objectives:
+        return self.terms.values()
+
+    def extract(self) -> Schedule:
+        return self.built.extract()
+
+    def give_start(self, schedule: Schedule) -> None:
+        if self.built.encode is None:
+            return
+        values = self.built.encode(schedule)
+        m = self.built.model
+        values += [(m.G2_max, schedule.objectives.G2), (m.G4_max, schedule.objectives.G4)]
+        self.session.set_start(values)
+
+
+class _DirectHandle:
+    """A LinearModel solved by highspy directly."""
+
+    def __init__(self, lm: LinearModel, settings: SolverSettings) -> None:
+        from matec.milp.solvers import DirectHighs
+
+        self.lm = lm
+        self.solver = DirectHighs(lm, settings)
+        self.deadlines, self.horizon = lm.deadlines, lm.horizon
+
+    def size(self) -> dict[str, Any]:
+        return {"variables": self.lm.n_cols + 2, "binaries": int(self.lm.integer.sum()),
+                "constraints": self.lm.n_rows + 2 * len(self.lm.finish), **self.lm.stats,
+                "backend": "direct"}
+
+    def set_objective(self, weights: dict[str, float]) -> None:
+        self.solver.set_objective(weights)
+
+    def bound_above(self, name: str, value: float) -> None:
+        self.solver.bound_above(name, value)
+
+    def solve(self) -> SolveOutcome:
+        return self.solver.solve()
+
+    def values(self) -> Objectives:
+        times, energies = self.solver.agv_values()
+        return Objectives.from_agvs(times, energies)
+
+    def extract(self) -> Schedule:
+        return self.lm.extract(self.solver.x)
+
+    def give_start(self, schedule: Schedule) -> None:
+        if self.lm.encode is None:
+            return
+        import numpy as np
+
+        x = self.lm.encode(schedule)
+        self.solver.set_start(np.concatenate([x, [schedule.objectives.G2, schedule.objectives.G4]]))
+
+
+def build_handle(instance: Instance, scenario: Scenario | None, formulation: str,
+                 deadlines: dict[str, int], settings: SolverSettings) -> tuple[Any, float]:
+    """Build the model on the fastest backend the formulation and solver allow; (handle, seconds)."""
+    import importlib
+
+    get_builder(formulation)  # validates the name
+    module = importlib.import_module(f"matec.milp.{formulation}")
+    horizon = max(deadlines.values(), default=0)
+    start = time.perf_counter()
+    if settings.solver == "highs" and settings.backend == "direct" and hasattr(module, "build_matrix"):
+        handle: Any = _DirectHandle(module.build_matrix(instance, scenario, horizon,
+                                                        deadlines=deadlines), settings)
+    else:
+        handle = _PyomoHandle(module.build(instance, scenario, horizon, deadlines=deadlines),
+                              settings)
+    return handle, time.perf_counter() - start
+
+
+# ----- the horizon search ----------------------------------------------------------------------
+@dataclass
+class _Search:
+    """State of the horizon search for one scenario."""
+
+    instance: Instance
+    scenario: Scenario
+    formulation: str
+    settings: SolverSettings
+    hb: hz.HorizonBounds
+    log: list[str] = field(default_factory=list)
+    start: Schedule | None = None
+    builds: int = 0
+    build_seconds: float = 0.0
+    solve_seconds: float = 0.0
+
+    def deadlines_for_slack(self, slack: int) -> dict[str, int]:
+        return {a: self.hb.times[a] + slack for a in self.hb.busy()}
+
+    def full(self, deadlines: dict[str, int]) -> dict[str, int]:
+        """Deadlines for every AGV (idle ones: 0), capped at bound + max_slack."""
+        cap = self.settings.max_slack
+        return {a: min(deadlines.get(a, 0), self.hb.times[a] + cap) if a in deadlines else 0
+                for a in self.hb.times}
+
+    def build(self, deadlines: dict[str, int]) -> Any:
+        handle, seconds = build_handle(self.instance, self.scenario, self.formulation,
+                                       self.full(deadlines), self.settings)
+        self.builds += 1
+        self.build_seconds += seconds
+        return handle
+
+    def solve(self, handle: Any, weights: dict[str, float]) -> SolveOutcome:
+        handle.set_objective(weights)
+        outcome = handle.solve()
+        self.solve_seconds += outcome.seconds
+        return outcome
+
+
+def _initial_deadlines(search: _Search, weights: dict[str, float]) -> tuple[dict[str, int], str]:
+    """Deadlines from a prioritized-planning schedule if one is found, else bound + slack."""
+    from matec.milp.upper import prioritized_schedule
+
+    s = search.settings
+    for slack in sorted({min(4, s.max_slack), min(12, s.max_slack)}):
+        schedule = prioritized_schedule(search.instance, search.scenario, slack)
+        if schedule is None:
+            continue
+        search.start = schedule
+        value = hz.weighted(schedule.objectives, weights)
+        needed = hz.containment_deadlines(search.hb, weights, value)
+        if needed is not None:
+            return needed, f"prioritized schedule with value {value:g}"
+        break
+    return search.deadlines_for_slack(s.slack), f"bound + slack {s.slack}"
+
+
+def _give_start(search: _Search, handle: Any) -> None:
+    """Pass the prioritized schedule as a MIP start when the model can encode it."""
+    if search.start is None or not search.settings.mip_start:
+        return
+    try:
+        handle.give_start(search.start)
+    except ValueError:
+        search.log.append("prioritized schedule lies outside the model; no MIP start")
+
+
+def _first_level(search: _Search, weights: dict[str, float]
+                 ) -> tuple[Any, SolveOutcome, dict[str, Any]]:
+    """Solve the first objective with deadlines grown until they provably contain the optimum."""
+    s = search.settings
+    deadlines, origin = _initial_deadlines(search, weights)
+    search.log.append(f"deadlines from {origin}")
+    proof: dict[str, Any] = {"contained": False}
+    while True:
+        attempt = search.build(deadlines)
+        deadlines = attempt.deadlines
+        _give_start(search, attempt)
+        outcome = search.solve(attempt, weights)
+        slack = max((deadlines[a] - search.hb.times[a] for a in search.hb.busy()), default=0)
+        search.log.append(f"max slack {slack}: {outcome.status}"
+                          + (f" value {outcome.objective:g}" if outcome.has_solution else ""))
+        if outcome.status == "infeasible":
+            if slack >= s.max_slack:
+                proof["reason"] = (f"no schedule with every AGV within {s.max_slack} s of its "
+                                   "bound (horizon limit; not a proof of infeasibility)")
+                return attempt, outcome, proof
+            deadlines = {a: d + s.slack_step for a, d in deadlines.items()}
+            continue
+        if not outcome.has_solution:
+            proof["reason"] = f"solver stopped without a schedule ({outcome.message})"
+            return attempt, outcome, proof
+        value = attempt.values()
+        achieved = hz.weighted(value, weights)
+        needed = hz.containment_deadlines(search.hb, weights, achieved)
+        if needed is None:
+            lb = hz.weighted(search.hb.objectives, weights)
+            proof["contained"] = achieved <= lb + hz.tolerance(lb)
+            proof["reason"] = ("value equals the relaxation bound" if proof["contained"] else
+                               "objective does not grow with lateness (per_metre energy: waiting "
+                               "is free), so no horizon argument exists")
+            return attempt, outcome, proof
+        proof["needed_deadlines"] = needed
+        if hz.covers(deadlines, needed):
+            proof["contained"] = True
+            proof["reason"] = (f"every schedule with objective <= {achieved:g} has each AGV finish by "
+                               f"its deadline, and the model holds all such schedules")
+            return attempt, outcome, proof
+        capped = search.full(needed)
+        if capped == search.full(deadlines):
+            proof["reason"] = f"needed deadlines {needed} exceed max_slack {s.max_slack}"
+            return attempt, outcome, proof
+        search.log.append(f"widening deadlines to contain value {achieved:g}")
+        deadlines = {a: max(deadlines[a], needed[a]) for a in needed}
+
+
+def _weights_of(objective: str, weights: dict[str, float] | None) -> list[dict[str, float]]:
+    """The levels to solve: lex order, one weighted sum, or one objective."""
+    if objective == "lex":
+        return [hz.unit_weights(n) for n in LEX_ORDER]
+    if objective == "weighted":
+        if not weights:
+            raise MatecInputError("weights", "objective 'weighted' needs weights, e.g. G1=1,G3=0.01")
+        for name, w in weights.items():
+            if name not in OBJECTIVE_NAMES or w < 0:
+                raise MatecInputError("weights", f"{name}={w}: names G1..G4, weights >= 0")
+        return [dict(weights)]
+    if objective in OBJECTIVE_NAMES:
+        return [hz.unit_weights(objective)]
+    raise MatecInputError("objective", f"must be one of {list(OBJECTIVE_MODES)}, got {objective!r}")
+
+
+def level_floor(hb: hz.HorizonBounds, name: str, fixed: dict[str, float]) -> float:
+    """A lower bound of objective ``name`` given the values of the levels already fixed.
+
+    G2 >= max(bound, G1 / busy AGVs); G3 >= LB_G3 + r (G1 - LB_G1) (each second of delay costs
+    at least r); G4 >= max(bound, G3 / busy AGVs). A level whose incumbent attains it is optimal
+    without a solve.
+    """
+    lb = hb.objectives.as_dict()
+    busy = max(1, len(hb.busy()))
+    floor = lb[name]
+    if name == "G2" and "G1" in fixed:
+        floor = max(floor, -(-round(fixed["G1"]) // busy))
+    if name == "G3" and "G1" in fixed:
+        floor = max(floor, lb["G3"] + hb.second_cost * (fixed["G1"] - lb["G1"]))
+    if name == "G4" and "G3" in fixed:
+        floor = max(floor, fixed["G3"] / busy)
+    return floor
+
+
+def structural_infeasibility(instance: Instance, scenario: Scenario) -> str | None:
+    """A reason why no valid schedule exists at any horizon, when one is found structurally."""
+    from matec.milp.network import build_network, idle_blocks
+
+    blocked = idle_blocks(instance, dict(scenario.items()))
+    if not blocked:
+        return None
+    for agv_id, tasks in scenario.items():
+        if tasks:
+            net = build_network(instance, agv_id, tasks, -1, blocked)
+            if net.unreachable:
+                return net.unreachable
+    return None
+
+
+def solve_scenario(instance: Instance, scenario: Scenario, *, formulation: str = "staged",
+                   objective: str = "lex", settings: SolverSettings | None = None,
+                   weights: dict[str, float] | None = None) -> MilpResult:
+    """Solve one fixed scenario exactly (see the module docstring)."""
+    settings = settings or SolverSettings()
+    levels = _weights_of(objective, weights)
+    started = time.perf_counter()
+    reason = structural_infeasibility(instance, scenario)
+    if reason:
+        return MilpResult("infeasible", None, None, None, 0, f"infeasible at every horizon: {reason}",
+                          {"total_seconds": time.perf_counter() - started},
+                          {"structural": reason}, scenario.key, formulation)
+    search = _Search(instance, scenario, formulation, settings, hz.HorizonBounds.of(instance, scenario))
+    attempt, outcome, proof = _first_level(search, levels[0])
+    level_values: list[float] = []
+    gaps = [outcome.gap if outcome.status != "optimal" else 0.0]
+    statuses = [outcome.status]
+    if outcome.has_solution:
+        level_values.append(hz.weighted(attempt.values(), levels[0]))
+        fixed = {next(iter(levels[0])): level_values[0]}
+        for prev, w in zip(levels, levels[1:], strict=False):
+            name = next(iter(prev))
+            attempt.bound_above(name, level_values[-1])
+            current = hz.weighted(attempt.values(), w)
+            floor = level_floor(search.hb, next(iter(w)), fixed)
+            if current <= floor + hz.tolerance(floor):
+                search.log.append(f"{next(iter(w))} = {current:g} attains its bound: level skipped")
+                statuses.append("optimal")
+                gaps.append(0.0)
+                level_values.append(current)
+            else:
+                nxt = search.solve(attempt, w)
+                statuses.append(nxt.status)
+                gaps.append(nxt.gap if nxt.status != "optimal" else 0.0)
+                if not nxt.has_solution:
+                    break
+                level_values.append(hz.weighted(attempt.values(), w))
+            fixed[next(iter(w))] = level_values[-1]
+    return _result(search, attempt, levels, level_values, statuses, gaps, proof, objective, started)
+
+
+def _result(search: _Search, attempt: Any, levels: list[dict[str, float]],
+            level_values: list[float], statuses: list[str], gaps: list[float | None],
+            proof: dict[str, Any], objective: str, started: float) -> MilpResult:
+    stats = {**attempt.size(), "builds": search.builds,
+             "build_seconds": search.build_seconds, "solve_seconds": search.solve_seconds,
+             "total_seconds": time.perf_counter() - started, "solver": search.settings.solver,
+             "levels": len(level_values)}
+    proof = {**proof, "deadlines": attempt.deadlines, "bound": search.hb.objectives.as_dict(),
+             "level_values": level_values, "level_statuses": statuses, "search": search.log}
+    schedule, objs, error = None, None, None
+    if level_values:
+        schedule = attempt.extract()
+        report = validate_schedule(schedule, search.instance)
+        milp = attempt.values()
+        if not report.ok:
+            error = "extracted schedule is invalid: " + "; ".join(map(str, report.violations[:3]))
+        elif any(abs(a - b) > hz.tolerance(b) for a, b in zip(report.objectives.as_tuple(),
+                                                              milp.as_tuple(), strict=True)):
+            error = f"MILP objectives {milp} differ from the schedule's {report.objectives}"
+        schedule.objectives = objs = report.objectives
+        schedule.meta.update({"status": "", "horizon": attempt.horizon})
+    complete = len(level_values) == len(levels) and all(s == "optimal" for s in statuses)
+    if error:
+        status, cert = "error", error
+    elif complete and proof.get("contained"):
+        status = "optimal"
+        order = ", ".join("+".join(f"{w:g}*{n}" if w != 1 else n for n, w in lv.items())
+                          for lv in levels)
+        cert = (f"optimal ({objective}: {order}) and horizon-independent: {proof['reason']}; "
+                f"max deadline {attempt.horizon} s")
+    elif not level_values:
+        status = "time_limit"
+        cert = f"no schedule found: {proof.get('reason', 'solver limit')}"
+    else:
+        status = "time_limit"
+        why = proof.get("reason", "") if not proof.get("contained") else "a solver limit stopped a level"
+        cert = f"best schedule found, optimality not proven: {why}"
+    if schedule is not None:
+        schedule.meta["status"] = status
+    gap = None if any(g is None for g in gaps) else max(gaps, default=None)
+    return MilpResult(status, objs, schedule, gap, attempt.horizon, cert, stats, proof,
+                      search.scenario.key, search.formulation)

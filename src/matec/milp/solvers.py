@@ -1,0 +1,370 @@
+"""Solver plumbing: HiGHS through Pyomo's persistent interface; CP-SAT and SCIP via an MPS export.
+
+:class:`SolverSession` wraps one model for its whole life (all lexicographic levels): with HiGHS
+it keeps a persistent :class:`pyomo.contrib.solver.solvers.highs.Highs` so that the re-solves only
+send the changes (new objective, one new constraint). CP-SAT (OR-Tools model builder) and SCIP
+(pyscipopt, the optional ``scip`` extra) read the model from an MPS file written with symbolic
+names and put their values back onto the Pyomo variables, so extraction is the same for all three.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from matec.milp.formulation import SolverSettings
+
+
+@dataclass
+class SolveOutcome:
+    """What one solver call found."""
+
+    status: str  # optimal | feasible (limit hit with a solution) | infeasible | limit | error
+    objective: float | None
+    bound: float | None
+    seconds: float
+    message: str = ""
+
+    @property
+    def has_solution(self) -> bool:
+        return self.status in ("optimal", "feasible")
+
+    @property
+    def gap(self) -> float | None:
+        """Relative gap |obj - bound| / max(1, |obj|)."""
+        if self.objective is None or self.bound is None:
+            return None
+        return abs(self.objective - self.bound) / max(1.0, abs(self.objective))
+
+
+def export_model(model: Any, path: str | Path) -> Path:
+    """Write the model as ``.lp`` or ``.mps`` (by suffix) with readable names."""
+    path = Path(path)
+    fmt = {".lp": "lp", ".mps": "mps"}.get(path.suffix.lower())
+    if fmt is None:
+        from matec.errors import MatecInputError
+
+        raise MatecInputError(str(path), "model export needs a .lp or .mps file name")
+    model.write(str(path), format=fmt, io_options={"symbolic_solver_labels": True})
+    return path
+
+
+class SolverSession:
+    """One model, one solver, many solves."""
+
+    def __init__(self, model: Any, settings: SolverSettings) -> None:
+        self.model = model
+        self.settings = settings
+        self._highs: Any = None
+        self._start: list[tuple[Any, float]] | None = None
+        if settings.solver == "scip":
+            try:
+                import pyscipopt  # noqa: F401
+            except ImportError:
+                from matec.errors import MatecInputError
+
+                raise MatecInputError("solver", "scip needs pyscipopt (pip install matec[scip])") from None
+
+    def set_start(self, values: list[tuple[Any, float]] | None) -> None:
+        """Give the next solve a MIP start (values of variables; HiGHS only)."""
+        self._start = values
+
+    def solve(self) -> SolveOutcome:
+        """Solve the model's active objective and load the solution onto its variables."""
+        if self.settings.solver == "highs":
+            return self._solve_highs()
+        return self._solve_exported()
+
+    # ----- HiGHS ------------------------------------------------------------------------------
+    def _solve_highs(self) -> SolveOutcome:
+        from pyomo.contrib.solver.common.results import SolutionStatus, TerminationCondition
+
+        s = self.settings
+        if self._highs is None:
+            self._highs = _StartingHighs()
+        self._highs.pending_start = self._start
+        options: dict[str, Any] = {"presolve": s.presolve, "mip_rel_gap": s.mip_gap}
+        tee: list[Any] = []
+        with contextlib.ExitStack() as stack:
+            if s.log_file:
+                tee.append(stack.enter_context(open(s.log_file, "a", encoding="utf-8")))
+            if s.verbose:
+                import sys
+
+                tee.append(sys.stdout)
+            start = time.perf_counter()
+            res = self._highs.solve(self.model, tee=tee, time_limit=s.time_limit,
+                                    threads=s.threads, solver_options=options, load_solutions=False,
+                                    raise_exception_on_nonoptimal_result=False)
+            seconds = time.perf_counter() - start
+        tc = res.termination_condition
+        has = res.solution_status in (SolutionStatus.optimal, SolutionStatus.feasible)
+        if has:
+            res.solution_loader.load_vars()
+            if s.mip_start:
+                self._start = [(v, v.value) for v in self.model.component_data_objects(pyo_var())
+                               if v.value is not None]
+        obj = res.incumbent_objective if has else None
+        bound = res.objective_bound
+        if tc == TerminationCondition.convergenceCriteriaSatisfied and has:
+            status = "optimal" if s.mip_gap == 0 else "feasible"
+        elif tc in (TerminationCondition.provenInfeasible, TerminationCondition.infeasibleOrUnbounded):
+            status = "infeasible"
+        elif tc in (TerminationCondition.maxTimeLimit, TerminationCondition.iterationLimit,
+                    TerminationCondition.interrupted):
+            status = "feasible" if has else "limit"
+        else:
+            status = "error"
+        return SolveOutcome(status, obj, bound if bound is not None and abs(bound) < 1e30 else None,
+                            seconds, str(tc))
+
+    # ----- CP-SAT / SCIP through an MPS file --------------------------------------------------
+    def _solve_exported(self) -> SolveOutcome:
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "model.mps"
+            _, smap_id = self.model.write(str(path), format="mps",
+                                          io_options={"symbolic_solver_labels": True})
+            symbols = self.model.solutions.symbol_map[smap_id]
+            start = time.perf_counter()
+            if self.settings.solver == "cpsat":
+                status, obj, bound, values = _run_cpsat(path, self.settings)
+            else:
+                status, obj, bound, values = _run_scip(path, self.settings)
+            seconds = time.perf_counter() - start
+        if values:
+            for name, val in values.items():
+                var = symbols.bySymbol.get(name)
+                if var is not None and not var.is_fixed():
+                    var.set_value(round(val) if var.is_integer() else val, skip_validation=True)
+        return SolveOutcome(status, obj, bound, seconds, self.settings.solver)
+
+
+def pyo_var() -> Any:
+    """pyomo.environ.Var (imported lazily)."""
+    import pyomo.environ as pyo
+
+    return pyo.Var
+
+
+def _starting_highs_class() -> type:
+    from pyomo.contrib.solver.solvers.highs import Highs
+
+    class StartingHighs(Highs):
+        """Pyomo's persistent HiGHS that hands a MIP start to HiGHS right before it runs."""
+
+        pending_start: list[tuple[Any, float]] | None = None
+
+        def _solve(self):  # type: ignore[no-untyped-def]
+            start = self.pending_start
+            if start:
+                import numpy as np
+
+                index = self._pyomo_var_to_solver_var_map
+                pairs = [(index[id(v)], val) for v, val in start if id(v) in index]
+                if pairs:
+                    cols = np.array([p[0] for p in pairs], dtype=np.int32)
+                    vals = np.array([p[1] for p in pairs], dtype=np.float64)
+                    self._solver_model.setSolution(len(pairs), cols, vals)
+            return super()._solve()
+
+    return StartingHighs
+
+
+def _StartingHighs() -> Any:  # noqa: N802 - a factory standing in for the class
+    global _STARTING_HIGHS
+    if _STARTING_HIGHS is None:
+        _STARTING_HIGHS = _starting_highs_class()
+    return _STARTING_HIGHS()
+
+
+_STARTING_HIGHS: type | None = None
+
+
+def _run_cpsat(path: Path, s: SolverSettings) -> tuple[str, float | None, float | None, dict]:
+    from ortools.linear_solver.python import model_builder as mb
+
+    model = mb.Model()
+    model.import_from_mps_file(str(path))
+    solver = mb.Solver("sat")
+    if s.time_limit is not None:
+        solver.set_time_limit_in_seconds(s.time_limit)
+    params = [f"num_workers:{s.threads or 1}"]
+    if s.mip_gap:
+        params.append(f"relative_gap_limit:{s.mip_gap}")
+    solver.set_solver_specific_parameters(",".join(params))
+    if s.verbose:
+        solver.enable_output(True)
+    result = solver.solve(model)
+    codes = mb.SolveStatus
+    if result == codes.OPTIMAL:
+        status = "optimal"
+    elif result == codes.FEASIBLE:
+        status = "feasible"
+    elif result == codes.INFEASIBLE:
+        return "infeasible", None, None, {}
+    else:
+        return "limit", None, None, {}
+    values = {v.name: solver.value(v) for v in model.get_variables()}
+    return status, solver.objective_value, solver.best_objective_bound, values
+
+
+def _run_scip(path: Path, s: SolverSettings) -> tuple[str, float | None, float | None, dict]:
+    import pyscipopt
+
+    model = pyscipopt.Model()
+    model.hideOutput(not s.verbose)
+    model.readProblem(str(path))
+    if s.time_limit is not None:
+        model.setParam("limits/time", s.time_limit)
+    model.setParam("limits/gap", s.mip_gap)
+    if s.threads:
+        model.setParam("parallel/maxnthreads", s.threads)
+    model.optimize()
+    st = model.getStatus()
+    if st == "infeasible":
+        return "infeasible", None, None, {}
+    if model.getNSols() == 0:
+        return "limit", None, None, {}
+    values = {v.name: model.getVal(v) for v in model.getVars()}
+    status = "optimal" if st == "optimal" else "feasible"
+    return status, model.getObjVal(), model.getDualbound(), values
+
+
+class DirectHighs:
+    """A :class:`~matec.milp.formulation.LinearModel` loaded straight into highspy.
+
+    Adds the auxiliary maxima (columns ``G2``, ``G4`` with rows ``G2 >= finish_a``, ``G4 >=
+    energy_a``), swaps objectives by changing column costs and fixes lexicographic levels by adding
+    rows, all on one persistent HiGHS object. Each solve starts from the previous solution.
+    """
+
+    def __init__(self, lm: Any, settings: SolverSettings) -> None:
+        import highspy
+        import numpy as np
+
+        self.lm = lm
+        self.settings = settings
+        n = lm.n_cols
+        self.n = n
+        self.g2, self.g4 = n, n + 1
+        agvs = list(lm.finish)
+        aux_rows = [(self.g2, lm.finish[a]) for a in agvs] + [(self.g4, lm.energy[a]) for a in agvs]
+        index, value = [lm.row_index], [lm.row_value]
+        end = int(lm.row_start[-1])
+        extra_start = []
+        for col, (cols, coefs) in aux_rows:
+            extra_start.append(end)
+            index += [np.array([col], dtype=np.int32), np.asarray(cols, dtype=np.int32)]
+            value += [np.ones(1), -np.asarray(coefs, dtype=float)]
+            end += 1 + len(cols)
+        start = np.concatenate([lm.row_start[:-1], np.array(extra_start + [end], dtype=np.int64)])
+        lp = highspy.HighsLp()
+        lp.num_col_ = n + 2
+        lp.num_row_ = lm.n_rows + len(aux_rows)
+        lp.col_cost_ = np.zeros(n + 2)
+        lp.col_lower_ = np.concatenate([lm.col_lower, [0.0, 0.0]])
+        lp.col_upper_ = np.concatenate([lm.col_upper, [highspy.kHighsInf] * 2])
+        lp.row_lower_ = np.concatenate([np.where(np.isinf(lm.row_lower), -highspy.kHighsInf,
+                                                 lm.row_lower), np.zeros(len(aux_rows))])
+        lp.row_upper_ = np.concatenate([lm.row_upper, [highspy.kHighsInf] * len(aux_rows)])
+        lp.a_matrix_.format_ = highspy.MatrixFormat.kRowwise
+        lp.a_matrix_.num_col_ = n + 2
+        lp.a_matrix_.num_row_ = lp.num_row_
+        lp.a_matrix_.start_ = start.astype(np.int32)
+        lp.a_matrix_.index_ = np.concatenate(index).astype(np.int32)
+        lp.a_matrix_.value_ = np.concatenate(value).astype(float)
+        lp.integrality_ = ([highspy.HighsVarType.kInteger if b else highspy.HighsVarType.kContinuous
+                            for b in lm.integer] + [highspy.HighsVarType.kContinuous] * 2)
+        h = highspy.Highs()
+        h.setOptionValue("output_flag", bool(settings.verbose or settings.log_file))
+        h.setOptionValue("log_to_console", bool(settings.verbose))
+        if settings.log_file:
+            h.setOptionValue("log_file", str(settings.log_file))
+        h.setOptionValue("presolve", settings.presolve)
+        h.setOptionValue("mip_rel_gap", settings.mip_gap)
+        if settings.time_limit is not None:
+            h.setOptionValue("time_limit", float(settings.time_limit))
+        if settings.threads:
+            h.setOptionValue("threads", int(settings.threads))
+        h.passModel(lp)
+        self.h = h
+        self.x: Any = None
+        self._start: Any = None
+
+    def _terms(self, name: str) -> tuple[Any, Any]:
+        import numpy as np
+
+        if name == "G2":
+            return np.array([self.g2], dtype=np.int32), np.ones(1)
+        if name == "G4":
+            return np.array([self.g4], dtype=np.int32), np.ones(1)
+        parts = self.lm.finish if name == "G1" else self.lm.energy
+        cols = [np.asarray(c, dtype=np.int32) for c, _ in parts.values()]
+        vals = [np.asarray(v, dtype=float) for _, v in parts.values()]
+        return (np.concatenate(cols) if cols else np.zeros(0, dtype=np.int32),
+                np.concatenate(vals) if vals else np.zeros(0))
+
+    def set_objective(self, weights: dict[str, float]) -> None:
+        import numpy as np
+
+        cost = np.zeros(self.n + 2)
+        for name, w in weights.items():
+            cols, vals = self._terms(name)
+            np.add.at(cost, cols, w * vals)
+        self.h.changeColsCost(self.n + 2, np.arange(self.n + 2, dtype=np.int32), cost)
+
+    def bound_above(self, name: str, value: float) -> None:
+        import highspy
+
+        from matec.milp.horizon import tolerance
+
+        cols, vals = self._terms(name)
+        self.h.addRow(-highspy.kHighsInf, value + tolerance(value), len(cols), cols, vals)
+
+    def set_start(self, x: Any) -> None:
+        self._start = x
+
+    def solve(self) -> SolveOutcome:
+        import highspy
+        import numpy as np
+
+        start = self._start if self._start is not None else self.x
+        if start is not None:
+            self.h.setSolution(len(start), np.arange(len(start), dtype=np.int32),
+                               np.asarray(start, dtype=float))
+        self._start = None
+        began = time.perf_counter()
+        self.h.run()
+        seconds = time.perf_counter() - began
+        status = self.h.getModelStatus()
+        info = self.h.getInfo()
+        has = info.primal_solution_status == 2  # kSolutionStatusFeasible
+        ms = highspy.HighsModelStatus
+        if has:
+            self.x = np.array(self.h.getSolution().col_value)
+        if status == ms.kOptimal and has:
+            kind = "optimal" if self.settings.mip_gap == 0 else "feasible"
+        elif status in (ms.kInfeasible, ms.kUnboundedOrInfeasible):
+            kind = "infeasible"
+        elif status in (ms.kTimeLimit, ms.kIterationLimit, ms.kInterrupt, ms.kSolutionLimit):
+            kind = "feasible" if has else "limit"
+        else:
+            kind = "error"
+        obj = info.objective_function_value if has else None
+        bound = info.mip_dual_bound if abs(info.mip_dual_bound) < 1e30 else None
+        return SolveOutcome(kind, obj, bound, seconds, str(status))
+
+    def agv_values(self) -> tuple[list[float], list[float]]:
+        """Per-AGV running times and energies of the current solution."""
+        x = self.x
+        times = [float(np.dot(np.asarray(v), x[np.asarray(c, dtype=np.int64)])) if len(c) else 0.0
+                 for c, v in self.lm.finish.values()]
+        energies = [float(np.dot(np.asarray(v), x[np.asarray(c, dtype=np.int64)])) if len(c) else 0.0
+                    for c, v in self.lm.energy.values()]
+        return times, energies

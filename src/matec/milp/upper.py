@@ -1,0 +1,137 @@
+"""A quick feasible schedule by prioritized planning on the staged networks (an upper bound).
+
+The solve layer uses it only to choose the horizon: a feasible schedule of value ``v`` tells how
+late any AGV of a schedule at least as good can finish (:mod:`matec.milp.horizon`), so one model
+with those deadlines already contains the optimum. AGVs are planned one at a time in each of a few
+priority orders; each takes the earliest-finishing route in its own network that avoids the cells,
+swaps and parking spots of the AGVs planned before it, and never parks on a cell they still need.
+"""
+
+from __future__ import annotations
+
+from itertools import permutations
+
+from matec.grid import Cell
+from matec.instance import Instance
+from matec.milp.network import FINISH, MOVE, AGVNetwork, Arc, build_network, idle_blocks
+from matec.scenario import Scenario
+from matec.schedule import AGVRoute, Event, Schedule, validate_schedule
+
+
+class _Reservations:
+    """Cells, moves and parking spots taken by the AGVs planned so far."""
+
+    def __init__(self) -> None:
+        self.cells: set[tuple[Cell, int]] = set()
+        self.moves: set[tuple[Cell, Cell, int]] = set()
+        self.parked: dict[Cell, int] = {}  # cell -> first second it is parked on for good
+        self.last_use: dict[Cell, int] = {}  # cell -> last second some planned AGV is on it
+
+    def free(self, cell: Cell, t: int) -> bool:
+        return (cell, t) not in self.cells and not (cell in self.parked and t >= self.parked[cell])
+
+    def add(self, positions: list[Cell]) -> None:
+        for t, c in enumerate(positions):
+            self.cells.add((c, t))
+            self.last_use[c] = max(self.last_use.get(c, -1), t)
+        for t in range(len(positions) - 1):
+            self.moves.add((positions[t], positions[t + 1], t))
+        self.parked[positions[-1]] = len(positions) - 1
+
+
+def _earliest_route(net: AGVNetwork, res: _Reservations,
+                    depots_later: set[Cell]) -> tuple[list[Cell], list[Event]] | None:
+    """Earliest-finishing route avoiding the reservations (dynamic programming over time)."""
+    times = [0] * len(net.nodes)
+    for (_, _, t), n in net.nodes.items():
+        times[n] = t
+    order = sorted(range(len(net.nodes)), key=times.__getitem__)
+    pred: dict[int, int] = {net.source: -1}
+    best: tuple[int, int] | None = None
+    for n in order:
+        if n not in pred:
+            continue
+        for j in net.out_arcs[n]:
+            arc = net.arcs[j]
+            if arc.kind == FINISH:
+                if arc.t > res.last_use.get(arc.cell, -1) and (best is None or arc.t < best[0]):
+                    best = (arc.t, j)
+                continue
+            if arc.head in pred or not _arc_free(arc, res, depots_later):
+                continue
+            pred[arc.head] = j
+    if best is None:
+        return None
+    arcs = [best[1]]
+    node = net.arcs[best[1]].tail
+    while pred[node] != -1:
+        arcs.append(pred[node])
+        node = net.arcs[pred[node]].tail
+    arcs.reverse()
+    positions = [net.arcs[arcs[0]].cell]
+    events = []
+    for j in arcs:
+        arc = net.arcs[j]
+        if arc.event is not None:
+            events.append(Event(arc.t, *arc.event))
+        positions.extend([arc.to] * arc.duration)
+    return positions, events
+
+
+def _arc_free(arc: Arc, res: _Reservations, depots_later: set[Cell]) -> bool:
+    """The arc's cells at each of its seconds are free and it swaps with no planned AGV."""
+    for s in range(arc.t + 1, arc.t + arc.duration + 1):
+        if not res.free(arc.to, s):
+            return False
+        if s <= 1 and arc.to in depots_later:
+            return False
+    return not (arc.kind == MOVE and (arc.to, arc.cell, arc.t) in res.moves)
+
+
+def prioritized_schedule(instance: Instance, scenario: Scenario, slack: int,
+                         max_orders: int = 6) -> Schedule | None:
+    """The best valid schedule found over a few priority orders (None if every order fails)."""
+    from matec.relaxation.bounds import scenario_bound
+
+    bound = {b.agv: b.time for b in scenario_bound(instance, scenario).agvs}
+    sequences = dict(scenario.items())
+    blocked = idle_blocks(instance, sequences)
+    nets = {}
+    for agv_id, tasks in scenario.items():
+        if tasks:
+            net = build_network(instance, agv_id, tasks, bound[agv_id] + slack, blocked)
+            if net.unreachable or net.source < 0:
+                return None
+            nets[agv_id] = net
+    busy = [a for a in scenario.agv_ids if sequences[a]]
+    best: Schedule | None = None
+    for count, order in enumerate(permutations(sorted(busy, key=lambda a: -bound[a]))):
+        if count >= max_orders:
+            break
+        schedule = _plan_order(instance, scenario, nets, order, blocked)
+        if schedule is None:
+            continue
+        report = validate_schedule(schedule, instance)
+        if report.ok and (best is None or report.objectives.G1 < best.objectives.G1):
+            best = schedule.with_objectives(instance)
+    return best
+
+
+def _plan_order(instance: Instance, scenario: Scenario, nets: dict[str, AGVNetwork],
+                order: tuple[str, ...], blocked: frozenset[Cell]) -> Schedule | None:
+    res = _Reservations()
+    for c in blocked:
+        res.parked[c] = 0
+    routes: dict[str, AGVRoute] = {}
+    for i, agv_id in enumerate(order):
+        later = {instance.agv(a).start for a in order[i + 1:]}
+        found = _earliest_route(nets[agv_id], res, later)
+        if found is None:
+            return None
+        positions, events = found
+        res.add(positions)
+        routes[agv_id] = AGVRoute(agv_id, scenario.tasks_of(agv_id), positions, events)
+    all_routes = [routes.get(a) or AGVRoute(a, (), [instance.agv(a).start], [])
+                  for a in scenario.agv_ids]
+    return Schedule(instance.name, all_routes, None, {"method": "prioritized", "order": list(order)})
+
