@@ -120,6 +120,38 @@ class _ArcCosts:
         return round(value)
 
 
+def greedy_routes(arc: _ArcCosts, w: dict[str, float], time_of: list[list[int]],
+                  energy_of: list[list[int]], idle: bool) -> list[list[int]]:
+    """Append each task to the route where the scalarised cost grows least; then give every idle
+    AGV (if idle AGVs are not allowed) the last task of the longest route. Node ids as in routing.
+    """
+    m, n = arc.m, arc.c.n_tasks
+    routes: list[list[int]] = [[] for _ in range(m)]
+    times, energies = [0] * m, [0] * m
+
+    def extended(v: int, node: int) -> tuple[float, int, int]:
+        last = routes[v][-1] if routes[v] else v
+        back_old = time_of[last][v] if routes[v] else 0
+        back_e_old = energy_of[last][v] if routes[v] else 0
+        t = times[v] - back_old + time_of[last][node] + time_of[node][v]
+        e = energies[v] - back_e_old + energy_of[last][node] + energy_of[node][v]
+        score = (w["G1"] * (t - times[v]) + w["G3"] * (e - energies[v])
+                 + w["G2"] * max(0, t - max(times)) + w["G4"] * max(0, e - max(energies))
+                 + 1e-6 * (t - times[v]))  # ties (a pure makespan weight): the shorter detour
+        return score, t, e
+
+    for node in range(m, m + n):
+        best = min(range(m), key=lambda v: extended(v, node)[0])
+        _, times[best], energies[best] = extended(best, node)
+        routes[best].append(node)
+    if not idle:
+        for v in range(m):
+            if not routes[v]:
+                donor = max((u for u in range(m) if len(routes[u]) > 1), key=lambda u: times[u])
+                routes[v].append(routes[donor].pop())
+    return routes
+
+
 def solve_relaxation(instance: Instance, *, weights: Mapping[str, float] | None = None,
                      objective: str | None = None, time_limit: float = 2.0,
                      allow_idle: bool | None = None) -> RoutingResult:
@@ -182,9 +214,9 @@ def solve_relaxation(instance: Instance, *, weights: Mapping[str, float] | None 
     params.time_limit.FromMilliseconds(max(1, int(time_limit * 1000)))
     started = time.perf_counter()
     routing.CloseModelWithParameters(params)
-    # round-robin start: every AGV gets a task, so the "no idle AGV" constraint holds from the start
-    initial = routing.ReadAssignmentFromRoutes(
-        [[m + k for k in range(i, n, m)] for i in range(m)], True)
+    # a greedy start in which every AGV has a task, so the "no idle AGV" constraint holds from it
+    start_routes = greedy_routes(arc, w, time_of, energy_of, idle)
+    initial = routing.ReadAssignmentFromRoutes(start_routes, True)
     solution = routing.SolveFromAssignmentWithParameters(initial, params)
     seconds = time.perf_counter() - started
     if solution is None:
