@@ -50,3 +50,20 @@ def test_weights_are_checked():
     for bad in ("G5=1", "G1=-1", "G1=0", "G1"):
         with pytest.raises(MatecInputError):
             parse_weights(bad)
+
+
+def test_large_instance_improves_on_its_start():
+    """On the 21x47 / 36-task / 5-AGV instance (beyond enumeration) the answer serves every task
+    once, keeps every AGV busy and is no worse than the greedy start it was searched from."""
+    from conftest import INSTANCES
+    from matec.instance import load_instance
+    from matec.scenario import Scenario
+
+    instance = load_instance(INSTANCES / "paper-21x47-36t-5a.json")
+    weights = {"G1": 1.0, "G2": 1.0}
+    result = solve_relaxation(instance, weights=weights, time_limit=0.5)
+    result.scenario.check(instance)
+    assert all(result.scenario.sequences)
+    start = scenario_bound(instance, Scenario.from_key(instance, result.stats["start"])).objectives
+    assert result.scalarised <= start.G1 + start.G2
+    assert result.objectives == scenario_bound(instance, result.scenario).objectives

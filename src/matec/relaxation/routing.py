@@ -152,6 +152,11 @@ def greedy_routes(arc: _ArcCosts, w: dict[str, float], time_of: list[list[int]],
     return routes
 
 
+def _routes_scenario(costs: RelaxationCosts, routes: list[list[int]]) -> Scenario:
+    m = costs.n_agvs
+    return Scenario(costs.agv_ids, tuple(tuple(costs.task_ids[v - m] for v in r) for r in routes))
+
+
 def solve_relaxation(instance: Instance, *, weights: Mapping[str, float] | None = None,
                      objective: str | None = None, time_limit: float = 2.0,
                      allow_idle: bool | None = None) -> RoutingResult:
@@ -222,7 +227,7 @@ def solve_relaxation(instance: Instance, *, weights: Mapping[str, float] | None 
     if solution is None:
         raise MatecInputError("routing", f"OR-Tools found no solution (status {routing.status()})")
     sequences = []
-    for vehicle in range(m):
+    for vehicle in range(m):  # read the routes back from the solution
         seq, index = [], solution.Value(routing.NextVar(routing.Start(vehicle)))
         while not routing.IsEnd(index):
             seq.append(costs.task_ids[manager.IndexToNode(index) - m])
@@ -234,4 +239,5 @@ def solve_relaxation(instance: Instance, *, weights: Mapping[str, float] | None 
                               "OR-Tools left an AGV idle although idle AGVs are not allowed")
     bound = scenario_bound(instance, scenario, travel)
     return RoutingResult(scenario, bound, w, int(solution.ObjectiveValue()), seconds,
-                         {"status": int(routing.status()), "time_limit": time_limit})
+                         {"status": int(routing.status()), "time_limit": time_limit,
+                          "start": _routes_scenario(costs, start_routes).key})
