@@ -182,3 +182,52 @@ def test_screenshot_shows_each_agv_at_its_cell(reference: Instance, replay,
         assert here > 80, (agv.id, here)
         assert there < 10, (agv.id, there)
     Image.open(shot).save(tmp_path / "kept.png")  # a readable PNG, not just bytes
+
+
+class _Text(HTMLParser):
+    """Collects the text inside the element with a given id."""
+
+    def __init__(self, ident: str) -> None:
+        super().__init__()
+        self.ident, self.depth, self.text = ident, 0, []
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        if self.depth or dict(attrs).get("id") == self.ident:
+            self.depth += 1
+
+    def handle_endtag(self, tag: str) -> None:
+        if self.depth:
+            self.depth -= 1
+
+    def handle_data(self, data: str) -> None:
+        if self.depth:
+            self.text.append(data)
+
+
+@pytest.mark.solver
+def test_replay_of_the_swap_demo_names_the_conflict_at_its_second(tmp_path: Path) -> None:
+    """The MILP without its swap constraint: at the conflict second the page lists the swap,
+    and the two AGVs stand in each other's cell one second later."""
+    from matec.instance import load_instance
+    from matec.scenario import Scenario
+    from test_validate import load_swap_demo
+
+    demo = load_swap_demo()
+    instance = load_instance(demo.INSTANCE)
+    cut = demo.solve_without(instance, Scenario.from_key(instance, demo.SCENARIO), ["swap"])
+    (violation,) = cut.report.violations
+    page = tmp_path / "swap.html"
+    page.write_text(schedule_html(cut.schedule, instance), encoding="utf-8")
+    texts = {}
+    for t in (violation.t, violation.t + 1):
+        run = chromium("--virtual-time-budget=2000", "--dump-dom", page.as_uri() + f"#t={t}")
+        listing = _Text("violations")
+        listing.feed(run.stdout)
+        texts[t] = "".join(listing.text)
+        tags = _Tags()
+        tags.feed(run.stdout)
+        state = agv_state(tags.tags)
+        for route in cut.schedule.agvs:
+            assert (int(state[route.id]["x"]), int(state[route.id]["y"])) == route.positions[t]
+    assert "swap_conflict" in texts[violation.t] and "A1 and A2 swap" in texts[violation.t]
+    assert texts[violation.t + 1] == ""

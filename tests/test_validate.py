@@ -19,7 +19,7 @@ from matec.assign.evaluators import Evaluation as HeuristicPoint
 from matec.assign.front import HeuristicResult
 from matec.cli import main
 from matec.errors import MatecError, MatecInputError
-from matec.instance import Instance
+from matec.instance import Instance, load_instance
 from matec.metrics import coverage, hypervolumes
 from matec.objectives import Objectives
 from matec.refine.evaluation import Evaluation, SolvedPoint, checked_point
@@ -188,3 +188,38 @@ def test_cli_validate_rejects_unknown_algorithms(capsys: pytest.CaptureFixture[s
                  "--store", str(tmp_path / "s.sqlite"), "--out", str(tmp_path)])
     err = capsys.readouterr().err
     assert code == 1 and "algorithm" in err and "Traceback" not in err
+
+
+# ----- teaching: switch the swap constraint off, the validator catches it ------------------------
+def load_swap_demo():
+    """models/swap_demo.py as a module (it is a script, not part of the package)."""
+    import importlib.util
+    import sys
+
+    path = Path(__file__).resolve().parents[1] / "models" / "swap_demo.py"
+    spec = importlib.util.spec_from_file_location("swap_demo", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("swap_demo", module)  # dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize(("formulation", "constraint"), [("staged", "swap"),
+                                                         ("paper", "eq18_swap")])
+def test_without_the_swap_constraint_the_agvs_pass_through_each_other(formulation: str,
+                                                                      constraint: str) -> None:
+    """With every constraint the optimum is valid; with the swap constraint deactivated the
+    MILP saves time by letting the AGVs cross head-on, and the validator reports exactly that."""
+    demo = load_swap_demo()
+    instance = load_instance(demo.INSTANCE)
+    scenario = Scenario.from_key(instance, demo.SCENARIO)
+    full = demo.solve_without(instance, scenario, formulation=formulation)
+    cut = demo.solve_without(instance, scenario, [constraint], formulation=formulation)
+    assert full.report.ok, full.report.summary()
+    assert cut.report.kinds() == {"swap_conflict"}, cut.report.summary()
+    assert cut.report.objectives.G1 < full.report.objectives.G1
+    (violation,) = cut.report.violations
+    a1, a2 = cut.schedule.route("A1"), cut.schedule.route("A2")
+    t = violation.t
+    assert (a1.positions[t], a1.positions[t + 1]) == (a2.positions[t + 1], a2.positions[t])
