@@ -11,6 +11,8 @@ import copy
 import json
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from conftest import straight_route, walk
 from matec.errors import MatecInputError
@@ -404,3 +406,43 @@ def test_malformed_schedule_json(tmp_path):
     with pytest.raises(MatecInputError) as err:
         load_schedule(path)
     assert err.value.field == str(path)
+
+
+# ----- robustness: the judge never crashes ----------------------------------------------------
+_json_values = st.recursive(
+    st.none() | st.booleans() | st.integers(-50, 200) | st.floats(allow_nan=True)
+    | st.text(max_size=4) | st.sampled_from(["A1", "A2", "K1", "K2", "K3", "W1", "lift"]),
+    lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=4), inner,
+                                                                max_size=3),
+    max_leaves=8,
+)
+
+
+def _schedule_paths(node, prefix=()):
+    yield prefix
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from _schedule_paths(v, (*prefix, k))
+    elif isinstance(node, list):
+        for i, v in enumerate(node[:6]):
+            yield from _schedule_paths(v, (*prefix, i))
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_damaged_schedules_never_crash_the_validator(tiny, data):
+    """Any single value of a valid schedule file replaced by a random JSON value: the parser
+    raises MatecInputError or the validator returns a report — no other exception."""
+    doc = json.loads(json.dumps(schedule_to_dict(_base(tiny).with_objectives(tiny))))
+    paths = [p for p in _schedule_paths(doc) if p]
+    path = data.draw(st.sampled_from(paths))
+    parent = doc
+    for step in path[:-1]:
+        parent = parent[step]
+    parent[path[-1]] = data.draw(_json_values)
+    try:
+        schedule = schedule_from_dict(doc)
+    except MatecInputError:
+        return
+    report = validate_schedule(schedule, tiny)
+    assert isinstance(report.ok, bool)
