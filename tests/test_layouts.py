@@ -9,12 +9,13 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from conftest import INSTANCES, ROOT
+from conftest import INSTANCES, ROOT, straight_route
 from matec.aisles import find_aisles
 from matec.errors import MatecInputError
 from matec.grid import CellKind
-from matec.instance import Parameters, load_instance
+from matec.instance import Parameters, instance_from_dict, instance_to_dict, load_instance
 from matec.layouts import Margins, ParallelAisleLayout, paper_layout, small_layout, spread_pods
+from matec.schedule import Schedule, validate_schedule
 
 
 def _load_script():
@@ -169,3 +170,25 @@ def test_nine_instances_share_nested_task_sets():
     for t in (36, 72, 100):
         assert pods[(t, 5)] == pods[(t, 8)] == pods[(t, 10)]
     assert pods[(100, 5)][:72] == pods[(72, 5)] and pods[(72, 5)][:36] == pods[(36, 5)]
+
+
+def test_a_shipped_21x47_instance_has_a_valid_schedule():
+    """A sequential schedule (one AGV at a time, paths avoiding the parked AGVs' depots) serves
+    all 36 tasks of paper-21x47-36t-5a and passes the validator: depots block no aisle."""
+    inst = load_instance(INSTANCES / "paper-21x47-36t-5a.json")
+    data = instance_to_dict(inst)
+    task_ids = [k.id for k in inst.tasks]
+    routes, delay = [], 0
+    for j, agv in enumerate(inst.agvs):
+        rows = [list(r) for r in data["grid"]]
+        for other in inst.agvs:
+            if other.id != agv.id:
+                rows[other.start[1]][other.start[0]] = "#"
+        alone = instance_from_dict(data | {"grid": ["".join(r) for r in rows],
+                                           "agvs": [{"id": agv.id, "start": list(agv.start)}]})
+        route = straight_route(alone, agv.id, tuple(task_ids[j::5]), delay=delay)
+        routes.append(route)
+        delay = route.finish + 1
+    report = validate_schedule(Schedule(inst.name, routes), inst)
+    assert report.ok, report.summary()
+    assert routes[-1].finish == report.objectives.G2
