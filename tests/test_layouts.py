@@ -8,6 +8,8 @@ from collections import Counter
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from conftest import INSTANCES, ROOT, straight_route
 from matec.aisles import find_aisles
@@ -192,3 +194,39 @@ def test_a_shipped_21x47_instance_has_a_valid_schedule():
     report = validate_schedule(Schedule(inst.name, routes), inst)
     assert report.ok, report.summary()
     assert routes[-1].finish == report.objectives.G2
+
+
+@settings(max_examples=40, deadline=None)
+@given(direction=st.sampled_from(["horizontal", "vertical"]), depth=st.integers(1, 3),
+       length=st.integers(1, 8), across=st.integers(1, 5), along=st.integers(1, 4),
+       aisle=st.integers(1, 2), cross=st.integers(1, 3), offset=st.integers(1, 3),
+       side=st.sampled_from(["top", "bottom", "left", "right"]), n_ws=st.integers(1, 3))
+def test_any_parameterisation_is_consistent(direction, depth, length, across, along, aisle, cross,
+                                            offset, side, n_ws):
+    """Any parameters: the sizes add up, every pod touching an aisle is labelled, and each
+    workstation is exactly ``station_offset`` from its nearest pod."""
+    margins = {s: 1 for s in ("top", "bottom", "left", "right")} | {side: offset + 1}
+    try:
+        layout = ParallelAisleLayout(
+            aisle_direction=direction, block_depth=depth, block_length=length,
+            blocks_across=across, blocks_along=along, aisle_width=aisle,
+            cross_aisle_width=cross, margins=Margins(**margins), station_side=side,
+            station_offset=offset, workstations=n_ws)
+        stations = layout.workstation_cells()
+    except MatecInputError as exc:
+        assert exc.field == "workstations"  # more stations than pod columns on the line
+        return
+    grid = layout.grid()
+    pods = grid.cells(CellKind.STORAGE)
+    assert len(pods) == layout.n_pods == across * along * depth * length
+    along_extent = along * length + (along - 1) * cross
+    across_extent = across * depth + (across - 1) * aisle
+    horizontal = direction == "horizontal"
+    assert grid.width == margins["left"] + margins["right"] + (
+        along_extent if horizontal else across_extent)
+    assert grid.height == margins["top"] + margins["bottom"] + (
+        across_extent if horizontal else along_extent)
+    for x, y in stations:
+        assert min(abs(px - x) + abs(py - y) for px, py in pods) == offset
+    if depth <= 2:
+        assert len(layout.aisle_labels()) == len(pods)
