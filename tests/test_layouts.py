@@ -119,6 +119,7 @@ def test_station_side_and_depots_opposite():
     (dict(margins=Margins(top=2, bottom=1)), "margins.bottom"),
     (dict(station_side="middle"), "station_side"),
     (dict(workstations=0), "workstations"),
+    (dict(station_offset=1), "station_offset"),
 ])
 def test_bad_layout_parameters_are_named(changes, field):
     """A bad parameter raises MatecInputError naming it."""
@@ -199,7 +200,7 @@ def test_a_shipped_21x47_instance_has_a_valid_schedule():
 @settings(max_examples=40, deadline=None)
 @given(direction=st.sampled_from(["horizontal", "vertical"]), depth=st.integers(1, 3),
        length=st.integers(1, 8), across=st.integers(1, 5), along=st.integers(1, 4),
-       aisle=st.integers(1, 2), cross=st.integers(1, 3), offset=st.integers(1, 3),
+       aisle=st.integers(1, 2), cross=st.integers(1, 3), offset=st.integers(2, 4),
        side=st.sampled_from(["top", "bottom", "left", "right"]), n_ws=st.integers(1, 3))
 def test_any_parameterisation_is_consistent(direction, depth, length, across, along, aisle, cross,
                                             offset, side, n_ws):

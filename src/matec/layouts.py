@@ -69,6 +69,9 @@ class ParallelAisleLayout:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise MatecInputError(name, f"must be a whole number >= 1, got {value!r}")
+        if self.station_offset < 2:
+            raise MatecInputError("station_offset", "must be >= 2: the workstation line needs a "
+                                                    "free lane between it and the pods")
         for side in SIDES:
             if self.margins.of(side) < 0:
                 raise MatecInputError(f"margins.{side}", "must be >= 0")
