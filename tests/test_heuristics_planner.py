@@ -163,3 +163,22 @@ def test_cli_plan_default_scenario_and_bad_input(capsys):
     assert "round-robin" in capsys.readouterr().out
     assert main(["plan", ref, "--scenario", "A1:K1|A2:K9"]) == 1
     assert "unknown task id 'K9'" in capsys.readouterr().err
+
+
+def test_parked_agv_on_the_only_way_returns_later():
+    """A2's depot is in a dead-end aisle that A1 must pass twice: A2 finishes first, but instead
+    of failing the planner withdraws A2's return (it waits at its pod) and the schedule is valid."""
+    from matec.grid import Grid
+    from matec.instance import AGV, Task, Workstation
+
+    grid = Grid.from_rows([".PPPPP..",
+                           "#.......",
+                           ".PPPPP..",
+                           "......W."])
+    inst = Instance(name="dead-end", grid=grid, workstations=(Workstation("W1", (6, 3)),),
+                    agvs=(AGV("A1", (7, 0)), AGV("A2", (3, 1))),
+                    tasks=(Task("K1", (1, 0)), Task("K2", (4, 2))))
+    for rule in ("energy", "arrival"):
+        result = check_plan(inst, Scenario.from_key(inst, "A1:K1|A2:K2"), rule)
+        assert result.stats.get("unparked", 0) >= 1
+        assert result.schedule.route("A2").positions[-1] == (3, 1)

@@ -110,6 +110,7 @@ class _Run:
         self.version = [0] * len(self.ids)
         self.queue: list[tuple[int, int, int, int, int]] = []  # order, tie, agv, version, start
         self.deferred = 0
+        self.unparked = [0] * len(self.ids)
         self.stats = {"legs": 0, "searches": 0, "expansions": 0, "conflicts": 0, "reorders": 0,
                       "backouts": 0, "deadlocks": 0}
         for a, depot in enumerate(self.depot):
@@ -338,7 +339,7 @@ class _Run:
             k = len(self.legs[a])
             planned = self.route(a, k, start)
             if planned is None:
-                if self._defer(a, order, start):
+                if self._unpark(a, k, order, start) or self._defer(a, order, start):
                     continue
                 return self._failure(a, k, start)
             self.deferred = 0
@@ -352,6 +353,63 @@ class _Run:
             else:
                 self._resolve(a, planned, start, conflict)
         return self._success()
+
+    def _unpark(self, a: int, k: int, order: int, start: int) -> bool:
+        """Make way when parked or waiting AGVs cut ``a`` off from its destination.
+
+        A breadth-first search from the origin treats other AGVs' blocks on free cells as walls.
+        If the destination is cut off, finished AGVs among the walls return later instead (their
+        last leg is withdrawn, they wait at their last pod, at most 3 times per AGV), and ``a``
+        is planned again after the pending legs of waiting ones. False when nobody is in the way.
+        """
+        origin = self._origin(a, k)
+        dests = {dest for dest, _ in self._destinations(a, k)}
+        free, nbrs = self.space.free, self.space.neighbours
+        walls = {cell: agv for cell, entries in self.table.blocks.items() for _, agv in entries
+                 if agv != a and free[cell]}
+        if not walls:
+            return False
+        seen, frontier, touched = {origin}, [origin], set()
+        while frontier:
+            reached = []
+            for cell in frontier:
+                if cell != origin and not free[cell]:
+                    continue
+                for n in nbrs[cell]:
+                    if n in walls:
+                        touched.add(walls[n])
+                    elif n not in seen and (free[n] or n in dests):
+                        seen.add(n)
+                        reached.append(n)
+            frontier = reached
+        if dests & seen:
+            return False  # a way exists: the failure has another cause
+        movable = [b for b in touched if self._finished(b) and self.unparked[b] < 3]
+        live = {e[2]: e for e in self.queue if e[3] == self.version[e[2]]}
+        pending = [live[b] for b in touched if b in live]
+        if not movable and not pending:
+            return False
+        if pending and self.deferred <= 4 * len(self.ids) + len(live):
+            self.deferred += 1
+            self.stats["deferrals"] = self.stats.get("deferrals", 0) + 1
+            nxt = min(pending)
+            heapq.heappush(self.queue, (max(order, nxt[0]), nxt[1] + 1, a, self.version[a], start))
+            return True
+        if not movable:
+            return False
+        for b in movable:
+            self.unparked[b] += 1
+            self.stats["unparked"] = self.stats.get("unparked", 0) + 1
+            self._withdraw(b)
+        heapq.heappush(self.queue, (order, a, a, self.version[a], start))
+        for b in movable:
+            leg = self.legs[b][-1].path
+            heapq.heappush(self.queue, (max(order, leg.end), len(self.ids) + b, b,
+                                        self.version[b], leg.end))
+        return True
+
+    def _finished(self, b: int) -> bool:
+        return bool(self.specs[b]) and len(self.legs[b]) == len(self.specs[b])
 
     def _defer(self, a: int, order: int, start: int) -> bool:
         """Plan ``a``'s leg again after the pending leg of the AGV holding its destination (an
