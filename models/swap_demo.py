@@ -58,10 +58,11 @@ def solve_without(instance: Instance, scenario: Scenario, dropped: Sequence[str]
             raise SystemExit(f"no constraint {name!r} in the {formulation} model; it has {known}")
         component.deactivate()
     model.total_time = pyo.Objective(expr=pyo.quicksum(built.finish.values()), sense=pyo.minimize)
-    solver = pyo.SolverFactory("appsi_highs")
-    outcome = solver.solve(model)
-    if str(outcome.solver.termination_condition) != "optimal":
-        raise SystemExit(f"HiGHS did not prove optimality: {outcome.solver.termination_condition}")
+    outcome = pyo.SolverFactory("appsi_highs").solve(model, load_solutions=False)
+    status = str(outcome.solver.termination_condition)
+    if status != "optimal":
+        raise SystemExit(f"no schedule: HiGHS says {status!r} for the time grid 0..{horizon}")
+    model.solutions.load_from(outcome)
     schedule = built.extract()
     report = validate_schedule(schedule, instance)
     schedule.objectives = report.objectives

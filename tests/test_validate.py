@@ -223,3 +223,28 @@ def test_without_the_swap_constraint_the_agvs_pass_through_each_other(formulatio
     a1, a2 = cut.schedule.route("A1"), cut.schedule.route("A2")
     t = violation.t
     assert (a1.positions[t], a1.positions[t + 1]) == (a2.positions[t + 1], a2.positions[t])
+
+
+@pytest.mark.solver
+def test_walkthrough_names_only_constraints_that_exist() -> None:
+    """Every `eqNN_...` name models/walkthrough.md cites is a constraint of the paper model
+    (fixed-scenario or assignment-free mode), and its staged names exist in the staged model."""
+    import re
+
+    import pyomo.environ as pyo
+
+    from matec.milp.formulation import get_builder
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "models" / "walkthrough.md").read_text(encoding="utf-8")
+    cited = set(re.findall(r"`(eq\d+[a-z]?_[a-z_]+)`", text))
+    assert len(cited) >= 20
+    instance = load_instance(root / "models" / "swap-demo-9x3.json")
+    scenario = Scenario.from_key(instance, "A1:K1|A2:K2")
+    names = set()
+    for mode in (scenario, None):
+        model = get_builder("paper")(instance, mode, 31).model
+        names |= {c.name for c in model.component_objects(pyo.Constraint)}
+    assert cited <= names, sorted(cited - names)
+    staged = get_builder("staged")(instance, scenario, 31).model
+    assert {c.name for c in staged.component_objects(pyo.Constraint)} >= {"flow", "vertex", "swap"}

@@ -115,16 +115,32 @@ class Validation:
 
 # ----- pieces -----------------------------------------------------------------------------------
 def exact_front(instance: Instance, *, mode: str = "lex", settings: Any = None,
-                store: Any = None, workers: int = 0, evaluate: Any = None) -> ExactFront:
+                store: Any = None, workers: int = 0, evaluate: Any = None,
+                quiet: bool = True) -> ExactFront:
     """The exact front by bound-and-prune refinement (results store reused when given).
 
     ``evaluate`` is the per-scenario solve (default the MILP, :func:`matec.refine.milp_evaluate`).
     """
+    import sys
+
+    from tqdm import tqdm
+
     from matec.refine.algorithm import solve_front
     from matec.refine.evaluation import milp_evaluate
 
-    result = solve_front(instance, method="prune", mode=mode, settings=settings,
-                         workers=workers, store=store, evaluate=evaluate or milp_evaluate)
+    bar = tqdm(total=0, desc="exact front (MILP solves)", unit="solve", disable=quiet,
+               file=sys.stderr, leave=False)
+
+    def on_total(total: int) -> None:
+        bar.total = total
+        bar.refresh()
+
+    try:
+        result = solve_front(instance, method="prune", mode=mode, settings=settings,
+                             workers=workers, store=store, evaluate=evaluate or milp_evaluate,
+                             on_result=lambda _: bar.update(1), on_total=on_total)
+    finally:
+        bar.close()
     if not result.front:
         failed = [e for e in result.evaluations.values() if e.message]
         reason = failed[0].message.splitlines()[0] if failed else "no scenario has a schedule"
@@ -262,7 +278,7 @@ def validate_heuristics(instance: Instance, *, algorithms: Sequence[str] = ALGOR
     variants = parse_choices(variants, VARIANTS, "variant")
     started = time.perf_counter()
     exact = exact_front(instance, mode=mode, settings=settings, store=store, workers=workers,
-                        evaluate=evaluate)
+                        evaluate=evaluate, quiet=quiet)
     runs = run_heuristics(instance, algorithms, variants, budget, seed, evaluator=evaluator,
                           rule=rule, quiet=quiet)
     keys = [e.key for run in runs.values() for e in run.front if e.objectives is not None]
