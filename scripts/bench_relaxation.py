@@ -10,6 +10,7 @@ Prints, side by side in one run:
   and the MDTSP circuit model on fewer) vs the direct permutations x compositions generator
   (scenarios per second, ratio) on the first N scenarios (``--cpsat-count``; ``--full-cpsat``
   enumerates them all);
+* a streaming front that keeps only the running non-dominated set (bounded memory);
 * peak RSS (``resource.getrusage``) after each phase.
 
 Usage: ``.venv/bin/python scripts/bench_relaxation.py [--tasks 8 --agvs 3 --seed 1]``.
@@ -56,6 +57,19 @@ def numpy_bounds(instance, costs: RelaxationCosts, count: int) -> tuple[np.ndarr
     seconds = time.perf_counter() - start
     assert row == count, (row, count)
     return out, where, seconds
+
+
+def streaming_front(instance, costs: RelaxationCosts) -> tuple[int, int, float]:
+    """Front of all bounds keeping only the running front: (rows seen, front size, seconds)."""
+    front = np.zeros((0, 4))
+    seen = 0
+    start = time.perf_counter()
+    for _, _, bounds in iter_bound_blocks(instance, costs=costs):
+        g = bounds.objectives()
+        seen += len(g)
+        merged = np.vstack([front, g])
+        front = merged[nondominated_mask(merged)]
+    return seen, len(front), time.perf_counter() - start
 
 
 def python_loop(instance, sample: int, seed: int, count: int, where, costs):
@@ -112,6 +126,9 @@ def main() -> None:
     print(f"distance matrix ({args.tasks + args.agvs + len(instance.workstations)} key cells, "
           f"BFS): {time.perf_counter() - start:.3f} s; peak RSS {peak_rss_mb():.0f} MB")
 
+    seen, streamed_front, stream_seconds = streaming_front(instance, costs)
+    rss_stream = peak_rss_mb()
+    assert seen == count
     best = float("inf")
     for _ in range(args.repeat):
         values, where, seconds = numpy_bounds(instance, costs, count)
@@ -129,7 +146,7 @@ def main() -> None:
     table = scenario_table(instance)
     table_seconds = time.perf_counter() - start
     rss_table = peak_rss_mb()
-    assert len(table) == count
+    assert len(table) == count and streamed_front == int(mask.sum())
     del table
 
     limit = None if args.full_cpsat else min(args.cpsat_count, count)
@@ -159,6 +176,8 @@ def main() -> None:
           f"{len(rows):,} sampled rows equal scenario_bound exactly")
     print(f"scenario_table with keys: {table_seconds:.2f} s; moocore front of all bounds: "
           f"{int(mask.sum()):,} non-dominated rows in {front_seconds:.3f} s")
+    print(f"streaming front (running front only, nothing stored): {streamed_front} rows from "
+          f"{seen:,} in {stream_seconds:.2f} s, peak RSS {rss_stream:.0f} MB")
     result_mb = values.nbytes / 2**20
     print(f"peak RSS: {rss_numpy:.0f} MB after numpy evaluation (incl. the {result_mb:.0f} MB "
           f"result array), {rss_table:.0f} MB after the keyed table, {rss_cpsat:.0f} MB after "

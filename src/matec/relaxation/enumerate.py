@@ -95,11 +95,11 @@ def count_for(instance: Instance, allow_idle: bool | None = None) -> int:
 def _direct(instance: Instance, allow_idle: bool) -> Iterator[Scenario]:
     agv_ids = tuple(a.id for a in instance.agvs)
     task_ids = [k.id for k in instance.tasks]
-    comps = list(compositions(len(task_ids), len(agv_ids), allow_idle))
+    cuts = [tuple(itertools.pairwise(itertools.accumulate(comp, initial=0)))
+            for comp in compositions(len(task_ids), len(agv_ids), allow_idle)]
     for perm in itertools.permutations(task_ids):
-        for comp in comps:
-            bounds = np.cumsum((0, *comp))
-            yield Scenario(agv_ids, tuple(perm[bounds[i]:bounds[i + 1]] for i in range(len(comp))))
+        for pieces in cuts:
+            yield Scenario(agv_ids, tuple(perm[a:b] for a, b in pieces))
 
 
 # ----- CP-SAT ----------------------------------------------------------------------------------
