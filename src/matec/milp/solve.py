@@ -68,6 +68,22 @@ class ObjectiveTerms:
         """Add ``G_name <= value`` (with a small tolerance); returns the constraint."""
         return self.built.model.fixed_levels.add(self.expr[name] <= value + hz.tolerance(value))
 
+    def exclude_dominated(self, point: dict[str, float], eps: dict[str, float],
+                          big_m: dict[str, float]) -> None:
+        """Cut off everything weakly dominated by ``point``: some G_i <= point_i - eps_i."""
+        import pyomo.environ as pyo
+
+        m = self.built.model
+        if not hasattr(m, "front_switch"):
+            m.front_switch = pyo.VarList(domain=pyo.Binary, doc="which objective improves on a point")
+            m.front_cuts = pyo.ConstraintList(doc="epsilon constraints: not dominated by a point")
+        switches = []
+        for name, p in point.items():
+            u = m.front_switch.add()
+            m.front_cuts.add(self.expr[name] + big_m[name] * u <= p - eps[name] + big_m[name])
+            switches.append(u)
+        m.front_cuts.add(pyo.quicksum(switches) >= 1)
+
     def values(self) -> Objectives:
         """G1..G4 from the current variable values (maxima over AGVs, not the aux variables)."""
         import pyomo.environ as pyo
@@ -111,6 +127,11 @@ class _PyomoHandle:
     def values(self) -> Objectives:
         return self.terms.values()
 
+    def exclude_dominated(self, point: dict[str, float], eps: dict[str, float],
+                          big_m: dict[str, float]) -> None:
+        self.terms.exclude_dominated(point, eps, big_m)
+        self.session.set_start(None)
+
     def extract(self) -> Schedule:
         return self.built.extract()
 
@@ -150,6 +171,10 @@ class _DirectHandle:
     def values(self) -> Objectives:
         times, energies = self.solver.agv_values()
         return Objectives.from_agvs(times, energies)
+
+    def exclude_dominated(self, point: dict[str, float], eps: dict[str, float],
+                          big_m: dict[str, float]) -> None:
+        self.solver.exclude_dominated(point, eps, big_m)
 
     def extract(self) -> Schedule:
         return self.lm.extract(self.solver.x)
@@ -430,3 +455,159 @@ def _result(search: _Search, attempt: Any, levels: list[dict[str, float]],
     gap = None if any(g is None for g in gaps) else max(gaps, default=None)
     return MilpResult(status, objs, schedule, gap, attempt.horizon, cert, stats, proof,
                       search.scenario.key, search.formulation)
+
+
+# ----- the exact non-dominated set of one scenario ----------------------------------------------
+def _granularity(instance: Instance) -> dict[str, float]:
+    """Smallest possible difference of two values of each objective (times: 1 s)."""
+    from math import gcd
+
+    p = instance.parameters
+    rates = (p.energy_loaded, p.energy_unloaded)
+    step = float(gcd(*map(int, rates))) if all(float(r).is_integer() for r in rates) else 1e-3
+    return {"G1": 1.0, "G2": 1.0, "G3": step, "G4": step}
+
+
+def _upper_values(search: _Search, deadlines: dict[str, int]) -> dict[str, float]:
+    """Largest value each objective can take inside a model with these deadlines.
+
+    An AGV finishing ``x`` s after its bound has at most ``x`` extra seconds (and metres), each
+    costing at most the larger rate, so its energy is at most its bound plus ``max rate * x``.
+    """
+    p = search.instance.parameters
+    rate = max(p.energy_loaded, p.energy_unloaded)
+    hb = search.hb
+    busy = hb.busy()
+    extra = {a: deadlines[a] - hb.times[a] for a in busy}
+    return {"G1": float(sum(deadlines[a] for a in busy)),
+            "G2": float(max((deadlines[a] for a in busy), default=0)),
+            "G3": sum(hb.energies[a] + rate * extra[a] for a in busy),
+            "G4": max((hb.energies[a] + rate * extra[a] for a in busy), default=0.0)}
+
+
+def _check_names(objectives: tuple[str, ...] | list[str]) -> tuple[str, ...]:
+    names = tuple(dict.fromkeys(objectives))
+    if not names or any(n not in OBJECTIVE_NAMES for n in names):
+        raise MatecInputError("objectives", f"need a non-empty subset of {list(OBJECTIVE_NAMES)}")
+    return names
+
+
+def _lex_pair_weights(search: _Search, handle: Any, names: tuple[str, ...]) -> dict[str, float]:
+    """Weights making ``w1 f1 + w2 f2`` lexicographic: one step of f1 outweighs all of f2's range."""
+    eps = _granularity(search.instance)
+    spread = _upper_values(search, handle.deadlines)[names[1]] - search.hb.objectives.as_dict()[names[1]]
+    return {names[0]: 1.0, names[1]: 0.5 * eps[names[0]] / (max(0.0, spread) + eps[names[1]])}
+
+
+def _front_in_model(search: _Search, handle: Any, names: tuple[str, ...],
+                    weights: dict[str, float]) -> tuple[list[tuple[Objectives, Schedule]], str]:
+    """All non-dominated points inside one model: weighted sum over 'not dominated by P'."""
+    eps = _granularity(search.instance)
+    upper = _upper_values(search, handle.deadlines)
+    points: list[tuple[Objectives, Schedule]] = []
+    while True:
+        outcome = search.solve(handle, weights)
+        if outcome.status == "infeasible":
+            return points, "complete"
+        if outcome.status != "optimal":
+            return points, f"solver stopped ({outcome.message})"
+        values = handle.values()
+        schedule = handle.extract()
+        points.append((values, schedule))
+        point = {n: values.as_dict()[n] for n in names}
+        search.log.append(f"point {len(points)}: {point}")
+        if len(names) == 1:
+            return points, "complete"
+        if len(names) == 2:  # epsilon-constraint chain: the second objective must improve
+            handle.bound_above(names[1], point[names[1]] - eps[names[1]])
+            continue
+        big_m = {n: max(0.0, upper[n] - (point[n] - eps[n])) + eps[n] for n in names}
+        handle.exclude_dominated(point, eps, big_m)
+
+
+def solve_scenario_front(instance: Instance, scenario: Scenario, *,
+                         objectives: tuple[str, ...] = OBJECTIVE_NAMES,
+                         settings: SolverSettings | None = None,
+                         formulation: str = "staged") -> list[MilpResult]:
+    """The exact non-dominated set of one scenario in the chosen objectives (team contract).
+
+    Each returned result carries one non-dominated point with its validated schedule, sorted by
+    the objectives. Its status is ``optimal`` when the set is proven complete at every horizon
+    (:func:`matec.milp.horizon.uncovered_agvs`), else ``time_limit``. A structurally infeasible
+    scenario gives one ``infeasible`` result.
+    """
+    names = _check_names(objectives)
+    settings = settings or SolverSettings()
+    started = time.perf_counter()
+    reason = structural_infeasibility(instance, scenario)
+    if reason:
+        return [MilpResult("infeasible", None, None, None, 0, f"infeasible at every horizon: {reason}",
+                           {}, {"structural": reason}, scenario.key, formulation)]
+    search = _Search(instance, scenario, formulation, settings, hz.HorizonBounds.of(instance, scenario))
+    lb = search.hb.objectives.as_dict()
+    weights = {n: 1.0 / max(1.0, lb[n]) for n in names}
+    deadlines, origin = _initial_deadlines(search, {"G1": 1.0})
+    search.log.append(f"deadlines from {origin}")
+    while True:
+        handle = search.build(deadlines)
+        _give_start(search, handle)
+        if len(names) == 2:
+            weights = _lex_pair_weights(search, handle, names)
+        points, why = _front_in_model(search, handle, names, weights)
+        if not points and why == "complete":
+            if max(d - search.hb.times[a] for a, d in handle.deadlines.items()
+                   if a in search.hb.busy()) >= settings.max_slack:
+                why = "no schedule within max_slack (horizon limit)"
+                break
+            deadlines = {a: d + settings.slack_step for a, d in handle.deadlines.items()}
+            continue
+        if why != "complete":
+            break
+        objs = [p for p, _ in points]
+        late = hz.uncovered_agvs(search.hb, handle.deadlines, objs, names)
+        if not late:
+            why = "proven"
+            break
+        needed = {a: hz.front_delay_needed(search.hb, a, objs, names) for a in late}
+        if any(v is None for v in needed.values()):
+            why = "late schedules are not dominated by any point (per_metre energy: waiting is free)"
+            break
+        grown = search.full({**handle.deadlines,
+                             **{a: search.hb.times[a] + d for a, d in needed.items() if d is not None}})
+        if grown == search.full(handle.deadlines):
+            why = f"needed deadlines exceed max_slack {settings.max_slack}"
+            break
+        search.log.append(f"widening deadlines of {late} for the front")
+        deadlines = grown
+    return _front_results(search, handle, points, names, why, started)
+
+
+def _front_results(search: _Search, handle: Any, points: list[tuple[Objectives, Schedule]],
+                   names: tuple[str, ...], why: str, started: float) -> list[MilpResult]:
+    stats = {**handle.size(), "builds": search.builds, "build_seconds": search.build_seconds,
+             "solve_seconds": search.solve_seconds, "total_seconds": time.perf_counter() - started,
+             "points": len(points)}
+    proven = why == "proven"
+    out = []
+    for values, schedule in sorted(points, key=lambda p: [p[0].as_dict()[n] for n in names]):
+        report = validate_schedule(schedule, search.instance)
+        status = "optimal" if proven else "time_limit"
+        cert = (f"one of {len(points)} non-dominated points in ({', '.join(names)}); the set is "
+                f"complete at every horizon: every schedule later than the deadlines is weakly "
+                f"dominated by one of them" if proven else f"front not proven complete: {why}")
+        if not report.ok:
+            status, cert = "error", "extracted schedule is invalid: " + str(report.violations[0])
+        elif any(abs(a - b) > hz.tolerance(b) for a, b in zip(report.objectives.as_tuple(),
+                                                              values.as_tuple(), strict=True)):
+            status, cert = "error", f"MILP objectives {values} differ from {report.objectives}"
+        schedule.objectives = report.objectives
+        schedule.meta.update({"status": status, "horizon": handle.horizon})
+        out.append(MilpResult(status, report.objectives, schedule, 0.0, handle.horizon, cert,
+                              dict(stats), {"deadlines": handle.deadlines, "search": search.log,
+                                            "objectives": list(names)},
+                              search.scenario.key, search.formulation))
+    if not out:
+        out.append(MilpResult("time_limit", None, None, None, handle.horizon,
+                              f"no point found: {why}", stats, {"search": search.log},
+                              search.scenario.key, search.formulation))
+    return out

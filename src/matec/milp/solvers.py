@@ -51,8 +51,28 @@ def export_model(model: Any, path: str | Path) -> Path:
         from matec.errors import MatecInputError
 
         raise MatecInputError(str(path), "model export needs a .lp or .mps file name")
-    model.write(str(path), format=fmt, io_options={"symbolic_solver_labels": True})
+    model.write(str(path), io_options={"symbolic_solver_labels": True})
     return path
+
+
+@contextlib.contextmanager
+def _quiet_fd(quiet: bool):  # type: ignore[no-untyped-def]
+    """Silence C-level stdout (HiGHS' banner) while the block runs."""
+    import os
+    import sys
+
+    if not quiet:
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 class SolverSession:
@@ -281,7 +301,8 @@ class DirectHighs:
         lp.a_matrix_.value_ = np.concatenate(value).astype(float)
         lp.integrality_ = ([highspy.HighsVarType.kInteger if b else highspy.HighsVarType.kContinuous
                             for b in lm.integer] + [highspy.HighsVarType.kContinuous] * 2)
-        h = highspy.Highs()
+        with _quiet_fd(not settings.verbose):
+            h = highspy.Highs()  # prints a banner on stdout the first time
         h.setOptionValue("output_flag", bool(settings.verbose or settings.log_file))
         h.setOptionValue("log_to_console", bool(settings.verbose))
         if settings.log_file:
@@ -330,12 +351,30 @@ class DirectHighs:
     def set_start(self, x: Any) -> None:
         self._start = x
 
+    def exclude_dominated(self, point: dict[str, float], eps: dict[str, float],
+                          big_m: dict[str, float]) -> None:
+        """Cut off everything weakly dominated by ``point``: some G_i <= point_i - eps_i."""
+        import highspy
+
+        switches = []
+        for name, p in point.items():
+            col = self.h.getNumCol()
+            self.h.addCol(0.0, 0.0, 1.0, 0, np.zeros(0, dtype=np.int32), np.zeros(0))
+            self.h.changeColIntegrality(col, highspy.HighsVarType.kInteger)
+            cols, vals = self._terms(name)
+            self.h.addRow(-highspy.kHighsInf, p - eps[name] + big_m[name], len(cols) + 1,
+                          np.append(cols, col).astype(np.int32), np.append(vals, big_m[name]))
+            switches.append(col)
+        self.h.addRow(1.0, highspy.kHighsInf, len(switches), np.array(switches, dtype=np.int32),
+                      np.ones(len(switches)))
+        self.x = None  # the last solution is cut off: no start
+
     def solve(self) -> SolveOutcome:
         import highspy
         import numpy as np
 
         start = self._start if self._start is not None else self.x
-        if start is not None:
+        if start is not None and len(start) == self.h.getNumCol():
             self.h.setSolution(len(start), np.arange(len(start), dtype=np.int32),
                                np.asarray(start, dtype=float))
         self._start = None
