@@ -67,3 +67,15 @@ def test_large_instance_improves_on_its_start():
     start = scenario_bound(instance, Scenario.from_key(instance, result.stats["start"])).objectives
     assert result.scalarised <= start.G1 + start.G2
     assert result.objectives == scenario_bound(instance, result.scenario).objectives
+
+
+@pytest.mark.parametrize(("changes", "objective"), [
+    ({"energy_model": "per_metre"}, "G3"), ({"energy_model": "per_metre"}, "G4"),
+    ({"return_to_depot": False}, "G2"), ({}, "G4"),
+])
+def test_each_objective_and_variant_reaches_the_table_minimum(reference, changes, objective):
+    """Energy arcs (both models), the energy span (G4) and the no-return variant (G2) are modelled
+    right: the routing optimum equals the minimum over all 720 enumerated bounds."""
+    instance = reference.with_parameters(**changes)
+    result = solve_relaxation(instance, objective=objective, time_limit=0.5)
+    assert getattr(result.objectives, objective) == scenario_table(instance)[objective].min()
