@@ -213,3 +213,27 @@ def test_keys_with_task_ids_of_different_lengths(reference):
     assert "A1:T|A2:TT|A3:TTT,TTTT,TTTTT" in set(table.key)
     expected = _bounds_by_loop(renamed, table.key)
     assert np.array_equal(table[["G1", "G2", "G3", "G4"]].to_numpy(dtype=float), expected)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_table_agrees_on_random_layouts_and_fractional_rates(seed):
+    """Random pods on generated layouts, random dwells and non-integer energy rates: the numpy rows
+    still equal scenario_bound exactly (same integer arithmetic, same float order)."""
+    from matec.instance import Parameters
+    from matec.layouts import layout_instance, paper_layout, small_layout
+
+    rng = np.random.default_rng(seed)
+    n, m = int(rng.integers(2, 5)), int(rng.integers(1, 4))
+    params = Parameters(lift_time=int(rng.integers(1, 5)), station_time=int(rng.integers(1, 10)),
+                        release_time=int(rng.integers(1, 5)),
+                        energy_loaded=float(rng.uniform(100, 900)),
+                        energy_unloaded=float(rng.uniform(10, 400)),
+                        energy_model=("per_second", "per_metre")[seed % 2],
+                        return_to_depot=bool(seed // 2), allow_idle_agvs=bool(rng.integers(2)))
+    layout = paper_layout() if seed == 3 else small_layout()
+    instance = layout_instance(layout, name=f"random-{seed}", n_tasks=n, n_agvs=m,
+                               seed=seed, parameters=params)
+    table = scenario_table(instance, chunk=5)
+    assert len(table) == count_for(instance) and table.key.is_unique
+    expected = _bounds_by_loop(instance, table.key)
+    assert np.array_equal(table[["G1", "G2", "G3", "G4"]].to_numpy(dtype=float), expected)
