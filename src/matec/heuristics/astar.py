@@ -240,7 +240,7 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
     parent: dict[int, int] = {start_key: -1}
     macro: dict[int, list[int]] = {}
     closed: set[int] = set()
-    heap = [(max(h[origin], not_before - t0), -t0, start_key)]
+    heap = [(max(t0 + h[origin], not_before), -t0, start_key)]  # f + ST (same order as f)
 
     while heap:
         _, negt, key = heapq.heappop(heap)
@@ -283,10 +283,11 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
                 if (limits.aisle_rule and v != c and aisle[c] >= 0 and aisle[v] == aisle[c]
                         and _oncoming(timed, nc, other, c, v, t)):
                     _back_out(space, table, req, parent, macro, heap, stats, key, other,
-                              h, not_before, t0)
+                              h, not_before)
                 continue
             parent[nkey] = key
-            heapq.heappush(heap, (max(nt - t0 + hv, not_before - t0), -nt, nkey))
+            f = nt + hv
+            heapq.heappush(heap, (f if f > not_before else not_before, -nt, nkey))
     return None
 
 
@@ -299,7 +300,7 @@ def _oncoming(timed: dict[int, int], nc: int, other: int, c: int, v: int, t: int
 
 def _back_out(space: Space, table: ReservationTable, req: LegRequest, parent: dict[int, int],
               macro: dict[int, list[int]], heap: list, stats: SearchStats, key: int,
-              oncoming: int, h: list[int], not_before: int, t0: int) -> None:
+              oncoming: int, h: list[int], not_before: int) -> None:
     """Algorithm 3: retreat along ``camefrom`` while ``oncoming`` pushes; add the back-out node."""
     nc, aisle, me = space.n_cells, space.aisle, req.agv
     t = key // nc
@@ -333,7 +334,7 @@ def _back_out(space: Space, table: ReservationTable, req: LegRequest, parent: di
     macro[node] = steps[:-1]
     stats.backouts += 1
     hv = h[node % nc]
-    heapq.heappush(heap, (max(when - t0 + hv, not_before - t0), -when, node))
+    heapq.heappush(heap, (max(when + hv, not_before), -when, node))
 
 
 def _reconstruct(parent: dict[int, int], macro: dict[int, list[int]], key: int,

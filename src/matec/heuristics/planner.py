@@ -339,7 +339,8 @@ class _Run:
             k = len(self.legs[a])
             planned = self.route(a, k, start)
             if planned is None:
-                if self._unpark(a, k, order, start) or self._defer(a, order, start):
+                if (self._defer(a, order, start, holders_only=True)
+                        or self._unpark(a, k, order, start) or self._defer(a, order, start)):
                     continue
                 return self._failure(a, k, start)
             self.deferred = 0
@@ -411,7 +412,7 @@ class _Run:
     def _finished(self, b: int) -> bool:
         return bool(self.specs[b]) and len(self.legs[b]) == len(self.specs[b])
 
-    def _defer(self, a: int, order: int, start: int) -> bool:
+    def _defer(self, a: int, order: int, start: int, holders_only: bool = False) -> bool:
         """Plan ``a``'s leg again after the pending leg of the AGV holding its destination (an
         AGV waiting at a workstation frees it once its next leg is planned); False when no such
         leg is pending or deferring keeps failing."""
@@ -421,7 +422,10 @@ class _Run:
         k = len(self.legs[a])
         holders = {agv for dest, _ in self._destinations(a, k)
                    for _, agv in self.table.blocks.get(dest, ()) if agv != a}
-        pending = [live[b] for b in holders if b in live] or [max(live.values())]
+        pending = [live[b] for b in holders if b in live]
+        if not pending and holders_only:
+            return False
+        pending = pending or [max(live.values())]
         self.deferred += 1
         self.stats["deferrals"] = self.stats.get("deferrals", 0) + 1
         nxt = min(pending)
