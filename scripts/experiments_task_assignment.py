@@ -52,6 +52,20 @@ PAPER_HV = {(36, 5): (0.102, 0.106, 0.118, 0.117), (72, 5): (1.991, 2.939, 4.479
             (36, 10): (0.430, 0.440, 0.550, 0.620), (72, 10): (8.704, 10.002, 12.484, 12.655),
             (100, 10): (2.212, 3.016, 3.902, 4.226)}
 
+_ = np.nan
+# The paper's CSS table: (|T|, |V|) -> rows C(row, .) in the order of LABELS (diagonal empty).
+PAPER_CSS = {
+    (36, 5): ((_, .85, .44, .70), (.92, _, .91, .83), (.80, .85, _, 1.0), (.80, .83, .86, _)),
+    (72, 5): ((_, .38, 0, 0), (1.0, _, 0, 0), (1.0, 1.0, _, .88), (1.0, 1.0, 1.0, _)),
+    (100, 5): ((_, .01, 0, 0), (1.0, _, .18, 0), (1.0, .93, _, .30), (1.0, 1.0, 1.0, _)),
+    (36, 8): ((_, .57, 0, 0), (1.0, _, 0, 0), (.75, .53, _, 0), (1.0, 1.0, 1.0, _)),
+    (72, 8): ((_, .63, 0, 0), (1.0, _, .07, .04), (1.0, .93, _, .91), (.99, 1.0, .98, _)),
+    (100, 8): ((_, .12, 0, 0), (1.0, _, .03, .02), (1.0, .93, _, .76), (1.0, 1.0, .98, _)),
+    (36, 10): ((_, .52, 0, 0), (1.0, _, .01, 0), (1.0, 1.0, _, .75), (1.0, 1.0, 1.0, _)),
+    (72, 10): ((_, .46, 0, 0), (1.0, _, 0, .04), (1.0, 1.0, _, .90), (1.0, 1.0, .98, _)),
+    (100, 10): ((_, .22, 0, 0), (1.0, _, 0, 0), (1.0, 1.0, _, .89), (1.0, 1.0, .98, _)),
+}
+
 
 def combinations(path: Path, count: int) -> Iterator[tuple[int, Instance]]:
     """The shipped instance, then ``count - 1`` task sets drawn on the paper layout."""
@@ -138,6 +152,12 @@ def summarise(out: Path) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame, pd.D
     css_table = (css_runs.groupby(["set", "agvs", "tasks", "row", "column"], sort=False)["C"]
                  .mean().unstack("column")[LABELS].reset_index()
                  .rename(columns={"agvs": "AGVs", "tasks": "Tasks", "row": "Algorithm"}))
+    for j, label in enumerate(LABELS):
+        css_table[f"paper_{label}"] = [
+            PAPER_CSS[(int(t), int(v))][LABELS.index(row)][j] if (int(t), int(v)) in PAPER_CSS
+            else np.nan
+            for t, v, row in zip(css_table["Tasks"], css_table["AGVs"], css_table["Algorithm"],
+                                 strict=True)]
     return hv_runs, hv_table, css_runs, css_table
 
 

@@ -106,3 +106,5 @@ def test_task_assignment_smoke(scripts, tmp_path: Path) -> None:
             got = css_table.loc[i, col]
             assert (np.isnan(got) and np.isnan(expected)) or got == pytest.approx(expected)
     assert hv_table.loc[0, "paper_NSGA-II_improved"] == 0.117
+    assert css_table.loc[1, "paper_ALNS_benchmark"] == 0.92  # C(ALNS_imp, ALNS_bench), paper
+    assert np.isnan(css_table.loc[1, "paper_ALNS_improved"])
