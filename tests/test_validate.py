@@ -248,3 +248,27 @@ def test_walkthrough_names_only_constraints_that_exist() -> None:
     assert cited <= names, sorted(cited - names)
     staged = get_builder("staged")(instance, scenario, 31).model
     assert {c.name for c in staged.component_objects(pyo.Constraint)} >= {"flow", "vertex", "swap"}
+
+
+@pytest.mark.solver
+def test_cli_validate_with_the_milp_on_the_tiny_case(tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    """`matec validate` end to end with the real MILP: the table names all four heuristics, the
+    planner is never better than the MILP's G1 optimum, and a second run loads every MILP solve
+    from the results store instead of solving again."""
+    args = ["validate", "instances/tiny-6x6-3t-2a.json", "--budget", "12evals", "--seed", "3",
+            "--store", str(tmp_path / "store.sqlite"), "--out", str(tmp_path / "v"),
+            "--no-picture"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    for label in ("nsga2-improved", "nsga2-benchmark", "alns-improved", "alns-benchmark"):
+        assert label in out
+    assert "exact front proven" in out and "WARNING" not in out
+    gaps = pd.read_csv(tmp_path / "v" / "route_gaps.csv")
+    assert len(gaps) and (gaps["milp_status"] == "optimal").all()
+    assert (gaps["gap_G1"] >= 0).all() and not gaps["planner_better_G1"].any()
+    table = pd.read_csv(tmp_path / "v" / "validation.csv").set_index("front")
+    assert (table.loc[table.index != EXACT, "HV_ratio"] > 0).all()
+    assert main(args) == 0
+    assert ": exact front (lex)" in (second := capsys.readouterr().out)
+    assert " 0 new MILP solves" in second
