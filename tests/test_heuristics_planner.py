@@ -12,9 +12,10 @@ import pytest
 from conftest import INSTANCES
 from matec.assign.chromosome import random_sequences
 from matec.cli import main
+from matec.grid import Grid
 from matec.heuristics.astar import SearchLimits
 from matec.heuristics.planner import PlannerOptions, plan, route_energy
-from matec.instance import Instance, load_instance
+from matec.instance import AGV, Instance, Task, Workstation, load_instance
 from matec.relaxation.bounds import scenario_bound
 from matec.relaxation.enumerate import enumerate_scenarios
 from matec.scenario import Scenario
@@ -168,9 +169,6 @@ def test_cli_plan_default_scenario_and_bad_input(capsys):
 def test_parked_agv_on_the_only_way_returns_later():
     """A2's depot is in a dead-end aisle that A1 must pass twice: A2 finishes first, but instead
     of failing the planner withdraws A2's return (it waits at its pod) and the schedule is valid."""
-    from matec.grid import Grid
-    from matec.instance import AGV, Task, Workstation
-
     grid = Grid.from_rows([".PPPPP..",
                            "#.......",
                            ".PPPPP..",
@@ -182,3 +180,22 @@ def test_parked_agv_on_the_only_way_returns_later():
         result = check_plan(inst, Scenario.from_key(inst, "A1:K1|A2:K2"), rule)
         assert result.stats.get("unparked", 0) >= 1
         assert result.schedule.route("A2").positions[-1] == (3, 1)
+
+
+def test_head_on_meeting_in_an_aisle_is_resolved_by_backing_out():
+    """A1 and A2 start towards each other through a 1-wide aisle: one of them steps back
+    (u -> v -> u in its positions), the back-out rule fired, and the validator accepts."""
+    grid = Grid.from_rows([".PPPPP..",
+                           "........",
+                           ".PPPPP..",
+                           "......W."])
+    inst = Instance(name="corridor", grid=grid, workstations=(Workstation("W1", (6, 3)),),
+                    agvs=(AGV("A1", (7, 1)), AGV("A2", (2, 1))),
+                    tasks=(Task("K1", (1, 0)), Task("K2", (5, 0))))
+    for rule in ("energy", "arrival", "fixed"):
+        result = check_plan(inst, Scenario.from_key(inst, "A1:K1|A2:K2"), rule)
+        assert result.stats["backouts"] >= 1
+        reversals = [(r.id, t) for r in result.schedule.agvs for t in range(1, r.finish)
+                     if r.positions[t - 1] == r.positions[t + 1] != r.positions[t]]
+        assert reversals, "nobody backed out"
+        assert sum(result.wasted_time.values()) > 0
