@@ -46,6 +46,12 @@ def test_outer_aisle_open_on_one_side_is_an_aisle():
     assert len(top) == len(bottom) == 1 and top != bottom
     aisle = next(a for a in find_aisles(grid) if a.label in top)
     assert aisle.direction == "horizontal" and aisle.cells == ((0, 1), (1, 1), (2, 1), (3, 1))
+    assert not aisle.enclosed  # row 0 above it is open floor
+
+
+def test_enclosed_flags_true_corridors(reference):
+    """On the 10 x 10 case every storage aisle is walled in (pods or the grid edge both sides)."""
+    assert all(a.enclosed for a in find_aisles(reference.grid))
 
 
 def test_single_pod_is_served_from_its_sides():

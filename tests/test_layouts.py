@@ -82,6 +82,10 @@ def test_every_pod_of_the_generator_is_labelled():
     counts = Counter(labels.values())
     assert len(counts) == 35  # 7 aisle rows x 5 block columns
     assert set(counts.values()) == {7, 14}  # outer aisles serve one side, inner ones both
+    aisles = find_aisles(paper_layout().grid())
+    open_rows = sorted({a.cells[0][1] for a in aisles if not a.enclosed})
+    assert open_rows == [1, 19]  # beside the depot line and the station line
+    assert sum(a.enclosed for a in aisles) == 25
 
 
 def test_small_layout_reproduces_the_shipped_10x10_grid():

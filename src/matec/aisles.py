@@ -9,6 +9,9 @@ of a direction (``vertical`` = the corridor runs along y, ``horizontal`` = along
   than wide is served from vertical aisles, a wider one from horizontal aisles; squares count as
   tall): the outermost aisle of a warehouse, open on its far side (e.g. towards a depot row).
 
+``Aisle.enclosed`` tells the two apart: True when every cell is walled in on both sides (an AGV
+meeting another head-on there cannot step aside).
+
 A pod belongs to an adjacent aisle of its block's direction; among several, the longest wins
 (ties: the lower label). A pod touching only aisles of the other direction takes the longest of
 those; pods that touch no aisle (they face open floor only) get no label.
@@ -40,6 +43,7 @@ class Aisle:
     direction: str  # "vertical" or "horizontal"
     cells: tuple[Cell, ...]
     serves_pods: bool = True  # False for corridors no pod is labelled with (cross-aisle stretches)
+    enclosed: bool = True  # True when non-free on both sides all along (no way to step aside)
 
 
 def storage_blocks(grid: Grid) -> list[set[Cell]]:
@@ -71,12 +75,16 @@ def _block_direction(grid: Grid) -> dict[Cell, str]:
     return direction
 
 
-def _is_lane_cell(grid: Grid, cell: Cell, direction: str, block_dir: dict[Cell, str]) -> bool:
+def _squeezed(grid: Grid, cell: Cell, direction: str) -> bool:
     x, y = cell
-    sides = [(x + dx, y + dy) for dx, dy in _SIDES[direction]]
-    if all(not grid.is_free(s) for s in sides):
+    return all(not grid.is_free((x + dx, y + dy)) for dx, dy in _SIDES[direction])
+
+
+def _is_lane_cell(grid: Grid, cell: Cell, direction: str, block_dir: dict[Cell, str]) -> bool:
+    if _squeezed(grid, cell, direction):
         return True
-    return any(block_dir.get(s) == direction for s in sides)
+    x, y = cell
+    return any(block_dir.get((x + dx, y + dy)) == direction for dx, dy in _SIDES[direction])
 
 
 def _runs(grid: Grid, block_dir: dict[Cell, str]) -> list[tuple[str, tuple[Cell, ...]]]:
@@ -133,7 +141,8 @@ def _analyse(grid: Grid) -> tuple[list[Aisle], dict[Cell, str]]:
     order = sorted(range(len(runs)), key=lambda i: (i not in served, runs[i][0] != first,
                                                     _reading_key(runs[i])))
     label = {i: f"L{n}" for n, i in enumerate(order, start=1)}
-    aisles = [Aisle(label[i], runs[i][0], runs[i][1], i in served) for i in order]
+    aisles = [Aisle(label[i], runs[i][0], runs[i][1], i in served,
+                    all(_squeezed(grid, c, runs[i][0]) for c in runs[i][1])) for i in order]
     return aisles, {pod: label[i] for pod, i in chosen.items()}
 
 
