@@ -148,7 +148,7 @@ def draw_instance(instance: Instance, path: str | Path) -> Path:
                  f"(lift {p.lift_time} s, station {p.station_time} s, release {p.release_time} s)",
                  fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
     return Path(path)
 
 
@@ -168,6 +168,15 @@ def _route_segments(route: AGVRoute, instance: Instance, offset: float
     return runs[True], runs[False]
 
 
+def _task_list(tasks: Sequence[str], shown: int = 5) -> str:
+    """``K1,K2,K3`` or, for long lists, ``K1,K2,K3,K4,K5,... (12 tasks)``."""
+    if not tasks:
+        return "-"
+    if len(tasks) <= shown:
+        return ",".join(tasks)
+    return ",".join(tasks[:shown]) + f",... ({len(tasks)} tasks)"
+
+
 def draw_schedule(schedule: Schedule, instance: Instance, path: str | Path) -> Path:
     """Write a PNG of the warehouse with every AGV's route (solid = loaded, dashed = empty)."""
     fig, ax = _warehouse_axes(instance, extra_width=2.5)
@@ -184,7 +193,7 @@ def draw_schedule(schedule: Schedule, instance: Instance, path: str | Path) -> P
                                          capstyle="round", joinstyle="round"))
         ax.add_collection(LineCollection(empty, colors=colour, linewidths=1.4, alpha=0.9,
                                          linestyles=(0, (3, 2))))
-        label = f"{route.id}: {','.join(route.tasks) or '-'} (finish {route.finish} s)"
+        label = f"{route.id}: {_task_list(route.tasks)} (finish {route.finish} s)"
         ax.plot([], [], color=colour, linewidth=3.0, label=label)
     ax.plot([], [], color="black", linewidth=3.0, label="loaded (pod on board)")
     ax.plot([], [], color="black", linewidth=1.4, linestyle=(0, (3, 2)), label="empty")
@@ -194,7 +203,7 @@ def draw_schedule(schedule: Schedule, instance: Instance, path: str | Path) -> P
         title += "  " + "  ".join(f"{k}={v:g}" for k, v in schedule.objectives.as_dict().items())
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
     return Path(path)
 
 
