@@ -8,7 +8,7 @@
    size (default 600 s), to find the largest instance whose exact front is found in time.
 
 Usage:  .venv/bin/python scripts/bench_refine.py [--workers 2] [--cap 600] [--sizes 5x3,6x3,8x3]
-        [--skip-reference] [--skip-layout] [--out out/bench_refine]
+        [--store PATH] [--skip-reference] [--skip-layout] [--out out/bench_refine]
 Writes reference.csv, layout.csv and bench.json to --out.
 """
 
@@ -30,8 +30,13 @@ REFERENCE = ROOT / "instances" / "paper-10x10-5t-3a.json"
 VARIANTS = (("algorithm1", "sum"), ("prune", "sum"), ("prune", "lex"))
 
 
-def bench_reference(workers: int) -> pd.DataFrame:
-    """Each method on the reference case from scratch: wall time, solves, front size."""
+def bench_reference(workers: int, store: Path | None) -> pd.DataFrame:
+    """Each method on the reference case: wall time, MILP solves needed, front.
+
+    ``store=None``: every method from scratch (a fresh temporary store each), so the wall times
+    compare. With a store, results are shared and kept between runs: the number of MILP solves
+    each method *needs* (``milp_solves``) is still exact, the wall time only counts new solves.
+    """
     from matec.instance import load_instance
     from matec.refine.algorithm import bound_table, solve_front
 
@@ -42,15 +47,20 @@ def bench_reference(workers: int) -> pd.DataFrame:
             started = time.perf_counter()
             bounds = bound_table(instance)
             result = solve_front(instance, method=method, order=order, workers=workers,
-                                 store=Path(tmp) / "r.sqlite", bounds=bounds)
+                                 store=store or Path(tmp) / "r.sqlite", bounds=bounds)
             wall = time.perf_counter() - started
         counts = result.counts()
         fronts[(method, order)] = result.distinct_vectors
+        solved = max(result.stats.solved, 1)
         rows.append({"method": method, "order": order if method == "prune" else "-",
                      "workers": workers, "wall_s": round(wall, 2),
-                     "milp_solves": counts["new_solves"], "p_init": counts["p_init"],
-                     "c_add": counts["c_add"], "front_points": counts["front_points"],
+                     "milp_solves": counts["candidates_solved"], "new": counts["new_solves"],
+                     "reused": counts["reused"],
+                     "mean_solve_s": round(result.stats.solve_seconds / solved, 2),
+                     "p_init": counts["p_init"], "c_add": counts["c_add"],
+                     "front_points": counts["front_points"],
                      "front_vectors": counts["front_vectors"], "exact": result.exact})
+        print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
     table = pd.DataFrame(rows)
     base = fronts[VARIANTS[0]]
     table["same_front_as_algorithm1"] = [fronts[v] == base for v in VARIANTS]
@@ -104,6 +114,8 @@ def main() -> int:
     parser.add_argument("--cap", type=float, default=600.0, help="seconds per layout size")
     parser.add_argument("--sizes", default="5x3,6x3,7x3,8x3", help="tasks x AGVs, comma-separated")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--store", help="share a results store between the reference runs "
+                        "(counts stay exact; wall times then only count new solves)")
     parser.add_argument("--skip-reference", action="store_true")
     parser.add_argument("--skip-layout", action="store_true")
     parser.add_argument("--out", default=str(ROOT / "out" / "bench_refine"))
@@ -112,9 +124,10 @@ def main() -> int:
     out.mkdir(parents=True, exist_ok=True)
     report: dict = {"workers": args.workers, "cpus": os.cpu_count()}
     if not args.skip_reference:
-        table = bench_reference(args.workers)
+        table = bench_reference(args.workers, Path(args.store) if args.store else None)
         table.to_csv(out / "reference.csv", index=False)
-        print("reference case (paper-10x10-5t-3a), each from scratch:")
+        scope = "shared store " + args.store if args.store else "each from scratch"
+        print(f"reference case (paper-10x10-5t-3a), {scope}:")
         print(table.to_string(index=False))
         a1 = int(table.loc[0, "milp_solves"])
         best = int(table["milp_solves"].iloc[1:].min())

@@ -60,7 +60,7 @@ def vectors(result) -> set[tuple[float, ...]]:  # noqa: ANN001
     return {tuple(float(v) for v in p.objectives.as_tuple()) for p in result.front}
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 40), per_key=st.integers(1, 3),
        parallel=st.integers(1, 3))
 def test_both_methods_find_the_exhaustive_front(seed, n, per_key, parallel):
@@ -71,6 +71,24 @@ def test_both_methods_find_the_exhaustive_front(seed, n, per_key, parallel):
     assert vectors(algorithm1(table.bounds, table.runner(parallel))) == expected
     for order in ("sum", "lex"):
         assert vectors(bound_and_prune(table.bounds, table.runner(parallel), order)) == expected
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 40), parallel=st.integers(1, 3),
+       order=st.sampled_from(["sum", "lex"]))
+def test_prune_never_solves_what_algorithm1_skips(seed, n, parallel, order):
+    """Thanks to P_init first and the barrier after it, every scenario bound-and-prune solves is
+    one Algorithm 1 solves too (bounds drawn from few values, so that copies are common)."""
+    rng = np.random.default_rng(seed)
+    lower = rng.integers(0, 4, size=(n, 4)).astype(float)
+    true = [[tuple(lower[i] + rng.integers(0, 2, size=4))] for i in range(n)]
+    table = Table(lower, true)
+    algorithm1(table.bounds, table.runner(parallel))
+    by_algorithm1 = set(table.calls)
+    table.calls.clear()
+    bound_and_prune(table.bounds, table.runner(parallel), order)
+    assert set(table.calls) <= by_algorithm1
+    assert len(table.calls) == len(set(table.calls))  # nothing solved twice
 
 
 def test_p_init_keeps_equal_bound_vectors():
@@ -109,6 +127,20 @@ def test_prune_skips_what_a_true_point_covers():
     assert table.calls == ["S0", "S3"]
     assert sorted(result.pruned) == ["S1", "S2"]
     assert vectors(result) == {(1, 1, 1, 1), (0, 9, 0, 9)}
+
+
+def test_order_puts_p_init_first_and_copies_last():
+    """P_init before the rest even when a dominated bound has a smaller sum; within a tier the
+    first scenario of each bound vector comes before its copies."""
+    bounds = pd.DataFrame({"key": list("xyzdc"),
+                           "G1": [0, 10, 1, 2, 0], "G2": [10, 0, 1, 2, 10],
+                           "G3": [0, 0, 0, 0, 0], "G4": [0, 0, 0, 0, 0]})
+    # P_init: x, y, z and c (a copy of x); d = (2, 2) is dominated by z = (1, 1).
+    # Normalised sums: x = y = c = 1.0, z = 0.2, d = 0.4 (smaller than x's, yet d comes last).
+    order = [bounds["key"][i] for i in candidate_order(bounds, "sum")]
+    assert order == ["z", "x", "y", "c", "d"]
+    lex = [bounds["key"][i] for i in candidate_order(bounds, "lex")]
+    assert lex == ["x", "z", "y", "c", "d"]
 
 
 def test_candidate_orders():

@@ -159,19 +159,41 @@ def final_front(evaluations: dict[str, Evaluation]) -> list[FrontPoint]:
     return sorted(front, key=lambda f: (f.objectives.as_tuple(), f.key))
 
 
+def copy_rank(values: np.ndarray) -> np.ndarray:
+    """Per row: how many earlier rows have the same vector (0 for the first of each)."""
+    _, inverse = np.unique(values, axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    order = np.argsort(inverse, kind="stable")
+    sorted_groups = inverse[order]
+    starts = np.r_[0, np.flatnonzero(np.diff(sorted_groups)) + 1]
+    lengths = np.diff(np.r_[starts, len(order)])
+    ranks = np.empty(len(values), dtype=np.int64)
+    ranks[order] = np.arange(len(order)) - np.repeat(starts, lengths)
+    return ranks
+
+
 def candidate_order(bounds: pd.DataFrame, order: str = "sum") -> np.ndarray:
-    """Row indices of ``bounds`` in the bound-and-prune evaluation order (ties: table order)."""
-    values = bounds[G].to_numpy(float)
-    rows = np.arange(len(values))
-    columns = [values[:, j] for j in range(values.shape[1])]
-    if order == "lex":
-        return np.lexsort([rows, *reversed(columns)])
-    if order != "sum":
+    """Row indices of ``bounds`` in the bound-and-prune evaluation order.
+
+    Sort keys, most significant first: P_init before the rest (tier), then the first scenario of
+    each distinct bound vector before its copies (rank), then the bounds — ``"sum"``: sum of the
+    bounds normalised to [0, 1] per objective, ``"lex"``: G1, G2, G3, G4 — then table order.
+    """
+    if order not in ORDERS:
         raise ValueError(f"order must be one of {ORDERS}, got {order!r}")
-    low, high = values.min(axis=0), values.max(axis=0)
-    span = np.where(high > low, high - low, 1.0)
-    score = ((values - low) / span).sum(axis=1)
-    return np.lexsort([rows, *reversed(columns), score])
+    values = bounds[G].to_numpy(float)
+    if len(values) == 0:
+        return np.zeros(0, dtype=np.int64)
+    rows = np.arange(len(values))
+    tier = (~init_mask(bounds)).astype(np.int64)
+    rank = copy_rank(values)
+    if order == "lex":
+        by_bound = [values[:, j] for j in reversed(range(values.shape[1]))]
+    else:
+        low, high = values.min(axis=0), values.max(axis=0)
+        span = np.where(high > low, high - low, 1.0)
+        by_bound = [((values - low) / span).sum(axis=1)]
+    return np.lexsort([rows, *by_bound, rank, tier])  # last key is the primary one
 
 
 def _picker(keys: Sequence[str]) -> Callable[[], str | None]:
@@ -203,42 +225,62 @@ def algorithm1(bounds: pd.DataFrame, runner: SolveRunner) -> Refinement:
 
 
 def bound_and_prune(bounds: pd.DataFrame, runner: SolveRunner, order: str = "sum") -> Refinement:
-    """Solve in bound order, dropping every candidate weakly dominated by a true point so far."""
+    """Solve in bound order, dropping every candidate weakly dominated by a true point so far.
+
+    P_init comes first (see :func:`candidate_order`) and no other scenario starts before every
+    P_init result is in: then every scenario solved here is one Algorithm 1 solves as well, so
+    the method never needs more MILP solves than Algorithm 1, in parallel too.
+    """
     start = time.perf_counter()
     keys = bounds["key"].tolist()
     values = bounds[G].to_numpy(float)
-    queue = iter(candidate_order(bounds, order).tolist())
-    keys_index = {k: i for i, k in enumerate(keys)}
-    alive = np.ones(len(keys), dtype=bool)  # not yet pruned, picked or solved
+    in_init = init_mask(bounds)
+    ordered = candidate_order(bounds, order).tolist()
+    queue = iter(ordered)
+    covered = np.zeros(len(keys), dtype=bool)  # LB weakly dominated by a true point found
+    taken = np.zeros(len(keys), dtype=bool)  # picked for solving, or served from the store
+    pending_init = {keys[i] for i in np.flatnonzero(in_init)}  # P_init not yet reported/pruned
+    held: list[int] = []  # a non-P_init candidate waiting for the last P_init results
     evaluations: dict[str, Evaluation] = {}
     pruned: list[str] = []
 
     def pick() -> str | None:
-        for i in queue:
-            if not alive[i]:
-                pruned.append(keys[i])
+        while True:
+            i = held.pop() if held else next(queue, None)
+            if i is None:
+                return None
+            if taken[i]:
                 continue
-            alive[i] = False
+            if covered[i]:
+                pruned.append(keys[i])
+                pending_init.discard(keys[i])
+                continue
+            if not in_init[i] and pending_init:
+                held.append(i)  # barrier: every P_init result first
+                return None
+            taken[i] = True
             return keys[i]
-        return None
 
     def store(e: Evaluation) -> None:
         evaluations[e.key] = e
+        pending_init.discard(e.key)
         points = achieved_matrix([e])
         if len(points):
-            alive[alive] &= ~weakly_dominated_mask(values[alive], points)
-        runner.announce_total(len(evaluations) + int(alive.sum()))
+            open_rows = ~covered & ~taken
+            covered[open_rows] = weakly_dominated_mask(values[open_rows], points)
+        runner.announce_total(len(evaluations) + int((~covered & ~taken).sum()))
 
     runner.announce_total(len(keys))
     stored = set(runner.stored_keys)
-    resume_first = [keys[i] for i in candidate_order(bounds, order).tolist() if keys[i] in stored]
-    for key in resume_first:  # stored results are free: let them prune first (resume)
-        alive[keys_index[key]] = False
+    resume_first = [keys[i] for i in ordered if keys[i] in stored]
+    row_of = {k: i for i, k in enumerate(keys)}
+    for key in resume_first:  # stored results cost nothing: let them prune first (resume)
+        taken[row_of[key]] = True
     runner.drive(_picker(resume_first), store)
     runner.drive(pick, store)
-    p_init = list(bounds["key"].to_numpy()[init_mask(bounds)])
-    return Refinement("prune", runner.mode, bounds, p_init, [], pruned, evaluations,
-                      final_front(evaluations), runner.stats, time.perf_counter() - start, order)
+    return Refinement("prune", runner.mode, bounds, [keys[i] for i in np.flatnonzero(in_init)],
+                      [], pruned, evaluations, final_front(evaluations), runner.stats,
+                      time.perf_counter() - start, order)
 
 
 def refine(bounds: pd.DataFrame, runner: SolveRunner, method: str = "algorithm1",
