@@ -17,10 +17,10 @@ from __future__ import annotations
 
 import heapq
 from dataclasses import dataclass, field
-from typing import Any
 
 from matec.heuristics.astar import LegPath, LegRequest, SearchLimits, Space, find_path
 from matec.heuristics.priority import Conflict, OrderCost, get_rule
+from matec.heuristics.reservation import ReservationTable
 from matec.instance import Instance
 from matec.objectives import Objectives
 from matec.relaxation.bounds import scenario_bound
@@ -96,8 +96,6 @@ class _Run:
 
     def __init__(self, instance: Instance, scenario: Scenario, rule: str, options: PlannerOptions,
                  space: Space) -> None:
-        from matec.heuristics.reservation import ReservationTable
-
         self.instance, self.scenario, self.options, self.space = instance, scenario, options, space
         self.rule = get_rule(rule)
         self.params = instance.parameters
@@ -493,12 +491,3 @@ def route_energy(route: AGVRoute, instance: Instance) -> float:
             loaded = any(a <= s < b for a, b in intervals)
             total += p.energy_loaded if loaded else p.energy_unloaded
     return total
-
-
-def describe(result: PlanResult) -> dict[str, Any]:
-    """A flat summary of a plan result (for tables)."""
-    row: dict[str, Any] = {"ok": result.ok, "message": result.message}
-    if result.objectives is not None:
-        row.update(result.objectives.as_dict())
-    row.update(result.stats)
-    return row
