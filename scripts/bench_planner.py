@@ -23,6 +23,7 @@ from tqdm import tqdm
 from matec.assign.chromosome import random_sequences
 from matec.heuristics.planner import plan, space_of
 from matec.instance import Instance, load_instance
+from matec.metrics import hypervolumes
 from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
 from matec.schedule import validate_schedule
@@ -46,7 +47,7 @@ def bench_case(name: str, count: int, seed: int, check: bool) -> list[dict]:
     scenarios = random_scenarios(instance, count, np.random.default_rng(seed))
     space_of(instance)  # distance maps are built on first use: keep them out of the timing
     plan(instance, scenarios[0])
-    rows = []
+    rows, fronts = [], {}
     for rule in RULES:
         seconds, points, failed, invalid, conflicts, reorders, backouts = [], [], 0, 0, 0, 0, 0
         wasted_e = []
@@ -65,6 +66,7 @@ def bench_case(name: str, count: int, seed: int, check: bool) -> list[dict]:
             reorders += result.stats["reorders"]
             backouts += result.stats["backouts"]
         mean = np.mean(points, axis=0) if points else [np.nan] * 4
+        fronts[rule] = np.array(points, dtype=float).reshape(-1, 4)
         rows.append({"case": name, "tasks": len(instance.tasks), "agvs": len(instance.agvs),
                      "rule": rule, "scenarios": count, "failed": failed, "invalid": invalid,
                      "mean_s": float(np.mean(seconds)), "max_s": float(np.max(seconds)),
@@ -73,6 +75,8 @@ def bench_case(name: str, count: int, seed: int, check: bool) -> list[dict]:
                      "wasted_J": float(np.mean(wasted_e)) if wasted_e else np.nan,
                      "conflicts": conflicts / count, "reorders": reorders / count,
                      "backouts": backouts / count})
+    for row, hv in zip(rows, hypervolumes(fronts).values(), strict=True):
+        row["HV"] = hv  # of all scenario points per rule, normalised over both rules' union
     return rows
 
 
@@ -122,11 +126,11 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     table.to_csv(args.out / "planner.csv", index=False)
     wide = table.pivot(index=["case"], columns="rule",
-                       values=["mean_s", "G1", "G2", "G3", "G4", "wasted_J"])
+                       values=["mean_s", "HV", "G1", "G2", "G3", "G4", "wasted_J"])
     wide = wide.reindex([c for c in args.cases if c in set(table["case"])])
     with pd.option_context("display.width", 200, "display.max_columns", 30):
         print(table[["case", "rule", "failed", "invalid", "mean_s", "max_s", "evals_per_s",
-                     "G1", "G2", "G3", "G4", "wasted_J", "conflicts", "reorders",
+                     "HV", "G1", "G2", "G3", "G4", "wasted_J", "conflicts", "reorders",
                      "backouts"]].round(3).to_string(index=False))
         print("\nside by side (arrival = benchmark rule, energy = the paper's rule):")
         print(wide.round(3).to_string())
