@@ -169,8 +169,12 @@ class SolverSettings:
         verbose: echo the solver log to stdout.
         mip_start: hand a quick prioritized-planning schedule (and each lexicographic level's
             solution to the next level) to the solver as a start (HiGHS only).
-        slack: initial per-AGV slack (s) over the relaxation bound of its running time.
-        slack_step: how much the slack grows when a horizon is infeasible.
+        slack: per-AGV slack (s) over the relaxation bound of its running time, used when no
+            quick prioritized-planning schedule is found to size the horizon (generous on
+            purpose: HiGHS proves infeasibility of too-short horizons slowly, so one big feasible
+            model followed by an exact rebuild is cheaper than many small infeasible ones).
+        slack_step: the least growth of the slack when a horizon is infeasible (it at least
+            doubles).
         max_slack: give up (status ``time_limit``, "horizon limit") beyond this slack.
     """
 
@@ -183,7 +187,7 @@ class SolverSettings:
     log_file: str | None = None
     verbose: bool = False
     mip_start: bool = True
-    slack: int = 2
+    slack: int = 16
     slack_step: int = 2
     max_slack: int = 40
 

@@ -293,7 +293,8 @@ def _first_level(search: _Search, weights: dict[str, float]
                 proof["reason"] = (f"no schedule with every AGV within {s.max_slack} s of its "
                                    "bound (horizon limit; not a proof of infeasibility)")
                 return attempt, outcome, proof
-            deadlines = {a: d + s.slack_step for a, d in deadlines.items()}
+            grow = max(s.slack_step, slack)  # geometric: infeasibility proofs are the slow solves
+            deadlines = {a: d + grow for a, d in deadlines.items()}
             continue
         if not outcome.has_solution:
             proof["reason"] = f"solver stopped without a schedule ({outcome.message})"

@@ -39,8 +39,8 @@ class _Reservations:
         self.parked[positions[-1]] = len(positions) - 1
 
 
-def _earliest_route(net: AGVNetwork, res: _Reservations,
-                    depots_later: set[Cell]) -> tuple[list[Cell], list[Event]] | None:
+def _earliest_route(net: AGVNetwork, res: _Reservations, depots_later: set[Cell],
+                    hold: int = 0) -> tuple[list[Cell], list[Event]] | None:
     """Earliest-finishing route avoiding the reservations (dynamic programming over time)."""
     times = [0] * len(net.nodes)
     for (_, _, t), n in net.nodes.items():
@@ -59,6 +59,8 @@ def _earliest_route(net: AGVNetwork, res: _Reservations,
                 continue
             if arc.head in pred or not _arc_free(arc, res, depots_later):
                 continue
+            if arc.t < hold and arc.to != arc.cell:
+                continue  # held at its start for ``hold`` seconds
             pred[arc.head] = j
     if best is None:
         return None
@@ -105,27 +107,29 @@ def prioritized_schedule(instance: Instance, scenario: Scenario, slack: int,
             nets[agv_id] = net
     busy = [a for a in scenario.agv_ids if sequences[a]]
     best: Schedule | None = None
-    for count, order in enumerate(permutations(sorted(busy, key=lambda a: -bound[a]))):
-        if count >= max_orders:
-            break
-        schedule = _plan_order(instance, scenario, nets, order, blocked)
-        if schedule is None:
-            continue
-        report = validate_schedule(schedule, instance)
-        if report.ok and (best is None or report.objectives.G1 < best.objectives.G1):
-            best = schedule.with_objectives(instance)
+    orders = list(permutations(sorted(busy, key=lambda a: -bound[a])))[:max_orders]
+    for hold in (0, 2, 4, 8):  # hold the first AGV at its depot when nobody else gets through
+        for order in orders:
+            schedule = _plan_order(instance, scenario, nets, order, blocked, hold)
+            if schedule is None:
+                continue
+            report = validate_schedule(schedule, instance)
+            if report.ok and (best is None or report.objectives.G1 < best.objectives.G1):
+                best = schedule.with_objectives(instance)
+        if best is not None:
+            return best
     return best
 
 
 def _plan_order(instance: Instance, scenario: Scenario, nets: dict[str, AGVNetwork],
-                order: tuple[str, ...], blocked: frozenset[Cell]) -> Schedule | None:
+                order: tuple[str, ...], blocked: frozenset[Cell], hold: int = 0) -> Schedule | None:
     res = _Reservations()
     for c in blocked:
         res.parked[c] = 0
     routes: dict[str, AGVRoute] = {}
     for i, agv_id in enumerate(order):
         later = {instance.agv(a).start for a in order[i + 1:]}
-        found = _earliest_route(nets[agv_id], res, later)
+        found = _earliest_route(nets[agv_id], res, later, hold if i == 0 else 0)
         if found is None:
             return None
         positions, events = found
