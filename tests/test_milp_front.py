@@ -1,0 +1,62 @@
+"""The exact non-dominated set of one scenario (epsilon constraints on the staged model)."""
+
+from __future__ import annotations
+
+import pytest
+
+from matec.grid import Grid
+from matec.instance import AGV, Instance, Parameters, Task, Workstation
+from matec.milp.solve import solve_scenario, solve_scenario_front
+from matec.scenario import Scenario
+from matec.schedule import validate_schedule
+
+pytestmark = pytest.mark.solver
+
+
+def square() -> Instance:
+    """3x4 floor, two corner pods, one workstation: the AGVs queue for the station, and who
+    goes first trades total time against the larger energy."""
+    return Instance("square", Grid.from_rows(["P..P", "....", ".W.."]), (Workstation("W1", (1, 2)),),
+                    (AGV("A1", (0, 1)), AGV("A2", (3, 1))), (Task("K1", (0, 0)), Task("K2", (3, 0))),
+                    Parameters(lift_time=1, station_time=2, release_time=1))
+
+
+def test_four_objective_front_is_non_dominated_validated_and_complete():
+    """At least two points, none dominating another, every schedule valid with the validator's
+    objectives; each single-objective optimum is the best value on the front; proven complete."""
+    instance = square()
+    scenario = Scenario.from_key(instance, "A1:K1|A2:K2")
+    front = solve_scenario_front(instance, scenario)
+    assert len(front) >= 2
+    points = [r.objectives for r in front]
+    for i, p in enumerate(points):
+        assert all(not q.dominates(p) for j, q in enumerate(points) if j != i)
+    assert len({p.as_tuple() for p in points}) == len(points)
+    for r in front:
+        assert r.status == "optimal", r.certificate
+        report = validate_schedule(r.schedule, instance)
+        assert report.ok, report.summary()
+        assert report.objectives == r.objectives
+    for name in ("G1", "G4"):
+        best = solve_scenario(instance, scenario, objective=name).objectives
+        assert getattr(best, name) == min(getattr(p, name) for p in points)
+    lex = solve_scenario(instance, scenario).objectives
+    assert lex in points
+
+
+def test_two_objective_front_projects_the_four_objective_one():
+    """The (G1, G2) front has exactly the non-dominated (G1, G2) projections of the full front."""
+    instance = square()
+    scenario = Scenario.from_key(instance, "A1:K1|A2:K2")
+    full = [(r.objectives.G1, r.objectives.G2) for r in solve_scenario_front(instance, scenario)]
+    pair = [(r.objectives.G1, r.objectives.G2)
+            for r in solve_scenario_front(instance, scenario, objectives=("G1", "G2"))]
+    projected = {p for p in full if not any(q != p and q[0] <= p[0] and q[1] <= p[1] for q in full)}
+    assert set(pair) == projected
+
+
+def test_bad_objective_subset_is_refused():
+    """Unknown names are input errors."""
+    instance = square()
+    with pytest.raises(ValueError, match="objectives"):
+        solve_scenario_front(instance, Scenario.from_key(instance, "A1:K1|A2:K2"), objectives=("G7",))

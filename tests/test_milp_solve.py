@@ -1,0 +1,122 @@
+"""The solve layer: lexicographic reproducibility, certificates, settings, backends, CLI, export."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from matec.cli import main
+from matec.milp import horizon as hz
+from matec.milp.formulation import SolverSettings
+from matec.milp.solve import solve_scenario
+from matec.scenario import Scenario
+from matec.schedule import load_schedule, validate_schedule
+
+pytestmark = pytest.mark.solver
+KEY = "A1:K3|A2:K1,K2"
+
+
+def test_settings_are_hashable_and_serialisable():
+    """Equal settings hash equal (result-store keys); as_dict round-trips; bad values are refused."""
+    a, b = SolverSettings(time_limit=5), SolverSettings(time_limit=5)
+    assert hash(a) == hash(b) and a == b and a != SolverSettings(time_limit=6)
+    assert SolverSettings(**a.as_dict()) == a
+    json.dumps(a.as_dict())
+    with pytest.raises(ValueError, match="presolve"):
+        SolverSettings(presolve="maybe")
+
+
+def test_containment_deadlines_follow_the_horizon_argument(tiny):
+    """G1 <= v: every AGV may be late by v - LB_G1; under per_metre energies give no bound."""
+    scenario = Scenario.from_key(tiny, KEY)
+    hb = hz.HorizonBounds.of(tiny, scenario)
+    lb = hb.objectives.G1
+    assert hz.containment_deadlines(hb, {"G1": 1}, lb + 5) == {a: t + 5 for a, t in hb.times.items()}
+    assert hz.containment_deadlines(hb, {"G2": 1}, 70) == dict.fromkeys(hb.times, 70)
+    metre = hz.HorizonBounds.of(tiny.with_parameters(energy_model="per_metre"), scenario)
+    assert metre.second_cost == 0
+    assert hz.containment_deadlines(metre, {"G3": 1}, metre.objectives.G3 + 1000) is None
+
+
+def test_lexicographic_solve_is_reproducible_and_validated(tiny):
+    """Two runs give the same schedule; G1 is the G1-only optimum; the certificate says why no
+    longer horizon helps; objectives are the validator's."""
+    scenario = Scenario.from_key(tiny, KEY)
+    first = solve_scenario(tiny, scenario)
+    second = solve_scenario(tiny, scenario)
+    assert first.status == "optimal", first.certificate
+    assert [r.positions for r in first.schedule.agvs] == [r.positions for r in second.schedule.agvs]
+    report = validate_schedule(first.schedule, tiny)
+    assert report.ok and report.objectives == first.objectives
+    only_g1 = solve_scenario(tiny, scenario, objective="G1")
+    assert only_g1.objectives.G1 == first.objectives.G1
+    assert first.objectives.G3 <= only_g1.objectives.G3
+    assert "horizon-independent" in first.certificate
+    assert first.proof["contained"] and first.gap == 0.0
+    assert first.horizon == max(first.proof["deadlines"].values())
+    assert first.stats["variables"] > 0 and first.stats["build_seconds"] > 0
+
+
+def test_weighted_and_pyomo_backend_agree(tiny):
+    """A weighted sum through Pyomo's persistent HiGHS equals the direct highspy result."""
+    scenario = Scenario.from_key(tiny, KEY)
+    weights = {"G1": 1.0, "G3": 0.001}
+    direct = solve_scenario(tiny, scenario, objective="weighted", weights=weights)
+    pyomo = solve_scenario(tiny, scenario, objective="weighted", weights=weights,
+                           settings=SolverSettings(backend="pyomo"))
+    assert direct.status == pyomo.status == "optimal"
+    value = [hz.weighted(r.objectives, weights) for r in (direct, pyomo)]
+    assert value[0] == pytest.approx(value[1])
+    assert pyomo.stats["backend"] == "pyomo" and direct.stats["backend"] == "direct"
+    assert validate_schedule(pyomo.schedule, tiny).ok
+
+
+def test_cpsat_solves_the_exported_model(tiny):
+    """CP-SAT reads the MPS export and reaches HiGHS' optimum (G1) with a valid schedule."""
+    scenario = Scenario.from_key(tiny, "A1:K3|A2:K2,K1")
+    highs = solve_scenario(tiny, scenario, objective="G1")
+    cpsat = solve_scenario(tiny, scenario, objective="G1",
+                           settings=SolverSettings(solver="cpsat", time_limit=20, threads=1))
+    assert cpsat.objectives.G1 == highs.objectives.G1
+    assert validate_schedule(cpsat.schedule, tiny).ok
+
+
+def test_per_metre_certificate_uses_the_time_level(tiny):
+    """Under per_metre the lexicographic result is still proven (G1 first bounds lateness)."""
+    instance = tiny.with_parameters(energy_model="per_metre")
+    result = solve_scenario(instance, Scenario.from_key(instance, KEY))
+    assert result.status == "optimal", result.certificate
+    assert validate_schedule(result.schedule, instance).objectives == result.objectives
+
+
+def test_bad_objective_and_weights_are_input_errors(tiny):
+    """Unknown objective modes and weights are refused with the field named."""
+    scenario = Scenario.from_key(tiny, KEY)
+    with pytest.raises(ValueError, match="objective"):
+        solve_scenario(tiny, scenario, objective="G5")
+    with pytest.raises(ValueError, match="weights"):
+        solve_scenario(tiny, scenario, objective="weighted")
+
+
+def test_cli_prints_certificate_and_writes_schedule_and_model(tmp_path, capsys):
+    """`matec milp` prints status/certificate/objectives/statistics, writes a valid schedule and
+    an LP file."""
+    out, lp = tmp_path / "s.json", tmp_path / "m.lp"
+    code = main(["milp", "instances/tiny-6x6-3t-2a.json", "--scenario", KEY, "--objective", "G1",
+                 "--out", str(out), "--lp", str(lp)])
+    text = capsys.readouterr().out
+    assert code == 0
+    assert "status       optimal" in text and "certificate" in text and "variables=" in text
+    from matec.instance import load_instance
+
+    instance = load_instance("instances/tiny-6x6-3t-2a.json")
+    assert validate_schedule(load_schedule(out), instance).ok
+    assert "flow" in lp.read_text() and "vertex" in lp.read_text()
+
+
+def test_cli_bad_scenario_is_one_line_error(capsys):
+    """A scenario naming an unknown task exits 1 with the field in the message."""
+    code = main(["milp", "instances/tiny-6x6-3t-2a.json", "--scenario", "A1:K3|A2:K9"])
+    assert code == 1
+    assert "scenario" in capsys.readouterr().err
