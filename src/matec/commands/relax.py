@@ -73,11 +73,30 @@ def run_routing(args: argparse.Namespace, instance) -> int:
     return 0
 
 
+def _table_with_progress(instance, args: argparse.Namespace, idle: bool, count: int):
+    """All rows, with a progress bar on a terminal when the enumeration is long."""
+    import sys
+
+    import pandas as pd
+    from tqdm import tqdm
+
+    from matec.relaxation.enumerate import iter_scenario_tables
+
+    pieces = []
+    quiet = count < 100_000 or not sys.stderr.isatty()
+    with tqdm(total=count, unit="scenario", desc="relaxation", disable=quiet) as bar:
+        for piece in iter_scenario_tables(instance, method=args.method, allow_idle=idle,
+                                          cpsat_model=args.cpsat_model):
+            pieces.append(piece)
+            bar.update(len(piece))
+    return pd.concat(pieces, ignore_index=True)
+
+
 def run(args: argparse.Namespace) -> int:
     """Enumerate, evaluate, print the front and write the table on request."""
     from matec.instance import load_instance
     from matec.pareto import distinct_count, front_table
-    from matec.relaxation.enumerate import ENUMERATION_LIMIT, count_for, scenario_table
+    from matec.relaxation.enumerate import ENUMERATION_LIMIT, count_for
 
     instance = load_instance(args.file)
     _check_outputs(args)
@@ -93,8 +112,7 @@ def run(args: argparse.Namespace) -> int:
             "relax", f"{len(instance.tasks)} tasks / {len(instance.agvs)} AGVs give {count:,} "
             f"scenarios, more than the limit {limit:,.0f}; use `matec relax {args.file} --routing "
             "[--objective G1|--weights G1=1,G2=1]` to solve the relaxation with OR-Tools instead")
-    table = scenario_table(instance, method=args.method, allow_idle=idle,
-                           cpsat_model=args.cpsat_model)
+    table = _table_with_progress(instance, args, idle, count)
     front = front_table(table)
     points = distinct_count(front[list(OBJECTIVE_NAMES)].to_numpy())
     idle_text = "allowed" if idle else "not allowed"
