@@ -199,3 +199,17 @@ def test_head_on_meeting_in_an_aisle_is_resolved_by_backing_out():
                      if r.positions[t - 1] == r.positions[t + 1] != r.positions[t]]
         assert reversals, "nobody backed out"
         assert sum(result.wasted_time.values()) > 0
+
+
+def test_lifting_later_saves_energy(reference):
+    """Waiting unloaded before the lift instead of loaded on the way to the workstation: on a
+    sample of reference scenarios G3 drops (it is the planner's default), schedules stay valid."""
+    sample = list(islice(enumerate_scenarios(reference, method="direct"), 0, None, 24))
+    totals = {}
+    for late in (False, True):
+        options = PlannerOptions(lift_late=late)
+        results = [check_plan(reference, s, options=options) for s in sample]
+        totals[late] = sum(r.objectives.G3 for r in results)
+        moved = sum(r.stats.get("lift_later_s", 0) for r in results)
+        assert (moved > 0) == late
+    assert totals[True] < totals[False]

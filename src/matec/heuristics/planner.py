@@ -37,6 +37,7 @@ class PlannerOptions:
 
     workstation: str = "nearest"  # nearest | earliest (earliest arrival + way back to the pod)
     max_group: int = 4  # at most this many AGVs per conflict (the paper saw at most 4)
+    lift_late: bool = True  # wait unloaded before the lift instead of loaded after it
     limits: SearchLimits = field(default_factory=SearchLimits)
 
 
@@ -351,7 +352,33 @@ class _Run:
                 self._commit(planned)
             else:
                 self._resolve(a, planned, start, conflict)
+            if self.options.lift_late and self.specs[a][k].kind == "to_station":
+                self._lift_later(a)
         return self._success()
+
+    def _lift_later(self, a: int) -> None:
+        """Move the waiting of a loaded ``to_station`` leg before the lift, if the AGV still
+        reaches the workstation as early: it then waits unloaded (200 J/s, not 500 J/s) on its
+        own pod cell, which no other AGV ever enters. Running times do not change."""
+        station_leg, pod_leg = self.legs[a][-1], self.legs[a][-2]
+        req = station_leg.path.request
+        wait = station_leg.path.arrival - req.start - self.space.distances_to(req.dest)[req.origin]
+        if wait <= 0:
+            return
+        self._withdraw(a)
+        self._withdraw(a)
+        path = pod_leg.path
+        later = _Planned(LegPath(path.request, path.cells + [path.request.dest] * wait,
+                                 path.stats), None)
+        self._commit(later)
+        moved = self.route(a, len(self.legs[a]), later.path.end)
+        if moved is not None and moved.path.arrival <= station_leg.path.arrival:
+            self._commit(moved)
+            self.stats["lift_later_s"] = self.stats.get("lift_later_s", 0) + wait
+            return
+        self._withdraw(a)
+        self._commit(pod_leg)
+        self._commit(station_leg)
 
     def _unpark(self, a: int, k: int, order: int, start: int) -> bool:
         """Make way when parked or waiting AGVs cut ``a`` off from its destination.
