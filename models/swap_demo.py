@@ -2,8 +2,9 @@
 
 Builds the ``staged`` (or ``paper``) MILP of one fixed scenario with the formulation's own builder,
 optionally deactivates constraint components by name (Pyomo's ``Component.deactivate()``; the
-builders are not changed), minimises G1 (total running time) with HiGHS, extracts the schedule and
-hands it to the project's validator. Writes the schedule and an HTML replay.
+builders are not changed), minimises G1 (total running time) with HiGHS (the project's solver
+session), extracts the schedule and hands it to the project's validator. Writes the schedule and
+an HTML replay.
 
     .venv/bin/python models/swap_demo.py                    # both constraints: valid, G1 = 53
     .venv/bin/python models/swap_demo.py --without swap     # G1 = 51, validator: swap_conflict
@@ -45,7 +46,8 @@ def solve_without(instance: Instance, scenario: Scenario, dropped: Sequence[str]
     """Minimise G1 with the named constraint components deactivated; validate the result."""
     import pyomo.environ as pyo
 
-    from matec.milp.formulation import get_builder
+    from matec.milp.formulation import SolverSettings, get_builder
+    from matec.milp.solvers import SolverSession
 
     if horizon is None:
         horizon = int(scenario_bound(instance, scenario).objectives.G2) + SLACK
@@ -58,11 +60,10 @@ def solve_without(instance: Instance, scenario: Scenario, dropped: Sequence[str]
             raise SystemExit(f"no constraint {name!r} in the {formulation} model; it has {known}")
         component.deactivate()
     model.total_time = pyo.Objective(expr=pyo.quicksum(built.finish.values()), sense=pyo.minimize)
-    outcome = pyo.SolverFactory("appsi_highs").solve(model, load_solutions=False)
-    status = str(outcome.solver.termination_condition)
-    if status != "optimal":
-        raise SystemExit(f"no schedule: HiGHS says {status!r} for the time grid 0..{horizon}")
-    model.solutions.load_from(outcome)
+    outcome = SolverSession(model, SolverSettings()).solve()  # HiGHS via Pyomo, values loaded
+    if outcome.status != "optimal":
+        raise SystemExit(f"no schedule: HiGHS says {outcome.status!r} ({outcome.message}) for "
+                         f"the time grid 0..{horizon}")
     schedule = built.extract()
     report = validate_schedule(schedule, instance)
     schedule.objectives = report.objectives

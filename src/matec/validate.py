@@ -172,17 +172,19 @@ def run_heuristics(instance: Instance, algorithms: Sequence[str], variants: Sequ
 
 
 def milp_optima(instance: Instance, keys: Sequence[str], *, settings: Any = None,
-                store: Any = None, evaluate: Any = None) -> dict[str, Any]:
+                store: Any = None, evaluate: Any = None, workers: int = 0) -> dict[str, Any]:
     """The lexicographic MILP solve of each scenario (via the results store); key -> Evaluation."""
     from matec.refine.evaluation import milp_evaluate
-    from matec.refine.execute import InlineExecutor, SolveRunner
+    from matec.refine.execute import ExecutorSpec, SolveRunner, open_executor
 
-    runner = SolveRunner(instance, InlineExecutor(), evaluate=evaluate or milp_evaluate,
-                         mode="lex", settings=settings, store=store)
     queue = list(dict.fromkeys(keys))
     found: dict[str, Any] = {}
-    runner.drive(lambda: queue.pop(0) if queue else None,
-                 lambda evaluation: found.__setitem__(evaluation.key, evaluation))
+    with open_executor(ExecutorSpec(workers)) as (executor, parallelism):
+        runner = SolveRunner(instance, executor, max_in_flight=parallelism,
+                             evaluate=evaluate or milp_evaluate, mode="lex", settings=settings,
+                             store=store)
+        runner.drive(lambda: queue.pop(0) if queue else None,
+                     lambda evaluation: found.__setitem__(evaluation.key, evaluation))
     return found
 
 
@@ -282,7 +284,8 @@ def validate_heuristics(instance: Instance, *, algorithms: Sequence[str] = ALGOR
     runs = run_heuristics(instance, algorithms, variants, budget, seed, evaluator=evaluator,
                           rule=rule, quiet=quiet)
     keys = [e.key for run in runs.values() for e in run.front if e.objectives is not None]
-    optima = milp_optima(instance, keys, settings=settings, store=store, evaluate=evaluate)
+    optima = milp_optima(instance, keys, settings=settings, store=store, evaluate=evaluate,
+                         workers=workers)
     gaps = route_gaps(runs, optima)
     table = comparison_table(exact, runs, gaps)
     return Validation(instance.name, exact, runs, gaps, table, {

@@ -36,7 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     exact.add_argument("--time-limit", type=float, metavar="S",
                        help="time limit per MILP solver call (default: the MILP's default)")
     exact.add_argument("--workers", type=int, default=0, metavar="N",
-                       help="worker processes for the exact front (default 0: in this process)")
+                       help="worker processes for the MILP solves (default 0: in this process)")
     exact.add_argument("--store", metavar="PATH",
                        help="results store (default out/<instance name>/results.sqlite, the one "
                        "`matec solve` writes)")
