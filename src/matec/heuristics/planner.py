@@ -368,15 +368,18 @@ class _Run:
         self._withdraw(a)
         self._withdraw(a)
         path = pod_leg.path
-        later = _Planned(LegPath(path.request, path.cells + [path.request.dest] * wait,
-                                 path.stats), None)
-        self._commit(later)
-        moved = self.route(a, len(self.legs[a]), later.path.end)
-        if moved is not None and moved.path.arrival <= station_leg.path.arrival:
-            self._commit(moved)
-            self.stats["lift_later_s"] = self.stats.get("lift_later_s", 0) + wait
-            return
-        self._withdraw(a)
+        for shift in sorted({wait, wait - 1, wait - 2, wait // 2} - {0}, reverse=True):
+            if shift <= 0:
+                continue
+            later = _Planned(LegPath(path.request, path.cells + [path.request.dest] * shift,
+                                     path.stats), None)
+            self._commit(later)
+            moved = self.route(a, len(self.legs[a]), later.path.end)
+            if moved is not None and moved.path.arrival <= station_leg.path.arrival:
+                self._commit(moved)
+                self.stats["lift_later_s"] = self.stats.get("lift_later_s", 0) + shift
+                return
+            self._withdraw(a)
         self._commit(pod_leg)
         self._commit(station_leg)
 
@@ -416,10 +419,7 @@ class _Run:
         if not movable and not pending:
             return False
         if pending and self.deferred <= 4 * len(self.ids) + len(live):
-            self.deferred += 1
-            self.stats["deferrals"] = self.stats.get("deferrals", 0) + 1
-            nxt = min(pending)
-            heapq.heappush(self.queue, (max(order, nxt[0]), nxt[1] + 1, a, self.version[a], start))
+            self._plan_first(min(pending), a, order, start)
             return True
         if not movable:
             return False
@@ -438,9 +438,10 @@ class _Run:
         return bool(self.specs[b]) and len(self.legs[b]) == len(self.specs[b])
 
     def _defer(self, a: int, order: int, start: int, holders_only: bool = False) -> bool:
-        """Plan ``a``'s leg again after the pending leg of the AGV holding its destination (an
-        AGV waiting at a workstation frees it once its next leg is planned); False when no such
-        leg is pending or deferring keeps failing."""
+        """Plan the pending leg of the AGV holding ``a``'s destination first (an AGV waiting at a
+        workstation frees it once its next leg is planned), then ``a``'s leg again; without such
+        a holder (and not ``holders_only``) retry after the last pending leg. False when nothing
+        is pending or deferring keeps failing."""
         live = {e[2]: e for e in self.queue if e[3] == self.version[e[2]]}
         if not live or self.deferred > 4 * len(self.ids) + len(live):
             return False
@@ -450,12 +451,25 @@ class _Run:
         pending = [live[b] for b in holders if b in live]
         if not pending and holders_only:
             return False
-        pending = pending or [max(live.values())]
+        if pending:
+            self._plan_first(min(pending), a, order, start)
+            return True
         self.deferred += 1
         self.stats["deferrals"] = self.stats.get("deferrals", 0) + 1
-        nxt = min(pending)
+        nxt = max(live.values())
         heapq.heappush(self.queue, (max(order, nxt[0]), nxt[1] + 1, a, self.version[a], start))
         return True
+
+    def _plan_first(self, entry: tuple[int, int, int, int, int], a: int, order: int,
+                    start: int) -> None:
+        """Plan the pending leg ``entry`` (of the AGV in ``a``'s way) right now, then ``a``'s
+        leg again: ``a`` keeps its place in the queue instead of waiting for that leg's turn."""
+        self.deferred += 1
+        self.stats["deferrals"] = self.stats.get("deferrals", 0) + 1
+        _, _, b, version, b_start = entry
+        heapq.heappush(self.queue, (order, -1, b, version, b_start))
+        heapq.heappush(self.queue, (order, len(self.ids) + self.deferred, a, self.version[a],
+                                    start))
 
     def _failure(self, a: int, k: int, start: int) -> PlanResult:
         spec = self.specs[a][k]
