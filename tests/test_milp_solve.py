@@ -7,6 +7,8 @@ import json
 import pytest
 
 from matec.cli import main
+from matec.grid import Grid
+from matec.instance import AGV, Instance, Parameters, Task, Workstation
 from matec.milp import horizon as hz
 from matec.milp.formulation import SolverSettings
 from matec.milp.solve import solve_scenario
@@ -72,14 +74,26 @@ def test_weighted_and_pyomo_backend_agree(tiny):
     assert validate_schedule(pyomo.schedule, tiny).ok
 
 
-def test_cpsat_solves_the_exported_model(tiny):
-    """CP-SAT reads the MPS export and reaches HiGHS' optimum (G1) with a valid schedule."""
-    scenario = Scenario.from_key(tiny, "A1:K3|A2:K2,K1")
-    highs = solve_scenario(tiny, scenario, objective="G1")
-    cpsat = solve_scenario(tiny, scenario, objective="G1",
-                           settings=SolverSettings(solver="cpsat", time_limit=20, threads=1))
-    assert cpsat.objectives.G1 == highs.objectives.G1
-    assert validate_schedule(cpsat.schedule, tiny).ok
+def small() -> Instance:
+    """3x4 floor, two corner pods, one workstation: the AGVs queue for the station."""
+    return Instance("small", Grid.from_rows(["P..P", "....", ".W.."]), (Workstation("W1", (1, 2)),),
+                    (AGV("A1", (0, 1)), AGV("A2", (3, 1))), (Task("K1", (0, 0)), Task("K2", (3, 0))),
+                    Parameters(lift_time=1, station_time=2, release_time=1))
+
+
+@pytest.mark.parametrize("solver", ["cpsat", "scip"])
+def test_other_solvers_solve_the_exported_model(solver):
+    """CP-SAT / SCIP read the MPS export and reach HiGHS' lexicographic optimum, valid schedule."""
+    if solver == "scip":
+        pytest.importorskip("pyscipopt", reason="SCIP needs the optional extra matec[scip]")
+    instance = small()
+    scenario = Scenario.from_key(instance, "A1:K1|A2:K2")
+    highs = solve_scenario(instance, scenario)
+    other = solve_scenario(instance, scenario,
+                           settings=SolverSettings(solver=solver, time_limit=20, threads=1))
+    assert other.status == "optimal", other.certificate
+    assert other.objectives == highs.objectives
+    assert validate_schedule(other.schedule, instance).ok
 
 
 def test_per_metre_certificate_uses_the_time_level(tiny):

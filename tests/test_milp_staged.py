@@ -107,7 +107,7 @@ def test_head_on_meeting_in_a_one_wide_corridor_is_resolved():
     and strictly later than the collision-free bound, yet optimal."""
     instance = head_on()
     scenario = Scenario.from_key(instance, "A1:K1|A2:K2")
-    result = solve_scenario(instance, scenario)
+    result = solve_scenario(instance, scenario, objective="G1")
     assert result.status == "optimal", result.certificate
     report = validate_schedule(result.schedule, instance)
     assert report.ok, report.summary()
