@@ -152,6 +152,7 @@ class _DirectHandle:
 
         self.lm = lm
         self.solver = DirectHighs(lm, settings)
+        self._kept: Any = None
         self.deadlines, self.horizon = lm.deadlines, lm.horizon
 
     def size(self) -> dict[str, Any]:
@@ -175,6 +176,16 @@ class _DirectHandle:
     def exclude_dominated(self, point: dict[str, float], eps: dict[str, float],
                           big_m: dict[str, float]) -> None:
         self.solver.exclude_dominated(point, eps, big_m)
+
+    def cap_finish(self, latest: float) -> None:
+        """Forbid finishing after ``latest`` (remembers the current solution first)."""
+        if self.solver.x is not None:
+            self._kept = self.solver.x.copy()
+        self.solver.cap_finish(latest)
+
+    def restore(self) -> None:
+        """Back to the last solution that met the cap in force (after an infeasible check)."""
+        self.solver.x = self._kept
 
     def extract(self) -> Schedule:
         return self.lm.extract(self.solver.x)
@@ -339,6 +350,26 @@ def _weights_of(objective: str, weights: dict[str, float] | None) -> list[dict[s
     raise MatecInputError("objective", f"must be one of {list(OBJECTIVE_MODES)}, got {objective!r}")
 
 
+def _descend_g2(search: _Search, handle: Any, current: float) -> tuple[float, str]:
+    """Minimise G2 by feasibility checks ``G2 <= v - 1`` (finish arcs after ``v - 1`` switched
+    off), descending from the incumbent until infeasible: exact, and on these models faster
+    than minimising the auxiliary maximum."""
+    value = current
+    while True:
+        handle.cap_finish(value - 1)
+        outcome = search.solve(handle, {})
+        if outcome.status == "infeasible":
+            handle.cap_finish(value)
+            handle.restore()
+            search.log.append(f"G2 <= {value - 1:g} infeasible: G2 = {value:g}")
+            return value, "optimal"
+        if not outcome.has_solution:
+            handle.cap_finish(value)
+            handle.restore()
+            return value, "feasible"
+        value = handle.values().G2
+
+
 def level_floor(hb: hz.HorizonBounds, name: str, fixed: dict[str, float]) -> float:
     """A lower bound of objective ``name`` given the values of the levels already fixed.
 
@@ -403,6 +434,11 @@ def solve_scenario(instance: Instance, scenario: Scenario, *, formulation: str =
                 statuses.append("optimal")
                 gaps.append(0.0)
                 level_values.append(current)
+            elif next(iter(w)) == "G2" and hasattr(attempt, "cap_finish"):
+                value, status = _descend_g2(search, attempt, current)
+                statuses.append(status)
+                gaps.append(0.0 if status == "optimal" else None)
+                level_values.append(value)
             else:
                 nxt = search.solve(attempt, w)
                 statuses.append(nxt.status)

@@ -351,6 +351,14 @@ class DirectHighs:
     def set_start(self, x: Any) -> None:
         self._start = x
 
+    def cap_finish(self, latest: float) -> None:
+        """Allow only finish arcs at or before ``latest`` (column bounds; i.e. ``G2 <= latest``)."""
+        for cols, times in self.lm.finish.values():
+            cols, times = np.asarray(cols, dtype=np.int32), np.asarray(times)
+            if len(cols):
+                upper = np.where(times > latest + 1e-9, 0.0, 1.0)
+                self.h.changeColsBounds(len(cols), cols, np.zeros(len(cols)), upper)
+
     def exclude_dominated(self, point: dict[str, float], eps: dict[str, float],
                           big_m: dict[str, float]) -> None:
         """Cut off everything weakly dominated by ``point``: some G_i <= point_i - eps_i."""
