@@ -47,7 +47,8 @@ def bench_reference(workers: int, store: Path | None) -> pd.DataFrame:
             started = time.perf_counter()
             bounds = bound_table(instance)
             result = solve_front(instance, method=method, order=order, workers=workers,
-                                 store=store or Path(tmp) / "r.sqlite", bounds=bounds)
+                                 store=store or Path(tmp) / "r.sqlite", bounds=bounds,
+                                 stored_first=False)
             wall = time.perf_counter() - started
         counts = result.counts()
         fronts[(method, order)] = result.distinct_vectors

@@ -187,3 +187,36 @@ def test_reference_bound_table(reference):
     bounds = bound_table(reference)
     assert len(bounds) == 720 and bounds["key"].is_unique
     assert (bounds[G].to_numpy() > 0).all()
+
+
+# ----- the real MILP -----------------------------------------------------------------------------
+@pytest.mark.slow
+@pytest.mark.solver
+def test_per_scenario_front_is_the_exact_front_of_the_whole_problem(tiny, tmp_path):
+    """With each scenario's epsilon-constraint front, the refinement's front equals the
+    non-dominated set of the union of the fronts of all 12 scenarios (the free-assignment
+    front is not available from the MILP layer yet, so the union stands in for it)."""
+    pytest.importorskip("matec.milp.solve", reason="the MILP solve layer (issue 4) is not here")
+    from matec.milp.formulation import SolverSettings
+    from matec.refine.algorithm import solve_front
+    from matec.refine.evaluation import milp_evaluate
+    from matec.refine.store import ResultStore, config_of
+    from matec.schedule import schedule_from_dict, validate_schedule
+
+    settings = SolverSettings(time_limit=120)
+    store = tmp_path / "r.sqlite"
+    result = solve_front(tiny, method="prune", mode="front", settings=settings, workers=2,
+                         store=store)
+    config = config_of("front", settings, "matec.refine.evaluation.milp_evaluate")
+    with ResultStore(store) as opened:
+        known = opened.get_many(tiny.content_hash, config)
+    every = [known.get(k) or milp_evaluate(tiny, k, "front", settings)
+             for k in bound_table(tiny)["key"]]
+    if not all(e.proven for e in every):
+        pytest.skip("a scenario front was not proven within the MILP time limit")
+    points = np.array([p.objectives.as_tuple() for e in every for p in e.points], dtype=float)
+    union_front = {tuple(p) for p in points[nondominated_mask(points)]}
+    assert result.exact
+    assert vectors(result) == union_front
+    for point in result.front:
+        assert validate_schedule(schedule_from_dict(point.schedule), tiny).ok

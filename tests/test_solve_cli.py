@@ -24,7 +24,7 @@ REFERENCE = ROOT / "instances" / "paper-10x10-5t-3a.json"
 G = ["G1", "G2", "G3", "G4"]
 
 pytestmark = pytest.mark.solver
-pytest.importorskip("matec.milp.solve", reason="the MILP solve layer (issue 4) is not in this build")
+pytest.importorskip("matec.milp.solve", reason="the MILP solve layer (issue 4) is not here")
 
 
 def front_vectors(out: Path) -> set[tuple[float, ...]]:
@@ -78,6 +78,7 @@ def test_tiny_run_writes_every_file(tiny_run, capsys):
         assert (solved[g] >= solved[f"LB_{g}"]).all()
 
 
+@pytest.mark.slow
 def test_front_is_the_nondominated_set_of_all_scenarios(tiny_run):
     """Solving every one of the 12 scenarios (in process) gives no vector the front lacks."""
     from matec.pareto import nondominated_mask
@@ -174,3 +175,27 @@ def test_missing_instance_file(capsys, tmp_path):
     """A missing instance file is a one-line error."""
     assert main(["solve", str(tmp_path / "nope.json")]) == 1
     assert "nope.json" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_reference_case_readme_command(tmp_path, capsys):
+    """The README's command on the 10x10 case: prints the counts beside the paper's and the front;
+    every front schedule is valid; Algorithm 1 (reusing the prune run's store, so it only solves
+    what prune skipped) finds the same front and needs at least as many solves."""
+    out = tmp_path / "ref"
+    assert main(["solve", str(REFERENCE), "--out", str(out), "--method", "prune",
+                 "--workers", "2"]) == 0
+    printed = capsys.readouterr().out
+    assert "paper (its own 10x10 layout)" in printed and "|P_init|" in printed
+    assert_front_files_valid(out, REFERENCE)
+    pruned = json.loads((out / "summary.json").read_text())
+    assert pruned["counts"]["scenarios"] == 720
+    again = tmp_path / "ref-a1"
+    again.mkdir()
+    (again / "results.sqlite").write_bytes((out / "results.sqlite").read_bytes())
+    assert main(["solve", str(REFERENCE), "--out", str(again), "--workers", "2",
+                 "--no-picture"]) == 0
+    algorithm1 = json.loads((again / "summary.json").read_text())
+    assert front_vectors(again) == front_vectors(out)
+    assert algorithm1["counts"]["candidates_solved"] >= pruned["counts"]["candidates_solved"]
+    assert_front_files_valid(again, REFERENCE)

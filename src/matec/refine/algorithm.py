@@ -224,12 +224,17 @@ def algorithm1(bounds: pd.DataFrame, runner: SolveRunner) -> Refinement:
                       final_front(evaluations), runner.stats, time.perf_counter() - start)
 
 
-def bound_and_prune(bounds: pd.DataFrame, runner: SolveRunner, order: str = "sum") -> Refinement:
+def bound_and_prune(bounds: pd.DataFrame, runner: SolveRunner, order: str = "sum", *,
+                    stored_first: bool = True) -> Refinement:
     """Solve in bound order, dropping every candidate weakly dominated by a true point so far.
 
     P_init comes first (see :func:`candidate_order`) and no other scenario starts before every
     P_init result is in: then every scenario solved here is one Algorithm 1 solves as well, so
     the method never needs more MILP solves than Algorithm 1, in parallel too.
+
+    ``stored_first``: take every stored result of the store first (a resumed run uses all it
+    has). ``False`` uses the store only as a cache in the normal order, so that
+    ``len(result.evaluations)`` is the number of solves the method needs (benchmarks).
     """
     start = time.perf_counter()
     keys = bounds["key"].tolist()
@@ -271,7 +276,7 @@ def bound_and_prune(bounds: pd.DataFrame, runner: SolveRunner, order: str = "sum
         runner.announce_total(len(evaluations) + int((~covered & ~taken).sum()))
 
     runner.announce_total(len(keys))
-    stored = set(runner.stored_keys)
+    stored = set(runner.stored_keys) if stored_first else set()
     resume_first = [keys[i] for i in ordered if keys[i] in stored]
     row_of = {k: i for i, k in enumerate(keys)}
     for key in resume_first:  # stored results cost nothing: let them prune first (resume)
@@ -284,12 +289,12 @@ def bound_and_prune(bounds: pd.DataFrame, runner: SolveRunner, order: str = "sum
 
 
 def refine(bounds: pd.DataFrame, runner: SolveRunner, method: str = "algorithm1",
-           order: str = "sum") -> Refinement:
+           order: str = "sum", *, stored_first: bool = True) -> Refinement:
     """Run one of :data:`METHODS`."""
     if method == "algorithm1":
         return algorithm1(bounds, runner)
     if method == "prune":
-        return bound_and_prune(bounds, runner, order)
+        return bound_and_prune(bounds, runner, order, stored_first=stored_first)
     raise ValueError(f"method must be one of {METHODS}, got {method!r}")
 
 
@@ -297,7 +302,7 @@ def solve_front(instance: Instance, *, method: str = "algorithm1", order: str = 
                 mode: str = "lex", settings: Any = None, workers: int = 0,
                 scheduler: str | None = None, store: ResultStore | str | Path | None = None,
                 fresh: bool = False, evaluate: Evaluate = milp_evaluate,
-                bounds: pd.DataFrame | None = None,
+                bounds: pd.DataFrame | None = None, stored_first: bool = True,
                 on_result: Callable[[Evaluation], None] | None = None,
                 on_total: Callable[[int], None] | None = None) -> Refinement:
     """The whole refinement of one instance: bounds, executor, store, method — in one call.
@@ -313,7 +318,7 @@ def solve_front(instance: Instance, *, method: str = "algorithm1", order: str = 
             runner = SolveRunner(instance, executor, max_in_flight=parallelism, evaluate=evaluate,
                                  mode=mode, settings=settings, store=opened, fresh=fresh,
                                  on_result=on_result, on_total=on_total)
-            result = refine(bounds, runner, method, order)
+            result = refine(bounds, runner, method, order, stored_first=stored_first)
     finally:
         if opened is not None and opened is not store:
             opened.close()
