@@ -16,9 +16,14 @@ pytestmark = pytest.mark.solver
 def square() -> Instance:
     """3x4 floor, two corner pods, one workstation: the AGVs queue for the station, and who
     goes first trades total time against the larger energy."""
-    return Instance("square", Grid.from_rows(["P..P", "....", ".W.."]), (Workstation("W1", (1, 2)),),
-                    (AGV("A1", (0, 1)), AGV("A2", (3, 1))), (Task("K1", (0, 0)), Task("K2", (3, 0))),
-                    Parameters(lift_time=1, station_time=2, release_time=1))
+    return Instance(
+        "square",
+        Grid.from_rows(["P..P", "....", ".W.."]),
+        (Workstation("W1", (1, 2)),),
+        (AGV("A1", (0, 1)), AGV("A2", (3, 1))),
+        (Task("K1", (0, 0)), Task("K2", (3, 0))),
+        Parameters(lift_time=1, station_time=2, release_time=1),
+    )
 
 
 def test_four_objective_front_is_non_dominated_validated_and_complete():
@@ -49,8 +54,10 @@ def test_two_objective_front_projects_the_four_objective_one():
     instance = square()
     scenario = Scenario.from_key(instance, "A1:K1|A2:K2")
     full = [(r.objectives.G1, r.objectives.G2) for r in solve_scenario_front(instance, scenario)]
-    pair = [(r.objectives.G1, r.objectives.G2)
-            for r in solve_scenario_front(instance, scenario, objectives=("G1", "G2"))]
+    pair = [
+        (r.objectives.G1, r.objectives.G2)
+        for r in solve_scenario_front(instance, scenario, objectives=("G1", "G2"))
+    ]
     projected = {p for p in full if not any(q != p and q[0] <= p[0] and q[1] <= p[1] for q in full)}
     assert set(pair) == projected
 
@@ -59,4 +66,6 @@ def test_bad_objective_subset_is_refused():
     """Unknown names are input errors."""
     instance = square()
     with pytest.raises(ValueError, match="objectives"):
-        solve_scenario_front(instance, Scenario.from_key(instance, "A1:K1|A2:K2"), objectives=("G7",))
+        solve_scenario_front(
+            instance, Scenario.from_key(instance, "A1:K1|A2:K2"), objectives=("G7",)
+        )

@@ -20,7 +20,7 @@ KEY = "A1:K3|A2:K1,K2"
 
 
 def test_settings_are_hashable_and_serialisable():
-    """Equal settings hash equal (result-store keys); as_dict round-trips; bad values are refused."""
+    """Equal settings hash equal (store keys); as_dict round-trips; bad values are refused."""
     a, b = SolverSettings(time_limit=5), SolverSettings(time_limit=5)
     assert hash(a) == hash(b) and a == b and a != SolverSettings(time_limit=6)
     assert SolverSettings(**a.as_dict()) == a
@@ -34,7 +34,9 @@ def test_containment_deadlines_follow_the_horizon_argument(tiny):
     scenario = Scenario.from_key(tiny, KEY)
     hb = hz.HorizonBounds.of(tiny, scenario)
     lb = hb.objectives.G1
-    assert hz.containment_deadlines(hb, {"G1": 1}, lb + 5) == {a: t + 5 for a, t in hb.times.items()}
+    assert hz.containment_deadlines(hb, {"G1": 1}, lb + 5) == {
+        a: t + 5 for a, t in hb.times.items()
+    }
     assert hz.containment_deadlines(hb, {"G2": 1}, 70) == dict.fromkeys(hb.times, 70)
     metre = hz.HorizonBounds.of(tiny.with_parameters(energy_model="per_metre"), scenario)
     assert metre.second_cost == 0
@@ -65,8 +67,13 @@ def test_weighted_and_pyomo_backend_agree(tiny):
     scenario = Scenario.from_key(tiny, KEY)
     weights = {"G1": 1.0, "G3": 0.001}
     direct = solve_scenario(tiny, scenario, objective="weighted", weights=weights)
-    pyomo = solve_scenario(tiny, scenario, objective="weighted", weights=weights,
-                           settings=SolverSettings(backend="pyomo"))
+    pyomo = solve_scenario(
+        tiny,
+        scenario,
+        objective="weighted",
+        weights=weights,
+        settings=SolverSettings(backend="pyomo"),
+    )
     assert direct.status == pyomo.status == "optimal"
     value = [hz.weighted(r.objectives, weights) for r in (direct, pyomo)]
     assert value[0] == pytest.approx(value[1])
@@ -76,9 +83,14 @@ def test_weighted_and_pyomo_backend_agree(tiny):
 
 def small() -> Instance:
     """3x4 floor, two corner pods, one workstation: the AGVs queue for the station."""
-    return Instance("small", Grid.from_rows(["P..P", "....", ".W.."]), (Workstation("W1", (1, 2)),),
-                    (AGV("A1", (0, 1)), AGV("A2", (3, 1))), (Task("K1", (0, 0)), Task("K2", (3, 0))),
-                    Parameters(lift_time=1, station_time=2, release_time=1))
+    return Instance(
+        "small",
+        Grid.from_rows(["P..P", "....", ".W.."]),
+        (Workstation("W1", (1, 2)),),
+        (AGV("A1", (0, 1)), AGV("A2", (3, 1))),
+        (Task("K1", (0, 0)), Task("K2", (3, 0))),
+        Parameters(lift_time=1, station_time=2, release_time=1),
+    )
 
 
 @pytest.mark.parametrize("solver", ["cpsat", "scip"])
@@ -89,8 +101,9 @@ def test_other_solvers_solve_the_exported_model(solver):
     instance = small()
     scenario = Scenario.from_key(instance, "A1:K1|A2:K2")
     highs = solve_scenario(instance, scenario)
-    other = solve_scenario(instance, scenario,
-                           settings=SolverSettings(solver=solver, time_limit=20, threads=1))
+    other = solve_scenario(
+        instance, scenario, settings=SolverSettings(solver=solver, time_limit=20, threads=1)
+    )
     assert other.status == "optimal", other.certificate
     assert other.objectives == highs.objectives
     assert validate_schedule(other.schedule, instance).ok
@@ -117,8 +130,20 @@ def test_cli_prints_certificate_and_writes_schedule_and_model(tmp_path, capsys):
     """`matec milp` prints status/certificate/objectives/statistics, writes a valid schedule and
     an LP file."""
     out, lp = tmp_path / "s.json", tmp_path / "m.lp"
-    code = main(["milp", "instances/tiny-6x6-3t-2a.json", "--scenario", KEY, "--objective", "G1",
-                 "--out", str(out), "--lp", str(lp)])
+    code = main(
+        [
+            "milp",
+            "instances/tiny-6x6-3t-2a.json",
+            "--scenario",
+            KEY,
+            "--objective",
+            "G1",
+            "--out",
+            str(out),
+            "--lp",
+            str(lp),
+        ]
+    )
     text = capsys.readouterr().out
     assert code == 0
     assert "status       optimal" in text and "certificate" in text and "variables=" in text

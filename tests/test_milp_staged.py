@@ -20,35 +20,61 @@ from matec.scenario import Scenario
 from matec.schedule import validate_schedule
 
 
-def make(name: str, rows: list[str], stations: dict, starts: dict, pods: dict, **params) -> Instance:
+def make(
+    name: str, rows: list[str], stations: dict, starts: dict, pods: dict, **params
+) -> Instance:
     """A hand-made instance with short dwells."""
     p = {"lift_time": 1, "station_time": 2, "release_time": 1, **params}
-    return Instance(name, Grid.from_rows(rows), tuple(Workstation(k, v) for k, v in stations.items()),
-                    tuple(AGV(k, v) for k, v in starts.items()),
-                    tuple(Task(k, v) for k, v in pods.items()), Parameters(**p))
+    return Instance(
+        name,
+        Grid.from_rows(rows),
+        tuple(Workstation(k, v) for k, v in stations.items()),
+        tuple(AGV(k, v) for k, v in starts.items()),
+        tuple(Task(k, v) for k, v in pods.items()),
+        Parameters(**p),
+    )
 
 
 def head_on() -> Instance:
     """A 1-wide corridor with one side pocket in front of the only workstation; the AGVs start
     facing each other and must pass; no return to the depot (routes end at the last release)."""
-    return make("head-on", ["P...P", "##.##", "##W##"], {"W1": (2, 2)},
-                {"A1": (1, 0), "A2": (3, 0)}, {"K1": (4, 0), "K2": (0, 0)},
-                return_to_depot=False)
+    return make(
+        "head-on",
+        ["P...P", "##.##", "##W##"],
+        {"W1": (2, 2)},
+        {"A1": (1, 0), "A2": (3, 0)},
+        {"K1": (4, 0), "K2": (0, 0)},
+        return_to_depot=False,
+    )
 
 
 def tiny_scenarios(instance: Instance) -> list[Scenario]:
     """All 12 scenarios of the tiny instance (every AGV has a task)."""
     tasks = [k.id for k in instance.tasks]
-    return [Scenario.from_lists(instance, [perm[:c], perm[c:]])
-            for perm in itertools.permutations(tasks) for c in range(1, len(tasks))]
+    return [
+        Scenario.from_lists(instance, [perm[:c], perm[c:]])
+        for perm in itertools.permutations(tasks)
+        for c in range(1, len(tasks))
+    ]
 
 
 def test_layers_follow_the_legs_with_one_station_pair_per_workstation(reference):
     """to_pod, then one (to_station, back_to_pod) pair per workstation, ..., to_depot."""
     layers = layers_of(reference, "A1", ("K1", "K2"))
     kinds = [layer.kind for layer in layers]
-    assert kinds == ["to_pod", "to_station", "back_to_pod", "to_station", "back_to_pod",
-                     "to_pod", "to_station", "back_to_pod", "to_station", "back_to_pod", "to_depot"]
+    assert kinds == [
+        "to_pod",
+        "to_station",
+        "back_to_pod",
+        "to_station",
+        "back_to_pod",
+        "to_pod",
+        "to_station",
+        "back_to_pod",
+        "to_station",
+        "back_to_pod",
+        "to_depot",
+    ]
     assert layers[0].successors == (1, 3)
     assert layers[2].successors == (5,) and layers[4].successors == (5,)
     assert [layers[i].loaded for i in (0, 1, 2, 10)] == [False, True, True, False]
@@ -95,8 +121,9 @@ def test_every_tiny_scenario_is_solved_valid_and_above_its_bound(tiny):
         assert report.ok, report.summary()
         assert report.objectives == result.objectives
         bound = scenario_bound(tiny, scenario).objectives
-        assert all(a >= b for a, b in zip(result.objectives.as_tuple(), bound.as_tuple(),
-                                          strict=True))
+        assert all(
+            a >= b for a, b in zip(result.objectives.as_tuple(), bound.as_tuple(), strict=True)
+        )
         conflicts += result.objectives.G1 > bound.G1
     assert conflicts > 0  # the single workstation forces waiting somewhere
 
@@ -122,8 +149,14 @@ def test_head_on_meeting_in_a_one_wide_corridor_is_resolved():
 @pytest.mark.solver
 def test_pod_behind_an_idle_agv_is_reported_infeasible():
     """The only access cell of K1's pod is the depot of idle A2, occupied for the whole schedule."""
-    instance = make("blocked", ["P.W", "#.."], {"W1": (2, 0)}, {"A1": (2, 1), "A2": (1, 0)},
-                    {"K1": (0, 0)}, allow_idle_agvs=True)
+    instance = make(
+        "blocked",
+        ["P.W", "#.."],
+        {"W1": (2, 0)},
+        {"A1": (2, 1), "A2": (1, 0)},
+        {"K1": (0, 0)},
+        allow_idle_agvs=True,
+    )
     result = solve_scenario(instance, Scenario.from_key(instance, "A1:K1|A2:-"))
     assert result.status == "infeasible"
     assert result.schedule is None
@@ -135,8 +168,14 @@ def test_pod_behind_an_idle_agv_is_reported_infeasible():
 def test_any_workstation_may_serve_a_task():
     """Two equally near workstations on either side of the pod: the optimum attains the
     relaxation bound (no conflict with the idle AGV) and its station event names one of them."""
-    instance = make("two-stations", ["W.P.W", "....."], {"W1": (0, 0), "W2": (4, 0)},
-                    {"A1": (1, 1), "A2": (3, 1)}, {"K1": (2, 0)}, allow_idle_agvs=True)
+    instance = make(
+        "two-stations",
+        ["W.P.W", "....."],
+        {"W1": (0, 0), "W2": (4, 0)},
+        {"A1": (1, 1), "A2": (3, 1)},
+        {"K1": (2, 0)},
+        allow_idle_agvs=True,
+    )
     result = solve_scenario(instance, Scenario.from_key(instance, "A1:K1|A2:-"))
     assert result.status == "optimal", result.certificate
     report = validate_schedule(result.schedule, instance)

@@ -13,33 +13,71 @@ OBJECTIVE_CHOICES = ("lex", "weighted", "front", "G1", "G2", "G3", "G4")
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``matec milp``."""
     parser = sub.add_parser(
-        "milp", help="solve one scenario exactly (MILP, HiGHS)",
+        "milp",
+        help="solve one scenario exactly (MILP, HiGHS)",
         description="Solve one fixed scenario with the MATEC MILP: prints the status, the "
-                    "certificate, G1..G4 and solve statistics, and writes the schedule.")
+        "certificate, G1..G4 and solve statistics, and writes the schedule.",
+    )
     parser.add_argument("instance", help="instance JSON file")
-    parser.add_argument("--scenario", required=True, metavar="KEY",
-                        help='task lists per AGV, e.g. "A1:K2,K5|A2:K1|A3:K3,K4"')
-    parser.add_argument("--formulation", choices=("staged", "paper"), default="staged",
-                        help="MILP formulation (default staged)")
-    parser.add_argument("--objective", choices=OBJECTIVE_CHOICES, default="lex",
-                        help="lex (G1, G3, G2, G4; default), weighted (needs --weights), front "
-                             "(exact non-dominated set, see --front-objectives) or one objective")
+    parser.add_argument(
+        "--scenario",
+        required=True,
+        metavar="KEY",
+        help='task lists per AGV, e.g. "A1:K2,K5|A2:K1|A3:K3,K4"',
+    )
+    parser.add_argument(
+        "--formulation",
+        choices=("staged", "paper"),
+        default="staged",
+        help="MILP formulation (default staged)",
+    )
+    parser.add_argument(
+        "--objective",
+        choices=OBJECTIVE_CHOICES,
+        default="lex",
+        help="lex (G1, G3, G2, G4; default), weighted (needs --weights), front "
+        "(exact non-dominated set, see --front-objectives) or one objective",
+    )
     parser.add_argument("--weights", metavar="G1=W,...", help="weights for --objective weighted")
-    parser.add_argument("--front-objectives", default="G1,G2,G3,G4", metavar="G1,G3",
-                        help="objectives of --objective front (default all four)")
-    parser.add_argument("--solver", choices=("highs", "cpsat", "scip"), default="highs",
-                        help="MILP solver (default highs)")
-    parser.add_argument("--time-limit", type=float, default=60.0, metavar="S",
-                        help="seconds per solver call (default 60)")
+    parser.add_argument(
+        "--front-objectives",
+        default="G1,G2,G3,G4",
+        metavar="G1,G3",
+        help="objectives of --objective front (default all four)",
+    )
+    parser.add_argument(
+        "--solver",
+        choices=("highs", "cpsat", "scip"),
+        default="highs",
+        help="MILP solver (default highs)",
+    )
+    parser.add_argument(
+        "--time-limit",
+        type=float,
+        default=60.0,
+        metavar="S",
+        help="seconds per solver call (default 60)",
+    )
     parser.add_argument("--mip-gap", type=float, default=0.0, help="relative MIP gap (default 0)")
     parser.add_argument("--threads", type=int, default=1, help="solver threads (default 1)")
-    parser.add_argument("--presolve", choices=("off", "on", "choose"), default="off",
-                        help="HiGHS presolve (default off: measured faster on these models)")
-    parser.add_argument("--backend", choices=("direct", "pyomo"), default="direct",
-                        help="direct highspy arrays (default) or Pyomo's persistent HiGHS interface")
+    parser.add_argument(
+        "--presolve",
+        choices=("off", "on", "choose"),
+        default="off",
+        help="HiGHS presolve (default off: measured faster on these models)",
+    )
+    parser.add_argument(
+        "--backend",
+        choices=("direct", "pyomo"),
+        default="direct",
+        help="direct highspy arrays (default) or Pyomo's persistent HiGHS interface",
+    )
     parser.add_argument("--log", metavar="PATH", help="write the solver log to this file")
-    parser.add_argument("--out", metavar="SCHEDULE.json", help="write the schedule here "
-                        "(front: one file per point, suffixed -1, -2, ...)")
+    parser.add_argument(
+        "--out",
+        metavar="SCHEDULE.json",
+        help="write the schedule here (front: one file per point, suffixed -1, -2, ...)",
+    )
     parser.add_argument("--lp", metavar="PATH", help="export the model (.lp or .mps) and continue")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
     parser.set_defaults(func=run)
@@ -71,10 +109,12 @@ def _export(instance, scenario, formulation: str, path: str) -> None:  # type: i
 
     hb = hz.HorizonBounds.of(instance, scenario)
     start = prioritized_schedule(instance, scenario, 12)
-    deadlines = (hz.containment_deadlines(hb, {"G1": 1.0}, start.objectives.G1) if start else None)
+    deadlines = hz.containment_deadlines(hb, {"G1": 1.0}, start.objectives.G1) if start else None
     deadlines = deadlines or {a: hb.times[a] + 4 for a in hb.busy()}
     deadlines = {a: deadlines.get(a, 0) for a in hb.times}
-    built = get_builder(formulation)(instance, scenario, max(deadlines.values()), deadlines=deadlines)
+    built = get_builder(formulation)(
+        instance, scenario, max(deadlines.values()), deadlines=deadlines
+    )
     ObjectiveTerms(built).set_objective({"G1": 1.0})
     export_model(built.model, path)
     print(f"model written to {path} (objective G1, deadlines {deadlines})")
@@ -82,10 +122,19 @@ def _export(instance, scenario, formulation: str, path: str) -> None:  # type: i
 
 def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def]
     if as_json:
-        print(json.dumps({"status": result.status, "certificate": result.certificate,
-                          "objectives": result.objectives.as_dict() if result.objectives else None,
-                          "gap": result.gap, "horizon": result.horizon,
-                          "stats": result.stats}, default=str))
+        print(
+            json.dumps(
+                {
+                    "status": result.status,
+                    "certificate": result.certificate,
+                    "objectives": result.objectives.as_dict() if result.objectives else None,
+                    "gap": result.gap,
+                    "horizon": result.horizon,
+                    "stats": result.stats,
+                },
+                default=str,
+            )
+        )
         return
     print(f"status       {result.status}")
     print(f"certificate  {result.certificate}")
@@ -93,10 +142,24 @@ def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def
         o = result.objectives
         print(f"objectives   G1={o.G1:g} s  G2={o.G2:g} s  G3={o.G3:g} J  G4={o.G4:g} J")
     s = result.stats
-    keys = ("variables", "binaries", "constraints", "builds", "build_seconds", "solve_seconds",
-            "total_seconds", "backend")
-    print("statistics   " + "  ".join(
-        f"{k}={s[k]:.3f}" if isinstance(s.get(k), float) else f"{k}={s.get(k)}" for k in keys if k in s))
+    keys = (
+        "variables",
+        "binaries",
+        "constraints",
+        "builds",
+        "build_seconds",
+        "solve_seconds",
+        "total_seconds",
+        "backend",
+    )
+    print(
+        "statistics   "
+        + "  ".join(
+            f"{k}={s[k]:.3f}" if isinstance(s.get(k), float) else f"{k}={s.get(k)}"
+            for k in keys
+            if k in s
+        )
+    )
     print(f"horizon      {result.horizon}  gap {result.gap}")
 
 
@@ -110,15 +173,22 @@ def run(args: argparse.Namespace) -> int:
 
     instance = load_instance(args.instance)
     scenario = Scenario.from_key(instance, args.scenario)
-    settings = SolverSettings(solver=args.solver, time_limit=args.time_limit, mip_gap=args.mip_gap,
-                              threads=args.threads, presolve=args.presolve, backend=args.backend,
-                              log_file=args.log)
+    settings = SolverSettings(
+        solver=args.solver,
+        time_limit=args.time_limit,
+        mip_gap=args.mip_gap,
+        threads=args.threads,
+        presolve=args.presolve,
+        backend=args.backend,
+        log_file=args.log,
+    )
     if args.lp:
         _export(instance, scenario, args.formulation, args.lp)
     if args.objective == "front":
         names = tuple(n.strip() for n in args.front_objectives.split(","))
-        results = solve_scenario_front(instance, scenario, objectives=names, settings=settings,
-                                       formulation=args.formulation)
+        results = solve_scenario_front(
+            instance, scenario, objectives=names, settings=settings, formulation=args.formulation
+        )
         for i, r in enumerate(results, 1):
             print(f"--- point {i} of {len(results)}")
             _print_result(r, args.json)
@@ -128,9 +198,14 @@ def run(args: argparse.Namespace) -> int:
                 save_schedule(r.schedule, path)
                 print(f"schedule     {path}")
         return 0 if any(r.schedule for r in results) else 2
-    result = solve_scenario(instance, scenario, formulation=args.formulation,
-                            objective=args.objective, settings=settings,
-                            weights=parse_weights(args.weights))
+    result = solve_scenario(
+        instance,
+        scenario,
+        formulation=args.formulation,
+        objective=args.objective,
+        settings=settings,
+        weights=parse_weights(args.weights),
+    )
     _print_result(result, args.json)
     if args.out and result.schedule is not None:
         save_schedule(result.schedule, args.out)

@@ -16,11 +16,11 @@ A formulation is a module ``matec.milp.<name>`` with a function::
 * ``horizon`` is the last second of the time grid (times ``0 .. horizon``). ``deadlines`` optionally
   gives each AGV a latest finish time ``<= horizon`` (the solve layer passes the relaxation bound
   plus a slack); a formulation may ignore it, and then reports ``deadlines = {a: horizon}``.
-* **Completeness**: the feasible set of the model must be *exactly* the valid schedules (in the sense
-  of :func:`matec.schedule.validate_schedule`) of the scenario in which every AGV ``a`` finishes at
-  or before ``BuiltModel.deadlines[a]`` — no more (every integer solution extracts to a valid
-  schedule) and no less (every such schedule is a solution). The horizon certificates of the solve
-  layer are only correct under this contract. Finished AGVs occupy their final cell until
+* **Completeness**: the feasible set of the model must be *exactly* the valid schedules (in the
+  sense of :func:`matec.schedule.validate_schedule`) of the scenario in which every AGV ``a``
+  finishes at or before ``BuiltModel.deadlines[a]`` — no more (every integer solution extracts to
+  a valid schedule) and no less (every such schedule is a solution). The horizon certificates of
+  the solve layer are only correct under this contract. Finished AGVs occupy their final cell until
   ``horizon`` (which equals "until every AGV has finished", because nothing moves afterwards).
 * ``scenario=None`` means assignment free (the ``paper`` formulation on tiny instances); the
   extracted schedule then also decides the task lists.
@@ -34,8 +34,8 @@ A formulation is a module ``matec.milp.<name>`` with a function::
   events, objectives left ``None``: the solve layer recomputes them). Round values with a 0.5
   threshold; do not trust them to be exactly 0/1.
 * Optional ``encode(schedule)``: the variable values (a list of ``(VarData, value)`` pairs covering
-  every variable of the formulation) that represent a given valid schedule of the scenario; the solve
-  layer passes them to the solver as a MIP start (e.g. from a quick prioritized-planning schedule).
+  every variable of the formulation) that represent a given valid schedule of the scenario; the
+  solve layer passes them to the solver as a MIP start (e.g. from a prioritized-planning schedule).
   Leave it ``None`` if the formulation cannot do that.
 * Constraint and variable names should say what they mean (``eq17_vertex``, ``flow_balance``...).
 * Keep heavy imports (pyomo) inside functions of the builder module if it is imported by the CLI.
@@ -138,14 +138,23 @@ class LinearModel:
 class Builder(Protocol):
     """The ``build`` function every formulation module provides."""
 
-    def __call__(self, instance: Instance, scenario: Scenario | None, horizon: int, *,
-                 deadlines: dict[str, int] | None = None, **options: Any) -> BuiltModel: ...
+    def __call__(
+        self,
+        instance: Instance,
+        scenario: Scenario | None,
+        horizon: int,
+        *,
+        deadlines: dict[str, int] | None = None,
+        **options: Any,
+    ) -> BuiltModel: ...
 
 
 def get_builder(formulation: str) -> Builder:
     """The ``build`` function of ``matec.milp.<formulation>`` (imported lazily)."""
     if formulation not in FORMULATIONS:
-        raise MatecInputError("formulation", f"must be one of {list(FORMULATIONS)}, got {formulation!r}")
+        raise MatecInputError(
+            "formulation", f"must be one of {list(FORMULATIONS)}, got {formulation!r}"
+        )
     module = importlib.import_module(f"matec.milp.{formulation}")
     return module.build
 
@@ -247,8 +256,13 @@ class MilpResult:
 
     def summary(self) -> str:
         """A few lines for people: status, objectives, certificate."""
-        objs = ("  ".join(f"{k}={v:g}" for k, v in self.objectives.as_dict().items())
-                if self.objectives else "no schedule")
+        objs = (
+            "  ".join(f"{k}={v:g}" for k, v in self.objectives.as_dict().items())
+            if self.objectives
+            else "no schedule"
+        )
         gap = "-" if self.gap is None else f"{self.gap:.3g}"
-        return (f"status {self.status}  horizon {self.horizon}  gap {gap}\n{objs}\n"
-                f"certificate: {self.certificate}")
+        return (
+            f"status {self.status}  horizon {self.horizon}  gap {gap}\n{objs}\n"
+            f"certificate: {self.certificate}"
+        )

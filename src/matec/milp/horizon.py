@@ -63,7 +63,7 @@ class HorizonBounds:
 
 
 def delayed_bound(hb: HorizonBounds, agv: str, delta: int) -> Objectives:
-    """Lower bound of G1..G4 over schedules in which ``agv`` finishes ``delta`` s after its bound."""
+    """Lower bound of G1..G4 over schedules where ``agv`` finishes ``delta`` s after its bound."""
     lb = hb.objectives
     return Objectives(
         G1=lb.G1 + delta,
@@ -101,8 +101,9 @@ def max_delay(hb: HorizonBounds, agv: str, weights: dict[str, float], value: flo
     return lo
 
 
-def containment_deadlines(hb: HorizonBounds, weights: dict[str, float],
-                          value: float) -> dict[str, int] | None:
+def containment_deadlines(
+    hb: HorizonBounds, weights: dict[str, float], value: float
+) -> dict[str, int] | None:
     """Per AGV the latest finish of any schedule with ``w.G <= value`` (None: no such bound)."""
     out = {}
     for agv in hb.busy():
@@ -118,24 +119,30 @@ def covers(deadlines: dict[str, int], needed: dict[str, int]) -> bool:
     return all(deadlines.get(a, 0) >= d for a, d in needed.items())
 
 
-def uncovered_agvs(hb: HorizonBounds, deadlines: dict[str, int], points: list[Objectives],
-                   names: tuple[str, ...]) -> list[str]:
+def uncovered_agvs(
+    hb: HorizonBounds, deadlines: dict[str, int], points: list[Objectives], names: tuple[str, ...]
+) -> list[str]:
     """AGVs whose late schedules (beyond their deadline) are not weakly dominated by a point."""
     out = []
     for agv in hb.busy():
         late = delayed_bound(hb, agv, deadlines[agv] - hb.times[agv] + 1).as_dict()
-        if not any(all(p.as_dict()[n] <= late[n] + tolerance(late[n]) for n in names) for p in points):
+        if not any(
+            all(p.as_dict()[n] <= late[n] + tolerance(late[n]) for n in names) for p in points
+        ):
             out.append(agv)
     return out
 
 
-def front_delay_needed(hb: HorizonBounds, agv: str, points: list[Objectives],
-                       names: tuple[str, ...]) -> int | None:
+def front_delay_needed(
+    hb: HorizonBounds, agv: str, points: list[Objectives], names: tuple[str, ...]
+) -> int | None:
     """Least ``delta`` with ``L(agv, delta + 1)`` weakly dominated by a point (None: none)."""
+
     def dominated(delta: int) -> bool:
         late = delayed_bound(hb, agv, delta + 1).as_dict()
-        return any(all(p.as_dict()[n] <= late[n] + tolerance(late[n]) for n in names)
-                   for p in points)
+        return any(
+            all(p.as_dict()[n] <= late[n] + tolerance(late[n]) for n in names) for p in points
+        )
 
     if not dominated(CAP):
         return None

@@ -90,8 +90,16 @@ def layers_of(instance: Instance, agv_id: str, tasks: tuple[str, ...]) -> list[L
     def link(to_index: int) -> None:
         for i in pending:
             old = layers[i]
-            layers[i] = Layer(old.kind, old.task, old.station, old.origin, old.destination,
-                              old.loaded, old.dwell, (*old.successors, to_index))
+            layers[i] = Layer(
+                old.kind,
+                old.task,
+                old.station,
+                old.origin,
+                old.destination,
+                old.loaded,
+                old.dwell,
+                (*old.successors, to_index),
+            )
 
     for task_id in tasks:
         pod = instance.task(task_id).pod
@@ -101,13 +109,22 @@ def layers_of(instance: Instance, agv_id: str, tasks: tuple[str, ...]) -> list[L
         pending = []
         for w in instance.workstations:
             go = len(layers)
-            layers.append(Layer("to_station", task_id, w.id, pod, w.cell, True, p.station_time,
-                                (go + 1,)))
+            layers.append(
+                Layer("to_station", task_id, w.id, pod, w.cell, True, p.station_time, (go + 1,))
+            )
             layers.append(Layer("back_to_pod", task_id, w.id, w.cell, pod, True, p.release_time))
             pending.append(go + 1)
         old = layers[to_pod]
-        layers[to_pod] = Layer(old.kind, old.task, None, old.origin, old.destination, False,
-                               old.dwell, tuple(range(to_pod + 1, len(layers), 2)))
+        layers[to_pod] = Layer(
+            old.kind,
+            old.task,
+            None,
+            old.origin,
+            old.destination,
+            False,
+            old.dwell,
+            tuple(range(to_pod + 1, len(layers), 2)),
+        )
         here = pod
     link(len(layers))
     if p.return_to_depot:
@@ -159,8 +176,13 @@ def _dwell_energy(instance: Instance, layer: Layer) -> float:
     return _energy_rate(instance, layer.kind != "to_pod") * layer.dwell
 
 
-def build_network(instance: Instance, agv_id: str, tasks: tuple[str, ...], deadline: int,
-                  blocked: frozenset[Cell] = frozenset()) -> AGVNetwork:
+def build_network(
+    instance: Instance,
+    agv_id: str,
+    tasks: tuple[str, ...],
+    deadline: int,
+    blocked: frozenset[Cell] = frozenset(),
+) -> AGVNetwork:
     """The pruned time-expanded network of one AGV that must finish by ``deadline``."""
     layers = layers_of(instance, agv_id, tasks)
     net = AGVNetwork(agv_id, tasks, deadline, layers)
@@ -194,9 +216,14 @@ def build_network(instance: Instance, agv_id: str, tasks: tuple[str, ...], deadl
     return net
 
 
-def _explain_unreachable(instance: Instance, agv_id: str, layers: list[Layer],
-                         d_from: list[np.ndarray], entry_e: list[int],
-                         blocked: frozenset[Cell]) -> str:
+def _explain_unreachable(
+    instance: Instance,
+    agv_id: str,
+    layers: list[Layer],
+    d_from: list[np.ndarray],
+    entry_e: list[int],
+    blocked: frozenset[Cell],
+) -> str:
     """A sentence naming the first leg that cannot be travelled at all."""
     for i, layer in enumerate(layers):
         if entry_e[i] >= 10**9:
@@ -204,20 +231,34 @@ def _explain_unreachable(instance: Instance, agv_id: str, layers: list[Layer],
         if d_from[i][layer.destination[1], layer.destination[0]] < 0:
             if layer.kind == "to_station":
                 continue  # another workstation may still work; reported below if none does
-            what = {"to_pod": f"pod of task {layer.task}", "back_to_pod": f"pod of task {layer.task}",
-                    "to_depot": "its depot", "end": "its last pod"}[layer.kind]
-            return (f"AGV {agv_id} cannot reach the {what} at {list(layer.destination)} from "
-                    f"{list(layer.origin)}: the only access is through cell(s) "
-                    f"{sorted(map(list, blocked))} occupied by idle AGVs for the whole schedule")
-    return (f"AGV {agv_id} cannot reach any workstation from its pods: access is blocked by cell(s) "
-            f"{sorted(map(list, blocked))} occupied by idle AGVs for the whole schedule")
+            what = {
+                "to_pod": f"pod of task {layer.task}",
+                "back_to_pod": f"pod of task {layer.task}",
+                "to_depot": "its depot",
+                "end": "its last pod",
+            }[layer.kind]
+            return (
+                f"AGV {agv_id} cannot reach the {what} at {list(layer.destination)} from "
+                f"{list(layer.origin)}: the only access is through cell(s) "
+                f"{sorted(map(list, blocked))} occupied by idle AGVs for the whole schedule"
+            )
+    return (
+        f"AGV {agv_id} cannot reach any workstation from its pods: access is blocked by cell(s) "
+        f"{sorted(map(list, blocked))} occupied by idle AGVs for the whole schedule"
+    )
 
 
-def _add_nodes(net: AGVNetwork, instance: Instance, masks: list[np.ndarray],
-               d_from: list[np.ndarray], d_to: list[np.ndarray], entry_e: list[int],
-               exit_l: list[int]) -> None:
+def _add_nodes(
+    net: AGVNetwork,
+    instance: Instance,
+    masks: list[np.ndarray],
+    d_from: list[np.ndarray],
+    d_to: list[np.ndarray],
+    entry_e: list[int],
+    exit_l: list[int],
+) -> None:
     """Create every node whose time window is non-empty."""
-    for i, layer in enumerate(net.layers):
+    for i in range(len(net.layers)):
         if entry_e[i] >= 10**9 or exit_l[i] < 0:
             continue
         ys, xs = np.nonzero(masks[i] & (d_from[i] >= 0) & (d_to[i] >= 0))
@@ -262,13 +303,27 @@ def _add_arcs(net: AGVNetwork, instance: Instance, masks: list[np.ndarray]) -> N
             if head is not None:
                 add(Arc(nid, head, MOVE, cell, n, t, 1, rate))
         if cell == layer.destination and layer.kind in EVENT_OF_LAYER:
-            event = (EVENT_OF_LAYER[layer.kind], layer.task or "",
-                     layer.station if layer.kind == "to_station" else None)
+            event = (
+                EVENT_OF_LAYER[layer.kind],
+                layer.task or "",
+                layer.station if layer.kind == "to_station" else None,
+            )
             for s in layer.successors:
                 head = nodes.get((s, cell, t + layer.dwell))
                 if head is not None:
-                    add(Arc(nid, head, DWELL, cell, cell, t, layer.dwell,
-                            _dwell_energy(instance, layer), event))
+                    add(
+                        Arc(
+                            nid,
+                            head,
+                            DWELL,
+                            cell,
+                            cell,
+                            t,
+                            layer.dwell,
+                            _dwell_energy(instance, layer),
+                            event,
+                        )
+                    )
 
 
 def idle_blocks(instance: Instance, sequences: dict[str, tuple[str, ...]]) -> frozenset[Cell]:

@@ -44,12 +44,22 @@ class ObjectiveTerms:
         agvs = list(built.finish)
         m.G2_max = pyo.Var(domain=pyo.NonNegativeReals, doc="max running time (aux)")
         m.G4_max = pyo.Var(domain=pyo.NonNegativeReals, doc="max energy (aux)")
-        m.g2_max = pyo.Constraint(agvs, rule=lambda _, a: m.G2_max >= built.finish[a],
-                                  doc="G2 is at least every AGV's running time")
-        m.g4_max = pyo.Constraint(agvs, rule=lambda _, a: m.G4_max >= built.energy[a],
-                                  doc="G4 is at least every AGV's energy")
-        self.expr = {"G1": pyo.quicksum(built.finish.values()), "G2": m.G2_max,
-                     "G3": pyo.quicksum(built.energy.values()), "G4": m.G4_max}
+        m.g2_max = pyo.Constraint(
+            agvs,
+            rule=lambda _, a: m.G2_max >= built.finish[a],
+            doc="G2 is at least every AGV's running time",
+        )
+        m.g4_max = pyo.Constraint(
+            agvs,
+            rule=lambda _, a: m.G4_max >= built.energy[a],
+            doc="G4 is at least every AGV's energy",
+        )
+        self.expr = {
+            "G1": pyo.quicksum(built.finish.values()),
+            "G2": m.G2_max,
+            "G3": pyo.quicksum(built.energy.values()),
+            "G4": m.G4_max,
+        }
         m.fixed_levels = pyo.ConstraintList(doc="lexicographic levels / epsilon constraints")
         self._objective_count = 0
 
@@ -68,14 +78,17 @@ class ObjectiveTerms:
         """Add ``G_name <= value`` (with a small tolerance); returns the constraint."""
         return self.built.model.fixed_levels.add(self.expr[name] <= value + hz.tolerance(value))
 
-    def exclude_dominated(self, point: dict[str, float], eps: dict[str, float],
-                          big_m: dict[str, float]) -> None:
+    def exclude_dominated(
+        self, point: dict[str, float], eps: dict[str, float], big_m: dict[str, float]
+    ) -> None:
         """Cut off everything weakly dominated by ``point``: some G_i <= point_i - eps_i."""
         import pyomo.environ as pyo
 
         m = self.built.model
         if not hasattr(m, "front_switch"):
-            m.front_switch = pyo.VarList(domain=pyo.Binary, doc="which objective improves on a point")
+            m.front_switch = pyo.VarList(
+                domain=pyo.Binary, doc="which objective improves on a point"
+            )
             m.front_cuts = pyo.ConstraintList(doc="epsilon constraints: not dominated by a point")
         switches = []
         for name, p in point.items():
@@ -98,8 +111,11 @@ def model_size(model: Any) -> dict[str, int]:
     import pyomo.environ as pyo
 
     variables = list(model.component_data_objects(pyo.Var, active=True))
-    return {"variables": len(variables), "binaries": sum(v.is_binary() for v in variables),
-            "constraints": sum(1 for _ in model.component_data_objects(pyo.Constraint, active=True))}
+    return {
+        "variables": len(variables),
+        "binaries": sum(v.is_binary() for v in variables),
+        "constraints": sum(1 for _ in model.component_data_objects(pyo.Constraint, active=True)),
+    }
 
 
 # ----- one model at given deadlines: two backends behind one small interface ------------------
@@ -127,8 +143,9 @@ class _PyomoHandle:
     def values(self) -> Objectives:
         return self.terms.values()
 
-    def exclude_dominated(self, point: dict[str, float], eps: dict[str, float],
-                          big_m: dict[str, float]) -> None:
+    def exclude_dominated(
+        self, point: dict[str, float], eps: dict[str, float], big_m: dict[str, float]
+    ) -> None:
         self.terms.exclude_dominated(point, eps, big_m)
         self.session.set_start(None)
 
@@ -156,9 +173,13 @@ class _DirectHandle:
         self.deadlines, self.horizon = lm.deadlines, lm.horizon
 
     def size(self) -> dict[str, Any]:
-        return {"variables": self.lm.n_cols + 2, "binaries": int(self.lm.integer.sum()),
-                "constraints": self.lm.n_rows + 2 * len(self.lm.finish), **self.lm.stats,
-                "backend": "direct"}
+        return {
+            "variables": self.lm.n_cols + 2,
+            "binaries": int(self.lm.integer.sum()),
+            "constraints": self.lm.n_rows + 2 * len(self.lm.finish),
+            **self.lm.stats,
+            "backend": "direct",
+        }
 
     def set_objective(self, weights: dict[str, float]) -> None:
         self.solver.set_objective(weights)
@@ -173,8 +194,9 @@ class _DirectHandle:
         times, energies = self.solver.agv_values()
         return Objectives.from_agvs(times, energies)
 
-    def exclude_dominated(self, point: dict[str, float], eps: dict[str, float],
-                          big_m: dict[str, float]) -> None:
+    def exclude_dominated(
+        self, point: dict[str, float], eps: dict[str, float], big_m: dict[str, float]
+    ) -> None:
         self.solver.exclude_dominated(point, eps, big_m)
 
     def cap_finish(self, latest: float) -> None:
@@ -199,21 +221,32 @@ class _DirectHandle:
         self.solver.set_start(np.concatenate([x, [schedule.objectives.G2, schedule.objectives.G4]]))
 
 
-def build_handle(instance: Instance, scenario: Scenario | None, formulation: str,
-                 deadlines: dict[str, int], settings: SolverSettings) -> tuple[Any, float]:
-    """Build the model on the fastest backend the formulation and solver allow; (handle, seconds)."""
+def build_handle(
+    instance: Instance,
+    scenario: Scenario | None,
+    formulation: str,
+    deadlines: dict[str, int],
+    settings: SolverSettings,
+) -> tuple[Any, float]:
+    """Build on the fastest backend the formulation and solver allow; (handle, seconds)."""
     import importlib
 
     get_builder(formulation)  # validates the name
     module = importlib.import_module(f"matec.milp.{formulation}")
     horizon = max(deadlines.values(), default=0)
     start = time.perf_counter()
-    if settings.solver == "highs" and settings.backend == "direct" and hasattr(module, "build_matrix"):
-        handle: Any = _DirectHandle(module.build_matrix(instance, scenario, horizon,
-                                                        deadlines=deadlines), settings)
+    if (
+        settings.solver == "highs"
+        and settings.backend == "direct"
+        and hasattr(module, "build_matrix")
+    ):
+        handle: Any = _DirectHandle(
+            module.build_matrix(instance, scenario, horizon, deadlines=deadlines), settings
+        )
     else:
-        handle = _PyomoHandle(module.build(instance, scenario, horizon, deadlines=deadlines),
-                              settings)
+        handle = _PyomoHandle(
+            module.build(instance, scenario, horizon, deadlines=deadlines), settings
+        )
     return handle, time.perf_counter() - start
 
 
@@ -239,12 +272,15 @@ class _Search:
     def full(self, deadlines: dict[str, int]) -> dict[str, int]:
         """Deadlines for every AGV (idle ones: 0), capped at bound + max_slack."""
         cap = self.settings.max_slack
-        return {a: min(deadlines.get(a, 0), self.hb.times[a] + cap) if a in deadlines else 0
-                for a in self.hb.times}
+        return {
+            a: min(deadlines.get(a, 0), self.hb.times[a] + cap) if a in deadlines else 0
+            for a in self.hb.times
+        }
 
     def build(self, deadlines: dict[str, int]) -> Any:
-        handle, seconds = build_handle(self.instance, self.scenario, self.formulation,
-                                       self.full(deadlines), self.settings)
+        handle, seconds = build_handle(
+            self.instance, self.scenario, self.formulation, self.full(deadlines), self.settings
+        )
         self.builds += 1
         self.build_seconds += seconds
         return handle
@@ -284,8 +320,9 @@ def _give_start(search: _Search, handle: Any) -> None:
         search.log.append("prioritized schedule lies outside the model; no MIP start")
 
 
-def _first_level(search: _Search, weights: dict[str, float]
-                 ) -> tuple[Any, SolveOutcome, dict[str, Any]]:
+def _first_level(
+    search: _Search, weights: dict[str, float]
+) -> tuple[Any, SolveOutcome, dict[str, Any]]:
     """Solve the first objective with deadlines grown until they provably contain the optimum."""
     s = search.settings
     deadlines, origin = _initial_deadlines(search, weights)
@@ -297,12 +334,16 @@ def _first_level(search: _Search, weights: dict[str, float]
         _give_start(search, attempt)
         outcome = search.solve(attempt, weights)
         slack = max((deadlines[a] - search.hb.times[a] for a in search.hb.busy()), default=0)
-        search.log.append(f"max slack {slack}: {outcome.status}"
-                          + (f" value {outcome.objective:g}" if outcome.has_solution else ""))
+        search.log.append(
+            f"max slack {slack}: {outcome.status}"
+            + (f" value {outcome.objective:g}" if outcome.has_solution else "")
+        )
         if outcome.status == "infeasible":
             if slack >= s.max_slack:
-                proof["reason"] = (f"no schedule with every AGV within {s.max_slack} s of its "
-                                   "bound (horizon limit; not a proof of infeasibility)")
+                proof["reason"] = (
+                    f"no schedule with every AGV within {s.max_slack} s of its "
+                    "bound (horizon limit; not a proof of infeasibility)"
+                )
                 return attempt, outcome, proof
             grow = max(s.slack_step, slack)  # geometric: infeasibility proofs are the slow solves
             deadlines = {a: d + grow for a, d in deadlines.items()}
@@ -316,15 +357,20 @@ def _first_level(search: _Search, weights: dict[str, float]
         if needed is None:
             lb = hz.weighted(search.hb.objectives, weights)
             proof["contained"] = achieved <= lb + hz.tolerance(lb)
-            proof["reason"] = ("value equals the relaxation bound" if proof["contained"] else
-                               "objective does not grow with lateness (per_metre energy: waiting "
-                               "is free), so no horizon argument exists")
+            proof["reason"] = (
+                "value equals the relaxation bound"
+                if proof["contained"]
+                else "objective does not grow with lateness (per_metre energy: waiting "
+                "is free), so no horizon argument exists"
+            )
             return attempt, outcome, proof
         proof["needed_deadlines"] = needed
         if hz.covers(deadlines, needed):
             proof["contained"] = True
-            proof["reason"] = (f"every schedule with objective <= {achieved:g} has each AGV finish by "
-                               f"its deadline, and the model holds all such schedules")
+            proof["reason"] = (
+                f"every schedule with objective <= {achieved:g} has each AGV finish by "
+                f"its deadline, and the model holds all such schedules"
+            )
             return attempt, outcome, proof
         capped = search.full(needed)
         if capped == search.full(deadlines):
@@ -340,7 +386,9 @@ def _weights_of(objective: str, weights: dict[str, float] | None) -> list[dict[s
         return [hz.unit_weights(n) for n in LEX_ORDER]
     if objective == "weighted":
         if not weights:
-            raise MatecInputError("weights", "objective 'weighted' needs weights, e.g. G1=1,G3=0.01")
+            raise MatecInputError(
+                "weights", "objective 'weighted' needs weights, e.g. G1=1,G3=0.01"
+            )
         for name, w in weights.items():
             if name not in OBJECTIVE_NAMES or w < 0:
                 raise MatecInputError("weights", f"{name}={w}: names G1..G4, weights >= 0")
@@ -404,19 +452,36 @@ def structural_infeasibility(instance: Instance, scenario: Scenario) -> str | No
     return None
 
 
-def solve_scenario(instance: Instance, scenario: Scenario, *, formulation: str = "staged",
-                   objective: str = "lex", settings: SolverSettings | None = None,
-                   weights: dict[str, float] | None = None) -> MilpResult:
+def solve_scenario(
+    instance: Instance,
+    scenario: Scenario,
+    *,
+    formulation: str = "staged",
+    objective: str = "lex",
+    settings: SolverSettings | None = None,
+    weights: dict[str, float] | None = None,
+) -> MilpResult:
     """Solve one fixed scenario exactly (see the module docstring)."""
     settings = settings or SolverSettings()
     levels = _weights_of(objective, weights)
     started = time.perf_counter()
     reason = structural_infeasibility(instance, scenario)
     if reason:
-        return MilpResult("infeasible", None, None, None, 0, f"infeasible at every horizon: {reason}",
-                          {"total_seconds": time.perf_counter() - started},
-                          {"structural": reason}, scenario.key, formulation)
-    search = _Search(instance, scenario, formulation, settings, hz.HorizonBounds.of(instance, scenario))
+        return MilpResult(
+            "infeasible",
+            None,
+            None,
+            None,
+            0,
+            f"infeasible at every horizon: {reason}",
+            {"total_seconds": time.perf_counter() - started},
+            {"structural": reason},
+            scenario.key,
+            formulation,
+        )
+    search = _Search(
+        instance, scenario, formulation, settings, hz.HorizonBounds.of(instance, scenario)
+    )
     attempt, outcome, proof = _first_level(search, levels[0])
     level_values: list[float] = []
     gaps = [outcome.gap if outcome.status != "optimal" else 0.0]
@@ -450,15 +515,34 @@ def solve_scenario(instance: Instance, scenario: Scenario, *, formulation: str =
     return _result(search, attempt, levels, level_values, statuses, gaps, proof, objective, started)
 
 
-def _result(search: _Search, attempt: Any, levels: list[dict[str, float]],
-            level_values: list[float], statuses: list[str], gaps: list[float | None],
-            proof: dict[str, Any], objective: str, started: float) -> MilpResult:
-    stats = {**attempt.size(), "builds": search.builds,
-             "build_seconds": search.build_seconds, "solve_seconds": search.solve_seconds,
-             "total_seconds": time.perf_counter() - started, "solver": search.settings.solver,
-             "levels": len(level_values)}
-    proof = {**proof, "deadlines": attempt.deadlines, "bound": search.hb.objectives.as_dict(),
-             "level_values": level_values, "level_statuses": statuses, "search": search.log}
+def _result(
+    search: _Search,
+    attempt: Any,
+    levels: list[dict[str, float]],
+    level_values: list[float],
+    statuses: list[str],
+    gaps: list[float | None],
+    proof: dict[str, Any],
+    objective: str,
+    started: float,
+) -> MilpResult:
+    stats = {
+        **attempt.size(),
+        "builds": search.builds,
+        "build_seconds": search.build_seconds,
+        "solve_seconds": search.solve_seconds,
+        "total_seconds": time.perf_counter() - started,
+        "solver": search.settings.solver,
+        "levels": len(level_values),
+    }
+    proof = {
+        **proof,
+        "deadlines": attempt.deadlines,
+        "bound": search.hb.objectives.as_dict(),
+        "level_values": level_values,
+        "level_statuses": statuses,
+        "search": search.log,
+    }
     schedule, objs, error = None, None, None
     if level_values:
         schedule = attempt.extract()
@@ -466,8 +550,10 @@ def _result(search: _Search, attempt: Any, levels: list[dict[str, float]],
         milp = attempt.values()
         if not report.ok:
             error = "extracted schedule is invalid: " + "; ".join(map(str, report.violations[:3]))
-        elif any(abs(a - b) > hz.tolerance(b) for a, b in zip(report.objectives.as_tuple(),
-                                                              milp.as_tuple(), strict=True)):
+        elif any(
+            abs(a - b) > hz.tolerance(b)
+            for a, b in zip(report.objectives.as_tuple(), milp.as_tuple(), strict=True)
+        ):
             error = f"MILP objectives {milp} differ from the schedule's {report.objectives}"
         schedule.objectives = objs = report.objectives
         schedule.meta.update({"status": "", "horizon": attempt.horizon})
@@ -476,22 +562,39 @@ def _result(search: _Search, attempt: Any, levels: list[dict[str, float]],
         status, cert = "error", error
     elif complete and proof.get("contained"):
         status = "optimal"
-        order = ", ".join("+".join(f"{w:g}*{n}" if w != 1 else n for n, w in lv.items())
-                          for lv in levels)
-        cert = (f"optimal ({objective}: {order}) and horizon-independent: {proof['reason']}; "
-                f"max deadline {attempt.horizon} s")
+        order = ", ".join(
+            "+".join(f"{w:g}*{n}" if w != 1 else n for n, w in lv.items()) for lv in levels
+        )
+        cert = (
+            f"optimal ({objective}: {order}) and horizon-independent: {proof['reason']}; "
+            f"max deadline {attempt.horizon} s"
+        )
     elif not level_values:
         status = "time_limit"
         cert = f"no schedule found: {proof.get('reason', 'solver limit')}"
     else:
         status = "time_limit"
-        why = proof.get("reason", "") if not proof.get("contained") else "a solver limit stopped a level"
+        why = (
+            proof.get("reason", "")
+            if not proof.get("contained")
+            else "a solver limit stopped a level"
+        )
         cert = f"best schedule found, optimality not proven: {why}"
     if schedule is not None:
         schedule.meta["status"] = status
     gap = None if any(g is None for g in gaps) else max(gaps, default=None)
-    return MilpResult(status, objs, schedule, gap, attempt.horizon, cert, stats, proof,
-                      search.scenario.key, search.formulation)
+    return MilpResult(
+        status,
+        objs,
+        schedule,
+        gap,
+        attempt.horizon,
+        cert,
+        stats,
+        proof,
+        search.scenario.key,
+        search.formulation,
+    )
 
 
 # ----- the exact non-dominated set of one scenario ----------------------------------------------
@@ -516,10 +619,12 @@ def _upper_values(search: _Search, deadlines: dict[str, int]) -> dict[str, float
     hb = search.hb
     busy = hb.busy()
     extra = {a: deadlines[a] - hb.times[a] for a in busy}
-    return {"G1": float(sum(deadlines[a] for a in busy)),
-            "G2": float(max((deadlines[a] for a in busy), default=0)),
-            "G3": sum(hb.energies[a] + rate * extra[a] for a in busy),
-            "G4": max((hb.energies[a] + rate * extra[a] for a in busy), default=0.0)}
+    return {
+        "G1": float(sum(deadlines[a] for a in busy)),
+        "G2": float(max((deadlines[a] for a in busy), default=0)),
+        "G3": sum(hb.energies[a] + rate * extra[a] for a in busy),
+        "G4": max((hb.energies[a] + rate * extra[a] for a in busy), default=0.0),
+    }
 
 
 def _check_names(objectives: tuple[str, ...] | list[str]) -> tuple[str, ...]:
@@ -530,14 +635,17 @@ def _check_names(objectives: tuple[str, ...] | list[str]) -> tuple[str, ...]:
 
 
 def _lex_pair_weights(search: _Search, handle: Any, names: tuple[str, ...]) -> dict[str, float]:
-    """Weights making ``w1 f1 + w2 f2`` lexicographic: one step of f1 outweighs all of f2's range."""
+    """Weights making ``w1 f1 + w2 f2`` lexicographic: one step of f1 outweighs f2's range."""
     eps = _granularity(search.instance)
-    spread = _upper_values(search, handle.deadlines)[names[1]] - search.hb.objectives.as_dict()[names[1]]
+    spread = (
+        _upper_values(search, handle.deadlines)[names[1]] - search.hb.objectives.as_dict()[names[1]]
+    )
     return {names[0]: 1.0, names[1]: 0.5 * eps[names[0]] / (max(0.0, spread) + eps[names[1]])}
 
 
-def _front_in_model(search: _Search, handle: Any, names: tuple[str, ...],
-                    weights: dict[str, float]) -> tuple[list[tuple[Objectives, Schedule]], str]:
+def _front_in_model(
+    search: _Search, handle: Any, names: tuple[str, ...], weights: dict[str, float]
+) -> tuple[list[tuple[Objectives, Schedule]], str]:
     """All non-dominated points inside one model: weighted sum over 'not dominated by P'."""
     eps = _granularity(search.instance)
     upper = _upper_values(search, handle.deadlines)
@@ -562,10 +670,14 @@ def _front_in_model(search: _Search, handle: Any, names: tuple[str, ...],
         handle.exclude_dominated(point, eps, big_m)
 
 
-def solve_scenario_front(instance: Instance, scenario: Scenario, *,
-                         objectives: tuple[str, ...] = OBJECTIVE_NAMES,
-                         settings: SolverSettings | None = None,
-                         formulation: str = "staged") -> list[MilpResult]:
+def solve_scenario_front(
+    instance: Instance,
+    scenario: Scenario,
+    *,
+    objectives: tuple[str, ...] = OBJECTIVE_NAMES,
+    settings: SolverSettings | None = None,
+    formulation: str = "staged",
+) -> list[MilpResult]:
     """The exact non-dominated set of one scenario in the chosen objectives (team contract).
 
     Each returned result carries one non-dominated point with its validated schedule, sorted by
@@ -578,9 +690,23 @@ def solve_scenario_front(instance: Instance, scenario: Scenario, *,
     started = time.perf_counter()
     reason = structural_infeasibility(instance, scenario)
     if reason:
-        return [MilpResult("infeasible", None, None, None, 0, f"infeasible at every horizon: {reason}",
-                           {}, {"structural": reason}, scenario.key, formulation)]
-    search = _Search(instance, scenario, formulation, settings, hz.HorizonBounds.of(instance, scenario))
+        return [
+            MilpResult(
+                "infeasible",
+                None,
+                None,
+                None,
+                0,
+                f"infeasible at every horizon: {reason}",
+                {},
+                {"structural": reason},
+                scenario.key,
+                formulation,
+            )
+        ]
+    search = _Search(
+        instance, scenario, formulation, settings, hz.HorizonBounds.of(instance, scenario)
+    )
     lb = search.hb.objectives.as_dict()
     weights = {n: 1.0 / max(1.0, lb[n]) for n in names}
     deadlines, origin = _initial_deadlines(search, {"G1": 1.0})
@@ -592,8 +718,14 @@ def solve_scenario_front(instance: Instance, scenario: Scenario, *,
             weights = _lex_pair_weights(search, handle, names)
         points, why = _front_in_model(search, handle, names, weights)
         if not points and why == "complete":
-            if max(d - search.hb.times[a] for a, d in handle.deadlines.items()
-                   if a in search.hb.busy()) >= settings.max_slack:
+            if (
+                max(
+                    d - search.hb.times[a]
+                    for a, d in handle.deadlines.items()
+                    if a in search.hb.busy()
+                )
+                >= settings.max_slack
+            ):
                 why = "no schedule within max_slack (horizon limit)"
                 break
             deadlines = {a: d + settings.slack_step for a, d in handle.deadlines.items()}
@@ -607,10 +739,16 @@ def solve_scenario_front(instance: Instance, scenario: Scenario, *,
             break
         needed = {a: hz.front_delay_needed(search.hb, a, objs, names) for a in late}
         if any(v is None for v in needed.values()):
-            why = "late schedules are not dominated by any point (per_metre energy: waiting is free)"
+            why = (
+                "late schedules are not dominated by any point (per_metre energy: waiting is free)"
+            )
             break
-        grown = search.full({**handle.deadlines,
-                             **{a: search.hb.times[a] + d for a, d in needed.items() if d is not None}})
+        grown = search.full(
+            {
+                **handle.deadlines,
+                **{a: search.hb.times[a] + d for a, d in needed.items() if d is not None},
+            }
+        )
         if grown == search.full(handle.deadlines):
             why = f"needed deadlines exceed max_slack {settings.max_slack}"
             break
@@ -619,32 +757,70 @@ def solve_scenario_front(instance: Instance, scenario: Scenario, *,
     return _front_results(search, handle, points, names, why, started)
 
 
-def _front_results(search: _Search, handle: Any, points: list[tuple[Objectives, Schedule]],
-                   names: tuple[str, ...], why: str, started: float) -> list[MilpResult]:
-    stats = {**handle.size(), "builds": search.builds, "build_seconds": search.build_seconds,
-             "solve_seconds": search.solve_seconds, "total_seconds": time.perf_counter() - started,
-             "points": len(points)}
+def _front_results(
+    search: _Search,
+    handle: Any,
+    points: list[tuple[Objectives, Schedule]],
+    names: tuple[str, ...],
+    why: str,
+    started: float,
+) -> list[MilpResult]:
+    stats = {
+        **handle.size(),
+        "builds": search.builds,
+        "build_seconds": search.build_seconds,
+        "solve_seconds": search.solve_seconds,
+        "total_seconds": time.perf_counter() - started,
+        "points": len(points),
+    }
     proven = why == "proven"
     out = []
     for values, schedule in sorted(points, key=lambda p: [p[0].as_dict()[n] for n in names]):
         report = validate_schedule(schedule, search.instance)
         status = "optimal" if proven else "time_limit"
-        cert = (f"one of {len(points)} non-dominated points in ({', '.join(names)}); the set is "
-                f"complete at every horizon: every schedule later than the deadlines is weakly "
-                f"dominated by one of them" if proven else f"front not proven complete: {why}")
+        cert = (
+            f"one of {len(points)} non-dominated points in ({', '.join(names)}); the set is "
+            f"complete at every horizon: every schedule later than the deadlines is weakly "
+            f"dominated by one of them"
+            if proven
+            else f"front not proven complete: {why}"
+        )
         if not report.ok:
             status, cert = "error", "extracted schedule is invalid: " + str(report.violations[0])
-        elif any(abs(a - b) > hz.tolerance(b) for a, b in zip(report.objectives.as_tuple(),
-                                                              values.as_tuple(), strict=True)):
+        elif any(
+            abs(a - b) > hz.tolerance(b)
+            for a, b in zip(report.objectives.as_tuple(), values.as_tuple(), strict=True)
+        ):
             status, cert = "error", f"MILP objectives {values} differ from {report.objectives}"
         schedule.objectives = report.objectives
         schedule.meta.update({"status": status, "horizon": handle.horizon})
-        out.append(MilpResult(status, report.objectives, schedule, 0.0, handle.horizon, cert,
-                              dict(stats), {"deadlines": handle.deadlines, "search": search.log,
-                                            "objectives": list(names)},
-                              search.scenario.key, search.formulation))
+        out.append(
+            MilpResult(
+                status,
+                report.objectives,
+                schedule,
+                0.0,
+                handle.horizon,
+                cert,
+                dict(stats),
+                {"deadlines": handle.deadlines, "search": search.log, "objectives": list(names)},
+                search.scenario.key,
+                search.formulation,
+            )
+        )
     if not out:
-        out.append(MilpResult("time_limit", None, None, None, handle.horizon,
-                              f"no point found: {why}", stats, {"search": search.log},
-                              search.scenario.key, search.formulation))
+        out.append(
+            MilpResult(
+                "time_limit",
+                None,
+                None,
+                None,
+                handle.horizon,
+                f"no point found: {why}",
+                stats,
+                {"search": search.log},
+                search.scenario.key,
+                search.formulation,
+            )
+        )
     return out

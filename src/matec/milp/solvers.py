@@ -89,7 +89,9 @@ class SolverSession:
             except ImportError:
                 from matec.errors import MatecInputError
 
-                raise MatecInputError("solver", "scip needs pyscipopt (pip install matec[scip])") from None
+                raise MatecInputError(
+                    "solver", "scip needs pyscipopt (pip install matec[scip])"
+                ) from None
 
     def set_start(self, values: list[tuple[Any, float]] | None) -> None:
         """Give the next solve a MIP start (values of variables; HiGHS only)."""
@@ -119,37 +121,58 @@ class SolverSession:
 
                 tee.append(sys.stdout)
             start = time.perf_counter()
-            res = self._highs.solve(self.model, tee=tee, time_limit=s.time_limit,
-                                    threads=s.threads, solver_options=options, load_solutions=False,
-                                    raise_exception_on_nonoptimal_result=False)
+            res = self._highs.solve(
+                self.model,
+                tee=tee,
+                time_limit=s.time_limit,
+                threads=s.threads,
+                solver_options=options,
+                load_solutions=False,
+                raise_exception_on_nonoptimal_result=False,
+            )
             seconds = time.perf_counter() - start
         tc = res.termination_condition
         has = res.solution_status in (SolutionStatus.optimal, SolutionStatus.feasible)
         if has:
             res.solution_loader.load_vars()
             if s.mip_start:
-                self._start = [(v, v.value) for v in self.model.component_data_objects(pyo_var())
-                               if v.value is not None]
+                self._start = [
+                    (v, v.value)
+                    for v in self.model.component_data_objects(pyo_var())
+                    if v.value is not None
+                ]
         obj = res.incumbent_objective if has else None
         bound = res.objective_bound
         if tc == TerminationCondition.convergenceCriteriaSatisfied and has:
             status = "optimal" if s.mip_gap == 0 else "feasible"
-        elif tc in (TerminationCondition.provenInfeasible, TerminationCondition.infeasibleOrUnbounded):
+        elif tc in (
+            TerminationCondition.provenInfeasible,
+            TerminationCondition.infeasibleOrUnbounded,
+        ):
             status = "infeasible"
-        elif tc in (TerminationCondition.maxTimeLimit, TerminationCondition.iterationLimit,
-                    TerminationCondition.interrupted):
+        elif tc in (
+            TerminationCondition.maxTimeLimit,
+            TerminationCondition.iterationLimit,
+            TerminationCondition.interrupted,
+        ):
             status = "feasible" if has else "limit"
         else:
             status = "error"
-        return SolveOutcome(status, obj, bound if bound is not None and abs(bound) < 1e30 else None,
-                            seconds, str(tc))
+        return SolveOutcome(
+            status,
+            obj,
+            bound if bound is not None and abs(bound) < 1e30 else None,
+            seconds,
+            str(tc),
+        )
 
     # ----- CP-SAT / SCIP through an MPS file --------------------------------------------------
     def _solve_exported(self) -> SolveOutcome:
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "model.mps"
-            _, smap_id = self.model.write(str(path), format="mps",
-                                          io_options={"symbolic_solver_labels": True})
+            _, smap_id = self.model.write(
+                str(path), format="mps", io_options={"symbolic_solver_labels": True}
+            )
             symbols = self.model.solutions.symbol_map[smap_id]
             start = time.perf_counter()
             if self.settings.solver == "cpsat":
@@ -290,8 +313,12 @@ class DirectHighs:
         lp.col_cost_ = np.zeros(n + 2)
         lp.col_lower_ = np.concatenate([lm.col_lower, [0.0, 0.0]])
         lp.col_upper_ = np.concatenate([lm.col_upper, [highspy.kHighsInf] * 2])
-        lp.row_lower_ = np.concatenate([np.where(np.isinf(lm.row_lower), -highspy.kHighsInf,
-                                                 lm.row_lower), np.zeros(len(aux_rows))])
+        lp.row_lower_ = np.concatenate(
+            [
+                np.where(np.isinf(lm.row_lower), -highspy.kHighsInf, lm.row_lower),
+                np.zeros(len(aux_rows)),
+            ]
+        )
         lp.row_upper_ = np.concatenate([lm.row_upper, [highspy.kHighsInf] * len(aux_rows)])
         lp.a_matrix_.format_ = highspy.MatrixFormat.kRowwise
         lp.a_matrix_.num_col_ = n + 2
@@ -299,8 +326,10 @@ class DirectHighs:
         lp.a_matrix_.start_ = start.astype(np.int32)
         lp.a_matrix_.index_ = np.concatenate(index).astype(np.int32)
         lp.a_matrix_.value_ = np.concatenate(value).astype(float)
-        lp.integrality_ = ([highspy.HighsVarType.kInteger if b else highspy.HighsVarType.kContinuous
-                            for b in lm.integer] + [highspy.HighsVarType.kContinuous] * 2)
+        lp.integrality_ = [
+            highspy.HighsVarType.kInteger if b else highspy.HighsVarType.kContinuous
+            for b in lm.integer
+        ] + [highspy.HighsVarType.kContinuous] * 2
         with _quiet_fd(not settings.verbose):
             h = highspy.Highs()  # prints a banner on stdout the first time
         h.setOptionValue("output_flag", bool(settings.verbose or settings.log_file))
@@ -328,8 +357,10 @@ class DirectHighs:
         parts = self.lm.finish if name == "G1" else self.lm.energy
         cols = [np.asarray(c, dtype=np.int32) for c, _ in parts.values()]
         vals = [np.asarray(v, dtype=float) for _, v in parts.values()]
-        return (np.concatenate(cols) if cols else np.zeros(0, dtype=np.int32),
-                np.concatenate(vals) if vals else np.zeros(0))
+        return (
+            np.concatenate(cols) if cols else np.zeros(0, dtype=np.int32),
+            np.concatenate(vals) if vals else np.zeros(0),
+        )
 
     def set_objective(self, weights: dict[str, float]) -> None:
         import numpy as np
@@ -359,8 +390,9 @@ class DirectHighs:
                 upper = np.where(times > latest + 1e-9, 0.0, 1.0)
                 self.h.changeColsBounds(len(cols), cols, np.zeros(len(cols)), upper)
 
-    def exclude_dominated(self, point: dict[str, float], eps: dict[str, float],
-                          big_m: dict[str, float]) -> None:
+    def exclude_dominated(
+        self, point: dict[str, float], eps: dict[str, float], big_m: dict[str, float]
+    ) -> None:
         """Cut off everything weakly dominated by ``point``: some G_i <= point_i - eps_i."""
         import highspy
 
@@ -370,11 +402,21 @@ class DirectHighs:
             self.h.addCol(0.0, 0.0, 1.0, 0, np.zeros(0, dtype=np.int32), np.zeros(0))
             self.h.changeColIntegrality(col, highspy.HighsVarType.kInteger)
             cols, vals = self._terms(name)
-            self.h.addRow(-highspy.kHighsInf, p - eps[name] + big_m[name], len(cols) + 1,
-                          np.append(cols, col).astype(np.int32), np.append(vals, big_m[name]))
+            self.h.addRow(
+                -highspy.kHighsInf,
+                p - eps[name] + big_m[name],
+                len(cols) + 1,
+                np.append(cols, col).astype(np.int32),
+                np.append(vals, big_m[name]),
+            )
             switches.append(col)
-        self.h.addRow(1.0, highspy.kHighsInf, len(switches), np.array(switches, dtype=np.int32),
-                      np.ones(len(switches)))
+        self.h.addRow(
+            1.0,
+            highspy.kHighsInf,
+            len(switches),
+            np.array(switches, dtype=np.int32),
+            np.ones(len(switches)),
+        )
         self.x = None  # the last solution is cut off: no start
 
     def solve(self) -> SolveOutcome:
@@ -383,8 +425,9 @@ class DirectHighs:
 
         start = self._start if self._start is not None else self.x
         if start is not None and len(start) == self.h.getNumCol():
-            self.h.setSolution(len(start), np.arange(len(start), dtype=np.int32),
-                               np.asarray(start, dtype=float))
+            self.h.setSolution(
+                len(start), np.arange(len(start), dtype=np.int32), np.asarray(start, dtype=float)
+            )
         self._start = None
         began = time.perf_counter()
         self.h.run()
@@ -410,8 +453,12 @@ class DirectHighs:
     def agv_values(self) -> tuple[list[float], list[float]]:
         """Per-AGV running times and energies of the current solution."""
         x = self.x
-        times = [float(np.dot(np.asarray(v), x[np.asarray(c, dtype=np.int64)])) if len(c) else 0.0
-                 for c, v in self.lm.finish.values()]
-        energies = [float(np.dot(np.asarray(v), x[np.asarray(c, dtype=np.int64)])) if len(c) else 0.0
-                    for c, v in self.lm.energy.values()]
+        times = [
+            float(np.dot(np.asarray(v), x[np.asarray(c, dtype=np.int64)])) if len(c) else 0.0
+            for c, v in self.lm.finish.values()
+        ]
+        energies = [
+            float(np.dot(np.asarray(v), x[np.asarray(c, dtype=np.int64)])) if len(c) else 0.0
+            for c, v in self.lm.energy.values()
+        ]
         return times, energies

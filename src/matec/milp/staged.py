@@ -34,8 +34,9 @@ class InfeasibleScenario(Exception):
     """No valid schedule exists at any horizon (a structural reason, in the message)."""
 
 
-def build_networks(instance: Instance, scenario: Scenario,
-                   deadlines: dict[str, int]) -> tuple[list[AGVNetwork], frozenset[Cell]]:
+def build_networks(
+    instance: Instance, scenario: Scenario, deadlines: dict[str, int]
+) -> tuple[list[AGVNetwork], frozenset[Cell]]:
     """Networks of the AGVs with tasks, and the cells blocked by idle AGVs.
 
     Raises:
@@ -54,8 +55,9 @@ def build_networks(instance: Instance, scenario: Scenario,
     return nets, blocked
 
 
-def _occupancy(nets: list[AGVNetwork], offsets: list[int],
-               horizon: int) -> dict[tuple[Cell, int], dict[int, list[int]]]:
+def _occupancy(
+    nets: list[AGVNetwork], offsets: list[int], horizon: int
+) -> dict[tuple[Cell, int], dict[int, list[int]]]:
     """(cell, t) -> AGV number -> global arc indices that put the AGV there at t."""
     occ: dict[tuple[Cell, int], dict[int, list[int]]] = defaultdict(lambda: defaultdict(list))
     for a, (net, off) in enumerate(zip(nets, offsets, strict=True)):
@@ -72,7 +74,9 @@ def _occupancy(nets: list[AGVNetwork], offsets: list[int],
 
 def _swaps(nets: list[AGVNetwork], offsets: list[int]) -> dict[tuple[Cell, Cell, int], list[int]]:
     """Undirected edge and second -> move arcs over it, kept only where a head-on is possible."""
-    by_edge: dict[tuple[Cell, Cell, int], dict[int, set[bool]]] = defaultdict(lambda: defaultdict(set))
+    by_edge: dict[tuple[Cell, Cell, int], dict[int, set[bool]]] = defaultdict(
+        lambda: defaultdict(set)
+    )
     arcs_of: dict[tuple[Cell, Cell, int], list[int]] = defaultdict(list)
     for a, (net, off) in enumerate(zip(nets, offsets, strict=True)):
         for j, arc in enumerate(net.arcs):
@@ -84,8 +88,13 @@ def _swaps(nets: list[AGVNetwork], offsets: list[int]) -> dict[tuple[Cell, Cell,
     keep = {}
     for key, dirs in by_edge.items():
         agvs = list(dirs)
-        if any(d1 != d2 for i, a in enumerate(agvs) for b in agvs[i + 1:]
-               for d1 in dirs[a] for d2 in dirs[b]):
+        if any(
+            d1 != d2
+            for i, a in enumerate(agvs)
+            for b in agvs[i + 1 :]
+            for d1 in dirs[a]
+            for d2 in dirs[b]
+        ):
             keep[key] = arcs_of[key]
     return keep
 
@@ -121,15 +130,26 @@ class StagedRows:
         return out
 
     def stats(self) -> dict[str, int]:
-        return {"nodes": sum(len(n.nodes) for n in self.nets), "arcs": self.n_cols,
-                "vertex_rows": len(self.vertex), "swap_rows": len(self.swap)}
+        return {
+            "nodes": sum(len(n.nodes) for n in self.nets),
+            "arcs": self.n_cols,
+            "vertex_rows": len(self.vertex),
+            "swap_rows": len(self.swap),
+        }
 
 
-def assemble(instance: Instance, scenario: Scenario | None, horizon: int,
-             deadlines: dict[str, int] | None, options: dict[str, Any]) -> StagedRows:
+def assemble(
+    instance: Instance,
+    scenario: Scenario | None,
+    horizon: int,
+    deadlines: dict[str, int] | None,
+    options: dict[str, Any],
+) -> StagedRows:
     """Networks and rows of the staged model (shared by the Pyomo and the matrix builders)."""
     if scenario is None:
-        raise MatecInputError("formulation", "staged needs a fixed scenario; use paper for free assignment")
+        raise MatecInputError(
+            "formulation", "staged needs a fixed scenario; use paper for free assignment"
+        )
     if options:
         raise MatecInputError("options", f"unknown staged options {sorted(options)}")
     deadlines = {a.id: min(horizon, (deadlines or {}).get(a.id, horizon)) for a in instance.agvs}
@@ -150,8 +170,14 @@ def assemble(instance: Instance, scenario: Scenario | None, horizon: int,
     return StagedRows(scenario, nets, offsets, total, horizon, deadlines, flow, vertex, swap)
 
 
-def build(instance: Instance, scenario: Scenario | None, horizon: int, *,
-          deadlines: dict[str, int] | None = None, **options: Any) -> BuiltModel:
+def build(
+    instance: Instance,
+    scenario: Scenario | None,
+    horizon: int,
+    *,
+    deadlines: dict[str, int] | None = None,
+    **options: Any,
+) -> BuiltModel:
     """The staged model of a fixed scenario as a Pyomo model (see models/staged.md).
 
     Raises:
@@ -171,20 +197,33 @@ def build(instance: Instance, scenario: Scenario | None, horizon: int, *,
     def linear(cols: list[int], coefs: list[float] | None = None) -> Any:
         if coefs is None:
             return LinearExpression([xs[i] for i in cols])
-        return LinearExpression([MonomialTermExpression((c, xs[i]))
-                                 for i, c in zip(cols, coefs, strict=True)])
+        return LinearExpression(
+            [MonomialTermExpression((c, xs[i])) for i, c in zip(cols, coefs, strict=True)]
+        )
 
     def family(name: str, count: int, rule: Any, doc: str) -> None:
         index = pyo.RangeSet(0, count - 1) if count else pyo.Set(initialize=[])
         m.add_component(name.upper(), index)
         m.add_component(name, pyo.Constraint(index, rule=rule, doc=doc))
 
-    family("flow", len(rows.flow), lambda _, r: linear(*rows.flow[r][:2]) == rows.flow[r][2],
-           "flow balance: out minus in is 1 at the AGV's start node, 0 elsewhere")
-    family("vertex", len(rows.vertex), lambda _, r: linear(rows.vertex[r]) <= 1,
-           "vertex conflict: at most one AGV per cell and second")
-    family("swap", len(rows.swap), lambda _, r: linear(rows.swap[r]) <= 1,
-           "swap conflict: no two AGVs cross an edge in opposite directions in one second")
+    family(
+        "flow",
+        len(rows.flow),
+        lambda _, r: linear(*rows.flow[r][:2]) == rows.flow[r][2],
+        "flow balance: out minus in is 1 at the AGV's start node, 0 elsewhere",
+    )
+    family(
+        "vertex",
+        len(rows.vertex),
+        lambda _, r: linear(rows.vertex[r]) <= 1,
+        "vertex conflict: at most one AGV per cell and second",
+    )
+    family(
+        "swap",
+        len(rows.swap),
+        lambda _, r: linear(rows.swap[r]) <= 1,
+        "swap conflict: no two AGVs cross an edge in opposite directions in one second",
+    )
     finish: dict[str, Any] = {a: linear(c, v) for a, (c, v) in rows.finish_terms().items()}
     energy: dict[str, Any] = {a: linear(c, v) for a, (c, v) in rows.energy_terms().items()}
     for agv_id, tasks in scenario.items():
@@ -198,18 +237,29 @@ def build(instance: Instance, scenario: Scenario | None, horizon: int, *,
     def start(schedule: Schedule) -> list[tuple[Any, float]]:
         return list(zip(xs, encode(schedule, rows), strict=True))
 
-    return BuiltModel(m, finish, energy, read, horizon, rows.deadlines, "staged", rows.stats(), start)
+    return BuiltModel(
+        m, finish, energy, read, horizon, rows.deadlines, "staged", rows.stats(), start
+    )
 
 
-def build_matrix(instance: Instance, scenario: Scenario | None, horizon: int, *,
-                 deadlines: dict[str, int] | None = None, **options: Any) -> LinearModel:
+def build_matrix(
+    instance: Instance,
+    scenario: Scenario | None,
+    horizon: int,
+    *,
+    deadlines: dict[str, int] | None = None,
+    **options: Any,
+) -> LinearModel:
     """The same staged model as sparse arrays for the direct HiGHS path."""
     import numpy as np
 
     rows = assemble(instance, scenario, horizon, deadlines, options)
     assert scenario is not None
-    all_rows = ([(c, v) for c, v, _ in rows.flow] + [(c, None) for c in rows.vertex]
-                + [(c, None) for c in rows.swap])
+    all_rows = (
+        [(c, v) for c, v, _ in rows.flow]
+        + [(c, None) for c in rows.vertex]
+        + [(c, None) for c in rows.swap]
+    )
     lengths = np.array([len(c) for c, _ in all_rows], dtype=np.int64)
     start = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32)
     index = np.fromiter((i for c, _ in all_rows for i in c), dtype=np.int32, count=int(start[-1]))
@@ -217,23 +267,41 @@ def build_matrix(instance: Instance, scenario: Scenario | None, horizon: int, *,
     k = 0
     for c, v in all_rows:
         if v is not None:
-            value[k:k + len(c)] = v
+            value[k : k + len(c)] = v
         k += len(c)
     rhs = np.array([r for _, _, r in rows.flow])
     n_le = len(rows.vertex) + len(rows.swap)
     lower = np.concatenate([rhs, np.full(n_le, -np.inf)])
     upper = np.concatenate([rhs, np.ones(n_le)])
-    finish = {a: (np.array(c, dtype=np.int32), np.array(v)) for a, (c, v) in rows.finish_terms().items()}
-    energy = {a: (np.array(c, dtype=np.int32), np.array(v)) for a, (c, v) in rows.energy_terms().items()}
+    finish = {
+        a: (np.array(c, dtype=np.int32), np.array(v)) for a, (c, v) in rows.finish_terms().items()
+    }
+    energy = {
+        a: (np.array(c, dtype=np.int32), np.array(v)) for a, (c, v) in rows.energy_terms().items()
+    }
     empty = (np.zeros(0, dtype=np.int32), np.zeros(0))
     for agv_id, tasks in scenario.items():
         if not tasks:
             finish[agv_id] = energy[agv_id] = empty
     n = rows.n_cols
-    return LinearModel(np.zeros(n), np.ones(n), np.ones(n, dtype=bool), start, index, value,
-                       lower, upper, finish, energy,
-                       lambda values: extract(instance, rows, values), horizon, rows.deadlines,
-                       "staged", rows.stats(), lambda schedule: np.array(encode(schedule, rows)))
+    return LinearModel(
+        np.zeros(n),
+        np.ones(n),
+        np.ones(n, dtype=bool),
+        start,
+        index,
+        value,
+        lower,
+        upper,
+        finish,
+        energy,
+        lambda values: extract(instance, rows, values),
+        horizon,
+        rows.deadlines,
+        "staged",
+        rows.stats(),
+        lambda schedule: np.array(encode(schedule, rows)),
+    )
 
 
 def extract(instance: Instance, rows: StagedRows, value: Any) -> Schedule:
@@ -252,7 +320,9 @@ def extract(instance: Instance, rows: StagedRows, value: Any) -> Schedule:
         while True:
             chosen = [j for j in net.out_arcs[node] if value[off + j] > 0.5]
             if len(chosen) != 1:
-                raise RuntimeError(f"staged extract: AGV {agv_id} has {len(chosen)} arcs out of a node")
+                raise RuntimeError(
+                    f"staged extract: AGV {agv_id} has {len(chosen)} arcs out of a node"
+                )
             arc = net.arcs[chosen[0]]
             if arc.kind == FINISH:
                 break
@@ -262,7 +332,9 @@ def extract(instance: Instance, rows: StagedRows, value: Any) -> Schedule:
             positions.extend([arc.to] * arc.duration)
             node = arc.head
         routes.append(AGVRoute(agv_id, tasks, positions, events))
-    return Schedule(instance.name, routes, None, {"formulation": "staged", "scenario": scenario.key})
+    return Schedule(
+        instance.name, routes, None, {"formulation": "staged", "scenario": scenario.key}
+    )
 
 
 def encode(schedule: Schedule, rows: StagedRows) -> list[float]:
@@ -291,13 +363,22 @@ def _route_arcs(net: AGVNetwork, route: AGVRoute) -> list[int]:
             pick = [j for j in net.out_arcs[node] if net.arcs[j].kind == FINISH]
         elif t in events:
             e = events[t]
-            pick = [j for j, a in zip(net.out_arcs[node], arcs, strict=True) if a.event is not None
-                    and a.event[:2] == (e.kind, e.task) and (e.kind != "station" or a.event[2] == e.station)
-                    and net.arcs[j].head >= 0 and _next_layer_ok(net, j, route, layer_of)]
+            pick = [
+                j
+                for j, a in zip(net.out_arcs[node], arcs, strict=True)
+                if a.event is not None
+                and a.event[:2] == (e.kind, e.task)
+                and (e.kind != "station" or a.event[2] == e.station)
+                and net.arcs[j].head >= 0
+                and _next_layer_ok(net, j, route, layer_of)
+            ]
         else:
             nxt = route.positions[t + 1]
-            pick = [j for j, a in zip(net.out_arcs[node], arcs, strict=True)
-                    if a.kind in (MOVE, WAIT) and a.to == nxt]
+            pick = [
+                j
+                for j, a in zip(net.out_arcs[node], arcs, strict=True)
+                if a.kind in (MOVE, WAIT) and a.to == nxt
+            ]
         if not pick:
             raise ValueError(f"route of {net.agv} leaves the model at t={t}")
         j = pick[0]
@@ -313,6 +394,7 @@ def _next_layer_ok(net: AGVNetwork, j: int, route: AGVRoute, layer_of: dict[int,
     arc = net.arcs[j]
     if arc.event is None or arc.event[0] != "lift":
         return True
-    station = next((e.station for e in route.events if e.kind == "station" and e.task == arc.event[1]),
-                   None)
+    station = next(
+        (e.station for e in route.events if e.kind == "station" and e.task == arc.event[1]), None
+    )
     return net.layers[layer_of[arc.head]].station == station

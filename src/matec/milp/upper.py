@@ -39,8 +39,9 @@ class _Reservations:
         self.parked[positions[-1]] = len(positions) - 1
 
 
-def _earliest_route(net: AGVNetwork, res: _Reservations, depots_later: set[Cell],
-                    hold: int = 0) -> tuple[list[Cell], list[Event]] | None:
+def _earliest_route(
+    net: AGVNetwork, res: _Reservations, depots_later: set[Cell], hold: int = 0
+) -> tuple[list[Cell], list[Event]] | None:
     """Earliest-finishing route avoiding the reservations (dynamic programming over time)."""
     times = [0] * len(net.nodes)
     for (_, _, t), n in net.nodes.items():
@@ -90,8 +91,9 @@ def _arc_free(arc: Arc, res: _Reservations, depots_later: set[Cell]) -> bool:
     return not (arc.kind == MOVE and (arc.to, arc.cell, arc.t) in res.moves)
 
 
-def prioritized_schedule(instance: Instance, scenario: Scenario, slack: int,
-                         max_orders: int = 6) -> Schedule | None:
+def prioritized_schedule(
+    instance: Instance, scenario: Scenario, slack: int, max_orders: int = 6
+) -> Schedule | None:
     """The best valid schedule found over a few priority orders (None if every order fails)."""
     from matec.relaxation.bounds import scenario_bound
 
@@ -121,21 +123,29 @@ def prioritized_schedule(instance: Instance, scenario: Scenario, slack: int,
     return best
 
 
-def _plan_order(instance: Instance, scenario: Scenario, nets: dict[str, AGVNetwork],
-                order: tuple[str, ...], blocked: frozenset[Cell], hold: int = 0) -> Schedule | None:
+def _plan_order(
+    instance: Instance,
+    scenario: Scenario,
+    nets: dict[str, AGVNetwork],
+    order: tuple[str, ...],
+    blocked: frozenset[Cell],
+    hold: int = 0,
+) -> Schedule | None:
     res = _Reservations()
     for c in blocked:
         res.parked[c] = 0
     routes: dict[str, AGVRoute] = {}
     for i, agv_id in enumerate(order):
-        later = {instance.agv(a).start for a in order[i + 1:]}
+        later = {instance.agv(a).start for a in order[i + 1 :]}
         found = _earliest_route(nets[agv_id], res, later, hold if i == 0 else 0)
         if found is None:
             return None
         positions, events = found
         res.add(positions)
         routes[agv_id] = AGVRoute(agv_id, scenario.tasks_of(agv_id), positions, events)
-    all_routes = [routes.get(a) or AGVRoute(a, (), [instance.agv(a).start], [])
-                  for a in scenario.agv_ids]
-    return Schedule(instance.name, all_routes, None, {"method": "prioritized", "order": list(order)})
-
+    all_routes = [
+        routes.get(a) or AGVRoute(a, (), [instance.agv(a).start], []) for a in scenario.agv_ids
+    ]
+    return Schedule(
+        instance.name, all_routes, None, {"method": "prioritized", "order": list(order)}
+    )
