@@ -48,6 +48,7 @@ if TYPE_CHECKING:
 
 DEPOT = "I"  # name of the depot node I^a in the sequence variables S[a, ., .]
 UNLOADED, LOADED = 0, 1
+PRUNE_LEVELS = ("auto", "sequence", "depot", "none")
 
 Arc = tuple[Cell, Cell, int, int]  # (lambda, lambda', s, t)
 
@@ -103,7 +104,7 @@ class PaperData:
     """Sets and parameters of the model for one instance, scenario (or None) and horizon."""
 
     def __init__(self, instance: Instance, scenario: Scenario | None, horizon: int,
-                 deadlines: dict[str, int] | None, prune: bool) -> None:
+                 deadlines: dict[str, int] | None, prune: str) -> None:
         if horizon < 0:
             raise MatecInputError("horizon", f"must be >= 0, got {horizon}")
         if scenario is not None:
@@ -112,6 +113,11 @@ class PaperData:
         self.scenario = scenario
         self.fixed = scenario is not None
         self.horizon = horizon
+        if prune == "auto":
+            prune = "sequence" if scenario is not None else "depot"
+        if prune not in PRUNE_LEVELS or (prune == "sequence" and scenario is None):
+            raise MatecInputError("prune", f"must be one of {list(PRUNE_LEVELS)} ('sequence' needs "
+                                  f"a scenario), got {prune!r}")
         self.prune = prune
         p = instance.parameters
         self.tau_l, self.tau_w, self.tau_p = p.lift_time, p.station_time, p.release_time
@@ -162,7 +168,7 @@ class PaperData:
     # -- the network -----------------------------------------------------------------------------
     def _finish_lower_bound(self, net: AgvNetwork) -> int:
         """A valid lower bound on the finish time (relaxation bound; 0 if it may be idle)."""
-        if not self.prune or net.may_idle:
+        if self.prune == "none" or net.may_idle:
             return 0
         if self.fixed:
             return agv_bound(self.travel, net.agv, net.tasks).time
@@ -172,44 +178,28 @@ class PaperData:
         """Arcs, parking states and service start times that can be part of a valid route."""
         T, D = self.horizon, net.deadline
         pods = [self.pod[k] for k in net.tasks]
-        dist_from = {c: _bfs(net.cells, c) for c in (net.depot, *pods)}
-        inf = float("inf")
-        if self.prune:
-            # earliest second the AGV can be at a cell unloaded / loaded
-            early0 = {c: dist_from[net.depot].get(c, inf) for c in net.cells}
-            lift_end = {q: dist_from[net.depot].get(q, inf) + self.tau_l for q in pods}
-            early1 = {c: _min_dist(dist_from, pods, c, lift_end) for c in net.cells}
-            # seconds the AGV still needs from a cell to its end, unloaded / loaded
-            tail = {q: (dist_from[q].get(net.depot, inf) if self.return_to_depot else 0) + self.tau_p
-                    for q in pods}
-            ends = [net.depot] if self.return_to_depot else pods
-            if net.may_idle and not self.return_to_depot:
-                ends = [net.depot, *pods]
-            rest0 = {c: _min_dist(dist_from, ends, c) for c in net.cells}
-            # a loaded AGV at its pod may be at the very end of the release dwell
-            rest1 = {c: min(_min_dist(dist_from, pods, c, tail),
-                            tail.get(c, inf) - self.tau_p) for c in net.cells}
+        if not net.tasks and net.may_idle:
+            windows: dict[int, list[tuple[Any, Any]]] = {UNLOADED: [], LOADED: []}
+        elif self.prune == "sequence":
+            windows = self._sequence_windows(net)
+        elif self.prune == "depot":
+            windows = self._depot_windows(net)
         else:
-            early0 = early1 = rest0 = rest1 = dict.fromkeys(net.cells, 0)
-        early, rest = (early0, early1), (rest0, rest1)
-        idle_only = net.may_idle and not net.tasks
+            windows = {s: [(lambda _c: 0, lambda _c: D - 1)] for s in (UNLOADED, LOADED)}
         for c in sorted(net.cells):
-            statuses = (LOADED,) if c in self.station_of_cell else (UNLOADED, LOADED)
             x, y = c
             for c2 in ((x, y), (x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
                 if c2 not in net.cells:
                     continue
-                for s in statuses:
-                    if idle_only or (s == LOADED and not pods):
-                        continue  # an idle AGV stays at its depot; no pod, no loaded arc
-                    if s == UNLOADED and c2 in self.station_of_cell:
+                for s in (UNLOADED, LOADED):
+                    if s == UNLOADED and self.station_of_cell.keys() & {c, c2}:
                         continue  # unloaded AGVs never visit workstations
-                    lo = early[s][c]
-                    hi = D - 1 - rest[s][c2]
-                    if lo > hi:
-                        continue
-                    for t in range(int(lo), int(min(hi, T - 1)) + 1):
-                        net.arcs.append((c, c2, s, t))
+                    times: set[int] = set()
+                    for lo, hi in windows[s]:
+                        first, last = lo(c), min(hi(c2), T - 1)
+                        if first <= last:
+                            times.update(range(max(0, int(first)), int(last) + 1))
+                    net.arcs += [(c, c2, s, t) for t in sorted(times)]
         end_cells = [net.depot] if self.return_to_depot or net.may_idle else []
         if not self.return_to_depot:
             end_cells += pods
@@ -217,16 +207,94 @@ class PaperData:
         for c in end_cells:
             net.park += [(c, t) for t in range(first, T + 1)]
         waits = {(c, s, t) for (c, c2, s, t) in net.arcs if c == c2}
+        event_window = self._event_windows(net) if self.prune == "sequence" else {}
 
-        def starts(cell: Cell, s: int, length: int) -> list[int]:
-            return [t for t in range(T + 1)
+        def starts(cell: Cell, s: int, length: int, key: tuple[str, str]) -> list[int]:
+            lo, hi = event_window.get(key, (0, T))
+            return [t for t in range(max(0, lo), min(T, hi) + 1)
                     if all((cell, s, t2) in waits for t2 in range(t, t + length))]
 
         for k in net.tasks:
-            net.lift_times[k] = starts(self.pod[k], UNLOADED, self.tau_l)
-            net.release_times[k] = starts(self.pod[k], LOADED, self.tau_p)
+            net.lift_times[k] = starts(self.pod[k], UNLOADED, self.tau_l, ("lift", k))
+            net.release_times[k] = starts(self.pod[k], LOADED, self.tau_p, ("release", k))
             for w, wc in self.station.items():
-                net.station_times[(k, w)] = starts(wc, LOADED, self.tau_w)
+                net.station_times[(k, w)] = starts(wc, LOADED, self.tau_w, ("station", k))
+
+    def _depot_windows(self, net: AgvNetwork) -> dict[int, list[tuple[Any, Any]]]:
+        """Per status: an arc c -> c2 at t needs ``t >= early(c)`` and ``t <= late(c2)``, from the
+        distances to the depot and the AGV's pods only (valid in both modes)."""
+        D = net.deadline
+        pods = [self.pod[k] for k in net.tasks]
+        dist_from = {c: _bfs(net.cells, c) for c in (net.depot, *pods)}
+        inf = float("inf")
+        early0 = {c: dist_from[net.depot].get(c, inf) for c in net.cells}
+        lift_end = {q: dist_from[net.depot].get(q, inf) + self.tau_l for q in pods}
+        early1 = {c: _min_dist(dist_from, pods, c, lift_end) for c in net.cells}
+        tail = {q: (dist_from[q].get(net.depot, inf) if self.return_to_depot else 0) + self.tau_p
+                for q in pods}
+        ends = [net.depot] if self.return_to_depot else pods
+        if net.may_idle and not self.return_to_depot:
+            ends = [net.depot, *pods]
+        rest0 = {c: _min_dist(dist_from, ends, c) for c in net.cells}
+        # a loaded AGV at its pod may be at the very end of the release dwell
+        rest1 = {c: min(_min_dist(dist_from, pods, c, tail), tail.get(c, inf) - self.tau_p)
+                 for c in net.cells}
+        return {UNLOADED: [(early0.__getitem__, lambda c: D - 1 - rest0[c])],
+                LOADED: [(early1.__getitem__, lambda c: D - 1 - rest1[c])]}
+
+    def _event_bounds(self, net: AgvNetwork) -> dict[tuple[str, str], tuple[int, int]]:
+        """Earliest and latest start of every service of a fixed sequence (collision-free
+        distances forward from t = 0 and backward from the deadline)."""
+        d = self.travel.distance
+        early: dict[tuple[str, str], int] = {}
+        late: dict[tuple[str, str], int] = {}
+        t, here = 0, net.depot
+        for k in net.tasks:
+            pod, dw = self.pod[k], self.station_distance(k)
+            early[("lift", k)] = t = t + d(here, pod)
+            early[("station", k)] = t = t + self.tau_l + dw
+            early[("release", k)] = t = t + self.tau_w + dw
+            t, here = t + self.tau_p, pod
+        t = net.deadline - (d(here, net.depot) if self.return_to_depot else 0)
+        nxt = None
+        for k in reversed(net.tasks):
+            pod, dw = self.pod[k], self.station_distance(k)
+            if nxt is not None:
+                t -= d(pod, self.pod[nxt])
+            late[("release", k)] = t = t - self.tau_p
+            late[("station", k)] = t = t - dw - self.tau_w
+            late[("lift", k)] = t = t - dw - self.tau_l
+            nxt = k
+        return {key: (early[key], late[key]) for key in early}
+
+    def _event_windows(self, net: AgvNetwork) -> dict[tuple[str, str], tuple[int, int]]:
+        return self._event_bounds(net)
+
+    def _sequence_windows(self, net: AgvNetwork) -> dict[int, list[tuple[Any, Any]]]:
+        """Per status, one window per *phase* of the fixed sequence (unloaded: to the next pod
+        and its lift dwell, or home; loaded: from the lift's end to the release's end)."""
+        bounds = self._event_bounds(net)
+        phases: list[tuple[int, Cell, int, Cell, int, frozenset[Cell]]] = []
+        origin, start = net.depot, 0
+        for k in net.tasks:
+            pod = self.pod[k]
+            lift_lo, lift_hi = bounds[("lift", k)]
+            rel_lo, rel_hi = bounds[("release", k)]
+            phases.append((UNLOADED, origin, start, pod, lift_hi + self.tau_l,
+                           self.floor - frozenset(self.station.values()) | {origin, pod}))
+            phases.append((LOADED, pod, lift_lo + self.tau_l, pod, rel_hi + self.tau_p,
+                           self.floor | {pod}))
+            origin, start = pod, rel_lo + self.tau_p
+        if self.return_to_depot and net.tasks:
+            phases.append((UNLOADED, origin, start, net.depot, net.deadline,
+                           self.floor - frozenset(self.station.values()) | {origin}))
+        windows: dict[int, list[tuple[Any, Any]]] = {UNLOADED: [], LOADED: []}
+        inf = float("inf")
+        for s, frm, lo, to, hi, cells in phases:
+            d_from, d_to = _bfs(cells, frm), _bfs(cells, to)
+            windows[s].append((lambda c, d_from=d_from, lo=lo: lo + d_from.get(c, inf),
+                               lambda c, d_to=d_to, hi=hi: hi - 1 - d_to.get(c, inf)))
+        return windows
 
 
 # ----- the Pyomo model ---------------------------------------------------------------------------
@@ -314,7 +382,11 @@ class _Builder:
 
     # -- helpers ---------------------------------------------------------------------------------------
     def _sum(self, keys: Iterable[Any], var: Any) -> Any:
-        return self.pyo.quicksum((var[k] for k in keys))
+        """``sum of var[k]`` (0 for no keys; plain ``sum`` is fastest for Pyomo's short sums)."""
+        terms = [var[k] for k in keys]
+        if not terms:
+            return 0
+        return terms[0] if len(terms) == 1 else sum(terms[1:], terms[0])
 
     def _park(self, a: str, c: Cell, t: int) -> Any:
         key = (a, cell_name(c), t)
@@ -328,7 +400,7 @@ class _Builder:
 
     def _cum(self, var: Any, a: str, k: str, until: int, times: list[int]) -> Any:
         """``sum over t <= until of var[a,k,t]``."""
-        return self.pyo.quicksum((var[a, k, t] for t in times if t <= until))
+        return self._sum(((a, k, t) for t in times if t <= until), var)
 
     def _constraint(self, name: str, rows: list[tuple[tuple, Any]], doc: str) -> None:
         """Add an indexed constraint ``name`` from ``(index, relational expression)`` rows.
@@ -461,36 +533,42 @@ class _Builder:
         self._constraint("park_at_release_end", release_end,
                          "new (no return to depot): ... exactly when its last release ends")
 
+    def _coverage(self, a: str, c: str, s: int, starts: list[Any], length: int
+                  ) -> list[tuple[tuple, Any]]:
+        """Rows ``y[a,c,c,s,t'] >= sum of the dwell starts t with t <= t' < t + length``.
+
+        At most one dwell of an AGV covers a second, so the sum is 0 or 1 in integer solutions;
+        summing (instead of one row per start) keeps fractional starts from sharing waits.
+        """
+        m = self.m
+        by_time: dict[int, list[Any]] = defaultdict(list)
+        for var in starts:
+            t = var.index()[-1]
+            for t2 in range(t, t + length):
+                by_time[t2].append(var)
+        return [((a, c, t2), m.y[a, c, c, s, t2] >= sum(vs)) for t2, vs in sorted(by_time.items())]
+
     # -- (3), (4), (11)-(16), (19), (20), (36): services and their times -----------------------
     def services(self) -> None:
         """Dwells, their counts, their times and the order of the tasks."""
         d, m = self.data, self.m
         rows_l, rows_r, rows_w = [], [], []
         for a, net in d.nets.items():
-            for k, ts in net.lift_times.items():
+            for k in net.tasks:
                 c = cell_name(d.pod[k])
-                for t in ts:
-                    rows_l += [((a, k, t, t2), m.y[a, c, c, UNLOADED, t2] >= m.lift[a, k, t])
-                               for t2 in range(t, t + d.tau_l)]
-            for k, ts in net.release_times.items():
-                c = cell_name(d.pod[k])
-                for t in ts:
-                    rows_r += [((a, k, t, t2), m.y[a, c, c, LOADED, t2] >= m.release[a, k, t])
-                               for t2 in range(t, t + d.tau_p)]
-            by_station: dict[tuple[str, int], list] = defaultdict(list)
-            for (k, w), ts in net.station_times.items():
-                for t in ts:
-                    by_station[(w, t)].append(m.b[a, k, w, t])
-            for (w, t), starts in sorted(by_station.items()):
-                c = cell_name(d.station[w])
-                rows_w += [((a, w, t, t2), m.y[a, c, c, LOADED, t2] >= sum(starts))
-                           for t2 in range(t, t + d.tau_w)]
-        self._constraint("eq12_lift_dwell", rows_l,
-                         "(12) corrected: a lift dwell is tau_l unloaded waiting arcs at the pod")
-        self._constraint("eq12_release_dwell", rows_r,
-                         "(12) corrected: a release dwell is tau_p loaded waiting arcs at the pod")
-        self._constraint("eq11_station_dwell", rows_w,
-                         "(11) corrected: a station dwell is tau_w loaded waiting arcs at w")
+                rows_l += self._coverage(a, c, UNLOADED, [m.lift[a, k, t] for t in
+                                                           net.lift_times[k]], d.tau_l)
+                rows_r += self._coverage(a, c, LOADED, [m.release[a, k, t] for t in
+                                                         net.release_times[k]], d.tau_p)
+            for w, wc in d.station.items():
+                starts = [m.b[a, k, w, t] for k in net.tasks for t in net.station_times[(k, w)]]
+                rows_w += self._coverage(a, cell_name(wc), LOADED, starts, d.tau_w)
+        self._constraint("eq12_lift_dwell", rows_l, "(12) corrected: the lift dwell of k keeps "
+                         "the AGV waiting unloaded at the pod for tau_l seconds")
+        self._constraint("eq12_release_dwell", rows_r, "(12) corrected: the release dwell of k "
+                         "keeps the AGV waiting loaded at the pod for tau_p seconds")
+        self._constraint("eq11_station_dwell", rows_w, "(11) corrected: a station dwell keeps the "
+                         "AGV waiting loaded at w for tau_w seconds")
         own = [(a, k) for a in d.agvs for k in d.nets[a].tasks]
         self._constraint("eq3_lift_once", [
             ((a, k), self._sum(((a, k, t) for t in d.nets[a].lift_times[k]), m.lift) == self.r(a, k))
@@ -796,7 +874,7 @@ def extract_schedule(builder: _Builder) -> Schedule:
 
 # ----- the plug-in entry point -------------------------------------------------------------------
 def build(instance: Instance, scenario: Scenario | None, horizon: int, *,
-          deadlines: dict[str, int] | None = None, prune: bool = True, strengthen: bool = True,
+          deadlines: dict[str, int] | None = None, prune: str = "auto", strengthen: bool = False,
           **options: Any) -> BuiltModel:
     """The corrected paper model of one scenario (or assignment free with ``scenario=None``).
 
@@ -805,8 +883,11 @@ def build(instance: Instance, scenario: Scenario | None, horizon: int, *,
         scenario: the fixed assignment and sequence (``r`` and ``S`` fixed), or None (free).
         horizon: the last second ``T`` of the time grid.
         deadlines: optional latest finish per AGV (``<= horizon``).
-        prune: drop arcs no valid route can use (earliest arrival from the depot, latest time
-            that still reaches the end); ``False`` builds the paper's full space-time network.
+        prune: drop arcs no valid route can use. ``"sequence"`` (fixed mode): windows per phase
+            of the task sequence (earliest arrival after the previous service, latest time that
+            still reaches the next one); ``"depot"``: distances from the depot and to the end
+            only; ``"none"``: the paper's full space-time network up to the deadlines;
+            ``"auto"``: ``"sequence"`` with a scenario, else ``"depot"``.
         strengthen: add valid inequalities that tighten the LP relaxation (not in the paper;
             same integer solutions, faster proofs).
         options: ignored (other formulations' options).
@@ -824,7 +905,7 @@ def build(instance: Instance, scenario: Scenario | None, horizon: int, *,
     finish, energy = builder.expressions()
     builder.m.paper_builder = builder  # for encode_schedule (tests, warm starts)
     stats = {"arcs": len(builder.y_keys), "mode": "fixed" if data.fixed else "free",
-             "prune": prune, "strengthen": strengthen}
+             "prune": data.prune, "strengthen": strengthen}
     return BuiltModel(model=builder.m, finish=finish, energy=energy,
                       extract=lambda: extract_schedule(builder), horizon=horizon,
                       deadlines={a: n.deadline for a, n in data.nets.items()},
