@@ -297,16 +297,14 @@ def _initial_deadlines(search: _Search, weights: dict[str, float]) -> tuple[dict
     from matec.milp.upper import prioritized_schedule
 
     s = search.settings
-    for slack in sorted({min(4, s.max_slack), min(12, s.max_slack)}):
-        schedule = prioritized_schedule(search.instance, search.scenario, slack)
-        if schedule is None:
-            continue
+    # one planning slack is enough: a wider network only offers the planner more routes
+    schedule = prioritized_schedule(search.instance, search.scenario, min(12, s.max_slack))
+    if schedule is not None:
         search.start = schedule
         value = hz.weighted(schedule.objectives, weights)
         needed = hz.containment_deadlines(search.hb, weights, value)
         if needed is not None:
             return needed, f"prioritized schedule with value {value:g}"
-        break
     return search.deadlines_for_slack(s.slack), f"bound + slack {s.slack}"
 
 
