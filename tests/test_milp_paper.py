@@ -1,0 +1,153 @@
+"""The corrected paper formulation (matec.milp.paper): names, completeness, agreement, free mode."""
+
+from __future__ import annotations
+
+import pytest
+from conftest import straight_route
+
+from matec.milp import paper
+from matec.milp.formulation import SolverSettings
+from matec.milp.solve import solve_scenario
+from matec.milp.solvers import SolverSession
+from matec.relaxation.enumerate import enumerate_scenarios
+from matec.scenario import Scenario
+from matec.schedule import AGVRoute, Schedule, validate_schedule
+
+PAPER_LABELS = {"eq2_start", "eq3_lift_once", "eq4_return_once", "eq6_one_arc", "eq9_flow",
+                "eq11_station_dwell", "eq12_lift_dwell", "eq12_release_dwell",
+                "eq13_station_once", "eq14_lift_time", "eq15_return_time", "eq16_return_after_lift",
+                "eq17_vertex", "eq18_swap", "eq19_station_after_lift",
+                "eq20_station_before_return", "eq36_sequence", "eq8a_pod_after_predecessor",
+                "eq8b_pod_before_successor"}
+FREE_LABELS = {"eq25_assign", "eq26_sequence_from_own_task", "eq27_sequence_to_own_task",
+               "eq28_predecessor", "eq29_successor", "eq8c_pod_of_own_task"}
+
+
+def constraint_names(model) -> set[str]:
+    import pyomo.environ as pyo
+
+    return {c.local_name for c in model.component_objects(pyo.Constraint)}
+
+
+def hand_made(tiny) -> Schedule:
+    """A1 serves K3 while A2 waits 40 s before K1, K2: valid, conflict-free (test_smoke)."""
+    return Schedule(tiny.name, [straight_route(tiny, "A1", ("K3",)),
+                                straight_route(tiny, "A2", ("K1", "K2"), delay=40)])
+
+
+def test_constraints_carry_the_paper_labels(tiny):
+    """Fixed mode has the routing / service / collision rows, free mode also (25)-(29)."""
+    scenario = Scenario.from_key(tiny, "A1:K3|A2:K1,K2")
+    fixed = paper.build(tiny, scenario, 70)
+    assert PAPER_LABELS <= constraint_names(fixed.model)
+    assert not FREE_LABELS & constraint_names(fixed.model)
+    assert all(fixed.model.r[a, k].fixed for a in ("A1", "A2") for k in ("K1", "K2", "K3"))
+    free = paper.build(tiny, None, 70)
+    assert PAPER_LABELS | FREE_LABELS <= constraint_names(free.model)
+    assert not any(v.fixed for v in free.model.S.values())
+    assert {"y", "r", "S", "b", "xs", "xb"} <= {v.local_name for v in free.model.component_objects(
+        __import__("pyomo.environ", fromlist=["Var"]).Var)}
+
+
+@pytest.mark.parametrize("mode", ["fixed", "free"])
+@pytest.mark.parametrize("prune", ["auto", "none"])
+def test_every_valid_schedule_is_a_solution(tiny, mode, prune):
+    """Completeness: the values that describe a valid schedule satisfy every constraint, and the
+    model's finish / energy expressions equal the validator's recomputation."""
+    import pyomo.environ as pyo
+
+    schedule = hand_made(tiny)
+    report = validate_schedule(schedule, tiny)
+    assert report.ok
+    scenario = Scenario.from_key(tiny, "A1:K3|A2:K1,K2") if mode == "fixed" else None
+    built = paper.build(tiny, scenario, 100, prune=prune if mode == "fixed" or prune == "none"
+                        else "depot")
+    paper.encode_schedule(built.model.paper_builder, schedule)
+    assert paper.violated_constraints(built.model) == []
+    assert {a: pyo.value(e) for a, e in built.finish.items()} == report.agv_times
+    assert {a: pyo.value(e) for a, e in built.energy.items()} == report.agv_energies
+
+
+def test_invalid_schedules_break_the_named_constraints(tiny):
+    """Soundness spot checks: a vertex conflict breaks (17); a lift cut short breaks (12)."""
+    schedule = hand_made(tiny)
+    a1, a2 = schedule.agvs
+    # A2 leaves at once (no 40 s wait): it meets A1 somewhere on the way
+    early = straight_route(tiny, "A2", ("K1", "K2"), delay=0)
+    clash = Schedule(tiny.name, [a1, early])
+    assert "vertex_conflict" in validate_schedule(clash, tiny).kinds() or \
+        "swap_conflict" in validate_schedule(clash, tiny).kinds()
+    built = paper.build(tiny, Scenario.from_key(tiny, "A1:K3|A2:K1,K2"), 100, prune="none")
+    paper.encode_schedule(built.model.paper_builder, clash)
+    broken = {name.split("[")[0] for name in paper.violated_constraints(built.model)}
+    assert broken & {"eq17_vertex", "eq18_swap"}
+    # A1 lifts K3 one second too early: it is not at the pod for the whole lift dwell
+    lift = a1.events[0]
+    short = AGVRoute(a1.id, a1.tasks, a1.positions, [type(lift)(lift.t - 1, lift.kind, lift.task),
+                                                      *a1.events[1:]])
+    paper.encode_schedule(built.model.paper_builder, Schedule(tiny.name, [short, a2]))
+    broken = {name.split("[")[0] for name in paper.violated_constraints(built.model)}
+    assert "eq12_lift_dwell" in broken or "eq9_flow" in broken
+
+
+@pytest.fixture(scope="module")
+def tiny_optima(tiny):
+    """G1 optimum of every fixed scenario of the tiny instance, by both formulations."""
+    rows = {}
+    for scenario in enumerate_scenarios(tiny, method="direct"):
+        rows[scenario.key] = {f: solve_scenario(tiny, scenario, formulation=f, objective="G1")
+                              for f in ("staged", "paper")}
+    return rows
+
+
+@pytest.mark.solver
+@pytest.mark.slow
+def test_both_formulations_agree_on_every_tiny_scenario(tiny, tiny_optima):
+    """All 12 scenarios: same proven G1; the paper's schedules are valid and their recomputed
+    objectives are the MILP's."""
+    assert len(tiny_optima) == 12
+    for key, results in tiny_optima.items():
+        staged, ours = results["staged"], results["paper"]
+        assert staged.status == ours.status == "optimal", (key, ours.certificate)
+        assert ours.objectives.G1 == staged.objectives.G1, key
+        report = validate_schedule(ours.schedule, tiny)
+        assert report.ok, (key, report.summary())
+        assert report.objectives == ours.objectives
+    assert len({r["paper"].objectives.G1 for r in tiny_optima.values()}) > 1  # they differ
+
+
+def _free_optimum(instance, start: Schedule, upper: float):
+    """Solve the assignment-free model for G1 with per-AGV deadlines ``upper`` (every schedule
+    with G1 <= upper finishes each AGV by then) and a MIP start from ``start``."""
+    import pyomo.environ as pyo
+
+    built = paper.build(instance, None, int(upper), deadlines={a.id: int(upper)
+                                                                for a in instance.agvs})
+    m = built.model
+    m.g1 = pyo.Objective(expr=sum(built.finish.values()))
+    session = SolverSession(m, SolverSettings(presolve="on", time_limit=120))
+    paper.encode_schedule(m.paper_builder, start)
+    session.set_start([(v, v.value) for v in m.component_data_objects(pyo.Var)
+                       if v.value is not None])
+    outcome = session.solve()
+    return outcome, built.extract(), {a: pyo.value(e) for a, e in built.finish.items()}
+
+
+@pytest.mark.solver
+def test_free_assignment_finds_the_best_scenario():
+    """Free mode on a 2-task, 2-AGV floor: started from the *worse* scenario's optimal schedule,
+    the model finds and proves the best scenario's G1 (the minimum over the fixed optima)."""
+    from test_milp_exhaustive import open_square
+
+    instance = open_square()
+    fixed = {key: solve_scenario(instance, Scenario.from_key(instance, key), objective="G1")
+             for key in ("A1:K1|A2:K2", "A1:K2|A2:K1")}
+    best = min(r.objectives.G1 for r in fixed.values())
+    worst = max(fixed.values(), key=lambda r: r.objectives.G1)
+    assert worst.objectives.G1 > best
+    outcome, schedule, finish = _free_optimum(instance, worst.schedule, worst.objectives.G1)
+    assert outcome.status == "optimal"
+    report = validate_schedule(schedule, instance)
+    assert report.ok, report.summary()
+    assert report.objectives.G1 == best == pytest.approx(outcome.objective)
+    assert finish == report.agv_times
