@@ -80,31 +80,57 @@ def layout_instance_file(n_tasks: int, n_agvs: int, seed: int, folder: Path) -> 
     return path
 
 
+def run_solve(path: Path, out: Path, method: str, workers: int, timeout: float,
+              fresh: bool) -> tuple[float, dict]:
+    """`matec solve` in a child process; (wall seconds, summary or {} when it did not finish)."""
+    command = [sys.executable, "-m", "matec.cli", "solve", str(path), "--method", method,
+               "--workers", str(workers), "--out", str(out), "--no-picture"]
+    started = time.perf_counter()
+    try:
+        proc = subprocess.run([*command, *(["--fresh"] if fresh else [])], capture_output=True,
+                              text=True, timeout=max(timeout, 1.0))
+    except subprocess.TimeoutExpired:
+        return timeout, {}
+    wall = time.perf_counter() - started
+    if proc.returncode != 0:
+        print(proc.stderr[-1500:], file=sys.stderr)
+        return wall, {}
+    return wall, json.loads((out / "summary.json").read_text())
+
+
 def bench_layout(sizes: list[tuple[int, int]], cap: float, workers: int, seed: int,
-                 folder: Path) -> pd.DataFrame:
-    """`matec solve --method prune` per size under a time cap (child process)."""
+                 folder: Path, compare: bool) -> pd.DataFrame:
+    """Bound-and-prune per size under a time cap; optionally Algorithm 1's solve count too.
+
+    Algorithm 1 runs on the same store after bound-and-prune (so it only solves what prune did
+    not), within what is left of the cap; its count of needed solves is exact either way.
+    """
     rows = []
     for n_tasks, n_agvs in sizes:
         path = layout_instance_file(n_tasks, n_agvs, seed, folder)
         out = folder / path.stem
-        command = [sys.executable, "-m", "matec.cli", "solve", str(path), "--method", "prune",
-                   "--workers", str(workers), "--out", str(out), "--no-picture", "--fresh"]
-        started = time.perf_counter()
-        try:
-            proc = subprocess.run(command, capture_output=True, text=True, timeout=cap,
-                                  env={**os.environ, "PYTHONUNBUFFERED": "1"})
-            wall, finished = time.perf_counter() - started, proc.returncode == 0
-        except subprocess.TimeoutExpired:
-            wall, finished = cap, False
-        summary = json.loads((out / "summary.json").read_text()) if finished else {}
+        wall, summary = run_solve(path, out, "prune", workers, cap, fresh=True)
         counts = summary.get("counts", {})
-        rows.append({"tasks": n_tasks, "agvs": n_agvs, "seed": seed,
-                     "scenarios": counts.get("scenarios"), "wall_s": round(wall, 1),
-                     "finished": finished, "exact": summary.get("exact", False),
-                     "milp_solves": counts.get("new_solves"), "pruned": counts.get("pruned"),
-                     "front_vectors": counts.get("front_vectors")})
+        row = {"tasks": n_tasks, "agvs": n_agvs, "seed": seed,
+               "scenarios": counts.get("scenarios"), "prune_wall_s": round(wall, 1),
+               "finished": bool(summary), "exact": summary.get("exact", False),
+               "prune_solves": counts.get("new_solves"), "pruned": counts.get("pruned"),
+               "front_vectors": counts.get("front_vectors"), "algorithm1_solves": None,
+               "algorithm1_same_front": None}
+        if summary and compare and cap - wall > 5:
+            front = pd.read_csv(out / "front.csv")[["G1", "G2", "G3", "G4"]]
+            a1_out = folder / f"{path.stem}-algorithm1"
+            a1_out.mkdir(exist_ok=True)
+            (a1_out / "results.sqlite").write_bytes((out / "results.sqlite").read_bytes())
+            _, a1 = run_solve(path, a1_out, "algorithm1", workers, cap - wall, fresh=False)
+            if a1:
+                a1_front = pd.read_csv(a1_out / "front.csv")[["G1", "G2", "G3", "G4"]]
+                row["algorithm1_solves"] = a1["counts"]["candidates_solved"]
+                row["algorithm1_same_front"] = (
+                    set(map(tuple, a1_front.to_numpy())) == set(map(tuple, front.to_numpy())))
+        rows.append(row)
         print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
-        if not finished:
+        if not summary:
             break  # larger sizes will not finish either
     return pd.DataFrame(rows)
 
@@ -119,6 +145,8 @@ def main() -> int:
                         "(counts stay exact; wall times then only count new solves)")
     parser.add_argument("--skip-reference", action="store_true")
     parser.add_argument("--skip-layout", action="store_true")
+    parser.add_argument("--no-algorithm1", action="store_true",
+                        help="layout part: skip Algorithm 1's solve count")
     parser.add_argument("--out", default=str(ROOT / "out" / "bench_refine"))
     args = parser.parse_args()
     out = Path(args.out)
@@ -138,7 +166,8 @@ def main() -> int:
     if not args.skip_layout:
         sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
         print(f"21x47 layout, bound-and-prune, cap {args.cap:g} s per size:")
-        table = bench_layout(sizes, args.cap, args.workers, args.seed, out)
+        table = bench_layout(sizes, args.cap, args.workers, args.seed, out,
+                             not args.no_algorithm1)
         table.to_csv(out / "layout.csv", index=False)
         done = table[table["finished"] & table["exact"]]
         largest = (f"{int(done.iloc[-1]['tasks'])} tasks / {int(done.iloc[-1]['agvs'])} AGVs"
