@@ -38,30 +38,31 @@ def hand_made(tiny) -> Schedule:
 def test_constraints_carry_the_paper_labels(tiny):
     """Fixed mode has the routing / service / collision rows, free mode also (25)-(29)."""
     scenario = Scenario.from_key(tiny, "A1:K3|A2:K1,K2")
-    fixed = paper.build(tiny, scenario, 70)
+    fixed = paper.build(tiny, scenario, 40)
     assert PAPER_LABELS <= constraint_names(fixed.model)
     assert not FREE_LABELS & constraint_names(fixed.model)
     assert all(fixed.model.r[a, k].fixed for a in ("A1", "A2") for k in ("K1", "K2", "K3"))
-    free = paper.build(tiny, None, 70)
+    free = paper.build(tiny, None, 40)
     assert PAPER_LABELS | FREE_LABELS <= constraint_names(free.model)
     assert not any(v.fixed for v in free.model.S.values())
     assert {"y", "r", "S", "b", "xs", "xb"} <= {v.local_name for v in free.model.component_objects(
         __import__("pyomo.environ", fromlist=["Var"]).Var)}
 
 
-@pytest.mark.parametrize("mode", ["fixed", "free"])
-@pytest.mark.parametrize("prune", ["auto", "none"])
+@pytest.mark.parametrize("mode, prune", [("fixed", "sequence"), ("fixed", "none"),
+                                         ("free", "depot")])
 def test_every_valid_schedule_is_a_solution(tiny, mode, prune):
-    """Completeness: the values that describe a valid schedule satisfy every constraint, and the
-    model's finish / energy expressions equal the validator's recomputation."""
+    """Completeness: the values that describe a valid schedule satisfy every constraint — even
+    with each AGV's deadline at its actual finish (the tightest pruning) — and the model's finish
+    / energy expressions equal the validator's recomputation."""
     import pyomo.environ as pyo
 
     schedule = hand_made(tiny)
     report = validate_schedule(schedule, tiny)
     assert report.ok
     scenario = Scenario.from_key(tiny, "A1:K3|A2:K1,K2") if mode == "fixed" else None
-    built = paper.build(tiny, scenario, 100, prune=prune if mode == "fixed" or prune == "none"
-                        else "depot")
+    built = paper.build(tiny, scenario, max(report.agv_times.values()),
+                        deadlines=report.agv_times, prune=prune)
     paper.encode_schedule(built.model.paper_builder, schedule)
     assert paper.violated_constraints(built.model) == []
     assert {a: pyo.value(e) for a, e in built.finish.items()} == report.agv_times
@@ -77,7 +78,8 @@ def test_invalid_schedules_break_the_named_constraints(tiny):
     clash = Schedule(tiny.name, [a1, early])
     assert "vertex_conflict" in validate_schedule(clash, tiny).kinds() or \
         "swap_conflict" in validate_schedule(clash, tiny).kinds()
-    built = paper.build(tiny, Scenario.from_key(tiny, "A1:K3|A2:K1,K2"), 100, prune="none")
+    built = paper.build(tiny, Scenario.from_key(tiny, "A1:K3|A2:K1,K2"), 98, prune="depot",
+                        deadlines={"A1": 98, "A2": 98})
     paper.encode_schedule(built.model.paper_builder, clash)
     broken = {name.split("[")[0] for name in paper.violated_constraints(built.model)}
     assert broken & {"eq17_vertex", "eq18_swap"}

@@ -209,7 +209,7 @@ class PaperData:
         waits = {(c, s, t) for (c, c2, s, t) in net.arcs if c == c2}
         event_window = self._event_windows(net) if self.prune == "sequence" else {}
 
-        def starts(cell: Cell, s: int, length: int, key: tuple[str, str]) -> list[int]:
+        def starts(cell: Cell, s: int, length: int, key: tuple[str, ...]) -> list[int]:
             lo, hi = event_window.get(key, (0, T))
             return [t for t in range(max(0, lo), min(T, hi) + 1)
                     if all((cell, s, t2) in waits for t2 in range(t, t + length))]
@@ -218,7 +218,7 @@ class PaperData:
             net.lift_times[k] = starts(self.pod[k], UNLOADED, self.tau_l, ("lift", k))
             net.release_times[k] = starts(self.pod[k], LOADED, self.tau_p, ("release", k))
             for w, wc in self.station.items():
-                net.station_times[(k, w)] = starts(wc, LOADED, self.tau_w, ("station", k))
+                net.station_times[(k, w)] = starts(wc, LOADED, self.tau_w, ("station", k, w))
 
     def _depot_windows(self, net: AgvNetwork) -> dict[int, list[tuple[Any, Any]]]:
         """Per status: an arc c -> c2 at t needs ``t >= early(c)`` and ``t <= late(c2)``, from the
@@ -242,58 +242,77 @@ class PaperData:
         return {UNLOADED: [(early0.__getitem__, lambda c: D - 1 - rest0[c])],
                 LOADED: [(early1.__getitem__, lambda c: D - 1 - rest1[c])]}
 
-    def _event_bounds(self, net: AgvNetwork) -> dict[tuple[str, str], tuple[int, int]]:
+    def _event_bounds(self, net: AgvNetwork) -> dict[tuple[str, ...], tuple[int, int]]:
         """Earliest and latest start of every service of a fixed sequence (collision-free
-        distances forward from t = 0 and backward from the deadline)."""
+        distances forward from t = 0 and backward from the deadline); station keys carry the
+        workstation: ``("station", k, w)``."""
         d = self.travel.distance
-        early: dict[tuple[str, str], int] = {}
-        late: dict[tuple[str, str], int] = {}
+        early: dict[tuple[str, ...], int] = {}
+        late: dict[tuple[str, ...], int] = {}
         t, here = 0, net.depot
         for k in net.tasks:
-            pod, dw = self.pod[k], self.station_distance(k)
+            pod = self.pod[k]
             early[("lift", k)] = t = t + d(here, pod)
-            early[("station", k)] = t = t + self.tau_l + dw
-            early[("release", k)] = t = t + self.tau_w + dw
+            for w, wc in self.station.items():
+                early[("station", k, w)] = t + self.tau_l + d(pod, wc)
+            t = min(early[("station", k, w)] + self.tau_w + d(wc, pod)
+                    for w, wc in self.station.items())
+            early[("release", k)] = t
             t, here = t + self.tau_p, pod
-        t = net.deadline - (d(here, net.depot) if self.return_to_depot else 0)
+        t = net.deadline - (d(here, net.depot) if self.return_to_depot and net.tasks else 0)
         nxt = None
         for k in reversed(net.tasks):
-            pod, dw = self.pod[k], self.station_distance(k)
+            pod = self.pod[k]
             if nxt is not None:
                 t -= d(pod, self.pod[nxt])
             late[("release", k)] = t = t - self.tau_p
-            late[("station", k)] = t = t - dw - self.tau_w
-            late[("lift", k)] = t = t - dw - self.tau_l
+            for w, wc in self.station.items():
+                late[("station", k, w)] = t - d(wc, pod) - self.tau_w
+            t = max(late[("station", k, w)] - d(self.pod[k], wc)
+                    for w, wc in self.station.items()) - self.tau_l
+            late[("lift", k)] = t
             nxt = k
         return {key: (early[key], late[key]) for key in early}
 
-    def _event_windows(self, net: AgvNetwork) -> dict[tuple[str, str], tuple[int, int]]:
+    def _event_windows(self, net: AgvNetwork) -> dict[tuple[str, ...], tuple[int, int]]:
         return self._event_bounds(net)
 
     def _sequence_windows(self, net: AgvNetwork) -> dict[int, list[tuple[Any, Any]]]:
-        """Per status, one window per *phase* of the fixed sequence (unloaded: to the next pod
-        and its lift dwell, or home; loaded: from the lift's end to the release's end)."""
-        bounds = self._event_bounds(net)
-        phases: list[tuple[int, Cell, int, Cell, int, frozenset[Cell]]] = []
+        """Per status, one window per leg of the fixed sequence (PROBLEM.md's legs, one pair of
+        station legs per workstation) and one per service dwell (waits at its cell only).
+
+        An arc ``c -> c2`` in second ``t`` belongs to a leg from ``origin`` (left no earlier than
+        ``lo``) to ``target`` (reached by ``hi``) if ``t >= lo + d(origin, c)`` and
+        ``t + 1 + d(c2, target) <= hi``, with distances inside the leg's cells.
+        """
+        b = self._event_bounds(net)
+        walk = self.floor - frozenset(self.station.values())
+        legs: list[tuple[int, Cell, int, Cell, int, frozenset[Cell]]] = []
+        dwells: list[tuple[int, Cell, int, int]] = []  # status, cell, first, last second
         origin, start = net.depot, 0
         for k in net.tasks:
             pod = self.pod[k]
-            lift_lo, lift_hi = bounds[("lift", k)]
-            rel_lo, rel_hi = bounds[("release", k)]
-            phases.append((UNLOADED, origin, start, pod, lift_hi + self.tau_l,
-                           self.floor - frozenset(self.station.values()) | {origin, pod}))
-            phases.append((LOADED, pod, lift_lo + self.tau_l, pod, rel_hi + self.tau_p,
-                           self.floor | {pod}))
+            (lift_lo, lift_hi), (rel_lo, rel_hi) = b[("lift", k)], b[("release", k)]
+            legs.append((UNLOADED, origin, start, pod, lift_hi, walk | {origin, pod}))
+            dwells.append((UNLOADED, pod, lift_lo, lift_hi + self.tau_l - 1))
+            for w, wc in self.station.items():
+                st_lo, st_hi = b[("station", k, w)]
+                legs.append((LOADED, pod, lift_lo + self.tau_l, wc, st_hi, walk | {pod, wc}))
+                dwells.append((LOADED, wc, st_lo, st_hi + self.tau_w - 1))
+                legs.append((LOADED, wc, st_lo + self.tau_w, pod, rel_hi, walk | {pod, wc}))
+            dwells.append((LOADED, pod, rel_lo, rel_hi + self.tau_p - 1))
             origin, start = pod, rel_lo + self.tau_p
         if self.return_to_depot and net.tasks:
-            phases.append((UNLOADED, origin, start, net.depot, net.deadline,
-                           self.floor - frozenset(self.station.values()) | {origin}))
+            legs.append((UNLOADED, origin, start, net.depot, net.deadline, walk | {origin}))
         windows: dict[int, list[tuple[Any, Any]]] = {UNLOADED: [], LOADED: []}
         inf = float("inf")
-        for s, frm, lo, to, hi, cells in phases:
+        for s, frm, lo, to, hi, cells in legs:
             d_from, d_to = _bfs(cells, frm), _bfs(cells, to)
             windows[s].append((lambda c, d_from=d_from, lo=lo: lo + d_from.get(c, inf),
                                lambda c, d_to=d_to, hi=hi: hi - 1 - d_to.get(c, inf)))
+        for s, cell, first, last in dwells:
+            windows[s].append((lambda c, cell=cell, first=first: first if c == cell else inf,
+                               lambda c, cell=cell, last=last: last if c == cell else -inf))
         return windows
 
 
