@@ -74,7 +74,8 @@ def table2(hv: pd.DataFrame) -> pd.DataFrame:
 
 def table3(css: pd.DataFrame) -> pd.DataFrame:
     """Mean C(row, column) per instance, the paper's Table 3 layout."""
-    mean = css.groupby(["V", "T", "row"], sort=False)[list(ALGORITHMS)].mean().round(2)
+    ordered = css.sort_values(["V", "T"], kind="stable")  # rows keep the algorithm order
+    mean = ordered.groupby(["V", "T", "row"], sort=False)[list(ALGORITHMS)].mean().round(2)
     return mean.reset_index().rename(columns={"V": "AGVs", "T": "Tasks", "row": "Algorithms"})
 
 
