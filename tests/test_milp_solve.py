@@ -159,3 +159,18 @@ def test_cli_bad_scenario_is_one_line_error(capsys):
     code = main(["milp", "instances/tiny-6x6-3t-2a.json", "--scenario", "A1:K3|A2:K9"])
     assert code == 1
     assert "scenario" in capsys.readouterr().err
+
+
+def test_prioritized_schedule_is_valid_and_an_upper_bound(reference):
+    """The horizon-sizing heuristic's schedule passes the validator and lies between the
+    relaxation bound and any value (it is a feasible schedule, so never below the bound)."""
+    from matec.milp.upper import prioritized_schedule
+    from matec.relaxation.bounds import scenario_bound
+
+    scenario = Scenario.from_key(reference, "A1:K1,K2|A2:K3|A3:K4,K5")
+    schedule = prioritized_schedule(reference, scenario, 12)
+    assert schedule is not None
+    report = validate_schedule(schedule, reference)
+    assert report.ok, report.summary()
+    assert report.objectives == schedule.objectives
+    assert schedule.objectives.G1 >= scenario_bound(reference, scenario).objectives.G1
