@@ -78,7 +78,7 @@ def test_invalid_schedules_break_the_named_constraints(tiny):
     clash = Schedule(tiny.name, [a1, early])
     assert "vertex_conflict" in validate_schedule(clash, tiny).kinds() or \
         "swap_conflict" in validate_schedule(clash, tiny).kinds()
-    built = paper.build(tiny, Scenario.from_key(tiny, "A1:K3|A2:K1,K2"), 98, prune="depot",
+    built = paper.build(tiny, Scenario.from_key(tiny, "A1:K3|A2:K1,K2"), 98, prune="none",
                         deadlines={"A1": 98, "A2": 98})
     paper.encode_schedule(built.model.paper_builder, clash)
     broken = {name.split("[")[0] for name in paper.violated_constraints(built.model)}
