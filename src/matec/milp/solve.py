@@ -297,8 +297,12 @@ def _initial_deadlines(search: _Search, weights: dict[str, float]) -> tuple[dict
     from matec.milp.upper import prioritized_schedule
 
     s = search.settings
-    # one planning slack is enough: a wider network only offers the planner more routes
-    schedule = prioritized_schedule(search.instance, search.scenario, min(12, s.max_slack))
+    # a narrow planning network first (cheap), a wider one only when nobody gets through
+    schedule = None
+    for slack in sorted({min(8, s.max_slack), min(14, s.max_slack)}):
+        schedule = prioritized_schedule(search.instance, search.scenario, slack)
+        if schedule is not None:
+            break
     if schedule is not None:
         search.start = schedule
         value = hz.weighted(schedule.objectives, weights)
