@@ -142,3 +142,18 @@ def test_nsga2_may_idle_agvs_when_allowed(reference) -> None:
     evaluator = make_evaluator("relaxation", relaxed)
     run_nsga2(relaxed, evaluator, "300evals", seed=3)
     assert any(not all(e.sequences) for e in evaluator.cache.values())
+
+
+def test_variants_differ_only_in_the_operators(reference) -> None:
+    """Improved NSGA-II mutates with the guided operators, the benchmark with the random ones;
+    an unknown variant is refused."""
+    from matec.assign.nsga2 import NSGA2
+    from matec.assign.operators import GUIDED, RANDOM
+
+    evaluator = make_evaluator("relaxation", reference)
+    improved = NSGA2(reference, evaluator, variant="improved")
+    benchmark = NSGA2(reference, evaluator, variant="benchmark")
+    assert improved.operators == list(GUIDED) and benchmark.operators == list(RANDOM)
+    assert improved.settings == benchmark.settings
+    with pytest.raises(ValueError):
+        NSGA2(reference, evaluator, variant="fast")
