@@ -142,12 +142,14 @@ def main() -> None:
         stats = {}
         for rule in RULES:
             rel = (optimal[f"{rule}_G1"] - optimal["milp_G1"]) / optimal["milp_G1"]
+            rel3 = (optimal[f"{rule}_G3"] - optimal["milp_G3"]) / optimal["milp_G3"]
             stats[rule] = {"mean_gap_pct": 100 * float(rel.mean()),
                            "max_gap_pct": 100 * float(rel.max()),
                            "equal_to_optimum": int((rel.abs() < 1e-9).sum()),
-                           "below_optimum": int((rel < -1e-9).sum())}
-        print(f"\nG1 gap to the MILP optimum on {len(optimal)} of {len(gap)} reference "
-              f"scenarios solved to optimality:")
+                           "below_optimum": int((rel < -1e-9).sum()),
+                           "mean_G3_gap_pct": 100 * float(rel3.mean())}
+        print(f"\nG1 gap (and G3 gap) to the MILP's lexicographic optimum on {len(optimal)} "
+              f"of {len(gap)} reference scenarios solved to optimality:")
         print(pd.DataFrame(stats).T.round(3).to_string())
         summary["milp_gap"] = stats
     (args.out / "summary.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
