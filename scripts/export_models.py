@@ -1,9 +1,10 @@
 """Write the reference case's fixed-scenario models of both formulations as ``.lp`` files.
 
-The files under ``models/`` are the teaching face of the MILP: open one next to ``models/paper.md`` or
-``models/staged.md`` and find every row by its name (``eq17_vertex(...)``, ``vertex(...)``). Each
-model minimises G1 with per-AGV deadlines = relaxation bound + ``--slack`` seconds, so the files stay
-small; the solve layer grows the deadlines as needed, see ``matec.milp.solve``.
+The files under ``models/`` are the teaching face of the MILP: open one next to
+``models/paper.md`` or ``models/staged.md`` and find every row by its name (``eq17_vertex(...)``,
+``vertex(...)``). Each model minimises G1 with per-AGV deadlines = relaxation bound + ``--slack``
+seconds, so the files stay small; the solve layer grows the deadlines as needed
+(``matec.milp.solve``).
 
     .venv/bin/python scripts/export_models.py            # default scenarios, slack 2
     .venv/bin/python scripts/export_models.py --slack 4 --scenario "A1:K1|A2:K2,K3|A3:K4,K5"
@@ -54,7 +55,8 @@ def export(instance_path: Path, keys: list[str], slack: int, out_dir: Path) -> p
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--instance", type=Path, default=ROOT / "instances" / "paper-10x10-5t-3a.json")
+    parser.add_argument("--instance", type=Path,
+                        default=ROOT / "instances" / "paper-10x10-5t-3a.json")
     parser.add_argument("--scenario", action="append", help="scenario key (repeatable)")
     parser.add_argument("--slack", type=int, default=2, help="deadline = bound + slack (s)")
     parser.add_argument("--out", type=Path, default=ROOT / "models")

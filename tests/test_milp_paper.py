@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from conftest import straight_route
 
+from conftest import straight_route
 from matec.milp import paper
 from matec.milp.formulation import SolverSettings
 from matec.milp.solve import solve_scenario
@@ -39,11 +39,11 @@ def test_constraints_carry_the_paper_labels(tiny):
     """Fixed mode has the routing / service / collision rows, free mode also (25)-(29)."""
     scenario = Scenario.from_key(tiny, "A1:K3|A2:K1,K2")
     fixed = paper.build(tiny, scenario, 40)
-    assert PAPER_LABELS <= constraint_names(fixed.model)
+    assert constraint_names(fixed.model) >= PAPER_LABELS
     assert not FREE_LABELS & constraint_names(fixed.model)
     assert all(fixed.model.r[a, k].fixed for a in ("A1", "A2") for k in ("K1", "K2", "K3"))
     free = paper.build(tiny, None, 40)
-    assert PAPER_LABELS | FREE_LABELS <= constraint_names(free.model)
+    assert constraint_names(free.model) >= PAPER_LABELS | FREE_LABELS
     assert not any(v.fixed for v in free.model.S.values())
     assert {"y", "r", "S", "b", "xs", "xb"} <= {v.local_name for v in free.model.component_objects(
         __import__("pyomo.environ", fromlist=["Var"]).Var)}
@@ -146,7 +146,7 @@ def test_free_assignment_finds_the_best_scenario():
              for key in ("A1:K1|A2:K2", "A1:K2|A2:K1")}
     best = min(r.objectives.G1 for r in fixed.values())
     worst = max(fixed.values(), key=lambda r: r.objectives.G1)
-    assert worst.objectives.G1 > best
+    assert best < worst.objectives.G1
     outcome, schedule, finish = _free_optimum(instance, worst.schedule, worst.objectives.G1)
     assert outcome.status == "optimal"
     report = validate_schedule(schedule, instance)

@@ -32,7 +32,7 @@ from __future__ import annotations
 from collections import defaultdict, deque
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from matec.errors import MatecInputError
 from matec.grid import Cell, CellKind
@@ -43,8 +43,6 @@ from matec.scenario import Scenario
 from matec.schedule import AGVRoute, Event, Schedule
 from matec.travel import TravelGraph
 
-if TYPE_CHECKING:
-    import pyomo.environ as pyo
 
 DEPOT = "I"  # name of the depot node I^a in the sequence variables S[a, ., .]
 UNLOADED, LOADED = 0, 1
@@ -150,7 +148,9 @@ class PaperData:
         net = self.nets[agv]
         if self.fixed:
             seq = (DEPOT, *net.tasks, DEPOT)
-            return [(seq[i], seq[i + 1]) for i in range(len(seq) - 1)] if net.tasks else [(DEPOT, DEPOT)]
+            if not net.tasks:
+                return [(DEPOT, DEPOT)]
+            return [(seq[i], seq[i + 1]) for i in range(len(seq) - 1)]
         nodes = (DEPOT, *net.tasks)
         pairs = [(k1, k2) for k1 in nodes for k2 in nodes if k1 != k2]
         if net.may_idle:
@@ -334,7 +334,7 @@ class _Builder:
         self.y_keys: list[tuple[str, str, str, int, int]] = []
         self.out_arcs: dict[tuple, list] = defaultdict(list)  # (a, c, s, t) -> y keys leaving
         self.in_arcs: dict[tuple, list] = defaultdict(list)  # (a, c, s, t) -> y keys arriving at t
-        self.entries: dict[tuple, list] = defaultdict(list)  # (a, c, t) -> moves into c arriving t+1
+        self.entries: dict[tuple, list] = defaultdict(list)  # (a, c, t) -> moves in, arriving t+1
         self.occupancy: dict[tuple, list] = defaultdict(list)  # (c, t) -> [(a, key)] out arcs
         self.swaps: dict[tuple, list] = defaultdict(list)  # (edge, t) -> [(a, key)]
         self.arc_of_key: dict[tuple, Arc] = {}
@@ -363,7 +363,7 @@ class _Builder:
             return 1 if (k1, k2) in self.data.sequence_pairs(a) else 0
         return self.m.S[a, k1, k2]
 
-    # -- variables -----------------------------------------------------------------------------------
+    # -- variables --------------------------------------------------------------------------------
     def variables(self) -> None:
         """y, r, S, b, xs, xb, xw and the service / parking indicators."""
         pyo, d, m = self.pyo, self.data, self.m
@@ -381,7 +381,8 @@ class _Builder:
             for key in s_keys:
                 m.S[key].fix(1)
         lift = [(a, k, t) for a, n in d.nets.items() for k, ts in n.lift_times.items() for t in ts]
-        rel = [(a, k, t) for a, n in d.nets.items() for k, ts in n.release_times.items() for t in ts]
+        rel = [(a, k, t) for a, n in d.nets.items()
+               for k, ts in n.release_times.items() for t in ts]
         stat = [(a, k, w, t) for a, n in d.nets.items()
                 for (k, w), ts in n.station_times.items() for t in ts]
         park = [(a, cell_name(c), t) for a, n in d.nets.items() for c, t in n.park]
@@ -396,10 +397,11 @@ class _Builder:
         # (eq162)-(eq165): sign restrictions of xs, xb (and xw)
         m.xs = pyo.Var(d.tasks, domain=pyo.NonNegativeReals, doc="xs[k]: start of the lift of k")
         m.xb = pyo.Var(d.tasks, domain=pyo.NonNegativeReals, doc="xb[k]: start of the release of k")
-        m.xw = pyo.Var(d.tasks, domain=pyo.NonNegativeReals, doc="xw[k]: start of the station dwell")
+        m.xw = pyo.Var(d.tasks, domain=pyo.NonNegativeReals,
+                       doc="xw[k]: start of the station dwell")
         m.never = pyo.Var(bounds=(0, 0), doc="stands in for a constant row that cannot hold")
 
-    # -- helpers ---------------------------------------------------------------------------------------
+    # -- helpers ----------------------------------------------------------------------------------
     def _sum(self, keys: Iterable[Any], var: Any) -> Any:
         """``sum of var[k]`` (0 for no keys; plain ``sum`` is fastest for Pyomo's short sums)."""
         terms = [var[k] for k in keys]
@@ -407,15 +409,19 @@ class _Builder:
             return 0
         return terms[0] if len(terms) == 1 else sum(terms[1:], terms[0])
 
+    @staticmethod
+    def _get(var: Any, key: tuple) -> Any:
+        """``var[key]``, or 0 where the index was pruned (Pyomo's IndexedVar has no ``get``)."""
+        return var[key] if key in var else 0
+
     def _park(self, a: str, c: Cell, t: int) -> Any:
-        key = (a, cell_name(c), t)
-        return self.m.park[key] if key in self.m.park else 0
+        return self._get(self.m.park, (a, cell_name(c), t))
 
     def _lift(self, a: str, k: str, t: int) -> Any:
-        return self.m.lift[a, k, t] if (a, k, t) in self.m.lift else 0
+        return self._get(self.m.lift, (a, k, t))
 
     def _release(self, a: str, k: str, t: int) -> Any:
-        return self.m.release[a, k, t] if (a, k, t) in self.m.release else 0
+        return self._get(self.m.release, (a, k, t))
 
     def _cum(self, var: Any, a: str, k: str, until: int, times: list[int]) -> Any:
         """``sum over t <= until of var[a,k,t]``."""
@@ -478,7 +484,8 @@ class _Builder:
         """(2) start at the depot, (6) one arc or parked per second, (9) flow with load status."""
         d, m = self.data, self.m
         T = d.horizon
-        self._constraint("eq2_start", [((a,), self._sum(self.out_arcs[(a, n.depot, UNLOADED, 0)], m.y)
+        self._constraint("eq2_start", [((a,), self._sum(self.out_arcs[(a, n.depot, UNLOADED, 0)],
+                                                        m.y)
                                         + self._park(a, n.depot, 0) == 1)
                                        for a, n in d.nets.items()],
                          "(2) every AGV leaves its depot unloaded at t = 0 (or parks there)")
@@ -536,7 +543,8 @@ class _Builder:
             if d.return_to_depot:
                 continue
             if net.may_idle:
-                last += [((a, DEPOT, t), m.park[a, cell_name(net.depot), t] <= self.S(a, DEPOT, DEPOT))
+                home = cell_name(net.depot)
+                last += [((a, DEPOT, t), m.park[a, home, t] <= self.S(a, DEPOT, DEPOT))
                          for c, t in net.park if c == net.depot]
             for k in net.tasks:
                 c = cell_name(d.pod[k])
@@ -590,7 +598,8 @@ class _Builder:
                          "AGV waiting loaded at w for tau_w seconds")
         own = [(a, k) for a in d.agvs for k in d.nets[a].tasks]
         self._constraint("eq3_lift_once", [
-            ((a, k), self._sum(((a, k, t) for t in d.nets[a].lift_times[k]), m.lift) == self.r(a, k))
+            ((a, k), self._sum(((a, k, t) for t in d.nets[a].lift_times[k]), m.lift)
+             == self.r(a, k))
             for a, k in own], "(3) corrected: the pod of k is lifted once, by its AGV")
         self._constraint("eq4_return_once", [
             ((a, k), self._sum(((a, k, t) for t in d.nets[a].release_times[k]), m.release)
@@ -657,7 +666,7 @@ class _Builder:
         self._constraint("load_status_by_events", rows,
                          "valid: loaded in second t iff a lift has ended and its release not")
         rows = []
-        for a, net in d.nets.items():
+        for a in d.agvs:
             for name, before, after, gap in self._event_chain(a):
                 for t in range(d.horizon + 1):
                     later = self._sum((kk for kk, tt in after if tt <= t), _Flat(m))
@@ -691,7 +700,8 @@ class _Builder:
             chain.append((f"{k}_release", stations(k), releases(k), d.tau_w + dw))
         if d.fixed:
             for k1, k2 in zip(net.tasks, net.tasks[1:], strict=False):
-                chain.append((f"{k2}_lift", releases(k1), lifts(k2), d.tau_p + d.pod_distance(k1, k2)))
+                gap = d.tau_p + d.pod_distance(k1, k2)
+                chain.append((f"{k2}_lift", releases(k1), lifts(k2), gap))
         return chain
 
     # -- (7), (8): the movement rule --------------------------------------------------------------
@@ -720,7 +730,7 @@ class _Builder:
                         if enter:
                             own.append(((a, k, t), self._sum(enter, m.y) <= m.r[a, k]))
         self._constraint("eq8a_pod_after_predecessor", after,
-                         "(8) corrected: pod k2 is entered only after the release of its predecessor")
+                         "(8) corrected: pod k2 is entered only after its predecessor's release")
         self._constraint("eq8b_pod_before_successor", before,
                          "(8) corrected: pod k1 is not entered once the next lift has started")
         if not d.fixed:
@@ -768,10 +778,11 @@ class _Builder:
         for (u, v, t), users in sorted(self.swaps.items()):
             if len({a for a, _ in users}) < 2:
                 continue
-            rows.append(((cell_name(u), cell_name(v), t), self._sum((k for _, k in users), m.y) <= 1))
+            rows.append(((cell_name(u), cell_name(v), t),
+                         self._sum((k for _, k in users), m.y) <= 1))
         self._constraint("eq18_swap", rows, "(18) corrected: no two AGVs swap cells in one second")
 
-    # -- objectives' parts --------------------------------------------------------------------------
+    # -- objectives' parts ------------------------------------------------------------------------
     def expressions(self) -> tuple[dict[str, Any], dict[str, Any]]:
         """Per-AGV running time and energy (the parts of objectives (1)-(4))."""
         d, m = self.data, self.m
@@ -824,7 +835,8 @@ def encode_schedule(builder: _Builder, schedule: Schedule) -> None:
         loaded = [(lifts[k] + p.lift_time, releases[k] + p.release_time) for k in lifts]
         for t in range(route.finish):
             s = int(any(lo <= t < hi for lo, hi in loaded))
-            m.y[a, cell_name(route.positions[t]), cell_name(route.positions[t + 1]), s, t].set_value(1)
+            here, there = cell_name(route.positions[t]), cell_name(route.positions[t + 1])
+            m.y[a, here, there, s, t].set_value(1)
         for t in range(route.finish, d.horizon + 1):
             m.park[a, cell_name(route.positions[-1]), t].set_value(1)
         for e in route.events:
@@ -883,10 +895,7 @@ def extract_schedule(builder: _Builder) -> Schedule:
                    if aa == a and _on(m.release[aa, k, t])]
         order = {"lift": 0, "station": 1, "release": 2}
         events.sort(key=lambda e: (e.t, order[e.kind]))
-        if d.fixed:
-            tasks = net.tasks
-        else:
-            tasks = tuple(e.task for e in events if e.kind == "lift")
+        tasks = net.tasks if d.fixed else tuple(e.task for e in events if e.kind == "lift")
         routes.append(AGVRoute(a, tuple(tasks), positions, events))
     return Schedule(d.instance.name, routes, None, {"formulation": "paper"})
 
