@@ -43,7 +43,6 @@ from matec.scenario import Scenario
 from matec.schedule import AGVRoute, Event, Schedule
 from matec.travel import TravelGraph
 
-
 DEPOT = "I"  # name of the depot node I^a in the sequence variables S[a, ., .]
 UNLOADED, LOADED = 0, 1
 PRUNE_LEVELS = ("auto", "sequence", "depot", "none")
@@ -412,7 +411,7 @@ class _Builder:
     @staticmethod
     def _get(var: Any, key: tuple) -> Any:
         """``var[key]``, or 0 where the index was pruned (Pyomo's IndexedVar has no ``get``)."""
-        return var[key] if key in var else 0
+        return var[key] if key in var else 0  # noqa: SIM401 (IndexedVar has no get)
 
     def _park(self, a: str, c: Cell, t: int) -> Any:
         return self._get(self.m.park, (a, cell_name(c), t))
