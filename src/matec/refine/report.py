@@ -94,7 +94,9 @@ def points_frame(result: Refinement) -> pd.DataFrame:
 def counts_frame(result: Refinement, *, with_paper: bool = True) -> pd.DataFrame:
     """Our counts, with the paper's (its own 10x10 layout) beside them."""
     counts = result.counts()
-    rows = [{"count": COUNT_LABELS[name], "ours": value, PAPER_COLUMN: PAPER_COUNTS.get(name, "")}
+    not_applicable = {"algorithm1": "pruned", "prune": "c_add"}.get(result.method)
+    rows = [{"count": COUNT_LABELS[name], "ours": "-" if name == not_applicable else value,
+             PAPER_COLUMN: PAPER_COUNTS.get(name, "")}
             for name, value in counts.items()]
     frame = pd.DataFrame(rows, columns=["count", "ours", PAPER_COLUMN])
     return frame if with_paper else frame.drop(columns=[PAPER_COLUMN])
