@@ -163,7 +163,8 @@ def test_ctrl_c_stops_cleanly_and_the_rerun_completes(tiny_run, tmp_path):
 
 
 @pytest.mark.parametrize("argv, field", [(["--workers", "-1"], "--workers"),
-                                         (["--time-limit", "0"], "--time-limit")])
+                                         (["--time-limit", "0"], "--time-limit"),
+                                         (["--scheduler", "bogus://x"], "--scheduler")])
 def test_bad_options_give_one_line(argv, field, capsys, tmp_path):
     """Bad option values exit 1 with one line naming the option, no traceback."""
     assert main(["solve", str(TINY), "--out", str(tmp_path), *argv]) == 1

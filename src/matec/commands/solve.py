@@ -79,15 +79,25 @@ def run_solve(args: argparse.Namespace) -> int:
     bounds = bound_table(instance)
     print(f"{instance.name}: {len(bounds)} scenarios with lower bounds; method {args.method}, "
           f"per-scenario {mode}, {spec.describe()}", flush=True)
-    bar = tqdm(total=0, unit="solve", desc="MILP solves", file=sys.stderr, dynamic_ncols=True)
+    bars: list[tqdm] = []  # created when the solves start (not before a setup error)
+
+    def bar() -> tqdm:
+        if not bars:
+            bars.append(tqdm(total=0, unit="solve", desc="MILP solves", file=sys.stderr,
+                             dynamic_ncols=True))
+        return bars[0]
 
     def on_total(total: int) -> None:
-        bar.total = total
-        bar.refresh()
+        bar().total = total
+        bar().refresh()
 
     def on_result(evaluation) -> None:  # noqa: ANN001 - an Evaluation
-        bar.update(1)
-        bar.set_postfix_str(f"{evaluation.status}{' (stored)' if evaluation.from_store else ''}")
+        bar().update(1)
+        bar().set_postfix_str(f"{evaluation.status}{' (stored)' if evaluation.from_store else ''}")
+
+    def close_bar() -> None:
+        for b in bars:
+            b.close()
 
     with ResultStore(store_path) as store:
         try:
@@ -96,12 +106,13 @@ def run_solve(args: argparse.Namespace) -> int:
                                  store=store, fresh=args.fresh, bounds=bounds,
                                  on_result=on_result, on_total=on_total)
         except KeyboardInterrupt:
-            bar.close()
+            close_bar()
             stored = store.count(instance.content_hash)
             print(f"\ninterrupted: {stored} solve(s) of {instance.name} are stored in "
                   f"{store_path}; run the same command again to resume", file=sys.stderr)
             return 130
-    bar.close()
+        finally:
+            close_bar()
     result.wall = time.perf_counter() - started
     files = write_outputs(result, out, picture=not args.no_picture, extra={
         "instance": instance.name, "instance_hash": instance.content_hash,

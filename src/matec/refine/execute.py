@@ -23,6 +23,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any
 
+from matec.errors import MatecInputError
 from matec.instance import Instance
 from matec.refine.evaluation import Evaluate, Evaluation, milp_evaluate
 from matec.refine.store import ResultStore, config_of
@@ -80,9 +81,7 @@ def open_executor(spec: ExecutorSpec) -> Iterator[tuple[Executor, int]]:
     terminated rather than waited for.
     """
     if spec.scheduler:
-        from distributed import Client
-
-        client = Client(spec.scheduler, set_as_default=False)
+        client = _dask_client(spec.scheduler)
         try:
             threads = sum(client.nthreads().values()) or 1
             yield client.get_executor(), threads
@@ -100,6 +99,25 @@ def open_executor(spec: ExecutorSpec) -> Iterator[tuple[Executor, int]]:
         raise
     else:
         pool.shutdown(wait=True)
+
+
+def _dask_client(address: str) -> Any:
+    """A Dask client of the scheduler at ``address``; clear errors when that is impossible."""
+    try:
+        from distributed import Client
+    except ModuleNotFoundError:
+        raise MatecInputError("--scheduler",
+                              'needs Dask: pip install "matec[distributed]"') from None
+    from distributed.comm.registry import backends
+
+    scheme = address.split("://", 1)[0] if "://" in address else "tcp"
+    if scheme not in backends:
+        raise MatecInputError("--scheduler", f"unknown address scheme {scheme!r} in {address!r} "
+                              f"(known: {', '.join(sorted(backends))})")
+    try:
+        return Client(address, set_as_default=False, timeout="10s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise MatecInputError("--scheduler", f"cannot reach {address!r} ({exc})") from None
 
 
 def _terminate(pool: ProcessPoolExecutor) -> None:

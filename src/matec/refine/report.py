@@ -173,10 +173,11 @@ def draw_front(result: Refinement, path: str | Path) -> Path:
     import matplotlib.pyplot as plt
 
     pairs = [(a, b) for i, a in enumerate(G) for b in G[i + 1:]]
+    bounds = result.bounds[G].drop_duplicates()  # copies overlap: plot each vector once
     points, front = points_frame(result), front_frame(result)
     fig, axes = plt.subplots(2, 3, figsize=(13, 8))
     for ax, (a, b) in zip(axes.flat, pairs, strict=True):
-        ax.scatter(result.bounds[a], result.bounds[b], s=6, c="#c8c8c8", label="lower bounds (all)")
+        ax.scatter(bounds[a], bounds[b], s=6, c="#c8c8c8", label="lower bounds (all)")
         if len(points):
             ax.scatter(points[a], points[b], s=14, c="#4a7ab7", label="achieved (solved)")
         if len(front):
