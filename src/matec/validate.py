@@ -56,6 +56,7 @@ class ExactFront:
     proven: bool
     counts: dict[str, int]
     wall: float
+    evaluations: dict[str, Any] = field(default_factory=dict)  # key -> refine Evaluation
 
 
 @dataclass
@@ -116,7 +117,7 @@ class Validation:
 # ----- pieces -----------------------------------------------------------------------------------
 def exact_front(instance: Instance, *, mode: str = "lex", settings: Any = None,
                 store: Any = None, workers: int = 0, evaluate: Any = None,
-                quiet: bool = True) -> ExactFront:
+                quiet: bool = True, fresh: bool = False) -> ExactFront:
     """The exact front by bound-and-prune refinement (results store reused when given).
 
     ``evaluate`` is the per-scenario solve (default the MILP, :func:`matec.refine.milp_evaluate`).
@@ -138,7 +139,7 @@ def exact_front(instance: Instance, *, mode: str = "lex", settings: Any = None,
     try:
         result = solve_front(instance, method="prune", mode=mode, settings=settings,
                              workers=workers, store=store, evaluate=evaluate or milp_evaluate,
-                             on_result=lambda _: bar.update(1), on_total=on_total)
+                             fresh=fresh, on_result=lambda _: bar.update(1), on_total=on_total)
     finally:
         bar.close()
     if not result.front:
@@ -152,7 +153,7 @@ def exact_front(instance: Instance, *, mode: str = "lex", settings: Any = None,
     vectors = sorted(by_vector)
     points = np.array(vectors, dtype=float).reshape(-1, len(G))
     return ExactFront(points, [by_vector[v] for v in vectors], mode, result.exact,
-                      result.counts(), result.wall)
+                      result.counts(), result.wall, dict(result.evaluations))
 
 
 def run_heuristics(instance: Instance, algorithms: Sequence[str], variants: Sequence[str],
@@ -172,17 +173,22 @@ def run_heuristics(instance: Instance, algorithms: Sequence[str], variants: Sequ
 
 
 def milp_optima(instance: Instance, keys: Sequence[str], *, settings: Any = None,
-                store: Any = None, evaluate: Any = None, workers: int = 0) -> dict[str, Any]:
-    """The lexicographic MILP solve of each scenario (via the results store); key -> Evaluation."""
+                store: Any = None, evaluate: Any = None, workers: int = 0,
+                fresh: bool = False, known: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The lexicographic MILP solve of each scenario (via the results store); key -> Evaluation.
+
+    ``known`` lexicographic solves (e.g. the exact front's) are used as they are.
+    """
     from matec.refine.evaluation import milp_evaluate
     from matec.refine.execute import ExecutorSpec, SolveRunner, open_executor
 
-    queue = list(dict.fromkeys(keys))
-    found: dict[str, Any] = {}
+    known = known or {}
+    found: dict[str, Any] = {k: known[k] for k in dict.fromkeys(keys) if k in known}
+    queue = [k for k in dict.fromkeys(keys) if k not in found]
     with open_executor(ExecutorSpec(workers)) as (executor, parallelism):
         runner = SolveRunner(instance, executor, max_in_flight=parallelism,
                              evaluate=evaluate or milp_evaluate, mode="lex", settings=settings,
-                             store=store)
+                             store=store, fresh=fresh)
         runner.drive(lambda: queue.pop(0) if queue else None,
                      lambda evaluation: found.__setitem__(evaluation.key, evaluation))
     return found
@@ -271,21 +277,24 @@ def validate_heuristics(instance: Instance, *, algorithms: Sequence[str] = ALGOR
                         variants: Sequence[str] = VARIANTS, budget: str = "300evals",
                         seed: int = 1, evaluator: str = "planner", rule: str = "energy",
                         mode: str = "lex", settings: Any = None, store: Any = None,
-                        workers: int = 0, quiet: bool = True, evaluate: Any = None) -> Validation:
+                        workers: int = 0, quiet: bool = True, evaluate: Any = None,
+                        fresh: bool = False) -> Validation:
     """Exact front, heuristic fronts, metrics and route gaps of one instance (module docstring).
 
-    ``evaluate`` replaces the MILP as the per-scenario solve (tests; default the MILP).
+    ``evaluate`` replaces the MILP as the per-scenario solve (tests; default the MILP);
+    ``fresh`` ignores stored solves (new ones are still stored).
     """
     algorithms = parse_choices(algorithms, ALGORITHMS, "algorithm")
     variants = parse_choices(variants, VARIANTS, "variant")
     started = time.perf_counter()
     exact = exact_front(instance, mode=mode, settings=settings, store=store, workers=workers,
-                        evaluate=evaluate, quiet=quiet)
+                        evaluate=evaluate, quiet=quiet, fresh=fresh)
     runs = run_heuristics(instance, algorithms, variants, budget, seed, evaluator=evaluator,
                           rule=rule, quiet=quiet)
     keys = [e.key for run in runs.values() for e in run.front if e.objectives is not None]
     optima = milp_optima(instance, keys, settings=settings, store=store, evaluate=evaluate,
-                         workers=workers)
+                         workers=workers, fresh=fresh,
+                         known=exact.evaluations if mode == "lex" else None)
     gaps = route_gaps(runs, optima)
     table = comparison_table(exact, runs, gaps)
     return Validation(instance.name, exact, runs, gaps, table, {

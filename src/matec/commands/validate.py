@@ -40,6 +40,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     exact.add_argument("--store", metavar="PATH",
                        help="results store (default out/<instance name>/results.sqlite, the one "
                        "`matec solve` writes)")
+    exact.add_argument("--fresh", action="store_true",
+                       help="ignore stored solves and solve again (e.g. after a time limit was "
+                       "hit); new results are still stored")
     parser.add_argument("--out", metavar="DIR",
                         help="output folder (default out/<instance name>/validate)")
     parser.add_argument("--no-picture", action="store_true", help="skip fronts.png")
@@ -67,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
         result = validate_heuristics(
             instance, algorithms=args.algorithm, variants=args.variant, budget=args.budget,
             seed=args.seed, rule=args.rule, mode="front" if args.per_scenario_front else "lex",
-            settings=settings, store=store, workers=args.workers, quiet=False)
+            settings=settings, store=store, workers=args.workers, quiet=False, fresh=args.fresh)
     print(result.summary())
     files = result.write(out, picture=not args.no_picture)
     print(f"wrote {', '.join(p.name for p in files)} to {out}/ (store: {store_path})")
