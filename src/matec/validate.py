@@ -86,7 +86,7 @@ class Validation:
         lines = [f"{self.instance}: exact front ({e.mode}) has {len(e.points)} vectors; {proof}; "
                  f"{e.counts.get('new_solves', 0)} new MILP solves, {e.counts.get('reused', 0)} "
                  f"from the store, {e.wall:.1f} s",
-                 "heuristics: " + ", ".join(f"{k} {v}" for k, v in self.settings.items()),
+                 "settings: " + ", ".join(f"{k} {v}" for k, v in self.settings.items()),
                  body]
         bad = int(self.gaps["planner_better_G1"].sum()) if len(self.gaps) else 0
         if bad:
