@@ -49,9 +49,10 @@ def test_constraints_carry_the_paper_labels(tiny):
         __import__("pyomo.environ", fromlist=["Var"]).Var)}
 
 
-@pytest.mark.parametrize("mode, prune", [("fixed", "sequence"), ("fixed", "none"),
-                                         ("free", "depot")])
-def test_every_valid_schedule_is_a_solution(tiny, mode, prune):
+@pytest.mark.parametrize("mode, prune, strengthen", [
+    ("fixed", "sequence", False), ("fixed", "sequence", True), ("fixed", "none", False),
+    ("free", "depot", False)])
+def test_every_valid_schedule_is_a_solution(tiny, mode, prune, strengthen):
     """Completeness: the values that describe a valid schedule satisfy every constraint — even
     with each AGV's deadline at its actual finish (the tightest pruning) — and the model's finish
     / energy expressions equal the validator's recomputation."""
@@ -62,7 +63,7 @@ def test_every_valid_schedule_is_a_solution(tiny, mode, prune):
     assert report.ok
     scenario = Scenario.from_key(tiny, "A1:K3|A2:K1,K2") if mode == "fixed" else None
     built = paper.build(tiny, scenario, max(report.agv_times.values()),
-                        deadlines=report.agv_times, prune=prune)
+                        deadlines=report.agv_times, prune=prune, strengthen=strengthen)
     paper.encode_schedule(built.model.paper_builder, schedule)
     assert paper.violated_constraints(built.model) == []
     assert {a: pyo.value(e) for a, e in built.finish.items()} == report.agv_times
