@@ -238,12 +238,14 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
     stats = SearchStats()
     start_key = t0 * nc + origin
     parent: dict[int, int] = {start_key: -1}
+    moves: dict[int, int] = {start_key: 0}  # tie-break: fewest moves among earliest arrivals
     macro: dict[int, list[int]] = {}
     closed: set[int] = set()
-    heap = [(max(t0 + h[origin], not_before), -t0, start_key)]  # f + ST (same order as f)
+    # keys (f + ST, moves + h, -t): same order as f, then fewest moves (wait rather than wander)
+    heap = [(max(t0 + h[origin], not_before), h[origin], -t0, start_key)]
 
     while heap:
-        _, negt, key = heapq.heappop(heap)
+        _, _, negt, key = heapq.heappop(heap)
         if key in closed:
             continue
         closed.add(key)
@@ -258,6 +260,7 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
         if nt > max_t:
             continue
         base = nt * nc
+        here_moves = moves[key]
         for v in (c, *nbrs[c]):
             if v != c and not free[v] and v != dest and v != origin:
                 continue
@@ -265,7 +268,8 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
             if hv < 0:
                 continue
             nkey = base + v
-            if nkey in parent:
+            n_moves = here_moves + (v != c)
+            if nkey in parent and (nkey in closed or moves[nkey] <= n_moves):
                 continue
             other = timed.get(nkey)
             if other == me:
@@ -282,12 +286,14 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
             if other is not None:
                 if (limits.aisle_rule and v != c and aisle[c] >= 0 and aisle[v] == aisle[c]
                         and _oncoming(timed, nc, other, c, v, t)):
-                    _back_out(space, table, req, parent, macro, heap, stats, key, other,
+                    _back_out(space, table, req, parent, moves, macro, heap, stats, key, other,
                               h, not_before)
                 continue
             parent[nkey] = key
+            moves[nkey] = n_moves
+            macro.pop(nkey, None)  # reached better by a plain step than by a back-out
             f = nt + hv
-            heapq.heappush(heap, (f if f > not_before else not_before, -nt, nkey))
+            heapq.heappush(heap, (f if f > not_before else not_before, n_moves + hv, -nt, nkey))
     return None
 
 
@@ -299,7 +305,8 @@ def _oncoming(timed: dict[int, int], nc: int, other: int, c: int, v: int, t: int
 
 
 def _back_out(space: Space, table: ReservationTable, req: LegRequest, parent: dict[int, int],
-              macro: dict[int, list[int]], heap: list, stats: SearchStats, key: int,
+              moves: dict[int, int], macro: dict[int, list[int]], heap: list,
+              stats: SearchStats, key: int,
               oncoming: int, h: list[int], not_before: int) -> None:
     """Algorithm 3: retreat along ``camefrom`` while ``oncoming`` pushes; add the back-out node."""
     nc, aisle, me = space.n_cells, space.aisle, req.agv
@@ -331,10 +338,11 @@ def _back_out(space: Space, table: ReservationTable, req: LegRequest, parent: di
     if node in parent:
         return
     parent[node] = key
+    moves[node] = moves[key] + len(steps)
     macro[node] = steps[:-1]
     stats.backouts += 1
     hv = h[node % nc]
-    heapq.heappush(heap, (max(when + hv, not_before), -when, node))
+    heapq.heappush(heap, (max(when + hv, not_before), moves[node] + hv, -when, node))
 
 
 def _reconstruct(parent: dict[int, int], macro: dict[int, list[int]], key: int,
