@@ -199,6 +199,9 @@ class _DirectHandle:
     ) -> None:
         self.solver.exclude_dominated(point, eps, big_m)
 
+    def set_upper(self, name: str, value: float | None) -> None:
+        self.solver.set_upper(name, value)
+
     def cap_finish(self, latest: float) -> None:
         """Forbid finishing after ``latest`` (remembers the current solution first)."""
         if self.solver.x is not None:
@@ -645,31 +648,66 @@ def _lex_pair_weights(search: _Search, handle: Any, names: tuple[str, ...]) -> d
     return {names[0]: 1.0, names[1]: 0.5 * eps[names[0]] / (max(0.0, spread) + eps[names[1]])}
 
 
+def _zone_weights(search: _Search, handle: Any, names: tuple[str, ...]) -> dict[str, float]:
+    """Weights making ``f1 + sum_i w_i f_i`` lexicographic (f1 first, then a positive sum)."""
+    eps = _granularity(search.instance)
+    upper = _upper_values(search, handle.deadlines)
+    lb = search.hb.objectives.as_dict()
+    rest = names[1:]
+    weights = {names[0]: 1.0}
+    for n in rest:
+        spread = max(0.0, upper[n] - lb[n]) + eps[n]
+        weights[n] = 0.5 * eps[names[0]] / (len(rest) * spread)
+    return weights
+
+
 def _front_in_model(
     search: _Search, handle: Any, names: tuple[str, ...], weights: dict[str, float]
 ) -> tuple[list[tuple[Objectives, Schedule]], str]:
-    """All non-dominated points inside one model: weighted sum over 'not dominated by P'."""
+    """All non-dominated points inside one model by search zones (local upper bounds).
+
+    Each zone ``u`` over the objectives after the first is searched by ``lex-min (f1, sum)``
+    subject to ``f_i <= u_i - eps_i`` (changeable bounds; G2 as switched-off finish arcs). A point
+    found splits every zone it lies strictly inside into one zone per objective; zones inside
+    another zone are dropped; an infeasible zone is done. The minimiser of a zone is always
+    non-dominated, found points lie outside every remaining zone, and every non-dominated point
+    lies in some zone, so the search ends with the complete set.
+    """
     eps = _granularity(search.instance)
-    upper = _upper_values(search, handle.deadlines)
+    rest = names[1:]
     points: list[tuple[Objectives, Schedule]] = []
-    while True:
+    zones: list[tuple[float, ...]] = [tuple(float("inf") for _ in rest)]
+    while zones:
+        zone = zones.pop()
+        for n, u in zip(rest, zone, strict=True):
+            handle.set_upper(n, None if u == float("inf") else u - eps[n])
         outcome = search.solve(handle, weights)
         if outcome.status == "infeasible":
-            return points, "complete"
+            continue
         if outcome.status != "optimal":
             return points, f"solver stopped ({outcome.message})"
         values = handle.values()
-        schedule = handle.extract()
-        points.append((values, schedule))
-        point = {n: values.as_dict()[n] for n in names}
-        search.log.append(f"point {len(points)}: {point}")
-        if len(names) == 1:
-            return points, "complete"
-        if len(names) == 2:  # epsilon-constraint chain: the second objective must improve
-            handle.bound_above(names[1], point[names[1]] - eps[names[1]])
-            continue
-        big_m = {n: max(0.0, upper[n] - (point[n] - eps[n])) + eps[n] for n in names}
-        handle.exclude_dominated(point, eps, big_m)
+        points.append((values, handle.extract()))
+        z = tuple(values.as_dict()[n] for n in rest)
+        search.log.append(f"point {len(points)}: {values.as_dict()}")
+        zones.append(zone)
+        new = []
+        for u in zones:
+            if all(zi < ui - 1e-9 for zi, ui in zip(z, u, strict=True)):
+                new += [u[:j] + (z[j],) + u[j + 1 :] for j in range(len(rest))]
+            else:
+                new.append(u)
+        zones = [
+            u
+            for i, u in enumerate(new)
+            if not any(
+                j != i and all(a <= b for a, b in zip(u, v, strict=True)) and (u != v or j < i)
+                for j, v in enumerate(new)
+            )
+        ]
+    for n in rest:
+        handle.set_upper(n, None)
+    return points, "complete"
 
 
 def solve_scenario_front(
@@ -716,8 +754,7 @@ def solve_scenario_front(
     while True:
         handle = search.build(deadlines)
         _give_start(search, handle)
-        if len(names) == 2:
-            weights = _lex_pair_weights(search, handle, names)
+        weights = _zone_weights(search, handle, names)
         points, why = _front_in_model(search, handle, names, weights)
         if not points and why == "complete":
             if (

@@ -382,6 +382,33 @@ class DirectHighs:
     def set_start(self, x: Any) -> None:
         self._start = x
 
+    def set_upper(self, name: str, value: float | None) -> None:
+        """Changeable bound ``G_name <= value`` (None: no bound); G2 and G4 per AGV."""
+        import highspy
+
+        if not hasattr(self, "_upper_rows"):
+            self._upper_rows: dict[str, list[int]] = {}
+        if name == "G2":
+            self.cap_finish(float("inf") if value is None else value)
+            return
+        if name not in self._upper_rows:
+            parts = [self._terms(name)] if name in ("G1", "G3") else list(self.lm.energy.values())
+            rows = []
+            for cols, vals in parts:
+                rows.append(self.h.getNumRow())
+                cols = np.asarray(cols, dtype=np.int32)
+                self.h.addRow(
+                    -highspy.kHighsInf,
+                    highspy.kHighsInf,
+                    len(cols),
+                    cols,
+                    np.asarray(vals, dtype=float),
+                )
+            self._upper_rows[name] = rows
+        bound = highspy.kHighsInf if value is None else value
+        for row in self._upper_rows[name]:
+            self.h.changeRowBounds(row, -highspy.kHighsInf, bound)
+
     def cap_finish(self, latest: float) -> None:
         """Allow only finish arcs at or before ``latest`` (column bounds; i.e. ``G2 <= latest``)."""
         for cols, times in self.lm.finish.values():
