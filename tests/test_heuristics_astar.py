@@ -124,7 +124,7 @@ def test_back_out_macro_is_used_when_meeting_in_the_aisle(corridor):
     # out arrives no earlier than waiting at the entrance, and among equally early routes the
     # search keeps the one with fewest moves: 7 moves, no wandering.
     assert path.arrival == 13
-    assert sum(u != v for u, v in zip(path.cells, path.cells[1:])) == 7
+    assert sum(u != v for u, v in zip(path.cells, path.cells[1:], strict=False)) == 7
 
 
 def test_parks_only_where_it_may_stay_for_ever(corridor):
@@ -171,3 +171,22 @@ def test_space_travel_graph_agrees_with_the_plain_one(reference):
     cells = plain.key_cells()
     assert (fast.matrix(cells) == plain.matrix(cells)).all()
     assert fast.legs("A1", ("K1", "K4")) == plain.legs("A1", ("K1", "K4"))
+
+
+def test_second_agv_behind_in_the_aisle_is_a_deadlock(corridor):
+    """Algorithm 3's deadlock: A2 meets oncoming B in the aisle while C follows A2 in, so the
+    retreat runs into C; the search records the wait 2 x added_time and still returns a route
+    that avoids both (the planner then also tries leaving after that wait, keeping the faster)."""
+    inst, space = corridor
+    table = ReservationTable(space.n_cells)
+    b_cells = [(7, 1), (6, 1), (5, 1), (4, 1), (3, 1), (2, 1), (1, 1)] + [(1, 0)] * 10
+    c_cells = [(0, 3), (0, 3), (0, 2), (0, 1), (1, 1)] + [(1, 2)] * 10  # C turns into (1,2)
+    reserve_path(table, space, 0, b_cells, 0)
+    reserve_path(table, space, 2, c_cells, 0)
+    req = LegRequest(1, space.index((0, 0)), space.index((7, 1)), 0, 0)
+    path = find_path(space, table, req)
+    assert path is not None
+    assert path.stats.deadlock_wait == 2
+    for cells in (b_cells, c_cells):
+        theirs = {t: space.index(c) for t, c in enumerate(cells)}
+        assert conflicts(space, path.cells, 0, theirs) == []
