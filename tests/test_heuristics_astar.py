@@ -190,3 +190,27 @@ def test_second_agv_behind_in_the_aisle_is_a_deadlock(corridor):
     for cells in (b_cells, c_cells):
         theirs = {t: space.index(c) for t, c in enumerate(cells)}
         assert conflicts(space, path.cells, 0, theirs) == []
+
+
+def test_deadlock_replans_after_waiting_and_keeps_the_faster(corridor):
+    """The planner's side of the deadlock: it also plans the leg leaving 2 x added_time later and
+    keeps whichever arrives first (never later than the plain search), counting the deadlock."""
+    from matec.heuristics.planner import PlannerOptions, _Run
+    from matec.scenario import Scenario
+
+    inst, space = corridor
+    run = _Run(inst, Scenario.from_key(inst, "A1:K1|A2:K2"), "energy", PlannerOptions(), space)
+    run.table = ReservationTable(space.n_cells)
+    b_cells = [(7, 1), (6, 1), (5, 1), (4, 1), (3, 1), (2, 1), (1, 1)] + [(1, 0)] * 10
+    c_cells = [(0, 3), (0, 3), (0, 2), (0, 1), (1, 1)] + [(1, 2)] * 10
+    reserve_path(run.table, space, 0, b_cells, 0)
+    reserve_path(run.table, space, 2, c_cells, 0)
+    req = LegRequest(1, space.index((0, 0)), space.index((7, 1)), 0, 0)
+    plain = find_path(space, run.table, req)
+    kept = run._search(req)
+    assert run.stats["deadlocks"] == 1
+    assert kept is not None and plain is not None and kept.arrival <= plain.arrival
+    assert kept.cells[0] == req.origin and kept.start == req.start
+    for cells in (b_cells, c_cells):
+        theirs = {t: space.index(c) for t, c in enumerate(cells)}
+        assert conflicts(space, kept.cells, 0, theirs) == []
