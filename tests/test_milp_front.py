@@ -69,3 +69,15 @@ def test_bad_objective_subset_is_refused():
         solve_scenario_front(
             instance, Scenario.from_key(instance, "A1:K1|A2:K2"), objectives=("G7",)
         )
+
+
+def test_front_through_pyomo_equals_direct():
+    """The Pyomo backend (mutable search-zone bounds) finds the same front as direct highspy."""
+    from matec.milp.formulation import SolverSettings
+
+    instance = square()
+    scenario = Scenario.from_key(instance, "A1:K1|A2:K2")
+    direct = solve_scenario_front(instance, scenario)
+    pyomo = solve_scenario_front(instance, scenario, settings=SolverSettings(backend="pyomo"))
+    assert [r.objectives for r in pyomo] == [r.objectives for r in direct]
+    assert all(r.status == "optimal" and validate_schedule(r.schedule, instance).ok for r in pyomo)

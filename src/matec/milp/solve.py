@@ -78,24 +78,29 @@ class ObjectiveTerms:
         """Add ``G_name <= value`` (with a small tolerance); returns the constraint."""
         return self.built.model.fixed_levels.add(self.expr[name] <= value + hz.tolerance(value))
 
-    def exclude_dominated(
-        self, point: dict[str, float], eps: dict[str, float], big_m: dict[str, float]
-    ) -> None:
-        """Cut off everything weakly dominated by ``point``: some G_i <= point_i - eps_i."""
+    def set_upper(self, name: str, value: float | None) -> None:
+        """Changeable bound ``G_name <= value`` (None: none), per AGV for G2 and G4."""
         import pyomo.environ as pyo
 
         m = self.built.model
-        if not hasattr(m, "front_switch"):
-            m.front_switch = pyo.VarList(
-                domain=pyo.Binary, doc="which objective improves on a point"
+        if not hasattr(m, "front_upper"):
+            big = 1e12
+            m.front_upper = pyo.Param(
+                list(OBJECTIVE_NAMES),
+                mutable=True,
+                initialize=big,
+                doc="search-zone bounds of the front",
             )
-            m.front_cuts = pyo.ConstraintList(doc="epsilon constraints: not dominated by a point")
-        switches = []
-        for name, p in point.items():
-            u = m.front_switch.add()
-            m.front_cuts.add(self.expr[name] + big_m[name] * u <= p - eps[name] + big_m[name])
-            switches.append(u)
-        m.front_cuts.add(pyo.quicksum(switches) >= 1)
+            agvs = list(self.built.finish)
+            m.front_g1 = pyo.Constraint(expr=self.expr["G1"] <= m.front_upper["G1"])
+            m.front_g3 = pyo.Constraint(expr=self.expr["G3"] <= m.front_upper["G3"])
+            m.front_g2 = pyo.Constraint(
+                agvs, rule=lambda _, a: self.built.finish[a] <= m.front_upper["G2"]
+            )
+            m.front_g4 = pyo.Constraint(
+                agvs, rule=lambda _, a: self.built.energy[a] <= m.front_upper["G4"]
+            )
+        m.front_upper[name] = 1e12 if value is None else value
 
     def values(self) -> Objectives:
         """G1..G4 from the current variable values (maxima over AGVs, not the aux variables)."""
@@ -143,11 +148,8 @@ class _PyomoHandle:
     def values(self) -> Objectives:
         return self.terms.values()
 
-    def exclude_dominated(
-        self, point: dict[str, float], eps: dict[str, float], big_m: dict[str, float]
-    ) -> None:
-        self.terms.exclude_dominated(point, eps, big_m)
-        self.session.set_start(None)
+    def set_upper(self, name: str, value: float | None) -> None:
+        self.terms.set_upper(name, value)
 
     def extract(self) -> Schedule:
         return self.built.extract()
@@ -193,11 +195,6 @@ class _DirectHandle:
     def values(self) -> Objectives:
         times, energies = self.solver.agv_values()
         return Objectives.from_agvs(times, energies)
-
-    def exclude_dominated(
-        self, point: dict[str, float], eps: dict[str, float], big_m: dict[str, float]
-    ) -> None:
-        self.solver.exclude_dominated(point, eps, big_m)
 
     def set_upper(self, name: str, value: float | None) -> None:
         self.solver.set_upper(name, value)
@@ -637,15 +634,6 @@ def _check_names(objectives: tuple[str, ...] | list[str]) -> tuple[str, ...]:
     if not names or any(n not in OBJECTIVE_NAMES for n in names):
         raise MatecInputError("objectives", f"need a non-empty subset of {list(OBJECTIVE_NAMES)}")
     return names
-
-
-def _lex_pair_weights(search: _Search, handle: Any, names: tuple[str, ...]) -> dict[str, float]:
-    """Weights making ``w1 f1 + w2 f2`` lexicographic: one step of f1 outweighs f2's range."""
-    eps = _granularity(search.instance)
-    spread = (
-        _upper_values(search, handle.deadlines)[names[1]] - search.hb.objectives.as_dict()[names[1]]
-    )
-    return {names[0]: 1.0, names[1]: 0.5 * eps[names[0]] / (max(0.0, spread) + eps[names[1]])}
 
 
 def _zone_weights(search: _Search, handle: Any, names: tuple[str, ...]) -> dict[str, float]:

@@ -417,35 +417,6 @@ class DirectHighs:
                 upper = np.where(times > latest + 1e-9, 0.0, 1.0)
                 self.h.changeColsBounds(len(cols), cols, np.zeros(len(cols)), upper)
 
-    def exclude_dominated(
-        self, point: dict[str, float], eps: dict[str, float], big_m: dict[str, float]
-    ) -> None:
-        """Cut off everything weakly dominated by ``point``: some G_i <= point_i - eps_i."""
-        import highspy
-
-        switches = []
-        for name, p in point.items():
-            col = self.h.getNumCol()
-            self.h.addCol(0.0, 0.0, 1.0, 0, np.zeros(0, dtype=np.int32), np.zeros(0))
-            self.h.changeColIntegrality(col, highspy.HighsVarType.kInteger)
-            cols, vals = self._terms(name)
-            self.h.addRow(
-                -highspy.kHighsInf,
-                p - eps[name] + big_m[name],
-                len(cols) + 1,
-                np.append(cols, col).astype(np.int32),
-                np.append(vals, big_m[name]),
-            )
-            switches.append(col)
-        self.h.addRow(
-            1.0,
-            highspy.kHighsInf,
-            len(switches),
-            np.array(switches, dtype=np.int32),
-            np.ones(len(switches)),
-        )
-        self.x = None  # the last solution is cut off: no start
-
     def solve(self) -> SolveOutcome:
         import highspy
         import numpy as np
