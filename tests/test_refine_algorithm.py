@@ -192,6 +192,7 @@ def test_reference_bound_table(reference):
 # ----- the real MILP -----------------------------------------------------------------------------
 @pytest.mark.slow
 @pytest.mark.solver
+@pytest.mark.timeout(1800)  # 12 epsilon-constraint fronts: minutes on a busy machine
 def test_per_scenario_front_is_the_exact_front_of_the_whole_problem(tiny, tmp_path):
     """With each scenario's epsilon-constraint front, the refinement's front equals the
     non-dominated set of the union of the fronts of all 12 scenarios (the free-assignment

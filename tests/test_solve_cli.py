@@ -79,6 +79,7 @@ def test_tiny_run_writes_every_file(tiny_run, capsys):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(900)
 def test_front_is_the_nondominated_set_of_all_scenarios(tiny_run):
     """Solving every one of the 12 scenarios (in process) gives no vector the front lacks."""
     from matec.pareto import nondominated_mask
@@ -179,6 +180,7 @@ def test_missing_instance_file(capsys, tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(2400)  # about 80 lexicographic MILP solves, twice the fronts' work
 def test_reference_case_readme_command(tmp_path, capsys):
     """The README's command on the 10x10 case: prints the counts beside the paper's and the front;
     every front schedule is valid; Algorithm 1 (reusing the prune run's store, so it only solves
