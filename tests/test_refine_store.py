@@ -10,7 +10,7 @@ from matec.objectives import Objectives
 from matec.refine.algorithm import algorithm1, bound_table
 from matec.refine.evaluation import Evaluation, SolvedPoint
 from matec.refine.execute import InlineExecutor, SolveRunner
-from matec.refine.store import ResultStore, config_hash, config_of
+from matec.refine.store import SCHEMA, ResultStore, config_hash, config_of
 
 HASH = "0" * 64
 LEX = config_of("lex", {"time_limit": 10.0, "log_file": "a.log"}, "tests.fake")
@@ -34,14 +34,16 @@ def test_round_trip_keeps_points_and_status(tmp_path):
 
 
 def test_key_separates_instance_settings_and_mode(tmp_path):
-    """Another instance hash, other solver settings or another objective mode miss the row;
-    the log file name is not part of the key."""
+    """Another instance hash, other solver settings, another objective mode or another evaluate
+    function miss the row; the log file name is not part of the key."""
     with ResultStore(tmp_path / "r.sqlite") as store:
         store.put(HASH, "tiny", LEX, Evaluation("k", "optimal", (point(1, 1, 1, 1),)))
         assert store.get(HASH, LEX, "k") is not None
         assert store.get("1" * 64, LEX, "k") is None
-        assert store.get(HASH, config_of("lex", {"time_limit": 20.0}, "tests.fake"), "k") is None
+        other_gap = config_of("lex", {"time_limit": 10.0, "mip_gap": 0.1}, "tests.fake")
+        assert store.get(HASH, other_gap, "k") is None
         assert store.get(HASH, config_of("front", {"time_limit": 10.0}, "tests.fake"), "k") is None
+        assert store.get(HASH, config_of("lex", {"time_limit": 10.0}, "tests.other"), "k") is None
         same = config_of("lex", {"time_limit": 10.0, "log_file": "other.log"}, "tests.fake")
         assert config_hash(same) == config_hash(LEX)
         assert store.get(HASH, same, "k") is not None
@@ -60,6 +62,23 @@ def test_errors_are_stored_but_solved_again(tmp_path):
         assert set(store.get_many(HASH, LEX, reusable_only=False)) == {"a", "b", "c"}
         assert store.get(HASH, LEX, "c") is None
         assert store.count(HASH, LEX) == 3
+
+
+def test_time_limit_decides_what_is_reused(tmp_path):
+    """Proven results are reused under any time limit; a time-limited one only when it had at
+    least the time now allowed, so a rerun with a longer limit re-solves just the unproven."""
+    def under(limit):  # noqa: ANN001, ANN202
+        return config_of("lex", {"time_limit": limit}, "tests.fake")
+
+    with ResultStore(tmp_path / "r.sqlite") as store:
+        store.put(HASH, "x", under(10.0), Evaluation("proven", "optimal", (point(1, 1, 1, 1),)))
+        store.put(HASH, "x", under(10.0), Evaluation("stuck", "time_limit",
+                                                     (point(2, 2, 2, 2, status="time_limit"),)))
+        assert set(store.get_many(HASH, under(5.0))) == {"proven", "stuck"}
+        assert set(store.get_many(HASH, under(10.0))) == {"proven", "stuck"}
+        assert set(store.get_many(HASH, under(60.0))) == {"proven"}
+        assert set(store.get_many(HASH, under(None))) == {"proven"}
+        assert store.get(HASH, under(60.0), "stuck") is None
 
 
 def test_a_put_replaces_the_old_row(tmp_path):
@@ -106,3 +125,19 @@ def test_second_run_reads_the_store(tmp_path, reference, fresh):
     assert (again.stats.solved, again.stats.reused) == (
         (len(first.evaluations), 0) if fresh else (0, len(first.evaluations)))
     assert again.distinct_vectors == first.distinct_vectors
+
+
+def test_a_store_without_the_time_limit_column_is_upgraded(tmp_path):
+    """A store written before the time_limit column existed opens, gains it, keeps its rows."""
+    path = tmp_path / "old.sqlite"
+    with sqlite3.connect(path) as db:
+        old_schema = SCHEMA.replace("    time_limit    REAL,\n", "")
+        db.execute(old_schema)
+        db.execute("INSERT INTO solves VALUES (?,?,?,?,?,?,?,?,?,?,?)",
+                   (HASH, config_hash(LEX), "k", "optimal",
+                    '[{"objectives": {"G1": 1, "G2": 1, "G3": 1, "G4": 1}, "status": "optimal"}]',
+                    1.0, "", "{}", "{}", "x", "2026-01-01"))
+    with ResultStore(path) as store:
+        assert store.get(HASH, LEX, "k").points[0].objectives.G1 == 1
+        store.put(HASH, "x", LEX, Evaluation("k2", "infeasible"))
+        assert store.count() == 2
