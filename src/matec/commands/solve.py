@@ -7,6 +7,11 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from matec.milp.formulation import SolverSettings
+    from matec.refine.evaluation import Evaluation
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -48,7 +53,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run_solve)
 
 
-def _settings(time_limit: float | None):  # noqa: ANN202 - SolverSettings, imported lazily
+def _settings(time_limit: float | None) -> SolverSettings:
+    """The MILP's default settings, with the time limit per solver call if given."""
     from matec.milp.formulation import SolverSettings
 
     return SolverSettings() if time_limit is None else SolverSettings(time_limit=time_limit)
@@ -91,7 +97,7 @@ def run_solve(args: argparse.Namespace) -> int:
         bar().total = total
         bar().refresh()
 
-    def on_result(evaluation) -> None:  # noqa: ANN001 - an Evaluation
+    def on_result(evaluation: Evaluation) -> None:
         bar().update(1)
         bar().set_postfix_str(f"{evaluation.status}{' (stored)' if evaluation.from_store else ''}")
 
