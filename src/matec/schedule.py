@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from matec.errors import MatecInputError
 from matec.grid import Cell, CellKind
 from matec.instance import Instance
@@ -238,16 +240,25 @@ def _loaded_intervals(route: AGVRoute, instance: Instance) -> list[tuple[int, in
 
 
 def agv_energy(route: AGVRoute, instance: Instance) -> float:
-    """Energy of one AGV from t = 0 to its finish under the instance's energy model."""
+    """Energy of one AGV from t = 0 to its finish under the instance's energy model.
+
+    Second ``s`` (from ``positions[s]`` to ``positions[s + 1]``) is loaded when it lies in a
+    ``[lift end, release end)`` interval; ``per_metre`` charges only the seconds with a move.
+    """
     p = instance.parameters
-    intervals = _loaded_intervals(route, instance)
-    total = 0.0
-    for s in range(route.finish):
-        if p.energy_model == "per_metre" and route.positions[s] == route.positions[s + 1]:
-            continue
-        loaded = any(a <= s < b for a, b in intervals)
-        total += p.energy_loaded if loaded else p.energy_unloaded
-    return total
+    seconds = route.finish
+    if seconds <= 0:
+        return 0.0
+    loaded = np.zeros(seconds, dtype=bool)
+    for a, b in _loaded_intervals(route, instance):
+        loaded[min(max(a, 0), seconds):min(max(b, 0), seconds)] = True
+    charged = np.ones(seconds, dtype=bool)
+    if p.energy_model == "per_metre":
+        cells = np.asarray(route.positions)
+        charged = (cells[1:] != cells[:-1]).any(axis=1)
+    n_loaded = int(np.count_nonzero(loaded & charged))
+    n_unloaded = int(np.count_nonzero(~loaded & charged))
+    return float(p.energy_loaded * n_loaded + p.energy_unloaded * n_unloaded)
 
 
 def compute_objectives(schedule: Schedule, instance: Instance) -> Objectives:
