@@ -7,9 +7,10 @@ from dataclasses import replace
 import pytest
 
 from matec.errors import MatecInputError
+from matec.objectives import normalise_weights, parse_weights
 from matec.relaxation.bounds import scenario_bound
 from matec.relaxation.enumerate import scenario_table
-from matec.relaxation.routing import normalise_weights, parse_weights, solve_relaxation
+from matec.relaxation.routing import solve_relaxation
 
 
 @pytest.fixture(scope="module")

@@ -6,8 +6,10 @@ minimised. Energies are in J, times in s.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+
+from matec.errors import MatecInputError
 
 OBJECTIVE_NAMES = ("G1", "G2", "G3", "G4")
 
@@ -57,3 +59,39 @@ def energy_of_seconds(loaded_seconds: float, unloaded_seconds: float, loaded_rat
                       unloaded_rate: float) -> float:
     """Energy of a timeline under the ``per_second`` model."""
     return loaded_rate * loaded_seconds + unloaded_rate * unloaded_seconds
+
+
+def normalise_weights(weights: Mapping[str, float] | None,
+                      objective: str | None = None) -> dict[str, float]:
+    """Weights on all of G1..G4 from a partial mapping, or a unit weight on one objective.
+
+    ``None`` weights select ``objective`` (default G1). Weights must be >= 0, not all zero, and
+    name only G1..G4.
+    """
+    if weights is None:
+        objective = objective or "G1"
+        if objective not in OBJECTIVE_NAMES:
+            raise MatecInputError("objective",
+                                  f"must be one of {list(OBJECTIVE_NAMES)}, got {objective!r}")
+        return {name: float(name == objective) for name in OBJECTIVE_NAMES}
+    unknown = set(weights) - set(OBJECTIVE_NAMES)
+    if unknown:
+        raise MatecInputError("weights", f"unknown objective(s) {sorted(unknown)}")
+    out = {name: float(weights.get(name, 0.0)) for name in OBJECTIVE_NAMES}
+    if any(w < 0 for w in out.values()) or not any(out.values()):
+        raise MatecInputError("weights", "weights must be >= 0 and not all zero")
+    return out
+
+
+def parse_weights(text: str) -> dict[str, float]:
+    """``"G1=1,G3=0.001"`` (the CLI's ``--weights``) -> weights on all of G1..G4."""
+    weights: dict[str, float] = {}
+    for part in text.split(","):
+        name, sep, value = part.partition("=")
+        try:
+            weights[name.strip()] = float(value)
+        except ValueError:
+            raise MatecInputError("--weights", f"{part!r} is not NAME=NUMBER") from None
+        if not sep:
+            raise MatecInputError("--weights", f"{part!r} is not NAME=NUMBER")
+    return normalise_weights(weights)

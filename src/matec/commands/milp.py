@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from matec.errors import MatecInputError
+from matec.objectives import parse_weights
 
 OBJECTIVE_CHOICES = ("lex", "weighted", "front", "G1", "G2", "G3", "G4")
 
@@ -81,22 +81,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--lp", metavar="PATH", help="export the model (.lp or .mps) and continue")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
     parser.set_defaults(func=run)
-
-
-def parse_weights(text: str | None) -> dict[str, float] | None:
-    """``"G1=1,G3=0.01"`` -> ``{"G1": 1.0, "G3": 0.01}``."""
-    if not text:
-        return None
-    out = {}
-    for part in text.split(","):
-        name, sep, value = part.partition("=")
-        try:
-            out[name.strip()] = float(value)
-        except ValueError:
-            raise MatecInputError("--weights", f"{part!r} is not NAME=NUMBER") from None
-        if not sep:
-            raise MatecInputError("--weights", f"{part!r} is not NAME=NUMBER")
-    return out
 
 
 def _export(instance, scenario, formulation: str, path: str) -> None:  # type: ignore[no-untyped-def]
@@ -204,7 +188,7 @@ def run(args: argparse.Namespace) -> int:
         formulation=args.formulation,
         objective=args.objective,
         settings=settings,
-        weights=parse_weights(args.weights),
+        weights=parse_weights(args.weights) if args.weights else None,
     )
     _print_result(result, args.json)
     if args.out and result.schedule is not None:

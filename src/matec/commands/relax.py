@@ -60,7 +60,8 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
 def run_routing(args: argparse.Namespace, instance) -> int:
     """Routing mode: one scalarisation, its scenario and recomputed bound."""
-    from matec.relaxation.routing import parse_weights, solve_relaxation
+    from matec.objectives import parse_weights
+    from matec.relaxation.routing import solve_relaxation
 
     weights = parse_weights(args.weights) if args.weights else None
     result = solve_relaxation(instance, weights=weights, objective=args.objective,

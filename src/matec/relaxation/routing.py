@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 from matec.errors import MatecInputError
 from matec.instance import Instance
-from matec.objectives import OBJECTIVE_NAMES, Objectives
+from matec.objectives import Objectives, normalise_weights
 from matec.scenario import Scenario
 from matec.travel import TravelGraph
 
@@ -52,38 +52,6 @@ class RoutingResult:
         """``sum(w_i * G_i)`` of the recomputed bound."""
         values = self.objectives.as_dict()
         return sum(w * values[name] for name, w in self.weights.items())
-
-
-def normalise_weights(weights: Mapping[str, float] | None,
-                      objective: str | None) -> dict[str, float]:
-    """Weights on G1..G4 from either a mapping or one objective name (default G1)."""
-    if weights is None:
-        objective = objective or "G1"
-        if objective not in OBJECTIVE_NAMES:
-            raise MatecInputError("objective",
-                                  f"must be one of {list(OBJECTIVE_NAMES)}, got {objective!r}")
-        return {name: float(name == objective) for name in OBJECTIVE_NAMES}
-    unknown = set(weights) - set(OBJECTIVE_NAMES)
-    if unknown:
-        raise MatecInputError("weights", f"unknown objective(s) {sorted(unknown)}")
-    out = {name: float(weights.get(name, 0.0)) for name in OBJECTIVE_NAMES}
-    if any(w < 0 for w in out.values()) or not any(out.values()):
-        raise MatecInputError("weights", "weights must be >= 0 and not all zero")
-    return out
-
-
-def parse_weights(text: str) -> dict[str, float]:
-    """``"G1=1,G3=0.001"`` -> weights (for the CLI)."""
-    weights: dict[str, float] = {}
-    for part in text.split(","):
-        name, sep, value = part.partition("=")
-        try:
-            weights[name.strip()] = float(value)
-        except ValueError:
-            raise MatecInputError("--weights", f"{part!r} is not NAME=NUMBER") from None
-        if not sep:
-            raise MatecInputError("--weights", f"{part!r} is not NAME=NUMBER")
-    return normalise_weights(weights, None)
 
 
 class _ArcCosts:
