@@ -107,7 +107,6 @@ def tiny_milp(tiny):
     return evaluator, {tuple(p) for p in points[nondominated_mask(points)]}
 
 
-@pytest.mark.slow  # 12 lexicographic MILP solves: 20-60 s on the shared machine
 @pytest.mark.solver
 @pytest.mark.parametrize("algorithm", ["nsga2", "alns"])
 @pytest.mark.parametrize("variant", ["improved", "benchmark"])

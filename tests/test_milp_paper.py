@@ -104,7 +104,6 @@ def tiny_optima(tiny):
 
 
 @pytest.mark.solver
-@pytest.mark.slow
 def test_both_formulations_agree_on_every_tiny_scenario(tiny, tiny_optima):
     """All 12 scenarios: same proven G1; the paper's schedules are valid and their recomputed
     objectives are the MILP's."""

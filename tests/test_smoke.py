@@ -1,7 +1,6 @@
 """First checks of the shared vocabulary on the shipped instances."""
 
 from conftest import straight_route
-
 from matec.schedule import Schedule, validate_schedule
 
 
@@ -20,4 +19,4 @@ def test_straight_routes_are_valid_when_apart(tiny):
     assert report.ok, report.summary()
     # A1: 3 (depot->K3: (0,4)->(0,3)->(0,2)->(1,2)) + lift 3 + to W1 + 8 + back + 3 + home
     assert report.agv_times["A1"] == a1.finish
-    assert report.objectives.G2 == max(a1.finish, a2.finish)
+    assert max(a1.finish, a2.finish) == report.objectives.G2

@@ -78,7 +78,6 @@ def test_tiny_run_writes_every_file(tiny_run, capsys):
         assert (solved[g] >= solved[f"LB_{g}"]).all()
 
 
-@pytest.mark.slow
 @pytest.mark.timeout(900)
 def test_front_is_the_nondominated_set_of_all_scenarios(tiny_run):
     """Solving every one of the 12 scenarios (in process) gives no vector the front lacks."""
@@ -179,7 +178,6 @@ def test_missing_instance_file(capsys, tmp_path):
     assert "nope.json" in capsys.readouterr().err
 
 
-@pytest.mark.slow
 @pytest.mark.timeout(2400)  # about 80 lexicographic MILP solves, twice the fronts' work
 def test_reference_case_readme_command(tmp_path, capsys):
     """The README's command on the 10x10 case: prints the counts beside the paper's and the front;

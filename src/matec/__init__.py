@@ -6,10 +6,24 @@ vocabulary every module shares.
 
 from matec.errors import MatecError, MatecInputError
 from matec.grid import Cell, CellKind, Grid
-from matec.instance import AGV, Instance, Parameters, Task, Workstation, load_instance, save_instance
+from matec.instance import (
+    AGV,
+    Instance,
+    Parameters,
+    Task,
+    Workstation,
+    load_instance,
+    save_instance,
+)
 from matec.objectives import Objectives
 from matec.scenario import Scenario
-from matec.schedule import Schedule, ValidationReport, load_schedule, save_schedule, validate_schedule
+from matec.schedule import (
+    Schedule,
+    ValidationReport,
+    load_schedule,
+    save_schedule,
+    validate_schedule,
+)
 
 __all__ = [
     "AGV",

@@ -21,7 +21,7 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 from functools import cached_property
 
 import numpy as np
@@ -30,7 +30,7 @@ Cell = tuple[int, int]
 UNREACHABLE = -1
 
 
-class CellKind(str, Enum):
+class CellKind(StrEnum):
     """What a grid cell is."""
 
     FREE = "."

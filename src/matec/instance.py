@@ -143,8 +143,13 @@ def _check_cell_on_grid(grid: Grid, cell: Cell, where: str) -> None:
 
 def _check_ids(items: tuple[Any, ...], where: str, seen: dict[str, str]) -> None:
     for i, item in enumerate(items):
-        if (not isinstance(item.id, str) or not item.id or any(c in item.id for c in ":,|-")
-                or not item.id.isprintable() or any(c.isspace() for c in item.id)):
+        if (
+            not isinstance(item.id, str)
+            or not item.id
+            or any(c in item.id for c in ":,|-")
+            or not item.id.isprintable()
+            or any(c.isspace() for c in item.id)
+        ):
             raise MatecInputError(
                 f"{where}[{i}].id",
                 f"{item.id!r} is not a valid id (non-empty, printable, no spaces, no ':,|-')",
@@ -162,19 +167,20 @@ def _check_parameters(p: Parameters) -> None:
         if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
             raise MatecInputError(
                 f"parameters.{name}",
-                f"must be a positive whole number of seconds, got {_show(value)}"
+                f"must be a positive whole number of seconds, got {_show(value)}",
             )
     for name in ("energy_loaded", "energy_unloaded"):
         value = getattr(p, name)
         if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-            raise MatecInputError(f"parameters.{name}",
-                                  f"must be a positive number, got {_show(value)}")
+            raise MatecInputError(
+                f"parameters.{name}", f"must be a positive number, got {_show(value)}"
+            )
         if not math.isfinite(value):
             raise MatecInputError(f"parameters.{name}", f"must be finite, got {value!r}")
     if p.energy_model not in ENERGY_MODELS:
         raise MatecInputError(
             "parameters.energy_model",
-            f"must be one of {list(ENERGY_MODELS)}, got {_show(p.energy_model)}"
+            f"must be one of {list(ENERGY_MODELS)}, got {_show(p.energy_model)}",
         )
     for name in ("return_to_depot", "allow_idle_agvs"):
         if not isinstance(getattr(p, name), bool):
@@ -217,10 +223,13 @@ def validate(inst: Instance) -> None:
         kind = grid.kind(a.start)
         if kind != CellKind.FREE:
             raise MatecInputError(
-                where, f"cell {list(a.start)} is a {kind.name.lower()} cell; AGVs start on free cells"
+                where,
+                f"cell {list(a.start)} is a {kind.name.lower()} cell; AGVs start on free cells",
             )
         if a.start in starts:
-            raise MatecInputError(where, f"cell {list(a.start)} is also the start of {starts[a.start]}")
+            raise MatecInputError(
+                where, f"cell {list(a.start)} is also the start of {starts[a.start]}"
+            )
         starts[a.start] = a.id
     pods: dict[Cell, str] = {}
     for i, k in enumerate(inst.tasks):
@@ -264,13 +273,23 @@ def _check_reachability(inst: Instance) -> None:
     for i, k in enumerate(inst.tasks):
         if dist[k.pod[1], k.pod[0]] == UNREACHABLE:
             raise MatecInputError(
-                f"tasks[{i}].pod", f"pod {list(k.pod)} of task {k.id} is unreachable from the free cells"
+                f"tasks[{i}].pod",
+                f"pod {list(k.pod)} of task {k.id} is unreachable from the free cells",
             )
 
 
 # ----- JSON -----------------------------------------------------------------------------------
-_TOP_KEYS = {"format", "name", "description", "grid", "workstations", "agvs", "tasks", "aisles",
-             "parameters"}
+_TOP_KEYS = {
+    "format",
+    "name",
+    "description",
+    "grid",
+    "workstations",
+    "agvs",
+    "tasks",
+    "aisles",
+    "parameters",
+}
 _REQUIRED = ("format", "name", "grid", "workstations", "agvs", "tasks")
 
 
@@ -283,9 +302,9 @@ def _show(value: Any) -> str:
 
 
 def _expect(value: Any, kind: type | tuple[type, ...], where: str, what: str) -> Any:
-    if not isinstance(value, kind) or (isinstance(value, bool) and bool not in (
-        kind if isinstance(kind, tuple) else (kind,)
-    )):
+    if not isinstance(value, kind) or (
+        isinstance(value, bool) and bool not in (kind if isinstance(kind, tuple) else (kind,))
+    ):
         raise MatecInputError(where, f"must be {what}, got {_show(value)}")
     return value
 
@@ -299,8 +318,9 @@ def _check_text(value: Any, where: str) -> None:
             try:
                 item.encode("utf-8")
             except UnicodeEncodeError:
-                raise MatecInputError(here, "contains an invalid (lone surrogate) character") \
-                    from None
+                raise MatecInputError(
+                    here, "contains an invalid (lone surrogate) character"
+                ) from None
         elif isinstance(item, list):
             stack.extend((v, f"{here}[{i}]") for i, v in enumerate(item))
         elif isinstance(item, dict):
@@ -324,12 +344,15 @@ def _key(key: str) -> str:
     return key if key.isidentifier() and key.isascii() else json.dumps(key)
 
 
-def _check_keys(obj: Mapping[str, Any], allowed: set[str], required: tuple[str, ...], where: str) -> None:
+def _check_keys(
+    obj: Mapping[str, Any], allowed: set[str], required: tuple[str, ...], where: str
+) -> None:
     for key in obj:
         if key not in allowed:
             prefix = f"{where}." if where else ""
-            raise MatecInputError(f"{prefix}{_key(key)}",
-                                  f"unknown key (allowed: {', '.join(sorted(allowed))})")
+            raise MatecInputError(
+                f"{prefix}{_key(key)}", f"unknown key (allowed: {', '.join(sorted(allowed))})"
+            )
     for key in required:
         if key not in obj:
             prefix = f"{where}." if where else ""
@@ -357,7 +380,7 @@ def _parse_parameters(data: Any) -> Parameters:
 
 
 def _parse_aisles(data: Any) -> dict[Cell, str]:
-    _expect(data, list, "aisles", "a list of {\"id\", \"pods\"}")
+    _expect(data, list, "aisles", 'a list of {"id", "pods"}')
     labels: dict[Cell, str] = {}
     for i, item in enumerate(data):
         here = f"aisles[{i}]"
@@ -367,7 +390,9 @@ def _parse_aisles(data: Any) -> dict[Cell, str]:
         for j, raw in enumerate(_expect(item["pods"], list, f"{here}.pods", "a list of cells")):
             cell = _parse_cell(raw, f"{here}.pods[{j}]")
             if cell in labels:
-                raise MatecInputError(f"{here}.pods[{j}]", f"pod {list(cell)} already has aisle {labels[cell]}")
+                raise MatecInputError(
+                    f"{here}.pods[{j}]", f"pod {list(cell)} already has aisle {labels[cell]}"
+                )
             labels[cell] = label
     return labels
 
@@ -443,8 +468,9 @@ def loads_instance(text: str, *, source: str = "instance") -> Instance:
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise MatecInputError(source, f"malformed JSON at line {exc.lineno} column {exc.colno}: "
-                                      f"{exc.msg}") from None
+        raise MatecInputError(
+            source, f"malformed JSON at line {exc.lineno} column {exc.colno}: {exc.msg}"
+        ) from None
     except RecursionError:
         raise MatecInputError(source, "malformed JSON: nested too deeply") from None
     except ValueError as exc:  # e.g. an integer with more digits than Python converts

@@ -48,7 +48,9 @@ class Scenario:
             if agv_id in by_agv:
                 raise MatecInputError("scenario", f"AGV {agv_id!r} appears twice")
             tasks = tasks.strip()
-            by_agv[agv_id] = () if tasks in ("", IDLE) else tuple(t.strip() for t in tasks.split(","))
+            by_agv[agv_id] = (
+                () if tasks in ("", IDLE) else tuple(t.strip() for t in tasks.split(","))
+            )
         sequences = [by_agv.get(a.id, ()) for a in instance.agvs]
         return cls.from_lists(instance, sequences)
 
@@ -81,7 +83,9 @@ class Scenario:
                 if task not in instance.task_index:
                     raise MatecInputError("scenario", f"unknown task id {task!r} (AGV {agv})")
                 if task in seen:
-                    raise MatecInputError("scenario", f"task {task!r} is given to both {seen[task]} and {agv}")
+                    raise MatecInputError(
+                        "scenario", f"task {task!r} is given to both {seen[task]} and {agv}"
+                    )
                 seen[task] = agv
         missing = [k.id for k in instance.tasks if k.id not in seen]
         if missing:
@@ -90,5 +94,6 @@ class Scenario:
             idle = [agv for agv, seq in self.items() if not seq]
             if idle:
                 raise MatecInputError(
-                    "scenario", f"AGV {idle[0]} has no task and the instance does not allow idle AGVs"
+                    "scenario",
+                    f"AGV {idle[0]} has no task and the instance does not allow idle AGVs",
                 )

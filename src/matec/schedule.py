@@ -130,8 +130,12 @@ def schedule_to_dict(schedule: Schedule) -> dict[str, Any]:
                 item["station"] = e.station
             events.append(item)
         data["agvs"].append(
-            {"id": r.id, "tasks": list(r.tasks), "positions": [list(c) for c in r.positions],
-             "events": events}
+            {
+                "id": r.id,
+                "tasks": list(r.tasks),
+                "positions": [list(c) for c in r.positions],
+                "events": events,
+            }
         )
     if schedule.objectives is not None:
         data["objectives"] = schedule.objectives.as_dict()
@@ -141,8 +145,11 @@ def schedule_to_dict(schedule: Schedule) -> dict[str, Any]:
 
 
 def _cell(value: Any, where: str) -> Cell:
-    if not (isinstance(value, list) and len(value) == 2 and all(
-            isinstance(v, int) and not isinstance(v, bool) for v in value)):
+    if not (
+        isinstance(value, list)
+        and len(value) == 2
+        and all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+    ):
         raise MatecInputError(where, f"must be a cell [x, y], got {json.dumps(value)[:40]}")
     return (value[0], value[1])
 
@@ -156,8 +163,12 @@ def _number(value: Any) -> bool:
 
 
 def _event(e: Any, where: str) -> Event:
-    if not isinstance(e, dict) or not _int(e.get("t")) or not isinstance(e.get("task"), str) \
-            or e.get("kind") not in EVENT_KINDS:
+    if (
+        not isinstance(e, dict)
+        or not _int(e.get("t"))
+        or not isinstance(e.get("task"), str)
+        or e.get("kind") not in EVENT_KINDS
+    ):
         raise MatecInputError(where, "needs integer t, kind lift|station|release, task")
     for key in e:
         if key not in {"t", "kind", "task", "station"}:
@@ -224,7 +235,9 @@ def load_schedule(path: str | Path) -> Schedule:
     except UnicodeDecodeError:
         raise MatecInputError(str(path), "file is not UTF-8 text") from None
     except json.JSONDecodeError as exc:
-        raise MatecInputError(str(path), f"malformed JSON at line {exc.lineno}: {exc.msg}") from None
+        raise MatecInputError(
+            str(path), f"malformed JSON at line {exc.lineno}: {exc.msg}"
+        ) from None
     except (RecursionError, ValueError) as exc:
         raise MatecInputError(str(path), f"malformed JSON: {exc}") from None
     return schedule_from_dict(data)
@@ -251,7 +264,7 @@ def agv_energy(route: AGVRoute, instance: Instance) -> float:
         return 0.0
     loaded = np.zeros(seconds, dtype=bool)
     for a, b in _loaded_intervals(route, instance):
-        loaded[min(max(a, 0), seconds):min(max(b, 0), seconds)] = True
+        loaded[min(max(a, 0), seconds) : min(max(b, 0), seconds)] = True
     charged = np.ones(seconds, dtype=bool)
     if p.energy_model == "per_metre":
         cells = np.asarray(route.positions)
@@ -264,7 +277,9 @@ def agv_energy(route: AGVRoute, instance: Instance) -> float:
 def compute_objectives(schedule: Schedule, instance: Instance) -> Objectives:
     """G1..G4 recomputed from the positions and events."""
     routes = schedule.agvs
-    return Objectives.from_agvs([r.finish for r in routes], [agv_energy(r, instance) for r in routes])
+    return Objectives.from_agvs(
+        [r.finish for r in routes], [agv_energy(r, instance) for r in routes]
+    )
 
 
 # ----- the validator --------------------------------------------------------------------------
@@ -286,8 +301,15 @@ def _check_route_shape(route: AGVRoute, instance: Instance, out: list[Violation]
         return
     start = instance.agv(route.id).start
     if route.positions[0] != start:
-        out.append(Violation("start", f"starts at {list(route.positions[0])}, depot is {list(start)}",
-                             route.id, 0, route.positions[0]))
+        out.append(
+            Violation(
+                "start",
+                f"starts at {list(route.positions[0])}, depot is {list(start)}",
+                route.id,
+                0,
+                route.positions[0],
+            )
+        )
     for t, cell in enumerate(route.positions):
         if not grid.contains(cell):
             out.append(Violation("off_grid", "cell is off the grid", route.id, t, cell))
@@ -296,18 +318,28 @@ def _check_route_shape(route: AGVRoute, instance: Instance, out: list[Violation]
     for t in range(route.finish):
         (x0, y0), (x1, y1) = route.positions[t], route.positions[t + 1]
         if abs(x0 - x1) + abs(y0 - y1) > 1:
-            out.append(Violation("teleport", f"jumps to {[x1, y1]} in one second", route.id, t, (x0, y0)))
+            out.append(
+                Violation("teleport", f"jumps to {[x1, y1]} in one second", route.id, t, (x0, y0))
+            )
 
 
-def _check_events(route: AGVRoute, instance: Instance, out: list[Violation]) -> dict[int, set[Cell]]:
+def _check_events(
+    route: AGVRoute, instance: Instance, out: list[Violation]
+) -> dict[int, set[Cell]]:
     """Event order, dwells and service cells; returns the service cells allowed at each second."""
     p = instance.parameters
     dwell = {"lift": p.lift_time, "station": p.station_time, "release": p.release_time}
     expected = [(kind, task) for task in route.tasks for kind in EVENT_KINDS]
     got = [(e.kind, e.task) for e in route.events]
     if got != expected:
-        out.append(Violation("event_order", f"events {got} do not follow lift, station, release for "
-                             f"each task of {list(route.tasks)} in order", route.id))
+        out.append(
+            Violation(
+                "event_order",
+                f"events {got} do not follow lift, station, release for "
+                f"each task of {list(route.tasks)} in order",
+                route.id,
+            )
+        )
     allowed: dict[int, set[Cell]] = defaultdict(set)
     previous_cell: Cell | None = None
     previous_end = 0
@@ -315,28 +347,63 @@ def _check_events(route: AGVRoute, instance: Instance, out: list[Violation]) -> 
     for e in route.events:
         cell = _event_cell(e, instance)
         if cell is None:
-            out.append(Violation("event", f"{e.kind} event names unknown task/station "
-                                 f"{e.task}/{e.station}", route.id, e.t))
+            out.append(
+                Violation(
+                    "event",
+                    f"{e.kind} event names unknown task/station {e.task}/{e.station}",
+                    route.id,
+                    e.t,
+                )
+            )
             continue
         if e.t < 0:
-            out.append(Violation("event_time", f"{e.kind} of {e.task} starts at negative second "
-                                 f"{e.t}", route.id, e.t, cell))
+            out.append(
+                Violation(
+                    "event_time",
+                    f"{e.kind} of {e.task} starts at negative second {e.t}",
+                    route.id,
+                    e.t,
+                    cell,
+                )
+            )
             continue
         if e.t < previous_end:
-            out.append(Violation("event_time", f"{e.kind} of {e.task} starts at {e.t}, before the "
-                                 f"previous dwell ends at {previous_end}", route.id, e.t, cell))
+            out.append(
+                Violation(
+                    "event_time",
+                    f"{e.kind} of {e.task} starts at {e.t}, before the "
+                    f"previous dwell ends at {previous_end}",
+                    route.id,
+                    e.t,
+                    cell,
+                )
+            )
         for t in range(previous_end, min(e.t, last) + 1):
             allowed[t].update(c for c in (previous_cell, cell) if c is not None)
         end = e.t + dwell[e.kind]
         for t in range(e.t, end + 1):
             allowed[t].add(cell)
             if t > last:
-                out.append(Violation("dwell", f"{e.kind} of {e.task} lasts past the route's end",
-                                     route.id, t, cell))
+                out.append(
+                    Violation(
+                        "dwell",
+                        f"{e.kind} of {e.task} lasts past the route's end",
+                        route.id,
+                        t,
+                        cell,
+                    )
+                )
                 break
             if route.positions[t] != cell:
-                out.append(Violation("dwell", f"{e.kind} of {e.task} needs the AGV at {list(cell)} "
-                                     f"for {dwell[e.kind]} s", route.id, t, route.positions[t]))
+                out.append(
+                    Violation(
+                        "dwell",
+                        f"{e.kind} of {e.task} needs the AGV at {list(cell)} for {dwell[e.kind]} s",
+                        route.id,
+                        t,
+                        route.positions[t],
+                    )
+                )
         previous_cell, previous_end = cell, max(end, previous_end)
     for t in range(previous_end, last + 1):
         if previous_cell is not None:
@@ -344,8 +411,9 @@ def _check_events(route: AGVRoute, instance: Instance, out: list[Violation]) -> 
     return allowed
 
 
-def _check_service_cells(route: AGVRoute, instance: Instance, allowed: dict[int, set[Cell]],
-                         out: list[Violation]) -> None:
+def _check_service_cells(
+    route: AGVRoute, instance: Instance, allowed: dict[int, set[Cell]], out: list[Violation]
+) -> None:
     """Storage and workstation cells only as the origin/destination of the current leg."""
     grid = instance.grid
     for t, cell in enumerate(route.positions):
@@ -354,8 +422,15 @@ def _check_service_cells(route: AGVRoute, instance: Instance, allowed: dict[int,
         kind = grid.kind(cell)
         if kind in (CellKind.STORAGE, CellKind.WORKSTATION) and cell not in allowed.get(t, set()):
             what = "pod cell" if kind == CellKind.STORAGE else "workstation"
-            out.append(Violation("forbidden_cell", f"{what} entered outside its own leg "
-                                 "(not the pod or station being served)", route.id, t, cell))
+            out.append(
+                Violation(
+                    "forbidden_cell",
+                    f"{what} entered outside its own leg (not the pod or station being served)",
+                    route.id,
+                    t,
+                    cell,
+                )
+            )
 
 
 def _check_finish(route: AGVRoute, instance: Instance, out: list[Violation]) -> None:
@@ -364,13 +439,26 @@ def _check_finish(route: AGVRoute, instance: Instance, out: list[Violation]) -> 
     start = instance.agv(route.id).start
     if p.return_to_depot:
         if route.positions and route.positions[-1] != start:
-            out.append(Violation("return_to_depot", f"ends at {list(route.positions[-1])}, not at its "
-                                 f"depot {list(start)}", route.id, route.finish, route.positions[-1]))
+            out.append(
+                Violation(
+                    "return_to_depot",
+                    f"ends at {list(route.positions[-1])}, not at its depot {list(start)}",
+                    route.id,
+                    route.finish,
+                    route.positions[-1],
+                )
+            )
     elif route.events and route.events[-1].kind == "release":
         end = route.events[-1].t + p.release_time
         if route.finish != end:
-            out.append(Violation("finish", f"route ends at {route.finish}, last release ends at {end}",
-                                 route.id, route.finish))
+            out.append(
+                Violation(
+                    "finish",
+                    f"route ends at {route.finish}, last release ends at {end}",
+                    route.id,
+                    route.finish,
+                )
+            )
 
 
 def _check_conflicts(routes: list[AGVRoute], out: list[Violation]) -> None:
@@ -387,22 +475,36 @@ def _check_conflicts(routes: list[AGVRoute], out: list[Violation]) -> None:
             occupants[at(r, t)].append(r.id)
         for cell, ids in occupants.items():
             if len(ids) > 1:
-                out.append(Violation("vertex_conflict", f"AGVs {', '.join(ids)} share a cell",
-                                     ids[0], t, cell))
+                out.append(
+                    Violation(
+                        "vertex_conflict", f"AGVs {', '.join(ids)} share a cell", ids[0], t, cell
+                    )
+                )
         if t == horizon:
             break
         moves = {(at(r, t), at(r, t + 1)): r.id for r in routes if at(r, t) != at(r, t + 1)}
         for (u, v), agv in moves.items():
             other = moves.get((v, u))
             if other is not None and agv < other:
-                out.append(Violation("swap_conflict", f"AGVs {agv} and {other} swap cells "
-                                     f"{list(u)} <-> {list(v)}", agv, t, u))
+                out.append(
+                    Violation(
+                        "swap_conflict",
+                        f"AGVs {agv} and {other} swap cells {list(u)} <-> {list(v)}",
+                        agv,
+                        t,
+                        u,
+                    )
+                )
 
 
-def _check_assignment(schedule: Schedule, instance: Instance, out: list[Violation]) -> list[AGVRoute]:
+def _check_assignment(
+    schedule: Schedule, instance: Instance, out: list[Violation]
+) -> list[AGVRoute]:
     """Every instance AGV exactly once, every task exactly once; returns the known routes."""
     if schedule.instance and schedule.instance != instance.name:
-        out.append(Violation("instance", f"schedule is for {schedule.instance!r}, not {instance.name!r}"))
+        out.append(
+            Violation("instance", f"schedule is for {schedule.instance!r}, not {instance.name!r}")
+        )
     known: list[AGVRoute] = []
     ids = [r.id for r in schedule.agvs]
     for r in schedule.agvs:
@@ -412,7 +514,9 @@ def _check_assignment(schedule: Schedule, instance: Instance, out: list[Violatio
             known.append(r)  # a repeated AGV is reported below and judged by its first route
     for a in instance.agvs:
         if ids.count(a.id) != 1:
-            out.append(Violation("agv_count", f"AGV appears {ids.count(a.id)} times (must be once)", a.id))
+            out.append(
+                Violation("agv_count", f"AGV appears {ids.count(a.id)} times (must be once)", a.id)
+            )
     served: dict[str, list[str]] = defaultdict(list)
     for r in known:
         for k in r.tasks:
@@ -421,12 +525,18 @@ def _check_assignment(schedule: Schedule, instance: Instance, out: list[Violatio
                 out.append(Violation("unknown_task", f"unknown task id {k!r}", r.id))
     for k in instance.tasks:
         if len(served[k.id]) != 1:
-            out.append(Violation("task_count", f"task {k.id} served {len(served[k.id])} times "
-                                 "(must be exactly once)"))
+            out.append(
+                Violation(
+                    "task_count",
+                    f"task {k.id} served {len(served[k.id])} times (must be exactly once)",
+                )
+            )
     if not instance.parameters.allow_idle_agvs:
         for r in known:
             if not r.tasks:
-                out.append(Violation("idle_agv", "AGV has no task but idle AGVs are not allowed", r.id))
+                out.append(
+                    Violation("idle_agv", "AGV has no task but idle AGVs are not allowed", r.id)
+                )
     return known
 
 
@@ -447,8 +557,9 @@ def validate_schedule(schedule: Schedule, instance: Instance) -> ValidationRepor
     energies = {r.id: agv_energy(r, instance) for r in valid_routes}
     objectives = Objectives.from_agvs(list(times.values()), list(energies.values()))
     if schedule.objectives is not None:
-        for name, stated, real in zip(OBJECTIVE_NAMES, schedule.objectives.as_tuple(),
-                                      objectives.as_tuple(), strict=True):
+        for name, stated, real in zip(
+            OBJECTIVE_NAMES, schedule.objectives.as_tuple(), objectives.as_tuple(), strict=True
+        ):
             if not abs(stated - real) <= OBJECTIVE_TOLERANCE * max(1.0, abs(real)):  # NaN too
                 out.append(Violation("objective", f"{name} stated {stated:g}, recomputed {real:g}"))
     return ValidationReport(out, objectives, times, energies)
