@@ -446,3 +446,25 @@ def test_damaged_schedules_never_crash_the_validator(tiny, data):
         return
     report = validate_schedule(schedule, tiny)
     assert isinstance(report.ok, bool)
+
+
+def test_idle_agv_must_stay_parked(tiny):
+    """With idle AGVs allowed, an idle AGV parked at its depot is fine; one that wanders is not."""
+    from dataclasses import replace
+
+    from conftest import straight_route
+
+    from matec.schedule import AGVRoute, Schedule, validate_schedule
+
+    instance = replace(tiny, parameters=replace(tiny.parameters, allow_idle_agvs=True))
+    worker = straight_route(instance, "A1", ("K3", "K1", "K2"))
+    depot = instance.agv("A2").start
+    parked = AGVRoute("A2", (), [depot], [])
+    report = validate_schedule(Schedule(instance.name, [worker, parked]), instance)
+    assert report.ok, report.summary()
+    assert report.agv_times["A2"] == 0 and report.agv_energies["A2"] == 0
+    step = (depot[0] - 1, depot[1])
+    wandering = AGVRoute("A2", (), [depot, step, depot], [])
+    report = validate_schedule(Schedule(instance.name, [worker, wandering]), instance)
+    assert [v.kind for v in report.violations] == ["idle_moved"]
+    assert report.violations[0].agv == "A2"

@@ -531,12 +531,15 @@ def _check_assignment(
                     f"task {k.id} served {len(served[k.id])} times (must be exactly once)",
                 )
             )
-    if not instance.parameters.allow_idle_agvs:
-        for r in known:
-            if not r.tasks:
-                out.append(
-                    Violation("idle_agv", "AGV has no task but idle AGVs are not allowed", r.id)
-                )
+    for r in known:
+        if r.tasks:
+            continue
+        if not instance.parameters.allow_idle_agvs:
+            out.append(Violation("idle_agv", "AGV has no task but idle AGVs are not allowed", r.id))
+        elif len(r.positions) > 1:
+            out.append(
+                Violation("idle_moved", "an idle AGV stays parked at its depot (finish 0)", r.id)
+            )
     return known
 
 
