@@ -453,7 +453,6 @@ def test_idle_agv_must_stay_parked(tiny):
     from dataclasses import replace
 
     from conftest import straight_route
-
     from matec.schedule import AGVRoute, Schedule, validate_schedule
 
     instance = replace(tiny, parameters=replace(tiny.parameters, allow_idle_agvs=True))
