@@ -279,6 +279,12 @@ def _run_scip(path: Path, s: SolverSettings) -> tuple[str, float | None, float |
     return status, model.getObjVal(), model.getDualbound(), values
 
 
+#: Extra HiGHS options set on every direct-backend model after the ones from SolverSettings.
+#: Empty: no option tried beat HiGHS' defaults on the staged models (scripts/bench_milp_tuning.py
+#: sets them per variant; see models/staged.md).
+HIGHS_OPTIONS: dict[str, Any] = {}
+
+
 class DirectHighs:
     """A :class:`~matec.milp.formulation.LinearModel` loaded straight into highspy.
 
@@ -342,6 +348,8 @@ class DirectHighs:
             h.setOptionValue("time_limit", float(settings.time_limit))
         if settings.threads:
             h.setOptionValue("threads", int(settings.threads))
+        for key, val in HIGHS_OPTIONS.items():
+            h.setOptionValue(key, val)
         h.passModel(lp)
         self.h = h
         self.x: Any = None
