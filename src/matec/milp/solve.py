@@ -29,6 +29,9 @@ from matec.scenario import Scenario
 from matec.schedule import Schedule, validate_schedule
 
 LEX_ORDER = ("G1", "G3", "G2", "G4")
+#: rebuild the model with the first level's containment deadlines before the later levels
+#: (exact; measured by scripts/bench_milp_tuning.py, variant ``noshrink``)
+SHRINK_LATER_LEVELS = True
 OBJECTIVE_MODES = ("lex", "weighted", *OBJECTIVE_NAMES)
 
 
@@ -211,6 +214,16 @@ class _DirectHandle:
 
     def extract(self) -> Schedule:
         return self.lm.extract(self.solver.x)
+
+    def adopt(self, schedule: Schedule) -> None:
+        """Make ``schedule`` the current solution and the next solve's start."""
+        import numpy as np
+
+        if self.lm.encode is None:
+            raise ValueError("no encoder")
+        x = self.lm.encode(schedule)
+        self.solver.x = np.concatenate([x, [schedule.objectives.G2, schedule.objectives.G4]])
+        self.solver.set_start(self.solver.x)
 
     def give_start(self, schedule: Schedule) -> None:
         if self.lm.encode is None:
@@ -420,6 +433,32 @@ def _descend_g2(search: _Search, handle: Any, current: float) -> tuple[float, st
         value = handle.values().G2
 
 
+def _shrink_to_level(search: _Search, handle: Any, weights: dict[str, float], value: float) -> Any:
+    """A smaller model for the later levels, once the first level's optimum is known.
+
+    Every schedule with ``w.G <= value`` has each AGV finish by
+    :func:`~matec.milp.horizon.containment_deadlines` (the same argument as the horizon proof),
+    so the model rebuilt with those deadlines still holds every candidate of the later levels.
+    It is rebuilt only when some deadline shrinks (direct backend); the first level's solution
+    becomes its current solution and start (returns the handle to use).
+    """
+    needed = hz.containment_deadlines(search.hb, weights, value)
+    busy = search.hb.busy()
+    if needed is None or all(needed[a] >= handle.deadlines[a] for a in busy):
+        return handle
+    if not hasattr(handle, "adopt"):
+        return handle
+    schedule = handle.extract()
+    schedule.objectives = handle.values()
+    smaller = search.build({a: min(needed[a], handle.deadlines[a]) for a in busy})
+    try:
+        smaller.adopt(schedule)
+    except ValueError:
+        return handle
+    search.log.append(f"later levels on deadlines {smaller.deadlines} (first level {value:g})")
+    return smaller
+
+
 def level_floor(hb: hz.HorizonBounds, name: str, fixed: dict[str, float]) -> float:
     """A lower bound of objective ``name`` given the values of the levels already fixed.
 
@@ -491,6 +530,13 @@ def solve_scenario(
     if outcome.has_solution:
         level_values.append(hz.weighted(attempt.values(), levels[0]))
         fixed = {next(iter(levels[0])): level_values[0]}
+        if (
+            SHRINK_LATER_LEVELS
+            and len(levels) > 1
+            and outcome.status == "optimal"
+            and proof.get("contained")
+        ):
+            attempt = _shrink_to_level(search, attempt, levels[0], level_values[0])
         for prev, w in zip(levels, levels[1:], strict=False):
             name = next(iter(prev))
             attempt.bound_above(name, level_values[-1])

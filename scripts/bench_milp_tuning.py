@@ -1,0 +1,129 @@
+"""HiGHS option tuning for the staged lexicographic MILP, side by side in one run.
+
+Every variant solves the same fixed sample of reference-case scenarios (a seeded random draw plus
+known slow ones) lexicographically on the direct highspy backend; per variant it prints the
+median / mean / max wall time, the ratio to the baseline per scenario and whether the optimum
+(G1, G3, G2, G4) is identical to the baseline's. Raw rows go to a CSV.
+
+Usage: ``python scripts/bench_milp_tuning.py [--n 9] [--variants a,b] [--time-limit 60]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from tqdm import tqdm
+
+from matec.instance import load_instance
+from matec.milp import solve as solve_module
+from matec.milp import solvers
+from matec.milp.formulation import SolverSettings
+from matec.milp.solve import solve_scenario
+from matec.relaxation.enumerate import enumerate_scenarios
+from matec.scenario import Scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+SLOW = ["A1:K2,K3|A2:K1|A3:K5,K4", "A1:K2,K3|A2:K5,K4|A3:K1", "A1:K3,K2|A2:K1|A3:K5,K4"]
+
+#: variant name -> (HiGHS options, SolverSettings overrides)
+VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
+    "base": ({}, {}),
+    "ipm": ({"solver": "ipm"}, {}),
+    "ipm_nox": ({"solver": "ipm", "run_crossover": "off"}, {}),
+    "mlp_ipm": ({"mip_lp_solver": "ipm"}, {}),
+    "norestart": ({"mip_allow_restart": False}, {}),
+    "primal": ({"simplex_strategy": 4}, {}),
+    "heur0": ({"mip_heuristic_effort": 0.0}, {}),
+    "heur2": ({"mip_heuristic_effort": 0.2}, {}),
+    "nosym": ({"mip_detect_symmetry": False}, {}),
+    "age5": ({"mip_lp_age_limit": 5}, {}),
+    "thr2": ({"threads": 2, "parallel": "on"}, {"threads": 2}),
+    "nostart": ({}, {"mip_start": False}),
+    "presolve": ({}, {"presolve": "on"}),
+    "noshrink": ({}, {}),  # later levels on the first level's model (the former default)
+}
+
+
+def run(
+    instance: Any, scenario: Scenario, name: str, options: dict, overrides: dict, limit: float
+) -> dict:
+    """One lexicographic solve of variant ``name`` under its HiGHS options and overrides."""
+    solvers.HIGHS_OPTIONS.clear()
+    solvers.HIGHS_OPTIONS.update(options)
+    solve_module.SHRINK_LATER_LEVELS = name != "noshrink"
+    settings = SolverSettings(**{"time_limit": limit, **overrides})
+    start = time.perf_counter()
+    result = solve_scenario(instance, scenario, settings=settings)
+    wall = time.perf_counter() - start
+    o = result.objectives
+    return {
+        "wall": wall,
+        "status": result.status,
+        "value": None if o is None else (o.G1, round(o.G3, 6), o.G2, round(o.G4, 6)),
+        "solve": result.stats.get("solve_seconds"),
+        "variables": result.stats.get("variables"),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--instance", default=str(ROOT / "instances" / "paper-10x10-5t-3a.json"))
+    parser.add_argument("--n", type=int, default=9, help="random scenarios besides the slow ones")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--time-limit", type=float, default=60.0)
+    parser.add_argument("--variants", default=",".join(VARIANTS))
+    parser.add_argument("--no-slow", action="store_true", help="leave out the known slow ones")
+    parser.add_argument("--keys", default="", help="'/'-separated scenario keys instead")
+    parser.add_argument("--out", default="milp_tuning_bench.csv")
+    args = parser.parse_args()
+    instance = load_instance(args.instance)
+    if args.keys:
+        sample = [Scenario.from_key(instance, k) for k in args.keys.split("/")]
+    else:
+        scenarios = list(enumerate_scenarios(instance, method="direct"))
+        rng = np.random.default_rng(args.seed)
+        picks = rng.choice(len(scenarios), args.n, replace=False)
+        slow = [] if args.no_slow else SLOW
+        sample = [Scenario.from_key(instance, k) for k in slow] + [scenarios[i] for i in picks]
+    names = ["base"] + [v for v in args.variants.split(",") if v and v != "base"]
+    rows = []
+    for scenario in tqdm(sample, desc="scenarios"):
+        for name in names:
+            options, overrides = VARIANTS[name]
+            rows.append(
+                {
+                    "scenario": scenario.key,
+                    "variant": name,
+                    **run(instance, scenario, name, options, overrides, args.time_limit),
+                }
+            )
+            pd.DataFrame(rows).to_csv(args.out, index=False)
+    solvers.HIGHS_OPTIONS.clear()
+    table = pd.DataFrame(rows)
+    wide = table.pivot(index="scenario", columns="variant", values="wall")[names]
+    print(wide.round(2).to_string())
+    base = table[table.variant == "base"].set_index("scenario")
+    print(
+        f"\n{'variant':>10} {'median':>7} {'mean':>7} {'max':>7} {'ratio med':>9} "
+        f"{'proven':>6} {'same opt':>8}"
+    )
+    for name in names:
+        sub = table[table.variant == name].set_index("scenario")
+        ratio = (sub.wall / base.wall).dropna()
+        same = sum(sub.value[k] == base.value[k] for k in sub.index)
+        print(
+            f"{name:>10} {sub.wall.median():7.2f} {sub.wall.mean():7.2f} {sub.wall.max():7.2f} "
+            f"{statistics.median(ratio):9.2f} {(sub.status == 'optimal').sum():6d} "
+            f"{same:4d}/{len(sub)}"
+        )
+    print(f"raw rows: {args.out}")
+
+
+if __name__ == "__main__":
+    main()
