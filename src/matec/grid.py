@@ -18,7 +18,6 @@ end cells allowed to be service cells.
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -113,6 +112,45 @@ class Grid:
         """The free 4-neighbours of a cell."""
         return [n for n in self.neighbours(cell) if self.is_free(n)]
 
+    def index(self, cell: Cell) -> int:
+        """Row-major integer index of ``(x, y)``."""
+        return cell[1] * self.width + cell[0]
+
+    @cached_property
+    def free_flat(self) -> tuple[bool, ...]:
+        """Free-floor flag of every cell, by :meth:`index`."""
+        return tuple(bool(v) for v in self.free_mask.ravel())
+
+    @cached_property
+    def neighbour_table(self) -> tuple[tuple[int, ...], ...]:
+        """Indices of the non-obstacle 4-neighbours of every cell, by :meth:`index`."""
+        table = []
+        for y in range(self.height):
+            for x in range(self.width):
+                table.append(tuple(self.index(n) for n in self.neighbours((x, y))
+                                   if self.rows[n[1]][n[0]] != CellKind.OBSTACLE.value))
+        return tuple(table)
+
+    def distances_flat(self, source: Cell) -> list[int]:
+        """:meth:`distances_from` as a flat list by :meth:`index` (the fast path for searches)."""
+        start = self.index(source)
+        free, neighbours = self.free_flat, self.neighbour_table
+        dist = [UNREACHABLE] * (self.width * self.height)
+        dist[start] = 0
+        frontier, d = [start], 0
+        while frontier:
+            d += 1
+            reached = []
+            for cell in frontier:
+                if cell != start and not free[cell]:
+                    continue  # a service cell ends a path
+                for n in neighbours[cell]:
+                    if dist[n] == UNREACHABLE:
+                        dist[n] = d
+                        reached.append(n)
+            frontier = reached
+        return dist
+
     def distances_from(self, source: Cell) -> np.ndarray:
         """Shortest step counts ``[y, x]`` from ``source`` under the movement rule.
 
@@ -120,19 +158,8 @@ class Grid:
         (storage, workstation), which are reached but never passed through. Unreachable cells and
         obstacles hold :data:`UNREACHABLE`.
         """
-        dist = np.full((self.height, self.width), UNREACHABLE, dtype=np.int64)
-        dist[source[1], source[0]] = 0
-        queue: deque[Cell] = deque([source])
-        while queue:
-            cell = queue.popleft()
-            if cell != source and not self.is_free(cell):
-                continue  # a service cell ends a path
-            d = dist[cell[1], cell[0]] + 1
-            for nxt in self.neighbours(cell):
-                if dist[nxt[1], nxt[0]] == UNREACHABLE and self.kind(nxt) != CellKind.OBSTACLE:
-                    dist[nxt[1], nxt[0]] = d
-                    queue.append(nxt)
-        return dist
+        flat = np.asarray(self.distances_flat(source), dtype=np.int64)
+        return flat.reshape(self.height, self.width)
 
     def shortest_path(self, source: Cell, target: Cell) -> list[Cell] | None:
         """One shortest path ``[source, ..., target]`` under the movement rule, or None."""

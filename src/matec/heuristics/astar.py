@@ -24,7 +24,7 @@ import numpy as np
 
 from matec.aisles import find_aisles
 from matec.errors import MatecInputError
-from matec.grid import UNREACHABLE, Cell, CellKind
+from matec.grid import UNREACHABLE, Cell
 from matec.heuristics.reservation import ReservationTable
 from matec.instance import Instance
 from matec.travel import TravelGraph
@@ -36,16 +36,12 @@ class Space:
     """Integer-indexed cells of one instance: neighbours, aisles, distance maps (cached)."""
 
     def __init__(self, instance: Instance) -> None:
-        grid = instance.grid
+        grid = self._grid = instance.grid
         self.width, self.height = grid.width, grid.height
         self.n_cells = self.width * self.height
         self.travel: TravelGraph = _SpaceTravelGraph(instance, self)
-        self.free = [grid.is_free(self.cell(i)) for i in range(self.n_cells)]
-        self.neighbours: list[tuple[int, ...]] = []
-        for i in range(self.n_cells):
-            cell = self.cell(i)
-            self.neighbours.append(tuple(
-                self.index(n) for n in grid.neighbours(cell) if grid.kind(n) != CellKind.OBSTACLE))
+        self.free = grid.free_flat
+        self.neighbours = grid.neighbour_table
         self.aisle = [-1] * self.n_cells
         for number, aisle in enumerate(find_aisles(grid)):
             for cell in aisle.cells:
@@ -64,31 +60,8 @@ class Space:
         """Exact movement-rule distances of every cell to ``dest`` (-1: unreachable)."""
         dist = self._dist.get(dest)
         if dist is None:
-            dist = self._bfs(dest)
+            dist = self._grid.distances_flat(self.cell(dest))
             self._dist[dest] = dist
-        return dist
-
-    def _bfs(self, source: int) -> list[int]:
-        """Breadth-first distances from ``source`` under the movement rule, on integer indices.
-
-        Same result as :meth:`matec.grid.Grid.distances_from` (tested), several times faster:
-        paths run over free cells; the source and the last cell may be service cells.
-        """
-        dist = [-1] * self.n_cells
-        dist[source] = 0
-        free, nbrs = self.free, self.neighbours
-        frontier, d = [source], 0
-        while frontier:
-            d += 1
-            reached = []
-            for cell in frontier:
-                if cell != source and not free[cell]:
-                    continue
-                for n in nbrs[cell]:
-                    if dist[n] < 0:
-                        dist[n] = d
-                        reached.append(n)
-            frontier = reached
         return dist
 
     def manhattan_to(self, dest: int) -> list[int]:
@@ -100,7 +73,7 @@ class Space:
 
 
 class _SpaceTravelGraph(TravelGraph):
-    """The instance's travel graph, answering distances from the space's fast BFS maps."""
+    """The instance's travel graph, answering from the space's cached maps (one BFS per cell)."""
 
     def __init__(self, instance: Instance, space: Space) -> None:
         super().__init__(instance)
