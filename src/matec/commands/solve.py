@@ -13,6 +13,10 @@ if TYPE_CHECKING:
     from matec.milp.formulation import SolverSettings
     from matec.refine.evaluation import Evaluation
 
+# Per MILP solver call in `matec solve` / `matec validate`: the reference case's hardest
+# lexicographic solve takes 83-134 s alone on a 2-core machine, so 60 s would leave it unproven.
+EXACT_TIME_LIMIT = 300.0
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``matec solve``."""
@@ -36,9 +40,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                      help="solve each scenario's own non-dominated set (epsilon-constraint) "
                      "instead of its lexicographic optimum: the result is the exact front of the "
                      "whole problem")
-    run.add_argument("--time-limit", type=float, metavar="S",
-                     help="time limit per MILP solver call in seconds (default: the MILP's "
-                     "default)")
+    run.add_argument("--time-limit", type=float, metavar="S", default=EXACT_TIME_LIMIT,
+                     help="time limit per MILP solver call in seconds (default "
+                     f"{EXACT_TIME_LIMIT:g}: enough to prove the reference case's hardest "
+                     "scenario on a 2-core machine); a solve that hits it is reported unproven")
     where = parser.add_argument_group("execution")
     where.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="N",
                        help="local worker processes (default: number of CPUs; 0 = in this process)")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from matec.commands.solve import EXACT_TIME_LIMIT
 from matec.errors import MatecInputError
 
 
@@ -33,8 +34,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     exact.add_argument("--per-scenario-front", action="store_true",
                        help="exact front of the whole problem (each scenario's own "
                        "non-dominated set) instead of the scenarios' lexicographic optima")
-    exact.add_argument("--time-limit", type=float, metavar="S",
-                       help="time limit per MILP solver call (default: the MILP's default)")
+    exact.add_argument("--time-limit", type=float, metavar="S", default=EXACT_TIME_LIMIT,
+                       help=f"time limit per MILP solver call (default {EXACT_TIME_LIMIT:g}, as "
+                       "for matec solve)")
     exact.add_argument("--workers", type=int, default=0, metavar="N",
                        help="worker processes for the MILP solves (default 0: in this process)")
     exact.add_argument("--store", metavar="PATH",
