@@ -14,8 +14,9 @@ from matec.refine.store import ResultStore
 
 
 def bound_plus_noise(instance, key, mode, settings):  # noqa: ANN001
-    """A cheap stand-in for the MILP (plumbing tests only): the bound plus a key-dependent delay
-    of 0..6 s, as if the AGVs had waited; energies grow with it at the unloaded rate."""
+    """A cheap stand-in for the MILP (plumbing tests only): the MDTSP bound plus a key-dependent
+    delay of 0..6 s, as if the AGVs had waited; energies grow with it at the unloaded rate. Runs
+    with it use the MDTSP bound table (the capacity bounds can exceed these points)."""
     from matec.relaxation.bounds import scenario_bound
     from matec.scenario import Scenario
 
@@ -71,7 +72,8 @@ def test_failed_solves_in_a_pool_are_recorded_and_the_run_goes_on(reference, tmp
     the other solves finish and the front is built from them."""
     store = tmp_path / "r.sqlite"
     result = solve_front(reference, method="algorithm1", workers=2, store=store,
-                         evaluate=crash_when_a1_starts_with_k1)
+                         evaluate=crash_when_a1_starts_with_k1,
+                         bounds=bound_table(reference, "mdtsp"))
     errors = [k for k, e in result.evaluations.items() if e.status == "error"]
     assert errors and all(k.startswith("A1:K1,") for k in errors)
     assert all("simulated solver crash" in result.evaluations[k].message for k in errors)
@@ -89,7 +91,7 @@ class Interrupt(KeyboardInterrupt):
 def test_interrupted_run_resumes_with_the_same_front(reference, tmp_path, workers):
     """Stop a run (as Ctrl-C would) after 5 new solves: they are in the store; the resumed run
     reuses them, solves only the rest and finds the front of an uninterrupted run."""
-    bounds = bound_table(reference)
+    bounds = bound_table(reference, "mdtsp")  # what bound_plus_noise adds to
     whole = solve_front(reference, method="prune", workers=workers, evaluate=bound_plus_noise,
                         bounds=bounds)
     seen = []

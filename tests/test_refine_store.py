@@ -114,7 +114,7 @@ def bound_plus_one(instance, key, mode, settings):  # noqa: ANN001
 def test_second_run_reads_the_store(tmp_path, reference, fresh):
     """A repeated refinement takes every result from the store (no new solve) and finds the same
     front; with ``fresh`` it ignores the store and solves everything again."""
-    bounds = bound_table(reference)
+    bounds = bound_table(reference, "mdtsp")  # what bound_plus_one adds to
     with ResultStore(tmp_path / "r.sqlite") as store:
         first = algorithm1(bounds, SolveRunner(reference, InlineExecutor(), evaluate=bound_plus_one,
                                                store=store))

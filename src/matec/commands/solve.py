@@ -36,6 +36,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--order", choices=("sum", "lex"), default="sum",
                      help="bound-and-prune order: sum of normalised bounds (default) or "
                      "lexicographic")
+    run.add_argument("--relaxation", choices=("auto", "capacity", "mdtsp"), default="auto",
+                     help="lower bounds: mdtsp (the paper's collision-free relaxation), capacity "
+                     "(plus one AGV at a time per workstation: tighter, never lower) or auto "
+                     "(capacity where affordable; default)")
     run.add_argument("--per-scenario-front", action="store_true",
                      help="solve each scenario's own non-dominated set (epsilon-constraint) "
                      "instead of its lexicographic optimum: the result is the exact front of the "
@@ -87,8 +91,9 @@ def run_solve(args: argparse.Namespace) -> int:
     mode = "front" if args.per_scenario_front else "lex"
     spec = ExecutorSpec(workers=args.workers, scheduler=args.scheduler)
     started = time.perf_counter()
-    bounds = bound_table(instance)
-    print(f"{instance.name}: {len(bounds)} scenarios with lower bounds; method {args.method}, "
+    bounds = bound_table(instance, args.relaxation)
+    print(f"{instance.name}: {len(bounds)} scenarios with {bounds.attrs['relaxation']} lower "
+          f"bounds; method {args.method}, "
           f"per-scenario {mode}, {spec.describe()}", flush=True)
     bars: list[tqdm] = []  # created when the solves start (not before a setup error)
 

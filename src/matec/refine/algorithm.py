@@ -53,15 +53,38 @@ G = list(OBJECTIVE_NAMES)
 
 
 # ----- the table of all scenarios --------------------------------------------------------------
-def bound_table(instance: Instance) -> pd.DataFrame:
-    """All scenarios of the instance with their relaxation bounds: columns key, G1..G4.
+RELAXATIONS = ("auto", "capacity", "mdtsp")
 
-    Thin wrapper over :func:`matec.relaxation.enumerate.scenario_table` (numpy, chunked).
+
+def bound_table(instance: Instance, relaxation: str = "auto") -> pd.DataFrame:
+    """All scenarios of the instance with their lower bounds: columns key, G1..G4.
+
+    ``relaxation``: ``"mdtsp"`` is the paper's collision-free relaxation
+    (:func:`matec.relaxation.enumerate.scenario_table`); ``"capacity"`` adds the workstations'
+    capacity (:mod:`matec.relaxation.capacity`, never lower, often much closer to the true
+    points); ``"auto"`` takes ``capacity`` where it is affordable and ``mdtsp`` elsewhere.
+    The table's ``attrs["relaxation"]`` says which one was used.
     """
+    from matec.relaxation import capacity
     from matec.relaxation.enumerate import scenario_table
+    from matec.relaxation.vectorised import encode
+    from matec.scenario import Scenario
 
-    table = scenario_table(instance)
-    return table[["key", *G]].reset_index(drop=True)
+    if relaxation not in RELAXATIONS:
+        raise ValueError(f"relaxation must be one of {RELAXATIONS}, got {relaxation!r}")
+    table = scenario_table(instance)[["key", *G]].reset_index(drop=True)
+    used = "mdtsp"
+    if relaxation != "mdtsp" and len(table):
+        costs = capacity.StationCosts.from_instance(instance)
+        perms, counts = encode(costs.base, (Scenario.from_key(instance, k) for k in table["key"]))
+        if relaxation == "capacity" or capacity.affordable(costs, counts):
+            tight = capacity.capacity_bounds(costs, perms, counts)
+            table["G1"] = tight[:, 0].astype(np.int64)
+            table["G2"] = tight[:, 1].astype(np.int64)
+            table["G3"], table["G4"] = tight[:, 2], tight[:, 3]
+            used = "capacity"
+    table.attrs["relaxation"] = used
+    return table
 
 
 # ----- results ---------------------------------------------------------------------------------
@@ -96,6 +119,11 @@ class Refinement:
     wall: float
     order: str = ""
     extra: dict = field(default_factory=dict)
+
+    @property
+    def relaxation(self) -> str:
+        """Which lower bounds the table holds (:func:`bound_table`), ``"given"`` if unknown."""
+        return str(self.bounds.attrs.get("relaxation", "given"))
 
     @property
     def solved_keys(self) -> list[str]:

@@ -130,7 +130,7 @@ def format_report(result: Refinement, *, paper_reference: bool = True) -> str:
                  counts_frame(result, with_paper=paper_reference).to_string(index=False), ""]
     parts += proof_lines(result)
     order = f" ({result.order} order)" if result.order else ""
-    parts.append(f"method {result.method}{order}, "
+    parts.append(f"method {result.method}{order}, {result.relaxation} lower bounds, "
                  f"per-scenario objective {result.mode}, wall time {result.wall:.2f} s")
     return "\n".join(parts)
 
@@ -154,6 +154,7 @@ def write_outputs(result: Refinement, out: str | Path, *, extra: dict[str, Any] 
             path.write_text(json.dumps(point.schedule, indent=1) + "\n", encoding="utf-8")
             written.append(path)
     summary = {"method": result.method, "order": result.order, "mode": result.mode,
+               "relaxation": result.relaxation,
                "counts": result.counts(), "paper_counts": PAPER_COUNTS, "exact": result.exact,
                "unresolved": result.unresolved, "wall_seconds": round(result.wall, 3),
                **(extra or {})}
