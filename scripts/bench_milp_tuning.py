@@ -47,6 +47,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "nostart": ({}, {"mip_start": False}),
     "presolve": ({}, {"presolve": "on"}),
     "noshrink": ({}, {}),  # later levels on the first level's model (the former default)
+    "mdtsp": ({}, {"relaxation": "mdtsp"}),  # deadlines from MDTSP bounds (the former default)
 }
 
 

@@ -1,8 +1,9 @@
 """Benchmark of the two-stage refinement (issue 5).
 
 1. The reference case (instances/paper-10x10-5t-3a.json): wall time of the whole refinement and
-   the number of MILP solves of Algorithm 1 vs bound-and-prune (both orders), side by side, each
-   from scratch (a fresh store), plus a check that all fronts are equal.
+   the number of MILP solves of Algorithm 1 vs bound-and-prune (both orders), with the capacity
+   bounds and with the paper's MDTSP bounds, side by side, each from scratch (a fresh store),
+   plus a check that all fronts are equal.
 2. The paper's 21 x 47 layout with growing task subsets (tasks x AGVs, default 5/3, 6/3, 7/3, 8/3,
    tasks spread by a seed): `matec solve --method prune` in a child process under a time cap per
    size (default 600 s), to find the largest instance whose exact front is found in time.
@@ -30,8 +31,12 @@ REFERENCE = ROOT / "instances" / "paper-10x10-5t-3a.json"
 VARIANTS = (("algorithm1", "sum"), ("prune", "sum"), ("prune", "lex"))
 
 
-def bench_reference(workers: int, store: Path | None) -> pd.DataFrame:
-    """Each method on the reference case: wall time, MILP solves needed, front.
+def bench_reference(workers: int, store: Path | None,
+                    relaxations: tuple[str, ...] = ("capacity", "mdtsp")) -> pd.DataFrame:
+    """Each method x lower bound on the reference case: wall time, MILP solves needed, front.
+
+    ``relaxations``: the bound tables compared side by side (``capacity``: ours, ``mdtsp``: the
+    paper's relaxation); the MILP is the same in all runs.
 
     ``store=None``: every method from scratch (a fresh temporary store each), so the wall times
     compare. With a store, results are shared and kept between runs: the number of MILP solves
@@ -42,18 +47,20 @@ def bench_reference(workers: int, store: Path | None) -> pd.DataFrame:
 
     instance = load_instance(REFERENCE)
     rows, fronts = [], {}
-    for method, order in VARIANTS:
+    runs = [(r, m, o) for r in relaxations for m, o in VARIANTS]
+    for relaxation, method, order in runs:
         with tempfile.TemporaryDirectory() as tmp:
             started = time.perf_counter()
-            bounds = bound_table(instance)
+            bounds = bound_table(instance, relaxation)
             result = solve_front(instance, method=method, order=order, workers=workers,
                                  store=store or Path(tmp) / "r.sqlite", bounds=bounds,
                                  stored_first=False)
             wall = time.perf_counter() - started
         counts = result.counts()
-        fronts[(method, order)] = result.distinct_vectors
+        fronts[(relaxation, method, order)] = result.distinct_vectors
         solved = max(result.stats.solved, 1)
-        rows.append({"method": method, "order": order if method == "prune" else "-",
+        rows.append({"bounds": relaxation, "method": method,
+                     "order": order if method == "prune" else "-",
                      "workers": workers, "wall_s": round(wall, 2),
                      "milp_solves": counts["candidates_solved"], "new": counts["new_solves"],
                      "reused": counts["reused"],
@@ -63,8 +70,10 @@ def bench_reference(workers: int, store: Path | None) -> pd.DataFrame:
                      "front_vectors": counts["front_vectors"], "exact": result.exact})
         print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
     table = pd.DataFrame(rows)
-    base = fronts[VARIANTS[0]]
-    table["same_front_as_algorithm1"] = [fronts[v] == base for v in VARIANTS]
+    base = fronts[runs[0]]
+    table["same_front_as_first"] = [fronts[v] == base for v in runs]
+    first = table.groupby("bounds", sort=False)["milp_solves"].transform("first")
+    table["solves_vs_algorithm1"] = (first / table["milp_solves"]).round(2)
     return table
 
 
@@ -143,6 +152,8 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--store", help="share a results store between the reference runs "
                         "(counts stay exact; wall times then only count new solves)")
+    parser.add_argument("--relaxations", default="capacity,mdtsp",
+                        help="reference part: lower bounds side by side (capacity, mdtsp)")
     parser.add_argument("--skip-reference", action="store_true")
     parser.add_argument("--skip-layout", action="store_true")
     parser.add_argument("--no-algorithm1", action="store_true",
@@ -153,15 +164,19 @@ def main() -> int:
     out.mkdir(parents=True, exist_ok=True)
     report: dict = {"workers": args.workers, "cpus": os.cpu_count()}
     if not args.skip_reference:
-        table = bench_reference(args.workers, Path(args.store) if args.store else None)
+        table = bench_reference(args.workers, Path(args.store) if args.store else None,
+                                tuple(args.relaxations.split(",")))
         table.to_csv(out / "reference.csv", index=False)
         scope = "shared store " + args.store if args.store else "each from scratch"
         print(f"reference case (paper-10x10-5t-3a), {scope}:")
         print(table.to_string(index=False))
-        a1 = int(table.loc[0, "milp_solves"])
-        best = int(table["milp_solves"].iloc[1:].min())
-        print(f"MILP solves: Algorithm 1 {a1}, bound-and-prune {best} "
-              f"({a1 / max(best, 1):.1f}x fewer)\n")
+        for relaxation, part in table.groupby("bounds", sort=False):
+            a1 = int(part["milp_solves"].iloc[0])
+            best = int(part["milp_solves"].iloc[1:].min())
+            print(f"{relaxation} bounds: MILP solves Algorithm 1 {a1}, bound-and-prune {best} "
+                  f"({a1 / max(best, 1):.1f}x fewer), wall {part['wall_s'].min():.1f}-"
+                  f"{part['wall_s'].max():.1f} s")
+        print()
         report["reference"] = table.to_dict(orient="records")
     if not args.skip_layout:
         sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]

@@ -30,17 +30,35 @@ def test_settings_are_hashable_and_serialisable():
 
 
 def test_containment_deadlines_follow_the_horizon_argument(tiny):
-    """G1 <= v: every AGV may be late by v - LB_G1; under per_metre energies give no bound."""
+    """MDTSP argument: G1 <= v lets every AGV be late by v - LB_G1; under per_metre energies
+    give no bound."""
     scenario = Scenario.from_key(tiny, KEY)
-    hb = hz.HorizonBounds.of(tiny, scenario)
+    hb = hz.HorizonBounds.of(tiny, scenario, "mdtsp")
     lb = hb.objectives.G1
     assert hz.containment_deadlines(hb, {"G1": 1}, lb + 5) == {
         a: t + 5 for a, t in hb.times.items()
     }
     assert hz.containment_deadlines(hb, {"G2": 1}, 70) == dict.fromkeys(hb.times, 70)
-    metre = hz.HorizonBounds.of(tiny.with_parameters(energy_model="per_metre"), scenario)
+    metre = hz.HorizonBounds.of(tiny.with_parameters(energy_model="per_metre"), scenario,
+                                "mdtsp")
     assert metre.second_cost == 0
     assert hz.containment_deadlines(metre, {"G3": 1}, metre.objectives.G3 + 1000) is None
+
+
+def test_capacity_replays_shrink_the_deadlines_of_agvs_outside_the_queue(reference):
+    """A1 serves K1, K2 alone at W1; A2 and A3 queue at W2 (one waits 8 s: optimum G1 = 200 =
+    the capacity bound). If A1 finished late, the queue would still cost its 8 s, so A1 gets no
+    slack at all; A3 none either (if A3 went second it would wait, if first A2 waits);
+    A2 keeps the 8 s the MDTSP argument gives everybody."""
+    scenario = Scenario.from_key(reference, "A1:K1,K2|A2:K3|A3:K4,K5")
+    mdtsp = hz.HorizonBounds.of(reference, scenario, "mdtsp")
+    capacity = hz.HorizonBounds.of(reference, scenario, "capacity")
+    assert (mdtsp.objectives.G1, capacity.objectives.G1) == (192, 200)
+    assert capacity.times == mdtsp.times == {"A1": 78, "A2": 42, "A3": 72}
+    assert hz.containment_deadlines(mdtsp, {"G1": 1}, 200) == {"A1": 86, "A2": 50, "A3": 80}
+    assert hz.containment_deadlines(capacity, {"G1": 1}, 200) == {"A1": 78, "A2": 50, "A3": 72}
+    assert hz.g3_floor(capacity, 200) == capacity.objectives.G3 == 79300
+    assert hz.g3_floor(capacity, 199) == float("inf")  # no schedule has G1 < 200
 
 
 def test_lexicographic_solve_is_reproducible_and_validated(tiny):

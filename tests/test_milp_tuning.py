@@ -6,7 +6,8 @@ import pytest
 
 from matec.milp import solve as solve_module
 from matec.milp import upper
-from matec.milp.horizon import HorizonBounds
+from matec.milp.formulation import SolverSettings
+from matec.milp.horizon import HorizonBounds, containment_deadlines
 from matec.milp.solve import solve_scenario
 from matec.scenario import Scenario
 from matec.schedule import validate_schedule
@@ -31,8 +32,14 @@ def test_later_levels_on_shrunk_deadlines_keep_the_optimum(tiny, monkeypatch):
     assert shrunk.stats["builds"] == plain.stats["builds"] + 1
     report = validate_schedule(shrunk.schedule, tiny)
     assert report.ok and report.objectives == shrunk.objectives
-    late = shrunk.objectives.G1 - shrunk.proof["bound"]["G1"]  # each AGV's allowed delay
-    hb = HorizonBounds.of(tiny, scenario)
-    assert {a: shrunk.proof["deadlines"][a] for a in hb.busy()} == {
+    hb = HorizonBounds.of(tiny, scenario)  # the capacity replays (default)
+    needed = containment_deadlines(hb, {"G1": 1.0}, shrunk.objectives.G1)
+    assert {a: shrunk.proof["deadlines"][a] for a in hb.busy()} == needed
+    monkeypatch.setattr(solve_module, "SHRINK_LATER_LEVELS", True)
+    mdtsp = solve_scenario(tiny, scenario, settings=SolverSettings(relaxation="mdtsp"))
+    assert mdtsp.objectives == shrunk.objectives
+    late = mdtsp.objectives.G1 - mdtsp.proof["bound"]["G1"]  # MDTSP: each AGV's allowed delay
+    assert {a: mdtsp.proof["deadlines"][a] for a in hb.busy()} == {
         a: hb.times[a] + late for a in hb.busy()
     }
+    assert all(needed[a] <= mdtsp.proof["deadlines"][a] for a in hb.busy())

@@ -81,7 +81,8 @@ def test_never_below_the_mdtsp_bound_and_tighter_on_the_reference(reference):
     """Every row is >= the MDTSP row; on the congested 10x10 layout most rows are tighter."""
     mdtsp = bound_table(reference, "mdtsp")
     capacity = bound_table(reference, "capacity")
-    assert capacity.attrs["relaxation"] == "capacity" and list(capacity["key"]) == list(mdtsp["key"])
+    assert capacity.attrs["relaxation"] == "capacity"
+    assert list(capacity["key"]) == list(mdtsp["key"])
     low, tight = mdtsp[G].to_numpy(float), capacity[G].to_numpy(float)
     assert (tight >= low).all()
     assert (tight[:, 0] > low[:, 0]).mean() > 0.9

@@ -72,6 +72,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="direct",
         help="direct highspy arrays (default) or Pyomo's persistent HiGHS interface",
     )
+    parser.add_argument(
+        "--relaxation",
+        choices=("auto", "capacity", "mdtsp"),
+        default="auto",
+        help="lower bounds behind the horizon argument: capacity (MDTSP plus workstation "
+        "capacity: shorter deadlines), mdtsp, or auto (capacity where affordable; default)",
+    )
     parser.add_argument("--log", metavar="PATH", help="write the solver log to this file")
     parser.add_argument(
         "--out",
@@ -83,7 +90,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def _export(instance, scenario, formulation: str, path: str) -> None:  # type: ignore[no-untyped-def]
+def _export(instance, scenario, formulation: str, path: str,  # type: ignore[no-untyped-def]
+            relaxation: str = "auto") -> None:
     """Write the model at the deadlines the solve would start from."""
     from matec.milp import horizon as hz
     from matec.milp.formulation import get_builder
@@ -91,7 +99,7 @@ def _export(instance, scenario, formulation: str, path: str) -> None:  # type: i
     from matec.milp.solvers import export_model
     from matec.milp.upper import prioritized_schedule
 
-    hb = hz.HorizonBounds.of(instance, scenario)
+    hb = hz.HorizonBounds.of(instance, scenario, relaxation)
     start = prioritized_schedule(instance, scenario, 12)
     deadlines = hz.containment_deadlines(hb, {"G1": 1.0}, start.objectives.G1) if start else None
     deadlines = deadlines or {a: hb.times[a] + 4 for a in hb.busy()}
@@ -165,9 +173,10 @@ def run(args: argparse.Namespace) -> int:
         presolve=args.presolve,
         backend=args.backend,
         log_file=args.log,
+        relaxation=args.relaxation,
     )
     if args.lp:
-        _export(instance, scenario, args.formulation, args.lp)
+        _export(instance, scenario, args.formulation, args.lp, settings.relaxation)
     if args.objective == "front":
         names = tuple(n.strip() for n in args.front_objectives.split(","))
         results = solve_scenario_front(

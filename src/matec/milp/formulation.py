@@ -185,6 +185,10 @@ class SolverSettings:
         slack_step: the least growth of the slack when a horizon is infeasible (it at least
             doubles).
         max_slack: give up (status ``time_limit``, "horizon limit") beyond this slack.
+        relaxation: the lower bounds behind the horizon argument: ``"capacity"`` (the MDTSP plus
+            one AGV at a time per workstation, :mod:`matec.relaxation.capacity`: shorter
+            deadlines, smaller models), ``"mdtsp"`` (per-AGV MDTSP bounds only) or ``"auto"``
+            (capacity where its combinations are affordable; default).
     """
 
     solver: str = "highs"
@@ -199,6 +203,7 @@ class SolverSettings:
     slack: int = 16
     slack_step: int = 2
     max_slack: int = 40
+    relaxation: str = "auto"
 
     def __post_init__(self) -> None:
         if self.solver not in SOLVERS:
@@ -211,6 +216,9 @@ class SolverSettings:
             raise MatecInputError("time_limit", f"must be positive, got {self.time_limit!r}")
         if not 0 <= self.mip_gap < 1:
             raise MatecInputError("mip_gap", f"must be in [0, 1), got {self.mip_gap!r}")
+        if self.relaxation not in ("auto", "capacity", "mdtsp"):
+            raise MatecInputError(
+                "relaxation", f"must be auto, capacity or mdtsp, got {self.relaxation!r}")
         if self.slack < 0 or self.slack_step < 1 or self.max_slack < self.slack:
             raise MatecInputError("slack", "need 0 <= slack <= max_slack and slack_step >= 1")
 

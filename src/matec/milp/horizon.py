@@ -28,6 +28,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from matec.instance import Instance
 from matec.objectives import OBJECTIVE_NAMES, Objectives
 from matec.relaxation.bounds import scenario_bound
@@ -38,39 +40,113 @@ CAP = 100_000  # seconds of delay beyond which an argument is treated as "unboun
 
 @dataclass(frozen=True)
 class HorizonBounds:
-    """The relaxation's per-AGV bounds and the cost of one second of delay."""
+    """Per-AGV lower bounds, the replays of the capacity relaxation, and the cost of one second.
+
+    ``times``/``energies`` are the MDTSP's per-AGV bounds. ``replay_times``/``replay_energies``
+    (``(C, m)``, AGVs in ``times`` order) are the capacity relaxation's replays
+    (:func:`matec.relaxation.capacity.scenario_combinations`): every schedule is at least one of
+    them in every AGV's finish time and energy. Without them (one row: the MDTSP's own) the
+    arguments below are the plain MDTSP ones.
+    """
 
     times: dict[str, int]
     energies: dict[str, float]
     second_cost: float  # least energy of one extra second (0 under per_metre: waiting is free)
+    replay_times: np.ndarray | None = None
+    replay_energies: np.ndarray | None = None
 
     @classmethod
-    def of(cls, instance: Instance, scenario: Scenario) -> HorizonBounds:
-        """Bounds of the scenario's AGVs (idle ones have time and energy 0)."""
+    def of(cls, instance: Instance, scenario: Scenario, relaxation: str = "auto") -> HorizonBounds:
+        """Bounds of the scenario's AGVs (idle ones have time and energy 0).
+
+        ``relaxation``: ``"capacity"``, ``"mdtsp"`` or ``"auto"`` (capacity when its
+        combinations are affordable, see :func:`matec.relaxation.capacity.affordable`).
+        """
         bound = scenario_bound(instance, scenario)
         p = instance.parameters
         rate = min(p.energy_loaded, p.energy_unloaded) if p.energy_model == "per_second" else 0.0
-        return cls({b.agv: b.time for b in bound.agvs}, {b.agv: b.energy for b in bound.agvs}, rate)
+        times = {b.agv: b.time for b in bound.agvs}
+        energies = {b.agv: b.energy for b in bound.agvs}
+        replays = _replays(instance, scenario, relaxation)
+        return cls(times, energies, rate, *(replays or (None, None)))
+
+    def rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """The replays' times and energies, or the MDTSP row alone."""
+        if self.replay_times is None or self.replay_energies is None:
+            return (np.array([list(self.times.values())], dtype=np.int64),
+                    np.array([list(self.energies.values())], dtype=np.float64))
+        return self.replay_times, self.replay_energies
 
     @property
     def objectives(self) -> Objectives:
-        """The relaxation's G1..G4."""
-        return Objectives.from_agvs(list(self.times.values()), list(self.energies.values()))
+        """The relaxation's G1..G4 (the capacity bound when replays are given)."""
+        return delayed_bound(self, None, 0)
 
     def busy(self) -> list[str]:
         """AGVs with at least one task (idle ones never move, so they have no horizon issue)."""
         return [a for a, t in self.times.items() if t > 0]
 
 
-def delayed_bound(hb: HorizonBounds, agv: str, delta: int) -> Objectives:
-    """Lower bound of G1..G4 over schedules where ``agv`` finishes ``delta`` s after its bound."""
-    lb = hb.objectives
-    return Objectives(
-        G1=lb.G1 + delta,
-        G2=max(lb.G2, hb.times[agv] + delta),
-        G3=lb.G3 + hb.second_cost * delta,
-        G4=max(lb.G4, hb.energies[agv] + hb.second_cost * delta),
-    )
+def _replays(instance: Instance, scenario: Scenario,
+             relaxation: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """The capacity relaxation's replays of the scenario, or None (MDTSP arguments only)."""
+    from matec.relaxation import capacity
+    from matec.relaxation.vectorised import encode
+
+    if relaxation not in ("auto", "capacity", "mdtsp"):
+        raise ValueError(f"relaxation must be auto, capacity or mdtsp, got {relaxation!r}")
+    if relaxation == "mdtsp":
+        return None
+    counts = [len(tasks) for _, tasks in scenario.items()]
+    costs = capacity.StationCosts.from_instance(instance)
+    if relaxation == "auto" and not capacity.affordable(costs, np.array([counts])):
+        return None
+    perms, counts_array = encode(costs.base, [scenario])
+    return capacity.scenario_combinations(costs, perms[0], counts_array[0])
+
+
+def _late_rows(hb: HorizonBounds, agv: str | None, delta: int) -> np.ndarray:
+    """``(C, 4)``: G1..G4 of each replay with ``agv`` finishing ``delta`` s after its bound."""
+    times, energies = hb.rows()
+    if agv is not None:
+        i = list(hb.times).index(agv)
+        late = np.maximum(times[:, i], hb.times[agv] + delta)
+        extra = late - times[:, i]
+        times, energies = times.copy(), energies.copy()
+        times[:, i] = late
+        energies[:, i] = energies[:, i] + hb.second_cost * extra
+    total = np.zeros(len(energies))
+    for j in range(energies.shape[1]):  # left-to-right, as Objectives.from_agvs
+        total = total + energies[:, j]
+    return np.column_stack([times.sum(axis=1), times.max(axis=1, initial=0), total,
+                            energies.max(axis=1, initial=0)]).astype(np.float64)
+
+
+def delayed_bound(hb: HorizonBounds, agv: str | None, delta: int) -> Objectives:
+    """Lower bound of G1..G4 over schedules where ``agv`` finishes ``delta`` s after its bound.
+
+    Per objective the least value over the replays (``agv=None``: no AGV late, the bound).
+    """
+    low = _late_rows(hb, agv, delta).min(axis=0)
+    return Objectives(G1=int(low[0]), G2=int(low[1]), G3=float(low[2]), G4=float(low[3]))
+
+
+def delayed_value(hb: HorizonBounds, agv: str, delta: int, weights: dict[str, float]) -> float:
+    """Lower bound of ``w.G`` over schedules where ``agv`` finishes ``delta`` s late: the least
+    weighted value over the replays (tighter than ``w.delayed_bound``)."""
+    rows = _late_rows(hb, agv, delta)
+    w = np.array([weights.get(n, 0.0) for n in OBJECTIVE_NAMES])
+    return float((rows * w).sum(axis=1).min())
+
+
+def g3_floor(hb: HorizonBounds, g1: float) -> float:
+    """Lower bound of G3 over schedules with ``G1 = g1``: a schedule at least replay ``c`` has
+    ``G1 >= sum F_c`` and each of its extra seconds costs at least ``second_cost``."""
+    rows = _late_rows(hb, None, 0)
+    fits = rows[:, 0] <= g1 + tolerance(g1)
+    if not fits.any():
+        return float("inf")  # no schedule has this G1
+    return float((rows[fits, 2] + hb.second_cost * (g1 - rows[fits, 0])).min())
 
 
 def weighted(obj: Objectives, weights: dict[str, float]) -> float:
@@ -87,14 +163,14 @@ def tolerance(value: float) -> float:
 def max_delay(hb: HorizonBounds, agv: str, weights: dict[str, float], value: float) -> int | None:
     """Largest ``delta`` with ``w.L(agv, delta) <= value`` (None: unbounded; -1: none at all)."""
     limit = value + tolerance(value)
-    if weighted(delayed_bound(hb, agv, 0), weights) > limit:
+    if delayed_value(hb, agv, 0, weights) > limit:
         return -1
-    if weighted(delayed_bound(hb, agv, CAP), weights) <= limit:
+    if delayed_value(hb, agv, CAP, weights) <= limit:
         return None
     lo, hi = 0, CAP  # f(lo) <= limit < f(hi)
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        if weighted(delayed_bound(hb, agv, mid), weights) <= limit:
+        if delayed_value(hb, agv, mid, weights) <= limit:
             lo = mid
         else:
             hi = mid

@@ -462,9 +462,9 @@ def _shrink_to_level(search: _Search, handle: Any, weights: dict[str, float], va
 def level_floor(hb: hz.HorizonBounds, name: str, fixed: dict[str, float]) -> float:
     """A lower bound of objective ``name`` given the values of the levels already fixed.
 
-    G2 >= max(bound, G1 / busy AGVs); G3 >= LB_G3 + r (G1 - LB_G1) (each second of delay costs
-    at least r); G4 >= max(bound, G3 / busy AGVs). A level whose incumbent attains it is optimal
-    without a solve.
+    G2 >= max(bound, G1 / busy AGVs); G3 >= :func:`~matec.milp.horizon.g3_floor` (each
+    second beyond a replay costs at least r); G4 >= max(bound, G3 / busy AGVs). A level whose
+    incumbent attains it is optimal without a solve.
     """
     lb = hb.objectives.as_dict()
     busy = max(1, len(hb.busy()))
@@ -472,7 +472,7 @@ def level_floor(hb: hz.HorizonBounds, name: str, fixed: dict[str, float]) -> flo
     if name == "G2" and "G1" in fixed:
         floor = max(floor, -(-round(fixed["G1"]) // busy))
     if name == "G3" and "G1" in fixed:
-        floor = max(floor, lb["G3"] + hb.second_cost * (fixed["G1"] - lb["G1"]))
+        floor = max(floor, hz.g3_floor(hb, fixed["G1"]))
     if name == "G4" and "G3" in fixed:
         floor = max(floor, fixed["G3"] / busy)
     return floor
@@ -520,9 +520,8 @@ def solve_scenario(
             scenario.key,
             formulation,
         )
-    search = _Search(
-        instance, scenario, formulation, settings, hz.HorizonBounds.of(instance, scenario)
-    )
+    bounds = hz.HorizonBounds.of(instance, scenario, settings.relaxation)
+    search = _Search(instance, scenario, formulation, settings, bounds)
     attempt, outcome, proof = _first_level(search, levels[0])
     level_values: list[float] = []
     gaps = [outcome.gap if outcome.status != "optimal" else 0.0]
@@ -778,9 +777,8 @@ def solve_scenario_front(
                 formulation,
             )
         ]
-    search = _Search(
-        instance, scenario, formulation, settings, hz.HorizonBounds.of(instance, scenario)
-    )
+    bounds = hz.HorizonBounds.of(instance, scenario, settings.relaxation)
+    search = _Search(instance, scenario, formulation, settings, bounds)
     lb = search.hb.objectives.as_dict()
     weights = {n: 1.0 / max(1.0, lb[n]) for n in names}
     deadlines, origin = _initial_deadlines(search, {"G1": 1.0})

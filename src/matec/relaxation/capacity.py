@@ -37,7 +37,7 @@ import itertools
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
@@ -78,11 +78,11 @@ class StationCosts:
 
 
 def interleavings(counts: Sequence[int]) -> np.ndarray:
-    """All orders of the AGVs' visits: rows of AGV indices, AGV ``i`` appearing ``counts[i]`` times."""
+    """All orders of the AGVs' visits: rows of AGV indices, AGV ``i`` ``counts[i]`` times."""
     return _interleavings(tuple(int(c) for c in counts))
 
 
-@lru_cache(maxsize=None)
+@cache
 def _interleavings(counts: tuple[int, ...]) -> np.ndarray:
     rows: list[tuple[int, ...]] = []
 
@@ -140,9 +140,12 @@ def _combinations(counts: tuple[int, ...], n_stations: int) -> _Combinations:
     return _Combinations(orders[o].T.copy(), slot.copy(), first, station)
 
 
-def _block_bounds(costs: StationCosts, perms: np.ndarray, counts: tuple[int, ...],
-                  combos: _Combinations) -> np.ndarray:
-    """``(N, 4)`` capacity bounds of scenarios sharing one composition."""
+def _block_arrays(costs: StationCosts, perms: np.ndarray, counts: tuple[int, ...],
+                  combos: _Combinations) -> tuple[np.ndarray, np.ndarray]:
+    """Per scenario, combination and AGV: the replay's finish time and least energy.
+
+    Both ``(N, C, m)``; idle AGVs have 0 and 0.
+    """
     base, p = costs.base, costs.base.parameters
     n_scen, (n, n_comb), m = len(perms), combos.agv.shape, len(counts)
     ready = np.zeros((n_scen, n_comb, m), dtype=np.int64)
@@ -157,7 +160,8 @@ def _block_bounds(costs: StationCosts, perms: np.ndarray, counts: tuple[int, ...
         previous = perms[:, np.maximum(slot - 1, 0)]
         approach = np.where(combos.first[j][None, :], base.depot_to_task[agv[None, :], task],
                             base.task_to_task[previous, task])
-        go, back = costs.pod_to_station[task, station[None, :]], costs.station_to_pod[station[None, :], task]
+        go = costs.pod_to_station[task, station[None, :]]
+        back = costs.station_to_pod[station[None, :], task]
         at = np.take_along_axis(ready, agv[None, :, None], axis=2)[..., 0]
         arrive = at + approach + p.lift_time + go
         opens = np.take_along_axis(free, station[None, :, None], axis=2)[..., 0]
@@ -172,13 +176,17 @@ def _block_bounds(costs: StationCosts, perms: np.ndarray, counts: tuple[int, ...
     busy = np.array(counts) > 0
     home = base.task_to_depot[np.arange(m)[None, None, :], last_task] * busy
     times = np.where(busy, ready + home, 0)
-    unloaded_m = unloaded_m + home
-    energies = _energies(costs, times, loaded_m, unloaded_m, np.array(counts))
-    out = np.empty((n_scen, 4), dtype=np.float64)
+    energies = _energies(costs, times, loaded_m, unloaded_m + home, np.array(counts))
+    return times, np.where(busy, energies, 0.0)
+
+
+def _reduce(times: np.ndarray, energies: np.ndarray) -> np.ndarray:
+    """``(N, 4)``: per scenario the least G1, G2, G3, G4 over its combinations."""
+    out = np.empty((len(times), 4), dtype=np.float64)
     out[:, 0] = times.sum(axis=2).min(axis=1)
     out[:, 1] = times.max(axis=2).min(axis=1)
     total = np.zeros(energies.shape[:2])
-    for i in range(m):  # left-to-right, like the MDTSP table and Objectives.from_agvs
+    for i in range(energies.shape[2]):  # left-to-right, like the MDTSP table and Objectives
         total = total + energies[:, :, i]
     out[:, 2] = total.min(axis=1)
     out[:, 3] = energies.max(axis=2).min(axis=1)
@@ -208,8 +216,36 @@ def capacity_bounds(costs: StationCosts, perms: np.ndarray, counts: np.ndarray) 
         step = max(1, BLOCK_ELEMENTS // max(1, combos.agv.shape[1]))
         for lo in range(0, len(rows), step):
             chunk = rows[lo:lo + step]
-            out[chunk] = _block_bounds(costs, perms[chunk], composition, combos)
+            out[chunk] = _reduce(*_block_arrays(costs, perms[chunk], composition, combos))
     return out
+
+
+def scenario_combinations(costs: StationCosts, perm: Sequence[int],
+                          counts: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+    """Finish times and least energies ``(C, m)`` of every combination of one scenario.
+
+    Only the combinations no other one beats in every AGV's time and energy are kept: a lower
+    bound over "some combination" needs no others. This is what the MILP's horizon argument uses
+    (:class:`matec.milp.horizon.HorizonBounds`).
+    """
+    composition = tuple(int(c) for c in counts)
+    combos = _combinations(composition, costs.n_stations)
+    times, energies = _block_arrays(costs, np.asarray(perm, dtype=np.intp)[None, :], composition,
+                                    combos)
+    rows = np.unique(np.concatenate([times[0], energies[0]], axis=1), axis=0)
+    m = len(composition)
+    keep = _minimal_rows(rows)
+    return rows[keep, :m].astype(np.int64), rows[keep, m:]
+
+
+def _minimal_rows(rows: np.ndarray) -> np.ndarray:
+    """Mask of rows not weakly dominated by another (distinct) row."""
+    dominated = np.zeros(len(rows), dtype=bool)
+    for i, row in enumerate(rows):
+        below = (rows <= row).all(axis=1)
+        below[i] = False
+        dominated[i] = below.any()
+    return ~dominated
 
 
 def _by_composition(counts: np.ndarray) -> Iterator[tuple[tuple[int, ...], np.ndarray]]:
