@@ -136,6 +136,28 @@ def _free_optimum(instance, start: Schedule, upper: float):
 
 
 @pytest.mark.solver
+@pytest.mark.timeout(900)
+def test_free_assignment_on_the_tiny_instance_finds_the_best_of_all_scenarios(tiny, tiny_optima):
+    """The assignment-free paper model (capacity-relaxation deadlines, valid inequalities),
+    started from the schedule of a worse scenario, proves the least G1 over all 12 fixed-scenario
+    optima; its schedule is valid and serves a scenario whose own optimum is that G1."""
+    from matec.milp.free import free_deadlines, solve_free_assignment
+
+    optima = {k: r["staged"].objectives.G1 for k, r in tiny_optima.items()}
+    best = min(optima.values())
+    start_key = min((k for k, v in optima.items() if v > best), key=optima.get)
+    start = tiny_optima[start_key]["staged"].schedule
+    result = solve_free_assignment(tiny, start, settings=SolverSettings(time_limit=600))
+    assert result.status == "optimal", result.certificate
+    assert result.objectives.G1 == best < optima[start_key]
+    report = validate_schedule(result.schedule, tiny)
+    assert report.ok and report.objectives == result.objectives
+    assert optima[result.scenario] == best
+    assert result.deadlines == free_deadlines(tiny, optima[start_key])
+    assert all(result.deadlines[a] >= t for a, t in report.agv_times.items())
+
+
+@pytest.mark.solver
 def test_free_assignment_finds_the_best_scenario():
     """Free mode on a 2-task, 2-AGV floor: started from the *worse* scenario's optimal schedule,
     the model finds and proves the best scenario's G1 (the minimum over the fixed optima)."""

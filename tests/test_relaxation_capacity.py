@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from matec.heuristics.planner import plan
@@ -144,3 +145,23 @@ def test_capacity_is_below_the_milp_optimum_of_every_tiny_scenario(tiny):
         assert all(a >= b for a, b in zip(achieved, bound, strict=True)), (key, achieved, bound)
         tighter += bound[0] > bound_table(tiny, "mdtsp").set_index("key").loc[key, "G1"]
     assert tighter > 0
+
+
+def test_cli_relax_with_capacity_writes_the_tighter_table(reference, tmp_path, capsys):
+    """`matec relax --capacity`: the CSV holds the capacity bounds; the front has the exact
+    front's 4 distinct vectors (10 scenarios) where the MDTSP front has 3 (16 scenarios)."""
+    from conftest import INSTANCES
+
+    from matec.cli import main
+
+    out = tmp_path / "capacity.csv"
+    path = str(INSTANCES / "paper-10x10-5t-3a.json")
+    assert main(["relax", path, "--method", "direct", "--capacity", "--csv", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "MDTSP + workstation capacity bounds" in text
+    assert "non-dominated relaxation points: 4 (10 scenarios)" in text
+    written = pd.read_csv(out)
+    expected = bound_table(reference, "capacity")
+    assert (written[G].to_numpy() == expected[G].to_numpy()).all()
+    assert main(["relax", path, "--method", "direct"]) == 0
+    assert "non-dominated relaxation points: 3 (16 scenarios)" in capsys.readouterr().out

@@ -31,6 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         help="front rows to print (default 20)")
     parser.add_argument("--limit", type=float, default=None, metavar="COUNT",
                         help="largest scenario count to enumerate (default 5e6)")
+    parser.add_argument("--capacity", action="store_true",
+                        help="tighter bounds: add the workstations' capacity (one AGV at a time; "
+                        "see docs/relaxation.md)")
     routing = parser.add_argument_group("routing mode (instances too large to enumerate)")
     routing.add_argument("--routing", action="store_true",
                          help="solve one scalarisation with OR-Tools routing instead of "
@@ -114,11 +117,16 @@ def run(args: argparse.Namespace) -> int:
             f"scenarios, more than the limit {limit:,.0f}; use `matec relax {args.file} --routing "
             "[--objective G1|--weights G1=1,G2=1]` to solve the relaxation with OR-Tools instead")
     table = _table_with_progress(instance, args, idle, count)
+    if args.capacity:
+        from matec.relaxation.capacity import tighten_table
+
+        table = tighten_table(instance, table, "capacity")
     front = front_table(table)
     points = distinct_count(front[list(OBJECTIVE_NAMES)].to_numpy())
     idle_text = "allowed" if idle else "not allowed"
+    bounds = "MDTSP + workstation capacity" if args.capacity else "MDTSP"
     print(f"{instance.name}: {len(table):,} scenarios ({args.method}, idle AGVs {idle_text}, "
-          f"energy model {instance.parameters.energy_model})")
+          f"energy model {instance.parameters.energy_model}, {bounds} bounds)")
     print(f"non-dominated relaxation points: {points} ({len(front)} scenarios)")
     if args.top:
         shown = front.head(args.top)

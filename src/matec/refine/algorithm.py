@@ -65,26 +65,13 @@ def bound_table(instance: Instance, relaxation: str = "auto") -> pd.DataFrame:
     points); ``"auto"`` takes ``capacity`` where it is affordable and ``mdtsp`` elsewhere.
     The table's ``attrs["relaxation"]`` says which one was used.
     """
-    from matec.relaxation import capacity
+    from matec.relaxation.capacity import tighten_table
     from matec.relaxation.enumerate import scenario_table
-    from matec.relaxation.vectorised import encode
-    from matec.scenario import Scenario
 
     if relaxation not in RELAXATIONS:
         raise ValueError(f"relaxation must be one of {RELAXATIONS}, got {relaxation!r}")
     table = scenario_table(instance)[["key", *G]].reset_index(drop=True)
-    used = "mdtsp"
-    if relaxation != "mdtsp" and len(table):
-        costs = capacity.StationCosts.from_instance(instance)
-        perms, counts = encode(costs.base, (Scenario.from_key(instance, k) for k in table["key"]))
-        if relaxation == "capacity" or capacity.affordable(costs, counts):
-            tight = capacity.capacity_bounds(costs, perms, counts)
-            table["G1"] = tight[:, 0].astype(np.int64)
-            table["G2"] = tight[:, 1].astype(np.int64)
-            table["G3"], table["G4"] = tight[:, 2], tight[:, 3]
-            used = "capacity"
-    table.attrs["relaxation"] = used
-    return table
+    return tighten_table(instance, table, relaxation)
 
 
 # ----- results ---------------------------------------------------------------------------------

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
+import pandas as pd
 
 from matec.instance import Instance
 from matec.relaxation.vectorised import RelaxationCosts
@@ -255,6 +256,31 @@ def _by_composition(counts: np.ndarray) -> Iterator[tuple[tuple[int, ...], np.nd
     unique, inverse = np.unique(counts, axis=0, return_inverse=True)
     for index, composition in enumerate(unique):
         yield tuple(int(c) for c in composition), np.flatnonzero(inverse.reshape(-1) == index)
+
+
+def tighten_table(instance: Instance, table: pd.DataFrame,
+                  relaxation: str = "auto") -> pd.DataFrame:
+    """The bound table (``key``, G1..G4 per scenario) with capacity bounds where asked for.
+
+    ``relaxation``: ``"capacity"``, ``"mdtsp"`` (the table as it is) or ``"auto"`` (capacity if
+    :func:`affordable`). ``table.attrs["relaxation"]`` says which one the rows hold.
+    """
+    from matec.relaxation.vectorised import encode
+    from matec.scenario import Scenario
+
+    used = "mdtsp"
+    if relaxation != "mdtsp" and len(table):
+        costs = StationCosts.from_instance(instance)
+        perms, counts = encode(costs.base, (Scenario.from_key(instance, k) for k in table["key"]))
+        if relaxation == "capacity" or affordable(costs, counts):
+            tight = capacity_bounds(costs, perms, counts)
+            table = table.copy()
+            table["G1"] = tight[:, 0].astype(np.int64)
+            table["G2"] = tight[:, 1].astype(np.int64)
+            table["G3"], table["G4"] = tight[:, 2], tight[:, 3]
+            used = "capacity"
+    table.attrs["relaxation"] = used
+    return table
 
 
 def affordable(costs: StationCosts, counts: np.ndarray,
