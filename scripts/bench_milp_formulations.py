@@ -82,7 +82,10 @@ def main() -> None:
     wide = table.pivot(index="scenario", columns="variant", values=["total_s", "G1", "variables"])
     ratios = pd.DataFrame({f"{n}/staged time": wide["total_s"][n] / wide["total_s"]["staged"]
                            for n in names if n != "staged"})
-    ratios["same optimum"] = [len(set(wide["G1"].loc[k])) == 1 for k in wide.index]
+    proven = table[table["status"] == "optimal"]
+    ratios["same optimum"] = [proven[proven["scenario"] == k]["G1"].round(6).nunique() == 1
+                              for k in wide.index]  # among the variants that proved theirs
+    ratios["proven"] = [int((proven["scenario"] == k).sum()) for k in wide.index]
     print("\nper scenario: build + solve time of each variant / staged")
     print(ratios.round(2).to_string())
     summary = table.groupby("variant")[["variables", "constraints", "build_s", "solve_s",
