@@ -9,6 +9,7 @@ import pytest
 from matec.heuristics.planner import plan
 from matec.instance import Instance, instance_from_dict
 from matec.layouts import layout_instance, small_layout
+from matec.milp.formulation import SolverSettings
 from matec.refine.algorithm import bound_table
 from matec.relaxation.capacity import (
     StationCosts,
@@ -69,13 +70,21 @@ def test_hand_computed_queue_at_one_workstation():
 
 @pytest.mark.solver
 def test_the_milp_optimum_reaches_the_hand_computed_bound():
-    """The queue bound is tight here: the exact lexicographic optimum has G1 = 53."""
+    """The queue bound is tight here: the exact lexicographic optimum is the bound in all four
+    objectives, so the planning schedule that reaches it is proven without a MILP solve of G1."""
     from matec.milp.solve import solve_scenario
 
     instance = two_agvs_one_station()
     result = solve_scenario(instance, Scenario.from_key(instance, "A1:K1|A2:K2"))
-    assert result.status == "optimal" and result.objectives.G1 == 53
-    assert result.objectives.G3 >= 20800
+    assert result.status == "optimal"
+    assert result.objectives.as_tuple() == (53, 31, 20800, 11300)
+    assert result.proof["bound"] == {"G1": 53, "G2": 31, "G3": 20800, "G4": 11300}
+    assert any("attains the bound: no solve" in line for line in result.proof["search"])
+    assert validate_schedule(result.schedule, instance).ok
+    mdtsp = solve_scenario(instance, Scenario.from_key(instance, "A1:K1|A2:K2"),
+                           settings=SolverSettings(relaxation="mdtsp"))
+    assert mdtsp.objectives == result.objectives
+    assert not any("no solve" in line for line in mdtsp.proof["search"])
 
 
 def test_never_below_the_mdtsp_bound_and_tighter_on_the_reference(reference):
@@ -151,7 +160,6 @@ def test_cli_relax_with_capacity_writes_the_tighter_table(reference, tmp_path, c
     """`matec relax --capacity`: the CSV holds the capacity bounds; the front has the exact
     front's 4 distinct vectors (10 scenarios) where the MDTSP front has 3 (16 scenarios)."""
     from conftest import INSTANCES
-
     from matec.cli import main
 
     out = tmp_path / "capacity.csv"

@@ -114,3 +114,108 @@ def solve_free_assignment(instance: Instance, start: Schedule, *,
         f"(gap bound {outcome.bound})")
     return FreeResult("optimal" if proven else "time_limit", checked.objectives, schedule,
                       _scenario_of(schedule, instance), deadlines, certificate, stats)
+
+
+# ----- the exact non-dominated set over every assignment ---------------------------------------
+@dataclass
+class FreePoint:
+    """One non-dominated point of the assignment-free model, with its validated schedule."""
+
+    objectives: Objectives
+    schedule: Schedule
+    scenario: str
+
+
+@dataclass
+class FreeFront:
+    """The non-dominated set of every schedule inside the deadlines (all assignments)."""
+
+    points: list[FreePoint]
+    complete: bool  # every search zone was closed (optimal or infeasible)
+    deadlines: dict[str, int]
+    message: str
+    log: list[str] = field(default_factory=list)
+    stats: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class _ZoneSearch:
+    """What :func:`matec.milp.solve.front_in_model` needs of a search: instance, solve, log."""
+
+    instance: Instance
+    log: list[str] = field(default_factory=list)
+    solve_seconds: float = 0.0
+
+    def solve(self, handle: Any, weights: dict[str, float]) -> Any:
+        handle.set_objective(weights)
+        outcome = handle.solve()
+        self.solve_seconds += outcome.seconds
+        return outcome
+
+
+def _zone_weights(instance: Instance, deadlines: dict[str, int],
+                  names: tuple[str, ...]) -> dict[str, float]:
+    """Weights making ``f1 + sum_i w_i f_i`` lexicographic: the rest together stays below one
+    step of ``f1`` over the whole model (0 <= f_i <= its largest value at these deadlines)."""
+    from matec.milp.solve import granularity
+
+    eps = granularity(instance)
+    p = instance.parameters
+    rate = max(p.energy_loaded, p.energy_unloaded)
+    total, longest = float(sum(deadlines.values())), float(max(deadlines.values()))
+    upper = {"G1": total, "G2": longest, "G3": rate * total, "G4": rate * longest}
+    rest = names[1:]
+    weights = {names[0]: 1.0}
+    for n in rest:
+        weights[n] = 0.5 * eps[names[0]] / (len(rest) * (upper[n] + eps[n]))
+    return weights
+
+
+def solve_free_front(instance: Instance, deadlines: dict[str, int], *,
+                     objectives: tuple[str, ...] = ("G1", "G2", "G3", "G4"),
+                     start: Schedule | None = None,
+                     settings: SolverSettings | None = None) -> FreeFront:
+    """The exact non-dominated set of all schedules (every assignment) that finish each AGV by
+    ``deadlines``, by the search zones of the epsilon-constraint method on the free paper model.
+
+    The deadlines are the caller's argument: they must contain a schedule of every vector the
+    caller wants found. The refinement's ``--per-scenario-front`` proves, scenario by scenario,
+    that every schedule later than that scenario's deadlines is weakly dominated by a point found
+    inside them, so the latest of those deadlines per AGV contain a representative of every vector
+    of the whole problem's front (``tests/test_milp_paper.py``).
+    """
+    import pyomo.environ as pyo
+
+    from matec.milp import paper
+    from matec.milp.solve import _PyomoHandle, front_in_model
+
+    settings = settings or SolverSettings(time_limit=600)
+    names = tuple(objectives)
+    started = time.perf_counter()
+    built = paper.build(instance, None, max(deadlines.values()), deadlines=deadlines,
+                        strengthen=True)
+    handle = _PyomoHandle(built, settings)
+    build_seconds = time.perf_counter() - started
+    if start is not None:
+        paper.encode_schedule(built.model.paper_builder, start)
+        model = built.model
+        model.G2_max.set_value(start.objectives.G2)
+        model.G4_max.set_value(start.objectives.G4)
+        handle.session.set_start([(v, v.value) for v in model.component_data_objects(pyo.Var)
+                                  if v.value is not None])
+    search = _ZoneSearch(instance)
+    found, why = front_in_model(search, handle, names, _zone_weights(instance, deadlines, names))
+    points = []
+    for values, schedule in found:
+        report = validate_schedule(schedule, instance)
+        off = any(abs(a - b) > hz.tolerance(b) for a, b in
+                  zip(report.objectives.as_tuple(), values.as_tuple(), strict=True))
+        if not report.ok or off:
+            why = f"extracted schedule invalid or off the MILP values: {report.summary()}"
+            break
+        schedule.objectives = report.objectives
+        points.append(FreePoint(report.objectives, schedule, _scenario_of(schedule, instance)))
+    stats = {**handle.size(), "build_seconds": build_seconds,
+             "solve_seconds": search.solve_seconds,
+             "total_seconds": time.perf_counter() - started}
+    return FreeFront(points, why == "complete", dict(deadlines), why, search.log, stats)

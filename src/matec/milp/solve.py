@@ -335,6 +335,25 @@ def _give_start(search: _Search, handle: Any) -> None:
         search.log.append("prioritized schedule lies outside the model; no MIP start")
 
 
+def _start_at_bound(search: _Search, handle: Any, weights: dict[str, float]) -> Any:
+    """A solved outcome without a solve when the planning schedule attains the lower bound of
+    the weighted objective (then nothing is better), and the model can take it as its solution."""
+    from matec.milp.solvers import SolveOutcome
+
+    if search.start is None or not hasattr(handle, "adopt"):
+        return None
+    value = hz.weighted(search.start.objectives, weights)
+    bound = hz.weighted(search.hb.objectives, weights)
+    if value > bound + hz.tolerance(bound):
+        return None
+    try:
+        handle.adopt(search.start)
+    except (ValueError, KeyError):
+        return None
+    search.log.append(f"the planning schedule's value {value:g} attains the bound: no solve")
+    return SolveOutcome("optimal", value, bound, 0.0, "start attains the lower bound")
+
+
 def _first_level(
     search: _Search, weights: dict[str, float]
 ) -> tuple[Any, SolveOutcome, dict[str, Any]]:
@@ -347,7 +366,7 @@ def _first_level(
         attempt = search.build(deadlines)
         deadlines = attempt.deadlines
         _give_start(search, attempt)
-        outcome = search.solve(attempt, weights)
+        outcome = _start_at_bound(search, attempt, weights) or search.solve(attempt, weights)
         slack = max((deadlines[a] - search.hb.times[a] for a in search.hb.busy()), default=0)
         search.log.append(
             f"max slack {slack}: {outcome.status}"
@@ -645,7 +664,7 @@ def _result(
 
 
 # ----- the exact non-dominated set of one scenario ----------------------------------------------
-def _granularity(instance: Instance) -> dict[str, float]:
+def granularity(instance: Instance) -> dict[str, float]:
     """Smallest possible difference of two values of each objective (times: 1 s)."""
     from math import gcd
 
@@ -683,7 +702,7 @@ def _check_names(objectives: tuple[str, ...] | list[str]) -> tuple[str, ...]:
 
 def _zone_weights(search: _Search, handle: Any, names: tuple[str, ...]) -> dict[str, float]:
     """Weights making ``f1 + sum_i w_i f_i`` lexicographic (f1 first, then a positive sum)."""
-    eps = _granularity(search.instance)
+    eps = granularity(search.instance)
     upper = _upper_values(search, handle.deadlines)
     lb = search.hb.objectives.as_dict()
     rest = names[1:]
@@ -694,7 +713,7 @@ def _zone_weights(search: _Search, handle: Any, names: tuple[str, ...]) -> dict[
     return weights
 
 
-def _front_in_model(
+def front_in_model(
     search: _Search, handle: Any, names: tuple[str, ...], weights: dict[str, float]
 ) -> tuple[list[tuple[Objectives, Schedule]], str]:
     """All non-dominated points inside one model by search zones (local upper bounds).
@@ -706,7 +725,7 @@ def _front_in_model(
     non-dominated, found points lie outside every remaining zone, and every non-dominated point
     lies in some zone, so the search ends with the complete set.
     """
-    eps = _granularity(search.instance)
+    eps = granularity(search.instance)
     rest = names[1:]
     points: list[tuple[Objectives, Schedule]] = []
     zones: list[tuple[float, ...]] = [tuple(float("inf") for _ in rest)]
@@ -787,7 +806,7 @@ def solve_scenario_front(
         handle = search.build(deadlines)
         _give_start(search, handle)
         weights = _zone_weights(search, handle, names)
-        points, why = _front_in_model(search, handle, names, weights)
+        points, why = front_in_model(search, handle, names, weights)
         if not points and why == "complete":
             if (
                 max(

@@ -131,9 +131,19 @@ def milp_evaluate(instance: Instance, key: str, mode: str, settings: Any) -> Eva
         status = worst_status(statuses) if results else "error"
         if status == "optimal" and not points:
             status = "error"
-        stats = {"solves": len(results), "horizon": [getattr(r, "horizon", None) for r in results]}
+        stats = {"solves": len(results), "horizon": [getattr(r, "horizon", None) for r in results],
+                 "deadlines": _latest_deadlines(results)}
         return Evaluation(key, status, tuple(points), time.perf_counter() - start, stats=stats)
     except Exception as exc:  # noqa: BLE001 - a failed solve is recorded, the run goes on
         message = f"{type(exc).__name__}: {exc}"
         return Evaluation(key, "error", (), time.perf_counter() - start,
                           message=message + "\n" + traceback.format_exc(limit=-3)[-800:])
+
+
+def _latest_deadlines(results: list[Any]) -> dict[str, int]:
+    """Per AGV the latest deadline of the models the results come from (where the proof holds)."""
+    out: dict[str, int] = {}
+    for result in results:
+        for agv, deadline in (getattr(result, "proof", None) or {}).get("deadlines", {}).items():
+            out[agv] = max(out.get(agv, 0), int(deadline))
+    return out
