@@ -81,3 +81,19 @@ def test_front_through_pyomo_equals_direct():
     pyomo = solve_scenario_front(instance, scenario, settings=SolverSettings(backend="pyomo"))
     assert [r.objectives for r in pyomo] == [r.objectives for r in direct]
     assert all(r.status == "optimal" and validate_schedule(r.schedule, instance).ok for r in pyomo)
+
+
+def test_zones_closed_by_the_capacity_replays_leave_the_front_unchanged():
+    """The queue at W1 gives replays that close empty zones without a solve; the front is the
+    same as with the MDTSP row alone (which closes fewer)."""
+    from matec.milp.formulation import SolverSettings
+
+    instance = square()
+    scenario = Scenario.from_key(instance, "A1:K1|A2:K2")
+    capacity = solve_scenario_front(instance, scenario)
+    mdtsp = solve_scenario_front(instance, scenario, settings=SolverSettings(relaxation="mdtsp"))
+    assert {r.objectives for r in capacity} == {r.objectives for r in mdtsp}
+    assert all(r.status == "optimal" for r in capacity + mdtsp)
+    closed = sum("empty by the relaxation bounds" in line for line in capacity[0].proof["search"])
+    closed_mdtsp = sum("empty by the relaxation" in line for line in mdtsp[0].proof["search"])
+    assert closed > closed_mdtsp

@@ -175,3 +175,32 @@ def test_free_assignment_finds_the_best_scenario():
     assert report.ok, report.summary()
     assert report.objectives.G1 == best == pytest.approx(outcome.objective)
     assert finish == report.agv_times
+
+
+@pytest.mark.slow
+@pytest.mark.solver
+@pytest.mark.timeout(3600)
+def test_free_assignment_front_equals_the_refinement_front(tiny):
+    """The epsilon-constraint front of the assignment-free paper model (every assignment at
+    once) equals the refinement's front with per-scenario fronts, on the tiny instance. The free
+    model's deadlines are the latest at which the refinement proved its scenario fronts complete
+    (every later schedule is weakly dominated by a point inside), so they hold a schedule of every
+    front vector; the free model's own search then finds all of them and nothing else."""
+    from matec.milp.free import solve_free_front
+    from matec.refine.algorithm import solve_front
+    from matec.schedule import schedule_from_dict
+
+    refined = solve_front(tiny, method="prune", mode="front",
+                          settings=SolverSettings(time_limit=600), workers=0)
+    assert refined.exact
+    deadlines: dict[str, int] = {}
+    for evaluation in refined.evaluations.values():
+        for agv, deadline in evaluation.stats["deadlines"].items():
+            deadlines[agv] = max(deadlines.get(agv, 0), deadline)
+    start = schedule_from_dict(refined.front[0].schedule)
+    free = solve_free_front(tiny, deadlines, start=start,
+                            settings=SolverSettings(time_limit=1200))
+    assert free.complete, free.message
+    assert {p.objectives.as_tuple() for p in free.points} == refined.distinct_vectors
+    for point in free.points:
+        assert validate_schedule(point.schedule, tiny).ok

@@ -61,6 +61,17 @@ def test_capacity_replays_shrink_the_deadlines_of_agvs_outside_the_queue(referen
     assert hz.g3_floor(capacity, 199) == float("inf")  # no schedule has G1 < 200
 
 
+def test_a_zone_is_empty_when_every_bound_row_exceeds_one_of_its_bounds():
+    """Rows are lower-bound vectors (G1..G4), each schedule above one of them."""
+    import numpy as np
+
+    rows = np.array([[10, 5, 100, 60], [12, 4, 110, 55]], dtype=float)
+    assert not hz.zone_is_empty(rows, {"G2": 4})  # the second row may still have G2 = 4
+    assert hz.zone_is_empty(rows, {"G2": 4, "G3": 105})
+    assert hz.zone_is_empty(rows, {"G1": 9})
+    assert not hz.zone_is_empty(rows, {"G4": 55})
+
+
 def test_lexicographic_solve_is_reproducible_and_validated(tiny):
     """Two runs give the same schedule; G1 is the G1-only optimum; the certificate says why no
     longer horizon helps; objectives are the validator's."""

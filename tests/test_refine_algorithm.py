@@ -190,13 +190,12 @@ def test_reference_bound_table(reference):
 
 
 # ----- the real MILP -----------------------------------------------------------------------------
-@pytest.mark.slow
 @pytest.mark.solver
-@pytest.mark.timeout(1800)  # 12 epsilon-constraint fronts: minutes on a busy machine
+@pytest.mark.timeout(1800)  # 12 epsilon-constraint fronts: about a minute, more on a busy machine
 def test_per_scenario_front_is_the_exact_front_of_the_whole_problem(tiny, tmp_path):
     """With each scenario's epsilon-constraint front, the refinement's front equals the
-    non-dominated set of the union of the fronts of all 12 scenarios (the free-assignment
-    front is not available from the MILP layer yet, so the union stands in for it)."""
+    non-dominated set of the union of the fronts of all 12 scenarios. (The assignment-free
+    model's own front is compared in tests/test_milp_paper.py, marked slow: 5-6 minutes.)"""
     pytest.importorskip("matec.milp.solve", reason="the MILP solve layer (issue 4) is not here")
     from matec.milp.formulation import SolverSettings
     from matec.refine.algorithm import solve_front

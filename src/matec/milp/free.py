@@ -20,6 +20,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from matec.instance import Instance
 from matec.milp import horizon as hz
 from matec.milp.formulation import SolverSettings
@@ -55,6 +57,13 @@ def free_deadlines(instance: Instance, upper: float) -> dict[str, int]:
         for agv, deadline in needed.items():
             out[agv] = max(out[agv], deadline)
     return out
+
+
+def all_replays(instance: Instance) -> np.ndarray:
+    """G1..G4 of the capacity replays of every scenario: every schedule is at least one row."""
+    rows = [hz.replay_objectives(hz.HorizonBounds.of(instance, scenario))
+            for scenario in enumerate_scenarios(instance, method="direct")]
+    return np.concatenate(rows) if rows else np.zeros((0, 4))
 
 
 def _scenario_of(schedule: Schedule, instance: Instance) -> str:
@@ -204,7 +213,8 @@ def solve_free_front(instance: Instance, deadlines: dict[str, int], *,
         handle.session.set_start([(v, v.value) for v in model.component_data_objects(pyo.Var)
                                   if v.value is not None])
     search = _ZoneSearch(instance)
-    found, why = front_in_model(search, handle, names, _zone_weights(instance, deadlines, names))
+    found, why = front_in_model(search, handle, names, _zone_weights(instance, deadlines, names),
+                                all_replays(instance))
     points = []
     for values, schedule in found:
         report = validate_schedule(schedule, instance)

@@ -122,6 +122,21 @@ def _late_rows(hb: HorizonBounds, agv: str | None, delta: int) -> np.ndarray:
                             energies.max(axis=1, initial=0)]).astype(np.float64)
 
 
+def replay_objectives(hb: HorizonBounds) -> np.ndarray:
+    """``(C, 4)``: G1..G4 of each replay; every schedule of the scenario is at least one row."""
+    return _late_rows(hb, None, 0)
+
+
+def zone_is_empty(rows: np.ndarray, upper: dict[str, float]) -> bool:
+    """True when no schedule can meet ``G_n <= upper[n]`` for all ``n``: every row (a lower
+    bound vector of some schedules, together covering all) exceeds one of the bounds."""
+    columns = {n: i for i, n in enumerate(OBJECTIVE_NAMES)}
+    over = np.zeros(len(rows), dtype=bool)
+    for name, bound in upper.items():
+        over |= rows[:, columns[name]] > bound + tolerance(bound)
+    return bool(over.all())
+
+
 def delayed_bound(hb: HorizonBounds, agv: str | None, delta: int) -> Objectives:
     """Lower bound of G1..G4 over schedules where ``agv`` finishes ``delta`` s after its bound.
 

@@ -714,7 +714,11 @@ def _zone_weights(search: _Search, handle: Any, names: tuple[str, ...]) -> dict[
 
 
 def front_in_model(
-    search: _Search, handle: Any, names: tuple[str, ...], weights: dict[str, float]
+    search: _Search,
+    handle: Any,
+    names: tuple[str, ...],
+    weights: dict[str, float],
+    bound_rows: Any = None,
 ) -> tuple[list[tuple[Objectives, Schedule]], str]:
     """All non-dominated points inside one model by search zones (local upper bounds).
 
@@ -724,6 +728,11 @@ def front_in_model(
     another zone are dropped; an infeasible zone is done. The minimiser of a zone is always
     non-dominated, found points lie outside every remaining zone, and every non-dominated point
     lies in some zone, so the search ends with the complete set.
+
+    ``bound_rows`` (``(C, 4)`` G1..G4 lower-bound vectors, every schedule in the model at least
+    one of them: the capacity replays) closes a zone without a solve when every row exceeds one
+    of its bounds (:func:`~matec.milp.horizon.zone_is_empty`) — the infeasibility proofs are the
+    slow solves of a front.
     """
     eps = granularity(search.instance)
     rest = names[1:]
@@ -731,6 +740,10 @@ def front_in_model(
     zones: list[tuple[float, ...]] = [tuple(float("inf") for _ in rest)]
     while zones:
         zone = zones.pop()
+        limits = {n: u - eps[n] for n, u in zip(rest, zone, strict=True) if u != float("inf")}
+        if bound_rows is not None and limits and hz.zone_is_empty(bound_rows, limits):
+            search.log.append(f"zone {limits} empty by the relaxation bounds")
+            continue
         for n, u in zip(rest, zone, strict=True):
             handle.set_upper(n, None if u == float("inf") else u - eps[n])
         outcome = search.solve(handle, weights)
@@ -806,7 +819,8 @@ def solve_scenario_front(
         handle = search.build(deadlines)
         _give_start(search, handle)
         weights = _zone_weights(search, handle, names)
-        points, why = front_in_model(search, handle, names, weights)
+        points, why = front_in_model(search, handle, names, weights,
+                                     hz.replay_objectives(search.hb))
         if not points and why == "complete":
             if (
                 max(
