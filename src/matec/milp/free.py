@@ -49,12 +49,11 @@ def free_deadlines(instance: Instance, upper: float) -> dict[str, int]:
     """Per AGV the latest finish of any schedule with ``G1 <= upper`` (see the module docstring)."""
     out = {a.id: 0 for a in instance.agvs}
     for scenario in enumerate_scenarios(instance, method="direct"):
-        needed = hz.containment_deadlines(hz.HorizonBounds.of(instance, scenario), {"G1": 1.0},
-                                          upper)
-        hb_times = hz.HorizonBounds.of(instance, scenario, "mdtsp").times
-        if needed is None or any(needed[a] < hb_times[a] for a in needed):
+        bounds = hz.HorizonBounds.of(instance, scenario)
+        if bounds.objectives.G1 > upper + hz.tolerance(upper):
             continue  # the scenario's bound is above upper: none of its schedules qualifies
-        for agv, deadline in needed.items():
+        needed = hz.containment_deadlines(bounds, {"G1": 1.0}, upper)
+        for agv, deadline in (needed or {}).items():
             out[agv] = max(out[agv], deadline)
     return out
 
