@@ -13,8 +13,9 @@ if TYPE_CHECKING:
     from matec.milp.formulation import SolverSettings
     from matec.refine.evaluation import Evaluation
 
-# Per MILP solver call in `matec solve` / `matec validate`: the reference case's hardest
-# lexicographic solve takes 83-134 s alone on a 2-core machine, so 60 s would leave it unproven.
+# Per MILP solver call in `matec solve` / `matec validate`: generous on purpose. The reference
+# case's hardest scenario takes 38 s (73 s with MDTSP deadlines) on a 2-core machine, more under
+# load, so a 60 s limit could leave an exact front unproven.
 EXACT_TIME_LIMIT = 300.0
 
 
