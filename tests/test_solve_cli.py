@@ -78,6 +78,22 @@ def test_tiny_run_writes_every_file(tiny_run, capsys):
         assert (solved[g] >= solved[f"LB_{g}"]).all()
 
 
+def test_mdtsp_bounds_give_the_same_front(tiny_run, tmp_path, capsys):
+    """--relaxation mdtsp: the report names the bounds and the front equals the default
+    (capacity) run's. (The solve counts differ either way: tighter bounds make P_init smaller,
+    so Algorithm 1's first stage can screen out less — 8 solves vs 4 on tiny.)"""
+    out = tmp_path / "mdtsp"
+    assert main(["solve", str(TINY), "--out", str(out), "--workers", "0",
+                 "--relaxation", "mdtsp", "--store", str(tiny_run / "results.sqlite")]) == 0
+    assert "12 scenarios with mdtsp lower bounds" in capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    default = json.loads((tiny_run / "summary.json").read_text())
+    assert (summary["relaxation"], default["relaxation"]) == ("mdtsp", "capacity")
+    vectors = {tuple(r) for r in pd.read_csv(out / "front.csv")[G].to_numpy()}
+    assert vectors == {tuple(r) for r in pd.read_csv(tiny_run / "front.csv")[G].to_numpy()}
+    assert summary["counts"]["p_init"] > default["counts"]["p_init"]
+
+
 @pytest.mark.timeout(900)
 def test_front_is_the_nondominated_set_of_all_scenarios(tiny_run):
     """Solving every one of the 12 scenarios (in process) gives no vector the front lacks."""
