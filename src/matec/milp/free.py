@@ -50,7 +50,8 @@ def free_deadlines(instance: Instance, upper: float) -> dict[str, int]:
     out = {a.id: 0 for a in instance.agvs}
     for scenario in enumerate_scenarios(instance, method="direct"):
         bounds = hz.HorizonBounds.of(instance, scenario)
-        if bounds.objectives.G1 > upper + hz.tolerance(upper):
+        lowest = bounds.objectives.G1
+        if lowest > upper + hz.tolerance(upper):
             continue  # the scenario's bound is above upper: none of its schedules qualifies
         needed = hz.containment_deadlines(bounds, {"G1": 1.0}, upper)
         for agv, deadline in (needed or {}).items():
@@ -71,6 +72,29 @@ def _scenario_of(schedule: Schedule, instance: Instance) -> str:
     return Scenario.from_lists(instance, [tasks.get(a.id, ()) for a in instance.agvs]).key
 
 
+def _free_handle(instance: Instance, deadlines: dict[str, int], start: Schedule | None,
+                 settings: SolverSettings) -> tuple[Any, float]:
+    """The free paper model with its valid inequalities at these deadlines, G1..G4 terms on top,
+    ``start`` as the MIP start; returns the handle and the build seconds."""
+    import pyomo.environ as pyo
+
+    from matec.milp import paper
+    from matec.milp.solve import PyomoHandle
+
+    started = time.perf_counter()
+    built = paper.build(instance, None, max(deadlines.values()), deadlines=deadlines,
+                        strengthen=True)
+    handle = PyomoHandle(built, settings)
+    if start is not None:
+        model = built.model
+        paper.encode_schedule(model.paper_builder, start)
+        model.G2_max.set_value(start.objectives.G2)
+        model.G4_max.set_value(start.objectives.G4)
+        handle.session.set_start([(v, v.value) for v in model.component_data_objects(pyo.Var)
+                                  if v.value is not None])
+    return handle, time.perf_counter() - started
+
+
 def solve_free_assignment(instance: Instance, start: Schedule, *,
                           settings: SolverSettings | None = None) -> FreeResult:
     """Minimise G1 over every assignment, sequence and route (the paper model, free mode).
@@ -79,35 +103,23 @@ def solve_free_assignment(instance: Instance, start: Schedule, *,
     the ``U`` of the deadlines and it is the MIP start. The returned schedule is validated and its
     objectives are the validator's.
     """
-    import pyomo.environ as pyo
-
-    from matec.milp import paper
-    from matec.milp.solvers import SolverSession
-
     settings = settings or SolverSettings(time_limit=300)
     started = time.perf_counter()
     report = validate_schedule(start, instance)
     if not report.ok:
         raise ValueError(f"the start schedule is invalid: {report.violations[0]}")
+    start.objectives = report.objectives
     upper = report.objectives.G1
     deadlines = free_deadlines(instance, upper)
-    built = paper.build(instance, None, max(deadlines.values()), deadlines=deadlines,
-                        strengthen=True)
-    model = built.model
-    model.g1 = pyo.Objective(expr=sum(built.finish.values()))
-    build_seconds = time.perf_counter() - started
-    paper.encode_schedule(model.paper_builder, start)
-    session = SolverSession(model, settings)
-    session.set_start([(v, v.value) for v in model.component_data_objects(pyo.Var)
-                       if v.value is not None])
-    outcome = session.solve()
-    stats = {"variables": model.nvariables(), "constraints": model.nconstraints(),
-             "build_seconds": build_seconds, "solve_seconds": outcome.seconds,
+    handle, build_seconds = _free_handle(instance, deadlines, start, settings)
+    handle.set_objective({"G1": 1.0})
+    outcome = handle.solve()
+    stats = {**handle.size(), "build_seconds": build_seconds, "solve_seconds": outcome.seconds,
              "total_seconds": time.perf_counter() - started}
     if outcome.status not in ("optimal", "feasible"):
         return FreeResult("time_limit" if outcome.status == "limit" else "error", None, None,
                           None, deadlines, f"no schedule: {outcome.message}", stats)
-    schedule = built.extract()
+    schedule = handle.extract()
     checked = validate_schedule(schedule, instance)
     if not checked.ok or abs(checked.objectives.G1 - outcome.objective) > 1e-6:
         return FreeResult("error", None, None, None, deadlines,
@@ -192,25 +204,12 @@ def solve_free_front(instance: Instance, deadlines: dict[str, int], *,
     inside them, so the latest of those deadlines per AGV contain a representative of every vector
     of the whole problem's front (``tests/test_milp_paper.py``).
     """
-    import pyomo.environ as pyo
-
-    from matec.milp import paper
-    from matec.milp.solve import _PyomoHandle, front_in_model
+    from matec.milp.solve import front_in_model
 
     settings = settings or SolverSettings(time_limit=600)
     names = tuple(objectives)
     started = time.perf_counter()
-    built = paper.build(instance, None, max(deadlines.values()), deadlines=deadlines,
-                        strengthen=True)
-    handle = _PyomoHandle(built, settings)
-    build_seconds = time.perf_counter() - started
-    if start is not None:
-        paper.encode_schedule(built.model.paper_builder, start)
-        model = built.model
-        model.G2_max.set_value(start.objectives.G2)
-        model.G4_max.set_value(start.objectives.G4)
-        handle.session.set_start([(v, v.value) for v in model.component_data_objects(pyo.Var)
-                                  if v.value is not None])
+    handle, build_seconds = _free_handle(instance, deadlines, start, settings)
     search = _ZoneSearch(instance)
     found, why = front_in_model(search, handle, names, _zone_weights(instance, deadlines, names),
                                 all_replays(instance))

@@ -127,7 +127,7 @@ def model_size(model: Any) -> dict[str, int]:
 
 
 # ----- one model at given deadlines: two backends behind one small interface ------------------
-class _PyomoHandle:
+class PyomoHandle:
     """A BuiltModel with objective terms and a solver session (HiGHS, CP-SAT or SCIP)."""
 
     def __init__(self, built: BuiltModel, settings: SolverSettings) -> None:
@@ -257,7 +257,7 @@ def build_handle(
             module.build_matrix(instance, scenario, horizon, deadlines=deadlines), settings
         )
     else:
-        handle = _PyomoHandle(
+        handle = PyomoHandle(
             module.build(instance, scenario, horizon, deadlines=deadlines), settings
         )
     return handle, time.perf_counter() - start

@@ -133,7 +133,8 @@ def prioritized_schedule(
             report = validate_schedule(schedule, instance)
             if report.ok and (best is None or report.objectives.G1 < best.objectives.G1):
                 best = schedule.with_objectives(instance)
-                if best.objectives.G1 <= sum(bound.values()):
+                total = best.objectives.G1
+                if total <= sum(bound.values()):
                     return best  # attains the relaxation bound: no order can do better
         if best is not None:
             return best

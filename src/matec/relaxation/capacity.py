@@ -43,6 +43,7 @@ import numpy as np
 import pandas as pd
 
 from matec.instance import Instance
+from matec.pareto import nondominated_mask
 from matec.relaxation.vectorised import RelaxationCosts
 from matec.travel import TravelGraph
 
@@ -235,18 +236,8 @@ def scenario_combinations(costs: StationCosts, perm: Sequence[int],
                                     combos)
     rows = np.unique(np.concatenate([times[0], energies[0]], axis=1), axis=0)
     m = len(composition)
-    keep = _minimal_rows(rows)
+    keep = nondominated_mask(rows, keep_duplicates=False)  # rows are distinct
     return rows[keep, :m].astype(np.int64), rows[keep, m:]
-
-
-def _minimal_rows(rows: np.ndarray) -> np.ndarray:
-    """Mask of rows not weakly dominated by another (distinct) row."""
-    dominated = np.zeros(len(rows), dtype=bool)
-    for i, row in enumerate(rows):
-        below = (rows <= row).all(axis=1)
-        below[i] = False
-        dominated[i] = below.any()
-    return ~dominated
 
 
 def _by_composition(counts: np.ndarray) -> Iterator[tuple[tuple[int, ...], np.ndarray]]:
