@@ -86,6 +86,7 @@ def interleavings(counts: Sequence[int]) -> np.ndarray:
 
 @cache
 def _interleavings(counts: tuple[int, ...]) -> np.ndarray:
+    """Cached :func:`interleavings` (depth-first, AGV order)."""
     rows: list[tuple[int, ...]] = []
 
     def extend(prefix: list[int], left: list[int]) -> None:
@@ -122,6 +123,7 @@ class _Combinations:
 
 
 def _combinations(counts: tuple[int, ...], n_stations: int) -> _Combinations:
+    """Every visit order of the composition times every station per task, step by step."""
     orders = _interleavings(counts)
     n = orders.shape[1]
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.intp)
