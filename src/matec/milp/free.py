@@ -26,6 +26,7 @@ from matec.instance import Instance
 from matec.milp import horizon as hz
 from matec.milp.formulation import SolverSettings
 from matec.objectives import Objectives
+from matec.relaxation.capacity import StationCosts
 from matec.relaxation.enumerate import enumerate_scenarios
 from matec.scenario import Scenario
 from matec.schedule import Schedule, validate_schedule
@@ -48,8 +49,9 @@ class FreeResult:
 def free_deadlines(instance: Instance, upper: float) -> dict[str, int]:
     """Per AGV the latest finish of any schedule with ``G1 <= upper`` (see the module docstring)."""
     out = {a.id: 0 for a in instance.agvs}
+    costs = StationCosts.from_instance(instance)
     for scenario in enumerate_scenarios(instance, method="direct"):
-        bounds = hz.HorizonBounds.of(instance, scenario)
+        bounds = hz.HorizonBounds.of(instance, scenario, costs=costs)
         lowest = bounds.objectives.G1
         if lowest > upper + hz.tolerance(upper):
             continue  # the scenario's bound is above upper: none of its schedules qualifies
@@ -61,7 +63,8 @@ def free_deadlines(instance: Instance, upper: float) -> dict[str, int]:
 
 def all_replays(instance: Instance) -> np.ndarray:
     """G1..G4 of the capacity replays of every scenario: every schedule is at least one row."""
-    rows = [hz.replay_objectives(hz.HorizonBounds.of(instance, scenario))
+    costs = StationCosts.from_instance(instance)
+    rows = [hz.replay_objectives(hz.HorizonBounds.of(instance, scenario, costs=costs))
             for scenario in enumerate_scenarios(instance, method="direct")]
     return np.concatenate(rows) if rows else np.zeros((0, 4))
 

@@ -27,13 +27,18 @@ model is then weakly dominated by a point already found.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from matec.instance import Instance
 from matec.objectives import OBJECTIVE_NAMES, Objectives
 from matec.relaxation.bounds import scenario_bound
+from matec.relaxation.vectorised import objective_columns
 from matec.scenario import Scenario
+
+if TYPE_CHECKING:
+    from matec.relaxation.capacity import StationCosts
 
 CAP = 100_000  # seconds of delay beyond which an argument is treated as "unbounded"
 
@@ -56,18 +61,21 @@ class HorizonBounds:
     replay_energies: np.ndarray | None = None
 
     @classmethod
-    def of(cls, instance: Instance, scenario: Scenario, relaxation: str = "auto") -> HorizonBounds:
+    def of(cls, instance: Instance, scenario: Scenario, relaxation: str = "auto",
+           costs: StationCosts | None = None) -> HorizonBounds:
         """Bounds of the scenario's AGVs (idle ones have time and energy 0).
 
         ``relaxation``: ``"capacity"``, ``"mdtsp"`` or ``"auto"`` (capacity when its
         combinations are affordable, see :func:`matec.relaxation.capacity.affordable`).
+        ``costs``: the instance's station distances, when a caller has them already (loops over
+        many scenarios).
         """
         bound = scenario_bound(instance, scenario)
         p = instance.parameters
         rate = min(p.energy_loaded, p.energy_unloaded) if p.energy_model == "per_second" else 0.0
         times = {b.agv: b.time for b in bound.agvs}
         energies = {b.agv: b.energy for b in bound.agvs}
-        replays = _replays(instance, scenario, relaxation)
+        replays = _replays(instance, scenario, relaxation, costs)
         return cls(times, energies, rate, *(replays or (None, None)))
 
     def rows(self) -> tuple[np.ndarray, np.ndarray]:
@@ -87,8 +95,8 @@ class HorizonBounds:
         return [a for a, t in self.times.items() if t > 0]
 
 
-def _replays(instance: Instance, scenario: Scenario,
-             relaxation: str) -> tuple[np.ndarray, np.ndarray] | None:
+def _replays(instance: Instance, scenario: Scenario, relaxation: str,
+             costs: StationCosts | None) -> tuple[np.ndarray, np.ndarray] | None:
     """The capacity relaxation's replays of the scenario, or None (MDTSP arguments only)."""
     from matec.relaxation import capacity
     from matec.relaxation.vectorised import encode
@@ -98,7 +106,7 @@ def _replays(instance: Instance, scenario: Scenario,
     if relaxation == "mdtsp":
         return None
     counts = [len(tasks) for _, tasks in scenario.items()]
-    costs = capacity.StationCosts.from_instance(instance)
+    costs = costs or capacity.StationCosts.from_instance(instance)
     if relaxation == "auto" and not capacity.affordable(costs, np.array([counts])):
         return None
     perms, counts_array = encode(costs.base, [scenario])
@@ -115,11 +123,7 @@ def _late_rows(hb: HorizonBounds, agv: str | None, delta: int) -> np.ndarray:
         times, energies = times.copy(), energies.copy()
         times[:, i] = late
         energies[:, i] = energies[:, i] + hb.second_cost * extra
-    total = np.zeros(len(energies))
-    for j in range(energies.shape[1]):  # left-to-right, as Objectives.from_agvs
-        total = total + energies[:, j]
-    return np.column_stack([times.sum(axis=1), times.max(axis=1, initial=0), total,
-                            energies.max(axis=1, initial=0)]).astype(np.float64)
+    return objective_columns(times, energies)
 
 
 def replay_objectives(hb: HorizonBounds) -> np.ndarray:

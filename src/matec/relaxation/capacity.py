@@ -44,7 +44,7 @@ import pandas as pd
 
 from matec.instance import Instance
 from matec.pareto import nondominated_mask
-from matec.relaxation.vectorised import RelaxationCosts
+from matec.relaxation.vectorised import RelaxationCosts, objective_columns
 from matec.travel import TravelGraph
 
 #: Largest number of (station choice, order) combinations evaluated per scenario by default.
@@ -186,15 +186,7 @@ def _block_arrays(costs: StationCosts, perms: np.ndarray, counts: tuple[int, ...
 
 def _reduce(times: np.ndarray, energies: np.ndarray) -> np.ndarray:
     """``(N, 4)``: per scenario the least G1, G2, G3, G4 over its combinations."""
-    out = np.empty((len(times), 4), dtype=np.float64)
-    out[:, 0] = times.sum(axis=2).min(axis=1)
-    out[:, 1] = times.max(axis=2).min(axis=1)
-    total = np.zeros(energies.shape[:2])
-    for i in range(energies.shape[2]):  # left-to-right, like the MDTSP table and Objectives
-        total = total + energies[:, :, i]
-    out[:, 2] = total.min(axis=1)
-    out[:, 3] = energies.max(axis=2).min(axis=1)
-    return out
+    return objective_columns(times, energies).min(axis=1)
 
 
 def _energies(costs: StationCosts, times: np.ndarray, loaded_m: np.ndarray,

@@ -88,15 +88,20 @@ class BlockBounds:
 
     def objectives(self) -> np.ndarray:
         """``(N, 4)`` float array of G1..G4 (sums in AGV order, as ``Objectives.from_agvs``)."""
-        out = np.empty((len(self.times), 4), dtype=np.float64)
-        out[:, 0] = self.times.sum(axis=1)
-        out[:, 1] = self.times.max(axis=1, initial=0)
-        total = np.zeros(len(self.energies))
-        for i in range(self.energies.shape[1]):  # left-to-right, exactly like Python's sum()
-            total = total + self.energies[:, i]
-        out[:, 2] = total
-        out[:, 3] = self.energies.max(axis=1, initial=0)
-        return out
+        return objective_columns(self.times, self.energies)
+
+
+def objective_columns(times: np.ndarray, energies: np.ndarray) -> np.ndarray:
+    """``(..., 4)`` float array of G1..G4 from per-AGV times and energies on the last axis.
+
+    Energies are summed left to right, exactly like Python's ``sum()`` in
+    ``Objectives.from_agvs``, so that equal schedules give bit-identical values.
+    """
+    total = np.zeros(energies.shape[:-1])
+    for i in range(energies.shape[-1]):
+        total = total + energies[..., i]
+    return np.stack([times.sum(axis=-1), times.max(axis=-1, initial=0), total,
+                     energies.max(axis=-1, initial=0)], axis=-1).astype(np.float64)
 
 
 def _energy(p: Parameters, loaded_m: np.ndarray, unloaded_m: np.ndarray,
