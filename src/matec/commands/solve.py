@@ -9,6 +9,8 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from matec.refine.methods import AUTO_ENUMERATION_LIMIT, Method
+
 if TYPE_CHECKING:
     from matec.milp.formulation import SolverSettings
     from matec.refine.evaluation import Evaluation
@@ -31,9 +33,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("instance", help="instance JSON file")
     parser.add_argument("--out", metavar="DIR", help="output folder (default out/<instance name>)")
     run = parser.add_argument_group("method")
-    run.add_argument("--method", choices=("algorithm1", "prune"), default="algorithm1",
-                     help="algorithm1: the paper's two stages (default); prune: bound order with "
-                     "pruning by every true point found (same front, fewer solves)")
+    run.add_argument("--method", choices=[m.value for m in Method], default=Method.AUTO,
+                     help="algorithm1: the paper's two stages; prune: bound order with pruning by "
+                     "every true point found (same front, fewer solves); bnb: branch-and-bound "
+                     "over partial assignments, no table of all scenarios (same front, memory "
+                     "bounded by the open nodes); auto (default): algorithm1 up to "
+                     f"{AUTO_ENUMERATION_LIMIT:,} scenarios, bnb beyond")
+    run.add_argument("--time-budget", type=float, metavar="S",
+                     help="bnb only: stop after S seconds with the front found so far and the "
+                     "open nodes' certified lower bounds (summary.json: exact false, gap)")
     run.add_argument("--order", choices=("sum", "lex"), default="sum",
                      help="bound-and-prune order: sum of normalised bounds (default) or "
                      "lexicographic")
@@ -76,10 +84,11 @@ def run_solve(args: argparse.Namespace) -> int:
 
     from matec.errors import MatecInputError
     from matec.instance import load_instance
-    from matec.refine.algorithm import bound_table, solve_front
+    from matec.refine.algorithm import bound_table, resolve_method, solve_front
     from matec.refine.execute import ExecutorSpec
     from matec.refine.report import format_report, write_outputs
     from matec.refine.store import ResultStore
+    from matec.relaxation.enumerate import count_for
 
     instance = load_instance(args.instance)
     if args.workers < 0:
@@ -92,10 +101,20 @@ def run_solve(args: argparse.Namespace) -> int:
     mode = "front" if args.per_scenario_front else "lex"
     spec = ExecutorSpec(workers=args.workers, scheduler=args.scheduler)
     started = time.perf_counter()
-    bounds = bound_table(instance, args.relaxation)
-    print(f"{instance.name}: {len(bounds)} scenarios with {bounds.attrs['relaxation']} lower "
-          f"bounds; method {args.method}, "
-          f"per-scenario {mode}, {spec.describe()}", flush=True)
+    method = resolve_method(instance, args.method)
+    if args.time_budget is not None and (method != Method.BNB or not args.time_budget > 0):
+        raise MatecInputError("--time-budget", "needs --method bnb and a positive number of "
+                              f"seconds, got {args.time_budget} with method {method}")
+    bounds = None
+    if method == Method.BNB:
+        print(f"{instance.name}: {count_for(instance):,} scenarios, branch-and-bound over "
+              f"assignments ({args.relaxation} bounds at the leaves); per-scenario {mode}, "
+              f"{spec.describe()}", flush=True)
+    else:
+        bounds = bound_table(instance, args.relaxation)
+        print(f"{instance.name}: {len(bounds)} scenarios with {bounds.attrs['relaxation']} lower "
+              f"bounds; method {method}, "
+              f"per-scenario {mode}, {spec.describe()}", flush=True)
     bars: list[tqdm] = []  # created when the solves start (not before a setup error)
 
     def bar() -> tqdm:
@@ -118,10 +137,13 @@ def run_solve(args: argparse.Namespace) -> int:
 
     with ResultStore(store_path) as store:
         try:
-            result = solve_front(instance, method=args.method, order=args.order, mode=mode,
+            result = solve_front(instance, method=method, order=args.order, mode=mode,
                                  settings=settings, workers=args.workers, scheduler=args.scheduler,
                                  store=store, fresh=args.fresh, bounds=bounds,
-                                 on_result=on_result, on_total=on_total)
+                                 on_result=on_result, on_total=on_total,
+                                 relaxation=args.relaxation, time_budget=args.time_budget,
+                                 on_progress=lambda stats: tqdm.write(stats.line(),
+                                                                      file=sys.stderr))
         except KeyboardInterrupt:
             close_bar()
             stored = store.count(instance.content_hash)

@@ -1,43 +1,38 @@
 """Two-stage Pareto refinement: the exact front from relaxation bounds plus per-scenario MILPs.
 
 * :mod:`matec.refine.algorithm` — the paper's Algorithm 1 and the bound-and-prune variant;
+* :mod:`matec.refine.branch` — branch-and-bound over assignments (no table of all scenarios);
+* :mod:`matec.refine.methods` — the vocabulary of methods;
 * :mod:`matec.refine.evaluation` — what one scenario's solve returns (validated points);
 * :mod:`matec.refine.execute` — executors (in-process, process pool, Dask) and the solve runner;
 * :mod:`matec.refine.store` — the SQLite results store that makes runs resumable;
 * :mod:`matec.refine.report` — tables, files and the picture of the front.
 
+The names below are imported on first use, so that reading the vocabulary
+(:mod:`matec.refine.methods`, e.g. for the CLI's choices) does not load numpy and pandas.
+
 See docs/refinement.md.
 """
 
-from matec.refine.algorithm import (
-    METHODS,
-    FrontPoint,
-    Refinement,
-    algorithm1,
-    bound_and_prune,
-    bound_table,
-    refine,
-    solve_front,
-)
-from matec.refine.evaluation import Evaluation, SolvedPoint, milp_evaluate
-from matec.refine.execute import ExecutorSpec, InlineExecutor, SolveRunner, open_executor
-from matec.refine.store import ResultStore
+from __future__ import annotations
 
-__all__ = [
-    "METHODS",
-    "Evaluation",
-    "ExecutorSpec",
-    "FrontPoint",
-    "InlineExecutor",
-    "Refinement",
-    "ResultStore",
-    "SolveRunner",
-    "SolvedPoint",
-    "algorithm1",
-    "bound_and_prune",
-    "bound_table",
-    "milp_evaluate",
-    "open_executor",
-    "refine",
-    "solve_front",
-]
+import importlib
+from typing import Any
+
+_HOMES = {
+    "METHODS": "algorithm", "FrontPoint": "algorithm", "Refinement": "algorithm",
+    "algorithm1": "algorithm", "bound_and_prune": "algorithm", "bound_table": "algorithm",
+    "refine": "algorithm", "solve_front": "algorithm", "Method": "methods",
+    "Evaluation": "evaluation", "SolvedPoint": "evaluation", "milp_evaluate": "evaluation",
+    "ExecutorSpec": "execute", "InlineExecutor": "execute", "SolveRunner": "execute",
+    "open_executor": "execute", "ResultStore": "store",
+}
+
+__all__ = sorted(_HOMES)
+
+
+def __getattr__(name: str) -> Any:
+    """Import the public names from their modules when first asked for."""
+    if name not in _HOMES:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"matec.refine.{_HOMES[name]}"), name)

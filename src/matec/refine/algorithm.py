@@ -45,11 +45,21 @@ from matec.objectives import OBJECTIVE_NAMES, Objectives
 from matec.pareto import nondominated_mask, weakly_dominated_mask
 from matec.refine.evaluation import Evaluate, Evaluation, SolvedPoint, milp_evaluate
 from matec.refine.execute import ExecutorSpec, RunStats, SolveRunner, open_executor
+from matec.refine.methods import AUTO_ENUMERATION_LIMIT, Method
 from matec.refine.store import ResultStore
 
-METHODS = ("algorithm1", "prune")
+METHODS = tuple(m.value for m in Method if m is not Method.AUTO)
 ORDERS = ("sum", "lex")
 G = list(OBJECTIVE_NAMES)
+
+
+def resolve_method(instance: Instance, method: str) -> Method:
+    """``auto`` -> Algorithm 1 where the scenario table is small, branch-and-bound otherwise."""
+    from matec.relaxation.enumerate import count_for
+
+    if method != Method.AUTO:
+        return Method(method)
+    return Method.ALGORITHM1 if count_for(instance) <= AUTO_ENUMERATION_LIMIT else Method.BNB
 
 
 # ----- the table of all scenarios --------------------------------------------------------------
@@ -106,6 +116,7 @@ class Refinement:
     wall: float
     order: str = ""
     extra: dict = field(default_factory=dict)
+    complete: bool = True  # False when a time budget stopped the search before the end
 
     @property
     def relaxation(self) -> str:
@@ -129,8 +140,8 @@ class Refinement:
 
     @property
     def exact(self) -> bool:
-        """True when every needed solve was conclusive, so the front is proven exact."""
-        return not self.unresolved
+        """True when the search ran to the end and every needed solve was conclusive."""
+        return self.complete and not self.unresolved
 
     def counts(self) -> dict[str, int]:
         """The paper's counts plus what the run did."""
@@ -146,6 +157,7 @@ class Refinement:
             "reused": self.stats.reused,
             "failed": self.stats.failed,
             "unproven": len(self.unresolved),
+            **self.extra.get("counts", {}),
         }
 
 
@@ -305,7 +317,7 @@ def bound_and_prune(bounds: pd.DataFrame, runner: SolveRunner, order: str = "sum
 
 def refine(bounds: pd.DataFrame, runner: SolveRunner, method: str = "algorithm1",
            order: str = "sum", *, stored_first: bool = True) -> Refinement:
-    """Run one of :data:`METHODS`."""
+    """Run one of the two table methods (Algorithm 1, bound-and-prune) on a bound table."""
     if method == "algorithm1":
         return algorithm1(bounds, runner)
     if method == "prune":
@@ -319,14 +331,27 @@ def solve_front(instance: Instance, *, method: str = "algorithm1", order: str = 
                 fresh: bool = False, evaluate: Evaluate = milp_evaluate,
                 bounds: pd.DataFrame | None = None, stored_first: bool = True,
                 on_result: Callable[[Evaluation], None] | None = None,
-                on_total: Callable[[int], None] | None = None) -> Refinement:
+                on_total: Callable[[int], None] | None = None, relaxation: str = "auto",
+                time_budget: float | None = None,
+                on_progress: Callable[[Any], None] | None = None) -> Refinement:
     """The whole refinement of one instance: bounds, executor, store, method — in one call.
 
     ``workers=0`` solves in this process; ``workers=N`` uses a local process pool; ``scheduler``
     a Dask cluster. ``store`` (a path or an open :class:`ResultStore`) makes the run resumable.
+    ``method`` is one of :class:`Method` (``auto`` resolved by :func:`resolve_method`).
+    ``bnb`` (:mod:`matec.refine.branch`) builds no bound table: ``relaxation`` is used at its
+    leaves, ``time_budget`` (seconds) makes it stop early, ``on_progress`` receives its
+    :class:`~matec.refine.branch.SearchStats`.
     """
     started = time.perf_counter()
-    bounds = bound_table(instance) if bounds is None else bounds
+    method = resolve_method(instance, method)
+    if method == Method.BNB:
+        return _solve_bnb(instance, mode=mode, settings=settings, workers=workers,
+                          scheduler=scheduler, store=store, fresh=fresh, evaluate=evaluate,
+                          stored_first=stored_first, on_result=on_result, on_total=on_total,
+                          relaxation=relaxation, time_budget=time_budget,
+                          on_progress=on_progress, started=started)
+    bounds = bound_table(instance, relaxation) if bounds is None else bounds
     opened = ResultStore(store) if isinstance(store, str | Path) else store
     try:
         with open_executor(ExecutorSpec(workers, scheduler)) as (executor, parallelism):
@@ -334,6 +359,32 @@ def solve_front(instance: Instance, *, method: str = "algorithm1", order: str = 
                                  mode=mode, settings=settings, store=opened, fresh=fresh,
                                  on_result=on_result, on_total=on_total)
             result = refine(bounds, runner, method, order, stored_first=stored_first)
+    finally:
+        if opened is not None and opened is not store:
+            opened.close()
+    result.wall = time.perf_counter() - started
+    return result
+
+
+def _solve_bnb(instance: Instance, *, mode: str, settings: Any, workers: int,
+               scheduler: str | None, store: ResultStore | str | Path | None, fresh: bool,
+               evaluate: Evaluate, stored_first: bool,
+               on_result: Callable[[Evaluation], None] | None,
+               on_total: Callable[[int], None] | None, relaxation: str,
+               time_budget: float | None, on_progress: Callable[[Any], None] | None,
+               started: float) -> Refinement:
+    """:func:`solve_front` for the branch-and-bound method."""
+    from matec.refine.branch import search_refinement
+
+    opened = ResultStore(store) if isinstance(store, str | Path) else store
+    try:
+        with open_executor(ExecutorSpec(workers, scheduler)) as (executor, parallelism):
+            runner = SolveRunner(instance, executor, max_in_flight=parallelism, evaluate=evaluate,
+                                 mode=mode, settings=settings, store=opened, fresh=fresh,
+                                 on_result=on_result, on_total=on_total)
+            result = search_refinement(instance, runner, relaxation=relaxation,
+                                       time_budget=time_budget, stored_first=stored_first,
+                                       on_progress=on_progress)
     finally:
         if opened is not None and opened is not store:
             opened.close()

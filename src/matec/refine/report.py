@@ -38,7 +38,16 @@ COUNT_LABELS = {
     "reused": "results reused from the store",
     "failed": "failed solves",
     "unproven": "solves not proven (time limit / error)",
+    "nodes_explored": "search nodes explored (bnb)",
+    "nodes_pruned": "search nodes pruned (bnb)",
+    "nodes_open": "search nodes left open (bnb)",
+    "leaves_held": "leaves held for a running solve (bnb)",
+    "leaves_solved": "leaves evaluated (bnb)",
+    "peak_open": "most open nodes at once (bnb)",
 }
+#: Counts that do not apply to a method (shown as "-").
+NOT_APPLICABLE = {"algorithm1": ("pruned",), "prune": ("c_add",),
+                  "bnb": ("p_init", "c_add", "pruned")}
 
 
 def front_frame(result: Refinement) -> pd.DataFrame:
@@ -94,8 +103,8 @@ def points_frame(result: Refinement) -> pd.DataFrame:
 def counts_frame(result: Refinement, *, with_paper: bool = True) -> pd.DataFrame:
     """Our counts, with the paper's (its own 10x10 layout) beside them."""
     counts = result.counts()
-    not_applicable = {"algorithm1": "pruned", "prune": "c_add"}.get(result.method)
-    rows = [{"count": COUNT_LABELS[name], "ours": "-" if name == not_applicable else value,
+    not_applicable = NOT_APPLICABLE.get(result.method, ())
+    rows = [{"count": COUNT_LABELS[name], "ours": "-" if name in not_applicable else value,
              PAPER_COLUMN: PAPER_COUNTS.get(name, "")}
             for name, value in counts.items()]
     frame = pd.DataFrame(rows, columns=["count", "ours", PAPER_COLUMN])
@@ -109,7 +118,15 @@ def proof_lines(result: Refinement) -> list[str]:
     if result.exact:
         scope = "per-scenario lexicographic optima" if result.mode == "lex" else "whole problem"
         lines.append(f"every solve was conclusive: the front is exact ({scope})")
-    else:
+    elif not result.complete:
+        summary = result.extra.get("summary", {})
+        gap = summary.get("gap")
+        lines.append("NOT PROVEN: the time budget stopped the search with "
+                     f"{len(summary.get('lower_bound_set', []))} open lower bound(s) "
+                     f"(summary.json: lower_bound_set); gap "
+                     f"{'unknown (no point found)' if gap is None else f'{100 * gap:.2f}%'}: "
+                     "every point of the exact front is within a factor 1 + gap of a point found")
+    if result.unresolved:
         lines.append(f"NOT PROVEN: {len(result.unresolved)} solve(s) ended without proof "
                      "(time limit or error); see all_scenarios.csv")
     if unproven_points:
@@ -157,7 +174,7 @@ def write_outputs(result: Refinement, out: str | Path, *, extra: dict[str, Any] 
                "relaxation": result.relaxation,
                "counts": result.counts(), "paper_counts": PAPER_COUNTS, "exact": result.exact,
                "unresolved": result.unresolved, "wall_seconds": round(result.wall, 3),
-               **(extra or {})}
+               **result.extra.get("summary", {}), **(extra or {})}
     text = json.dumps(summary, indent=1, default=str) + "\n"
     (out / "summary.json").write_text(text, encoding="utf-8")
     written.append(out / "summary.json")
