@@ -8,9 +8,16 @@
    tasks spread by a seed): `matec solve --method prune` in a child process under a time cap per
    size (default 600 s), to find the largest instance whose exact front is found in time.
 
+3. Branch-and-bound beside bound-and-prune (``--bnb-sizes``, default 8x3,9x3): both as
+   `matec solve` child processes from scratch on the same 21 x 47 subsets, wall time, MILP solves,
+   search nodes, peak memory (``resource.getrusage`` max RSS of the main process and of its worker
+   processes), whether the fronts agree, and the ratio. Bound-and-prune is not run where its table
+   would exceed ``--prune-max`` scenarios (9 x 3: 10.2 M rows, over 2 GB).
+
 Usage:  .venv/bin/python scripts/bench_refine.py [--workers 2] [--cap 600] [--sizes 5x3,6x3,8x3]
-        [--store PATH] [--skip-reference] [--skip-layout] [--out out/bench_refine]
-Writes reference.csv, layout.csv and bench.json to --out.
+        [--store PATH] [--skip-reference] [--skip-layout] [--skip-bnb] [--bnb-sizes 8x3,9x3]
+        [--out out/bench_refine]
+Writes reference.csv, layout.csv, bnb.csv and bench.json to --out.
 """
 
 from __future__ import annotations
@@ -107,6 +114,81 @@ def run_solve(path: Path, out: Path, method: str, workers: int, timeout: float,
     return wall, json.loads((out / "summary.json").read_text())
 
 
+# `matec solve` in a child that reports its peak memory (its own and its worker processes')
+MEASURED_SOLVE = """
+import json, os, resource, sys
+from matec.cli import main
+code = main(sys.argv[1:])
+usage = {"main_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+         "workers_mb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024}
+with open(os.environ["MATEC_BENCH_USAGE"], "w") as file:
+    json.dump(usage, file)
+sys.exit(code)
+"""
+
+
+def measured_solve(path: Path, out: Path, method: str, workers: int,
+                   timeout: float) -> tuple[float, dict, dict]:
+    """`matec solve --fresh` in a child; (wall seconds, summary or {}, peak memory in MB)."""
+    out.mkdir(parents=True, exist_ok=True)
+    usage_file = out / "usage.json"
+    command = [sys.executable, "-c", MEASURED_SOLVE, "solve", str(path), "--method", method,
+               "--workers", str(workers), "--out", str(out), "--no-picture", "--fresh"]
+    started = time.perf_counter()
+    try:
+        proc = subprocess.run(command, capture_output=True, text=True, timeout=max(timeout, 1.0),
+                              env={**os.environ, "MATEC_BENCH_USAGE": str(usage_file)})
+    except subprocess.TimeoutExpired:
+        return timeout, {}, {}
+    wall = time.perf_counter() - started
+    if proc.returncode != 0:
+        print(proc.stderr[-1500:], file=sys.stderr)
+        return wall, {}, {}
+    usage = json.loads(usage_file.read_text()) if usage_file.exists() else {}
+    return wall, json.loads((out / "summary.json").read_text()), usage
+
+
+def front_of(out: Path) -> set[tuple[float, ...]]:
+    """The distinct vectors of a run's front.csv."""
+    front = pd.read_csv(out / "front.csv")[["G1", "G2", "G3", "G4"]]
+    return set(map(tuple, front.to_numpy(float)))
+
+
+def bench_bnb(sizes: list[tuple[int, int]], cap: float, workers: int, seed: int, folder: Path,
+              prune_max: int) -> pd.DataFrame:
+    """Bound-and-prune and branch-and-bound side by side per size (same instance, from scratch)."""
+    from matec.relaxation.enumerate import scenario_count
+
+    rows = []
+    for n_tasks, n_agvs in sizes:
+        path = layout_instance_file(n_tasks, n_agvs, seed, folder)
+        scenarios = scenario_count(n_tasks, n_agvs)
+        row: dict = {"tasks": n_tasks, "agvs": n_agvs, "scenarios": scenarios}
+        runs = {}
+        for method in ("prune", "bnb"):
+            if method == "prune" and scenarios > prune_max:
+                row["prune_note"] = f"not run: table of {scenarios:,} scenarios"
+                continue
+            out = folder / f"{path.stem}-{method}"
+            wall, summary, usage = measured_solve(path, out, method, workers, cap)
+            counts = summary.get("counts", {})
+            runs[method] = out if summary else None
+            row.update({f"{method}_wall_s": round(wall, 1), f"{method}_exact":
+                        summary.get("exact", False), f"{method}_solves": counts.get("new_solves"),
+                        f"{method}_main_mb": round(usage.get("main_mb", 0)),
+                        f"{method}_workers_mb": round(usage.get("workers_mb", 0))})
+            if method == "bnb":
+                row.update({"bnb_nodes": counts.get("nodes_explored"),
+                            "bnb_peak_open": counts.get("peak_open"),
+                            "bnb_gap": summary.get("gap")})
+        if runs.get("prune") and runs.get("bnb"):
+            row["same_front"] = front_of(runs["prune"]) == front_of(runs["bnb"])
+            row["speedup"] = round(row["prune_wall_s"] / max(row["bnb_wall_s"], 1e-9), 2)
+        rows.append(row)
+        print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
+    return pd.DataFrame(rows)
+
+
 def bench_layout(sizes: list[tuple[int, int]], cap: float, workers: int, seed: int,
                  folder: Path, compare: bool) -> pd.DataFrame:
     """Bound-and-prune per size under a time cap; optionally Algorithm 1's solve count too.
@@ -156,6 +238,11 @@ def main() -> int:
                         help="reference part: lower bounds side by side (capacity, mdtsp)")
     parser.add_argument("--skip-reference", action="store_true")
     parser.add_argument("--skip-layout", action="store_true")
+    parser.add_argument("--skip-bnb", action="store_true")
+    parser.add_argument("--bnb-sizes", default="8x3,9x3",
+                        help="branch-and-bound vs bound-and-prune: tasks x AGVs, comma-separated")
+    parser.add_argument("--prune-max", type=int, default=2_000_000,
+                        help="bnb part: run bound-and-prune only up to this many scenarios")
     parser.add_argument("--no-algorithm1", action="store_true",
                         help="layout part: skip Algorithm 1's solve count")
     parser.add_argument("--out", default=str(ROOT / "out" / "bench_refine"))
@@ -190,6 +277,18 @@ def main() -> int:
         print(f"largest exact front within {args.cap:g} s: {largest}")
         report["layout"] = table.to_dict(orient="records")
         report["largest_exact"] = largest
+    if not args.skip_bnb:
+        sizes = [tuple(int(v) for v in s.split("x")) for s in args.bnb_sizes.split(",")]
+        print(f"21x47 layout, bound-and-prune vs branch-and-bound, cap {args.cap:g} s per run:")
+        table = bench_bnb(sizes, args.cap, args.workers, args.seed, out, args.prune_max)
+        table.to_csv(out / "bnb.csv", index=False)
+        print(table.to_string(index=False))
+        done = table[table.get("bnb_exact", pd.Series(False, index=table.index)).astype(bool)]
+        largest = (f"{int(done.iloc[-1]['tasks'])} tasks / {int(done.iloc[-1]['agvs'])} AGVs"
+                   if len(done) else "none")
+        print(f"largest exact front by branch-and-bound within {args.cap:g} s: {largest}")
+        report["bnb"] = table.to_dict(orient="records")
+        report["bnb_largest_exact"] = largest
     (out / "bench.json").write_text(json.dumps(report, indent=1, default=str) + "\n")
     print(f"wrote {out}/")
     return 0
