@@ -10,6 +10,7 @@ COMMAND_MODULES = (
     "instance",
     "schedule",
     "relax",
+    "bound",
     "milp",
     "solve",
     "plan",

@@ -1,0 +1,236 @@
+"""The least weighted routing cost over all scenarios: an assignment MILP with route cuts (HiGHS).
+
+Variables (all binary): ``s[i, k]`` AGV ``i`` starts with task ``k``; ``z[k, l]`` task ``l``
+follows task ``k``; ``e[k, j]`` task ``k`` is the last task and the AGV returns to depot ``j``;
+``o[i]`` AGV ``i`` stays idle (fixed to 0 unless idle AGVs are allowed). Degree rows: every task
+has one predecessor and one successor, every depot one start and one end (or is idle). That is
+an assignment problem: its LP is integral. Every scenario is such an assignment (its routes), so
+its optimum is a lower bound; an assignment may however close *cycles* among tasks or end a path
+at another AGV's depot. Both are cut off, iteratively, by valid inequalities:
+
+* cycle ``C``:               ``z(C, C) <= |C| - 1`` (no scenario has a cycle of tasks);
+* path of set ``S`` from ``start_i`` to ``end_j``, ``j != i``:
+  ``s(i, S) + z(S, S) + e(S, j) <= |S|`` (in a scenario, S's tasks form ``q >= 1`` route pieces,
+  ``z(S, S) = |S| - q``; the left side is ``|S| + 1`` only if ``q = 1`` and that single piece
+  runs from ``start_i`` to ``end_j`` — a route ending at a foreign depot, which no scenario has).
+
+Each round solves the MILP to proven optimality (or until the time limit: then HiGHS's dual
+bound is taken). Every round's optimum is a lower bound (a relaxation of the scenarios); when an
+optimum has no cycle and no foreign end it *is* a scenario, and the bound is the exact optimum of
+the relaxation. See docs/bounds.md.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from matec.bounds.arcs import ArcCosts
+
+#: relative slack taken off every solver bound (HiGHS works to feasibility tolerances)
+SOLVER_SLACK = 1e-7
+
+
+@dataclass(frozen=True)
+class RoutingBound:
+    """A lower bound of ``min over scenarios of the weighted relaxation cost``."""
+
+    value: float  # the bound (slack already taken off)
+    proven_optimal: bool  # True: the relaxation's optimum itself (a scenario attains it)
+    rounds: int
+    cuts: int
+    seconds: float
+    routes: tuple[tuple[int, ...], ...] | None = None  # task indices per AGV of the last round
+    stats: dict[str, object] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.value):
+            raise ValueError(f"a routing bound must be finite, got {self.value}")
+        if self.proven_optimal and self.routes is None:
+            raise ValueError("a proven optimum comes with its routes")
+
+
+class _Model:
+    """The assignment MILP in highspy, with columns for s, z, e, o (see the module docstring)."""
+
+    def __init__(self, arcs: ArcCosts, time_weight: float, energy_weight: float,
+                 allow_idle: bool) -> None:
+        import highspy
+
+        from matec.milp.solvers import _quiet_fd
+
+        self.highspy = highspy
+        m, n = arcs.n_agvs, arcs.n_tasks
+        self.m, self.n = m, n
+        start = arcs.start_cost(time_weight, energy_weight)
+        inner = arcs.inner_cost(time_weight, energy_weight)
+        end = arcs.end_cost(time_weight, energy_weight)
+        self.s = np.arange(m * n).reshape(m, n)
+        off = m * n
+        self.z = np.full((n, n), -1, dtype=np.int64)
+        pairs = [(k, h) for k in range(n) for h in range(n) if k != h]
+        for c, (k, h) in enumerate(pairs):
+            self.z[k, h] = off + c
+        off += len(pairs)
+        self.e = off + np.arange(n * m).reshape(n, m)
+        off += n * m
+        self.o = off + np.arange(m)
+        self.columns = off + m
+        cost = np.concatenate([start.ravel(), [inner[k, h] for k, h in pairs], end.ravel(),
+                               np.zeros(m)])
+        self.scale = max(1.0, float(np.abs(cost).max()))
+        with _quiet_fd(True):
+            h = highspy.Highs()  # prints a banner on stdout the first time
+        h.setOptionValue("output_flag", False)
+        h.setOptionValue("threads", 1)
+        self.h, self.inf = h, highspy.kHighsInf
+        upper = np.ones(self.columns)
+        if not allow_idle:
+            upper[self.o] = 0.0
+        h.addVars(self.columns, np.zeros(self.columns), upper)
+        h.changeColsCost(self.columns, np.arange(self.columns, dtype=np.int32),
+                         cost / self.scale)
+        for k in range(n):  # one predecessor, one successor
+            into = np.concatenate([self.s[:, k], self.z[np.arange(n) != k, k]])
+            out = np.concatenate([self.e[k, :], self.z[k, np.arange(n) != k]])
+            self._row(into, 1.0, 1.0)
+            self._row(out, 1.0, 1.0)
+        for i in range(m):  # one start and one end per depot, or idle
+            self._row(np.append(self.s[i, :], self.o[i]), 1.0, 1.0)
+            self._row(np.append(self.e[:, i], self.o[i]), 1.0, 1.0)
+
+    def _row(self, cols: np.ndarray, lower: float, upper: float) -> None:
+        c = np.asarray(cols, dtype=np.int32)
+        self.h.addRow(lower, upper, len(c), c, np.ones(len(c)))
+
+    def make_integral(self) -> None:
+        """Turn the LP into the MILP (every column binary)."""
+        kind = self.highspy.HighsVarType.kInteger
+        self.h.changeColsIntegrality(self.columns, np.arange(self.columns, dtype=np.int32),
+                                     np.array([kind] * self.columns))
+
+    def cap(self, cols: list[int], limit: int) -> None:
+        """Add ``sum of cols <= limit``."""
+        c = np.asarray(cols, dtype=np.int32)
+        self.h.addRow(-self.inf, float(limit), len(c), c, np.ones(len(c)))
+
+    def solve(self, seconds: float) -> tuple[str, float, np.ndarray | None]:
+        """``(status, dual bound in cost units, x or None)``."""
+        h = self.h
+        h.setOptionValue("time_limit", max(0.05, seconds) if math.isfinite(seconds) else self.inf)
+        h.run()
+        status = h.getModelStatus()
+        ms = self.highspy.HighsModelStatus
+        info = h.getInfo()
+        x = None
+        if info.primal_solution_status == 2:  # feasible
+            x = np.asarray(h.getSolution().col_value)
+        if status == ms.kOptimal:
+            return "optimal", info.objective_function_value * self.scale, x
+        if status == ms.kTimeLimit:
+            return "time_limit", info.mip_dual_bound * self.scale, x
+        if status == ms.kInfeasible:
+            return "infeasible", math.inf, None
+        return h.modelStatusToString(status), -math.inf, x
+
+
+def _pieces(model: _Model,
+            x: np.ndarray) -> tuple[list[tuple[int, list[int], int]], list[list[int]]]:
+    """Paths ``(start depot, tasks, end depot)`` and the cycles of an integral solution."""
+    m, n = model.m, model.n
+    on = x > 0.5
+    succ = {k: h for k in range(n) for h in range(n) if k != h and on[model.z[k, h]]}
+    end_of = {k: j for k in range(n) for j in range(m) if on[model.e[k, j]]}
+    seen: set[int] = set()
+    paths = []
+    for i in range(m):
+        firsts = [k for k in range(n) if on[model.s[i, k]]]
+        if not firsts:
+            continue
+        k, tasks = firsts[0], []
+        while True:
+            tasks.append(k)
+            seen.add(k)
+            if k in end_of:
+                paths.append((i, tasks, end_of[k]))
+                break
+            k = succ[k]
+    cycles = []
+    for k0 in range(n):
+        if k0 in seen:
+            continue
+        cycle, k = [], k0
+        while k not in seen:
+            cycle.append(k)
+            seen.add(k)
+            k = succ[k]
+        cycles.append(cycle)
+    return paths, cycles
+
+
+def routing_bound(arcs: ArcCosts, *, time_weight: float = 1.0, energy_weight: float = 0.0,
+                  allow_idle: bool | None = None, time_limit: float = 30.0,
+                  integral: bool = True) -> RoutingBound:
+    """Least ``time_weight * G1* + energy_weight * G3*`` over all scenarios (module docstring).
+
+    ``integral`` cost values (whole seconds) let the bound be rounded up to the next integer.
+    """
+    started = time.perf_counter()
+    idle = arcs.parameters.allow_idle_agvs if allow_idle is None else allow_idle
+    model = _Model(arcs, time_weight, energy_weight, idle)
+    # the assignment LP is integral and solved in polynomial time: its optimum is the first bound,
+    # whatever the time limit
+    status, best, x = model.solve(math.inf)
+    if status == "infeasible":
+        raise ValueError("the routing relaxation has no solution (too few tasks for the AGVs?)")
+    model.make_integral()
+    rounds, cuts = 1, 0
+    if x is not None and not np.allclose(x, np.round(x), atol=1e-6):
+        x = None  # not a vertex: let the MILP round decide
+    while True:
+        if x is not None and status == "optimal":
+            paths, cycles = _pieces(model, x)
+            foreign = [(i, tasks, j) for i, tasks, j in paths if i != j]
+            if not cycles and not foreign:
+                routes = [()] * model.m
+                for i, tasks, _ in paths:
+                    routes[i] = tuple(tasks)
+                return _finish(best, True, rounds, cuts, started, tuple(routes), integral)
+            cuts += _cut(model, cycles, foreign)
+        elif status != "optimal":
+            break
+        left = time_limit - (time.perf_counter() - started)
+        if left <= 0:
+            break
+        rounds += 1
+        status, bound, x = model.solve(left)
+        best = max(best, bound)
+        if x is None and status == "optimal":
+            break
+    return _finish(best, False, rounds, cuts, started, None, integral)
+
+
+def _cut(model: _Model, cycles: list[list[int]],
+         foreign: list[tuple[int, list[int], int]]) -> int:
+    """Add the cycle and foreign-depot cuts of one solution (module docstring); their number."""
+    for cycle in cycles:
+        model.cap([int(model.z[k, h]) for k in cycle for h in cycle if k != h], len(cycle) - 1)
+    for i, tasks, j in foreign:
+        cols = ([int(model.s[i, k]) for k in tasks] + [int(model.e[k, j]) for k in tasks]
+                + [int(model.z[k, h]) for k in tasks for h in tasks if k != h])
+        model.cap(cols, len(tasks))
+    return len(cycles) + len(foreign)
+
+
+def _finish(value: float, proven: bool, rounds: int, cuts: int, started: float,
+            routes: tuple[tuple[int, ...], ...] | None, integral: bool) -> RoutingBound:
+    if not math.isfinite(value):
+        value = 0.0  # nothing was proven in time: the trivial bound of non-negative costs
+    safe = value - SOLVER_SLACK * max(1.0, abs(value))
+    if integral:
+        safe = float(math.ceil(safe - 1e-9))
+    return RoutingBound(value=max(0.0, safe), proven_optimal=proven, rounds=rounds, cuts=cuts,
+                        seconds=time.perf_counter() - started, routes=routes)

@@ -1,0 +1,219 @@
+"""The lower-bound set: hand-computed values, never above an exact front or a planned schedule."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from conftest import INSTANCES
+from matec.bounds import BoundMethod, BoundStatus, certified_gap, lower_bound_set
+from matec.bounds.arcs import ArcCosts
+from matec.bounds.makespan import capacity_bound, single_task_bound, station_windows
+from matec.bounds.routing import routing_bound
+from matec.cli import main
+from matec.heuristics.planner import plan
+from matec.instance import Instance, instance_from_dict, load_instance
+from matec.relaxation.capacity import StationCosts
+from matec.scenario import Scenario
+from matec.schedule import validate_schedule
+
+G = ["G1", "G2", "G3", "G4"]
+
+
+def two_agvs_one_station(**parameters: object) -> Instance:
+    """Row 0: pod K1, depot A1, free, W1, free, depot A2, pod K2; row 1 free floor.
+
+    Each AGV alone: 1 m to its pod, lift 3, 3 m to W1, 8, 3 m back, release 3, 1 m home = 22 s.
+    """
+    return instance_from_dict({
+        "format": "matec-instance/1", "name": "one-station",
+        "grid": ["P..W..P", "......."],
+        "workstations": [{"id": "W1", "cell": [3, 0]}],
+        "agvs": [{"id": "A1", "start": [1, 0]}, {"id": "A2", "start": [5, 0]}],
+        "tasks": [{"id": "K1", "pod": [0, 0]}, {"id": "K2", "pod": [6, 0]}],
+        "parameters": parameters,
+    })
+
+
+def test_hand_computed_bounds_of_two_tasks():
+    """Routing: 22 + 22 = 44 s (both AGVs need a task). Capacity: the first dwell starts at 7
+    (1 m + 3 s + 3 m) and its AGV finishes 15 s later (8 + 3 + 3 + 1); the second dwell starts
+    >= 9 s after the first, so G2 >= 7 + 9 + 15 = 31. Single task: 22. Enumerating both
+    scenarios with the capacity relaxation: G1 >= 22 + 31 = 53, G3 >= 2 x 9500 + 9 x 200."""
+    instance = two_agvs_one_station()
+    arcs = ArcCosts.from_instance(instance)
+    routed = routing_bound(arcs)
+    assert routed.value == 44 and routed.proven_optimal and routed.routes == ((0,), (1,))
+    stations = StationCosts.from_instance(instance)
+    windows = station_windows(arcs, stations.pod_to_station, stations.station_to_pod)
+    assert list(windows.earliest_start) == [7] and list(windows.least_after) == [15]
+    assert capacity_bound(windows, 2) == 31 and capacity_bound(windows, 3) == 40
+    assert single_task_bound(arcs, 1.0, 0.0) == 22
+    assert single_task_bound(arcs, 0.0, 1.0) == 5 * 200 + 17 * 500  # 5 s unloaded, 17 loaded
+    bounds = lower_bound_set(instance)
+    assert tuple(bounds.ideal_point) == (53, 31, 2 * 9500 + 9 * 200, 9500 + 9 * 200)
+    assert bounds.ideal["G2"].method == BoundMethod.CAPACITY or bounds.ideal["G2"].value == 31
+    assert bounds.proven
+
+
+def test_routing_cuts_close_cycles_and_foreign_depots(reference):
+    """Without cuts the assignment may close task cycles or end at another depot; with them the
+    optimum is a scenario whose relaxation G1 is the bound and no enumerated scenario is lower."""
+    from matec.relaxation.enumerate import scenario_table
+
+    arcs = ArcCosts.from_instance(reference)
+    routed = routing_bound(arcs)
+    assert routed.proven_optimal
+    scenario = Scenario(arcs.costs.agv_ids, tuple(tuple(arcs.costs.task_ids[k] for k in r)
+                                                 for r in routed.routes))
+    from matec.relaxation.bounds import scenario_bound
+
+    assert routed.value == scenario_bound(reference, scenario).objectives.G1
+    assert scenario_table(reference)["G1"].min() == routed.value
+
+
+def test_routing_bound_of_a_21x47_subset_equals_the_enumerated_minimum():
+    """7 tasks / 3 AGVs of the 36-task set: 181,440 scenarios, the MILP finds their minimum."""
+    from matec.relaxation.enumerate import scenario_table
+
+    instance = subset(load_instance(INSTANCES / "paper-21x47-36t-5a.json"), 7, 3)
+    routed = routing_bound(ArcCosts.from_instance(instance))
+    table = scenario_table(instance)
+    assert routed.proven_optimal and routed.value == table["G1"].min()
+
+
+def subset(instance: Instance, n_tasks: int, n_agvs: int) -> Instance:
+    """The first tasks and AGVs of an instance (the 21x47 task draws are nested)."""
+    return replace(instance, name=f"{instance.name}-{n_tasks}t-{n_agvs}a",
+                   tasks=instance.tasks[:n_tasks], agvs=instance.agvs[:n_agvs])
+
+
+def exact_points(instance: Instance, mode: str = "lex") -> np.ndarray:
+    """Achievable G1..G4 points: the exact front (MILP, bound-and-prune)."""
+    from matec.validate import exact_front
+
+    return exact_front(instance, mode=mode).points
+
+
+def assert_below(bounds, points: np.ndarray) -> None:
+    """Every bound (ideal and weighted) <= the least weighted value over the points."""
+    table = bounds.table()
+    weights = table[[f"w_{g}" for g in G]].to_numpy()
+    least = (points @ weights.T).min(axis=0)
+    slack = 1e-9 * np.maximum(1.0, least)
+    bad = table[table["bound"].to_numpy() > least + slack]
+    assert bad.empty, bad.assign(least=least[bad.index])
+
+
+@pytest.mark.solver
+def test_bounds_below_the_exact_fronts_of_tiny_and_the_reference(tiny, reference):
+    """About 6 s: both lexicographic exact fronts (MILP), every bound of both sets below them,
+    and the reference's G1 bound equals its optimum (198 s)."""
+    for instance in (tiny, reference):
+        points = exact_points(instance)
+        bounds = lower_bound_set(instance)
+        assert_below(bounds, points)
+        gap = certified_gap(points, bounds)
+        assert gap.largest_width >= 0 and all(v >= 0 for v in gap.ideal_widths.values())
+    assert bounds.ideal["G1"].value == points[:, 0].min() == 198
+
+
+@pytest.mark.solver
+def test_bounds_below_the_exact_front_of_a_21x47_subset():
+    """5 tasks / 2 AGVs of the 36-task set (a few seconds of MILP)."""
+    instance = subset(load_instance(INSTANCES / "paper-21x47-36t-5a.json"), 5, 2)
+    assert_below(lower_bound_set(instance), exact_points(instance))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n_tasks,n_agvs", [(6, 2), (7, 3), (8, 3)])
+def test_bounds_below_exact_fronts_of_larger_21x47_subsets(n_tasks, n_agvs):
+    """6-8 tasks: minutes of MILP each."""
+    instance = subset(load_instance(INSTANCES / "paper-21x47-36t-5a.json"), n_tasks, n_agvs)
+    assert_below(lower_bound_set(instance), exact_points(instance))
+
+
+@pytest.mark.slow
+@pytest.mark.solver
+def test_bounds_below_the_whole_exact_front_of_tiny(tiny):
+    """The exact front of the whole problem (each scenario's own front): for w >= 0 the least
+    w·z over it is the true optimum of w·z, so every weighted bound is checked at its target."""
+    assert_below(lower_bound_set(tiny), exact_points(tiny, mode="front"))
+
+
+def planned_points(instance: Instance, scenarios: list[Scenario]) -> np.ndarray:
+    """G1..G4 of the planner's schedules, each validated and recomputed by the validator."""
+    rows = []
+    for scenario in scenarios:
+        result = plan(instance, scenario)
+        assert result.ok and result.schedule is not None, result.message
+        report = validate_schedule(result.schedule, instance)
+        assert report.ok, report
+        rows.append(report.objectives.as_tuple())
+    return np.array(rows, dtype=float)
+
+
+def random_scenarios(instance: Instance, count: int, seed: int) -> list[Scenario]:
+    """Uniform random scenarios (the heuristics' initialisation)."""
+    from matec.assign.chromosome import random_sequences
+
+    rng = np.random.default_rng(seed)
+    ids = [k.id for k in instance.tasks]
+    return [Scenario.from_lists(instance, random_sequences(ids, len(instance.agvs), 1, rng))
+            for _ in range(count)]
+
+
+def routing_scenario(instance: Instance) -> Scenario:
+    """The routing relaxation's optimal scenario (its G1 is the bound)."""
+    arcs = ArcCosts.from_instance(instance)
+    routed = routing_bound(arcs, time_limit=60)
+    assert routed.routes is not None
+    return Scenario(arcs.costs.agv_ids, tuple(tuple(arcs.costs.task_ids[k] for k in r)
+                                             for r in routed.routes))
+
+
+def test_bounds_below_planned_schedules_on_the_36_task_set():
+    """About 10 s: 10 random scenarios and the relaxation's own optimum, planned and validated;
+    the planned G1 of the optimum is within 3 % of the bound."""
+    instance = load_instance(INSTANCES / "paper-21x47-36t-5a.json")
+    bounds = lower_bound_set(instance, time_limit=20)
+    points = planned_points(instance, [routing_scenario(instance),
+                                       *random_scenarios(instance, 10, seed=3)])
+    assert_below(bounds, points)
+    assert points[0, 0] <= 1.03 * bounds.ideal["G1"].value
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [f"paper-21x47-{n}t-{m}a" for n in (36, 72, 100)
+                                  for m in (5, 8, 10)])
+def test_bounds_below_50_planned_schedules(name):
+    """All nine 21x47 sets: 50 random scenarios each, planned and validated."""
+    instance = load_instance(INSTANCES / f"{name}.json")
+    bounds = lower_bound_set(instance, time_limit=30)
+    assert_below(bounds, planned_points(instance, random_scenarios(instance, 50, seed=11)))
+
+
+def test_a_time_limit_gives_a_dual_bound_marked_as_such():
+    """A very short limit on the 100-task set: still a bound (<= the proven one), not optimal."""
+    instance = load_instance(INSTANCES / "paper-21x47-100t-10a.json")
+    quick = routing_bound(ArcCosts.from_instance(instance), time_limit=0.5)
+    assert not quick.proven_optimal and quick.routes is None
+    assert 0 < quick.value <= 5152  # the proven optimum (docs/bounds.md)
+
+
+def test_cli_bound_writes_json_and_csv(tmp_path, capsys):
+    """`matec bound` prints the table and writes both files; a bad time limit is refused."""
+    out = tmp_path / "b"
+    assert main(["bound", str(INSTANCES / "tiny-6x6-3t-2a.json"), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "ideal point" in text and "G1-G2" in text
+    data = json.loads((out / "bounds.json").read_text())
+    assert data["format"] == "matec-bounds/1" and data["proven"] is True
+    assert data["ideal"]["G1"]["status"] == BoundStatus.OPTIMAL
+    assert (out / "bounds.csv").read_text().startswith("kind,")
+    assert main(["bound", str(INSTANCES / "tiny-6x6-3t-2a.json"), "--time-limit", "nan",
+                 "--out", str(out)]) == 1
+    assert "--time-limit" in capsys.readouterr().err
