@@ -1,4 +1,4 @@
-"""Benchmark of the two-stage refinement (issue 5).
+"""Benchmark of the two-stage refinement.
 
 1. The reference case (instances/paper-10x10-5t-3a.json): wall time of the whole refinement and
    the number of MILP solves of Algorithm 1 vs bound-and-prune (both orders), with the capacity

@@ -129,7 +129,7 @@ def test_never_better_than_the_milp_optimum(tiny, reference):
     """On a third of the tiny scenarios and one reference scenario the planner's G1 is never
     below the MILP's lexicographic optimum (G1 first) of the same scenario (the benchmark
     script compares more)."""
-    solve = pytest.importorskip("matec.milp.solve")
+    from matec.milp import solve
     cases = [(tiny, s) for s in islice(enumerate_scenarios(tiny, method="direct"), 0, None, 3)]
     cases += [(reference, next(iter(enumerate_scenarios(reference, method="direct"))))]
     compared = 0

@@ -9,6 +9,7 @@ from assign_support import front_of, relaxation_front
 from matec.assign import make_evaluator, run_nsga2
 from matec.assign.chromosome import Chromosome, arc, crossover, pmx, random_counts, repair_counts
 from matec.assign.nsga2 import crowding_distance, rank_and_crowding, survivors
+from matec.relaxation.enumerate import scenario_table
 
 
 def test_chromosome_paper_example() -> None:
@@ -105,9 +106,8 @@ def test_nsga2_finds_the_relaxation_front_of_the_reference_case(reference, varia
 
 
 def test_nsga2_front_matches_the_enumerator(reference) -> None:
-    """The front agrees with the relaxation engineer's scenario table (when it is there)."""
-    enumerate_module = pytest.importorskip("matec.relaxation.enumerate")
-    table = enumerate_module.scenario_table(reference)
+    """The front agrees with the relaxation's scenario table."""
+    table = scenario_table(reference)
     assert len(table) == 720
     points = table[["G1", "G2", "G3", "G4"]].to_numpy(dtype=float)
     from matec.pareto import nondominated_mask

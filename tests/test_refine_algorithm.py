@@ -196,7 +196,6 @@ def test_per_scenario_front_is_the_exact_front_of_the_whole_problem(tiny, tmp_pa
     """With each scenario's epsilon-constraint front, the refinement's front equals the
     non-dominated set of the union of the fronts of all 12 scenarios. (The assignment-free
     model's own front is compared in tests/test_milp_paper.py, marked slow: 5-6 minutes.)"""
-    pytest.importorskip("matec.milp.solve", reason="the MILP solve layer (issue 4) is not here")
     from matec.milp.formulation import SolverSettings
     from matec.refine.algorithm import solve_front
     from matec.refine.evaluation import milp_evaluate

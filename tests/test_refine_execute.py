@@ -119,7 +119,6 @@ def test_interrupted_run_resumes_with_the_same_front(reference, tmp_path, worker
 @pytest.fixture(scope="module")
 def tiny_inline(tiny):
     """Bound-and-prune on the tiny instance with the MILP, in process."""
-    pytest.importorskip("matec.milp.solve", reason="the MILP solve layer (issue 4) is not here")
     return solve_front(tiny, method="prune", workers=0)
 
 

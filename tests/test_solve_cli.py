@@ -24,7 +24,6 @@ REFERENCE = ROOT / "instances" / "paper-10x10-5t-3a.json"
 G = ["G1", "G2", "G3", "G4"]
 
 pytestmark = pytest.mark.solver
-pytest.importorskip("matec.milp.solve", reason="the MILP solve layer (issue 4) is not here")
 
 
 def front_vectors(out: Path) -> set[tuple[float, ...]]:

@@ -97,7 +97,7 @@ class PlannerEvaluator:
     name = "planner"
 
     def __init__(self, instance: Instance, *, rule: str = "energy") -> None:
-        from matec.heuristics.planner import plan  # lands with the planner issue
+        from matec.heuristics.planner import plan
 
         self._plan = plan
         self.instance = instance
@@ -119,7 +119,7 @@ class MilpEvaluator:
     name = "milp"
 
     def __init__(self, instance: Instance, *, settings: Any = None) -> None:
-        from matec.milp.solve import solve_scenario  # lands with the MILP issue
+        from matec.milp.solve import solve_scenario
 
         self._solve = solve_scenario
         self.instance = instance

@@ -1,4 +1,4 @@
-"""``matec solve``: the exact Pareto front of an instance by two-stage refinement (issue 5)."""
+"""``matec solve``: the exact Pareto front of an instance by two-stage refinement."""
 
 from __future__ import annotations
 

@@ -111,7 +111,7 @@ def _points_of(instance: Instance, results: list[Any]) -> tuple[list[SolvedPoint
 
 
 def milp_evaluate(instance: Instance, key: str, mode: str, settings: Any) -> Evaluation:
-    """Solve the full problem for one fixed scenario with the MILP (issue 4's ``solve_scenario``).
+    """Solve the full problem for one fixed scenario with the MILP (``milp.solve.solve_scenario``).
 
     ``mode="lex"``: the lexicographic optimum (one point); ``mode="front"``: the scenario's exact
     non-dominated set by the epsilon-constraint method. Exceptions become ``"error"`` evaluations,
