@@ -27,6 +27,11 @@ SIDES = ("top", "bottom", "left", "right")
 OPPOSITE = {"top": "bottom", "bottom": "top", "left": "right", "right": "left"}
 
 
+def _nearest(positions: list[int], wanted: int) -> int:
+    """The position closest to ``wanted`` (the smaller one on a tie)."""
+    return min(positions, key=lambda p: (abs(p - wanted), p))
+
+
 @dataclass(frozen=True)
 class Margins:
     """Free cells around the storage area (top, bottom, left, right)."""
@@ -170,7 +175,7 @@ class ParallelAisleLayout:
             in_line = self._pod_positions_along_line(kind)
             wanted = [int((i + 0.5) * length / self.workstations)
                       for i in range(self.workstations)]
-            positions = [min(in_line, key=lambda p, w=w: (abs(p - w), p)) for w in wanted]
+            positions = [_nearest(in_line, w) for w in wanted]
             if len(set(positions)) != len(positions):
                 raise MatecInputError("workstations", "too many workstations for the station line")
         else:

@@ -291,6 +291,12 @@ def _with_stations(grid: Grid, stations: Sequence[Cell]) -> Grid:
     return Grid(tuple("".join(r) for r in rows))
 
 
+def _cell(value: Sequence[int]) -> Cell:
+    """A cell from a user-given ``[x, y]`` pair."""
+    x, y = value
+    return (int(x), int(y))
+
+
 def _reachable_pods(grid: Grid, start: Cell) -> list[Cell]:
     dist = grid.distances_from(start)
     return [p for p in grid.cells(CellKind.STORAGE) if dist[p[1], p[0]] != UNREACHABLE]
@@ -319,8 +325,8 @@ def map_instance(map_grid: MapGrid, *, n_tasks: int, n_agvs: int | None = None,
             pool, accept = grid.cells(CellKind.FREE), is_station_candidate
         workstations = _pick(grid, pool, count, rng, taken, "workstations", accept)
     else:
-        taken.update(tuple(c) for c in workstations)
-    grid = _with_stations(grid, [tuple(c) for c in workstations])
+        taken.update(_cell(c) for c in workstations)
+    grid = _with_stations(grid, [_cell(c) for c in workstations])
     if agvs is None:
         count = 3 if n_agvs is None else n_agvs
         if map_grid.depot_cells:
@@ -328,7 +334,7 @@ def map_instance(map_grid: MapGrid, *, n_tasks: int, n_agvs: int | None = None,
         else:
             pool, accept = grid.cells(CellKind.FREE), is_depot_candidate
         agvs = _pick(grid, pool, count, rng, taken, "agvs", accept)
-    starts = [tuple(c) for c in agvs]
+    starts = [_cell(c) for c in agvs]
     if not starts:
         raise MatecInputError("agvs", "at least one AGV is needed")
     if not grid.contains(starts[0]):

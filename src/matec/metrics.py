@@ -85,7 +85,7 @@ def coverage(x: ArrayLike, y: ArrayLike) -> float:
     xs = _matrix(x, ys.shape[1])
     if len(xs) == 0:
         return 0.0
-    covered = (xs[None, :, :] <= ys[:, None, :]).all(axis=2).any(axis=1)
+    covered = np.any(np.all(xs[None, :, :] <= ys[:, None, :], axis=2), axis=1)
     return float(covered.mean())
 
 

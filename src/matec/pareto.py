@@ -44,8 +44,8 @@ def weakly_dominated_mask(points: ArrayLike, references: ArrayLike) -> np.ndarra
     out = np.zeros(len(array), dtype=bool)
     for start in range(0, len(array), 4096):  # bounded memory for large candidate sets
         block = array[start:start + 4096]
-        covered = (refs[None, :, :] <= block[:, None, :]).all(axis=2)
-        out[start:start + len(block)] = covered.any(axis=1)
+        covered = np.all(refs[None, :, :] <= block[:, None, :], axis=2)
+        out[start:start + len(block)] = np.any(covered, axis=1)
     return out
 
 

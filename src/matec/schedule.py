@@ -523,12 +523,12 @@ def _check_assignment(
             served[k].append(r.id)
             if k not in instance.task_index:
                 out.append(Violation("unknown_task", f"unknown task id {k!r}", r.id))
-    for k in instance.tasks:
-        if len(served[k.id]) != 1:
+    for task in instance.tasks:
+        if len(served[task.id]) != 1:
             out.append(
                 Violation(
                     "task_count",
-                    f"task {k.id} served {len(served[k.id])} times (must be exactly once)",
+                    f"task {task.id} served {len(served[task.id])} times (must be exactly once)",
                 )
             )
     for r in known:

@@ -108,8 +108,8 @@ def arc(x_i: Sequence[int], x_j: Sequence[int], alpha: float, total: int,
     combination of integers >= 1 is >= 1, and the repair only lowers a maximum (>= 2 while the
     sum is too large) or raises a minimum.
     """
-    x_i, x_j = np.asarray(x_i, dtype=float), np.asarray(x_j, dtype=float)
-    mixed = np.floor(alpha * x_i + (1 - alpha) * x_j)
+    a, b = np.asarray(x_i, dtype=float), np.asarray(x_j, dtype=float)
+    mixed = np.floor(alpha * a + (1 - alpha) * b)
     return repair_counts(mixed.astype(int), total, rng)
 
 
