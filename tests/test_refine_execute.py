@@ -2,37 +2,30 @@
 
 from __future__ import annotations
 
-import zlib
-
 import pytest
 
-from matec.objectives import Objectives
 from matec.refine.algorithm import bound_table, solve_front
-from matec.refine.evaluation import Evaluation, SolvedPoint
+from matec.refine.evaluation import Evaluation, checked_point
 from matec.refine.execute import ExecutorSpec, InlineExecutor, SolveRunner, open_executor
 from matec.refine.store import ResultStore
 
 
-def bound_plus_noise(instance, key, mode, settings):  # noqa: ANN001
-    """A cheap stand-in for the MILP (plumbing tests only): the MDTSP bound plus a key-dependent
-    delay of 0..6 s, as if the AGVs had waited; energies grow with it at the unloaded rate. Runs
-    with it use the MDTSP bound table (the capacity bounds can exceed these points)."""
-    from matec.relaxation.bounds import scenario_bound
+def planned(instance, key, mode, settings):  # noqa: ANN001
+    """A cheap stand-in for the MILP (plumbing tests only): the planner's validated schedule,
+    reported as 'optimal' (a resumed run re-validates stored rows, so points need schedules)."""
+    from matec.heuristics.planner import plan
     from matec.scenario import Scenario
 
-    bound = scenario_bound(instance, Scenario.from_key(instance, key)).objectives
-    g1, g2, g3, g4 = bound.as_tuple()
-    delay = zlib.crc32(key.encode()) % 7
-    point = SolvedPoint(Objectives(g1 + delay, g2 + delay // 2, g3 + 200 * delay,
-                                   g4 + 100 * delay), "optimal")
-    return Evaluation(key, "optimal", (point,))
+    result = plan(instance, Scenario.from_key(instance, key))
+    assert result.ok, result.message
+    return Evaluation(key, "optimal", (checked_point(instance, result.schedule, "optimal", 0.0),))
 
 
 def crash_when_a1_starts_with_k1(instance, key, mode, settings):  # noqa: ANN001
-    """Like :func:`bound_plus_noise`, but raises for every scenario where A1 starts with K1."""
+    """Like :func:`planned`, but raises for every scenario where A1 starts with K1."""
     if key.startswith("A1:K1,"):
         raise RuntimeError("simulated solver crash")
-    return bound_plus_noise(instance, key, mode, settings)
+    return planned(instance, key, mode, settings)
 
 
 def test_inline_executor_runs_at_once_and_keeps_exceptions():
@@ -91,8 +84,8 @@ class Interrupt(KeyboardInterrupt):
 def test_interrupted_run_resumes_with_the_same_front(reference, tmp_path, workers):
     """Stop a run (as Ctrl-C would) after 5 new solves: they are in the store; the resumed run
     reuses them, solves only the rest and finds the front of an uninterrupted run."""
-    bounds = bound_table(reference, "mdtsp")  # what bound_plus_noise adds to
-    whole = solve_front(reference, method="prune", workers=workers, evaluate=bound_plus_noise,
+    bounds = bound_table(reference, "mdtsp")
+    whole = solve_front(reference, method="prune", workers=workers, evaluate=planned,
                         bounds=bounds)
     seen = []
 
@@ -103,12 +96,12 @@ def test_interrupted_run_resumes_with_the_same_front(reference, tmp_path, worker
 
     store = tmp_path / "r.sqlite"
     with pytest.raises(KeyboardInterrupt):
-        solve_front(reference, method="prune", workers=workers, evaluate=bound_plus_noise,
+        solve_front(reference, method="prune", workers=workers, evaluate=planned,
                     bounds=bounds, store=store, on_result=stop_after_five)
     with ResultStore(store) as opened:
         stored = opened.count(reference.content_hash)
     assert 5 <= stored < len(whole.evaluations)
-    resumed = solve_front(reference, method="prune", workers=workers, evaluate=bound_plus_noise,
+    resumed = solve_front(reference, method="prune", workers=workers, evaluate=planned,
                           bounds=bounds, store=store)
     assert resumed.stats.reused == stored  # every stored solve is used again
     assert resumed.distinct_vectors == whole.distinct_vectors

@@ -8,7 +8,7 @@ import pytest
 
 from matec.objectives import Objectives
 from matec.refine.algorithm import algorithm1, bound_table
-from matec.refine.evaluation import Evaluation, SolvedPoint
+from matec.refine.evaluation import Evaluation, SolvedPoint, checked_point
 from matec.refine.execute import InlineExecutor, SolveRunner
 from matec.refine.store import SCHEMA, ResultStore, config_hash, config_of
 
@@ -100,25 +100,26 @@ def test_rows_are_readable_while_a_run_writes(tmp_path):
         other.close()
 
 
-def bound_plus_one(instance, key, mode, settings):  # noqa: ANN001
-    """A stand-in for the MILP for store bookkeeping tests: the bound plus one second/joule."""
-    from matec.relaxation.bounds import scenario_bound
+def planned(instance, key, mode, settings):  # noqa: ANN001
+    """A stand-in for the MILP for store bookkeeping tests: the planner's validated schedule
+    (a resumed run re-validates stored rows, so every point needs its schedule)."""
+    from matec.heuristics.planner import plan
     from matec.scenario import Scenario
 
-    bound = scenario_bound(instance, Scenario.from_key(instance, key)).objectives
-    return Evaluation(key, "optimal", (SolvedPoint(Objectives(*(v + 1 for v in bound.as_tuple())),
-                                                   "optimal"),))
+    result = plan(instance, Scenario.from_key(instance, key))
+    assert result.ok, result.message
+    return Evaluation(key, "optimal", (checked_point(instance, result.schedule, "optimal", 0.0),))
 
 
 @pytest.mark.parametrize("fresh", [False, True])
 def test_second_run_reads_the_store(tmp_path, reference, fresh):
     """A repeated refinement takes every result from the store (no new solve) and finds the same
     front; with ``fresh`` it ignores the store and solves everything again."""
-    bounds = bound_table(reference, "mdtsp")  # what bound_plus_one adds to
+    bounds = bound_table(reference, "mdtsp")
     with ResultStore(tmp_path / "r.sqlite") as store:
-        first = algorithm1(bounds, SolveRunner(reference, InlineExecutor(), evaluate=bound_plus_one,
+        first = algorithm1(bounds, SolveRunner(reference, InlineExecutor(), evaluate=planned,
                                                store=store))
-        again = algorithm1(bounds, SolveRunner(reference, InlineExecutor(), evaluate=bound_plus_one,
+        again = algorithm1(bounds, SolveRunner(reference, InlineExecutor(), evaluate=planned,
                                                store=store, fresh=fresh))
         assert store.count(reference.content_hash) == len(first.evaluations)
     assert first.stats.solved == len(first.evaluations) > 0

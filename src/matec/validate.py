@@ -38,6 +38,7 @@ from matec.errors import MatecError, MatecInputError
 from matec.instance import Instance
 from matec.metrics import coverage, hypervolumes
 from matec.objectives import OBJECTIVE_NAMES
+from matec.outputs import make_folder
 
 G = list(OBJECTIVE_NAMES)
 ALGORITHMS = ("nsga2", "alns")
@@ -101,8 +102,7 @@ class Validation:
         """Write validation.csv, route_gaps.csv, fronts.csv and fronts.png to a folder."""
         from matec.render import draw_fronts
 
-        folder = Path(out)
-        folder.mkdir(parents=True, exist_ok=True)
+        folder = make_folder(out, "--out")
         written = [folder / "validation.csv", folder / "route_gaps.csv", folder / "fronts.csv"]
         self.table.to_csv(written[0], index=False)
         self.gaps.to_csv(written[1], index=False)

@@ -23,6 +23,7 @@ from matec.assign.evaluators import CachedEvaluator, Evaluation
 from matec.errors import MatecInputError
 from matec.instance import Instance
 from matec.objectives import OBJECTIVE_NAMES
+from matec.outputs import make_folder
 from matec.scenario import Scenario
 from matec.schedule import save_schedule
 
@@ -176,8 +177,7 @@ class HeuristicResult:
 
     def write(self, out: str | Path) -> list[Path]:
         """Write ``front.csv``, ``run.json`` and ``front-<i>.json`` per point with a schedule."""
-        folder = Path(out)
-        folder.mkdir(parents=True, exist_ok=True)
+        folder = make_folder(out, "--out")
         table = self.table()
         table.insert(0, "point", range(1, len(table) + 1))
         table["schedule"] = [f"front-{i}.json" if e.schedule is not None else ""

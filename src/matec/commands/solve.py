@@ -6,7 +6,6 @@ import argparse
 import os
 import sys
 import time
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -29,7 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "solve is stored at once; running the same command again resumes.",
     )
     parser.add_argument("instance", help="instance JSON file")
-    parser.add_argument("--out", metavar="DIR", help="output folder (default out/<instance name>)")
+    parser.add_argument("--out", metavar="DIR",
+                        help="output folder (default out/<instance name as a safe folder name>)")
     run = parser.add_argument_group("method")
     run.add_argument("--method", choices=("algorithm1", "prune"), default="algorithm1",
                      help="algorithm1: the paper's two stages (default); prune: bound order with "
@@ -76,22 +76,24 @@ def run_solve(args: argparse.Namespace) -> int:
 
     from matec.errors import MatecInputError
     from matec.instance import load_instance
+    from matec.outputs import check_file, default_folder, make_folder
     from matec.refine.algorithm import bound_table, solve_front
     from matec.refine.execute import ExecutorSpec
     from matec.refine.report import format_report, write_outputs
-    from matec.refine.store import ResultStore
+    from matec.refine.store import open_store
 
     instance = load_instance(args.instance)
     if args.workers < 0:
         raise MatecInputError("--workers", f"must be >= 0, got {args.workers}")
     if args.time_limit is not None and args.time_limit <= 0:
         raise MatecInputError("--time-limit", f"must be positive, got {args.time_limit}")
-    out = Path(args.out) if args.out else Path("out") / instance.name
-    store_path = Path(args.store) if args.store else out / "results.sqlite"
+    out = make_folder(args.out or default_folder(instance.name), "--out")
+    store_path = check_file(args.store, "--store") if args.store else out / "results.sqlite"
     settings = _settings(args.time_limit)
     mode = "front" if args.per_scenario_front else "lex"
     spec = ExecutorSpec(workers=args.workers, scheduler=args.scheduler)
     started = time.perf_counter()
+    store = open_store(store_path, fresh=args.fresh)  # a bad store is reported before any work
     bounds = bound_table(instance, args.relaxation)
     print(f"{instance.name}: {len(bounds)} scenarios with {bounds.attrs['relaxation']} lower "
           f"bounds; method {args.method}, "
@@ -116,7 +118,7 @@ def run_solve(args: argparse.Namespace) -> int:
         for b in bars:
             b.close()
 
-    with ResultStore(store_path) as store:
+    with store:
         try:
             result = solve_front(instance, method=args.method, order=args.order, mode=mode,
                                  settings=settings, workers=args.workers, scheduler=args.scheduler,

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from matec.commands.solve import EXACT_TIME_LIMIT
 from matec.errors import MatecInputError
@@ -55,7 +54,8 @@ def run(args: argparse.Namespace) -> int:
     """Run the validation, print the table, write the files."""
     from matec.instance import load_instance
     from matec.milp.formulation import SolverSettings
-    from matec.refine.store import ResultStore
+    from matec.outputs import check_file, check_folder, default_folder, make_folder
+    from matec.refine.store import open_store
     from matec.validate import validate_heuristics
 
     instance = load_instance(args.instance)
@@ -65,10 +65,12 @@ def run(args: argparse.Namespace) -> int:
         raise MatecInputError("--workers", f"must be >= 0, got {args.workers}")
     settings = SolverSettings() if args.time_limit is None else SolverSettings(
         time_limit=args.time_limit)
-    home = Path("out") / instance.name
-    out = Path(args.out) if args.out else home / "validate"
-    store_path = Path(args.store) if args.store else home / "results.sqlite"
-    with ResultStore(store_path) as store:
+    home = default_folder(instance.name)
+    out = check_folder(args.out or home / "validate", "--out")
+    store_path = check_file(args.store, "--store") if args.store else home / "results.sqlite"
+    if not args.store:
+        make_folder(home, "--store")
+    with open_store(store_path, fresh=args.fresh) as store:
         result = validate_heuristics(
             instance, algorithms=args.algorithm, variants=args.variant, budget=args.budget,
             seed=args.seed, rule=args.rule, mode="front" if args.per_scenario_front else "lex",

@@ -101,6 +101,43 @@ def checked_point(instance: Instance, schedule: Any, status: str, gap: float | N
     return SolvedPoint(report.objectives, status, schedule_to_dict(schedule), gap)
 
 
+def recheck(instance: Instance, evaluation: Evaluation) -> str | None:
+    """Why a stored evaluation of ``instance`` cannot be trusted, or ``None`` when it can.
+
+    Every point must carry a schedule of this instance that serves exactly the evaluation's
+    scenario, passes the validator, and whose recomputed objectives equal the stored ones.
+    """
+    from matec.errors import MatecInputError
+    from matec.scenario import Scenario
+    from matec.schedule import schedule_from_dict, validate_schedule
+
+    try:
+        scenario = Scenario.from_key(instance, evaluation.key)
+    except MatecInputError as exc:
+        return f"scenario key does not fit the instance ({exc})"
+    for i, point in enumerate(evaluation.points, 1):
+        if point.status not in ("optimal", "time_limit"):
+            return f"point {i} has status {point.status!r}"
+        if point.schedule is None:
+            return f"point {i} has no schedule to check"
+        try:
+            schedule = schedule_from_dict(point.schedule)
+        except MatecInputError as exc:
+            return f"point {i}: unreadable schedule ({exc})"
+        served = {r.id: tuple(r.tasks) for r in schedule.agvs}
+        if any(served.get(agv, ()) != tasks for agv, tasks in scenario.items()):
+            return f"point {i}: the schedule serves another scenario"
+        report = validate_schedule(schedule, instance)
+        if not report.ok:
+            return f"point {i}: schedule rejected by the validator ({report.violations[0]})"
+        stored, recomputed = point.objectives.as_tuple(), report.objectives.as_tuple()
+        if any(abs(a - b) > 1e-6 * max(1.0, abs(b)) for a, b in zip(stored, recomputed,
+                                                                   strict=True)):
+            return (f"point {i}: stored objectives {list(stored)} differ from the recomputed "
+                    f"{list(recomputed)}")
+    return None
+
+
 def _points_of(instance: Instance, results: list[Any]) -> tuple[list[SolvedPoint], list[str]]:
     points, statuses = [], []
     for result in results:

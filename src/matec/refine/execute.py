@@ -16,6 +16,7 @@ import contextlib
 import multiprocessing
 import os
 import signal
+import sys
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
@@ -25,7 +26,7 @@ from typing import Any
 
 from matec.errors import MatecInputError
 from matec.instance import Instance
-from matec.refine.evaluation import Evaluate, Evaluation, milp_evaluate
+from matec.refine.evaluation import Evaluate, Evaluation, milp_evaluate, recheck
 from matec.refine.store import ResultStore, config_of
 
 
@@ -144,11 +145,13 @@ Done = Callable[[Evaluation], None]
 
 @dataclass
 class RunStats:
-    """What a runner did: new solves, results reused from the store, failures."""
+    """What a runner did: new solves, results reused from the store, failures, stored rows that
+    failed re-validation."""
 
     solved: int = 0
     reused: int = 0
     failed: int = 0
+    rejected: int = 0
     solve_seconds: float = 0.0
 
 
@@ -184,7 +187,26 @@ class SolveRunner:
         self.stats = RunStats()
         self._cached: dict[str, Evaluation] = {}
         if store is not None and not fresh:
-            self._cached = store.get_many(instance.content_hash, self.config)
+            self._cached = self._trusted(store.get_many(instance.content_hash, self.config))
+
+    def _trusted(self, stored: dict[str, Evaluation]) -> dict[str, Evaluation]:
+        """The stored evaluations that pass :func:`recheck`; the others are solved again."""
+        assert self.store is not None
+        rejected = list(self.store.rejected)
+        trusted = {}
+        for key, evaluation in stored.items():
+            reason = recheck(self.instance, evaluation)
+            if reason is None:
+                trusted[key] = evaluation
+            else:
+                rejected.append((key, reason))
+        self.stats.rejected = len(rejected)
+        if rejected:
+            key, reason = rejected[0]
+            print(f"matec: warning: {len(rejected)} stored result(s) in {str(self.store.path)!r} "
+                  f"failed re-validation and are solved again (first: {key}: {reason})",
+                  file=sys.stderr)
+        return trusted
 
     @property
     def stored_keys(self) -> set[str]:

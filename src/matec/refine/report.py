@@ -8,7 +8,9 @@ Files written to the output folder:
   achieved point (lexicographic mode; the number of points in front mode), on the front or not;
 * ``points.csv`` — every achieved point of every solved scenario;
 * ``summary.json`` — the counts, method, settings and wall time;
-* ``front.png`` — pairwise scatter plots of G1..G4: lower bounds, achieved points, front.
+* ``front.png`` — pairwise scatter plots of G1..G4: lower bounds, achieved points, front;
+* ``.matec-outputs.json`` — the files written and their SHA-256: a later run removes a stale
+  ``front-<i>.json`` only when it is listed there unchanged, never a file it did not write.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from typing import Any
 import pandas as pd
 
 from matec.objectives import OBJECTIVE_NAMES
+from matec.outputs import Manifest, make_folder
 from matec.refine.algorithm import Refinement
 
 G = list(OBJECTIVE_NAMES)
@@ -138,10 +141,8 @@ def format_report(result: Refinement, *, paper_reference: bool = True) -> str:
 def write_outputs(result: Refinement, out: str | Path, *, extra: dict[str, Any] | None = None,
                   picture: bool = True) -> list[Path]:
     """Write every file of the report to ``out``; returns the paths written."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    for old in out.glob("front-*.json"):
-        old.unlink()
+    out = make_folder(out, "--out")
+    manifest = Manifest(out)
     written = []
     frames = (("front.csv", front_frame(result)), ("all_scenarios.csv", scenarios_frame(result)),
               ("points.csv", points_frame(result)))
@@ -163,6 +164,8 @@ def write_outputs(result: Refinement, out: str | Path, *, extra: dict[str, Any] 
     written.append(out / "summary.json")
     if picture:
         written.append(draw_front(result, out / "front.png"))
+    manifest.remove_stale("front-*.json", keep=[p.name for p in written])
+    manifest.record(written)
     return written
 
 
