@@ -1,6 +1,7 @@
 """The ``matec`` command line: thin wrappers, everything real lives in the library.
 
-Exit codes: 0 ok, 1 invalid input or a failed validation, 2 usage error, 130 interrupted.
+Exit codes: 0 ok, 1 invalid input or a failed validation, 2 usage error, 130 interrupted (Ctrl-C
+or SIGTERM).
 """
 
 from __future__ import annotations
@@ -8,7 +9,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 
 from matec import __version__
@@ -54,10 +57,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not hasattr(args, "func"):
         parser.print_help()
         return 2
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate_like_ctrl_c) if in_main_thread else None
     try:
         return int(args.func(args) or 0)
     except MatecError as exc:
         print(f"matec: error: {exc}", file=sys.stderr)
+        return 1
+    except (FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError) as exc:
+        # a path that went away or changed between the checks before the work and the write
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"matec: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("matec: interrupted (results written so far are kept)", file=sys.stderr)
@@ -66,6 +76,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # so the final flush at exit cannot fail again
         return 0
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _terminate_like_ctrl_c(signum: int, frame: object) -> None:
+    """SIGTERM (e.g. `kill PID`) stops a run as Ctrl-C does: workers stopped, results kept."""
+    raise KeyboardInterrupt
 
 
 if __name__ == "__main__":

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from matec.instance import Instance, dumps_instance, load_instance
+from matec.outputs import PICTURE_SUFFIXES, check_file
 
 LEGEND = "legend: . free  P pod  W workstation  # obstacle  1-9 AGV depot  a-z task pod"
 
@@ -68,6 +69,8 @@ def run_check(args: argparse.Namespace) -> int:
 def run_show(args: argparse.Namespace) -> int:
     """Print the ASCII picture (and write a PNG on request)."""
     inst = load_instance(args.file)
+    if args.png:
+        check_file(args.png, "--png", suffixes=PICTURE_SUFFIXES)
     print(summary(inst))
     print(ascii_picture(inst))
     if args.png:
@@ -82,6 +85,8 @@ def run_import(args: argparse.Namespace) -> int:
     """Import a map and write (or print) the instance."""
     from matec.maps import map_instance, read_map
 
+    if args.out:
+        check_file(args.out, "--out")
     inst = map_instance(read_map(args.map), n_tasks=args.tasks, n_agvs=args.agvs,
                         n_workstations=args.stations, seed=args.seed, name=args.name)
     if args.out:

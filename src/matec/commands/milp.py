@@ -112,6 +112,18 @@ def _export(instance, scenario, formulation: str, path: str,  # type: ignore[no-
     print(f"model written to {path} (objective G1, deadlines {deadlines})")
 
 
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Every file this run would write can be written (checked before the solve starts)."""
+    from matec.outputs import check_file
+
+    if args.out:
+        check_file(args.out, "--out")
+    if args.lp:
+        check_file(args.lp, "--lp", suffixes=(".lp", ".mps"))
+    if args.log:
+        check_file(args.log, "--log")
+
+
 def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def]
     if as_json:
         print(
@@ -165,6 +177,7 @@ def run(args: argparse.Namespace) -> int:
 
     instance = load_instance(args.instance)
     scenario = Scenario.from_key(instance, args.scenario)
+    _check_outputs(args)
     settings = SolverSettings(
         solver=args.solver,
         time_limit=args.time_limit,

@@ -43,9 +43,12 @@ def run(args: argparse.Namespace) -> int:
     import pandas as pd
 
     from matec.heuristics.planner import PlannerOptions, plan
+    from matec.outputs import check_file
     from matec.schedule import save_schedule, validate_schedule
 
     instance = load_instance(args.instance)
+    if args.out:
+        check_file(args.out, "--out")
     if args.scenario:
         scenario = Scenario.from_key(instance, args.scenario)
     else:

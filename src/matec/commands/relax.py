@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from matec.errors import MatecInputError
 from matec.objectives import OBJECTIVE_NAMES
@@ -54,9 +53,11 @@ def _check_outputs(args: argparse.Namespace) -> None:
         except ImportError:
             raise MatecInputError("--parquet", "writing Parquet needs pyarrow "
                                   "(pip install pyarrow); use --csv instead") from None
-    for path in (args.csv, args.parquet):
-        if path and not Path(path).resolve().parent.is_dir():
-            raise MatecInputError(path, "the output folder does not exist")
+    from matec.outputs import check_file
+
+    for option, path in (("--csv", args.csv), ("--parquet", args.parquet)):
+        if path:
+            check_file(path, option)
     if args.top < 0:
         raise MatecInputError("--top", "must be >= 0")
 

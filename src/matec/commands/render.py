@@ -25,11 +25,16 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Validate, then write the requested pictures."""
     from matec.instance import load_instance
+    from matec.outputs import PICTURE_SUFFIXES, check_file
     from matec.render import draw_schedule, write_schedule_html
     from matec.schedule import load_schedule, validate_schedule
 
     if not args.png and not args.html:
         raise MatecInputError("--png/--html", "give at least one output file")
+    if args.png:
+        check_file(args.png, "--png", suffixes=PICTURE_SUFFIXES)
+    if args.html:
+        check_file(args.html, "--html")
     instance = load_instance(args.instance)
     schedule = load_schedule(args.schedule)
     unknown = sorted({r.id for r in schedule.agvs} - set(instance.agv_index))

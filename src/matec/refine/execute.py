@@ -17,6 +17,7 @@ import multiprocessing
 import os
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
@@ -44,9 +45,35 @@ class InlineExecutor(Executor):
         return future
 
 
-def _ignore_sigint() -> None:
-    """Worker initializer: Ctrl-C is the main process's business (it stops the workers)."""
+def _init_worker(parent: int) -> None:
+    """Worker initializer: Ctrl-C is the main process's business (it stops the workers); SIGTERM
+    ends the worker at once; and the worker ends when its parent ``parent`` dies, even by kill -9
+    (Linux: the kernel's parent-death signal; elsewhere a watchdog thread polling the parent)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _die_with_parent(parent)
+
+
+PR_SET_PDEATHSIG = 1
+PARENT_POLL_SECONDS = 0.5
+
+
+def _die_with_parent(parent: int) -> None:
+    """End this process when process ``parent`` is gone."""
+    with contextlib.suppress(OSError, AttributeError):
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:  # the parent died before the signal was armed
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_SECONDS)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="matec-parent-watchdog", daemon=True).start()
 
 
 def _pool_context() -> multiprocessing.context.BaseContext:
@@ -92,7 +119,8 @@ def open_executor(spec: ExecutorSpec) -> Iterator[tuple[Executor, int]]:
     if spec.workers == 0:
         yield InlineExecutor(), 1
         return
-    pool = ProcessPoolExecutor(spec.workers, mp_context=_pool_context(), initializer=_ignore_sigint)
+    pool = ProcessPoolExecutor(spec.workers, mp_context=_pool_context(), initializer=_init_worker,
+                               initargs=(os.getpid(),))
     try:
         yield pool, spec.workers
     except BaseException:
