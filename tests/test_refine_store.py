@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import sqlite3
+from pathlib import Path
 
 import pytest
 
@@ -142,3 +144,136 @@ def test_a_store_without_the_time_limit_column_is_upgraded(tmp_path):
         assert store.get(HASH, LEX, "k").points[0].objectives.G1 == 1
         store.put(HASH, "x", LEX, Evaluation("k2", "infeasible"))
         assert store.count() == 2
+
+
+# ----- a store is re-validated before it is trusted ---------------------------------------------
+TINY_FILE = Path(__file__).resolve().parents[1] / "instances" / "tiny-6x6-3t-2a.json"
+
+
+def _solve(capsys, *extra: str) -> tuple[int, str, str]:
+    from matec.cli import main
+
+    code = main(["solve", str(TINY_FILE), "--workers", "0", "--no-picture", *extra])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+@pytest.fixture(scope="module")
+def tiny_solved_once(tmp_path_factory) -> Path:
+    """One finished tiny run (shared; tests work on copies)."""
+    from matec.cli import main
+
+    out = tmp_path_factory.mktemp("tiny") / "out"
+    assert main(["solve", str(TINY_FILE), "--workers", "0", "--no-picture", "--out",
+                 str(out)]) == 0
+    return out
+
+
+@pytest.fixture
+def tiny_solved(tiny_solved_once, tmp_path) -> Path:
+    """A copy of the finished tiny run's output folder (with results.sqlite)."""
+    import shutil
+
+    return Path(shutil.copytree(tiny_solved_once, tmp_path / "out"))
+
+
+def _front_g1(out: Path) -> list[float]:
+    import pandas as pd
+
+    return list(pd.read_csv(out / "front.csv")["G1"])
+
+
+@pytest.mark.solver
+def test_tampered_objectives_in_the_store_are_not_reported(tiny_solved, capsys):
+    """Every stored row's objectives set to 1,1,1,1: the resumed solve re-validates each row,
+    discards them (with one warning line), solves again and reports the true front."""
+    truth = _front_g1(tiny_solved)
+    db = sqlite3.connect(tiny_solved / "results.sqlite")
+    for key, points in db.execute("SELECT scenario, points FROM solves").fetchall():
+        data = json.loads(points)
+        for p in data:
+            p["objectives"] = {"G1": 1, "G2": 1, "G3": 1, "G4": 1}
+        db.execute("UPDATE solves SET points=? WHERE scenario=?", (json.dumps(data), key))
+    db.commit()
+    db.close()
+    code, out, err = _solve(capsys, "--out", str(tiny_solved))
+    assert code == 0, err
+    assert 1 not in _front_g1(tiny_solved) and _front_g1(tiny_solved) == truth
+    warning = [line for line in err.splitlines() if "failed re-validation" in line]
+    assert len(warning) == 1 and "differ from the recomputed" in warning[0]
+
+
+@pytest.mark.solver
+def test_a_row_with_a_schedule_of_another_scenario_is_not_trusted(tiny, tiny_solved):
+    """A stored schedule must serve the row's own scenario and pass the validator."""
+    from matec.refine.evaluation import recheck
+
+    with ResultStore(tiny_solved / "results.sqlite") as store:
+        rows = store._db.execute("SELECT config FROM solves").fetchone()
+        config = json.loads(rows[0])
+        stored = store.get_many(tiny.content_hash, config)
+    first, second = list(stored.values())[:2]
+    assert recheck(tiny, first) is None and recheck(tiny, second) is None
+    swapped = Evaluation(first.key, first.status, second.points, from_store=True)
+    assert "another scenario" in recheck(tiny, swapped)
+    point = first.points[0]
+    broken = dict(point.schedule)
+    broken["agvs"] = [dict(r, positions=r["positions"][:3]) for r in broken["agvs"]]
+    bad = Evaluation(first.key, "optimal", (SolvedPoint(point.objectives, "optimal", broken),))
+    assert "validator" in recheck(tiny, bad)
+    no_schedule = Evaluation(first.key, "optimal", (SolvedPoint(point.objectives, "optimal"),))
+    assert "no schedule" in recheck(tiny, no_schedule)
+
+
+@pytest.mark.solver
+def test_bad_json_in_a_row_is_discarded_and_solved_again(tiny_solved, capsys):
+    """A row whose JSON does not parse is left out (warning) and solved again."""
+    db = sqlite3.connect(tiny_solved / "results.sqlite")
+    db.execute("UPDATE solves SET points='[{\"objectives\": ' WHERE rowid=1")
+    db.commit()
+    db.close()
+    code, _, err = _solve(capsys, "--out", str(tiny_solved))
+    assert code == 0 and "unreadable row" in err and "Traceback" not in err
+
+
+def _garbage(path: Path, how: str) -> None:
+    if how == "garbage":
+        path.write_bytes(bytes(range(256)) * 40)
+    elif how == "truncated":
+        data = path.read_bytes()
+        path.write_bytes(data[: len(data) // 3])
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("how", ["garbage", "truncated"])
+def test_a_corrupt_store_is_one_line_and_fresh_recovers(tiny_solved, capsys, how):
+    """A damaged store: exit 1 with one line naming the file and what to do; --fresh sets the
+    file aside (kept as results.sqlite.unreadable) and solves."""
+    store = tiny_solved / "results.sqlite"
+    for journal in ("results.sqlite-wal", "results.sqlite-shm"):
+        (tiny_solved / journal).unlink(missing_ok=True)
+    _garbage(store, how)
+    damaged = store.read_bytes()
+    code, out, err = _solve(capsys, "--out", str(tiny_solved))
+    assert code == 1 and err.count("\n") == 1 and "Traceback" not in err
+    assert str(store) in err and "--fresh" in err and out == ""
+    code, _, err = _solve(capsys, "--out", str(tiny_solved), "--fresh")
+    assert code == 0, err
+    assert (tiny_solved / "results.sqlite.unreadable").read_bytes() == damaged
+    assert _solve(capsys, "--out", str(tiny_solved))[0] == 0  # the new store is readable
+
+
+def test_a_foreign_sqlite_database_is_refused_untouched(tmp_path):
+    """Another program's SQLite file is not taken over (no table added), even with --fresh."""
+    from matec.errors import MatecInputError
+    from matec.refine.store import open_store
+
+    path = tmp_path / "other.db"
+    db = sqlite3.connect(path)
+    db.execute("CREATE TABLE things (a)")
+    db.commit()
+    db.close()
+    before = path.read_bytes()
+    with pytest.raises(MatecInputError, match="not a matec results store"):
+        open_store(path, fresh=True)
+    assert path.read_bytes() == before

@@ -204,3 +204,55 @@ def test_cli_render_errors_are_one_line(reference_schedule: Schedule, tmp_path: 
                  str(tmp_path / "x.png")])
     err = capsys.readouterr().err
     assert code == 1 and "A3" in err and "Traceback" not in err
+
+
+# ----- text from input files is drawn literally ------------------------------------------------
+MATHTEXT = "$\\nosuchcommand{$ and $x_$"  # matplotlib's mathtext would fail on it
+MARKUP = "<!--<script>&amp; </script><!--<script> \u2028\u2029 <\\/script>"
+
+
+def test_png_text_is_drawn_literally(reference: Instance, reference_schedule: Schedule,
+                                     tmp_path: Path) -> None:
+    """Dollar signs in a name, a schedule's instance field and its task lists are not mathtext:
+    all three pictures are written."""
+    odd = replace(reference, name=MATHTEXT)
+    routes = [replace(r, tasks=(*r.tasks, MATHTEXT)) for r in reference_schedule.agvs]
+    schedule = Schedule(MATHTEXT, routes, reference_schedule.objectives)
+    for path in (draw_instance(odd, tmp_path / "i.png"),
+                 draw_schedule(schedule, odd, tmp_path / "s.png"),
+                 draw_fronts({MATHTEXT: [[1, 2, 3, 4], [2, 1, 4, 3]]}, tmp_path / "f.png",
+                             title=MATHTEXT)):
+        assert imread(path).size > 0
+
+
+def test_cli_show_with_a_dollar_name_writes_the_png(reference: Instance, tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    """`matec instance show --png` on an instance named with dollar signs: exit 0."""
+    data = json.loads(Path("instances/paper-10x10-5t-3a.json").read_text(encoding="utf-8"))
+    data["name"] = MATHTEXT
+    source = tmp_path / "odd.json"
+    source.write_text(json.dumps(data), encoding="utf-8")
+    assert main(["instance", "show", str(source), "--png", str(tmp_path / "odd.png")]) == 0
+    assert "Traceback" not in capsys.readouterr().err and (tmp_path / "odd.png").stat().st_size
+
+
+def _data_block(page: str) -> str:
+    """The text of the JSON data block, up to the first `</script` (where a browser ends it)."""
+    start = page.index('<script type="application/json" id="matec-data">')
+    start = page.index(">", start) + 1
+    return page[start:page.index("</script", start)]
+
+
+def test_replay_data_block_is_inert_in_script_context(reference: Instance,
+                                                      reference_schedule: Schedule) -> None:
+    """Markup in the instance name and in task lists cannot end, comment out or open a script
+    block: the data block holds no '<', '>', '&' or U+2028/2029 and parses back to the names."""
+    odd = replace(reference, name=MARKUP)
+    routes = [replace(r, tasks=(*r.tasks, MARKUP)) for r in reference_schedule.agvs]
+    page = schedule_html(Schedule(MARKUP, routes), odd)
+    block = _data_block(page)
+    for fragment in ("<", ">", "&", "\u2028", "\u2029"):
+        assert fragment not in block
+    data = json.loads(block)
+    assert data["instance"] == MARKUP and all(a["tasks"][-1] == MARKUP for a in data["agvs"])
+    assert "<!--" not in page and page.count("<script") == 3 and page.count("</script") == 3

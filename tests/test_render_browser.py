@@ -231,3 +231,19 @@ def test_replay_of_the_swap_demo_names_the_conflict_at_its_second(tmp_path: Path
             assert (int(state[route.id]["x"]), int(state[route.id]["y"])) == route.positions[t]
     assert "swap_conflict" in texts[violation.t] and "A1 and A2 swap" in texts[violation.t]
     assert texts[violation.t + 1] == ""
+
+
+def test_markup_in_names_does_not_break_the_replay(reference: Instance, tmp_path: Path) -> None:
+    """A name and task lists containing '<!--<script>' and '</script>': the page still runs."""
+    from dataclasses import replace
+
+    markup = "<!--<script>x</script><!--<script>"
+    schedule = staggered_schedule(reference, REFERENCE_PLAN)
+    schedule = Schedule(markup, [replace(r, tasks=(*r.tasks, markup)) for r in schedule.agvs])
+    page = tmp_path / "odd.html"
+    page.write_text(schedule_html(schedule, replace(reference, name=markup)), encoding="utf-8")
+    tags, stderr = dom_after_load(page.as_uri() + "#t=3")
+    attrs = {tag: a for tag, a in tags if tag in ("body", "html", "svg")}
+    assert attrs["body"].get("data-matec-ready") == "1"
+    assert "data-matec-error" not in attrs["html"] and console_errors(stderr) == []
+    assert attrs["svg"]["data-t"] == "3"

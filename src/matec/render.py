@@ -17,14 +17,16 @@ PNG output uses matplotlib's object API (no pyplot, no display needed).
 
 from __future__ import annotations
 
+import functools
 import html
 import itertools
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import matplotlib
 import numpy as np
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
@@ -51,6 +53,18 @@ KIND_COLOURS = {
 TASK_POD_COLOUR = "#c9a227"
 HTML_CELL = 32  # pixels per grid cell in the HTML replay
 HTML_ORIGIN = 20  # pixels left of / above the grid for the axis numbers
+
+
+def literal_text(draw: Callable[..., Path]) -> Callable[..., Path]:
+    """Run a drawing function with every text drawn as given: ``$...$`` in a name or id is not
+    mathtext, a backslash is not TeX."""
+
+    @functools.wraps(draw)
+    def drawing(*args: Any, **kwargs: Any) -> Path:
+        with matplotlib.rc_context({"text.usetex": False, "text.parse_math": False}):
+            return draw(*args, **kwargs)
+
+    return drawing
 
 
 def agv_colour(index: int) -> str:
@@ -140,6 +154,7 @@ def _warehouse_axes(instance: Instance, *, extra_width: float = 0.0) -> tuple[Fi
     return fig, ax
 
 
+@literal_text
 def draw_instance(instance: Instance, path: str | Path) -> Path:
     """Write a PNG of the warehouse: cell kinds, aisle labels, workstations, depots, task pods."""
     fig, ax = _warehouse_axes(instance)
@@ -177,6 +192,7 @@ def _task_list(tasks: Sequence[str], shown: int = 5) -> str:
     return ",".join(tasks[:shown]) + f",... ({len(tasks)} tasks)"
 
 
+@literal_text
 def draw_schedule(schedule: Schedule, instance: Instance, path: str | Path) -> Path:
     """Write a PNG of the warehouse with every AGV's route (solid = loaded, dashed = empty)."""
     fig, ax = _warehouse_axes(instance, extra_width=2.5)
@@ -210,6 +226,7 @@ def draw_schedule(schedule: Schedule, instance: Instance, path: str | Path) -> P
 FRONT_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 
 
+@literal_text
 def draw_fronts(fronts: Mapping[str, ArrayLike], path: str | Path, *,
                 objectives: Sequence[str] = OBJECTIVE_NAMES, exact: str | None = None,
                 title: str = "") -> Path:
@@ -482,6 +499,19 @@ def _status_table(data: dict[str, Any], instance: Instance) -> str:
     return '<table id="status">' + "".join(rows) + "</table>"
 
 
+SCRIPT_DATA_ESCAPES = {"<": "\\u003c", ">": "\\u003e", "&": "\\u0026", "\u2028": "\\u2028",
+                       "\u2029": "\\u2029"}
+
+
+def script_json(data: Any) -> str:
+    """JSON that is inert inside ``<script>``: no ``<``, ``>`` or ``&`` at all (so neither
+    ``</script>`` nor ``<!--`` can end or disturb the block) and no U+2028/2029."""
+    text = json.dumps(data, separators=(",", ":"))
+    for char, escape in SCRIPT_DATA_ESCAPES.items():
+        text = text.replace(char, escape)
+    return text
+
+
 def schedule_html(schedule: Schedule, instance: Instance) -> str:
     """A self-contained HTML page replaying the schedule (no external files or network)."""
     geo = _SvgGeometry()
@@ -496,7 +526,7 @@ def schedule_html(schedule: Schedule, instance: Instance) -> str:
     n_bad = len(data["violations"])
     verdict = ("valid schedule" if data["valid"] else
                f"INVALID schedule: {n_bad} violation(s), listed at their second")
-    payload = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
+    payload = script_json(data)
     title = html.escape(f"matec replay: {data['instance']}")
     return f"""<!DOCTYPE html>
 <html lang="en">

@@ -24,6 +24,7 @@ import pandas as pd
 from matec.objectives import OBJECTIVE_NAMES
 from matec.outputs import Manifest, make_folder
 from matec.refine.algorithm import Refinement
+from matec.render import literal_text
 
 G = list(OBJECTIVE_NAMES)
 PAPER_COUNTS = {"scenarios": 720, "p_init": 22, "c_add": 42, "candidates_solved": 64,
@@ -169,6 +170,7 @@ def write_outputs(result: Refinement, out: str | Path, *, extra: dict[str, Any] 
     return written
 
 
+@literal_text
 def draw_front(result: Refinement, path: str | Path) -> Path:
     """Pairwise scatter of G1..G4: all lower bounds, achieved points, front highlighted."""
     import matplotlib
