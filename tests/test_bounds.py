@@ -217,3 +217,32 @@ def test_cli_bound_writes_json_and_csv(tmp_path, capsys):
     assert main(["bound", str(INSTANCES / "tiny-6x6-3t-2a.json"), "--time-limit", "nan",
                  "--out", str(out)]) == 1
     assert "--time-limit" in capsys.readouterr().err
+
+
+def test_validate_against_the_bounds_writes_gaps_and_the_plot(tmp_path, capsys):
+    """`matec validate --against bounds` on the 36-task set (about 10 s): every heuristic front
+    gets certified gaps >= 0 per objective and over the grid, the files and the PNG exist."""
+    out = tmp_path / "v"
+    code = main(["validate", str(INSTANCES / "paper-21x47-36t-5a.json"), "--against", "bounds",
+                 "--algorithm", "nsga2", "--variant", "improved", "--budget", "20evals",
+                 "--bound-time-limit", "20", "--out", str(out)])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "lower-bound set" in text and "nsga2-improved" in text
+    import pandas as pd
+
+    table = pd.read_csv(out / "validation.csv")
+    assert list(table["front"]) == ["nsga2-improved"]
+    assert (table[[f"gap_{g}" for g in G]] >= 0).all(axis=None)
+    assert table["largest_weighted_gap"].iloc[0] >= table["gap_G1"].iloc[0] - 1e-12
+    gaps = pd.read_csv(out / "certified_gaps.csv")
+    assert (gaps["best"] >= gaps["bound"] - 1e-9).all()
+    assert (out / "fronts.png").stat().st_size > 10_000 and (out / "bounds.json").exists()
+
+
+def test_validate_auto_picks_the_bounds_beyond_the_exact_limit():
+    """The 36-task set has far more scenarios than the exact front can take; the reference not."""
+    from matec.validate import exact_front_affordable
+
+    assert not exact_front_affordable(load_instance(INSTANCES / "paper-21x47-36t-5a.json"))
+    assert exact_front_affordable(load_instance(INSTANCES / "paper-10x10-5t-3a.json"))

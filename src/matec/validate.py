@@ -28,6 +28,7 @@ import itertools
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
@@ -299,4 +300,121 @@ def validate_heuristics(instance: Instance, *, algorithms: Sequence[str] = ALGOR
     table = comparison_table(exact, runs, gaps)
     return Validation(instance.name, exact, runs, gaps, table, {
         "budget": budget, "seed": seed, "evaluator": evaluator, "rule": rule, "mode": mode,
+        "wall": f"{time.perf_counter() - started:.1f}s"})
+
+
+# ----- beyond the exact front: heuristic fronts against the lower-bound set ---------------------
+#: largest scenario count for which ``matec validate`` computes the exact front (8 tasks / 3 AGVs
+#: on 21x47, 846,720 scenarios, takes about 80 s; beyond that the bound set is used)
+EXACT_SCENARIO_LIMIT = 1_000_000
+
+
+class Reference(StrEnum):
+    """What ``matec validate`` compares the heuristic fronts with."""
+
+    AUTO = "auto"  # the exact front where affordable, else the bound set
+    EXACT = "exact"
+    BOUNDS = "bounds"
+
+
+def exact_front_affordable(instance: Instance) -> bool:
+    """True when the instance has few enough scenarios for the exact front."""
+    from matec.relaxation.enumerate import count_for
+
+    return count_for(instance) <= EXACT_SCENARIO_LIMIT
+
+
+def validated_points(instance: Instance, run: Any) -> np.ndarray:
+    """G1..G4 of a heuristic front, each schedule validated and its objectives recomputed."""
+    from matec.schedule import validate_schedule
+
+    rows = []
+    for e in run.front:
+        if e.schedule is None:
+            continue
+        report = validate_schedule(e.schedule, instance)
+        if not report.ok:
+            raise MatecError(f"a {run.algorithm} schedule of {e.key} fails validation: {report}")
+        rows.append(report.objectives.as_tuple())
+    return np.array(rows, dtype=float).reshape(-1, len(G))
+
+
+@dataclass
+class BoundValidation:
+    """Heuristic fronts with their certified gaps against the lower-bound set."""
+
+    instance: str
+    bounds: Any  # matec.bounds.BoundSet
+    fronts: dict[str, np.ndarray]  # label -> validated G1..G4 rows
+    gaps: dict[str, Any]  # label -> matec.bounds.CertifiedGap
+    table: pd.DataFrame  # one row per front
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def summary(self) -> str:
+        """The console report."""
+        with pd.option_context("display.width", 200, "display.max_columns", 30,
+                               "display.float_format", "{:.4g}".format):
+            body = self.table.to_string(index=False)
+        proof = ("every bound a proven relaxation optimum" if self.bounds.proven else
+                 "some bounds are dual bounds at the time limit")
+        ideal = "  ".join(f"{g}>={v:g}" for g, v in zip(G, self.bounds.ideal_point, strict=True))
+        return "\n".join([
+            f"{self.instance}: too large for the exact front; heuristic fronts against the "
+            f"lower-bound set ({proof}; {self.bounds.seconds:.1f} s)",
+            f"ideal-point bound: {ideal}",
+            "settings: " + ", ".join(f"{k} {v}" for k, v in self.settings.items()),
+            body,
+            "gap_Gi = (front's best Gi - bound) / bound; largest_weighted_gap = the widest "
+            "interval [b(w), min_F w·z] over the weighted grid, relative to b(w) "
+            "(docs/bounds.md)"])
+
+    def write(self, out: str | Path, *, picture: bool = True) -> list[Path]:
+        """validation.csv, fronts.csv, bounds.json, bounds.csv, certified_gaps.csv, fronts.png."""
+        from matec.bounds.plot import draw_fronts_over_bounds
+
+        folder = Path(out)
+        folder.mkdir(parents=True, exist_ok=True)
+        written = [folder / "validation.csv", folder / "fronts.csv",
+                   folder / "certified_gaps.csv"]
+        self.table.to_csv(written[0], index=False)
+        rows = [{"front": label, **dict(zip(G, p, strict=True))}
+                for label, points in self.fronts.items() for p in points]
+        pd.DataFrame(rows, columns=["front", *G]).to_csv(written[1], index=False)
+        pd.concat([gap.table.assign(front=label) for label, gap in self.gaps.items()],
+                  ignore_index=True).to_csv(written[2], index=False)
+        written += self.bounds.write(folder)
+        if picture:
+            written.append(draw_fronts_over_bounds(
+                self.fronts, self.bounds, folder / "fronts.png",
+                title=f"{self.instance}: heuristic fronts over the lower-bound set"))
+        return written
+
+
+def validate_against_bounds(instance: Instance, *, algorithms: Sequence[str] = ALGORITHMS,
+                            variants: Sequence[str] = VARIANTS, budget: str = "300evals",
+                            seed: int = 1, rule: str = "energy", bound_time_limit: float = 40.0,
+                            quiet: bool = True) -> BoundValidation:
+    """Heuristic fronts (planner evaluator) and their certified gaps (docs/bounds.md)."""
+    from matec.bounds import certified_gap, lower_bound_set
+
+    algorithms = parse_choices(algorithms, ALGORITHMS, "algorithm")
+    variants = parse_choices(variants, VARIANTS, "variant")
+    started = time.perf_counter()
+    bounds = lower_bound_set(instance, time_limit=bound_time_limit)
+    runs = run_heuristics(instance, algorithms, variants, budget, seed, evaluator="planner",
+                          rule=rule, quiet=quiet)
+    fronts = {label: validated_points(instance, run) for label, run in runs.items()}
+    gaps = {label: certified_gap(points, bounds) for label, points in fronts.items()
+            if len(points)}
+    rows = []
+    for label, run in runs.items():
+        gap = gaps.get(label)
+        rows.append({"front": label, "points": len(fronts[label]),
+                     **{f"best_{g}": fronts[label][:, i].min() if len(fronts[label]) else np.nan
+                        for i, g in enumerate(G)},
+                     **{f"gap_{g}": gap.ideal_widths[g] if gap else np.nan for g in G},
+                     "largest_weighted_gap": gap.largest_width if gap else np.nan,
+                     "evaluations": run.evaluations, "seconds": run.seconds})
+    return BoundValidation(instance.name, bounds, fronts, gaps, pd.DataFrame(rows), {
+        "budget": budget, "seed": seed, "rule": rule, "bound_time_limit": bound_time_limit,
         "wall": f"{time.perf_counter() - started:.1f}s"})

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from matec.commands.solve import EXACT_TIME_LIMIT
 from matec.errors import MatecInputError
+from matec.validate import EXACT_SCENARIO_LIMIT, Reference
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,7 +20,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "exact points it found, and how far the planner's routes are from the MILP optimum on the "
         "heuristic's own scenarios. Writes validation.csv, route_gaps.csv, fronts.csv and "
         "fronts.png.")
-    parser.add_argument("instance", help="instance JSON file (small enough for the MILP)")
+    parser.add_argument("instance", help="instance JSON file (any size: beyond the exact front, "
+                        "the fronts are compared with the certified lower bounds of matec bound)")
+    parser.add_argument("--against", choices=[str(r) for r in Reference], default=Reference.AUTO,
+                        help="exact: the exact front; bounds: the lower-bound set (certified "
+                        "gaps, docs/bounds.md); auto (default): the exact front up to "
+                        f"{EXACT_SCENARIO_LIMIT:,} scenarios, else the bounds")
+    parser.add_argument("--bound-time-limit", type=float, default=40.0, metavar="S",
+                        help="seconds for the bound set's routing relaxation (default 40)")
     heur = parser.add_argument_group("heuristics")
     heur.add_argument("--algorithm", default="nsga2,alns", metavar="LIST",
                       help="comma-separated: nsga2, alns (default both)")
@@ -56,9 +64,14 @@ def run(args: argparse.Namespace) -> int:
     from matec.instance import load_instance
     from matec.milp.formulation import SolverSettings
     from matec.refine.store import ResultStore
-    from matec.validate import validate_heuristics
+    from matec.validate import exact_front_affordable, validate_heuristics
 
     instance = load_instance(args.instance)
+    against = Reference(args.against)
+    if against == Reference.AUTO:
+        against = Reference.EXACT if exact_front_affordable(instance) else Reference.BOUNDS
+    if against == Reference.BOUNDS:
+        return run_against_bounds(args, instance)
     if args.time_limit is not None and args.time_limit <= 0:
         raise MatecInputError("--time-limit", f"must be positive, got {args.time_limit}")
     if args.workers < 0:
@@ -76,4 +89,25 @@ def run(args: argparse.Namespace) -> int:
     print(result.summary())
     files = result.write(out, picture=not args.no_picture)
     print(f"wrote {', '.join(p.name for p in files)} to {out}/ (store: {store_path})")
+    return 0
+
+
+def run_against_bounds(args: argparse.Namespace, instance) -> int:  # noqa: ANN001
+    """Heuristic fronts against the lower-bound set: certified gaps and the plot."""
+    import math
+
+    from matec.validate import validate_against_bounds
+
+    if not (math.isfinite(args.bound_time_limit) and args.bound_time_limit > 0):
+        raise MatecInputError("--bound-time-limit",
+                              f"must be a positive number of seconds, got {args.bound_time_limit}")
+    out = Path(args.out) if args.out else Path("out") / instance.name / "validate"
+    if out.exists() and not out.is_dir():
+        raise MatecInputError("--out", f"{out} exists and is not a folder")
+    result = validate_against_bounds(
+        instance, algorithms=args.algorithm, variants=args.variant, budget=args.budget,
+        seed=args.seed, rule=args.rule, bound_time_limit=args.bound_time_limit, quiet=False)
+    print(result.summary())
+    files = result.write(out, picture=not args.no_picture)
+    print(f"wrote {', '.join(p.name for p in files)} to {out}/")
     return 0
