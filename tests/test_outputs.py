@@ -155,6 +155,7 @@ FOLDER_OPTIONS = [
     (["solve", str(TINY), "--workers", "0"], "--out"),
     (["validate", str(TINY)], "--out"),
     (["heuristic", str(TINY), "--seed", "1"], "--out"),
+    (["bound", str(TINY)], "--out"),
 ]
 
 
