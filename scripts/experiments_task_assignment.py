@@ -36,6 +36,7 @@ from experiments_priority_rules import ROOT, markdown_table, select_instances
 from matec.instance import Instance, load_instance
 from matec.metrics import coverage_table, hypervolumes
 from matec.objectives import OBJECTIVE_NAMES
+from matec.outputs import folder_name
 
 G = list(OBJECTIVE_NAMES)
 # Paper order of the columns: (label, algorithm, variant).
@@ -81,7 +82,7 @@ def combinations(path: Path, count: int) -> Iterator[tuple[int, Instance]]:
 
 def front_file(out: Path, instance: str, seed: int, label: str) -> Path:
     """Where one run's front is written."""
-    return out / "fronts" / instance / f"seed{seed}" / f"{label}.csv"
+    return out / "fronts" / folder_name(instance) / f"seed{seed}" / f"{label}.csv"
 
 
 def run(paths: Sequence[Path], budget: str, seeds: Sequence[int], n_combinations: int,

@@ -21,6 +21,7 @@ from matec.instance import load_instance
 from matec.milp.formulation import FORMULATIONS, get_builder
 from matec.milp.solve import ObjectiveTerms, model_size
 from matec.milp.solvers import export_model
+from matec.outputs import folder_name
 from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
 
@@ -45,7 +46,7 @@ def export(instance_path: Path, keys: list[str], slack: int, out_dir: Path) -> p
             built = get_builder(formulation)(instance, scenario, max(deadlines.values()),
                                              deadlines=deadlines)
             ObjectiveTerms(built).set_objective({"G1": 1.0})
-            path = out_dir / f"{instance.name}_{formulation}_{slug(key)}.lp"
+            path = out_dir / f"{folder_name(instance.name)}_{formulation}_{slug(key)}.lp"
             export_model(built.model, path)
             rows.append({"formulation": formulation, "scenario": key, "slack": slack,
                          **model_size(built.model), "file": path.relative_to(ROOT).as_posix(),

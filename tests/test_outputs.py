@@ -232,3 +232,16 @@ def test_milp_log_in_a_missing_folder_fails_before_solving(tmp_path, capsys):
                           str(tmp_path / "nonexistent" / "x"))
     _assert_one_line_error(code, err, "--log")
     assert "status" not in out  # nothing was solved
+
+
+@pytest.mark.parametrize("command", ["solve", "validate"])
+def test_a_non_sqlite_store_is_one_line_and_left_alone(tmp_path, capsys, command):
+    """--store on a text file: exit 1 naming --store and the file, before any work; the file
+    is unchanged."""
+    text = tmp_path / "notes.txt"
+    text.write_text("my notes\n", encoding="utf-8")
+    code, out, err = _run(capsys, command, str(TINY), "--store", str(text), "--out",
+                          str(tmp_path / "o"))
+    _assert_one_line_error(code, err, "--store")
+    assert str(text) in err and text.read_text(encoding="utf-8") == "my notes\n"
+    assert "scenarios" not in out  # no bound table was computed
