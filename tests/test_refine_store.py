@@ -277,3 +277,15 @@ def test_a_foreign_sqlite_database_is_refused_untouched(tmp_path):
     with pytest.raises(MatecInputError, match="not a matec results store"):
         open_store(path, fresh=True)
     assert path.read_bytes() == before
+
+
+@pytest.mark.solver
+def test_a_row_turned_infeasible_is_refuted(tiny, tiny_solved):
+    """A row whose status was changed to 'infeasible' (dropping its point) is not trusted: the
+    planner finds a valid schedule for that scenario."""
+    from matec.refine.evaluation import recheck
+
+    db = sqlite3.connect(tiny_solved / "results.sqlite")
+    key = db.execute("SELECT scenario FROM solves").fetchone()[0]
+    db.close()
+    assert "planner finds a valid schedule" in recheck(tiny, Evaluation(key, "infeasible"))

@@ -256,3 +256,14 @@ def test_replay_data_block_is_inert_in_script_context(reference: Instance,
     data = json.loads(block)
     assert data["instance"] == MARKUP and all(a["tasks"][-1] == MARKUP for a in data["agvs"])
     assert "<!--" not in page and page.count("<script") == 3 and page.count("</script") == 3
+
+
+def test_bound_plot_text_is_drawn_literally(tiny: Instance, tmp_path: Path) -> None:
+    """The fronts-over-bounds picture too: dollar signs in labels and the title."""
+    from matec.bounds import lower_bound_set
+    from matec.bounds.plot import draw_fronts_over_bounds
+
+    bounds = lower_bound_set(tiny, time_limit=5)
+    path = draw_fronts_over_bounds({MATHTEXT: [[100, 60, 30000, 20000]]}, bounds,
+                                   tmp_path / "b.png", title=MATHTEXT)
+    assert imread(path).size > 0

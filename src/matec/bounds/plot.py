@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike
 
 from matec.bounds.boundset import BoundSet, TradeOff
 from matec.objectives import OBJECTIVE_NAMES
+from matec.render import literal_text
 
 PLANES = ((TradeOff.TIME, "G1", "G2"), (TradeOff.ENERGY, "G3", "G4"))
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
@@ -30,6 +31,7 @@ def _plane_limits(points: list[np.ndarray], lows: tuple[float, float]) -> tuple[
     return x_lo - 0.1 * dx, x_hi + 0.1 * dx, y_lo - 0.1 * dy, y_hi + 0.1 * dy
 
 
+@literal_text
 def draw_fronts_over_bounds(fronts: Mapping[str, ArrayLike], bounds: BoundSet,
                             path: str | Path, *, title: str = "") -> Path:
     """Write a PNG: every front (``(k, 4)`` G1..G4) over the bound set, two panels."""

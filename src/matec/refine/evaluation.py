@@ -105,7 +105,8 @@ def recheck(instance: Instance, evaluation: Evaluation) -> str | None:
     """Why a stored evaluation of ``instance`` cannot be trusted, or ``None`` when it can.
 
     Every point must carry a schedule of this instance that serves exactly the evaluation's
-    scenario, passes the validator, and whose recomputed objectives equal the stored ones.
+    scenario, passes the validator, and whose recomputed objectives equal the stored ones. An
+    ``infeasible`` claim is refuted when the heuristic planner finds a valid schedule.
     """
     from matec.errors import MatecInputError
     from matec.scenario import Scenario
@@ -135,7 +136,19 @@ def recheck(instance: Instance, evaluation: Evaluation) -> str | None:
                                                                    strict=True)):
             return (f"point {i}: stored objectives {list(stored)} differ from the recomputed "
                     f"{list(recomputed)}")
+    if evaluation.status == "infeasible" and _plannable(instance, scenario):
+        return "stored as infeasible, but the planner finds a valid schedule"
     return None
+
+
+def _plannable(instance: Instance, scenario: Any) -> bool:
+    """Does the heuristic planner find a schedule the validator accepts?"""
+    from matec.heuristics.planner import plan
+    from matec.schedule import validate_schedule
+
+    result = plan(instance, scenario)
+    return bool(result.ok and result.schedule is not None
+                and validate_schedule(result.schedule, instance).ok)
 
 
 def _points_of(instance: Instance, results: list[Any]) -> tuple[list[SolvedPoint], list[str]]:
