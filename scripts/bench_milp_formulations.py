@@ -26,7 +26,8 @@ from tqdm import tqdm
 
 from matec.instance import load_instance
 from matec.milp.formulation import SolverSettings, get_builder
-from matec.milp.solve import ObjectiveTerms, model_size, solve_scenario
+from matec.milp.handles import ObjectiveTerms, model_size
+from matec.milp.solve import solve_scenario
 from matec.milp.solvers import SolverSession
 from matec.relaxation.enumerate import enumerate_scenarios
 

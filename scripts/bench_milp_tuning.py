@@ -21,7 +21,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from matec.instance import load_instance
-from matec.milp import solve as solve_module
+from matec.milp import levels as levels_module
 from matec.milp import solvers
 from matec.milp.formulation import SolverSettings
 from matec.milp.solve import solve_scenario
@@ -57,7 +57,7 @@ def run(
     """One lexicographic solve of variant ``name`` under its HiGHS options and overrides."""
     solvers.HIGHS_OPTIONS.clear()
     solvers.HIGHS_OPTIONS.update(options)
-    solve_module.SHRINK_LATER_LEVELS = name != "noshrink"
+    levels_module.SHRINK_LATER_LEVELS = name != "noshrink"
     settings = SolverSettings(**{"time_limit": limit, **overrides})
     start = time.perf_counter()
     result = solve_scenario(instance, scenario, settings=settings)

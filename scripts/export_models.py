@@ -19,7 +19,7 @@ import pandas as pd
 
 from matec.instance import load_instance
 from matec.milp.formulation import FORMULATIONS, get_builder
-from matec.milp.solve import ObjectiveTerms, model_size
+from matec.milp.handles import ObjectiveTerms, model_size
 from matec.milp.solvers import export_model
 from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario

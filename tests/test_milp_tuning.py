@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from matec.milp import solve as solve_module
+from matec.milp import levels as levels_module
 from matec.milp import upper
 from matec.milp.formulation import SolverSettings
 from matec.milp.horizon import HorizonBounds, containment_deadlines
@@ -22,7 +22,7 @@ def test_later_levels_on_shrunk_deadlines_keep_the_optimum(tiny, monkeypatch):
     monkeypatch.setattr(upper, "prioritized_schedule", lambda *args, **kwargs: None)
     scenario = Scenario.from_key(tiny, "A1:K3|A2:K1,K2")
     shrunk = solve_scenario(tiny, scenario)
-    monkeypatch.setattr(solve_module, "SHRINK_LATER_LEVELS", False)
+    monkeypatch.setattr(levels_module, "SHRINK_LATER_LEVELS", False)
     plain = solve_scenario(tiny, scenario)
     assert shrunk.status == plain.status == "optimal", shrunk.certificate
     assert shrunk.objectives == plain.objectives
@@ -35,7 +35,7 @@ def test_later_levels_on_shrunk_deadlines_keep_the_optimum(tiny, monkeypatch):
     hb = HorizonBounds.of(tiny, scenario)  # the capacity replays (default)
     needed = containment_deadlines(hb, {"G1": 1.0}, shrunk.objectives.G1)
     assert {a: shrunk.proof["deadlines"][a] for a in hb.busy()} == needed
-    monkeypatch.setattr(solve_module, "SHRINK_LATER_LEVELS", True)
+    monkeypatch.setattr(levels_module, "SHRINK_LATER_LEVELS", True)
     mdtsp = solve_scenario(tiny, scenario, settings=SolverSettings(relaxation="mdtsp"))
     assert mdtsp.objectives == shrunk.objectives
     late = mdtsp.objectives.G1 - mdtsp.proof["bound"]["G1"]  # MDTSP: each AGV's allowed delay

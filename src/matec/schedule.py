@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 from collections import defaultdict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -65,9 +65,18 @@ class Schedule:
         return next(r for r in self.agvs if r.id == agv_id)
 
     def with_objectives(self, instance: Instance) -> Schedule:
-        """This schedule with its objectives recomputed from the positions."""
-        self.objectives = compute_objectives(self, instance)
-        return self
+        """A copy of this schedule carrying its objectives recomputed from the positions."""
+        return self.with_values(compute_objectives(self, instance))
+
+    def values(self) -> Objectives:
+        """The objectives this schedule carries (a ``ValueError`` when it carries none)."""
+        if self.objectives is None:
+            raise ValueError(f"schedule of {self.instance!r} carries no objectives")
+        return self.objectives
+
+    def with_values(self, objectives: Objectives, **meta: Any) -> Schedule:
+        """A copy of this schedule carrying ``objectives`` (and ``meta`` added to its meta)."""
+        return replace(self, objectives=objectives, meta={**self.meta, **meta})
 
 
 @dataclass(frozen=True)

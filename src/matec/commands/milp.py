@@ -95,13 +95,13 @@ def _export(instance, scenario, formulation: str, path: str,  # type: ignore[no-
     """Write the model at the deadlines the solve would start from."""
     from matec.milp import horizon as hz
     from matec.milp.formulation import get_builder
-    from matec.milp.solve import ObjectiveTerms
+    from matec.milp.handles import ObjectiveTerms
     from matec.milp.solvers import export_model
     from matec.milp.upper import prioritized_schedule
 
     hb = hz.HorizonBounds.of(instance, scenario, relaxation)
     start = prioritized_schedule(instance, scenario, 12)
-    deadlines = hz.containment_deadlines(hb, {"G1": 1.0}, start.objectives.G1) if start else None
+    deadlines = hz.containment_deadlines(hb, {"G1": 1.0}, start.values().G1) if start else None
     deadlines = deadlines or {a: hb.times[a] + 4 for a in hb.busy()}
     deadlines = {a: deadlines.get(a, 0) for a in hb.times}
     built = get_builder(formulation)(

@@ -24,7 +24,11 @@ import numpy as np
 
 from matec.instance import Instance
 from matec.milp import horizon as hz
+from matec.milp.checked import check_schedule
 from matec.milp.formulation import SolverSettings
+from matec.milp.handles import SolveHandle
+from matec.milp.solvers import SolveOutcome
+from matec.milp.zones import front_in_model, granularity
 from matec.objectives import Objectives
 from matec.relaxation.capacity import StationCosts
 from matec.relaxation.enumerate import enumerate_scenarios
@@ -82,7 +86,7 @@ def _free_handle(instance: Instance, deadlines: dict[str, int], start: Schedule 
     import pyomo.environ as pyo
 
     from matec.milp import paper
-    from matec.milp.solve import PyomoHandle
+    from matec.milp.handles import PyomoHandle
 
     started = time.perf_counter()
     built = paper.build(instance, None, max(deadlines.values()), deadlines=deadlines,
@@ -91,8 +95,8 @@ def _free_handle(instance: Instance, deadlines: dict[str, int], start: Schedule 
     if start is not None:
         model = built.model
         paper.encode_schedule(model.paper_builder, start)
-        model.G2_max.set_value(start.objectives.G2)
-        model.G4_max.set_value(start.objectives.G4)
+        model.G2_max.set_value(start.values().G2)
+        model.G4_max.set_value(start.values().G4)
         handle.session.set_start([(v, v.value) for v in model.component_data_objects(pyo.Var)
                                   if v.value is not None])
     return handle, time.perf_counter() - started
@@ -111,7 +115,7 @@ def solve_free_assignment(instance: Instance, start: Schedule, *,
     report = validate_schedule(start, instance)
     if not report.ok:
         raise ValueError(f"the start schedule is invalid: {report.violations[0]}")
-    start.objectives = report.objectives
+    start = start.with_values(report.objectives)
     upper = report.objectives.G1
     deadlines = free_deadlines(instance, upper)
     handle, build_seconds = _free_handle(instance, deadlines, start, settings)
@@ -122,13 +126,12 @@ def solve_free_assignment(instance: Instance, start: Schedule, *,
     if outcome.status not in ("optimal", "feasible"):
         return FreeResult("time_limit" if outcome.status == "limit" else "error", None, None,
                           None, deadlines, f"no schedule: {outcome.message}", stats)
-    schedule = handle.extract()
-    checked = validate_schedule(schedule, instance)
-    if not checked.ok or abs(checked.objectives.G1 - outcome.objective) > 1e-6:
+    checked = check_schedule(handle.extract(), instance, handle.values())
+    if checked.objectives is None:
         return FreeResult("error", None, None, None, deadlines,
-                          f"extracted schedule invalid or off the MILP value: {checked.summary()}",
+                          f"extracted schedule invalid or off the MILP value: {checked.error}",
                           stats)
-    schedule.objectives = checked.objectives
+    schedule = checked.schedule
     proven = outcome.status == "optimal"
     certificate = (
         f"optimal G1 = {checked.objectives.G1:g} over every assignment: every schedule with "
@@ -162,14 +165,15 @@ class FreeFront:
 
 
 @dataclass
-class _ZoneSearch:
-    """What :func:`matec.milp.solve.front_in_model` needs of a search: instance, solve, log."""
+class FreeZoneSolver:
+    """The :class:`~matec.milp.zones.ZoneSolver` of the free model: a log and timed solves."""
 
     instance: Instance
     log: list[str] = field(default_factory=list)
     solve_seconds: float = 0.0
 
-    def solve(self, handle: Any, weights: dict[str, float]) -> Any:
+    def solve(self, handle: SolveHandle, weights: dict[str, float]) -> SolveOutcome:
+        """Solve ``handle`` for ``weights`` (timed)."""
         handle.set_objective(weights)
         outcome = handle.solve()
         self.solve_seconds += outcome.seconds
@@ -180,8 +184,6 @@ def _zone_weights(instance: Instance, deadlines: dict[str, int],
                   names: tuple[str, ...]) -> dict[str, float]:
     """Weights making ``f1 + sum_i w_i f_i`` lexicographic: the rest together stays below one
     step of ``f1`` over the whole model (0 <= f_i <= its largest value at these deadlines)."""
-    from matec.milp.solve import granularity
-
     eps = granularity(instance)
     p = instance.parameters
     rate = max(p.energy_loaded, p.energy_unloaded)
@@ -207,25 +209,21 @@ def solve_free_front(instance: Instance, deadlines: dict[str, int], *,
     inside them, so the latest of those deadlines per AGV contain a representative of every vector
     of the whole problem's front (``tests/test_milp_paper.py``).
     """
-    from matec.milp.solve import front_in_model
-
     settings = settings or SolverSettings(time_limit=600)
     names = tuple(objectives)
     started = time.perf_counter()
     handle, build_seconds = _free_handle(instance, deadlines, start, settings)
-    search = _ZoneSearch(instance)
+    search = FreeZoneSolver(instance)
     found, why = front_in_model(search, handle, names, _zone_weights(instance, deadlines, names),
                                 all_replays(instance))
     points = []
     for values, schedule in found:
-        report = validate_schedule(schedule, instance)
-        off = any(abs(a - b) > hz.tolerance(b) for a, b in
-                  zip(report.objectives.as_tuple(), values.as_tuple(), strict=True))
-        if not report.ok or off:
-            why = f"extracted schedule invalid or off the MILP values: {report.summary()}"
+        checked = check_schedule(schedule, instance, values)
+        if checked.objectives is None:
+            why = f"extracted schedule invalid or off the MILP values: {checked.error}"
             break
-        schedule.objectives = report.objectives
-        points.append(FreePoint(report.objectives, schedule, _scenario_of(schedule, instance)))
+        points.append(FreePoint(checked.objectives, checked.schedule,
+                                _scenario_of(checked.schedule, instance)))
     stats = {**handle.size(), "build_seconds": build_seconds,
              "solve_seconds": search.solve_seconds,
              "total_seconds": time.perf_counter() - started}

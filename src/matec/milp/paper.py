@@ -87,7 +87,7 @@ def _bfs(cells: frozenset[Cell], source: Cell) -> dict[Cell, int]:
 
 
 def _min_dist(dist_from: dict[Cell, dict[Cell, int]], sources: Iterable[Cell], cell: Cell,
-              extra: dict[Cell, int] | None = None) -> float:
+              extra: dict[Cell, float] | None = None) -> float:
     """``min over sources q of dist(q, cell) + extra[q]`` (inf when unreachable)."""
     best = float("inf")
     for q in sources:
@@ -655,7 +655,7 @@ class _Builder:
         for key in self.y_keys:
             if key[3] == LOADED:
                 loaded_at[(key[0], key[4])].append(key)
-        rows = []
+        rows: list[tuple[tuple[Any, ...], Any]] = []
         for a, net in d.nets.items():
             for t in range(d.horizon):
                 carried = sum(self._cum(m.lift, a, k, t - d.tau_l, net.lift_times[k])
@@ -764,7 +764,7 @@ class _Builder:
         for a, n in d.nets.items():
             for c, t in n.park:
                 park_at[(c, t)].append((a, (a, cell_name(c), t)))
-        rows = []
+        rows: list[tuple[tuple[Any, ...], Any]] = []
         for c, t in sorted(set(self.occupancy) | set(park_at)):
             users = self.occupancy.get((c, t), []) + park_at.get((c, t), [])
             if len({a for a, _ in users}) < 2:

@@ -131,9 +131,9 @@ def prioritized_schedule(
             if schedule is None:
                 continue
             report = validate_schedule(schedule, instance)
-            if report.ok and (best is None or report.objectives.G1 < best.objectives.G1):
-                best = schedule.with_objectives(instance)
-                total = best.objectives.G1
+            if report.ok and (best is None or report.objectives.G1 < best.values().G1):
+                best = schedule.with_values(report.objectives)
+                total = report.objectives.G1
                 if total <= sum(bound.values()):
                     return best  # attains the relaxation bound: no order can do better
         if best is not None:

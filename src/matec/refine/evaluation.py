@@ -92,13 +92,13 @@ def checked_point(instance: Instance, schedule: Any, status: str, gap: float | N
 
     Raises ``ValueError`` with the validator's summary when the schedule breaks a rule.
     """
-    from matec.schedule import schedule_to_dict, validate_schedule
+    from matec.milp.checked import check_schedule
+    from matec.schedule import schedule_to_dict
 
-    report = validate_schedule(schedule, instance)
-    if not report.ok:
-        raise ValueError(f"solver schedule rejected by the validator: {report.summary()[:400]}")
-    schedule.objectives = report.objectives
-    return SolvedPoint(report.objectives, status, schedule_to_dict(schedule), gap)
+    checked = check_schedule(schedule, instance)
+    if checked.objectives is None:
+        raise ValueError(f"solver schedule rejected by the validator: {checked.error}"[:400])
+    return SolvedPoint(checked.objectives, status, schedule_to_dict(checked.schedule), gap)
 
 
 def _points_of(instance: Instance, results: list[Any]) -> tuple[list[SolvedPoint], list[str]]:

@@ -1,0 +1,95 @@
+"""The horizon search's state: per-AGV deadlines, where they come from, and the MIP start.
+
+The model of a scenario gets per-AGV deadlines (see :mod:`matec.milp.horizon` for the maths). They
+come from a quick prioritized-planning schedule when one is found (its value bounds how late an AGV
+of an at-least-as-good schedule can finish), else from the relaxation bound plus a slack.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from matec.instance import Instance
+from matec.milp import horizon as hz
+from matec.milp.formulation import SolverSettings
+from matec.milp.handles import SolveHandle, build_handle
+from matec.milp.solvers import SolveOutcome
+from matec.scenario import Scenario
+from matec.schedule import Schedule
+
+
+@dataclass
+class DeadlineSearch:
+    """State of the horizon search for one scenario: its bounds, the MIP start, the log, the
+    builds and the seconds spent."""
+
+    instance: Instance
+    scenario: Scenario
+    formulation: str
+    settings: SolverSettings
+    hb: hz.HorizonBounds
+    log: list[str] = field(default_factory=list)
+    start: Schedule | None = None
+    builds: int = 0
+    build_seconds: float = 0.0
+    solve_seconds: float = 0.0
+
+    def deadlines_for_slack(self, slack: int) -> dict[str, int]:
+        """Every busy AGV's bound plus ``slack``."""
+        return {a: self.hb.times[a] + slack for a in self.hb.busy()}
+
+    def full(self, deadlines: dict[str, int]) -> dict[str, int]:
+        """Deadlines for every AGV (idle ones: 0), capped at bound + max_slack."""
+        cap = self.settings.max_slack
+        return {
+            a: min(deadlines.get(a, 0), self.hb.times[a] + cap) if a in deadlines else 0
+            for a in self.hb.times
+        }
+
+    def build(self, deadlines: dict[str, int]) -> SolveHandle:
+        """A handle at these deadlines (counted and timed)."""
+        handle, seconds = build_handle(
+            self.instance, self.scenario, self.formulation, self.full(deadlines), self.settings
+        )
+        self.builds += 1
+        self.build_seconds += seconds
+        return handle
+
+    def solve(self, handle: SolveHandle, weights: dict[str, float]) -> SolveOutcome:
+        """Solve ``handle`` for ``weights`` (timed)."""
+        handle.set_objective(weights)
+        outcome = handle.solve()
+        self.solve_seconds += outcome.seconds
+        return outcome
+
+
+def initial_deadlines(
+    search: DeadlineSearch, weights: dict[str, float]
+) -> tuple[dict[str, int], str]:
+    """Deadlines from a prioritized-planning schedule if one is found, else bound + slack."""
+    from matec.milp.upper import prioritized_schedule
+
+    s = search.settings
+    # a narrow planning network first (cheap), a wider one only when nobody gets through
+    schedule = None
+    for slack in sorted({min(8, s.max_slack), min(14, s.max_slack)}):
+        schedule = prioritized_schedule(search.instance, search.scenario, slack)
+        if schedule is not None:
+            break
+    if schedule is not None:
+        search.start = schedule
+        value = hz.weighted(schedule.values(), weights)
+        needed = hz.containment_deadlines(search.hb, weights, value)
+        if needed is not None:
+            return needed, f"prioritized schedule with value {value:g}"
+    return search.deadlines_for_slack(s.slack), f"bound + slack {s.slack}"
+
+
+def give_start(search: DeadlineSearch, handle: SolveHandle) -> None:
+    """Pass the prioritized schedule as a MIP start when the model can encode it."""
+    if search.start is None or not search.settings.mip_start:
+        return
+    try:
+        handle.give_start(search.start)
+    except ValueError:
+        search.log.append("prioritized schedule lies outside the model; no MIP start")

@@ -1,0 +1,187 @@
+"""The levels of a lexicographic (or weighted, or single-objective) solve of one scenario.
+
+The first level is solved with deadlines grown until they provably contain the optimum
+(:func:`first_level`); each later level is re-solved with the previous ones fixed at their optimum,
+skipped when its incumbent attains its floor (:func:`level_floor`), and G2 is found by descending
+feasibility checks where the handle can cap finishing times (:func:`descend_g2`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from matec.errors import MatecInputError
+from matec.milp import horizon as hz
+from matec.milp.deadlines import DeadlineSearch, give_start, initial_deadlines
+from matec.milp.handles import Ability, SolveHandle
+from matec.milp.solvers import SolveOutcome
+from matec.objectives import OBJECTIVE_NAMES
+
+LEX_ORDER = ("G1", "G3", "G2", "G4")
+#: rebuild the model with the first level's containment deadlines before the later levels
+#: (exact; measured by scripts/bench_milp_tuning.py, variant ``noshrink``)
+SHRINK_LATER_LEVELS = True
+OBJECTIVE_MODES = ("lex", "weighted", *OBJECTIVE_NAMES)
+
+
+def start_at_bound(
+    search: DeadlineSearch, handle: SolveHandle, weights: dict[str, float]
+) -> SolveOutcome | None:
+    """A solved outcome without a solve when the planning schedule attains the lower bound of
+    the weighted objective (then nothing is better), and the model can take it as its solution."""
+    if search.start is None or Ability.ADOPT not in handle.abilities:
+        return None
+    value = hz.weighted(search.start.values(), weights)
+    bound = hz.weighted(search.hb.objectives, weights)
+    if value > bound + hz.tolerance(bound):
+        return None
+    try:
+        handle.adopt(search.start)
+    except (ValueError, KeyError):
+        return None
+    search.log.append(f"the planning schedule's value {value:g} attains the bound: no solve")
+    return SolveOutcome("optimal", value, bound, 0.0, "start attains the lower bound")
+
+
+def first_level(
+    search: DeadlineSearch, weights: dict[str, float]
+) -> tuple[SolveHandle, SolveOutcome, dict[str, Any]]:
+    """Solve the first objective with deadlines grown until they provably contain the optimum."""
+    s = search.settings
+    deadlines, origin = initial_deadlines(search, weights)
+    search.log.append(f"deadlines from {origin}")
+    proof: dict[str, Any] = {"contained": False}
+    while True:
+        attempt = search.build(deadlines)
+        deadlines = attempt.deadlines
+        give_start(search, attempt)
+        outcome = start_at_bound(search, attempt, weights) or search.solve(attempt, weights)
+        slack = max((deadlines[a] - search.hb.times[a] for a in search.hb.busy()), default=0)
+        search.log.append(
+            f"max slack {slack}: {outcome.status}"
+            + (f" value {outcome.objective:g}" if outcome.has_solution else "")
+        )
+        if outcome.status == "infeasible":
+            if slack >= s.max_slack:
+                proof["reason"] = (
+                    f"no schedule with every AGV within {s.max_slack} s of its "
+                    "bound (horizon limit; not a proof of infeasibility)"
+                )
+                return attempt, outcome, proof
+            grow = max(s.slack_step, slack)  # geometric: infeasibility proofs are the slow solves
+            deadlines = {a: d + grow for a, d in deadlines.items()}
+            continue
+        if not outcome.has_solution:
+            proof["reason"] = f"solver stopped without a schedule ({outcome.message})"
+            return attempt, outcome, proof
+        value = attempt.values()
+        achieved = hz.weighted(value, weights)
+        needed = hz.containment_deadlines(search.hb, weights, achieved)
+        if needed is None:
+            lb = hz.weighted(search.hb.objectives, weights)
+            proof["contained"] = achieved <= lb + hz.tolerance(lb)
+            proof["reason"] = (
+                "value equals the relaxation bound"
+                if proof["contained"]
+                else "objective does not grow with lateness (per_metre energy: waiting "
+                "is free), so no horizon argument exists"
+            )
+            return attempt, outcome, proof
+        proof["needed_deadlines"] = needed
+        if hz.covers(deadlines, needed):
+            proof["contained"] = True
+            proof["reason"] = (
+                f"every schedule with objective <= {achieved:g} has each AGV finish by "
+                f"its deadline, and the model holds all such schedules"
+            )
+            return attempt, outcome, proof
+        capped = search.full(needed)
+        if capped == search.full(deadlines):
+            proof["reason"] = f"needed deadlines {needed} exceed max_slack {s.max_slack}"
+            return attempt, outcome, proof
+        search.log.append(f"widening deadlines to contain value {achieved:g}")
+        deadlines = {a: max(deadlines[a], needed[a]) for a in needed}
+
+
+def level_weights(objective: str, weights: dict[str, float] | None) -> list[dict[str, float]]:
+    """The levels to solve: lex order, one weighted sum, or one objective."""
+    if objective == "lex":
+        return [hz.unit_weights(n) for n in LEX_ORDER]
+    if objective == "weighted":
+        if not weights:
+            raise MatecInputError(
+                "weights", "objective 'weighted' needs weights, e.g. G1=1,G3=0.01"
+            )
+        for name, w in weights.items():
+            if name not in OBJECTIVE_NAMES or w < 0:
+                raise MatecInputError("weights", f"{name}={w}: names G1..G4, weights >= 0")
+        return [dict(weights)]
+    if objective in OBJECTIVE_NAMES:
+        return [hz.unit_weights(objective)]
+    raise MatecInputError("objective", f"must be one of {list(OBJECTIVE_MODES)}, got {objective!r}")
+
+
+def descend_g2(search: DeadlineSearch, handle: SolveHandle, current: float) -> tuple[float, str]:
+    """Minimise G2 by feasibility checks ``G2 <= v - 1`` (finish arcs after ``v - 1`` switched
+    off), descending from the incumbent until infeasible: exact, and on these models faster
+    than minimising the auxiliary maximum."""
+    value = current
+    while True:
+        handle.cap_finish(value - 1)
+        outcome = search.solve(handle, {})
+        if outcome.status == "infeasible":
+            handle.cap_finish(value)
+            handle.restore()
+            search.log.append(f"G2 <= {value - 1:g} infeasible: G2 = {value:g}")
+            return value, "optimal"
+        if not outcome.has_solution:
+            handle.cap_finish(value)
+            handle.restore()
+            return value, "feasible"
+        value = handle.values().G2
+
+
+def shrink_to_level(
+    search: DeadlineSearch, handle: SolveHandle, weights: dict[str, float], value: float
+) -> SolveHandle:
+    """A smaller model for the later levels, once the first level's optimum is known.
+
+    Every schedule with ``w.G <= value`` has each AGV finish by
+    :func:`~matec.milp.horizon.containment_deadlines` (the same argument as the horizon proof),
+    so the model rebuilt with those deadlines still holds every candidate of the later levels.
+    It is rebuilt only when some deadline shrinks (direct backend); the first level's solution
+    becomes its current solution and start (returns the handle to use).
+    """
+    needed = hz.containment_deadlines(search.hb, weights, value)
+    busy = search.hb.busy()
+    if needed is None or all(needed[a] >= handle.deadlines[a] for a in busy):
+        return handle
+    if Ability.ADOPT not in handle.abilities:
+        return handle
+    schedule = handle.extract().with_values(handle.values())
+    smaller = search.build({a: min(needed[a], handle.deadlines[a]) for a in busy})
+    try:
+        smaller.adopt(schedule)
+    except ValueError:
+        return handle
+    search.log.append(f"later levels on deadlines {smaller.deadlines} (first level {value:g})")
+    return smaller
+
+
+def level_floor(hb: hz.HorizonBounds, name: str, fixed: dict[str, float]) -> float:
+    """A lower bound of objective ``name`` given the values of the levels already fixed.
+
+    G2 >= max(bound, G1 / busy AGVs); G3 >= :func:`~matec.milp.horizon.g3_floor` (each
+    second beyond a replay costs at least r); G4 >= max(bound, G3 / busy AGVs). A level whose
+    incumbent attains it is optimal without a solve.
+    """
+    lb = hb.objectives.as_dict()
+    busy = max(1, len(hb.busy()))
+    floor = lb[name]
+    if name == "G2" and "G1" in fixed:
+        floor = max(floor, -(-round(fixed["G1"]) // busy))
+    if name == "G3" and "G1" in fixed:
+        floor = max(floor, hz.g3_floor(hb, fixed["G1"]))
+    if name == "G4" and "G3" in fixed:
+        floor = max(floor, fixed["G3"] / busy)
+    return floor

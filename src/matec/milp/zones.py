@@ -1,0 +1,147 @@
+"""The exact non-dominated set inside one model: the epsilon-constraint zone search.
+
+:func:`front_in_model` needs of its caller only a :class:`ZoneSolver` (the instance, a log and a
+timed solve): the fixed-scenario front (:func:`matec.milp.solve.solve_scenario_front`, whose
+:class:`~matec.milp.deadlines.DeadlineSearch` is one) and the assignment-free front
+(:mod:`matec.milp.free`) share it.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+from matec.errors import MatecInputError
+from matec.instance import Instance
+from matec.milp import horizon as hz
+from matec.milp.deadlines import DeadlineSearch
+from matec.milp.handles import SolveHandle
+from matec.milp.solvers import SolveOutcome
+from matec.objectives import OBJECTIVE_NAMES, Objectives
+from matec.schedule import Schedule
+
+
+class ZoneSolver(Protocol):
+    """What the zone search needs of its caller."""
+
+    instance: Instance
+    log: list[str]
+
+    def solve(self, handle: SolveHandle, weights: dict[str, float]) -> SolveOutcome:
+        """Solve ``handle`` for ``weights`` (and count the seconds)."""
+
+
+
+
+def granularity(instance: Instance) -> dict[str, float]:
+    """Smallest possible difference of two values of each objective (times: 1 s)."""
+    from math import gcd
+
+    p = instance.parameters
+    rates = (p.energy_loaded, p.energy_unloaded)
+    step = float(gcd(*map(int, rates))) if all(float(r).is_integer() for r in rates) else 1e-3
+    return {"G1": 1.0, "G2": 1.0, "G3": step, "G4": step}
+
+
+def upper_values(search: DeadlineSearch, deadlines: dict[str, int]) -> dict[str, float]:
+    """Largest value each objective can take inside a model with these deadlines.
+
+    An AGV finishing ``x`` s after its bound has at most ``x`` extra seconds (and metres), each
+    costing at most the larger rate, so its energy is at most its bound plus ``max rate * x``.
+    """
+    p = search.instance.parameters
+    rate = max(p.energy_loaded, p.energy_unloaded)
+    hb = search.hb
+    busy = hb.busy()
+    extra = {a: deadlines[a] - hb.times[a] for a in busy}
+    return {
+        "G1": float(sum(deadlines[a] for a in busy)),
+        "G2": float(max((deadlines[a] for a in busy), default=0)),
+        "G3": sum(hb.energies[a] + rate * extra[a] for a in busy),
+        "G4": max((hb.energies[a] + rate * extra[a] for a in busy), default=0.0),
+    }
+
+
+def check_names(objectives: tuple[str, ...] | list[str]) -> tuple[str, ...]:
+    """The objectives of a front, each once, in the given order (checked)."""
+    names = tuple(dict.fromkeys(objectives))
+    if not names or any(n not in OBJECTIVE_NAMES for n in names):
+        raise MatecInputError("objectives", f"need a non-empty subset of {list(OBJECTIVE_NAMES)}")
+    return names
+
+
+def zone_weights(
+    search: DeadlineSearch, handle: SolveHandle, names: tuple[str, ...]
+) -> dict[str, float]:
+    """Weights making ``f1 + sum_i w_i f_i`` lexicographic (f1 first, then a positive sum)."""
+    eps = granularity(search.instance)
+    upper = upper_values(search, handle.deadlines)
+    lb = search.hb.objectives.as_dict()
+    rest = names[1:]
+    weights = {names[0]: 1.0}
+    for n in rest:
+        spread = max(0.0, upper[n] - lb[n]) + eps[n]
+        weights[n] = 0.5 * eps[names[0]] / (len(rest) * spread)
+    return weights
+
+
+def front_in_model(
+    search: ZoneSolver,
+    handle: SolveHandle,
+    names: tuple[str, ...],
+    weights: dict[str, float],
+    bound_rows: Any = None,
+) -> tuple[list[tuple[Objectives, Schedule]], str]:
+    """All non-dominated points inside one model by search zones (local upper bounds).
+
+    Each zone ``u`` over the objectives after the first is searched by ``lex-min (f1, sum)``
+    subject to ``f_i <= u_i - eps_i`` (changeable bounds; G2 as switched-off finish arcs). A point
+    found splits every zone it lies strictly inside into one zone per objective; zones inside
+    another zone are dropped; an infeasible zone is done. The minimiser of a zone is always
+    non-dominated, found points lie outside every remaining zone, and every non-dominated point
+    lies in some zone, so the search ends with the complete set.
+
+    ``bound_rows`` (``(C, 4)`` G1..G4 lower-bound vectors, every schedule in the model at least
+    one of them: the capacity replays) closes a zone without a solve when every row exceeds one
+    of its bounds (:func:`~matec.milp.horizon.zone_is_empty`) — the infeasibility proofs are the
+    slow solves of a front.
+    """
+    eps = granularity(search.instance)
+    rest = names[1:]
+    points: list[tuple[Objectives, Schedule]] = []
+    zones: list[tuple[float, ...]] = [tuple(float("inf") for _ in rest)]
+    while zones:
+        zone = zones.pop()
+        limits = {n: u - eps[n] for n, u in zip(rest, zone, strict=True) if u != float("inf")}
+        if bound_rows is not None and limits and hz.zone_is_empty(bound_rows, limits):
+            search.log.append(f"zone {limits} empty by the relaxation bounds")
+            continue
+        for n, u in zip(rest, zone, strict=True):
+            handle.set_upper(n, None if u == float("inf") else u - eps[n])
+        outcome = search.solve(handle, weights)
+        if outcome.status == "infeasible":
+            continue
+        if outcome.status != "optimal":
+            return points, f"solver stopped ({outcome.message})"
+        values = handle.values()
+        points.append((values, handle.extract()))
+        found = tuple(values.as_dict()[n] for n in rest)
+        search.log.append(f"point {len(points)}: {values.as_dict()}")
+        zones.append(zone)
+        split: list[tuple[float, ...]] = []
+        for box in zones:
+            if all(zi < ui - 1e-9 for zi, ui in zip(found, box, strict=True)):
+                split += [box[:j] + (found[j],) + box[j + 1 :] for j in range(len(rest))]
+            else:
+                split.append(box)
+        zones = [
+            box
+            for i, box in enumerate(split)
+            if not any(
+                j != i and all(a <= b for a, b in zip(box, other, strict=True))
+                and (box != other or j < i)
+                for j, other in enumerate(split)
+            )
+        ]
+    for n in rest:
+        handle.set_upper(n, None)
+    return points, "complete"
