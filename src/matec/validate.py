@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from matec.assign.variants import PAPER_VARIANTS, Variant
 from matec.errors import MatecError, MatecInputError
 from matec.instance import Instance
 from matec.metrics import coverage, hypervolumes
@@ -41,7 +42,7 @@ from matec.objectives import OBJECTIVE_NAMES
 
 G = list(OBJECTIVE_NAMES)
 ALGORITHMS = ("nsga2", "alns")
-VARIANTS = ("improved", "benchmark")
+VARIANTS = tuple(Variant)  # the vocabulary; validated by default: the paper's two
 EXACT = "exact"
 MATCH_TOLERANCE = 1e-6
 
@@ -274,7 +275,7 @@ def parse_choices(text: str | Sequence[str], allowed: Sequence[str], field_name:
 
 # ----- the whole validation ---------------------------------------------------------------------
 def validate_heuristics(instance: Instance, *, algorithms: Sequence[str] = ALGORITHMS,
-                        variants: Sequence[str] = VARIANTS, budget: str = "300evals",
+                        variants: Sequence[str] = PAPER_VARIANTS, budget: str = "300evals",
                         seed: int = 1, evaluator: str = "planner", rule: str = "energy",
                         mode: str = "lex", settings: Any = None, store: Any = None,
                         workers: int = 0, quiet: bool = True, evaluate: Any = None,

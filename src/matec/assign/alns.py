@@ -16,7 +16,11 @@ neighbour became the new current solution, 1 for a neighbour that entered the ar
 (the usual Ropke-Pisinger scheme), with a floor so no operator's probability vanishes.
 
 Variants: *improved* uses all six operators (three random, three guided); *benchmark* uses the
-three random operators only. The archive of every non-dominated point evaluated is the result.
+three random operators only (both the paper's). *Hybrid* (ours) evaluates every relaxation seed
+first (:mod:`matec.assign.seeding`), starts from the first and restarts from the next seed instead
+of a random scenario, then from a random member of the archive; its operators are the six plus the
+relaxation repairs (:mod:`matec.assign.repair`). The archive of every non-dominated point
+evaluated is the result.
 
 Why not the ``alns`` package: it is built around one scalar objective (its acceptance criteria and
 its operator selection compare floats) and destroy/repair operator pairs; here acceptance is Pareto
@@ -33,11 +37,13 @@ import numpy as np
 from matec.assign.chromosome import random_sequences
 from matec.assign.evaluators import CachedEvaluator, Evaluation
 from matec.assign.front import Budget, BudgetSpent, HeuristicResult, SearchRun
-from matec.assign.operators import GUIDED, RANDOM, OperatorContext
+from matec.assign.operators import OperatorContext, Sequences
+from matec.assign.seeding import SeedSettings, relaxation_seeds
+from matec.assign.variants import Variant, mutation_operators, parse_variant
 from matec.instance import Instance
 from matec.pareto import dominates
+from matec.relaxation.vectorised import RelaxationCosts
 
-VARIANTS = ("improved", "benchmark")
 SCORE_ACCEPTED, SCORE_NEW_IN_ARCHIVE = 3.0, 1.0
 
 
@@ -56,17 +62,20 @@ def roulette(weights: np.ndarray, rng: np.random.Generator) -> int:
 
 
 class ALNS:
-    """The paper's ALNS with restarts; ``variant``: six operators or the three random ones."""
+    """ALNS with restarts; ``variant``: six operators, the three random ones, or hybrid."""
 
     def __init__(self, instance: Instance, evaluator: CachedEvaluator, *, variant: str = "improved",
-                 settings: ALNSSettings | None = None) -> None:
-        if variant not in VARIANTS:
-            raise ValueError(f"variant must be one of {VARIANTS}")
+                 settings: ALNSSettings | None = None,
+                 seeding: SeedSettings | None = None) -> None:
         self.instance = instance
         self.evaluator = evaluator
-        self.variant = variant
+        self.variant = parse_variant(variant)
         self.settings = settings or ALNSSettings()
-        self.operators = {**RANDOM, **(GUIDED if variant == "improved" else {})}
+        self.seeding = seeding or SeedSettings()
+        self.costs = (RelaxationCosts.from_instance(instance) if self.variant is Variant.HYBRID
+                      else None)
+        self.operators = mutation_operators(self.variant, self.costs,
+                                            instance.parameters.allow_idle_agvs, with_random=True)
         self.names = list(self.operators)
         self.weights = np.ones(len(self.names))
         self.min_tasks = 0 if instance.parameters.allow_idle_agvs else 1
@@ -80,14 +89,16 @@ class ALNS:
         search = SearchRun(self.instance, self.evaluator, budget, quiet=quiet,
                            label=f"alns/{self.variant}")
         iterations = 0
+        seeds: list[dict[str, str]] = []
         try:
-            current = search.evaluate(self._random(rng))
+            starts = self._seeds(search, seeds)
+            current = starts.pop(0) if starts else search.evaluate(self._random(rng))
             while True:
                 iterations += 1
                 moved = self._iterate(current, rng, search)
                 if moved is None:
                     search.restarts += 1
-                    moved = search.evaluate(self._random(rng))
+                    moved = self._restart(starts, search, rng)
                 current = moved
         except BudgetSpent:
             pass
@@ -96,11 +107,33 @@ class ALNS:
         return HeuristicResult(
             self.instance.name, "alns", self.variant, self.evaluator.name, seed, str(budget),
             search.archive.items(), search.spent, self.evaluator.distinct, search.seconds,
-            {"iterations": iterations, "restarts": search.restarts,
+            {"iterations": iterations, "restarts": search.restarts, "seeds": seeds,
              "weights": dict(zip(self.names, np.round(self.weights, 3).tolist(), strict=True))})
 
-    def _random(self, rng: np.random.Generator) -> tuple[tuple[str, ...], ...]:
+    def _random(self, rng: np.random.Generator) -> Sequences:
         return random_sequences(self.task_ids, len(self.instance.agvs), self.min_tasks, rng)
+
+    def _seeds(self, search: SearchRun, seeds: list[dict[str, str]]) -> list[Evaluation]:
+        """Hybrid: every relaxation seed evaluated (the start and restart points); else none."""
+        if self.variant is not Variant.HYBRID:
+            return []
+        starts = []
+        for seed in relaxation_seeds(self.instance, self.seeding, self.costs):
+            starts.append(search.evaluate(seed.sequences))
+            seeds.append({"weighting": seed.weighting, "method": seed.method,
+                          "key": starts[-1].key})
+        return starts
+
+    def _restart(self, starts: list[Evaluation], search: SearchRun,
+                 rng: np.random.Generator) -> Evaluation:
+        """A random scenario (paper); hybrid: the next seed, then a random archive member."""
+        if self.variant is not Variant.HYBRID:
+            return search.evaluate(self._random(rng))
+        if starts:
+            return starts.pop(0)
+        members = search.archive.items()
+        return members[int(rng.integers(len(members)))] if members else search.evaluate(
+            self._random(rng))
 
     def _neighbour(self, current: Evaluation,
                    rng: np.random.Generator) -> tuple[int, tuple[tuple[str, ...], ...]] | None:
@@ -142,8 +175,8 @@ class ALNS:
 
 def run_alns(instance: Instance, evaluator: CachedEvaluator, budget: Budget | str, *, seed: int,
              variant: str = "improved", settings: ALNSSettings | None = None,
-             quiet: bool = True) -> HeuristicResult:
+             seeding: SeedSettings | None = None, quiet: bool = True) -> HeuristicResult:
     """Run ALNS once (convenience wrapper)."""
     budget = Budget.parse(budget) if isinstance(budget, str) else budget
-    alns = ALNS(instance, evaluator, variant=variant, settings=settings)
+    alns = ALNS(instance, evaluator, variant=variant, settings=settings, seeding=seeding)
     return alns.run(budget, seed, quiet=quiet)

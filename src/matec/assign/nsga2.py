@@ -13,7 +13,10 @@ One generation:
    crowding), as in Deb et al.'s NSGA-II.
 
 The *benchmark* variant is exactly this algorithm with the random operators in step 4; crossover,
-selection and survival are identical. Every evaluated scenario also goes into an archive of all
+selection and survival are identical. The *hybrid* variant (ours, not the paper's) starts from the
+relaxation's seeds (:mod:`matec.assign.seeding`; all of them evaluated, the population filled up
+with guided neighbours of them) and adds the relaxation repairs (:mod:`matec.assign.repair`) to the
+guided operators of step 4. Every evaluated scenario also goes into an archive of all
 non-dominated points, which is the front returned. Step 5 keeps the parents (elitism) where the
 paper's line 9 writes ``I_S = m1 U m2``; the archive makes the returned front independent of that.
 """
@@ -28,10 +31,11 @@ import numpy as np
 from matec.assign.chromosome import Chromosome, crossover, random_sequences
 from matec.assign.evaluators import CachedEvaluator, Evaluation
 from matec.assign.front import Budget, BudgetSpent, HeuristicResult, SearchRun
-from matec.assign.operators import GUIDED, RANDOM, OperatorContext, apply_operator
+from matec.assign.operators import OperatorContext, Sequences, apply_operator
+from matec.assign.seeding import SeedSettings, relaxation_seeds
+from matec.assign.variants import Variant, mutation_operators, parse_variant
 from matec.instance import Instance
-
-VARIANTS = ("improved", "benchmark")
+from matec.relaxation.vectorised import RelaxationCosts
 
 
 @dataclass(frozen=True)
@@ -92,17 +96,21 @@ def tournament(ranks: np.ndarray, crowding: np.ndarray, count: int,
 
 
 class NSGA2:
-    """The paper's NSGA-II; ``variant``: guided (improved) or random (benchmark) operators."""
+    """NSGA-II; ``variant``: guided (improved), random (benchmark) or hybrid (module docstring)."""
 
     def __init__(self, instance: Instance, evaluator: CachedEvaluator, *, variant: str = "improved",
-                 settings: NSGA2Settings | None = None) -> None:
-        if variant not in VARIANTS:
-            raise ValueError(f"variant must be one of {VARIANTS}")
+                 settings: NSGA2Settings | None = None,
+                 seeding: SeedSettings | None = None) -> None:
         self.instance = instance
         self.evaluator = evaluator
-        self.variant = variant
+        self.variant = parse_variant(variant)
         self.settings = settings or NSGA2Settings()
-        self.operators = list(GUIDED if variant == "improved" else RANDOM)
+        self.seeding = seeding or SeedSettings()
+        self.costs = (RelaxationCosts.from_instance(instance) if self.variant is Variant.HYBRID
+                      else None)
+        self.table = mutation_operators(self.variant, self.costs,
+                                        instance.parameters.allow_idle_agvs, with_random=False)
+        self.operators = list(self.table)
         self.min_tasks = 0 if instance.parameters.allow_idle_agvs else 1
         self.aisle_of = {k.id: instance.aisle_of(k.id) for k in instance.tasks}
         self.task_ids = [k.id for k in instance.tasks]
@@ -113,9 +121,9 @@ class NSGA2:
         search = SearchRun(self.instance, self.evaluator, budget, quiet=quiet,
                            label=f"nsga2/{self.variant}")
         generations = 0
+        seeds: list[dict[str, str]] = []
         try:
-            population = [search.evaluate(self._random(rng))
-                          for _ in range(self.settings.population)]
+            population = self._initial(rng, search, seeds)
             while True:
                 offspring = self._offspring(population, rng, search)
                 population = self._survive(population + offspring)
@@ -127,10 +135,25 @@ class NSGA2:
         return HeuristicResult(self.instance.name, "nsga2", self.variant, self.evaluator.name,
                                seed, str(budget), search.archive.items(), search.spent,
                                self.evaluator.distinct, search.seconds,
-                               {"generations": generations})
+                               {"generations": generations, "seeds": seeds})
 
     def _random(self, rng: np.random.Generator) -> tuple[tuple[str, ...], ...]:
         return random_sequences(self.task_ids, len(self.instance.agvs), self.min_tasks, rng)
+
+    def _initial(self, rng: np.random.Generator, search: SearchRun,
+                 seeds: list[dict[str, str]]) -> list[Evaluation]:
+        """Random scenarios (paper); hybrid: every relaxation seed, filled up with neighbours."""
+        size = self.settings.population
+        if self.variant is not Variant.HYBRID:
+            return [search.evaluate(self._random(rng)) for _ in range(size)]
+        population = []
+        for seed in relaxation_seeds(self.instance, self.seeding, self.costs):
+            population.append(search.evaluate(seed.sequences))
+            seeds.append({"weighting": seed.weighting, "method": seed.method,
+                          "key": population[-1].key})
+        for i in range(size - len(population)):
+            population.append(search.evaluate(self._mutate(population[i % len(seeds)], rng)))
+        return self._survive(population) if len(population) > size else population
 
     def _offspring(self, population: list[Evaluation], rng: np.random.Generator,
                    search: SearchRun) -> list[Evaluation]:
@@ -151,10 +174,10 @@ class NSGA2:
             children.append(search.evaluate(self._mutate(population[index], rng)))
         return children
 
-    def _mutate(self, parent: Evaluation, rng: np.random.Generator) -> tuple[tuple[str, ...], ...]:
+    def _mutate(self, parent: Evaluation, rng: np.random.Generator) -> Sequences:
         context = OperatorContext(self.aisle_of, parent.agv_times, self.min_tasks)
         for name in rng.permutation(self.operators):
-            applied = apply_operator(str(name), parent.sequences, context, rng)
+            applied = apply_operator(str(name), parent.sequences, context, rng, self.table)
             if applied is not None:
                 return applied[1]
         return parent.sequences  # no operator applies (one AGV with one task)
@@ -167,8 +190,8 @@ class NSGA2:
 
 def run_nsga2(instance: Instance, evaluator: CachedEvaluator, budget: Budget | str, *, seed: int,
               variant: str = "improved", settings: NSGA2Settings | None = None,
-              quiet: bool = True) -> HeuristicResult:
+              seeding: SeedSettings | None = None, quiet: bool = True) -> HeuristicResult:
     """Run NSGA-II once (convenience wrapper)."""
     budget = Budget.parse(budget) if isinstance(budget, str) else budget
-    nsga2 = NSGA2(instance, evaluator, variant=variant, settings=settings)
+    nsga2 = NSGA2(instance, evaluator, variant=variant, settings=settings, seeding=seeding)
     return nsga2.run(budget, seed, quiet=quiet)

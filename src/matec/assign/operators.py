@@ -234,14 +234,17 @@ COUNTERPART = dict(zip(GUIDED, RANDOM, strict=True))
 
 
 def apply_operator(name: str, sequences: Sequences, context: OperatorContext,
-                   rng: np.random.Generator) -> tuple[str, Sequences] | None:
+                   rng: np.random.Generator,
+                   operators: Mapping[str, Operator] | None = None) -> tuple[str, Sequences] | None:
     """Apply an operator by name; a guided one that does not apply falls back to its random twin.
 
-    Returns ``(name of the operator that produced it, neighbour)`` or ``None``.
+    ``operators`` is the table to look the name up in (default: the six of this module; the
+    hybrid variant adds its repairs). Returns ``(name of the operator that produced it,
+    neighbour)`` or ``None``.
     """
-    operators = {**GUIDED, **RANDOM}
-    result = operators[name](sequences, context, rng)
+    table = {**GUIDED, **RANDOM, **(operators or {})}
+    result = table[name](sequences, context, rng)
     if result is None and name in COUNTERPART:
         name = COUNTERPART[name]
-        result = operators[name](sequences, context, rng)
+        result = table[name](sequences, context, rng)
     return None if result is None else (name, result)

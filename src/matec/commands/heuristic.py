@@ -1,11 +1,12 @@
-"""``matec heuristic``: NSGA-II or ALNS task assignment (improved or benchmark) on one instance."""
+"""``matec heuristic``: NSGA-II or ALNS task assignment (hybrid, improved or benchmark)."""
 
 from __future__ import annotations
 
 import argparse
 
+from matec.assign.variants import DEFAULT_VARIANT, Variant
+
 ALGORITHMS = ("nsga2", "alns")
-VARIANTS = ("improved", "benchmark")
 EVALUATORS = ("relaxation", "planner", "milp")
 
 
@@ -20,9 +21,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     search = parser.add_argument_group("search")
     search.add_argument("--algorithm", choices=ALGORITHMS, default="nsga2",
                         help="NSGA-II (Algorithm 5) or ALNS (Algorithm 6) (default nsga2)")
-    search.add_argument("--variant", choices=VARIANTS, default="improved",
-                        help="improved = guided aisle operators, benchmark = random operators "
-                        "(default improved)")
+    search.add_argument("--variant", choices=list(Variant), type=Variant,
+                        default=DEFAULT_VARIANT,
+                        help="hybrid (ours) = relaxation seeds + guided operators + relaxation "
+                        "repairs; improved / benchmark (the paper's) = guided / random operators "
+                        f"from random starts (default {DEFAULT_VARIANT})")
     search.add_argument("--evaluator", choices=EVALUATORS, default="relaxation",
                         help="how a scenario is scored: relaxation lower bound (fast), planner "
                         "(A* + energy rule, schedules) or milp (exact, tiny instances) "

@@ -16,7 +16,7 @@ Guided local search is a heuristic: the scenario is a good relaxation point, not
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 from matec.errors import MatecInputError
@@ -120,21 +120,36 @@ def greedy_routes(arc: _ArcCosts, w: dict[str, float], time_of: list[list[int]],
     return routes
 
 
-def _routes_scenario(costs: RelaxationCosts, routes: list[list[int]]) -> Scenario:
-    m = costs.n_agvs
-    return Scenario(costs.agv_ids, tuple(tuple(costs.task_ids[v - m] for v in r) for r in routes))
+def _routes_scenario(costs: RelaxationCosts, routes: Sequence[Sequence[int]]) -> Scenario:
+    """The scenario of routes given as task indices per vehicle."""
+    return Scenario(costs.agv_ids, tuple(tuple(costs.task_ids[k] for k in r) for r in routes))
 
 
-def solve_relaxation(instance: Instance, *, weights: Mapping[str, float] | None = None,
-                     objective: str | None = None, time_limit: float = 2.0,
-                     allow_idle: bool | None = None) -> RoutingResult:
-    """Minimise one scalarisation of the relaxation with OR-Tools routing (guided local search)."""
+@dataclass(frozen=True)
+class RoutesFound:
+    """Routes of one routing solve on a cost table: task indices per vehicle, in cost order."""
+
+    routes: tuple[tuple[int, ...], ...]
+    solver_cost: int
+    seconds: float
+    status: int
+    start: tuple[tuple[int, ...], ...]
+
+
+def solve_routes(costs: RelaxationCosts, weights: Mapping[str, float], *, idle: bool,
+                 time_limit: float = 2.0, solution_limit: int | None = None,
+                 start: list[list[int]] | None = None, descent: bool = False) -> RoutesFound:
+    """Minimise ``sum(w_i G_i)`` of the relaxation over the routes of ``costs`` (local search).
+
+    ``start`` (task indices per vehicle) is the first solution; without it, the greedy insertion of
+    :func:`greedy_routes`. The best solution found is never worse than the start in the solver's
+    (integer-rounded) cost. ``solution_limit`` stops after that many solutions: with it (and a time
+    limit that is not reached) the result depends only on the input, not on the machine's speed.
+    ``descent``: greedy descent to a local optimum instead of guided local search until the limit.
+    """
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
-    w = normalise_weights(weights, objective)
-    idle = instance.parameters.allow_idle_agvs if allow_idle is None else allow_idle
-    travel = TravelGraph(instance)
-    costs = RelaxationCosts.from_instance(instance, travel)
+    w = normalise_weights(weights)
     arc = _ArcCosts(costs)
     m, n = costs.n_agvs, costs.n_tasks
     nodes = m + n
@@ -144,24 +159,11 @@ def solve_relaxation(instance: Instance, *, weights: Mapping[str, float] | None 
     manager = pywrapcp.RoutingIndexManager(nodes, m, list(range(m)), list(range(m)))
     routing = pywrapcp.RoutingModel(manager)
 
-    def node_pair(i: int, j: int) -> tuple[int, int]:
-        return manager.IndexToNode(i), manager.IndexToNode(j)
-
-    def time_cb(i: int, j: int) -> int:
-        u, v = node_pair(i, j)
-        return time_of[u][v]
-
-    def energy_cb(i: int, j: int) -> int:
-        u, v = node_pair(i, j)
-        return energy_of[u][v]
-
-    def cost_cb(i: int, j: int) -> int:
-        u, v = node_pair(i, j)
-        return round(COST_SCALE * (w["G1"] * time_of[u][v] + w["G3"] * energy_of[u][v]))
-
-    time_index = routing.RegisterTransitCallback(time_cb)
-    energy_index = routing.RegisterTransitCallback(energy_cb)
-    routing.SetArcCostEvaluatorOfAllVehicles(routing.RegisterTransitCallback(cost_cb))
+    cost_of = [[round(COST_SCALE * (w["G1"] * time_of[u][v] + w["G3"] * energy_of[u][v]))
+                for v in range(nodes)] for u in range(nodes)]
+    time_index = routing.RegisterTransitMatrix(time_of)
+    energy_index = routing.RegisterTransitMatrix(energy_of)
+    routing.SetArcCostEvaluatorOfAllVehicles(routing.RegisterTransitMatrix(cost_of))
     horizon_t = (n + 1) * max(max(row) for row in time_of) + 1
     horizon_e = (n + 1) * max(max(row) for row in energy_of) + 1
     routing.AddDimension(time_index, 0, horizon_t, True, "time")
@@ -173,7 +175,7 @@ def solve_relaxation(instance: Instance, *, weights: Mapping[str, float] | None 
     if not idle:
         if n < m:
             raise MatecInputError("allow_idle", "fewer tasks than AGVs: some AGV must be idle")
-        demand = routing.RegisterUnaryTransitCallback(lambda i: int(manager.IndexToNode(i) >= m))
+        demand = routing.RegisterUnaryTransitVector([int(v >= m) for v in range(nodes)])
         routing.AddDimension(demand, 0, n, True, "tasks")
         served = routing.GetDimensionOrDie("tasks")
         for vehicle in range(m):
@@ -182,30 +184,50 @@ def solve_relaxation(instance: Instance, *, weights: Mapping[str, float] | None 
     params = pywrapcp.DefaultRoutingSearchParameters()
     strategies = routing_enums_pb2.FirstSolutionStrategy
     params.first_solution_strategy = strategies.PARALLEL_CHEAPEST_INSERTION
-    params.local_search_metaheuristic = (
-        routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH)
+    metaheuristics = routing_enums_pb2.LocalSearchMetaheuristic
+    params.local_search_metaheuristic = (metaheuristics.GREEDY_DESCENT if descent
+                                         else metaheuristics.GUIDED_LOCAL_SEARCH)
     params.time_limit.FromMilliseconds(max(1, int(time_limit * 1000)))
+    if solution_limit is not None:
+        params.solution_limit = max(1, int(solution_limit))
     started = time.perf_counter()
     routing.CloseModelWithParameters(params)
-    # a greedy start in which every AGV has a task, so the "no idle AGV" constraint holds from it
-    start_routes = greedy_routes(arc, w, time_of, energy_of, idle)
+    # a start in which every AGV has a task, so the "no idle AGV" constraint holds from it
+    start_routes = ([[m + k for k in route] for route in start] if start is not None
+                    else greedy_routes(arc, w, time_of, energy_of, idle))
     initial = routing.ReadAssignmentFromRoutes(start_routes, True)
     solution = routing.SolveFromAssignmentWithParameters(initial, params)
     seconds = time.perf_counter() - started
     if solution is None:
         raise MatecInputError("routing", f"OR-Tools found no solution (status {routing.status()})")
-    sequences = []
+    routes = []
     for vehicle in range(m):  # read the routes back from the solution
-        seq, index = [], solution.Value(routing.NextVar(routing.Start(vehicle)))
+        route, index = [], solution.Value(routing.NextVar(routing.Start(vehicle)))
         while not routing.IsEnd(index):
-            seq.append(costs.task_ids[manager.IndexToNode(index) - m])
+            route.append(manager.IndexToNode(index) - m)
             index = solution.Value(routing.NextVar(index))
-        sequences.append(tuple(seq))
-    scenario = Scenario(costs.agv_ids, tuple(sequences))
-    if not idle and any(not s for s in sequences):
+        routes.append(tuple(route))
+    if not idle and any(not r for r in routes):
         raise MatecInputError("routing",
                               "OR-Tools left an AGV idle although idle AGVs are not allowed")
+    return RoutesFound(tuple(routes), int(solution.ObjectiveValue()), seconds,
+                       int(routing.status()),
+                       tuple(tuple(v - m for v in route) for route in start_routes))
+
+
+def solve_relaxation(instance: Instance, *, weights: Mapping[str, float] | None = None,
+                     objective: str | None = None, time_limit: float = 2.0,
+                     allow_idle: bool | None = None,
+                     solution_limit: int | None = None) -> RoutingResult:
+    """Minimise one scalarisation of the relaxation with OR-Tools routing (guided local search)."""
+    w = normalise_weights(weights, objective)
+    idle = instance.parameters.allow_idle_agvs if allow_idle is None else allow_idle
+    travel = TravelGraph(instance)
+    costs = RelaxationCosts.from_instance(instance, travel)
+    found = solve_routes(costs, w, idle=idle, time_limit=time_limit,
+                         solution_limit=solution_limit)
+    scenario = _routes_scenario(costs, found.routes)
     bound = scenario_bound(instance, scenario, travel)
-    return RoutingResult(scenario, bound, w, int(solution.ObjectiveValue()), seconds,
-                         {"status": int(routing.status()), "time_limit": time_limit,
-                          "start": _routes_scenario(costs, start_routes).key})
+    return RoutingResult(scenario, bound, w, found.solver_cost, found.seconds,
+                         {"status": found.status, "time_limit": time_limit,
+                          "start": _routes_scenario(costs, found.start).key})

@@ -63,6 +63,20 @@ class RelaxationCosts:
             parameters=instance.parameters,
         )
 
+    def subset(self, agvs: Sequence[int], tasks: Sequence[int]) -> RelaxationCosts:
+        """The costs of some AGVs and tasks only (indices, in the order given)."""
+        a, k = np.asarray(agvs, dtype=int), np.asarray(tasks, dtype=int)
+        return RelaxationCosts(
+            agv_ids=tuple(self.agv_ids[i] for i in a),
+            task_ids=tuple(self.task_ids[j] for j in k),
+            depot_to_task=self.depot_to_task[np.ix_(a, k)],
+            task_to_depot=self.task_to_depot[np.ix_(a, k)],
+            task_to_task=self.task_to_task[np.ix_(k, k)],
+            loaded_metres=self.loaded_metres[k],
+            nearest_station=tuple(self.nearest_station[j] for j in k),
+            parameters=self.parameters,
+        )
+
     @property
     def n_tasks(self) -> int:
         """Number of tasks."""

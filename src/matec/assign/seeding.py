@@ -1,0 +1,153 @@
+"""Start solutions from the relaxation: its optimum under several weightings of G1..G4.
+
+Each weighting ``lambda`` (:data:`WEIGHTINGS`: total time, makespan, energy, peak energy and mixes
+between them) is turned into weights ``w_i = lambda_i / scale_i`` so that the four objectives
+count alike: ``scale`` is the relaxation's fixed work of all tasks (loaded trips and dwells) in
+seconds for G1 and in joules for G3, and that divided by the number of AGVs for G2 and G4 (the
+perfectly balanced share). The scenario minimising ``sum(w_i G_i)`` of the collision-free relaxation
+is then found
+
+- **exactly** by enumerating every scenario's bound
+  (:func:`~matec.relaxation.enumerate.scenario_table`) when there are at most ``exact_limit``
+  scenarios; then the ``per_weighting`` best scenarios of each weighting are seeds, followed by
+  the relaxation's Pareto layers (non-dominated sorting of the ``layer_candidates`` best scenarios
+  of every weighting; rank 0 first, then by G1, G2), ``exact_seeds`` in all: on the reference case
+  the first four layers (82 scenarios) hold a scenario of every exact front vector;
+- otherwise by OR-Tools routing (:func:`~matec.relaxation.routing.solve_routes`) in greedy-descent
+  mode with a solution limit, so the seeds depend only on the instance (reproducible), not on the
+  machine's speed, as long as the safety time limit is not reached.
+
+Seeds are distinct scenarios, in the order of :data:`WEIGHTINGS`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from matec.instance import Instance
+from matec.objectives import OBJECTIVE_NAMES
+from matec.relaxation.vectorised import RelaxationCosts
+
+Sequences = tuple[tuple[str, ...], ...]
+
+# (G1, G2, G3, G4) emphasis; the small entries break ties toward the other objective
+WEIGHTINGS: dict[str, tuple[float, float, float, float]] = {
+    "total_time": (1.0, 0.0, 0.0, 0.0),
+    "makespan": (0.05, 1.0, 0.0, 0.0),
+    "energy": (0.0, 0.0, 1.0, 0.0),
+    "peak_energy": (0.0, 0.0, 0.05, 1.0),
+    "time_makespan": (1.0, 1.0, 0.0, 0.0),
+    "time_mostly": (3.0, 1.0, 0.0, 0.0),
+    "makespan_mostly": (1.0, 3.0, 0.0, 0.0),
+    "energy_peak": (0.0, 0.0, 1.0, 1.0),
+}  # (1, 1, 1, 1) is left out: two span costs at once slow routing down ten-fold
+
+
+@dataclass(frozen=True)
+class SeedSettings:
+    """How the seeds are found."""
+
+    exact_limit: int = 1_000_000  # enumerate when there are at most this many scenarios
+    per_weighting: int = 3  # exact mode: best scenarios per weighting
+    exact_seeds: int = 100  # exact mode: at most this many seeds
+    layer_candidates: int = 5000  # exact mode: best per weighting that the layers are taken from
+    solution_limit: int = 150  # routing mode: solutions per descent
+    time_limit: float = 10.0  # routing mode: safety limit per weighting (seconds)
+
+    def __post_init__(self) -> None:
+        counts = (self.per_weighting, self.exact_seeds, self.layer_candidates, self.solution_limit)
+        if self.exact_limit < 0 or min(counts) < 1:
+            raise ValueError("exact_limit >= 0; per_weighting, exact_seeds, layer_candidates and "
+                             "solution_limit >= 1")
+        if not self.time_limit > 0:
+            raise ValueError("time_limit must be positive")
+
+
+@dataclass(frozen=True)
+class Seed:
+    """One start solution and where it came from."""
+
+    sequences: Sequences
+    weighting: str
+    method: str  # "enumeration" or "routing"
+
+    def __post_init__(self) -> None:
+        if self.method not in ("enumeration", "routing"):
+            raise ValueError(f"unknown seed method {self.method!r}")
+
+
+def objective_weights(costs: RelaxationCosts, emphasis: tuple[float, ...]) -> dict[str, float]:
+    """Weights ``lambda_i / scale_i`` on G1..G4 (module docstring), scaled so the largest is 1."""
+    p = costs.parameters
+    seconds = float(costs.loaded_seconds_total() + p.lift_time * costs.n_tasks)
+    if p.energy_model == "per_second":
+        joules = (p.energy_loaded * costs.loaded_seconds_total()
+                  + p.energy_unloaded * p.lift_time * costs.n_tasks)
+    else:
+        joules = p.energy_loaded * float(costs.loaded_metres.sum())
+    m = costs.n_agvs
+    scale = np.array([seconds, seconds / m, joules, joules / m], dtype=float)
+    weights = np.asarray(emphasis, dtype=float) / np.maximum(scale, 1.0)
+    weights /= weights.max()
+    return dict(zip(OBJECTIVE_NAMES, weights.tolist(), strict=True))
+
+
+def relaxation_seeds(instance: Instance, settings: SeedSettings | None = None,
+                     costs: RelaxationCosts | None = None) -> list[Seed]:
+    """Distinct start solutions, one or more per weighting (module docstring)."""
+    from matec.relaxation.enumerate import count_for
+
+    settings = settings or SeedSettings()
+    costs = costs or RelaxationCosts.from_instance(instance)
+    if count_for(instance) <= settings.exact_limit:
+        seeds = _enumerated(instance, costs, settings)
+    else:
+        seeds = _routed(instance, costs, settings)
+    unique: dict[Sequences, Seed] = {}
+    for seed in seeds:
+        unique.setdefault(seed.sequences, seed)
+    return list(unique.values())
+
+
+def _enumerated(instance: Instance, costs: RelaxationCosts, settings: SeedSettings) -> list[Seed]:
+    """The best scenarios per weighting, then the relaxation's Pareto layers (module docstring)."""
+    import moocore
+
+    from matec.relaxation.enumerate import scenario_table
+    from matec.scenario import Scenario
+
+    table = scenario_table(instance)
+    values = table[list(OBJECTIVE_NAMES)].to_numpy(dtype=float)
+    keys = table["key"].tolist()
+    chosen: list[tuple[int, str]] = []
+    candidates: set[int] = set()
+    for name, emphasis in WEIGHTINGS.items():
+        w = np.array(list(objective_weights(costs, emphasis).values()))
+        order = np.lexsort((values[:, 0], values @ w))
+        chosen += [(int(i), name) for i in order[: settings.per_weighting]]
+        candidates.update(int(i) for i in order[: settings.layer_candidates])
+    pool = np.array(sorted(candidates))
+    ranks = np.asarray(moocore.pareto_rank(values[pool]))
+    layered = pool[np.lexsort((values[pool, 1], values[pool, 0], ranks))]
+    chosen += [(int(i), "relaxation_layers") for i in layered]
+    unique = list(dict.fromkeys(i for i, _ in chosen))[: settings.exact_seeds]
+    names = dict(reversed(chosen))  # the first weighting that chose a scenario
+    return [Seed(Scenario.from_key(instance, keys[i]).sequences, names[i], "enumeration")
+            for i in unique]
+
+
+def _routed(instance: Instance, costs: RelaxationCosts, settings: SeedSettings) -> list[Seed]:
+    """One routing descent per weighting."""
+    from matec.relaxation.routing import solve_routes
+
+    seeds = []
+    for name, emphasis in WEIGHTINGS.items():
+        found = solve_routes(costs, objective_weights(costs, emphasis),
+                             idle=instance.parameters.allow_idle_agvs, descent=True,
+                             solution_limit=settings.solution_limit,
+                             time_limit=settings.time_limit)
+        sequences = tuple(tuple(costs.task_ids[k] for k in route) for route in found.routes)
+        seeds.append(Seed(sequences, name, "routing"))
+    return seeds
