@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from matec.commands.solve import EXACT_TIME_LIMIT
 from matec.errors import MatecInputError
+from matec.validate import EXACT_SCENARIO_LIMIT, Reference
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,7 +19,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "exact points it found, and how far the planner's routes are from the MILP optimum on the "
         "heuristic's own scenarios. Writes validation.csv, route_gaps.csv, fronts.csv and "
         "fronts.png.")
-    parser.add_argument("instance", help="instance JSON file (small enough for the MILP)")
+    parser.add_argument("instance", help="instance JSON file (any size: beyond the exact front, "
+                        "the fronts are compared with the certified lower bounds of matec bound)")
+    parser.add_argument("--against", choices=[str(r) for r in Reference], default=Reference.AUTO,
+                        help="exact: the exact front; bounds: the lower-bound set (certified "
+                        "gaps, docs/bounds.md); auto (default): the exact front up to "
+                        f"{EXACT_SCENARIO_LIMIT:,} scenarios, else the bounds")
+    parser.add_argument("--bound-time-limit", type=float, default=40.0, metavar="S",
+                        help="seconds for the bound set's routing relaxation (default 40)")
     heur = parser.add_argument_group("heuristics")
     heur.add_argument("--algorithm", default="nsga2,alns", metavar="LIST",
                       help="comma-separated: nsga2, alns (default both)")
@@ -55,20 +62,28 @@ def run(args: argparse.Namespace) -> int:
     """Run the validation, print the table, write the files."""
     from matec.instance import load_instance
     from matec.milp.formulation import SolverSettings
-    from matec.refine.store import ResultStore
-    from matec.validate import validate_heuristics
+    from matec.outputs import check_file, check_folder, default_folder, make_folder
+    from matec.refine.store import open_store
+    from matec.validate import exact_front_affordable, validate_heuristics
 
     instance = load_instance(args.instance)
+    against = Reference(args.against)
+    if against == Reference.AUTO:
+        against = Reference.EXACT if exact_front_affordable(instance) else Reference.BOUNDS
+    if against == Reference.BOUNDS:
+        return run_against_bounds(args, instance)
     if args.time_limit is not None and args.time_limit <= 0:
         raise MatecInputError("--time-limit", f"must be positive, got {args.time_limit}")
     if args.workers < 0:
         raise MatecInputError("--workers", f"must be >= 0, got {args.workers}")
     settings = SolverSettings() if args.time_limit is None else SolverSettings(
         time_limit=args.time_limit)
-    home = Path("out") / instance.name
-    out = Path(args.out) if args.out else home / "validate"
-    store_path = Path(args.store) if args.store else home / "results.sqlite"
-    with ResultStore(store_path) as store:
+    home = default_folder(instance.name)
+    out = check_folder(args.out or home / "validate", "--out")
+    store_path = check_file(args.store, "--store") if args.store else home / "results.sqlite"
+    if not args.store:
+        make_folder(home, "--store")
+    with open_store(store_path, fresh=args.fresh) as store:
         result = validate_heuristics(
             instance, algorithms=args.algorithm, variants=args.variant, budget=args.budget,
             seed=args.seed, rule=args.rule, mode="front" if args.per_scenario_front else "lex",
@@ -76,4 +91,24 @@ def run(args: argparse.Namespace) -> int:
     print(result.summary())
     files = result.write(out, picture=not args.no_picture)
     print(f"wrote {', '.join(p.name for p in files)} to {out}/ (store: {store_path})")
+    return 0
+
+
+def run_against_bounds(args: argparse.Namespace, instance) -> int:  # noqa: ANN001
+    """Heuristic fronts against the lower-bound set: certified gaps and the plot."""
+    import math
+
+    from matec.outputs import check_folder, default_folder
+    from matec.validate import validate_against_bounds
+
+    if not (math.isfinite(args.bound_time_limit) and args.bound_time_limit > 0):
+        raise MatecInputError("--bound-time-limit",
+                              f"must be a positive number of seconds, got {args.bound_time_limit}")
+    out = check_folder(args.out or default_folder(instance.name, "validate"), "--out")
+    result = validate_against_bounds(
+        instance, algorithms=args.algorithm, variants=args.variant, budget=args.budget,
+        seed=args.seed, rule=args.rule, bound_time_limit=args.bound_time_limit, quiet=False)
+    print(result.summary())
+    files = result.write(out, picture=not args.no_picture)
+    print(f"wrote {', '.join(p.name for p in files)} to {out}/")
     return 0
