@@ -140,6 +140,19 @@ def test_front_equals_the_exhaustive_front_on_synthetic_points(reference, seed, 
     assert search.complete and search.stats.gap == 0.0 and len(search.lower_set) == 0
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_bounded_queue_dives_and_finds_the_same_front(reference, seed):
+    """With room for 20 open nodes the search goes depth-first below the full queue: the open
+    set stays within 20 plus one stack of children per level, the front is still exhaustive."""
+    synthetic = Synthetic(reference, seed)
+    runner = SolveRunner(reference, InlineExecutor(), evaluate=synthetic.evaluate)
+    evaluations, search = branch_and_bound(reference, runner, relaxation="mdtsp", max_open=20)
+    points = np.array([p.objectives.as_tuple() for e in evaluations.values() for p in e.points])
+    assert {tuple(p) for p in points[nondominated_mask(points)]} == synthetic.exhaustive()
+    n_tasks = len(reference.tasks)
+    assert 20 <= search.stats.peak_open <= 20 + (n_tasks + 1) * (n_tasks + len(reference.agvs))
+
+
 def test_time_budget_stops_with_a_certified_lower_set(reference):
     """A zero budget solves nothing: the lower-bound set is the root's bound, the gap unknown,
     the result not exact."""

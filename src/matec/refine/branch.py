@@ -85,6 +85,8 @@ G = list(OBJECTIVE_NAMES)
 EXPANSIONS_WHILE_WAITING = 200_000
 #: Seconds between two progress reports.
 PROGRESS_EVERY = 2.0
+#: Open nodes kept in the best-first queue (about 600 bytes each); beyond, the search dives.
+MAX_OPEN = 1_000_000
 
 
 # ----- the instance's data, as Python lists for fast scalar access -----------------------------
@@ -423,14 +425,17 @@ class LeafBounds:
 
 def branch_and_bound(instance: Instance, runner: SolveRunner, *, relaxation: str = "auto",
                      time_budget: float | None = None, stored_first: bool = True,
-                     on_progress: Callable[[SearchStats], None] | None = None
-                     ) -> tuple[dict[str, Evaluation], SearchResult]:
+                     on_progress: Callable[[SearchStats], None] | None = None,
+                     max_open: int = MAX_OPEN) -> tuple[dict[str, Evaluation], SearchResult]:
     """Best-first branch-and-bound over assignments; leaves solved by ``runner``.
 
     Returns every evaluation (keyed by scenario) and the search's own record. ``time_budget``
     (seconds) stops picking new work after that long; the running solves finish.
     ``stored_first``: feed every stored result of the store first (a resumed run prunes with
     all it has); ``False`` uses the store only as a cache in search order.
+    ``max_open``: while the queue holds that many nodes, new children go on a depth-first stack
+    instead (best child first), so memory stays bounded: at most ``max_open`` plus one stack of
+    children per level, whatever the instance.
     """
     started = time.perf_counter()
     costs = SearchCosts.from_instance(instance)
@@ -445,6 +450,7 @@ def branch_and_bound(instance: Instance, runner: SolveRunner, *, relaxation: str
     leaf_bounds: dict[str, Vector] = {}
     in_flight: dict[str, Vector] = {}
     held: list[Node] = []
+    dive: list[Node] = []  # depth-first stack while the queue is full
     last_report = [started]
 
     def scalar(vector: Vector) -> float:
@@ -460,12 +466,12 @@ def branch_and_bound(instance: Instance, runner: SolveRunner, *, relaxation: str
             return
         last_report[0] = now
         stats.elapsed = now - started
-        stats.open, stats.held = len(heap), len(held)
+        stats.open, stats.held = len(heap) + len(dive), len(held)
         stats.gap = epsilon_gap(points, open_bounds()) if points else None
         on_progress(stats)
 
     def open_bounds() -> np.ndarray:
-        rows = [entry[3].bound for entry in heap] + [n.bound for n in held]
+        rows = [entry[3].bound for entry in heap] + [n.bound for n in held + dive]
         rows += list(in_flight.values())
         rows += [leaf_bounds[k] for k, e in evaluations.items() if not e.proven]
         return np.array(rows, dtype=float).reshape(-1, 4)
@@ -477,11 +483,11 @@ def branch_and_bound(instance: Instance, runner: SolveRunner, *, relaxation: str
 
     def pick() -> str | None:
         expansions = 0
-        while heap and not over_budget():
+        while (heap or dive) and not over_budget():
             report()
             if in_flight and expansions >= EXPANSIONS_WHILE_WAITING:
                 return None
-            _, _, _, node, estimated = heapq.heappop(heap)
+            node, estimated = (dive.pop(), False) if dive else heapq.heappop(heap)[3:]
             if weakly_covered(node.bound, points):
                 stats.pruned += 1
                 stats.leaves_pruned += node.is_leaf
@@ -493,8 +499,10 @@ def branch_and_bound(instance: Instance, runner: SolveRunner, *, relaxation: str
                         stats.pruned += 1
                         stats.leaves_pruned += 1
                         continue
-                    guess = planned_point(instance, scenario_key(costs, node.lists))
-                    if guess is None or guess != node.bound:
+                    full = len(heap) >= max_open  # then no leaf goes back into the queue
+                    guess = None if full else planned_point(instance,
+                                                            scenario_key(costs, node.lists))
+                    if not full and guess != node.bound:
                         later = INF if guess is None else scalar(guess)
                         push(node, later, estimated=True)  # after the leaves that reach theirs
                         continue
@@ -510,13 +518,19 @@ def branch_and_bound(instance: Instance, runner: SolveRunner, *, relaxation: str
                 return key
             stats.explored += 1
             expansions += 1
+            kept = []
             for child in children(costs, node):
                 if weakly_covered(child.bound, points):
                     stats.pruned += 1
                     stats.leaves_pruned += child.is_leaf
                 else:
+                    kept.append(child)
+            if len(heap) < max_open:
+                for child in kept:
                     push(child)
-            stats.peak_open = max(stats.peak_open, len(heap))
+            else:  # bounded memory: depth first below this node, the best child first
+                dive.extend(sorted(kept, key=lambda n: scalar(n.bound), reverse=True))
+            stats.peak_open = max(stats.peak_open, len(heap) + len(dive))
         if not in_flight and held and not stats.stopped:
             node = held.pop()  # nothing runs that could prune it: solve it now
             key = scenario_key(costs, node.lists)
@@ -543,7 +557,7 @@ def branch_and_bound(instance: Instance, runner: SolveRunner, *, relaxation: str
         runner.drive(iter_picker(stored), done)
     push(start_node)
     runner.drive(pick, done)
-    stats.open, stats.held = len(heap), len(held)
+    stats.open, stats.held = len(heap) + len(dive), len(held)
     lower = open_bounds()
     stats.gap = epsilon_gap(points, lower)
     stats.elapsed = time.perf_counter() - started
