@@ -127,13 +127,13 @@ sys.exit(code)
 """
 
 
-def measured_solve(path: Path, out: Path, method: str, workers: int,
-                   timeout: float) -> tuple[float, dict, dict]:
+def measured_solve(path: Path, out: Path, method: str, workers: int, timeout: float,
+                   options: tuple[str, ...] = ()) -> tuple[float, dict, dict]:
     """`matec solve --fresh` in a child; (wall seconds, summary or {}, peak memory in MB)."""
     out.mkdir(parents=True, exist_ok=True)
     usage_file = out / "usage.json"
     command = [sys.executable, "-c", MEASURED_SOLVE, "solve", str(path), "--method", method,
-               "--workers", str(workers), "--out", str(out), "--no-picture", "--fresh"]
+               "--workers", str(workers), "--out", str(out), "--no-picture", "--fresh", *options]
     started = time.perf_counter()
     try:
         proc = subprocess.run(command, capture_output=True, text=True, timeout=max(timeout, 1.0),
@@ -170,7 +170,11 @@ def bench_bnb(sizes: list[tuple[int, int]], cap: float, workers: int, seed: int,
                 row["prune_note"] = f"not run: table of {scenarios:,} scenarios"
                 continue
             out = folder / f"{path.stem}-{method}"
-            wall, summary, usage = measured_solve(path, out, method, workers, cap)
+            # bnb gets the cap as its time budget (then the running solves finish): it reports
+            # its front and gap instead of being killed
+            options = ("--time-budget", f"{cap:g}") if method == "bnb" else ()
+            wall, summary, usage = measured_solve(path, out, method, workers,
+                                                  cap + (600 if options else 0), options)
             counts = summary.get("counts", {})
             runs[method] = out if summary else None
             row.update({f"{method}_wall_s": round(wall, 1), f"{method}_exact":

@@ -143,8 +143,8 @@ class Refinement:
         """True when the search ran to the end and every needed solve was conclusive."""
         return self.complete and not self.unresolved
 
-    def counts(self) -> dict[str, int]:
-        """The paper's counts plus what the run did."""
+    def counts(self) -> dict[str, int | None]:
+        """The paper's counts plus what the run did (``None``: does not apply to the method)."""
         return {
             "scenarios": len(self.bounds),
             "p_init": len(self.p_init),

@@ -631,7 +631,8 @@ def search_refinement(instance: Instance, runner: SolveRunner, *, relaxation: st
     s = search.stats
     from matec.relaxation.enumerate import count_for
 
-    counts = {"scenarios": count_for(instance), "nodes_explored": s.explored,
+    counts = {"scenarios": count_for(instance), "p_init": None, "c_add": None, "pruned": None,
+              "nodes_explored": s.explored,
               "nodes_pruned": s.pruned, "nodes_open": s.open,
               "leaves_held": s.held, "leaves_solved": s.leaves_solved, "peak_open": s.peak_open}
     summary = {"gap": s.gap, "stopped_by_time_budget": s.stopped, "time_budget": time_budget,
