@@ -116,16 +116,17 @@ def tiny_inline(tiny):
 
 
 @pytest.mark.solver
-def test_dask_cluster_gives_the_same_front(tiny, tiny_inline):
+@pytest.mark.parametrize("method", ["prune", "bnb"])
+def test_dask_cluster_gives_the_same_front(tiny, tiny_inline, method):
     """A LocalCluster started here (one worker thread, in process: Pyomo model building is not
     thread-safe) solves the scenarios through a scheduler address and finds the in-process
-    front; the schedules are valid."""
+    front, by bound-and-prune and by branch-and-bound; the schedules are valid."""
     distributed = pytest.importorskip("distributed")
     from matec.schedule import schedule_from_dict, validate_schedule
 
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                                   dashboard_address=None) as cluster:
-        result = solve_front(tiny, method="prune", scheduler=cluster.scheduler_address)
+        result = solve_front(tiny, method=method, scheduler=cluster.scheduler_address)
     assert result.stats.solved == len(result.evaluations) > 0
     assert result.distinct_vectors == tiny_inline.distinct_vectors
     for point in result.front:
