@@ -1,129 +1,285 @@
-"""Improved vs benchmark NSGA-II and ALNS on the paper's 21x47 sets: HV and CSS tables.
+"""Task-assignment variants side by side on the paper's 21x47 sets: certified gaps, CSS and HV.
 
-The layout follows the paper's Table 2 (mean HV per instance, one column per algorithm) and
-Table 3 (CSS C(row, column) per instance). For each instance and seed the four fronts are compared
-with one shared normalisation (ideal/nadir of their union, reference point 1.1, see
-:mod:`matec.metrics`); the tables give the mean over the seeds. The paper ran 20 minutes per run and
-30 task sets per size; this is a reduced budget (evaluation count, so it is reproducible) on the
-one task set per size that ``instances/`` ships, with several seeds instead.
+For each instance and seed every chosen run (algorithm x variant, same budget and evaluator) is
+made once; then, per instance, the median over the seeds of
 
-    .venv/bin/python scripts/bench_assignment.py --budget 2000evals --seeds 1 2 3
-    .venv/bin/python scripts/bench_assignment.py --evaluator planner --budget 300evals
+- the **certified gap** of each front to the instance's lower-bound set (:mod:`matec.bounds`,
+  computed once per instance, not counted in any run's time): ``(best G_i on the front - bound_i) /
+  bound_i`` for G1 and G2 (the bound's status, proven or a dual bound at a time limit, is printed);
+- the coverage **C(hybrid, paper variant)** of the same algorithm (:func:`matec.metrics.coverage`,
+  1 = every point of the paper's front is weakly dominated by a hybrid point), and in how many seeds
+  it is 1;
+- the paper's Table 2 / Table 3 layouts (mean HV with one normalisation per instance and seed over
+  the runs' fronts, mean CSS C(row, column)).
+
+``--exact-check`` instead runs the hybrid variants on small instances whose exact front the MILP
+refinement can prove (the reference case, 21x47 subsets of a few tasks) and reports after how many
+evaluations every exact vector was on the front.
+
+    nice .venv/bin/python scripts/bench_assignment.py --budget 120s --seeds 1 2 3 4 5
+    nice .venv/bin/python scripts/bench_assignment.py \\
+        --instances instances/paper-21x47-36t-5a.json --budget 20s --out out/bench-assignment
+    nice .venv/bin/python scripts/bench_assignment.py --exact-check --budget 300evals --seeds 1 2 3
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import time
+from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
-from matec.assign import Budget, CachedEvaluator, make_evaluator, run_alns, run_nsga2
+from matec.assign import (
+    Budget,
+    CachedEvaluator,
+    HeuristicResult,
+    make_evaluator,
+    run_alns,
+    run_nsga2,
+)
+from matec.assign.variants import Variant
 from matec.instance import Instance, load_instance
-from matec.metrics import coverage_table, hypervolumes
+from matec.metrics import coverage, coverage_table, hypervolumes
 
 ROOT = Path(__file__).resolve().parents[1]
-ALGORITHMS = {
-    "ALNS_bench": (run_alns, "benchmark"),
-    "ALNS_imp": (run_alns, "improved"),
-    "NSGA-II_bench": (run_nsga2, "benchmark"),
-    "NSGA-II_imp": (run_nsga2, "improved"),
+Run = Callable[..., HeuristicResult]
+RUNS: dict[str, tuple[Run, Variant]] = {
+    "NSGA-II_hybrid": (run_nsga2, Variant.HYBRID),
+    "NSGA-II_imp": (run_nsga2, Variant.IMPROVED),
+    "NSGA-II_bench": (run_nsga2, Variant.BENCHMARK),
+    "ALNS_hybrid": (run_alns, Variant.HYBRID),
+    "ALNS_imp": (run_alns, Variant.IMPROVED),
+    "ALNS_bench": (run_alns, Variant.BENCHMARK),
 }
+DEFAULT_RUNS = ["NSGA-II_hybrid", "NSGA-II_imp", "ALNS_hybrid", "ALNS_imp"]
 
 
-def choose_evaluator(name: str) -> str:
-    """``auto``: the planner (the paper's choice) when it is built, else the relaxation."""
-    if name != "auto":
-        return name
-    try:
-        found = importlib.util.find_spec("matec.heuristics.planner") is not None
-    except ModuleNotFoundError:
-        found = False
-    return "planner" if found else "relaxation"
+def algorithm_of(label: str) -> str:
+    """``NSGA-II_hybrid`` -> ``NSGA-II``."""
+    return label.rsplit("_", 1)[0]
 
 
-def run_instance(instance: Instance, evaluator: CachedEvaluator, budget: Budget,
-                 seeds: list[int], quiet: bool) -> tuple[list[dict], list[pd.DataFrame]]:
-    """All four algorithms for every seed; HV rows and CSS tables per seed."""
-    hv_rows, css_tables = [], []
-    for seed in seeds:
-        fronts, runs = {}, {}
-        for label, (algorithm, variant) in ALGORITHMS.items():
-            result = algorithm(instance, evaluator, budget, seed=seed, variant=variant,
-                               quiet=quiet)
-            fronts[label], runs[label] = result.points(), result
-        hv = hypervolumes(fronts)
-        for label, result in runs.items():
-            hv_rows.append({"instance": instance.name, "T": len(instance.tasks),
-                            "V": len(instance.agvs), "seed": seed, "algorithm": label,
-                            "HV": hv[label], "points": len(result.front),
-                            "seconds": round(result.seconds, 2)})
-        css = coverage_table(fronts)
-        css.insert(0, "seed", seed)
-        css_tables.append(css)
-    return hv_rows, css_tables
+def run_seed(instance: Instance, labels: list[str], budget: Budget, seed: int,
+             evaluator_name: str, quiet: bool) -> dict[str, HeuristicResult]:
+    """Every chosen run once for one seed, each with a fresh evaluator (no shared cache, so a
+    time budget buys every run the same work)."""
+    results = {}
+    for label in labels:
+        algorithm, variant = RUNS[label]
+        evaluator: CachedEvaluator = make_evaluator(evaluator_name, instance)
+        results[label] = algorithm(instance, evaluator, budget, seed=seed, variant=variant,
+                                   quiet=quiet)
+    return results
 
 
-def table2(hv: pd.DataFrame) -> pd.DataFrame:
-    """Mean HV per (|T|, |V|) and algorithm, the paper's Table 2 layout."""
-    wide = hv.pivot_table(index=["T", "V"], columns="algorithm", values="HV", aggfunc="mean")
-    return wide[list(ALGORITHMS)].sort_index(level=["V", "T"]).round(3)
+def gap_rows(instance: Instance, seed: int, results: dict[str, HeuristicResult],
+             bound_set: object | None) -> list[dict]:
+    """One row per run: front size, best G1..G4, certified gaps, HV."""
+    from matec.bounds import certified_gap
+
+    fronts = {label: r.points() for label, r in results.items()}
+    hv = hypervolumes({k: v for k, v in fronts.items() if len(v)})
+    rows = []
+    for label, result in results.items():
+        points = fronts[label]
+        row = {"instance": instance.name, "T": len(instance.tasks), "V": len(instance.agvs),
+               "seed": seed, "run": label, "points": len(points), "HV": hv.get(label, 0.0),
+               "evaluations": result.evaluations, "distinct": result.distinct,
+               "seconds": round(result.seconds, 1)}
+        for i, g in enumerate(("G1", "G2", "G3", "G4")):
+            row[f"best_{g}"] = float(points[:, i].min()) if len(points) else np.nan
+        if bound_set is not None and len(points):
+            widths = certified_gap(points, bound_set).ideal_widths
+            row |= {f"gap_{g}": widths[g] for g in ("G1", "G2", "G3", "G4")}
+        rows.append(row)
+    return rows
 
 
-def table3(css: pd.DataFrame) -> pd.DataFrame:
-    """Mean C(row, column) per instance, the paper's Table 3 layout."""
-    ordered = css.sort_values(["V", "T"], kind="stable")  # rows keep the algorithm order
-    mean = ordered.groupby(["V", "T", "row"], sort=False)[list(ALGORITHMS)].mean().round(2)
-    return mean.reset_index().rename(columns={"V": "AGVs", "T": "Tasks", "row": "Algorithms"})
+def hybrid_coverage_rows(instance: Instance, seed: int,
+                         results: dict[str, HeuristicResult]) -> list[dict]:
+    """C(hybrid, paper variant) of the same algorithm and the reverse, per seed."""
+    rows = []
+    for label, result in results.items():
+        if RUNS[label][1] is not Variant.HYBRID:
+            continue
+        for other, paper in results.items():
+            if RUNS[other][1] is Variant.HYBRID or algorithm_of(other) != algorithm_of(label):
+                continue
+            if len(paper.front) and len(result.front):
+                rows.append({"instance": instance.name, "seed": seed, "hybrid": label,
+                             "paper": other, "C_hybrid_paper": coverage(result.points(),
+                                                                        paper.points()),
+                             "C_paper_hybrid": coverage(paper.points(), result.points())})
+    return rows
+
+
+def gap_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """Median certified G1 / G2 gap (%) per instance and run, runs side by side."""
+    columns = [c for c in ("gap_G1", "gap_G2") if c in runs]
+    wide = runs.pivot_table(index=["T", "V"], columns="run", values=columns, aggfunc="median")
+    wide = (100 * wide).round(1)
+    wide.columns = [f"{run} {col.removeprefix('gap_')} %" for col, run in wide.columns]
+    return wide.sort_index(level=["T", "V"])
+
+
+def coverage_summary(cov: pd.DataFrame) -> pd.DataFrame:
+    """Per instance and pair: median C(hybrid, paper), seeds with C = 1, median C(paper, hybrid)."""
+    grouped = cov.groupby(["instance", "hybrid", "paper"])
+    return pd.DataFrame({
+        "median C(hybrid,paper)": grouped["C_hybrid_paper"].median().round(2),
+        "seeds C=1": grouped["C_hybrid_paper"].apply(lambda c: f"{int((c >= 1).sum())}/{len(c)}"),
+        "median C(paper,hybrid)": grouped["C_paper_hybrid"].median().round(2),
+    }).reset_index()
+
+
+def paper_tables(runs: pd.DataFrame, css: pd.DataFrame,
+                 labels: list[str]) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Mean HV (Table 2 layout) and mean C(row, column) (Table 3 layout)."""
+    hv = runs.pivot_table(index=["T", "V"], columns="run", values="HV", aggfunc="mean")
+    table2 = hv[labels].sort_index(level=["V", "T"]).round(3)
+    ordered = css.sort_values(["V", "T"], kind="stable")
+    table3 = ordered.groupby(["V", "T", "row"], sort=False)[labels].mean().round(2).reset_index()
+    return table2, table3.rename(columns={"V": "AGVs", "T": "Tasks", "row": "Algorithms"})
+
+
+def load_bounds(instance: Instance, time_limit: float) -> object:
+    """The instance's lower-bound set (printed with how each ideal bound was obtained)."""
+    from matec.bounds import lower_bound_set
+
+    started = time.perf_counter()
+    bounds = lower_bound_set(instance, time_limit=time_limit)
+    shown = ", ".join(f"{g} {b.value:g} ({b.status})" for g, b in bounds.ideal.items()
+                      if g in ("G1", "G2"))
+    print(f"  {instance.name}: lower bounds {shown}, {time.perf_counter() - started:.0f} s",
+          flush=True)
+    return bounds
+
+
+def bench(args: argparse.Namespace) -> None:
+    """The side-by-side benchmark on the chosen instances."""
+    budget = Budget.parse(args.budget)
+    print(f"budget {budget} per run, seeds {args.seeds}, evaluator {args.evaluator}, runs "
+          f"{', '.join(args.runs)}, {len(args.instances)} instance(s); gaps against matec.bounds "
+          "(median over seeds); HV normalised per instance and seed over the runs' fronts")
+    run_rows, cov_rows, css_parts = [], [], []
+    started = time.perf_counter()
+    for path in args.instances:
+        instance = load_instance(path)
+        bound_set = None if args.no_bounds else load_bounds(instance, args.bound_time_limit)
+        for seed in args.seeds:
+            results = run_seed(instance, args.runs, budget, seed, args.evaluator, args.quiet)
+            run_rows += gap_rows(instance, seed, results, bound_set)
+            cov_rows += hybrid_coverage_rows(instance, seed, results)
+            fronts = {k: r.points() for k, r in results.items()}
+            if all(len(f) for f in fronts.values()):
+                table = coverage_table(fronts).rename_axis("row").reset_index()
+                table.insert(0, "T", len(instance.tasks))
+                table.insert(0, "V", len(instance.agvs))
+                css_parts.append(table)
+            print(f"  {instance.name} seed {seed}: done, {time.perf_counter() - started:.0f} s "
+                  "so far", flush=True)
+    runs = pd.DataFrame(run_rows)
+    with pd.option_context("display.width", 250, "display.max_columns", 40):
+        if "gap_G1" in runs:
+            print("\nmedian certified gap to the lower-bound set, % (lower is better)")
+            print(gap_table(runs).to_string())
+        if cov_rows:
+            print("\nC(hybrid, paper variant of the same algorithm)")
+            print(coverage_summary(pd.DataFrame(cov_rows)).to_string(index=False))
+        if css_parts:
+            table2, table3 = paper_tables(runs, pd.concat(css_parts, ignore_index=True),
+                                          args.runs)
+            print("\nTable 2 layout: mean HV (higher is better)")
+            print(table2.to_string())
+            print("\nTable 3 layout: mean CSS C(row, column)")
+            print(table3.to_string(index=False))
+        print("\nmedian per run over all instances and seeds: "
+              f"{runs.groupby('run')[['points', 'evaluations', 'seconds']].median().to_dict()}")
+    print(f"total {time.perf_counter() - started:.0f} s")
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+        runs.to_csv(args.out / "bench-runs.csv", index=False)
+        pd.DataFrame(cov_rows).to_csv(args.out / "bench-coverage.csv", index=False)
+        print(f"wrote {args.out}/bench-runs.csv and bench-coverage.csv")
+
+
+def exact_instances(subsets: list[str]) -> list[Instance]:
+    """The reference case and 21x47 task subsets ``TxV`` (the layout generator, seed 1)."""
+    from matec.layouts import layout_instance, paper_layout
+
+    instances = [load_instance(ROOT / "instances" / "paper-10x10-5t-3a.json")]
+    for text in subsets:
+        n_tasks, n_agvs = (int(v) for v in text.lower().split("x"))
+        name = f"paper-21x47-{n_tasks}t-{n_agvs}a-s1"
+        instances.append(layout_instance(paper_layout(), name=name, n_tasks=n_tasks,
+                                         n_agvs=n_agvs, seed=1))
+    return instances
+
+
+def first_complete(evaluator: CachedEvaluator, exact: set[tuple[float, ...]]) -> int | None:
+    """The number of distinct evaluations after which every exact vector had been evaluated."""
+    missing = set(exact)
+    for count, evaluation in enumerate(evaluator.cache.values(), start=1):
+        if evaluation.ok:
+            missing.discard(tuple(float(v) for v in evaluation.vector()))
+        if not missing:
+            return count
+    return None
+
+
+def exact_check(args: argparse.Namespace) -> None:
+    """Hybrid runs against exact fronts: are all exact vectors found, and after how much work."""
+    from matec.validate import exact_front
+
+    budget = Budget.parse(args.budget)
+    rows = []
+    for instance in exact_instances(args.subsets):
+        started = time.perf_counter()
+        front = exact_front(instance)
+        exact = {tuple(float(v) for v in p) for p in front.points}
+        print(f"  {instance.name}: exact front {len(exact)} vectors "
+              f"({'proven' if front.proven else 'NOT proven'}), {time.perf_counter() - started:.0f}"
+              " s", flush=True)
+        for label in [r for r in args.runs if RUNS[r][1] is Variant.HYBRID]:
+            algorithm, variant = RUNS[label]
+            for seed in args.seeds:
+                evaluator = make_evaluator(args.evaluator, instance)
+                result = algorithm(instance, evaluator, budget, seed=seed, variant=variant,
+                                   quiet=True)
+                found = exact & {tuple(float(v) for v in p) for p in result.points()}
+                rows.append({"instance": instance.name, "run": label, "seed": seed,
+                             "exact_vectors": len(exact), "found": len(found),
+                             "distinct_evaluations_to_all": first_complete(evaluator, exact),
+                             "evaluations": result.evaluations, "proven": front.proven})
+    table = pd.DataFrame(rows)
+    print(table.to_string(index=False))
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+        table.to_csv(args.out / "bench-exact.csv", index=False)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     shipped = sorted(str(p) for p in (ROOT / "instances").glob("paper-21x47-*.json"))
     parser.add_argument("--instances", nargs="*", default=shipped)
-    parser.add_argument("--budget", default="2000evals", help="per run (default 2000evals)")
-    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
-    parser.add_argument("--evaluator", default="auto",
-                        choices=["auto", "relaxation", "planner", "milp"])
-    parser.add_argument("--out", type=Path, help="folder for bench-hv.csv and bench-css.csv")
+    parser.add_argument("--runs", nargs="+", default=DEFAULT_RUNS, choices=list(RUNS))
+    parser.add_argument("--budget", default="120s", help="per run (default 120s)")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
+    parser.add_argument("--evaluator", default="planner", choices=["relaxation", "planner"])
+    parser.add_argument("--bound-time-limit", type=float, default=30.0,
+                        help="time limit of the lower-bound solves per instance (default 30)")
+    parser.add_argument("--no-bounds", action="store_true", help="skip the certified gaps")
+    parser.add_argument("--exact-check", action="store_true",
+                        help="hybrid runs against exact fronts instead (reference case + subsets)")
+    parser.add_argument("--subsets", nargs="*", default=["5x3", "6x3"], metavar="TxV",
+                        help="21x47 task subsets for --exact-check (default 5x3 6x3)")
+    parser.add_argument("--out", type=Path, help="folder for the CSV files")
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args()
-    evaluator_name = choose_evaluator(args.evaluator)
-    budget = Budget.parse(args.budget)
-    print(f"budget {budget} per run, seeds {args.seeds}, evaluator {evaluator_name}, "
-          f"{len(args.instances)} instance(s); HV normalised per instance and seed over the union "
-          "of the four fronts, reference point 1.1 per objective (G1..G4)")
-    hv_rows: list[dict] = []
-    css_parts: list[pd.DataFrame] = []
-    started = time.perf_counter()
-    for path in args.instances:
-        instance = load_instance(path)
-        evaluator = make_evaluator(evaluator_name, instance)  # cache shared by the four runs
-        rows, tables = run_instance(instance, evaluator, budget, args.seeds, args.quiet)
-        hv_rows += rows
-        for table in tables:
-            table = table.rename_axis("row").reset_index()
-            table.insert(0, "T", len(instance.tasks))
-            table.insert(0, "V", len(instance.agvs))
-            css_parts.append(table)
-        print(f"  {instance.name}: done ({evaluator.distinct} distinct scenarios evaluated, "
-              f"{time.perf_counter() - started:.0f} s so far)", flush=True)
-    hv = pd.DataFrame(hv_rows)
-    css = pd.concat(css_parts, ignore_index=True)
-    print("\nTable 2 layout: mean HV (higher is better)")
-    print(table2(hv).to_string())
-    print("\nTable 3 layout: mean CSS C(row, column) (share of column's front covered by row's)")
-    print(table3(css).to_string(index=False))
-    print(f"\nmean front size per algorithm: "
-          f"{hv.groupby('algorithm')['points'].mean().round(1).to_dict()}")
-    print(f"total {time.perf_counter() - started:.0f} s")
-    if args.out:
-        args.out.mkdir(parents=True, exist_ok=True)
-        hv.to_csv(args.out / "bench-hv.csv", index=False)
-        css.to_csv(args.out / "bench-css.csv", index=False)
-        print(f"wrote {args.out}/bench-hv.csv and bench-css.csv")
+    exact_check(args) if args.exact_check else bench(args)
 
 
 if __name__ == "__main__":

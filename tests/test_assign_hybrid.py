@@ -84,7 +84,7 @@ def test_operator_tables_per_variant(reference) -> None:
 def test_exact_seeds_are_the_relaxation_optima_of_each_weighting(reference) -> None:
     """On the reference case the seeds come from enumeration: the first is a scenario of least
     relaxation G1, and for every weighting its best scenario is among the seeds."""
-    seeds = relaxation_seeds(reference)
+    seeds = list(relaxation_seeds(reference))
     table = scenario_table(reference)
     by_key = table.set_index("key")
     keys = [Scenario(tuple(a.id for a in reference.agvs), s.sequences).key for s in seeds]
@@ -103,7 +103,7 @@ def test_routing_seeds_span_total_time_and_makespan(warehouse) -> None:
     """Without enumeration the routing seeds include a low-G1 and a balanced (low-G2) scenario:
     the G1 seed's relaxation G1 is within 3 % of a proven assignment bound, the makespan seed's
     G2 is less than half the G1 seed's."""
-    seeds = relaxation_seeds(warehouse)
+    seeds = list(relaxation_seeds(warehouse))
     assert {s.method for s in seeds} == {"routing"} and len(seeds) >= 5
     agvs = tuple(a.id for a in warehouse.agvs)
     bounds = {s.weighting: scenario_bound(warehouse, Scenario(agvs, s.sequences)).objectives

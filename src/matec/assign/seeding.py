@@ -22,6 +22,7 @@ Seeds are distinct scenarios, in the order of :data:`WEIGHTINGS`.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,20 +96,23 @@ def objective_weights(costs: RelaxationCosts, emphasis: tuple[float, ...]) -> di
 
 
 def relaxation_seeds(instance: Instance, settings: SeedSettings | None = None,
-                     costs: RelaxationCosts | None = None) -> list[Seed]:
-    """Distinct start solutions, one or more per weighting (module docstring)."""
+                     costs: RelaxationCosts | None = None) -> Iterator[Seed]:
+    """Distinct start solutions, one or more per weighting (module docstring).
+
+    A generator: routing seeds are solved one at a time, so a search under a time budget can stop
+    between two of them.
+    """
     from matec.relaxation.enumerate import count_for
 
     settings = settings or SeedSettings()
     costs = costs or RelaxationCosts.from_instance(instance)
-    if count_for(instance) <= settings.exact_limit:
-        seeds = _enumerated(instance, costs, settings)
-    else:
-        seeds = _routed(instance, costs, settings)
-    unique: dict[Sequences, Seed] = {}
-    for seed in seeds:
-        unique.setdefault(seed.sequences, seed)
-    return list(unique.values())
+    exact = count_for(instance) <= settings.exact_limit
+    seen: set[Sequences] = set()
+    for seed in (_enumerated(instance, costs, settings) if exact
+                 else _routed(instance, costs, settings)):
+        if seed.sequences not in seen:
+            seen.add(seed.sequences)
+            yield seed
 
 
 def _enumerated(instance: Instance, costs: RelaxationCosts, settings: SeedSettings) -> list[Seed]:
@@ -138,16 +142,14 @@ def _enumerated(instance: Instance, costs: RelaxationCosts, settings: SeedSettin
             for i in unique]
 
 
-def _routed(instance: Instance, costs: RelaxationCosts, settings: SeedSettings) -> list[Seed]:
+def _routed(instance: Instance, costs: RelaxationCosts, settings: SeedSettings) -> Iterator[Seed]:
     """One routing descent per weighting."""
     from matec.relaxation.routing import solve_routes
 
-    seeds = []
     for name, emphasis in WEIGHTINGS.items():
         found = solve_routes(costs, objective_weights(costs, emphasis),
                              idle=instance.parameters.allow_idle_agvs, descent=True,
                              solution_limit=settings.solution_limit,
                              time_limit=settings.time_limit)
         sequences = tuple(tuple(costs.task_ids[k] for k in route) for route in found.routes)
-        seeds.append(Seed(sequences, name, "routing"))
-    return seeds
+        yield Seed(sequences, name, "routing")
