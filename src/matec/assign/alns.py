@@ -118,7 +118,8 @@ class ALNS:
         if self.variant is not Variant.HYBRID:
             return []
         starts = []
-        for seed in relaxation_seeds(self.instance, self.seeding, self.costs):
+        for seed in relaxation_seeds(self.instance, self.seeding, self.costs,
+                                     budget_seconds=search.budget_seconds):
             starts.append(search.evaluate(seed.sequences))
             seeds.append({"weighting": seed.weighting, "method": seed.method,
                           "key": starts[-1].key})

@@ -109,6 +109,11 @@ class SearchRun:
         self._shown = 0.0
 
     @property
+    def budget_seconds(self) -> float | None:
+        """The time budget in seconds, None under an evaluation budget."""
+        return None if self.budget.kind == "evals" else float(self.budget.amount)
+
+    @property
     def seconds(self) -> float:
         """Wall time since the start."""
         return time.perf_counter() - self.start

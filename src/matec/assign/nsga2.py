@@ -147,7 +147,8 @@ class NSGA2:
         if self.variant is not Variant.HYBRID:
             return [search.evaluate(self._random(rng)) for _ in range(size)]
         population = []
-        for seed in relaxation_seeds(self.instance, self.seeding, self.costs):
+        for seed in relaxation_seeds(self.instance, self.seeding, self.costs,
+                                     budget_seconds=search.budget_seconds):
             population.append(search.evaluate(seed.sequences))
             seeds.append({"weighting": seed.weighting, "method": seed.method,
                           "key": population[-1].key})

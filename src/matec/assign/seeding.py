@@ -14,8 +14,10 @@ is then found
   of every weighting; rank 0 first, then by G1, G2), ``exact_seeds`` in all: on the reference case
   the first four layers (82 scenarios) hold a scenario of every exact front vector;
 - otherwise by OR-Tools routing (:func:`~matec.relaxation.routing.solve_routes`) in greedy-descent
-  mode with a solution limit, so the seeds depend only on the instance (reproducible), not on the
-  machine's speed, as long as the safety time limit is not reached.
+  mode with a solution limit (4 per task), so the seeds depend only on the instance (reproducible
+  under an evaluation budget), not on the machine's speed, as long as the safety time limit (15 s
+  per weighting) is not reached. Under a time budget (never reproducible) the seeds get at most
+  half of it, split evenly over the weightings.
 
 Seeds are distinct scenarios, in the order of :data:`WEIGHTINGS`.
 """
@@ -54,16 +56,25 @@ class SeedSettings:
     per_weighting: int = 3  # exact mode: best scenarios per weighting
     exact_seeds: int = 100  # exact mode: at most this many seeds
     layer_candidates: int = 5000  # exact mode: best per weighting that the layers are taken from
-    solution_limit: int = 150  # routing mode: solutions per descent
-    time_limit: float = 10.0  # routing mode: safety limit per weighting (seconds)
+    solutions_per_task: int = 4  # routing mode: a descent stops after 4 x tasks solutions
+    time_limit: float = 15.0  # routing mode: safety limit per weighting (seconds)
+    budget_share: float = 0.5  # under a time budget: at most this share of it for the seeds
 
     def __post_init__(self) -> None:
-        counts = (self.per_weighting, self.exact_seeds, self.layer_candidates, self.solution_limit)
+        counts = (self.per_weighting, self.exact_seeds, self.layer_candidates,
+                  self.solutions_per_task)
         if self.exact_limit < 0 or min(counts) < 1:
             raise ValueError("exact_limit >= 0; per_weighting, exact_seeds, layer_candidates and "
-                             "solution_limit >= 1")
-        if not self.time_limit > 0:
-            raise ValueError("time_limit must be positive")
+                             "solutions_per_task >= 1")
+        if not self.time_limit > 0 or not 0 < self.budget_share <= 1:
+            raise ValueError("time_limit must be positive and budget_share in (0, 1]")
+
+    def descent_seconds(self, budget_seconds: float | None) -> float:
+        """The time limit of one routing descent: the safety limit, or under a time budget its
+        share split over the weightings, whichever is smaller."""
+        if budget_seconds is None:
+            return self.time_limit
+        return min(self.time_limit, self.budget_share * budget_seconds / len(WEIGHTINGS))
 
 
 @dataclass(frozen=True)
@@ -96,11 +107,13 @@ def objective_weights(costs: RelaxationCosts, emphasis: tuple[float, ...]) -> di
 
 
 def relaxation_seeds(instance: Instance, settings: SeedSettings | None = None,
-                     costs: RelaxationCosts | None = None) -> Iterator[Seed]:
+                     costs: RelaxationCosts | None = None, *,
+                     budget_seconds: float | None = None) -> Iterator[Seed]:
     """Distinct start solutions, one or more per weighting (module docstring).
 
     A generator: routing seeds are solved one at a time, so a search under a time budget can stop
-    between two of them.
+    between two of them; ``budget_seconds`` (a time budget) caps the time of each descent
+    (:meth:`SeedSettings.descent_seconds`).
     """
     from matec.relaxation.enumerate import count_for
 
@@ -109,7 +122,7 @@ def relaxation_seeds(instance: Instance, settings: SeedSettings | None = None,
     exact = count_for(instance) <= settings.exact_limit
     seen: set[Sequences] = set()
     for seed in (_enumerated(instance, costs, settings) if exact
-                 else _routed(instance, costs, settings)):
+                 else _routed(instance, costs, settings, settings.descent_seconds(budget_seconds))):
         if seed.sequences not in seen:
             seen.add(seed.sequences)
             yield seed
@@ -142,14 +155,15 @@ def _enumerated(instance: Instance, costs: RelaxationCosts, settings: SeedSettin
             for i in unique]
 
 
-def _routed(instance: Instance, costs: RelaxationCosts, settings: SeedSettings) -> Iterator[Seed]:
-    """One routing descent per weighting."""
+def _routed(instance: Instance, costs: RelaxationCosts, settings: SeedSettings,
+            seconds: float) -> Iterator[Seed]:
+    """One routing descent per weighting, each within ``seconds``."""
     from matec.relaxation.routing import solve_routes
 
     for name, emphasis in WEIGHTINGS.items():
         found = solve_routes(costs, objective_weights(costs, emphasis),
                              idle=instance.parameters.allow_idle_agvs, descent=True,
-                             solution_limit=settings.solution_limit,
-                             time_limit=settings.time_limit)
+                             solution_limit=settings.solutions_per_task * costs.n_tasks,
+                             time_limit=seconds)
         sequences = tuple(tuple(costs.task_ids[k] for k in route) for route in found.routes)
         yield Seed(sequences, name, "routing")
