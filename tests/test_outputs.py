@@ -245,3 +245,24 @@ def test_a_non_sqlite_store_is_one_line_and_left_alone(tmp_path, capsys, command
     _assert_one_line_error(code, err, "--store")
     assert str(text) in err and text.read_text(encoding="utf-8") == "my notes\n"
     assert "scenarios" not in out  # no bound table was computed
+
+
+def test_manifest_removes_only_unchanged_files_it_recorded(tmp_path):
+    """The manifest's own rules, as `matec heuristic --out` uses them: recorded and unchanged
+    -> removed; recorded but edited, unrecorded, a symlink, or a listed path outside -> kept."""
+    from matec.outputs import Manifest
+
+    folder = tmp_path / "run"
+    folder.mkdir()
+    ours = [folder / f"front-{i}.json" for i in (1, 2, 3, 4)]
+    for p in ours:
+        p.write_text(p.name, encoding="utf-8")
+    Manifest(folder).record(ours)
+    (folder / "front-3.json").write_text("edited", encoding="utf-8")
+    (folder / "front-4.json").unlink()
+    (folder / "front-4.json").symlink_to(folder / "front-2.json")
+    (folder / "front-5.json").write_text("foreign", encoding="utf-8")
+    removed = Manifest(folder).remove_stale("front-*.json", keep=["front-1.json"])
+    assert removed == ["front-2.json"]
+    assert sorted(p.name for p in folder.glob("front-*.json")) == [
+        "front-1.json", "front-3.json", "front-4.json", "front-5.json"]

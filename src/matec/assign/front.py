@@ -23,7 +23,7 @@ from matec.assign.evaluators import CachedEvaluator, Evaluation
 from matec.errors import MatecInputError
 from matec.instance import Instance
 from matec.objectives import OBJECTIVE_NAMES
-from matec.outputs import make_folder
+from matec.outputs import Manifest, make_folder
 from matec.scenario import Scenario
 from matec.schedule import save_schedule
 
@@ -176,8 +176,10 @@ class HeuristicResult:
                 f"{self.seed}, budget {self.budget}")
 
     def write(self, out: str | Path) -> list[Path]:
-        """Write ``front.csv``, ``run.json`` and ``front-<i>.json`` per point with a schedule."""
+        """Write ``front.csv``, ``run.json`` and ``front-<i>.json`` per point with a schedule;
+        stale ``front-<i>.json`` of an earlier run are removed only if this tool wrote them."""
         folder = make_folder(out, "--out")
+        manifest = Manifest(folder)
         table = self.table()
         table.insert(0, "point", range(1, len(table) + 1))
         table["schedule"] = [f"front-{i}.json" if e.schedule is not None else ""
@@ -193,4 +195,6 @@ class HeuristicResult:
         meta = {k: v for k, v in self.__dict__.items() if k != "front"}
         (folder / "run.json").write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")
         written.append(folder / "run.json")
+        manifest.remove_stale("front-*.json", keep=[p.name for p in written])
+        manifest.record(written)
         return written
