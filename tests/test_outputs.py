@@ -16,6 +16,7 @@ from matec.outputs import MANIFEST, folder_name
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "instances" / "tiny-6x6-3t-2a.json"
 TINY_KEY = "A1:K1,K2|A2:K3"
+PROC = Path("/proc")
 HOSTILE_NAMES = ["/srv/matec-x", "../../matec-y", "a/b", "..", "~", " ", ".", ".hidden",
                  "..\\..\\w", "x" * 300, "$HOME", "\u00fc/../\u00fc"]
 
@@ -163,7 +164,8 @@ def _bad_file_paths(tmp_path: Path, suffix: str) -> dict[str, Path]:
     (tmp_path / "a-folder").mkdir()
     return {"missing parent": tmp_path / "missing" / f"x{suffix}",
             "a folder": tmp_path / "a-folder",
-            "parent is a file": TINY / f"x{suffix}"}
+            "parent is a file": TINY / f"x{suffix}",
+            "unwritable place": PROC / f"matec-x{suffix}"}
 
 
 def _assert_one_line_error(code: int, err: str, option: str) -> None:
@@ -179,19 +181,23 @@ def _argv(head: list[str], schedule_file: Path, map_file: Path) -> list[str]:
 @pytest.mark.parametrize("head,option,suffix", FILE_OPTIONS,
                          ids=[f"{h[0]}{'-' + h[1] if h[0] == 'instance' else ''}{o}"
                               for h, o, _ in FILE_OPTIONS])
-@pytest.mark.parametrize("kind", ["missing parent", "a folder", "parent is a file"])
+@pytest.mark.parametrize("kind", ["missing parent", "a folder", "parent is a file",
+                                  "unwritable place"])
 def test_unwritable_file_option_is_one_line(tmp_path, capsys, schedule_file, map_file, head,
                                             option, suffix, kind):
-    """Every file option: a missing folder, a folder as the file, a file as the folder."""
+    """Every file option: a missing folder, a folder as the file, a file as the folder, a place
+    nobody can create files in (/proc, even for root)."""
+    if kind == "unwritable place" and not PROC.is_dir():
+        pytest.skip("no /proc on this system")
     path = _bad_file_paths(tmp_path, suffix)[kind]
     code, _, err = _run(capsys, *_argv(head, schedule_file, map_file), option, str(path))
     _assert_one_line_error(code, err, option)
 
 
 @pytest.mark.parametrize("head,option", FOLDER_OPTIONS, ids=[h[0] for h, _ in FOLDER_OPTIONS])
-def test_a_file_as_output_folder_is_one_line(tmp_path, capsys, head, option):
-    """A folder option given an existing file (or a path below one)."""
-    for path in (TINY, TINY / "sub"):
+def test_an_unusable_output_folder_is_one_line(tmp_path, capsys, head, option):
+    """A folder option given an existing file, a path below one, or a folder in /proc."""
+    for path in (TINY, TINY / "sub", *([PROC / "matec-x"] if PROC.is_dir() else [])):
         code, _, err = _run(capsys, *head, option, str(path))
         _assert_one_line_error(code, err, option)
 

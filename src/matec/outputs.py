@@ -77,7 +77,21 @@ def check_file(path: str | Path, option: str, *, suffixes: Iterable[str] | None 
                               "does not exist")
     if not _writable_dir(parent) or (path.exists() and not os.access(path, os.W_OK)):
         raise MatecInputError(option, f"cannot write {str(path)!r}: permission denied")
+    _probe(path, option)
     return path
+
+
+def _probe(path: Path, option: str) -> None:
+    """Open ``path`` for appending (nothing is written); a file made by the probe is removed."""
+    existed = path.exists()
+    flags = os.O_WRONLY | os.O_APPEND | os.O_CREAT | getattr(os, "O_NONBLOCK", 0)
+    try:
+        os.close(os.open(path, flags, 0o644))  # non-blocking: a FIFO without a reader fails
+    except OSError as exc:
+        raise MatecInputError(option, f"cannot write {str(path)!r} "
+                              f"({exc.strerror or exc})") from None
+    if not existed:
+        path.unlink(missing_ok=True)
 
 
 def check_folder(path: str | Path, option: str) -> Path:

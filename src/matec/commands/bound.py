@@ -33,13 +33,13 @@ def run(args: argparse.Namespace) -> int:
     """Compute, print and write the bound set."""
     from matec.bounds import lower_bound_set
     from matec.instance import load_instance
-    from matec.outputs import check_folder, default_folder
+    from matec.outputs import default_folder, make_folder
 
     if not (math.isfinite(args.time_limit) and args.time_limit > 0):
         raise MatecInputError("--time-limit", f"must be a positive number of seconds, got "
                               f"{args.time_limit}")
     instance = load_instance(args.instance)
-    out = check_folder(args.out or default_folder(instance.name, "bound"), "--out")
+    out = make_folder(args.out or default_folder(instance.name, "bound"), "--out")
     bounds = lower_bound_set(instance, time_limit=args.time_limit)
     print(format_bound_set(bounds))
     paths = bounds.write(out)

@@ -44,11 +44,11 @@ def run(args: argparse.Namespace) -> int:
     """Run the search, print the front table and write the files."""
     from matec.assign import Budget, make_evaluator, run_alns, run_nsga2
     from matec.instance import load_instance
-    from matec.outputs import check_folder
+    from matec.outputs import make_folder
 
     instance = load_instance(args.instance)
     if args.out:
-        check_folder(args.out, "--out")
+        make_folder(args.out, "--out")
     budget = Budget.parse(args.budget)
     evaluator = make_evaluator(args.evaluator, instance)
     algorithm = run_nsga2 if args.algorithm == "nsga2" else run_alns

@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the validation, print the table, write the files."""
     from matec.instance import load_instance
     from matec.milp.formulation import SolverSettings
-    from matec.outputs import check_file, check_folder, default_folder, make_folder
+    from matec.outputs import check_file, default_folder, make_folder
     from matec.refine.store import open_store
     from matec.validate import exact_front_affordable, validate_heuristics
 
@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     settings = SolverSettings() if args.time_limit is None else SolverSettings(
         time_limit=args.time_limit)
     home = default_folder(instance.name)
-    out = check_folder(args.out or home / "validate", "--out")
+    out = make_folder(args.out or home / "validate", "--out")
     store_path = check_file(args.store, "--store") if args.store else home / "results.sqlite"
     if not args.store:
         make_folder(home, "--store")
@@ -98,13 +98,13 @@ def run_against_bounds(args: argparse.Namespace, instance) -> int:  # noqa: ANN0
     """Heuristic fronts against the lower-bound set: certified gaps and the plot."""
     import math
 
-    from matec.outputs import check_folder, default_folder
+    from matec.outputs import default_folder, make_folder
     from matec.validate import validate_against_bounds
 
     if not (math.isfinite(args.bound_time_limit) and args.bound_time_limit > 0):
         raise MatecInputError("--bound-time-limit",
                               f"must be a positive number of seconds, got {args.bound_time_limit}")
-    out = check_folder(args.out or default_folder(instance.name, "validate"), "--out")
+    out = make_folder(args.out or default_folder(instance.name, "validate"), "--out")
     result = validate_against_bounds(
         instance, algorithms=args.algorithm, variants=args.variant, budget=args.budget,
         seed=args.seed, rule=args.rule, bound_time_limit=args.bound_time_limit, quiet=False)
