@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 
+from matec.milp.formulation import SOLVERS
 from matec.objectives import parse_weights
+from matec.search.joint import DEFAULT_MAX_STATES
 
 OBJECTIVE_CHOICES = ("lex", "weighted", "front", "G1", "G2", "G3", "G4")
 
@@ -47,9 +49,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--solver",
-        choices=("highs", "cpsat", "scip"),
+        choices=SOLVERS,
         default="highs",
-        help="MILP solver (default highs)",
+        help="MILP solver (default highs), or search: no MILP, the exact joint-state search "
+        "(small scenarios; lex or one objective; see --max-states)",
+    )
+    parser.add_argument(
+        "--max-states",
+        type=int,
+        default=DEFAULT_MAX_STATES,
+        metavar="N",
+        help=f"--solver search refuses scenarios whose joint space may exceed N states "
+        f"(default {DEFAULT_MAX_STATES:,})",
     )
     parser.add_argument(
         "--time-limit",
@@ -191,6 +202,16 @@ def run(args: argparse.Namespace) -> int:
                 save_schedule(r.schedule, path)
                 print(f"schedule     {path}")
         return 0 if any(r.schedule for r in results) else 2
+    if args.solver == "search":
+        from matec.search.joint import solve_by_search
+
+        result = solve_by_search(instance, scenario, objective=args.objective,
+                                 max_states=args.max_states)
+        _print_result(result, args.json)
+        if args.out and result.schedule is not None:
+            save_schedule(result.schedule, args.out)
+            print(f"schedule     {args.out}")
+        return 0 if result.schedule is not None else 2
     result = solve_scenario(
         instance,
         scenario,

@@ -17,7 +17,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "plan", help="route a scenario with the heuristic planner (space-time A*, priority rule)",
         description="Plan collision-free routes for one scenario with the modified space-time A* "
         "and a priority rule; validate the schedule, print G1..G4 and each AGV's wasted time "
-        "and energy against its collision-free route.")
+        "and energy against its collision-free route. When the planner finds no route, the "
+        "other rules, prioritized planning and (small scenarios) the exact joint-state search "
+        "are tried; 'infeasible' is printed only with a proof.")
     parser.add_argument("instance", help="instance JSON file")
     parser.add_argument("--scenario", metavar="KEY",
                         help="task lists per AGV, e.g. 'A1:K2,K5|A2:K1|A3:K3,K4' (default: "
@@ -42,7 +44,8 @@ def run(args: argparse.Namespace) -> int:
     """Plan, validate, print the summary; exit 1 if no valid schedule was found."""
     import pandas as pd
 
-    from matec.heuristics.planner import PlannerOptions, plan
+    from matec.heuristics.fallback import plan_with_fallbacks
+    from matec.heuristics.planner import PlannerOptions
     from matec.schedule import save_schedule, validate_schedule
 
     instance = load_instance(args.instance)
@@ -51,10 +54,11 @@ def run(args: argparse.Namespace) -> int:
     else:
         scenario = round_robin(instance)
         print(f"no --scenario given: using the round-robin assignment {scenario.key}")
-    result = plan(instance, scenario, rule=args.rule,
-                  options=PlannerOptions(workstation=args.workstation))
+    result = plan_with_fallbacks(instance, scenario, rule=args.rule,
+                                 options=PlannerOptions(workstation=args.workstation))
     if not result.ok or result.schedule is None:
-        print(f"planner failed: {result.message}")
+        verdict = "infeasible" if result.proven_infeasible else "planner failed"
+        print(f"{verdict}: {result.message}")
         return 1
     report = validate_schedule(result.schedule, instance)
     print(f"scenario {scenario.key}  rule {args.rule}  {result.message}")
@@ -68,8 +72,10 @@ def run(args: argparse.Namespace) -> int:
     table.index.name = "AGV"
     print(table.to_string())
     stats = result.stats
-    print(f"conflicts {stats['conflicts']}, reorders {stats['reorders']}, in-aisle back-outs "
-          f"{stats['backouts']}, deadlocks {stats['deadlocks']}, A* searches {stats['searches']}")
+    if stats:
+        print(f"conflicts {stats['conflicts']}, reorders {stats['reorders']}, in-aisle "
+              f"back-outs {stats['backouts']}, deadlocks {stats['deadlocks']}, A* searches "
+              f"{stats['searches']}")
     if args.out:
         save_schedule(result.schedule, args.out)
         print(f"schedule written to {args.out}")

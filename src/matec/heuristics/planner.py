@@ -52,6 +52,7 @@ class PlanResult:
     wasted_time: dict[str, int] = field(default_factory=dict)
     wasted_energy: dict[str, float] = field(default_factory=dict)
     stats: dict[str, int] = field(default_factory=dict)
+    proven_infeasible: bool = False  # True only with a proof that no schedule exists
 
 
 @dataclass(frozen=True)

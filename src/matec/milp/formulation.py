@@ -67,7 +67,7 @@ if TYPE_CHECKING:
     from matec.schedule import Schedule
 
 FORMULATIONS = ("staged", "paper")
-SOLVERS = ("highs", "cpsat", "scip")
+SOLVERS = ("highs", "cpsat", "scip", "search")
 STATUSES = ("optimal", "time_limit", "infeasible", "error")
 
 
@@ -165,7 +165,9 @@ class SolverSettings:
 
     Attributes:
         solver: ``"highs"`` (through Pyomo's persistent HiGHS interface), ``"cpsat"`` (OR-Tools
-            CP-SAT on the MPS export) or ``"scip"`` (pyscipopt on the MPS export, if installed).
+            CP-SAT on the MPS export), ``"scip"`` (pyscipopt on the MPS export, if installed) or
+            ``"search"`` (no MILP: the exact joint-state search of :mod:`matec.search`, for
+            small scenarios; lexicographic or single objectives only).
         time_limit: seconds per solver call (None: no limit).
         mip_gap: relative MIP gap at which the solver may stop (0: prove optimality).
         threads: solver threads (None: solver default).

@@ -10,7 +10,9 @@ from a quick prioritized-planning schedule when one is found (its value bounds h
 at-least-as-good schedule can finish), else from the relaxation bound plus a slack that grows in
 steps while the model is infeasible. After a solve, the deadlines are checked against the value
 found; if they do not contain every schedule that good, they are widened and the model is rebuilt.
-"Infeasible" is reported only with a structural proof (an idle AGV blocks the only access).
+"Infeasible" is reported only with a proof: a structural one (an idle AGV blocks the only
+access), or — when prioritized planning finds no start on a small scenario — an exhausted
+joint-state search (:mod:`matec.search`), whose schedule otherwise becomes the MIP start.
 """
 
 from __future__ import annotations
@@ -305,19 +307,41 @@ class _Search:
         return outcome
 
 
-def _initial_deadlines(search: _Search, weights: dict[str, float]) -> tuple[dict[str, int], str]:
-    """Deadlines from a prioritized-planning schedule if one is found, else bound + slack."""
+def _quick_start(search: _Search) -> str | None:
+    """A start schedule from prioritized planning, else from the joint-state search where the
+    scenario is small (:func:`matec.search.joint.probe_scenario`), which also proves that no
+    schedule exists; returns that proof, or None."""
     from matec.milp.upper import prioritized_schedule
+    from matec.search.joint import SearchStatus, probe_scenario
 
     s = search.settings
     # a narrow planning network first (cheap), a wider one only when nobody gets through
-    schedule = None
     for slack in sorted({min(8, s.max_slack), min(14, s.max_slack)}):
-        schedule = prioritized_schedule(search.instance, search.scenario, slack)
-        if schedule is not None:
-            break
+        search.start = prioritized_schedule(search.instance, search.scenario, slack)
+        if search.start is not None:
+            return None
+    probe = probe_scenario(search.instance, search.scenario)
+    if probe is not None:
+        search.log.append(f"joint-state probe: {probe.certificate}")
+        if probe.status == SearchStatus.INFEASIBLE:
+            return probe.certificate.removeprefix("infeasible at every horizon: ")
+        search.start = probe.schedule
+    return None
+
+
+def _infeasible(scenario: Scenario, formulation: str, reason: str, started: float,
+                kind: str) -> MilpResult:
+    """The result of a scenario proven to have no schedule at any horizon."""
+    return MilpResult("infeasible", None, None, None, 0, f"infeasible at every horizon: {reason}",
+                      {"total_seconds": time.perf_counter() - started}, {kind: reason},
+                      scenario.key, formulation)
+
+
+def _initial_deadlines(search: _Search, weights: dict[str, float]) -> tuple[dict[str, int], str]:
+    """Deadlines from the start schedule (:func:`_quick_start`) if any, else bound + slack."""
+    s = search.settings
+    schedule = search.start
     if schedule is not None:
-        search.start = schedule
         value = hz.weighted(schedule.objectives, weights)
         needed = hz.containment_deadlines(search.hb, weights, value)
         if needed is not None:
@@ -539,8 +563,15 @@ def solve_scenario(
             scenario.key,
             formulation,
         )
+    if settings.solver == "search":
+        from matec.search.joint import solve_by_search
+
+        return solve_by_search(instance, scenario, objective=objective)
     bounds = hz.HorizonBounds.of(instance, scenario, settings.relaxation)
     search = _Search(instance, scenario, formulation, settings, bounds)
+    reason = _quick_start(search)
+    if reason:
+        return _infeasible(scenario, formulation, reason, started, "search")
     attempt, outcome, proof = _first_level(search, levels[0])
     level_values: list[float] = []
     gaps = [outcome.gap if outcome.status != "optimal" else 0.0]
@@ -809,8 +840,14 @@ def solve_scenario_front(
                 formulation,
             )
         ]
+    if settings.solver == "search":
+        raise MatecInputError("solver", "the exact front of a scenario needs a MILP solver "
+                              "(highs, cpsat or scip), not the joint-state search")
     bounds = hz.HorizonBounds.of(instance, scenario, settings.relaxation)
     search = _Search(instance, scenario, formulation, settings, bounds)
+    reason = _quick_start(search)
+    if reason:
+        return [_infeasible(scenario, formulation, reason, started, "search")]
     lb = search.hb.objectives.as_dict()
     weights = {n: 1.0 / max(1.0, lb[n]) for n in names}
     deadlines, origin = _initial_deadlines(search, {"G1": 1.0})
