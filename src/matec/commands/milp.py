@@ -106,13 +106,13 @@ def _export(instance, scenario, formulation: str, path: str,  # type: ignore[no-
     """Write the model at the deadlines the solve would start from."""
     from matec.milp import horizon as hz
     from matec.milp.formulation import get_builder
-    from matec.milp.solve import ObjectiveTerms
+    from matec.milp.handles import ObjectiveTerms
     from matec.milp.solvers import export_model
     from matec.milp.upper import prioritized_schedule
 
     hb = hz.HorizonBounds.of(instance, scenario, relaxation)
     start = prioritized_schedule(instance, scenario, 12)
-    deadlines = hz.containment_deadlines(hb, {"G1": 1.0}, start.objectives.G1) if start else None
+    deadlines = hz.containment_deadlines(hb, {"G1": 1.0}, start.values().G1) if start else None
     deadlines = deadlines or {a: hb.times[a] + 4 for a in hb.busy()}
     deadlines = {a: deadlines.get(a, 0) for a in hb.times}
     built = get_builder(formulation)(
@@ -121,6 +121,18 @@ def _export(instance, scenario, formulation: str, path: str,  # type: ignore[no-
     ObjectiveTerms(built).set_objective({"G1": 1.0})
     export_model(built.model, path)
     print(f"model written to {path} (objective G1, deadlines {deadlines})")
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Every file this run would write can be written (checked before the solve starts)."""
+    from matec.outputs import check_file
+
+    if args.out:
+        check_file(args.out, "--out")
+    if args.lp:
+        check_file(args.lp, "--lp", suffixes=(".lp", ".mps"))
+    if args.log:
+        check_file(args.log, "--log")
 
 
 def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def]
@@ -176,6 +188,7 @@ def run(args: argparse.Namespace) -> int:
 
     instance = load_instance(args.instance)
     scenario = Scenario.from_key(instance, args.scenario)
+    _check_outputs(args)
     settings = SolverSettings(
         solver=args.solver,
         time_limit=args.time_limit,

@@ -46,9 +46,12 @@ def run(args: argparse.Namespace) -> int:
 
     from matec.heuristics.fallback import plan_with_fallbacks
     from matec.heuristics.planner import PlannerOptions
+    from matec.outputs import check_file
     from matec.schedule import save_schedule, validate_schedule
 
     instance = load_instance(args.instance)
+    if args.out:
+        check_file(args.out, "--out")
     if args.scenario:
         scenario = Scenario.from_key(instance, args.scenario)
     else:

@@ -597,6 +597,7 @@ def solve_by_search(instance: Instance, scenario: Scenario, *, objective: str = 
     stats = {"solver": "search", "states": result.states, "labels": result.labels,
              "state_bound": result.state_bound, "total_seconds": result.seconds}
     proof = {"search": result.certificate, "level_values": result.level_values}
-    return MilpResult(status, result.objectives, result.schedule,
-                      0.0 if status == "optimal" else None, int(horizon), result.certificate,
-                      stats, proof, scenario.key, "search")
+    return MilpResult(status=status, objectives=result.objectives, schedule=result.schedule,
+                      gap=0.0 if status == "optimal" else None, horizon=int(horizon),
+                      certificate=result.certificate, stats=stats, proof=proof,
+                      scenario=scenario.key, formulation="search")
