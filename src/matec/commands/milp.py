@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 
+from matec.milp.formulation import SOLVERS
 from matec.objectives import parse_weights
+from matec.search.joint import DEFAULT_MAX_STATES
 
 OBJECTIVE_CHOICES = ("lex", "weighted", "front", "G1", "G2", "G3", "G4")
 
@@ -47,9 +49,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--solver",
-        choices=("highs", "cpsat", "scip"),
+        choices=SOLVERS,
         default="highs",
-        help="MILP solver (default highs)",
+        help="MILP solver (default highs), or search: no MILP, the exact joint-state search "
+        "(small scenarios; lex or one objective; see --max-states)",
+    )
+    parser.add_argument(
+        "--max-states",
+        type=int,
+        default=DEFAULT_MAX_STATES,
+        metavar="N",
+        help=f"--solver search refuses scenarios whose joint space may exceed N states "
+        f"(default {DEFAULT_MAX_STATES:,})",
     )
     parser.add_argument(
         "--time-limit",
@@ -95,13 +106,13 @@ def _export(instance, scenario, formulation: str, path: str,  # type: ignore[no-
     """Write the model at the deadlines the solve would start from."""
     from matec.milp import horizon as hz
     from matec.milp.formulation import get_builder
-    from matec.milp.solve import ObjectiveTerms
+    from matec.milp.handles import ObjectiveTerms
     from matec.milp.solvers import export_model
     from matec.milp.upper import prioritized_schedule
 
     hb = hz.HorizonBounds.of(instance, scenario, relaxation)
     start = prioritized_schedule(instance, scenario, 12)
-    deadlines = hz.containment_deadlines(hb, {"G1": 1.0}, start.objectives.G1) if start else None
+    deadlines = hz.containment_deadlines(hb, {"G1": 1.0}, start.values().G1) if start else None
     deadlines = deadlines or {a: hb.times[a] + 4 for a in hb.busy()}
     deadlines = {a: deadlines.get(a, 0) for a in hb.times}
     built = get_builder(formulation)(
@@ -204,6 +215,16 @@ def run(args: argparse.Namespace) -> int:
                 save_schedule(r.schedule, path)
                 print(f"schedule     {path}")
         return 0 if any(r.schedule for r in results) else 2
+    if args.solver == "search":
+        from matec.search.joint import solve_by_search
+
+        result = solve_by_search(instance, scenario, objective=args.objective,
+                                 max_states=args.max_states)
+        _print_result(result, args.json)
+        if args.out and result.schedule is not None:
+            save_schedule(result.schedule, args.out)
+            print(f"schedule     {args.out}")
+        return 0 if result.schedule is not None else 2
     result = solve_scenario(
         instance,
         scenario,
