@@ -6,6 +6,7 @@ import argparse
 import json
 
 from matec.objectives import parse_weights
+from matec.vocabulary import Relaxation
 
 OBJECTIVE_CHOICES = ("lex", "weighted", "front", "G1", "G2", "G3", "G4")
 
@@ -74,7 +75,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--relaxation",
-        choices=("auto", "capacity", "mdtsp"),
+        choices=list(Relaxation),
         default="auto",
         help="lower bounds behind the horizon argument: capacity (MDTSP plus workstation "
         "capacity: shorter deadlines), mdtsp, or auto (capacity where affordable; default)",

@@ -8,6 +8,8 @@ import sys
 import time
 from typing import TYPE_CHECKING
 
+from matec.vocabulary import Relaxation
+
 if TYPE_CHECKING:
     from matec.milp.formulation import SolverSettings
     from matec.refine.evaluation import Evaluation
@@ -37,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--order", choices=("sum", "lex"), default="sum",
                      help="bound-and-prune order: sum of normalised bounds (default) or "
                      "lexicographic")
-    run.add_argument("--relaxation", choices=("auto", "capacity", "mdtsp"), default="auto",
+    run.add_argument("--relaxation", choices=list(Relaxation), default="auto",
                      help="lower bounds: mdtsp (the paper's collision-free relaxation), capacity "
                      "(plus one AGV at a time per workstation: tighter, never lower) or auto "
                      "(capacity where affordable; default)")

@@ -57,6 +57,7 @@ from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
 from matec.errors import MatecInputError
+from matec.vocabulary import Relaxation, Status, parse
 
 if TYPE_CHECKING:
     import pyomo.environ as pyo
@@ -68,7 +69,7 @@ if TYPE_CHECKING:
 
 FORMULATIONS = ("staged", "paper")
 SOLVERS = ("highs", "cpsat", "scip")
-STATUSES = ("optimal", "time_limit", "infeasible", "error")
+STATUSES = tuple(Status)
 
 
 @dataclass
@@ -216,9 +217,7 @@ class SolverSettings:
             raise MatecInputError("time_limit", f"must be positive, got {self.time_limit!r}")
         if not 0 <= self.mip_gap < 1:
             raise MatecInputError("mip_gap", f"must be in [0, 1), got {self.mip_gap!r}")
-        if self.relaxation not in ("auto", "capacity", "mdtsp"):
-            raise MatecInputError(
-                "relaxation", f"must be auto, capacity or mdtsp, got {self.relaxation!r}")
+        self.relaxation = parse(Relaxation, self.relaxation, "relaxation")
         if self.slack < 0 or self.slack_step < 1 or self.max_slack < self.slack:
             raise MatecInputError("slack", "need 0 <= slack <= max_slack and slack_step >= 1")
 
@@ -246,7 +245,7 @@ class MilpResult:
         formulation: the formulation used.
     """
 
-    status: str
+    status: Status
     objectives: Objectives | None
     schedule: Schedule | None
     gap: float | None
@@ -256,6 +255,15 @@ class MilpResult:
     proof: dict[str, Any] = field(default_factory=dict)
     scenario: str = ""
     formulation: str = "staged"
+
+    def __post_init__(self) -> None:
+        self.status = parse(Status, self.status, "status")
+        if self.status == Status.OPTIMAL and self.schedule is None:
+            raise ValueError("an optimal result carries its schedule")
+        if self.status == Status.INFEASIBLE and self.schedule is not None:
+            raise ValueError("an infeasible result carries no schedule")
+        if self.schedule is not None and self.schedule.objectives != self.objectives:
+            raise ValueError("the result's objectives are its schedule's recomputed ones")
 
     @property
     def optimal(self) -> bool:

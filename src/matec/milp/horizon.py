@@ -36,6 +36,7 @@ from matec.objectives import OBJECTIVE_NAMES, Objectives
 from matec.relaxation.bounds import scenario_bound
 from matec.relaxation.vectorised import objective_columns
 from matec.scenario import Scenario
+from matec.vocabulary import Relaxation, parse
 
 if TYPE_CHECKING:
     from matec.relaxation.capacity import StationCosts
@@ -101,9 +102,7 @@ def _replays(instance: Instance, scenario: Scenario, relaxation: str,
     from matec.relaxation import capacity
     from matec.relaxation.vectorised import encode
 
-    if relaxation not in ("auto", "capacity", "mdtsp"):
-        raise ValueError(f"relaxation must be auto, capacity or mdtsp, got {relaxation!r}")
-    if relaxation == "mdtsp":
+    if parse(Relaxation, relaxation, "relaxation") == Relaxation.MDTSP:
         return None
     counts = [len(tasks) for _, tasks in scenario.items()]
     costs = costs or capacity.StationCosts.from_instance(instance)

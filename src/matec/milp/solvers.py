@@ -19,21 +19,27 @@ from typing import Any
 import numpy as np
 
 from matec.milp.formulation import SolverSettings
+from matec.vocabulary import SolverStatus
 
 
 @dataclass
 class SolveOutcome:
     """What one solver call found."""
 
-    status: str  # optimal | feasible (limit hit with a solution) | infeasible | limit | error
+    status: SolverStatus
     objective: float | None
     bound: float | None
     seconds: float
     message: str = ""
 
+    def __post_init__(self) -> None:
+        self.status = SolverStatus(self.status)
+        if self.status in (SolverStatus.OPTIMAL, SolverStatus.FEASIBLE) and self.objective is None:
+            raise ValueError(f"a {self.status} outcome needs its objective value")
+
     @property
     def has_solution(self) -> bool:
-        return self.status in ("optimal", "feasible")
+        return self.status in (SolverStatus.OPTIMAL, SolverStatus.FEASIBLE)
 
     @property
     def gap(self) -> float | None:
@@ -440,7 +446,7 @@ class DirectHighs:
         seconds = time.perf_counter() - began
         status = self.h.getModelStatus()
         info = self.h.getInfo()
-        has = info.primal_solution_status == 2  # kSolutionStatusFeasible
+        has = info.primal_solution_status == highspy.SolutionStatus.kSolutionStatusFeasible
         ms = highspy.HighsModelStatus
         if has:
             self.x = np.array(self.h.getSolution().col_value)

@@ -46,6 +46,7 @@ from matec.pareto import nondominated_mask, weakly_dominated_mask
 from matec.refine.evaluation import Evaluate, Evaluation, SolvedPoint, milp_evaluate
 from matec.refine.execute import ExecutorSpec, RunStats, SolveRunner, open_executor
 from matec.refine.store import ResultStore
+from matec.vocabulary import Relaxation, parse
 
 METHODS = ("algorithm1", "prune")
 ORDERS = ("sum", "lex")
@@ -53,7 +54,7 @@ G = list(OBJECTIVE_NAMES)
 
 
 # ----- the table of all scenarios --------------------------------------------------------------
-RELAXATIONS = ("auto", "capacity", "mdtsp")
+RELAXATIONS = tuple(Relaxation)
 
 
 def bound_table(instance: Instance, relaxation: str = "auto") -> pd.DataFrame:
@@ -68,8 +69,7 @@ def bound_table(instance: Instance, relaxation: str = "auto") -> pd.DataFrame:
     from matec.relaxation.capacity import tighten_table
     from matec.relaxation.enumerate import scenario_table
 
-    if relaxation not in RELAXATIONS:
-        raise ValueError(f"relaxation must be one of {RELAXATIONS}, got {relaxation!r}")
+    relaxation = parse(Relaxation, relaxation, "relaxation")
     table = scenario_table(instance)[["key", *G]].reset_index(drop=True)
     return tighten_table(instance, table, relaxation)
 

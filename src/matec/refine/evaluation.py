@@ -20,10 +20,10 @@ from typing import Any
 
 from matec.instance import Instance
 from matec.objectives import Objectives
+from matec.vocabulary import PROVEN_STATUSES, Status
 
 MODES = ("lex", "front")
-STATUSES = ("optimal", "time_limit", "infeasible", "error")
-PROVEN_STATUSES = ("optimal", "infeasible")
+STATUSES = tuple(Status)
 
 
 @dataclass(frozen=True)

@@ -33,8 +33,8 @@ from typing import Any
 
 from matec.errors import MatecInputError
 from matec.refine.evaluation import Evaluation, SolvedPoint
+from matec.vocabulary import PROVEN_STATUSES
 
-PROVEN = ("optimal", "infeasible")
 IGNORED_SETTINGS = ("log_file", "time_limit")
 
 SCHEMA = """
@@ -87,7 +87,7 @@ def config_hash(config: dict[str, Any]) -> str:
 
 def reusable(status: str, stored_limit: float | None, wanted_limit: float | None) -> bool:
     """May a stored result stand in for a new solve under ``wanted_limit`` seconds?"""
-    if status in PROVEN:
+    if status in PROVEN_STATUSES:
         return True
     if status == "time_limit":
         return stored_limit is None or (wanted_limit is not None and stored_limit >= wanted_limit)

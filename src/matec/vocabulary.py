@@ -1,0 +1,57 @@
+"""The words shared across the toolkit, each defined once.
+
+Every one is a :class:`~enum.StrEnum`: its members compare equal to (and serialise as) their
+strings, so files and stores written before keep their meaning, and the CLI uses them as
+``choices``. :func:`parse` turns a user's string into a member or a
+:class:`~matec.errors.MatecInputError` naming the field.
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from typing import TypeVar
+
+from matec.errors import MatecInputError
+
+
+class Status(StrEnum):
+    """What an exact evaluation proved about a scenario (or a front)."""
+
+    OPTIMAL = "optimal"  # proven optimal, horizon-independent
+    TIME_LIMIT = "time_limit"  # a solver or horizon limit stopped the proof (never "infeasible")
+    INFEASIBLE = "infeasible"  # proven: no valid schedule at any horizon
+    ERROR = "error"  # a solve failed or its schedule was rejected by the validator
+
+
+#: statuses that are final: nothing is gained by solving again
+PROVEN_STATUSES = frozenset({Status.OPTIMAL, Status.INFEASIBLE})
+
+
+class SolverStatus(StrEnum):
+    """What one solver call ended with."""
+
+    OPTIMAL = "optimal"
+    FEASIBLE = "feasible"  # a limit was hit with a solution
+    INFEASIBLE = "infeasible"
+    LIMIT = "limit"  # a limit was hit without a solution
+    ERROR = "error"
+
+
+class Relaxation(StrEnum):
+    """Which lower bound feeds the refinement and the MILP's horizon argument."""
+
+    AUTO = "auto"  # capacity where affordable, else MDTSP
+    CAPACITY = "capacity"  # MDTSP plus one AGV at a time per workstation
+    MDTSP = "mdtsp"  # the paper's collision-free multi-depot TSP
+
+
+E = TypeVar("E", bound=StrEnum)
+
+
+def parse(kind: type[E], value: object, field: str) -> E:
+    """``value`` as a member of ``kind``, or a one-line input error naming ``field``."""
+    try:
+        return kind(value)
+    except ValueError:
+        allowed = ", ".join(m.value for m in kind)
+        raise MatecInputError(field, f"must be one of {allowed}, got {value!r}") from None
