@@ -217,7 +217,7 @@ class SolverSettings:
             raise MatecInputError("time_limit", f"must be positive, got {self.time_limit!r}")
         if not 0 <= self.mip_gap < 1:
             raise MatecInputError("mip_gap", f"must be in [0, 1), got {self.mip_gap!r}")
-        self.relaxation = parse(Relaxation, self.relaxation, "relaxation")
+        object.__setattr__(self, "relaxation", parse(Relaxation, self.relaxation, "relaxation"))
         if self.slack < 0 or self.slack_step < 1 or self.max_slack < self.slack:
             raise MatecInputError("slack", "need 0 <= slack <= max_slack and slack_step >= 1")
 
