@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import heapq
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 from matec.heuristics.astar import LegPath, LegRequest, SearchLimits, Space, find_path
 from matec.heuristics.priority import Conflict, OrderCost, get_rule
@@ -70,19 +71,10 @@ class _Planned:
     station: str | None
 
 
-_SPACES: dict[int, tuple[Instance, Space]] = {}
-
-
+@lru_cache(maxsize=8)
 def space_of(instance: Instance) -> Space:
-    """The cached :class:`Space` of an instance (kept for the few most recent instances)."""
-    hit = _SPACES.get(id(instance))
-    if hit is not None and hit[0] is instance:
-        return hit[1]
-    if len(_SPACES) >= 8:
-        _SPACES.pop(next(iter(_SPACES)))
-    space = Space(instance)
-    _SPACES[id(instance)] = (instance, space)
-    return space
+    """The :class:`Space` of an instance (kept for the few most recent instances)."""
+    return Space(instance)
 
 
 def plan(instance: Instance, scenario: Scenario, *, rule: str = "energy",

@@ -73,11 +73,21 @@ class AGVNetwork:
     out_arcs: list[list[int]] = field(default_factory=list)
     in_arcs: list[list[int]] = field(default_factory=list)
     unreachable: str | None = None  # why no route exists at all (structural), if so
+    _time_order: list[int] | None = field(default=None, repr=False, compare=False)
 
     @property
     def end_cell(self) -> Cell:
         """Where the AGV finishes (and stays parked)."""
         return self.layers[-1].destination
+
+    def time_order(self) -> list[int]:
+        """Node ids sorted by time (computed once; the network is complete when asked)."""
+        if self._time_order is None:
+            times = [0] * len(self.nodes)
+            for (_, _, t), n in self.nodes.items():
+                times[n] = t
+            self._time_order = sorted(range(len(self.nodes)), key=times.__getitem__)
+        return self._time_order
 
 
 def layers_of(instance: Instance, agv_id: str, tasks: tuple[str, ...]) -> list[Layer]:

@@ -39,29 +39,11 @@ class _Reservations:
         self.parked[positions[-1]] = len(positions) - 1
 
 
-_ORDERS: dict[int, tuple[AGVNetwork, list[int]]] = {}
-
-
-def _time_order(net: AGVNetwork) -> list[int]:
-    """Node ids sorted by time (cached per network object)."""
-    cached = _ORDERS.get(id(net))
-    if cached is not None and cached[0] is net:
-        return cached[1]
-    times = [0] * len(net.nodes)
-    for (_, _, t), n in net.nodes.items():
-        times[n] = t
-    order = sorted(range(len(net.nodes)), key=times.__getitem__)
-    if len(_ORDERS) > 16:
-        _ORDERS.clear()  # keep only the networks of the current scenario
-    _ORDERS[id(net)] = (net, order)
-    return order
-
-
 def _earliest_route(
     net: AGVNetwork, res: _Reservations, depots_later: set[Cell], hold: int = 0
 ) -> tuple[list[Cell], list[Event]] | None:
     """Earliest-finishing route avoiding the reservations (dynamic programming over time)."""
-    order = _time_order(net)
+    order = net.time_order()
     pred: dict[int, int] = {net.source: -1}
     best: tuple[int, int] | None = None
     for n in order:
