@@ -17,9 +17,10 @@ pytestmark = pytest.mark.solver
 
 
 def test_later_levels_on_shrunk_deadlines_keep_the_optimum(tiny, monkeypatch):
-    """Without a planning schedule (nor a joint-state search one) the first model is generous (bound + slack); once G1 is known
-    the later levels run on the containment deadlines of G1 (fewer arcs) and find the same
-    lexicographic optimum as on the first model, with a valid schedule."""
+    """Without a planning schedule (nor a joint-state search one) the first model is generous
+    (bound + slack); once G1 is known the later levels run on the containment deadlines of G1
+    (fewer arcs) and find the same lexicographic optimum as on the first model, with a valid
+    schedule."""
     monkeypatch.setattr(upper, "prioritized_schedule", lambda *args, **kwargs: None)
     monkeypatch.setattr(joint, "probe_scenario", lambda *args, **kwargs: None)
     scenario = Scenario.from_key(tiny, "A1:K3|A2:K1,K2")
