@@ -178,14 +178,21 @@ def test_ctrl_c_stops_cleanly_and_the_rerun_completes(tiny_run, tmp_path):
     assert front_vectors(out) == front_vectors(tiny_run)
 
 
+def test_bad_scheduler_gives_one_line(capsys, tmp_path):
+    """A scheduler that cannot be reached exits 1 with one line naming the option."""
+    assert main(["solve", str(TINY), "--out", str(tmp_path), "--scheduler", "bogus://x"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "--scheduler" in err
+
+
 @pytest.mark.parametrize("argv, field", [(["--workers", "-1"], "--workers"),
                                          (["--time-limit", "0"], "--time-limit"),
-                                         (["--scheduler", "bogus://x"], "--scheduler")])
-def test_bad_options_give_one_line(argv, field, capsys, tmp_path):
-    """Bad option values exit 1 with one line naming the option, no traceback."""
-    assert main(["solve", str(TINY), "--out", str(tmp_path), *argv]) == 1
-    err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and field in err
+                                         (["--time-limit", "nan"], "--time-limit")])
+def test_bad_numbers_are_usage_errors(argv, field, capsys, tmp_path):
+    """Out-of-range numbers are refused by the parser (exit 2) naming the option."""
+    with pytest.raises(SystemExit) as exc:
+        main(["solve", str(TINY), "--out", str(tmp_path), *argv])
+    assert exc.value.code == 2 and field in capsys.readouterr().err
 
 
 def test_missing_instance_file(capsys, tmp_path):

@@ -1,6 +1,7 @@
 """The ``matec`` command line: thin wrappers, everything real lives in the library.
 
-Exit codes: 0 ok, 1 invalid input or a failed validation, 2 usage error, 130 interrupted.
+Exit codes: :class:`matec.errors.ExitCode` (0 ok, 1 invalid input, work too large or a failed
+validation, 2 usage error, 3 finished but not proven optimal, 130 interrupted).
 """
 
 from __future__ import annotations
@@ -13,7 +14,8 @@ from collections.abc import Sequence
 
 from matec import __version__
 from matec.commands import COMMAND_MODULES
-from matec.errors import MatecError
+from matec.display import safe
+from matec.errors import ExitCode, MatecError
 
 EPILOG = """\
 typical session:
@@ -22,7 +24,9 @@ typical session:
   matec solve instances/paper-10x10-5t-3a.json --out out/   the exact Pareto front
   matec schedule check out/front-1.json instances/paper-10x10-5t-3a.json
 
-Every command takes --help. Instances are JSON files (see README, 'Instance format')."""
+Every command takes --help. Instances are JSON files (README section 'Instances',
+docs/instance-format.md). Exit codes: 0 ok, 1 invalid input or work too large, 2 usage error,
+3 finished but not proven optimal, 130 interrupted (README section 'Limits')."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -53,19 +57,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not hasattr(args, "func"):
         parser.print_help()
-        return 2
+        return ExitCode.USAGE
     try:
         return int(args.func(args) or 0)
     except MatecError as exc:
-        print(f"matec: error: {exc}", file=sys.stderr)
-        return 1
+        print(f"matec: error: {safe(exc)}", file=sys.stderr)
+        return ExitCode.INVALID
     except KeyboardInterrupt:
         print("matec: interrupted (results written so far are kept)", file=sys.stderr)
-        return 130
+        return ExitCode.INTERRUPTED
     except BrokenPipeError:  # e.g. `matec relax ... | head`: the reader left, nothing to report
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # so the final flush at exit cannot fail again
-        return 0
+        return ExitCode.OK
 
 
 if __name__ == "__main__":

@@ -7,6 +7,8 @@ line on stderr and exit code 1, never a traceback.
 
 from __future__ import annotations
 
+from enum import IntEnum
+
 
 class MatecError(Exception):
     """Base class of every error matec raises on purpose."""
@@ -19,3 +21,18 @@ class MatecInputError(MatecError, ValueError):
         self.field = field
         self.reason = reason
         super().__init__(f"{field}: {reason}")
+
+
+class ExitCode(IntEnum):
+    """The exit codes of the ``matec`` command (the README's "Limits" section lists them)."""
+
+    OK = 0
+    """Finished; every result it reports is proven (or needs no proof)."""
+    INVALID = 1
+    """Invalid input, work too large, or a failed validation: one line naming the reason."""
+    USAGE = 2
+    """Usage error: unknown command or option, missing or malformed argument."""
+    UNPROVEN = 3
+    """Finished with a valid result that is not proven optimal (a solver time limit was hit)."""
+    INTERRUPTED = 130
+    """Interrupted (Ctrl-C); everything already computed is kept."""

@@ -124,12 +124,19 @@ class Grid:
     @cached_property
     def neighbour_table(self) -> tuple[tuple[int, ...], ...]:
         """Indices of the non-obstacle 4-neighbours of every cell, by :meth:`index`."""
-        table = []
-        for y in range(self.height):
-            for x in range(self.width):
-                table.append(tuple(self.index(n) for n in self.neighbours((x, y))
-                                   if self.rows[n[1]][n[0]] != CellKind.OBSTACLE.value))
-        return tuple(table)
+        h, w = self.height, self.width
+        index = np.arange(h * w).reshape(h, w)
+        open_cell = self._kinds != CellKind.OBSTACLE.value
+        columns = []  # per step: the neighbour's index, or -1 (off the grid or an obstacle)
+        for dx, dy in STEPS:
+            target = np.full((h, w), -1)
+            ys = slice(max(0, -dy), h - max(0, dy))
+            xs = slice(max(0, -dx), w - max(0, dx))
+            ny = slice(max(0, dy), h - max(0, -dy))
+            nx = slice(max(0, dx), w - max(0, -dx))
+            target[ys, xs] = np.where(open_cell[ny, nx], index[ny, nx], -1)
+            columns.append(target.ravel().tolist())
+        return tuple(tuple(n for n in row if n >= 0) for row in zip(*columns, strict=True))
 
     def distances_flat(self, source: Cell) -> list[int]:
         """:meth:`distances_from` as a flat list by :meth:`index` (the fast path for searches)."""

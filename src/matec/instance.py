@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from functools import cached_property
@@ -22,6 +21,21 @@ from matec.grid import GRID_CHARS, UNREACHABLE, Cell, CellKind, Grid
 
 FORMAT = "matec-instance/1"
 ENERGY_MODELS = ("per_second", "per_metre")
+
+# Bounds on sizes and parameters (also in the JSON Schema and the README's "Limits"): beyond them
+# the solvers' numbers overflow, or a single BFS over the grid takes more than seconds.
+#: Largest number of grid cells (rows x columns).
+MAX_GRID_CELLS = 250_000
+#: Largest number of rows, and of columns.
+MAX_GRID_SIDE = 5_000
+#: Largest lift, station or release time in seconds.
+MAX_SERVICE_SECONDS = 10_000
+#: Largest energy rate in J per second (per metre under ``per_metre``).
+MAX_ENERGY_RATE = 1_000_000
+#: Largest number of tasks, of AGVs and of workstations.
+MAX_TASKS = 10_000
+MAX_AGVS = 1_000
+MAX_WORKSTATIONS = 1_000
 
 
 @dataclass(frozen=True)
@@ -137,7 +151,7 @@ class Instance:
 def _check_cell_on_grid(grid: Grid, cell: Cell, where: str) -> None:
     if not grid.contains(cell):
         raise MatecInputError(
-            where, f"cell {list(cell)} is off the {grid.width}x{grid.height} grid"
+            where, f"cell {list(cell)} is off the {grid.height}x{grid.width} (rows x columns) grid"
         )
 
 
@@ -169,14 +183,20 @@ def _check_parameters(p: Parameters) -> None:
                 f"parameters.{name}",
                 f"must be a positive whole number of seconds, got {_show(value)}",
             )
+        if value > MAX_SERVICE_SECONDS:
+            raise MatecInputError(
+                f"parameters.{name}", f"must be at most {MAX_SERVICE_SECONDS} s, got {_show(value)}"
+            )
     for name in ("energy_loaded", "energy_unloaded"):
         value = getattr(p, name)
         if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
             raise MatecInputError(
                 f"parameters.{name}", f"must be a positive number, got {_show(value)}"
             )
-        if not math.isfinite(value):
-            raise MatecInputError(f"parameters.{name}", f"must be finite, got {value!r}")
+        if not value <= MAX_ENERGY_RATE:  # exact for huge integers; also catches inf
+            raise MatecInputError(
+                f"parameters.{name}", f"must be at most {MAX_ENERGY_RATE} J/s, got {_show(value)}"
+            )
     if p.energy_model not in ENERGY_MODELS:
         raise MatecInputError(
             "parameters.energy_model",
@@ -192,11 +212,16 @@ def validate(inst: Instance) -> None:
     grid = inst.grid
     if not isinstance(inst.name, str) or not inst.name:
         raise MatecInputError("name", "must be a non-empty string")
+    check_grid_size(grid.height, grid.width)
     _check_parameters(inst.parameters)
     seen: dict[str, str] = {}
     _check_ids(inst.workstations, "workstations", seen)
     _check_ids(inst.agvs, "agvs", seen)
     _check_ids(inst.tasks, "tasks", seen)
+    for items, where, most in ((inst.workstations, "workstations", MAX_WORKSTATIONS),
+                               (inst.agvs, "agvs", MAX_AGVS), (inst.tasks, "tasks", MAX_TASKS)):
+        if len(items) > most:
+            raise MatecInputError(where, f"at most {most} are supported, got {len(items)}")
     if not inst.workstations:
         raise MatecInputError("workstations", "at least one workstation is needed")
     if not inst.agvs:
@@ -397,10 +422,19 @@ def _parse_aisles(data: Any) -> dict[Cell, str]:
     return labels
 
 
+def check_grid_size(rows: int, columns: int, where: str = "grid") -> None:
+    """Refuse grids beyond :data:`MAX_GRID_SIDE` rows or columns or :data:`MAX_GRID_CELLS` cells."""
+    if rows > MAX_GRID_SIDE or columns > MAX_GRID_SIDE or rows * columns > MAX_GRID_CELLS:
+        raise MatecInputError(
+            where, f"{rows}x{columns} (rows x columns) is too large: at most {MAX_GRID_SIDE:,} "
+            f"rows and columns and {MAX_GRID_CELLS:,} cells are supported")
+
+
 def _parse_grid(data: Any) -> Grid:
     _expect(data, list, "grid", "a list of strings (rows)")
     if not data:
         raise MatecInputError("grid", "must have at least one row")
+    check_grid_size(len(data), len(data[0]) if isinstance(data[0], str) else 0)
     for i, row in enumerate(data):
         _expect(row, str, f"grid[{i}]", "a string")
         bad = sorted(set(row) - GRID_CHARS)

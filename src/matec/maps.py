@@ -30,7 +30,7 @@ import numpy as np
 
 from matec.errors import MatecInputError
 from matec.grid import UNREACHABLE, Cell, CellKind, Grid
-from matec.instance import AGV, Instance, Parameters, Task, Workstation
+from matec.instance import AGV, Instance, Parameters, Task, Workstation, check_grid_size
 
 MOVINGAI_FREE = frozenset(".GS")
 MOVINGAI_BLOCKED = frozenset("@OTW")
@@ -146,6 +146,7 @@ def parse_movingai(text: str, *, source: str = "map", border_as_obstacle: bool =
     height, width = header["height"], header["width"]
     if height == 0 or width == 0:
         raise MatecInputError(f"{source}:header", "height and width must be positive")
+    check_grid_size(height, width, f"{source}:header")
     raw = _grid_rows(lines, i, height, width, MOVINGAI_FREE | MOVINGAI_BLOCKED, source)
     rows = _convert(raw, MOVINGAI_FREE, border_as_obstacle)
     return MapGrid(Path(source).stem, Grid(tuple(rows)), meta={"height": height, "width": width})
@@ -164,6 +165,7 @@ def parse_kiva(text: str, *, source: str = "map", border_as_obstacle: bool = Tru
     width = _int_field(size[1], f"{source}:line 1", "cols")
     if height == 0 or width == 0:
         raise MatecInputError(f"{source}:line 1", "rows and cols must be positive")
+    check_grid_size(height, width, f"{source}:line 1")
     endpoints = _int_field(lines[1], f"{source}:line 2", "number of endpoints")
     robots = _int_field(lines[2], f"{source}:line 3", "number of robots")
     time_limit = _int_field(lines[3], f"{source}:line 4", "time limit")
@@ -284,7 +286,8 @@ def _with_stations(grid: Grid, stations: Sequence[Cell]) -> Grid:
     for i, (x, y) in enumerate(stations):
         where = f"workstations[{i}]"
         if not grid.contains((x, y)):
-            raise MatecInputError(where, f"cell {[x, y]} is off the {grid.width}x{grid.height} map")
+            raise MatecInputError(where, f"cell {[x, y]} is off the {grid.height}x{grid.width} "
+                                  "(rows x columns) map")
         if rows[y][x] != CellKind.FREE.value:
             raise MatecInputError(where, f"cell {[x, y]} is not a free cell of the map")
         rows[y][x] = CellKind.WORKSTATION.value

@@ -61,6 +61,10 @@ def energy_of_seconds(loaded_seconds: float, unloaded_seconds: float, loaded_rat
     return loaded_rate * loaded_seconds + unloaded_rate * unloaded_seconds
 
 
+#: Largest weight of a weighted objective: larger ones make the MILP's coefficients meaningless.
+MAX_WEIGHT = 1e6
+
+
 def normalise_weights(weights: Mapping[str, float] | None,
                       objective: str | None = None) -> dict[str, float]:
     """Weights on all of G1..G4 from a partial mapping, or a unit weight on one objective.
@@ -78,7 +82,11 @@ def normalise_weights(weights: Mapping[str, float] | None,
     if unknown:
         raise MatecInputError("weights", f"unknown objective(s) {sorted(unknown)}")
     out = {name: float(weights.get(name, 0.0)) for name in OBJECTIVE_NAMES}
-    if any(w < 0 for w in out.values()) or not any(out.values()):
+    for name, w in out.items():
+        if not 0 <= w <= MAX_WEIGHT:  # also rejects NaN
+            raise MatecInputError("weights", f"{name}={w:g}: a weight is a finite number "
+                                  f"between 0 and {MAX_WEIGHT:g}")
+    if not any(out.values()):
         raise MatecInputError("weights", "weights must be >= 0 and not all zero")
     return out
 

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from matec.display import number
 from matec.errors import MatecInputError
 from matec.grid import Cell, CellKind
 from matec.instance import Instance
@@ -114,7 +115,7 @@ class ValidationReport:
     def summary(self) -> str:
         """Human-readable verdict, one violation per line."""
         head = "valid" if self.ok else f"INVALID: {len(self.violations)} violation(s)"
-        objs = "  ".join(f"{k}={v:g}" for k, v in self.objectives.as_dict().items())
+        objs = "  ".join(f"{k}={number(v)}" for k, v in self.objectives.as_dict().items())
         return "\n".join([f"{head}; recomputed {objs}", *map(str, self.violations)])
 
 
@@ -564,5 +565,6 @@ def validate_schedule(schedule: Schedule, instance: Instance) -> ValidationRepor
             OBJECTIVE_NAMES, schedule.objectives.as_tuple(), objectives.as_tuple(), strict=True
         ):
             if not abs(stated - real) <= OBJECTIVE_TOLERANCE * max(1.0, abs(real)):  # NaN too
-                out.append(Violation("objective", f"{name} stated {stated:g}, recomputed {real:g}"))
+                out.append(Violation(
+                    "objective", f"{name} stated {number(stated)}, recomputed {number(real)}"))
     return ValidationReport(out, objectives, times, energies)

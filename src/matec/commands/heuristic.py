@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from matec.commands.arguments import nonnegative_int
+
 ALGORITHMS = ("nsga2", "alns")
 VARIANTS = ("improved", "benchmark")
 EVALUATORS = ("relaxation", "planner", "milp")
@@ -29,7 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(default relaxation)")
     search.add_argument("--budget", default="500evals",
                         help="500evals (reproducible) or 60s / 2m (wall time) (default 500evals)")
-    search.add_argument("--seed", type=int, required=True, help="random seed")
+    search.add_argument("--seed", type=nonnegative_int, required=True, help="random seed")
     output = parser.add_argument_group("output")
     output.add_argument("--out", metavar="DIR",
                         help="write front.csv, run.json and one schedule JSON per front point")

@@ -5,9 +5,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from matec.commands.arguments import nonnegative_int, positive_int
+from matec.display import count, safe
 from matec.instance import Instance, dumps_instance, load_instance
 
-LEGEND = "legend: . free  P pod  W workstation  # obstacle  1-9 AGV depot  a-z task pod"
+DEPOT_MARKS = "123456789"
+TASK_MARKS = "abcdefghijklmnopqrstuvwxyz"
+MORE_DEPOTS, MORE_TASKS = "@", "*"  # every depot / task past the marks above
+LEGEND = (f"legend: . free  P pod  W workstation  # obstacle  1-9 AGV depot ({MORE_DEPOTS} after "
+          f"9)  a-z task pod ({MORE_TASKS} after z; the key gives each one's cell)")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -27,33 +33,46 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Shelves next to free cells become pods; workstations and depots are placed "
         "by a seeded rule (Kiva: on 'r' cells), tasks drawn among the reachable pods.")
     imp.add_argument("map", help="MovingAI .map file or RHCR Kiva map")
-    imp.add_argument("--tasks", type=int, required=True, help="number of tasks (pods to fetch)")
-    imp.add_argument("--agvs", type=int, default=3, help="number of AGVs (default %(default)s)")
-    imp.add_argument("--stations", type=int, default=2,
+    imp.add_argument("--tasks", type=positive_int, required=True,
+                     help="number of tasks (pods to fetch)")
+    imp.add_argument("--agvs", type=positive_int, default=3,
+                     help="number of AGVs (default %(default)s)")
+    imp.add_argument("--stations", type=positive_int, default=2,
                      help="number of workstations (default %(default)s)")
-    imp.add_argument("--seed", type=int, default=0, help="placement seed (default %(default)s)")
+    imp.add_argument("--seed", type=nonnegative_int, default=0,
+                     help="placement seed (default %(default)s)")
     imp.add_argument("--name", help="instance name (default: the map's file name)")
     imp.add_argument("--out", metavar="FILE", help="write here (default: print the JSON)")
     imp.set_defaults(func=run_import)
 
 
+def grid_size(inst: Instance) -> str:
+    """``21x47 grid`` in the instance names' order: rows x columns."""
+    return f"{inst.grid.height}x{inst.grid.width} grid"
+
+
 def summary(inst: Instance) -> str:
     """One line of counts."""
     p = inst.parameters
-    return (f"{inst.name}: {inst.grid.width}x{inst.grid.height} grid, {len(inst.tasks)} tasks, "
-            f"{len(inst.agvs)} AGVs, {len(inst.workstations)} workstations, energy model "
-            f"{p.energy_model}, return_to_depot={str(p.return_to_depot).lower()}")
+    return (f"{safe(inst.name)}: {grid_size(inst)}, {count(len(inst.tasks), 'task')}, "
+            f"{count(len(inst.agvs), 'AGV')}, {count(len(inst.workstations), 'workstation')}, "
+            f"energy model {p.energy_model}, return_to_depot={str(p.return_to_depot).lower()}")
+
+
+def _mark(i: int, marks: str, more: str) -> str:
+    return marks[i] if i < len(marks) else more
 
 
 def ascii_picture(inst: Instance) -> str:
     """The grid with AGV depots as digits and task pods as letters, plus a key."""
-    marks = {a.start: str(i + 1)[-1] for i, a in enumerate(inst.agvs)}
-    letters = "abcdefghijklmnopqrstuvwxyz"
-    marks.update({k.pod: letters[i % 26] for i, k in enumerate(inst.tasks)})
+    depots = [_mark(i, DEPOT_MARKS, MORE_DEPOTS) for i in range(len(inst.agvs))]
+    tasks = [_mark(i, TASK_MARKS, MORE_TASKS) for i in range(len(inst.tasks))]
+    marks = {a.start: m for a, m in zip(inst.agvs, depots, strict=True)}
+    marks.update({k.pod: m for k, m in zip(inst.tasks, tasks, strict=True)})
     lines = [inst.grid.render(marks), LEGEND]
-    lines += [f"  {str(i + 1)[-1]} = {a.id} at {list(a.start)}" for i, a in enumerate(inst.agvs)]
-    lines += [f"  {letters[i % 26]} = {k.id} at {list(k.pod)}, aisle {inst.aisle_of(k.id)}"
-              for i, k in enumerate(inst.tasks)]
+    lines += [f"  {m} = {a.id} at {list(a.start)}" for a, m in zip(inst.agvs, depots, strict=True)]
+    lines += [f"  {m} = {k.id} at {list(k.pod)}, aisle {safe(inst.aisle_of(k.id))}"
+              for k, m in zip(inst.tasks, tasks, strict=True)]
     lines += [f"  W {w.id} at {list(w.cell)}" for w in inst.workstations]
     return "\n".join(lines)
 

@@ -4,8 +4,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
-from matec.objectives import parse_weights
+from matec.commands.arguments import (
+    fraction,
+    nonempty_text,
+    positive_int,
+    positive_seconds,
+    weights,
+)
+from matec.commands.progress import heartbeat
+from matec.display import number
+from matec.errors import ExitCode
 
 OBJECTIVE_CHOICES = ("lex", "weighted", "front", "G1", "G2", "G3", "G4")
 
@@ -22,6 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--scenario",
         required=True,
+        type=nonempty_text,
         metavar="KEY",
         help='task lists per AGV, e.g. "A1:K2,K5|A2:K1|A3:K3,K4"',
     )
@@ -38,7 +49,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="lex (G1, G3, G2, G4; default), weighted (needs --weights), front "
         "(exact non-dominated set, see --front-objectives) or one objective",
     )
-    parser.add_argument("--weights", metavar="G1=W,...", help="weights for --objective weighted")
+    parser.add_argument("--weights", type=weights, metavar="G1=W,...",
+                        help="weights for --objective weighted")
     parser.add_argument(
         "--front-objectives",
         default="G1,G2,G3,G4",
@@ -53,13 +65,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--time-limit",
-        type=float,
+        type=positive_seconds,
         default=60.0,
         metavar="S",
         help="seconds per solver call (default 60)",
     )
-    parser.add_argument("--mip-gap", type=float, default=0.0, help="relative MIP gap (default 0)")
-    parser.add_argument("--threads", type=int, default=1, help="solver threads (default 1)")
+    parser.add_argument("--mip-gap", type=fraction, default=0.0,
+                        help="relative MIP gap (default 0)")
+    parser.add_argument("--threads", type=positive_int, default=1,
+                        help="solver threads (default 1)")
     parser.add_argument(
         "--presolve",
         choices=("off", "on", "choose"),
@@ -91,7 +105,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _export(instance, scenario, formulation: str, path: str,  # type: ignore[no-untyped-def]
-            relaxation: str = "auto") -> None:
+            relaxation: str = "auto", as_json: bool = False) -> None:
     """Write the model at the deadlines the solve would start from."""
     from matec.milp import horizon as hz
     from matec.milp.formulation import get_builder
@@ -109,7 +123,8 @@ def _export(instance, scenario, formulation: str, path: str,  # type: ignore[no-
     )
     ObjectiveTerms(built).set_objective({"G1": 1.0})
     export_model(built.model, path)
-    print(f"model written to {path} (objective G1, deadlines {deadlines})")
+    print(f"model written to {path} (objective G1, deadlines {deadlines})",
+          file=sys.stderr if as_json else sys.stdout)
 
 
 def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def]
@@ -132,7 +147,8 @@ def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def
     print(f"certificate  {result.certificate}")
     if result.objectives:
         o = result.objectives
-        print(f"objectives   G1={o.G1:g} s  G2={o.G2:g} s  G3={o.G3:g} J  G4={o.G4:g} J")
+        print(f"objectives   G1={number(o.G1)} s  G2={number(o.G2)} s  G3={number(o.G3)} J  "
+              f"G4={number(o.G4)} J")
     s = result.stats
     keys = (
         "variables",
@@ -155,8 +171,17 @@ def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def
     print(f"horizon      {result.horizon}  gap {result.gap}")
 
 
+def exit_code(statuses: list[str]) -> ExitCode:
+    """OK when every solve is proven optimal, UNPROVEN when one hit a limit, else INVALID."""
+    if statuses and all(s == "optimal" for s in statuses):
+        return ExitCode.OK
+    if any(s == "time_limit" for s in statuses):
+        return ExitCode.UNPROVEN
+    return ExitCode.INVALID
+
+
 def run(args: argparse.Namespace) -> int:
-    """Solve and report; exit 0 when a schedule was found, 2 when none was."""
+    """Solve and report; the exit code says whether the result is proven (:func:`exit_code`)."""
     from matec.instance import load_instance
     from matec.milp.formulation import SolverSettings
     from matec.milp.solve import solve_scenario, solve_scenario_front
@@ -176,31 +201,35 @@ def run(args: argparse.Namespace) -> int:
         relaxation=args.relaxation,
     )
     if args.lp:
-        _export(instance, scenario, args.formulation, args.lp, settings.relaxation)
+        _export(instance, scenario, args.formulation, args.lp, settings.relaxation, args.json)
+    note = sys.stderr if args.json else sys.stdout  # with --json stdout holds only the JSON
+    what = f"MILP of {scenario.key} (time limit {args.time_limit:g} s per solver call)"
     if args.objective == "front":
         names = tuple(n.strip() for n in args.front_objectives.split(","))
-        results = solve_scenario_front(
-            instance, scenario, objectives=names, settings=settings, formulation=args.formulation
-        )
+        with heartbeat(what):
+            results = solve_scenario_front(
+                instance, scenario, objectives=names, settings=settings,
+                formulation=args.formulation)
         for i, r in enumerate(results, 1):
-            print(f"--- point {i} of {len(results)}")
+            print(f"--- point {i} of {len(results)}", file=note)
             _print_result(r, args.json)
             if args.out and r.schedule is not None:
                 stem, dot, ext = args.out.rpartition(".")
                 path = f"{stem}-{i}.{ext}" if dot else f"{args.out}-{i}"
                 save_schedule(r.schedule, path)
-                print(f"schedule     {path}")
-        return 0 if any(r.schedule for r in results) else 2
-    result = solve_scenario(
-        instance,
-        scenario,
-        formulation=args.formulation,
-        objective=args.objective,
-        settings=settings,
-        weights=parse_weights(args.weights) if args.weights else None,
-    )
+                print(f"schedule     {path}", file=note)
+        return exit_code([r.status for r in results])
+    with heartbeat(what):
+        result = solve_scenario(
+            instance,
+            scenario,
+            formulation=args.formulation,
+            objective=args.objective,
+            settings=settings,
+            weights=args.weights,
+        )
     _print_result(result, args.json)
     if args.out and result.schedule is not None:
         save_schedule(result.schedule, args.out)
-        print(f"schedule     {args.out}")
-    return 0 if result.schedule is not None else 2
+        print(f"schedule     {args.out}", file=note)
+    return exit_code([result.status])

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from matec.commands.arguments import nonempty_text
+from matec.display import number
 from matec.heuristics.priority import RULES
 from matec.instance import Instance, load_instance
 from matec.scenario import Scenario
@@ -19,7 +21,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "and a priority rule; validate the schedule, print G1..G4 and each AGV's wasted time "
         "and energy against its collision-free route.")
     parser.add_argument("instance", help="instance JSON file")
-    parser.add_argument("--scenario", metavar="KEY",
+    parser.add_argument("--scenario", metavar="KEY", type=nonempty_text,
                         help="task lists per AGV, e.g. 'A1:K2,K5|A2:K1|A3:K3,K4' (default: "
                         "round-robin, task i to AGV i mod #AGVs)")
     parser.add_argument("--rule", choices=sorted(RULES), default="energy",
@@ -66,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
         "wasted_energy_J": result.wasted_energy,
     })
     table.index.name = "AGV"
-    print(table.to_string())
+    print(table.to_string(float_format=number))
     stats = result.stats
     print(f"conflicts {stats['conflicts']}, reorders {stats['reorders']}, in-aisle back-outs "
           f"{stats['backouts']}, deadlocks {stats['deadlocks']}, A* searches {stats['searches']}")

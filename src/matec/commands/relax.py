@@ -5,6 +5,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from matec.commands.arguments import (
+    nonnegative_int,
+    positive_finite_float,
+    positive_seconds,
+    weights,
+)
+from matec.display import number
 from matec.errors import MatecInputError
 from matec.objectives import OBJECTIVE_NAMES
 
@@ -27,9 +34,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--csv", metavar="PATH", help="write all scenarios with G1..G4 as CSV")
     parser.add_argument("--parquet", metavar="PATH",
                         help="write all scenarios as Parquet (needs pyarrow)")
-    parser.add_argument("--top", type=int, default=20, metavar="N",
+    parser.add_argument("--top", type=nonnegative_int, default=20, metavar="N",
                         help="front rows to print (default 20)")
-    parser.add_argument("--limit", type=float, default=None, metavar="COUNT",
+    parser.add_argument("--limit", type=positive_finite_float, default=None, metavar="COUNT",
                         help="largest scenario count to enumerate (default 5e6)")
     parser.add_argument("--capacity", action="store_true",
                         help="tighter bounds: add the workstations' capacity (one AGV at a time; "
@@ -40,9 +47,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                          "enumerating")
     routing.add_argument("--objective", choices=OBJECTIVE_NAMES, default=None,
                          help="minimise one objective (default G1)")
-    routing.add_argument("--weights", metavar="G1=W,...", default=None,
+    routing.add_argument("--weights", type=weights, metavar="G1=W,...", default=None,
                          help="minimise a weighted sum, e.g. G1=1,G2=2")
-    routing.add_argument("--time-limit", type=float, default=5.0, metavar="S",
+    routing.add_argument("--time-limit", type=positive_seconds, default=5.0, metavar="S",
                          help="routing search time in seconds (default 5)")
     parser.set_defaults(func=run)
 
@@ -63,17 +70,17 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
 def run_routing(args: argparse.Namespace, instance) -> int:
     """Routing mode: one scalarisation, its scenario and recomputed bound."""
-    from matec.objectives import parse_weights
     from matec.relaxation.routing import solve_relaxation
 
-    weights = parse_weights(args.weights) if args.weights else None
+    weights = args.weights
     result = solve_relaxation(instance, weights=weights, objective=args.objective,
                               time_limit=args.time_limit, allow_idle=args.idle)
     shown = " + ".join(f"{w:g}*{k}" for k, w in result.weights.items() if w)
     print(f"routing relaxation of {instance.name}: minimise {shown} "
           f"(guided local search, {result.seconds:.1f} s; a heuristic optimum)")
     print(f"scenario  {result.scenario.key}")
-    print("bound     " + "  ".join(f"{k}={v:g}" for k, v in result.objectives.as_dict().items()))
+    print("bound     " + "  ".join(f"{k}={number(v)}"
+                                  for k, v in result.objectives.as_dict().items()))
     return 0
 
 
@@ -100,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
     """Enumerate, evaluate, print the front and write the table on request."""
     from matec.instance import load_instance
     from matec.pareto import distinct_count, front_table
-    from matec.relaxation.enumerate import ENUMERATION_LIMIT, count_for
+    from matec.relaxation.workload import ENUMERATION_LIMIT, check_enumerable
 
     instance = load_instance(args.file)
     _check_outputs(args)
@@ -109,13 +116,12 @@ def run(args: argparse.Namespace) -> int:
     idle = instance.parameters.allow_idle_agvs if args.idle is None else args.idle
     if not idle and len(instance.tasks) < len(instance.agvs):
         raise MatecInputError("--idle", "fewer tasks than AGVs: use --idle")
-    count = count_for(instance, idle)
-    limit = ENUMERATION_LIMIT if args.limit is None else args.limit
-    if count > limit:
-        raise MatecInputError(
-            "relax", f"{len(instance.tasks)} tasks / {len(instance.agvs)} AGVs give {count:,} "
-            f"scenarios, more than the limit {limit:,.0f}; use `matec relax {args.file} --routing "
-            "[--objective G1|--weights G1=1,G2=1]` to solve the relaxation with OR-Tools instead")
+    work = check_enumerable(
+        instance, command="relax", capacity=args.capacity, allow_idle=idle,
+        limit=ENUMERATION_LIMIT if args.limit is None else args.limit,
+        instead=f"use `matec relax {args.file} --routing [--objective G1|--weights G1=1,G2=1]` "
+        "to solve the relaxation with OR-Tools instead")
+    count = work.scenarios
     table = _table_with_progress(instance, args, idle, count)
     if args.capacity:
         from matec.relaxation.capacity import tighten_table
@@ -130,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"non-dominated relaxation points: {points} ({len(front)} scenarios)")
     if args.top:
         shown = front.head(args.top)
-        print(shown.to_string(index=False, float_format=lambda v: f"{v:g}"))
+        print(shown.to_string(index=False, float_format=number))
         if len(front) > len(shown):
             print(f"... {len(front) - len(shown)} more (--top N)")
     if args.csv:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from matec.display import safe
+from matec.errors import ExitCode, MatecInputError
 from matec.instance import load_instance
 from matec.schedule import load_schedule, validate_schedule
 
@@ -22,7 +24,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run_check(args: argparse.Namespace) -> int:
-    """Print the validator's report."""
-    report = validate_schedule(load_schedule(args.schedule), load_instance(args.instance))
-    print(report.summary())
-    return 0 if report.ok else 1
+    """Print the validator's report (refuse a schedule of another instance)."""
+    schedule = load_schedule(args.schedule)
+    instance = load_instance(args.instance)
+    if schedule.instance and schedule.instance != instance.name:
+        raise MatecInputError(
+            "instance", f"{args.schedule} is a schedule of instance {schedule.instance!r}, not of "
+            f"{instance.name!r} ({args.instance}); check it against its own instance file")
+    report = validate_schedule(schedule, instance)
+    for line in report.summary().splitlines():
+        print(safe(line))
+    return ExitCode.OK if report.ok else ExitCode.INVALID

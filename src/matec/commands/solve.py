@@ -9,6 +9,8 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from matec.commands.arguments import nonnegative_int, positive_seconds
+
 if TYPE_CHECKING:
     from matec.milp.formulation import SolverSettings
     from matec.refine.evaluation import Evaluation
@@ -45,12 +47,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                      help="solve each scenario's own non-dominated set (epsilon-constraint) "
                      "instead of its lexicographic optimum: the result is the exact front of the "
                      "whole problem")
-    run.add_argument("--time-limit", type=float, metavar="S", default=EXACT_TIME_LIMIT,
+    run.add_argument("--time-limit", type=positive_seconds, metavar="S", default=EXACT_TIME_LIMIT,
                      help="time limit per MILP solver call in seconds (default "
                      f"{EXACT_TIME_LIMIT:g}: enough to prove the reference case's hardest "
                      "scenario on a 2-core machine); a solve that hits it is reported unproven")
     where = parser.add_argument_group("execution")
-    where.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="N",
+    where.add_argument("--workers", type=nonnegative_int, default=os.cpu_count() or 1, metavar="N",
                        help="local worker processes (default: number of CPUs; 0 = in this process)")
     where.add_argument("--scheduler", metavar="ADDR",
                        help="Dask distributed scheduler address, e.g. tcp://host:8786 (needs the "
@@ -61,6 +63,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "still stored)")
     where.add_argument("--no-picture", action="store_true", help="skip front.png")
     parser.set_defaults(func=run_solve)
+
+
+def instead_of_exact(path: str) -> str:
+    """What to run when an instance is too big for the exact front."""
+    return (f"for valid schedules run `matec plan {path}`, for an approximate front "
+            f"`matec heuristic {path} --seed 1`")
 
 
 def _settings(time_limit: float | None) -> SolverSettings:
@@ -74,18 +82,16 @@ def run_solve(args: argparse.Namespace) -> int:
     """Run the refinement, print the front and the counts, write the files."""
     from tqdm import tqdm
 
-    from matec.errors import MatecInputError
     from matec.instance import load_instance
     from matec.refine.algorithm import bound_table, solve_front
     from matec.refine.execute import ExecutorSpec
     from matec.refine.report import format_report, write_outputs
     from matec.refine.store import ResultStore
+    from matec.relaxation.workload import check_enumerable
 
     instance = load_instance(args.instance)
-    if args.workers < 0:
-        raise MatecInputError("--workers", f"must be >= 0, got {args.workers}")
-    if args.time_limit is not None and args.time_limit <= 0:
-        raise MatecInputError("--time-limit", f"must be positive, got {args.time_limit}")
+    check_enumerable(instance, command="solve", capacity=args.relaxation == "capacity",
+                     instead=instead_of_exact(args.instance))
     out = Path(args.out) if args.out else Path("out") / instance.name
     store_path = Path(args.store) if args.store else out / "results.sqlite"
     settings = _settings(args.time_limit)

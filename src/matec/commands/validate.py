@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from matec.commands.solve import EXACT_TIME_LIMIT
-from matec.errors import MatecInputError
+from matec.commands.arguments import nonnegative_int, positive_seconds
+from matec.commands.solve import EXACT_TIME_LIMIT, instead_of_exact
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -27,17 +27,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                       help="comma-separated: improved, benchmark (default both)")
     heur.add_argument("--budget", default="300evals",
                       help="per run: 500evals (reproducible) or 30s (wall time); default 300evals")
-    heur.add_argument("--seed", type=int, default=1, help="random seed of every run (default 1)")
+    heur.add_argument("--seed", type=nonnegative_int, default=1,
+                      help="random seed of every run (default 1)")
     heur.add_argument("--rule", choices=("energy", "arrival"), default="energy",
                       help="planner priority rule (default energy)")
     exact = parser.add_argument_group("exact front")
     exact.add_argument("--per-scenario-front", action="store_true",
                        help="exact front of the whole problem (each scenario's own "
                        "non-dominated set) instead of the scenarios' lexicographic optima")
-    exact.add_argument("--time-limit", type=float, metavar="S", default=EXACT_TIME_LIMIT,
+    exact.add_argument("--time-limit", type=positive_seconds, metavar="S", default=EXACT_TIME_LIMIT,
                        help=f"time limit per MILP solver call (default {EXACT_TIME_LIMIT:g}, as "
                        "for matec solve)")
-    exact.add_argument("--workers", type=int, default=0, metavar="N",
+    exact.add_argument("--workers", type=nonnegative_int, default=0, metavar="N",
                        help="worker processes for the MILP solves (default 0: in this process)")
     exact.add_argument("--store", metavar="PATH",
                        help="results store (default out/<instance name>/results.sqlite, the one "
@@ -56,13 +57,11 @@ def run(args: argparse.Namespace) -> int:
     from matec.instance import load_instance
     from matec.milp.formulation import SolverSettings
     from matec.refine.store import ResultStore
+    from matec.relaxation.workload import check_enumerable
     from matec.validate import validate_heuristics
 
     instance = load_instance(args.instance)
-    if args.time_limit is not None and args.time_limit <= 0:
-        raise MatecInputError("--time-limit", f"must be positive, got {args.time_limit}")
-    if args.workers < 0:
-        raise MatecInputError("--workers", f"must be >= 0, got {args.workers}")
+    check_enumerable(instance, command="validate", instead=instead_of_exact(args.instance))
     settings = SolverSettings() if args.time_limit is None else SolverSettings(
         time_limit=args.time_limit)
     home = Path("out") / instance.name

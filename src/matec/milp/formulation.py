@@ -56,6 +56,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
+from matec.display import number
 from matec.errors import MatecInputError
 
 if TYPE_CHECKING:
@@ -265,7 +266,7 @@ class MilpResult:
     def summary(self) -> str:
         """A few lines for people: status, objectives, certificate."""
         objs = (
-            "  ".join(f"{k}={v:g}" for k, v in self.objectives.as_dict().items())
+            "  ".join(f"{k}={number(v)}" for k, v in self.objectives.as_dict().items())
             if self.objectives
             else "no schedule"
         )

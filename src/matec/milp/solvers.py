@@ -216,6 +216,18 @@ def _starting_highs_class() -> type:
                     self._solver_model.setSolution(len(pairs), cols, vals)
             return super()._solve()
 
+        def _set_objective(self, obj):  # type: ignore[no-untyped-def]
+            # Pyomo passes an empty Hessian with every linear objective, and HiGHS prints a
+            # notice about it to the console: keep HiGHS quiet while the objective is set.
+            highs = self._solver_model
+            flag = highs.getOptionValue("output_flag")
+            flag = flag[-1] if isinstance(flag, tuple) else flag  # (status, value) in some versions
+            highs.setOptionValue("output_flag", False)
+            try:
+                super()._set_objective(obj)
+            finally:
+                highs.setOptionValue("output_flag", flag)
+
     return StartingHighs
 
 

@@ -49,6 +49,9 @@ from matec.travel import TravelGraph
 
 #: Largest number of (station choice, order) combinations evaluated per scenario by default.
 DEFAULT_MAX_COMBINATIONS = 200_000
+#: Largest number of combinations evaluated for a whole table where the bound is optional
+#: (about 50 s at the 400,000 per second measured on a 2-core machine).
+CAPACITY_WORK_LIMIT = 20_000_000
 #: Array elements per numpy block (scenarios x combinations), to bound memory.
 BLOCK_ELEMENTS = 2_000_000
 
@@ -254,6 +257,8 @@ def tighten_table(instance: Instance, table: pd.DataFrame,
     from matec.scenario import Scenario
 
     used = "mdtsp"
+    if relaxation == "auto" and not affordable_instance(instance):
+        relaxation = "mdtsp"  # decided from the counts alone, before reading any key
     if relaxation != "mdtsp" and len(table):
         costs = StationCosts.from_instance(instance)
         perms, counts = encode(costs.base, (Scenario.from_key(instance, k) for k in table["key"]))
@@ -270,6 +275,20 @@ def tighten_table(instance: Instance, table: pd.DataFrame,
 
 def affordable(costs: StationCosts, counts: np.ndarray,
                max_combinations: int = DEFAULT_MAX_COMBINATIONS) -> bool:
-    """True when no scenario of these compositions needs more than ``max_combinations``."""
-    return all(combinations_per_scenario(costs.n_stations, c) <= max_combinations
-               for c, _ in _by_composition(np.asarray(counts, dtype=np.int64)))
+    """True when no scenario of these compositions needs more than ``max_combinations`` and all
+    together need at most :data:`CAPACITY_WORK_LIMIT`."""
+    per = [(combinations_per_scenario(costs.n_stations, c), len(rows))
+           for c, rows in _by_composition(np.asarray(counts, dtype=np.int64))]
+    return (all(p <= max_combinations for p, _ in per)
+            and sum(p * n for p, n in per) <= CAPACITY_WORK_LIMIT)
+
+
+def affordable_instance(instance: Instance,
+                        max_combinations: int = DEFAULT_MAX_COMBINATIONS) -> bool:
+    """:func:`affordable` for all scenarios of the instance, from the counts alone."""
+    from matec.relaxation.workload import enumeration_work
+
+    work = enumeration_work(instance, capacity=True)
+    return (work.capacity_per_scenario is not None
+            and work.capacity_per_scenario <= max_combinations
+            and (work.capacity_combinations or 0) <= CAPACITY_WORK_LIMIT)

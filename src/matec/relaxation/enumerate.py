@@ -54,10 +54,10 @@ from .vectorised import (
     encode,
     evaluate_encoded,
 )
+from .workload import ENUMERATION_LIMIT
 
 METHODS = ("cpsat", "direct")
 CPSAT_MODELS = ("position", "circuit")
-ENUMERATION_LIMIT = 5_000_000  # beyond this the CLI suggests --routing
 DEFAULT_CHUNK = 1 << 15  # permutations per numpy block
 
 

@@ -1,0 +1,91 @@
+"""Argument types shared by every subcommand: numbers and texts are checked by the parser.
+
+Each function is an argparse ``type=``: it returns the parsed value or raises
+:class:`argparse.ArgumentTypeError`, which argparse turns into a usage error (exit 2) naming the
+option. NaN, infinities, negative counts and empty texts never reach the library.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+#: Largest time limit in seconds any option accepts (one week): beyond it a limit means nothing.
+MAX_SECONDS = 7 * 24 * 3600.0
+#: Largest count any option accepts (scenario limits, seeds).
+MAX_COUNT = 10**12
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def _whole(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+
+
+def positive_seconds(text: str) -> float:
+    """A time limit: a finite number of seconds > 0 and at most :data:`MAX_SECONDS`."""
+    value = _number(text)
+    if not 0 < value <= MAX_SECONDS:
+        raise argparse.ArgumentTypeError(f"must be > 0 and <= {MAX_SECONDS:.0f} s, got {text}")
+    return value
+
+
+def positive_finite_float(text: str) -> float:
+    """A finite number > 0 (at most :data:`MAX_COUNT`), e.g. a scenario limit such as 5e6."""
+    value = _number(text)
+    if not 0 < value <= MAX_COUNT:
+        raise argparse.ArgumentTypeError(f"must be > 0 and <= {MAX_COUNT:.0e}, got {text}")
+    return value
+
+
+def fraction(text: str) -> float:
+    """A finite number in [0, 1], e.g. a relative MIP gap."""
+    value = _number(text)
+    if not 0 <= value <= 1:
+        raise argparse.ArgumentTypeError(f"must be between 0 and 1, got {text}")
+    return value
+
+
+def nonnegative_int(text: str) -> int:
+    """A whole number >= 0 (at most :data:`MAX_COUNT`), e.g. a seed or a worker count."""
+    value = _whole(text)
+    if not 0 <= value <= MAX_COUNT:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """A whole number >= 1 (at most :data:`MAX_COUNT`), e.g. a number of tasks or threads."""
+    value = _whole(text)
+    if not 1 <= value <= MAX_COUNT:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text}")
+    return value
+
+
+def nonempty_text(text: str) -> str:
+    """A text that is not empty or blank, e.g. a scenario key."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must not be empty")
+    return text
+
+
+def weights(text: str) -> dict[str, float]:
+    """``G1=1,G3=0.001``: finite weights >= 0 on G1..G4, not all zero."""
+    from matec.errors import MatecInputError
+    from matec.objectives import parse_weights
+
+    try:
+        return parse_weights(text)
+    except MatecInputError as exc:
+        raise argparse.ArgumentTypeError(exc.reason) from None
