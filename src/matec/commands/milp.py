@@ -16,6 +16,8 @@ from matec.commands.arguments import (
 from matec.commands.progress import heartbeat
 from matec.display import number
 from matec.errors import ExitCode
+from matec.milp.formulation import SOLVERS
+from matec.search.joint import DEFAULT_MAX_STATES
 
 OBJECTIVE_CHOICES = ("lex", "weighted", "front", "G1", "G2", "G3", "G4")
 
@@ -59,9 +61,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--solver",
-        choices=("highs", "cpsat", "scip"),
+        choices=SOLVERS,
         default="highs",
-        help="MILP solver (default highs)",
+        help="MILP solver (default highs), or search: no MILP, the exact joint-state search "
+        "(small scenarios; lex or one objective; see --max-states)",
+    )
+    parser.add_argument(
+        "--max-states",
+        type=positive_int,
+        default=DEFAULT_MAX_STATES,
+        metavar="N",
+        help=f"--solver search refuses scenarios whose joint space may exceed N states "
+        f"(default {DEFAULT_MAX_STATES:,})",
     )
     parser.add_argument(
         "--time-limit",
@@ -109,13 +120,13 @@ def _export(instance, scenario, formulation: str, path: str,  # type: ignore[no-
     """Write the model at the deadlines the solve would start from."""
     from matec.milp import horizon as hz
     from matec.milp.formulation import get_builder
-    from matec.milp.solve import ObjectiveTerms
+    from matec.milp.handles import ObjectiveTerms
     from matec.milp.solvers import export_model
     from matec.milp.upper import prioritized_schedule
 
     hb = hz.HorizonBounds.of(instance, scenario, relaxation)
     start = prioritized_schedule(instance, scenario, 12)
-    deadlines = hz.containment_deadlines(hb, {"G1": 1.0}, start.objectives.G1) if start else None
+    deadlines = hz.containment_deadlines(hb, {"G1": 1.0}, start.values().G1) if start else None
     deadlines = deadlines or {a: hb.times[a] + 4 for a in hb.busy()}
     deadlines = {a: deadlines.get(a, 0) for a in hb.times}
     built = get_builder(formulation)(
@@ -125,6 +136,18 @@ def _export(instance, scenario, formulation: str, path: str,  # type: ignore[no-
     export_model(built.model, path)
     print(f"model written to {path} (objective G1, deadlines {deadlines})",
           file=sys.stderr if as_json else sys.stdout)
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Every file this run would write can be written (checked before the solve starts)."""
+    from matec.outputs import check_file
+
+    if args.out:
+        check_file(args.out, "--out")
+    if args.lp:
+        check_file(args.lp, "--lp", suffixes=(".lp", ".mps"))
+    if args.log:
+        check_file(args.log, "--log")
 
 
 def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def]
@@ -190,6 +213,7 @@ def run(args: argparse.Namespace) -> int:
 
     instance = load_instance(args.instance)
     scenario = Scenario.from_key(instance, args.scenario)
+    _check_outputs(args)
     settings = SolverSettings(
         solver=args.solver,
         time_limit=args.time_limit,
@@ -219,15 +243,22 @@ def run(args: argparse.Namespace) -> int:
                 save_schedule(r.schedule, path)
                 print(f"schedule     {path}", file=note)
         return exit_code([r.status for r in results])
-    with heartbeat(what):
-        result = solve_scenario(
-            instance,
-            scenario,
-            formulation=args.formulation,
-            objective=args.objective,
-            settings=settings,
-            weights=args.weights,
-        )
+    if args.solver == "search":
+        from matec.search.joint import solve_by_search
+
+        with heartbeat(f"joint-state search of {scenario.key}"):
+            result = solve_by_search(instance, scenario, objective=args.objective,
+                                     max_states=args.max_states)
+    else:
+        with heartbeat(what):
+            result = solve_scenario(
+                instance,
+                scenario,
+                formulation=args.formulation,
+                objective=args.objective,
+                settings=settings,
+                weights=args.weights,
+            )
     _print_result(result, args.json)
     if args.out and result.schedule is not None:
         save_schedule(result.schedule, args.out)

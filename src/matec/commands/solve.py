@@ -1,4 +1,4 @@
-"""``matec solve``: the exact Pareto front of an instance by two-stage refinement (issue 5)."""
+"""``matec solve``: the exact Pareto front of an instance by two-stage refinement."""
 
 from __future__ import annotations
 
@@ -6,10 +6,11 @@ import argparse
 import os
 import sys
 import time
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 from matec.commands.arguments import nonnegative_int, positive_seconds
+from matec.errors import ExitCode
+from matec.refine.methods import AUTO_ENUMERATION_LIMIT, Method
 
 if TYPE_CHECKING:
     from matec.milp.formulation import SolverSettings
@@ -31,11 +32,18 @@ def register(sub: argparse._SubParsersAction) -> None:
         "solve is stored at once; running the same command again resumes.",
     )
     parser.add_argument("instance", help="instance JSON file")
-    parser.add_argument("--out", metavar="DIR", help="output folder (default out/<instance name>)")
+    parser.add_argument("--out", metavar="DIR",
+                        help="output folder (default out/<instance name as a safe folder name>)")
     run = parser.add_argument_group("method")
-    run.add_argument("--method", choices=("algorithm1", "prune"), default="algorithm1",
-                     help="algorithm1: the paper's two stages (default); prune: bound order with "
-                     "pruning by every true point found (same front, fewer solves)")
+    run.add_argument("--method", choices=[m.value for m in Method], default=Method.AUTO,
+                     help="algorithm1: the paper's two stages; prune: bound order with pruning by "
+                     "every true point found (same front, fewer solves); bnb: branch-and-bound "
+                     "over partial assignments, no table of all scenarios (same front, memory "
+                     "bounded by the open nodes); auto (default): algorithm1 up to "
+                     f"{AUTO_ENUMERATION_LIMIT:,} scenarios, bnb beyond")
+    run.add_argument("--time-budget", type=positive_seconds, metavar="S",
+                     help="bnb only: stop after S seconds with the front found so far and the "
+                     "open nodes' certified lower bounds (summary.json: exact false, gap)")
     run.add_argument("--order", choices=("sum", "lex"), default="sum",
                      help="bound-and-prune order: sum of normalised bounds (default) or "
                      "lexicographic")
@@ -82,26 +90,44 @@ def run_solve(args: argparse.Namespace) -> int:
     """Run the refinement, print the front and the counts, write the files."""
     from tqdm import tqdm
 
+    from matec.errors import MatecInputError
     from matec.instance import load_instance
-    from matec.refine.algorithm import bound_table, solve_front
+    from matec.outputs import check_file, default_folder, make_folder
+    from matec.refine.algorithm import bound_table, resolve_method, solve_front
     from matec.refine.execute import ExecutorSpec
     from matec.refine.report import format_report, write_outputs
-    from matec.refine.store import ResultStore
+    from matec.refine.store import open_store
+    from matec.relaxation.enumerate import count_for
     from matec.relaxation.workload import check_enumerable
 
     instance = load_instance(args.instance)
-    check_enumerable(instance, command="solve", capacity=args.relaxation == "capacity",
-                     instead=instead_of_exact(args.instance))
-    out = Path(args.out) if args.out else Path("out") / instance.name
-    store_path = Path(args.store) if args.store else out / "results.sqlite"
+    method = resolve_method(instance, args.method)
+    if method != Method.BNB or args.time_budget is None:  # only a time budget bounds bnb's work
+        check_enumerable(
+            instance, command="solve", capacity=method != Method.BNB and args.relaxation ==
+            "capacity", instead=f"run `matec solve {args.instance} --method bnb --time-budget "
+            f"600` for the front found in 10 minutes with a certified gap; "
+            + instead_of_exact(args.instance))
+    out = make_folder(args.out or default_folder(instance.name), "--out")
+    store_path = check_file(args.store, "--store") if args.store else out / "results.sqlite"
     settings = _settings(args.time_limit)
     mode = "front" if args.per_scenario_front else "lex"
     spec = ExecutorSpec(workers=args.workers, scheduler=args.scheduler)
     started = time.perf_counter()
-    bounds = bound_table(instance, args.relaxation)
-    print(f"{instance.name}: {len(bounds)} scenarios with {bounds.attrs['relaxation']} lower "
-          f"bounds; method {args.method}, "
-          f"per-scenario {mode}, {spec.describe()}", flush=True)
+    if args.time_budget is not None and (method != Method.BNB or not args.time_budget > 0):
+        raise MatecInputError("--time-budget", "needs --method bnb and a positive number of "
+                              f"seconds, got {args.time_budget} with method {method}")
+    store = open_store(store_path, fresh=args.fresh)  # a bad store is reported before any work
+    bounds = None
+    if method == Method.BNB:
+        print(f"{instance.name}: {count_for(instance):,} scenarios, branch-and-bound over "
+              f"assignments ({args.relaxation} bounds at the leaves); per-scenario {mode}, "
+              f"{spec.describe()}", flush=True)
+    else:
+        bounds = bound_table(instance, args.relaxation)
+        print(f"{instance.name}: {len(bounds)} scenarios with {bounds.attrs['relaxation']} lower "
+              f"bounds; method {method}, "
+              f"per-scenario {mode}, {spec.describe()}", flush=True)
     bars: list[tqdm] = []  # created when the solves start (not before a setup error)
 
     def bar() -> tqdm:
@@ -122,18 +148,21 @@ def run_solve(args: argparse.Namespace) -> int:
         for b in bars:
             b.close()
 
-    with ResultStore(store_path) as store:
+    with store:
         try:
-            result = solve_front(instance, method=args.method, order=args.order, mode=mode,
+            result = solve_front(instance, method=method, order=args.order, mode=mode,
                                  settings=settings, workers=args.workers, scheduler=args.scheduler,
                                  store=store, fresh=args.fresh, bounds=bounds,
-                                 on_result=on_result, on_total=on_total)
+                                 on_result=on_result, on_total=on_total,
+                                 relaxation=args.relaxation, time_budget=args.time_budget,
+                                 on_progress=lambda stats: tqdm.write(stats.line(),
+                                                                      file=sys.stderr))
         except KeyboardInterrupt:
             close_bar()
             stored = store.count(instance.content_hash)
             print(f"\ninterrupted: {stored} solve(s) of {instance.name} are stored in "
                   f"{store_path}; run the same command again to resume", file=sys.stderr)
-            return 130
+            return ExitCode.INTERRUPTED
         finally:
             close_bar()
     result.wall = time.perf_counter() - started
@@ -144,4 +173,9 @@ def run_solve(args: argparse.Namespace) -> int:
     print(format_report(result, paper_reference=paper_like))
     print(f"wrote {len(files)} files to {out}/ (front.csv, all_scenarios.csv, points.csv, "
           f"summary.json, front-*.json{', front.png' if not args.no_picture else ''})")
-    return 0
+    if not result.exact:
+        why = ("the time budget stopped the search" if not result.complete else
+               f"{len(result.unresolved)} solve(s) ended without proof (raise --time-limit)")
+        print(f"front not proven exact: {why}; exit code {int(ExitCode.UNPROVEN)}")
+        return ExitCode.UNPROVEN
+    return ExitCode.OK

@@ -16,6 +16,8 @@ import contextlib
 import multiprocessing
 import os
 import signal
+import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
@@ -25,7 +27,7 @@ from typing import Any
 
 from matec.errors import MatecInputError
 from matec.instance import Instance
-from matec.refine.evaluation import Evaluate, Evaluation, milp_evaluate
+from matec.refine.evaluation import Evaluate, Evaluation, milp_evaluate, recheck
 from matec.refine.store import ResultStore, config_of
 
 
@@ -43,9 +45,35 @@ class InlineExecutor(Executor):
         return future
 
 
-def _ignore_sigint() -> None:
-    """Worker initializer: Ctrl-C is the main process's business (it stops the workers)."""
+def _init_worker(parent: int) -> None:
+    """Worker initializer: Ctrl-C is the main process's business (it stops the workers); SIGTERM
+    ends the worker at once; and the worker ends when its parent ``parent`` dies, even by kill -9
+    (Linux: the kernel's parent-death signal; elsewhere a watchdog thread polling the parent)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _die_with_parent(parent)
+
+
+PR_SET_PDEATHSIG = 1
+PARENT_POLL_SECONDS = 0.5
+
+
+def _die_with_parent(parent: int) -> None:
+    """End this process when process ``parent`` is gone."""
+    with contextlib.suppress(OSError, AttributeError):
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:  # the parent died before the signal was armed
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_SECONDS)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="matec-parent-watchdog", daemon=True).start()
 
 
 def _pool_context() -> multiprocessing.context.BaseContext:
@@ -91,7 +119,8 @@ def open_executor(spec: ExecutorSpec) -> Iterator[tuple[Executor, int]]:
     if spec.workers == 0:
         yield InlineExecutor(), 1
         return
-    pool = ProcessPoolExecutor(spec.workers, mp_context=_pool_context(), initializer=_ignore_sigint)
+    pool = ProcessPoolExecutor(spec.workers, mp_context=_pool_context(), initializer=_init_worker,
+                               initargs=(os.getpid(),))
     try:
         yield pool, spec.workers
     except BaseException:
@@ -144,11 +173,13 @@ Done = Callable[[Evaluation], None]
 
 @dataclass
 class RunStats:
-    """What a runner did: new solves, results reused from the store, failures."""
+    """What a runner did: new solves, results reused from the store, failures, stored rows that
+    failed re-validation."""
 
     solved: int = 0
     reused: int = 0
     failed: int = 0
+    rejected: int = 0
     solve_seconds: float = 0.0
 
 
@@ -184,7 +215,26 @@ class SolveRunner:
         self.stats = RunStats()
         self._cached: dict[str, Evaluation] = {}
         if store is not None and not fresh:
-            self._cached = store.get_many(instance.content_hash, self.config)
+            self._cached = self._trusted(store.get_many(instance.content_hash, self.config))
+
+    def _trusted(self, stored: dict[str, Evaluation]) -> dict[str, Evaluation]:
+        """The stored evaluations that pass :func:`recheck`; the others are solved again."""
+        assert self.store is not None
+        rejected = list(self.store.rejected)
+        trusted = {}
+        for key, evaluation in stored.items():
+            reason = recheck(self.instance, evaluation)
+            if reason is None:
+                trusted[key] = evaluation
+            else:
+                rejected.append((key, reason))
+        self.stats.rejected = len(rejected)
+        if rejected:
+            key, reason = rejected[0]
+            print(f"matec: warning: {len(rejected)} stored result(s) in {str(self.store.path)!r} "
+                  f"failed re-validation and are solved again (first: {key}: {reason})",
+                  file=sys.stderr)
+        return trusted
 
     @property
     def stored_keys(self) -> set[str]:
