@@ -214,9 +214,10 @@ def test_cli_bound_writes_json_and_csv(tmp_path, capsys):
     assert data["format"] == "matec-bounds/1" and data["proven"] is True
     assert data["ideal"]["G1"]["status"] == BoundStatus.OPTIMAL
     assert (out / "bounds.csv").read_text().startswith("kind,")
-    assert main(["bound", str(INSTANCES / "tiny-6x6-3t-2a.json"), "--time-limit", "nan",
-                 "--out", str(out)]) == 1
-    assert "--time-limit" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:  # refused by the parser: a usage error
+        main(["bound", str(INSTANCES / "tiny-6x6-3t-2a.json"), "--time-limit", "nan",
+              "--out", str(out)])
+    assert exc.value.code == 2 and "--time-limit" in capsys.readouterr().err
 
 
 def test_validate_against_the_bounds_writes_gaps_and_the_plot(tmp_path, capsys):

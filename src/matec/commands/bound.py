@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import math
 
-from matec.errors import MatecInputError
+from matec.commands.arguments import positive_seconds
 
 DEFAULT_TIME_LIMIT = 40.0  # as matec.bounds.boundset.DEFAULT_TIME_LIMIT (kept import-free here)
 
@@ -23,7 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("instance", help="instance JSON file")
     parser.add_argument("--out", metavar="DIR",
                         help="output folder (default out/<instance name>/bound)")
-    parser.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT, metavar="S",
+    parser.add_argument("--time-limit", type=positive_seconds, default=DEFAULT_TIME_LIMIT,
+                        metavar="S",
                         help=f"seconds for the routing relaxation (default {DEFAULT_TIME_LIMIT:g});"
                         " when it runs out the solver's dual bound is used and marked as such")
     parser.set_defaults(func=run)
@@ -35,9 +35,6 @@ def run(args: argparse.Namespace) -> int:
     from matec.instance import load_instance
     from matec.outputs import check_folder, default_folder
 
-    if not (math.isfinite(args.time_limit) and args.time_limit > 0):
-        raise MatecInputError("--time-limit", f"must be a positive number of seconds, got "
-                              f"{args.time_limit}")
     instance = load_instance(args.instance)
     out = check_folder(args.out or default_folder(instance.name, "bound"), "--out")
     bounds = lower_bound_set(instance, time_limit=args.time_limit)
