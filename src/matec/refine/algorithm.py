@@ -47,6 +47,7 @@ from matec.refine.evaluation import Evaluate, Evaluation, SolvedPoint, milp_eval
 from matec.refine.execute import ExecutorSpec, RunStats, SolveRunner, open_executor
 from matec.refine.methods import AUTO_ENUMERATION_LIMIT, Method
 from matec.refine.store import ResultStore
+from matec.vocabulary import Relaxation, parse
 
 METHODS = tuple(m.value for m in Method if m is not Method.AUTO)
 ORDERS = ("sum", "lex")
@@ -63,7 +64,7 @@ def resolve_method(instance: Instance, method: str) -> Method:
 
 
 # ----- the table of all scenarios --------------------------------------------------------------
-RELAXATIONS = ("auto", "capacity", "mdtsp")
+RELAXATIONS = tuple(Relaxation)
 
 
 def bound_table(instance: Instance, relaxation: str = "auto") -> pd.DataFrame:
@@ -78,8 +79,7 @@ def bound_table(instance: Instance, relaxation: str = "auto") -> pd.DataFrame:
     from matec.relaxation.capacity import tighten_table
     from matec.relaxation.enumerate import scenario_table
 
-    if relaxation not in RELAXATIONS:
-        raise ValueError(f"relaxation must be one of {RELAXATIONS}, got {relaxation!r}")
+    relaxation = parse(Relaxation, relaxation, "relaxation")
     table = scenario_table(instance)[["key", *G]].reset_index(drop=True)
     return tighten_table(instance, table, relaxation)
 
