@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from matec.assign.variants import DEFAULT_VARIANT, Variant
+from matec.commands.arguments import nonnegative_int
 
 ALGORITHMS = ("nsga2", "alns")
 EVALUATORS = ("relaxation", "planner", "milp")
@@ -32,7 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(default relaxation)")
     search.add_argument("--budget", default="500evals",
                         help="500evals (reproducible) or 60s / 2m (wall time) (default 500evals)")
-    search.add_argument("--seed", type=int, required=True, help="random seed")
+    search.add_argument("--seed", type=nonnegative_int, required=True, help="random seed")
     output = parser.add_argument_group("output")
     output.add_argument("--out", metavar="DIR",
                         help="write front.csv, run.json and one schedule JSON per front point")
@@ -44,11 +45,11 @@ def run(args: argparse.Namespace) -> int:
     """Run the search, print the front table and write the files."""
     from matec.assign import Budget, make_evaluator, run_alns, run_nsga2
     from matec.instance import load_instance
-    from matec.outputs import check_folder
+    from matec.outputs import make_folder
 
     instance = load_instance(args.instance)
     if args.out:
-        check_folder(args.out, "--out")
+        make_folder(args.out, "--out")
     budget = Budget.parse(args.budget)
     evaluator = make_evaluator(args.evaluator, instance)
     algorithm = run_nsga2 if args.algorithm == "nsga2" else run_alns

@@ -2,7 +2,9 @@
 
 The model of a scenario gets per-AGV deadlines (see :mod:`matec.milp.horizon` for the maths). They
 come from a quick prioritized-planning schedule when one is found (its value bounds how late an AGV
-of an at-least-as-good schedule can finish), else from the relaxation bound plus a slack.
+of an at-least-as-good schedule can finish), else — on small scenarios — from a schedule of the
+joint-state search (which proves infeasibility when none exists), else from the relaxation bound
+plus a slack.
 """
 
 from __future__ import annotations
@@ -70,12 +72,12 @@ def initial_deadlines(
     from matec.milp.upper import prioritized_schedule
 
     s = search.settings
+    schedule = search.start  # from quick_start, if it ran
     # a narrow planning network first (cheap), a wider one only when nobody gets through
-    schedule = None
     for slack in sorted({min(8, s.max_slack), min(14, s.max_slack)}):
-        schedule = prioritized_schedule(search.instance, search.scenario, slack)
         if schedule is not None:
             break
+        schedule = prioritized_schedule(search.instance, search.scenario, slack)
     if schedule is not None:
         search.start = schedule
         value = hz.weighted(schedule.values(), weights)
@@ -83,6 +85,28 @@ def initial_deadlines(
         if needed is not None:
             return needed, f"prioritized schedule with value {value:g}"
     return search.deadlines_for_slack(s.slack), f"bound + slack {s.slack}"
+
+
+def quick_start(search: DeadlineSearch) -> str | None:
+    """Find the start schedule: prioritized planning, else — on small scenarios — the joint-state
+    search (:func:`matec.search.joint.probe_scenario`), which either finds a schedule or proves
+    that none exists; returns that proof, or None."""
+    from matec.milp.upper import prioritized_schedule
+    from matec.search.joint import SearchStatus, probe_scenario
+
+    s = search.settings
+    for slack in sorted({min(8, s.max_slack), min(14, s.max_slack)}):
+        search.start = prioritized_schedule(search.instance, search.scenario, slack)
+        if search.start is not None:
+            return None
+    probe = probe_scenario(search.instance, search.scenario)
+    if probe is None:
+        return None
+    search.log.append(f"joint-state probe: {probe.certificate}")
+    if probe.status == SearchStatus.INFEASIBLE:
+        return probe.certificate.removeprefix("infeasible at every horizon: ")
+    search.start = probe.schedule
+    return None
 
 
 def give_start(search: DeadlineSearch, handle: SolveHandle) -> None:

@@ -56,7 +56,9 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
+from matec.display import number
 from matec.errors import MatecInputError
+from matec.vocabulary import Relaxation, Status, parse
 
 if TYPE_CHECKING:
     import pyomo.environ as pyo
@@ -67,8 +69,8 @@ if TYPE_CHECKING:
     from matec.schedule import Schedule
 
 FORMULATIONS = ("staged", "paper")
-SOLVERS = ("highs", "cpsat", "scip")
-STATUSES = ("optimal", "time_limit", "infeasible", "error")
+SOLVERS = ("highs", "cpsat", "scip", "search")
+STATUSES = tuple(Status)
 
 
 @dataclass
@@ -165,7 +167,9 @@ class SolverSettings:
 
     Attributes:
         solver: ``"highs"`` (through Pyomo's persistent HiGHS interface), ``"cpsat"`` (OR-Tools
-            CP-SAT on the MPS export) or ``"scip"`` (pyscipopt on the MPS export, if installed).
+            CP-SAT on the MPS export), ``"scip"`` (pyscipopt on the MPS export, if installed) or
+            ``"search"`` (no MILP: the exact joint-state search of :mod:`matec.search`, for
+            small scenarios; lexicographic or single objectives only).
         time_limit: seconds per solver call (None: no limit).
         mip_gap: relative MIP gap at which the solver may stop (0: prove optimality).
         threads: solver threads (None: solver default).
@@ -216,9 +220,7 @@ class SolverSettings:
             raise MatecInputError("time_limit", f"must be positive, got {self.time_limit!r}")
         if not 0 <= self.mip_gap < 1:
             raise MatecInputError("mip_gap", f"must be in [0, 1), got {self.mip_gap!r}")
-        if self.relaxation not in ("auto", "capacity", "mdtsp"):
-            raise MatecInputError(
-                "relaxation", f"must be auto, capacity or mdtsp, got {self.relaxation!r}")
+        object.__setattr__(self, "relaxation", parse(Relaxation, self.relaxation, "relaxation"))
         if self.slack < 0 or self.slack_step < 1 or self.max_slack < self.slack:
             raise MatecInputError("slack", "need 0 <= slack <= max_slack and slack_step >= 1")
 
@@ -246,7 +248,7 @@ class MilpResult:
         formulation: the formulation used.
     """
 
-    status: str
+    status: Status
     objectives: Objectives | None
     schedule: Schedule | None
     gap: float | None
@@ -257,6 +259,15 @@ class MilpResult:
     scenario: str = ""
     formulation: str = "staged"
 
+    def __post_init__(self) -> None:
+        self.status = parse(Status, self.status, "status")
+        if self.status == Status.OPTIMAL and self.schedule is None:
+            raise ValueError("an optimal result carries its schedule")
+        if self.status == Status.INFEASIBLE and self.schedule is not None:
+            raise ValueError("an infeasible result carries no schedule")
+        if self.schedule is not None and self.schedule.objectives != self.objectives:
+            raise ValueError("the result's objectives are its schedule's recomputed ones")
+
     @property
     def optimal(self) -> bool:
         """True when the result is proven optimal."""
@@ -265,7 +276,7 @@ class MilpResult:
     def summary(self) -> str:
         """A few lines for people: status, objectives, certificate."""
         objs = (
-            "  ".join(f"{k}={v:g}" for k, v in self.objectives.as_dict().items())
+            "  ".join(f"{k}={number(v)}" for k, v in self.objectives.as_dict().items())
             if self.objectives
             else "no schedule"
         )

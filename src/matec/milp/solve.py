@@ -9,7 +9,10 @@ one scenario for any subset of G1..G4 (:mod:`matec.milp.zones`).
 Horizon (see :mod:`matec.milp.horizon` for the maths, :mod:`matec.milp.deadlines` for the search):
 the model gets per-AGV deadlines; after a solve they are checked against the value found, and if
 they do not contain every schedule that good, they are widened and the model is rebuilt.
-"Infeasible" is reported only with a structural proof (an idle AGV blocks the only access).
+"Infeasible" is reported only with a proof: a structural one (an idle AGV blocks the only
+access), or — when prioritized planning finds no start on a small scenario — an exhausted
+joint-state search (:mod:`matec.search`), whose schedule otherwise becomes the MIP start.
+``SolverSettings.solver = "search"`` solves by that search alone (no MILP).
 Every schedule returned went through :func:`matec.milp.checked.check_schedule`.
 """
 
@@ -18,11 +21,12 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from matec.errors import MatecInputError
 from matec.instance import Instance
 from matec.milp import horizon as hz
 from matec.milp import levels as lx
 from matec.milp.checked import check_schedule
-from matec.milp.deadlines import DeadlineSearch, give_start, initial_deadlines
+from matec.milp.deadlines import DeadlineSearch, give_start, initial_deadlines, quick_start
 from matec.milp.formulation import MilpResult, SolverSettings
 from matec.milp.handles import Ability, SolveHandle
 from matec.milp.zones import check_names, front_in_model, zone_weights
@@ -50,7 +54,8 @@ def structural_infeasibility(instance: Instance, scenario: Scenario) -> str | No
     return None
 
 
-def _infeasible(scenario: Scenario, formulation: str, reason: str, seconds: float) -> MilpResult:
+def _infeasible(scenario: Scenario, formulation: str, reason: str, seconds: float,
+                proof: str = "structural") -> MilpResult:
     """The result of a scenario proven to have no valid schedule at any horizon."""
     return MilpResult(
         status="infeasible",
@@ -60,7 +65,7 @@ def _infeasible(scenario: Scenario, formulation: str, reason: str, seconds: floa
         horizon=0,
         certificate=f"infeasible at every horizon: {reason}",
         stats={"total_seconds": seconds},
-        proof={"structural": reason},
+        proof={proof: reason},
         scenario=scenario.key,
         formulation=formulation,
     )
@@ -82,8 +87,15 @@ def solve_scenario(
     reason = structural_infeasibility(instance, scenario)
     if reason:
         return _infeasible(scenario, formulation, reason, time.perf_counter() - started)
+    if settings.solver == "search":
+        from matec.search.joint import solve_by_search
+
+        return solve_by_search(instance, scenario, objective=objective)
     bounds = hz.HorizonBounds.of(instance, scenario, settings.relaxation)
     search = DeadlineSearch(instance, scenario, formulation, settings, bounds)
+    reason = quick_start(search)
+    if reason:
+        return _infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")
     attempt, outcome, proof = lx.first_level(search, levels[0])
     level_values: list[float] = []
     gaps = [outcome.gap if outcome.status != "optimal" else 0.0]
@@ -222,8 +234,15 @@ def solve_scenario_front(
     reason = structural_infeasibility(instance, scenario)
     if reason:
         return [_infeasible(scenario, formulation, reason, time.perf_counter() - started)]
+    if settings.solver == "search":
+        raise MatecInputError("solver", "the exact front of a scenario needs a MILP solver "
+                              "(highs, cpsat or scip), not the joint-state search")
     bounds = hz.HorizonBounds.of(instance, scenario, settings.relaxation)
     search = DeadlineSearch(instance, scenario, formulation, settings, bounds)
+    reason = quick_start(search)
+    if reason:
+        return [_infeasible(scenario, formulation, reason, time.perf_counter() - started,
+                            "search")]
     deadlines, origin = initial_deadlines(search, {"G1": 1.0})
     search.log.append(f"deadlines from {origin}")
     while True:
