@@ -48,7 +48,7 @@ class Relaxation(StrEnum):
 E = TypeVar("E", bound=StrEnum)
 
 
-def parse(kind: type[E], value: object, field: str) -> E:
+def parse(kind: type[E], value: str, field: str) -> E:
     """``value`` as a member of ``kind``, or a one-line input error naming ``field``."""
     try:
         return kind(value)

@@ -16,6 +16,7 @@ from matec.milp.deadlines import DeadlineSearch, give_start, initial_deadlines
 from matec.milp.handles import Ability, SolveHandle
 from matec.milp.solvers import SolveOutcome
 from matec.objectives import OBJECTIVE_NAMES
+from matec.vocabulary import SolverStatus
 
 LEX_ORDER = ("G1", "G3", "G2", "G4")
 #: rebuild the model with the first level's containment deadlines before the later levels
@@ -40,7 +41,7 @@ def start_at_bound(
     except (ValueError, KeyError):
         return None
     search.log.append(f"the planning schedule's value {value:g} attains the bound: no solve")
-    return SolveOutcome("optimal", value, bound, 0.0, "start attains the lower bound")
+    return SolveOutcome(SolverStatus.OPTIMAL, value, bound, 0.0, "start attains the lower bound")
 
 
 def first_level(
@@ -61,7 +62,7 @@ def first_level(
             f"max slack {slack}: {outcome.status}"
             + (f" value {outcome.objective:g}" if outcome.has_solution else "")
         )
-        if outcome.status == "infeasible":
+        if outcome.status == SolverStatus.INFEASIBLE:
             if slack >= s.max_slack:
                 proof["reason"] = (
                     f"no schedule with every AGV within {s.max_slack} s of its "
@@ -121,7 +122,9 @@ def level_weights(objective: str, weights: dict[str, float] | None) -> list[dict
     raise MatecInputError("objective", f"must be one of {list(OBJECTIVE_MODES)}, got {objective!r}")
 
 
-def descend_g2(search: DeadlineSearch, handle: SolveHandle, current: float) -> tuple[float, str]:
+def descend_g2(
+    search: DeadlineSearch, handle: SolveHandle, current: float
+) -> tuple[float, SolverStatus]:
     """Minimise G2 by feasibility checks ``G2 <= v - 1`` (finish arcs after ``v - 1`` switched
     off), descending from the incumbent until infeasible: exact, and on these models faster
     than minimising the auxiliary maximum."""
@@ -129,15 +132,15 @@ def descend_g2(search: DeadlineSearch, handle: SolveHandle, current: float) -> t
     while True:
         handle.cap_finish(value - 1)
         outcome = search.solve(handle, {})
-        if outcome.status == "infeasible":
+        if outcome.status == SolverStatus.INFEASIBLE:
             handle.cap_finish(value)
             handle.restore()
             search.log.append(f"G2 <= {value - 1:g} infeasible: G2 = {value:g}")
-            return value, "optimal"
+            return value, SolverStatus.OPTIMAL
         if not outcome.has_solution:
             handle.cap_finish(value)
             handle.restore()
-            return value, "feasible"
+            return value, SolverStatus.FEASIBLE
         value = handle.values().G2
 
 

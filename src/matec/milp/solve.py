@@ -33,6 +33,7 @@ from matec.milp.zones import check_names, front_in_model, zone_weights
 from matec.objectives import OBJECTIVE_NAMES, Objectives
 from matec.scenario import Scenario
 from matec.schedule import Schedule
+from matec.vocabulary import SolverStatus, Status
 
 #: kept here for the callers that know them from this module
 LEX_ORDER = lx.LEX_ORDER
@@ -58,7 +59,7 @@ def _infeasible(scenario: Scenario, formulation: str, reason: str, seconds: floa
                 proof: str = "structural") -> MilpResult:
     """The result of a scenario proven to have no valid schedule at any horizon."""
     return MilpResult(
-        status="infeasible",
+        status=Status.INFEASIBLE,
         objectives=None,
         schedule=None,
         gap=None,
@@ -98,7 +99,7 @@ def solve_scenario(
         return _infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")
     attempt, outcome, proof = lx.first_level(search, levels[0])
     level_values: list[float] = []
-    gaps = [outcome.gap if outcome.status != "optimal" else 0.0]
+    gaps = [outcome.gap if outcome.status != SolverStatus.OPTIMAL else 0.0]
     statuses = [outcome.status]
     if outcome.has_solution:
         level_values.append(hz.weighted(attempt.values(), levels[0]))
@@ -106,7 +107,7 @@ def solve_scenario(
         if (
             lx.SHRINK_LATER_LEVELS
             and len(levels) > 1
-            and outcome.status == "optimal"
+            and outcome.status == SolverStatus.OPTIMAL
             and proof.get("contained")
         ):
             attempt = lx.shrink_to_level(search, attempt, levels[0], level_values[0])
@@ -117,18 +118,18 @@ def solve_scenario(
             floor = lx.level_floor(search.hb, next(iter(w)), fixed)
             if current <= floor + hz.tolerance(floor):
                 search.log.append(f"{next(iter(w))} = {current:g} attains its bound: level skipped")
-                statuses.append("optimal")
+                statuses.append(SolverStatus.OPTIMAL)
                 gaps.append(0.0)
                 level_values.append(current)
             elif next(iter(w)) == "G2" and Ability.CAP_FINISH in attempt.abilities:
                 value, status = lx.descend_g2(search, attempt, current)
                 statuses.append(status)
-                gaps.append(0.0 if status == "optimal" else None)
+                gaps.append(0.0 if status == SolverStatus.OPTIMAL else None)
                 level_values.append(value)
             else:
                 nxt = search.solve(attempt, w)
                 statuses.append(nxt.status)
-                gaps.append(nxt.gap if nxt.status != "optimal" else 0.0)
+                gaps.append(nxt.gap if nxt.status != SolverStatus.OPTIMAL else 0.0)
                 if not nxt.has_solution:
                     break
                 level_values.append(hz.weighted(attempt.values(), w))
@@ -141,7 +142,7 @@ def _result(
     attempt: SolveHandle,
     levels: list[dict[str, float]],
     level_values: list[float],
-    statuses: list[str],
+    statuses: list[SolverStatus],
     gaps: list[float | None],
     proof: dict[str, Any],
     objective: str,
@@ -171,11 +172,11 @@ def _result(
         else None
     )
     error = checked.error if checked is not None else None
-    complete = len(level_values) == len(levels) and all(s == "optimal" for s in statuses)
+    complete = len(level_values) == len(levels) and all(s == SolverStatus.OPTIMAL for s in statuses)
     if error:
-        status, cert = "error", error
+        status, cert = Status.ERROR, error
     elif complete and proof.get("contained"):
-        status = "optimal"
+        status = Status.OPTIMAL
         order = ", ".join(
             "+".join(f"{w:g}*{n}" if w != 1 else n for n, w in lv.items()) for lv in levels
         )
@@ -184,10 +185,10 @@ def _result(
             f"max deadline {attempt.horizon} s"
         )
     elif not level_values:
-        status = "time_limit"
+        status = Status.TIME_LIMIT
         cert = f"no schedule found: {proof.get('reason', 'solver limit')}"
     else:
-        status = "time_limit"
+        status = Status.TIME_LIMIT
         why = (
             proof.get("reason", "")
             if not proof.get("contained")
@@ -310,7 +311,7 @@ def _front_results(
     proven = why == "proven"
     out = []
     for values, schedule in sorted(points, key=lambda p: [p[0].as_dict()[n] for n in names]):
-        status = "optimal" if proven else "time_limit"
+        status = Status.OPTIMAL if proven else Status.TIME_LIMIT
         cert = (
             f"one of {len(points)} non-dominated points in ({', '.join(names)}); the set is "
             f"complete at every horizon: every schedule later than the deadlines is weakly "
@@ -320,7 +321,7 @@ def _front_results(
         )
         checked = check_schedule(schedule, search.instance, values, horizon=handle.horizon)
         if checked.error is not None:
-            status, cert = "error", checked.error
+            status, cert = Status.ERROR, checked.error
         kept = None
         if checked.objectives is not None:
             kept = checked.schedule.with_values(checked.objectives, status=status)
@@ -342,7 +343,7 @@ def _front_results(
     if not out:
         out.append(
             MilpResult(
-                status="time_limit",
+                status=Status.TIME_LIMIT,
                 objectives=None,
                 schedule=None,
                 gap=None,

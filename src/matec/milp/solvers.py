@@ -21,6 +21,9 @@ import numpy as np
 from matec.milp.formulation import SolverSettings
 from matec.vocabulary import SolverStatus
 
+#: status, objective, bound and variable values of a solve through an exported MPS file
+ExportedRun = tuple[SolverStatus, float | None, float | None, dict[str, float]]
+
 
 @dataclass
 class SolveOutcome:
@@ -150,20 +153,20 @@ class SolverSession:
         obj = res.incumbent_objective if has else None
         bound = res.objective_bound
         if tc == TerminationCondition.convergenceCriteriaSatisfied and has:
-            status = "optimal" if s.mip_gap == 0 else "feasible"
+            status = SolverStatus.OPTIMAL if s.mip_gap == 0 else SolverStatus.FEASIBLE
         elif tc in (
             TerminationCondition.provenInfeasible,
             TerminationCondition.infeasibleOrUnbounded,
         ):
-            status = "infeasible"
+            status = SolverStatus.INFEASIBLE
         elif tc in (
             TerminationCondition.maxTimeLimit,
             TerminationCondition.iterationLimit,
             TerminationCondition.interrupted,
         ):
-            status = "feasible" if has else "limit"
+            status = SolverStatus.FEASIBLE if has else SolverStatus.LIMIT
         else:
-            status = "error"
+            status = SolverStatus.ERROR
         return SolveOutcome(
             status,
             obj,
@@ -247,7 +250,7 @@ def _StartingHighs() -> Any:  # noqa: N802 - a factory standing in for the class
 _STARTING_HIGHS: type | None = None
 
 
-def _run_cpsat(path: Path, s: SolverSettings) -> tuple[str, float | None, float | None, dict]:
+def _run_cpsat(path: Path, s: SolverSettings) -> ExportedRun:
     from ortools.linear_solver.python import model_builder as mb
 
     model = mb.Model()
@@ -264,18 +267,18 @@ def _run_cpsat(path: Path, s: SolverSettings) -> tuple[str, float | None, float 
     result = solver.solve(model)
     codes = mb.SolveStatus
     if result == codes.OPTIMAL:
-        status = "optimal"
+        status = SolverStatus.OPTIMAL
     elif result == codes.FEASIBLE:
-        status = "feasible"
+        status = SolverStatus.FEASIBLE
     elif result == codes.INFEASIBLE:
-        return "infeasible", None, None, {}
+        return SolverStatus.INFEASIBLE, None, None, {}
     else:
-        return "limit", None, None, {}
-    values = {v.name: solver.value(v) for v in model.get_variables()}
-    return status, solver.objective_value, solver.best_objective_bound, values
+        return SolverStatus.LIMIT, None, None, {}
+    values = {str(v.name): float(solver.value(v)) for v in model.get_variables()}
+    return status, float(solver.objective_value), float(solver.best_objective_bound), values
 
 
-def _run_scip(path: Path, s: SolverSettings) -> tuple[str, float | None, float | None, dict]:
+def _run_scip(path: Path, s: SolverSettings) -> ExportedRun:
     import pyscipopt
 
     model = pyscipopt.Model()
@@ -289,11 +292,11 @@ def _run_scip(path: Path, s: SolverSettings) -> tuple[str, float | None, float |
     model.optimize()
     st = model.getStatus()
     if st == "infeasible":
-        return "infeasible", None, None, {}
+        return SolverStatus.INFEASIBLE, None, None, {}
     if model.getNSols() == 0:
-        return "limit", None, None, {}
+        return SolverStatus.LIMIT, None, None, {}
     values = {v.name: model.getVal(v) for v in model.getVars()}
-    status = "optimal" if st == "optimal" else "feasible"
+    status = SolverStatus.OPTIMAL if st == "optimal" else SolverStatus.FEASIBLE
     return status, model.getObjVal(), model.getDualbound(), values
 
 
@@ -463,13 +466,13 @@ class DirectHighs:
         if has:
             self.x = np.array(self.h.getSolution().col_value)
         if status == ms.kOptimal and has:
-            kind = "optimal" if self.settings.mip_gap == 0 else "feasible"
+            kind = SolverStatus.OPTIMAL if self.settings.mip_gap == 0 else SolverStatus.FEASIBLE
         elif status in (ms.kInfeasible, ms.kUnboundedOrInfeasible):
-            kind = "infeasible"
+            kind = SolverStatus.INFEASIBLE
         elif status in (ms.kTimeLimit, ms.kIterationLimit, ms.kInterrupt, ms.kSolutionLimit):
-            kind = "feasible" if has else "limit"
+            kind = SolverStatus.FEASIBLE if has else SolverStatus.LIMIT
         else:
-            kind = "error"
+            kind = SolverStatus.ERROR
         obj = info.objective_function_value if has else None
         bound = info.mip_dual_bound if abs(info.mip_dual_bound) < 1e30 else None
         return SolveOutcome(kind, obj, bound, seconds, str(status))
