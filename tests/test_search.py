@@ -282,3 +282,13 @@ def test_cli_solver_search(tmp_path, capsys):
     assert code == 2 and "status       infeasible" in capsys.readouterr().out
     code = main(["plan", str(tmp_path / "x.json"), "--scenario", key.key])
     assert code == 1 and capsys.readouterr().out.startswith("infeasible: no schedule exists")
+
+
+@pytest.mark.slow
+def test_corridor_of_three_equals_independent_search():
+    """The three-AGV corridor against the independent search (about 10-20 s there)."""
+    instance, scenario = corridor_of_three()
+    result = search_scenario(instance, scenario)
+    assert exhaustive_optimum(instance, scenario, "G1")[0] == result.objectives.G1
+    g3 = search_scenario(instance, scenario, objective="G3").objectives.G3
+    assert g3 == exhaustive_optimum(instance, scenario, "G3")[0]

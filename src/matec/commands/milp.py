@@ -135,6 +135,13 @@ def _check_outputs(args: argparse.Namespace) -> None:
         check_file(args.log, "--log")
 
 
+def _lower_bound(result) -> dict[str, float] | None:  # type: ignore[no-untyped-def]
+    """The relaxation's lower bounds of an unproven result (None when proven or absent)."""
+    if result.status != "time_limit":
+        return None
+    return result.proof.get("bound")
+
+
 def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def]
     if as_json:
         print(
@@ -144,6 +151,7 @@ def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def
                     "certificate": result.certificate,
                     "objectives": result.objectives.as_dict() if result.objectives else None,
                     "gap": result.gap,
+                    "lower_bound": _lower_bound(result),
                     "horizon": result.horizon,
                     "stats": result.stats,
                 },
@@ -156,6 +164,10 @@ def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def
     if result.objectives:
         o = result.objectives
         print(f"objectives   G1={o.G1:g} s  G2={o.G2:g} s  G3={o.G3:g} J  G4={o.G4:g} J")
+    bound = _lower_bound(result)
+    if bound:
+        print("lower bound  " + "  ".join(f"{k}>={v:g}" for k, v in bound.items())
+              + "  (relaxation: holds for every schedule of the scenario)")
     s = result.stats
     keys = (
         "variables",
@@ -166,6 +178,8 @@ def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def
         "solve_seconds",
         "total_seconds",
         "backend",
+        "states",
+        "state_bound",
     )
     print(
         "statistics   "
