@@ -279,7 +279,7 @@ def test_cli_solver_search(tmp_path, capsys):
     crossing, key = workstation_crossing()
     save_instance(crossing, tmp_path / "x.json")
     code = main(["milp", str(tmp_path / "x.json"), "--scenario", key.key, "--solver", "search"])
-    assert code == 2 and "status       infeasible" in capsys.readouterr().out
+    assert code == 1 and "status       infeasible" in capsys.readouterr().out  # proven, no schedule
     code = main(["plan", str(tmp_path / "x.json"), "--scenario", key.key])
     assert code == 1 and capsys.readouterr().out.startswith("infeasible: no schedule exists")
 

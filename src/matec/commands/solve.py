@@ -8,6 +8,8 @@ import sys
 import time
 from typing import TYPE_CHECKING
 
+from matec.commands.arguments import nonnegative_int, positive_seconds
+from matec.errors import ExitCode
 from matec.refine.methods import AUTO_ENUMERATION_LIMIT, Method
 from matec.vocabulary import Relaxation
 
@@ -40,7 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                      "over partial assignments, no table of all scenarios (same front, memory "
                      "bounded by the open nodes); auto (default): algorithm1 up to "
                      f"{AUTO_ENUMERATION_LIMIT:,} scenarios, bnb beyond")
-    run.add_argument("--time-budget", type=float, metavar="S",
+    run.add_argument("--time-budget", type=positive_seconds, metavar="S",
                      help="bnb only: stop after S seconds with the front found so far and the "
                      "open nodes' certified lower bounds (summary.json: exact false, gap)")
     run.add_argument("--order", choices=("sum", "lex"), default="sum",
@@ -54,12 +56,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                      help="solve each scenario's own non-dominated set (epsilon-constraint) "
                      "instead of its lexicographic optimum: the result is the exact front of the "
                      "whole problem")
-    run.add_argument("--time-limit", type=float, metavar="S", default=EXACT_TIME_LIMIT,
+    run.add_argument("--time-limit", type=positive_seconds, metavar="S", default=EXACT_TIME_LIMIT,
                      help="time limit per MILP solver call in seconds (default "
                      f"{EXACT_TIME_LIMIT:g}: enough to prove the reference case's hardest "
                      "scenario on a 2-core machine); a solve that hits it is reported unproven")
     where = parser.add_argument_group("execution")
-    where.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="N",
+    where.add_argument("--workers", type=nonnegative_int, default=os.cpu_count() or 1, metavar="N",
                        help="local worker processes (default: number of CPUs; 0 = in this process)")
     where.add_argument("--scheduler", metavar="ADDR",
                        help="Dask distributed scheduler address, e.g. tcp://host:8786 (needs the "
@@ -70,6 +72,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "still stored)")
     where.add_argument("--no-picture", action="store_true", help="skip front.png")
     parser.set_defaults(func=run_solve)
+
+
+def instead_of_exact(path: str) -> str:
+    """What to run when an instance is too big for the exact front."""
+    return (f"for valid schedules run `matec plan {path}`, for an approximate front "
+            f"`matec heuristic {path} --seed 1`")
 
 
 def _settings(time_limit: float | None) -> SolverSettings:
@@ -91,19 +99,22 @@ def run_solve(args: argparse.Namespace) -> int:
     from matec.refine.report import format_report, write_outputs
     from matec.refine.store import open_store
     from matec.relaxation.enumerate import count_for
+    from matec.relaxation.workload import check_enumerable
 
     instance = load_instance(args.instance)
-    if args.workers < 0:
-        raise MatecInputError("--workers", f"must be >= 0, got {args.workers}")
-    if args.time_limit is not None and args.time_limit <= 0:
-        raise MatecInputError("--time-limit", f"must be positive, got {args.time_limit}")
+    method = resolve_method(instance, args.method)
+    if method != Method.BNB or args.time_budget is None:  # only a time budget bounds bnb's work
+        check_enumerable(
+            instance, command="solve", capacity=method != Method.BNB and args.relaxation ==
+            "capacity", instead=f"run `matec solve {args.instance} --method bnb --time-budget "
+            f"600` for the front found in 10 minutes with a certified gap; "
+            + instead_of_exact(args.instance))
     out = make_folder(args.out or default_folder(instance.name), "--out")
     store_path = check_file(args.store, "--store") if args.store else out / "results.sqlite"
     settings = _settings(args.time_limit)
     mode = "front" if args.per_scenario_front else "lex"
     spec = ExecutorSpec(workers=args.workers, scheduler=args.scheduler)
     started = time.perf_counter()
-    method = resolve_method(instance, args.method)
     if args.time_budget is not None and (method != Method.BNB or not args.time_budget > 0):
         raise MatecInputError("--time-budget", "needs --method bnb and a positive number of "
                               f"seconds, got {args.time_budget} with method {method}")
@@ -152,7 +163,7 @@ def run_solve(args: argparse.Namespace) -> int:
             stored = store.count(instance.content_hash)
             print(f"\ninterrupted: {stored} solve(s) of {instance.name} are stored in "
                   f"{store_path}; run the same command again to resume", file=sys.stderr)
-            return 130
+            return ExitCode.INTERRUPTED
         finally:
             close_bar()
     result.wall = time.perf_counter() - started
@@ -163,4 +174,9 @@ def run_solve(args: argparse.Namespace) -> int:
     print(format_report(result, paper_reference=paper_like))
     print(f"wrote {len(files)} files to {out}/ (front.csv, all_scenarios.csv, points.csv, "
           f"summary.json, front-*.json{', front.png' if not args.no_picture else ''})")
-    return 0
+    if not result.exact:
+        why = ("the time budget stopped the search" if not result.complete else
+               f"{len(result.unresolved)} solve(s) ended without proof (raise --time-limit)")
+        print(f"front not proven exact: {why}; exit code {int(ExitCode.UNPROVEN)}")
+        return ExitCode.UNPROVEN
+    return ExitCode.OK
