@@ -28,6 +28,13 @@ class Scenario:
             raise ValueError("one task sequence per AGV is needed")
 
     @classmethod
+    def round_robin(cls, instance: Instance) -> Scenario:
+        """Task i (instance order) to AGV i mod #AGVs."""
+        n = len(instance.agvs)
+        lists = [[k.id for i, k in enumerate(instance.tasks) if i % n == j] for j in range(n)]
+        return cls.from_lists(instance, lists)
+
+    @classmethod
     def from_lists(cls, instance: Instance, sequences: Sequence[Sequence[str]]) -> Scenario:
         """Build from task lists in instance AGV order; checks it against the instance."""
         scenario = cls(tuple(a.id for a in instance.agvs), tuple(tuple(s) for s in sequences))

@@ -116,29 +116,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def _export(instance, scenario, formulation: str, path: str,  # type: ignore[no-untyped-def]
-            relaxation: str = "auto", as_json: bool = False) -> None:
-    """Write the model at the deadlines the solve would start from."""
-    from matec.milp import horizon as hz
-    from matec.milp.formulation import get_builder
-    from matec.milp.handles import ObjectiveTerms
-    from matec.milp.solvers import export_model
-    from matec.milp.upper import prioritized_schedule
-
-    hb = hz.HorizonBounds.of(instance, scenario, relaxation)
-    start = prioritized_schedule(instance, scenario, 12)
-    deadlines = hz.containment_deadlines(hb, {"G1": 1.0}, start.values().G1) if start else None
-    deadlines = deadlines or {a: hb.times[a] + 4 for a in hb.busy()}
-    deadlines = {a: deadlines.get(a, 0) for a in hb.times}
-    built = get_builder(formulation)(
-        instance, scenario, max(deadlines.values()), deadlines=deadlines
-    )
-    ObjectiveTerms(built).set_objective({"G1": 1.0})
-    export_model(built.model, path)
-    print(f"model written to {path} (objective G1, deadlines {deadlines})",
-          file=sys.stderr if as_json else sys.stdout)
-
-
 def _check_outputs(args: argparse.Namespace) -> None:
     """Every file this run would write can be written (checked before the solve starts)."""
     from matec.outputs import check_file
@@ -240,7 +217,12 @@ def run(args: argparse.Namespace) -> int:
         relaxation=args.relaxation,
     )
     if args.lp:
-        _export(instance, scenario, args.formulation, args.lp, settings.relaxation, args.json)
+        from matec.milp.export import export_start_model
+
+        deadlines = export_start_model(instance, scenario, args.formulation, args.lp,
+                                       settings.relaxation)
+        print(f"model written to {args.lp} (objective G1, deadlines {deadlines})",
+              file=sys.stderr if args.json else sys.stdout)
     note = sys.stderr if args.json else sys.stdout  # with --json stdout holds only the JSON
     what = f"MILP of {scenario.key} (time limit {args.time_limit:g} s per solver call)"
     if args.objective == "front":

@@ -7,7 +7,7 @@ import argparse
 from matec.commands.arguments import nonempty_text
 from matec.display import number
 from matec.heuristics.priority import RULES
-from matec.instance import Instance, load_instance
+from matec.instance import load_instance
 from matec.scenario import Scenario
 
 
@@ -35,13 +35,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def round_robin(instance: Instance) -> Scenario:
-    """Task i (instance order) to AGV i mod #AGVs."""
-    n = len(instance.agvs)
-    lists = [[k.id for i, k in enumerate(instance.tasks) if i % n == j] for j in range(n)]
-    return Scenario.from_lists(instance, lists)
-
-
 def run(args: argparse.Namespace) -> int:
     """Plan, validate, print the summary; exit 1 if no valid schedule was found."""
     import pandas as pd
@@ -57,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
     if args.scenario:
         scenario = Scenario.from_key(instance, args.scenario)
     else:
-        scenario = round_robin(instance)
+        scenario = Scenario.round_robin(instance)
         print(f"no --scenario given: using the round-robin assignment {scenario.key}")
     result = plan_with_fallbacks(instance, scenario, rule=args.rule,
                                  options=PlannerOptions(workstation=args.workstation))
