@@ -199,6 +199,8 @@ def test_tampered_objectives_in_the_store_are_not_reported(tiny_solved, capsys):
     code, out, err = _solve(capsys, "--out", str(tiny_solved))
     assert code == 0, err
     assert 1 not in _front_g1(tiny_solved) and _front_g1(tiny_solved) == truth
+    summary = json.loads((tiny_solved / "summary.json").read_text(encoding="utf-8"))
+    assert summary["counts"]["rejected"] == summary["counts"]["new_solves"] > 0
     warning = [line for line in err.splitlines() if "failed re-validation" in line]
     assert len(warning) == 1 and "differ from the recomputed" in warning[0]
 

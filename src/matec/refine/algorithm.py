@@ -155,6 +155,7 @@ class Refinement:
             "front_vectors": len(self.distinct_vectors),
             "new_solves": self.stats.solved,
             "reused": self.stats.reused,
+            "rejected": self.stats.rejected,
             "failed": self.stats.failed,
             "unproven": len(self.unresolved),
             **self.extra.get("counts", {}),

@@ -40,6 +40,7 @@ COUNT_LABELS = {
     "front_vectors": "distinct front vectors",
     "new_solves": "MILP solves this run",
     "reused": "results reused from the store",
+    "rejected": "stored results that failed re-validation",
     "failed": "failed solves",
     "unproven": "solves not proven (time limit / error)",
     "nodes_explored": "search nodes explored (bnb)",
