@@ -31,6 +31,7 @@ from matec.bounds.routing import RoutingBound, routing_bound
 from matec.errors import MatecInputError
 from matec.instance import Instance
 from matec.objectives import OBJECTIVE_NAMES
+from matec.scenario import Scenario
 
 FORMAT = "matec-bounds/1"
 #: largest scenario count for which the bound set also enumerates the scenarios' relaxations
@@ -77,6 +78,7 @@ class Bound:
     status: BoundStatus
     seconds: float = 0.0
     detail: str = ""
+    scenario: str = ""  # key of a scenario whose relaxation attains the value, where known
 
     def __post_init__(self) -> None:
         if set(self.weights) != set(OBJECTIVE_NAMES) or any(
@@ -96,7 +98,8 @@ class Bound:
         """A flat row for the CSV."""
         return {**{f"w_{g}": self.weights[g] for g in OBJECTIVE_NAMES}, "bound": self.value,
                 "method": str(self.method), "status": str(self.status),
-                "seconds": round(self.seconds, 3), "detail": self.detail}
+                "seconds": round(self.seconds, 3), "detail": self.detail,
+                "scenario": self.scenario}
 
 
 def unit_weights(objective: str) -> dict[str, float]:
@@ -201,8 +204,13 @@ def _routing_candidates(instance: Instance, arcs: ArcCosts, time_limit: float) -
     detail = (f"least unloaded metres {metres:g} ({solved.rounds} MILP rounds, {solved.cuts} "
               "cuts)")
     g3 = p.energy_unloaded * metres + float(arcs.task_energy.sum())
-    return [Bound(unit_weights("G1"), g1, BoundMethod.ROUTING, status, solved.seconds, detail),
-            Bound(unit_weights("G3"), g3, BoundMethod.ROUTING, status, 0.0, detail)]
+    key = ""
+    if solved.routes is not None:
+        ids, agvs = arcs.costs.task_ids, arcs.costs.agv_ids
+        key = Scenario(agvs, tuple(tuple(ids[k] for k in r) for r in solved.routes)).key
+    return [Bound(unit_weights("G1"), g1, BoundMethod.ROUTING, status, solved.seconds, detail,
+                  key),
+            Bound(unit_weights("G3"), g3, BoundMethod.ROUTING, status, 0.0, detail, key)]
 
 
 def _makespan_candidates(instance: Instance, arcs: ArcCosts, totals: dict[str, Bound]

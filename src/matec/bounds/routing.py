@@ -32,6 +32,8 @@ from matec.bounds.arcs import ArcCosts
 
 #: relative slack taken off every solver bound (HiGHS works to feasibility tolerances)
 SOLVER_SLACK = 1e-7
+#: share of the time limit the LP rounds (cycle cuts of the fractional support) may use
+LP_SHARE = 0.3
 
 
 @dataclass(frozen=True)
@@ -87,6 +89,7 @@ class _Model:
         h.setOptionValue("output_flag", False)
         h.setOptionValue("threads", 1)
         self.h, self.inf = h, highspy.kHighsInf
+        self.integral = False
         upper = np.ones(self.columns)
         if not allow_idle:
             upper[self.o] = 0.0
@@ -106,8 +109,15 @@ class _Model:
         c = np.asarray(cols, dtype=np.int32)
         self.h.addRow(lower, upper, len(c), c, np.ones(len(c)))
 
-    def make_integral(self) -> None:
-        """Turn the LP into the MILP (every column binary)."""
+    def make_integral(self, whole_costs: bool) -> None:
+        """Turn the LP into the MILP (every column binary).
+
+        With whole-number costs a gap below 1 already proves the rounded-up bound optimal.
+        """
+        self.integral = True
+        self.h.setOptionValue("mip_rel_gap", 0.0)
+        if whole_costs:
+            self.h.setOptionValue("mip_abs_gap", 0.999 / self.scale)
         kind = self.highspy.HighsVarType.kInteger
         self.h.changeColsIntegrality(self.columns, np.arange(self.columns, dtype=np.int32),
                                      np.array([kind] * self.columns))
@@ -117,8 +127,12 @@ class _Model:
         c = np.asarray(cols, dtype=np.int32)
         self.h.addRow(-self.inf, float(limit), len(c), c, np.ones(len(c)))
 
-    def solve(self, seconds: float) -> tuple[str, float, np.ndarray | None]:
-        """``(status, dual bound in cost units, x or None)``."""
+    def solve(self, seconds: float) -> tuple[str, float, float, np.ndarray | None]:
+        """``(status, dual bound, primal value, x or None)`` in cost units.
+
+        For the MILP the bound is HiGHS's dual bound (its "optimal" allows a small gap); for
+        the LP it is the optimum.
+        """
         h = self.h
         h.setOptionValue("time_limit", max(0.05, seconds) if math.isfinite(seconds) else self.inf)
         h.run()
@@ -128,13 +142,15 @@ class _Model:
         x = None
         if info.primal_solution_status == 2:  # feasible
             x = np.asarray(h.getSolution().col_value)
+        primal = info.objective_function_value * self.scale if x is not None else math.inf
+        dual = info.mip_dual_bound * self.scale if self.integral else primal
         if status == ms.kOptimal:
-            return "optimal", info.objective_function_value * self.scale, x
+            return "optimal", dual, primal, x
         if status == ms.kTimeLimit:
-            return "time_limit", info.mip_dual_bound * self.scale, x
+            return "time_limit", dual if self.integral else -math.inf, primal, x
         if status == ms.kInfeasible:
-            return "infeasible", math.inf, None
-        return h.modelStatusToString(status), -math.inf, x
+            return "infeasible", math.inf, math.inf, None
+        return h.modelStatusToString(status), -math.inf, primal, x
 
 
 def _pieces(model: _Model,
@@ -183,22 +199,30 @@ def routing_bound(arcs: ArcCosts, *, time_weight: float = 1.0, energy_weight: fl
     model = _Model(arcs, time_weight, energy_weight, idle)
     # the assignment LP is integral and solved in polynomial time: its optimum is the first bound,
     # whatever the time limit
-    status, best, x = model.solve(math.inf)
+    status, best, primal, x = model.solve(math.inf)
     if status == "infeasible":
         raise ValueError("the routing relaxation has no solution (too few tasks for the AGVs?)")
-    model.make_integral()
     rounds, cuts = 1, 0
-    if x is not None and not np.allclose(x, np.round(x), atol=1e-6):
-        x = None  # not a vertex: let the MILP round decide
+    while status == "optimal" and x is not None:  # LP rounds: cycle cuts of fractional support
+        found = _fractional_cycles(model, x)
+        if not found or time.perf_counter() - started >= LP_SHARE * time_limit:
+            break
+        cuts += _cut(model, found, [])
+        rounds += 1
+        status, bound, primal, x = model.solve(math.inf)
+        best = max(best, bound)
+    model.make_integral(integral)
+    status, x = "optimal", (x if x is not None and _is_integral(x) else None)
     while True:
         if x is not None and status == "optimal":
             paths, cycles = _pieces(model, x)
             foreign = [(i, tasks, j) for i, tasks, j in paths if i != j]
-            if not cycles and not foreign:
+            if not cycles and not foreign:  # a scenario: its cost is an upper bound too
                 routes = [()] * model.m
                 for i, tasks, _ in paths:
                     routes[i] = tuple(tasks)
-                return _finish(best, True, rounds, cuts, started, tuple(routes), integral)
+                return _finish(best, _closed(best, primal, integral), rounds, cuts, started,
+                               tuple(routes), integral)
             cuts += _cut(model, cycles, foreign)
         elif status != "optimal":
             break
@@ -206,11 +230,58 @@ def routing_bound(arcs: ArcCosts, *, time_weight: float = 1.0, energy_weight: fl
         if left <= 0:
             break
         rounds += 1
-        status, bound, x = model.solve(left)
+        status, bound, primal, x = model.solve(left)
         best = max(best, bound)
         if x is None and status == "optimal":
             break
+        if x is not None and not _is_integral(x):
+            break
     return _finish(best, False, rounds, cuts, started, None, integral)
+
+
+def _is_integral(x: np.ndarray) -> bool:
+    return bool(np.allclose(x, np.round(x), atol=1e-6))
+
+
+def _fractional_cycles(model: _Model, x: np.ndarray) -> list[list[int]]:
+    """Task sets of the LP support not joined to any depot whose cycle cut is violated."""
+    n = model.n
+    parent = list(range(n + 1))  # n = the depots, all together
+
+    def root(a: int) -> int:
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    def join(a: int, b: int) -> None:
+        parent[root(a)] = root(b)
+
+    support = x > 1e-6
+    for k in range(n):
+        if support[model.s[:, k]].any() or support[model.e[k, :]].any():
+            join(k, n)
+        for h in range(n):
+            if h != k and support[model.z[k, h]]:
+                join(k, h)
+    groups: dict[int, list[int]] = {}
+    for k in range(n):
+        groups.setdefault(root(k), []).append(k)
+    out = []
+    for r, members in groups.items():
+        if r == root(n) or len(members) < 2:
+            continue
+        inside = sum(x[model.z[k, h]] for k in members for h in members if k != h)
+        if inside > len(members) - 1 + 1e-6:
+            out.append(members)
+    return out
+
+
+def _closed(bound: float, primal: float, integral: bool) -> bool:
+    """True when a scenario's cost ``primal`` meets the bound (after rounding, for whole costs)."""
+    if integral:
+        return math.ceil(bound - SOLVER_SLACK * max(1.0, abs(bound)) - 1e-9) >= round(primal)
+    return primal - bound <= 1e-6 * max(1.0, abs(primal))
 
 
 def _cut(model: _Model, cycles: list[list[int]],
@@ -227,6 +298,7 @@ def _cut(model: _Model, cycles: list[list[int]],
 
 def _finish(value: float, proven: bool, rounds: int, cuts: int, started: float,
             routes: tuple[tuple[int, ...], ...] | None, integral: bool) -> RoutingBound:
+    """The bound with the solver slack taken off (rounded up for whole costs)."""
     if not math.isfinite(value):
         value = 0.0  # nothing was proven in time: the trivial bound of non-negative costs
     safe = value - SOLVER_SLACK * max(1.0, abs(value))

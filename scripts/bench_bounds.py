@@ -1,0 +1,157 @@
+"""The lower-bound set on the nine 21 m x 47 m sets against the best validated values we know.
+
+Per set: the whole bound set (``matec.bounds.lower_bound_set``) and its wall time; the best
+validated value of each objective among the planner's schedules (both priority rules) of
+
+* the routing relaxation's proven optimum (the scenario behind the G1 bound),
+* ``matec relax --routing`` (OR-Tools, guided local search) for G1, for G2, and for
+  G1 + 30 G2 (a balanced, makespan-oriented scenario),
+
+every schedule validated and its objectives recomputed by the validator; and the certified gap
+``(best - bound) / bound`` per objective. Rows go to a CSV (default ``docs/data/bounds_bench.csv``,
+rows of the sets run replace their old rows), and the table in docs/experiments.md between the
+``bench_bounds`` markers is regenerated from that CSV.
+
+    nice .venv/bin/python scripts/bench_bounds.py [--instances 36t-5a,72t-8a] [--time-limit 40]
+    .venv/bin/python scripts/bench_bounds.py --from-csv      # only regenerate the doc table
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from matec.bounds import lower_bound_set
+from matec.heuristics.planner import plan
+from matec.instance import Instance, load_instance
+from matec.objectives import OBJECTIVE_NAMES
+from matec.relaxation.routing import solve_relaxation
+from matec.scenario import Scenario
+from matec.schedule import validate_schedule
+
+ROOT = Path(__file__).resolve().parents[1]
+SETS = [f"{n}t-{m}a" for n in (36, 72, 100) for m in (5, 8, 10)]
+CSV = ROOT / "docs" / "data" / "bounds_bench.csv"
+DOC = ROOT / "docs" / "experiments.md"
+BEGIN, END = "<!-- bench_bounds:begin -->", "<!-- bench_bounds:end -->"
+ROUTING_RUNS = {"routing G1": {"G1": 1.0}, "routing G2": {"G2": 1.0},
+                "routing G1+30G2": {"G1": 1.0, "G2": 30.0}}
+TARGETS = {"G1": 0.03, "G2": 0.10}
+
+
+def candidate_scenarios(instance: Instance, witness: str, seconds: float
+                        ) -> dict[str, Scenario]:
+    """The scenarios whose plans give the best known values (module docstring)."""
+    out = {}
+    if witness:
+        out["relaxation optimum"] = Scenario.from_key(instance, witness)
+    for label, weights in ROUTING_RUNS.items():
+        out[label] = solve_relaxation(instance, weights=weights, time_limit=seconds).scenario
+    return out
+
+
+def validated(instance: Instance, scenario: Scenario, rule: str) -> tuple[float, ...] | None:
+    """G1..G4 recomputed by the validator from the planner's schedule (None if it fails)."""
+    result = plan(instance, scenario, rule=rule)
+    if not result.ok or result.schedule is None:
+        return None
+    report = validate_schedule(result.schedule, instance)
+    return report.objectives.as_tuple() if report.ok else None
+
+
+def bench_set(name: str, time_limit: float, routing_seconds: float) -> list[dict]:
+    """Rows (one per objective) of one set."""
+    instance = load_instance(ROOT / "instances" / f"paper-21x47-{name}.json")
+    started = time.perf_counter()
+    bounds = lower_bound_set(instance, time_limit=time_limit)
+    bound_seconds = time.perf_counter() - started
+    witness = bounds.ideal["G1"].scenario
+    points: list[tuple[str, tuple[float, ...]]] = []
+    for label, scenario in candidate_scenarios(instance, witness, routing_seconds).items():
+        for rule in ("energy", "arrival"):
+            values = validated(instance, scenario, rule)
+            if values is not None:
+                points.append((f"{label} + plan ({rule})", values))
+    rows = []
+    for i, g in enumerate(OBJECTIVE_NAMES):
+        bound = bounds.ideal[g]
+        source, values = min(points, key=lambda p: p[1][i])
+        best = values[i]
+        rows.append({"set": name, "tasks": len(instance.tasks), "agvs": len(instance.agvs),
+                     "objective": g, "bound": bound.value, "method": str(bound.method),
+                     "status": str(bound.status), "best_known": best, "best_source": source,
+                     "certified_gap": (best - bound.value) / bound.value,
+                     "bound_set_seconds": round(bound_seconds, 1),
+                     "bound_set_proven": bounds.proven})
+        if best < bound.value - 1e-6:
+            raise SystemExit(f"{name}: validated {g} = {best} below the bound {bound.value}")
+    return rows
+
+
+def markdown(frame: pd.DataFrame) -> str:
+    """The doc table: per set and objective, bound, best known, certified gap."""
+    lines = ["| set | objective | bound | how | best validated | from | certified gap | "
+             "bound set (s) |", "|---|---|---|---|---|---|---|---|"]
+    for row in frame.itertuples():
+        target = TARGETS.get(row.objective)
+        mark = "" if target is None else (" ✓" if row.certified_gap <= target else " ✗")
+        how = row.method + ("" if row.status == "proven_optimum" else ", time limit")
+        lines.append(f"| {row.set} | {row.objective} | {row.bound:.6g} | {how} | "
+                     f"{row.best_known:.6g} | {row.best_source} | "
+                     f"{100 * row.certified_gap:.1f} %{mark} | {row.bound_set_seconds:g} |")
+    return "\n".join(lines) + "\n"
+
+
+def write_doc(frame: pd.DataFrame, doc: Path = DOC) -> None:
+    """Replace the table between the markers of docs/experiments.md."""
+    text = doc.read_text(encoding="utf-8")
+    if BEGIN not in text or END not in text:
+        raise SystemExit(f"{doc} has no {BEGIN} ... {END} section")
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    doc.write_text(f"{head}{BEGIN}\n{markdown(frame)}{END}{tail}", encoding="utf-8")
+
+
+def main() -> None:
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--instances", default=",".join(SETS),
+                        help="comma-separated sets, e.g. 36t-5a,100t-10a (default all nine)")
+    parser.add_argument("--time-limit", type=float, default=40.0,
+                        help="seconds for the bound set's routing relaxation (default 40)")
+    parser.add_argument("--routing-seconds", type=float, default=10.0,
+                        help="OR-Tools time per routing run (default 10)")
+    parser.add_argument("--csv", type=Path, default=CSV, help="the CSV to update")
+    parser.add_argument("--from-csv", action="store_true",
+                        help="only regenerate the doc table from the CSV")
+    args = parser.parse_args()
+    if not args.from_csv:
+        names = [n.strip() for n in args.instances.split(",") if n.strip()]
+        unknown = [n for n in names if n not in SETS]
+        if unknown:
+            raise SystemExit(f"unknown set(s) {unknown}; choose from {SETS}")
+        rows = []
+        for name in names:
+            print(f"{name} ...", file=sys.stderr, flush=True)
+            rows += bench_set(name, args.time_limit, args.routing_seconds)
+        new = pd.DataFrame(rows)
+        if args.csv.exists():
+            old = pd.read_csv(args.csv)
+            new = pd.concat([old[~old["set"].isin(names)], new], ignore_index=True)
+        new["order"] = new["set"].map(SETS.index)
+        new = new.sort_values(["order", "objective"]).drop(columns="order")
+        args.csv.parent.mkdir(parents=True, exist_ok=True)
+        new.to_csv(args.csv, index=False)
+    frame = pd.read_csv(args.csv)
+    with pd.option_context("display.width", 200, "display.max_columns", 20):
+        print(frame.drop(columns=["best_source"]).to_string(index=False))
+    write_doc(frame)
+    print(f"wrote {args.csv} and the table in {DOC}")
+
+
+if __name__ == "__main__":
+    main()
