@@ -7,8 +7,9 @@ validated value of each objective among the planner's schedules (both priority r
 * ``matec relax --routing`` (OR-Tools, guided local search) for G1, for G2, and for
   G1 + 30 G2 (a balanced, makespan-oriented scenario),
 
-every schedule validated and its objectives recomputed by the validator; and the certified gap
-``(best - bound) / bound`` per objective. Rows go to a CSV (default ``docs/data/bounds_bench.csv``,
+each planned with both priority rules and both workstation choices, every schedule validated
+and its objectives recomputed by the validator; and the certified gap ``(best - bound) / bound``
+per objective. Rows go to a CSV (default ``docs/data/bounds_bench.csv``,
 rows of the sets run replace their old rows), and the table in docs/experiments.md between the
 ``bench_bounds`` markers is regenerated from that CSV.
 
@@ -19,6 +20,7 @@ rows of the sets run replace their old rows), and the table in docs/experiments.
 from __future__ import annotations
 
 import argparse
+import itertools
 import sys
 import time
 from pathlib import Path
@@ -26,7 +28,7 @@ from pathlib import Path
 import pandas as pd
 
 from matec.bounds import lower_bound_set
-from matec.heuristics.planner import plan
+from matec.heuristics.planner import WORKSTATION_CHOICES, PlannerOptions, plan
 from matec.instance import Instance, load_instance
 from matec.objectives import OBJECTIVE_NAMES
 from matec.relaxation.routing import solve_relaxation
@@ -54,9 +56,11 @@ def candidate_scenarios(instance: Instance, witness: str, seconds: float
     return out
 
 
-def validated(instance: Instance, scenario: Scenario, rule: str) -> tuple[float, ...] | None:
+def validated(instance: Instance, scenario: Scenario, rule: str,
+              workstation: str) -> tuple[float, ...] | None:
     """G1..G4 recomputed by the validator from the planner's schedule (None if it fails)."""
-    result = plan(instance, scenario, rule=rule)
+    result = plan(instance, scenario, rule=rule,
+                  options=PlannerOptions(workstation=workstation))
     if not result.ok or result.schedule is None:
         return None
     report = validate_schedule(result.schedule, instance)
@@ -72,10 +76,10 @@ def bench_set(name: str, time_limit: float, routing_seconds: float) -> list[dict
     witness = bounds.ideal["G1"].scenario
     points: list[tuple[str, tuple[float, ...]]] = []
     for label, scenario in candidate_scenarios(instance, witness, routing_seconds).items():
-        for rule in ("energy", "arrival"):
-            values = validated(instance, scenario, rule)
+        for rule, workstation in itertools.product(("energy", "arrival"), WORKSTATION_CHOICES):
+            values = validated(instance, scenario, rule, workstation)
             if values is not None:
-                points.append((f"{label} + plan ({rule})", values))
+                points.append((f"{label} + plan ({rule}, {workstation})", values))
     rows = []
     for i, g in enumerate(OBJECTIVE_NAMES):
         bound = bounds.ideal[g]

@@ -106,6 +106,9 @@ def assert_below(bounds, points: np.ndarray) -> None:
     slack = 1e-9 * np.maximum(1.0, least)
     bad = table[table["bound"].to_numpy() > least + slack]
     assert bad.empty, bad.assign(least=least[bad.index])
+    for candidate in bounds.candidates:  # the losers too: large instances rely on them
+        least_here = min(candidate.weighted(p) for p in points)
+        assert candidate.value <= least_here + 1e-9 * max(1.0, least_here), candidate
 
 
 @pytest.mark.solver
@@ -119,6 +122,18 @@ def test_bounds_below_the_exact_fronts_of_tiny_and_the_reference(tiny, reference
         gap = certified_gap(points, bounds)
         assert gap.largest_width >= 0 and all(v >= 0 for v in gap.ideal_widths.values())
     assert bounds.ideal["G1"].value == points[:, 0].min() == 198
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("changes", [{"energy_model": "per_metre"},
+                                     {"return_to_depot": False},
+                                     {"allow_idle_agvs": True, "energy_model": "per_metre"}])
+def test_bounds_below_the_exact_front_of_tiny_variants(tiny, changes):
+    """The other energy model, no return to the depot, idle AGVs: a few seconds each."""
+    instance = tiny.with_parameters(**changes)
+    bounds = lower_bound_set(instance)
+    assert_below(bounds, exact_points(instance))
+    assert bounds.proven
 
 
 @pytest.mark.solver
@@ -246,3 +261,46 @@ def test_validate_auto_picks_the_bounds_beyond_the_exact_limit():
 
     assert not exact_front_affordable(load_instance(INSTANCES / "paper-21x47-36t-5a.json"))
     assert exact_front_affordable(load_instance(INSTANCES / "paper-10x10-5t-3a.json"))
+
+
+def test_the_experiments_table_is_the_one_generated_from_the_committed_csv():
+    """docs/experiments.md's certified-gap table equals scripts/bench_bounds.py's rendering of
+    docs/data/bounds_bench.csv, every best known value is >= its bound, and the G1 bounds are the
+    proven routing optima."""
+    import importlib.util
+
+    import pandas as pd
+
+    root = INSTANCES.parent
+    spec = importlib.util.spec_from_file_location("bench_bounds",
+                                                  root / "scripts" / "bench_bounds.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    frame = pd.read_csv(root / "docs" / "data" / "bounds_bench.csv")
+    doc = (root / "docs" / "experiments.md").read_text(encoding="utf-8")
+    section = doc.split(bench.BEGIN, 1)[1].split(bench.END, 1)[0]
+    assert section.strip() == bench.markdown(frame).strip()
+    assert (frame["best_known"] >= frame["bound"]).all()
+    g1 = frame[frame["objective"] == "G1"]
+    assert (g1["method"] == "routing_relaxation").all() and (g1["status"] == "proven_optimum").all()
+
+
+def test_repair_turns_an_assignment_with_cycles_into_a_scenario():
+    """The plain assignment of the 36-task set has task cycles; the repair serves every task
+    once, every route starts and ends at its own depot, and costs no less than the bound."""
+    from matec.bounds.routing import _is_integral, _Model, _pieces, repair
+
+    instance = load_instance(INSTANCES / "paper-21x47-36t-5a.json")
+    model = _Model(ArcCosts.from_instance(instance), 1.0, 0.0, allow_idle=False)
+    status, bound, _, x = model.solve(float("inf"))
+    assert status == "optimal" and x is not None and _is_integral(x)
+    paths, cycles = _pieces(model, x)
+    assert cycles  # otherwise this test would check nothing
+    routes = repair(model, paths, cycles)
+    assert sorted(k for r in routes for k in r) == list(range(len(instance.tasks)))
+    assert all(routes) and len(routes) == len(instance.agvs)
+    scenario = Scenario(tuple(a.id for a in instance.agvs),
+                        tuple(tuple(instance.tasks[k].id for k in r) for r in routes))
+    from matec.relaxation.bounds import scenario_bound
+
+    assert scenario_bound(instance, scenario).objectives.G1 == model.route_cost(routes) >= bound

@@ -36,6 +36,8 @@ from matec.scenario import Scenario
 FORMAT = "matec-bounds/1"
 #: largest scenario count for which the bound set also enumerates the scenarios' relaxations
 ENUMERATION_LIMIT = 1_000_000
+#: most tasks the routing MILP takes (its columns grow with the square: 300 tasks ~ 90,000)
+MAX_TASKS = 300
 #: default seconds for the routing relaxation (the whole bound set stays near this)
 DEFAULT_TIME_LIMIT = 40.0
 #: weights of the trade-off grids (the share of the second objective)
@@ -299,6 +301,9 @@ def lower_bound_set(instance: Instance, *, time_limit: float = DEFAULT_TIME_LIMI
     if not (math.isfinite(time_limit) and time_limit > 0):
         raise MatecInputError("--time-limit", f"must be a positive number of seconds, got "
                               f"{time_limit}")
+    if len(instance.tasks) > MAX_TASKS:
+        raise MatecInputError("tasks", f"{len(instance.tasks)} tasks: the bound set's routing "
+                              f"MILP takes at most {MAX_TASKS} (its size grows with the square)")
     started = time.perf_counter()
     arcs = ArcCosts.from_instance(instance)
     candidates = _routing_candidates(instance, arcs, time_limit)

@@ -14,14 +14,17 @@ at another AGV's depot. Both are cut off, iteratively, by valid inequalities:
   ``z(S, S) = |S| - q``; the left side is ``|S| + 1`` only if ``q = 1`` and that single piece
   runs from ``start_i`` to ``end_j`` — a route ending at a foreign depot, which no scenario has).
 
-Each round solves the MILP to proven optimality (or until the time limit: then HiGHS's dual
-bound is taken). Every round's optimum is a lower bound (a relaxation of the scenarios); when an
-optimum has no cycle and no foreign end it *is* a scenario, and the bound is the exact optimum of
-the relaxation. See docs/bounds.md.
+LP rounds first (cycle cuts of the fractional support), then MILP rounds, each solved to a
+proven optimum (or until the time limit: then HiGHS's dual bound is taken). After a MILP round
+that is not a scenario, :func:`repair` makes one from it: its cost is an upper bound, the next
+round's incumbent, and proves the bound optimal when it meets it. Every round's optimum is a
+lower bound (a relaxation of the scenarios); when an optimum has no cycle and no foreign end it
+*is* a scenario, and the bound is the exact optimum of the relaxation. See docs/bounds.md.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -81,6 +84,7 @@ class _Model:
         off += n * m
         self.o = off + np.arange(m)
         self.columns = off + m
+        self.start_cost, self.inner_cost, self.end_cost = start, inner, end
         cost = np.concatenate([start.ravel(), [inner[k, h] for k, h in pairs], end.ravel(),
                                np.zeros(m)])
         self.scale = max(1.0, float(np.abs(cost).max()))
@@ -121,6 +125,27 @@ class _Model:
         kind = self.highspy.HighsVarType.kInteger
         self.h.changeColsIntegrality(self.columns, np.arange(self.columns, dtype=np.int32),
                                      np.array([kind] * self.columns))
+
+    def route_cost(self, routes: list[list[int]]) -> float:
+        """Cost of routes (task indices per AGV) with the model's arc costs."""
+        total = 0.0
+        for i, route in enumerate(routes):
+            if route:
+                total += self.start_cost[i, route[0]] + self.end_cost[route[-1], i]
+                total += sum(self.inner_cost[a, b] for a, b in itertools.pairwise(route))
+        return float(total)
+
+    def start_from(self, routes: list[list[int]]) -> None:
+        """Give HiGHS these routes as its incumbent."""
+        x = np.zeros(self.columns)
+        for i, route in enumerate(routes):
+            if not route:
+                x[self.o[i]] = 1.0
+                continue
+            x[self.s[i, route[0]]] = x[self.e[route[-1], i]] = 1.0
+            for a, b in itertools.pairwise(route):
+                x[self.z[a, b]] = 1.0
+        self.h.setSolution(self.columns, np.arange(self.columns, dtype=np.int32), x)
 
     def cap(self, cols: list[int], limit: int) -> None:
         """Add ``sum of cols <= limit``."""
@@ -223,7 +248,12 @@ def routing_bound(arcs: ArcCosts, *, time_weight: float = 1.0, energy_weight: fl
                     routes[i] = tuple(tasks)
                 return _finish(best, _closed(best, primal, integral), rounds, cuts, started,
                                tuple(routes), integral)
+            repaired = repair(model, paths, cycles)
+            if _closed(best, model.route_cost(repaired), integral):
+                return _finish(best, True, rounds, cuts, started,
+                               tuple(tuple(r) for r in repaired), integral)
             cuts += _cut(model, cycles, foreign)
+            model.start_from(repaired)
         elif status != "optimal":
             break
         left = time_limit - (time.perf_counter() - started)
@@ -237,6 +267,43 @@ def routing_bound(arcs: ArcCosts, *, time_weight: float = 1.0, energy_weight: fl
         if x is not None and not _is_integral(x):
             break
     return _finish(best, False, rounds, cuts, started, None, integral)
+
+
+def repair(model: _Model, paths: list[tuple[int, list[int], int]],
+           cycles: list[list[int]]) -> list[list[int]]:
+    """A scenario near an assignment: every path ends at its own depot, every cycle is opened
+    at its cheapest place and inserted where the route cost grows least."""
+    routes: list[list[int]] = [[] for _ in range(model.m)]
+    for i, tasks, _ in paths:
+        routes[i] = list(tasks)
+    start, inner, end = model.start_cost, model.inner_cost, model.end_cost
+
+    def into(i: int, before: int | None, task: int) -> float:
+        return start[i, task] if before is None else inner[before, task]
+
+    def out_of(i: int, task: int, after: int | None) -> float:
+        return end[task, i] if after is None else inner[task, after]
+
+    for cycle in cycles:
+        best: tuple[float, int, int, list[int]] | None = None
+        for j in range(len(cycle)):
+            path = cycle[j + 1:] + cycle[:j + 1]  # the arc cycle[j] -> cycle[j + 1] removed
+            saved = inner[cycle[j], cycle[(j + 1) % len(cycle)]]
+            for i, route in enumerate(routes):
+                nodes: list[int | None] = [None, *route, None]
+                for at in range(len(nodes) - 1):
+                    u, v = nodes[at], nodes[at + 1]
+                    old = 0.0 if not route else (
+                        start[i, v] if u is None and v is not None else
+                        end[u, i] if v is None and u is not None else
+                        inner[u, v] if u is not None and v is not None else 0.0)
+                    delta = into(i, u, path[0]) + out_of(i, path[-1], v) - old - saved
+                    if best is None or delta < best[0]:
+                        best = (delta, i, at, path)
+        assert best is not None
+        _, i, at, path = best
+        routes[i][at:at] = path
+    return routes
 
 
 def _is_integral(x: np.ndarray) -> bool:
