@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import json
 from collections import defaultdict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from matec.display import number
 from matec.errors import MatecInputError
 from matec.grid import Cell, CellKind
 from matec.instance import Instance
@@ -65,9 +66,18 @@ class Schedule:
         return next(r for r in self.agvs if r.id == agv_id)
 
     def with_objectives(self, instance: Instance) -> Schedule:
-        """This schedule with its objectives recomputed from the positions."""
-        self.objectives = compute_objectives(self, instance)
-        return self
+        """A copy of this schedule carrying its objectives recomputed from the positions."""
+        return self.with_values(compute_objectives(self, instance))
+
+    def values(self) -> Objectives:
+        """The objectives this schedule carries (a ``ValueError`` when it carries none)."""
+        if self.objectives is None:
+            raise ValueError(f"schedule of {self.instance!r} carries no objectives")
+        return self.objectives
+
+    def with_values(self, objectives: Objectives, **meta: Any) -> Schedule:
+        """A copy of this schedule carrying ``objectives`` (and ``meta`` added to its meta)."""
+        return replace(self, objectives=objectives, meta={**self.meta, **meta})
 
 
 @dataclass(frozen=True)
@@ -114,7 +124,7 @@ class ValidationReport:
     def summary(self) -> str:
         """Human-readable verdict, one violation per line."""
         head = "valid" if self.ok else f"INVALID: {len(self.violations)} violation(s)"
-        objs = "  ".join(f"{k}={v:g}" for k, v in self.objectives.as_dict().items())
+        objs = "  ".join(f"{k}={number(v)}" for k, v in self.objectives.as_dict().items())
         return "\n".join([f"{head}; recomputed {objs}", *map(str, self.violations)])
 
 
@@ -564,5 +574,6 @@ def validate_schedule(schedule: Schedule, instance: Instance) -> ValidationRepor
             OBJECTIVE_NAMES, schedule.objectives.as_tuple(), objectives.as_tuple(), strict=True
         ):
             if not abs(stated - real) <= OBJECTIVE_TOLERANCE * max(1.0, abs(real)):  # NaN too
-                out.append(Violation("objective", f"{name} stated {stated:g}, recomputed {real:g}"))
+                out.append(Violation(
+                    "objective", f"{name} stated {number(stated)}, recomputed {number(real)}"))
     return ValidationReport(out, objectives, times, energies)

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from matec.commands.solve import EXACT_TIME_LIMIT
-from matec.errors import MatecInputError
+from matec.commands.arguments import nonnegative_int, positive_seconds
+from matec.commands.solve import EXACT_TIME_LIMIT, instead_of_exact
 from matec.validate import EXACT_SCENARIO_LIMIT, Reference
 
 
@@ -26,7 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         help="exact: the exact front; bounds: the lower-bound set (certified "
                         "gaps, docs/bounds.md); auto (default): the exact front up to "
                         f"{EXACT_SCENARIO_LIMIT:,} scenarios, else the bounds")
-    parser.add_argument("--bound-time-limit", type=float, default=40.0, metavar="S",
+    parser.add_argument("--bound-time-limit", type=positive_seconds, default=40.0, metavar="S",
                         help="seconds for the bound set's routing relaxation (default 40)")
     heur = parser.add_argument_group("heuristics")
     heur.add_argument("--algorithm", default="nsga2,alns", metavar="LIST",
@@ -35,17 +34,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                       help="comma-separated: improved, benchmark (default both)")
     heur.add_argument("--budget", default="300evals",
                       help="per run: 500evals (reproducible) or 30s (wall time); default 300evals")
-    heur.add_argument("--seed", type=int, default=1, help="random seed of every run (default 1)")
+    heur.add_argument("--seed", type=nonnegative_int, default=1,
+                      help="random seed of every run (default 1)")
     heur.add_argument("--rule", choices=("energy", "arrival"), default="energy",
                       help="planner priority rule (default energy)")
     exact = parser.add_argument_group("exact front")
     exact.add_argument("--per-scenario-front", action="store_true",
                        help="exact front of the whole problem (each scenario's own "
                        "non-dominated set) instead of the scenarios' lexicographic optima")
-    exact.add_argument("--time-limit", type=float, metavar="S", default=EXACT_TIME_LIMIT,
+    exact.add_argument("--time-limit", type=positive_seconds, metavar="S", default=EXACT_TIME_LIMIT,
                        help=f"time limit per MILP solver call (default {EXACT_TIME_LIMIT:g}, as "
                        "for matec solve)")
-    exact.add_argument("--workers", type=int, default=0, metavar="N",
+    exact.add_argument("--workers", type=nonnegative_int, default=0, metavar="N",
                        help="worker processes for the MILP solves (default 0: in this process)")
     exact.add_argument("--store", metavar="PATH",
                        help="results store (default out/<instance name>/results.sqlite, the one "
@@ -63,7 +63,9 @@ def run(args: argparse.Namespace) -> int:
     """Run the validation, print the table, write the files."""
     from matec.instance import load_instance
     from matec.milp.formulation import SolverSettings
-    from matec.refine.store import ResultStore
+    from matec.outputs import check_file, default_folder, make_folder
+    from matec.refine.store import open_store
+    from matec.relaxation.workload import check_enumerable
     from matec.validate import exact_front_affordable, validate_heuristics
 
     instance = load_instance(args.instance)
@@ -72,16 +74,17 @@ def run(args: argparse.Namespace) -> int:
         against = Reference.EXACT if exact_front_affordable(instance) else Reference.BOUNDS
     if against == Reference.BOUNDS:
         return run_against_bounds(args, instance)
-    if args.time_limit is not None and args.time_limit <= 0:
-        raise MatecInputError("--time-limit", f"must be positive, got {args.time_limit}")
-    if args.workers < 0:
-        raise MatecInputError("--workers", f"must be >= 0, got {args.workers}")
+    check_enumerable(instance, command="validate", instead=f"run `matec validate "
+                     f"{args.instance} --against bounds` (certified gaps), or "
+                     + instead_of_exact(args.instance))
     settings = SolverSettings() if args.time_limit is None else SolverSettings(
         time_limit=args.time_limit)
-    home = Path("out") / instance.name
-    out = Path(args.out) if args.out else home / "validate"
-    store_path = Path(args.store) if args.store else home / "results.sqlite"
-    with ResultStore(store_path) as store:
+    home = default_folder(instance.name)
+    out = make_folder(args.out or home / "validate", "--out")
+    store_path = check_file(args.store, "--store") if args.store else home / "results.sqlite"
+    if not args.store:
+        make_folder(home, "--store")
+    with open_store(store_path, fresh=args.fresh) as store:
         result = validate_heuristics(
             instance, algorithms=args.algorithm, variants=args.variant, budget=args.budget,
             seed=args.seed, rule=args.rule, mode="front" if args.per_scenario_front else "lex",
@@ -94,16 +97,10 @@ def run(args: argparse.Namespace) -> int:
 
 def run_against_bounds(args: argparse.Namespace, instance) -> int:  # noqa: ANN001
     """Heuristic fronts against the lower-bound set: certified gaps and the plot."""
-    import math
-
+    from matec.outputs import default_folder, make_folder
     from matec.validate import validate_against_bounds
 
-    if not (math.isfinite(args.bound_time_limit) and args.bound_time_limit > 0):
-        raise MatecInputError("--bound-time-limit",
-                              f"must be a positive number of seconds, got {args.bound_time_limit}")
-    out = Path(args.out) if args.out else Path("out") / instance.name / "validate"
-    if out.exists() and not out.is_dir():
-        raise MatecInputError("--out", f"{out} exists and is not a folder")
+    out = make_folder(args.out or default_folder(instance.name, "validate"), "--out")
     result = validate_against_bounds(
         instance, algorithms=args.algorithm, variants=args.variant, budget=args.budget,
         seed=args.seed, rule=args.rule, bound_time_limit=args.bound_time_limit, quiet=False)

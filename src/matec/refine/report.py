@@ -8,7 +8,9 @@ Files written to the output folder:
   achieved point (lexicographic mode; the number of points in front mode), on the front or not;
 * ``points.csv`` — every achieved point of every solved scenario;
 * ``summary.json`` — the counts, method, settings and wall time;
-* ``front.png`` — pairwise scatter plots of G1..G4: lower bounds, achieved points, front.
+* ``front.png`` — pairwise scatter plots of G1..G4: lower bounds, achieved points, front;
+* ``.matec-outputs.json`` — the files written and their SHA-256: a later run removes a stale
+  ``front-<i>.json`` only when it is listed there unchanged, never a file it did not write.
 """
 
 from __future__ import annotations
@@ -20,7 +22,9 @@ from typing import Any
 import pandas as pd
 
 from matec.objectives import OBJECTIVE_NAMES
+from matec.outputs import Manifest, make_folder
 from matec.refine.algorithm import Refinement
+from matec.render import literal_text
 
 G = list(OBJECTIVE_NAMES)
 PAPER_COUNTS = {"scenarios": 720, "p_init": 22, "c_add": 42, "candidates_solved": 64,
@@ -38,7 +42,16 @@ COUNT_LABELS = {
     "reused": "results reused from the store",
     "failed": "failed solves",
     "unproven": "solves not proven (time limit / error)",
+    "nodes_explored": "search nodes explored (bnb)",
+    "nodes_pruned": "search nodes pruned (bnb)",
+    "nodes_open": "search nodes left open (bnb)",
+    "leaves_held": "leaves held for a running solve (bnb)",
+    "leaves_solved": "leaves evaluated (bnb)",
+    "peak_open": "most open nodes at once (bnb)",
 }
+#: Counts that do not apply to a method (shown as "-").
+NOT_APPLICABLE = {"algorithm1": ("pruned",), "prune": ("c_add",),
+                  "bnb": ("p_init", "c_add", "pruned")}
 
 
 def front_frame(result: Refinement) -> pd.DataFrame:
@@ -94,8 +107,8 @@ def points_frame(result: Refinement) -> pd.DataFrame:
 def counts_frame(result: Refinement, *, with_paper: bool = True) -> pd.DataFrame:
     """Our counts, with the paper's (its own 10x10 layout) beside them."""
     counts = result.counts()
-    not_applicable = {"algorithm1": "pruned", "prune": "c_add"}.get(result.method)
-    rows = [{"count": COUNT_LABELS[name], "ours": "-" if name == not_applicable else value,
+    not_applicable = NOT_APPLICABLE.get(result.method, ())
+    rows = [{"count": COUNT_LABELS[name], "ours": "-" if name in not_applicable else value,
              PAPER_COLUMN: PAPER_COUNTS.get(name, "")}
             for name, value in counts.items()]
     frame = pd.DataFrame(rows, columns=["count", "ours", PAPER_COLUMN])
@@ -109,7 +122,15 @@ def proof_lines(result: Refinement) -> list[str]:
     if result.exact:
         scope = "per-scenario lexicographic optima" if result.mode == "lex" else "whole problem"
         lines.append(f"every solve was conclusive: the front is exact ({scope})")
-    else:
+    elif not result.complete:
+        summary = result.extra.get("summary", {})
+        gap = summary.get("gap")
+        lines.append("NOT PROVEN: the time budget stopped the search with "
+                     f"{len(summary.get('lower_bound_set', []))} open lower bound(s) "
+                     f"(summary.json: lower_bound_set); gap "
+                     f"{'unknown (no point found)' if gap is None else f'{100 * gap:.2f}%'}: "
+                     "every point of the exact front is within a factor 1 + gap of a point found")
+    if result.unresolved:
         lines.append(f"NOT PROVEN: {len(result.unresolved)} solve(s) ended without proof "
                      "(time limit or error); see all_scenarios.csv")
     if unproven_points:
@@ -138,10 +159,8 @@ def format_report(result: Refinement, *, paper_reference: bool = True) -> str:
 def write_outputs(result: Refinement, out: str | Path, *, extra: dict[str, Any] | None = None,
                   picture: bool = True) -> list[Path]:
     """Write every file of the report to ``out``; returns the paths written."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    for old in out.glob("front-*.json"):
-        old.unlink()
+    out = make_folder(out, "--out")
+    manifest = Manifest(out)
     written = []
     frames = (("front.csv", front_frame(result)), ("all_scenarios.csv", scenarios_frame(result)),
               ("points.csv", points_frame(result)))
@@ -157,15 +176,18 @@ def write_outputs(result: Refinement, out: str | Path, *, extra: dict[str, Any] 
                "relaxation": result.relaxation,
                "counts": result.counts(), "paper_counts": PAPER_COUNTS, "exact": result.exact,
                "unresolved": result.unresolved, "wall_seconds": round(result.wall, 3),
-               **(extra or {})}
+               **result.extra.get("summary", {}), **(extra or {})}
     text = json.dumps(summary, indent=1, default=str) + "\n"
     (out / "summary.json").write_text(text, encoding="utf-8")
     written.append(out / "summary.json")
     if picture:
         written.append(draw_front(result, out / "front.png"))
+    manifest.remove_stale("front-*.json", keep=[p.name for p in written])
+    manifest.record(written)
     return written
 
 
+@literal_text
 def draw_front(result: Refinement, path: str | Path) -> Path:
     """Pairwise scatter of G1..G4: all lower bounds, achieved points, front highlighted."""
     import matplotlib
