@@ -373,8 +373,7 @@ class BoundValidation:
         """validation.csv, fronts.csv, bounds.json, bounds.csv, certified_gaps.csv, fronts.png."""
         from matec.bounds.plot import draw_fronts_over_bounds
 
-        folder = Path(out)
-        folder.mkdir(parents=True, exist_ok=True)
+        folder = make_folder(out, "--out")
         written = [folder / "validation.csv", folder / "fronts.csv",
                    folder / "certified_gaps.csv"]
         self.table.to_csv(written[0], index=False)

@@ -182,8 +182,9 @@ class BoundSet:
 
     def write(self, out: str | Path) -> list[Path]:
         """``bounds.json`` and ``bounds.csv`` in a folder (created if needed)."""
-        folder = Path(out)
-        folder.mkdir(parents=True, exist_ok=True)
+        from matec.outputs import make_folder
+
+        folder = make_folder(out, "--out")
         paths = [folder / "bounds.json", folder / "bounds.csv"]
         paths[0].write_text(json.dumps(self.to_dict(), indent=2) + "\n", encoding="utf-8")
         self.table().to_csv(paths[1], index=False)
