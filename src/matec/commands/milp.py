@@ -151,6 +151,13 @@ def _check_outputs(args: argparse.Namespace) -> None:
         check_file(args.log, "--log")
 
 
+def _lower_bound(result) -> dict[str, float] | None:  # type: ignore[no-untyped-def]
+    """The relaxation's lower bounds of an unproven result (None when proven or absent)."""
+    if result.status != "time_limit":
+        return None
+    return result.proof.get("bound")
+
+
 def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def]
     if as_json:
         print(
@@ -160,6 +167,7 @@ def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def
                     "certificate": result.certificate,
                     "objectives": result.objectives.as_dict() if result.objectives else None,
                     "gap": result.gap,
+                    "lower_bound": _lower_bound(result),
                     "horizon": result.horizon,
                     "stats": result.stats,
                 },
@@ -173,6 +181,10 @@ def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def
         o = result.objectives
         print(f"objectives   G1={number(o.G1)} s  G2={number(o.G2)} s  G3={number(o.G3)} J  "
               f"G4={number(o.G4)} J")
+    bound = _lower_bound(result)
+    if bound:
+        print("lower bound  " + "  ".join(f"{k}>={number(v)}" for k, v in bound.items())
+              + "  (relaxation: holds for every schedule of the scenario)")
     s = result.stats
     keys = (
         "variables",
@@ -183,6 +195,8 @@ def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def
         "solve_seconds",
         "total_seconds",
         "backend",
+        "states",
+        "state_bound",
     )
     print(
         "statistics   "
