@@ -31,10 +31,13 @@ from matec.bounds.routing import RoutingBound, routing_bound
 from matec.errors import MatecInputError
 from matec.instance import Instance
 from matec.objectives import OBJECTIVE_NAMES
+from matec.scenario import Scenario
 
 FORMAT = "matec-bounds/1"
 #: largest scenario count for which the bound set also enumerates the scenarios' relaxations
 ENUMERATION_LIMIT = 1_000_000
+#: most tasks the routing MILP takes (its columns grow with the square: 300 tasks ~ 90,000)
+MAX_TASKS = 300
 #: default seconds for the routing relaxation (the whole bound set stays near this)
 DEFAULT_TIME_LIMIT = 40.0
 #: weights of the trade-off grids (the share of the second objective)
@@ -77,6 +80,7 @@ class Bound:
     status: BoundStatus
     seconds: float = 0.0
     detail: str = ""
+    scenario: str = ""  # key of a scenario whose relaxation attains the value, where known
 
     def __post_init__(self) -> None:
         if set(self.weights) != set(OBJECTIVE_NAMES) or any(
@@ -96,7 +100,8 @@ class Bound:
         """A flat row for the CSV."""
         return {**{f"w_{g}": self.weights[g] for g in OBJECTIVE_NAMES}, "bound": self.value,
                 "method": str(self.method), "status": str(self.status),
-                "seconds": round(self.seconds, 3), "detail": self.detail}
+                "seconds": round(self.seconds, 3), "detail": self.detail,
+                "scenario": self.scenario}
 
 
 def unit_weights(objective: str) -> dict[str, float]:
@@ -177,8 +182,9 @@ class BoundSet:
 
     def write(self, out: str | Path) -> list[Path]:
         """``bounds.json`` and ``bounds.csv`` in a folder (created if needed)."""
-        folder = Path(out)
-        folder.mkdir(parents=True, exist_ok=True)
+        from matec.outputs import make_folder
+
+        folder = make_folder(out, "--out")
         paths = [folder / "bounds.json", folder / "bounds.csv"]
         paths[0].write_text(json.dumps(self.to_dict(), indent=2) + "\n", encoding="utf-8")
         self.table().to_csv(paths[1], index=False)
@@ -201,8 +207,13 @@ def _routing_candidates(instance: Instance, arcs: ArcCosts, time_limit: float) -
     detail = (f"least unloaded metres {metres:g} ({solved.rounds} MILP rounds, {solved.cuts} "
               "cuts)")
     g3 = p.energy_unloaded * metres + float(arcs.task_energy.sum())
-    return [Bound(unit_weights("G1"), g1, BoundMethod.ROUTING, status, solved.seconds, detail),
-            Bound(unit_weights("G3"), g3, BoundMethod.ROUTING, status, 0.0, detail)]
+    key = ""
+    if solved.routes is not None:
+        ids, agvs = arcs.costs.task_ids, arcs.costs.agv_ids
+        key = Scenario(agvs, tuple(tuple(ids[k] for k in r) for r in solved.routes)).key
+    return [Bound(unit_weights("G1"), g1, BoundMethod.ROUTING, status, solved.seconds, detail,
+                  key),
+            Bound(unit_weights("G3"), g3, BoundMethod.ROUTING, status, 0.0, detail, key)]
 
 
 def _makespan_candidates(instance: Instance, arcs: ArcCosts, totals: dict[str, Bound]
@@ -291,6 +302,9 @@ def lower_bound_set(instance: Instance, *, time_limit: float = DEFAULT_TIME_LIMI
     if not (math.isfinite(time_limit) and time_limit > 0):
         raise MatecInputError("--time-limit", f"must be a positive number of seconds, got "
                               f"{time_limit}")
+    if len(instance.tasks) > MAX_TASKS:
+        raise MatecInputError("tasks", f"{len(instance.tasks)} tasks: the bound set's routing "
+                              f"MILP takes at most {MAX_TASKS} (its size grows with the square)")
     started = time.perf_counter()
     arcs = ArcCosts.from_instance(instance)
     candidates = _routing_candidates(instance, arcs, time_limit)

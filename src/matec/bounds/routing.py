@@ -14,14 +14,17 @@ at another AGV's depot. Both are cut off, iteratively, by valid inequalities:
   ``z(S, S) = |S| - q``; the left side is ``|S| + 1`` only if ``q = 1`` and that single piece
   runs from ``start_i`` to ``end_j`` — a route ending at a foreign depot, which no scenario has).
 
-Each round solves the MILP to proven optimality (or until the time limit: then HiGHS's dual
-bound is taken). Every round's optimum is a lower bound (a relaxation of the scenarios); when an
-optimum has no cycle and no foreign end it *is* a scenario, and the bound is the exact optimum of
-the relaxation. See docs/bounds.md.
+LP rounds first (cycle cuts of the fractional support), then MILP rounds, each solved to a
+proven optimum (or until the time limit: then HiGHS's dual bound is taken). After a MILP round
+that is not a scenario, :func:`repair` makes one from it: its cost is an upper bound, the next
+round's incumbent, and proves the bound optimal when it meets it. Every round's optimum is a
+lower bound (a relaxation of the scenarios); when an optimum has no cycle and no foreign end it
+*is* a scenario, and the bound is the exact optimum of the relaxation. See docs/bounds.md.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -32,6 +35,8 @@ from matec.bounds.arcs import ArcCosts
 
 #: relative slack taken off every solver bound (HiGHS works to feasibility tolerances)
 SOLVER_SLACK = 1e-7
+#: share of the time limit the LP rounds (cycle cuts of the fractional support) may use
+LP_SHARE = 0.3
 
 
 @dataclass(frozen=True)
@@ -79,6 +84,7 @@ class _Model:
         off += n * m
         self.o = off + np.arange(m)
         self.columns = off + m
+        self.start_cost, self.inner_cost, self.end_cost = start, inner, end
         cost = np.concatenate([start.ravel(), [inner[k, h] for k, h in pairs], end.ravel(),
                                np.zeros(m)])
         self.scale = max(1.0, float(np.abs(cost).max()))
@@ -87,6 +93,7 @@ class _Model:
         h.setOptionValue("output_flag", False)
         h.setOptionValue("threads", 1)
         self.h, self.inf = h, highspy.kHighsInf
+        self.integral = False
         upper = np.ones(self.columns)
         if not allow_idle:
             upper[self.o] = 0.0
@@ -106,19 +113,51 @@ class _Model:
         c = np.asarray(cols, dtype=np.int32)
         self.h.addRow(lower, upper, len(c), c, np.ones(len(c)))
 
-    def make_integral(self) -> None:
-        """Turn the LP into the MILP (every column binary)."""
+    def make_integral(self, whole_costs: bool) -> None:
+        """Turn the LP into the MILP (every column binary).
+
+        With whole-number costs a gap below 1 already proves the rounded-up bound optimal.
+        """
+        self.integral = True
+        self.h.setOptionValue("mip_rel_gap", 0.0)
+        if whole_costs:
+            self.h.setOptionValue("mip_abs_gap", 0.999 / self.scale)
         kind = self.highspy.HighsVarType.kInteger
         self.h.changeColsIntegrality(self.columns, np.arange(self.columns, dtype=np.int32),
                                      np.array([kind] * self.columns))
+
+    def route_cost(self, routes: list[list[int]]) -> float:
+        """Cost of routes (task indices per AGV) with the model's arc costs."""
+        total = 0.0
+        for i, route in enumerate(routes):
+            if route:
+                total += self.start_cost[i, route[0]] + self.end_cost[route[-1], i]
+                total += sum(self.inner_cost[a, b] for a, b in itertools.pairwise(route))
+        return float(total)
+
+    def start_from(self, routes: list[list[int]]) -> None:
+        """Give HiGHS these routes as its incumbent."""
+        x = np.zeros(self.columns)
+        for i, route in enumerate(routes):
+            if not route:
+                x[self.o[i]] = 1.0
+                continue
+            x[self.s[i, route[0]]] = x[self.e[route[-1], i]] = 1.0
+            for a, b in itertools.pairwise(route):
+                x[self.z[a, b]] = 1.0
+        self.h.setSolution(self.columns, np.arange(self.columns, dtype=np.int32), x)
 
     def cap(self, cols: list[int], limit: int) -> None:
         """Add ``sum of cols <= limit``."""
         c = np.asarray(cols, dtype=np.int32)
         self.h.addRow(-self.inf, float(limit), len(c), c, np.ones(len(c)))
 
-    def solve(self, seconds: float) -> tuple[str, float, np.ndarray | None]:
-        """``(status, dual bound in cost units, x or None)``."""
+    def solve(self, seconds: float) -> tuple[str, float, float, np.ndarray | None]:
+        """``(status, dual bound, primal value, x or None)`` in cost units.
+
+        For the MILP the bound is HiGHS's dual bound (its "optimal" allows a small gap); for
+        the LP it is the optimum.
+        """
         h = self.h
         h.setOptionValue("time_limit", max(0.05, seconds) if math.isfinite(seconds) else self.inf)
         h.run()
@@ -128,13 +167,15 @@ class _Model:
         x = None
         if info.primal_solution_status == 2:  # feasible
             x = np.asarray(h.getSolution().col_value)
+        primal = info.objective_function_value * self.scale if x is not None else math.inf
+        dual = info.mip_dual_bound * self.scale if self.integral else primal
         if status == ms.kOptimal:
-            return "optimal", info.objective_function_value * self.scale, x
+            return "optimal", dual, primal, x
         if status == ms.kTimeLimit:
-            return "time_limit", info.mip_dual_bound * self.scale, x
+            return "time_limit", dual if self.integral else -math.inf, primal, x
         if status == ms.kInfeasible:
-            return "infeasible", math.inf, None
-        return h.modelStatusToString(status), -math.inf, x
+            return "infeasible", math.inf, math.inf, None
+        return h.modelStatusToString(status), -math.inf, primal, x
 
 
 def _pieces(model: _Model,
@@ -183,34 +224,131 @@ def routing_bound(arcs: ArcCosts, *, time_weight: float = 1.0, energy_weight: fl
     model = _Model(arcs, time_weight, energy_weight, idle)
     # the assignment LP is integral and solved in polynomial time: its optimum is the first bound,
     # whatever the time limit
-    status, best, x = model.solve(math.inf)
+    status, best, primal, x = model.solve(math.inf)
     if status == "infeasible":
         raise ValueError("the routing relaxation has no solution (too few tasks for the AGVs?)")
-    model.make_integral()
     rounds, cuts = 1, 0
-    if x is not None and not np.allclose(x, np.round(x), atol=1e-6):
-        x = None  # not a vertex: let the MILP round decide
+    while status == "optimal" and x is not None:  # LP rounds: cycle cuts of fractional support
+        found = _fractional_cycles(model, x)
+        if not found or time.perf_counter() - started >= LP_SHARE * time_limit:
+            break
+        cuts += _cut(model, found, [])
+        rounds += 1
+        status, bound, primal, x = model.solve(math.inf)
+        best = max(best, bound)
+    model.make_integral(integral)
+    status, x = "optimal", (x if x is not None and _is_integral(x) else None)
     while True:
         if x is not None and status == "optimal":
             paths, cycles = _pieces(model, x)
             foreign = [(i, tasks, j) for i, tasks, j in paths if i != j]
-            if not cycles and not foreign:
+            if not cycles and not foreign:  # a scenario: its cost is an upper bound too
                 routes = [()] * model.m
                 for i, tasks, _ in paths:
                     routes[i] = tuple(tasks)
-                return _finish(best, True, rounds, cuts, started, tuple(routes), integral)
+                return _finish(best, _closed(best, primal, integral), rounds, cuts, started,
+                               tuple(routes), integral)
+            repaired = repair(model, paths, cycles)
+            if _closed(best, model.route_cost(repaired), integral):
+                return _finish(best, True, rounds, cuts, started,
+                               tuple(tuple(r) for r in repaired), integral)
             cuts += _cut(model, cycles, foreign)
+            model.start_from(repaired)
         elif status != "optimal":
             break
         left = time_limit - (time.perf_counter() - started)
         if left <= 0:
             break
         rounds += 1
-        status, bound, x = model.solve(left)
+        status, bound, primal, x = model.solve(left)
         best = max(best, bound)
         if x is None and status == "optimal":
             break
+        if x is not None and not _is_integral(x):
+            break
     return _finish(best, False, rounds, cuts, started, None, integral)
+
+
+def repair(model: _Model, paths: list[tuple[int, list[int], int]],
+           cycles: list[list[int]]) -> list[list[int]]:
+    """A scenario near an assignment: every path ends at its own depot, every cycle is opened
+    at its cheapest place and inserted where the route cost grows least."""
+    routes: list[list[int]] = [[] for _ in range(model.m)]
+    for i, tasks, _ in paths:
+        routes[i] = list(tasks)
+    start, inner, end = model.start_cost, model.inner_cost, model.end_cost
+
+    def into(i: int, before: int | None, task: int) -> float:
+        return start[i, task] if before is None else inner[before, task]
+
+    def out_of(i: int, task: int, after: int | None) -> float:
+        return end[task, i] if after is None else inner[task, after]
+
+    for cycle in cycles:
+        best: tuple[float, int, int, list[int]] | None = None
+        for j in range(len(cycle)):
+            path = cycle[j + 1:] + cycle[:j + 1]  # the arc cycle[j] -> cycle[j + 1] removed
+            saved = inner[cycle[j], cycle[(j + 1) % len(cycle)]]
+            for i, route in enumerate(routes):
+                nodes: list[int | None] = [None, *route, None]
+                for at in range(len(nodes) - 1):
+                    u, v = nodes[at], nodes[at + 1]
+                    old = 0.0 if not route else (
+                        start[i, v] if u is None and v is not None else
+                        end[u, i] if v is None and u is not None else
+                        inner[u, v] if u is not None and v is not None else 0.0)
+                    delta = into(i, u, path[0]) + out_of(i, path[-1], v) - old - saved
+                    if best is None or delta < best[0]:
+                        best = (delta, i, at, path)
+        assert best is not None
+        _, i, at, path = best
+        routes[i][at:at] = path
+    return routes
+
+
+def _is_integral(x: np.ndarray) -> bool:
+    return bool(np.allclose(x, np.round(x), atol=1e-6))
+
+
+def _fractional_cycles(model: _Model, x: np.ndarray) -> list[list[int]]:
+    """Task sets of the LP support not joined to any depot whose cycle cut is violated."""
+    n = model.n
+    parent = list(range(n + 1))  # n = the depots, all together
+
+    def root(a: int) -> int:
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    def join(a: int, b: int) -> None:
+        parent[root(a)] = root(b)
+
+    support = x > 1e-6
+    for k in range(n):
+        if support[model.s[:, k]].any() or support[model.e[k, :]].any():
+            join(k, n)
+        for h in range(n):
+            if h != k and support[model.z[k, h]]:
+                join(k, h)
+    groups: dict[int, list[int]] = {}
+    for k in range(n):
+        groups.setdefault(root(k), []).append(k)
+    out = []
+    for r, members in groups.items():
+        if r == root(n) or len(members) < 2:
+            continue
+        inside = sum(x[model.z[k, h]] for k in members for h in members if k != h)
+        if inside > len(members) - 1 + 1e-6:
+            out.append(members)
+    return out
+
+
+def _closed(bound: float, primal: float, integral: bool) -> bool:
+    """True when a scenario's cost ``primal`` meets the bound (after rounding, for whole costs)."""
+    if integral:
+        return math.ceil(bound - SOLVER_SLACK * max(1.0, abs(bound)) - 1e-9) >= round(primal)
+    return primal - bound <= 1e-6 * max(1.0, abs(primal))
 
 
 def _cut(model: _Model, cycles: list[list[int]],
@@ -227,6 +365,7 @@ def _cut(model: _Model, cycles: list[list[int]],
 
 def _finish(value: float, proven: bool, rounds: int, cuts: int, started: float,
             routes: tuple[tuple[int, ...], ...] | None, integral: bool) -> RoutingBound:
+    """The bound with the solver slack taken off (rounded up for whole costs)."""
     if not math.isfinite(value):
         value = 0.0  # nothing was proven in time: the trivial bound of non-negative costs
     safe = value - SOLVER_SLACK * max(1.0, abs(value))
