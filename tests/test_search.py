@@ -279,6 +279,16 @@ def test_cli_solver_search(tmp_path, capsys):
     crossing, key = workstation_crossing()
     save_instance(crossing, tmp_path / "x.json")
     code = main(["milp", str(tmp_path / "x.json"), "--scenario", key.key, "--solver", "search"])
-    assert code == 2 and "status       infeasible" in capsys.readouterr().out
+    assert code == 1 and "status       infeasible" in capsys.readouterr().out  # proven, no schedule
     code = main(["plan", str(tmp_path / "x.json"), "--scenario", key.key])
     assert code == 1 and capsys.readouterr().out.startswith("infeasible: no schedule exists")
+
+
+@pytest.mark.slow
+def test_corridor_of_three_equals_independent_search():
+    """The three-AGV corridor against the independent search (about 10-20 s there)."""
+    instance, scenario = corridor_of_three()
+    result = search_scenario(instance, scenario)
+    assert exhaustive_optimum(instance, scenario, "G1")[0] == result.objectives.G1
+    g3 = search_scenario(instance, scenario, objective="G3").objectives.G3
+    assert g3 == exhaustive_optimum(instance, scenario, "G3")[0]
