@@ -55,3 +55,16 @@ def parse(kind: type[E], value: str, field: str) -> E:
     except ValueError:
         allowed = ", ".join(m.value for m in kind)
         raise MatecInputError(field, f"must be one of {allowed}, got {value!r}") from None
+
+
+class Method(StrEnum):
+    """How ``matec solve`` finds the front; all give the same front (docs/refinement.md)."""
+
+    AUTO = "auto"  # Algorithm 1 up to AUTO_ENUMERATION_LIMIT scenarios, branch-and-bound beyond
+    ALGORITHM1 = "algorithm1"  # the paper's two stages on the table of all scenarios
+    PRUNE = "prune"  # bound order on that table, pruning by every true point found
+    BNB = "bnb"  # branch-and-bound over partial assignments: no table of all scenarios
+
+
+#: ``Method.AUTO`` enumerates up to this many scenarios and searches beyond.
+AUTO_ENUMERATION_LIMIT = 100_000

@@ -10,8 +10,7 @@ from typing import TYPE_CHECKING
 
 from matec.commands.arguments import nonnegative_int, positive_seconds
 from matec.errors import ExitCode
-from matec.refine.methods import AUTO_ENUMERATION_LIMIT, Method
-from matec.vocabulary import Relaxation
+from matec.vocabulary import AUTO_ENUMERATION_LIMIT, Method, Relaxation
 
 if TYPE_CHECKING:
     from matec.milp.formulation import SolverSettings

@@ -45,9 +45,8 @@ from matec.objectives import OBJECTIVE_NAMES, Objectives
 from matec.pareto import nondominated_mask, weakly_dominated_mask
 from matec.refine.evaluation import Evaluate, Evaluation, SolvedPoint, milp_evaluate
 from matec.refine.execute import ExecutorSpec, RunStats, SolveRunner, open_executor
-from matec.refine.methods import AUTO_ENUMERATION_LIMIT, Method
 from matec.refine.store import ResultStore
-from matec.vocabulary import Relaxation, parse
+from matec.vocabulary import AUTO_ENUMERATION_LIMIT, Method, Relaxation, parse
 
 METHODS = tuple(m.value for m in Method if m is not Method.AUTO)
 ORDERS = ("sum", "lex")
@@ -58,8 +57,9 @@ def resolve_method(instance: Instance, method: str) -> Method:
     """``auto`` -> Algorithm 1 where the scenario table is small, branch-and-bound otherwise."""
     from matec.relaxation.enumerate import count_for
 
-    if method != Method.AUTO:
-        return Method(method)
+    chosen = parse(Method, method, "method")
+    if chosen != Method.AUTO:
+        return chosen
     return Method.ALGORITHM1 if count_for(instance) <= AUTO_ENUMERATION_LIMIT else Method.BNB
 
 

@@ -389,11 +389,9 @@ class LeafBounds:
     """A leaf's bound: the MDTSP vector, or the capacity relaxation's where asked and affordable."""
 
     def __init__(self, instance: Instance, relaxation: str) -> None:
-        from matec.refine.algorithm import RELAXATIONS
+        from matec.vocabulary import Relaxation, parse
 
-        if relaxation not in RELAXATIONS:
-            raise ValueError(f"relaxation must be one of {RELAXATIONS}, got {relaxation!r}")
-        self.relaxation = relaxation
+        self.relaxation = parse(Relaxation, relaxation, "relaxation")
         self.used: set[str] = set()
         self._station = None
         if relaxation != "mdtsp":
