@@ -225,6 +225,9 @@ def test_a_row_with_a_schedule_of_another_scenario_is_not_trusted(tiny, tiny_sol
     assert "validator" in recheck(tiny, bad)
     no_schedule = Evaluation(first.key, "optimal", (SolvedPoint(point.objectives, "optimal"),))
     assert "no schedule" in recheck(tiny, no_schedule)
+    nan = Objectives(float("nan"), *point.objectives.as_tuple()[1:])
+    assert "differ" in recheck(tiny, Evaluation(first.key, "optimal",
+                                                (SolvedPoint(nan, "optimal", point.schedule),)))
 
 
 @pytest.mark.solver

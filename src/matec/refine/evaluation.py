@@ -132,8 +132,8 @@ def recheck(instance: Instance, evaluation: Evaluation) -> str | None:
         if not report.ok:
             return f"point {i}: schedule rejected by the validator ({report.violations[0]})"
         stored, recomputed = point.objectives.as_tuple(), report.objectives.as_tuple()
-        if any(abs(a - b) > 1e-6 * max(1.0, abs(b)) for a, b in zip(stored, recomputed,
-                                                                   strict=True)):
+        if not all(abs(a - b) <= 1e-6 * max(1.0, abs(b))  # False for NaN too
+                   for a, b in zip(stored, recomputed, strict=True)):
             return (f"point {i}: stored objectives {list(stored)} differ from the recomputed "
                     f"{list(recomputed)}")
     if evaluation.status == "infeasible" and _plannable(instance, scenario):

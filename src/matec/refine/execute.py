@@ -223,7 +223,10 @@ class SolveRunner:
         rejected = list(self.store.rejected)
         trusted = {}
         for key, evaluation in stored.items():
-            reason = recheck(self.instance, evaluation)
+            try:
+                reason = recheck(self.instance, evaluation)
+            except Exception as exc:  # noqa: BLE001 - a row that breaks the check is not trusted
+                reason = f"cannot be checked ({type(exc).__name__}: {exc})"
             if reason is None:
                 trusted[key] = evaluation
             else:

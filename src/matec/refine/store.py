@@ -135,6 +135,9 @@ class ResultStore:
             if isinstance(exc, sqlite3.OperationalError) and "locked" in str(exc):
                 raise MatecInputError("--store", f"{str(self.path)!r} is locked by another "
                                       "process; wait for it or give another --store") from None
+            if isinstance(exc, sqlite3.OperationalError) and "readonly" in str(exc):
+                raise MatecInputError("--store", f"{str(self.path)!r} cannot be written "
+                                      f"({exc}); give another --store") from None
             raise UnreadableStore(self.path, str(exc)) from None
 
     def _open(self) -> None:
@@ -201,6 +204,7 @@ class ResultStore:
             f"SELECT {COLUMNS} FROM solves WHERE instance_hash=? AND config_hash=?",
             (instance_hash, config_hash(config)),
         )
+        self.rejected = []  # of this read only
         wanted = None if keys is None else set(keys)
         limit = config.get("time_limit")
         return {e.key: e for e, stored_limit in self._parsed(rows)
