@@ -16,7 +16,6 @@ from dataclasses import replace
 from matec.heuristics.planner import PlannerOptions, PlanResult, plan, route_energy
 from matec.heuristics.priority import RULES
 from matec.instance import Instance
-from matec.objectives import Objectives
 from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
 from matec.schedule import Schedule, validate_schedule
@@ -71,13 +70,13 @@ def _fallback(instance: Instance, scenario: Scenario, schedule: Schedule, how: s
     report = validate_schedule(schedule, instance)
     if not report.ok:
         raise AssertionError(f"fallback schedule from {how} is invalid: {report.summary()}")
-    schedule.objectives = report.objectives
+    schedule = schedule.with_values(report.objectives, planner="matec.heuristics.fallback",
+                                    method=how)
     bound = scenario_bound(instance, scenario)
     wasted_time, wasted_energy = {}, {}
     for route, agv_bound in zip(schedule.agvs, bound.agvs, strict=True):
         wasted_time[route.id] = route.finish - agv_bound.time
         wasted_energy[route.id] = route_energy(route, instance) - agv_bound.energy
-    schedule.meta.update({"planner": "matec.heuristics.fallback", "method": how})
-    objectives = Objectives.from_dict(report.objectives.as_dict())
-    return PlanResult(schedule, objectives, True, f"planned by {how} (the planner: {failure})",
-                      wasted_time, wasted_energy, {})
+    return PlanResult(schedule, report.objectives, True,
+                      f"planned by {how} (the planner: {failure})", wasted_time, wasted_energy,
+                      {})

@@ -41,7 +41,7 @@ import heapq
 from collections import deque
 from dataclasses import dataclass, field
 from fractions import Fraction
-from math import lcm
+from math import gcd, lcm
 
 from matec.grid import Cell
 from matec.instance import Instance
@@ -98,8 +98,6 @@ def energy_unit(instance: Instance) -> Fraction:
     rates = [Fraction(p.energy_loaded), Fraction(p.energy_unloaded)]
     denominator = lcm(*(r.denominator for r in rates))
     numerators = [int(r * denominator) for r in rates]
-    from math import gcd
-
     return Fraction(gcd(*numerators), denominator)
 
 
@@ -205,7 +203,7 @@ def build_automaton(instance: Instance, agv_id: str, tasks: tuple[str, ...],
                 out.append((nxt, rate(dwell_loaded(i)) if per_second else 0, event))
         for n in grid.neighbours(cell):
             allowed = n in (leg.origin, leg.destination) or (grid.is_free(n) and n not in blocked)
-            if not allowed or n in blocked:
+            if not allowed:
                 continue
             out.append(((n, i, None, 0, FREE), rate(leg.loaded), None))
             if n == leg.destination and leg.kind == "to_depot":

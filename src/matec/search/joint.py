@@ -57,7 +57,7 @@ from __future__ import annotations
 import heapq
 import math
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
@@ -232,8 +232,8 @@ def state_bound(instance: Instance, scenario: Scenario) -> int:
 
 
 def search_scenario(instance: Instance, scenario: Scenario, *, objective: str = "lex",
-                    max_states: int = DEFAULT_MAX_STATES, budgeted: bool = False,
-                    progress: Callable[[int], None] | None = None) -> SearchResult:
+                    max_states: int = DEFAULT_MAX_STATES, budgeted: bool = False
+                    ) -> SearchResult:
     """Solve one scenario exactly by joint-state search (see the module docstring).
 
     Refuses (MatecInputError naming the size) when the joint space may exceed ``max_states``;
@@ -251,7 +251,7 @@ def search_scenario(instance: Instance, scenario: Scenario, *, objective: str = 
             f"{joint.bound:,} states (product of per-AGV automaton sizes "
             f"{' x '.join(str(a.size) for a in joint.automata)}), more than the limit "
             f"{max_states:,}; raise --max-states or use a MILP solver")
-    run = _Run(joint, goal, max_states, progress)
+    run = _Run(joint, goal, max_states)
     return run.solve(started)
 
 
@@ -260,7 +260,6 @@ class _Run:
     joint: _Joint
     goal: SearchObjective
     max_states: int
-    progress: Callable[[int], None] | None = None
     labels: int = 0
 
     def _result(self, status: SearchStatus, started: float, certificate: str,
@@ -272,8 +271,8 @@ class _Run:
             if not report.ok:
                 raise AssertionError("joint-state search built an invalid schedule: "
                                      + report.summary())
-            schedule.objectives = objectives = report.objectives
-            schedule.meta.update({"solver": "search", "status": status.value})
+            objectives = report.objectives
+            schedule = schedule.with_values(objectives, solver="search", status=status.value)
         return SearchResult(status, objectives, schedule, certificate, states, self.labels,
                             self.joint.bound, time.perf_counter() - started, levels or {})
 
@@ -368,8 +367,6 @@ class _Run:
                 if not collect:
                     break
                 continue
-            if self.progress and len(closed) % 50_000 == 0:
-                self.progress(len(g))
             base = g[state] + (running << s1) + one_second
             for child, energies in successors(state):
                 cost = base + (sum(energies) << s3)
@@ -512,11 +509,6 @@ def _tight_children(parents: dict[int, Any], terminal: int) -> dict[int, list[in
                 seen.add(p)
                 stack.append(p)
     return children
-
-
-def describe_bound(bound: int) -> str:
-    """The state bound for people (digits grouped, order of magnitude)."""
-    return f"{bound:,} (~10^{math.log10(max(bound, 1)):.1f})"
 
 
 # ----- the quick probe and the MILP-style result -------------------------------------------------
