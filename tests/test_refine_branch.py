@@ -243,3 +243,24 @@ def test_layout_subsets_same_front_as_prune(n_tasks, tmp_path):
     prune = solve_front(instance, method="prune", workers=2, store=store)
     bnb = solve_front(instance, method="bnb", workers=2, store=store, stored_first=False)
     assert vectors(bnb) == vectors(prune) and bnb.exact and prune.exact
+
+
+@pytest.mark.slow
+@pytest.mark.solver
+@pytest.mark.timeout(1800)
+def test_per_scenario_front_same_as_prune(tiny, tmp_path):
+    """Each leaf's own front (epsilon-constraint) instead of its lexicographic optimum: bnb gives
+    bound-and-prune's exact front of the whole problem on tiny."""
+    from matec.milp.formulation import SolverSettings
+
+    settings = SolverSettings(time_limit=300)
+    store = tmp_path / "r.sqlite"
+    prune = solve_front(tiny, method="prune", mode="front", settings=settings, workers=2,
+                        store=store)
+    bnb = solve_front(tiny, method="bnb", mode="front", settings=settings, workers=2,
+                      store=store, stored_first=False)
+    if not (bnb.exact and prune.exact):
+        assert bnb.complete and (bnb.unresolved or prune.unresolved)  # says why: a time limit
+        pytest.skip("a scenario front was not proven within the MILP time limit")
+    assert vectors(bnb) == vectors(prune)
+    assert vectors(bnb) == {(94, 64, 37100.0, 24800.0), (96, 58, 37500.0, 23600.0)}

@@ -28,7 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "solve", help="exact Pareto front: relaxation bounds + MILP per scenario",
         description="Enumerate every scenario with its relaxation lower bound, solve the full "
         "problem (MILP, fixed scenario) for the candidates the bounds cannot rule out, and report "
-        "the non-dominated points (the paper's Algorithm 1, or bound-and-prune). Every finished "
+        "the non-dominated points (the paper's Algorithm 1, or bound-and-prune); or search "
+        "partial assignments by branch-and-bound, without the table (bnb). Every finished "
         "solve is stored at once; running the same command again resumes.",
     )
     parser.add_argument("instance", help="instance JSON file")
