@@ -164,6 +164,29 @@ def test_time_budget_stops_with_a_certified_lower_set(reference):
     assert search.lower_set.tolist() == [list(root(costs, len(reference.tasks)).bound)]
 
 
+def sleepy_evaluate(instance, key, mode, settings) -> Evaluation:  # noqa: ANN001
+    """A solve that takes far longer than the budget (module level: shipped to a pool)."""
+    import time
+
+    time.sleep(60)
+    return Evaluation(key, "error", (), message="should have been stopped")
+
+
+def test_time_budget_stops_running_solves(reference):
+    """The budget is kept even while a solve runs: the pool's worker is stopped, the leaf it was
+    solving stays open in the lower-bound set, nothing is reported as solved."""
+    import time
+
+    started = time.perf_counter()
+    result = solve_front(reference, method="bnb", workers=1, evaluate=sleepy_evaluate,
+                         time_budget=2.0)
+    assert time.perf_counter() - started < 30
+    summary = result.extra["summary"]
+    assert not result.complete and not result.exact and not result.evaluations
+    assert len(summary["solves_stopped_by_time_budget"]) == 1
+    assert summary["lower_bound_set"] and summary["gap"] is None
+
+
 def test_epsilon_gap():
     """The gap is the factor by which the front may still be beaten, 0 with nothing open."""
     assert epsilon_gap([(10.0, 10.0, 10.0, 10.0)], np.zeros((0, 4))) == 0.0

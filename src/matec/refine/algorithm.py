@@ -378,6 +378,7 @@ def _solve_bnb(instance: Instance, *, mode: str, settings: Any, workers: int,
     from matec.refine.branch import search_refinement
 
     opened = ResultStore(store) if isinstance(store, str | Path) else store
+    result: Refinement | None = None
     try:
         with open_executor(ExecutorSpec(workers, scheduler)) as (executor, parallelism):
             runner = SolveRunner(instance, executor, max_in_flight=parallelism, evaluate=evaluate,
@@ -386,8 +387,17 @@ def _solve_bnb(instance: Instance, *, mode: str, settings: Any, workers: int,
             result = search_refinement(instance, runner, relaxation=relaxation,
                                        time_budget=time_budget, stored_first=stored_first,
                                        on_progress=on_progress)
+            if result.extra["summary"]["solves_stopped_by_time_budget"]:
+                raise _StopWorkers  # leaving the context this way terminates the running solves
+    except _StopWorkers:
+        pass
     finally:
         if opened is not None and opened is not store:
             opened.close()
+    assert result is not None
     result.wall = time.perf_counter() - started
     return result
+
+
+class _StopWorkers(Exception):  # noqa: N818 - a signal, not an error
+    """Raised inside the executor's context to stop solves the time budget abandoned."""

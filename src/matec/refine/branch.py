@@ -49,9 +49,9 @@ deeper first, then creation order), so good true points come early. A leaf whose
 dominated by the bound of a leaf still being solved is *held* until that result is in (on open
 layouts most true points equal their bound, and then the held leaf is pruned for free).
 
-**Anytime.** With a time budget the search stops picking; solves already running finish. The
-bounds of the open nodes, of the held leaves and of the leaves whose solve was not conclusive form
-a certified lower-bound set: every point of every scenario is weakly dominated by a point found,
+**Anytime.** With a time budget the search stops picking and stops the solves still running
+(their leaves stay open). The bounds of the open nodes, of the held and stopped leaves and of the
+leaves whose solve was not conclusive form a certified lower-bound set: every point of every scenario is weakly dominated by a point found,
 or lies above one of them. The *gap* is the multiplicative epsilon indicator of the found front
 over that set: the least ``g`` such that each lower bound ``l`` has a found point ``f <= (1+g) l``
 in all four objectives (0 when nothing is open).
@@ -73,7 +73,7 @@ import pandas as pd
 from matec.instance import Instance
 from matec.objectives import OBJECTIVE_NAMES
 from matec.refine.evaluation import Evaluation
-from matec.refine.execute import SolveRunner
+from matec.refine.execute import DeadlineReached, SolveRunner
 
 if TYPE_CHECKING:
     from matec.refine.algorithm import Refinement
@@ -382,7 +382,7 @@ class SearchResult:
     lower_set: np.ndarray  # (k, 4) open bounds left (empty when the search ran to the end)
     complete: bool  # False when the time budget stopped it
     relaxation: str
-    extra: dict = field(default_factory=dict)
+    abandoned: list[str] = field(default_factory=list)  # solves stopped by the time budget
 
 
 class LeafBounds:
@@ -428,7 +428,8 @@ def branch_and_bound(instance: Instance, runner: SolveRunner, *, relaxation: str
     """Best-first branch-and-bound over assignments; leaves solved by ``runner``.
 
     Returns every evaluation (keyed by scenario) and the search's own record. ``time_budget``
-    (seconds) stops picking new work after that long; the running solves finish.
+    (seconds) stops the search after that long, the running solves included (their keys are in
+    ``SearchResult.abandoned``; the caller stops the workers by leaving the executor).
     ``stored_first``: feed every stored result of the store first (a resumed run prunes with
     all it has); ``False`` uses the store only as a cache in search order.
     ``max_open``: while the queue holds that many nodes, new children go on a depth-first stack
@@ -554,7 +555,13 @@ def branch_and_bound(instance: Instance, runner: SolveRunner, *, relaxation: str
             leaf_bounds[key] = stored_leaf_bound(costs, instance, key)
         runner.drive(iter_picker(stored), done)
     push(start_node)
-    runner.drive(pick, done)
+    deadline = None if time_budget is None else started + time_budget
+    abandoned: list[str] = []
+    try:
+        runner.drive(pick, done, deadline=deadline)
+    except DeadlineReached as stop:  # their leaves stay open (in_flight)
+        stats.stopped = True
+        abandoned = stop.keys
     stats.open, stats.held = len(heap) + len(dive), len(held)
     lower = open_bounds()
     stats.gap = epsilon_gap(points, lower)
@@ -569,7 +576,7 @@ def branch_and_bound(instance: Instance, runner: SolveRunner, *, relaxation: str
     if leaf_bound.used == {"capacity", "mdtsp"}:
         used = "capacity+mdtsp"
     return evaluations, SearchResult(stats, leaf_bounds, lower, complete=not stats.stopped,
-                                     relaxation=used)
+                                     relaxation=used, abandoned=abandoned)
 
 
 def planned_point(instance: Instance, key: str) -> Vector | None:
@@ -634,6 +641,7 @@ def search_refinement(instance: Instance, runner: SolveRunner, *, relaxation: st
               "nodes_pruned": s.pruned, "nodes_open": s.open,
               "leaves_held": s.held, "leaves_solved": s.leaves_solved, "peak_open": s.peak_open}
     summary = {"gap": s.gap, "stopped_by_time_budget": s.stopped, "time_budget": time_budget,
+               "solves_stopped_by_time_budget": search.abandoned,
                "lower_bound_set": [dict(zip(G, map(float, row), strict=True))
                                    for row in search.lower_set]}
     return Refinement("bnb", runner.mode, leaf_table(search.leaf_bounds, search.relaxation),

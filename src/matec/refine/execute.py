@@ -167,6 +167,14 @@ def run_one(evaluate: Evaluate, instance: Instance, key: str, mode: str,
     return evaluate(instance, key, mode, settings)
 
 
+class DeadlineReached(Exception):  # noqa: N818 - a signal, not an error
+    """:meth:`SolveRunner.drive` passed its deadline; ``keys`` were still being solved."""
+
+    def __init__(self, keys: list[str]) -> None:
+        super().__init__(f"deadline reached with {len(keys)} solve(s) running")
+        self.keys = keys
+
+
 Pick = Callable[[], "str | None"]
 Done = Callable[[Evaluation], None]
 
@@ -249,8 +257,13 @@ class SolveRunner:
         if self.on_total is not None:
             self.on_total(total)
 
-    def drive(self, pick: Pick, done: Done) -> None:
-        """Run until ``pick`` has nothing more and every submitted solve has finished."""
+    def drive(self, pick: Pick, done: Done, *, deadline: float | None = None) -> None:
+        """Run until ``pick`` has nothing more and every submitted solve has finished.
+
+        ``deadline`` (a ``time.perf_counter()`` value): raise :class:`DeadlineReached` when it
+        passes with solves still running (they are cancelled; a caller leaving the executor's
+        context then stops the workers).
+        """
         in_flight: dict[Future, tuple[str, float]] = {}
         try:
             while True:
@@ -267,7 +280,10 @@ class SolveRunner:
                     in_flight[future] = (key, time.perf_counter())
                 if not in_flight:
                     return
-                finished, _ = wait(list(in_flight), return_when=FIRST_COMPLETED)
+                left = None if deadline is None else max(0.0, deadline - time.perf_counter())
+                finished, _ = wait(list(in_flight), timeout=left, return_when=FIRST_COMPLETED)
+                if not finished:
+                    raise DeadlineReached(sorted(key for key, _ in in_flight.values()))
                 for future in finished:
                     key, started = in_flight.pop(future)
                     evaluation = self._collect(future, key, started)
