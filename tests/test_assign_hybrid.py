@@ -213,3 +213,27 @@ def test_hybrid_finds_every_exact_vector_of_the_reference_case(reference, algori
         result = RUNS[algorithm](reference, make_evaluator("planner", reference), "300evals",
                                  seed=seed, variant="hybrid")
         assert exact <= front_of(result.points()), seed
+
+
+def test_seed_settings_check_themselves_and_share_a_time_budget() -> None:
+    """Bad settings are refused; under a 80 s budget each of the weightings' descents gets at most
+    half the budget split evenly, under an evaluation budget the safety limit."""
+    with pytest.raises(ValueError):
+        SeedSettings(per_weighting=0)
+    with pytest.raises(ValueError):
+        SeedSettings(budget_share=1.5)
+    settings = SeedSettings(time_limit=15.0)
+    assert settings.descent_seconds(None) == 15.0
+    assert settings.descent_seconds(80.0) == pytest.approx(40.0 / len(WEIGHTINGS))
+    assert settings.descent_seconds(10_000.0) == 15.0
+
+
+def test_hybrid_alns_ends_where_no_operator_applies(tiny) -> None:
+    """One AGV with one task: no operator or repair applies; the search still spends its budget
+    and stops (restarts evaluate a scenario instead of looping over the archive)."""
+    from dataclasses import replace
+
+    single = replace(tiny, agvs=tiny.agvs[:1], tasks=tiny.tasks[:1])
+    result = run_alns(single, make_evaluator("relaxation", single), "20evals", seed=1,
+                      variant="hybrid")
+    assert result.evaluations == 20 and len(result.front) == 1

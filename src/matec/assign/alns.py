@@ -95,10 +95,11 @@ class ALNS:
             current = starts.pop(0) if starts else search.evaluate(self._random(rng))
             while True:
                 iterations += 1
+                spent = search.spent
                 moved = self._iterate(current, rng, search)
                 if moved is None:
                     search.restarts += 1
-                    moved = self._restart(starts, search, rng)
+                    moved = self._restart(starts, search, rng, idle=search.spent == spent)
                 current = moved
         except BudgetSpent:
             pass
@@ -125,10 +126,14 @@ class ALNS:
                           "key": starts[-1].key})
         return starts
 
-    def _restart(self, starts: list[Evaluation], search: SearchRun,
-                 rng: np.random.Generator) -> Evaluation:
-        """A random scenario (paper); hybrid: the next seed, then a random archive member."""
-        if self.variant is not Variant.HYBRID:
+    def _restart(self, starts: list[Evaluation], search: SearchRun, rng: np.random.Generator,
+                 *, idle: bool = False) -> Evaluation:
+        """A random scenario (paper); hybrid: the next seed, then a random archive member.
+
+        ``idle``: the last iteration evaluated nothing (no operator applied); then a new random
+        scenario is evaluated, so that every round spends budget and the search ends.
+        """
+        if self.variant is not Variant.HYBRID or idle:
             return search.evaluate(self._random(rng))
         if starts:
             return starts.pop(0)
