@@ -9,7 +9,7 @@ from assign_support import front_of, relaxation_front
 from conftest import INSTANCES
 from matec.assign import make_evaluator, run_alns, run_nsga2
 from matec.assign.operators import OperatorContext
-from matec.assign.repair import RoutingRepair, relaxation_repairs
+from matec.assign.repair import RoutingRepair, relaxation_repairs, route_time
 from matec.assign.seeding import WEIGHTINGS, SeedSettings, objective_weights, relaxation_seeds
 from matec.assign.variants import DEFAULT_VARIANT, Variant, mutation_operators
 from matec.instance import Instance, load_instance
@@ -127,6 +127,9 @@ def test_repairs_keep_the_other_agvs_and_improve_the_pair(warehouse) -> None:
         sequences = random_sequences(tasks, len(warehouse.agvs), 1, rng)
         times = [float(_agv_time(warehouse, a.id, s)) for a, s in
                  zip(warehouse.agvs, sequences, strict=True)]
+        index = {t: i for i, t in enumerate(costs.task_ids)}
+        assert times == [route_time(costs, v, [index[t] for t in s])
+                         for v, s in enumerate(sequences)]
         context = OperatorContext({k: warehouse.aisle_of(k) for k in tasks}, times)
         for name in ("repair_balance", "repair_pair"):
             repaired = repairs[name](sequences, context, np.random.default_rng(trial))
@@ -138,7 +141,7 @@ def test_repairs_keep_the_other_agvs_and_improve_the_pair(warehouse) -> None:
                 t for i in changed for t in sequences[i])
             before = [_agv_time(warehouse, warehouse.agvs[i].id, sequences[i]) for i in changed]
             after = [_agv_time(warehouse, warehouse.agvs[i].id, repaired[i]) for i in changed]
-            if name == "repair_balance":
+            if name == "repair_balance":  # waits are 0 here: the relaxation's own times
                 assert max(after) <= max(before)
             else:
                 assert sum(after) <= sum(before)
@@ -237,3 +240,26 @@ def test_hybrid_alns_ends_where_no_operator_applies(tiny) -> None:
     result = run_alns(single, make_evaluator("relaxation", single), "20evals", seed=1,
                       variant="hybrid")
     assert result.evaluations == 20 and len(result.front) == 1
+
+
+def test_balance_repair_counts_the_waits_the_evaluator_saw(warehouse) -> None:
+    """When the evaluator reports one AGV far slower than its relaxation time (waits), balancing
+    it against the fastest moves tasks away from it although its relaxation time is not the
+    larger: the larger of (relaxation time + waits) goes down."""
+    costs = RelaxationCosts.from_instance(warehouse)
+    repair = relaxation_repairs(costs, allow_idle=False)["repair_balance"]
+    tasks = [k.id for k in warehouse.tasks]
+    sequences = (tuple(tasks[:8]), tuple(tasks[8:17]), tuple(tasks[17:24]), tuple(tasks[24:30]),
+                 tuple(tasks[30:]))
+    index = {t: i for i, t in enumerate(costs.task_ids)}
+    relax = [route_time(costs, v, [index[t] for t in s]) for v, s in enumerate(sequences)]
+    waits = [0, 0, 0, 0, 0]
+    waits[0] = 400
+    fastest = int(np.argmin(relax))
+    context = OperatorContext({k: warehouse.aisle_of(k) for k in tasks},
+                              [r + w for r, w in zip(relax, waits, strict=True)])
+    repaired = repair(sequences, context, np.random.default_rng(0))
+    assert repaired is not None and len(repaired[0]) < len(sequences[0])
+    after = [route_time(costs, v, [index[t] for t in repaired[v]]) + waits[v]
+             for v in (0, fastest)]
+    assert max(after) < max(context.agv_times[0], context.agv_times[fastest])

@@ -12,7 +12,8 @@ Each repair has the operators' signature ``repair(sequences, context, rng) -> se
 
 ``repair_balance``
     the slowest and the fastest AGV; minimise the larger of their two running times (G2 of the
-    pair, ties by their total): work moves from the AGV that sets the makespan;
+    pair, ties by their total), each AGV's time counted with the waits the evaluator saw on top of
+    its relaxation time (a start offset), so work moves from the AGV that sets the makespan;
 ``repair_pair``
     the slowest AGV and a random other one; minimise their total running time (G1 of the pair):
     better orders and a better split between the two;
@@ -62,9 +63,13 @@ class RoutingRepair:
         local = {k: i for i, k in enumerate(tasks)}
         start = [[local[index_of[t]] for t in sequences[a]] for a in agvs]
         sub = self.costs.subset(list(agvs), tasks)
+        offsets = None
+        if self.pick == "balance":
+            offsets = [max(0, round(context.agv_times[a] - route_time(sub, v, route)))
+                       for v, (a, route) in enumerate(zip(agvs, start, strict=True))]
         found = solve_routes(sub, self.weights, idle=self.allow_idle, descent=True,
                              solution_limit=self.solution_limit, time_limit=self.time_limit,
-                             start=start)
+                             start=start, time_offsets=offsets)
         changed = {a: tuple(sub.task_ids[k] for k in route)
                    for a, route in zip(agvs, found.routes, strict=True)}
         if all(changed[a] == sequences[a] for a in agvs):
@@ -89,6 +94,18 @@ class RoutingRepair:
         if not sequences[slowest] and not sequences[other]:
             return None
         return slowest, other
+
+
+def route_time(costs: RelaxationCosts, vehicle: int, route: Sequence[int]) -> int:
+    """The relaxation's running time of one vehicle serving ``route`` (task indices) in order."""
+    if not route:
+        return 0
+    p = costs.parameters
+    legs = int(costs.depot_to_task[vehicle, route[0]])
+    legs += int(costs.task_to_depot[vehicle, route[-1]])
+    legs += sum(int(costs.task_to_task[a, b]) for a, b in zip(route, route[1:], strict=False))
+    fixed = sum(int(costs.loaded_metres[k]) for k in route) + p.service_time * len(route)
+    return legs + fixed
 
 
 def relaxation_repairs(costs: RelaxationCosts, allow_idle: bool) -> dict[str, Operator]:

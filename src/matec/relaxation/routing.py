@@ -138,7 +138,8 @@ class RoutesFound:
 
 def solve_routes(costs: RelaxationCosts, weights: Mapping[str, float], *, idle: bool,
                  time_limit: float = 2.0, solution_limit: int | None = None,
-                 start: list[list[int]] | None = None, descent: bool = False) -> RoutesFound:
+                 start: list[list[int]] | None = None, descent: bool = False,
+                 time_offsets: Sequence[int] | None = None) -> RoutesFound:
     """Minimise ``sum(w_i G_i)`` of the relaxation over the routes of ``costs`` (local search).
 
     ``start`` (task indices per vehicle) is the first solution; without it, the greedy insertion of
@@ -146,6 +147,9 @@ def solve_routes(costs: RelaxationCosts, weights: Mapping[str, float], *, idle: 
     (integer-rounded) cost. ``solution_limit`` stops after that many solutions: with it (and a time
     limit that is not reached) the result depends only on the input, not on the machine's speed.
     ``descent``: greedy descent to a local optimum instead of guided local search until the limit.
+    ``time_offsets`` (seconds per vehicle) start a vehicle's clock later, so the G2 term minimises
+    ``max(offset_v + time_v)``: the time a vehicle is known to lose outside the relaxation (its
+    waits) counts toward the makespan.
     """
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
@@ -164,9 +168,14 @@ def solve_routes(costs: RelaxationCosts, weights: Mapping[str, float], *, idle: 
     time_index = routing.RegisterTransitMatrix(time_of)
     energy_index = routing.RegisterTransitMatrix(energy_of)
     routing.SetArcCostEvaluatorOfAllVehicles(routing.RegisterTransitMatrix(cost_of))
-    horizon_t = (n + 1) * max(max(row) for row in time_of) + 1
+    offsets = [int(v) for v in time_offsets] if time_offsets is not None else [0] * m
+    horizon_t = (n + 1) * max(max(row) for row in time_of) + 1 + max(offsets)
     horizon_e = (n + 1) * max(max(row) for row in energy_of) + 1
-    routing.AddDimension(time_index, 0, horizon_t, True, "time")
+    routing.AddDimension(time_index, 0, horizon_t, not any(offsets), "time")
+    if any(offsets):
+        clock = routing.GetDimensionOrDie("time")
+        for vehicle, offset in enumerate(offsets):
+            clock.CumulVar(routing.Start(vehicle)).SetValue(offset)
     routing.AddDimension(energy_index, 0, horizon_e, True, "energy")
     for name, dimension in (("G2", "time"), ("G4", "energy")):
         if w[name]:
