@@ -292,3 +292,28 @@ def test_corridor_of_three_equals_independent_search():
     assert exhaustive_optimum(instance, scenario, "G1")[0] == result.objectives.G1
     g3 = search_scenario(instance, scenario, objective="G3").objectives.G3
     assert g3 == exhaustive_optimum(instance, scenario, "G3")[0]
+
+
+def test_extreme_dwells_refused_before_building(monkeypatch):
+    """Dwells of 10,000 s make the joint space huge: refused before the search starts, naming
+    the size; a bigger layout with them is refused before the automata are even built."""
+    instance, scenario = corridor_of_three()
+    huge = instance.with_parameters(station_time=10_000, lift_time=10_000)
+    with pytest.raises(MatecInputError, match="may visit up to"):
+        search_scenario(huge, Scenario.from_key(huge, scenario.key))
+    assert probe_scenario(huge, Scenario.from_key(huge, scenario.key)) is None
+    import matec.search.joint as joint
+
+    monkeypatch.setattr(joint, "MAX_LOCAL_STATES", 10_000)
+    with pytest.raises(MatecInputError, match=r"up to [\d,]+ states together"):
+        search_scenario(huge, Scenario.from_key(huge, scenario.key))
+
+
+def test_fractional_energy_rates_are_exact():
+    """Rates 0.5 / 0.2 J: sums in exact units, equal to the validator's recomputation."""
+    instance, scenario = corridor_of_three()
+    cheap = instance.with_parameters(energy_loaded=0.5, energy_unloaded=0.2)
+    result = search_scenario(cheap, Scenario.from_key(cheap, scenario.key))
+    values = _valid(result, cheap)
+    assert result.level_values["G3"] == pytest.approx(values.G3)
+    assert result.level_values["G4"] == pytest.approx(values.G4)

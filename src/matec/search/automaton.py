@@ -93,12 +93,27 @@ def route_legs(instance: Instance, agv_id: str, tasks: tuple[str, ...]) -> list[
 
 
 def energy_unit(instance: Instance) -> Fraction:
-    """The largest ``u`` with both energy rates whole multiples of it (exact integer sums)."""
+    """The largest ``u`` with both energy rates whole multiples of it (exact integer sums; the
+    rates are read as the decimals they print as, so 0.2 J is 1/5 J)."""
     p = instance.parameters
-    rates = [Fraction(p.energy_loaded), Fraction(p.energy_unloaded)]
+    rates = [Fraction(str(p.energy_loaded)), Fraction(str(p.energy_unloaded))]
     denominator = lcm(*(r.denominator for r in rates))
     numerators = [int(r * denominator) for r in rates]
     return Fraction(gcd(*numerators), denominator)
+
+
+def local_bound(instance: Instance, tasks: tuple[str, ...]) -> int:
+    """An upper bound on the automaton's size, computed without building it.
+
+    Travel states: per leg at most (free cells + its two end cells) x 3 modes; dwell states: per
+    task and workstation the seconds of each dwell but the last; plus the finished state.
+    """
+    p = instance.parameters
+    stations = len(instance.workstations)
+    cells = int(instance.grid.free_mask.sum()) + 2
+    legs = len(tasks) * (1 + 2 * stations) + (1 if tasks and p.return_to_depot else 0)
+    dwells = len(tasks) * stations * (p.lift_time + p.station_time + p.release_time - 3)
+    return legs * cells * 3 + dwells + 1
 
 
 # a local state before numbering: (cell, leg, successor or None, dwell seconds left, mode);
@@ -153,8 +168,8 @@ def build_automaton(instance: Instance, agv_id: str, tasks: tuple[str, ...],
     grid = instance.grid
     p = instance.parameters
     unit = energy_unit(instance)
-    loaded_rate = int(Fraction(p.energy_loaded) / unit)
-    unloaded_rate = int(Fraction(p.energy_unloaded) / unit)
+    loaded_rate = int(Fraction(str(p.energy_loaded)) / unit)
+    unloaded_rate = int(Fraction(str(p.energy_unloaded)) / unit)
     per_second = p.energy_model == "per_second"
     legs = route_legs(instance, agv_id, tasks)
     auto = AGVAutomaton(agv_id, tasks, legs)

@@ -71,7 +71,6 @@ from matec.schedule import AGVRoute, Event, Schedule, validate_schedule
 from matec.search.automaton import AGVAutomaton, build_automaton
 
 DEFAULT_MAX_STATES = 2_000_000
-_WIDTH = 40  # bits per packed cost component (sums stay far below 2**40)
 
 
 class SearchStatus(StrEnum):
@@ -214,11 +213,22 @@ def _check_objective(objective: str) -> SearchObjective:
             f", got {objective!r}") from None
 
 
+#: automata are built only when their size bounds, summed over the AGVs, stay below this
+MAX_LOCAL_STATES = 1_000_000
+
+
 def build_joint(instance: Instance, scenario: Scenario) -> _Joint:
-    """The automata of the busy AGVs of a scenario (idle depots blocked)."""
+    """The automata of the busy AGVs of a scenario (idle depots blocked); refuses, naming the
+    size, when :func:`~matec.search.automaton.local_bound` says they would be too large."""
     from matec.search.automaton import energy_unit
 
     scenario.check(instance)
+    local = probe_size(instance, scenario)
+    if local > MAX_LOCAL_STATES:
+        raise MatecInputError(
+            "max_states", f"the per-AGV automata of {scenario.key} may have up to {local:,} "
+            f"states together (more than {MAX_LOCAL_STATES:,}): too large for the joint-state "
+            "search; use a MILP solver")
     sequences = dict(scenario.items())
     blocked = idle_blocks(instance, sequences)
     automata = [build_automaton(instance, agv, tasks, blocked)
@@ -311,17 +321,28 @@ class _Run:
         return self._min_max_energy(started, (terminal, g, parents, levels))
 
     # ----- levels 1-3: A* on the packed cost vector --------------------------------------------
+    def _width(self) -> int:
+        """Bits per packed cost component. A settled state's cost is that of a simple path (a
+        cycle costs at least 1 s of G2) plus one step, so no path is longer than the joint
+        states, and no heuristic larger than one AGV's automaton: every component stays below
+        ``2 ** width`` and the packed sums never carry into the next component."""
+        automata = self.joint.automata
+        rate = max((s.energy for a in automata for steps in a.steps for s in steps), default=1)
+        longest = self.joint.bound + max(a.size for a in automata) + 1
+        return (max(rate, 1) * len(automata) * longest).bit_length() + 2
+
     def _shifts(self) -> list[int]:
         """Bit shift of each of (G1, G3, G2) in the packed key (first component highest)."""
         order = _ORDER[self.goal]
+        width = self._width()
         shifts = [0, 0, 0]
         for rank, comp in enumerate(order):
-            shifts[comp] = _WIDTH * (len(order) - 1 - rank)
+            shifts[comp] = width * (len(order) - 1 - rank)
         return shifts
 
     def _levels(self, packed: int) -> dict[str, float]:
         s1, s3, s2 = self._shifts()
-        mask = (1 << _WIDTH) - 1
+        mask = (1 << self._width()) - 1
         unit = self.joint.energy_unit
         g1, g3, g2 = (packed >> s1) & mask, (packed >> s3) & mask, (packed >> s2) & mask
         return {"G1": float(g1), "G3": float(g3 * unit), "G2": float(g2)}
@@ -512,17 +533,16 @@ def _tight_children(parents: dict[int, Any], terminal: int) -> dict[int, list[in
 
 
 # ----- the quick probe and the MILP-style result -------------------------------------------------
-#: the probe builds automata only when cells x legs summed over the busy AGVs stay below this
+#: the probe builds automata only when their size bounds summed over the AGVs stay below this
 PROBE_MAX_LOCAL = 40_000
 PROBE_MAX_STATES = 100_000
 
 
 def probe_size(instance: Instance, scenario: Scenario) -> int:
-    """Cheap estimate of the automata's total size: grid cells x legs, summed over busy AGVs."""
-    cells = instance.grid.width * instance.grid.height
-    stations = len(instance.workstations)
-    return sum(cells * (1 + 2 * stations) * len(tasks) + cells
-               for _, tasks in scenario.items() if tasks)
+    """Upper bound on the automata's total size (built without building them)."""
+    from matec.search.automaton import local_bound
+
+    return sum(local_bound(instance, tasks) for _, tasks in scenario.items() if tasks)
 
 
 def probe_scenario(instance: Instance, scenario: Scenario, *,
