@@ -148,15 +148,28 @@ def test_front_files_hold_one_valid_schedule_per_point(tiny, tmp_path) -> None:
 
 
 def test_cli_heuristic_prints_and_writes(reference, tmp_path, capsys) -> None:
-    """`matec heuristic` prints the front table, writes front.csv and rejects a bad budget."""
+    """`matec heuristic` (planner evaluator by default) prints the front table, writes
+    front.csv and one valid schedule per point; relaxation values are labelled as lower bounds;
+    a bad budget is rejected."""
+    import pandas as pd
+
     from conftest import INSTANCES
     from matec.cli import main
+    from matec.schedule import load_schedule, validate_schedule
 
     path = str(INSTANCES / "paper-10x10-5t-3a.json")
     code = main(["heuristic", path, "--algorithm", "alns", "--variant", "benchmark",
-                 "--budget", "800evals", "--seed", "3", "--quiet", "--out", str(tmp_path)])
+                 "--budget", "200evals", "--seed", "3", "--quiet", "--out", str(tmp_path)])
     out = capsys.readouterr().out
-    assert code == 0 and "alns (benchmark)" in out and "192" in out
-    assert (tmp_path / "front.csv").read_text().count("\n") == 4  # header + 3 points
+    assert code == 0 and "alns (benchmark) with the planner evaluator" in out
+    table = pd.read_csv(tmp_path / "front.csv")
+    assert len(table) >= 1 and (table["G1"] >= 198).all()  # 198: the exact front's least G1
+    for row in table.itertuples():
+        report = validate_schedule(load_schedule(tmp_path / row.schedule), reference)
+        assert report.ok and report.objectives.G1 == row.G1
+    code = main(["heuristic", path, "--algorithm", "alns", "--variant", "benchmark",
+                 "--evaluator", "relaxation", "--budget", "800evals", "--seed", "3", "--quiet"])
+    out = capsys.readouterr().out
+    assert code == 0 and "lower bound" in out and "LB_G1" in out and "192" in out
     assert main(["heuristic", path, "--seed", "1", "--budget", "soon"]) == 1
     assert "budget" in capsys.readouterr().err

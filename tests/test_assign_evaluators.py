@@ -58,7 +58,7 @@ def test_cache_counts_requests_and_distinct_scenarios(reference) -> None:
 
 def test_unknown_evaluator_name_is_an_input_error(reference) -> None:
     """The message names the field and the choices."""
-    with pytest.raises(MatecInputError, match="evaluator.*relaxation, planner, milp"):
+    with pytest.raises(MatecInputError, match="evaluator.*planner, relaxation, milp"):
         make_evaluator("oracle", reference)
 
 

@@ -195,11 +195,12 @@ def test_cli_render_writes_png_and_html(reference_schedule: Schedule, tmp_path: 
 
 def test_cli_render_errors_are_one_line(reference_schedule: Schedule, tmp_path: Path,
                                         capsys: pytest.CaptureFixture[str]) -> None:
-    """No output requested, or a schedule for other AGVs: exit 1 with a message, no traceback."""
+    """No output requested is a usage error (exit 2); a schedule for other AGVs exits 1 with a
+    message, no traceback."""
     schedule_file = tmp_path / "s.json"
     save_schedule(reference_schedule, schedule_file)
-    assert main(["render", str(schedule_file), "instances/paper-10x10-5t-3a.json"]) == 1
-    assert "at least one output" in capsys.readouterr().err
+    assert main(["render", str(schedule_file), "instances/paper-10x10-5t-3a.json"]) == 2
+    assert "--png PATH, --html PATH" in capsys.readouterr().err
     code = main(["render", str(schedule_file), "instances/tiny-6x6-3t-2a.json", "--png",
                  str(tmp_path / "x.png")])
     err = capsys.readouterr().err

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from matec import __version__
 from matec.commands import COMMAND_MODULES
 from matec.display import safe
-from matec.errors import ExitCode, MatecError
+from matec.errors import ExitCode, MatecError, MatecUsageError
 
 EPILOG = """\
 typical session:
@@ -64,6 +64,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     previous = signal.signal(signal.SIGTERM, _terminate_like_ctrl_c) if in_main_thread else None
     try:
         return int(args.func(args) or 0)
+    except MatecUsageError as exc:
+        print(f"matec: usage error: {safe(exc)} (see --help)", file=sys.stderr)
+        return ExitCode.USAGE
     except MatecError as exc:
         print(f"matec: error: {safe(exc)}", file=sys.stderr)
         return ExitCode.INVALID

@@ -23,6 +23,10 @@ class MatecInputError(MatecError, ValueError):
         super().__init__(f"{field}: {reason}")
 
 
+class MatecUsageError(MatecError):
+    """A combination of options the parser cannot check (e.g. none of two outputs): exit 2."""
+
+
 class ExitCode(IntEnum):
     """The exit codes of the ``matec`` command (the README's "Limits" section lists them)."""
 

@@ -18,11 +18,12 @@ relaxation's when the evaluator has no schedule) and the schedule where there is
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
 
+from matec.assign.evaluator_kinds import EvaluatorKind
 from matec.errors import MatecInputError
 from matec.instance import Instance
 from matec.objectives import Objectives
@@ -31,7 +32,7 @@ from matec.scenario import Scenario
 from matec.schedule import Schedule
 from matec.travel import TravelGraph
 
-EVALUATORS = ("relaxation", "planner", "milp")
+EVALUATORS = tuple(EvaluatorKind)
 
 
 @dataclass(frozen=True)
@@ -44,6 +45,7 @@ class Evaluation:
     agv_times: tuple[float, ...]
     schedule: Schedule | None = None
     message: str = ""
+    status: str = ""  # "bound", "planned", "optimal" or "time_limit" (MILP not proven)
 
     @property
     def ok(self) -> bool:
@@ -79,7 +81,7 @@ class RelaxationEvaluator:
     def __call__(self, scenario: Scenario) -> Evaluation:
         bound = scenario_bound(self.instance, scenario, self.travel)
         return Evaluation(scenario.key, scenario.sequences, bound.objectives,
-                          tuple(float(a.time) for a in bound.agvs))
+                          tuple(float(a.time) for a in bound.agvs), status="bound")
 
     def agv_times(self, scenario: Scenario) -> tuple[float, ...]:
         """The relaxation's running time of every AGV."""
@@ -109,33 +111,73 @@ class PlannerEvaluator:
         if not result.ok or result.schedule is None or result.objectives is None:
             return Evaluation(scenario.key, scenario.sequences, None,
                               self._relaxation.agv_times(scenario), None, result.message)
-        return Evaluation(scenario.key, scenario.sequences, result.objectives,
-                          _times_of(result.schedule, scenario), result.schedule, result.message)
+        return _validated(self.instance, scenario, result.schedule, result.message, "planned",
+                          self._relaxation)
 
 
 class MilpEvaluator:
-    """The exact MILP of one scenario, lexicographic G1..G4 (small instances only)."""
+    """The fixed-scenario MILP, lexicographic G1, G3, G2, G4 (small instances only).
+
+    The planner's validated schedule is the incumbent: when a solver time limit stops the MILP
+    before its proof, the better of the planner's schedule and the MILP's own incumbent is kept
+    (status ``time_limit``, never "infeasible"); a proven optimum has status ``optimal``.
+    """
 
     name = "milp"
 
-    def __init__(self, instance: Instance, *, settings: Any = None) -> None:
+    def __init__(self, instance: Instance, *, settings: Any = None, rule: str = "energy") -> None:
         from matec.milp.solve import solve_scenario
 
         self._solve = solve_scenario
         self.instance = instance
         self.settings = settings
+        self._planner = PlannerEvaluator(instance, rule=rule)
         self._relaxation = RelaxationEvaluator(instance)
 
     def __call__(self, scenario: Scenario) -> Evaluation:
+        planned = self._planner(scenario)
         result = self._solve(self.instance, scenario, objective="lex", settings=self.settings)
-        if result.status != "optimal" or result.objectives is None:
+        if result.status == "optimal" and result.schedule is not None:
+            return _validated(self.instance, scenario, result.schedule, "MILP optimal",
+                              "optimal", self._relaxation)
+        if result.status == "infeasible":
+            return Evaluation(scenario.key, scenario.sequences, None,
+                              self._relaxation.agv_times(scenario), None, "MILP: infeasible",
+                              "infeasible")
+        candidates = [planned] if planned.ok else []
+        if result.schedule is not None:
+            candidates.append(_validated(self.instance, scenario, result.schedule, "",
+                                         "time_limit", self._relaxation))
+        candidates = [c for c in candidates if c.ok]
+        if not candidates:
             return Evaluation(scenario.key, scenario.sequences, None,
                               self._relaxation.agv_times(scenario), None,
-                              f"MILP status {result.status}")
-        times = (_times_of(result.schedule, scenario) if result.schedule is not None
-                 else self._relaxation.agv_times(scenario))
-        return Evaluation(scenario.key, scenario.sequences, result.objectives, times,
-                          result.schedule, result.status)
+                              f"MILP {result.status} without a schedule; {planned.message}",
+                              "time_limit")
+        best = min(candidates, key=lambda c: _lex(c.objectives))
+        source = "the planner's" if best is planned else "the MILP's incumbent"
+        return replace(best, status="time_limit",
+                       message=f"MILP {result.status} (not proven): {source} schedule kept")
+
+
+def _lex(objectives: Objectives | None) -> tuple[float, ...]:
+    """The MILP evaluator's lexicographic order: G1, G3, G2, G4."""
+    assert objectives is not None
+    return (objectives.G1, objectives.G3, objectives.G2, objectives.G4)
+
+
+def _validated(instance: Instance, scenario: Scenario, schedule: Schedule, message: str,
+               status: str, relaxation: RelaxationEvaluator) -> Evaluation:
+    """An evaluation of a schedule that passed the validator, objectives recomputed from it."""
+    from matec.schedule import validate_schedule
+
+    report = validate_schedule(schedule, instance)
+    if not report.ok:
+        return Evaluation(scenario.key, scenario.sequences, None, relaxation.agv_times(scenario),
+                          None, f"invalid schedule: {report.violations[0]}", "invalid")
+    schedule.objectives = report.objectives
+    return Evaluation(scenario.key, scenario.sequences, report.objectives,
+                      _times_of(schedule, scenario), schedule, message, status)
 
 
 @dataclass

@@ -20,6 +20,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from matec.assign.evaluators import CachedEvaluator, Evaluation
+from matec.display import safe
 from matec.errors import MatecInputError
 from matec.instance import Instance
 from matec.objectives import OBJECTIVE_NAMES
@@ -168,17 +169,36 @@ class HeuristicResult:
         """The front's (G1, G2, G3, G4) rows."""
         return np.array([e.vector() for e in self.front]).reshape(-1, len(OBJECTIVE_NAMES))
 
+    @property
+    def bounds_only(self) -> bool:
+        """True when the values are relaxation lower bounds, not points of schedules."""
+        return self.evaluator == "relaxation"
+
+    def columns(self) -> list[str]:
+        """G1..G4, or LB_G1..LB_G4 when the values are lower bounds."""
+        return [f"LB_{n}" if self.bounds_only else n for n in OBJECTIVE_NAMES]
+
     def table(self) -> pd.DataFrame:
-        """One row per front point: key and G1..G4."""
-        rows = [{"key": e.key, **e.objectives.as_dict()} for e in self.front if e.objectives]
-        return pd.DataFrame(rows, columns=["key", *OBJECTIVE_NAMES])
+        """One row per front point: key, G1..G4 (LB_G1.. for bounds) and the status."""
+        rows = [{"key": e.key, **dict(zip(self.columns(), e.objectives.as_tuple(), strict=True)),
+                 "status": e.status} for e in self.front if e.objectives]
+        return pd.DataFrame(rows, columns=["key", *self.columns(), "status"])
 
     def summary(self) -> str:
-        """One line: what ran and what it found."""
-        return (f"{self.algorithm} ({self.variant}) with the {self.evaluator} evaluator on "
-                f"{self.instance}: {len(self.front)} front point(s) after {self.evaluations} "
+        """What ran and what it found; says when values are bounds or not proven."""
+        what = ("relaxation lower bound(s) of the scenarios found (bounds, not schedules: "
+                "use --evaluator planner for schedules)" if self.bounds_only else
+                "front point(s)")
+        line = (f"{self.algorithm} ({self.variant}) with the {self.evaluator} evaluator on "
+                f"{safe(self.instance)}: {len(self.front)} {what} after {self.evaluations} "
                 f"evaluations ({self.distinct} distinct scenarios), {self.seconds:.1f} s, seed "
                 f"{self.seed}, budget {self.budget}")
+        limited = sum(e.status == "time_limit" for e in self.front)
+        if limited:
+            line += (f"\n{limited} of these point(s) come from MILP solves that hit the time "
+                     "limit: the better of the planner's and the MILP's schedule, not proven "
+                     "optimal for its scenario")
+        return line
 
     def write(self, out: str | Path) -> list[Path]:
         """Write ``front.csv``, ``run.json`` and ``front-<i>.json`` per point with a schedule;

@@ -4,11 +4,18 @@ from __future__ import annotations
 
 import argparse
 
+from matec.assign.evaluator_kinds import (
+    DEFAULT_EVALUATOR,
+    MILP_EVALUATOR_MAX_TASKS,
+    EvaluatorKind,
+)
 from matec.assign.variants import DEFAULT_VARIANT, Variant
-from matec.commands.arguments import nonnegative_int
+from matec.commands.arguments import nonnegative_int, positive_seconds
+from matec.display import number
 
 ALGORITHMS = ("nsga2", "alns")
-EVALUATORS = ("relaxation", "planner", "milp")
+#: Per MILP solver call of ``--evaluator milp`` (the planner's schedule is kept when it runs out).
+MILP_EVALUATOR_TIME_LIMIT = 10.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -27,37 +34,77 @@ def register(sub: argparse._SubParsersAction) -> None:
                         help="hybrid (ours) = relaxation seeds + guided operators + relaxation "
                         "repairs; improved / benchmark (the paper's) = guided / random operators "
                         f"from random starts (default {DEFAULT_VARIANT})")
-    search.add_argument("--evaluator", choices=EVALUATORS, default="relaxation",
-                        help="how a scenario is scored: relaxation lower bound (fast), planner "
-                        "(A* + energy rule, schedules) or milp (exact, tiny instances) "
-                        "(default relaxation)")
+    search.add_argument("--evaluator", choices=list(EvaluatorKind), type=EvaluatorKind,
+                        default=DEFAULT_EVALUATOR,
+                        help="how a scenario is scored: planner (A* + energy rule: a validated "
+                        "schedule per scenario; default), relaxation (lower bounds only, no "
+                        "schedules, shown as LB_G1..) or milp (the fixed-scenario MILP, up to "
+                        f"{MILP_EVALUATOR_MAX_TASKS} tasks; the planner's schedule is kept when "
+                        "a time limit is hit)")
+    search.add_argument("--milp-time-limit", type=positive_seconds,
+                        default=MILP_EVALUATOR_TIME_LIMIT, metavar="S",
+                        help="--evaluator milp: seconds per solver call (default "
+                        f"{MILP_EVALUATOR_TIME_LIMIT:g})")
     search.add_argument("--budget", default="500evals",
                         help="500evals (reproducible) or 60s / 2m (wall time) (default 500evals)")
     search.add_argument("--seed", type=nonnegative_int, required=True, help="random seed")
     output = parser.add_argument_group("output")
     output.add_argument("--out", metavar="DIR",
-                        help="write front.csv, run.json and one schedule JSON per front point")
+                        help="write front.csv, run.json and one schedule JSON per front point "
+                        "(front-1.json, ...; none with --evaluator relaxation: bounds only)")
     output.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(func=run)
 
 
+def check_milp_work(instance, path: str, evaluations: int | None,  # noqa: ANN001
+                    time_limit: float) -> str:
+    """Refuse ``--evaluator milp`` beyond :data:`MILP_EVALUATOR_MAX_TASKS` tasks; else the
+    worst-case time of the run as a sentence."""
+    from matec.errors import MatecInputError
+
+    n = len(instance.tasks)
+    if n > MILP_EVALUATOR_MAX_TASKS:
+        raise MatecInputError(
+            "--evaluator", f"milp solves one MILP per evaluation, minutes each with {n} tasks "
+            f"(at most {MILP_EVALUATOR_MAX_TASKS} supported); use --evaluator planner (the "
+            f"default: validated schedules), then `matec milp {path} --scenario KEY` "
+            "on the scenarios of interest")
+    if evaluations is None:
+        return f"each MILP evaluation takes up to 4 x {number(time_limit)} s"
+    worst = evaluations * 4 * time_limit
+    shown = (f"{worst:.0f} s" if worst < 120 else f"{worst / 60:.0f} min" if worst < 7200
+             else f"{worst / 3600:.1f} h")
+    return f"worst case {evaluations} evaluations x 4 levels x {number(time_limit)} s = {shown}"
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the search, print the front table and write the files."""
+    import sys
+
     from matec.assign import Budget, make_evaluator, run_alns, run_nsga2
     from matec.instance import load_instance
-    from matec.outputs import make_folder
+    from matec.outputs import check_folder
 
     instance = load_instance(args.instance)
     if args.out:
-        make_folder(args.out, "--out")
+        check_folder(args.out, "--out")
     budget = Budget.parse(args.budget)
-    evaluator = make_evaluator(args.evaluator, instance)
+    options = {}
+    if args.evaluator == EvaluatorKind.MILP:
+        from matec.milp.formulation import SolverSettings
+
+        evaluations = int(budget.amount) if budget.kind == "evals" else None
+        work = check_milp_work(instance, args.instance, evaluations, args.milp_time_limit)
+        print(f"matec: --evaluator milp: {work}", file=sys.stderr)
+        options["settings"] = SolverSettings(time_limit=args.milp_time_limit)
+    evaluator = make_evaluator(args.evaluator, instance, **options)
     algorithm = run_nsga2 if args.algorithm == "nsga2" else run_alns
     result = algorithm(instance, evaluator, budget, seed=args.seed, variant=args.variant,
                        quiet=args.quiet)
     print(result.summary())
     table = result.table()
-    print(table.to_string(index=False) if len(table) else "no feasible scenario found")
+    print(table.to_string(index=False, float_format=number) if len(table)
+          else "no scenario could be planned (every evaluation failed; see --evaluator)")
     if args.out:
         written = result.write(args.out)
         print(f"wrote {len(written)} file(s) to {args.out}")

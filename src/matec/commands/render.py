@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from matec.errors import MatecInputError
+from matec.errors import MatecInputError, MatecUsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
     from matec.schedule import load_schedule, validate_schedule
 
     if not args.png and not args.html:
-        raise MatecInputError("--png/--html", "give at least one output file")
+        raise MatecUsageError("give --png PATH, --html PATH or both")
     if args.png:
         check_file(args.png, "--png", suffixes=PICTURE_SUFFIXES)
     if args.html:
