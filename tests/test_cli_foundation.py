@@ -129,3 +129,71 @@ def test_console_script_help_and_no_traceback():
     assert bad.returncode == 1 and "Traceback" not in bad.stderr
     assert bad.stderr.strip() == ("matec: error: tasks[2].pod: pod [2, 1] is also the pod of "
                                   "task K1")
+
+
+def test_summary_reads_rows_by_columns_with_plurals(capsys):
+    """The 21x47 instance is a 21x47 grid (rows x columns, as named); one workstation is one."""
+    code, out, _ = _run(capsys, "instance", "check", str(INSTANCES / "paper-21x47-36t-5a.json"))
+    assert code == 0 and ": 21x47 grid, 36 tasks, 5 AGVs, 3 workstations," in out
+    code, out, _ = _run(capsys, "instance", "check", str(TINY))
+    assert ": 6x6 grid, 3 tasks, 2 AGVs, 1 workstation," in out
+
+
+def test_task_marks_never_repeat_past_z(capsys):
+    """36 tasks: a-z once each, then '*' (never a letter again), each listed with its cell."""
+    code, out, _ = _run(capsys, "instance", "show", str(INSTANCES / "paper-21x47-36t-5a.json"))
+    key = [line for line in out.splitlines() if line.startswith("  ") and "= K" in line]
+    marks = [line.split()[0] for line in key]
+    assert code == 0 and len(marks) == 36
+    assert marks[:26] == list("abcdefghijklmnopqrstuvwxyz") and set(marks[26:]) == {"*"}
+    assert "  * = K27 at [46, 12]" in out
+
+
+def test_names_are_printed_without_terminal_escapes(capsys, tmp_path):
+    """An instance name with an escape sequence is printed escaped, not executed."""
+    data = json.loads(TINY.read_text())
+    data["name"] = "evil\x1b]0;pwned\x07\x1b[2J"
+    path = tmp_path / "evil.json"
+    path.write_text(json.dumps(data))
+    for argv in (["instance", "check", str(path)], ["instance", "show", str(path)]):
+        code, out, _ = _run(capsys, *argv)
+        assert code == 0 and "\x1b" not in out and "\x07" not in out
+        assert "evil\\x1b]0;pwned\\x07\\x1b[2J" in out
+
+
+def test_schedule_check_against_another_instance_stops_there(capsys, tmp_path, tiny):
+    """A schedule of the tiny instance checked against the reference: one line, exit 1, no
+    violation list."""
+    routes = [straight_route(tiny, "A1", ("K3",)),
+              straight_route(tiny, "A2", ("K1", "K2"), delay=40)]
+    path = tmp_path / "s.json"
+    save_schedule(Schedule(tiny.name, routes).with_objectives(tiny), path)
+    code, out, err = _run(capsys, "schedule", "check", str(path),
+                          str(INSTANCES / "paper-10x10-5t-3a.json"))
+    assert code == 1 and out == ""
+    assert err.count("\n") == 1 and "schedule of instance 'tiny-6x6-3t-2a'" in err
+
+
+def test_schedule_check_prints_integral_energies_as_integers(capsys, tmp_path, tiny):
+    """G3/G4 are printed as whole joules (37100), never in e-notation or with '.0'."""
+    routes = [straight_route(tiny, "A1", ("K3",)),
+              straight_route(tiny, "A2", ("K1", "K2"), delay=40)]
+    path = tmp_path / "s.json"
+    save_schedule(Schedule(tiny.name, routes).with_objectives(tiny), path)
+    code, out, _ = _run(capsys, "schedule", "check", str(path), str(TINY))
+    first = out.splitlines()[0]
+    assert code == 0 and "e+" not in first and ".0 " not in first + " "
+    assert all(part.split("=")[1].isdigit() for part in first.split("recomputed ")[1].split())
+
+
+def test_help_points_to_readme_sections_that_exist(capsys):
+    """Every "README section '...'" that `matec --help` names is a heading of the README."""
+    import re
+
+    from matec.cli import build_parser
+
+    text = build_parser().format_help()
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    headings = {line.lstrip("#").strip() for line in readme.splitlines() if line.startswith("#")}
+    named = re.findall(r"README section '([^']+)'", text)
+    assert named and set(named) <= headings, (named, headings)

@@ -219,3 +219,62 @@ def test_semantic_errors_need_the_loader(name):
     assert _validator().is_valid(data)
     with pytest.raises(MatecInputError):
         instance_from_dict(data)
+
+
+# ----- bounds on sizes and parameters ---------------------------------------------------------
+@pytest.mark.parametrize(("name", "value", "reason"), [
+    ("lift_time", 10**30, "at most 10000 s"),
+    ("station_time", 10**18, "at most 10000 s"),
+    ("release_time", 10**9, "at most 10000 s"),
+    ("release_time", 10_001, "at most 10000 s"),
+    ("energy_loaded", 1e308, "at most 1000000 J/s"),
+    ("energy_unloaded", 10**400, "at most 1000000 J/s"),
+    ("energy_unloaded", float("inf"), "at most 1000000 J/s"),
+])
+def test_extreme_parameters_are_refused_naming_the_field(tiny, name, value, reason):
+    """Values that overflow or hang the solvers later are refused by the loader."""
+    data = instance_to_dict(tiny)
+    data["parameters"][name] = value
+    with pytest.raises(MatecInputError, match=reason) as err:
+        instance_from_dict(data)
+    assert err.value.field == f"parameters.{name}"
+    text = json.dumps(data)  # the same through the JSON text (10**400 parses as an int)
+    with pytest.raises(MatecInputError, match=reason):
+        loads_instance(text.replace("Infinity", "1e999"))
+
+
+def test_largest_parameters_are_accepted(tiny):
+    """The bounds themselves are allowed."""
+    from matec.instance import MAX_ENERGY_RATE, MAX_SERVICE_SECONDS
+
+    inst = tiny.with_parameters(release_time=MAX_SERVICE_SECONDS, energy_loaded=MAX_ENERGY_RATE)
+    assert inst.parameters.release_time == 10_000
+
+
+@pytest.mark.parametrize(("rows", "columns"), [(5000, 5000), (5001, 1), (501, 500)])
+def test_oversized_grids_are_refused_before_any_work(tiny, rows, columns):
+    """A 5000 x 5000 grid (25 M cells), a row count over 5000 or 250,500 cells: refused by size
+    before the grid is built (the message gives rows x columns and the limits)."""
+    data = instance_to_dict(tiny)
+    data["grid"] = ["." * columns] * rows
+    with pytest.raises(MatecInputError, match=rf"{rows}x{columns} \(rows x columns\) is too "
+                       "large: at most 5,000 rows and columns and 250,000 cells") as err:
+        instance_from_dict(data)
+    assert err.value.field == "grid"
+
+
+def test_schema_states_the_loader_bounds():
+    """The schema's maxima are the loader's constants."""
+    from matec import instance as mod
+
+    defs, props = SCHEMA["$defs"], SCHEMA["properties"]
+    assert defs["seconds"]["maximum"] == mod.MAX_SERVICE_SECONDS
+    assert defs["rate"]["maximum"] == mod.MAX_ENERGY_RATE
+    assert props["tasks"]["maxItems"] == mod.MAX_TASKS
+    assert props["agvs"]["maxItems"] == mod.MAX_AGVS
+    assert props["workstations"]["maxItems"] == mod.MAX_WORKSTATIONS
+    assert props["grid"]["maxItems"] == props["grid"]["items"]["maxLength"] == mod.MAX_GRID_SIDE
+    assert f"{mod.MAX_GRID_CELLS:,} grid cells" in SCHEMA["description"]
+    data = json.loads((INSTANCES / "tiny-6x6-3t-2a.json").read_text())
+    data.setdefault("parameters", {})["lift_time"] = mod.MAX_SERVICE_SECONDS + 1
+    assert not _validator().is_valid(data)
