@@ -144,3 +144,28 @@ def test_nsga2_with_the_planner_writes_valid_schedules(reference, tmp_path) -> N
         report = validate_schedule(load_schedule(tmp_path / row.schedule), reference)
         assert report.ok, report.summary()
         assert report.objectives.as_tuple() == (row.G1, row.G2, row.G3, row.G4)
+
+
+def test_milp_evaluator_keeps_the_planner_schedule_at_a_time_limit(reference) -> None:
+    """A MILP stopped by its time limit without a schedule never makes a scenario infeasible:
+    the planner's validated schedule is kept, marked not proven."""
+    from types import SimpleNamespace
+
+    evaluator = make_evaluator("milp", reference)
+    evaluator.inner._solve = lambda *a, **k: SimpleNamespace(status="time_limit", schedule=None,
+                                                             objectives=None)
+    evaluation = evaluator(Scenario.from_key(reference, KEY))
+    assert evaluation.ok and evaluation.status == "time_limit"
+    assert "not proven" in evaluation.message and "planner" in evaluation.message
+    report = validate_schedule(evaluation.schedule, reference)
+    assert report.ok and report.objectives == evaluation.objectives
+
+
+def test_cli_heuristic_milp_refuses_large_instances(capsys) -> None:
+    """36 tasks: refused before any MILP, naming the planner evaluator."""
+    from matec.cli import main
+
+    assert main(["heuristic", "instances/paper-21x47-36t-5a.json", "--seed", "1",
+                 "--evaluator", "milp"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--evaluator planner" in err

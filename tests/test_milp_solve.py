@@ -203,3 +203,55 @@ def test_prioritized_schedule_is_valid_and_an_upper_bound(reference):
     assert report.ok, report.summary()
     assert report.objectives == schedule.objectives
     assert schedule.objectives.G1 >= scenario_bound(reference, scenario).objectives.G1
+
+
+def test_cli_json_with_lp_prints_only_json(tmp_path, capsys):
+    """`--json --lp`: stdout is one JSON document (the export note goes to stderr)."""
+    code = main(["milp", "instances/tiny-6x6-3t-2a.json", "--scenario", KEY, "--json", "--lp",
+                 str(tmp_path / "m.lp"), "--out", str(tmp_path / "s.json")])
+    out, err = capsys.readouterr()
+    assert code == 0 and json.loads(out)["status"] == "optimal"
+    assert "model written" in err and (tmp_path / "m.lp").exists()
+
+
+@pytest.mark.solver
+def test_cli_paper_formulation_prints_no_solver_notice(capfd):
+    """The paper model through Pyomo: nothing from HiGHS reaches the terminal (fd level)."""
+    code = main(["milp", "instances/tiny-6x6-3t-2a.json", "--scenario", KEY, "--formulation",
+                 "paper", "--objective", "G1"])
+    out, err = capfd.readouterr()
+    assert code == 0 and out.startswith("status       optimal")
+    assert "Hessian" not in out + err
+
+
+def test_cli_unproven_result_exits_3(monkeypatch, capsys):
+    """A solve stopped by the time limit with a schedule: reported as such, exit code 3."""
+    import matec.milp.solve as solve_module
+    from matec.errors import ExitCode
+
+    real = solve_module.solve_scenario
+
+    def limited(*args, **kwargs):
+        result = real(*args, **kwargs)
+        result.status, result.certificate = "time_limit", "time limit (test)"
+        return result
+
+    monkeypatch.setattr(solve_module, "solve_scenario", limited)
+    code = main(["milp", "instances/tiny-6x6-3t-2a.json", "--scenario", KEY])
+    assert code == ExitCode.UNPROVEN == 3
+    assert "status       time_limit" in capsys.readouterr().out
+
+
+def test_heartbeat_prints_progress_lines_while_a_phase_runs(capsys):
+    """A long phase prints `matec: <what>: N s elapsed` to stderr; a short one prints nothing."""
+    import time
+
+    from matec.commands.progress import heartbeat
+
+    with heartbeat("quick", every=5.0):
+        pass
+    with heartbeat("MILP of X", every=0.05, detail=lambda: "level 1"):
+        time.sleep(0.3)
+    err = capsys.readouterr().err
+    assert "quick" not in err
+    assert err.count("matec: MILP of X: ") >= 2 and "s elapsed, level 1" in err

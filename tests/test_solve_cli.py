@@ -222,3 +222,14 @@ def test_reference_case_readme_command(tmp_path, capsys):
     assert front_vectors(again) == front_vectors(out)
     assert algorithm1["counts"]["candidates_solved"] >= pruned["counts"]["candidates_solved"]
     assert_front_files_valid(again, REFERENCE)
+
+
+def test_unproven_front_exits_3(tmp_path, capsys):
+    """A front stopped by its time budget is written but not proven: exit code 3, said so."""
+    from matec.errors import ExitCode
+
+    code = main(["solve", str(TINY), "--method", "bnb", "--workers", "0", "--out",
+                 str(tmp_path), "--no-picture", "--time-budget", "1e-9"])
+    assert code == ExitCode.UNPROVEN == 3
+    assert "exit code 3" in capsys.readouterr().out
+    assert json.loads((tmp_path / "summary.json").read_text())["exact"] is False

@@ -272,3 +272,27 @@ def test_cli_validate_with_the_milp_on_the_tiny_case(tmp_path: Path,
     assert main(args) == 0
     assert ": exact front (lex)" in (second := capsys.readouterr().out)
     assert " 0 new MILP solves" in second
+
+
+@pytest.mark.solver
+def test_walkthrough_shows_what_the_swap_demo_and_the_planner_print(tmp_path, capsys) -> None:
+    """models/walkthrough.md quotes the swap demo's violation line and the planner's A3 figures
+    as the commands print them today."""
+    from matec.cli import main
+
+    text = (Path(__file__).resolve().parents[1] / "models" / "walkthrough.md").read_text()
+    demo = load_swap_demo()
+    assert demo.main(["--without", "swap", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    conflict = next(line for line in printed if line.startswith("[swap_conflict]"))
+    assert conflict in text
+    cells = conflict.split("swap cells ")[1]  # "[3, 1] <-> [4, 1]" -> edge (3,1)-(4,1)
+    first, second = (c.strip("[] ").replace(" ", "") for c in cells.split("<->"))
+    assert f"edge ({first})-({second})" in text
+    assert main(["plan", "instances/paper-10x10-5t-3a.json", "--scenario",
+                 "A1:K1,K2|A2:K3|A3:K4,K5"]) == 0
+    plan_out = capsys.readouterr().out
+    assert "recomputed G1=202  G2=82" in plan_out and "conflicts 0" in plan_out
+    a3 = next(line.split() for line in plan_out.splitlines() if line.startswith("A3 "))
+    assert a3[3] == "10"  # wasted_time_s
+    assert "G1 = 202 s and G2 = 82 s" in text and "A3 with 10 s of `wasted_time_s`" in text
