@@ -83,11 +83,11 @@ def run(args: argparse.Namespace) -> int:
 
     from matec.assign import Budget, make_evaluator, run_alns, run_nsga2
     from matec.instance import load_instance
-    from matec.outputs import check_folder
+    from matec.outputs import make_folder
 
     instance = load_instance(args.instance)
-    if args.out:
-        check_folder(args.out, "--out")
+    if args.out:  # created now: an unusable folder is reported before the search
+        make_folder(args.out, "--out")
     budget = Budget.parse(args.budget)
     options = {}
     if args.evaluator == EvaluatorKind.MILP:
