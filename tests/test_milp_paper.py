@@ -6,7 +6,7 @@ import pytest
 
 from conftest import straight_route
 from matec.milp import paper
-from matec.milp.formulation import SolverSettings
+from matec.milp.formulation import SolverSettings, load_schedule
 from matec.milp.solve import solve_scenario
 from matec.milp.solvers import SolverSession
 from matec.relaxation.enumerate import enumerate_scenarios
@@ -64,7 +64,7 @@ def test_every_valid_schedule_is_a_solution(tiny, mode, prune, strengthen):
     scenario = Scenario.from_key(tiny, "A1:K3|A2:K1,K2") if mode == "fixed" else None
     built = paper.build(tiny, scenario, max(report.agv_times.values()),
                         deadlines=report.agv_times, prune=prune, strengthen=strengthen)
-    paper.encode_schedule(built.model.paper_builder, schedule)
+    load_schedule(built, schedule)
     assert paper.violated_constraints(built.model) == []
     assert {a: pyo.value(e) for a, e in built.finish.items()} == report.agv_times
     assert {a: pyo.value(e) for a, e in built.energy.items()} == report.agv_energies
@@ -81,14 +81,14 @@ def test_invalid_schedules_break_the_named_constraints(tiny):
         "swap_conflict" in validate_schedule(clash, tiny).kinds()
     built = paper.build(tiny, Scenario.from_key(tiny, "A1:K3|A2:K1,K2"), 98, prune="none",
                         deadlines={"A1": 98, "A2": 98})
-    paper.encode_schedule(built.model.paper_builder, clash)
+    load_schedule(built, clash)
     broken = {name.split("[")[0] for name in paper.violated_constraints(built.model)}
     assert broken & {"eq17_vertex", "eq18_swap"}
     # A1 lifts K3 one second too early: it is not at the pod for the whole lift dwell
     lift = a1.events[0]
     short = AGVRoute(a1.id, a1.tasks, a1.positions, [type(lift)(lift.t - 1, lift.kind, lift.task),
                                                       *a1.events[1:]])
-    paper.encode_schedule(built.model.paper_builder, Schedule(tiny.name, [short, a2]))
+    load_schedule(built, Schedule(tiny.name, [short, a2]))
     broken = {name.split("[")[0] for name in paper.violated_constraints(built.model)}
     assert "eq12_lift_dwell" in broken or "eq9_flow" in broken
 
@@ -128,7 +128,7 @@ def _free_optimum(instance, start: Schedule, upper: float):
     m = built.model
     m.g1 = pyo.Objective(expr=sum(built.finish.values()))
     session = SolverSession(m, SolverSettings(presolve="on", time_limit=120))
-    paper.encode_schedule(m.paper_builder, start)
+    load_schedule(built, start)
     session.set_start([(v, v.value) for v in m.component_data_objects(pyo.Var)
                        if v.value is not None])
     outcome = session.solve()

@@ -88,6 +88,8 @@ class BuiltModel:
         stats: sizes and build facts the formulation wants reported (e.g. ``{"nodes": ..}``);
             the solve layer adds ``variables``, ``constraints``, ``build_seconds``.
         encode: optional; schedule -> values of all formulation variables (a MIP start).
+        load: optional; sets every variable to the values describing a schedule (a warm start,
+            or a test that a valid schedule is a solution of the model).
     """
 
     model: pyo.ConcreteModel
@@ -99,6 +101,7 @@ class BuiltModel:
     formulation: str = ""
     stats: dict[str, Any] = field(default_factory=dict)
     encode: Callable[[Schedule], list[tuple[Any, float]]] | None = None
+    load: Callable[[Schedule], None] | None = None
 
 
 @dataclass
@@ -149,6 +152,13 @@ class Builder(Protocol):
         deadlines: dict[str, int] | None = None,
         **options: Any,
     ) -> BuiltModel: ...
+
+
+def load_schedule(built: BuiltModel, schedule: Schedule) -> None:
+    """Set ``built``'s variables to the values describing ``schedule`` (where it can load one)."""
+    if built.load is None:
+        raise ValueError(f"the {built.formulation} formulation cannot load a schedule")
+    built.load(schedule)
 
 
 def get_builder(formulation: str) -> Builder:

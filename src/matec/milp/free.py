@@ -25,7 +25,7 @@ import numpy as np
 from matec.instance import Instance
 from matec.milp import horizon as hz
 from matec.milp.checked import check_schedule
-from matec.milp.formulation import SolverSettings
+from matec.milp.formulation import SolverSettings, load_schedule
 from matec.milp.handles import SolveHandle
 from matec.milp.solvers import SolveOutcome
 from matec.milp.zones import front_in_model, granularity
@@ -94,7 +94,7 @@ def _free_handle(instance: Instance, deadlines: dict[str, int], start: Schedule 
     handle = PyomoHandle(built, settings)
     if start is not None:
         model = built.model
-        paper.encode_schedule(model.paper_builder, start)
+        load_schedule(built, start)
         model.G2_max.set_value(start.values().G2)
         model.G4_max.set_value(start.values().G4)
         handle.session.set_start([(v, v.value) for v in model.component_data_objects(pyo.Var)
