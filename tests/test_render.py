@@ -21,8 +21,8 @@ from matec.render import (
     draw_schedule,
     loaded_flags,
     phase_labels,
-    schedule_html,
 )
+from matec.replay import schedule_html
 from matec.schedule import Schedule, save_schedule, validate_schedule
 
 REFERENCE_PLAN = {"A1": ("K1", "K2"), "A2": ("K3",), "A3": ("K4", "K5")}

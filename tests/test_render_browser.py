@@ -17,7 +17,8 @@ import pytest
 from PIL import Image
 
 from matec.instance import Instance
-from matec.render import HTML_CELL, HTML_ORIGIN, agv_colour, loaded_flags, schedule_html
+from matec.render import agv_colour, loaded_flags
+from matec.replay import HTML_CELL, HTML_ORIGIN, schedule_html
 from matec.schedule import Schedule
 from test_render import REFERENCE_PLAN, staggered_schedule
 

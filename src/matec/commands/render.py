@@ -26,7 +26,8 @@ def run(args: argparse.Namespace) -> int:
     """Validate, then write the requested pictures."""
     from matec.instance import load_instance
     from matec.outputs import PICTURE_SUFFIXES, check_file
-    from matec.render import draw_schedule, write_schedule_html
+    from matec.render import draw_schedule
+    from matec.replay import write_schedule_html
     from matec.schedule import load_schedule, validate_schedule
 
     if not args.png and not args.html:
