@@ -296,3 +296,19 @@ def test_walkthrough_shows_what_the_swap_demo_and_the_planner_print(tmp_path, ca
     a3 = next(line.split() for line in plan_out.splitlines() if line.startswith("A3 "))
     assert a3[3] == "10"  # wasted_time_s
     assert "G1 = 202 s and G2 = 82 s" in text and "A3 with 10 s of `wasted_time_s`" in text
+
+
+def test_cli_validate_exits_3_when_the_exact_front_is_unproven(monkeypatch, tmp_path,
+                                                               capsys) -> None:
+    """The comparison is printed and written, but an unproven reference front gives exit 3."""
+    from types import SimpleNamespace
+
+    import matec.validate as module
+    from matec.cli import main
+
+    fake = SimpleNamespace(exact=SimpleNamespace(proven=False), summary=lambda: "table",
+                           write=lambda out, picture: [Path(out) / "validation.csv"])
+    monkeypatch.setattr(module, "validate_heuristics", lambda *a, **k: fake)
+    code = main(["validate", "instances/tiny-6x6-3t-2a.json", "--out", str(tmp_path / "v"),
+                 "--store", str(tmp_path / "s.sqlite")])
+    assert code == 3 and "exact front is not proven" in capsys.readouterr().out

@@ -34,6 +34,7 @@ from matplotlib.patches import Rectangle
 from numpy.typing import ArrayLike
 
 from matec.aisles import find_aisles
+from matec.display import number
 from matec.grid import Cell, CellKind
 from matec.instance import Instance
 from matec.objectives import OBJECTIVE_NAMES
@@ -216,7 +217,8 @@ def draw_schedule(schedule: Schedule, instance: Instance, path: str | Path) -> P
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
     title = f"{schedule.instance or instance.name}"
     if schedule.objectives is not None:
-        title += "  " + "  ".join(f"{k}={v:g}" for k, v in schedule.objectives.as_dict().items())
+        title += "  " + "  ".join(f"{k}={number(v)}"
+                                  for k, v in schedule.objectives.as_dict().items())
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120, bbox_inches="tight")
@@ -522,7 +524,7 @@ def schedule_html(schedule: Schedule, instance: Instance) -> str:
            f'height="{height}" viewBox="0 0 {width} {height}" data-cell="{geo.cell}" '
            f'data-origin="{geo.origin}" data-t="0">'
            + "".join(_svg_grid(instance, geo) + _svg_agvs(schedule, instance, geo)) + "</svg>")
-    objectives = "  ".join(f"{k}={v:g}" for k, v in data["objectives"].items())
+    objectives = "  ".join(f"{k}={number(v)}" for k, v in data["objectives"].items())
     n_bad = len(data["violations"])
     verdict = ("valid schedule" if data["valid"] else
                f"INVALID schedule: {n_bad} violation(s), listed at their second")

@@ -6,6 +6,7 @@ import argparse
 
 from matec.commands.arguments import nonnegative_int, positive_seconds
 from matec.commands.solve import EXACT_TIME_LIMIT, instead_of_exact
+from matec.errors import ExitCode
 from matec.validate import EXACT_SCENARIO_LIMIT, Reference
 
 
@@ -92,7 +93,11 @@ def run(args: argparse.Namespace) -> int:
     print(result.summary())
     files = result.write(out, picture=not args.no_picture)
     print(f"wrote {', '.join(p.name for p in files)} to {out}/ (store: {store_path})")
-    return 0
+    if not result.exact.proven:  # the comparison stands, its reference is not proven
+        print(f"exit code {int(ExitCode.UNPROVEN)}: the exact front is not proven (raise "
+              "--time-limit and run with --fresh)")
+        return ExitCode.UNPROVEN
+    return ExitCode.OK
 
 
 def run_against_bounds(args: argparse.Namespace, instance) -> int:  # noqa: ANN001

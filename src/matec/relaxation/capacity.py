@@ -49,8 +49,8 @@ from matec.travel import TravelGraph
 
 #: Largest number of (station choice, order) combinations evaluated per scenario by default.
 DEFAULT_MAX_COMBINATIONS = 200_000
-#: Largest number of combinations evaluated for a whole table where the bound is optional
-#: (about 50 s at the 400,000 per second measured on a 2-core machine).
+#: Largest number of combinations evaluated for a whole table (about 50 s at the 390,000 per
+#: second that scripts/bench_limits.py measures on a 2-core machine).
 CAPACITY_WORK_LIMIT = 20_000_000
 #: Array elements per numpy block (scenarios x combinations), to bound memory.
 BLOCK_ELEMENTS = 2_000_000

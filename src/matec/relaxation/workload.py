@@ -8,11 +8,11 @@ bound ``n!`` scenarios per tasks-per-AGV composition ``c`` times
 :func:`check_enumerable` compares both with the limits below and refuses with one message that
 says how big the work is and what to run instead.
 
-The limits come from measurements on a 2-core machine: the MDTSP table evaluates about 1-2
-million scenarios per second with bounded memory, so :data:`ENUMERATION_LIMIT` scenarios take
-seconds; the capacity bound evaluates about 400,000 combinations per second
-(``matec relax --capacity`` on 5 tasks / 3 AGVs / 3 workstations of the 21x47 layout: 4.4
-million combinations in 10 s), so :data:`CAPACITY_WORK_LIMIT` is under a minute.
+The limits come from ``scripts/bench_limits.py`` (2-core machine, shared): the MDTSP table
+evaluates about 530,000 scenarios per second (8 tasks / 3 AGVs of the 21x47 layout: 846,720 in
+1.6 s), so :data:`ENUMERATION_LIMIT` costs about 10 s; the capacity bound about 390,000
+combinations per second (5 tasks / 3 AGVs / 3 workstations of the 21x47 layout: 4,374,000 in
+11 s), so :data:`CAPACITY_WORK_LIMIT` costs under a minute.
 """
 
 from __future__ import annotations
