@@ -27,6 +27,7 @@ from matplotlib.patches import Rectangle
 from numpy.typing import ArrayLike
 
 from matec.aisles import find_aisles
+from matec.display import number
 from matec.grid import CellKind
 from matec.instance import Instance
 from matec.objectives import OBJECTIVE_NAMES
@@ -207,7 +208,8 @@ def draw_schedule(schedule: Schedule, instance: Instance, path: str | Path) -> P
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
     title = f"{schedule.instance or instance.name}"
     if schedule.objectives is not None:
-        title += "  " + "  ".join(f"{k}={v:g}" for k, v in schedule.objectives.as_dict().items())
+        title += "  " + "  ".join(f"{k}={number(v)}"
+                                  for k, v in schedule.objectives.as_dict().items())
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120, bbox_inches="tight")

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from matec.aisles import find_aisles
+from matec.display import number
 from matec.grid import Cell, CellKind
 from matec.instance import Instance
 from matec.render import (
@@ -289,7 +290,7 @@ def schedule_html(schedule: Schedule, instance: Instance) -> str:
            f'height="{height}" viewBox="0 0 {width} {height}" data-cell="{geo.cell}" '
            f'data-origin="{geo.origin}" data-t="0">'
            + "".join(_svg_grid(instance, geo) + _svg_agvs(schedule, instance, geo)) + "</svg>")
-    objectives = "  ".join(f"{k}={v:g}" for k, v in data["objectives"].items())
+    objectives = "  ".join(f"{k}={number(v)}" for k, v in data["objectives"].items())
     n_bad = len(data["violations"])
     verdict = ("valid schedule" if data["valid"] else
                f"INVALID schedule: {n_bad} violation(s), listed at their second")
