@@ -82,7 +82,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("out") / "swap-demo",
                         help="folder for schedule.json and replay.html")
     args = parser.parse_args(argv)
-    from matec.render import write_schedule_html
+    from matec.replay import write_schedule_html
 
     instance = load_instance(args.instance)
     scenario = Scenario.from_key(instance, args.scenario)

@@ -123,7 +123,8 @@ def _warehouse_axes(instance: Instance, *, extra_width: float = 0.0) -> tuple[Fi
     for aisle in find_aisles(grid):
         xs = [c[0] for c in aisle.cells]
         ys = [c[1] for c in aisle.cells]
-        ax.text(np.mean(xs) + 0.5, np.mean(ys) + 0.5, aisle.label, ha="center", va="center",
+        ax.text(float(np.mean(xs)) + 0.5, float(np.mean(ys)) + 0.5, aisle.label,
+                ha="center", va="center",
                 fontsize=font * 0.85, color="#6a6a6a", style="italic",
                 rotation=90 if aisle.direction == "vertical" else 0)
     for i, a in enumerate(instance.agvs):

@@ -67,16 +67,17 @@ def _svg_grid(instance: Instance, geo: _SvgGeometry) -> list[str]:
         turn = f' transform="rotate(-90 {cx:.1f} {cy:.1f})"' if vertical else ""
         out.append(f'<text class="aisle" x="{cx:.1f}" y="{cy + 3:.1f}"{turn}>{aisle.label}</text>')
     for k in instance.tasks:
-        x, y = geo.centre(k.pod)
-        out.append(f'<rect class="task-pod" x="{x - 0.42 * c:.1f}" y="{y - 0.42 * c:.1f}" '
+        px, py = geo.centre(k.pod)
+        out.append(f'<rect class="task-pod" x="{px - 0.42 * c:.1f}" y="{py - 0.42 * c:.1f}" '
                    f'width="{0.84 * c:.1f}" height="{0.84 * c:.1f}" fill="{TASK_POD_COLOUR}"/>')
-        out.append(f'<text class="label" x="{x:.1f}" y="{y + 4:.1f}">{html.escape(k.id)}</text>')
+        out.append(f'<text class="label" x="{px:.1f}" y="{py + 4:.1f}">{html.escape(k.id)}</text>')
     for w in instance.workstations:
-        x, y = geo.centre(w.cell)
-        out.append(f'<text class="label ws" x="{x:.1f}" y="{y + 4:.1f}">{html.escape(w.id)}</text>')
+        wx, wy = geo.centre(w.cell)
+        out.append(f'<text class="label ws" x="{wx:.1f}" y="{wy + 4:.1f}">'
+                   f'{html.escape(w.id)}</text>')
     for i, a in enumerate(instance.agvs):
-        x, y = geo.centre(a.start)
-        out.append(f'<rect class="depot" x="{x - 0.4 * c:.1f}" y="{y - 0.4 * c:.1f}" '
+        dx, dy = geo.centre(a.start)
+        out.append(f'<rect class="depot" x="{dx - 0.4 * c:.1f}" y="{dy - 0.4 * c:.1f}" '
                    f'width="{0.8 * c:.1f}" height="{0.8 * c:.1f}" fill="none" '
                    f'stroke="{agv_colour(i)}" stroke-dasharray="3 2"/>')
     return out

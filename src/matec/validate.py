@@ -57,7 +57,7 @@ class ExactFront:
     keys: list[str]  # one scenario reaching each vector
     mode: str
     proven: bool
-    counts: dict[str, int]
+    counts: dict[str, int | None]
     wall: float
     evaluations: dict[str, Any] = field(default_factory=dict)  # key -> refine Evaluation
 

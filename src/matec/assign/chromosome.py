@@ -110,7 +110,7 @@ def arc(x_i: Sequence[int], x_j: Sequence[int], alpha: float, total: int,
     """
     a, b = np.asarray(x_i, dtype=float), np.asarray(x_j, dtype=float)
     mixed = np.floor(alpha * a + (1 - alpha) * b)
-    return repair_counts(mixed.astype(int), total, rng)
+    return repair_counts([int(v) for v in mixed], total, rng)
 
 
 def crossover(mother: Chromosome, father: Chromosome,

@@ -70,8 +70,9 @@ class Archive:
         point = evaluation.vector()
         if len(self._points) and (self._points <= point).all(axis=1).any():
             return False
-        keep = ~(point <= self._points).all(axis=1)
-        self._items = [e for e, k in zip(self._items, keep, strict=True) if k] + [evaluation]
+        keep: np.ndarray = ~np.all(point <= self._points, axis=1)
+        self._items = [e for e, k in zip(self._items, keep.tolist(), strict=True) if k]
+        self._items.append(evaluation)
         self._points = np.vstack([self._points[keep], point])
         return True
 

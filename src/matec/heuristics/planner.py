@@ -59,10 +59,17 @@ class PlanResult:
 @dataclass(frozen=True)
 class _LegSpec:
     kind: str
-    task: str | None
+    task: str | None  # None only on the way back to the depot
     loaded: bool
     dwell: int
     park: bool
+
+    @property
+    def task_id(self) -> str:
+        """The task of a leg that serves one."""
+        if self.task is None:
+            raise ValueError(f"a {self.kind} leg serves no task")
+        return self.task
 
 
 @dataclass
@@ -133,10 +140,10 @@ class _Run:
         spec, inst, space = self.specs[a][k], self.instance, self.space
         if spec.kind in ("to_pod", "back_to_pod"):
             station = self.legs[a][k - 1].station if spec.kind == "back_to_pod" else None
-            return [(space.index(inst.task(spec.task).pod), station)]
+            return [(space.index(inst.task(spec.task_id).pod), station)]
         if spec.kind == "to_depot":
             return [(self.depot[a], None)]
-        pod = inst.task(spec.task).pod
+        pod = inst.task(spec.task_id).pod
         if self.options.workstation == "nearest":
             ws = self.space.travel.nearest_workstation(pod)
             return [(space.index(ws.cell), ws.id)]
@@ -153,7 +160,7 @@ class _Run:
                 continue
             score = path.arrival
             if spec.kind == "to_station":
-                pod = self.space.index(self.instance.task(spec.task).pod)
+                pod = self.space.index(self.instance.task(spec.task_id).pod)
                 score += self.space.distances_to(pod)[dest]
             if best is None or score < best[0]:
                 best = (score, _Planned(path, station))
@@ -499,7 +506,7 @@ class _Run:
             path = planned.path
             positions += [cell(c) for c in path.cells[1:]]
             if spec.kind in EVENT_OF_LEG:
-                events.append(Event(path.arrival, EVENT_OF_LEG[spec.kind], spec.task,
+                events.append(Event(path.arrival, EVENT_OF_LEG[spec.kind], spec.task_id,
                                     planned.station if spec.kind == "to_station" else None))
             positions += [cell(path.request.dest)] * path.request.dwell
         return AGVRoute(self.ids[a], self.tasks[a], positions, events)

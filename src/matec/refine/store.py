@@ -62,7 +62,7 @@ def settings_dict(settings: Any) -> dict[str, Any]:
         return {}
     if hasattr(settings, "as_dict"):
         data = dict(settings.as_dict())
-    elif is_dataclass(settings):
+    elif is_dataclass(settings) and not isinstance(settings, type):
         data = asdict(settings)
     else:
         data = dict(settings)

@@ -119,10 +119,11 @@ def build_position_model(instance: Instance, allow_idle: bool) -> CpsatModel:
 
     n = len(instance.tasks)
     model = cp_model.CpModel()
-    order = [model.NewIntVar(0, n - 1, f"task_at_{j}") for j in range(n)]
-    model.AddAllDifferent(order)
-    counts = [model.NewIntVar(0 if allow_idle else 1, n, f"tasks_of_{a.id}") for a in instance.agvs]
-    model.Add(sum(counts) == n)
+    order = [model.new_int_var(0, n - 1, f"task_at_{j}") for j in range(n)]
+    model.add_all_different(order)
+    least = 0 if allow_idle else 1
+    counts = [model.new_int_var(least, n, f"tasks_of_{a.id}") for a in instance.agvs]
+    model.add(sum(counts) == n)
     agv_ids = tuple(a.id for a in instance.agvs)
     task_ids = [k.id for k in instance.tasks]
 
@@ -143,9 +144,9 @@ def build_circuit_model(instance: Instance, allow_idle: bool) -> CpsatModel:
     m, n = len(instance.agvs), len(instance.tasks)
     nodes = m + n
     model = cp_model.CpModel()
-    label = [model.NewConstant(i) for i in range(m)]
-    label += [model.NewIntVar(0, m - 1, f"agv_of_{k.id}") for k in instance.tasks]
-    successor = [model.NewIntVar(0, nodes - 1, f"next_{u}") for u in range(nodes)]
+    label = [model.new_constant(i) for i in range(m)]
+    label += [model.new_int_var(0, m - 1, f"agv_of_{k.id}") for k in instance.tasks]
+    successor = [model.new_int_var(0, nodes - 1, f"next_{u}") for u in range(nodes)]
     arcs = []
     for u in range(nodes):
         for v in range(nodes):
@@ -153,14 +154,14 @@ def build_circuit_model(instance: Instance, allow_idle: bool) -> CpsatModel:
                 continue
             if u < m and v < m and (m == 1 or v != (u + 1) % m or not allow_idle):
                 continue  # depot -> depot only as "AGV u is idle", and only if allowed
-            arc = model.NewBoolVar(f"arc_{u}_{v}")
+            arc = model.new_bool_var(f"arc_{u}_{v}")
             arcs.append((u, v, arc))
-            model.Add(successor[u] == v).OnlyEnforceIf(arc)
+            model.add(successor[u] == v).only_enforce_if(arc)
             if v >= m:
-                model.Add(label[v] == label[u]).OnlyEnforceIf(arc)
+                model.add(label[v] == label[u]).only_enforce_if(arc)
             else:
-                model.Add(label[u] == (v - 1) % m).OnlyEnforceIf(arc)
-    model.AddCircuit(arcs)
+                model.add(label[u] == (v - 1) % m).only_enforce_if(arc)
+    model.add_circuit(arcs)
     agv_ids = tuple(a.id for a in instance.agvs)
 
     def decode(succ: list[int]) -> Scenario:

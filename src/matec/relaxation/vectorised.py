@@ -217,7 +217,7 @@ def block_keys(costs: RelaxationCosts, perms: np.ndarray, composition: Sequence[
     from numpy.dtypes import StringDType
 
     tokens = np.array(costs.task_ids, dtype=StringDType())
-    keys = np.full(len(perms), "", dtype=StringDType())
+    keys: np.ndarray = np.full(len(perms), "", dtype=StringDType())
     for piece, column in _key_layout(costs, composition):
         keys = np.strings.add(keys, piece)
         if column is not None:
