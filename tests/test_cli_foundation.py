@@ -149,16 +149,17 @@ def test_task_marks_never_repeat_past_z(capsys):
     assert "  * = K27 at [46, 12]" in out
 
 
-def test_names_are_printed_without_terminal_escapes(capsys, tmp_path):
-    """An instance name with an escape sequence is printed escaped, not executed."""
+def test_names_with_terminal_escapes_are_refused_and_shown_escaped(capsys, tmp_path):
+    """An instance name with an escape sequence is refused naming the field; the message shows
+    it escaped (nothing reaches the terminal raw)."""
     data = json.loads(TINY.read_text())
     data["name"] = "evil\x1b]0;pwned\x07\x1b[2J"
     path = tmp_path / "evil.json"
     path.write_text(json.dumps(data))
     for argv in (["instance", "check", str(path)], ["instance", "show", str(path)]):
-        code, out, _ = _run(capsys, *argv)
-        assert code == 0 and "\x1b" not in out and "\x07" not in out
-        assert "evil\\x1b]0;pwned\\x07\\x1b[2J" in out
+        code, out, err = _run(capsys, *argv)
+        assert code == 1 and out == "" and err.startswith("matec: error: name: must be printable")
+        assert "\x1b" not in err and "\x07" not in err and "evil" in err
 
 
 def test_schedule_check_against_another_instance_stops_there(capsys, tmp_path, tiny):

@@ -212,6 +212,9 @@ def validate(inst: Instance) -> None:
     grid = inst.grid
     if not isinstance(inst.name, str) or not inst.name:
         raise MatecInputError("name", "must be a non-empty string")
+    if not inst.name.isprintable():  # it is printed everywhere: no terminal control sequences
+        raise MatecInputError("name", f"must be printable text (no control or format "
+                              f"characters), got {_show(inst.name)}")
     check_grid_size(grid.height, grid.width)
     _check_parameters(inst.parameters)
     seen: dict[str, str] = {}

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 
 from matec.commands.arguments import nonempty_text
-from matec.display import number
+from matec.commands.progress import heartbeat
+from matec.display import count, number
 from matec.heuristics.priority import RULES
 from matec.instance import load_instance
 from matec.scenario import Scenario
@@ -52,8 +53,10 @@ def run(args: argparse.Namespace) -> int:
     else:
         scenario = Scenario.round_robin(instance)
         print(f"no --scenario given: using the round-robin assignment {scenario.key}")
-    result = plan_with_fallbacks(instance, scenario, rule=args.rule,
-                                 options=PlannerOptions(workstation=args.workstation))
+    with heartbeat(f"planning {count(len(instance.tasks), 'task')} for "
+                   f"{count(len(instance.agvs), 'AGV')}"):
+        result = plan_with_fallbacks(instance, scenario, rule=args.rule,
+                                     options=PlannerOptions(workstation=args.workstation))
     if not result.ok or result.schedule is None:
         verdict = "infeasible" if result.proven_infeasible else "planner failed"
         print(f"{verdict}: {result.message}")
