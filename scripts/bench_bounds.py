@@ -6,6 +6,7 @@ validated value of each objective among the planner's schedules (both priority r
 * the routing relaxation's proven optimum (the scenario behind the G1 bound),
 * ``matec relax --routing`` (OR-Tools, guided local search) for G1, for G2, and for
   G1 + 30 G2 (a balanced, makespan-oriented scenario),
+* the front of NSGA-II's hybrid variant (relaxation seeds, 60 planner evaluations, seed 1),
 
 each planned with both priority rules and both workstation choices, every schedule validated
 and its objectives recomputed by the validator; and the certified gap ``(best - bound) / bound``
@@ -43,6 +44,7 @@ BEGIN, END = "<!-- bench_bounds:begin -->", "<!-- bench_bounds:end -->"
 ROUTING_RUNS = {"routing G1": {"G1": 1.0}, "routing G2": {"G2": 1.0},
                 "routing G1+30G2": {"G1": 1.0, "G2": 30.0}}
 TARGETS = {"G1": 0.03, "G2": 0.10}
+HEURISTIC_BUDGET = "60evals"
 
 
 def candidate_scenarios(instance: Instance, witness: str, seconds: float
@@ -67,6 +69,17 @@ def validated(instance: Instance, scenario: Scenario, rule: str,
     return report.objectives.as_tuple() if report.ok else None
 
 
+def heuristic_points(instance: Instance) -> list[tuple[str, tuple[float, ...]]]:
+    """The front of the hybrid NSGA-II (planner evaluator), every schedule validated again."""
+    from matec.assign import make_evaluator, run_nsga2
+    from matec.validate import validated_points
+
+    run = run_nsga2(instance, make_evaluator("planner", instance), HEURISTIC_BUDGET, seed=1,
+                    variant="hybrid")
+    return [(f"nsga2-hybrid ({HEURISTIC_BUDGET})", tuple(float(v) for v in p))
+            for p in validated_points(instance, run)]
+
+
 def bench_set(name: str, time_limit: float, routing_seconds: float) -> list[dict]:
     """Rows (one per objective) of one set."""
     instance = load_instance(ROOT / "instances" / f"paper-21x47-{name}.json")
@@ -80,6 +93,7 @@ def bench_set(name: str, time_limit: float, routing_seconds: float) -> list[dict
             values = validated(instance, scenario, rule, workstation)
             if values is not None:
                 points.append((f"{label} + plan ({rule}, {workstation})", values))
+    points += heuristic_points(instance)
     rows = []
     for i, g in enumerate(OBJECTIVE_NAMES):
         bound = bounds.ideal[g]

@@ -93,6 +93,7 @@ class _Model:
         h.setOptionValue("output_flag", False)
         h.setOptionValue("threads", 1)
         self.h, self.inf = h, highspy.kHighsInf
+        self.allow_idle = allow_idle
         self.integral = False
         upper = np.ones(self.columns)
         if not allow_idle:
@@ -303,7 +304,84 @@ def repair(model: _Model, paths: list[tuple[int, list[int], int]],
         assert best is not None
         _, i, at, path = best
         routes[i][at:at] = path
+    return relocate(model, routes)
+
+
+def relocate(model: _Model, routes: list[list[int]], passes: int = 20) -> list[list[int]]:
+    """Move single tasks to where they cost least while that lowers the total (a local search;
+    every AGV keeps a task unless idle AGVs are allowed)."""
+    start, inner, end = model.start_cost, model.inner_cost, model.end_cost
+    idle = model.allow_idle
+
+    def link(i: int, u: int | None, v: int | None) -> float:
+        if u is None and v is None:
+            return 0.0
+        if u is None:
+            return float(start[i, v])
+        if v is None:
+            return float(end[u, i])
+        return float(inner[u, v])
+
+    for _ in range(passes):
+        improved = False
+        for i in range(len(routes)):
+            at = 0
+            while at < len(routes[i]):
+                route = routes[i]
+                if len(route) == 1 and not idle:
+                    at += 1
+                    continue
+                k = route[at]
+                before = route[at - 1] if at else None
+                after = route[at + 1] if at + 1 < len(route) else None
+                saving = link(i, before, k) + link(i, k, after) - link(i, before, after)
+                best = (0.0, i, at)
+                for j, other in enumerate(routes):
+                    nodes: list[int | None] = [None, *(t for t in other if t != k), None]
+                    for pos in range(len(nodes) - 1):
+                        u, v = nodes[pos], nodes[pos + 1]
+                        delta = link(j, u, k) + link(j, k, v) - link(j, u, v) - saving
+                        if delta < best[0] - 1e-9:
+                            best = (delta, j, pos)
+                if best[0] < 0:
+                    _, j, pos = best
+                    del route[at]
+                    routes[j].insert(pos, k)
+                    improved = True
+                else:
+                    at += 1
+        improved = _exchange_tails(routes, link, end, idle) or improved
+        if not improved:
+            break
     return routes
+
+
+def _exchange_tails(routes: list[list[int]], link, end: np.ndarray,  # noqa: ANN001
+                    idle: bool) -> bool:
+    """Apply the best swap of two routes' tails (``a[:p] + b[q:]``, ``b[:q] + a[p:]``) if it
+    lowers the total; True when one was applied."""
+    best = (0.0, -1, -1, -1, -1)
+    for a, b in itertools.combinations(range(len(routes)), 2):
+        ra, rb = routes[a], routes[b]
+        for p in range(len(ra) + 1):
+            ua = ra[p - 1] if p else None
+            va = ra[p] if p < len(ra) else None
+            move_a = 0.0 if va is None else float(end[ra[-1], b] - end[ra[-1], a])
+            for q in range(len(rb) + 1):
+                if not idle and ((p == 0 and q == len(rb)) or (q == 0 and p == len(ra))):
+                    continue  # a route would become empty
+                ub = rb[q - 1] if q else None
+                vb = rb[q] if q < len(rb) else None
+                move_b = 0.0 if vb is None else float(end[rb[-1], a] - end[rb[-1], b])
+                delta = (link(a, ua, vb) + link(b, ub, va) - link(a, ua, va) - link(b, ub, vb)
+                         + move_a + move_b)
+                if delta < best[0] - 1e-9:
+                    best = (delta, a, b, p, q)
+    if best[0] >= 0:
+        return False
+    _, a, b, p, q = best
+    routes[a], routes[b] = routes[a][:p] + routes[b][q:], routes[b][:q] + routes[a][p:]
+    return True
 
 
 def _is_integral(x: np.ndarray) -> bool:
