@@ -121,7 +121,23 @@ def markdown(frame: pd.DataFrame) -> str:
         lines.append(f"| {row.set} | {row.objective} | {row.bound:.6g} | {how} | "
                      f"{row.best_known:.6g} | {row.best_source} | "
                      f"{100 * row.certified_gap:.1f} %{mark} | {row.bound_set_seconds:g} |")
+    lines += ["", summary(frame)]
     return "\n".join(lines) + "\n"
+
+
+def summary(frame: pd.DataFrame) -> str:
+    """One sentence per target, the largest bound-set time and how many sets are proven."""
+    sets = frame.drop_duplicates("set")
+    parts = []
+    for g, target in TARGETS.items():
+        rows = frame[frame["objective"] == g]
+        met = int((rows["certified_gap"] <= target).sum())
+        parts.append(f"{g} within {100 * target:.0f} % on {met} of {len(rows)} sets (largest gap "
+                     f"{100 * rows['certified_gap'].max():.1f} %)")
+    proven = int(sets["bound_set_proven"].sum())
+    return (f"Summary: {'; '.join(parts)}; the whole bound set in at most "
+            f"{sets['bound_set_seconds'].max():g} s per set, every relaxation proven optimal on "
+            f"{proven} of {len(sets)} sets.")
 
 
 def write_doc(frame: pd.DataFrame, doc: Path = DOC) -> None:
