@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from matec.errors import MatecInputError
+from matec.errors import MatecInputError, MatecUsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -26,11 +26,12 @@ def run(args: argparse.Namespace) -> int:
     """Validate, then write the requested pictures."""
     from matec.instance import load_instance
     from matec.outputs import PICTURE_SUFFIXES, check_file
-    from matec.render import draw_schedule, write_schedule_html
+    from matec.render import draw_schedule
+    from matec.replay import write_schedule_html
     from matec.schedule import load_schedule, validate_schedule
 
     if not args.png and not args.html:
-        raise MatecInputError("--png/--html", "give at least one output file")
+        raise MatecUsageError("give --png PATH, --html PATH or both")
     if args.png:
         check_file(args.png, "--png", suffixes=PICTURE_SUFFIXES)
     if args.html:
