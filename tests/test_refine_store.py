@@ -199,6 +199,8 @@ def test_tampered_objectives_in_the_store_are_not_reported(tiny_solved, capsys):
     code, out, err = _solve(capsys, "--out", str(tiny_solved))
     assert code == 0, err
     assert 1 not in _front_g1(tiny_solved) and _front_g1(tiny_solved) == truth
+    summary = json.loads((tiny_solved / "summary.json").read_text(encoding="utf-8"))
+    assert summary["counts"]["rejected"] == summary["counts"]["new_solves"] > 0
     warning = [line for line in err.splitlines() if "failed re-validation" in line]
     assert len(warning) == 1 and "differ from the recomputed" in warning[0]
 
@@ -223,6 +225,9 @@ def test_a_row_with_a_schedule_of_another_scenario_is_not_trusted(tiny, tiny_sol
     assert "validator" in recheck(tiny, bad)
     no_schedule = Evaluation(first.key, "optimal", (SolvedPoint(point.objectives, "optimal"),))
     assert "no schedule" in recheck(tiny, no_schedule)
+    nan = Objectives(float("nan"), *point.objectives.as_tuple()[1:])
+    assert "differ" in recheck(tiny, Evaluation(first.key, "optimal",
+                                                (SolvedPoint(nan, "optimal", point.schedule),)))
 
 
 @pytest.mark.solver

@@ -4,9 +4,19 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
+from matec.commands.arguments import (
+    fraction,
+    nonempty_text,
+    positive_int,
+    positive_seconds,
+    weights,
+)
+from matec.commands.progress import heartbeat
+from matec.display import number
+from matec.errors import ExitCode
 from matec.milp.formulation import SOLVERS
-from matec.objectives import parse_weights
 from matec.search.joint import DEFAULT_MAX_STATES
 from matec.vocabulary import Relaxation
 
@@ -25,6 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--scenario",
         required=True,
+        type=nonempty_text,
         metavar="KEY",
         help='task lists per AGV, e.g. "A1:K2,K5|A2:K1|A3:K3,K4"',
     )
@@ -41,7 +52,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="lex (G1, G3, G2, G4; default), weighted (needs --weights), front "
         "(exact non-dominated set, see --front-objectives) or one objective",
     )
-    parser.add_argument("--weights", metavar="G1=W,...", help="weights for --objective weighted")
+    parser.add_argument("--weights", type=weights, metavar="G1=W,...",
+                        help="weights for --objective weighted")
     parser.add_argument(
         "--front-objectives",
         default="G1,G2,G3,G4",
@@ -57,7 +69,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--max-states",
-        type=int,
+        type=positive_int,
         default=DEFAULT_MAX_STATES,
         metavar="N",
         help=f"--solver search refuses scenarios whose joint space may exceed N states "
@@ -65,13 +77,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--time-limit",
-        type=float,
+        type=positive_seconds,
         default=60.0,
         metavar="S",
         help="seconds per solver call (default 60)",
     )
-    parser.add_argument("--mip-gap", type=float, default=0.0, help="relative MIP gap (default 0)")
-    parser.add_argument("--threads", type=int, default=1, help="solver threads (default 1)")
+    parser.add_argument("--mip-gap", type=fraction, default=0.0,
+                        help="relative MIP gap (default 0)")
+    parser.add_argument("--threads", type=positive_int, default=1,
+                        help="solver threads (default 1)")
     parser.add_argument(
         "--presolve",
         choices=("off", "on", "choose"),
@@ -102,28 +116,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def _export(instance, scenario, formulation: str, path: str,  # type: ignore[no-untyped-def]
-            relaxation: str = "auto") -> None:
-    """Write the model at the deadlines the solve would start from."""
-    from matec.milp import horizon as hz
-    from matec.milp.formulation import get_builder
-    from matec.milp.handles import ObjectiveTerms
-    from matec.milp.solvers import export_model
-    from matec.milp.upper import prioritized_schedule
-
-    hb = hz.HorizonBounds.of(instance, scenario, relaxation)
-    start = prioritized_schedule(instance, scenario, 12)
-    deadlines = hz.containment_deadlines(hb, {"G1": 1.0}, start.values().G1) if start else None
-    deadlines = deadlines or {a: hb.times[a] + 4 for a in hb.busy()}
-    deadlines = {a: deadlines.get(a, 0) for a in hb.times}
-    built = get_builder(formulation)(
-        instance, scenario, max(deadlines.values()), deadlines=deadlines
-    )
-    ObjectiveTerms(built).set_objective({"G1": 1.0})
-    export_model(built.model, path)
-    print(f"model written to {path} (objective G1, deadlines {deadlines})")
-
-
 def _check_outputs(args: argparse.Namespace) -> None:
     """Every file this run would write can be written (checked before the solve starts)."""
     from matec.outputs import check_file
@@ -136,6 +128,13 @@ def _check_outputs(args: argparse.Namespace) -> None:
         check_file(args.log, "--log")
 
 
+def _lower_bound(result) -> dict[str, float] | None:  # type: ignore[no-untyped-def]
+    """The relaxation's lower bounds of an unproven result (None when proven or absent)."""
+    if result.status != "time_limit":
+        return None
+    return result.proof.get("bound")
+
+
 def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def]
     if as_json:
         print(
@@ -145,6 +144,7 @@ def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def
                     "certificate": result.certificate,
                     "objectives": result.objectives.as_dict() if result.objectives else None,
                     "gap": result.gap,
+                    "lower_bound": _lower_bound(result),
                     "horizon": result.horizon,
                     "stats": result.stats,
                 },
@@ -156,7 +156,12 @@ def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def
     print(f"certificate  {result.certificate}")
     if result.objectives:
         o = result.objectives
-        print(f"objectives   G1={o.G1:g} s  G2={o.G2:g} s  G3={o.G3:g} J  G4={o.G4:g} J")
+        print(f"objectives   G1={number(o.G1)} s  G2={number(o.G2)} s  G3={number(o.G3)} J  "
+              f"G4={number(o.G4)} J")
+    bound = _lower_bound(result)
+    if bound:
+        print("lower bound  " + "  ".join(f"{k}>={number(v)}" for k, v in bound.items())
+              + "  (relaxation: holds for every schedule of the scenario)")
     s = result.stats
     keys = (
         "variables",
@@ -167,6 +172,8 @@ def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def
         "solve_seconds",
         "total_seconds",
         "backend",
+        "states",
+        "state_bound",
     )
     print(
         "statistics   "
@@ -179,8 +186,17 @@ def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def
     print(f"horizon      {result.horizon}  gap {result.gap}")
 
 
+def exit_code(statuses: list[str]) -> ExitCode:
+    """OK when every solve is proven optimal, UNPROVEN when one hit a limit, else INVALID."""
+    if statuses and all(s == "optimal" for s in statuses):
+        return ExitCode.OK
+    if any(s == "time_limit" for s in statuses):
+        return ExitCode.UNPROVEN
+    return ExitCode.INVALID
+
+
 def run(args: argparse.Namespace) -> int:
-    """Solve and report; exit 0 when a schedule was found, 2 when none was."""
+    """Solve and report; the exit code says whether the result is proven (:func:`exit_code`)."""
     from matec.instance import load_instance
     from matec.milp.formulation import SolverSettings
     from matec.milp.solve import solve_scenario, solve_scenario_front
@@ -201,41 +217,47 @@ def run(args: argparse.Namespace) -> int:
         relaxation=args.relaxation,
     )
     if args.lp:
-        _export(instance, scenario, args.formulation, args.lp, settings.relaxation)
+        from matec.milp.export import export_start_model
+
+        deadlines = export_start_model(instance, scenario, args.formulation, args.lp,
+                                       settings.relaxation)
+        print(f"model written to {args.lp} (objective G1, deadlines {deadlines})",
+              file=sys.stderr if args.json else sys.stdout)
+    note = sys.stderr if args.json else sys.stdout  # with --json stdout holds only the JSON
+    what = f"MILP of {scenario.key} (time limit {args.time_limit:g} s per solver call)"
     if args.objective == "front":
         names = tuple(n.strip() for n in args.front_objectives.split(","))
-        results = solve_scenario_front(
-            instance, scenario, objectives=names, settings=settings, formulation=args.formulation
-        )
+        with heartbeat(what):
+            results = solve_scenario_front(
+                instance, scenario, objectives=names, settings=settings,
+                formulation=args.formulation)
         for i, r in enumerate(results, 1):
-            print(f"--- point {i} of {len(results)}")
+            print(f"--- point {i} of {len(results)}", file=note)
             _print_result(r, args.json)
             if args.out and r.schedule is not None:
                 stem, dot, ext = args.out.rpartition(".")
                 path = f"{stem}-{i}.{ext}" if dot else f"{args.out}-{i}"
                 save_schedule(r.schedule, path)
-                print(f"schedule     {path}")
-        return 0 if any(r.schedule for r in results) else 2
+                print(f"schedule     {path}", file=note)
+        return exit_code([r.status for r in results])
     if args.solver == "search":
         from matec.search.joint import solve_by_search
 
-        result = solve_by_search(instance, scenario, objective=args.objective,
-                                 max_states=args.max_states)
-        _print_result(result, args.json)
-        if args.out and result.schedule is not None:
-            save_schedule(result.schedule, args.out)
-            print(f"schedule     {args.out}")
-        return 0 if result.schedule is not None else 2
-    result = solve_scenario(
-        instance,
-        scenario,
-        formulation=args.formulation,
-        objective=args.objective,
-        settings=settings,
-        weights=parse_weights(args.weights) if args.weights else None,
-    )
+        with heartbeat(f"joint-state search of {scenario.key}"):
+            result = solve_by_search(instance, scenario, objective=args.objective,
+                                     max_states=args.max_states)
+    else:
+        with heartbeat(what):
+            result = solve_scenario(
+                instance,
+                scenario,
+                formulation=args.formulation,
+                objective=args.objective,
+                settings=settings,
+                weights=args.weights,
+            )
     _print_result(result, args.json)
     if args.out and result.schedule is not None:
         save_schedule(result.schedule, args.out)
-        print(f"schedule     {args.out}")
-    return 0 if result.schedule is not None else 2
+        print(f"schedule     {args.out}", file=note)
+    return exit_code([result.status])

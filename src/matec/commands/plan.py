@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+from matec.commands.arguments import nonempty_text
+from matec.commands.progress import heartbeat
+from matec.display import count, number
 from matec.heuristics.priority import RULES
-from matec.instance import Instance, load_instance
+from matec.instance import load_instance
 from matec.scenario import Scenario
 
 
@@ -21,7 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "other rules, prioritized planning and (small scenarios) the exact joint-state search "
         "are tried; 'infeasible' is printed only with a proof.")
     parser.add_argument("instance", help="instance JSON file")
-    parser.add_argument("--scenario", metavar="KEY",
+    parser.add_argument("--scenario", metavar="KEY", type=nonempty_text,
                         help="task lists per AGV, e.g. 'A1:K2,K5|A2:K1|A3:K3,K4' (default: "
                         "round-robin, task i to AGV i mod #AGVs)")
     parser.add_argument("--rule", choices=sorted(RULES), default="energy",
@@ -31,13 +34,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "earliest given the other AGVs (default: nearest)")
     parser.add_argument("--out", metavar="SCHEDULE.json", help="write the schedule file here")
     parser.set_defaults(func=run)
-
-
-def round_robin(instance: Instance) -> Scenario:
-    """Task i (instance order) to AGV i mod #AGVs."""
-    n = len(instance.agvs)
-    lists = [[k.id for i, k in enumerate(instance.tasks) if i % n == j] for j in range(n)]
-    return Scenario.from_lists(instance, lists)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -55,10 +51,12 @@ def run(args: argparse.Namespace) -> int:
     if args.scenario:
         scenario = Scenario.from_key(instance, args.scenario)
     else:
-        scenario = round_robin(instance)
+        scenario = Scenario.round_robin(instance)
         print(f"no --scenario given: using the round-robin assignment {scenario.key}")
-    result = plan_with_fallbacks(instance, scenario, rule=args.rule,
-                                 options=PlannerOptions(workstation=args.workstation))
+    with heartbeat(f"planning {count(len(instance.tasks), 'task')} for "
+                   f"{count(len(instance.agvs), 'AGV')}"):
+        result = plan_with_fallbacks(instance, scenario, rule=args.rule,
+                                     options=PlannerOptions(workstation=args.workstation))
     if not result.ok or result.schedule is None:
         verdict = "infeasible" if result.proven_infeasible else "planner failed"
         print(f"{verdict}: {result.message}")
@@ -73,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         "wasted_energy_J": result.wasted_energy,
     })
     table.index.name = "AGV"
-    print(table.to_string())
+    print(table.to_string(float_format=number))
     stats = result.stats
     if stats:
         print(f"conflicts {stats['conflicts']}, reorders {stats['reorders']}, in-aisle "

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from matec.commands.solve import EXACT_TIME_LIMIT
-from matec.errors import MatecInputError
+from matec.commands.arguments import nonnegative_int, positive_seconds
+from matec.commands.solve import EXACT_TIME_LIMIT, instead_of_exact
+from matec.errors import ExitCode
 from matec.validate import EXACT_SCENARIO_LIMIT, Reference
 
 
@@ -25,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         help="exact: the exact front; bounds: the lower-bound set (certified "
                         "gaps, docs/bounds.md); auto (default): the exact front up to "
                         f"{EXACT_SCENARIO_LIMIT:,} scenarios, else the bounds")
-    parser.add_argument("--bound-time-limit", type=float, default=40.0, metavar="S",
+    parser.add_argument("--bound-time-limit", type=positive_seconds, default=40.0, metavar="S",
                         help="seconds for the bound set's routing relaxation (default 40)")
     heur = parser.add_argument_group("heuristics")
     heur.add_argument("--algorithm", default="nsga2,alns", metavar="LIST",
@@ -34,17 +35,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                       help="comma-separated: improved, benchmark (default both)")
     heur.add_argument("--budget", default="300evals",
                       help="per run: 500evals (reproducible) or 30s (wall time); default 300evals")
-    heur.add_argument("--seed", type=int, default=1, help="random seed of every run (default 1)")
+    heur.add_argument("--seed", type=nonnegative_int, default=1,
+                      help="random seed of every run (default 1)")
     heur.add_argument("--rule", choices=("energy", "arrival"), default="energy",
                       help="planner priority rule (default energy)")
     exact = parser.add_argument_group("exact front")
     exact.add_argument("--per-scenario-front", action="store_true",
                        help="exact front of the whole problem (each scenario's own "
                        "non-dominated set) instead of the scenarios' lexicographic optima")
-    exact.add_argument("--time-limit", type=float, metavar="S", default=EXACT_TIME_LIMIT,
+    exact.add_argument("--time-limit", type=positive_seconds, metavar="S", default=EXACT_TIME_LIMIT,
                        help=f"time limit per MILP solver call (default {EXACT_TIME_LIMIT:g}, as "
                        "for matec solve)")
-    exact.add_argument("--workers", type=int, default=0, metavar="N",
+    exact.add_argument("--workers", type=nonnegative_int, default=0, metavar="N",
                        help="worker processes for the MILP solves (default 0: in this process)")
     exact.add_argument("--store", metavar="PATH",
                        help="results store (default out/<instance name>/results.sqlite, the one "
@@ -64,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
     from matec.milp.formulation import SolverSettings
     from matec.outputs import check_file, default_folder, make_folder
     from matec.refine.store import open_store
+    from matec.relaxation.workload import check_enumerable
     from matec.validate import exact_front_affordable, validate_heuristics
 
     instance = load_instance(args.instance)
@@ -72,10 +75,9 @@ def run(args: argparse.Namespace) -> int:
         against = Reference.EXACT if exact_front_affordable(instance) else Reference.BOUNDS
     if against == Reference.BOUNDS:
         return run_against_bounds(args, instance)
-    if args.time_limit is not None and args.time_limit <= 0:
-        raise MatecInputError("--time-limit", f"must be positive, got {args.time_limit}")
-    if args.workers < 0:
-        raise MatecInputError("--workers", f"must be >= 0, got {args.workers}")
+    check_enumerable(instance, command="validate", instead=f"run `matec validate "
+                     f"{args.instance} --against bounds` (certified gaps), or "
+                     + instead_of_exact(args.instance))
     settings = SolverSettings() if args.time_limit is None else SolverSettings(
         time_limit=args.time_limit)
     home = default_folder(instance.name)
@@ -91,19 +93,18 @@ def run(args: argparse.Namespace) -> int:
     print(result.summary())
     files = result.write(out, picture=not args.no_picture)
     print(f"wrote {', '.join(p.name for p in files)} to {out}/ (store: {store_path})")
-    return 0
+    if not result.exact.proven:  # the comparison stands, its reference is not proven
+        print(f"exit code {int(ExitCode.UNPROVEN)}: the exact front is not proven (raise "
+              "--time-limit and run with --fresh)")
+        return ExitCode.UNPROVEN
+    return ExitCode.OK
 
 
 def run_against_bounds(args: argparse.Namespace, instance) -> int:  # noqa: ANN001
     """Heuristic fronts against the lower-bound set: certified gaps and the plot."""
-    import math
-
     from matec.outputs import default_folder, make_folder
     from matec.validate import validate_against_bounds
 
-    if not (math.isfinite(args.bound_time_limit) and args.bound_time_limit > 0):
-        raise MatecInputError("--bound-time-limit",
-                              f"must be a positive number of seconds, got {args.bound_time_limit}")
     out = make_folder(args.out or default_folder(instance.name, "validate"), "--out")
     result = validate_against_bounds(
         instance, algorithms=args.algorithm, variants=args.variant, budget=args.budget,

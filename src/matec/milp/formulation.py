@@ -56,6 +56,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
+from matec.display import number
 from matec.errors import MatecInputError
 from matec.vocabulary import Relaxation, Status, parse
 
@@ -87,6 +88,8 @@ class BuiltModel:
         stats: sizes and build facts the formulation wants reported (e.g. ``{"nodes": ..}``);
             the solve layer adds ``variables``, ``constraints``, ``build_seconds``.
         encode: optional; schedule -> values of all formulation variables (a MIP start).
+        load: optional; sets every variable to the values describing a schedule (a warm start,
+            or a test that a valid schedule is a solution of the model).
     """
 
     model: pyo.ConcreteModel
@@ -98,6 +101,7 @@ class BuiltModel:
     formulation: str = ""
     stats: dict[str, Any] = field(default_factory=dict)
     encode: Callable[[Schedule], list[tuple[Any, float]]] | None = None
+    load: Callable[[Schedule], None] | None = None
 
 
 @dataclass
@@ -148,6 +152,13 @@ class Builder(Protocol):
         deadlines: dict[str, int] | None = None,
         **options: Any,
     ) -> BuiltModel: ...
+
+
+def load_schedule(built: BuiltModel, schedule: Schedule) -> None:
+    """Set ``built``'s variables to the values describing ``schedule`` (where it can load one)."""
+    if built.load is None:
+        raise ValueError(f"the {built.formulation} formulation cannot load a schedule")
+    built.load(schedule)
 
 
 def get_builder(formulation: str) -> Builder:
@@ -275,7 +286,7 @@ class MilpResult:
     def summary(self) -> str:
         """A few lines for people: status, objectives, certificate."""
         objs = (
-            "  ".join(f"{k}={v:g}" for k, v in self.objectives.as_dict().items())
+            "  ".join(f"{k}={number(v)}" for k, v in self.objectives.as_dict().items())
             if self.objectives
             else "no schedule"
         )
