@@ -52,9 +52,10 @@ layouts most true points equal their bound, and then the held leaf is pruned for
 **Anytime.** With a time budget the search stops picking and stops the solves still running
 (their leaves stay open). The bounds of the open nodes, of the held and stopped leaves and of the
 leaves whose solve was not conclusive form a certified lower-bound set: every point of every
-scenario is weakly dominated by a point found, or lies above one of them. The *gap* is the multiplicative epsilon indicator of the found front
-over that set: the least ``g`` such that each lower bound ``l`` has a found point ``f <= (1+g) l``
-in all four objectives (0 when nothing is open).
+scenario is weakly dominated by a point found, or lies above one of them. The *gap* is the
+multiplicative epsilon indicator of the found front over that set: the least ``g`` such that each
+lower bound ``l`` has a found point ``f <= (1+g) l`` in all four objectives (0 when nothing is
+open).
 """
 
 from __future__ import annotations
