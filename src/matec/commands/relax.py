@@ -10,6 +10,7 @@ from matec.commands.arguments import (
     positive_seconds,
     weights,
 )
+from matec.commands.progress import heartbeat
 from matec.display import number
 from matec.errors import MatecInputError
 from matec.objectives import OBJECTIVE_NAMES
@@ -127,7 +128,8 @@ def run(args: argparse.Namespace) -> int:
     if args.capacity:
         from matec.relaxation.capacity import tighten_table
 
-        table = tighten_table(instance, table, "capacity")
+        with heartbeat(f"capacity bounds ({work.capacity_combinations:,} combinations)"):
+            table = tighten_table(instance, table, "capacity")
     front = front_table(table)
     points = distinct_count(front[list(OBJECTIVE_NAMES)].to_numpy())
     idle_text = "allowed" if idle else "not allowed"

@@ -9,6 +9,7 @@ import time
 from typing import TYPE_CHECKING
 
 from matec.commands.arguments import nonnegative_int, positive_seconds
+from matec.commands.progress import heartbeat
 from matec.errors import ExitCode
 from matec.vocabulary import AUTO_ENUMERATION_LIMIT, Method, Relaxation
 
@@ -124,7 +125,8 @@ def run_solve(args: argparse.Namespace) -> int:
               f"assignments ({args.relaxation} bounds at the leaves); per-scenario {mode}, "
               f"{spec.describe()}", flush=True)
     else:
-        bounds = bound_table(instance, args.relaxation)
+        with heartbeat(f"lower bounds of {count_for(instance):,} scenarios"):
+            bounds = bound_table(instance, args.relaxation)
         print(f"{instance.name}: {len(bounds)} scenarios with {bounds.attrs['relaxation']} lower "
               f"bounds; method {method}, "
               f"per-scenario {mode}, {spec.describe()}", flush=True)
