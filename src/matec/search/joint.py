@@ -283,8 +283,10 @@ class _Run:
                                      + report.summary())
             objectives = report.objectives
             schedule = schedule.with_values(objectives, solver="search", status=status.value)
-        return SearchResult(status, objectives, schedule, certificate, states, self.labels,
-                            self.joint.bound, time.perf_counter() - started, levels or {})
+        return SearchResult(status=status, objectives=objectives, schedule=schedule,
+                            certificate=certificate, states=states, labels=self.labels,
+                            state_bound=self.joint.bound,
+                            seconds=time.perf_counter() - started, level_values=levels or {})
 
     def solve(self, started: float) -> SearchResult:
         joint = self.joint
