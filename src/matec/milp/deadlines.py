@@ -68,7 +68,8 @@ class DeadlineSearch:
 def initial_deadlines(
     search: DeadlineSearch, weights: dict[str, float]
 ) -> tuple[dict[str, int], str]:
-    """Deadlines from a prioritized-planning schedule if one is found, else bound + slack."""
+    """Deadlines from the start schedule (prioritized planning, or :func:`quick_start`'s) if
+    there is one, else bound + slack."""
     from matec.milp.upper import prioritized_schedule
 
     s = search.settings
@@ -83,7 +84,9 @@ def initial_deadlines(
         value = hz.weighted(schedule.values(), weights)
         needed = hz.containment_deadlines(search.hb, weights, value)
         if needed is not None:
-            return needed, f"prioritized schedule with value {value:g}"
+            method = schedule.meta.get("solver") == "search"
+            origin = "joint-state search" if method else "prioritized"
+            return needed, f"{origin} schedule with value {value:g}"
     return search.deadlines_for_slack(s.slack), f"bound + slack {s.slack}"
 
 

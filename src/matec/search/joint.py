@@ -549,13 +549,15 @@ def probe_size(instance: Instance, scenario: Scenario) -> int:
 
 def probe_scenario(instance: Instance, scenario: Scenario, *,
                    max_states: int = PROBE_MAX_STATES) -> SearchResult | None:
-    """Any valid schedule or a proof that none exists, by a greedy joint-state search.
+    """A good valid schedule or a proof that none exists, by joint-state search.
 
-    Weighted A* (running seconds so far plus twice the single-AGV remaining seconds; each
-    state kept at its first visit, no optimality claimed): status
-    ``feasible`` with a schedule, ``infeasible`` when every reachable joint state was expanded
-    (a proof, as in :func:`search_scenario`), ``limit`` at ``max_states``. None when the instance
-    is too large to build the automata quickly (:data:`PROBE_MAX_LOCAL`).
+    First the exact A* for G1 of :func:`search_scenario` within ``max_states`` (its schedule has
+    the least G1, the best start a MILP can get); if that budget is spent, a weighted A*
+    (running seconds so far plus twice the single-AGV remaining seconds, each state kept at its
+    first visit) within another ``max_states``. Status ``feasible`` with a schedule (no
+    optimality claimed), ``infeasible`` when every reachable joint state was expanded (a proof,
+    as in :func:`search_scenario`), ``limit`` when both budgets are spent. None when the
+    instance is too large to build the automata quickly (:data:`PROBE_MAX_LOCAL`).
     """
     if probe_size(instance, scenario) > PROBE_MAX_LOCAL:
         return None
@@ -568,6 +570,17 @@ def probe_scenario(instance: Instance, scenario: Scenario, *,
                            f"infeasible at every horizon: AGV {dead[0]} cannot complete its route "
                            "under the movement rule even alone")
     start = tuple(0 for _ in joint.automata)
+    exact = run._astar(start)
+    if exact is not None:
+        terminal, g, found = exact
+        if terminal is None:
+            return run._result(SearchStatus.INFEASIBLE, started,
+                               "infeasible at every horizon: the joint-state search exhausted "
+                               f"all {len(g):,} reachable joint states without reaching the end "
+                               "(every AGV finished)", states=len(g))
+        return run._result(SearchStatus.FEASIBLE, started,
+                           f"a G1-optimal schedule from A* over {len(g):,} joint states",
+                           run._schedule(run._path(found, terminal)), len(g))
     times = [[t or 0 for t in a.time_to_go] for a in joint.automata]
     parents: dict[tuple[int, ...], Any] = {start: None}
     spent = {start: 0}
