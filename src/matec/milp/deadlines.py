@@ -68,22 +68,14 @@ class DeadlineSearch:
 def initial_deadlines(
     search: DeadlineSearch, weights: dict[str, float]
 ) -> tuple[dict[str, int], str]:
-    """Deadlines from a prioritized-planning schedule if one is found, else bound + slack."""
-    from matec.milp.upper import prioritized_schedule
-
+    """Deadlines from the start schedule (:func:`quick_start`) if there is one, else bound +
+    slack."""
     s = search.settings
-    schedule = search.start  # from quick_start, if it ran
-    # a narrow planning network first (cheap), a wider one only when nobody gets through
-    for slack in sorted({min(8, s.max_slack), min(14, s.max_slack)}):
-        if schedule is not None:
-            break
-        schedule = prioritized_schedule(search.instance, search.scenario, slack)
-    if schedule is not None:
-        search.start = schedule
-        value = hz.weighted(schedule.values(), weights)
+    if search.start is not None:
+        value = hz.weighted(search.start.values(), weights)
         needed = hz.containment_deadlines(search.hb, weights, value)
         if needed is not None:
-            return needed, f"prioritized schedule with value {value:g}"
+            return needed, f"start schedule with value {value:g}"
     return search.deadlines_for_slack(s.slack), f"bound + slack {s.slack}"
 
 
@@ -95,6 +87,7 @@ def quick_start(search: DeadlineSearch) -> str | None:
     from matec.search.joint import SearchStatus, probe_scenario
 
     s = search.settings
+    # a narrow planning network first (cheap), a wider one only when nobody gets through
     for slack in sorted({min(8, s.max_slack), min(14, s.max_slack)}):
         search.start = prioritized_schedule(search.instance, search.scenario, slack)
         if search.start is not None:
@@ -110,10 +103,10 @@ def quick_start(search: DeadlineSearch) -> str | None:
 
 
 def give_start(search: DeadlineSearch, handle: SolveHandle) -> None:
-    """Pass the prioritized schedule as a MIP start when the model can encode it."""
+    """Pass the start schedule as a MIP start when the model can encode it."""
     if search.start is None or not search.settings.mip_start:
         return
     try:
         handle.give_start(search.start)
     except ValueError:
-        search.log.append("prioritized schedule lies outside the model; no MIP start")
+        search.log.append("the start schedule lies outside the model; no MIP start")
