@@ -4,7 +4,10 @@ For every scenario: a MILP result proven ``optimal`` has the search's optimum in
 the lexicographic order (G1, G3, G2, G4); ``infeasible`` only where the search exhausted the joint
 states; a schedule is always valid; a result stopped by the time limit is never better than the
 optimum and never claims infeasibility. The default run checks the first
-:data:`DEFAULT_CASES` seeds of the ``small`` profile, the slow run 2,000 of the ``hard`` one.
+:data:`DEFAULT_CASES` seeds of the ``small`` profile with the staged formulation and the first
+:data:`DEFAULT_PAPER_CASES` of them with the paper formulation too (about 75 s on the project's
+machine; the paper model is the slower one); the slow run 2,000 seeds of the ``hard`` profile
+with both.
 """
 
 from __future__ import annotations
@@ -19,12 +22,14 @@ from matec.search.joint import SearchStatus, search_scenario
 
 pytestmark = pytest.mark.solver
 
-DEFAULT_CASES = 60
+DEFAULT_CASES = 200
+DEFAULT_PAPER_CASES = 60
 SLOW_CASES = 2000
 LEX = ("G1", "G3", "G2", "G4")
 
 
-def check_against_search(seed: int, profile: Profile, time_limit: float) -> dict[str, str]:
+def check_against_search(seed: int, profile: Profile, time_limit: float,
+                         formulations: tuple[str, ...] = ("staged", "paper")) -> dict[str, str]:
     """Solve one generated scenario by the search and both formulations; assert agreement.
 
     Returns the MILP statuses (for the counts a caller may report)."""
@@ -36,7 +41,7 @@ def check_against_search(seed: int, profile: Profile, time_limit: float) -> dict
         assert validate_schedule(exact.schedule, instance).ok
     statuses = {}
     settings = SolverSettings(time_limit=time_limit)
-    for formulation in ("staged", "paper"):
+    for formulation in formulations:
         result = solve_scenario(instance, scenario, formulation=formulation, settings=settings)
         statuses[formulation] = result.status
         where = f"seed {seed} ({case.family}) {formulation}: {result.certificate}"
@@ -63,7 +68,8 @@ def check_against_search(seed: int, profile: Profile, time_limit: float) -> dict
 
 @pytest.mark.parametrize("seed", range(DEFAULT_CASES))
 def test_milp_equals_search_small(seed):
-    check_against_search(seed, Profile.SMALL, time_limit=2.0)
+    both = seed < DEFAULT_PAPER_CASES
+    check_against_search(seed, Profile.SMALL, 2.0, ("staged", "paper") if both else ("staged",))
 
 
 @pytest.mark.slow
