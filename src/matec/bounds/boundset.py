@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from enum import StrEnum
 from pathlib import Path
@@ -196,11 +196,13 @@ def _status(proven: bool) -> BoundStatus:
     return BoundStatus.OPTIMAL if proven else BoundStatus.TIME_LIMIT
 
 
-def _routing_candidates(instance: Instance, arcs: ArcCosts, time_limit: float) -> list[Bound]:
+def _routing_candidates(instance: Instance, arcs: ArcCosts, time_limit: float,
+                        on_round: Callable[[int, float], None] | None = None) -> list[Bound]:
     """G1 and G3 from one routing solve on the unloaded metres (both are affine in them)."""
     p = instance.parameters
     solved: RoutingBound = routing_bound(arcs, time_weight=1.0, energy_weight=0.0,
-                                         time_limit=time_limit, integral=True)
+                                         time_limit=time_limit, integral=True,
+                                         on_round=on_round)
     g1 = solved.value
     metres = g1 - float(arcs.task_time.sum())  # the tasks' own seconds are the same always
     status = _status(solved.proven_optimal)
@@ -297,8 +299,12 @@ def _weighted_bound(weights: dict[str, float], ideal: dict[str, Bound],
 
 
 def lower_bound_set(instance: Instance, *, time_limit: float = DEFAULT_TIME_LIMIT,
-                    steps: Sequence[float] = GRID_STEPS) -> BoundSet:
-    """The lower-bound set of ``instance`` (module docstring; proofs in docs/bounds.md)."""
+                    steps: Sequence[float] = GRID_STEPS,
+                    on_round: Callable[[int, float], None] | None = None) -> BoundSet:
+    """The lower-bound set of ``instance`` (module docstring; proofs in docs/bounds.md).
+
+    ``on_round(round, G1 bound so far)`` follows the routing relaxation (progress).
+    """
     if not (math.isfinite(time_limit) and time_limit > 0):
         raise MatecInputError("--time-limit", f"must be a positive number of seconds, got "
                               f"{time_limit}")
@@ -307,7 +313,7 @@ def lower_bound_set(instance: Instance, *, time_limit: float = DEFAULT_TIME_LIMI
                               f"MILP takes at most {MAX_TASKS} (its size grows with the square)")
     started = time.perf_counter()
     arcs = ArcCosts.from_instance(instance)
-    candidates = _routing_candidates(instance, arcs, time_limit)
+    candidates = _routing_candidates(instance, arcs, time_limit, on_round)
     totals = {"G1": candidates[0], "G3": candidates[1]}
     candidates += _makespan_candidates(instance, arcs, totals)
     enumerated = _enumerated(instance)

@@ -27,6 +27,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -215,10 +216,12 @@ def _pieces(model: _Model,
 
 def routing_bound(arcs: ArcCosts, *, time_weight: float = 1.0, energy_weight: float = 0.0,
                   allow_idle: bool | None = None, time_limit: float = 30.0,
-                  integral: bool = True) -> RoutingBound:
+                  integral: bool = True,
+                  on_round: Callable[[int, float], None] | None = None) -> RoutingBound:
     """Least ``time_weight * G1* + energy_weight * G3*`` over all scenarios (module docstring).
 
-    ``integral`` cost values (whole seconds) let the bound be rounded up to the next integer.
+    ``integral`` cost values (whole seconds) let the bound be rounded up to the next integer;
+    ``on_round(round, bound)`` is told about every solve (progress).
     """
     started = time.perf_counter()
     idle = arcs.parameters.allow_idle_agvs if allow_idle is None else allow_idle
@@ -237,6 +240,8 @@ def routing_bound(arcs: ArcCosts, *, time_weight: float = 1.0, energy_weight: fl
         rounds += 1
         status, bound, primal, x = model.solve(math.inf)
         best = max(best, bound)
+        if on_round:
+            on_round(rounds, best)
     model.make_integral(integral)
     status, x = "optimal", (x if x is not None and _is_integral(x) else None)
     while True:
@@ -263,6 +268,8 @@ def routing_bound(arcs: ArcCosts, *, time_weight: float = 1.0, energy_weight: fl
         rounds += 1
         status, bound, primal, x = model.solve(left)
         best = max(best, bound)
+        if on_round:
+            on_round(rounds, best)
         if x is None and status == "optimal":
             break
         if x is not None and not _is_integral(x):

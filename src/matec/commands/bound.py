@@ -32,12 +32,20 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Compute, print and write the bound set."""
     from matec.bounds import lower_bound_set
+    from matec.commands.progress import heartbeat
     from matec.instance import load_instance
     from matec.outputs import default_folder, make_folder
 
     instance = load_instance(args.instance)
     out = make_folder(args.out or default_folder(instance.name, "bound"), "--out")
-    bounds = lower_bound_set(instance, time_limit=args.time_limit)
+    state = {"round": 0, "bound": 0.0}
+
+    def seen(round_: int, bound: float) -> None:
+        state.update(round=round_, bound=bound)
+
+    with heartbeat("lower-bound set", detail=lambda: f"routing relaxation round "
+                   f"{state['round']}, G1 >= {state['bound']:g}"):
+        bounds = lower_bound_set(instance, time_limit=args.time_limit, on_round=seen)
     print(format_bound_set(bounds))
     paths = bounds.write(out)
     print(f"wrote {', '.join(p.name for p in paths)} to {out}/")
