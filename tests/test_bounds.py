@@ -144,9 +144,10 @@ def test_bounds_below_the_exact_front_of_a_21x47_subset():
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1800)  # 8 tasks / 3 AGVs: about 2 minutes alone, 5+ on a busy machine
 @pytest.mark.parametrize("n_tasks,n_agvs", [(6, 2), (7, 3), (8, 3)])
 def test_bounds_below_exact_fronts_of_larger_21x47_subsets(n_tasks, n_agvs):
-    """6-8 tasks: minutes of MILP each."""
+    """6-8 tasks: minutes of MILP each (846,720 scenarios at 8 tasks / 3 AGVs)."""
     instance = subset(load_instance(INSTANCES / "paper-21x47-36t-5a.json"), n_tasks, n_agvs)
     assert_below(lower_bound_set(instance), exact_points(instance))
 
