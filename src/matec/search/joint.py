@@ -48,8 +48,9 @@ G4 alone runs the label search on the whole joint graph (every start-terminal pa
 
 Size guard: the number of joint states is at most the product of the automaton sizes; the search
 refuses to start (:class:`~matec.errors.MatecInputError` naming that number) when it exceeds
-``max_states``, so an accepted search always ends with a proof. Labels of the G4 search count
-against the same budget.
+``max_states``, so an accepted search always ends the first three levels with a proof. The G4
+labels count against the same budget; should they exceed it (not seen on the generated cases),
+the result is ``limit``, never a claim.
 """
 
 from __future__ import annotations
