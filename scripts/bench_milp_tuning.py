@@ -5,7 +5,12 @@ known slow ones) lexicographically on the direct highspy backend; per variant it
 median / mean / max wall time, the ratio to the baseline per scenario and whether the optimum
 (G1, G3, G2, G4) is identical to the baseline's. Raw rows go to a CSV.
 
-Usage: ``python scripts/bench_milp_tuning.py [--n 9] [--variants a,b] [--time-limit 60]``
+With ``--front`` every variant computes the exact front of each scenario
+(``solve_scenario_front``, G1..G4) instead, the value is the set of points and ``proven`` counts
+the fronts proven complete; the variants ``pointcert`` / ``noreuse`` are the front's certificate
+per point (the former one) and the widened model without the smaller model's proven zones.
+
+Usage: ``python scripts/bench_milp_tuning.py [--n 9] [--variants a,b] [--time-limit 60] [--front]``
 """
 
 from __future__ import annotations
@@ -22,9 +27,10 @@ from tqdm import tqdm
 
 from matec.instance import load_instance
 from matec.milp import levels as levels_module
+from matec.milp import solve as solve_module
 from matec.milp import solvers
 from matec.milp.formulation import SolverSettings
-from matec.milp.solve import solve_scenario
+from matec.milp.solve import solve_scenario, solve_scenario_front
 from matec.relaxation.enumerate import enumerate_scenarios
 from matec.scenario import Scenario
 
@@ -48,7 +54,32 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "presolve": ({}, {"presolve": "on"}),
     "noshrink": ({}, {}),  # later levels on the first level's model (the former default)
     "mdtsp": ({}, {"relaxation": "mdtsp"}),  # deadlines from MDTSP bounds (the former default)
+    "pointcert": ({}, {}),  # front: certificate per point, no reuse (the former default)
+    "noreuse": ({}, {}),  # front: certificate per zone, widened models solve every zone again
 }
+
+
+def run_front(instance: Any, scenario: Scenario, name: str, limit: float) -> dict:
+    """The exact G1..G4 front of one scenario under variant ``name``."""
+    solvers.HIGHS_OPTIONS.clear()
+    solve_module.ZONE_CERTIFICATE = name != "pointcert"
+    solve_module.REUSE_ZONES = name not in ("pointcert", "noreuse")
+    start = time.perf_counter()
+    results = solve_scenario_front(instance, scenario, settings=SolverSettings(time_limit=limit))
+    wall = time.perf_counter() - start
+    points = sorted(
+        (o.G1, o.G2, round(o.G3, 6), round(o.G4, 6))
+        for r in results
+        if (o := r.objectives) is not None
+    )
+    solve_module.ZONE_CERTIFICATE = solve_module.REUSE_ZONES = True
+    return {
+        "wall": wall,
+        "status": results[0].status,
+        "value": tuple(points),
+        "solve": results[0].stats.get("solve_seconds"),
+        "variables": results[0].stats.get("variables"),
+    }
 
 
 def run(
@@ -81,6 +112,7 @@ def main() -> None:
     parser.add_argument("--variants", default=",".join(VARIANTS))
     parser.add_argument("--no-slow", action="store_true", help="leave out the known slow ones")
     parser.add_argument("--keys", default="", help="'/'-separated scenario keys instead")
+    parser.add_argument("--front", action="store_true", help="exact fronts, not lex optima")
     parser.add_argument("--out", default="milp_tuning_bench.csv")
     args = parser.parse_args()
     instance = load_instance(args.instance)
@@ -97,13 +129,11 @@ def main() -> None:
     for scenario in tqdm(sample, desc="scenarios"):
         for name in names:
             options, overrides = VARIANTS[name]
-            rows.append(
-                {
-                    "scenario": scenario.key,
-                    "variant": name,
-                    **run(instance, scenario, name, options, overrides, args.time_limit),
-                }
-            )
+            if args.front:
+                outcome = run_front(instance, scenario, name, args.time_limit)
+            else:
+                outcome = run(instance, scenario, name, options, overrides, args.time_limit)
+            rows.append({"scenario": scenario.key, "variant": name, **outcome})
             pd.DataFrame(rows).to_csv(args.out, index=False)
     solvers.HIGHS_OPTIONS.clear()
     table = pd.DataFrame(rows)

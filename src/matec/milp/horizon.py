@@ -125,6 +125,13 @@ def _late_rows(hb: HorizonBounds, agv: str | None, delta: int) -> np.ndarray:
     return objective_columns(times, energies)
 
 
+def late_rows(hb: HorizonBounds, agv: str, delta: int) -> np.ndarray:
+    """``(C, 4)`` G1..G4 lower bounds covering every schedule with ``agv`` finishing at least
+    ``delta`` s after its bound (each such schedule is at least one row; rows grow with
+    ``delta``)."""
+    return _late_rows(hb, agv, delta)
+
+
 def replay_objectives(hb: HorizonBounds) -> np.ndarray:
     """``(C, 4)``: G1..G4 of each replay; every schedule of the scenario is at least one row."""
     return _late_rows(hb, None, 0)

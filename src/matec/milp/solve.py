@@ -29,11 +29,25 @@ from matec.milp.checked import check_schedule
 from matec.milp.deadlines import DeadlineSearch, give_start, initial_deadlines, quick_start
 from matec.milp.formulation import MilpResult, SolverSettings
 from matec.milp.handles import Ability, SolveHandle
-from matec.milp.zones import check_names, front_in_model, zone_weights
+from matec.milp.zones import (
+    ZoneRecord,
+    check_names,
+    front_in_model,
+    proven_records,
+    zone_delay_needed,
+    zone_uncovered_agvs,
+    zone_weights,
+)
 from matec.objectives import OBJECTIVE_NAMES, Objectives
 from matec.scenario import Scenario
 from matec.schedule import Schedule
 from matec.vocabulary import SolverStatus, Status
+
+#: Front certificate per zone (:func:`matec.milp.zones.zone_uncovered_agvs`) rather than per
+#: point (:func:`matec.milp.horizon.uncovered_agvs`); the benchmark switches it off to compare.
+ZONE_CERTIFICATE = True
+#: A widened model takes the zones proven at every horizon from the smaller one without a solve.
+REUSE_ZONES = True
 
 #: kept here for the callers that know them from this module
 LEX_ORDER = lx.LEX_ORDER
@@ -246,12 +260,15 @@ def solve_scenario_front(
                             "search")]
     deadlines, origin = initial_deadlines(search, {"G1": 1.0})
     search.log.append(f"deadlines from {origin}")
+    known: dict[tuple[float, ...], ZoneRecord] = {}
     while True:
         handle = search.build(deadlines)
         give_start(search, handle)
         weights = zone_weights(search, handle, names)
+        records: list[ZoneRecord] = []
         points, why = front_in_model(search, handle, names, weights,
-                                     hz.replay_objectives(search.hb))
+                                     hz.replay_objectives(search.hb), records,
+                                     known if REUSE_ZONES else None)
         if not points and why == "complete":
             if (
                 max(
@@ -268,11 +285,18 @@ def solve_scenario_front(
         if why != "complete":
             break
         objs = [p for p, _ in points]
-        late = hz.uncovered_agvs(search.hb, handle.deadlines, objs, names)
+        if ZONE_CERTIFICATE:
+            late = zone_uncovered_agvs(search.hb, handle.deadlines, records, objs, names)
+        else:
+            late = hz.uncovered_agvs(search.hb, handle.deadlines, objs, names)
         if not late:
             why = "proven"
             break
-        needed = {a: hz.front_delay_needed(search.hb, a, objs, names) for a in late}
+        if ZONE_CERTIFICATE:
+            needed = {a: zone_delay_needed(search.hb, a, records, objs, names) for a in late}
+            known.update(proven_records(search.hb, handle.deadlines, records, objs, names))
+        else:
+            needed = {a: hz.front_delay_needed(search.hb, a, objs, names) for a in late}
         if any(v is None for v in needed.values()):
             why = (
                 "late schedules are not dominated by any point (per_metre energy: waiting is free)"

@@ -8,7 +8,10 @@ timed solve): the fixed-scenario front (:func:`matec.milp.solve.solve_scenario_f
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Protocol
+
+import numpy as np
 
 from matec.errors import MatecInputError
 from matec.instance import Instance
@@ -29,6 +32,24 @@ class ZoneSolver(Protocol):
     def solve(self, handle: SolveHandle, weights: dict[str, float]) -> SolveOutcome:
         """Solve ``handle`` for ``weights`` (and count the seconds)."""
 
+
+@dataclass(frozen=True)
+class ZoneRecord:
+    """What the search concluded about one zone: its bounds and its lex-minimiser (None: empty).
+
+    ``proven``: the conclusion holds at every horizon (closed by the relaxation bounds, or shown
+    by :func:`late_rows_harmless` for the model's deadlines), so a larger model may reuse it.
+    """
+
+    zone: tuple[float, ...]
+    limits: dict[str, float]
+    point: Objectives | None = None
+    schedule: Schedule | None = None
+    proven: bool = False
+
+    def __post_init__(self) -> None:
+        if (self.point is None) != (self.schedule is None):
+            raise ValueError("a zone's point comes with its schedule")
 
 
 
@@ -90,6 +111,8 @@ def front_in_model(
     names: tuple[str, ...],
     weights: dict[str, float],
     bound_rows: Any = None,
+    records: list[ZoneRecord] | None = None,
+    known: dict[tuple[float, ...], ZoneRecord] | None = None,
 ) -> tuple[list[tuple[Objectives, Schedule]], str]:
     """All non-dominated points inside one model by search zones (local upper bounds).
 
@@ -104,6 +127,10 @@ def front_in_model(
     one of them: the capacity replays) closes a zone without a solve when every row exceeds one
     of its bounds (:func:`~matec.milp.horizon.zone_is_empty`) — the infeasibility proofs are the
     slow solves of a front.
+
+    ``records`` (if given) receives one :class:`ZoneRecord` per zone searched; a zone found in
+    ``known`` (records proven at every horizon, from a smaller model) is taken from there
+    without a solve: its minimiser is non-dominated at every horizon, or it holds none.
     """
     eps = granularity(search.instance)
     rest = names[1:]
@@ -114,16 +141,32 @@ def front_in_model(
         limits = {n: u - eps[n] for n, u in zip(rest, zone, strict=True) if u != float("inf")}
         if bound_rows is not None and limits and hz.zone_is_empty(bound_rows, limits):
             search.log.append(f"zone {limits} empty by the relaxation bounds")
+            if records is not None:
+                records.append(ZoneRecord(zone, limits, proven=True))
             continue
-        for n, u in zip(rest, zone, strict=True):
-            handle.set_upper(n, None if u == float("inf") else u - eps[n])
-        outcome = search.solve(handle, weights)
-        if outcome.status == "infeasible":
-            continue
-        if outcome.status != "optimal":
-            return points, f"solver stopped ({outcome.message})"
-        values = handle.values()
-        points.append((values, handle.extract()))
+        reused = (known or {}).get(zone)
+        if reused is not None:
+            search.log.append(f"zone {limits} taken from the smaller model")
+            if records is not None:
+                records.append(reused)
+            if reused.point is None:
+                continue
+            values, schedule = reused.point, reused.schedule
+        else:
+            for n, u in zip(rest, zone, strict=True):
+                handle.set_upper(n, None if u == float("inf") else u - eps[n])
+            outcome = search.solve(handle, weights)
+            if outcome.status == "infeasible":
+                if records is not None:
+                    records.append(ZoneRecord(zone, limits))
+                continue
+            if outcome.status != "optimal":
+                return points, f"solver stopped ({outcome.message})"
+            values, schedule = handle.values(), handle.extract()
+            if records is not None:
+                records.append(ZoneRecord(zone, limits, values, schedule))
+        assert schedule is not None
+        points.append((values, schedule))
         found = tuple(values.as_dict()[n] for n in rest)
         search.log.append(f"point {len(points)}: {values.as_dict()}")
         zones.append(zone)
@@ -145,3 +188,105 @@ def front_in_model(
     for n in rest:
         handle.set_upper(n, None)
     return points, "complete"
+
+
+def late_rows_harmless(
+    rows: np.ndarray,
+    record: ZoneRecord,
+    points: list[Objectives],
+    names: tuple[str, ...],
+) -> bool:
+    """True when no schedule at least one of ``rows`` (G1..G4 lower-bound vectors, together
+    covering a set of schedules outside the model) can change ``record``'s conclusion.
+
+    A row is harmless when it violates one of the zone's bounds (its schedules are not in the
+    zone), when it is worse than the zone's minimiser in the first objective (they cannot precede
+    it), or when a found point weakly dominates it (they add no new vector: a schedule of the
+    model that is at most them lies in the zone and does not precede the minimiser).
+    """
+    columns = {n: i for i, n in enumerate(OBJECTIVE_NAMES)}
+    ok = np.zeros(len(rows), dtype=bool)
+    for name, bound in record.limits.items():
+        ok |= rows[:, columns[name]] > bound + hz.tolerance(bound)
+    if record.point is not None:
+        first = record.point.as_dict()[names[0]]
+        ok |= rows[:, columns[names[0]]] > first + hz.tolerance(first)
+    for p in points:
+        values = p.as_dict()
+        ok |= np.all(
+            [values[n] <= rows[:, columns[n]] + hz.tolerance(values[n]) for n in names], axis=0
+        )
+    return bool(ok.all())
+
+
+def record_holds_late(
+    hb: hz.HorizonBounds,
+    agv: str,
+    delta: int,
+    records: list[ZoneRecord],
+    points: list[Objectives],
+    names: tuple[str, ...],
+) -> bool:
+    """Every unproven record's conclusion survives the schedules with ``agv`` ``delta`` s late."""
+    rows = hz.late_rows(hb, agv, delta)
+    return all(r.proven or late_rows_harmless(rows, r, points, names) for r in records)
+
+
+def zone_uncovered_agvs(
+    hb: hz.HorizonBounds,
+    deadlines: dict[str, int],
+    records: list[ZoneRecord],
+    points: list[Objectives],
+    names: tuple[str, ...],
+) -> list[str]:
+    """AGVs whose schedules beyond their deadline could change some zone's conclusion."""
+    return [
+        a
+        for a in hb.busy()
+        if not record_holds_late(hb, a, deadlines[a] - hb.times[a] + 1, records, points, names)
+    ]
+
+
+def zone_delay_needed(
+    hb: hz.HorizonBounds,
+    agv: str,
+    records: list[ZoneRecord],
+    points: list[Objectives],
+    names: tuple[str, ...],
+) -> int | None:
+    """Least ``delta`` with every record surviving ``agv`` finishing ``delta + 1`` s late (None:
+    none below the cap). Monotone: the late rows grow with ``delta``."""
+
+    def holds(delta: int) -> bool:
+        return record_holds_late(hb, agv, delta + 1, records, points, names)
+
+    if not holds(hz.CAP):
+        return None
+    lo, hi = -1, hz.CAP
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if holds(mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def proven_records(
+    hb: hz.HorizonBounds,
+    deadlines: dict[str, int],
+    records: list[ZoneRecord],
+    points: list[Objectives],
+    names: tuple[str, ...],
+) -> dict[tuple[float, ...], ZoneRecord]:
+    """The records whose conclusion holds at every horizon (for reuse in a larger model)."""
+    out = {}
+    for r in records:
+        holds = r.proven or all(
+            late_rows_harmless(hz.late_rows(hb, a, deadlines[a] - hb.times[a] + 1), r, points,
+                               names)
+            for a in hb.busy()
+        )
+        if holds:
+            out[r.zone] = ZoneRecord(r.zone, r.limits, r.point, r.schedule, proven=True)
+    return out
