@@ -97,3 +97,45 @@ def test_zones_closed_by_the_capacity_replays_leave_the_front_unchanged():
     closed = sum("empty by the relaxation bounds" in line for line in capacity[0].proof["search"])
     closed_mdtsp = sum("empty by the relaxation" in line for line in mdtsp[0].proof["search"])
     assert closed > closed_mdtsp
+
+
+def test_zone_certificate_and_reuse_give_the_point_certificate_front(monkeypatch):
+    """The certificate per zone (with the widened model reusing proven zones) proves the same
+    front as the certificate per point, and every point's schedule is valid."""
+    from matec.milp import solve as solve_module
+
+    instance = square()
+    scenario = Scenario.from_key(instance, "A1:K1|A2:K2")
+    per_zone = solve_scenario_front(instance, scenario)
+    monkeypatch.setattr(solve_module, "ZONE_CERTIFICATE", False)
+    monkeypatch.setattr(solve_module, "REUSE_ZONES", False)
+    per_point = solve_scenario_front(instance, scenario)
+    assert {r.objectives for r in per_zone} == {r.objectives for r in per_point}
+    assert len(per_zone) >= 2 and all(r.status == "optimal" for r in per_zone + per_point)
+    for r in per_zone:
+        assert validate_schedule(r.schedule, instance).ok
+
+
+def test_late_rows_harmless_needs_one_reason_per_row():
+    """A late row is harmless for a zone when it leaves the zone, is worse than the zone's
+    minimiser in the first objective, or is weakly dominated by a found point — else not."""
+    import numpy as np
+
+    from matec.milp.zones import ZoneRecord, late_rows_harmless
+    from matec.objectives import Objectives
+
+    names = ("G1", "G2", "G3", "G4")
+    point = Objectives(G1=10, G2=6, G3=100.0, G4=60.0)
+    empty = ZoneRecord((5.0, float("inf"), float("inf")), {"G2": 4.0})
+    found = ZoneRecord((float("inf"),) * 3, {}, point, object())  # type: ignore[arg-type]
+    leaves = np.array([[9, 5, 90.0, 50.0]])  # G2 = 5 > 4: outside the G2 zone
+    inside = np.array([[9, 3, 90.0, 50.0]])
+    assert late_rows_harmless(leaves, empty, [], names)
+    assert not late_rows_harmless(inside, empty, [], names)
+    assert not late_rows_harmless(inside, found, [], names)  # G1 9 < 10: could precede it
+    assert late_rows_harmless(np.array([[11, 3, 90.0, 50.0]]), found, [], names)
+    g3_zone = ZoneRecord((float("inf"), 150.0, float("inf")), {"G3": 150.0})
+    dominated = np.array([[10, 6, 100.0, 60.0]])  # inside the G3 zone, at least the point
+    assert not late_rows_harmless(dominated, g3_zone, [], names)
+    assert late_rows_harmless(dominated, g3_zone, [point], names)
+    assert not late_rows_harmless(np.array([[10, 5, 100.0, 60.0]]), g3_zone, [point], names)
