@@ -9,6 +9,7 @@ import time
 from typing import TYPE_CHECKING
 
 from matec.commands.arguments import nonnegative_int, positive_seconds
+from matec.commands.progress import heartbeat
 from matec.errors import ExitCode
 from matec.vocabulary import AUTO_ENUMERATION_LIMIT, Method, Relaxation
 
@@ -28,7 +29,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "solve", help="exact Pareto front: relaxation bounds + MILP per scenario",
         description="Enumerate every scenario with its relaxation lower bound, solve the full "
         "problem (MILP, fixed scenario) for the candidates the bounds cannot rule out, and report "
-        "the non-dominated points (the paper's Algorithm 1, or bound-and-prune). Every finished "
+        "the non-dominated points (the paper's Algorithm 1, or bound-and-prune); or search "
+        "partial assignments by branch-and-bound, without the table (bnb). Every finished "
         "solve is stored at once; running the same command again resumes.",
     )
     parser.add_argument("instance", help="instance JSON file")
@@ -124,7 +126,8 @@ def run_solve(args: argparse.Namespace) -> int:
               f"assignments ({args.relaxation} bounds at the leaves); per-scenario {mode}, "
               f"{spec.describe()}", flush=True)
     else:
-        bounds = bound_table(instance, args.relaxation)
+        with heartbeat(f"lower bounds of {count_for(instance):,} scenarios"):
+            bounds = bound_table(instance, args.relaxation)
         print(f"{instance.name}: {len(bounds)} scenarios with {bounds.attrs['relaxation']} lower "
               f"bounds; method {method}, "
               f"per-scenario {mode}, {spec.describe()}", flush=True)

@@ -71,7 +71,6 @@ from matec.schedule import AGVRoute, Event, Schedule, validate_schedule
 from matec.search.automaton import AGVAutomaton, build_automaton
 
 DEFAULT_MAX_STATES = 2_000_000
-_WIDTH = 40  # bits per packed cost component (sums stay far below 2**40)
 
 
 class SearchStatus(StrEnum):
@@ -214,11 +213,22 @@ def _check_objective(objective: str) -> SearchObjective:
             f", got {objective!r}") from None
 
 
+#: automata are built only when their size bounds, summed over the AGVs, stay below this
+MAX_LOCAL_STATES = 1_000_000
+
+
 def build_joint(instance: Instance, scenario: Scenario) -> _Joint:
-    """The automata of the busy AGVs of a scenario (idle depots blocked)."""
+    """The automata of the busy AGVs of a scenario (idle depots blocked); refuses, naming the
+    size, when :func:`~matec.search.automaton.local_bound` says they would be too large."""
     from matec.search.automaton import energy_unit
 
     scenario.check(instance)
+    local = probe_size(instance, scenario)
+    if local > MAX_LOCAL_STATES:
+        raise MatecInputError(
+            "max_states", f"the per-AGV automata of {scenario.key} may have up to {local:,} "
+            f"states together (more than {MAX_LOCAL_STATES:,}): too large for the joint-state "
+            "search; use a MILP solver")
     sequences = dict(scenario.items())
     blocked = idle_blocks(instance, sequences)
     automata = [build_automaton(instance, agv, tasks, blocked)
@@ -273,8 +283,10 @@ class _Run:
                                      + report.summary())
             objectives = report.objectives
             schedule = schedule.with_values(objectives, solver="search", status=status.value)
-        return SearchResult(status, objectives, schedule, certificate, states, self.labels,
-                            self.joint.bound, time.perf_counter() - started, levels or {})
+        return SearchResult(status=status, objectives=objectives, schedule=schedule,
+                            certificate=certificate, states=states, labels=self.labels,
+                            state_bound=self.joint.bound,
+                            seconds=time.perf_counter() - started, level_values=levels or {})
 
     def solve(self, started: float) -> SearchResult:
         joint = self.joint
@@ -311,17 +323,28 @@ class _Run:
         return self._min_max_energy(started, (terminal, g, parents, levels))
 
     # ----- levels 1-3: A* on the packed cost vector --------------------------------------------
+    def _width(self) -> int:
+        """Bits per packed cost component. A settled state's cost is that of a simple path (a
+        cycle costs at least 1 s of G2) plus one step, so no path is longer than the joint
+        states, and no heuristic larger than one AGV's automaton: every component stays below
+        ``2 ** width`` and the packed sums never carry into the next component."""
+        automata = self.joint.automata
+        rate = max((s.energy for a in automata for steps in a.steps for s in steps), default=1)
+        longest = self.joint.bound + max(a.size for a in automata) + 1
+        return (max(rate, 1) * len(automata) * longest).bit_length() + 2
+
     def _shifts(self) -> list[int]:
         """Bit shift of each of (G1, G3, G2) in the packed key (first component highest)."""
         order = _ORDER[self.goal]
+        width = self._width()
         shifts = [0, 0, 0]
         for rank, comp in enumerate(order):
-            shifts[comp] = _WIDTH * (len(order) - 1 - rank)
+            shifts[comp] = width * (len(order) - 1 - rank)
         return shifts
 
     def _levels(self, packed: int) -> dict[str, float]:
         s1, s3, s2 = self._shifts()
-        mask = (1 << _WIDTH) - 1
+        mask = (1 << self._width()) - 1
         unit = self.joint.energy_unit
         g1, g3, g2 = (packed >> s1) & mask, (packed >> s3) & mask, (packed >> s2) & mask
         return {"G1": float(g1), "G3": float(g3 * unit), "G2": float(g2)}
@@ -512,28 +535,29 @@ def _tight_children(parents: dict[int, Any], terminal: int) -> dict[int, list[in
 
 
 # ----- the quick probe and the MILP-style result -------------------------------------------------
-#: the probe builds automata only when cells x legs summed over the busy AGVs stay below this
+#: the probe builds automata only when their size bounds summed over the AGVs stay below this
 PROBE_MAX_LOCAL = 40_000
 PROBE_MAX_STATES = 100_000
 
 
 def probe_size(instance: Instance, scenario: Scenario) -> int:
-    """Cheap estimate of the automata's total size: grid cells x legs, summed over busy AGVs."""
-    cells = instance.grid.width * instance.grid.height
-    stations = len(instance.workstations)
-    return sum(cells * (1 + 2 * stations) * len(tasks) + cells
-               for _, tasks in scenario.items() if tasks)
+    """Upper bound on the automata's total size (built without building them)."""
+    from matec.search.automaton import local_bound
+
+    return sum(local_bound(instance, tasks) for _, tasks in scenario.items() if tasks)
 
 
 def probe_scenario(instance: Instance, scenario: Scenario, *,
                    max_states: int = PROBE_MAX_STATES) -> SearchResult | None:
-    """Any valid schedule or a proof that none exists, by a greedy joint-state search.
+    """A good valid schedule or a proof that none exists, by joint-state search.
 
-    Weighted A* (running seconds so far plus twice the single-AGV remaining seconds; each
-    state kept at its first visit, no optimality claimed): status
-    ``feasible`` with a schedule, ``infeasible`` when every reachable joint state was expanded
-    (a proof, as in :func:`search_scenario`), ``limit`` at ``max_states``. None when the instance
-    is too large to build the automata quickly (:data:`PROBE_MAX_LOCAL`).
+    First the exact A* for G1 of :func:`search_scenario` within ``max_states`` (its schedule has
+    the least G1, the best start a MILP can get); if that budget is spent, a weighted A*
+    (running seconds so far plus twice the single-AGV remaining seconds, each state kept at its
+    first visit) within another ``max_states``. Status ``feasible`` with a schedule (no
+    optimality claimed), ``infeasible`` when every reachable joint state was expanded (a proof,
+    as in :func:`search_scenario`), ``limit`` when both budgets are spent. None when the
+    instance is too large to build the automata quickly (:data:`PROBE_MAX_LOCAL`).
     """
     if probe_size(instance, scenario) > PROBE_MAX_LOCAL:
         return None
@@ -546,6 +570,17 @@ def probe_scenario(instance: Instance, scenario: Scenario, *,
                            f"infeasible at every horizon: AGV {dead[0]} cannot complete its route "
                            "under the movement rule even alone")
     start = tuple(0 for _ in joint.automata)
+    exact = run._astar(start)
+    if exact is not None:
+        terminal, g, found = exact
+        if terminal is None:
+            return run._result(SearchStatus.INFEASIBLE, started,
+                               "infeasible at every horizon: the joint-state search exhausted "
+                               f"all {len(g):,} reachable joint states without reaching the end "
+                               "(every AGV finished)", states=len(g))
+        return run._result(SearchStatus.FEASIBLE, started,
+                           f"a G1-optimal schedule from A* over {len(g):,} joint states",
+                           run._schedule(run._path(found, terminal)), len(g))
     times = [[t or 0 for t in a.time_to_go] for a in joint.automata]
     parents: dict[tuple[int, ...], Any] = {start: None}
     spent = {start: 0}
