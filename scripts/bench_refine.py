@@ -33,9 +33,13 @@ from pathlib import Path
 
 import pandas as pd
 
+from matec.errors import ExitCode
+
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "instances" / "paper-10x10-5t-3a.json"
 VARIANTS = (("algorithm1", "sum"), ("prune", "sum"), ("prune", "lex"))
+# `matec solve` wrote its files: proven (0), or not proven (3; summary.json says why)
+FINISHED = (ExitCode.OK, ExitCode.UNPROVEN)
 
 
 def bench_reference(workers: int, store: Path | None,
@@ -108,7 +112,7 @@ def run_solve(path: Path, out: Path, method: str, workers: int, timeout: float,
     except subprocess.TimeoutExpired:
         return timeout, {}
     wall = time.perf_counter() - started
-    if proc.returncode != 0:
+    if proc.returncode not in FINISHED:
         print(proc.stderr[-1500:], file=sys.stderr)
         return wall, {}
     return wall, json.loads((out / "summary.json").read_text())
@@ -141,7 +145,7 @@ def measured_solve(path: Path, out: Path, method: str, workers: int, timeout: fl
     except subprocess.TimeoutExpired:
         return timeout, {}, {}
     wall = time.perf_counter() - started
-    if proc.returncode != 0:
+    if proc.returncode not in FINISHED:
         print(proc.stderr[-1500:], file=sys.stderr)
         return wall, {}, {}
     usage = json.loads(usage_file.read_text()) if usage_file.exists() else {}
