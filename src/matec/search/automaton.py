@@ -185,7 +185,9 @@ def build_automaton(instance: Instance, agv_id: str, tasks: tuple[str, ...],
     def rate(loaded: bool) -> int:
         return loaded_rate if loaded else unloaded_rate
 
-    def after_dwell(cell: Cell, leg: int, succ: int) -> Key:
+    def after_dwell(cell: Cell, leg: int, succ: int | None) -> Key:
+        if succ is None:
+            raise ValueError("a dwell knows the leg that follows it")
         if succ == FINISH:
             return (cell, FINISH, None, 0, FREE)
         mode = MUST_MOVE if legs[leg].kind == "to_pod" else FREE

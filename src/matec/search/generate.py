@@ -23,6 +23,7 @@ from __future__ import annotations
 import random
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import Any
 
 from matec.errors import MatecInputError
 from matec.grid import Cell, Grid
@@ -60,7 +61,7 @@ class GeneratedCase:
 
 def make_instance(name: str, rows: list[str], stations: dict[str, Cell],
                   starts: dict[str, Cell], pods: dict[str, Cell],
-                  **parameters: object) -> Instance:
+                  **parameters: Any) -> Instance:
     """An instance from rows, workstation cells, depots and pods (short dwells by default)."""
     params = {"lift_time": 1, "station_time": 2, "release_time": 1, **parameters}
     return Instance(name, Grid.from_rows(rows),

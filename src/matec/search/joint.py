@@ -143,7 +143,7 @@ class _Joint:
         width = self.instance.grid.width
         for auto in self.automata:
             cells = [x + width * y for x, y in (auto.cell(i) for i in range(auto.size))]
-            options = []
+            options: list[tuple[tuple[int, int, int], ...]] = []
             for i in range(auto.size):
                 if auto.finished(i):
                     options.append(((i, cells[i], 0),))
@@ -358,7 +358,7 @@ class _Run:
         s1, s3, s2 = self._shifts()
         one_second = 1 << s2
         collect = self.goal == SearchObjective.LEX
-        h_sum = [[(t << s1) + (e << s3) if t is not None else 0
+        h_sum = [[(t << s1) + (e << s3) if t is not None and e is not None else 0
                   for t, e in zip(a.time_to_go, a.energy_to_go, strict=True)] for a in automata]
         times = [[t or 0 for t in a.time_to_go] for a in automata]
         running_of = [[0 if a.finished(i) else 1 for i in range(a.size)] for a in automata]
@@ -448,8 +448,10 @@ class _Run:
             prio, _, state, vec = heapq.heappop(heap)
             if all(f[i] for f, i in zip(finished, state, strict=True)):
                 path = [(state, vec)]
-                while back[path[-1]] is not None:
-                    path.append(back[path[-1]])
+                step = back[path[-1]]
+                while step is not None:
+                    path.append(step)
+                    step = back[step]
                 levels = {**levels, "G4": float(max(vec) * joint.energy_unit)}
                 what = ("lex G1, G3, G2, G4: A* over "
                         f"{states:,} joint states, then {self.labels:,} energy labels on the "
@@ -519,9 +521,9 @@ def _step_energies(automata: list[AGVAutomaton], ids: tuple[int, ...],
     return tuple(out)
 
 
-def _tight_children(parents: dict[int, Any], terminal: int) -> dict[int, list[int]]:
+def _tight_children(parents: dict[Any, Any], terminal: Any) -> dict[Any, list[Any]]:
     """Forward arcs of the optimal-path DAG: tight arcs into states that reach the terminal."""
-    children: dict[int, list[int]] = {}
+    children: dict[Any, list[Any]] = {}
     seen = {terminal}
     stack = [terminal]
     while stack:
@@ -617,11 +619,12 @@ def solve_by_search(instance: Instance, scenario: Scenario, *, objective: str = 
     """:func:`search_scenario` as a :class:`~matec.milp.formulation.MilpResult` (solver
     ``search``): the same statuses and certificate fields as the MILP solve layer."""
     from matec.milp.formulation import MilpResult
+    from matec.vocabulary import Status
 
     result = search_scenario(instance, scenario, objective=objective, max_states=max_states)
-    status = {SearchStatus.OPTIMAL: "optimal", SearchStatus.INFEASIBLE: "infeasible"}.get(
-        result.status, "time_limit")
-    horizon = result.schedule.objectives.G2 if result.schedule else 0
+    status = {SearchStatus.OPTIMAL: Status.OPTIMAL, SearchStatus.INFEASIBLE: Status.INFEASIBLE}.get(
+        result.status, Status.TIME_LIMIT)
+    horizon = result.schedule.values().G2 if result.schedule else 0
     stats = {"solver": "search", "states": result.states, "labels": result.labels,
              "state_bound": result.state_bound, "total_seconds": result.seconds}
     proof = {"search": result.certificate, "level_values": result.level_values}
