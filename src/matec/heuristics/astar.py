@@ -39,6 +39,8 @@ class Space:
         grid = self._grid = instance.grid
         self.width, self.height = grid.width, grid.height
         self.n_cells = self.width * self.height
+        self.cells: tuple[Cell, ...] = tuple((i % self.width, i // self.width)
+                                             for i in range(self.n_cells))
         self.travel: TravelGraph = _SpaceTravelGraph(instance, self)
         self.free = grid.free_flat
         self.neighbours = grid.neighbour_table
@@ -47,6 +49,9 @@ class Space:
             for cell in aisle.cells:
                 self.aisle[self.index(cell)] = number
         self._dist: dict[int, list[int]] = {}
+        self._descents: dict[int, list[tuple[int, ...]]] = {}
+        self.lane = [tuple(v for v in self.neighbours[c] if self.aisle[c] >= 0
+                           and self.aisle[v] == self.aisle[c]) for c in range(self.n_cells)]
 
     def index(self, cell: Cell) -> int:
         """Integer index of ``(x, y)``."""
@@ -63,6 +68,17 @@ class Space:
             dist = self._grid.distances_flat(self.cell(dest))
             self._dist[dest] = dist
         return dist
+
+    def descents_to(self, dest: int) -> list[tuple[int, ...]]:
+        """Per cell, the neighbours one step closer to ``dest`` that a leg may enter, ascending."""
+        down = self._descents.get(dest)
+        if down is None:
+            dist, free = self.distances_to(dest), self.free
+            down = [tuple(sorted(v for v in self.neighbours[c] if dist[c] > 0
+                                 and dist[v] == dist[c] - 1 and (free[v] or v == dest)))
+                    for c in range(self.n_cells)]
+            self._descents[dest] = down
+        return down
 
     def manhattan_to(self, dest: int) -> list[int]:
         """Manhattan distances to ``dest``, -1 where the exact map says unreachable."""
@@ -208,6 +224,11 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
     free, nbrs, aisle = space.free, space.neighbours, space.aisle
     timed, blocks = table.timed, table.blocks
     max_t = min(max(t0 + h[origin], not_before) + limits.max_delay, latest)
+    if (limits.heuristic == "exact" and not_before == t0 + h[origin]
+            and h[origin] <= limits.max_expansions):
+        cells = _descend(space, table, req, h, limits.aisle_rule)
+        if cells is not None:
+            return LegPath(req, cells, SearchStats(expansions=len(cells) - 1))
     stats = SearchStats()
     start_key = t0 * nc + origin
     parent: dict[int, int] = {start_key: -1}
@@ -268,6 +289,68 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
             f = nt + hv
             heapq.heappush(heap, (f if f > not_before else not_before, n_moves + hv, -nt, nkey))
     return None
+
+
+def _blocker(table: ReservationTable, nc: int, me: int, c: int, v: int, t: int) -> int | None:
+    """The AGV that keeps ``me`` from stepping ``c -> v`` during ``t -> t+1`` (None: nobody).
+
+    The same test, in the same order, as the successor check of :func:`find_path`.
+    """
+    timed = table.timed
+    nt = t + 1
+    other = timed.get(nt * nc + v)
+    if other == me:
+        other = None
+    if other is None and v in table.blocks:
+        for s, agv in table.blocks[v]:
+            if agv != me and nt >= s:
+                return agv
+    if other is None and v != c:
+        mover = timed.get(t * nc + v)
+        if mover is not None and mover != me and timed.get(nt * nc + c) == mover:
+            return mover
+    return other
+
+
+def _descend(space: Space, table: ReservationTable, req: LegRequest, h: list[int],
+             aisle_rule: bool) -> list[int] | None:
+    """The route :func:`find_path` finds when it never has to wait or detour, or None.
+
+    With the exact heuristic and no wait forced at the destination, the A* pops the deepest
+    shortest-path node first, the lowest cell index among equals: it walks down the distance map,
+    each second to the lowest-index free neighbour one step closer. This follows that walk and
+    gives up (None: run the full search) as soon as the A* would do anything else: no free step
+    down, an in-aisle back-out, or a destination not free for the dwell on arrival.
+    """
+    nc, me, dest, origin = space.n_cells, req.agv, req.dest, req.origin
+    timed, blocks = table.timed, table.blocks
+    free, lane, down = space.free, space.lane, space.descents_to(dest)
+    c, t = origin, req.start
+    cells = [c]
+    while c != dest:
+        if aisle_rule:
+            for v in lane[c]:
+                if h[v] < 0 or not (free[v] or v in (dest, origin)):
+                    continue
+                other = _blocker(table, nc, me, c, v, t)
+                if other is not None and _oncoming(timed, nc, other, c, v, t):
+                    return None  # the A* would add a back-out node
+        nt = t + 1
+        base = nt * nc
+        for v in down[c]:
+            other = timed.get(base + v)
+            if other is not None and other != me:
+                continue
+            if v in blocks and any(agv != me and nt >= s for s, agv in blocks[v]):
+                continue
+            mover = timed.get(t * nc + v)
+            if mover is None or mover == me or timed.get(base + c) != mover:
+                break
+        else:
+            return None
+        cells.append(v)
+        c, t = v, nt
+    return cells if _goal_ok(table, req, t) else None
 
 
 def _oncoming(timed: dict[int, int], nc: int, other: int, c: int, v: int, t: int) -> bool:

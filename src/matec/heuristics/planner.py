@@ -192,10 +192,12 @@ class _Run:
     def _reserve(self, planned: _Planned) -> None:
         path, table = planned.path, self.table
         req, a = path.request, path.request.agv
-        for i, cell in enumerate(path.cells[1:], start=1):
-            table.reserve(cell, req.start + i, a)
-        for t in range(path.arrival + 1, path.end + 1):
-            table.reserve(req.dest, t, a)
+        timed, times_at, nc = table.timed, table.times_at, table.n_cells
+        cells = path.cells + [req.dest] * req.dwell
+        for t in range(req.start + 1, req.start + len(cells)):
+            cell = cells[t - req.start]
+            timed[t * nc + cell] = a
+            times_at[cell][t] = a
         table.unblock(req.origin, a)
         table.block(req.dest, path.end, a)
 
@@ -499,16 +501,16 @@ class _Run:
                           wasted_time, wasted_energy, dict(self.stats))
 
     def _agv_route(self, a: int) -> AGVRoute:
-        cell = self.space.cell
-        positions = [cell(self.depot[a])]
+        cell = self.space.cells
+        positions = [cell[self.depot[a]]]
         events: list[Event] = []
         for spec, planned in zip(self.specs[a], self.legs[a], strict=True):
             path = planned.path
-            positions += [cell(c) for c in path.cells[1:]]
+            positions += [cell[c] for c in path.cells[1:]]
             if spec.kind in EVENT_OF_LEG:
                 events.append(Event(path.arrival, EVENT_OF_LEG[spec.kind], spec.task_id,
                                     planned.station if spec.kind == "to_station" else None))
-            positions += [cell(path.request.dest)] * path.request.dwell
+            positions += [cell[path.request.dest]] * path.request.dwell
         return AGVRoute(self.ids[a], self.tasks[a], positions, events)
 
 
