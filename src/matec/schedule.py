@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 from collections import defaultdict
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +19,7 @@ import numpy as np
 
 from matec.display import number
 from matec.errors import MatecInputError
-from matec.grid import Cell, CellKind
+from matec.grid import Cell, CellKind, Grid
 from matec.instance import Instance
 from matec.objectives import OBJECTIVE_NAMES, Objectives
 
@@ -303,6 +304,46 @@ def _event_cell(event: Event, instance: Instance) -> Cell | None:
     return instance.task(event.task).pod
 
 
+COORDINATE_LIMIT = 2**20  # the array fast paths take cells with |x|, |y| below this
+
+
+def _xy(route: AGVRoute) -> np.ndarray | None:
+    """The positions as an integer array ``(seconds, 2)``, or None when they are not plain cells
+    of moderate integers (then only the second-by-second checks judge them)."""
+    try:
+        xy = np.asarray(route.positions)
+    except (TypeError, ValueError):
+        return None
+    if xy.ndim != 2 or xy.shape[1] != 2 or xy.dtype.kind not in "iu" or not len(xy):
+        return None
+    if np.abs(xy).max() >= COORDINATE_LIMIT:
+        return None
+    return xy.astype(np.int64)
+
+
+@lru_cache(maxsize=16)
+def _kind_masks(grid: Grid) -> tuple[np.ndarray, np.ndarray]:
+    """Boolean arrays ``[y, x]``: not an obstacle; a storage or workstation cell."""
+    kinds = np.array([list(row) for row in grid.rows])
+    return (kinds != CellKind.OBSTACLE.value,
+            (kinds == CellKind.STORAGE.value) | (kinds == CellKind.WORKSTATION.value))
+
+
+def _on_grid(xy: np.ndarray, grid: Grid) -> np.ndarray:
+    return ((xy[:, 0] >= 0) & (xy[:, 0] < grid.width) & (xy[:, 1] >= 0)
+            & (xy[:, 1] < grid.height))
+
+
+def _shape_clean(xy: np.ndarray, grid: Grid) -> bool:
+    """True when every cell is on the grid and no obstacle, and every step is a move or a wait."""
+    if not _on_grid(xy, grid).all():
+        return False
+    open_cell, _ = _kind_masks(grid)
+    if not open_cell[xy[:, 1], xy[:, 0]].all():
+        return False
+    return bool((np.abs(np.diff(xy, axis=0)).sum(axis=1) <= 1).all())
+
+
 def _check_route_shape(route: AGVRoute, instance: Instance, out: list[Violation]) -> None:
     """Start cell, cells on the grid, steps of one cell or waits."""
     grid = instance.grid
@@ -320,6 +361,9 @@ def _check_route_shape(route: AGVRoute, instance: Instance, out: list[Violation]
                 route.positions[0],
             )
         )
+    xy = _xy(route)
+    if xy is not None and _shape_clean(xy, grid):
+        return
     for t, cell in enumerate(route.positions):
         if not grid.contains(cell):
             out.append(Violation("off_grid", "cell is off the grid", route.id, t, cell))
@@ -426,7 +470,16 @@ def _check_service_cells(
 ) -> None:
     """Storage and workstation cells only as the origin/destination of the current leg."""
     grid = instance.grid
-    for t, cell in enumerate(route.positions):
+    xy = _xy(route)
+    seconds: Any = range(len(route.positions))
+    if xy is not None:  # only the seconds spent on a storage or workstation cell can offend
+        inside = _on_grid(xy, grid)
+        _, service = _kind_masks(grid)
+        on_service = np.zeros(len(xy), dtype=bool)
+        on_service[inside] = service[xy[inside, 1], xy[inside, 0]]
+        seconds = np.flatnonzero(on_service).tolist()
+    for t in seconds:
+        cell = route.positions[t]
         if not grid.contains(cell):
             continue
         kind = grid.kind(cell)
@@ -471,10 +524,32 @@ def _check_finish(route: AGVRoute, instance: Instance, out: list[Violation]) -> 
             )
 
 
+def _conflict_free(routes: list[AGVRoute], horizon: int) -> bool:
+    """True when arrays prove there is no vertex and no swap conflict (False: look closer)."""
+    codes = np.empty((len(routes), horizon + 1), dtype=np.int64)
+    for i, r in enumerate(routes):
+        xy = _xy(r)
+        if xy is None:
+            return False
+        codes[i, : len(xy)] = xy[:, 0] * (4 * COORDINATE_LIMIT) + xy[:, 1]
+        codes[i, len(xy):] = codes[i, len(xy) - 1]
+    ordered = np.sort(codes, axis=0)
+    if (ordered[1:] == ordered[:-1]).any():
+        return False
+    here, there = codes[:, :-1], codes[:, 1:]
+    for i in range(len(routes)):
+        moving = here[i] != there[i]
+        if ((here[i] == there) & (there[i] == here) & moving).any():
+            return False
+    return True
+
+
 def _check_conflicts(routes: list[AGVRoute], out: list[Violation]) -> None:
     """Vertex and swap conflicts; finished AGVs keep occupying their last cell."""
     routes = [r for r in routes if r.positions]
     horizon = max((r.finish for r in routes), default=0)
+    if _conflict_free(routes, horizon):
+        return
 
     def at(r: AGVRoute, t: int) -> Cell:
         return r.positions[min(t, r.finish)]
