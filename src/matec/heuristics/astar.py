@@ -49,7 +49,10 @@ class Space:
             for cell in aisle.cells:
                 self.aisle[self.index(cell)] = number
         self._dist: dict[int, list[int]] = {}
-        self._descents: dict[int, list[tuple[int, ...]]] = {}
+        self.steps: list[tuple[tuple[int, int], ...]] = [
+            tuple((v, int(v != c)) for v in (c, *self.neighbours[c]) if v == c or self.free[v])
+            for c in range(self.n_cells)]
+        self.ascending = [tuple(sorted(n)) for n in self.neighbours]
         self.lane = [tuple(v for v in self.neighbours[c] if self.aisle[c] >= 0
                            and self.aisle[v] == self.aisle[c]) for c in range(self.n_cells)]
 
@@ -69,16 +72,20 @@ class Space:
             self._dist[dest] = dist
         return dist
 
-    def descents_to(self, dest: int) -> list[tuple[int, ...]]:
-        """Per cell, the neighbours one step closer to ``dest`` that a leg may enter, ascending."""
-        down = self._descents.get(dest)
-        if down is None:
-            dist, free = self.distances_to(dest), self.free
-            down = [tuple(sorted(v for v in self.neighbours[c] if dist[c] > 0
-                                 and dist[v] == dist[c] - 1 and (free[v] or v == dest)))
-                    for c in range(self.n_cells)]
-            self._descents[dest] = down
-        return down
+    def successors(self, *entrances: int) -> list[tuple[tuple[int, int], ...]]:
+        """Per cell, ``(cell, 1 for a move / 0 for the wait)`` of every successor a leg may take:
+        the wait first, then the neighbours that are free floor or one of ``entrances``."""
+        succ = self.steps
+        free, nbrs = self.free, self.neighbours
+        for cell in entrances:
+            if free[cell]:
+                continue
+            if succ is self.steps:
+                succ = list(succ)
+            for n in nbrs[cell]:
+                succ[n] = tuple((v, int(v != n)) for v in (n, *nbrs[n])
+                                if v == n or free[v] or v in entrances)
+        return succ
 
     def manhattan_to(self, dest: int) -> list[int]:
         """Manhattan distances to ``dest``, -1 where the exact map says unreachable."""
@@ -221,7 +228,7 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
     latest = _latest_arrival(table, req)
     if not_before > latest:
         return None  # the destination is taken for good before the AGV can get there
-    free, nbrs, aisle = space.free, space.neighbours, space.aisle
+    aisle = space.aisle
     timed, blocks = table.timed, table.blocks
     max_t = min(max(t0 + h[origin], not_before) + limits.max_delay, latest)
     if (limits.heuristic == "exact" and not_before == t0 + h[origin]
@@ -238,32 +245,37 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
     # keys (f + ST, moves + h, -t): same order as f, then fewest moves (wait rather than wander)
     heap = [(max(t0 + h[origin], not_before), h[origin], -t0, start_key)]
 
+    succ = space.successors(dest, origin)
+    pop, push = heapq.heappop, heapq.heappush
+    aisle_rule, max_expansions = limits.aisle_rule, limits.max_expansions
+    expansions = 0
     while heap:
-        _, _, negt, key = heapq.heappop(heap)
+        _, _, negt, key = pop(heap)
         if key in closed:
             continue
         closed.add(key)
         t = -negt
         c = key - t * nc
         if c == dest and t >= not_before and _goal_ok(table, req, t):
+            stats.expansions = expansions
             return LegPath(req, _reconstruct(parent, macro, key, nc), stats)
-        stats.expansions += 1
-        if stats.expansions > limits.max_expansions:
+        expansions += 1
+        if expansions > max_expansions:
             return None
         nt = t + 1
         if nt > max_t:
             continue
         base = nt * nc
+        tnc = t * nc
         here_moves = moves[key]
-        for v in (c, *nbrs[c]):
-            if v != c and not free[v] and v != dest and v != origin:
-                continue
+        for v, step in succ[c]:
             hv = h[v]
             if hv < 0:
                 continue
             nkey = base + v
-            n_moves = here_moves + (v != c)
-            if nkey in parent and (nkey in closed or moves[nkey] <= n_moves):
+            n_moves = here_moves + step
+            known = moves.get(nkey)
+            if known is not None and (known <= n_moves or nkey in closed):
                 continue
             other = timed.get(nkey)
             if other == me:
@@ -273,21 +285,22 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
                     if agv != me and nt >= s:
                         other = agv
                         break
-            if other is None and v != c:
-                mover = timed.get(t * nc + v)
+            if other is None and step:
+                mover = timed.get(tnc + v)
                 if mover is not None and mover != me and timed.get(base + c) == mover:
                     other = mover
             if other is not None:
-                if (limits.aisle_rule and v != c and aisle[c] >= 0 and aisle[v] == aisle[c]
+                if (aisle_rule and step and aisle[c] >= 0 and aisle[v] == aisle[c]
                         and _oncoming(timed, nc, other, c, v, t)):
                     _back_out(space, table, req, parent, moves, macro, heap, stats, key, other,
                               h, not_before)
                 continue
             parent[nkey] = key
             moves[nkey] = n_moves
-            macro.pop(nkey, None)  # reached better by a plain step than by a back-out
+            if macro:
+                macro.pop(nkey, None)  # reached better by a plain step than by a back-out
             f = nt + hv
-            heapq.heappush(heap, (f if f > not_before else not_before, n_moves + hv, -nt, nkey))
+            push(heap, (f if f > not_before else not_before, n_moves + hv, -nt, nkey))
     return None
 
 
@@ -324,7 +337,7 @@ def _descend(space: Space, table: ReservationTable, req: LegRequest, h: list[int
     """
     nc, me, dest, origin = space.n_cells, req.agv, req.dest, req.origin
     timed, blocks = table.timed, table.blocks
-    free, lane, down = space.free, space.lane, space.descents_to(dest)
+    free, lane, ascending = space.free, space.lane, space.ascending
     c, t = origin, req.start
     cells = [c]
     while c != dest:
@@ -337,7 +350,10 @@ def _descend(space: Space, table: ReservationTable, req: LegRequest, h: list[int
                     return None  # the A* would add a back-out node
         nt = t + 1
         base = nt * nc
-        for v in down[c]:
+        closer = h[c] - 1
+        for v in ascending[c]:
+            if h[v] != closer or not (free[v] or v == dest):
+                continue
             other = timed.get(base + v)
             if other is not None and other != me:
                 continue
