@@ -247,8 +247,11 @@ def _data_block(page: str) -> str:
 def test_replay_data_block_is_inert_in_script_context(reference: Instance,
                                                       reference_schedule: Schedule) -> None:
     """Markup in the instance name and in task lists cannot end, comment out or open a script
-    block: the data block holds no '<', '>', '&' or U+2028/2029 and parses back to the names."""
-    odd = replace(reference, name=MARKUP)
+    block: the data block holds no '<', '>', '&' or U+2028/2029 and parses back to the names.
+    (The loader refuses line separators in instance names; a schedule file's fields may hold
+    them.)"""
+    printable = MARKUP.replace("\u2028", "").replace("\u2029", "")
+    odd = replace(reference, name=printable)
     routes = [replace(r, tasks=(*r.tasks, MARKUP)) for r in reference_schedule.agvs]
     page = schedule_html(Schedule(MARKUP, routes), odd)
     block = _data_block(page)
