@@ -242,20 +242,25 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
     moves: dict[int, int] = {start_key: 0}  # tie-break: fewest moves among earliest arrivals
     macro: dict[int, list[int]] = {}
     closed: set[int] = set()
-    # keys (f + ST, moves + h, -t): same order as f, then fewest moves (wait rather than wander)
-    heap = [(max(t0 + h[origin], not_before), h[origin], -t0, start_key)]
+    # keys (f + ST, moves + h, -t, node), packed into one integer (see _HeapCode): same order
+    # as f, then fewest moves (wait rather than wander), then latest, then lowest node
+    code = _HeapCode(nc, max_t)
+    heap = [code.pack(max(t0 + h[origin], not_before), h[origin], t0, origin)]
+    span, moves_span = code.span, code.moves_span
+    top = span - 1
 
     succ = space.successors(dest, origin)
     pop, push = heapq.heappop, heapq.heappush
     aisle_rule, max_expansions = limits.aisle_rule, limits.max_expansions
     expansions = 0
     while heap:
-        _, _, negt, key = pop(heap)
+        packed = pop(heap)
+        c = packed % nc
+        t = top - packed // nc % span
+        key = t * nc + c
         if key in closed:
             continue
         closed.add(key)
-        t = -negt
-        c = key - t * nc
         if c == dest and t >= not_before and _goal_ok(table, req, t):
             stats.expansions = expansions
             return LegPath(req, _reconstruct(parent, macro, key, nc), stats)
@@ -293,14 +298,15 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
                 if (aisle_rule and step and aisle[c] >= 0 and aisle[v] == aisle[c]
                         and _oncoming(timed, nc, other, c, v, t)):
                     _back_out(space, table, req, parent, moves, macro, heap, stats, key, other,
-                              h, not_before)
+                              h, not_before, code)
                 continue
             parent[nkey] = key
             moves[nkey] = n_moves
             if macro:
                 macro.pop(nkey, None)  # reached better by a plain step than by a back-out
             f = nt + hv
-            push(heap, (f if f > not_before else not_before, n_moves + hv, -nt, nkey))
+            f = f if f > not_before else not_before
+            push(heap, (((f * moves_span + n_moves + hv) * span + top - nt) * nc) + v)
     return None
 
 
@@ -369,6 +375,25 @@ def _descend(space: Space, table: ReservationTable, req: LegRequest, h: list[int
     return cells if _goal_ok(table, req, t) else None
 
 
+class _HeapCode:
+    """The A*'s priority ``(f, moves + h, -t, t * n_cells + cell)`` as one integer, same order.
+
+    ``t`` stays below ``span`` (a back-out node lies at most ``t - start + 1`` seconds after an
+    expanded node, and expanded nodes lie before ``max_t``), ``moves + h`` below ``moves_span``
+    and ``cell`` below ``n_cells``, so comparing codes compares the tuples.
+    """
+
+    def __init__(self, n_cells: int, max_t: int) -> None:
+        self.n_cells = n_cells
+        self.span = 2 * max_t + 4
+        self.moves_span = self.span + n_cells + 1
+
+    def pack(self, f: int, moves_h: int, t: int, cell: int) -> int:
+        """The code of a node ``(cell, t)`` with priority ``f`` and ``moves + h``."""
+        late = self.span - 1 - t
+        return ((f * self.moves_span + moves_h) * self.span + late) * self.n_cells + cell
+
+
 def _oncoming(timed: dict[int, int], nc: int, other: int, c: int, v: int, t: int) -> bool:
     """Is ``other`` (in the way at ``v``) heading towards ``c`` — a head-on meeting in the aisle?"""
     if timed.get(t * nc + v) == other and timed.get((t + 1) * nc + c) == other:
@@ -379,7 +404,7 @@ def _oncoming(timed: dict[int, int], nc: int, other: int, c: int, v: int, t: int
 def _back_out(space: Space, table: ReservationTable, req: LegRequest, parent: dict[int, int],
               moves: dict[int, int], macro: dict[int, list[int]], heap: list,
               stats: SearchStats, key: int,
-              oncoming: int, h: list[int], not_before: int) -> None:
+              oncoming: int, h: list[int], not_before: int, code: _HeapCode) -> None:
     """Algorithm 3: retreat along ``camefrom`` while ``oncoming`` pushes; add the back-out node."""
     nc, aisle, me = space.n_cells, space.aisle, req.agv
     t = key // nc
@@ -414,7 +439,7 @@ def _back_out(space: Space, table: ReservationTable, req: LegRequest, parent: di
     macro[node] = steps[:-1]
     stats.backouts += 1
     hv = h[node % nc]
-    heapq.heappush(heap, (max(when + hv, not_before), moves[node] + hv, -when, node))
+    heapq.heappush(heap, code.pack(max(when + hv, not_before), moves[node] + hv, when, node % nc))
 
 
 def _reconstruct(parent: dict[int, int], macro: dict[int, list[int]], key: int,
