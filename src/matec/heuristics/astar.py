@@ -347,15 +347,18 @@ def _descend(space: Space, table: ReservationTable, req: LegRequest, h: list[int
     c, t = origin, req.start
     cells = [c]
     while c != dest:
-        if aisle_rule:
-            for v in lane[c]:
-                if h[v] < 0 or not (free[v] or v in (dest, origin)):
-                    continue
-                other = _blocker(table, nc, me, c, v, t)
-                if other is not None and _oncoming(timed, nc, other, c, v, t):
-                    return None  # the A* would add a back-out node
         nt = t + 1
         base = nt * nc
+        if aisle_rule and lane[c]:
+            # an oncoming AGV (see _oncoming) is at ``c`` one or two seconds from now
+            soon, later = timed.get(base + c, me), timed.get(base + nc + c, me)
+            if soon != me or later != me:
+                for v in lane[c]:
+                    if h[v] < 0 or not (free[v] or v in (dest, origin)):
+                        continue
+                    other = _blocker(table, nc, me, c, v, t)
+                    if other is not None and _oncoming(timed, nc, other, c, v, t):
+                        return None  # the A* would add a back-out node
         closer = h[c] - 1
         for v in ascending[c]:
             if h[v] != closer or not (free[v] or v == dest):

@@ -204,10 +204,14 @@ class _Run:
     def _unreserve(self, planned: _Planned) -> None:
         path, table = planned.path, self.table
         req, a = path.request, path.request.agv
-        for i, cell in enumerate(path.cells[1:], start=1):
-            table.release(cell, req.start + i, a)
-        for t in range(path.arrival + 1, path.end + 1):
-            table.release(req.dest, t, a)
+        timed, times_at, nc = table.timed, table.times_at, table.n_cells
+        cells = path.cells + [req.dest] * req.dwell
+        for t in range(req.start + 1, req.start + len(cells)):
+            cell = cells[t - req.start]
+            key = t * nc + cell
+            if timed.get(key) == a:
+                del timed[key]
+                del times_at[cell][t]
         table.unblock(req.dest, a)
         table.block(req.origin, req.start, a)
 
