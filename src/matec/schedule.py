@@ -9,6 +9,7 @@ against the instance from first principles (it shares no routing code with the s
 from __future__ import annotations
 
 import json
+from bisect import bisect_left, bisect_right
 from collections import defaultdict
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
@@ -344,7 +345,28 @@ def _shape_clean(xy: np.ndarray, grid: Grid) -> bool:
     return bool((np.abs(np.diff(xy, axis=0)).sum(axis=1) <= 1).all())
 
 
-def _check_route_shape(route: AGVRoute, instance: Instance, out: list[Violation]) -> None:
+def _service_seconds(route: AGVRoute, grid: Grid, xy: np.ndarray | None) -> list[int]:
+    """The seconds the route spends on an on-grid storage or workstation cell, ascending (every
+    second when there is no position array)."""
+    if xy is None:
+        return list(range(len(route.positions)))
+    inside = _on_grid(xy, grid)
+    _, service = _kind_masks(grid)
+    on_service = np.zeros(len(xy), dtype=bool)
+    on_service[inside] = service[xy[inside, 1], xy[inside, 0]]
+    return np.flatnonzero(on_service).tolist()
+
+
+def _between(seconds: list[int] | None, lo: int, hi: int) -> Any:
+    """The seconds of ``seconds`` in ``lo .. hi`` (all of them when ``seconds`` is None)."""
+    if seconds is None:
+        return range(lo, hi + 1)
+    return seconds[bisect_left(seconds, lo) : bisect_right(seconds, hi)]
+
+
+def _check_route_shape(
+    route: AGVRoute, instance: Instance, out: list[Violation], xy: np.ndarray | None = None
+) -> None:
     """Start cell, cells on the grid, steps of one cell or waits."""
     grid = instance.grid
     if not route.positions:
@@ -361,7 +383,6 @@ def _check_route_shape(route: AGVRoute, instance: Instance, out: list[Violation]
                 route.positions[0],
             )
         )
-    xy = _xy(route)
     if xy is not None and _shape_clean(xy, grid):
         return
     for t, cell in enumerate(route.positions):
@@ -378,9 +399,10 @@ def _check_route_shape(route: AGVRoute, instance: Instance, out: list[Violation]
 
 
 def _check_events(
-    route: AGVRoute, instance: Instance, out: list[Violation]
+    route: AGVRoute, instance: Instance, out: list[Violation], seconds: list[int] | None = None
 ) -> dict[int, set[Cell]]:
-    """Event order, dwells and service cells; returns the service cells allowed at each second."""
+    """Event order, dwells and service cells; returns the service cells allowed at each second
+    (at each of ``seconds``, ascending, when given: the only ones asked about)."""
     p = instance.parameters
     dwell = {"lift": p.lift_time, "station": p.station_time, "release": p.release_time}
     expected = [(kind, task) for task in route.tasks for kind in EVENT_KINDS]
@@ -432,7 +454,7 @@ def _check_events(
                     cell,
                 )
             )
-        for t in range(previous_end, min(e.t, last) + 1):
+        for t in _between(seconds, previous_end, min(e.t, last)):
             allowed[t].update(c for c in (previous_cell, cell) if c is not None)
         end = e.t + dwell[e.kind]
         for t in range(e.t, end + 1):
@@ -459,26 +481,23 @@ def _check_events(
                     )
                 )
         previous_cell, previous_end = cell, max(end, previous_end)
-    for t in range(previous_end, last + 1):
+    for t in _between(seconds, previous_end, last):
         if previous_cell is not None:
             allowed[t].add(previous_cell)
     return allowed
 
 
 def _check_service_cells(
-    route: AGVRoute, instance: Instance, allowed: dict[int, set[Cell]], out: list[Violation]
+    route: AGVRoute,
+    instance: Instance,
+    allowed: dict[int, set[Cell]],
+    out: list[Violation],
+    seconds: list[int] | None = None,
 ) -> None:
-    """Storage and workstation cells only as the origin/destination of the current leg."""
+    """Storage and workstation cells only as the origin/destination of the current leg
+    (checked at ``seconds`` when given: the seconds spent on such cells)."""
     grid = instance.grid
-    xy = _xy(route)
-    seconds: Any = range(len(route.positions))
-    if xy is not None:  # only the seconds spent on a storage or workstation cell can offend
-        inside = _on_grid(xy, grid)
-        _, service = _kind_masks(grid)
-        on_service = np.zeros(len(xy), dtype=bool)
-        on_service[inside] = service[xy[inside, 1], xy[inside, 0]]
-        seconds = np.flatnonzero(on_service).tolist()
-    for t in seconds:
+    for t in range(len(route.positions)) if seconds is None else seconds:
         cell = route.positions[t]
         if not grid.contains(cell):
             continue
@@ -524,11 +543,12 @@ def _check_finish(route: AGVRoute, instance: Instance, out: list[Violation]) -> 
             )
 
 
-def _conflict_free(routes: list[AGVRoute], horizon: int) -> bool:
+def _conflict_free(routes: list[AGVRoute], horizon: int,
+                   arrays: list[np.ndarray | None] | None) -> bool:
     """True when arrays prove there is no vertex and no swap conflict (False: look closer)."""
     codes = np.empty((len(routes), horizon + 1), dtype=np.int64)
     for i, r in enumerate(routes):
-        xy = _xy(r)
+        xy = _xy(r) if arrays is None else arrays[i]
         if xy is None:
             return False
         codes[i, : len(xy)] = xy[:, 0] * (4 * COORDINATE_LIMIT) + xy[:, 1]
@@ -544,11 +564,18 @@ def _conflict_free(routes: list[AGVRoute], horizon: int) -> bool:
     return True
 
 
-def _check_conflicts(routes: list[AGVRoute], out: list[Violation]) -> None:
-    """Vertex and swap conflicts; finished AGVs keep occupying their last cell."""
+def _check_conflicts(
+    routes: list[AGVRoute], out: list[Violation], arrays: list[np.ndarray | None] | None = None
+) -> None:
+    """Vertex and swap conflicts; finished AGVs keep occupying their last cell.
+
+    ``arrays``: the routes' position arrays (:func:`_xy`), when the caller has them already.
+    """
+    if arrays is not None:
+        arrays = [xy for r, xy in zip(routes, arrays, strict=True) if r.positions]
     routes = [r for r in routes if r.positions]
     horizon = max((r.finish for r in routes), default=0)
-    if _conflict_free(routes, horizon):
+    if _conflict_free(routes, horizon, arrays):
         return
 
     def at(r: AGVRoute, t: int) -> Cell:
@@ -632,14 +659,16 @@ def validate_schedule(schedule: Schedule, instance: Instance) -> ValidationRepor
     """Check every rule of PROBLEM.md; report all violations and the recomputed objectives."""
     out: list[Violation] = []
     routes = _check_assignment(schedule, instance, out)
-    for r in routes:
-        _check_route_shape(r, instance, out)
+    arrays = [_xy(r) for r in routes]
+    for r, xy in zip(routes, arrays, strict=True):
+        _check_route_shape(r, instance, out, xy)
         if not r.positions:
             continue
-        allowed = _check_events(r, instance, out)
-        _check_service_cells(r, instance, allowed, out)
+        seconds = _service_seconds(r, instance.grid, xy)
+        allowed = _check_events(r, instance, out, seconds)
+        _check_service_cells(r, instance, allowed, out, seconds)
         _check_finish(r, instance, out)
-    _check_conflicts(routes, out)
+    _check_conflicts(routes, out, arrays)
     valid_routes = [r for r in routes if r.positions]
     times = {r.id: r.finish for r in valid_routes}
     energies = {r.id: agv_energy(r, instance) for r in valid_routes}
