@@ -26,7 +26,7 @@ from matec.aisles import find_aisles
 from matec.errors import MatecInputError
 from matec.grid import UNREACHABLE, Cell
 from matec.heuristics.reservation import ReservationTable
-from matec.instance import Instance
+from matec.instance import Instance, Workstation
 from matec.travel import TravelGraph
 
 HEURISTICS = ("exact", "manhattan")
@@ -52,6 +52,7 @@ class Space:
         self.steps: list[tuple[tuple[int, int], ...]] = [
             tuple((v, int(v != c)) for v in (c, *self.neighbours[c]) if v == c or self.free[v])
             for c in range(self.n_cells)]
+        self._entered: dict[tuple[int, ...], list[tuple[tuple[int, int], ...]]] = {}
         self.ascending = [tuple(sorted(n)) for n in self.neighbours]
         self.lane = [tuple(v for v in self.neighbours[c] if self.aisle[c] >= 0
                            and self.aisle[v] == self.aisle[c]) for c in range(self.n_cells)]
@@ -75,13 +76,18 @@ class Space:
     def successors(self, *entrances: int) -> list[tuple[tuple[int, int], ...]]:
         """Per cell, ``(cell, 1 for a move / 0 for the wait)`` of every successor a leg may take:
         the wait first, then the neighbours that are free floor or one of ``entrances``."""
-        succ = self.steps
+        if all(self.free[cell] for cell in entrances):
+            return self.steps
+        succ = self._entered.get(entrances)
+        if succ is not None:
+            return succ
+        if len(self._entered) >= 1024:
+            self._entered.clear()
+        succ = self._entered[entrances] = list(self.steps)
         free, nbrs = self.free, self.neighbours
         for cell in entrances:
             if free[cell]:
                 continue
-            if succ is self.steps:
-                succ = list(succ)
             for n in nbrs[cell]:
                 succ[n] = tuple((v, int(v != n)) for v in (n, *nbrs[n])
                                 if v == n or free[v] or v in entrances)
@@ -101,6 +107,14 @@ class _SpaceTravelGraph(TravelGraph):
     def __init__(self, instance: Instance, space: Space) -> None:
         super().__init__(instance)
         self._space = space
+        self._nearest: dict[Cell, Workstation] = {}
+
+    def nearest_workstation(self, pod: Cell) -> Workstation:
+        """The workstation with the shortest round trip from the pod (remembered per pod)."""
+        station = self._nearest.get(pod)
+        if station is None:
+            station = self._nearest[pod] = super().nearest_workstation(pod)
+        return station
 
     def distances_from(self, cell: Cell) -> np.ndarray:
         """Distance array ``[y, x]`` from a cell (same values as the grid's BFS)."""
