@@ -13,8 +13,10 @@ made once; then, per instance, the median over the seeds of
   the runs' fronts, mean CSS C(row, column)).
 
 ``--exact-check`` instead runs the hybrid variants on small instances whose exact front the MILP
-refinement can prove (the reference case, 21x47 subsets of a few tasks) and reports after how many
-evaluations every exact vector was on the front.
+refinement can prove (the reference case, 21x47 subsets of a few tasks) and reports how many exact
+vectors each front holds, after how many distinct evaluations all of them had been evaluated, and
+how many of the scenarios that reach them in the exact front were evaluated at all (a scenario can
+be found while the planner's route of it misses the exact vector).
 
     nice .venv/bin/python scripts/bench_assignment.py --budget 120s --seeds 1 2 3 4 5
     nice .venv/bin/python scripts/bench_assignment.py \\
@@ -252,6 +254,8 @@ def exact_check(args: argparse.Namespace) -> None:
                 found = exact & {tuple(float(v) for v in p) for p in result.points()}
                 rows.append({"instance": instance.name, "run": label, "seed": seed,
                              "exact_vectors": len(exact), "found": len(found),
+                             "exact_scenarios_evaluated": sum(k in evaluator.cache
+                                                              for k in set(front.keys)),
                              "distinct_evaluations_to_all": first_complete(evaluator, exact),
                              "evaluations": result.evaluations, "proven": front.proven})
     table = pd.DataFrame(rows)
