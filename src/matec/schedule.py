@@ -9,8 +9,10 @@ against the instance from first principles (it shares no routing code with the s
 from __future__ import annotations
 
 import json
+from bisect import bisect_left, bisect_right
 from collections import defaultdict
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +20,7 @@ import numpy as np
 
 from matec.display import number
 from matec.errors import MatecInputError
-from matec.grid import Cell, CellKind
+from matec.grid import Cell, CellKind, Grid
 from matec.instance import Instance
 from matec.objectives import OBJECTIVE_NAMES, Objectives
 
@@ -303,7 +305,68 @@ def _event_cell(event: Event, instance: Instance) -> Cell | None:
     return instance.task(event.task).pod
 
 
-def _check_route_shape(route: AGVRoute, instance: Instance, out: list[Violation]) -> None:
+COORDINATE_LIMIT = 2**20  # the array fast paths take cells with |x|, |y| below this
+
+
+def _xy(route: AGVRoute) -> np.ndarray | None:
+    """The positions as an integer array ``(seconds, 2)``, or None when they are not plain cells
+    of moderate integers (then only the second-by-second checks judge them)."""
+    try:
+        xy = np.asarray(route.positions)
+    except (TypeError, ValueError):
+        return None
+    if xy.ndim != 2 or xy.shape[1] != 2 or xy.dtype.kind not in "iu" or not len(xy):
+        return None
+    if np.abs(xy).max() >= COORDINATE_LIMIT:
+        return None
+    return xy.astype(np.int64)
+
+
+@lru_cache(maxsize=16)
+def _kind_masks(grid: Grid) -> tuple[np.ndarray, np.ndarray]:
+    """Boolean arrays ``[y, x]``: not an obstacle; a storage or workstation cell."""
+    kinds = np.array([list(row) for row in grid.rows])
+    return (kinds != CellKind.OBSTACLE.value,
+            (kinds == CellKind.STORAGE.value) | (kinds == CellKind.WORKSTATION.value))
+
+
+def _on_grid(xy: np.ndarray, grid: Grid) -> np.ndarray:
+    return ((xy[:, 0] >= 0) & (xy[:, 0] < grid.width) & (xy[:, 1] >= 0)
+            & (xy[:, 1] < grid.height))
+
+
+def _shape_clean(xy: np.ndarray, grid: Grid) -> bool:
+    """True when every cell is on the grid and no obstacle, and every step is a move or a wait."""
+    if not _on_grid(xy, grid).all():
+        return False
+    open_cell, _ = _kind_masks(grid)
+    if not open_cell[xy[:, 1], xy[:, 0]].all():
+        return False
+    return bool((np.abs(np.diff(xy, axis=0)).sum(axis=1) <= 1).all())
+
+
+def _service_seconds(route: AGVRoute, grid: Grid, xy: np.ndarray | None) -> list[int]:
+    """The seconds the route spends on an on-grid storage or workstation cell, ascending (every
+    second when there is no position array)."""
+    if xy is None:
+        return list(range(len(route.positions)))
+    inside = _on_grid(xy, grid)
+    _, service = _kind_masks(grid)
+    on_service = np.zeros(len(xy), dtype=bool)
+    on_service[inside] = service[xy[inside, 1], xy[inside, 0]]
+    return np.flatnonzero(on_service).tolist()
+
+
+def _between(seconds: list[int] | None, lo: int, hi: int) -> Any:
+    """The seconds of ``seconds`` in ``lo .. hi`` (all of them when ``seconds`` is None)."""
+    if seconds is None:
+        return range(lo, hi + 1)
+    return seconds[bisect_left(seconds, lo) : bisect_right(seconds, hi)]
+
+
+def _check_route_shape(
+    route: AGVRoute, instance: Instance, out: list[Violation], xy: np.ndarray | None = None
+) -> None:
     """Start cell, cells on the grid, steps of one cell or waits."""
     grid = instance.grid
     if not route.positions:
@@ -320,6 +383,8 @@ def _check_route_shape(route: AGVRoute, instance: Instance, out: list[Violation]
                 route.positions[0],
             )
         )
+    if xy is not None and _shape_clean(xy, grid):
+        return
     for t, cell in enumerate(route.positions):
         if not grid.contains(cell):
             out.append(Violation("off_grid", "cell is off the grid", route.id, t, cell))
@@ -334,9 +399,10 @@ def _check_route_shape(route: AGVRoute, instance: Instance, out: list[Violation]
 
 
 def _check_events(
-    route: AGVRoute, instance: Instance, out: list[Violation]
+    route: AGVRoute, instance: Instance, out: list[Violation], seconds: list[int] | None = None
 ) -> dict[int, set[Cell]]:
-    """Event order, dwells and service cells; returns the service cells allowed at each second."""
+    """Event order, dwells and service cells; returns the service cells allowed at each second
+    (at each of ``seconds``, ascending, when given: the only ones asked about)."""
     p = instance.parameters
     dwell = {"lift": p.lift_time, "station": p.station_time, "release": p.release_time}
     expected = [(kind, task) for task in route.tasks for kind in EVENT_KINDS]
@@ -388,7 +454,7 @@ def _check_events(
                     cell,
                 )
             )
-        for t in range(previous_end, min(e.t, last) + 1):
+        for t in _between(seconds, previous_end, min(e.t, last)):
             allowed[t].update(c for c in (previous_cell, cell) if c is not None)
         end = e.t + dwell[e.kind]
         for t in range(e.t, end + 1):
@@ -415,18 +481,24 @@ def _check_events(
                     )
                 )
         previous_cell, previous_end = cell, max(end, previous_end)
-    for t in range(previous_end, last + 1):
+    for t in _between(seconds, previous_end, last):
         if previous_cell is not None:
             allowed[t].add(previous_cell)
     return allowed
 
 
 def _check_service_cells(
-    route: AGVRoute, instance: Instance, allowed: dict[int, set[Cell]], out: list[Violation]
+    route: AGVRoute,
+    instance: Instance,
+    allowed: dict[int, set[Cell]],
+    out: list[Violation],
+    seconds: list[int] | None = None,
 ) -> None:
-    """Storage and workstation cells only as the origin/destination of the current leg."""
+    """Storage and workstation cells only as the origin/destination of the current leg
+    (checked at ``seconds`` when given: the seconds spent on such cells)."""
     grid = instance.grid
-    for t, cell in enumerate(route.positions):
+    for t in range(len(route.positions)) if seconds is None else seconds:
+        cell = route.positions[t]
         if not grid.contains(cell):
             continue
         kind = grid.kind(cell)
@@ -471,10 +543,40 @@ def _check_finish(route: AGVRoute, instance: Instance, out: list[Violation]) -> 
             )
 
 
-def _check_conflicts(routes: list[AGVRoute], out: list[Violation]) -> None:
-    """Vertex and swap conflicts; finished AGVs keep occupying their last cell."""
+def _conflict_free(routes: list[AGVRoute], horizon: int,
+                   arrays: list[np.ndarray | None] | None) -> bool:
+    """True when arrays prove there is no vertex and no swap conflict (False: look closer)."""
+    codes = np.empty((len(routes), horizon + 1), dtype=np.int64)
+    for i, r in enumerate(routes):
+        xy = _xy(r) if arrays is None else arrays[i]
+        if xy is None:
+            return False
+        codes[i, : len(xy)] = xy[:, 0] * (4 * COORDINATE_LIMIT) + xy[:, 1]
+        codes[i, len(xy):] = codes[i, len(xy) - 1]
+    ordered = np.sort(codes, axis=0)
+    if (ordered[1:] == ordered[:-1]).any():
+        return False
+    here, there = codes[:, :-1], codes[:, 1:]
+    for i in range(len(routes)):
+        moving = here[i] != there[i]
+        if ((here[i] == there) & (there[i] == here) & moving).any():
+            return False
+    return True
+
+
+def _check_conflicts(
+    routes: list[AGVRoute], out: list[Violation], arrays: list[np.ndarray | None] | None = None
+) -> None:
+    """Vertex and swap conflicts; finished AGVs keep occupying their last cell.
+
+    ``arrays``: the routes' position arrays (:func:`_xy`), when the caller has them already.
+    """
+    if arrays is not None:
+        arrays = [xy for r, xy in zip(routes, arrays, strict=True) if r.positions]
     routes = [r for r in routes if r.positions]
     horizon = max((r.finish for r in routes), default=0)
+    if _conflict_free(routes, horizon, arrays):
+        return
 
     def at(r: AGVRoute, t: int) -> Cell:
         return r.positions[min(t, r.finish)]
@@ -557,14 +659,16 @@ def validate_schedule(schedule: Schedule, instance: Instance) -> ValidationRepor
     """Check every rule of PROBLEM.md; report all violations and the recomputed objectives."""
     out: list[Violation] = []
     routes = _check_assignment(schedule, instance, out)
-    for r in routes:
-        _check_route_shape(r, instance, out)
+    arrays = [_xy(r) for r in routes]
+    for r, xy in zip(routes, arrays, strict=True):
+        _check_route_shape(r, instance, out, xy)
         if not r.positions:
             continue
-        allowed = _check_events(r, instance, out)
-        _check_service_cells(r, instance, allowed, out)
+        seconds = _service_seconds(r, instance.grid, xy)
+        allowed = _check_events(r, instance, out, seconds)
+        _check_service_cells(r, instance, allowed, out, seconds)
         _check_finish(r, instance, out)
-    _check_conflicts(routes, out)
+    _check_conflicts(routes, out, arrays)
     valid_routes = [r for r in routes if r.positions]
     times = {r.id: r.finish for r in valid_routes}
     energies = {r.id: agv_energy(r, instance) for r in valid_routes}

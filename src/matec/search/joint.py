@@ -48,8 +48,9 @@ G4 alone runs the label search on the whole joint graph (every start-terminal pa
 
 Size guard: the number of joint states is at most the product of the automaton sizes; the search
 refuses to start (:class:`~matec.errors.MatecInputError` naming that number) when it exceeds
-``max_states``, so an accepted search always ends with a proof. Labels of the G4 search count
-against the same budget.
+``max_states``, so an accepted search always ends the first three levels with a proof. The G4
+labels count against the same budget; should they exceed it (not seen on the generated cases),
+the result is ``limit``, never a claim.
 """
 
 from __future__ import annotations
@@ -142,7 +143,7 @@ class _Joint:
         width = self.instance.grid.width
         for auto in self.automata:
             cells = [x + width * y for x, y in (auto.cell(i) for i in range(auto.size))]
-            options = []
+            options: list[tuple[tuple[int, int, int], ...]] = []
             for i in range(auto.size):
                 if auto.finished(i):
                     options.append(((i, cells[i], 0),))
@@ -283,8 +284,10 @@ class _Run:
                                      + report.summary())
             objectives = report.objectives
             schedule = schedule.with_values(objectives, solver="search", status=status.value)
-        return SearchResult(status, objectives, schedule, certificate, states, self.labels,
-                            self.joint.bound, time.perf_counter() - started, levels or {})
+        return SearchResult(status=status, objectives=objectives, schedule=schedule,
+                            certificate=certificate, states=states, labels=self.labels,
+                            state_bound=self.joint.bound,
+                            seconds=time.perf_counter() - started, level_values=levels or {})
 
     def solve(self, started: float) -> SearchResult:
         joint = self.joint
@@ -355,7 +358,7 @@ class _Run:
         s1, s3, s2 = self._shifts()
         one_second = 1 << s2
         collect = self.goal == SearchObjective.LEX
-        h_sum = [[(t << s1) + (e << s3) if t is not None else 0
+        h_sum = [[(t << s1) + (e << s3) if t is not None and e is not None else 0
                   for t, e in zip(a.time_to_go, a.energy_to_go, strict=True)] for a in automata]
         times = [[t or 0 for t in a.time_to_go] for a in automata]
         running_of = [[0 if a.finished(i) else 1 for i in range(a.size)] for a in automata]
@@ -445,8 +448,10 @@ class _Run:
             prio, _, state, vec = heapq.heappop(heap)
             if all(f[i] for f, i in zip(finished, state, strict=True)):
                 path = [(state, vec)]
-                while back[path[-1]] is not None:
-                    path.append(back[path[-1]])
+                step = back[path[-1]]
+                while step is not None:
+                    path.append(step)
+                    step = back[step]
                 levels = {**levels, "G4": float(max(vec) * joint.energy_unit)}
                 what = ("lex G1, G3, G2, G4: A* over "
                         f"{states:,} joint states, then {self.labels:,} energy labels on the "
@@ -516,9 +521,9 @@ def _step_energies(automata: list[AGVAutomaton], ids: tuple[int, ...],
     return tuple(out)
 
 
-def _tight_children(parents: dict[int, Any], terminal: int) -> dict[int, list[int]]:
+def _tight_children(parents: dict[Any, Any], terminal: Any) -> dict[Any, list[Any]]:
     """Forward arcs of the optimal-path DAG: tight arcs into states that reach the terminal."""
-    children: dict[int, list[int]] = {}
+    children: dict[Any, list[Any]] = {}
     seen = {terminal}
     stack = [terminal]
     while stack:
@@ -547,13 +552,15 @@ def probe_size(instance: Instance, scenario: Scenario) -> int:
 
 def probe_scenario(instance: Instance, scenario: Scenario, *,
                    max_states: int = PROBE_MAX_STATES) -> SearchResult | None:
-    """Any valid schedule or a proof that none exists, by a greedy joint-state search.
+    """A good valid schedule or a proof that none exists, by joint-state search.
 
-    Weighted A* (running seconds so far plus twice the single-AGV remaining seconds; each
-    state kept at its first visit, no optimality claimed): status
-    ``feasible`` with a schedule, ``infeasible`` when every reachable joint state was expanded
-    (a proof, as in :func:`search_scenario`), ``limit`` at ``max_states``. None when the instance
-    is too large to build the automata quickly (:data:`PROBE_MAX_LOCAL`).
+    First the exact A* for G1 of :func:`search_scenario` within ``max_states`` (its schedule has
+    the least G1, the best start a MILP can get); if that budget is spent, a weighted A*
+    (running seconds so far plus twice the single-AGV remaining seconds, each state kept at its
+    first visit) within another ``max_states``. Status ``feasible`` with a schedule (no
+    optimality claimed), ``infeasible`` when every reachable joint state was expanded (a proof,
+    as in :func:`search_scenario`), ``limit`` when both budgets are spent. None when the
+    instance is too large to build the automata quickly (:data:`PROBE_MAX_LOCAL`).
     """
     if probe_size(instance, scenario) > PROBE_MAX_LOCAL:
         return None
@@ -566,6 +573,17 @@ def probe_scenario(instance: Instance, scenario: Scenario, *,
                            f"infeasible at every horizon: AGV {dead[0]} cannot complete its route "
                            "under the movement rule even alone")
     start = tuple(0 for _ in joint.automata)
+    exact = run._astar(start)
+    if exact is not None:
+        terminal, g, found = exact
+        if terminal is None:
+            return run._result(SearchStatus.INFEASIBLE, started,
+                               "infeasible at every horizon: the joint-state search exhausted "
+                               f"all {len(g):,} reachable joint states without reaching the end "
+                               "(every AGV finished)", states=len(g))
+        return run._result(SearchStatus.FEASIBLE, started,
+                           f"a G1-optimal schedule from A* over {len(g):,} joint states",
+                           run._schedule(run._path(found, terminal)), len(g))
     times = [[t or 0 for t in a.time_to_go] for a in joint.automata]
     parents: dict[tuple[int, ...], Any] = {start: None}
     spent = {start: 0}
@@ -601,11 +619,12 @@ def solve_by_search(instance: Instance, scenario: Scenario, *, objective: str = 
     """:func:`search_scenario` as a :class:`~matec.milp.formulation.MilpResult` (solver
     ``search``): the same statuses and certificate fields as the MILP solve layer."""
     from matec.milp.formulation import MilpResult
+    from matec.vocabulary import Status
 
     result = search_scenario(instance, scenario, objective=objective, max_states=max_states)
-    status = {SearchStatus.OPTIMAL: "optimal", SearchStatus.INFEASIBLE: "infeasible"}.get(
-        result.status, "time_limit")
-    horizon = result.schedule.objectives.G2 if result.schedule else 0
+    status = {SearchStatus.OPTIMAL: Status.OPTIMAL, SearchStatus.INFEASIBLE: Status.INFEASIBLE}.get(
+        result.status, Status.TIME_LIMIT)
+    horizon = result.schedule.values().G2 if result.schedule else 0
     stats = {"solver": "search", "states": result.states, "labels": result.labels,
              "state_bound": result.state_bound, "total_seconds": result.seconds}
     proof = {"search": result.certificate, "level_values": result.level_values}
