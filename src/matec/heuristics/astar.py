@@ -39,6 +39,8 @@ class Space:
         grid = self._grid = instance.grid
         self.width, self.height = grid.width, grid.height
         self.n_cells = self.width * self.height
+        self.cells: tuple[Cell, ...] = tuple((i % self.width, i // self.width)
+                                             for i in range(self.n_cells))
         self.travel: TravelGraph = _SpaceTravelGraph(instance, self)
         self.free = grid.free_flat
         self.neighbours = grid.neighbour_table
@@ -47,6 +49,12 @@ class Space:
             for cell in aisle.cells:
                 self.aisle[self.index(cell)] = number
         self._dist: dict[int, list[int]] = {}
+        self.steps: list[tuple[tuple[int, int], ...]] = [
+            tuple((v, int(v != c)) for v in (c, *self.neighbours[c]) if v == c or self.free[v])
+            for c in range(self.n_cells)]
+        self.ascending = [tuple(sorted(n)) for n in self.neighbours]
+        self.lane = [tuple(v for v in self.neighbours[c] if self.aisle[c] >= 0
+                           and self.aisle[v] == self.aisle[c]) for c in range(self.n_cells)]
 
     def index(self, cell: Cell) -> int:
         """Integer index of ``(x, y)``."""
@@ -63,6 +71,21 @@ class Space:
             dist = self._grid.distances_flat(self.cell(dest))
             self._dist[dest] = dist
         return dist
+
+    def successors(self, *entrances: int) -> list[tuple[tuple[int, int], ...]]:
+        """Per cell, ``(cell, 1 for a move / 0 for the wait)`` of every successor a leg may take:
+        the wait first, then the neighbours that are free floor or one of ``entrances``."""
+        succ = self.steps
+        free, nbrs = self.free, self.neighbours
+        for cell in entrances:
+            if free[cell]:
+                continue
+            if succ is self.steps:
+                succ = list(succ)
+            for n in nbrs[cell]:
+                succ[n] = tuple((v, int(v != n)) for v in (n, *nbrs[n])
+                                if v == n or free[v] or v in entrances)
+        return succ
 
     def manhattan_to(self, dest: int) -> list[int]:
         """Manhattan distances to ``dest``, -1 where the exact map says unreachable."""
@@ -205,9 +228,14 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
     latest = _latest_arrival(table, req)
     if not_before > latest:
         return None  # the destination is taken for good before the AGV can get there
-    free, nbrs, aisle = space.free, space.neighbours, space.aisle
+    aisle = space.aisle
     timed, blocks = table.timed, table.blocks
     max_t = min(max(t0 + h[origin], not_before) + limits.max_delay, latest)
+    if (limits.heuristic == "exact" and not_before == t0 + h[origin]
+            and h[origin] <= limits.max_expansions):
+        cells = _descend(space, table, req, h, limits.aisle_rule)
+        if cells is not None:
+            return LegPath(req, cells, SearchStats(expansions=len(cells) - 1))
     stats = SearchStats()
     start_key = t0 * nc + origin
     parent: dict[int, int] = {start_key: -1}
@@ -217,32 +245,37 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
     # keys (f + ST, moves + h, -t): same order as f, then fewest moves (wait rather than wander)
     heap = [(max(t0 + h[origin], not_before), h[origin], -t0, start_key)]
 
+    succ = space.successors(dest, origin)
+    pop, push = heapq.heappop, heapq.heappush
+    aisle_rule, max_expansions = limits.aisle_rule, limits.max_expansions
+    expansions = 0
     while heap:
-        _, _, negt, key = heapq.heappop(heap)
+        _, _, negt, key = pop(heap)
         if key in closed:
             continue
         closed.add(key)
         t = -negt
         c = key - t * nc
         if c == dest and t >= not_before and _goal_ok(table, req, t):
+            stats.expansions = expansions
             return LegPath(req, _reconstruct(parent, macro, key, nc), stats)
-        stats.expansions += 1
-        if stats.expansions > limits.max_expansions:
+        expansions += 1
+        if expansions > max_expansions:
             return None
         nt = t + 1
         if nt > max_t:
             continue
         base = nt * nc
+        tnc = t * nc
         here_moves = moves[key]
-        for v in (c, *nbrs[c]):
-            if v != c and not free[v] and v != dest and v != origin:
-                continue
+        for v, step in succ[c]:
             hv = h[v]
             if hv < 0:
                 continue
             nkey = base + v
-            n_moves = here_moves + (v != c)
-            if nkey in parent and (nkey in closed or moves[nkey] <= n_moves):
+            n_moves = here_moves + step
+            known = moves.get(nkey)
+            if known is not None and (known <= n_moves or nkey in closed):
                 continue
             other = timed.get(nkey)
             if other == me:
@@ -252,22 +285,88 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
                     if agv != me and nt >= s:
                         other = agv
                         break
-            if other is None and v != c:
-                mover = timed.get(t * nc + v)
+            if other is None and step:
+                mover = timed.get(tnc + v)
                 if mover is not None and mover != me and timed.get(base + c) == mover:
                     other = mover
             if other is not None:
-                if (limits.aisle_rule and v != c and aisle[c] >= 0 and aisle[v] == aisle[c]
+                if (aisle_rule and step and aisle[c] >= 0 and aisle[v] == aisle[c]
                         and _oncoming(timed, nc, other, c, v, t)):
                     _back_out(space, table, req, parent, moves, macro, heap, stats, key, other,
                               h, not_before)
                 continue
             parent[nkey] = key
             moves[nkey] = n_moves
-            macro.pop(nkey, None)  # reached better by a plain step than by a back-out
+            if macro:
+                macro.pop(nkey, None)  # reached better by a plain step than by a back-out
             f = nt + hv
-            heapq.heappush(heap, (f if f > not_before else not_before, n_moves + hv, -nt, nkey))
+            push(heap, (f if f > not_before else not_before, n_moves + hv, -nt, nkey))
     return None
+
+
+def _blocker(table: ReservationTable, nc: int, me: int, c: int, v: int, t: int) -> int | None:
+    """The AGV that keeps ``me`` from stepping ``c -> v`` during ``t -> t+1`` (None: nobody).
+
+    The same test, in the same order, as the successor check of :func:`find_path`.
+    """
+    timed = table.timed
+    nt = t + 1
+    other = timed.get(nt * nc + v)
+    if other == me:
+        other = None
+    if other is None and v in table.blocks:
+        for s, agv in table.blocks[v]:
+            if agv != me and nt >= s:
+                return agv
+    if other is None and v != c:
+        mover = timed.get(t * nc + v)
+        if mover is not None and mover != me and timed.get(nt * nc + c) == mover:
+            return mover
+    return other
+
+
+def _descend(space: Space, table: ReservationTable, req: LegRequest, h: list[int],
+             aisle_rule: bool) -> list[int] | None:
+    """The route :func:`find_path` finds when it never has to wait or detour, or None.
+
+    With the exact heuristic and no wait forced at the destination, the A* pops the deepest
+    shortest-path node first, the lowest cell index among equals: it walks down the distance map,
+    each second to the lowest-index free neighbour one step closer. This follows that walk and
+    gives up (None: run the full search) as soon as the A* would do anything else: no free step
+    down, an in-aisle back-out, or a destination not free for the dwell on arrival.
+    """
+    nc, me, dest, origin = space.n_cells, req.agv, req.dest, req.origin
+    timed, blocks = table.timed, table.blocks
+    free, lane, ascending = space.free, space.lane, space.ascending
+    c, t = origin, req.start
+    cells = [c]
+    while c != dest:
+        if aisle_rule:
+            for v in lane[c]:
+                if h[v] < 0 or not (free[v] or v in (dest, origin)):
+                    continue
+                other = _blocker(table, nc, me, c, v, t)
+                if other is not None and _oncoming(timed, nc, other, c, v, t):
+                    return None  # the A* would add a back-out node
+        nt = t + 1
+        base = nt * nc
+        closer = h[c] - 1
+        for v in ascending[c]:
+            if h[v] != closer or not (free[v] or v == dest):
+                continue
+            other = timed.get(base + v)
+            if other is not None and other != me:
+                continue
+            if v in blocks and any(agv != me and nt >= s for s, agv in blocks[v]):
+                continue
+            mover = timed.get(t * nc + v)
+            if mover is None or mover == me or timed.get(base + c) != mover:
+                break
+        else:
+            return None
+        cells.append(v)
+        c, t = v, nt
+    return cells if _goal_ok(table, req, t) else None
 
 
 def _oncoming(timed: dict[int, int], nc: int, other: int, c: int, v: int, t: int) -> bool:
