@@ -26,7 +26,7 @@ from matec.aisles import find_aisles
 from matec.errors import MatecInputError
 from matec.grid import UNREACHABLE, Cell
 from matec.heuristics.reservation import ReservationTable
-from matec.instance import Instance
+from matec.instance import Instance, Workstation
 from matec.travel import TravelGraph
 
 HEURISTICS = ("exact", "manhattan")
@@ -52,6 +52,7 @@ class Space:
         self.steps: list[tuple[tuple[int, int], ...]] = [
             tuple((v, int(v != c)) for v in (c, *self.neighbours[c]) if v == c or self.free[v])
             for c in range(self.n_cells)]
+        self._entered: dict[tuple[int, ...], list[tuple[tuple[int, int], ...]]] = {}
         self.ascending = [tuple(sorted(n)) for n in self.neighbours]
         self.lane = [tuple(v for v in self.neighbours[c] if self.aisle[c] >= 0
                            and self.aisle[v] == self.aisle[c]) for c in range(self.n_cells)]
@@ -75,13 +76,18 @@ class Space:
     def successors(self, *entrances: int) -> list[tuple[tuple[int, int], ...]]:
         """Per cell, ``(cell, 1 for a move / 0 for the wait)`` of every successor a leg may take:
         the wait first, then the neighbours that are free floor or one of ``entrances``."""
-        succ = self.steps
+        if all(self.free[cell] for cell in entrances):
+            return self.steps
+        succ = self._entered.get(entrances)
+        if succ is not None:
+            return succ
+        if len(self._entered) >= 1024:
+            self._entered.clear()
+        succ = self._entered[entrances] = list(self.steps)
         free, nbrs = self.free, self.neighbours
         for cell in entrances:
             if free[cell]:
                 continue
-            if succ is self.steps:
-                succ = list(succ)
             for n in nbrs[cell]:
                 succ[n] = tuple((v, int(v != n)) for v in (n, *nbrs[n])
                                 if v == n or free[v] or v in entrances)
@@ -101,6 +107,14 @@ class _SpaceTravelGraph(TravelGraph):
     def __init__(self, instance: Instance, space: Space) -> None:
         super().__init__(instance)
         self._space = space
+        self._nearest: dict[Cell, Workstation] = {}
+
+    def nearest_workstation(self, pod: Cell) -> Workstation:
+        """The workstation with the shortest round trip from the pod (remembered per pod)."""
+        station = self._nearest.get(pod)
+        if station is None:
+            station = self._nearest[pod] = super().nearest_workstation(pod)
+        return station
 
     def distances_from(self, cell: Cell) -> np.ndarray:
         """Distance array ``[y, x]`` from a cell (same values as the grid's BFS)."""
@@ -242,20 +256,25 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
     moves: dict[int, int] = {start_key: 0}  # tie-break: fewest moves among earliest arrivals
     macro: dict[int, list[int]] = {}
     closed: set[int] = set()
-    # keys (f + ST, moves + h, -t): same order as f, then fewest moves (wait rather than wander)
-    heap = [(max(t0 + h[origin], not_before), h[origin], -t0, start_key)]
+    # keys (f + ST, moves + h, -t, node), packed into one integer (see _HeapCode): same order
+    # as f, then fewest moves (wait rather than wander), then latest, then lowest node
+    code = _HeapCode(nc, max_t)
+    heap = [code.pack(max(t0 + h[origin], not_before), h[origin], t0, origin)]
+    span, moves_span = code.span, code.moves_span
+    top = span - 1
 
     succ = space.successors(dest, origin)
     pop, push = heapq.heappop, heapq.heappush
     aisle_rule, max_expansions = limits.aisle_rule, limits.max_expansions
     expansions = 0
     while heap:
-        _, _, negt, key = pop(heap)
+        packed = pop(heap)
+        c = packed % nc
+        t = top - packed // nc % span
+        key = t * nc + c
         if key in closed:
             continue
         closed.add(key)
-        t = -negt
-        c = key - t * nc
         if c == dest and t >= not_before and _goal_ok(table, req, t):
             stats.expansions = expansions
             return LegPath(req, _reconstruct(parent, macro, key, nc), stats)
@@ -293,14 +312,15 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
                 if (aisle_rule and step and aisle[c] >= 0 and aisle[v] == aisle[c]
                         and _oncoming(timed, nc, other, c, v, t)):
                     _back_out(space, table, req, parent, moves, macro, heap, stats, key, other,
-                              h, not_before)
+                              h, not_before, code)
                 continue
             parent[nkey] = key
             moves[nkey] = n_moves
             if macro:
                 macro.pop(nkey, None)  # reached better by a plain step than by a back-out
             f = nt + hv
-            push(heap, (f if f > not_before else not_before, n_moves + hv, -nt, nkey))
+            f = f if f > not_before else not_before
+            push(heap, (((f * moves_span + n_moves + hv) * span + top - nt) * nc) + v)
     return None
 
 
@@ -341,15 +361,18 @@ def _descend(space: Space, table: ReservationTable, req: LegRequest, h: list[int
     c, t = origin, req.start
     cells = [c]
     while c != dest:
-        if aisle_rule:
-            for v in lane[c]:
-                if h[v] < 0 or not (free[v] or v in (dest, origin)):
-                    continue
-                other = _blocker(table, nc, me, c, v, t)
-                if other is not None and _oncoming(timed, nc, other, c, v, t):
-                    return None  # the A* would add a back-out node
         nt = t + 1
         base = nt * nc
+        if aisle_rule and lane[c]:
+            # an oncoming AGV (see _oncoming) is at ``c`` one or two seconds from now
+            soon, later = timed.get(base + c, me), timed.get(base + nc + c, me)
+            if soon != me or later != me:
+                for v in lane[c]:
+                    if h[v] < 0 or not (free[v] or v in (dest, origin)):
+                        continue
+                    other = _blocker(table, nc, me, c, v, t)
+                    if other is not None and _oncoming(timed, nc, other, c, v, t):
+                        return None  # the A* would add a back-out node
         closer = h[c] - 1
         for v in ascending[c]:
             if h[v] != closer or not (free[v] or v == dest):
@@ -369,6 +392,25 @@ def _descend(space: Space, table: ReservationTable, req: LegRequest, h: list[int
     return cells if _goal_ok(table, req, t) else None
 
 
+class _HeapCode:
+    """The A*'s priority ``(f, moves + h, -t, t * n_cells + cell)`` as one integer, same order.
+
+    ``t`` stays below ``span`` (a back-out node lies at most ``t - start + 1`` seconds after an
+    expanded node, and expanded nodes lie before ``max_t``), ``moves + h`` below ``moves_span``
+    and ``cell`` below ``n_cells``, so comparing codes compares the tuples.
+    """
+
+    def __init__(self, n_cells: int, max_t: int) -> None:
+        self.n_cells = n_cells
+        self.span = 2 * max_t + 4
+        self.moves_span = self.span + n_cells + 1
+
+    def pack(self, f: int, moves_h: int, t: int, cell: int) -> int:
+        """The code of a node ``(cell, t)`` with priority ``f`` and ``moves + h``."""
+        late = self.span - 1 - t
+        return ((f * self.moves_span + moves_h) * self.span + late) * self.n_cells + cell
+
+
 def _oncoming(timed: dict[int, int], nc: int, other: int, c: int, v: int, t: int) -> bool:
     """Is ``other`` (in the way at ``v``) heading towards ``c`` — a head-on meeting in the aisle?"""
     if timed.get(t * nc + v) == other and timed.get((t + 1) * nc + c) == other:
@@ -379,7 +421,7 @@ def _oncoming(timed: dict[int, int], nc: int, other: int, c: int, v: int, t: int
 def _back_out(space: Space, table: ReservationTable, req: LegRequest, parent: dict[int, int],
               moves: dict[int, int], macro: dict[int, list[int]], heap: list,
               stats: SearchStats, key: int,
-              oncoming: int, h: list[int], not_before: int) -> None:
+              oncoming: int, h: list[int], not_before: int, code: _HeapCode) -> None:
     """Algorithm 3: retreat along ``camefrom`` while ``oncoming`` pushes; add the back-out node."""
     nc, aisle, me = space.n_cells, space.aisle, req.agv
     t = key // nc
@@ -414,7 +456,7 @@ def _back_out(space: Space, table: ReservationTable, req: LegRequest, parent: di
     macro[node] = steps[:-1]
     stats.backouts += 1
     hv = h[node % nc]
-    heapq.heappush(heap, (max(when + hv, not_before), moves[node] + hv, -when, node))
+    heapq.heappush(heap, code.pack(max(when + hv, not_before), moves[node] + hv, when, node % nc))
 
 
 def _reconstruct(parent: dict[int, int], macro: dict[int, list[int]], key: int,
