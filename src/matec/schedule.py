@@ -499,6 +499,8 @@ def _check_service_cells(
     grid = instance.grid
     for t in range(len(route.positions)) if seconds is None else seconds:
         cell = route.positions[t]
+        if seconds is not None and cell in allowed.get(t, ()):
+            continue  # the common case, decided without looking up the cell's kind
         if not grid.contains(cell):
             continue
         kind = grid.kind(cell)
