@@ -29,6 +29,7 @@ from matec.scenario import Scenario
 from matec.schedule import AGVRoute, Event, Schedule
 
 WORKSTATION_CHOICES = ("nearest", "earliest")
+_SEARCH_STATS = ("searches", "expansions", "backouts", "deadlocks")
 EVENT_OF_LEG = {"to_pod": "lift", "to_station": "station", "back_to_pod": "release"}
 
 
@@ -287,12 +288,29 @@ class _Run:
         return seconds, rate * (moves - shortest)
 
     def _try_order(self, order: tuple[int, ...], start: dict[int, int],
-                   withdrawn: dict[int, _Planned]) -> tuple[OrderCost, list[_Planned]]:
-        """Route the involved legs in ``order`` (others' legs already withdrawn), then undo."""
+                   withdrawn: dict[int, _Planned],
+                   routed: dict[tuple[int, ...], tuple[_Planned | None, dict[str, int]]]
+                   | None = None) -> tuple[OrderCost, list[_Planned]]:
+        """Route the involved legs in ``order`` (others' legs already withdrawn), then undo.
+
+        ``routed`` remembers the route of the last leg of every order prefix tried in the same
+        conflict (the table is then the same, so is the route), with the search statistics it
+        added, which a repeat adds again.
+        """
         done: list[_Planned] = []
         energy, seconds = 0.0, 0
-        for m in order:
-            planned = self.route(m, len(self.legs[m]), start[m])
+        for i, m in enumerate(order):
+            prefix = order[: i + 1]
+            if routed is not None and prefix in routed:
+                planned, added = routed[prefix]
+                for name, value in added.items():
+                    self.stats[name] += value
+            else:
+                before = {name: self.stats[name] for name in _SEARCH_STATS}
+                planned = self.route(m, len(self.legs[m]), start[m])
+                if routed is not None:
+                    routed[prefix] = (planned, {name: self.stats[name] - before[name]
+                                                for name in _SEARCH_STATS})
             if planned is None:
                 break
             self._commit(planned)
@@ -313,15 +331,16 @@ class _Run:
         withdrawn = {b: self._withdraw(b) for b in others}
         starts = {b: withdrawn[b].path.start for b in others} | {a: start}
         tried: dict[tuple[int, ...], tuple[OrderCost, list[_Planned]]] = {}
+        routed: dict[tuple[int, ...], tuple[_Planned | None, dict[str, int]]] = {}
 
         def evaluate(order_ids: tuple[str, ...]) -> OrderCost:
             order = tuple(index[x] for x in order_ids)
             if order not in tried:
-                tried[order] = self._try_order(order, starts, withdrawn)
+                tried[order] = self._try_order(order, starts, withdrawn, routed)
             return tried[order][0]
 
         chosen = tuple(index[x] for x in self.rule(conflict, evaluate))
-        cost, plans = tried.get(chosen) or self._try_order(chosen, starts, withdrawn)
+        cost, plans = tried.get(chosen) or self._try_order(chosen, starts, withdrawn, routed)
         if not plans:  # the chosen order failed: keep the legs as they were
             for b in others:
                 self._commit(withdrawn[b])
