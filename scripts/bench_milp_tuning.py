@@ -28,7 +28,7 @@ from tqdm import tqdm
 from matec.instance import load_instance
 from matec.milp import levels as levels_module
 from matec.milp import solve as solve_module
-from matec.milp import solvers
+from matec.milp import solvers, staged
 from matec.milp.formulation import SolverSettings
 from matec.milp.solve import solve_scenario, solve_scenario_front
 from matec.relaxation.enumerate import enumerate_scenarios
@@ -56,6 +56,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "mdtsp": ({}, {"relaxation": "mdtsp"}),  # deadlines from MDTSP bounds (the former default)
     "pointcert": ({}, {}),  # front: certificate per point, no reuse (the former default)
     "noreuse": ({}, {}),  # front: certificate per zone, widened models solve every zone again
+    "merged": ({}, {}),  # swap rows merged with the arcs staying on an end cell
 }
 
 
@@ -64,6 +65,7 @@ def run_front(instance: Any, scenario: Scenario, name: str, limit: float) -> dic
     solvers.HIGHS_OPTIONS.clear()
     solve_module.ZONE_CERTIFICATE = name != "pointcert"
     solve_module.REUSE_ZONES = name not in ("pointcert", "noreuse")
+    staged.MERGED_SWAPS = name == "merged"
     start = time.perf_counter()
     results = solve_scenario_front(instance, scenario, settings=SolverSettings(time_limit=limit))
     wall = time.perf_counter() - start
@@ -89,6 +91,7 @@ def run(
     solvers.HIGHS_OPTIONS.clear()
     solvers.HIGHS_OPTIONS.update(options)
     levels_module.SHRINK_LATER_LEVELS = name != "noshrink"
+    staged.MERGED_SWAPS = name == "merged"
     settings = SolverSettings(**{"time_limit": limit, **overrides})
     start = time.perf_counter()
     result = solve_scenario(instance, scenario, settings=settings)

@@ -188,3 +188,33 @@ def test_any_workstation_may_serve_a_task():
 def result_scenario(instance: Instance) -> Scenario:
     """The scenario of the two-station case."""
     return Scenario.from_key(instance, "A1:K1|A2:-")
+
+
+def test_merged_swap_rows_hold_the_waits_and_every_valid_schedule(monkeypatch):
+    """Each swap row also holds the arcs staying on an end cell (a clique: they meet both
+    moves); the optimal schedule of the head-on corridor, and the plain rows' optimum, meet
+    every merged row."""
+    import numpy as np
+
+    from matec.milp import staged
+
+    instance = head_on()
+    scenario = Scenario.from_key(instance, "A1:K1|A2:K2")
+    monkeypatch.setattr(staged, "MERGED_SWAPS", True)
+    result = solve_scenario(instance, scenario, objective="G1")
+    monkeypatch.setattr(staged, "MERGED_SWAPS", False)
+    plain_optimum = solve_scenario(instance, scenario, objective="G1")
+    deadlines = {**result.proof["deadlines"]}
+    for agv, d in plain_optimum.proof["deadlines"].items():
+        deadlines[agv] = max(d, deadlines.get(agv, 0))
+    horizon = max(deadlines.values())
+    plain = staged.assemble(instance, scenario, horizon, deadlines, {})
+    monkeypatch.setattr(staged, "MERGED_SWAPS", True)
+    merged = staged.assemble(instance, scenario, horizon, deadlines, {})
+    assert len(merged.swap) == 2 * len(plain.swap) > 0
+    longer = sum(len(m) > len(p) for m, p in zip(merged.swap[::2], plain.swap, strict=True))
+    assert longer > 0
+    assert result.status == "optimal" and result.objectives.G1 == plain_optimum.objectives.G1
+    for schedule in (result.schedule, plain_optimum.schedule):
+        x = np.array(staged.encode(schedule, merged))
+        assert all(x[row].sum() <= 1 for row in merged.swap)

@@ -99,6 +99,37 @@ def _swaps(nets: list[AGVNetwork], offsets: list[int]) -> dict[tuple[Cell, Cell,
     return keep
 
 
+#: Swap rows strengthened by the arcs that stay on an end cell (see :func:`_swaps_with_stays`).
+#: Off: valid and tighter, but slower in scripts/bench_milp_tuning.py (models/staged.md).
+MERGED_SWAPS = False
+
+
+def _swaps_with_stays(
+    swaps: dict[tuple[Cell, Cell, int], list[int]],
+    occ: dict[tuple[Cell, int], dict[int, list[int]]],
+    nets: list[AGVNetwork],
+    offsets: list[int],
+) -> list[list[int]]:
+    """Per swap ``{u, v}`` at ``t`` and end cell ``c``: the two moves plus every arc that keeps an
+    AGV on ``c`` at ``t`` and ``t + 1`` (a wait, a dwell, a parked finish).
+
+    A clique: such an arc meets the move out of ``c`` at ``t`` and the move into ``c`` at
+    ``t + 1``, so it dominates the plain swap row.
+    """
+    waits: dict[tuple[Cell, int], list[int]] = defaultdict(list)
+    for net, off in zip(nets, offsets, strict=True):
+        for j, arc in enumerate(net.arcs):
+            if arc.kind == WAIT:
+                waits[(arc.cell, arc.t)].append(off + j)
+    rows = []
+    for (u, v, t), moves in swaps.items():
+        for cell in (u, v):
+            now = {i for ids in occ.get((cell, t), {}).values() for i in ids}
+            nxt = {i for ids in occ.get((cell, t + 1), {}).values() for i in ids}
+            rows.append(moves + sorted((now & nxt) | set(waits.get((cell, t), ()))))
+    return rows
+
+
 @dataclass
 class StagedRows:
     """The staged model as lists: AGV networks, column offsets and the constraint rows."""
@@ -166,7 +197,8 @@ def assemble(
             flow.append((cols, coefs, 1.0 if n == net.source else 0.0))
     occ = _occupancy(nets, offsets, horizon)
     vertex = [[i for ids in agvs.values() for i in ids] for agvs in occ.values() if len(agvs) > 1]
-    swap = list(_swaps(nets, offsets).values())
+    swaps = _swaps(nets, offsets)
+    swap = _swaps_with_stays(swaps, occ, nets, offsets) if MERGED_SWAPS else list(swaps.values())
     return StagedRows(scenario, nets, offsets, total, horizon, deadlines, flow, vertex, swap)
 
 
