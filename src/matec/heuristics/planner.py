@@ -29,6 +29,7 @@ from matec.scenario import Scenario
 from matec.schedule import AGVRoute, Event, Schedule
 
 WORKSTATION_CHOICES = ("nearest", "earliest")
+_SEARCH_STATS = ("searches", "expansions", "backouts", "deadlocks")
 EVENT_OF_LEG = {"to_pod": "lift", "to_station": "station", "back_to_pod": "release"}
 
 
@@ -192,20 +193,26 @@ class _Run:
     def _reserve(self, planned: _Planned) -> None:
         path, table = planned.path, self.table
         req, a = path.request, path.request.agv
-        for i, cell in enumerate(path.cells[1:], start=1):
-            table.reserve(cell, req.start + i, a)
-        for t in range(path.arrival + 1, path.end + 1):
-            table.reserve(req.dest, t, a)
+        timed, times_at, nc = table.timed, table.times_at, table.n_cells
+        cells = path.cells + [req.dest] * req.dwell
+        for t in range(req.start + 1, req.start + len(cells)):
+            cell = cells[t - req.start]
+            timed[t * nc + cell] = a
+            times_at[cell][t] = a
         table.unblock(req.origin, a)
         table.block(req.dest, path.end, a)
 
     def _unreserve(self, planned: _Planned) -> None:
         path, table = planned.path, self.table
         req, a = path.request, path.request.agv
-        for i, cell in enumerate(path.cells[1:], start=1):
-            table.release(cell, req.start + i, a)
-        for t in range(path.arrival + 1, path.end + 1):
-            table.release(req.dest, t, a)
+        timed, times_at, nc = table.timed, table.times_at, table.n_cells
+        cells = path.cells + [req.dest] * req.dwell
+        for t in range(req.start + 1, req.start + len(cells)):
+            cell = cells[t - req.start]
+            key = t * nc + cell
+            if timed.get(key) == a:
+                del timed[key]
+                del times_at[cell][t]
         table.unblock(req.dest, a)
         table.block(req.origin, req.start, a)
 
@@ -281,12 +288,29 @@ class _Run:
         return seconds, rate * (moves - shortest)
 
     def _try_order(self, order: tuple[int, ...], start: dict[int, int],
-                   withdrawn: dict[int, _Planned]) -> tuple[OrderCost, list[_Planned]]:
-        """Route the involved legs in ``order`` (others' legs already withdrawn), then undo."""
+                   withdrawn: dict[int, _Planned],
+                   routed: dict[tuple[int, ...], tuple[_Planned | None, dict[str, int]]]
+                   | None = None) -> tuple[OrderCost, list[_Planned]]:
+        """Route the involved legs in ``order`` (others' legs already withdrawn), then undo.
+
+        ``routed`` remembers the route of the last leg of every order prefix tried in the same
+        conflict (the table is then the same, so is the route), with the search statistics it
+        added, which a repeat adds again.
+        """
         done: list[_Planned] = []
         energy, seconds = 0.0, 0
-        for m in order:
-            planned = self.route(m, len(self.legs[m]), start[m])
+        for i, m in enumerate(order):
+            prefix = order[: i + 1]
+            if routed is not None and prefix in routed:
+                planned, added = routed[prefix]
+                for name, value in added.items():
+                    self.stats[name] += value
+            else:
+                before = {name: self.stats[name] for name in _SEARCH_STATS}
+                planned = self.route(m, len(self.legs[m]), start[m])
+                if routed is not None:
+                    routed[prefix] = (planned, {name: self.stats[name] - before[name]
+                                                for name in _SEARCH_STATS})
             if planned is None:
                 break
             self._commit(planned)
@@ -307,15 +331,16 @@ class _Run:
         withdrawn = {b: self._withdraw(b) for b in others}
         starts = {b: withdrawn[b].path.start for b in others} | {a: start}
         tried: dict[tuple[int, ...], tuple[OrderCost, list[_Planned]]] = {}
+        routed: dict[tuple[int, ...], tuple[_Planned | None, dict[str, int]]] = {}
 
         def evaluate(order_ids: tuple[str, ...]) -> OrderCost:
             order = tuple(index[x] for x in order_ids)
             if order not in tried:
-                tried[order] = self._try_order(order, starts, withdrawn)
+                tried[order] = self._try_order(order, starts, withdrawn, routed)
             return tried[order][0]
 
         chosen = tuple(index[x] for x in self.rule(conflict, evaluate))
-        cost, plans = tried.get(chosen) or self._try_order(chosen, starts, withdrawn)
+        cost, plans = tried.get(chosen) or self._try_order(chosen, starts, withdrawn, routed)
         if not plans:  # the chosen order failed: keep the legs as they were
             for b in others:
                 self._commit(withdrawn[b])
@@ -499,16 +524,16 @@ class _Run:
                           wasted_time, wasted_energy, dict(self.stats))
 
     def _agv_route(self, a: int) -> AGVRoute:
-        cell = self.space.cell
-        positions = [cell(self.depot[a])]
+        cell = self.space.cells
+        positions = [cell[self.depot[a]]]
         events: list[Event] = []
         for spec, planned in zip(self.specs[a], self.legs[a], strict=True):
             path = planned.path
-            positions += [cell(c) for c in path.cells[1:]]
+            positions += [cell[c] for c in path.cells[1:]]
             if spec.kind in EVENT_OF_LEG:
                 events.append(Event(path.arrival, EVENT_OF_LEG[spec.kind], spec.task_id,
                                     planned.station if spec.kind == "to_station" else None))
-            positions += [cell(path.request.dest)] * path.request.dwell
+            positions += [cell[path.request.dest]] * path.request.dwell
         return AGVRoute(self.ids[a], self.tasks[a], positions, events)
 
 
