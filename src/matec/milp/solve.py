@@ -240,7 +240,7 @@ def solve_scenario_front(
 
     Each returned result carries one non-dominated point with its validated schedule, sorted by
     the objectives. Its status is ``optimal`` when the set is proven complete at every horizon
-    (:func:`matec.milp.horizon.uncovered_agvs`), else ``time_limit``. A structurally infeasible
+    (:func:`matec.milp.zones.zone_uncovered_agvs`), else ``time_limit``. A structurally infeasible
     scenario gives one ``infeasible`` result.
     """
     names = check_names(objectives)
