@@ -54,7 +54,18 @@ class ReservationTable:
 
     def window_free(self, cell: int, t_from: int, t_to: int, me: int) -> bool:
         """True when ``cell`` is free for ``me`` at every second of ``t_from .. t_to``."""
-        return all(self.owner(cell, t, me) is None for t in range(t_from, t_to + 1))
+        if t_from > t_to:
+            return True
+        blocked_from = min((start for start, agv in self.blocks.get(cell, ()) if agv != me),
+                           default=None)
+        if blocked_from is not None and blocked_from <= t_to:
+            return False  # another AGV's block covers the window's end
+        timed, nc = self.timed, self.n_cells
+        for t in range(t_from, t_to + 1):
+            other = timed.get(t * nc + cell)
+            if other is not None and other != me:
+                return False
+        return True
 
     # ----- updates -----------------------------------------------------------------------------
     def reserve(self, cell: int, t: int, agv: int) -> None:
