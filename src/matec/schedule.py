@@ -313,11 +313,11 @@ def _xy(route: AGVRoute) -> np.ndarray | None:
     of moderate integers (then only the second-by-second checks judge them)."""
     try:
         xy = np.asarray(route.positions)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         return None
     if xy.ndim != 2 or xy.shape[1] != 2 or xy.dtype.kind not in "iu" or not len(xy):
         return None
-    if np.abs(xy).max() >= COORDINATE_LIMIT:
+    if not ((xy > -COORDINATE_LIMIT).all() and (xy < COORDINATE_LIMIT).all()):
         return None
     return xy.astype(np.int64)
 
