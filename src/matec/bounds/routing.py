@@ -90,17 +90,17 @@ class _Model:
                                np.zeros(m)])
         self.scale = max(1.0, float(np.abs(cost).max()))
         with _quiet_fd(True):
-            h = highspy.Highs()  # prints a banner on stdout the first time
-        h.setOptionValue("output_flag", False)
-        h.setOptionValue("threads", 1)
-        self.h, self.inf = h, highspy.kHighsInf
+            highs = highspy.Highs()  # prints a banner on stdout the first time
+        highs.setOptionValue("output_flag", False)
+        highs.setOptionValue("threads", 1)
+        self.h, self.inf = highs, highspy.kHighsInf
         self.allow_idle = allow_idle
         self.integral = False
         upper = np.ones(self.columns)
         if not allow_idle:
             upper[self.o] = 0.0
-        h.addVars(self.columns, np.zeros(self.columns), upper)
-        h.changeColsCost(self.columns, np.arange(self.columns, dtype=np.int32),
+        highs.addVars(self.columns, np.zeros(self.columns), upper)
+        highs.changeColsCost(self.columns, np.arange(self.columns, dtype=np.int32),
                          cost / self.scale)
         for k in range(n):  # one predecessor, one successor
             into = np.concatenate([self.s[:, k], self.z[np.arange(n) != k, k]])
@@ -249,7 +249,7 @@ def routing_bound(arcs: ArcCosts, *, time_weight: float = 1.0, energy_weight: fl
             paths, cycles = _pieces(model, x)
             foreign = [(i, tasks, j) for i, tasks, j in paths if i != j]
             if not cycles and not foreign:  # a scenario: its cost is an upper bound too
-                routes = [()] * model.m
+                routes: list[tuple[int, ...]] = [()] * model.m
                 for i, tasks, _ in paths:
                     routes[i] = tuple(tasks)
                 return _finish(best, _closed(best, primal, integral), rounds, cuts, started,
