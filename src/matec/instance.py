@@ -3,6 +3,9 @@
 The JSON format (``"format": "matec-instance/1"``) is documented in the README and published as a
 JSON Schema in ``instances/schema/``. :func:`load_instance` turns any problem with a file into one
 :class:`~matec.errors.MatecInputError` naming the field and the reason.
+
+One module on purpose (about 500 lines): the dataclasses, their bounds and the loader's checks
+are the file format's definition, read together with the JSON Schema.
 """
 
 from __future__ import annotations

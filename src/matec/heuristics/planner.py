@@ -11,6 +11,11 @@ the AGVs involved form a :class:`~matec.heuristics.priority.Conflict`; the prior
 order and the involved legs are re-planned in that order. Every committed step is checked against
 the table, so the schedule written is conflict-free by construction (and the tests run the
 validator on it). A leg without a route within the search limits ends the run with ``ok=False``.
+
+The run's state (queue, reservations, conflict resolution, the lift-late pass and the two deadlock
+recoveries) is still one class, :class:`_Run`, over about 450 lines; splitting the recoveries out
+as plug-ins like the priority rules is the next step, kept apart from the speed work that had to
+leave every schedule unchanged.
 """
 
 from __future__ import annotations
