@@ -23,7 +23,8 @@ from pathlib import Path
 from matec.instance import Instance, load_instance
 from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
-from matec.schedule import Schedule, ValidationReport, save_schedule, validate_schedule
+from matec.schedule import Schedule, save_schedule
+from matec.validator import ValidationReport, validate_schedule
 
 HERE = Path(__file__).resolve().parent
 INSTANCE = HERE / "swap-demo-9x3.json"

@@ -34,7 +34,7 @@ from matec.instance import Instance, load_instance
 from matec.objectives import OBJECTIVE_NAMES
 from matec.relaxation.routing import solve_relaxation
 from matec.scenario import Scenario
-from matec.schedule import validate_schedule
+from matec.validator import validate_schedule
 
 ROOT = Path(__file__).resolve().parents[1]
 SETS = [f"{n}t-{m}a" for n in (36, 72, 100) for m in (5, 8, 10)]

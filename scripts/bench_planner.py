@@ -26,7 +26,7 @@ from matec.instance import Instance, load_instance
 from matec.metrics import hypervolumes
 from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
-from matec.schedule import validate_schedule
+from matec.validator import validate_schedule
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ["paper-10x10-5t-3a"] + [f"paper-21x47-{t}t-{a}a" for a in (5, 8, 10)

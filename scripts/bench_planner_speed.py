@@ -2,7 +2,7 @@
 
 The evaluation NSGA-II and ALNS call per scenario (:class:`matec.assign.evaluators.
 PlannerEvaluator`: :func:`matec.heuristics.planner.plan`, then
-:func:`matec.schedule.validate_schedule`) is timed on the same seeded random scenarios in two
+:func:`matec.validator.validate_schedule`) is timed on the same seeded random scenarios in two
 source trees: ``--before`` (a git commit of this repository, exported with ``git archive`` into a
 temporary folder, or a path to a source tree) and this tree. Each round runs the workload once
 per tree in a fresh interpreter whose ``PYTHONPATH`` is that tree's ``src``, the order
@@ -43,7 +43,11 @@ from matec.assign.chromosome import random_sequences
 from matec.heuristics.planner import plan
 from matec.instance import load_instance
 from matec.scenario import Scenario
-from matec.schedule import schedule_to_dict, validate_schedule
+from matec.schedule import schedule_to_dict
+try:
+    from matec.validator import validate_schedule
+except ImportError:  # a tree from before the validator had its own module
+    from matec.schedule import validate_schedule
 
 instance = load_instance(sys.argv[1])
 n, seed = int(sys.argv[2]), int(sys.argv[3])

@@ -26,9 +26,9 @@ from matec.heuristics.planner import plan
 from matec.milp.formulation import SolverSettings
 from matec.milp.solve import solve_scenario
 from matec.outputs import make_folder
-from matec.schedule import validate_schedule
 from matec.search.generate import Profile, generate_case
 from matec.search.joint import SearchStatus, search_scenario
+from matec.validator import validate_schedule
 
 LEX = ("G1", "G3", "G2", "G4")
 PROVEN = ("optimal", "infeasible")

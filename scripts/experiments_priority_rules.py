@@ -34,7 +34,7 @@ from matec.instance import Instance, load_instance
 from matec.metrics import hypervolumes
 from matec.objectives import OBJECTIVE_NAMES
 from matec.scenario import Scenario
-from matec.schedule import validate_schedule
+from matec.validator import validate_schedule
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_INSTANCES = tuple(f"paper-21x47-{t}t-{v}a" for v in (5, 8, 10) for t in (36, 72, 100))

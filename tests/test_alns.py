@@ -110,7 +110,8 @@ class SequentialEvaluator:
 
     def __call__(self, scenario):
         from conftest import straight_route
-        from matec.schedule import Schedule, validate_schedule
+        from matec.schedule import Schedule
+        from matec.validator import validate_schedule
 
         routes, delay = [], 0
         for agv, tasks in scenario.items():
@@ -132,7 +133,8 @@ def test_front_files_hold_one_valid_schedule_per_point(tiny, tmp_path) -> None:
     import pandas as pd
 
     from matec.assign.evaluators import CachedEvaluator
-    from matec.schedule import load_schedule, validate_schedule
+    from matec.schedule import load_schedule
+    from matec.validator import validate_schedule
 
     result = run_alns(tiny, CachedEvaluator(SequentialEvaluator(tiny)), "60evals", seed=2)
     assert result.front
@@ -155,7 +157,8 @@ def test_cli_heuristic_prints_and_writes(reference, tmp_path, capsys) -> None:
 
     from conftest import INSTANCES
     from matec.cli import main
-    from matec.schedule import load_schedule, validate_schedule
+    from matec.schedule import load_schedule
+    from matec.validator import validate_schedule
 
     path = str(INSTANCES / "paper-10x10-5t-3a.json")
     code = main(["heuristic", path, "--algorithm", "alns", "--variant", "benchmark",

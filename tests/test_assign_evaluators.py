@@ -12,7 +12,7 @@ from matec.errors import MatecInputError
 from matec.pareto import nondominated_mask
 from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
-from matec.schedule import validate_schedule
+from matec.validator import validate_schedule
 
 KEY = "A1:K2,K5|A2:K1|A3:K3,K4"
 

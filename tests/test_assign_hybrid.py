@@ -17,7 +17,7 @@ from matec.relaxation.bounds import scenario_bound
 from matec.relaxation.enumerate import scenario_table
 from matec.relaxation.vectorised import RelaxationCosts
 from matec.scenario import Scenario
-from matec.schedule import validate_schedule
+from matec.validator import validate_schedule
 
 RUNS = {"nsga2": run_nsga2, "alns": run_alns}
 

@@ -18,7 +18,7 @@ from matec.heuristics.planner import plan
 from matec.instance import Instance, instance_from_dict, load_instance
 from matec.relaxation.capacity import StationCosts
 from matec.scenario import Scenario
-from matec.schedule import validate_schedule
+from matec.validator import validate_schedule
 
 G = ["G1", "G2", "G3", "G4"]
 

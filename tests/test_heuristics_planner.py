@@ -19,7 +19,8 @@ from matec.instance import AGV, Instance, Task, Workstation, load_instance
 from matec.relaxation.bounds import scenario_bound
 from matec.relaxation.enumerate import enumerate_scenarios
 from matec.scenario import Scenario
-from matec.schedule import compute_objectives, load_schedule, validate_schedule
+from matec.schedule import compute_objectives, load_schedule
+from matec.validator import validate_schedule
 
 PAPER_21X47 = sorted(INSTANCES.glob("paper-21x47-*.json"))
 

@@ -20,7 +20,7 @@ from matec.heuristics.priority import (
     get_rule,
 )
 from matec.relaxation.enumerate import enumerate_scenarios
-from matec.schedule import validate_schedule
+from matec.validator import validate_schedule
 
 CONFLICT = Conflict(("A3", "A1", "A2"), {"A3": 7, "A1": 9, "A2": 7}, {"A1": 0, "A2": 1, "A3": 2})
 

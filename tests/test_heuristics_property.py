@@ -15,7 +15,7 @@ from matec.heuristics.planner import PlannerOptions, plan
 from matec.instance import AGV, Instance, Parameters, Task, Workstation, load_instance
 from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
-from matec.schedule import validate_schedule
+from matec.validator import validate_schedule
 
 REFERENCE = load_instance(INSTANCES / "paper-10x10-5t-3a.json")
 

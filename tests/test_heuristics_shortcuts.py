@@ -12,7 +12,7 @@ from conftest import INSTANCES
 from matec.assign.chromosome import random_sequences
 from matec.instance import load_instance
 from matec.scenario import Scenario
-from matec.schedule import validate_schedule
+from matec.validator import validate_schedule
 
 
 def _scenarios(instance, count: int, seed: int) -> list[Scenario]:

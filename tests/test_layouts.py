@@ -17,7 +17,8 @@ from matec.errors import MatecInputError
 from matec.grid import CellKind
 from matec.instance import Parameters, instance_from_dict, instance_to_dict, load_instance
 from matec.layouts import Margins, ParallelAisleLayout, paper_layout, small_layout, spread_pods
-from matec.schedule import Schedule, validate_schedule
+from matec.schedule import Schedule
+from matec.validator import validate_schedule
 
 
 def _load_script():

@@ -20,7 +20,8 @@ from matec.maps import (
     read_map,
     read_movingai,
 )
-from matec.schedule import Schedule, validate_schedule
+from matec.schedule import Schedule
+from matec.validator import validate_schedule
 
 DATA = Path(__file__).parent / "data" / "maps"
 WAREHOUSE = SHARED_MAPS / "warehouse-20-40-10-2-1.map"

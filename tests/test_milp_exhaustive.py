@@ -22,7 +22,8 @@ from matec.grid import Cell, Grid
 from matec.instance import AGV, Instance, Parameters, Task, Workstation
 from matec.milp.solve import solve_scenario
 from matec.scenario import Scenario
-from matec.schedule import AGVRoute, Event, Schedule, validate_schedule
+from matec.schedule import AGVRoute, Event, Schedule
+from matec.validator import validate_schedule
 
 pytestmark = pytest.mark.solver
 

@@ -8,7 +8,7 @@ from matec.grid import Grid
 from matec.instance import AGV, Instance, Parameters, Task, Workstation
 from matec.milp.solve import solve_scenario, solve_scenario_front
 from matec.scenario import Scenario
-from matec.schedule import validate_schedule
+from matec.validator import validate_schedule
 
 pytestmark = pytest.mark.solver
 

@@ -11,7 +11,8 @@ from matec.milp.solve import solve_scenario
 from matec.milp.solvers import SolverSession
 from matec.relaxation.enumerate import enumerate_scenarios
 from matec.scenario import Scenario
-from matec.schedule import AGVRoute, Schedule, validate_schedule
+from matec.schedule import AGVRoute, Schedule
+from matec.validator import validate_schedule
 
 PAPER_LABELS = {"eq2_start", "eq3_lift_once", "eq4_return_once", "eq6_one_arc", "eq9_flow",
                 "eq11_station_dwell", "eq12_lift_dwell", "eq12_release_dwell",

@@ -13,7 +13,8 @@ from matec.milp import horizon as hz
 from matec.milp.formulation import SolverSettings
 from matec.milp.solve import solve_scenario
 from matec.scenario import Scenario
-from matec.schedule import load_schedule, validate_schedule
+from matec.schedule import load_schedule
+from matec.validator import validate_schedule
 
 pytestmark = pytest.mark.solver
 KEY = "A1:K3|A2:K1,K2"

@@ -17,7 +17,7 @@ from matec.milp.solve import solve_scenario
 from matec.milp.staged import build, build_matrix
 from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
-from matec.schedule import validate_schedule
+from matec.validator import validate_schedule
 
 
 def make(

@@ -10,8 +10,8 @@ from matec.milp.formulation import SolverSettings
 from matec.milp.horizon import HorizonBounds, containment_deadlines
 from matec.milp.solve import solve_scenario
 from matec.scenario import Scenario
-from matec.schedule import validate_schedule
 from matec.search import joint
+from matec.validator import validate_schedule
 
 pytestmark = pytest.mark.solver
 

@@ -200,7 +200,8 @@ def test_per_scenario_front_is_the_exact_front_of_the_whole_problem(tiny, tmp_pa
     from matec.refine.algorithm import solve_front
     from matec.refine.evaluation import milp_evaluate
     from matec.refine.store import ResultStore, config_of
-    from matec.schedule import schedule_from_dict, validate_schedule
+    from matec.schedule import schedule_from_dict
+    from matec.validator import validate_schedule
 
     settings = SolverSettings(time_limit=120)
     store = tmp_path / "r.sqlite"

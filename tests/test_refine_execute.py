@@ -122,7 +122,8 @@ def test_dask_cluster_gives_the_same_front(tiny, tiny_inline, method):
     thread-safe) solves the scenarios through a scheduler address and finds the in-process
     front, by bound-and-prune and by branch-and-bound; the schedules are valid."""
     distributed = pytest.importorskip("distributed")
-    from matec.schedule import schedule_from_dict, validate_schedule
+    from matec.schedule import schedule_from_dict
+    from matec.validator import validate_schedule
 
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                                   dashboard_address=None) as cluster:

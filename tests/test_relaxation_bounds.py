@@ -12,8 +12,9 @@ from matec.instance import Instance
 from matec.relaxation.bounds import agv_bound, scenario_bound
 from matec.relaxation.enumerate import enumerate_scenarios, scenario_table
 from matec.scenario import Scenario
-from matec.schedule import Schedule, validate_schedule
+from matec.schedule import Schedule
 from matec.travel import TravelGraph
+from matec.validator import validate_schedule
 
 # Tiny instance (x right, y down), movement over free cells plus the two leg ends:
 #   y0 ......      A1 depot (0,4), A2 depot (5,4), W1 (3,5)

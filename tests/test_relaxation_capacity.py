@@ -20,7 +20,7 @@ from matec.relaxation.capacity import (
 )
 from matec.relaxation.vectorised import encode
 from matec.scenario import Scenario
-from matec.schedule import validate_schedule
+from matec.validator import validate_schedule
 
 G = ["G1", "G2", "G3", "G4"]
 

@@ -23,7 +23,8 @@ from matec.render import (
     phase_labels,
 )
 from matec.replay import schedule_html
-from matec.schedule import Schedule, save_schedule, validate_schedule
+from matec.schedule import Schedule, save_schedule
+from matec.validator import validate_schedule
 
 REFERENCE_PLAN = {"A1": ("K1", "K2"), "A2": ("K3",), "A3": ("K4", "K5")}
 

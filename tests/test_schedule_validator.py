@@ -28,8 +28,8 @@ from matec.schedule import (
     save_schedule,
     schedule_from_dict,
     schedule_to_dict,
-    validate_schedule,
 )
+from matec.validator import validate_schedule
 
 
 def _base(tiny) -> Schedule:
@@ -453,7 +453,8 @@ def test_idle_agv_must_stay_parked(tiny):
     from dataclasses import replace
 
     from conftest import straight_route
-    from matec.schedule import AGVRoute, Schedule, validate_schedule
+    from matec.schedule import AGVRoute, Schedule
+    from matec.validator import validate_schedule
 
     instance = replace(tiny, parameters=replace(tiny.parameters, allow_idle_agvs=True))
     worker = straight_route(instance, "A1", ("K3", "K1", "K2"))

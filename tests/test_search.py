@@ -15,7 +15,7 @@ from matec.heuristics.fallback import plan_with_fallbacks
 from matec.heuristics.planner import plan
 from matec.instance import save_instance
 from matec.scenario import Scenario
-from matec.schedule import load_schedule, validate_schedule
+from matec.schedule import load_schedule
 from matec.search.generate import (
     Family,
     GeneratedCase,
@@ -26,6 +26,7 @@ from matec.search.generate import (
     workstation_crossing,
 )
 from matec.search.joint import SearchStatus, probe_scenario, search_scenario, state_bound
+from matec.validator import validate_schedule
 from test_milp_exhaustive import exhaustive_optimum, legs_of, local_options
 
 cases = st.randoms(use_true_random=False).map(generate_case)

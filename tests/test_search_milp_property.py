@@ -16,9 +16,9 @@ import pytest
 
 from matec.milp.formulation import SolverSettings
 from matec.milp.solve import solve_scenario
-from matec.schedule import validate_schedule
 from matec.search.generate import Profile, generate_case
 from matec.search.joint import SearchStatus, search_scenario
+from matec.validator import validate_schedule
 
 pytestmark = pytest.mark.solver
 

@@ -1,7 +1,8 @@
 """First checks of the shared vocabulary on the shipped instances."""
 
 from conftest import straight_route
-from matec.schedule import Schedule, validate_schedule
+from matec.schedule import Schedule
+from matec.validator import validate_schedule
 
 
 def test_shipped_instances_load(tiny, reference):

@@ -16,7 +16,8 @@ import pytest
 
 from matec.cli import main
 from matec.instance import load_instance
-from matec.schedule import load_schedule, validate_schedule
+from matec.schedule import load_schedule
+from matec.validator import validate_schedule
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "instances" / "tiny-6x6-3t-2a.json"

@@ -17,13 +17,8 @@ from matec.instance import (
 )
 from matec.objectives import Objectives
 from matec.scenario import Scenario
-from matec.schedule import (
-    Schedule,
-    ValidationReport,
-    load_schedule,
-    save_schedule,
-    validate_schedule,
-)
+from matec.schedule import Schedule, load_schedule, save_schedule
+from matec.validator import ValidationReport, validate_schedule
 
 __all__ = [
     "AGV",

@@ -30,7 +30,8 @@ from matec.render import (
     loaded_flags,
     phase_labels,
 )
-from matec.schedule import Schedule, validate_schedule
+from matec.schedule import Schedule
+from matec.validator import validate_schedule
 
 HTML_CELL = 32  # pixels per grid cell in the HTML replay
 HTML_ORIGIN = 20  # pixels left of / above the grid for the axis numbers

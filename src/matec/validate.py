@@ -327,7 +327,7 @@ def exact_front_affordable(instance: Instance) -> bool:
 
 def validated_points(instance: Instance, run: Any) -> np.ndarray:
     """G1..G4 of a heuristic front, each schedule validated and its objectives recomputed."""
-    from matec.schedule import validate_schedule
+    from matec.validator import validate_schedule
 
     rows = []
     for e in run.front:

@@ -169,7 +169,7 @@ def _lex(objectives: Objectives | None) -> tuple[float, ...]:
 def _validated(instance: Instance, scenario: Scenario, schedule: Schedule, message: str,
                status: str, relaxation: RelaxationEvaluator) -> Evaluation:
     """An evaluation of a schedule that passed the validator, objectives recomputed from it."""
-    from matec.schedule import validate_schedule
+    from matec.validator import validate_schedule
 
     report = validate_schedule(schedule, instance)
     if not report.ok:

@@ -43,7 +43,8 @@ def run(args: argparse.Namespace) -> int:
     from matec.heuristics.fallback import plan_with_fallbacks
     from matec.heuristics.planner import PlannerOptions
     from matec.outputs import check_file
-    from matec.schedule import save_schedule, validate_schedule
+    from matec.schedule import save_schedule
+    from matec.validator import validate_schedule
 
     instance = load_instance(args.instance)
     if args.out:

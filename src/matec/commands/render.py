@@ -28,7 +28,8 @@ def run(args: argparse.Namespace) -> int:
     from matec.outputs import PICTURE_SUFFIXES, check_file
     from matec.render import draw_schedule
     from matec.replay import write_schedule_html
-    from matec.schedule import load_schedule, validate_schedule
+    from matec.schedule import load_schedule
+    from matec.validator import validate_schedule
 
     if not args.png and not args.html:
         raise MatecUsageError("give --png PATH, --html PATH or both")

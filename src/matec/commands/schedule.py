@@ -7,7 +7,8 @@ import argparse
 from matec.display import safe
 from matec.errors import ExitCode, MatecInputError
 from matec.instance import load_instance
-from matec.schedule import load_schedule, validate_schedule
+from matec.schedule import load_schedule
+from matec.validator import validate_schedule
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -18,7 +18,8 @@ from matec.heuristics.priority import RULES
 from matec.instance import Instance
 from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
-from matec.schedule import Schedule, validate_schedule
+from matec.schedule import Schedule
+from matec.validator import validate_schedule
 
 #: slacks (s over each AGV's bound) of the prioritized-planning networks tried in turn
 PRIORITIZED_SLACKS = (8, 14, 24)

@@ -1,7 +1,7 @@
 """One place where a solver's schedule is validated and its objectives recomputed.
 
 Every schedule a MILP returns goes through :func:`check_schedule`: the project's validator
-(:func:`matec.schedule.validate_schedule`) must accept it, and the objectives it recomputes from
+(:func:`matec.validator.validate_schedule`) must accept it, and the objectives it recomputes from
 the positions must agree with the solver's values (when given). The checked schedule carries the
 *recomputed* objectives, never the solver's.
 """
@@ -14,7 +14,8 @@ from typing import Any
 from matec.instance import Instance
 from matec.milp import horizon as hz
 from matec.objectives import Objectives
-from matec.schedule import Schedule, validate_schedule
+from matec.schedule import Schedule
+from matec.validator import validate_schedule
 
 
 @dataclass(frozen=True)

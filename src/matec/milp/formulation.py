@@ -17,7 +17,7 @@ A formulation is a module ``matec.milp.<name>`` with a function::
   gives each AGV a latest finish time ``<= horizon`` (the solve layer passes the relaxation bound
   plus a slack); a formulation may ignore it, and then reports ``deadlines = {a: horizon}``.
 * **Completeness**: the feasible set of the model must be *exactly* the valid schedules (in the
-  sense of :func:`matec.schedule.validate_schedule`) of the scenario in which every AGV ``a``
+  sense of :func:`matec.validator.validate_schedule`) of the scenario in which every AGV ``a``
   finishes at or before ``BuiltModel.deadlines[a]`` — no more (every integer solution extracts to
   a valid schedule) and no less (every such schedule is a solution). The horizon certificates of
   the solve layer are only correct under this contract. Finished AGVs occupy their final cell until

@@ -33,7 +33,8 @@ from matec.objectives import Objectives
 from matec.relaxation.capacity import StationCosts
 from matec.relaxation.enumerate import enumerate_scenarios
 from matec.scenario import Scenario
-from matec.schedule import Schedule, validate_schedule
+from matec.schedule import Schedule
+from matec.validator import validate_schedule
 
 
 @dataclass

@@ -15,7 +15,8 @@ from matec.grid import Cell
 from matec.instance import Instance
 from matec.milp.network import FINISH, MOVE, AGVNetwork, Arc, build_network, idle_blocks
 from matec.scenario import Scenario
-from matec.schedule import AGVRoute, Event, Schedule, validate_schedule
+from matec.schedule import AGVRoute, Event, Schedule
+from matec.validator import validate_schedule
 
 
 class _Reservations:

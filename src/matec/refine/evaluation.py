@@ -110,7 +110,8 @@ def recheck(instance: Instance, evaluation: Evaluation) -> str | None:
     """
     from matec.errors import MatecInputError
     from matec.scenario import Scenario
-    from matec.schedule import schedule_from_dict, validate_schedule
+    from matec.schedule import schedule_from_dict
+    from matec.validator import validate_schedule
 
     try:
         scenario = Scenario.from_key(instance, evaluation.key)
@@ -144,7 +145,7 @@ def recheck(instance: Instance, evaluation: Evaluation) -> str | None:
 def _plannable(instance: Instance, scenario: Any) -> bool:
     """Does the heuristic planner find a schedule the validator accepts?"""
     from matec.heuristics.planner import plan
-    from matec.schedule import validate_schedule
+    from matec.validator import validate_schedule
 
     result = plan(instance, scenario)
     return bool(result.ok and result.schedule is not None

@@ -68,8 +68,9 @@ from matec.instance import Instance
 from matec.milp.network import idle_blocks
 from matec.objectives import Objectives
 from matec.scenario import Scenario
-from matec.schedule import AGVRoute, Event, Schedule, validate_schedule
+from matec.schedule import AGVRoute, Event, Schedule
 from matec.search.automaton import AGVAutomaton, build_automaton
+from matec.validator import validate_schedule
 
 DEFAULT_MAX_STATES = 2_000_000
 
