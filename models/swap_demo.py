@@ -42,8 +42,14 @@ class DemoResult:
     dropped: tuple[str, ...]
 
 
-def solve_without(instance: Instance, scenario: Scenario, dropped: Sequence[str] = (), *,
-                  formulation: str = "staged", horizon: int | None = None) -> DemoResult:
+def solve_without(
+    instance: Instance,
+    scenario: Scenario,
+    dropped: Sequence[str] = (),
+    *,
+    formulation: str = "staged",
+    horizon: int | None = None,
+) -> DemoResult:
     """Minimise G1 with the named constraint components deactivated; validate the result."""
     import pyomo.environ as pyo
 
@@ -63,8 +69,10 @@ def solve_without(instance: Instance, scenario: Scenario, dropped: Sequence[str]
     model.total_time = pyo.Objective(expr=pyo.quicksum(built.finish.values()), sense=pyo.minimize)
     outcome = SolverSession(model, SolverSettings()).solve()  # HiGHS via Pyomo, values loaded
     if outcome.status != "optimal":
-        raise SystemExit(f"no schedule: HiGHS says {outcome.status!r} ({outcome.message}) for "
-                         f"the time grid 0..{horizon}")
+        raise SystemExit(
+            f"no schedule: HiGHS says {outcome.status!r} ({outcome.message}) for "
+            f"the time grid 0..{horizon}"
+        )
     schedule = built.extract()
     report = validate_schedule(schedule, instance)
     schedule.objectives = report.objectives
@@ -77,11 +85,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--instance", type=Path, default=INSTANCE, help="instance file")
     parser.add_argument("--scenario", default=SCENARIO, help=f"scenario key (default {SCENARIO})")
     parser.add_argument("--formulation", choices=("staged", "paper"), default="staged")
-    parser.add_argument("--without", action="append", default=[], metavar="CONSTRAINT",
-                        help="deactivate this constraint component (repeatable), e.g. swap "
-                        "(staged) or eq18_swap (paper)")
-    parser.add_argument("--out", type=Path, default=Path("out") / "swap-demo",
-                        help="folder for schedule.json and replay.html")
+    parser.add_argument(
+        "--without",
+        action="append",
+        default=[],
+        metavar="CONSTRAINT",
+        help="deactivate this constraint component (repeatable), e.g. swap "
+        "(staged) or eq18_swap (paper)",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=Path("out") / "swap-demo",
+        help="folder for schedule.json and replay.html",
+    )
     args = parser.parse_args(argv)
     from matec.replay import write_schedule_html
 
@@ -89,8 +106,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     scenario = Scenario.from_key(instance, args.scenario)
     result = solve_without(instance, scenario, args.without, formulation=args.formulation)
     dropped = ", ".join(result.dropped) or "none"
-    print(f"{instance.name}, scenario {scenario.key}, {args.formulation} model, horizon "
-          f"{result.horizon}, constraints switched off: {dropped}")
+    print(
+        f"{instance.name}, scenario {scenario.key}, {args.formulation} model, horizon "
+        f"{result.horizon}, constraints switched off: {dropped}"
+    )
     print(result.report.summary())
     args.out.mkdir(parents=True, exist_ok=True)
     save_schedule(result.schedule, args.out / "schedule.json")

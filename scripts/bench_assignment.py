@@ -64,21 +64,29 @@ def algorithm_of(label: str) -> str:
     return label.rsplit("_", 1)[0]
 
 
-def run_seed(instance: Instance, labels: list[str], budget: Budget, seed: int,
-             evaluator_name: str, quiet: bool) -> dict[str, HeuristicResult]:
+def run_seed(
+    instance: Instance,
+    labels: list[str],
+    budget: Budget,
+    seed: int,
+    evaluator_name: str,
+    quiet: bool,
+) -> dict[str, HeuristicResult]:
     """Every chosen run once for one seed, each with a fresh evaluator (no shared cache, so a
     time budget buys every run the same work)."""
     results = {}
     for label in labels:
         algorithm, variant = RUNS[label]
         evaluator: CachedEvaluator = make_evaluator(evaluator_name, instance)
-        results[label] = algorithm(instance, evaluator, budget, seed=seed, variant=variant,
-                                   quiet=quiet)
+        results[label] = algorithm(
+            instance, evaluator, budget, seed=seed, variant=variant, quiet=quiet
+        )
     return results
 
 
-def gap_rows(instance: Instance, seed: int, results: dict[str, HeuristicResult],
-             bound_set: object | None) -> list[dict]:
+def gap_rows(
+    instance: Instance, seed: int, results: dict[str, HeuristicResult], bound_set: object | None
+) -> list[dict]:
     """One row per run: front size, best G1..G4, certified gaps, HV."""
     from matec.bounds import certified_gap
 
@@ -87,10 +95,18 @@ def gap_rows(instance: Instance, seed: int, results: dict[str, HeuristicResult],
     rows = []
     for label, result in results.items():
         points = fronts[label]
-        row = {"instance": instance.name, "T": len(instance.tasks), "V": len(instance.agvs),
-               "seed": seed, "run": label, "points": len(points), "HV": hv.get(label, 0.0),
-               "evaluations": result.evaluations, "distinct": result.distinct,
-               "seconds": round(result.seconds, 1)}
+        row = {
+            "instance": instance.name,
+            "T": len(instance.tasks),
+            "V": len(instance.agvs),
+            "seed": seed,
+            "run": label,
+            "points": len(points),
+            "HV": hv.get(label, 0.0),
+            "evaluations": result.evaluations,
+            "distinct": result.distinct,
+            "seconds": round(result.seconds, 1),
+        }
         for i, g in enumerate(("G1", "G2", "G3", "G4")):
             row[f"best_{g}"] = float(points[:, i].min()) if len(points) else np.nan
         if bound_set is not None and len(points):
@@ -100,8 +116,9 @@ def gap_rows(instance: Instance, seed: int, results: dict[str, HeuristicResult],
     return rows
 
 
-def hybrid_coverage_rows(instance: Instance, seed: int,
-                         results: dict[str, HeuristicResult]) -> list[dict]:
+def hybrid_coverage_rows(
+    instance: Instance, seed: int, results: dict[str, HeuristicResult]
+) -> list[dict]:
     """C(hybrid, paper variant) of the same algorithm and the reverse, per seed."""
     rows = []
     for label, result in results.items():
@@ -111,10 +128,16 @@ def hybrid_coverage_rows(instance: Instance, seed: int,
             if RUNS[other][1] is Variant.HYBRID or algorithm_of(other) != algorithm_of(label):
                 continue
             if len(paper.front) and len(result.front):
-                rows.append({"instance": instance.name, "seed": seed, "hybrid": label,
-                             "paper": other, "C_hybrid_paper": coverage(result.points(),
-                                                                        paper.points()),
-                             "C_paper_hybrid": coverage(paper.points(), result.points())})
+                rows.append(
+                    {
+                        "instance": instance.name,
+                        "seed": seed,
+                        "hybrid": label,
+                        "paper": other,
+                        "C_hybrid_paper": coverage(result.points(), paper.points()),
+                        "C_paper_hybrid": coverage(paper.points(), result.points()),
+                    }
+                )
     return rows
 
 
@@ -130,15 +153,20 @@ def gap_table(runs: pd.DataFrame) -> pd.DataFrame:
 def coverage_summary(cov: pd.DataFrame) -> pd.DataFrame:
     """Per instance and pair: median C(hybrid, paper), seeds with C = 1, median C(paper, hybrid)."""
     grouped = cov.groupby(["instance", "hybrid", "paper"])
-    return pd.DataFrame({
-        "median C(hybrid,paper)": grouped["C_hybrid_paper"].median().round(2),
-        "seeds C=1": grouped["C_hybrid_paper"].apply(lambda c: f"{int((c >= 1).sum())}/{len(c)}"),
-        "median C(paper,hybrid)": grouped["C_paper_hybrid"].median().round(2),
-    }).reset_index()
+    return pd.DataFrame(
+        {
+            "median C(hybrid,paper)": grouped["C_hybrid_paper"].median().round(2),
+            "seeds C=1": grouped["C_hybrid_paper"].apply(
+                lambda c: f"{int((c >= 1).sum())}/{len(c)}"
+            ),
+            "median C(paper,hybrid)": grouped["C_paper_hybrid"].median().round(2),
+        }
+    ).reset_index()
 
 
-def paper_tables(runs: pd.DataFrame, css: pd.DataFrame,
-                 labels: list[str]) -> tuple[pd.DataFrame, pd.DataFrame]:
+def paper_tables(
+    runs: pd.DataFrame, css: pd.DataFrame, labels: list[str]
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Mean HV (Table 2 layout) and mean C(row, column) (Table 3 layout)."""
     hv = runs.pivot_table(index=["T", "V"], columns="run", values="HV", aggfunc="mean")
     table2 = hv[labels].sort_index(level=["V", "T"]).round(3)
@@ -153,19 +181,24 @@ def load_bounds(instance: Instance, time_limit: float) -> object:
 
     started = time.perf_counter()
     bounds = lower_bound_set(instance, time_limit=time_limit)
-    shown = ", ".join(f"{g} {b.value:g} ({b.status})" for g, b in bounds.ideal.items()
-                      if g in ("G1", "G2"))
-    print(f"  {instance.name}: lower bounds {shown}, {time.perf_counter() - started:.0f} s",
-          flush=True)
+    shown = ", ".join(
+        f"{g} {b.value:g} ({b.status})" for g, b in bounds.ideal.items() if g in ("G1", "G2")
+    )
+    print(
+        f"  {instance.name}: lower bounds {shown}, {time.perf_counter() - started:.0f} s",
+        flush=True,
+    )
     return bounds
 
 
 def bench(args: argparse.Namespace) -> None:
     """The side-by-side benchmark on the chosen instances."""
     budget = Budget.parse(args.budget)
-    print(f"budget {budget} per run, seeds {args.seeds}, evaluator {args.evaluator}, runs "
-          f"{', '.join(args.runs)}, {len(args.instances)} instance(s); gaps against matec.bounds "
-          "(median over seeds); HV normalised per instance and seed over the runs' fronts")
+    print(
+        f"budget {budget} per run, seeds {args.seeds}, evaluator {args.evaluator}, runs "
+        f"{', '.join(args.runs)}, {len(args.instances)} instance(s); gaps against matec.bounds "
+        "(median over seeds); HV normalised per instance and seed over the runs' fronts"
+    )
     run_rows, cov_rows, css_parts = [], [], []
     started = time.perf_counter()
     for path in args.instances:
@@ -181,8 +214,11 @@ def bench(args: argparse.Namespace) -> None:
                 table.insert(0, "T", len(instance.tasks))
                 table.insert(0, "V", len(instance.agvs))
                 css_parts.append(table)
-            print(f"  {instance.name} seed {seed}: done, {time.perf_counter() - started:.0f} s "
-                  "so far", flush=True)
+            print(
+                f"  {instance.name} seed {seed}: done, {time.perf_counter() - started:.0f} s "
+                "so far",
+                flush=True,
+            )
     runs = pd.DataFrame(run_rows)
     with pd.option_context("display.width", 250, "display.max_columns", 40):
         if "gap_G1" in runs:
@@ -192,14 +228,15 @@ def bench(args: argparse.Namespace) -> None:
             print("\nC(hybrid, paper variant of the same algorithm)")
             print(coverage_summary(pd.DataFrame(cov_rows)).to_string(index=False))
         if css_parts:
-            table2, table3 = paper_tables(runs, pd.concat(css_parts, ignore_index=True),
-                                          args.runs)
+            table2, table3 = paper_tables(runs, pd.concat(css_parts, ignore_index=True), args.runs)
             print("\nTable 2 layout: mean HV (higher is better)")
             print(table2.to_string())
             print("\nTable 3 layout: mean CSS C(row, column)")
             print(table3.to_string(index=False))
-        print("\nmedian per run over all instances and seeds: "
-              f"{runs.groupby('run')[['points', 'evaluations', 'seconds']].median().to_dict()}")
+        print(
+            "\nmedian per run over all instances and seeds: "
+            f"{runs.groupby('run')[['points', 'evaluations', 'seconds']].median().to_dict()}"
+        )
     print(f"total {time.perf_counter() - started:.0f} s")
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
@@ -216,8 +253,9 @@ def exact_instances(subsets: list[str]) -> list[Instance]:
     for text in subsets:
         n_tasks, n_agvs = (int(v) for v in text.lower().split("x"))
         name = f"paper-21x47-{n_tasks}t-{n_agvs}a-s1"
-        instances.append(layout_instance(paper_layout(), name=name, n_tasks=n_tasks,
-                                         n_agvs=n_agvs, seed=1))
+        instances.append(
+            layout_instance(paper_layout(), name=name, n_tasks=n_tasks, n_agvs=n_agvs, seed=1)
+        )
     return instances
 
 
@@ -242,22 +280,35 @@ def exact_check(args: argparse.Namespace) -> None:
         started = time.perf_counter()
         front = exact_front(instance)
         exact = {tuple(float(v) for v in p) for p in front.points}
-        print(f"  {instance.name}: exact front {len(exact)} vectors "
-              f"({'proven' if front.proven else 'NOT proven'}), {time.perf_counter() - started:.0f}"
-              " s", flush=True)
+        print(
+            f"  {instance.name}: exact front {len(exact)} vectors "
+            f"({'proven' if front.proven else 'NOT proven'}), {time.perf_counter() - started:.0f}"
+            " s",
+            flush=True,
+        )
         for label in [r for r in args.runs if RUNS[r][1] is Variant.HYBRID]:
             algorithm, variant = RUNS[label]
             for seed in args.seeds:
                 evaluator = make_evaluator(args.evaluator, instance)
-                result = algorithm(instance, evaluator, budget, seed=seed, variant=variant,
-                                   quiet=True)
+                result = algorithm(
+                    instance, evaluator, budget, seed=seed, variant=variant, quiet=True
+                )
                 found = exact & {tuple(float(v) for v in p) for p in result.points()}
-                rows.append({"instance": instance.name, "run": label, "seed": seed,
-                             "exact_vectors": len(exact), "found": len(found),
-                             "exact_scenarios_evaluated": sum(k in evaluator.cache
-                                                              for k in set(front.keys)),
-                             "distinct_evaluations_to_all": first_complete(evaluator, exact),
-                             "evaluations": result.evaluations, "proven": front.proven})
+                rows.append(
+                    {
+                        "instance": instance.name,
+                        "run": label,
+                        "seed": seed,
+                        "exact_vectors": len(exact),
+                        "found": len(found),
+                        "exact_scenarios_evaluated": sum(
+                            k in evaluator.cache for k in set(front.keys)
+                        ),
+                        "distinct_evaluations_to_all": first_complete(evaluator, exact),
+                        "evaluations": result.evaluations,
+                        "proven": front.proven,
+                    }
+                )
     table = pd.DataFrame(rows)
     print(table.to_string(index=False))
     if args.out:
@@ -273,13 +324,25 @@ def main() -> None:
     parser.add_argument("--budget", default="120s", help="per run (default 120s)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     parser.add_argument("--evaluator", default="planner", choices=["relaxation", "planner"])
-    parser.add_argument("--bound-time-limit", type=float, default=30.0,
-                        help="time limit of the lower-bound solves per instance (default 30)")
+    parser.add_argument(
+        "--bound-time-limit",
+        type=float,
+        default=30.0,
+        help="time limit of the lower-bound solves per instance (default 30)",
+    )
     parser.add_argument("--no-bounds", action="store_true", help="skip the certified gaps")
-    parser.add_argument("--exact-check", action="store_true",
-                        help="hybrid runs against exact fronts instead (reference case + subsets)")
-    parser.add_argument("--subsets", nargs="*", default=["5x3", "6x3"], metavar="TxV",
-                        help="21x47 task subsets for --exact-check (default 5x3 6x3)")
+    parser.add_argument(
+        "--exact-check",
+        action="store_true",
+        help="hybrid runs against exact fronts instead (reference case + subsets)",
+    )
+    parser.add_argument(
+        "--subsets",
+        nargs="*",
+        default=["5x3", "6x3"],
+        metavar="TxV",
+        help="21x47 task subsets for --exact-check (default 5x3 6x3)",
+    )
     parser.add_argument("--out", type=Path, help="folder for the CSV files")
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args()

@@ -41,14 +41,16 @@ SETS = [f"{n}t-{m}a" for n in (36, 72, 100) for m in (5, 8, 10)]
 CSV = ROOT / "docs" / "data" / "bounds_bench.csv"
 DOC = ROOT / "docs" / "experiments.md"
 BEGIN, END = "<!-- bench_bounds:begin -->", "<!-- bench_bounds:end -->"
-ROUTING_RUNS = {"routing G1": {"G1": 1.0}, "routing G2": {"G2": 1.0},
-                "routing G1+30G2": {"G1": 1.0, "G2": 30.0}}
+ROUTING_RUNS = {
+    "routing G1": {"G1": 1.0},
+    "routing G2": {"G2": 1.0},
+    "routing G1+30G2": {"G1": 1.0, "G2": 30.0},
+}
 TARGETS = {"G1": 0.03, "G2": 0.10}
 HEURISTIC_BUDGET = "60evals"
 
 
-def candidate_scenarios(instance: Instance, witness: str, seconds: float
-                        ) -> dict[str, Scenario]:
+def candidate_scenarios(instance: Instance, witness: str, seconds: float) -> dict[str, Scenario]:
     """The scenarios whose plans give the best known values (module docstring)."""
     out = {}
     if witness:
@@ -58,11 +60,11 @@ def candidate_scenarios(instance: Instance, witness: str, seconds: float
     return out
 
 
-def validated(instance: Instance, scenario: Scenario, rule: str,
-              workstation: str) -> tuple[float, ...] | None:
+def validated(
+    instance: Instance, scenario: Scenario, rule: str, workstation: str
+) -> tuple[float, ...] | None:
     """G1..G4 recomputed by the validator from the planner's schedule (None if it fails)."""
-    result = plan(instance, scenario, rule=rule,
-                  options=PlannerOptions(workstation=workstation))
+    result = plan(instance, scenario, rule=rule, options=PlannerOptions(workstation=workstation))
     if not result.ok or result.schedule is None:
         return None
     report = validate_schedule(result.schedule, instance)
@@ -74,10 +76,13 @@ def heuristic_points(instance: Instance) -> list[tuple[str, tuple[float, ...]]]:
     from matec.assign import make_evaluator, run_nsga2
     from matec.validate import validated_points
 
-    run = run_nsga2(instance, make_evaluator("planner", instance), HEURISTIC_BUDGET, seed=1,
-                    variant="hybrid")
-    return [(f"nsga2-hybrid ({HEURISTIC_BUDGET})", tuple(float(v) for v in p))
-            for p in validated_points(instance, run)]
+    run = run_nsga2(
+        instance, make_evaluator("planner", instance), HEURISTIC_BUDGET, seed=1, variant="hybrid"
+    )
+    return [
+        (f"nsga2-hybrid ({HEURISTIC_BUDGET})", tuple(float(v) for v in p))
+        for p in validated_points(instance, run)
+    ]
 
 
 def bench_set(name: str, time_limit: float, routing_seconds: float) -> list[dict]:
@@ -99,12 +104,22 @@ def bench_set(name: str, time_limit: float, routing_seconds: float) -> list[dict
         bound = bounds.ideal[g]
         source, values = min(points, key=lambda p: p[1][i])
         best = values[i]
-        rows.append({"set": name, "tasks": len(instance.tasks), "agvs": len(instance.agvs),
-                     "objective": g, "bound": bound.value, "method": str(bound.method),
-                     "status": str(bound.status), "best_known": best, "best_source": source,
-                     "certified_gap": (best - bound.value) / bound.value,
-                     "bound_set_seconds": round(bound_seconds, 1),
-                     "bound_set_proven": bounds.proven})
+        rows.append(
+            {
+                "set": name,
+                "tasks": len(instance.tasks),
+                "agvs": len(instance.agvs),
+                "objective": g,
+                "bound": bound.value,
+                "method": str(bound.method),
+                "status": str(bound.status),
+                "best_known": best,
+                "best_source": source,
+                "certified_gap": (best - bound.value) / bound.value,
+                "bound_set_seconds": round(bound_seconds, 1),
+                "bound_set_proven": bounds.proven,
+            }
+        )
         if best < bound.value - 1e-6:
             raise SystemExit(f"{name}: validated {g} = {best} below the bound {bound.value}")
     return rows
@@ -112,15 +127,19 @@ def bench_set(name: str, time_limit: float, routing_seconds: float) -> list[dict
 
 def markdown(frame: pd.DataFrame) -> str:
     """The doc table: per set and objective, bound, best known, certified gap."""
-    lines = ["| set | objective | bound | how | best validated | from | certified gap | "
-             "bound set (s) |", "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| set | objective | bound | how | best validated | from | certified gap | bound set (s) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for row in frame.itertuples():
         target = TARGETS.get(row.objective)
         mark = "" if target is None else (" ✓" if row.certified_gap <= target else " ✗")
         how = row.method + ("" if row.status == "proven_optimum" else ", time limit")
-        lines.append(f"| {row.set} | {row.objective} | {row.bound:.6g} | {how} | "
-                     f"{row.best_known:.6g} | {row.best_source} | "
-                     f"{100 * row.certified_gap:.1f} %{mark} | {row.bound_set_seconds:g} |")
+        lines.append(
+            f"| {row.set} | {row.objective} | {row.bound:.6g} | {how} | "
+            f"{row.best_known:.6g} | {row.best_source} | "
+            f"{100 * row.certified_gap:.1f} %{mark} | {row.bound_set_seconds:g} |"
+        )
     lines += ["", summary(frame)]
     return "\n".join(lines) + "\n"
 
@@ -132,12 +151,16 @@ def summary(frame: pd.DataFrame) -> str:
     for g, target in TARGETS.items():
         rows = frame[frame["objective"] == g]
         met = int((rows["certified_gap"] <= target).sum())
-        parts.append(f"{g} within {100 * target:.0f} % on {met} of {len(rows)} sets (largest gap "
-                     f"{100 * rows['certified_gap'].max():.1f} %)")
+        parts.append(
+            f"{g} within {100 * target:.0f} % on {met} of {len(rows)} sets (largest gap "
+            f"{100 * rows['certified_gap'].max():.1f} %)"
+        )
     proven = int(sets["bound_set_proven"].sum())
-    return (f"Summary: {'; '.join(parts)}; the whole bound set in at most "
-            f"{sets['bound_set_seconds'].max():g} s per set, every relaxation proven optimal on "
-            f"{proven} of {len(sets)} sets.")
+    return (
+        f"Summary: {'; '.join(parts)}; the whole bound set in at most "
+        f"{sets['bound_set_seconds'].max():g} s per set, every relaxation proven optimal on "
+        f"{proven} of {len(sets)} sets."
+    )
 
 
 def write_doc(frame: pd.DataFrame, doc: Path = DOC) -> None:
@@ -153,15 +176,27 @@ def write_doc(frame: pd.DataFrame, doc: Path = DOC) -> None:
 def main() -> None:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--instances", default=",".join(SETS),
-                        help="comma-separated sets, e.g. 36t-5a,100t-10a (default all nine)")
-    parser.add_argument("--time-limit", type=float, default=40.0,
-                        help="seconds for the bound set's routing relaxation (default 40)")
-    parser.add_argument("--routing-seconds", type=float, default=10.0,
-                        help="OR-Tools time per routing run (default 10)")
+    parser.add_argument(
+        "--instances",
+        default=",".join(SETS),
+        help="comma-separated sets, e.g. 36t-5a,100t-10a (default all nine)",
+    )
+    parser.add_argument(
+        "--time-limit",
+        type=float,
+        default=40.0,
+        help="seconds for the bound set's routing relaxation (default 40)",
+    )
+    parser.add_argument(
+        "--routing-seconds",
+        type=float,
+        default=10.0,
+        help="OR-Tools time per routing run (default 10)",
+    )
     parser.add_argument("--csv", type=Path, default=CSV, help="the CSV to update")
-    parser.add_argument("--from-csv", action="store_true",
-                        help="only regenerate the doc table from the CSV")
+    parser.add_argument(
+        "--from-csv", action="store_true", help="only regenerate the doc table from the CSV"
+    )
     args = parser.parse_args()
     if not args.from_csv:
         names = [n.strip() for n in args.instances.split(",") if n.strip()]

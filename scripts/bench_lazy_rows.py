@@ -69,8 +69,13 @@ def main() -> None:
     instance = load_instance(args.instance)
     scenario = Scenario.from_key(instance, args.key)
     settings = SolverSettings()
-    search = DeadlineSearch(instance, scenario, "staged", settings,
-                            hz.HorizonBounds.of(instance, scenario, settings.relaxation))
+    search = DeadlineSearch(
+        instance,
+        scenario,
+        "staged",
+        settings,
+        hz.HorizonBounds.of(instance, scenario, settings.relaxation),
+    )
     quick_start(search)
     deadlines = search.full(initial_deadlines(search, {"G1": 1.0})[0])
     rows = staged.assemble(instance, scenario, max(deadlines.values()), deadlines, {})
@@ -97,14 +102,18 @@ def main() -> None:
         h.run()
         x = np.asarray(h.getSolution().col_value)
         violated = [i for i, r in enumerate(conflicts) if i not in added and x[r].sum() > 1.5]
-        print(f"lazy round {rounds}: {time.perf_counter() - began:.1f} s, bound G1 "
-              f"{h.getInfo().objective_function_value:g}, {len(violated)} rows violated")
+        print(
+            f"lazy round {rounds}: {time.perf_counter() - began:.1f} s, bound G1 "
+            f"{h.getInfo().objective_function_value:g}, {len(violated)} rows violated"
+        )
         if not violated:
             break
         added.update(violated)
         add_rows(h, [conflicts[i] for i in violated])
-    print(f"lazy: {time.perf_counter() - began:.1f} s after {rounds} rounds, "
-          f"{len(added)} of {len(conflicts)} conflict rows; full model {full:.1f} s")
+    print(
+        f"lazy: {time.perf_counter() - began:.1f} s after {rounds} rounds, "
+        f"{len(added)} of {len(conflicts)} conflict rows; full model {full:.1f} s"
+    )
 
 
 if __name__ == "__main__":

@@ -32,8 +32,9 @@ INSTANCES = ROOT / "instances"
 
 def _subset(n_tasks: int, n_agvs: int) -> Instance:
     big = load_instance(INSTANCES / "paper-21x47-36t-5a.json")
-    return dataclasses.replace(big, name=f"21x47-{n_tasks}t-{n_agvs}a",
-                               tasks=big.tasks[:n_tasks], agvs=big.agvs[:n_agvs])
+    return dataclasses.replace(
+        big, name=f"21x47-{n_tasks}t-{n_agvs}a", tasks=big.tasks[:n_tasks], agvs=big.agvs[:n_agvs]
+    )
 
 
 def table_rate(instance: Instance) -> tuple[int, float]:
@@ -71,17 +72,23 @@ def main() -> None:
     """Measure and print."""
     n, seconds = table_rate(_subset(8, 3))
     rate = n / seconds
-    print(f"MDTSP table, 8 tasks / 3 AGVs: {n:,} scenarios in {seconds:.1f} s = {rate:,.0f}/s; "
-          f"limit {ENUMERATION_LIMIT:,} scenarios = {ENUMERATION_LIMIT / rate:.1f} s")
+    print(
+        f"MDTSP table, 8 tasks / 3 AGVs: {n:,} scenarios in {seconds:.1f} s = {rate:,.0f}/s; "
+        f"limit {ENUMERATION_LIMIT:,} scenarios = {ENUMERATION_LIMIT / rate:.1f} s"
+    )
     for instance in (load_instance(INSTANCES / "paper-10x10-5t-3a.json"), _subset(5, 3)):
         combos, seconds = capacity_rate(instance)
         rate = combos / seconds
-        print(f"capacity bound, {instance.name}: {combos:,} combinations in {seconds:.1f} s = "
-              f"{rate:,.0f}/s; limit {CAPACITY_WORK_LIMIT:,} = {CAPACITY_WORK_LIMIT / rate:.0f} s")
-    side = int(MAX_GRID_CELLS ** 0.5)
+        print(
+            f"capacity bound, {instance.name}: {combos:,} combinations in {seconds:.1f} s = "
+            f"{rate:,.0f}/s; limit {CAPACITY_WORK_LIMIT:,} = {CAPACITY_WORK_LIMIT / rate:.0f} s"
+        )
+    side = int(MAX_GRID_CELLS**0.5)
     small, large = load_seconds(side // 2), load_seconds(side)
-    print(f"load an open grid: {(side // 2) ** 2:,} cells {small:.2f} s, {side**2:,} cells (the "
-          f"limit) {large:.2f} s, ratio {large / small:.1f} for 4x the cells")
+    print(
+        f"load an open grid: {(side // 2) ** 2:,} cells {small:.2f} s, {side**2:,} cells (the "
+        f"limit) {large:.2f} s, ratio {large / small:.1f} for 4x the cells"
+    )
 
 
 if __name__ == "__main__":

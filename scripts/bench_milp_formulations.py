@@ -32,24 +32,35 @@ from matec.milp.solvers import SolverSession
 from matec.relaxation.enumerate import enumerate_scenarios
 
 ROOT = Path(__file__).resolve().parents[1]
-VARIANTS = {"staged": ("staged", {}), "paper": ("paper", {}),
-            "paper-depot": ("paper", {"prune": "depot"}),
-            "paper-none": ("paper", {"prune": "none"})}
+VARIANTS = {
+    "staged": ("staged", {}),
+    "paper": ("paper", {}),
+    "paper-depot": ("paper", {"prune": "depot"}),
+    "paper-none": ("paper", {"prune": "none"}),
+}
 
 
-def run_variant(instance, scenario, name: str, deadlines: dict[str, int],
-                settings: SolverSettings) -> dict:
+def run_variant(
+    instance, scenario, name: str, deadlines: dict[str, int], settings: SolverSettings
+) -> dict:
     """Build and solve one variant for G1 at fixed deadlines; sizes, seconds, value."""
     formulation, options = VARIANTS[name]
     start = time.perf_counter()
-    built = get_builder(formulation)(instance, scenario, max(deadlines.values()),
-                                     deadlines=deadlines, **options)
+    built = get_builder(formulation)(
+        instance, scenario, max(deadlines.values()), deadlines=deadlines, **options
+    )
     terms = ObjectiveTerms(built)
     terms.set_objective({"G1": 1.0})
     build = time.perf_counter() - start
     outcome = SolverSession(built.model, settings).solve()
-    return {"variant": name, **model_size(built.model), "build_s": build,
-            "solve_s": outcome.seconds, "status": outcome.status, "G1": outcome.objective}
+    return {
+        "variant": name,
+        **model_size(built.model),
+        "build_s": build,
+        "solve_s": outcome.seconds,
+        "status": outcome.status,
+        "G1": outcome.objective,
+    }
 
 
 def main() -> None:
@@ -69,8 +80,9 @@ def main() -> None:
     names = [n for n in VARIANTS if args.full or n != "paper-none"]
     rows = []
     for scenario in tqdm(sample, desc="scenarios"):
-        certified = solve_scenario(instance, scenario, formulation="staged", objective="G1",
-                                   settings=settings)
+        certified = solve_scenario(
+            instance, scenario, formulation="staged", objective="G1", settings=settings
+        )
         deadlines = certified.proof["deadlines"]
         for name in names:
             row = run_variant(instance, scenario, name, deadlines, settings)
@@ -81,16 +93,23 @@ def main() -> None:
     pd.set_option("display.width", 200)
     print(table.round(3).to_string(index=False))
     wide = table.pivot(index="scenario", columns="variant", values=["total_s", "G1", "variables"])
-    ratios = pd.DataFrame({f"{n}/staged time": wide["total_s"][n] / wide["total_s"]["staged"]
-                           for n in names if n != "staged"})
+    ratios = pd.DataFrame(
+        {
+            f"{n}/staged time": wide["total_s"][n] / wide["total_s"]["staged"]
+            for n in names
+            if n != "staged"
+        }
+    )
     proven = table[table["status"] == "optimal"]
-    ratios["same optimum"] = [proven[proven["scenario"] == k]["G1"].round(6).nunique() == 1
-                              for k in wide.index]  # among the variants that proved theirs
+    ratios["same optimum"] = [
+        proven[proven["scenario"] == k]["G1"].round(6).nunique() == 1 for k in wide.index
+    ]  # among the variants that proved theirs
     ratios["proven"] = [int((proven["scenario"] == k).sum()) for k in wide.index]
     print("\nper scenario: build + solve time of each variant / staged")
     print(ratios.round(2).to_string())
-    summary = table.groupby("variant")[["variables", "constraints", "build_s", "solve_s",
-                                        "total_s"]].median()
+    summary = table.groupby("variant")[
+        ["variables", "constraints", "build_s", "solve_s", "total_s"]
+    ].median()
     print("\nmedians over the sample")
     print(summary.loc[names].round(3).to_string())
     median = ratios["paper/staged time"].median()

@@ -78,8 +78,9 @@ print(json.dumps(out))
 
 def export_commit(commit: str, into: Path) -> Path:
     """``src/`` of ``commit`` of this repository, unpacked under ``into``; returns the tree."""
-    archive = subprocess.run(["git", "-C", str(ROOT), "archive", commit, "src"],
-                             capture_output=True, check=True).stdout
+    archive = subprocess.run(
+        ["git", "-C", str(ROOT), "archive", commit, "src"], capture_output=True, check=True
+    ).stdout
     with tarfile.open(fileobj=BytesIO(archive)) as tar:
         tar.extractall(into, filter="data")
     return into
@@ -88,8 +89,12 @@ def export_commit(commit: str, into: Path) -> Path:
 def run_tree(tree: Path, instance: Path, n: int, seed: int) -> dict:
     """One run of the workload with ``tree/src`` first on the import path."""
     env = {**os.environ, "PYTHONPATH": str(tree.resolve() / "src")}
-    done = subprocess.run([sys.executable, "-c", WORKLOAD, str(instance), str(n), str(seed)],
-                          env=env, capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-c", WORKLOAD, str(instance), str(n), str(seed)],
+        env=env,
+        capture_output=True,
+        text=True,
+    )
     if done.returncode != 0:
         sys.exit(f"the workload failed in {tree}:\n{done.stderr[-2000:]}")
     return json.loads(done.stdout.strip().splitlines()[-1])
@@ -104,15 +109,20 @@ def bench_case(name: str, trees: dict[str, Path], args: argparse.Namespace) -> t
         for side in order:
             runs[side].append(run_tree(trees[side], instance, args.scenarios, args.seed))
             last = runs[side][-1]
-            print(f"{name} round {r + 1}/{args.rounds} {side}: plan {last['plan']:.2f} s, "
-                  f"validate {last['validate']:.2f} s", file=sys.stderr)
+            print(
+                f"{name} round {r + 1}/{args.rounds} {side}: plan {last['plan']:.2f} s, "
+                f"validate {last['validate']:.2f} s",
+                file=sys.stderr,
+            )
     row: dict = {"case": name, "scenarios": args.scenarios}
     for side in trees:
         for part in ("plan", "validate"):
-            row[f"{side}_{part}_s"] = statistics.median(
-                run[part] for run in runs[side]) / args.scenarios
-        row[f"{side}_eval_s"] = statistics.median(
-            run["plan"] + run["validate"] for run in runs[side]) / args.scenarios
+            row[f"{side}_{part}_s"] = (
+                statistics.median(run[part] for run in runs[side]) / args.scenarios
+            )
+        row[f"{side}_eval_s"] = (
+            statistics.median(run["plan"] + run["validate"] for run in runs[side]) / args.scenarios
+        )
     for part in ("plan", "validate", "eval"):
         row[f"{part} before/after"] = row[f"before_{part}_s"] / row[f"after_{part}_s"]
     same = all(run["runs"] == runs["before"][0]["runs"] for side in trees for run in runs[side])
@@ -126,16 +136,27 @@ def bench_case(name: str, trees: dict[str, Path], args: argparse.Namespace) -> t
 def main(argv: list[str] | None = None) -> None:
     """Parse the arguments, run both trees per instance, print and write the table."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--before", default=BASELINE,
-                        help="a commit of this repository, or a path to an older source tree")
+    parser.add_argument(
+        "--before",
+        default=BASELINE,
+        help="a commit of this repository, or a path to an older source tree",
+    )
     parser.add_argument("--after", type=Path, default=ROOT, help="the newer source tree")
     parser.add_argument("--cases", nargs="*", default=CASES, help="instance names (instances/)")
-    parser.add_argument("--scenarios", type=int, default=12,
-                        help="scenarios per instance (round robin + seeded random ones)")
+    parser.add_argument(
+        "--scenarios",
+        type=int,
+        default=12,
+        help="scenarios per instance (round robin + seeded random ones)",
+    )
     parser.add_argument("--seed", type=int, default=2026)
     parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--out", type=Path, default=ROOT / "out" / "bench_planner_speed",
-                        help="folder for planner_speed.csv")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=ROOT / "out" / "bench_planner_speed",
+        help="folder for planner_speed.csv",
+    )
     args = parser.parse_args(argv)
     if args.scenarios < 1 or args.rounds < 1:
         parser.error("--scenarios and --rounds must be at least 1")

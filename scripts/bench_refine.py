@@ -42,8 +42,9 @@ VARIANTS = (("algorithm1", "sum"), ("prune", "sum"), ("prune", "lex"))
 FINISHED = (ExitCode.OK, ExitCode.UNPROVEN)
 
 
-def bench_reference(workers: int, store: Path | None,
-                    relaxations: tuple[str, ...] = ("capacity", "mdtsp")) -> pd.DataFrame:
+def bench_reference(
+    workers: int, store: Path | None, relaxations: tuple[str, ...] = ("capacity", "mdtsp")
+) -> pd.DataFrame:
     """Each method x lower bound on the reference case: wall time, MILP solves needed, front.
 
     ``relaxations``: the bound tables compared side by side (``capacity``: ours, ``mdtsp``: the
@@ -63,22 +64,37 @@ def bench_reference(workers: int, store: Path | None,
         with tempfile.TemporaryDirectory() as tmp:
             started = time.perf_counter()
             bounds = bound_table(instance, relaxation)
-            result = solve_front(instance, method=method, order=order, workers=workers,
-                                 store=store or Path(tmp) / "r.sqlite", bounds=bounds,
-                                 stored_first=False)
+            result = solve_front(
+                instance,
+                method=method,
+                order=order,
+                workers=workers,
+                store=store or Path(tmp) / "r.sqlite",
+                bounds=bounds,
+                stored_first=False,
+            )
             wall = time.perf_counter() - started
         counts = result.counts()
         fronts[(relaxation, method, order)] = result.distinct_vectors
         solved = max(result.stats.solved, 1)
-        rows.append({"bounds": relaxation, "method": method,
-                     "order": order if method == "prune" else "-",
-                     "workers": workers, "wall_s": round(wall, 2),
-                     "milp_solves": counts["candidates_solved"], "new": counts["new_solves"],
-                     "reused": counts["reused"],
-                     "mean_solve_s": round(result.stats.solve_seconds / solved, 2),
-                     "p_init": counts["p_init"], "c_add": counts["c_add"],
-                     "front_points": counts["front_points"],
-                     "front_vectors": counts["front_vectors"], "exact": result.exact})
+        rows.append(
+            {
+                "bounds": relaxation,
+                "method": method,
+                "order": order if method == "prune" else "-",
+                "workers": workers,
+                "wall_s": round(wall, 2),
+                "milp_solves": counts["candidates_solved"],
+                "new": counts["new_solves"],
+                "reused": counts["reused"],
+                "mean_solve_s": round(result.stats.solve_seconds / solved, 2),
+                "p_init": counts["p_init"],
+                "c_add": counts["c_add"],
+                "front_points": counts["front_points"],
+                "front_vectors": counts["front_vectors"],
+                "exact": result.exact,
+            }
+        )
         print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
     table = pd.DataFrame(rows)
     base = fronts[runs[0]]
@@ -100,15 +116,32 @@ def layout_instance_file(n_tasks: int, n_agvs: int, seed: int, folder: Path) -> 
     return path
 
 
-def run_solve(path: Path, out: Path, method: str, workers: int, timeout: float,
-              fresh: bool) -> tuple[float, dict]:
+def run_solve(
+    path: Path, out: Path, method: str, workers: int, timeout: float, fresh: bool
+) -> tuple[float, dict]:
     """`matec solve` in a child process; (wall seconds, summary or {} when it did not finish)."""
-    command = [sys.executable, "-m", "matec.cli", "solve", str(path), "--method", method,
-               "--workers", str(workers), "--out", str(out), "--no-picture"]
+    command = [
+        sys.executable,
+        "-m",
+        "matec.cli",
+        "solve",
+        str(path),
+        "--method",
+        method,
+        "--workers",
+        str(workers),
+        "--out",
+        str(out),
+        "--no-picture",
+    ]
     started = time.perf_counter()
     try:
-        proc = subprocess.run([*command, *(["--fresh"] if fresh else [])], capture_output=True,
-                              text=True, timeout=max(timeout, 1.0))
+        proc = subprocess.run(
+            [*command, *(["--fresh"] if fresh else [])],
+            capture_output=True,
+            text=True,
+            timeout=max(timeout, 1.0),
+        )
     except subprocess.TimeoutExpired:
         return timeout, {}
     wall = time.perf_counter() - started
@@ -131,17 +164,37 @@ sys.exit(code)
 """
 
 
-def measured_solve(path: Path, out: Path, method: str, workers: int, timeout: float,
-                   options: tuple[str, ...] = ()) -> tuple[float, dict, dict]:
+def measured_solve(
+    path: Path, out: Path, method: str, workers: int, timeout: float, options: tuple[str, ...] = ()
+) -> tuple[float, dict, dict]:
     """`matec solve --fresh` in a child; (wall seconds, summary or {}, peak memory in MB)."""
     out.mkdir(parents=True, exist_ok=True)
     usage_file = out / "usage.json"
-    command = [sys.executable, "-c", MEASURED_SOLVE, "solve", str(path), "--method", method,
-               "--workers", str(workers), "--out", str(out), "--no-picture", "--fresh", *options]
+    command = [
+        sys.executable,
+        "-c",
+        MEASURED_SOLVE,
+        "solve",
+        str(path),
+        "--method",
+        method,
+        "--workers",
+        str(workers),
+        "--out",
+        str(out),
+        "--no-picture",
+        "--fresh",
+        *options,
+    ]
     started = time.perf_counter()
     try:
-        proc = subprocess.run(command, capture_output=True, text=True, timeout=max(timeout, 1.0),
-                              env={**os.environ, "MATEC_BENCH_USAGE": str(usage_file)})
+        proc = subprocess.run(
+            command,
+            capture_output=True,
+            text=True,
+            timeout=max(timeout, 1.0),
+            env={**os.environ, "MATEC_BENCH_USAGE": str(usage_file)},
+        )
     except subprocess.TimeoutExpired:
         return timeout, {}, {}
     wall = time.perf_counter() - started
@@ -158,8 +211,9 @@ def front_of(out: Path) -> set[tuple[float, ...]]:
     return set(map(tuple, front.to_numpy(float)))
 
 
-def bench_bnb(sizes: list[tuple[int, int]], cap: float, workers: int, seed: int, folder: Path,
-              prune_max: int) -> pd.DataFrame:
+def bench_bnb(
+    sizes: list[tuple[int, int]], cap: float, workers: int, seed: int, folder: Path, prune_max: int
+) -> pd.DataFrame:
     """Bound-and-prune and branch-and-bound side by side per size (same instance, from scratch)."""
     from matec.relaxation.enumerate import scenario_count
 
@@ -177,18 +231,28 @@ def bench_bnb(sizes: list[tuple[int, int]], cap: float, workers: int, seed: int,
             # bnb gets the cap as its time budget (then the running solves finish): it reports
             # its front and gap instead of being killed
             options = ("--time-budget", f"{cap:g}") if method == "bnb" else ()
-            wall, summary, usage = measured_solve(path, out, method, workers,
-                                                  cap + (600 if options else 0), options)
+            wall, summary, usage = measured_solve(
+                path, out, method, workers, cap + (600 if options else 0), options
+            )
             counts = summary.get("counts", {})
             runs[method] = out if summary else None
-            row.update({f"{method}_wall_s": round(wall, 1), f"{method}_exact":
-                        summary.get("exact", False), f"{method}_solves": counts.get("new_solves"),
-                        f"{method}_main_mb": round(usage.get("main_mb", 0)),
-                        f"{method}_workers_mb": round(usage.get("workers_mb", 0))})
+            row.update(
+                {
+                    f"{method}_wall_s": round(wall, 1),
+                    f"{method}_exact": summary.get("exact", False),
+                    f"{method}_solves": counts.get("new_solves"),
+                    f"{method}_main_mb": round(usage.get("main_mb", 0)),
+                    f"{method}_workers_mb": round(usage.get("workers_mb", 0)),
+                }
+            )
             if method == "bnb":
-                row.update({"bnb_nodes": counts.get("nodes_explored"),
-                            "bnb_peak_open": counts.get("peak_open"),
-                            "bnb_gap": summary.get("gap")})
+                row.update(
+                    {
+                        "bnb_nodes": counts.get("nodes_explored"),
+                        "bnb_peak_open": counts.get("peak_open"),
+                        "bnb_gap": summary.get("gap"),
+                    }
+                )
         if runs.get("prune") and runs.get("bnb"):
             row["same_front"] = front_of(runs["prune"]) == front_of(runs["bnb"])
             row["speedup"] = round(row["prune_wall_s"] / max(row["bnb_wall_s"], 1e-9), 2)
@@ -197,8 +261,9 @@ def bench_bnb(sizes: list[tuple[int, int]], cap: float, workers: int, seed: int,
     return pd.DataFrame(rows)
 
 
-def bench_layout(sizes: list[tuple[int, int]], cap: float, workers: int, seed: int,
-                 folder: Path, compare: bool) -> pd.DataFrame:
+def bench_layout(
+    sizes: list[tuple[int, int]], cap: float, workers: int, seed: int, folder: Path, compare: bool
+) -> pd.DataFrame:
     """Bound-and-prune per size under a time cap; optionally Algorithm 1's solve count too.
 
     Algorithm 1 runs on the same store after bound-and-prune (so it only solves what prune did
@@ -210,12 +275,20 @@ def bench_layout(sizes: list[tuple[int, int]], cap: float, workers: int, seed: i
         out = folder / path.stem
         wall, summary = run_solve(path, out, "prune", workers, cap, fresh=True)
         counts = summary.get("counts", {})
-        row = {"tasks": n_tasks, "agvs": n_agvs, "seed": seed,
-               "scenarios": counts.get("scenarios"), "prune_wall_s": round(wall, 1),
-               "finished": bool(summary), "exact": summary.get("exact", False),
-               "prune_solves": counts.get("new_solves"), "pruned": counts.get("pruned"),
-               "front_vectors": counts.get("front_vectors"), "algorithm1_solves": None,
-               "algorithm1_same_front": None}
+        row = {
+            "tasks": n_tasks,
+            "agvs": n_agvs,
+            "seed": seed,
+            "scenarios": counts.get("scenarios"),
+            "prune_wall_s": round(wall, 1),
+            "finished": bool(summary),
+            "exact": summary.get("exact", False),
+            "prune_solves": counts.get("new_solves"),
+            "pruned": counts.get("pruned"),
+            "front_vectors": counts.get("front_vectors"),
+            "algorithm1_solves": None,
+            "algorithm1_same_front": None,
+        }
         if summary and compare and cap - wall > 5:
             front = pd.read_csv(out / "front.csv")[["G1", "G2", "G3", "G4"]]
             a1_out = folder / f"{path.stem}-algorithm1"
@@ -225,8 +298,9 @@ def bench_layout(sizes: list[tuple[int, int]], cap: float, workers: int, seed: i
             if a1:
                 a1_front = pd.read_csv(a1_out / "front.csv")[["G1", "G2", "G3", "G4"]]
                 row["algorithm1_solves"] = a1["counts"]["candidates_solved"]
-                row["algorithm1_same_front"] = (
-                    set(map(tuple, a1_front.to_numpy())) == set(map(tuple, front.to_numpy())))
+                row["algorithm1_same_front"] = set(map(tuple, a1_front.to_numpy())) == set(
+                    map(tuple, front.to_numpy())
+                )
         rows.append(row)
         print(pd.DataFrame(rows[-1:]).to_string(index=False), flush=True)
         if not summary:
@@ -240,27 +314,44 @@ def main() -> int:
     parser.add_argument("--cap", type=float, default=600.0, help="seconds per layout size")
     parser.add_argument("--sizes", default="5x3,6x3,7x3,8x3", help="tasks x AGVs, comma-separated")
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--store", help="share a results store between the reference runs "
-                        "(counts stay exact; wall times then only count new solves)")
-    parser.add_argument("--relaxations", default="capacity,mdtsp",
-                        help="reference part: lower bounds side by side (capacity, mdtsp)")
+    parser.add_argument(
+        "--store",
+        help="share a results store between the reference runs "
+        "(counts stay exact; wall times then only count new solves)",
+    )
+    parser.add_argument(
+        "--relaxations",
+        default="capacity,mdtsp",
+        help="reference part: lower bounds side by side (capacity, mdtsp)",
+    )
     parser.add_argument("--skip-reference", action="store_true")
     parser.add_argument("--skip-layout", action="store_true")
     parser.add_argument("--skip-bnb", action="store_true")
-    parser.add_argument("--bnb-sizes", default="8x3,9x3",
-                        help="branch-and-bound vs bound-and-prune: tasks x AGVs, comma-separated")
-    parser.add_argument("--prune-max", type=int, default=2_000_000,
-                        help="bnb part: run bound-and-prune only up to this many scenarios")
-    parser.add_argument("--no-algorithm1", action="store_true",
-                        help="layout part: skip Algorithm 1's solve count")
+    parser.add_argument(
+        "--bnb-sizes",
+        default="8x3,9x3",
+        help="branch-and-bound vs bound-and-prune: tasks x AGVs, comma-separated",
+    )
+    parser.add_argument(
+        "--prune-max",
+        type=int,
+        default=2_000_000,
+        help="bnb part: run bound-and-prune only up to this many scenarios",
+    )
+    parser.add_argument(
+        "--no-algorithm1", action="store_true", help="layout part: skip Algorithm 1's solve count"
+    )
     parser.add_argument("--out", default=str(ROOT / "out" / "bench_refine"))
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     report: dict = {"workers": args.workers, "cpus": os.cpu_count()}
     if not args.skip_reference:
-        table = bench_reference(args.workers, Path(args.store) if args.store else None,
-                                tuple(args.relaxations.split(",")))
+        table = bench_reference(
+            args.workers,
+            Path(args.store) if args.store else None,
+            tuple(args.relaxations.split(",")),
+        )
         table.to_csv(out / "reference.csv", index=False)
         scope = "shared store " + args.store if args.store else "each from scratch"
         print(f"reference case (paper-10x10-5t-3a), {scope}:")
@@ -268,20 +359,24 @@ def main() -> int:
         for relaxation, part in table.groupby("bounds", sort=False):
             a1 = int(part["milp_solves"].iloc[0])
             best = int(part["milp_solves"].iloc[1:].min())
-            print(f"{relaxation} bounds: MILP solves Algorithm 1 {a1}, bound-and-prune {best} "
-                  f"({a1 / max(best, 1):.1f}x fewer), wall {part['wall_s'].min():.1f}-"
-                  f"{part['wall_s'].max():.1f} s")
+            print(
+                f"{relaxation} bounds: MILP solves Algorithm 1 {a1}, bound-and-prune {best} "
+                f"({a1 / max(best, 1):.1f}x fewer), wall {part['wall_s'].min():.1f}-"
+                f"{part['wall_s'].max():.1f} s"
+            )
         print()
         report["reference"] = table.to_dict(orient="records")
     if not args.skip_layout:
         sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
         print(f"21x47 layout, bound-and-prune, cap {args.cap:g} s per size:")
-        table = bench_layout(sizes, args.cap, args.workers, args.seed, out,
-                             not args.no_algorithm1)
+        table = bench_layout(sizes, args.cap, args.workers, args.seed, out, not args.no_algorithm1)
         table.to_csv(out / "layout.csv", index=False)
         done = table[table["finished"] & table["exact"]]
-        largest = (f"{int(done.iloc[-1]['tasks'])} tasks / {int(done.iloc[-1]['agvs'])} AGVs"
-                   if len(done) else "none")
+        largest = (
+            f"{int(done.iloc[-1]['tasks'])} tasks / {int(done.iloc[-1]['agvs'])} AGVs"
+            if len(done)
+            else "none"
+        )
         print(f"largest exact front within {args.cap:g} s: {largest}")
         report["layout"] = table.to_dict(orient="records")
         report["largest_exact"] = largest
@@ -292,8 +387,11 @@ def main() -> int:
         table.to_csv(out / "bnb.csv", index=False)
         print(table.to_string(index=False))
         done = table[table.get("bnb_exact", pd.Series(False, index=table.index)).astype(bool)]
-        largest = (f"{int(done.iloc[-1]['tasks'])} tasks / {int(done.iloc[-1]['agvs'])} AGVs"
-                   if len(done) else "none")
+        largest = (
+            f"{int(done.iloc[-1]['tasks'])} tasks / {int(done.iloc[-1]['agvs'])} AGVs"
+            if len(done)
+            else "none"
+        )
         print(f"largest exact front by branch-and-bound within {args.cap:g} s: {largest}")
         report["bnb"] = table.to_dict(orient="records")
         report["bnb_largest_exact"] = largest

@@ -51,7 +51,7 @@ def numpy_bounds(instance, costs: RelaxationCosts, count: int) -> tuple[np.ndarr
     start = time.perf_counter()
     for perms, comp, bounds in iter_bound_blocks(instance, costs=costs):
         g = bounds.objectives()
-        out[row:row + len(g)] = g
+        out[row : row + len(g)] = g
         where.append((row, perms, comp))
         row += len(g)
     seconds = time.perf_counter() - start
@@ -87,8 +87,9 @@ def python_loop(instance, sample: int, seed: int, count: int, where, costs):
     return rows, np.array(values, dtype=float), time.perf_counter() - start
 
 
-def enumeration_rate(instance, method: str, limit: int | None,
-                     model: str = "position") -> tuple[int, float]:
+def enumeration_rate(
+    instance, method: str, limit: int | None, model: str = "position"
+) -> tuple[int, float]:
     """Scenarios streamed by one enumerator in ``limit`` items (None: all) and the seconds."""
     start = time.perf_counter()
     stream = enumerate_scenarios(instance, method=method, cpsat_model=model)
@@ -108,23 +109,40 @@ def main() -> None:
     parser.add_argument("--agvs", type=int, default=3)
     parser.add_argument("--seed", type=int, default=1, help="task placement seed")
     parser.add_argument("--sample", type=int, default=20_000, help="rows for the Python loop")
-    parser.add_argument("--cpsat-count", type=int, default=100_000,
-                        help="scenarios to enumerate per enumerator (default 100000)")
+    parser.add_argument(
+        "--cpsat-count",
+        type=int,
+        default=100_000,
+        help="scenarios to enumerate per enumerator (default 100000)",
+    )
     parser.add_argument("--full-cpsat", action="store_true", help="enumerate every scenario")
-    parser.add_argument("--circuit-count", type=int, default=20_000,
-                        help="scenarios for the (slower) CP-SAT circuit model")
+    parser.add_argument(
+        "--circuit-count",
+        type=int,
+        default=20_000,
+        help="scenarios for the (slower) CP-SAT circuit model",
+    )
     parser.add_argument("--repeat", type=int, default=3, help="numpy runs (best is reported)")
     args = parser.parse_args()
 
-    instance = layout_instance(paper_layout(), name=f"bench-21x47-{args.tasks}t-{args.agvs}a",
-                               n_tasks=args.tasks, n_agvs=args.agvs, seed=args.seed)
+    instance = layout_instance(
+        paper_layout(),
+        name=f"bench-21x47-{args.tasks}t-{args.agvs}a",
+        n_tasks=args.tasks,
+        n_agvs=args.agvs,
+        seed=args.seed,
+    )
     count = count_for(instance)
-    print(f"{instance.name}: {instance.grid.width}x{instance.grid.height} grid, "
-          f"{args.tasks} tasks, {args.agvs} AGVs, {count:,} scenarios")
+    print(
+        f"{instance.name}: {instance.grid.width}x{instance.grid.height} grid, "
+        f"{args.tasks} tasks, {args.agvs} AGVs, {count:,} scenarios"
+    )
     start = time.perf_counter()
     costs = RelaxationCosts.from_instance(instance)
-    print(f"distance matrix ({args.tasks + args.agvs + len(instance.workstations)} key cells, "
-          f"BFS): {time.perf_counter() - start:.3f} s; peak RSS {peak_rss_mb():.0f} MB")
+    print(
+        f"distance matrix ({args.tasks + args.agvs + len(instance.workstations)} key cells, "
+        f"BFS): {time.perf_counter() - start:.3f} s; peak RSS {peak_rss_mb():.0f} MB"
+    )
 
     seen, streamed_front, stream_seconds = streaming_front(instance, costs)
     rss_stream = peak_rss_mb()
@@ -134,8 +152,9 @@ def main() -> None:
         values, where, seconds = numpy_bounds(instance, costs, count)
         best = min(best, seconds)
     rss_numpy = peak_rss_mb()
-    rows, loop_values, loop_seconds = python_loop(instance, args.sample, args.seed, count, where,
-                                                  costs)
+    rows, loop_values, loop_seconds = python_loop(
+        instance, args.sample, args.seed, count, where, costs
+    )
     assert np.array_equal(values[rows], loop_values), "numpy and scenario_bound disagree"
     numpy_rate, loop_rate = count / best, len(rows) / loop_seconds
 
@@ -159,29 +178,56 @@ def main() -> None:
 
     print()
     print(row("", "ours", "baseline", "ratio"))
-    print(row("bound evaluation [scen/s]", f"numpy {numpy_rate:,.0f}",
-              f"python loop {loop_rate:,.0f}", f"{numpy_rate / loop_rate:.0f}x"))
-    print(row("  time", f"{best:.3f} s (all {count:,})",
-              f"{loop_seconds:.3f} s ({len(rows):,})", ""))
+    print(
+        row(
+            "bound evaluation [scen/s]",
+            f"numpy {numpy_rate:,.0f}",
+            f"python loop {loop_rate:,.0f}",
+            f"{numpy_rate / loop_rate:.0f}x",
+        )
+    )
+    print(
+        row("  time", f"{best:.3f} s (all {count:,})", f"{loop_seconds:.3f} s ({len(rows):,})", "")
+    )
     print(row("  all rows by the baseline", f"{best:.3f} s", f"~{count / loop_rate:.1f} s", ""))
-    print(row("enumeration [scen/s]", f"cpsat {cp_n / cp_s:,.0f}", f"direct {dir_n / dir_s:,.0f}",
-              f"{(cp_n / cp_s) / (dir_n / dir_s):.2f}x"))
+    print(
+        row(
+            "enumeration [scen/s]",
+            f"cpsat {cp_n / cp_s:,.0f}",
+            f"direct {dir_n / dir_s:,.0f}",
+            f"{(cp_n / cp_s) / (dir_n / dir_s):.2f}x",
+        )
+    )
     print(row("  time", f"{cp_s:.2f} s ({cp_n:,})", f"{dir_s:.2f} s ({dir_n:,})", ""))
-    print(row("CP-SAT circuit model [scen/s]", f"circuit {circ_n / circ_s:,.0f}",
-              f"direct {dir_n / dir_s:,.0f}", f"{(circ_n / circ_s) / (dir_n / dir_s):.2f}x"))
+    print(
+        row(
+            "CP-SAT circuit model [scen/s]",
+            f"circuit {circ_n / circ_s:,.0f}",
+            f"direct {dir_n / dir_s:,.0f}",
+            f"{(circ_n / circ_s) / (dir_n / dir_s):.2f}x",
+        )
+    )
     print(row("  time", f"{circ_s:.2f} s ({circ_n:,})", "", ""))
     print()
-    print(f"numpy evaluation of all {count:,}: best of {args.repeat} = {best:.3f} s "
-          f"(target < 2 s: {'met' if best < 2 else 'NOT met'}); "
-          f"{len(rows):,} sampled rows equal scenario_bound exactly")
-    print(f"scenario_table with keys: {table_seconds:.2f} s; moocore front of all bounds: "
-          f"{int(mask.sum()):,} non-dominated rows in {front_seconds:.3f} s")
-    print(f"streaming front (running front only, nothing stored): {streamed_front} rows from "
-          f"{seen:,} in {stream_seconds:.2f} s, peak RSS {rss_stream:.0f} MB")
+    print(
+        f"numpy evaluation of all {count:,}: best of {args.repeat} = {best:.3f} s "
+        f"(target < 2 s: {'met' if best < 2 else 'NOT met'}); "
+        f"{len(rows):,} sampled rows equal scenario_bound exactly"
+    )
+    print(
+        f"scenario_table with keys: {table_seconds:.2f} s; moocore front of all bounds: "
+        f"{int(mask.sum()):,} non-dominated rows in {front_seconds:.3f} s"
+    )
+    print(
+        f"streaming front (running front only, nothing stored): {streamed_front} rows from "
+        f"{seen:,} in {stream_seconds:.2f} s, peak RSS {rss_stream:.0f} MB"
+    )
     result_mb = values.nbytes / 2**20
-    print(f"peak RSS: {rss_numpy:.0f} MB after numpy evaluation (incl. the {result_mb:.0f} MB "
-          f"result array), {rss_table:.0f} MB after the keyed table, {rss_cpsat:.0f} MB after "
-          "CP-SAT")
+    print(
+        f"peak RSS: {rss_numpy:.0f} MB after numpy evaluation (incl. the {result_mb:.0f} MB "
+        f"result array), {rss_table:.0f} MB after the keyed table, {rss_cpsat:.0f} MB after "
+        "CP-SAT"
+    )
 
 
 if __name__ == "__main__":

@@ -59,8 +59,13 @@ print(json.dumps(out))
 def run_tree(tree: Path, instance: Path, n: int, seed: int) -> dict:
     """One run of the workload with ``tree/src`` first on the import path."""
     env = {**os.environ, "PYTHONPATH": str(tree.resolve() / "src")}
-    done = subprocess.run([sys.executable, "-c", WORKLOAD, str(instance), str(n), str(seed)],
-                          env=env, capture_output=True, text=True, check=True)
+    done = subprocess.run(
+        [sys.executable, "-c", WORKLOAD, str(instance), str(n), str(seed)],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
@@ -69,8 +74,9 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--before", type=Path, required=True, help="the older source tree")
     parser.add_argument("--after", type=Path, default=ROOT, help="the newer source tree")
-    parser.add_argument("--instance", type=Path,
-                        default=ROOT / "instances" / "paper-10x10-5t-3a.json")
+    parser.add_argument(
+        "--instance", type=Path, default=ROOT / "instances" / "paper-10x10-5t-3a.json"
+    )
     parser.add_argument("--n", type=int, default=12, help="scenarios in the workload")
     parser.add_argument("--seed", type=int, default=7)
     parser.add_argument("--rounds", type=int, default=3)
@@ -81,14 +87,23 @@ def main(argv: list[str] | None = None) -> None:
         for side in order:
             tree = args.before if side == "before" else args.after
             runs[side].append(run_tree(tree, args.instance, args.n, args.seed))
-            print(f"round {r + 1}/{args.rounds} {side}: milp {runs[side][-1]['milp']:.2f} s, "
-                  f"plan {runs[side][-1]['plan']:.2f} s", file=sys.stderr)
+            print(
+                f"round {r + 1}/{args.rounds} {side}: milp {runs[side][-1]['milp']:.2f} s, "
+                f"plan {runs[side][-1]['plan']:.2f} s",
+                file=sys.stderr,
+            )
     rows = []
     for part in ("milp", "plan"):
         before = statistics.median(run[part] for run in runs["before"])
         after = statistics.median(run[part] for run in runs["after"])
-        rows.append({"part": part, "before_s": round(before, 3), "after_s": round(after, 3),
-                     "before/after": round(before / after, 2) if after else float("nan")})
+        rows.append(
+            {
+                "part": part,
+                "before_s": round(before, 3),
+                "after_s": round(after, 3),
+                "before/after": round(before / after, 2) if after else float("nan"),
+            }
+        )
     print(pd.DataFrame(rows).to_string(index=False))
     same = runs["before"][0]["optima"] == runs["after"][0]["optima"]
     print(f"same statuses and optima on all {args.n} scenarios: {same}")

@@ -34,44 +34,78 @@ LEX = ("G1", "G3", "G2", "G4")
 PROVEN = ("optimal", "infeasible")
 
 
-def bench_seed(seed: int, profile: Profile, formulations: list[str],
-               settings: SolverSettings) -> list[dict]:
+def bench_seed(
+    seed: int, profile: Profile, formulations: list[str], settings: SolverSettings
+) -> list[dict]:
     """One row per solver (search, each formulation, planner, planner with fallbacks)."""
     case = generate_case(seed, profile=profile)
     instance, scenario = case.instance, case.scenario
-    base = {"seed": seed, "family": case.family.value, "agvs": len(instance.agvs),
-            "tasks": len(instance.tasks), "energy_model": instance.parameters.energy_model,
-            "return_to_depot": instance.parameters.return_to_depot}
+    base = {
+        "seed": seed,
+        "family": case.family.value,
+        "agvs": len(instance.agvs),
+        "tasks": len(instance.tasks),
+        "energy_model": instance.parameters.energy_model,
+        "return_to_depot": instance.parameters.return_to_depot,
+    }
     exact = search_scenario(instance, scenario)
-    best = (tuple(getattr(exact.objectives, n) for n in LEX)
-            if exact.status == SearchStatus.OPTIMAL else None)
-    rows = [{**base, "solver": "search", "status": exact.status.value,
-             "seconds": exact.seconds, "states": exact.states, "agrees": True,
-             **(exact.objectives.as_dict() if exact.objectives else {})}]
+    best = (
+        tuple(getattr(exact.objectives, n) for n in LEX)
+        if exact.status == SearchStatus.OPTIMAL
+        else None
+    )
+    rows = [
+        {
+            **base,
+            "solver": "search",
+            "status": exact.status.value,
+            "seconds": exact.seconds,
+            "states": exact.states,
+            "agrees": True,
+            **(exact.objectives.as_dict() if exact.objectives else {}),
+        }
+    ]
     for formulation in formulations:
         result = solve_scenario(instance, scenario, formulation=formulation, settings=settings)
         seconds = result.stats.get("total_seconds", 0.0)
-        got = (tuple(getattr(result.objectives, n) for n in LEX)
-               if result.objectives is not None else None)
+        got = (
+            tuple(getattr(result.objectives, n) for n in LEX)
+            if result.objectives is not None
+            else None
+        )
         if result.status == "optimal":
             agrees = got == best
         elif result.status == "infeasible":
             agrees = exact.status == SearchStatus.INFEASIBLE
         else:
             agrees = got is None or (best is not None and got >= best)
-        rows.append({**base, "solver": formulation, "status": result.status,
-                     "seconds": seconds, "gap": result.gap, "agrees": agrees,
-                     **(result.objectives.as_dict() if result.objectives else {})})
+        rows.append(
+            {
+                **base,
+                "solver": formulation,
+                "status": result.status,
+                "seconds": seconds,
+                "gap": result.gap,
+                "agrees": agrees,
+                **(result.objectives.as_dict() if result.objectives else {}),
+            }
+        )
     for name, planner in (("plan", plan), ("plan+fallbacks", plan_with_fallbacks)):
         start = time.perf_counter()
         planned = planner(instance, scenario)
         seconds = time.perf_counter() - start
         valid = planned.ok and validate_schedule(planned.schedule, instance).ok
-        never_below = not valid or best is None or (
-            best[0] <= planned.schedule.objectives.G1)
-        rows.append({**base, "solver": name, "status": "feasible" if valid else "failed",
-                     "seconds": seconds, "agrees": never_below,
-                     "proven_infeasible": planned.proven_infeasible})
+        never_below = not valid or best is None or (best[0] <= planned.schedule.objectives.G1)
+        rows.append(
+            {
+                **base,
+                "solver": name,
+                "status": "feasible" if valid else "failed",
+                "seconds": seconds,
+                "agrees": never_below,
+                "proven_infeasible": planned.proven_infeasible,
+            }
+        )
     return rows
 
 
@@ -82,9 +116,13 @@ def summarise(table: pd.DataFrame, budget: float) -> pd.DataFrame:
     for solver, rows in table.groupby("solver", sort=False):
         exact = solver not in ("plan", "plan+fallbacks")
         proven = rows.status.isin(PROVEN) & (rows.seconds <= budget)
-        line = {"solver": solver, "scenarios": len(rows),
-                "median_s": rows.seconds.median(), "max_s": rows.seconds.max(),
-                "disagreements": int((~rows.agrees).sum())}
+        line = {
+            "solver": solver,
+            "scenarios": len(rows),
+            "median_s": rows.seconds.median(),
+            "max_s": rows.seconds.max(),
+            "disagreements": int((~rows.agrees).sum()),
+        }
         if exact:
             line["unproven_within_budget"] = int((~proven).sum())
             line["infeasible"] = int((rows.status == "infeasible").sum())
@@ -100,12 +138,18 @@ def main() -> None:
     parser.add_argument("--cases", type=int, default=150)
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--profile", choices=[p.value for p in Profile], default="hard")
-    parser.add_argument("--formulations", nargs="+", choices=("staged", "paper"),
-                        default=["staged"])
-    parser.add_argument("--time-limit", type=float, default=20.0,
-                        help="seconds per MILP solver call (default 20)")
-    parser.add_argument("--budget", type=float, default=60.0,
-                        help="a proven answer counts when it came within this many seconds")
+    parser.add_argument(
+        "--formulations", nargs="+", choices=("staged", "paper"), default=["staged"]
+    )
+    parser.add_argument(
+        "--time-limit", type=float, default=20.0, help="seconds per MILP solver call (default 20)"
+    )
+    parser.add_argument(
+        "--budget",
+        type=float,
+        default=60.0,
+        help="a proven answer counts when it came within this many seconds",
+    )
     parser.add_argument("--out", default="out/bench_search", help="output folder")
     args = parser.parse_args()
     folder = make_folder(args.out, "--out")
@@ -118,9 +162,11 @@ def main() -> None:
     table.to_csv(Path(folder) / "bench_search.csv", index=False)
     summary = summarise(table, args.budget)
     summary.to_csv(Path(folder) / "bench_search_summary.csv", index=False)
-    print(f"{args.cases} generated scenarios (profile {args.profile}, seeds {seeds.start}.."
-          f"{seeds.stop - 1}); MILP time limit {args.time_limit:g} s per solver call, proven "
-          f"answers counted within {args.budget:g} s")
+    print(
+        f"{args.cases} generated scenarios (profile {args.profile}, seeds {seeds.start}.."
+        f"{seeds.stop - 1}); MILP time limit {args.time_limit:g} s per solver call, proven "
+        f"answers counted within {args.budget:g} s"
+    )
     print(summary.to_string(index=False))
     print(f"rows: {Path(folder) / 'bench_search.csv'}")
 

@@ -41,13 +41,22 @@ DEFAULT_INSTANCES = tuple(f"paper-21x47-{t}t-{v}a" for v in (5, 8, 10) for t in 
 RULES = {"benchmark": "arrival", "proposed": "energy"}
 G = list(OBJECTIVE_NAMES)
 # The paper's Table (priority rules): (|T|, |V|) -> (benchmark HV, proposed HV); its own scale.
-PAPER = {(36, 5): (3.550, 3.556), (72, 5): (33.580, 33.640), (100, 5): (90.642, 90.778),
-         (36, 8): (0.786, 0.790), (72, 8): (10.000, 10.040), (100, 8): (31.788, 31.892),
-         (36, 10): (0.700, 0.702), (72, 10): (6.256, 6.276), (100, 10): (16.040, 16.122)}
+PAPER = {
+    (36, 5): (3.550, 3.556),
+    (72, 5): (33.580, 33.640),
+    (100, 5): (90.642, 90.778),
+    (36, 8): (0.786, 0.790),
+    (72, 8): (10.000, 10.040),
+    (100, 8): (31.788, 31.892),
+    (36, 10): (0.700, 0.702),
+    (72, 10): (6.256, 6.276),
+    (100, 10): (16.040, 16.122),
+}
 
 
 def markdown_table(frame: pd.DataFrame, digits: int = 4) -> str:
     """A pipe table of a data frame (numbers with ``digits`` significant digits)."""
+
     def cell(value: object) -> str:
         if isinstance(value, float | np.floating):
             return "-" if np.isnan(value) else f"{value:.{digits}g}"
@@ -87,31 +96,48 @@ def plan_row(instance: Instance, scenario: Scenario, rule: str) -> dict[str, obj
     started = time.perf_counter()
     result = plan(instance, scenario, rule=rule)
     seconds = time.perf_counter() - started
-    row: dict[str, object] = {"ok": False, **{g: np.nan for g in G}, "wasted_energy": np.nan,
-                              "seconds": seconds, "message": result.message[:120]}
+    row: dict[str, object] = {
+        "ok": False,
+        **{g: np.nan for g in G},
+        "wasted_energy": np.nan,
+        "seconds": seconds,
+        "message": result.message[:120],
+    }
     if result.ok and result.schedule is not None:
         report = validate_schedule(result.schedule, instance)
         if not report.ok:
             raise AssertionError(f"planner wrote an invalid schedule: {report.summary()[:300]}")
-        row.update(ok=True, **report.objectives.as_dict(),
-                   wasted_energy=float(sum(result.wasted_energy.values())))
+        row.update(
+            ok=True,
+            **report.objectives.as_dict(),
+            wasted_energy=float(sum(result.wasted_energy.values())),
+        )
     return row
 
 
 def run(paths: Sequence[Path], scenarios: int, seed: int, out: Path) -> pd.DataFrame:
     """Plan every drawn scenario of every instance with both rules; write and return runs.csv."""
     rows = []
-    bar = tqdm(total=len(paths) * scenarios, desc="priority rules", unit="scenario",
-               file=sys.stderr)
+    bar = tqdm(
+        total=len(paths) * scenarios, desc="priority rules", unit="scenario", file=sys.stderr
+    )
     for path in paths:
         instance = load_instance(path)
         rng = np.random.default_rng(seed)
         for index in range(scenarios):
             scenario = random_scenario(instance, rng)
             for rule_label, rule in RULES.items():
-                rows.append({"instance": instance.name, "tasks": len(instance.tasks),
-                             "agvs": len(instance.agvs), "scenario": index, "key": scenario.key,
-                             "rule": rule_label, **plan_row(instance, scenario, rule)})
+                rows.append(
+                    {
+                        "instance": instance.name,
+                        "tasks": len(instance.tasks),
+                        "agvs": len(instance.agvs),
+                        "scenario": index,
+                        "key": scenario.key,
+                        "rule": rule_label,
+                        **plan_row(instance, scenario, rule),
+                    }
+                )
             bar.update(1)
     bar.close()
     frame = pd.DataFrame(rows)
@@ -127,10 +153,14 @@ def summarise(runs: pd.DataFrame) -> pd.DataFrame:
         both = group.groupby("scenario")["ok"].transform("all")
         paired = group[both]
         points = {label: paired[paired["rule"] == label][G].to_numpy(float) for label in RULES}
-        hv = (hypervolumes(points) if len(paired) else {label: np.nan for label in RULES})
-        row: dict[str, object] = {"T": tasks, "V": agvs, "instance": name,
-                                  "scenarios": int(group["scenario"].nunique()),
-                                  "planned_by_both": int(paired["scenario"].nunique())}
+        hv = hypervolumes(points) if len(paired) else {label: np.nan for label in RULES}
+        row: dict[str, object] = {
+            "T": tasks,
+            "V": agvs,
+            "instance": name,
+            "scenarios": int(group["scenario"].nunique()),
+            "planned_by_both": int(paired["scenario"].nunique()),
+        }
         for label in RULES:
             mine = paired[paired["rule"] == label]
             row[f"HV_{label}"] = hv[label]
@@ -146,13 +176,23 @@ def summarise(runs: pd.DataFrame) -> pd.DataFrame:
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--instances", help="comma-separated instance names or paths "
-                        "(default: the nine paper-21x47 sets)")
-    parser.add_argument("--scenarios", type=int, default=50,
-                        help="random scenarios per instance (default 50, as in the paper)")
+    parser.add_argument(
+        "--instances",
+        help="comma-separated instance names or paths (default: the nine paper-21x47 sets)",
+    )
+    parser.add_argument(
+        "--scenarios",
+        type=int,
+        default=50,
+        help="random scenarios per instance (default 50, as in the paper)",
+    )
     parser.add_argument("--seed", type=int, default=1, help="seed of the scenario draws")
-    parser.add_argument("--out", type=Path, default=ROOT / "out" / "experiments" /
-                        "priority_rules", help="output folder")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=ROOT / "out" / "experiments" / "priority_rules",
+        help="output folder",
+    )
     args = parser.parse_args(argv)
     if args.scenarios < 1:
         parser.error("--scenarios must be at least 1")
@@ -160,9 +200,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     runs = run(select_instances(args.instances), args.scenarios, args.seed, args.out)
     table = summarise(pd.read_csv(args.out / "runs.csv"))
     table.to_csv(args.out / "table.csv", index=False)
-    header = (f"Priority rules: {args.scenarios} random scenarios per instance, seed {args.seed}, "
-              f"{time.perf_counter() - started:.0f} s wall. HV normalised per instance over both "
-              "rules (paper's HV: its own scale).\n\n")
+    header = (
+        f"Priority rules: {args.scenarios} random scenarios per instance, seed {args.seed}, "
+        f"{time.perf_counter() - started:.0f} s wall. HV normalised per instance over both "
+        "rules (paper's HV: its own scale).\n\n"
+    )
     (args.out / "table.md").write_text(header + markdown_table(table), encoding="utf-8")
     print(header + markdown_table(table))
     print(f"wrote runs.csv, table.csv, table.md to {args.out}/ ({len(runs)} plans)")

@@ -40,31 +40,44 @@ from matec.outputs import folder_name
 
 G = list(OBJECTIVE_NAMES)
 # Paper order of the columns: (label, algorithm, variant).
-ALGORITHMS = (("ALNS_benchmark", "alns", "benchmark"),
-              ("ALNS_improved", "alns", "improved"),
-              ("NSGA-II_benchmark", "nsga2", "benchmark"),
-              ("NSGA-II_improved", "nsga2", "improved"))
+ALGORITHMS = (
+    ("ALNS_benchmark", "alns", "benchmark"),
+    ("ALNS_improved", "alns", "improved"),
+    ("NSGA-II_benchmark", "nsga2", "benchmark"),
+    ("NSGA-II_improved", "nsga2", "improved"),
+)
 LABELS = [label for label, _, _ in ALGORITHMS]
 TASK_SEED = 2025
 # The paper's task-assignment HV table: (|T|, |V|) -> HV in the order of LABELS (its own scale).
-PAPER_HV = {(36, 5): (0.102, 0.106, 0.118, 0.117), (72, 5): (1.991, 2.939, 4.479, 5.073),
-            (100, 5): (5.128, 9.706, 9.740, 13.532), (36, 8): (0.195, 0.229, 0.331, 0.701),
-            (72, 8): (1.057, 1.448, 1.683, 1.862), (100, 8): (3.380, 5.084, 5.940, 6.720),
-            (36, 10): (0.430, 0.440, 0.550, 0.620), (72, 10): (8.704, 10.002, 12.484, 12.655),
-            (100, 10): (2.212, 3.016, 3.902, 4.226)}
+PAPER_HV = {
+    (36, 5): (0.102, 0.106, 0.118, 0.117),
+    (72, 5): (1.991, 2.939, 4.479, 5.073),
+    (100, 5): (5.128, 9.706, 9.740, 13.532),
+    (36, 8): (0.195, 0.229, 0.331, 0.701),
+    (72, 8): (1.057, 1.448, 1.683, 1.862),
+    (100, 8): (3.380, 5.084, 5.940, 6.720),
+    (36, 10): (0.430, 0.440, 0.550, 0.620),
+    (72, 10): (8.704, 10.002, 12.484, 12.655),
+    (100, 10): (2.212, 3.016, 3.902, 4.226),
+}
 
 _ = np.nan
 # The paper's CSS table: (|T|, |V|) -> rows C(row, .) in the order of LABELS (diagonal empty).
 PAPER_CSS = {
-    (36, 5): ((_, .85, .44, .70), (.92, _, .91, .83), (.80, .85, _, 1.0), (.80, .83, .86, _)),
-    (72, 5): ((_, .38, 0, 0), (1.0, _, 0, 0), (1.0, 1.0, _, .88), (1.0, 1.0, 1.0, _)),
-    (100, 5): ((_, .01, 0, 0), (1.0, _, .18, 0), (1.0, .93, _, .30), (1.0, 1.0, 1.0, _)),
-    (36, 8): ((_, .57, 0, 0), (1.0, _, 0, 0), (.75, .53, _, 0), (1.0, 1.0, 1.0, _)),
-    (72, 8): ((_, .63, 0, 0), (1.0, _, .07, .04), (1.0, .93, _, .91), (.99, 1.0, .98, _)),
-    (100, 8): ((_, .12, 0, 0), (1.0, _, .03, .02), (1.0, .93, _, .76), (1.0, 1.0, .98, _)),
-    (36, 10): ((_, .52, 0, 0), (1.0, _, .01, 0), (1.0, 1.0, _, .75), (1.0, 1.0, 1.0, _)),
-    (72, 10): ((_, .46, 0, 0), (1.0, _, 0, .04), (1.0, 1.0, _, .90), (1.0, 1.0, .98, _)),
-    (100, 10): ((_, .22, 0, 0), (1.0, _, 0, 0), (1.0, 1.0, _, .89), (1.0, 1.0, .98, _)),
+    (36, 5): (
+        (_, 0.85, 0.44, 0.70),
+        (0.92, _, 0.91, 0.83),
+        (0.80, 0.85, _, 1.0),
+        (0.80, 0.83, 0.86, _),
+    ),
+    (72, 5): ((_, 0.38, 0, 0), (1.0, _, 0, 0), (1.0, 1.0, _, 0.88), (1.0, 1.0, 1.0, _)),
+    (100, 5): ((_, 0.01, 0, 0), (1.0, _, 0.18, 0), (1.0, 0.93, _, 0.30), (1.0, 1.0, 1.0, _)),
+    (36, 8): ((_, 0.57, 0, 0), (1.0, _, 0, 0), (0.75, 0.53, _, 0), (1.0, 1.0, 1.0, _)),
+    (72, 8): ((_, 0.63, 0, 0), (1.0, _, 0.07, 0.04), (1.0, 0.93, _, 0.91), (0.99, 1.0, 0.98, _)),
+    (100, 8): ((_, 0.12, 0, 0), (1.0, _, 0.03, 0.02), (1.0, 0.93, _, 0.76), (1.0, 1.0, 0.98, _)),
+    (36, 10): ((_, 0.52, 0, 0), (1.0, _, 0.01, 0), (1.0, 1.0, _, 0.75), (1.0, 1.0, 1.0, _)),
+    (72, 10): ((_, 0.46, 0, 0), (1.0, _, 0, 0.04), (1.0, 1.0, _, 0.90), (1.0, 1.0, 0.98, _)),
+    (100, 10): ((_, 0.22, 0, 0), (1.0, _, 0, 0), (1.0, 1.0, _, 0.89), (1.0, 1.0, 0.98, _)),
 }
 
 
@@ -75,9 +88,17 @@ def combinations(path: Path, count: int) -> Iterator[tuple[int, Instance]]:
     base = load_instance(path)
     yield 1, base
     for c in range(2, count + 1):
-        yield c, layout_instance(paper_layout(), name=f"{base.name}-c{c}",
-                                 n_tasks=len(base.tasks), n_agvs=len(base.agvs),
-                                 seed=TASK_SEED + c - 1, parameters=base.parameters)
+        yield (
+            c,
+            layout_instance(
+                paper_layout(),
+                name=f"{base.name}-c{c}",
+                n_tasks=len(base.tasks),
+                n_agvs=len(base.agvs),
+                seed=TASK_SEED + c - 1,
+                parameters=base.parameters,
+            ),
+        )
 
 
 def front_file(out: Path, instance: str, seed: int, label: str) -> Path:
@@ -85,8 +106,9 @@ def front_file(out: Path, instance: str, seed: int, label: str) -> Path:
     return out / "fronts" / folder_name(instance) / f"seed{seed}" / f"{label}.csv"
 
 
-def run(paths: Sequence[Path], budget: str, seeds: Sequence[int], n_combinations: int,
-        out: Path) -> pd.DataFrame:
+def run(
+    paths: Sequence[Path], budget: str, seeds: Sequence[int], n_combinations: int, out: Path
+) -> pd.DataFrame:
     """Every algorithm on every (instance, combination, seed); write the fronts and runs.csv."""
     from matec.assign import make_evaluator, run_alns, run_nsga2
 
@@ -100,17 +122,28 @@ def run(paths: Sequence[Path], budget: str, seeds: Sequence[int], n_combinations
             for seed in seeds:
                 for label, algorithm, variant in ALGORITHMS:
                     evaluator = make_evaluator("planner", instance, rule="energy")
-                    result = runners[algorithm](instance, evaluator, budget, seed=seed,
-                                                variant=variant)
+                    result = runners[algorithm](
+                        instance, evaluator, budget, seed=seed, variant=variant
+                    )
                     target = front_file(out, instance.name, seed, label)
                     target.parent.mkdir(parents=True, exist_ok=True)
                     result.table().to_csv(target, index=False)
-                    rows.append({"set": base.name, "instance": instance.name,
-                                 "combination": combination, "tasks": len(instance.tasks),
-                                 "agvs": len(instance.agvs), "seed": seed, "algorithm": label,
-                                 "points": len(result.front), "evaluations": result.evaluations,
-                                 "distinct": result.distinct, "seconds": result.seconds,
-                                 "front_file": str(target.relative_to(out))})
+                    rows.append(
+                        {
+                            "set": base.name,
+                            "instance": instance.name,
+                            "combination": combination,
+                            "tasks": len(instance.tasks),
+                            "agvs": len(instance.agvs),
+                            "seed": seed,
+                            "algorithm": label,
+                            "points": len(result.front),
+                            "evaluations": result.evaluations,
+                            "distinct": result.distinct,
+                            "seconds": result.seconds,
+                            "front_file": str(target.relative_to(out)),
+                        }
+                    )
                     bar.update(1)
     bar.close()
     frame = pd.DataFrame(rows)
@@ -132,8 +165,13 @@ def summarise(out: Path) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame, pd.D
     for (name, seed), group in runs.groupby(["instance", "seed"], sort=False):
         fronts = read_fronts(out, group)
         first = group.iloc[0]
-        keys = {"set": first["set"], "instance": name, "tasks": first["tasks"],
-                "agvs": first["agvs"], "seed": seed}
+        keys = {
+            "set": first["set"],
+            "instance": name,
+            "tasks": first["tasks"],
+            "agvs": first["agvs"],
+            "seed": seed,
+        }
         present = {k: v for k, v in fronts.items() if len(v)}
         hv = hypervolumes(present) if present else {}
         hv_rows += [{**keys, "algorithm": label, "HV": hv.get(label, 0.0)} for label in LABELS]
@@ -143,60 +181,100 @@ def summarise(out: Path) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame, pd.D
                 value = np.nan if css is None else css.loc[row_label, col_label]
                 css_rows.append({**keys, "row": row_label, "column": col_label, "C": value})
     hv_runs, css_runs = pd.DataFrame(hv_rows), pd.DataFrame(css_rows)
-    hv_table = (hv_runs.groupby(["set", "tasks", "agvs", "algorithm"], sort=False)["HV"].mean()
-                .unstack("algorithm")[LABELS].reset_index())
+    hv_table = (
+        hv_runs.groupby(["set", "tasks", "agvs", "algorithm"], sort=False)["HV"]
+        .mean()
+        .unstack("algorithm")[LABELS]
+        .reset_index()
+    )
     hv_table.insert(0, "T", hv_table.pop("tasks"))
     hv_table.insert(1, "V", hv_table.pop("agvs"))
     for i, label in enumerate(LABELS):
-        hv_table[f"paper_{label}"] = [PAPER_HV.get((int(t), int(v)), (np.nan,) * 4)[i]
-                                      for t, v in zip(hv_table["T"], hv_table["V"], strict=True)]
-    css_table = (css_runs.groupby(["set", "agvs", "tasks", "row", "column"], sort=False)["C"]
-                 .mean().unstack("column")[LABELS].reset_index()
-                 .rename(columns={"agvs": "AGVs", "tasks": "Tasks", "row": "Algorithm"}))
+        hv_table[f"paper_{label}"] = [
+            PAPER_HV.get((int(t), int(v)), (np.nan,) * 4)[i]
+            for t, v in zip(hv_table["T"], hv_table["V"], strict=True)
+        ]
+    css_table = (
+        css_runs.groupby(["set", "agvs", "tasks", "row", "column"], sort=False)["C"]
+        .mean()
+        .unstack("column")[LABELS]
+        .reset_index()
+        .rename(columns={"agvs": "AGVs", "tasks": "Tasks", "row": "Algorithm"})
+    )
     for j, label in enumerate(LABELS):
         css_table[f"paper_{label}"] = [
-            PAPER_CSS[(int(t), int(v))][LABELS.index(row)][j] if (int(t), int(v)) in PAPER_CSS
+            PAPER_CSS[(int(t), int(v))][LABELS.index(row)][j]
+            if (int(t), int(v)) in PAPER_CSS
             else np.nan
-            for t, v, row in zip(css_table["Tasks"], css_table["AGVs"], css_table["Algorithm"],
-                                 strict=True)]
+            for t, v, row in zip(
+                css_table["Tasks"], css_table["AGVs"], css_table["Algorithm"], strict=True
+            )
+        ]
     return hv_runs, hv_table, css_runs, css_table
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--instances", help="comma-separated instance names or paths "
-                        "(default: the nine paper-21x47 sets)")
-    parser.add_argument("--budget", default="40evals",
-                        help="per run: evaluations (reproducible, e.g. 40evals) or wall time "
-                        "(e.g. 20s); paper: 20 minutes; default 40evals")
+    parser.add_argument(
+        "--instances",
+        help="comma-separated instance names or paths (default: the nine paper-21x47 sets)",
+    )
+    parser.add_argument(
+        "--budget",
+        default="40evals",
+        help="per run: evaluations (reproducible, e.g. 40evals) or wall time "
+        "(e.g. 20s); paper: 20 minutes; default 40evals",
+    )
     parser.add_argument("--seeds", type=int, default=1, help="seeds 1..N per combination")
-    parser.add_argument("--combinations", type=int, default=1,
-                        help="task sets per instance (paper: 30; default 1 = the shipped file)")
-    parser.add_argument("--out", type=Path, default=ROOT / "out" / "experiments" /
-                        "task_assignment", help="output folder")
+    parser.add_argument(
+        "--combinations",
+        type=int,
+        default=1,
+        help="task sets per instance (paper: 30; default 1 = the shipped file)",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=ROOT / "out" / "experiments" / "task_assignment",
+        help="output folder",
+    )
     args = parser.parse_args(argv)
     if args.seeds < 1 or args.combinations < 1:
         parser.error("--seeds and --combinations must be at least 1")
     started = time.perf_counter()
-    runs = run(select_instances(args.instances), args.budget, list(range(1, args.seeds + 1)),
-               args.combinations, args.out)
+    runs = run(
+        select_instances(args.instances),
+        args.budget,
+        list(range(1, args.seeds + 1)),
+        args.combinations,
+        args.out,
+    )
     hv_runs, hv_table, css_runs, css_table = summarise(args.out)
     hv_runs.to_csv(args.out / "hv_runs.csv", index=False)
     css_runs.to_csv(args.out / "css_runs.csv", index=False)
     hv_table.to_csv(args.out / "hv_table.csv", index=False)
     css_table.to_csv(args.out / "css_table.csv", index=False)
-    header = (f"Task assignment: budget {args.budget} per run, {args.seeds} seed(s), "
-              f"{args.combinations} task combination(s) per set, planner evaluator (energy rule), "
-              f"{time.perf_counter() - started:.0f} s wall for {len(runs)} runs.\n\n")
+    header = (
+        f"Task assignment: budget {args.budget} per run, {args.seeds} seed(s), "
+        f"{args.combinations} task combination(s) per set, planner evaluator (energy rule), "
+        f"{time.perf_counter() - started:.0f} s wall for {len(runs)} runs.\n\n"
+    )
     (args.out / "hv_table.md").write_text(header + markdown_table(hv_table), encoding="utf-8")
-    (args.out / "css_table.md").write_text(header + markdown_table(css_table, digits=2),
-                                           encoding="utf-8")
-    print(header + "HV (mean over seeds and combinations; normalised per run group):\n"
-          + markdown_table(hv_table) + "\nCSS C(row, column):\n"
-          + markdown_table(css_table, digits=2))
-    print(f"wrote runs.csv, hv_runs.csv, hv_table.*, css_runs.csv, css_table.* and fronts/ to "
-          f"{args.out}/")
+    (args.out / "css_table.md").write_text(
+        header + markdown_table(css_table, digits=2), encoding="utf-8"
+    )
+    print(
+        header
+        + "HV (mean over seeds and combinations; normalised per run group):\n"
+        + markdown_table(hv_table)
+        + "\nCSS C(row, column):\n"
+        + markdown_table(css_table, digits=2)
+    )
+    print(
+        f"wrote runs.csv, hv_runs.csv, hv_table.*, css_runs.csv, css_table.* and fronts/ to "
+        f"{args.out}/"
+    )
     return 0
 
 

@@ -43,21 +43,30 @@ def export(instance_path: Path, keys: list[str], slack: int, out_dir: Path) -> p
         bound = scenario_bound(instance, scenario)
         deadlines = {b.agv: b.time + slack for b in bound.agvs}
         for formulation in FORMULATIONS:
-            built = get_builder(formulation)(instance, scenario, max(deadlines.values()),
-                                             deadlines=deadlines)
+            built = get_builder(formulation)(
+                instance, scenario, max(deadlines.values()), deadlines=deadlines
+            )
             ObjectiveTerms(built).set_objective({"G1": 1.0})
             path = out_dir / f"{folder_name(instance.name)}_{formulation}_{slug(key)}.lp"
             export_model(built.model, path)
-            rows.append({"formulation": formulation, "scenario": key, "slack": slack,
-                         **model_size(built.model), "file": path.relative_to(ROOT).as_posix(),
-                         "kB": round(path.stat().st_size / 1024)})
+            rows.append(
+                {
+                    "formulation": formulation,
+                    "scenario": key,
+                    "slack": slack,
+                    **model_size(built.model),
+                    "file": path.relative_to(ROOT).as_posix(),
+                    "kB": round(path.stat().st_size / 1024),
+                }
+            )
     return pd.DataFrame(rows)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--instance", type=Path,
-                        default=ROOT / "instances" / "paper-10x10-5t-3a.json")
+    parser.add_argument(
+        "--instance", type=Path, default=ROOT / "instances" / "paper-10x10-5t-3a.json"
+    )
     parser.add_argument("--scenario", action="append", help="scenario key (repeatable)")
     parser.add_argument("--slack", type=int, default=2, help="deadline = bound + slack (s)")
     parser.add_argument("--out", type=Path, default=ROOT / "models")

@@ -39,9 +39,16 @@ def write_instances(out: Path, seed: int = SEED) -> list[Path]:
                 f"blocks of 2 x 7 pods, horizontal 1-wide aisles, 3 m cross-aisles, "
                 f"{len(layout.workstation_cells())} workstations 2 m below the nearest pods, "
                 f"{n_agvs} AGVs on the top depot line, {n_tasks} tasks spread over the blocks "
-                f"(seed {seed}; made by scripts/make_instances.py).")
-            inst = layout_instance(layout, name=name, n_tasks=n_tasks, n_agvs=n_agvs, seed=seed,
-                                   description=description)
+                f"(seed {seed}; made by scripts/make_instances.py)."
+            )
+            inst = layout_instance(
+                layout,
+                name=name,
+                n_tasks=n_tasks,
+                n_agvs=n_agvs,
+                seed=seed,
+                description=description,
+            )
             path = out / f"{name}.json"
             path.write_text(dumps_instance(inst), encoding="utf-8")
             paths.append(path)
@@ -52,10 +59,15 @@ def main() -> None:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     default_out = Path(__file__).resolve().parents[1] / "instances"
-    parser.add_argument("--out", type=Path, default=default_out,
-                        help="folder to write into (default: the repository's instances/)")
-    parser.add_argument("--seed", type=int, default=SEED,
-                        help="task-draw seed (default %(default)s)")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=default_out,
+        help="folder to write into (default: the repository's instances/)",
+    )
+    parser.add_argument(
+        "--seed", type=int, default=SEED, help="task-draw seed (default %(default)s)"
+    )
     args = parser.parse_args()
     for path in write_instances(args.out, args.seed):
         print(f"wrote {path}")

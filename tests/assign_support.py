@@ -26,11 +26,12 @@ def all_scenarios(instance: Instance) -> Iterator[Scenario]:
             continue
         for order in itertools.permutations(tasks):
             cuts = np.cumsum((0, *counts))
-            yield Scenario(agv_ids, tuple(order[cuts[i]:cuts[i + 1]] for i in range(n_agvs)))
+            yield Scenario(agv_ids, tuple(order[cuts[i] : cuts[i + 1]] for i in range(n_agvs)))
 
 
-def exact_front(instance: Instance,
-                evaluate: Callable[[Scenario], Objectives | None]) -> set[tuple[float, ...]]:
+def exact_front(
+    instance: Instance, evaluate: Callable[[Scenario], Objectives | None]
+) -> set[tuple[float, ...]]:
     """The non-dominated objective vectors over all scenarios (as a set of tuples)."""
     points = [o.as_tuple() for s in all_scenarios(instance) if (o := evaluate(s)) is not None]
     array = np.array(points, dtype=float)
@@ -51,5 +52,6 @@ def relaxation_front(instance: Instance) -> frozenset[tuple[float, ...]]:
     if key not in _FRONTS:
         travel = TravelGraph(instance)
         _FRONTS[key] = frozenset(
-            exact_front(instance, lambda s: scenario_bound(instance, s, travel).objectives))
+            exact_front(instance, lambda s: scenario_bound(instance, s, travel).objectives)
+        )
     return _FRONTS[key]

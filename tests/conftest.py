@@ -34,8 +34,9 @@ def walk(instance: Instance, start: Cell, goal: Cell) -> list[Cell]:
     return path[1:]
 
 
-def straight_route(instance: Instance, agv_id: str, tasks: tuple[str, ...],
-                   delay: int = 0) -> AGVRoute:
+def straight_route(
+    instance: Instance, agv_id: str, tasks: tuple[str, ...], delay: int = 0
+) -> AGVRoute:
     """Shortest-path route through the tasks (nearest-by-list workstation W1), no collision care.
 
     Test helper written independently of the solvers: ``delay`` seconds of waiting at the depot.
@@ -47,12 +48,15 @@ def straight_route(instance: Instance, agv_id: str, tasks: tuple[str, ...],
     station = instance.workstations[0]
     for task_id in tasks:
         pod = instance.task(task_id).pod
-        for kind, target, dwell in (("lift", pod, p.lift_time),
-                                    ("station", station.cell, p.station_time),
-                                    ("release", pod, p.release_time)):
+        for kind, target, dwell in (
+            ("lift", pod, p.lift_time),
+            ("station", station.cell, p.station_time),
+            ("release", pod, p.release_time),
+        ):
             positions += walk(instance, positions[-1], target)
-            events.append(Event(len(positions) - 1, kind, task_id,
-                                station.id if kind == "station" else None))
+            events.append(
+                Event(len(positions) - 1, kind, task_id, station.id if kind == "station" else None)
+            )
             positions += [target] * dwell
     if p.return_to_depot and tasks:
         positions += walk(instance, positions[-1], here)

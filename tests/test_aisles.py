@@ -10,8 +10,16 @@ def test_reference_aisles_numbered_without_gaps(reference):
     """On the 10 x 10 case the eight storage aisles are L1..L8, left to right, top then bottom."""
     storage = [a for a in find_aisles(reference.grid) if a.serves_pods]
     assert [a.label for a in storage] == [f"L{i}" for i in range(1, 9)]
-    assert [a.cells[0] for a in storage] == [(0, 1), (0, 5), (3, 1), (3, 5), (6, 1), (6, 5),
-                                             (9, 1), (9, 5)]
+    assert [a.cells[0] for a in storage] == [
+        (0, 1),
+        (0, 5),
+        (3, 1),
+        (3, 5),
+        (6, 1),
+        (6, 5),
+        (9, 1),
+        (9, 5),
+    ]
     assert all(a.direction == "vertical" and len(a.cells) == 3 for a in storage)
 
 
@@ -33,13 +41,15 @@ def test_every_reference_pod_is_labelled_by_an_adjacent_aisle(reference):
 
 def test_outer_aisle_open_on_one_side_is_an_aisle():
     """A lane along a wide block with open floor beyond still serves the block's pods."""
-    grid = Grid.from_rows([
-        ".....",
-        ".....",
-        "PPPP.",
-        "PPPP.",
-        ".....",
-    ])
+    grid = Grid.from_rows(
+        [
+            ".....",
+            ".....",
+            "PPPP.",
+            "PPPP.",
+            ".....",
+        ]
+    )
     labels = label_pods(grid)
     top = {labels[(x, 2)] for x in range(4)}
     bottom = {labels[(x, 3)] for x in range(4)}
@@ -56,13 +66,15 @@ def test_enclosed_flags_true_corridors(reference):
 
 def test_single_pod_is_served_from_its_sides():
     """A lone pod counts as a tall block: the 1-wide cells left and right of it serve it."""
-    grid = Grid.from_rows([
-        "#####",
-        "#...#",
-        "#.P.#",
-        "#...#",
-        "#####",
-    ])
+    grid = Grid.from_rows(
+        [
+            "#####",
+            "#...#",
+            "#.P.#",
+            "#...#",
+            "#####",
+        ]
+    )
     label = label_pods(grid)[(2, 2)]
     aisle = next(a for a in find_aisles(grid) if a.label == label)
     assert aisle.direction == "vertical" and (1, 2) in aisle.cells

@@ -20,8 +20,12 @@ def _evaluation(key: str, *values: float) -> Evaluation:
 def test_roulette_follows_the_weights() -> None:
     """Draw frequencies match weights 1:2:7; a zero weight is never drawn."""
     rng = np.random.default_rng(0)
-    draws = np.bincount([roulette(np.array([1.0, 2.0, 7.0, 0.0]), rng) for _ in range(5000)],
-                        minlength=4) / 5000
+    draws = (
+        np.bincount(
+            [roulette(np.array([1.0, 2.0, 7.0, 0.0]), rng) for _ in range(5000)], minlength=4
+        )
+        / 5000
+    )
     assert draws == pytest.approx([0.1, 0.2, 0.7, 0.0], abs=0.02)
     assert draws[3] == 0
 
@@ -33,7 +37,7 @@ def test_archive_keeps_only_non_dominated_points() -> None:
     assert archive.add(_evaluation("b", 4, 6, 5, 5))
     assert not archive.add(_evaluation("c", 6, 6, 6, 6))
     assert not archive.add(_evaluation("d", 5, 5, 5, 5))
-    assert archive.add(_evaluation("e", 4, 5, 5, 5))   # dominates a and b
+    assert archive.add(_evaluation("e", 4, 5, 5, 5))  # dominates a and b
     assert [e.key for e in archive.items()] == ["e"]
     assert not archive.add(Evaluation("f", (("f",),), None, (1.0,)))
 
@@ -54,7 +58,10 @@ def test_alns_benchmark_uses_only_random_operators(reference) -> None:
     """The benchmark variant has the three random operators; the improved one all six."""
     evaluator = make_evaluator("relaxation", reference)
     assert ALNS(reference, evaluator, variant="benchmark").names == [
-        "random_swap", "random_insertion", "random_arrangement"]
+        "random_swap",
+        "random_insertion",
+        "random_arrangement",
+    ]
     assert len(ALNS(reference, evaluator, variant="improved").names) == 6
 
 
@@ -63,8 +70,13 @@ def test_alns_finds_the_relaxation_front_of_the_reference_case(reference, varian
     """With the relaxation evaluator ALNS finds exactly the front of all 720 scenarios."""
     expected = relaxation_front(reference)
     for seed in (1, 2):
-        result = run_alns(reference, make_evaluator("relaxation", reference), "1500evals",
-                          seed=seed, variant=variant)
+        result = run_alns(
+            reference,
+            make_evaluator("relaxation", reference),
+            "1500evals",
+            seed=seed,
+            variant=variant,
+        )
         assert front_of(result.points()) == expected
         assert result.stats["restarts"] > 0 and result.evaluations == 1500
 
@@ -161,8 +173,23 @@ def test_cli_heuristic_prints_and_writes(reference, tmp_path, capsys) -> None:
     from matec.validator import validate_schedule
 
     path = str(INSTANCES / "paper-10x10-5t-3a.json")
-    code = main(["heuristic", path, "--algorithm", "alns", "--variant", "benchmark",
-                 "--budget", "200evals", "--seed", "3", "--quiet", "--out", str(tmp_path)])
+    code = main(
+        [
+            "heuristic",
+            path,
+            "--algorithm",
+            "alns",
+            "--variant",
+            "benchmark",
+            "--budget",
+            "200evals",
+            "--seed",
+            "3",
+            "--quiet",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     out = capsys.readouterr().out
     assert code == 0 and "alns (benchmark) with the planner evaluator" in out
     table = pd.read_csv(tmp_path / "front.csv")
@@ -170,8 +197,23 @@ def test_cli_heuristic_prints_and_writes(reference, tmp_path, capsys) -> None:
     for row in table.itertuples():
         report = validate_schedule(load_schedule(tmp_path / row.schedule), reference)
         assert report.ok and report.objectives.G1 == row.G1
-    code = main(["heuristic", path, "--algorithm", "alns", "--variant", "benchmark",
-                 "--evaluator", "relaxation", "--budget", "800evals", "--seed", "3", "--quiet"])
+    code = main(
+        [
+            "heuristic",
+            path,
+            "--algorithm",
+            "alns",
+            "--variant",
+            "benchmark",
+            "--evaluator",
+            "relaxation",
+            "--budget",
+            "800evals",
+            "--seed",
+            "3",
+            "--quiet",
+        ]
+    )
     out = capsys.readouterr().out
     assert code == 0 and "lower bound" in out and "LB_G1" in out and "192" in out
     assert main(["heuristic", path, "--seed", "1", "--budget", "soon"]) == 1

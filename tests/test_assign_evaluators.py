@@ -110,8 +110,9 @@ def tiny_milp(tiny):
 @pytest.mark.solver
 @pytest.mark.parametrize("algorithm", ["nsga2", "alns"])
 @pytest.mark.parametrize("variant", ["improved", "benchmark"])
-def test_both_algorithms_find_the_exact_front_of_the_tiny_case(tiny, tiny_milp, algorithm: str,
-                                                               variant: str) -> None:
+def test_both_algorithms_find_the_exact_front_of_the_tiny_case(
+    tiny, tiny_milp, algorithm: str, variant: str
+) -> None:
     """With the MILP evaluator each algorithm's front is the exact front over all 12 scenarios
     (the evaluator's cache is shared, so no scenario is solved twice)."""
     from assign_support import front_of
@@ -152,8 +153,9 @@ def test_milp_evaluator_keeps_the_planner_schedule_at_a_time_limit(reference) ->
     from types import SimpleNamespace
 
     evaluator = make_evaluator("milp", reference)
-    evaluator.inner._solve = lambda *a, **k: SimpleNamespace(status="time_limit", schedule=None,
-                                                             objectives=None)
+    evaluator.inner._solve = lambda *a, **k: SimpleNamespace(
+        status="time_limit", schedule=None, objectives=None
+    )
     evaluation = evaluator(Scenario.from_key(reference, KEY))
     assert evaluation.ok and evaluation.status == "time_limit"
     assert "not proven" in evaluation.message and "planner" in evaluation.message
@@ -165,7 +167,11 @@ def test_cli_heuristic_milp_refuses_large_instances(capsys) -> None:
     """36 tasks: refused before any MILP, naming the planner evaluator."""
     from matec.cli import main
 
-    assert main(["heuristic", "instances/paper-21x47-36t-5a.json", "--seed", "1",
-                 "--evaluator", "milp"]) == 1
+    assert (
+        main(
+            ["heuristic", "instances/paper-21x47-36t-5a.json", "--seed", "1", "--evaluator", "milp"]
+        )
+        == 1
+    )
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--evaluator planner" in err

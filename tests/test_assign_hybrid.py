@@ -61,20 +61,31 @@ def test_variant_vocabulary_is_the_cli_choice() -> None:
     from matec.cli import build_parser
 
     parser = build_parser()
-    action = next(a for a in parser._subparsers._group_actions[0].choices["heuristic"]._actions
-                  if a.dest == "variant")
+    action = next(
+        a
+        for a in parser._subparsers._group_actions[0].choices["heuristic"]._actions
+        if a.dest == "variant"
+    )
     assert [str(c) for c in action.choices] == ["improved", "benchmark", "hybrid"]
     assert action.default is DEFAULT_VARIANT
     with pytest.raises(ValueError, match="variant must be one of"):
-        run_nsga2(load_instance(INSTANCES / "tiny-6x6-3t-2a.json"), None, "5evals", seed=1,
-                  variant="clever")
+        run_nsga2(
+            load_instance(INSTANCES / "tiny-6x6-3t-2a.json"),
+            None,
+            "5evals",
+            seed=1,
+            variant="clever",
+        )
 
 
 def test_operator_tables_per_variant(reference) -> None:
     """Benchmark: random only; improved: guided (+ random in ALNS); hybrid adds the repairs."""
     costs = RelaxationCosts.from_instance(reference)
     assert set(mutation_operators(Variant.BENCHMARK, costs, False, with_random=True)) == {
-        "random_swap", "random_insertion", "random_arrangement"}
+        "random_swap",
+        "random_insertion",
+        "random_arrangement",
+    }
     improved = mutation_operators(Variant.IMPROVED, None, False, with_random=False)
     assert set(improved) == {"guided_swap", "guided_insertion", "guided_arrangement"}
     hybrid = mutation_operators(Variant.HYBRID, costs, False, with_random=False)
@@ -106,8 +117,10 @@ def test_routing_seeds_span_total_time_and_makespan(warehouse) -> None:
     seeds = list(relaxation_seeds(warehouse))
     assert {s.method for s in seeds} == {"routing"} and len(seeds) >= 5
     agvs = tuple(a.id for a in warehouse.agvs)
-    bounds = {s.weighting: scenario_bound(warehouse, Scenario(agvs, s.sequences)).objectives
-              for s in seeds}
+    bounds = {
+        s.weighting: scenario_bound(warehouse, Scenario(agvs, s.sequences)).objectives
+        for s in seeds
+    }
     proven = assignment_bound_g1(warehouse)
     seed_g1 = bounds["total_time"].G1
     assert seed_g1 <= 1.03 * proven
@@ -125,11 +138,14 @@ def test_repairs_keep_the_other_agvs_and_improve_the_pair(warehouse) -> None:
 
     for trial in range(4):
         sequences = random_sequences(tasks, len(warehouse.agvs), 1, rng)
-        times = [float(_agv_time(warehouse, a.id, s)) for a, s in
-                 zip(warehouse.agvs, sequences, strict=True)]
+        times = [
+            float(_agv_time(warehouse, a.id, s))
+            for a, s in zip(warehouse.agvs, sequences, strict=True)
+        ]
         index = {t: i for i, t in enumerate(costs.task_ids)}
-        assert times == [route_time(costs, v, [index[t] for t in s])
-                         for v, s in enumerate(sequences)]
+        assert times == [
+            route_time(costs, v, [index[t] for t in s]) for v, s in enumerate(sequences)
+        ]
         context = OperatorContext({k: warehouse.aisle_of(k) for k in tasks}, times)
         for name in ("repair_balance", "repair_pair"):
             repaired = repairs[name](sequences, context, np.random.default_rng(trial))
@@ -138,7 +154,8 @@ def test_repairs_keep_the_other_agvs_and_improve_the_pair(warehouse) -> None:
             assert 1 <= len(changed) <= 2
             assert int(np.argmax(times)) in changed
             assert sorted(t for i in changed for t in repaired[i]) == sorted(
-                t for i in changed for t in sequences[i])
+                t for i in changed for t in sequences[i]
+            )
             before = [_agv_time(warehouse, warehouse.agvs[i].id, sequences[i]) for i in changed]
             after = [_agv_time(warehouse, warehouse.agvs[i].id, repaired[i]) for i in changed]
             if name == "repair_balance":  # waits are 0 here: the relaxation's own times
@@ -151,10 +168,10 @@ def test_order_repair_returns_none_when_the_tour_is_already_best(reference) -> N
     """One AGV with one task: nothing to reorder."""
     costs = RelaxationCosts.from_instance(reference)
     repair = RoutingRepair(costs, "order", {"G1": 1.0}, allow_idle=False)
-    context = OperatorContext({k.id: reference.aisle_of(k.id) for k in reference.tasks},
-                              (100.0, 1.0, 1.0))
-    assert repair((("K1",), ("K2", "K3"), ("K4", "K5")), context,
-                  np.random.default_rng(0)) is None
+    context = OperatorContext(
+        {k.id: reference.aisle_of(k.id) for k in reference.tasks}, (100.0, 1.0, 1.0)
+    )
+    assert repair((("K1",), ("K2", "K3"), ("K4", "K5")), context, np.random.default_rng(0)) is None
 
 
 @pytest.mark.parametrize("algorithm", sorted(RUNS))
@@ -198,8 +215,9 @@ def test_hybrid_is_reproducible_with_a_seed(reference, algorithm: str) -> None:
 def test_hybrid_finds_the_relaxation_front_quickly(reference, algorithm: str) -> None:
     """With the relaxation evaluator the hybrid front is the exact relaxation front of all 720
     scenarios after 100 evaluations (the paper's variants need about 1500)."""
-    result = RUNS[algorithm](reference, make_evaluator("relaxation", reference), "100evals",
-                             seed=1, variant="hybrid")
+    result = RUNS[algorithm](
+        reference, make_evaluator("relaxation", reference), "100evals", seed=1, variant="hybrid"
+    )
     assert front_of(result.points()) == relaxation_front(reference)
 
 
@@ -213,8 +231,9 @@ def test_hybrid_finds_every_exact_vector_of_the_reference_case(reference, algori
     exact = {tuple(p) for p in exact_front(reference).points}
     assert len(exact) == 4
     for seed in (1, 2, 3):
-        result = RUNS[algorithm](reference, make_evaluator("planner", reference), "300evals",
-                                 seed=seed, variant="hybrid")
+        result = RUNS[algorithm](
+            reference, make_evaluator("planner", reference), "300evals", seed=seed, variant="hybrid"
+        )
         assert exact <= front_of(result.points()), seed
 
 
@@ -237,8 +256,9 @@ def test_hybrid_alns_ends_where_no_operator_applies(tiny) -> None:
     from dataclasses import replace
 
     single = replace(tiny, agvs=tiny.agvs[:1], tasks=tiny.tasks[:1])
-    result = run_alns(single, make_evaluator("relaxation", single), "20evals", seed=1,
-                      variant="hybrid")
+    result = run_alns(
+        single, make_evaluator("relaxation", single), "20evals", seed=1, variant="hybrid"
+    )
     assert result.evaluations == 20 and len(result.front) == 1
 
 
@@ -249,17 +269,23 @@ def test_balance_repair_counts_the_waits_the_evaluator_saw(warehouse) -> None:
     costs = RelaxationCosts.from_instance(warehouse)
     repair = relaxation_repairs(costs, allow_idle=False)["repair_balance"]
     tasks = [k.id for k in warehouse.tasks]
-    sequences = (tuple(tasks[:8]), tuple(tasks[8:17]), tuple(tasks[17:24]), tuple(tasks[24:30]),
-                 tuple(tasks[30:]))
+    sequences = (
+        tuple(tasks[:8]),
+        tuple(tasks[8:17]),
+        tuple(tasks[17:24]),
+        tuple(tasks[24:30]),
+        tuple(tasks[30:]),
+    )
     index = {t: i for i, t in enumerate(costs.task_ids)}
     relax = [route_time(costs, v, [index[t] for t in s]) for v, s in enumerate(sequences)]
     waits = [0, 0, 0, 0, 0]
     waits[0] = 400
     fastest = int(np.argmin(relax))
-    context = OperatorContext({k: warehouse.aisle_of(k) for k in tasks},
-                              [r + w for r, w in zip(relax, waits, strict=True)])
+    context = OperatorContext(
+        {k: warehouse.aisle_of(k) for k in tasks},
+        [r + w for r, w in zip(relax, waits, strict=True)],
+    )
     repaired = repair(sequences, context, np.random.default_rng(0))
     assert repaired is not None and len(repaired[0]) < len(sequences[0])
-    after = [route_time(costs, v, [index[t] for t in repaired[v]]) + waits[v]
-             for v in (0, fastest)]
+    after = [route_time(costs, v, [index[t] for t in repaired[v]]) + waits[v] for v in (0, fastest)]
     assert max(after) < max(context.agv_times[0], context.agv_times[fastest])

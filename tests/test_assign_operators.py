@@ -37,8 +37,8 @@ def aisles(sequence: tuple[str, ...]) -> list[str]:
 def test_guided_swap_paper_example() -> None:
     """Fig. swap: A is slower, its busiest aisle is 1; B's first task (aisle 1) is swapped with
     A's task that is not from aisle 1 (A's first task)."""
-    a = ("d2", "a1", "b1")          # aisles 2 1 1 -> busiest aisle 1
-    b = ("c1", "g3")                # B's first task comes from aisle 1
+    a = ("d2", "a1", "b1")  # aisles 2 1 1 -> busiest aisle 1
+    b = ("c1", "g3")  # B's first task comes from aisle 1
     context = OperatorContext(AISLE, agv_times=[120, 80])
     after = guided_swap((a, b), context, np.random.default_rng(0))
     assert after == (("c1", "a1", "b1"), ("d2", "g3"))
@@ -61,8 +61,8 @@ def test_guided_swap_not_applicable_returns_none() -> None:
 def test_guided_insertion_paper_example() -> None:
     """Fig. insertion: B is faster, its busiest aisle is 2; A's fifth task is the one from aisle 2;
     it is removed from A and inserted somewhere in B."""
-    a = ("a1", "g3", "b1", "h3", "d2")   # aisles 1 3 1 3 2: only the fifth is from aisle 2
-    b = ("e2", "f2", "i4")               # busiest aisle 2
+    a = ("a1", "g3", "b1", "h3", "d2")  # aisles 1 3 1 3 2: only the fifth is from aisle 2
+    b = ("e2", "f2", "i4")  # busiest aisle 2
     context = OperatorContext(AISLE, agv_times=[150, 90])
     for seed in range(5):
         after = guided_insertion((a, b), context, np.random.default_rng(seed))
@@ -84,7 +84,7 @@ def test_guided_insertion_keeps_one_task_per_agv() -> None:
 
 def test_guided_arrangement_paper_example() -> None:
     """Fig. arrangement: the slowest AGV's tasks of one aisle become consecutive."""
-    a = ("a1", "d2", "b1", "g3", "e2")   # aisles 1 2 1 3 2
+    a = ("a1", "d2", "b1", "g3", "e2")  # aisles 1 2 1 3 2
     b = ("c1", "f2")
     context = OperatorContext(AISLE, agv_times=[200, 50])
     after = guided_arrangement((a, b), context, np.random.default_rng(0))
@@ -129,16 +129,17 @@ def test_random_arrangement_touches_one_agv_only() -> None:
 def test_apply_operator_falls_back_to_random_twin() -> None:
     """A guided swap that cannot apply is replaced by a random swap, and says so."""
     context = OperatorContext(AISLE, agv_times=[120, 80])
-    name, after = apply_operator("guided_swap", (("a1", "b1"), ("d2", "g3")), context,
-                                 np.random.default_rng(0))
+    name, after = apply_operator(
+        "guided_swap", (("a1", "b1"), ("d2", "g3")), context, np.random.default_rng(0)
+    )
     assert name == "random_swap" and after != (("a1", "b1"), ("d2", "g3"))
 
 
 @settings(max_examples=60, deadline=None)
-@given(seed=st.integers(0, 10_000), name=st.sampled_from([*GUIDED, *RANDOM]),
-       idle=st.booleans())
-def test_every_operator_keeps_a_valid_assignment(reference, seed: int, name: str,
-                                                 idle: bool) -> None:
+@given(seed=st.integers(0, 10_000), name=st.sampled_from([*GUIDED, *RANDOM]), idle=st.booleans())
+def test_every_operator_keeps_a_valid_assignment(
+    reference, seed: int, name: str, idle: bool
+) -> None:
     """On the reference case every operator keeps each task exactly once and, unless idle AGVs
     are allowed, at least one task per AGV."""
     rng = np.random.default_rng(seed)

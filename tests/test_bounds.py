@@ -28,14 +28,17 @@ def two_agvs_one_station(**parameters: object) -> Instance:
 
     Each AGV alone: 1 m to its pod, lift 3, 3 m to W1, 8, 3 m back, release 3, 1 m home = 22 s.
     """
-    return instance_from_dict({
-        "format": "matec-instance/1", "name": "one-station",
-        "grid": ["P..W..P", "......."],
-        "workstations": [{"id": "W1", "cell": [3, 0]}],
-        "agvs": [{"id": "A1", "start": [1, 0]}, {"id": "A2", "start": [5, 0]}],
-        "tasks": [{"id": "K1", "pod": [0, 0]}, {"id": "K2", "pod": [6, 0]}],
-        "parameters": parameters,
-    })
+    return instance_from_dict(
+        {
+            "format": "matec-instance/1",
+            "name": "one-station",
+            "grid": ["P..W..P", "......."],
+            "workstations": [{"id": "W1", "cell": [3, 0]}],
+            "agvs": [{"id": "A1", "start": [1, 0]}, {"id": "A2", "start": [5, 0]}],
+            "tasks": [{"id": "K1", "pod": [0, 0]}, {"id": "K2", "pod": [6, 0]}],
+            "parameters": parameters,
+        }
+    )
 
 
 def test_hand_computed_bounds_of_two_tasks():
@@ -67,8 +70,9 @@ def test_routing_cuts_close_cycles_and_foreign_depots(reference):
     arcs = ArcCosts.from_instance(reference)
     routed = routing_bound(arcs)
     assert routed.proven_optimal
-    scenario = Scenario(arcs.costs.agv_ids, tuple(tuple(arcs.costs.task_ids[k] for k in r)
-                                                 for r in routed.routes))
+    scenario = Scenario(
+        arcs.costs.agv_ids, tuple(tuple(arcs.costs.task_ids[k] for k in r) for r in routed.routes)
+    )
     from matec.relaxation.bounds import scenario_bound
 
     assert routed.value == scenario_bound(reference, scenario).objectives.G1
@@ -87,8 +91,12 @@ def test_routing_bound_of_a_21x47_subset_equals_the_enumerated_minimum():
 
 def subset(instance: Instance, n_tasks: int, n_agvs: int) -> Instance:
     """The first tasks and AGVs of an instance (the 21x47 task draws are nested)."""
-    return replace(instance, name=f"{instance.name}-{n_tasks}t-{n_agvs}a",
-                   tasks=instance.tasks[:n_tasks], agvs=instance.agvs[:n_agvs])
+    return replace(
+        instance,
+        name=f"{instance.name}-{n_tasks}t-{n_agvs}a",
+        tasks=instance.tasks[:n_tasks],
+        agvs=instance.agvs[:n_agvs],
+    )
 
 
 def exact_points(instance: Instance, mode: str = "lex") -> np.ndarray:
@@ -125,9 +133,14 @@ def test_bounds_below_the_exact_fronts_of_tiny_and_the_reference(tiny, reference
 
 
 @pytest.mark.solver
-@pytest.mark.parametrize("changes", [{"energy_model": "per_metre"},
-                                     {"return_to_depot": False},
-                                     {"allow_idle_agvs": True, "energy_model": "per_metre"}])
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"energy_model": "per_metre"},
+        {"return_to_depot": False},
+        {"allow_idle_agvs": True, "energy_model": "per_metre"},
+    ],
+)
 def test_bounds_below_the_exact_front_of_tiny_variants(tiny, changes):
     """The other energy model, no return to the depot, idle AGVs: a few seconds each."""
     instance = tiny.with_parameters(**changes)
@@ -178,8 +191,10 @@ def random_scenarios(instance: Instance, count: int, seed: int) -> list[Scenario
 
     rng = np.random.default_rng(seed)
     ids = [k.id for k in instance.tasks]
-    return [Scenario.from_lists(instance, random_sequences(ids, len(instance.agvs), 1, rng))
-            for _ in range(count)]
+    return [
+        Scenario.from_lists(instance, random_sequences(ids, len(instance.agvs), 1, rng))
+        for _ in range(count)
+    ]
 
 
 def routing_scenario(instance: Instance) -> Scenario:
@@ -187,8 +202,9 @@ def routing_scenario(instance: Instance) -> Scenario:
     arcs = ArcCosts.from_instance(instance)
     routed = routing_bound(arcs, time_limit=60)
     assert routed.routes is not None
-    return Scenario(arcs.costs.agv_ids, tuple(tuple(arcs.costs.task_ids[k] for k in r)
-                                             for r in routed.routes))
+    return Scenario(
+        arcs.costs.agv_ids, tuple(tuple(arcs.costs.task_ids[k] for k in r) for r in routed.routes)
+    )
 
 
 def test_bounds_below_planned_schedules_on_the_36_task_set():
@@ -196,15 +212,17 @@ def test_bounds_below_planned_schedules_on_the_36_task_set():
     the planned G1 of the optimum is within 3 % of the bound."""
     instance = load_instance(INSTANCES / "paper-21x47-36t-5a.json")
     bounds = lower_bound_set(instance, time_limit=20)
-    points = planned_points(instance, [routing_scenario(instance),
-                                       *random_scenarios(instance, 10, seed=3)])
+    points = planned_points(
+        instance, [routing_scenario(instance), *random_scenarios(instance, 10, seed=3)]
+    )
     assert_below(bounds, points)
     assert points[0, 0] <= 1.03 * bounds.ideal["G1"].value
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [f"paper-21x47-{n}t-{m}a" for n in (36, 72, 100)
-                                  for m in (5, 8, 10)])
+@pytest.mark.parametrize(
+    "name", [f"paper-21x47-{n}t-{m}a" for n in (36, 72, 100) for m in (5, 8, 10)]
+)
 def test_bounds_below_50_planned_schedules(name):
     """All nine 21x47 sets: 50 random scenarios each, planned and validated."""
     instance = load_instance(INSTANCES / f"{name}.json")
@@ -231,8 +249,16 @@ def test_cli_bound_writes_json_and_csv(tmp_path, capsys):
     assert data["ideal"]["G1"]["status"] == BoundStatus.OPTIMAL
     assert (out / "bounds.csv").read_text().startswith("kind,")
     with pytest.raises(SystemExit) as exc:  # refused by the parser: a usage error
-        main(["bound", str(INSTANCES / "tiny-6x6-3t-2a.json"), "--time-limit", "nan",
-              "--out", str(out)])
+        main(
+            [
+                "bound",
+                str(INSTANCES / "tiny-6x6-3t-2a.json"),
+                "--time-limit",
+                "nan",
+                "--out",
+                str(out),
+            ]
+        )
     assert exc.value.code == 2 and "--time-limit" in capsys.readouterr().err
 
 
@@ -240,9 +266,24 @@ def test_validate_against_the_bounds_writes_gaps_and_the_plot(tmp_path, capsys):
     """`matec validate --against bounds` on the 36-task set (about 10 s): every heuristic front
     gets certified gaps >= 0 per objective and over the grid, the files and the PNG exist."""
     out = tmp_path / "v"
-    code = main(["validate", str(INSTANCES / "paper-21x47-36t-5a.json"), "--against", "bounds",
-                 "--algorithm", "nsga2", "--variant", "improved", "--budget", "20evals",
-                 "--bound-time-limit", "20", "--out", str(out)])
+    code = main(
+        [
+            "validate",
+            str(INSTANCES / "paper-21x47-36t-5a.json"),
+            "--against",
+            "bounds",
+            "--algorithm",
+            "nsga2",
+            "--variant",
+            "improved",
+            "--budget",
+            "20evals",
+            "--bound-time-limit",
+            "20",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
     text = capsys.readouterr().out
     assert "lower-bound set" in text and "nsga2-improved" in text
@@ -274,8 +315,9 @@ def test_the_experiments_table_is_the_one_generated_from_the_committed_csv():
     import pandas as pd
 
     root = INSTANCES.parent
-    spec = importlib.util.spec_from_file_location("bench_bounds",
-                                                  root / "scripts" / "bench_bounds.py")
+    spec = importlib.util.spec_from_file_location(
+        "bench_bounds", root / "scripts" / "bench_bounds.py"
+    )
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
     frame = pd.read_csv(root / "docs" / "data" / "bounds_bench.csv")
@@ -301,8 +343,10 @@ def test_repair_turns_an_assignment_with_cycles_into_a_scenario():
     routes = repair(model, paths, cycles)
     assert sorted(k for r in routes for k in r) == list(range(len(instance.tasks)))
     assert all(routes) and len(routes) == len(instance.agvs)
-    scenario = Scenario(tuple(a.id for a in instance.agvs),
-                        tuple(tuple(instance.tasks[k].id for k in r) for r in routes))
+    scenario = Scenario(
+        tuple(a.id for a in instance.agvs),
+        tuple(tuple(instance.tasks[k].id for k in r) for r in routes),
+    )
     from matec.relaxation.bounds import scenario_bound
 
     assert scenario_bound(instance, scenario).objectives.G1 == model.route_cost(routes) >= bound

@@ -41,14 +41,22 @@ BAD_INSTANCES = {
     "missing-file": (None, "nope.json"),
     "malformed-json": ("{", "malformed JSON"),
     "lift-time-1e30": (json.dumps(_with_parameter("lift_time", 10**30)), "parameters.lift_time"),
-    "station-time-1e18": (json.dumps(_with_parameter("station_time", 10**18)),
-                          "parameters.station_time"),
-    "release-time-1e9": (json.dumps(_with_parameter("release_time", 10**9)),
-                         "parameters.release_time"),
-    "energy-1e308": (json.dumps(_with_parameter("energy_loaded", 1e308)),
-                     "parameters.energy_loaded"),
-    "energy-10**400": (json.dumps(_with_parameter("energy_unloaded", 10**400)),
-                       "parameters.energy_unloaded"),
+    "station-time-1e18": (
+        json.dumps(_with_parameter("station_time", 10**18)),
+        "parameters.station_time",
+    ),
+    "release-time-1e9": (
+        json.dumps(_with_parameter("release_time", 10**9)),
+        "parameters.release_time",
+    ),
+    "energy-1e308": (
+        json.dumps(_with_parameter("energy_loaded", 1e308)),
+        "parameters.energy_loaded",
+    ),
+    "energy-10**400": (
+        json.dumps(_with_parameter("energy_unloaded", 10**400)),
+        "parameters.energy_unloaded",
+    ),
     "grid-too-large": (json.dumps(_huge_grid()), "grid"),
 }
 
@@ -64,8 +72,14 @@ def _commands(instance: str, tmp: Path, schedule: str) -> dict[str, list[str]]:
         "solve": ["solve", instance, "--out", str(tmp / "solve"), "--workers", "0"],
         "plan": ["plan", instance],
         "heuristic": ["heuristic", instance, "--seed", "1", "--budget", "5evals", "--quiet"],
-        "validate": ["validate", instance, "--out", str(tmp / "validate"),
-                     "--store", str(tmp / "store.sqlite")],
+        "validate": [
+            "validate",
+            instance,
+            "--out",
+            str(tmp / "validate"),
+            "--store",
+            str(tmp / "store.sqlite"),
+        ],
         "render": ["render", schedule, instance, "--png", str(tmp / "x.png")],
         "bound": ["bound", instance, "--out", str(tmp / "bound")],
     }
@@ -98,15 +112,18 @@ def assert_clean_refusal(code: int, err: str, expected: int | None = None) -> No
 def schedule_file(tmp_path: Path) -> str:
     """A schedule file of the tiny instance (content irrelevant: the instance is refused first)."""
     path = tmp_path / "s.json"
-    path.write_text(json.dumps({"format": "matec-schedule/1", "instance": "tiny-6x6-3t-2a",
-                                "agvs": []}), encoding="utf-8")
+    path.write_text(
+        json.dumps({"format": "matec-schedule/1", "instance": "tiny-6x6-3t-2a", "agvs": []}),
+        encoding="utf-8",
+    )
     return str(path)
 
 
 @pytest.mark.parametrize("command", COMMANDS)
 @pytest.mark.parametrize("bad", list(BAD_INSTANCES))
-def test_every_command_refuses_every_bad_instance(command: str, bad: str, tmp_path: Path,
-                                                  schedule_file: str, capsys) -> None:
+def test_every_command_refuses_every_bad_instance(
+    command: str, bad: str, tmp_path: Path, schedule_file: str, capsys
+) -> None:
     """The loader's one-line error, naming the field, whatever the command."""
     text, field = BAD_INSTANCES[bad]
     path = tmp_path / "nope.json"
@@ -122,26 +139,48 @@ def test_every_command_refuses_every_bad_instance(command: str, bad: str, tmp_pa
 
 #: command -> option lists the parser must refuse (exit 2).
 BAD_OPTIONS = {
-    "milp": [["--time-limit", "nan"], ["--time-limit", "inf"], ["--time-limit", "-1"],
-             ["--weights", "G1=nan", "--objective", "weighted"],
-             ["--weights", "G1=inf", "--objective", "weighted"], ["--mip-gap", "nan"],
-             ["--threads", "0"], ["--scenario", ""]],
-    "solve": [["--time-limit", "nan"], ["--time-limit", "inf"], ["--time-limit", "-1"],
-              ["--workers", "-1"], ["--time-budget", "nan"]],
+    "milp": [
+        ["--time-limit", "nan"],
+        ["--time-limit", "inf"],
+        ["--time-limit", "-1"],
+        ["--weights", "G1=nan", "--objective", "weighted"],
+        ["--weights", "G1=inf", "--objective", "weighted"],
+        ["--mip-gap", "nan"],
+        ["--threads", "0"],
+        ["--scenario", ""],
+    ],
+    "solve": [
+        ["--time-limit", "nan"],
+        ["--time-limit", "inf"],
+        ["--time-limit", "-1"],
+        ["--workers", "-1"],
+        ["--time-budget", "nan"],
+    ],
     "plan": [["--scenario", ""], ["--scenario", "  "]],
     "heuristic": [["--seed", "-1"], ["--seed", "1.5"], ["--milp-time-limit", "nan"]],
-    "validate": [["--seed", "-1"], ["--time-limit", "nan"], ["--workers", "-1"],
-                 ["--bound-time-limit", "inf"]],
-    "relax": [["--limit", "nan"], ["--limit", "-1"], ["--top", "-1"],
-              ["--routing", "--time-limit", "inf"], ["--routing", "--weights", "G1=nan"]],
+    "validate": [
+        ["--seed", "-1"],
+        ["--time-limit", "nan"],
+        ["--workers", "-1"],
+        ["--bound-time-limit", "inf"],
+    ],
+    "relax": [
+        ["--limit", "nan"],
+        ["--limit", "-1"],
+        ["--top", "-1"],
+        ["--routing", "--time-limit", "inf"],
+        ["--routing", "--weights", "G1=nan"],
+    ],
     "bound": [["--time-limit", "nan"], ["--time-limit", "0"]],
 }
 
 
-@pytest.mark.parametrize(("command", "extra"), [(c, e) for c, es in BAD_OPTIONS.items()
-                                                for e in es])
-def test_bad_option_values_are_usage_errors(command: str, extra: list[str], tmp_path: Path,
-                                            schedule_file: str, capsys) -> None:
+@pytest.mark.parametrize(
+    ("command", "extra"), [(c, e) for c, es in BAD_OPTIONS.items() for e in es]
+)
+def test_bad_option_values_are_usage_errors(
+    command: str, extra: list[str], tmp_path: Path, schedule_file: str, capsys
+) -> None:
     """NaN, infinities, negative counts and empty keys stop at the parser: exit 2."""
     argv = _commands(str(TINY), tmp_path, schedule_file)[command] + extra
     code, out, err = run_cli(capsys, argv)
@@ -153,26 +192,32 @@ def test_import_refuses_bad_counts(tmp_path: Path, capsys) -> None:
     """`instance import` with a negative seed or zero tasks is a usage error."""
     src = tmp_path / "hall.map"
     src.write_text("type octile\nheight 3\nwidth 4\nmap\n....\n.@@.\n....\n")
-    for extra in (["--tasks", "1", "--seed", "-1"], ["--tasks", "0"], ["--tasks", "1",
-                                                                       "--agvs", "nan"]):
+    for extra in (
+        ["--tasks", "1", "--seed", "-1"],
+        ["--tasks", "0"],
+        ["--tasks", "1", "--agvs", "nan"],
+    ):
         code, _, err = run_cli(capsys, ["instance", "import", str(src), *extra])
         assert_clean_refusal(code, err, expected=2)
 
 
-@pytest.mark.parametrize("argv", [
-    ["solve", str(BIG), "--workers", "0"],
-    ["solve", str(BIG), "--method", "algorithm1"],
-    ["validate", str(BIG), "--against", "exact"],
-    ["relax", str(BIG)],
-    ["heuristic", str(BIG), "--seed", "1", "--evaluator", "milp"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["solve", str(BIG), "--workers", "0"],
+        ["solve", str(BIG), "--method", "algorithm1"],
+        ["validate", str(BIG), "--against", "exact"],
+        ["relax", str(BIG)],
+        ["heuristic", str(BIG), "--seed", "1", "--evaluator", "milp"],
+    ],
+)
 def test_work_too_large_is_refused_in_seconds(argv: list[str], tmp_path: Path, capsys) -> None:
     """36 tasks / 5 AGVs: one line saying how big the work is and what to run instead."""
-    code, out, err = run_cli(capsys, [*argv, "--out", str(tmp_path / "o")]
-                             if argv[0] in ("solve", "validate") else argv)
+    code, out, err = run_cli(
+        capsys, [*argv, "--out", str(tmp_path / "o")] if argv[0] in ("solve", "validate") else argv
+    )
     assert_clean_refusal(code, err, expected=1)
     if argv[0] != "heuristic":
         assert "1.9e+46 scenarios" in err
     assert "matec plan" in err or "--evaluator planner" in err or "--routing" in err
     assert not (tmp_path / "o" / "results.sqlite").exists()
-

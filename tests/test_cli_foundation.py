@@ -29,16 +29,21 @@ def test_instance_check_ok(capsys):
     """A good file: exit 0 and one summary line."""
     code, out, err = _run(capsys, "instance", "check", str(INSTANCES / "paper-10x10-5t-3a.json"))
     assert code == 0 and err == ""
-    assert out == ("ok  paper-10x10-5t-3a: 10x10 grid, 5 tasks, 3 AGVs, 2 workstations, energy "
-                   "model per_second, return_to_depot=true\n")
+    assert out == (
+        "ok  paper-10x10-5t-3a: 10x10 grid, 5 tasks, 3 AGVs, 2 workstations, energy "
+        "model per_second, return_to_depot=true\n"
+    )
 
 
-@pytest.mark.parametrize("name, field", [
-    ("agv-on-storage", "agvs[0].start"),
-    ("unknown-top-key", "colour"),
-    ("zero-lift-time", "parameters.lift_time"),
-    ("malformed-json", str(BAD / "malformed-json.json")),
-])
+@pytest.mark.parametrize(
+    "name, field",
+    [
+        ("agv-on-storage", "agvs[0].start"),
+        ("unknown-top-key", "colour"),
+        ("zero-lift-time", "parameters.lift_time"),
+        ("malformed-json", str(BAD / "malformed-json.json")),
+    ],
+)
 def test_instance_check_bad_is_one_line_exit_1(capsys, name, field):
     """A bad file: exit 1, one stderr line naming the field, nothing on stdout."""
     code, out, err = _run(capsys, "instance", "check", str(BAD / f"{name}.json"))
@@ -57,8 +62,10 @@ def test_instance_show_draws_depots_and_tasks(capsys):
 
 def test_schedule_check_valid_and_invalid(capsys, tmp_path, tiny):
     """A valid schedule exits 0; the same schedule with a wrong G2 exits 1 naming G2."""
-    routes = [straight_route(tiny, "A1", ("K3",)),
-              straight_route(tiny, "A2", ("K1", "K2"), delay=40)]
+    routes = [
+        straight_route(tiny, "A1", ("K3",)),
+        straight_route(tiny, "A2", ("K1", "K2"), delay=40),
+    ]
     s = Schedule(tiny.name, routes).with_objectives(tiny)
     good = tmp_path / "good.json"
     save_schedule(s, good)
@@ -84,11 +91,26 @@ def test_schedule_check_bad_file_is_exit_1(capsys, tmp_path):
 def test_instance_import_writes_a_valid_instance(capsys, tmp_path):
     """Importing a MovingAI map writes a file that loads, with the requested counts."""
     src = tmp_path / "hall.map"
-    src.write_text("type octile\nheight 5\nwidth 7\nmap\n.......\n.@@@@..\n.......\n"
-                   ".......\n.......\n")
+    src.write_text(
+        "type octile\nheight 5\nwidth 7\nmap\n.......\n.@@@@..\n.......\n.......\n.......\n"
+    )
     out = tmp_path / "hall.json"
-    code, stdout, _ = _run(capsys, "instance", "import", str(src), "--tasks", "3", "--agvs", "2",
-                           "--stations", "1", "--seed", "9", "--out", str(out))
+    code, stdout, _ = _run(
+        capsys,
+        "instance",
+        "import",
+        str(src),
+        "--tasks",
+        "3",
+        "--agvs",
+        "2",
+        "--stations",
+        "1",
+        "--seed",
+        "9",
+        "--out",
+        str(out),
+    )
     assert code == 0 and stdout.startswith(f"wrote {out}")
     inst = load_instance(out)
     assert (len(inst.tasks), len(inst.agvs), len(inst.workstations)) == (3, 2, 1)
@@ -99,11 +121,13 @@ def test_instance_import_prints_json_and_reports_bad_maps(capsys, tmp_path):
     """Without --out the JSON goes to stdout; a bad map is one error line and exit 1."""
     src = tmp_path / "hall.map"
     src.write_text("type octile\nheight 4\nwidth 6\nmap\n......\n.@@...\n......\n......\n")
-    code, stdout, _ = _run(capsys, "instance", "import", str(src), "--tasks", "1", "--agvs", "1",
-                           "--stations", "1")
+    code, stdout, _ = _run(
+        capsys, "instance", "import", str(src), "--tasks", "1", "--agvs", "1", "--stations", "1"
+    )
     assert code == 0 and json.loads(stdout)["format"] == "matec-instance/1"
-    code, _, err = _run(capsys, "instance", "import", str(src), "--tasks", "9", "--agvs", "1",
-                        "--stations", "1")
+    code, _, err = _run(
+        capsys, "instance", "import", str(src), "--tasks", "9", "--agvs", "1", "--stations", "1"
+    )
     assert code == 1 and err == "matec: error: tasks: need 1..2 tasks on this map, got 9\n"
 
 
@@ -124,11 +148,16 @@ def test_console_script_help_and_no_traceback():
     assert help_run.returncode == 0
     for word in ("instance", "schedule", "typical session"):
         assert word in help_run.stdout
-    bad = subprocess.run([str(MATEC), "instance", "check", str(BAD / "two-tasks-one-pod.json")],
-                         capture_output=True, text=True, timeout=60)
+    bad = subprocess.run(
+        [str(MATEC), "instance", "check", str(BAD / "two-tasks-one-pod.json")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert bad.returncode == 1 and "Traceback" not in bad.stderr
-    assert bad.stderr.strip() == ("matec: error: tasks[2].pod: pod [2, 1] is also the pod of "
-                                  "task K1")
+    assert bad.stderr.strip() == (
+        "matec: error: tasks[2].pod: pod [2, 1] is also the pod of task K1"
+    )
 
 
 def test_summary_reads_rows_by_columns_with_plurals(capsys):
@@ -165,20 +194,25 @@ def test_names_with_terminal_escapes_are_refused_and_shown_escaped(capsys, tmp_p
 def test_schedule_check_against_another_instance_stops_there(capsys, tmp_path, tiny):
     """A schedule of the tiny instance checked against the reference: one line, exit 1, no
     violation list."""
-    routes = [straight_route(tiny, "A1", ("K3",)),
-              straight_route(tiny, "A2", ("K1", "K2"), delay=40)]
+    routes = [
+        straight_route(tiny, "A1", ("K3",)),
+        straight_route(tiny, "A2", ("K1", "K2"), delay=40),
+    ]
     path = tmp_path / "s.json"
     save_schedule(Schedule(tiny.name, routes).with_objectives(tiny), path)
-    code, out, err = _run(capsys, "schedule", "check", str(path),
-                          str(INSTANCES / "paper-10x10-5t-3a.json"))
+    code, out, err = _run(
+        capsys, "schedule", "check", str(path), str(INSTANCES / "paper-10x10-5t-3a.json")
+    )
     assert code == 1 and out == ""
     assert err.count("\n") == 1 and "schedule of instance 'tiny-6x6-3t-2a'" in err
 
 
 def test_schedule_check_prints_integral_energies_as_integers(capsys, tmp_path, tiny):
     """G3/G4 are printed as whole joules (37100), never in e-notation or with '.0'."""
-    routes = [straight_route(tiny, "A1", ("K3",)),
-              straight_route(tiny, "A2", ("K1", "K2"), delay=40)]
+    routes = [
+        straight_route(tiny, "A1", ("K3",)),
+        straight_route(tiny, "A2", ("K1", "K2"), delay=40),
+    ]
     path = tmp_path / "s.json"
     save_schedule(Schedule(tiny.name, routes).with_objectives(tiny), path)
     code, out, _ = _run(capsys, "schedule", "check", str(path), str(TINY))

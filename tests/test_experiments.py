@@ -29,8 +29,10 @@ def scripts():
     """The two experiment modules, imported from scripts/."""
     sys.path.insert(0, str(ROOT / "scripts"))
     try:
-        yield (importlib.import_module("experiments_priority_rules"),
-               importlib.import_module("experiments_task_assignment"))
+        yield (
+            importlib.import_module("experiments_priority_rules"),
+            importlib.import_module("experiments_task_assignment"),
+        )
     finally:
         sys.path.remove(str(ROOT / "scripts"))
 
@@ -59,8 +61,12 @@ def test_markdown_table_has_one_row_per_frame_row(scripts) -> None:
 def test_priority_rules_smoke(scripts, tmp_path: Path) -> None:
     """Both rules on two drawn scenarios; the HVs are recomputed from runs.csv."""
     priority, _ = scripts
-    assert priority.main(["--instances", SET, "--scenarios", "2", "--seed", "3",
-                          "--out", str(tmp_path)]) == 0
+    assert (
+        priority.main(
+            ["--instances", SET, "--scenarios", "2", "--seed", "3", "--out", str(tmp_path)]
+        )
+        == 0
+    )
     runs = pd.read_csv(tmp_path / "runs.csv")
     table = pd.read_csv(tmp_path / "table.csv")
     assert len(runs) == 4 and set(runs["rule"]) == {"benchmark", "proposed"}
@@ -69,8 +75,9 @@ def test_priority_rules_smoke(scripts, tmp_path: Path) -> None:
     paired = runs[runs.groupby("scenario")["ok"].transform("all")]
     assert table.loc[0, "planned_by_both"] == paired["scenario"].nunique()
     assert table.loc[0, "planned_by_both"] >= 1, runs["message"].tolist()
-    hv = hypervolumes({r: paired[paired["rule"] == r][G].to_numpy(float)
-                       for r in ("benchmark", "proposed")})
+    hv = hypervolumes(
+        {r: paired[paired["rule"] == r][G].to_numpy(float) for r in ("benchmark", "proposed")}
+    )
     for rule in ("benchmark", "proposed"):
         assert table.loc[0, f"HV_{rule}"] == pytest.approx(hv[rule])
         mean_g1 = paired[paired["rule"] == rule]["G1"].mean()
@@ -83,8 +90,12 @@ def test_priority_rules_smoke(scripts, tmp_path: Path) -> None:
 def test_task_assignment_smoke(scripts, tmp_path: Path) -> None:
     """Four algorithms, tiny budget; HV and CSS tables recomputed from the front files."""
     _, assignment = scripts
-    assert assignment.main(["--instances", SET, "--budget", "4evals", "--seeds", "1",
-                            "--out", str(tmp_path)]) == 0
+    assert (
+        assignment.main(
+            ["--instances", SET, "--budget", "4evals", "--seeds", "1", "--out", str(tmp_path)]
+        )
+        == 0
+    )
     runs = pd.read_csv(tmp_path / "runs.csv")
     hv_table = pd.read_csv(tmp_path / "hv_table.csv")
     css_table = pd.read_csv(tmp_path / "css_table.csv")
@@ -92,8 +103,10 @@ def test_task_assignment_smoke(scripts, tmp_path: Path) -> None:
     assert list(runs["algorithm"]) == labels and (runs["evaluations"] == 4).all()
     assert len(hv_table) == 1 and list(hv_table.columns[3:7]) == labels
     assert len(css_table) == 4 and list(css_table["Algorithm"]) == labels
-    fronts = {label: pd.read_csv(tmp_path / f)[G].to_numpy(float)
-              for label, f in zip(runs["algorithm"], runs["front_file"], strict=True)}
+    fronts = {
+        label: pd.read_csv(tmp_path / f)[G].to_numpy(float)
+        for label, f in zip(runs["algorithm"], runs["front_file"], strict=True)
+    }
     assert all(len(f) == n for f, n in zip(fronts.values(), runs["points"], strict=True))
     hv = hypervolumes({k: v for k, v in fronts.items() if len(v)})
     for label in labels:

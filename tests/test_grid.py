@@ -6,10 +6,12 @@ import pytest
 
 from matec.grid import UNREACHABLE, CellKind, Grid
 
-CORRIDOR = Grid.from_rows([
-    ".P.W",
-    "....",
-])
+CORRIDOR = Grid.from_rows(
+    [
+        ".P.W",
+        "....",
+    ]
+)
 
 
 def test_bad_grids_are_rejected():

@@ -13,13 +13,14 @@ from matec.instance import AGV, Instance, Task, Workstation
 
 def corridor_instance() -> Instance:
     """A 1-wide horizontal aisle (row 1, x = 1..5) between two pod rows."""
-    grid = Grid.from_rows([".PPPPP..",
-                           "........",
-                           ".PPPPP..",
-                           "......W."])
-    return Instance(name="corridor", grid=grid, workstations=(Workstation("W1", (6, 3)),),
-                    agvs=(AGV("A1", (7, 1)), AGV("A2", (3, 1))),
-                    tasks=(Task("K1", (2, 0)), Task("K2", (5, 2))))
+    grid = Grid.from_rows([".PPPPP..", "........", ".PPPPP..", "......W."])
+    return Instance(
+        name="corridor",
+        grid=grid,
+        workstations=(Workstation("W1", (6, 3)),),
+        agvs=(AGV("A1", (7, 1)), AGV("A2", (3, 1))),
+        tasks=(Task("K1", (2, 0)), Task("K2", (5, 2))),
+    )
 
 
 def reserve_path(table: ReservationTable, space: Space, agv: int, cells: list, start: int) -> None:
@@ -51,8 +52,12 @@ def test_alone_the_route_is_a_shortest_path(reference):
     space = Space(reference)
     origin, dest = space.index((0, 0)), space.index((7, 5))
     for heuristic in ("exact", "manhattan"):
-        path = find_path(space, ReservationTable(space.n_cells),
-                         LegRequest(0, origin, dest, 5, 3), SearchLimits(heuristic=heuristic))
+        path = find_path(
+            space,
+            ReservationTable(space.n_cells),
+            LegRequest(0, origin, dest, 5, 3),
+            SearchLimits(heuristic=heuristic),
+        )
         assert path is not None
         assert path.arrival - 5 == space.distances_to(dest)[origin] == 12
         assert path.cells[0] == origin and path.cells[-1] == dest
@@ -150,8 +155,10 @@ def test_expansion_limit_gives_none(reference):
     """With a tiny expansion budget the search gives up instead of returning a partial route."""
     space = Space(reference)
     req = LegRequest(0, space.index((0, 0)), space.index((7, 5)), 0, 3)
-    assert find_path(space, ReservationTable(space.n_cells), req,
-                     SearchLimits(max_expansions=2)) is None
+    assert (
+        find_path(space, ReservationTable(space.n_cells), req, SearchLimits(max_expansions=2))
+        is None
+    )
 
 
 def test_distance_maps_match_the_grid(reference, tiny):

@@ -31,8 +31,12 @@ def random_scenario(instance: Instance, rng: np.random.Generator) -> Scenario:
     return Scenario.from_lists(instance, seqs)
 
 
-def check_plan(instance: Instance, scenario: Scenario, rule: str = "energy",
-               options: PlannerOptions | None = None):
+def check_plan(
+    instance: Instance,
+    scenario: Scenario,
+    rule: str = "energy",
+    options: PlannerOptions | None = None,
+):
     """Plan, validate, compare with the relaxation bound; return the result."""
     result = plan(instance, scenario, rule=rule, options=options)
     assert result.ok, result.message
@@ -41,8 +45,10 @@ def check_plan(instance: Instance, scenario: Scenario, rule: str = "energy",
     assert result.objectives == compute_objectives(result.schedule, instance)
     assert report.objectives == result.objectives
     bound = scenario_bound(instance, scenario)
-    assert all(p >= b - 1e-9 for p, b in zip(result.objectives.as_tuple(),
-                                             bound.objectives.as_tuple(), strict=True))
+    assert all(
+        p >= b - 1e-9
+        for p, b in zip(result.objectives.as_tuple(), bound.objectives.as_tuple(), strict=True)
+    )
     for agv in bound.agvs:
         assert result.wasted_time[agv.agv] == report.agv_times[agv.agv] - agv.time >= 0
         assert result.wasted_energy[agv.agv] == report.agv_energies[agv.agv] - agv.energy
@@ -81,8 +87,11 @@ def test_earliest_workstation_choice_is_valid(reference, workstation):
     """The 'earliest available workstation' choice also gives valid schedules."""
     rng = np.random.default_rng(3)
     for _ in range(20):
-        check_plan(reference, random_scenario(reference, rng),
-                   options=PlannerOptions(workstation=workstation))
+        check_plan(
+            reference,
+            random_scenario(reference, rng),
+            options=PlannerOptions(workstation=workstation),
+        )
 
 
 @pytest.mark.skipif(not PAPER_21X47, reason="instances/paper-21x47-*.json not shipped")
@@ -96,8 +105,9 @@ def test_21x47_100_tasks_10_agvs(rule):
 
 
 @pytest.mark.skipif(not PAPER_21X47, reason="instances/paper-21x47-*.json not shipped")
-@pytest.mark.parametrize("path", [p for p in PAPER_21X47 if "100t-10a" not in p.name],
-                         ids=lambda p: p.stem)
+@pytest.mark.parametrize(
+    "path", [p for p in PAPER_21X47 if "100t-10a" not in p.name], ids=lambda p: p.stem
+)
 def test_every_21x47_instance_plans(path):
     """One random scenario of each other shipped 21x47 instance is planned and valid."""
     instance = load_instance(path)
@@ -131,6 +141,7 @@ def test_never_better_than_the_milp_optimum(tiny, reference):
     below the MILP's lexicographic optimum (G1 first) of the same scenario (the benchmark
     script compares more)."""
     from matec.milp import solve
+
     cases = [(tiny, s) for s in islice(enumerate_scenarios(tiny, method="direct"), 0, None, 3)]
     cases += [(reference, next(iter(enumerate_scenarios(reference, method="direct"))))]
     compared = 0
@@ -147,8 +158,18 @@ def test_never_better_than_the_milp_optimum(tiny, reference):
 def test_cli_plan_writes_a_valid_schedule(reference, tmp_path, capsys):
     """`matec plan` prints G1..G4 and the per-AGV waste, and writes a schedule that validates."""
     out = tmp_path / "plan.json"
-    code = main(["plan", str(INSTANCES / "paper-10x10-5t-3a.json"), "--scenario",
-                 "A1:K1,K2|A2:K3|A3:K4,K5", "--rule", "arrival", "--out", str(out)])
+    code = main(
+        [
+            "plan",
+            str(INSTANCES / "paper-10x10-5t-3a.json"),
+            "--scenario",
+            "A1:K1,K2|A2:K3|A3:K4,K5",
+            "--rule",
+            "arrival",
+            "--out",
+            str(out),
+        ]
+    )
     text = capsys.readouterr().out
     assert code == 0
     assert "valid; recomputed G1=" in text and "wasted_time_s" in text
@@ -170,13 +191,14 @@ def test_cli_plan_default_scenario_and_bad_input(capsys):
 def test_parked_agv_on_the_only_way_returns_later():
     """A2's depot is in a dead-end aisle that A1 must pass twice: A2 finishes first, but instead
     of failing the planner withdraws A2's return (it waits at its pod) and the schedule is valid."""
-    grid = Grid.from_rows([".PPPPP..",
-                           "#.......",
-                           ".PPPPP..",
-                           "......W."])
-    inst = Instance(name="dead-end", grid=grid, workstations=(Workstation("W1", (6, 3)),),
-                    agvs=(AGV("A1", (7, 0)), AGV("A2", (3, 1))),
-                    tasks=(Task("K1", (1, 0)), Task("K2", (4, 2))))
+    grid = Grid.from_rows([".PPPPP..", "#.......", ".PPPPP..", "......W."])
+    inst = Instance(
+        name="dead-end",
+        grid=grid,
+        workstations=(Workstation("W1", (6, 3)),),
+        agvs=(AGV("A1", (7, 0)), AGV("A2", (3, 1))),
+        tasks=(Task("K1", (1, 0)), Task("K2", (4, 2))),
+    )
     for rule in ("energy", "arrival"):
         result = check_plan(inst, Scenario.from_key(inst, "A1:K1|A2:K2"), rule)
         assert result.stats.get("unparked", 0) >= 1
@@ -186,18 +208,23 @@ def test_parked_agv_on_the_only_way_returns_later():
 def test_head_on_meeting_in_an_aisle_is_resolved_by_backing_out():
     """A1 and A2 start towards each other through a 1-wide aisle: one of them steps back
     (u -> v -> u in its positions), the back-out rule fired, and the validator accepts."""
-    grid = Grid.from_rows([".PPPPP..",
-                           "........",
-                           ".PPPPP..",
-                           "......W."])
-    inst = Instance(name="corridor", grid=grid, workstations=(Workstation("W1", (6, 3)),),
-                    agvs=(AGV("A1", (7, 1)), AGV("A2", (2, 1))),
-                    tasks=(Task("K1", (1, 0)), Task("K2", (5, 0))))
+    grid = Grid.from_rows([".PPPPP..", "........", ".PPPPP..", "......W."])
+    inst = Instance(
+        name="corridor",
+        grid=grid,
+        workstations=(Workstation("W1", (6, 3)),),
+        agvs=(AGV("A1", (7, 1)), AGV("A2", (2, 1))),
+        tasks=(Task("K1", (1, 0)), Task("K2", (5, 0))),
+    )
     for rule in ("energy", "arrival", "fixed"):
         result = check_plan(inst, Scenario.from_key(inst, "A1:K1|A2:K2"), rule)
         assert result.stats["backouts"] >= 1
-        reversals = [(r.id, t) for r in result.schedule.agvs for t in range(1, r.finish)
-                     if r.positions[t - 1] == r.positions[t + 1] != r.positions[t]]
+        reversals = [
+            (r.id, t)
+            for r in result.schedule.agvs
+            for t in range(1, r.finish)
+            if r.positions[t - 1] == r.positions[t + 1] != r.positions[t]
+        ]
         assert reversals, "nobody backed out"
         assert sum(result.wasted_time.values()) > 0
 

@@ -27,8 +27,9 @@ CONFLICT = Conflict(("A3", "A1", "A2"), {"A3": 7, "A1": 9, "A2": 7}, {"A1": 0, "
 
 def test_energy_rule_picks_least_wasted_energy():
     """Of all 6 orders the one with least wasted energy wins, whatever its wasted time."""
-    costs = {order: OrderCost(1000.0 + 100 * i, 1) for i, order in
-             enumerate(permutations(CONFLICT.agvs))}
+    costs = {
+        order: OrderCost(1000.0 + 100 * i, 1) for i, order in enumerate(permutations(CONFLICT.agvs))
+    }
     costs[("A2", "A3", "A1")] = OrderCost(600.0, 9)
     seen = []
 

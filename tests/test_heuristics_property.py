@@ -20,8 +20,9 @@ from matec.validator import validate_schedule
 REFERENCE = load_instance(INSTANCES / "paper-10x10-5t-3a.json")
 
 
-def assert_valid_or_reported(instance: Instance, scenario: Scenario, rule: str,
-                             workstation: str = "nearest") -> bool:
+def assert_valid_or_reported(
+    instance: Instance, scenario: Scenario, rule: str, workstation: str = "nearest"
+) -> bool:
     """The planner's promise; returns True when a schedule was written."""
     result = plan(instance, scenario, rule=rule, options=PlannerOptions(workstation=workstation))
     if not result.ok:
@@ -51,17 +52,26 @@ def warehouses(draw) -> tuple[Instance, Scenario]:
     n_tasks = draw(st.integers(1, 6))
     depots = [free[i] for i in rng.choice(len(free), size=n_agvs, replace=False)]
     chosen = [pods[i] for i in rng.choice(len(pods), size=n_tasks, replace=False)]
-    params = Parameters(lift_time=draw(st.integers(1, 4)), station_time=draw(st.integers(1, 9)),
-                        release_time=draw(st.integers(1, 4)),
-                        energy_model=draw(st.sampled_from(["per_second", "per_metre"])),
-                        return_to_depot=draw(st.booleans()), allow_idle_agvs=True)
+    params = Parameters(
+        lift_time=draw(st.integers(1, 4)),
+        station_time=draw(st.integers(1, 9)),
+        release_time=draw(st.integers(1, 4)),
+        energy_model=draw(st.sampled_from(["per_second", "per_metre"])),
+        return_to_depot=draw(st.booleans()),
+        allow_idle_agvs=True,
+    )
+
     def build(on: Grid) -> Instance:
         return Instance(
-            name="random", grid=on,
-            workstations=tuple(Workstation(f"W{i + 1}", c)
-                               for i, c in enumerate(on.cells(CellKind.WORKSTATION))),
+            name="random",
+            grid=on,
+            workstations=tuple(
+                Workstation(f"W{i + 1}", c) for i, c in enumerate(on.cells(CellKind.WORKSTATION))
+            ),
             agvs=tuple(AGV(f"A{i + 1}", c) for i, c in enumerate(depots)),
-            tasks=tuple(Task(f"K{i + 1}", c) for i, c in enumerate(chosen)), parameters=params)
+            tasks=tuple(Task(f"K{i + 1}", c) for i, c in enumerate(chosen)),
+            parameters=params,
+        )
 
     try:
         instance = build(grid)
@@ -74,8 +84,11 @@ def warehouses(draw) -> tuple[Instance, Scenario]:
 
 
 @settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(case=warehouses(), rule=st.sampled_from(["energy", "arrival"]),
-       workstation=st.sampled_from(["nearest", "earliest"]))
+@given(
+    case=warehouses(),
+    rule=st.sampled_from(["energy", "arrival"]),
+    workstation=st.sampled_from(["nearest", "earliest"]),
+)
 def test_random_warehouses_valid_or_reported(case, rule, workstation):
     """Random instances and scenarios: a valid schedule above the bound, or a clear failure."""
     instance, scenario = case
@@ -85,15 +98,20 @@ def test_random_warehouses_valid_or_reported(case, rule, workstation):
 def test_many_seeds_on_the_shipped_instances(tiny, reference):
     """A seeded loop of random scenarios on the shipped small instances and their variants
     (no return to depot, per-metre energy): every run writes a valid schedule."""
-    variants = [tiny, reference, reference.with_parameters(return_to_depot=False),
-                reference.with_parameters(energy_model="per_metre")]
+    variants = [
+        tiny,
+        reference,
+        reference.with_parameters(return_to_depot=False),
+        reference.with_parameters(energy_model="per_metre"),
+    ]
     rng = np.random.default_rng(2026)
     for instance in variants:
         ids = [k.id for k in instance.tasks]
         for _ in range(25):
             order = rng.permutation(len(ids))
-            cuts = np.sort(rng.choice(np.arange(1, len(ids)), len(instance.agvs) - 1,
-                                      replace=False))
+            cuts = np.sort(
+                rng.choice(np.arange(1, len(ids)), len(instance.agvs) - 1, replace=False)
+            )
             parts = np.split(order, cuts)
             scenario = Scenario.from_lists(instance, [[ids[i] for i in p] for p in parts])
             rule = ("energy", "arrival")[int(rng.integers(2))]

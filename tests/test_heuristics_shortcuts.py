@@ -20,7 +20,8 @@ def _scenarios(instance, count: int, seed: int) -> list[Scenario]:
     ids = [k.id for k in instance.tasks]
     return [Scenario.round_robin(instance)] + [
         Scenario.from_lists(instance, random_sequences(ids, len(instance.agvs), 1, rng))
-        for _ in range(count - 1)]
+        for _ in range(count - 1)
+    ]
 
 
 @pytest.mark.parametrize("name", ["paper-21x47-36t-5a", "paper-10x10-5t-3a"])
@@ -63,9 +64,15 @@ def test_packed_heap_codes_sort_like_the_priority_tuples():
     rng = np.random.default_rng(5)
     n_cells, max_t = 37, 50
     code = astar._HeapCode(n_cells, max_t)
-    nodes = [(int(rng.integers(0, 2 * max_t + 60)), int(rng.integers(0, 2 * max_t + 40)),
-              int(rng.integers(0, 2 * max_t + 2)), int(rng.integers(0, n_cells)))
-             for _ in range(3000)]
+    nodes = [
+        (
+            int(rng.integers(0, 2 * max_t + 60)),
+            int(rng.integers(0, 2 * max_t + 40)),
+            int(rng.integers(0, 2 * max_t + 2)),
+            int(rng.integers(0, n_cells)),
+        )
+        for _ in range(3000)
+    ]
     nodes += [(f, m, t, c) for f, m, t, c in nodes[:200]]  # exact ties
     nodes += [(f, m, t, (c + 1) % n_cells) for f, m, t, c in nodes[:200]]  # ties up to the cell
     by_tuple = sorted(nodes, key=lambda n: (n[0], n[1], -n[2], n[2] * n_cells + n[3]))

@@ -193,14 +193,38 @@ def test_schema_format_constant_matches_loader():
     assert SCHEMA["properties"]["format"]["const"] == FORMAT
 
 
-STRUCTURAL = ["unknown-top-key", "unknown-parameter", "unknown-task-key", "missing-tasks",
-              "wrong-format", "bad-id-character", "zero-lift-time", "negative-station-time",
-              "fractional-release-time", "zero-energy-rate", "unknown-energy-model",
-              "return-to-depot-not-bool", "cell-wrong-type", "cell-three-numbers", "cell-float",
-              "name-not-string", "grid-not-list", "grid-bad-char", "tasks-not-list",
-              "task-id-not-string", "not-an-object"]
-SEMANTIC = ["duplicate-agv-id", "agv-off-grid", "agv-on-storage", "two-agvs-one-start",
-            "task-pod-not-storage", "unreachable-pod", "grid-ragged"]
+STRUCTURAL = [
+    "unknown-top-key",
+    "unknown-parameter",
+    "unknown-task-key",
+    "missing-tasks",
+    "wrong-format",
+    "bad-id-character",
+    "zero-lift-time",
+    "negative-station-time",
+    "fractional-release-time",
+    "zero-energy-rate",
+    "unknown-energy-model",
+    "return-to-depot-not-bool",
+    "cell-wrong-type",
+    "cell-three-numbers",
+    "cell-float",
+    "name-not-string",
+    "grid-not-list",
+    "grid-bad-char",
+    "tasks-not-list",
+    "task-id-not-string",
+    "not-an-object",
+]
+SEMANTIC = [
+    "duplicate-agv-id",
+    "agv-off-grid",
+    "agv-on-storage",
+    "two-agvs-one-start",
+    "task-pod-not-storage",
+    "unreachable-pod",
+    "grid-ragged",
+]
 
 
 @pytest.mark.parametrize("name", STRUCTURAL)
@@ -222,15 +246,18 @@ def test_semantic_errors_need_the_loader(name):
 
 
 # ----- bounds on sizes and parameters ---------------------------------------------------------
-@pytest.mark.parametrize(("name", "value", "reason"), [
-    ("lift_time", 10**30, "at most 10000 s"),
-    ("station_time", 10**18, "at most 10000 s"),
-    ("release_time", 10**9, "at most 10000 s"),
-    ("release_time", 10_001, "at most 10000 s"),
-    ("energy_loaded", 1e308, "at most 1000000 J/s"),
-    ("energy_unloaded", 10**400, "at most 1000000 J/s"),
-    ("energy_unloaded", float("inf"), "at most 1000000 J/s"),
-])
+@pytest.mark.parametrize(
+    ("name", "value", "reason"),
+    [
+        ("lift_time", 10**30, "at most 10000 s"),
+        ("station_time", 10**18, "at most 10000 s"),
+        ("release_time", 10**9, "at most 10000 s"),
+        ("release_time", 10_001, "at most 10000 s"),
+        ("energy_loaded", 1e308, "at most 1000000 J/s"),
+        ("energy_unloaded", 10**400, "at most 1000000 J/s"),
+        ("energy_unloaded", float("inf"), "at most 1000000 J/s"),
+    ],
+)
 def test_extreme_parameters_are_refused_naming_the_field(tiny, name, value, reason):
     """Values that overflow or hang the solvers later are refused by the loader."""
     data = instance_to_dict(tiny)
@@ -257,8 +284,11 @@ def test_oversized_grids_are_refused_before_any_work(tiny, rows, columns):
     before the grid is built (the message gives rows x columns and the limits)."""
     data = instance_to_dict(tiny)
     data["grid"] = ["." * columns] * rows
-    with pytest.raises(MatecInputError, match=rf"{rows}x{columns} \(rows x columns\) is too "
-                       "large: at most 5,000 rows and columns and 250,000 cells") as err:
+    with pytest.raises(
+        MatecInputError,
+        match=rf"{rows}x{columns} \(rows x columns\) is too "
+        "large: at most 5,000 rows and columns and 250,000 cells",
+    ) as err:
         instance_from_dict(data)
     assert err.value.field == "grid"
 

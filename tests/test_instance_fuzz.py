@@ -22,10 +22,14 @@ BASE = json.loads(TEXT)
 FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 json_values = st.recursive(
-    st.none() | st.booleans() | st.integers(-10**6, 10**6) | st.floats(allow_nan=True)
+    st.none()
+    | st.booleans()
+    | st.integers(-(10**6), 10**6)
+    | st.floats(allow_nan=True)
     | st.text(max_size=8),
-    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner,
-                                                                max_size=4),
+    lambda inner: (
+        st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner, max_size=4)
+    ),
     max_leaves=12,
 )
 
@@ -89,8 +93,11 @@ def test_random_strings_anywhere(path, text):
 
 
 @FUZZ
-@given(st.sampled_from([p for p in PATHS if isinstance(_parent(BASE, p), dict)]),
-       st.text(max_size=8), json_values)
+@given(
+    st.sampled_from([p for p in PATHS if isinstance(_parent(BASE, p), dict)]),
+    st.text(max_size=8),
+    json_values,
+)
 def test_adding_keys(path, key, value):
     """Adding a random key next to an existing one."""
     doc = copy.deepcopy(BASE)
@@ -109,7 +116,7 @@ def test_truncated_json(cut):
 @given(st.integers(0, len(TEXT) - 1), st.characters())
 def test_one_character_changed(where, char):
     """Any single character of the file replaced by any character."""
-    _must_not_crash(TEXT[:where] + char + TEXT[where + 1:])
+    _must_not_crash(TEXT[:where] + char + TEXT[where + 1 :])
 
 
 @FUZZ

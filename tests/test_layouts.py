@@ -99,10 +99,18 @@ def test_small_layout_reproduces_the_shipped_10x10_grid():
 
 def test_parameters_change_the_dimensions():
     """Block size, counts, aisle and cross-aisle widths all feed the grid size."""
-    layout = ParallelAisleLayout(aisle_direction="vertical", block_depth=3, block_length=4,
-                                 blocks_across=2, blocks_along=3, aisle_width=2,
-                                 cross_aisle_width=1, margins=Margins(1, 3, 1, 1),
-                                 station_offset=3, workstations=(1, 5))
+    layout = ParallelAisleLayout(
+        aisle_direction="vertical",
+        block_depth=3,
+        block_length=4,
+        blocks_across=2,
+        blocks_along=3,
+        aisle_width=2,
+        cross_aisle_width=1,
+        margins=Margins(1, 3, 1, 1),
+        station_offset=3,
+        workstations=(1, 5),
+    )
     grid = layout.grid()
     assert (grid.width, grid.height) == (1 + 3 + 2 + 3 + 1, 1 + 3 * 4 + 2 * 1 + 3)
     assert layout.block_size() == (3, 4)
@@ -118,14 +126,17 @@ def test_station_side_and_depots_opposite():
     assert all(y == 20 for _, y in layout.depot_cells(4))
 
 
-@pytest.mark.parametrize("changes, field", [
-    (dict(block_depth=0), "block_depth"),
-    (dict(aisle_direction="diagonal"), "aisle_direction"),
-    (dict(margins=Margins(top=2, bottom=1)), "margins.bottom"),
-    (dict(station_side="middle"), "station_side"),
-    (dict(workstations=0), "workstations"),
-    (dict(station_offset=1), "station_offset"),
-])
+@pytest.mark.parametrize(
+    "changes, field",
+    [
+        (dict(block_depth=0), "block_depth"),
+        (dict(aisle_direction="diagonal"), "aisle_direction"),
+        (dict(margins=Margins(top=2, bottom=1)), "margins.bottom"),
+        (dict(station_side="middle"), "station_side"),
+        (dict(workstations=0), "workstations"),
+        (dict(station_offset=1), "station_offset"),
+    ],
+)
 def test_bad_layout_parameters_are_named(changes, field):
     """A bad parameter raises MatecInputError naming it."""
     with pytest.raises(MatecInputError) as err:
@@ -140,8 +151,14 @@ def test_spread_pods_balances_blocks_and_nests():
     short = spread_pods(layout, 36, np.random.default_rng(7))
     assert long[:36] == short and len(set(long)) == 100
     w, h = layout.block_size()
-    per_block = Counter(next(i for i, (x0, y0) in enumerate(layout.block_origins())
-                             if x0 <= x < x0 + w and y0 <= y < y0 + h) for x, y in long)
+    per_block = Counter(
+        next(
+            i
+            for i, (x0, y0) in enumerate(layout.block_origins())
+            if x0 <= x < x0 + w and y0 <= y < y0 + h
+        )
+        for x, y in long
+    )
     assert len(per_block) == 30 and max(per_block.values()) - min(per_block.values()) <= 1
 
 
@@ -162,7 +179,11 @@ def test_nine_instances_have_the_paper_sizes_and_defaults(n_tasks, n_agvs):
     """Each shipped 21 x 47 file: the right counts, defaults, depots on free non-aisle cells."""
     inst = load_instance(INSTANCES / f"paper-21x47-{n_tasks}t-{n_agvs}a.json")
     assert (len(inst.tasks), len(inst.agvs), inst.grid.height, inst.grid.width) == (
-        n_tasks, n_agvs, 21, 47)
+        n_tasks,
+        n_agvs,
+        21,
+        47,
+    )
     assert inst.parameters == Parameters()
     assert inst.parameters.return_to_depot
     lane_cells = {c for a in find_aisles(inst.grid) for c in a.cells}
@@ -173,8 +194,11 @@ def test_nine_instances_have_the_paper_sizes_and_defaults(n_tasks, n_agvs):
 
 def test_nine_instances_share_nested_task_sets():
     """The same tasks for every AGV count, and 36 tasks are a prefix of 72, 72 of 100."""
-    pods = {(t, v): [k.pod for k in load_instance(INSTANCES / f"paper-21x47-{t}t-{v}a.json").tasks]
-            for t in (36, 72, 100) for v in (5, 8, 10)}
+    pods = {
+        (t, v): [k.pod for k in load_instance(INSTANCES / f"paper-21x47-{t}t-{v}a.json").tasks]
+        for t in (36, 72, 100)
+        for v in (5, 8, 10)
+    }
     for t in (36, 72, 100):
         assert pods[(t, 5)] == pods[(t, 8)] == pods[(t, 10)]
     assert pods[(100, 5)][:72] == pods[(72, 5)] and pods[(72, 5)][:36] == pods[(36, 5)]
@@ -192,8 +216,13 @@ def test_a_shipped_21x47_instance_has_a_valid_schedule():
         for other in inst.agvs:
             if other.id != agv.id:
                 rows[other.start[1]][other.start[0]] = "#"
-        alone = instance_from_dict(data | {"grid": ["".join(r) for r in rows],
-                                           "agvs": [{"id": agv.id, "start": list(agv.start)}]})
+        alone = instance_from_dict(
+            data
+            | {
+                "grid": ["".join(r) for r in rows],
+                "agvs": [{"id": agv.id, "start": list(agv.start)}],
+            }
+        )
         route = straight_route(alone, agv.id, tuple(task_ids[j::5]), delay=delay)
         routes.append(route)
         delay = route.finish + 1
@@ -203,21 +232,38 @@ def test_a_shipped_21x47_instance_has_a_valid_schedule():
 
 
 @settings(max_examples=40, deadline=None)
-@given(direction=st.sampled_from(["horizontal", "vertical"]), depth=st.integers(1, 3),
-       length=st.integers(1, 8), across=st.integers(1, 5), along=st.integers(1, 4),
-       aisle=st.integers(1, 2), cross=st.integers(1, 3), offset=st.integers(2, 4),
-       side=st.sampled_from(["top", "bottom", "left", "right"]), n_ws=st.integers(1, 3))
-def test_any_parameterisation_is_consistent(direction, depth, length, across, along, aisle, cross,
-                                            offset, side, n_ws):
+@given(
+    direction=st.sampled_from(["horizontal", "vertical"]),
+    depth=st.integers(1, 3),
+    length=st.integers(1, 8),
+    across=st.integers(1, 5),
+    along=st.integers(1, 4),
+    aisle=st.integers(1, 2),
+    cross=st.integers(1, 3),
+    offset=st.integers(2, 4),
+    side=st.sampled_from(["top", "bottom", "left", "right"]),
+    n_ws=st.integers(1, 3),
+)
+def test_any_parameterisation_is_consistent(
+    direction, depth, length, across, along, aisle, cross, offset, side, n_ws
+):
     """Any parameters: the sizes add up, every pod touching an aisle is labelled, and each
     workstation is exactly ``station_offset`` from its nearest pod."""
     margins = {s: 1 for s in ("top", "bottom", "left", "right")} | {side: offset + 1}
     try:
         layout = ParallelAisleLayout(
-            aisle_direction=direction, block_depth=depth, block_length=length,
-            blocks_across=across, blocks_along=along, aisle_width=aisle,
-            cross_aisle_width=cross, margins=Margins(**margins), station_side=side,
-            station_offset=offset, workstations=n_ws)
+            aisle_direction=direction,
+            block_depth=depth,
+            block_length=length,
+            blocks_across=across,
+            blocks_along=along,
+            aisle_width=aisle,
+            cross_aisle_width=cross,
+            margins=Margins(**margins),
+            station_side=side,
+            station_offset=offset,
+            workstations=n_ws,
+        )
         stations = layout.workstation_cells()
     except MatecInputError as exc:
         assert exc.field == "workstations"  # more stations than pod columns on the line
@@ -229,9 +275,11 @@ def test_any_parameterisation_is_consistent(direction, depth, length, across, al
     across_extent = across * depth + (across - 1) * aisle
     horizontal = direction == "horizontal"
     assert grid.width == margins["left"] + margins["right"] + (
-        along_extent if horizontal else across_extent)
+        along_extent if horizontal else across_extent
+    )
     assert grid.height == margins["top"] + margins["bottom"] + (
-        across_extent if horizontal else along_extent)
+        across_extent if horizontal else along_extent
+    )
     for x, y in stations:
         assert min(abs(px - x) + abs(py - y) for px, py in pods) == offset
     if depth <= 2:

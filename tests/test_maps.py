@@ -26,8 +26,9 @@ from matec.validator import validate_schedule
 DATA = Path(__file__).parent / "data" / "maps"
 WAREHOUSE = SHARED_MAPS / "warehouse-20-40-10-2-1.map"
 KIVA = SHARED_MAPS / "kiva.map"
-needs_warehouse = pytest.mark.skipif(not WAREHOUSE.exists(),
-                                     reason=f"real MovingAI map not available at {WAREHOUSE}")
+needs_warehouse = pytest.mark.skipif(
+    not WAREHOUSE.exists(), reason=f"real MovingAI map not available at {WAREHOUSE}"
+)
 needs_kiva = pytest.mark.skipif(not KIVA.exists(), reason=f"RHCR Kiva map not available at {KIVA}")
 
 SMALL = """type octile
@@ -81,8 +82,10 @@ def test_placement_is_seeded_and_follows_the_rules():
     a = map_instance(mg, n_tasks=4, n_agvs=2, n_workstations=1, seed=11)
     b = map_instance(mg, n_tasks=4, n_agvs=2, n_workstations=1, seed=11)
     assert dumps_instance(a) == dumps_instance(b)
-    others = {dumps_instance(map_instance(mg, n_tasks=4, n_agvs=2, n_workstations=1, seed=s))
-              for s in range(8)}
+    others = {
+        dumps_instance(map_instance(mg, n_tasks=4, n_agvs=2, n_workstations=1, seed=s))
+        for s in range(8)
+    }
     assert len(others) > 1
     before = mg.grid
     for w in a.workstations:
@@ -91,14 +94,17 @@ def test_placement_is_seeded_and_follows_the_rules():
         assert is_depot_candidate(a.grid, agv.start)
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    (dict(workstations=[(2, 2)]), "workstations[0]"),
-    (dict(workstations=[(20, 2)]), "workstations[0]"),
-    (dict(n_workstations=30), "workstations"),
-    (dict(n_tasks=99), "tasks"),
-    (dict(n_agvs=40), "agvs"),
-    (dict(agvs=[(2, 2)]), "agvs[0].start"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        (dict(workstations=[(2, 2)]), "workstations[0]"),
+        (dict(workstations=[(20, 2)]), "workstations[0]"),
+        (dict(n_workstations=30), "workstations"),
+        (dict(n_tasks=99), "tasks"),
+        (dict(n_agvs=40), "agvs"),
+        (dict(agvs=[(2, 2)]), "agvs[0].start"),
+    ],
+)
 def test_bad_import_options_name_the_field(kwargs, field):
     """Bad user placements or counts raise MatecInputError naming the option."""
     options = dict(n_tasks=3, seed=0) | kwargs
@@ -130,22 +136,25 @@ def test_kiva_conversion_and_stations_on_home_cells():
     assert inst.workstations[0].cell in homes and inst.agvs[0].start in homes
 
 
-@pytest.mark.parametrize("name, line, words", [
-    ("missing-map-line.map", "line 4", "missing 'map' line"),
-    ("bad-height.map", "line 2", "height"),
-    ("missing-width.map", "header", "width"),
-    ("bad-type.map", "line 1", "octile"),
-    ("unknown-header.map", "line 4", "colour"),
-    ("row-too-long.map", "line 6", "5 characters"),
-    ("too-few-rows.map", "line 5", "expected 3 grid rows"),
-    ("unknown-char.map", "line 6", "'x'"),
-    ("kiva-endpoints-mismatch.map", "line 2", "endpoints"),
-    ("kiva-robots-mismatch.map", "line 3", "robots"),
-    ("kiva-bad-size.map", "line 1", "rows,cols"),
-    ("kiva-bad-time-limit.map", "line 4", "time limit"),
-    ("kiva-truncated.map", "line 3", "Kiva map needs"),
-    ("kiva-unknown-char.map", "line 6", "'?'"),
-])
+@pytest.mark.parametrize(
+    "name, line, words",
+    [
+        ("missing-map-line.map", "line 4", "missing 'map' line"),
+        ("bad-height.map", "line 2", "height"),
+        ("missing-width.map", "header", "width"),
+        ("bad-type.map", "line 1", "octile"),
+        ("unknown-header.map", "line 4", "colour"),
+        ("row-too-long.map", "line 6", "5 characters"),
+        ("too-few-rows.map", "line 5", "expected 3 grid rows"),
+        ("unknown-char.map", "line 6", "'x'"),
+        ("kiva-endpoints-mismatch.map", "line 2", "endpoints"),
+        ("kiva-robots-mismatch.map", "line 3", "robots"),
+        ("kiva-bad-size.map", "line 1", "rows,cols"),
+        ("kiva-bad-time-limit.map", "line 4", "time limit"),
+        ("kiva-truncated.map", "line 3", "Kiva map needs"),
+        ("kiva-unknown-char.map", "line 6", "'?'"),
+    ],
+)
 def test_bad_map_files_name_the_line(name, line, words):
     """Each malformed map file raises MatecInputError naming the file, the line and the field."""
     path = DATA / name
@@ -199,7 +208,9 @@ def test_real_movingai_warehouse():
     pods = grid.cells(CellKind.STORAGE)
     assert len(pods) > 10_000
     for w in inst.workstations:
-        assert any(not grid.contains(n) or grid.kind(n) == CellKind.OBSTACLE
-                   for n in grid.neighbours(w.cell))
+        assert any(
+            not grid.contains(n) or grid.kind(n) == CellKind.OBSTACLE
+            for n in grid.neighbours(w.cell)
+        )
     assert len({inst.aisle_of(k.id) for k in inst.tasks}) > 10
     assert all(inst.aisle_of(k.id) != "-" for k in inst.tasks)

@@ -57,7 +57,7 @@ def test_hv_matches_monte_carlo() -> None:
     points = rng.random((8, 3))
     samples = rng.random((200_000, 3)) * 1.1
     dominated = (points[None, :, :] <= samples[:, None, :]).all(axis=2).any(axis=1)
-    estimate = dominated.mean() * 1.1 ** 3
+    estimate = dominated.mean() * 1.1**3
     assert hypervolume(points, np.zeros(3), np.ones(3)) == pytest.approx(estimate, rel=0.01)
 
 

@@ -48,9 +48,11 @@ def legs_of(instance: Instance, agv: str, tasks: tuple[str, ...]) -> list[Leg]:
     legs = []
     for k in tasks:
         pod = instance.task(k).pod
-        legs += [Leg(here, pod, p.lift_time, False, False, ("lift", k, None)),
-                 Leg(pod, station.cell, p.station_time, True, True, ("station", k, station.id)),
-                 Leg(station.cell, pod, p.release_time, True, True, ("release", k, None))]
+        legs += [
+            Leg(here, pod, p.lift_time, False, False, ("lift", k, None)),
+            Leg(pod, station.cell, p.station_time, True, True, ("station", k, station.id)),
+            Leg(station.cell, pod, p.release_time, True, True, ("release", k, None)),
+        ]
         here = pod
     if p.return_to_depot and tasks:
         legs.append(Leg(here, instance.agv(agv).start, 0, False, False, None))
@@ -61,22 +63,29 @@ def legs_of(instance: Instance, agv: str, tasks: tuple[str, ...]) -> list[Leg]:
 Local = tuple[Cell, int, int, bool]
 
 
-def local_options(grid: Grid, legs: list[Leg], state: Local, return_home: bool
-                  ) -> list[tuple[Local, bool | None, tuple | None]]:
+def local_options(
+    grid: Grid, legs: list[Leg], state: Local, return_home: bool
+) -> list[tuple[Local, bool | None, tuple | None]]:
     """``(next state, load status during this second or None if finished, event started)``."""
     cell, i, left, done = state
     if done:
         return [(state, None, None)]
     if left > 0:  # inside a dwell: stay; the leg ends when the dwell does
-        return [(_after_dwell(cell, i, left - 1, len(legs), return_home), legs[i].dwell_loaded,
-                 None)]
+        return [
+            (_after_dwell(cell, i, left - 1, len(legs), return_home), legs[i].dwell_loaded, None)
+        ]
     if i == len(legs):  # an AGV without tasks (idle) has finished at its depot
         return [((cell, i, 0, True), None, None)]
     leg = legs[i]
     options: list[tuple[Local, bool | None, tuple | None]] = []
     if cell == leg.destination and leg.dwell > 0:
-        options.append((_after_dwell(cell, i, leg.dwell - 1, len(legs), return_home),
-                        leg.dwell_loaded, leg.event))
+        options.append(
+            (
+                _after_dwell(cell, i, leg.dwell - 1, len(legs), return_home),
+                leg.dwell_loaded,
+                leg.event,
+            )
+        )
     x, y = cell
     for nxt in ((x, y), (x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
         if not grid.contains(nxt):
@@ -97,8 +106,9 @@ def _after_dwell(cell: Cell, i: int, left: int, n_legs: int, return_home: bool) 
     return (cell, i + 1, 0, False)
 
 
-def exhaustive_optimum(instance: Instance, scenario: Scenario, objective: str
-                       ) -> tuple[float, Schedule]:
+def exhaustive_optimum(
+    instance: Instance, scenario: Scenario, objective: str
+) -> tuple[float, Schedule]:
     """The optimum of G1 or G3 (per_second) over all joint move sequences, and a schedule."""
     p = instance.parameters
     grid = instance.grid
@@ -123,14 +133,19 @@ def exhaustive_optimum(instance: Instance, scenario: Scenario, objective: str
             continue
         if all(local[3] for local in state):
             return cost, _replay(instance, scenario, parent, state)
-        per_agv = [local_options(grid, legs[a], s, p.return_to_depot)
-                   for a, s in zip(agvs, state, strict=True)]
+        per_agv = [
+            local_options(grid, legs[a], s, p.return_to_depot)
+            for a, s in zip(agvs, state, strict=True)
+        ]
         for combo in itertools.product(*per_agv):
             cells = [nxt[0] for nxt, _, _ in combo]
             if len(set(cells)) < len(cells):
                 continue  # vertex conflict
-            moves = {(s[0], nxt[0]) for s, (nxt, _, _) in zip(state, combo, strict=True)
-                     if s[0] != nxt[0]}
+            moves = {
+                (s[0], nxt[0])
+                for s, (nxt, _, _) in zip(state, combo, strict=True)
+                if s[0] != nxt[0]
+            }
             if any((v, u) in moves for u, v in moves):
                 continue  # swap conflict
             nxt_state = tuple(nxt for nxt, _, _ in combo)
@@ -155,40 +170,69 @@ def _replay(instance: Instance, scenario: Scenario, parent: dict, final: tuple) 
     for j, agv in enumerate(instance.agvs):
         finish = next((t for t, state in enumerate(path) if state[j][3]), len(path) - 1)
         positions = [state[j][0] for state in path[: finish + 1]]
-        evs = [Event(t, kind, task, station) for t, started in enumerate(events)
-               if started[j] is not None for kind, task, station in [started[j]]]
+        evs = [
+            Event(t, kind, task, station)
+            for t, started in enumerate(events)
+            if started[j] is not None
+            for kind, task, station in [started[j]]
+        ]
         routes.append(AGVRoute(agv.id, scenario.tasks_of(agv.id), positions, evs))
     return Schedule(instance.name, routes)
 
 
-def make_instance(name: str, rows: list[str], stations: dict[str, Cell], starts: dict[str, Cell],
-                  pods: dict[str, Cell], **parameters: object) -> Instance:
+def make_instance(
+    name: str,
+    rows: list[str],
+    stations: dict[str, Cell],
+    starts: dict[str, Cell],
+    pods: dict[str, Cell],
+    **parameters: object,
+) -> Instance:
     """A hand-made instance with short dwell times unless told otherwise."""
     params = {"lift_time": 1, "station_time": 2, "release_time": 1, **parameters}
-    return Instance(name, Grid.from_rows(rows),
-                    tuple(Workstation(w, c) for w, c in stations.items()),
-                    tuple(AGV(a, c) for a, c in starts.items()),
-                    tuple(Task(k, c) for k, c in pods.items()), Parameters(**params))
+    return Instance(
+        name,
+        Grid.from_rows(rows),
+        tuple(Workstation(w, c) for w, c in stations.items()),
+        tuple(AGV(a, c) for a, c in starts.items()),
+        tuple(Task(k, c) for k, c in pods.items()),
+        Parameters(**params),
+    )
 
 
 def corridor() -> Instance:
     """Head-on: two AGVs in a 1-wide corridor must pass each other to reach opposite pods; the
     only pocket is the cell in front of the single workstation both need."""
-    return make_instance("corridor", ["P...P", "##.##", "##W##"], {"W1": (2, 2)},
-                         {"A1": (1, 0), "A2": (3, 0)}, {"K1": (4, 0), "K2": (0, 0)})
+    return make_instance(
+        "corridor",
+        ["P...P", "##.##", "##W##"],
+        {"W1": (2, 2)},
+        {"A1": (1, 0), "A2": (3, 0)},
+        {"K1": (4, 0), "K2": (0, 0)},
+    )
 
 
 def open_square() -> Instance:
     """A 4x4 floor, two pods and one workstation; A1 serves two tasks, A2 one."""
-    return make_instance("square", ["P..P", "....", "....", ".W.."], {"W1": (1, 3)},
-                         {"A1": (0, 1), "A2": (3, 2)}, {"K1": (0, 0), "K2": (3, 0)})
+    return make_instance(
+        "square",
+        ["P..P", "....", "....", ".W.."],
+        {"W1": (1, 3)},
+        {"A1": (0, 1), "A2": (3, 2)},
+        {"K1": (0, 0), "K2": (3, 0)},
+    )
 
 
 def blocked_square() -> Instance:
     """3x4 with an idle AGV parked in the middle: A1 serves two pods around it."""
-    return make_instance("blocked", ["P.P", "...", "...", ".W."], {"W1": (1, 3)},
-                         {"A1": (0, 3), "A2": (1, 1)}, {"K1": (0, 0), "K2": (2, 0)},
-                         allow_idle_agvs=True)
+    return make_instance(
+        "blocked",
+        ["P.P", "...", "...", ".W."],
+        {"W1": (1, 3)},
+        {"A1": (0, 3), "A2": (1, 1)},
+        {"K1": (0, 0), "K2": (2, 0)},
+        allow_idle_agvs=True,
+    )
 
 
 # (case, scenario, objective). The head-on variant of the corridor (A1:K1|A2:K2) is left out: its
@@ -203,8 +247,9 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize("case, key, objective", CASES,
-                         ids=[f"{f.__name__}-{k}-{o}" for f, k, o in CASES])
+@pytest.mark.parametrize(
+    "case, key, objective", CASES, ids=[f"{f.__name__}-{k}-{o}" for f, k, o in CASES]
+)
 def test_milp_optimum_equals_exhaustive_search(case, key, objective):
     """Both formulations prove the same optimum as the brute-force search, with valid schedules."""
     instance = case()
@@ -230,9 +275,14 @@ def test_exhaustive_search_needs_the_pocket():
     value, _ = exhaustive_optimum(instance, scenario, "G1")
     alone = 0.0
     for agv in ("A1", "A2"):
-        single = make_instance("alone", ["P...P", "##.##", "##W##"], {"W1": (2, 2)},
-                               {agv: instance.agv(agv).start},
-                               {k: instance.task(k).pod for k in scenario.tasks_of(agv)})
-        alone += exhaustive_optimum(single, Scenario.from_lists(single, [scenario.tasks_of(agv)]),
-                                    "G1")[0]
+        single = make_instance(
+            "alone",
+            ["P...P", "##.##", "##W##"],
+            {"W1": (2, 2)},
+            {agv: instance.agv(agv).start},
+            {k: instance.task(k).pod for k in scenario.tasks_of(agv)},
+        )
+        alone += exhaustive_optimum(
+            single, Scenario.from_lists(single, [scenario.tasks_of(agv)]), "G1"
+        )[0]
     assert value > alone

@@ -14,14 +14,35 @@ from matec.scenario import Scenario
 from matec.schedule import AGVRoute, Schedule
 from matec.validator import validate_schedule
 
-PAPER_LABELS = {"eq2_start", "eq3_lift_once", "eq4_return_once", "eq6_one_arc", "eq9_flow",
-                "eq11_station_dwell", "eq12_lift_dwell", "eq12_release_dwell",
-                "eq13_station_once", "eq14_lift_time", "eq15_return_time", "eq16_return_after_lift",
-                "eq17_vertex", "eq18_swap", "eq19_station_after_lift",
-                "eq20_station_before_return", "eq36_sequence", "eq8a_pod_after_predecessor",
-                "eq8b_pod_before_successor"}
-FREE_LABELS = {"eq25_assign", "eq26_sequence_from_own_task", "eq27_sequence_to_own_task",
-               "eq28_predecessor", "eq29_successor", "eq8c_pod_of_own_task"}
+PAPER_LABELS = {
+    "eq2_start",
+    "eq3_lift_once",
+    "eq4_return_once",
+    "eq6_one_arc",
+    "eq9_flow",
+    "eq11_station_dwell",
+    "eq12_lift_dwell",
+    "eq12_release_dwell",
+    "eq13_station_once",
+    "eq14_lift_time",
+    "eq15_return_time",
+    "eq16_return_after_lift",
+    "eq17_vertex",
+    "eq18_swap",
+    "eq19_station_after_lift",
+    "eq20_station_before_return",
+    "eq36_sequence",
+    "eq8a_pod_after_predecessor",
+    "eq8b_pod_before_successor",
+}
+FREE_LABELS = {
+    "eq25_assign",
+    "eq26_sequence_from_own_task",
+    "eq27_sequence_to_own_task",
+    "eq28_predecessor",
+    "eq29_successor",
+    "eq8c_pod_of_own_task",
+}
 
 
 def constraint_names(model) -> set[str]:
@@ -32,8 +53,10 @@ def constraint_names(model) -> set[str]:
 
 def hand_made(tiny) -> Schedule:
     """A1 serves K3 while A2 waits 40 s before K1, K2: valid, conflict-free (test_smoke)."""
-    return Schedule(tiny.name, [straight_route(tiny, "A1", ("K3",)),
-                                straight_route(tiny, "A2", ("K1", "K2"), delay=40)])
+    return Schedule(
+        tiny.name,
+        [straight_route(tiny, "A1", ("K3",)), straight_route(tiny, "A2", ("K1", "K2"), delay=40)],
+    )
 
 
 def test_constraints_carry_the_paper_labels(tiny):
@@ -46,13 +69,21 @@ def test_constraints_carry_the_paper_labels(tiny):
     free = paper.build(tiny, None, 40)
     assert constraint_names(free.model) >= PAPER_LABELS | FREE_LABELS
     assert not any(v.fixed for v in free.model.S.values())
-    assert {"y", "r", "S", "b", "xs", "xb"} <= {v.local_name for v in free.model.component_objects(
-        __import__("pyomo.environ", fromlist=["Var"]).Var)}
+    assert {"y", "r", "S", "b", "xs", "xb"} <= {
+        v.local_name
+        for v in free.model.component_objects(__import__("pyomo.environ", fromlist=["Var"]).Var)
+    }
 
 
-@pytest.mark.parametrize("mode, prune, strengthen", [
-    ("fixed", "sequence", False), ("fixed", "sequence", True), ("fixed", "none", False),
-    ("free", "depot", False)])
+@pytest.mark.parametrize(
+    "mode, prune, strengthen",
+    [
+        ("fixed", "sequence", False),
+        ("fixed", "sequence", True),
+        ("fixed", "none", False),
+        ("free", "depot", False),
+    ],
+)
 def test_every_valid_schedule_is_a_solution(tiny, mode, prune, strengthen):
     """Completeness: the values that describe a valid schedule satisfy every constraint — even
     with each AGV's deadline at its actual finish (the tightest pruning) — and the model's finish
@@ -63,8 +94,14 @@ def test_every_valid_schedule_is_a_solution(tiny, mode, prune, strengthen):
     report = validate_schedule(schedule, tiny)
     assert report.ok
     scenario = Scenario.from_key(tiny, "A1:K3|A2:K1,K2") if mode == "fixed" else None
-    built = paper.build(tiny, scenario, max(report.agv_times.values()),
-                        deadlines=report.agv_times, prune=prune, strengthen=strengthen)
+    built = paper.build(
+        tiny,
+        scenario,
+        max(report.agv_times.values()),
+        deadlines=report.agv_times,
+        prune=prune,
+        strengthen=strengthen,
+    )
     load_schedule(built, schedule)
     assert paper.violated_constraints(built.model) == []
     assert {a: pyo.value(e) for a, e in built.finish.items()} == report.agv_times
@@ -78,17 +115,28 @@ def test_invalid_schedules_break_the_named_constraints(tiny):
     # A2 leaves at once (no 40 s wait): it meets A1 somewhere on the way
     early = straight_route(tiny, "A2", ("K1", "K2"), delay=0)
     clash = Schedule(tiny.name, [a1, early])
-    assert "vertex_conflict" in validate_schedule(clash, tiny).kinds() or \
-        "swap_conflict" in validate_schedule(clash, tiny).kinds()
-    built = paper.build(tiny, Scenario.from_key(tiny, "A1:K3|A2:K1,K2"), 98, prune="none",
-                        deadlines={"A1": 98, "A2": 98})
+    assert (
+        "vertex_conflict" in validate_schedule(clash, tiny).kinds()
+        or "swap_conflict" in validate_schedule(clash, tiny).kinds()
+    )
+    built = paper.build(
+        tiny,
+        Scenario.from_key(tiny, "A1:K3|A2:K1,K2"),
+        98,
+        prune="none",
+        deadlines={"A1": 98, "A2": 98},
+    )
     load_schedule(built, clash)
     broken = {name.split("[")[0] for name in paper.violated_constraints(built.model)}
     assert broken & {"eq17_vertex", "eq18_swap"}
     # A1 lifts K3 one second too early: it is not at the pod for the whole lift dwell
     lift = a1.events[0]
-    short = AGVRoute(a1.id, a1.tasks, a1.positions, [type(lift)(lift.t - 1, lift.kind, lift.task),
-                                                      *a1.events[1:]])
+    short = AGVRoute(
+        a1.id,
+        a1.tasks,
+        a1.positions,
+        [type(lift)(lift.t - 1, lift.kind, lift.task), *a1.events[1:]],
+    )
     load_schedule(built, Schedule(tiny.name, [short, a2]))
     broken = {name.split("[")[0] for name in paper.violated_constraints(built.model)}
     assert "eq12_lift_dwell" in broken or "eq9_flow" in broken
@@ -99,8 +147,10 @@ def tiny_optima(tiny):
     """G1 optimum of every fixed scenario of the tiny instance, by both formulations."""
     rows = {}
     for scenario in enumerate_scenarios(tiny, method="direct"):
-        rows[scenario.key] = {f: solve_scenario(tiny, scenario, formulation=f, objective="G1")
-                              for f in ("staged", "paper")}
+        rows[scenario.key] = {
+            f: solve_scenario(tiny, scenario, formulation=f, objective="G1")
+            for f in ("staged", "paper")
+        }
     return rows
 
 
@@ -124,14 +174,16 @@ def _free_optimum(instance, start: Schedule, upper: float):
     with G1 <= upper finishes each AGV by then) and a MIP start from ``start``."""
     import pyomo.environ as pyo
 
-    built = paper.build(instance, None, int(upper), deadlines={a.id: int(upper)
-                                                                for a in instance.agvs})
+    built = paper.build(
+        instance, None, int(upper), deadlines={a.id: int(upper) for a in instance.agvs}
+    )
     m = built.model
     m.g1 = pyo.Objective(expr=sum(built.finish.values()))
     session = SolverSession(m, SolverSettings(presolve="on", time_limit=120))
     load_schedule(built, start)
-    session.set_start([(v, v.value) for v in m.component_data_objects(pyo.Var)
-                       if v.value is not None])
+    session.set_start(
+        [(v, v.value) for v in m.component_data_objects(pyo.Var) if v.value is not None]
+    )
     outcome = session.solve()
     return outcome, built.extract(), {a: pyo.value(e) for a, e in built.finish.items()}
 
@@ -165,8 +217,10 @@ def test_free_assignment_finds_the_best_scenario():
     from test_milp_exhaustive import open_square
 
     instance = open_square()
-    fixed = {key: solve_scenario(instance, Scenario.from_key(instance, key), objective="G1")
-             for key in ("A1:K1|A2:K2", "A1:K2|A2:K1")}
+    fixed = {
+        key: solve_scenario(instance, Scenario.from_key(instance, key), objective="G1")
+        for key in ("A1:K1|A2:K2", "A1:K2|A2:K1")
+    }
     best = min(r.objectives.G1 for r in fixed.values())
     worst = max(fixed.values(), key=lambda r: r.objectives.G1)
     assert best < worst.objectives.G1
@@ -191,16 +245,16 @@ def test_free_assignment_front_equals_the_refinement_front(tiny):
     from matec.refine.algorithm import solve_front
     from matec.schedule import schedule_from_dict
 
-    refined = solve_front(tiny, method="prune", mode="front",
-                          settings=SolverSettings(time_limit=600), workers=0)
+    refined = solve_front(
+        tiny, method="prune", mode="front", settings=SolverSettings(time_limit=600), workers=0
+    )
     assert refined.exact
     deadlines: dict[str, int] = {}
     for evaluation in refined.evaluations.values():
         for agv, deadline in evaluation.stats["deadlines"].items():
             deadlines[agv] = max(deadlines.get(agv, 0), deadline)
     start = schedule_from_dict(refined.front[0].schedule)
-    free = solve_free_front(tiny, deadlines, start=start,
-                            settings=SolverSettings(time_limit=1200))
+    free = solve_free_front(tiny, deadlines, start=start, settings=SolverSettings(time_limit=1200))
     assert free.complete, free.message
     assert {p.objectives.as_tuple() for p in free.points} == refined.distinct_vectors
     for point in free.points:

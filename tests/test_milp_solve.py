@@ -40,8 +40,7 @@ def test_containment_deadlines_follow_the_horizon_argument(tiny):
         a: t + 5 for a, t in hb.times.items()
     }
     assert hz.containment_deadlines(hb, {"G2": 1}, 70) == dict.fromkeys(hb.times, 70)
-    metre = hz.HorizonBounds.of(tiny.with_parameters(energy_model="per_metre"), scenario,
-                                "mdtsp")
+    metre = hz.HorizonBounds.of(tiny.with_parameters(energy_model="per_metre"), scenario, "mdtsp")
     assert metre.second_cost == 0
     assert hz.containment_deadlines(metre, {"G3": 1}, metre.objectives.G3 + 1000) is None
 
@@ -208,8 +207,19 @@ def test_prioritized_schedule_is_valid_and_an_upper_bound(reference):
 
 def test_cli_json_with_lp_prints_only_json(tmp_path, capsys):
     """`--json --lp`: stdout is one JSON document (the export note goes to stderr)."""
-    code = main(["milp", "instances/tiny-6x6-3t-2a.json", "--scenario", KEY, "--json", "--lp",
-                 str(tmp_path / "m.lp"), "--out", str(tmp_path / "s.json")])
+    code = main(
+        [
+            "milp",
+            "instances/tiny-6x6-3t-2a.json",
+            "--scenario",
+            KEY,
+            "--json",
+            "--lp",
+            str(tmp_path / "m.lp"),
+            "--out",
+            str(tmp_path / "s.json"),
+        ]
+    )
     out, err = capsys.readouterr()
     assert code == 0 and json.loads(out)["status"] == "optimal"
     assert "model written" in err and (tmp_path / "m.lp").exists()
@@ -218,8 +228,18 @@ def test_cli_json_with_lp_prints_only_json(tmp_path, capsys):
 @pytest.mark.solver
 def test_cli_paper_formulation_prints_no_solver_notice(capfd):
     """The paper model through Pyomo: nothing from HiGHS reaches the terminal (fd level)."""
-    code = main(["milp", "instances/tiny-6x6-3t-2a.json", "--scenario", KEY, "--formulation",
-                 "paper", "--objective", "G1"])
+    code = main(
+        [
+            "milp",
+            "instances/tiny-6x6-3t-2a.json",
+            "--scenario",
+            KEY,
+            "--formulation",
+            "paper",
+            "--objective",
+            "G1",
+        ]
+    )
     out, err = capfd.readouterr()
     assert code == 0 and out.startswith("status       optimal")
     assert "Hessian" not in out + err

@@ -60,8 +60,9 @@ def test_crossover_children_are_valid_assignments() -> None:
     rng = np.random.default_rng(3)
     tasks = [f"K{i}" for i in range(9)]
     for _ in range(100):
-        parents = [Chromosome(tuple(rng.permutation(tasks)), random_counts(9, 4, 1, rng))
-                   for _ in range(2)]
+        parents = [
+            Chromosome(tuple(rng.permutation(tasks)), random_counts(9, 4, 1, rng)) for _ in range(2)
+        ]
         for child in crossover(*parents, rng):
             assert sorted(child.order) == sorted(tasks) and min(child.counts) >= 1
 
@@ -99,8 +100,13 @@ def test_nsga2_finds_the_relaxation_front_of_the_reference_case(reference, varia
     """With the relaxation evaluator NSGA-II finds exactly the front of all 720 scenarios."""
     expected = relaxation_front(reference)
     for seed in (1, 2):
-        result = run_nsga2(reference, make_evaluator("relaxation", reference), "1500evals",
-                           seed=seed, variant=variant)
+        result = run_nsga2(
+            reference,
+            make_evaluator("relaxation", reference),
+            "1500evals",
+            seed=seed,
+            variant=variant,
+        )
         assert front_of(result.points()) == expected
         assert result.evaluations == 1500
 
@@ -122,8 +128,10 @@ def test_nsga2_is_reproducible_and_seed_dependent(reference) -> None:
     another seed evaluates other scenarios."""
     evaluators = [make_evaluator("relaxation", reference) for _ in range(3)]
     seeds = (5, 5, 6)
-    runs = [run_nsga2(reference, ev, "120evals", seed=s)
-            for ev, s in zip(evaluators, seeds, strict=True)]
+    runs = [
+        run_nsga2(reference, ev, "120evals", seed=s)
+        for ev, s in zip(evaluators, seeds, strict=True)
+    ]
     assert [e.key for e in runs[0].front] == [e.key for e in runs[1].front]
     assert list(evaluators[0].cache) == list(evaluators[1].cache)
     assert list(evaluators[0].cache) != list(evaluators[2].cache)

@@ -17,8 +17,20 @@ ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "instances" / "tiny-6x6-3t-2a.json"
 TINY_KEY = "A1:K1,K2|A2:K3"
 PROC = Path("/proc")
-HOSTILE_NAMES = ["/srv/matec-x", "../../matec-y", "a/b", "..", "~", " ", ".", ".hidden",
-                 "..\\..\\w", "x" * 300, "$HOME", "\u00fc/../\u00fc"]
+HOSTILE_NAMES = [
+    "/srv/matec-x",
+    "../../matec-y",
+    "a/b",
+    "..",
+    "~",
+    " ",
+    ".",
+    ".hidden",
+    "..\\..\\w",
+    "x" * 300,
+    "$HOME",
+    "\u00fc/../\u00fc",
+]
 
 
 def _run(capsys, *argv: str) -> tuple[int, str, str]:
@@ -82,8 +94,18 @@ def test_validate_writes_only_below_its_derived_folder(tmp_path, monkeypatch, ca
     instance = _named_tiny(tmp_path, "../../matec-v")
     monkeypatch.chdir(work)
     before = _files(tmp_path)
-    code, _, err = _run(capsys, "validate", str(instance), "--algorithm", "nsga2", "--variant",
-                        "improved", "--budget", "6evals", "--no-picture")
+    code, _, err = _run(
+        capsys,
+        "validate",
+        str(instance),
+        "--algorithm",
+        "nsga2",
+        "--variant",
+        "improved",
+        "--budget",
+        "6evals",
+        "--no-picture",
+    )
     assert code == 0, err
     home = work / "out" / folder_name("../../matec-v")
     new = _files(tmp_path) - before
@@ -96,8 +118,10 @@ def test_only_stale_front_files_this_tool_wrote_are_removed(tmp_path, capsys):
     """A rerun removes a front-<i>.json an earlier run wrote (listed, unchanged, in the
     manifest), but keeps a foreign one and one the user edited."""
     out = tmp_path / "out"
-    assert _run(capsys, "solve", str(TINY), "--workers", "0", "--no-picture", "--out",
-                str(out))[0] == 0
+    assert (
+        _run(capsys, "solve", str(TINY), "--workers", "0", "--no-picture", "--out", str(out))[0]
+        == 0
+    )
     manifest = json.loads((out / MANIFEST).read_text(encoding="utf-8"))
     assert "front-1.json" in manifest["files"] and "summary.json" in manifest["files"]
     ours = (out / "front-1.json").read_text(encoding="utf-8")
@@ -107,14 +131,17 @@ def test_only_stale_front_files_this_tool_wrote_are_removed(tmp_path, capsys):
     import hashlib
 
     digest = hashlib.sha256(ours.encode()).hexdigest()
-    manifest["files"].update({"front-7.json": digest, "front-9.json": digest,
-                              "../outside.json": digest})
+    manifest["files"].update(
+        {"front-7.json": digest, "front-9.json": digest, "../outside.json": digest}
+    )
     (out / MANIFEST).write_text(json.dumps(manifest), encoding="utf-8")
     (out / "front-9.json").write_text(ours + " ", encoding="utf-8")
     outside = tmp_path / "outside.json"
     outside.write_text(ours, encoding="utf-8")
-    assert _run(capsys, "solve", str(TINY), "--workers", "0", "--no-picture", "--out",
-                str(out))[0] == 0
+    assert (
+        _run(capsys, "solve", str(TINY), "--workers", "0", "--no-picture", "--out", str(out))[0]
+        == 0
+    )
     assert not (out / "front-7.json").exists()
     assert (out / "front-8.json").exists() and (out / "front-9.json").exists()
     assert outside.exists() and (out / "front-1.json").exists()
@@ -133,8 +160,9 @@ def schedule_file(tmp_path_factory) -> Path:
 def map_file(tmp_path_factory) -> Path:
     """A small MovingAI map for `instance import`."""
     path = tmp_path_factory.mktemp("map") / "hall.map"
-    path.write_text("type octile\nheight 5\nwidth 7\nmap\n.......\n.@@@@..\n.......\n"
-                    ".......\n.......\n")
+    path.write_text(
+        "type octile\nheight 5\nwidth 7\nmap\n.......\n.@@@@..\n.......\n.......\n.......\n"
+    )
     return path
 
 
@@ -146,8 +174,11 @@ FILE_OPTIONS = [  # (command line before the option, option, needed suffix)
     (["render", "{schedule}", str(TINY)], "--png", ".png"),
     (["render", "{schedule}", str(TINY)], "--html", ".html"),
     (["instance", "show", str(TINY)], "--png", ".png"),
-    (["instance", "import", "{map}", "--tasks", "2", "--agvs", "1", "--stations", "1"], "--out",
-     ".json"),
+    (
+        ["instance", "import", "{map}", "--tasks", "2", "--agvs", "1", "--stations", "1"],
+        "--out",
+        ".json",
+    ),
     (["relax", str(TINY)], "--csv", ".csv"),
     (["solve", str(TINY), "--workers", "0"], "--store", ".sqlite"),
     (["validate", str(TINY)], "--store", ".sqlite"),
@@ -162,10 +193,12 @@ FOLDER_OPTIONS = [
 
 def _bad_file_paths(tmp_path: Path, suffix: str) -> dict[str, Path]:
     (tmp_path / "a-folder").mkdir()
-    return {"missing parent": tmp_path / "missing" / f"x{suffix}",
-            "a folder": tmp_path / "a-folder",
-            "parent is a file": TINY / f"x{suffix}",
-            "unwritable place": PROC / f"matec-x{suffix}"}
+    return {
+        "missing parent": tmp_path / "missing" / f"x{suffix}",
+        "a folder": tmp_path / "a-folder",
+        "parent is a file": TINY / f"x{suffix}",
+        "unwritable place": PROC / f"matec-x{suffix}",
+    }
 
 
 def _assert_one_line_error(code: int, err: str, option: str) -> None:
@@ -178,13 +211,17 @@ def _argv(head: list[str], schedule_file: Path, map_file: Path) -> list[str]:
     return [a.format(schedule=schedule_file, map=map_file) for a in head]
 
 
-@pytest.mark.parametrize("head,option,suffix", FILE_OPTIONS,
-                         ids=[f"{h[0]}{'-' + h[1] if h[0] == 'instance' else ''}{o}"
-                              for h, o, _ in FILE_OPTIONS])
-@pytest.mark.parametrize("kind", ["missing parent", "a folder", "parent is a file",
-                                  "unwritable place"])
-def test_unwritable_file_option_is_one_line(tmp_path, capsys, schedule_file, map_file, head,
-                                            option, suffix, kind):
+@pytest.mark.parametrize(
+    "head,option,suffix",
+    FILE_OPTIONS,
+    ids=[f"{h[0]}{'-' + h[1] if h[0] == 'instance' else ''}{o}" for h, o, _ in FILE_OPTIONS],
+)
+@pytest.mark.parametrize(
+    "kind", ["missing parent", "a folder", "parent is a file", "unwritable place"]
+)
+def test_unwritable_file_option_is_one_line(
+    tmp_path, capsys, schedule_file, map_file, head, option, suffix, kind
+):
     """Every file option: a missing folder, a folder as the file, a file as the folder, a place
     nobody can create files in (/proc, even for root)."""
     if kind == "unwritable place" and not PROC.is_dir():
@@ -202,20 +239,27 @@ def test_an_unusable_output_folder_is_one_line(tmp_path, capsys, head, option):
         _assert_one_line_error(code, err, option)
 
 
-@pytest.mark.parametrize("head", [["render", "{schedule}", str(TINY)],
-                                  ["instance", "show", str(TINY)]], ids=["render", "show"])
+@pytest.mark.parametrize(
+    "head",
+    [["render", "{schedule}", str(TINY)], ["instance", "show", str(TINY)]],
+    ids=["render", "show"],
+)
 @pytest.mark.parametrize("name", ["x.jpeg", "x", "x.png.txt"])
-def test_unknown_picture_extension_is_one_line(tmp_path, capsys, schedule_file, map_file, head,
-                                               name):
+def test_unknown_picture_extension_is_one_line(
+    tmp_path, capsys, schedule_file, map_file, head, name
+):
     """--png needs .png, .svg or .pdf (matplotlib would otherwise fail or write another file)."""
-    code, _, err = _run(capsys, *_argv(head, schedule_file, map_file), "--png",
-                        str(tmp_path / name))
+    code, _, err = _run(
+        capsys, *_argv(head, schedule_file, map_file), "--png", str(tmp_path / name)
+    )
     _assert_one_line_error(code, err, "--png")
     assert not list(tmp_path.iterdir())
 
 
-@pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0,
-                    reason="permissions are not enforced for root (or off POSIX)")
+@pytest.mark.skipif(
+    os.name != "posix" or os.geteuid() == 0,
+    reason="permissions are not enforced for root (or off POSIX)",
+)
 def test_read_only_folder_is_one_line(tmp_path, capsys):
     """A folder without write permission, for a file and for a folder option."""
     locked = tmp_path / "locked"
@@ -224,8 +268,9 @@ def test_read_only_folder_is_one_line(tmp_path, capsys):
     try:
         code, _, err = _run(capsys, "plan", str(TINY), "--out", str(locked / "s.json"))
         _assert_one_line_error(code, err, "--out")
-        code, _, err = _run(capsys, "heuristic", str(TINY), "--seed", "1", "--out",
-                            str(locked / "run"))
+        code, _, err = _run(
+            capsys, "heuristic", str(TINY), "--seed", "1", "--out", str(locked / "run")
+        )
         _assert_one_line_error(code, err, "--out")
     finally:
         locked.chmod(0o755)
@@ -234,8 +279,15 @@ def test_read_only_folder_is_one_line(tmp_path, capsys):
 @pytest.mark.solver
 def test_milp_log_in_a_missing_folder_fails_before_solving(tmp_path, capsys):
     """`matec milp --log /nonexistent/x` used to exit 0 and write nothing."""
-    code, out, err = _run(capsys, "milp", str(TINY), "--scenario", TINY_KEY, "--log",
-                          str(tmp_path / "nonexistent" / "x"))
+    code, out, err = _run(
+        capsys,
+        "milp",
+        str(TINY),
+        "--scenario",
+        TINY_KEY,
+        "--log",
+        str(tmp_path / "nonexistent" / "x"),
+    )
     _assert_one_line_error(code, err, "--log")
     assert "status" not in out  # nothing was solved
 
@@ -246,8 +298,9 @@ def test_a_non_sqlite_store_is_one_line_and_left_alone(tmp_path, capsys, command
     is unchanged."""
     text = tmp_path / "notes.txt"
     text.write_text("my notes\n", encoding="utf-8")
-    code, out, err = _run(capsys, command, str(TINY), "--store", str(text), "--out",
-                          str(tmp_path / "o"))
+    code, out, err = _run(
+        capsys, command, str(TINY), "--store", str(text), "--out", str(tmp_path / "o")
+    )
     _assert_one_line_error(code, err, "--store")
     assert str(text) in err and text.read_text(encoding="utf-8") == "my notes\n"
     assert "scenarios" not in out  # no bound table was computed
@@ -271,4 +324,8 @@ def test_manifest_removes_only_unchanged_files_it_recorded(tmp_path):
     removed = Manifest(folder).remove_stale("front-*.json", keep=["front-1.json"])
     assert removed == ["front-2.json"]
     assert sorted(p.name for p in folder.glob("front-*.json")) == [
-        "front-1.json", "front-3.json", "front-4.json", "front-5.json"]
+        "front-1.json",
+        "front-3.json",
+        "front-4.json",
+        "front-5.json",
+    ]

@@ -39,8 +39,12 @@ class Table:
         return Evaluation(key, "optimal" if points else "infeasible", points)
 
     def runner(self, parallel: int = 1) -> SolveRunner:
-        return SolveRunner(None, InlineExecutor(), max_in_flight=parallel,  # type: ignore[arg-type]
-                           evaluate=self.evaluate)
+        return SolveRunner(
+            None,
+            InlineExecutor(),
+            max_in_flight=parallel,  # type: ignore[arg-type]
+            evaluate=self.evaluate,
+        )
 
     def exhaustive_front(self) -> set[tuple[float, ...]]:
         points = np.array([p for pts in self.true.values() for p in pts], dtype=float)
@@ -51,8 +55,10 @@ class Table:
 
 def random_table(rng: np.random.Generator, n: int, points_per_key: int = 1) -> Table:
     lower = rng.integers(0, 12, size=(n, 4)).astype(float)
-    true = [[tuple(lower[i] + rng.integers(0, 6, size=4)) for _ in range(points_per_key)]
-            for i in range(n)]
+    true = [
+        [tuple(lower[i] + rng.integers(0, 6, size=4)) for _ in range(points_per_key)]
+        for i in range(n)
+    ]
     return Table(lower, true)
 
 
@@ -61,8 +67,12 @@ def vectors(result) -> set[tuple[float, ...]]:  # noqa: ANN001
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 40), per_key=st.integers(1, 3),
-       parallel=st.integers(1, 3))
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(1, 40),
+    per_key=st.integers(1, 3),
+    parallel=st.integers(1, 3),
+)
 def test_both_methods_find_the_exhaustive_front(seed, n, per_key, parallel):
     """On random bounds/true points, Algorithm 1, bound-and-prune (both orders) and solving every
     scenario give the same set of non-dominated vectors, whatever the parallelism."""
@@ -74,8 +84,12 @@ def test_both_methods_find_the_exhaustive_front(seed, n, per_key, parallel):
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 40), parallel=st.integers(1, 3),
-       order=st.sampled_from(["sum", "lex"]))
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(1, 40),
+    parallel=st.integers(1, 3),
+    order=st.sampled_from(["sum", "lex"]),
+)
 def test_prune_never_solves_what_algorithm1_skips(seed, n, parallel, order):
     """Thanks to P_init first and the barrier after it, every scenario bound-and-prune solves is
     one Algorithm 1 solves too (bounds drawn from few values, so that copies are common)."""
@@ -104,11 +118,15 @@ def test_p_init_keeps_equal_bound_vectors():
 def test_screening_uses_weak_dominance():
     """C_add holds a bound no E_init point weakly dominates; a bound *equal* to an achieved point
     is screened out (strict dominance would keep it), a bound better in one objective is kept."""
-    lower = np.array([[1, 1, 1, 1],     # P_init, achieves (4, 4, 4, 4)
-                      [4, 4, 4, 4],     # equal to the achieved point: weakly dominated -> out
-                      [3, 9, 9, 9],     # better G1 than the achieved point -> C_add
-                      [5, 5, 5, 5]],    # dominated -> out
-                     dtype=float)
+    lower = np.array(
+        [
+            [1, 1, 1, 1],  # P_init, achieves (4, 4, 4, 4)
+            [4, 4, 4, 4],  # equal to the achieved point: weakly dominated -> out
+            [3, 9, 9, 9],  # better G1 than the achieved point -> C_add
+            [5, 5, 5, 5],
+        ],  # dominated -> out
+        dtype=float,
+    )
     table = Table(lower, [[(4, 4, 4, 4)], [(4, 4, 4, 4)], [(3, 9, 9, 9)], [(6, 6, 6, 6)]])
     result = algorithm1(table.bounds, table.runner())
     assert result.p_init == ["S0"]
@@ -132,9 +150,15 @@ def test_prune_skips_what_a_true_point_covers():
 def test_order_puts_p_init_first_and_copies_last():
     """P_init before the rest even when a dominated bound has a smaller sum; within a tier the
     first scenario of each bound vector comes before its copies."""
-    bounds = pd.DataFrame({"key": list("xyzdc"),
-                           "G1": [0, 10, 1, 2, 0], "G2": [10, 0, 1, 2, 10],
-                           "G3": [0, 0, 0, 0, 0], "G4": [0, 0, 0, 0, 0]})
+    bounds = pd.DataFrame(
+        {
+            "key": list("xyzdc"),
+            "G1": [0, 10, 1, 2, 0],
+            "G2": [10, 0, 1, 2, 10],
+            "G3": [0, 0, 0, 0, 0],
+            "G4": [0, 0, 0, 0, 0],
+        }
+    )
     # P_init: x, y, z and c (a copy of x); d = (2, 2) is dominated by z = (1, 1).
     # Normalised sums: x = y = c = 1.0, z = 0.2, d = 0.4 (smaller than x's, yet d comes last).
     order = [bounds["key"][i] for i in candidate_order(bounds, "sum")]
@@ -145,8 +169,15 @@ def test_order_puts_p_init_first_and_copies_last():
 
 def test_candidate_orders():
     """``lex`` sorts by G1, G2, G3, G4; ``sum`` by the sum of bounds normalised per objective."""
-    bounds = pd.DataFrame({"key": ["a", "b", "c"], "G1": [1, 0, 2], "G2": [0, 10, 0],
-                           "G3": [0, 0, 0], "G4": [0, 0, 0]})
+    bounds = pd.DataFrame(
+        {
+            "key": ["a", "b", "c"],
+            "G1": [1, 0, 2],
+            "G2": [0, 10, 0],
+            "G3": [0, 0, 0],
+            "G4": [0, 0, 0],
+        }
+    )
     assert candidate_order(bounds, "lex").tolist() == [1, 0, 2]
     # normalised: a = 0.5 + 0, b = 0 + 1, c = 1 + 0  -> a first, then b and c tie (G1 decides: b)
     assert candidate_order(bounds, "sum").tolist() == [0, 1, 2]
@@ -175,10 +206,12 @@ def test_failed_solves_are_reported_not_fatal():
 def test_front_rows_are_sorted_and_keep_ties():
     """The final front lists every scenario reaching a non-dominated vector, sorted by vector."""
     pt = lambda *v: SolvedPoint(Objectives(*v), "optimal")  # noqa: E731
-    evaluations = {"x": Evaluation("x", "optimal", (pt(2, 1, 2, 1),)),
-                   "y": Evaluation("y", "optimal", (pt(1, 2, 1, 2),)),
-                   "z": Evaluation("z", "optimal", (pt(2, 1, 2, 1),)),
-                   "w": Evaluation("w", "optimal", (pt(3, 3, 3, 3),))}
+    evaluations = {
+        "x": Evaluation("x", "optimal", (pt(2, 1, 2, 1),)),
+        "y": Evaluation("y", "optimal", (pt(1, 2, 1, 2),)),
+        "z": Evaluation("z", "optimal", (pt(2, 1, 2, 1),)),
+        "w": Evaluation("w", "optimal", (pt(3, 3, 3, 3),)),
+    }
     assert [f.key for f in final_front(evaluations)] == ["y", "x", "z"]
 
 
@@ -205,13 +238,15 @@ def test_per_scenario_front_is_the_exact_front_of_the_whole_problem(tiny, tmp_pa
 
     settings = SolverSettings(time_limit=120)
     store = tmp_path / "r.sqlite"
-    result = solve_front(tiny, method="prune", mode="front", settings=settings, workers=2,
-                         store=store)
+    result = solve_front(
+        tiny, method="prune", mode="front", settings=settings, workers=2, store=store
+    )
     config = config_of("front", settings, "matec.refine.evaluation.milp_evaluate")
     with ResultStore(store) as opened:
         known = opened.get_many(tiny.content_hash, config)
-    every = [known.get(k) or milp_evaluate(tiny, k, "front", settings)
-             for k in bound_table(tiny)["key"]]
+    every = [
+        known.get(k) or milp_evaluate(tiny, k, "front", settings) for k in bound_table(tiny)["key"]
+    ]
     if not all(e.proven for e in every):
         pytest.skip("a scenario front was not proven within the MILP time limit")
     points = np.array([p.objectives.as_tuple() for e in every for p in e.points], dtype=float)

@@ -72,8 +72,9 @@ def test_idle_agvs_and_per_metre_energy(tiny):
     ones too) and the bounds stay below every leaf's."""
     from dataclasses import replace
 
-    instance = replace(tiny, parameters=replace(tiny.parameters, allow_idle_agvs=True,
-                                                energy_model="per_metre"))
+    instance = replace(
+        tiny, parameters=replace(tiny.parameters, allow_idle_agvs=True, energy_model="per_metre")
+    )
     costs = SearchCosts.from_instance(instance)
     table = scenario_table(instance).set_index("key")[G]
     nodes, leaves = tree(costs, root(costs, len(instance.tasks)))
@@ -109,14 +110,16 @@ class Synthetic:
         self.true: dict[str, list[tuple[float, ...]]] = {}
         for key, *bound in table[["key", *G]].itertuples(index=False):
             extra = rng.integers(0, 3, size=(n_points, 4)) * rng.integers(0, 2, size=(n_points, 1))
-            self.true[key] = [tuple(float(b) + 100 * e for b, e in zip(bound, row, strict=True))
-                              for row in extra]
+            self.true[key] = [
+                tuple(float(b) + 100 * e for b, e in zip(bound, row, strict=True)) for row in extra
+            ]
         self.calls: list[str] = []
 
     def evaluate(self, instance, key, mode, settings) -> Evaluation:  # noqa: ANN001
         self.calls.append(key)
-        return Evaluation(key, "optimal", tuple(SolvedPoint(Objectives(*p), "optimal")
-                                                for p in self.true[key]))
+        return Evaluation(
+            key, "optimal", tuple(SolvedPoint(Objectives(*p), "optimal") for p in self.true[key])
+        )
 
     def exhaustive(self) -> set[tuple[float, ...]]:
         points = np.array([p for pts in self.true.values() for p in pts], dtype=float)
@@ -129,8 +132,9 @@ def test_front_equals_the_exhaustive_front_on_synthetic_points(reference, seed, 
     """With true points at or above the bounds (many exactly on them), the search finds the
     non-dominated set of all 720 scenarios' points while solving only a few leaves."""
     synthetic = Synthetic(reference, seed, n_points=1 + seed % 2)
-    runner = SolveRunner(reference, InlineExecutor(), max_in_flight=parallel,
-                         evaluate=synthetic.evaluate)
+    runner = SolveRunner(
+        reference, InlineExecutor(), max_in_flight=parallel, evaluate=synthetic.evaluate
+    )
     evaluations, search = branch_and_bound(reference, runner, relaxation="mdtsp")
     front = {p.objectives.as_tuple() for e in evaluations.values() for p in e.points}
     points = np.array(sorted(front), dtype=float)
@@ -178,8 +182,9 @@ def test_time_budget_stops_running_solves(reference):
     import time
 
     started = time.perf_counter()
-    result = solve_front(reference, method="bnb", workers=1, evaluate=sleepy_evaluate,
-                         time_budget=2.0)
+    result = solve_front(
+        reference, method="bnb", workers=1, evaluate=sleepy_evaluate, time_budget=2.0
+    )
     assert time.perf_counter() - started < 30
     summary = result.extra["summary"]
     assert not result.complete and not result.exact and not result.evaluations
@@ -233,21 +238,62 @@ def test_cli_bnb_and_time_budget(tmp_path, capsys):
     exact false with the lower-bound set; --time-budget without bnb is a one-line error."""
     tiny = ROOT / "instances" / "tiny-6x6-3t-2a.json"
     out = tmp_path / "bnb"
-    assert main(["solve", str(tiny), "--method", "bnb", "--workers", "0", "--out", str(out),
-                 "--no-picture"]) == 0
+    assert (
+        main(
+            [
+                "solve",
+                str(tiny),
+                "--method",
+                "bnb",
+                "--workers",
+                "0",
+                "--out",
+                str(out),
+                "--no-picture",
+            ]
+        )
+        == 0
+    )
     summary = json.loads((out / "summary.json").read_text())
     assert summary["method"] == "bnb" and summary["exact"] is True and summary["gap"] == 0.0
     assert summary["counts"]["scenarios"] == 12
     assert "search nodes explored" in capsys.readouterr().out
     budget = tmp_path / "budget"
-    main(["solve", str(tiny), "--method", "bnb", "--workers", "0", "--out", str(budget),
-          "--no-picture", "--time-budget", "1e-9", "--fresh"])
+    main(
+        [
+            "solve",
+            str(tiny),
+            "--method",
+            "bnb",
+            "--workers",
+            "0",
+            "--out",
+            str(budget),
+            "--no-picture",
+            "--time-budget",
+            "1e-9",
+            "--fresh",
+        ]
+    )
     summary = json.loads((budget / "summary.json").read_text())
     assert summary["exact"] is False and summary["stopped_by_time_budget"] is True
     assert len(summary["lower_bound_set"]) == 1
     assert "NOT PROVEN: the time budget" in capsys.readouterr().out
-    assert main(["solve", str(tiny), "--method", "prune", "--time-budget", "5",
-                 "--out", str(tmp_path / "x")]) == 1
+    assert (
+        main(
+            [
+                "solve",
+                str(tiny),
+                "--method",
+                "prune",
+                "--time-budget",
+                "5",
+                "--out",
+                str(tmp_path / "x"),
+            ]
+        )
+        == 1
+    )
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "--time-budget" in err
 
@@ -260,8 +306,9 @@ def test_layout_subsets_same_front_as_prune(n_tasks, tmp_path):
     """21x47 subsets of 5-7 tasks, 3 AGVs: the same front as bound-and-prune."""
     from matec.layouts import layout_instance, paper_layout
 
-    instance = layout_instance(paper_layout(), name=f"l{n_tasks}", n_tasks=n_tasks, n_agvs=3,
-                               seed=1)
+    instance = layout_instance(
+        paper_layout(), name=f"l{n_tasks}", n_tasks=n_tasks, n_agvs=3, seed=1
+    )
     store = tmp_path / "r.sqlite"
     prune = solve_front(instance, method="prune", workers=2, store=store)
     bnb = solve_front(instance, method="bnb", workers=2, store=store, stored_first=False)
@@ -278,10 +325,18 @@ def test_per_scenario_front_same_as_prune(tiny, tmp_path):
 
     settings = SolverSettings(time_limit=300)
     store = tmp_path / "r.sqlite"
-    prune = solve_front(tiny, method="prune", mode="front", settings=settings, workers=2,
-                        store=store)
-    bnb = solve_front(tiny, method="bnb", mode="front", settings=settings, workers=2,
-                      store=store, stored_first=False)
+    prune = solve_front(
+        tiny, method="prune", mode="front", settings=settings, workers=2, store=store
+    )
+    bnb = solve_front(
+        tiny,
+        method="bnb",
+        mode="front",
+        settings=settings,
+        workers=2,
+        store=store,
+        stored_first=False,
+    )
     if not (bnb.exact and prune.exact):
         assert bnb.complete and (bnb.unresolved or prune.unresolved)  # says why: a time limit
         pytest.skip("a scenario front was not proven within the MILP time limit")

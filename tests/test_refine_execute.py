@@ -64,9 +64,14 @@ def test_failed_solves_in_a_pool_are_recorded_and_the_run_goes_on(reference, tmp
     """Scenarios whose evaluation raises in a worker process become 'error' rows in the store;
     the other solves finish and the front is built from them."""
     store = tmp_path / "r.sqlite"
-    result = solve_front(reference, method="algorithm1", workers=2, store=store,
-                         evaluate=crash_when_a1_starts_with_k1,
-                         bounds=bound_table(reference, "mdtsp"))
+    result = solve_front(
+        reference,
+        method="algorithm1",
+        workers=2,
+        store=store,
+        evaluate=crash_when_a1_starts_with_k1,
+        bounds=bound_table(reference, "mdtsp"),
+    )
     errors = [k for k, e in result.evaluations.items() if e.status == "error"]
     assert errors and all(k.startswith("A1:K1,") for k in errors)
     assert all("simulated solver crash" in result.evaluations[k].message for k in errors)
@@ -85,8 +90,7 @@ def test_interrupted_run_resumes_with_the_same_front(reference, tmp_path, worker
     """Stop a run (as Ctrl-C would) after 5 new solves: they are in the store; the resumed run
     reuses them, solves only the rest and finds the front of an uninterrupted run."""
     bounds = bound_table(reference, "mdtsp")
-    whole = solve_front(reference, method="prune", workers=workers, evaluate=planned,
-                        bounds=bounds)
+    whole = solve_front(reference, method="prune", workers=workers, evaluate=planned, bounds=bounds)
     seen = []
 
     def stop_after_five(evaluation: Evaluation) -> None:
@@ -96,13 +100,21 @@ def test_interrupted_run_resumes_with_the_same_front(reference, tmp_path, worker
 
     store = tmp_path / "r.sqlite"
     with pytest.raises(KeyboardInterrupt):
-        solve_front(reference, method="prune", workers=workers, evaluate=planned,
-                    bounds=bounds, store=store, on_result=stop_after_five)
+        solve_front(
+            reference,
+            method="prune",
+            workers=workers,
+            evaluate=planned,
+            bounds=bounds,
+            store=store,
+            on_result=stop_after_five,
+        )
     with ResultStore(store) as opened:
         stored = opened.count(reference.content_hash)
     assert 5 <= stored < len(whole.evaluations)
-    resumed = solve_front(reference, method="prune", workers=workers, evaluate=planned,
-                          bounds=bounds, store=store)
+    resumed = solve_front(
+        reference, method="prune", workers=workers, evaluate=planned, bounds=bounds, store=store
+    )
     assert resumed.stats.reused == stored  # every stored solve is used again
     assert resumed.distinct_vectors == whole.distinct_vectors
     assert resumed.stats.solved + resumed.stats.reused == len(resumed.evaluations)
@@ -125,8 +137,9 @@ def test_dask_cluster_gives_the_same_front(tiny, tiny_inline, method):
     from matec.schedule import schedule_from_dict
     from matec.validator import validate_schedule
 
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
+    ) as cluster:
         result = solve_front(tiny, method=method, scheduler=cluster.scheduler_address)
     assert result.stats.solved == len(result.evaluations) > 0
     assert result.distinct_vectors == tiny_inline.distinct_vectors

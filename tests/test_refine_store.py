@@ -24,8 +24,14 @@ def point(*values: float, status: str = "optimal") -> SolvedPoint:
 
 def test_round_trip_keeps_points_and_status(tmp_path):
     """What is put comes back equal (points, schedules, status, message), marked from_store."""
-    evaluation = Evaluation("A1:K1|A2:K2", "optimal", (point(1, 2, 3, 4), point(2, 1, 4, 3)),
-                            wall=1.5, message="ok", stats={"solves": 2})
+    evaluation = Evaluation(
+        "A1:K1|A2:K2",
+        "optimal",
+        (point(1, 2, 3, 4), point(2, 1, 4, 3)),
+        wall=1.5,
+        message="ok",
+        stats={"solves": 2},
+    )
     with ResultStore(tmp_path / "r.sqlite") as store:
         store.put(HASH, "tiny", LEX, evaluation)
     with ResultStore(tmp_path / "r.sqlite") as store:  # a new connection: it was committed
@@ -69,13 +75,18 @@ def test_errors_are_stored_but_solved_again(tmp_path):
 def test_time_limit_decides_what_is_reused(tmp_path):
     """Proven results are reused under any time limit; a time-limited one only when it had at
     least the time now allowed, so a rerun with a longer limit re-solves just the unproven."""
+
     def under(limit):  # noqa: ANN001, ANN202
         return config_of("lex", {"time_limit": limit}, "tests.fake")
 
     with ResultStore(tmp_path / "r.sqlite") as store:
         store.put(HASH, "x", under(10.0), Evaluation("proven", "optimal", (point(1, 1, 1, 1),)))
-        store.put(HASH, "x", under(10.0), Evaluation("stuck", "time_limit",
-                                                     (point(2, 2, 2, 2, status="time_limit"),)))
+        store.put(
+            HASH,
+            "x",
+            under(10.0),
+            Evaluation("stuck", "time_limit", (point(2, 2, 2, 2, status="time_limit"),)),
+        )
         assert set(store.get_many(HASH, under(5.0))) == {"proven", "stuck"}
         assert set(store.get_many(HASH, under(10.0))) == {"proven", "stuck"}
         assert set(store.get_many(HASH, under(60.0))) == {"proven"}
@@ -119,14 +130,18 @@ def test_second_run_reads_the_store(tmp_path, reference, fresh):
     front; with ``fresh`` it ignores the store and solves everything again."""
     bounds = bound_table(reference, "mdtsp")
     with ResultStore(tmp_path / "r.sqlite") as store:
-        first = algorithm1(bounds, SolveRunner(reference, InlineExecutor(), evaluate=planned,
-                                               store=store))
-        again = algorithm1(bounds, SolveRunner(reference, InlineExecutor(), evaluate=planned,
-                                               store=store, fresh=fresh))
+        first = algorithm1(
+            bounds, SolveRunner(reference, InlineExecutor(), evaluate=planned, store=store)
+        )
+        again = algorithm1(
+            bounds,
+            SolveRunner(reference, InlineExecutor(), evaluate=planned, store=store, fresh=fresh),
+        )
         assert store.count(reference.content_hash) == len(first.evaluations)
     assert first.stats.solved == len(first.evaluations) > 0
     assert (again.stats.solved, again.stats.reused) == (
-        (len(first.evaluations), 0) if fresh else (0, len(first.evaluations)))
+        (len(first.evaluations), 0) if fresh else (0, len(first.evaluations))
+    )
     assert again.distinct_vectors == first.distinct_vectors
 
 
@@ -136,10 +151,22 @@ def test_a_store_without_the_time_limit_column_is_upgraded(tmp_path):
     with sqlite3.connect(path) as db:
         old_schema = SCHEMA.replace("    time_limit    REAL,\n", "")
         db.execute(old_schema)
-        db.execute("INSERT INTO solves VALUES (?,?,?,?,?,?,?,?,?,?,?)",
-                   (HASH, config_hash(LEX), "k", "optimal",
-                    '[{"objectives": {"G1": 1, "G2": 1, "G3": 1, "G4": 1}, "status": "optimal"}]',
-                    1.0, "", "{}", "{}", "x", "2026-01-01"))
+        db.execute(
+            "INSERT INTO solves VALUES (?,?,?,?,?,?,?,?,?,?,?)",
+            (
+                HASH,
+                config_hash(LEX),
+                "k",
+                "optimal",
+                '[{"objectives": {"G1": 1, "G2": 1, "G3": 1, "G4": 1}, "status": "optimal"}]',
+                1.0,
+                "",
+                "{}",
+                "{}",
+                "x",
+                "2026-01-01",
+            ),
+        )
     with ResultStore(path) as store:
         assert store.get(HASH, LEX, "k").points[0].objectives.G1 == 1
         store.put(HASH, "x", LEX, Evaluation("k2", "infeasible"))
@@ -164,8 +191,7 @@ def tiny_solved_once(tmp_path_factory) -> Path:
     from matec.cli import main
 
     out = tmp_path_factory.mktemp("tiny") / "out"
-    assert main(["solve", str(TINY_FILE), "--workers", "0", "--no-picture", "--out",
-                 str(out)]) == 0
+    assert main(["solve", str(TINY_FILE), "--workers", "0", "--no-picture", "--out", str(out)]) == 0
     return out
 
 
@@ -226,8 +252,9 @@ def test_a_row_with_a_schedule_of_another_scenario_is_not_trusted(tiny, tiny_sol
     no_schedule = Evaluation(first.key, "optimal", (SolvedPoint(point.objectives, "optimal"),))
     assert "no schedule" in recheck(tiny, no_schedule)
     nan = Objectives(float("nan"), *point.objectives.as_tuple()[1:])
-    assert "differ" in recheck(tiny, Evaluation(first.key, "optimal",
-                                                (SolvedPoint(nan, "optimal", point.schedule),)))
+    assert "differ" in recheck(
+        tiny, Evaluation(first.key, "optimal", (SolvedPoint(nan, "optimal", point.schedule),))
+    )
 
 
 @pytest.mark.solver

@@ -84,8 +84,9 @@ def _sequential_schedule(instance: Instance, scenario: Scenario, order: list[int
 def _meets_a_parked_agv(schedule: Schedule) -> bool:
     """Quick pre-check: does any AGV ever share a cell with another (parked ones included)?"""
     horizon = max(r.finish for r in schedule.agvs)
-    cells = np.array([[r.positions[min(t, r.finish)] for r in schedule.agvs]
-                      for t in range(horizon + 1)])
+    cells = np.array(
+        [[r.positions[min(t, r.finish)] for r in schedule.agvs] for t in range(horizon + 1)]
+    )
     codes = cells[:, :, 0] * 10_000 + cells[:, :, 1]
     return any(len(set(row)) < len(row) for row in codes.tolist())
 
@@ -99,15 +100,23 @@ def test_valid_straight_schedules_never_beat_the_bound(name, sample, needed, req
     scenarios = list(enumerate_scenarios(base, method="direct"))
     checked = 0
     for back in (True, False):
-        models = [base.with_parameters(energy_model=model, return_to_depot=back)
-                  for model in ("per_second", "per_metre")]
+        models = [
+            base.with_parameters(energy_model=model, return_to_depot=back)
+            for model in ("per_second", "per_metre")
+        ]
         for index in rng.choice(len(scenarios), size=min(sample, len(scenarios)), replace=False):
             scenario = scenarios[index]
             # waiting/finished AGVs sit on their depots: some orders make an AGV cross one
-            schedule = next((sched for order in itertools.permutations(range(len(scenario.agv_ids)))
-                             if not _meets_a_parked_agv(
-                                 sched := _sequential_schedule(models[0], scenario, list(order)))),
-                            None)
+            schedule = next(
+                (
+                    sched
+                    for order in itertools.permutations(range(len(scenario.agv_ids)))
+                    if not _meets_a_parked_agv(
+                        sched := _sequential_schedule(models[0], scenario, list(order))
+                    )
+                ),
+                None,
+            )
             if schedule is None:
                 continue
             checked += 1
@@ -128,8 +137,9 @@ def test_bound_is_tight_for_an_agv_alone(tiny):
     # tiny has one workstation, so straight_route's W1 is the nearest one
     scenario = Scenario.from_key(tiny, "A1:K3|A2:K1,K2")
     route = straight_route(tiny, "A1", ("K3",))
-    report = validate_schedule(Schedule(tiny.name, [route, straight_route(tiny, "A2", ("K1", "K2"),
-                                                                          delay=40)]), tiny)
+    report = validate_schedule(
+        Schedule(tiny.name, [route, straight_route(tiny, "A2", ("K1", "K2"), delay=40)]), tiny
+    )
     assert report.ok, report.summary()
     a1 = scenario_bound(tiny, scenario).agvs[0]
     assert (a1.time, a1.energy) == (report.agv_times["A1"], report.agv_energies["A1"])
@@ -140,9 +150,13 @@ def _loaded_seconds_by_hand(instance: Instance) -> int:
     p = instance.parameters
     total = 0
     for task in instance.tasks:
-        trips = [len(instance.grid.shortest_path(task.pod, w.cell)) - 1
-                 + len(instance.grid.shortest_path(w.cell, task.pod)) - 1
-                 for w in instance.workstations]
+        trips = [
+            len(instance.grid.shortest_path(task.pod, w.cell))
+            - 1
+            + len(instance.grid.shortest_path(w.cell, task.pod))
+            - 1
+            for w in instance.workstations
+        ]
         total += min(trips) + p.station_time + p.release_time
     return total
 

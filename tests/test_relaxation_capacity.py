@@ -31,14 +31,17 @@ def two_agvs_one_station(**parameters: object) -> Instance:
     Row 0: pod K1, depot A1, free, W1, free, depot A2, pod K2; row 1 is free floor. Each AGV:
     1 m to its pod, lift 3 s, 3 m to W1, 8 s, 3 m back, release 3 s, 1 m home = 22 s.
     """
-    return instance_from_dict({
-        "format": "matec-instance/1", "name": "one-station",
-        "grid": ["P..W..P", "......."],
-        "workstations": [{"id": "W1", "cell": [3, 0]}],
-        "agvs": [{"id": "A1", "start": [1, 0]}, {"id": "A2", "start": [5, 0]}],
-        "tasks": [{"id": "K1", "pod": [0, 0]}, {"id": "K2", "pod": [6, 0]}],
-        "parameters": parameters,
-    })
+    return instance_from_dict(
+        {
+            "format": "matec-instance/1",
+            "name": "one-station",
+            "grid": ["P..W..P", "......."],
+            "workstations": [{"id": "W1", "cell": [3, 0]}],
+            "agvs": [{"id": "A1", "start": [1, 0]}, {"id": "A2", "start": [5, 0]}],
+            "tasks": [{"id": "K1", "pod": [0, 0]}, {"id": "K2", "pod": [6, 0]}],
+            "parameters": parameters,
+        }
+    )
 
 
 def capacity_of(instance: Instance, keys: list[str]) -> np.ndarray:
@@ -52,7 +55,7 @@ def test_interleavings_are_every_merge_of_the_visit_orders():
     """Counts (2, 1) give the 3 merges; their number is the multinomial coefficient."""
     assert sorted(map(tuple, interleavings([2, 1]))) == [(0, 0, 1), (0, 1, 0), (1, 0, 0)]
     assert len(interleavings([2, 2, 1])) == 30 == combinations_per_scenario(1, [2, 2, 1])
-    assert combinations_per_scenario(2, [2, 2, 1]) == 30 * 2 ** 5
+    assert combinations_per_scenario(2, [2, 2, 1]) == 30 * 2**5
 
 
 def test_hand_computed_queue_at_one_workstation():
@@ -81,8 +84,11 @@ def test_the_milp_optimum_reaches_the_hand_computed_bound():
     assert result.proof["bound"] == {"G1": 53, "G2": 31, "G3": 20800, "G4": 11300}
     assert any("attains the bound: no solve" in line for line in result.proof["search"])
     assert validate_schedule(result.schedule, instance).ok
-    mdtsp = solve_scenario(instance, Scenario.from_key(instance, "A1:K1|A2:K2"),
-                           settings=SolverSettings(relaxation="mdtsp"))
+    mdtsp = solve_scenario(
+        instance,
+        Scenario.from_key(instance, "A1:K1|A2:K2"),
+        settings=SolverSettings(relaxation="mdtsp"),
+    )
     assert mdtsp.objectives == result.objectives
     assert not any("no solve" in line for line in mdtsp.proof["search"])
 
@@ -118,8 +124,9 @@ def test_capacity_is_below_every_planned_schedule(reference):
 def test_capacity_is_below_planned_schedules_with_several_workstations():
     """The same on the 10x10 layout with three workstations, where the free station choice
     matters (60 scenarios sampled)."""
-    instance = layout_instance(small_layout(workstations=3), name="three-stations", n_tasks=5,
-                               n_agvs=3, seed=2)
+    instance = layout_instance(
+        small_layout(workstations=3), name="three-stations", n_tasks=5, n_agvs=3, seed=2
+    )
     table = bound_table(instance, "capacity")
     assert table.attrs["relaxation"] == "capacity"
     for key, *bound in table.sample(60, random_state=1)[["key", *G]].itertuples(index=False):

@@ -53,14 +53,23 @@ def test_compositions():
 
 
 def _subset(instance: Instance, n: int, m: int, idle: bool) -> Instance:
-    return replace(instance, tasks=instance.tasks[:n], agvs=instance.agvs[:m],
-                   parameters=replace(instance.parameters, allow_idle_agvs=idle))
+    return replace(
+        instance,
+        tasks=instance.tasks[:n],
+        agvs=instance.agvs[:m],
+        parameters=replace(instance.parameters, allow_idle_agvs=idle),
+    )
 
 
-def _keys(instance: Instance, method: str, allow_idle: bool | None = None,
-          model: str = "position") -> list[str]:
-    return [s.key for s in enumerate_scenarios(instance, method=method, allow_idle=allow_idle,
-                                               cpsat_model=model)]
+def _keys(
+    instance: Instance, method: str, allow_idle: bool | None = None, model: str = "position"
+) -> list[str]:
+    return [
+        s.key
+        for s in enumerate_scenarios(
+            instance, method=method, allow_idle=allow_idle, cpsat_model=model
+        )
+    ]
 
 
 def test_cpsat_and_direct_agree_on_the_reference_case(reference):
@@ -115,8 +124,13 @@ def test_cpsat_stream_stops_cleanly_when_abandoned(reference):
 
 def _bounds_by_loop(instance: Instance, keys) -> np.ndarray:
     travel = TravelGraph(instance)
-    return np.array([scenario_bound(instance, Scenario.from_key(instance, k), travel)
-                     .objectives.as_tuple() for k in keys], dtype=float)
+    return np.array(
+        [
+            scenario_bound(instance, Scenario.from_key(instance, k), travel).objectives.as_tuple()
+            for k in keys
+        ],
+        dtype=float,
+    )
 
 
 def test_table_agrees_with_scenario_bound_on_all_720(reference):
@@ -133,8 +147,9 @@ def test_table_agrees_with_scenario_bound_on_all_720(reference):
 @pytest.mark.parametrize("back", [True, False])
 def test_table_agrees_under_every_variant_with_small_chunks(reference, model, back):
     """Both energy models, with/without return, idle AGVs, chunks of 7, per-AGV columns."""
-    instance = _subset(reference, 4, 3, idle=True).with_parameters(energy_model=model,
-                                                                   return_to_depot=back)
+    instance = _subset(reference, 4, 3, idle=True).with_parameters(
+        energy_model=model, return_to_depot=back
+    )
     table = scenario_table(instance, chunk=7, per_agv=True)
     assert len(table) == scenario_count(4, 3, True) and table.key.is_unique
     expected = _bounds_by_loop(instance, table.key)
@@ -192,8 +207,20 @@ def test_cli_relax_refuses_too_large_and_missing_pyarrow(reference, capsys):
 
 def test_cli_relax_routing_mode(reference, capsys):
     """--routing prints a scenario and its bound."""
-    assert main(["relax", str(_path(reference)), "--routing", "--objective", "G2",
-                 "--time-limit", "0.5"]) == 0
+    assert (
+        main(
+            [
+                "relax",
+                str(_path(reference)),
+                "--routing",
+                "--objective",
+                "G2",
+                "--time-limit",
+                "0.5",
+            ]
+        )
+        == 0
+    )
     text = capsys.readouterr().out
     assert "scenario  A1:" in text and "G2=" in text
 
@@ -206,8 +233,9 @@ def _path(instance: Instance):
 
 def test_keys_with_task_ids_of_different_lengths(reference):
     """Ids of unequal length take the general key builder; keys still parse and match the loop."""
-    renamed = replace(reference, tasks=tuple(replace(k, id="T" * (i + 1)) for i, k
-                                             in enumerate(reference.tasks)))
+    renamed = replace(
+        reference, tasks=tuple(replace(k, id="T" * (i + 1)) for i, k in enumerate(reference.tasks))
+    )
     table = scenario_table(renamed)
     assert set(table.key) == set(_keys(renamed, "direct")) and len(table) == 720
     assert "A1:T|A2:TT|A3:TTT,TTTT,TTTTT" in set(table.key)
@@ -224,15 +252,20 @@ def test_table_agrees_on_random_layouts_and_fractional_rates(seed):
 
     rng = np.random.default_rng(seed)
     n, m = int(rng.integers(2, 5)), int(rng.integers(1, 4))
-    params = Parameters(lift_time=int(rng.integers(1, 5)), station_time=int(rng.integers(1, 10)),
-                        release_time=int(rng.integers(1, 5)),
-                        energy_loaded=float(rng.uniform(100, 900)),
-                        energy_unloaded=float(rng.uniform(10, 400)),
-                        energy_model=("per_second", "per_metre")[seed % 2],
-                        return_to_depot=bool(seed // 2), allow_idle_agvs=bool(rng.integers(2)))
+    params = Parameters(
+        lift_time=int(rng.integers(1, 5)),
+        station_time=int(rng.integers(1, 10)),
+        release_time=int(rng.integers(1, 5)),
+        energy_loaded=float(rng.uniform(100, 900)),
+        energy_unloaded=float(rng.uniform(10, 400)),
+        energy_model=("per_second", "per_metre")[seed % 2],
+        return_to_depot=bool(seed // 2),
+        allow_idle_agvs=bool(rng.integers(2)),
+    )
     layout = paper_layout() if seed == 3 else small_layout()
-    instance = layout_instance(layout, name=f"random-{seed}", n_tasks=n, n_agvs=m,
-                               seed=seed, parameters=params)
+    instance = layout_instance(
+        layout, name=f"random-{seed}", n_tasks=n, n_agvs=m, seed=seed, parameters=params
+    )
     table = scenario_table(instance, chunk=5)
     assert len(table) == count_for(instance) and table.key.is_unique
     expected = _bounds_by_loop(instance, table.key)

@@ -37,8 +37,11 @@ def test_weighted_g1_g2_matches_the_table(reference, reference_table):
 
 def test_idle_agvs_when_allowed(reference):
     """With one task and idle AGVs allowed, two AGVs stay idle and the best depot serves it."""
-    one = replace(reference, tasks=reference.tasks[:1],
-                  parameters=replace(reference.parameters, allow_idle_agvs=True))
+    one = replace(
+        reference,
+        tasks=reference.tasks[:1],
+        parameters=replace(reference.parameters, allow_idle_agvs=True),
+    )
     result = solve_relaxation(one, objective="G1", time_limit=0.3)
     assert sorted(len(s) for s in result.scenario.sequences) == [0, 0, 1]
     assert scenario_table(one).G1.min() == result.objectives.G1
@@ -70,10 +73,15 @@ def test_large_instance_improves_on_its_start():
     assert result.objectives == scenario_bound(instance, result.scenario).objectives
 
 
-@pytest.mark.parametrize(("changes", "objective"), [
-    ({"energy_model": "per_metre"}, "G3"), ({"energy_model": "per_metre"}, "G4"),
-    ({"return_to_depot": False}, "G2"), ({}, "G4"),
-])
+@pytest.mark.parametrize(
+    ("changes", "objective"),
+    [
+        ({"energy_model": "per_metre"}, "G3"),
+        ({"energy_model": "per_metre"}, "G4"),
+        ({"return_to_depot": False}, "G2"),
+        ({}, "G4"),
+    ],
+)
 def test_each_objective_and_variant_reaches_the_table_minimum(reference, changes, objective):
     """Energy arcs (both models), the energy span (G4) and the no-return variant (G2) are modelled
     right: the routing optimum equals the minimum over all 720 enumerated bounds."""

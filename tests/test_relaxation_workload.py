@@ -35,8 +35,7 @@ def test_reference_work_is_counted_exactly(reference) -> None:
     the same sum the capacity bound iterates."""
     work = check_enumerable(reference, command="relax", instead="-", capacity=True)
     assert work.scenarios == 720
-    expected = math.factorial(5) * sum(combinations_per_scenario(2, c)
-                                       for c in compositions(5, 3))
+    expected = math.factorial(5) * sum(combinations_per_scenario(2, c) for c in compositions(5, 3))
     assert work.capacity_combinations == expected == 576_000
     assert work.capacity_per_scenario == 2**5 * math.factorial(5) // (2 * 2 * 1) == 960  # (2,2,1)
     assert work.capacity_affordable() and affordable_instance(reference)
@@ -44,8 +43,11 @@ def test_reference_work_is_counted_exactly(reference) -> None:
 
 def test_too_many_scenarios_name_the_size_and_the_alternative() -> None:
     """36 tasks / 5 AGVs: refused with the count and the sentence given."""
-    with pytest.raises(MatecInputError, match=r"solve: 36 tasks / 5 AGVs give 1\.9e\+46 "
-                       r"scenarios, more than the 5,000,000 .*; run plan") as exc:
+    with pytest.raises(
+        MatecInputError,
+        match=r"solve: 36 tasks / 5 AGVs give 1\.9e\+46 "
+        r"scenarios, more than the 5,000,000 .*; run plan",
+    ) as exc:
         check_enumerable(load_instance(BIG), command="solve", instead="run plan")
     assert exc.value.field == "solve"
     assert enumeration_work(load_instance(BIG)).capacity_combinations is None  # never computed

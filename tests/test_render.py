@@ -59,12 +59,13 @@ def reference_schedule(reference: Instance) -> Schedule:
 
 def colour_pixels(image: np.ndarray, colour: str, tolerance: float = 0.12) -> int:
     """How many pixels of an RGB(A) float image are within ``tolerance`` of a hex colour."""
-    rgb = np.array([int(colour[i:i + 2], 16) / 255 for i in (1, 3, 5)])
+    rgb = np.array([int(colour[i : i + 2], 16) / 255 for i in (1, 3, 5)])
     return int((np.abs(image[..., :3] - rgb).max(axis=2) < tolerance).sum())
 
 
-def test_loaded_flags_reproduce_the_validators_energy(reference: Instance,
-                                                      reference_schedule: Schedule) -> None:
+def test_loaded_flags_reproduce_the_validators_energy(
+    reference: Instance, reference_schedule: Schedule
+) -> None:
     """500 J per loaded second and 200 J per empty second, summed over the flags, is the energy."""
     report = validate_schedule(reference_schedule, reference)
     p = reference.parameters
@@ -100,8 +101,9 @@ def test_draw_instance_shows_the_cell_kinds(reference: Instance, tmp_path: Path)
     assert colour_pixels(image, agv_colour(0)) > 20  # A1's depot frame
 
 
-def test_draw_schedule_draws_every_route(reference: Instance, reference_schedule: Schedule,
-                                         tmp_path: Path) -> None:
+def test_draw_schedule_draws_every_route(
+    reference: Instance, reference_schedule: Schedule, tmp_path: Path
+) -> None:
     """Each AGV's colour covers far more pixels with its route drawn than on the bare warehouse."""
     bare = imread(draw_instance(reference, tmp_path / "bare.png"))
     routes = imread(draw_schedule(reference_schedule, reference, tmp_path / "routes.png"))
@@ -113,8 +115,9 @@ def test_draw_schedule_draws_every_route(reference: Instance, reference_schedule
 
 def test_draw_schedule_draws_an_invalid_schedule_too(reference: Instance, tmp_path: Path) -> None:
     """Conflicting routes (all AGVs leave at once) are drawn; the picture is not a verdict."""
-    schedule = Schedule(reference.name, [straight_route(reference, a, ts)
-                                         for a, ts in REFERENCE_PLAN.items()])
+    schedule = Schedule(
+        reference.name, [straight_route(reference, a, ts) for a, ts in REFERENCE_PLAN.items()]
+    )
     assert not validate_schedule(schedule, reference).ok
     assert imread(draw_schedule(schedule, reference, tmp_path / "bad.png")).size > 0
 
@@ -123,8 +126,12 @@ def test_draw_fronts_overlays_every_front(tmp_path: Path) -> None:
     """Both fronts appear in the picture; one objective alone cannot be drawn as pairs."""
     exact = np.array([[1, 4, 2, 3], [2, 3, 1, 4]])
     heuristic = np.array([[1.5, 4, 2, 3], [3, 3, 3, 3], [2, 2, 2, 2]])
-    path = draw_fronts({"exact": exact, "heuristic": heuristic}, tmp_path / "fronts.png",
-                       exact="exact", title="test")
+    path = draw_fronts(
+        {"exact": exact, "heuristic": heuristic},
+        tmp_path / "fronts.png",
+        exact="exact",
+        title="test",
+    )
     image = imread(path)
     assert colour_pixels(image, agv_colour(0)) > 50  # the heuristic's markers
     with pytest.raises(ValueError):
@@ -133,8 +140,7 @@ def test_draw_fronts_overlays_every_front(tmp_path: Path) -> None:
 
 def embedded_data(page: str) -> dict:
     """The JSON payload of a replay page."""
-    match = re.search(r'<script type="application/json" id="matec-data">(.*?)</script>', page,
-                      re.S)
+    match = re.search(r'<script type="application/json" id="matec-data">(.*?)</script>', page, re.S)
     assert match is not None
     return json.loads(match.group(1))
 
@@ -160,18 +166,21 @@ def test_replay_data_is_the_schedule(reference: Instance, reference_schedule: Sc
 
 def test_replay_lists_violations_of_an_invalid_schedule(reference: Instance) -> None:
     """A conflicting schedule's replay says INVALID and carries each violation with its second."""
-    schedule = Schedule(reference.name, [straight_route(reference, a, ts)
-                                         for a, ts in REFERENCE_PLAN.items()])
+    schedule = Schedule(
+        reference.name, [straight_route(reference, a, ts) for a, ts in REFERENCE_PLAN.items()]
+    )
     report = validate_schedule(schedule, reference)
     page = schedule_html(schedule, reference)
     data = embedded_data(page)
     assert "INVALID schedule" in page and data["valid"] is False
     assert [(v["kind"], v["t"]) for v in data["violations"]] == [
-        (v.kind, v.t) for v in report.violations]
+        (v.kind, v.t) for v in report.violations
+    ]
 
 
-def test_replay_payload_cannot_close_its_script_tag(reference: Instance,
-                                                    reference_schedule: Schedule) -> None:
+def test_replay_payload_cannot_close_its_script_tag(
+    reference: Instance, reference_schedule: Schedule
+) -> None:
     """An instance name containing </script> stays inside the JSON payload."""
     evil = replace(reference, name="x</script><script>alert(1)</script>")
     schedule = Schedule(evil.name, reference_schedule.agvs)
@@ -180,30 +189,48 @@ def test_replay_payload_cannot_close_its_script_tag(reference: Instance,
     assert embedded_data(page)["instance"] == evil.name
 
 
-def test_cli_render_writes_png_and_html(reference_schedule: Schedule, tmp_path: Path,
-                                        capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_render_writes_png_and_html(
+    reference_schedule: Schedule, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """`matec render` validates, then writes both files."""
     schedule_file = tmp_path / "s.json"
     save_schedule(reference_schedule, schedule_file)
     png, page = tmp_path / "s.png", tmp_path / "s.html"
-    code = main(["render", str(schedule_file), "instances/paper-10x10-5t-3a.json",
-                 "--png", str(png), "--html", str(page)])
+    code = main(
+        [
+            "render",
+            str(schedule_file),
+            "instances/paper-10x10-5t-3a.json",
+            "--png",
+            str(png),
+            "--html",
+            str(page),
+        ]
+    )
     out = capsys.readouterr().out
     assert code == 0 and out.startswith("valid")
     assert imread(png).size > 0
     assert embedded_data(page.read_text())["agvs"][0]["id"] == "A1"
 
 
-def test_cli_render_errors_are_one_line(reference_schedule: Schedule, tmp_path: Path,
-                                        capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_render_errors_are_one_line(
+    reference_schedule: Schedule, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """No output requested is a usage error (exit 2); a schedule for other AGVs exits 1 with a
     message, no traceback."""
     schedule_file = tmp_path / "s.json"
     save_schedule(reference_schedule, schedule_file)
     assert main(["render", str(schedule_file), "instances/paper-10x10-5t-3a.json"]) == 2
     assert "--png PATH, --html PATH" in capsys.readouterr().err
-    code = main(["render", str(schedule_file), "instances/tiny-6x6-3t-2a.json", "--png",
-                 str(tmp_path / "x.png")])
+    code = main(
+        [
+            "render",
+            str(schedule_file),
+            "instances/tiny-6x6-3t-2a.json",
+            "--png",
+            str(tmp_path / "x.png"),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 1 and "A3" in err and "Traceback" not in err
 
@@ -213,22 +240,25 @@ MATHTEXT = "$\\nosuchcommand{$ and $x_$"  # matplotlib's mathtext would fail on 
 MARKUP = "<!--<script>&amp; </script><!--<script> \u2028\u2029 <\\/script>"
 
 
-def test_png_text_is_drawn_literally(reference: Instance, reference_schedule: Schedule,
-                                     tmp_path: Path) -> None:
+def test_png_text_is_drawn_literally(
+    reference: Instance, reference_schedule: Schedule, tmp_path: Path
+) -> None:
     """Dollar signs in a name, a schedule's instance field and its task lists are not mathtext:
     all three pictures are written."""
     odd = replace(reference, name=MATHTEXT)
     routes = [replace(r, tasks=(*r.tasks, MATHTEXT)) for r in reference_schedule.agvs]
     schedule = Schedule(MATHTEXT, routes, reference_schedule.objectives)
-    for path in (draw_instance(odd, tmp_path / "i.png"),
-                 draw_schedule(schedule, odd, tmp_path / "s.png"),
-                 draw_fronts({MATHTEXT: [[1, 2, 3, 4], [2, 1, 4, 3]]}, tmp_path / "f.png",
-                             title=MATHTEXT)):
+    for path in (
+        draw_instance(odd, tmp_path / "i.png"),
+        draw_schedule(schedule, odd, tmp_path / "s.png"),
+        draw_fronts({MATHTEXT: [[1, 2, 3, 4], [2, 1, 4, 3]]}, tmp_path / "f.png", title=MATHTEXT),
+    ):
         assert imread(path).size > 0
 
 
-def test_cli_show_with_a_dollar_name_writes_the_png(reference: Instance, tmp_path: Path,
-                                                    capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_show_with_a_dollar_name_writes_the_png(
+    reference: Instance, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """`matec instance show --png` on an instance named with dollar signs: exit 0."""
     data = json.loads(Path("instances/paper-10x10-5t-3a.json").read_text(encoding="utf-8"))
     data["name"] = MATHTEXT
@@ -242,11 +272,12 @@ def _data_block(page: str) -> str:
     """The text of the JSON data block, up to the first `</script` (where a browser ends it)."""
     start = page.index('<script type="application/json" id="matec-data">')
     start = page.index(">", start) + 1
-    return page[start:page.index("</script", start)]
+    return page[start : page.index("</script", start)]
 
 
-def test_replay_data_block_is_inert_in_script_context(reference: Instance,
-                                                      reference_schedule: Schedule) -> None:
+def test_replay_data_block_is_inert_in_script_context(
+    reference: Instance, reference_schedule: Schedule
+) -> None:
     """Markup in the instance name and in task lists cannot end, comment out or open a script
     block: the data block holds no '<', '>', '&' or U+2028/2029 and parses back to the names.
     (The loader refuses line separators in instance names; a schedule file's fields may hold
@@ -269,6 +300,7 @@ def test_bound_plot_text_is_drawn_literally(tiny: Instance, tmp_path: Path) -> N
     from matec.bounds.plot import draw_fronts_over_bounds
 
     bounds = lower_bound_set(tiny, time_limit=5)
-    path = draw_fronts_over_bounds({MATHTEXT: [[100, 60, 30000, 20000]]}, bounds,
-                                   tmp_path / "b.png", title=MATHTEXT)
+    path = draw_fronts_over_bounds(
+        {MATHTEXT: [[100, 60, 30000, 20000]]}, bounds, tmp_path / "b.png", title=MATHTEXT
+    )
     assert imread(path).size > 0

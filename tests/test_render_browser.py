@@ -22,21 +22,37 @@ from matec.replay import HTML_CELL, HTML_ORIGIN, schedule_html
 from matec.schedule import Schedule
 from test_render import REFERENCE_PLAN, staggered_schedule
 
-CHROMIUM = next((p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome"))
-                 if p), None)
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium is not installed "
-                                "(apt-get install chromium)")
-FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--enable-logging=stderr", "--v=0")
+CHROMIUM = next(
+    (p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome")) if p), None
+)
+pytestmark = pytest.mark.skipif(
+    CHROMIUM is None, reason="headless Chromium is not installed (apt-get install chromium)"
+)
+FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--enable-logging=stderr",
+    "--v=0",
+)
 
 
 def chromium(*args: str) -> subprocess.CompletedProcess[str]:
     """Run headless Chromium once with a fresh empty profile."""
     with tempfile.TemporaryDirectory() as profile:
-        return subprocess.run([CHROMIUM, *FLAGS, f"--user-data-dir={profile}", *args],
-                              capture_output=True, text=True, timeout=90, check=False,
-                              env={**os.environ, "HOME": profile})
+        return subprocess.run(
+            [CHROMIUM, *FLAGS, f"--user-data-dir={profile}", *args],
+            capture_output=True,
+            text=True,
+            timeout=90,
+            check=False,
+            env={**os.environ, "HOME": profile},
+        )
 
 
 def console_errors(stderr: str) -> list[str]:
@@ -71,8 +87,12 @@ def agv_state(tags: list[tuple[str, dict[str, str | None]]]) -> dict[str, dict[s
     for tag, attrs in tags:
         if tag == "g" and "agv" in (attrs.get("class") or "").split():
             current = attrs["data-agv"]
-            state[current] = {"x": attrs["data-x"], "y": attrs["data-y"],
-                              "loaded": attrs["data-loaded"], "class": attrs["class"]}
+            state[current] = {
+                "x": attrs["data-x"],
+                "y": attrs["data-y"],
+                "loaded": attrs["data-loaded"],
+                "class": attrs["class"],
+            }
         elif tag == "circle" and current is not None:
             state[current].update(cx=float(attrs["cx"]), cy=float(attrs["cy"]))
             current = None
@@ -85,8 +105,7 @@ def centre(cell: tuple[int, int]) -> tuple[float, float]:
 
 
 @pytest.fixture(scope="module")
-def replay(reference: Instance, tmp_path_factory: pytest.TempPathFactory
-           ) -> tuple[Schedule, Path]:
+def replay(reference: Instance, tmp_path_factory: pytest.TempPathFactory) -> tuple[Schedule, Path]:
     """A valid schedule of the 10x10 case and its replay page on disk."""
     schedule = staggered_schedule(reference, REFERENCE_PLAN)
     page = tmp_path_factory.mktemp("replay") / "replay.html"
@@ -106,8 +125,9 @@ def busy_second(schedule: Schedule, instance: Instance) -> int:
 
 
 @pytest.mark.parametrize("how", ["hash", "query", "function"])
-def test_page_shows_the_agvs_where_the_schedule_says(reference: Instance, replay, how: str,
-                                                     tmp_path: Path) -> None:
+def test_page_shows_the_agvs_where_the_schedule_says(
+    reference: Instance, replay, how: str, tmp_path: Path
+) -> None:
     """At the requested second every AGV's cell, circle centre and load status match the schedule.
 
     The second is requested three ways: ``#t=N``, ``?t=N``, and ``window.matecShow(N)`` called by a
@@ -117,8 +137,10 @@ def test_page_shows_the_agvs_where_the_schedule_says(reference: Instance, replay
     t = busy_second(schedule, reference)
     if how == "function":
         scripted = tmp_path / "scripted.html"
-        scripted.write_text(page.read_text().replace(
-            "</body>", f"<script>window.matecShow({t});</script></body>"), encoding="utf-8")
+        scripted.write_text(
+            page.read_text().replace("</body>", f"<script>window.matecShow({t});</script></body>"),
+            encoding="utf-8",
+        )
         url = scripted.as_uri()
     else:
         url = page.as_uri() + ("#" if how == "hash" else "?") + f"t={t}"
@@ -152,17 +174,21 @@ def test_after_the_horizon_agvs_stay_at_their_last_cell(reference: Instance, rep
         assert state[route.id]["loaded"] == "0"
 
 
-def colour_near(image: np.ndarray, point: tuple[float, float], colour: str,
-                radius: int = 10, tolerance: int = 30) -> int:
+def colour_near(
+    image: np.ndarray,
+    point: tuple[float, float],
+    colour: str,
+    radius: int = 10,
+    tolerance: int = 30,
+) -> int:
     """Pixels of ``colour`` (hex) within a square of ``radius`` around a pixel position."""
     x, y = int(round(point[0])), int(round(point[1]))
-    patch = image[max(0, y - radius):y + radius + 1, max(0, x - radius):x + radius + 1, :3]
-    rgb = np.array([int(colour[i:i + 2], 16) for i in (1, 3, 5)])
+    patch = image[max(0, y - radius) : y + radius + 1, max(0, x - radius) : x + radius + 1, :3]
+    rgb = np.array([int(colour[i : i + 2], 16) for i in (1, 3, 5)])
     return int((np.abs(patch.astype(int) - rgb).max(axis=2) <= tolerance).sum())
 
 
-def test_screenshot_shows_each_agv_at_its_cell(reference: Instance, replay,
-                                               tmp_path: Path) -> None:
+def test_screenshot_shows_each_agv_at_its_cell(reference: Instance, replay, tmp_path: Path) -> None:
     """A headless screenshot at second t shows every AGV's colour at its scheduled cell.
 
     The same colour is absent where the AGV was at second 0 (its depot shows only a thin frame),
@@ -171,8 +197,14 @@ def test_screenshot_shows_each_agv_at_its_cell(reference: Instance, replay,
     schedule, page = replay
     t = busy_second(schedule, reference)
     shot = tmp_path / "frame.png"
-    run = chromium("--force-device-scale-factor=1", "--window-size=800,700", "--hide-scrollbars",
-                   "--virtual-time-budget=2000", f"--screenshot={shot}", page.as_uri() + f"#t={t}")
+    run = chromium(
+        "--force-device-scale-factor=1",
+        "--window-size=800,700",
+        "--hide-scrollbars",
+        "--virtual-time-budget=2000",
+        f"--screenshot={shot}",
+        page.as_uri() + f"#t={t}",
+    )
     assert run.returncode == 0 and shot.stat().st_size > 1000, run.stderr[-2000:]
     image = np.asarray(Image.open(shot).convert("RGB"))
     assert image.shape[:2] == (700, 800)

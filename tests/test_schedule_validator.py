@@ -33,14 +33,17 @@ from matec.validator import validate_schedule
 
 
 def _base(tiny) -> Schedule:
-    return Schedule(tiny.name, [straight_route(tiny, "A1", ("K3",)),
-                                straight_route(tiny, "A2", ("K1", "K2"), delay=40)])
+    return Schedule(
+        tiny.name,
+        [straight_route(tiny, "A1", ("K3",)), straight_route(tiny, "A2", ("K1", "K2"), delay=40)],
+    )
 
 
 def _shift(route: AGVRoute, after: int, delta: int) -> None:
     """Move every event starting after second ``after`` by ``delta`` seconds."""
-    route.events = [Event(e.t + delta, e.kind, e.task, e.station) if e.t > after else e
-                    for e in route.events]
+    route.events = [
+        Event(e.t + delta, e.kind, e.task, e.station) if e.t > after else e for e in route.events
+    ]
 
 
 def _detour(instance, route: AGVRoute, target: Cell, at: int = 0) -> int:
@@ -49,7 +52,7 @@ def _detour(instance, route: AGVRoute, target: Cell, at: int = 0) -> int:
     out = walk(instance, here, target)
     back = walk(instance, target, here)
     trip = out + back
-    route.positions[at + 1:at + 1] = trip
+    route.positions[at + 1 : at + 1] = trip
     _shift(route, at, len(trip))
     return len(trip)
 
@@ -88,8 +91,10 @@ def test_swap_conflict(tiny):
     assert s.route("A2").positions[2:5] == [(3, 4), (2, 4), (3, 4)]
     report = validate_schedule(s, tiny)
     assert report.kinds() == {"swap_conflict"}, report.summary()
-    assert [(v.agv, v.t, v.cell) for v in report.violations] == [("A1", 2, (2, 4)),
-                                                                 ("A1", 3, (3, 4))]
+    assert [(v.agv, v.t, v.cell) for v in report.violations] == [
+        ("A1", 2, (2, 4)),
+        ("A1", 3, (3, 4)),
+    ]
 
 
 def test_finished_agv_still_occupies_its_cell(tiny):
@@ -164,8 +169,13 @@ def test_obstacle_cell(tiny):
     data = instance_to_dict(tiny)
     data["grid"][3] = ".....#"
     walled = instance_from_dict(data)
-    s = Schedule(walled.name, [straight_route(walled, "A1", ("K3",)),
-                               straight_route(walled, "A2", ("K1", "K2"), delay=40)])
+    s = Schedule(
+        walled.name,
+        [
+            straight_route(walled, "A1", ("K3",)),
+            straight_route(walled, "A2", ("K1", "K2"), delay=40),
+        ],
+    )
     assert validate_schedule(s, walled).ok
     s.route("A2").positions[10] = (5, 3)
     report = validate_schedule(s, walled)
@@ -207,8 +217,10 @@ def test_missing_return_to_depot(tiny):
 def test_without_return_the_route_ends_at_the_last_release(tiny):
     """return_to_depot=false: ending exactly at the release is valid, staying longer is not."""
     inst = tiny.with_parameters(return_to_depot=False)
-    s = Schedule(inst.name, [straight_route(inst, "A1", ("K3",)),
-                             straight_route(inst, "A2", ("K1", "K2"), delay=40)])
+    s = Schedule(
+        inst.name,
+        [straight_route(inst, "A1", ("K3",)), straight_route(inst, "A2", ("K1", "K2"), delay=40)],
+    )
     report = validate_schedule(s, inst)
     assert report.ok, report.summary()
     assert report.agv_times["A1"] == 24 + 3
@@ -223,8 +235,10 @@ def test_task_served_twice_and_not_at_all(tiny):
     s.agvs[1] = straight_route(tiny, "A2", ("K1", "K3"), delay=40)
     report = validate_schedule(s, tiny)
     counts = sorted(v.message for v in report.violations if v.kind == "task_count")
-    assert counts == ["task K2 served 0 times (must be exactly once)",
-                      "task K3 served 2 times (must be exactly once)"]
+    assert counts == [
+        "task K2 served 0 times (must be exactly once)",
+        "task K3 served 2 times (must be exactly once)",
+    ]
 
 
 def test_unknown_agv_and_missing_agv(tiny):
@@ -298,7 +312,10 @@ def test_several_violations_are_all_reported(tiny):
     report = validate_schedule(s, tiny)
     assert report.kinds() == {"vertex_conflict", "teleport", "forbidden_cell", "objective"}
     assert {(v.kind, v.agv) for v in report.violations} >= {
-        ("vertex_conflict", "A1"), ("teleport", "A1"), ("forbidden_cell", "A2")}
+        ("vertex_conflict", "A1"),
+        ("teleport", "A1"),
+        ("forbidden_cell", "A2"),
+    }
 
 
 # ----- G1..G4 by hand -----------------------------------------------------------------------
@@ -326,8 +343,11 @@ def _twin_route(agv: str, y: int, delay: int) -> AGVRoute:
     positions = wait + to_pod + lift + to_ws + station + back + release + home
     task = "K1" if y == 0 else "K2"
     ws = "W1" if y == 0 else "W2"
-    events = [Event(d + 2, "lift", task), Event(d + 8, "station", task, ws),
-              Event(d + 19, "release", task)]
+    events = [
+        Event(d + 2, "lift", task),
+        Event(d + 8, "station", task, ws),
+        Event(d + 19, "release", task),
+    ]
     return AGVRoute(agv, (task,), positions, events)
 
 
@@ -376,20 +396,23 @@ def test_schedule_file_round_trip(tiny, tmp_path):
     assert validate_schedule(back, tiny).ok
 
 
-@pytest.mark.parametrize("mutate, field", [
-    (lambda d: d.update(colour=1), "colour"),
-    (lambda d: d.update(format="x"), "format"),
-    (lambda d: d.update(agvs={}), "agvs"),
-    (lambda d: d["agvs"][0].update(positions=5), "agvs[0].positions"),
-    (lambda d: d["agvs"][0]["positions"].__setitem__(3, [1, "2"]), "agvs[0].positions[3]"),
-    (lambda d: d["agvs"][0].update(tasks=[1]), "agvs[0].tasks"),
-    (lambda d: d["agvs"][0].update(id=None), "agvs[0].id"),
-    (lambda d: d["agvs"][1]["events"][0].update(t="3"), "agvs[1].events[0]"),
-    (lambda d: d["agvs"][1]["events"][1].update(station=3), "agvs[1].events[1].station"),
-    (lambda d: d["agvs"][1]["events"][1].update(extra=3), "agvs[1].events[1].extra"),
-    (lambda d: d.update(objectives={"G1": "fast"}), "objectives"),
-    (lambda d: d.update(meta=[]), "meta"),
-])
+@pytest.mark.parametrize(
+    "mutate, field",
+    [
+        (lambda d: d.update(colour=1), "colour"),
+        (lambda d: d.update(format="x"), "format"),
+        (lambda d: d.update(agvs={}), "agvs"),
+        (lambda d: d["agvs"][0].update(positions=5), "agvs[0].positions"),
+        (lambda d: d["agvs"][0]["positions"].__setitem__(3, [1, "2"]), "agvs[0].positions[3]"),
+        (lambda d: d["agvs"][0].update(tasks=[1]), "agvs[0].tasks"),
+        (lambda d: d["agvs"][0].update(id=None), "agvs[0].id"),
+        (lambda d: d["agvs"][1]["events"][0].update(t="3"), "agvs[1].events[0]"),
+        (lambda d: d["agvs"][1]["events"][1].update(station=3), "agvs[1].events[1].station"),
+        (lambda d: d["agvs"][1]["events"][1].update(extra=3), "agvs[1].events[1].extra"),
+        (lambda d: d.update(objectives={"G1": "fast"}), "objectives"),
+        (lambda d: d.update(meta=[]), "meta"),
+    ],
+)
 def test_bad_schedule_files_name_the_field(tiny, mutate, field):
     """Structural faults of a schedule file raise MatecInputError naming the field."""
     data = json.loads(json.dumps(schedule_to_dict(_base(tiny).with_objectives(tiny))))
@@ -410,10 +433,15 @@ def test_malformed_schedule_json(tmp_path):
 
 # ----- robustness: the judge never crashes ----------------------------------------------------
 _json_values = st.recursive(
-    st.none() | st.booleans() | st.integers(-50, 200) | st.floats(allow_nan=True)
-    | st.text(max_size=4) | st.sampled_from(["A1", "A2", "K1", "K2", "K3", "W1", "lift"]),
-    lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=4), inner,
-                                                                max_size=3),
+    st.none()
+    | st.booleans()
+    | st.integers(-50, 200)
+    | st.floats(allow_nan=True)
+    | st.text(max_size=4)
+    | st.sampled_from(["A1", "A2", "K1", "K2", "K3", "W1", "lift"]),
+    lambda inner: (
+        st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=4), inner, max_size=3)
+    ),
     max_leaves=8,
 )
 

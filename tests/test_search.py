@@ -31,7 +31,8 @@ from test_milp_exhaustive import exhaustive_optimum, legs_of, local_options
 
 cases = st.randoms(use_true_random=False).map(generate_case)
 small_cases = st.randoms(use_true_random=False).map(
-    lambda rng: generate_case(rng, profile=Profile.SMALL))
+    lambda rng: generate_case(rng, profile=Profile.SMALL)
+)
 
 
 def _valid(result, instance):
@@ -56,14 +57,17 @@ def min_makespan(instance, scenario) -> int | None:
         for state in frontier:
             if all(local[3] for local in state):
                 return depth
-            options = [local_options(grid, legs[a], s, p.return_to_depot)
-                       for a, s in zip(agvs, state, strict=True)]
+            options = [
+                local_options(grid, legs[a], s, p.return_to_depot)
+                for a, s in zip(agvs, state, strict=True)
+            ]
             for combo in itertools.product(*options):
                 cells = [c[0][0] for c in combo]
                 if len(set(cells)) < len(cells):
                     continue
-                moves = {(s[0], c[0][0]) for s, c in zip(state, combo, strict=True)
-                         if s[0] != c[0][0]}
+                moves = {
+                    (s[0], c[0][0]) for s, c in zip(state, combo, strict=True) if s[0] != c[0][0]
+                }
                 if any((v, u) in moves for u, v in moves):
                     continue
                 child = tuple(c[0] for c in combo)
@@ -82,8 +86,10 @@ def _oracle_cases(n: int) -> list[GeneratedCase]:
     while len(out) < n:
         case = generate_case(seed, profile=Profile.SMALL)
         seed += 1
-        if len(case.instance.workstations) == 1 and state_bound(case.instance,
-                                                                case.scenario) < 20_000:
+        if (
+            len(case.instance.workstations) == 1
+            and state_bound(case.instance, case.scenario) < 20_000
+        ):
             out.append(case)
     return out
 
@@ -140,9 +146,13 @@ def test_workstation_crossing_is_proven_infeasible():
     assert result.status == SearchStatus.INFEASIBLE and result.schedule is None
     assert "exhausted" in result.certificate and result.states < 1_000
     for agv, tasks in scenario.items():
-        alone = make_instance("alone", list(instance.grid.rows), {"W1": (1, 1)},
-                              {agv: instance.agv(agv).start},
-                              {k: instance.task(k).pod for k in tasks})
+        alone = make_instance(
+            "alone",
+            list(instance.grid.rows),
+            {"W1": (1, 1)},
+            {agv: instance.agv(agv).start},
+            {k: instance.task(k).pod for k in tasks},
+        )
         single = Scenario.from_lists(alone, [tasks])
         assert search_scenario(alone, single).status == SearchStatus.OPTIMAL
     other = Scenario.from_key(instance, "A1:K2|A2:K1")  # no crossing: feasible
@@ -180,9 +190,13 @@ def test_corridor_of_three():
     values = _valid(result, instance)
     alone = 0
     for agv, tasks in scenario.items():
-        single = make_instance("alone", list(instance.grid.rows), {"W1": (3, 2)},
-                               {agv: instance.agv(agv).start},
-                               {k: instance.task(k).pod for k in tasks})
+        single = make_instance(
+            "alone",
+            list(instance.grid.rows),
+            {"W1": (3, 2)},
+            {agv: instance.agv(agv).start},
+            {k: instance.task(k).pod for k in tasks},
+        )
         alone += search_scenario(single, Scenario.from_lists(single, [tasks])).objectives.G1
     assert alone < values.G1
     planned = plan_with_fallbacks(instance, scenario)
@@ -231,8 +245,10 @@ def test_generator_is_reproducible_and_covers_the_families():
     assert any(not seq for c in many for _, seq in c.scenario.items())  # idle AGVs
     assert any(len(c.instance.agvs) == 3 and len(c.instance.workstations) == 1 for c in many)
     assert any(len(c.instance.workstations) == 2 for c in many)
-    assert all(len(c.instance.agvs) == 2 for c in
-               (generate_case(random.Random(s), profile=Profile.SMALL) for s in range(20)))
+    assert all(
+        len(c.instance.agvs) == 2
+        for c in (generate_case(random.Random(s), profile=Profile.SMALL) for s in range(20))
+    )
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -244,8 +260,10 @@ def test_planner_never_below_the_optimum(case):
     exact = search_scenario(instance, scenario)
     best = {}
     if exact.status == SearchStatus.OPTIMAL:
-        best = {n: getattr(search_scenario(instance, scenario, objective=n).objectives, n)
-                for n in ("G1", "G2", "G3", "G4")}
+        best = {
+            n: getattr(search_scenario(instance, scenario, objective=n).objectives, n)
+            for n in ("G1", "G2", "G3", "G4")
+        }
     for result in (plan(instance, scenario), plan_with_fallbacks(instance, scenario)):
         if not result.ok:
             if result.proven_infeasible:
@@ -267,14 +285,16 @@ def test_cli_solver_search(tmp_path, capsys):
     path = tmp_path / "c3.json"
     save_instance(instance, path)
     out = tmp_path / "s.json"
-    code = main(["milp", str(path), "--scenario", scenario.key, "--solver", "search",
-                 "--out", str(out)])
+    code = main(
+        ["milp", str(path), "--scenario", scenario.key, "--solver", "search", "--out", str(out)]
+    )
     text = capsys.readouterr().out
     assert code == 0 and "status       optimal" in text
     schedule = load_schedule(out)
     assert validate_schedule(schedule, instance).ok
-    code = main(["milp", str(path), "--scenario", scenario.key, "--solver", "search",
-                 "--max-states", "10"])
+    code = main(
+        ["milp", str(path), "--scenario", scenario.key, "--solver", "search", "--max-states", "10"]
+    )
     err = capsys.readouterr().err
     assert code == 1 and "max_states" in err and "46,656" in err
     crossing, key = workstation_crossing()

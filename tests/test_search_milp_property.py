@@ -28,8 +28,12 @@ SLOW_CASES = 2000
 LEX = ("G1", "G3", "G2", "G4")
 
 
-def check_against_search(seed: int, profile: Profile, time_limit: float,
-                         formulations: tuple[str, ...] = ("staged", "paper")) -> dict[str, str]:
+def check_against_search(
+    seed: int,
+    profile: Profile,
+    time_limit: float,
+    formulations: tuple[str, ...] = ("staged", "paper"),
+) -> dict[str, str]:
     """Solve one generated scenario by the search and both formulations; assert agreement.
 
     Returns the MILP statuses (for the counts a caller may report)."""

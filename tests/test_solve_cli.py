@@ -59,8 +59,14 @@ def tiny_run(tmp_path_factory) -> Path:
 def test_tiny_run_writes_every_file(tiny_run, capsys):
     """front.csv, all_scenarios.csv, points.csv, summary.json, front.png and one schedule per
     front point; the counts in summary.json agree with the scenario table."""
-    for name in ("front.csv", "all_scenarios.csv", "points.csv", "summary.json", "front.png",
-                 "results.sqlite"):
+    for name in (
+        "front.csv",
+        "all_scenarios.csv",
+        "points.csv",
+        "summary.json",
+        "front.png",
+        "results.sqlite",
+    ):
         assert (tiny_run / name).stat().st_size > 0, name
     front = assert_front_files_valid(tiny_run, TINY)
     table = pd.read_csv(tiny_run / "all_scenarios.csv")
@@ -83,8 +89,23 @@ def test_mdtsp_bounds_give_the_same_front(tiny_run, tmp_path, capsys):
     (capacity) run's. (The solve counts differ either way: tighter bounds make P_init smaller,
     so Algorithm 1's first stage can screen out less — 8 solves vs 4 on tiny.)"""
     out = tmp_path / "mdtsp"
-    assert main(["solve", str(TINY), "--out", str(out), "--workers", "0",
-                 "--relaxation", "mdtsp", "--store", str(tiny_run / "results.sqlite")]) == 0
+    assert (
+        main(
+            [
+                "solve",
+                str(TINY),
+                "--out",
+                str(out),
+                "--workers",
+                "0",
+                "--relaxation",
+                "mdtsp",
+                "--store",
+                str(tiny_run / "results.sqlite"),
+            ]
+        )
+        == 0
+    )
     assert "12 scenarios with mdtsp lower bounds" in capsys.readouterr().out
     summary = json.loads((out / "summary.json").read_text())
     default = json.loads((tiny_run / "summary.json").read_text())
@@ -120,8 +141,19 @@ def test_front_is_the_nondominated_set_of_all_scenarios(tiny_run):
 def test_prune_gives_the_same_front_as_algorithm1(tiny_run, tmp_path):
     """Bound-and-prune with two worker processes, from scratch, finds Algorithm 1's front with
     no more solves than scenarios and prints the same table."""
-    code = main(["solve", str(TINY), "--out", str(tmp_path), "--workers", "2", "--method", "prune",
-                 "--no-picture"])
+    code = main(
+        [
+            "solve",
+            str(TINY),
+            "--out",
+            str(tmp_path),
+            "--workers",
+            "2",
+            "--method",
+            "prune",
+            "--no-picture",
+        ]
+    )
     assert code == 0
     assert front_vectors(tmp_path) == front_vectors(tiny_run)
     assert_front_files_valid(tmp_path, TINY)
@@ -148,10 +180,26 @@ def test_ctrl_c_stops_cleanly_and_the_rerun_completes(tiny_run, tmp_path):
     reuses the stored solves and ends with the same front."""
     out = tmp_path / "interrupted"
     store = out / "results.sqlite"
-    command = [sys.executable, "-m", "matec.cli", "solve", str(TINY), "--out", str(out),
-               "--workers", "1", "--fresh", "--no-picture"]
-    child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    command = [
+        sys.executable,
+        "-m",
+        "matec.cli",
+        "solve",
+        str(TINY),
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+        "--fresh",
+        "--no-picture",
+    ]
+    child = subprocess.Popen(
+        command,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
     deadline = time.monotonic() + 120
     stored = 0
     while time.monotonic() < deadline and child.poll() is None and stored == 0:
@@ -173,8 +221,10 @@ def test_ctrl_c_stops_cleanly_and_the_rerun_completes(tiny_run, tmp_path):
     assert main(["solve", str(TINY), "--out", str(out), "--workers", "0", "--no-picture"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["counts"]["reused"] >= 1
-    assert summary["counts"]["new_solves"] + summary["counts"]["reused"] == \
-        summary["counts"]["candidates_solved"]
+    assert (
+        summary["counts"]["new_solves"] + summary["counts"]["reused"]
+        == summary["counts"]["candidates_solved"]
+    )
     assert front_vectors(out) == front_vectors(tiny_run)
 
 
@@ -185,9 +235,14 @@ def test_bad_scheduler_gives_one_line(capsys, tmp_path):
     assert err.count("\n") == 0 and "--scheduler" in err
 
 
-@pytest.mark.parametrize("argv, field", [(["--workers", "-1"], "--workers"),
-                                         (["--time-limit", "0"], "--time-limit"),
-                                         (["--time-limit", "nan"], "--time-limit")])
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (["--workers", "-1"], "--workers"),
+        (["--time-limit", "0"], "--time-limit"),
+        (["--time-limit", "nan"], "--time-limit"),
+    ],
+)
 def test_bad_numbers_are_usage_errors(argv, field, capsys, tmp_path):
     """Out-of-range numbers are refused by the parser (exit 2) naming the option."""
     with pytest.raises(SystemExit) as exc:
@@ -207,8 +262,10 @@ def test_reference_case_readme_command(tmp_path, capsys):
     every front schedule is valid; Algorithm 1 (reusing the prune run's store, so it only solves
     what prune skipped) finds the same front and needs at least as many solves."""
     out = tmp_path / "ref"
-    assert main(["solve", str(REFERENCE), "--out", str(out), "--method", "prune",
-                 "--workers", "2"]) == 0
+    assert (
+        main(["solve", str(REFERENCE), "--out", str(out), "--method", "prune", "--workers", "2"])
+        == 0
+    )
     printed = capsys.readouterr().out
     assert "paper (its own 10x10 layout)" in printed and "|P_init|" in printed
     assert_front_files_valid(out, REFERENCE)
@@ -217,8 +274,9 @@ def test_reference_case_readme_command(tmp_path, capsys):
     again = tmp_path / "ref-a1"
     again.mkdir()
     (again / "results.sqlite").write_bytes((out / "results.sqlite").read_bytes())
-    assert main(["solve", str(REFERENCE), "--out", str(again), "--workers", "2",
-                 "--no-picture"]) == 0
+    assert (
+        main(["solve", str(REFERENCE), "--out", str(again), "--workers", "2", "--no-picture"]) == 0
+    )
     algorithm1 = json.loads((again / "summary.json").read_text())
     assert front_vectors(again) == front_vectors(out)
     assert algorithm1["counts"]["candidates_solved"] >= pruned["counts"]["candidates_solved"]
@@ -229,8 +287,21 @@ def test_unproven_front_exits_3(tmp_path, capsys):
     """A front stopped by its time budget is written but not proven: exit code 3, said so."""
     from matec.errors import ExitCode
 
-    code = main(["solve", str(TINY), "--method", "bnb", "--workers", "0", "--out",
-                 str(tmp_path), "--no-picture", "--time-budget", "1e-9"])
+    code = main(
+        [
+            "solve",
+            str(TINY),
+            "--method",
+            "bnb",
+            "--workers",
+            "0",
+            "--out",
+            str(tmp_path),
+            "--no-picture",
+            "--time-budget",
+            "1e-9",
+        ]
+    )
     assert code == ExitCode.UNPROVEN == 3
     assert "exit code 3" in capsys.readouterr().out
     assert json.loads((tmp_path / "summary.json").read_text())["exact"] is False

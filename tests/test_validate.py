@@ -69,8 +69,11 @@ def optimum(key: str, vector: tuple[float, ...]) -> Evaluation:
 
 def test_route_gaps_are_relative_to_the_milp() -> None:
     """gap = (planner - MILP) / MILP per objective; G1 below the MILP's optimum is flagged."""
-    runs = {"nsga2-improved": heuristic_result("nsga2-improved", [
-        ("s1", (110, 50, 2000, 900)), ("s2", (90, 40, 1800, 800))])}
+    runs = {
+        "nsga2-improved": heuristic_result(
+            "nsga2-improved", [("s1", (110, 50, 2000, 900)), ("s2", (90, 40, 1800, 800))]
+        )
+    }
     optima = {"s1": optimum("s1", (100, 50, 1000, 900)), "s2": optimum("s2", (100, 40, 1800, 800))}
     gaps = route_gaps(runs, optima)
     assert list(gaps["key"]) == ["s1", "s2"]
@@ -99,12 +102,15 @@ def test_exact_points_found_counts_equal_vectors_only() -> None:
 def test_comparison_table_metrics() -> None:
     """HV ratio, both coverages and the exact-point count agree with matec.metrics."""
     exact_points = np.array([[10, 5, 100, 50], [12, 4, 110, 45]], dtype=float)
-    exact = ExactFront(exact_points, ["e1", "e2"], "lex", True,
-                       {"candidates_solved": 3}, 0.5)
-    runs = {"nsga2-improved": heuristic_result("nsga2-improved", [
-        ("e1", (10, 5, 100, 50)), ("h2", (14, 6, 120, 60))])}
-    gaps = route_gaps(runs, {"e1": optimum("e1", (10, 5, 100, 50)),
-                             "h2": optimum("h2", (13, 6, 115, 55))})
+    exact = ExactFront(exact_points, ["e1", "e2"], "lex", True, {"candidates_solved": 3}, 0.5)
+    runs = {
+        "nsga2-improved": heuristic_result(
+            "nsga2-improved", [("e1", (10, 5, 100, 50)), ("h2", (14, 6, 120, 60))]
+        )
+    }
+    gaps = route_gaps(
+        runs, {"e1": optimum("e1", (10, 5, 100, 50)), "h2": optimum("h2", (13, 6, 115, 55))}
+    )
     table = comparison_table(exact, runs, gaps).set_index("front")
     heur = runs["nsga2-improved"].points()
     hv = hypervolumes({EXACT: exact_points, "h": heur})
@@ -141,14 +147,20 @@ def test_with_planner_as_exact_every_gap_is_zero(planner_validation) -> None:
     assert (gaps[[f"gap_{g}" for g in G]] == 0).all().all() and gaps["route_optimal"].all()
 
 
-def test_heuristics_that_see_every_scenario_find_the_exact_front(planner_validation,
-                                                                 tiny: Instance) -> None:
+def test_heuristics_that_see_every_scenario_find_the_exact_front(
+    planner_validation, tiny: Instance
+) -> None:
     """40 evaluations cover the tiny case's 12 scenarios: every exact point found, ratio 1."""
     table = planner_validation.table.set_index("front")
     n_exact = len(planner_validation.exact.points)
     assert n_exact >= 1 and planner_validation.exact.proven
-    assert list(table.index) == [EXACT, "nsga2-improved", "nsga2-benchmark", "alns-improved",
-                                 "alns-benchmark"]
+    assert list(table.index) == [
+        EXACT,
+        "nsga2-improved",
+        "nsga2-benchmark",
+        "alns-improved",
+        "alns-benchmark",
+    ]
     for label, run in planner_validation.runs.items():
         if run.distinct < 12:
             continue  # the search did not visit every scenario: no claim
@@ -161,8 +173,12 @@ def test_heuristics_that_see_every_scenario_find_the_exact_front(planner_validat
 def test_validation_files(planner_validation, tmp_path: Path) -> None:
     """validation.csv is the table; fronts.csv holds every front; the picture is written."""
     files = planner_validation.write(tmp_path)
-    assert {p.name for p in files} == {"validation.csv", "route_gaps.csv", "fronts.csv",
-                                       "fronts.png"}
+    assert {p.name for p in files} == {
+        "validation.csv",
+        "route_gaps.csv",
+        "fronts.csv",
+        "fronts.png",
+    }
     table = pd.read_csv(tmp_path / "validation.csv")
     assert list(table["front"]) == list(planner_validation.table["front"])
     fronts = pd.read_csv(tmp_path / "fronts.csv")
@@ -181,11 +197,22 @@ def test_empty_exact_front_is_a_clear_error(tiny: Instance) -> None:
         validate_heuristics(tiny, budget="5evals", evaluate=failing_solve)
 
 
-def test_cli_validate_rejects_unknown_algorithms(capsys: pytest.CaptureFixture[str],
-                                                tmp_path: Path) -> None:
+def test_cli_validate_rejects_unknown_algorithms(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
     """A bad --algorithm gives one line on stderr and exit 1."""
-    code = main(["validate", "instances/tiny-6x6-3t-2a.json", "--algorithm", "nsga3",
-                 "--store", str(tmp_path / "s.sqlite"), "--out", str(tmp_path)])
+    code = main(
+        [
+            "validate",
+            "instances/tiny-6x6-3t-2a.json",
+            "--algorithm",
+            "nsga3",
+            "--store",
+            str(tmp_path / "s.sqlite"),
+            "--out",
+            str(tmp_path),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 1 and "algorithm" in err and "Traceback" not in err
 
@@ -205,10 +232,12 @@ def load_swap_demo():
 
 
 @pytest.mark.solver
-@pytest.mark.parametrize(("formulation", "constraint"), [("staged", "swap"),
-                                                         ("paper", "eq18_swap")])
-def test_without_the_swap_constraint_the_agvs_pass_through_each_other(formulation: str,
-                                                                      constraint: str) -> None:
+@pytest.mark.parametrize(
+    ("formulation", "constraint"), [("staged", "swap"), ("paper", "eq18_swap")]
+)
+def test_without_the_swap_constraint_the_agvs_pass_through_each_other(
+    formulation: str, constraint: str
+) -> None:
     """With every constraint the optimum is valid; with the swap constraint deactivated the
     MILP saves time by letting the AGVs cross head-on, and the validator reports exactly that."""
     demo = load_swap_demo()
@@ -251,14 +280,25 @@ def test_walkthrough_names_only_constraints_that_exist() -> None:
 
 
 @pytest.mark.solver
-def test_cli_validate_with_the_milp_on_the_tiny_case(tmp_path: Path,
-                                                     capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_validate_with_the_milp_on_the_tiny_case(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """`matec validate` end to end with the real MILP: the table names all four heuristics, the
     planner is never better than the MILP's G1 optimum, and a second run loads every MILP solve
     from the results store instead of solving again."""
-    args = ["validate", "instances/tiny-6x6-3t-2a.json", "--budget", "12evals", "--seed", "3",
-            "--store", str(tmp_path / "store.sqlite"), "--out", str(tmp_path / "v"),
-            "--no-picture"]
+    args = [
+        "validate",
+        "instances/tiny-6x6-3t-2a.json",
+        "--budget",
+        "12evals",
+        "--seed",
+        "3",
+        "--store",
+        str(tmp_path / "store.sqlite"),
+        "--out",
+        str(tmp_path / "v"),
+        "--no-picture",
+    ]
     assert main(args) == 0
     out = capsys.readouterr().out
     for label in ("nsga2-improved", "nsga2-benchmark", "alns-improved", "alns-benchmark"):
@@ -289,8 +329,10 @@ def test_walkthrough_shows_what_the_swap_demo_and_the_planner_print(tmp_path, ca
     cells = conflict.split("swap cells ")[1]  # "[3, 1] <-> [4, 1]" -> edge (3,1)-(4,1)
     first, second = (c.strip("[] ").replace(" ", "") for c in cells.split("<->"))
     assert f"edge ({first})-({second})" in text
-    assert main(["plan", "instances/paper-10x10-5t-3a.json", "--scenario",
-                 "A1:K1,K2|A2:K3|A3:K4,K5"]) == 0
+    assert (
+        main(["plan", "instances/paper-10x10-5t-3a.json", "--scenario", "A1:K1,K2|A2:K3|A3:K4,K5"])
+        == 0
+    )
     plan_out = capsys.readouterr().out
     assert "recomputed G1=202  G2=82" in plan_out and "conflicts 0" in plan_out
     a3 = next(line.split() for line in plan_out.splitlines() if line.startswith("A3 "))
@@ -298,17 +340,29 @@ def test_walkthrough_shows_what_the_swap_demo_and_the_planner_print(tmp_path, ca
     assert "G1 = 202 s and G2 = 82 s" in text and "A3 with 10 s of `wasted_time_s`" in text
 
 
-def test_cli_validate_exits_3_when_the_exact_front_is_unproven(monkeypatch, tmp_path,
-                                                               capsys) -> None:
+def test_cli_validate_exits_3_when_the_exact_front_is_unproven(
+    monkeypatch, tmp_path, capsys
+) -> None:
     """The comparison is printed and written, but an unproven reference front gives exit 3."""
     from types import SimpleNamespace
 
     import matec.validate as module
     from matec.cli import main
 
-    fake = SimpleNamespace(exact=SimpleNamespace(proven=False), summary=lambda: "table",
-                           write=lambda out, picture: [Path(out) / "validation.csv"])
+    fake = SimpleNamespace(
+        exact=SimpleNamespace(proven=False),
+        summary=lambda: "table",
+        write=lambda out, picture: [Path(out) / "validation.csv"],
+    )
     monkeypatch.setattr(module, "validate_heuristics", lambda *a, **k: fake)
-    code = main(["validate", "instances/tiny-6x6-3t-2a.json", "--out", str(tmp_path / "v"),
-                 "--store", str(tmp_path / "s.sqlite")])
+    code = main(
+        [
+            "validate",
+            "instances/tiny-6x6-3t-2a.json",
+            "--out",
+            str(tmp_path / "v"),
+            "--store",
+            str(tmp_path / "s.sqlite"),
+        ]
+    )
     assert code == 3 and "exact front is not proven" in capsys.readouterr().out

@@ -20,11 +20,27 @@ pytestmark = pytest.mark.solver
 
 def _start_solve(out: Path) -> tuple[subprocess.Popen, list[psutil.Process]]:
     """A long `matec solve` (84 MILP solves) with two pool workers, once both are running."""
-    command = [sys.executable, "-c", "import sys; from matec.cli import main; sys.exit(main())",
-               "solve", str(REFERENCE), "--workers", "2", "--relaxation", "mdtsp", "--fresh",
-               "--no-picture", "--out", str(out)]
-    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    command = [
+        sys.executable,
+        "-c",
+        "import sys; from matec.cli import main; sys.exit(main())",
+        "solve",
+        str(REFERENCE),
+        "--workers",
+        "2",
+        "--relaxation",
+        "mdtsp",
+        "--fresh",
+        "--no-picture",
+        "--out",
+        str(out),
+    ]
+    proc = subprocess.Popen(
+        command,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
     deadline = time.monotonic() + 120
     children: list[psutil.Process] = []
     while time.monotonic() < deadline and proc.poll() is None:

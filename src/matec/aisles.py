@@ -105,8 +105,9 @@ def _runs(grid: Grid, block_dir: dict[Cell, str]) -> list[tuple[str, tuple[Cell,
     return runs
 
 
-def _assign(grid: Grid, runs: list[tuple[str, tuple[Cell, ...]]],
-            block_dir: dict[Cell, str]) -> dict[Cell, int]:
+def _assign(
+    grid: Grid, runs: list[tuple[str, tuple[Cell, ...]]], block_dir: dict[Cell, str]
+) -> dict[Cell, int]:
     """Pod -> index into ``runs`` of the aisle it is reached from."""
     by_cell: dict[Cell, list[int]] = {}
     for i, (_, cells) in enumerate(runs):
@@ -118,8 +119,9 @@ def _assign(grid: Grid, runs: list[tuple[str, tuple[Cell, ...]]],
         touching = [i for n in grid.neighbours(pod) for i in by_cell.get(n, [])]
         if touching:
             wanted = block_dir[pod]
-            chosen[pod] = min(touching, key=lambda i: (runs[i][0] != wanted, -len(runs[i][1]),
-                                                       rank[i]))
+            chosen[pod] = min(
+                touching, key=lambda i: (runs[i][0] != wanted, -len(runs[i][1]), rank[i])
+            )
     return chosen
 
 
@@ -138,11 +140,21 @@ def _analyse(grid: Grid) -> tuple[list[Aisle], dict[Cell, str]]:
     for i in chosen.values():
         pods_per_direction[runs[i][0]] += 1
     first = max((VERTICAL, HORIZONTAL), key=lambda d: (pods_per_direction[d], d == VERTICAL))
-    order = sorted(range(len(runs)), key=lambda i: (i not in served, runs[i][0] != first,
-                                                    _reading_key(runs[i])))
+    order = sorted(
+        range(len(runs)),
+        key=lambda i: (i not in served, runs[i][0] != first, _reading_key(runs[i])),
+    )
     label = {i: f"L{n}" for n, i in enumerate(order, start=1)}
-    aisles = [Aisle(label[i], runs[i][0], runs[i][1], i in served,
-                    all(_squeezed(grid, c, runs[i][0]) for c in runs[i][1])) for i in order]
+    aisles = [
+        Aisle(
+            label[i],
+            runs[i][0],
+            runs[i][1],
+            i in served,
+            all(_squeezed(grid, c, runs[i][0]) for c in runs[i][1]),
+        )
+        for i in order
+    ]
     return aisles, {pod: label[i] for pod, i in chosen.items()}
 
 

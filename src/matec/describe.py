@@ -8,8 +8,10 @@ from matec.instance import Instance
 DEPOT_MARKS = "123456789"
 TASK_MARKS = "abcdefghijklmnopqrstuvwxyz"
 MORE_DEPOTS, MORE_TASKS = "@", "*"  # every depot / task past the marks above
-LEGEND = (f"legend: . free  P pod  W workstation  # obstacle  1-9 AGV depot ({MORE_DEPOTS} after "
-          f"9)  a-z task pod ({MORE_TASKS} after z; the key gives each one's cell)")
+LEGEND = (
+    f"legend: . free  P pod  W workstation  # obstacle  1-9 AGV depot ({MORE_DEPOTS} after "
+    f"9)  a-z task pod ({MORE_TASKS} after z; the key gives each one's cell)"
+)
 
 
 def grid_size(inst: Instance) -> str:
@@ -20,9 +22,11 @@ def grid_size(inst: Instance) -> str:
 def summary(inst: Instance) -> str:
     """One line of counts."""
     p = inst.parameters
-    return (f"{safe(inst.name)}: {grid_size(inst)}, {count(len(inst.tasks), 'task')}, "
-            f"{count(len(inst.agvs), 'AGV')}, {count(len(inst.workstations), 'workstation')}, "
-            f"energy model {p.energy_model}, return_to_depot={str(p.return_to_depot).lower()}")
+    return (
+        f"{safe(inst.name)}: {grid_size(inst)}, {count(len(inst.tasks), 'task')}, "
+        f"{count(len(inst.agvs), 'AGV')}, {count(len(inst.workstations), 'workstation')}, "
+        f"energy model {p.energy_model}, return_to_depot={str(p.return_to_depot).lower()}"
+    )
 
 
 def _mark(i: int, marks: str, more: str) -> str:
@@ -37,7 +41,9 @@ def ascii_picture(inst: Instance) -> str:
     marks.update({k.pod: m for k, m in zip(inst.tasks, tasks, strict=True)})
     lines = [inst.grid.render(marks), LEGEND]
     lines += [f"  {m} = {a.id} at {list(a.start)}" for a, m in zip(inst.agvs, depots, strict=True)]
-    lines += [f"  {m} = {k.id} at {list(k.pod)}, aisle {safe(inst.aisle_of(k.id))}"
-              for k, m in zip(inst.tasks, tasks, strict=True)]
+    lines += [
+        f"  {m} = {k.id} at {list(k.pod)}, aisle {safe(inst.aisle_of(k.id))}"
+        for k, m in zip(inst.tasks, tasks, strict=True)
+    ]
     lines += [f"  W {w.id} at {list(w.cell)}" for w in inst.workstations]
     return "\n".join(lines)

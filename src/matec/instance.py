@@ -216,16 +216,21 @@ def validate(inst: Instance) -> None:
     if not isinstance(inst.name, str) or not inst.name:
         raise MatecInputError("name", "must be a non-empty string")
     if not inst.name.isprintable():  # it is printed everywhere: no terminal control sequences
-        raise MatecInputError("name", f"must be printable text (no control or format "
-                              f"characters), got {_show(inst.name)}")
+        raise MatecInputError(
+            "name",
+            f"must be printable text (no control or format characters), got {_show(inst.name)}",
+        )
     check_grid_size(grid.height, grid.width)
     _check_parameters(inst.parameters)
     seen: dict[str, str] = {}
     _check_ids(inst.workstations, "workstations", seen)
     _check_ids(inst.agvs, "agvs", seen)
     _check_ids(inst.tasks, "tasks", seen)
-    for items, where, most in ((inst.workstations, "workstations", MAX_WORKSTATIONS),
-                               (inst.agvs, "agvs", MAX_AGVS), (inst.tasks, "tasks", MAX_TASKS)):
+    for items, where, most in (
+        (inst.workstations, "workstations", MAX_WORKSTATIONS),
+        (inst.agvs, "agvs", MAX_AGVS),
+        (inst.tasks, "tasks", MAX_TASKS),
+    ):
         if len(items) > most:
             raise MatecInputError(where, f"at most {most} are supported, got {len(items)}")
     if not inst.workstations:
@@ -432,8 +437,10 @@ def check_grid_size(rows: int, columns: int, where: str = "grid") -> None:
     """Refuse grids beyond :data:`MAX_GRID_SIDE` rows or columns or :data:`MAX_GRID_CELLS` cells."""
     if rows > MAX_GRID_SIDE or columns > MAX_GRID_SIDE or rows * columns > MAX_GRID_CELLS:
         raise MatecInputError(
-            where, f"{rows}x{columns} (rows x columns) is too large: at most {MAX_GRID_SIDE:,} "
-            f"rows and columns and {MAX_GRID_CELLS:,} cells are supported")
+            where,
+            f"{rows}x{columns} (rows x columns) is too large: at most {MAX_GRID_SIDE:,} "
+            f"rows and columns and {MAX_GRID_CELLS:,} cells are supported",
+        )
 
 
 def _parse_grid(data: Any) -> Grid:

@@ -69,14 +69,23 @@ class ParallelAisleLayout:
     def _check(self) -> None:
         if self.aisle_direction not in ("horizontal", "vertical"):
             raise MatecInputError("aisle_direction", "must be 'horizontal' or 'vertical'")
-        for name in ("block_depth", "block_length", "blocks_across", "blocks_along",
-                     "aisle_width", "cross_aisle_width", "station_offset"):
+        for name in (
+            "block_depth",
+            "block_length",
+            "blocks_across",
+            "blocks_along",
+            "aisle_width",
+            "cross_aisle_width",
+            "station_offset",
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise MatecInputError(name, f"must be a whole number >= 1, got {value!r}")
         if self.station_offset < 2:
-            raise MatecInputError("station_offset", "must be >= 2: the workstation line needs a "
-                                                    "free lane between it and the pods")
+            raise MatecInputError(
+                "station_offset",
+                "must be >= 2: the workstation line needs a free lane between it and the pods",
+            )
         for side in SIDES:
             if self.margins.of(side) < 0:
                 raise MatecInputError(f"margins.{side}", "must be >= 0")
@@ -85,11 +94,13 @@ class ParallelAisleLayout:
         if self.margins.of(self.station_side) < self.station_offset:
             raise MatecInputError(
                 f"margins.{self.station_side}",
-                f"must be at least station_offset={self.station_offset} to hold the station line")
+                f"must be at least station_offset={self.station_offset} to hold the station line",
+            )
         depot_margin = self.margins.of(OPPOSITE[self.station_side])
         if not 0 <= self.depot_line < max(depot_margin, 1):
-            raise MatecInputError("depot_line",
-                                  f"must lie inside the depot margin ({depot_margin})")
+            raise MatecInputError(
+                "depot_line", f"must lie inside the depot margin ({depot_margin})"
+            )
         if isinstance(self.workstations, int) and self.workstations < 1:
             raise MatecInputError("workstations", "at least one workstation is needed")
 
@@ -102,8 +113,9 @@ class ParallelAisleLayout:
     @property
     def _along(self) -> int:
         """Extent of the storage area along the aisles."""
-        return (self.blocks_along * self.block_length
-                + (self.blocks_along - 1) * self.cross_aisle_width)
+        return (
+            self.blocks_along * self.block_length + (self.blocks_along - 1) * self.cross_aisle_width
+        )
 
     @property
     def width(self) -> int:
@@ -144,8 +156,12 @@ class ParallelAisleLayout:
     def pod_cells(self) -> list[Cell]:
         """Every storage cell, row-major."""
         w, h = self.block_size()
-        cells = {(x0 + dx, y0 + dy) for x0, y0 in self.block_origins()
-                 for dx in range(w) for dy in range(h)}
+        cells = {
+            (x0 + dx, y0 + dy)
+            for x0, y0 in self.block_origins()
+            for dx in range(w)
+            for dy in range(h)
+        }
         return sorted(cells, key=lambda c: (c[1], c[0]))
 
     def _line(self, side: str, distance: int) -> tuple[str, int]:
@@ -173,8 +189,7 @@ class ParallelAisleLayout:
         length = self.width if kind == "row" else self.height
         if isinstance(self.workstations, int):
             in_line = self._pod_positions_along_line(kind)
-            wanted = [int((i + 0.5) * length / self.workstations)
-                      for i in range(self.workstations)]
+            wanted = [int((i + 0.5) * length / self.workstations) for i in range(self.workstations)]
             positions = [_nearest(in_line, w) for w in wanted]
             if len(set(positions)) != len(positions):
                 raise MatecInputError("workstations", "too many workstations for the station line")
@@ -227,10 +242,17 @@ def small_layout(**changes: object) -> ParallelAisleLayout:
     Reproduces the grid of ``instances/paper-10x10-5t-3a.json`` exactly.
     """
     params: dict[str, object] = dict(
-        aisle_direction="vertical", block_depth=2, block_length=3, blocks_across=3,
-        blocks_along=2, aisle_width=1, cross_aisle_width=1,
-        margins=Margins(top=1, bottom=2, left=1, right=1), station_side="bottom",
-        station_offset=2, workstations=2,
+        aisle_direction="vertical",
+        block_depth=2,
+        block_length=3,
+        blocks_across=3,
+        blocks_along=2,
+        aisle_width=1,
+        cross_aisle_width=1,
+        margins=Margins(top=1, bottom=2, left=1, right=1),
+        station_side="bottom",
+        station_offset=2,
+        workstations=2,
     )
     params.update(changes)
     return ParallelAisleLayout(**params)  # type: ignore[arg-type]
@@ -245,8 +267,10 @@ def spread_pods(layout: ParallelAisleLayout, count: int, rng: np.random.Generato
     if not 1 <= count <= layout.n_pods:
         raise MatecInputError("tasks", f"need 1..{layout.n_pods} tasks, got {count}")
     w, h = layout.block_size()
-    blocks = [[(x0 + dx, y0 + dy) for dy in range(h) for dx in range(w)]
-              for x0, y0 in layout.block_origins()]
+    blocks = [
+        [(x0 + dx, y0 + dy) for dy in range(h) for dx in range(w)]
+        for x0, y0 in layout.block_origins()
+    ]
     shuffled = [[block[i] for i in rng.permutation(len(block))] for block in blocks]
     picks: list[Cell] = []
     for round_ in range(w * h):
@@ -257,15 +281,28 @@ def spread_pods(layout: ParallelAisleLayout, count: int, rng: np.random.Generato
     return picks  # pragma: no cover - count <= n_pods ends the loop above
 
 
-def layout_instance(layout: ParallelAisleLayout, *, name: str, n_tasks: int, n_agvs: int,
-                    seed: int, parameters: Parameters | None = None,
-                    description: str = "") -> Instance:
+def layout_instance(
+    layout: ParallelAisleLayout,
+    *,
+    name: str,
+    n_tasks: int,
+    n_agvs: int,
+    seed: int,
+    parameters: Parameters | None = None,
+    description: str = "",
+) -> Instance:
     """An instance on a layout: depots spread along the depot line, tasks spread by ``seed``."""
     rng = np.random.default_rng(seed)
     grid = layout.grid()
     stations = [Workstation(f"W{i}", c) for i, c in enumerate(layout.workstation_cells(), 1)]
     agvs = [AGV(f"A{i}", c) for i, c in enumerate(layout.depot_cells(n_agvs), 1)]
     tasks = [Task(f"K{i}", c) for i, c in enumerate(spread_pods(layout, n_tasks, rng), 1)]
-    return Instance(name=name, grid=grid, workstations=tuple(stations), agvs=tuple(agvs),
-                    tasks=tuple(tasks), parameters=parameters or Parameters(),
-                    description=description)
+    return Instance(
+        name=name,
+        grid=grid,
+        workstations=tuple(stations),
+        agvs=tuple(agvs),
+        tasks=tuple(tasks),
+        parameters=parameters or Parameters(),
+        description=description,
+    )

@@ -64,30 +64,34 @@ def _int_field(text: str, where: str, what: str) -> int:
     try:
         value = int(text.strip())
     except ValueError:
-        raise MatecInputError(where,
-                              f"{what} must be a whole number, got {text.strip()!r}") from None
+        raise MatecInputError(
+            where, f"{what} must be a whole number, got {text.strip()!r}"
+        ) from None
     if value < 0:
         raise MatecInputError(where, f"{what} must not be negative, got {value}")
     return value
 
 
-def _grid_rows(lines: list[str], first: int, height: int, width: int, allowed: frozenset[str],
-               source: str) -> list[str]:
+def _grid_rows(
+    lines: list[str], first: int, height: int, width: int, allowed: frozenset[str], source: str
+) -> list[str]:
     """The ``height`` grid rows starting at line index ``first`` (0-based), checked."""
     body = lines[first:]
     while body and not body[-1].strip():
         body.pop()  # trailing blank lines
     if len(body) != height:
-        raise MatecInputError(f"{source}:line {first + 1}",
-                              f"expected {height} grid rows, found {len(body)}")
+        raise MatecInputError(
+            f"{source}:line {first + 1}", f"expected {height} grid rows, found {len(body)}"
+        )
     for i, row in enumerate(body):
         where = f"{source}:line {first + i + 1}"
         if len(row) != width:
             raise MatecInputError(where, f"row has {len(row)} characters, expected {width}")
         bad = sorted(set(row) - allowed)
         if bad:
-            raise MatecInputError(where, f"unknown map characters {bad}; allowed: "
-                                         f"{' '.join(sorted(allowed))}")
+            raise MatecInputError(
+                where, f"unknown map characters {bad}; allowed: {' '.join(sorted(allowed))}"
+            )
     return body
 
 
@@ -138,8 +142,9 @@ def parse_movingai(text: str, *, source: str = "map", border_as_obstacle: bool =
         elif set(line) <= MOVINGAI_FREE | MOVINGAI_BLOCKED:
             raise MatecInputError(where, "missing 'map' line before the grid")
         else:
-            raise MatecInputError(where, f"unknown header field {key!r} (expected type, height, "
-                                         "width, map)")
+            raise MatecInputError(
+                where, f"unknown header field {key!r} (expected type, height, width, map)"
+            )
     for key in ("type", "height", "width"):
         if key not in header:
             raise MatecInputError(f"{source}:header", f"'{key}' line is missing")
@@ -156,8 +161,10 @@ def parse_kiva(text: str, *, source: str = "map", border_as_obstacle: bool = Tru
     """Parse the text of an RHCR Kiva map (``rows,cols``, endpoints, robots, time limit, grid)."""
     lines = [line.rstrip("\r\n").rstrip() for line in text.splitlines()]
     if len(lines) < 4:
-        raise MatecInputError(f"{source}:line {len(lines) + 1}",
-                              "a Kiva map needs 'rows,cols', endpoints, robots, time limit lines")
+        raise MatecInputError(
+            f"{source}:line {len(lines) + 1}",
+            "a Kiva map needs 'rows,cols', endpoints, robots, time limit lines",
+        )
     size = lines[0].split(",")
     if len(size) != 2:
         raise MatecInputError(f"{source}:line 1", f"expected 'rows,cols', got {lines[0]!r}")
@@ -172,17 +179,23 @@ def parse_kiva(text: str, *, source: str = "map", border_as_obstacle: bool = Tru
     raw = _grid_rows(lines, 4, height, width, KIVA_CHARS, source)
     text_grid = "".join(raw)
     if text_grid.count("e") != endpoints:
-        raise MatecInputError(f"{source}:line 2",
-                              f"header says {endpoints} endpoints, the grid has "
-                              f"{text_grid.count('e')} 'e' cells")
+        raise MatecInputError(
+            f"{source}:line 2",
+            f"header says {endpoints} endpoints, the grid has {text_grid.count('e')} 'e' cells",
+        )
     homes = [(x, y) for y, row in enumerate(raw) for x, ch in enumerate(row) if ch == "r"]
     if len(homes) != robots:
-        raise MatecInputError(f"{source}:line 3", f"header says {robots} robots, the grid has "
-                                                  f"{len(homes)} 'r' cells")
+        raise MatecInputError(
+            f"{source}:line 3", f"header says {robots} robots, the grid has {len(homes)} 'r' cells"
+        )
     rows = _convert(raw, frozenset(".er"), border_as_obstacle)
-    return MapGrid(Path(source).stem, Grid(tuple(rows)), station_cells=tuple(homes),
-                   depot_cells=tuple(homes),
-                   meta={"endpoints": endpoints, "robots": robots, "time_limit": time_limit})
+    return MapGrid(
+        Path(source).stem,
+        Grid(tuple(rows)),
+        station_cells=tuple(homes),
+        depot_cells=tuple(homes),
+        meta={"endpoints": endpoints, "robots": robots, "time_limit": time_limit},
+    )
 
 
 def read_map(path: str | Path, *, border_as_obstacle: bool = True) -> MapGrid:
@@ -229,7 +242,8 @@ def _squeezed(grid: Grid, cell: Cell) -> bool:
     """True for a cell of a 1-wide corridor (non-free on two opposite sides)."""
     x, y = cell
     return (not grid.is_free((x - 1, y)) and not grid.is_free((x + 1, y))) or (
-        not grid.is_free((x, y - 1)) and not grid.is_free((x, y + 1)))
+        not grid.is_free((x, y - 1)) and not grid.is_free((x, y + 1))
+    )
 
 
 def is_station_candidate(grid: Grid, cell: Cell) -> bool:
@@ -238,17 +252,23 @@ def is_station_candidate(grid: Grid, cell: Cell) -> bool:
     x, y = cell
     if not grid.is_free(cell) or _near(grid, cell, CellKind.STORAGE) or _squeezed(grid, cell):
         return False
-    against_wall = any(not grid.contains(n) or grid.kind(n) == CellKind.OBSTACLE
-                       for n in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)))
+    against_wall = any(
+        not grid.contains(n) or grid.kind(n) == CellKind.OBSTACLE
+        for n in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1))
+    )
     return against_wall and _keeps_neighbours_connected(grid, cell, set())
 
 
 def is_depot_candidate(grid: Grid, cell: Cell) -> bool:
     """The depot rule: a free cell not next to a pod or a workstation, not in a 1-wide corridor
     (so never in an aisle), and not a cut cell of the free floor."""
-    return (grid.is_free(cell) and not _near(grid, cell, CellKind.STORAGE)
-            and not _near(grid, cell, CellKind.WORKSTATION) and not _squeezed(grid, cell)
-            and _keeps_neighbours_connected(grid, cell, set()))
+    return (
+        grid.is_free(cell)
+        and not _near(grid, cell, CellKind.STORAGE)
+        and not _near(grid, cell, CellKind.WORKSTATION)
+        and not _squeezed(grid, cell)
+        and _keeps_neighbours_connected(grid, cell, set())
+    )
 
 
 def station_candidates(grid: Grid) -> list[Cell]:
@@ -261,8 +281,15 @@ def depot_candidates(grid: Grid) -> list[Cell]:
     return [c for c in grid.cells(CellKind.FREE) if is_depot_candidate(grid, c)]
 
 
-def _pick(grid: Grid, pool: Sequence[Cell], count: int, rng: np.random.Generator,
-          taken: set[Cell], what: str, accept=None) -> list[Cell]:
+def _pick(
+    grid: Grid,
+    pool: Sequence[Cell],
+    count: int,
+    rng: np.random.Generator,
+    taken: set[Cell],
+    what: str,
+    accept=None,
+) -> list[Cell]:
     """``count`` cells of ``pool`` in random order that ``accept`` (if given) takes, skipping any
     that would touch or cut off earlier picks; returned in row-major order."""
     picked: list[Cell] = []
@@ -286,8 +313,9 @@ def _with_stations(grid: Grid, stations: Sequence[Cell]) -> Grid:
     for i, (x, y) in enumerate(stations):
         where = f"workstations[{i}]"
         if not grid.contains((x, y)):
-            raise MatecInputError(where, f"cell {[x, y]} is off the {grid.height}x{grid.width} "
-                                  "(rows x columns) map")
+            raise MatecInputError(
+                where, f"cell {[x, y]} is off the {grid.height}x{grid.width} (rows x columns) map"
+            )
         if rows[y][x] != CellKind.FREE.value:
             raise MatecInputError(where, f"cell {[x, y]} is not a free cell of the map")
         rows[y][x] = CellKind.WORKSTATION.value
@@ -305,10 +333,18 @@ def _reachable_pods(grid: Grid, start: Cell) -> list[Cell]:
     return [p for p in grid.cells(CellKind.STORAGE) if dist[p[1], p[0]] != UNREACHABLE]
 
 
-def map_instance(map_grid: MapGrid, *, n_tasks: int, n_agvs: int | None = None,
-                 n_workstations: int | None = None, workstations: Sequence[Cell] | None = None,
-                 agvs: Sequence[Cell] | None = None, seed: int = 0, name: str | None = None,
-                 parameters: Parameters | None = None) -> Instance:
+def map_instance(
+    map_grid: MapGrid,
+    *,
+    n_tasks: int,
+    n_agvs: int | None = None,
+    n_workstations: int | None = None,
+    workstations: Sequence[Cell] | None = None,
+    agvs: Sequence[Cell] | None = None,
+    seed: int = 0,
+    name: str | None = None,
+    parameters: Parameters | None = None,
+) -> Instance:
     """An instance on a converted map.
 
     Workstation cells and depot cells are taken from ``workstations`` / ``agvs`` when given, else
@@ -345,8 +381,10 @@ def map_instance(map_grid: MapGrid, *, n_tasks: int, n_agvs: int | None = None,
     pods = _reachable_pods(grid, starts[0])
     if not 1 <= n_tasks <= len(pods):
         raise MatecInputError("tasks", f"need 1..{len(pods)} tasks on this map, got {n_tasks}")
-    chosen = sorted((pods[int(i)] for i in rng.choice(len(pods), n_tasks, replace=False)),
-                    key=lambda c: (c[1], c[0]))
+    chosen = sorted(
+        (pods[int(i)] for i in rng.choice(len(pods), n_tasks, replace=False)),
+        key=lambda c: (c[1], c[0]),
+    )
     return Instance(
         name=name or map_grid.name,
         description=f"Imported from the map {map_grid.name} (seed {seed}).",
@@ -361,12 +399,14 @@ def map_instance(map_grid: MapGrid, *, n_tasks: int, n_agvs: int | None = None,
 def read_movingai(path: str | Path, *, border_as_obstacle: bool = True, **options) -> Instance:
     """Read a MovingAI ``.map`` file into an instance (options as :func:`map_instance`)."""
     text = _read(path)
-    return map_instance(parse_movingai(text, source=str(path),
-                                       border_as_obstacle=border_as_obstacle), **options)
+    return map_instance(
+        parse_movingai(text, source=str(path), border_as_obstacle=border_as_obstacle), **options
+    )
 
 
 def read_kiva(path: str | Path, *, border_as_obstacle: bool = True, **options) -> Instance:
     """Read an RHCR Kiva map into an instance (options as :func:`map_instance`)."""
     text = _read(path)
-    return map_instance(parse_kiva(text, source=str(path), border_as_obstacle=border_as_obstacle),
-                        **options)
+    return map_instance(
+        parse_kiva(text, source=str(path), border_as_obstacle=border_as_obstacle), **options
+    )

@@ -58,8 +58,9 @@ def normalise(front: ArrayLike, ideal: ArrayLike, nadir: ArrayLike) -> np.ndarra
     return (_matrix(front, len(ideal)) - ideal) / span
 
 
-def hypervolume(front: ArrayLike, ideal: ArrayLike, nadir: ArrayLike,
-                reference: float = REFERENCE_LEVEL) -> float:
+def hypervolume(
+    front: ArrayLike, ideal: ArrayLike, nadir: ArrayLike, reference: float = REFERENCE_LEVEL
+) -> float:
     """HV of one front after normalisation by ``ideal``/``nadir``, reference ``reference`` per axis.
 
     Points beyond the reference point in some objective contribute nothing (moocore's convention).
@@ -70,8 +71,9 @@ def hypervolume(front: ArrayLike, ideal: ArrayLike, nadir: ArrayLike,
     return float(moocore.hypervolume(scaled, ref=np.full(scaled.shape[1], reference)))
 
 
-def hypervolumes(fronts: Mapping[str, ArrayLike],
-                 reference: float = REFERENCE_LEVEL) -> dict[str, float]:
+def hypervolumes(
+    fronts: Mapping[str, ArrayLike], reference: float = REFERENCE_LEVEL
+) -> dict[str, float]:
     """HV of every front with one shared normalisation (ideal/nadir of the union)."""
     ideal, nadir = ideal_nadir(fronts)
     return {name: hypervolume(front, ideal, nadir, reference) for name, front in fronts.items()}

@@ -55,8 +55,9 @@ class Objectives:
         return self.weakly_dominates(other) and self.as_tuple() != other.as_tuple()
 
 
-def energy_of_seconds(loaded_seconds: float, unloaded_seconds: float, loaded_rate: float,
-                      unloaded_rate: float) -> float:
+def energy_of_seconds(
+    loaded_seconds: float, unloaded_seconds: float, loaded_rate: float, unloaded_rate: float
+) -> float:
     """Energy of a timeline under the ``per_second`` model."""
     return loaded_rate * loaded_seconds + unloaded_rate * unloaded_seconds
 
@@ -65,8 +66,9 @@ def energy_of_seconds(loaded_seconds: float, unloaded_seconds: float, loaded_rat
 MAX_WEIGHT = 1e6
 
 
-def normalise_weights(weights: Mapping[str, float] | None,
-                      objective: str | None = None) -> dict[str, float]:
+def normalise_weights(
+    weights: Mapping[str, float] | None, objective: str | None = None
+) -> dict[str, float]:
     """Weights on all of G1..G4 from a partial mapping, or a unit weight on one objective.
 
     ``None`` weights select ``objective`` (default G1). Weights must be >= 0, not all zero, and
@@ -75,8 +77,9 @@ def normalise_weights(weights: Mapping[str, float] | None,
     if weights is None:
         objective = objective or "G1"
         if objective not in OBJECTIVE_NAMES:
-            raise MatecInputError("objective",
-                                  f"must be one of {list(OBJECTIVE_NAMES)}, got {objective!r}")
+            raise MatecInputError(
+                "objective", f"must be one of {list(OBJECTIVE_NAMES)}, got {objective!r}"
+            )
         return {name: float(name == objective) for name in OBJECTIVE_NAMES}
     unknown = set(weights) - set(OBJECTIVE_NAMES)
     if unknown:
@@ -84,8 +87,9 @@ def normalise_weights(weights: Mapping[str, float] | None,
     out = {name: float(weights.get(name, 0.0)) for name in OBJECTIVE_NAMES}
     for name, w in out.items():
         if not 0 <= w <= MAX_WEIGHT:  # also rejects NaN
-            raise MatecInputError("weights", f"{name}={w:g}: a weight is a finite number "
-                                  f"between 0 and {MAX_WEIGHT:g}")
+            raise MatecInputError(
+                "weights", f"{name}={w:g}: a weight is a finite number between 0 and {MAX_WEIGHT:g}"
+            )
     if not any(out.values()):
         raise MatecInputError("weights", "weights must be >= 0 and not all zero")
     return out

@@ -38,7 +38,7 @@ def folder_name(name: str) -> str:
     if slug == name and slug:
         return slug
     digest = hashlib.sha256(name.encode("utf-8", "surrogatepass")).hexdigest()[:8]
-    return f"{slug[:NAME_LIMIT - 9] or 'instance'}-{digest}"
+    return f"{slug[: NAME_LIMIT - 9] or 'instance'}-{digest}"
 
 
 def default_folder(instance_name: str, *parts: str) -> Path:
@@ -67,14 +67,16 @@ def check_file(path: str | Path, option: str, *, suffixes: Iterable[str] | None 
     if suffixes is not None:
         allowed = tuple(suffixes)
         if path.suffix.lower() not in allowed:
-            raise MatecInputError(option, f"{str(path)!r} needs one of the extensions "
-                                  f"{', '.join(allowed)}")
+            raise MatecInputError(
+                option, f"{str(path)!r} needs one of the extensions {', '.join(allowed)}"
+            )
     if path.is_dir():
         raise MatecInputError(option, f"{str(path)!r} is a folder, expected a file name")
     parent = path.absolute().parent
     if not parent.is_dir():
-        raise MatecInputError(option, f"cannot write {str(path)!r}: folder {str(parent)!r} "
-                              "does not exist")
+        raise MatecInputError(
+            option, f"cannot write {str(path)!r}: folder {str(parent)!r} does not exist"
+        )
     if not _writable_dir(parent) or (path.exists() and not os.access(path, os.W_OK)):
         raise MatecInputError(option, f"cannot write {str(path)!r}: permission denied")
     _probe(path, option)
@@ -88,8 +90,9 @@ def _probe(path: Path, option: str) -> None:
     try:
         os.close(os.open(path, flags, 0o644))  # non-blocking: a FIFO without a reader fails
     except OSError as exc:
-        raise MatecInputError(option, f"cannot write {str(path)!r} "
-                              f"({exc.strerror or exc})") from None
+        raise MatecInputError(
+            option, f"cannot write {str(path)!r} ({exc.strerror or exc})"
+        ) from None
     if not existed:
         path.unlink(missing_ok=True)
 
@@ -99,11 +102,13 @@ def check_folder(path: str | Path, option: str) -> Path:
     path = Path(path)
     existing = _nearest_existing(path)
     if not existing.is_dir():
-        raise MatecInputError(option, f"cannot use {str(path)!r} as output folder: "
-                              f"{str(existing)!r} is a file")
+        raise MatecInputError(
+            option, f"cannot use {str(path)!r} as output folder: {str(existing)!r} is a file"
+        )
     if not _writable_dir(existing):
-        raise MatecInputError(option, f"cannot write to folder {str(existing)!r}: "
-                              "permission denied")
+        raise MatecInputError(
+            option, f"cannot write to folder {str(existing)!r}: permission denied"
+        )
     return path
 
 
@@ -113,8 +118,9 @@ def make_folder(path: str | Path, option: str) -> Path:
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise MatecInputError(option, f"cannot create folder {str(path)!r} "
-                              f"({exc.strerror})") from None
+        raise MatecInputError(
+            option, f"cannot create folder {str(path)!r} ({exc.strerror})"
+        ) from None
     return path
 
 
@@ -139,9 +145,14 @@ class Manifest:
         files = data.get("files") if isinstance(data, dict) else None
         if not isinstance(files, dict):
             return {}
-        return {name: digest for name, digest in files.items()
-                if isinstance(name, str) and isinstance(digest, str)
-                and name == Path(name).name and name not in ("", ".", "..", MANIFEST)}
+        return {
+            name: digest
+            for name, digest in files.items()
+            if isinstance(name, str)
+            and isinstance(digest, str)
+            and name == Path(name).name
+            and name not in ("", ".", "..", MANIFEST)
+        }
 
     def remove_stale(self, pattern: str, keep: Iterable[str] = ()) -> list[str]:
         """Remove earlier outputs matching ``pattern`` (glob) that this tool wrote and nobody
@@ -150,8 +161,12 @@ class Manifest:
         removed = []
         for name, digest in self.previous.items():
             target = self.folder / name
-            if name in keep or not Path(name).match(pattern) or not target.is_file() \
-                    or target.is_symlink():
+            if (
+                name in keep
+                or not Path(name).match(pattern)
+                or not target.is_file()
+                or target.is_symlink()
+            ):
                 continue
             if _sha256(target) == digest:
                 target.unlink()
@@ -160,12 +175,16 @@ class Manifest:
 
     def record(self, written: Iterable[Path]) -> None:
         """Write the manifest: the files of this run (and earlier ones still present unchanged)."""
-        files = {name: digest for name, digest in self.previous.items()
-                 if (self.folder / name).is_file() and _sha256(self.folder / name) == digest}
+        files = {
+            name: digest
+            for name, digest in self.previous.items()
+            if (self.folder / name).is_file() and _sha256(self.folder / name) == digest
+        }
         for path in written:
             path = Path(path)
             if path.parent.absolute() == self.folder.absolute() and path.is_file():
                 files[path.name] = _sha256(path)
-        text = json.dumps({"format": "matec-outputs/1", "files": dict(sorted(files.items()))},
-                          indent=1)
+        text = json.dumps(
+            {"format": "matec-outputs/1", "files": dict(sorted(files.items()))}, indent=1
+        )
         self.path.write_text(text + "\n", encoding="utf-8")

@@ -43,9 +43,9 @@ def weakly_dominated_mask(points: ArrayLike, references: ArrayLike) -> np.ndarra
         return np.zeros(len(array), dtype=bool)
     out = np.zeros(len(array), dtype=bool)
     for start in range(0, len(array), 4096):  # bounded memory for large candidate sets
-        block = array[start:start + 4096]
+        block = array[start : start + 4096]
         covered = np.all(refs[None, :, :] <= block[:, None, :], axis=2)
-        out[start:start + len(block)] = np.any(covered, axis=1)
+        out[start : start + len(block)] = np.any(covered, axis=1)
     return out
 
 
@@ -55,8 +55,12 @@ def dominates(a: ArrayLike, b: ArrayLike) -> bool:
     return bool(np.all(x <= y) and np.any(x < y))
 
 
-def front_table(table: pd.DataFrame, objectives: Sequence[str] = ("G1", "G2", "G3", "G4"), *,
-                keep_duplicates: bool = True) -> pd.DataFrame:
+def front_table(
+    table: pd.DataFrame,
+    objectives: Sequence[str] = ("G1", "G2", "G3", "G4"),
+    *,
+    keep_duplicates: bool = True,
+) -> pd.DataFrame:
     """The rows of a table whose objective vectors are non-dominated, sorted by the objectives.
 
     With ``keep_duplicates=True`` (default) every row whose vector equals a non-dominated vector is

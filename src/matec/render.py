@@ -35,8 +35,22 @@ from matec.schedule import AGVRoute, Schedule, _loaded_intervals
 
 # One colour per AGV (matplotlib's tab10, then tab20's light tones); shared by PNG and HTML.
 AGV_COLOURS = (
-    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#e377c2", "#8c564b",
-    "#bcbd22", "#7f7f7f", "#aec7e8", "#ff9896", "#98df8a", "#c5b0d5", "#ffbb78", "#9edae5",
+    "#1f77b4",
+    "#d62728",
+    "#2ca02c",
+    "#9467bd",
+    "#ff7f0e",
+    "#17becf",
+    "#e377c2",
+    "#8c564b",
+    "#bcbd22",
+    "#7f7f7f",
+    "#aec7e8",
+    "#ff9896",
+    "#98df8a",
+    "#c5b0d5",
+    "#ffbb78",
+    "#9edae5",
 )
 KIND_COLOURS = {
     CellKind.FREE: "#ffffff",
@@ -81,13 +95,21 @@ def phase_labels(route: AGVRoute, instance: Instance) -> list[str]:
         current = next((e for e in events if e.t <= t < e.t + dwell[e.kind]), None)
         upcoming = next((e for e in events if e.t > t), None)
         if current is not None:
-            labels.append({"lift": f"lifting {current.task}",
-                           "station": f"picking {current.task} at {current.station}",
-                           "release": f"releasing {current.task}"}[current.kind])
+            labels.append(
+                {
+                    "lift": f"lifting {current.task}",
+                    "station": f"picking {current.task} at {current.station}",
+                    "release": f"releasing {current.task}",
+                }[current.kind]
+            )
         elif upcoming is not None:
-            labels.append({"lift": f"to pod of {upcoming.task}",
-                           "station": f"to {upcoming.station} with {upcoming.task}",
-                           "release": f"back to pod with {upcoming.task}"}[upcoming.kind])
+            labels.append(
+                {
+                    "lift": f"to pod of {upcoming.task}",
+                    "station": f"to {upcoming.station} with {upcoming.task}",
+                    "release": f"back to pod with {upcoming.task}",
+                }[upcoming.kind]
+            )
         elif t < route.finish:
             labels.append("to depot")
         else:
@@ -110,37 +132,86 @@ def _warehouse_axes(instance: Instance, *, extra_width: float = 0.0) -> tuple[Fi
     font = max(5.0, min(9.0, 18 * size))
     for y, row in enumerate(grid.rows):
         for x, char in enumerate(row):
-            ax.add_patch(Rectangle((x, y), 1, 1, facecolor=KIND_COLOURS[CellKind(char)],
-                                   edgecolor="#cccccc", linewidth=0.4))
+            ax.add_patch(
+                Rectangle(
+                    (x, y),
+                    1,
+                    1,
+                    facecolor=KIND_COLOURS[CellKind(char)],
+                    edgecolor="#cccccc",
+                    linewidth=0.4,
+                )
+            )
     for k in instance.tasks:
         x, y = k.pod
-        ax.add_patch(Rectangle((x + 0.06, y + 0.06), 0.88, 0.88, facecolor=TASK_POD_COLOUR,
-                               edgecolor="#7a5c00", linewidth=0.8))
+        ax.add_patch(
+            Rectangle(
+                (x + 0.06, y + 0.06),
+                0.88,
+                0.88,
+                facecolor=TASK_POD_COLOUR,
+                edgecolor="#7a5c00",
+                linewidth=0.8,
+            )
+        )
         ax.text(x + 0.5, y + 0.5, k.id, ha="center", va="center", fontsize=font, weight="bold")
     for w in instance.workstations:
-        ax.text(w.cell[0] + 0.5, w.cell[1] + 0.5, w.id, ha="center", va="center", fontsize=font,
-                color="#08306b", weight="bold")
+        ax.text(
+            w.cell[0] + 0.5,
+            w.cell[1] + 0.5,
+            w.id,
+            ha="center",
+            va="center",
+            fontsize=font,
+            color="#08306b",
+            weight="bold",
+        )
     for aisle in find_aisles(grid):
         xs = [c[0] for c in aisle.cells]
         ys = [c[1] for c in aisle.cells]
-        ax.text(float(np.mean(xs)) + 0.5, float(np.mean(ys)) + 0.5, aisle.label,
-                ha="center", va="center",
-                fontsize=font * 0.85, color="#6a6a6a", style="italic",
-                rotation=90 if aisle.direction == "vertical" else 0)
+        ax.text(
+            float(np.mean(xs)) + 0.5,
+            float(np.mean(ys)) + 0.5,
+            aisle.label,
+            ha="center",
+            va="center",
+            fontsize=font * 0.85,
+            color="#6a6a6a",
+            style="italic",
+            rotation=90 if aisle.direction == "vertical" else 0,
+        )
     for i, a in enumerate(instance.agvs):
         x, y = a.start
-        ax.add_patch(Rectangle((x + 0.1, y + 0.1), 0.8, 0.8, facecolor="none",
-                               edgecolor=agv_colour(i), linewidth=2.0))
-        ax.text(x + 0.5, y + 0.5, a.id, ha="center", va="center", fontsize=font * 0.9,
-                color=agv_colour(i), weight="bold")
+        ax.add_patch(
+            Rectangle(
+                (x + 0.1, y + 0.1),
+                0.8,
+                0.8,
+                facecolor="none",
+                edgecolor=agv_colour(i),
+                linewidth=2.0,
+            )
+        )
+        ax.text(
+            x + 0.5,
+            y + 0.5,
+            a.id,
+            ha="center",
+            va="center",
+            fontsize=font * 0.9,
+            color=agv_colour(i),
+            weight="bold",
+        )
     ax.set_xlim(0, grid.width)
     ax.set_ylim(grid.height, 0)  # y grows downwards, as in the instance file
     ax.set_aspect("equal")
     step = 1 if max(grid.width, grid.height) <= 20 else 5
-    ax.set_xticks(np.arange(0, grid.width, step) + 0.5,
-                  [str(v) for v in range(0, grid.width, step)])
-    ax.set_yticks(np.arange(0, grid.height, step) + 0.5,
-                  [str(v) for v in range(0, grid.height, step)])
+    ax.set_xticks(
+        np.arange(0, grid.width, step) + 0.5, [str(v) for v in range(0, grid.width, step)]
+    )
+    ax.set_yticks(
+        np.arange(0, grid.height, step) + 0.5, [str(v) for v in range(0, grid.height, step)]
+    )
     ax.tick_params(labelsize=font * 0.8, length=0)
     ax.set_xlabel("x", fontsize=font)
     ax.set_ylabel("y", fontsize=font)
@@ -152,16 +223,19 @@ def draw_instance(instance: Instance, path: str | Path) -> Path:
     """Write a PNG of the warehouse: cell kinds, aisle labels, workstations, depots, task pods."""
     fig, ax = _warehouse_axes(instance)
     p = instance.parameters
-    ax.set_title(f"{instance.name}: {len(instance.tasks)} tasks, {len(instance.agvs)} AGVs "
-                 f"(lift {p.lift_time} s, station {p.station_time} s, release {p.release_time} s)",
-                 fontsize=9)
+    ax.set_title(
+        f"{instance.name}: {len(instance.tasks)} tasks, {len(instance.agvs)} AGVs "
+        f"(lift {p.lift_time} s, station {p.station_time} s, release {p.release_time} s)",
+        fontsize=9,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=120, bbox_inches="tight")
     return Path(path)
 
 
-def _route_segments(route: AGVRoute, instance: Instance, offset: float
-                    ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+def _route_segments(
+    route: AGVRoute, instance: Instance, offset: float
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """The route as polylines, one per run of seconds with the same load status."""
     loaded = loaded_flags(route, instance)
     points = np.array(route.positions, dtype=float) + 0.5 + offset
@@ -169,7 +243,7 @@ def _route_segments(route: AGVRoute, instance: Instance, offset: float
     t = 0
     for is_loaded, group in itertools.groupby(range(route.finish), key=lambda s: loaded[s]):
         seconds = len(list(group))
-        run = points[t:t + seconds + 1]
+        run = points[t : t + seconds + 1]
         if len(np.unique(run, axis=0)) > 1:  # the AGV moved during this run
             runs[is_loaded].append(run)
         t += seconds
@@ -198,10 +272,19 @@ def draw_schedule(schedule: Schedule, instance: Instance, path: str | Path) -> P
         colour = agv_colour(i)
         offset = (j - (n - 1) / 2) * min(0.12, 0.5 / n)  # keep overlapping routes apart
         loaded, empty = _route_segments(route, instance, offset)
-        ax.add_collection(LineCollection(loaded, colors=colour, linewidths=3.0, alpha=0.9,
-                                         capstyle="round", joinstyle="round"))
-        ax.add_collection(LineCollection(empty, colors=colour, linewidths=1.4, alpha=0.9,
-                                         linestyles=(0, (3, 2))))
+        ax.add_collection(
+            LineCollection(
+                loaded,
+                colors=colour,
+                linewidths=3.0,
+                alpha=0.9,
+                capstyle="round",
+                joinstyle="round",
+            )
+        )
+        ax.add_collection(
+            LineCollection(empty, colors=colour, linewidths=1.4, alpha=0.9, linestyles=(0, (3, 2)))
+        )
         label = f"{route.id}: {_task_list(route.tasks)} (finish {route.finish} s)"
         ax.plot([], [], color=colour, linewidth=3.0, label=label)
     ax.plot([], [], color="black", linewidth=3.0, label="loaded (pod on board)")
@@ -209,8 +292,9 @@ def draw_schedule(schedule: Schedule, instance: Instance, path: str | Path) -> P
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
     title = f"{schedule.instance or instance.name}"
     if schedule.objectives is not None:
-        title += "  " + "  ".join(f"{k}={number(v)}"
-                                  for k, v in schedule.objectives.as_dict().items())
+        title += "  " + "  ".join(
+            f"{k}={number(v)}" for k, v in schedule.objectives.as_dict().items()
+        )
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120, bbox_inches="tight")
@@ -221,9 +305,14 @@ FRONT_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 
 
 @literal_text
-def draw_fronts(fronts: Mapping[str, ArrayLike], path: str | Path, *,
-                objectives: Sequence[str] = OBJECTIVE_NAMES, exact: str | None = None,
-                title: str = "") -> Path:
+def draw_fronts(
+    fronts: Mapping[str, ArrayLike],
+    path: str | Path,
+    *,
+    objectives: Sequence[str] = OBJECTIVE_NAMES,
+    exact: str | None = None,
+    title: str = "",
+) -> Path:
     """Write a PNG with fronts overlaid: one scatter panel per pair of objectives.
 
     ``fronts`` maps a label to an ``(n, len(objectives))`` array of points; the front named by
@@ -237,19 +326,36 @@ def draw_fronts(fronts: Mapping[str, ArrayLike], path: str | Path, *,
     rows = (len(pairs) + cols - 1) // cols
     fig = Figure(figsize=(4.0 * cols, 3.4 * rows + 0.6))
     axes = [fig.add_subplot(rows, cols, k + 1) for k in range(len(pairs))]
-    arrays = {label: np.asarray(points, dtype=float).reshape(-1, len(objectives))
-              for label, points in fronts.items()}
+    arrays = {
+        label: np.asarray(points, dtype=float).reshape(-1, len(objectives))
+        for label, points in fronts.items()
+    }
     for ax, (a, b) in zip(axes, pairs, strict=True):
         others = [label for label in arrays if label != exact]
         for label, points in arrays.items():
             k = others.index(label) if label in others else 0
             if label == exact:
-                ax.scatter(points[:, a], points[:, b], s=140, facecolors="none",
-                           edgecolors="black", linewidths=1.5, label=label, zorder=1)
+                ax.scatter(
+                    points[:, a],
+                    points[:, b],
+                    s=140,
+                    facecolors="none",
+                    edgecolors="black",
+                    linewidths=1.5,
+                    label=label,
+                    zorder=1,
+                )
             else:
-                ax.scatter(points[:, a], points[:, b], s=28, marker=FRONT_MARKERS[k % 8],
-                           color=AGV_COLOURS[k % len(AGV_COLOURS)], alpha=0.75, label=label,
-                           zorder=2)
+                ax.scatter(
+                    points[:, a],
+                    points[:, b],
+                    s=28,
+                    marker=FRONT_MARKERS[k % 8],
+                    color=AGV_COLOURS[k % len(AGV_COLOURS)],
+                    alpha=0.75,
+                    label=label,
+                    zorder=2,
+                )
         ax.set_xlabel(objectives[a])
         ax.set_ylabel(objectives[b])
         ax.tick_params(labelsize=7)

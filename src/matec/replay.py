@@ -44,8 +44,10 @@ class _SvgGeometry:
 
     def centre(self, cell: Cell) -> tuple[float, float]:
         """Pixel centre of a grid cell."""
-        return (self.origin + (cell[0] + 0.5) * self.cell,
-                self.origin + (cell[1] + 0.5) * self.cell)
+        return (
+            self.origin + (cell[0] + 0.5) * self.cell,
+            self.origin + (cell[1] + 0.5) * self.cell,
+        )
 
 
 def _svg_grid(instance: Instance, geo: _SvgGeometry) -> list[str]:
@@ -54,9 +56,11 @@ def _svg_grid(instance: Instance, geo: _SvgGeometry) -> list[str]:
     out = []
     for y, row in enumerate(grid.rows):
         for x, char in enumerate(row):
-            out.append(f'<rect class="cell kind-{CellKind(char).name.lower()}" x="{o + x * c}" '
-                       f'y="{o + y * c}" width="{c}" height="{c}" '
-                       f'fill="{KIND_COLOURS[CellKind(char)]}"/>')
+            out.append(
+                f'<rect class="cell kind-{CellKind(char).name.lower()}" x="{o + x * c}" '
+                f'y="{o + y * c}" width="{c}" height="{c}" '
+                f'fill="{KIND_COLOURS[CellKind(char)]}"/>'
+            )
     for x in range(grid.width):
         out.append(f'<text class="axis" x="{o + (x + 0.5) * c}" y="{o - 6}">{x}</text>')
     for y in range(grid.height):
@@ -69,18 +73,23 @@ def _svg_grid(instance: Instance, geo: _SvgGeometry) -> list[str]:
         out.append(f'<text class="aisle" x="{cx:.1f}" y="{cy + 3:.1f}"{turn}>{aisle.label}</text>')
     for k in instance.tasks:
         px, py = geo.centre(k.pod)
-        out.append(f'<rect class="task-pod" x="{px - 0.42 * c:.1f}" y="{py - 0.42 * c:.1f}" '
-                   f'width="{0.84 * c:.1f}" height="{0.84 * c:.1f}" fill="{TASK_POD_COLOUR}"/>')
+        out.append(
+            f'<rect class="task-pod" x="{px - 0.42 * c:.1f}" y="{py - 0.42 * c:.1f}" '
+            f'width="{0.84 * c:.1f}" height="{0.84 * c:.1f}" fill="{TASK_POD_COLOUR}"/>'
+        )
         out.append(f'<text class="label" x="{px:.1f}" y="{py + 4:.1f}">{html.escape(k.id)}</text>')
     for w in instance.workstations:
         wx, wy = geo.centre(w.cell)
-        out.append(f'<text class="label ws" x="{wx:.1f}" y="{wy + 4:.1f}">'
-                   f'{html.escape(w.id)}</text>')
+        out.append(
+            f'<text class="label ws" x="{wx:.1f}" y="{wy + 4:.1f}">{html.escape(w.id)}</text>'
+        )
     for i, a in enumerate(instance.agvs):
         dx, dy = geo.centre(a.start)
-        out.append(f'<rect class="depot" x="{dx - 0.4 * c:.1f}" y="{dy - 0.4 * c:.1f}" '
-                   f'width="{0.8 * c:.1f}" height="{0.8 * c:.1f}" fill="none" '
-                   f'stroke="{agv_colour(i)}" stroke-dasharray="3 2"/>')
+        out.append(
+            f'<rect class="depot" x="{dx - 0.4 * c:.1f}" y="{dy - 0.4 * c:.1f}" '
+            f'width="{0.8 * c:.1f}" height="{0.8 * c:.1f}" fill="none" '
+            f'stroke="{agv_colour(i)}" stroke-dasharray="3 2"/>'
+        )
     return out
 
 
@@ -107,7 +116,8 @@ def _svg_agvs(schedule: Schedule, instance: Instance, geo: _SvgGeometry) -> list
             f'<rect class="pod" x="{x + 0.1 * geo.cell:.1f}" y="{y - 0.5 * geo.cell:.1f}" '
             f'width="{0.32 * geo.cell:.1f}" height="{0.32 * geo.cell:.1f}" '
             f'fill="{TASK_POD_COLOUR}"/>'
-            f'<text class="agv-label" x="{x:.1f}" y="{y + 4:.1f}">{ident}</text></g>')
+            f'<text class="agv-label" x="{x:.1f}" y="{y + 4:.1f}">{ident}</text></g>'
+        )
     return out
 
 
@@ -120,12 +130,20 @@ def _replay_data(schedule: Schedule, instance: Instance, geo: _SvgGeometry) -> d
         "cell": geo.cell,
         "origin": geo.origin,
         "horizon": max((r.finish for r in routes), default=0),
-        "agvs": [{"id": r.id, "tasks": list(r.tasks), "finish": r.finish,
-                  "positions": [list(c) for c in r.positions],
-                  "loaded": [int(v) for v in loaded_flags(r, instance)],
-                  "phase": phase_labels(r, instance)} for r in routes],
-        "violations": [{"kind": v.kind, "t": v.t, "agv": v.agv, "message": str(v)}
-                       for v in report.violations],
+        "agvs": [
+            {
+                "id": r.id,
+                "tasks": list(r.tasks),
+                "finish": r.finish,
+                "positions": [list(c) for c in r.positions],
+                "loaded": [int(v) for v in loaded_flags(r, instance)],
+                "phase": phase_labels(r, instance),
+            }
+            for r in routes
+        ],
+        "violations": [
+            {"kind": v.kind, "t": v.t, "agv": v.agv, "message": str(v)} for v in report.violations
+        ],
         "objectives": report.objectives.as_dict(),
         "valid": report.ok,
     }
@@ -263,14 +281,20 @@ def _status_table(data: dict[str, Any], instance: Instance) -> str:
         colour = agv_colour(index.get(agv["id"], j))
         rows.append(
             f'<tr id="status-{ident}"><td><span class="swatch" style="background:{colour}">'
-            f'</span> {ident}</td><td></td><td></td><td></td>'
-            f'<td>{html.escape(",".join(agv["tasks"]) or "-")} '
-            f'(finish {agv["finish"]} s)</td></tr>')
+            f"</span> {ident}</td><td></td><td></td><td></td>"
+            f"<td>{html.escape(','.join(agv['tasks']) or '-')} "
+            f"(finish {agv['finish']} s)</td></tr>"
+        )
     return '<table id="status">' + "".join(rows) + "</table>"
 
 
-SCRIPT_DATA_ESCAPES = {"<": "\\u003c", ">": "\\u003e", "&": "\\u0026", "\u2028": "\\u2028",
-                       "\u2029": "\\u2029"}
+SCRIPT_DATA_ESCAPES = {
+    "<": "\\u003c",
+    ">": "\\u003e",
+    "&": "\\u0026",
+    "\u2028": "\\u2028",
+    "\u2029": "\\u2029",
+}
 
 
 def script_json(data: Any) -> str:
@@ -288,14 +312,20 @@ def schedule_html(schedule: Schedule, instance: Instance) -> str:
     data = _replay_data(schedule, instance, geo)
     width = geo.origin + instance.grid.width * geo.cell + 4
     height = geo.origin + instance.grid.height * geo.cell + 4
-    svg = (f'<svg id="warehouse" xmlns="http://www.w3.org/2000/svg" width="{width}" '
-           f'height="{height}" viewBox="0 0 {width} {height}" data-cell="{geo.cell}" '
-           f'data-origin="{geo.origin}" data-t="0">'
-           + "".join(_svg_grid(instance, geo) + _svg_agvs(schedule, instance, geo)) + "</svg>")
+    svg = (
+        f'<svg id="warehouse" xmlns="http://www.w3.org/2000/svg" width="{width}" '
+        f'height="{height}" viewBox="0 0 {width} {height}" data-cell="{geo.cell}" '
+        f'data-origin="{geo.origin}" data-t="0">'
+        + "".join(_svg_grid(instance, geo) + _svg_agvs(schedule, instance, geo))
+        + "</svg>"
+    )
     objectives = "  ".join(f"{k}={number(v)}" for k, v in data["objectives"].items())
     n_bad = len(data["violations"])
-    verdict = ("valid schedule" if data["valid"] else
-               f"INVALID schedule: {n_bad} violation(s), listed at their second")
+    verdict = (
+        "valid schedule"
+        if data["valid"]
+        else f"INVALID schedule: {n_bad} violation(s), listed at their second"
+    )
     payload = script_json(data)
     title = html.escape(f"matec replay: {data['instance']}")
     return f"""<!DOCTYPE html>
@@ -311,13 +341,13 @@ def schedule_html(schedule: Schedule, instance: Instance) -> str:
 <div id="panel">
 <div id="controls">
 <button id="play" type="button">Play</button>
-<input id="slider" type="range" min="0" max="{data['horizon']}" step="1" value="0">
+<input id="slider" type="range" min="0" max="{data["horizon"]}" step="1" value="0">
 <span id="clock">t = 0 s</span>
 <label>speed <select id="speed"><option value="1">1 s/s</option><option value="2" selected>2 s/s
 </option><option value="5">5 s/s</option><option value="10">10 s/s</option></select></label>
 </div>
-<div><b>{title}</b> &mdash; horizon {data['horizon']} s &mdash; recomputed {objectives}
-&mdash; <span id="verdict" class="{'ok' if data['valid'] else 'bad'}">{html.escape(verdict)}</span>
+<div><b>{title}</b> &mdash; horizon {data["horizon"]} s &mdash; recomputed {objectives}
+&mdash; <span id="verdict" class="{"ok" if data["valid"] else "bad"}">{html.escape(verdict)}</span>
 </div>
 {_status_table(data, instance)}
 <ul id="violations"></ul>

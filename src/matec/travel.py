@@ -75,8 +75,9 @@ class TravelGraph:
         """The workstation with the shortest round trip from the pod (ties: instance order)."""
         return min(self.instance.workstations, key=lambda w: self.distance(pod, w.cell))
 
-    def legs(self, agv_id: str, tasks: tuple[str, ...],
-             stations: dict[str, str] | None = None) -> list[Leg]:
+    def legs(
+        self, agv_id: str, tasks: tuple[str, ...], stations: dict[str, str] | None = None
+    ) -> list[Leg]:
         """The legs of an AGV's route through its tasks (nearest workstation unless given)."""
         inst = self.instance
         p = inst.parameters

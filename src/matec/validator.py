@@ -111,13 +111,14 @@ def _xy(route: AGVRoute) -> np.ndarray | None:
 def _kind_masks(grid: Grid) -> tuple[np.ndarray, np.ndarray]:
     """Boolean arrays ``[y, x]``: not an obstacle; a storage or workstation cell."""
     kinds = np.array([list(row) for row in grid.rows])
-    return (kinds != CellKind.OBSTACLE.value,
-            (kinds == CellKind.STORAGE.value) | (kinds == CellKind.WORKSTATION.value))
+    return (
+        kinds != CellKind.OBSTACLE.value,
+        (kinds == CellKind.STORAGE.value) | (kinds == CellKind.WORKSTATION.value),
+    )
 
 
 def _on_grid(xy: np.ndarray, grid: Grid) -> np.ndarray:
-    return ((xy[:, 0] >= 0) & (xy[:, 0] < grid.width) & (xy[:, 1] >= 0)
-            & (xy[:, 1] < grid.height))
+    return (xy[:, 0] >= 0) & (xy[:, 0] < grid.width) & (xy[:, 1] >= 0) & (xy[:, 1] < grid.height)
 
 
 def _shape_clean(xy: np.ndarray, grid: Grid) -> bool:
@@ -330,8 +331,9 @@ def _check_finish(route: AGVRoute, instance: Instance, out: list[Violation]) -> 
             )
 
 
-def _conflict_free(routes: list[AGVRoute], horizon: int,
-                   arrays: list[np.ndarray | None] | None) -> bool:
+def _conflict_free(
+    routes: list[AGVRoute], horizon: int, arrays: list[np.ndarray | None] | None
+) -> bool:
     """True when arrays prove there is no vertex and no swap conflict (False: look closer)."""
     codes = np.empty((len(routes), horizon + 1), dtype=np.int64)
     for i, r in enumerate(routes):
@@ -339,7 +341,7 @@ def _conflict_free(routes: list[AGVRoute], horizon: int,
         if xy is None:
             return False
         codes[i, : len(xy)] = xy[:, 0] * (4 * COORDINATE_LIMIT) + xy[:, 1]
-        codes[i, len(xy):] = codes[i, len(xy) - 1]
+        codes[i, len(xy) :] = codes[i, len(xy) - 1]
     ordered = np.sort(codes, axis=0)
     if (ordered[1:] == ordered[:-1]).any():
         return False
@@ -465,6 +467,9 @@ def validate_schedule(schedule: Schedule, instance: Instance) -> ValidationRepor
             OBJECTIVE_NAMES, schedule.objectives.as_tuple(), objectives.as_tuple(), strict=True
         ):
             if not abs(stated - real) <= OBJECTIVE_TOLERANCE * max(1.0, abs(real)):  # NaN too
-                out.append(Violation(
-                    "objective", f"{name} stated {number(stated)}, recomputed {number(real)}"))
+                out.append(
+                    Violation(
+                        "objective", f"{name} stated {number(stated)}, recomputed {number(real)}"
+                    )
+                )
     return ValidationReport(out, objectives, times, energies)

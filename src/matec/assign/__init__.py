@@ -12,13 +12,22 @@ from typing import Any
 ALGORITHMS = ("nsga2", "alns")
 
 _WHERE = {
-    "ALNS": "alns", "ALNSSettings": "alns", "run_alns": "alns",
-    "EVALUATORS": "evaluators", "CachedEvaluator": "evaluators", "Evaluation": "evaluators",
+    "ALNS": "alns",
+    "ALNSSettings": "alns",
+    "run_alns": "alns",
+    "EVALUATORS": "evaluators",
+    "CachedEvaluator": "evaluators",
+    "Evaluation": "evaluators",
     "make_evaluator": "evaluators",
-    "Archive": "front", "Budget": "front", "HeuristicResult": "front",
-    "NSGA2": "nsga2", "NSGA2Settings": "nsga2", "run_nsga2": "nsga2",
+    "Archive": "front",
+    "Budget": "front",
+    "HeuristicResult": "front",
+    "NSGA2": "nsga2",
+    "NSGA2Settings": "nsga2",
+    "run_nsga2": "nsga2",
     "SeedSettings": "seeding",
-    "Variant": "variants", "DEFAULT_VARIANT": "variants",
+    "Variant": "variants",
+    "DEFAULT_VARIANT": "variants",
 }
 
 __all__ = ["ALGORITHMS", *_WHERE]

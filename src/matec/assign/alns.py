@@ -64,18 +64,26 @@ def roulette(weights: np.ndarray, rng: np.random.Generator) -> int:
 class ALNS:
     """ALNS with restarts; ``variant``: six operators, the three random ones, or hybrid."""
 
-    def __init__(self, instance: Instance, evaluator: CachedEvaluator, *, variant: str = "improved",
-                 settings: ALNSSettings | None = None,
-                 seeding: SeedSettings | None = None) -> None:
+    def __init__(
+        self,
+        instance: Instance,
+        evaluator: CachedEvaluator,
+        *,
+        variant: str = "improved",
+        settings: ALNSSettings | None = None,
+        seeding: SeedSettings | None = None,
+    ) -> None:
         self.instance = instance
         self.evaluator = evaluator
         self.variant = parse_variant(variant)
         self.settings = settings or ALNSSettings()
         self.seeding = seeding or SeedSettings()
-        self.costs = (RelaxationCosts.from_instance(instance) if self.variant is Variant.HYBRID
-                      else None)
-        self.operators = mutation_operators(self.variant, self.costs,
-                                            instance.parameters.allow_idle_agvs, with_random=True)
+        self.costs = (
+            RelaxationCosts.from_instance(instance) if self.variant is Variant.HYBRID else None
+        )
+        self.operators = mutation_operators(
+            self.variant, self.costs, instance.parameters.allow_idle_agvs, with_random=True
+        )
         self.names = list(self.operators)
         self.weights = np.ones(len(self.names))
         self.min_tasks = 0 if instance.parameters.allow_idle_agvs else 1
@@ -86,8 +94,9 @@ class ALNS:
         """Iterate and restart until the budget is spent; the archive's front is the result."""
         rng = np.random.default_rng(seed)
         self.weights = np.ones(len(self.names))
-        search = SearchRun(self.instance, self.evaluator, budget, quiet=quiet,
-                           label=f"alns/{self.variant}")
+        search = SearchRun(
+            self.instance, self.evaluator, budget, quiet=quiet, label=f"alns/{self.variant}"
+        )
         iterations = 0
         seeds: list[dict[str, str]] = []
         try:
@@ -106,10 +115,23 @@ class ALNS:
         finally:
             search.close()
         return HeuristicResult(
-            self.instance.name, "alns", self.variant, self.evaluator.name, seed, str(budget),
-            search.archive.items(), search.spent, self.evaluator.distinct, search.seconds,
-            {"iterations": iterations, "restarts": search.restarts, "seeds": seeds,
-             "weights": dict(zip(self.names, np.round(self.weights, 3).tolist(), strict=True))})
+            self.instance.name,
+            "alns",
+            self.variant,
+            self.evaluator.name,
+            seed,
+            str(budget),
+            search.archive.items(),
+            search.spent,
+            self.evaluator.distinct,
+            search.seconds,
+            {
+                "iterations": iterations,
+                "restarts": search.restarts,
+                "seeds": seeds,
+                "weights": dict(zip(self.names, np.round(self.weights, 3).tolist(), strict=True)),
+            },
+        )
 
     def _random(self, rng: np.random.Generator) -> Sequences:
         return random_sequences(self.task_ids, len(self.instance.agvs), self.min_tasks, rng)
@@ -119,15 +141,23 @@ class ALNS:
         if self.variant is not Variant.HYBRID:
             return []
         starts = []
-        for seed in relaxation_seeds(self.instance, self.seeding, self.costs,
-                                     budget_seconds=search.budget_seconds):
+        for seed in relaxation_seeds(
+            self.instance, self.seeding, self.costs, budget_seconds=search.budget_seconds
+        ):
             starts.append(search.evaluate(seed.sequences))
-            seeds.append({"weighting": seed.weighting, "method": seed.method,
-                          "key": starts[-1].key})
+            seeds.append(
+                {"weighting": seed.weighting, "method": seed.method, "key": starts[-1].key}
+            )
         return starts
 
-    def _restart(self, starts: list[Evaluation], search: SearchRun, rng: np.random.Generator,
-                 *, idle: bool = False) -> Evaluation:
+    def _restart(
+        self,
+        starts: list[Evaluation],
+        search: SearchRun,
+        rng: np.random.Generator,
+        *,
+        idle: bool = False,
+    ) -> Evaluation:
         """A random scenario (paper); hybrid: the next seed, then a random archive member.
 
         ``idle``: the last iteration evaluated nothing (no operator applied); then a new random
@@ -138,11 +168,15 @@ class ALNS:
         if starts:
             return starts.pop(0)
         members = search.archive.items()
-        return members[int(rng.integers(len(members)))] if members else search.evaluate(
-            self._random(rng))
+        return (
+            members[int(rng.integers(len(members)))]
+            if members
+            else search.evaluate(self._random(rng))
+        )
 
-    def _neighbour(self, current: Evaluation,
-                   rng: np.random.Generator) -> tuple[int, tuple[tuple[str, ...], ...]] | None:
+    def _neighbour(
+        self, current: Evaluation, rng: np.random.Generator
+    ) -> tuple[int, tuple[tuple[str, ...], ...]] | None:
         """(operator index, neighbour) by roulette wheel; inapplicable draws are retried."""
         context = OperatorContext(self.aisle_of, current.agv_times, self.min_tasks)
         for _ in range(4 * len(self.names)):
@@ -152,8 +186,9 @@ class ALNS:
                 return index, neighbour
         return None
 
-    def _iterate(self, current: Evaluation, rng: np.random.Generator,
-                 search: SearchRun) -> Evaluation | None:
+    def _iterate(
+        self, current: Evaluation, rng: np.random.Generator, search: SearchRun
+    ) -> Evaluation | None:
         """One iteration of Algorithm 6; the new current solution, or None at a local optimum."""
         scores: dict[int, float] = {}
         best, best_op = current, None
@@ -179,9 +214,17 @@ class ALNS:
             self.weights[index] = max(s.min_weight, blended)
 
 
-def run_alns(instance: Instance, evaluator: CachedEvaluator, budget: Budget | str, *, seed: int,
-             variant: str = "improved", settings: ALNSSettings | None = None,
-             seeding: SeedSettings | None = None, quiet: bool = True) -> HeuristicResult:
+def run_alns(
+    instance: Instance,
+    evaluator: CachedEvaluator,
+    budget: Budget | str,
+    *,
+    seed: int,
+    variant: str = "improved",
+    settings: ALNSSettings | None = None,
+    seeding: SeedSettings | None = None,
+    quiet: bool = True,
+) -> HeuristicResult:
     """Run ALNS once (convenience wrapper)."""
     budget = Budget.parse(budget) if isinstance(budget, str) else budget
     alns = ALNS(instance, evaluator, variant=variant, settings=settings, seeding=seeding)

@@ -35,13 +35,14 @@ class Chromosome:
         """Split the permutation by the counts: the task lists per AGV."""
         out, start = [], 0
         for count in self.counts:
-            out.append(self.order[start:start + count])
+            out.append(self.order[start : start + count])
             start += count
         return tuple(out)
 
 
-def random_counts(n_tasks: int, n_agvs: int, min_tasks: int,
-                  rng: np.random.Generator) -> tuple[int, ...]:
+def random_counts(
+    n_tasks: int, n_agvs: int, min_tasks: int, rng: np.random.Generator
+) -> tuple[int, ...]:
     """Tasks per AGV uniformly over all splits with at least ``min_tasks`` each (stars and bars)."""
     spare = n_tasks - n_agvs * min_tasks
     if spare < 0:
@@ -51,8 +52,9 @@ def random_counts(n_tasks: int, n_agvs: int, min_tasks: int,
     return tuple(int(v) + min_tasks for v in np.diff(edges) - 1)
 
 
-def random_sequences(task_ids: Sequence[str], n_agvs: int, min_tasks: int,
-                     rng: np.random.Generator) -> Sequences:
+def random_sequences(
+    task_ids: Sequence[str], n_agvs: int, min_tasks: int, rng: np.random.Generator
+) -> Sequences:
     """The paper's "Randomly assign set of tasks to AGVs": uniform over all scenarios."""
     order = tuple(task_ids[i] for i in rng.permutation(len(task_ids)))
     return Chromosome(order, random_counts(len(task_ids), n_agvs, min_tasks, rng)).sequences()
@@ -100,8 +102,9 @@ def repair_counts(counts: Sequence[int], total: int, rng: np.random.Generator) -
     return tuple(int(v) for v in fixed)
 
 
-def arc(x_i: Sequence[int], x_j: Sequence[int], alpha: float, total: int,
-        rng: np.random.Generator) -> tuple[int, ...]:
+def arc(
+    x_i: Sequence[int], x_j: Sequence[int], alpha: float, total: int, rng: np.random.Generator
+) -> tuple[int, ...]:
     """Arithmetic crossover of the counts: ``floor(alpha * x_i + (1 - alpha) * x_j)``, repaired.
 
     With parents that give every AGV at least one task the child does too: the floor of a convex
@@ -113,14 +116,17 @@ def arc(x_i: Sequence[int], x_j: Sequence[int], alpha: float, total: int,
     return repair_counts([int(v) for v in mixed], total, rng)
 
 
-def crossover(mother: Chromosome, father: Chromosome,
-              rng: np.random.Generator) -> tuple[Chromosome, Chromosome]:
+def crossover(
+    mother: Chromosome, father: Chromosome, rng: np.random.Generator
+) -> tuple[Chromosome, Chromosome]:
     """Two children: PMX on the permutations (one cut, both ways) and ARC on the counts."""
     cut = random_cut(len(mother.order), rng)
     alpha = float(rng.random())
     total = len(mother.order)
-    first = Chromosome(pmx(mother.order, father.order, cut),
-                       arc(mother.counts, father.counts, alpha, total, rng))
-    second = Chromosome(pmx(father.order, mother.order, cut),
-                        arc(father.counts, mother.counts, alpha, total, rng))
+    first = Chromosome(
+        pmx(mother.order, father.order, cut), arc(mother.counts, father.counts, alpha, total, rng)
+    )
+    second = Chromosome(
+        pmx(father.order, mother.order, cut), arc(father.counts, mother.counts, alpha, total, rng)
+    )
     return first, second

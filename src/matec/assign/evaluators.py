@@ -80,8 +80,13 @@ class RelaxationEvaluator:
 
     def __call__(self, scenario: Scenario) -> Evaluation:
         bound = scenario_bound(self.instance, scenario, self.travel)
-        return Evaluation(scenario.key, scenario.sequences, bound.objectives,
-                          tuple(float(a.time) for a in bound.agvs), status="bound")
+        return Evaluation(
+            scenario.key,
+            scenario.sequences,
+            bound.objectives,
+            tuple(float(a.time) for a in bound.agvs),
+            status="bound",
+        )
 
     def agv_times(self, scenario: Scenario) -> tuple[float, ...]:
         """The relaxation's running time of every AGV."""
@@ -109,10 +114,17 @@ class PlannerEvaluator:
     def __call__(self, scenario: Scenario) -> Evaluation:
         result = self._plan(self.instance, scenario, rule=self.rule)
         if not result.ok or result.schedule is None or result.objectives is None:
-            return Evaluation(scenario.key, scenario.sequences, None,
-                              self._relaxation.agv_times(scenario), None, result.message)
-        return _validated(self.instance, scenario, result.schedule, result.message, "planned",
-                          self._relaxation)
+            return Evaluation(
+                scenario.key,
+                scenario.sequences,
+                None,
+                self._relaxation.agv_times(scenario),
+                None,
+                result.message,
+            )
+        return _validated(
+            self.instance, scenario, result.schedule, result.message, "planned", self._relaxation
+        )
 
 
 class MilpEvaluator:
@@ -138,26 +150,49 @@ class MilpEvaluator:
         planned = self._planner(scenario)
         result = self._solve(self.instance, scenario, objective="lex", settings=self.settings)
         if result.status == "optimal" and result.schedule is not None:
-            return _validated(self.instance, scenario, result.schedule, "MILP optimal",
-                              "optimal", self._relaxation)
+            return _validated(
+                self.instance,
+                scenario,
+                result.schedule,
+                "MILP optimal",
+                "optimal",
+                self._relaxation,
+            )
         if result.status == "infeasible":
-            return Evaluation(scenario.key, scenario.sequences, None,
-                              self._relaxation.agv_times(scenario), None, "MILP: infeasible",
-                              "infeasible")
+            return Evaluation(
+                scenario.key,
+                scenario.sequences,
+                None,
+                self._relaxation.agv_times(scenario),
+                None,
+                "MILP: infeasible",
+                "infeasible",
+            )
         candidates = [planned] if planned.ok else []
         if result.schedule is not None:
-            candidates.append(_validated(self.instance, scenario, result.schedule, "",
-                                         "time_limit", self._relaxation))
+            candidates.append(
+                _validated(
+                    self.instance, scenario, result.schedule, "", "time_limit", self._relaxation
+                )
+            )
         candidates = [c for c in candidates if c.ok]
         if not candidates:
-            return Evaluation(scenario.key, scenario.sequences, None,
-                              self._relaxation.agv_times(scenario), None,
-                              f"MILP {result.status} without a schedule; {planned.message}",
-                              "time_limit")
+            return Evaluation(
+                scenario.key,
+                scenario.sequences,
+                None,
+                self._relaxation.agv_times(scenario),
+                None,
+                f"MILP {result.status} without a schedule; {planned.message}",
+                "time_limit",
+            )
         best = min(candidates, key=lambda c: _lex(c.objectives))
         source = "the planner's" if best is planned else "the MILP's incumbent"
-        return replace(best, status="time_limit",
-                       message=f"MILP {result.status} (not proven): {source} schedule kept")
+        return replace(
+            best,
+            status="time_limit",
+            message=f"MILP {result.status} (not proven): {source} schedule kept",
+        )
 
 
 def _lex(objectives: Objectives | None) -> tuple[float, ...]:
@@ -166,18 +201,38 @@ def _lex(objectives: Objectives | None) -> tuple[float, ...]:
     return (objectives.G1, objectives.G3, objectives.G2, objectives.G4)
 
 
-def _validated(instance: Instance, scenario: Scenario, schedule: Schedule, message: str,
-               status: str, relaxation: RelaxationEvaluator) -> Evaluation:
+def _validated(
+    instance: Instance,
+    scenario: Scenario,
+    schedule: Schedule,
+    message: str,
+    status: str,
+    relaxation: RelaxationEvaluator,
+) -> Evaluation:
     """An evaluation of a schedule that passed the validator, objectives recomputed from it."""
     from matec.validator import validate_schedule
 
     report = validate_schedule(schedule, instance)
     if not report.ok:
-        return Evaluation(scenario.key, scenario.sequences, None, relaxation.agv_times(scenario),
-                          None, f"invalid schedule: {report.violations[0]}", "invalid")
+        return Evaluation(
+            scenario.key,
+            scenario.sequences,
+            None,
+            relaxation.agv_times(scenario),
+            None,
+            f"invalid schedule: {report.violations[0]}",
+            "invalid",
+        )
     schedule.objectives = report.objectives
-    return Evaluation(scenario.key, scenario.sequences, report.objectives,
-                      _times_of(schedule, scenario), schedule, message, status)
+    return Evaluation(
+        scenario.key,
+        scenario.sequences,
+        report.objectives,
+        _times_of(schedule, scenario),
+        schedule,
+        message,
+        status,
+    )
 
 
 @dataclass
@@ -213,13 +268,17 @@ class CachedEvaluator:
 
 def make_evaluator(name: str, instance: Instance, **options: Any) -> CachedEvaluator:
     """A cached evaluator by name (``relaxation``, ``planner`` or ``milp``)."""
-    factories = {"relaxation": RelaxationEvaluator, "planner": PlannerEvaluator,
-                 "milp": MilpEvaluator}
+    factories = {
+        "relaxation": RelaxationEvaluator,
+        "planner": PlannerEvaluator,
+        "milp": MilpEvaluator,
+    }
     if name not in factories:
         raise MatecInputError("evaluator", f"must be one of {', '.join(EVALUATORS)}, got {name!r}")
     try:
         inner = factories[name](instance, **options)
     except ModuleNotFoundError as exc:
-        raise MatecInputError("evaluator", f"{name!r} is not available in this build ({exc.name} "
-                              "is missing)") from None
+        raise MatecInputError(
+            "evaluator", f"{name!r} is not available in this build ({exc.name} is missing)"
+        ) from None
     return CachedEvaluator(inner)

@@ -95,8 +95,15 @@ class BudgetSpent(Exception):
 class SearchRun:
     """Evaluations through the cache, under a budget, into the archive, with a progress bar."""
 
-    def __init__(self, instance: Instance, evaluator: CachedEvaluator, budget: Budget, *,
-                 quiet: bool = True, label: str = "search") -> None:
+    def __init__(
+        self,
+        instance: Instance,
+        evaluator: CachedEvaluator,
+        budget: Budget,
+        *,
+        quiet: bool = True,
+        label: str = "search",
+    ) -> None:
         self.instance = instance
         self.evaluator = evaluator
         self.budget = budget
@@ -106,8 +113,14 @@ class SearchRun:
         self.restarts = 0
         self.last_added = False  # did the last evaluation enter the archive?
         timed = "{l_bar}{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}{postfix}]"
-        self._bar = tqdm(total=budget.amount, desc=label, disable=quiet, leave=False,
-                         unit="eval", bar_format=None if budget.kind == "evals" else timed)
+        self._bar = tqdm(
+            total=budget.amount,
+            desc=label,
+            disable=quiet,
+            leave=False,
+            unit="eval",
+            bar_format=None if budget.kind == "evals" else timed,
+        )
         self._shown = 0.0
 
     @property
@@ -181,24 +194,38 @@ class HeuristicResult:
 
     def table(self) -> pd.DataFrame:
         """One row per front point: key, G1..G4 (LB_G1.. for bounds) and the status."""
-        rows = [{"key": e.key, **dict(zip(self.columns(), e.objectives.as_tuple(), strict=True)),
-                 "status": e.status} for e in self.front if e.objectives]
+        rows = [
+            {
+                "key": e.key,
+                **dict(zip(self.columns(), e.objectives.as_tuple(), strict=True)),
+                "status": e.status,
+            }
+            for e in self.front
+            if e.objectives
+        ]
         return pd.DataFrame(rows, columns=["key", *self.columns(), "status"])
 
     def summary(self) -> str:
         """What ran and what it found; says when values are bounds or not proven."""
-        what = ("relaxation lower bound(s) of the scenarios found (bounds, not schedules: "
-                "use --evaluator planner for schedules)" if self.bounds_only else
-                "front point(s)")
-        line = (f"{self.algorithm} ({self.variant}) with the {self.evaluator} evaluator on "
-                f"{safe(self.instance)}: {len(self.front)} {what} after {self.evaluations} "
-                f"evaluations ({self.distinct} distinct scenarios), {self.seconds:.1f} s, seed "
-                f"{self.seed}, budget {self.budget}")
+        what = (
+            "relaxation lower bound(s) of the scenarios found (bounds, not schedules: "
+            "use --evaluator planner for schedules)"
+            if self.bounds_only
+            else "front point(s)"
+        )
+        line = (
+            f"{self.algorithm} ({self.variant}) with the {self.evaluator} evaluator on "
+            f"{safe(self.instance)}: {len(self.front)} {what} after {self.evaluations} "
+            f"evaluations ({self.distinct} distinct scenarios), {self.seconds:.1f} s, seed "
+            f"{self.seed}, budget {self.budget}"
+        )
         limited = sum(e.status == "time_limit" for e in self.front)
         if limited:
-            line += (f"\n{limited} of these point(s) come from MILP solves that hit the time "
-                     "limit: the better of the planner's and the MILP's schedule, not proven "
-                     "optimal for its scenario")
+            line += (
+                f"\n{limited} of these point(s) come from MILP solves that hit the time "
+                "limit: the better of the planner's and the MILP's schedule, not proven "
+                "optimal for its scenario"
+            )
         return line
 
     def write(self, out: str | Path) -> list[Path]:
@@ -208,14 +235,19 @@ class HeuristicResult:
         manifest = Manifest(folder)
         table = self.table()
         table.insert(0, "point", range(1, len(table) + 1))
-        table["schedule"] = [f"front-{i}.json" if e.schedule is not None else ""
-                             for i, e in enumerate(self.front, start=1)]
+        table["schedule"] = [
+            f"front-{i}.json" if e.schedule is not None else ""
+            for i, e in enumerate(self.front, start=1)
+        ]
         written = [folder / "front.csv"]
         table.to_csv(written[0], index=False)
         for i, e in enumerate(self.front, start=1):
             if e.schedule is not None:
-                e.schedule.meta = {**e.schedule.meta, "scenario": e.key,
-                                   "algorithm": self.algorithm}
+                e.schedule.meta = {
+                    **e.schedule.meta,
+                    "scenario": e.key,
+                    "algorithm": self.algorithm,
+                }
                 save_schedule(e.schedule, folder / f"front-{i}.json")
                 written.append(folder / f"front-{i}.json")
         meta = {k: v for k, v in self.__dict__.items() if k != "front"}

@@ -84,8 +84,9 @@ def survivors(points: np.ndarray, size: int) -> np.ndarray:
     return order[:size]
 
 
-def tournament(ranks: np.ndarray, crowding: np.ndarray, count: int,
-               rng: np.random.Generator) -> list[int]:
+def tournament(
+    ranks: np.ndarray, crowding: np.ndarray, count: int, rng: np.random.Generator
+) -> list[int]:
     """Binary tournaments: the lower rank wins, then the larger crowding distance."""
     picks = []
     for _ in range(count):
@@ -98,18 +99,26 @@ def tournament(ranks: np.ndarray, crowding: np.ndarray, count: int,
 class NSGA2:
     """NSGA-II; ``variant``: guided (improved), random (benchmark) or hybrid (module docstring)."""
 
-    def __init__(self, instance: Instance, evaluator: CachedEvaluator, *, variant: str = "improved",
-                 settings: NSGA2Settings | None = None,
-                 seeding: SeedSettings | None = None) -> None:
+    def __init__(
+        self,
+        instance: Instance,
+        evaluator: CachedEvaluator,
+        *,
+        variant: str = "improved",
+        settings: NSGA2Settings | None = None,
+        seeding: SeedSettings | None = None,
+    ) -> None:
         self.instance = instance
         self.evaluator = evaluator
         self.variant = parse_variant(variant)
         self.settings = settings or NSGA2Settings()
         self.seeding = seeding or SeedSettings()
-        self.costs = (RelaxationCosts.from_instance(instance) if self.variant is Variant.HYBRID
-                      else None)
-        self.table = mutation_operators(self.variant, self.costs,
-                                        instance.parameters.allow_idle_agvs, with_random=False)
+        self.costs = (
+            RelaxationCosts.from_instance(instance) if self.variant is Variant.HYBRID else None
+        )
+        self.table = mutation_operators(
+            self.variant, self.costs, instance.parameters.allow_idle_agvs, with_random=False
+        )
         self.operators = list(self.table)
         self.min_tasks = 0 if instance.parameters.allow_idle_agvs else 1
         self.aisle_of = {k.id: instance.aisle_of(k.id) for k in instance.tasks}
@@ -118,8 +127,9 @@ class NSGA2:
     def run(self, budget: Budget, seed: int, *, quiet: bool = True) -> HeuristicResult:
         """Search until the budget is spent; the archive's front is the result."""
         rng = np.random.default_rng(seed)
-        search = SearchRun(self.instance, self.evaluator, budget, quiet=quiet,
-                           label=f"nsga2/{self.variant}")
+        search = SearchRun(
+            self.instance, self.evaluator, budget, quiet=quiet, label=f"nsga2/{self.variant}"
+        )
         generations = 0
         seeds: list[dict[str, str]] = []
         try:
@@ -132,32 +142,45 @@ class NSGA2:
             pass
         finally:
             search.close()
-        return HeuristicResult(self.instance.name, "nsga2", self.variant, self.evaluator.name,
-                               seed, str(budget), search.archive.items(), search.spent,
-                               self.evaluator.distinct, search.seconds,
-                               {"generations": generations, "seeds": seeds})
+        return HeuristicResult(
+            self.instance.name,
+            "nsga2",
+            self.variant,
+            self.evaluator.name,
+            seed,
+            str(budget),
+            search.archive.items(),
+            search.spent,
+            self.evaluator.distinct,
+            search.seconds,
+            {"generations": generations, "seeds": seeds},
+        )
 
     def _random(self, rng: np.random.Generator) -> tuple[tuple[str, ...], ...]:
         return random_sequences(self.task_ids, len(self.instance.agvs), self.min_tasks, rng)
 
-    def _initial(self, rng: np.random.Generator, search: SearchRun,
-                 seeds: list[dict[str, str]]) -> list[Evaluation]:
+    def _initial(
+        self, rng: np.random.Generator, search: SearchRun, seeds: list[dict[str, str]]
+    ) -> list[Evaluation]:
         """Random scenarios (paper); hybrid: every relaxation seed, filled up with neighbours."""
         size = self.settings.population
         if self.variant is not Variant.HYBRID:
             return [search.evaluate(self._random(rng)) for _ in range(size)]
         population = []
-        for seed in relaxation_seeds(self.instance, self.seeding, self.costs,
-                                     budget_seconds=search.budget_seconds):
+        for seed in relaxation_seeds(
+            self.instance, self.seeding, self.costs, budget_seconds=search.budget_seconds
+        ):
             population.append(search.evaluate(seed.sequences))
-            seeds.append({"weighting": seed.weighting, "method": seed.method,
-                          "key": population[-1].key})
+            seeds.append(
+                {"weighting": seed.weighting, "method": seed.method, "key": population[-1].key}
+            )
         for i in range(size - len(population)):
             population.append(search.evaluate(self._mutate(population[i % len(seeds)], rng)))
         return self._survive(population) if len(population) > size else population
 
-    def _offspring(self, population: list[Evaluation], rng: np.random.Generator,
-                   search: SearchRun) -> list[Evaluation]:
+    def _offspring(
+        self, population: list[Evaluation], rng: np.random.Generator, search: SearchRun
+    ) -> list[Evaluation]:
         points = np.array([e.vector() for e in population])
         ranks, crowding = rank_and_crowding(points)
         parents = tournament(ranks, crowding, self.settings.parents, rng)
@@ -165,8 +188,9 @@ class NSGA2:
         children: list[Evaluation] = []
         for i in range(0, n_cross, 2):
             mother = Chromosome.from_sequences(population[parents[i]].sequences)
-            partner = (parents[i + 1] if i + 1 < n_cross
-                       else parents[int(rng.integers(len(parents)))])
+            partner = (
+                parents[i + 1] if i + 1 < n_cross else parents[int(rng.integers(len(parents)))]
+            )
             father = Chromosome.from_sequences(population[partner].sequences)
             pair = crossover(mother, father, rng)
             for child in pair[: min(2, n_cross - i)]:
@@ -189,9 +213,17 @@ class NSGA2:
         return [distinct[i] for i in survivors(points, self.settings.population)]
 
 
-def run_nsga2(instance: Instance, evaluator: CachedEvaluator, budget: Budget | str, *, seed: int,
-              variant: str = "improved", settings: NSGA2Settings | None = None,
-              seeding: SeedSettings | None = None, quiet: bool = True) -> HeuristicResult:
+def run_nsga2(
+    instance: Instance,
+    evaluator: CachedEvaluator,
+    budget: Budget | str,
+    *,
+    seed: int,
+    variant: str = "improved",
+    settings: NSGA2Settings | None = None,
+    seeding: SeedSettings | None = None,
+    quiet: bool = True,
+) -> HeuristicResult:
     """Run NSGA-II once (convenience wrapper)."""
     budget = Budget.parse(budget) if isinstance(budget, str) else budget
     nsga2 = NSGA2(instance, evaluator, variant=variant, settings=settings, seeding=seeding)

@@ -50,8 +50,9 @@ def _replace(sequences: Sequences, changes: Mapping[int, list[str]]) -> Sequence
     return tuple(tuple(changes[i]) if i in changes else seq for i, seq in enumerate(sequences))
 
 
-def _slower_first(pair: Sequence[int], times: Sequence[float],
-                  rng: np.random.Generator) -> tuple[int, int]:
+def _slower_first(
+    pair: Sequence[int], times: Sequence[float], rng: np.random.Generator
+) -> tuple[int, int]:
     """(A, B): A is the AGV of the pair with the higher running time; ties at random."""
     a, b = int(pair[0]), int(pair[1])
     if times[a] < times[b] or (times[a] == times[b] and rng.random() < 0.5):
@@ -66,8 +67,9 @@ def _random_pair(sequences: Sequences, rng: np.random.Generator) -> tuple[int, i
     return int(pair[0]), int(pair[1])
 
 
-def aisles_by_intensity(tasks: Sequence[str], aisle_of: Mapping[str, str],
-                        rng: np.random.Generator) -> list[str]:
+def aisles_by_intensity(
+    tasks: Sequence[str], aisle_of: Mapping[str, str], rng: np.random.Generator
+) -> list[str]:
     """The aisles of an AGV's tasks, most tasks first (ties in random order)."""
     counts = Counter(aisle_of[t] for t in tasks)
     labels = list(counts)
@@ -90,20 +92,25 @@ def is_grouped(tasks: Sequence[str], aisle_of: Mapping[str, str]) -> bool:
     return True
 
 
-def group_by_aisle(tasks: Sequence[str], aisle_of: Mapping[str, str],
-                   group_order: Sequence[str] | None = None) -> list[str]:
+def group_by_aisle(
+    tasks: Sequence[str], aisle_of: Mapping[str, str], group_order: Sequence[str] | None = None
+) -> list[str]:
     """Tasks with each aisle's tasks consecutive, in their relative order.
 
     Groups come in ``group_order`` if given, else in order of first appearance.
     """
-    order = list(group_order) if group_order is not None else list(
-        dict.fromkeys(aisle_of[t] for t in tasks))
+    order = (
+        list(group_order)
+        if group_order is not None
+        else list(dict.fromkeys(aisle_of[t] for t in tasks))
+    )
     return [t for aisle in order for t in tasks if aisle_of[t] == aisle]
 
 
 # ----- guided operators (Section 4.3.1) --------------------------------------------------------
-def guided_swap(sequences: Sequences, context: OperatorContext,
-                rng: np.random.Generator) -> Sequences | None:
+def guided_swap(
+    sequences: Sequences, context: OperatorContext, rng: np.random.Generator
+) -> Sequences | None:
     """Swap toward the slower AGV's busiest aisle.
 
     Paper: "It begins by selecting two AGVs, A and B. Next, it identifies the vehicle with the
@@ -127,8 +134,9 @@ def guided_swap(sequences: Sequences, context: OperatorContext,
     return None
 
 
-def guided_insertion(sequences: Sequences, context: OperatorContext,
-                     rng: np.random.Generator) -> Sequences | None:
+def guided_insertion(
+    sequences: Sequences, context: OperatorContext, rng: np.random.Generator
+) -> Sequences | None:
     """Move a task from the slower AGV into the faster one's busiest aisle.
 
     Paper: "It starts by selecting two AGVs, A and B. It then identifies the AGV with the greater
@@ -145,8 +153,11 @@ def guided_insertion(sequences: Sequences, context: OperatorContext,
     if len(seq_a) <= context.min_tasks:
         return None
     aisles = aisles_by_intensity(seq_b, context.aisle_of, rng)
-    candidate_sets = [[i for i, t in enumerate(seq_a) if context.aisle_of[t] == aisle]
-                      for aisle in aisles] if seq_b else [list(range(len(seq_a)))]
+    candidate_sets = (
+        [[i for i, t in enumerate(seq_a) if context.aisle_of[t] == aisle] for aisle in aisles]
+        if seq_b
+        else [list(range(len(seq_a)))]
+    )
     for candidates in candidate_sets:
         if candidates:
             task = seq_a.pop(int(rng.choice(candidates)))
@@ -155,8 +166,9 @@ def guided_insertion(sequences: Sequences, context: OperatorContext,
     return None
 
 
-def guided_arrangement(sequences: Sequences, context: OperatorContext,
-                       rng: np.random.Generator) -> Sequences | None:
+def guided_arrangement(
+    sequences: Sequences, context: OperatorContext, rng: np.random.Generator
+) -> Sequences | None:
     """Put an AGV's tasks of one aisle next to each other.
 
     Paper: "In the arrangement operation, tasks assigned to an AGV are reorganized such that tasks
@@ -179,8 +191,9 @@ def guided_arrangement(sequences: Sequences, context: OperatorContext,
 
 
 # ----- random counterparts -------------------------------------------------------------------
-def random_swap(sequences: Sequences, context: OperatorContext,
-                rng: np.random.Generator) -> Sequences | None:
+def random_swap(
+    sequences: Sequences, context: OperatorContext, rng: np.random.Generator
+) -> Sequences | None:
     """Swap two random tasks of two random AGVs ("without predefined guidelines", Section 4.5)."""
     loaded = [i for i, seq in enumerate(sequences) if seq]
     if len(loaded) < 2:
@@ -192,8 +205,9 @@ def random_swap(sequences: Sequences, context: OperatorContext,
     return _replace(sequences, {a: seq_a, b: seq_b})
 
 
-def random_insertion(sequences: Sequences, context: OperatorContext,
-                     rng: np.random.Generator) -> Sequences | None:
+def random_insertion(
+    sequences: Sequences, context: OperatorContext, rng: np.random.Generator
+) -> Sequences | None:
     """Move a random task of a random AGV to a random position of another random AGV."""
     donors = [i for i, seq in enumerate(sequences) if len(seq) > context.min_tasks]
     if not donors or len(sequences) < 2:
@@ -206,8 +220,9 @@ def random_insertion(sequences: Sequences, context: OperatorContext,
     return _replace(sequences, {a: seq_a, b: seq_b})
 
 
-def random_arrangement(sequences: Sequences, context: OperatorContext,
-                       rng: np.random.Generator) -> Sequences | None:
+def random_arrangement(
+    sequences: Sequences, context: OperatorContext, rng: np.random.Generator
+) -> Sequences | None:
     """Reorder the tasks of a random AGV (with two or more tasks) by a random permutation."""
     candidates = [i for i, seq in enumerate(sequences) if len(seq) >= 2]
     if not candidates:
@@ -233,9 +248,13 @@ RANDOM: dict[str, Operator] = {
 COUNTERPART = dict(zip(GUIDED, RANDOM, strict=True))
 
 
-def apply_operator(name: str, sequences: Sequences, context: OperatorContext,
-                   rng: np.random.Generator,
-                   operators: Mapping[str, Operator] | None = None) -> tuple[str, Sequences] | None:
+def apply_operator(
+    name: str,
+    sequences: Sequences,
+    context: OperatorContext,
+    rng: np.random.Generator,
+    operators: Mapping[str, Operator] | None = None,
+) -> tuple[str, Sequences] | None:
     """Apply an operator by name; a guided one that does not apply falls back to its random twin.
 
     ``operators`` is the table to look the name up in (default: the six of this module; the

@@ -53,8 +53,9 @@ class RoutingRepair:
         if self.pick not in ("balance", "pair", "order"):
             raise ValueError(f"unknown repair pick {self.pick!r}")
 
-    def __call__(self, sequences: Sequences, context: OperatorContext,
-                 rng: np.random.Generator) -> Sequences | None:
+    def __call__(
+        self, sequences: Sequences, context: OperatorContext, rng: np.random.Generator
+    ) -> Sequences | None:
         agvs = self._agvs(sequences, context.agv_times, rng)
         if agvs is None:
             return None
@@ -65,19 +66,31 @@ class RoutingRepair:
         sub = self.costs.subset(list(agvs), tasks)
         offsets = None
         if self.pick == "balance":
-            offsets = [max(0, round(context.agv_times[a] - route_time(sub, v, route)))
-                       for v, (a, route) in enumerate(zip(agvs, start, strict=True))]
-        found = solve_routes(sub, self.weights, idle=self.allow_idle, descent=True,
-                             solution_limit=self.solution_limit, time_limit=self.time_limit,
-                             start=start, time_offsets=offsets)
-        changed = {a: tuple(sub.task_ids[k] for k in route)
-                   for a, route in zip(agvs, found.routes, strict=True)}
+            offsets = [
+                max(0, round(context.agv_times[a] - route_time(sub, v, route)))
+                for v, (a, route) in enumerate(zip(agvs, start, strict=True))
+            ]
+        found = solve_routes(
+            sub,
+            self.weights,
+            idle=self.allow_idle,
+            descent=True,
+            solution_limit=self.solution_limit,
+            time_limit=self.time_limit,
+            start=start,
+            time_offsets=offsets,
+        )
+        changed = {
+            a: tuple(sub.task_ids[k] for k in route)
+            for a, route in zip(agvs, found.routes, strict=True)
+        }
         if all(changed[a] == sequences[a] for a in agvs):
             return None
         return tuple(changed.get(i, seq) for i, seq in enumerate(sequences))
 
-    def _agvs(self, sequences: Sequences, times: Sequence[float],
-              rng: np.random.Generator) -> tuple[int, ...] | None:
+    def _agvs(
+        self, sequences: Sequences, times: Sequence[float], rng: np.random.Generator
+    ) -> tuple[int, ...] | None:
         """The AGV(s) to re-optimise, or None when the repair cannot apply."""
         m = len(sequences)
         noise = rng.random(m) * 1e-9  # ties at random

@@ -61,11 +61,17 @@ class SeedSettings:
     budget_share: float = 0.5  # under a time budget: at most this share of it for the seeds
 
     def __post_init__(self) -> None:
-        counts = (self.per_weighting, self.exact_seeds, self.layer_candidates,
-                  self.solutions_per_task)
+        counts = (
+            self.per_weighting,
+            self.exact_seeds,
+            self.layer_candidates,
+            self.solutions_per_task,
+        )
         if self.exact_limit < 0 or min(counts) < 1:
-            raise ValueError("exact_limit >= 0; per_weighting, exact_seeds, layer_candidates and "
-                             "solutions_per_task >= 1")
+            raise ValueError(
+                "exact_limit >= 0; per_weighting, exact_seeds, layer_candidates and "
+                "solutions_per_task >= 1"
+            )
         if not self.time_limit > 0 or not 0 < self.budget_share <= 1:
             raise ValueError("time_limit must be positive and budget_share in (0, 1]")
 
@@ -95,8 +101,10 @@ def objective_weights(costs: RelaxationCosts, emphasis: tuple[float, ...]) -> di
     p = costs.parameters
     seconds = float(costs.loaded_seconds_total() + p.lift_time * costs.n_tasks)
     if p.energy_model == "per_second":
-        joules = (p.energy_loaded * costs.loaded_seconds_total()
-                  + p.energy_unloaded * p.lift_time * costs.n_tasks)
+        joules = (
+            p.energy_loaded * costs.loaded_seconds_total()
+            + p.energy_unloaded * p.lift_time * costs.n_tasks
+        )
     else:
         joules = p.energy_loaded * float(costs.loaded_metres.sum())
     m = costs.n_agvs
@@ -106,9 +114,13 @@ def objective_weights(costs: RelaxationCosts, emphasis: tuple[float, ...]) -> di
     return dict(zip(OBJECTIVE_NAMES, weights.tolist(), strict=True))
 
 
-def relaxation_seeds(instance: Instance, settings: SeedSettings | None = None,
-                     costs: RelaxationCosts | None = None, *,
-                     budget_seconds: float | None = None) -> Iterator[Seed]:
+def relaxation_seeds(
+    instance: Instance,
+    settings: SeedSettings | None = None,
+    costs: RelaxationCosts | None = None,
+    *,
+    budget_seconds: float | None = None,
+) -> Iterator[Seed]:
     """Distinct start solutions, one or more per weighting (module docstring).
 
     A generator: routing seeds are solved one at a time, so a search under a time budget can stop
@@ -121,8 +133,11 @@ def relaxation_seeds(instance: Instance, settings: SeedSettings | None = None,
     costs = costs or RelaxationCosts.from_instance(instance)
     exact = count_for(instance) <= settings.exact_limit
     seen: set[Sequences] = set()
-    for seed in (_enumerated(instance, costs, settings) if exact
-                 else _routed(instance, costs, settings, settings.descent_seconds(budget_seconds))):
+    for seed in (
+        _enumerated(instance, costs, settings)
+        if exact
+        else _routed(instance, costs, settings, settings.descent_seconds(budget_seconds))
+    ):
         if seed.sequences not in seen:
             seen.add(seed.sequences)
             yield seed
@@ -151,19 +166,26 @@ def _enumerated(instance: Instance, costs: RelaxationCosts, settings: SeedSettin
     chosen += [(int(i), "relaxation_layers") for i in layered]
     unique = list(dict.fromkeys(i for i, _ in chosen))[: settings.exact_seeds]
     names = dict(reversed(chosen))  # the first weighting that chose a scenario
-    return [Seed(Scenario.from_key(instance, keys[i]).sequences, names[i], "enumeration")
-            for i in unique]
+    return [
+        Seed(Scenario.from_key(instance, keys[i]).sequences, names[i], "enumeration")
+        for i in unique
+    ]
 
 
-def _routed(instance: Instance, costs: RelaxationCosts, settings: SeedSettings,
-            seconds: float) -> Iterator[Seed]:
+def _routed(
+    instance: Instance, costs: RelaxationCosts, settings: SeedSettings, seconds: float
+) -> Iterator[Seed]:
     """One routing descent per weighting, each within ``seconds``."""
     from matec.relaxation.routing import solve_routes
 
     for name, emphasis in WEIGHTINGS.items():
-        found = solve_routes(costs, objective_weights(costs, emphasis),
-                             idle=instance.parameters.allow_idle_agvs, descent=True,
-                             solution_limit=settings.solutions_per_task * costs.n_tasks,
-                             time_limit=seconds)
+        found = solve_routes(
+            costs,
+            objective_weights(costs, emphasis),
+            idle=instance.parameters.allow_idle_agvs,
+            descent=True,
+            solution_limit=settings.solutions_per_task * costs.n_tasks,
+            time_limit=seconds,
+        )
         sequences = tuple(tuple(costs.task_ids[k] for k in route) for route in found.routes)
         yield Seed(sequences, name, "routing")

@@ -33,12 +33,14 @@ def parse_variant(value: str) -> Variant:
     try:
         return Variant(value)
     except ValueError:
-        raise ValueError(f"variant must be one of {[v.value for v in Variant]}, "
-                         f"got {value!r}") from None
+        raise ValueError(
+            f"variant must be one of {[v.value for v in Variant]}, got {value!r}"
+        ) from None
 
 
-def mutation_operators(variant: Variant, costs: RelaxationCosts | None, allow_idle: bool, *,
-                       with_random: bool) -> dict[str, Operator]:
+def mutation_operators(
+    variant: Variant, costs: RelaxationCosts | None, allow_idle: bool, *, with_random: bool
+) -> dict[str, Operator]:
     """The neighbourhood operators of a variant by name.
 
     ``with_random``: the paper's ALNS uses the random operators beside the guided ones (improved)

@@ -22,5 +22,14 @@ from matec.bounds.boundset import (
 )
 from matec.bounds.gap import CertifiedGap, certified_gap
 
-__all__ = ["Bound", "BoundMethod", "BoundSet", "BoundStatus", "CertifiedGap", "TradeOff",
-           "WeightedBound", "certified_gap", "lower_bound_set"]
+__all__ = [
+    "Bound",
+    "BoundMethod",
+    "BoundSet",
+    "BoundStatus",
+    "CertifiedGap",
+    "TradeOff",
+    "WeightedBound",
+    "certified_gap",
+    "lower_bound_set",
+]

@@ -75,6 +75,7 @@ def task_energy(p: Parameters, loaded_metres: np.ndarray) -> np.ndarray:
     """Energy of each task itself in the relaxation (the unloaded trip to its pod excluded)."""
     loaded = loaded_metres.astype(np.float64)
     if p.energy_model == "per_second":
-        return (p.energy_unloaded * p.lift_time
-                + p.energy_loaded * (loaded + p.station_time + p.release_time))
+        return p.energy_unloaded * p.lift_time + p.energy_loaded * (
+            loaded + p.station_time + p.release_time
+        )
     return p.energy_loaded * loaded

@@ -84,7 +84,8 @@ class Bound:
 
     def __post_init__(self) -> None:
         if set(self.weights) != set(OBJECTIVE_NAMES) or any(
-                not (math.isfinite(w) and w >= 0) for w in self.weights.values()):
+            not (math.isfinite(w) and w >= 0) for w in self.weights.values()
+        ):
             raise ValueError(f"weights must be finite and >= 0 on G1..G4, got {self.weights}")
         if not math.isfinite(self.value) or self.value < 0:
             raise ValueError(f"a bound must be finite and >= 0, got {self.value}")
@@ -93,15 +94,21 @@ class Bound:
 
     def weighted(self, point: Sequence[float]) -> float:
         """``weights · point`` for a G1..G4 point."""
-        return float(sum(self.weights[g] * float(v)
-                         for g, v in zip(OBJECTIVE_NAMES, point, strict=True)))
+        return float(
+            sum(self.weights[g] * float(v) for g, v in zip(OBJECTIVE_NAMES, point, strict=True))
+        )
 
     def as_row(self) -> dict[str, Any]:
         """A flat row for the CSV."""
-        return {**{f"w_{g}": self.weights[g] for g in OBJECTIVE_NAMES}, "bound": self.value,
-                "method": str(self.method), "status": str(self.status),
-                "seconds": round(self.seconds, 3), "detail": self.detail,
-                "scenario": self.scenario}
+        return {
+            **{f"w_{g}": self.weights[g] for g in OBJECTIVE_NAMES},
+            "bound": self.value,
+            "method": str(self.method),
+            "status": str(self.status),
+            "seconds": round(self.seconds, 3),
+            "detail": self.detail,
+            "scenario": self.scenario,
+        }
 
 
 def unit_weights(objective: str) -> dict[str, float]:
@@ -158,27 +165,48 @@ class BoundSet:
 
     def table(self) -> pd.DataFrame:
         """One row per bound (ideal point and grid)."""
-        rows = [{"kind": "ideal", "trade_off": g, **{f"share_{h}": float(h == g)
-                                                      for h in OBJECTIVE_NAMES},
-                 **self.ideal[g].as_row()} for g in OBJECTIVE_NAMES]
-        rows += [{"kind": "weighted", "trade_off": str(w.trade_off),
-                  **{f"share_{h}": w.shares.get(h, 0.0) for h in OBJECTIVE_NAMES},
-                  **w.bound.as_row()} for w in self.weighted]
+        rows = [
+            {
+                "kind": "ideal",
+                "trade_off": g,
+                **{f"share_{h}": float(h == g) for h in OBJECTIVE_NAMES},
+                **self.ideal[g].as_row(),
+            }
+            for g in OBJECTIVE_NAMES
+        ]
+        rows += [
+            {
+                "kind": "weighted",
+                "trade_off": str(w.trade_off),
+                **{f"share_{h}": w.shares.get(h, 0.0) for h in OBJECTIVE_NAMES},
+                **w.bound.as_row(),
+            }
+            for w in self.weighted
+        ]
         return pd.DataFrame(rows)
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON form (``matec-bounds/1``)."""
+
         def bound(b: Bound) -> dict[str, Any]:
             out = asdict(b)
             out["method"], out["status"] = str(b.method), str(b.status)
             return out
-        return {"format": FORMAT, "instance": self.instance, "proven": self.proven,
-                "seconds": round(self.seconds, 3), "settings": self.settings,
-                "scales": self.scales,
-                "ideal": {g: bound(self.ideal[g]) for g in OBJECTIVE_NAMES},
-                "weighted": [{"trade_off": str(w.trade_off), "shares": w.shares,
-                              "bound": bound(w.bound)} for w in self.weighted],
-                "candidates": [bound(b) for b in self.candidates]}
+
+        return {
+            "format": FORMAT,
+            "instance": self.instance,
+            "proven": self.proven,
+            "seconds": round(self.seconds, 3),
+            "settings": self.settings,
+            "scales": self.scales,
+            "ideal": {g: bound(self.ideal[g]) for g in OBJECTIVE_NAMES},
+            "weighted": [
+                {"trade_off": str(w.trade_off), "shares": w.shares, "bound": bound(w.bound)}
+                for w in self.weighted
+            ],
+            "candidates": [bound(b) for b in self.candidates],
+        }
 
     def write(self, out: str | Path) -> list[Path]:
         """``bounds.json`` and ``bounds.csv`` in a folder (created if needed)."""
@@ -196,30 +224,40 @@ def _status(proven: bool) -> BoundStatus:
     return BoundStatus.OPTIMAL if proven else BoundStatus.TIME_LIMIT
 
 
-def _routing_candidates(instance: Instance, arcs: ArcCosts, time_limit: float,
-                        on_round: Callable[[int, float], None] | None = None) -> list[Bound]:
+def _routing_candidates(
+    instance: Instance,
+    arcs: ArcCosts,
+    time_limit: float,
+    on_round: Callable[[int, float], None] | None = None,
+) -> list[Bound]:
     """G1 and G3 from one routing solve on the unloaded metres (both are affine in them)."""
     p = instance.parameters
-    solved: RoutingBound = routing_bound(arcs, time_weight=1.0, energy_weight=0.0,
-                                         time_limit=time_limit, integral=True,
-                                         on_round=on_round)
+    solved: RoutingBound = routing_bound(
+        arcs,
+        time_weight=1.0,
+        energy_weight=0.0,
+        time_limit=time_limit,
+        integral=True,
+        on_round=on_round,
+    )
     g1 = solved.value
     metres = g1 - float(arcs.task_time.sum())  # the tasks' own seconds are the same always
     status = _status(solved.proven_optimal)
-    detail = (f"least unloaded metres {metres:g} ({solved.rounds} MILP rounds, {solved.cuts} "
-              "cuts)")
+    detail = f"least unloaded metres {metres:g} ({solved.rounds} MILP rounds, {solved.cuts} cuts)"
     g3 = p.energy_unloaded * metres + float(arcs.task_energy.sum())
     key = ""
     if solved.routes is not None:
         ids, agvs = arcs.costs.task_ids, arcs.costs.agv_ids
         key = Scenario(agvs, tuple(tuple(ids[k] for k in r) for r in solved.routes)).key
-    return [Bound(unit_weights("G1"), g1, BoundMethod.ROUTING, status, solved.seconds, detail,
-                  key),
-            Bound(unit_weights("G3"), g3, BoundMethod.ROUTING, status, 0.0, detail, key)]
+    return [
+        Bound(unit_weights("G1"), g1, BoundMethod.ROUTING, status, solved.seconds, detail, key),
+        Bound(unit_weights("G3"), g3, BoundMethod.ROUTING, status, 0.0, detail, key),
+    ]
 
 
-def _makespan_candidates(instance: Instance, arcs: ArcCosts, totals: dict[str, Bound]
-                         ) -> list[Bound]:
+def _makespan_candidates(
+    instance: Instance, arcs: ArcCosts, totals: dict[str, Bound]
+) -> list[Bound]:
     """G2 and G4 by the average, single-task and capacity arguments (:mod:`.makespan`)."""
     from matec.relaxation.capacity import StationCosts
 
@@ -229,32 +267,70 @@ def _makespan_candidates(instance: Instance, arcs: ArcCosts, totals: dict[str, B
     for total, peak in (("G1", "G2"), ("G3", "G4")):
         source = totals[total]
         value = average_bound(source.value, m, integral=peak == "G2")
-        out.append(Bound(unit_weights(peak), value, BoundMethod.AVERAGE, source.status,
-                         0.0, f"{total} bound / {m} AGVs"))
+        out.append(
+            Bound(
+                unit_weights(peak),
+                value,
+                BoundMethod.AVERAGE,
+                source.status,
+                0.0,
+                f"{total} bound / {m} AGVs",
+            )
+        )
     g2_single = single_task_bound(arcs, 1.0, 0.0)
     g4_single = single_task_bound(arcs, 0.0, 1.0)
-    out.append(Bound(unit_weights("G2"), g2_single, BoundMethod.SINGLE_TASK,
-                     BoundStatus.OPTIMAL, 0.0, "dearest task's cheapest route"))
-    out.append(Bound(unit_weights("G4"), g4_single, BoundMethod.SINGLE_TASK,
-                     BoundStatus.OPTIMAL, 0.0, "dearest task's cheapest route"))
+    out.append(
+        Bound(
+            unit_weights("G2"),
+            g2_single,
+            BoundMethod.SINGLE_TASK,
+            BoundStatus.OPTIMAL,
+            0.0,
+            "dearest task's cheapest route",
+        )
+    )
+    out.append(
+        Bound(
+            unit_weights("G4"),
+            g4_single,
+            BoundMethod.SINGLE_TASK,
+            BoundStatus.OPTIMAL,
+            0.0,
+            "dearest task's cheapest route",
+        )
+    )
     stations = StationCosts.from_instance(instance)
     windows = station_windows(arcs, stations.pod_to_station, stations.station_to_pod)
     g2_cap = capacity_bound(windows, arcs.n_tasks)
     seconds = time.perf_counter() - started
-    out.append(Bound(unit_weights("G2"), float(g2_cap), BoundMethod.CAPACITY,
-                     BoundStatus.OPTIMAL, seconds,
-                     f"{arcs.n_tasks} dwells over {len(windows.earliest_start)} workstations"))
+    out.append(
+        Bound(
+            unit_weights("G2"),
+            float(g2_cap),
+            BoundMethod.CAPACITY,
+            BoundStatus.OPTIMAL,
+            seconds,
+            f"{arcs.n_tasks} dwells over {len(windows.earliest_start)} workstations",
+        )
+    )
     if p.energy_model == "per_second":
         rate = min(p.energy_loaded, p.energy_unloaded)
         for b in [b for b in out if b.weights["G2"] == 1.0]:
-            out.append(Bound(unit_weights("G4"), rate * b.value, b.method, b.status, 0.0,
-                             f"{rate:g} J/s x the G2 bound ({b.method})"))
+            out.append(
+                Bound(
+                    unit_weights("G4"),
+                    rate * b.value,
+                    b.method,
+                    b.status,
+                    0.0,
+                    f"{rate:g} J/s x the G2 bound ({b.method})",
+                )
+            )
     return out
 
 
 def _enumerated(instance: Instance) -> tuple[np.ndarray, str] | None:
-    """Every scenario's relaxation vector (capacity bounds where affordable), or None if too many.
-    """
+    """Every scenario's relaxation vector (capacity bounds where affordable); None if too many."""
     from matec.relaxation.capacity import tighten_table
     from matec.relaxation.enumerate import count_for, scenario_table
 
@@ -280,37 +356,54 @@ def _weights(shares: Mapping[str, float], scales: Mapping[str, float]) -> dict[s
     return {g: shares.get(g, 0.0) / scales[g] for g in OBJECTIVE_NAMES}
 
 
-def _weighted_bound(weights: dict[str, float], ideal: dict[str, Bound],
-                    enumerated: tuple[np.ndarray, str] | None) -> Bound:
+def _weighted_bound(
+    weights: dict[str, float], ideal: dict[str, Bound], enumerated: tuple[np.ndarray, str] | None
+) -> Bound:
     """The better of the ideal-point combination and, if enumerated, the scenarios' minimum."""
     combination = sum(weights[g] * ideal[g].value for g in OBJECTIVE_NAMES)
-    status = _status(all(ideal[g].status == BoundStatus.OPTIMAL
-                          for g in OBJECTIVE_NAMES if weights[g]))
-    best = Bound(weights, combination, BoundMethod.COMBINATION, status, 0.0,
-                 "sum of w_i x ideal-point bound")
+    status = _status(
+        all(ideal[g].status == BoundStatus.OPTIMAL for g in OBJECTIVE_NAMES if weights[g])
+    )
+    best = Bound(
+        weights, combination, BoundMethod.COMBINATION, status, 0.0, "sum of w_i x ideal-point bound"
+    )
     if enumerated is not None:
         vectors, relaxation = enumerated
         w = np.array([weights[g] for g in OBJECTIVE_NAMES])
         value = float((vectors @ w).min())
         if value > combination:
-            best = Bound(weights, value, BoundMethod.ENUMERATION, BoundStatus.OPTIMAL, 0.0,
-                         f"least w·z over {len(vectors):,} scenarios ({relaxation} bounds)")
+            best = Bound(
+                weights,
+                value,
+                BoundMethod.ENUMERATION,
+                BoundStatus.OPTIMAL,
+                0.0,
+                f"least w·z over {len(vectors):,} scenarios ({relaxation} bounds)",
+            )
     return best
 
 
-def lower_bound_set(instance: Instance, *, time_limit: float = DEFAULT_TIME_LIMIT,
-                    steps: Sequence[float] = GRID_STEPS,
-                    on_round: Callable[[int, float], None] | None = None) -> BoundSet:
+def lower_bound_set(
+    instance: Instance,
+    *,
+    time_limit: float = DEFAULT_TIME_LIMIT,
+    steps: Sequence[float] = GRID_STEPS,
+    on_round: Callable[[int, float], None] | None = None,
+) -> BoundSet:
     """The lower-bound set of ``instance`` (module docstring; proofs in docs/bounds.md).
 
     ``on_round(round, G1 bound so far)`` follows the routing relaxation (progress).
     """
     if not (math.isfinite(time_limit) and time_limit > 0):
-        raise MatecInputError("--time-limit", f"must be a positive number of seconds, got "
-                              f"{time_limit}")
+        raise MatecInputError(
+            "--time-limit", f"must be a positive number of seconds, got {time_limit}"
+        )
     if len(instance.tasks) > MAX_TASKS:
-        raise MatecInputError("tasks", f"{len(instance.tasks)} tasks: the bound set's routing "
-                              f"MILP takes at most {MAX_TASKS} (its size grows with the square)")
+        raise MatecInputError(
+            "tasks",
+            f"{len(instance.tasks)} tasks: the bound set's routing "
+            f"MILP takes at most {MAX_TASKS} (its size grows with the square)",
+        )
     started = time.perf_counter()
     arcs = ArcCosts.from_instance(instance)
     candidates = _routing_candidates(instance, arcs, time_limit, on_round)
@@ -320,18 +413,34 @@ def lower_bound_set(instance: Instance, *, time_limit: float = DEFAULT_TIME_LIMI
     if enumerated is not None:
         vectors, relaxation = enumerated
         for i, g in enumerate(OBJECTIVE_NAMES):
-            candidates.append(Bound(unit_weights(g), float(vectors[:, i].min()),
-                                    BoundMethod.ENUMERATION, BoundStatus.OPTIMAL, 0.0,
-                                    f"least {g} over {len(vectors):,} scenarios ({relaxation} "
-                                    "bounds)"))
-    ideal = {g: max((b for b in candidates if b.weights == unit_weights(g)),
-                    key=lambda b: (b.value, b.status == BoundStatus.OPTIMAL))
-             for g in OBJECTIVE_NAMES}
+            candidates.append(
+                Bound(
+                    unit_weights(g),
+                    float(vectors[:, i].min()),
+                    BoundMethod.ENUMERATION,
+                    BoundStatus.OPTIMAL,
+                    0.0,
+                    f"least {g} over {len(vectors):,} scenarios ({relaxation} bounds)",
+                )
+            )
+    ideal = {
+        g: max(
+            (b for b in candidates if b.weights == unit_weights(g)),
+            key=lambda b: (b.value, b.status == BoundStatus.OPTIMAL),
+        )
+        for g in OBJECTIVE_NAMES
+    }
     scales = {g: ideal[g].value if ideal[g].value > 0 else 1.0 for g in OBJECTIVE_NAMES}
-    weighted = tuple(WeightedBound(trade, shares, _weighted_bound(_weights(shares, scales), ideal,
-                                                                   enumerated))
-                     for trade, shares in weight_grid(steps))
-    return BoundSet(instance=instance.name, ideal=ideal, weighted=weighted, scales=scales,
-                    candidates=tuple(candidates), seconds=time.perf_counter() - started,
-                    settings={"time_limit": time_limit,
-                              "enumerated": enumerated is not None})
+    weighted = tuple(
+        WeightedBound(trade, shares, _weighted_bound(_weights(shares, scales), ideal, enumerated))
+        for trade, shares in weight_grid(steps)
+    )
+    return BoundSet(
+        instance=instance.name,
+        ideal=ideal,
+        weighted=weighted,
+        scales=scales,
+        candidates=tuple(candidates),
+        seconds=time.perf_counter() - started,
+        settings={"time_limit": time_limit, "enumerated": enumerated is not None},
+    )

@@ -28,8 +28,9 @@ class CertifiedGap:
 
     def __post_init__(self) -> None:
         if (self.table["width"] < -1e-9).any():
-            raise ValueError("a front point lies below a lower bound: the bound or the point "
-                             "is wrong")
+            raise ValueError(
+                "a front point lies below a lower bound: the bound or the point is wrong"
+            )
 
 
 def relative_width(upper: float, lower: float) -> float:
@@ -54,4 +55,5 @@ def certified_gap(front: np.ndarray, bound_set: BoundSet) -> CertifiedGap:
     return CertifiedGap(
         table=table,
         largest_width=float(weighted["width"].max()) if len(weighted) else float("nan"),
-        ideal_widths=dict(zip(ideal["trade_off"], ideal["width"].astype(float), strict=True)))
+        ideal_widths=dict(zip(ideal["trade_off"], ideal["width"].astype(float), strict=True)),
+    )

@@ -60,8 +60,9 @@ def chain_costs(arcs: ArcCosts, time_weight: float, energy_weight: float) -> Cha
     own = time_weight * arcs.task_time + energy_weight * arcs.task_energy
     moves = inner - own[None, :]  # the trip k -> l without l's own cost
     np.fill_diagonal(moves, np.inf)
-    to_arrival = np.minimum(start - own[None, :],
-                            (to_finish[:, :, None] + moves[None, :, :]).min(axis=1))
+    to_arrival = np.minimum(
+        start - own[None, :], (to_finish[:, :, None] + moves[None, :, :]).min(axis=1)
+    )
     return ChainCosts(to_finish, from_finish, to_arrival)
 
 
@@ -81,8 +82,9 @@ class StationWindows:
     spacing: int  # seconds between the starts of two dwells at one workstation
 
 
-def station_windows(arcs: ArcCosts, pod_to_station: np.ndarray,
-                    station_to_pod: np.ndarray) -> StationWindows:
+def station_windows(
+    arcs: ArcCosts, pod_to_station: np.ndarray, station_to_pod: np.ndarray
+) -> StationWindows:
     """Earliest dwell starts and least tails per workstation (any task may use any station)."""
     p = arcs.parameters
     chains = chain_costs(arcs, 1.0, 0.0)

@@ -32,8 +32,9 @@ def _plane_limits(points: list[np.ndarray], lows: tuple[float, float]) -> tuple[
 
 
 @literal_text
-def draw_fronts_over_bounds(fronts: Mapping[str, ArrayLike], bounds: BoundSet,
-                            path: str | Path, *, title: str = "") -> Path:
+def draw_fronts_over_bounds(
+    fronts: Mapping[str, ArrayLike], bounds: BoundSet, path: str | Path, *, title: str = ""
+) -> Path:
     """Write a PNG: every front (``(k, 4)`` G1..G4) over the bound set, two panels."""
     from matplotlib.figure import Figure
 
@@ -56,15 +57,24 @@ def draw_fronts_over_bounds(fronts: Mapping[str, ArrayLike], bounds: BoundSet,
                 line = (wb.bound.value - w[a] * xs) / w[b]
                 floor = np.maximum(floor, line)
                 ax.plot(xs, line, color="0.6", linewidth=0.6, zorder=1)
-        ax.fill_between(xs, y0, np.minimum(floor, y1), color="0.85", zorder=0,
-                        label="certified empty")
+        ax.fill_between(
+            xs, y0, np.minimum(floor, y1), color="0.85", zorder=0, label="certified empty"
+        )
         ax.axvline(low_a, color="black", linewidth=1.0, linestyle="--", zorder=1)
-        ax.axhline(low_b, color="black", linewidth=1.0, linestyle="--", zorder=1,
-                   label="ideal-point bound")
+        ax.axhline(
+            low_b, color="black", linewidth=1.0, linestyle="--", zorder=1, label="ideal-point bound"
+        )
         for k, (label, points) in enumerate(arrays.items()):
             if len(points):
-                ax.scatter(points[:, ia], points[:, ib], s=24, marker=MARKERS[k % len(MARKERS)],
-                           alpha=0.8, label=label, zorder=2)
+                ax.scatter(
+                    points[:, ia],
+                    points[:, ib],
+                    s=24,
+                    marker=MARKERS[k % len(MARKERS)],
+                    alpha=0.8,
+                    label=label,
+                    zorder=2,
+                )
         ax.set_xlim(x0, x1)
         ax.set_ylim(y0, y1)
         ax.set_xlabel(a)

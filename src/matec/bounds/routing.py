@@ -62,8 +62,9 @@ class RoutingBound:
 class _Model:
     """The assignment MILP in highspy, with columns for s, z, e, o (see the module docstring)."""
 
-    def __init__(self, arcs: ArcCosts, time_weight: float, energy_weight: float,
-                 allow_idle: bool) -> None:
+    def __init__(
+        self, arcs: ArcCosts, time_weight: float, energy_weight: float, allow_idle: bool
+    ) -> None:
         import highspy
 
         from matec.milp.solvers import _quiet_fd
@@ -86,8 +87,9 @@ class _Model:
         self.o = off + np.arange(m)
         self.columns = off + m
         self.start_cost, self.inner_cost, self.end_cost = start, inner, end
-        cost = np.concatenate([start.ravel(), [inner[k, h] for k, h in pairs], end.ravel(),
-                               np.zeros(m)])
+        cost = np.concatenate(
+            [start.ravel(), [inner[k, h] for k, h in pairs], end.ravel(), np.zeros(m)]
+        )
         self.scale = max(1.0, float(np.abs(cost).max()))
         with _quiet_fd(True):
             highs = highspy.Highs()  # prints a banner on stdout the first time
@@ -100,8 +102,9 @@ class _Model:
         if not allow_idle:
             upper[self.o] = 0.0
         highs.addVars(self.columns, np.zeros(self.columns), upper)
-        highs.changeColsCost(self.columns, np.arange(self.columns, dtype=np.int32),
-                         cost / self.scale)
+        highs.changeColsCost(
+            self.columns, np.arange(self.columns, dtype=np.int32), cost / self.scale
+        )
         for k in range(n):  # one predecessor, one successor
             into = np.concatenate([self.s[:, k], self.z[np.arange(n) != k, k]])
             out = np.concatenate([self.e[k, :], self.z[k, np.arange(n) != k]])
@@ -125,8 +128,9 @@ class _Model:
         if whole_costs:
             self.h.setOptionValue("mip_abs_gap", 0.999 / self.scale)
         kind = self.highspy.HighsVarType.kInteger
-        self.h.changeColsIntegrality(self.columns, np.arange(self.columns, dtype=np.int32),
-                                     np.array([kind] * self.columns))
+        self.h.changeColsIntegrality(
+            self.columns, np.arange(self.columns, dtype=np.int32), np.array([kind] * self.columns)
+        )
 
     def route_cost(self, routes: list[list[int]]) -> float:
         """Cost of routes (task indices per AGV) with the model's arc costs."""
@@ -180,8 +184,9 @@ class _Model:
         return h.modelStatusToString(status), -math.inf, primal, x
 
 
-def _pieces(model: _Model,
-            x: np.ndarray) -> tuple[list[tuple[int, list[int], int]], list[list[int]]]:
+def _pieces(
+    model: _Model, x: np.ndarray
+) -> tuple[list[tuple[int, list[int], int]], list[list[int]]]:
     """Paths ``(start depot, tasks, end depot)`` and the cycles of an integral solution."""
     m, n = model.m, model.n
     on = x > 0.5
@@ -214,10 +219,16 @@ def _pieces(model: _Model,
     return paths, cycles
 
 
-def routing_bound(arcs: ArcCosts, *, time_weight: float = 1.0, energy_weight: float = 0.0,
-                  allow_idle: bool | None = None, time_limit: float = 30.0,
-                  integral: bool = True,
-                  on_round: Callable[[int, float], None] | None = None) -> RoutingBound:
+def routing_bound(
+    arcs: ArcCosts,
+    *,
+    time_weight: float = 1.0,
+    energy_weight: float = 0.0,
+    allow_idle: bool | None = None,
+    time_limit: float = 30.0,
+    integral: bool = True,
+    on_round: Callable[[int, float], None] | None = None,
+) -> RoutingBound:
     """Least ``time_weight * G1* + energy_weight * G3*`` over all scenarios (module docstring).
 
     ``integral`` cost values (whole seconds) let the bound be rounded up to the next integer;
@@ -252,12 +263,20 @@ def routing_bound(arcs: ArcCosts, *, time_weight: float = 1.0, energy_weight: fl
                 routes: list[tuple[int, ...]] = [()] * model.m
                 for i, tasks, _ in paths:
                     routes[i] = tuple(tasks)
-                return _finish(best, _closed(best, primal, integral), rounds, cuts, started,
-                               tuple(routes), integral)
+                return _finish(
+                    best,
+                    _closed(best, primal, integral),
+                    rounds,
+                    cuts,
+                    started,
+                    tuple(routes),
+                    integral,
+                )
             repaired = repair(model, paths, cycles)
             if _closed(best, model.route_cost(repaired), integral):
-                return _finish(best, True, rounds, cuts, started,
-                               tuple(tuple(r) for r in repaired), integral)
+                return _finish(
+                    best, True, rounds, cuts, started, tuple(tuple(r) for r in repaired), integral
+                )
             cuts += _cut(model, cycles, foreign)
             model.start_from(repaired)
         elif status != "optimal":
@@ -277,8 +296,9 @@ def routing_bound(arcs: ArcCosts, *, time_weight: float = 1.0, energy_weight: fl
     return _finish(best, False, rounds, cuts, started, None, integral)
 
 
-def repair(model: _Model, paths: list[tuple[int, list[int], int]],
-           cycles: list[list[int]]) -> list[list[int]]:
+def repair(
+    model: _Model, paths: list[tuple[int, list[int], int]], cycles: list[list[int]]
+) -> list[list[int]]:
     """A scenario near an assignment: every path ends at its own depot, every cycle is opened
     at its cheapest place and inserted where the route cost grows least."""
     routes: list[list[int]] = [[] for _ in range(model.m)]
@@ -295,16 +315,25 @@ def repair(model: _Model, paths: list[tuple[int, list[int], int]],
     for cycle in cycles:
         best: tuple[float, int, int, list[int]] | None = None
         for j in range(len(cycle)):
-            path = cycle[j + 1:] + cycle[:j + 1]  # the arc cycle[j] -> cycle[j + 1] removed
+            path = cycle[j + 1 :] + cycle[: j + 1]  # the arc cycle[j] -> cycle[j + 1] removed
             saved = inner[cycle[j], cycle[(j + 1) % len(cycle)]]
             for i, route in enumerate(routes):
                 nodes: list[int | None] = [None, *route, None]
                 for at in range(len(nodes) - 1):
                     u, v = nodes[at], nodes[at + 1]
-                    old = 0.0 if not route else (
-                        start[i, v] if u is None and v is not None else
-                        end[u, i] if v is None and u is not None else
-                        inner[u, v] if u is not None and v is not None else 0.0)
+                    old = (
+                        0.0
+                        if not route
+                        else (
+                            start[i, v]
+                            if u is None and v is not None
+                            else end[u, i]
+                            if v is None and u is not None
+                            else inner[u, v]
+                            if u is not None and v is not None
+                            else 0.0
+                        )
+                    )
                     delta = into(i, u, path[0]) + out_of(i, path[-1], v) - old - saved
                     if best is None or delta < best[0]:
                         best = (delta, i, at, path)
@@ -363,8 +392,12 @@ def relocate(model: _Model, routes: list[list[int]], passes: int = 20) -> list[l
     return routes
 
 
-def _exchange_tails(routes: list[list[int]], link, end: np.ndarray,  # noqa: ANN001
-                    idle: bool) -> bool:
+def _exchange_tails(
+    routes: list[list[int]],
+    link,
+    end: np.ndarray,  # noqa: ANN001
+    idle: bool,
+) -> bool:
     """Apply the best swap of two routes' tails (``a[:p] + b[q:]``, ``b[:q] + a[p:]``) if it
     lowers the total; True when one was applied."""
     best = (0.0, -1, -1, -1, -1)
@@ -380,8 +413,14 @@ def _exchange_tails(routes: list[list[int]], link, end: np.ndarray,  # noqa: ANN
                 ub = rb[q - 1] if q else None
                 vb = rb[q] if q < len(rb) else None
                 move_b = 0.0 if vb is None else float(end[rb[-1], a] - end[rb[-1], b])
-                delta = (link(a, ua, vb) + link(b, ub, va) - link(a, ua, va) - link(b, ub, vb)
-                         + move_a + move_b)
+                delta = (
+                    link(a, ua, vb)
+                    + link(b, ub, va)
+                    - link(a, ua, va)
+                    - link(b, ub, vb)
+                    + move_a
+                    + move_b
+                )
                 if delta < best[0] - 1e-9:
                     best = (delta, a, b, p, q)
     if best[0] >= 0:
@@ -436,25 +475,40 @@ def _closed(bound: float, primal: float, integral: bool) -> bool:
     return primal - bound <= 1e-6 * max(1.0, abs(primal))
 
 
-def _cut(model: _Model, cycles: list[list[int]],
-         foreign: list[tuple[int, list[int], int]]) -> int:
+def _cut(model: _Model, cycles: list[list[int]], foreign: list[tuple[int, list[int], int]]) -> int:
     """Add the cycle and foreign-depot cuts of one solution (module docstring); their number."""
     for cycle in cycles:
         model.cap([int(model.z[k, h]) for k in cycle for h in cycle if k != h], len(cycle) - 1)
     for i, tasks, j in foreign:
-        cols = ([int(model.s[i, k]) for k in tasks] + [int(model.e[k, j]) for k in tasks]
-                + [int(model.z[k, h]) for k in tasks for h in tasks if k != h])
+        cols = (
+            [int(model.s[i, k]) for k in tasks]
+            + [int(model.e[k, j]) for k in tasks]
+            + [int(model.z[k, h]) for k in tasks for h in tasks if k != h]
+        )
         model.cap(cols, len(tasks))
     return len(cycles) + len(foreign)
 
 
-def _finish(value: float, proven: bool, rounds: int, cuts: int, started: float,
-            routes: tuple[tuple[int, ...], ...] | None, integral: bool) -> RoutingBound:
+def _finish(
+    value: float,
+    proven: bool,
+    rounds: int,
+    cuts: int,
+    started: float,
+    routes: tuple[tuple[int, ...], ...] | None,
+    integral: bool,
+) -> RoutingBound:
     """The bound with the solver slack taken off (rounded up for whole costs)."""
     if not math.isfinite(value):
         value = 0.0  # nothing was proven in time: the trivial bound of non-negative costs
     safe = value - SOLVER_SLACK * max(1.0, abs(value))
     if integral:
         safe = float(math.ceil(safe - 1e-9))
-    return RoutingBound(value=max(0.0, safe), proven_optimal=proven, rounds=rounds, cuts=cuts,
-                        seconds=time.perf_counter() - started, routes=routes)
+    return RoutingBound(
+        value=max(0.0, safe),
+        proven_optimal=proven,
+        rounds=rounds,
+        cuts=cuts,
+        seconds=time.perf_counter() - started,
+        routes=routes,
+    )

@@ -12,20 +12,27 @@ DEFAULT_TIME_LIMIT = 40.0  # as matec.bounds.boundset.DEFAULT_TIME_LIMIT (kept i
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``matec bound``."""
     parser = sub.add_parser(
-        "bound", help="certified lower bounds on G1..G4 (any instance size)",
+        "bound",
+        help="certified lower bounds on G1..G4 (any instance size)",
         description="Lower bounds on every objective and on weighted sums of them, valid for "
         "every assignment and every collision-free schedule: an exact routing relaxation (HiGHS "
         "MILP with cycle and depot cuts), the workstations' capacity, and at small sizes every "
         "scenario's relaxation. Each value says how it was obtained (proven optimum of its "
         "relaxation, or a dual bound at the time limit). Proofs: docs/bounds.md. Writes "
-        "bounds.json and bounds.csv.")
+        "bounds.json and bounds.csv.",
+    )
     parser.add_argument("instance", help="instance JSON file")
-    parser.add_argument("--out", metavar="DIR",
-                        help="output folder (default out/<instance name>/bound)")
-    parser.add_argument("--time-limit", type=positive_seconds, default=DEFAULT_TIME_LIMIT,
-                        metavar="S",
-                        help=f"seconds for the routing relaxation (default {DEFAULT_TIME_LIMIT:g});"
-                        " when it runs out the solver's dual bound is used and marked as such")
+    parser.add_argument(
+        "--out", metavar="DIR", help="output folder (default out/<instance name>/bound)"
+    )
+    parser.add_argument(
+        "--time-limit",
+        type=positive_seconds,
+        default=DEFAULT_TIME_LIMIT,
+        metavar="S",
+        help=f"seconds for the routing relaxation (default {DEFAULT_TIME_LIMIT:g});"
+        " when it runs out the solver's dual bound is used and marked as such",
+    )
     parser.set_defaults(func=run)
 
 
@@ -43,8 +50,10 @@ def run(args: argparse.Namespace) -> int:
     def seen(round_: int, bound: float) -> None:
         state.update(round=round_, bound=bound)
 
-    with heartbeat("lower-bound set", detail=lambda: f"routing relaxation round "
-                   f"{state['round']}, G1 >= {state['bound']:g}"):
+    with heartbeat(
+        "lower-bound set",
+        detail=lambda: f"routing relaxation round {state['round']}, G1 >= {state['bound']:g}",
+    ):
         bounds = lower_bound_set(instance, time_limit=args.time_limit, on_round=seen)
     print(format_bound_set(bounds))
     paths = bounds.write(out)
@@ -60,16 +69,22 @@ def format_bound_set(bounds) -> str:  # noqa: ANN001 - a matec.bounds.BoundSet
     ideal = table[table["kind"] == "ideal"][["trade_off", "bound", "method", "status", "detail"]]
     ideal = ideal.rename(columns={"trade_off": "objective"})
     shares = [c for c in table.columns if c.startswith("share_")]
-    grid = table[table["kind"] == "weighted"][["trade_off", *shares, "bound", "method",
-                                              "status"]]
+    grid = table[table["kind"] == "weighted"][["trade_off", *shares, "bound", "method", "status"]]
     grid = grid.rename(columns={c: c.removeprefix("share_") for c in shares})
-    proof = ("every relaxation solved to proven optimality" if bounds.proven else
-             "some values are dual bounds at the time limit (see status)")
-    with pd.option_context("display.width", 200, "display.max_columns", 20,
-                           "display.max_colwidth", 60):
-        return "\n".join([
-            f"{bounds.instance}: lower-bound set in {bounds.seconds:.1f} s; {proof}",
-            "ideal point (each objective alone):",
-            ideal.to_string(index=False, float_format=lambda v: f"{v:.6g}"),
-            "weighted sums: sum_i share_i * G_i / scale_i >= bound, scale = the ideal point",
-            grid.to_string(index=False, float_format=lambda v: f"{v:.4g}")])
+    proof = (
+        "every relaxation solved to proven optimality"
+        if bounds.proven
+        else "some values are dual bounds at the time limit (see status)"
+    )
+    with pd.option_context(
+        "display.width", 200, "display.max_columns", 20, "display.max_colwidth", 60
+    ):
+        return "\n".join(
+            [
+                f"{bounds.instance}: lower-bound set in {bounds.seconds:.1f} s; {proof}",
+                "ideal point (each objective alone):",
+                ideal.to_string(index=False, float_format=lambda v: f"{v:.6g}"),
+                "weighted sums: sum_i share_i * G_i / scale_i >= bound, scale = the ideal point",
+                grid.to_string(index=False, float_format=lambda v: f"{v:.4g}"),
+            ]
+        )

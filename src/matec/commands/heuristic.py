@@ -21,43 +21,70 @@ MILP_EVALUATOR_TIME_LIMIT = 10.0
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``matec heuristic``."""
     parser = sub.add_parser(
-        "heuristic", help="task assignment by NSGA-II or ALNS: an approximate Pareto front",
+        "heuristic",
+        help="task assignment by NSGA-II or ALNS: an approximate Pareto front",
         description="Search task assignments with the paper's NSGA-II or ALNS and print the "
         "non-dominated points found (G1..G4). Runs are reproducible for a seed and an "
-        "evaluation budget (e.g. 500evals); a time budget (60s) is not.")
+        "evaluation budget (e.g. 500evals); a time budget (60s) is not.",
+    )
     parser.add_argument("instance", help="instance JSON file")
     search = parser.add_argument_group("search")
-    search.add_argument("--algorithm", choices=ALGORITHMS, default="nsga2",
-                        help="NSGA-II (Algorithm 5) or ALNS (Algorithm 6) (default nsga2)")
-    search.add_argument("--variant", choices=list(Variant), type=Variant,
-                        default=DEFAULT_VARIANT,
-                        help="hybrid (ours) = relaxation seeds + guided operators + relaxation "
-                        "repairs; improved / benchmark (the paper's) = guided / random operators "
-                        f"from random starts (default {DEFAULT_VARIANT})")
-    search.add_argument("--evaluator", choices=list(EvaluatorKind), type=EvaluatorKind,
-                        default=DEFAULT_EVALUATOR,
-                        help="how a scenario is scored: planner (A* + energy rule: a validated "
-                        "schedule per scenario; default), relaxation (lower bounds only, no "
-                        "schedules, shown as LB_G1..) or milp (the fixed-scenario MILP, up to "
-                        f"{MILP_EVALUATOR_MAX_TASKS} tasks; the planner's schedule is kept when "
-                        "a time limit is hit)")
-    search.add_argument("--milp-time-limit", type=positive_seconds,
-                        default=MILP_EVALUATOR_TIME_LIMIT, metavar="S",
-                        help="--evaluator milp: seconds per solver call (default "
-                        f"{MILP_EVALUATOR_TIME_LIMIT:g})")
-    search.add_argument("--budget", default="500evals",
-                        help="500evals (reproducible) or 60s / 2m (wall time) (default 500evals)")
+    search.add_argument(
+        "--algorithm",
+        choices=ALGORITHMS,
+        default="nsga2",
+        help="NSGA-II (Algorithm 5) or ALNS (Algorithm 6) (default nsga2)",
+    )
+    search.add_argument(
+        "--variant",
+        choices=list(Variant),
+        type=Variant,
+        default=DEFAULT_VARIANT,
+        help="hybrid (ours) = relaxation seeds + guided operators + relaxation "
+        "repairs; improved / benchmark (the paper's) = guided / random operators "
+        f"from random starts (default {DEFAULT_VARIANT})",
+    )
+    search.add_argument(
+        "--evaluator",
+        choices=list(EvaluatorKind),
+        type=EvaluatorKind,
+        default=DEFAULT_EVALUATOR,
+        help="how a scenario is scored: planner (A* + energy rule: a validated "
+        "schedule per scenario; default), relaxation (lower bounds only, no "
+        "schedules, shown as LB_G1..) or milp (the fixed-scenario MILP, up to "
+        f"{MILP_EVALUATOR_MAX_TASKS} tasks; the planner's schedule is kept when "
+        "a time limit is hit)",
+    )
+    search.add_argument(
+        "--milp-time-limit",
+        type=positive_seconds,
+        default=MILP_EVALUATOR_TIME_LIMIT,
+        metavar="S",
+        help=f"--evaluator milp: seconds per solver call (default {MILP_EVALUATOR_TIME_LIMIT:g})",
+    )
+    search.add_argument(
+        "--budget",
+        default="500evals",
+        help="500evals (reproducible) or 60s / 2m (wall time) (default 500evals)",
+    )
     search.add_argument("--seed", type=nonnegative_int, required=True, help="random seed")
     output = parser.add_argument_group("output")
-    output.add_argument("--out", metavar="DIR",
-                        help="write front.csv, run.json and one schedule JSON per front point "
-                        "(front-1.json, ...; none with --evaluator relaxation: bounds only)")
+    output.add_argument(
+        "--out",
+        metavar="DIR",
+        help="write front.csv, run.json and one schedule JSON per front point "
+        "(front-1.json, ...; none with --evaluator relaxation: bounds only)",
+    )
     output.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(func=run)
 
 
-def check_milp_work(instance, path: str, evaluations: int | None,  # noqa: ANN001
-                    time_limit: float) -> str:
+def check_milp_work(
+    instance,
+    path: str,
+    evaluations: int | None,  # noqa: ANN001
+    time_limit: float,
+) -> str:
     """Refuse ``--evaluator milp`` beyond :data:`MILP_EVALUATOR_MAX_TASKS` tasks; else the
     worst-case time of the run as a sentence."""
     from matec.errors import MatecInputError
@@ -65,15 +92,22 @@ def check_milp_work(instance, path: str, evaluations: int | None,  # noqa: ANN00
     n = len(instance.tasks)
     if n > MILP_EVALUATOR_MAX_TASKS:
         raise MatecInputError(
-            "--evaluator", f"milp solves one MILP per evaluation, minutes each with {n} tasks "
+            "--evaluator",
+            f"milp solves one MILP per evaluation, minutes each with {n} tasks "
             f"(at most {MILP_EVALUATOR_MAX_TASKS} supported); use --evaluator planner (the "
             f"default: validated schedules), then `matec milp {path} --scenario KEY` "
-            "on the scenarios of interest")
+            "on the scenarios of interest",
+        )
     if evaluations is None:
         return f"each MILP evaluation takes up to 4 x {number(time_limit)} s"
     worst = evaluations * 4 * time_limit
-    shown = (f"{worst:.0f} s" if worst < 120 else f"{worst / 60:.0f} min" if worst < 7200
-             else f"{worst / 3600:.1f} h")
+    shown = (
+        f"{worst:.0f} s"
+        if worst < 120
+        else f"{worst / 60:.0f} min"
+        if worst < 7200
+        else f"{worst / 3600:.1f} h"
+    )
     return f"worst case {evaluations} evaluations x 4 levels x {number(time_limit)} s = {shown}"
 
 
@@ -99,12 +133,16 @@ def run(args: argparse.Namespace) -> int:
         options["settings"] = SolverSettings(time_limit=args.milp_time_limit)
     evaluator = make_evaluator(args.evaluator, instance, **options)
     algorithm = run_nsga2 if args.algorithm == "nsga2" else run_alns
-    result = algorithm(instance, evaluator, budget, seed=args.seed, variant=args.variant,
-                       quiet=args.quiet)
+    result = algorithm(
+        instance, evaluator, budget, seed=args.seed, variant=args.variant, quiet=args.quiet
+    )
     print(result.summary())
     table = result.table()
-    print(table.to_string(index=False, float_format=number) if len(table)
-          else "no scenario could be planned (every evaluation failed; see --evaluator)")
+    print(
+        table.to_string(index=False, float_format=number)
+        if len(table)
+        else "no scenario could be planned (every evaluation failed; see --evaluator)"
+    )
     if args.out:
         written = result.write(args.out)
         print(f"wrote {len(written)} file(s) to {args.out}")

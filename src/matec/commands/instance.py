@@ -13,8 +13,11 @@ from matec.outputs import PICTURE_SUFFIXES, check_file
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``matec instance``."""
-    parser = sub.add_parser("instance", help="check or show an instance file",
-                            description="Check an instance file or draw its warehouse.")
+    parser = sub.add_parser(
+        "instance",
+        help="check or show an instance file",
+        description="Check an instance file or draw its warehouse.",
+    )
     actions = parser.add_subparsers(title="actions", metavar="ACTION", required=True)
     check = actions.add_parser("check", help="validate an instance file (exit 1 with the reason)")
     check.add_argument("file", help="instance JSON file")
@@ -24,18 +27,27 @@ def register(sub: argparse._SubParsersAction) -> None:
     show.add_argument("--png", metavar="PATH", help="also write a PNG picture")
     show.set_defaults(func=run_show)
     imp = actions.add_parser(
-        "import", help="turn a MovingAI .map or an RHCR Kiva map into an instance file",
+        "import",
+        help="turn a MovingAI .map or an RHCR Kiva map into an instance file",
         description="Shelves next to free cells become pods; workstations and depots are placed "
-        "by a seeded rule (Kiva: on 'r' cells), tasks drawn among the reachable pods.")
+        "by a seeded rule (Kiva: on 'r' cells), tasks drawn among the reachable pods.",
+    )
     imp.add_argument("map", help="MovingAI .map file or RHCR Kiva map")
-    imp.add_argument("--tasks", type=positive_int, required=True,
-                     help="number of tasks (pods to fetch)")
-    imp.add_argument("--agvs", type=positive_int, default=3,
-                     help="number of AGVs (default %(default)s)")
-    imp.add_argument("--stations", type=positive_int, default=2,
-                     help="number of workstations (default %(default)s)")
-    imp.add_argument("--seed", type=nonnegative_int, default=0,
-                     help="placement seed (default %(default)s)")
+    imp.add_argument(
+        "--tasks", type=positive_int, required=True, help="number of tasks (pods to fetch)"
+    )
+    imp.add_argument(
+        "--agvs", type=positive_int, default=3, help="number of AGVs (default %(default)s)"
+    )
+    imp.add_argument(
+        "--stations",
+        type=positive_int,
+        default=2,
+        help="number of workstations (default %(default)s)",
+    )
+    imp.add_argument(
+        "--seed", type=nonnegative_int, default=0, help="placement seed (default %(default)s)"
+    )
     imp.add_argument("--name", help="instance name (default: the map's file name)")
     imp.add_argument("--out", metavar="FILE", help="write here (default: print the JSON)")
     imp.set_defaults(func=run_import)
@@ -69,8 +81,14 @@ def run_import(args: argparse.Namespace) -> int:
 
     if args.out:
         check_file(args.out, "--out")
-    inst = map_instance(read_map(args.map), n_tasks=args.tasks, n_agvs=args.agvs,
-                        n_workstations=args.stations, seed=args.seed, name=args.name)
+    inst = map_instance(
+        read_map(args.map),
+        n_tasks=args.tasks,
+        n_agvs=args.agvs,
+        n_workstations=args.stations,
+        seed=args.seed,
+        name=args.name,
+    )
     if args.out:
         Path(args.out).write_text(dumps_instance(inst), encoding="utf-8")
         print(f"wrote {args.out}: {summary(inst)}")

@@ -16,7 +16,7 @@ from matec.commands.arguments import (
 from matec.commands.progress import heartbeat
 from matec.display import number
 from matec.errors import ExitCode
-from matec.milp.formulation import SOLVERS
+from matec.milp.formulation import SOLVERS, MilpResult
 from matec.search.joint import DEFAULT_MAX_STATES
 from matec.vocabulary import Relaxation
 
@@ -52,8 +52,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="lex (G1, G3, G2, G4; default), weighted (needs --weights), front "
         "(exact non-dominated set, see --front-objectives) or one objective",
     )
-    parser.add_argument("--weights", type=weights, metavar="G1=W,...",
-                        help="weights for --objective weighted")
+    parser.add_argument(
+        "--weights", type=weights, metavar="G1=W,...", help="weights for --objective weighted"
+    )
     parser.add_argument(
         "--front-objectives",
         default="G1,G2,G3,G4",
@@ -82,10 +83,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="S",
         help="seconds per solver call (default 60)",
     )
-    parser.add_argument("--mip-gap", type=fraction, default=0.0,
-                        help="relative MIP gap (default 0)")
-    parser.add_argument("--threads", type=positive_int, default=1,
-                        help="solver threads (default 1)")
+    parser.add_argument(
+        "--mip-gap", type=fraction, default=0.0, help="relative MIP gap (default 0)"
+    )
+    parser.add_argument(
+        "--threads", type=positive_int, default=1, help="solver threads (default 1)"
+    )
     parser.add_argument(
         "--presolve",
         choices=("off", "on", "choose"),
@@ -128,14 +131,14 @@ def _check_outputs(args: argparse.Namespace) -> None:
         check_file(args.log, "--log")
 
 
-def _lower_bound(result) -> dict[str, float] | None:  # type: ignore[no-untyped-def]
+def _lower_bound(result: MilpResult) -> dict[str, float] | None:
     """The relaxation's lower bounds of an unproven result (None when proven or absent)."""
     if result.status != "time_limit":
         return None
     return result.proof.get("bound")
 
 
-def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def]
+def _print_result(result: MilpResult, as_json: bool) -> None:
     if as_json:
         print(
             json.dumps(
@@ -156,12 +159,17 @@ def _print_result(result, as_json: bool) -> None:  # type: ignore[no-untyped-def
     print(f"certificate  {result.certificate}")
     if result.objectives:
         o = result.objectives
-        print(f"objectives   G1={number(o.G1)} s  G2={number(o.G2)} s  G3={number(o.G3)} J  "
-              f"G4={number(o.G4)} J")
+        print(
+            f"objectives   G1={number(o.G1)} s  G2={number(o.G2)} s  G3={number(o.G3)} J  "
+            f"G4={number(o.G4)} J"
+        )
     bound = _lower_bound(result)
     if bound:
-        print("lower bound  " + "  ".join(f"{k}>={number(v)}" for k, v in bound.items())
-              + "  (relaxation: holds for every schedule of the scenario)")
+        print(
+            "lower bound  "
+            + "  ".join(f"{k}>={number(v)}" for k, v in bound.items())
+            + "  (relaxation: holds for every schedule of the scenario)"
+        )
     s = result.stats
     keys = (
         "variables",
@@ -219,18 +227,25 @@ def run(args: argparse.Namespace) -> int:
     if args.lp:
         from matec.milp.export import export_start_model
 
-        deadlines = export_start_model(instance, scenario, args.formulation, args.lp,
-                                       settings.relaxation)
-        print(f"model written to {args.lp} (objective G1, deadlines {deadlines})",
-              file=sys.stderr if args.json else sys.stdout)
+        deadlines = export_start_model(
+            instance, scenario, args.formulation, args.lp, settings.relaxation
+        )
+        print(
+            f"model written to {args.lp} (objective G1, deadlines {deadlines})",
+            file=sys.stderr if args.json else sys.stdout,
+        )
     note = sys.stderr if args.json else sys.stdout  # with --json stdout holds only the JSON
     what = f"MILP of {scenario.key} (time limit {args.time_limit:g} s per solver call)"
     if args.objective == "front":
         names = tuple(n.strip() for n in args.front_objectives.split(","))
         with heartbeat(what):
             results = solve_scenario_front(
-                instance, scenario, objectives=names, settings=settings,
-                formulation=args.formulation)
+                instance,
+                scenario,
+                objectives=names,
+                settings=settings,
+                formulation=args.formulation,
+            )
         for i, r in enumerate(results, 1):
             print(f"--- point {i} of {len(results)}", file=note)
             _print_result(r, args.json)
@@ -244,8 +259,9 @@ def run(args: argparse.Namespace) -> int:
         from matec.search.joint import solve_by_search
 
         with heartbeat(f"joint-state search of {scenario.key}"):
-            result = solve_by_search(instance, scenario, objective=args.objective,
-                                     max_states=args.max_states)
+            result = solve_by_search(
+                instance, scenario, objective=args.objective, max_states=args.max_states
+            )
     else:
         with heartbeat(what):
             result = solve_scenario(

@@ -13,8 +13,9 @@ HEARTBEAT_SECONDS = 10.0
 
 
 @contextmanager
-def heartbeat(what: str, *, every: float = HEARTBEAT_SECONDS,
-              detail: Callable[[], str] | None = None) -> Iterator[None]:
+def heartbeat(
+    what: str, *, every: float = HEARTBEAT_SECONDS, detail: Callable[[], str] | None = None
+) -> Iterator[None]:
     """While the block runs, print ``matec: <what>: <n> s elapsed[, detail]`` every ``every`` s.
 
     Nothing is printed when the block ends sooner, so short runs stay quiet.
@@ -25,8 +26,11 @@ def heartbeat(what: str, *, every: float = HEARTBEAT_SECONDS,
     def beat() -> None:
         while not done.wait(every):
             extra = f", {detail()}" if detail else ""
-            print(f"matec: {what}: {time.monotonic() - started:.0f} s elapsed{extra}",
-                  file=sys.stderr, flush=True)
+            print(
+                f"matec: {what}: {time.monotonic() - started:.0f} s elapsed{extra}",
+                file=sys.stderr,
+                flush=True,
+            )
 
     thread = threading.Thread(target=beat, name="matec-heartbeat", daemon=True)
     thread.start()

@@ -19,38 +19,82 @@ from matec.objectives import OBJECTIVE_NAMES
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``matec relax``."""
     parser = sub.add_parser(
-        "relax", help="enumerate scenarios with their relaxation lower bounds",
+        "relax",
+        help="enumerate scenarios with their relaxation lower bounds",
         description="Enumerate every scenario (ordered task list per AGV) of an instance, compute "
         "its collision-free MDTSP lower bound G1..G4 and print the non-dominated relaxation "
-        "points. For instances too large to enumerate use --routing (OR-Tools).")
+        "points. For instances too large to enumerate use --routing (OR-Tools).",
+    )
     parser.add_argument("file", help="instance JSON file")
-    parser.add_argument("--method", choices=("cpsat", "direct"), default="cpsat",
-                        help="enumerator: OR-Tools CP-SAT (default) or the direct generator")
-    parser.add_argument("--cpsat-model", choices=("position", "circuit"), default="position",
-                        help="CP-SAT formulation: task positions + counts (default) or the "
-                        "MDTSP giant-tour circuit")
-    parser.add_argument("--idle", action=argparse.BooleanOptionalAction, default=None,
-                        help="allow AGVs without a task (default: the instance's allow_idle_agvs)")
+    parser.add_argument(
+        "--method",
+        choices=("cpsat", "direct"),
+        default="cpsat",
+        help="enumerator: OR-Tools CP-SAT (default) or the direct generator",
+    )
+    parser.add_argument(
+        "--cpsat-model",
+        choices=("position", "circuit"),
+        default="position",
+        help="CP-SAT formulation: task positions + counts (default) or the "
+        "MDTSP giant-tour circuit",
+    )
+    parser.add_argument(
+        "--idle",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="allow AGVs without a task (default: the instance's allow_idle_agvs)",
+    )
     parser.add_argument("--csv", metavar="PATH", help="write all scenarios with G1..G4 as CSV")
-    parser.add_argument("--parquet", metavar="PATH",
-                        help="write all scenarios as Parquet (needs pyarrow)")
-    parser.add_argument("--top", type=nonnegative_int, default=20, metavar="N",
-                        help="front rows to print (default 20)")
-    parser.add_argument("--limit", type=positive_finite_float, default=None, metavar="COUNT",
-                        help="largest scenario count to enumerate (default 5e6)")
-    parser.add_argument("--capacity", action="store_true",
-                        help="tighter bounds: add the workstations' capacity (one AGV at a time; "
-                        "see docs/relaxation.md)")
+    parser.add_argument(
+        "--parquet", metavar="PATH", help="write all scenarios as Parquet (needs pyarrow)"
+    )
+    parser.add_argument(
+        "--top",
+        type=nonnegative_int,
+        default=20,
+        metavar="N",
+        help="front rows to print (default 20)",
+    )
+    parser.add_argument(
+        "--limit",
+        type=positive_finite_float,
+        default=None,
+        metavar="COUNT",
+        help="largest scenario count to enumerate (default 5e6)",
+    )
+    parser.add_argument(
+        "--capacity",
+        action="store_true",
+        help="tighter bounds: add the workstations' capacity (one AGV at a time; "
+        "see docs/relaxation.md)",
+    )
     routing = parser.add_argument_group("routing mode (instances too large to enumerate)")
-    routing.add_argument("--routing", action="store_true",
-                         help="solve one scalarisation with OR-Tools routing instead of "
-                         "enumerating")
-    routing.add_argument("--objective", choices=OBJECTIVE_NAMES, default=None,
-                         help="minimise one objective (default G1)")
-    routing.add_argument("--weights", type=weights, metavar="G1=W,...", default=None,
-                         help="minimise a weighted sum, e.g. G1=1,G2=2")
-    routing.add_argument("--time-limit", type=positive_seconds, default=5.0, metavar="S",
-                         help="routing search time in seconds (default 5)")
+    routing.add_argument(
+        "--routing",
+        action="store_true",
+        help="solve one scalarisation with OR-Tools routing instead of enumerating",
+    )
+    routing.add_argument(
+        "--objective",
+        choices=OBJECTIVE_NAMES,
+        default=None,
+        help="minimise one objective (default G1)",
+    )
+    routing.add_argument(
+        "--weights",
+        type=weights,
+        metavar="G1=W,...",
+        default=None,
+        help="minimise a weighted sum, e.g. G1=1,G2=2",
+    )
+    routing.add_argument(
+        "--time-limit",
+        type=positive_seconds,
+        default=5.0,
+        metavar="S",
+        help="routing search time in seconds (default 5)",
+    )
     parser.set_defaults(func=run)
 
 
@@ -59,8 +103,10 @@ def _check_outputs(args: argparse.Namespace) -> None:
         try:
             import pyarrow  # noqa: F401
         except ImportError:
-            raise MatecInputError("--parquet", "writing Parquet needs pyarrow "
-                                  "(pip install pyarrow); use --csv instead") from None
+            raise MatecInputError(
+                "--parquet",
+                "writing Parquet needs pyarrow (pip install pyarrow); use --csv instead",
+            ) from None
     from matec.outputs import check_file
 
     for option, path in (("--csv", args.csv), ("--parquet", args.parquet)):
@@ -75,14 +121,22 @@ def run_routing(args: argparse.Namespace, instance) -> int:
     from matec.relaxation.routing import solve_relaxation
 
     weights = args.weights
-    result = solve_relaxation(instance, weights=weights, objective=args.objective,
-                              time_limit=args.time_limit, allow_idle=args.idle)
+    result = solve_relaxation(
+        instance,
+        weights=weights,
+        objective=args.objective,
+        time_limit=args.time_limit,
+        allow_idle=args.idle,
+    )
     shown = " + ".join(f"{w:g}*{k}" for k, w in result.weights.items() if w)
-    print(f"routing relaxation of {instance.name}: minimise {shown} "
-          f"(guided local search, {result.seconds:.1f} s; a heuristic optimum)")
+    print(
+        f"routing relaxation of {instance.name}: minimise {shown} "
+        f"(guided local search, {result.seconds:.1f} s; a heuristic optimum)"
+    )
     print(f"scenario  {result.scenario.key}")
-    print("bound     " + "  ".join(f"{k}={number(v)}"
-                                  for k, v in result.objectives.as_dict().items()))
+    print(
+        "bound     " + "  ".join(f"{k}={number(v)}" for k, v in result.objectives.as_dict().items())
+    )
     return 0
 
 
@@ -98,8 +152,9 @@ def _table_with_progress(instance, args: argparse.Namespace, idle: bool, count: 
     pieces = []
     quiet = count < 100_000 or not sys.stderr.isatty()
     with tqdm(total=count, unit="scenario", desc="relaxation", disable=quiet) as bar:
-        for piece in iter_scenario_tables(instance, method=args.method, allow_idle=idle,
-                                          cpsat_model=args.cpsat_model):
+        for piece in iter_scenario_tables(
+            instance, method=args.method, allow_idle=idle, cpsat_model=args.cpsat_model
+        ):
             pieces.append(piece)
             bar.update(len(piece))
     return pd.concat(pieces, ignore_index=True)
@@ -119,10 +174,14 @@ def run(args: argparse.Namespace) -> int:
     if not idle and len(instance.tasks) < len(instance.agvs):
         raise MatecInputError("--idle", "fewer tasks than AGVs: use --idle")
     work = check_enumerable(
-        instance, command="relax", capacity=args.capacity, allow_idle=idle,
+        instance,
+        command="relax",
+        capacity=args.capacity,
+        allow_idle=idle,
         limit=ENUMERATION_LIMIT if args.limit is None else args.limit,
         instead=f"use `matec relax {args.file} --routing [--objective G1|--weights G1=1,G2=1]` "
-        "to solve the relaxation with OR-Tools instead")
+        "to solve the relaxation with OR-Tools instead",
+    )
     count = work.scenarios
     table = _table_with_progress(instance, args, idle, count)
     if args.capacity:
@@ -134,8 +193,10 @@ def run(args: argparse.Namespace) -> int:
     points = distinct_count(front[list(OBJECTIVE_NAMES)].to_numpy())
     idle_text = "allowed" if idle else "not allowed"
     bounds = "MDTSP + workstation capacity" if args.capacity else "MDTSP"
-    print(f"{instance.name}: {len(table):,} scenarios ({args.method}, idle AGVs {idle_text}, "
-          f"energy model {instance.parameters.energy_model}, {bounds} bounds)")
+    print(
+        f"{instance.name}: {len(table):,} scenarios ({args.method}, idle AGVs {idle_text}, "
+        f"energy model {instance.parameters.energy_model}, {bounds} bounds)"
+    )
     print(f"non-dominated relaxation points: {points} ({len(front)} scenarios)")
     if args.top:
         shown = front.head(args.top)

@@ -10,11 +10,13 @@ from matec.errors import MatecInputError, MatecUsageError
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``matec render``."""
     parser = sub.add_parser(
-        "render", help="draw a schedule's routes (PNG) or write an HTML replay",
+        "render",
+        help="draw a schedule's routes (PNG) or write an HTML replay",
         description="Draw the routes of a schedule over the warehouse (PNG) and/or write a "
         "self-contained HTML page that replays it second by second (open it in a browser; "
         "append #t=12 to the address to start at second 12). The schedule is validated first; "
-        "an invalid schedule is still drawn, and the replay lists its violations.")
+        "an invalid schedule is still drawn, and the replay lists its violations.",
+    )
     parser.add_argument("schedule", help="schedule JSON file (matec-schedule/1)")
     parser.add_argument("instance", help="instance JSON file")
     parser.add_argument("--png", metavar="PATH", help="write a PNG of the routes")

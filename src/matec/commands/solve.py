@@ -26,7 +26,8 @@ EXACT_TIME_LIMIT = 300.0
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``matec solve``."""
     parser = sub.add_parser(
-        "solve", help="exact Pareto front: relaxation bounds + MILP per scenario",
+        "solve",
+        help="exact Pareto front: relaxation bounds + MILP per scenario",
         description="Enumerate every scenario with its relaxation lower bound, solve the full "
         "problem (MILP, fixed scenario) for the candidates the bounds cannot rule out, and report "
         "the non-dominated points (the paper's Algorithm 1, or bound-and-prune); or search "
@@ -34,51 +35,89 @@ def register(sub: argparse._SubParsersAction) -> None:
         "solve is stored at once; running the same command again resumes.",
     )
     parser.add_argument("instance", help="instance JSON file")
-    parser.add_argument("--out", metavar="DIR",
-                        help="output folder (default out/<instance name as a safe folder name>)")
+    parser.add_argument(
+        "--out",
+        metavar="DIR",
+        help="output folder (default out/<instance name as a safe folder name>)",
+    )
     run = parser.add_argument_group("method")
-    run.add_argument("--method", choices=[m.value for m in Method], default=Method.AUTO,
-                     help="algorithm1: the paper's two stages; prune: bound order with pruning by "
-                     "every true point found (same front, fewer solves); bnb: branch-and-bound "
-                     "over partial assignments, no table of all scenarios (same front, memory "
-                     "bounded by the open nodes); auto (default): algorithm1 up to "
-                     f"{AUTO_ENUMERATION_LIMIT:,} scenarios, bnb beyond")
-    run.add_argument("--time-budget", type=positive_seconds, metavar="S",
-                     help="bnb only: stop after S seconds with the front found so far and the "
-                     "open nodes' certified lower bounds (summary.json: exact false, gap)")
-    run.add_argument("--order", choices=("sum", "lex"), default="sum",
-                     help="bound-and-prune order: sum of normalised bounds (default) or "
-                     "lexicographic")
-    run.add_argument("--relaxation", choices=list(Relaxation), default="auto",
-                     help="lower bounds: mdtsp (the paper's collision-free relaxation), capacity "
-                     "(plus one AGV at a time per workstation: tighter, never lower) or auto "
-                     "(capacity where affordable; default)")
-    run.add_argument("--per-scenario-front", action="store_true",
-                     help="solve each scenario's own non-dominated set (epsilon-constraint) "
-                     "instead of its lexicographic optimum: the result is the exact front of the "
-                     "whole problem")
-    run.add_argument("--time-limit", type=positive_seconds, metavar="S", default=EXACT_TIME_LIMIT,
-                     help="time limit per MILP solver call in seconds (default "
-                     f"{EXACT_TIME_LIMIT:g}: enough to prove the reference case's hardest "
-                     "scenario on a 2-core machine); a solve that hits it is reported unproven")
+    run.add_argument(
+        "--method",
+        choices=[m.value for m in Method],
+        default=Method.AUTO,
+        help="algorithm1: the paper's two stages; prune: bound order with pruning by "
+        "every true point found (same front, fewer solves); bnb: branch-and-bound "
+        "over partial assignments, no table of all scenarios (same front, memory "
+        "bounded by the open nodes); auto (default): algorithm1 up to "
+        f"{AUTO_ENUMERATION_LIMIT:,} scenarios, bnb beyond",
+    )
+    run.add_argument(
+        "--time-budget",
+        type=positive_seconds,
+        metavar="S",
+        help="bnb only: stop after S seconds with the front found so far and the "
+        "open nodes' certified lower bounds (summary.json: exact false, gap)",
+    )
+    run.add_argument(
+        "--order",
+        choices=("sum", "lex"),
+        default="sum",
+        help="bound-and-prune order: sum of normalised bounds (default) or lexicographic",
+    )
+    run.add_argument(
+        "--relaxation",
+        choices=list(Relaxation),
+        default="auto",
+        help="lower bounds: mdtsp (the paper's collision-free relaxation), capacity "
+        "(plus one AGV at a time per workstation: tighter, never lower) or auto "
+        "(capacity where affordable; default)",
+    )
+    run.add_argument(
+        "--per-scenario-front",
+        action="store_true",
+        help="solve each scenario's own non-dominated set (epsilon-constraint) "
+        "instead of its lexicographic optimum: the result is the exact front of the "
+        "whole problem",
+    )
+    run.add_argument(
+        "--time-limit",
+        type=positive_seconds,
+        metavar="S",
+        default=EXACT_TIME_LIMIT,
+        help="time limit per MILP solver call in seconds (default "
+        f"{EXACT_TIME_LIMIT:g}: enough to prove the reference case's hardest "
+        "scenario on a 2-core machine); a solve that hits it is reported unproven",
+    )
     where = parser.add_argument_group("execution")
-    where.add_argument("--workers", type=nonnegative_int, default=os.cpu_count() or 1, metavar="N",
-                       help="local worker processes (default: number of CPUs; 0 = in this process)")
-    where.add_argument("--scheduler", metavar="ADDR",
-                       help="Dask distributed scheduler address, e.g. tcp://host:8786 (needs the "
-                       "'distributed' extra); overrides --workers")
+    where.add_argument(
+        "--workers",
+        type=nonnegative_int,
+        default=os.cpu_count() or 1,
+        metavar="N",
+        help="local worker processes (default: number of CPUs; 0 = in this process)",
+    )
+    where.add_argument(
+        "--scheduler",
+        metavar="ADDR",
+        help="Dask distributed scheduler address, e.g. tcp://host:8786 (needs the "
+        "'distributed' extra); overrides --workers",
+    )
     where.add_argument("--store", metavar="PATH", help="results store (default DIR/results.sqlite)")
-    where.add_argument("--fresh", action="store_true",
-                       help="ignore stored results and solve everything again (new results are "
-                       "still stored)")
+    where.add_argument(
+        "--fresh",
+        action="store_true",
+        help="ignore stored results and solve everything again (new results are still stored)",
+    )
     where.add_argument("--no-picture", action="store_true", help="skip front.png")
     parser.set_defaults(func=run_solve)
 
 
 def instead_of_exact(path: str) -> str:
     """What to run when an instance is too big for the exact front."""
-    return (f"for valid schedules run `matec plan {path}`, for an approximate front "
-            f"`matec heuristic {path} --seed 1`")
+    return (
+        f"for valid schedules run `matec plan {path}`, for an approximate front "
+        f"`matec heuristic {path} --seed 1`"
+    )
 
 
 def _settings(time_limit: float | None) -> SolverSettings:
@@ -106,10 +145,13 @@ def run_solve(args: argparse.Namespace) -> int:
     method = resolve_method(instance, args.method)
     if method != Method.BNB or args.time_budget is None:  # only a time budget bounds bnb's work
         check_enumerable(
-            instance, command="solve", capacity=method != Method.BNB and args.relaxation ==
-            "capacity", instead=f"run `matec solve {args.instance} --method bnb --time-budget "
+            instance,
+            command="solve",
+            capacity=method != Method.BNB and args.relaxation == "capacity",
+            instead=f"run `matec solve {args.instance} --method bnb --time-budget "
             f"600` for the front found in 10 minutes with a certified gap; "
-            + instead_of_exact(args.instance))
+            + instead_of_exact(args.instance),
+        )
     out = make_folder(args.out or default_folder(instance.name), "--out")
     store_path = check_file(args.store, "--store") if args.store else out / "results.sqlite"
     settings = _settings(args.time_limit)
@@ -117,26 +159,36 @@ def run_solve(args: argparse.Namespace) -> int:
     spec = ExecutorSpec(workers=args.workers, scheduler=args.scheduler)
     started = time.perf_counter()
     if args.time_budget is not None and (method != Method.BNB or not args.time_budget > 0):
-        raise MatecInputError("--time-budget", "needs --method bnb and a positive number of "
-                              f"seconds, got {args.time_budget} with method {method}")
+        raise MatecInputError(
+            "--time-budget",
+            "needs --method bnb and a positive number of "
+            f"seconds, got {args.time_budget} with method {method}",
+        )
     store = open_store(store_path, fresh=args.fresh)  # a bad store is reported before any work
     bounds = None
     if method == Method.BNB:
-        print(f"{instance.name}: {count_for(instance):,} scenarios, branch-and-bound over "
-              f"assignments ({args.relaxation} bounds at the leaves); per-scenario {mode}, "
-              f"{spec.describe()}", flush=True)
+        print(
+            f"{instance.name}: {count_for(instance):,} scenarios, branch-and-bound over "
+            f"assignments ({args.relaxation} bounds at the leaves); per-scenario {mode}, "
+            f"{spec.describe()}",
+            flush=True,
+        )
     else:
         with heartbeat(f"lower bounds of {count_for(instance):,} scenarios"):
             bounds = bound_table(instance, args.relaxation)
-        print(f"{instance.name}: {len(bounds)} scenarios with {bounds.attrs['relaxation']} lower "
-              f"bounds; method {method}, "
-              f"per-scenario {mode}, {spec.describe()}", flush=True)
+        print(
+            f"{instance.name}: {len(bounds)} scenarios with {bounds.attrs['relaxation']} lower "
+            f"bounds; method {method}, "
+            f"per-scenario {mode}, {spec.describe()}",
+            flush=True,
+        )
     bars: list[tqdm] = []  # created when the solves start (not before a setup error)
 
     def bar() -> tqdm:
         if not bars:
-            bars.append(tqdm(total=0, unit="solve", desc="MILP solves", file=sys.stderr,
-                             dynamic_ncols=True))
+            bars.append(
+                tqdm(total=0, unit="solve", desc="MILP solves", file=sys.stderr, dynamic_ncols=True)
+            )
         return bars[0]
 
     def on_total(total: int) -> None:
@@ -153,32 +205,59 @@ def run_solve(args: argparse.Namespace) -> int:
 
     with store:
         try:
-            result = solve_front(instance, method=method, order=args.order, mode=mode,
-                                 settings=settings, workers=args.workers, scheduler=args.scheduler,
-                                 store=store, fresh=args.fresh, bounds=bounds,
-                                 on_result=on_result, on_total=on_total,
-                                 relaxation=args.relaxation, time_budget=args.time_budget,
-                                 on_progress=lambda stats: tqdm.write(stats.line(),
-                                                                      file=sys.stderr))
+            result = solve_front(
+                instance,
+                method=method,
+                order=args.order,
+                mode=mode,
+                settings=settings,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                store=store,
+                fresh=args.fresh,
+                bounds=bounds,
+                on_result=on_result,
+                on_total=on_total,
+                relaxation=args.relaxation,
+                time_budget=args.time_budget,
+                on_progress=lambda stats: tqdm.write(stats.line(), file=sys.stderr),
+            )
         except KeyboardInterrupt:
             close_bar()
             stored = store.count(instance.content_hash)
-            print(f"\ninterrupted: {stored} solve(s) of {instance.name} are stored in "
-                  f"{store_path}; run the same command again to resume", file=sys.stderr)
+            print(
+                f"\ninterrupted: {stored} solve(s) of {instance.name} are stored in "
+                f"{store_path}; run the same command again to resume",
+                file=sys.stderr,
+            )
             return ExitCode.INTERRUPTED
         finally:
             close_bar()
     result.wall = time.perf_counter() - started
-    files = write_outputs(result, out, picture=not args.no_picture, extra={
-        "instance": instance.name, "instance_hash": instance.content_hash,
-        "executor": spec.describe(), "settings": settings.as_dict(), "store": str(store_path)})
+    files = write_outputs(
+        result,
+        out,
+        picture=not args.no_picture,
+        extra={
+            "instance": instance.name,
+            "instance_hash": instance.content_hash,
+            "executor": spec.describe(),
+            "settings": settings.as_dict(),
+            "store": str(store_path),
+        },
+    )
     paper_like = (len(instance.tasks), len(instance.agvs)) == (5, 3)
     print(format_report(result, paper_reference=paper_like))
-    print(f"wrote {len(files)} files to {out}/ (front.csv, all_scenarios.csv, points.csv, "
-          f"summary.json, front-*.json{', front.png' if not args.no_picture else ''})")
+    print(
+        f"wrote {len(files)} files to {out}/ (front.csv, all_scenarios.csv, points.csv, "
+        f"summary.json, front-*.json{', front.png' if not args.no_picture else ''})"
+    )
     if not result.exact:
-        why = ("the time budget stopped the search" if not result.complete else
-               f"{len(result.unresolved)} solve(s) ended without proof (raise --time-limit)")
+        why = (
+            "the time budget stopped the search"
+            if not result.complete
+            else f"{len(result.unresolved)} solve(s) ended without proof (raise --time-limit)"
+        )
         print(f"front not proven exact: {why}; exit code {int(ExitCode.UNPROVEN)}")
         return ExitCode.UNPROVEN
     return ExitCode.OK

@@ -13,49 +13,98 @@ from matec.validate import EXACT_SCENARIO_LIMIT, Reference
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``matec validate``."""
     parser = sub.add_parser(
-        "validate", help="compare heuristic fronts with the exact front (HV, CSS, route gaps)",
+        "validate",
+        help="compare heuristic fronts with the exact front (HV, CSS, route gaps)",
         description="Compute (or load from the results store of `matec solve`) the exact front "
         "of a small instance, run the chosen task-assignment heuristics, and report for each: "
         "hypervolume and its ratio to the exact front's, the coverages C(H,E) and C(E,H), how many "
         "exact points it found, and how far the planner's routes are from the MILP optimum on the "
         "heuristic's own scenarios. Writes validation.csv, route_gaps.csv, fronts.csv and "
-        "fronts.png.")
-    parser.add_argument("instance", help="instance JSON file (any size: beyond the exact front, "
-                        "the fronts are compared with the certified lower bounds of matec bound)")
-    parser.add_argument("--against", choices=[str(r) for r in Reference], default=Reference.AUTO,
-                        help="exact: the exact front; bounds: the lower-bound set (certified "
-                        "gaps, docs/bounds.md); auto (default): the exact front up to "
-                        f"{EXACT_SCENARIO_LIMIT:,} scenarios, else the bounds")
-    parser.add_argument("--bound-time-limit", type=positive_seconds, default=40.0, metavar="S",
-                        help="seconds for the bound set's routing relaxation (default 40)")
+        "fronts.png.",
+    )
+    parser.add_argument(
+        "instance",
+        help="instance JSON file (any size: beyond the exact front, "
+        "the fronts are compared with the certified lower bounds of matec bound)",
+    )
+    parser.add_argument(
+        "--against",
+        choices=[str(r) for r in Reference],
+        default=Reference.AUTO,
+        help="exact: the exact front; bounds: the lower-bound set (certified "
+        "gaps, docs/bounds.md); auto (default): the exact front up to "
+        f"{EXACT_SCENARIO_LIMIT:,} scenarios, else the bounds",
+    )
+    parser.add_argument(
+        "--bound-time-limit",
+        type=positive_seconds,
+        default=40.0,
+        metavar="S",
+        help="seconds for the bound set's routing relaxation (default 40)",
+    )
     heur = parser.add_argument_group("heuristics")
-    heur.add_argument("--algorithm", default="nsga2,alns", metavar="LIST",
-                      help="comma-separated: nsga2, alns (default both)")
-    heur.add_argument("--variant", default="improved,benchmark", metavar="LIST",
-                      help="comma-separated: improved, benchmark (default both)")
-    heur.add_argument("--budget", default="300evals",
-                      help="per run: 500evals (reproducible) or 30s (wall time); default 300evals")
-    heur.add_argument("--seed", type=nonnegative_int, default=1,
-                      help="random seed of every run (default 1)")
-    heur.add_argument("--rule", choices=("energy", "arrival"), default="energy",
-                      help="planner priority rule (default energy)")
+    heur.add_argument(
+        "--algorithm",
+        default="nsga2,alns",
+        metavar="LIST",
+        help="comma-separated: nsga2, alns (default both)",
+    )
+    heur.add_argument(
+        "--variant",
+        default="improved,benchmark",
+        metavar="LIST",
+        help="comma-separated: improved, benchmark (default both)",
+    )
+    heur.add_argument(
+        "--budget",
+        default="300evals",
+        help="per run: 500evals (reproducible) or 30s (wall time); default 300evals",
+    )
+    heur.add_argument(
+        "--seed", type=nonnegative_int, default=1, help="random seed of every run (default 1)"
+    )
+    heur.add_argument(
+        "--rule",
+        choices=("energy", "arrival"),
+        default="energy",
+        help="planner priority rule (default energy)",
+    )
     exact = parser.add_argument_group("exact front")
-    exact.add_argument("--per-scenario-front", action="store_true",
-                       help="exact front of the whole problem (each scenario's own "
-                       "non-dominated set) instead of the scenarios' lexicographic optima")
-    exact.add_argument("--time-limit", type=positive_seconds, metavar="S", default=EXACT_TIME_LIMIT,
-                       help=f"time limit per MILP solver call (default {EXACT_TIME_LIMIT:g}, as "
-                       "for matec solve)")
-    exact.add_argument("--workers", type=nonnegative_int, default=0, metavar="N",
-                       help="worker processes for the MILP solves (default 0: in this process)")
-    exact.add_argument("--store", metavar="PATH",
-                       help="results store (default out/<instance name>/results.sqlite, the one "
-                       "`matec solve` writes)")
-    exact.add_argument("--fresh", action="store_true",
-                       help="ignore stored solves and solve again (e.g. after a time limit was "
-                       "hit); new results are still stored")
-    parser.add_argument("--out", metavar="DIR",
-                        help="output folder (default out/<instance name>/validate)")
+    exact.add_argument(
+        "--per-scenario-front",
+        action="store_true",
+        help="exact front of the whole problem (each scenario's own "
+        "non-dominated set) instead of the scenarios' lexicographic optima",
+    )
+    exact.add_argument(
+        "--time-limit",
+        type=positive_seconds,
+        metavar="S",
+        default=EXACT_TIME_LIMIT,
+        help=f"time limit per MILP solver call (default {EXACT_TIME_LIMIT:g}, as for matec solve)",
+    )
+    exact.add_argument(
+        "--workers",
+        type=nonnegative_int,
+        default=0,
+        metavar="N",
+        help="worker processes for the MILP solves (default 0: in this process)",
+    )
+    exact.add_argument(
+        "--store",
+        metavar="PATH",
+        help="results store (default out/<instance name>/results.sqlite, the one "
+        "`matec solve` writes)",
+    )
+    exact.add_argument(
+        "--fresh",
+        action="store_true",
+        help="ignore stored solves and solve again (e.g. after a time limit was "
+        "hit); new results are still stored",
+    )
+    parser.add_argument(
+        "--out", metavar="DIR", help="output folder (default out/<instance name>/validate)"
+    )
     parser.add_argument("--no-picture", action="store_true", help="skip fronts.png")
     parser.set_defaults(func=run)
 
@@ -75,11 +124,16 @@ def run(args: argparse.Namespace) -> int:
         against = Reference.EXACT if exact_front_affordable(instance) else Reference.BOUNDS
     if against == Reference.BOUNDS:
         return run_against_bounds(args, instance)
-    check_enumerable(instance, command="validate", instead=f"run `matec validate "
-                     f"{args.instance} --against bounds` (certified gaps), or "
-                     + instead_of_exact(args.instance))
-    settings = SolverSettings() if args.time_limit is None else SolverSettings(
-        time_limit=args.time_limit)
+    check_enumerable(
+        instance,
+        command="validate",
+        instead=f"run `matec validate "
+        f"{args.instance} --against bounds` (certified gaps), or "
+        + instead_of_exact(args.instance),
+    )
+    settings = (
+        SolverSettings() if args.time_limit is None else SolverSettings(time_limit=args.time_limit)
+    )
     home = default_folder(instance.name)
     out = make_folder(args.out or home / "validate", "--out")
     store_path = check_file(args.store, "--store") if args.store else home / "results.sqlite"
@@ -87,15 +141,27 @@ def run(args: argparse.Namespace) -> int:
         make_folder(home, "--store")
     with open_store(store_path, fresh=args.fresh) as store:
         result = validate_heuristics(
-            instance, algorithms=args.algorithm, variants=args.variant, budget=args.budget,
-            seed=args.seed, rule=args.rule, mode="front" if args.per_scenario_front else "lex",
-            settings=settings, store=store, workers=args.workers, quiet=False, fresh=args.fresh)
+            instance,
+            algorithms=args.algorithm,
+            variants=args.variant,
+            budget=args.budget,
+            seed=args.seed,
+            rule=args.rule,
+            mode="front" if args.per_scenario_front else "lex",
+            settings=settings,
+            store=store,
+            workers=args.workers,
+            quiet=False,
+            fresh=args.fresh,
+        )
     print(result.summary())
     files = result.write(out, picture=not args.no_picture)
     print(f"wrote {', '.join(p.name for p in files)} to {out}/ (store: {store_path})")
     if not result.exact.proven:  # the comparison stands, its reference is not proven
-        print(f"exit code {int(ExitCode.UNPROVEN)}: the exact front is not proven (raise "
-              "--time-limit and run with --fresh)")
+        print(
+            f"exit code {int(ExitCode.UNPROVEN)}: the exact front is not proven (raise "
+            "--time-limit and run with --fresh)"
+        )
         return ExitCode.UNPROVEN
     return ExitCode.OK
 
@@ -107,8 +173,15 @@ def run_against_bounds(args: argparse.Namespace, instance) -> int:  # noqa: ANN0
 
     out = make_folder(args.out or default_folder(instance.name, "validate"), "--out")
     result = validate_against_bounds(
-        instance, algorithms=args.algorithm, variants=args.variant, budget=args.budget,
-        seed=args.seed, rule=args.rule, bound_time_limit=args.bound_time_limit, quiet=False)
+        instance,
+        algorithms=args.algorithm,
+        variants=args.variant,
+        budget=args.budget,
+        seed=args.seed,
+        rule=args.rule,
+        bound_time_limit=args.bound_time_limit,
+        quiet=False,
+    )
     print(result.summary())
     files = result.write(out, picture=not args.no_picture)
     print(f"wrote {', '.join(p.name for p in files)} to {out}/")

@@ -39,8 +39,9 @@ class Space:
         grid = self._grid = instance.grid
         self.width, self.height = grid.width, grid.height
         self.n_cells = self.width * self.height
-        self.cells: tuple[Cell, ...] = tuple((i % self.width, i // self.width)
-                                             for i in range(self.n_cells))
+        self.cells: tuple[Cell, ...] = tuple(
+            (i % self.width, i // self.width) for i in range(self.n_cells)
+        )
         self.travel: TravelGraph = _SpaceTravelGraph(instance, self)
         self.free = grid.free_flat
         self.neighbours = grid.neighbour_table
@@ -51,11 +52,18 @@ class Space:
         self._dist: dict[int, list[int]] = {}
         self.steps: list[tuple[tuple[int, int], ...]] = [
             tuple((v, int(v != c)) for v in (c, *self.neighbours[c]) if v == c or self.free[v])
-            for c in range(self.n_cells)]
+            for c in range(self.n_cells)
+        ]
         self._entered: dict[tuple[int, ...], list[tuple[tuple[int, int], ...]]] = {}
         self.ascending = [tuple(sorted(n)) for n in self.neighbours]
-        self.lane = [tuple(v for v in self.neighbours[c] if self.aisle[c] >= 0
-                           and self.aisle[v] == self.aisle[c]) for c in range(self.n_cells)]
+        self.lane = [
+            tuple(
+                v
+                for v in self.neighbours[c]
+                if self.aisle[c] >= 0 and self.aisle[v] == self.aisle[c]
+            )
+            for c in range(self.n_cells)
+        ]
 
     def index(self, cell: Cell) -> int:
         """Integer index of ``(x, y)``."""
@@ -89,16 +97,19 @@ class Space:
             if free[cell]:
                 continue
             for n in nbrs[cell]:
-                succ[n] = tuple((v, int(v != n)) for v in (n, *nbrs[n])
-                                if v == n or free[v] or v in entrances)
+                succ[n] = tuple(
+                    (v, int(v != n)) for v in (n, *nbrs[n]) if v == n or free[v] or v in entrances
+                )
         return succ
 
     def manhattan_to(self, dest: int) -> list[int]:
         """Manhattan distances to ``dest``, -1 where the exact map says unreachable."""
         dx, dy = self.cell(dest)
         exact = self.distances_to(dest)
-        return [-1 if exact[i] < 0 else abs(i % self.width - dx) + abs(i // self.width - dy)
-                for i in range(self.n_cells)]
+        return [
+            -1 if exact[i] < 0 else abs(i % self.width - dx) + abs(i // self.width - dy)
+            for i in range(self.n_cells)
+        ]
 
 
 class _SpaceTravelGraph(TravelGraph):
@@ -203,8 +214,9 @@ def _latest_arrival(table: ReservationTable, req: LegRequest) -> int:
 
 def _earliest_window(table: ReservationTable, req: LegRequest, t_min: int) -> int:
     """First arrival second ``>= t_min`` at which ``dest`` is free for the whole dwell."""
-    busy = sorted(t for t, agv in table.times_at.get(req.dest, {}).items()
-                  if agv != req.agv and t >= t_min)
+    busy = sorted(
+        t for t, agv in table.times_at.get(req.dest, {}).items() if agv != req.agv and t >= t_min
+    )
     arrival = t_min
     for t in busy:
         if t > arrival + req.dwell:
@@ -222,8 +234,9 @@ def _earliest_park(table: ReservationTable, req: LegRequest) -> int | None:
     return max(others, default=-1) + 1
 
 
-def find_path(space: Space, table: ReservationTable, req: LegRequest,
-              limits: SearchLimits | None = None) -> LegPath | None:
+def find_path(
+    space: Space, table: ReservationTable, req: LegRequest, limits: SearchLimits | None = None
+) -> LegPath | None:
     """Earliest-arrival conflict-free route of one leg, or None within the limits."""
     limits = limits or SearchLimits()
     nc = space.n_cells
@@ -245,8 +258,11 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
     aisle = space.aisle
     timed, blocks = table.timed, table.blocks
     max_t = min(max(t0 + h[origin], not_before) + limits.max_delay, latest)
-    if (limits.heuristic == "exact" and not_before == t0 + h[origin]
-            and h[origin] <= limits.max_expansions):
+    if (
+        limits.heuristic == "exact"
+        and not_before == t0 + h[origin]
+        and h[origin] <= limits.max_expansions
+    ):
         cells = _descend(space, table, req, h, limits.aisle_rule)
         if cells is not None:
             return LegPath(req, cells, SearchStats(expansions=len(cells) - 1))
@@ -309,10 +325,28 @@ def find_path(space: Space, table: ReservationTable, req: LegRequest,
                 if mover is not None and mover != me and timed.get(base + c) == mover:
                     other = mover
             if other is not None:
-                if (aisle_rule and step and aisle[c] >= 0 and aisle[v] == aisle[c]
-                        and _oncoming(timed, nc, other, c, v, t)):
-                    _back_out(space, table, req, parent, moves, macro, heap, stats, key, other,
-                              h, not_before, code)
+                if (
+                    aisle_rule
+                    and step
+                    and aisle[c] >= 0
+                    and aisle[v] == aisle[c]
+                    and _oncoming(timed, nc, other, c, v, t)
+                ):
+                    _back_out(
+                        space,
+                        table,
+                        req,
+                        parent,
+                        moves,
+                        macro,
+                        heap,
+                        stats,
+                        key,
+                        other,
+                        h,
+                        not_before,
+                        code,
+                    )
                 continue
             parent[nkey] = key
             moves[nkey] = n_moves
@@ -345,8 +379,9 @@ def _blocker(table: ReservationTable, nc: int, me: int, c: int, v: int, t: int) 
     return other
 
 
-def _descend(space: Space, table: ReservationTable, req: LegRequest, h: list[int],
-             aisle_rule: bool) -> list[int] | None:
+def _descend(
+    space: Space, table: ReservationTable, req: LegRequest, h: list[int], aisle_rule: bool
+) -> list[int] | None:
     """The route :func:`find_path` finds when it never has to wait or detour, or None.
 
     With the exact heuristic and no wait forced at the destination, the A* pops the deepest
@@ -418,10 +453,21 @@ def _oncoming(timed: dict[int, int], nc: int, other: int, c: int, v: int, t: int
     return timed.get((t + 1) * nc + v) == other and timed.get((t + 2) * nc + c) == other
 
 
-def _back_out(space: Space, table: ReservationTable, req: LegRequest, parent: dict[int, int],
-              moves: dict[int, int], macro: dict[int, list[int]], heap: list,
-              stats: SearchStats, key: int,
-              oncoming: int, h: list[int], not_before: int, code: _HeapCode) -> None:
+def _back_out(
+    space: Space,
+    table: ReservationTable,
+    req: LegRequest,
+    parent: dict[int, int],
+    moves: dict[int, int],
+    macro: dict[int, list[int]],
+    heap: list,
+    stats: SearchStats,
+    key: int,
+    oncoming: int,
+    h: list[int],
+    not_before: int,
+    code: _HeapCode,
+) -> None:
     """Algorithm 3: retreat along ``camefrom`` while ``oncoming`` pushes; add the back-out node."""
     nc, aisle, me = space.n_cells, space.aisle, req.agv
     t = key // nc
@@ -459,8 +505,9 @@ def _back_out(space: Space, table: ReservationTable, req: LegRequest, parent: di
     heapq.heappush(heap, code.pack(max(when + hv, not_before), moves[node] + hv, when, node % nc))
 
 
-def _reconstruct(parent: dict[int, int], macro: dict[int, list[int]], key: int,
-                nc: int) -> list[int]:
+def _reconstruct(
+    parent: dict[int, int], macro: dict[int, list[int]], key: int, nc: int
+) -> list[int]:
     cells: list[int] = []
     while key >= 0:
         cells.append(key % nc)

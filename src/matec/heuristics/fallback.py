@@ -25,8 +25,13 @@ from matec.validator import validate_schedule
 PRIORITIZED_SLACKS = (8, 14, 24)
 
 
-def plan_with_fallbacks(instance: Instance, scenario: Scenario, *, rule: str = "energy",
-                        options: PlannerOptions | None = None) -> PlanResult:
+def plan_with_fallbacks(
+    instance: Instance,
+    scenario: Scenario,
+    *,
+    rule: str = "energy",
+    options: PlannerOptions | None = None,
+) -> PlanResult:
     """A valid schedule for the scenario by the first method that finds one (module docstring)."""
     options = options or PlannerOptions()
     first = plan(instance, scenario, rule=rule, options=options)
@@ -47,37 +52,53 @@ def plan_with_fallbacks(instance: Instance, scenario: Scenario, *, rule: str = "
     for slack in PRIORITIZED_SLACKS:
         schedule = prioritized_schedule(instance, scenario, slack)
         if schedule is not None:
-            return _fallback(instance, scenario, schedule, "prioritized planning over several "
-                             f"priority orders (network slack {slack} s)", failures[0])
+            return _fallback(
+                instance,
+                scenario,
+                schedule,
+                f"prioritized planning over several priority orders (network slack {slack} s)",
+                failures[0],
+            )
     from matec.search.joint import SearchStatus, probe_scenario
 
     probe = probe_scenario(instance, scenario)
     if probe is not None and probe.status == SearchStatus.FEASIBLE and probe.schedule:
-        return _fallback(instance, scenario, probe.schedule, "the joint-state search",
-                         failures[0])
+        return _fallback(instance, scenario, probe.schedule, "the joint-state search", failures[0])
     if probe is not None and probe.status == SearchStatus.INFEASIBLE:
         proof = probe.certificate.removeprefix("infeasible at every horizon: ")
-        return replace(first, message=f"no schedule exists at any horizon: {proof}",
-                       proven_infeasible=True)
+        return replace(
+            first, message=f"no schedule exists at any horizon: {proof}", proven_infeasible=True
+        )
     why = probe.certificate if probe is not None else "scenario too large for the search"
-    return replace(first, message=f"{first.message}; other rules, the earliest workstation and "
-                   f"prioritized planning found no route either; joint-state search: {why} "
-                   "(this is not a proof that no schedule exists)")
+    return replace(
+        first,
+        message=f"{first.message}; other rules, the earliest workstation and "
+        f"prioritized planning found no route either; joint-state search: {why} "
+        "(this is not a proof that no schedule exists)",
+    )
 
 
-def _fallback(instance: Instance, scenario: Scenario, schedule: Schedule, how: str,
-              failure: str) -> PlanResult:
+def _fallback(
+    instance: Instance, scenario: Scenario, schedule: Schedule, how: str, failure: str
+) -> PlanResult:
     """A PlanResult for a schedule found by a fallback method (validated, waste recomputed)."""
     report = validate_schedule(schedule, instance)
     if not report.ok:
         raise AssertionError(f"fallback schedule from {how} is invalid: {report.summary()}")
-    schedule = schedule.with_values(report.objectives, planner="matec.heuristics.fallback",
-                                    method=how)
+    schedule = schedule.with_values(
+        report.objectives, planner="matec.heuristics.fallback", method=how
+    )
     bound = scenario_bound(instance, scenario)
     wasted_time, wasted_energy = {}, {}
     for route, agv_bound in zip(schedule.agvs, bound.agvs, strict=True):
         wasted_time[route.id] = route.finish - agv_bound.time
         wasted_energy[route.id] = route_energy(route, instance) - agv_bound.energy
-    return PlanResult(schedule, report.objectives, True,
-                      f"planned by {how} (the planner: {failure})", wasted_time, wasted_energy,
-                      {})
+    return PlanResult(
+        schedule,
+        report.objectives,
+        True,
+        f"planned by {how} (the planner: {failure})",
+        wasted_time,
+        wasted_energy,
+        {},
+    )

@@ -90,8 +90,13 @@ def space_of(instance: Instance) -> Space:
     return Space(instance)
 
 
-def plan(instance: Instance, scenario: Scenario, *, rule: str = "energy",
-         options: PlannerOptions | None = None) -> PlanResult:
+def plan(
+    instance: Instance,
+    scenario: Scenario,
+    *,
+    rule: str = "energy",
+    options: PlannerOptions | None = None,
+) -> PlanResult:
     """Collision-free timed routes for a scenario (planning order decided by the priority rule)."""
     scenario.check(instance)
     run = _Run(instance, scenario, rule, options or PlannerOptions(), space_of(instance))
@@ -101,8 +106,14 @@ def plan(instance: Instance, scenario: Scenario, *, rule: str = "energy",
 class _Run:
     """One planning run: reservation table, committed legs, event queue."""
 
-    def __init__(self, instance: Instance, scenario: Scenario, rule: str, options: PlannerOptions,
-                 space: Space) -> None:
+    def __init__(
+        self,
+        instance: Instance,
+        scenario: Scenario,
+        rule: str,
+        options: PlannerOptions,
+        space: Space,
+    ) -> None:
         self.instance, self.scenario, self.options, self.space = instance, scenario, options, space
         self.rule = get_rule(rule)
         self.params = instance.parameters
@@ -116,8 +127,15 @@ class _Run:
         self.queue: list[tuple[int, int, int, int, int]] = []  # order, tie, agv, version, start
         self.deferred = 0
         self.unparked = [0] * len(self.ids)
-        self.stats = {"legs": 0, "searches": 0, "expansions": 0, "conflicts": 0, "reorders": 0,
-                      "backouts": 0, "deadlocks": 0}
+        self.stats = {
+            "legs": 0,
+            "searches": 0,
+            "expansions": 0,
+            "conflicts": 0,
+            "reorders": 0,
+            "backouts": 0,
+            "deadlocks": 0,
+        }
         for a, depot in enumerate(self.depot):
             self.table.reserve(depot, 0, a)
             self.table.block(depot, 0, a)
@@ -129,9 +147,11 @@ class _Run:
         p = self.params
         specs: list[_LegSpec] = []
         for task in tasks:
-            specs += [_LegSpec("to_pod", task, False, p.lift_time, False),
-                      _LegSpec("to_station", task, True, p.station_time, False),
-                      _LegSpec("back_to_pod", task, True, p.release_time, False)]
+            specs += [
+                _LegSpec("to_pod", task, False, p.lift_time, False),
+                _LegSpec("to_station", task, True, p.station_time, False),
+                _LegSpec("back_to_pod", task, True, p.release_time, False),
+            ]
         if tasks and p.return_to_depot:
             specs.append(_LegSpec("to_depot", None, False, 0, True))
         elif tasks:
@@ -180,8 +200,9 @@ class _Run:
             self.stats["deadlocks"] += 1
             wait = path.stats.deadlock_wait
             if self.table.window_free(req.origin, req.start + 1, req.start + wait, req.agv):
-                later = LegRequest(req.agv, req.origin, req.dest, req.start + wait, req.dwell,
-                                   req.park)
+                later = LegRequest(
+                    req.agv, req.origin, req.dest, req.start + wait, req.dwell, req.park
+                )
                 retry = find_path(self.space, self.table, later, limits)
                 self._count(retry)
                 if retry is not None and retry.arrival < path.arrival:
@@ -244,8 +265,9 @@ class _Run:
         cells = [origin]
         while cells[-1] != dest:
             here = cells[-1]
-            cells.append(next(n for n in nbrs[here] if dist[n] == dist[here] - 1
-                              and (free[n] or n == dest)))
+            cells.append(
+                next(n for n in nbrs[here] if dist[n] == dist[here] - 1 and (free[n] or n == dest))
+            )
         return cells
 
     def _conflict(self, a: int, planned: _Planned, start: int) -> Conflict | None:
@@ -292,10 +314,13 @@ class _Run:
         moves = sum(1 for u, v in zip(path.cells, path.cells[1:], strict=False) if u != v)
         return seconds, rate * (moves - shortest)
 
-    def _try_order(self, order: tuple[int, ...], start: dict[int, int],
-                   withdrawn: dict[int, _Planned],
-                   routed: dict[tuple[int, ...], tuple[_Planned | None, dict[str, int]]]
-                   | None = None) -> tuple[OrderCost, list[_Planned]]:
+    def _try_order(
+        self,
+        order: tuple[int, ...],
+        start: dict[int, int],
+        withdrawn: dict[int, _Planned],
+        routed: dict[tuple[int, ...], tuple[_Planned | None, dict[str, int]]] | None = None,
+    ) -> tuple[OrderCost, list[_Planned]]:
         """Route the involved legs in ``order`` (others' legs already withdrawn), then undo.
 
         ``routed`` remembers the route of the last leg of every order prefix tried in the same
@@ -314,8 +339,10 @@ class _Run:
                 before = {name: self.stats[name] for name in _SEARCH_STATS}
                 planned = self.route(m, len(self.legs[m]), start[m])
                 if routed is not None:
-                    routed[prefix] = (planned, {name: self.stats[name] - before[name]
-                                                for name in _SEARCH_STATS})
+                    routed[prefix] = (
+                        planned,
+                        {name: self.stats[name] - before[name] for name in _SEARCH_STATS},
+                    )
             if planned is None:
                 break
             self._commit(planned)
@@ -351,8 +378,11 @@ class _Run:
                 self._commit(withdrawn[b])
             self._commit(planned)
             return True
-        if chosen[-1] != a or any(withdrawn[b].path.cells != p.path.cells for b, p in
-                                  zip(chosen, plans, strict=False) if b != a):
+        if chosen[-1] != a or any(
+            withdrawn[b].path.cells != p.path.cells
+            for b, p in zip(chosen, plans, strict=False)
+            if b != a
+        ):
             self.stats["reorders"] += 1
         for p in plans:
             self._commit(p)
@@ -368,8 +398,11 @@ class _Run:
             k = len(self.legs[a])
             planned = self.route(a, k, start)
             if planned is None:
-                if (self._defer(a, order, start, holders_only=True)
-                        or self._unpark(a, k, order, start) or self._defer(a, order, start)):
+                if (
+                    self._defer(a, order, start, holders_only=True)
+                    or self._unpark(a, k, order, start)
+                    or self._defer(a, order, start)
+                ):
                     continue
                 return self._failure(a, k, start)
             self.deferred = 0
@@ -401,8 +434,9 @@ class _Run:
         for shift in sorted({wait, wait - 1, wait - 2, wait // 2} - {0}, reverse=True):
             if shift <= 0:
                 continue
-            later = _Planned(LegPath(path.request, path.cells + [path.request.dest] * shift,
-                                     path.stats), None)
+            later = _Planned(
+                LegPath(path.request, path.cells + [path.request.dest] * shift, path.stats), None
+            )
             self._commit(later)
             moved = self.route(a, len(self.legs[a]), later.path.end)
             if moved is not None and moved.path.arrival <= station_leg.path.arrival:
@@ -424,8 +458,12 @@ class _Run:
         origin = self._origin(a, k)
         dests = {dest for dest, _ in self._destinations(a, k)}
         free, nbrs = self.space.free, self.space.neighbours
-        walls = {cell: agv for cell, entries in self.table.blocks.items() for _, agv in entries
-                 if agv != a and free[cell]}
+        walls = {
+            cell: agv
+            for cell, entries in self.table.blocks.items()
+            for _, agv in entries
+            if agv != a and free[cell]
+        }
         if not walls:
             return False
         seen, frontier, touched = {origin}, [origin], set()
@@ -460,8 +498,9 @@ class _Run:
         heapq.heappush(self.queue, (order, a, a, self.version[a], start))
         for b in movable:
             leg = self.legs[b][-1].path
-            heapq.heappush(self.queue, (max(order, leg.end), len(self.ids) + b, b,
-                                        self.version[b], leg.end))
+            heapq.heappush(
+                self.queue, (max(order, leg.end), len(self.ids) + b, b, self.version[b], leg.end)
+            )
         return True
 
     def _finished(self, b: int) -> bool:
@@ -476,8 +515,12 @@ class _Run:
         if not live or self.deferred > 4 * len(self.ids) + len(live):
             return False
         k = len(self.legs[a])
-        holders = {agv for dest, _ in self._destinations(a, k)
-                   for _, agv in self.table.blocks.get(dest, ()) if agv != a}
+        holders = {
+            agv
+            for dest, _ in self._destinations(a, k)
+            for _, agv in self.table.blocks.get(dest, ())
+            if agv != a
+        }
         pending = [live[b] for b in holders if b in live]
         if not pending and holders_only:
             return False
@@ -490,32 +533,42 @@ class _Run:
         heapq.heappush(self.queue, (max(order, nxt[0]), nxt[1] + 1, a, self.version[a], start))
         return True
 
-    def _plan_first(self, entry: tuple[int, int, int, int, int], a: int, order: int,
-                    start: int) -> None:
+    def _plan_first(
+        self, entry: tuple[int, int, int, int, int], a: int, order: int, start: int
+    ) -> None:
         """Plan the pending leg ``entry`` (of the AGV in ``a``'s way) right now, then ``a``'s
         leg again: ``a`` keeps its place in the queue instead of waiting for that leg's turn."""
         self.deferred += 1
         self.stats["deferrals"] = self.stats.get("deferrals", 0) + 1
         _, _, b, version, b_start = entry
         heapq.heappush(self.queue, (order, -1, b, version, b_start))
-        heapq.heappush(self.queue, (order, len(self.ids) + self.deferred, a, self.version[a],
-                                    start))
+        heapq.heappush(
+            self.queue, (order, len(self.ids) + self.deferred, a, self.version[a], start)
+        )
 
     def _failure(self, a: int, k: int, start: int) -> PlanResult:
         spec = self.specs[a][k]
         origin = self.space.cell(self._origin(a, k))
         what = f"{spec.kind} leg of task {spec.task}" if spec.task else "return to depot"
-        message = (f"no conflict-free route for AGV {self.ids[a]}: {what} from {list(origin)} at "
-                   f"t={start} within the search limits (max_delay="
-                   f"{self.options.limits.max_delay} s, max_expansions="
-                   f"{self.options.limits.max_expansions}); no schedule written")
+        message = (
+            f"no conflict-free route for AGV {self.ids[a]}: {what} from {list(origin)} at "
+            f"t={start} within the search limits (max_delay="
+            f"{self.options.limits.max_delay} s, max_expansions="
+            f"{self.options.limits.max_expansions}); no schedule written"
+        )
         return PlanResult(None, None, False, message, stats=dict(self.stats))
 
     def _success(self) -> PlanResult:
         routes = [self._agv_route(a) for a in range(len(self.ids))]
-        schedule = Schedule(self.instance.name, routes,
-                            meta={"planner": "matec.heuristics", "rule": self.rule.name,
-                                  "scenario": self.scenario.key})
+        schedule = Schedule(
+            self.instance.name,
+            routes,
+            meta={
+                "planner": "matec.heuristics",
+                "rule": self.rule.name,
+                "scenario": self.scenario.key,
+            },
+        )
         energies = [route_energy(route, self.instance) for route in routes]
         schedule.objectives = Objectives.from_agvs([r.finish for r in routes], energies)
         bound = scenario_bound(self.instance, self.scenario, self.space.travel)
@@ -524,9 +577,15 @@ class _Run:
         for route, energy, agv_bound in zip(routes, energies, bound.agvs, strict=True):
             wasted_time[route.id] = route.finish - agv_bound.time
             wasted_energy[route.id] = energy - agv_bound.energy
-        return PlanResult(schedule, schedule.objectives, True,
-                          f"planned {sum(map(len, self.legs))} legs with rule {self.rule.name}",
-                          wasted_time, wasted_energy, dict(self.stats))
+        return PlanResult(
+            schedule,
+            schedule.objectives,
+            True,
+            f"planned {sum(map(len, self.legs))} legs with rule {self.rule.name}",
+            wasted_time,
+            wasted_energy,
+            dict(self.stats),
+        )
 
     def _agv_route(self, a: int) -> AGVRoute:
         cell = self.space.cells
@@ -536,8 +595,14 @@ class _Run:
             path = planned.path
             positions += [cell[c] for c in path.cells[1:]]
             if spec.kind in EVENT_OF_LEG:
-                events.append(Event(path.arrival, EVENT_OF_LEG[spec.kind], spec.task_id,
-                                    planned.station if spec.kind == "to_station" else None))
+                events.append(
+                    Event(
+                        path.arrival,
+                        EVENT_OF_LEG[spec.kind],
+                        spec.task_id,
+                        planned.station if spec.kind == "to_station" else None,
+                    )
+                )
             positions += [cell[path.request.dest]] * path.request.dwell
         return AGVRoute(self.ids[a], self.tasks[a], positions, events)
 
@@ -550,8 +615,11 @@ def route_energy(route: AGVRoute, instance: Instance) -> float:
     """
     p = instance.parameters
     lifts = {e.task: e.t + p.lift_time for e in route.events if e.kind == "lift"}
-    intervals = [(lifts[e.task], e.t + p.release_time) for e in route.events
-                 if e.kind == "release" and e.task in lifts]
+    intervals = [
+        (lifts[e.task], e.t + p.release_time)
+        for e in route.events
+        if e.kind == "release" and e.task in lifts
+    ]
     if p.energy_model == "per_second":
         loaded = sum(max(0, min(b, route.finish) - max(a, 0)) for a, b in intervals)
         return float(p.energy_loaded * loaded + p.energy_unloaded * (route.finish - loaded))

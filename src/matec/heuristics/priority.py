@@ -90,8 +90,9 @@ class FixedRule:
         return tuple(sorted(conflict.agvs, key=conflict.rank.__getitem__))
 
 
-RULES: dict[str, PriorityRule] = {rule.name: rule for rule in (EnergyRule(), ArrivalRule(),
-                                                                FixedRule())}
+RULES: dict[str, PriorityRule] = {
+    rule.name: rule for rule in (EnergyRule(), ArrivalRule(), FixedRule())
+}
 
 
 def get_rule(name: str) -> PriorityRule:
@@ -99,5 +100,6 @@ def get_rule(name: str) -> PriorityRule:
     try:
         return RULES[name]
     except KeyError:
-        raise MatecInputError("rule", f"unknown priority rule {name!r}; choose from "
-                              f"{', '.join(RULES)}") from None
+        raise MatecInputError(
+            "rule", f"unknown priority rule {name!r}; choose from {', '.join(RULES)}"
+        ) from None

@@ -56,8 +56,9 @@ class ReservationTable:
         """True when ``cell`` is free for ``me`` at every second of ``t_from .. t_to``."""
         if t_from > t_to:
             return True
-        blocked_from = min((start for start, agv in self.blocks.get(cell, ()) if agv != me),
-                           default=None)
+        blocked_from = min(
+            (start for start, agv in self.blocks.get(cell, ()) if agv != me), default=None
+        )
         if blocked_from is not None and blocked_from <= t_to:
             return False  # another AGV's block covers the window's end
         timed, nc = self.timed, self.n_cells

@@ -69,8 +69,10 @@ def free_deadlines(instance: Instance, upper: float) -> dict[str, int]:
 def all_replays(instance: Instance) -> np.ndarray:
     """G1..G4 of the capacity replays of every scenario: every schedule is at least one row."""
     costs = StationCosts.from_instance(instance)
-    rows = [hz.replay_objectives(hz.HorizonBounds.of(instance, scenario, costs=costs))
-            for scenario in enumerate_scenarios(instance, method="direct")]
+    rows = [
+        hz.replay_objectives(hz.HorizonBounds.of(instance, scenario, costs=costs))
+        for scenario in enumerate_scenarios(instance, method="direct")
+    ]
     return np.concatenate(rows) if rows else np.zeros((0, 4))
 
 
@@ -80,8 +82,9 @@ def _scenario_of(schedule: Schedule, instance: Instance) -> str:
     return Scenario.from_lists(instance, [tasks.get(a.id, ()) for a in instance.agvs]).key
 
 
-def _free_handle(instance: Instance, deadlines: dict[str, int], start: Schedule | None,
-                 settings: SolverSettings) -> tuple[Any, float]:
+def _free_handle(
+    instance: Instance, deadlines: dict[str, int], start: Schedule | None, settings: SolverSettings
+) -> tuple[Any, float]:
     """The free paper model with its valid inequalities at these deadlines, G1..G4 terms on top,
     ``start`` as the MIP start; returns the handle and the build seconds."""
     import pyomo.environ as pyo
@@ -90,21 +93,24 @@ def _free_handle(instance: Instance, deadlines: dict[str, int], start: Schedule 
     from matec.milp.handles import PyomoHandle
 
     started = time.perf_counter()
-    built = paper.build(instance, None, max(deadlines.values()), deadlines=deadlines,
-                        strengthen=True)
+    built = paper.build(
+        instance, None, max(deadlines.values()), deadlines=deadlines, strengthen=True
+    )
     handle = PyomoHandle(built, settings)
     if start is not None:
         model = built.model
         load_schedule(built, start)
         model.G2_max.set_value(start.values().G2)
         model.G4_max.set_value(start.values().G4)
-        handle.session.set_start([(v, v.value) for v in model.component_data_objects(pyo.Var)
-                                  if v.value is not None])
+        handle.session.set_start(
+            [(v, v.value) for v in model.component_data_objects(pyo.Var) if v.value is not None]
+        )
     return handle, time.perf_counter() - started
 
 
-def solve_free_assignment(instance: Instance, start: Schedule, *,
-                          settings: SolverSettings | None = None) -> FreeResult:
+def solve_free_assignment(
+    instance: Instance, start: Schedule, *, settings: SolverSettings | None = None
+) -> FreeResult:
     """Minimise G1 over every assignment, sequence and route (the paper model, free mode).
 
     ``start``: any valid schedule (e.g. of the planner, or a fixed scenario's optimum); its G1 is
@@ -122,25 +128,50 @@ def solve_free_assignment(instance: Instance, start: Schedule, *,
     handle, build_seconds = _free_handle(instance, deadlines, start, settings)
     handle.set_objective({"G1": 1.0})
     outcome = handle.solve()
-    stats = {**handle.size(), "build_seconds": build_seconds, "solve_seconds": outcome.seconds,
-             "total_seconds": time.perf_counter() - started}
+    stats = {
+        **handle.size(),
+        "build_seconds": build_seconds,
+        "solve_seconds": outcome.seconds,
+        "total_seconds": time.perf_counter() - started,
+    }
     if outcome.status not in ("optimal", "feasible"):
-        return FreeResult("time_limit" if outcome.status == "limit" else "error", None, None,
-                          None, deadlines, f"no schedule: {outcome.message}", stats)
+        return FreeResult(
+            "time_limit" if outcome.status == "limit" else "error",
+            None,
+            None,
+            None,
+            deadlines,
+            f"no schedule: {outcome.message}",
+            stats,
+        )
     checked = check_schedule(handle.extract(), instance, handle.values())
     if checked.objectives is None:
-        return FreeResult("error", None, None, None, deadlines,
-                          f"extracted schedule invalid or off the MILP value: {checked.error}",
-                          stats)
+        return FreeResult(
+            "error",
+            None,
+            None,
+            None,
+            deadlines,
+            f"extracted schedule invalid or off the MILP value: {checked.error}",
+            stats,
+        )
     schedule = checked.schedule
     proven = outcome.status == "optimal"
     certificate = (
         f"optimal G1 = {checked.objectives.G1:g} over every assignment: every schedule with "
         f"G1 <= {upper:g} (the start) finishes each AGV by its deadline {deadlines}"
-        if proven else f"best found G1 = {checked.objectives.G1:g}, not proven "
-        f"(gap bound {outcome.bound})")
-    return FreeResult("optimal" if proven else "time_limit", checked.objectives, schedule,
-                      _scenario_of(schedule, instance), deadlines, certificate, stats)
+        if proven
+        else f"best found G1 = {checked.objectives.G1:g}, not proven (gap bound {outcome.bound})"
+    )
+    return FreeResult(
+        "optimal" if proven else "time_limit",
+        checked.objectives,
+        schedule,
+        _scenario_of(schedule, instance),
+        deadlines,
+        certificate,
+        stats,
+    )
 
 
 # ----- the exact non-dominated set over every assignment ---------------------------------------
@@ -181,8 +212,9 @@ class FreeZoneSolver:
         return outcome
 
 
-def _zone_weights(instance: Instance, deadlines: dict[str, int],
-                  names: tuple[str, ...]) -> dict[str, float]:
+def _zone_weights(
+    instance: Instance, deadlines: dict[str, int], names: tuple[str, ...]
+) -> dict[str, float]:
     """Weights making ``f1 + sum_i w_i f_i`` lexicographic: the rest together stays below one
     step of ``f1`` over the whole model (0 <= f_i <= its largest value at these deadlines)."""
     eps = granularity(instance)
@@ -197,10 +229,14 @@ def _zone_weights(instance: Instance, deadlines: dict[str, int],
     return weights
 
 
-def solve_free_front(instance: Instance, deadlines: dict[str, int], *,
-                     objectives: tuple[str, ...] = ("G1", "G2", "G3", "G4"),
-                     start: Schedule | None = None,
-                     settings: SolverSettings | None = None) -> FreeFront:
+def solve_free_front(
+    instance: Instance,
+    deadlines: dict[str, int],
+    *,
+    objectives: tuple[str, ...] = ("G1", "G2", "G3", "G4"),
+    start: Schedule | None = None,
+    settings: SolverSettings | None = None,
+) -> FreeFront:
     """The exact non-dominated set of all schedules (every assignment) that finish each AGV by
     ``deadlines``, by the search zones of the epsilon-constraint method on the free paper model.
 
@@ -215,17 +251,24 @@ def solve_free_front(instance: Instance, deadlines: dict[str, int], *,
     started = time.perf_counter()
     handle, build_seconds = _free_handle(instance, deadlines, start, settings)
     search = FreeZoneSolver(instance)
-    found, why = front_in_model(search, handle, names, _zone_weights(instance, deadlines, names),
-                                all_replays(instance))
+    found, why = front_in_model(
+        search, handle, names, _zone_weights(instance, deadlines, names), all_replays(instance)
+    )
     points = []
     for values, schedule in found:
         checked = check_schedule(schedule, instance, values)
         if checked.objectives is None:
             why = f"extracted schedule invalid or off the MILP values: {checked.error}"
             break
-        points.append(FreePoint(checked.objectives, checked.schedule,
-                                _scenario_of(checked.schedule, instance)))
-    stats = {**handle.size(), "build_seconds": build_seconds,
-             "solve_seconds": search.solve_seconds,
-             "total_seconds": time.perf_counter() - started}
+        points.append(
+            FreePoint(
+                checked.objectives, checked.schedule, _scenario_of(checked.schedule, instance)
+            )
+        )
+    stats = {
+        **handle.size(),
+        "build_seconds": build_seconds,
+        "solve_seconds": search.solve_seconds,
+        "total_seconds": time.perf_counter() - started,
+    }
     return FreeFront(points, why == "complete", dict(deadlines), why, search.log, stats)

@@ -62,8 +62,13 @@ class HorizonBounds:
     replay_energies: np.ndarray | None = None
 
     @classmethod
-    def of(cls, instance: Instance, scenario: Scenario, relaxation: str = "auto",
-           costs: StationCosts | None = None) -> HorizonBounds:
+    def of(
+        cls,
+        instance: Instance,
+        scenario: Scenario,
+        relaxation: str = "auto",
+        costs: StationCosts | None = None,
+    ) -> HorizonBounds:
         """Bounds of the scenario's AGVs (idle ones have time and energy 0).
 
         ``relaxation``: ``"capacity"``, ``"mdtsp"`` or ``"auto"`` (capacity when its
@@ -82,8 +87,10 @@ class HorizonBounds:
     def rows(self) -> tuple[np.ndarray, np.ndarray]:
         """The replays' times and energies, or the MDTSP row alone."""
         if self.replay_times is None or self.replay_energies is None:
-            return (np.array([list(self.times.values())], dtype=np.int64),
-                    np.array([list(self.energies.values())], dtype=np.float64))
+            return (
+                np.array([list(self.times.values())], dtype=np.int64),
+                np.array([list(self.energies.values())], dtype=np.float64),
+            )
         return self.replay_times, self.replay_energies
 
     @property
@@ -96,8 +103,9 @@ class HorizonBounds:
         return [a for a, t in self.times.items() if t > 0]
 
 
-def _replays(instance: Instance, scenario: Scenario, relaxation: str,
-             costs: StationCosts | None) -> tuple[np.ndarray, np.ndarray] | None:
+def _replays(
+    instance: Instance, scenario: Scenario, relaxation: str, costs: StationCosts | None
+) -> tuple[np.ndarray, np.ndarray] | None:
     """The capacity relaxation's replays of the scenario, or None (MDTSP arguments only)."""
     from matec.relaxation import capacity
     from matec.relaxation.vectorised import encode

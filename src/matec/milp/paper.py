@@ -103,38 +103,65 @@ class _Builder:
     def variables(self) -> None:
         """y, r, S, b, xs, xb, xw and the service / parking indicators."""
         pyo, d, m = self.pyo, self.data, self.m
-        m.y = pyo.Var(pyo.Set(initialize=self.y_keys, dimen=5, ordered=True), domain=pyo.Binary,
-                      doc="y[a,l,l',s,t]: AGV a goes l -> l' with load status s during second t")
+        m.y = pyo.Var(
+            pyo.Set(initialize=self.y_keys, dimen=5, ordered=True),
+            domain=pyo.Binary,
+            doc="y[a,l,l',s,t]: AGV a goes l -> l' with load status s during second t",
+        )
         r_keys = [(a, k) for a in d.agvs for k in d.tasks]
-        m.r = pyo.Var(pyo.Set(initialize=r_keys, dimen=2), domain=pyo.Binary,
-                      doc="r[a,k]: task k is assigned to AGV a")
+        m.r = pyo.Var(
+            pyo.Set(initialize=r_keys, dimen=2),
+            domain=pyo.Binary,
+            doc="r[a,k]: task k is assigned to AGV a",
+        )
         s_keys = [(a, k1, k2) for a in d.agvs for k1, k2 in d.sequence_pairs(a)]
-        m.S = pyo.Var(pyo.Set(initialize=s_keys, dimen=3), domain=pyo.Binary,
-                      doc="S[a,k1,k2]: AGV a serves k1 immediately before k2 (I = depot)")
+        m.S = pyo.Var(
+            pyo.Set(initialize=s_keys, dimen=3),
+            domain=pyo.Binary,
+            doc="S[a,k1,k2]: AGV a serves k1 immediately before k2 (I = depot)",
+        )
         if d.fixed:
             for a, k in r_keys:
                 m.r[a, k].fix(self.r(a, k))
             for key in s_keys:
                 m.S[key].fix(1)
         lift = [(a, k, t) for a, n in d.nets.items() for k, ts in n.lift_times.items() for t in ts]
-        rel = [(a, k, t) for a, n in d.nets.items()
-               for k, ts in n.release_times.items() for t in ts]
-        stat = [(a, k, w, t) for a, n in d.nets.items()
-                for (k, w), ts in n.station_times.items() for t in ts]
+        rel = [
+            (a, k, t) for a, n in d.nets.items() for k, ts in n.release_times.items() for t in ts
+        ]
+        stat = [
+            (a, k, w, t)
+            for a, n in d.nets.items()
+            for (k, w), ts in n.station_times.items()
+            for t in ts
+        ]
         park = [(a, cell_name(c), t) for a, n in d.nets.items() for c, t in n.park]
-        m.lift = pyo.Var(pyo.Set(initialize=lift, dimen=3), domain=pyo.Binary,
-                         doc="lift[a,k,t]: the lift dwell of k by a starts at second t")
-        m.release = pyo.Var(pyo.Set(initialize=rel, dimen=3), domain=pyo.Binary,
-                            doc="release[a,k,t]: the release dwell of k by a starts at second t")
-        m.b = pyo.Var(pyo.Set(initialize=stat, dimen=4), domain=pyo.Binary,
-                      doc="b[a,k,w,t]: the station dwell of k by a at w starts at second t")
-        m.park = pyo.Var(pyo.Set(initialize=park, dimen=3), domain=pyo.Binary,
-                         doc="park[a,l,t]: a has finished and sits at l at time t")
+        m.lift = pyo.Var(
+            pyo.Set(initialize=lift, dimen=3),
+            domain=pyo.Binary,
+            doc="lift[a,k,t]: the lift dwell of k by a starts at second t",
+        )
+        m.release = pyo.Var(
+            pyo.Set(initialize=rel, dimen=3),
+            domain=pyo.Binary,
+            doc="release[a,k,t]: the release dwell of k by a starts at second t",
+        )
+        m.b = pyo.Var(
+            pyo.Set(initialize=stat, dimen=4),
+            domain=pyo.Binary,
+            doc="b[a,k,w,t]: the station dwell of k by a at w starts at second t",
+        )
+        m.park = pyo.Var(
+            pyo.Set(initialize=park, dimen=3),
+            domain=pyo.Binary,
+            doc="park[a,l,t]: a has finished and sits at l at time t",
+        )
         # (eq162)-(eq165): sign restrictions of xs, xb (and xw)
         m.xs = pyo.Var(d.tasks, domain=pyo.NonNegativeReals, doc="xs[k]: start of the lift of k")
         m.xb = pyo.Var(d.tasks, domain=pyo.NonNegativeReals, doc="xb[k]: start of the release of k")
-        m.xw = pyo.Var(d.tasks, domain=pyo.NonNegativeReals,
-                       doc="xw[k]: start of the station dwell")
+        m.xw = pyo.Var(
+            d.tasks, domain=pyo.NonNegativeReals, doc="xw[k]: start of the station dwell"
+        )
         m.never = pyo.Var(bounds=(0, 0), doc="stands in for a constant row that cannot hold")
 
     # -- helpers ----------------------------------------------------------------------------------
@@ -179,8 +206,9 @@ class _Builder:
             exprs[index if len(index) > 1 else index[0]] = expr
         dim = len(rows[0][0]) if rows else 1
         index_set = pyo.Set(initialize=list(exprs), dimen=dim, ordered=True)
-        comp = pyo.Constraint(index_set, rule=lambda _m, *i: exprs[i if len(i) > 1 else i[0]],
-                              doc=doc)
+        comp = pyo.Constraint(
+            index_set, rule=lambda _m, *i: exprs[i if len(i) > 1 else i[0]], doc=doc
+        )
         setattr(self.m, name, comp)
 
     # -- (25)-(29): assignment and sequence --------------------------------------------------------
@@ -192,49 +220,105 @@ class _Builder:
         m = self.m
         nodes = {a: (DEPOT, *d.nets[a].tasks) for a in d.agvs}
         pairs = {a: set(d.sequence_pairs(a)) for a in d.agvs}
-        self._constraint("eq25_assign", [((k,), sum(m.r[a, k] for a in d.agvs) == 1)
-                                         for k in d.tasks], "(25) each task has one AGV")
-        self._constraint("eq28_predecessor", [((k2,), sum(
-            m.S[a, k1, k2] for a in d.agvs for k1 in nodes[a] if (k1, k2) in pairs[a]) == 1)
-            for k2 in d.tasks], "(28) each task has exactly one predecessor (task or depot)")
-        self._constraint("eq29_successor", [((k1,), sum(
-            m.S[a, k1, k2] for a in d.agvs for k2 in nodes[a] if (k1, k2) in pairs[a]) == 1)
-            for k1 in d.tasks], "(29) each task has exactly one successor (task or depot)")
-        self._constraint("eq26_sequence_from_own_task", [
-            ((a, k1, k2), m.S[a, k1, k2] <= m.r[a, k1])
-            for a in d.agvs for k1, k2 in sorted(pairs[a]) if k1 != DEPOT],
-            "(26) corrected: S[a,k1,k2] <= r[a,k1] per AGV")
-        self._constraint("eq27_sequence_to_own_task", [
-            ((a, k1, k2), m.S[a, k1, k2] <= m.r[a, k2])
-            for a in d.agvs for k1, k2 in sorted(pairs[a]) if k2 != DEPOT],
-            "(27) corrected: S[a,k1,k2] <= r[a,k2] per AGV")
-        self._constraint("eq28b_depot_left_once", [
-            ((a,), sum(m.S[a, DEPOT, k] for k in nodes[a] if (DEPOT, k) in pairs[a]) == 1)
-            for a in d.agvs], "new: each AGV leaves its depot node once (S[a,I,I]: idle)")
-        self._constraint("eq29b_depot_entered_once", [
-            ((a,), sum(m.S[a, k, DEPOT] for k in nodes[a] if (k, DEPOT) in pairs[a]) == 1)
-            for a in d.agvs], "new: each AGV's sequence ends at its depot node once")
+        self._constraint(
+            "eq25_assign",
+            [((k,), sum(m.r[a, k] for a in d.agvs) == 1) for k in d.tasks],
+            "(25) each task has one AGV",
+        )
+        self._constraint(
+            "eq28_predecessor",
+            [
+                (
+                    (k2,),
+                    sum(m.S[a, k1, k2] for a in d.agvs for k1 in nodes[a] if (k1, k2) in pairs[a])
+                    == 1,
+                )
+                for k2 in d.tasks
+            ],
+            "(28) each task has exactly one predecessor (task or depot)",
+        )
+        self._constraint(
+            "eq29_successor",
+            [
+                (
+                    (k1,),
+                    sum(m.S[a, k1, k2] for a in d.agvs for k2 in nodes[a] if (k1, k2) in pairs[a])
+                    == 1,
+                )
+                for k1 in d.tasks
+            ],
+            "(29) each task has exactly one successor (task or depot)",
+        )
+        self._constraint(
+            "eq26_sequence_from_own_task",
+            [
+                ((a, k1, k2), m.S[a, k1, k2] <= m.r[a, k1])
+                for a in d.agvs
+                for k1, k2 in sorted(pairs[a])
+                if k1 != DEPOT
+            ],
+            "(26) corrected: S[a,k1,k2] <= r[a,k1] per AGV",
+        )
+        self._constraint(
+            "eq27_sequence_to_own_task",
+            [
+                ((a, k1, k2), m.S[a, k1, k2] <= m.r[a, k2])
+                for a in d.agvs
+                for k1, k2 in sorted(pairs[a])
+                if k2 != DEPOT
+            ],
+            "(27) corrected: S[a,k1,k2] <= r[a,k2] per AGV",
+        )
+        self._constraint(
+            "eq28b_depot_left_once",
+            [
+                ((a,), sum(m.S[a, DEPOT, k] for k in nodes[a] if (DEPOT, k) in pairs[a]) == 1)
+                for a in d.agvs
+            ],
+            "new: each AGV leaves its depot node once (S[a,I,I]: idle)",
+        )
+        self._constraint(
+            "eq29b_depot_entered_once",
+            [
+                ((a,), sum(m.S[a, k, DEPOT] for k in nodes[a] if (k, DEPOT) in pairs[a]) == 1)
+                for a in d.agvs
+            ],
+            "new: each AGV's sequence ends at its depot node once",
+        )
 
     # -- (2), (6), (9): start, one arc per second, flow --------------------------------------------
     def routing(self) -> None:
         """(2) start at the depot, (6) one arc or parked per second, (9) flow with load status."""
         d, m = self.data, self.m
         T = d.horizon
-        self._constraint("eq2_start", [((a,), self._sum(self.out_arcs[(a, n.depot, UNLOADED, 0)],
-                                                        m.y)
-                                        + self._park(a, n.depot, 0) == 1)
-                                       for a, n in d.nets.items()],
-                         "(2) every AGV leaves its depot unloaded at t = 0 (or parks there)")
+        self._constraint(
+            "eq2_start",
+            [
+                (
+                    (a,),
+                    self._sum(self.out_arcs[(a, n.depot, UNLOADED, 0)], m.y)
+                    + self._park(a, n.depot, 0)
+                    == 1,
+                )
+                for a, n in d.nets.items()
+            ],
+            "(2) every AGV leaves its depot unloaded at t = 0 (or parks there)",
+        )
         by_time: dict[tuple[str, int], list] = defaultdict(list)
         for key in self.y_keys:
             by_time[(key[0], key[4])].append(key)
         parks: dict[tuple[str, int], list] = defaultdict(list)
         for key in m.park:
             parks[(key[0], key[2])].append(key)
-        self._constraint("eq6_one_arc", [
-            ((a, t), self._sum(by_time[(a, t)], m.y) + self._sum(parks[(a, t)], m.park) == 1)
-            for a in d.agvs for t in range(T)],
-            "(6) at every second an AGV is on exactly one arc, or has finished")
+        self._constraint(
+            "eq6_one_arc",
+            [
+                ((a, t), self._sum(by_time[(a, t)], m.y) + self._sum(parks[(a, t)], m.park) == 1)
+                for a in d.agvs
+                for t in range(T)
+            ],
+            "(6) at every second an AGV is on exactly one arc, or has finished",
+        )
         rows = []
         for a, net in d.nets.items():
             for c in sorted(net.cells):
@@ -247,8 +331,10 @@ class _Builder:
                             lhs += self._park(a, c, t - 1)
                             rhs += self._park(a, c, t)
                         if task is not None:
-                            lift_end, rel_end = (self._lift(a, task, t - d.tau_l),
-                                                 self._release(a, task, t - d.tau_p))
+                            lift_end, rel_end = (
+                                self._lift(a, task, t - d.tau_l),
+                                self._release(a, task, t - d.tau_p),
+                            )
                             if s == UNLOADED:
                                 lhs += rel_end
                                 rhs += lift_end
@@ -258,16 +344,30 @@ class _Builder:
                         if _is_zero(lhs) and _is_zero(rhs):
                             continue
                         rows.append(((a, cell_name(c), s, t), lhs == rhs))
-        self._constraint("eq9_flow", rows, "(7)-(9) corrected: flow balance per node and load "
-                         "status; the status changes only at the end of a lift or release dwell")
-        self._constraint("park_absorbing", [
-            ((a, c, t), m.park[a, c, t - 1] <= m.park[a, c, t])
-            for (a, c, t) in m.park if (a, c, t - 1) in m.park],
-            "new: a finished AGV stays finished where it is")
+        self._constraint(
+            "eq9_flow",
+            rows,
+            "(7)-(9) corrected: flow balance per node and load "
+            "status; the status changes only at the end of a lift or release dwell",
+        )
+        self._constraint(
+            "park_absorbing",
+            [
+                ((a, c, t), m.park[a, c, t - 1] <= m.park[a, c, t])
+                for (a, c, t) in m.park
+                if (a, c, t - 1) in m.park
+            ],
+            "new: a finished AGV stays finished where it is",
+        )
         self._finish_rules()
-        self._constraint("finish_by_deadline", [
-            ((a,), sum(self._park(a, c, n.deadline) for c in {cc for cc, _ in n.park}) == 1)
-            for a, n in d.nets.items()], "new: every AGV has finished by its deadline")
+        self._constraint(
+            "finish_by_deadline",
+            [
+                ((a,), sum(self._park(a, c, n.deadline) for c in {cc for cc, _ in n.park}) == 1)
+                for a, n in d.nets.items()
+            ],
+            "new: every AGV has finished by its deadline",
+        )
 
     def _finish_rules(self) -> None:
         """Where and when an AGV may finish (PROBLEM.md: depot, or the end of its last release)."""
@@ -280,24 +380,39 @@ class _Builder:
                 continue
             if net.may_idle:
                 home = cell_name(net.depot)
-                last += [((a, DEPOT, t), m.park[a, home, t] <= self.S(a, DEPOT, DEPOT))
-                         for c, t in net.park if c == net.depot]
+                last += [
+                    ((a, DEPOT, t), m.park[a, home, t] <= self.S(a, DEPOT, DEPOT))
+                    for c, t in net.park
+                    if c == net.depot
+                ]
             for k in net.tasks:
                 c = cell_name(d.pod[k])
                 for t in range(d.horizon + 1):
                     if (a, c, t) not in m.park:
                         continue
                     last.append(((a, k, t), m.park[a, c, t] <= self.S(a, k, DEPOT)))
-                    release_end.append(((a, k, t), m.park[a, c, t] - self._park(a, d.pod[k], t - 1)
-                                        <= self._release(a, k, t - d.tau_p)))
+                    release_end.append(
+                        (
+                            (a, k, t),
+                            m.park[a, c, t] - self._park(a, d.pod[k], t - 1)
+                            <= self._release(a, k, t - d.tau_p),
+                        )
+                    )
         self._constraint("idle_stays_home", idle, "new: an idle AGV finishes at t = 0 at its depot")
-        self._constraint("park_at_last_pod", last,
-                         "new (no return to depot): an AGV finishes at the pod of its last task")
-        self._constraint("park_at_release_end", release_end,
-                         "new (no return to depot): ... exactly when its last release ends")
+        self._constraint(
+            "park_at_last_pod",
+            last,
+            "new (no return to depot): an AGV finishes at the pod of its last task",
+        )
+        self._constraint(
+            "park_at_release_end",
+            release_end,
+            "new (no return to depot): ... exactly when its last release ends",
+        )
 
-    def _coverage(self, a: str, c: str, s: int, starts: list[Any], length: int
-                  ) -> list[tuple[tuple, Any]]:
+    def _coverage(
+        self, a: str, c: str, s: int, starts: list[Any], length: int
+    ) -> list[tuple[tuple, Any]]:
         """Rows ``y[a,c,c,s,t'] >= sum of the dwell starts t with t <= t' < t + length``.
 
         At most one dwell of an AGV covers a second, so the sum is 0 or 1 in integer solutions;
@@ -319,53 +434,141 @@ class _Builder:
         for a, net in d.nets.items():
             for k in net.tasks:
                 c = cell_name(d.pod[k])
-                rows_l += self._coverage(a, c, UNLOADED, [m.lift[a, k, t] for t in
-                                                           net.lift_times[k]], d.tau_l)
-                rows_r += self._coverage(a, c, LOADED, [m.release[a, k, t] for t in
-                                                         net.release_times[k]], d.tau_p)
+                rows_l += self._coverage(
+                    a, c, UNLOADED, [m.lift[a, k, t] for t in net.lift_times[k]], d.tau_l
+                )
+                rows_r += self._coverage(
+                    a, c, LOADED, [m.release[a, k, t] for t in net.release_times[k]], d.tau_p
+                )
             for w, wc in d.station.items():
                 starts = [m.b[a, k, w, t] for k in net.tasks for t in net.station_times[(k, w)]]
                 rows_w += self._coverage(a, cell_name(wc), LOADED, starts, d.tau_w)
-        self._constraint("eq12_lift_dwell", rows_l, "(12) corrected: the lift dwell of k keeps "
-                         "the AGV waiting unloaded at the pod for tau_l seconds")
-        self._constraint("eq12_release_dwell", rows_r, "(12) corrected: the release dwell of k "
-                         "keeps the AGV waiting loaded at the pod for tau_p seconds")
-        self._constraint("eq11_station_dwell", rows_w, "(11) corrected: a station dwell keeps the "
-                         "AGV waiting loaded at w for tau_w seconds")
+        self._constraint(
+            "eq12_lift_dwell",
+            rows_l,
+            "(12) corrected: the lift dwell of k keeps "
+            "the AGV waiting unloaded at the pod for tau_l seconds",
+        )
+        self._constraint(
+            "eq12_release_dwell",
+            rows_r,
+            "(12) corrected: the release dwell of k "
+            "keeps the AGV waiting loaded at the pod for tau_p seconds",
+        )
+        self._constraint(
+            "eq11_station_dwell",
+            rows_w,
+            "(11) corrected: a station dwell keeps the AGV waiting loaded at w for tau_w seconds",
+        )
         own = [(a, k) for a in d.agvs for k in d.nets[a].tasks]
-        self._constraint("eq3_lift_once", [
-            ((a, k), self._sum(((a, k, t) for t in d.nets[a].lift_times[k]), m.lift)
-             == self.r(a, k))
-            for a, k in own], "(3) corrected: the pod of k is lifted once, by its AGV")
-        self._constraint("eq4_return_once", [
-            ((a, k), self._sum(((a, k, t) for t in d.nets[a].release_times[k]), m.release)
-             == self.r(a, k)) for a, k in own],
-            "(4) corrected: the pod of k is returned once, by its AGV")
-        self._constraint("eq13_station_once", [
-            ((a, k), self._sum(((a, k, w, t) for w in d.station for t in
-                                d.nets[a].station_times[(k, w)]), m.b) == self.r(a, k))
-            for a, k in own], "(13) corrected: task k gets one station dwell, by its AGV")
-        self._constraint("eq14_lift_time", [((k,), m.xs[k] == sum(
-            t * m.lift[a, k, t] for a in d.agvs if k in d.nets[a].tasks
-            for t in d.nets[a].lift_times[k])) for k in d.tasks],
-            "(14) corrected: xs[k] is the second the lift dwell of k starts")
-        self._constraint("eq15_return_time", [((k,), m.xb[k] == sum(
-            t * m.release[a, k, t] for a in d.agvs if k in d.nets[a].tasks
-            for t in d.nets[a].release_times[k])) for k in d.tasks],
-            "(15) corrected: xb[k] is the second the release dwell of k starts")
-        self._constraint("eq13_station_time", [((k,), m.xw[k] == sum(
-            t * m.b[a, k, w, t] for a in d.agvs if k in d.nets[a].tasks for w in d.station
-            for t in d.nets[a].station_times[(k, w)])) for k in d.tasks],
-            "new: xw[k] is the second the station dwell of k starts")
-        self._constraint("eq19_station_after_lift", [
-            ((k,), m.xw[k] >= m.xs[k] + d.tau_l + d.station_distance(k)) for k in d.tasks],
-            "(19) corrected: the station dwell follows the lift and the walk to a station")
-        self._constraint("eq20_station_before_return", [
-            ((k,), m.xw[k] + d.tau_w + d.station_distance(k) <= m.xb[k]) for k in d.tasks],
-            "(20) corrected: the release follows the station dwell and the walk back")
-        self._constraint("eq16_return_after_lift", [
-            ((k,), m.xb[k] >= m.xs[k] + d.tau_l + d.tau_w + 2 * d.station_distance(k))
-            for k in d.tasks], "(16) strengthened: the pod is returned after it was lifted")
+        self._constraint(
+            "eq3_lift_once",
+            [
+                (
+                    (a, k),
+                    self._sum(((a, k, t) for t in d.nets[a].lift_times[k]), m.lift) == self.r(a, k),
+                )
+                for a, k in own
+            ],
+            "(3) corrected: the pod of k is lifted once, by its AGV",
+        )
+        self._constraint(
+            "eq4_return_once",
+            [
+                (
+                    (a, k),
+                    self._sum(((a, k, t) for t in d.nets[a].release_times[k]), m.release)
+                    == self.r(a, k),
+                )
+                for a, k in own
+            ],
+            "(4) corrected: the pod of k is returned once, by its AGV",
+        )
+        self._constraint(
+            "eq13_station_once",
+            [
+                (
+                    (a, k),
+                    self._sum(
+                        ((a, k, w, t) for w in d.station for t in d.nets[a].station_times[(k, w)]),
+                        m.b,
+                    )
+                    == self.r(a, k),
+                )
+                for a, k in own
+            ],
+            "(13) corrected: task k gets one station dwell, by its AGV",
+        )
+        self._constraint(
+            "eq14_lift_time",
+            [
+                (
+                    (k,),
+                    m.xs[k]
+                    == sum(
+                        t * m.lift[a, k, t]
+                        for a in d.agvs
+                        if k in d.nets[a].tasks
+                        for t in d.nets[a].lift_times[k]
+                    ),
+                )
+                for k in d.tasks
+            ],
+            "(14) corrected: xs[k] is the second the lift dwell of k starts",
+        )
+        self._constraint(
+            "eq15_return_time",
+            [
+                (
+                    (k,),
+                    m.xb[k]
+                    == sum(
+                        t * m.release[a, k, t]
+                        for a in d.agvs
+                        if k in d.nets[a].tasks
+                        for t in d.nets[a].release_times[k]
+                    ),
+                )
+                for k in d.tasks
+            ],
+            "(15) corrected: xb[k] is the second the release dwell of k starts",
+        )
+        self._constraint(
+            "eq13_station_time",
+            [
+                (
+                    (k,),
+                    m.xw[k]
+                    == sum(
+                        t * m.b[a, k, w, t]
+                        for a in d.agvs
+                        if k in d.nets[a].tasks
+                        for w in d.station
+                        for t in d.nets[a].station_times[(k, w)]
+                    ),
+                )
+                for k in d.tasks
+            ],
+            "new: xw[k] is the second the station dwell of k starts",
+        )
+        self._constraint(
+            "eq19_station_after_lift",
+            [((k,), m.xw[k] >= m.xs[k] + d.tau_l + d.station_distance(k)) for k in d.tasks],
+            "(19) corrected: the station dwell follows the lift and the walk to a station",
+        )
+        self._constraint(
+            "eq20_station_before_return",
+            [((k,), m.xw[k] + d.tau_w + d.station_distance(k) <= m.xb[k]) for k in d.tasks],
+            "(20) corrected: the release follows the station dwell and the walk back",
+        )
+        self._constraint(
+            "eq16_return_after_lift",
+            [
+                ((k,), m.xb[k] >= m.xs[k] + d.tau_l + d.tau_w + 2 * d.station_distance(k))
+                for k in d.tasks
+            ],
+            "(16) strengthened: the pod is returned after it was lifted",
+        )
         rows = []
         for a in d.agvs:
             for k1, k2 in d.sequence_pairs(a):
@@ -373,10 +576,14 @@ class _Builder:
                     continue
                 gap = d.tau_p + d.pod_distance(k1, k2)
                 big_m = 0 if d.fixed else d.horizon + gap
-                rows.append(((a, k1, k2), m.xb[k1] + gap
-                             <= m.xs[k2] + big_m * (1 - self.S(a, k1, k2))))
-        self._constraint("eq36_sequence", rows,
-                         "(36) corrected: the next task starts after the release dwell of k1")
+                rows.append(
+                    ((a, k1, k2), m.xb[k1] + gap <= m.xs[k2] + big_m * (1 - self.S(a, k1, k2)))
+                )
+        self._constraint(
+            "eq36_sequence",
+            rows,
+            "(36) corrected: the next task starts after the release dwell of k1",
+        )
 
     # -- valid inequalities (option ``strengthen``) ----------------------------------------------
     def valid_inequalities(self) -> None:
@@ -395,12 +602,17 @@ class _Builder:
         rows: list[tuple[tuple[Any, ...], Any]] = []
         for a, net in d.nets.items():
             for t in range(d.horizon):
-                carried = sum(self._cum(m.lift, a, k, t - d.tau_l, net.lift_times[k])
-                              - self._cum(m.release, a, k, t - d.tau_p, net.release_times[k])
-                              for k in net.tasks)
+                carried = sum(
+                    self._cum(m.lift, a, k, t - d.tau_l, net.lift_times[k])
+                    - self._cum(m.release, a, k, t - d.tau_p, net.release_times[k])
+                    for k in net.tasks
+                )
                 rows.append(((a, t), self._sum(loaded_at[(a, t)], m.y) == carried))
-        self._constraint("load_status_by_events", rows,
-                         "valid: loaded in second t iff a lift has ended and its release not")
+        self._constraint(
+            "load_status_by_events",
+            rows,
+            "valid: loaded in second t iff a lift has ended and its release not",
+        )
         rows = []
         for a in d.agvs:
             for name, before, after, gap in self._event_chain(a):
@@ -410,8 +622,11 @@ class _Builder:
                         continue
                     earlier = self._sum((kk for kk, tt in before if tt <= t - gap), _Flat(m))
                     rows.append(((a, name, t), later <= earlier))
-        self._constraint("event_precedence", rows,
-                         "valid: time-indexed precedence between consecutive events of an AGV")
+        self._constraint(
+            "event_precedence",
+            rows,
+            "valid: time-indexed precedence between consecutive events of an AGV",
+        )
 
     def _event_chain(self, a: str) -> list[tuple[str, list, list, int]]:
         """Consecutive service starts ``(name, before, after, minimal gap)`` of AGV ``a``.
@@ -453,25 +668,44 @@ class _Builder:
                     for t in range(d.horizon):
                         enter_k2 = self.entries.get((a, d.pod[k2], t))
                         if enter_k2:
-                            after.append(((a, k1, k2, t), self._sum(enter_k2, m.y) <= self._cum(
-                                m.release, a, k1, t + 1 - d.tau_p, rel) + s_term))
+                            after.append(
+                                (
+                                    (a, k1, k2, t),
+                                    self._sum(enter_k2, m.y)
+                                    <= self._cum(m.release, a, k1, t + 1 - d.tau_p, rel) + s_term,
+                                )
+                            )
                         enter_k1 = self.entries.get((a, d.pod[k1], t))
                         if enter_k1:
-                            before.append(((a, k1, k2, t), self._sum(enter_k1, m.y) + self._cum(
-                                m.lift, a, k2, t, lif) <= 1 + s_term))
+                            before.append(
+                                (
+                                    (a, k1, k2, t),
+                                    self._sum(enter_k1, m.y) + self._cum(m.lift, a, k2, t, lif)
+                                    <= 1 + s_term,
+                                )
+                            )
             if not d.fixed:
                 for k in net.tasks:
                     for t in range(d.horizon):
                         enter = self.entries.get((a, d.pod[k], t))
                         if enter:
                             own.append(((a, k, t), self._sum(enter, m.y) <= m.r[a, k]))
-        self._constraint("eq8a_pod_after_predecessor", after,
-                         "(8) corrected: pod k2 is entered only after its predecessor's release")
-        self._constraint("eq8b_pod_before_successor", before,
-                         "(8) corrected: pod k1 is not entered once the next lift has started")
+        self._constraint(
+            "eq8a_pod_after_predecessor",
+            after,
+            "(8) corrected: pod k2 is entered only after its predecessor's release",
+        )
+        self._constraint(
+            "eq8b_pod_before_successor",
+            before,
+            "(8) corrected: pod k1 is not entered once the next lift has started",
+        )
         if not d.fixed:
-            self._constraint("eq8c_pod_of_own_task", own,
-                             "(8) corrected: an AGV enters only the pods of its own tasks")
+            self._constraint(
+                "eq8c_pod_of_own_task",
+                own,
+                "(8) corrected: an AGV enters only the pods of its own tasks",
+            )
         if len(d.station) > 1:
             self._station_rule()
 
@@ -487,11 +721,15 @@ class _Builder:
                         enter = self.entries.get((a, wc, t))
                         if not enter:
                             continue
-                        carried = (self._cum(m.lift, a, k, t - d.tau_l, net.lift_times[k])
-                                   - self._cum(m.release, a, k, t - d.tau_p, net.release_times[k]))
+                        carried = self._cum(
+                            m.lift, a, k, t - d.tau_l, net.lift_times[k]
+                        ) - self._cum(m.release, a, k, t - d.tau_p, net.release_times[k])
                         rows.append(((a, w, k, t), self._sum(enter, m.y) <= 1 - carried + chosen))
-        self._constraint("eq7_station_of_carried_task", rows,
-                         "(7) corrected: entering w while carrying k needs w to be k's station")
+        self._constraint(
+            "eq7_station_of_carried_task",
+            rows,
+            "(7) corrected: entering w while carrying k needs w to be k's station",
+        )
 
     # -- (17), (18): collisions ------------------------------------------------------------------
     def conflicts(self) -> None:
@@ -506,16 +744,18 @@ class _Builder:
             users = self.occupancy.get((c, t), []) + park_at.get((c, t), [])
             if len({a for a, _ in users}) < 2:
                 continue
-            expr = (self._sum((k for _, k in self.occupancy.get((c, t), [])), m.y)
-                    + self._sum((k for _, k in park_at.get((c, t), [])), m.park))
+            expr = self._sum((k for _, k in self.occupancy.get((c, t), [])), m.y) + self._sum(
+                (k for _, k in park_at.get((c, t), [])), m.park
+            )
             rows.append(((cell_name(c), t), expr <= 1))
         self._constraint("eq17_vertex", rows, "(17) corrected: at most one AGV per cell and second")
         rows = []
         for (u, v, t), users in sorted(self.swaps.items()):
             if len({a for a, _ in users}) < 2:
                 continue
-            rows.append(((cell_name(u), cell_name(v), t),
-                         self._sum((k for _, k in users), m.y) <= 1))
+            rows.append(
+                ((cell_name(u), cell_name(v), t), self._sum((k for _, k in users), m.y) <= 1)
+            )
         self._constraint("eq18_swap", rows, "(18) corrected: no two AGVs swap cells in one second")
 
     # -- objectives' parts ------------------------------------------------------------------------
@@ -529,9 +769,14 @@ class _Builder:
         for key in self.y_keys:
             arcs_of[key[0]].append(key)
         finish = {a: self._sum(arcs_of[a], m.y) for a in d.agvs}
-        energy = {a: self.pyo.quicksum(
-            rate[key[3]] * m.y[key] for key in arcs_of[a] if not (per_metre and key[1] == key[2])
-        ) for a in d.agvs}
+        energy = {
+            a: self.pyo.quicksum(
+                rate[key[3]] * m.y[key]
+                for key in arcs_of[a]
+                if not (per_metre and key[1] == key[2])
+            )
+            for a in d.agvs
+        }
         return finish, energy
 
 
@@ -591,8 +836,9 @@ def encode_schedule(builder: _Builder, schedule: Schedule) -> None:
                 m.S[a, k1, k2].set_value(int((k1, k2) in pairs))
     for k in d.tasks:
         for var, kind in ((m.xs, "lift"), (m.xb, "release"), (m.xw, "station")):
-            var[k].set_value(next(e.t for r in schedule.agvs for e in r.events
-                                  if e.task == k and e.kind == kind))
+            var[k].set_value(
+                next(e.t for r in schedule.agvs for e in r.events if e.task == k and e.kind == kind)
+            )
     m.never.set_value(0)
 
 
@@ -604,7 +850,8 @@ def violated_constraints(model: Any, tol: float = 1e-6) -> list[str]:
     for con in model.component_data_objects(pyo.Constraint, active=True):
         body = pyo.value(con.body)
         if (con.has_lb() and body < pyo.value(con.lower) - tol) or (
-                con.has_ub() and body > pyo.value(con.upper) + tol):
+            con.has_ub() and body > pyo.value(con.upper) + tol
+        ):
             bad.append(con.name)
     return bad
 
@@ -625,10 +872,14 @@ def extract_schedule(builder: _Builder) -> Schedule:
             positions.append(moves[(a, positions[-1], t)])
             t += 1
         events = [Event(t, "lift", k) for (aa, k, t) in m.lift if aa == a and _on(m.lift[aa, k, t])]
-        events += [Event(t, "station", k, w) for (aa, k, w, t) in m.b
-                   if aa == a and _on(m.b[aa, k, w, t])]
-        events += [Event(t, "release", k) for (aa, k, t) in m.release
-                   if aa == a and _on(m.release[aa, k, t])]
+        events += [
+            Event(t, "station", k, w) for (aa, k, w, t) in m.b if aa == a and _on(m.b[aa, k, w, t])
+        ]
+        events += [
+            Event(t, "release", k)
+            for (aa, k, t) in m.release
+            if aa == a and _on(m.release[aa, k, t])
+        ]
         order = {"lift": 0, "station": 1, "release": 2}
         events.sort(key=lambda e: (e.t, order[e.kind]))
         tasks = net.tasks if d.fixed else tuple(e.task for e in events if e.kind == "lift")
@@ -637,9 +888,16 @@ def extract_schedule(builder: _Builder) -> Schedule:
 
 
 # ----- the plug-in entry point -------------------------------------------------------------------
-def build(instance: Instance, scenario: Scenario | None, horizon: int, *,
-          deadlines: dict[str, int] | None = None, prune: str = "auto", strengthen: bool = False,
-          **options: Any) -> BuiltModel:
+def build(
+    instance: Instance,
+    scenario: Scenario | None,
+    horizon: int,
+    *,
+    deadlines: dict[str, int] | None = None,
+    prune: str = "auto",
+    strengthen: bool = False,
+    **options: Any,
+) -> BuiltModel:
     """The corrected paper model of one scenario (or assignment free with ``scenario=None``).
 
     Args:
@@ -667,10 +925,20 @@ def build(instance: Instance, scenario: Scenario | None, horizon: int, *,
     if strengthen:
         builder.valid_inequalities()
     finish, energy = builder.expressions()
-    stats = {"arcs": len(builder.y_keys), "mode": "fixed" if data.fixed else "free",
-             "prune": data.prune, "strengthen": strengthen}
-    return BuiltModel(model=builder.m, finish=finish, energy=energy,
-                      extract=lambda: extract_schedule(builder), horizon=horizon,
-                      load=lambda schedule: encode_schedule(builder, schedule),
-                      deadlines={a: n.deadline for a, n in data.nets.items()},
-                      formulation="paper", stats=stats)
+    stats = {
+        "arcs": len(builder.y_keys),
+        "mode": "fixed" if data.fixed else "free",
+        "prune": data.prune,
+        "strengthen": strengthen,
+    }
+    return BuiltModel(
+        model=builder.m,
+        finish=finish,
+        energy=energy,
+        extract=lambda: extract_schedule(builder),
+        horizon=horizon,
+        load=lambda schedule: encode_schedule(builder, schedule),
+        deadlines={a: n.deadline for a, n in data.nets.items()},
+        formulation="paper",
+        stats=stats,
+    )

@@ -62,8 +62,12 @@ def _bfs(cells: frozenset[Cell], source: Cell) -> dict[Cell, int]:
     return dist
 
 
-def _min_dist(dist_from: dict[Cell, dict[Cell, int]], sources: Iterable[Cell], cell: Cell,
-              extra: dict[Cell, float] | None = None) -> float:
+def _min_dist(
+    dist_from: dict[Cell, dict[Cell, int]],
+    sources: Iterable[Cell],
+    cell: Cell,
+    extra: dict[Cell, float] | None = None,
+) -> float:
     """``min over sources q of dist(q, cell) + extra[q]`` (inf when unreachable)."""
     best = float("inf")
     for q in sources:
@@ -76,8 +80,14 @@ def _min_dist(dist_from: dict[Cell, dict[Cell, int]], sources: Iterable[Cell], c
 class PaperData:
     """Sets and parameters of the model for one instance, scenario (or None) and horizon."""
 
-    def __init__(self, instance: Instance, scenario: Scenario | None, horizon: int,
-                 deadlines: dict[str, int] | None, prune: str) -> None:
+    def __init__(
+        self,
+        instance: Instance,
+        scenario: Scenario | None,
+        horizon: int,
+        deadlines: dict[str, int] | None,
+        prune: str,
+    ) -> None:
         if horizon < 0:
             raise MatecInputError("horizon", f"must be >= 0, got {horizon}")
         if scenario is not None:
@@ -89,8 +99,10 @@ class PaperData:
         if prune == "auto":
             prune = "sequence" if scenario is not None else "depot"
         if prune not in PRUNE_LEVELS or (prune == "sequence" and scenario is None):
-            raise MatecInputError("prune", f"must be one of {list(PRUNE_LEVELS)} ('sequence' needs "
-                                  f"a scenario), got {prune!r}")
+            raise MatecInputError(
+                "prune",
+                f"must be one of {list(PRUNE_LEVELS)} ('sequence' needs a scenario), got {prune!r}",
+            )
         self.prune = prune
         p = instance.parameters
         self.tau_l, self.tau_w, self.tau_p = p.lift_time, p.station_time, p.release_time
@@ -186,8 +198,11 @@ class PaperData:
 
         def starts(cell: Cell, s: int, length: int, key: tuple[str, ...]) -> list[int]:
             lo, hi = event_window.get(key, (0, T))
-            return [t for t in range(max(0, lo), min(T, hi) + 1)
-                    if all((cell, s, t2) in waits for t2 in range(t, t + length))]
+            return [
+                t
+                for t in range(max(0, lo), min(T, hi) + 1)
+                if all((cell, s, t2) in waits for t2 in range(t, t + length))
+            ]
 
         for k in net.tasks:
             net.lift_times[k] = starts(self.pod[k], UNLOADED, self.tau_l, ("lift", k))
@@ -205,17 +220,23 @@ class PaperData:
         early0 = {c: dist_from[net.depot].get(c, inf) for c in net.cells}
         lift_end = {q: dist_from[net.depot].get(q, inf) + self.tau_l for q in pods}
         early1 = {c: _min_dist(dist_from, pods, c, lift_end) for c in net.cells}
-        tail = {q: (dist_from[q].get(net.depot, inf) if self.return_to_depot else 0) + self.tau_p
-                for q in pods}
+        tail = {
+            q: (dist_from[q].get(net.depot, inf) if self.return_to_depot else 0) + self.tau_p
+            for q in pods
+        }
         ends = [net.depot] if self.return_to_depot else pods
         if net.may_idle and not self.return_to_depot:
             ends = [net.depot, *pods]
         rest0 = {c: _min_dist(dist_from, ends, c) for c in net.cells}
         # a loaded AGV at its pod may be at the very end of the release dwell
-        rest1 = {c: min(_min_dist(dist_from, pods, c, tail), tail.get(c, inf) - self.tau_p)
-                 for c in net.cells}
-        return {UNLOADED: [(early0.__getitem__, lambda c: D - 1 - rest0[c])],
-                LOADED: [(early1.__getitem__, lambda c: D - 1 - rest1[c])]}
+        rest1 = {
+            c: min(_min_dist(dist_from, pods, c, tail), tail.get(c, inf) - self.tau_p)
+            for c in net.cells
+        }
+        return {
+            UNLOADED: [(early0.__getitem__, lambda c: D - 1 - rest0[c])],
+            LOADED: [(early1.__getitem__, lambda c: D - 1 - rest1[c])],
+        }
 
     def _event_bounds(self, net: AgvNetwork) -> dict[tuple[str, ...], tuple[int, int]]:
         """Earliest and latest start of every service of a fixed sequence (collision-free
@@ -230,8 +251,9 @@ class PaperData:
             early[("lift", k)] = t = t + d(here, pod)
             for w, wc in self.station.items():
                 early[("station", k, w)] = t + self.tau_l + d(pod, wc)
-            t = min(early[("station", k, w)] + self.tau_w + d(wc, pod)
-                    for w, wc in self.station.items())
+            t = min(
+                early[("station", k, w)] + self.tau_w + d(wc, pod) for w, wc in self.station.items()
+            )
             early[("release", k)] = t
             t, here = t + self.tau_p, pod
         t = net.deadline - (d(here, net.depot) if self.return_to_depot and net.tasks else 0)
@@ -243,8 +265,10 @@ class PaperData:
             late[("release", k)] = t = t - self.tau_p
             for w, wc in self.station.items():
                 late[("station", k, w)] = t - d(wc, pod) - self.tau_w
-            t = max(late[("station", k, w)] - d(self.pod[k], wc)
-                    for w, wc in self.station.items()) - self.tau_l
+            t = (
+                max(late[("station", k, w)] - d(self.pod[k], wc) for w, wc in self.station.items())
+                - self.tau_l
+            )
             late[("lift", k)] = t
             nxt = k
         return {key: (early[key], late[key]) for key in early}
@@ -283,9 +307,17 @@ class PaperData:
         inf = float("inf")
         for s, frm, lo, to, hi, cells in legs:
             d_from, d_to = _bfs(cells, frm), _bfs(cells, to)
-            windows[s].append((lambda c, d_from=d_from, lo=lo: lo + d_from.get(c, inf),
-                               lambda c, d_to=d_to, hi=hi: hi - 1 - d_to.get(c, inf)))
+            windows[s].append(
+                (
+                    lambda c, d_from=d_from, lo=lo: lo + d_from.get(c, inf),
+                    lambda c, d_to=d_to, hi=hi: hi - 1 - d_to.get(c, inf),
+                )
+            )
         for s, cell, first, last in dwells:
-            windows[s].append((lambda c, cell=cell, first=first: first if c == cell else inf,
-                               lambda c, cell=cell, last=last: last if c == cell else -inf))
+            windows[s].append(
+                (
+                    lambda c, cell=cell, first=first: first if c == cell else inf,
+                    lambda c, cell=cell, last=last: last if c == cell else -inf,
+                )
+            )
         return windows

@@ -69,8 +69,9 @@ def structural_infeasibility(instance: Instance, scenario: Scenario) -> str | No
     return None
 
 
-def _infeasible(scenario: Scenario, formulation: str, reason: str, seconds: float,
-                proof: str = "structural") -> MilpResult:
+def _infeasible(
+    scenario: Scenario, formulation: str, reason: str, seconds: float, proof: str = "structural"
+) -> MilpResult:
     """The result of a scenario proven to have no valid schedule at any horizon."""
     return MilpResult(
         status=Status.INFEASIBLE,
@@ -180,8 +181,9 @@ def _result(
         "search": search.log,
     }
     checked = (
-        check_schedule(attempt.extract(), search.instance, attempt.values(),
-                       horizon=attempt.horizon)
+        check_schedule(
+            attempt.extract(), search.instance, attempt.values(), horizon=attempt.horizon
+        )
         if level_values
         else None
     )
@@ -250,14 +252,16 @@ def solve_scenario_front(
     if reason:
         return [_infeasible(scenario, formulation, reason, time.perf_counter() - started)]
     if settings.solver == "search":
-        raise MatecInputError("solver", "the exact front of a scenario needs a MILP solver "
-                              "(highs, cpsat or scip), not the joint-state search")
+        raise MatecInputError(
+            "solver",
+            "the exact front of a scenario needs a MILP solver "
+            "(highs, cpsat or scip), not the joint-state search",
+        )
     bounds = hz.HorizonBounds.of(instance, scenario, settings.relaxation)
     search = DeadlineSearch(instance, scenario, formulation, settings, bounds)
     reason = quick_start(search)
     if reason:
-        return [_infeasible(scenario, formulation, reason, time.perf_counter() - started,
-                            "search")]
+        return [_infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")]
     deadlines, origin = initial_deadlines(search, {"G1": 1.0})
     search.log.append(f"deadlines from {origin}")
     known: dict[tuple[float, ...], ZoneRecord] = {}
@@ -266,9 +270,15 @@ def solve_scenario_front(
         give_start(search, handle)
         weights = zone_weights(search, handle, names)
         records: list[ZoneRecord] = []
-        points, why = front_in_model(search, handle, names, weights,
-                                     hz.replay_objectives(search.hb), records,
-                                     known if REUSE_ZONES else None)
+        points, why = front_in_model(
+            search,
+            handle,
+            names,
+            weights,
+            hz.replay_objectives(search.hb),
+            records,
+            known if REUSE_ZONES else None,
+        )
         if not points and why == "complete":
             if (
                 max(
@@ -358,8 +368,11 @@ def _front_results(
                 horizon=handle.horizon,
                 certificate=cert,
                 stats=dict(stats),
-                proof={"deadlines": handle.deadlines, "search": search.log,
-                       "objectives": list(names)},
+                proof={
+                    "deadlines": handle.deadlines,
+                    "search": search.log,
+                    "objectives": list(names),
+                },
                 scenario=search.scenario.key,
                 formulation=search.formulation,
             )

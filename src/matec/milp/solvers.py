@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import tempfile
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -65,7 +66,7 @@ def export_model(model: Any, path: str | Path) -> Path:
 
 
 @contextlib.contextmanager
-def _quiet_fd(quiet: bool):  # type: ignore[no-untyped-def]
+def _quiet_fd(quiet: bool) -> Iterator[None]:
     """Silence C-level stdout (HiGHS' banner) while the block runs."""
     import os
     import sys
@@ -212,7 +213,7 @@ def _starting_highs_class() -> type:
 
         pending_start: list[tuple[Any, float]] | None = None
 
-        def _solve(self):  # type: ignore[no-untyped-def]
+        def _solve(self):
             start = self.pending_start
             if start:
                 import numpy as np
@@ -225,7 +226,7 @@ def _starting_highs_class() -> type:
                     self._solver_model.setSolution(len(pairs), cols, vals)
             return super()._solve()
 
-        def _set_objective(self, obj):  # type: ignore[no-untyped-def]
+        def _set_objective(self, obj):
             # Pyomo passes an empty Hessian with every linear objective, and HiGHS prints a
             # notice about it to the console: keep HiGHS quiet while the objective is set.
             highs = self._solver_model

@@ -52,7 +52,6 @@ class ZoneRecord:
             raise ValueError("a zone's point comes with its schedule")
 
 
-
 def granularity(instance: Instance) -> dict[str, float]:
     """Smallest possible difference of two values of each objective (times: 1 s)."""
     from math import gcd
@@ -180,7 +179,8 @@ def front_in_model(
             box
             for i, box in enumerate(split)
             if not any(
-                j != i and all(a <= b for a, b in zip(box, other, strict=True))
+                j != i
+                and all(a <= b for a, b in zip(box, other, strict=True))
                 and (box != other or j < i)
                 for j, other in enumerate(split)
             )
@@ -283,8 +283,9 @@ def proven_records(
     out = {}
     for r in records:
         holds = r.proven or all(
-            late_rows_harmless(hz.late_rows(hb, a, deadlines[a] - hb.times[a] + 1), r, points,
-                               names)
+            late_rows_harmless(
+                hz.late_rows(hb, a, deadlines[a] - hb.times[a] + 1), r, points, names
+            )
             for a in hb.busy()
         )
         if holds:

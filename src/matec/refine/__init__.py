@@ -19,12 +19,22 @@ import importlib
 from typing import Any
 
 _HOMES = {
-    "METHODS": "algorithm", "FrontPoint": "algorithm", "Refinement": "algorithm",
-    "algorithm1": "algorithm", "bound_and_prune": "algorithm", "bound_table": "algorithm",
-    "refine": "algorithm", "solve_front": "algorithm",
-    "Evaluation": "evaluation", "SolvedPoint": "evaluation", "milp_evaluate": "evaluation",
-    "ExecutorSpec": "execute", "InlineExecutor": "execute", "SolveRunner": "execute",
-    "open_executor": "execute", "ResultStore": "store",
+    "METHODS": "algorithm",
+    "FrontPoint": "algorithm",
+    "Refinement": "algorithm",
+    "algorithm1": "algorithm",
+    "bound_and_prune": "algorithm",
+    "bound_table": "algorithm",
+    "refine": "algorithm",
+    "solve_front": "algorithm",
+    "Evaluation": "evaluation",
+    "SolvedPoint": "evaluation",
+    "milp_evaluate": "evaluation",
+    "ExecutorSpec": "execute",
+    "InlineExecutor": "execute",
+    "SolveRunner": "execute",
+    "open_executor": "execute",
+    "ResultStore": "store",
 }
 
 __all__ = sorted(_HOMES)

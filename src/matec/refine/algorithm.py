@@ -177,13 +177,17 @@ def achieved_matrix(evaluations: Iterable[Evaluation]) -> np.ndarray:
 def final_front(evaluations: dict[str, Evaluation]) -> list[FrontPoint]:
     """P_final: the non-dominated achieved points (all scenarios that reach each vector)."""
     pairs: list[tuple[str, SolvedPoint]] = [
-        (k, p) for k, e in evaluations.items() for p in e.points]
+        (k, p) for k, e in evaluations.items() for p in e.points
+    ]
     if not pairs:
         return []
     matrix = np.array([p.objectives.as_tuple() for _, p in pairs], dtype=float)
     mask = nondominated_mask(matrix, keep_duplicates=True)
-    front = [FrontPoint(k, p.objectives, p.status, p.schedule)
-             for (k, p), keep in zip(pairs, mask, strict=True) if keep]
+    front = [
+        FrontPoint(k, p.objectives, p.status, p.schedule)
+        for (k, p), keep in zip(pairs, mask, strict=True)
+        if keep
+    ]
     return sorted(front, key=lambda f: (f.objectives.as_tuple(), f.key))
 
 
@@ -248,12 +252,23 @@ def algorithm1(bounds: pd.DataFrame, runner: SolveRunner) -> Refinement:
     c_add = list(keys[~in_init & ~covered])
     runner.announce_total(len(p_init) + len(c_add))
     runner.drive(_picker(c_add), store)
-    return Refinement("algorithm1", runner.mode, bounds, p_init, c_add, [], evaluations,
-                      final_front(evaluations), runner.stats, time.perf_counter() - start)
+    return Refinement(
+        "algorithm1",
+        runner.mode,
+        bounds,
+        p_init,
+        c_add,
+        [],
+        evaluations,
+        final_front(evaluations),
+        runner.stats,
+        time.perf_counter() - start,
+    )
 
 
-def bound_and_prune(bounds: pd.DataFrame, runner: SolveRunner, order: str = "sum", *,
-                    stored_first: bool = True) -> Refinement:
+def bound_and_prune(
+    bounds: pd.DataFrame, runner: SolveRunner, order: str = "sum", *, stored_first: bool = True
+) -> Refinement:
     """Solve in bound order, dropping every candidate weakly dominated by a true point so far.
 
     P_init comes first (see :func:`candidate_order`) and no other scenario starts before every
@@ -311,13 +326,29 @@ def bound_and_prune(bounds: pd.DataFrame, runner: SolveRunner, order: str = "sum
         taken[row_of[key]] = True
     runner.drive(_picker(resume_first), store)
     runner.drive(pick, store)
-    return Refinement("prune", runner.mode, bounds, [keys[i] for i in np.flatnonzero(in_init)],
-                      [], pruned, evaluations, final_front(evaluations), runner.stats,
-                      time.perf_counter() - start, order)
+    return Refinement(
+        "prune",
+        runner.mode,
+        bounds,
+        [keys[i] for i in np.flatnonzero(in_init)],
+        [],
+        pruned,
+        evaluations,
+        final_front(evaluations),
+        runner.stats,
+        time.perf_counter() - start,
+        order,
+    )
 
 
-def refine(bounds: pd.DataFrame, runner: SolveRunner, method: str = "algorithm1",
-           order: str = "sum", *, stored_first: bool = True) -> Refinement:
+def refine(
+    bounds: pd.DataFrame,
+    runner: SolveRunner,
+    method: str = "algorithm1",
+    order: str = "sum",
+    *,
+    stored_first: bool = True,
+) -> Refinement:
     """Run one of the two table methods (Algorithm 1, bound-and-prune) on a bound table."""
     if method == "algorithm1":
         return algorithm1(bounds, runner)
@@ -326,15 +357,26 @@ def refine(bounds: pd.DataFrame, runner: SolveRunner, method: str = "algorithm1"
     raise ValueError(f"method must be one of {METHODS}, got {method!r}")
 
 
-def solve_front(instance: Instance, *, method: str = "algorithm1", order: str = "sum",
-                mode: str = "lex", settings: Any = None, workers: int = 0,
-                scheduler: str | None = None, store: ResultStore | str | Path | None = None,
-                fresh: bool = False, evaluate: Evaluate = milp_evaluate,
-                bounds: pd.DataFrame | None = None, stored_first: bool = True,
-                on_result: Callable[[Evaluation], None] | None = None,
-                on_total: Callable[[int], None] | None = None, relaxation: str = "auto",
-                time_budget: float | None = None,
-                on_progress: Callable[[Any], None] | None = None) -> Refinement:
+def solve_front(
+    instance: Instance,
+    *,
+    method: str = "algorithm1",
+    order: str = "sum",
+    mode: str = "lex",
+    settings: Any = None,
+    workers: int = 0,
+    scheduler: str | None = None,
+    store: ResultStore | str | Path | None = None,
+    fresh: bool = False,
+    evaluate: Evaluate = milp_evaluate,
+    bounds: pd.DataFrame | None = None,
+    stored_first: bool = True,
+    on_result: Callable[[Evaluation], None] | None = None,
+    on_total: Callable[[int], None] | None = None,
+    relaxation: str = "auto",
+    time_budget: float | None = None,
+    on_progress: Callable[[Any], None] | None = None,
+) -> Refinement:
     """The whole refinement of one instance: bounds, executor, store, method — in one call.
 
     ``workers=0`` solves in this process; ``workers=N`` uses a local process pool; ``scheduler``
@@ -347,18 +389,39 @@ def solve_front(instance: Instance, *, method: str = "algorithm1", order: str = 
     started = time.perf_counter()
     method = resolve_method(instance, method)
     if method == Method.BNB:
-        return _solve_bnb(instance, mode=mode, settings=settings, workers=workers,
-                          scheduler=scheduler, store=store, fresh=fresh, evaluate=evaluate,
-                          stored_first=stored_first, on_result=on_result, on_total=on_total,
-                          relaxation=relaxation, time_budget=time_budget,
-                          on_progress=on_progress, started=started)
+        return _solve_bnb(
+            instance,
+            mode=mode,
+            settings=settings,
+            workers=workers,
+            scheduler=scheduler,
+            store=store,
+            fresh=fresh,
+            evaluate=evaluate,
+            stored_first=stored_first,
+            on_result=on_result,
+            on_total=on_total,
+            relaxation=relaxation,
+            time_budget=time_budget,
+            on_progress=on_progress,
+            started=started,
+        )
     bounds = bound_table(instance, relaxation) if bounds is None else bounds
     opened = ResultStore(store) if isinstance(store, str | Path) else store
     try:
         with open_executor(ExecutorSpec(workers, scheduler)) as (executor, parallelism):
-            runner = SolveRunner(instance, executor, max_in_flight=parallelism, evaluate=evaluate,
-                                 mode=mode, settings=settings, store=opened, fresh=fresh,
-                                 on_result=on_result, on_total=on_total)
+            runner = SolveRunner(
+                instance,
+                executor,
+                max_in_flight=parallelism,
+                evaluate=evaluate,
+                mode=mode,
+                settings=settings,
+                store=opened,
+                fresh=fresh,
+                on_result=on_result,
+                on_total=on_total,
+            )
             result = refine(bounds, runner, method, order, stored_first=stored_first)
     finally:
         if opened is not None and opened is not store:
@@ -367,13 +430,24 @@ def solve_front(instance: Instance, *, method: str = "algorithm1", order: str = 
     return result
 
 
-def _solve_bnb(instance: Instance, *, mode: str, settings: Any, workers: int,
-               scheduler: str | None, store: ResultStore | str | Path | None, fresh: bool,
-               evaluate: Evaluate, stored_first: bool,
-               on_result: Callable[[Evaluation], None] | None,
-               on_total: Callable[[int], None] | None, relaxation: str,
-               time_budget: float | None, on_progress: Callable[[Any], None] | None,
-               started: float) -> Refinement:
+def _solve_bnb(
+    instance: Instance,
+    *,
+    mode: str,
+    settings: Any,
+    workers: int,
+    scheduler: str | None,
+    store: ResultStore | str | Path | None,
+    fresh: bool,
+    evaluate: Evaluate,
+    stored_first: bool,
+    on_result: Callable[[Evaluation], None] | None,
+    on_total: Callable[[int], None] | None,
+    relaxation: str,
+    time_budget: float | None,
+    on_progress: Callable[[Any], None] | None,
+    started: float,
+) -> Refinement:
     """:func:`solve_front` for the branch-and-bound method."""
     from matec.refine.branch import search_refinement
 
@@ -381,12 +455,26 @@ def _solve_bnb(instance: Instance, *, mode: str, settings: Any, workers: int,
     result: Refinement | None = None
     try:
         with open_executor(ExecutorSpec(workers, scheduler)) as (executor, parallelism):
-            runner = SolveRunner(instance, executor, max_in_flight=parallelism, evaluate=evaluate,
-                                 mode=mode, settings=settings, store=opened, fresh=fresh,
-                                 on_result=on_result, on_total=on_total)
-            result = search_refinement(instance, runner, relaxation=relaxation,
-                                       time_budget=time_budget, stored_first=stored_first,
-                                       on_progress=on_progress)
+            runner = SolveRunner(
+                instance,
+                executor,
+                max_in_flight=parallelism,
+                evaluate=evaluate,
+                mode=mode,
+                settings=settings,
+                store=opened,
+                fresh=fresh,
+                on_result=on_result,
+                on_total=on_total,
+            )
+            result = search_refinement(
+                instance,
+                runner,
+                relaxation=relaxation,
+                time_budget=time_budget,
+                stored_first=stored_first,
+                on_progress=on_progress,
+            )
             if result.extra["summary"]["solves_stopped_by_time_budget"]:
                 raise _StopWorkers  # leaving the context this way terminates the running solves
     except _StopWorkers:

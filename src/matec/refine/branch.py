@@ -125,10 +125,19 @@ class SearchCosts:
             work_unloaded = [p.lift_time] * len(loaded)
         else:
             work_loaded, work_unloaded = list(loaded), [0] * len(loaded)
-        return cls(base.agv_ids, base.task_ids, base.depot_to_task.tolist(),
-                   base.task_to_depot.tolist(), base.task_to_task.tolist(),
-                   [v + dwell + p.lift_time for v in loaded], work_loaded, work_unloaded,
-                   float(p.energy_loaded), float(p.energy_unloaded), p.allow_idle_agvs)
+        return cls(
+            base.agv_ids,
+            base.task_ids,
+            base.depot_to_task.tolist(),
+            base.task_to_depot.tolist(),
+            base.task_to_task.tolist(),
+            [v + dwell + p.lift_time for v in loaded],
+            work_loaded,
+            work_unloaded,
+            float(p.energy_loaded),
+            float(p.energy_unloaded),
+            p.allow_idle_agvs,
+        )
 
     @property
     def n_agvs(self) -> int:
@@ -140,7 +149,7 @@ class SearchCosts:
         """True when both energy rates are whole numbers (then all energy sums are exact)."""
         return self.energy_loaded.is_integer() and self.energy_unloaded.is_integer()
 
-    def energy(self, loaded: int, unloaded: int) -> float:
+    def energy(self, loaded: float, unloaded: float) -> float:
         """One AGV's energy from its two quantities (the same float operations as the table)."""
         return self.energy_loaded * float(loaded) + self.energy_unloaded * unloaded
 
@@ -217,8 +226,9 @@ def node_bound(costs: SearchCosts, node: Node) -> Vector:
     out_rest = {t: min((d_tt[t][u] for u in rest if u != t), default=INF) for t in rest}
     home = {i: min((d_td[i][u] for u in rest), default=INF) for i in range(c, m)}
 
-    heads = sum(min(row_x[t], in_rest[t], min((d_dt[i][t] for i in opened), default=INF))
-                for t in rest)
+    heads = sum(
+        min(row_x[t], in_rest[t], min((d_dt[i][t] for i in opened), default=INF)) for t in rest
+    )
     heads += min(stop, home[c]) + sum(0 if idle else home[i] for i in opened)
     tails = min(stop, min((row_x[u] for u in rest), default=INF))
     tails += sum(min(out_rest[t], min(d_td[i][t] for i in range(c, m))) for t in rest)
@@ -238,22 +248,27 @@ def node_bound(costs: SearchCosts, node: Node) -> Vector:
     if rest:
         first = min(row_x[t] + costs.work_time[t] for t in rest)
         finish = min(finish, first + home[c])
-        first_e = min(costs.energy_loaded * costs.work_loaded[t]
-                      + costs.energy_unloaded * (row_x[t] + costs.work_unloaded[t]) for t in rest)
-        finish_energy = min(finish_energy, costs.energy(node.loaded, node.unloaded + home[c])
-                            + first_e)
+        first_e = min(
+            costs.energy_loaded * costs.work_loaded[t]
+            + costs.energy_unloaded * (row_x[t] + costs.work_unloaded[t])
+            for t in rest
+        )
+        finish_energy = min(
+            finish_energy, costs.energy(node.loaded, node.unloaded + home[c]) + first_e
+        )
     g2 = max(node.closed_time_max, node.time + finish, math.ceil(active_time / k))
     g4 = max(node.closed_energy_max, finish_energy, active_energy / k)
     for t in rest:  # some active AGV serves t: its work plus a way in and a way out
         own_in, own_out = min(row_x[t], in_rest[t]), min(d_td[c][t], out_rest[t])
         serve = node.time + costs.work_time[t] + own_in + own_out
-        serve_e = costs.energy(node.loaded + costs.work_loaded[t],
-                               node.unloaded + costs.work_unloaded[t] + own_in + own_out)
+        serve_e = costs.energy(
+            node.loaded + costs.work_loaded[t],
+            node.unloaded + costs.work_unloaded[t] + own_in + own_out,
+        )
         for i in opened:
             way = min(d_dt[i][t], in_rest[t]) + min(d_td[i][t], out_rest[t])
             serve = min(serve, costs.work_time[t] + way)
-            serve_e = min(serve_e, costs.energy(costs.work_loaded[t],
-                                                costs.work_unloaded[t] + way))
+            serve_e = min(serve_e, costs.energy(costs.work_loaded[t], costs.work_unloaded[t] + way))
         g2, g4 = max(g2, serve), max(g4, serve_e)
     g1 = node.closed_time_sum + active_time
     g3 = node.closed_energy_sum + active_energy
@@ -269,8 +284,12 @@ def leaf_objectives(costs: SearchCosts, node: Node) -> Vector:
     time_ = node.time + back
     energy = costs.energy(node.loaded, node.unloaded + back) if node.lists[c] else 0.0
     times = max(node.closed_time_max, time_)
-    return (float(node.closed_time_sum + time_), float(times), node.closed_energy_sum + energy,
-            max(node.closed_energy_max, energy))
+    return (
+        float(node.closed_time_sum + time_),
+        float(times),
+        node.closed_energy_sum + energy,
+        max(node.closed_energy_max, energy),
+    )
 
 
 def root(costs: SearchCosts, n_tasks: int) -> Node:
@@ -293,20 +312,31 @@ def children(costs: SearchCosts, node: Node) -> list[Node]:
     if len(rest) - 1 >= need:
         start = costs.task_to_task[current[-1]] if current else costs.depot_to_task[c]
         for t in rest:
-            out.append(node._replace(
-                lists=(*node.lists[:c], (*current, t)), remaining=node.remaining & ~(1 << t),
-                time=node.time + start[t] + costs.work_time[t],
-                loaded=node.loaded + costs.work_loaded[t],
-                unloaded=node.unloaded + start[t] + costs.work_unloaded[t]))
+            out.append(
+                node._replace(
+                    lists=(*node.lists[:c], (*current, t)),
+                    remaining=node.remaining & ~(1 << t),
+                    time=node.time + start[t] + costs.work_time[t],
+                    loaded=node.loaded + costs.work_loaded[t],
+                    unloaded=node.unloaded + start[t] + costs.work_unloaded[t],
+                )
+            )
     if c < m - 1 and (current or costs.allow_idle) and len(rest) >= need:
         back = costs.task_to_depot[c][current[-1]] if current else 0
         time_ = node.time + back if current else 0
         energy = costs.energy(node.loaded, node.unloaded + back) if current else 0.0
-        out.append(node._replace(
-            lists=(*node.lists, ()), closed_time_sum=node.closed_time_sum + time_,
-            closed_time_max=max(node.closed_time_max, time_),
-            closed_energy_sum=node.closed_energy_sum + energy,
-            closed_energy_max=max(node.closed_energy_max, energy), time=0, loaded=0, unloaded=0))
+        out.append(
+            node._replace(
+                lists=(*node.lists, ()),
+                closed_time_sum=node.closed_time_sum + time_,
+                closed_time_max=max(node.closed_time_max, time_),
+                closed_energy_sum=node.closed_energy_sum + energy,
+                closed_energy_max=max(node.closed_energy_max, energy),
+                time=0,
+                loaded=0,
+                unloaded=0,
+            )
+        )
     bounded = []
     for child in out:
         own = leaf_objectives(costs, child) if child.is_leaf else node_bound(costs, child)
@@ -319,16 +349,17 @@ def children(costs: SearchCosts, node: Node) -> list[Node]:
 # ----- front bookkeeping -----------------------------------------------------------------------
 def weakly_covered(bound: Vector, points: list[Vector]) -> bool:
     """True when some point is <= ``bound`` in every objective."""
-    return any(p[0] <= bound[0] and p[1] <= bound[1] and p[2] <= bound[2] and p[3] <= bound[3]
-               for p in points)
+    return any(
+        p[0] <= bound[0] and p[1] <= bound[1] and p[2] <= bound[2] and p[3] <= bound[3]
+        for p in points
+    )
 
 
 def add_point(points: list[Vector], point: Vector) -> None:
     """Keep ``points`` the non-dominated (distinct) set of everything added."""
     if weakly_covered(point, points):
         return
-    points[:] = [p for p in points
-                 if not all(a <= b for a, b in zip(point, p, strict=True))]
+    points[:] = [p for p in points if not all(a <= b for a, b in zip(point, p, strict=True))]
     points.append(point)
 
 
@@ -345,7 +376,7 @@ def epsilon_gap(front: list[Vector], lower: np.ndarray) -> float | None:
     low = np.maximum(np.asarray(lower, dtype=float), 1e-12)
     worst = 0.0
     for start in range(0, len(low), 8192):
-        ratios = (f[None, :, :] / low[start:start + 8192, None, :]).max(axis=2).min(axis=1)
+        ratios = (f[None, :, :] / low[start : start + 8192, None, :]).max(axis=2).min(axis=1)
         worst = max(worst, float(ratios.max()) - 1.0)
     return max(worst, 0.0)
 
@@ -369,9 +400,11 @@ class SearchStats:
     def line(self) -> str:
         """One progress line."""
         gap = "-" if self.gap is None else f"{100 * self.gap:.2f}%"
-        return (f"bnb {self.elapsed:7.1f} s: nodes explored {self.explored}, pruned "
-                f"{self.pruned}, open {self.open}, leaves solved {self.leaves_solved}, "
-                f"gap {gap}")
+        return (
+            f"bnb {self.elapsed:7.1f} s: nodes explored {self.explored}, pruned "
+            f"{self.pruned}, open {self.open}, leaves solved {self.leaves_solved}, "
+            f"gap {gap}"
+        )
 
 
 @dataclass
@@ -412,8 +445,11 @@ class LeafBounds:
         )
 
         counts = [len(t) for t in node.lists] + [0] * (self._station.base.n_agvs - len(node.lists))
-        if (self.relaxation == "auto" and combinations_per_scenario(
-                self._station.n_stations, counts) > DEFAULT_MAX_COMBINATIONS):
+        if (
+            self.relaxation == "auto"
+            and combinations_per_scenario(self._station.n_stations, counts)
+            > DEFAULT_MAX_COMBINATIONS
+        ):
             self.used.add("mdtsp")
             return node.bound
         perm = [t for tasks in node.lists for t in tasks]
@@ -422,10 +458,16 @@ class LeafBounds:
         return tuple(max(float(a), b) for a, b in zip(tight, node.bound, strict=True))  # type: ignore
 
 
-def branch_and_bound(instance: Instance, runner: SolveRunner, *, relaxation: str = "auto",
-                     time_budget: float | None = None, stored_first: bool = True,
-                     on_progress: Callable[[SearchStats], None] | None = None,
-                     max_open: int = MAX_OPEN) -> tuple[dict[str, Evaluation], SearchResult]:
+def branch_and_bound(
+    instance: Instance,
+    runner: SolveRunner,
+    *,
+    relaxation: str = "auto",
+    time_budget: float | None = None,
+    stored_first: bool = True,
+    on_progress: Callable[[SearchStats], None] | None = None,
+    max_open: int = MAX_OPEN,
+) -> tuple[dict[str, Evaluation], SearchResult]:
     """Best-first branch-and-bound over assignments; leaves solved by ``runner``.
 
     Returns every evaluation (keyed by scenario) and the search's own record. ``time_budget``
@@ -500,8 +542,9 @@ def branch_and_bound(instance: Instance, runner: SolveRunner, *, relaxation: str
                         stats.leaves_pruned += 1
                         continue
                     full = len(heap) >= max_open  # then no leaf goes back into the queue
-                    guess = None if full else planned_point(instance,
-                                                            scenario_key(costs, node.lists))
+                    guess = (
+                        None if full else planned_point(instance, scenario_key(costs, node.lists))
+                    )
                     if not full and guess != node.bound:
                         later = INF if guess is None else scalar(guess)
                         push(node, later, estimated=True)  # after the leaves that reach theirs
@@ -543,7 +586,7 @@ def branch_and_bound(instance: Instance, runner: SolveRunner, *, relaxation: str
         in_flight.pop(evaluation.key, None)
         stats.leaves_solved = len(evaluations)
         for point in evaluation.points:
-            add_point(points, point.objectives.as_tuple())  # type: ignore[arg-type]
+            add_point(points, point.objectives.as_tuple())
         for node in held:  # back into the search: pruned at once if now covered
             push(node, estimated=True)
         held.clear()
@@ -576,8 +619,9 @@ def branch_and_bound(instance: Instance, runner: SolveRunner, *, relaxation: str
     used = "capacity" if "capacity" in leaf_bound.used else "mdtsp"
     if leaf_bound.used == {"capacity", "mdtsp"}:
         used = "capacity+mdtsp"
-    return evaluations, SearchResult(stats, leaf_bounds, lower, complete=not stats.stopped,
-                                     relaxation=used, abandoned=abandoned)
+    return evaluations, SearchResult(
+        stats, leaf_bounds, lower, complete=not stats.stopped, relaxation=used, abandoned=abandoned
+    )
 
 
 def planned_point(instance: Instance, key: str) -> Vector | None:
@@ -620,9 +664,15 @@ def leaf_table(leaf_bounds: dict[str, Vector], relaxation: str) -> pd.DataFrame:
     return table
 
 
-def search_refinement(instance: Instance, runner: SolveRunner, *, relaxation: str = "auto",
-                      time_budget: float | None = None, stored_first: bool = True,
-                      on_progress: Callable[[SearchStats], None] | None = None) -> Refinement:
+def search_refinement(
+    instance: Instance,
+    runner: SolveRunner,
+    *,
+    relaxation: str = "auto",
+    time_budget: float | None = None,
+    stored_first: bool = True,
+    on_progress: Callable[[SearchStats], None] | None = None,
+) -> Refinement:
     """:func:`branch_and_bound` as a :class:`~matec.refine.algorithm.Refinement` for the report.
 
     Its ``bounds`` table holds the evaluated leaves only; ``extra`` carries the search counts,
@@ -631,22 +681,47 @@ def search_refinement(instance: Instance, runner: SolveRunner, *, relaxation: st
     from matec.refine.algorithm import Refinement, final_front
 
     started = time.perf_counter()
-    evaluations, search = branch_and_bound(instance, runner, relaxation=relaxation,
-                                           time_budget=time_budget, stored_first=stored_first,
-                                           on_progress=on_progress)
+    evaluations, search = branch_and_bound(
+        instance,
+        runner,
+        relaxation=relaxation,
+        time_budget=time_budget,
+        stored_first=stored_first,
+        on_progress=on_progress,
+    )
     s = search.stats
     from matec.relaxation.enumerate import count_for
 
-    counts = {"scenarios": count_for(instance), "p_init": None, "c_add": None, "pruned": None,
-              "nodes_explored": s.explored,
-              "nodes_pruned": s.pruned, "nodes_open": s.open,
-              "leaves_held": s.held, "leaves_solved": s.leaves_solved, "peak_open": s.peak_open}
-    summary = {"gap": s.gap, "stopped_by_time_budget": s.stopped, "time_budget": time_budget,
-               "solves_stopped_by_time_budget": search.abandoned,
-               "lower_bound_set": [dict(zip(G, map(float, row), strict=True))
-                                   for row in search.lower_set]}
-    return Refinement("bnb", runner.mode, leaf_table(search.leaf_bounds, search.relaxation),
-                      [], [], [], evaluations, final_front(evaluations), runner.stats,
-                      time.perf_counter() - started,
-                      extra={"counts": counts, "summary": summary},
-                      complete=search.complete)
+    counts = {
+        "scenarios": count_for(instance),
+        "p_init": None,
+        "c_add": None,
+        "pruned": None,
+        "nodes_explored": s.explored,
+        "nodes_pruned": s.pruned,
+        "nodes_open": s.open,
+        "leaves_held": s.held,
+        "leaves_solved": s.leaves_solved,
+        "peak_open": s.peak_open,
+    }
+    summary = {
+        "gap": s.gap,
+        "stopped_by_time_budget": s.stopped,
+        "time_budget": time_budget,
+        "solves_stopped_by_time_budget": search.abandoned,
+        "lower_bound_set": [dict(zip(G, map(float, row), strict=True)) for row in search.lower_set],
+    }
+    return Refinement(
+        "bnb",
+        runner.mode,
+        leaf_table(search.leaf_bounds, search.relaxation),
+        [],
+        [],
+        [],
+        evaluations,
+        final_front(evaluations),
+        runner.stats,
+        time.perf_counter() - started,
+        extra={"counts": counts, "summary": summary},
+        complete=search.complete,
+    )

@@ -42,14 +42,22 @@ class SolvedPoint:
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready form (the store's format)."""
-        return {"objectives": self.objectives.as_dict(), "status": self.status,
-                "gap": self.gap, "schedule": self.schedule}
+        return {
+            "objectives": self.objectives.as_dict(),
+            "status": self.status,
+            "gap": self.gap,
+            "schedule": self.schedule,
+        }
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> SolvedPoint:
         """Inverse of :meth:`as_dict`."""
-        return cls(Objectives.from_dict(data["objectives"]), data["status"],
-                   data.get("schedule"), data.get("gap"))
+        return cls(
+            Objectives.from_dict(data["objectives"]),
+            data["status"],
+            data.get("schedule"),
+            data.get("gap"),
+        )
 
 
 @dataclass(frozen=True)
@@ -133,10 +141,14 @@ def recheck(instance: Instance, evaluation: Evaluation) -> str | None:
         if not report.ok:
             return f"point {i}: schedule rejected by the validator ({report.violations[0]})"
         stored, recomputed = point.objectives.as_tuple(), report.objectives.as_tuple()
-        if not all(abs(a - b) <= 1e-6 * max(1.0, abs(b))  # False for NaN too
-                   for a, b in zip(stored, recomputed, strict=True)):
-            return (f"point {i}: stored objectives {list(stored)} differ from the recomputed "
-                    f"{list(recomputed)}")
+        if not all(
+            abs(a - b) <= 1e-6 * max(1.0, abs(b))  # False for NaN too
+            for a, b in zip(stored, recomputed, strict=True)
+        ):
+            return (
+                f"point {i}: stored objectives {list(stored)} differ from the recomputed "
+                f"{list(recomputed)}"
+            )
     if evaluation.status == "infeasible" and _plannable(instance, scenario):
         return "stored as infeasible, but the planner finds a valid schedule"
     return None
@@ -148,8 +160,11 @@ def _plannable(instance: Instance, scenario: Any) -> bool:
     from matec.validator import validate_schedule
 
     result = plan(instance, scenario)
-    return bool(result.ok and result.schedule is not None
-                and validate_schedule(result.schedule, instance).ok)
+    return bool(
+        result.ok
+        and result.schedule is not None
+        and validate_schedule(result.schedule, instance).ok
+    )
 
 
 def _points_of(instance: Instance, results: list[Any]) -> tuple[list[SolvedPoint], list[str]]:
@@ -182,13 +197,21 @@ def milp_evaluate(instance: Instance, key: str, mode: str, settings: Any) -> Eva
         status = worst_status(statuses) if results else "error"
         if status == "optimal" and not points:
             status = "error"
-        stats = {"solves": len(results), "horizon": [getattr(r, "horizon", None) for r in results],
-                 "deadlines": _latest_deadlines(results)}
+        stats = {
+            "solves": len(results),
+            "horizon": [getattr(r, "horizon", None) for r in results],
+            "deadlines": _latest_deadlines(results),
+        }
         return Evaluation(key, status, tuple(points), time.perf_counter() - start, stats=stats)
     except Exception as exc:  # noqa: BLE001 - a failed solve is recorded, the run goes on
         message = f"{type(exc).__name__}: {exc}"
-        return Evaluation(key, "error", (), time.perf_counter() - start,
-                          message=message + "\n" + traceback.format_exc(limit=-3)[-800:])
+        return Evaluation(
+            key,
+            "error",
+            (),
+            time.perf_counter() - start,
+            message=message + "\n" + traceback.format_exc(limit=-3)[-800:],
+        )
 
 
 def _latest_deadlines(results: list[Any]) -> dict[str, int]:

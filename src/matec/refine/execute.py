@@ -119,8 +119,9 @@ def open_executor(spec: ExecutorSpec) -> Iterator[tuple[Executor, int]]:
     if spec.workers == 0:
         yield InlineExecutor(), 1
         return
-    pool = ProcessPoolExecutor(spec.workers, mp_context=_pool_context(), initializer=_init_worker,
-                               initargs=(os.getpid(),))
+    pool = ProcessPoolExecutor(
+        spec.workers, mp_context=_pool_context(), initializer=_init_worker, initargs=(os.getpid(),)
+    )
     try:
         yield pool, spec.workers
     except BaseException:
@@ -135,14 +136,18 @@ def _dask_client(address: str) -> Any:
     try:
         from distributed import Client
     except ModuleNotFoundError:
-        raise MatecInputError("--scheduler",
-                              'needs Dask: pip install "matec[distributed]"') from None
+        raise MatecInputError(
+            "--scheduler", 'needs Dask: pip install "matec[distributed]"'
+        ) from None
     from distributed.comm.registry import backends
 
     scheme = address.split("://", 1)[0] if "://" in address else "tcp"
     if scheme not in backends:
-        raise MatecInputError("--scheduler", f"unknown address scheme {scheme!r} in {address!r} "
-                              f"(known: {', '.join(sorted(backends))})")
+        raise MatecInputError(
+            "--scheduler",
+            f"unknown address scheme {scheme!r} in {address!r} "
+            f"(known: {', '.join(sorted(backends))})",
+        )
     try:
         return Client(address, set_as_default=False, timeout="10s")
     except (OSError, TimeoutError, ValueError) as exc:
@@ -161,8 +166,9 @@ def _terminate(pool: ProcessPoolExecutor) -> None:
             process.join(timeout=5)
 
 
-def run_one(evaluate: Evaluate, instance: Instance, key: str, mode: str,
-            settings: Any) -> Evaluation:
+def run_one(
+    evaluate: Evaluate, instance: Instance, key: str, mode: str, settings: Any
+) -> Evaluation:
     """The unit of work shipped to an executor: one scenario's solve(s)."""
     return evaluate(instance, key, mode, settings)
 
@@ -205,11 +211,20 @@ class SolveRunner:
     many evaluations the run will need.
     """
 
-    def __init__(self, instance: Instance, executor: Executor, *, max_in_flight: int = 1,
-                 evaluate: Evaluate = milp_evaluate, mode: str = "lex", settings: Any = None,
-                 store: ResultStore | None = None, fresh: bool = False,
-                 on_result: Callable[[Evaluation], None] | None = None,
-                 on_total: Callable[[int], None] | None = None) -> None:
+    def __init__(
+        self,
+        instance: Instance,
+        executor: Executor,
+        *,
+        max_in_flight: int = 1,
+        evaluate: Evaluate = milp_evaluate,
+        mode: str = "lex",
+        settings: Any = None,
+        store: ResultStore | None = None,
+        fresh: bool = False,
+        on_result: Callable[[Evaluation], None] | None = None,
+        on_total: Callable[[int], None] | None = None,
+    ) -> None:
         self.instance = instance
         self.executor = executor
         self.max_in_flight = max(1, max_in_flight)
@@ -242,9 +257,11 @@ class SolveRunner:
         self.stats.rejected = len(rejected)
         if rejected:
             key, reason = rejected[0]
-            print(f"matec: warning: {len(rejected)} stored result(s) in {str(self.store.path)!r} "
-                  f"failed re-validation and are solved again (first: {key}: {reason})",
-                  file=sys.stderr)
+            print(
+                f"matec: warning: {len(rejected)} stored result(s) in {str(self.store.path)!r} "
+                f"failed re-validation and are solved again (first: {key}: {reason})",
+                file=sys.stderr,
+            )
         return trusted
 
     @property
@@ -275,8 +292,9 @@ class SolveRunner:
                             self.on_result(cached)
                         done(cached)
                         continue
-                    future = self.executor.submit(run_one, self.evaluate, self.instance, key,
-                                                  self.mode, self.settings)
+                    future = self.executor.submit(
+                        run_one, self.evaluate, self.instance, key, self.mode, self.settings
+                    )
                     in_flight[future] = (key, time.perf_counter())
                 if not in_flight:
                     return
@@ -299,8 +317,13 @@ class SolveRunner:
         except BrokenProcessPool:
             raise
         except Exception as exc:  # noqa: BLE001 - recorded, the run goes on
-            evaluation = Evaluation(key, "error", (), time.perf_counter() - started,
-                                    message=f"{type(exc).__name__}: {exc}")
+            evaluation = Evaluation(
+                key,
+                "error",
+                (),
+                time.perf_counter() - started,
+                message=f"{type(exc).__name__}: {exc}",
+            )
         self.stats.solved += 1
         self.stats.solve_seconds += evaluation.wall
         if evaluation.status == "error":

@@ -27,8 +27,13 @@ from matec.refine.algorithm import Refinement
 from matec.render import literal_text
 
 G = list(OBJECTIVE_NAMES)
-PAPER_COUNTS = {"scenarios": 720, "p_init": 22, "c_add": 42, "candidates_solved": 64,
-                "front_points": 16}
+PAPER_COUNTS = {
+    "scenarios": 720,
+    "p_init": 22,
+    "c_add": 42,
+    "candidates_solved": 64,
+    "front_points": 16,
+}
 PAPER_COLUMN = "paper (its own 10x10 layout)"
 COUNT_LABELS = {
     "scenarios": "scenarios |S|",
@@ -51,15 +56,26 @@ COUNT_LABELS = {
     "peak_open": "most open nodes at once (bnb)",
 }
 #: Counts that do not apply to a method (shown as "-").
-NOT_APPLICABLE = {"algorithm1": ("pruned",), "prune": ("c_add",),
-                  "bnb": ("p_init", "c_add", "pruned")}
+NOT_APPLICABLE = {
+    "algorithm1": ("pruned",),
+    "prune": ("c_add",),
+    "bnb": ("p_init", "c_add", "pruned"),
+}
 
 
 def front_frame(result: Refinement) -> pd.DataFrame:
     """The front as a table: scenario key, G1..G4, status, proven."""
-    rows = [{"point": i + 1, "key": p.key, **p.objectives.as_dict(), "status": p.status,
-             "proven": p.proven, "schedule": f"front-{i + 1}.json"}
-            for i, p in enumerate(result.front)]
+    rows = [
+        {
+            "point": i + 1,
+            "key": p.key,
+            **p.objectives.as_dict(),
+            "status": p.status,
+            "proven": p.proven,
+            "schedule": f"front-{i + 1}.json",
+        }
+        for i, p in enumerate(result.front)
+    ]
     columns = ["point", "key", *G, "status", "proven", "schedule"]
     return _integral(pd.DataFrame(rows, columns=columns))
 
@@ -86,22 +102,32 @@ def scenarios_frame(result: Refinement) -> pd.DataFrame:
     table["status"] = [ev[k].status if k in ev else "" for k in table["key"]]
     table["n_points"] = [len(ev[k].points) if k in ev else 0 for k in table["key"]]
     for g in G:
-        table[g] = [getattr(ev[k].points[0].objectives, g) if k in ev and len(ev[k].points) == 1
-                    else None for k in table["key"]]
+        table[g] = [
+            getattr(ev[k].points[0].objectives, g) if k in ev and len(ev[k].points) == 1 else None
+            for k in table["key"]
+        ]
     table["on_front"] = table["key"].isin(on_front)
     table["from_store"] = [bool(ev[k].from_store) if k in ev else False for k in table["key"]]
     table["wall_s"] = [round(ev[k].wall, 3) if k in ev else None for k in table["key"]]
-    table["message"] = [ev[k].message.splitlines()[0] if k in ev and ev[k].message else ""
-                        for k in table["key"]]
+    table["message"] = [
+        ev[k].message.splitlines()[0] if k in ev and ev[k].message else "" for k in table["key"]
+    ]
     return table
 
 
 def points_frame(result: Refinement) -> pd.DataFrame:
     """Every achieved point of every solved scenario."""
     front = {(p.key, p.objectives.as_tuple()) for p in result.front}
-    rows = [{"key": k, **p.objectives.as_dict(), "status": p.status,
-             "on_front": (k, p.objectives.as_tuple()) in front}
-            for k, e in result.evaluations.items() for p in e.points]
+    rows = [
+        {
+            "key": k,
+            **p.objectives.as_dict(),
+            "status": p.status,
+            "on_front": (k, p.objectives.as_tuple()) in front,
+        }
+        for k, e in result.evaluations.items()
+        for p in e.points
+    ]
     return _integral(pd.DataFrame(rows, columns=["key", *G, "status", "on_front"]))
 
 
@@ -109,9 +135,14 @@ def counts_frame(result: Refinement, *, with_paper: bool = True) -> pd.DataFrame
     """Our counts, with the paper's (its own 10x10 layout) beside them."""
     counts = result.counts()
     not_applicable = NOT_APPLICABLE.get(result.method, ())
-    rows = [{"count": COUNT_LABELS[name], "ours": "-" if name in not_applicable else value,
-             PAPER_COLUMN: PAPER_COUNTS.get(name, "")}
-            for name, value in counts.items()]
+    rows = [
+        {
+            "count": COUNT_LABELS[name],
+            "ours": "-" if name in not_applicable else value,
+            PAPER_COLUMN: PAPER_COUNTS.get(name, ""),
+        }
+        for name, value in counts.items()
+    ]
     frame = pd.DataFrame(rows, columns=["count", "ours", PAPER_COLUMN])
     return frame if with_paper else frame.drop(columns=[PAPER_COLUMN])
 
@@ -126,45 +157,65 @@ def proof_lines(result: Refinement) -> list[str]:
     elif not result.complete:
         summary = result.extra.get("summary", {})
         gap = summary.get("gap")
-        lines.append("NOT PROVEN: the time budget stopped the search with "
-                     f"{len(summary.get('lower_bound_set', []))} open lower bound(s) "
-                     f"(summary.json: lower_bound_set); gap "
-                     f"{'unknown (no point found)' if gap is None else f'{100 * gap:.2f}%'}: "
-                     "every point of the exact front is within a factor 1 + gap of a point found")
+        lines.append(
+            "NOT PROVEN: the time budget stopped the search with "
+            f"{len(summary.get('lower_bound_set', []))} open lower bound(s) "
+            f"(summary.json: lower_bound_set); gap "
+            f"{'unknown (no point found)' if gap is None else f'{100 * gap:.2f}%'}: "
+            "every point of the exact front is within a factor 1 + gap of a point found"
+        )
     if result.unresolved:
-        lines.append(f"NOT PROVEN: {len(result.unresolved)} solve(s) ended without proof "
-                     "(time limit or error); see all_scenarios.csv")
+        lines.append(
+            f"NOT PROVEN: {len(result.unresolved)} solve(s) ended without proof "
+            "(time limit or error); see all_scenarios.csv"
+        )
     if unproven_points:
-        lines.append("front points not proven optimal (time-limited incumbents): "
-                     f"{unproven_points}")
+        lines.append(
+            f"front points not proven optimal (time-limited incumbents): {unproven_points}"
+        )
     return lines
 
 
 def format_report(result: Refinement, *, paper_reference: bool = True) -> str:
     """The console report: the front, the counts beside the paper's, proof status, wall time."""
     front = front_frame(result).drop(columns=["schedule"])
-    with pd.option_context("display.width", 200, "display.max_rows", 500,
-                           "display.max_colwidth", 60):
+    with pd.option_context(
+        "display.width", 200, "display.max_rows", 500, "display.max_colwidth", 60
+    ):
         n_vectors = len(result.distinct_vectors)
         head = f"front ({len(result.front)} points, {n_vectors} distinct vectors):"
-        parts = [head,
-                 front.to_string(index=False) if len(front) else "  (empty)", "",
-                 counts_frame(result, with_paper=paper_reference).to_string(index=False), ""]
+        parts = [
+            head,
+            front.to_string(index=False) if len(front) else "  (empty)",
+            "",
+            counts_frame(result, with_paper=paper_reference).to_string(index=False),
+            "",
+        ]
     parts += proof_lines(result)
     order = f" ({result.order} order)" if result.order else ""
-    parts.append(f"method {result.method}{order}, {result.relaxation} lower bounds, "
-                 f"per-scenario objective {result.mode}, wall time {result.wall:.2f} s")
+    parts.append(
+        f"method {result.method}{order}, {result.relaxation} lower bounds, "
+        f"per-scenario objective {result.mode}, wall time {result.wall:.2f} s"
+    )
     return "\n".join(parts)
 
 
-def write_outputs(result: Refinement, out: str | Path, *, extra: dict[str, Any] | None = None,
-                  picture: bool = True) -> list[Path]:
+def write_outputs(
+    result: Refinement,
+    out: str | Path,
+    *,
+    extra: dict[str, Any] | None = None,
+    picture: bool = True,
+) -> list[Path]:
     """Write every file of the report to ``out``; returns the paths written."""
     out = make_folder(out, "--out")
     manifest = Manifest(out)
     written = []
-    frames = (("front.csv", front_frame(result)), ("all_scenarios.csv", scenarios_frame(result)),
-              ("points.csv", points_frame(result)))
+    frames = (
+        ("front.csv", front_frame(result)),
+        ("all_scenarios.csv", scenarios_frame(result)),
+        ("points.csv", points_frame(result)),
+    )
     for name, frame in frames:
         frame.to_csv(out / name, index=False)
         written.append(out / name)
@@ -173,11 +224,19 @@ def write_outputs(result: Refinement, out: str | Path, *, extra: dict[str, Any] 
             path = out / f"front-{i + 1}.json"
             path.write_text(json.dumps(point.schedule, indent=1) + "\n", encoding="utf-8")
             written.append(path)
-    summary = {"method": result.method, "order": result.order, "mode": result.mode,
-               "relaxation": result.relaxation,
-               "counts": result.counts(), "paper_counts": PAPER_COUNTS, "exact": result.exact,
-               "unresolved": result.unresolved, "wall_seconds": round(result.wall, 3),
-               **result.extra.get("summary", {}), **(extra or {})}
+    summary = {
+        "method": result.method,
+        "order": result.order,
+        "mode": result.mode,
+        "relaxation": result.relaxation,
+        "counts": result.counts(),
+        "paper_counts": PAPER_COUNTS,
+        "exact": result.exact,
+        "unresolved": result.unresolved,
+        "wall_seconds": round(result.wall, 3),
+        **result.extra.get("summary", {}),
+        **(extra or {}),
+    }
     text = json.dumps(summary, indent=1, default=str) + "\n"
     (out / "summary.json").write_text(text, encoding="utf-8")
     written.append(out / "summary.json")
@@ -196,7 +255,7 @@ def draw_front(result: Refinement, path: str | Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    pairs = [(a, b) for i, a in enumerate(G) for b in G[i + 1:]]
+    pairs = [(a, b) for i, a in enumerate(G) for b in G[i + 1 :]]
     bounds = result.bounds[G].drop_duplicates()  # copies overlap: plot each vector once
     points, front = points_frame(result), front_frame(result)
     fig, axes = plt.subplots(2, 3, figsize=(13, 8))
@@ -205,8 +264,16 @@ def draw_front(result: Refinement, path: str | Path) -> Path:
         if len(points):
             ax.scatter(points[a], points[b], s=14, c="#4a7ab7", label="achieved (solved)")
         if len(front):
-            ax.scatter(front[a], front[b], s=40, c="#d62728", edgecolors="black", linewidths=0.5,
-                       label="Pareto front", zorder=3)
+            ax.scatter(
+                front[a],
+                front[b],
+                s=40,
+                c="#d62728",
+                edgecolors="black",
+                linewidths=0.5,
+                label="Pareto front",
+                zorder=3,
+            )
         ax.set_xlabel(f"{a} ({'s' if a in ('G1', 'G2') else 'J'})")
         ax.set_ylabel(f"{b} ({'s' if b in ('G1', 'G2') else 'J'})")
         ax.grid(alpha=0.3)

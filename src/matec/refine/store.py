@@ -74,8 +74,12 @@ def config_of(mode: str, settings: Any, evaluator: str) -> dict[str, Any]:
     limit = getattr(settings, "time_limit", None)
     if isinstance(settings, dict):
         limit = settings.get("time_limit")
-    return {"mode": mode, "settings": settings_dict(settings), "evaluator": evaluator,
-            "time_limit": limit}
+    return {
+        "mode": mode,
+        "settings": settings_dict(settings),
+        "evaluator": evaluator,
+        "time_limit": limit,
+    }
 
 
 def config_hash(config: dict[str, Any]) -> str:
@@ -110,9 +114,12 @@ class UnreadableStore(MatecInputError):
     def __init__(self, path: Path, reason: str) -> None:
         self.path = path
         self.cause = reason
-        super().__init__("--store", f"{str(path)!r} is not a readable results store ({reason}); "
-                         "move or delete it, give another --store, or run again with --fresh "
-                         "(which sets it aside)")
+        super().__init__(
+            "--store",
+            f"{str(path)!r} is not a readable results store ({reason}); "
+            "move or delete it, give another --store, or run again with --fresh "
+            "(which sets it aside)",
+        )
 
 
 class ResultStore:
@@ -133,23 +140,31 @@ class ResultStore:
         except sqlite3.DatabaseError as exc:
             self._db.close()
             if isinstance(exc, sqlite3.OperationalError) and "locked" in str(exc):
-                raise MatecInputError("--store", f"{str(self.path)!r} is locked by another "
-                                      "process; wait for it or give another --store") from None
+                raise MatecInputError(
+                    "--store",
+                    f"{str(self.path)!r} is locked by another "
+                    "process; wait for it or give another --store",
+                ) from None
             if isinstance(exc, sqlite3.OperationalError) and "readonly" in str(exc):
-                raise MatecInputError("--store", f"{str(self.path)!r} cannot be written "
-                                      f"({exc}); give another --store") from None
+                raise MatecInputError(
+                    "--store", f"{str(self.path)!r} cannot be written ({exc}); give another --store"
+                ) from None
             raise UnreadableStore(self.path, str(exc)) from None
 
     def _open(self) -> None:
         """Check the file is an intact SQLite database of ours, create the table if new."""
         if self._db.execute("PRAGMA quick_check").fetchone()[0] != "ok":
             raise sqlite3.DatabaseError("database disk image is malformed")
-        tables = {row[0] for row in self._db.execute(
-            "SELECT name FROM sqlite_master WHERE type='table'")}
+        tables = {
+            row[0] for row in self._db.execute("SELECT name FROM sqlite_master WHERE type='table'")
+        }
         if tables and "solves" not in tables:
             self._db.close()
-            raise MatecInputError("--store", f"{str(self.path)!r} is a SQLite database but not "
-                                  "a matec results store; give another --store")
+            raise MatecInputError(
+                "--store",
+                f"{str(self.path)!r} is a SQLite database but not "
+                "a matec results store; give another --store",
+            )
         self._db.execute("PRAGMA journal_mode=WAL")
         self._db.execute(SCHEMA)
         columns = {row[1] for row in self._db.execute("PRAGMA table_info(solves)")}
@@ -183,22 +198,38 @@ class ResultStore:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def put(self, instance_hash: str, instance_name: str, config: dict[str, Any],
-            evaluation: Evaluation) -> None:
+    def put(
+        self, instance_hash: str, instance_name: str, config: dict[str, Any], evaluation: Evaluation
+    ) -> None:
         """Write (or replace) one finished solve and commit at once."""
         points = json.dumps([p.as_dict() for p in evaluation.points], separators=(",", ":"))
         self._db.execute(
             "INSERT OR REPLACE INTO solves VALUES (?,?,?,?,?,?,?,?,?,?,?,?)",
-            (instance_hash, config_hash(config), evaluation.key, evaluation.status, points,
-             float(evaluation.wall), evaluation.message, json.dumps(evaluation.stats, default=str),
-             json.dumps(config, sort_keys=True, default=str), instance_name,
-             datetime.now(UTC).isoformat(timespec="seconds"), config.get("time_limit")),
+            (
+                instance_hash,
+                config_hash(config),
+                evaluation.key,
+                evaluation.status,
+                points,
+                float(evaluation.wall),
+                evaluation.message,
+                json.dumps(evaluation.stats, default=str),
+                json.dumps(config, sort_keys=True, default=str),
+                instance_name,
+                datetime.now(UTC).isoformat(timespec="seconds"),
+                config.get("time_limit"),
+            ),
         )
         self._db.commit()
 
-    def get_many(self, instance_hash: str, config: dict[str, Any],
-                 keys: Iterable[str] | None = None, *, reusable_only: bool = True
-                 ) -> dict[str, Evaluation]:
+    def get_many(
+        self,
+        instance_hash: str,
+        config: dict[str, Any],
+        keys: Iterable[str] | None = None,
+        *,
+        reusable_only: bool = True,
+    ) -> dict[str, Evaluation]:
         """Stored evaluations of one instance and configuration (optionally only these keys)."""
         rows = self._rows(
             f"SELECT {COLUMNS} FROM solves WHERE instance_hash=? AND config_hash=?",
@@ -207,21 +238,30 @@ class ResultStore:
         self.rejected = []  # of this read only
         wanted = None if keys is None else set(keys)
         limit = config.get("time_limit")
-        return {e.key: e for e, stored_limit in self._parsed(rows)
-                if (wanted is None or e.key in wanted)
-                and (not reusable_only or reusable(e.status, stored_limit, limit))}
+        return {
+            e.key: e
+            for e, stored_limit in self._parsed(rows)
+            if (wanted is None or e.key in wanted)
+            and (not reusable_only or reusable(e.status, stored_limit, limit))
+        }
 
     def get(self, instance_hash: str, config: dict[str, Any], key: str) -> Evaluation | None:
         """One stored, reusable evaluation, or ``None``."""
-        parsed = self._parsed(self._rows(
-            f"SELECT {COLUMNS} FROM solves WHERE instance_hash=? AND config_hash=? AND scenario=?",
-            (instance_hash, config_hash(config), key),
-        ))
+        parsed = self._parsed(
+            self._rows(
+                f"SELECT {COLUMNS} FROM solves "
+                "WHERE instance_hash=? AND config_hash=? AND scenario=?",
+                (instance_hash, config_hash(config), key),
+            )
+        )
         if not parsed:
             return None
         evaluation, stored_limit = parsed[0]
-        return evaluation if reusable(evaluation.status, stored_limit, config.get("time_limit")) \
+        return (
+            evaluation
+            if reusable(evaluation.status, stored_limit, config.get("time_limit"))
             else None
+        )
 
     def count(self, instance_hash: str | None = None, config: dict[str, Any] | None = None) -> int:
         """Number of stored rows (of one instance / configuration when given)."""
@@ -267,6 +307,9 @@ def open_store(path: str | Path, *, fresh: bool = False) -> ResultStore:
         if not fresh:
             raise
         aside = _set_aside(path)
-        print(f"matec: warning: results store {str(path)!r} was unreadable ({exc.cause}); moved "
-              f"it to {str(aside)!r} and started a new one", file=sys.stderr)
+        print(
+            f"matec: warning: results store {str(path)!r} was unreadable ({exc.cause}); moved "
+            f"it to {str(aside)!r} and started a new one",
+            file=sys.stderr,
+        )
         return ResultStore(path)

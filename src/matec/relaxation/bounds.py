@@ -76,12 +76,14 @@ def agv_bound(travel: TravelGraph, agv_id: str, tasks: tuple[str, ...]) -> AGVBo
         energy = p.energy_loaded * loaded_s + p.energy_unloaded * unloaded_s
     else:
         energy = p.energy_loaded * loaded_m + p.energy_unloaded * unloaded_m
-    return AGVBound(agv_id, loaded_s + unloaded_s, energy, loaded_m, unloaded_m, loaded_s,
-                    unloaded_s)
+    return AGVBound(
+        agv_id, loaded_s + unloaded_s, energy, loaded_m, unloaded_m, loaded_s, unloaded_s
+    )
 
 
-def scenario_bound(instance: Instance, scenario: Scenario,
-                   travel: TravelGraph | None = None) -> ScenarioBound:
+def scenario_bound(
+    instance: Instance, scenario: Scenario, travel: TravelGraph | None = None
+) -> ScenarioBound:
     """The relaxation's bound of a whole scenario."""
     travel = travel or TravelGraph(instance)
     return ScenarioBound(scenario, tuple(agv_bound(travel, a, seq) for a, seq in scenario.items()))

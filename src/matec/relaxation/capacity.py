@@ -73,8 +73,9 @@ class StationCosts:
         cells = [w.cell for w in instance.workstations]
         to_station = np.array([[travel.distance(p, w) for w in cells] for p in pods], np.int64)
         to_pod = np.array([[travel.distance(w, p) for p in pods] for w in cells], np.int64)
-        return cls(base, to_station.reshape(len(pods), len(cells)),
-                   to_pod.reshape(len(cells), len(pods)))
+        return cls(
+            base, to_station.reshape(len(pods), len(cells)), to_pod.reshape(len(cells), len(pods))
+        )
 
     @property
     def n_stations(self) -> int:
@@ -112,7 +113,7 @@ def combinations_per_scenario(n_stations: int, counts: Sequence[int]) -> int:
     """Station choices times visit orders of one scenario with these tasks per AGV."""
     n = sum(counts)
     orders = math.factorial(n) // math.prod(math.factorial(c) for c in counts)
-    return n_stations ** n * orders
+    return n_stations**n * orders
 
 
 @dataclass(frozen=True)
@@ -138,17 +139,18 @@ def _combinations(counts: tuple[int, ...], n_stations: int) -> _Combinations:
         slots[:, j] = starts[agv] + seen[rows, agv]
         seen[rows, agv] += 1
     choices = np.array(list(itertools.product(range(n_stations), repeat=n)), dtype=np.intp)
-    choices = choices.reshape(n_stations ** n, n)  # station per slot
+    choices = choices.reshape(n_stations**n, n)  # station per slot
     o = np.repeat(np.arange(len(orders)), len(choices))
     w = np.tile(np.arange(len(choices)), len(orders))
     slot = slots[o].T  # (n, C)
     station = choices[w[None, :], slot]  # station of the slot visited at step j
-    first = (slot == starts[orders[o].T])
+    first = slot == starts[orders[o].T]
     return _Combinations(orders[o].T.copy(), slot.copy(), first, station)
 
 
-def _block_arrays(costs: StationCosts, perms: np.ndarray, counts: tuple[int, ...],
-                  combos: _Combinations) -> tuple[np.ndarray, np.ndarray]:
+def _block_arrays(
+    costs: StationCosts, perms: np.ndarray, counts: tuple[int, ...], combos: _Combinations
+) -> tuple[np.ndarray, np.ndarray]:
     """Per scenario, combination and AGV: the replay's finish time and least energy.
 
     Both ``(N, C, m)``; idle AGVs have 0 and 0.
@@ -165,8 +167,11 @@ def _block_arrays(costs: StationCosts, perms: np.ndarray, counts: tuple[int, ...
         agv, slot, station = combos.agv[j], combos.slot[j], combos.station[j]
         task = perms[:, slot]  # (N, C)
         previous = perms[:, np.maximum(slot - 1, 0)]
-        approach = np.where(combos.first[j][None, :], base.depot_to_task[agv[None, :], task],
-                            base.task_to_task[previous, task])
+        approach = np.where(
+            combos.first[j][None, :],
+            base.depot_to_task[agv[None, :], task],
+            base.task_to_task[previous, task],
+        )
         go = costs.pod_to_station[task, station[None, :]]
         back = costs.station_to_pod[station[None, :], task]
         at = np.take_along_axis(ready, agv[None, :, None], axis=2)[..., 0]
@@ -192,8 +197,13 @@ def _reduce(times: np.ndarray, energies: np.ndarray) -> np.ndarray:
     return objective_columns(times, energies).min(axis=1)
 
 
-def _energies(costs: StationCosts, times: np.ndarray, loaded_m: np.ndarray,
-              unloaded_m: np.ndarray, counts: np.ndarray) -> np.ndarray:
+def _energies(
+    costs: StationCosts,
+    times: np.ndarray,
+    loaded_m: np.ndarray,
+    unloaded_m: np.ndarray,
+    counts: np.ndarray,
+) -> np.ndarray:
     """Least energy per AGV for the given finish times (see the module docstring)."""
     p = costs.base.parameters
     if p.energy_model != "per_second":
@@ -201,8 +211,11 @@ def _energies(costs: StationCosts, times: np.ndarray, loaded_m: np.ndarray,
     loaded_s = loaded_m + (p.station_time + p.release_time) * counts
     unloaded_s = unloaded_m + p.lift_time * counts
     waits = times - loaded_s - unloaded_s
-    return (p.energy_loaded * loaded_s.astype(np.float64) + p.energy_unloaded * unloaded_s
-            + min(p.energy_loaded, p.energy_unloaded) * waits)
+    return (
+        p.energy_loaded * loaded_s.astype(np.float64)
+        + p.energy_unloaded * unloaded_s
+        + min(p.energy_loaded, p.energy_unloaded) * waits
+    )
 
 
 def capacity_bounds(costs: StationCosts, perms: np.ndarray, counts: np.ndarray) -> np.ndarray:
@@ -214,13 +227,14 @@ def capacity_bounds(costs: StationCosts, perms: np.ndarray, counts: np.ndarray) 
         combos = _combinations(composition, costs.n_stations)
         step = max(1, BLOCK_ELEMENTS // max(1, combos.agv.shape[1]))
         for lo in range(0, len(rows), step):
-            chunk = rows[lo:lo + step]
+            chunk = rows[lo : lo + step]
             out[chunk] = _reduce(*_block_arrays(costs, perms[chunk], composition, combos))
     return out
 
 
-def scenario_combinations(costs: StationCosts, perm: Sequence[int],
-                          counts: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+def scenario_combinations(
+    costs: StationCosts, perm: Sequence[int], counts: Sequence[int]
+) -> tuple[np.ndarray, np.ndarray]:
     """Finish times and least energies ``(C, m)`` of every combination of one scenario.
 
     Only the combinations no other one beats in every AGV's time and energy are kept: a lower
@@ -229,8 +243,9 @@ def scenario_combinations(costs: StationCosts, perm: Sequence[int],
     """
     composition = tuple(int(c) for c in counts)
     combos = _combinations(composition, costs.n_stations)
-    times, energies = _block_arrays(costs, np.asarray(perm, dtype=np.intp)[None, :], composition,
-                                    combos)
+    times, energies = _block_arrays(
+        costs, np.asarray(perm, dtype=np.intp)[None, :], composition, combos
+    )
     rows = np.unique(np.concatenate([times[0], energies[0]], axis=1), axis=0)
     m = len(composition)
     keep = nondominated_mask(rows, keep_duplicates=False)  # rows are distinct
@@ -246,8 +261,9 @@ def _by_composition(counts: np.ndarray) -> Iterator[tuple[tuple[int, ...], np.nd
         yield tuple(int(c) for c in composition), np.flatnonzero(inverse.reshape(-1) == index)
 
 
-def tighten_table(instance: Instance, table: pd.DataFrame,
-                  relaxation: str = "auto") -> pd.DataFrame:
+def tighten_table(
+    instance: Instance, table: pd.DataFrame, relaxation: str = "auto"
+) -> pd.DataFrame:
     """The bound table (``key``, G1..G4 per scenario) with capacity bounds where asked for.
 
     ``relaxation``: ``"capacity"``, ``"mdtsp"`` (the table as it is) or ``"auto"`` (capacity if
@@ -273,22 +289,30 @@ def tighten_table(instance: Instance, table: pd.DataFrame,
     return table
 
 
-def affordable(costs: StationCosts, counts: np.ndarray,
-               max_combinations: int = DEFAULT_MAX_COMBINATIONS) -> bool:
+def affordable(
+    costs: StationCosts, counts: np.ndarray, max_combinations: int = DEFAULT_MAX_COMBINATIONS
+) -> bool:
     """True when no scenario of these compositions needs more than ``max_combinations`` and all
     together need at most :data:`CAPACITY_WORK_LIMIT`."""
-    per = [(combinations_per_scenario(costs.n_stations, c), len(rows))
-           for c, rows in _by_composition(np.asarray(counts, dtype=np.int64))]
-    return (all(p <= max_combinations for p, _ in per)
-            and sum(p * n for p, n in per) <= CAPACITY_WORK_LIMIT)
+    per = [
+        (combinations_per_scenario(costs.n_stations, c), len(rows))
+        for c, rows in _by_composition(np.asarray(counts, dtype=np.int64))
+    ]
+    return (
+        all(p <= max_combinations for p, _ in per)
+        and sum(p * n for p, n in per) <= CAPACITY_WORK_LIMIT
+    )
 
 
-def affordable_instance(instance: Instance,
-                        max_combinations: int = DEFAULT_MAX_COMBINATIONS) -> bool:
+def affordable_instance(
+    instance: Instance, max_combinations: int = DEFAULT_MAX_COMBINATIONS
+) -> bool:
     """:func:`affordable` for all scenarios of the instance, from the counts alone."""
     from matec.relaxation.workload import enumeration_work
 
     work = enumeration_work(instance, capacity=True)
-    return (work.capacity_per_scenario is not None
-            and work.capacity_per_scenario <= max_combinations
-            and (work.capacity_combinations or 0) <= CAPACITY_WORK_LIMIT)
+    return (
+        work.capacity_per_scenario is not None
+        and work.capacity_per_scenario <= max_combinations
+        and (work.capacity_combinations or 0) <= CAPACITY_WORK_LIMIT
+    )

@@ -95,8 +95,10 @@ def count_for(instance: Instance, allow_idle: bool | None = None) -> int:
 def _direct(instance: Instance, allow_idle: bool) -> Iterator[Scenario]:
     agv_ids = tuple(a.id for a in instance.agvs)
     task_ids = [k.id for k in instance.tasks]
-    cuts = [tuple(itertools.pairwise(itertools.accumulate(comp, initial=0)))
-            for comp in compositions(len(task_ids), len(agv_ids), allow_idle)]
+    cuts = [
+        tuple(itertools.pairwise(itertools.accumulate(comp, initial=0)))
+        for comp in compositions(len(task_ids), len(agv_ids), allow_idle)
+    ]
     for perm in itertools.permutations(task_ids):
         for pieces in cuts:
             yield Scenario(agv_ids, tuple(perm[a:b] for a, b in pieces))
@@ -130,7 +132,7 @@ def build_position_model(instance: Instance, allow_idle: bool) -> CpsatModel:
     def decode(values: list[int]) -> Scenario:
         sequences, start = [], 0
         for count in values[n:]:
-            sequences.append(tuple(task_ids[k] for k in values[start:start + count]))
+            sequences.append(tuple(task_ids[k] for k in values[start : start + count]))
             start += count
         return Scenario(agv_ids, tuple(sequences))
 
@@ -210,8 +212,9 @@ def cpsat_solve_all(built: CpsatModel, on_values: Callable[[list[int]], bool]) -
     return solver.StatusName(status)
 
 
-def _cpsat(instance: Instance, allow_idle: bool, kind: str, batch: int = 2048,
-           buffered_batches: int = 4) -> Iterator[Scenario]:
+def _cpsat(
+    instance: Instance, allow_idle: bool, kind: str, batch: int = 2048, buffered_batches: int = 4
+) -> Iterator[Scenario]:
     """Stream CP-SAT's solutions: the solver thread fills a bounded queue with batches of values."""
     built = build_cpsat_model(instance, allow_idle, kind)
     batches: queue.Queue[Any] = queue.Queue(maxsize=buffered_batches)
@@ -260,9 +263,13 @@ def _cpsat(instance: Instance, allow_idle: bool, kind: str, batch: int = 2048,
         raise failure[0]
 
 
-def enumerate_scenarios(instance: Instance, *, method: str = "cpsat",
-                        allow_idle: bool | None = None,
-                        cpsat_model: str = "position") -> Iterator[Scenario]:
+def enumerate_scenarios(
+    instance: Instance,
+    *,
+    method: str = "cpsat",
+    allow_idle: bool | None = None,
+    cpsat_model: str = "position",
+) -> Iterator[Scenario]:
     """Every scenario of the instance, once each, streamed (``allow_idle=None``: the instance's).
 
     ``cpsat_model`` picks the CP-SAT formulation (``"position"`` or the MDTSP ``"circuit"``).
@@ -270,8 +277,9 @@ def enumerate_scenarios(instance: Instance, *, method: str = "cpsat",
     if method not in METHODS:
         raise MatecInputError("method", f"must be one of {list(METHODS)}, got {method!r}")
     if cpsat_model not in CPSAT_MODELS:
-        raise MatecInputError("cpsat_model",
-                              f"must be one of {list(CPSAT_MODELS)}, got {cpsat_model!r}")
+        raise MatecInputError(
+            "cpsat_model", f"must be one of {list(CPSAT_MODELS)}, got {cpsat_model!r}"
+        )
     idle = _idle(instance, allow_idle)
     if not idle and len(instance.tasks) < len(instance.agvs):
         raise MatecInputError("allow_idle", "fewer tasks than AGVs: some AGV must be idle")
@@ -283,16 +291,21 @@ def permutation_chunks(n: int, size: int = DEFAULT_CHUNK) -> Iterator[np.ndarray
     """All permutations of ``range(n)`` in lexicographic order, ``size`` rows at a time."""
     source = itertools.permutations(range(n))
     while True:
-        flat = np.fromiter(itertools.chain.from_iterable(itertools.islice(source, size)),
-                           dtype=np.intp)
+        flat = np.fromiter(
+            itertools.chain.from_iterable(itertools.islice(source, size)), dtype=np.intp
+        )
         if not len(flat):
             return
         yield flat.reshape(-1, n)
 
 
-def iter_bound_blocks(instance: Instance, *, allow_idle: bool | None = None,
-                      chunk: int = DEFAULT_CHUNK, costs: RelaxationCosts | None = None,
-                      ) -> Iterator[tuple[np.ndarray, tuple[int, ...], BlockBounds]]:
+def iter_bound_blocks(
+    instance: Instance,
+    *,
+    allow_idle: bool | None = None,
+    chunk: int = DEFAULT_CHUNK,
+    costs: RelaxationCosts | None = None,
+) -> Iterator[tuple[np.ndarray, tuple[int, ...], BlockBounds]]:
     """``(perms, composition, bounds)`` blocks covering every scenario once (bounded memory)."""
     costs = costs or RelaxationCosts.from_instance(instance)
     comps = list(compositions(costs.n_tasks, costs.n_agvs, _idle(instance, allow_idle)))
@@ -302,11 +315,17 @@ def iter_bound_blocks(instance: Instance, *, allow_idle: bool | None = None,
             yield perms, comp, block.bounds(comp)
 
 
-def _frame(keys: list[str], bounds: BlockBounds, agv_ids: tuple[str, ...],
-           per_agv: bool) -> pd.DataFrame:
+def _frame(
+    keys: list[str], bounds: BlockBounds, agv_ids: tuple[str, ...], per_agv: bool
+) -> pd.DataFrame:
     g = bounds.objectives()
-    data: dict[str, Any] = {"key": keys, "G1": g[:, 0].astype(np.int64),
-                            "G2": g[:, 1].astype(np.int64), "G3": g[:, 2], "G4": g[:, 3]}
+    data: dict[str, Any] = {
+        "key": keys,
+        "G1": g[:, 0].astype(np.int64),
+        "G2": g[:, 1].astype(np.int64),
+        "G3": g[:, 2],
+        "G4": g[:, 3],
+    }
     if per_agv:
         for i, agv in enumerate(agv_ids):
             data[f"time_{agv}"] = bounds.times[:, i]
@@ -314,28 +333,42 @@ def _frame(keys: list[str], bounds: BlockBounds, agv_ids: tuple[str, ...],
     return pd.DataFrame(data)
 
 
-def iter_scenario_tables(instance: Instance, *, method: str = "direct",
-                         allow_idle: bool | None = None, per_agv: bool = False,
-                         chunk: int = DEFAULT_CHUNK,
-                         cpsat_model: str = "position") -> Iterator[pd.DataFrame]:
+def iter_scenario_tables(
+    instance: Instance,
+    *,
+    method: str = "direct",
+    allow_idle: bool | None = None,
+    per_agv: bool = False,
+    chunk: int = DEFAULT_CHUNK,
+    cpsat_model: str = "position",
+) -> Iterator[pd.DataFrame]:
     """The bounds table in pieces (key, G1..G4[, time_A/energy_A per AGV]) for streaming use."""
     costs = RelaxationCosts.from_instance(instance)
     if method == "direct":
-        for perms, comp, bounds in iter_bound_blocks(instance, allow_idle=allow_idle,
-                                                     chunk=chunk, costs=costs):
+        for perms, comp, bounds in iter_bound_blocks(
+            instance, allow_idle=allow_idle, chunk=chunk, costs=costs
+        ):
             yield _frame(block_keys(costs, perms, comp), bounds, costs.agv_ids, per_agv)
         return
-    stream = enumerate_scenarios(instance, method=method, allow_idle=allow_idle,
-                                 cpsat_model=cpsat_model)
+    stream = enumerate_scenarios(
+        instance, method=method, allow_idle=allow_idle, cpsat_model=cpsat_model
+    )
     while batch := list(itertools.islice(stream, chunk)):
         perms, counts = encode(costs, batch)
-        yield _frame([s.key for s in batch], evaluate_encoded(costs, perms, counts),
-                     costs.agv_ids, per_agv)
+        yield _frame(
+            [s.key for s in batch], evaluate_encoded(costs, perms, counts), costs.agv_ids, per_agv
+        )
 
 
-def scenario_table(instance: Instance, *, method: str = "direct", allow_idle: bool | None = None,
-                   per_agv: bool = False, chunk: int = DEFAULT_CHUNK,
-                   cpsat_model: str = "position") -> pd.DataFrame:
+def scenario_table(
+    instance: Instance,
+    *,
+    method: str = "direct",
+    allow_idle: bool | None = None,
+    per_agv: bool = False,
+    chunk: int = DEFAULT_CHUNK,
+    cpsat_model: str = "position",
+) -> pd.DataFrame:
     """All scenarios with their relaxation bounds: columns key, G1, G2, G3, G4 (+ per AGV).
 
     ``method="direct"`` evaluates permutation blocks per composition (fastest); ``"cpsat"`` streams
@@ -343,26 +376,45 @@ def scenario_table(instance: Instance, *, method: str = "direct", allow_idle: bo
     """
     if method not in METHODS:
         raise MatecInputError("method", f"must be one of {list(METHODS)}, got {method!r}")
-    pieces = list(iter_scenario_tables(instance, method=method, allow_idle=allow_idle,
-                                       per_agv=per_agv, chunk=chunk, cpsat_model=cpsat_model))
+    pieces = list(
+        iter_scenario_tables(
+            instance,
+            method=method,
+            allow_idle=allow_idle,
+            per_agv=per_agv,
+            chunk=chunk,
+            cpsat_model=cpsat_model,
+        )
+    )
     if not pieces:
         columns = ["key", *OBJECTIVE_NAMES]
         return pd.DataFrame({c: [] for c in columns})
     return pd.concat(pieces, ignore_index=True)
 
 
-def evaluate_scenarios(instance: Instance, scenarios: list[Scenario], *,
-                       per_agv: bool = False) -> pd.DataFrame:
+def evaluate_scenarios(
+    instance: Instance, scenarios: list[Scenario], *, per_agv: bool = False
+) -> pd.DataFrame:
     """The bounds table of given scenarios, vectorised (same columns as :func:`scenario_table`)."""
     costs = RelaxationCosts.from_instance(instance, TravelGraph(instance))
     perms, counts = encode(costs, scenarios)
-    return _frame([s.key for s in scenarios], evaluate_encoded(costs, perms, counts),
-                  costs.agv_ids, per_agv)
+    return _frame(
+        [s.key for s in scenarios], evaluate_encoded(costs, perms, counts), costs.agv_ids, per_agv
+    )
 
 
 __all__ = [
-    "CPSAT_MODELS", "ENUMERATION_LIMIT", "METHODS", "build_cpsat_model", "compositions",
-    "count_for", "decode", "enumerate_scenarios",
-    "evaluate_scenarios", "iter_bound_blocks", "iter_scenario_tables", "scenario_count",
+    "CPSAT_MODELS",
+    "ENUMERATION_LIMIT",
+    "METHODS",
+    "build_cpsat_model",
+    "compositions",
+    "count_for",
+    "decode",
+    "enumerate_scenarios",
+    "evaluate_scenarios",
+    "iter_bound_blocks",
+    "iter_scenario_tables",
+    "scenario_count",
     "scenario_table",
 ]

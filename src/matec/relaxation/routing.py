@@ -81,15 +81,21 @@ class _ArcCosts:
         p = self.c.parameters
         unloaded, loaded, tasks = self.parts(u, v)
         if p.energy_model == "per_second":
-            value = (p.energy_unloaded * (unloaded + p.lift_time * tasks)
-                     + p.energy_loaded * (loaded + (p.station_time + p.release_time) * tasks))
+            value = p.energy_unloaded * (unloaded + p.lift_time * tasks) + p.energy_loaded * (
+                loaded + (p.station_time + p.release_time) * tasks
+            )
         else:
             value = p.energy_unloaded * unloaded + p.energy_loaded * loaded
         return round(value)
 
 
-def greedy_routes(arc: _ArcCosts, w: dict[str, float], time_of: list[list[int]],
-                  energy_of: list[list[int]], idle: bool) -> list[list[int]]:
+def greedy_routes(
+    arc: _ArcCosts,
+    w: dict[str, float],
+    time_of: list[list[int]],
+    energy_of: list[list[int]],
+    idle: bool,
+) -> list[list[int]]:
     """Append each task to the route where the scalarised cost grows least; then give every idle
     AGV (if idle AGVs are not allowed) the last task of the longest route. Node ids as in routing.
     """
@@ -103,9 +109,13 @@ def greedy_routes(arc: _ArcCosts, w: dict[str, float], time_of: list[list[int]],
         back_e_old = energy_of[last][v] if routes[v] else 0
         t = times[v] - back_old + time_of[last][node] + time_of[node][v]
         e = energies[v] - back_e_old + energy_of[last][node] + energy_of[node][v]
-        score = (w["G1"] * (t - times[v]) + w["G3"] * (e - energies[v])
-                 + w["G2"] * max(0, t - max(times)) + w["G4"] * max(0, e - max(energies))
-                 + 1e-6 * (t - times[v]))  # ties (a pure makespan weight): the shorter detour
+        score = (
+            w["G1"] * (t - times[v])
+            + w["G3"] * (e - energies[v])
+            + w["G2"] * max(0, t - max(times))
+            + w["G4"] * max(0, e - max(energies))
+            + 1e-6 * (t - times[v])
+        )  # ties (a pure makespan weight): the shorter detour
         return score, t, e
 
     for node in range(m, m + n):
@@ -136,10 +146,17 @@ class RoutesFound:
     start: tuple[tuple[int, ...], ...]
 
 
-def solve_routes(costs: RelaxationCosts, weights: Mapping[str, float], *, idle: bool,
-                 time_limit: float = 2.0, solution_limit: int | None = None,
-                 start: list[list[int]] | None = None, descent: bool = False,
-                 time_offsets: Sequence[int] | None = None) -> RoutesFound:
+def solve_routes(
+    costs: RelaxationCosts,
+    weights: Mapping[str, float],
+    *,
+    idle: bool,
+    time_limit: float = 2.0,
+    solution_limit: int | None = None,
+    start: list[list[int]] | None = None,
+    descent: bool = False,
+    time_offsets: Sequence[int] | None = None,
+) -> RoutesFound:
     """Minimise ``sum(w_i G_i)`` of the relaxation over the routes of ``costs`` (local search).
 
     ``start`` (task indices per vehicle) is the first solution; without it, the greedy insertion of
@@ -163,8 +180,13 @@ def solve_routes(costs: RelaxationCosts, weights: Mapping[str, float], *, idle: 
     manager = pywrapcp.RoutingIndexManager(nodes, m, list(range(m)), list(range(m)))
     routing = pywrapcp.RoutingModel(manager)
 
-    cost_of = [[round(COST_SCALE * (w["G1"] * time_of[u][v] + w["G3"] * energy_of[u][v]))
-                for v in range(nodes)] for u in range(nodes)]
+    cost_of = [
+        [
+            round(COST_SCALE * (w["G1"] * time_of[u][v] + w["G3"] * energy_of[u][v]))
+            for v in range(nodes)
+        ]
+        for u in range(nodes)
+    ]
     time_index = routing.RegisterTransitMatrix(time_of)
     energy_index = routing.RegisterTransitMatrix(energy_of)
     routing.SetArcCostEvaluatorOfAllVehicles(routing.RegisterTransitMatrix(cost_of))
@@ -194,16 +216,20 @@ def solve_routes(costs: RelaxationCosts, weights: Mapping[str, float], *, idle: 
     strategies = routing_enums_pb2.FirstSolutionStrategy
     params.first_solution_strategy = strategies.PARALLEL_CHEAPEST_INSERTION
     metaheuristics = routing_enums_pb2.LocalSearchMetaheuristic
-    params.local_search_metaheuristic = (metaheuristics.GREEDY_DESCENT if descent
-                                         else metaheuristics.GUIDED_LOCAL_SEARCH)
+    params.local_search_metaheuristic = (
+        metaheuristics.GREEDY_DESCENT if descent else metaheuristics.GUIDED_LOCAL_SEARCH
+    )
     params.time_limit.FromMilliseconds(max(1, int(time_limit * 1000)))
     if solution_limit is not None:
         params.solution_limit = max(1, int(solution_limit))
     started = time.perf_counter()
     routing.CloseModelWithParameters(params)
     # a start in which every AGV has a task, so the "no idle AGV" constraint holds from it
-    start_routes = ([[m + k for k in route] for route in start] if start is not None
-                    else greedy_routes(arc, w, time_of, energy_of, idle))
+    start_routes = (
+        [[m + k for k in route] for route in start]
+        if start is not None
+        else greedy_routes(arc, w, time_of, energy_of, idle)
+    )
     initial = routing.ReadAssignmentFromRoutes(start_routes, True)
     solution = routing.SolveFromAssignmentWithParameters(initial, params)
     seconds = time.perf_counter() - started
@@ -217,26 +243,44 @@ def solve_routes(costs: RelaxationCosts, weights: Mapping[str, float], *, idle: 
             index = solution.Value(routing.NextVar(index))
         routes.append(tuple(route))
     if not idle and any(not r for r in routes):
-        raise MatecInputError("routing",
-                              "OR-Tools left an AGV idle although idle AGVs are not allowed")
-    return RoutesFound(tuple(routes), int(solution.ObjectiveValue()), seconds,
-                       int(routing.status()),
-                       tuple(tuple(v - m for v in route) for route in start_routes))
+        raise MatecInputError(
+            "routing", "OR-Tools left an AGV idle although idle AGVs are not allowed"
+        )
+    return RoutesFound(
+        tuple(routes),
+        int(solution.ObjectiveValue()),
+        seconds,
+        int(routing.status()),
+        tuple(tuple(v - m for v in route) for route in start_routes),
+    )
 
 
-def solve_relaxation(instance: Instance, *, weights: Mapping[str, float] | None = None,
-                     objective: str | None = None, time_limit: float = 2.0,
-                     allow_idle: bool | None = None,
-                     solution_limit: int | None = None) -> RoutingResult:
+def solve_relaxation(
+    instance: Instance,
+    *,
+    weights: Mapping[str, float] | None = None,
+    objective: str | None = None,
+    time_limit: float = 2.0,
+    allow_idle: bool | None = None,
+    solution_limit: int | None = None,
+) -> RoutingResult:
     """Minimise one scalarisation of the relaxation with OR-Tools routing (guided local search)."""
     w = normalise_weights(weights, objective)
     idle = instance.parameters.allow_idle_agvs if allow_idle is None else allow_idle
     travel = TravelGraph(instance)
     costs = RelaxationCosts.from_instance(instance, travel)
-    found = solve_routes(costs, w, idle=idle, time_limit=time_limit,
-                         solution_limit=solution_limit)
+    found = solve_routes(costs, w, idle=idle, time_limit=time_limit, solution_limit=solution_limit)
     scenario = _routes_scenario(costs, found.routes)
     bound = scenario_bound(instance, scenario, travel)
-    return RoutingResult(scenario, bound, w, found.solver_cost, found.seconds,
-                         {"status": found.status, "time_limit": time_limit,
-                          "start": _routes_scenario(costs, found.start).key})
+    return RoutingResult(
+        scenario,
+        bound,
+        w,
+        found.solver_cost,
+        found.seconds,
+        {
+            "status": found.status,
+            "time_limit": time_limit,
+            "start": _routes_scenario(costs, found.start).key,
+        },
+    )

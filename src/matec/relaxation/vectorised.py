@@ -38,8 +38,9 @@ class RelaxationCosts:
     parameters: Parameters
 
     @classmethod
-    def from_instance(cls, instance: Instance,
-                      travel: TravelGraph | None = None) -> RelaxationCosts:
+    def from_instance(
+        cls, instance: Instance, travel: TravelGraph | None = None
+    ) -> RelaxationCosts:
         """Read all distances once from the travel graph."""
         travel = travel or TravelGraph(instance)
         m, n = len(instance.agvs), len(instance.tasks)
@@ -114,12 +115,20 @@ def objective_columns(times: np.ndarray, energies: np.ndarray) -> np.ndarray:
     total = np.zeros(energies.shape[:-1])
     for i in range(energies.shape[-1]):
         total = total + energies[..., i]
-    return np.stack([times.sum(axis=-1), times.max(axis=-1, initial=0), total,
-                     energies.max(axis=-1, initial=0)], axis=-1).astype(np.float64)
+    return np.stack(
+        [
+            times.sum(axis=-1),
+            times.max(axis=-1, initial=0),
+            total,
+            energies.max(axis=-1, initial=0),
+        ],
+        axis=-1,
+    ).astype(np.float64)
 
 
-def _energy(p: Parameters, loaded_m: np.ndarray, unloaded_m: np.ndarray,
-            count: np.ndarray | int) -> tuple[np.ndarray, np.ndarray]:
+def _energy(
+    p: Parameters, loaded_m: np.ndarray, unloaded_m: np.ndarray, count: np.ndarray | int
+) -> tuple[np.ndarray, np.ndarray]:
     """Time and energy of AGVs from their loaded/unloaded metres and task counts."""
     unloaded_s = unloaded_m + p.lift_time * count
     loaded_s = loaded_m + (p.station_time + p.release_time) * count
@@ -180,8 +189,12 @@ def evaluate_encoded(costs: RelaxationCosts, perms: np.ndarray, counts: np.ndarr
         s = np.minimum(start, n - 1)
         e = np.maximum(end - 1, 0)
         first, last = block.perms[rows, s], block.perms[rows, e]
-        unloaded = (costs.depot_to_task[i, first] + block.arc_cum[rows, e] - block.arc_cum[rows, s]
-                    + costs.task_to_depot[i, last])
+        unloaded = (
+            costs.depot_to_task[i, first]
+            + block.arc_cum[rows, e]
+            - block.arc_cum[rows, s]
+            + costs.task_to_depot[i, last]
+        )
         unloaded = np.where(busy, unloaded, 0)
         loaded = block.load_cum[rows, end] - block.load_cum[rows, start]
         times[:, i], energies[:, i] = _energy(costs.parameters, loaded, unloaded, count)
@@ -197,15 +210,17 @@ def encode(costs: RelaxationCosts, scenarios: Iterable[Scenario]) -> tuple[np.nd
         perms.append([index[t] for seq in scenario.sequences for t in seq])
         counts.append([len(seq) for seq in scenario.sequences])
     shape = (len(perms), costs.n_tasks)
-    return (np.array(perms, dtype=np.intp).reshape(shape),
-            np.array(counts, dtype=np.int64).reshape(len(counts), costs.n_agvs))
+    return (
+        np.array(perms, dtype=np.intp).reshape(shape),
+        np.array(counts, dtype=np.int64).reshape(len(counts), costs.n_agvs),
+    )
 
 
 def decode(costs: RelaxationCosts, perm: Sequence[int], composition: Sequence[int]) -> Scenario:
     """The scenario of one permutation and composition."""
     sequences, start = [], 0
     for count in composition:
-        sequences.append(tuple(costs.task_ids[int(k)] for k in perm[start:start + count]))
+        sequences.append(tuple(costs.task_ids[int(k)] for k in perm[start : start + count]))
         start += count
     return Scenario(costs.agv_ids, tuple(sequences))
 
@@ -225,8 +240,7 @@ def block_keys(costs: RelaxationCosts, perms: np.ndarray, composition: Sequence[
     return keys.tolist()
 
 
-def _key_layout(costs: RelaxationCosts,
-                composition: Sequence[int]) -> list[tuple[str, int | None]]:
+def _key_layout(costs: RelaxationCosts, composition: Sequence[int]) -> list[tuple[str, int | None]]:
     """The key as (fixed text, permutation column or None) pieces, e.g. ``("A1:", 0), (",", 1)``."""
     pieces: list[tuple[str, int | None]] = []
     start = 0
@@ -240,8 +254,9 @@ def _key_layout(costs: RelaxationCosts,
     return pieces
 
 
-def _fixed_width_keys(costs: RelaxationCosts, perms: np.ndarray,
-                      composition: Sequence[int]) -> list[str]:
+def _fixed_width_keys(
+    costs: RelaxationCosts, perms: np.ndarray, composition: Sequence[int]
+) -> list[str]:
     """Keys when every task id has the same length: UCS-4 code points assembled column-wise."""
     width = len(costs.task_ids[0])
     codes = np.array([[ord(c) for c in t] for t in costs.task_ids], dtype=np.uint32)
@@ -250,9 +265,9 @@ def _fixed_width_keys(costs: RelaxationCosts, perms: np.ndarray,
     out = np.empty((len(perms), length), dtype=np.uint32)
     at = 0
     for text, column in layout:
-        out[:, at:at + len(text)] = [ord(c) for c in text]
+        out[:, at : at + len(text)] = [ord(c) for c in text]
         at += len(text)
         if column is not None:
-            out[:, at:at + width] = codes[perms[:, column]]
+            out[:, at : at + width] = codes[perms[:, column]]
             at += width
     return out.view(f"<U{length}").ravel().tolist()

@@ -50,15 +50,19 @@ class EnumerationWork:
 
     def describe(self) -> str:
         """``36 tasks / 5 AGVs give 2.1e+45 scenarios`` (exact below a billion)."""
-        return (f"{self.tasks} tasks / {self.agvs} AGVs give {_big(self.scenarios)} "
-                f"scenario{'s' if self.scenarios != 1 else ''}")
+        return (
+            f"{self.tasks} tasks / {self.agvs} AGVs give {_big(self.scenarios)} "
+            f"scenario{'s' if self.scenarios != 1 else ''}"
+        )
 
     def capacity_affordable(self) -> bool:
         """True when the capacity bound fits both of its limits."""
-        return (self.capacity_combinations is not None
-                and self.capacity_combinations <= CAPACITY_WORK_LIMIT
-                and self.capacity_per_scenario is not None
-                and self.capacity_per_scenario <= CAPACITY_PER_SCENARIO_LIMIT)
+        return (
+            self.capacity_combinations is not None
+            and self.capacity_combinations <= CAPACITY_WORK_LIMIT
+            and self.capacity_per_scenario is not None
+            and self.capacity_per_scenario <= CAPACITY_PER_SCENARIO_LIMIT
+        )
 
 
 def _big(value: int) -> str:
@@ -66,9 +70,13 @@ def _big(value: int) -> str:
     return f"{value:,}" if value < 10**9 else f"{float(value):.2g}"
 
 
-def enumeration_work(instance: Instance, *, allow_idle: bool | None = None,
-                     capacity: bool = True,
-                     limit: float = ENUMERATION_LIMIT) -> EnumerationWork:
+def enumeration_work(
+    instance: Instance,
+    *,
+    allow_idle: bool | None = None,
+    capacity: bool = True,
+    limit: float = ENUMERATION_LIMIT,
+) -> EnumerationWork:
     """The size of the instance's enumeration (capacity combinations only when within ``limit``)."""
     from matec.relaxation.enumerate import compositions, count_for
 
@@ -82,9 +90,15 @@ def enumeration_work(instance: Instance, *, allow_idle: bool | None = None,
     return EnumerationWork(n, m, s, scenarios, total, max(per, default=0))
 
 
-def check_enumerable(instance: Instance, *, command: str, instead: str,
-                     capacity: bool = False, allow_idle: bool | None = None,
-                     limit: float = ENUMERATION_LIMIT) -> EnumerationWork:
+def check_enumerable(
+    instance: Instance,
+    *,
+    command: str,
+    instead: str,
+    capacity: bool = False,
+    allow_idle: bool | None = None,
+    limit: float = ENUMERATION_LIMIT,
+) -> EnumerationWork:
     """The work of enumerating ``instance``, or :class:`MatecInputError` when it is too big.
 
     ``command`` names the refusing command in the message, ``instead`` what to run instead (a
@@ -94,15 +108,19 @@ def check_enumerable(instance: Instance, *, command: str, instead: str,
     """
     work = enumeration_work(instance, allow_idle=allow_idle, capacity=True, limit=limit)
     if work.scenarios > limit:
-        raise MatecInputError(command, f"{work.describe()}, more than the {limit:,.0f} that can "
-                              f"be enumerated; {instead}")
+        raise MatecInputError(
+            command,
+            f"{work.describe()}, more than the {limit:,.0f} that can be enumerated; {instead}",
+        )
     if capacity and not work.capacity_affordable():
         raise MatecInputError(
-            command, f"{work.describe()} whose workstation-capacity bounds need "
+            command,
+            f"{work.describe()} whose workstation-capacity bounds need "
             f"{_big(work.capacity_combinations or 0)} combinations (at most "
             f"{_big(work.capacity_per_scenario or 0)} per scenario; limits "
             f"{CAPACITY_WORK_LIMIT:,} in all and {CAPACITY_PER_SCENARIO_LIMIT:,} per scenario); "
-            f"use the MDTSP bounds instead ({_mdtsp_hint(command)})")
+            f"use the MDTSP bounds instead ({_mdtsp_hint(command)})",
+        )
     return work
 
 

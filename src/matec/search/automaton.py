@@ -75,16 +75,21 @@ def route_legs(instance: Instance, agv_id: str, tasks: tuple[str, ...]) -> list[
         pod = instance.task(task_id).pod
         first = len(legs)
         station_legs = [first + 1 + 2 * s for s in range(len(stations))]
-        legs.append(SearchLeg("to_pod", task_id, None, here, pod, False, p.lift_time,
-                              tuple(station_legs)))
+        legs.append(
+            SearchLeg("to_pod", task_id, None, here, pod, False, p.lift_time, tuple(station_legs))
+        )
         after = first + 1 + 2 * len(stations)  # the next task's to_pod, or to_depot
         last = j == len(tasks) - 1
         follow = (FINISH,) if last and not p.return_to_depot else (after,)
         for w in stations:
-            legs.append(SearchLeg("to_station", task_id, w.id, pod, w.cell, True, p.station_time,
-                                  (len(legs) + 1,)))
-            legs.append(SearchLeg("back_to_pod", task_id, w.id, w.cell, pod, True, p.release_time,
-                                  follow))
+            legs.append(
+                SearchLeg(
+                    "to_station", task_id, w.id, pod, w.cell, True, p.station_time, (len(legs) + 1,)
+                )
+            )
+            legs.append(
+                SearchLeg("back_to_pod", task_id, w.id, w.cell, pod, True, p.release_time, follow)
+            )
         here = pod
     if tasks and p.return_to_depot:
         start = instance.agv(agv_id).start
@@ -162,8 +167,9 @@ class AGVAutomaton:
         return self.time_to_go[0] is not None
 
 
-def build_automaton(instance: Instance, agv_id: str, tasks: tuple[str, ...],
-                    blocked: frozenset[Cell]) -> AGVAutomaton:
+def build_automaton(
+    instance: Instance, agv_id: str, tasks: tuple[str, ...], blocked: frozenset[Cell]
+) -> AGVAutomaton:
     """The automaton of one busy AGV; ``blocked`` are cells nobody may enter (idle depots)."""
     grid = instance.grid
     p = instance.parameters
@@ -209,14 +215,14 @@ def build_automaton(instance: Instance, agv_id: str, tasks: tuple[str, ...],
         if mode != MUST_MOVE:
             service_later = at_end and leg.kind != "to_pod"
             wait_mode = NO_SERVICE if service_later else FREE
-            out.append(((cell, i, None, 0, wait_mode), rate(leg.loaded) if per_second else 0,
-                        None))
+            out.append(((cell, i, None, 0, wait_mode), rate(leg.loaded) if per_second else 0, None))
         if at_end and mode == FREE and leg.dwell > 0:
             event_kind = EVENT_OF_KIND[leg.kind]
             event = (event_kind, leg.task, leg.station if leg.kind == "to_station" else None)
             for s in leg.successors:
-                nxt = ((cell, i, s, leg.dwell - 1, FREE) if leg.dwell > 1
-                       else after_dwell(cell, i, s))
+                nxt = (
+                    (cell, i, s, leg.dwell - 1, FREE) if leg.dwell > 1 else after_dwell(cell, i, s)
+                )
                 out.append((nxt, rate(dwell_loaded(i)) if per_second else 0, event))
         for n in grid.neighbours(cell):
             allowed = n in (leg.origin, leg.destination) or (grid.is_free(n) and n not in blocked)

@@ -59,15 +59,24 @@ class GeneratedCase:
         self.scenario.check(self.instance)
 
 
-def make_instance(name: str, rows: list[str], stations: dict[str, Cell],
-                  starts: dict[str, Cell], pods: dict[str, Cell],
-                  **parameters: Any) -> Instance:
+def make_instance(
+    name: str,
+    rows: list[str],
+    stations: dict[str, Cell],
+    starts: dict[str, Cell],
+    pods: dict[str, Cell],
+    **parameters: Any,
+) -> Instance:
     """An instance from rows, workstation cells, depots and pods (short dwells by default)."""
     params = {"lift_time": 1, "station_time": 2, "release_time": 1, **parameters}
-    return Instance(name, Grid.from_rows(rows),
-                    tuple(Workstation(w, c) for w, c in stations.items()),
-                    tuple(AGV(a, c) for a, c in starts.items()),
-                    tuple(Task(k, c) for k, c in pods.items()), Parameters(**params))
+    return Instance(
+        name,
+        Grid.from_rows(rows),
+        tuple(Workstation(w, c) for w, c in stations.items()),
+        tuple(AGV(a, c) for a, c in starts.items()),
+        tuple(Task(k, c) for k, c in pods.items()),
+        Parameters(**params),
+    )
 
 
 def workstation_crossing() -> tuple[Instance, Scenario]:
@@ -78,7 +87,10 @@ def workstation_crossing() -> tuple[Instance, Scenario]:
     instance = make_instance(
         "workstation-crossing-6x3",
         ["P.....", "#W###.", "P....."],
-        {"W1": (1, 1)}, {"A1": (2, 0), "A2": (2, 2)}, {"K1": (0, 2), "K2": (0, 0)})
+        {"W1": (1, 1)},
+        {"A1": (2, 0), "A2": (2, 2)},
+        {"K1": (0, 2), "K2": (0, 0)},
+    )
     return instance, Scenario.from_key(instance, "A1:K1|A2:K2")
 
 
@@ -89,8 +101,10 @@ def corridor_of_three() -> tuple[Instance, Scenario]:
     instance = make_instance(
         "corridor-of-three-7x3",
         ["P.....P", "#P#.###", "###W###"],
-        {"W1": (3, 2)}, {"A1": (2, 0), "A2": (3, 0), "A3": (4, 0)},
-        {"K1": (6, 0), "K2": (0, 0), "K3": (1, 1)})
+        {"W1": (3, 2)},
+        {"A1": (2, 0), "A2": (3, 0), "A3": (4, 0)},
+        {"K1": (6, 0), "K2": (0, 0), "K3": (1, 1)},
+    )
     return instance, Scenario.from_key(instance, "A1:K1|A2:K3|A3:K2")
 
 
@@ -144,8 +158,9 @@ def _neighbours(rows: list[list[str]], cell: Cell) -> list[Cell]:
     return out
 
 
-def _place(rng: random.Random, rows: list[list[str]], char: str, count: int,
-           near: str | None = None) -> None:
+def _place(
+    rng: random.Random, rows: list[list[str]], char: str, count: int, near: str | None = None
+) -> None:
     """Turn ``count`` free cells into ``char``, preferring cells next to ``near`` cells."""
     for _ in range(count):
         free = _cells(rows, ".")
@@ -169,8 +184,7 @@ def _parameters(rng: random.Random, n_agvs: int, n_tasks: int) -> dict[str, obje
     }
 
 
-def _depots(rng: random.Random, rows: list[list[str]], pods: list[Cell],
-            count: int) -> list[Cell]:
+def _depots(rng: random.Random, rows: list[list[str]], pods: list[Cell], count: int) -> list[Cell]:
     """Depots on free cells, often right in front of a pod (the pod then lies behind it)."""
     free = _cells(rows, ".")
     rng.shuffle(free)
@@ -207,9 +221,13 @@ def _draw(rng: random.Random, family: Family, profile: Profile) -> tuple[Instanc
     params = _parameters(rng, n_agvs, len(pods))
     stations = {f"W{i + 1}": c for i, c in enumerate(_cells(rows, "W"))}
     instance = make_instance(
-        f"gen-{family.value}", ["".join(r) for r in rows], stations,
+        f"gen-{family.value}",
+        ["".join(r) for r in rows],
+        stations,
         {f"A{i + 1}": c for i, c in enumerate(depots)},
-        {f"K{i + 1}": c for i, c in enumerate(pods)}, **params)
+        {f"K{i + 1}": c for i, c in enumerate(pods)},
+        **params,
+    )
     return instance, _scenario(rng, instance)
 
 
@@ -224,13 +242,18 @@ def _scenario(rng: random.Random, instance: Instance) -> Scenario:
     else:
         for a, k in zip(agvs, tasks, strict=False):
             lists[a].append(k)
-        for k in tasks[len(agvs):]:
+        for k in tasks[len(agvs) :]:
             lists[rng.choice(agvs)].append(k)
     return Scenario.from_lists(instance, [lists[a] for a in agvs])
 
 
-def generate_case(source: int | random.Random, *, family: Family | None = None,
-                  profile: Profile = Profile.HARD, attempts: int = 50) -> GeneratedCase:
+def generate_case(
+    source: int | random.Random,
+    *,
+    family: Family | None = None,
+    profile: Profile = Profile.HARD,
+    attempts: int = 50,
+) -> GeneratedCase:
     """One small hard instance and scenario, reproducible from ``source`` (a seed or a Random).
 
     Draws are retried (up to ``attempts`` times) until the instance is valid (every pod and

@@ -118,8 +118,9 @@ class SearchResult:
     level_values: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if self.status == SearchStatus.OPTIMAL and (self.schedule is None
-                                                    or self.objectives is None):
+        if self.status == SearchStatus.OPTIMAL and (
+            self.schedule is None or self.objectives is None
+        ):
             raise ValueError("an optimal search result needs its schedule and objectives")
         if self.status == SearchStatus.FEASIBLE and self.schedule is None:
             raise ValueError("a feasible search result needs its schedule")
@@ -149,9 +150,13 @@ class _Joint:
                 if auto.finished(i):
                     options.append(((i, cells[i], 0),))
                 else:
-                    options.append(tuple((s.target, cells[s.target], s.energy)
-                                         for s in auto.steps[i]
-                                         if auto.time_to_go[s.target] is not None))
+                    options.append(
+                        tuple(
+                            (s.target, cells[s.target], s.energy)
+                            for s in auto.steps[i]
+                            if auto.time_to_go[s.target] is not None
+                        )
+                    )
             self.cells.append(cells)
             self.options.append(options)
 
@@ -198,8 +203,9 @@ class _Joint:
             grown = []
             for done, tos, energies in partial:
                 for target, to, energy in self.options[a][i]:
-                    if to in tos or (to != here[a] and any(
-                            to == here[b] and tos[b] == here[a] for b in range(a))):
+                    if to in tos or (
+                        to != here[a] and any(to == here[b] and tos[b] == here[a] for b in range(a))
+                    ):
                         continue  # vertex or swap conflict
                     grown.append((done + (target,), tos + (to,), energies + (energy,)))
             partial = grown
@@ -211,8 +217,10 @@ def _check_objective(objective: str) -> SearchObjective:
         return SearchObjective(objective)
     except ValueError:
         raise MatecInputError(
-            "objective", f"the search solver minimises one of {[o.value for o in SearchObjective]}"
-            f", got {objective!r}") from None
+            "objective",
+            f"the search solver minimises one of {[o.value for o in SearchObjective]}"
+            f", got {objective!r}",
+        ) from None
 
 
 #: automata are built only when their size bounds, summed over the AGVs, stay below this
@@ -228,13 +236,16 @@ def build_joint(instance: Instance, scenario: Scenario) -> _Joint:
     local = probe_size(instance, scenario)
     if local > MAX_LOCAL_STATES:
         raise MatecInputError(
-            "max_states", f"the per-AGV automata of {scenario.key} may have up to {local:,} "
+            "max_states",
+            f"the per-AGV automata of {scenario.key} may have up to {local:,} "
             f"states together (more than {MAX_LOCAL_STATES:,}): too large for the joint-state "
-            "search; use a MILP solver")
+            "search; use a MILP solver",
+        )
     sequences = dict(scenario.items())
     blocked = idle_blocks(instance, sequences)
-    automata = [build_automaton(instance, agv, tasks, blocked)
-                for agv, tasks in scenario.items() if tasks]
+    automata = [
+        build_automaton(instance, agv, tasks, blocked) for agv, tasks in scenario.items() if tasks
+    ]
     return _Joint(instance, scenario, automata, energy_unit(instance))
 
 
@@ -243,9 +254,14 @@ def state_bound(instance: Instance, scenario: Scenario) -> int:
     return build_joint(instance, scenario).bound
 
 
-def search_scenario(instance: Instance, scenario: Scenario, *, objective: str = "lex",
-                    max_states: int = DEFAULT_MAX_STATES, budgeted: bool = False
-                    ) -> SearchResult:
+def search_scenario(
+    instance: Instance,
+    scenario: Scenario,
+    *,
+    objective: str = "lex",
+    max_states: int = DEFAULT_MAX_STATES,
+    budgeted: bool = False,
+) -> SearchResult:
     """Solve one scenario exactly by joint-state search (see the module docstring).
 
     Refuses (MatecInputError naming the size) when the joint space may exceed ``max_states``;
@@ -259,10 +275,12 @@ def search_scenario(instance: Instance, scenario: Scenario, *, objective: str = 
     joint = build_joint(instance, scenario)
     if joint.bound > max_states and not budgeted:
         raise MatecInputError(
-            "max_states", f"the joint-state search of {scenario.key} may visit up to "
+            "max_states",
+            f"the joint-state search of {scenario.key} may visit up to "
             f"{joint.bound:,} states (product of per-AGV automaton sizes "
             f"{' x '.join(str(a.size) for a in joint.automata)}), more than the limit "
-            f"{max_states:,}; raise --max-states or use a MILP solver")
+            f"{max_states:,}; raise --max-states or use a MILP solver",
+        )
     run = _Run(joint, goal, max_states)
     return run.solve(started)
 
@@ -274,54 +292,88 @@ class _Run:
     max_states: int
     labels: int = 0
 
-    def _result(self, status: SearchStatus, started: float, certificate: str,
-                schedule: Schedule | None = None, states: int = 0,
-                levels: dict[str, float] | None = None) -> SearchResult:
+    def _result(
+        self,
+        status: SearchStatus,
+        started: float,
+        certificate: str,
+        schedule: Schedule | None = None,
+        states: int = 0,
+        levels: dict[str, float] | None = None,
+    ) -> SearchResult:
         objectives = None
         if schedule is not None:
             report = validate_schedule(schedule, self.joint.instance)
             if not report.ok:
-                raise AssertionError("joint-state search built an invalid schedule: "
-                                     + report.summary())
+                raise AssertionError(
+                    "joint-state search built an invalid schedule: " + report.summary()
+                )
             objectives = report.objectives
             schedule = schedule.with_values(objectives, solver="search", status=status.value)
-        return SearchResult(status=status, objectives=objectives, schedule=schedule,
-                            certificate=certificate, states=states, labels=self.labels,
-                            state_bound=self.joint.bound,
-                            seconds=time.perf_counter() - started, level_values=levels or {})
+        return SearchResult(
+            status=status,
+            objectives=objectives,
+            schedule=schedule,
+            certificate=certificate,
+            states=states,
+            labels=self.labels,
+            state_bound=self.joint.bound,
+            seconds=time.perf_counter() - started,
+            level_values=levels or {},
+        )
 
     def solve(self, started: float) -> SearchResult:
         joint = self.joint
         dead = [a.agv for a in joint.automata if not a.can_finish]
         if dead:
-            return self._result(SearchStatus.INFEASIBLE, started,
-                                f"infeasible at every horizon: AGV {dead[0]} cannot complete its "
-                                "route under the movement rule even alone")
+            return self._result(
+                SearchStatus.INFEASIBLE,
+                started,
+                f"infeasible at every horizon: AGV {dead[0]} cannot complete its "
+                "route under the movement rule even alone",
+            )
         start_ids = tuple(0 for _ in joint.automata)
         if not joint.automata:
-            return self._result(SearchStatus.OPTIMAL, started, "optimal: every AGV is idle",
-                                self._schedule([start_ids]), 1)
+            return self._result(
+                SearchStatus.OPTIMAL,
+                started,
+                "optimal: every AGV is idle",
+                self._schedule([start_ids]),
+                1,
+            )
         if self.goal == SearchObjective.G4:
             return self._min_max_energy(started, None)
         found = self._astar(start_ids)
         if found is None:
-            return self._result(SearchStatus.LIMIT, started,
-                                f"no proof: state budget of {self.max_states:,} joint states "
-                                f"reached (the joint space has up to {joint.bound:,})",
-                                states=self.max_states)
+            return self._result(
+                SearchStatus.LIMIT,
+                started,
+                f"no proof: state budget of {self.max_states:,} joint states "
+                f"reached (the joint space has up to {joint.bound:,})",
+                states=self.max_states,
+            )
         terminal, g, parents = found
         if terminal is None:
-            return self._result(SearchStatus.INFEASIBLE, started,
-                                f"infeasible at every horizon: the joint-state search exhausted "
-                                f"all {len(g):,} reachable joint states without reaching the end "
-                                "(every AGV finished)", states=len(g))
+            return self._result(
+                SearchStatus.INFEASIBLE,
+                started,
+                f"infeasible at every horizon: the joint-state search exhausted "
+                f"all {len(g):,} reachable joint states without reaching the end "
+                "(every AGV finished)",
+                states=len(g),
+            )
         levels = self._levels(g[terminal])
         if self.goal != SearchObjective.LEX:
             path = self._path(parents, terminal)
-            return self._result(SearchStatus.OPTIMAL, started,
-                                f"optimal ({self.goal.value}): A* over {len(g):,} joint states "
-                                "with exact single-AGV costs-to-go", self._schedule(path),
-                                len(g), levels)
+            return self._result(
+                SearchStatus.OPTIMAL,
+                started,
+                f"optimal ({self.goal.value}): A* over {len(g):,} joint states "
+                "with exact single-AGV costs-to-go",
+                self._schedule(path),
+                len(g),
+                levels,
+            )
         return self._min_max_energy(started, (terminal, g, parents, levels))
 
     # ----- levels 1-3: A* on the packed cost vector --------------------------------------------
@@ -359,8 +411,13 @@ class _Run:
         s1, s3, s2 = self._shifts()
         one_second = 1 << s2
         collect = self.goal == SearchObjective.LEX
-        h_sum = [[(t << s1) + (e << s3) if t is not None and e is not None else 0
-                  for t, e in zip(a.time_to_go, a.energy_to_go, strict=True)] for a in automata]
+        h_sum = [
+            [
+                (t << s1) + (e << s3) if t is not None and e is not None else 0
+                for t, e in zip(a.time_to_go, a.energy_to_go, strict=True)
+            ]
+            for a in automata
+        ]
         times = [[t or 0 for t in a.time_to_go] for a in automata]
         running_of = [[0 if a.finished(i) else 1 for i in range(a.size)] for a in automata]
         pairs = list(zip(h_sum, times, strict=True))
@@ -454,13 +511,21 @@ class _Run:
                     path.append(step)
                     step = back[step]
                 levels = {**levels, "G4": float(max(vec) * joint.energy_unit)}
-                what = ("lex G1, G3, G2, G4: A* over "
-                        f"{states:,} joint states, then {self.labels:,} energy labels on the "
-                        "optimal paths" if lex is not None else
-                        f"G4: {self.labels:,} energy labels over the joint states")
-                return self._result(SearchStatus.OPTIMAL, started, f"optimal ({what})",
-                                    self._schedule([s for s, _ in reversed(path)]),
-                                    max(states, len(labels)), levels)
+                what = (
+                    "lex G1, G3, G2, G4: A* over "
+                    f"{states:,} joint states, then {self.labels:,} energy labels on the "
+                    "optimal paths"
+                    if lex is not None
+                    else f"G4: {self.labels:,} energy labels over the joint states"
+                )
+                return self._result(
+                    SearchStatus.OPTIMAL,
+                    started,
+                    f"optimal ({what})",
+                    self._schedule([s for s, _ in reversed(path)]),
+                    max(states, len(labels)),
+                    levels,
+                )
             if vec not in labels[state]:
                 continue  # dominated after it was queued
             for child, energies in successors(state):
@@ -468,24 +533,32 @@ class _Run:
                 known = labels.setdefault(child, [])
                 if any(all(k <= n for k, n in zip(old, new, strict=True)) for old in known):
                     continue
-                known[:] = [old for old in known
-                            if not all(n <= k for n, k in zip(new, old, strict=True))]
+                known[:] = [
+                    old for old in known if not all(n <= k for n, k in zip(new, old, strict=True))
+                ]
                 known.append(new)
                 back[(child, new)] = (state, vec)
                 self.labels += 1
                 if self.labels > self.max_states:
-                    return self._result(SearchStatus.LIMIT, started,
-                                        f"no proof: label budget of {self.max_states:,} reached "
-                                        "in the G4 search", states=states)
+                    return self._result(
+                        SearchStatus.LIMIT,
+                        started,
+                        f"no proof: label budget of {self.max_states:,} reached in the G4 search",
+                        states=states,
+                    )
                 bound = max(v + t[i] for v, t, i in zip(new, to_go, child, strict=True))
                 rest = sum(t[i] for t, i in zip(times, child, strict=True))
                 heapq.heappush(heap, (max(bound, prio), rest, child, new))
         if lex is not None:
             raise AssertionError("the optimal paths of the first levels lost the terminal")
-        return self._result(SearchStatus.INFEASIBLE, started,
-                            "infeasible at every horizon: the joint-state search exhausted "
-                            f"all reachable joint states ({len(labels):,}) without reaching the "
-                            "end", states=len(labels))
+        return self._result(
+            SearchStatus.INFEASIBLE,
+            started,
+            "infeasible at every horizon: the joint-state search exhausted "
+            f"all reachable joint states ({len(labels):,}) without reaching the "
+            "end",
+            states=len(labels),
+        )
 
     # ----- the schedule ------------------------------------------------------------------------
     def _schedule(self, path: list[tuple[int, ...]]) -> Schedule:
@@ -511,8 +584,9 @@ class _Run:
         return Schedule(instance.name, routes, meta={"scenario": scenario.key})
 
 
-def _step_energies(automata: list[AGVAutomaton], ids: tuple[int, ...],
-                   nxt: tuple[int, ...]) -> tuple[int, ...]:
+def _step_energies(
+    automata: list[AGVAutomaton], ids: tuple[int, ...], nxt: tuple[int, ...]
+) -> tuple[int, ...]:
     out = []
     for auto, a, b in zip(automata, ids, nxt, strict=True):
         if auto.finished(a):
@@ -530,7 +604,7 @@ def _tight_children(parents: dict[Any, Any], terminal: Any) -> dict[Any, list[An
     while stack:
         state = stack.pop()
         known = parents[state]
-        for p in (known if isinstance(known, list) else [] if known is None else [known]):
+        for p in known if isinstance(known, list) else [] if known is None else [known]:
             children.setdefault(p, []).append(state)
             if p not in seen:
                 seen.add(p)
@@ -551,8 +625,9 @@ def probe_size(instance: Instance, scenario: Scenario) -> int:
     return sum(local_bound(instance, tasks) for _, tasks in scenario.items() if tasks)
 
 
-def probe_scenario(instance: Instance, scenario: Scenario, *,
-                   max_states: int = PROBE_MAX_STATES) -> SearchResult | None:
+def probe_scenario(
+    instance: Instance, scenario: Scenario, *, max_states: int = PROBE_MAX_STATES
+) -> SearchResult | None:
     """A good valid schedule or a proof that none exists, by joint-state search.
 
     First the exact A* for G1 of :func:`search_scenario` within ``max_states`` (its schedule has
@@ -570,21 +645,32 @@ def probe_scenario(instance: Instance, scenario: Scenario, *,
     run = _Run(joint, SearchObjective.G1, max_states)
     dead = [a.agv for a in joint.automata if not a.can_finish]
     if dead:
-        return run._result(SearchStatus.INFEASIBLE, started,
-                           f"infeasible at every horizon: AGV {dead[0]} cannot complete its route "
-                           "under the movement rule even alone")
+        return run._result(
+            SearchStatus.INFEASIBLE,
+            started,
+            f"infeasible at every horizon: AGV {dead[0]} cannot complete its route "
+            "under the movement rule even alone",
+        )
     start = tuple(0 for _ in joint.automata)
     exact = run._astar(start)
     if exact is not None:
         terminal, g, found = exact
         if terminal is None:
-            return run._result(SearchStatus.INFEASIBLE, started,
-                               "infeasible at every horizon: the joint-state search exhausted "
-                               f"all {len(g):,} reachable joint states without reaching the end "
-                               "(every AGV finished)", states=len(g))
-        return run._result(SearchStatus.FEASIBLE, started,
-                           f"a G1-optimal schedule from A* over {len(g):,} joint states",
-                           run._schedule(run._path(found, terminal)), len(g))
+            return run._result(
+                SearchStatus.INFEASIBLE,
+                started,
+                "infeasible at every horizon: the joint-state search exhausted "
+                f"all {len(g):,} reachable joint states without reaching the end "
+                "(every AGV finished)",
+                states=len(g),
+            )
+        return run._result(
+            SearchStatus.FEASIBLE,
+            started,
+            f"a G1-optimal schedule from A* over {len(g):,} joint states",
+            run._schedule(run._path(found, terminal)),
+            len(g),
+        )
     times = [[t or 0 for t in a.time_to_go] for a in joint.automata]
     parents: dict[tuple[int, ...], Any] = {start: None}
     spent = {start: 0}
@@ -593,30 +679,45 @@ def probe_scenario(instance: Instance, scenario: Scenario, *,
         _, state = heapq.heappop(heap)
         remaining = [t[i] for t, i in zip(times, state, strict=True)]
         if not any(remaining):
-            return run._result(SearchStatus.FEASIBLE, started,
-                               f"a valid schedule from a weighted A* over joint states "
-                               f"({len(parents):,} states)",
-                               run._schedule(run._path(parents, state)), len(parents))
+            return run._result(
+                SearchStatus.FEASIBLE,
+                started,
+                f"a valid schedule from a weighted A* over joint states ({len(parents):,} states)",
+                run._schedule(run._path(parents, state)),
+                len(parents),
+            )
         cost = spent[state] + sum(1 for r in remaining if r)
         for child, _ in joint.successors(state):
             if child in parents:
                 continue
             if len(parents) >= max_states:
-                return run._result(SearchStatus.LIMIT, started,
-                                   f"no proof: probe budget of {max_states:,} joint states "
-                                   "reached", states=max_states)
+                return run._result(
+                    SearchStatus.LIMIT,
+                    started,
+                    f"no proof: probe budget of {max_states:,} joint states reached",
+                    states=max_states,
+                )
             parents[child] = state
             spent[child] = cost
             rest = sum(t[i] for t, i in zip(times, child, strict=True))
             heapq.heappush(heap, (cost + 2 * rest, child))
-    return run._result(SearchStatus.INFEASIBLE, started,
-                       "infeasible at every horizon: the joint-state search exhausted all "
-                       f"{len(parents):,} reachable joint states without reaching the end "
-                       "(every AGV finished)", states=len(parents))
+    return run._result(
+        SearchStatus.INFEASIBLE,
+        started,
+        "infeasible at every horizon: the joint-state search exhausted all "
+        f"{len(parents):,} reachable joint states without reaching the end "
+        "(every AGV finished)",
+        states=len(parents),
+    )
 
 
-def solve_by_search(instance: Instance, scenario: Scenario, *, objective: str = "lex",
-                    max_states: int = DEFAULT_MAX_STATES) -> Any:
+def solve_by_search(
+    instance: Instance,
+    scenario: Scenario,
+    *,
+    objective: str = "lex",
+    max_states: int = DEFAULT_MAX_STATES,
+) -> Any:
     """:func:`search_scenario` as a :class:`~matec.milp.formulation.MilpResult` (solver
     ``search``): the same statuses and certificate fields as the MILP solve layer."""
     from matec.milp.formulation import MilpResult
@@ -624,12 +725,26 @@ def solve_by_search(instance: Instance, scenario: Scenario, *, objective: str = 
 
     result = search_scenario(instance, scenario, objective=objective, max_states=max_states)
     status = {SearchStatus.OPTIMAL: Status.OPTIMAL, SearchStatus.INFEASIBLE: Status.INFEASIBLE}.get(
-        result.status, Status.TIME_LIMIT)
+        result.status, Status.TIME_LIMIT
+    )
     horizon = result.schedule.values().G2 if result.schedule else 0
-    stats = {"solver": "search", "states": result.states, "labels": result.labels,
-             "state_bound": result.state_bound, "total_seconds": result.seconds}
+    stats = {
+        "solver": "search",
+        "states": result.states,
+        "labels": result.labels,
+        "state_bound": result.state_bound,
+        "total_seconds": result.seconds,
+    }
     proof = {"search": result.certificate, "level_values": result.level_values}
-    return MilpResult(status=status, objectives=result.objectives, schedule=result.schedule,
-                      gap=0.0 if status == "optimal" else None, horizon=int(horizon),
-                      certificate=result.certificate, stats=stats, proof=proof,
-                      scenario=scenario.key, formulation="search")
+    return MilpResult(
+        status=status,
+        objectives=result.objectives,
+        schedule=result.schedule,
+        gap=0.0 if status == "optimal" else None,
+        horizon=int(horizon),
+        certificate=result.certificate,
+        stats=stats,
+        proof=proof,
+        scenario=scenario.key,
+        formulation="search",
+    )
