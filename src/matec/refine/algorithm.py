@@ -32,7 +32,8 @@ each vector; a pruned scenario reaching an equal vector is not listed (its point
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -388,61 +389,82 @@ def solve_front(
     """
     started = time.perf_counter()
     method = resolve_method(instance, method)
+    options = RunnerOptions(
+        mode=mode,
+        settings=settings,
+        workers=workers,
+        scheduler=scheduler,
+        store=store,
+        fresh=fresh,
+        evaluate=evaluate,
+        on_result=on_result,
+        on_total=on_total,
+    )
     if method == Method.BNB:
         return _solve_bnb(
             instance,
-            mode=mode,
-            settings=settings,
-            workers=workers,
-            scheduler=scheduler,
-            store=store,
-            fresh=fresh,
-            evaluate=evaluate,
+            options,
             stored_first=stored_first,
-            on_result=on_result,
-            on_total=on_total,
             relaxation=relaxation,
             time_budget=time_budget,
             on_progress=on_progress,
             started=started,
         )
     bounds = bound_table(instance, relaxation) if bounds is None else bounds
-    opened = ResultStore(store) if isinstance(store, str | Path) else store
-    try:
-        with open_executor(ExecutorSpec(workers, scheduler)) as (executor, parallelism):
-            runner = SolveRunner(
-                instance,
-                executor,
-                max_in_flight=parallelism,
-                evaluate=evaluate,
-                mode=mode,
-                settings=settings,
-                store=opened,
-                fresh=fresh,
-                on_result=on_result,
-                on_total=on_total,
-            )
-            result = refine(bounds, runner, method, order, stored_first=stored_first)
-    finally:
-        if opened is not None and opened is not store:
-            opened.close()
+    with _runner(instance, options) as runner:
+        result = refine(bounds, runner, method, order, stored_first=stored_first)
     result.wall = time.perf_counter() - started
     return result
 
 
+@dataclass(frozen=True, kw_only=True)
+class RunnerOptions:
+    """How the MILP solves of a refinement run: mode, settings, executor, store, callbacks."""
+
+    mode: str
+    settings: Any
+    workers: int
+    scheduler: str | None
+    store: ResultStore | str | Path | None
+    fresh: bool
+    evaluate: Evaluate
+    on_result: Callable[[Evaluation], None] | None
+    on_total: Callable[[int], None] | None
+
+
+@contextmanager
+def _runner(instance: Instance, options: RunnerOptions) -> Iterator[SolveRunner]:
+    """A :class:`SolveRunner` on the chosen executor and store; both closed afterwards (a store
+    given as an open :class:`ResultStore` stays open: the caller owns it)."""
+    store = options.store
+    opened = ResultStore(store) if isinstance(store, str | Path) else store
+    try:
+        with open_executor(ExecutorSpec(options.workers, options.scheduler)) as (
+            executor,
+            parallelism,
+        ):
+            yield SolveRunner(
+                instance,
+                executor,
+                max_in_flight=parallelism,
+                evaluate=options.evaluate,
+                mode=options.mode,
+                settings=options.settings,
+                store=opened,
+                fresh=options.fresh,
+                on_result=options.on_result,
+                on_total=options.on_total,
+            )
+    finally:
+        if opened is not None and opened is not store:
+            opened.close()
+
+
 def _solve_bnb(
     instance: Instance,
+    options: RunnerOptions,
     *,
-    mode: str,
-    settings: Any,
-    workers: int,
-    scheduler: str | None,
-    store: ResultStore | str | Path | None,
-    fresh: bool,
-    evaluate: Evaluate,
     stored_first: bool,
-    on_result: Callable[[Evaluation], None] | None,
-    on_total: Callable[[int], None] | None,
     relaxation: str,
     time_budget: float | None,
     on_progress: Callable[[Any], None] | None,
@@ -451,22 +473,9 @@ def _solve_bnb(
     """:func:`solve_front` for the branch-and-bound method."""
     from matec.refine.branch import search_refinement
 
-    opened = ResultStore(store) if isinstance(store, str | Path) else store
     result: Refinement | None = None
     try:
-        with open_executor(ExecutorSpec(workers, scheduler)) as (executor, parallelism):
-            runner = SolveRunner(
-                instance,
-                executor,
-                max_in_flight=parallelism,
-                evaluate=evaluate,
-                mode=mode,
-                settings=settings,
-                store=opened,
-                fresh=fresh,
-                on_result=on_result,
-                on_total=on_total,
-            )
+        with _runner(instance, options) as runner:
             result = search_refinement(
                 instance,
                 runner,
@@ -479,9 +488,6 @@ def _solve_bnb(
                 raise _StopWorkers  # leaving the context this way terminates the running solves
     except _StopWorkers:
         pass
-    finally:
-        if opened is not None and opened is not store:
-            opened.close()
     assert result is not None
     result.wall = time.perf_counter() - started
     return result
