@@ -276,3 +276,26 @@ def test_heartbeat_prints_progress_lines_while_a_phase_runs(capsys):
     err = capsys.readouterr().err
     assert "quick" not in err
     assert err.count("matec: MILP of X: ") >= 2 and "s elapsed, level 1" in err
+
+
+@pytest.mark.solver
+def test_a_g2_descent_stopped_early_still_reports_a_gap(tiny, monkeypatch):
+    """When the G2 level stops before its proof (a solver limit), the result is `time_limit`
+    and its gap comes from the level's proven floor instead of being unknown."""
+    from matec.milp import levels
+    from matec.vocabulary import SolverStatus
+
+    floors: list[float] = []
+
+    def low_floor(hb, name, fixed):  # noqa: ANN001, ANN202 - the patched signature
+        floors.append(0.0)
+        return 0.0  # no level can be skipped by its bound
+
+    monkeypatch.setattr(levels, "level_floor", low_floor)
+    monkeypatch.setattr(
+        levels, "descend_g2", lambda search, handle, current: (current, SolverStatus.FEASIBLE)
+    )
+    result = solve_scenario(tiny, Scenario.from_key(tiny, "A1:K3|A2:K1,K2"))
+    assert floors and result.status == "time_limit"
+    assert result.gap == pytest.approx(1.0)  # (G2 - 0) / G2: the floor 0 is all that is proven
+    assert validate_schedule(result.schedule, tiny).ok

@@ -139,7 +139,10 @@ def solve_scenario(
             elif next(iter(w)) == "G2" and Ability.CAP_FINISH in attempt.abilities:
                 value, status = lx.descend_g2(search, attempt, current)
                 statuses.append(status)
-                gaps.append(0.0 if status == SolverStatus.OPTIMAL else None)
+                # stopped early: the level's floor is still a proven lower bound of G2
+                gaps.append(
+                    0.0 if status == SolverStatus.OPTIMAL else (value - floor) / max(1.0, value)
+                )
                 level_values.append(value)
             else:
                 nxt = search.solve(attempt, w)
