@@ -67,7 +67,7 @@ class _Model:
     ) -> None:
         import highspy
 
-        from matec.milp.solvers import _quiet_fd
+        from matec.milp.solvers import quiet_stdout
 
         self.highspy = highspy
         m, n = arcs.n_agvs, arcs.n_tasks
@@ -91,7 +91,7 @@ class _Model:
             [start.ravel(), [inner[k, h] for k, h in pairs], end.ravel(), np.zeros(m)]
         )
         self.scale = max(1.0, float(np.abs(cost).max()))
-        with _quiet_fd(True):
+        with quiet_stdout(True):
             highs = highspy.Highs()  # prints a banner on stdout the first time
         highs.setOptionValue("output_flag", False)
         highs.setOptionValue("threads", 1)

@@ -66,7 +66,7 @@ def export_model(model: Any, path: str | Path) -> Path:
 
 
 @contextlib.contextmanager
-def _quiet_fd(quiet: bool) -> Iterator[None]:
+def quiet_stdout(quiet: bool) -> Iterator[None]:
     """Silence C-level stdout (HiGHS' banner) while the block runs."""
     import os
     import sys
@@ -358,7 +358,7 @@ class DirectHighs:
             highspy.HighsVarType.kInteger if b else highspy.HighsVarType.kContinuous
             for b in lm.integer
         ] + [highspy.HighsVarType.kContinuous] * 2
-        with _quiet_fd(not settings.verbose):
+        with quiet_stdout(not settings.verbose):
             h = highspy.Highs()  # prints a banner on stdout the first time
         h.setOptionValue("output_flag", bool(settings.verbose or settings.log_file))
         h.setOptionValue("log_to_console", bool(settings.verbose))
