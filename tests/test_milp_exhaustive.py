@@ -19,10 +19,11 @@ from dataclasses import dataclass
 import pytest
 
 from matec.grid import Cell, Grid
-from matec.instance import AGV, Instance, Parameters, Task, Workstation
+from matec.instance import Instance
 from matec.milp.solve import solve_scenario
 from matec.scenario import Scenario
 from matec.schedule import AGVRoute, Event, Schedule
+from matec.search.generate import make_instance
 from matec.validator import validate_schedule
 
 pytestmark = pytest.mark.solver
@@ -178,26 +179,6 @@ def _replay(instance: Instance, scenario: Scenario, parent: dict, final: tuple) 
         ]
         routes.append(AGVRoute(agv.id, scenario.tasks_of(agv.id), positions, evs))
     return Schedule(instance.name, routes)
-
-
-def make_instance(
-    name: str,
-    rows: list[str],
-    stations: dict[str, Cell],
-    starts: dict[str, Cell],
-    pods: dict[str, Cell],
-    **parameters: object,
-) -> Instance:
-    """A hand-made instance with short dwell times unless told otherwise."""
-    params = {"lift_time": 1, "station_time": 2, "release_time": 1, **parameters}
-    return Instance(
-        name,
-        Grid.from_rows(rows),
-        tuple(Workstation(w, c) for w, c in stations.items()),
-        tuple(AGV(a, c) for a, c in starts.items()),
-        tuple(Task(k, c) for k, c in pods.items()),
-        Parameters(**params),
-    )
 
 
 def corridor() -> Instance:

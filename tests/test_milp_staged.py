@@ -10,29 +10,15 @@ import itertools
 
 import pytest
 
-from matec.grid import CellKind, Grid
-from matec.instance import AGV, Instance, Parameters, Task, Workstation
+from matec.grid import CellKind
+from matec.instance import Instance
 from matec.milp.network import build_network, layers_of
 from matec.milp.solve import solve_scenario
 from matec.milp.staged import build, build_matrix
 from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
+from matec.search.generate import make_instance as make
 from matec.validator import validate_schedule
-
-
-def make(
-    name: str, rows: list[str], stations: dict, starts: dict, pods: dict, **params
-) -> Instance:
-    """A hand-made instance with short dwells."""
-    p = {"lift_time": 1, "station_time": 2, "release_time": 1, **params}
-    return Instance(
-        name,
-        Grid.from_rows(rows),
-        tuple(Workstation(k, v) for k, v in stations.items()),
-        tuple(AGV(k, v) for k, v in starts.items()),
-        tuple(Task(k, v) for k, v in pods.items()),
-        Parameters(**p),
-    )
 
 
 def head_on() -> Instance:
