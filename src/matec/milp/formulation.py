@@ -70,7 +70,6 @@ if TYPE_CHECKING:
 
 FORMULATIONS = ("staged", "paper")
 SOLVERS = ("highs", "cpsat", "scip", "search")
-STATUSES = tuple(Status)
 
 
 @dataclass

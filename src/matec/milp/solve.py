@@ -49,10 +49,6 @@ ZONE_CERTIFICATE = True
 #: A widened model takes the zones proven at every horizon from the smaller one without a solve.
 REUSE_ZONES = True
 
-#: kept here for the callers that know them from this module
-LEX_ORDER = lx.LEX_ORDER
-OBJECTIVE_MODES = lx.OBJECTIVE_MODES
-
 
 def structural_infeasibility(instance: Instance, scenario: Scenario) -> str | None:
     """A reason why no valid schedule exists at any horizon, when one is found structurally."""

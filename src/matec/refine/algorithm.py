@@ -65,7 +65,6 @@ def resolve_method(instance: Instance, method: str) -> Method:
 
 
 # ----- the table of all scenarios --------------------------------------------------------------
-RELAXATIONS = tuple(Relaxation)
 
 
 def bound_table(instance: Instance, relaxation: str = "auto") -> pd.DataFrame:

@@ -23,7 +23,6 @@ from matec.objectives import Objectives
 from matec.vocabulary import PROVEN_STATUSES, Status
 
 MODES = ("lex", "front")
-STATUSES = tuple(Status)
 
 
 @dataclass(frozen=True)
@@ -73,7 +72,7 @@ class Evaluation:
     from_store: bool = False
 
     def __post_init__(self) -> None:
-        if self.status not in STATUSES:
+        if self.status not in set(Status):
             raise ValueError(f"unknown status {self.status!r}")
         if self.status == "optimal" and not self.points:
             raise ValueError("an optimal evaluation needs at least one point")

@@ -13,7 +13,7 @@ Objectives along a path. A step costs ``1`` running second for every AGV not fin
 (sum: **G1**), each AGV's energy of that second (sum: **G3**), and 1 s of the clock (the path
 length is the second the last AGV finishes: **G2**). All three are sums of non-negative arc costs,
 so a shortest path for the lexicographic cost vector ``(G1, G3, G2)`` (the project's order
-:data:`matec.milp.solve.LEX_ORDER`; vectors compared lexicographically, which addition
+:data:`matec.milp.levels.LEX_ORDER`; vectors compared lexicographically, which addition
 respects) gives the first three levels at once. **G4** (the largest energy of one AGV) is not a
 sum: the last level is a label search over the optimal paths of the first three (below).
 
