@@ -15,6 +15,7 @@ per scenario and solver goes to ``--out``.
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from pathlib import Path
 
@@ -23,6 +24,7 @@ from tqdm import tqdm
 
 from matec.heuristics.fallback import plan_with_fallbacks
 from matec.heuristics.planner import plan
+from matec.milp.certify import ClosedBy
 from matec.milp.formulation import SolverSettings
 from matec.milp.solve import solve_scenario
 from matec.outputs import make_folder
@@ -79,6 +81,9 @@ def bench_seed(
             agrees = exact.status == SearchStatus.INFEASIBLE
         else:
             agrees = got is None or (best is not None and got >= best)
+        stalled = result.proof.get("milp_values")  # the MILP's own best, when the search closed
+        if stalled is not None and best is not None:
+            agrees = agrees and tuple(stalled[n] for n in LEX) >= best
         rows.append(
             {
                 **base,
@@ -86,6 +91,9 @@ def bench_seed(
                 "status": result.status,
                 "seconds": seconds,
                 "gap": result.gap,
+                "closed_by": result.proof.get(
+                    "closed_by", "before_milp" if result.status == "infeasible" else "-"
+                ),
                 "agrees": agrees,
                 **(result.objectives.as_dict() if result.objectives else {}),
             }
@@ -126,6 +134,10 @@ def summarise(table: pd.DataFrame, budget: float) -> pd.DataFrame:
         if exact:
             line["unproven_within_budget"] = int((~proven).sum())
             line["infeasible"] = int((rows.status == "infeasible").sum())
+            if solver != "search":
+                closed = rows.closed_by.value_counts()
+                for who in ClosedBy:
+                    line[f"closed_by_{who.value}"] = int(closed.get(who.value, 0))
         else:
             with_schedule = rows[rows.seed.isin(has_schedule)]
             line["success_on_feasible"] = f"{(with_schedule.status == 'feasible').mean():.1%}"
@@ -151,13 +163,29 @@ def main() -> None:
         help="a proven answer counts when it came within this many seconds",
     )
     parser.add_argument("--out", default="out/bench_search", help="output folder")
+    parser.add_argument(
+        "--from-rows",
+        metavar="JSONL",
+        help="only summarise the rows a (possibly interrupted) run wrote to its "
+        "bench_search_rows.jsonl",
+    )
     args = parser.parse_args()
+    if args.from_rows:
+        table = pd.read_json(args.from_rows, lines=True)
+        print(f"{table.seed.nunique()} scenarios (seeds {table.seed.min()}..{table.seed.max()})")
+        print(summarise(table, args.budget).to_string(index=False))
+        return
     folder = make_folder(args.out, "--out")
     settings = SolverSettings(time_limit=args.time_limit)
     rows: list[dict] = []
     seeds = range(args.first_seed, args.first_seed + args.cases)
-    for seed in tqdm(seeds, desc="scenarios"):
-        rows += bench_seed(seed, Profile(args.profile), args.formulations, settings)
+    partial = Path(folder) / "bench_search_rows.jsonl"  # one line per scenario as it ends
+    with partial.open("w") as progress:
+        for seed in tqdm(seeds, desc="scenarios"):
+            found = bench_seed(seed, Profile(args.profile), args.formulations, settings)
+            rows += found
+            progress.write("".join(json.dumps(r, default=str) + "\n" for r in found))
+            progress.flush()
     table = pd.DataFrame(rows)
     table.to_csv(Path(folder) / "bench_search.csv", index=False)
     summary = summarise(table, args.budget)

@@ -295,7 +295,9 @@ def test_a_g2_descent_stopped_early_still_reports_a_gap(tiny, monkeypatch):
     monkeypatch.setattr(
         levels, "descend_g2", lambda search, handle, current: (current, SolverStatus.FEASIBLE)
     )
-    result = solve_scenario(tiny, Scenario.from_key(tiny, "A1:K3|A2:K1,K2"))
+    result = solve_scenario(  # the MILP alone: no search certificate closing the level
+        tiny, Scenario.from_key(tiny, "A1:K3|A2:K1,K2"), settings=SolverSettings(search_after=None)
+    )
     assert floors and result.status == "time_limit"
     assert result.gap == pytest.approx(1.0)  # (G2 - 0) / G2: the floor 0 is all that is proven
     assert validate_schedule(result.schedule, tiny).ok

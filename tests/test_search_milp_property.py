@@ -63,6 +63,9 @@ def check_against_search(
         assert report.objectives == result.objectives, where
         got = tuple(getattr(result.objectives, n) for n in LEX)
         best = tuple(getattr(exact.objectives, n) for n in LEX)
+        stalled = result.proof.get("milp_values")  # the MILP's own best when the search closed
+        if stalled is not None:
+            assert tuple(stalled[n] for n in LEX) >= best, where
         if result.status == "optimal":
             assert got == best, where
         else:

@@ -108,6 +108,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="lower bounds behind the horizon argument: capacity (MDTSP plus workstation "
         "capacity: shorter deadlines), mdtsp, or auto (capacity where affordable; default)",
     )
+    parser.add_argument(
+        "--milp-only",
+        action="store_true",
+        help="never close a stalled MILP by the joint-state search's proof (by default, on "
+        "scenarios small enough for the search, a level not proven within 10 s is)",
+    )
     parser.add_argument("--log", metavar="PATH", help="write the solver log to this file")
     parser.add_argument(
         "--out",
@@ -223,6 +229,7 @@ def run(args: argparse.Namespace) -> int:
         backend=args.backend,
         log_file=args.log,
         relaxation=args.relaxation,
+        search_after=None if args.milp_only else SolverSettings.search_after,
     )
     if args.lp:
         from matec.milp.export import export_start_model

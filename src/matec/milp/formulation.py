@@ -202,6 +202,10 @@ class SolverSettings:
             one AGV at a time per workstation, :mod:`matec.relaxation.capacity`: shorter
             deadlines, smaller models), ``"mdtsp"`` (per-AGV MDTSP bounds only) or ``"auto"``
             (capacity where its combinations are affordable; default).
+        search_after: on scenarios small enough for the joint-state search to prove
+            (:func:`matec.milp.certify.certifiable`), at most this many seconds per solver call;
+            a level the MILP has not proven by then is closed by the search's proof, and the
+            result says so (:mod:`matec.milp.certify`). None: the MILP alone.
     """
 
     solver: str = "highs"
@@ -217,6 +221,7 @@ class SolverSettings:
     slack_step: int = 2
     max_slack: int = 40
     relaxation: str = "auto"
+    search_after: float | None = 10.0
 
     def __post_init__(self) -> None:
         if self.solver not in SOLVERS:
@@ -227,6 +232,10 @@ class SolverSettings:
             raise MatecInputError("backend", f"must be direct or pyomo, got {self.backend!r}")
         if self.time_limit is not None and not self.time_limit > 0:
             raise MatecInputError("time_limit", f"must be positive, got {self.time_limit!r}")
+        if self.search_after is not None and not self.search_after > 0:
+            raise MatecInputError(
+                "search_after", f"must be positive or None, got {self.search_after!r}"
+            )
         if not 0 <= self.mip_gap < 1:
             raise MatecInputError("mip_gap", f"must be in [0, 1), got {self.mip_gap!r}")
         object.__setattr__(self, "relaxation", parse(Relaxation, self.relaxation, "relaxation"))

@@ -25,6 +25,7 @@ from matec.errors import MatecInputError
 from matec.instance import Instance
 from matec.milp import horizon as hz
 from matec.milp import levels as lx
+from matec.milp.certify import ClosedBy, certifiable, close_by_search, search_settings
 from matec.milp.checked import check_schedule
 from matec.milp.deadlines import DeadlineSearch, give_start, initial_deadlines, quick_start
 from matec.milp.formulation import MilpResult, SolverSettings
@@ -104,15 +105,19 @@ def solve_scenario(
 
         return solve_by_search(instance, scenario, objective=objective)
     bounds = hz.HorizonBounds.of(instance, scenario, settings.relaxation)
-    search = DeadlineSearch(instance, scenario, formulation, settings, bounds)
+    certify = certifiable(instance, scenario, objective, settings)
+    run_settings = search_settings(settings) if certify else settings
+    search = DeadlineSearch(instance, scenario, formulation, run_settings, bounds)
     reason = quick_start(search)
     if reason:
         return _infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")
     attempt, outcome, proof = lx.first_level(search, levels[0])
+    # with the search's certificate at hand, stop at the first level the MILP has not proven
+    stalled = certify and (outcome.status != SolverStatus.OPTIMAL or not proof.get("contained"))
     level_values: list[float] = []
     gaps = [outcome.gap if outcome.status != SolverStatus.OPTIMAL else 0.0]
     statuses = [outcome.status]
-    if outcome.has_solution:
+    if outcome.has_solution and not stalled:
         level_values.append(hz.weighted(attempt.values(), levels[0]))
         fixed = {next(iter(levels[0])): level_values[0]}
         if (
@@ -123,6 +128,8 @@ def solve_scenario(
         ):
             attempt = lx.shrink_to_level(search, attempt, levels[0], level_values[0])
         for prev, w in zip(levels, levels[1:], strict=False):
+            if certify and statuses[-1] != SolverStatus.OPTIMAL:
+                break
             name = next(iter(prev))
             attempt.bound_above(name, level_values[-1])
             current = hz.weighted(attempt.values(), w)
@@ -148,7 +155,16 @@ def solve_scenario(
                     break
                 level_values.append(hz.weighted(attempt.values(), w))
             fixed[next(iter(w))] = level_values[-1]
-    return _result(search, attempt, levels, level_values, statuses, gaps, proof, objective, started)
+    elif outcome.has_solution:
+        level_values.append(hz.weighted(attempt.values(), levels[0]))
+    result = _result(
+        search, attempt, levels, level_values, statuses, gaps, proof, objective, started
+    )
+    if result.status == Status.OPTIMAL:
+        result.proof["closed_by"] = ClosedBy.MILP
+    elif certify and result.status == Status.TIME_LIMIT:
+        return close_by_search(instance, scenario, objective, result, started)
+    return result
 
 
 def _result(
