@@ -259,12 +259,17 @@ def exact_instances(subsets: list[str]) -> list[Instance]:
     return instances
 
 
-def first_complete(evaluator: CachedEvaluator, exact: set[tuple[float, ...]]) -> int | None:
-    """The number of distinct evaluations after which every exact vector had been evaluated."""
+def first_complete(
+    evaluator: CachedEvaluator, result: HeuristicResult, exact: set[tuple[float, ...]]
+) -> int | None:
+    """The number of distinct evaluations (the planner's, then the exact polish's MILP solves)
+    after which every exact vector had been evaluated."""
+    polished = (result.stats.get("polish") or {}).get("solved", [])
+    vectors = [tuple(e.vector().tolist()) if e.ok else None for e in evaluator.cache.values()]
+    vectors += [tuple(s["vector"]) if s["vector"] else None for s in polished]
     missing = set(exact)
-    for count, evaluation in enumerate(evaluator.cache.values(), start=1):
-        if evaluation.ok:
-            missing.discard(tuple(float(v) for v in evaluation.vector()))
+    for count, vector in enumerate(vectors, start=1):
+        missing.discard(vector)
         if not missing:
             return count
     return None
@@ -294,6 +299,7 @@ def exact_check(args: argparse.Namespace) -> None:
                     instance, evaluator, budget, seed=seed, variant=variant, quiet=True
                 )
                 found = exact & {tuple(float(v) for v in p) for p in result.points()}
+                polished = result.stats.get("polish")
                 rows.append(
                     {
                         "instance": instance.name,
@@ -304,7 +310,8 @@ def exact_check(args: argparse.Namespace) -> None:
                         "exact_scenarios_evaluated": sum(
                             k in evaluator.cache for k in set(front.keys)
                         ),
-                        "distinct_evaluations_to_all": first_complete(evaluator, exact),
+                        "distinct_evaluations_to_all": first_complete(evaluator, result, exact),
+                        "milp_polish_solves": len(polished["solved"]) if polished else 0,
                         "evaluations": result.evaluations,
                         "proven": front.proven,
                     }

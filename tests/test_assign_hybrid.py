@@ -202,12 +202,16 @@ def test_hybrid_starts_from_the_relaxation_seeds(warehouse, algorithm: str) -> N
 
 @pytest.mark.parametrize("algorithm", sorted(RUNS))
 def test_hybrid_is_reproducible_with_a_seed(reference, algorithm: str) -> None:
-    """Same seed and evaluation budget: the same scenarios evaluated in the same order."""
+    """Same seed and evaluation budget: the same scenarios evaluated in the same order, the same
+    exact polish solves (the last 10 % of the budget) with the same results, the same front."""
     orders = []
     for _ in range(2):
         evaluator = make_evaluator("planner", reference)
-        result = RUNS[algorithm](reference, evaluator, "150evals", seed=5, variant="hybrid")
-        orders.append((list(evaluator.cache), [e.key for e in result.front]))
+        result = RUNS[algorithm](reference, evaluator, "80evals", seed=5, variant="hybrid")
+        orders.append(
+            (list(evaluator.cache), result.stats["polish"]["solved"], result.points().tolist())
+        )
+    assert len(orders[0][1]) == 8
     assert orders[0] == orders[1]
 
 

@@ -38,6 +38,7 @@ from matec.assign.chromosome import random_sequences
 from matec.assign.evaluators import CachedEvaluator, Evaluation
 from matec.assign.front import Budget, BudgetSpent, HeuristicResult, SearchRun
 from matec.assign.operators import OperatorContext, Sequences
+from matec.assign.polish import ExactPolish, PolishSettings
 from matec.assign.seeding import SeedSettings, relaxation_seeds
 from matec.assign.variants import Variant, mutation_operators, parse_variant
 from matec.instance import Instance
@@ -72,12 +73,19 @@ class ALNS:
         variant: str = "improved",
         settings: ALNSSettings | None = None,
         seeding: SeedSettings | None = None,
+        polish: PolishSettings | None = None,
     ) -> None:
         self.instance = instance
         self.evaluator = evaluator
         self.variant = parse_variant(variant)
         self.settings = settings or ALNSSettings()
         self.seeding = seeding or SeedSettings()
+        polish = polish or PolishSettings()
+        self.polisher = (
+            ExactPolish(instance, polish)
+            if self.variant is Variant.HYBRID and polish.applies(instance, evaluator)
+            else None
+        )
         self.costs = (
             RelaxationCosts.from_instance(instance) if self.variant is Variant.HYBRID else None
         )
@@ -95,7 +103,12 @@ class ALNS:
         rng = np.random.default_rng(seed)
         self.weights = np.ones(len(self.names))
         search = SearchRun(
-            self.instance, self.evaluator, budget, quiet=quiet, label=f"alns/{self.variant}"
+            self.instance,
+            self.evaluator,
+            budget,
+            quiet=quiet,
+            label=f"alns/{self.variant}",
+            reserve=self.polisher.settings.share if self.polisher else 0.0,
         )
         iterations = 0
         seeds: list[dict[str, str]] = []
@@ -112,8 +125,11 @@ class ALNS:
                 current = moved
         except BudgetSpent:
             pass
+        try:
+            polished = self.polisher.run(search, self.evaluator) if self.polisher else None
         finally:
             search.close()
+        solved = len(polished["solved"]) if polished else 0
         return HeuristicResult(
             self.instance.name,
             "alns",
@@ -123,12 +139,13 @@ class ALNS:
             str(budget),
             search.archive.items(),
             search.spent,
-            self.evaluator.distinct,
+            self.evaluator.distinct + solved,
             search.seconds,
             {
                 "iterations": iterations,
                 "restarts": search.restarts,
                 "seeds": seeds,
+                "polish": polished,
                 "weights": dict(zip(self.names, np.round(self.weights, 3).tolist(), strict=True)),
             },
         )
@@ -223,9 +240,12 @@ def run_alns(
     variant: str = "improved",
     settings: ALNSSettings | None = None,
     seeding: SeedSettings | None = None,
+    polish: PolishSettings | None = None,
     quiet: bool = True,
 ) -> HeuristicResult:
     """Run ALNS once (convenience wrapper)."""
     budget = Budget.parse(budget) if isinstance(budget, str) else budget
-    alns = ALNS(instance, evaluator, variant=variant, settings=settings, seeding=seeding)
+    alns = ALNS(
+        instance, evaluator, variant=variant, settings=settings, seeding=seeding, polish=polish
+    )
     return alns.run(budget, seed, quiet=quiet)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import re
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -103,10 +104,12 @@ class SearchRun:
         *,
         quiet: bool = True,
         label: str = "search",
+        reserve: float = 0.0,
     ) -> None:
         self.instance = instance
         self.evaluator = evaluator
         self.budget = budget
+        self.reserve = reserve  # share of the budget kept for a last phase (release_reserve)
         self.archive = Archive()
         self.start = time.perf_counter()
         self.spent = 0
@@ -133,18 +136,47 @@ class SearchRun:
         """Wall time since the start."""
         return time.perf_counter() - self.start
 
-    def exhausted(self) -> bool:
-        """True once the budget is spent."""
+    def limit(self) -> float:
+        """The budget available now: the whole budget less the reserve not yet released."""
         if self.budget.kind == "evals":
-            return self.spent >= self.budget.amount
-        return self.seconds >= self.budget.amount
+            return self.budget.amount - round(self.reserve * self.budget.amount)
+        return self.budget.amount * (1 - self.reserve)
+
+    def exhausted(self) -> bool:
+        """True once the budget (less the reserve) is spent."""
+        if self.budget.kind == "evals":
+            return self.spent >= self.limit()
+        return self.seconds >= self.limit()
+
+    def release_reserve(self) -> None:
+        """Make the reserved share of the budget available (the last phase begins)."""
+        self.reserve = 0.0
+
+    def remaining_seconds(self) -> float | None:
+        """Seconds left under a time budget, None under an evaluation budget."""
+        if self.budget.kind == "evals":
+            return None
+        return max(0.0, self.limit() - self.seconds)
+
+    def unspent(self) -> float:
+        """Budget left: evaluations, or seconds under a time budget."""
+        if self.budget.kind == "evals":
+            return max(0.0, self.limit() - self.spent)
+        return round(self.remaining_seconds() or 0.0, 1)
 
     def evaluate(self, sequences: tuple[tuple[str, ...], ...]) -> Evaluation:
         """Evaluate one solution; raises :class:`BudgetSpent` if there is no budget left."""
+        scenario = Scenario(tuple(a.id for a in self.instance.agvs), sequences)
+        return self.evaluate_with(self.evaluator, scenario)
+
+    def evaluate_with(
+        self, evaluator: Callable[[Scenario], Evaluation], scenario: Scenario
+    ) -> Evaluation:
+        """Evaluate a scenario with a given evaluator, counted against the same budget and
+        entered into the same archive; raises :class:`BudgetSpent` if there is no budget left."""
         if self.exhausted():
             raise BudgetSpent
-        scenario = Scenario(tuple(a.id for a in self.instance.agvs), sequences)
-        evaluation = self.evaluator(scenario)
+        evaluation = evaluator(scenario)
         self.spent += 1
         self.last_added = self.archive.add(evaluation)
         self._tick()

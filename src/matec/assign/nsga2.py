@@ -32,6 +32,7 @@ from matec.assign.chromosome import Chromosome, crossover, random_sequences
 from matec.assign.evaluators import CachedEvaluator, Evaluation
 from matec.assign.front import Budget, BudgetSpent, HeuristicResult, SearchRun
 from matec.assign.operators import OperatorContext, Sequences, apply_operator
+from matec.assign.polish import ExactPolish, PolishSettings
 from matec.assign.seeding import SeedSettings, relaxation_seeds
 from matec.assign.variants import Variant, mutation_operators, parse_variant
 from matec.instance import Instance
@@ -107,12 +108,19 @@ class NSGA2:
         variant: str = "improved",
         settings: NSGA2Settings | None = None,
         seeding: SeedSettings | None = None,
+        polish: PolishSettings | None = None,
     ) -> None:
         self.instance = instance
         self.evaluator = evaluator
         self.variant = parse_variant(variant)
         self.settings = settings or NSGA2Settings()
         self.seeding = seeding or SeedSettings()
+        polish = polish or PolishSettings()
+        self.polisher = (
+            ExactPolish(instance, polish)
+            if self.variant is Variant.HYBRID and polish.applies(instance, evaluator)
+            else None
+        )
         self.costs = (
             RelaxationCosts.from_instance(instance) if self.variant is Variant.HYBRID else None
         )
@@ -128,7 +136,12 @@ class NSGA2:
         """Search until the budget is spent; the archive's front is the result."""
         rng = np.random.default_rng(seed)
         search = SearchRun(
-            self.instance, self.evaluator, budget, quiet=quiet, label=f"nsga2/{self.variant}"
+            self.instance,
+            self.evaluator,
+            budget,
+            quiet=quiet,
+            label=f"nsga2/{self.variant}",
+            reserve=self.polisher.settings.share if self.polisher else 0.0,
         )
         generations = 0
         seeds: list[dict[str, str]] = []
@@ -140,8 +153,11 @@ class NSGA2:
                 generations += 1
         except BudgetSpent:
             pass
+        try:
+            polished = self.polisher.run(search, self.evaluator) if self.polisher else None
         finally:
             search.close()
+        solved = len(polished["solved"]) if polished else 0
         return HeuristicResult(
             self.instance.name,
             "nsga2",
@@ -151,9 +167,9 @@ class NSGA2:
             str(budget),
             search.archive.items(),
             search.spent,
-            self.evaluator.distinct,
+            self.evaluator.distinct + solved,
             search.seconds,
-            {"generations": generations, "seeds": seeds},
+            {"generations": generations, "seeds": seeds, "polish": polished},
         )
 
     def _random(self, rng: np.random.Generator) -> tuple[tuple[str, ...], ...]:
@@ -222,9 +238,12 @@ def run_nsga2(
     variant: str = "improved",
     settings: NSGA2Settings | None = None,
     seeding: SeedSettings | None = None,
+    polish: PolishSettings | None = None,
     quiet: bool = True,
 ) -> HeuristicResult:
     """Run NSGA-II once (convenience wrapper)."""
     budget = Budget.parse(budget) if isinstance(budget, str) else budget
-    nsga2 = NSGA2(instance, evaluator, variant=variant, settings=settings, seeding=seeding)
+    nsga2 = NSGA2(
+        instance, evaluator, variant=variant, settings=settings, seeding=seeding, polish=polish
+    )
     return nsga2.run(budget, seed, quiet=quiet)

@@ -1,0 +1,107 @@
+"""The hybrid variant's exact polish: MILP solves of the search's scenarios on small instances."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from assign_support import front_of
+from matec.assign import Budget, make_evaluator, run_alns, run_nsga2
+from matec.assign.front import SearchRun
+from matec.assign.polish import ExactPolish, PolishSettings, outside_margin
+from matec.instance import Instance
+from matec.layouts import layout_instance, paper_layout
+from matec.relaxation.bounds import scenario_bound
+from matec.scenario import Scenario
+from matec.validator import validate_schedule
+
+RUNS = {"nsga2": run_nsga2, "alns": run_alns}
+#: A scenario of the 6-task subset whose lexicographic optimum (479, 170, 178.6 kJ, 62.6 kJ) is an
+#: exact front vector that the planner misses (it routes the scenario at G1 = 495).
+MISSED_BY_PLANNER = "A1:K3,K5|A2:K4,K1|A3:K6,K2"
+
+
+@pytest.fixture(scope="module")
+def six_tasks() -> Instance:
+    """The paper's 21x47 layout, 6 tasks and 3 AGVs (the layout generator, seed 1)."""
+    return layout_instance(paper_layout(), name="paper-21x47-6t-3a-s1", n_tasks=6, n_agvs=3, seed=1)
+
+
+def test_outside_margin_says_whether_a_bound_is_weakly_dominated() -> None:
+    """Positive outside the archive's dominated region, <= 0 inside or on it, inf for no archive."""
+    archive = np.array([[10.0, 5.0, 1.0, 1.0], [6.0, 8.0, 1.0, 1.0]])
+    assert outside_margin(np.array([11.0, 6.0, 2.0, 2.0]), archive) < 0  # dominated by the first
+    assert outside_margin(np.array([10.0, 5.0, 1.0, 1.0]), archive) == 0  # equal: nothing to add
+    inside = outside_margin(np.array([8.0, 6.0, 1.0, 1.0]), archive)
+    assert inside == pytest.approx(min(2 / 8, 2 / 6))  # 2/8: the first's G1, 2/6: the second's G2
+    assert outside_margin(np.ones(4), np.zeros((0, 4))) == np.inf
+    with pytest.raises(ValueError):
+        PolishSettings(share=1.0)
+
+
+def test_polish_finds_the_optimum_the_planner_misses(six_tasks) -> None:
+    """One scenario the planner routes at G1 = 495: the polish solves it (one budget unit), and the
+    archive gains the MILP's validated schedule with the exact vector; a scenario whose bound the
+    archive dominates is pruned without a solve."""
+    planner = make_evaluator("planner", six_tasks)
+    search = SearchRun(six_tasks, planner, Budget.parse("10evals"), reserve=0.5)
+    planned = search.evaluate(Scenario.from_key(six_tasks, MISSED_BY_PLANNER).sequences)
+    assert planned.objectives.G1 == 495
+    dominated = "A1:K1,K2,K3,K4|A2:K5|A3:K6"
+    bound = scenario_bound(six_tasks, Scenario.from_key(six_tasks, dominated)).objectives
+    assert bound.G1 > 495 and bound.G2 > planned.objectives.G2 and bound.G3 > planned.objectives.G3
+    assert bound.G4 > planned.objectives.G4  # so the planned point weakly dominates the bound
+    search.evaluate(Scenario.from_key(six_tasks, dominated).sequences)
+    stats = ExactPolish(six_tasks).run(search, planner)
+    assert [s["key"] for s in stats["solved"]] == [MISSED_BY_PLANNER]
+    assert stats["solved"][0]["vector"] == [479.0, 170.0, 178600.0, 62600.0]
+    assert stats["solved"][0]["status"] == "optimal" and stats["pruned"] >= 1
+    assert search.spent == 3 and stats["unspent"] == 7
+    polished = [e for e in search.archive.items() if e.status == "optimal"]
+    assert len(polished) == 1
+    report = validate_schedule(polished[0].schedule, six_tasks)
+    assert report.ok and report.objectives.as_tuple() == polished[0].objectives.as_tuple()
+
+
+def test_polish_stays_inside_the_budget_and_off_where_it_does_not_apply(reference) -> None:
+    """Reference case, 40 evaluations: 36 for the search, at most 4 MILP solves in the reserve,
+    never more evaluations than the budget; each solve is one evaluation. Off for the relaxation
+    evaluator, for the paper's variants and above the task limit."""
+    planner = make_evaluator("planner", reference)
+    result = run_nsga2(reference, planner, "40evals", seed=2, variant="hybrid")
+    polish = result.stats["polish"]
+    assert 1 <= len(polish["solved"]) <= 4 and result.evaluations <= 40
+    assert [s["after"] for s in polish["solved"]] == list(range(37, 37 + len(polish["solved"])))
+    assert result.distinct == planner.distinct + len(polish["solved"])
+    for evaluation in result.front:
+        report = validate_schedule(evaluation.schedule, reference)
+        assert report.ok and report.objectives.as_tuple() == evaluation.objectives.as_tuple()
+    for evaluator, variant in (("relaxation", "hybrid"), ("planner", "improved")):
+        other = run_nsga2(
+            reference, make_evaluator(evaluator, reference), "25evals", seed=2, variant=variant
+        )
+        assert other.stats["polish"] is None and other.evaluations == 25
+    off = PolishSettings(max_tasks=4)
+    assert not off.applies(reference, make_evaluator("planner", reference))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algorithm", sorted(RUNS))
+def test_hybrid_finds_all_seven_exact_vectors_of_the_six_task_subset(six_tasks, algorithm) -> None:
+    """The exact front of the 21x47 6-task / 3-AGV subset (bound-and-prune with the MILP) has 7
+    vectors, one of which no planner route reaches; with the exact polish the hybrid front holds
+    all 7 within 300 evaluations (about 1 min per run)."""
+    from matec.validate import exact_front
+
+    front = exact_front(six_tasks)
+    exact = {tuple(p) for p in front.points}
+    assert front.proven and len(exact) == 7
+    assert (479.0, 170.0, 178600.0, 62600.0) in exact
+    result = RUNS[algorithm](
+        six_tasks, make_evaluator("planner", six_tasks), "300evals", seed=1, variant="hybrid"
+    )
+    assert result.evaluations <= 300
+    assert exact <= front_of(result.points())
+    for evaluation in result.front:
+        report = validate_schedule(evaluation.schedule, six_tasks)
+        assert report.ok and report.objectives.as_tuple() == evaluation.objectives.as_tuple()
