@@ -350,3 +350,66 @@ def test_repair_turns_an_assignment_with_cycles_into_a_scenario():
     from matec.relaxation.bounds import scenario_bound
 
     assert scenario_bound(instance, scenario).objectives.G1 == model.route_cost(routes) >= bound
+
+
+def test_route_configuration_bound_by_hand():
+    """Each AGV alone needs 22 s for either task (docstring of two_agvs_one_station), so no
+    route of 21 s serves anything: certified G2 >= 22. At 22 s one task per AGV covers both
+    tasks, so the covering LP fits and the bisection closes there."""
+    from matec.bounds.configuration import configuration_bound
+
+    arcs = ArcCosts.from_instance(two_agvs_one_station())
+    found = configuration_bound(arcs, 1.0, 0.0, lower=0.0, seconds=10)
+    assert found.certified and found.proven_optimal and found.value == 22
+
+
+def test_best_q_route_equals_brute_force_over_walks():
+    """The pricing's dynamic programme against every walk (tasks may repeat) of 5 tasks / 2
+    AGVs of the 36-task set, for random prices and limits; the fast variant never beats it."""
+    from matec.bounds.configuration import best_route, route_costs
+
+    instance = subset(load_instance(INSTANCES / "paper-21x47-36t-5a.json"), 5, 2)
+    arcs = ArcCosts.from_instance(instance)
+    costs = route_costs(arcs, 1.0, 0.0, horizon=300)  # whole seconds: exact in its unit
+    assert np.array_equal(costs.unit * costs.start, arcs.start_cost(1.0, 0.0))
+    rng = np.random.default_rng(7)
+
+    def brute(agv: int, prices: np.ndarray, limit: int) -> float:
+        best, stack = 0.0, [[k] for k in range(5)]
+        while stack:
+            walk = stack.pop()
+            spent = int(costs.start[agv, walk[0]]) + sum(
+                int(costs.step[a, b]) for a, b in zip(walk, walk[1:], strict=False)
+            )
+            if spent > limit:
+                continue
+            if spent + int(costs.end[agv, walk[-1]]) <= limit:
+                best = max(best, float(prices[walk].sum()))
+            stack += [walk + [k] for k in range(5) if k != walk[-1]]
+        return best
+
+    for _ in range(6):
+        prices = rng.random(5)
+        limit = int(rng.integers(20, 100))
+        for agv in range(2):
+            value, walk = best_route(costs, agv, prices, limit)
+            assert value == pytest.approx(brute(agv, prices, limit))
+            if walk:
+                assert costs.walk_cost(agv, walk) <= limit
+                assert prices[walk].sum() == pytest.approx(value)
+            near = np.argsort(costs.step, axis=0)[:2].T
+            assert best_route(costs, agv, prices, limit, near)[0] <= value + 1e-12
+
+
+def test_route_configuration_lifts_g2_above_the_average_on_36_tasks_10_agvs():
+    """About 3 s: ten AGVs share 36 tasks; balanced routes cost more than the G1 optimum's,
+    so the covering LP certifies more than G1 bound / 10 = 207, and stays below the relaxation
+    G2 of a balanced scenario OR-Tools finds."""
+    from matec.bounds.configuration import configuration_bound
+    from matec.relaxation.routing import solve_relaxation
+
+    instance = load_instance(INSTANCES / "paper-21x47-36t-10a.json")
+    found = configuration_bound(ArcCosts.from_instance(instance), 1.0, 0.0, lower=207, seconds=30)
+    balanced = solve_relaxation(instance, weights={"G1": 1.0, "G2": 30.0}, time_limit=2)
+    assert found.certified and found.proven_optimal
+    assert 220 <= found.value <= balanced.objectives.G2

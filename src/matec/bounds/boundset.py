@@ -40,6 +40,8 @@ ENUMERATION_LIMIT = 1_000_000
 MAX_TASKS = 300
 #: default seconds for the routing relaxation (the whole bound set stays near this)
 DEFAULT_TIME_LIMIT = 40.0
+#: shares of the time limit for the route-configuration bounds on G2 and G4
+CONFIGURATION_SHARES = {"G2": 0.5, "G4": 0.25}
 #: weights of the trade-off grids (the share of the second objective)
 GRID_STEPS = (0.0, 0.1, 0.25, 0.5, 0.75, 0.9, 1.0)
 
@@ -59,6 +61,7 @@ class BoundMethod(StrEnum):
     AVERAGE = "average"  # max >= mean
     SINGLE_TASK = "single_task"  # the dearest task's cheapest route
     CAPACITY = "workstation_capacity"  # one AGV at a time per workstation
+    CONFIGURATION = "route_configuration"  # covering LP of the AGVs' routes within a limit
     COMBINATION = "ideal_point_combination"  # sum of w_i times the ideal-point bounds
 
 
@@ -256,7 +259,7 @@ def _routing_candidates(
 
 
 def _makespan_candidates(
-    instance: Instance, arcs: ArcCosts, totals: dict[str, Bound]
+    instance: Instance, arcs: ArcCosts, totals: dict[str, Bound], time_limit: float
 ) -> list[Bound]:
     """G2 and G4 by the average, single-task and capacity arguments (:mod:`.makespan`)."""
     from matec.relaxation.capacity import StationCosts
@@ -326,7 +329,37 @@ def _makespan_candidates(
                     f"{rate:g} J/s x the G2 bound ({b.method})",
                 )
             )
+    for peak, weights in (("G2", (1.0, 0.0)), ("G4", (0.0, 1.0))):
+        found = _configuration_candidate(arcs, peak, weights, out, time_limit)
+        if found is not None:
+            out.append(found)
     return out
+
+
+def _configuration_candidate(
+    arcs: ArcCosts,
+    peak: str,
+    weights: tuple[float, float],
+    known: list[Bound],
+    time_limit: float,
+) -> Bound | None:
+    """The route-configuration bound above the best of ``known`` (None if none was certified)."""
+    from matec.bounds.configuration import configuration_bound
+
+    lower = max(b.value for b in known if b.weights == unit_weights(peak))
+    found = configuration_bound(
+        arcs, *weights, lower=lower, seconds=CONFIGURATION_SHARES[peak] * time_limit
+    )
+    if not found.certified or found.value <= lower:
+        return None
+    return Bound(
+        unit_weights(peak),
+        found.value,
+        BoundMethod.CONFIGURATION,
+        _status(found.proven_optimal),
+        found.seconds,
+        f"covering LP of the AGVs' routes ({found.steps} limits, {found.columns} columns)",
+    )
 
 
 def _enumerated(instance: Instance) -> tuple[np.ndarray, str] | None:
@@ -408,7 +441,7 @@ def lower_bound_set(
     arcs = ArcCosts.from_instance(instance)
     candidates = _routing_candidates(instance, arcs, time_limit, on_round)
     totals = {"G1": candidates[0], "G3": candidates[1]}
-    candidates += _makespan_candidates(instance, arcs, totals)
+    candidates += _makespan_candidates(instance, arcs, totals, time_limit)
     enumerated = _enumerated(instance)
     if enumerated is not None:
         vectors, relaxation = enumerated
