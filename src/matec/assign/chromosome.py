@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from matec.assign.operators import Sequences
+from matec.assign.variants import CountCrossover
 
 
 @dataclass(frozen=True)
@@ -117,16 +118,23 @@ def arc(
 
 
 def crossover(
-    mother: Chromosome, father: Chromosome, rng: np.random.Generator
+    mother: Chromosome,
+    father: Chromosome,
+    rng: np.random.Generator,
+    counts: CountCrossover = CountCrossover.ARC,
 ) -> tuple[Chromosome, Chromosome]:
-    """Two children: PMX on the permutations (one cut, both ways) and ARC on the counts."""
+    """Two children: PMX on the permutations (one cut, both ways) and ARC on the counts.
+
+    ``counts=INHERIT`` (the ablation of ARC) gives each child the counts of the parent whose
+    segment PMX kept; the random numbers drawn are the same, so only the counts differ.
+    """
     cut = random_cut(len(mother.order), rng)
     alpha = float(rng.random())
     total = len(mother.order)
-    first = Chromosome(
-        pmx(mother.order, father.order, cut), arc(mother.counts, father.counts, alpha, total, rng)
-    )
-    second = Chromosome(
-        pmx(father.order, mother.order, cut), arc(father.counts, mother.counts, alpha, total, rng)
-    )
+    first_counts = arc(mother.counts, father.counts, alpha, total, rng)
+    second_counts = arc(father.counts, mother.counts, alpha, total, rng)
+    if counts is CountCrossover.INHERIT:
+        first_counts, second_counts = mother.counts, father.counts
+    first = Chromosome(pmx(mother.order, father.order, cut), first_counts)
+    second = Chromosome(pmx(father.order, mother.order, cut), second_counts)
     return first, second

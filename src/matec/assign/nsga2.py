@@ -33,17 +33,19 @@ from matec.assign.evaluators import CachedEvaluator, Evaluation
 from matec.assign.front import Budget, BudgetSpent, HeuristicResult, SearchRun
 from matec.assign.operators import OperatorContext, Sequences, apply_operator
 from matec.assign.seeding import SeedSettings, relaxation_seeds
-from matec.assign.variants import Variant, mutation_operators, parse_variant
+from matec.assign.variants import CountCrossover, Variant, mutation_operators, parse_variant
 from matec.instance import Instance
 from matec.relaxation.vectorised import RelaxationCosts
 
 
 @dataclass(frozen=True)
 class NSGA2Settings:
-    """Population size and the number ``m`` of parents per generation."""
+    """Population size, the number ``m`` of parents per generation and the counts' crossover
+    (ARC, the paper's; ``INHERIT`` only for its ablation)."""
 
     population: int = 20
     parents: int = 20
+    count_crossover: CountCrossover = CountCrossover.ARC
 
 
 def crowding_distance(points: np.ndarray) -> np.ndarray:
@@ -192,7 +194,7 @@ class NSGA2:
                 parents[i + 1] if i + 1 < n_cross else parents[int(rng.integers(len(parents)))]
             )
             father = Chromosome.from_sequences(population[partner].sequences)
-            pair = crossover(mother, father, rng)
+            pair = crossover(mother, father, rng, self.settings.count_crossover)
             for child in pair[: min(2, n_cross - i)]:
                 children.append(search.evaluate(child.sequences()))
         for index in parents[n_cross:]:

@@ -24,6 +24,13 @@ class Variant(StrEnum):
     HYBRID = "hybrid"  # ours: relaxation seeds, guided operators and relaxation repairs
 
 
+class CountCrossover(StrEnum):
+    """How NSGA-II's crossover sets the children's tasks per AGV (the chromosome's second part)."""
+
+    ARC = "arc"  # the paper's arithmetic crossover of both parents' counts, repaired
+    INHERIT = "inherit"  # ablation: a child keeps the counts of the parent its PMX segment is from
+
+
 PAPER_VARIANTS = (Variant.IMPROVED, Variant.BENCHMARK)
 DEFAULT_VARIANT = Variant.HYBRID
 

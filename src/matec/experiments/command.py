@@ -1,0 +1,100 @@
+"""The command line of the experiments: ``run`` a protocol, ``report`` on its files.
+
+    scripts/experiments.py run --protocol reduced [--workers 2 | --scheduler tcp://host:8786]
+        [--out results/reduced]
+    scripts/experiments.py report [--results results/reduced] [--doc docs/experiments.md]
+        [--figures docs/figures] [--check]
+
+``report`` computes every table and figure of docs/experiments.md's generated part from the CSV
+files and writes it between the markers; ``--check`` writes nothing and fails (exit 1) when the
+doc differs from what the files give.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from matec.errors import ExitCode, MatecError, MatecInputError
+from matec.experiments.protocol import PROTOCOLS, ProtocolName
+
+ROOT = Path(__file__).resolve().parents[3]
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="experiments.py", description="The paper's Section 5: run a protocol, report on it."
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run a protocol's tasks into CSV files (resumable)")
+    run.add_argument(
+        "--protocol",
+        choices=[p.value for p in ProtocolName],
+        default=ProtocolName.REDUCED.value,
+        help="which protocol (matec.experiments.protocol); default reduced",
+    )
+    run.add_argument("--out", type=Path, help="output folder (default results/<protocol>)")
+    run.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
+    run.add_argument(
+        "--scheduler", help="a Dask scheduler address, e.g. tcp://10.0.0.1:8786 (no local pool)"
+    )
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    report = sub.add_parser("report", help="tables and figures of docs/experiments.md")
+    report.add_argument(
+        "--results", type=Path, default=ROOT / "results" / "reduced", help="a run's folder"
+    )
+    report.add_argument("--doc", type=Path, default=ROOT / "docs" / "experiments.md")
+    report.add_argument(
+        "--figures", type=Path, default=ROOT / "docs" / "figures", help="where the PNGs go"
+    )
+    report.add_argument(
+        "--check", action="store_true", help="compare the doc with the files; write nothing"
+    )
+    return parser
+
+
+def _run(args: argparse.Namespace) -> int:
+    from matec.experiments.runner import execute
+
+    protocol = PROTOCOLS[ProtocolName(args.protocol)]
+    out = args.out or ROOT / "results" / protocol.name
+    print(protocol.summary(), file=sys.stderr)
+    where = f"Dask at {args.scheduler}" if args.scheduler else f"{args.workers} local worker(s)"
+    print(f"running on {where}, writing to {out}", file=sys.stderr)
+    ran = execute(
+        protocol, out, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet
+    )
+    print(f"{ran} task(s) ran; all files in {out}/", file=sys.stderr)
+    return ExitCode.OK
+
+
+def _report(args: argparse.Namespace) -> int:
+    from matec.experiments.report import check_doc, write_report
+
+    if not (args.results / "tasks.csv").exists():
+        raise MatecInputError("--results", f"{args.results} holds no finished run (tasks.csv)")
+    if args.check:
+        differences = check_doc(args.results, args.doc)
+        if differences:
+            print(differences, file=sys.stderr)
+            return ExitCode.INVALID
+        print(f"{args.doc}: its generated part matches {args.results}", file=sys.stderr)
+        return ExitCode.OK
+    written = write_report(args.results, args.doc, args.figures)
+    print("wrote " + ", ".join(str(p) for p in written), file=sys.stderr)
+    return ExitCode.OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; one line and a non-zero exit on bad input, 130 on Ctrl-C."""
+    args = _parser().parse_args(argv)
+    try:
+        return _run(args) if args.command == "run" else _report(args)
+    except MatecError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return ExitCode.INVALID
+    except KeyboardInterrupt:
+        print("interrupted: the finished tasks are kept; the same command resumes", file=sys.stderr)
+        return ExitCode.INTERRUPTED

@@ -1,0 +1,180 @@
+"""Run a protocol's tasks locally (a process pool) or on a Dask cluster, into CSV files.
+
+Every finished task's rows are appended to ``<table>.csv`` in the output folder at once, then its id
+to ``tasks.csv``: a task is done when it is in ``tasks.csv``, and rows of a task that is not (an
+interrupted write) are ignored when reading. Running the same protocol into the same folder again
+runs only the tasks not done yet, so an interrupted run loses nothing already computed. The folder's
+``protocol.json`` says which protocol its files belong to; another protocol is refused.
+
+Where the tasks run
+    ``scheduler="tcp://host:8786"``: one Dask task per (set, arm, seed, combination) run, per
+    priority-rule combination and per bound set, on the cluster's workers (``dask scheduler`` /
+    ``dask worker``; every worker needs this package installed); ``workers > 1``: a local process
+    pool; ``workers == 1``: in this process.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from tqdm import tqdm
+
+from matec.errors import MatecInputError
+from matec.experiments.protocol import Protocol
+from matec.experiments.tasks import TABLES, Rows, Task, protocol_tasks, run_task
+
+PROTOCOL_FILE = "protocol.json"
+TASKS_FILE = "tasks.csv"
+#: seconds to wait for a Dask scheduler before giving up
+CONNECT_TIMEOUT = 20
+
+
+def timed_task(task: Task) -> tuple[Task, Rows, float]:
+    """Run a task and measure it (what a worker executes)."""
+    started = time.perf_counter()
+    rows = run_task(task)
+    return task, rows, time.perf_counter() - started
+
+
+class ResultFolder:
+    """The CSV files of one protocol run (module docstring)."""
+
+    def __init__(self, folder: Path, protocol: Protocol) -> None:
+        self.folder = folder
+        self.protocol = protocol
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise MatecInputError("--out", f"cannot create {folder}: {exc.strerror}") from None
+        marker = folder / PROTOCOL_FILE
+        if marker.exists():
+            written = json.loads(marker.read_text(encoding="utf-8"))
+            if written != json.loads(json.dumps(protocol.to_dict())):
+                raise MatecInputError(
+                    "--out",
+                    f"{folder} holds the files of protocol {written.get('name')!r} with other "
+                    "settings; choose another folder",
+                )
+        else:
+            try:
+                marker.write_text(json.dumps(protocol.to_dict(), indent=1) + "\n", encoding="utf-8")
+            except OSError as exc:
+                raise MatecInputError(
+                    "--out", f"cannot write to {folder}: {exc.strerror}"
+                ) from None
+
+    def done(self) -> set[str]:
+        """Ids of the finished tasks."""
+        path = self.folder / TASKS_FILE
+        return set(pd.read_csv(path)["task"]) if path.exists() else set()
+
+    def record(self, task: Task, rows: Rows, seconds: float) -> None:
+        """Append a finished task's rows, then mark it done (with its wall time)."""
+        for table, records in rows.items():
+            if records:
+                self._append(table, records)
+        kind = type(task).__name__.removesuffix("Task").lower()
+        row = {"task": task.id, "kind": kind, "seconds": round(seconds, 3)}
+        self._append(TASKS_FILE.removesuffix(".csv"), [row])
+
+    def _append(self, table: str, records: list[dict[str, Any]]) -> None:
+        path = self.folder / f"{table}.csv"
+        pd.DataFrame(records).to_csv(path, mode="a", header=not path.exists(), index=False)
+
+
+def read_table(folder: Path, table: str) -> pd.DataFrame:
+    """One table of a result folder, rows of finished tasks only."""
+    if table not in TABLES:
+        raise ValueError(f"unknown table {table!r}; one of {TABLES}")
+    path = folder / f"{table}.csv"
+    if not path.exists():
+        return pd.DataFrame()
+    frame = pd.read_csv(path, keep_default_na=False, na_values=[""])
+    done_path = folder / TASKS_FILE
+    done = set(pd.read_csv(done_path)["task"]) if done_path.exists() else set()
+    return frame[frame["task"].isin(done)].reset_index(drop=True)
+
+
+def _local(tasks: list[Task], workers: int) -> Iterator[tuple[Task, Rows, float]]:
+    if workers == 1:
+        for task in tasks:
+            yield timed_task(task)
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = [pool.submit(timed_task, task) for task in tasks]
+        try:
+            for future in as_completed(futures):
+                yield future.result()
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            raise
+
+
+def _dask(tasks: list[Task], scheduler: str) -> Iterator[tuple[Task, Rows, float]]:
+    try:
+        from distributed import Client, as_completed
+    except ModuleNotFoundError:
+        raise MatecInputError(
+            "--scheduler", "needs Dask: pip install 'matec[distributed]'"
+        ) from None
+    try:
+        client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise MatecInputError(
+            "--scheduler", f"no Dask scheduler at {scheduler} ({type(exc).__name__}: {exc})"
+        ) from None
+    try:
+        futures = [
+            client.submit(timed_task, task, pure=False, priority=len(tasks) - i)
+            for i, task in enumerate(tasks)
+        ]
+        for future in as_completed(futures):
+            yield future.result()
+    finally:
+        client.close()
+
+
+def execute(
+    protocol: Protocol,
+    out: Path,
+    *,
+    workers: int = 1,
+    scheduler: str | None = None,
+    progress: bool = True,
+) -> int:
+    """Run every task of ``protocol`` not yet done in ``out``; returns how many ran."""
+    if workers < 1:
+        raise MatecInputError("--workers", f"must be at least 1, got {workers}")
+    folder = ResultFolder(out, protocol)
+    done = folder.done()
+    todo = [task for task in protocol_tasks(protocol) if task.id not in done]
+    results: Iterable[tuple[Task, Rows, float]] = (
+        _dask(todo, scheduler) if scheduler else _local(todo, workers)
+    )
+    bar = tqdm(
+        total=len(todo) + len(done),
+        initial=len(done),
+        desc=protocol.name,
+        unit="task",
+        file=sys.stderr,
+        disable=not progress,
+    )
+    try:
+        for task, rows, seconds in results:
+            folder.record(task, rows, seconds)
+            bar.set_postfix_str(task.id[-48:], refresh=False)
+            bar.update(1)
+    finally:
+        bar.close()
+    return len(todo)
