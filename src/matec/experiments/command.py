@@ -76,7 +76,7 @@ def _report(args: argparse.Namespace) -> int:
     if not (args.results / "tasks.csv").exists():
         raise MatecInputError("--results", f"{args.results} holds no finished run (tasks.csv)")
     if args.check:
-        differences = check_doc(args.results, args.doc)
+        differences = check_doc(args.results, args.doc, args.figures)
         if differences:
             print(differences, file=sys.stderr)
             return ExitCode.INVALID

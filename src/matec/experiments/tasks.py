@@ -104,20 +104,24 @@ Task = AssignmentTask | PriorityTask | BoundTask
 
 
 def protocol_tasks(protocol: Protocol) -> list[Task]:
-    """Every task of the protocol, longest first (better load balance on a pool)."""
-    tasks: list[Task] = []
+    """Every task of the protocol: the priority rules first, then set by set in protocol order,
+    longest first within a set (a stopped run has whole sets; a pool ends balanced)."""
+    tasks: list[Task] = [
+        PriorityTask(name, c, protocol.priority_scenarios)
+        for name in protocol.priority_sets
+        for c in range(1, protocol.priority_combinations + 1)
+    ]
     for name in protocol.sets:
+        in_set: list[Task] = []
         for c in range(1, protocol.combinations + 1):
             if protocol.bounds:
-                tasks.append(BoundTask(name, c, protocol.bound_time_limit))
+                in_set.append(BoundTask(name, c, protocol.bound_time_limit))
             for s in range(1, protocol.seeds + 1):
                 seed = (c - 1) * protocol.seeds + s
                 for arm in protocol.arms:
-                    tasks.append(AssignmentTask(name, c, seed, arm, protocol.checkpoints))
-    for name in protocol.priority_sets:
-        for c in range(1, protocol.priority_combinations + 1):
-            tasks.append(PriorityTask(name, c, protocol.priority_scenarios))
-    return sorted(tasks, key=lambda t: -t.cost)
+                    in_set.append(AssignmentTask(name, c, seed, arm, protocol.checkpoints))
+        tasks += sorted(in_set, key=lambda t: -t.cost)
+    return tasks
 
 
 def run_task(task: Task) -> Rows:
