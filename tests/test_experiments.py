@@ -1,123 +1,258 @@
-"""Smoke runs of the paper-table experiment scripts: tiny budget, one 21x47 set, one seed.
-
-Each script runs end to end through its ``main``; the test then checks the table's shape and
-recomputes its numbers from the run's own output files (so no number can be made up).
-"""
+"""The experiments (matec.experiments): protocol, archive history, statistics, runner (local pool
+and Dask), and the doc's tables regenerated from the committed result files."""
 
 from __future__ import annotations
 
-import importlib
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
+from matec.assign import make_evaluator, run_alns, run_nsga2
+from matec.assign.chromosome import Chromosome, crossover
+from matec.assign.evaluators import PlannerEvaluator
+from matec.assign.variants import CountCrossover
+from matec.errors import MatecInputError
+from matec.experiments import report
+from matec.experiments.analysis import Results
+from matec.experiments.command import main
+from matec.experiments.protocol import PAPER_ARMS, PROTOCOLS, Arm, ExperimentSet, Protocol
+from matec.experiments.recording import RecordingEvaluator
+from matec.experiments.runner import execute, read_table
+from matec.experiments.statistics import Verdict, holm, kruskal, paired, pairwise
+from matec.experiments.tasks import plan_scenario, priority_scenarios, random_scenario
 from matec.instance import load_instance
-from matec.metrics import coverage, hypervolumes
 from matec.objectives import OBJECTIVE_NAMES
 from matec.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
-SET = "paper-21x47-36t-5a"
+RESULTS = ROOT / "results" / "reduced"
+DOC = ROOT / "docs" / "experiments.md"
 G = list(OBJECTIVE_NAMES)
+SMALL = "small-10x10-5t-3a"
+
+TINY = Protocol(
+    name="tiny",
+    description="the tests' protocol",
+    sets=(SMALL,),
+    arms=(*PAPER_ARMS, Arm.NSGA2_NO_ARC),
+    combinations=1,
+    seeds=3,
+    checkpoints=(4, 8),
+    priority_sets=(SMALL,),
+    priority_combinations=1,
+    priority_scenarios=3,
+    bounds=False,
+)
+
+
+def comparable(folder: Path, table: str) -> pd.DataFrame:
+    """A table without its timings, in a fixed row order."""
+    frame = read_table(folder, table).drop(columns=["seconds"])
+    return frame.sort_values(list(frame.columns)).reset_index(drop=True)
 
 
 @pytest.fixture(scope="module")
-def scripts():
-    """The two experiment modules, imported from scripts/."""
-    sys.path.insert(0, str(ROOT / "scripts"))
-    try:
-        yield (
-            importlib.import_module("experiments_priority_rules"),
-            importlib.import_module("experiments_task_assignment"),
-        )
-    finally:
-        sys.path.remove(str(ROOT / "scripts"))
+def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The tiny protocol run in this process."""
+    out = tmp_path_factory.mktemp("tiny")
+    assert execute(TINY, out, workers=1, progress=False) == 1 * 3 * 5 + 1
+    return out
 
 
-def test_random_scenarios_give_every_agv_a_task(scripts) -> None:
-    """The priority-rule draws are valid scenarios with no idle AGV, reproducible from the seed."""
-    priority, _ = scripts
-    instance = load_instance(ROOT / "instances" / f"{SET}.json")
-    draws = [priority.random_scenario(instance, np.random.default_rng(7)) for _ in range(2)]
+# --- protocol --------------------------------------------------------------------------------
+
+
+def test_combination_one_is_the_shipped_file() -> None:
+    """Combination 1 of a paper set is the instance file; combination 2 is another task draw."""
+    experiment_set = ExperimentSet.parse("paper-21x47-72t-8a")
+    shipped = load_instance(ROOT / "instances" / "paper-21x47-72t-8a.json")
+    first, second = experiment_set.instance(1), experiment_set.instance(2)
+    assert first.tasks == shipped.tasks and first.agvs == shipped.agvs
+    assert first.grid == shipped.grid and first.parameters == shipped.parameters
+    assert second.tasks != shipped.tasks and len(second.tasks) == 72
+
+
+def test_protocols_are_checked() -> None:
+    """Bad names and budgets are refused naming the field; the named protocols are consistent."""
+    with pytest.raises(MatecInputError, match="set"):
+        ExperimentSet.parse("paper-36t-5a")
+    with pytest.raises(MatecInputError, match="checkpoints"):
+        Protocol(**{**TINY.to_dict(), "checkpoints": (8, 4)})
+    with pytest.raises(MatecInputError, match="seeds"):
+        Protocol(**{**TINY.to_dict(), "seeds": 0})
+    reduced = PROTOCOLS["reduced"]
+    assert reduced.combinations * reduced.seeds >= 10 and reduced.combinations >= 2
+    assert set(PAPER_ARMS) <= set(reduced.arms) and Arm.NSGA2_NO_ARC in reduced.arms
+    assert Protocol.from_dict(reduced.to_dict()) == reduced
+
+
+def test_random_scenarios_give_every_agv_a_task() -> None:
+    """The priority-rule draws are valid scenarios with no idle AGV, reproducible."""
+    instance = ExperimentSet.parse("paper-21x47-36t-5a").instance(1)
+    draws = [random_scenario(instance, np.random.default_rng(7)) for _ in range(2)]
     assert draws[0] == draws[1]
     for scenario in draws:
         assert all(len(tasks) >= 1 for tasks in scenario.sequences)
-        served = sorted(t for s in scenario.sequences for t in s)
-        assert served == sorted(k.id for k in instance.tasks)
-        assert Scenario.from_key(instance, scenario.key) == scenario
-
-
-def test_markdown_table_has_one_row_per_frame_row(scripts) -> None:
-    """Header, rule and one line per row; NaN shown as '-'."""
-    priority, _ = scripts
-    text = priority.markdown_table(pd.DataFrame({"a": [1.23456, np.nan], "b": ["x", "y"]}))
-    lines = text.strip().splitlines()
-    assert lines == ["| a | b |", "|---|---|", "| 1.235 | x |", "| - | y |"]
-
-
-def test_priority_rules_smoke(scripts, tmp_path: Path) -> None:
-    """Both rules on two drawn scenarios; the HVs are recomputed from runs.csv."""
-    priority, _ = scripts
-    assert (
-        priority.main(
-            ["--instances", SET, "--scenarios", "2", "--seed", "3", "--out", str(tmp_path)]
+        assert sorted(t for s in scenario.sequences for t in s) == sorted(
+            k.id for k in instance.tasks
         )
-        == 0
-    )
-    runs = pd.read_csv(tmp_path / "runs.csv")
-    table = pd.read_csv(tmp_path / "table.csv")
-    assert len(runs) == 4 and set(runs["rule"]) == {"benchmark", "proposed"}
-    assert len(table) == 1 and table.loc[0, "instance"] == SET
-    assert (table.loc[0, "T"], table.loc[0, "V"]) == (36, 5)
-    paired = runs[runs.groupby("scenario")["ok"].transform("all")]
-    assert table.loc[0, "planned_by_both"] == paired["scenario"].nunique()
-    assert table.loc[0, "planned_by_both"] >= 1, runs["message"].tolist()
-    hv = hypervolumes(
-        {r: paired[paired["rule"] == r][G].to_numpy(float) for r in ("benchmark", "proposed")}
-    )
-    for rule in ("benchmark", "proposed"):
-        assert table.loc[0, f"HV_{rule}"] == pytest.approx(hv[rule])
-        mean_g1 = paired[paired["rule"] == rule]["G1"].mean()
-        assert table.loc[0, f"G1_{rule}"] == pytest.approx(mean_g1)
-    assert not table.filter(like="HV_").isna().any().any()
-    assert (table.loc[0, "paper_HV_benchmark"], table.loc[0, "paper_HV_proposed"]) == (3.55, 3.556)
-    assert "| T | V |" in (tmp_path / "table.md").read_text()
 
 
-def test_task_assignment_smoke(scripts, tmp_path: Path) -> None:
-    """Four algorithms, tiny budget; HV and CSS tables recomputed from the front files."""
-    _, assignment = scripts
-    assert (
-        assignment.main(
-            ["--instances", SET, "--budget", "4evals", "--seeds", "1", "--out", str(tmp_path)]
-        )
-        == 0
+# --- the archive history and the ARC ablation -------------------------------------------------
+
+
+@pytest.mark.parametrize("algorithm", ["nsga2", "alns"])
+def test_front_at_a_checkpoint_is_the_front_of_that_budget(algorithm: str) -> None:
+    """One run to 30 evaluations gives, at 12, exactly the front of a run with budget 12."""
+    instance = ExperimentSet.parse(SMALL).instance(2)
+    runner = run_nsga2 if algorithm == "nsga2" else run_alns
+    recorder = RecordingEvaluator(PlannerEvaluator(instance), checkpoints=(12, 30))
+    long = runner(instance, recorder, "30evals", seed=4, variant="improved")
+    short = runner(instance, make_evaluator("planner", instance), "12evals", seed=4)
+    assert np.array_equal(recorder.front(30), long.points())
+    assert np.array_equal(recorder.front(12), short.points())
+    assert sorted(recorder.checkpoint_seconds) == [12, 30]
+    assert len(recorder.front(1)) == 1
+
+
+def test_arc_ablation_keeps_the_parents_counts() -> None:
+    """INHERIT: same permutations as ARC, the counts of the parent of the PMX segment."""
+    mother = Chromosome(("K1", "K2", "K3", "K4", "K5", "K6"), (4, 1, 1))
+    father = Chromosome(("K6", "K5", "K4", "K3", "K2", "K1"), (1, 1, 4))
+    arc = crossover(mother, father, np.random.default_rng(3))
+    kept = crossover(mother, father, np.random.default_rng(3), CountCrossover.INHERIT)
+    assert [c.order for c in arc] == [c.order for c in kept]
+    assert [c.counts for c in kept] == [mother.counts, father.counts]
+    assert [c.counts for c in arc] != [c.counts for c in kept]
+
+
+# --- statistics -------------------------------------------------------------------------------
+
+
+def test_holm_adjustment() -> None:
+    """Holm's step-down values, in input order (worked by hand)."""
+    assert holm([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02])
+    assert holm([0.5]) == [0.5] and holm([0.4, 0.9]) == pytest.approx([0.8, 0.9])
+
+
+def test_tests_give_directions_and_degenerate_samples_p_one() -> None:
+    """Separated samples differ in the right direction; equal samples have p = 1."""
+    low, high = np.arange(10.0), np.arange(10.0) + 20
+    (forward,) = pairwise({"high": high, "low": low}, [("high", "low")])
+    assert forward.p < 0.001 and forward.verdict() is Verdict.HOLDS
+    assert forward.verdict(larger_is_better=False) is Verdict.CONTRADICTED
+    assert kruskal({"a": [1, 1], "b": [1, 1]}) == (0.0, 1.0)
+    assert kruskal({"a": low, "b": high, "c": low})[1] < 0.001
+    same = paired([1, 2, 3], [1, 2, 3], ("a", "b"))
+    assert same.p == 1.0 and same.verdict() is Verdict.NOT_SHOWN
+    better = paired(high, low, ("a", "b"))
+    assert better.p < 0.01 and better.effect == 1.0
+
+
+# --- runner ------------------------------------------------------------------------------------
+
+
+def test_runner_resumes_and_keeps_its_folder(tiny_run: Path) -> None:
+    """Rerun: nothing to do; another protocol: refused; half-written rows: ignored."""
+    assert execute(TINY, tiny_run, workers=1, progress=False) == 0
+    with pytest.raises(MatecInputError, match="--out"):
+        execute(Protocol(**{**TINY.to_dict(), "seeds": 2}), tiny_run, workers=1, progress=False)
+    runs = read_table(tiny_run, "runs")
+    assert len(runs) == 15 and (runs["evaluations"] == 8).all()
+    assert sorted(runs[runs["arm"] == str(Arm.ALNS_IMPROVED)]["seed"]) == [1, 2, 3]
+    fronts = pd.read_csv(tiny_run / "fronts.csv")
+    orphan = fronts.iloc[:1].assign(task="assign/not-finished")
+    orphan.to_csv(tiny_run / "fronts.csv", mode="a", header=False, index=False)
+    assert len(read_table(tiny_run, "fronts")) == len(fronts)
+
+
+def test_dask_local_cluster_gives_the_same_rows(tiny_run: Path, tmp_path: Path) -> None:
+    """Every task as a Dask task on worker processes: the rows of the in-process run."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
+    ) as cluster:
+        assert execute(TINY, tmp_path, scheduler=cluster.scheduler_address, progress=False) == 16
+    for table in ("runs", "fronts", "checkpoints", "plans"):
+        pd.testing.assert_frame_equal(comparable(tmp_path, table), comparable(tiny_run, table))
+
+
+def test_bad_runner_options_are_one_clear_error(tmp_path: Path, monkeypatch, capsys) -> None:
+    """No workers, or a scheduler address nobody listens on: exit 1, one line naming the option."""
+    assert main(["run", "--protocol", "smoke", "--out", str(tmp_path), "--workers", "0"]) == 1
+    assert "--workers: must be at least 1" in capsys.readouterr().err
+    pytest.importorskip("distributed")
+    monkeypatch.setattr("matec.experiments.runner.CONNECT_TIMEOUT", 1)
+    code = main(
+        ["run", "--protocol", "smoke", "--out", str(tmp_path), "--scheduler", "tcp://127.0.0.1:9"]
     )
-    runs = pd.read_csv(tmp_path / "runs.csv")
-    hv_table = pd.read_csv(tmp_path / "hv_table.csv")
-    css_table = pd.read_csv(tmp_path / "css_table.csv")
-    labels = assignment.LABELS
-    assert list(runs["algorithm"]) == labels and (runs["evaluations"] == 4).all()
-    assert len(hv_table) == 1 and list(hv_table.columns[3:7]) == labels
-    assert len(css_table) == 4 and list(css_table["Algorithm"]) == labels
-    fronts = {
-        label: pd.read_csv(tmp_path / f)[G].to_numpy(float)
-        for label, f in zip(runs["algorithm"], runs["front_file"], strict=True)
-    }
-    assert all(len(f) == n for f, n in zip(fronts.values(), runs["points"], strict=True))
-    hv = hypervolumes({k: v for k, v in fronts.items() if len(v)})
-    for label in labels:
-        assert hv_table.loc[0, label] == pytest.approx(hv.get(label, 0.0))
-    assert not hv_table[labels].isna().any().any()
-    assert all(len(f) for f in fronts.values()), "every algorithm found at least one point"
-    for i, row in enumerate(labels):
-        for col in labels:
-            expected = np.nan if row == col else coverage(fronts[row], fronts[col])
-            got = css_table.loc[i, col]
-            assert (np.isnan(got) and np.isnan(expected)) or got == pytest.approx(expected)
-    assert hv_table.loc[0, "paper_NSGA-II_improved"] == 0.117
-    assert css_table.loc[1, "paper_ALNS_benchmark"] == 0.92  # C(ALNS_imp, ALNS_bench), paper
-    assert np.isnan(css_table.loc[1, "paper_ALNS_improved"])
+    assert code == 1
+    assert "--scheduler: no Dask scheduler at tcp://127.0.0.1:9" in capsys.readouterr().err
+
+
+# --- report --------------------------------------------------------------------------------------
+
+
+def test_report_writes_figures_and_its_check_catches_an_edit(
+    tiny_run: Path, tmp_path: Path
+) -> None:
+    """The report fills the doc's markers; a changed number makes the check fail."""
+    doc = tmp_path / "doc.md"
+    doc.write_text(f"# x\n\n{report.BEGIN}\n{report.END}\n\nhand-written tail\n", encoding="utf-8")
+    written = report.write_report(tiny_run, doc, tmp_path / "figures")
+    assert all(p.exists() and p.stat().st_size > 0 for p in written)
+    assert len(written) == 1 + 1 + 2  # the doc, one box plot per set, curves, priority rules
+    text = doc.read_text(encoding="utf-8")
+    assert text.endswith("hand-written tail\n") and "Kruskal-Wallis" in text
+    assert report.check_doc(tiny_run, doc, tmp_path / "figures") == ""
+    row = next(line for line in text.splitlines() if line.startswith("| 5 | 3 | 3 |"))
+    doc.write_text(text.replace(row, row.replace("±", "+-", 1)), encoding="utf-8")
+    assert "+-" in report.check_doc(tiny_run, doc, tmp_path / "figures")
+
+
+def test_hv_table_is_the_mean_of_the_runs(tiny_run: Path) -> None:
+    """The HV of a run is recomputed here from its front rows and the instance's scale."""
+    from matec.experiments import analysis
+    from matec.metrics import hypervolume
+
+    results = Results.load(tiny_run)
+    curves = analysis.hv_curves(results)
+    fronts = results.fronts
+    ideal, nadir = fronts[G].min().to_numpy(), fronts[G].max().to_numpy()
+    task = results.runs["task"].iloc[0]
+    final = fronts[(fronts["task"] == task) & (fronts["left"] == 0)][G].to_numpy(float)
+    got = curves[(curves["task"] == task) & (curves["evaluations"] == 8)]["HV"].item()
+    assert got == pytest.approx(hypervolume(final, ideal, nadir))
+    assert (curves.groupby("task")["HV"].apply(lambda s: s.is_monotonic_increasing)).all()
+
+
+# --- the committed results -------------------------------------------------------------------
+
+
+def test_doc_tables_regenerate_from_the_committed_results() -> None:
+    """docs/experiments.md's generated part is what results/reduced gives, to the character."""
+    differences = report.check_doc(RESULTS, DOC, ROOT / "docs" / "figures")
+    assert differences == "", (
+        "docs/experiments.md differs from the committed results; regenerate with "
+        "`scripts/experiments.py report`:\n" + differences[:3000]
+    )
+
+
+def test_committed_values_are_the_planners_validated_values() -> None:
+    """Front points and priority plans of the committed files, re-planned and validated here."""
+    fronts = read_table(RESULTS, "fronts")
+    final = fronts[(fronts["left"] == 0) & fronts["set"].str.contains("36t")]
+    for _, row in final.sample(3, random_state=1).iterrows():
+        instance = ExperimentSet.parse(row["set"]).instance(int(row["combination"]))
+        scenario = Scenario.from_key(instance, row["key"])
+        again = plan_scenario(instance, scenario, "energy")
+        assert [again[g] for g in G] == pytest.approx([row[g] for g in G])
+    plans = read_table(RESULTS, "plans")
+    row = plans[plans["set"].str.contains("36t")].iloc[-1]
+    instance = ExperimentSet.parse(row["set"]).instance(int(row["combination"]))
+    scenario = priority_scenarios(instance, int(row["combination"]), int(row["scenario"]) + 1)[-1]
+    rule = {"benchmark": "arrival", "proposed": "energy"}[row["rule"]]
+    again = plan_scenario(instance, scenario, rule)
+    assert [again[g] for g in G] == pytest.approx([row[g] for g in G])

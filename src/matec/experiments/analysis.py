@@ -94,7 +94,7 @@ def normalisations(fronts: pd.DataFrame) -> dict[tuple[str, int], tuple[np.ndarr
 
 
 def hv_curves(results: Results) -> pd.DataFrame:
-    """HV of every run at every checkpoint: set, combination, seed, arm, evaluations, seconds, HV."""
+    """HV of every run at every checkpoint (set, combination, seed, arm, evaluations, seconds)."""
     scales = normalisations(results.fronts)
     seconds = results.checkpoints.set_index(["task", "evaluations"])["seconds"]
     rows = []
@@ -127,7 +127,9 @@ def final_hv(curves: pd.DataFrame, budget: int) -> pd.DataFrame:
     return curves[curves["evaluations"] == budget].reset_index(drop=True)
 
 
-def samples(frame: pd.DataFrame, name: str, arms: list[str], column: str = "HV") -> dict:
+def samples(
+    frame: pd.DataFrame, name: str, arms: list[str], column: str = "HV"
+) -> dict[str, np.ndarray]:
     """Per arm, the values of ``column`` of set ``name``, ordered by (combination, seed)."""
     mine = frame[frame["set"] == name].sort_values(["combination", "seed"])
     return {arm: mine[mine["arm"] == arm][column].to_numpy(float) for arm in arms}
@@ -185,9 +187,20 @@ def best_values(results: Results) -> pd.DataFrame:
     return keys.join(best, how="inner").reset_index()
 
 
+@dataclass(frozen=True)
+class Ablation:
+    """One ablation on one set: the HV test and the best-makespan test, first arm first."""
+
+    what: str
+    hv: Comparison
+    g2: Comparison
+    hv_means: tuple[float, float]
+    g2_means: tuple[float, float]
+
+
 def ablation_tests(
     final: pd.DataFrame, best: pd.DataFrame, name: str, arms: list[str]
-) -> list[dict[str, object]]:
+) -> list[Ablation]:
     """Each ablation's HV test (Holm over the ablations of the set) and its best-G2 test."""
     chosen = [
         (str(a), str(b), what) for a, b, what in ABLATIONS if str(a) in arms and str(b) in arms
@@ -199,13 +212,13 @@ def ablation_tests(
     g2 = samples(best, name, arms, "G2")
     g2_tests = pairwise(g2, [(a, b) for a, b, _ in chosen])
     return [
-        {
-            "what": what,
-            "hv": h,
-            "g2": g,
-            "hv_means": (hv[a].mean(), hv[b].mean()),
-            "g2_means": (g2[a].mean(), g2[b].mean()),
-        }
+        Ablation(
+            what=what,
+            hv=h,
+            g2=g,
+            hv_means=(float(hv[a].mean()), float(hv[b].mean())),
+            g2_means=(float(g2[a].mean()), float(g2[b].mean())),
+        )
         for (a, b, what), h, g in zip(chosen, hv_tests, g2_tests, strict=True)
     ]
 

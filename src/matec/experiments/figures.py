@@ -8,7 +8,6 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from matec.experiments.analysis import samples  # noqa: E402
@@ -79,6 +78,3 @@ def priority_differences(both: pd.DataFrame, sets: list[str], path: Path) -> Pat
         axis.set_title(f"{column} per scenario (below 0: the proposed rule is better)", fontsize=10)
         axis.grid(axis="y", alpha=0.3)
     return _save(figure, path)
-
-
-__all__ = ["budget_curves", "hv_boxplot", "np", "priority_differences"]

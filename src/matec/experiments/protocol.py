@@ -227,7 +227,8 @@ class Protocol:
     def from_dict(cls, data: dict[str, Any]) -> Protocol:
         """The protocol a ``to_dict`` wrote."""
         tuples = ("sets", "arms", "checkpoints", "priority_sets")
-        return cls(**{k: tuple(v) if k in tuples else v for k, v in data.items()})
+        values: dict[str, Any] = {k: tuple(v) if k in tuples else v for k, v in data.items()}
+        return cls(**values)
 
     def summary(self) -> str:
         """One line: what is run."""

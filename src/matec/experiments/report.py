@@ -113,7 +113,8 @@ def protocol_section(results: an.Results) -> str:
     run_seconds = float(paper_runs["seconds"].sum())
     fraction = run_seconds / PAPER_EFFORT_SECONDS
     lines = [
-        f"Protocol `{p.name}` ({p.description}): {p.summary()}.",
+        f"{p.description[0].upper()}{p.description[1:]}. {p.summary()[0].upper()}"
+        f"{p.summary()[1:]}.",
         "",
         f"Finished tasks: {len(tasks)} "
         + "("
@@ -291,15 +292,15 @@ def ablation_section(
         t, v = set_cell(name)
         found[name] = an.ablation_tests(final, best, name, results.arms())
         for item in found[name]:
-            hv, g2 = item["hv"], item["g2"]
+            hv, g2 = item.hv, item.g2
             rows.append(
                 [
                     f"{t}t-{v}a",
-                    item["what"],
+                    item.what,
                     f"{hv.first} vs {hv.second}",
-                    f"{item['hv_means'][0]:.3f} / {item['hv_means'][1]:.3f}",
+                    f"{item.hv_means[0]:.3f} / {item.hv_means[1]:.3f}",
                     pval(hv.p_adjusted),
-                    f"{item['g2_means'][0]:.0f} / {item['g2_means'][1]:.0f}",
+                    f"{item.g2_means[0]:.0f} / {item.g2_means[1]:.0f}",
                     pval(g2.p_adjusted),
                 ]
             )
@@ -382,11 +383,14 @@ def gap_section(results: an.Results, best: pd.DataFrame) -> str:
     )
 
 
-def _count(verdicts: list[Verdict], p_values: list[float]) -> str:
+def _count(verdicts: list[Verdict], p_values: list[float], adjusted: bool = True) -> str:
     holds = sum(v is Verdict.HOLDS for v in verdicts)
     against = sum(v is Verdict.CONTRADICTED for v in verdicts)
     ps = ", ".join(pval(p) for p in p_values)
-    return f"holds on {holds} of {len(verdicts)}, contradicted on {against} (p Holm: {ps})"
+    kind = "p Holm" if adjusted else "p"
+    return (
+        f"**holds on {holds} of {len(verdicts)}** set(s), contradicted on {against} ({kind}: {ps})"
+    )
 
 
 def claims_section(
@@ -423,7 +427,7 @@ def claims_section(
         "1. *The proposed priority rule has a higher HV than the benchmark on every set* "
         '(Table "priority rules"). Paired Wilcoxon per scenario of the scenario HV, per set: '
         + _count([c.verdict() for c in pr], [c.p_adjusted for c in pr])
-        + " sets."
+        + "."
     )
     wasted = [priority[n]["wasted_energy"] for n in priority]
     lines.append(
@@ -432,7 +436,7 @@ def claims_section(
         + _count(
             [c.verdict(larger_is_better=False) for c in wasted], [c.p_adjusted for c in wasted]
         )
-        + " sets."
+        + "."
     )
     kw = [tests[n][0][1] for n in tests]
     significant = sum(p < ALPHA for p in kw)
@@ -443,32 +447,32 @@ def claims_section(
     )
     lines.append(
         "4. *ALNS_improved outperforms ALNS_benchmark.* Mann-Whitney, Holm over the six pairs of "
-        "the set: " + pairs(Arm.ALNS_IMPROVED, Arm.ALNS_BENCHMARK) + " sets."
+        "the set: " + pairs(Arm.ALNS_IMPROVED, Arm.ALNS_BENCHMARK) + "."
     )
     lines.append(
         "5. *NSGA-II_improved outperforms NSGA-II_benchmark.* Same test: "
         + pairs(Arm.NSGA2_IMPROVED, Arm.NSGA2_BENCHMARK)
-        + " sets."
+        + "."
     )
     lines.append(
         "6. *NSGA-II is better than ALNS, in both variants.* Improved: "
         + pairs(Arm.NSGA2_IMPROVED, Arm.ALNS_IMPROVED)
-        + " sets; benchmark: "
+        + "; benchmark: "
         + pairs(Arm.NSGA2_BENCHMARK, Arm.ALNS_BENCHMARK)
-        + " sets."
+        + "."
     )
-    arc = [i for n in ablations for i in ablations[n] if i["hv"].second == str(Arm.NSGA2_NO_ARC)]
+    arc = [i for n in ablations for i in ablations[n] if i.hv.second == str(Arm.NSGA2_NO_ARC)]
     if arc:
         lines.append(
             "7. *The reason is ARC, which keeps a better balance of tasks among the AGVs* (the "
             "paper's hypothesis). Ablation NSGA-II_improved vs NSGA-II_improved_noARC, HV: "
-            + _count([i["hv"].verdict() for i in arc], [i["hv"].p_adjusted for i in arc])
-            + " sets; best makespan G2 (lower is better): "
+            + _count([i.hv.verdict() for i in arc], [i.hv.p_adjusted for i in arc])
+            + "; best makespan G2 (lower is better): "
             + _count(
-                [i["g2"].verdict(larger_is_better=False) for i in arc],
-                [i["g2"].p_adjusted for i in arc],
+                [i.g2.verdict(larger_is_better=False) for i in arc],
+                [i.g2.p_adjusted for i in arc],
             )
-            + " sets."
+            + "."
         )
     for number, (a, b, words) in enumerate(
         (
@@ -491,7 +495,7 @@ def claims_section(
             f"{number}. *CSS: {words}.* Paired Wilcoxon over the runs of C({a}, {b}) - "
             f"C({b}, {a}), per set (unadjusted): "
             + _count([c.verdict() for c in found], [c.p for c in found])
-            + " sets."
+            + "."
         )
     return "\n".join(lines) + "\n"
 

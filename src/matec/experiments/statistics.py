@@ -25,6 +25,8 @@ from scipy import stats
 
 #: the significance level of every verdict
 ALPHA = 0.05
+#: a sample of values
+Sample = Sequence[float] | np.ndarray
 
 
 class Verdict(StrEnum):
@@ -66,7 +68,8 @@ class Comparison:
 def holm(p_values: Sequence[float]) -> list[float]:
     """Holm's step-down adjusted p-values, in the input order.
 
-    Sorted ascending ``p_(1) <= ... <= p_(m)``: ``adj_(i) = max_{j <= i} min(1, (m - j + 1) p_(j))``.
+    Sorted ascending ``p_(1) <= ... <= p_(m)``:
+    ``adj_(i) = max over j <= i of min(1, (m - j + 1) p_(j))``.
     """
     m = len(p_values)
     order = np.argsort(np.asarray(p_values, dtype=float), kind="stable")
@@ -78,14 +81,14 @@ def holm(p_values: Sequence[float]) -> list[float]:
     return adjusted.tolist()
 
 
-def _clean(sample: Sequence[float]) -> np.ndarray:
+def _clean(sample: Sample) -> np.ndarray:
     values = np.asarray(sample, dtype=float)
     if not len(values) or not np.isfinite(values).all():
         raise ValueError("a sample must be non-empty and finite")
     return values
 
 
-def kruskal(samples: Mapping[str, Sequence[float]]) -> tuple[float, float]:
+def kruskal(samples: Mapping[str, Sample]) -> tuple[float, float]:
     """Kruskal-Wallis H and its p-value over the samples (p = 1 if all values are equal)."""
     values = [_clean(s) for s in samples.values()]
     if len(values) < 2:
@@ -103,7 +106,7 @@ def vargha_delaney(first: np.ndarray, second: np.ndarray) -> float:
     return float(greater + equal / 2)
 
 
-def mann_whitney(first: Sequence[float], second: Sequence[float]) -> tuple[float, float]:
+def mann_whitney(first: Sample, second: Sample) -> tuple[float, float]:
     """Two-sided Mann-Whitney U of ``first`` and its p-value (p = 1 if all values are equal)."""
     a, b = _clean(first), _clean(second)
     if len(np.unique(np.concatenate([a, b]))) == 1:
@@ -113,7 +116,7 @@ def mann_whitney(first: Sequence[float], second: Sequence[float]) -> tuple[float
 
 
 def pairwise(
-    samples: Mapping[str, Sequence[float]], pairs: Sequence[tuple[str, str]] | None = None
+    samples: Mapping[str, Sample], pairs: Sequence[tuple[str, str]] | None = None
 ) -> list[Comparison]:
     """Mann-Whitney U for ``pairs`` (default: every pair in order), Holm-adjusted together."""
     chosen = list(pairs) if pairs is not None else list(combinations(samples, 2))
@@ -129,7 +132,7 @@ def pairwise(
     ]
 
 
-def paired(first: Sequence[float], second: Sequence[float], label: tuple[str, str]) -> Comparison:
+def paired(first: Sample, second: Sample, label: tuple[str, str]) -> Comparison:
     """Wilcoxon signed-rank of ``first - second`` (paired), as a family of one.
 
     ``effect``: the share of positive differences among the non-zero ones (0.5 if none).
