@@ -14,7 +14,9 @@ Arms
     and with the guided operators, "improved"), this toolkit's hybrid NSGA-II (relaxation seeds and
     repairs), and the ablation of ARC (NSGA-II improved whose children keep a parent's tasks per
     AGV). The ablation of the guided operators is the benchmark variant itself: it is the improved
-    variant with the guided operators replaced by the random ones and nothing else changed.
+    variant with the guided operators replaced by the random ones and nothing else changed. The
+    hybrid's exact polish (MILP solves on instances of at most 10 tasks) is off: it never applies
+    to the paper's sets, and its MILP evaluations would bypass the recording.
 Seeds
     run ``s`` (1..seeds) on combination ``c`` uses the seed ``(c - 1) * seeds + s``: every run of
     an arm on a set has its own seed (10 runs: seeds 1..10).

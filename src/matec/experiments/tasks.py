@@ -146,6 +146,7 @@ def run_assignment(task: AssignmentTask) -> Rows:
     """One heuristic run with the planner evaluator; the archive's history and the timings."""
     from matec.assign import NSGA2Settings, run_alns, run_nsga2
     from matec.assign.evaluators import PlannerEvaluator
+    from matec.assign.polish import PolishSettings
     from matec.experiments.recording import STILL_IN, RecordingEvaluator
 
     instance = ExperimentSet.parse(task.set_name).instance(task.combination)
@@ -154,13 +155,24 @@ def run_assignment(task: AssignmentTask) -> Rows:
         PlannerEvaluator(instance, rule=EVALUATOR_RULE), checkpoints=task.checkpoints
     )
     budget = f"{task.checkpoints[-1]}evals"
+    # the hybrid's exact polish (instances of at most 10 tasks) evaluates with the MILP past the
+    # recorded evaluator; it never applies to the paper's sets (36-100 tasks), so it is off here
+    polish = PolishSettings(enabled=False)
     if spec.algorithm == "nsga2":
         settings = NSGA2Settings(count_crossover=spec.count_crossover)
         result = run_nsga2(
-            instance, evaluator, budget, seed=task.seed, variant=spec.variant, settings=settings
+            instance,
+            evaluator,
+            budget,
+            seed=task.seed,
+            variant=spec.variant,
+            settings=settings,
+            polish=polish,
         )
     else:
-        result = run_alns(instance, evaluator, budget, seed=task.seed, variant=spec.variant)
+        result = run_alns(
+            instance, evaluator, budget, seed=task.seed, variant=spec.variant, polish=polish
+        )
     final = evaluator.front(result.evaluations)
     if not np.array_equal(final, result.points()):
         raise AssertionError(f"{task.id}: the recorded archive differs from the search's front")
