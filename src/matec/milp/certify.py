@@ -12,8 +12,8 @@ optimum of exactly these scenarios in seconds, so the solve layer uses it as a *
   when their size bound :func:`~matec.search.joint.probe_size` is at most
   :data:`CERTIFY_MAX_LOCAL`, a few milliseconds). Then every MILP solver call gets at most
   ``SolverSettings.search_after`` seconds, the levels stop at the first one the MILP has not
-  proven (a lexicographic result is proven only when every level is), and :func:`close_by_search`
-  runs the search.
+  proven (a lexicographic result is proven only when every level is) and no new level starts
+  once ``search_after`` seconds are spent in all, and :func:`close_by_search` runs the search.
 * **Why it is a proof.** The search's optimum is the exact lexicographic optimum over all valid
   schedules at every horizon (A* with a consistent heuristic over the finite joint graph, whose
   start-terminal paths are the canonical schedules; the proof is the docstring of

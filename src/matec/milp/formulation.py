@@ -203,9 +203,10 @@ class SolverSettings:
             deadlines, smaller models), ``"mdtsp"`` (per-AGV MDTSP bounds only) or ``"auto"``
             (capacity where its combinations are affordable; default).
         search_after: on scenarios small enough for the joint-state search to prove
-            (:func:`matec.milp.certify.certifiable`), at most this many seconds per solver call;
-            a level the MILP has not proven by then is closed by the search's proof, and the
-            result says so (:mod:`matec.milp.certify`). None: the MILP alone.
+            (:func:`matec.milp.certify.certifiable`), at most this many seconds per solver call
+            and no new level after this many seconds in all; levels the MILP has not proven by
+            then are closed by the search's proof, and the result says so
+            (:mod:`matec.milp.certify`). None: the MILP alone.
     """
 
     solver: str = "highs"

@@ -112,7 +112,8 @@ def solve_scenario(
     if reason:
         return _infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")
     attempt, outcome, proof = lx.first_level(search, levels[0])
-    # with the search's certificate at hand, stop at the first level the MILP has not proven
+    # with the search's certificate at hand, stop at the first level the MILP has not proven,
+    # and start no new level once search_after seconds are spent in all
     stalled = certify and (outcome.status != SolverStatus.OPTIMAL or not proof.get("contained"))
     level_values: list[float] = []
     gaps = [outcome.gap if outcome.status != SolverStatus.OPTIMAL else 0.0]
@@ -128,8 +129,11 @@ def solve_scenario(
         ):
             attempt = lx.shrink_to_level(search, attempt, levels[0], level_values[0])
         for prev, w in zip(levels, levels[1:], strict=False):
-            if certify and statuses[-1] != SolverStatus.OPTIMAL:
-                break
+            if certify and (
+                statuses[-1] != SolverStatus.OPTIMAL
+                or time.perf_counter() - started > float(settings.search_after or 0)
+            ):
+                break  # the search closes the result (a lex result needs every level)
             name = next(iter(prev))
             attempt.bound_above(name, level_values[-1])
             current = hz.weighted(attempt.values(), w)
