@@ -56,6 +56,7 @@ RUNS: dict[str, tuple[Run, Variant]] = {
     "ALNS_imp": (run_alns, Variant.IMPROVED),
     "ALNS_bench": (run_alns, Variant.BENCHMARK),
 }
+REFERENCE = "reference"
 DEFAULT_RUNS = ["NSGA-II_hybrid", "NSGA-II_imp", "ALNS_hybrid", "ALNS_imp"]
 
 
@@ -246,11 +247,15 @@ def bench(args: argparse.Namespace) -> None:
 
 
 def exact_instances(subsets: list[str]) -> list[Instance]:
-    """The reference case and 21x47 task subsets ``TxV`` (the layout generator, seed 1)."""
+    """``reference`` (the paper's 10x10 case) and 21x47 task subsets ``TxV`` (the layout
+    generator, seed 1)."""
     from matec.layouts import layout_instance, paper_layout
 
-    instances = [load_instance(ROOT / "instances" / "paper-10x10-5t-3a.json")]
+    instances = []
     for text in subsets:
+        if text == REFERENCE:
+            instances.append(load_instance(ROOT / "instances" / "paper-10x10-5t-3a.json"))
+            continue
         n_tasks, n_agvs = (int(v) for v in text.lower().split("x"))
         name = f"paper-21x47-{n_tasks}t-{n_agvs}a-s1"
         instances.append(
@@ -277,13 +282,19 @@ def first_complete(
 
 def exact_check(args: argparse.Namespace) -> None:
     """Hybrid runs against exact fronts: are all exact vectors found, and after how much work."""
+    from contextlib import nullcontext
+
+    from matec.milp.formulation import SolverSettings
+    from matec.refine.store import open_store
     from matec.validate import exact_front
 
     budget = Budget.parse(args.budget)
+    settings = SolverSettings(time_limit=args.exact_time_limit)
     rows = []
     for instance in exact_instances(args.subsets):
         started = time.perf_counter()
-        front = exact_front(instance)
+        with open_store(args.store) if args.store else nullcontext() as store:
+            front = exact_front(instance, settings=settings, store=store)
         exact = {tuple(float(v) for v in p) for p in front.points}
         print(
             f"  {instance.name}: exact front {len(exact)} vectors "
@@ -320,7 +331,12 @@ def exact_check(args: argparse.Namespace) -> None:
     print(table.to_string(index=False))
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
-        table.to_csv(args.out / "bench-exact.csv", index=False)
+        path = args.out / "bench-exact.csv"
+        if args.append and path.exists():  # earlier instances kept, these replaced
+            earlier = pd.read_csv(path)
+            table = pd.concat([earlier[~earlier["instance"].isin(table["instance"])], table])
+        table.to_csv(path, index=False)
+        print(f"wrote {path} ({len(table)} rows)")
 
 
 def main() -> None:
@@ -346,11 +362,29 @@ def main() -> None:
     parser.add_argument(
         "--subsets",
         nargs="*",
-        default=["5x3", "6x3"],
+        default=[REFERENCE, "5x3", "6x3", "7x3", "8x3"],
         metavar="TxV",
-        help="21x47 task subsets for --exact-check (default 5x3 6x3)",
+        help="--exact-check: `reference` (the paper's 10x10 case) and 21x47 task subsets "
+        "(default reference 5x3 6x3 7x3 8x3)",
+    )
+    parser.add_argument(
+        "--exact-time-limit",
+        type=float,
+        default=60.0,
+        help="--exact-check: seconds per MILP solver call of the exact fronts (default 60)",
+    )
+    parser.add_argument(
+        "--store",
+        type=Path,
+        help="--exact-check: results store (SQLite) of the exact fronts' solves, reused by later "
+        "runs",
     )
     parser.add_argument("--out", type=Path, help="folder for the CSV files")
+    parser.add_argument(
+        "--append",
+        action="store_true",
+        help="--exact-check: keep the other instances' rows of an existing bench-exact.csv",
+    )
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args()
     exact_check(args) if args.exact_check else bench(args)

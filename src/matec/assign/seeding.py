@@ -12,7 +12,10 @@ is then found
   scenarios; then the ``per_weighting`` best scenarios of each weighting are seeds, followed by
   the relaxation's Pareto layers (non-dominated sorting of the ``layer_candidates`` best scenarios
   of every weighting; rank 0 first, then by G1, G2), ``exact_seeds`` in all: on the reference case
-  the first four layers (82 scenarios) hold a scenario of every exact front vector;
+  the first four layers (82 scenarios) hold a scenario of every exact front vector. Between the two
+  come the relaxation front's extreme points, the lexicographic minimum of each objective alone
+  (ties by G1, G2, G3, G4; a weighting's small tie-breaking weight can trade a little of its main
+  objective for much of the other, so its optimum need not be this extreme);
 - otherwise by OR-Tools routing (:func:`~matec.relaxation.routing.solve_routes`) in greedy-descent
   mode with a solution limit (4 per task), so the seeds depend only on the instance (reproducible
   under an evaluation budget), not on the machine's speed, as long as the safety time limit (15 s
@@ -160,6 +163,9 @@ def _enumerated(instance: Instance, costs: RelaxationCosts, settings: SeedSettin
         order = np.lexsort((values[:, 0], values @ w))
         chosen += [(int(i), name) for i in order[: settings.per_weighting]]
         candidates.update(int(i) for i in order[: settings.layer_candidates])
+    for column, name in enumerate(OBJECTIVE_NAMES):  # the relaxation front's extreme points
+        others = [values[:, j] for j in reversed(range(len(OBJECTIVE_NAMES))) if j != column]
+        chosen.append((int(np.lexsort((*others, values[:, column]))[0]), f"least_{name}"))
     pool = np.array(sorted(candidates))
     ranks = np.asarray(moocore.pareto_rank(values[pool]))
     layered = pool[np.lexsort((values[pool, 1], values[pool, 0], ranks))]
