@@ -113,6 +113,9 @@ def gap_rows(
         if bound_set is not None and len(points):
             widths = certified_gap(points, bound_set).ideal_widths
             row |= {f"gap_{g}": widths[g] for g in ("G1", "G2", "G3", "G4")}
+            for g in ("G1", "G2"):
+                bound = bound_set.ideal[g]  # type: ignore[attr-defined]
+                row |= {f"bound_{g}": float(bound.value), f"bound_{g}_status": str(bound.status)}
         rows.append(row)
     return rows
 
@@ -339,6 +342,67 @@ def exact_check(args: argparse.Namespace) -> None:
         print(f"wrote {path} ({len(table)} rows)")
 
 
+def bound_columns(runs: pd.DataFrame) -> pd.DataFrame:
+    """The G1 / G2 bound per run row: stored, or (older files) ``best / (1 + gap)``."""
+    runs = runs.copy()
+    for g in ("G1", "G2"):
+        derived = runs[f"best_{g}"] / (1 + runs[f"gap_{g}"])
+        runs[f"bound_{g}"] = runs.get(f"bound_{g}", derived).fillna(derived)
+    return runs
+
+
+def markdown_tables(runs: pd.DataFrame, cov: pd.DataFrame) -> str:
+    """The docs' tables: per algorithm and set, the median certified G1 / G2 gaps of hybrid and
+    the paper's variants side by side, and in how many seeds C(hybrid, paper) = 1."""
+    runs = bound_columns(runs)
+    lines = []
+    for algorithm in sorted({algorithm_of(r) for r in runs["run"]}, reverse=True):
+        mine = runs[runs["run"].map(algorithm_of) == algorithm]
+        labels = [r for r in RUNS if r in set(mine["run"])]
+        hybrid = next((r for r in labels if RUNS[r][1] is Variant.HYBRID), None)
+        papers = [r for r in labels if RUNS[r][1] is not Variant.HYBRID]
+        if hybrid is None:
+            continue
+        head = ["T", "V", "seeds", "G1 bound", "G2 bound"]
+        for g in ("G1", "G2"):
+            head += [f"{g} gap {r.split('_')[1]}" for r in labels]
+        head += [f"C({hybrid.split('_')[1]}, {r.split('_')[1]}) = 1" for r in papers]
+        lines += [f"{algorithm}:", "", "| " + " | ".join(head) + " |"]
+        lines.append("|" + "---:|" * len(head))
+        for (t, v), group in mine.groupby(["T", "V"]):
+            medians = group.groupby("run")[["gap_G1", "gap_G2"]].median()
+            cells = [str(t), str(v), str(group["seed"].nunique())]
+            cells += [f"{group[f'bound_{g}'].median():.0f}" for g in ("G1", "G2")]
+            for g in ("G1", "G2"):
+                best = medians[f"gap_{g}"].min()
+                for r in labels:
+                    value = medians.loc[r, f"gap_{g}"] if r in medians.index else np.nan
+                    text = f"{100 * value:.1f} %"
+                    cells.append(f"**{text}**" if value == best else text)
+            name = group["instance"].iloc[0]
+            for r in papers:
+                c = cov[(cov["instance"] == name) & (cov["hybrid"] == hybrid) & (cov["paper"] == r)]
+                cells.append(f"{int((c['C_hybrid_paper'] >= 1).sum())} of {len(c)}")
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def report(args: argparse.Namespace) -> None:
+    """Print the docs' tables from the CSV files of earlier runs (``--out`` writes them joined)."""
+    runs = pd.concat([pd.read_csv(p) for p in args.report], ignore_index=True)
+    cov = pd.concat(
+        [pd.read_csv(p.with_name(p.name.replace("runs", "coverage"))) for p in args.report],
+        ignore_index=True,
+    )
+    print(markdown_tables(runs, cov))
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+        runs.to_csv(args.out / "bench-runs.csv", index=False)
+        cov.to_csv(args.out / "bench-coverage.csv", index=False)
+        print(f"wrote {args.out}/bench-runs.csv and bench-coverage.csv")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     shipped = sorted(str(p) for p in (ROOT / "instances").glob("paper-21x47-*.json"))
@@ -386,8 +450,21 @@ def main() -> None:
         help="--exact-check: keep the other instances' rows of an existing bench-exact.csv",
     )
     parser.add_argument("--quiet", action="store_true")
+    parser.add_argument(
+        "--report",
+        type=Path,
+        nargs="+",
+        metavar="RUNS_CSV",
+        help="no runs: print the docs' tables from runs CSV files (bench-runs.csv of earlier "
+        "runs; the coverage file beside each, 'runs' replaced by 'coverage' in its name)",
+    )
     args = parser.parse_args()
-    exact_check(args) if args.exact_check else bench(args)
+    if args.report:
+        report(args)
+    elif args.exact_check:
+        exact_check(args)
+    else:
+        bench(args)
 
 
 if __name__ == "__main__":

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -105,3 +107,22 @@ def test_hybrid_finds_all_seven_exact_vectors_of_the_six_task_subset(six_tasks, 
     for evaluation in result.front:
         report = validate_schedule(evaluation.schedule, six_tasks)
         assert report.ok and report.objectives.as_tuple() == evaluation.objectives.as_tuple()
+
+
+def test_cli_says_what_the_polish_costs_and_can_skip_it(capsys) -> None:
+    """`matec heuristic` (hybrid by default) states the polish's worst case before the search and
+    its solves after it; `--no-polish` runs the search alone on the whole budget."""
+    from conftest import INSTANCES
+    from matec.cli import main
+
+    path = str(INSTANCES / "paper-10x10-5t-3a.json")
+    assert main(["heuristic", path, "--seed", "1", "--budget", "30evals", "--quiet"]) == 0
+    captured = capsys.readouterr()
+    assert "exact polish: up to 3 MILP solves x 4 levels x 10 s" in captured.err
+    spent = int(re.search(r"after (\d+) evaluations", captured.out).group(1))
+    assert 27 <= spent <= 30  # 27 for the search, up to 3 for the polish
+    assert "MILP solve(s) of the scenarios found" in captured.out
+    argv = ["heuristic", path, "--seed", "1", "--budget", "30evals", "--quiet", "--no-polish"]
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    assert "polish" not in captured.err + captured.out and "after 30 evaluations" in captured.out

@@ -251,6 +251,14 @@ class HeuristicResult:
             f"evaluations ({self.distinct} distinct scenarios), {self.seconds:.1f} s, seed "
             f"{self.seed}, budget {self.budget}"
         )
+        polish = self.stats.get("polish")
+        if polish:
+            added = sum(bool(s["added"]) for s in polish["solved"])
+            line += (
+                f"\nexact polish: {len(polish['solved'])} MILP solve(s) of the scenarios found "
+                f"(counted in the evaluations), {added} entered the front; "
+                f"{polish['pruned']} scenario(s) skipped by their lower bound"
+            )
         limited = sum(e.status == "time_limit" for e in self.front)
         if limited:
             line += (

@@ -33,7 +33,7 @@ import numpy as np
 
 from matec.assign.evaluator_kinds import MILP_EVALUATOR_MAX_TASKS, EvaluatorKind
 from matec.assign.evaluators import CachedEvaluator, MilpEvaluator
-from matec.assign.front import BudgetSpent, SearchRun
+from matec.assign.front import Budget, BudgetSpent, SearchRun
 from matec.instance import Instance
 from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
@@ -57,6 +57,17 @@ class PolishSettings:
             raise ValueError(f"share must lie in (0, 1), got {self.share!r}")
         if self.max_tasks < 0 or not self.time_limit > 0:
             raise ValueError("max_tasks must be >= 0 and time_limit positive")
+
+    def work(self, budget: Budget) -> str:
+        """The polish phase's worst case as a sentence (the four levels at their time limit)."""
+        if budget.kind == "seconds":
+            return f"the last {self.share * budget.amount:g} s of the {budget.amount:g} s budget"
+        solves = round(self.share * budget.amount)
+        worst = solves * 4 * self.time_limit
+        return (
+            f"up to {solves} MILP solves x 4 levels x {self.time_limit:g} s "
+            f"(worst case {worst / 60:.0f} min; seconds each on small cases)"
+        )
 
     def applies(self, instance: Instance, evaluator: CachedEvaluator) -> bool:
         """True when this run polishes: enabled, a planner evaluator, few enough tasks."""

@@ -63,6 +63,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help=f"--evaluator milp: seconds per solver call (default {MILP_EVALUATOR_TIME_LIMIT:g})",
     )
     search.add_argument(
+        "--no-polish",
+        action="store_true",
+        help="hybrid: skip the exact polish (on instances of at most "
+        f"{MILP_EVALUATOR_MAX_TASKS} tasks the last 10 %% of the budget goes to MILP solves of "
+        "the scenarios found, each one evaluation)",
+    )
+    search.add_argument(
         "--budget",
         default="500evals",
         help="500evals (reproducible) or 60s / 2m (wall time) (default 500evals)",
@@ -116,6 +123,7 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from matec.assign import Budget, make_evaluator, run_alns, run_nsga2
+    from matec.assign.polish import PolishSettings
     from matec.instance import load_instance
     from matec.outputs import make_folder
 
@@ -132,9 +140,18 @@ def run(args: argparse.Namespace) -> int:
         print(f"matec: --evaluator milp: {work}", file=sys.stderr)
         options["settings"] = SolverSettings(time_limit=args.milp_time_limit)
     evaluator = make_evaluator(args.evaluator, instance, **options)
+    polish = PolishSettings(enabled=not args.no_polish)
+    if args.variant == Variant.HYBRID and polish.applies(instance, evaluator):
+        print(f"matec: exact polish: {polish.work(budget)} (--no-polish to skip)", file=sys.stderr)
     algorithm = run_nsga2 if args.algorithm == "nsga2" else run_alns
     result = algorithm(
-        instance, evaluator, budget, seed=args.seed, variant=args.variant, quiet=args.quiet
+        instance,
+        evaluator,
+        budget,
+        seed=args.seed,
+        variant=args.variant,
+        polish=polish,
+        quiet=args.quiet,
     )
     print(result.summary())
     table = result.table()
