@@ -301,3 +301,37 @@ def test_a_g2_descent_stopped_early_still_reports_a_gap(tiny, monkeypatch):
     assert floors and result.status == "time_limit"
     assert result.gap == pytest.approx(1.0)  # (G2 - 0) / G2: the floor 0 is all that is proven
     assert validate_schedule(result.schedule, tiny).ok
+
+
+@pytest.mark.solver
+def test_the_paper_model_adopts_and_keeps_a_start_schedule():
+    """The paper model (Pyomo, no encoder) takes a schedule through its loader: as the current
+    solution (its values and extraction are the schedule's), and a solve stopped by a limit
+    without anything better keeps it (never lose an incumbent)."""
+    from matec.milp import levels
+    from matec.milp.deadlines import DeadlineSearch
+    from matec.milp.handles import Ability
+    from matec.milp.solvers import SolveOutcome
+    from matec.search.generate import Profile, generate_case
+    from matec.search.joint import search_scenario
+    from matec.vocabulary import SolverStatus
+
+    case = generate_case(3, profile=Profile.SMALL)
+    instance, scenario = case.instance, case.scenario
+    start = search_scenario(instance, scenario).schedule
+    settings = SolverSettings()
+    search = DeadlineSearch(
+        instance, scenario, "paper", settings, hz.HorizonBounds.of(instance, scenario)
+    )
+    search.start = start
+    handle = search.build({a: start.values().G2 + 2 for a in search.hb.busy()})
+    assert Ability.ADOPT in handle.abilities
+    stopped = SolveOutcome(SolverStatus.LIMIT, None, None, 1.0, "time limit")
+    kept = levels.keep_start(search, handle, {"G1": 1.0}, stopped)
+    assert kept.status == SolverStatus.FEASIBLE and kept.objective == start.values().G1
+    assert handle.values() == start.values()
+    report = validate_schedule(handle.extract(), instance)
+    assert report.ok and report.objectives == start.values()
+    tight = search.build({a: 1 for a in search.hb.busy()})  # the start lies outside
+    with pytest.raises(ValueError, match="outside the model"):
+        tight.adopt(start)

@@ -173,7 +173,9 @@ class PyomoHandle:
         self.terms = ObjectiveTerms(built)
         self.session = SolverSession(built.model, settings)
         self.deadlines, self.horizon = built.deadlines, built.horizon
-        self.abilities: frozenset[Ability] = frozenset()
+        self.abilities: frozenset[Ability] = frozenset(
+            {Ability.ADOPT} if built.load is not None else ()
+        )
 
     def size(self) -> dict[str, Any]:
         return {**model_size(self.built.model), **self.built.stats, "backend": "pyomo"}
@@ -197,16 +199,46 @@ class PyomoHandle:
         return self.built.extract()
 
     def give_start(self, schedule: Schedule) -> None:
-        if self.built.encode is None:
+        if self.built.encode is not None:
+            values = self.built.encode(schedule)
+        elif self.built.load is not None:
+            values = self._loaded(schedule)
+        else:
             return
-        values = self.built.encode(schedule)
         m = self.built.model
         objectives = schedule.values()
         values += [(m.G2_max, objectives.G2), (m.G4_max, objectives.G4)]
         self.session.set_start(values)
 
+    def _loaded(self, schedule: Schedule) -> list[tuple[Any, float]]:
+        """Set the formulation's variables to ``schedule`` (its ``load``) and return them as a
+        MIP start; a schedule outside the model raises ValueError."""
+        import pyomo.environ as pyo
+
+        assert self.built.load is not None
+        m = self.built.model
+        before = [(v, v.value) for v in m.component_data_objects(pyo.Var)]
+        try:
+            self.built.load(schedule)
+        except KeyError as missing:
+            for v, value in before:  # keep the current solution intact
+                v.set_value(value, skip_validation=True)
+            raise ValueError(f"the schedule lies outside the model: {missing}") from None
+        return [
+            (v, v.value)
+            for v in m.component_data_objects(pyo.Var)
+            if v.value is not None and v is not m.G2_max and v is not m.G4_max
+        ]
+
     def adopt(self, schedule: Schedule) -> None:
-        raise _unable(self, Ability.ADOPT)
+        """Make ``schedule`` the current solution and the next solve's start (formulations
+        that can load a schedule)."""
+        if self.built.load is None:
+            raise _unable(self, Ability.ADOPT)
+        self.give_start(schedule)
+        objectives = schedule.values()
+        self.built.model.G2_max.set_value(objectives.G2)
+        self.built.model.G4_max.set_value(objectives.G4)
 
     def cap_finish(self, latest: float) -> None:
         raise _unable(self, Ability.CAP_FINISH)

@@ -44,6 +44,30 @@ def start_at_bound(
     return SolveOutcome(SolverStatus.OPTIMAL, value, bound, 0.0, "start attains the lower bound")
 
 
+def keep_start(
+    search: DeadlineSearch, handle: SolveHandle, weights: dict[str, float], outcome: SolveOutcome
+) -> SolveOutcome:
+    """Never lose the start schedule: when a solve stopped by a limit holds nothing better than
+    the start (the solver may reject a MIP start), the start becomes the current solution."""
+    if outcome.status not in (SolverStatus.FEASIBLE, SolverStatus.LIMIT) or search.start is None:
+        return outcome
+    if Ability.ADOPT not in handle.abilities:
+        return outcome
+    value = hz.weighted(search.start.values(), weights)
+    if outcome.has_solution and hz.weighted(handle.values(), weights) <= value + hz.tolerance(
+        value
+    ):
+        return outcome
+    try:
+        handle.adopt(search.start)
+    except (ValueError, KeyError):
+        return outcome
+    search.log.append(f"the solver stopped above the start schedule's {value:g}: start kept")
+    return SolveOutcome(
+        SolverStatus.FEASIBLE, value, outcome.bound, outcome.seconds, outcome.message
+    )
+
+
 def first_level(
     search: DeadlineSearch, weights: dict[str, float]
 ) -> tuple[SolveHandle, SolveOutcome, dict[str, Any]]:
@@ -57,6 +81,7 @@ def first_level(
         deadlines = attempt.deadlines
         give_start(search, attempt)
         outcome = start_at_bound(search, attempt, weights) or search.solve(attempt, weights)
+        outcome = keep_start(search, attempt, weights, outcome)
         slack = max((deadlines[a] - search.hb.times[a] for a in search.hb.busy()), default=0)
         search.log.append(
             f"max slack {slack}: {outcome.status}"
