@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from matec.assign.balancing import balanced_followups
 from matec.assign.chromosome import random_sequences
 from matec.assign.evaluators import CachedEvaluator, Evaluation
 from matec.assign.front import Budget, BudgetSpent, HeuristicResult, SearchRun
@@ -165,6 +166,16 @@ class ALNS:
             seeds.append(
                 {"weighting": seed.weighting, "method": seed.method, "key": starts[-1].key}
             )
+        costs = self.costs or RelaxationCosts.from_instance(self.instance)
+        for balanced in balanced_followups(
+            costs,
+            starts,
+            search.evaluate,
+            allow_idle=self.instance.parameters.allow_idle_agvs,
+            budget_seconds=search.budget_seconds,
+        ):
+            starts.append(balanced)
+            seeds.append({"weighting": "makespan", "method": "wait_balancing", "key": balanced.key})
         return starts
 
     def _restart(

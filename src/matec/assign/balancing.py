@@ -25,6 +25,8 @@ from matec.relaxation.vectorised import RelaxationCosts
 
 #: (G1, G2, G3, G4) emphasis of the rebalancing (makespan first, total time breaks ties)
 EMPHASIS = (0.05, 1.0, 0.0, 0.0)
+#: under a time budget, the most of it one round's descent may take
+BUDGET_SHARE = 0.05
 
 
 @dataclass(frozen=True)
@@ -105,11 +107,21 @@ def balanced_followups(
     *,
     allow_idle: bool,
     settings: BalanceSettings | None = None,
+    budget_seconds: float | None = None,
 ) -> list[Evaluation]:
-    """Wait-balancing rounds from the lowest-G2 solution of ``evaluated`` (none if empty)."""
+    """Wait-balancing rounds from the lowest-G2 solution of ``evaluated`` (none if empty).
+
+    Under a time budget each round's descent gets at most :data:`BUDGET_SHARE` of it.
+    """
+    from dataclasses import replace
+
     start = lowest_makespan(evaluated)
     if start is None:
         return []
+    settings = settings or BalanceSettings()
+    if budget_seconds is not None:
+        limit = max(0.1, min(settings.time_limit, BUDGET_SHARE * budget_seconds))
+        settings = replace(settings, time_limit=limit)
     return balance_by_waits(costs, start, evaluate, allow_idle=allow_idle, settings=settings)
 
 

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import moocore
 import numpy as np
 
+from matec.assign.balancing import balanced_followups
 from matec.assign.chromosome import Chromosome, crossover, random_sequences
 from matec.assign.evaluators import CachedEvaluator, Evaluation
 from matec.assign.front import Budget, BudgetSpent, HeuristicResult, SearchRun
@@ -190,6 +191,16 @@ class NSGA2:
             seeds.append(
                 {"weighting": seed.weighting, "method": seed.method, "key": population[-1].key}
             )
+        costs = self.costs or RelaxationCosts.from_instance(self.instance)
+        for balanced in balanced_followups(
+            costs,
+            population,
+            search.evaluate,
+            allow_idle=self.instance.parameters.allow_idle_agvs,
+            budget_seconds=search.budget_seconds,
+        ):
+            population.append(balanced)
+            seeds.append({"weighting": "makespan", "method": "wait_balancing", "key": balanced.key})
         for i in range(size - len(population)):
             population.append(search.evaluate(self._mutate(population[i % len(seeds)], rng)))
         return self._survive(population) if len(population) > size else population
