@@ -6,6 +6,8 @@ validated value of each objective among the planner's schedules (both priority r
 * the routing relaxation's proven optimum (the scenario behind the G1 bound),
 * ``matec relax --routing`` (OR-Tools, guided local search) for G1, for G2, and for
   G1 + 30 G2 (a balanced, makespan-oriented scenario),
+* six wait-balancing rounds (:mod:`matec.assign.balancing`: the planner's waits as start
+  offsets, all routes re-solved for G2) from the G1 + 30 G2 scenario,
 * the front of NSGA-II's hybrid variant (relaxation seeds, 60 planner evaluations, seed 1),
 
 each planned with both priority rules and both workstation choices, every schedule validated
@@ -47,6 +49,8 @@ ROUTING_RUNS = {
     "routing G1+30G2": {"G1": 1.0, "G2": 30.0},
 }
 TARGETS = {"G1": 0.03, "G2": 0.10}
+BALANCE_ROUNDS = 6
+WAIT_BALANCED = "wait-balanced G1+30G2"
 HEURISTIC_BUDGET = "60evals"
 
 
@@ -57,7 +61,29 @@ def candidate_scenarios(instance: Instance, witness: str, seconds: float) -> dic
         out["relaxation optimum"] = Scenario.from_key(instance, witness)
     for label, weights in ROUTING_RUNS.items():
         out[label] = solve_relaxation(instance, weights=weights, time_limit=seconds).scenario
+    out.update(wait_balanced(instance, out["routing G1+30G2"]))
     return out
+
+
+def wait_balanced(instance: Instance, scenario: Scenario) -> dict[str, Scenario]:
+    """Wait-balancing rounds (:mod:`matec.assign.balancing`) from ``scenario``, planner waits."""
+    from matec.assign import make_evaluator
+    from matec.assign.balancing import BalanceSettings, balance_by_waits
+    from matec.relaxation.vectorised import RelaxationCosts
+
+    costs = RelaxationCosts.from_instance(instance)
+    evaluator = make_evaluator("planner", instance)
+    made = balance_by_waits(
+        costs,
+        evaluator(scenario),
+        lambda s: evaluator(Scenario(costs.agv_ids, s)),
+        allow_idle=instance.parameters.allow_idle_agvs,
+        settings=BalanceSettings(rounds=BALANCE_ROUNDS),
+    )
+    return {
+        f"{WAIT_BALANCED} round {r}": Scenario(costs.agv_ids, e.sequences)
+        for r, e in enumerate(made, start=1)
+    }
 
 
 def validated(

@@ -38,6 +38,8 @@ MAX_UNITS = 2000
 CERTIFICATE_MARGIN = 1e-7
 #: predecessors per task in the fast (incomplete) pricing that generates most columns
 NEAR_PREDECESSORS = 12
+#: columns per AGV and pricing round (the best walks ending at distinct tasks)
+COLUMNS_PER_AGV = 3
 _UNREACHED = -1e18
 
 
@@ -110,11 +112,25 @@ def best_route(
     Dynamic programme over ``best[t, l]``: the largest value of a walk from the AGV's start
     that has just served task ``l`` at cost exactly ``t``. With ``predecessors`` ((n, K) task
     indices) only those tasks may precede ``l``: a fast, incomplete pricing (never used for a
-    certificate). Returns the value and the walk (empty when no task fits).
+    certificate). Returns the value and the walk (0 and an empty walk when no task fits).
     """
+    found = best_routes(costs, agv, prices, limit, predecessors, count=1)
+    return found[0] if found else (0.0, [])
+
+
+def best_routes(
+    costs: RouteCosts,
+    agv: int,
+    prices: np.ndarray,
+    limit: int,
+    predecessors: np.ndarray | None = None,
+    count: int = 1,
+) -> list[tuple[float, list[int]]]:
+    """Up to ``count`` q-routes of positive value with distinct last tasks, best first (the
+    first is :func:`best_route`'s)."""
     n = costs.n_tasks
     if limit < 0 or n == 0:
-        return 0.0, []
+        return []
     pred = np.tile(np.arange(n), (n, 1)) if predecessors is None else predecessors
     shift = costs.step[pred, np.arange(n)[:, None]]  # (l, K): cost of pred[l, j] -> l
     best = np.full((limit + 1, n), _UNREACHED)
@@ -135,20 +151,21 @@ def best_route(
         window[better] = value[better]
         origin[better] = np.take_along_axis(pred, pick.T, 1).T[better]
     room = limit - costs.end[agv]  # (n,) the walk may end at l if it served l by then
-    top, at = 0.0, None
-    for last in np.nonzero(room >= 0)[0]:
-        t = int(np.argmax(best[: room[last] + 1, last]))
-        if best[t, last] > top:
-            top, at = float(best[t, last]), (t, int(last))
-    if at is None:
-        return 0.0, []
-    t, task = at
-    walk = [task]
-    while came[t, task] >= 0:
-        before = int(came[t, task])
-        t, task = t - int(costs.step[before, task]), before
-        walk.append(task)
-    return top, walk[::-1]
+    ends = np.where(np.arange(limit + 1)[:, None] <= room[None, :], best, _UNREACHED)
+    when = ends.argmax(axis=0)  # (n,) the best time to have served each last task
+    value_at = ends[when, np.arange(n)]
+    out = []
+    for last in np.argsort(-value_at, kind="stable")[:count]:
+        if value_at[last] <= 0:
+            break
+        t, task = int(when[last]), int(last)
+        walk = [task]
+        while came[t, task] >= 0:
+            before = int(came[t, task])
+            t, task = t - int(costs.step[before, task]), before
+            walk.append(task)
+        out.append((float(value_at[last]), walk[::-1]))
+    return out
 
 
 class Verdict(StrEnum):
@@ -224,21 +241,22 @@ def verdict(
         added = 0
         if n > NEAR_PREDECESSORS:
             for agv in range(m):
-                value, fast = best_route(costs, agv, prices, limit, near)
-                if fast and value > agv_prices[agv] + 1e-9:
-                    master.add(agv, fast)
-                    pool.append((agv, tuple(fast)))
-                    added += 1
+                for value, fast in best_routes(costs, agv, prices, limit, near, COLUMNS_PER_AGV):
+                    if value > agv_prices[agv] + 1e-9:
+                        master.add(agv, fast)
+                        pool.append((agv, tuple(fast)))
+                        added += 1
         if added:
             continue
         total = float(prices.sum())
         for agv in range(m):  # exact pricing: new columns and the certificate
-            value, exact = best_route(costs, agv, prices, limit)
-            total -= value
-            if exact and value > agv_prices[agv] + 1e-9:
-                master.add(agv, exact)
-                pool.append((agv, tuple(exact)))
-                added += 1
+            found = best_routes(costs, agv, prices, limit, None, COLUMNS_PER_AGV)
+            total -= found[0][0] if found else 0.0
+            for value, exact in found:
+                if value > agv_prices[agv] + 1e-9:
+                    master.add(agv, exact)
+                    pool.append((agv, tuple(exact)))
+                    added += 1
         if total > CERTIFICATE_MARGIN:
             return Verdict.ABOVE
         if not added:
@@ -281,7 +299,7 @@ def configuration_bound(
     # ``known``: G >= unit (known + 1) is established; ``fits``: the LP fits in that many units
     known = max(-1, math.ceil(lower / costs.unit - 1e-9) - 1)
     fits: int | None = None
-    stride = max(2, known // 16)
+    stride = max(2, known // 50)  # small steps up: a certificate comes faster than a fit
     pool: list[tuple[int, tuple[int, ...]]] = []
     steps, certified = 0, False
     while time.perf_counter() < deadline and (fits is None or fits - known > 1):
