@@ -8,7 +8,9 @@ median / mean / max wall time, the ratio to the baseline per scenario and whethe
 With ``--front`` every variant computes the exact front of each scenario
 (``solve_scenario_front``, G1..G4) instead, the value is the set of points and ``proven`` counts
 the fronts proven complete; the variants ``pointcert`` / ``noreuse`` are the front's certificate
-per point (the former one) and the widened model without the smaller model's proven zones.
+per point (the former one) and the widened model without the smaller model's proven zones,
+``nosubset`` the front without the bounds from the scenario without a late AGV.
+``noimprove`` (both modes) starts from the planning schedule without its local improvement.
 
 Usage: ``python scripts/bench_milp_tuning.py [--n 9] [--variants a,b] [--time-limit 60] [--front]``
 """
@@ -26,6 +28,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from matec.instance import load_instance
+from matec.milp import deadlines as deadlines_module
 from matec.milp import levels as levels_module
 from matec.milp import solve as solve_module
 from matec.milp import solvers, staged
@@ -57,6 +60,8 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "pointcert": ({}, {}),  # front: certificate per point, no reuse (the former default)
     "noreuse": ({}, {}),  # front: certificate per zone, widened models solve every zone again
     "merged": ({}, {}),  # swap rows merged with the arcs staying on an end cell
+    "noimprove": ({}, {}),  # the planning schedule as start, without the local improvement
+    "nosubset": ({}, {}),  # front: no bounds from the scenario without a late AGV
 }
 
 
@@ -65,7 +70,9 @@ def run_front(instance: Any, scenario: Scenario, name: str, limit: float) -> dic
     solvers.HIGHS_OPTIONS.clear()
     solve_module.ZONE_CERTIFICATE = name != "pointcert"
     solve_module.REUSE_ZONES = name not in ("pointcert", "noreuse")
+    solve_module.SUBSET_BOUNDS = name != "nosubset"
     staged.MERGED_SWAPS = name == "merged"
+    deadlines_module.IMPROVE_START = name != "noimprove"
     start = time.perf_counter()
     results = solve_scenario_front(instance, scenario, settings=SolverSettings(time_limit=limit))
     wall = time.perf_counter() - start
@@ -74,7 +81,7 @@ def run_front(instance: Any, scenario: Scenario, name: str, limit: float) -> dic
         for r in results
         if (o := r.objectives) is not None
     )
-    solve_module.ZONE_CERTIFICATE = solve_module.REUSE_ZONES = True
+    solve_module.ZONE_CERTIFICATE = solve_module.REUSE_ZONES = solve_module.SUBSET_BOUNDS = True
     return {
         "wall": wall,
         "status": results[0].status,
@@ -92,6 +99,7 @@ def run(
     solvers.HIGHS_OPTIONS.update(options)
     levels_module.SHRINK_LATER_LEVELS = name != "noshrink"
     staged.MERGED_SWAPS = name == "merged"
+    deadlines_module.IMPROVE_START = name != "noimprove"
     settings = SolverSettings(**{"time_limit": limit, **overrides})
     start = time.perf_counter()
     result = solve_scenario(instance, scenario, settings=settings)

@@ -16,6 +16,7 @@ from matec.milp import horizon as hz
 from matec.milp.formulation import SolverSettings
 from matec.milp.handles import SolveHandle, build_handle
 from matec.milp.solvers import SolveOutcome
+from matec.objectives import Objectives
 from matec.scenario import Scenario
 from matec.schedule import Schedule
 
@@ -79,10 +80,16 @@ def initial_deadlines(
     return search.deadlines_for_slack(s.slack), f"bound + slack {s.slack}"
 
 
-def quick_start(search: DeadlineSearch) -> str | None:
+#: Improve the start schedule by rerouting AGVs against the others (:mod:`matec.milp.improve`);
+#: measured by scripts/bench_milp_tuning.py (variant ``noimprove``, models/staged.md).
+IMPROVE_START = True
+
+
+def quick_start(search: DeadlineSearch, levels: list[dict[str, float]] | None = None) -> str | None:
     """Find the start schedule: prioritized planning, else — on small scenarios — the joint-state
     search (:func:`matec.search.joint.probe_scenario`), which either finds a schedule or proves
-    that none exists; returns that proof, or None."""
+    that none exists; returns that proof, or None. A planning schedule is then improved
+    (:func:`improve_start`) in the lexicographic order of ``levels`` (default G1, G3, G2, G4)."""
     from matec.milp.upper import prioritized_schedule
     from matec.search.joint import SearchStatus, probe_scenario
 
@@ -91,6 +98,8 @@ def quick_start(search: DeadlineSearch) -> str | None:
     for slack in sorted({min(8, s.max_slack), min(14, s.max_slack)}):
         search.start = prioritized_schedule(search.instance, search.scenario, slack)
         if search.start is not None:
+            if IMPROVE_START:
+                improve_start(search, levels or [hz.unit_weights(n) for n in LEX])
             return None
     probe = probe_scenario(search.instance, search.scenario)
     if probe is None:
@@ -100,6 +109,38 @@ def quick_start(search: DeadlineSearch) -> str | None:
         return probe.certificate.removeprefix("infeasible at every horizon: ")
     search.start = probe.schedule
     return None
+
+
+LEX = ("G1", "G3", "G2", "G4")
+
+
+def improve_start(search: DeadlineSearch, levels: list[dict[str, float]]) -> None:
+    """Replace the start schedule by a locally improved one (lexicographic in ``levels``), routed
+    in networks with the deadlines its first-level value needs (never worse; a heuristic)."""
+    from matec.milp.improve import improve_schedule
+    from matec.milp.network import build_network, idle_blocks
+
+    start = search.start
+    if start is None:
+        return
+    needed = hz.containment_deadlines(search.hb, levels[0], hz.weighted(start.values(), levels[0]))
+    deadlines = search.full(needed or search.deadlines_for_slack(search.settings.slack))
+    blocked = idle_blocks(search.instance, dict(search.scenario.items()))
+    nets = {
+        a: build_network(search.instance, a, tasks, deadlines[a], blocked)
+        for a, tasks in search.scenario.items()
+        if tasks
+    }
+    if any(net.source < 0 for net in nets.values()):
+        return
+
+    def key(o: Objectives) -> tuple[float, ...]:
+        return tuple(round(hz.weighted(o, w), 6) for w in levels)
+
+    better = improve_schedule(search.instance, search.scenario, start, nets, blocked, key)
+    if key(better.values()) < key(start.values()):
+        search.log.append(f"start improved from {key(start.values())} to {key(better.values())}")
+        search.start = better
 
 
 def give_start(search: DeadlineSearch, handle: SolveHandle) -> None:

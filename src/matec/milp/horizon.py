@@ -60,6 +60,9 @@ class HorizonBounds:
     second_cost: float  # least energy of one extra second (0 under per_metre: waiting is free)
     replay_times: np.ndarray | None = None
     replay_energies: np.ndarray | None = None
+    #: AGV -> G1..G4 lower bounds of the other AGVs' part of every schedule
+    #: (:func:`matec.milp.subsets.others_bound`), for the AGVs where they were computed
+    others: dict[str, np.ndarray] | None = None
 
     @classmethod
     def of(
@@ -130,7 +133,20 @@ def _late_rows(hb: HorizonBounds, agv: str | None, delta: int) -> np.ndarray:
         times, energies = times.copy(), energies.copy()
         times[:, i] = late
         energies[:, i] = energies[:, i] + hb.second_cost * extra
+        if hb.others and agv in hb.others:
+            return _with_others(hb, agv, delta, objective_columns(times, energies))
     return objective_columns(times, energies)
+
+
+def _with_others(hb: HorizonBounds, agv: str, delta: int, rows: np.ndarray) -> np.ndarray:
+    """Late rows raised by the others' bounds: ``agv`` itself needs at least ``T_a + delta``
+    seconds and ``E_a + r delta`` J, the others their part (G1, G3 add up; G2, G4 are maxima)."""
+    assert hb.others is not None
+    g1, g2, g3, g4 = hb.others[agv]
+    own_time = hb.times[agv] + delta
+    own_energy = hb.energies[agv] + hb.second_cost * delta
+    floor = np.array([own_time + g1, max(own_time, g2), own_energy + g3, max(own_energy, g4)])
+    return np.maximum(rows, floor)
 
 
 def late_rows(hb: HorizonBounds, agv: str, delta: int) -> np.ndarray:

@@ -29,6 +29,7 @@ from matec.milp.checked import check_schedule
 from matec.milp.deadlines import DeadlineSearch, give_start, initial_deadlines, quick_start
 from matec.milp.formulation import MilpResult, SolverSettings
 from matec.milp.handles import Ability, SolveHandle
+from matec.milp.subsets import add_others_bounds
 from matec.milp.zones import (
     ZoneRecord,
     check_names,
@@ -48,6 +49,9 @@ from matec.vocabulary import SolverStatus, Status
 ZONE_CERTIFICATE = True
 #: A widened model takes the zones proven at every horizon from the smaller one without a solve.
 REUSE_ZONES = True
+#: Before widening for a late AGV, bound the others' part by the scenario without it
+#: (:mod:`matec.milp.subsets`); the benchmark switches it off to compare.
+SUBSET_BOUNDS = True
 
 
 def structural_infeasibility(instance: Instance, scenario: Scenario) -> str | None:
@@ -105,7 +109,7 @@ def solve_scenario(
         return solve_by_search(instance, scenario, objective=objective)
     bounds = hz.HorizonBounds.of(instance, scenario, settings.relaxation)
     search = DeadlineSearch(instance, scenario, formulation, settings, bounds)
-    reason = quick_start(search)
+    reason = quick_start(search, levels)
     if reason:
         return _infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")
     attempt, outcome, proof = lx.first_level(search, levels[0])
@@ -296,6 +300,8 @@ def solve_scenario_front(
         objs = [p for p, _ in points]
         if ZONE_CERTIFICATE:
             late = zone_uncovered_agvs(search.hb, handle.deadlines, records, objs, names)
+            if late and SUBSET_BOUNDS and add_others_bounds(search, late, names):
+                late = zone_uncovered_agvs(search.hb, handle.deadlines, records, objs, names)
         else:
             late = hz.uncovered_agvs(search.hb, handle.deadlines, objs, names)
         if not late:

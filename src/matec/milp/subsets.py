@@ -1,0 +1,95 @@
+"""Lower bounds on what the other AGVs need, whatever one AGV does (the scenario without it).
+
+Take any valid schedule of a scenario and drop AGV ``a`` from it: what remains is a valid
+schedule of the instance without ``a`` and its tasks. The other AGVs' conflicts among themselves,
+their services and legs are unchanged, ``a``'s cells only ever constrained them, and each parks
+until the last of them finishes, which is no later than before. Hence the exact optimum of each
+objective over the other AGVs alone — computed by the same exact solve on the smaller scenario,
+proven at every horizon — bounds their part of every schedule of the scenario, however late
+``a`` finishes:
+
+* ``sum_{b != a} finish_b >= G1*``, ``max_{b != a} finish_b >= G2*``;
+* ``sum_{b != a} energy_b >= G3*``, ``max_{b != a} energy_b >= G4*``.
+
+An objective whose smaller solve is not proven keeps the smaller scenario's relaxation bound
+(a valid bound in any case). :func:`matec.milp.horizon.late_rows` combines these with AGV ``a``'s
+own lateness: a late ``a`` no longer leaves the others free to improve their maxima.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from matec.instance import Instance
+from matec.milp.formulation import SolverSettings
+from matec.objectives import OBJECTIVE_NAMES
+from matec.scenario import Scenario
+from matec.vocabulary import Status
+
+if TYPE_CHECKING:
+    from matec.milp.deadlines import DeadlineSearch
+
+#: Seconds at most per objective of a smaller scenario (beyond: its relaxation bound is used).
+SUBSET_TIME_LIMIT = 20.0
+
+
+def without_agv(instance: Instance, scenario: Scenario, agv: str) -> tuple[Instance, Scenario]:
+    """The instance without ``agv`` and its tasks, and the scenario of the others."""
+    dropped = set(scenario.tasks_of(agv))
+    smaller = replace(
+        instance,
+        name=f"{instance.name}-without-{agv}",
+        agvs=tuple(a for a in instance.agvs if a.id != agv),
+        tasks=tuple(k for k in instance.tasks if k.id not in dropped),
+    )
+    rest = [tasks for a, tasks in scenario.items() if a != agv]
+    return smaller, Scenario.from_lists(smaller, rest)
+
+
+def others_bound(
+    instance: Instance,
+    scenario: Scenario,
+    agv: str,
+    names: tuple[str, ...],
+    settings: SolverSettings,
+) -> np.ndarray:
+    """``(4,)`` G1..G4 lower bounds of the other AGVs' part of every schedule (see module
+    docstring); objectives not in ``names`` keep the smaller scenario's relaxation bound."""
+    from matec.milp.horizon import HorizonBounds
+    from matec.milp.solve import solve_scenario
+
+    smaller, rest = without_agv(instance, scenario, agv)
+    relaxed = HorizonBounds.of(smaller, rest, settings.relaxation).objectives.as_dict()
+    limit = min(settings.time_limit or SUBSET_TIME_LIMIT, SUBSET_TIME_LIMIT)
+    sub_settings = replace(settings, time_limit=limit)
+    out = []
+    for name in OBJECTIVE_NAMES:
+        value = float(relaxed[name])
+        if name in names:
+            result = solve_scenario(smaller, rest, objective=name, settings=sub_settings)
+            if result.status == Status.OPTIMAL and result.objectives is not None:
+                value = max(value, float(result.objectives.as_dict()[name]))
+        out.append(value)
+    return np.array(out)
+
+
+def add_others_bounds(search: DeadlineSearch, agvs: list[str], names: tuple[str, ...]) -> bool:
+    """Give ``search.hb`` the others' bounds of each AGV in ``agvs`` that lacks them (only with
+    three or more busy AGVs: with two, the other one alone is already its relaxation bound);
+    True when any was added."""
+    hb = search.hb
+    known = dict(hb.others or {})
+    todo = [a for a in agvs if a not in known]
+    if len(hb.busy()) < 3 or not todo:
+        return False
+    for agv in todo:
+        known[agv] = others_bound(search.instance, search.scenario, agv, names, search.settings)
+        search.log.append(
+            f"bounds of the others without {agv}: "
+            + ", ".join(f"{n} >= {v:g}" for n, v in zip(OBJECTIVE_NAMES, known[agv], strict=True))
+        )
+    search.hb = replace(hb, others=known)
+    return True

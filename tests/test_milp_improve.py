@@ -1,0 +1,82 @@
+"""The start schedule's local improvement: valid, never worse, and on the reference case optimal."""
+
+from __future__ import annotations
+
+import pytest
+
+from matec.milp import deadlines as deadlines_module
+from matec.milp.deadlines import DeadlineSearch, quick_start
+from matec.milp.formulation import SolverSettings
+from matec.milp.horizon import HorizonBounds
+from matec.milp.improve import improve_schedule
+from matec.milp.network import build_network, idle_blocks
+from matec.milp.upper import prioritized_schedule
+from matec.scenario import Scenario
+from matec.search.generate import corridor_of_three, generate_case
+from matec.validator import validate_schedule
+
+LEX = ("G1", "G3", "G2", "G4")
+
+
+def _key(o):
+    return tuple(o.as_dict()[n] for n in LEX)
+
+
+def _improved(instance, scenario, slack=14):
+    start = prioritized_schedule(instance, scenario, slack)
+    assert start is not None
+    hb = HorizonBounds.of(instance, scenario)
+    blocked = idle_blocks(instance, dict(scenario.items()))
+    nets = {
+        a: build_network(instance, a, tasks, hb.times[a] + slack, blocked)
+        for a, tasks in scenario.items()
+        if tasks
+    }
+    return start, improve_schedule(instance, scenario, start, nets, blocked, _key)
+
+
+def test_improvement_reaches_the_lexicographic_optimum_of_the_hardest_reference_scenario(
+    reference,
+):
+    """Prioritized planning gives (211, 83600, 95, 37900); rerouting one AGV at a time against
+    the others reaches (210, 81300, 95, 35800), the proven lexicographic optimum (the MILP's, in
+    models/staged.md), as a valid schedule whose carried values are the validator's."""
+    scenario = Scenario.from_key(reference, "A1:K2,K3|A2:K1|A3:K5,K4")
+    start, better = _improved(reference, scenario)
+    assert _key(start.values()) == (211, 83600, 95, 37900)
+    report = validate_schedule(better, reference)
+    assert report.ok, report.summary()
+    assert report.objectives == better.values()
+    assert _key(better.values()) == (210, 81300, 95, 35800)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_improvement_is_valid_and_never_worse_on_generated_cases(seed):
+    case = generate_case(seed)
+    start = prioritized_schedule(case.instance, case.scenario, 14)
+    if start is None:
+        pytest.skip(f"seed {seed}: prioritized planning finds no start (the probe's job)")
+    _, better = _improved(case.instance, case.scenario)
+    report = validate_schedule(better, case.instance)
+    assert report.ok, report.summary()
+    assert report.objectives == better.values()
+    assert _key(better.values()) <= _key(start.values())
+
+
+def test_quick_start_keeps_the_improved_start_and_says_so(monkeypatch):
+    """The corridor of three: the start goes through the improvement (logged when it helps)
+    and stays a valid schedule; switched off, the planning schedule is kept as it is."""
+    instance, scenario = corridor_of_three()
+    settings = SolverSettings()
+    hb = HorizonBounds.of(instance, scenario)
+    search = DeadlineSearch(instance, scenario, "staged", settings, hb)
+    assert quick_start(search) is None
+    assert search.start is not None
+    assert validate_schedule(search.start, instance).ok
+    monkeypatch.setattr(deadlines_module, "IMPROVE_START", False)
+    plain = DeadlineSearch(instance, scenario, "staged", settings, hb)
+    quick_start(plain)
+    assert plain.start is not None
+    assert _key(search.start.values()) <= _key(plain.start.values())
+    improved = any(line.startswith("start improved") for line in search.log)
+    assert improved == (_key(search.start.values()) < _key(plain.start.values()))

@@ -1,0 +1,79 @@
+"""Bounds from the scenario without one AGV: the argument, its numbers, and a front it proves."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from matec.milp import solve as solve_module
+from matec.milp.deadlines import DeadlineSearch, quick_start
+from matec.milp.formulation import SolverSettings
+from matec.milp.horizon import HorizonBounds, late_rows
+from matec.milp.solve import solve_scenario_front
+from matec.milp.subsets import add_others_bounds, others_bound, without_agv
+from matec.scenario import Scenario
+from matec.schedule import Schedule
+from matec.validator import validate_schedule
+
+pytestmark = pytest.mark.solver
+
+KEY = "A1:K3|A2:K1,K4|A3:K5,K2"
+
+
+def test_dropping_an_agv_leaves_a_valid_schedule_of_the_others(reference):
+    """The argument behind the bounds: a valid schedule of the scenario without A1's route is a
+    valid schedule of the instance without A1 and its task, with the others' objectives."""
+    scenario = Scenario.from_key(reference, KEY)
+    search = DeadlineSearch(
+        reference, scenario, "staged", SolverSettings(), HorizonBounds.of(reference, scenario)
+    )
+    assert quick_start(search) is None and search.start is not None
+    for agv in ("A1", "A2", "A3"):
+        smaller, rest = without_agv(reference, scenario, agv)
+        assert [a.id for a in smaller.agvs] == [a for a in ("A1", "A2", "A3") if a != agv]
+        assert {k.id for k in smaller.tasks} == {k for _, ks in rest.items() for k in ks}
+        kept = Schedule(smaller.name, [r for r in search.start.agvs if r.id != agv], None, {})
+        report = validate_schedule(kept, smaller)
+        assert report.ok, report.summary()
+        full = validate_schedule(search.start, reference).objectives
+        assert full.G1 - search.start.route(agv).finish == report.objectives.G1
+
+
+def test_others_bound_is_the_smaller_optimum_and_raises_the_late_rows(reference):
+    """Without A1, A2 and A3 alone need G4 >= 31600 J (their exact optimum; the relaxation
+    says 31400): every late-A1 row now has G4 >= 31600, which closes the zone G4 <= 31500."""
+    scenario = Scenario.from_key(reference, KEY)
+    settings = SolverSettings()
+    bound = others_bound(reference, scenario, "A1", ("G4",), settings)
+    smaller, rest = without_agv(reference, scenario, "A1")
+    relaxed = HorizonBounds.of(smaller, rest).objectives
+    assert bound[3] == 31600 > relaxed.G4 == 31400
+    assert list(bound[:3]) == [relaxed.G1, relaxed.G2, relaxed.G3]  # not asked: relaxation
+    hb = HorizonBounds.of(reference, scenario)
+    search = DeadlineSearch(reference, scenario, "staged", settings, hb)
+    assert add_others_bounds(search, ["A1"], ("G4",))
+    assert not add_others_bounds(search, ["A1"], ("G4",))  # computed once
+    for delta in (10, 40, 80):
+        before, after = late_rows(hb, "A1", delta), late_rows(search.hb, "A1", delta)
+        assert (after >= before).all()
+        assert after[:, 3].min() >= 31600
+        if delta < 60:  # A1's own energy stays below 31400 J for about 60 s of lateness
+            assert before[:, 3].min() < 31600
+        assert (after[:, 0] >= hb.times["A1"] + delta + bound[0]).all()
+    assert np.array_equal(late_rows(search.hb, "A2", 10), late_rows(hb, "A2", 10))
+
+
+@pytest.mark.slow
+def test_the_front_of_a_scenario_is_proven_with_the_others_bounds(reference, monkeypatch):
+    """`A1:K3|A2:K1,K4|A3:K5,K2`: one non-dominated point, proven at the first deadlines once
+    the others' bounds without A1 close the zones a late A1 could otherwise reach; without them
+    the widened model exceeds max_slack and the front stays unproven."""
+    scenario = Scenario.from_key(reference, KEY)
+    results = solve_scenario_front(reference, scenario)
+    assert [r.status for r in results] == ["optimal"]
+    assert results[0].objectives.as_dict() == {"G1": 217, "G2": 82, "G3": 82700, "G4": 31600}
+    assert validate_schedule(results[0].schedule, reference).ok
+    monkeypatch.setattr(solve_module, "SUBSET_BOUNDS", False)
+    plain = solve_scenario_front(reference, scenario)
+    assert plain[0].status == "time_limit"
+    assert {tuple(r.objectives.as_dict().values()) for r in plain} <= {(217, 82, 82700, 31600)}
