@@ -212,26 +212,11 @@ def _latest_arrival(table: ReservationTable, req: LegRequest) -> int:
     return min(starts, default=2**62) - req.dwell - 1
 
 
-def _earliest_window(table: ReservationTable, req: LegRequest, t_min: int) -> int:
-    """First arrival second ``>= t_min`` at which ``dest`` is free for the whole dwell."""
-    busy = sorted(
-        t for t, agv in table.times_at.get(req.dest, {}).items() if agv != req.agv and t >= t_min
-    )
-    arrival = t_min
-    for t in busy:
-        if t > arrival + req.dwell:
-            break
-        if t >= arrival:
-            arrival = t + 1
-    return arrival
-
-
 def _earliest_park(table: ReservationTable, req: LegRequest) -> int | None:
     """First second from which ``dest`` is free for ever (None: never, another AGV parks there)."""
     if any(agv != req.agv for _, agv in table.blocks.get(req.dest, ())):
         return None
-    others = [t for t, agv in table.times_at.get(req.dest, {}).items() if agv != req.agv]
-    return max(others, default=-1) + 1
+    return table.last_visit(req.dest, req.agv) + 1
 
 
 def find_path(
@@ -246,7 +231,7 @@ def find_path(
         return None
     # Arrival window at the destination: a lower bound ``not_before`` (earliest free dwell, or
     # free for ever when parking) sharpens h to max(h, not_before - t), still consistent.
-    not_before = _earliest_window(table, req, t0 + h[origin])
+    not_before = table.earliest_window(dest, t0 + h[origin], req.dwell, me)
     if req.park:
         earliest = _earliest_park(table, req)
         if earliest is None:

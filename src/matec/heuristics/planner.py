@@ -122,7 +122,12 @@ class _Run:
         self.tasks = [scenario.tasks_of(agv) for agv in self.ids]
         self.specs = [self._specs(seq) for seq in self.tasks]
         self.legs: list[list[_Planned]] = [[] for _ in self.ids]
-        self.table = ReservationTable(space.n_cells)
+        # the committed legs of every AGV as a chain of tokens (one per sequence of legs), and
+        # the routes found per state of the table (see route)
+        self.tokens: list[list[int]] = [[-1 - a] for a in range(len(self.ids))]
+        self.leg_tokens: dict[tuple, int] = {}
+        self.routes: dict[tuple, tuple[_Planned | None, tuple[tuple[str, int], ...]]] = {}
+        self.table = ReservationTable(space.n_cells, self._park_cells())
         self.version = [0] * len(self.ids)
         self.queue: list[tuple[int, int, int, int, int]] = []  # order, tie, agv, version, start
         self.deferred = 0
@@ -159,6 +164,19 @@ class _Run:
             specs[-1] = _LegSpec(last.kind, last.task, last.loaded, last.dwell, True)
         return specs
 
+    def _park_cells(self) -> set[int]:
+        """The destinations of the legs that end in parking (every AGV's last leg)."""
+        cells = set()
+        for a, specs in enumerate(self.specs):
+            if not specs:
+                continue
+            last = specs[-1]
+            if last.kind == "to_depot":
+                cells.add(self.depot[a])
+            else:
+                cells.add(self.space.index(self.instance.task(last.task_id).pod))
+        return cells
+
     def _origin(self, a: int, k: int) -> int:
         return self.depot[a] if k == 0 else self.legs[a][k - 1].path.request.dest
 
@@ -176,7 +194,40 @@ class _Run:
         return [(space.index(w.cell), w.id) for w in inst.workstations]
 
     def route(self, a: int, k: int, start: int) -> _Planned | None:
-        """A* for leg ``k`` of AGV ``a`` from ``start`` (best workstation if there is a choice)."""
+        """A* for leg ``k`` of AGV ``a`` from ``start`` (best workstation if there is a choice).
+
+        Remembered per state of the reservation table (:meth:`_table_state`): the same leg from
+        the same second against the same table is the same route. A repeat adds the search
+        statistics of the first time again, so the statistics count searches as if run.
+        """
+        key = (a, k, start, self._table_state())
+        known = self.routes.get(key)
+        if known is not None:
+            planned, added = known
+            stats = self.stats
+            for name, value in added:
+                stats[name] += value
+            return planned
+        before = [self.stats[name] for name in _SEARCH_STATS]
+        planned = self._route(a, k, start)
+        added = tuple(
+            (name, self.stats[name] - value)
+            for name, value in zip(_SEARCH_STATS, before, strict=True)
+        )
+        self.routes[key] = (planned, added)
+        return planned
+
+    def _table_state(self) -> tuple:
+        """What the reservation table holds, as a key: every AGV's committed legs (a token per
+        sequence of legs, :meth:`_commit`) and the order of the blocks sharing a cell."""
+        tokens = tuple(chain[-1] for chain in self.tokens)
+        shared = self.table.shared
+        if not shared:
+            return tokens
+        blocks = self.table.blocks
+        return tokens, tuple((cell, tuple(blocks[cell])) for cell in sorted(shared))
+
+    def _route(self, a: int, k: int, start: int) -> _Planned | None:
         spec, origin = self.specs[a][k], self._origin(a, k)
         best: tuple[int, _Planned] | None = None
         for dest, station in self._destinations(a, k):
@@ -219,33 +270,28 @@ class _Run:
     def _reserve(self, planned: _Planned) -> None:
         path, table = planned.path, self.table
         req, a = path.request, path.request.agv
-        timed, times_at, nc = table.timed, table.times_at, table.n_cells
-        cells = path.cells + [req.dest] * req.dwell
-        for t in range(req.start + 1, req.start + len(cells)):
-            cell = cells[t - req.start]
-            timed[t * nc + cell] = a
-            times_at[cell][t] = a
+        table.reserve_cells(a, req.start, path.cells + [req.dest] * req.dwell)
         table.unblock(req.origin, a)
         table.block(req.dest, path.end, a)
 
     def _unreserve(self, planned: _Planned) -> None:
         path, table = planned.path, self.table
         req, a = path.request, path.request.agv
-        timed, times_at, nc = table.timed, table.times_at, table.n_cells
-        cells = path.cells + [req.dest] * req.dwell
-        for t in range(req.start + 1, req.start + len(cells)):
-            cell = cells[t - req.start]
-            key = t * nc + cell
-            if timed.get(key) == a:
-                del timed[key]
-                del times_at[cell][t]
+        table.release_cells(a, req.start, path.cells + [req.dest] * req.dwell)
         table.unblock(req.dest, a)
         table.block(req.origin, req.start, a)
 
     def _commit(self, planned: _Planned) -> None:
-        a = planned.path.request.agv
+        path = planned.path
+        a = path.request.agv
         self._reserve(planned)
         self.legs[a].append(planned)
+        chain = self.tokens[a]
+        leg = (chain[-1], planned.station, path.request.start, path.request.dwell, *path.cells)
+        token = self.leg_tokens.get(leg)
+        if token is None:
+            token = self.leg_tokens[leg] = len(self.leg_tokens)
+        chain.append(token)
         self.stats["legs"] += 1
         self.version[a] += 1
         if len(self.legs[a]) < len(self.specs[a]):
@@ -254,6 +300,7 @@ class _Run:
 
     def _withdraw(self, a: int) -> _Planned:
         planned = self.legs[a].pop()
+        self.tokens[a].pop()
         self._unreserve(planned)
         self.stats["legs"] -= 1
         self.version[a] += 1
@@ -319,30 +366,12 @@ class _Run:
         order: tuple[int, ...],
         start: dict[int, int],
         withdrawn: dict[int, _Planned],
-        routed: dict[tuple[int, ...], tuple[_Planned | None, dict[str, int]]] | None = None,
     ) -> tuple[OrderCost, list[_Planned]]:
-        """Route the involved legs in ``order`` (others' legs already withdrawn), then undo.
-
-        ``routed`` remembers the route of the last leg of every order prefix tried in the same
-        conflict (the table is then the same, so is the route), with the search statistics it
-        added, which a repeat adds again.
-        """
+        """Route the involved legs in ``order`` (others' legs already withdrawn), then undo."""
         done: list[_Planned] = []
         energy, seconds = 0.0, 0
-        for i, m in enumerate(order):
-            prefix = order[: i + 1]
-            if routed is not None and prefix in routed:
-                planned, added = routed[prefix]
-                for name, value in added.items():
-                    self.stats[name] += value
-            else:
-                before = {name: self.stats[name] for name in _SEARCH_STATS}
-                planned = self.route(m, len(self.legs[m]), start[m])
-                if routed is not None:
-                    routed[prefix] = (
-                        planned,
-                        {name: self.stats[name] - before[name] for name in _SEARCH_STATS},
-                    )
+        for m in order:
+            planned = self.route(m, len(self.legs[m]), start[m])
             if planned is None:
                 break
             self._commit(planned)
@@ -363,16 +392,15 @@ class _Run:
         withdrawn = {b: self._withdraw(b) for b in others}
         starts = {b: withdrawn[b].path.start for b in others} | {a: start}
         tried: dict[tuple[int, ...], tuple[OrderCost, list[_Planned]]] = {}
-        routed: dict[tuple[int, ...], tuple[_Planned | None, dict[str, int]]] = {}
 
         def evaluate(order_ids: tuple[str, ...]) -> OrderCost:
             order = tuple(index[x] for x in order_ids)
             if order not in tried:
-                tried[order] = self._try_order(order, starts, withdrawn, routed)
+                tried[order] = self._try_order(order, starts, withdrawn)
             return tried[order][0]
 
         chosen = tuple(index[x] for x in self.rule(conflict, evaluate))
-        cost, plans = tried.get(chosen) or self._try_order(chosen, starts, withdrawn, routed)
+        cost, plans = tried.get(chosen) or self._try_order(chosen, starts, withdrawn)
         if not plans:  # the chosen order failed: keep the legs as they were
             for b in others:
                 self._commit(withdrawn[b])

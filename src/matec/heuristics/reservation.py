@@ -9,6 +9,9 @@ Cells are integer indices ``y * width + x``. Two kinds of entries:
   leg is not planned yet are blocks from ``t = 0``; this is what keeps routes planned earlier off
   the depots and parking cells of AGVs planned later.
 
+The table also keeps, per *watched* cell (every cell unless the table is told which), the seconds
+each AGV is there (:attr:`ReservationTable.times_at`), which the parking checks need.
+
 Conflicts follow PROBLEM.md: vertex (same cell, same second) and swap (two AGVs exchange cells in
 one step); following is allowed. Blocks are stationary, so they never swap.
 """
@@ -16,16 +19,21 @@ one step); following is allowed. Blocks are stationary, so they never swap.
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Iterable
+from itertools import repeat
 
 
 class ReservationTable:
     """Who is where, when: timed entries plus open-ended blocks."""
 
-    def __init__(self, n_cells: int) -> None:
+    def __init__(self, n_cells: int, watched: Iterable[int] | None = None) -> None:
+        """An empty table; ``watched``: the cells :meth:`free_from` is asked about (None: all)."""
         self.n_cells = n_cells
         self.timed: dict[int, int] = {}
         self.times_at: defaultdict[int, dict[int, int]] = defaultdict(dict)
+        self.watched: frozenset[int] = frozenset(range(n_cells) if watched is None else watched)
         self.blocks: defaultdict[int, list[tuple[int, int]]] = defaultdict(list)
+        self.shared: set[int] = set()  # cells with blocks of more than one entry
 
     # ----- queries (hot path of the A*) --------------------------------------------------------
     def owner(self, cell: int, t: int, me: int) -> int | None:
@@ -47,7 +55,11 @@ class ReservationTable:
         return None
 
     def free_from(self, cell: int, t: int, me: int) -> bool:
-        """True when no other AGV is at ``cell`` at any second ``>= t`` (safe to park forever)."""
+        """True when no other AGV is at ``cell`` at any second ``>= t`` (safe to park forever).
+
+        ``cell`` must be watched."""
+        if cell not in self.watched:
+            raise ValueError(f"cell {cell} is not watched by this reservation table")
         if any(agv != me for _, agv in self.blocks.get(cell, ())):
             return False
         return all(s < t or agv == me for s, agv in self.times_at.get(cell, {}).items())
@@ -68,26 +80,73 @@ class ReservationTable:
                 return False
         return True
 
+    def last_visit(self, cell: int, me: int) -> int:
+        """The last second another AGV's timed entry is at ``cell`` (-1: none); ``cell`` must be
+        watched."""
+        if cell not in self.watched:
+            raise ValueError(f"cell {cell} is not watched by this reservation table")
+        return max((t for t, agv in self.times_at.get(cell, {}).items() if agv != me), default=-1)
+
+    def earliest_window(self, cell: int, t_min: int, dwell: int, me: int) -> int:
+        """First second ``>= t_min`` from which ``cell`` is free of other AGVs' timed entries for
+        ``dwell + 1`` seconds (blocks are not looked at)."""
+        timed, nc = self.timed, self.n_cells
+        arrival = t = t_min
+        while t <= arrival + dwell:
+            other = timed.get(t * nc + cell)
+            if other is not None and other != me:
+                arrival = t + 1
+            t += 1
+        return arrival
+
     # ----- updates -----------------------------------------------------------------------------
     def reserve(self, cell: int, t: int, agv: int) -> None:
         """Put ``agv`` at ``cell`` at second ``t``."""
         self.timed[t * self.n_cells + cell] = agv
-        self.times_at[cell][t] = agv
+        if cell in self.watched:
+            self.times_at[cell][t] = agv
+
+    def reserve_cells(self, agv: int, start: int, cells: list[int]) -> None:
+        """Put ``agv`` at ``cells[i]`` at second ``start + i`` for every ``i >= 1``."""
+        nc = self.n_cells
+        keys = [t * nc + cell for t, cell in enumerate(cells[1:], start + 1)]
+        self.timed.update(zip(keys, repeat(agv)))
+        if not self.watched.isdisjoint(cells):
+            for key in keys:
+                t, cell = divmod(key, nc)
+                if cell in self.watched:
+                    self.times_at[cell][t] = agv
+
+    def release_cells(self, agv: int, start: int, cells: list[int]) -> None:
+        """Undo :meth:`reserve_cells` (entries of other AGVs stay)."""
+        timed, nc = self.timed, self.n_cells
+        for t, cell in enumerate(cells[1:], start + 1):
+            key = t * nc + cell
+            if timed.get(key) == agv:
+                del timed[key]
+                if cell in self.watched:
+                    del self.times_at[cell][t]
 
     def release(self, cell: int, t: int, agv: int) -> None:
         """Remove ``agv``'s timed entry at ``(cell, t)`` (no-op if it is not there)."""
         key = t * self.n_cells + cell
         if self.timed.get(key) == agv:
             del self.timed[key]
-            del self.times_at[cell][t]
+            if cell in self.watched:
+                del self.times_at[cell][t]
 
     def block(self, cell: int, start: int, agv: int) -> None:
         """``agv`` stays at ``cell`` from second ``start`` on."""
-        self.blocks[cell].append((start, agv))
+        entries = self.blocks[cell]
+        entries.append((start, agv))
+        if len(entries) > 1:
+            self.shared.add(cell)
 
     def unblock(self, cell: int, agv: int) -> None:
         """Remove ``agv``'s block on ``cell``."""
         entries = [e for e in self.blocks.get(cell, ()) if e[1] != agv]
+        if len(entries) < 2:
+            self.shared.discard(cell)
         if entries:
             self.blocks[cell] = entries
         else:
