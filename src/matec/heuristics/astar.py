@@ -224,7 +224,6 @@ def find_path(
 ) -> LegPath | None:
     """Earliest-arrival conflict-free route of one leg, or None within the limits."""
     limits = limits or SearchLimits()
-    nc = space.n_cells
     me, origin, dest, t0 = req.agv, req.origin, req.dest, req.start
     h = space.distances_to(dest) if limits.heuristic == "exact" else space.manhattan_to(dest)
     if h[origin] < 0:
@@ -240,8 +239,6 @@ def find_path(
     latest = _latest_arrival(table, req)
     if not_before > latest:
         return None  # the destination is taken for good before the AGV can get there
-    aisle = space.aisle
-    timed, blocks = table.timed, table.blocks
     max_t = min(max(t0 + h[origin], not_before) + limits.max_delay, latest)
     if (
         limits.heuristic == "exact"
@@ -251,12 +248,29 @@ def find_path(
         cells = _descend(space, table, req, h, limits.aisle_rule)
         if cells is not None:
             return LegPath(req, cells, SearchStats(expansions=len(cells) - 1))
+    return _search(space, table, req, h, not_before, max_t, limits)
+
+
+def _search(
+    space: Space,
+    table: ReservationTable,
+    req: LegRequest,
+    h: list[int],
+    not_before: int,
+    max_t: int,
+    limits: SearchLimits,
+) -> LegPath | None:
+    """The full space-time A* of :func:`find_path` (arrivals at ``dest`` from ``not_before``)."""
+    nc = space.n_cells
+    me, origin, dest, t0 = req.agv, req.origin, req.dest, req.start
+    aisle = space.aisle
+    timed, blocks = table.timed, table.blocks
     stats = SearchStats()
     start_key = t0 * nc + origin
     parent: dict[int, int] = {start_key: -1}
-    moves: dict[int, int] = {start_key: 0}  # tie-break: fewest moves among earliest arrivals
+    # fewest moves to a node (tie-break: wait rather than wander); ``-1 - moves`` once expanded
+    moves: dict[int, int] = {start_key: 0}
     macro: dict[int, list[int]] = {}
-    closed: set[int] = set()
     # keys (f + ST, moves + h, -t, node), packed into one integer (see _HeapCode): same order
     # as f, then fewest moves (wait rather than wander), then latest, then lowest node
     code = _HeapCode(nc, max_t)
@@ -273,9 +287,10 @@ def find_path(
         c = packed % nc
         t = top - packed // nc % span
         key = t * nc + c
-        if key in closed:
-            continue
-        closed.add(key)
+        here_moves = moves[key]
+        if here_moves < 0:
+            continue  # expanded already
+        moves[key] = -1 - here_moves
         if c == dest and t >= not_before and _goal_ok(table, req, t):
             stats.expansions = expansions
             return LegPath(req, _reconstruct(parent, macro, key, nc), stats)
@@ -286,8 +301,11 @@ def find_path(
         if nt > max_t:
             continue
         base = nt * nc
-        tnc = t * nc
-        here_moves = moves[key]
+        late = top - nt
+        # the AGV at ``c`` next second: it swaps with us if it is at ``v`` now
+        swapper = timed.get(base + c)
+        if swapper == me:
+            swapper = None
         for v, step in succ[c]:
             hv = h[v]
             if hv < 0:
@@ -295,51 +313,51 @@ def find_path(
             nkey = base + v
             n_moves = here_moves + step
             known = moves.get(nkey)
-            if known is not None and (known <= n_moves or nkey in closed):
-                continue
+            if known is not None and known <= n_moves:
+                continue  # reached as cheaply already, or expanded
             other = timed.get(nkey)
-            if other == me:
+            if other is None or other == me:
                 other = None
-            if other is None and v in blocks:
-                for s, agv in blocks[v]:
-                    if agv != me and nt >= s:
-                        other = agv
-                        break
-            if other is None and step:
-                mover = timed.get(tnc + v)
-                if mover is not None and mover != me and timed.get(base + c) == mover:
-                    other = mover
-            if other is not None:
-                if (
-                    aisle_rule
-                    and step
-                    and aisle[c] >= 0
-                    and aisle[v] == aisle[c]
-                    and _oncoming(timed, nc, other, c, v, t)
-                ):
-                    _back_out(
-                        space,
-                        table,
-                        req,
-                        parent,
-                        moves,
-                        macro,
-                        heap,
-                        stats,
-                        key,
-                        other,
-                        h,
-                        not_before,
-                        code,
-                    )
-                continue
-            parent[nkey] = key
-            moves[nkey] = n_moves
-            if macro:
-                macro.pop(nkey, None)  # reached better by a plain step than by a back-out
-            f = nt + hv
-            f = f if f > not_before else not_before
-            push(heap, (((f * moves_span + n_moves + hv) * span + top - nt) * nc) + v)
+                if v in blocks:
+                    for s, agv in blocks[v]:
+                        if agv != me and nt >= s:
+                            other = agv
+                            break
+                if other is None:
+                    if swapper is None or not step or timed.get(base - nc + v) != swapper:
+                        parent[nkey] = key
+                        moves[nkey] = n_moves
+                        if macro:
+                            macro.pop(nkey, None)  # reached better by a plain step than a back-out
+                        f = nt + hv
+                        if f < not_before:
+                            f = not_before
+                        push(heap, ((f * moves_span + n_moves + hv) * span + late) * nc + v)
+                        continue
+                    other = swapper
+            if (
+                aisle_rule
+                and step
+                and aisle[c] >= 0
+                and aisle[v] == aisle[c]
+                and _oncoming(timed, nc, other, c, v, t)
+            ):
+                _back_out(
+                    space,
+                    table,
+                    req,
+                    parent,
+                    moves,
+                    macro,
+                    heap,
+                    stats,
+                    key,
+                    here_moves,
+                    other,
+                    h,
+                    not_before,
+                    code,
+                )
     return None
 
 
@@ -448,6 +466,7 @@ def _back_out(
     heap: list,
     stats: SearchStats,
     key: int,
+    key_moves: int,
     oncoming: int,
     h: list[int],
     not_before: int,
@@ -483,7 +502,7 @@ def _back_out(
     if node in parent:
         return
     parent[node] = key
-    moves[node] = moves[key] + len(steps)
+    moves[node] = key_moves + len(steps)
     macro[node] = steps[:-1]
     stats.backouts += 1
     hv = h[node % nc]
