@@ -50,6 +50,7 @@ class Space:
             for cell in aisle.cells:
                 self.aisle[self.index(cell)] = number
         self._dist: dict[int, list[int]] = {}
+        self._downhill: dict[int, list[tuple[int, ...]]] = {}
         self.steps: list[tuple[tuple[int, int], ...]] = [
             tuple((v, int(v != c)) for v in (c, *self.neighbours[c]) if v == c or self.free[v])
             for c in range(self.n_cells)
@@ -80,6 +81,22 @@ class Space:
             dist = self._grid.distances_flat(self.cell(dest))
             self._dist[dest] = dist
         return dist
+
+    def downhill(self, dest: int) -> list[tuple[int, ...]]:
+        """Per cell, the neighbours one step closer to ``dest`` that a leg to ``dest`` may enter
+        (free floor or ``dest`` itself), lowest index first (cached)."""
+        down = self._downhill.get(dest)
+        if down is None:
+            dist, free = self.distances_to(dest), self.free
+            down = self._downhill[dest] = [
+                tuple(
+                    v
+                    for v in self.ascending[c]
+                    if dist[v] == dist[c] - 1 and (free[v] or v == dest)
+                )
+                for c in range(self.n_cells)
+            ]
+        return down
 
     def successors(self, *entrances: int) -> list[tuple[tuple[int, int], ...]]:
         """Per cell, ``(cell, 1 for a move / 0 for the wait)`` of every successor a leg may take:
@@ -395,33 +412,31 @@ def _descend(
     """
     nc, me, dest, origin = space.n_cells, req.agv, req.dest, req.origin
     timed, blocks = table.timed, table.blocks
-    free, lane, ascending = space.free, space.lane, space.ascending
+    free, lane, down = space.free, space.lane, space.downhill(dest)
     c, t = origin, req.start
     cells = [c]
     while c != dest:
         nt = t + 1
         base = nt * nc
-        if aisle_rule and lane[c]:
-            # an oncoming AGV (see _oncoming) is at ``c`` one or two seconds from now
-            soon, later = timed.get(base + c, me), timed.get(base + nc + c, me)
-            if soon != me or later != me:
-                for v in lane[c]:
-                    if h[v] < 0 or not (free[v] or v in (dest, origin)):
-                        continue
-                    other = _blocker(table, nc, me, c, v, t)
-                    if other is not None and _oncoming(timed, nc, other, c, v, t):
-                        return None  # the A* would add a back-out node
-        closer = h[c] - 1
-        for v in ascending[c]:
-            if h[v] != closer or not (free[v] or v == dest):
-                continue
+        # another AGV at ``c`` next second: it swaps with us if it is where we step to now
+        swapper = timed.get(base + c)
+        if swapper == me:
+            swapper = None
+        # an oncoming AGV in the aisle (see _oncoming) is at ``c`` one or two seconds from now
+        if aisle_rule and lane[c] and (swapper is not None or timed.get(base + nc + c, me) != me):
+            for v in lane[c]:
+                if h[v] < 0 or not (free[v] or v in (dest, origin)):
+                    continue
+                other = _blocker(table, nc, me, c, v, t)
+                if other is not None and _oncoming(timed, nc, other, c, v, t):
+                    return None  # the A* would add a back-out node
+        for v in down[c]:
             other = timed.get(base + v)
             if other is not None and other != me:
                 continue
             if v in blocks and any(agv != me and nt >= s for s, agv in blocks[v]):
                 continue
-            mover = timed.get(t * nc + v)
-            if mover is None or mover == me or timed.get(base + c) != mover:
+            if swapper is None or timed.get(base - nc + v) != swapper:
                 break
         else:
             return None

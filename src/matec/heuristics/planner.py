@@ -26,7 +26,7 @@ from functools import lru_cache
 
 from matec.heuristics.astar import LegPath, LegRequest, SearchLimits, Space, find_path
 from matec.heuristics.priority import Conflict, OrderCost, get_rule
-from matec.heuristics.reservation import ReservationTable
+from matec.heuristics.reservation import Entries, ReservationTable
 from matec.instance import Instance
 from matec.objectives import Objectives
 from matec.relaxation.bounds import scenario_bound
@@ -82,6 +82,9 @@ class _LegSpec:
 class _Planned:
     path: LegPath
     station: str | None
+    # remembered: the table entries of the leg, and its token after each token (see _commit)
+    entries: Entries | None = field(default=None, compare=False, repr=False)
+    tokens: dict[int, int] = field(default_factory=dict, compare=False, repr=False)
 
 
 @lru_cache(maxsize=8)
@@ -125,6 +128,7 @@ class _Run:
         # the committed legs of every AGV as a chain of tokens (one per sequence of legs), and
         # the routes found per state of the table (see route)
         self.tokens: list[list[int]] = [[-1 - a] for a in range(len(self.ids))]
+        self.top = [chain[-1] for chain in self.tokens]
         self.leg_tokens: dict[tuple, int] = {}
         self.routes: dict[tuple, tuple[_Planned | None, tuple[tuple[str, int], ...]]] = {}
         self.table = ReservationTable(space.n_cells, self._park_cells())
@@ -220,7 +224,7 @@ class _Run:
     def _table_state(self) -> tuple:
         """What the reservation table holds, as a key: every AGV's committed legs (a token per
         sequence of legs, :meth:`_commit`) and the order of the blocks sharing a cell."""
-        tokens = tuple(chain[-1] for chain in self.tokens)
+        tokens = tuple(self.top)
         shared = self.table.shared
         if not shared:
             return tokens
@@ -270,14 +274,17 @@ class _Run:
     def _reserve(self, planned: _Planned) -> None:
         path, table = planned.path, self.table
         req, a = path.request, path.request.agv
-        table.reserve_cells(a, req.start, path.cells + [req.dest] * req.dwell)
+        if planned.entries is None:
+            planned.entries = table.entries_of(req.start, path.cells + [req.dest] * req.dwell)
+        table.reserve_entries(a, planned.entries)
         table.unblock(req.origin, a)
         table.block(req.dest, path.end, a)
 
     def _unreserve(self, planned: _Planned) -> None:
         path, table = planned.path, self.table
         req, a = path.request, path.request.agv
-        table.release_cells(a, req.start, path.cells + [req.dest] * req.dwell)
+        assert planned.entries is not None  # set when committed
+        table.release_entries(a, planned.entries)
         table.unblock(req.dest, a)
         table.block(req.origin, req.start, a)
 
@@ -287,11 +294,15 @@ class _Run:
         self._reserve(planned)
         self.legs[a].append(planned)
         chain = self.tokens[a]
-        leg = (chain[-1], planned.station, path.request.start, path.request.dwell, *path.cells)
-        token = self.leg_tokens.get(leg)
+        token = planned.tokens.get(chain[-1])
         if token is None:
-            token = self.leg_tokens[leg] = len(self.leg_tokens)
+            leg = (chain[-1], planned.station, path.request.start, path.request.dwell, *path.cells)
+            token = self.leg_tokens.get(leg)
+            if token is None:
+                token = self.leg_tokens[leg] = len(self.leg_tokens)
+            planned.tokens[chain[-1]] = token
         chain.append(token)
+        self.top[a] = token
         self.stats["legs"] += 1
         self.version[a] += 1
         if len(self.legs[a]) < len(self.specs[a]):
@@ -300,7 +311,9 @@ class _Run:
 
     def _withdraw(self, a: int) -> _Planned:
         planned = self.legs[a].pop()
-        self.tokens[a].pop()
+        chain = self.tokens[a]
+        chain.pop()
+        self.top[a] = chain[-1]
         self._unreserve(planned)
         self.stats["legs"] -= 1
         self.version[a] += 1

@@ -22,6 +22,8 @@ from collections import defaultdict
 from collections.abc import Iterable
 from itertools import repeat
 
+Entries = tuple[list[int], list[tuple[int, int]]]  # keys t * n_cells + cell; watched (cell, t)
+
 
 class ReservationTable:
     """Who is where, when: timed entries plus open-ended blocks."""
@@ -106,26 +108,35 @@ class ReservationTable:
         if cell in self.watched:
             self.times_at[cell][t] = agv
 
-    def reserve_cells(self, agv: int, start: int, cells: list[int]) -> None:
-        """Put ``agv`` at ``cells[i]`` at second ``start + i`` for every ``i >= 1``."""
+    def entries_of(self, start: int, cells: list[int]) -> Entries:
+        """The entries that put an AGV at ``cells[i]`` at second ``start + i`` for ``i >= 1``."""
         nc = self.n_cells
         keys = [t * nc + cell for t, cell in enumerate(cells[1:], start + 1)]
-        self.timed.update(zip(keys, repeat(agv)))
-        if not self.watched.isdisjoint(cells):
-            for key in keys:
-                t, cell = divmod(key, nc)
-                if cell in self.watched:
-                    self.times_at[cell][t] = agv
+        if self.watched.isdisjoint(cells):
+            return keys, []
+        return keys, [
+            (cell, t) for t, cell in enumerate(cells[1:], start + 1) if cell in self.watched
+        ]
 
-    def release_cells(self, agv: int, start: int, cells: list[int]) -> None:
-        """Undo :meth:`reserve_cells` (entries of other AGVs stay)."""
-        timed, nc = self.timed, self.n_cells
-        for t, cell in enumerate(cells[1:], start + 1):
-            key = t * nc + cell
-            if timed.get(key) == agv:
-                del timed[key]
-                if cell in self.watched:
-                    del self.times_at[cell][t]
+    def reserve_entries(self, agv: int, entries: Entries) -> None:
+        """Put ``agv`` on the entries of :meth:`entries_of`."""
+        keys, watched = entries
+        self.timed.update(zip(keys, repeat(agv)))
+        for cell, t in watched:
+            self.times_at[cell][t] = agv
+
+    def release_entries(self, agv: int, entries: Entries) -> None:
+        """Take ``agv`` off the entries of :meth:`entries_of` (entries of other AGVs stay)."""
+        keys, watched = entries
+        pop, timed = self.timed.pop, self.timed
+        for key in keys:
+            other = pop(key, agv)
+            if other != agv:
+                timed[key] = other
+        for cell, t in watched:
+            at = self.times_at[cell]
+            if at.get(t) == agv:
+                del at[t]
 
     def release(self, cell: int, t: int, agv: int) -> None:
         """Remove ``agv``'s timed entry at ``(cell, t)`` (no-op if it is not there)."""
@@ -144,7 +155,14 @@ class ReservationTable:
 
     def unblock(self, cell: int, agv: int) -> None:
         """Remove ``agv``'s block on ``cell``."""
-        entries = [e for e in self.blocks.get(cell, ()) if e[1] != agv]
+        entries = self.blocks.get(cell)
+        if not entries:
+            return
+        if len(entries) == 1:
+            if entries[0][1] == agv:
+                del self.blocks[cell]
+            return
+        entries = [e for e in entries if e[1] != agv]
         if len(entries) < 2:
             self.shared.discard(cell)
         if entries:
