@@ -8,9 +8,13 @@ temporary folder, or a path to a source tree) and this tree. Each round runs the
 per tree in a fresh interpreter whose ``PYTHONPATH`` is that tree's ``src``, the order
 alternating between rounds; the first scenario of each run is planned once untimed (distance maps
 are built on first use). It prints, per instance, the median seconds per evaluation of each tree
-(plan, validate, both) and the ratio before / after, and exits non-zero unless both trees write
-byte-identical schedule JSON, the same validator verdicts and the same planner statistics for
-every scenario.
+(plan, validate, both; wall clock, and CPU seconds of the process, which a busy machine disturbs
+less) with the ratios before / after and the machine's 1-minute load average before and after
+the instance, and exits non-zero unless both trees write byte-identical schedule JSON, the same
+validator verdicts and the same planner statistics for every scenario.
+
+The default ``--before`` is the original planner: 47e7055, the last commit before the first
+speed-up (e71cbc7); tests/data/planner_golden.json holds fingerprints of its schedules.
 
     .venv/bin/python scripts/bench_planner_speed.py                  # 100t/10a and 36t/5a
     .venv/bin/python scripts/bench_planner_speed.py --scenarios 4 --rounds 1   # quick look
@@ -33,7 +37,7 @@ from pathlib import Path
 import pandas as pd
 
 ROOT = Path(__file__).resolve().parents[1]
-BASELINE = "47e7055"  # the planner before the fast shortest-path descent and validator fast path
+BASELINE = "47e7055"  # the original planner and validator, before every speed-up
 CASES = ["paper-21x47-100t-10a", "paper-21x47-36t-5a"]
 
 WORKLOAD = r"""
@@ -57,17 +61,19 @@ scenarios = [Scenario.round_robin(instance)] + [
     Scenario.from_lists(instance, random_sequences(ids, len(instance.agvs), 1, rng))
     for _ in range(n - 1)]
 plan(instance, scenarios[0])
-out = {"plan": 0.0, "validate": 0.0, "runs": []}
+out = {"plan": 0.0, "validate": 0.0, "plan_cpu": 0.0, "validate_cpu": 0.0, "runs": []}
 for scenario in scenarios:
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     result = plan(instance, scenario)
     out["plan"] += time.perf_counter() - start
+    out["plan_cpu"] += time.process_time() - cpu
     if result.schedule is None:
         out["runs"].append([scenario.key, result.message, None, None, result.stats])
         continue
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     report = validate_schedule(result.schedule, instance)
     out["validate"] += time.perf_counter() - start
+    out["validate_cpu"] += time.process_time() - cpu
     text = json.dumps(schedule_to_dict(result.schedule), sort_keys=True)
     verdict = [report.ok, [str(v) for v in report.violations], report.objectives.as_tuple()]
     out["runs"].append([scenario.key, result.message, hashlib.sha256(text.encode()).hexdigest(),
@@ -103,6 +109,7 @@ def run_tree(tree: Path, instance: Path, n: int, seed: int) -> dict:
 def bench_case(name: str, trees: dict[str, Path], args: argparse.Namespace) -> tuple[dict, bool]:
     """Median seconds per evaluation in each tree; True when both wrote the same schedules."""
     instance = ROOT / "instances" / f"{name}.json"
+    load = os.getloadavg()[0]
     runs: dict[str, list[dict]] = {side: [] for side in trees}
     for r in range(args.rounds):
         order = list(trees) if r % 2 == 0 else list(reversed(trees))
@@ -114,7 +121,7 @@ def bench_case(name: str, trees: dict[str, Path], args: argparse.Namespace) -> t
                 f"validate {last['validate']:.2f} s",
                 file=sys.stderr,
             )
-    row: dict = {"case": name, "scenarios": args.scenarios}
+    row: dict = {"case": name, "scenarios": args.scenarios, "load_before": load}
     for side in trees:
         for part in ("plan", "validate"):
             row[f"{side}_{part}_s"] = (
@@ -123,8 +130,13 @@ def bench_case(name: str, trees: dict[str, Path], args: argparse.Namespace) -> t
         row[f"{side}_eval_s"] = (
             statistics.median(run["plan"] + run["validate"] for run in runs[side]) / args.scenarios
         )
-    for part in ("plan", "validate", "eval"):
+        row[f"{side}_eval_cpu_s"] = (
+            statistics.median(run["plan_cpu"] + run["validate_cpu"] for run in runs[side])
+            / args.scenarios
+        )
+    for part in ("plan", "validate", "eval", "eval_cpu"):
         row[f"{part} before/after"] = row[f"before_{part}_s"] / row[f"after_{part}_s"]
+    row["load_after"] = os.getloadavg()[0]
     same = all(run["runs"] == runs["before"][0]["runs"] for side in trees for run in runs[side])
     row["same_schedules"] = same
     row["planned"] = sum(1 for run in runs["after"][0]["runs"] if run[2] is not None)
