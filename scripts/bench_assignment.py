@@ -56,6 +56,7 @@ RUNS: dict[str, tuple[Run, Variant]] = {
     "ALNS_imp": (run_alns, Variant.IMPROVED),
     "ALNS_bench": (run_alns, Variant.BENCHMARK),
 }
+REFERENCE = "reference"
 DEFAULT_RUNS = ["NSGA-II_hybrid", "NSGA-II_imp", "ALNS_hybrid", "ALNS_imp"]
 
 
@@ -112,6 +113,9 @@ def gap_rows(
         if bound_set is not None and len(points):
             widths = certified_gap(points, bound_set).ideal_widths
             row |= {f"gap_{g}": widths[g] for g in ("G1", "G2", "G3", "G4")}
+            for g in ("G1", "G2"):
+                bound = bound_set.ideal[g]  # type: ignore[attr-defined]
+                row |= {f"bound_{g}": float(bound.value), f"bound_{g}_status": str(bound.status)}
         rows.append(row)
     return rows
 
@@ -246,11 +250,15 @@ def bench(args: argparse.Namespace) -> None:
 
 
 def exact_instances(subsets: list[str]) -> list[Instance]:
-    """The reference case and 21x47 task subsets ``TxV`` (the layout generator, seed 1)."""
+    """``reference`` (the paper's 10x10 case) and 21x47 task subsets ``TxV`` (the layout
+    generator, seed 1)."""
     from matec.layouts import layout_instance, paper_layout
 
-    instances = [load_instance(ROOT / "instances" / "paper-10x10-5t-3a.json")]
+    instances = []
     for text in subsets:
+        if text == REFERENCE:
+            instances.append(load_instance(ROOT / "instances" / "paper-10x10-5t-3a.json"))
+            continue
         n_tasks, n_agvs = (int(v) for v in text.lower().split("x"))
         name = f"paper-21x47-{n_tasks}t-{n_agvs}a-s1"
         instances.append(
@@ -259,12 +267,17 @@ def exact_instances(subsets: list[str]) -> list[Instance]:
     return instances
 
 
-def first_complete(evaluator: CachedEvaluator, exact: set[tuple[float, ...]]) -> int | None:
-    """The number of distinct evaluations after which every exact vector had been evaluated."""
+def first_complete(
+    evaluator: CachedEvaluator, result: HeuristicResult, exact: set[tuple[float, ...]]
+) -> int | None:
+    """The number of distinct evaluations (the planner's, then the exact polish's MILP solves)
+    after which every exact vector had been evaluated."""
+    polished = (result.stats.get("polish") or {}).get("solved", [])
+    vectors = [tuple(e.vector().tolist()) if e.ok else None for e in evaluator.cache.values()]
+    vectors += [tuple(s["vector"]) if s["vector"] else None for s in polished]
     missing = set(exact)
-    for count, evaluation in enumerate(evaluator.cache.values(), start=1):
-        if evaluation.ok:
-            missing.discard(tuple(float(v) for v in evaluation.vector()))
+    for count, vector in enumerate(vectors, start=1):
+        missing.discard(vector)
         if not missing:
             return count
     return None
@@ -272,13 +285,19 @@ def first_complete(evaluator: CachedEvaluator, exact: set[tuple[float, ...]]) ->
 
 def exact_check(args: argparse.Namespace) -> None:
     """Hybrid runs against exact fronts: are all exact vectors found, and after how much work."""
+    from contextlib import nullcontext
+
+    from matec.milp.formulation import SolverSettings
+    from matec.refine.store import open_store
     from matec.validate import exact_front
 
     budget = Budget.parse(args.budget)
+    settings = SolverSettings(time_limit=args.exact_time_limit)
     rows = []
     for instance in exact_instances(args.subsets):
         started = time.perf_counter()
-        front = exact_front(instance)
+        with open_store(args.store) if args.store else nullcontext() as store:
+            front = exact_front(instance, settings=settings, store=store)
         exact = {tuple(float(v) for v in p) for p in front.points}
         print(
             f"  {instance.name}: exact front {len(exact)} vectors "
@@ -294,6 +313,7 @@ def exact_check(args: argparse.Namespace) -> None:
                     instance, evaluator, budget, seed=seed, variant=variant, quiet=True
                 )
                 found = exact & {tuple(float(v) for v in p) for p in result.points()}
+                polished = result.stats.get("polish")
                 rows.append(
                     {
                         "instance": instance.name,
@@ -304,7 +324,8 @@ def exact_check(args: argparse.Namespace) -> None:
                         "exact_scenarios_evaluated": sum(
                             k in evaluator.cache for k in set(front.keys)
                         ),
-                        "distinct_evaluations_to_all": first_complete(evaluator, exact),
+                        "distinct_evaluations_to_all": first_complete(evaluator, result, exact),
+                        "milp_polish_solves": len(polished["solved"]) if polished else 0,
                         "evaluations": result.evaluations,
                         "proven": front.proven,
                     }
@@ -313,7 +334,73 @@ def exact_check(args: argparse.Namespace) -> None:
     print(table.to_string(index=False))
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
-        table.to_csv(args.out / "bench-exact.csv", index=False)
+        path = args.out / "bench-exact.csv"
+        if args.append and path.exists():  # earlier instances kept, these replaced
+            earlier = pd.read_csv(path)
+            table = pd.concat([earlier[~earlier["instance"].isin(table["instance"])], table])
+        table.to_csv(path, index=False)
+        print(f"wrote {path} ({len(table)} rows)")
+
+
+def bound_columns(runs: pd.DataFrame) -> pd.DataFrame:
+    """The G1 / G2 bound per run row: stored, or (older files) ``best / (1 + gap)``."""
+    runs = runs.copy()
+    for g in ("G1", "G2"):
+        derived = runs[f"best_{g}"] / (1 + runs[f"gap_{g}"])
+        runs[f"bound_{g}"] = runs.get(f"bound_{g}", derived).fillna(derived)
+    return runs
+
+
+def markdown_tables(runs: pd.DataFrame, cov: pd.DataFrame) -> str:
+    """The docs' tables: per algorithm and set, the median certified G1 / G2 gaps of hybrid and
+    the paper's variants side by side, and in how many seeds C(hybrid, paper) = 1."""
+    runs = bound_columns(runs)
+    lines = []
+    for algorithm in sorted({algorithm_of(r) for r in runs["run"]}, reverse=True):
+        mine = runs[runs["run"].map(algorithm_of) == algorithm]
+        labels = [r for r in RUNS if r in set(mine["run"])]
+        hybrid = next((r for r in labels if RUNS[r][1] is Variant.HYBRID), None)
+        papers = [r for r in labels if RUNS[r][1] is not Variant.HYBRID]
+        if hybrid is None:
+            continue
+        head = ["T", "V", "seeds", "G1 bound", "G2 bound"]
+        for g in ("G1", "G2"):
+            head += [f"{g} gap {r.split('_')[1]}" for r in labels]
+        head += [f"C({hybrid.split('_')[1]}, {r.split('_')[1]}) = 1" for r in papers]
+        lines += [f"{algorithm}:", "", "| " + " | ".join(head) + " |"]
+        lines.append("|" + "---:|" * len(head))
+        for (t, v), group in mine.groupby(["T", "V"]):
+            medians = group.groupby("run")[["gap_G1", "gap_G2"]].median()
+            cells = [str(t), str(v), str(group["seed"].nunique())]
+            cells += [f"{group[f'bound_{g}'].median():.0f}" for g in ("G1", "G2")]
+            for g in ("G1", "G2"):
+                best = medians[f"gap_{g}"].min()
+                for r in labels:
+                    value = medians.loc[r, f"gap_{g}"] if r in medians.index else np.nan
+                    text = f"{100 * value:.1f} %"
+                    cells.append(f"**{text}**" if value == best else text)
+            name = group["instance"].iloc[0]
+            for r in papers:
+                c = cov[(cov["instance"] == name) & (cov["hybrid"] == hybrid) & (cov["paper"] == r)]
+                cells.append(f"{int((c['C_hybrid_paper'] >= 1).sum())} of {len(c)}")
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def report(args: argparse.Namespace) -> None:
+    """Print the docs' tables from the CSV files of earlier runs (``--out`` writes them joined)."""
+    runs = pd.concat([pd.read_csv(p) for p in args.report], ignore_index=True)
+    cov = pd.concat(
+        [pd.read_csv(p.with_name(p.name.replace("runs", "coverage"))) for p in args.report],
+        ignore_index=True,
+    )
+    print(markdown_tables(runs, cov))
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+        runs.to_csv(args.out / "bench-runs.csv", index=False)
+        cov.to_csv(args.out / "bench-coverage.csv", index=False)
+        print(f"wrote {args.out}/bench-runs.csv and bench-coverage.csv")
 
 
 def main() -> None:
@@ -339,14 +426,45 @@ def main() -> None:
     parser.add_argument(
         "--subsets",
         nargs="*",
-        default=["5x3", "6x3"],
+        default=[REFERENCE, "5x3", "6x3", "7x3", "8x3"],
         metavar="TxV",
-        help="21x47 task subsets for --exact-check (default 5x3 6x3)",
+        help="--exact-check: `reference` (the paper's 10x10 case) and 21x47 task subsets "
+        "(default reference 5x3 6x3 7x3 8x3)",
+    )
+    parser.add_argument(
+        "--exact-time-limit",
+        type=float,
+        default=60.0,
+        help="--exact-check: seconds per MILP solver call of the exact fronts (default 60)",
+    )
+    parser.add_argument(
+        "--store",
+        type=Path,
+        help="--exact-check: results store (SQLite) of the exact fronts' solves, reused by later "
+        "runs",
     )
     parser.add_argument("--out", type=Path, help="folder for the CSV files")
+    parser.add_argument(
+        "--append",
+        action="store_true",
+        help="--exact-check: keep the other instances' rows of an existing bench-exact.csv",
+    )
     parser.add_argument("--quiet", action="store_true")
+    parser.add_argument(
+        "--report",
+        type=Path,
+        nargs="+",
+        metavar="RUNS_CSV",
+        help="no runs: print the docs' tables from runs CSV files (bench-runs.csv of earlier "
+        "runs; the coverage file beside each, 'runs' replaced by 'coverage' in its name)",
+    )
     args = parser.parse_args()
-    exact_check(args) if args.exact_check else bench(args)
+    if args.report:
+        report(args)
+    elif args.exact_check:
+        exact_check(args)
+    else:
+        bench(args)
 
 
 if __name__ == "__main__":

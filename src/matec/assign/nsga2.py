@@ -32,18 +32,21 @@ from matec.assign.chromosome import Chromosome, crossover, random_sequences
 from matec.assign.evaluators import CachedEvaluator, Evaluation
 from matec.assign.front import Budget, BudgetSpent, HeuristicResult, SearchRun
 from matec.assign.operators import OperatorContext, Sequences, apply_operator
+from matec.assign.polish import ExactPolish, PolishSettings
 from matec.assign.seeding import SeedSettings, relaxation_seeds
-from matec.assign.variants import Variant, mutation_operators, parse_variant
+from matec.assign.variants import CountCrossover, Variant, mutation_operators, parse_variant
 from matec.instance import Instance
 from matec.relaxation.vectorised import RelaxationCosts
 
 
 @dataclass(frozen=True)
 class NSGA2Settings:
-    """Population size and the number ``m`` of parents per generation."""
+    """Population size, the number ``m`` of parents per generation and the counts' crossover
+    (ARC, the paper's; ``INHERIT`` only for its ablation)."""
 
     population: int = 20
     parents: int = 20
+    count_crossover: CountCrossover = CountCrossover.ARC
 
 
 def crowding_distance(points: np.ndarray) -> np.ndarray:
@@ -107,12 +110,19 @@ class NSGA2:
         variant: str = "improved",
         settings: NSGA2Settings | None = None,
         seeding: SeedSettings | None = None,
+        polish: PolishSettings | None = None,
     ) -> None:
         self.instance = instance
         self.evaluator = evaluator
         self.variant = parse_variant(variant)
         self.settings = settings or NSGA2Settings()
         self.seeding = seeding or SeedSettings()
+        polish = polish or PolishSettings()
+        self.polisher = (
+            ExactPolish(instance, polish)
+            if self.variant is Variant.HYBRID and polish.applies(instance, evaluator)
+            else None
+        )
         self.costs = (
             RelaxationCosts.from_instance(instance) if self.variant is Variant.HYBRID else None
         )
@@ -128,7 +138,12 @@ class NSGA2:
         """Search until the budget is spent; the archive's front is the result."""
         rng = np.random.default_rng(seed)
         search = SearchRun(
-            self.instance, self.evaluator, budget, quiet=quiet, label=f"nsga2/{self.variant}"
+            self.instance,
+            self.evaluator,
+            budget,
+            quiet=quiet,
+            label=f"nsga2/{self.variant}",
+            reserve=self.polisher.settings.share if self.polisher else 0.0,
         )
         generations = 0
         seeds: list[dict[str, str]] = []
@@ -140,8 +155,11 @@ class NSGA2:
                 generations += 1
         except BudgetSpent:
             pass
+        try:
+            polished = self.polisher.run(search, self.evaluator) if self.polisher else None
         finally:
             search.close()
+        solved = len(polished["solved"]) if polished else 0
         return HeuristicResult(
             self.instance.name,
             "nsga2",
@@ -151,9 +169,9 @@ class NSGA2:
             str(budget),
             search.archive.items(),
             search.spent,
-            self.evaluator.distinct,
+            self.evaluator.distinct + solved,
             search.seconds,
-            {"generations": generations, "seeds": seeds},
+            {"generations": generations, "seeds": seeds, "polish": polished},
         )
 
     def _random(self, rng: np.random.Generator) -> tuple[tuple[str, ...], ...]:
@@ -192,7 +210,7 @@ class NSGA2:
                 parents[i + 1] if i + 1 < n_cross else parents[int(rng.integers(len(parents)))]
             )
             father = Chromosome.from_sequences(population[partner].sequences)
-            pair = crossover(mother, father, rng)
+            pair = crossover(mother, father, rng, self.settings.count_crossover)
             for child in pair[: min(2, n_cross - i)]:
                 children.append(search.evaluate(child.sequences()))
         for index in parents[n_cross:]:
@@ -222,9 +240,12 @@ def run_nsga2(
     variant: str = "improved",
     settings: NSGA2Settings | None = None,
     seeding: SeedSettings | None = None,
+    polish: PolishSettings | None = None,
     quiet: bool = True,
 ) -> HeuristicResult:
     """Run NSGA-II once (convenience wrapper)."""
     budget = Budget.parse(budget) if isinstance(budget, str) else budget
-    nsga2 = NSGA2(instance, evaluator, variant=variant, settings=settings, seeding=seeding)
+    nsga2 = NSGA2(
+        instance, evaluator, variant=variant, settings=settings, seeding=seeding, polish=polish
+    )
     return nsga2.run(budget, seed, quiet=quiet)
