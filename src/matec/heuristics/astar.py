@@ -50,6 +50,7 @@ class Space:
             for cell in aisle.cells:
                 self.aisle[self.index(cell)] = number
         self._dist: dict[int, list[int]] = {}
+        self._downhill: dict[int, list[tuple[int, ...]]] = {}
         self.steps: list[tuple[tuple[int, int], ...]] = [
             tuple((v, int(v != c)) for v in (c, *self.neighbours[c]) if v == c or self.free[v])
             for c in range(self.n_cells)
@@ -80,6 +81,22 @@ class Space:
             dist = self._grid.distances_flat(self.cell(dest))
             self._dist[dest] = dist
         return dist
+
+    def downhill(self, dest: int) -> list[tuple[int, ...]]:
+        """Per cell, the neighbours one step closer to ``dest`` that a leg to ``dest`` may enter
+        (free floor or ``dest`` itself), lowest index first (cached)."""
+        down = self._downhill.get(dest)
+        if down is None:
+            dist, free = self.distances_to(dest), self.free
+            down = self._downhill[dest] = [
+                tuple(
+                    v
+                    for v in self.ascending[c]
+                    if dist[v] == dist[c] - 1 and (free[v] or v == dest)
+                )
+                for c in range(self.n_cells)
+            ]
+        return down
 
     def successors(self, *entrances: int) -> list[tuple[tuple[int, int], ...]]:
         """Per cell, ``(cell, 1 for a move / 0 for the wait)`` of every successor a leg may take:
@@ -212,26 +229,11 @@ def _latest_arrival(table: ReservationTable, req: LegRequest) -> int:
     return min(starts, default=2**62) - req.dwell - 1
 
 
-def _earliest_window(table: ReservationTable, req: LegRequest, t_min: int) -> int:
-    """First arrival second ``>= t_min`` at which ``dest`` is free for the whole dwell."""
-    busy = sorted(
-        t for t, agv in table.times_at.get(req.dest, {}).items() if agv != req.agv and t >= t_min
-    )
-    arrival = t_min
-    for t in busy:
-        if t > arrival + req.dwell:
-            break
-        if t >= arrival:
-            arrival = t + 1
-    return arrival
-
-
 def _earliest_park(table: ReservationTable, req: LegRequest) -> int | None:
     """First second from which ``dest`` is free for ever (None: never, another AGV parks there)."""
     if any(agv != req.agv for _, agv in table.blocks.get(req.dest, ())):
         return None
-    others = [t for t, agv in table.times_at.get(req.dest, {}).items() if agv != req.agv]
-    return max(others, default=-1) + 1
+    return table.last_visit(req.dest, req.agv) + 1
 
 
 def find_path(
@@ -239,14 +241,13 @@ def find_path(
 ) -> LegPath | None:
     """Earliest-arrival conflict-free route of one leg, or None within the limits."""
     limits = limits or SearchLimits()
-    nc = space.n_cells
     me, origin, dest, t0 = req.agv, req.origin, req.dest, req.start
     h = space.distances_to(dest) if limits.heuristic == "exact" else space.manhattan_to(dest)
     if h[origin] < 0:
         return None
     # Arrival window at the destination: a lower bound ``not_before`` (earliest free dwell, or
     # free for ever when parking) sharpens h to max(h, not_before - t), still consistent.
-    not_before = _earliest_window(table, req, t0 + h[origin])
+    not_before = table.earliest_window(dest, t0 + h[origin], req.dwell, me)
     if req.park:
         earliest = _earliest_park(table, req)
         if earliest is None:
@@ -255,8 +256,6 @@ def find_path(
     latest = _latest_arrival(table, req)
     if not_before > latest:
         return None  # the destination is taken for good before the AGV can get there
-    aisle = space.aisle
-    timed, blocks = table.timed, table.blocks
     max_t = min(max(t0 + h[origin], not_before) + limits.max_delay, latest)
     if (
         limits.heuristic == "exact"
@@ -266,12 +265,29 @@ def find_path(
         cells = _descend(space, table, req, h, limits.aisle_rule)
         if cells is not None:
             return LegPath(req, cells, SearchStats(expansions=len(cells) - 1))
+    return _search(space, table, req, h, not_before, max_t, limits)
+
+
+def _search(
+    space: Space,
+    table: ReservationTable,
+    req: LegRequest,
+    h: list[int],
+    not_before: int,
+    max_t: int,
+    limits: SearchLimits,
+) -> LegPath | None:
+    """The full space-time A* of :func:`find_path` (arrivals at ``dest`` from ``not_before``)."""
+    nc = space.n_cells
+    me, origin, dest, t0 = req.agv, req.origin, req.dest, req.start
+    aisle = space.aisle
+    timed, blocks = table.timed, table.blocks
     stats = SearchStats()
     start_key = t0 * nc + origin
     parent: dict[int, int] = {start_key: -1}
-    moves: dict[int, int] = {start_key: 0}  # tie-break: fewest moves among earliest arrivals
+    # fewest moves to a node (tie-break: wait rather than wander); ``-1 - moves`` once expanded
+    moves: dict[int, int] = {start_key: 0}
     macro: dict[int, list[int]] = {}
-    closed: set[int] = set()
     # keys (f + ST, moves + h, -t, node), packed into one integer (see _HeapCode): same order
     # as f, then fewest moves (wait rather than wander), then latest, then lowest node
     code = _HeapCode(nc, max_t)
@@ -288,9 +304,10 @@ def find_path(
         c = packed % nc
         t = top - packed // nc % span
         key = t * nc + c
-        if key in closed:
-            continue
-        closed.add(key)
+        here_moves = moves[key]
+        if here_moves < 0:
+            continue  # expanded already
+        moves[key] = -1 - here_moves
         if c == dest and t >= not_before and _goal_ok(table, req, t):
             stats.expansions = expansions
             return LegPath(req, _reconstruct(parent, macro, key, nc), stats)
@@ -301,8 +318,11 @@ def find_path(
         if nt > max_t:
             continue
         base = nt * nc
-        tnc = t * nc
-        here_moves = moves[key]
+        late = top - nt
+        # the AGV at ``c`` next second: it swaps with us if it is at ``v`` now
+        swapper = timed.get(base + c)
+        if swapper == me:
+            swapper = None
         for v, step in succ[c]:
             hv = h[v]
             if hv < 0:
@@ -310,51 +330,51 @@ def find_path(
             nkey = base + v
             n_moves = here_moves + step
             known = moves.get(nkey)
-            if known is not None and (known <= n_moves or nkey in closed):
-                continue
+            if known is not None and known <= n_moves:
+                continue  # reached as cheaply already, or expanded
             other = timed.get(nkey)
-            if other == me:
+            if other is None or other == me:
                 other = None
-            if other is None and v in blocks:
-                for s, agv in blocks[v]:
-                    if agv != me and nt >= s:
-                        other = agv
-                        break
-            if other is None and step:
-                mover = timed.get(tnc + v)
-                if mover is not None and mover != me and timed.get(base + c) == mover:
-                    other = mover
-            if other is not None:
-                if (
-                    aisle_rule
-                    and step
-                    and aisle[c] >= 0
-                    and aisle[v] == aisle[c]
-                    and _oncoming(timed, nc, other, c, v, t)
-                ):
-                    _back_out(
-                        space,
-                        table,
-                        req,
-                        parent,
-                        moves,
-                        macro,
-                        heap,
-                        stats,
-                        key,
-                        other,
-                        h,
-                        not_before,
-                        code,
-                    )
-                continue
-            parent[nkey] = key
-            moves[nkey] = n_moves
-            if macro:
-                macro.pop(nkey, None)  # reached better by a plain step than by a back-out
-            f = nt + hv
-            f = f if f > not_before else not_before
-            push(heap, (((f * moves_span + n_moves + hv) * span + top - nt) * nc) + v)
+                if v in blocks:
+                    for s, agv in blocks[v]:
+                        if agv != me and nt >= s:
+                            other = agv
+                            break
+                if other is None:
+                    if swapper is None or not step or timed.get(base - nc + v) != swapper:
+                        parent[nkey] = key
+                        moves[nkey] = n_moves
+                        if macro:
+                            macro.pop(nkey, None)  # reached better by a plain step than a back-out
+                        f = nt + hv
+                        if f < not_before:
+                            f = not_before
+                        push(heap, ((f * moves_span + n_moves + hv) * span + late) * nc + v)
+                        continue
+                    other = swapper
+            if (
+                aisle_rule
+                and step
+                and aisle[c] >= 0
+                and aisle[v] == aisle[c]
+                and _oncoming(timed, nc, other, c, v, t)
+            ):
+                _back_out(
+                    space,
+                    table,
+                    req,
+                    parent,
+                    moves,
+                    macro,
+                    heap,
+                    stats,
+                    key,
+                    here_moves,
+                    other,
+                    h,
+                    not_before,
+                    code,
+                )
     return None
 
 
@@ -392,33 +412,31 @@ def _descend(
     """
     nc, me, dest, origin = space.n_cells, req.agv, req.dest, req.origin
     timed, blocks = table.timed, table.blocks
-    free, lane, ascending = space.free, space.lane, space.ascending
+    free, lane, down = space.free, space.lane, space.downhill(dest)
     c, t = origin, req.start
     cells = [c]
     while c != dest:
         nt = t + 1
         base = nt * nc
-        if aisle_rule and lane[c]:
-            # an oncoming AGV (see _oncoming) is at ``c`` one or two seconds from now
-            soon, later = timed.get(base + c, me), timed.get(base + nc + c, me)
-            if soon != me or later != me:
-                for v in lane[c]:
-                    if h[v] < 0 or not (free[v] or v in (dest, origin)):
-                        continue
-                    other = _blocker(table, nc, me, c, v, t)
-                    if other is not None and _oncoming(timed, nc, other, c, v, t):
-                        return None  # the A* would add a back-out node
-        closer = h[c] - 1
-        for v in ascending[c]:
-            if h[v] != closer or not (free[v] or v == dest):
-                continue
+        # another AGV at ``c`` next second: it swaps with us if it is where we step to now
+        swapper = timed.get(base + c)
+        if swapper == me:
+            swapper = None
+        # an oncoming AGV in the aisle (see _oncoming) is at ``c`` one or two seconds from now
+        if aisle_rule and lane[c] and (swapper is not None or timed.get(base + nc + c, me) != me):
+            for v in lane[c]:
+                if h[v] < 0 or not (free[v] or v in (dest, origin)):
+                    continue
+                other = _blocker(table, nc, me, c, v, t)
+                if other is not None and _oncoming(timed, nc, other, c, v, t):
+                    return None  # the A* would add a back-out node
+        for v in down[c]:
             other = timed.get(base + v)
             if other is not None and other != me:
                 continue
             if v in blocks and any(agv != me and nt >= s for s, agv in blocks[v]):
                 continue
-            mover = timed.get(t * nc + v)
-            if mover is None or mover == me or timed.get(base + c) != mover:
+            if swapper is None or timed.get(base - nc + v) != swapper:
                 break
         else:
             return None
@@ -463,6 +481,7 @@ def _back_out(
     heap: list,
     stats: SearchStats,
     key: int,
+    key_moves: int,
     oncoming: int,
     h: list[int],
     not_before: int,
@@ -498,7 +517,7 @@ def _back_out(
     if node in parent:
         return
     parent[node] = key
-    moves[node] = moves[key] + len(steps)
+    moves[node] = key_moves + len(steps)
     macro[node] = steps[:-1]
     stats.backouts += 1
     hv = h[node % nc]
