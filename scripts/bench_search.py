@@ -5,11 +5,17 @@ G4), the MILP of each chosen formulation (HiGHS, ``--time-limit`` per solver cal
 planner (:func:`matec.heuristics.planner.plan`, then with its fallbacks), side by side in one
 run. Prints per solver the median and max seconds and the count without a proven answer
 (optimum or infeasibility) within ``--budget`` seconds, checks every proven MILP optimum against
-the search's, and the planner's success rate on the scenarios that have a schedule. One CSV row
-per scenario and solver goes to ``--out``.
+the search's, and the planner's success rate on the scenarios that have a schedule. Per
+formulation it counts who proved the answer (``proof["closed_by"]``: the MILP alone, the MILP's
+schedule with the joint-state search's bound, or the search's schedule, :mod:`matec.milp.certify`).
+One CSV row per scenario and solver goes to ``--out``; rows are also appended to
+``bench_search_rows.jsonl`` as each scenario ends, and ``--from-rows`` summarises such a file
+(an interrupted run).
 
     .venv/bin/python scripts/bench_search.py --cases 150            # about 5 min
     .venv/bin/python scripts/bench_search.py --cases 20 --formulations staged paper
+    .venv/bin/python scripts/bench_search.py --cases 2000 --formulations staged paper \
+        --time-limit 10                                   # the slow test's 2,000 scenarios
 """
 
 from __future__ import annotations
