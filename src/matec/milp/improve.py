@@ -111,17 +111,21 @@ def improve_schedule(
     nets: dict[str, AGVNetwork],
     blocked: frozenset[Cell],
     key: Callable[[Objectives], tuple[float, ...]],
+    *,
+    pairs: bool = True,
+    rounds: int = MAX_ROUNDS,
 ) -> Schedule:
     """A valid schedule at least as good as ``schedule`` by ``key`` (smaller is better,
     compared as tuples: a lexicographic order).
 
     ``schedule`` must be valid and carry its objectives; ``nets`` are the busy AGVs' networks
-    (any deadlines: a move that leaves them is simply not found).
+    (any deadlines: a move that leaves them is simply not found). ``pairs``: try the pair
+    replans too (each costs two routes); ``rounds``: at most this many rounds.
     """
     best, best_key = schedule, key(schedule.values())
     busy = [a for a in scenario.agv_ids if a in nets]
-    moves = [(a,) for a in busy] + list(permutations(busy, 2))
-    for _ in range(MAX_ROUNDS):
+    moves = [(a,) for a in busy] + (list(permutations(busy, 2)) if pairs else [])
+    for _ in range(rounds):
         improved = False
         for free in moves:
             candidate = _replan(instance, scenario, nets, best, free, blocked)

@@ -19,6 +19,7 @@ Every schedule returned went through :func:`matec.milp.checked.check_schedule`.
 from __future__ import annotations
 
 import time
+from functools import partial
 from typing import Any
 
 from matec.errors import MatecInputError
@@ -31,6 +32,13 @@ from matec.milp.deadlines import DeadlineSearch, give_start, initial_deadlines, 
 from matec.milp.formulation import MilpResult, SolverSettings
 from matec.milp.handles import Ability, SolveHandle
 from matec.milp.subsets import add_others_bounds
+from matec.milp.witnesses import (
+    Witness,
+    best_in_zone,
+    witness_deadlines,
+    witness_pool,
+    witnessed,
+)
 from matec.milp.zones import (
     ZoneRecord,
     check_names,
@@ -53,6 +61,9 @@ REUSE_ZONES = True
 #: Before widening for a late AGV, bound the others' part by the scenario without it
 #: (:mod:`matec.milp.subsets`); the benchmark switches it off to compare.
 SUBSET_BOUNDS = True
+#: Feasible schedules over the trade-offs (:mod:`matec.milp.witnesses`): MIP starts of the zones,
+#: and the deadlines of a zone the model finds empty but a witness shows is not.
+WITNESSES = True
 
 
 def structural_infeasibility(instance: Instance, scenario: Scenario) -> str | None:
@@ -287,6 +298,8 @@ def solve_scenario_front(
         return [_infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")]
     deadlines, origin = initial_deadlines(search, {"G1": 1.0})
     search.log.append(f"deadlines from {origin}")
+    pool: list[Witness] = []  # computed once some AGV is late (cheap scenarios never need it)
+    pooled = False
     known: dict[tuple[float, ...], ZoneRecord] = {}
     while True:
         handle = search.build(deadlines)
@@ -301,6 +314,7 @@ def solve_scenario_front(
             hz.replay_objectives(search.hb),
             records,
             known if REUSE_ZONES else None,
+            partial(best_in_zone, pool, weights=weights) if pool else None,
         )
         if not points and why == "complete":
             if (
@@ -327,8 +341,14 @@ def solve_scenario_front(
         if not late:
             why = "proven"
             break
+        if WITNESSES and not pooled:
+            pool, pooled = witness_pool(search, names), True
+            search.log.append(f"{len(pool)} witness schedule(s) over the trade-offs")
+        seen: dict[int, Witness] = {}
         if ZONE_CERTIFICATE:
-            needed = {a: zone_delay_needed(search.hb, a, records, objs, names) for a in late}
+            seen = witnessed(records, pool)
+            rest = [r for i, r in enumerate(records) if i not in seen]
+            needed = {a: zone_delay_needed(search.hb, a, rest, objs, names) for a in late}
             known.update(proven_records(search.hb, handle.deadlines, records, objs, names))
         else:
             needed = {a: hz.front_delay_needed(search.hb, a, objs, names) for a in late}
@@ -340,9 +360,17 @@ def solve_scenario_front(
         grown = search.full(
             {
                 **handle.deadlines,
-                **{a: search.hb.times[a] + d for a, d in needed.items() if d is not None},
+                **{
+                    a: max(handle.deadlines[a], search.hb.times[a] + d)
+                    for a, d in needed.items()
+                    if d is not None
+                },
             }
         )
+        if seen:  # zones empty in the model that a witness shows are not: hold their minimisers
+            held = witness_deadlines(search, list(seen.values()), names[0])
+            grown = search.full({a: max(d, held.get(a, 0)) for a, d in grown.items()})
+            search.log.append(f"witnesses in {len(seen)} zone(s) empty in the model")
         if grown == search.full(handle.deadlines):
             why = f"needed deadlines exceed max_slack {settings.max_slack}"
             break

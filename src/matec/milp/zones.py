@@ -8,6 +8,8 @@ timed solve): the fixed-scenario front (:func:`matec.milp.solve.solve_scenario_f
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -112,6 +114,7 @@ def front_in_model(
     bound_rows: Any = None,
     records: list[ZoneRecord] | None = None,
     known: dict[tuple[float, ...], ZoneRecord] | None = None,
+    start_for: Callable[[dict[str, float]], Schedule | None] | None = None,
 ) -> tuple[list[tuple[Objectives, Schedule]], str]:
     """All non-dominated points inside one model by search zones (local upper bounds).
 
@@ -130,6 +133,9 @@ def front_in_model(
     ``records`` (if given) receives one :class:`ZoneRecord` per zone searched; a zone found in
     ``known`` (records proven at every horizon, from a smaller model) is taken from there
     without a solve: its minimiser is non-dominated at every horizon, or it holds none.
+
+    ``start_for`` (if given) proposes a valid schedule inside a zone's bounds (or None), given
+    to the zone's solve as a MIP start when the model holds it.
     """
     eps = granularity(search.instance)
     rest = names[1:]
@@ -154,6 +160,10 @@ def front_in_model(
         else:
             for n, u in zip(rest, zone, strict=True):
                 handle.set_upper(n, None if u == float("inf") else u - eps[n])
+            start = start_for(limits) if start_for is not None else None
+            if start is not None:
+                with contextlib.suppress(ValueError):  # outside the model: no start
+                    handle.give_start(start)
             outcome = search.solve(handle, weights)
             if outcome.status == "infeasible":
                 if records is not None:
