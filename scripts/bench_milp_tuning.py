@@ -9,7 +9,9 @@ With ``--front`` every variant computes the exact front of each scenario
 (``solve_scenario_front``, G1..G4) instead, the value is the set of points and ``proven`` counts
 the fronts proven complete; the variants ``pointcert`` / ``noreuse`` are the front's certificate
 per point (the former one) and the widened model without the smaller model's proven zones,
-``nosubset`` the front without the bounds from the scenario without a late AGV.
+``nosubset`` the front without the bounds from the scenario without a late AGV, ``nowitness``
+without witness schedules, ``nozonemodel`` with every zone on the scenario's model, ``before``
+with none of these nor the improved start.
 ``noimprove`` (both modes) starts from the planning schedule without its local improvement.
 
 Usage: ``python scripts/bench_milp_tuning.py [--n 9] [--variants a,b] [--time-limit 60] [--front]``
@@ -62,6 +64,9 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "merged": ({}, {}),  # swap rows merged with the arcs staying on an end cell
     "noimprove": ({}, {}),  # the planning schedule as start, without the local improvement
     "nosubset": ({}, {}),  # front: no bounds from the scenario without a late AGV
+    "nowitness": ({}, {}),  # front: no witness schedules (nor the zone models they allow)
+    "nozonemodel": ({}, {}),  # front: every zone on the scenario's model
+    "before": ({}, {}),  # front: none of improve / subset bounds / witnesses / zone models
 }
 
 
@@ -70,9 +75,11 @@ def run_front(instance: Any, scenario: Scenario, name: str, limit: float) -> dic
     solvers.HIGHS_OPTIONS.clear()
     solve_module.ZONE_CERTIFICATE = name != "pointcert"
     solve_module.REUSE_ZONES = name not in ("pointcert", "noreuse")
-    solve_module.SUBSET_BOUNDS = name != "nosubset"
+    solve_module.SUBSET_BOUNDS = name not in ("nosubset", "before")
+    solve_module.WITNESSES = name not in ("nowitness", "before")
+    solve_module.ZONE_MODELS = name not in ("nozonemodel", "before")
     staged.MERGED_SWAPS = name == "merged"
-    deadlines_module.IMPROVE_START = name != "noimprove"
+    deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
     start = time.perf_counter()
     results = solve_scenario_front(instance, scenario, settings=SolverSettings(time_limit=limit))
     wall = time.perf_counter() - start
@@ -82,6 +89,7 @@ def run_front(instance: Any, scenario: Scenario, name: str, limit: float) -> dic
         if (o := r.objectives) is not None
     )
     solve_module.ZONE_CERTIFICATE = solve_module.REUSE_ZONES = solve_module.SUBSET_BOUNDS = True
+    solve_module.WITNESSES = solve_module.ZONE_MODELS = True
     return {
         "wall": wall,
         "status": results[0].status,

@@ -11,6 +11,7 @@ from matec.milp.formulation import SolverSettings
 from matec.milp.horizon import HorizonBounds, late_rows
 from matec.milp.solve import solve_scenario_front
 from matec.milp.subsets import add_others_bounds, others_bound, without_agv
+from matec.milp.zones import ZoneRecord
 from matec.scenario import Scenario
 from matec.schedule import Schedule
 from matec.validator import validate_schedule
@@ -18,6 +19,7 @@ from matec.validator import validate_schedule
 pytestmark = pytest.mark.solver
 
 KEY = "A1:K3|A2:K1,K4|A3:K5,K2"
+NAMES = ("G1", "G2", "G3", "G4")
 
 
 def test_dropping_an_agv_leaves_a_valid_schedule_of_the_others(reference):
@@ -51,8 +53,13 @@ def test_others_bound_is_the_smaller_optimum_and_raises_the_late_rows(reference)
     assert list(bound[:3]) == [relaxed.G1, relaxed.G2, relaxed.G3]  # not asked: relaxation
     hb = HorizonBounds.of(reference, scenario)
     search = DeadlineSearch(reference, scenario, "staged", settings, hb)
-    assert add_others_bounds(search, ["A1"], ("G4",))
-    assert not add_others_bounds(search, ["A1"], ("G4",))  # computed once
+    # a zone G4 <= 31500 found empty in a model where A1 finishes by 59
+    empty = ZoneRecord((float("inf"), float("inf"), 31600.0), {"G4": 31500.0})
+    deadlines = {"A1": 59, "A2": 83, "A3": 87}
+    assert add_others_bounds(search, ["A1"], deadlines, [empty], [], NAMES)
+    assert not add_others_bounds(search, ["A1"], deadlines, [empty], [], NAMES)  # once
+    assert search.log[-1].startswith("bounds of the others without A1")
+    assert np.array_equal(search.hb.others["A1"], bound)  # only G4 was asked for
     for delta in (10, 40, 80):
         before, after = late_rows(hb, "A1", delta), late_rows(search.hb, "A1", delta)
         assert (after >= before).all()

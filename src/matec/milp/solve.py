@@ -18,6 +18,7 @@ Every schedule returned went through :func:`matec.milp.checked.check_schedule`.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from functools import partial
 from typing import Any
@@ -64,6 +65,10 @@ SUBSET_BOUNDS = True
 #: Feasible schedules over the trade-offs (:mod:`matec.milp.witnesses`): MIP starts of the zones,
 #: and the deadlines of a zone the model finds empty but a witness shows is not.
 WITNESSES = True
+#: Solve a zone on a smaller model when its bounds imply shorter deadlines (:func:`zone_model`),
+#: when they shrink by at least this many seconds in total (and a quarter of the slack).
+ZONE_MODELS = True
+ZONE_MODEL_MIN_SHRINK = 4
 
 
 def structural_infeasibility(instance: Instance, scenario: Scenario) -> str | None:
@@ -315,6 +320,7 @@ def solve_scenario_front(
             records,
             known if REUSE_ZONES else None,
             partial(best_in_zone, pool, weights=weights) if pool else None,
+            partial(zone_model, search, handle, names, pool) if ZONE_MODELS else None,
         )
         if not points and why == "complete":
             if (
@@ -334,20 +340,24 @@ def solve_scenario_front(
         objs = [p for p, _ in points]
         if ZONE_CERTIFICATE:
             late = zone_uncovered_agvs(search.hb, handle.deadlines, records, objs, names)
-            if late and SUBSET_BOUNDS and add_others_bounds(search, late, names):
-                late = zone_uncovered_agvs(search.hb, handle.deadlines, records, objs, names)
         else:
             late = hz.uncovered_agvs(search.hb, handle.deadlines, objs, names)
+        if late and WITNESSES and not pooled:
+            pool, pooled = witness_pool(search, names), True
+            search.log.append(f"{len(pool)} witness schedule(s) over the trade-offs")
+        seen: dict[int, Witness] = witnessed(records, pool) if ZONE_CERTIFICATE and late else {}
+        rest = [r for i, r in enumerate(records) if i not in seen]
+        if late and ZONE_CERTIFICATE and SUBSET_BOUNDS:
+            # zones without a witness: bound the others' part for the AGVs that reach them
+            unexplained = zone_uncovered_agvs(search.hb, handle.deadlines, rest, objs, names)
+            if unexplained and add_others_bounds(
+                search, unexplained, handle.deadlines, rest, objs, names
+            ):
+                late = zone_uncovered_agvs(search.hb, handle.deadlines, records, objs, names)
         if not late:
             why = "proven"
             break
-        if WITNESSES and not pooled:
-            pool, pooled = witness_pool(search, names), True
-            search.log.append(f"{len(pool)} witness schedule(s) over the trade-offs")
-        seen: dict[int, Witness] = {}
         if ZONE_CERTIFICATE:
-            seen = witnessed(records, pool)
-            rest = [r for i, r in enumerate(records) if i not in seen]
             needed = {a: zone_delay_needed(search.hb, a, rest, objs, names) for a in late}
             known.update(proven_records(search.hb, handle.deadlines, records, objs, names))
         else:
@@ -377,6 +387,40 @@ def solve_scenario_front(
         search.log.append(f"widening deadlines of {late} for the front")
         deadlines = grown
     return _front_results(search, handle, points, names, why, started)
+
+
+def zone_model(
+    search: DeadlineSearch,
+    handle: SolveHandle,
+    names: tuple[str, ...],
+    pool: list[Witness],
+    limits: dict[str, float],
+) -> SolveHandle | None:
+    """A smaller model for one zone of the front: every schedule of the zone has each AGV finish
+    by the containment deadlines of each bound ``G_n <= limits[n]``, and the zone's minimiser,
+    when a witness of the zone lies in ``handle``'s model, by those of the witness's first
+    objective (the minimiser precedes it). None when the deadlines shrink too little to pay
+    for a build."""
+    busy = search.hb.busy()
+    caps = {a: handle.deadlines[a] for a in busy}
+    bounds = [(hz.unit_weights(n), u) for n, u in limits.items()]
+    witness = best_in_zone(pool, limits, weights=hz.unit_weights(names[0]))
+    if witness is not None and all(witness.route(a).finish <= caps[a] for a in busy):
+        bounds.append((hz.unit_weights(names[0]), witness.values().as_dict()[names[0]]))
+    for weights, value in bounds:
+        needed = hz.containment_deadlines(search.hb, weights, value)
+        if needed is not None:
+            caps = {a: min(d, needed[a]) for a, d in caps.items()}
+    slack = sum(handle.deadlines[a] - search.hb.times[a] for a in busy)
+    shrink = sum(handle.deadlines[a] - caps[a] for a in busy)
+    if shrink < max(ZONE_MODEL_MIN_SHRINK, slack / 4):
+        return None
+    small = search.build(caps)
+    search.log.append(f"zone {limits} on deadlines {small.deadlines}")
+    if witness is not None:
+        with contextlib.suppress(ValueError):
+            small.give_start(witness)
+    return small
 
 
 def _front_results(

@@ -25,7 +25,9 @@ import numpy as np
 
 from matec.instance import Instance
 from matec.milp.formulation import SolverSettings
-from matec.objectives import OBJECTIVE_NAMES
+from matec.milp.horizon import late_rows
+from matec.milp.zones import ZoneRecord, late_rows_harmless
+from matec.objectives import OBJECTIVE_NAMES, Objectives
 from matec.scenario import Scenario
 from matec.vocabulary import Status
 
@@ -76,17 +78,32 @@ def others_bound(
     return np.array(out)
 
 
-def add_others_bounds(search: DeadlineSearch, agvs: list[str], names: tuple[str, ...]) -> bool:
+def add_others_bounds(
+    search: DeadlineSearch,
+    agvs: list[str],
+    deadlines: dict[str, int],
+    records: list[ZoneRecord],
+    points: list[Objectives],
+    names: tuple[str, ...],
+) -> bool:
     """Give ``search.hb`` the others' bounds of each AGV in ``agvs`` that lacks them (only with
     three or more busy AGVs: with two, the other one alone is already its relaxation bound);
-    True when any was added."""
+    True when any was added. Only the objectives that can close a zone a late AGV reaches are
+    solved: the bounded ones of those zones, and the first objective where a zone has a
+    minimiser."""
     hb = search.hb
     known = dict(hb.others or {})
     todo = [a for a in agvs if a not in known]
     if len(hb.busy()) < 3 or not todo:
         return False
     for agv in todo:
-        known[agv] = others_bound(search.instance, search.scenario, agv, names, search.settings)
+        rows = late_rows(hb, agv, deadlines[agv] - hb.times[agv] + 1)
+        open_zones = [r for r in records if not late_rows_harmless(rows, r, points, names)]
+        wanted = {n for r in open_zones for n in r.limits}
+        if any(r.point is not None for r in open_zones):
+            wanted.add(names[0])
+        asked = tuple(n for n in names if n in wanted)
+        known[agv] = others_bound(search.instance, search.scenario, agv, asked, search.settings)
         search.log.append(
             f"bounds of the others without {agv}: "
             + ", ".join(f"{n} >= {v:g}" for n, v in zip(OBJECTIVE_NAMES, known[agv], strict=True))

@@ -115,6 +115,7 @@ def front_in_model(
     records: list[ZoneRecord] | None = None,
     known: dict[tuple[float, ...], ZoneRecord] | None = None,
     start_for: Callable[[dict[str, float]], Schedule | None] | None = None,
+    zone_model: Callable[[dict[str, float]], SolveHandle | None] | None = None,
 ) -> tuple[list[tuple[Objectives, Schedule]], str]:
     """All non-dominated points inside one model by search zones (local upper bounds).
 
@@ -135,7 +136,10 @@ def front_in_model(
     without a solve: its minimiser is non-dominated at every horizon, or it holds none.
 
     ``start_for`` (if given) proposes a valid schedule inside a zone's bounds (or None), given
-    to the zone's solve as a MIP start when the model holds it.
+    to the zone's solve as a MIP start when the model holds it. ``zone_model`` (if given) may
+    return a smaller model for a zone's bounds that holds the zone's minimiser in ``handle``
+    whenever there is one (deadlines every schedule of the zone meets); the zone is then solved
+    there, with the same weights.
     """
     eps = granularity(search.instance)
     rest = names[1:]
@@ -158,20 +162,22 @@ def front_in_model(
                 continue
             values, schedule = reused.point, reused.schedule
         else:
+            small = zone_model(limits) if zone_model is not None else None
+            target = small or handle
             for n, u in zip(rest, zone, strict=True):
-                handle.set_upper(n, None if u == float("inf") else u - eps[n])
+                target.set_upper(n, None if u == float("inf") else u - eps[n])
             start = start_for(limits) if start_for is not None else None
             if start is not None:
                 with contextlib.suppress(ValueError):  # outside the model: no start
-                    handle.give_start(start)
-            outcome = search.solve(handle, weights)
+                    target.give_start(start)
+            outcome = search.solve(target, weights)
             if outcome.status == "infeasible":
                 if records is not None:
                     records.append(ZoneRecord(zone, limits))
                 continue
             if outcome.status != "optimal":
                 return points, f"solver stopped ({outcome.message})"
-            values, schedule = handle.values(), handle.extract()
+            values, schedule = target.values(), target.extract()
             if records is not None:
                 records.append(ZoneRecord(zone, limits, values, schedule))
         assert schedule is not None
