@@ -50,10 +50,37 @@ def assert_front_files_valid(out: Path, instance_path: Path) -> pd.DataFrame:
 
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory) -> Path:
-    """One Algorithm 1 run of the tiny instance, in process (shared by several tests)."""
+    """One Algorithm 1 run of the tiny instance with the scenarios' lexicographic optima, in
+    process (shared by several tests)."""
     out = tmp_path_factory.mktemp("tiny")
-    assert main(["solve", str(TINY), "--out", str(out), "--workers", "0"]) == 0
+    args = ["solve", str(TINY), "--out", str(out), "--workers", "0", "--objective", "lex"]
+    assert main(args) == 0
     return out
+
+
+def test_default_is_the_whole_problem_front(tmp_path):
+    """Without --objective, `matec solve` answers with the exact front of the whole problem
+    (each scenario's own front; `--per-scenario-front` is the same); `--objective lex` is the
+    non-dominated set of the scenarios' lexicographic optima, never dominating it."""
+    from matec.cli import build_parser
+
+    parser = build_parser()
+    assert parser.parse_args(["solve", str(TINY)]).objective == "front"
+    assert parser.parse_args(["validate", str(TINY)]).objective == "front"
+    assert parser.parse_args(["solve", str(TINY), "--objective", "lex"]).objective == "lex"
+    out = tmp_path / "front"
+    assert main(["solve", str(TINY), "--out", str(out), "--workers", "0", "--no-picture"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["mode"] == "front" and summary["exact"]
+    front = assert_front_files_valid(out, TINY)
+    lex_out = tmp_path / "lex"
+    args = ["solve", str(TINY), "--out", str(lex_out), "--workers", "0", "--no-picture"]
+    assert main([*args, "--objective", "lex"]) == 0
+    assert json.loads((lex_out / "summary.json").read_text())["mode"] == "lex"
+    lex = assert_front_files_valid(lex_out, TINY)
+    points = front[G].to_numpy()
+    for row in lex[G].to_numpy():  # every lex point is weakly dominated by a front point
+        assert ((points <= row).all(axis=1)).any()
 
 
 def test_tiny_run_writes_every_file(tiny_run, capsys):

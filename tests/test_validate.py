@@ -298,6 +298,8 @@ def test_cli_validate_with_the_milp_on_the_tiny_case(
         "--out",
         str(tmp_path / "v"),
         "--no-picture",
+        "--objective",
+        "lex",
     ]
     assert main(args) == 0
     out = capsys.readouterr().out

@@ -57,6 +57,13 @@ def parse(kind: type[E], value: str, field: str) -> E:
         raise MatecInputError(field, f"must be one of {allowed}, got {value!r}") from None
 
 
+class ScenarioObjective(StrEnum):
+    """What ``matec solve`` / ``matec validate`` ask of each scenario's exact solve."""
+
+    FRONT = "front"  # the scenario's own non-dominated set: the front of the whole problem
+    LEX = "lex"  # the scenario's lexicographic optimum (G1, G3, G2, G4): one point each
+
+
 class Method(StrEnum):
     """How ``matec solve`` finds the front; all give the same front (docs/refinement.md)."""
 

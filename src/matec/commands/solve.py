@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 from matec.commands.arguments import nonnegative_int, positive_seconds
 from matec.commands.progress import heartbeat
 from matec.errors import ExitCode
-from matec.vocabulary import AUTO_ENUMERATION_LIMIT, Method, Relaxation
+from matec.vocabulary import AUTO_ENUMERATION_LIMIT, Method, Relaxation, ScenarioObjective
 
 if TYPE_CHECKING:
     from matec.milp.formulation import SolverSettings
@@ -73,11 +73,17 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(capacity where affordable; default)",
     )
     run.add_argument(
+        "--objective",
+        choices=list(ScenarioObjective),
+        default=ScenarioObjective.FRONT,
+        help="front (default): each scenario's own non-dominated set (epsilon-constraint), "
+        "so the result is the exact front of the whole problem; lex: each scenario's "
+        "lexicographic optimum (G1, G3, G2, G4), the non-dominated set of those",
+    )
+    run.add_argument(
         "--per-scenario-front",
         action="store_true",
-        help="solve each scenario's own non-dominated set (epsilon-constraint) "
-        "instead of its lexicographic optimum: the result is the exact front of the "
-        "whole problem",
+        help="the same as --objective front (the default)",
     )
     run.add_argument(
         "--time-limit",
@@ -155,7 +161,7 @@ def run_solve(args: argparse.Namespace) -> int:
     out = make_folder(args.out or default_folder(instance.name), "--out")
     store_path = check_file(args.store, "--store") if args.store else out / "results.sqlite"
     settings = _settings(args.time_limit)
-    mode = "front" if args.per_scenario_front else "lex"
+    mode = ScenarioObjective.FRONT if args.per_scenario_front else args.objective
     spec = ExecutorSpec(workers=args.workers, scheduler=args.scheduler)
     started = time.perf_counter()
     if args.time_budget is not None and (method != Method.BNB or not args.time_budget > 0):

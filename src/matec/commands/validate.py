@@ -8,6 +8,7 @@ from matec.commands.arguments import nonnegative_int, positive_seconds
 from matec.commands.solve import EXACT_TIME_LIMIT, instead_of_exact
 from matec.errors import ExitCode
 from matec.validate import EXACT_SCENARIO_LIMIT, Reference
+from matec.vocabulary import ScenarioObjective
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -71,10 +72,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     exact = parser.add_argument_group("exact front")
     exact.add_argument(
+        "--objective",
+        choices=list(ScenarioObjective),
+        default=ScenarioObjective.FRONT,
+        help="front (default): the exact front of the whole problem (each scenario's own "
+        "non-dominated set); lex: the non-dominated set of the scenarios' lexicographic optima",
+    )
+    exact.add_argument(
         "--per-scenario-front",
         action="store_true",
-        help="exact front of the whole problem (each scenario's own "
-        "non-dominated set) instead of the scenarios' lexicographic optima",
+        help="the same as --objective front (the default)",
     )
     exact.add_argument(
         "--time-limit",
@@ -147,7 +154,7 @@ def run(args: argparse.Namespace) -> int:
             budget=args.budget,
             seed=args.seed,
             rule=args.rule,
-            mode="front" if args.per_scenario_front else "lex",
+            mode=ScenarioObjective.FRONT if args.per_scenario_front else args.objective,
             settings=settings,
             store=store,
             workers=args.workers,

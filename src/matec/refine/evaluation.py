@@ -20,9 +20,9 @@ from typing import Any
 
 from matec.instance import Instance
 from matec.objectives import Objectives
-from matec.vocabulary import PROVEN_STATUSES, Status
+from matec.vocabulary import PROVEN_STATUSES, ScenarioObjective, Status
 
-MODES = ("lex", "front")
+MODES = tuple(ScenarioObjective)
 
 
 @dataclass(frozen=True)
