@@ -12,8 +12,12 @@ validated value of each objective among the planner's schedules (both priority r
 
 each planned with both priority rules and both workstation choices, every schedule validated
 and its objectives recomputed by the validator; and the certified gap ``(best - bound) / bound``
-per objective. Rows go to a CSV (default ``docs/data/bounds_bench.csv``,
-rows of the sets run replace their old rows), and the table in docs/experiments.md between the
+per objective, split in two: from the bound to the least collision-free relaxation value of
+the scenarios behind those points (``least_relaxation``; the bound's weakness plus what a
+better assignment could gain) and from there to the best validated value (the waits that
+collisions and the workstations add). Rows go to a CSV (default
+``docs/data/bounds_bench.csv``, rows of the sets run replace their old rows), and the table in
+docs/experiments.md between the
 ``bench_bounds`` markers is regenerated from that CSV.
 
     nice .venv/bin/python scripts/bench_bounds.py [--instances 36t-5a,72t-8a] [--time-limit 40]
@@ -34,6 +38,7 @@ from matec.bounds import lower_bound_set
 from matec.heuristics.planner import WORKSTATION_CHOICES, PlannerOptions, plan
 from matec.instance import Instance, load_instance
 from matec.objectives import OBJECTIVE_NAMES
+from matec.relaxation.bounds import scenario_bound
 from matec.relaxation.routing import solve_relaxation
 from matec.scenario import Scenario
 from matec.validator import validate_schedule
@@ -97,18 +102,27 @@ def validated(
     return report.objectives.as_tuple() if report.ok else None
 
 
-def heuristic_points(instance: Instance) -> list[tuple[str, tuple[float, ...]]]:
+Point = tuple[str, tuple[float, ...], Scenario]
+
+
+def heuristic_points(instance: Instance) -> list[Point]:
     """The front of the hybrid NSGA-II (planner evaluator), every schedule validated again."""
     from matec.assign import make_evaluator, run_nsga2
-    from matec.validate import validated_points
 
     run = run_nsga2(
         instance, make_evaluator("planner", instance), HEURISTIC_BUDGET, seed=1, variant="hybrid"
     )
-    return [
-        (f"nsga2-hybrid ({HEURISTIC_BUDGET})", tuple(float(v) for v in p))
-        for p in validated_points(instance, run)
-    ]
+    agvs = tuple(a.id for a in instance.agvs)
+    out = []
+    for e in run.front:
+        if e.schedule is None:
+            continue
+        report = validate_schedule(e.schedule, instance)
+        if not report.ok:
+            raise SystemExit(f"a hybrid schedule of {e.key} fails validation: {report}")
+        label = f"nsga2-hybrid ({HEURISTIC_BUDGET})"
+        out.append((label, report.objectives.as_tuple(), Scenario(agvs, e.sequences)))
+    return out
 
 
 def bench_set(name: str, time_limit: float, routing_seconds: float) -> list[dict]:
@@ -118,18 +132,22 @@ def bench_set(name: str, time_limit: float, routing_seconds: float) -> list[dict
     bounds = lower_bound_set(instance, time_limit=time_limit)
     bound_seconds = time.perf_counter() - started
     witness = bounds.ideal["G1"].scenario
-    points: list[tuple[str, tuple[float, ...]]] = []
+    points: list[Point] = []
     for label, scenario in candidate_scenarios(instance, witness, routing_seconds).items():
         for rule, workstation in itertools.product(("energy", "arrival"), WORKSTATION_CHOICES):
             values = validated(instance, scenario, rule, workstation)
             if values is not None:
-                points.append((f"{label} + plan ({rule}, {workstation})", values))
+                points.append((f"{label} + plan ({rule}, {workstation})", values, scenario))
     points += heuristic_points(instance)
+    relaxed = {
+        p[2].key: scenario_bound(instance, p[2]).objectives.as_tuple() for p in points
+    }  # the collision-free relaxation of every scenario behind a point (no waits)
     rows = []
     for i, g in enumerate(OBJECTIVE_NAMES):
         bound = bounds.ideal[g]
-        source, values = min(points, key=lambda p: p[1][i])
+        source, values, _ = min(points, key=lambda p: p[1][i])
         best = values[i]
+        least_relaxed = min(v[i] for v in relaxed.values())
         rows.append(
             {
                 "set": name,
@@ -142,29 +160,34 @@ def bench_set(name: str, time_limit: float, routing_seconds: float) -> list[dict
                 "best_known": best,
                 "best_source": source,
                 "certified_gap": (best - bound.value) / bound.value,
+                "least_relaxation": least_relaxed,
+                "relaxation_part": (least_relaxed - bound.value) / bound.value,
                 "bound_set_seconds": round(bound_seconds, 1),
                 "bound_set_proven": bounds.proven,
             }
         )
-        if best < bound.value - 1e-6:
-            raise SystemExit(f"{name}: validated {g} = {best} below the bound {bound.value}")
+        if best < bound.value - 1e-6 or least_relaxed < bound.value - 1e-6:
+            raise SystemExit(f"{name}: a {g} value below the bound {bound.value}")
     return rows
 
 
 def markdown(frame: pd.DataFrame) -> str:
-    """The doc table: per set and objective, bound, best known, certified gap."""
+    """The doc table: per set and objective, bound, best known, certified gap and its split."""
     lines = [
-        "| set | objective | bound | how | best validated | from | certified gap | bound set (s) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| set | objective | bound | how | best validated | from | certified gap "
+        "| least relaxation | gap: relaxation + waits | bound set (s) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in frame.itertuples():
         target = TARGETS.get(row.objective)
         mark = "" if target is None else (" ✓" if row.certified_gap <= target else " ✗")
         how = row.method + ("" if row.status == "proven_optimum" else ", time limit")
+        waits = row.certified_gap - row.relaxation_part
         lines.append(
             f"| {row.set} | {row.objective} | {row.bound:.6g} | {how} | "
             f"{row.best_known:.6g} | {row.best_source} | "
-            f"{100 * row.certified_gap:.1f} %{mark} | {row.bound_set_seconds:g} |"
+            f"{100 * row.certified_gap:.1f} %{mark} | {row.least_relaxation:.6g} | "
+            f"{100 * row.relaxation_part:.1f} + {100 * waits:.1f} | {row.bound_set_seconds:g} |"
         )
     lines += ["", summary(frame)]
     return "\n".join(lines) + "\n"
