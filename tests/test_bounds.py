@@ -413,3 +413,14 @@ def test_route_configuration_lifts_g2_above_the_average_on_36_tasks_10_agvs():
     balanced = solve_relaxation(instance, weights={"G1": 1.0, "G2": 30.0}, time_limit=2)
     assert found.certified and found.proven_optimal
     assert 220 <= found.value <= balanced.objectives.G2
+
+
+def test_route_costs_refuse_steps_below_one_unit():
+    """The programme fills a block of costs from earlier ones only: a step of 0 units would
+    read unfinished values, so such costs are refused (the bound set then skips this bound)."""
+    from matec.bounds.configuration import RouteCosts
+
+    zeros = np.zeros((2, 2), dtype=np.int64)
+    with pytest.raises(ValueError, match="at least one unit"):
+        RouteCosts(zeros, zeros, zeros, 1.0)
+    RouteCosts(zeros, np.ones((2, 2), dtype=np.int64), zeros, 1.0)  # one unit is enough

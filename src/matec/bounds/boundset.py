@@ -347,9 +347,12 @@ def _configuration_candidate(
     from matec.bounds.configuration import configuration_bound
 
     lower = max(b.value for b in known if b.weights == unit_weights(peak))
-    found = configuration_bound(
-        arcs, *weights, lower=lower, seconds=CONFIGURATION_SHARES[peak] * time_limit
-    )
+    try:
+        found = configuration_bound(
+            arcs, *weights, lower=lower, seconds=CONFIGURATION_SHARES[peak] * time_limit
+        )
+    except ValueError:  # a task of zero cost: the route programme does not apply
+        return None
     if not found.certified or found.value <= lower:
         return None
     return Bound(

@@ -57,6 +57,8 @@ class RouteCosts:
             raise ValueError(f"unit must be positive, got {self.unit}")
         if min(self.start.min(), self.step.min(), self.end.min()) < 0:
             raise ValueError("route costs must be >= 0")
+        if self.step.size and self.step.min() < 1:
+            raise ValueError("every step between tasks must cost at least one unit")
 
     @property
     def n_agvs(self) -> int:
@@ -85,15 +87,20 @@ def route_costs(
     start = arcs.start_cost(time_weight, energy_weight)
     inner = arcs.inner_cost(time_weight, energy_weight)
     end = arcs.end_cost(time_weight, energy_weight).T
-    values = np.concatenate([start.ravel(), inner[~np.eye(len(inner), dtype=bool)], end.ravel()])
+    steps = inner[~np.eye(len(inner), dtype=bool)]
+    values = np.concatenate([start.ravel(), steps, end.ravel()])
     unit = max(1.0, horizon / MAX_UNITS)
     if np.all(np.abs(values - np.rint(values)) < 1e-9) and values.max() < 2**53:
         common = float(np.gcd.reduce(np.rint(values).astype(np.int64)))
         if common > 0 and horizon / common <= MAX_UNITS:
             unit = common  # exact: every cost a multiple of it
+    if len(steps) and steps.min() < unit:
+        unit = float(steps.min())  # every step at least one unit (the programme needs it)
+    if not unit > 0 or horizon / unit > 20 * MAX_UNITS:
+        raise ValueError("steps between tasks too cheap for the route programme's units")
 
     def floored(a: np.ndarray) -> np.ndarray:
-        return np.floor(a / unit + 1e-9).astype(np.int64)
+        return np.floor(a / unit).astype(np.int64)  # never above the cost: still a bound
 
     step = floored(inner)
     np.fill_diagonal(step, np.iinfo(np.int32).max)  # a task never follows itself directly
