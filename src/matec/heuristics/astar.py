@@ -283,31 +283,30 @@ def _search(
     aisle = space.aisle
     timed, blocks = table.timed, table.blocks
     stats = SearchStats()
-    start_key = t0 * nc + origin
+    # keys (f + ST, moves + h, -t, node), packed into one integer (see _HeapCode): same order
+    # as f, then fewest moves (wait rather than wander), then latest, then lowest node; a node
+    # (cell, t) is known by its code's last part, ``(top - t) * nc + cell`` (_HeapCode.node)
+    code = _HeapCode(nc, max_t)
+    heap = [code.pack(max(t0 + h[origin], not_before), h[origin], t0, origin)]
+    moves_span, top, nodes = code.moves_span, code.span - 1, code.span * nc
+    start_key = code.node(t0, origin)
     parent: dict[int, int] = {start_key: -1}
     # fewest moves to a node (tie-break: wait rather than wander); ``-1 - moves`` once expanded
     moves: dict[int, int] = {start_key: 0}
     macro: dict[int, list[int]] = {}
-    # keys (f + ST, moves + h, -t, node), packed into one integer (see _HeapCode): same order
-    # as f, then fewest moves (wait rather than wander), then latest, then lowest node
-    code = _HeapCode(nc, max_t)
-    heap = [code.pack(max(t0 + h[origin], not_before), h[origin], t0, origin)]
-    span, moves_span = code.span, code.moves_span
-    top = span - 1
 
     succ = space.successors(dest, origin)
     pop, push = heapq.heappop, heapq.heappush
     aisle_rule, max_expansions = limits.aisle_rule, limits.max_expansions
     expansions = 0
     while heap:
-        packed = pop(heap)
-        c = packed % nc
-        t = top - packed // nc % span
-        key = t * nc + c
+        key = pop(heap) % nodes
+        late, c = divmod(key, nc)
         here_moves = moves[key]
         if here_moves < 0:
             continue  # expanded already
         moves[key] = -1 - here_moves
+        t = top - late
         if c == dest and t >= not_before and _goal_ok(table, req, t):
             stats.expansions = expansions
             return LegPath(req, _reconstruct(parent, macro, key, nc), stats)
@@ -318,7 +317,7 @@ def _search(
         if nt > max_t:
             continue
         base = nt * nc
-        late = top - nt
+        node_base = key - c - nc  # the node of (cell 0, nt)
         # the AGV at ``c`` next second: it swaps with us if it is at ``v`` now
         swapper = timed.get(base + c)
         if swapper == me:
@@ -327,12 +326,12 @@ def _search(
             hv = h[v]
             if hv < 0:
                 continue
-            nkey = base + v
+            nkey = node_base + v
             n_moves = here_moves + step
             known = moves.get(nkey)
             if known is not None and known <= n_moves:
                 continue  # reached as cheaply already, or expanded
-            other = timed.get(nkey)
+            other = timed.get(base + v)
             if other is None or other == me:
                 other = None
                 if v in blocks:
@@ -349,7 +348,7 @@ def _search(
                         f = nt + hv
                         if f < not_before:
                             f = not_before
-                        push(heap, ((f * moves_span + n_moves + hv) * span + late) * nc + v)
+                        push(heap, (f * moves_span + n_moves + hv) * nodes + nkey)
                         continue
                     other = swapper
             if (
@@ -458,6 +457,10 @@ class _HeapCode:
         self.span = 2 * max_t + 4
         self.moves_span = self.span + n_cells + 1
 
+    def node(self, t: int, cell: int) -> int:
+        """The last part of a code, which tells the node ``(cell, t)``."""
+        return (self.span - 1 - t) * self.n_cells + cell
+
     def pack(self, f: int, moves_h: int, t: int, cell: int) -> int:
         """The code of a node ``(cell, t)`` with priority ``f`` and ``moves + h``."""
         late = self.span - 1 - t
@@ -489,8 +492,9 @@ def _back_out(
 ) -> None:
     """Algorithm 3: retreat along ``camefrom`` while ``oncoming`` pushes; add the back-out node."""
     nc, aisle, me = space.n_cells, space.aisle, req.agv
-    t = key // nc
-    here = key - t * nc
+    top = code.span - 1
+    late, here = divmod(key, nc)
+    t = top - late
     lane = aisle[here]
     chain_key = key
     steps: list[int] = []
@@ -509,7 +513,7 @@ def _back_out(
             if other != oncoming:  # a second AGV behind: deadlock, wait and replan instead
                 stats.deadlock_wait = max(stats.deadlock_wait, 2 * added_time)
             return
-        steps.append(when * nc + back)
+        steps.append(code.node(when, back))
         if aisle[back] != lane or table.owner(back, when + 1, me) != oncoming:
             break  # out of the aisle, or the oncoming AGV no longer pushes: resolved
         chain_key, here = previous, back
