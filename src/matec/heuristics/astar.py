@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import heapq
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -101,13 +102,14 @@ class Space:
     def successors(self, *entrances: int) -> list[tuple[tuple[int, int], ...]]:
         """Per cell, ``(cell, 1 for a move / 0 for the wait)`` of every successor a leg may take:
         the wait first, then the neighbours that are free floor or one of ``entrances``."""
-        if all(self.free[cell] for cell in entrances):
-            return self.steps
         succ = self._entered.get(entrances)
         if succ is not None:
             return succ
         if len(self._entered) >= 1024:
             self._entered.clear()
+        if all(self.free[cell] for cell in entrances):
+            succ = self._entered[entrances] = self.steps
+            return succ
         succ = self._entered[entrances] = list(self.steps)
         free, nbrs = self.free, self.neighbours
         for cell in entrances:
@@ -159,8 +161,7 @@ class _SpaceTravelGraph(TravelGraph):
         return d
 
 
-@dataclass(frozen=True)
-class LegRequest:
+class LegRequest(NamedTuple):
     """One leg to route: ``agv`` leaves ``origin`` at ``start`` and dwells ``dwell`` s at ``dest``.
 
     ``park``: the AGV stays at ``dest`` for ever after arriving (end of its route).
@@ -218,14 +219,17 @@ class LegPath:
 
 
 def _goal_ok(table: ReservationTable, req: LegRequest, t: int) -> bool:
-    if not table.window_free(req.dest, t + 1, t + req.dwell, req.agv):
+    if req.dwell and not table.window_free(req.dest, t + 1, t + req.dwell, req.agv):
         return False
     return not req.park or table.free_from(req.dest, t, req.agv)
 
 
 def _latest_arrival(table: ReservationTable, req: LegRequest) -> int:
     """Last arrival second whose dwell ends before another AGV's open-ended block at ``dest``."""
-    starts = [s for s, agv in table.blocks.get(req.dest, ()) if agv != req.agv]
+    entries = table.blocks.get(req.dest)
+    if not entries:
+        return 2**62 - req.dwell - 1
+    starts = [s for s, agv in entries if agv != req.agv]
     return min(starts, default=2**62) - req.dwell - 1
 
 

@@ -21,7 +21,7 @@ leave every schedule unchanged.
 from __future__ import annotations
 
 import heapq
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 from matec.heuristics.astar import LegPath, LegRequest, SearchLimits, Space, find_path
@@ -34,7 +34,6 @@ from matec.scenario import Scenario
 from matec.schedule import AGVRoute, Event, Schedule
 
 WORKSTATION_CHOICES = ("nearest", "earliest")
-_SEARCH_STATS = ("searches", "expansions", "backouts", "deadlocks")
 EVENT_OF_LEG = {"to_pod": "lift", "to_station": "station", "back_to_pod": "release"}
 
 
@@ -69,6 +68,9 @@ class _LegSpec:
     loaded: bool
     dwell: int
     park: bool
+    # (cell, workstation) of every destination to try; a back_to_pod leg takes the workstation
+    # of the leg before it
+    dests: tuple[tuple[int, str | None], ...] = ()
 
     @property
     def task_id(self) -> str:
@@ -84,7 +86,7 @@ class _Planned:
     station: str | None
     # remembered: the table entries of the leg, and its token after each token (see _commit)
     entries: Entries | None = field(default=None, compare=False, repr=False)
-    tokens: dict[int, int] = field(default_factory=dict, compare=False, repr=False)
+    tokens: dict[int, int] | None = field(default=None, compare=False, repr=False)
 
 
 @lru_cache(maxsize=8)
@@ -123,14 +125,15 @@ class _Run:
         self.ids = [a.id for a in instance.agvs]
         self.depot = [space.index(a.start) for a in instance.agvs]
         self.tasks = [scenario.tasks_of(agv) for agv in self.ids]
-        self.specs = [self._specs(seq) for seq in self.tasks]
+        self.specs = [self._specs(a, seq) for a, seq in enumerate(self.tasks)]
         self.legs: list[list[_Planned]] = [[] for _ in self.ids]
         # the committed legs of every AGV as a chain of tokens (one per sequence of legs), and
         # the routes found per state of the table (see route)
         self.tokens: list[list[int]] = [[-1 - a] for a in range(len(self.ids))]
         self.top = [chain[-1] for chain in self.tokens]
         self.leg_tokens: dict[tuple, int] = {}
-        self.routes: dict[tuple, tuple[_Planned | None, tuple[tuple[str, int], ...]]] = {}
+        # the route and the search statistics it added (searches, expansions, backouts, deadlocks)
+        self.routes: dict[tuple, tuple[_Planned | None, int, int, int, int]] = {}
         self.table = ReservationTable(space.n_cells, self._park_cells())
         self.version = [0] * len(self.ids)
         self.queue: list[tuple[int, int, int, int, int]] = []  # order, tie, agv, version, start
@@ -152,50 +155,40 @@ class _Run:
                 heapq.heappush(self.queue, (0, a, a, 0, 0))
 
     # ----- leg specs and requests --------------------------------------------------------------
-    def _specs(self, tasks: tuple[str, ...]) -> list[_LegSpec]:
-        p = self.params
+    def _specs(self, a: int, tasks: tuple[str, ...]) -> list[_LegSpec]:
+        p, inst, space = self.params, self.instance, self.space
         specs: list[_LegSpec] = []
         for task in tasks:
+            pod = inst.task(task).pod
+            at_pod = ((space.index(pod), None),)
+            if self.options.workstation == "nearest":
+                ws = space.travel.nearest_workstation(pod)
+                stations: tuple[tuple[int, str | None], ...] = ((space.index(ws.cell), ws.id),)
+            else:
+                stations = tuple((space.index(w.cell), w.id) for w in inst.workstations)
             specs += [
-                _LegSpec("to_pod", task, False, p.lift_time, False),
-                _LegSpec("to_station", task, True, p.station_time, False),
-                _LegSpec("back_to_pod", task, True, p.release_time, False),
+                _LegSpec("to_pod", task, False, p.lift_time, False, at_pod),
+                _LegSpec("to_station", task, True, p.station_time, False, stations),
+                _LegSpec("back_to_pod", task, True, p.release_time, False, at_pod),
             ]
         if tasks and p.return_to_depot:
-            specs.append(_LegSpec("to_depot", None, False, 0, True))
+            specs.append(_LegSpec("to_depot", None, False, 0, True, ((self.depot[a], None),)))
         elif tasks:
-            last = specs[-1]
-            specs[-1] = _LegSpec(last.kind, last.task, last.loaded, last.dwell, True)
+            specs[-1] = replace(specs[-1], park=True)
         return specs
 
     def _park_cells(self) -> set[int]:
         """The destinations of the legs that end in parking (every AGV's last leg)."""
-        cells = set()
-        for a, specs in enumerate(self.specs):
-            if not specs:
-                continue
-            last = specs[-1]
-            if last.kind == "to_depot":
-                cells.add(self.depot[a])
-            else:
-                cells.add(self.space.index(self.instance.task(last.task_id).pod))
-        return cells
+        return {specs[-1].dests[0][0] for specs in self.specs if specs}
 
     def _origin(self, a: int, k: int) -> int:
         return self.depot[a] if k == 0 else self.legs[a][k - 1].path.request.dest
 
-    def _destinations(self, a: int, k: int) -> list[tuple[int, str | None]]:
-        spec, inst, space = self.specs[a][k], self.instance, self.space
-        if spec.kind in ("to_pod", "back_to_pod"):
-            station = self.legs[a][k - 1].station if spec.kind == "back_to_pod" else None
-            return [(space.index(inst.task(spec.task_id).pod), station)]
-        if spec.kind == "to_depot":
-            return [(self.depot[a], None)]
-        pod = inst.task(spec.task_id).pod
-        if self.options.workstation == "nearest":
-            ws = self.space.travel.nearest_workstation(pod)
-            return [(space.index(ws.cell), ws.id)]
-        return [(space.index(w.cell), w.id) for w in inst.workstations]
+    def _destinations(self, a: int, k: int) -> tuple[tuple[int, str | None], ...]:
+        spec = self.specs[a][k]
+        if spec.kind == "back_to_pod":
+            return ((spec.dests[0][0], self.legs[a][k - 1].station),)
+        return spec.dests
 
     def route(self, a: int, k: int, start: int) -> _Planned | None:
         """A* for leg ``k`` of AGV ``a`` from ``start`` (best workstation if there is a choice).
@@ -206,19 +199,24 @@ class _Run:
         """
         key = (a, k, start, self._table_state())
         known = self.routes.get(key)
+        stats = self.stats
         if known is not None:
-            planned, added = known
-            stats = self.stats
-            for name, value in added:
-                stats[name] += value
+            planned, searches, expansions, backouts, deadlocks = known
+            stats["searches"] += searches
+            stats["expansions"] += expansions
+            stats["backouts"] += backouts
+            stats["deadlocks"] += deadlocks
             return planned
-        before = [self.stats[name] for name in _SEARCH_STATS]
+        searches, expansions = stats["searches"], stats["expansions"]
+        backouts, deadlocks = stats["backouts"], stats["deadlocks"]
         planned = self._route(a, k, start)
-        added = tuple(
-            (name, self.stats[name] - value)
-            for name, value in zip(_SEARCH_STATS, before, strict=True)
+        self.routes[key] = (
+            planned,
+            stats["searches"] - searches,
+            stats["expansions"] - expansions,
+            stats["backouts"] - backouts,
+            stats["deadlocks"] - deadlocks,
         )
-        self.routes[key] = (planned, added)
         return planned
 
     def _table_state(self) -> tuple:
@@ -241,8 +239,7 @@ class _Run:
                 continue
             score = path.arrival
             if spec.kind == "to_station":
-                pod = self.space.index(self.instance.task(spec.task_id).pod)
-                score += self.space.distances_to(pod)[dest]
+                score += self.space.distances_to(origin)[dest]  # the way back to the pod
             if best is None or score < best[0]:
                 best = (score, _Planned(path, station))
         return None if best is None else best[1]
@@ -294,6 +291,8 @@ class _Run:
         self._reserve(planned)
         self.legs[a].append(planned)
         chain = self.tokens[a]
+        if planned.tokens is None:
+            planned.tokens = {}
         token = planned.tokens.get(chain[-1])
         if token is None:
             leg = (chain[-1], planned.station, path.request.start, path.request.dwell, *path.cells)
