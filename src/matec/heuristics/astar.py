@@ -52,6 +52,7 @@ class Space:
                 self.aisle[self.index(cell)] = number
         self._dist: dict[int, list[int]] = {}
         self._downhill: dict[int, list[tuple[int, ...]]] = {}
+        self._shortest: dict[tuple[int, int], tuple[int, ...]] = {}
         self.steps: list[tuple[tuple[int, int], ...]] = [
             tuple((v, int(v != c)) for v in (c, *self.neighbours[c]) if v == c or self.free[v])
             for c in range(self.n_cells)
@@ -98,6 +99,25 @@ class Space:
                 for c in range(self.n_cells)
             ]
         return down
+
+    def shortest_path(self, origin: int, dest: int) -> tuple[int, ...]:
+        """The cells of one shortest path (each step to the first neighbour one step closer, in
+        neighbour order), origin and destination included (cached)."""
+        path = self._shortest.get((origin, dest))
+        if path is None:
+            dist, nbrs, free = self.distances_to(dest), self.neighbours, self.free
+            cells = [origin]
+            while cells[-1] != dest:
+                here = cells[-1]
+                cells.append(
+                    next(
+                        n
+                        for n in nbrs[here]
+                        if dist[n] == dist[here] - 1 and (free[n] or n == dest)
+                    )
+                )
+            path = self._shortest[(origin, dest)] = tuple(cells)
+        return path
 
     def successors(self, *entrances: int) -> list[tuple[tuple[int, int], ...]]:
         """Per cell, ``(cell, 1 for a move / 0 for the wait)`` of every successor a leg may take:

@@ -285,7 +285,9 @@ class _Run:
         table.unblock(req.dest, a)
         table.block(req.origin, req.start, a)
 
-    def _commit(self, planned: _Planned) -> None:
+    def _commit(self, planned: _Planned, trial: bool = False) -> None:
+        """Reserve a leg; unless on ``trial`` (withdrawn again before the queue moves on), the
+        AGV's next leg joins the queue."""
         path = planned.path
         a = path.request.agv
         self._reserve(planned)
@@ -304,7 +306,7 @@ class _Run:
         self.top[a] = token
         self.stats["legs"] += 1
         self.version[a] += 1
-        if len(self.legs[a]) < len(self.specs[a]):
+        if not trial and len(self.legs[a]) < len(self.specs[a]):
             end = planned.path.end
             heapq.heappush(self.queue, (end, a, a, self.version[a], end))
 
@@ -319,21 +321,10 @@ class _Run:
         return planned
 
     # ----- conflicts ---------------------------------------------------------------------------
-    def _shortest_cells(self, origin: int, dest: int) -> list[int]:
-        dist, nbrs, free = self.space.distances_to(dest), self.space.neighbours, self.space.free
-        cells = [origin]
-        while cells[-1] != dest:
-            here = cells[-1]
-            cells.append(
-                next(n for n in nbrs[here] if dist[n] == dist[here] - 1 and (free[n] or n == dest))
-            )
-        return cells
-
     def _conflict(self, a: int, planned: _Planned, start: int) -> Conflict | None:
         """Other AGVs whose legs in progress block ``a``'s shortest route (None if none)."""
         req, table = planned.path.request, self.table
-        cells = self._shortest_cells(req.origin, req.dest)
-        cells += [req.dest] * req.dwell
+        cells = [*self.space.shortest_path(req.origin, req.dest), *[req.dest] * req.dwell]
         first: dict[int, tuple[int, int]] = {}
         for i in range(1, len(cells)):
             t = start + i
@@ -360,13 +351,13 @@ class _Run:
         path = self.legs[b][-1].path
         return path.start + path.cells.index(cell) if cell in path.cells else path.arrival
 
-    def _leg_waste(self, planned: _Planned) -> tuple[int, float]:
-        """Seconds and energy lost by a leg against its shortest path (same destination)."""
+    def _leg_waste(self, planned: _Planned, k: int) -> tuple[int, float]:
+        """Seconds and energy lost by leg ``k`` against its shortest path (same destination)."""
         path, p = planned.path, self.params
         req = path.request
         shortest = self.space.distances_to(req.dest)[req.origin]
         seconds = path.arrival - req.start - shortest
-        loaded = self.specs[req.agv][len(self.legs[req.agv]) - 1].loaded
+        loaded = self.specs[req.agv][k].loaded
         rate = p.energy_loaded if loaded else p.energy_unloaded
         if p.energy_model == "per_second":
             return seconds, rate * seconds
@@ -382,15 +373,18 @@ class _Run:
         """Route the involved legs in ``order`` (others' legs already withdrawn), then undo."""
         done: list[_Planned] = []
         energy, seconds = 0.0, 0
-        for m in order:
-            planned = self.route(m, len(self.legs[m]), start[m])
+        last = len(order) - 1
+        for i, m in enumerate(order):
+            k = len(self.legs[m])
+            planned = self.route(m, k, start[m])
             if planned is None:
                 break
-            self._commit(planned)
+            if i < last:  # the last leg is routed against nothing it could change
+                self._commit(planned, trial=True)
             done.append(planned)
-            lost_s, lost_e = self._leg_waste(planned)
+            lost_s, lost_e = self._leg_waste(planned, k)
             seconds, energy = seconds + lost_s, energy + lost_e
-        for planned in reversed(done):
+        for planned in reversed(done[: min(len(done), last)]):
             self._withdraw(planned.path.request.agv)
         if len(done) < len(order):
             return OrderCost.infeasible(), []
