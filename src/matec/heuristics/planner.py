@@ -197,7 +197,8 @@ class _Run:
         the same second against the same table is the same route. A repeat adds the search
         statistics of the first time again, so the statistics count searches as if run.
         """
-        key = (a, k, start, self._table_state())
+        shared = self.table.shared
+        key = (a, k, start, self._table_state() if shared else tuple(self.top))
         known = self.routes.get(key)
         stats = self.stats
         if known is not None:
@@ -231,10 +232,14 @@ class _Run:
 
     def _route(self, a: int, k: int, start: int) -> _Planned | None:
         spec, origin = self.specs[a][k], self._origin(a, k)
+        dests = self._destinations(a, k)
+        if len(dests) == 1:
+            dest, station = dests[0]
+            path = self._search(LegRequest(a, origin, dest, start, spec.dwell, spec.park))
+            return None if path is None else _Planned(path, station)
         best: tuple[int, _Planned] | None = None
-        for dest, station in self._destinations(a, k):
-            req = LegRequest(a, origin, dest, start, spec.dwell, spec.park)
-            path = self._search(req)
+        for dest, station in dests:
+            path = self._search(LegRequest(a, origin, dest, start, spec.dwell, spec.park))
             if path is None:
                 continue
             score = path.arrival
@@ -247,8 +252,13 @@ class _Run:
     def _search(self, req: LegRequest) -> LegPath | None:
         limits = self.options.limits
         path = find_path(self.space, self.table, req, limits)
-        self._count(path)
-        if path is not None and path.stats.deadlock_wait:
+        stats = self.stats
+        stats["searches"] += 1
+        if path is None:
+            return None
+        stats["expansions"] += path.stats.expansions
+        stats["backouts"] += path.stats.backouts
+        if path.stats.deadlock_wait:
             self.stats["deadlocks"] += 1
             wait = path.stats.deadlock_wait
             if self.table.window_free(req.origin, req.start + 1, req.start + wait, req.agv):
@@ -268,29 +278,17 @@ class _Run:
             self.stats["backouts"] += path.stats.backouts
 
     # ----- committing legs to the reservation table --------------------------------------------
-    def _reserve(self, planned: _Planned) -> None:
+    def _commit(self, planned: _Planned, trial: bool = False) -> None:
+        """Reserve a leg; unless on ``trial`` (withdrawn again before the queue moves on), the
+        AGV's next leg joins the queue."""
         path, table = planned.path, self.table
-        req, a = path.request, path.request.agv
+        req = path.request
+        a = req.agv
         if planned.entries is None:
             planned.entries = table.entries_of(req.start, path.cells + [req.dest] * req.dwell)
         table.reserve_entries(a, planned.entries)
         table.unblock(req.origin, a)
         table.block(req.dest, path.end, a)
-
-    def _unreserve(self, planned: _Planned) -> None:
-        path, table = planned.path, self.table
-        req, a = path.request, path.request.agv
-        assert planned.entries is not None  # set when committed
-        table.release_entries(a, planned.entries)
-        table.unblock(req.dest, a)
-        table.block(req.origin, req.start, a)
-
-    def _commit(self, planned: _Planned, trial: bool = False) -> None:
-        """Reserve a leg; unless on ``trial`` (withdrawn again before the queue moves on), the
-        AGV's next leg joins the queue."""
-        path = planned.path
-        a = path.request.agv
-        self._reserve(planned)
         self.legs[a].append(planned)
         chain = self.tokens[a]
         if planned.tokens is None:
@@ -315,7 +313,11 @@ class _Run:
         chain = self.tokens[a]
         chain.pop()
         self.top[a] = chain[-1]
-        self._unreserve(planned)
+        req, table = planned.path.request, self.table
+        assert planned.entries is not None  # set when committed
+        table.release_entries(a, planned.entries)
+        table.unblock(req.dest, a)
+        table.block(req.origin, req.start, a)
         self.stats["legs"] -= 1
         self.version[a] += 1
         return planned

@@ -70,14 +70,14 @@ class ReservationTable:
         """True when ``cell`` is free for ``me`` at every second of ``t_from .. t_to``."""
         if t_from > t_to:
             return True
-        blocked_from = min(
-            (start for start, agv in self.blocks.get(cell, ()) if agv != me), default=None
-        )
-        if blocked_from is not None and blocked_from <= t_to:
-            return False  # another AGV's block covers the window's end
+        entries = self.blocks.get(cell)
+        if entries:
+            for start, agv in entries:
+                if agv != me and start <= t_to:
+                    return False  # another AGV's block covers the window's end
         timed, nc = self.timed, self.n_cells
-        for t in range(t_from, t_to + 1):
-            other = timed.get(t * nc + cell)
+        for key in range(t_from * nc + cell, t_to * nc + cell + 1, nc):
+            other = timed.get(key)
             if other is not None and other != me:
                 return False
         return True
