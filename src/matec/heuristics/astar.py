@@ -321,6 +321,7 @@ def _search(
 
     succ = space.successors(dest, origin)
     pop, push = heapq.heappop, heapq.heappush
+    moves_get, timed_get = moves.get, timed.get
     aisle_rule, max_expansions = limits.aisle_rule, limits.max_expansions
     expansions = 0
     while heap:
@@ -352,10 +353,10 @@ def _search(
                 continue
             nkey = node_base + v
             n_moves = here_moves + step
-            known = moves.get(nkey)
+            known = moves_get(nkey)
             if known is not None and known <= n_moves:
                 continue  # reached as cheaply already, or expanded
-            other = timed.get(base + v)
+            other = timed_get(base + v)
             if other is None or other == me:
                 other = None
                 if v in blocks:
@@ -364,7 +365,7 @@ def _search(
                             other = agv
                             break
                 if other is None:
-                    if swapper is None or not step or timed.get(base - nc + v) != swapper:
+                    if swapper is None or not step or timed_get(base - nc + v) != swapper:
                         parent[nkey] = key
                         moves[nkey] = n_moves
                         if macro:
