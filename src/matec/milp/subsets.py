@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from matec.errors import MatecInputError
 from matec.instance import Instance
 from matec.milp.formulation import SolverSettings
 from matec.milp.horizon import late_rows
@@ -103,10 +104,16 @@ def add_others_bounds(
         if any(r.point is not None for r in open_zones):
             wanted.add(names[0])
         asked = tuple(n for n in names if n in wanted)
-        known[agv] = others_bound(search.instance, search.scenario, agv, asked, search.settings)
+        try:
+            known[agv] = others_bound(search.instance, search.scenario, agv, asked, search.settings)
+        except MatecInputError as error:  # the smaller instance is not a valid one: no bound
+            search.log.append(f"no bounds of the others without {agv}: {error}")
+            continue
         search.log.append(
             f"bounds of the others without {agv}: "
             + ", ".join(f"{n} >= {v:g}" for n, v in zip(OBJECTIVE_NAMES, known[agv], strict=True))
         )
+    if len(known) == len(hb.others or {}):
+        return False
     search.hb = replace(hb, others=known)
     return True
