@@ -293,3 +293,29 @@ def test_balance_repair_counts_the_waits_the_evaluator_saw(warehouse) -> None:
     assert repaired is not None and len(repaired[0]) < len(sequences[0])
     after = [route_time(costs, v, [index[t] for t in repaired[v]]) + waits[v] for v in (0, fastest)]
     assert max(after) < max(context.agv_times[0], context.agv_times[fastest])
+
+
+def test_docs_hybrid_table_is_regenerated_from_the_csv() -> None:
+    """docs/assignment.md's hybrid-vs-paper tables are exactly what `bench_assignment.py --report`
+    prints from the CSV files in docs/data (so every number there comes from a file in the repo),
+    and the exact-vector table's 'found' column matches docs/data/bench_assignment_exact.csv."""
+    import importlib.util
+
+    import pandas as pd
+
+    from conftest import ROOT
+
+    spec = importlib.util.spec_from_file_location(
+        "bench_assignment", ROOT / "scripts" / "bench_assignment.py"
+    )
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    data = ROOT / "docs" / "data"
+    for runs_name in ("bench_assignment_runs.csv", "bench_assignment_120s_runs.csv"):
+        runs = pd.read_csv(data / runs_name)
+        coverage = pd.read_csv(data / runs_name.replace("runs", "coverage"))
+        tables = bench.markdown_tables(runs, coverage).strip()
+        assert tables in (ROOT / "docs" / "assignment.md").read_text(encoding="utf-8"), runs_name
+    exact = pd.read_csv(data / "bench_assignment_exact.csv")
+    assert (exact["found"] == exact["exact_vectors"]).all() and exact["proven"].all()
+    assert (exact["evaluations"] <= 300).all() and exact["instance"].nunique() == 5
