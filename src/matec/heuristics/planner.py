@@ -21,12 +21,12 @@ leave every schedule unchanged.
 from __future__ import annotations
 
 import heapq
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 from matec.heuristics.astar import LegPath, LegRequest, SearchLimits, Space, find_path
 from matec.heuristics.priority import Conflict, OrderCost, get_rule
-from matec.heuristics.reservation import ReservationTable
+from matec.heuristics.reservation import Entries, ReservationTable
 from matec.instance import Instance
 from matec.objectives import Objectives
 from matec.relaxation.bounds import scenario_bound
@@ -34,7 +34,6 @@ from matec.scenario import Scenario
 from matec.schedule import AGVRoute, Event, Schedule
 
 WORKSTATION_CHOICES = ("nearest", "earliest")
-_SEARCH_STATS = ("searches", "expansions", "backouts", "deadlocks")
 EVENT_OF_LEG = {"to_pod": "lift", "to_station": "station", "back_to_pod": "release"}
 
 
@@ -69,6 +68,9 @@ class _LegSpec:
     loaded: bool
     dwell: int
     park: bool
+    # (cell, workstation) of every destination to try; a back_to_pod leg takes the workstation
+    # of the leg before it
+    dests: tuple[tuple[int, str | None], ...] = ()
 
     @property
     def task_id(self) -> str:
@@ -82,6 +84,9 @@ class _LegSpec:
 class _Planned:
     path: LegPath
     station: str | None
+    # remembered: the table entries of the leg, and its token after each token (see _commit)
+    entries: Entries | None = field(default=None, compare=False, repr=False)
+    tokens: dict[int, int] | None = field(default=None, compare=False, repr=False)
 
 
 @lru_cache(maxsize=8)
@@ -120,9 +125,16 @@ class _Run:
         self.ids = [a.id for a in instance.agvs]
         self.depot = [space.index(a.start) for a in instance.agvs]
         self.tasks = [scenario.tasks_of(agv) for agv in self.ids]
-        self.specs = [self._specs(seq) for seq in self.tasks]
+        self.specs = [self._specs(a, seq) for a, seq in enumerate(self.tasks)]
         self.legs: list[list[_Planned]] = [[] for _ in self.ids]
-        self.table = ReservationTable(space.n_cells)
+        # the committed legs of every AGV as a chain of tokens (one per sequence of legs), and
+        # the routes found per state of the table (see route)
+        self.tokens: list[list[int]] = [[-1 - a] for a in range(len(self.ids))]
+        self.top = [chain[-1] for chain in self.tokens]
+        self.leg_tokens: dict[tuple, int] = {}
+        # the route and the search statistics it added (searches, expansions, backouts, deadlocks)
+        self.routes: dict[tuple, tuple[_Planned | None, int, int, int, int]] = {}
+        self.table = ReservationTable(space.n_cells, self._park_cells())
         self.version = [0] * len(self.ids)
         self.queue: list[tuple[int, int, int, int, int]] = []  # order, tie, agv, version, start
         self.deferred = 0
@@ -143,51 +155,96 @@ class _Run:
                 heapq.heappush(self.queue, (0, a, a, 0, 0))
 
     # ----- leg specs and requests --------------------------------------------------------------
-    def _specs(self, tasks: tuple[str, ...]) -> list[_LegSpec]:
-        p = self.params
+    def _specs(self, a: int, tasks: tuple[str, ...]) -> list[_LegSpec]:
+        p, inst, space = self.params, self.instance, self.space
         specs: list[_LegSpec] = []
         for task in tasks:
+            pod = inst.task(task).pod
+            at_pod = ((space.index(pod), None),)
+            if self.options.workstation == "nearest":
+                ws = space.travel.nearest_workstation(pod)
+                stations: tuple[tuple[int, str | None], ...] = ((space.index(ws.cell), ws.id),)
+            else:
+                stations = tuple((space.index(w.cell), w.id) for w in inst.workstations)
             specs += [
-                _LegSpec("to_pod", task, False, p.lift_time, False),
-                _LegSpec("to_station", task, True, p.station_time, False),
-                _LegSpec("back_to_pod", task, True, p.release_time, False),
+                _LegSpec("to_pod", task, False, p.lift_time, False, at_pod),
+                _LegSpec("to_station", task, True, p.station_time, False, stations),
+                _LegSpec("back_to_pod", task, True, p.release_time, False, at_pod),
             ]
         if tasks and p.return_to_depot:
-            specs.append(_LegSpec("to_depot", None, False, 0, True))
+            specs.append(_LegSpec("to_depot", None, False, 0, True, ((self.depot[a], None),)))
         elif tasks:
-            last = specs[-1]
-            specs[-1] = _LegSpec(last.kind, last.task, last.loaded, last.dwell, True)
+            specs[-1] = replace(specs[-1], park=True)
         return specs
+
+    def _park_cells(self) -> set[int]:
+        """The destinations of the legs that end in parking (every AGV's last leg)."""
+        return {specs[-1].dests[0][0] for specs in self.specs if specs}
 
     def _origin(self, a: int, k: int) -> int:
         return self.depot[a] if k == 0 else self.legs[a][k - 1].path.request.dest
 
-    def _destinations(self, a: int, k: int) -> list[tuple[int, str | None]]:
-        spec, inst, space = self.specs[a][k], self.instance, self.space
-        if spec.kind in ("to_pod", "back_to_pod"):
-            station = self.legs[a][k - 1].station if spec.kind == "back_to_pod" else None
-            return [(space.index(inst.task(spec.task_id).pod), station)]
-        if spec.kind == "to_depot":
-            return [(self.depot[a], None)]
-        pod = inst.task(spec.task_id).pod
-        if self.options.workstation == "nearest":
-            ws = self.space.travel.nearest_workstation(pod)
-            return [(space.index(ws.cell), ws.id)]
-        return [(space.index(w.cell), w.id) for w in inst.workstations]
+    def _destinations(self, a: int, k: int) -> tuple[tuple[int, str | None], ...]:
+        spec = self.specs[a][k]
+        if spec.kind == "back_to_pod":
+            return ((spec.dests[0][0], self.legs[a][k - 1].station),)
+        return spec.dests
 
     def route(self, a: int, k: int, start: int) -> _Planned | None:
-        """A* for leg ``k`` of AGV ``a`` from ``start`` (best workstation if there is a choice)."""
+        """A* for leg ``k`` of AGV ``a`` from ``start`` (best workstation if there is a choice).
+
+        Remembered per state of the reservation table (:meth:`_table_state`): the same leg from
+        the same second against the same table is the same route. A repeat adds the search
+        statistics of the first time again, so the statistics count searches as if run.
+        """
+        shared = self.table.shared
+        key = (a, k, start, self._table_state() if shared else tuple(self.top))
+        known = self.routes.get(key)
+        stats = self.stats
+        if known is not None:
+            planned, searches, expansions, backouts, deadlocks = known
+            stats["searches"] += searches
+            stats["expansions"] += expansions
+            stats["backouts"] += backouts
+            stats["deadlocks"] += deadlocks
+            return planned
+        searches, expansions = stats["searches"], stats["expansions"]
+        backouts, deadlocks = stats["backouts"], stats["deadlocks"]
+        planned = self._route(a, k, start)
+        self.routes[key] = (
+            planned,
+            stats["searches"] - searches,
+            stats["expansions"] - expansions,
+            stats["backouts"] - backouts,
+            stats["deadlocks"] - deadlocks,
+        )
+        return planned
+
+    def _table_state(self) -> tuple:
+        """What the reservation table holds, as a key: every AGV's committed legs (a token per
+        sequence of legs, :meth:`_commit`) and the order of the blocks sharing a cell."""
+        tokens = tuple(self.top)
+        shared = self.table.shared
+        if not shared:
+            return tokens
+        blocks = self.table.blocks
+        return tokens, tuple((cell, tuple(blocks[cell])) for cell in sorted(shared))
+
+    def _route(self, a: int, k: int, start: int) -> _Planned | None:
         spec, origin = self.specs[a][k], self._origin(a, k)
+        dests = self._destinations(a, k)
+        if len(dests) == 1:
+            dest, station = dests[0]
+            path = self._search(LegRequest(a, origin, dest, start, spec.dwell, spec.park))
+            return None if path is None else _Planned(path, station)
         best: tuple[int, _Planned] | None = None
-        for dest, station in self._destinations(a, k):
-            req = LegRequest(a, origin, dest, start, spec.dwell, spec.park)
-            path = self._search(req)
+        for dest, station in dests:
+            path = self._search(LegRequest(a, origin, dest, start, spec.dwell, spec.park))
             if path is None:
                 continue
             score = path.arrival
             if spec.kind == "to_station":
-                pod = self.space.index(self.instance.task(spec.task_id).pod)
-                score += self.space.distances_to(pod)[dest]
+                score += self.space.distances_to(origin)[dest]  # the way back to the pod
             if best is None or score < best[0]:
                 best = (score, _Planned(path, station))
         return None if best is None else best[1]
@@ -195,8 +252,13 @@ class _Run:
     def _search(self, req: LegRequest) -> LegPath | None:
         limits = self.options.limits
         path = find_path(self.space, self.table, req, limits)
-        self._count(path)
-        if path is not None and path.stats.deadlock_wait:
+        stats = self.stats
+        stats["searches"] += 1
+        if path is None:
+            return None
+        stats["expansions"] += path.stats.expansions
+        stats["backouts"] += path.stats.backouts
+        if path.stats.deadlock_wait:
             self.stats["deadlocks"] += 1
             wait = path.stats.deadlock_wait
             if self.table.window_free(req.origin, req.start + 1, req.start + wait, req.agv):
@@ -216,65 +278,55 @@ class _Run:
             self.stats["backouts"] += path.stats.backouts
 
     # ----- committing legs to the reservation table --------------------------------------------
-    def _reserve(self, planned: _Planned) -> None:
+    def _commit(self, planned: _Planned, trial: bool = False) -> None:
+        """Reserve a leg; unless on ``trial`` (withdrawn again before the queue moves on), the
+        AGV's next leg joins the queue."""
         path, table = planned.path, self.table
-        req, a = path.request, path.request.agv
-        timed, times_at, nc = table.timed, table.times_at, table.n_cells
-        cells = path.cells + [req.dest] * req.dwell
-        for t in range(req.start + 1, req.start + len(cells)):
-            cell = cells[t - req.start]
-            timed[t * nc + cell] = a
-            times_at[cell][t] = a
+        req = path.request
+        a = req.agv
+        if planned.entries is None:
+            planned.entries = table.entries_of(req.start, path.cells + [req.dest] * req.dwell)
+        table.reserve_entries(a, planned.entries)
         table.unblock(req.origin, a)
         table.block(req.dest, path.end, a)
-
-    def _unreserve(self, planned: _Planned) -> None:
-        path, table = planned.path, self.table
-        req, a = path.request, path.request.agv
-        timed, times_at, nc = table.timed, table.times_at, table.n_cells
-        cells = path.cells + [req.dest] * req.dwell
-        for t in range(req.start + 1, req.start + len(cells)):
-            cell = cells[t - req.start]
-            key = t * nc + cell
-            if timed.get(key) == a:
-                del timed[key]
-                del times_at[cell][t]
-        table.unblock(req.dest, a)
-        table.block(req.origin, req.start, a)
-
-    def _commit(self, planned: _Planned) -> None:
-        a = planned.path.request.agv
-        self._reserve(planned)
         self.legs[a].append(planned)
+        chain = self.tokens[a]
+        if planned.tokens is None:
+            planned.tokens = {}
+        token = planned.tokens.get(chain[-1])
+        if token is None:
+            leg = (chain[-1], planned.station, path.request.start, path.request.dwell, *path.cells)
+            token = self.leg_tokens.get(leg)
+            if token is None:
+                token = self.leg_tokens[leg] = len(self.leg_tokens)
+            planned.tokens[chain[-1]] = token
+        chain.append(token)
+        self.top[a] = token
         self.stats["legs"] += 1
         self.version[a] += 1
-        if len(self.legs[a]) < len(self.specs[a]):
+        if not trial and len(self.legs[a]) < len(self.specs[a]):
             end = planned.path.end
             heapq.heappush(self.queue, (end, a, a, self.version[a], end))
 
     def _withdraw(self, a: int) -> _Planned:
         planned = self.legs[a].pop()
-        self._unreserve(planned)
+        chain = self.tokens[a]
+        chain.pop()
+        self.top[a] = chain[-1]
+        req, table = planned.path.request, self.table
+        assert planned.entries is not None  # set when committed
+        table.release_entries(a, planned.entries)
+        table.unblock(req.dest, a)
+        table.block(req.origin, req.start, a)
         self.stats["legs"] -= 1
         self.version[a] += 1
         return planned
 
     # ----- conflicts ---------------------------------------------------------------------------
-    def _shortest_cells(self, origin: int, dest: int) -> list[int]:
-        dist, nbrs, free = self.space.distances_to(dest), self.space.neighbours, self.space.free
-        cells = [origin]
-        while cells[-1] != dest:
-            here = cells[-1]
-            cells.append(
-                next(n for n in nbrs[here] if dist[n] == dist[here] - 1 and (free[n] or n == dest))
-            )
-        return cells
-
     def _conflict(self, a: int, planned: _Planned, start: int) -> Conflict | None:
         """Other AGVs whose legs in progress block ``a``'s shortest route (None if none)."""
         req, table = planned.path.request, self.table
-        cells = self._shortest_cells(req.origin, req.dest)
-        cells += [req.dest] * req.dwell
+        cells = [*self.space.shortest_path(req.origin, req.dest), *[req.dest] * req.dwell]
         first: dict[int, tuple[int, int]] = {}
         for i in range(1, len(cells)):
             t = start + i
@@ -301,13 +353,13 @@ class _Run:
         path = self.legs[b][-1].path
         return path.start + path.cells.index(cell) if cell in path.cells else path.arrival
 
-    def _leg_waste(self, planned: _Planned) -> tuple[int, float]:
-        """Seconds and energy lost by a leg against its shortest path (same destination)."""
+    def _leg_waste(self, planned: _Planned, k: int) -> tuple[int, float]:
+        """Seconds and energy lost by leg ``k`` against its shortest path (same destination)."""
         path, p = planned.path, self.params
         req = path.request
         shortest = self.space.distances_to(req.dest)[req.origin]
         seconds = path.arrival - req.start - shortest
-        loaded = self.specs[req.agv][len(self.legs[req.agv]) - 1].loaded
+        loaded = self.specs[req.agv][k].loaded
         rate = p.energy_loaded if loaded else p.energy_unloaded
         if p.energy_model == "per_second":
             return seconds, rate * seconds
@@ -319,37 +371,22 @@ class _Run:
         order: tuple[int, ...],
         start: dict[int, int],
         withdrawn: dict[int, _Planned],
-        routed: dict[tuple[int, ...], tuple[_Planned | None, dict[str, int]]] | None = None,
     ) -> tuple[OrderCost, list[_Planned]]:
-        """Route the involved legs in ``order`` (others' legs already withdrawn), then undo.
-
-        ``routed`` remembers the route of the last leg of every order prefix tried in the same
-        conflict (the table is then the same, so is the route), with the search statistics it
-        added, which a repeat adds again.
-        """
+        """Route the involved legs in ``order`` (others' legs already withdrawn), then undo."""
         done: list[_Planned] = []
         energy, seconds = 0.0, 0
+        last = len(order) - 1
         for i, m in enumerate(order):
-            prefix = order[: i + 1]
-            if routed is not None and prefix in routed:
-                planned, added = routed[prefix]
-                for name, value in added.items():
-                    self.stats[name] += value
-            else:
-                before = {name: self.stats[name] for name in _SEARCH_STATS}
-                planned = self.route(m, len(self.legs[m]), start[m])
-                if routed is not None:
-                    routed[prefix] = (
-                        planned,
-                        {name: self.stats[name] - before[name] for name in _SEARCH_STATS},
-                    )
+            k = len(self.legs[m])
+            planned = self.route(m, k, start[m])
             if planned is None:
                 break
-            self._commit(planned)
+            if i < last:  # the last leg is routed against nothing it could change
+                self._commit(planned, trial=True)
             done.append(planned)
-            lost_s, lost_e = self._leg_waste(planned)
+            lost_s, lost_e = self._leg_waste(planned, k)
             seconds, energy = seconds + lost_s, energy + lost_e
-        for planned in reversed(done):
+        for planned in reversed(done[: min(len(done), last)]):
             self._withdraw(planned.path.request.agv)
         if len(done) < len(order):
             return OrderCost.infeasible(), []
@@ -363,16 +400,15 @@ class _Run:
         withdrawn = {b: self._withdraw(b) for b in others}
         starts = {b: withdrawn[b].path.start for b in others} | {a: start}
         tried: dict[tuple[int, ...], tuple[OrderCost, list[_Planned]]] = {}
-        routed: dict[tuple[int, ...], tuple[_Planned | None, dict[str, int]]] = {}
 
         def evaluate(order_ids: tuple[str, ...]) -> OrderCost:
             order = tuple(index[x] for x in order_ids)
             if order not in tried:
-                tried[order] = self._try_order(order, starts, withdrawn, routed)
+                tried[order] = self._try_order(order, starts, withdrawn)
             return tried[order][0]
 
         chosen = tuple(index[x] for x in self.rule(conflict, evaluate))
-        cost, plans = tried.get(chosen) or self._try_order(chosen, starts, withdrawn, routed)
+        cost, plans = tried.get(chosen) or self._try_order(chosen, starts, withdrawn)
         if not plans:  # the chosen order failed: keep the legs as they were
             for b in others:
                 self._commit(withdrawn[b])
