@@ -21,9 +21,10 @@ from matec.experiments.protocol import PAPER_ARMS, PROTOCOLS, Arm, ExperimentSet
 from matec.experiments.recording import RecordingEvaluator
 from matec.experiments.runner import execute, read_table
 from matec.experiments.statistics import Verdict, holm, kruskal, paired, pairwise
-from matec.experiments.tasks import random_scenario
+from matec.experiments.tasks import plan_scenario, priority_scenarios, random_scenario
 from matec.instance import load_instance
 from matec.objectives import OBJECTIVE_NAMES
+from matec.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results" / "reduced"
@@ -225,3 +226,54 @@ def test_hv_table_is_the_mean_of_the_runs(tiny_run: Path) -> None:
     got = curves[(curves["task"] == task) & (curves["evaluations"] == 8)]["HV"].item()
     assert got == pytest.approx(hypervolume(final, ideal, nadir))
     assert (curves.groupby("task")["HV"].apply(lambda s: s.is_monotonic_increasing)).all()
+
+
+# --- the committed results -------------------------------------------------------------------
+
+
+def test_doc_tables_regenerate_from_the_committed_results() -> None:
+    """docs/experiments.md's generated part is what results/reduced gives, to the character."""
+    differences = report.check_doc(RESULTS, DOC, ROOT / "docs" / "figures")
+    assert differences == "", (
+        "docs/experiments.md differs from the committed results; regenerate with "
+        "`scripts/experiments.py report`:\n" + differences[:3000]
+    )
+
+
+def test_committed_values_are_the_planners_validated_values() -> None:
+    """Front points and priority plans of the committed files, re-planned and validated here."""
+    fronts = read_table(RESULTS, "fronts")
+    final = fronts[(fronts["left"] == 0) & fronts["set"].str.contains("36t")]
+    for _, row in final.sample(3, random_state=1).iterrows():
+        instance = ExperimentSet.parse(row["set"]).instance(int(row["combination"]))
+        scenario = Scenario.from_key(instance, row["key"])
+        again = plan_scenario(instance, scenario, "energy")
+        assert [again[g] for g in G] == pytest.approx([row[g] for g in G])
+    plans = read_table(RESULTS, "plans")
+    row = plans[plans["set"].str.contains("36t")].iloc[-1]
+    instance = ExperimentSet.parse(row["set"]).instance(int(row["combination"]))
+    scenario = priority_scenarios(instance, int(row["combination"]), int(row["scenario"]) + 1)[-1]
+    rule = {"benchmark": "arrival", "proposed": "energy"}[row["rule"]]
+    again = plan_scenario(instance, scenario, rule)
+    assert [again[g] for g in G] == pytest.approx([row[g] for g in G])
+
+
+@pytest.mark.slow
+def test_a_committed_run_reruns_to_the_same_history() -> None:
+    """One committed task-assignment run, run again: the same archive history, point by point."""
+    from matec.experiments.tasks import AssignmentTask, run_assignment
+
+    runs = read_table(RESULTS, "runs")
+    first = runs[runs["set"].str.contains("36t") & (runs["arm"] == str(Arm.ALNS_BENCHMARK))]
+    row = first.sort_values(["combination", "seed"]).iloc[0]
+    protocol = Results.load(RESULTS).protocol
+    task = AssignmentTask(
+        row["set"], int(row["combination"]), int(row["seed"]), Arm(row["arm"]), protocol.checkpoints
+    )
+    again = pd.DataFrame(run_assignment(task)["fronts"]).drop(columns=["seconds"])
+    again["key"] = again["key"].replace("", np.nan)  # how an empty cell reads back
+    committed = read_table(RESULTS, "fronts")
+    committed = committed[committed["task"] == task.id].drop(columns=["seconds"])
+    pd.testing.assert_frame_equal(
+        again.reset_index(drop=True), committed.reset_index(drop=True), check_dtype=False
+    )

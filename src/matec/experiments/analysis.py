@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from matec.bounds.gap import relative_width
+from matec.errors import MatecInputError
 from matec.experiments.protocol import PAPER_ARMS, Arm, ExperimentSet, Protocol, Rule
 from matec.experiments.recording import front_at
 from matec.experiments.runner import PROTOCOL_FILE, TASKS_FILE, read_table
@@ -58,6 +59,9 @@ class Results:
             json.loads((folder / PROTOCOL_FILE).read_text(encoding="utf-8"))
         )
         tables = {t: read_table(folder, t) for t in ("runs", "fronts", "checkpoints", "plans")}
+        for table in ("runs", "plans"):
+            if not len(tables[table]):
+                raise MatecInputError("--results", f"{folder} has no finished {table} yet")
         return cls(
             protocol=protocol,
             bounds=read_table(folder, "bounds"),

@@ -13,9 +13,12 @@ doc differs from what the files give.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+
+import pandas as pd
 
 from matec.errors import ExitCode, MatecError, MatecInputError
 from matec.experiments.protocol import PROTOCOLS, ProtocolName
@@ -71,10 +74,22 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from matec.experiments.report import check_doc, write_report
-
+    """Check the inputs, then write or check the report (malformed files: one clear line)."""
     if not (args.results / "tasks.csv").exists():
         raise MatecInputError("--results", f"{args.results} holds no finished run (tasks.csv)")
+    if not args.doc.is_file():
+        raise MatecInputError("--doc", f"no file {args.doc}")
+    try:
+        return _report_checked(args)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, KeyError, json.JSONDecodeError) as exc:
+        raise MatecInputError(
+            "--results", f"{args.results}: a file is malformed ({type(exc).__name__}: {exc})"
+        ) from None
+
+
+def _report_checked(args: argparse.Namespace) -> int:
+    from matec.experiments.report import check_doc, write_report
+
     if args.check:
         differences = check_doc(args.results, args.doc, args.figures)
         if differences:

@@ -9,6 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib.ticker import NullFormatter, ScalarFormatter  # noqa: E402
 
 from matec.experiments.analysis import samples  # noqa: E402
 from matec.experiments.protocol import Rule  # noqa: E402
@@ -50,10 +51,14 @@ def budget_curves(summary: pd.DataFrame, sets: list[str], arms: list[str], path:
             axes[row, 1].plot(curve["seconds_mean"], y, marker="o", ms=3, color=line.get_color())
         for col, label in enumerate(("evaluations", "seconds (mean wall time of the runs)")):
             axes[row, col].set_xscale("log")
+            axes[row, col].xaxis.set_major_formatter(ScalarFormatter())
+            axes[row, col].xaxis.set_minor_formatter(NullFormatter())
             axes[row, col].set_xlabel(label)
             axes[row, col].set_ylabel("HV")
             axes[row, col].set_title(name, fontsize=10)
             axes[row, col].grid(alpha=0.3)
+        budgets = sorted(int(v) for v in mine["evaluations"].unique())
+        axes[row, 0].set_xticks(budgets, [str(v) for v in budgets])
     axes[0, 0].legend(fontsize=7)
     return _save(figure, path)
 
@@ -62,6 +67,7 @@ def priority_differences(both: pd.DataFrame, sets: list[str], path: Path) -> Pat
     """Per set, box plots of the per-scenario differences proposed - benchmark (G1, wasted kJ)."""
     figure, axes = plt.subplots(1, 2, figsize=(11, 3.6))
     for axis, column, unit in ((axes[0], "G1", "s"), (axes[1], "wasted_energy", "kJ")):
+        title = column.replace("_", " ")
         scale = 1000.0 if unit == "kJ" else 1.0
         data = []
         for name in sets:
@@ -75,6 +81,6 @@ def priority_differences(both: pd.DataFrame, sets: list[str], path: Path) -> Pat
             range(1, len(sets) + 1), [n.removeprefix("paper-21x47-") for n in sets], fontsize=7
         )
         axis.set_ylabel(f"proposed - benchmark ({unit})")
-        axis.set_title(f"{column} per scenario (below 0: the proposed rule is better)", fontsize=10)
+        axis.set_title(f"{title} per scenario (below 0: the proposed rule is better)", fontsize=10)
         axis.grid(axis="y", alpha=0.3)
     return _save(figure, path)

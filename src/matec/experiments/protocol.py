@@ -257,7 +257,7 @@ ALL_ARMS = tuple(Arm)
 PROTOCOLS: dict[ProtocolName, Protocol] = {
     ProtocolName.SMOKE: Protocol(
         name="smoke",
-        description="seconds: the tests' run on the 10 x 10 layout",
+        description="a quick check of the whole pipeline on the 10 x 10 layout",
         sets=("small-10x10-5t-3a",),
         arms=ALL_ARMS,
         combinations=2,
@@ -270,7 +270,7 @@ PROTOCOLS: dict[ProtocolName, Protocol] = {
     ),
     ProtocolName.REDUCED: Protocol(
         name="reduced",
-        description="the run committed under results/reduced (about 35 min on 2 shared cores)",
+        description="the run committed under results/reduced",
         sets=("paper-21x47-36t-5a", "paper-21x47-100t-5a"),
         arms=ALL_ARMS,
         combinations=5,
@@ -282,7 +282,7 @@ PROTOCOLS: dict[ProtocolName, Protocol] = {
     ),
     ProtocolName.HOUR: Protocol(
         name="hour",
-        description="about an hour on 2 free cores: four sets, curves to 400 evaluations",
+        description="a longer local run: more sets, a longer budget curve",
         sets=(
             "paper-21x47-36t-5a",
             "paper-21x47-72t-8a",
@@ -299,7 +299,7 @@ PROTOCOLS: dict[ProtocolName, Protocol] = {
     ),
     ProtocolName.PAPER: Protocol(
         name="paper",
-        description="the paper's scale (a cluster): 9 sets x 30 combinations, curves to 10,000",
+        description="the paper's nine sets and 30 combinations, on a cluster",
         sets=PAPER_SETS,
         arms=ALL_ARMS,
         combinations=30,

@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from matec.errors import MatecInputError
 from matec.experiments import analysis as an
-from matec.experiments.protocol import PAPER_ARMS, PAPER_EFFORT_SECONDS, Arm, Rule
+from matec.experiments.protocol import PAPER_ARMS, PAPER_EFFORT_SECONDS, PROTOCOLS, Arm, Rule
 from matec.experiments.statistics import ALPHA, Comparison, Verdict, adjust
 
 BEGIN, END = "<!-- experiments:begin -->", "<!-- experiments:end -->"
@@ -102,6 +103,69 @@ def verdict_word(comparison: Comparison, larger_is_better: bool = True) -> str:
 
 
 # --- sections ------------------------------------------------------------------------------------
+
+
+def seconds_per_unit(results: an.Results) -> tuple[np.ndarray, np.ndarray]:
+    """Linear fits in the number of tasks of the worker seconds per evaluation (runs) and per
+    plan (priority rules) of this run: (slope, intercept) each."""
+
+    def fit(tasks: np.ndarray, rate: np.ndarray) -> np.ndarray:
+        if len(np.unique(tasks)) < 2:
+            return np.array([0.0, float(rate.mean())])
+        return np.polyfit(tasks, rate, 1)
+
+    runs = results.runs
+    plans = results.plans
+    plan_tasks = np.array([an.set_label(s)[0] for s in plans["set"]], dtype=float)
+    return (
+        fit(runs["tasks"].to_numpy(float), (runs["seconds"] / runs["evaluations"]).to_numpy()),
+        fit(plan_tasks, plans["seconds"].to_numpy(float)),
+    )
+
+
+def protocols_section(results: an.Results) -> str:
+    """The named protocols and their rough worker time, extrapolated from this run."""
+    run_rate, plan_rate = seconds_per_unit(results)
+    rows = []
+    for name, p in PROTOCOLS.items():
+        seconds = sum(
+            p.runs / len(p.sets) * p.budget * max(0.0, float(np.polyval(run_rate, t)))
+            for t, _ in map(an.set_label, p.sets)
+        ) + sum(
+            p.plans / len(p.priority_sets) * max(0.0, float(np.polyval(plan_rate, t)))
+            for t, _ in map(an.set_label, p.priority_sets)
+        )
+        rows.append(
+            [
+                f"`{name}`",
+                len(p.sets),
+                len(p.arms),
+                f"{p.combinations} x {p.seeds}",
+                ", ".join(map(str, p.checkpoints)),
+                f"{p.runs:,}",
+                f"{p.evaluations:,}",
+                f"{p.plans:,}",
+                f"{seconds / 3600:,.1f}",
+                p.description,
+            ]
+        )
+    header = [
+        "protocol",
+        "sets",
+        "arms",
+        "combinations x seeds",
+        "checkpoints (evaluations)",
+        "runs",
+        "evaluations",
+        "priority plans",
+        "worker hours (estimate)",
+        "what for",
+    ]
+    return (
+        "Worker hours: this run's seconds per evaluation and per plan, fitted linearly in the "
+        "number of tasks, times each protocol's work (a rough estimate: the bounds are left "
+        "out, the hybrid's seeding is counted per evaluation).\n\n" + table(header, rows)
+    )
 
 
 def protocol_section(results: an.Results) -> str:
@@ -494,7 +558,7 @@ def claims_section(
         lines.append(
             f"{number}. *CSS: {words}.* Paired Wilcoxon over the runs of C({a}, {b}) - "
             f"C({b}, {a}), per set (unadjusted): "
-            + _count([c.verdict() for c in found], [c.p for c in found])
+            + _count([c.verdict() for c in found], [c.p for c in found], adjusted=False)
             + "."
         )
     return "\n".join(lines) + "\n"
@@ -526,6 +590,7 @@ def generated_block(results: an.Results, figures: str = "figures") -> str:
         f"![HV box plots, {s}]({figures}/{names['box:' + s]})" for s in results.sets()
     )
     parts = [
+        "### The protocols\n\n" + protocols_section(results),
         "### The run\n\n" + protocol_section(results),
         "### Claims of the paper, tested\n\n"
         + claims_section(priority, tests, ablations, dominance),
@@ -571,8 +636,8 @@ def write_figures(results: an.Results, folder: Path) -> list[Path]:
 
 
 def _split(doc: str) -> tuple[str, str, str]:
-    if BEGIN not in doc or END not in doc:
-        raise ValueError(f"the doc has no {BEGIN} ... {END} markers")
+    if BEGIN not in doc or END not in doc or doc.index(BEGIN) > doc.index(END):
+        raise MatecInputError("--doc", f"has no {BEGIN} ... {END} markers")
     head, rest = doc.split(BEGIN, 1)
     body, tail = rest.split(END, 1)
     return head, body, tail
