@@ -462,8 +462,13 @@ def claims_section(
     tests: dict,
     ablations: dict,
     dominance: dict,
+    counts: dict[str, tuple[int, int]],
 ) -> str:
-    """Each of the paper's claims, whether it holds and by which test."""
+    """Each of the paper's claims, whether it holds and by which test.
+
+    ``counts``: ``priority_set_hv`` (sets where the proposed rule's mean set HV is higher, sets)
+    and ``nsga2_improved_best`` (sets where NSGA-II_improved has the best mean HV of the four).
+    """
 
     def pair(name: str, first: Arm, second: Arm) -> Comparison:
         for c in tests[name][1]:
@@ -485,51 +490,47 @@ def claims_section(
         found = [pair(name, first, second) for name in tests]
         return _count([c.verdict() for c in found], [c.p_adjusted for c in found])
 
-    lines = []
     pr = [priority[n]["scenario_HV"] for n in priority]
-    lines.append(
-        "1. *The proposed priority rule has a higher HV than the benchmark on every set* "
-        '(Table "priority rules"). Paired Wilcoxon per scenario of the scenario HV, per set: '
-        + _count([c.verdict() for c in pr], [c.p_adjusted for c in pr])
-        + "."
-    )
     wasted = [priority[n]["wasted_energy"] for n in priority]
-    lines.append(
-        "2. *The proposed rule saves energy at conflicts* (Section 4.2, managerial insights). "
+    kw = [tests[n][0][1] for n in tests]
+    claims = [
+        "*The proposed priority rule has a higher HV than the benchmark on every set* (Table "
+        '"priority rules"). Paired Wilcoxon per scenario of the scenario HV, per set: '
+        + _count([c.verdict() for c in pr], [c.p_adjusted for c in pr])
+        + ". The HV of the rules' whole point sets (the paper's measure) is higher for the "
+        "proposed rule on {} of {} sets (mean over the combinations; too few combinations for "
+        "a test).".format(*counts["priority_set_hv"]),
+        "*The proposed rule saves energy at conflicts* (Section 4.2, managerial insights). "
         "Paired Wilcoxon per scenario of the wasted energy (lower is better), per set: "
         + _count(
             [c.verdict(larger_is_better=False) for c in wasted], [c.p_adjusted for c in wasted]
         )
-        + "."
-    )
-    kw = [tests[n][0][1] for n in tests]
-    significant = sum(p < ALPHA for p in kw)
-    lines.append(
-        "3. *Kruskal-Wallis: the four algorithms' HVs come from different distributions.* "
-        f"Kruskal-Wallis per set at the full budget: p < {ALPHA} on {significant} of {len(kw)} "
-        f"sets (p: {', '.join(pval(p) for p in kw)})."
-    )
-    lines.append(
-        "4. *ALNS_improved outperforms ALNS_benchmark.* Mann-Whitney, Holm over the six pairs of "
-        "the set: " + pairs(Arm.ALNS_IMPROVED, Arm.ALNS_BENCHMARK) + "."
-    )
-    lines.append(
-        "5. *NSGA-II_improved outperforms NSGA-II_benchmark.* Same test: "
+        + ".",
+        "*Kruskal-Wallis: the four algorithms' HVs come from different distributions.* "
+        f"Kruskal-Wallis per set at the full budget: p < {ALPHA} on "
+        f"{sum(p < ALPHA for p in kw)} of {len(kw)} set(s) (p: {', '.join(pval(p) for p in kw)}).",
+        "*NSGA-II_improved has the best HV of the four* (the paper's table: on {} of {} sets). "
+        "Here the best mean HV of the four on {} of {} set(s); whether the differences are "
+        "significant: the next claims and the pairwise table.".format(
+            *counts["paper_nsga2_improved_best"], *counts["nsga2_improved_best"]
+        ),
+        "*ALNS_improved outperforms ALNS_benchmark.* Mann-Whitney, Holm over the six pairs of "
+        "the set: " + pairs(Arm.ALNS_IMPROVED, Arm.ALNS_BENCHMARK) + ".",
+        "*NSGA-II_improved outperforms NSGA-II_benchmark.* Same test: "
         + pairs(Arm.NSGA2_IMPROVED, Arm.NSGA2_BENCHMARK)
-        + "."
-    )
-    lines.append(
-        "6. *NSGA-II is better than ALNS, in both variants.* Improved: "
+        + ".",
+        "*NSGA-II is better than ALNS, in both variants.* Same test; improved: "
         + pairs(Arm.NSGA2_IMPROVED, Arm.ALNS_IMPROVED)
         + "; benchmark: "
         + pairs(Arm.NSGA2_BENCHMARK, Arm.ALNS_BENCHMARK)
-        + "."
-    )
+        + ".",
+    ]
     arc = [i for n in ablations for i in ablations[n] if i.hv.second == str(Arm.NSGA2_NO_ARC)]
     if arc:
-        lines.append(
-            "7. *The reason is ARC, which keeps a better balance of tasks among the AGVs* (the "
-            "paper's hypothesis). Ablation NSGA-II_improved vs NSGA-II_improved_noARC, HV: "
+        claims.append(
+            "*The reason is ARC, which keeps a better balance of tasks among the AGVs* (the "
+            "paper's hypothesis). Ablation NSGA-II_improved vs NSGA-II_improved_noARC "
+            "(Mann-Whitney, Holm over the ablations of the set), HV: "
             + _count([i.hv.verdict() for i in arc], [i.hv.p_adjusted for i in arc])
             + "; best makespan G2 (lower is better): "
             + _count(
@@ -538,33 +539,42 @@ def claims_section(
             )
             + "."
         )
-    for number, (a, b, words) in enumerate(
-        (
-            (
-                Arm.NSGA2_IMPROVED,
-                Arm.NSGA2_BENCHMARK,
-                "NSGA-II_improved dominates NSGA-II_benchmark",
-            ),
-            (Arm.NSGA2_IMPROVED, Arm.ALNS_IMPROVED, "NSGA-II_improved dominates ALNS_improved"),
-            (
-                Arm.ALNS_IMPROVED,
-                Arm.ALNS_BENCHMARK,
-                "ALNS_improved completely dominates ALNS_benchmark",
-            ),
-        ),
-        start=8,
+    for a, b, words in (
+        (Arm.NSGA2_IMPROVED, Arm.NSGA2_BENCHMARK, "NSGA-II_improved dominates NSGA-II_benchmark"),
+        (Arm.NSGA2_IMPROVED, Arm.ALNS_IMPROVED, "NSGA-II_improved dominates ALNS_improved"),
+        (Arm.ALNS_IMPROVED, Arm.ALNS_BENCHMARK, "ALNS_improved completely dominates the benchmark"),
     ):
         found = [dominance[n][(str(a), str(b))] for n in dominance]
-        lines.append(
-            f"{number}. *CSS: {words}.* Paired Wilcoxon over the runs of C({a}, {b}) - "
-            f"C({b}, {a}), per set (unadjusted): "
+        claims.append(
+            f"*CSS: {words}.* Paired Wilcoxon over the runs of C({a}, {b}) - C({b}, {a}), per "
+            "set (unadjusted): "
             + _count([c.verdict() for c in found], [c.p for c in found], adjusted=False)
             + "."
         )
+    lines = [f"{number}. {claim}" for number, claim in enumerate(claims, start=1)]
     return "\n".join(lines) + "\n"
 
 
 # --- the whole block -----------------------------------------------------------------------------
+
+
+def claim_counts(results: an.Results, final: pd.DataFrame) -> dict[str, tuple[int, int]]:
+    """The counts behind claims 1 and 3b (see :func:`claims_section`)."""
+    set_hv = an.priority_set_hv(an.priority_scenario_hv(results.plans))
+    means = set_hv.groupby(["set", "rule"])["HV"].mean().unstack("rule")
+    higher = int((means[str(Rule.PROPOSED)] > means[str(Rule.BENCHMARK)]).sum())
+    paper = [str(a) for a in PAPER_ARMS]
+    best = 0
+    for name in results.sets():
+        data = an.samples(final, name, paper)
+        best += max(paper, key=lambda a: data[a].mean()) == str(Arm.NSGA2_IMPROVED)
+    improved = PAPER_ARMS.index(Arm.NSGA2_IMPROVED)
+    paper_best = sum(max(v) == v[improved] for v in PAPER_ASSIGNMENT_HV.values())
+    return {
+        "paper_nsga2_improved_best": (paper_best, len(PAPER_ASSIGNMENT_HV)),
+        "priority_set_hv": (higher, len(means)),
+        "nsga2_improved_best": (best, len(results.sets())),
+    }
 
 
 def figure_names(results: an.Results) -> dict[str, str]:
@@ -593,7 +603,7 @@ def generated_block(results: an.Results, figures: str = "figures") -> str:
         "### The protocols\n\n" + protocols_section(results),
         "### The run\n\n" + protocol_section(results),
         "### Claims of the paper, tested\n\n"
-        + claims_section(priority, tests, ablations, dominance),
+        + claims_section(priority, tests, ablations, dominance, claim_counts(results, final)),
         "### Priority rules\n\n"
         + priority_text
         + f"\n![Priority rules per scenario]({figures}/{names['priority']})\n",
