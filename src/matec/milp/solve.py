@@ -25,10 +25,12 @@ from matec.errors import MatecInputError
 from matec.instance import Instance
 from matec.milp import horizon as hz
 from matec.milp import levels as lx
+from matec.milp.certify import ClosedBy, certifiable, close_by_search, search_settings
 from matec.milp.checked import check_schedule
 from matec.milp.deadlines import DeadlineSearch, give_start, initial_deadlines, quick_start
 from matec.milp.formulation import MilpResult, SolverSettings
 from matec.milp.handles import Ability, SolveHandle
+from matec.milp.subsets import add_others_bounds
 from matec.milp.zones import (
     ZoneRecord,
     check_names,
@@ -48,6 +50,9 @@ from matec.vocabulary import SolverStatus, Status
 ZONE_CERTIFICATE = True
 #: A widened model takes the zones proven at every horizon from the smaller one without a solve.
 REUSE_ZONES = True
+#: Before widening for a late AGV, bound the others' part by the scenario without it
+#: (:mod:`matec.milp.subsets`); the benchmark switches it off to compare.
+SUBSET_BOUNDS = True
 
 
 def structural_infeasibility(instance: Instance, scenario: Scenario) -> str | None:
@@ -104,15 +109,20 @@ def solve_scenario(
 
         return solve_by_search(instance, scenario, objective=objective)
     bounds = hz.HorizonBounds.of(instance, scenario, settings.relaxation)
-    search = DeadlineSearch(instance, scenario, formulation, settings, bounds)
-    reason = quick_start(search)
+    certify = certifiable(instance, scenario, objective, settings)
+    run_settings = search_settings(settings) if certify else settings
+    search = DeadlineSearch(instance, scenario, formulation, run_settings, bounds)
+    reason = quick_start(search, levels)
     if reason:
         return _infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")
     attempt, outcome, proof = lx.first_level(search, levels[0])
+    # with the search's certificate at hand, stop at the first level the MILP has not proven,
+    # and start no new level once search_after seconds are spent in all
+    stalled = certify and (outcome.status != SolverStatus.OPTIMAL or not proof.get("contained"))
     level_values: list[float] = []
     gaps = [outcome.gap if outcome.status != SolverStatus.OPTIMAL else 0.0]
     statuses = [outcome.status]
-    if outcome.has_solution:
+    if outcome.has_solution and not stalled:
         level_values.append(hz.weighted(attempt.values(), levels[0]))
         fixed = {next(iter(levels[0])): level_values[0]}
         if (
@@ -123,6 +133,11 @@ def solve_scenario(
         ):
             attempt = lx.shrink_to_level(search, attempt, levels[0], level_values[0])
         for prev, w in zip(levels, levels[1:], strict=False):
+            if certify and (
+                statuses[-1] != SolverStatus.OPTIMAL
+                or time.perf_counter() - started > float(settings.search_after or 0)
+            ):
+                break  # the search closes the result (a lex result needs every level)
             name = next(iter(prev))
             attempt.bound_above(name, level_values[-1])
             current = hz.weighted(attempt.values(), w)
@@ -148,7 +163,16 @@ def solve_scenario(
                     break
                 level_values.append(hz.weighted(attempt.values(), w))
             fixed[next(iter(w))] = level_values[-1]
-    return _result(search, attempt, levels, level_values, statuses, gaps, proof, objective, started)
+    elif outcome.has_solution:
+        level_values.append(hz.weighted(attempt.values(), levels[0]))
+    result = _result(
+        search, attempt, levels, level_values, statuses, gaps, proof, objective, started
+    )
+    if result.status == Status.OPTIMAL:
+        result.proof["closed_by"] = ClosedBy.MILP
+    elif certify and result.status == Status.TIME_LIMIT:
+        return close_by_search(instance, scenario, objective, result, started)
+    return result
 
 
 def _result(
@@ -296,6 +320,8 @@ def solve_scenario_front(
         objs = [p for p, _ in points]
         if ZONE_CERTIFICATE:
             late = zone_uncovered_agvs(search.hb, handle.deadlines, records, objs, names)
+            if late and SUBSET_BOUNDS and add_others_bounds(search, late, names):
+                late = zone_uncovered_agvs(search.hb, handle.deadlines, records, objs, names)
         else:
             late = hz.uncovered_agvs(search.hb, handle.deadlines, objs, names)
         if not late:
