@@ -259,12 +259,13 @@ def test_committed_values_are_the_planners_validated_values() -> None:
 
 
 @pytest.mark.slow
-def test_a_committed_run_reruns_to_the_same_history() -> None:
+@pytest.mark.parametrize("arm", [Arm.ALNS_BENCHMARK, Arm.NSGA2_HYBRID, Arm.NSGA2_NO_ARC])
+def test_a_committed_run_reruns_to_the_same_history(arm: Arm) -> None:
     """One committed task-assignment run, run again: the same archive history, point by point."""
     from matec.experiments.tasks import AssignmentTask, run_assignment
 
     runs = read_table(RESULTS, "runs")
-    first = runs[runs["set"].str.contains("36t") & (runs["arm"] == str(Arm.ALNS_BENCHMARK))]
+    first = runs[runs["set"].str.contains("36t") & (runs["arm"] == str(arm))]
     row = first.sort_values(["combination", "seed"]).iloc[0]
     protocol = Results.load(RESULTS).protocol
     task = AssignmentTask(
