@@ -168,6 +168,19 @@ def test_runner_resumes_and_keeps_its_folder(tiny_run: Path) -> None:
     assert len(read_table(tiny_run, "fronts")) == len(fronts)
 
 
+def test_a_failing_task_names_itself_and_crosses_processes() -> None:
+    """A task's error comes back as one picklable error naming the task (a pool can send it)."""
+    import pickle
+
+    from matec.experiments.runner import TaskFailed, timed_task
+    from matec.experiments.tasks import BoundTask
+
+    with pytest.raises(TaskFailed, match=r"task bound/small-10x10-5t-3a/c1 failed: .*time-limit"):
+        timed_task(BoundTask(SMALL, 1, -1.0))
+    error = TaskFailed("task x failed: reason")
+    assert str(pickle.loads(pickle.dumps(error))) == str(error)
+
+
 def test_dask_local_cluster_gives_the_same_rows(tiny_run: Path, tmp_path: Path) -> None:
     """Every task as a Dask task on worker processes: the rows of the in-process run."""
     distributed = pytest.importorskip("distributed")

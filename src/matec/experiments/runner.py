@@ -25,7 +25,7 @@ from typing import Any
 import pandas as pd
 from tqdm import tqdm
 
-from matec.errors import MatecInputError
+from matec.errors import MatecError, MatecInputError
 from matec.experiments.protocol import Protocol
 from matec.experiments.tasks import TABLES, Rows, Task, protocol_tasks, run_task
 
@@ -35,10 +35,17 @@ TASKS_FILE = "tasks.csv"
 CONNECT_TIMEOUT = 20
 
 
+class TaskFailed(MatecError):
+    """A task raised: its id and the error (one argument, so it crosses process boundaries)."""
+
+
 def timed_task(task: Task) -> tuple[Task, Rows, float]:
-    """Run a task and measure it (what a worker executes)."""
+    """Run a task and measure it (what a worker executes); an error names the task."""
     started = time.perf_counter()
-    rows = run_task(task)
+    try:
+        rows = run_task(task)
+    except Exception as exc:  # noqa: BLE001 - re-raised with the task's id, picklable
+        raise TaskFailed(f"task {task.id} failed: {type(exc).__name__}: {exc}") from None
     return task, rows, time.perf_counter() - started
 
 
