@@ -21,6 +21,7 @@ from __future__ import annotations
 from collections import defaultdict
 from collections.abc import Iterable
 from itertools import repeat
+from operator import add
 
 Entries = tuple[list[int], list[tuple[int, int]]]  # keys t * n_cells + cell; watched (cell, t)
 
@@ -111,7 +112,7 @@ class ReservationTable:
     def entries_of(self, start: int, cells: list[int]) -> Entries:
         """The entries that put an AGV at ``cells[i]`` at second ``start + i`` for ``i >= 1``."""
         nc = self.n_cells
-        keys = [t * nc + cell for t, cell in enumerate(cells[1:], start + 1)]
+        keys = list(map(add, cells[1:], range((start + 1) * nc, (start + len(cells)) * nc, nc)))
         if self.watched.isdisjoint(cells):
             return keys, []
         return keys, [
@@ -128,11 +129,12 @@ class ReservationTable:
     def release_entries(self, agv: int, entries: Entries) -> None:
         """Take ``agv`` off the entries of :meth:`entries_of` (entries of other AGVs stay)."""
         keys, watched = entries
-        pop, timed = self.timed.pop, self.timed
-        for key in keys:
-            other = pop(key, agv)
-            if other != agv:
-                timed[key] = other
+        timed = self.timed
+        popped = list(map(timed.pop, keys, repeat(None)))
+        if popped.count(agv) != len(popped):  # put back what was not the AGV's
+            for key, other in zip(keys, popped, strict=True):
+                if other is not None and other != agv:
+                    timed[key] = other
         for cell, t in watched:
             at = self.times_at[cell]
             if at.get(t) == agv:
