@@ -557,10 +557,17 @@ def _reconstruct(
     parent: dict[int, int], macro: dict[int, list[int]], key: int, nc: int
 ) -> list[int]:
     cells: list[int] = []
+    append = cells.append
+    if not macro:  # no back-outs: plain parent links
+        while key >= 0:
+            append(key % nc)
+            key = parent[key]
+        cells.reverse()
+        return cells
     while key >= 0:
-        cells.append(key % nc)
+        append(key % nc)
         for step in reversed(macro.get(key, ())):
-            cells.append(step % nc)
+            append(step % nc)
         key = parent[key]
     cells.reverse()
     return cells
