@@ -145,6 +145,24 @@ def bench_case(name: str, trees: dict[str, Path], args: argparse.Namespace) -> t
     return row, same
 
 
+def markdown(table: pd.DataFrame) -> str:
+    """The table as docs/heuristics.md shows it: ms per evaluation, ratios, load."""
+    lines = [
+        "| instance | scenarios | before ms (plan + validate) | after ms | before / after "
+        "(wall) | before / after (CPU) | plan | validate | load 1 min |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for row in table.to_dict("records"):
+        lines.append(
+            f"| {row['case']} | {row['scenarios']} | {1000 * row['before_eval_s']:.1f} | "
+            f"{1000 * row['after_eval_s']:.1f} | **{row['eval before/after']:.2f}** | "
+            f"{row['eval_cpu before/after']:.2f} | {row['plan before/after']:.2f} | "
+            f"{row['validate before/after']:.2f} | "
+            f"{row['load_before']:.1f} -> {row['load_after']:.1f} |"
+        )
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Parse the arguments, run both trees per instance, print and write the table."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -188,6 +206,7 @@ def main(argv: list[str] | None = None) -> None:
     with pd.option_context("display.width", 200, "display.max_columns", 30):
         print(table.round(4).to_string(index=False))
     print(f"identical schedules, verdicts and planner statistics in both trees: {all_same}")
+    print(markdown(table))
     print(f"written to {args.out}")
     if not all_same:
         sys.exit(1)
