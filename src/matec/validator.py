@@ -240,8 +240,9 @@ def _check_events(
                     cell,
                 )
             )
+        ends = {cell} if previous_cell is None else {previous_cell, cell}
         for t in _between(seconds, previous_end, min(e.t, last)):
-            allowed[t].update(c for c in (previous_cell, cell) if c is not None)
+            allowed[t] |= ends
         end = e.t + dwell[e.kind]
         for t in range(e.t, end + 1):
             allowed[t].add(cell)
