@@ -93,14 +93,16 @@ class ReservationTable:
     def earliest_window(self, cell: int, t_min: int, dwell: int, me: int) -> int:
         """First second ``>= t_min`` from which ``cell`` is free of other AGVs' timed entries for
         ``dwell + 1`` seconds (blocks are not looked at)."""
-        timed, nc = self.timed, self.n_cells
-        arrival = t = t_min
-        while t <= arrival + dwell:
-            other = timed.get(t * nc + cell)
-            if other is not None and other != me:
-                arrival = t + 1
-            t += 1
-        return arrival
+        get, nc = self.timed.get, self.n_cells
+        key = t_min * nc + cell  # second t is key t * nc + cell
+        last = key + dwell * nc  # the window's last second
+        busy = -1  # the last busy second's key
+        while key <= last:
+            other = get(key, me)
+            if other != me:
+                busy, last = key, key + (dwell + 1) * nc
+            key += nc
+        return t_min if busy < 0 else busy // nc + 1
 
     # ----- updates -----------------------------------------------------------------------------
     def reserve(self, cell: int, t: int, agv: int) -> None:
