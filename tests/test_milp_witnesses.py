@@ -20,20 +20,21 @@ KEY = "A1:K3,K4,K2|A2:K1|A3:K5"
 NAMES = ("G1", "G2", "G3", "G4")
 
 
-def _search(reference):
+@pytest.fixture(scope="module")
+def searched(reference):
+    """The scenario's deadline search after its quick start, and its witness pool (built once)."""
     scenario = Scenario.from_key(reference, KEY)
     hb = HorizonBounds.of(reference, scenario)
     search = DeadlineSearch(reference, scenario, "staged", SolverSettings(), hb)
     assert quick_start(search) is None
-    return search
+    return search, witness_pool(search, NAMES)
 
 
-def test_pool_holds_valid_non_dominated_schedules_beyond_the_first_model(reference):
+def test_pool_holds_valid_non_dominated_schedules_beyond_the_first_model(reference, searched):
     """The start is (198, 118, 78900, 47300), whose G1 admits no lateness for A2 and A3 (their
     deadlines are their bounds, 40 s); the pool also has (208, 114, 80900, 46500), where A1 goes
     first and A2 or A3 waits: a witness of the zones G2 <= 117 and G4 <= 47200."""
-    search = _search(reference)
-    pool = witness_pool(search, NAMES)
+    search, pool = searched
     vectors = {tuple(v.as_dict().values()) for v, _ in pool}
     assert vectors == {(198, 118, 78900, 47300), (208, 114, 80900, 46500)}
     for values, schedule in pool:
@@ -51,11 +52,10 @@ def test_pool_holds_valid_non_dominated_schedules_beyond_the_first_model(referen
     assert all(held[a] > 40 for a in ("A2", "A3"))
 
 
-def test_zone_model_shrinks_the_deadlines_its_bounds_imply(reference):
+def test_zone_model_shrinks_the_deadlines_its_bounds_imply(searched):
     """With G2 <= 117 every AGV finishes by 117 (A1's deadline 128 shrinks), and with the
     witness at G1 = 208 inside the model nobody needs more than G1 <= 208 allows."""
-    search = _search(reference)
-    pool = witness_pool(search, NAMES)
+    search, pool = searched
     big = search.build({"A1": 128, "A2": 50, "A3": 54})
     small = zone_model(search, big, NAMES, pool, {"G2": 117.0})
     assert small is not None
