@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import heapq
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -51,6 +52,7 @@ class Space:
                 self.aisle[self.index(cell)] = number
         self._dist: dict[int, list[int]] = {}
         self._downhill: dict[int, list[tuple[int, ...]]] = {}
+        self._shortest: dict[tuple[int, int], tuple[int, ...]] = {}
         self.steps: list[tuple[tuple[int, int], ...]] = [
             tuple((v, int(v != c)) for v in (c, *self.neighbours[c]) if v == c or self.free[v])
             for c in range(self.n_cells)
@@ -98,16 +100,36 @@ class Space:
             ]
         return down
 
+    def shortest_path(self, origin: int, dest: int) -> tuple[int, ...]:
+        """The cells of one shortest path (each step to the first neighbour one step closer, in
+        neighbour order), origin and destination included (cached)."""
+        path = self._shortest.get((origin, dest))
+        if path is None:
+            dist, nbrs, free = self.distances_to(dest), self.neighbours, self.free
+            cells = [origin]
+            while cells[-1] != dest:
+                here = cells[-1]
+                cells.append(
+                    next(
+                        n
+                        for n in nbrs[here]
+                        if dist[n] == dist[here] - 1 and (free[n] or n == dest)
+                    )
+                )
+            path = self._shortest[(origin, dest)] = tuple(cells)
+        return path
+
     def successors(self, *entrances: int) -> list[tuple[tuple[int, int], ...]]:
         """Per cell, ``(cell, 1 for a move / 0 for the wait)`` of every successor a leg may take:
         the wait first, then the neighbours that are free floor or one of ``entrances``."""
-        if all(self.free[cell] for cell in entrances):
-            return self.steps
         succ = self._entered.get(entrances)
         if succ is not None:
             return succ
         if len(self._entered) >= 1024:
             self._entered.clear()
+        if all(self.free[cell] for cell in entrances):
+            succ = self._entered[entrances] = self.steps
+            return succ
         succ = self._entered[entrances] = list(self.steps)
         free, nbrs = self.free, self.neighbours
         for cell in entrances:
@@ -159,8 +181,7 @@ class _SpaceTravelGraph(TravelGraph):
         return d
 
 
-@dataclass(frozen=True)
-class LegRequest:
+class LegRequest(NamedTuple):
     """One leg to route: ``agv`` leaves ``origin`` at ``start`` and dwells ``dwell`` s at ``dest``.
 
     ``park``: the AGV stays at ``dest`` for ever after arriving (end of its route).
@@ -218,14 +239,17 @@ class LegPath:
 
 
 def _goal_ok(table: ReservationTable, req: LegRequest, t: int) -> bool:
-    if not table.window_free(req.dest, t + 1, t + req.dwell, req.agv):
+    if req.dwell and not table.window_free(req.dest, t + 1, t + req.dwell, req.agv):
         return False
     return not req.park or table.free_from(req.dest, t, req.agv)
 
 
 def _latest_arrival(table: ReservationTable, req: LegRequest) -> int:
     """Last arrival second whose dwell ends before another AGV's open-ended block at ``dest``."""
-    starts = [s for s, agv in table.blocks.get(req.dest, ()) if agv != req.agv]
+    entries = table.blocks.get(req.dest)
+    if not entries:
+        return 2**62 - req.dwell - 1
+    starts = [s for s, agv in entries if agv != req.agv]
     return min(starts, default=2**62) - req.dwell - 1
 
 
@@ -283,31 +307,31 @@ def _search(
     aisle = space.aisle
     timed, blocks = table.timed, table.blocks
     stats = SearchStats()
-    start_key = t0 * nc + origin
+    # keys (f + ST, moves + h, -t, node), packed into one integer (see _HeapCode): same order
+    # as f, then fewest moves (wait rather than wander), then latest, then lowest node; a node
+    # (cell, t) is known by its code's last part, ``(top - t) * nc + cell`` (_HeapCode.node)
+    code = _HeapCode(nc, max_t)
+    heap = [code.pack(max(t0 + h[origin], not_before), h[origin], t0, origin)]
+    moves_span, top, nodes = code.moves_span, code.span - 1, code.span * nc
+    start_key = code.node(t0, origin)
     parent: dict[int, int] = {start_key: -1}
     # fewest moves to a node (tie-break: wait rather than wander); ``-1 - moves`` once expanded
     moves: dict[int, int] = {start_key: 0}
     macro: dict[int, list[int]] = {}
-    # keys (f + ST, moves + h, -t, node), packed into one integer (see _HeapCode): same order
-    # as f, then fewest moves (wait rather than wander), then latest, then lowest node
-    code = _HeapCode(nc, max_t)
-    heap = [code.pack(max(t0 + h[origin], not_before), h[origin], t0, origin)]
-    span, moves_span = code.span, code.moves_span
-    top = span - 1
 
     succ = space.successors(dest, origin)
     pop, push = heapq.heappop, heapq.heappush
+    moves_get, timed_get = moves.get, timed.get
     aisle_rule, max_expansions = limits.aisle_rule, limits.max_expansions
     expansions = 0
     while heap:
-        packed = pop(heap)
-        c = packed % nc
-        t = top - packed // nc % span
-        key = t * nc + c
+        key = pop(heap) % nodes
+        late, c = divmod(key, nc)
         here_moves = moves[key]
         if here_moves < 0:
             continue  # expanded already
         moves[key] = -1 - here_moves
+        t = top - late
         if c == dest and t >= not_before and _goal_ok(table, req, t):
             stats.expansions = expansions
             return LegPath(req, _reconstruct(parent, macro, key, nc), stats)
@@ -318,7 +342,7 @@ def _search(
         if nt > max_t:
             continue
         base = nt * nc
-        late = top - nt
+        node_base = key - c - nc  # the node of (cell 0, nt)
         # the AGV at ``c`` next second: it swaps with us if it is at ``v`` now
         swapper = timed.get(base + c)
         if swapper == me:
@@ -327,12 +351,12 @@ def _search(
             hv = h[v]
             if hv < 0:
                 continue
-            nkey = base + v
+            nkey = node_base + v
             n_moves = here_moves + step
-            known = moves.get(nkey)
+            known = moves_get(nkey)
             if known is not None and known <= n_moves:
                 continue  # reached as cheaply already, or expanded
-            other = timed.get(nkey)
+            other = timed_get(base + v)
             if other is None or other == me:
                 other = None
                 if v in blocks:
@@ -341,7 +365,7 @@ def _search(
                             other = agv
                             break
                 if other is None:
-                    if swapper is None or not step or timed.get(base - nc + v) != swapper:
+                    if swapper is None or not step or timed_get(base - nc + v) != swapper:
                         parent[nkey] = key
                         moves[nkey] = n_moves
                         if macro:
@@ -349,7 +373,7 @@ def _search(
                         f = nt + hv
                         if f < not_before:
                             f = not_before
-                        push(heap, ((f * moves_span + n_moves + hv) * span + late) * nc + v)
+                        push(heap, (f * moves_span + n_moves + hv) * nodes + nkey)
                         continue
                     other = swapper
             if (
@@ -458,6 +482,10 @@ class _HeapCode:
         self.span = 2 * max_t + 4
         self.moves_span = self.span + n_cells + 1
 
+    def node(self, t: int, cell: int) -> int:
+        """The last part of a code, which tells the node ``(cell, t)``."""
+        return (self.span - 1 - t) * self.n_cells + cell
+
     def pack(self, f: int, moves_h: int, t: int, cell: int) -> int:
         """The code of a node ``(cell, t)`` with priority ``f`` and ``moves + h``."""
         late = self.span - 1 - t
@@ -489,8 +517,9 @@ def _back_out(
 ) -> None:
     """Algorithm 3: retreat along ``camefrom`` while ``oncoming`` pushes; add the back-out node."""
     nc, aisle, me = space.n_cells, space.aisle, req.agv
-    t = key // nc
-    here = key - t * nc
+    top = code.span - 1
+    late, here = divmod(key, nc)
+    t = top - late
     lane = aisle[here]
     chain_key = key
     steps: list[int] = []
@@ -509,7 +538,7 @@ def _back_out(
             if other != oncoming:  # a second AGV behind: deadlock, wait and replan instead
                 stats.deadlock_wait = max(stats.deadlock_wait, 2 * added_time)
             return
-        steps.append(when * nc + back)
+        steps.append(code.node(when, back))
         if aisle[back] != lane or table.owner(back, when + 1, me) != oncoming:
             break  # out of the aisle, or the oncoming AGV no longer pushes: resolved
         chain_key, here = previous, back
@@ -528,10 +557,17 @@ def _reconstruct(
     parent: dict[int, int], macro: dict[int, list[int]], key: int, nc: int
 ) -> list[int]:
     cells: list[int] = []
+    append = cells.append
+    if not macro:  # no back-outs: plain parent links
+        while key >= 0:
+            append(key % nc)
+            key = parent[key]
+        cells.reverse()
+        return cells
     while key >= 0:
-        cells.append(key % nc)
+        append(key % nc)
         for step in reversed(macro.get(key, ())):
-            cells.append(step % nc)
+            append(step % nc)
         key = parent[key]
     cells.reverse()
     return cells

@@ -21,6 +21,7 @@ from __future__ import annotations
 from collections import defaultdict
 from collections.abc import Iterable
 from itertools import repeat
+from operator import add
 
 Entries = tuple[list[int], list[tuple[int, int]]]  # keys t * n_cells + cell; watched (cell, t)
 
@@ -70,14 +71,14 @@ class ReservationTable:
         """True when ``cell`` is free for ``me`` at every second of ``t_from .. t_to``."""
         if t_from > t_to:
             return True
-        blocked_from = min(
-            (start for start, agv in self.blocks.get(cell, ()) if agv != me), default=None
-        )
-        if blocked_from is not None and blocked_from <= t_to:
-            return False  # another AGV's block covers the window's end
+        entries = self.blocks.get(cell)
+        if entries:
+            for start, agv in entries:
+                if agv != me and start <= t_to:
+                    return False  # another AGV's block covers the window's end
         timed, nc = self.timed, self.n_cells
-        for t in range(t_from, t_to + 1):
-            other = timed.get(t * nc + cell)
+        for key in range(t_from * nc + cell, t_to * nc + cell + 1, nc):
+            other = timed.get(key)
             if other is not None and other != me:
                 return False
         return True
@@ -92,14 +93,16 @@ class ReservationTable:
     def earliest_window(self, cell: int, t_min: int, dwell: int, me: int) -> int:
         """First second ``>= t_min`` from which ``cell`` is free of other AGVs' timed entries for
         ``dwell + 1`` seconds (blocks are not looked at)."""
-        timed, nc = self.timed, self.n_cells
-        arrival = t = t_min
-        while t <= arrival + dwell:
-            other = timed.get(t * nc + cell)
-            if other is not None and other != me:
-                arrival = t + 1
-            t += 1
-        return arrival
+        get, nc = self.timed.get, self.n_cells
+        key = t_min * nc + cell  # second t is key t * nc + cell
+        last = key + dwell * nc  # the window's last second
+        busy = -1  # the last busy second's key
+        while key <= last:
+            other = get(key, me)
+            if other != me:
+                busy, last = key, key + (dwell + 1) * nc
+            key += nc
+        return t_min if busy < 0 else busy // nc + 1
 
     # ----- updates -----------------------------------------------------------------------------
     def reserve(self, cell: int, t: int, agv: int) -> None:
@@ -111,7 +114,7 @@ class ReservationTable:
     def entries_of(self, start: int, cells: list[int]) -> Entries:
         """The entries that put an AGV at ``cells[i]`` at second ``start + i`` for ``i >= 1``."""
         nc = self.n_cells
-        keys = [t * nc + cell for t, cell in enumerate(cells[1:], start + 1)]
+        keys = list(map(add, cells[1:], range((start + 1) * nc, (start + len(cells)) * nc, nc)))
         if self.watched.isdisjoint(cells):
             return keys, []
         return keys, [
@@ -128,11 +131,12 @@ class ReservationTable:
     def release_entries(self, agv: int, entries: Entries) -> None:
         """Take ``agv`` off the entries of :meth:`entries_of` (entries of other AGVs stay)."""
         keys, watched = entries
-        pop, timed = self.timed.pop, self.timed
-        for key in keys:
-            other = pop(key, agv)
-            if other != agv:
-                timed[key] = other
+        timed = self.timed
+        popped = list(map(timed.pop, keys, repeat(None)))
+        if popped.count(agv) != len(popped):  # put back what was not the AGV's
+            for key, other in zip(keys, popped, strict=True):
+                if other is not None and other != agv:
+                    timed[key] = other
         for cell, t in watched:
             at = self.times_at[cell]
             if at.get(t) == agv:
