@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import pytest
@@ -111,5 +112,6 @@ def test_cli_milp_only_reports_the_time_limit(tmp_path, capsys):
     path = tmp_path / "corridor.json"
     save_instance(instance, path)
     args = ["milp", str(path), "--scenario", scenario.key, "--time-limit", "1", "--milp-only"]
-    assert main([*args, "--objective", "G1", "--out", str(tmp_path / "a.json")]) == 3
-    assert "time_limit" in capsys.readouterr().out
+    assert main([*args, "--objective", "G1", "--json", "--out", str(tmp_path / "a.json")]) == 3
+    shown = json.loads(capsys.readouterr().out)
+    assert shown["status"] == "time_limit" and shown["closed_by"] is None

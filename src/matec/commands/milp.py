@@ -151,6 +151,7 @@ def _print_result(result: MilpResult, as_json: bool) -> None:
                 {
                     "status": result.status,
                     "certificate": result.certificate,
+                    "closed_by": result.proof.get("closed_by"),
                     "objectives": result.objectives.as_dict() if result.objectives else None,
                     "gap": result.gap,
                     "lower_bound": _lower_bound(result),
