@@ -18,7 +18,7 @@ from itertools import permutations
 from matec.grid import Cell
 from matec.instance import Instance
 from matec.milp.network import FINISH, AGVNetwork
-from matec.milp.upper import _arc_free, _Reservations
+from matec.milp.upper import _arc_free, _Reservations, trace_route
 from matec.objectives import Objectives
 from matec.scenario import Scenario
 from matec.schedule import AGVRoute, Event, Schedule
@@ -56,20 +56,7 @@ def cheapest_route(
                 pred[arc.head] = j
     if best is None:
         return None
-    arcs = [best[2]]
-    node = net.arcs[best[2]].tail
-    while pred[node] != -1:
-        arcs.append(pred[node])
-        node = net.arcs[pred[node]].tail
-    arcs.reverse()
-    positions = [net.arcs[arcs[0]].cell]
-    events = []
-    for j in arcs:
-        arc = net.arcs[j]
-        if arc.event is not None:
-            events.append(Event(arc.t, *arc.event))
-        positions.extend([arc.to] * arc.duration)
-    return positions, events
+    return trace_route(net, pred, best[2])
 
 
 def _replan(

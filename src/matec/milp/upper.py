@@ -63,8 +63,16 @@ def _earliest_route(
             pred[arc.head] = j
     if best is None:
         return None
-    arcs = [best[1]]
-    node = net.arcs[best[1]].tail
+    return trace_route(net, pred, best[1])
+
+
+def trace_route(
+    net: AGVNetwork, pred: dict[int, int], last_arc: int
+) -> tuple[list[Cell], list[Event]]:
+    """The cells (one per second) and events of the path ending with ``last_arc``, followed back
+    through ``pred`` (the arc that reached each node; -1 at the start node)."""
+    arcs = [last_arc]
+    node = net.arcs[last_arc].tail
     while pred[node] != -1:
         arcs.append(pred[node])
         node = net.arcs[pred[node]].tail
