@@ -34,13 +34,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from matec.assign.balancing import balanced_followups
+from matec.assign.balancing import hybrid_starts
 from matec.assign.chromosome import random_sequences
 from matec.assign.evaluators import CachedEvaluator, Evaluation
 from matec.assign.front import Budget, BudgetSpent, HeuristicResult, SearchRun
 from matec.assign.operators import OperatorContext, Sequences
 from matec.assign.polish import ExactPolish, PolishSettings
-from matec.assign.seeding import SeedSettings, relaxation_seeds
+from matec.assign.seeding import SeedSettings
 from matec.assign.variants import Variant, mutation_operators, parse_variant
 from matec.instance import Instance
 from matec.pareto import dominates
@@ -158,25 +158,14 @@ class ALNS:
         """Hybrid: every relaxation seed evaluated (the start and restart points); else none."""
         if self.variant is not Variant.HYBRID:
             return []
-        starts = []
-        for seed in relaxation_seeds(
-            self.instance, self.seeding, self.costs, budget_seconds=search.budget_seconds
-        ):
-            starts.append(search.evaluate(seed.sequences))
-            seeds.append(
-                {"weighting": seed.weighting, "method": seed.method, "key": starts[-1].key}
-            )
-        costs = self.costs or RelaxationCosts.from_instance(self.instance)
-        for balanced in balanced_followups(
-            costs,
-            starts,
+        return hybrid_starts(
+            self.instance,
+            self.seeding,
+            self.costs,
             search.evaluate,
-            allow_idle=self.instance.parameters.allow_idle_agvs,
+            seeds,
             budget_seconds=search.budget_seconds,
-        ):
-            starts.append(balanced)
-            seeds.append({"weighting": "makespan", "method": "wait_balancing", "key": balanced.key})
-        return starts
+        )
 
     def _restart(
         self,

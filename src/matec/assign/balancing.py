@@ -20,7 +20,8 @@ from dataclasses import dataclass
 from matec.assign.evaluators import Evaluation
 from matec.assign.operators import Sequences
 from matec.assign.repair import route_time
-from matec.assign.seeding import objective_weights
+from matec.assign.seeding import SeedSettings, objective_weights, relaxation_seeds
+from matec.instance import Instance
 from matec.relaxation.vectorised import RelaxationCosts
 
 #: (G1, G2, G3, G4) emphasis of the rebalancing (makespan first, total time breaks ties)
@@ -123,6 +124,33 @@ def balanced_followups(
         limit = max(0.1, min(settings.time_limit, BUDGET_SHARE * budget_seconds))
         settings = replace(settings, time_limit=limit)
     return balance_by_waits(costs, start, evaluate, allow_idle=allow_idle, settings=settings)
+
+
+def hybrid_starts(
+    instance: Instance,
+    seeding: SeedSettings,
+    costs: RelaxationCosts | None,
+    evaluate: Callable[[Sequences], Evaluation],
+    seeds: list[dict[str, str]],
+    *,
+    budget_seconds: float | None,
+) -> list[Evaluation]:
+    """The hybrid variant's start solutions: every relaxation seed evaluated, then the
+    wait-balancing rounds from the lowest-G2 of them; each one's origin appended to ``seeds``."""
+    starts = []
+    for seed in relaxation_seeds(instance, seeding, costs, budget_seconds=budget_seconds):
+        starts.append(evaluate(seed.sequences))
+        seeds.append({"weighting": seed.weighting, "method": seed.method, "key": starts[-1].key})
+    for balanced in balanced_followups(
+        costs or RelaxationCosts.from_instance(instance),
+        starts,
+        evaluate,
+        allow_idle=instance.parameters.allow_idle_agvs,
+        budget_seconds=budget_seconds,
+    ):
+        starts.append(balanced)
+        seeds.append({"weighting": "makespan", "method": "wait_balancing", "key": balanced.key})
+    return starts
 
 
 def lowest_makespan(evaluations: list[Evaluation]) -> Evaluation | None:

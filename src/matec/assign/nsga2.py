@@ -28,13 +28,13 @@ from dataclasses import dataclass
 import moocore
 import numpy as np
 
-from matec.assign.balancing import balanced_followups
+from matec.assign.balancing import hybrid_starts
 from matec.assign.chromosome import Chromosome, crossover, random_sequences
 from matec.assign.evaluators import CachedEvaluator, Evaluation
 from matec.assign.front import Budget, BudgetSpent, HeuristicResult, SearchRun
 from matec.assign.operators import OperatorContext, Sequences, apply_operator
 from matec.assign.polish import ExactPolish, PolishSettings
-from matec.assign.seeding import SeedSettings, relaxation_seeds
+from matec.assign.seeding import SeedSettings
 from matec.assign.variants import CountCrossover, Variant, mutation_operators, parse_variant
 from matec.instance import Instance
 from matec.relaxation.vectorised import RelaxationCosts
@@ -185,24 +185,14 @@ class NSGA2:
         size = self.settings.population
         if self.variant is not Variant.HYBRID:
             return [search.evaluate(self._random(rng)) for _ in range(size)]
-        population = []
-        for seed in relaxation_seeds(
-            self.instance, self.seeding, self.costs, budget_seconds=search.budget_seconds
-        ):
-            population.append(search.evaluate(seed.sequences))
-            seeds.append(
-                {"weighting": seed.weighting, "method": seed.method, "key": population[-1].key}
-            )
-        costs = self.costs or RelaxationCosts.from_instance(self.instance)
-        for balanced in balanced_followups(
-            costs,
-            population,
+        population = hybrid_starts(
+            self.instance,
+            self.seeding,
+            self.costs,
             search.evaluate,
-            allow_idle=self.instance.parameters.allow_idle_agvs,
+            seeds,
             budget_seconds=search.budget_seconds,
-        ):
-            population.append(balanced)
-            seeds.append({"weighting": "makespan", "method": "wait_balancing", "key": balanced.key})
+        )
         for i in range(size - len(population)):
             population.append(search.evaluate(self._mutate(population[i % len(seeds)], rng)))
         return self._survive(population) if len(population) > size else population
