@@ -22,6 +22,10 @@ class MatecInputError(MatecError, ValueError):
         self.reason = reason
         super().__init__(f"{field}: {reason}")
 
+    def __reduce__(self) -> tuple[type[MatecInputError], tuple[str, str]]:
+        """Pickled by its two fields, so it crosses a process pool or Dask intact."""
+        return (type(self), (self.field, self.reason))
+
 
 class MatecUsageError(MatecError):
     """A combination of options the parser cannot check (e.g. none of two outputs): exit 2."""
