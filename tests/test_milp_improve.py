@@ -50,12 +50,21 @@ def test_improvement_reaches_the_lexicographic_optimum_of_the_hardest_reference_
     assert _key(better.values()) == (210, 81300, 95, 35800)
 
 
-@pytest.mark.parametrize("seed", range(6))
-def test_improvement_is_valid_and_never_worse_on_generated_cases(seed):
-    case = generate_case(seed)
-    start = prioritized_schedule(case.instance, case.scenario, 14)
-    if start is None:
-        pytest.skip(f"seed {seed}: prioritized planning finds no start (the probe's job)")
+def _case_with_start(n: int):
+    """The n-th generated case (in seed order) that prioritized planning can route: the
+    improvement needs a start (cases without one are the probe's job)."""
+    seeds = iter(range(10 * (n + 1)))
+    found = -1
+    while found < n:
+        case = generate_case(next(seeds))
+        start = prioritized_schedule(case.instance, case.scenario, 14)
+        found += start is not None
+    return case, start
+
+
+@pytest.mark.parametrize("n", range(6))
+def test_improvement_is_valid_and_never_worse_on_generated_cases(n):
+    case, start = _case_with_start(n)
     _, better = _improved(case.instance, case.scenario)
     report = validate_schedule(better, case.instance)
     assert report.ok, report.summary()
