@@ -14,7 +14,17 @@ without witness schedules, ``nozonemodel`` with every zone on the scenario's mod
 with none of these nor the improved start.
 ``noimprove`` (both modes) starts from the planning schedule without its local improvement.
 
+With ``--cases congestion`` the lexicographic solves run on the named congestion cases of
+:func:`matec.search.generate.congestion_cases` (a corridor of three, a dead-end workstation for
+three AGVs, a pod behind a depot, the infeasible 6x3 crossing) plus generated hard corridors,
+for each ``--formulations`` entry, and print per case: status, G1, the G1 lower bound, the gap,
+seconds, who closed it (``proof["closed_by"]``) and the planning schedule's G1; a case is flagged
+``LOST`` when planning routes it but a time-limit result carries no schedule, bound or gap.
+``--milp-only`` measures the MILP without the joint-state search's certificate.
+
 Usage: ``python scripts/bench_milp_tuning.py [--n 9] [--variants a,b] [--time-limit 60] [--front]``
+or ``python scripts/bench_milp_tuning.py --cases congestion --variants base,before
+--time-limit 20 [--milp-only] [--formulations staged,paper]``
 """
 
 from __future__ import annotations
@@ -22,6 +32,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
@@ -36,10 +47,15 @@ from matec.milp import solve as solve_module
 from matec.milp import solvers, staged
 from matec.milp.formulation import SolverSettings
 from matec.milp.solve import solve_scenario, solve_scenario_front
+from matec.milp.upper import prioritized_schedule
 from matec.relaxation.enumerate import enumerate_scenarios
 from matec.scenario import Scenario
+from matec.search.generate import Family, Profile, congestion_cases, generate_case
+from matec.vocabulary import Status
 
 ROOT = Path(__file__).resolve().parents[1]
+#: seeds of the generated hard corridors in the congestion case set
+GENERATED_SEEDS = (3, 7)
 SLOW = ["A1:K2,K3|A2:K1|A3:K5,K4", "A1:K2,K3|A2:K5,K4|A3:K1", "A1:K3,K2|A2:K1|A3:K5,K4"]
 
 #: variant name -> (HiGHS options, SolverSettings overrides)
@@ -68,6 +84,13 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "nozonemodel": ({}, {}),  # front: every zone on the scenario's model
     "before": ({}, {}),  # front: none of improve / subset bounds / witnesses / zone models
 }
+
+
+class CaseSet(StrEnum):
+    """What the benchmark solves."""
+
+    REFERENCE = "reference"  # scenarios of --instance (a seeded draw plus the slow ones)
+    CONGESTION = "congestion"  # the hand-made and generated congestion cases
 
 
 def run_front(instance: Any, scenario: Scenario, name: str, limit: float) -> dict:
@@ -100,26 +123,106 @@ def run_front(instance: Any, scenario: Scenario, name: str, limit: float) -> dic
 
 
 def run(
-    instance: Any, scenario: Scenario, name: str, options: dict, overrides: dict, limit: float
+    instance: Any,
+    scenario: Scenario,
+    name: str,
+    options: dict,
+    overrides: dict,
+    limit: float,
+    formulation: str = "staged",
 ) -> dict:
     """One lexicographic solve of variant ``name`` under its HiGHS options and overrides."""
     solvers.HIGHS_OPTIONS.clear()
     solvers.HIGHS_OPTIONS.update(options)
     levels_module.SHRINK_LATER_LEVELS = name != "noshrink"
     staged.MERGED_SWAPS = name == "merged"
-    deadlines_module.IMPROVE_START = name != "noimprove"
+    deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
     settings = SolverSettings(**{"time_limit": limit, **overrides})
     start = time.perf_counter()
-    result = solve_scenario(instance, scenario, settings=settings)
+    result = solve_scenario(instance, scenario, formulation=formulation, settings=settings)
     wall = time.perf_counter() - start
+    deadlines_module.IMPROVE_START = True
     o = result.objectives
+    closed = closer(result)
     return {
         "wall": wall,
         "status": result.status,
         "value": None if o is None else (o.G1, round(o.G3, 6), o.G2, round(o.G4, 6)),
+        "G1": None if o is None else o.G1,
+        "G1_bound": g1_bound(result),
+        "gap": result.gap,
+        "closed_by": closed,
         "solve": result.stats.get("solve_seconds"),
         "variables": result.stats.get("variables"),
     }
+
+
+def closer(result: Any) -> str | None:
+    """Who proved the result: ``proof["closed_by"]``, or for an infeasible result before any
+    MILP the structural check or the joint-state probe of the start search."""
+    if "closed_by" in result.proof:
+        return str(result.proof["closed_by"])
+    for key, shown in (("structural", "structural"), ("search", "search_probe")):
+        if key in result.proof:
+            return shown
+    return None
+
+
+def g1_bound(result: Any) -> float | None:
+    """The proven lower bound of G1 a result carries: its value when proven optimal, else the
+    relaxation bound behind its deadlines (``proof["bound"]``); None when infeasible."""
+    if result.status == Status.OPTIMAL and result.objectives is not None:
+        return float(result.objectives.G1)
+    bound = result.proof.get("bound", {}).get("G1")
+    return None if bound is None else float(bound)
+
+
+def congestion_sample() -> list[tuple[str, Any, Scenario]]:
+    """The congestion case set: the named cases, then the generated hard corridors."""
+    sample = [(name, inst, sc) for name, (inst, sc) in congestion_cases().items()]
+    for seed in GENERATED_SEEDS:
+        case = generate_case(seed, family=Family.CORRIDOR, profile=Profile.HARD)
+        sample.append((f"generated-corridor-{seed}", case.instance, case.scenario))
+    return sample
+
+
+def lost_incumbent(row: dict) -> bool:
+    """True when planning routes the case but the time-limit result lost a schedule, bound or
+    gap (an incumbent must never be lost)."""
+    if row["status"] != Status.TIME_LIMIT or row["planner_G1"] is None:
+        return False
+    return row["G1"] is None or row["G1_bound"] is None or row["gap"] is None
+
+
+def run_congestion(args: argparse.Namespace, names: list[str]) -> None:
+    """Lexicographic solves of the congestion case set, per formulation and variant."""
+    formulations = [f for f in args.formulations.split(",") if f]
+    search_after = None if args.milp_only else SolverSettings.search_after
+    rows = []
+    sample = congestion_sample()
+    for case, instance, scenario in tqdm(sample, desc="cases"):
+        planned = prioritized_schedule(instance, scenario, 14)
+        planner_g1 = None if planned is None else planned.values().G1
+        for formulation in formulations:
+            for name in names:
+                options, overrides = VARIANTS[name]
+                overrides = {**overrides, "search_after": search_after}
+                outcome = run(
+                    instance, scenario, name, options, overrides, args.time_limit, formulation
+                )
+                row = {"case": case, "formulation": formulation, "variant": name, **outcome}
+                row["planner_G1"] = planner_g1
+                row["lost"] = lost_incumbent(row)
+                rows.append(row)
+                pd.DataFrame(rows).to_csv(args.out, index=False)
+    solvers.HIGHS_OPTIONS.clear()
+    table = pd.DataFrame(rows)
+    shown = ["case", "formulation", "variant", "status", "G1", "G1_bound", "gap", "wall"]
+    shown += ["closed_by", "planner_G1", "lost"]
+    print(table[shown].round({"wall": 1, "gap": 3}).to_string(index=False))
+    mode = "MILP only" if args.milp_only else f"search certificate after {search_after:g} s"
+    print(f"\n{mode}; time limit {args.time_limit:g} s per solver call")
+    print(f"lost incumbents: {int(table.lost.sum())} of {len(table)}; raw rows: {args.out}")
 
 
 def main() -> None:
@@ -133,7 +236,14 @@ def main() -> None:
     parser.add_argument("--keys", default="", help="'/'-separated scenario keys instead")
     parser.add_argument("--front", action="store_true", help="exact fronts, not lex optima")
     parser.add_argument("--out", default="milp_tuning_bench.csv")
+    parser.add_argument("--cases", choices=[c.value for c in CaseSet], default=CaseSet.REFERENCE)
+    parser.add_argument("--formulations", default="staged", help="congestion: e.g. staged,paper")
+    parser.add_argument("--milp-only", action="store_true", help="congestion: no search closing")
     args = parser.parse_args()
+    names = ["base"] + [v for v in args.variants.split(",") if v and v != "base"]
+    if args.cases == CaseSet.CONGESTION:
+        run_congestion(args, names)
+        return
     instance = load_instance(args.instance)
     if args.keys:
         sample = [Scenario.from_key(instance, k) for k in args.keys.split("/")]
@@ -143,7 +253,6 @@ def main() -> None:
         picks = rng.choice(len(scenarios), args.n, replace=False)
         slow = [] if args.no_slow else SLOW
         sample = [Scenario.from_key(instance, k) for k in slow] + [scenarios[i] for i in picks]
-    names = ["base"] + [v for v in args.variants.split(",") if v and v != "base"]
     rows = []
     for scenario in tqdm(sample, desc="scenarios"):
         for name in names:

@@ -15,7 +15,10 @@ models, ``return_to_depot`` on or off, idle AGVs where allowed, short dwells. Th
   AGVs next to each other's pods and give one workstation to three AGVs.
 
 :func:`workstation_crossing` and :func:`corridor_of_three` are the two named cases: a 6x3 grid
-with no schedule for the crossing assignment, and three AGVs sharing a 1-wide corridor.
+with no schedule for the crossing assignment, and three AGVs sharing a 1-wide corridor;
+:func:`dead_end_workstation` and :func:`pod_behind_depot` add one workstation at a dead end for
+three AGVs and a pod whose only way out is a depot. :func:`congestion_cases` collects them by name
+(the congestion case set of ``scripts/bench_milp_tuning.py``).
 """
 
 from __future__ import annotations
@@ -106,6 +109,38 @@ def corridor_of_three() -> tuple[Instance, Scenario]:
         {"K1": (6, 0), "K2": (0, 0), "K3": (1, 1)},
     )
     return instance, Scenario.from_key(instance, "A1:K1|A2:K3|A3:K2")
+
+
+def dead_end_workstation() -> tuple[Instance, Scenario]:
+    """7x2: one workstation at the dead end of a 1-wide corridor, shared by three AGVs whose pods
+    stand in bays below it; every AGV must drive past the others to the end and back."""
+    instance = make_instance(
+        "dead-end-workstation-7x2",
+        ["W......", "#P#P#P#"],
+        {"W1": (0, 0)},
+        {"A1": (2, 0), "A2": (4, 0), "A3": (6, 0)},
+        {"K1": (1, 1), "K2": (3, 1), "K3": (5, 1)},
+    )
+    return instance, Scenario.from_key(instance, "A1:K1|A2:K2|A3:K3")
+
+
+def pod_behind_depot() -> tuple[Instance, Scenario]:
+    """7x2: K1 stands at the dead end behind A1's depot and is A2's task, so A1 must clear the
+    corridor (into the one free bay or ahead of A2) before A2 can reach it."""
+    instance = make_instance(
+        "pod-behind-depot-7x2",
+        ["P.....W", "##.#P##"],
+        {"W1": (6, 0)},
+        {"A1": (1, 0), "A2": (3, 0)},
+        {"K1": (0, 0), "K2": (4, 1)},
+    )
+    return instance, Scenario.from_key(instance, "A1:K2|A2:K1")
+
+
+def congestion_cases() -> dict[str, tuple[Instance, Scenario]]:
+    """The named congestion cases (instance and scenario), in a fixed order."""
+    makers = (corridor_of_three, dead_end_workstation, pod_behind_depot, workstation_crossing)
+    return {maker.__name__.replace("_", "-"): maker() for maker in makers}
 
 
 # ----- the families -------------------------------------------------------------------------

@@ -1,0 +1,55 @@
+"""The congestion case set of scripts/bench_milp_tuning.py: every case is a valid instance with
+a valid scenario, the named hard cases are in it, and the lost-incumbent check flags what it
+must."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+from types import ModuleType
+
+from matec.instance import validate
+from matec.search.joint import SearchStatus, search_scenario
+from matec.vocabulary import Status
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _bench() -> ModuleType:
+    spec = importlib.util.spec_from_file_location(
+        "bench_milp_tuning", ROOT / "scripts" / "bench_milp_tuning.py"
+    )
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    return bench
+
+
+def test_the_congestion_case_set_builds_valid_named_cases() -> None:
+    """Every case validates, its scenario belongs to it, names are unique, and the search (the
+    exact reference) finds the crossing infeasible and the corridor of three feasible."""
+    sample = _bench().congestion_sample()
+    names = [name for name, _, _ in sample]
+    assert len(set(names)) == len(names)
+    for name in ("corridor-of-three", "dead-end-workstation", "pod-behind-depot"):
+        assert name in names
+    for _, instance, scenario in sample:
+        validate(instance)
+        scenario.check(instance)
+    cases = {name: (instance, scenario) for name, instance, scenario in sample}
+    crossing = search_scenario(*cases["workstation-crossing"])
+    assert crossing.status == SearchStatus.INFEASIBLE
+    dead_end = search_scenario(*cases["dead-end-workstation"])
+    assert dead_end.status == SearchStatus.OPTIMAL and dead_end.schedule is not None
+    assert len(cases["dead-end-workstation"][0].agvs) == 3
+
+
+def test_a_time_limit_result_without_schedule_or_gap_is_flagged_lost() -> None:
+    """Planning routed the case: a time-limit row must carry a schedule, a bound and a gap."""
+    lost = _bench().lost_incumbent
+    kept = {"status": Status.TIME_LIMIT, "planner_G1": 80, "G1": 78, "G1_bound": 70, "gap": 0.1}
+    assert not lost(kept)
+    assert lost({**kept, "G1": None})
+    assert lost({**kept, "gap": None})
+    assert not lost({**kept, "planner_G1": None, "G1": None})
+    assert not lost({**kept, "status": Status.OPTIMAL, "gap": None})
