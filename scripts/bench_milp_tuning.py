@@ -18,8 +18,9 @@ With ``--cases congestion`` the lexicographic solves run on the named congestion
 :func:`matec.search.generate.congestion_cases` (a corridor of three, a dead-end workstation for
 three AGVs, a pod behind a depot, the infeasible 6x3 crossing) plus generated hard corridors,
 for each ``--formulations`` entry, and print per case: status, G1, the G1 lower bound, the gap,
-seconds, who closed it (``proof["closed_by"]``) and the planning schedule's G1; a case is flagged
-``LOST`` when planning routes it but a time-limit result carries no schedule, bound or gap.
+seconds, who closed it (``proof["closed_by"]``) and the start schedule's G1 (planning, else the
+joint-state probe); a case is flagged lost when a start exists but a time-limit result carries
+no schedule, bound or gap.
 ``--milp-only`` measures the MILP without the joint-state search's certificate.
 
 Usage: ``python scripts/bench_milp_tuning.py [--n 9] [--variants a,b] [--time-limit 60] [--front]``
@@ -51,11 +52,12 @@ from matec.milp.upper import prioritized_schedule
 from matec.relaxation.enumerate import enumerate_scenarios
 from matec.scenario import Scenario
 from matec.search.generate import Family, Profile, congestion_cases, generate_case
+from matec.search.joint import probe_scenario
 from matec.vocabulary import Status
 
 ROOT = Path(__file__).resolve().parents[1]
 #: seeds of the generated hard corridors in the congestion case set
-GENERATED_SEEDS = (3, 7)
+GENERATED_SEEDS = (3, 16)
 SLOW = ["A1:K2,K3|A2:K1|A3:K5,K4", "A1:K2,K3|A2:K5,K4|A3:K1", "A1:K3,K2|A2:K1|A3:K5,K4"]
 
 #: variant name -> (HiGHS options, SolverSettings overrides)
@@ -162,6 +164,8 @@ def closer(result: Any) -> str | None:
     MILP the structural check or the joint-state probe of the start search."""
     if "closed_by" in result.proof:
         return str(result.proof["closed_by"])
+    if result.status != Status.INFEASIBLE:
+        return None
     for key, shown in (("structural", "structural"), ("search", "search_probe")):
         if key in result.proof:
             return shown
@@ -186,10 +190,22 @@ def congestion_sample() -> list[tuple[str, Any, Scenario]]:
     return sample
 
 
+def start_schedule(instance: Any, scenario: Scenario) -> tuple[str | None, Any]:
+    """The incumbent every solve starts from: the planning schedule, else (planning routes
+    nobody through) the joint-state probe's; (None, None) when neither has one."""
+    planned = prioritized_schedule(instance, scenario, 14)
+    if planned is not None:
+        return "planner", planned
+    probe = probe_scenario(instance, scenario)
+    if probe is not None and probe.schedule is not None:
+        return "probe", probe.schedule
+    return None, None
+
+
 def lost_incumbent(row: dict) -> bool:
-    """True when planning routes the case but the time-limit result lost a schedule, bound or
+    """True when a start schedule exists but the time-limit result lost a schedule, bound or
     gap (an incumbent must never be lost)."""
-    if row["status"] != Status.TIME_LIMIT or row["planner_G1"] is None:
+    if row["status"] != Status.TIME_LIMIT or row["start_G1"] is None:
         return False
     return row["G1"] is None or row["G1_bound"] is None or row["gap"] is None
 
@@ -201,8 +217,8 @@ def run_congestion(args: argparse.Namespace, names: list[str]) -> None:
     rows = []
     sample = congestion_sample()
     for case, instance, scenario in tqdm(sample, desc="cases"):
-        planned = prioritized_schedule(instance, scenario, 14)
-        planner_g1 = None if planned is None else planned.values().G1
+        source, start = start_schedule(instance, scenario)
+        start_g1 = None if start is None else start.values().G1
         for formulation in formulations:
             for name in names:
                 options, overrides = VARIANTS[name]
@@ -211,14 +227,14 @@ def run_congestion(args: argparse.Namespace, names: list[str]) -> None:
                     instance, scenario, name, options, overrides, args.time_limit, formulation
                 )
                 row = {"case": case, "formulation": formulation, "variant": name, **outcome}
-                row["planner_G1"] = planner_g1
+                row.update(start=source, start_G1=start_g1)
                 row["lost"] = lost_incumbent(row)
                 rows.append(row)
                 pd.DataFrame(rows).to_csv(args.out, index=False)
     solvers.HIGHS_OPTIONS.clear()
     table = pd.DataFrame(rows)
     shown = ["case", "formulation", "variant", "status", "G1", "G1_bound", "gap", "wall"]
-    shown += ["closed_by", "planner_G1", "lost"]
+    shown += ["closed_by", "start", "start_G1", "lost"]
     print(table[shown].round({"wall": 1, "gap": 3}).to_string(index=False))
     mode = "MILP only" if args.milp_only else f"search certificate after {search_after:g} s"
     print(f"\n{mode}; time limit {args.time_limit:g} s per solver call")

@@ -45,11 +45,11 @@ def test_the_congestion_case_set_builds_valid_named_cases() -> None:
 
 
 def test_a_time_limit_result_without_schedule_or_gap_is_flagged_lost() -> None:
-    """Planning routed the case: a time-limit row must carry a schedule, a bound and a gap."""
+    """A start schedule exists: a time-limit row must carry a schedule, a bound and a gap."""
     lost = _bench().lost_incumbent
-    kept = {"status": Status.TIME_LIMIT, "planner_G1": 80, "G1": 78, "G1_bound": 70, "gap": 0.1}
+    kept = {"status": Status.TIME_LIMIT, "start_G1": 80, "G1": 78, "G1_bound": 70, "gap": 0.1}
     assert not lost(kept)
     assert lost({**kept, "G1": None})
     assert lost({**kept, "gap": None})
-    assert not lost({**kept, "planner_G1": None, "G1": None})
+    assert not lost({**kept, "start_G1": None, "G1": None})
     assert not lost({**kept, "status": Status.OPTIMAL, "gap": None})
