@@ -368,3 +368,30 @@ def test_cli_validate_exits_3_when_the_exact_front_is_unproven(
         ]
     )
     assert code == 3 and "exact front is not proven" in capsys.readouterr().out
+
+
+def test_cli_validate_keeps_its_store_inside_the_chosen_out_folder(
+    monkeypatch, tmp_path, capsys
+) -> None:
+    """With --out DIR and no --store, the results store is DIR/results.sqlite: nothing is written
+    under the current folder's out/ (it was, before)."""
+    from types import SimpleNamespace
+
+    import matec.validate as module
+
+    instance = Path("instances/tiny-6x6-3t-2a.json").resolve()
+    seen: dict[str, object] = {}
+
+    def fake(*args, store, **kwargs):
+        seen["store"] = store
+        return SimpleNamespace(
+            exact=SimpleNamespace(proven=True),
+            summary=lambda: "table",
+            write=lambda out, picture: [Path(out) / "validation.csv"],
+        )
+
+    monkeypatch.setattr(module, "validate_heuristics", fake)
+    monkeypatch.chdir(tmp_path)
+    assert main(["validate", str(instance), "--out", str(tmp_path / "v")]) == 0
+    assert f"(store: {tmp_path / 'v' / 'results.sqlite'})" in capsys.readouterr().out
+    assert (tmp_path / "v" / "results.sqlite").exists() and not (tmp_path / "out").exists()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from matec.commands.arguments import nonnegative_int, positive_seconds
 from matec.commands.solve import EXACT_TIME_LIMIT, instead_of_exact
@@ -100,8 +101,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     exact.add_argument(
         "--store",
         metavar="PATH",
-        help="results store (default out/<instance name>/results.sqlite, the one "
-        "`matec solve` writes)",
+        help="results store (default: DIR/results.sqlite with --out DIR, else "
+        "out/<instance name>/results.sqlite, the one `matec solve` writes)",
     )
     exact.add_argument(
         "--fresh",
@@ -114,6 +115,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--no-picture", action="store_true", help="skip fronts.png")
     parser.set_defaults(func=run)
+
+
+def default_store(args: argparse.Namespace, home: Path, out: Path) -> Path:
+    """The results store when ``--store`` is not given: inside the folder the user chose with
+    ``--out`` (nothing is written outside it), else the one ``matec solve`` writes by default."""
+    from matec.outputs import make_folder
+
+    if args.out:
+        return out / "results.sqlite"
+    return make_folder(home, "--store") / "results.sqlite"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -143,9 +154,7 @@ def run(args: argparse.Namespace) -> int:
     )
     home = default_folder(instance.name)
     out = make_folder(args.out or home / "validate", "--out")
-    store_path = check_file(args.store, "--store") if args.store else home / "results.sqlite"
-    if not args.store:
-        make_folder(home, "--store")
+    store_path = check_file(args.store, "--store") if args.store else default_store(args, home, out)
     with open_store(store_path, fresh=args.fresh) as store:
         result = validate_heuristics(
             instance,
