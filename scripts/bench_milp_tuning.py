@@ -17,7 +17,8 @@ with none of these nor the improved start.
 With ``--cases congestion`` the lexicographic solves run on the named congestion cases of
 :func:`matec.search.generate.congestion_cases` (a corridor of three, a dead-end workstation for
 three AGVs, a pod behind a depot, the infeasible 6x3 crossing) plus generated hard corridors,
-for each ``--formulations`` entry, and print per case: status, G1, the G1 lower bound, the gap,
+for each ``--formulations`` entry, and print per case: status, G1, the G1 lower bound, the gap
+of G1 against it, the solver's gap,
 seconds, who closed it (``proof["closed_by"]``) and the start schedule's G1 (planning, else the
 joint-state probe); a case is flagged lost when a start exists but a time-limit result carries
 no schedule, bound or gap.
@@ -153,6 +154,7 @@ def run(
         "G1": None if o is None else o.G1,
         "G1_bound": g1_bound(result),
         "gap": result.gap,
+        "G1_gap": g1_gap(result),
         "closed_by": closed,
         "solve": result.stats.get("solve_seconds"),
         "variables": result.stats.get("variables"),
@@ -174,11 +176,24 @@ def closer(result: Any) -> str | None:
 
 def g1_bound(result: Any) -> float | None:
     """The proven lower bound of G1 a result carries: its value when proven optimal, else the
-    relaxation bound behind its deadlines (``proof["bound"]``); None when infeasible."""
+    first level's bound (``proof["first_level_bound"]``: the MILP's dual bound on a model that
+    contains the optimum, or the relaxation) or the relaxation bound behind its deadlines
+    (``proof["bound"]``); None when infeasible."""
     if result.status == Status.OPTIMAL and result.objectives is not None:
         return float(result.objectives.G1)
-    bound = result.proof.get("bound", {}).get("G1")
+    bound = result.proof.get("first_level_bound", {}).get("G1")
+    if bound is None:
+        bound = result.proof.get("bound", {}).get("G1")
     return None if bound is None else float(bound)
+
+
+def g1_gap(result: Any) -> float | None:
+    """(G1 - its proven lower bound) / G1: the gap of the schedule against :func:`g1_bound`
+    (the result's own ``gap`` is the solver's, on a model that may not contain the optimum)."""
+    bound = g1_bound(result)
+    if result.objectives is None or bound is None:
+        return None
+    return (result.objectives.G1 - bound) / max(1.0, result.objectives.G1)
 
 
 def congestion_sample() -> list[tuple[str, Any, Scenario]]:
@@ -233,9 +248,10 @@ def run_congestion(args: argparse.Namespace, names: list[str]) -> None:
                 pd.DataFrame(rows).to_csv(args.out, index=False)
     solvers.HIGHS_OPTIONS.clear()
     table = pd.DataFrame(rows)
-    shown = ["case", "formulation", "variant", "status", "G1", "G1_bound", "gap", "wall"]
+    shown = ["case", "formulation", "variant", "status", "G1", "G1_bound", "G1_gap", "gap"]
+    shown += ["wall"]
     shown += ["closed_by", "start", "start_G1", "lost"]
-    print(table[shown].round({"wall": 1, "gap": 3}).to_string(index=False))
+    print(table[shown].round({"wall": 1, "gap": 3, "G1_gap": 3}).to_string(index=False))
     mode = "MILP only" if args.milp_only else f"search certificate after {search_after:g} s"
     print(f"\n{mode}; time limit {args.time_limit:g} s per solver call")
     print(f"lost incumbents: {int(table.lost.sum())} of {len(table)}; raw rows: {args.out}")

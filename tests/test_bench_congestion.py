@@ -53,3 +53,28 @@ def test_a_time_limit_result_without_schedule_or_gap_is_flagged_lost() -> None:
     assert lost({**kept, "gap": None})
     assert not lost({**kept, "start_G1": None, "G1": None})
     assert not lost({**kept, "status": Status.OPTIMAL, "gap": None})
+
+
+def test_a_stopped_corridor_of_three_keeps_its_schedule_and_a_bound_below_the_optimum() -> None:
+    """MILP only, 1 s per solver call: the result carries a valid schedule, a gap and a G1 lower
+    bound no larger than the exact optimum (116, proven by the joint-state search); if the MILP
+    proves the level anyway, the bound is the optimum."""
+    from matec.milp.formulation import SolverSettings
+    from matec.milp.solve import solve_scenario
+    from matec.search.generate import corridor_of_three
+    from matec.validator import validate_schedule
+
+    instance, scenario = corridor_of_three()
+    optimum = search_scenario(instance, scenario).schedule
+    assert optimum is not None and optimum.values().G1 == 116
+    settings = SolverSettings(time_limit=1.0, search_after=None)
+    result = solve_scenario(instance, scenario, settings=settings)
+    assert result.schedule is not None and result.gap is not None
+    assert validate_schedule(result.schedule, instance).ok
+    bound = _bench().g1_bound(result)
+    assert bound is not None and bound <= 116 <= result.schedule.values().G1
+    if result.status == Status.OPTIMAL:
+        assert bound == 116 == result.schedule.values().G1
+    else:
+        assert result.status == Status.TIME_LIMIT
+        assert bound >= result.proof["bound"]["G1"]  # never below the relaxation

@@ -32,6 +32,7 @@ from matec.milp.checked import check_schedule
 from matec.milp.deadlines import DeadlineSearch, give_start, initial_deadlines, quick_start
 from matec.milp.formulation import MilpResult, SolverSettings
 from matec.milp.handles import Ability, SolveHandle
+from matec.milp.solvers import SolveOutcome
 from matec.milp.subsets import add_others_bounds
 from matec.milp.witnesses import (
     Witness,
@@ -132,6 +133,7 @@ def solve_scenario(
     if reason:
         return _infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")
     attempt, outcome, proof = lx.first_level(search, levels[0])
+    record_first_level_bound(search, attempt, levels[0], outcome, proof)
     # with the search's certificate at hand, stop at the first level the MILP has not proven,
     # and start no new level once search_after seconds are spent in all
     stalled = certify and (outcome.status != SolverStatus.OPTIMAL or not proof.get("contained"))
@@ -189,6 +191,32 @@ def solve_scenario(
     elif certify and result.status == Status.TIME_LIMIT:
         return close_by_search(instance, scenario, objective, result, started)
     return result
+
+
+def record_first_level_bound(
+    search: DeadlineSearch,
+    attempt: SolveHandle,
+    weights: dict[str, float],
+    outcome: SolveOutcome,
+    proof: dict[str, Any],
+) -> None:
+    """Write the first level's proven lower bound into ``proof["first_level_bound"]``.
+
+    When the model contains every schedule at least as good as its incumbent
+    (``proof["contained"]``), no schedule beats the solver's dual bound: a better one would be in
+    the model. The bound is the larger of that dual bound and the relaxation bound, kept only for
+    a single objective whose solver value is the incumbent's recomputed value (so the two are on
+    the same scale); a time-limit result then still says how far its schedule may be from the
+    optimum of that level."""
+    if len(weights) != 1 or not proof.get("contained") or not outcome.has_solution:
+        return
+    if outcome.bound is None or outcome.objective is None:
+        return
+    value = hz.weighted(attempt.values(), weights)
+    if abs(outcome.objective - value) > hz.tolerance(value):
+        return
+    relaxed = hz.weighted(search.hb.objectives, weights)
+    proof["first_level_bound"] = {next(iter(weights)): max(float(outcome.bound), relaxed)}
 
 
 def _result(
