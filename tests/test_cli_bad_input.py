@@ -221,3 +221,28 @@ def test_work_too_large_is_refused_in_seconds(argv: list[str], tmp_path: Path, c
         assert "1.9e+46 scenarios" in err
     assert "matec plan" in err or "--evaluator planner" in err or "--routing" in err
     assert not (tmp_path / "o" / "results.sqlite").exists()
+
+
+#: every option whose values are a vocabulary (a StrEnum), with the values it must list.
+VOCABULARY_OPTIONS = [
+    (["heuristic", str(TINY), "--variant"], "hybrid"),
+    (["heuristic", str(TINY), "--evaluator"], "planner"),
+    (["milp", str(TINY), "--scenario", TINY_KEY, "--relaxation"], "capacity"),
+    (["solve", str(TINY), "--method"], "bnb"),
+    (["solve", str(TINY), "--relaxation"], "mdtsp"),
+    (["solve", str(TINY), "--objective"], "front, lex"),
+    (["validate", str(TINY), "--objective"], "front, lex"),
+    (["validate", str(TINY), "--against"], "bounds"),
+]
+
+
+@pytest.mark.parametrize(("argv", "listed"), VOCABULARY_OPTIONS, ids=lambda a: str(a)[-24:])
+def test_a_bad_vocabulary_value_lists_the_values(argv, listed, capsys):
+    """A usage error (exit 2) naming the option and listing its values as the user types them,
+    never as Python reprs like <Method.BNB: 'bnb'>."""
+    with pytest.raises(SystemExit) as exited:
+        main([*argv, "nope"])
+    err = capsys.readouterr().err
+    assert exited.value.code == 2
+    assert f"argument {argv[-1]}: invalid choice: 'nope'" in err and listed in err
+    assert "<" not in err.splitlines()[-1]

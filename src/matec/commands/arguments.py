@@ -9,6 +9,9 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Callable
+from enum import StrEnum
+from typing import TypeVar
 
 #: Largest time limit in seconds any option accepts (one week): beyond it a limit means nothing.
 MAX_SECONDS = 7 * 24 * 3600.0
@@ -89,3 +92,23 @@ def weights(text: str) -> dict[str, float]:
         return parse_weights(text)
     except MatecInputError as exc:
         raise argparse.ArgumentTypeError(exc.reason) from None
+
+
+E = TypeVar("E", bound=StrEnum)
+
+
+def member_of(vocabulary: type[E]) -> Callable[[str], E]:
+    """An argparse ``type=`` for a vocabulary (a StrEnum): the member named by the text, or a
+    usage error that lists the vocabulary's values (not their Python reprs)."""
+
+    def parse(text: str) -> E:
+        try:
+            return vocabulary(text)
+        except ValueError:
+            values = ", ".join(member.value for member in vocabulary)
+            raise argparse.ArgumentTypeError(
+                f"invalid choice: {text!r} (choose from {values})"
+            ) from None
+
+    parse.__name__ = vocabulary.__name__
+    return parse

@@ -10,7 +10,7 @@ from matec.assign.evaluator_kinds import (
     EvaluatorKind,
 )
 from matec.assign.variants import DEFAULT_VARIANT, Variant
-from matec.commands.arguments import nonnegative_int, positive_seconds
+from matec.commands.arguments import member_of, nonnegative_int, positive_seconds
 from matec.display import number
 
 ALGORITHMS = ("nsga2", "alns")
@@ -38,7 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     search.add_argument(
         "--variant",
         choices=list(Variant),
-        type=Variant,
+        type=member_of(Variant),
         default=DEFAULT_VARIANT,
         help="hybrid (ours) = relaxation seeds + guided operators + relaxation "
         "repairs; improved / benchmark (the paper's) = guided / random operators "
@@ -47,7 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     search.add_argument(
         "--evaluator",
         choices=list(EvaluatorKind),
-        type=EvaluatorKind,
+        type=member_of(EvaluatorKind),
         default=DEFAULT_EVALUATOR,
         help="how a scenario is scored: planner (A* + energy rule: a validated "
         "schedule per scenario; default), relaxation (lower bounds only, no "

@@ -8,6 +8,7 @@ import sys
 
 from matec.commands.arguments import (
     fraction,
+    member_of,
     nonempty_text,
     positive_int,
     positive_seconds,
@@ -104,6 +105,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--relaxation",
         choices=list(Relaxation),
+        type=member_of(Relaxation),
         default="auto",
         help="lower bounds behind the horizon argument: capacity (MDTSP plus workstation "
         "capacity: shorter deadlines), mdtsp, or auto (capacity where affordable; default)",

@@ -8,7 +8,7 @@ import sys
 import time
 from typing import TYPE_CHECKING
 
-from matec.commands.arguments import nonnegative_int, positive_seconds
+from matec.commands.arguments import member_of, nonnegative_int, positive_seconds
 from matec.commands.progress import heartbeat
 from matec.errors import ExitCode
 from matec.vocabulary import AUTO_ENUMERATION_LIMIT, Method, Relaxation, ScenarioObjective
@@ -43,7 +43,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     run = parser.add_argument_group("method")
     run.add_argument(
         "--method",
-        choices=[m.value for m in Method],
+        choices=list(Method),
+        type=member_of(Method),
         default=Method.AUTO,
         help="algorithm1: the paper's two stages; prune: bound order with pruning by "
         "every true point found (same front, fewer solves); bnb: branch-and-bound "
@@ -67,6 +68,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     run.add_argument(
         "--relaxation",
         choices=list(Relaxation),
+        type=member_of(Relaxation),
         default="auto",
         help="lower bounds: mdtsp (the paper's collision-free relaxation), capacity "
         "(plus one AGV at a time per workstation: tighter, never lower) or auto "
@@ -75,6 +77,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     run.add_argument(
         "--objective",
         choices=list(ScenarioObjective),
+        type=member_of(ScenarioObjective),
         default=ScenarioObjective.FRONT,
         help="front (default): each scenario's own non-dominated set (epsilon-constraint), "
         "so the result is the exact front of the whole problem; lex: each scenario's "

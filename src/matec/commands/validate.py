@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from matec.commands.arguments import nonnegative_int, positive_seconds
+from matec.commands.arguments import member_of, nonnegative_int, positive_seconds
 from matec.commands.solve import EXACT_TIME_LIMIT, instead_of_exact
 from matec.errors import ExitCode
 from matec.validate import EXACT_SCENARIO_LIMIT, Reference
@@ -31,7 +31,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--against",
-        choices=[str(r) for r in Reference],
+        choices=list(Reference),
+        type=member_of(Reference),
         default=Reference.AUTO,
         help="exact: the exact front; bounds: the lower-bound set (certified "
         "gaps, docs/bounds.md); auto (default): the exact front up to "
@@ -75,6 +76,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     exact.add_argument(
         "--objective",
         choices=list(ScenarioObjective),
+        type=member_of(ScenarioObjective),
         default=ScenarioObjective.FRONT,
         help="front (default): the exact front of the whole problem (each scenario's own "
         "non-dominated set); lex: the non-dominated set of the scenarios' lexicographic optima",
