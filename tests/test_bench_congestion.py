@@ -78,3 +78,28 @@ def test_a_stopped_corridor_of_three_keeps_its_schedule_and_a_bound_below_the_op
     else:
         assert result.status == Status.TIME_LIMIT
         assert bound >= result.proof["bound"]["G1"]  # never below the relaxation
+
+
+def test_matec_milp_reports_the_larger_of_relaxation_and_first_level_bound() -> None:
+    """`matec milp`'s lower bound of a time-limit result takes the first level's dual bound where
+    it beats the relaxation, and only then."""
+    from matec.commands.milp import _lower_bound
+    from matec.milp.formulation import MilpResult
+
+    def stopped(proof: dict) -> MilpResult:
+        return MilpResult(
+            status=Status.TIME_LIMIT,
+            objectives=None,
+            schedule=None,
+            gap=None,
+            horizon=0,
+            certificate="no schedule found",
+            proof=proof,
+        )
+
+    relaxed = {"G1": 61.0, "G2": 21.0}
+    assert _lower_bound(stopped({"bound": relaxed})) == relaxed
+    raised = _lower_bound(stopped({"bound": relaxed, "first_level_bound": {"G1": 65.0}}))
+    assert raised == {"G1": 65.0, "G2": 21.0}
+    lower = _lower_bound(stopped({"bound": relaxed, "first_level_bound": {"G1": 50.0}}))
+    assert lower == relaxed

@@ -140,10 +140,14 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
 
 def _lower_bound(result: MilpResult) -> dict[str, float] | None:
-    """The relaxation's lower bounds of an unproven result (None when proven or absent)."""
+    """The lower bounds of an unproven result (None when proven or absent): the relaxation's,
+    raised to the first level's dual bound where its model holds every better schedule."""
     if result.status != "time_limit":
         return None
-    return result.proof.get("bound")
+    bound = dict(result.proof.get("bound") or {})
+    for name, value in result.proof.get("first_level_bound", {}).items():
+        bound[name] = max(bound.get(name, value), value)
+    return bound or None
 
 
 def _print_result(result: MilpResult, as_json: bool) -> None:
@@ -177,7 +181,7 @@ def _print_result(result: MilpResult, as_json: bool) -> None:
         print(
             "lower bound  "
             + "  ".join(f"{k}>={number(v)}" for k, v in bound.items())
-            + "  (relaxation: holds for every schedule of the scenario)"
+            + "  (relaxation or first-level dual bound: holds for every schedule of the scenario)"
         )
     s = result.stats
     keys = (
