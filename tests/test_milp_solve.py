@@ -335,3 +335,23 @@ def test_the_paper_model_adopts_and_keeps_a_start_schedule():
     tight = search.build({a: 1 for a in search.hb.busy()})  # the start lies outside
     with pytest.raises(ValueError, match="outside the model"):
         tight.adopt(start)
+
+
+@pytest.mark.solver
+def test_a_time_limit_gap_comes_from_a_proven_bound_when_deadlines_cut_the_model():
+    """The corridor of three, MILP alone, 3 s: the first level's model cannot hold every
+    schedule as good as its incumbent (the deadlines it needs exceed max_slack), so the solver's
+    own gap bounds only the schedules inside the model. The reported gap is the one to the
+    relaxation's proven bound, and that bound is at most the search's optimum (116)."""
+    from matec.milp.horizon import HorizonBounds
+    from matec.search.generate import corridor_of_three
+
+    instance, scenario = corridor_of_three()
+    settings = SolverSettings(time_limit=3, search_after=None)
+    result = solve_scenario(instance, scenario, formulation="staged", settings=settings)
+    assert result.status == "time_limit" and not result.proof.get("contained")
+    assert validate_schedule(result.schedule, instance).ok
+    value = result.objectives.G1
+    relaxed = HorizonBounds.of(instance, scenario).objectives.G1
+    assert result.gap == pytest.approx((value - relaxed) / value)
+    assert value * (1 - result.gap) <= 116 + 1e-9

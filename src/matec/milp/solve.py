@@ -138,7 +138,7 @@ def solve_scenario(
     # and start no new level once search_after seconds are spent in all
     stalled = certify and (outcome.status != SolverStatus.OPTIMAL or not proof.get("contained"))
     level_values: list[float] = []
-    gaps = [outcome.gap if outcome.status != SolverStatus.OPTIMAL else 0.0]
+    gaps = [first_level_gap(search, attempt, levels[0], outcome, proof)]
     statuses = [outcome.status]
     if outcome.has_solution and not stalled:
         level_values.append(hz.weighted(attempt.values(), levels[0]))
@@ -217,6 +217,32 @@ def record_first_level_bound(
         return
     relaxed = hz.weighted(search.hb.objectives, weights)
     proof["first_level_bound"] = {next(iter(weights)): max(float(outcome.bound), relaxed)}
+
+
+def first_level_gap(
+    search: DeadlineSearch,
+    attempt: SolveHandle,
+    weights: dict[str, float],
+    outcome: SolveOutcome,
+    proof: dict[str, Any],
+) -> float | None:
+    """The first level's gap against a proven lower bound: 0 when solved to optimality; else the
+    gap to the larger of the relaxation bound and ``proof["first_level_bound"]``, or the
+    solver's own gap where smaller and valid (its model holds every better schedule). A model
+    cut off by deadlines has a dual bound for the schedules inside it only."""
+    if outcome.status == SolverStatus.OPTIMAL:
+        return 0.0
+    if not outcome.has_solution:
+        return outcome.gap
+    value = hz.weighted(attempt.values(), weights)
+    bound = hz.weighted(search.hb.objectives, weights)
+    proven = proof.get("first_level_bound", {}).get(next(iter(weights)))
+    if proven is not None:
+        bound = max(bound, proven)
+    gap = max(0.0, value - bound) / max(1.0, abs(value))
+    if proof.get("contained") and outcome.gap is not None:
+        gap = min(gap, outcome.gap)
+    return gap
 
 
 def _result(
