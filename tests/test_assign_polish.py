@@ -11,6 +11,7 @@ from assign_support import front_of
 from matec.assign import Budget, make_evaluator, run_alns, run_nsga2
 from matec.assign.front import SearchRun
 from matec.assign.polish import ExactPolish, PolishSettings, outside_margin
+from matec.assign.variants import Variant
 from matec.instance import Instance
 from matec.layouts import layout_instance, paper_layout
 from matec.relaxation.bounds import scenario_bound
@@ -84,7 +85,10 @@ def test_polish_stays_inside_the_budget_and_off_where_it_does_not_apply(referenc
         )
         assert other.stats["polish"] is None and other.evaluations == 25
     off = PolishSettings(max_tasks=4)
-    assert not off.applies(reference, make_evaluator("planner", reference))
+    planner = make_evaluator("planner", reference)
+    assert not off.applies(reference, planner, Variant.HYBRID)
+    assert PolishSettings().applies(reference, planner, Variant.HYBRID)
+    assert not PolishSettings().applies(reference, planner, Variant.IMPROVED)
 
 
 @pytest.mark.slow

@@ -121,7 +121,7 @@ class NSGA2:
         polish = polish or PolishSettings()
         self.polisher = (
             ExactPolish(instance, polish)
-            if self.variant is Variant.HYBRID and polish.applies(instance, evaluator)
+            if polish.applies(instance, evaluator, self.variant)
             else None
         )
         self.costs = (

@@ -34,6 +34,7 @@ import numpy as np
 from matec.assign.evaluator_kinds import MILP_EVALUATOR_MAX_TASKS, EvaluatorKind
 from matec.assign.evaluators import CachedEvaluator, MilpEvaluator
 from matec.assign.front import Budget, BudgetSpent, SearchRun
+from matec.assign.variants import Variant
 from matec.instance import Instance
 from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
@@ -69,10 +70,12 @@ class PolishSettings:
             f"(worst case {worst / 60:.0f} min; seconds each on small cases)"
         )
 
-    def applies(self, instance: Instance, evaluator: CachedEvaluator) -> bool:
-        """True when this run polishes: enabled, a planner evaluator, few enough tasks."""
+    def applies(self, instance: Instance, evaluator: CachedEvaluator, variant: Variant) -> bool:
+        """True when this run polishes: the hybrid variant, enabled, a planner evaluator, few
+        enough tasks."""
         return (
-            self.enabled
+            variant is Variant.HYBRID
+            and self.enabled
             and evaluator.name == EvaluatorKind.PLANNER
             and len(instance.tasks) <= self.max_tasks
         )

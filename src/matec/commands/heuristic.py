@@ -141,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
         options["settings"] = SolverSettings(time_limit=args.milp_time_limit)
     evaluator = make_evaluator(args.evaluator, instance, **options)
     polish = PolishSettings(enabled=not args.no_polish)
-    if args.variant == Variant.HYBRID and polish.applies(instance, evaluator):
+    if polish.applies(instance, evaluator, args.variant):
         print(f"matec: exact polish: {polish.work(budget)} (--no-polish to skip)", file=sys.stderr)
     algorithm = run_nsga2 if args.algorithm == "nsga2" else run_alns
     result = algorithm(
