@@ -93,6 +93,13 @@ class RelaxationEvaluator:
         bound = scenario_bound(self.instance, scenario, self.travel)
         return tuple(float(a.time) for a in bound.agvs)
 
+    def unscheduled(self, scenario: Scenario, message: str, status: str = "") -> Evaluation:
+        """A scenario without objective values (no schedule): the relaxation's AGV times and
+        the reason."""
+        return Evaluation(
+            scenario.key, scenario.sequences, None, self.agv_times(scenario), None, message, status
+        )
+
 
 def _times_of(schedule: Schedule, scenario: Scenario) -> tuple[float, ...]:
     return tuple(float(schedule.route(agv).finish) for agv in scenario.agv_ids)
@@ -114,14 +121,7 @@ class PlannerEvaluator:
     def __call__(self, scenario: Scenario) -> Evaluation:
         result = self._plan(self.instance, scenario, rule=self.rule)
         if not result.ok or result.schedule is None or result.objectives is None:
-            return Evaluation(
-                scenario.key,
-                scenario.sequences,
-                None,
-                self._relaxation.agv_times(scenario),
-                None,
-                result.message,
-            )
+            return self._relaxation.unscheduled(scenario, result.message)
         return _validated(
             self.instance, scenario, result.schedule, result.message, "planned", self._relaxation
         )
@@ -159,15 +159,7 @@ class MilpEvaluator:
                 self._relaxation,
             )
         if result.status == "infeasible":
-            return Evaluation(
-                scenario.key,
-                scenario.sequences,
-                None,
-                self._relaxation.agv_times(scenario),
-                None,
-                "MILP: infeasible",
-                "infeasible",
-            )
+            return self._relaxation.unscheduled(scenario, "MILP: infeasible", "infeasible")
         candidates = [planned] if planned.ok else []
         if result.schedule is not None:
             candidates.append(
@@ -177,12 +169,8 @@ class MilpEvaluator:
             )
         candidates = [c for c in candidates if c.ok]
         if not candidates:
-            return Evaluation(
-                scenario.key,
-                scenario.sequences,
-                None,
-                self._relaxation.agv_times(scenario),
-                None,
+            return self._relaxation.unscheduled(
+                scenario,
                 f"MILP {result.status} without a schedule; {planned.message}",
                 "time_limit",
             )
