@@ -363,19 +363,22 @@ def test_route_configuration_bound_by_hand():
     assert found.certified and found.proven_optimal and found.value == 22
 
 
-def test_best_q_route_equals_brute_force_over_walks():
-    """The pricing's dynamic programme against every walk (tasks may repeat) of 5 tasks / 2
-    AGVs of the 36-task set, for random prices and limits; the fast variant never beats it."""
-    from matec.bounds.configuration import best_route, route_costs
+def test_best_route_equals_brute_force_over_2_cycle_free_walks():
+    """The pricing's dynamic programme against every walk without ``l, q, l`` (other repeats
+    allowed) of 6 tasks / 2 AGVs of the 36-task set, for random prices and limits: the best
+    value, the walk it returns, its values within every smaller limit (the certificates'
+    profile), and the fast variant never beating it."""
+    from matec.bounds.configuration import best_route, fleet_routes, route_costs
 
-    instance = subset(load_instance(INSTANCES / "paper-21x47-36t-5a.json"), 5, 2)
+    instance = subset(load_instance(INSTANCES / "paper-21x47-36t-5a.json"), 6, 2)
     arcs = ArcCosts.from_instance(instance)
     costs = route_costs(arcs, 1.0, 0.0, horizon=300)  # whole seconds: exact in its unit
     assert np.array_equal(costs.unit * costs.start, arcs.start_cost(1.0, 0.0))
     rng = np.random.default_rng(7)
 
-    def brute(agv: int, prices: np.ndarray, limit: int) -> float:
-        best, stack = 0.0, [[k] for k in range(5)]
+    def brute(agv: int, prices: np.ndarray, limit: int) -> np.ndarray:
+        """The best value within every limit 0..limit."""
+        best, stack = np.zeros(limit + 1), [[k] for k in range(6)]
         while stack:
             walk = stack.pop()
             spent = int(costs.start[agv, walk[0]]) + sum(
@@ -383,28 +386,62 @@ def test_best_q_route_equals_brute_force_over_walks():
             )
             if spent > limit:
                 continue
-            if spent + int(costs.end[agv, walk[-1]]) <= limit:
-                best = max(best, float(prices[walk].sum()))
-            stack += [walk + [k] for k in range(5) if k != walk[-1]]
+            total = spent + int(costs.end[agv, walk[-1]])
+            if total <= limit:
+                best[total:] = np.maximum(best[total:], prices[walk].sum())
+            stack += [walk + [k] for k in range(6) if k != walk[-1] and walk[-2:-1] != [k]]
         return best
 
-    for _ in range(6):
-        prices = rng.random(5)
-        limit = int(rng.integers(20, 100))
+    repeats = 0
+    for _ in range(8):
+        prices = rng.random(6) ** 4  # skewed: repeating a dear task pays
+        limit = int(rng.integers(150, 330))
+        found = fleet_routes(costs, [0, 1], prices, limit)
         for agv in range(2):
+            expected = brute(agv, prices, limit)
+            assert found.values[agv] == pytest.approx(expected)
             value, walk = best_route(costs, agv, prices, limit)
-            assert value == pytest.approx(brute(agv, prices, limit))
+            assert value == pytest.approx(expected[-1])
             if walk:
                 assert costs.walk_cost(agv, walk) <= limit
                 assert prices[walk].sum() == pytest.approx(value)
+                assert all(a != c for a, c in zip(walk, walk[2:], strict=False))
+                repeats += len(walk) > len(set(walk))
             near = np.argsort(costs.step, axis=0)[:2].T
             assert best_route(costs, agv, prices, limit, near)[0] <= value + 1e-12
+    assert repeats  # some best walks repeat a task (not 2 apart): the test sees repeats
+
+
+def test_two_cycle_elimination_lifts_the_bound_above_every_q_route_bound():
+    """Tasks K4..K8 of the 36-task set with AGVs A1, A2 (K4 and K5 are neighbours, 32 s
+    apart). Allowing any repeats, the covering LP fits within 197 s (the cover below: AGV 1
+    2/3 x (K8, K7) + 1/3 x (K6, K5), AGV 2 1/3 x (K8, K6) + 1/3 x (K7, K6) + 1/3 x (K4, K5,
+    K4, K5, K4)), so no q-route price certificate can reach beyond 197. The last walk has
+    2-cycles; without them the bound is 198, the least relaxation G2 over all scenarios."""
+    from matec.bounds.configuration import configuration_bound, route_costs
+    from matec.relaxation.enumerate import scenario_table
+
+    instance = load_instance(INSTANCES / "paper-21x47-36t-10a.json")
+    small = replace(instance, tasks=instance.tasks[3:8], agvs=instance.agvs[:2])
+    arcs = ArcCosts.from_instance(small)
+    costs = route_costs(arcs, 1.0, 0.0, horizon=300)
+    cover = [(0, (4, 3), 2 / 3), (0, (2, 1), 1 / 3), (1, (4, 2), 1 / 3), (1, (3, 2), 1 / 3)]
+    cover.append((1, (0, 1, 0, 1, 0), 1 / 3))
+    assert all(costs.walk_cost(agv, walk) <= 197 for agv, walk, _ in cover)
+    for k in range(5):
+        assert sum(x * walk.count(k) for _, walk, x in cover) == pytest.approx(1.0)
+    for agv in range(2):
+        assert sum(x for a, _, x in cover if a == agv) == pytest.approx(1.0)
+    found = configuration_bound(arcs, 1.0, 0.0, lower=0.0, seconds=30)
+    assert found.certified and found.proven_optimal and found.value == 198
+    assert scenario_table(small)["G2"].min() == 198
 
 
 def test_route_configuration_lifts_g2_above_the_average_on_36_tasks_10_agvs():
-    """About 3 s: ten AGVs share 36 tasks; balanced routes cost more than the G1 optimum's,
-    so the covering LP certifies more than G1 bound / 10 = 207, and stays below the relaxation
-    G2 of a balanced scenario OR-Tools finds."""
+    """About 5 s: ten AGVs share 36 tasks; balanced routes cost more than the G1 optimum's,
+    so the covering LP certifies more than G1 bound / 10 = 207 (and more than the 224 of
+    q-routes with 2-cycles), and stays below the relaxation G2 of a balanced scenario
+    OR-Tools finds."""
     from matec.bounds.configuration import configuration_bound
     from matec.relaxation.routing import solve_relaxation
 
@@ -412,7 +449,7 @@ def test_route_configuration_lifts_g2_above_the_average_on_36_tasks_10_agvs():
     found = configuration_bound(ArcCosts.from_instance(instance), 1.0, 0.0, lower=207, seconds=30)
     balanced = solve_relaxation(instance, weights={"G1": 1.0, "G2": 30.0}, time_limit=2)
     assert found.certified and found.proven_optimal
-    assert 220 <= found.value <= balanced.objectives.G2
+    assert 224 < found.value <= balanced.objectives.G2
 
 
 def test_route_costs_refuse_steps_below_one_unit():

@@ -40,8 +40,12 @@ ENUMERATION_LIMIT = 1_000_000
 MAX_TASKS = 300
 #: default seconds for the routing relaxation (the whole bound set stays near this)
 DEFAULT_TIME_LIMIT = 40.0
-#: shares of the time limit for the route-configuration bounds on G2 and G4
-CONFIGURATION_SHARES = {"G2": 0.5, "G4": 0.25}
+#: the whole bound set aims at this many times the time limit (the routing relaxation may use
+#: the limit once; the route-configuration bounds share the rest)
+SET_BUDGET = 1.5
+#: shares of the time limit for the route-configuration bounds on G2 and G4; G2 also gets
+#: whatever of the set's budget the routing relaxation left
+CONFIGURATION_SHARES = {"G2": 0.25, "G4": 0.25}
 #: weights of the trade-off grids (the share of the second objective)
 GRID_STEPS = (0.0, 0.1, 0.25, 0.5, 0.75, 0.9, 1.0)
 
@@ -259,7 +263,11 @@ def _routing_candidates(
 
 
 def _makespan_candidates(
-    instance: Instance, arcs: ArcCosts, totals: dict[str, Bound], time_limit: float
+    instance: Instance,
+    arcs: ArcCosts,
+    totals: dict[str, Bound],
+    time_limit: float,
+    set_started: float,
 ) -> list[Bound]:
     """G2 and G4 by the average, single-task and capacity arguments (:mod:`.makespan`)."""
     from matec.relaxation.capacity import StationCosts
@@ -330,7 +338,11 @@ def _makespan_candidates(
                 )
             )
     for peak, weights in (("G2", (1.0, 0.0)), ("G4", (0.0, 1.0))):
-        found = _configuration_candidate(arcs, peak, weights, out, time_limit)
+        seconds = CONFIGURATION_SHARES[peak] * time_limit
+        if peak == "G2":  # the set's budget less the time so far and G4's share
+            left = SET_BUDGET * time_limit - (time.perf_counter() - set_started)
+            seconds = max(seconds, left - CONFIGURATION_SHARES["G4"] * time_limit)
+        found = _configuration_candidate(arcs, peak, weights, out, seconds)
         if found is not None:
             out.append(found)
     return out
@@ -341,16 +353,14 @@ def _configuration_candidate(
     peak: str,
     weights: tuple[float, float],
     known: list[Bound],
-    time_limit: float,
+    seconds: float,
 ) -> Bound | None:
     """The route-configuration bound above the best of ``known`` (None if none was certified)."""
     from matec.bounds.configuration import configuration_bound
 
     lower = max(b.value for b in known if b.weights == unit_weights(peak))
     try:
-        found = configuration_bound(
-            arcs, *weights, lower=lower, seconds=CONFIGURATION_SHARES[peak] * time_limit
-        )
+        found = configuration_bound(arcs, *weights, lower=lower, seconds=seconds)
     except ValueError:  # a task of zero cost: the route programme does not apply
         return None
     if not found.certified or found.value <= lower:
@@ -444,7 +454,7 @@ def lower_bound_set(
     arcs = ArcCosts.from_instance(instance)
     candidates = _routing_candidates(instance, arcs, time_limit, on_round)
     totals = {"G1": candidates[0], "G3": candidates[1]}
-    candidates += _makespan_candidates(instance, arcs, totals, time_limit)
+    candidates += _makespan_candidates(instance, arcs, totals, time_limit, started)
     enumerated = _enumerated(instance)
     if enumerated is not None:
         vectors, relaxation = enumerated

@@ -2,18 +2,21 @@
 
 A scenario gives every AGV ``i`` one route ``start_i -> k_1 -> ... -> k_c -> end_i``; its
 relaxation cost (:mod:`matec.bounds.arcs`) is at most ``T`` for every AGV exactly when the
-scenario's largest relaxation value is at most ``T``. Call a **q-route** of AGV ``i`` any such
-walk, tasks allowed to repeat (each visit at its full cost); every route is a q-route.
+scenario's largest relaxation value is at most ``T``. Call a **2-cycle-free q-route** of AGV
+``i`` any such walk in which tasks may repeat (each visit at its full cost) but never as
+``l, q, l``; every route visits its tasks once, so it is one.
 
 For prices ``pi_k`` in ``[0, 1]`` let ``v_i(T)`` be the largest ``sum of pi`` over the visits of
-a q-route of ``i`` of cost at most ``T`` (0 for the empty route). If some scenario kept every AGV
-within ``T``, its routes would visit every task, so ``sum_k pi_k <= sum_i pi(route_i) <=
+such a walk of ``i`` of cost at most ``T`` (0 for the empty route). If some scenario kept every
+AGV within ``T``, its routes would visit every task, so ``sum_k pi_k <= sum_i pi(route_i) <=
 sum_i v_i(T)``. Hence ``sum_k pi_k > sum_i v_i(T)`` **certifies** that every scenario has an
-AGV above ``T``: ``G2 >= T + 1`` (whole seconds). ``v_i`` is computed exactly by dynamic
-programming over (task, cost so far); the prices come from the dual of the covering LP of
-column generation (tasks covered at least once, at most one column per AGV), so the bound is
-that LP's threshold. Bisection over ``T`` finds the largest certified value; every step's
-certificate is checked by the exact dynamic programme, never read from the solver.
+AGV above ``T``: ``G2 >= T + 1`` (whole seconds), and so for every smaller ``T'`` the prices
+beat (``v_i`` grows with the limit). ``v_i`` is computed exactly by dynamic programming over
+(task, cost so far), two entries per state with different predecessors; the prices come from
+the dual of the covering LP of column generation (tasks covered at least once, at most one
+column per AGV), so the bound is that LP's threshold. Bisection over ``T`` finds the largest
+certified value; every certificate is checked by the exact dynamic programme, never read
+from the solver.
 
 Costs are in whole units: seconds for G2; for G4 the energies are floored to a unit ``q`` (a
 lower cost for every route, so a certificate at ``C`` units proves ``G4 >= q (C + 1)``). Proof
@@ -38,8 +41,10 @@ MAX_UNITS = 2000
 CERTIFICATE_MARGIN = 1e-7
 #: predecessors per task in the fast (incomplete) pricing that generates most columns
 NEAR_PREDECESSORS = 12
+#: the fast pricing takes the AGVs in this many groups, one group per round
+FAST_GROUPS = 3
 #: columns per AGV and pricing round (the best walks ending at distinct tasks)
-COLUMNS_PER_AGV = 3
+COLUMNS_PER_AGV = 10
 _UNREACHED = -1e18
 
 
@@ -69,6 +74,12 @@ class RouteCosts:
     def n_tasks(self) -> int:
         """Number of tasks."""
         return int(self.start.shape[1])
+
+    def restricted(self, tasks: np.ndarray) -> RouteCosts:
+        """The costs among ``tasks`` only (task indices; walks then index into ``tasks``)."""
+        return RouteCosts(
+            self.start[:, tasks], self.step[np.ix_(tasks, tasks)], self.end[:, tasks], self.unit
+        )
 
     def walk_cost(self, agv: int, walk: Sequence[int]) -> int:
         """Cost in units of AGV ``agv`` serving ``walk`` (task indices) in order."""
@@ -114,65 +125,126 @@ def best_route(
     limit: int,
     predecessors: np.ndarray | None = None,
 ) -> tuple[float, list[int]]:
-    """The q-route of ``agv`` with cost ``<= limit`` and the largest sum of visit prices.
-
-    Dynamic programme over ``best[t, l]``: the largest value of a walk from the AGV's start
-    that has just served task ``l`` at cost exactly ``t``. With ``predecessors`` ((n, K) task
-    indices) only those tasks may precede ``l``: a fast, incomplete pricing (never used for a
-    certificate). Returns the value and the walk (0 and an empty walk when no task fits).
-    """
-    found = best_routes(costs, agv, prices, limit, predecessors, count=1)
+    """The 2-cycle-free q-route of ``agv`` with cost ``<= limit`` and the largest sum of visit
+    prices (:func:`fleet_routes`); 0 and an empty walk when no task fits."""
+    found = fleet_routes(costs, [agv], prices, limit, predecessors, count=1).routes[0]
     return found[0] if found else (0.0, [])
 
 
-def best_routes(
+@dataclass(frozen=True)
+class Pricing:
+    """What one run of the route programme found for some AGVs at a limit."""
+
+    routes: list[list[tuple[float, list[int]]]]  # per AGV: (value, walk), best first
+    values: np.ndarray  # (AGVs, limit + 1): the best value within every limit T' <= limit
+
+
+def fleet_routes(
     costs: RouteCosts,
-    agv: int,
+    agvs: Sequence[int],
     prices: np.ndarray,
     limit: int,
     predecessors: np.ndarray | None = None,
     count: int = 1,
-) -> list[tuple[float, list[int]]]:
-    """Up to ``count`` q-routes of positive value with distinct last tasks, best first (the
-    first is :func:`best_route`'s)."""
-    n = costs.n_tasks
-    if limit < 0 or n == 0:
-        return []
+) -> Pricing:
+    """Per AGV of ``agvs``: up to ``count`` 2-cycle-free q-routes of cost ``<= limit`` and
+    positive value, with distinct last tasks, best first; and the best value (0 for staying
+    home) within every smaller limit too, read off the same programme.
+
+    Dynamic programme over ``best[s, t, (a, l)]`` (``s`` = 0, 1): the two largest values of
+    walks of AGV ``a`` that have just served ``l`` at cost exactly ``t`` and whose tasks before
+    ``l`` differ (``before``; -1 the start). A walk extended from ``q`` to ``l`` takes ``q``'s
+    best entry unless that one came from ``l`` itself, then ``q``'s second: no walk contains
+    ``l, q, l``. With ``predecessors`` ((n, K) task indices) only those tasks may precede
+    ``l``: a fast, incomplete pricing (never used for a certificate). All AGVs run in one
+    programme (one node per AGV and task).
+    """
+    n, fleet = costs.n_tasks, len(agvs)
+    if limit < 0 or n == 0 or fleet == 0:
+        return Pricing([[] for _ in agvs], np.zeros((fleet, max(0, limit + 1))))
+    best, before, entry = _programme(costs, agvs, prices, limit, predecessors)
+    nodes = fleet * n
+    task = np.tile(np.arange(n), fleet)  # (nodes,) the task of a node
+    # within T': a walk that served l by T' - end(l); row 0 (time -1) is the padding
+    within = np.maximum.accumulate(best[0], axis=0)
+    ending = np.arange(limit + 1)[:, None] - costs.end[list(agvs)].ravel()[None, :] + 1
+    ends = within[np.maximum(ending, 0), np.arange(nodes)[None, :]]  # (limit + 1, nodes)
+    values = np.maximum(ends.reshape(limit + 1, fleet, n).max(axis=2).T, 0.0)
+    last_row = ends[-1]
+    out: list[list[tuple[float, list[int]]]] = []
+    for a in range(fleet):
+        found = []
+        for last in a * n + np.argsort(-last_row[a * n : (a + 1) * n], kind="stable")[:count]:
+            if last_row[last] <= 0:
+                break
+            t = int(np.argmax(best[0, : ending[-1, last] + 1, last]))
+            node, s = int(last), 0
+            walk = [int(task[node])]
+            while before[s, t, node] >= 0:
+                q = int(before[s, t, node]) + a * n
+                t, node, s = t - int(costs.step[task[q], task[node]]), q, int(entry[s, t, node])
+                walk.append(int(task[node]))
+            found.append((float(last_row[last]), walk[::-1]))
+        out.append(found)
+    return Pricing(out, values)
+
+
+def _programme(
+    costs: RouteCosts,
+    agvs: Sequence[int],
+    prices: np.ndarray,
+    limit: int,
+    predecessors: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``best``, ``before`` and ``entry`` of :func:`fleet_routes`, each ``(2, limit + 2,
+    nodes)``; time ``t`` at row ``t + 1`` (row 0 is unreached padding)."""
+    n, fleet = costs.n_tasks, len(agvs)
     pred = np.tile(np.arange(n), (n, 1)) if predecessors is None else predecessors
-    shift = costs.step[pred, np.arange(n)[:, None]]  # (l, K): cost of pred[l, j] -> l
-    best = np.full((limit + 1, n), _UNREACHED)
-    came = np.full((limit + 1, n), -1, dtype=np.int64)
-    first = costs.start[agv]
+    width = pred.shape[1]
+    shift = np.tile(costs.step[pred, np.arange(n)[:, None]], (fleet, 1))  # (nodes, K)
+    offset = np.repeat(np.arange(fleet) * n, n)[:, None]
+    source = np.tile(pred, (fleet, 1)) + offset  # (nodes, K) the nodes that may precede
+    task = np.tile(np.arange(n), fleet)  # (nodes,) the task of a node
+    # row 0 of the time axis is a padding of unreached entries (time -1 and earlier); the
+    # arrays are flat, entry (s, t, node) at s * plane + (t + 1) * nodes + node
+    nodes = fleet * n
+    plane = (limit + 2) * nodes
+    best = np.full(2 * plane, _UNREACHED)
+    before = np.full(2 * plane, -2, dtype=np.int64)
+    entry = np.zeros(2 * plane, dtype=np.int64)  # which entry of ``before`` was extended
+    first = costs.start[list(agvs)].ravel()
     fits = np.nonzero(first <= limit)[0]
-    best[first[fits], fits] = prices[fits]
+    best[(first[fits] + 1) * nodes + fits] = prices[task[fits]]
+    before[(first[fits] + 1) * nodes + fits] = -1
     block = max(1, int(shift.min()))  # a block's sources all lie before the block
-    for t0 in range(int(first.min()) if len(fits) else limit + 1, limit + 1, block):
+    origin = np.append(np.tile(pred, (fleet, 1)), np.full((nodes, 1), -1), axis=1)
+    gain = prices[task][:, None]
+    begin = int(first[fits].min()) if len(fits) else limit + 1
+    for t0 in range(begin, limit + 1, block):
         t1 = min(limit + 1, t0 + block)
-        src = np.arange(t0, t1)[:, None, None] - shift[None, :, :]  # (b, l, K)
-        valid = src >= 0
-        values = np.where(valid, best[np.where(valid, src, 0), pred[None, :, :]], _UNREACHED)
-        pick = values.argmax(axis=2)
-        value = np.take_along_axis(values, pick[:, :, None], 2)[:, :, 0] + prices[None, :]
-        better = (value > best[t0:t1]) & (value > _UNREACHED / 2)
-        window, origin = best[t0:t1], came[t0:t1]
-        window[better] = value[better]
-        origin[better] = np.take_along_axis(pred, pick.T, 1).T[better]
-    room = limit - costs.end[agv]  # (n,) the walk may end at l if it served l by then
-    ends = np.where(np.arange(limit + 1)[:, None] <= room[None, :], best, _UNREACHED)
-    when = ends.argmax(axis=0)  # (n,) the best time to have served each last task
-    value_at = ends[when, np.arange(n)]
-    out = []
-    for last in np.argsort(-value_at, kind="stable")[:count]:
-        if value_at[last] <= 0:
-            break
-        t, task = int(when[last]), int(last)
-        walk = [task]
-        while came[t, task] >= 0:
-            before = int(came[t, task])
-            t, task = t - int(costs.step[before, task]), before
-            walk.append(task)
-        out.append((float(value_at[last]), walk[::-1]))
-    return out
+        steps = t1 - t0
+        at = np.maximum(np.arange(t0, t1)[:, None, None] - shift[None, :, :], -1) + 1
+        flat = at * nodes + source[None]  # (b, nodes, K) entry 0 of each predecessor
+        side = before[flat] == task[None, :, None]  # its best came from l: take its second
+        flat += side * plane
+        values = np.empty((steps, nodes, width + 1))
+        values[:, :, :width] = best[flat] + gain[None]
+        here = slice((t0 + 1) * nodes, (t1 + 1) * nodes)
+        values[:, :, width] = best[here].reshape(steps, nodes)  # the walk that starts with l
+        kind = np.zeros((steps, nodes, width + 1), dtype=np.int64)
+        kind[:, :, :width] = side
+        rows, cols = np.arange(steps)[:, None], np.arange(nodes)[None, :]
+        for s in range(2):
+            pick = values.argmax(axis=2)  # (b, nodes)
+            value = values[rows, cols, pick]
+            reached = value > _UNREACHED / 2
+            at_s = slice(s * plane + here.start, s * plane + here.stop)
+            best[at_s] = np.where(reached, value, _UNREACHED).ravel()
+            before[at_s] = np.where(reached, origin[cols, pick], -2).ravel()
+            entry[at_s] = kind[rows, cols, pick].ravel()
+            values[rows, cols, pick] = _UNREACHED
+    shape = (2, limit + 2, nodes)
+    return best.reshape(shape), before.reshape(shape), entry.reshape(shape)
 
 
 class Verdict(StrEnum):
@@ -185,7 +257,11 @@ class Verdict(StrEnum):
 
 @dataclass
 class _Master:
-    """The covering LP: tasks covered >= 1 (or by an artificial at cost 1), <= 1 column per AGV."""
+    """The covering LP: tasks covered >= 1 (or by an artificial at cost 1), <= 1 column per AGV.
+
+    One LP for the whole bisection: columns dearer than the current limit are bounded to 0
+    (:meth:`restrict`), so every column found stays for the later limits.
+    """
 
     costs: RouteCosts
 
@@ -205,14 +281,40 @@ class _Master:
         for k in range(n):
             h.addCol(1.0, 0.0, inf, 1, np.array([k], dtype=np.int32), np.array([1.0]))
         self.h, self.inf = h, inf
+        self.walks: dict[tuple[int, tuple[int, ...]], int] = {}  # (AGV, walk) -> cost
+        self.limit = -1
 
-    def add(self, agv: int, walk: Sequence[int]) -> None:
-        """A column: the visits of ``walk`` and AGV ``agv``'s row."""
+    @property
+    def columns(self) -> int:
+        """Route columns found so far."""
+        return len(self.walks)
+
+    def restrict(self, limit: int) -> None:
+        """Only the columns of cost ``<= limit`` may be used; single tasks that fit are added."""
+        self.limit = limit
+        costs = np.fromiter(self.walks.values(), dtype=np.int64, count=len(self.walks))
+        if len(costs):
+            index = np.arange(self.costs.n_tasks, self.costs.n_tasks + len(costs), dtype=np.int32)
+            upper = np.where(costs <= limit, self.inf, 0.0)
+            self.h.changeColsBounds(len(index), index, np.zeros(len(index)), upper)
+        for agv in range(self.costs.n_agvs):
+            for k in range(self.costs.n_tasks):
+                self.add(agv, (k,))
+
+    def add(self, agv: int, walk: Sequence[int]) -> bool:
+        """A column of the visits of ``walk`` and AGV ``agv``'s row, if new and within the
+        limit; whether it was added."""
+        key = (agv, tuple(walk))
+        cost = self.costs.walk_cost(agv, walk)
+        if key in self.walks or cost > self.limit:
+            return False
         n = self.costs.n_tasks
         visits = np.bincount(np.asarray(walk, dtype=np.int64), minlength=n).astype(float)
         rows = np.nonzero(visits)[0]
         index = np.append(rows, n + agv).astype(np.int32)
         self.h.addCol(0.0, 0.0, self.inf, len(index), index, np.append(visits[rows], 1.0))
+        self.walks[key] = cost
+        return True
 
     def prices(self) -> tuple[np.ndarray, np.ndarray]:
         """Solve; ``(task prices in [0, 1], AGV row prices >= 0)`` from the duals."""
@@ -221,54 +323,77 @@ class _Master:
         n = self.costs.n_tasks
         return np.clip(duals[:n], 0.0, 1.0), np.maximum(0.0, -duals[n:])
 
+    def offer(self, walks: Sequence[tuple[float, list[int]]], agv_prices: np.ndarray) -> int:
+        """Each walk as a column of every AGV for which it fits and prices positive; how many
+        columns were added (a walk found for one AGV often serves its neighbours too)."""
+        added = 0
+        for value, walk in walks:
+            for agv in range(self.costs.n_agvs):
+                if value > agv_prices[agv] + 1e-9:
+                    added += self.add(agv, walk)
+        return added
 
-def verdict(
-    costs: RouteCosts,
-    limit: int,
-    deadline: float,
-    pool: list[tuple[int, tuple[int, ...]]],
-) -> Verdict:
-    """Column generation for the covering LP within ``limit`` (module docstring).
 
-    ``pool`` holds the columns found so far (AGV, walk) and is extended; those that fit the
-    limit start the LP.
+@dataclass(frozen=True)
+class Outcome:
+    """A limit's verdict and the largest limit certified on the way (-1: none)."""
+
+    verdict: Verdict
+    certified: int
+
+
+def verdict(master: _Master, deadline: float) -> Outcome:
+    """Column generation for the covering LP within ``master.limit`` (module docstring).
+
+    Fast rounds price a third of the AGVs at a time, only the tasks of positive price, each
+    over its nearest predecessors among them (a heuristic: it only finds columns); when they
+    find nothing, an exact round prices every AGV. Each exact round's values within
+    every smaller limit ``T'`` are a certificate for the largest ``T'`` at which the prices
+    beat them: ``certified``.
     """
-    master = _Master(costs)
-    m, n = costs.n_agvs, costs.n_tasks
-    for agv, column in pool:
-        if costs.walk_cost(agv, column) <= limit:
-            master.add(agv, column)
-    for agv in range(m):
-        for k in range(n):
-            if costs.walk_cost(agv, [k]) <= limit:
-                master.add(agv, [k])
-    near = np.argsort(costs.step, axis=0)[: min(n, NEAR_PREDECESSORS)].T  # (l, K) cheapest into l
+    costs, limit = master.costs, master.limit
+    m = costs.n_agvs
+    group = max(1, math.ceil(m / FAST_GROUPS))
+    turn, certified = 0, -1
     while time.perf_counter() < deadline:
         prices, agv_prices = master.prices()
         added = 0
-        if n > NEAR_PREDECESSORS:
-            for agv in range(m):
-                for value, fast in best_routes(costs, agv, prices, limit, near, COLUMNS_PER_AGV):
-                    if value > agv_prices[agv] + 1e-9:
-                        master.add(agv, fast)
-                        pool.append((agv, tuple(fast)))
-                        added += 1
+        priced = np.nonzero(prices > 1e-9)[0]
+        if len(priced) > NEAR_PREDECESSORS:
+            tasks = costs.restricted(priced)
+            near = np.argsort(tasks.step, axis=0)[:NEAR_PREDECESSORS].T  # (l, K) cheapest into l
+            for _ in range(0, m, group):
+                agvs = [(turn + j) % m for j in range(group)]
+                turn = (turn + group) % m
+                found = fleet_routes(tasks, agvs, prices[priced], limit, near, COLUMNS_PER_AGV)
+                for routes in found.routes:
+                    walks = [(v, [int(priced[k]) for k in walk]) for v, walk in routes]
+                    added += master.offer(walks, agv_prices)
+                if added:
+                    break
         if added:
             continue
-        total = float(prices.sum())
-        for agv in range(m):  # exact pricing: new columns and the certificate
-            found = best_routes(costs, agv, prices, limit, None, COLUMNS_PER_AGV)
-            total -= found[0][0] if found else 0.0
-            for value, exact in found:
-                if value > agv_prices[agv] + 1e-9:
-                    master.add(agv, exact)
-                    pool.append((agv, tuple(exact)))
-                    added += 1
-        if total > CERTIFICATE_MARGIN:
-            return Verdict.ABOVE
+        # exact pricing: new columns and the certificate. Every AGV's value is at least its
+        # row price (its LP columns fit), so once the AGVs priced so far leave no room for a
+        # certificate and have given columns, the others need not be priced this round.
+        within = np.zeros(limit + 1)  # the sum over AGVs of the best value within each T'
+        total, rest, complete = float(prices.sum()), float(agv_prices.sum()), True
+        for agv in [(turn + j) % m for j in range(m)]:
+            found = fleet_routes(costs, [agv], prices, limit, None, COLUMNS_PER_AGV)
+            within += found.values[0]
+            rest -= agv_prices[agv]
+            added += master.offer(found.routes[0], agv_prices)
+            if added and total - within[-1] - rest <= CERTIFICATE_MARGIN:
+                complete = False
+                break
+        beaten = np.nonzero(total - within > CERTIFICATE_MARGIN)[0]
+        if complete and len(beaten):
+            certified = max(certified, int(beaten[-1]))
+        if certified >= limit:
+            return Outcome(Verdict.ABOVE, certified)
         if not added:
-            return Verdict.FITS
-    return Verdict.UNKNOWN
+            return Outcome(Verdict.FITS, certified)
+    return Outcome(Verdict.UNKNOWN, certified)
 
 
 @dataclass(frozen=True)
@@ -307,16 +432,18 @@ def configuration_bound(
     known = max(-1, math.ceil(lower / costs.unit - 1e-9) - 1)
     fits: int | None = None
     stride = max(2, known // 50)  # small steps up: a certificate comes faster than a fit
-    pool: list[tuple[int, tuple[int, ...]]] = []
+    master = _Master(costs)
     steps, certified = 0, False
     while time.perf_counter() < deadline and (fits is None or fits - known > 1):
         trial = known + stride if fits is None else (known + fits) // 2
-        found = verdict(costs, trial, deadline, pool)
+        master.restrict(trial)
+        found = verdict(master, deadline)
         steps += 1
-        if found is Verdict.ABOVE:
-            known, certified = trial, True
+        if found.certified > known:
+            known, certified = found.certified, True
+        if found.verdict is Verdict.ABOVE:
             stride *= 2
-        elif found is Verdict.FITS:
+        elif found.verdict is Verdict.FITS:
             fits = trial
         else:
             break
@@ -326,5 +453,5 @@ def configuration_bound(
         proven_optimal=fits is not None and fits - known <= 1,
         seconds=time.perf_counter() - started,
         steps=steps,
-        columns=len(pool),
+        columns=master.columns,
     )
