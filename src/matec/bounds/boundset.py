@@ -42,7 +42,7 @@ MAX_TASKS = 300
 DEFAULT_TIME_LIMIT = 40.0
 #: the whole bound set aims at this many times the time limit (the routing relaxation may use
 #: the limit once; the route-configuration bounds share the rest)
-SET_BUDGET = 1.5
+SET_BUDGET = 1.4
 #: shares of the time limit for the route-configuration bounds on G2 and G4; G2 also gets
 #: whatever of the set's budget the routing relaxation left
 CONFIGURATION_SHARES = {"G2": 0.25, "G4": 0.25}

@@ -379,6 +379,8 @@ def verdict(master: _Master, deadline: float) -> Outcome:
         within = np.zeros(limit + 1)  # the sum over AGVs of the best value within each T'
         total, rest, complete = float(prices.sum()), float(agv_prices.sum()), True
         for agv in [(turn + j) % m for j in range(m)]:
+            if time.perf_counter() >= deadline:
+                return Outcome(Verdict.UNKNOWN, certified)
             found = fleet_routes(costs, [agv], prices, limit, None, COLUMNS_PER_AGV)
             within += found.values[0]
             rest -= agv_prices[agv]

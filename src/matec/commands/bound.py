@@ -32,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="S",
         help=f"seconds for the routing relaxation (default {DEFAULT_TIME_LIMIT:g}; the G4"
         " route-configuration bound gets a quarter of it, the G2 one at least a quarter and"
-        " what the routing left of 1.5 times it); when it runs out the solver's dual bound"
+        " what the routing left of 1.4 times it); when it runs out the solver's dual bound"
         " is used and marked as such",
     )
     parser.set_defaults(func=run)
