@@ -16,6 +16,7 @@ from collections.abc import Sequence
 
 from matec import __version__
 from matec.commands import COMMAND_MODULES
+from matec.commands.arguments import check_outputs_spare_inputs
 from matec.display import safe
 from matec.errors import ExitCode, MatecError, MatecUsageError
 
@@ -63,6 +64,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminate_like_ctrl_c) if in_main_thread else None
     try:
+        check_outputs_spare_inputs(args)
         return int(args.func(args) or 0)
     except MatecUsageError as exc:
         print(f"matec: usage error: {safe(exc)} (see --help)", file=sys.stderr)

@@ -9,8 +9,11 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from collections.abc import Callable
 from enum import StrEnum
+from itertools import combinations
+from pathlib import Path
 from typing import TypeVar
 
 #: Largest time limit in seconds any option accepts (one week): beyond it a limit means nothing.
@@ -112,3 +115,62 @@ def member_of(vocabulary: type[E]) -> Callable[[str], E]:
 
     parse.__name__ = vocabulary.__name__
     return parse
+
+
+class InputPath(str):
+    """A file the command reads (an instance, a schedule, a map): no output may land on it."""
+
+
+class OutputPath(str):
+    """A file the command writes, given by an option (``--out``, ``--log``, ``--store``, ...)."""
+
+
+def input_path(text: str) -> InputPath:
+    """An argparse ``type=`` marking a file the command reads."""
+    return InputPath(text)
+
+
+def output_path(text: str) -> OutputPath:
+    """An argparse ``type=`` marking a file the command writes (not empty)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must not be empty")
+    return OutputPath(text)
+
+
+def same_file(first: str, second: str) -> bool:
+    """True when two paths name one file: the same file on disk (links included), or, for a
+    file not there yet, the same resolved path."""
+    try:
+        if os.path.exists(first) and os.path.exists(second):
+            return os.path.samefile(first, second)
+    except OSError:
+        pass
+    return Path(first).resolve() == Path(second).resolve()
+
+
+def check_outputs_spare_inputs(args: argparse.Namespace) -> None:
+    """No output file of a command is one of its input files or another of its outputs.
+
+    Called before the command runs, so the work never starts; a collision is a
+    :class:`~matec.errors.MatecInputError` naming the output option.
+    """
+    from matec.errors import MatecInputError
+
+    values = vars(args).items()
+    inputs = [(name, str(v)) for name, v in values if isinstance(v, InputPath)]
+    outputs = [
+        ("--" + name.replace("_", "-"), str(v)) for name, v in values if isinstance(v, OutputPath)
+    ]
+    for option, path in outputs:
+        for name, read in inputs:
+            if same_file(path, read):
+                raise MatecInputError(
+                    option,
+                    f"{path!r} is the input {name} of this command and would be overwritten; "
+                    "choose another file",
+                )
+    for (first, one), (second, other) in combinations(outputs, 2):
+        if same_file(one, other):
+            raise MatecInputError(
+                second, f"{other!r} is also the file of {first}; give each output its own file"
+            )

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from matec.commands.arguments import nonnegative_int, positive_int
+from matec.commands.arguments import input_path, nonnegative_int, output_path, positive_int
 from matec.describe import ascii_picture, summary
 from matec.instance import dumps_instance, load_instance
 from matec.outputs import PICTURE_SUFFIXES, check_file
@@ -20,11 +20,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     actions = parser.add_subparsers(title="actions", metavar="ACTION", required=True)
     check = actions.add_parser("check", help="validate an instance file (exit 1 with the reason)")
-    check.add_argument("file", help="instance JSON file")
+    check.add_argument("file", type=input_path, help="instance JSON file")
     check.set_defaults(func=run_check)
     show = actions.add_parser("show", help="draw the grid with depots, tasks and aisles")
-    show.add_argument("file", help="instance JSON file")
-    show.add_argument("--png", metavar="PATH", help="also write a PNG picture")
+    show.add_argument("file", type=input_path, help="instance JSON file")
+    show.add_argument("--png", type=output_path, metavar="PATH", help="also write a PNG picture")
     show.set_defaults(func=run_show)
     imp = actions.add_parser(
         "import",
@@ -32,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Shelves next to free cells become pods; workstations and depots are placed "
         "by a seeded rule (Kiva: on 'r' cells), tasks drawn among the reachable pods.",
     )
-    imp.add_argument("map", help="MovingAI .map file or RHCR Kiva map")
+    imp.add_argument("map", type=input_path, help="MovingAI .map file or RHCR Kiva map")
     imp.add_argument(
         "--tasks", type=positive_int, required=True, help="number of tasks (pods to fetch)"
     )
@@ -49,7 +49,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--seed", type=nonnegative_int, default=0, help="placement seed (default %(default)s)"
     )
     imp.add_argument("--name", help="instance name (default: the map's file name)")
-    imp.add_argument("--out", metavar="FILE", help="write here (default: print the JSON)")
+    imp.add_argument(
+        "--out", type=output_path, metavar="FILE", help="write here (default: print the JSON)"
+    )
     imp.set_defaults(func=run_import)
 
 

@@ -8,8 +8,10 @@ import sys
 
 from matec.commands.arguments import (
     fraction,
+    input_path,
     member_of,
     nonempty_text,
+    output_path,
     positive_int,
     positive_seconds,
     weights,
@@ -32,7 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Solve one fixed scenario with the MATEC MILP: prints the status, the "
         "certificate, G1..G4 and solve statistics, and writes the schedule.",
     )
-    parser.add_argument("instance", help="instance JSON file")
+    parser.add_argument("instance", type=input_path, help="instance JSON file")
     parser.add_argument(
         "--scenario",
         required=True,
@@ -116,13 +118,18 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="never close a stalled MILP by the joint-state search's proof (by default, on "
         "scenarios small enough for the search, a level not proven within 10 s is)",
     )
-    parser.add_argument("--log", metavar="PATH", help="write the solver log to this file")
+    parser.add_argument(
+        "--log", type=output_path, metavar="PATH", help="write the solver log to this file"
+    )
     parser.add_argument(
         "--out",
+        type=output_path,
         metavar="SCHEDULE.json",
         help="write the schedule here (front: one file per point, suffixed -1, -2, ...)",
     )
-    parser.add_argument("--lp", metavar="PATH", help="export the model (.lp or .mps) and continue")
+    parser.add_argument(
+        "--lp", type=output_path, metavar="PATH", help="export the model (.lp or .mps) and continue"
+    )
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
     parser.set_defaults(func=run)
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from matec.commands.arguments import nonempty_text
+from matec.commands.arguments import input_path, nonempty_text, output_path
 from matec.commands.progress import heartbeat
 from matec.display import count, number
 from matec.heuristics.priority import RULES
@@ -25,7 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "other rules, prioritized planning and (small scenarios) the exact joint-state search "
         "are tried; 'infeasible' is printed only with a proof.",
     )
-    parser.add_argument("instance", help="instance JSON file")
+    parser.add_argument("instance", type=input_path, help="instance JSON file")
     parser.add_argument(
         "--scenario",
         metavar="KEY",
@@ -46,7 +46,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="workstation of each task: the nearest one, or the one reached "
         "earliest given the other AGVs (default: nearest)",
     )
-    parser.add_argument("--out", metavar="SCHEDULE.json", help="write the schedule file here")
+    parser.add_argument(
+        "--out", type=output_path, metavar="SCHEDULE.json", help="write the schedule file here"
+    )
     parser.set_defaults(func=run)
 
 

@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 
 from matec.commands.arguments import (
+    input_path,
     nonnegative_int,
+    output_path,
     positive_finite_float,
     positive_seconds,
     weights,
@@ -25,7 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "its collision-free MDTSP lower bound G1..G4 and print the non-dominated relaxation "
         "points. For instances too large to enumerate use --routing (OR-Tools).",
     )
-    parser.add_argument("file", help="instance JSON file")
+    parser.add_argument("file", type=input_path, help="instance JSON file")
     parser.add_argument(
         "--method",
         choices=("cpsat", "direct"),
@@ -45,9 +47,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="allow AGVs without a task (default: the instance's allow_idle_agvs)",
     )
-    parser.add_argument("--csv", metavar="PATH", help="write all scenarios with G1..G4 as CSV")
     parser.add_argument(
-        "--parquet", metavar="PATH", help="write all scenarios as Parquet (needs pyarrow)"
+        "--csv", type=output_path, metavar="PATH", help="write all scenarios with G1..G4 as CSV"
+    )
+    parser.add_argument(
+        "--parquet",
+        type=output_path,
+        metavar="PATH",
+        help="write all scenarios as Parquet (needs pyarrow)",
     )
     parser.add_argument(
         "--top",

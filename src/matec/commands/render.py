@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from matec.commands.arguments import input_path, output_path
 from matec.errors import MatecInputError, MatecUsageError
 
 
@@ -17,10 +18,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "append #t=12 to the address to start at second 12). The schedule is validated first; "
         "an invalid schedule is still drawn, and the replay lists its violations.",
     )
-    parser.add_argument("schedule", help="schedule JSON file (matec-schedule/1)")
-    parser.add_argument("instance", help="instance JSON file")
-    parser.add_argument("--png", metavar="PATH", help="write a PNG of the routes")
-    parser.add_argument("--html", metavar="PATH", help="write an HTML/SVG replay")
+    parser.add_argument("schedule", type=input_path, help="schedule JSON file (matec-schedule/1)")
+    parser.add_argument("instance", type=input_path, help="instance JSON file")
+    parser.add_argument("--png", type=output_path, metavar="PATH", help="write a PNG of the routes")
+    parser.add_argument("--html", type=output_path, metavar="PATH", help="write an HTML/SVG replay")
     parser.set_defaults(func=run)
 
 

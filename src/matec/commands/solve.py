@@ -8,7 +8,13 @@ import sys
 import time
 from typing import TYPE_CHECKING
 
-from matec.commands.arguments import member_of, nonnegative_int, positive_seconds
+from matec.commands.arguments import (
+    input_path,
+    member_of,
+    nonnegative_int,
+    output_path,
+    positive_seconds,
+)
 from matec.commands.progress import heartbeat
 from matec.errors import ExitCode
 from matec.vocabulary import AUTO_ENUMERATION_LIMIT, Method, Relaxation, ScenarioObjective
@@ -34,7 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "partial assignments by branch-and-bound, without the table (bnb). Every finished "
         "solve is stored at once; running the same command again resumes.",
     )
-    parser.add_argument("instance", help="instance JSON file")
+    parser.add_argument("instance", type=input_path, help="instance JSON file")
     parser.add_argument(
         "--out",
         metavar="DIR",
@@ -111,7 +117,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="Dask distributed scheduler address, e.g. tcp://host:8786 (needs the "
         "'distributed' extra); overrides --workers",
     )
-    where.add_argument("--store", metavar="PATH", help="results store (default DIR/results.sqlite)")
+    where.add_argument(
+        "--store",
+        type=output_path,
+        metavar="PATH",
+        help="results store (default DIR/results.sqlite)",
+    )
     where.add_argument(
         "--fresh",
         action="store_true",

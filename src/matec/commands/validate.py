@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from matec.commands.arguments import member_of, nonnegative_int, positive_seconds
+from matec.commands.arguments import (
+    input_path,
+    member_of,
+    nonnegative_int,
+    output_path,
+    positive_seconds,
+)
 from matec.commands.solve import EXACT_TIME_LIMIT, instead_of_exact
 from matec.errors import ExitCode
 from matec.validate import EXACT_SCENARIO_LIMIT, Reference
@@ -26,6 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "instance",
+        type=input_path,
         help="instance JSON file (any size: beyond the exact front, "
         "the fronts are compared with the certified lower bounds of matec bound)",
     )
@@ -102,6 +109,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     exact.add_argument(
         "--store",
+        type=output_path,
         metavar="PATH",
         help="results store (default: DIR/results.sqlite with --out DIR, else "
         "out/<instance name>/results.sqlite, the one `matec solve` writes)",

@@ -1,0 +1,106 @@
+"""An output path never lands on an input file (or on another output of the same run).
+
+`matec milp inst.json --out inst.json` used to replace the instance by the schedule, `--log
+inst.json` appended the solver log to it, `--store inst.json --fresh` moved it aside for a results
+store: the check in :func:`matec.commands.arguments.check_outputs_spare_inputs` refuses each one
+before any work, naming the option.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from conftest import INSTANCES
+from matec.cli import main
+
+TINY = INSTANCES / "tiny-6x6-3t-2a.json"
+KEY = "A1:K1,K3|A2:K2"
+
+
+def _run(capsys: pytest.CaptureFixture[str], argv: list[str]) -> tuple[int, str, str]:
+    try:
+        code = int(main(argv))
+    except SystemExit as exc:
+        code = int(exc.code or 0)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _argvs(inst: str, other: str, folder: Path) -> dict[str, tuple[list[str], str]]:
+    """command -> (argv writing onto ``inst`` or onto ``other`` twice, the option refused)."""
+    return {
+        "milp --out": (["milp", inst, "--scenario", KEY, "--out", inst], "--out"),
+        "milp --log": (["milp", inst, "--scenario", KEY, "--log", inst], "--log"),
+        "milp --lp": (["milp", inst, "--scenario", KEY, "--lp", inst], "--lp"),
+        "milp --lp = --out": (
+            ["milp", inst, "--scenario", KEY, "--lp", other, "--out", other],
+            "--lp",
+        ),
+        "plan --out": (["plan", inst, "--out", inst], "--out"),
+        "solve --store": (
+            ["solve", inst, "--out", str(folder), "--store", inst, "--fresh", "--workers", "0"],
+            "--store",
+        ),
+        "validate --store": (
+            ["validate", inst, "--out", str(folder), "--store", inst, "--fresh"],
+            "--store",
+        ),
+        "instance show --png": (["instance", "show", inst, "--png", inst], "--png"),
+        "relax --csv": (["relax", inst, "--csv", inst], "--csv"),
+        "render --html": (["render", inst, inst, "--html", inst], "--html"),
+    }
+
+
+@pytest.mark.parametrize("case", list(_argvs("I", "O", Path("."))))
+def test_an_output_on_an_input_is_refused_and_the_input_kept(
+    case: str, tmp_path: Path, capsys
+) -> None:
+    """Exit 1, one line naming the option, the input file byte for byte unchanged, nothing
+    written beside it."""
+    inst = tmp_path / ("x.png" if "png" in case else "x.lp" if "--lp" in case else "x.json")
+    inst.write_bytes(TINY.read_bytes())
+    other = tmp_path / "model.lp"
+    argv, option = _argvs(str(inst), str(other), tmp_path / "out")[case]
+    code, out, err = _run(capsys, argv)
+    assert code == 1 and out == "", (code, out, err)
+    assert err.count("\n") == 1 and err.startswith(f"matec: error: {option}: "), err
+    assert "--out" in err if "= --out" in case else "input" in err
+    assert inst.read_bytes() == TINY.read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == [inst.name]
+
+
+def test_a_link_to_the_instance_is_the_instance(tmp_path: Path, capsys) -> None:
+    """A symbolic link (or another spelling) of the input file is the input file."""
+    inst = tmp_path / "x.json"
+    inst.write_bytes(TINY.read_bytes())
+    link = tmp_path / "link.json"
+    os.symlink(inst, link)
+    for target in (str(link), str(tmp_path / "." / "x.json")):
+        code, _, err = _run(capsys, ["milp", str(inst), "--scenario", KEY, "--out", target])
+        assert code == 1 and "--out" in err and "input" in err, err
+    assert inst.read_bytes() == TINY.read_bytes()
+
+
+def test_distinct_outputs_still_work(tmp_path: Path, capsys) -> None:
+    """The check refuses only collisions: a schedule and an LP file beside the instance are
+    written."""
+    inst = tmp_path / "x.json"
+    inst.write_bytes(TINY.read_bytes())
+    code, out, _ = _run(
+        capsys,
+        [
+            "milp",
+            str(inst),
+            "--scenario",
+            KEY,
+            "--out",
+            str(tmp_path / "s.json"),
+            "--lp",
+            str(tmp_path / "m.lp"),
+        ],
+    )
+    assert code == 0 and "status       optimal" in out
+    assert {p.name for p in tmp_path.iterdir()} == {"x.json", "s.json", "m.lp"}
