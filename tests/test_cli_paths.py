@@ -14,19 +14,10 @@ from pathlib import Path
 import pytest
 
 from conftest import INSTANCES
-from matec.cli import main
+from test_cli_bad_input import run_cli as _run
 
 TINY = INSTANCES / "tiny-6x6-3t-2a.json"
 KEY = "A1:K1,K3|A2:K2"
-
-
-def _run(capsys: pytest.CaptureFixture[str], argv: list[str]) -> tuple[int, str, str]:
-    try:
-        code = int(main(argv))
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def _argvs(inst: str, other: str, folder: Path) -> dict[str, tuple[list[str], str]]:
