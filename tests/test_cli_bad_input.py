@@ -147,13 +147,17 @@ BAD_OPTIONS = {
         ["--weights", "G1=inf", "--objective", "weighted"],
         ["--mip-gap", "nan"],
         ["--threads", "0"],
+        ["--threads", "100000"],  # HiGHS used to start them all and stall past its time limit
+        ["--threads", "1000000000000"],
         ["--scenario", ""],
+        ["--out", ""],
     ],
     "solve": [
         ["--time-limit", "nan"],
         ["--time-limit", "inf"],
         ["--time-limit", "-1"],
         ["--workers", "-1"],
+        ["--workers", "1000000000000"],  # used to be a traceback from the process pool
         ["--time-budget", "nan"],
     ],
     "plan": [["--scenario", ""], ["--scenario", "  "]],
@@ -162,6 +166,7 @@ BAD_OPTIONS = {
         ["--seed", "-1"],
         ["--time-limit", "nan"],
         ["--workers", "-1"],
+        ["--workers", "100000"],
         ["--bound-time-limit", "inf"],
     ],
     "relax": [

@@ -3,6 +3,7 @@ and Dask), and the doc's tables regenerated from the committed result files."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -168,6 +169,84 @@ def test_runner_resumes_and_keeps_its_folder(tiny_run: Path) -> None:
     assert len(read_table(tiny_run, "fronts")) == len(fronts)
 
 
+#: one arm, one seed, two priority scenarios: a run of about a second
+SHORT = Protocol(
+    **{**TINY.to_dict(), "arms": (Arm.ALNS_IMPROVED,), "seeds": 1, "priority_scenarios": 2}
+)
+
+
+def test_a_task_interrupted_before_its_record_is_rerun_once(tmp_path: Path) -> None:
+    """Rows written, the task's line in tasks.csv not (Ctrl-C between the two): the resumed run
+    runs the task again and its rows are there once, not twice."""
+    assert execute(SHORT, tmp_path, workers=1, progress=False) == 2
+    before = {t: comparable(tmp_path, t) for t in ("runs", "fronts", "checkpoints", "plans")}
+    tasks = pd.read_csv(tmp_path / "tasks.csv")
+    for lost in tasks["task"]:
+        tasks[tasks["task"] != lost].to_csv(tmp_path / "tasks.csv", index=False)
+        assert execute(SHORT, tmp_path, workers=1, progress=False) == 1
+        for table, rows in before.items():
+            pd.testing.assert_frame_equal(comparable(tmp_path, table), rows)
+        tasks = pd.read_csv(tmp_path / "tasks.csv")
+
+
+@pytest.mark.parametrize(
+    ("damage", "says"),
+    [
+        ("protocol.json", "protocol.json"),
+        ("protocol.json/", "protocol.json"),
+        ("tasks.csv", "tasks.csv"),
+    ],
+)
+def test_a_damaged_result_folder_is_one_clear_error(
+    damage: str, says: str, tmp_path: Path, capsys
+) -> None:
+    """A malformed protocol.json or tasks.csv (or a folder in its place): exit 1, one line naming
+    --out and the file, no traceback, nothing run."""
+    out = tmp_path / "run"
+    out.mkdir()
+    if damage.endswith("/"):
+        (out / damage).mkdir()
+    else:
+        if damage == "tasks.csv":
+            (out / "protocol.json").write_text(json.dumps(PROTOCOLS["smoke"].to_dict()))
+        (out / damage).write_text('{"name": \n"a,b\nc,d,e,f,g\n')
+    code = main(["run", "--protocol", "smoke", "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 1 and "Traceback" not in err, err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("error: --out: ") and says in last, err
+    assert not (out / "runs.csv").exists()
+
+
+@pytest.mark.parametrize("workers", ["0", "-1", "100000", "1000000000000", "two"])
+def test_runner_worker_counts_are_checked_by_the_parser(workers: str, tmp_path: Path) -> None:
+    """A worker count out of range is a usage error (exit 2) before anything is printed or
+    created (1e12 used to be a traceback from the process pool)."""
+    with pytest.raises(SystemExit) as exited:
+        main(["run", "--protocol", "smoke", "--out", str(tmp_path / "o"), "--workers", workers])
+    assert exited.value.code == 2 and not (tmp_path / "o").exists()
+
+
+def test_report_of_an_unfinished_run_says_so(tiny_run: Path, tmp_path: Path, capsys) -> None:
+    """A run stopped half-way: the report is refused in one line that says how far the run got
+    and how to resume it (it used to be a traceback from the statistics); nothing is written."""
+    import shutil
+
+    half = tmp_path / "half"
+    shutil.copytree(tiny_run, half)
+    tasks = pd.read_csv(half / "tasks.csv")
+    tasks.iloc[:8].to_csv(half / "tasks.csv", index=False)
+    doc = tmp_path / "doc.md"
+    doc.write_text(f"{report.BEGIN}\n{report.END}\n", encoding="utf-8")
+    argv = ["report", "--results", str(half), "--doc", str(doc), "--figures", str(tmp_path / "f")]
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("error: --results: "), err
+    assert "8 of 16 tasks" in err and "run --protocol tiny" in err
+    assert doc.read_text(encoding="utf-8") == f"{report.BEGIN}\n{report.END}\n"
+    assert not (tmp_path / "f").exists()
+
+
 def test_a_failing_task_names_itself_and_crosses_processes() -> None:
     """A task's error comes back as one picklable error naming the task (a pool can send it)."""
     import pickle
@@ -193,9 +272,7 @@ def test_dask_local_cluster_gives_the_same_rows(tiny_run: Path, tmp_path: Path) 
 
 
 def test_bad_runner_options_are_one_clear_error(tmp_path: Path, monkeypatch, capsys) -> None:
-    """No workers, or a scheduler address nobody listens on: exit 1, one line naming the option."""
-    assert main(["run", "--protocol", "smoke", "--out", str(tmp_path), "--workers", "0"]) == 1
-    assert "--workers: must be at least 1" in capsys.readouterr().err
+    """A scheduler address nobody listens on: exit 1, one line naming the option."""
     pytest.importorskip("distributed")
     monkeypatch.setattr("matec.experiments.runner.CONNECT_TIMEOUT", 1)
     code = main(

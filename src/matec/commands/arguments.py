@@ -20,6 +20,9 @@ from typing import TypeVar
 MAX_SECONDS = 7 * 24 * 3600.0
 #: Largest count any option accepts (scenario limits, seeds).
 MAX_COUNT = 10**12
+#: Local worker processes or solver threads per CPU of this machine at most: beyond that they
+#: only compete for the cores (and every process costs memory; 100,000 HiGHS threads stall a run).
+PER_CPU = 8
 
 
 def _number(text: str) -> float:
@@ -77,6 +80,24 @@ def positive_int(text: str) -> int:
     if not 1 <= value <= MAX_COUNT:
         raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text}")
     return value
+
+
+def local_count(minimum: int) -> Callable[[str], int]:
+    """An argparse ``type=`` for a number of local worker processes or solver threads: a whole
+    number from ``minimum`` to :data:`PER_CPU` per CPU of this machine."""
+    limit = PER_CPU * (os.cpu_count() or 1)
+
+    def parse(text: str) -> int:
+        value = _whole(text)
+        if not minimum <= value <= limit:
+            raise argparse.ArgumentTypeError(
+                f"must be a whole number from {minimum} to {limit} ({PER_CPU} per CPU of this "
+                f"machine), got {text}"
+            )
+        return value
+
+    parse.__name__ = "count"
+    return parse
 
 
 def nonempty_text(text: str) -> str:

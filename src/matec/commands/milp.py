@@ -9,6 +9,7 @@ import sys
 from matec.commands.arguments import (
     fraction,
     input_path,
+    local_count,
     member_of,
     nonempty_text,
     output_path,
@@ -90,7 +91,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--mip-gap", type=fraction, default=0.0, help="relative MIP gap (default 0)"
     )
     parser.add_argument(
-        "--threads", type=positive_int, default=1, help="solver threads (default 1)"
+        "--threads", type=local_count(1), default=1, help="solver threads (default 1)"
     )
     parser.add_argument(
         "--presolve",

@@ -10,8 +10,8 @@ from typing import TYPE_CHECKING
 
 from matec.commands.arguments import (
     input_path,
+    local_count,
     member_of,
-    nonnegative_int,
     output_path,
     positive_seconds,
 )
@@ -106,7 +106,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     where = parser.add_argument_group("execution")
     where.add_argument(
         "--workers",
-        type=nonnegative_int,
+        type=local_count(0),
         default=os.cpu_count() or 1,
         metavar="N",
         help="local worker processes (default: number of CPUs; 0 = in this process)",

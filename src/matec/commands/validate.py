@@ -7,6 +7,7 @@ from pathlib import Path
 
 from matec.commands.arguments import (
     input_path,
+    local_count,
     member_of,
     nonnegative_int,
     output_path,
@@ -102,7 +103,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     exact.add_argument(
         "--workers",
-        type=nonnegative_int,
+        type=local_count(0),
         default=0,
         metavar="N",
         help="worker processes for the MILP solves (default 0: in this process)",

@@ -20,7 +20,6 @@ Certified gaps
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,10 +27,15 @@ import numpy as np
 import pandas as pd
 
 from matec.bounds.gap import relative_width
-from matec.errors import MatecInputError
 from matec.experiments.protocol import PAPER_ARMS, Arm, ExperimentSet, Protocol, Rule
 from matec.experiments.recording import front_at
-from matec.experiments.runner import PROTOCOL_FILE, TASKS_FILE, read_table
+from matec.experiments.runner import (
+    PROTOCOL_FILE,
+    TASKS_FILE,
+    check_finished,
+    read_marker,
+    read_table,
+)
 from matec.experiments.statistics import Comparison, kruskal, paired, pairwise
 from matec.metrics import REFERENCE_LEVEL, coverage, hypervolume, ideal_nadir
 from matec.objectives import OBJECTIVE_NAMES
@@ -55,13 +59,9 @@ class Results:
     @classmethod
     def load(cls, folder: Path) -> Results:
         """Read a result folder written by :func:`matec.experiments.runner.execute`."""
-        protocol = Protocol.from_dict(
-            json.loads((folder / PROTOCOL_FILE).read_text(encoding="utf-8"))
-        )
+        protocol = Protocol.from_dict(read_marker(folder / PROTOCOL_FILE, "--results"))
+        check_finished(folder, protocol)
         tables = {t: read_table(folder, t) for t in ("runs", "fronts", "checkpoints", "plans")}
-        for table in ("runs", "plans"):
-            if not len(tables[table]):
-                raise MatecInputError("--results", f"{folder} has no finished {table} yet")
         return cls(
             protocol=protocol,
             bounds=read_table(folder, "bounds"),

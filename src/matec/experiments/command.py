@@ -20,6 +20,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from matec.commands.arguments import local_count
 from matec.errors import ExitCode, MatecError, MatecInputError
 from matec.experiments.protocol import PROTOCOLS, ProtocolName
 
@@ -39,7 +40,12 @@ def _parser() -> argparse.ArgumentParser:
         help="which protocol (matec.experiments.protocol); default reduced",
     )
     run.add_argument("--out", type=Path, help="output folder (default results/<protocol>)")
-    run.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
+    run.add_argument(
+        "--workers",
+        type=local_count(1),
+        default=2,
+        help="local worker processes (default 2; 1 = in this process)",
+    )
     run.add_argument(
         "--scheduler", help="a Dask scheduler address, e.g. tcp://10.0.0.1:8786 (no local pool)"
     )
@@ -79,6 +85,11 @@ def _report(args: argparse.Namespace) -> int:
         raise MatecInputError("--results", f"{args.results} holds no finished run (tasks.csv)")
     if not args.doc.is_file():
         raise MatecInputError("--doc", f"no file {args.doc}")
+    if not args.check:  # both are written: checked before the work
+        from matec.outputs import check_file, check_folder
+
+        check_file(args.doc, "--doc")
+        check_folder(args.figures, "--figures")
     try:
         return _report_checked(args)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, KeyError, json.JSONDecodeError) as exc:

@@ -227,10 +227,15 @@ class Protocol:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Protocol:
-        """The protocol a ``to_dict`` wrote."""
+        """The protocol a ``to_dict`` wrote (other fields: an input error naming them)."""
         tuples = ("sets", "arms", "checkpoints", "priority_sets")
-        values: dict[str, Any] = {k: tuple(v) if k in tuples else v for k, v in data.items()}
-        return cls(**values)
+        try:
+            values = {k: tuple(v) if k in tuples else v for k, v in data.items()}
+            return cls(**values)
+        except (TypeError, ValueError) as exc:
+            if isinstance(exc, MatecInputError):
+                raise
+            raise MatecInputError("protocol", f"not a protocol's fields ({exc})") from None
 
     def summary(self) -> str:
         """One line: what is run."""

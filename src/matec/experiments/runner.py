@@ -3,8 +3,10 @@
 Every finished task's rows are appended to ``<table>.csv`` in the output folder at once, then its id
 to ``tasks.csv``: a task is done when it is in ``tasks.csv``, and rows of a task that is not (an
 interrupted write) are ignored when reading. Running the same protocol into the same folder again
-runs only the tasks not done yet, so an interrupted run loses nothing already computed. The folder's
-``protocol.json`` says which protocol its files belong to; another protocol is refused.
+first removes those rows (the task runs again, so its rows are never there twice), then runs only
+the tasks not done yet, so an interrupted run loses nothing already computed. The folder's
+``protocol.json`` says which protocol its files belong to; another protocol, or a damaged file,
+is refused.
 
 Where the tasks run
     ``scheduler="tcp://host:8786"``: one Dask task per (set, arm, seed, combination) run, per
@@ -15,7 +17,9 @@ Where the tasks run
 
 from __future__ import annotations
 
+import csv
 import json
+import os
 import sys
 import time
 from collections.abc import Iterable, Iterator
@@ -61,7 +65,7 @@ class ResultFolder:
             raise MatecInputError("--out", f"cannot create {folder}: {exc.strerror}") from None
         marker = folder / PROTOCOL_FILE
         if marker.exists():
-            written = json.loads(marker.read_text(encoding="utf-8"))
+            written = read_marker(marker, "--out")
             if written != json.loads(json.dumps(protocol.to_dict())):
                 raise MatecInputError(
                     "--out",
@@ -75,11 +79,30 @@ class ResultFolder:
                 raise MatecInputError(
                     "--out", f"cannot write to {folder}: {exc.strerror}"
                 ) from None
+        self._drop_unfinished()
 
     def done(self) -> set[str]:
         """Ids of the finished tasks."""
-        path = self.folder / TASKS_FILE
-        return set(pd.read_csv(path)["task"]) if path.exists() else set()
+        return {row[0] for row in _rows(self.folder / TASKS_FILE, "task")[1:]}
+
+    def _drop_unfinished(self) -> None:
+        """Remove the rows of tasks not in ``tasks.csv`` (and torn lines) from every table: such
+        a task runs again now, and its rows must not be there twice."""
+        done = self.done()
+        for table in (*TABLES, TASKS_FILE.removesuffix(".csv")):
+            path = self.folder / f"{table}.csv"
+            rows = _rows(path, "task")
+            if not rows:
+                continue
+            header, body = rows[0], rows[1:]
+            column = header.index("task")
+            kept = [r for r in body if len(r) == len(header) and r[column] in done]
+            if len(kept) == len(body) and path.read_bytes().endswith(b"\n"):
+                continue
+            partial = path.with_name(path.name + ".partial")
+            with partial.open("w", newline="", encoding="utf-8") as file:
+                csv.writer(file, lineterminator="\n").writerows([header, *kept])
+            os.replace(partial, path)
 
     def record(self, task: Task, rows: Rows, seconds: float) -> None:
         """Append a finished task's rows, then mark it done (with its wall time)."""
@@ -91,8 +114,60 @@ class ResultFolder:
         self._append(TASKS_FILE.removesuffix(".csv"), [row])
 
     def _append(self, table: str, records: list[dict[str, Any]]) -> None:
+        """The rows in one write (an interruption leaves all of them or none of them)."""
         path = self.folder / f"{table}.csv"
-        pd.DataFrame(records).to_csv(path, mode="a", header=not path.exists(), index=False)
+        fresh = not path.exists() or path.stat().st_size == 0
+        text = pd.DataFrame(records).to_csv(header=fresh, index=False)
+        with path.open("a", encoding="utf-8", newline="") as file:
+            file.write(text)
+
+
+def read_marker(marker: Path, option: str) -> dict[str, Any]:
+    """The protocol a folder's ``protocol.json`` names; a damaged file is an input error of
+    ``option`` naming it."""
+    try:
+        written = json.loads(marker.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) else str(exc)
+        raise MatecInputError(
+            option, f"{marker} is not a protocol file this runner wrote ({reason})"
+        ) from None
+    if not isinstance(written, dict):
+        raise MatecInputError(option, f"{marker} is not a protocol file this runner wrote")
+    return written
+
+
+def check_finished(folder: Path, protocol: Protocol) -> None:
+    """Refuse a run that has not finished every task of its protocol (its tables would compare
+    arms, sets and seeds on unequal samples): one line with how far it got and how to resume."""
+    done = {row[0] for row in _rows(folder / TASKS_FILE, "task", "--results")[1:]}
+    tasks = protocol_tasks(protocol)
+    todo = [task.id for task in tasks if task.id not in done]
+    if todo:
+        raise MatecInputError(
+            "--results",
+            f"{folder} is an unfinished run of protocol {protocol.name!r} ({len(tasks) - len(todo)}"
+            f" of {len(tasks)} tasks done); resume it with `scripts/experiments.py run "
+            f"--protocol {protocol.name} --out {folder}`",
+        )
+
+
+def _rows(path: Path, column: str, option: str = "--out") -> list[list[str]]:
+    """A result CSV's rows, header first ([] when absent); a file without ``column`` in its
+    header, or unreadable, is an input error of ``option`` naming it."""
+    if not path.exists():
+        return []
+    try:
+        with path.open(newline="", encoding="utf-8") as file:
+            rows = list(csv.reader(file))
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) else str(exc)
+        raise MatecInputError(option, f"cannot read {path} ({reason})") from None
+    if rows and column not in rows[0]:
+        raise MatecInputError(
+            option, f"{path} is not a result table of this runner (no {column!r} column)"
+        )
+    return rows
 
 
 def read_table(folder: Path, table: str) -> pd.DataFrame:
