@@ -55,6 +55,14 @@ RUNS: dict[str, tuple[Run, Variant]] = {
     "ALNS_hybrid": (run_alns, Variant.HYBRID),
     "ALNS_imp": (run_alns, Variant.IMPROVED),
     "ALNS_bench": (run_alns, Variant.BENCHMARK),
+    # ablation: the hybrid variant without re-planning the makespan side with promotion
+    "NSGA-II_hybrid-nopromote": (run_nsga2, Variant.HYBRID),
+    "ALNS_hybrid-nopromote": (run_alns, Variant.HYBRID),
+}
+#: keyword arguments of a run beyond its variant
+RUN_OPTIONS: dict[str, dict[str, bool]] = {
+    "NSGA-II_hybrid-nopromote": {"promote": False},
+    "ALNS_hybrid-nopromote": {"promote": False},
 }
 REFERENCE = "reference"
 DEFAULT_RUNS = ["NSGA-II_hybrid", "NSGA-II_imp", "ALNS_hybrid", "ALNS_imp"]
@@ -80,7 +88,13 @@ def run_seed(
         algorithm, variant = RUNS[label]
         evaluator: CachedEvaluator = make_evaluator(evaluator_name, instance)
         results[label] = algorithm(
-            instance, evaluator, budget, seed=seed, variant=variant, quiet=quiet
+            instance,
+            evaluator,
+            budget,
+            seed=seed,
+            variant=variant,
+            quiet=quiet,
+            **RUN_OPTIONS.get(label, {}),
         )
     return results
 

@@ -7,10 +7,13 @@ validated value of each objective among the planner's schedules (both priority r
 * ``matec relax --routing`` (OR-Tools, guided local search) for G1, for G2, and for
   G1 + 30 G2 (a balanced, makespan-oriented scenario),
 * six wait-balancing rounds (:mod:`matec.assign.balancing`: the planner's waits as start
-  offsets, all routes re-solved for G2) from the G1 + 30 G2 scenario,
+  offsets, all routes re-solved for G2) from the G1 + 30 G2 scenario, and six more on the waits
+  of the plans with the critical AGV promoted,
 * the front of NSGA-II's hybrid variant (relaxation seeds, 60 planner evaluations, seed 1),
 
-each planned with both priority rules and both workstation choices, every schedule validated
+each planned with both priority rules and both workstation choices, and also re-planned with
+the makespan-critical AGV promoted (:mod:`matec.heuristics.promotion`, energy rule, "promoted
+plan" in ``best_source``), every schedule validated
 and its objectives recomputed by the validator; and the certified gap ``(best - bound) / bound``
 per objective, split in two: from the bound to the least collision-free relaxation value of
 the scenarios behind those points (``least_relaxation``; the bound's weakness plus what a
@@ -35,7 +38,8 @@ from pathlib import Path
 import pandas as pd
 
 from matec.bounds import lower_bound_set
-from matec.heuristics.planner import WORKSTATION_CHOICES, PlannerOptions, plan
+from matec.heuristics.planner import WORKSTATION_CHOICES, PlannerOptions, PlanResult, plan
+from matec.heuristics.promotion import plan_promoted
 from matec.instance import Instance, load_instance
 from matec.objectives import OBJECTIVE_NAMES
 from matec.relaxation.bounds import scenario_bound
@@ -67,17 +71,24 @@ def candidate_scenarios(instance: Instance, witness: str, seconds: float) -> dic
     for label, weights in ROUTING_RUNS.items():
         out[label] = solve_relaxation(instance, weights=weights, time_limit=seconds).scenario
     out.update(wait_balanced(instance, out["routing G1+30G2"]))
+    out.update(wait_balanced(instance, out["routing G1+30G2"], promoted=True))
     return out
 
 
-def wait_balanced(instance: Instance, scenario: Scenario) -> dict[str, Scenario]:
-    """Wait-balancing rounds (:mod:`matec.assign.balancing`) from ``scenario``, planner waits."""
+def wait_balanced(
+    instance: Instance, scenario: Scenario, *, promoted: bool = False
+) -> dict[str, Scenario]:
+    """Wait-balancing rounds (:mod:`matec.assign.balancing`) from ``scenario``, the planner's
+    waits (``promoted``: the waits of its plans with the critical AGV promoted)."""
     from matec.assign import make_evaluator
     from matec.assign.balancing import BalanceSettings, balance_by_waits
+    from matec.heuristics.promotion import PromotionSettings
     from matec.relaxation.vectorised import RelaxationCosts
 
     costs = RelaxationCosts.from_instance(instance)
-    evaluator = make_evaluator("planner", instance)
+    evaluator = make_evaluator(
+        "planner", instance, promote=PromotionSettings() if promoted else None
+    )
     made = balance_by_waits(
         costs,
         evaluator(scenario),
@@ -85,8 +96,9 @@ def wait_balanced(instance: Instance, scenario: Scenario) -> dict[str, Scenario]
         allow_idle=instance.parameters.allow_idle_agvs,
         settings=BalanceSettings(rounds=BALANCE_ROUNDS),
     )
+    label = f"{WAIT_BALANCED} (promoted waits)" if promoted else WAIT_BALANCED
     return {
-        f"{WAIT_BALANCED} round {r}": Scenario(costs.agv_ids, e.sequences)
+        f"{label} round {r}": Scenario(costs.agv_ids, e.sequences)
         for r, e in enumerate(made, start=1)
     }
 
@@ -96,6 +108,11 @@ def validated(
 ) -> tuple[float, ...] | None:
     """G1..G4 recomputed by the validator from the planner's schedule (None if it fails)."""
     result = plan(instance, scenario, rule=rule, options=PlannerOptions(workstation=workstation))
+    return validated_result(instance, result)
+
+
+def validated_result(instance: Instance, result: PlanResult) -> tuple[float, ...] | None:
+    """G1..G4 of a planner result, recomputed by the validator (None if it has none)."""
     if not result.ok or result.schedule is None:
         return None
     report = validate_schedule(result.schedule, instance)
@@ -138,6 +155,9 @@ def bench_set(name: str, time_limit: float, routing_seconds: float) -> list[dict
             values = validated(instance, scenario, rule, workstation)
             if values is not None:
                 points.append((f"{label} + plan ({rule}, {workstation})", values, scenario))
+        values = validated_result(instance, plan_promoted(instance, scenario))
+        if values is not None:
+            points.append((f"{label} + promoted plan (energy, nearest)", values, scenario))
     points += heuristic_points(instance)
     relaxed = {
         p[2].key: scenario_bound(instance, p[2]).objectives.as_tuple() for p in points

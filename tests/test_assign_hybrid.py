@@ -10,7 +10,13 @@ from conftest import INSTANCES
 from matec.assign import make_evaluator, run_alns, run_nsga2
 from matec.assign.operators import OperatorContext
 from matec.assign.repair import RoutingRepair, relaxation_repairs, route_time
-from matec.assign.seeding import WEIGHTINGS, SeedSettings, objective_weights, relaxation_seeds
+from matec.assign.seeding import (
+    TIME_SHARES,
+    WEIGHTINGS,
+    SeedSettings,
+    objective_weights,
+    relaxation_seeds,
+)
 from matec.assign.variants import DEFAULT_VARIANT, Variant, mutation_operators
 from matec.instance import Instance, load_instance
 from matec.relaxation.bounds import scenario_bound
@@ -252,6 +258,10 @@ def test_seed_settings_check_themselves_and_share_a_time_budget() -> None:
     assert settings.descent_seconds(None) == 15.0
     assert settings.descent_seconds(80.0) == pytest.approx(40.0 / len(WEIGHTINGS))
     assert settings.descent_seconds(10_000.0) == 15.0
+    total = sum(TIME_SHARES.values())
+    assert settings.descent_seconds(80.0, "makespan") == pytest.approx(2 * 40.0 / total)
+    assert settings.descent_seconds(80.0, "energy") == pytest.approx(40.0 / total)
+    assert sum(settings.descent_seconds(80.0, w) for w in WEIGHTINGS) == pytest.approx(40.0)
 
 
 def test_hybrid_alns_ends_where_no_operator_applies(tiny) -> None:

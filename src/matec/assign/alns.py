@@ -38,6 +38,7 @@ from matec.assign.balancing import hybrid_starts
 from matec.assign.chromosome import random_sequences
 from matec.assign.evaluators import CachedEvaluator, Evaluation
 from matec.assign.front import Budget, BudgetSpent, HeuristicResult, SearchRun
+from matec.assign.makespan import makespan_phase, makespan_settings, reserve_share
 from matec.assign.operators import OperatorContext, Sequences
 from matec.assign.polish import ExactPolish, PolishSettings
 from matec.assign.seeding import SeedSettings
@@ -75,6 +76,7 @@ class ALNS:
         settings: ALNSSettings | None = None,
         seeding: SeedSettings | None = None,
         polish: PolishSettings | None = None,
+        promote: bool = True,
     ) -> None:
         self.instance = instance
         self.evaluator = evaluator
@@ -89,6 +91,9 @@ class ALNS:
         )
         self.costs = (
             RelaxationCosts.from_instance(instance) if self.variant is Variant.HYBRID else None
+        )
+        self.makespan = makespan_settings(
+            instance, evaluator, self.variant, promote=promote, polish=self.polisher is not None
         )
         self.operators = mutation_operators(
             self.variant, self.costs, instance.parameters.allow_idle_agvs, with_random=True
@@ -109,7 +114,7 @@ class ALNS:
             budget,
             quiet=quiet,
             label=f"alns/{self.variant}",
-            reserve=self.polisher.settings.share if self.polisher else 0.0,
+            reserve=reserve_share(self.polisher, self.makespan),
         )
         iterations = 0
         seeds: list[dict[str, str]] = []
@@ -126,6 +131,7 @@ class ALNS:
                 current = moved
         except BudgetSpent:
             pass
+        makespan = makespan_phase(self.instance, self.costs, self.evaluator, search, self.makespan)
         try:
             polished = self.polisher.run(search, self.evaluator) if self.polisher else None
         finally:
@@ -146,6 +152,7 @@ class ALNS:
                 "iterations": iterations,
                 "restarts": search.restarts,
                 "seeds": seeds,
+                "makespan": makespan,
                 "polish": polished,
                 "weights": dict(zip(self.names, np.round(self.weights, 3).tolist(), strict=True)),
             },
@@ -242,10 +249,17 @@ def run_alns(
     seeding: SeedSettings | None = None,
     polish: PolishSettings | None = None,
     quiet: bool = True,
+    promote: bool = True,
 ) -> HeuristicResult:
     """Run ALNS once (convenience wrapper)."""
     budget = Budget.parse(budget) if isinstance(budget, str) else budget
     alns = ALNS(
-        instance, evaluator, variant=variant, settings=settings, seeding=seeding, polish=polish
+        instance,
+        evaluator,
+        variant=variant,
+        settings=settings,
+        seeding=seeding,
+        polish=polish,
+        promote=promote,
     )
     return alns.run(budget, seed, quiet=quiet)

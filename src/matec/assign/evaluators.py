@@ -19,7 +19,7 @@ relaxation's when the evaluator has no schedule) and the schedule where there is
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -31,6 +31,9 @@ from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
 from matec.schedule import Schedule
 from matec.travel import TravelGraph
+
+if TYPE_CHECKING:
+    from matec.heuristics.promotion import PromotionSettings
 
 EVALUATORS = tuple(EvaluatorKind)
 
@@ -106,20 +109,30 @@ def _times_of(schedule: Schedule, scenario: Scenario) -> tuple[float, ...]:
 
 
 class PlannerEvaluator:
-    """The heuristic planner (A* plus a priority rule)."""
+    """The heuristic planner (A* plus a priority rule); with ``promote`` settings the plan of
+    least G2 after re-planning with the critical AGV promoted
+    (:func:`~matec.heuristics.promotion.plan_promoted`, several plans per scenario)."""
 
     name = "planner"
 
-    def __init__(self, instance: Instance, *, rule: str = "energy") -> None:
-        from matec.heuristics.planner import plan
-
-        self._plan = plan
+    def __init__(
+        self, instance: Instance, *, rule: str = "energy", promote: PromotionSettings | None = None
+    ) -> None:
         self.instance = instance
         self.rule = rule
+        self.promote = promote
         self._relaxation = RelaxationEvaluator(instance)
 
+    def _plan(self, scenario: Scenario) -> Any:
+        from matec.heuristics.planner import plan
+        from matec.heuristics.promotion import plan_promoted
+
+        if self.promote is None:
+            return plan(self.instance, scenario, rule=self.rule)
+        return plan_promoted(self.instance, scenario, rule=self.rule, settings=self.promote)
+
     def __call__(self, scenario: Scenario) -> Evaluation:
-        result = self._plan(self.instance, scenario, rule=self.rule)
+        result = self._plan(scenario)
         if not result.ok or result.schedule is None or result.objectives is None:
             return self._relaxation.unscheduled(scenario, result.message)
         return _validated(

@@ -32,6 +32,7 @@ from matec.assign.balancing import hybrid_starts
 from matec.assign.chromosome import Chromosome, crossover, random_sequences
 from matec.assign.evaluators import CachedEvaluator, Evaluation
 from matec.assign.front import Budget, BudgetSpent, HeuristicResult, SearchRun
+from matec.assign.makespan import makespan_phase, makespan_settings, reserve_share
 from matec.assign.operators import OperatorContext, Sequences, apply_operator
 from matec.assign.polish import ExactPolish, PolishSettings
 from matec.assign.seeding import SeedSettings
@@ -112,6 +113,7 @@ class NSGA2:
         settings: NSGA2Settings | None = None,
         seeding: SeedSettings | None = None,
         polish: PolishSettings | None = None,
+        promote: bool = True,
     ) -> None:
         self.instance = instance
         self.evaluator = evaluator
@@ -126,6 +128,9 @@ class NSGA2:
         )
         self.costs = (
             RelaxationCosts.from_instance(instance) if self.variant is Variant.HYBRID else None
+        )
+        self.makespan = makespan_settings(
+            instance, evaluator, self.variant, promote=promote, polish=self.polisher is not None
         )
         self.table = mutation_operators(
             self.variant, self.costs, instance.parameters.allow_idle_agvs, with_random=False
@@ -144,7 +149,7 @@ class NSGA2:
             budget,
             quiet=quiet,
             label=f"nsga2/{self.variant}",
-            reserve=self.polisher.settings.share if self.polisher else 0.0,
+            reserve=reserve_share(self.polisher, self.makespan),
         )
         generations = 0
         seeds: list[dict[str, str]] = []
@@ -156,6 +161,7 @@ class NSGA2:
                 generations += 1
         except BudgetSpent:
             pass
+        makespan = makespan_phase(self.instance, self.costs, self.evaluator, search, self.makespan)
         try:
             polished = self.polisher.run(search, self.evaluator) if self.polisher else None
         finally:
@@ -172,7 +178,7 @@ class NSGA2:
             search.spent,
             self.evaluator.distinct + solved,
             search.seconds,
-            {"generations": generations, "seeds": seeds, "polish": polished},
+            {"generations": generations, "seeds": seeds, "polish": polished, "makespan": makespan},
         )
 
     def _random(self, rng: np.random.Generator) -> tuple[tuple[str, ...], ...]:
@@ -243,10 +249,17 @@ def run_nsga2(
     seeding: SeedSettings | None = None,
     polish: PolishSettings | None = None,
     quiet: bool = True,
+    promote: bool = True,
 ) -> HeuristicResult:
     """Run NSGA-II once (convenience wrapper)."""
     budget = Budget.parse(budget) if isinstance(budget, str) else budget
     nsga2 = NSGA2(
-        instance, evaluator, variant=variant, settings=settings, seeding=seeding, polish=polish
+        instance,
+        evaluator,
+        variant=variant,
+        settings=settings,
+        seeding=seeding,
+        polish=polish,
+        promote=promote,
     )
     return nsga2.run(budget, seed, quiet=quiet)

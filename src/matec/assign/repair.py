@@ -57,8 +57,13 @@ class RoutingRepair:
         self, sequences: Sequences, context: OperatorContext, rng: np.random.Generator
     ) -> Sequences | None:
         agvs = self._agvs(sequences, context.agv_times, rng)
-        if agvs is None:
-            return None
+        return None if agvs is None else self.reroute(sequences, context.agv_times, agvs)
+
+    def reroute(
+        self, sequences: Sequences, agv_times: Sequence[float], agvs: tuple[int, ...]
+    ) -> Sequences | None:
+        """Re-optimise the tasks of ``agvs`` (positions in ``sequences``) by routing, keep the
+        rest; ``agv_times`` are the evaluator's (for the balance offsets). None if unchanged."""
         index_of = {task: i for i, task in enumerate(self.costs.task_ids)}
         tasks = [index_of[t] for a in agvs for t in sequences[a]]
         local = {k: i for i, k in enumerate(tasks)}
@@ -67,7 +72,7 @@ class RoutingRepair:
         offsets = None
         if self.pick == "balance":
             offsets = [
-                max(0, round(context.agv_times[a] - route_time(sub, v, route)))
+                max(0, round(agv_times[a] - route_time(sub, v, route)))
                 for v, (a, route) in enumerate(zip(agvs, start, strict=True))
             ]
         found = solve_routes(

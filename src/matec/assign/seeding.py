@@ -20,7 +20,8 @@ is then found
   mode with a solution limit (4 per task), so the seeds depend only on the instance (reproducible
   under an evaluation budget), not on the machine's speed, as long as the safety time limit (15 s
   per weighting) is not reached. Under a time budget (never reproducible) the seeds get at most
-  half of it, split evenly over the weightings.
+  half of it, split over the weightings by :data:`TIME_SHARES` (the two makespan-led ones get
+  twice the others' share: their descents converge slowest).
 
 Seeds are distinct scenarios, in the order of :data:`WEIGHTINGS`.
 """
@@ -49,6 +50,12 @@ WEIGHTINGS: dict[str, tuple[float, float, float, float]] = {
     "makespan_mostly": (1.0, 3.0, 0.0, 0.0),
     "energy_peak": (0.0, 0.0, 1.0, 1.0),
 }  # (1, 1, 1, 1) is left out: two span costs at once slow routing down ten-fold
+#: under a time budget, each weighting's share of the seeds' time, relative: the makespan
+#: descents converge slowest (a span cost) and are the G2 side's starts, so they get double
+TIME_SHARES: dict[str, float] = {name: 1.0 for name in WEIGHTINGS} | {
+    "makespan": 2.0,
+    "makespan_mostly": 2.0,
+}
 
 
 @dataclass(frozen=True)
@@ -78,12 +85,15 @@ class SeedSettings:
         if not self.time_limit > 0 or not 0 < self.budget_share <= 1:
             raise ValueError("time_limit must be positive and budget_share in (0, 1]")
 
-    def descent_seconds(self, budget_seconds: float | None) -> float:
+    def descent_seconds(self, budget_seconds: float | None, weighting: str | None = None) -> float:
         """The time limit of one routing descent: the safety limit, or under a time budget its
-        share split over the weightings, whichever is smaller."""
+        share split over the weightings (in proportion to :data:`TIME_SHARES`; ``weighting``
+        None: an even split), whichever is smaller."""
         if budget_seconds is None:
             return self.time_limit
-        return min(self.time_limit, self.budget_share * budget_seconds / len(WEIGHTINGS))
+        share = TIME_SHARES[weighting] if weighting is not None else 1.0
+        total = sum(TIME_SHARES.values()) if weighting is not None else len(WEIGHTINGS)
+        return min(self.time_limit, self.budget_share * budget_seconds * share / total)
 
 
 @dataclass(frozen=True)
@@ -139,7 +149,7 @@ def relaxation_seeds(
     for seed in (
         _enumerated(instance, costs, settings)
         if exact
-        else _routed(instance, costs, settings, settings.descent_seconds(budget_seconds))
+        else _routed(instance, costs, settings, budget_seconds)
     ):
         if seed.sequences not in seen:
             seen.add(seed.sequences)
@@ -179,9 +189,13 @@ def _enumerated(instance: Instance, costs: RelaxationCosts, settings: SeedSettin
 
 
 def _routed(
-    instance: Instance, costs: RelaxationCosts, settings: SeedSettings, seconds: float
+    instance: Instance,
+    costs: RelaxationCosts,
+    settings: SeedSettings,
+    budget_seconds: float | None,
 ) -> Iterator[Seed]:
-    """One routing descent per weighting, each within ``seconds``."""
+    """One routing descent per weighting, each within its
+    :meth:`~SeedSettings.descent_seconds`."""
     from matec.relaxation.routing import solve_routes
 
     for name, emphasis in WEIGHTINGS.items():
@@ -191,7 +205,7 @@ def _routed(
             idle=instance.parameters.allow_idle_agvs,
             descent=True,
             solution_limit=settings.solutions_per_task * costs.n_tasks,
-            time_limit=seconds,
+            time_limit=settings.descent_seconds(budget_seconds, name),
         )
         sequences = tuple(tuple(costs.task_ids[k] for k in route) for route in found.routes)
         yield Seed(sequences, name, "routing")

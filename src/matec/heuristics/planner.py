@@ -44,6 +44,10 @@ class PlannerOptions:
     workstation: str = "nearest"  # nearest | earliest (earliest arrival + way back to the pod)
     max_group: int = 4  # at most this many AGVs per conflict (the paper saw at most 4)
     lift_late: bool = True  # wait unloaded before the lift instead of loaded after it
+    # ours, not the paper's: these AGVs' legs are planned ``lead`` seconds ahead of their start
+    # in the event order, so they take workstations and aisles before the others (see promote)
+    promoted: tuple[str, ...] = ()
+    lead: int = 0
     limits: SearchLimits = field(default_factory=SearchLimits)
 
 
@@ -126,6 +130,8 @@ class _Run:
         self.depot = [space.index(a.start) for a in instance.agvs]
         self.tasks = [scenario.tasks_of(agv) for agv in self.ids]
         self.specs = [self._specs(a, seq) for a, seq in enumerate(self.tasks)]
+        self.rest = [self._rest(a) for a in range(len(self.ids))]
+        self.lead = [options.lead if agv in options.promoted else 0 for agv in self.ids]
         self.legs: list[list[_Planned]] = [[] for _ in self.ids]
         # the committed legs of every AGV as a chain of tokens (one per sequence of legs), and
         # the routes found per state of the table (see route)
@@ -152,7 +158,7 @@ class _Run:
             self.table.reserve(depot, 0, a)
             self.table.block(depot, 0, a)
             if self.specs[a]:
-                heapq.heappush(self.queue, (0, a, a, 0, 0))
+                heapq.heappush(self.queue, (-self.lead[a], a, a, 0, 0))
 
     # ----- leg specs and requests --------------------------------------------------------------
     def _specs(self, a: int, tasks: tuple[str, ...]) -> list[_LegSpec]:
@@ -176,6 +182,24 @@ class _Run:
         elif tasks:
             specs[-1] = replace(specs[-1], park=True)
         return specs
+
+    def _rest(self, a: int) -> list[int]:
+        """``rest[k]``: collision-free seconds of AGV ``a``'s legs from leg ``k`` on (shortest
+        paths to the first destination of each leg, plus dwells); ``rest[len(legs)]`` is 0."""
+        seconds, cell = [], self.depot[a]
+        for spec in self.specs[a]:
+            dest = spec.dests[0][0]
+            seconds.append(self.space.distances_to(dest)[cell] + spec.dwell)
+            cell = dest
+        rest = [0] * (len(seconds) + 1)
+        for k in range(len(seconds) - 1, -1, -1):
+            rest[k] = rest[k + 1] + seconds[k]
+        return rest
+
+    def _projected_finish(self, b: int) -> int:
+        """Last committed second of ``b`` plus the collision-free rest of its legs."""
+        legs = self.legs[b]
+        return (legs[-1].path.end if legs else 0) + self.rest[b][len(legs)]
 
     def _park_cells(self) -> set[int]:
         """The destinations of the legs that end in parking (every AGV's last leg)."""
@@ -306,7 +330,7 @@ class _Run:
         self.version[a] += 1
         if not trial and len(self.legs[a]) < len(self.specs[a]):
             end = planned.path.end
-            heapq.heappush(self.queue, (end, a, a, self.version[a], end))
+            heapq.heappush(self.queue, (end - self.lead[a], a, a, self.version[a], end))
 
     def _withdraw(self, a: int) -> _Planned:
         planned = self.legs[a].pop()
@@ -343,7 +367,19 @@ class _Run:
         for b in involved:
             arrival[self.ids[b]] = self._arrival_at(b, first[b][1])
         ids = (self.ids[a], *(self.ids[b] for b in involved))
-        return Conflict(ids, arrival, {agv: self.ids.index(agv) for agv in ids})
+        k = len(self.legs[a])
+        remaining = {self.ids[a]: self.rest[a][k + 1]}
+        remaining |= {self.ids[b]: self.rest[b][len(self.legs[b])] for b in involved}
+        horizon = max(
+            (
+                self._projected_finish(c)
+                for c in range(len(self.ids))
+                if c != a and c not in involved
+            ),
+            default=0,
+        )
+        rank = {agv: self.ids.index(agv) for agv in ids}
+        return Conflict(ids, arrival, rank, remaining, horizon)
 
     def _in_progress(self, b: int, t: int) -> bool:
         """Does ``b``'s presence at second ``t`` come from its last (re-plannable) leg?"""
@@ -390,7 +426,8 @@ class _Run:
             self._withdraw(planned.path.request.agv)
         if len(done) < len(order):
             return OrderCost.infeasible(), []
-        return OrderCost(energy, seconds), done
+        ends = {self.ids[p.path.request.agv]: p.path.end for p in done}
+        return OrderCost(energy, seconds, ends), done
 
     def _resolve(self, a: int, planned: _Planned, start: int, conflict: Conflict) -> bool:
         """Apply the rule's order to the conflict; True when ``a``'s leg is committed."""

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import permutations
 from typing import Protocol
 
@@ -25,12 +25,17 @@ class Conflict:
     """AGVs whose legs meet, the first one being the AGV being planned.
 
     ``arrival[agv]``: second the AGV reaches the conflict cell; ``rank[agv]``: its position in the
-    instance (ties in AGV order).
+    instance (ties in AGV order); ``remaining[agv]``: the collision-free seconds of the AGV's
+    legs after the one in conflict (shortest paths plus dwells); ``horizon``: the latest
+    projected finish (last committed second plus collision-free rest) of the AGVs *not*
+    involved, so ``max(horizon, projected finishes of the involved)`` estimates the makespan.
     """
 
     agvs: tuple[str, ...]
     arrival: dict[str, int]
     rank: dict[str, int]
+    remaining: dict[str, int] = field(default_factory=dict)
+    horizon: int = 0
 
 
 @dataclass(frozen=True)
@@ -39,6 +44,7 @@ class OrderCost:
 
     wasted_energy: float
     wasted_time: int
+    ends: dict[str, int] = field(default_factory=dict)  # last second of each routed leg
 
     @classmethod
     def infeasible(cls) -> OrderCost:
@@ -80,6 +86,35 @@ class ArrivalRule:
         return tuple(sorted(conflict.agvs, key=lambda a: (conflict.arrival[a], conflict.rank[a])))
 
 
+class MakespanRule:
+    """Ours (not the paper's): the energy rule with the makespan first. Every order is
+    evaluated; the least projected makespan wins (``max`` of the conflict's horizon and every
+    involved AGV's leg end plus its collision-free rest), ties by wasted energy, then time. So
+    the AGV with the longest remaining route goes first when it is the critical one, and the
+    energy rule's choice stands when no order changes the projected makespan."""
+
+    name = "makespan"
+
+    def __call__(self, conflict: Conflict, evaluate: Evaluate) -> tuple[str, ...]:
+        """Every permutation of the involved AGVs, evaluated; the least projected makespan."""
+        costs = {order: evaluate(order) for order in permutations(conflict.agvs)}
+        return min(
+            costs, key=lambda o: (projected_makespan(conflict, costs[o]), *_energy(costs[o]))
+        )
+
+
+def projected_makespan(conflict: Conflict, cost: OrderCost) -> float:
+    """The latest projected finish after routing one order (inf for an infeasible order)."""
+    if not cost.ends:
+        return math.inf
+    ends = (cost.ends[a] + conflict.remaining.get(a, 0) for a in conflict.agvs)
+    return float(max(conflict.horizon, *ends))
+
+
+def _energy(cost: OrderCost) -> tuple[float, int]:
+    return cost.wasted_energy, cost.wasted_time
+
+
 class FixedRule:
     """No reordering: AGVs keep the instance order (plain prioritized planning, a baseline)."""
 
@@ -91,7 +126,7 @@ class FixedRule:
 
 
 RULES: dict[str, PriorityRule] = {
-    rule.name: rule for rule in (EnergyRule(), ArrivalRule(), FixedRule())
+    rule.name: rule for rule in (EnergyRule(), ArrivalRule(), FixedRule(), MakespanRule())
 }
 
 

@@ -1,0 +1,177 @@
+"""The hybrid variant's makespan phase: the lowest-G2 solutions re-planned with the critical AGV
+promoted, then a makespan descent (ours, not the paper's).
+
+The search scores scenarios with the plain planner; on the 21x47 sets with 8 and 10 AGVs its
+waits are 30-70 % of the G2 gap, and most of them fall on whichever AGV starts a leg later, the
+makespan-critical one included. Re-planning with the critical AGV promoted
+(:func:`~matec.heuristics.promotion.plan_promoted`) takes several plans per scenario, too many for
+every evaluation, so the hybrid keeps :attr:`MakespanSettings.share` of its budget for a last
+phase on instances beyond the exact polish's size, planner evaluator only:
+
+1. the ``candidates`` archive members of least G2 are evaluated again by the promoting planner
+   (a second cached evaluator, each call one evaluation of the same budget, into the same
+   archive);
+2. from the best of them, a **makespan descent**: the AGV that finishes last and one partner (the
+   one that finishes first, then the next, ...) get their tasks re-routed by ``repair_balance``'s
+   routing (:class:`~matec.assign.repair.RoutingRepair`: the larger of the two times, each with
+   the waits the evaluator saw), the result is evaluated by the promoting planner and kept when
+   its (G2, G1) is smaller; after ``patience`` partners in a row without a gain it stops.
+
+The phase ends when the budget is spent. Every point is a validated schedule, as for any
+evaluation; ``run.json`` lists what the phase did under ``stats.makespan``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from matec.assign.evaluators import CachedEvaluator, Evaluation, PlannerEvaluator
+from matec.assign.front import BudgetSpent, SearchRun
+from matec.assign.operators import Sequences
+from matec.assign.repair import BALANCE, RoutingRepair
+from matec.assign.variants import Variant
+from matec.heuristics.promotion import PromotionSettings
+from matec.instance import Instance
+from matec.relaxation.vectorised import RelaxationCosts
+from matec.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class MakespanSettings:
+    """The phase's share of the budget, how many archive members it re-plans, the descent's
+    patience and the promotion's re-plans."""
+
+    share: float = 0.2
+    candidates: int = 2
+    patience: int = 3
+    promotion: PromotionSettings = field(
+        default_factory=lambda: PromotionSettings(rounds=2, leads=(20, 40))
+    )
+    min_tasks: int = 11  # beyond the exact polish's instances
+
+    def __post_init__(self) -> None:
+        if not 0 < self.share < 1 or self.candidates < 1 or self.patience < 1:
+            raise ValueError("share in (0, 1), candidates >= 1 and patience >= 1")
+
+    def applies(self, instance: Instance, evaluator: CachedEvaluator) -> bool:
+        """A planner evaluator on an instance of at least ``min_tasks`` tasks."""
+        return (
+            isinstance(evaluator.inner, PlannerEvaluator) and len(instance.tasks) >= self.min_tasks
+        )
+
+
+def makespan_settings(
+    instance: Instance,
+    evaluator: CachedEvaluator,
+    variant: Variant,
+    *,
+    promote: bool,
+    polish: bool,
+) -> MakespanSettings | None:
+    """The phase's settings when a run has it (hybrid, ``promote``, no exact polish, a planner
+    evaluator, a large enough instance), else None."""
+    settings = MakespanSettings()
+    wanted = promote and variant is Variant.HYBRID and not polish
+    return settings if wanted and settings.applies(instance, evaluator) else None
+
+
+def reserve_share(polisher: Any, makespan: MakespanSettings | None) -> float:
+    """The share of the budget kept for the last phase: the exact polish's or this phase's."""
+    if polisher is not None:
+        return float(polisher.settings.share)
+    return makespan.share if makespan is not None else 0.0
+
+
+def makespan_key(evaluation: Evaluation) -> tuple[float, float]:
+    """(G2, G1) of an evaluation (inf when it failed)."""
+    g = evaluation.vector()
+    return float(g[1]), float(g[0])
+
+
+def makespan_descent(
+    costs: RelaxationCosts,
+    start: Evaluation,
+    evaluate: Callable[[Sequences], Evaluation],
+    *,
+    allow_idle: bool,
+    patience: int = 3,
+    made: list[Evaluation] | None = None,
+) -> list[Evaluation]:
+    """The makespan descent from ``start`` (module docstring, step 2); the evaluations made,
+    appended to ``made`` if given (so they are known when ``evaluate`` raises). Ends after
+    ``patience`` failed partners in a row."""
+    repair = RoutingRepair(costs, "balance", BALANCE, allow_idle)
+    made = [] if made is None else made
+    current, failures = start, 0
+    tried: set[Sequences] = {start.sequences}
+    while failures < patience and current.ok and len(current.agv_times) == costs.n_agvs:
+        times = current.agv_times
+        order = sorted(range(costs.n_agvs), key=lambda a: (times[a], a))
+        slowest, partners = order[-1], order[:-1]
+        if failures >= len(partners):
+            break
+        sequences = repair.reroute(current.sequences, times, (slowest, partners[failures]))
+        if sequences is None or sequences in tried:
+            failures += 1
+            continue
+        tried.add(sequences)
+        made.append(evaluate(sequences))
+        if made[-1].ok and makespan_key(made[-1]) < makespan_key(current):
+            current, failures = made[-1], 0
+        else:
+            failures += 1
+    return made
+
+
+def makespan_phase(
+    instance: Instance,
+    costs: RelaxationCosts | None,
+    evaluator: CachedEvaluator,
+    search: SearchRun,
+    settings: MakespanSettings | None,
+) -> dict[str, Any] | None:
+    """Release the reserve and run the phase (module docstring) in the rest of ``search``'s
+    budget; its statistics (None without ``settings`` or ``costs``: no phase)."""
+    if settings is None or costs is None:
+        return None
+    search.release_reserve()
+    inner = evaluator.inner
+    assert isinstance(inner, PlannerEvaluator)
+    promoting = CachedEvaluator(
+        PlannerEvaluator(instance, rule=inner.rule, promote=settings.promotion)
+    )
+    agvs = tuple(a.id for a in instance.agvs)
+
+    def evaluate(sequences: Sequences) -> Evaluation:
+        return search.evaluate_with(promoting, Scenario(agvs, sequences))
+
+    members = sorted(search.archive.items(), key=makespan_key)[: settings.candidates]
+    replanned: list[dict[str, Any]] = []
+    descent: list[Evaluation] = []
+    try:
+        for member in members:
+            again = evaluate(member.sequences)
+            replanned.append({"key": member.key, "G2": makespan_key(member)[0], "again": again})
+        if replanned:
+            start = min((r["again"] for r in replanned), key=makespan_key)
+            descent = makespan_descent(
+                costs,
+                start,
+                evaluate,
+                allow_idle=instance.parameters.allow_idle_agvs,
+                patience=settings.patience,
+                made=descent,
+            )
+    except BudgetSpent:
+        pass
+    ok = [e for e in promoting.cache.values() if e.ok]
+    return {
+        "replanned": [
+            {"key": r["key"], "G2": r["G2"], "promoted_G2": makespan_key(r["again"])[0]}
+            for r in replanned
+        ],
+        "descent_evaluations": len(descent),
+        "best_G2": min(makespan_key(e)[0] for e in ok) if ok else None,
+    }
