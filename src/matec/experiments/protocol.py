@@ -230,7 +230,7 @@ class Protocol:
         """The protocol a ``to_dict`` wrote (other fields: an input error naming them)."""
         tuples = ("sets", "arms", "checkpoints", "priority_sets")
         try:
-            values = {k: tuple(v) if k in tuples else v for k, v in data.items()}
+            values: dict[str, Any] = {k: tuple(v) if k in tuples else v for k, v in data.items()}
             return cls(**values)
         except (TypeError, ValueError) as exc:
             if isinstance(exc, MatecInputError):
