@@ -49,7 +49,7 @@ def test_budget_parsing() -> None:
     assert Budget.parse("500evals") == Budget("evals", 500)
     assert Budget.parse("60s") == Budget("seconds", 60)
     assert Budget.parse("2m").amount == 120
-    for bad in ("", "500", "-3s", "1.5evals", "fast"):
+    for bad in ("", "500", "-3s", "1.5evals", "fast", "10000000000evals", "169h", "10081m"):
         with pytest.raises(MatecInputError, match="budget"):
             Budget.parse(bad)
 
@@ -216,5 +216,6 @@ def test_cli_heuristic_prints_and_writes(reference, tmp_path, capsys) -> None:
     )
     out = capsys.readouterr().out
     assert code == 0 and "lower bound" in out and "LB_G1" in out and "192" in out
-    assert main(["heuristic", path, "--seed", "1", "--budget", "soon"]) == 1
-    assert "budget" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exited:  # a usage error, before any work
+        main(["heuristic", path, "--seed", "1", "--budget", "soon"])
+    assert exited.value.code == 2 and "--budget" in capsys.readouterr().err

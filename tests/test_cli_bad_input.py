@@ -161,13 +161,23 @@ BAD_OPTIONS = {
         ["--time-budget", "nan"],
     ],
     "plan": [["--scenario", ""], ["--scenario", "  "]],
-    "heuristic": [["--seed", "-1"], ["--seed", "1.5"], ["--milp-time-limit", "nan"]],
+    "heuristic": [
+        ["--seed", "-1"],
+        ["--seed", "1.5"],
+        ["--milp-time-limit", "nan"],
+        ["--budget", "0evals"],
+        ["--budget", "99999999999999999999evals"],  # used to run (and polish) without end
+        ["--budget", "9999999999h"],  # more than the one week any time limit may be
+        ["--budget", "soon"],
+    ],
     "validate": [
         ["--seed", "-1"],
         ["--time-limit", "nan"],
         ["--workers", "-1"],
         ["--workers", "100000"],
         ["--bound-time-limit", "inf"],
+        ["--budget", "0evals"],  # used to be refused only after the exact front was computed
+        ["--budget", "1e308s"],
     ],
     "relax": [
         ["--limit", "nan"],

@@ -31,6 +31,9 @@ from matec.schedule import save_schedule
 
 _BUDGET = re.compile(r"^\s*(\d+(?:\.\d+)?)\s*(evals?|s|m|h)\s*$")
 _SECONDS = {"s": 1, "m": 60, "h": 3600}
+#: Largest budgets: one week of wall time (as every time limit), a billion evaluation requests
+MAX_BUDGET_SECONDS = 7 * 24 * 3600
+MAX_BUDGET_EVALUATIONS = 10**9
 
 
 @dataclass(frozen=True)
@@ -50,8 +53,17 @@ class Budget:
         if unit.startswith("eval"):
             if value != int(value):
                 raise MatecInputError("budget", "an evaluation budget is a whole number")
+            if value > MAX_BUDGET_EVALUATIONS:
+                raise MatecInputError(
+                    "budget", f"at most {MAX_BUDGET_EVALUATIONS:,} evaluations, got {text!r}"
+                )
             return cls("evals", int(value))
-        return cls("seconds", value * _SECONDS[unit])
+        seconds = value * _SECONDS[unit]
+        if seconds > MAX_BUDGET_SECONDS:
+            raise MatecInputError(
+                "budget", f"at most one week ({MAX_BUDGET_SECONDS} s), got {text!r}"
+            )
+        return cls("seconds", seconds)
 
     def __str__(self) -> str:
         return f"{int(self.amount)}evals" if self.kind == "evals" else f"{self.amount:g}s"

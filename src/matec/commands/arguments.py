@@ -100,6 +100,19 @@ def local_count(minimum: int) -> Callable[[str], int]:
     return parse
 
 
+def budget(text: str) -> str:
+    """A search budget, ``500evals`` or ``60s`` (:meth:`matec.assign.front.Budget.parse`: at most
+    a week or a billion evaluations), checked here so that no work starts before a bad one."""
+    from matec.assign.front import Budget
+    from matec.errors import MatecInputError
+
+    try:
+        Budget.parse(text)
+    except MatecInputError as exc:
+        raise argparse.ArgumentTypeError(exc.reason) from None
+    return text
+
+
 def nonempty_text(text: str) -> str:
     """A text that is not empty or blank, e.g. a scenario key."""
     if not text.strip():

@@ -10,7 +10,7 @@ from matec.assign.evaluator_kinds import (
     EvaluatorKind,
 )
 from matec.assign.variants import DEFAULT_VARIANT, Variant
-from matec.commands.arguments import member_of, nonnegative_int, positive_seconds
+from matec.commands.arguments import budget, member_of, nonnegative_int, positive_seconds
 from matec.display import number
 
 ALGORITHMS = ("nsga2", "alns")
@@ -71,6 +71,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     search.add_argument(
         "--budget",
+        type=budget,
         default="500evals",
         help="500evals (reproducible) or 60s / 2m (wall time) (default 500evals)",
     )

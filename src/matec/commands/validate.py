@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from matec.commands.arguments import (
+    budget,
     input_path,
     local_count,
     member_of,
@@ -64,10 +65,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--variant",
         default="improved,benchmark",
         metavar="LIST",
-        help="comma-separated: improved, benchmark (default both)",
+        help="comma-separated: improved, benchmark, hybrid (default improved,benchmark)",
     )
     heur.add_argument(
         "--budget",
+        type=budget,
         default="300evals",
         help="per run: 500evals (reproducible) or 30s (wall time); default 300evals",
     )
