@@ -27,6 +27,7 @@ be found while the planner's route of it misses the exact vector).
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -43,6 +44,8 @@ from matec.assign import (
     run_nsga2,
 )
 from matec.assign.variants import Variant
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import nonnegative_int, parse_checked, positive_seconds
 from matec.instance import Instance, load_instance
 from matec.metrics import coverage, coverage_table, hypervolumes
 
@@ -423,11 +426,11 @@ def main() -> None:
     parser.add_argument("--instances", nargs="*", default=shipped)
     parser.add_argument("--runs", nargs="+", default=DEFAULT_RUNS, choices=list(RUNS))
     parser.add_argument("--budget", default="120s", help="per run (default 120s)")
-    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
+    parser.add_argument("--seeds", type=nonnegative_int, nargs="+", default=[1, 2, 3, 4, 5])
     parser.add_argument("--evaluator", default="planner", choices=["relaxation", "planner"])
     parser.add_argument(
         "--bound-time-limit",
-        type=float,
+        type=positive_seconds,
         default=30.0,
         help="time limit of the lower-bound solves per instance (default 30)",
     )
@@ -447,7 +450,7 @@ def main() -> None:
     )
     parser.add_argument(
         "--exact-time-limit",
-        type=float,
+        type=positive_seconds,
         default=60.0,
         help="--exact-check: seconds per MILP solver call of the exact fronts (default 60)",
     )
@@ -472,7 +475,7 @@ def main() -> None:
         help="no runs: print the docs' tables from runs CSV files (bench-runs.csv of earlier "
         "runs; the coverage file beside each, 'runs' replaced by 'coverage' in its name)",
     )
-    args = parser.parse_args()
+    args = parse_checked(parser, files=("--store",), folders=("--out",))
     if args.report:
         report(args)
     elif args.exact_check:
@@ -482,4 +485,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_reporting_errors(main, prog="bench_assignment.py"))

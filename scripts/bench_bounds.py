@@ -38,6 +38,8 @@ from pathlib import Path
 import pandas as pd
 
 from matec.bounds import lower_bound_set
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import parse_checked, positive_seconds
 from matec.heuristics.planner import WORKSTATION_CHOICES, PlannerOptions, PlanResult, plan
 from matec.heuristics.promotion import plan_promoted
 from matec.instance import Instance, load_instance
@@ -252,13 +254,13 @@ def main() -> None:
     )
     parser.add_argument(
         "--time-limit",
-        type=float,
+        type=positive_seconds,
         default=40.0,
         help="seconds for the bound set's routing relaxation (default 40)",
     )
     parser.add_argument(
         "--routing-seconds",
-        type=float,
+        type=positive_seconds,
         default=10.0,
         help="OR-Tools time per routing run (default 10)",
     )
@@ -266,7 +268,7 @@ def main() -> None:
     parser.add_argument(
         "--from-csv", action="store_true", help="only regenerate the doc table from the CSV"
     )
-    args = parser.parse_args()
+    args = parse_checked(parser, files=("--csv",))
     if not args.from_csv:
         names = [n.strip() for n in args.instances.split(",") if n.strip()]
         unknown = [n for n in names if n not in SETS]
@@ -292,4 +294,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_reporting_errors(main, prog="bench_bounds.py"))

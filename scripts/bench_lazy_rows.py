@@ -12,12 +12,15 @@ Usage: ``python scripts/bench_lazy_rows.py [--key A1:K2,K3|A2:K1|A3:K5,K4] [--ma
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import parse_checked, positive_int, positive_seconds
 from matec.instance import load_instance
 from matec.milp import horizon as hz
 from matec.milp import staged
@@ -63,9 +66,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--instance", default=str(ROOT / "instances" / "paper-10x10-5t-3a.json"))
     parser.add_argument("--key", default="A1:K2,K3|A2:K1|A3:K5,K4")
-    parser.add_argument("--max-rounds", type=int, default=8)
-    parser.add_argument("--time-limit", type=float, default=120.0)
-    args = parser.parse_args()
+    parser.add_argument("--max-rounds", type=positive_int, default=8)
+    parser.add_argument("--time-limit", type=positive_seconds, default=120.0)
+    args = parse_checked(parser)
     instance = load_instance(args.instance)
     scenario = Scenario.from_key(instance, args.key)
     settings = SolverSettings()
@@ -117,4 +120,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_reporting_errors(main, prog="bench_lazy_rows.py"))

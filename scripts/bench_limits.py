@@ -16,9 +16,11 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import sys
 import time
 from pathlib import Path
 
+from matec.cli import run_reporting_errors
 from matec.instance import MAX_GRID_CELLS, Instance, instance_to_dict, load_instance, loads_instance
 from matec.relaxation.capacity import CAPACITY_WORK_LIMIT, StationCosts, capacity_bounds
 from matec.relaxation.enumerate import scenario_table
@@ -92,4 +94,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_reporting_errors(main, prog="bench_limits.py"))

@@ -17,6 +17,7 @@ Usage: ``python scripts/bench_milp_formulations.py [--n 5] [--seed 1] [--full] [
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -24,6 +25,8 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import nonnegative_int, parse_checked, positive_int, positive_seconds
 from matec.instance import load_instance
 from matec.milp.formulation import SolverSettings, get_builder
 from matec.milp.handles import ObjectiveTerms, model_size
@@ -66,12 +69,14 @@ def run_variant(
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--instance", default=str(ROOT / "instances" / "paper-10x10-5t-3a.json"))
-    parser.add_argument("--n", type=int, default=5, help="scenarios in the sample")
-    parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--time-limit", type=float, default=120.0, help="seconds per solver call")
+    parser.add_argument("--n", type=positive_int, default=5, help="scenarios in the sample")
+    parser.add_argument("--seed", type=nonnegative_int, default=1)
+    parser.add_argument(
+        "--time-limit", type=positive_seconds, default=120.0, help="seconds per solver call"
+    )
     parser.add_argument("--full", action="store_true", help="also the unpruned paper network")
     parser.add_argument("--out", default="milp_formulation_bench.csv")
-    args = parser.parse_args()
+    args = parse_checked(parser, files=("--out",))
     instance = load_instance(args.instance)
     scenarios = list(enumerate_scenarios(instance, method="direct"))
     rng = np.random.default_rng(args.seed)
@@ -117,4 +122,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_reporting_errors(main, prog="bench_milp_formulations.py"))

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
 from enum import StrEnum
 from pathlib import Path
@@ -42,6 +43,8 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import nonnegative_int, parse_checked, positive_seconds
 from matec.instance import load_instance
 from matec.milp import deadlines as deadlines_module
 from matec.milp import levels as levels_module
@@ -260,9 +263,11 @@ def run_congestion(args: argparse.Namespace, names: list[str]) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--instance", default=str(ROOT / "instances" / "paper-10x10-5t-3a.json"))
-    parser.add_argument("--n", type=int, default=9, help="random scenarios besides the slow ones")
-    parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--time-limit", type=float, default=60.0)
+    parser.add_argument(
+        "--n", type=nonnegative_int, default=9, help="random scenarios besides the slow ones"
+    )
+    parser.add_argument("--seed", type=nonnegative_int, default=1)
+    parser.add_argument("--time-limit", type=positive_seconds, default=60.0)
     parser.add_argument("--variants", default=",".join(VARIANTS))
     parser.add_argument("--no-slow", action="store_true", help="leave out the known slow ones")
     parser.add_argument("--keys", default="", help="'/'-separated scenario keys instead")
@@ -271,7 +276,7 @@ def main() -> None:
     parser.add_argument("--cases", choices=[c.value for c in CaseSet], default=CaseSet.REFERENCE)
     parser.add_argument("--formulations", default="staged", help="congestion: e.g. staged,paper")
     parser.add_argument("--milp-only", action="store_true", help="congestion: no search closing")
-    args = parser.parse_args()
+    args = parse_checked(parser, files=("--out",))
     names = ["base"] + [v for v in args.variants.split(",") if v and v != "base"]
     if args.cases == CaseSet.CONGESTION:
         run_congestion(args, names)
@@ -317,4 +322,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_reporting_errors(main, prog="bench_milp_tuning.py"))

@@ -16,12 +16,15 @@ schedule on one the search proves infeasible. Rows per scenario go to ``--out``.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
 import pandas as pd
 from tqdm import tqdm
 
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import nonnegative_int, parse_checked, positive_int
 from matec.heuristics.fallback import plan_with_fallbacks
 from matec.heuristics.planner import plan
 from matec.outputs import make_folder
@@ -116,13 +119,13 @@ def summarise(table: pd.DataFrame) -> pd.DataFrame:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--cases", type=int, default=2000, help="seeds per profile")
-    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--cases", type=positive_int, default=2000, help="seeds per profile")
+    parser.add_argument("--first-seed", type=nonnegative_int, default=0)
     parser.add_argument(
         "--profiles", nargs="+", choices=[p.value for p in Profile], default=["small", "hard"]
     )
     parser.add_argument("--out", default="out/bench_plan_coverage", help="output folder")
-    args = parser.parse_args()
+    args = parse_checked(parser, folders=("--out",))
     folder = Path(make_folder(args.out, "--out"))
     seeds = range(args.first_seed, args.first_seed + args.cases)
     rows = [
@@ -146,4 +149,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_reporting_errors(main, prog="bench_plan_coverage.py"))

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -21,6 +22,8 @@ import pandas as pd
 from tqdm import tqdm
 
 from matec.assign.chromosome import random_sequences
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import nonnegative_int, parse_checked, positive_int
 from matec.heuristics.planner import plan, space_of
 from matec.instance import Instance, load_instance
 from matec.metrics import hypervolumes
@@ -128,12 +131,16 @@ def milp_gap(count: int, seed: int) -> pd.DataFrame | None:
 def main() -> None:
     """Run the benchmark, print the tables, write CSV/JSON."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenarios", type=int, default=50, help="random scenarios per case")
-    parser.add_argument("--seed", type=int, default=2026, help="seed of the scenario generator")
+    parser.add_argument(
+        "--scenarios", type=positive_int, default=50, help="random scenarios per case"
+    )
+    parser.add_argument(
+        "--seed", type=nonnegative_int, default=2026, help="seed of the scenario generator"
+    )
     parser.add_argument("--cases", nargs="*", default=CASES, help="instance names (instances/)")
     parser.add_argument(
         "--milp",
-        type=int,
+        type=nonnegative_int,
         default=0,
         metavar="N",
         help="also compare N random reference scenarios with the MILP optimum",
@@ -145,7 +152,7 @@ def main() -> None:
         default=ROOT / "out" / "bench_planner",
         help="folder for planner.csv, milp_gap.csv, summary.json",
     )
-    args = parser.parse_args()
+    args = parse_checked(parser, folders=("--out",))
     rows = []
     for i, name in enumerate(args.cases):
         if not (ROOT / "instances" / f"{name}.json").exists():
@@ -213,4 +220,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_reporting_errors(main, prog="bench_planner.py"))

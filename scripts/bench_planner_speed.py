@@ -36,6 +36,9 @@ from pathlib import Path
 
 import pandas as pd
 
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import nonnegative_int, parse_checked, positive_int
+
 ROOT = Path(__file__).resolve().parents[1]
 BASELINE = "47e7055"  # the original planner and validator, before every speed-up
 CASES = ["paper-21x47-100t-10a", "paper-21x47-36t-5a"]
@@ -175,19 +178,19 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--cases", nargs="*", default=CASES, help="instance names (instances/)")
     parser.add_argument(
         "--scenarios",
-        type=int,
+        type=positive_int,
         default=12,
         help="scenarios per instance (round robin + seeded random ones)",
     )
-    parser.add_argument("--seed", type=int, default=2026)
-    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--seed", type=nonnegative_int, default=2026)
+    parser.add_argument("--rounds", type=positive_int, default=3)
     parser.add_argument(
         "--out",
         type=Path,
         default=ROOT / "out" / "bench_planner_speed",
         help="folder for planner_speed.csv",
     )
-    args = parser.parse_args(argv)
+    args = parse_checked(parser, argv, folders=("--out",))
     if args.scenarios < 1 or args.rounds < 1:
         parser.error("--scenarios and --rounds must be at least 1")
     with tempfile.TemporaryDirectory(prefix="matec-before-") as tmp:
@@ -213,4 +216,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_reporting_errors(main, prog="bench_planner_speed.py"))

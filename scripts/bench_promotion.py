@@ -20,6 +20,7 @@ and the markdown table is printed (``--from-csv``: only print it).
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -28,6 +29,8 @@ import pandas as pd
 from matec.assign import make_evaluator
 from matec.assign.balancing import BalanceSettings, balance_by_waits
 from matec.assign.makespan import MakespanSettings
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import parse_checked, positive_int, positive_seconds
 from matec.heuristics.planner import PlanResult, plan
 from matec.heuristics.promotion import plan_promoted
 from matec.instance import Instance, load_instance
@@ -127,13 +130,18 @@ def main() -> None:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--instances", default=",".join(SETS), help="comma-separated sets")
-    parser.add_argument("--rounds", type=int, default=4, help="wait-balancing rounds (default 4)")
     parser.add_argument(
-        "--routing-seconds", type=float, default=10.0, help="OR-Tools time of the first scenario"
+        "--rounds", type=positive_int, default=4, help="wait-balancing rounds (default 4)"
+    )
+    parser.add_argument(
+        "--routing-seconds",
+        type=positive_seconds,
+        default=10.0,
+        help="OR-Tools time of the first scenario",
     )
     parser.add_argument("--csv", type=Path, default=CSV, help="the CSV to write")
     parser.add_argument("--from-csv", action="store_true", help="only print the table")
-    args = parser.parse_args()
+    args = parse_checked(parser, files=("--csv",))
     if not args.from_csv:
         rows = []
         for name in [n.strip() for n in args.instances.split(",") if n.strip()]:
@@ -148,4 +156,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_reporting_errors(main, prog="bench_promotion.py"))

@@ -33,6 +33,14 @@ from pathlib import Path
 
 import pandas as pd
 
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import (
+    local_count,
+    nonnegative_int,
+    parse_checked,
+    positive_int,
+    positive_seconds,
+)
 from matec.errors import ExitCode
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -310,10 +318,12 @@ def bench_layout(
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    parser.add_argument("--cap", type=float, default=600.0, help="seconds per layout size")
+    parser.add_argument("--workers", type=local_count(0), default=os.cpu_count() or 1)
+    parser.add_argument(
+        "--cap", type=positive_seconds, default=600.0, help="seconds per layout size"
+    )
     parser.add_argument("--sizes", default="5x3,6x3,7x3,8x3", help="tasks x AGVs, comma-separated")
-    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--seed", type=nonnegative_int, default=1)
     parser.add_argument(
         "--store",
         help="share a results store between the reference runs "
@@ -334,7 +344,7 @@ def main() -> int:
     )
     parser.add_argument(
         "--prune-max",
-        type=int,
+        type=positive_int,
         default=2_000_000,
         help="bnb part: run bound-and-prune only up to this many scenarios",
     )
@@ -342,7 +352,7 @@ def main() -> int:
         "--no-algorithm1", action="store_true", help="layout part: skip Algorithm 1's solve count"
     )
     parser.add_argument("--out", default=str(ROOT / "out" / "bench_refine"))
-    args = parser.parse_args()
+    args = parse_checked(parser, files=("--store",), folders=("--out",))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     report: dict = {"workers": args.workers, "cpus": os.cpu_count()}
@@ -401,4 +411,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_reporting_errors(main, prog="bench_refine.py"))

@@ -21,10 +21,13 @@ from __future__ import annotations
 import argparse
 import itertools
 import resource
+import sys
 import time
 
 import numpy as np
 
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import nonnegative_int, parse_checked, positive_int
 from matec.layouts import layout_instance, paper_layout
 from matec.pareto import nondominated_mask
 from matec.relaxation.bounds import scenario_bound
@@ -35,6 +38,7 @@ from matec.relaxation.enumerate import (
     scenario_table,
 )
 from matec.relaxation.vectorised import RelaxationCosts, decode
+from matec.relaxation.workload import check_enumerable
 from matec.travel import TravelGraph
 
 
@@ -105,25 +109,29 @@ def row(name: str, ours: str, base: str, ratio: str) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tasks", type=int, default=8)
-    parser.add_argument("--agvs", type=int, default=3)
-    parser.add_argument("--seed", type=int, default=1, help="task placement seed")
-    parser.add_argument("--sample", type=int, default=20_000, help="rows for the Python loop")
+    parser.add_argument("--tasks", type=positive_int, default=8)
+    parser.add_argument("--agvs", type=positive_int, default=3)
+    parser.add_argument("--seed", type=nonnegative_int, default=1, help="task placement seed")
+    parser.add_argument(
+        "--sample", type=positive_int, default=20_000, help="rows for the Python loop"
+    )
     parser.add_argument(
         "--cpsat-count",
-        type=int,
+        type=positive_int,
         default=100_000,
         help="scenarios to enumerate per enumerator (default 100000)",
     )
     parser.add_argument("--full-cpsat", action="store_true", help="enumerate every scenario")
     parser.add_argument(
         "--circuit-count",
-        type=int,
+        type=positive_int,
         default=20_000,
         help="scenarios for the (slower) CP-SAT circuit model",
     )
-    parser.add_argument("--repeat", type=int, default=3, help="numpy runs (best is reported)")
-    args = parser.parse_args()
+    parser.add_argument(
+        "--repeat", type=positive_int, default=3, help="numpy runs (best is reported)"
+    )
+    args = parse_checked(parser)
 
     instance = layout_instance(
         paper_layout(),
@@ -131,6 +139,11 @@ def main() -> None:
         n_tasks=args.tasks,
         n_agvs=args.agvs,
         seed=args.seed,
+    )
+    check_enumerable(
+        instance,
+        command="--tasks",
+        instead="this benchmark enumerates every scenario; choose fewer tasks or AGVs",
     )
     count = count_for(instance)
     print(
@@ -231,4 +244,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_reporting_errors(main, prog="bench_relaxation.py"))

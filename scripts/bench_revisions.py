@@ -27,6 +27,9 @@ from pathlib import Path
 
 import pandas as pd
 
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import nonnegative_int, parse_checked, positive_int
+
 ROOT = Path(__file__).resolve().parents[1]
 
 WORKLOAD = r"""
@@ -77,10 +80,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--instance", type=Path, default=ROOT / "instances" / "paper-10x10-5t-3a.json"
     )
-    parser.add_argument("--n", type=int, default=12, help="scenarios in the workload")
-    parser.add_argument("--seed", type=int, default=7)
-    parser.add_argument("--rounds", type=int, default=3)
-    args = parser.parse_args(argv)
+    parser.add_argument("--n", type=positive_int, default=12, help="scenarios in the workload")
+    parser.add_argument("--seed", type=nonnegative_int, default=7)
+    parser.add_argument("--rounds", type=positive_int, default=3)
+    args = parse_checked(parser, argv)
     runs: dict[str, list[dict]] = {"before": [], "after": []}
     for r in range(args.rounds):
         order = ("before", "after") if r % 2 == 0 else ("after", "before")
@@ -112,4 +115,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_reporting_errors(main, prog="bench_revisions.py"))

@@ -22,12 +22,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
 import pandas as pd
 from tqdm import tqdm
 
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import nonnegative_int, parse_checked, positive_int, positive_seconds
 from matec.heuristics.fallback import plan_with_fallbacks
 from matec.heuristics.planner import plan
 from matec.milp.certify import ClosedBy
@@ -153,18 +156,21 @@ def summarise(table: pd.DataFrame, budget: float) -> pd.DataFrame:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--cases", type=int, default=150)
-    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--cases", type=positive_int, default=150)
+    parser.add_argument("--first-seed", type=nonnegative_int, default=0)
     parser.add_argument("--profile", choices=[p.value for p in Profile], default="hard")
     parser.add_argument(
         "--formulations", nargs="+", choices=("staged", "paper"), default=["staged"]
     )
     parser.add_argument(
-        "--time-limit", type=float, default=20.0, help="seconds per MILP solver call (default 20)"
+        "--time-limit",
+        type=positive_seconds,
+        default=20.0,
+        help="seconds per MILP solver call (default 20)",
     )
     parser.add_argument(
         "--budget",
-        type=float,
+        type=positive_seconds,
         default=60.0,
         help="a proven answer counts when it came within this many seconds",
     )
@@ -175,7 +181,7 @@ def main() -> None:
         help="only summarise the rows a (possibly interrupted) run wrote to its "
         "bench_search_rows.jsonl",
     )
-    args = parser.parse_args()
+    args = parse_checked(parser, folders=("--out",))
     if args.from_rows:
         table = pd.read_json(args.from_rows, lines=True)
         print(f"{table.seed.nunique()} scenarios (seeds {table.seed.min()}..{table.seed.max()})")
@@ -206,4 +212,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_reporting_errors(main, prog="bench_search.py"))

@@ -13,10 +13,13 @@ seconds, so the files stay small; the solve layer grows the deadlines as needed
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import pandas as pd
 
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import nonnegative_int, parse_checked
 from matec.instance import load_instance
 from matec.milp.formulation import FORMULATIONS, get_builder
 from matec.milp.handles import ObjectiveTerms, model_size
@@ -68,13 +71,15 @@ def main() -> None:
         "--instance", type=Path, default=ROOT / "instances" / "paper-10x10-5t-3a.json"
     )
     parser.add_argument("--scenario", action="append", help="scenario key (repeatable)")
-    parser.add_argument("--slack", type=int, default=2, help="deadline = bound + slack (s)")
+    parser.add_argument(
+        "--slack", type=nonnegative_int, default=2, help="deadline = bound + slack (s)"
+    )
     parser.add_argument("--out", type=Path, default=ROOT / "models")
-    args = parser.parse_args()
+    args = parse_checked(parser, folders=("--out",))
     table = export(args.instance, args.scenario or list(DEFAULT_SCENARIOS), args.slack, args.out)
     print(table.to_string(index=False))
     table.to_csv(args.out / "exports.csv", index=False)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_reporting_errors(main, prog="export_models.py"))

@@ -11,8 +11,11 @@ set of a |T| is the same for every |V|.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import parse_checked
 from matec.instance import dumps_instance
 from matec.layouts import layout_instance, paper_layout
 
@@ -68,10 +71,10 @@ def main() -> None:
     parser.add_argument(
         "--seed", type=int, default=SEED, help="task-draw seed (default %(default)s)"
     )
-    args = parser.parse_args()
+    args = parse_checked(parser, folders=("--out",))
     for path in write_instances(args.out, args.seed):
         print(f"wrote {path}")
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_reporting_errors(main, prog="make_instances.py"))

@@ -19,12 +19,15 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from matec.assign.chromosome import random_sequences
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import parse_checked
 from matec.heuristics.planner import PlannerOptions, PlanResult, plan
 from matec.instance import Instance, load_instance
 from matec.scenario import Scenario
@@ -139,7 +142,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--write", action="store_true", help="compute and write the file")
     parser.add_argument("--commit", required=True, help="the commit of the tree on the path")
     parser.add_argument("--out", type=Path, default=ROOT / "tests" / "data" / "planner_golden.json")
-    args = parser.parse_args(argv)
+    args = parse_checked(parser, argv, files=("--out",))
     if not args.write:
         parser.error("nothing to do without --write")
     data = {
@@ -156,4 +159,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_reporting_errors(main, prog="planner_golden.py"))

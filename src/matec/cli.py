@@ -12,7 +12,7 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from matec import __version__
 from matec.commands import COMMAND_MODULES
@@ -61,24 +61,35 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not hasattr(args, "func"):
         parser.print_help()
         return ExitCode.USAGE
+    return run_reporting_errors(lambda: _run(args), prog="matec")
+
+
+def _run(args: argparse.Namespace) -> int:
+    check_outputs_spare_inputs(args)
+    return int(args.func(args) or 0)
+
+
+def run_reporting_errors(run: Callable[[], object], prog: str) -> int:
+    """``run()`` under the command line's rules (used by ``matec`` and by the scripts): bad
+    input is one line on stderr and exit 1, never a traceback; Ctrl-C and SIGTERM exit 130
+    (everything already written is kept); a reader that left the pipe ends quietly."""
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminate_like_ctrl_c) if in_main_thread else None
     try:
-        check_outputs_spare_inputs(args)
-        return int(args.func(args) or 0)
+        return int(run() or 0)  # type: ignore[call-overload]
     except MatecUsageError as exc:
-        print(f"matec: usage error: {safe(exc)} (see --help)", file=sys.stderr)
+        print(f"{prog}: usage error: {safe(exc)} (see --help)", file=sys.stderr)
         return ExitCode.USAGE
     except MatecError as exc:
-        print(f"matec: error: {safe(exc)}", file=sys.stderr)
+        print(f"{prog}: error: {safe(exc)}", file=sys.stderr)
         return ExitCode.INVALID
     except (FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError) as exc:
         # a path that went away or changed between the checks before the work and the write
         where = f"{exc.filename}: " if exc.filename else ""
-        print(f"matec: error: {safe(where)}{exc.strerror or exc}", file=sys.stderr)
+        print(f"{prog}: error: {safe(where)}{exc.strerror or exc}", file=sys.stderr)
         return ExitCode.INVALID
     except KeyboardInterrupt:
-        print("matec: interrupted (results written so far are kept)", file=sys.stderr)
+        print(f"{prog}: interrupted (results written so far are kept)", file=sys.stderr)
         return ExitCode.INTERRUPTED
     except BrokenPipeError:  # e.g. `matec relax ... | head`: the reader left, nothing to report
         devnull = os.open(os.devnull, os.O_WRONLY)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from enum import StrEnum
 from itertools import combinations
 from pathlib import Path
@@ -157,6 +157,29 @@ class InputPath(str):
 
 class OutputPath(str):
     """A file the command writes, given by an option (``--out``, ``--log``, ``--store``, ...)."""
+
+
+def parse_checked(
+    parser: argparse.ArgumentParser,
+    argv: Sequence[str] | None = None,
+    *,
+    files: Sequence[str] = (),
+    folders: Sequence[str] = (),
+) -> argparse.Namespace:
+    """``parser.parse_args(argv)``, then the outputs checked before any work (the scripts'
+    rule, as the commands'): the options in ``files`` name files that can be written, those in
+    ``folders`` folders that can be made; a problem is a :class:`~matec.errors.MatecInputError`
+    naming the option."""
+    from matec.outputs import check_file, check_folder
+
+    args = parser.parse_args(argv)
+    check_outputs_spare_inputs(args)
+    for options, check in ((files, check_file), (folders, check_folder)):
+        for option in options:
+            value = getattr(args, option.removeprefix("--").replace("-", "_"))
+            if value is not None:
+                check(value, option)
+    return args
 
 
 def input_path(text: str) -> InputPath:

@@ -1,0 +1,78 @@
+"""The scripts (benchmarks, generators) follow the command line's rules on bad input.
+
+A number out of range is a usage error (exit 2) from the shared argument types; a bad file, an
+output that cannot be written or work too large is one line and exit 1 before any work
+(:func:`matec.cli.run_reporting_errors`, :func:`matec.commands.arguments.parse_checked`); never a
+traceback. They used to end in tracebacks (``--n -1``: numpy's "negative dimensions", ``--seeds
+-1``, ``--time-limit nan``, a missing instance), and ``bench_relaxation.py --tasks 30`` ran on
+into an enumeration of 6.3e+36 scenarios.
+"""
+
+from __future__ import annotations
+
+import runpy
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import INSTANCES, ROOT
+
+SCRIPTS = ROOT / "scripts"
+TINY = str(INSTANCES / "tiny-6x6-3t-2a.json")
+
+
+def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
+    """name -> (script and arguments, exit code, text of the one error line)."""
+    return {
+        "time limit nan": (["bench_milp_solvers.py", "--time-limit", "nan"], 2, "--time-limit"),
+        "negative sample": (["bench_milp_solvers.py", "--n", "-1"], 2, "--n"),
+        "missing instance": (
+            ["bench_milp_solvers.py", "--n", "1", "--instance", str(folder / "nope.json")],
+            1,
+            "nope.json: cannot read file",
+        ),
+        "csv onto a folder": (["bench_milp_tuning.py", "--out", str(folder)], 1, "--out"),
+        "negative seed": (["bench_assignment.py", "--seeds", "-1"], 2, "--seeds"),
+        "bad budget": (
+            ["bench_assignment.py", "--budget", "soon", "--instances", TINY, "--no-bounds"],
+            1,
+            "budget: must look like",
+        ),
+        "store onto a folder": (
+            ["bench_assignment.py", "--store", str(folder), "--exact-check"],
+            1,
+            "--store",
+        ),
+        "too many scenarios": (
+            ["bench_relaxation.py", "--tasks", "30", "--agvs", "5"],
+            1,
+            "6.3e+36 scenarios",
+        ),
+        "workers 1e5": (["bench_refine.py", "--workers", "100000"], 2, "--workers"),
+        "output folder a file": (["bench_planner.py", "--out", str(afile)], 1, "--out"),
+        "search time limit inf": (["bench_search.py", "--time-limit", "inf"], 2, "--time-limit"),
+        "bounds csv onto a folder": (["bench_bounds.py", "--csv", str(folder)], 1, "--csv"),
+        "negative slack": (["export_models.py", "--slack", "-2"], 2, "--slack"),
+    }
+
+
+@pytest.mark.parametrize("case", list(_cases(Path("."), Path("f"))))
+def test_bad_script_input_is_one_line_or_a_usage_error(
+    case: str, tmp_path: Path, monkeypatch, capsys
+) -> None:
+    """The exit code, the option or file named on stderr, no traceback, nothing written."""
+    afile = tmp_path / "afile"
+    afile.write_text("mine\n")
+    argv, expected, says = _cases(tmp_path, afile)[case]
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys, "argv", [str(SCRIPTS / argv[0]), *argv[1:]])
+    with pytest.raises(SystemExit) as exited:
+        runpy.run_path(str(SCRIPTS / argv[0]), run_name="__main__")
+    err = capsys.readouterr().err
+    assert exited.value.code == expected and "Traceback" not in err, err
+    assert says in err, err
+    if expected == 1:
+        assert err.count("\n") == 1 and err.startswith(f"{argv[0]}: error: "), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
+    assert afile.read_text() == "mine\n"
