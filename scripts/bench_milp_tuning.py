@@ -12,7 +12,9 @@ per point (the former one) and the widened model without the smaller model's pro
 ``nosubset`` the front without the bounds from the scenario without a late AGV, ``nowitness``
 without witness schedules, ``nozonemodel`` with every zone on the scenario's model, ``before``
 with none of these nor the improved start.
-``noimprove`` (both modes) starts from the planning schedule without its local improvement.
+``noimprove`` (both modes) starts from the planning schedule without its local improvement;
+``noabsgap`` solves each level to HiGHS' own absolute gap instead of one value step,
+``noloaded`` runs the levels after G3 without the loaded-slack model, ``lexbefore`` without both.
 
 With ``--cases congestion`` the lexicographic solves run on the named congestion cases of
 :func:`matec.search.generate.congestion_cases` (a corridor of three, a dead-end workstation for
@@ -22,11 +24,14 @@ of G1 against it, the solver's gap,
 seconds, who closed it (``proof["closed_by"]``) and the start schedule's G1 (planning, else the
 joint-state probe); a case is flagged lost when a start exists but a time-limit result carries
 no schedule, bound or gap.
-``--milp-only`` measures the MILP without the joint-state search's certificate.
+``--milp-only`` measures the MILP without the joint-state search's certificate. With
+``--objective front`` (or ``--front``) each case's G1..G4 front is computed instead and the row
+adds the number of points and of schedules; a time-limit front is flagged lost when it carries
+no schedule, bound or gap.
 
 Usage: ``python scripts/bench_milp_tuning.py [--n 9] [--variants a,b] [--time-limit 60] [--front]``
 or ``python scripts/bench_milp_tuning.py --cases congestion --variants base,before
---time-limit 20 [--milp-only] [--formulations staged,paper]``
+--time-limit 20 [--milp-only] [--formulations staged,paper] [--objective front]``
 """
 
 from __future__ import annotations
@@ -86,6 +91,9 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "nowitness": ({}, {}),  # front: no witness schedules (nor the zone models they allow)
     "nozonemodel": ({}, {}),  # front: every zone on the scenario's model
     "before": ({}, {}),  # front: none of improve / subset bounds / witnesses / zone models
+    "noabsgap": ({}, {}),  # no absolute gap of one value step (HiGHS' 1e-6)
+    "noloaded": ({}, {}),  # the levels after G3 without the loaded-slack model
+    "lexbefore": ({}, {}),  # neither the value-step gap nor the loaded-slack model
 }
 
 
@@ -96,7 +104,9 @@ class CaseSet(StrEnum):
     CONGESTION = "congestion"  # the hand-made and generated congestion cases
 
 
-def run_front(instance: Any, scenario: Scenario, name: str, limit: float) -> dict:
+def run_front(
+    instance: Any, scenario: Scenario, name: str, limit: float, formulation: str = "staged"
+) -> dict:
     """The exact G1..G4 front of one scenario under variant ``name``."""
     solvers.HIGHS_OPTIONS.clear()
     solve_module.ZONE_CERTIFICATE = name != "pointcert"
@@ -106,8 +116,11 @@ def run_front(instance: Any, scenario: Scenario, name: str, limit: float) -> dic
     solve_module.ZONE_MODELS = name not in ("nozonemodel", "before")
     staged.MERGED_SWAPS = name == "merged"
     deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
+    solvers.INTEGRAL_GAP = name != "noabsgap"
     start = time.perf_counter()
-    results = solve_scenario_front(instance, scenario, settings=SolverSettings(time_limit=limit))
+    results = solve_scenario_front(
+        instance, scenario, settings=SolverSettings(time_limit=limit), formulation=formulation
+    )
     wall = time.perf_counter() - start
     points = sorted(
         (o.G1, o.G2, round(o.G3, 6), round(o.G4, 6))
@@ -115,13 +128,22 @@ def run_front(instance: Any, scenario: Scenario, name: str, limit: float) -> dic
         if (o := r.objectives) is not None
     )
     solve_module.ZONE_CERTIFICATE = solve_module.REUSE_ZONES = solve_module.SUBSET_BOUNDS = True
-    solve_module.WITNESSES = solve_module.ZONE_MODELS = True
+    solve_module.WITNESSES = solve_module.ZONE_MODELS = solvers.INTEGRAL_GAP = True
+    first = results[0]
+    g1s = [r.objectives.G1 for r in results if r.objectives is not None]
     return {
         "wall": wall,
-        "status": results[0].status,
+        "status": first.status,
         "value": tuple(points),
-        "solve": results[0].stats.get("solve_seconds"),
-        "variables": results[0].stats.get("variables"),
+        "points": len(points),
+        "G1": min(g1s) if g1s else None,
+        "G1_bound": g1_bound(first),
+        "gap": first.gap,
+        "G1_gap": g1_gap(first) if first.objectives is not None else None,
+        "closed_by": closer(first),
+        "schedules": sum(r.schedule is not None for r in results),
+        "solve": first.stats.get("solve_seconds"),
+        "variables": first.stats.get("variables"),
     }
 
 
@@ -138,13 +160,15 @@ def run(
     solvers.HIGHS_OPTIONS.clear()
     solvers.HIGHS_OPTIONS.update(options)
     levels_module.SHRINK_LATER_LEVELS = name != "noshrink"
+    solvers.INTEGRAL_GAP = name not in ("noabsgap", "lexbefore")
+    levels_module.LOADED_SLACK = name not in ("noloaded", "lexbefore")
     staged.MERGED_SWAPS = name == "merged"
     deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
     settings = SolverSettings(**{"time_limit": limit, **overrides})
     start = time.perf_counter()
     result = solve_scenario(instance, scenario, formulation=formulation, settings=settings)
     wall = time.perf_counter() - start
-    deadlines_module.IMPROVE_START = True
+    deadlines_module.IMPROVE_START = solvers.INTEGRAL_GAP = levels_module.LOADED_SLACK = True
     o = result.objectives
     closed = closer(result)
     return {
@@ -238,9 +262,12 @@ def run_congestion(args: argparse.Namespace, names: list[str]) -> None:
             for name in names:
                 options, overrides = VARIANTS[name]
                 overrides = {**overrides, "search_after": search_after}
-                outcome = run(
-                    instance, scenario, name, options, overrides, args.time_limit, formulation
-                )
+                if args.front:
+                    outcome = run_front(instance, scenario, name, args.time_limit, formulation)
+                else:
+                    outcome = run(
+                        instance, scenario, name, options, overrides, args.time_limit, formulation
+                    )
                 row = {"case": case, "formulation": formulation, "variant": name, **outcome}
                 row.update(start=source, start_G1=start_g1)
                 row["lost"] = lost_incumbent(row)
@@ -249,10 +276,11 @@ def run_congestion(args: argparse.Namespace, names: list[str]) -> None:
     solvers.HIGHS_OPTIONS.clear()
     table = pd.DataFrame(rows)
     shown = ["case", "formulation", "variant", "status", "G1", "G1_bound", "G1_gap", "gap"]
-    shown += ["wall"]
+    shown += ["points", "schedules", "wall"] if args.front else ["wall"]
     shown += ["closed_by", "start", "start_G1", "lost"]
     print(table[shown].round({"wall": 1, "gap": 3, "G1_gap": 3}).to_string(index=False))
     mode = "MILP only" if args.milp_only else f"search certificate after {search_after:g} s"
+    mode = "front (G1..G4)" if args.front else f"lexicographic, {mode}"
     print(f"\n{mode}; time limit {args.time_limit:g} s per solver call")
     print(f"lost incumbents: {int(table.lost.sum())} of {len(table)}; raw rows: {args.out}")
 
@@ -267,11 +295,15 @@ def main() -> None:
     parser.add_argument("--no-slow", action="store_true", help="leave out the known slow ones")
     parser.add_argument("--keys", default="", help="'/'-separated scenario keys instead")
     parser.add_argument("--front", action="store_true", help="exact fronts, not lex optima")
+    parser.add_argument(
+        "--objective", choices=("lex", "front"), default="lex", help="front: as --front"
+    )
     parser.add_argument("--out", default="milp_tuning_bench.csv")
     parser.add_argument("--cases", choices=[c.value for c in CaseSet], default=CaseSet.REFERENCE)
     parser.add_argument("--formulations", default="staged", help="congestion: e.g. staged,paper")
     parser.add_argument("--milp-only", action="store_true", help="congestion: no search closing")
     args = parser.parse_args()
+    args.front = args.front or args.objective == "front"
     names = ["base"] + [v for v in args.variants.split(",") if v and v != "base"]
     if args.cases == CaseSet.CONGESTION:
         run_congestion(args, names)

@@ -139,3 +139,50 @@ def test_late_rows_harmless_needs_one_reason_per_row():
     assert not late_rows_harmless(dominated, g3_zone, [], names)
     assert late_rows_harmless(dominated, g3_zone, [point], names)
     assert not late_rows_harmless(np.array([[10, 5, 100.0, 60.0]]), g3_zone, [point], names)
+
+
+def _stop_at_call(monkeypatch, stop_at: int) -> None:
+    """Make the zone search's solve number ``stop_at`` (1-based) end at a limit without a
+    schedule, as a solver time limit would."""
+    from matec.milp.deadlines import DeadlineSearch
+    from matec.milp.solvers import SolveOutcome
+    from matec.vocabulary import SolverStatus
+
+    real = DeadlineSearch.solve
+    calls = {"n": 0}
+
+    def solve(self, handle, weights):
+        calls["n"] += 1
+        if calls["n"] == stop_at:
+            return SolveOutcome(SolverStatus.LIMIT, None, 10.0, 0.0, "time limit (test)")
+        return real(self, handle, weights)
+
+    monkeypatch.setattr(DeadlineSearch, "solve", solve)
+
+
+@pytest.mark.parametrize("stop_at", [1, 2])
+def test_a_stopped_front_keeps_schedules_with_a_bound_and_a_gap(monkeypatch, stop_at):
+    """A front whose first (or second) zone solve stops at a limit is time_limit, never
+    optimal; it still lists validated schedules (the start schedule when no zone finished),
+    none dominating another, each with the same gap in [0, 1) and a G1 lower bound that no
+    schedule of the scenario beats (at most the exact front's least G1)."""
+    instance = square()
+    scenario = Scenario.from_key(instance, "A1:K1|A2:K2")
+    exact = solve_scenario_front(instance, scenario)
+    best_g1 = min(r.objectives.G1 for r in exact)
+    _stop_at_call(monkeypatch, stop_at)
+    front = solve_scenario_front(instance, scenario)
+    assert front and all(r.status == "time_limit" for r in front)
+    for r in front:
+        assert r.schedule is not None
+        report = validate_schedule(r.schedule, instance)
+        assert report.ok and report.objectives == r.objectives
+        assert r.gap is not None and 0.0 <= r.gap < 1.0 and r.gap == front[0].gap
+        assert r.proof["bound"]["G1"] <= best_g1
+        assert r.proof["first_level_bound"]["G1"] == r.proof["bound"]["G1"]
+    points = [r.objectives for r in front]
+    for i, p in enumerate(points):
+        assert all(not q.dominates(p) for j, q in enumerate(points) if j != i)
+    if stop_at == 2:  # the first zone was solved: its minimiser is the front's least G1
+        assert min(p.G1 for p in points) == best_g1
+        assert front[0].proof["bound"]["G1"] == best_g1

@@ -46,3 +46,104 @@ def test_later_levels_on_shrunk_deadlines_keep_the_optimum(tiny, monkeypatch):
         a: hb.times[a] + late for a in hb.busy()
     }
     assert all(needed[a] <= mdtsp.proof["deadlines"][a] for a in hb.busy())
+
+
+def test_value_step_of_a_single_time_or_energy_objective_only(tiny):
+    """G1 and G2 step in whole seconds, G3 and G4 in the gcd of the arc energies (the two
+    rates and their dwell multiples); a weighted sum has no step (its values are not on a
+    grid), so it keeps HiGHS' own absolute gap."""
+    from math import gcd
+
+    from matec.milp.handles import build_handle
+
+    scenario = Scenario.from_key(tiny, "A1:K3|A2:K1,K2")
+    hb = HorizonBounds.of(tiny, scenario)
+    deadlines = {a: t + 4 for a, t in hb.times.items() if t > 0}
+    handle, _ = build_handle(tiny, scenario, "staged", deadlines, SolverSettings())
+    solver = handle.solver
+    p = tiny.parameters
+    assert solver.value_step({"G1": 1.0}) == 1.0
+    assert solver.value_step({"G2": 1.0}) == 1.0
+    energy_step = solver.value_step({"G3": 1.0})
+    assert energy_step is not None and energy_step % gcd(p.energy_loaded, p.energy_unloaded) == 0
+    assert solver.value_step({"G4": 1.0}) == energy_step
+    assert solver.value_step({"G1": 1.0, "G3": 0.01}) is None
+    assert solver.value_step({}) is None
+
+
+@pytest.mark.parametrize("key", ["A1:K3|A2:K1,K2", "A1:K1,K3|A2:K2", "A1:K2|A2:K3,K1"])
+def test_stopping_one_value_step_early_keeps_the_lexicographic_optimum(tiny, monkeypatch, key):
+    """The absolute gap of one value step and the loaded-slack model of the levels after G3
+    are exact: with and without them the same proven optimum (validated schedule)."""
+    from matec.milp import solvers
+
+    scenario = Scenario.from_key(tiny, key)
+    fast = solve_scenario(tiny, scenario)
+    assert any("loaded slack" in line for line in fast.proof["search"])
+    monkeypatch.setattr(solvers, "INTEGRAL_GAP", False)
+    monkeypatch.setattr(levels_module, "LOADED_SLACK", False)
+    plain = solve_scenario(tiny, scenario)
+    assert fast.status == plain.status == "optimal", fast.certificate
+    assert fast.objectives == plain.objectives
+    report = validate_schedule(fast.schedule, tiny)
+    assert report.ok and report.objectives == fast.objectives
+
+
+def test_the_loaded_slack_model_holds_every_schedule_with_those_values(reference):
+    """The argument behind the loaded slack: a schedule with values (G1, G3) spends at most
+    ``loaded_slack`` loaded seconds beyond the least, so the model built with the slack of its
+    own values still holds it (a slack one second too small must not, where the schedule has
+    no spare loaded second); and a planning schedule with spare loaded seconds is cut off by a
+    smaller slack."""
+    from matec.milp.deadlines import DeadlineSearch
+    from matec.milp.network import least_loaded_seconds
+
+    for key in ("A1:K2,K3|A2:K1|A3:K5,K4", "A1:K1|A2:K2,K3|A3:K4,K5"):
+        scenario = Scenario.from_key(reference, key)
+        hb = HorizonBounds.of(reference, scenario)
+        search = DeadlineSearch(reference, scenario, "staged", SolverSettings(), hb)
+        planned = upper.prioritized_schedule(reference, scenario, 14)
+        assert planned is not None
+        values = planned.values()
+        fixed = {"G1": float(values.G1), "G3": float(values.G3)}
+        slack = levels_module.loaded_slack(search, fixed)
+        assert slack is not None and slack >= 0
+        deadlines = {a: planned.route(a).finish for a in hb.busy()}
+        inside = search.build(deadlines, loaded_slack=slack)
+        inside.adopt(planned)  # raises ValueError when the route leaves the model
+        assert inside.values() == values
+        assert inside.size()["arcs"] <= search.build(deadlines).size()["arcs"]
+        least = sum(
+            least_loaded_seconds(reference, a, scenario.tasks_of(a), frozenset()) for a in hb.busy()
+        )
+        loaded = sum(
+            1
+            for route in planned.agvs
+            for t in range(route.finish)
+            if _loaded_at(reference, route, t)
+        )
+        assert loaded == least + slack  # the identity G3 - E_UL G1 = (E_L - E_UL) L + const
+        if slack > 0:
+            with pytest.raises(ValueError):
+                search.build(deadlines, loaded_slack=slack - 1).adopt(planned)
+
+
+def _loaded_at(instance, route, t: int) -> bool:
+    """True when the AGV moves or waits loaded during second ``t`` (a pod on it, no dwell)."""
+    p = instance.parameters
+    lifted = False
+    for e in sorted(route.events, key=lambda e: e.t):
+        if e.t > t:
+            break
+        if e.kind == "lift":
+            if t < e.t + p.lift_time:
+                return False
+            lifted = True
+        elif e.kind == "station":
+            if t < e.t + p.station_time:
+                return False
+        elif e.kind == "release":
+            if t < e.t + p.release_time:
+                return False
+            lifted = False
+    return lifted

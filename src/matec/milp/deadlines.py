@@ -10,6 +10,7 @@ plus a slack.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from matec.instance import Instance
 from matec.milp import horizon as hz
@@ -49,10 +50,15 @@ class DeadlineSearch:
             for a in self.hb.times
         }
 
-    def build(self, deadlines: dict[str, int]) -> SolveHandle:
-        """A handle at these deadlines (counted and timed)."""
+    def build(self, deadlines: dict[str, int], **options: Any) -> SolveHandle:
+        """A handle at these deadlines (counted and timed); ``options``: the formulation's."""
         handle, seconds = build_handle(
-            self.instance, self.scenario, self.formulation, self.full(deadlines), self.settings
+            self.instance,
+            self.scenario,
+            self.formulation,
+            self.full(deadlines),
+            self.settings,
+            **options,
         )
         self.builds += 1
         self.build_seconds += seconds

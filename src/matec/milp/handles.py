@@ -324,8 +324,10 @@ def build_handle(
     formulation: str,
     deadlines: dict[str, int],
     settings: SolverSettings,
+    **options: Any,
 ) -> tuple[SolveHandle, float]:
-    """Build on the fastest backend the formulation and solver allow; (handle, seconds)."""
+    """Build on the fastest backend the formulation and solver allow; (handle, seconds).
+    ``options``: the formulation's own (e.g. staged ``loaded_slack``)."""
     import importlib
 
     get_builder(formulation)  # validates the name
@@ -338,10 +340,11 @@ def build_handle(
         and hasattr(module, "build_matrix")
     ):
         handle: SolveHandle = DirectHandle(
-            module.build_matrix(instance, scenario, horizon, deadlines=deadlines), settings
+            module.build_matrix(instance, scenario, horizon, deadlines=deadlines, **options),
+            settings,
         )
     else:
         handle = PyomoHandle(
-            module.build(instance, scenario, horizon, deadlines=deadlines), settings
+            module.build(instance, scenario, horizon, deadlines=deadlines, **options), settings
         )
     return handle, time.perf_counter() - start

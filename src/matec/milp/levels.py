@@ -196,6 +196,69 @@ def shrink_to_level(
     return smaller
 
 
+#: Rebuild the model for the levels after G3 with loaded layers cut to the loaded seconds that
+#: G1 and G3 leave (exact, :func:`loaded_slack`; benchmark variant ``noloaded``)
+LOADED_SLACK = True
+
+
+def loaded_slack(search: DeadlineSearch, fixed: dict[str, float]) -> int | None:
+    """Loaded seconds, beyond the least, that all AGVs together may spend in a schedule with
+    ``G1 >= fixed["G1"]`` (the proven optimum) and ``G3 <= fixed["G3"]``; None without an
+    argument (per_metre energy, or a loaded second no dearer than an unloaded one).
+
+    Under ``per_second`` every second of a route is an arc of one second or a dwell, so
+    ``G3 - E_UL G1 = (E_L - E_UL) L + n (E_L - E_UL)(tau_w + tau_r)`` with ``L`` the loaded
+    moving and waiting seconds of all AGVs and ``n`` the number of tasks (the lift dwell is
+    unloaded; station and release dwells are loaded). Hence
+    ``L <= (G3 - E_UL G1) / (E_L - E_UL) - n (tau_w + tau_r)``; each AGV needs at least its
+    least loaded seconds (:func:`~matec.milp.network.least_loaded_seconds`), and the rest is
+    the slack.
+    """
+    from math import floor
+
+    from matec.milp.network import idle_blocks, least_loaded_seconds
+
+    p = search.instance.parameters
+    if p.energy_model != "per_second" or p.energy_loaded <= p.energy_unloaded:
+        return None
+    if "G1" not in fixed or "G3" not in fixed:
+        return None
+    diff = p.energy_loaded - p.energy_unloaded
+    tasks = {a: t for a, t in search.scenario.items() if t}
+    spare = fixed["G3"] - p.energy_unloaded * fixed["G1"]
+    budget = floor(spare / diff + 1e-9) - sum(map(len, tasks.values())) * (
+        p.station_time + p.release_time
+    )
+    blocked = idle_blocks(search.instance, dict(search.scenario.items()))
+    least = sum(least_loaded_seconds(search.instance, a, t, blocked) for a, t in tasks.items())
+    return budget - least if budget >= least else None
+
+
+def shrink_loaded(
+    search: DeadlineSearch, handle: SolveHandle, fixed: dict[str, float]
+) -> SolveHandle:
+    """The model of the levels after G3, rebuilt with :func:`loaded_slack` (same deadlines),
+    the fixed levels' rows and the current solution (which lies inside: it meets both values);
+    the same handle when there is no argument or the model cannot take the solution."""
+    slack = loaded_slack(search, fixed) if LOADED_SLACK else None
+    if slack is None or search.formulation != "staged" or Ability.ADOPT not in handle.abilities:
+        return handle
+    schedule = handle.extract().with_values(handle.values())
+    smaller = search.build(dict(handle.deadlines), loaded_slack=slack)
+    try:
+        smaller.adopt(schedule)
+    except ValueError:
+        search.log.append("the current schedule lies outside the loaded-slack model: kept")
+        return handle
+    for name, value in fixed.items():
+        smaller.bound_above(name, value)
+    search.log.append(
+        f"levels after G3 with loaded slack {slack} s ({smaller.size().get('arcs')} arcs instead "
+        f"of {handle.size().get('arcs')})"
+    )
+    return smaller
+
+
 def level_floor(hb: hz.HorizonBounds, name: str, fixed: dict[str, float]) -> float:
     """A lower bound of objective ``name`` given the values of the levels already fixed.
 

@@ -186,19 +186,102 @@ def _dwell_energy(instance: Instance, layer: Layer) -> float:
     return _energy_rate(instance, layer.kind != "to_pod") * layer.dwell
 
 
+def span_of(d_from: np.ndarray, layer: Layer) -> int:
+    """Shortest duration of a layer's leg inside its cells (-1: not travellable)."""
+    return int(d_from[layer.destination[1], layer.destination[0]])
+
+
+def _loaded_trips(layers: list[Layer], d_from: list[np.ndarray]) -> dict[tuple[str, str], int]:
+    """Per (task, workstation) whose two loaded legs can be travelled: the shortest round trip
+    pod -> workstation -> pod inside the legs' cells."""
+    spans: dict[tuple[str, str], list[int]] = {}
+    for i, layer in enumerate(layers):
+        if layer.loaded and layer.task is not None and layer.station is not None:
+            spans.setdefault((layer.task, layer.station), []).append(span_of(d_from[i], layer))
+    return {key: sum(legs) for key, legs in spans.items() if min(legs) >= 0}
+
+
+def loaded_excess(layers: list[Layer], d_from: list[np.ndarray]) -> dict[int, int]:
+    """Per loaded layer (to_station / back_to_pod of task ``k`` at workstation ``w``): how many
+    loaded seconds choosing ``w`` costs beyond the task's best workstation,
+    ``R(k, w) - min_w' R(k, w')`` with ``R`` the shortest loaded round trip pod -> w -> pod."""
+    trips = _loaded_trips(layers, d_from)
+    best: dict[str, int] = {}
+    for (task, _), r in trips.items():
+        best[task] = min(best.get(task, r), r)
+    out = {}
+    for i, lay in enumerate(layers):
+        if lay.loaded and lay.task is not None and lay.station is not None:
+            trip = trips.get((lay.task, lay.station))
+            if trip is not None:
+                out[i] = trip - best[lay.task]
+    return out
+
+
+def least_loaded_seconds(
+    instance: Instance, agv_id: str, tasks: tuple[str, ...], blocked: frozenset[Cell]
+) -> int:
+    """Least loaded (moving or waiting) seconds of any route of the AGV: per task the shortest
+    round trip pod -> workstation -> pod over the workstations, inside the legs' cells."""
+    layers = layers_of(instance, agv_id, tasks)
+    d_from = [_bfs(instance, _layer_mask(instance, lay, blocked), lay.origin) for lay in layers]
+    best: dict[str, int] = {}
+    for (task, _), r in _loaded_trips(layers, d_from).items():
+        best[task] = min(best.get(task, r), r)
+    return sum(best.values())
+
+
+def _prune_loaded(
+    instance: Instance,
+    layers: list[Layer],
+    masks: list[np.ndarray],
+    d_from: list[np.ndarray],
+    d_to: list[np.ndarray],
+    loaded_slack: int,
+) -> dict[int, int]:
+    """Restrict each loaded layer to the cells of walks at most its slack longer than its
+    shortest leg (the slack is ``loaded_slack`` less the layer's workstation excess; a
+    negative one removes the layer); returns the slack per loaded layer."""
+    excess = loaded_excess(layers, d_from)
+    slack = {i: loaded_slack - e for i, e in excess.items()}
+    for i, s in slack.items():
+        layer = layers[i]
+        if s < 0:
+            masks[i][:] = False
+        else:
+            detour = d_from[i] + d_to[i] - span_of(d_from[i], layer)
+            masks[i] &= (d_from[i] >= 0) & (d_to[i] >= 0) & (detour <= s)
+        d_from[i] = _bfs(instance, masks[i], layer.origin)
+        d_to[i] = _bfs(instance, masks[i], layer.destination)
+        if s < 0:
+            d_from[i][layer.destination[1], layer.destination[0]] = -1
+    return slack
+
+
 def build_network(
     instance: Instance,
     agv_id: str,
     tasks: tuple[str, ...],
     deadline: int,
     blocked: frozenset[Cell] = frozenset(),
+    loaded_slack: int | None = None,
 ) -> AGVNetwork:
-    """The pruned time-expanded network of one AGV that must finish by ``deadline``."""
+    """The pruned time-expanded network of one AGV that must finish by ``deadline``.
+
+    ``loaded_slack`` (optional): the AGV spends at most this many loaded seconds beyond its
+    least (:func:`least_loaded_seconds`); loaded layers then keep only the cells, moves and
+    waits of walks within their slack (models/staged.md, *loaded slack*).
+    """
     layers = layers_of(instance, agv_id, tasks)
     net = AGVNetwork(agv_id, tasks, deadline, layers)
     masks = [_layer_mask(instance, layer, blocked) for layer in layers]
     d_from = [_bfs(instance, m, layer.origin) for m, layer in zip(masks, layers, strict=True)]
     d_to = [_bfs(instance, m, layer.destination) for m, layer in zip(masks, layers, strict=True)]
+    slack = (
+        _prune_loaded(instance, layers, masks, d_from, d_to, loaded_slack)
+        if loaded_slack is not None
+        else {}
+    )
     big = 10**9
     entry_e = [big] * len(layers)
     entry_e[0] = 0
@@ -222,8 +305,19 @@ def build_network(
         net.unreachable = _explain_unreachable(instance, agv_id, layers, d_from, entry_e, blocked)
         return net
     _add_nodes(net, instance, masks, d_from, d_to, entry_e, exit_l)
-    _add_arcs(net, instance, masks)
+    _add_arcs(net, instance, masks, _walk_limits(layers, d_from, d_to, slack))
     return net
+
+
+def _walk_limits(
+    layers: list[Layer], d_from: list[np.ndarray], d_to: list[np.ndarray], slack: dict[int, int]
+) -> dict[int, tuple[np.ndarray, np.ndarray, int]]:
+    """Per slack-limited layer: (distances from its origin, to its destination, longest walk)."""
+    return {
+        i: (d_from[i], d_to[i], span_of(d_from[i], layers[i]) + s)
+        for i, s in slack.items()
+        if s >= 0
+    }
 
 
 def _explain_unreachable(
@@ -280,8 +374,16 @@ def _add_nodes(
     net.source = net.nodes.get((0, instance.agv(net.agv).start, 0), -1)
 
 
-def _add_arcs(net: AGVNetwork, instance: Instance, masks: list[np.ndarray]) -> None:
-    """Wait, move, dwell and finish arcs between existing nodes."""
+def _add_arcs(
+    net: AGVNetwork,
+    instance: Instance,
+    masks: list[np.ndarray],
+    walks: dict[int, tuple[np.ndarray, np.ndarray, int]] | None = None,
+) -> None:
+    """Wait, move, dwell and finish arcs between existing nodes; in a layer of ``walks`` only
+    the waits and moves ``c -> n`` on walks no longer than its limit
+    (``d_from(c) + 1 + d_to(n) <= limit``)."""
+    walks = walks or {}
     grid = instance.grid
     per_metre = instance.parameters.energy_model == "per_metre"
     nodes = net.nodes
@@ -305,12 +407,13 @@ def _add_arcs(net: AGVNetwork, instance: Instance, masks: list[np.ndarray]) -> N
         key = (i, cell)
         if key not in neighbours:
             neighbours[key] = [n for n in grid.neighbours(cell) if masks[i][n[1], n[0]]]
+        walk = walks.get(i)
         head = nodes.get((i, cell, t + 1))
-        if head is not None:
+        if head is not None and (walk is None or _on_walk(walk, cell, cell)):
             add(Arc(nid, head, WAIT, cell, cell, t, 1, 0.0 if per_metre else rate))
         for n in neighbours[key]:
             head = nodes.get((i, n, t + 1))
-            if head is not None:
+            if head is not None and (walk is None or _on_walk(walk, cell, n)):
                 add(Arc(nid, head, MOVE, cell, n, t, 1, rate))
         if cell == layer.destination and layer.kind in EVENT_OF_LAYER:
             event = (
@@ -334,6 +437,12 @@ def _add_arcs(net: AGVNetwork, instance: Instance, masks: list[np.ndarray]) -> N
                             event,
                         )
                     )
+
+
+def _on_walk(walk: tuple[np.ndarray, np.ndarray, int], cell: Cell, to: Cell) -> bool:
+    """True when a step ``cell -> to`` lies on a walk of the layer within its limit."""
+    d_from, d_to, limit = walk
+    return int(d_from[cell[1], cell[0]]) + 1 + int(d_to[to[1], to[0]]) <= limit
 
 
 def idle_blocks(instance: Instance, sequences: dict[str, tuple[str, ...]]) -> frozenset[Cell]:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import time
+from dataclasses import dataclass
 from functools import partial
 from typing import Any
 
@@ -143,12 +144,8 @@ def solve_scenario(
     if outcome.has_solution and not stalled:
         level_values.append(hz.weighted(attempt.values(), levels[0]))
         fixed = {next(iter(levels[0])): level_values[0]}
-        if (
-            lx.SHRINK_LATER_LEVELS
-            and len(levels) > 1
-            and outcome.status == SolverStatus.OPTIMAL
-            and proof.get("contained")
-        ):
+        first_proven = outcome.status == SolverStatus.OPTIMAL and bool(proof.get("contained"))
+        if lx.SHRINK_LATER_LEVELS and len(levels) > 1 and first_proven:
             attempt = lx.shrink_to_level(search, attempt, levels[0], level_values[0])
         for prev, w in zip(levels, levels[1:], strict=False):
             if certify and (
@@ -158,6 +155,8 @@ def solve_scenario(
                 break  # the search closes the result (a lex result needs every level)
             name = next(iter(prev))
             attempt.bound_above(name, level_values[-1])
+            if name == "G3" and first_proven and all(st == SolverStatus.OPTIMAL for st in statuses):
+                attempt = lx.shrink_loaded(search, attempt, fixed)
             current = hz.weighted(attempt.values(), w)
             floor = lx.level_floor(search.hb, next(iter(w)), fixed)
             if current <= floor + hz.tolerance(floor):
@@ -360,6 +359,7 @@ def solve_scenario_front(
     pool: list[Witness] = []  # computed once some AGV is late (cheap scenarios never need it)
     pooled = False
     known: dict[tuple[float, ...], ZoneRecord] = {}
+    stops: list[ZoneStop] = []
     while True:
         handle = search.build(deadlines)
         give_start(search, handle)
@@ -375,6 +375,7 @@ def solve_scenario_front(
             known if REUSE_ZONES else None,
             partial(best_in_zone, pool, weights=weights) if pool else None,
             partial(zone_model, search, handle, names, pool) if ZONE_MODELS else None,
+            partial(record_stop, stops, weights),
         )
         if not points and why == "complete":
             if (
@@ -440,7 +441,112 @@ def solve_scenario_front(
             break
         search.log.append(f"widening deadlines of {late} for the front")
         deadlines = grown
-    return _front_results(search, handle, points, names, why, started)
+    return _front_results(search, handle, points, names, why, started, stops)
+
+
+@dataclass(frozen=True)
+class ZoneStop:
+    """A zone of the front whose solve a limit stopped: its bounds, the outcome (dual bound),
+    the model it ran on and the zone objective's weights."""
+
+    limits: dict[str, float]
+    outcome: SolveOutcome
+    model: SolveHandle
+    weights: dict[str, float]
+
+
+def record_stop(
+    stops: list[ZoneStop],
+    weights: dict[str, float],
+    limits: dict[str, float],
+    outcome: SolveOutcome,
+    model: SolveHandle,
+) -> None:
+    """Keep a stopped zone's solve (``on_stop`` of :func:`~matec.milp.zones.front_in_model`)."""
+    stops.append(ZoneStop(limits, outcome, model, weights))
+
+
+def front_first_bound(
+    search: DeadlineSearch,
+    names: tuple[str, ...],
+    points: list[tuple[Objectives, Schedule]],
+    stops: list[ZoneStop],
+    deadlines: dict[str, int],
+) -> float:
+    """A proven lower bound of the front's first objective ``f1`` over every schedule.
+
+    The first zone (no bounds) is always searched first. Solved, its minimiser ``q`` has the
+    least ``f1`` inside the model; stopped on a model with dual bound ``D`` of
+    ``f1 + sum_i w_i f_i``, every schedule inside has ``f1 >= D - sum_i w_i u_i`` (``u_i`` the
+    largest value of ``f_i`` in that model, :func:`~matec.milp.zones.upper_values`). Every
+    schedule outside the model (``deadlines``: those of the model the points come from, or of
+    the stopped solve's) has some AGV ``a`` at least ``D_a - T_a + 1`` s late, hence
+    ``f1 >= min_a L_f1(a, D_a - T_a + 1)`` (:func:`~matec.milp.horizon.delayed_value`). The
+    bound is the least of the two, at least the relaxation's, rounded up to ``f1``'s step.
+    """
+    from math import ceil
+
+    from matec.milp.zones import granularity, upper_values
+
+    first = names[0]
+    unit = hz.unit_weights(first)
+    relaxed = float(search.hb.objectives.as_dict()[first])
+    stopped_first = next((st for st in stops if not st.limits), None)
+    if stopped_first is not None:
+        deadlines = stopped_first.model.deadlines
+        if stopped_first.outcome.bound is None:
+            return relaxed
+        upper = upper_values(search, deadlines)
+        inside = stopped_first.outcome.bound - sum(
+            w * upper[n] for n, w in stopped_first.weights.items() if n != first
+        )
+    elif points:
+        inside = float(points[0][0].as_dict()[first])
+    else:
+        return relaxed
+    busy = search.hb.busy()
+    if not deadlines or any(a not in deadlines for a in busy):
+        return relaxed
+    outside = min(
+        (hz.delayed_value(search.hb, a, deadlines[a] - search.hb.times[a] + 1, unit) for a in busy),
+        default=inside,
+    )
+    step = granularity(search.instance)[first]
+    bound = max(relaxed, min(inside, outside))
+    return step * ceil(bound / step - 1e-6)
+
+
+def non_dominated_points(
+    points: list[tuple[Objectives, Schedule]], names: tuple[str, ...]
+) -> list[tuple[Objectives, Schedule]]:
+    """The points no other point weakly dominates in ``names`` (the first of equal vectors)."""
+
+    def key(values: Objectives) -> tuple[float, ...]:
+        return tuple(values.as_dict()[n] for n in names)
+
+    kept: list[tuple[Objectives, Schedule]] = []
+    for i, (values, schedule) in enumerate(points):
+        mine = key(values)
+        beaten = any(
+            all(a <= b for a, b in zip(key(other), mine, strict=True))
+            and (key(other) != mine or j < i)
+            for j, (other, _) in enumerate(points)
+            if j != i
+        )
+        if not beaten:
+            kept.append((values, schedule))
+    return kept
+
+
+def front_gap(values: list[Objectives], bound: dict[str, float], names: tuple[str, ...]) -> float:
+    """The gap of an unproven front: over its objectives, the largest relative distance
+    ``(min_p p_n - LB_n) / min_p p_n`` between the best value found and its proven lower bound
+    (how far the found ideal point may be from the true one)."""
+    gaps = []
+    for n in names:
+        best = min(v.as_dict()[n] for v in values)
+        gaps.append(max(0.0, best - bound[n]) / max(1.0, abs(best)))
+    return max(gaps)
 
 
 def zone_model(
@@ -484,6 +590,7 @@ def _front_results(
     names: tuple[str, ...],
     why: str,
     started: float,
+    stops: list[ZoneStop] | None = None,
 ) -> list[MilpResult]:
     stats = {
         **handle.size(),
@@ -494,6 +601,16 @@ def _front_results(
         "points": len(points),
     }
     proven = why == "proven"
+    bound: dict[str, float] = {}
+    if not proven:  # never lose the start schedule; every result says how far it may be
+        bound = search.hb.objectives.as_dict()
+        bound[names[0]] = front_first_bound(search, names, points, stops or [], handle.deadlines)
+        if search.start is not None:
+            points = [*points, (search.start.values(), search.start)]
+        points = non_dominated_points(points, names)
+        if search.start is not None and any(sch is search.start for _, sch in points):
+            search.log.append("the start schedule kept as a point of the unproven front")
+    gap = front_gap([v for v, _ in points], bound, names) if points and not proven else None
     out = []
     for values, schedule in sorted(points, key=lambda p: [p[0].as_dict()[n] for n in names]):
         status = Status.OPTIMAL if proven else Status.TIME_LIMIT
@@ -515,7 +632,7 @@ def _front_results(
                 status=status,
                 objectives=checked.objectives,
                 schedule=kept,
-                gap=0.0 if proven and checked.ok else None,
+                gap=(0.0 if proven else gap) if checked.ok else None,
                 horizon=handle.horizon,
                 certificate=cert,
                 stats=dict(stats),
@@ -523,6 +640,11 @@ def _front_results(
                     "deadlines": handle.deadlines,
                     "search": search.log,
                     "objectives": list(names),
+                    **(
+                        {"bound": bound, "first_level_bound": {names[0]: bound[names[0]]}}
+                        if bound
+                        else {}
+                    ),
                 },
                 scenario=search.scenario.key,
                 formulation=search.formulation,
@@ -538,7 +660,7 @@ def _front_results(
                 horizon=handle.horizon,
                 certificate=f"no point found: {why}",
                 stats=stats,
-                proof={"search": search.log},
+                proof={"search": search.log, **({"bound": bound} if bound else {})},
                 scenario=search.scenario.key,
                 formulation=search.formulation,
             )

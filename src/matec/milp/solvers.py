@@ -305,6 +305,12 @@ def _run_scip(path: Path, s: SolverSettings) -> ExportedRun:
 #: Empty: no option tried beat HiGHS' defaults on the staged models (scripts/bench_milp_tuning.py
 #: sets them per variant; see models/staged.md).
 HIGHS_OPTIONS: dict[str, Any] = {}
+#: Stop a single-objective solve once the dual bound is within one step of the incumbent, where
+#: every value the objective can take is a multiple of that step (:meth:`DirectHighs.value_step`);
+#: exact, see models/staged.md (benchmark variant ``noabsgap``).
+INTEGRAL_GAP = True
+#: HiGHS' own default absolute gap (used for objectives without a step)
+DEFAULT_ABS_GAP = 1e-6
 
 
 class DirectHighs:
@@ -376,6 +382,7 @@ class DirectHighs:
         self.h = h
         self.x: Any = None
         self._start: Any = None
+        self.step: float | None = None
 
     def _terms(self, name: str) -> tuple[Any, Any]:
         import numpy as np
@@ -400,6 +407,35 @@ class DirectHighs:
             cols, vals = self._terms(name)
             np.add.at(cost, cols, w * vals)
         self.h.changeColsCost(self.n + 2, np.arange(self.n + 2, dtype=np.int32), cost)
+        self.step = self.value_step(weights) if INTEGRAL_GAP else None
+        gap = DEFAULT_ABS_GAP if self.step is None else max(DEFAULT_ABS_GAP, 0.999 * self.step)
+        self.h.setOptionValue("mip_abs_gap", gap)
+
+    def value_step(self, weights: dict[str, float]) -> float | None:
+        """A step every value of the objective ``weights`` is a multiple of, or None.
+
+        Only for one objective whose expression (per AGV) has integer columns and integer
+        coefficients: G1 and G3 are then integer combinations of them, and the maxima G2 and G4
+        each equal one AGV's expression at an optimum (their auxiliary column is continuous, so a
+        feasible value above the maximum is possible; the recomputed value of the schedule is
+        still a multiple). Hence once ``incumbent - dual bound < step`` no multiple lies
+        strictly between the optimum and a recomputed incumbent: HiGHS may stop.
+        """
+        if len(weights) != 1:
+            return None
+        name, w = next(iter(weights.items()))
+        parts = self.lm.finish if name in ("G1", "G2") else self.lm.energy
+        coefs = []
+        for cols, vals in parts.values():
+            cols = np.asarray(cols, dtype=np.int64)
+            if len(cols) and not np.all(np.asarray(self.lm.integer)[cols]):
+                return None
+            coefs.append(np.asarray(vals, dtype=float))
+        every = np.concatenate(coefs) if coefs else np.zeros(0)
+        if not len(every) or not np.allclose(every, np.round(every)) or w <= 0:
+            return None
+        step = int(np.gcd.reduce(np.abs(np.round(every)).astype(np.int64)))
+        return float(w * step) if step > 0 else None
 
     def bound_above(self, name: str, value: float) -> None:
         import highspy
@@ -476,6 +512,9 @@ class DirectHighs:
             kind = SolverStatus.ERROR
         obj = info.objective_function_value if has else None
         bound = info.mip_dual_bound if abs(info.mip_dual_bound) < 1e30 else None
+        step = getattr(self, "step", None)
+        if bound is not None and step:  # the least multiple of the step at or above the bound
+            bound = step * np.ceil(bound / step - 1e-6)
         return SolveOutcome(kind, obj, bound, seconds, str(status))
 
     def agv_values(self) -> tuple[list[float], list[float]]:

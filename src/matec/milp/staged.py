@@ -35,9 +35,13 @@ class InfeasibleScenario(Exception):
 
 
 def build_networks(
-    instance: Instance, scenario: Scenario, deadlines: dict[str, int]
+    instance: Instance,
+    scenario: Scenario,
+    deadlines: dict[str, int],
+    loaded_slack: int | None = None,
 ) -> tuple[list[AGVNetwork], frozenset[Cell]]:
-    """Networks of the AGVs with tasks, and the cells blocked by idle AGVs.
+    """Networks of the AGVs with tasks, and the cells blocked by idle AGVs (``loaded_slack``:
+    see :func:`~matec.milp.network.build_network`).
 
     Raises:
         InfeasibleScenario: when some leg cannot be travelled at all (blocked by idle AGVs).
@@ -48,7 +52,7 @@ def build_networks(
     for agv_id, tasks in scenario.items():
         if not tasks:
             continue
-        net = build_network(instance, agv_id, tasks, deadlines[agv_id], blocked)
+        net = build_network(instance, agv_id, tasks, deadlines[agv_id], blocked, loaded_slack)
         if net.unreachable:
             raise InfeasibleScenario(net.unreachable)
         nets.append(net)
@@ -181,10 +185,11 @@ def assemble(
         raise MatecInputError(
             "formulation", "staged needs a fixed scenario; use paper for free assignment"
         )
+    loaded_slack = options.pop("loaded_slack", None)
     if options:
         raise MatecInputError("options", f"unknown staged options {sorted(options)}")
     deadlines = {a.id: min(horizon, (deadlines or {}).get(a.id, horizon)) for a in instance.agvs}
-    nets, _ = build_networks(instance, scenario, deadlines)
+    nets, _ = build_networks(instance, scenario, deadlines, loaded_slack)
     offsets, total = [], 0
     for net in nets:
         offsets.append(total)

@@ -116,6 +116,7 @@ def front_in_model(
     known: dict[tuple[float, ...], ZoneRecord] | None = None,
     start_for: Callable[[dict[str, float]], Schedule | None] | None = None,
     zone_model: Callable[[dict[str, float]], SolveHandle | None] | None = None,
+    on_stop: Callable[[dict[str, float], SolveOutcome, SolveHandle], None] | None = None,
 ) -> tuple[list[tuple[Objectives, Schedule]], str]:
     """All non-dominated points inside one model by search zones (local upper bounds).
 
@@ -140,6 +141,11 @@ def front_in_model(
     return a smaller model for a zone's bounds that holds the zone's minimiser in ``handle``
     whenever there is one (deadlines every schedule of the zone meets); the zone is then solved
     there, with the same weights.
+
+    A zone whose solve stops at a limit ends the search (``"solver stopped ..."``): the points
+    found so far are returned, followed by that zone's incumbent if it has one (a valid schedule,
+    not proven non-dominated); ``on_stop`` (if given) receives the zone's bounds, the outcome
+    (with the solver's dual bound) and the model it was solved on.
     """
     eps = granularity(search.instance)
     rest = names[1:]
@@ -176,6 +182,13 @@ def front_in_model(
                     records.append(ZoneRecord(zone, limits))
                 continue
             if outcome.status != "optimal":
+                if on_stop is not None:
+                    on_stop(limits, outcome, target)
+                if outcome.has_solution:  # never lose the zone's incumbent (not proven minimal)
+                    points.append((target.values(), target.extract()))
+                    search.log.append(f"zone {limits} stopped with an incumbent")
+                for n in rest:
+                    handle.set_upper(n, None)
                 return points, f"solver stopped ({outcome.message})"
             values, schedule = target.values(), target.extract()
             if records is not None:
