@@ -147,22 +147,37 @@ BAD_OPTIONS = {
         ["--weights", "G1=inf", "--objective", "weighted"],
         ["--mip-gap", "nan"],
         ["--threads", "0"],
+        ["--threads", "100000"],  # HiGHS used to start them all and stall past its time limit
+        ["--threads", "1000000000000"],
         ["--scenario", ""],
+        ["--out", ""],
     ],
     "solve": [
         ["--time-limit", "nan"],
         ["--time-limit", "inf"],
         ["--time-limit", "-1"],
         ["--workers", "-1"],
+        ["--workers", "1000000000000"],  # used to be a traceback from the process pool
         ["--time-budget", "nan"],
     ],
     "plan": [["--scenario", ""], ["--scenario", "  "]],
-    "heuristic": [["--seed", "-1"], ["--seed", "1.5"], ["--milp-time-limit", "nan"]],
+    "heuristic": [
+        ["--seed", "-1"],
+        ["--seed", "1.5"],
+        ["--milp-time-limit", "nan"],
+        ["--budget", "0evals"],
+        ["--budget", "99999999999999999999evals"],  # used to run (and polish) without end
+        ["--budget", "9999999999h"],  # more than the one week any time limit may be
+        ["--budget", "soon"],
+    ],
     "validate": [
         ["--seed", "-1"],
         ["--time-limit", "nan"],
         ["--workers", "-1"],
+        ["--workers", "100000"],
         ["--bound-time-limit", "inf"],
+        ["--budget", "0evals"],  # used to be refused only after the exact front was computed
+        ["--budget", "1e308s"],
     ],
     "relax": [
         ["--limit", "nan"],

@@ -5,7 +5,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from matec.commands.arguments import member_of, nonnegative_int, positive_seconds
+from matec.commands.arguments import (
+    budget,
+    input_path,
+    local_count,
+    member_of,
+    nonnegative_int,
+    output_path,
+    positive_seconds,
+)
 from matec.commands.solve import EXACT_TIME_LIMIT, instead_of_exact
 from matec.errors import ExitCode
 from matec.validate import EXACT_SCENARIO_LIMIT, Reference
@@ -26,6 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "instance",
+        type=input_path,
         help="instance JSON file (any size: beyond the exact front, "
         "the fronts are compared with the certified lower bounds of matec bound)",
     )
@@ -56,10 +65,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--variant",
         default="improved,benchmark",
         metavar="LIST",
-        help="comma-separated: improved, benchmark (default both)",
+        help="comma-separated: improved, benchmark, hybrid (default improved,benchmark)",
     )
     heur.add_argument(
         "--budget",
+        type=budget,
         default="300evals",
         help="per run: 500evals (reproducible) or 30s (wall time); default 300evals",
     )
@@ -95,13 +105,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     exact.add_argument(
         "--workers",
-        type=nonnegative_int,
+        type=local_count(0),
         default=0,
         metavar="N",
         help="worker processes for the MILP solves (default 0: in this process)",
     )
     exact.add_argument(
         "--store",
+        type=output_path,
         metavar="PATH",
         help="results store (default: DIR/results.sqlite with --out DIR, else "
         "out/<instance name>/results.sqlite, the one `matec solve` writes)",
