@@ -151,6 +151,10 @@ BAD_OPTIONS = {
         ["--threads", "1000000000000"],
         ["--scenario", ""],
         ["--out", ""],
+        ["--weights", "G1=1"],  # without --objective weighted: used to be ignored, lex solved
+        ["--front-objectives", "G1"],  # without --objective front: ignored as well
+        ["--objective", "front", "--front-objectives", "G5"],
+        ["--objective", "front", "--front-objectives", ""],
     ],
     "solve": [
         ["--time-limit", "nan"],
@@ -159,6 +163,7 @@ BAD_OPTIONS = {
         ["--workers", "-1"],
         ["--workers", "1000000000000"],  # used to be a traceback from the process pool
         ["--time-budget", "nan"],
+        ["--objective", "lex", "--per-scenario-front"],  # used to solve fronts silently
     ],
     "plan": [["--scenario", ""], ["--scenario", "  "]],
     "heuristic": [
@@ -178,6 +183,7 @@ BAD_OPTIONS = {
         ["--bound-time-limit", "inf"],
         ["--budget", "0evals"],  # used to be refused only after the exact front was computed
         ["--budget", "1e308s"],
+        ["--objective", "lex", "--per-scenario-front"],
     ],
     "relax": [
         ["--limit", "nan"],
@@ -261,3 +267,17 @@ def test_a_bad_vocabulary_value_lists_the_values(argv, listed, capsys):
     assert exited.value.code == 2
     assert f"argument {argv[-1]}: invalid choice: 'nope'" in err and listed in err
     assert "<" not in err.splitlines()[-1]
+
+
+@pytest.mark.parametrize(
+    ("key", "says"),
+    [
+        ("A1:K1,K1,K3|A2:K2", "task 'K1' is given twice in the list of A1"),
+        ("A1:K1,K3|A2:K1,K2", "task 'K1' is given to both A1 and A2"),
+    ],
+)
+def test_a_task_given_twice_says_where(key: str, says: str, capsys) -> None:
+    """One line that says where the task is repeated (not "given to both A1 and A1")."""
+    code, out, err = run_cli(capsys, ["plan", str(TINY), "--scenario", key])
+    assert_clean_refusal(code, err, expected=1)
+    assert err == f"matec: error: scenario: {says}\n"

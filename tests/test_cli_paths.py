@@ -95,3 +95,20 @@ def test_distinct_outputs_still_work(tmp_path: Path, capsys) -> None:
     )
     assert code == 0 and "status       optimal" in out
     assert {p.name for p in tmp_path.iterdir()} == {"x.json", "s.json", "m.lp"}
+
+
+def test_front_schedules_are_numbered_in_the_file_name_only(tmp_path: Path, capsys) -> None:
+    """`--objective front --out run.d/sched.json` writes run.d/sched-1.json: the number goes
+    into the file name, never into a folder name (`--out run.d/sched` used to write
+    run-1.d/sched, outside the folder given)."""
+    folder = tmp_path / "run.d"
+    folder.mkdir()
+    for out, written in (("sched.json", "sched-1.json"), ("sched", "sched-1")):
+        argv = ["milp", str(TINY), "--scenario", KEY, "--objective", "front"]
+        code, text, err = _run(
+            capsys, [*argv, "--front-objectives", "G1", "--out", str(folder / out)]
+        )
+        assert code == 0, err
+        assert f"schedule     {folder / written}" in text
+    assert sorted(p.name for p in folder.iterdir()) == ["sched-1", "sched-1.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.d"]

@@ -90,9 +90,12 @@ class Scenario:
                 if task not in instance.task_index:
                     raise MatecInputError("scenario", f"unknown task id {task!r} (AGV {agv})")
                 if task in seen:
-                    raise MatecInputError(
-                        "scenario", f"task {task!r} is given to both {seen[task]} and {agv}"
+                    where = (
+                        f"twice in the list of {agv}"
+                        if seen[task] == agv
+                        else f"to both {seen[task]} and {agv}"
                     )
+                    raise MatecInputError("scenario", f"task {task!r} is given {where}")
                 seen[task] = agv
         missing = [k.id for k in instance.tasks if k.id not in seen]
         if missing:

@@ -16,6 +16,8 @@ from itertools import combinations
 from pathlib import Path
 from typing import TypeVar
 
+from matec.vocabulary import ScenarioObjective
+
 #: Largest time limit in seconds any option accepts (one week): beyond it a limit means nothing.
 MAX_SECONDS = 7 * 24 * 3600.0
 #: Largest count any option accepts (scenario limits, seeds).
@@ -111,6 +113,28 @@ def budget(text: str) -> str:
     except MatecInputError as exc:
         raise argparse.ArgumentTypeError(exc.reason) from None
     return text
+
+
+def objective_list(text: str) -> tuple[str, ...]:
+    """``G1,G3``: a non-empty subset of G1..G4 in the order given (repeats dropped)."""
+    from matec.objectives import OBJECTIVE_NAMES
+
+    names = tuple(dict.fromkeys(name.strip() for name in text.split(",")))
+    if not names or not set(names) <= set(OBJECTIVE_NAMES):
+        raise argparse.ArgumentTypeError(
+            f"must be comma-separated objectives among {', '.join(OBJECTIVE_NAMES)}, got {text!r}"
+        )
+    return names
+
+
+def scenario_objective(args: argparse.Namespace) -> ScenarioObjective:
+    """``--objective`` of solve / validate, with ``--per-scenario-front`` (its old spelling of
+    ``front``); the two contradicting each other is a usage error."""
+    from matec.errors import MatecUsageError
+
+    if args.per_scenario_front and args.objective == ScenarioObjective.LEX:
+        raise MatecUsageError("--per-scenario-front contradicts --objective lex; give one of them")
+    return ScenarioObjective.FRONT if args.per_scenario_front else ScenarioObjective(args.objective)
 
 
 def nonempty_text(text: str) -> str:

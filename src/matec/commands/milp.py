@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from matec.commands.arguments import (
     fraction,
@@ -12,6 +13,7 @@ from matec.commands.arguments import (
     local_count,
     member_of,
     nonempty_text,
+    objective_list,
     output_path,
     positive_int,
     positive_seconds,
@@ -21,6 +23,7 @@ from matec.commands.progress import heartbeat
 from matec.display import number
 from matec.errors import ExitCode
 from matec.milp.formulation import SOLVERS, MilpResult
+from matec.objectives import OBJECTIVE_NAMES
 from matec.search.joint import DEFAULT_MAX_STATES
 from matec.vocabulary import Relaxation
 
@@ -61,7 +64,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--front-objectives",
-        default="G1,G2,G3,G4",
+        type=objective_list,
         metavar="G1,G3",
         help="objectives of --objective front (default all four)",
     )
@@ -145,6 +148,24 @@ def _check_outputs(args: argparse.Namespace) -> None:
         check_file(args.lp, "--lp", suffixes=(".lp", ".mps"))
     if args.log:
         check_file(args.log, "--log")
+
+
+def _check_objective_options(args: argparse.Namespace) -> None:
+    """Options of one objective given with another are a usage error (they used to be
+    ignored: ``--weights`` with the default lex objective solved lex)."""
+    from matec.errors import MatecUsageError
+
+    if args.weights is not None and args.objective != "weighted":
+        raise MatecUsageError(f"--weights needs --objective weighted, not {args.objective}")
+    if args.front_objectives is not None and args.objective != "front":
+        raise MatecUsageError(f"--front-objectives needs --objective front, not {args.objective}")
+
+
+def front_point_path(out: str, point: int) -> Path:
+    """The schedule file of front point ``point`` for ``--out out``: ``sched.json`` ->
+    ``sched-1.json`` in the same folder (the number never goes into a folder name)."""
+    path = Path(out)
+    return path.with_name(f"{path.stem}-{point}{path.suffix}")
 
 
 def _lower_bound(result: MilpResult) -> dict[str, float] | None:
@@ -232,6 +253,7 @@ def run(args: argparse.Namespace) -> int:
     from matec.scenario import Scenario
     from matec.schedule import save_schedule
 
+    _check_objective_options(args)
     instance = load_instance(args.instance)
     scenario = Scenario.from_key(instance, args.scenario)
     _check_outputs(args)
@@ -259,7 +281,7 @@ def run(args: argparse.Namespace) -> int:
     note = sys.stderr if args.json else sys.stdout  # with --json stdout holds only the JSON
     what = f"MILP of {scenario.key} (time limit {args.time_limit:g} s per solver call)"
     if args.objective == "front":
-        names = tuple(n.strip() for n in args.front_objectives.split(","))
+        names = args.front_objectives or OBJECTIVE_NAMES
         with heartbeat(what):
             results = solve_scenario_front(
                 instance,
@@ -272,8 +294,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"--- point {i} of {len(results)}", file=note)
             _print_result(r, args.json)
             if args.out and r.schedule is not None:
-                stem, dot, ext = args.out.rpartition(".")
-                path = f"{stem}-{i}.{ext}" if dot else f"{args.out}-{i}"
+                path = front_point_path(args.out, i)
                 save_schedule(r.schedule, path)
                 print(f"schedule     {path}", file=note)
         return exit_code([r.status for r in results])

@@ -14,6 +14,7 @@ from matec.commands.arguments import (
     member_of,
     output_path,
     positive_seconds,
+    scenario_objective,
 )
 from matec.commands.progress import heartbeat
 from matec.errors import ExitCode
@@ -161,6 +162,7 @@ def run_solve(args: argparse.Namespace) -> int:
     from matec.relaxation.enumerate import count_for
     from matec.relaxation.workload import check_enumerable
 
+    scenario_objective(args)  # a contradiction is refused before any work
     instance = load_instance(args.instance)
     method = resolve_method(instance, args.method)
     if method != Method.BNB or args.time_budget is None:  # only a time budget bounds bnb's work
@@ -175,7 +177,7 @@ def run_solve(args: argparse.Namespace) -> int:
     out = make_folder(args.out or default_folder(instance.name), "--out")
     store_path = check_file(args.store, "--store") if args.store else out / "results.sqlite"
     settings = _settings(args.time_limit)
-    mode = ScenarioObjective.FRONT if args.per_scenario_front else args.objective
+    mode = scenario_objective(args)
     spec = ExecutorSpec(workers=args.workers, scheduler=args.scheduler)
     started = time.perf_counter()
     if args.time_budget is not None and (method != Method.BNB or not args.time_budget > 0):

@@ -13,6 +13,7 @@ from matec.commands.arguments import (
     nonnegative_int,
     output_path,
     positive_seconds,
+    scenario_objective,
 )
 from matec.commands.solve import EXACT_TIME_LIMIT, instead_of_exact
 from matec.errors import ExitCode
@@ -149,6 +150,7 @@ def run(args: argparse.Namespace) -> int:
     from matec.relaxation.workload import check_enumerable
     from matec.validate import exact_front_affordable, validate_heuristics
 
+    scenario_objective(args)  # a contradiction is refused before any work
     instance = load_instance(args.instance)
     against = Reference(args.against)
     if against == Reference.AUTO:
@@ -176,7 +178,7 @@ def run(args: argparse.Namespace) -> int:
             budget=args.budget,
             seed=args.seed,
             rule=args.rule,
-            mode=ScenarioObjective.FRONT if args.per_scenario_front else args.objective,
+            mode=scenario_objective(args),
             settings=settings,
             store=store,
             workers=args.workers,
