@@ -332,3 +332,28 @@ def test_unproven_front_exits_3(tmp_path, capsys):
     assert code == ExitCode.UNPROVEN == 3
     assert "exit code 3" in capsys.readouterr().out
     assert json.loads((tmp_path / "summary.json").read_text())["exact"] is False
+
+
+def test_the_report_names_the_files_it_wrote_and_an_unknown_gap_plainly(tmp_path, capsys):
+    """The "wrote" line lists the files in the folder (it used to list front-*.json and say
+    "5 files" beside six names when none was written); a budget that found no point says so
+    without the sentence about the gap's factor; 1.9e+46 scenarios are not 47 digits; one
+    distinct vector is singular."""
+    out = tmp_path / "budget"
+    argv = ["solve", str(TINY), "--method", "bnb", "--workers", "0", "--out", str(out)]
+    assert main([*argv, "--no-picture", "--time-budget", "1e-9"]) == 3
+    text = capsys.readouterr().out
+    written = sorted(p.name for p in out.iterdir() if p.suffix in (".csv", ".json", ".png"))
+    written.remove(".matec-outputs.json")
+    assert f"wrote {len(written)} files to {out}/: {', '.join(written)}" in text
+    assert "front-" not in text and "gap unknown: no point found" in text
+    assert "within a factor" not in text
+    assert main([*argv, "--no-picture"]) == 0
+    text = capsys.readouterr().out
+    assert "front-1.json, front-2.json" in text and "2 distinct vectors" in text
+    big = ROOT / "instances" / "paper-21x47-36t-5a.json"
+    argv = ["solve", str(big), "--method", "bnb", "--workers", "0", "--out", str(tmp_path / "b")]
+    assert main([*argv, "--no-picture", "--time-budget", "1e-9"]) == 3
+    text = capsys.readouterr().out
+    assert "1.9e+46" in text and "19477570590719227746624451105177731072000000000" not in text
+    assert "19,477,570" not in text

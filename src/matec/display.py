@@ -9,7 +9,10 @@ go through :func:`number`, so an integral value prints as an integer (``2950700`
 from __future__ import annotations
 
 import math
+import re
 import unicodedata
+from collections.abc import Sequence
+from pathlib import Path
 
 
 def safe(text: object) -> str:
@@ -43,6 +46,28 @@ def number(value: float | int) -> str:
     if math.isfinite(value) and value == int(value) and abs(value) < 1e16:
         return str(int(value))
     return f"{value:.6g}"
+
+
+def big_count(value: int) -> str:
+    """Exact with thousands separators below 10^9, else scientific (``2.1e+45``)."""
+    return f"{value:,}" if value < 10**9 else f"{float(value):.2g}"
+
+
+def file_names(paths: Sequence[Path]) -> str:
+    """The names of files written into one folder, numbered ones in their order and a long run
+    of them shortened (``front-1.json .. front-40.json``)."""
+
+    def order(name: str) -> tuple[str, int, str]:
+        match = re.fullmatch(r"(.*?)-(\d+)(\.\w+)?", name)
+        return (match[1], int(match[2]), match[3] or "") if match else (name, -1, "")
+
+    names = sorted((p.name for p in paths), key=order)
+    numbered = [n for n in names if order(n)[1] >= 0]
+    if len(numbered) > 6:
+        names = [n for n in names if n not in numbered[1:-1]]
+        names[names.index(numbered[0])] = f"{numbered[0]} .. {numbered[-1]}"
+        names.remove(numbered[-1])
+    return ", ".join(names)
 
 
 def count(n: int, noun: str, plural: str | None = None) -> str:

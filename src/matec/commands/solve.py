@@ -152,6 +152,7 @@ def run_solve(args: argparse.Namespace) -> int:
     """Run the refinement, print the front and the counts, write the files."""
     from tqdm import tqdm
 
+    from matec.display import big_count, file_names
     from matec.errors import MatecInputError
     from matec.instance import load_instance
     from matec.outputs import check_file, default_folder, make_folder
@@ -190,7 +191,7 @@ def run_solve(args: argparse.Namespace) -> int:
     bounds = None
     if method == Method.BNB:
         print(
-            f"{instance.name}: {count_for(instance):,} scenarios, branch-and-bound over "
+            f"{instance.name}: {big_count(count_for(instance))} scenarios, branch-and-bound over "
             f"assignments ({args.relaxation} bounds at the leaves); per-scenario {mode}, "
             f"{spec.describe()}",
             flush=True,
@@ -270,10 +271,7 @@ def run_solve(args: argparse.Namespace) -> int:
     )
     paper_like = (len(instance.tasks), len(instance.agvs)) == (5, 3)
     print(format_report(result, paper_reference=paper_like))
-    print(
-        f"wrote {len(files)} files to {out}/ (front.csv, all_scenarios.csv, points.csv, "
-        f"summary.json, front-*.json{', front.png' if not args.no_picture else ''})"
-    )
+    print(f"wrote {len(files)} files to {out}/: {file_names(files)}")
     if not result.exact:
         why = (
             "the time budget stopped the search"

@@ -21,6 +21,7 @@ from typing import Any
 
 import pandas as pd
 
+from matec.display import big_count, count
 from matec.objectives import OBJECTIVE_NAMES
 from matec.outputs import Manifest, make_folder
 from matec.refine.algorithm import Refinement
@@ -138,7 +139,11 @@ def counts_frame(result: Refinement, *, with_paper: bool = True) -> pd.DataFrame
     rows = [
         {
             "count": COUNT_LABELS[name],
-            "ours": "-" if name in not_applicable else value,
+            "ours": "-"
+            if name in not_applicable
+            else big_count(value)
+            if isinstance(value, int) and value >= 10**9
+            else value,
             PAPER_COLUMN: PAPER_COUNTS.get(name, ""),
         }
         for name, value in counts.items()
@@ -160,9 +165,13 @@ def proof_lines(result: Refinement) -> list[str]:
         lines.append(
             "NOT PROVEN: the time budget stopped the search with "
             f"{len(summary.get('lower_bound_set', []))} open lower bound(s) "
-            f"(summary.json: lower_bound_set); gap "
-            f"{'unknown (no point found)' if gap is None else f'{100 * gap:.2f}%'}: "
-            "every point of the exact front is within a factor 1 + gap of a point found"
+            f"(summary.json: lower_bound_set); "
+            + (
+                "gap unknown: no point found"
+                if gap is None
+                else f"gap {100 * gap:.2f}%: every point of the exact front is within a "
+                "factor 1 + gap of a point found"
+            )
         )
     if result.unresolved:
         lines.append(
@@ -183,7 +192,9 @@ def format_report(result: Refinement, *, paper_reference: bool = True) -> str:
         "display.width", 200, "display.max_rows", 500, "display.max_colwidth", 60
     ):
         n_vectors = len(result.distinct_vectors)
-        head = f"front ({len(result.front)} points, {n_vectors} distinct vectors):"
+        head = (
+            f"front ({count(len(result.front), 'point')}, {count(n_vectors, 'distinct vector')}):"
+        )
         parts = [
             head,
             front.to_string(index=False) if len(front) else "  (empty)",

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from matec.display import big_count
 from matec.errors import MatecInputError
 from matec.instance import Instance
 from matec.relaxation.capacity import CAPACITY_WORK_LIMIT, combinations_per_scenario
@@ -51,7 +52,7 @@ class EnumerationWork:
     def describe(self) -> str:
         """``36 tasks / 5 AGVs give 2.1e+45 scenarios`` (exact below a billion)."""
         return (
-            f"{self.tasks} tasks / {self.agvs} AGVs give {_big(self.scenarios)} "
+            f"{self.tasks} tasks / {self.agvs} AGVs give {big_count(self.scenarios)} "
             f"scenario{'s' if self.scenarios != 1 else ''}"
         )
 
@@ -63,11 +64,6 @@ class EnumerationWork:
             and self.capacity_per_scenario is not None
             and self.capacity_per_scenario <= CAPACITY_PER_SCENARIO_LIMIT
         )
-
-
-def _big(value: int) -> str:
-    """Exact with thousands separators below 10^9, else scientific (``2.1e+45``)."""
-    return f"{value:,}" if value < 10**9 else f"{float(value):.2g}"
 
 
 def enumeration_work(
@@ -116,8 +112,8 @@ def check_enumerable(
         raise MatecInputError(
             command,
             f"{work.describe()} whose workstation-capacity bounds need "
-            f"{_big(work.capacity_combinations or 0)} combinations (at most "
-            f"{_big(work.capacity_per_scenario or 0)} per scenario; limits "
+            f"{big_count(work.capacity_combinations or 0)} combinations (at most "
+            f"{big_count(work.capacity_per_scenario or 0)} per scenario; limits "
             f"{CAPACITY_WORK_LIMIT:,} in all and {CAPACITY_PER_SCENARIO_LIMIT:,} per scenario); "
             f"use the MDTSP bounds instead ({_mdtsp_hint(command)})",
         )
