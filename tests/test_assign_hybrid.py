@@ -193,6 +193,11 @@ def test_hybrid_starts_from_the_relaxation_seeds(warehouse, algorithm: str) -> N
         fronts[variant] = result.points()
         seeds += result.stats["seeds"]
         assert all(s["key"] in evaluator.cache for s in result.stats["seeds"])
+        if variant == "hybrid":  # the makespan phase: re-planned members never worse in G2
+            replanned = result.stats["makespan"]["replanned"]
+            assert replanned and all(r["promoted_G2"] <= r["G2"] for r in replanned)
+        else:
+            assert result.stats["makespan"] is None
         for evaluation in result.front:
             report = validate_schedule(evaluation.schedule, warehouse)
             assert report.ok, report.summary()
@@ -321,7 +326,11 @@ def test_docs_hybrid_table_is_regenerated_from_the_csv() -> None:
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
     data = ROOT / "docs" / "data"
-    for runs_name in ("bench_assignment_runs.csv", "bench_assignment_120s_runs.csv"):
+    for runs_name in (
+        "bench_assignment_runs.csv",
+        "bench_assignment_120s_runs.csv",
+        "bench_assignment_60s_runs.csv",
+    ):
         runs = pd.read_csv(data / runs_name)
         coverage = pd.read_csv(data / runs_name.replace("runs", "coverage"))
         tables = bench.markdown_tables(runs, coverage).strip()

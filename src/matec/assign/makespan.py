@@ -17,8 +17,10 @@ phase on instances beyond the exact polish's size, planner evaluator only:
    the waits the evaluator saw), the result is evaluated by the promoting planner and kept when
    its (G2, G1) is smaller; after ``patience`` partners in a row without a gain it stops.
 
-The phase ends when the budget is spent. Every point is a validated schedule, as for any
-evaluation; ``run.json`` lists what the phase did under ``stats.makespan``.
+Steps 1 and 2 repeat with the next archive members not yet re-planned (the descent's own
+points excluded) until the budget is spent or every member has been re-planned. Every point
+is a validated schedule, as for any evaluation; ``run.json`` lists what the phase did under
+``stats.makespan``.
 """
 
 from __future__ import annotations
@@ -147,23 +149,31 @@ def makespan_phase(
     def evaluate(sequences: Sequences) -> Evaluation:
         return search.evaluate_with(promoting, Scenario(agvs, sequences))
 
-    members = sorted(search.archive.items(), key=makespan_key)[: settings.candidates]
     replanned: list[dict[str, Any]] = []
     descent: list[Evaluation] = []
+    seen: set[Sequences] = set()
     try:
-        for member in members:
-            again = evaluate(member.sequences)
-            replanned.append({"key": member.key, "G2": makespan_key(member)[0], "again": again})
-        if replanned:
-            start = min((r["again"] for r in replanned), key=makespan_key)
-            descent = makespan_descent(
+        while True:
+            ranked = sorted(search.archive.items(), key=makespan_key)
+            members = [m for m in ranked if m.sequences not in seen][: settings.candidates]
+            if not members:
+                break
+            again = []
+            for member in members:
+                seen.add(member.sequences)
+                again.append(evaluate(member.sequences))
+                replanned.append(
+                    {"key": member.key, "G2": makespan_key(member)[0], "again": again[-1]}
+                )
+            makespan_descent(
                 costs,
-                start,
+                min(again, key=makespan_key),
                 evaluate,
                 allow_idle=instance.parameters.allow_idle_agvs,
                 patience=settings.patience,
                 made=descent,
             )
+            seen.update(e.sequences for e in descent)
     except BudgetSpent:
         pass
     ok = [e for e in promoting.cache.values() if e.ok]
