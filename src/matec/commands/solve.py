@@ -10,10 +10,11 @@ from typing import TYPE_CHECKING
 
 from matec.commands.arguments import (
     input_path,
+    local_count,
     member_of,
-    nonnegative_int,
     output_path,
     positive_seconds,
+    scenario_objective,
 )
 from matec.commands.progress import heartbeat
 from matec.errors import ExitCode
@@ -106,7 +107,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     where = parser.add_argument_group("execution")
     where.add_argument(
         "--workers",
-        type=nonnegative_int,
+        type=local_count(0),
         default=os.cpu_count() or 1,
         metavar="N",
         help="local worker processes (default: number of CPUs; 0 = in this process)",
@@ -161,6 +162,7 @@ def run_solve(args: argparse.Namespace) -> int:
     from matec.relaxation.enumerate import count_for
     from matec.relaxation.workload import check_enumerable
 
+    scenario_objective(args)  # a contradiction is refused before any work
     instance = load_instance(args.instance)
     method = resolve_method(instance, args.method)
     if method != Method.BNB or args.time_budget is None:  # only a time budget bounds bnb's work
@@ -175,7 +177,7 @@ def run_solve(args: argparse.Namespace) -> int:
     out = make_folder(args.out or default_folder(instance.name), "--out")
     store_path = check_file(args.store, "--store") if args.store else out / "results.sqlite"
     settings = _settings(args.time_limit)
-    mode = ScenarioObjective.FRONT if args.per_scenario_front else args.objective
+    mode = scenario_objective(args)
     spec = ExecutorSpec(workers=args.workers, scheduler=args.scheduler)
     started = time.perf_counter()
     if args.time_budget is not None and (method != Method.BNB or not args.time_budget > 0):
