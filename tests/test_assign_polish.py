@@ -130,3 +130,15 @@ def test_cli_says_what_the_polish_costs_and_can_skip_it(capsys) -> None:
     assert main(argv) == 0
     captured = capsys.readouterr()
     assert "polish" not in captured.err + captured.out and "after 30 evaluations" in captured.out
+
+
+def test_milp_time_limit_is_the_polish_solves_limit(capsys) -> None:
+    """`--milp-time-limit` sets each polish solver call's limit too (it was ignored: the polish
+    kept 10 s whatever the option said)."""
+    from conftest import INSTANCES
+    from matec.cli import main
+
+    path = str(INSTANCES / "paper-10x10-5t-3a.json")
+    argv = ["heuristic", path, "--seed", "1", "--budget", "20evals", "--quiet"]
+    assert main([*argv, "--milp-time-limit", "0.5"]) == 0
+    assert "exact polish: up to 2 MILP solves x 4 levels x 0.5 s" in capsys.readouterr().err

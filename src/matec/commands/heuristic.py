@@ -60,7 +60,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=positive_seconds,
         default=MILP_EVALUATOR_TIME_LIMIT,
         metavar="S",
-        help=f"--evaluator milp: seconds per solver call (default {MILP_EVALUATOR_TIME_LIMIT:g})",
+        help="seconds per solver call of --evaluator milp and of the hybrid's exact polish "
+        f"(default {MILP_EVALUATOR_TIME_LIMIT:g})",
     )
     search.add_argument(
         "--no-polish",
@@ -141,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"matec: --evaluator milp: {work}", file=sys.stderr)
         options["settings"] = SolverSettings(time_limit=args.milp_time_limit)
     evaluator = make_evaluator(args.evaluator, instance, **options)
-    polish = PolishSettings(enabled=not args.no_polish)
+    polish = PolishSettings(enabled=not args.no_polish, time_limit=args.milp_time_limit)
     if polish.applies(instance, evaluator, args.variant):
         print(f"matec: exact polish: {polish.work(budget)} (--no-polish to skip)", file=sys.stderr)
     algorithm = run_nsga2 if args.algorithm == "nsga2" else run_alns
