@@ -142,3 +142,52 @@ def test_milp_time_limit_is_the_polish_solves_limit(capsys) -> None:
     argv = ["heuristic", path, "--seed", "1", "--budget", "20evals", "--quiet"]
     assert main([*argv, "--milp-time-limit", "0.5"]) == 0
     assert "exact polish: up to 2 MILP solves x 4 levels x 0.5 s" in capsys.readouterr().err
+
+
+class _StopAfter:
+    """An evaluator that behaves like ``inner`` until its ``calls``-th call, where Ctrl-C
+    arrives (a KeyboardInterrupt inside the evaluation, as from the terminal)."""
+
+    def __init__(self, inner, calls: int) -> None:  # noqa: ANN001 - a CachedEvaluator
+        self.inner, self.calls = inner, calls
+
+    def __getattr__(self, name: str):  # noqa: ANN204 - delegation
+        return getattr(self.inner, name)
+
+    def __call__(self, scenario):  # noqa: ANN001, ANN204
+        self.calls -= 1
+        if self.calls == 0:
+            raise KeyboardInterrupt
+        return self.inner(scenario)
+
+
+@pytest.mark.parametrize("algorithm", ["nsga2", "alns"])
+def test_ctrl_c_keeps_the_front_found_so_far(algorithm, tmp_path, monkeypatch, capsys) -> None:
+    """Ctrl-C in `matec heuristic --out DIR`: the front found so far is printed and written
+    (valid schedules, run.json says interrupted), exit 130 (the run used to end with nothing
+    written, though it said results written so far were kept)."""
+    import json
+
+    import matec.assign
+    from conftest import INSTANCES
+    from matec.cli import main
+    from matec.instance import load_instance
+    from matec.schedule import load_schedule
+
+    made = matec.assign.make_evaluator
+    monkeypatch.setattr(
+        matec.assign, "make_evaluator", lambda *a, **k: _StopAfter(made(*a, **k), 25)
+    )
+    path = INSTANCES / "paper-10x10-5t-3a.json"
+    out = tmp_path / "run"
+    argv = ["heuristic", str(path), "--seed", "1", "--algorithm", algorithm, "--quiet"]
+    assert main([*argv, "--budget", "200evals", "--out", str(out)]) == 130
+    captured = capsys.readouterr()
+    assert "after 24 evaluations" in captured.out and "interrupted" in captured.err
+    run = json.loads((out / "run.json").read_text())
+    assert run["evaluations"] == 24 and run["stats"]["interrupted"] is True
+    schedules = sorted(out.glob("front-*.json"))
+    assert schedules and len(schedules) == len((out / "front.csv").read_text().splitlines()) - 1
+    instance = load_instance(path)
+    for schedule in schedules:
+        assert validate_schedule(load_schedule(schedule), instance).ok

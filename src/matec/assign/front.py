@@ -105,6 +105,17 @@ class BudgetSpent(Exception):
     """Raised inside a search when the budget runs out (caught by the algorithm's driver)."""
 
 
+class SearchInterrupted(KeyboardInterrupt):
+    """Ctrl-C (or SIGTERM) during an evaluation, with the archive found up to then: a caller
+    that does not handle it sees a KeyboardInterrupt; ``matec heuristic`` writes the front."""
+
+    def __init__(self, search: SearchRun) -> None:
+        super().__init__()
+        self.front = search.archive.items()
+        self.evaluations = search.spent
+        self.seconds = search.seconds
+
+
 class SearchRun:
     """Evaluations through the cache, under a budget, into the archive, with a progress bar."""
 
@@ -188,7 +199,11 @@ class SearchRun:
         entered into the same archive; raises :class:`BudgetSpent` if there is no budget left."""
         if self.exhausted():
             raise BudgetSpent
-        evaluation = evaluator(scenario)
+        try:
+            evaluation = evaluator(scenario)
+        except KeyboardInterrupt:
+            self.close()
+            raise SearchInterrupted(self) from None
         self.spent += 1
         self.last_added = self.archive.add(evaluation)
         self._tick()

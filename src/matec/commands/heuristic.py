@@ -12,6 +12,7 @@ from matec.assign.evaluator_kinds import (
 from matec.assign.variants import DEFAULT_VARIANT, Variant
 from matec.commands.arguments import budget, member_of, nonnegative_int, positive_seconds
 from matec.display import number
+from matec.errors import ExitCode
 
 ALGORITHMS = ("nsga2", "alns")
 #: Per MILP solver call of ``--evaluator milp`` (the planner's schedule is kept when it runs out).
@@ -125,6 +126,7 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from matec.assign import Budget, make_evaluator, run_alns, run_nsga2
+    from matec.assign.front import HeuristicResult, SearchInterrupted
     from matec.assign.polish import PolishSettings
     from matec.instance import load_instance
     from matec.outputs import make_folder
@@ -146,15 +148,30 @@ def run(args: argparse.Namespace) -> int:
     if polish.applies(instance, evaluator, args.variant):
         print(f"matec: exact polish: {polish.work(budget)} (--no-polish to skip)", file=sys.stderr)
     algorithm = run_nsga2 if args.algorithm == "nsga2" else run_alns
-    result = algorithm(
-        instance,
-        evaluator,
-        budget,
-        seed=args.seed,
-        variant=args.variant,
-        polish=polish,
-        quiet=args.quiet,
-    )
+    try:
+        result = algorithm(
+            instance,
+            evaluator,
+            budget,
+            seed=args.seed,
+            variant=args.variant,
+            polish=polish,
+            quiet=args.quiet,
+        )
+    except SearchInterrupted as stop:  # the front found so far is reported and written
+        result = HeuristicResult(
+            instance.name,
+            args.algorithm,
+            str(args.variant),
+            evaluator.name,
+            args.seed,
+            str(budget),
+            stop.front,
+            stop.evaluations,
+            evaluator.distinct,
+            stop.seconds,
+            {"interrupted": True},
+        )
     print(result.summary())
     table = result.table()
     print(
@@ -165,4 +182,12 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         written = result.write(args.out)
         print(f"wrote {len(written)} file(s) to {args.out}")
+    if result.stats.get("interrupted"):
+        print(
+            f"matec: interrupted after {result.evaluations} evaluations of the budget "
+            f"{budget}: the front above is the one found so far"
+            + (f", written to {args.out}" if args.out else ""),
+            file=sys.stderr,
+        )
+        return ExitCode.INTERRUPTED
     return 0
