@@ -281,3 +281,21 @@ def test_a_task_given_twice_says_where(key: str, says: str, capsys) -> None:
     code, out, err = run_cli(capsys, ["plan", str(TINY), "--scenario", key])
     assert_clean_refusal(code, err, expected=1)
     assert err == f"matec: error: scenario: {says}\n"
+
+
+@pytest.mark.parametrize("address", ["garbage", "tcp://host", "tcp://127.0.0.1:99999"])
+def test_a_malformed_scheduler_address_is_one_line_at_once(
+    address: str, tmp_path: Path, capsys
+) -> None:
+    """No port (or none that exists): one line naming --scheduler within a second, before any
+    Dask client is made (a half-made one used to hang 20 s in its __del__ and print a
+    traceback at exit)."""
+    import time
+
+    pytest.importorskip("distributed")
+    argv = ["solve", str(TINY), "--out", str(tmp_path / "o"), "--scheduler", address]
+    started = time.perf_counter()
+    code, _, err = run_cli(capsys, argv)
+    assert_clean_refusal(code, err, expected=1)
+    assert err.startswith("matec: error: --scheduler: ") and "needs a host and a port" in err
+    assert time.perf_counter() - started < 10  # no connection attempt (10 s timeout)

@@ -210,6 +210,9 @@ def _dask(tasks: list[Task], scheduler: str) -> Iterator[tuple[Task, Rows, float
         raise MatecInputError(
             "--scheduler", "needs Dask: pip install 'matec[distributed]'"
         ) from None
+    from matec.refine.execute import check_scheduler_address
+
+    check_scheduler_address(scheduler)
     try:
         client = Client(scheduler, timeout=CONNECT_TIMEOUT)
     except (OSError, TimeoutError, ValueError) as exc:

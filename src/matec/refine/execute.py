@@ -131,14 +131,11 @@ def open_executor(spec: ExecutorSpec) -> Iterator[tuple[Executor, int]]:
         pool.shutdown(wait=True)
 
 
-def _dask_client(address: str) -> Any:
-    """A Dask client of the scheduler at ``address``; clear errors when that is impossible."""
-    try:
-        from distributed import Client
-    except ModuleNotFoundError:
-        raise MatecInputError(
-            "--scheduler", 'needs Dask: pip install "matec[distributed]"'
-        ) from None
+def check_scheduler_address(address: str) -> None:
+    """A Dask scheduler address a client can try: a known scheme and, for tcp and tls, a host and
+    a port from 1 to 65535 (a malformed one used to leave a half-made client that hung 20 s and
+    printed a traceback at exit)."""
+    from distributed.comm.addressing import parse_address, parse_host_port
     from distributed.comm.registry import backends
 
     scheme = address.split("://", 1)[0] if "://" in address else "tcp"
@@ -148,6 +145,26 @@ def _dask_client(address: str) -> Any:
             f"unknown address scheme {scheme!r} in {address!r} "
             f"(known: {', '.join(sorted(backends))})",
         )
+    if scheme in ("tcp", "tls"):
+        try:
+            _, port = parse_host_port(parse_address(address)[1])
+        except ValueError:
+            port = 0
+        if not 1 <= int(port) <= 65535:
+            raise MatecInputError(
+                "--scheduler", f"{address!r} needs a host and a port, e.g. tcp://10.0.0.1:8786"
+            )
+
+
+def _dask_client(address: str) -> Any:
+    """A Dask client of the scheduler at ``address``; clear errors when that is impossible."""
+    try:
+        from distributed import Client
+    except ModuleNotFoundError:
+        raise MatecInputError(
+            "--scheduler", 'needs Dask: pip install "matec[distributed]"'
+        ) from None
+    check_scheduler_address(address)
     try:
         return Client(address, set_as_default=False, timeout="10s")
     except (OSError, TimeoutError, ValueError) as exc:
