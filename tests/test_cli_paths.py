@@ -112,3 +112,11 @@ def test_front_schedules_are_numbered_in_the_file_name_only(tmp_path: Path, caps
         assert f"schedule     {folder / written}" in text
     assert sorted(p.name for p in folder.iterdir()) == ["sched-1", "sched-1.json"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.d"]
+
+
+
+def test_milp_prints_its_gap_in_three_digits(tmp_path: Path, capsys) -> None:
+    """The gap line is `gap 0` for a proven result (never `0.0228310502283105`-like digits or
+    a Python repr)."""
+    code, out, _ = _run(capsys, ["milp", str(TINY), "--scenario", KEY])
+    assert code == 0 and out.splitlines()[-1] == "horizon      68  gap 0"

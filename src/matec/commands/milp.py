@@ -233,7 +233,8 @@ def _print_result(result: MilpResult, as_json: bool) -> None:
             if k in s
         )
     )
-    print(f"horizon      {result.horizon}  gap {result.gap}")
+    gap = "-" if result.gap is None else f"{result.gap:.3g}"
+    print(f"horizon      {result.horizon}  gap {gap}")
 
 
 def exit_code(statuses: list[str]) -> ExitCode:

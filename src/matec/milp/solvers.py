@@ -515,7 +515,7 @@ class DirectHighs:
         step = getattr(self, "step", None)
         if bound is not None and step:  # the least multiple of the step at or above the bound
             bound = step * np.ceil(bound / step - 1e-6)
-        return SolveOutcome(kind, obj, bound, seconds, str(status))
+        return SolveOutcome(kind, obj, bound, seconds, self.h.modelStatusToString(status))
 
     def agv_values(self) -> tuple[list[float], list[float]]:
         """Per-AGV running times and energies of the current solution."""
