@@ -114,7 +114,6 @@ def test_front_schedules_are_numbered_in_the_file_name_only(tmp_path: Path, caps
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.d"]
 
 
-
 def test_milp_prints_its_gap_in_three_digits(tmp_path: Path, capsys) -> None:
     """The gap line is `gap 0` for a proven result (never `0.0228310502283105`-like digits or
     a Python repr)."""
