@@ -20,10 +20,11 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
-from matec.grid import Cell, CellKind
+from matec.grid import STEPS, Cell, CellKind
 from matec.instance import Instance
 
 WAIT, MOVE, DWELL, FINISH = 0, 1, 2, 3
@@ -158,19 +159,31 @@ def _layer_mask(instance: Instance, layer: Layer, blocked: frozenset[Cell]) -> n
 
 
 def _bfs(instance: Instance, mask: np.ndarray, source: Cell) -> np.ndarray:
-    """Step distances within ``mask`` from ``source`` (-1 where unreachable)."""
-    grid = instance.grid
-    dist = np.full(mask.shape, -1, dtype=np.int64)
-    dist[source[1], source[0]] = 0
+    """Step distances within ``mask`` from ``source`` (-1 where unreachable; read-only).
+
+    The on-grid neighbours depend on the grid's shape alone, so the mask and the source
+    determine the result: it is computed once per (shape, mask, source)."""
+    return _masked_distances(mask.shape, np.ascontiguousarray(mask, dtype=bool).tobytes(), source)
+
+
+@lru_cache(maxsize=4096)
+def _masked_distances(shape: tuple[int, ...], mask_bytes: bytes, source: Cell) -> np.ndarray:
+    """Breadth-first step distances on a grid of ``shape`` inside the mask (see :func:`_bfs`)."""
+    height, width = shape
+    mask = np.frombuffer(mask_bytes, dtype=bool).reshape(shape).tolist()
+    dist = [[-1] * width for _ in range(height)]
+    dist[source[1]][source[0]] = 0
     queue: deque[Cell] = deque([source])
     while queue:
-        cell = queue.popleft()
-        d = dist[cell[1], cell[0]] + 1
-        for n in grid.neighbours(cell):
-            if mask[n[1], n[0]] and dist[n[1], n[0]] < 0:
-                dist[n[1], n[0]] = d
-                queue.append(n)
-    return dist
+        x, y = queue.popleft()
+        d = dist[y][x] + 1
+        for nx, ny in ((x + dx, y + dy) for dx, dy in STEPS):
+            if 0 <= nx < width and 0 <= ny < height and mask[ny][nx] and dist[ny][nx] < 0:
+                dist[ny][nx] = d
+                queue.append((nx, ny))
+    out = np.array(dist, dtype=np.int64)
+    out.flags.writeable = False
+    return out
 
 
 def _energy_rate(instance: Instance, loaded: bool) -> float:
@@ -254,6 +267,7 @@ def _prune_loaded(
         d_from[i] = _bfs(instance, masks[i], layer.origin)
         d_to[i] = _bfs(instance, masks[i], layer.destination)
         if s < 0:
+            d_from[i] = d_from[i].copy()
             d_from[i][layer.destination[1], layer.destination[0]] = -1
     return slack
 
@@ -397,6 +411,7 @@ def _add_arcs(
         net.arcs.append(arc)
 
     neighbours = {}
+    around: dict[Cell, list[Cell]] = {}  # the grid's neighbours of each cell, asked once
     for (i, cell, t), nid in nodes.items():
         layer = net.layers[i]
         rate = _energy_rate(instance, layer.loaded)
@@ -406,7 +421,9 @@ def _add_arcs(
                 continue
         key = (i, cell)
         if key not in neighbours:
-            neighbours[key] = [n for n in grid.neighbours(cell) if masks[i][n[1], n[0]]]
+            if cell not in around:
+                around[cell] = list(grid.neighbours(cell))
+            neighbours[key] = [n for n in around[cell] if masks[i][n[1], n[0]]]
         walk = walks.get(i)
         head = nodes.get((i, cell, t + 1))
         if head is not None and (walk is None or _on_walk(walk, cell, cell)):
