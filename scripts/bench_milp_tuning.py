@@ -29,6 +29,10 @@ no schedule, bound or gap.
 adds the number of points and of schedules; a time-limit front is flagged lost when it carries
 no schedule, bound or gap.
 
+``--repeat N`` runs the whole sample N times (variants alternating; the summary takes each
+scenario's median); ``--level-seconds`` prints every run with the HiGHS seconds of each solve
+(the lexicographic levels, from a temporary solver log) and the load.
+
 Usage: ``python scripts/bench_milp_tuning.py [--n 9] [--variants a,b] [--time-limit 60] [--front]``
 or ``python scripts/bench_milp_tuning.py --cases congestion --variants base,before
 --time-limit 20 [--milp-only] [--formulations staged,paper] [--objective front]``
@@ -37,7 +41,9 @@ or ``python scripts/bench_milp_tuning.py --cases congestion --variants base,befo
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import tempfile
 import time
 from enum import StrEnum
 from pathlib import Path
@@ -155,8 +161,10 @@ def run(
     overrides: dict,
     limit: float,
     formulation: str = "staged",
+    level_seconds: bool = False,
 ) -> dict:
-    """One lexicographic solve of variant ``name`` under its HiGHS options and overrides."""
+    """One lexicographic solve of variant ``name`` under its HiGHS options and overrides
+    (``level_seconds``: also the HiGHS seconds of each solve, from a temporary solver log)."""
     solvers.HIGHS_OPTIONS.clear()
     solvers.HIGHS_OPTIONS.update(options)
     levels_module.SHRINK_LATER_LEVELS = name != "noshrink"
@@ -164,10 +172,15 @@ def run(
     levels_module.LOADED_SLACK = name not in ("noloaded", "lexbefore")
     staged.MERGED_SWAPS = name == "merged"
     deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
-    settings = SolverSettings(**{"time_limit": limit, **overrides})
-    start = time.perf_counter()
-    result = solve_scenario(instance, scenario, formulation=formulation, settings=settings)
-    wall = time.perf_counter() - start
+    with tempfile.TemporaryDirectory() as tmp:
+        log = Path(tmp) / "highs.log" if level_seconds else None
+        settings = SolverSettings(
+            **{"time_limit": limit, "log_file": None if log is None else str(log), **overrides}
+        )
+        start = time.perf_counter()
+        result = solve_scenario(instance, scenario, formulation=formulation, settings=settings)
+        wall = time.perf_counter() - start
+        levels = solve_seconds_of(log) if log is not None else None
     deadlines_module.IMPROVE_START = solvers.INTEGRAL_GAP = levels_module.LOADED_SLACK = True
     o = result.objectives
     closed = closer(result)
@@ -182,7 +195,16 @@ def run(
         "closed_by": closed,
         "solve": result.stats.get("solve_seconds"),
         "variables": result.stats.get("variables"),
+        "levels": levels,
     }
+
+
+def solve_seconds_of(log: Path) -> tuple[float, ...]:
+    """The seconds of each HiGHS solve in a solver log (its ``Timing`` lines), in order."""
+    if not log.exists():
+        return ()
+    lines = log.read_text(encoding="utf-8", errors="replace").splitlines()
+    return tuple(round(float(x.split()[-1]), 2) for x in lines if x.strip().startswith("Timing"))
 
 
 def closer(result: Any) -> str | None:
@@ -298,6 +320,10 @@ def main() -> None:
     parser.add_argument(
         "--objective", choices=("lex", "front"), default="lex", help="front: as --front"
     )
+    parser.add_argument("--repeat", type=int, default=1, help="runs of the whole sample")
+    parser.add_argument(
+        "--level-seconds", action="store_true", help="lex: print HiGHS seconds per solve"
+    )
     parser.add_argument("--out", default="milp_tuning_bench.csv")
     parser.add_argument("--cases", choices=[c.value for c in CaseSet], default=CaseSet.REFERENCE)
     parser.add_argument("--formulations", default="staged", help="congestion: e.g. staged,paper")
@@ -318,17 +344,34 @@ def main() -> None:
         slow = [] if args.no_slow else SLOW
         sample = [Scenario.from_key(instance, k) for k in slow] + [scenarios[i] for i in picks]
     rows = []
-    for scenario in tqdm(sample, desc="scenarios"):
+    runs = [(rep, scenario) for rep in range(args.repeat) for scenario in sample]
+    for rep, scenario in tqdm(runs, desc="scenarios"):
         for name in names:
             options, overrides = VARIANTS[name]
             if args.front:
                 outcome = run_front(instance, scenario, name, args.time_limit)
             else:
-                outcome = run(instance, scenario, name, options, overrides, args.time_limit)
-            rows.append({"scenario": scenario.key, "variant": name, **outcome})
+                outcome = run(
+                    instance,
+                    scenario,
+                    name,
+                    options,
+                    overrides,
+                    args.time_limit,
+                    level_seconds=args.level_seconds,
+                )
+            outcome["load"] = round(os.getloadavg()[0], 1)
+            rows.append({"scenario": scenario.key, "rep": rep, "variant": name, **outcome})
             pd.DataFrame(rows).to_csv(args.out, index=False)
     solvers.HIGHS_OPTIONS.clear()
     table = pd.DataFrame(rows)
+    if args.level_seconds:
+        shown = ["scenario", "rep", "variant", "wall", "solve", "levels", "load"]
+        print(table[shown].round({"wall": 1, "solve": 1}).to_string(index=False) + "\n")
+    if args.repeat > 1:  # per scenario and variant the median over the repetitions
+        table = table.groupby(["scenario", "variant"], as_index=False).agg(
+            wall=("wall", "median"), status=("status", "first"), value=("value", "first")
+        )
     wide = table.pivot(index="scenario", columns="variant", values="wall")[names]
     print(wide.round(2).to_string())
     base = table[table.variant == "base"].set_index("scenario")
