@@ -10,11 +10,13 @@ from __future__ import annotations
 import argparse
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from enum import StrEnum
 from itertools import combinations
 from pathlib import Path
 from typing import TypeVar
+
+from matec.vocabulary import ScenarioObjective
 
 #: Largest time limit in seconds any option accepts (one week): beyond it a limit means nothing.
 MAX_SECONDS = 7 * 24 * 3600.0
@@ -113,6 +115,28 @@ def budget(text: str) -> str:
     return text
 
 
+def objective_list(text: str) -> tuple[str, ...]:
+    """``G1,G3``: a non-empty subset of G1..G4 in the order given (repeats dropped)."""
+    from matec.objectives import OBJECTIVE_NAMES
+
+    names = tuple(dict.fromkeys(name.strip() for name in text.split(",")))
+    if not names or not set(names) <= set(OBJECTIVE_NAMES):
+        raise argparse.ArgumentTypeError(
+            f"must be comma-separated objectives among {', '.join(OBJECTIVE_NAMES)}, got {text!r}"
+        )
+    return names
+
+
+def scenario_objective(args: argparse.Namespace) -> ScenarioObjective:
+    """``--objective`` of solve / validate, with ``--per-scenario-front`` (its old spelling of
+    ``front``); the two contradicting each other is a usage error."""
+    from matec.errors import MatecUsageError
+
+    if args.per_scenario_front and args.objective == ScenarioObjective.LEX:
+        raise MatecUsageError("--per-scenario-front contradicts --objective lex; give one of them")
+    return ScenarioObjective.FRONT if args.per_scenario_front else ScenarioObjective(args.objective)
+
+
 def nonempty_text(text: str) -> str:
     """A text that is not empty or blank, e.g. a scenario key."""
     if not text.strip():
@@ -157,6 +181,29 @@ class InputPath(str):
 
 class OutputPath(str):
     """A file the command writes, given by an option (``--out``, ``--log``, ``--store``, ...)."""
+
+
+def parse_checked(
+    parser: argparse.ArgumentParser,
+    argv: Sequence[str] | None = None,
+    *,
+    files: Sequence[str] = (),
+    folders: Sequence[str] = (),
+) -> argparse.Namespace:
+    """``parser.parse_args(argv)``, then the outputs checked before any work (the scripts'
+    rule, as the commands'): the options in ``files`` name files that can be written, those in
+    ``folders`` folders that can be made; a problem is a :class:`~matec.errors.MatecInputError`
+    naming the option."""
+    from matec.outputs import check_file, check_folder
+
+    args = parser.parse_args(argv)
+    check_outputs_spare_inputs(args)
+    for options, check in ((files, check_file), (folders, check_folder)):
+        for option in options:
+            value = getattr(args, option.removeprefix("--").replace("-", "_"))
+            if value is not None:
+                check(value, option)
+    return args
 
 
 def input_path(text: str) -> InputPath:
