@@ -326,7 +326,11 @@ def test_docs_hybrid_table_is_regenerated_from_the_csv() -> None:
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
     data = ROOT / "docs" / "data"
-    for runs_name in ("bench_assignment_runs.csv", "bench_assignment_120s_runs.csv"):
+    for runs_name in (
+        "bench_assignment_runs.csv",
+        "bench_assignment_120s_runs.csv",
+        "bench_assignment_60s_runs.csv",
+    ):
         runs = pd.read_csv(data / runs_name)
         coverage = pd.read_csv(data / runs_name.replace("runs", "coverage"))
         tables = bench.markdown_tables(runs, coverage).strip()
