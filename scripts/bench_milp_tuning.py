@@ -12,7 +12,9 @@ per point (the former one) and the widened model without the smaller model's pro
 ``nosubset`` the front without the bounds from the scenario without a late AGV, ``nowitness``
 without witness schedules, ``nozonemodel`` with every zone on the scenario's model, ``before``
 with none of these nor the improved start.
-``noimprove`` (both modes) starts from the planning schedule without its local improvement.
+``noimprove`` (both modes) starts from the planning schedule without its local improvement;
+``noabsgap`` solves each level to HiGHS' own absolute gap instead of one value step,
+``noloaded`` runs the levels after G3 without the loaded-slack model, ``lexbefore`` without both.
 
 With ``--cases congestion`` the lexicographic solves run on the named congestion cases of
 :func:`matec.search.generate.congestion_cases` (a corridor of three, a dead-end workstation for
@@ -22,17 +24,27 @@ of G1 against it, the solver's gap,
 seconds, who closed it (``proof["closed_by"]``) and the start schedule's G1 (planning, else the
 joint-state probe); a case is flagged lost when a start exists but a time-limit result carries
 no schedule, bound or gap.
-``--milp-only`` measures the MILP without the joint-state search's certificate.
+``--milp-only`` measures the MILP without the joint-state search's certificate. With
+``--objective front`` (or ``--front``) each case's G1..G4 front is computed instead and the row
+adds the number of points and of schedules; a time-limit front is flagged lost when it carries
+no schedule, bound or gap.
+
+``--repeat N`` runs the whole sample N times (variants alternating; the summary takes each
+scenario's median); ``--level-seconds`` prints every run with the HiGHS seconds of each solve
+(the lexicographic levels, from a temporary solver log) and the load.
 
 Usage: ``python scripts/bench_milp_tuning.py [--n 9] [--variants a,b] [--time-limit 60] [--front]``
 or ``python scripts/bench_milp_tuning.py --cases congestion --variants base,before
---time-limit 20 [--milp-only] [--formulations staged,paper]``
+--time-limit 20 [--milp-only] [--formulations staged,paper] [--objective front]``
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import sys
+import tempfile
 import time
 from enum import StrEnum
 from pathlib import Path
@@ -42,6 +54,13 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import (
+    nonnegative_int,
+    parse_checked,
+    positive_int,
+    positive_seconds,
+)
 from matec.instance import load_instance
 from matec.milp import deadlines as deadlines_module
 from matec.milp import levels as levels_module
@@ -86,6 +105,9 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "nowitness": ({}, {}),  # front: no witness schedules (nor the zone models they allow)
     "nozonemodel": ({}, {}),  # front: every zone on the scenario's model
     "before": ({}, {}),  # front: none of improve / subset bounds / witnesses / zone models
+    "noabsgap": ({}, {}),  # no absolute gap of one value step (HiGHS' 1e-6)
+    "noloaded": ({}, {}),  # the levels after G3 without the loaded-slack model
+    "lexbefore": ({}, {}),  # neither the value-step gap nor the loaded-slack model
 }
 
 
@@ -96,7 +118,9 @@ class CaseSet(StrEnum):
     CONGESTION = "congestion"  # the hand-made and generated congestion cases
 
 
-def run_front(instance: Any, scenario: Scenario, name: str, limit: float) -> dict:
+def run_front(
+    instance: Any, scenario: Scenario, name: str, limit: float, formulation: str = "staged"
+) -> dict:
     """The exact G1..G4 front of one scenario under variant ``name``."""
     solvers.HIGHS_OPTIONS.clear()
     solve_module.ZONE_CERTIFICATE = name != "pointcert"
@@ -106,8 +130,11 @@ def run_front(instance: Any, scenario: Scenario, name: str, limit: float) -> dic
     solve_module.ZONE_MODELS = name not in ("nozonemodel", "before")
     staged.MERGED_SWAPS = name == "merged"
     deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
+    solvers.INTEGRAL_GAP = name != "noabsgap"
     start = time.perf_counter()
-    results = solve_scenario_front(instance, scenario, settings=SolverSettings(time_limit=limit))
+    results = solve_scenario_front(
+        instance, scenario, settings=SolverSettings(time_limit=limit), formulation=formulation
+    )
     wall = time.perf_counter() - start
     points = sorted(
         (o.G1, o.G2, round(o.G3, 6), round(o.G4, 6))
@@ -115,13 +142,22 @@ def run_front(instance: Any, scenario: Scenario, name: str, limit: float) -> dic
         if (o := r.objectives) is not None
     )
     solve_module.ZONE_CERTIFICATE = solve_module.REUSE_ZONES = solve_module.SUBSET_BOUNDS = True
-    solve_module.WITNESSES = solve_module.ZONE_MODELS = True
+    solve_module.WITNESSES = solve_module.ZONE_MODELS = solvers.INTEGRAL_GAP = True
+    first = results[0]
+    g1s = [r.objectives.G1 for r in results if r.objectives is not None]
     return {
         "wall": wall,
-        "status": results[0].status,
+        "status": first.status,
         "value": tuple(points),
-        "solve": results[0].stats.get("solve_seconds"),
-        "variables": results[0].stats.get("variables"),
+        "points": len(points),
+        "G1": min(g1s) if g1s else None,
+        "G1_bound": g1_bound(first),
+        "gap": first.gap,
+        "G1_gap": g1_gap(first) if first.objectives is not None else None,
+        "closed_by": closer(first),
+        "schedules": sum(r.schedule is not None for r in results),
+        "solve": first.stats.get("solve_seconds"),
+        "variables": first.stats.get("variables"),
     }
 
 
@@ -133,18 +169,27 @@ def run(
     overrides: dict,
     limit: float,
     formulation: str = "staged",
+    level_seconds: bool = False,
 ) -> dict:
-    """One lexicographic solve of variant ``name`` under its HiGHS options and overrides."""
+    """One lexicographic solve of variant ``name`` under its HiGHS options and overrides
+    (``level_seconds``: also the HiGHS seconds of each solve, from a temporary solver log)."""
     solvers.HIGHS_OPTIONS.clear()
     solvers.HIGHS_OPTIONS.update(options)
     levels_module.SHRINK_LATER_LEVELS = name != "noshrink"
+    solvers.INTEGRAL_GAP = name not in ("noabsgap", "lexbefore")
+    levels_module.LOADED_SLACK = name not in ("noloaded", "lexbefore")
     staged.MERGED_SWAPS = name == "merged"
     deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
-    settings = SolverSettings(**{"time_limit": limit, **overrides})
-    start = time.perf_counter()
-    result = solve_scenario(instance, scenario, formulation=formulation, settings=settings)
-    wall = time.perf_counter() - start
-    deadlines_module.IMPROVE_START = True
+    with tempfile.TemporaryDirectory() as tmp:
+        log = Path(tmp) / "highs.log" if level_seconds else None
+        settings = SolverSettings(
+            **{"time_limit": limit, "log_file": None if log is None else str(log), **overrides}
+        )
+        start = time.perf_counter()
+        result = solve_scenario(instance, scenario, formulation=formulation, settings=settings)
+        wall = time.perf_counter() - start
+        levels = solve_seconds_of(log) if log is not None else None
+    deadlines_module.IMPROVE_START = solvers.INTEGRAL_GAP = levels_module.LOADED_SLACK = True
     o = result.objectives
     closed = closer(result)
     return {
@@ -158,7 +203,16 @@ def run(
         "closed_by": closed,
         "solve": result.stats.get("solve_seconds"),
         "variables": result.stats.get("variables"),
+        "levels": levels,
     }
+
+
+def solve_seconds_of(log: Path) -> tuple[float, ...]:
+    """The seconds of each HiGHS solve in a solver log (its ``Timing`` lines), in order."""
+    if not log.exists():
+        return ()
+    lines = log.read_text(encoding="utf-8", errors="replace").splitlines()
+    return tuple(round(float(x.split()[-1]), 2) for x in lines if x.strip().startswith("Timing"))
 
 
 def closer(result: Any) -> str | None:
@@ -238,9 +292,12 @@ def run_congestion(args: argparse.Namespace, names: list[str]) -> None:
             for name in names:
                 options, overrides = VARIANTS[name]
                 overrides = {**overrides, "search_after": search_after}
-                outcome = run(
-                    instance, scenario, name, options, overrides, args.time_limit, formulation
-                )
+                if args.front:
+                    outcome = run_front(instance, scenario, name, args.time_limit, formulation)
+                else:
+                    outcome = run(
+                        instance, scenario, name, options, overrides, args.time_limit, formulation
+                    )
                 row = {"case": case, "formulation": formulation, "variant": name, **outcome}
                 row.update(start=source, start_G1=start_g1)
                 row["lost"] = lost_incumbent(row)
@@ -249,10 +306,11 @@ def run_congestion(args: argparse.Namespace, names: list[str]) -> None:
     solvers.HIGHS_OPTIONS.clear()
     table = pd.DataFrame(rows)
     shown = ["case", "formulation", "variant", "status", "G1", "G1_bound", "G1_gap", "gap"]
-    shown += ["wall"]
+    shown += ["points", "schedules", "wall"] if args.front else ["wall"]
     shown += ["closed_by", "start", "start_G1", "lost"]
     print(table[shown].round({"wall": 1, "gap": 3, "G1_gap": 3}).to_string(index=False))
     mode = "MILP only" if args.milp_only else f"search certificate after {search_after:g} s"
+    mode = "front (G1..G4)" if args.front else f"lexicographic, {mode}"
     print(f"\n{mode}; time limit {args.time_limit:g} s per solver call")
     print(f"lost incumbents: {int(table.lost.sum())} of {len(table)}; raw rows: {args.out}")
 
@@ -260,18 +318,28 @@ def run_congestion(args: argparse.Namespace, names: list[str]) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--instance", default=str(ROOT / "instances" / "paper-10x10-5t-3a.json"))
-    parser.add_argument("--n", type=int, default=9, help="random scenarios besides the slow ones")
-    parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--time-limit", type=float, default=60.0)
+    parser.add_argument(
+        "--n", type=nonnegative_int, default=9, help="random scenarios besides the slow ones"
+    )
+    parser.add_argument("--seed", type=nonnegative_int, default=1)
+    parser.add_argument("--time-limit", type=positive_seconds, default=60.0)
     parser.add_argument("--variants", default=",".join(VARIANTS))
     parser.add_argument("--no-slow", action="store_true", help="leave out the known slow ones")
     parser.add_argument("--keys", default="", help="'/'-separated scenario keys instead")
     parser.add_argument("--front", action="store_true", help="exact fronts, not lex optima")
+    parser.add_argument(
+        "--objective", choices=("lex", "front"), default="lex", help="front: as --front"
+    )
+    parser.add_argument("--repeat", type=positive_int, default=1, help="runs of the whole sample")
+    parser.add_argument(
+        "--level-seconds", action="store_true", help="lex: print HiGHS seconds per solve"
+    )
     parser.add_argument("--out", default="milp_tuning_bench.csv")
     parser.add_argument("--cases", choices=[c.value for c in CaseSet], default=CaseSet.REFERENCE)
     parser.add_argument("--formulations", default="staged", help="congestion: e.g. staged,paper")
     parser.add_argument("--milp-only", action="store_true", help="congestion: no search closing")
-    args = parser.parse_args()
+    args = parse_checked(parser, files=("--out",))
+    args.front = args.front or args.objective == "front"
     names = ["base"] + [v for v in args.variants.split(",") if v and v != "base"]
     if args.cases == CaseSet.CONGESTION:
         run_congestion(args, names)
@@ -286,17 +354,34 @@ def main() -> None:
         slow = [] if args.no_slow else SLOW
         sample = [Scenario.from_key(instance, k) for k in slow] + [scenarios[i] for i in picks]
     rows = []
-    for scenario in tqdm(sample, desc="scenarios"):
+    runs = [(rep, scenario) for rep in range(args.repeat) for scenario in sample]
+    for rep, scenario in tqdm(runs, desc="scenarios"):
         for name in names:
             options, overrides = VARIANTS[name]
             if args.front:
                 outcome = run_front(instance, scenario, name, args.time_limit)
             else:
-                outcome = run(instance, scenario, name, options, overrides, args.time_limit)
-            rows.append({"scenario": scenario.key, "variant": name, **outcome})
+                outcome = run(
+                    instance,
+                    scenario,
+                    name,
+                    options,
+                    overrides,
+                    args.time_limit,
+                    level_seconds=args.level_seconds,
+                )
+            outcome["load"] = round(os.getloadavg()[0], 1)
+            rows.append({"scenario": scenario.key, "rep": rep, "variant": name, **outcome})
             pd.DataFrame(rows).to_csv(args.out, index=False)
     solvers.HIGHS_OPTIONS.clear()
     table = pd.DataFrame(rows)
+    if args.level_seconds:
+        shown = ["scenario", "rep", "variant", "wall", "solve", "levels", "load"]
+        print(table[shown].round({"wall": 1, "solve": 1}).to_string(index=False) + "\n")
+    if args.repeat > 1:  # per scenario and variant the median over the repetitions
+        table = table.groupby(["scenario", "variant"], as_index=False).agg(
+            wall=("wall", "median"), status=("status", "first"), value=("value", "first")
+        )
     wide = table.pivot(index="scenario", columns="variant", values="wall")[names]
     print(wide.round(2).to_string())
     base = table[table.variant == "base"].set_index("scenario")
@@ -317,4 +402,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_reporting_errors(main, prog="bench_milp_tuning.py"))

@@ -10,7 +10,13 @@ from conftest import INSTANCES
 from matec.assign import make_evaluator, run_alns, run_nsga2
 from matec.assign.operators import OperatorContext
 from matec.assign.repair import RoutingRepair, relaxation_repairs, route_time
-from matec.assign.seeding import WEIGHTINGS, SeedSettings, objective_weights, relaxation_seeds
+from matec.assign.seeding import (
+    TIME_SHARES,
+    WEIGHTINGS,
+    SeedSettings,
+    objective_weights,
+    relaxation_seeds,
+)
 from matec.assign.variants import DEFAULT_VARIANT, Variant, mutation_operators
 from matec.instance import Instance, load_instance
 from matec.relaxation.bounds import scenario_bound
@@ -187,6 +193,11 @@ def test_hybrid_starts_from_the_relaxation_seeds(warehouse, algorithm: str) -> N
         fronts[variant] = result.points()
         seeds += result.stats["seeds"]
         assert all(s["key"] in evaluator.cache for s in result.stats["seeds"])
+        if variant == "hybrid":  # the makespan phase: re-planned members never worse in G2
+            replanned = result.stats["makespan"]["replanned"]
+            assert replanned and all(r["promoted_G2"] <= r["G2"] for r in replanned)
+        else:
+            assert result.stats["makespan"] is None
         for evaluation in result.front:
             report = validate_schedule(evaluation.schedule, warehouse)
             assert report.ok, report.summary()
@@ -252,6 +263,10 @@ def test_seed_settings_check_themselves_and_share_a_time_budget() -> None:
     assert settings.descent_seconds(None) == 15.0
     assert settings.descent_seconds(80.0) == pytest.approx(40.0 / len(WEIGHTINGS))
     assert settings.descent_seconds(10_000.0) == 15.0
+    total = sum(TIME_SHARES.values())
+    assert settings.descent_seconds(80.0, "makespan") == pytest.approx(2 * 40.0 / total)
+    assert settings.descent_seconds(80.0, "energy") == pytest.approx(40.0 / total)
+    assert sum(settings.descent_seconds(80.0, w) for w in WEIGHTINGS) == pytest.approx(40.0)
 
 
 def test_hybrid_alns_ends_where_no_operator_applies(tiny) -> None:
@@ -311,7 +326,11 @@ def test_docs_hybrid_table_is_regenerated_from_the_csv() -> None:
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
     data = ROOT / "docs" / "data"
-    for runs_name in ("bench_assignment_runs.csv", "bench_assignment_120s_runs.csv"):
+    for runs_name in (
+        "bench_assignment_runs.csv",
+        "bench_assignment_120s_runs.csv",
+        "bench_assignment_60s_runs.csv",
+    ):
         runs = pd.read_csv(data / runs_name)
         coverage = pd.read_csv(data / runs_name.replace("runs", "coverage"))
         tables = bench.markdown_tables(runs, coverage).strip()

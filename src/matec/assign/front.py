@@ -31,6 +31,9 @@ from matec.schedule import save_schedule
 
 _BUDGET = re.compile(r"^\s*(\d+(?:\.\d+)?)\s*(evals?|s|m|h)\s*$")
 _SECONDS = {"s": 1, "m": 60, "h": 3600}
+#: Largest budgets: one week of wall time (as every time limit), a billion evaluation requests
+MAX_BUDGET_SECONDS = 7 * 24 * 3600
+MAX_BUDGET_EVALUATIONS = 10**9
 
 
 @dataclass(frozen=True)
@@ -50,8 +53,17 @@ class Budget:
         if unit.startswith("eval"):
             if value != int(value):
                 raise MatecInputError("budget", "an evaluation budget is a whole number")
+            if value > MAX_BUDGET_EVALUATIONS:
+                raise MatecInputError(
+                    "budget", f"at most {MAX_BUDGET_EVALUATIONS:,} evaluations, got {text!r}"
+                )
             return cls("evals", int(value))
-        return cls("seconds", value * _SECONDS[unit])
+        seconds = value * _SECONDS[unit]
+        if seconds > MAX_BUDGET_SECONDS:
+            raise MatecInputError(
+                "budget", f"at most one week ({MAX_BUDGET_SECONDS} s), got {text!r}"
+            )
+        return cls("seconds", seconds)
 
     def __str__(self) -> str:
         return f"{int(self.amount)}evals" if self.kind == "evals" else f"{self.amount:g}s"
@@ -91,6 +103,17 @@ class Archive:
 
 class BudgetSpent(Exception):
     """Raised inside a search when the budget runs out (caught by the algorithm's driver)."""
+
+
+class SearchInterrupted(KeyboardInterrupt):
+    """Ctrl-C (or SIGTERM) during an evaluation, with the archive found up to then: a caller
+    that does not handle it sees a KeyboardInterrupt; ``matec heuristic`` writes the front."""
+
+    def __init__(self, search: SearchRun) -> None:
+        super().__init__()
+        self.front = search.archive.items()
+        self.evaluations = search.spent
+        self.seconds = search.seconds
 
 
 class SearchRun:
@@ -176,7 +199,11 @@ class SearchRun:
         entered into the same archive; raises :class:`BudgetSpent` if there is no budget left."""
         if self.exhausted():
             raise BudgetSpent
-        evaluation = evaluator(scenario)
+        try:
+            evaluation = evaluator(scenario)
+        except KeyboardInterrupt:
+            self.close()
+            raise SearchInterrupted(self) from None
         self.spent += 1
         self.last_added = self.archive.add(evaluation)
         self._tick()

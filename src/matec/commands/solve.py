@@ -8,7 +8,14 @@ import sys
 import time
 from typing import TYPE_CHECKING
 
-from matec.commands.arguments import member_of, nonnegative_int, positive_seconds
+from matec.commands.arguments import (
+    input_path,
+    local_count,
+    member_of,
+    output_path,
+    positive_seconds,
+    scenario_objective,
+)
 from matec.commands.progress import heartbeat
 from matec.errors import ExitCode
 from matec.vocabulary import AUTO_ENUMERATION_LIMIT, Method, Relaxation, ScenarioObjective
@@ -34,7 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "partial assignments by branch-and-bound, without the table (bnb). Every finished "
         "solve is stored at once; running the same command again resumes.",
     )
-    parser.add_argument("instance", help="instance JSON file")
+    parser.add_argument("instance", type=input_path, help="instance JSON file")
     parser.add_argument(
         "--out",
         metavar="DIR",
@@ -100,7 +107,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     where = parser.add_argument_group("execution")
     where.add_argument(
         "--workers",
-        type=nonnegative_int,
+        type=local_count(0),
         default=os.cpu_count() or 1,
         metavar="N",
         help="local worker processes (default: number of CPUs; 0 = in this process)",
@@ -111,7 +118,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="Dask distributed scheduler address, e.g. tcp://host:8786 (needs the "
         "'distributed' extra); overrides --workers",
     )
-    where.add_argument("--store", metavar="PATH", help="results store (default DIR/results.sqlite)")
+    where.add_argument(
+        "--store",
+        type=output_path,
+        metavar="PATH",
+        help="results store (default DIR/results.sqlite)",
+    )
     where.add_argument(
         "--fresh",
         action="store_true",
@@ -140,6 +152,7 @@ def run_solve(args: argparse.Namespace) -> int:
     """Run the refinement, print the front and the counts, write the files."""
     from tqdm import tqdm
 
+    from matec.display import big_count, file_names
     from matec.errors import MatecInputError
     from matec.instance import load_instance
     from matec.outputs import check_file, default_folder, make_folder
@@ -150,6 +163,7 @@ def run_solve(args: argparse.Namespace) -> int:
     from matec.relaxation.enumerate import count_for
     from matec.relaxation.workload import check_enumerable
 
+    scenario_objective(args)  # a contradiction is refused before any work
     instance = load_instance(args.instance)
     method = resolve_method(instance, args.method)
     if method != Method.BNB or args.time_budget is None:  # only a time budget bounds bnb's work
@@ -164,7 +178,7 @@ def run_solve(args: argparse.Namespace) -> int:
     out = make_folder(args.out or default_folder(instance.name), "--out")
     store_path = check_file(args.store, "--store") if args.store else out / "results.sqlite"
     settings = _settings(args.time_limit)
-    mode = ScenarioObjective.FRONT if args.per_scenario_front else args.objective
+    mode = scenario_objective(args)
     spec = ExecutorSpec(workers=args.workers, scheduler=args.scheduler)
     started = time.perf_counter()
     if args.time_budget is not None and (method != Method.BNB or not args.time_budget > 0):
@@ -177,7 +191,7 @@ def run_solve(args: argparse.Namespace) -> int:
     bounds = None
     if method == Method.BNB:
         print(
-            f"{instance.name}: {count_for(instance):,} scenarios, branch-and-bound over "
+            f"{instance.name}: {big_count(count_for(instance))} scenarios, branch-and-bound over "
             f"assignments ({args.relaxation} bounds at the leaves); per-scenario {mode}, "
             f"{spec.describe()}",
             flush=True,
@@ -257,10 +271,7 @@ def run_solve(args: argparse.Namespace) -> int:
     )
     paper_like = (len(instance.tasks), len(instance.agvs)) == (5, 3)
     print(format_report(result, paper_reference=paper_like))
-    print(
-        f"wrote {len(files)} files to {out}/ (front.csv, all_scenarios.csv, points.csv, "
-        f"summary.json, front-*.json{', front.png' if not args.no_picture else ''})"
-    )
+    print(f"wrote {len(files)} files to {out}/: {file_names(files)}")
     if not result.exact:
         why = (
             "the time budget stopped the search"
