@@ -82,6 +82,7 @@ def test_constraints_carry_the_paper_labels(tiny):
         ("fixed", "sequence", True),
         ("fixed", "none", False),
         ("free", "depot", False),
+        ("free", "sequences", True),
     ],
 )
 def test_every_valid_schedule_is_a_solution(tiny, mode, prune, strengthen):
@@ -106,6 +107,79 @@ def test_every_valid_schedule_is_a_solution(tiny, mode, prune, strengthen):
     assert paper.violated_constraints(built.model) == []
     assert {a: pyo.value(e) for a, e in built.finish.items()} == report.agv_times
     assert {a: pyo.value(e) for a, e in built.energy.items()} == report.agv_energies
+
+
+@pytest.fixture(scope="module")
+def planned_tiny(tiny) -> list[Schedule]:
+    """A valid prioritized-planning schedule of every scenario of the tiny instance (with waits
+    in some of them: routes the pruning must keep although no shortest path uses them)."""
+    from matec.milp.upper import prioritized_schedule
+
+    out = []
+    for scenario in enumerate_scenarios(tiny, method="direct"):
+        schedule = prioritized_schedule(tiny, scenario, 8) or prioritized_schedule(
+            tiny, scenario, 14
+        )
+        assert schedule is not None, scenario.key
+        out.append(schedule)
+    return out
+
+
+def test_sequence_pruned_free_model_holds_every_scenario(tiny, planned_tiny):
+    """Completeness of ``prune="sequences"`` (free mode): one model at the latest finishes of
+    schedules of all 12 scenarios holds each of them (every assignment's arcs are kept), and
+    its finish / energy expressions are the validator's. The same model with each AGV's
+    deadline one second below some schedule's finish cannot hold that schedule."""
+    import pyomo.environ as pyo
+
+    reports = [validate_schedule(s, tiny) for s in planned_tiny]
+    assert all(r.ok for r in reports)
+    latest = {a.id: max(r.agv_times[a.id] for r in reports) for a in tiny.agvs}
+    built = paper.build(
+        tiny, None, max(latest.values()), deadlines=latest, prune="sequences", strengthen=True
+    )
+    for schedule, report in zip(planned_tiny, reports, strict=True):
+        load_schedule(built, schedule)
+        assert paper.violated_constraints(built.model) == [], schedule.agvs
+        assert {a: pyo.value(e) for a, e in built.finish.items()} == report.agv_times
+        assert {a: pyo.value(e) for a, e in built.energy.items()} == report.agv_energies
+    slowest = max(zip(planned_tiny, reports, strict=True), key=lambda p: p[1].objectives.G2)
+    agv = max(slowest[1].agv_times, key=slowest[1].agv_times.get)
+    tight = {**latest, agv: slowest[1].agv_times[agv] - 1}
+    short = paper.build(tiny, None, max(tight.values()), deadlines=tight, prune="sequences")
+    with pytest.raises(KeyError):
+        load_schedule(short, slowest[0])
+
+
+def test_zone_deadlines_hold_every_schedule_of_the_zone(tiny, planned_tiny):
+    """:func:`matec.milp.free.zone_deadlines`: for zones bounded at each planned schedule's own
+    values, every planned schedule inside the zone finishes by the zone's deadlines and serves
+    one of its scenarios; a zone below every relaxation bound has none."""
+    from matec.milp.free import scenario_bounds, zone_deadlines
+
+    bounds = scenario_bounds(tiny)
+    wide = {a.id: 200 for a in tiny.agvs}
+    values = [validate_schedule(s, tiny).objectives for s in planned_tiny]
+    for v in values:
+        for names in (("G1",), ("G2",), ("G3", "G4"), ("G1", "G2", "G3", "G4")):
+            limits = {n: v.as_dict()[n] for n in names}
+            found = zone_deadlines(bounds, wide, limits)
+            assert found is not None
+            caps, scenarios = found
+            keys = {s.key for s in scenarios}
+            for schedule, w in zip(planned_tiny, values, strict=True):
+                if all(w.as_dict()[n] <= u for n, u in limits.items()):
+                    assert all(r.finish <= caps[r.id] for r in schedule.agvs), (limits, caps)
+                    tasks = [
+                        next(r.tasks for r in schedule.agvs if r.id == a.id) for a in tiny.agvs
+                    ]
+                    assert Scenario.from_lists(tiny, tasks).key in keys
+    lowest = min(v.G1 for v in values)
+    assert zone_deadlines(bounds, wide, {"G1": 10.0}) is None
+    assert (
+        zone_deadlines(bounds, wide, {"G1": lowest})[0]
+        != zone_deadlines(bounds, wide, {"G1": max(v.G1 for v in values)})[0]
+    )
 
 
 def test_invalid_schedules_break_the_named_constraints(tiny):
@@ -254,7 +328,9 @@ def test_free_assignment_front_equals_the_refinement_front(tiny):
         for agv, deadline in evaluation.stats["deadlines"].items():
             deadlines[agv] = max(deadlines.get(agv, 0), deadline)
     start = schedule_from_dict(refined.front[0].schedule)
-    free = solve_free_front(tiny, deadlines, start=start, settings=SolverSettings(time_limit=1200))
+    free = solve_free_front(
+        tiny, deadlines, starts=[start], settings=SolverSettings(time_limit=1200)
+    )
     assert free.complete, free.message
     assert {p.objectives.as_tuple() for p in free.points} == refined.distinct_vectors
     for point in free.points:

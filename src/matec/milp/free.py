@@ -17,6 +17,7 @@ relaxation tight enough to prove it (without them HiGHS does not close the tiny 
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,12 +30,23 @@ from matec.milp.formulation import SolverSettings, load_schedule
 from matec.milp.handles import SolveHandle
 from matec.milp.solvers import SolveOutcome
 from matec.milp.zones import front_in_model, granularity
-from matec.objectives import Objectives
+from matec.objectives import OBJECTIVE_NAMES, Objectives
 from matec.relaxation.capacity import StationCosts
 from matec.relaxation.enumerate import enumerate_scenarios
 from matec.scenario import Scenario
 from matec.schedule import Schedule
 from matec.validator import validate_schedule
+
+#: The free model's network: ``"sequences"`` (per AGV the union of its scenarios' sequence
+#: networks, models/paper.md) or ``"depot"`` (the paper's status network pruned by depot
+#: distances); the benchmark switches it to compare.
+FREE_PRUNE = "sequences"
+#: Solve each zone of the front on the free model at the zone's own deadlines and scenarios
+#: (:func:`zone_deadlines`); off: every zone on the one model at the caller's deadlines.
+ZONE_MODELS = True
+#: Add a prioritized-planning schedule of each scenario that could hold a new vector to the known
+#: schedules (:func:`planned_starts`): MIP starts and witnesses of the zones.
+PLANNED_STARTS = True
 
 
 @dataclass
@@ -51,29 +63,58 @@ class FreeResult:
     stats: dict[str, Any] = field(default_factory=dict)
 
 
-def free_deadlines(instance: Instance, upper: float) -> dict[str, int]:
-    """Per AGV the latest finish of any schedule with ``G1 <= upper`` (see the module docstring)."""
-    out = {a.id: 0 for a in instance.agvs}
-    costs = StationCosts.from_instance(instance)
-    for scenario in enumerate_scenarios(instance, method="direct"):
-        bounds = hz.HorizonBounds.of(instance, scenario, costs=costs)
-        lowest = bounds.objectives.G1
-        if lowest > upper + hz.tolerance(upper):
-            continue  # the scenario's bound is above upper: none of its schedules qualifies
-        needed = hz.containment_deadlines(bounds, {"G1": 1.0}, upper)
-        for agv, deadline in (needed or {}).items():
-            out[agv] = max(out[agv], deadline)
-    return out
+@dataclass(frozen=True)
+class ScenarioBound:
+    """One scenario of the instance with its horizon bounds (capacity replays)."""
+
+    scenario: Scenario
+    hb: hz.HorizonBounds
 
 
-def all_replays(instance: Instance) -> np.ndarray:
-    """G1..G4 of the capacity replays of every scenario: every schedule is at least one row."""
+def scenario_bounds(instance: Instance) -> list[ScenarioBound]:
+    """Every scenario of the instance with its capacity relaxation's horizon bounds."""
     costs = StationCosts.from_instance(instance)
-    rows = [
-        hz.replay_objectives(hz.HorizonBounds.of(instance, scenario, costs=costs))
+    return [
+        ScenarioBound(scenario, hz.HorizonBounds.of(instance, scenario, costs=costs))
         for scenario in enumerate_scenarios(instance, method="direct")
     ]
-    return np.concatenate(rows) if rows else np.zeros((0, 4))
+
+
+def zone_deadlines(
+    bounds: list[ScenarioBound], deadlines: dict[str, int], limits: dict[str, float]
+) -> tuple[dict[str, int], list[Scenario]] | None:
+    """Deadlines and scenarios holding every schedule inside ``deadlines`` with ``G_n <=
+    limits[n]`` for all ``n`` (None: no scenario's replays meet the limits).
+
+    Such a schedule serves a scenario ``s`` whose replays meet the limits (every schedule of
+    ``s`` is at least one replay), and by containment on ``s`` (:mod:`matec.milp.horizon`) each
+    of its AGVs finishes by ``min_n D_s(a; G_n <= limits[n])``; the maximum over those scenarios,
+    capped by ``deadlines``, holds it.
+    """
+    caps = dict.fromkeys(deadlines, 0)
+    kept = []
+    for sb in bounds:
+        if limits and hz.zone_is_empty(hz.replay_objectives(sb.hb), limits):
+            continue
+        own = {a: deadlines[a] for a in sb.hb.busy()}
+        for name, value in limits.items():
+            needed = hz.containment_deadlines(sb.hb, hz.unit_weights(name), value)
+            for a, d in (needed or {}).items():
+                own[a] = min(own[a], d)
+        if any(own[a] < sb.hb.times[a] for a in own):
+            continue  # some AGV of s cannot finish by its deadline: no schedule of s is inside
+        kept.append(sb.scenario)
+        for a, d in own.items():
+            caps[a] = max(caps[a], d)
+    return (caps, kept) if kept else None
+
+
+def free_deadlines(instance: Instance, upper: float) -> dict[str, int]:
+    """Per AGV the latest finish of any schedule with ``G1 <= upper`` (see the module docstring)."""
+    found = zone_deadlines(
+        scenario_bounds(instance), dict.fromkeys(instance.agv_index, hz.CAP), {"G1": upper}
+    )
+    return found[0] if found else dict.fromkeys(instance.agv_index, 0)
 
 
 def _scenario_of(schedule: Schedule, instance: Instance) -> str:
@@ -83,10 +124,15 @@ def _scenario_of(schedule: Schedule, instance: Instance) -> str:
 
 
 def _free_handle(
-    instance: Instance, deadlines: dict[str, int], start: Schedule | None, settings: SolverSettings
+    instance: Instance,
+    deadlines: dict[str, int],
+    start: Schedule | None,
+    settings: SolverSettings,
+    scenarios: list[Scenario] | None = None,
 ) -> tuple[Any, float]:
-    """The free paper model with its valid inequalities at these deadlines, G1..G4 terms on top,
-    ``start`` as the MIP start; returns the handle and the build seconds."""
+    """The free paper model with its valid inequalities at these deadlines (pruned by the
+    sequences of ``scenarios``, None: all), G1..G4 terms on top, ``start`` as the MIP start;
+    returns the handle and the build seconds."""
     import pyomo.environ as pyo
 
     from matec.milp import paper
@@ -94,7 +140,13 @@ def _free_handle(
 
     started = time.perf_counter()
     built = paper.build(
-        instance, None, max(deadlines.values()), deadlines=deadlines, strengthen=True
+        instance,
+        None,
+        max(deadlines.values()),
+        deadlines=deadlines,
+        strengthen=True,
+        prune=FREE_PRUNE,
+        scenarios=scenarios,
     )
     handle = PyomoHandle(built, settings)
     if start is not None:
@@ -124,8 +176,12 @@ def solve_free_assignment(
         raise ValueError(f"the start schedule is invalid: {report.violations[0]}")
     start = start.with_values(report.objectives)
     upper = report.objectives.G1
-    deadlines = free_deadlines(instance, upper)
-    handle, build_seconds = _free_handle(instance, deadlines, start, settings)
+    found = zone_deadlines(
+        scenario_bounds(instance), dict.fromkeys(instance.agv_index, hz.CAP), {"G1": upper}
+    )
+    assert found is not None  # the start's own scenario meets G1 <= upper
+    deadlines, scenarios = found
+    handle, build_seconds = _free_handle(instance, deadlines, start, settings, scenarios)
     handle.set_objective({"G1": 1.0})
     outcome = handle.solve()
     stats = {
@@ -196,20 +252,121 @@ class FreeFront:
     stats: dict[str, Any] = field(default_factory=dict)
 
 
+def _inside(schedule: Schedule, deadlines: dict[str, int], limits: dict[str, float]) -> bool:
+    """True when ``schedule`` finishes every AGV by its deadline and meets every zone bound."""
+    values = schedule.values().as_dict()
+    return all(r.finish <= deadlines[r.id] for r in schedule.agvs) and all(
+        values[n] <= u + hz.tolerance(u) for n, u in limits.items()
+    )
+
+
 @dataclass
 class FreeZoneSolver:
-    """The :class:`~matec.milp.zones.ZoneSolver` of the free model: a log and timed solves."""
+    """The :class:`~matec.milp.zones.ZoneSolver` of the free model: timed solves, a log, and the
+    valid schedules known so far (the caller's starts and every zone's solution), which are the
+    zones' MIP starts and bound the zone models (:meth:`zone_model`)."""
 
     instance: Instance
+    deadlines: dict[str, int]
+    settings: SolverSettings
+    weights: dict[str, float]
+    names: tuple[str, ...]
+    bounds: list[ScenarioBound]
+    pool: list[Schedule] = field(default_factory=list)
     log: list[str] = field(default_factory=list)
     solve_seconds: float = 0.0
+    build_seconds: float = 0.0
+    zones: list[dict[str, Any]] = field(default_factory=list)
+    _models: dict[Any, SolveHandle] = field(default_factory=dict)
+    _zone: dict[str, Any] = field(default_factory=dict)
 
     def solve(self, handle: SolveHandle, weights: dict[str, float]) -> SolveOutcome:
-        """Solve ``handle`` for ``weights`` (timed)."""
+        """Solve ``handle`` for ``weights`` (timed); an optimal solution joins the pool."""
         handle.set_objective(weights)
         outcome = handle.solve()
         self.solve_seconds += outcome.seconds
+        self.zones.append(
+            {**self._zone, "status": str(outcome.status), "seconds": round(outcome.seconds, 2)}
+        )
+        if outcome.status == "optimal":
+            checked = check_schedule(handle.extract(), self.instance, handle.values())
+            if checked.objectives is not None:
+                self.pool.append(checked.schedule)
         return outcome
+
+    def best_start(self, limits: dict[str, float]) -> Schedule | None:
+        """The known schedule of least weighted value inside the deadlines and ``limits``."""
+        inside = [s for s in self.pool if _inside(s, self.deadlines, limits)]
+        return min(inside, key=lambda s: hz.weighted(s.values(), self.weights), default=None)
+
+    def model(self, deadlines: dict[str, int], scenarios: list[Scenario] | None) -> SolveHandle:
+        """The free model at these deadlines over these scenarios (None: all), built once."""
+        key = (tuple(sorted(deadlines.items())), scenarios and tuple(s.key for s in scenarios))
+        if key not in self._models:
+            handle, seconds = _free_handle(self.instance, deadlines, None, self.settings, scenarios)
+            self.build_seconds += seconds
+            self._models[key] = handle
+        handle = self._models[key]
+        size = handle.size()
+        self._zone = {"deadlines": deadlines, **size}
+        return handle
+
+    def zone_model(self, limits: dict[str, float]) -> SolveHandle:
+        """The free model for one zone: deadlines and scenarios that every schedule of the zone
+        meets, or at least the zone's minimiser (:func:`zone_deadlines`, with the first
+        objective of the best known schedule inside the zone); cached by deadlines and
+        scenarios. No scenario fits: the model at the caller's deadlines."""
+        start = self.best_start(limits)
+        first = {} if start is None else {self.names[0]: start.values().as_dict()[self.names[0]]}
+        found = zone_deadlines(self.bounds, self.deadlines, {**limits, **first})
+        deadlines, scenarios = found or (dict(self.deadlines), None)
+        handle = self.model(deadlines, scenarios)
+        self._zone["limits"] = dict(limits)
+        self.log.append(
+            f"zone {limits} on deadlines {deadlines} "
+            f"({'all' if scenarios is None else len(scenarios)} scenarios, "
+            f"{self._zone['variables']} variables)"
+        )
+        return handle
+
+
+def _covered(rows: np.ndarray, known: list[Schedule], names: tuple[str, ...]) -> bool:
+    """True when every row (G1..G4 lower-bound vectors) is weakly dominated in ``names`` by a
+    known schedule: the schedules those rows cover hold no vector the known ones lack."""
+    columns = [OBJECTIVE_NAMES.index(n) for n in names]
+    covered = np.zeros(len(rows), dtype=bool)
+    for schedule in known:
+        values = schedule.values().as_tuple()
+        covered |= np.all(
+            [values[c] <= rows[:, c] + hz.tolerance(values[c]) for c in columns], axis=0
+        )
+    return bool(covered.all())
+
+
+def planned_starts(
+    instance: Instance,
+    bounds: list[ScenarioBound],
+    known: list[Schedule],
+    names: tuple[str, ...],
+    settings: SolverSettings,
+) -> list[Schedule]:
+    """A prioritized-planning schedule (improved, :func:`matec.milp.deadlines.quick_start`) of
+    every scenario whose relaxation rows are not all weakly dominated by a known schedule (the
+    others can only repeat known vectors); validated, with their objectives. A heuristic: feasible
+    schedules, never bounds."""
+    from matec.milp.deadlines import DeadlineSearch, quick_start
+
+    out: list[Schedule] = []
+    for sb in bounds:
+        if _covered(hz.replay_objectives(sb.hb), known + out, names):
+            continue
+        search = DeadlineSearch(instance, sb.scenario, "staged", settings, sb.hb)
+        if quick_start(search) is not None or search.start is None:
+            continue
+        report = validate_schedule(search.start, instance)
+        if report.ok:
+            out.append(search.start.with_values(report.objectives))
+    return out
 
 
 def _zone_weights(
@@ -234,7 +391,7 @@ def solve_free_front(
     deadlines: dict[str, int],
     *,
     objectives: tuple[str, ...] = ("G1", "G2", "G3", "G4"),
-    start: Schedule | None = None,
+    starts: Sequence[Schedule] = (),
     settings: SolverSettings | None = None,
 ) -> FreeFront:
     """The exact non-dominated set of all schedules (every assignment) that finish each AGV by
@@ -245,14 +402,36 @@ def solve_free_front(
     that every schedule later than that scenario's deadlines is weakly dominated by a point found
     inside them, so the latest of those deadlines per AGV contain a representative of every vector
     of the whole problem's front (``tests/test_milp_paper.py``).
+
+    Each zone is solved on the free model at the zone's own deadlines and scenarios
+    (:func:`zone_deadlines`: the zone's bounds and the first objective of the best known schedule
+    inside it), pruned by sequences, with that schedule as the MIP start. ``starts``: valid
+    schedules (checked here) that seed the known ones; they change the speed, never the answer.
     """
     settings = settings or SolverSettings(time_limit=600)
     names = tuple(objectives)
     started = time.perf_counter()
-    handle, build_seconds = _free_handle(instance, deadlines, start, settings)
-    search = FreeZoneSolver(instance)
+    bounds = scenario_bounds(instance)
+    weights = _zone_weights(instance, deadlines, names)
+    search = FreeZoneSolver(instance, dict(deadlines), settings, weights, names, bounds)
+    for schedule in starts:
+        report = validate_schedule(schedule, instance)
+        if not report.ok:
+            raise ValueError(f"a start schedule is invalid: {report.violations[0]}")
+        search.pool.append(schedule.with_values(report.objectives))
+    if PLANNED_STARTS:
+        search.pool += planned_starts(instance, bounds, search.pool, names, settings)
+    rows = np.concatenate([hz.replay_objectives(sb.hb) for sb in bounds])
+    # the first zone's model (asked for again by the search: cached)
+    handle = search.zone_model({}) if ZONE_MODELS else search.model(dict(deadlines), None)
     found, why = front_in_model(
-        search, handle, names, _zone_weights(instance, deadlines, names), all_replays(instance)
+        search,
+        handle,
+        names,
+        weights,
+        rows,
+        start_for=search.best_start,
+        zone_model=search.zone_model if ZONE_MODELS else None,
     )
     points = []
     for values, schedule in found:
@@ -266,8 +445,10 @@ def solve_free_front(
             )
         )
     stats = {
-        **handle.size(),
-        "build_seconds": build_seconds,
+        "zones": search.zones,
+        "models": len(search._models),
+        "known": len(search.pool),
+        "build_seconds": search.build_seconds,
         "solve_seconds": search.solve_seconds,
         "total_seconds": time.perf_counter() - started,
     }

@@ -125,6 +125,10 @@ class _Builder:
                 m.r[a, k].fix(self.r(a, k))
             for key in s_keys:
                 m.S[key].fix(1)
+        else:  # a task outside K_a (pruned away) is never a's
+            for a, k in r_keys:
+                if k not in d.nets[a].tasks:
+                    m.r[a, k].fix(0)
         lift = [(a, k, t) for a, n in d.nets.items() for k, ts in n.lift_times.items() for t in ts]
         rel = [
             (a, k, t) for a, n in d.nets.items() for k, ts in n.release_times.items() for t in ts
@@ -896,6 +900,7 @@ def build(
     deadlines: dict[str, int] | None = None,
     prune: str = "auto",
     strengthen: bool = False,
+    scenarios: Iterable[Scenario] | None = None,
     **options: Any,
 ) -> BuiltModel:
     """The corrected paper model of one scenario (or assignment free with ``scenario=None``).
@@ -909,12 +914,17 @@ def build(
             of the task sequence (earliest arrival after the previous service, latest time that
             still reaches the next one); ``"depot"``: distances from the depot and to the end
             only; ``"none"``: the paper's full space-time network up to the deadlines;
-            ``"auto"``: ``"sequence"`` with a scenario, else ``"depot"``.
+            ``"auto"``: ``"sequence"`` with a scenario, else ``"depot"``; ``"sequences"``
+            (free mode): per AGV the union of the ``"sequence"`` networks of every task sequence
+            it has in some scenario of ``scenarios`` that fits the deadlines (models/paper.md,
+            "A leaner free model").
         strengthen: add valid inequalities that tighten the LP relaxation (not in the paper;
             same integer solutions, faster proofs).
+        scenarios: free mode with ``prune="sequences"``: the scenarios the schedules that matter
+            serve (None: every scenario of the instance).
         options: ignored (other formulations' options).
     """
-    data = PaperData(instance, scenario, horizon, deadlines, prune)
+    data = PaperData(instance, scenario, horizon, deadlines, prune, scenarios)
     builder = _Builder(data)
     builder.variables()
     builder.assignment()

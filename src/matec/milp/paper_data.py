@@ -22,7 +22,7 @@ from matec.travel import TravelGraph
 
 DEPOT = "I"  # name of the depot node I^a in the sequence variables S[a, ., .]
 UNLOADED, LOADED = 0, 1
-PRUNE_LEVELS = ("auto", "sequence", "depot", "none")
+PRUNE_LEVELS = ("auto", "sequence", "sequences", "depot", "none")
 
 Arc = tuple[Cell, Cell, int, int]  # (lambda, lambda', s, t)
 
@@ -87,6 +87,7 @@ class PaperData:
         horizon: int,
         deadlines: dict[str, int] | None,
         prune: str,
+        scenarios: Iterable[Scenario] | None = None,
     ) -> None:
         if horizon < 0:
             raise MatecInputError("horizon", f"must be >= 0, got {horizon}")
@@ -98,10 +99,15 @@ class PaperData:
         self.horizon = horizon
         if prune == "auto":
             prune = "sequence" if scenario is not None else "depot"
-        if prune not in PRUNE_LEVELS or (prune == "sequence" and scenario is None):
+        if (
+            prune not in PRUNE_LEVELS
+            or (prune == "sequence" and scenario is None)
+            or (prune == "sequences" and scenario is not None)
+        ):
             raise MatecInputError(
                 "prune",
-                f"must be one of {list(PRUNE_LEVELS)} ('sequence' needs a scenario), got {prune!r}",
+                f"must be one of {list(PRUNE_LEVELS)} ('sequence' needs a scenario, "
+                f"'sequences' is for the free mode), got {prune!r}",
             )
         self.prune = prune
         p = instance.parameters
@@ -119,11 +125,18 @@ class PaperData:
             raise MatecInputError("tasks", f"task id {DEPOT!r} is reserved for the depot node")
         self.floor = frozenset(grid.cells(CellKind.FREE)) | frozenset(self.station.values())
         deadlines = deadlines or {}
+        self.deadline = {a: min(horizon, deadlines.get(a, horizon)) for a in self.agvs}
+        self.sequences = self._open_sequences(scenarios) if prune == "sequences" else {}
         self.nets: dict[str, AgvNetwork] = {}
         for agv in instance.agvs:
-            own = scenario.tasks_of(agv.id) if scenario is not None else self.tasks
+            if scenario is not None:
+                own = scenario.tasks_of(agv.id)
+            elif prune == "sequences":
+                own = tuple(k for k in self.tasks if any(k in q for q in self.sequences[agv.id]))
+            else:
+                own = self.tasks
             may_idle = (not own) if scenario is not None else p.allow_idle_agvs
-            deadline = min(horizon, deadlines.get(agv.id, horizon))
+            deadline = self.deadline[agv.id]
             cells = self.floor | frozenset(self.pod[k] for k in own)
             net = AgvNetwork(agv.id, agv.start, tuple(own), cells, deadline, may_idle)
             self._build_network(net)
@@ -138,11 +151,54 @@ class PaperData:
             if not net.tasks:
                 return [(DEPOT, DEPOT)]
             return [(seq[i], seq[i + 1]) for i in range(len(seq) - 1)]
+        if self.prune == "sequences":
+            found = {
+                pair
+                for q in self.sequences[agv]
+                for pair in zip((DEPOT, *q), (*q, DEPOT), strict=True)
+            }
+            return sorted(found)
         nodes = (DEPOT, *net.tasks)
         pairs = [(k1, k2) for k1 in nodes for k2 in nodes if k1 != k2]
         if net.may_idle:
             pairs.append((DEPOT, DEPOT))
         return pairs
+
+    def _open_sequences(
+        self, scenarios: Iterable[Scenario] | None
+    ) -> dict[str, set[tuple[str, ...]]]:
+        """Per AGV the task sequences it has in some scenario (of ``scenarios``, None: every
+        scenario of the instance) whose every sequence fits its AGV's deadline by collision-free
+        distances (the free mode's ``"sequences"`` pruning; an idle AGV's sequence is ``()``)."""
+        from matec.relaxation.enumerate import enumerate_scenarios
+
+        out: dict[str, set[tuple[str, ...]]] = {a: set() for a in self.agvs}
+        fits: dict[tuple[str, tuple[str, ...]], bool] = {}
+        if scenarios is None:
+            scenarios = enumerate_scenarios(self.instance, method="direct")
+        for scenario in scenarios:
+            items = list(scenario.items())
+            for a, q in items:
+                if (a, q) not in fits:
+                    fits[(a, q)] = self._sequence_fits(a, q)
+            if all(fits[item] for item in items):
+                for a, q in items:
+                    out[a].add(q)
+        return out
+
+    def _sequence_fits(self, agv: str, tasks: tuple[str, ...]) -> bool:
+        """True when every service of ``tasks`` has an earliest start no later than its latest
+        one at the AGV's deadline (collision-free distances: a necessary condition)."""
+        if not tasks:
+            return True
+        net = self._sequence_net(agv, tasks)
+        return all(lo <= hi for lo, hi in self._event_bounds(net).values())
+
+    def _sequence_net(self, agv: str, tasks: tuple[str, ...]) -> AgvNetwork:
+        """An arc-less network of ``agv`` serving ``tasks`` (for the per-sequence windows)."""
+        start = self.instance.agv(agv).start
+        cells = self.floor | frozenset(self.pod[k] for k in tasks)
+        return AgvNetwork(agv, start, tasks, cells, self.deadline[agv], not tasks)
 
     def pod_distance(self, k1: str, k2: str) -> int:
         """Shortest walk between two pods under the movement rule."""
@@ -159,6 +215,11 @@ class PaperData:
             return 0
         if self.fixed:
             return agv_bound(self.travel, net.agv, net.tasks).time
+        if self.prune == "sequences":
+            return min(
+                (agv_bound(self.travel, net.agv, q).time for q in self.sequences[net.agv] if q),
+                default=0,
+            )
         return min(agv_bound(self.travel, net.agv, (k,)).time for k in net.tasks)
 
     def _build_network(self, net: AgvNetwork) -> None:
@@ -169,6 +230,8 @@ class PaperData:
             windows: dict[int, list[tuple[Any, Any]]] = {UNLOADED: [], LOADED: []}
         elif self.prune == "sequence":
             windows = self._sequence_windows(net)
+        elif self.prune == "sequences":
+            windows = self._union_windows(net.agv)
         elif self.prune == "depot":
             windows = self._depot_windows(net)
         else:
@@ -194,13 +257,17 @@ class PaperData:
         for c in end_cells:
             net.park += [(c, t) for t in range(first, T + 1)]
         waits = {(c, s, t) for (c, c2, s, t) in net.arcs if c == c2}
-        event_window = self._event_windows(net) if self.prune == "sequence" else {}
+        event_windows = self._event_windows(net)
 
         def starts(cell: Cell, s: int, length: int, key: tuple[str, ...]) -> list[int]:
-            lo, hi = event_window.get(key, (0, T))
+            times = {
+                t
+                for lo, hi in event_windows.get(key, [(0, T)])
+                for t in range(max(0, lo), min(T, hi) + 1)
+            }
             return [
                 t
-                for t in range(max(0, lo), min(T, hi) + 1)
+                for t in sorted(times)
                 if all((cell, s, t2) in waits for t2 in range(t, t + length))
             ]
 
@@ -273,8 +340,31 @@ class PaperData:
             nxt = k
         return {key: (early[key], late[key]) for key in early}
 
-    def _event_windows(self, net: AgvNetwork) -> dict[tuple[str, ...], tuple[int, int]]:
-        return self._event_bounds(net)
+    def _event_windows(self, net: AgvNetwork) -> dict[tuple[str, ...], list[tuple[int, int]]]:
+        """Per service key the windows its start lies in (missing key: anywhere): the fixed
+        sequence's bounds, or (``"sequences"``) one window per open sequence serving it."""
+        if self.prune == "sequence":
+            return {key: [b] for key, b in self._event_bounds(net).items()}
+        if self.prune != "sequences":
+            return {}
+        out: dict[tuple[str, ...], list[tuple[int, int]]] = {}
+        for k in net.tasks:  # a task no open sequence serves has no start at all
+            out[("lift", k)], out[("release", k)] = [], []
+            for w in self.station:
+                out[("station", k, w)] = []
+        for q in sorted(self.sequences[net.agv]):
+            for key, b in self._event_bounds(self._sequence_net(net.agv, q)).items():
+                out[key].append(b)
+        return out
+
+    def _union_windows(self, agv: str) -> dict[int, list[tuple[Any, Any]]]:
+        """The windows of every open sequence of ``agv`` together (``"sequences"``)."""
+        windows: dict[int, list[tuple[Any, Any]]] = {UNLOADED: [], LOADED: []}
+        for q in sorted(self.sequences[agv]):
+            if q:
+                for s, ws in self._sequence_windows(self._sequence_net(agv, q)).items():
+                    windows[s] += ws
+        return windows
 
     def _sequence_windows(self, net: AgvNetwork) -> dict[int, list[tuple[Any, Any]]]:
         """Per status, one window per leg of the fixed sequence (PROBLEM.md's legs, one pair of
