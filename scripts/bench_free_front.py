@@ -15,7 +15,10 @@ refinement proved its scenario fronts complete, in each variant:
 
 Every variant's front must equal the refinement's (every schedule validated), else the script
 exits non-zero. Prints seconds (build, solve, total), model sizes and the ratio to ``before``, with
-the load average. Usage: ``python scripts/bench_free_front.py [--variants before,planned]``
+the load average. ``--assignment``: also :func:`matec.milp.free.solve_free_assignment` (least G1
+over every assignment) from the front's worse-G1 point, on the depot-pruned network and on the
+sequence-pruned one over the scenarios its G1 leaves (the non-slow test of the same name).
+Usage: ``python scripts/bench_free_front.py [--variants before,planned] [--assignment]``
 """
 
 from __future__ import annotations
@@ -91,11 +94,31 @@ def run_variant(
     }
 
 
+def run_assignment(instance: Instance, start: Schedule, prune: str, limit: float) -> None:
+    """One least-G1 solve of the free model from ``start``; prints its figures."""
+    free.FREE_PRUNE = prune
+    started = time.perf_counter()
+    result = free.solve_free_assignment(instance, start, settings=SolverSettings(time_limit=limit))
+    seconds = time.perf_counter() - started
+    if (
+        result.objectives is None
+        or result.schedule is None
+        or not validate_schedule(result.schedule, instance).ok
+    ):
+        sys.exit(f"solve_free_assignment ({prune}): {result.certificate}")
+    print(
+        f"assignment {prune:<9} {seconds:8.1f} s (build {result.stats['build_seconds']:.1f}, "
+        f"solve {result.stats['solve_seconds']:.1f}), {result.stats['variables']} variables, "
+        f"deadlines {result.deadlines}: {result.status} G1 = {result.objectives.G1}"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--instance", default=str(ROOT / "instances" / "tiny-6x6-3t-2a.json"))
     parser.add_argument("--variants", default=",".join(VARIANTS))
     parser.add_argument("--time-limit", type=float, default=1200.0, help="seconds per solve")
+    parser.add_argument("--assignment", action="store_true", help="also the least-G1 solve")
     args = parser.parse_args()
     names = [v for v in args.variants.split(",") if v]
     unknown = [v for v in names if v not in VARIANTS]
@@ -124,6 +147,10 @@ def main() -> None:
             f"{r['variant']:<11} {r['seconds']:8.1f} {r['build']:8.1f} {r['solve']:8.1f} "
             f"{r['solves']:6d} {r['largest']:8d} {ratio:>6}  {same}"
         )
+    if args.assignment:
+        worse = max(front, key=lambda s: validate_schedule(s, instance).objectives.G1)
+        for prune in ("depot", "sequences"):
+            run_assignment(instance, worse, prune, args.time_limit)
     print(f"load average at end: {os.getloadavg()[0]:.1f}")
     if not ok:
         sys.exit("some variant's front differs from the refinement's")
