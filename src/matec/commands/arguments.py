@@ -9,14 +9,22 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Callable
+import os
+from collections.abc import Callable, Sequence
 from enum import StrEnum
+from itertools import combinations
+from pathlib import Path
 from typing import TypeVar
+
+from matec.vocabulary import ScenarioObjective
 
 #: Largest time limit in seconds any option accepts (one week): beyond it a limit means nothing.
 MAX_SECONDS = 7 * 24 * 3600.0
 #: Largest count any option accepts (scenario limits, seeds).
 MAX_COUNT = 10**12
+#: Local worker processes or solver threads per CPU of this machine at most: beyond that they
+#: only compete for the cores (and every process costs memory; 100,000 HiGHS threads stall a run).
+PER_CPU = 8
 
 
 def _number(text: str) -> float:
@@ -76,6 +84,59 @@ def positive_int(text: str) -> int:
     return value
 
 
+def local_count(minimum: int) -> Callable[[str], int]:
+    """An argparse ``type=`` for a number of local worker processes or solver threads: a whole
+    number from ``minimum`` to :data:`PER_CPU` per CPU of this machine."""
+    limit = PER_CPU * (os.cpu_count() or 1)
+
+    def parse(text: str) -> int:
+        value = _whole(text)
+        if not minimum <= value <= limit:
+            raise argparse.ArgumentTypeError(
+                f"must be a whole number from {minimum} to {limit} ({PER_CPU} per CPU of this "
+                f"machine), got {text}"
+            )
+        return value
+
+    parse.__name__ = "count"
+    return parse
+
+
+def budget(text: str) -> str:
+    """A search budget, ``500evals`` or ``60s`` (:meth:`matec.assign.front.Budget.parse`: at most
+    a week or a billion evaluations), checked here so that no work starts before a bad one."""
+    from matec.assign.front import Budget
+    from matec.errors import MatecInputError
+
+    try:
+        Budget.parse(text)
+    except MatecInputError as exc:
+        raise argparse.ArgumentTypeError(exc.reason) from None
+    return text
+
+
+def objective_list(text: str) -> tuple[str, ...]:
+    """``G1,G3``: a non-empty subset of G1..G4 in the order given (repeats dropped)."""
+    from matec.objectives import OBJECTIVE_NAMES
+
+    names = tuple(dict.fromkeys(name.strip() for name in text.split(",")))
+    if not names or not set(names) <= set(OBJECTIVE_NAMES):
+        raise argparse.ArgumentTypeError(
+            f"must be comma-separated objectives among {', '.join(OBJECTIVE_NAMES)}, got {text!r}"
+        )
+    return names
+
+
+def scenario_objective(args: argparse.Namespace) -> ScenarioObjective:
+    """``--objective`` of solve / validate, with ``--per-scenario-front`` (its old spelling of
+    ``front``); the two contradicting each other is a usage error."""
+    from matec.errors import MatecUsageError
+
+    if args.per_scenario_front and args.objective == ScenarioObjective.LEX:
+        raise MatecUsageError("--per-scenario-front contradicts --objective lex; give one of them")
+    return ScenarioObjective.FRONT if args.per_scenario_front else ScenarioObjective(args.objective)
+
+
 def nonempty_text(text: str) -> str:
     """A text that is not empty or blank, e.g. a scenario key."""
     if not text.strip():
@@ -112,3 +173,85 @@ def member_of(vocabulary: type[E]) -> Callable[[str], E]:
 
     parse.__name__ = vocabulary.__name__
     return parse
+
+
+class InputPath(str):
+    """A file the command reads (an instance, a schedule, a map): no output may land on it."""
+
+
+class OutputPath(str):
+    """A file the command writes, given by an option (``--out``, ``--log``, ``--store``, ...)."""
+
+
+def parse_checked(
+    parser: argparse.ArgumentParser,
+    argv: Sequence[str] | None = None,
+    *,
+    files: Sequence[str] = (),
+    folders: Sequence[str] = (),
+) -> argparse.Namespace:
+    """``parser.parse_args(argv)``, then the outputs checked before any work (the scripts'
+    rule, as the commands'): the options in ``files`` name files that can be written, those in
+    ``folders`` folders that can be made; a problem is a :class:`~matec.errors.MatecInputError`
+    naming the option."""
+    from matec.outputs import check_file, check_folder
+
+    args = parser.parse_args(argv)
+    check_outputs_spare_inputs(args)
+    for options, check in ((files, check_file), (folders, check_folder)):
+        for option in options:
+            value = getattr(args, option.removeprefix("--").replace("-", "_"))
+            if value is not None:
+                check(value, option)
+    return args
+
+
+def input_path(text: str) -> InputPath:
+    """An argparse ``type=`` marking a file the command reads."""
+    return InputPath(text)
+
+
+def output_path(text: str) -> OutputPath:
+    """An argparse ``type=`` marking a file the command writes (not empty)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must not be empty")
+    return OutputPath(text)
+
+
+def same_file(first: str, second: str) -> bool:
+    """True when two paths name one file: the same file on disk (links included), or, for a
+    file not there yet, the same resolved path."""
+    try:
+        if os.path.exists(first) and os.path.exists(second):
+            return os.path.samefile(first, second)
+    except OSError:
+        pass
+    return Path(first).resolve() == Path(second).resolve()
+
+
+def check_outputs_spare_inputs(args: argparse.Namespace) -> None:
+    """No output file of a command is one of its input files or another of its outputs.
+
+    Called before the command runs, so the work never starts; a collision is a
+    :class:`~matec.errors.MatecInputError` naming the output option.
+    """
+    from matec.errors import MatecInputError
+
+    values = vars(args).items()
+    inputs = [(name, str(v)) for name, v in values if isinstance(v, InputPath)]
+    outputs = [
+        ("--" + name.replace("_", "-"), str(v)) for name, v in values if isinstance(v, OutputPath)
+    ]
+    for option, path in outputs:
+        for name, read in inputs:
+            if same_file(path, read):
+                raise MatecInputError(
+                    option,
+                    f"{path!r} is the input {name} of this command and would be overwritten; "
+                    "choose another file",
+                )
+    for (first, one), (second, other) in combinations(outputs, 2):
+        if same_file(one, other):
+            raise MatecInputError(
+                second, f"{other!r} is also the file of {first}; give each output its own file"
+            )
