@@ -30,6 +30,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import parse_checked, positive_seconds
+from matec.errors import MatecInputError
 from matec.instance import Instance, load_instance
 from matec.milp import free
 from matec.milp.formulation import SolverSettings
@@ -117,13 +120,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--instance", default=str(ROOT / "instances" / "tiny-6x6-3t-2a.json"))
     parser.add_argument("--variants", default=",".join(VARIANTS))
-    parser.add_argument("--time-limit", type=float, default=1200.0, help="seconds per solve")
+    parser.add_argument(
+        "--time-limit", type=positive_seconds, default=1200.0, help="seconds per solve"
+    )
     parser.add_argument("--assignment", action="store_true", help="also the least-G1 solve")
-    args = parser.parse_args()
+    args = parse_checked(parser)
     names = [v for v in args.variants.split(",") if v]
     unknown = [v for v in names if v not in VARIANTS]
-    if unknown:
-        sys.exit(f"--variants: unknown {unknown}; choose from {list(VARIANTS)}")
+    if unknown or not names:
+        raise MatecInputError("--variants", f"unknown {unknown}; choose from {list(VARIANTS)}")
     instance = load_instance(args.instance)
     print(f"load average at start: {os.getloadavg()[0]:.1f} (2 cores)")
     started = time.perf_counter()
@@ -157,4 +162,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_reporting_errors(main, prog="bench_free_front.py"))

@@ -54,6 +54,11 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
         "search time limit inf": (["bench_search.py", "--time-limit", "inf"], 2, "--time-limit"),
         "bounds csv onto a folder": (["bench_bounds.py", "--csv", str(folder)], 1, "--csv"),
         "negative slack": (["export_models.py", "--slack", "-2"], 2, "--slack"),
+        "unknown free-front variant": (
+            ["bench_free_front.py", "--variants", "before,nope"],
+            1,
+            "--variants: unknown ['nope']",
+        ),
     }
 
 
