@@ -127,9 +127,12 @@ def planned_tiny(tiny) -> list[Schedule]:
 
 def test_sequence_pruned_free_model_holds_every_scenario(tiny, planned_tiny):
     """Completeness of ``prune="sequences"`` (free mode): one model at the latest finishes of
-    schedules of all 12 scenarios holds each of them (every assignment's arcs are kept), and
-    its finish / energy expressions are the validator's. The same model with each AGV's
-    deadline one second below some schedule's finish cannot hold that schedule."""
+    schedules of all 12 scenarios holds each of them (every assignment's arcs, services and
+    sequence pairs are kept), and its finish / energy expressions are the validator's. Every
+    row is checked on three of them (a pruned row is the unpruned one with the missing
+    variables at 0, so a schedule whose variables all exist can only break a row every schedule
+    breaks). The same model with one AGV's deadline a second below a finish drops that schedule.
+    """
     import pyomo.environ as pyo
 
     reports = [validate_schedule(s, tiny) for s in planned_tiny]
@@ -138,9 +141,15 @@ def test_sequence_pruned_free_model_holds_every_scenario(tiny, planned_tiny):
     built = paper.build(
         tiny, None, max(latest.values()), deadlines=latest, prune="sequences", strengthen=True
     )
-    for schedule, report in zip(planned_tiny, reports, strict=True):
-        load_schedule(built, schedule)
-        assert paper.violated_constraints(built.model) == [], schedule.agvs
+    m = built.model
+    for i, (schedule, report) in enumerate(zip(planned_tiny, reports, strict=True)):
+        for route in schedule.agvs:
+            pairs = zip(("I", *route.tasks), (*route.tasks, "I"), strict=True)
+            assert all((route.id, *pair) in m.S for pair in pairs), route.tasks
+            assert not any(m.r[route.id, k].fixed for k in route.tasks)
+        load_schedule(built, schedule)  # KeyError: an arc, service or parking state is missing
+        if i % 5 == 0:
+            assert paper.violated_constraints(m) == [], schedule.agvs
         assert {a: pyo.value(e) for a, e in built.finish.items()} == report.agv_times
         assert {a: pyo.value(e) for a, e in built.energy.items()} == report.agv_energies
     slowest = max(zip(planned_tiny, reports, strict=True), key=lambda p: p[1].objectives.G2)

@@ -10,8 +10,13 @@ some scenario ``s``; by the containment argument of :mod:`matec.milp.horizon` (o
 replays) each AGV ``a`` then finishes by ``D_s(a)``. So ``D(a) = max_s D_s(a)`` over the scenarios
 whose bound is at most ``U`` holds every schedule with ``G1 <= U``, and the model's optimum is the
 optimum over all horizons. The valid inequalities of ``paper.build(strengthen=True)`` make the LP
-relaxation tight enough to prove it (without them HiGHS does not close the tiny instance's gap in
-300 s; with them it takes about 40 s).
+relaxation tight enough to prove it (models/paper.md, "Sizes and speed").
+
+**Front.** :func:`solve_free_front` runs the zone search of :mod:`matec.milp.zones` and solves
+each zone on the free model at the zone's own deadlines and scenarios (:func:`zone_deadlines`:
+the same containment argument, on the zone's bounds and the first objective of the best known
+schedule inside it), on the network pruned to the sequences of those scenarios
+(``prune="sequences"``, proof in models/paper.md, "A leaner free model").
 """
 
 from __future__ import annotations
