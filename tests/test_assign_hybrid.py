@@ -193,6 +193,11 @@ def test_hybrid_starts_from_the_relaxation_seeds(warehouse, algorithm: str) -> N
         fronts[variant] = result.points()
         seeds += result.stats["seeds"]
         assert all(s["key"] in evaluator.cache for s in result.stats["seeds"])
+        if variant == "hybrid":  # the makespan phase: re-planned members never worse in G2
+            replanned = result.stats["makespan"]["replanned"]
+            assert replanned and all(r["promoted_G2"] <= r["G2"] for r in replanned)
+        else:
+            assert result.stats["makespan"] is None
         for evaluation in result.front:
             report = validate_schedule(evaluation.schedule, warehouse)
             assert report.ok, report.summary()
