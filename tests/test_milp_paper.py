@@ -125,13 +125,14 @@ def planned_tiny(tiny) -> list[Schedule]:
     return out
 
 
+@pytest.mark.slow
 def test_sequence_pruned_free_model_holds_every_scenario(tiny, planned_tiny):
     """Completeness of ``prune="sequences"`` (free mode): one model at the latest finishes of
     schedules of all 12 scenarios holds each of them (every assignment's arcs, services and
-    sequence pairs are kept), and its finish / energy expressions are the validator's. Every
-    row is checked on three of them (a pruned row is the unpruned one with the missing
-    variables at 0, so a schedule whose variables all exist can only break a row every schedule
-    breaks). The same model with one AGV's deadline a second below a finish drops that schedule.
+    sequence pairs are kept), with the finish / energy expressions the validator's. With one
+    AGV's deadline a second below its finish the model drops the schedule. (Slow: a 30k-variable
+    model checked 12 times; the default suite checks the pruning on the hand-made schedule at
+    its actual finishes, ``test_every_valid_schedule_is_a_solution``.)
     """
     import pyomo.environ as pyo
 
@@ -142,22 +143,24 @@ def test_sequence_pruned_free_model_holds_every_scenario(tiny, planned_tiny):
         tiny, None, max(latest.values()), deadlines=latest, prune="sequences", strengthen=True
     )
     m = built.model
-    for i, (schedule, report) in enumerate(zip(planned_tiny, reports, strict=True)):
+    for schedule, report in zip(planned_tiny, reports, strict=True):
         for route in schedule.agvs:
             pairs = zip(("I", *route.tasks), (*route.tasks, "I"), strict=True)
             assert all((route.id, *pair) in m.S for pair in pairs), route.tasks
             assert not any(m.r[route.id, k].fixed for k in route.tasks)
         load_schedule(built, schedule)  # KeyError: an arc, service or parking state is missing
-        if i % 5 == 0:
-            assert paper.violated_constraints(m) == [], schedule.agvs
+        assert paper.violated_constraints(m) == [], schedule.agvs
         assert {a: pyo.value(e) for a, e in built.finish.items()} == report.agv_times
         assert {a: pyo.value(e) for a, e in built.energy.items()} == report.agv_energies
-    slowest = max(zip(planned_tiny, reports, strict=True), key=lambda p: p[1].objectives.G2)
-    agv = max(slowest[1].agv_times, key=slowest[1].agv_times.get)
-    tight = {**latest, agv: slowest[1].agv_times[agv] - 1}
+    quick, times = min(
+        ((s, r.agv_times) for s, r in zip(planned_tiny, reports, strict=True)),
+        key=lambda p: max(p[1].values()),
+    )
+    agv = max(times, key=times.get)
+    tight = {**times, agv: times[agv] - 1}
     short = paper.build(tiny, None, max(tight.values()), deadlines=tight, prune="sequences")
     with pytest.raises(KeyError):
-        load_schedule(short, slowest[0])
+        load_schedule(short, quick)
 
 
 def test_zone_deadlines_hold_every_schedule_of_the_zone(tiny, planned_tiny):
