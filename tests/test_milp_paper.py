@@ -82,6 +82,7 @@ def test_constraints_carry_the_paper_labels(tiny):
         ("fixed", "sequence", True),
         ("fixed", "none", False),
         ("free", "depot", False),
+        ("free", "sequences", True),
     ],
 )
 def test_every_valid_schedule_is_a_solution(tiny, mode, prune, strengthen):
@@ -106,6 +107,91 @@ def test_every_valid_schedule_is_a_solution(tiny, mode, prune, strengthen):
     assert paper.violated_constraints(built.model) == []
     assert {a: pyo.value(e) for a, e in built.finish.items()} == report.agv_times
     assert {a: pyo.value(e) for a, e in built.energy.items()} == report.agv_energies
+
+
+@pytest.fixture(scope="module")
+def planned_tiny(tiny) -> list[Schedule]:
+    """A valid prioritized-planning schedule of every scenario of the tiny instance (with waits
+    in some of them: routes the pruning must keep although no shortest path uses them)."""
+    from matec.milp.upper import prioritized_schedule
+
+    out = []
+    for scenario in enumerate_scenarios(tiny, method="direct"):
+        schedule = prioritized_schedule(tiny, scenario, 8) or prioritized_schedule(
+            tiny, scenario, 14
+        )
+        assert schedule is not None, scenario.key
+        out.append(schedule)
+    return out
+
+
+@pytest.mark.slow
+def test_sequence_pruned_free_model_holds_every_scenario(tiny, planned_tiny):
+    """Completeness of ``prune="sequences"`` (free mode): one model at the latest finishes of
+    schedules of all 12 scenarios holds each of them (every assignment's arcs, services and
+    sequence pairs are kept), with the finish / energy expressions the validator's. With one
+    AGV's deadline a second below its finish the model drops the schedule. (Slow: a 30k-variable
+    model checked 12 times; the default suite checks the pruning on the hand-made schedule at
+    its actual finishes, ``test_every_valid_schedule_is_a_solution``.)
+    """
+    import pyomo.environ as pyo
+
+    reports = [validate_schedule(s, tiny) for s in planned_tiny]
+    assert all(r.ok for r in reports)
+    latest = {a.id: max(r.agv_times[a.id] for r in reports) for a in tiny.agvs}
+    built = paper.build(
+        tiny, None, max(latest.values()), deadlines=latest, prune="sequences", strengthen=True
+    )
+    m = built.model
+    for schedule, report in zip(planned_tiny, reports, strict=True):
+        for route in schedule.agvs:
+            pairs = zip(("I", *route.tasks), (*route.tasks, "I"), strict=True)
+            assert all((route.id, *pair) in m.S for pair in pairs), route.tasks
+            assert not any(m.r[route.id, k].fixed for k in route.tasks)
+        load_schedule(built, schedule)  # KeyError: an arc, service or parking state is missing
+        assert paper.violated_constraints(m) == [], schedule.agvs
+        assert {a: pyo.value(e) for a, e in built.finish.items()} == report.agv_times
+        assert {a: pyo.value(e) for a, e in built.energy.items()} == report.agv_energies
+    quick, times = min(
+        ((s, r.agv_times) for s, r in zip(planned_tiny, reports, strict=True)),
+        key=lambda p: max(p[1].values()),
+    )
+    agv = max(times, key=times.get)
+    tight = {**times, agv: times[agv] - 1}
+    short = paper.build(tiny, None, max(tight.values()), deadlines=tight, prune="sequences")
+    with pytest.raises(KeyError):
+        load_schedule(short, quick)
+
+
+def test_zone_deadlines_hold_every_schedule_of_the_zone(tiny, planned_tiny):
+    """:func:`matec.milp.free.zone_deadlines`: for zones bounded at each planned schedule's own
+    values, every planned schedule inside the zone finishes by the zone's deadlines and serves
+    one of its scenarios; a zone below every relaxation bound has none."""
+    from matec.milp.free import scenario_bounds, zone_deadlines
+
+    bounds = scenario_bounds(tiny)
+    wide = {a.id: 200 for a in tiny.agvs}
+    values = [validate_schedule(s, tiny).objectives for s in planned_tiny]
+    for v in values:
+        for names in (("G1",), ("G2",), ("G3", "G4"), ("G1", "G2", "G3", "G4")):
+            limits = {n: v.as_dict()[n] for n in names}
+            found = zone_deadlines(bounds, wide, limits)
+            assert found is not None
+            caps, scenarios = found
+            keys = {s.key for s in scenarios}
+            for schedule, w in zip(planned_tiny, values, strict=True):
+                if all(w.as_dict()[n] <= u for n, u in limits.items()):
+                    assert all(r.finish <= caps[r.id] for r in schedule.agvs), (limits, caps)
+                    tasks = [
+                        next(r.tasks for r in schedule.agvs if r.id == a.id) for a in tiny.agvs
+                    ]
+                    assert Scenario.from_lists(tiny, tasks).key in keys
+    lowest = min(v.G1 for v in values)
+    assert zone_deadlines(bounds, wide, {"G1": 10.0}) is None
+    assert (
+        zone_deadlines(bounds, wide, {"G1": lowest})[0]
+        != zone_deadlines(bounds, wide, {"G1": max(v.G1 for v in values)})[0]
+    )
 
 
 def test_invalid_schedules_break_the_named_constraints(tiny):
@@ -254,7 +340,9 @@ def test_free_assignment_front_equals_the_refinement_front(tiny):
         for agv, deadline in evaluation.stats["deadlines"].items():
             deadlines[agv] = max(deadlines.get(agv, 0), deadline)
     start = schedule_from_dict(refined.front[0].schedule)
-    free = solve_free_front(tiny, deadlines, start=start, settings=SolverSettings(time_limit=1200))
+    free = solve_free_front(
+        tiny, deadlines, starts=[start], settings=SolverSettings(time_limit=1200)
+    )
     assert free.complete, free.message
     assert {p.objectives.as_tuple() for p in free.points} == refined.distinct_vectors
     for point in free.points:
