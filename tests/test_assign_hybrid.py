@@ -330,6 +330,7 @@ def test_docs_hybrid_table_is_regenerated_from_the_csv() -> None:
         "bench_assignment_runs.csv",
         "bench_assignment_120s_runs.csv",
         "bench_assignment_60s_runs.csv",
+        "bench_assignment_120s_makespan_runs.csv",
     ):
         runs = pd.read_csv(data / runs_name)
         coverage = pd.read_csv(data / runs_name.replace("runs", "coverage"))
