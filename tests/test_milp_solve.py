@@ -341,8 +341,10 @@ def test_the_paper_model_adopts_and_keeps_a_start_schedule():
 def test_a_time_limit_gap_comes_from_a_proven_bound_when_deadlines_cut_the_model():
     """The corridor of three, MILP alone, 3 s: the first level's model cannot hold every
     schedule as good as its incumbent (the deadlines it needs exceed max_slack), so the solver's
-    own gap bounds only the schedules inside the model. The reported gap is the one to the
-    relaxation's proven bound, and that bound is at most the search's optimum (116)."""
+    own gap bounds only the schedules inside the model. The first level's gap is the one to the
+    relaxation's proven bound, and that bound is at most the search's optimum (116); the result's
+    gap is the largest level gap (a later level stopped by the limit, as under load, reports its
+    gap to the level's floor, never 1.0 for a bound the solver had not raised yet)."""
     from matec.milp.horizon import HorizonBounds
     from matec.search.generate import corridor_of_three
 
@@ -353,5 +355,23 @@ def test_a_time_limit_gap_comes_from_a_proven_bound_when_deadlines_cut_the_model
     assert validate_schedule(result.schedule, instance).ok
     value = result.objectives.G1
     relaxed = HorizonBounds.of(instance, scenario).objectives.G1
-    assert result.gap == pytest.approx((value - relaxed) / value)
-    assert value * (1 - result.gap) <= 116 + 1e-9
+    first_gap = result.proof["level_gaps"][0]
+    assert first_gap == pytest.approx((value - relaxed) / value)
+    assert value * (1 - first_gap) <= 116 + 1e-9
+    assert result.gap == pytest.approx(max(result.proof["level_gaps"]))
+    assert result.gap < 1.0
+
+
+def test_a_later_level_stopped_early_reports_its_gap_to_the_level_floor():
+    """A later level stopped before its dual bound rose (bound 0): the gap is taken to the level's
+    proven floor (value 100, floor 80 -> 0.2), not the solver's 1.0; a solver gap smaller than
+    that is kept, and a proven level has gap 0."""
+    from matec.milp.solve import later_level_gap
+    from matec.milp.solvers import SolveOutcome, SolverStatus
+
+    stopped = SolveOutcome(SolverStatus.FEASIBLE, objective=100.0, bound=0.0, seconds=3.0)
+    assert later_level_gap(stopped, 100.0, 80.0) == pytest.approx(0.2)
+    close = SolveOutcome(SolverStatus.FEASIBLE, objective=100.0, bound=95.0, seconds=3.0)
+    assert later_level_gap(close, 100.0, 80.0) == pytest.approx(0.05)
+    proven = SolveOutcome(SolverStatus.OPTIMAL, objective=100.0, bound=100.0, seconds=1.0)
+    assert later_level_gap(proven, 100.0, 80.0) == 0.0

@@ -175,10 +175,11 @@ def solve_scenario(
             else:
                 nxt = search.solve(attempt, w)
                 statuses.append(nxt.status)
-                gaps.append(nxt.gap if nxt.status != SolverStatus.OPTIMAL else 0.0)
                 if not nxt.has_solution:
+                    gaps.append(nxt.gap)
                     break
                 level_values.append(hz.weighted(attempt.values(), w))
+                gaps.append(later_level_gap(nxt, level_values[-1], floor))
             fixed[next(iter(w))] = level_values[-1]
     elif outcome.has_solution:
         level_values.append(hz.weighted(attempt.values(), levels[0]))
@@ -244,6 +245,17 @@ def first_level_gap(
     return gap
 
 
+def later_level_gap(outcome: SolveOutcome, value: float, floor: float) -> float | None:
+    """A later level's gap: 0 when solved to optimality; else the smaller of the solver's gap and
+    the gap to the level's floor (:func:`~matec.milp.levels.level_floor`, a proven lower bound of
+    the level's objective given the levels before), so a level stopped before its dual bound
+    rose above 0 still reports how far it may be from that level's optimum."""
+    if outcome.status == SolverStatus.OPTIMAL:
+        return 0.0
+    to_floor = max(0.0, value - floor) / max(1.0, abs(value))
+    return to_floor if outcome.gap is None else min(outcome.gap, to_floor)
+
+
 def _result(
     search: DeadlineSearch,
     attempt: SolveHandle,
@@ -270,6 +282,7 @@ def _result(
         "bound": search.hb.objectives.as_dict(),
         "level_values": level_values,
         "level_statuses": statuses,
+        "level_gaps": gaps,
         "search": search.log,
     }
     checked = (
