@@ -275,11 +275,14 @@ def _free_optimum(instance, start: Schedule, upper: float):
 
 
 @pytest.mark.solver
-@pytest.mark.timeout(900)
+@pytest.mark.slow
+@pytest.mark.timeout(1800)
 def test_free_assignment_on_the_tiny_instance_finds_the_best_of_all_scenarios(tiny, tiny_optima):
     """The assignment-free paper model (capacity-relaxation deadlines, valid inequalities),
     started from the schedule of a worse scenario, proves the least G1 over all 12 fixed-scenario
-    optima; its schedule is valid and serves a scenario whose own optimum is that G1."""
+    optima; its schedule is valid and serves a scenario whose own optimum is that G1. Slow: one
+    25k-variable MILP of 1.5-5 minutes (it reached its 600 s limit at load 7); the default suite
+    checks the same property on a 2-task floor (test_free_assignment_finds_the_best_scenario)."""
     from matec.milp.free import free_deadlines, solve_free_assignment
 
     optima = {k: r["staged"].objectives.G1 for k, r in tiny_optima.items()}
