@@ -329,3 +329,13 @@ def test_manifest_removes_only_unchanged_files_it_recorded(tmp_path):
         "front-4.json",
         "front-5.json",
     ]
+
+
+@pytest.mark.parametrize("command", ["solve", "validate"])
+def test_a_refused_store_leaves_no_default_output_folder(command, tmp_path, monkeypatch, capsys):
+    """--store in a missing folder is refused before the default output folder is made: a
+    refused command leaves nothing behind in the working folder (it left out/<instance>/...)."""
+    monkeypatch.chdir(tmp_path)
+    code, _, err = _run(capsys, command, str(TINY), "--store", str(tmp_path / "no" / "x.sqlite"))
+    assert code == 1 and err.startswith("matec: error: --store: "), err
+    assert list(tmp_path.iterdir()) == []

@@ -175,8 +175,9 @@ def run_solve(args: argparse.Namespace) -> int:
             f"600` for the front found in 10 minutes with a certified gap; "
             + instead_of_exact(args.instance),
         )
+    store_given = check_file(args.store, "--store") if args.store else None  # before any folder
     out = make_folder(args.out or default_folder(instance.name), "--out")
-    store_path = check_file(args.store, "--store") if args.store else out / "results.sqlite"
+    store_path = store_given or out / "results.sqlite"
     settings = _settings(args.time_limit)
     mode = scenario_objective(args)
     spec = ExecutorSpec(workers=args.workers, scheduler=args.scheduler)

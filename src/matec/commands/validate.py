@@ -168,8 +168,9 @@ def run(args: argparse.Namespace) -> int:
         SolverSettings() if args.time_limit is None else SolverSettings(time_limit=args.time_limit)
     )
     home = default_folder(instance.name)
+    store_given = check_file(args.store, "--store") if args.store else None  # before any folder
     out = make_folder(args.out or home / "validate", "--out")
-    store_path = check_file(args.store, "--store") if args.store else default_store(args, home, out)
+    store_path = store_given or default_store(args, home, out)
     with open_store(store_path, fresh=args.fresh) as store:
         result = validate_heuristics(
             instance,
