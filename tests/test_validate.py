@@ -395,3 +395,34 @@ def test_cli_validate_keeps_its_store_inside_the_chosen_out_folder(
     assert main(["validate", str(instance), "--out", str(tmp_path / "v")]) == 0
     assert f"(store: {tmp_path / 'v' / 'results.sqlite'})" in capsys.readouterr().out
     assert (tmp_path / "v" / "results.sqlite").exists() and not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    "option",
+    [
+        ["--objective", "lex"],
+        ["--per-scenario-front"],
+        ["--time-limit", "5"],
+        ["--workers", "2"],
+        ["--store", "s.sqlite"],
+        ["--fresh"],
+    ],
+)
+def test_exact_front_options_against_the_bounds_are_refused(option, tmp_path, capsys):
+    """Against the bound set no exact front is solved, so an exact-front option given by the user
+    would be ignored: it is refused in one line naming it, before any work or folder."""
+    out = tmp_path / "v"
+    argv = [
+        "validate",
+        "instances/tiny-6x6-3t-2a.json",
+        "--against",
+        "bounds",
+        "--out",
+        str(out),
+        *option,
+    ]
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert code == 1 and err.startswith(f"matec: error: {option[0]}: "), err
+    assert "--bound-time-limit" in err and err.count("\n") == 1
+    assert not out.exists()

@@ -16,7 +16,7 @@ from matec.commands.arguments import (
     scenario_objective,
 )
 from matec.commands.solve import EXACT_TIME_LIMIT, instead_of_exact
-from matec.errors import ExitCode
+from matec.errors import ExitCode, MatecInputError
 from matec.validate import EXACT_SCENARIO_LIMIT, Reference
 from matec.vocabulary import ScenarioObjective
 
@@ -198,11 +198,33 @@ def run(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
+def refuse_exact_front_options(args: argparse.Namespace) -> None:
+    """Against the bound set no exact front is solved: an option of the "exact front" group
+    given with a value of its own would be ignored, so it is refused, naming the option."""
+    given = {
+        "--objective": args.objective != ScenarioObjective.FRONT,
+        "--per-scenario-front": args.per_scenario_front,
+        "--time-limit": args.time_limit != EXACT_TIME_LIMIT,
+        "--workers": args.workers != 0,
+        "--store": args.store is not None,
+        "--fresh": args.fresh,
+    }
+    for option, set_by_user in given.items():
+        if set_by_user:
+            raise MatecInputError(
+                option,
+                "applies to the exact front, and this run validates against the bound set "
+                "(--against bounds, or auto beyond the enumeration limit); its time limit is "
+                "--bound-time-limit",
+            )
+
+
 def run_against_bounds(args: argparse.Namespace, instance) -> int:  # noqa: ANN001
     """Heuristic fronts against the lower-bound set: certified gaps and the plot."""
     from matec.outputs import default_folder, make_folder
     from matec.validate import validate_against_bounds
 
+    refuse_exact_front_options(args)
     out = make_folder(args.out or default_folder(instance.name, "validate"), "--out")
     result = validate_against_bounds(
         instance,
