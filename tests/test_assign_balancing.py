@@ -23,6 +23,11 @@ def warehouse() -> Instance:
     return load_instance(INSTANCES / "paper-21x47-36t-5a.json")
 
 
+#: a time limit far above what the descents need, so that they stop at their solution limits
+#: (deterministic) and not at a wall-clock limit that a busy machine reaches first
+LOAD_PROOF_SECONDS = 300.0
+
+
 def makespan_seed(costs: RelaxationCosts) -> tuple[tuple[str, ...], ...]:
     """The relaxation's makespan seed (the hybrid's second weighting), by routing descent."""
     found = solve_routes(
@@ -31,6 +36,7 @@ def makespan_seed(costs: RelaxationCosts) -> tuple[tuple[str, ...], ...]:
         idle=False,
         descent=True,
         solution_limit=4 * costs.n_tasks,
+        time_limit=LOAD_PROOF_SECONDS,
     )
     return tuple(tuple(costs.task_ids[k] for k in route) for route in found.routes)
 
@@ -72,7 +78,7 @@ def test_rounds_lower_the_planned_makespan_of_the_makespan_seed(warehouse) -> No
         start,
         lambda s: evaluator(Scenario(costs.agv_ids, s)),
         allow_idle=False,
-        settings=BalanceSettings(rounds=4),
+        settings=BalanceSettings(rounds=4, time_limit=LOAD_PROOF_SECONDS),
     )
     assert 1 <= len(made) <= 4 and all(e.ok for e in made)
     assert min(e.vector()[1] for e in made) < start.vector()[1]
