@@ -54,6 +54,14 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
         "search time limit inf": (["bench_search.py", "--time-limit", "inf"], 2, "--time-limit"),
         "bounds csv onto a folder": (["bench_bounds.py", "--csv", str(folder)], 1, "--csv"),
         "negative slack": (["export_models.py", "--slack", "-2"], 2, "--slack"),
+        "zero repeats": (["bench_milp_tuning.py", "--repeat", "0"], 2, "--repeat"),
+        "unknown tuning objective": (
+            ["bench_milp_tuning.py", "--objective", "G9"],
+            2,
+            "--objective",
+        ),
+        "zero promotion rounds": (["bench_promotion.py", "--rounds", "0"], 2, "--rounds"),
+        "promotion csv onto a folder": (["bench_promotion.py", "--csv", str(folder)], 1, "--csv"),
         "unknown free-front variant": (
             ["bench_free_front.py", "--variants", "before,nope"],
             1,
