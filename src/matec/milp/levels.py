@@ -68,10 +68,84 @@ def keep_start(
     )
 
 
+#: Prove the G1 level by conflict-based search before its MILP (:func:`close_by_cbs`;
+#: benchmark variant ``nocbs``)
+CBS_FIRST_LEVEL = True
+#: ... only where the G1 model has at least this many binaries (smaller ones the MILP proves
+#: faster than the search starts), the automata are small and the start is above the bound
+CBS_MIN_BINARIES = 10_000
+CBS_MAX_LOCAL = 40_000
+#: seconds the conflict-based search may spend before the MILP takes over
+CBS_SECONDS = 6.0
+
+
+def close_by_cbs(
+    search: DeadlineSearch, handle: SolveHandle, weights: dict[str, float], proof: dict[str, Any]
+) -> SolveOutcome | None:
+    """The G1 level closed by conflict-based search (:mod:`matec.search.cbs`), or None.
+
+    Runs when the level is G1 alone, the model holds the start schedule's containment
+    deadlines (built from it: every schedule with ``G1 <=`` the start's is inside), can adopt a
+    schedule and is large (:data:`CBS_MIN_BINARIES`). The search stops once the least G1 over its
+    open nodes — a proven lower bound of every schedule's G1 — reaches the start's G1: the
+    start is then optimal and becomes the model's solution without a solve. A validated CBS
+    schedule with a smaller G1 (the search found the optimum below the start) becomes the start
+    and the solution instead. Either way the outcome is optimal, and ``proof["cbs"]`` says so;
+    a search stopped by its budget leaves the level to the MILP, its bound in ``proof["cbs"]``.
+    """
+    from matec.search.cbs import CBSStatus, cbs_scenario
+    from matec.search.joint import probe_size
+
+    if not CBS_FIRST_LEVEL or weights != {"G1": 1.0} or search.start is None:
+        return None
+    if Ability.ADOPT not in handle.abilities or "cbs" in proof:
+        return None
+    if int(handle.size().get("binaries", 0)) < CBS_MIN_BINARIES:
+        return None
+    if probe_size(search.instance, search.scenario) > CBS_MAX_LOCAL:
+        return None
+    incumbent = search.start.values().G1
+    if incumbent <= search.hb.objectives.G1 + hz.tolerance(incumbent):
+        return None  # the start attains the bound: start_at_bound closes the level
+    found = cbs_scenario(
+        search.instance, search.scenario, time_limit=CBS_SECONDS, stop_at_g1=round(incumbent)
+    )
+    proof["cbs"] = {
+        "status": found.status.value,
+        "G1_bound": found.bound_g1,
+        "nodes": found.nodes,
+        "low_level": found.low_level,
+        "seconds": round(found.seconds, 3),
+    }
+    search.log.append(f"conflict-based search: {found.certificate} ({found.nodes} nodes)")
+    schedule = search.start
+    if found.status == CBSStatus.OPTIMAL and found.schedule is not None:
+        if incumbent > found.schedule.values().G1:
+            schedule = found.schedule
+    elif found.status != CBSStatus.LIMIT or (found.bound_g1 or 0) < incumbent:
+        return None
+    value = schedule.values().G1
+    try:
+        handle.adopt(schedule)
+    except (ValueError, KeyError):
+        search.log.append("the conflict-based search's schedule lies outside the model")
+        return None
+    search.start = schedule
+    proof["cbs"]["closed"] = True
+    return SolveOutcome(
+        SolverStatus.OPTIMAL,
+        value,
+        value,
+        found.seconds,
+        f"G1 = {value:g} proven by conflict-based search ({found.nodes} nodes)",
+    )
+
+
 def first_level(
     search: DeadlineSearch, weights: dict[str, float]
 ) -> tuple[SolveHandle, SolveOutcome, dict[str, Any]]:
-    """Solve the first objective with deadlines grown until they provably contain the optimum."""
+    """Solve the first objective with deadlines grown until they provably contain the optimum
+    (the G1 level first tried by conflict-based search, :func:`close_by_cbs`)."""
     s = search.settings
     deadlines, origin = initial_deadlines(search, weights)
     search.log.append(f"deadlines from {origin}")
@@ -80,7 +154,11 @@ def first_level(
         attempt = search.build(deadlines)
         deadlines = attempt.deadlines
         give_start(search, attempt)
-        outcome = start_at_bound(search, attempt, weights) or search.solve(attempt, weights)
+        outcome = (
+            start_at_bound(search, attempt, weights)
+            or close_by_cbs(search, attempt, weights, proof)
+            or search.solve(attempt, weights)
+        )
         outcome = keep_start(search, attempt, weights, outcome)
         slack = max((deadlines[a] - search.hb.times[a] for a in search.hb.busy()), default=0)
         search.log.append(

@@ -187,7 +187,8 @@ def solve_scenario(
         search, attempt, levels, level_values, statuses, gaps, proof, objective, started
     )
     if result.status == Status.OPTIMAL:
-        result.proof["closed_by"] = ClosedBy.MILP
+        closed = result.proof.get("cbs", {}).get("closed")
+        result.proof["closed_by"] = ClosedBy.CBS if closed else ClosedBy.MILP
     elif certify and result.status == Status.TIME_LIMIT:
         return close_by_search(instance, scenario, objective, result, started)
     return result
@@ -207,7 +208,12 @@ def record_first_level_bound(
     the model. The bound is the larger of that dual bound and the relaxation bound, kept only for
     a single objective whose solver value is the incumbent's recomputed value (so the two are on
     the same scale); a time-limit result then still says how far its schedule may be from the
-    optimum of that level."""
+    optimum of that level. A G1 bound of the conflict-based search (``proof["cbs"]``, proven at
+    every horizon) raises it."""
+    cbs = proof.get("cbs", {}).get("G1_bound")
+    if cbs is not None and weights == {"G1": 1.0}:
+        relaxed = hz.weighted(search.hb.objectives, weights)
+        proof["first_level_bound"] = {"G1": max(float(cbs), relaxed)}
     if len(weights) != 1 or not proof.get("contained") or not outcome.has_solution:
         return
     if outcome.bound is None or outcome.objective is None:
@@ -216,7 +222,9 @@ def record_first_level_bound(
     if abs(outcome.objective - value) > hz.tolerance(value):
         return
     relaxed = hz.weighted(search.hb.objectives, weights)
-    proof["first_level_bound"] = {next(iter(weights)): max(float(outcome.bound), relaxed)}
+    name = next(iter(weights))
+    known = proof.get("first_level_bound", {}).get(name, relaxed)
+    proof["first_level_bound"] = {name: max(float(outcome.bound), relaxed, known)}
 
 
 def first_level_gap(

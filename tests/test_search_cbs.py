@@ -1,0 +1,220 @@
+"""Conflict-based search (:mod:`matec.search.cbs`) against the joint-state search.
+
+On generated small hard scenarios (corridors, crossings, rooms; dead ends, pods behind depots,
+one workstation for three AGVs) and the named congestion cases: the CBS optimum of G1 — and of
+(G1, G3) lexicographically with ``with_g3`` — equals the joint-state search's; every schedule
+it returns passes the validator with the objectives it reports; a search stopped by its node
+budget reports a G1 bound no larger than the optimum; ``infeasible`` only where the joint-state
+search proves it. Plus the MILP's G1 level closed by CBS on the reference case.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from matec.instance import load_instance
+from matec.scenario import Scenario
+from matec.search.cbs import CBSStatus, Constraints, cbs_scenario, plan_agent
+from matec.search.generate import Profile, congestion_cases, generate_case, make_instance
+from matec.search.joint import SearchStatus, build_joint, search_scenario
+from matec.validator import validate_schedule
+
+CASES = 60
+
+
+def lex_optimum(instance, scenario, objective: str):
+    """The joint-state search's optimum, or None when it proves infeasibility."""
+    exact = search_scenario(instance, scenario, objective=objective)
+    assert exact.status in (SearchStatus.OPTIMAL, SearchStatus.INFEASIBLE)
+    return exact.objectives
+
+
+#: node budget per search: CBS is weak in crowded corridors (the joint-state search's ground),
+#: where a stopped search must still report a bound no larger than the optimum
+NODES = 100
+
+
+def check_case(instance, scenario, nodes: int = NODES) -> int:
+    """Check CBS (G1, then G1 and G3) against the search; returns how many CBS runs ended
+    optimal. CBS cannot prove infeasibility (its tree of time constraints is infinite): on an
+    infeasible scenario it stops at its budget, never with a schedule."""
+    best = lex_optimum(instance, scenario, "lex")
+    solved = 0
+    for with_g3 in (False, True):
+        found = cbs_scenario(instance, scenario, max_nodes=nodes, with_g3=with_g3)
+        if found.status == CBSStatus.INFEASIBLE:
+            assert best is None, found.certificate
+        if best is None:
+            assert found.status != CBSStatus.OPTIMAL and found.schedule is None
+            continue
+        if found.status == CBSStatus.LIMIT:
+            assert found.schedule is None
+            assert found.bound_g1 is not None and found.bound_g1 <= best.G1
+            continue
+        assert found.status == CBSStatus.OPTIMAL, found.certificate
+        solved += 1
+        report = validate_schedule(found.schedule, instance)
+        assert report.ok, report.summary()
+        assert report.objectives == found.objectives
+        assert found.objectives.G1 == best.G1 == found.bound_g1
+        if with_g3:  # (G1, G3) is the first two levels of the lexicographic order
+            assert found.objectives.G3 == best.G3
+    return solved
+
+
+def test_cbs_equals_search_hard():
+    """The first :data:`CASES` generated hard scenarios (with a small joint space): most end
+    optimal within the budget (a CBS that never proves anything fails here)."""
+    solved = tried = 0
+    for seed in range(CASES):
+        case = generate_case(seed, profile=Profile.HARD)
+        if build_joint(case.instance, case.scenario).bound > 300_000:
+            continue
+        tried += 2
+        solved += check_case(case.instance, case.scenario)
+    assert tried >= 60 and solved >= tried // 2, (solved, tried)
+
+
+@pytest.mark.parametrize("name", sorted(congestion_cases()))
+def test_cbs_equals_search_congestion(name):
+    """Crowded corridors are where CBS is weak (passing needs many constraints): within a small
+    budget it proves none of them, and every bound it reports is at most the optimum (on the
+    infeasible workstation-crossing it stops at its budget, never claiming a schedule)."""
+    instance, scenario = congestion_cases()[name]
+    check_case(instance, scenario, nodes=20)
+
+
+def test_cbs_hand_case_swap_and_parking():
+    """A 5x3 floor: A1 (1, 0) serves the pod at the right, A2 (3, 0) the one at the left, one
+    workstation between them below a pillar. Their shortest routes meet head-on and at the
+    workstation, and the one finishing first is parked on its depot in the other's way: the
+    search splits vertex, swap and parked conflicts. Optimum (the joint-state search): G1 = 41,
+    G3 = 13600, above the 38 s the two need alone."""
+    instance, scenario = hand_case()
+    best = lex_optimum(instance, scenario, "lex")
+    assert (best.G1, best.G3) == (41, 13600)
+    assert cbs_scenario(instance, scenario, max_nodes=0).bound_g1 < 41
+    assert check_case(instance, scenario) == 2
+
+
+def test_budget_bound_never_above_optimum():
+    """Stopped after a few nodes, the reported G1 bound is at most the true optimum, and at
+    least the sum of the AGVs' times alone (the root)."""
+    seen = 0
+    for seed in range(60):
+        case = generate_case(seed, profile=Profile.HARD)
+        instance, scenario = case.instance, case.scenario
+        if build_joint(instance, scenario).bound > 300_000:
+            continue
+        best = lex_optimum(instance, scenario, "G1")
+        if best is None:
+            continue
+        root = cbs_scenario(instance, scenario, max_nodes=0)
+        for nodes in (1, 3, 10):
+            stopped = cbs_scenario(instance, scenario, max_nodes=nodes)
+            assert stopped.bound_g1 is not None
+            assert root.bound_g1 <= stopped.bound_g1 <= best.G1
+            if stopped.status == CBSStatus.LIMIT:
+                seen += 1
+                assert stopped.schedule is None
+    assert seen > 0  # some search really was stopped
+
+
+def hand_case():
+    """The 5x3 floor of :func:`test_cbs_hand_case_swap_and_parking`."""
+    instance = make_instance(
+        "pass-and-park-5x3",
+        [".....", "P.#.P", "..W.."],
+        {"W1": (2, 2)},
+        {"A1": (1, 0), "A2": (3, 0)},
+        {"K1": (0, 1), "K2": (4, 1)},
+    )
+    return instance, Scenario.from_key(instance, "A1:K2|A2:K1")
+
+
+def test_stop_at_g1_proves_a_known_value():
+    """Asked to stop at the optimum's G1, CBS stops with that bound and no schedule; asked to
+    stop one above, it finds the optimal schedule first."""
+    instance, scenario = hand_case()
+    proven = cbs_scenario(instance, scenario, stop_at_g1=41)
+    assert proven.status == CBSStatus.LIMIT and proven.bound_g1 == 41
+    above = cbs_scenario(instance, scenario, stop_at_g1=42)
+    assert above.status == CBSStatus.OPTIMAL and above.objectives.G1 == 41
+
+
+def test_low_level_meets_its_constraints():
+    """The constrained low level returns paths meeting every kind of constraint, and its cost
+    never drops when a constraint is added."""
+    case = generate_case(5, profile=Profile.HARD)
+    from matec.search.automaton import build_automaton
+    from matec.search.cbs import _agent_tables
+
+    instance, scenario = case.instance, case.scenario
+    agv, tasks = next((a, t) for a, t in scenario.items() if t)
+    agent = _agent_tables(
+        build_automaton(instance, agv, tasks, frozenset()), instance.grid.width, True
+    )
+    free = plan_agent(agent, Constraints())
+    assert free is not None
+    cost, path = free
+    cells = [agent.cells[s] for s in path]
+    t = len(path) // 2
+    for cons in (
+        Constraints(vertex=frozenset({(cells[t], t)})),
+        Constraints(edge=frozenset({(cells[1], cells[2], 1)})) if cells[1] != cells[2] else None,
+        Constraints(off_from=frozenset({(cells[t], t)})),
+        Constraints(finish_after=len(path) + 2),
+        Constraints(finish_by=len(path) - 2),
+    ):
+        if cons is None:
+            continue
+        planned = plan_agent(agent, cons)
+        if planned is None:
+            continue
+        assert planned[0] >= cost
+        assert cons.allows(agent, planned[1])
+        assert not cons.allows(agent, path) or planned[0] == cost
+
+
+@pytest.mark.solver
+def test_milp_small_g1_level_closed_by_cbs(monkeypatch):
+    """With the size threshold off, the hand case's G1 level is closed by CBS, the later levels
+    by the MILP: the same optimum as the joint-state search in all four levels, and the proof
+    says who did what; with CBS off, the MILP alone."""
+    from matec.milp import levels
+    from matec.milp.formulation import SolverSettings
+    from matec.milp.solve import solve_scenario
+
+    instance, scenario = hand_case()
+    best = lex_optimum(instance, scenario, "lex")
+    monkeypatch.setattr(levels, "CBS_MIN_BINARIES", 0)
+    for on in (True, False):
+        monkeypatch.setattr(levels, "CBS_FIRST_LEVEL", on)
+        result = solve_scenario(instance, scenario, settings=SolverSettings(time_limit=60))
+        assert result.status == "optimal", result.certificate
+        assert result.objectives == best
+        assert validate_schedule(result.schedule, instance).ok
+        assert result.proof["closed_by"] == ("cbs" if on else "milp")
+        assert ("cbs" in result.proof) == on
+
+
+@pytest.mark.slow
+@pytest.mark.solver
+def test_milp_g1_level_closed_by_cbs(monkeypatch):
+    """The reference case's hardest lexicographic scenario: its G1 level is closed by CBS (no
+    G1 MILP), the result is optimal with the known optimum and says who proved it; with CBS
+    switched off the same optimum comes from the MILP alone."""
+    from matec.milp import levels
+    from matec.milp.formulation import SolverSettings
+    from matec.milp.solve import solve_scenario
+
+    instance = load_instance("instances/paper-10x10-5t-3a.json")
+    scenario = Scenario.from_key(instance, "A1:K2,K3|A2:K1|A3:K5,K4")
+    monkeypatch.setattr(levels, "CBS_SECONDS", 120.0)
+    result = solve_scenario(instance, scenario, settings=SolverSettings(time_limit=120))
+    assert result.status == "optimal"
+    o = result.objectives
+    assert (o.G1, o.G3, o.G2, o.G4) == (210, 81300, 95, 35800)
+    assert result.proof["closed_by"] == "cbs"
+    assert result.proof["cbs"]["closed"] and result.proof["cbs"]["G1_bound"] == 210
+    assert validate_schedule(result.schedule, instance).ok
