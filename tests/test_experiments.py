@@ -368,3 +368,48 @@ def test_a_committed_run_reruns_to_the_same_history(arm: Arm) -> None:
     pd.testing.assert_frame_equal(
         again.reset_index(drop=True), committed.reset_index(drop=True), check_dtype=False
     )
+
+
+def test_the_estimate_reproduces_the_reference_runs_worker_time() -> None:
+    """The rates fitted on results/reduced, summed over that protocol's tasks, give back its
+    recorded worker seconds within 5 % (a rate per evaluation that ignored the set size, or an
+    estimate that left out a kind of task, misses by more)."""
+    from matec.experiments.estimate import TaskRates, worker_seconds
+    from matec.experiments.tasks import protocol_tasks
+
+    reduced = Results.load(ROOT / "results" / "reduced")
+    rates = TaskRates.fit(reduced.runs, reduced.plans, reduced.tasks)
+    estimate = worker_seconds(protocol_tasks(reduced.protocol), rates)
+    recorded = float(reduced.tasks["seconds"].sum())
+    assert abs(estimate - recorded) <= 0.05 * recorded, (estimate, recorded)
+    for kind, share in reduced.tasks.groupby("kind")["seconds"].sum().items():
+        kinds = {"assignment": "AssignmentTask", "priority": "PriorityTask", "bound": "BoundTask"}
+        of_kind = [t for t in protocol_tasks(reduced.protocol) if type(t).__name__ == kinds[kind]]
+        assert abs(worker_seconds(of_kind, rates) - share) <= 0.25 * share, kind
+
+
+@pytest.mark.parametrize(
+    "argv", [["--protocol", "paper"], ["--protocol", "hour", "--max-hours", "1"]]
+)
+def test_a_local_run_longer_than_max_hours_is_refused_before_anything_is_written(
+    argv: list[str], tmp_path: Path, capsys
+) -> None:
+    """The paper's protocol on 2 local workers (about 900 h by the estimate) and the hour
+    protocol under a 1 h limit: exit 1, one error line naming --max-hours after the estimate,
+    and no output folder."""
+    out = tmp_path / "run"
+    code = main(["run", *argv, "--workers", "2", "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 1 and "Traceback" not in err, err
+    lines = err.strip().splitlines()
+    assert lines[-2].startswith("estimate: ") and " h on 2 local worker(s)" in lines[-2], err
+    assert lines[-1].startswith("error: --max-hours: the run is estimated at "), err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("hours", ["0", "-3", "nan", "inf", "many"])
+def test_max_hours_is_checked_by_the_parser(hours: str, tmp_path: Path) -> None:
+    """A --max-hours that is not a finite positive number: usage error, nothing created."""
+    with pytest.raises(SystemExit) as exited:
+        main(["run", "--out", str(tmp_path / "o"), "--max-hours", hours])
+    assert exited.value.code == 2 and not (tmp_path / "o").exists()

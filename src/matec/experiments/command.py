@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -22,9 +23,17 @@ import pandas as pd
 
 from matec.commands.arguments import local_count
 from matec.errors import ExitCode, MatecError, MatecInputError
+from matec.experiments.analysis import Results
+from matec.experiments.estimate import TaskRates, worker_seconds
 from matec.experiments.protocol import PROTOCOLS, ProtocolName
+from matec.experiments.runner import TASKS_FILE, pending_tasks
+from matec.experiments.tasks import Task
 
 ROOT = Path(__file__).resolve().parents[3]
+#: the finished run whose rates estimate a run's time (docs/experiments.md)
+REFERENCE = ROOT / "results" / "reduced"
+#: a local run estimated longer than this is refused (``--max-hours``)
+DEFAULT_MAX_HOURS = 48.0
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -49,6 +58,14 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--scheduler", help="a Dask scheduler address, e.g. tcp://10.0.0.1:8786 (no local pool)"
     )
+    run.add_argument(
+        "--max-hours",
+        type=positive_hours,
+        default=DEFAULT_MAX_HOURS,
+        help="refuse a local run whose estimated wall time (results/reduced's rates, the tasks "
+        f"left, the workers) is longer (default {DEFAULT_MAX_HOURS:g} h; Dask runs are not "
+        "refused)",
+    )
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     report = sub.add_parser("report", help="tables and figures of docs/experiments.md")
     report.add_argument(
@@ -70,6 +87,7 @@ def _run(args: argparse.Namespace) -> int:
     protocol = PROTOCOLS[ProtocolName(args.protocol)]
     out = args.out or ROOT / "results" / protocol.name
     print(protocol.summary(), file=sys.stderr)
+    check_estimate(pending_tasks(protocol, out), args)
     where = f"Dask at {args.scheduler}" if args.scheduler else f"{args.workers} local worker(s)"
     print(f"running on {where}, writing to {out}", file=sys.stderr)
     ran = execute(
@@ -77,6 +95,42 @@ def _run(args: argparse.Namespace) -> int:
     )
     print(f"{ran} task(s) ran; all files in {out}/", file=sys.stderr)
     return ExitCode.OK
+
+
+def positive_hours(text: str) -> float:
+    """``--max-hours``: a finite number of hours above zero."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number of hours: {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number of hours > 0, got {text!r}")
+    return value
+
+
+def check_estimate(todo: list[Task], args: argparse.Namespace) -> None:
+    """Print the estimated worker time of the tasks left; refuse a local run over
+    ``--max-hours`` of wall time before anything is written."""
+    if not (REFERENCE / TASKS_FILE).exists():
+        print(f"no time estimate: the reference run {REFERENCE} is not there", file=sys.stderr)
+        return
+    reference = Results.load(REFERENCE)
+    seconds = worker_seconds(todo, TaskRates.fit(reference.runs, reference.plans, reference.tasks))
+    hours = seconds / 3600
+    wall = hours if args.scheduler else hours / args.workers
+    print(
+        f"estimate: {len(todo)} task(s) left, about {hours:,.1f} worker hours"
+        + ("" if args.scheduler else f", {wall:,.1f} h on {args.workers} local worker(s)")
+        + f" (rates of {REFERENCE.name})",
+        file=sys.stderr,
+    )
+    if not args.scheduler and wall > args.max_hours:
+        raise MatecInputError(
+            "--max-hours",
+            f"the run is estimated at {wall:,.1f} h on {args.workers} local worker(s), more "
+            f"than {args.max_hours:g} h; use a Dask cluster (--scheduler), more workers, or a "
+            "larger --max-hours",
+        )
 
 
 def _report(args: argparse.Namespace) -> int:

@@ -17,8 +17,10 @@ import pandas as pd
 
 from matec.errors import MatecInputError
 from matec.experiments import analysis as an
+from matec.experiments.estimate import TaskRates, worker_seconds
 from matec.experiments.protocol import PAPER_ARMS, PAPER_EFFORT_SECONDS, PROTOCOLS, Arm, Rule
 from matec.experiments.statistics import ALPHA, Comparison, Verdict, adjust
+from matec.experiments.tasks import protocol_tasks
 
 BEGIN, END = "<!-- experiments:begin -->", "<!-- experiments:end -->"
 
@@ -105,36 +107,12 @@ def verdict_word(comparison: Comparison, larger_is_better: bool = True) -> str:
 # --- sections ------------------------------------------------------------------------------------
 
 
-def seconds_per_unit(results: an.Results) -> tuple[np.ndarray, np.ndarray]:
-    """Linear fits in the number of tasks of the worker seconds per evaluation (runs) and per
-    plan (priority rules) of this run: (slope, intercept) each."""
-
-    def fit(tasks: np.ndarray, rate: np.ndarray) -> np.ndarray:
-        if len(np.unique(tasks)) < 2:
-            return np.array([0.0, float(rate.mean())])
-        return np.polyfit(tasks, rate, 1)
-
-    runs = results.runs
-    plans = results.plans
-    plan_tasks = np.array([an.set_label(s)[0] for s in plans["set"]], dtype=float)
-    return (
-        fit(runs["tasks"].to_numpy(float), (runs["seconds"] / runs["evaluations"]).to_numpy()),
-        fit(plan_tasks, plans["seconds"].to_numpy(float)),
-    )
-
-
 def protocols_section(results: an.Results) -> str:
     """The named protocols and their rough worker time, extrapolated from this run."""
-    run_rate, plan_rate = seconds_per_unit(results)
+    rates = TaskRates.fit(results.runs, results.plans, results.tasks)
     rows = []
     for name, p in PROTOCOLS.items():
-        seconds = sum(
-            p.runs / len(p.sets) * p.budget * max(0.0, float(np.polyval(run_rate, t)))
-            for t, _ in map(an.set_label, p.sets)
-        ) + sum(
-            p.plans / len(p.priority_sets) * max(0.0, float(np.polyval(plan_rate, t)))
-            for t, _ in map(an.set_label, p.priority_sets)
-        )
+        seconds = worker_seconds(protocol_tasks(p), rates)
         rows.append(
             [
                 f"`{name}`",
@@ -162,9 +140,10 @@ def protocols_section(results: an.Results) -> str:
         "what for",
     ]
     return (
-        "Worker hours: this run's seconds per evaluation and per plan, fitted linearly in the "
-        "number of tasks, times each protocol's work (a rough estimate: the bounds are left "
-        "out, the hybrid's seeding is counted per evaluation).\n\n" + table(header, rows)
+        "Worker hours: this run's seconds per evaluation, per plan and per bound set, fitted "
+        "linearly in the number of tasks, times each protocol's work (a rough estimate, "
+        "`matec.experiments.estimate`: the hybrid's seeding is counted per evaluation; "
+        "`run` prints it for the tasks left before it starts).\n\n" + table(header, rows)
     )
 
 

@@ -230,6 +230,12 @@ def _dask(tasks: list[Task], scheduler: str) -> Iterator[tuple[Task, Rows, float
         client.close()
 
 
+def pending_tasks(protocol: Protocol, out: Path) -> list[Task]:
+    """The protocol's tasks not yet done in ``out`` (read only: nothing is created)."""
+    done = {row[0] for row in _rows(out / TASKS_FILE, "task")[1:]}
+    return [task for task in protocol_tasks(protocol) if task.id not in done]
+
+
 def execute(
     protocol: Protocol,
     out: Path,
@@ -241,9 +247,9 @@ def execute(
     """Run every task of ``protocol`` not yet done in ``out``; returns how many ran."""
     if workers < 1:
         raise MatecInputError("--workers", f"must be at least 1, got {workers}")
+    todo = pending_tasks(protocol, out)
     folder = ResultFolder(out, protocol)
     done = folder.done()
-    todo = [task for task in protocol_tasks(protocol) if task.id not in done]
     results: Iterable[tuple[Task, Rows, float]] = (
         _dask(todo, scheduler) if scheduler else _local(todo, workers)
     )
