@@ -178,16 +178,18 @@ def test_low_level_meets_its_constraints():
 
 @pytest.mark.solver
 def test_milp_small_g1_level_closed_by_cbs(monkeypatch):
-    """With the size threshold off, the hand case's G1 level is closed by CBS, the later levels
-    by the MILP: the same optimum as the joint-state search in all four levels, and the proof
-    says who did what; with CBS off, the MILP alone."""
-    from matec.milp import levels
+    """With the size threshold off (and the joint-state certificate, which would take this tiny
+    case instead), the hand case's G1 level is closed by CBS, the later levels by the MILP: the
+    same optimum as the joint-state search in all four levels, and the proof says who did
+    what; with CBS off, the MILP alone."""
+    from matec.milp import certify, levels
     from matec.milp.formulation import SolverSettings
     from matec.milp.solve import solve_scenario
 
     instance, scenario = hand_case()
     best = lex_optimum(instance, scenario, "lex")
     monkeypatch.setattr(levels, "CBS_MIN_BINARIES", 0)
+    monkeypatch.setattr(certify, "CERTIFY_MAX_STATES", 0)
     for on in (True, False):
         monkeypatch.setattr(levels, "CBS_FIRST_LEVEL", on)
         result = solve_scenario(instance, scenario, settings=SolverSettings(time_limit=60))

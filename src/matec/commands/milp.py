@@ -119,8 +119,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--milp-only",
         action="store_true",
-        help="never close a stalled MILP by the joint-state search's proof (by default, on "
-        "scenarios small enough for the search, a level not proven within 10 s is)",
+        help="the MILP alone: never close a stalled MILP by the joint-state search's proof (by "
+        "default, on scenarios small enough for the search, a level not proven within 10 s is), "
+        "nor a large G1 level by conflict-based search first",
     )
     parser.add_argument(
         "--log", type=output_path, metavar="PATH", help="write the solver log to this file"

@@ -34,6 +34,8 @@ class DeadlineSearch:
     hb: hz.HorizonBounds
     log: list[str] = field(default_factory=list)
     start: Schedule | None = None
+    #: may the G1 level be closed by conflict-based search (:func:`matec.milp.levels.close_by_cbs`)
+    try_cbs: bool = False
     builds: int = 0
     build_seconds: float = 0.0
     solve_seconds: float = 0.0

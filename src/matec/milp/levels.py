@@ -84,19 +84,21 @@ def close_by_cbs(
 ) -> SolveOutcome | None:
     """The G1 level closed by conflict-based search (:mod:`matec.search.cbs`), or None.
 
-    Runs when the level is G1 alone, the model holds the start schedule's containment
-    deadlines (built from it: every schedule with ``G1 <=`` the start's is inside), can adopt a
-    schedule and is large (:data:`CBS_MIN_BINARIES`). The search stops once the least G1 over its
-    open nodes — a proven lower bound of every schedule's G1 — reaches the start's G1: the
-    start is then optimal and becomes the model's solution without a solve. A validated CBS
-    schedule with a smaller G1 (the search found the optimum below the start) becomes the start
-    and the solution instead. Either way the outcome is optimal, and ``proof["cbs"]`` says so;
-    a search stopped by its budget leaves the level to the MILP, its bound in ``proof["cbs"]``.
+    Runs when the solve allows it (``search.try_cbs``: not with ``--milp-only``, nor where the
+    joint-state search certifies a stalled MILP anyway), the level is G1 alone, the model holds
+    the start schedule's containment deadlines (built from it: every schedule with ``G1 <=``
+    the start's is inside), can adopt a schedule and is large (:data:`CBS_MIN_BINARIES`). The
+    search stops once the least G1 over its open nodes — a proven lower bound of every
+    schedule's G1 — reaches the start's G1: the start is then optimal and becomes the model's
+    solution without a solve. A validated CBS schedule with a smaller G1 (the search found the
+    optimum below the start) becomes the start and the solution instead. Either way the
+    outcome is optimal, and ``proof["cbs"]`` says so; a search stopped by its budget leaves the
+    level to the MILP, its bound in ``proof["cbs"]`` (a floor of the level's gap).
     """
     from matec.search.cbs import CBSStatus, cbs_scenario
     from matec.search.joint import probe_size
 
-    if not CBS_FIRST_LEVEL or weights != {"G1": 1.0} or search.start is None:
+    if not (CBS_FIRST_LEVEL and search.try_cbs) or weights != {"G1": 1.0} or search.start is None:
         return None
     if Ability.ADOPT not in handle.abilities or "cbs" in proof:
         return None

@@ -130,6 +130,9 @@ def solve_scenario(
     certify = certifiable(instance, scenario, objective, settings)
     run_settings = search_settings(settings) if certify else settings
     search = DeadlineSearch(instance, scenario, formulation, run_settings, bounds)
+    # conflict-based search on the G1 level: not for the MILP alone, nor where the joint-state
+    # search closes a stalled MILP anyway (it is the stronger one on such tiny crowded cases)
+    search.try_cbs = settings.search_after is not None and not certify
     reason = quick_start(search, levels)
     if reason:
         return _infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")
