@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from matec.bounds.arcs import ArcCosts
+from matec.milp.solvers import run_interruptibly
 
 #: relative slack taken off every solver bound (HiGHS works to feasibility tolerances)
 SOLVER_SLACK = 1e-7
@@ -166,7 +167,7 @@ class _Model:
         """
         h = self.h
         h.setOptionValue("time_limit", max(0.05, seconds) if math.isfinite(seconds) else self.inf)
-        h.run()
+        run_interruptibly(h)
         status = h.getModelStatus()
         ms = self.highspy.HighsModelStatus
         info = h.getInfo()

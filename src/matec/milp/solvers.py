@@ -65,6 +65,21 @@ def export_model(model: Any, path: str | Path) -> Path:
     return path
 
 
+def run_interruptibly(h: Any) -> None:
+    """``h.run()`` of a ``highspy.Highs`` in HiGHS's solver thread while this thread waits, so
+    that Ctrl-C or SIGTERM stop the solver at once and reach the caller (a plain ``run()``
+    holds them until the solver returns: up to its whole time limit)."""
+    h.HandleUserInterrupt = True
+    h.startSolve()
+    try:
+        while not h.wait(0.1)[0]:
+            pass
+    except BaseException:
+        h.cancelSolve()
+        h.joinSolve()
+        raise
+
+
 @contextlib.contextmanager
 def quiet_stdout(quiet: bool) -> Iterator[None]:
     """Silence C-level stdout (HiGHS' banner) while the block runs."""
@@ -494,7 +509,7 @@ class DirectHighs:
             )
         self._start = None
         began = time.perf_counter()
-        self.h.run()
+        run_interruptibly(self.h)
         seconds = time.perf_counter() - began
         status = self.h.getModelStatus()
         info = self.h.getInfo()

@@ -1,0 +1,86 @@
+"""Ctrl-C and SIGTERM stop a HiGHS solve at once, not when its time limit runs out.
+
+A plain ``Highs.run()`` keeps Python's signal handlers waiting until the solver returns: ``matec
+solve`` under ``timeout 600`` went on for 14 minutes (one MILP call of its 300 s limit), and
+``matec milp --time-limit 120`` took the whole 120 s after a SIGTERM.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from matec.milp import solvers
+from matec.scenario import Scenario
+
+pytestmark = pytest.mark.solver
+
+
+def _hard_knapsack(seconds: float):  # noqa: ANN202 - a highspy.Highs
+    """A 150-item, 15-row multi-knapsack that HiGHS does not close in a minute (one thread)."""
+    import highspy
+
+    rng = np.random.default_rng(0)
+    n, m = 150, 15
+    weights, values = rng.integers(10, 100, (m, n)), rng.integers(10, 100, n)
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("threads", 1)
+    h.setOptionValue("time_limit", seconds)
+    cols = np.arange(n, dtype=np.int32)
+    for _ in range(n):
+        h.addVar(0, 1)
+    h.changeColsIntegrality(n, cols, np.array([highspy.HighsVarType.kInteger] * n))
+    h.changeColsCost(n, cols, -values.astype(float))
+    for row in weights:
+        h.addRow(-highspy.kHighsInf, float(row.sum() // 2), n, cols, row.astype(float))
+    return h
+
+
+def test_a_signal_stops_a_long_solve_at_once() -> None:
+    """A signal 0.5 s into a 60 s solve reaches the caller within seconds, the solver stopped."""
+
+    def interrupt(signum, frame):  # noqa: ANN001, ARG001
+        raise KeyboardInterrupt
+
+    h = _hard_knapsack(60.0)
+    previous = signal.signal(signal.SIGUSR1, interrupt)
+    timer = threading.Timer(0.5, signal.raise_signal, (signal.SIGUSR1,))
+    started = time.perf_counter()
+    try:
+        timer.start()
+        with pytest.raises(KeyboardInterrupt):
+            solvers.run_interruptibly(h)
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGUSR1, previous)
+    assert time.perf_counter() - started < 15
+    assert not h.is_solver_running()
+    assert h.getModelStatus() == h.getModelStatus().kInterrupt
+
+
+def test_the_milp_and_the_routing_bound_solve_interruptibly(tiny, monkeypatch) -> None:
+    """Every long HiGHS call of matec goes through run_interruptibly (a plain run() would
+    not be seen here)."""
+    from matec.bounds.arcs import ArcCosts
+    from matec.bounds.routing import routing_bound
+    from matec.milp.solve import solve_scenario
+
+    calls: list[str] = []
+    real = solvers.run_interruptibly
+
+    def spy(h):  # noqa: ANN001, ANN202
+        calls.append(type(h).__name__)
+        return real(h)
+
+    monkeypatch.setattr(solvers, "run_interruptibly", spy)
+    monkeypatch.setattr("matec.bounds.routing.run_interruptibly", spy)
+    solve_scenario(tiny, Scenario.from_key(tiny, "A1:K1,K3|A2:K2"))
+    milp_calls = len(calls)
+    assert milp_calls > 0
+    routing_bound(ArcCosts.from_instance(tiny), time_limit=10)
+    assert len(calls) > milp_calls
