@@ -75,8 +75,9 @@ CBS_FIRST_LEVEL = True
 #: faster than the search starts), the automata are small and the start is above the bound
 CBS_MIN_BINARIES = 10_000
 CBS_MAX_LOCAL = 40_000
-#: seconds the conflict-based search may spend before the MILP takes over
-CBS_SECONDS = 6.0
+#: the conflict-based search's budget before the MILP takes over: expanded nodes and seconds
+CBS_NODES = 500
+CBS_SECONDS = 8.0
 
 
 def close_by_cbs(
@@ -110,7 +111,11 @@ def close_by_cbs(
     if incumbent <= search.hb.objectives.G1 + hz.tolerance(incumbent):
         return None  # the start attains the bound: start_at_bound closes the level
     found = cbs_scenario(
-        search.instance, search.scenario, time_limit=CBS_SECONDS, stop_at_g1=round(incumbent)
+        search.instance,
+        search.scenario,
+        max_nodes=CBS_NODES,
+        time_limit=CBS_SECONDS,
+        stop_at_g1=round(incumbent),
     )
     proof["cbs"] = {
         "status": found.status.value,

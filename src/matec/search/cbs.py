@@ -9,36 +9,56 @@ conflict; a finished AGV keeps its final cell for ever) nor swap cells (followin
 **Low level.** For one AGV and a set of *constraints* — vertex ``(c, t)``: not at cell ``c`` at
 second ``t`` (for its final cell this includes being parked there after finishing: finishing at
 ``f`` occupies the cell at every ``t >= f``); edge ``(u, v, t)``: not moving ``u -> v`` from
-second ``t`` to ``t + 1`` — an A* over ``(local state, second)`` finds a path minimising the
-AGV's ``(running time, energy)`` lexicographically (packed into one integer). Its heuristic is the
-AGV's exact lexicographic cost-to-go alone, without constraints (a backward Dijkstra over the
-automaton): admissible and consistent, constraints only remove arcs. Once a popped state lies
-after the last constraint, its unconstrained optimal completion is feasible and exact, and the
-search ends there.
+second ``t`` to ``t + 1``; ``off_from`` ``(c, t0)``: not at ``c`` at any ``t >= t0``; finish
+bounds ``finish_after < f <= finish_by`` — :func:`plan_agent` finds a path minimising the AGV's
+running time, then (``with_g3``) its energy: a layered search over the seconds, the least energy
+of each local state at each second, up to the last second ``L`` any constraint speaks of; the
+first second its finished state is reached (and may stay parked) is the least time. After ``L``
+only the ``off_from`` cells are to be avoided, for ever, so each state's optimal completion is
+an exact backward Dijkstra over the automaton without them.
 
 **High level.** A node holds per-AGV constraints and one constrained optimal path per AGV; its
 cost is the sum of the per-AGV packed costs, i.e. ``(G1, G3)`` compared lexicographically (both
 are sums of per-AGV terms, and the lexicographic minimum of independent per-AGV choices is the
-per-AGV lexicographic minimum). Nodes are expanded best first. A conflict-free node is a valid
-schedule. Otherwise its first conflict splits it into two children, each adding one constraint
-to one AGV and re-planning it:
+per-AGV lexicographic minimum). Nodes are expanded best first on a *key*, a proven lower bound
+of the cost of every schedule meeting the node's constraints (at least its cost). A conflict-free
+node is a valid schedule. Otherwise a conflict splits it into children, each adding constraints
+and re-planning the AGVs whose paths break them:
 
-* vertex conflict of AGVs ``a, b`` at ``(c, t)`` (either may be parked there): ``a`` not at
-  ``(c, t)`` / ``b`` not at ``(c, t)``;
+* vertex conflict of moving AGVs ``a, b`` at ``(c, t)``: ``a`` not at ``(c, t)`` / ``b`` not at
+  ``(c, t)``;
 * swap of ``a: u -> v`` and ``b: v -> u`` from ``t``: edge ``(u, v, t)`` for ``a`` / ``(v, u, t)``
-  for ``b``.
+  for ``b``;
+* ``a`` enters cell ``c`` at ``t`` where ``b`` is parked (finished at ``f_b <= t``; target
+  reasoning, Li et al. 2020): ``b`` finishes after ``t`` / ``b`` finishes by ``t`` and every other
+  AGV stays off ``c`` from ``t`` on.
+
+Improvements (ICBS, Boyarski et al. 2015; Felner et al. 2018): the children of up to
+:data:`CONFLICTS_TRIED` conflicts are computed (the first of each pair of AGVs first); a child
+with the node's cost and fewer conflicts replaces the node's paths (bypass); the split is on the
+conflict whose cheapest child rises most in G1 (cardinal first); and the node's key is raised to
+:func:`_split_bound` — for every choice of one child per evaluated conflict, the node's cost plus
+the sum over AGVs of the largest rise of that AGV's time among the chosen children, least over
+the choices — before it is expanded (when that bound exceeds the key, the node goes back into the
+queue). A child's key is at least its parent's.
 
 **Optimality proof.** (i) Every valid schedule has a canonical one at least as good in G1 and G3
 (the exchange argument of :mod:`matec.search.automaton`); the exchanges keep every AGV's cell at
 every second, so they keep every vertex and edge constraint satisfied as well. (ii) *Soundness of
 the split*: a conflict-free schedule cannot have both ``a`` and ``b`` at ``(c, t)``, nor both
-moves of a swap, so every conflict-free canonical schedule satisfying a node's constraints
-satisfies those of at least one child. By induction from the root (no constraints), at any time
-every conflict-free canonical schedule satisfies the constraints of some open node (or of a
-conflict-free node already found). (iii) *Monotonicity*: the low level is exact, so a node's cost
-is at most the cost of every schedule satisfying its constraints (each AGV's part of such a
-schedule is a constrained path of that AGV, no cheaper than the optimal one). Hence the least
-cost over the open nodes is a lower bound of the (G1, G3) optimum — also when the search stops at
+moves of a swap; and either ``b`` finishes after ``t`` or it finishes by ``t``, when it is parked
+on ``c`` at every second from ``t`` on, so nobody else may be there. So every conflict-free
+canonical schedule satisfying a node's constraints satisfies those of at least one child. By
+induction from the root (no constraints), at any time every conflict-free canonical schedule
+satisfies the constraints of some open node (or of a conflict-free node already found).
+(iii) *Keys are lower bounds*: the low level is exact, so a node's cost is at most the cost of
+every schedule satisfying its constraints (each AGV's part of such a
+schedule is a constrained path of that AGV, no cheaper than the optimal one). The raised key
+too: such a schedule meets one child per evaluated conflict, so each AGV's part costs at least
+its optimum under each chosen child's constraints, hence its time at least the largest chosen
+rise over its own; summing over AGVs and taking the least choice bounds every such schedule. A
+child's schedules are its parent's, so the parent's key bounds them too. Hence the least key
+over the open nodes is a lower bound of the (G1, G3) optimum — also when the search stops at
 a budget: its G1 component is a proven lower bound of G1 — and the first conflict-free node
 popped is lexicographically optimal. (iv) Every schedule returned goes through the project
 validator; its objectives are recomputed from it.
@@ -51,6 +71,8 @@ import itertools
 import time
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
+
+import numpy as np
 
 from matec.instance import Instance
 from matec.milp.network import idle_blocks
@@ -65,7 +87,7 @@ ENERGY_BITS = 40
 ONE_SECOND = 1 << ENERGY_BITS
 ENERGY_MASK = ONE_SECOND - 1
 
-# a constraint: ("v", cell, t) or ("e", from cell, to cell, t), cells numbered x + width * y
+# constraints: vertex (cell, t), edge (from cell, to cell, t); cells numbered x + width * y
 Vertex = tuple[int, int]
 Edge = tuple[int, int, int]
 
@@ -105,6 +127,56 @@ class _Agent:
     finished: list[bool]
     reverse: list[list[tuple[int, int]]] = field(default_factory=list)
     avoided: dict[frozenset[int], list[int]] = field(default_factory=dict)
+    # the layered low level: per state its predecessors (padded with the dummy state ``n``),
+    # the energy part of each arc's cost, the predecessors' cells, and the states per cell
+    pred: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
+    pred_energy: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
+    pred_cell: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
+    at_cell: dict[int, np.ndarray] = field(default_factory=dict)
+    # the unconstrained layers (least energy per state at second t), shared by
+    # every constrained search of this AGV up to its first constrained second
+    free_energy: list[np.ndarray] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        n = len(self.cells)
+        width = max((len(r) for r in self.reverse), default=0) or 1
+        pred = np.full((n, width), n, dtype=np.int64)
+        energy = np.zeros((n, width), dtype=np.int64)
+        for s, into in enumerate(self.reverse):
+            for k, (p, cost) in enumerate(into):
+                if self.to_go[s] >= 0:  # arcs into states that cannot finish are dropped
+                    pred[s, k], energy[s, k] = p, cost & ENERGY_MASK
+        # slot-major (one row per predecessor slot): the per-second minimum runs along rows
+        self.pred = np.ascontiguousarray(pred.T)
+        self.pred_energy = np.ascontiguousarray(energy.T)
+        cells = np.array([*self.cells, -1], dtype=np.int64)
+        self.pred_cell = cells[self.pred]
+        by_cell: dict[int, list[int]] = {}
+        for s, c in enumerate(self.cells):
+            by_cell.setdefault(c, []).append(s)
+        self.at_cell = {c: np.array(v, dtype=np.int64) for c, v in by_cell.items()}
+        self.cell_array = np.asarray(self.cells, dtype=np.int64)
+        start = np.full(n + 1, UNREACHED, dtype=np.int64)
+        start[0] = 0
+        self.free_energy = [start]
+
+    def step(self, energy: np.ndarray, banned_moves: list[tuple[int, int]]) -> np.ndarray:
+        """One second of the layered search: the least energy per state after it (the dummy
+        state ``n`` unreachable)."""
+        options = energy[self.pred]
+        options += self.pred_energy
+        for u, v in banned_moves:
+            options[(self.pred_cell == u) & (self.cell_array == v)[None, :]] = UNREACHED
+        nxt = np.empty(len(energy), dtype=np.int64)
+        nxt[:-1] = options.min(axis=0)
+        np.minimum(nxt, UNREACHED, out=nxt)
+        nxt[-1] = UNREACHED
+        return nxt
+
+    def free_layers(self, upto: int) -> None:
+        """Extend the unconstrained layers to second ``upto``."""
+        while len(self.free_energy) <= upto:
+            self.free_energy.append(self.step(self.free_energy[-1], []))
 
     def avoiding(self, cells: frozenset[int]) -> list[int]:
         """The exact packed cost-to-go of the automaton without the states on ``cells``."""
@@ -197,94 +269,120 @@ class Constraints:
         return not any(c == final or c in cells[t0:] for c, t0 in self.off_from)
 
 
+#: energy of an unreachable state in the layered low level
+UNREACHED = 1 << 62
+
+
 def plan_agent(agent: _Agent, cons: Constraints) -> tuple[int, list[int]] | None:
     """The least packed-cost path of one AGV under its constraints: (packed cost, local state
     per second up to its finish), None when no path exists.
 
-    A* over ``(local state, second)``. Up to the last second ``L`` any constraint speaks of, the
-    heuristic is the unconstrained exact cost-to-go; a state generated after ``L`` only has the
-    ``off_from`` cells to avoid for ever, so its exact cost-to-go is that of the automaton
-    without those cells (:meth:`_Agent.avoiding`): it is queued with it, and when popped its
-    optimal completion ends the search (the mixed heuristic is admissible and consistent, the
-    exact one being at least the unconstrained one). Ties of the key go to the deeper entry."""
-    vertex_at: dict[int, set[int]] = {}
+    Layer by layer over the seconds up to the last second ``L`` any constraint speaks of: the
+    least energy (the second part of the packed cost; the first, time, is the layer) of being
+    in each local state at second ``t`` under the constraints, with the arc it came by. The
+    first second at which the finished state is reached, parked without breaking a
+    constraint later, is the least running time and its energy the least at that time. At
+    ``L + 1`` only the ``off_from`` cells remain to be avoided for ever, so the best completion
+    of each state is exact (:meth:`_Agent.avoiding`), and the least of ``(L + 1, energy) + its
+    completion`` is the optimum (layers by time: a path finishing earlier was found before)."""
+    vertex_at: dict[int, list[int]] = {}
     for c, t in cons.vertex:
-        vertex_at.setdefault(t, set()).add(c)
-    edge_at: dict[int, set[tuple[int, int]]] = {}
+        vertex_at.setdefault(t, []).append(c)
+    edge_at: dict[int, list[tuple[int, int]]] = {}
     for u, v, t in cons.edge:
-        edge_at.setdefault(t, set()).add((u, v))
-    off = {c: t0 for c, t0 in sorted(cons.off_from, reverse=True)}  # earliest t0 per cell
-    steps, to_go, cells, finished = agent.steps, agent.to_go, agent.cells, agent.finished
+        edge_at.setdefault(t, []).append((u, v))
+    off: dict[int, int] = {}
+    for c, t0 in cons.off_from:
+        off[c] = min(t0, off.get(c, t0))
     last = max(cons.last(), max(off.values(), default=-1))
     beyond = agent.avoiding(frozenset(off))
-    parked_off = {c for c, t in cons.vertex}  # cells a vertex constraint may keep it off later
-    deadline = None if cons.finish_by is None else (cons.finish_by + 1) << ENERGY_BITS
-    first = to_go[0] if last >= 0 else beyond[0]
-    if first < 0 or cells[0] in vertex_at.get(0, ()):
+    n = len(agent.cells)
+    finals = [s for s in range(n) if agent.finished[s]]
+    if agent.cells[0] in vertex_at.get(0, ()) or agent.to_go[0] < 0:
         return None
-    if deadline is not None and first >= deadline:
-        return None
-    n = len(cells)
-    parent: dict[int, int] = {0: -1}
-    best: dict[int, int] = {0: 0}
-    heap = [(first, 0, 0)]  # (f, -g, key = second * n + state)
-    pop, push = heapq.heappop, heapq.heappush
-    while heap:
-        f, g, key = pop(heap)
-        g = -g
-        if best[key] != g:
-            continue
-        t, s = divmod(key, n)
-        if t > last or finished[s]:  # exact completion (or parked from t on, checked)
-            path = _walk(parent, key, n)
-            while not finished[path[-1]]:
+    # seconds before the first one a constraint changes are the unconstrained layers
+    first = min([t for t in vertex_at] + [t + 1 for t in edge_at] + list(off.values()) + [last + 1])
+    begin = max(0, first - 1)
+    agent.free_layers(begin)
+    t = 0
+    energy = agent.free_energy[0]
+    layers: list[np.ndarray] = [energy]
+    while True:
+        if t > last:  # exact completions from here
+            reach = np.flatnonzero(energy[:n] < UNREACHED)
+            totals = [
+                ((t << ENERGY_BITS) + int(energy[s]) + beyond[s], int(s))
+                for s in reach
+                if beyond[s] >= 0
+            ]
+            if not totals:
+                return None
+            best_total, best_state = min(totals)
+            if cons.finish_by is not None and (best_total >> ENERGY_BITS) > cons.finish_by:
+                return None
+            path = _backtrack(agent, layers, best_state, edge_at)
+            while not agent.finished[path[-1]]:
                 here = path[-1]
                 path.append(
                     next(
                         tgt
-                        for tgt, _, cost in steps[here]
+                        for tgt, _, cost in agent.steps[here]
                         if beyond[tgt] >= 0 and cost + beyond[tgt] == beyond[here]
                     )
                 )
-            return f, path
-        here_cell = cells[s]
-        nt = t + 1
-        late = nt > last
-        banned = vertex_at.get(nt, ())
-        moves = edge_at.get(t, ())
-        base = nt * n
-        for tgt, cell, cost in steps[s]:
-            h = beyond[tgt] if late else to_go[tgt]
-            if h < 0 or cell in banned or (moves and (here_cell, cell) in moves):
+            return best_total, path
+        for f in finals:
+            if energy[f] >= UNREACHED or t <= cons.finish_after:
                 continue
-            if cell in off and nt >= off[cell]:
-                continue
-            if finished[tgt] and not late:  # parked from nt on
-                if nt <= cons.finish_after or cell in off:
-                    continue
-                if cell in parked_off and any(
-                    cell in vertex_at.get(u, ()) for u in range(nt, last + 1)
-                ):
-                    continue
-            ng = g + cost
-            if deadline is not None and ng + h >= deadline:
-                continue
-            k = base + tgt
-            old = best.get(k)
-            if old is not None and old <= ng:
-                continue
-            best[k] = ng
-            parent[k] = key
-            push(heap, (ng + h, -ng, k))
-    return None
+            cell = agent.cells[f]
+            if cell in off or any(cell in vertex_at.get(u, ()) for u in range(t, last + 1)):
+                continue  # parked on a cell some constraint keeps it off later
+            return (t << ENERGY_BITS) + int(energy[f]), _backtrack(agent, layers, f, edge_at)
+        if cons.finish_by is not None and t >= cons.finish_by:
+            return None
+        if t < begin:  # still unconstrained
+            t += 1
+            energy = agent.free_energy[t]
+            layers.append(energy)
+            continue
+        nxt = agent.step(energy, edge_at.get(t, []))
+        t += 1
+        for c in vertex_at.get(t, ()):
+            if c in agent.at_cell:
+                nxt[agent.at_cell[c]] = UNREACHED
+        for c, t0 in off.items():
+            if t >= t0 and c in agent.at_cell:
+                nxt[agent.at_cell[c]] = UNREACHED
+        if t % 8 == 0 and not (nxt < UNREACHED).any():
+            return None
+        layers.append(nxt)
+        energy = nxt
 
 
-def _walk(parent: dict[int, int], end: int, n: int) -> list[int]:
-    path = []
-    key = end
-    while key >= 0:
-        path.append(key % n)
-        key = parent[key]
+def _backtrack(
+    agent: _Agent,
+    layers: list[np.ndarray],
+    end: int,
+    edge_at: dict[int, list[tuple[int, int]]],
+) -> list[int]:
+    """The states of a least-energy path of the layered search into ``end`` at its last
+    second: backwards, each state's predecessor whose energy plus the arc's gives its own (an
+    arc a move constraint forbids is skipped)."""
+    path = [end]
+    s = end
+    for t in range(len(layers) - 1, 0, -1):
+        here, before = layers[t], layers[t - 1]
+        banned = edge_at.get(t - 1, ())
+        for k in range(agent.pred.shape[0]):
+            p = int(agent.pred[k, s])
+            if p == len(agent.cells) or (agent.cells[p], agent.cells[s]) in banned:
+                continue
+            if int(before[p]) + int(agent.pred_energy[k, s]) == int(here[s]):
+                s = p
+                break
+        else:
+            raise AssertionError("the layered search lost its path")
+        path.append(s)
     return path[::-1]
 
 
