@@ -15,7 +15,7 @@ with none of these nor the improved start.
 ``noimprove`` (both modes) starts from the planning schedule without its local improvement;
 ``noabsgap`` solves each level to HiGHS' own absolute gap instead of one value step,
 ``noloaded`` runs the levels after G3 without the loaded-slack model, ``lexbefore`` without both;
-``nocbs`` proves the G1 level by the MILP alone, without the conflict-based search first.
+``nocbs`` proves the G1 and G3 levels by the MILP alone, without the conflict-based search first.
 
 With ``--cases congestion`` the lexicographic solves run on the named congestion cases of
 :func:`matec.search.generate.congestion_cases` (a corridor of three, a dead-end workstation for
@@ -180,7 +180,7 @@ def run(
     levels_module.SHRINK_LATER_LEVELS = name != "noshrink"
     solvers.INTEGRAL_GAP = name not in ("noabsgap", "lexbefore")
     levels_module.LOADED_SLACK = name not in ("noloaded", "lexbefore")
-    levels_module.CBS_FIRST_LEVEL = name != "nocbs"
+    levels_module.CBS_LEVELS = name != "nocbs"
     staged.MERGED_SWAPS = name == "merged"
     deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
     with tempfile.TemporaryDirectory() as tmp:
@@ -193,7 +193,7 @@ def run(
         wall = time.perf_counter() - start
         levels = solve_seconds_of(log) if log is not None else None
     deadlines_module.IMPROVE_START = solvers.INTEGRAL_GAP = levels_module.LOADED_SLACK = True
-    levels_module.CBS_FIRST_LEVEL = True
+    levels_module.CBS_LEVELS = True
     o = result.objectives
     closed = closer(result)
     return {

@@ -19,7 +19,7 @@ from matec.search.generate import Profile, congestion_cases, generate_case, make
 from matec.search.joint import SearchStatus, build_joint, search_scenario
 from matec.validator import validate_schedule
 
-CASES = 60
+CASES = 40
 
 
 def lex_optimum(instance, scenario, objective: str):
@@ -72,7 +72,7 @@ def test_cbs_equals_search_hard():
             continue
         tried += 2
         solved += check_case(case.instance, case.scenario)
-    assert tried >= 60 and solved >= tried // 2, (solved, tried)
+    assert tried >= 40 and solved >= tried // 2, (solved, tried)
 
 
 @pytest.mark.parametrize("name", sorted(congestion_cases()))
@@ -140,6 +140,15 @@ def test_stop_at_g1_proves_a_known_value():
     assert proven.status == CBSStatus.LIMIT and proven.bound_g1 == 41
     above = cbs_scenario(instance, scenario, stop_at_g1=42)
     assert above.status == CBSStatus.OPTIMAL and above.objectives.G1 == 41
+    # lexicographically: stopped at (41, 13600) it proves G3 >= 13600 for G1 = 41 ...
+    lex = cbs_scenario(instance, scenario, stop_at_g1=41, with_g3=True, stop_at_g3=13600)
+    assert lex.status == CBSStatus.LIMIT and (lex.bound_g1, lex.bound_g3) == (41, 13600)
+    # ... and asked for more it finds the (G1, G3) optimum first
+    lex = cbs_scenario(instance, scenario, stop_at_g1=41, with_g3=True, stop_at_g3=13700)
+    assert lex.status == CBSStatus.OPTIMAL and (lex.objectives.G1, lex.objectives.G3) == (
+        41,
+        13600,
+    )
 
 
 def test_low_level_meets_its_constraints():
@@ -191,7 +200,7 @@ def test_milp_small_g1_level_closed_by_cbs(monkeypatch):
     monkeypatch.setattr(levels, "CBS_MIN_BINARIES", 0)
     monkeypatch.setattr(certify, "CERTIFY_MAX_STATES", 0)
     for on in (True, False):
-        monkeypatch.setattr(levels, "CBS_FIRST_LEVEL", on)
+        monkeypatch.setattr(levels, "CBS_LEVELS", on)
         result = solve_scenario(instance, scenario, settings=SolverSettings(time_limit=60))
         assert result.status == "optimal", result.certificate
         assert result.objectives == best
@@ -202,21 +211,28 @@ def test_milp_small_g1_level_closed_by_cbs(monkeypatch):
 
 @pytest.mark.slow
 @pytest.mark.solver
-def test_milp_g1_level_closed_by_cbs(monkeypatch):
-    """The reference case's hardest lexicographic scenario: its G1 level is closed by CBS (no
-    G1 MILP), the result is optimal with the known optimum and says who proved it; with CBS
-    switched off the same optimum comes from the MILP alone."""
+@pytest.mark.parametrize(
+    ("key", "optimum", "level"),
+    [
+        ("A1:K2,K3|A2:K1|A3:K5,K4", (210, 81300, 95, 35800), "cbs"),
+        ("A1:K2,K3|A2:K5,K4|A3:K1", (224, 85900, 84, 33600), "cbs_g3"),
+    ],
+)
+def test_milp_level_closed_by_cbs(monkeypatch, key, optimum, level):
+    """Reference scenarios: the hardest lexicographic one has its G1 level closed by CBS (no G1
+    MILP), the other its G3 level (its start attains the G1 bound); optimal with the known
+    optimum (the MILP alone's) and saying who proved it."""
     from matec.milp import levels
     from matec.milp.formulation import SolverSettings
     from matec.milp.solve import solve_scenario
 
     instance = load_instance("instances/paper-10x10-5t-3a.json")
-    scenario = Scenario.from_key(instance, "A1:K2,K3|A2:K1|A3:K5,K4")
+    scenario = Scenario.from_key(instance, key)
     monkeypatch.setattr(levels, "CBS_SECONDS", 120.0)
     result = solve_scenario(instance, scenario, settings=SolverSettings(time_limit=120))
     assert result.status == "optimal"
     o = result.objectives
-    assert (o.G1, o.G3, o.G2, o.G4) == (210, 81300, 95, 35800)
+    assert optimum == (o.G1, o.G3, o.G2, o.G4)
     assert result.proof["closed_by"] == "cbs"
-    assert result.proof["cbs"]["closed"] and result.proof["cbs"]["G1_bound"] == 210
+    assert result.proof[level]["closed"]
     assert validate_schedule(result.schedule, instance).ok

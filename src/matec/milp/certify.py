@@ -58,7 +58,7 @@ class ClosedBy(StrEnum):
     MILP = "milp"  # the MILP alone
     SEARCH_BOUND = "search_bound"  # the MILP's schedule, optimal by the search's lower bound
     SEARCH_SCHEDULE = "search_schedule"  # the search's schedule and proof (the MILP stalled)
-    CBS = "cbs"  # the G1 level proven by conflict-based search, the later levels by the MILP
+    CBS = "cbs"  # the G1 and/or G3 level proven by conflict-based search, the others by the MILP
 
 
 def level_order(objective: str) -> tuple[str, ...]:

@@ -68,9 +68,9 @@ def keep_start(
     )
 
 
-#: Prove the G1 level by conflict-based search before its MILP (:func:`close_by_cbs`;
-#: benchmark variant ``nocbs``)
-CBS_FIRST_LEVEL = True
+#: Prove the G1 level, and after it the G3 level, by conflict-based search before their MILPs
+#: (:func:`close_by_cbs`, :func:`close_g3_by_cbs`; benchmark variant ``nocbs``)
+CBS_LEVELS = True
 #: ... only where the G1 model has at least this many binaries (smaller ones the MILP proves
 #: faster than the search starts), the automata are small and the start is above the bound
 CBS_MIN_BINARIES = 10_000
@@ -97,15 +97,10 @@ def close_by_cbs(
     level to the MILP, its bound in ``proof["cbs"]`` (a floor of the level's gap).
     """
     from matec.search.cbs import CBSStatus, cbs_scenario
-    from matec.search.joint import probe_size
 
-    if not (CBS_FIRST_LEVEL and search.try_cbs) or weights != {"G1": 1.0} or search.start is None:
+    if weights != {"G1": 1.0} or search.start is None or "cbs" in proof:
         return None
-    if Ability.ADOPT not in handle.abilities or "cbs" in proof:
-        return None
-    if int(handle.size().get("binaries", 0)) < CBS_MIN_BINARIES:
-        return None
-    if probe_size(search.instance, search.scenario) > CBS_MAX_LOCAL:
+    if not cbs_applies(search, handle):
         return None
     incumbent = search.start.values().G1
     if incumbent <= search.hb.objectives.G1 + hz.tolerance(incumbent):
@@ -146,6 +141,76 @@ def close_by_cbs(
         found.seconds,
         f"G1 = {value:g} proven by conflict-based search ({found.nodes} nodes)",
     )
+
+
+def cbs_applies(search: DeadlineSearch, handle: SolveHandle) -> bool:
+    """The conditions of :func:`close_by_cbs` and :func:`close_g3_by_cbs` that do not depend on
+    the level: allowed, a model that can adopt a schedule, large, small automata."""
+    from matec.search.joint import probe_size
+
+    if not (CBS_LEVELS and search.try_cbs) or Ability.ADOPT not in handle.abilities:
+        return False
+    if int(handle.size().get("binaries", 0)) < CBS_MIN_BINARIES:
+        return False
+    return probe_size(search.instance, search.scenario) <= CBS_MAX_LOCAL
+
+
+def close_g3_by_cbs(
+    search: DeadlineSearch,
+    handle: SolveHandle,
+    fixed: dict[str, float],
+    current: float,
+    proof: dict[str, Any],
+) -> float | None:
+    """The G3 level (after a proven G1 level) closed by conflict-based search, or None.
+
+    With ``with_g3`` the search orders its nodes by ``(G1, G3)`` lexicographically (both sums
+    of per-AGV terms), so once the least key of its open nodes reaches ``(v1, current)`` every
+    schedule with ``G1 = v1`` (the proven optimum) has ``G3 >= current``: the model's current
+    solution (``G3 = current``) is optimal without a solve. A validated CBS optimum with a
+    smaller G3 becomes the solution instead. Same conditions as :func:`close_by_cbs`."""
+    from matec.search.cbs import CBSStatus, cbs_scenario
+
+    if "G1" not in fixed or not cbs_applies(search, handle):
+        return None
+    v1 = round(fixed["G1"])
+    found = cbs_scenario(
+        search.instance,
+        search.scenario,
+        max_nodes=CBS_NODES,
+        time_limit=CBS_SECONDS,
+        stop_at_g1=v1,
+        with_g3=True,
+        stop_at_g3=current,
+    )
+    proof["cbs_g3"] = {
+        "status": found.status.value,
+        "G1_bound": found.bound_g1,
+        "G3_bound": found.bound_g3,
+        "nodes": found.nodes,
+        "low_level": found.low_level,
+        "seconds": round(found.seconds, 3),
+    }
+    search.log.append(f"conflict-based search (G1, G3): {found.certificate} ({found.nodes} nodes)")
+    value = None
+    if found.status == CBSStatus.LIMIT and found.bound_g1 == v1 and found.bound_g3 is not None:
+        if found.bound_g3 >= current - hz.tolerance(current):
+            value = current
+    elif found.status == CBSStatus.OPTIMAL and found.schedule is not None:
+        g1, g3 = found.schedule.values().G1, found.schedule.values().G3
+        if round(g1) == v1 and g3 >= current - hz.tolerance(current):
+            value = current
+        elif round(g1) == v1:
+            try:
+                handle.adopt(found.schedule)
+            except (ValueError, KeyError):
+                search.log.append("the conflict-based search's schedule lies outside the model")
+                return None
+            value = g3
+    if value is not None:
+        proof["cbs_g3"]["closed"] = True
+        search.log.append(f"G3 = {value:g} proven by conflict-based search: level closed")
+    return value
 
 
 def first_level(

@@ -175,6 +175,14 @@ def solve_scenario(
                     0.0 if status == SolverStatus.OPTIMAL else (value - floor) / max(1.0, value)
                 )
                 level_values.append(value)
+            elif (
+                next(iter(w)) == "G3"
+                and first_proven
+                and (g3 := lx.close_g3_by_cbs(search, attempt, fixed, current, proof)) is not None
+            ):
+                statuses.append(SolverStatus.OPTIMAL)
+                gaps.append(0.0)
+                level_values.append(g3)
             else:
                 nxt = search.solve(attempt, w)
                 statuses.append(nxt.status)
@@ -190,7 +198,7 @@ def solve_scenario(
         search, attempt, levels, level_values, statuses, gaps, proof, objective, started
     )
     if result.status == Status.OPTIMAL:
-        closed = result.proof.get("cbs", {}).get("closed")
+        closed = any(result.proof.get(k, {}).get("closed") for k in ("cbs", "cbs_g3"))
         result.proof["closed_by"] = ClosedBy.CBS if closed else ClosedBy.MILP
     elif certify and result.status == Status.TIME_LIMIT:
         return close_by_search(instance, scenario, objective, result, started)

@@ -37,9 +37,9 @@ Improvements (ICBS, Boyarski et al. 2015; Felner et al. 2018): the children of u
 :data:`CONFLICTS_TRIED` conflicts are computed (the first of each pair of AGVs first); a child
 with the node's cost and fewer conflicts replaces the node's paths (bypass); the split is on the
 conflict whose cheapest child rises most in G1 (cardinal first); and the node's key is raised to
-:func:`_split_bound` — for every choice of one child per evaluated conflict, the node's cost plus
-the sum over AGVs of the largest rise of that AGV's time among the chosen children, least over
-the choices — before it is expanded (when that bound exceeds the key, the node goes back into the
+:func:`_split_bound` — for every choice of one child per evaluated conflict, the sum over AGVs
+of the largest cost of that AGV among the chosen children, least over the choices — before it
+is expanded (when that bound exceeds the key, the node goes back into the
 queue). A child's key is at least its parent's.
 
 **Optimality proof.** (i) Every valid schedule has a canonical one at least as good in G1 and G3
@@ -55,8 +55,9 @@ satisfies the constraints of some open node (or of a conflict-free node already 
 every schedule satisfying its constraints (each AGV's part of such a
 schedule is a constrained path of that AGV, no cheaper than the optimal one). The raised key
 too: such a schedule meets one child per evaluated conflict, so each AGV's part costs at least
-its optimum under each chosen child's constraints, hence its time at least the largest chosen
-rise over its own; summing over AGVs and taking the least choice bounds every such schedule. A
+its optimum under each chosen child's constraints, hence at least the largest of them; summing
+over AGVs (packed costs add without carries) and taking the least choice bounds every such
+schedule. A
 child's schedules are its parent's, so the parent's key bounds them too. Hence the least key
 over the open nodes is a lower bound of the (G1, G3) optimum — also when the search stops at
 a budget: its G1 component is a proven lower bound of G1 — and the first conflict-free node
@@ -71,6 +72,8 @@ import itertools
 import time
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
+from fractions import Fraction
+from math import ceil
 
 import numpy as np
 
@@ -79,7 +82,7 @@ from matec.milp.network import idle_blocks
 from matec.objectives import Objectives
 from matec.scenario import Scenario
 from matec.schedule import AGVRoute, Event, Schedule
-from matec.search.automaton import AGVAutomaton, build_automaton
+from matec.search.automaton import AGVAutomaton, build_automaton, energy_unit
 from matec.validator import validate_schedule
 
 #: bits of the energy part of a packed ``(time, energy)`` cost (energies in automaton units)
@@ -106,7 +109,9 @@ class CBSResult:
 
     status: CBSStatus
     bound_g1: int | None  # least G1 of any valid schedule, proven (None: no open node left)
-    bound_g3: float | None  # least G3 among schedules with G1 = bound_g1 (None unless optimal)
+    # with_g3: the optimum's G3, or at a stop the least G3 of any schedule with G1 <= bound_g1
+    # (0: no bound)
+    bound_g3: float | None
     schedule: Schedule | None  # the optimal schedule (validated), when optimal
     objectives: Objectives | None
     nodes: int  # high-level nodes expanded
@@ -507,12 +512,15 @@ def cbs_scenario(
     time_limit: float | None = None,
     stop_at_g1: int | None = None,
     with_g3: bool = False,
+    stop_at_g3: float | None = None,
 ) -> CBSResult:
-    """Conflict-based search for the lexicographic (G1, G3) optimum of one scenario (see the
-    module docstring). Stops at ``max_nodes`` expanded nodes or ``time_limit`` seconds with
-    status ``limit`` and a proven G1 lower bound; with ``stop_at_g1`` it stops (status
-    ``limit``) as soon as that bound reaches the given value (a known schedule's G1 is then
-    proven optimal)."""
+    """Conflict-based search for the G1 optimum, or with ``with_g3`` the lexicographic
+    (G1, G3) optimum, of one scenario (see the module docstring). Stops at ``max_nodes``
+    expanded nodes or ``time_limit`` seconds with status ``limit`` and a proven G1 lower bound;
+    with ``stop_at_g1`` it stops (status ``limit``) as soon as that bound reaches the given
+    value (a known schedule's G1 is then proven optimal); with ``with_g3`` and ``stop_at_g3``
+    too, once the lexicographic bound reaches ``(stop_at_g1, stop_at_g3)`` (``bound_g3``: every
+    schedule with ``G1 <= stop_at_g1`` has ``G3 >=`` it)."""
     started = time.perf_counter()
     width = instance.grid.width
     sequences = dict(scenario.items())
@@ -523,12 +531,20 @@ def cbs_scenario(
     ]
     run = _Search(agents)
     counts = {"nodes": 0, "generated": 0}
+    unit = energy_unit(instance)
+    target = None
+    if stop_at_g1 is not None:
+        target = stop_at_g1 << ENERGY_BITS
+        if with_g3 and stop_at_g3 is not None:
+            target += ceil(Fraction(str(stop_at_g3)) / unit)
 
     def result(
         status: CBSStatus, bound: int | None, why: str, node: _Node | None = None
     ) -> CBSResult:
         schedule = objectives = None
         g3 = None
+        if status == CBSStatus.LIMIT and with_g3 and bound is not None:
+            g3 = float((last_key & ENERGY_MASK) * unit)
         if node is not None:
             schedule = _schedule(instance, scenario, agents, node.paths)
             report = validate_schedule(schedule, instance)
@@ -564,11 +580,15 @@ def cbs_scenario(
     root = _Node(total, conflicts, 0, total, root_cons, paths, costs)
     heap = [root]
     counts["generated"] = 1
+    last_key = 0
     while heap:
         node = heapq.heappop(heap)
-        bound = node.key >> ENERGY_BITS
-        if stop_at_g1 is not None and bound >= stop_at_g1:
-            return result(CBSStatus.LIMIT, bound, f"G1 >= {bound} proven")
+        bound, last_key = node.key >> ENERGY_BITS, node.key
+        if target is not None and node.key >= target:
+            proven = f"G1 >= {bound}"
+            if with_g3 and stop_at_g3 is not None:
+                proven = f"(G1, G3) >= ({bound}, {float((node.key & ENERGY_MASK) * unit):g})"
+            return result(CBSStatus.LIMIT, bound, f"{proven} proven")
         if node.splits is None:
             conflicts_here = find_conflicts(agents, node.paths)
             if not conflicts_here:
@@ -576,6 +596,7 @@ def cbs_scenario(
             if counts["nodes"] >= max_nodes or (
                 time_limit is not None and time.perf_counter() - started > time_limit
             ):
+                last_key = bound << ENERGY_BITS  # the G3 part is no bound at other G1 values
                 return result(CBSStatus.LIMIT, bound, "budget reached")
             bypass = _evaluate(run, node, conflicts_here)
             if bypass is not None:  # same cost, fewer conflicts: the node keeps the new paths
@@ -634,22 +655,18 @@ def _split_bound(node: _Node, splits: list[tuple[Conflict, list[_Node]]]) -> int
 
     Every schedule meeting the node's constraints meets, for each evaluated conflict, those of
     one of its children, so each AGV costs at least the largest of its constrained optima in
-    the children so chosen; the bound is the least, over the choices, of the node's cost plus
-    the sum over AGVs of those largest rises in running time."""
-    base = [c >> ENERGY_BITS for c in node.costs]
-    rises = [
-        [[(k.costs[i] >> ENERGY_BITS) - base[i] for i in range(len(base))] for k in kids]
-        for _, kids in splits
-    ]
+    the children so chosen (packed costs: time, then energy); the bound is the least, over the
+    choices, of the sum over AGVs of those largest costs (at least the node's key)."""
+    agents = range(len(node.costs))
+    options = [[[k.costs[i] for i in agents] for k in kids] for _, kids in splits]
     best: int | None = None
-    for choice in itertools.product(*rises):
-        extra = sum(max(r[i] for r in choice) for i in range(len(base)))
-        if best is None or extra < best:
-            best = extra
-            if best == 0:
+    for choice in itertools.product(*options):
+        total = sum(max(node.costs[i], *(c[i] for c in choice)) for i in agents)
+        if best is None or total < best:
+            best = total
+            if best <= node.key:
                 break
-    extra = best or 0
-    return max(node.key, (((node.cost >> ENERGY_BITS) + extra) << ENERGY_BITS) if extra else 0)
+    return max(node.key, best if best is not None else node.key)
 
 
 def _choose(node: _Node) -> list[_Node]:
