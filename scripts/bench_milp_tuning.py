@@ -65,7 +65,7 @@ from matec.instance import load_instance
 from matec.milp import deadlines as deadlines_module
 from matec.milp import levels as levels_module
 from matec.milp import solve as solve_module
-from matec.milp import solvers, staged
+from matec.milp import solvers, staged, zone_pruning
 from matec.milp.formulation import SolverSettings
 from matec.milp.solve import solve_scenario, solve_scenario_front
 from matec.milp.upper import prioritized_schedule
@@ -76,6 +76,19 @@ from matec.search.joint import probe_scenario
 from matec.vocabulary import Status
 
 ROOT = Path(__file__).resolve().parents[1]
+#: the reference scenarios whose fronts were known to be slow (issue #16)
+SLOW_FRONTS = [
+    "A1:K2,K3|A2:K1|A3:K5,K4",
+    "A1:K3|A2:K1,K4|A3:K5,K2",
+    "A1:K3,K4,K2|A2:K1|A3:K5",
+    "A1:K2,K3|A2:K5,K4|A3:K1",
+    "A1:K1|A2:K2,K5|A3:K3,K4",
+]
+#: the front sweep's target: every scenario's front proven within this many seconds
+SWEEP_TARGET = 20.0
+SWEEP_CSV = ROOT / "docs" / "data" / "front_sweep.csv"
+SWEEP_DOC = ROOT / "models" / "staged.md"
+SWEEP_BEGIN, SWEEP_END = "<!-- front_sweep:begin -->", "<!-- front_sweep:end -->"
 #: seeds of the generated hard corridors in the congestion case set
 GENERATED_SEEDS = (3, 16)
 SLOW = ["A1:K2,K3|A2:K1|A3:K5,K4", "A1:K2,K3|A2:K5,K4|A3:K1", "A1:K3,K2|A2:K1|A3:K5,K4"]
@@ -108,6 +121,9 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "noabsgap": ({}, {}),  # no absolute gap of one value step (HiGHS' 1e-6)
     "noloaded": ({}, {}),  # the levels after G3 without the loaded-slack model
     "lexbefore": ({}, {}),  # neither the value-step gap nor the loaded-slack model
+    "noprune": ({}, {}),  # front: no arcs fixed by the zones' route caps
+    "nopointwit": ({}, {}),  # front: a model's points are no witnesses of the widened one
+    "frontbefore": ({}, {}),  # front: neither (the front before session 6)
 }
 
 
@@ -123,11 +139,14 @@ def run_front(
 ) -> dict:
     """The exact G1..G4 front of one scenario under variant ``name``."""
     solvers.HIGHS_OPTIONS.clear()
+    solvers.HIGHS_OPTIONS.update(VARIANTS[name][0])
+    zone_pruning.PRUNE_ZONES = name not in ("noprune", "frontbefore")
     solve_module.ZONE_CERTIFICATE = name != "pointcert"
     solve_module.REUSE_ZONES = name not in ("pointcert", "noreuse")
     solve_module.SUBSET_BOUNDS = name not in ("nosubset", "before")
     solve_module.WITNESSES = name not in ("nowitness", "before")
     solve_module.ZONE_MODELS = name not in ("nozonemodel", "before")
+    solve_module.POINT_WITNESSES = name not in ("nopointwit", "frontbefore")
     staged.MERGED_SWAPS = name == "merged"
     deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
     solvers.INTEGRAL_GAP = name != "noabsgap"
@@ -143,6 +162,8 @@ def run_front(
     )
     solve_module.ZONE_CERTIFICATE = solve_module.REUSE_ZONES = solve_module.SUBSET_BOUNDS = True
     solve_module.WITNESSES = solve_module.ZONE_MODELS = solvers.INTEGRAL_GAP = True
+    zone_pruning.PRUNE_ZONES = solve_module.POINT_WITNESSES = True
+    solvers.HIGHS_OPTIONS.clear()
     first = results[0]
     g1s = [r.objectives.G1 for r in results if r.objectives is not None]
     return {
@@ -315,6 +336,165 @@ def run_congestion(args: argparse.Namespace, names: list[str]) -> None:
     print(f"lost incumbents: {int(table.lost.sum())} of {len(table)}; raw rows: {args.out}")
 
 
+def readme_keys(instance: Any) -> list[str]:
+    """P_init of ``matec solve`` on the instance: the scenarios with non-dominated lower-bound
+    vectors (:func:`matec.refine.algorithm.init_mask`), solved first by the README command."""
+    from matec.refine.algorithm import bound_table, init_mask
+
+    bounds = bound_table(instance)
+    return list(bounds["key"].to_numpy()[init_mask(bounds)])
+
+
+def readme_additions(instance: Any, points: list[tuple[float, ...]]) -> list[str]:
+    """C_add of ``matec solve``: the scenarios outside P_init whose lower-bound vector no point
+    of P_init's fronts weakly dominates (:func:`matec.refine.algorithm.algorithm1`)."""
+    from matec.pareto import weakly_dominated_mask
+    from matec.refine.algorithm import G, bound_table, init_mask
+
+    bounds = bound_table(instance)
+    values = bounds[G].to_numpy(float)
+    achieved = np.array(points, dtype=float).reshape(-1, len(G))
+    covered = weakly_dominated_mask(values, achieved)
+    return list(bounds["key"].to_numpy()[~init_mask(bounds) & ~covered])
+
+
+def sweep_sample(instance: Any, n: int, seed: int) -> list[tuple[str, str]]:
+    """(group, key) of the front sweep without C_add: P_init of the README command, the known
+    slow fronts, then ``n`` seeded random scenarios (each key once, first group wins)."""
+    scenarios = list(enumerate_scenarios(instance, method="direct"))
+    picks = np.random.default_rng(seed).choice(len(scenarios), n, replace=False)
+    groups = [("readme", k) for k in readme_keys(instance)]
+    groups += [("slow", k) for k in SLOW_FRONTS]
+    groups += [("random", scenarios[i].key) for i in picks]
+    seen: set[str] = set()
+    out = []
+    for group, key in groups:
+        if key not in seen:
+            seen.add(key)
+            out.append((group, key))
+    return out
+
+
+def sweep_row(instance: Any, group: str, key: str, name: str, limit: float, rep: int) -> dict:
+    """One front of the sweep, with its group, the points as G1..G4 tuples and the load."""
+    outcome = run_front(instance, Scenario.from_key(instance, key), name, limit)
+    outcome["load"] = round(os.getloadavg()[0], 1)
+    return {"group": group, "scenario": key, "rep": rep, "variant": name, **outcome}
+
+
+def run_sweep(args: argparse.Namespace, names: list[str]) -> None:
+    """The front sweep: every variant on P_init, C_add, the slow fronts and a seeded draw."""
+    instance = load_instance(args.instance)
+    rows: list[dict] = []
+    todo = sweep_sample(instance, args.n, args.seed)
+    readme_points: list[tuple[float, ...]] = []
+    done: set[str] = set()
+    while todo:
+        for group, key in tqdm(todo, desc="fronts"):
+            for rep in range(args.repeat):
+                for name in names:
+                    rows.append(sweep_row(instance, group, key, name, args.time_limit, rep))
+                    pd.DataFrame(rows).to_csv(args.out, index=False)
+                    if group == "readme" and name == "base" and rep == 0:
+                        readme_points += [p for p in rows[-1]["value"]]
+            done.add(key)
+        todo = [
+            ("readme-add", k)
+            for k in readme_additions(instance, readme_points)
+            if k not in done and ("readme-add", k) not in todo
+        ]
+    table = pd.DataFrame(rows)
+    print(sweep_markdown(table, names))
+    if args.doc:
+        write_sweep_doc(table, names, args)
+    print(f"raw rows: {args.out}")
+
+
+def sweep_summary(table: pd.DataFrame, names: list[str]) -> pd.DataFrame:
+    """Per variant: fronts, proven, over the target (or unproven), median / max wall, and the
+    fronts equal to the base's."""
+    per = table.groupby(["scenario", "variant"], as_index=False).agg(
+        wall=("wall", "median"), status=("status", "first"), value=("value", "first")
+    )
+    base = per[per.variant == "base"].set_index("scenario")
+    out = []
+    for name in names:
+        sub = per[per.variant == name].set_index("scenario")
+        slow = (sub.wall > SWEEP_TARGET) | (sub.status != "optimal")
+        same = sum(str(sub.value[k]) == str(base.value[k]) for k in sub.index if k in base.index)
+        out.append(
+            {
+                "variant": name,
+                "fronts": len(sub),
+                "proven": int((sub.status == "optimal").sum()),
+                f"over {SWEEP_TARGET:g} s or unproven": int(slow.sum()),
+                "median s": round(float(sub.wall.median()), 1),
+                "max s": round(float(sub.wall.max()), 1),
+                "same front as base": f"{same}/{len(sub)}",
+            }
+        )
+    return pd.DataFrame(out)
+
+
+def markdown_table(frame: pd.DataFrame) -> str:
+    """A data frame as a Markdown table (header, separator, one line per row)."""
+    head = "| " + " | ".join(str(c) for c in frame.columns) + " |"
+    rule = "|" + "---|" * len(frame.columns)
+    body = ["| " + " | ".join(str(v) for v in row) + " |" for row in frame.itertuples(index=False)]
+    return "\n".join([head, rule, *body])
+
+
+def sweep_markdown(table: pd.DataFrame, names: list[str]) -> str:
+    """The sweep's summary and the fronts over the target in any variant, as Markdown."""
+    summary = sweep_summary(table, names)
+    per = table.groupby(["group", "scenario", "variant"], as_index=False).agg(
+        wall=("wall", "median"), status=("status", "first"), points=("points", "first")
+    )
+    slow_keys = per[(per.wall > SWEEP_TARGET) | (per.status != "optimal")].scenario.unique()
+    lines = [markdown_table(summary), ""]
+    if len(slow_keys):
+        wide = per[per.scenario.isin(slow_keys)].copy()
+        wide["cell"] = [
+            f"{w:.1f}" + ("" if st == "optimal" else " (not proven)")
+            for w, st in zip(wide.wall, wide.status, strict=True)
+        ]
+        pivot = wide.pivot(index=["group", "scenario"], columns="variant", values="cell")[names]
+        points = wide[wide.variant == "base"].set_index(["group", "scenario"]).points
+        pivot.insert(0, "points (base)", points)
+        pivot = pivot.reset_index()
+        pivot["scenario"] = "`" + pivot.scenario.str.replace("|", "\\|", regex=False) + "`"
+        lines += [
+            f"Fronts over {SWEEP_TARGET:g} s or not proven in some variant (wall s):",
+            "",
+            markdown_table(pivot),
+            "",
+        ]
+    groups = table[table.variant == "base"].groupby("group").scenario.nunique()
+    lines.append(
+        "Scenarios per group: "
+        + ", ".join(f"{g} {n}" for g, n in groups.items())
+        + f"; load {table.load.min():g}-{table.load.max():g} on 2 cores."
+    )
+    return "\n".join(lines) + "\n"
+
+
+def write_sweep_doc(table: pd.DataFrame, names: list[str], args: argparse.Namespace) -> None:
+    """Replace the section between the sweep's markers in ``args.doc`` (the command above it)."""
+    doc = Path(args.doc)
+    text = doc.read_text(encoding="utf-8")
+    if SWEEP_BEGIN not in text or SWEEP_END not in text:
+        raise SystemExit(f"{doc} has no {SWEEP_BEGIN} ... {SWEEP_END} section")
+    head, rest = text.split(SWEEP_BEGIN, 1)
+    _, tail = rest.split(SWEEP_END, 1)
+    command = (
+        f"python scripts/bench_milp_tuning.py --sweep --n {args.n} --seed {args.seed} "
+        f"--variants {','.join(names)} --time-limit {args.time_limit:g} --out {args.out} "
+        f"--doc {args.doc}"
+    )
+    block = f"`{command}`\n\n{sweep_markdown(table, names)}"
+    doc.write_text(f"{head}{SWEEP_BEGIN}\n{block}{SWEEP_END}{tail}", encoding="utf-8")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--instance", default=str(ROOT / "instances" / "paper-10x10-5t-3a.json"))
@@ -338,9 +518,18 @@ def main() -> None:
     parser.add_argument("--cases", choices=[c.value for c in CaseSet], default=CaseSet.REFERENCE)
     parser.add_argument("--formulations", default="staged", help="congestion: e.g. staged,paper")
     parser.add_argument("--milp-only", action="store_true", help="congestion: no search closing")
+    parser.add_argument(
+        "--sweep",
+        action="store_true",
+        help="fronts of P_init and C_add of matec solve, the slow fronts and --n random ones",
+    )
+    parser.add_argument("--doc", default="", help="sweep: write the table into this Markdown")
     args = parse_checked(parser, files=("--out",))
     args.front = args.front or args.objective == "front"
     names = ["base"] + [v for v in args.variants.split(",") if v and v != "base"]
+    if args.sweep:
+        run_sweep(args, names)
+        return
     if args.cases == CaseSet.CONGESTION:
         run_congestion(args, names)
         return

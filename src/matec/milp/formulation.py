@@ -129,6 +129,10 @@ class LinearModel:
     formulation: str = ""
     stats: dict[str, Any] = field(default_factory=dict)
     encode: Callable[[Schedule], Any] | None = None
+    #: () -> {AGV: (columns, least energy, least finish time of any route through each column's
+    #: arc)} (:func:`matec.milp.network.route_minima`, computed when first asked), for pruning
+    #: a front's zones; None: the formulation has no per-AGV route networks
+    route_minima: Callable[[], dict[str, tuple[Any, Any, Any]]] | None = None
 
     @property
     def n_cols(self) -> int:

@@ -28,6 +28,7 @@ class Ability(StrEnum):
 
     ADOPT = "adopt"  # take a schedule as the current solution (``adopt``)
     CAP_FINISH = "cap_finish"  # forbid finishing after a second (``cap_finish``, ``restore``)
+    PRUNE_ZONE = "prune_zone"  # fix the arcs a zone's bounds exclude to 0 (``prune_zone``)
 
 
 class SolveHandle(Protocol):
@@ -69,6 +70,10 @@ class SolveHandle(Protocol):
 
     def restore(self) -> None:
         """Back to the solution before the last :meth:`cap_finish` (needs CAP_FINISH)."""
+
+    def prune_zone(self, limits: dict[str, float]) -> int:
+        """Fix to 0 the arcs no schedule with ``G_n <= limits[n]`` uses, freeing those of the call
+        before (:mod:`matec.milp.zone_pruning`; needs PRUNE_ZONE); the number fixed."""
 
 
 def _unable(handle: object, ability: Ability) -> NotImplementedError:
@@ -246,6 +251,9 @@ class PyomoHandle:
     def restore(self) -> None:
         raise _unable(self, Ability.CAP_FINISH)
 
+    def prune_zone(self, limits: dict[str, float]) -> int:
+        raise _unable(self, Ability.PRUNE_ZONE)
+
 
 class DirectHandle:
     """A LinearModel solved by highspy directly."""
@@ -257,7 +265,10 @@ class DirectHandle:
         self.solver = DirectHighs(lm, settings)
         self._kept: Any = None
         self.deadlines, self.horizon = lm.deadlines, lm.horizon
-        self.abilities = frozenset({Ability.ADOPT, Ability.CAP_FINISH})
+        abilities = {Ability.ADOPT, Ability.CAP_FINISH}
+        if lm.route_minima is not None:
+            abilities.add(Ability.PRUNE_ZONE)
+        self.abilities = frozenset(abilities)
 
     def size(self) -> dict[str, Any]:
         return {
@@ -293,6 +304,15 @@ class DirectHandle:
     def restore(self) -> None:
         """Back to the last solution that met the cap in force (after an infeasible check)."""
         self.solver.x = self._kept
+
+    def prune_zone(self, limits: dict[str, float]) -> int:
+        from matec.milp.zone_pruning import excluded_columns
+
+        if self.lm.route_minima is None:
+            raise _unable(self, Ability.PRUNE_ZONE)
+        cols = excluded_columns(self.lm.route_minima(), limits) if limits else []
+        self.solver.exclude(cols)
+        return len(cols)
 
     def extract(self) -> Schedule:
         return self.lm.extract(self.solver.x)

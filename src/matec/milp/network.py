@@ -471,3 +471,50 @@ def service_cells(instance: Instance) -> set[Cell]:
     """Storage and workstation cells of the grid."""
     grid = instance.grid
     return set(grid.cells(CellKind.STORAGE)) | set(grid.cells(CellKind.WORKSTATION))
+
+
+def route_minima(net: AGVNetwork) -> tuple[np.ndarray, np.ndarray]:
+    """Per arc of ``net``: the least energy and the least finish time of any route (source to a
+    finish arc) through it (``inf``: on no route).
+
+    Two passes over the nodes in time order (every arc goes forward in time): the least energy
+    to reach each node from the source and the least energy (and earliest finish) from each node
+    to a finish arc; an arc's minimum is its tail's, plus its own, plus its head's.
+    """
+    inf = float("inf")
+    n = len(net.nodes)
+    to_node = np.full(n, inf)
+    if net.source >= 0:
+        to_node[net.source] = 0.0
+    order = net.time_order()
+    arcs = net.arcs
+    for node in order:
+        here = to_node[node]
+        if here == inf:
+            continue
+        for j in net.out_arcs[node]:
+            arc = arcs[j]
+            if arc.head >= 0 and here + arc.energy < to_node[arc.head]:
+                to_node[arc.head] = here + arc.energy
+    energy_after = np.full(n, inf)
+    finish_after = np.full(n, inf)
+    for node in reversed(order):
+        best_e, best_t = inf, inf
+        for j in net.out_arcs[node]:
+            arc = arcs[j]
+            if arc.head < 0:
+                e, t = arc.energy, float(arc.t)
+            else:
+                e, t = arc.energy + energy_after[arc.head], finish_after[arc.head]
+            best_e, best_t = min(best_e, e), min(best_t, t)
+        energy_after[node], finish_after[node] = best_e, best_t
+    tails = np.fromiter((a.tail for a in arcs), dtype=np.int64, count=len(arcs))
+    heads = np.fromiter((a.head for a in arcs), dtype=np.int64, count=len(arcs))
+    own = np.fromiter((a.energy for a in arcs), dtype=float, count=len(arcs))
+    times = np.fromiter((a.t for a in arcs), dtype=float, count=len(arcs))
+    finishing = heads < 0
+    safe = np.where(finishing, 0, heads)
+    energy = to_node[tails] + own + np.where(finishing, 0.0, energy_after[safe])
+    finish = np.where(finishing, times, finish_after[safe])
+    finish = np.where(np.isinf(to_node[tails]), inf, finish)
+    return energy, finish

@@ -71,6 +71,10 @@ WITNESSES = True
 #: when they shrink by at least this many seconds in total (and a quarter of the slack).
 ZONE_MODELS = True
 ZONE_MODEL_MIN_SHRINK = 4
+#: The points of a model join the witnesses of the next, widened one: each is a valid schedule
+#: inside the zones it lies in, so a zone re-solved there starts from it and runs on the
+#: deadlines of its first objective (:func:`zone_model`); the benchmark switches it off.
+POINT_WITNESSES = True
 
 
 def structural_infeasibility(instance: Instance, scenario: Scenario) -> str | None:
@@ -390,6 +394,8 @@ def solve_scenario_front(
             partial(zone_model, search, handle, names, pool) if ZONE_MODELS else None,
             partial(record_stop, stops, weights),
         )
+        if POINT_WITNESSES and why == "complete":  # the next model's zones start from them
+            pool += point_witnesses(search.instance, points, pool)
         if not points and why == "complete":
             if (
                 max(
@@ -411,7 +417,7 @@ def solve_scenario_front(
         else:
             late = hz.uncovered_agvs(search.hb, handle.deadlines, objs, names)
         if late and WITNESSES and not pooled:
-            pool, pooled = witness_pool(search, names), True
+            pool, pooled = witness_pool(search, names) + pool, True
             search.log.append(f"{len(pool)} witness schedule(s) over the trade-offs")
         seen: dict[int, Witness] = witnessed(records, pool) if ZONE_CERTIFICATE and late else {}
         rest = [r for i, r in enumerate(records) if i not in seen]
@@ -455,6 +461,22 @@ def solve_scenario_front(
         search.log.append(f"widening deadlines of {late} for the front")
         deadlines = grown
     return _front_results(search, handle, points, names, why, started, stops)
+
+
+def point_witnesses(
+    instance: Instance, points: list[tuple[Objectives, Schedule]], pool: list[Witness]
+) -> list[Witness]:
+    """The points not yet in ``pool`` as witnesses: validated schedules carrying their
+    recomputed objectives (an invalid one is left out; the result check reports it)."""
+    out: list[Witness] = []
+    known = {w[0].as_tuple() for w in pool}
+    for _, schedule in points:
+        checked = check_schedule(schedule, instance)
+        if checked.objectives is None or checked.objectives.as_tuple() in known:
+            continue
+        known.add(checked.objectives.as_tuple())
+        out.append((checked.objectives, checked.schedule))
+    return out
 
 
 @dataclass(frozen=True)

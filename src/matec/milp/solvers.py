@@ -475,8 +475,24 @@ class DirectHighs:
         for row in self._upper_rows[name]:
             self.h.changeRowBounds(row, -highspy.kHighsInf, bound)
 
+    def exclude(self, cols: Any) -> None:
+        """Fix these columns to 0 until the next call (the columns of the call before are freed
+        again, finish arcs as :meth:`cap_finish` allows them)."""
+        before = getattr(self, "_excluded", None)
+        if before is not None and len(before):
+            n = len(before)
+            self.h.changeColsBounds(n, before, np.zeros(n), np.ones(n))
+            latest = getattr(self, "_latest", None)
+            if latest is not None:
+                self.cap_finish(latest)
+        cols = np.asarray(cols, dtype=np.int32)
+        self._excluded = cols
+        if len(cols):
+            self.h.changeColsBounds(len(cols), cols, np.zeros(len(cols)), np.zeros(len(cols)))
+
     def cap_finish(self, latest: float) -> None:
         """Allow only finish arcs at or before ``latest`` (column bounds; i.e. ``G2 <= latest``)."""
+        self._latest = latest
         for cols, times in self.lm.finish.values():
             cols, times = np.asarray(cols, dtype=np.int32), np.asarray(times)
             if len(cols):

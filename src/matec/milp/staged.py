@@ -19,13 +19,23 @@ from __future__ import annotations
 
 from collections import defaultdict
 from dataclasses import dataclass
+from functools import cache, partial
 from typing import Any
 
 from matec.errors import MatecInputError
 from matec.grid import Cell
 from matec.instance import Instance
 from matec.milp.formulation import BuiltModel, LinearModel
-from matec.milp.network import DWELL, FINISH, MOVE, WAIT, AGVNetwork, build_network, idle_blocks
+from matec.milp.network import (
+    DWELL,
+    FINISH,
+    MOVE,
+    WAIT,
+    AGVNetwork,
+    build_network,
+    idle_blocks,
+    route_minima,
+)
 from matec.scenario import Scenario
 from matec.schedule import AGVRoute, Event, Schedule
 
@@ -338,7 +348,19 @@ def build_matrix(
         "staged",
         rows.stats(),
         lambda schedule: np.array(encode(schedule, rows)),
+        cache(partial(column_minima, rows)),
     )
+
+
+def column_minima(rows: StagedRows) -> dict[str, tuple[Any, Any, Any]]:
+    """Per AGV its columns with the least energy and finish time of a route through each
+    (:func:`matec.milp.network.route_minima`)."""
+    import numpy as np
+
+    return {
+        net.agv: (np.arange(off, off + len(net.arcs), dtype=np.int32), *route_minima(net))
+        for net, off in zip(rows.nets, rows.offsets, strict=True)
+    }
 
 
 def extract(instance: Instance, rows: StagedRows, value: Any) -> Schedule:

@@ -18,8 +18,9 @@ import numpy as np
 from matec.errors import MatecInputError
 from matec.instance import Instance
 from matec.milp import horizon as hz
+from matec.milp import zone_pruning as zp
 from matec.milp.deadlines import DeadlineSearch
-from matec.milp.handles import SolveHandle
+from matec.milp.handles import Ability, SolveHandle
 from matec.milp.solvers import SolveOutcome
 from matec.objectives import OBJECTIVE_NAMES, Objectives
 from matec.schedule import Schedule
@@ -172,6 +173,10 @@ def front_in_model(
             target = small or handle
             for n, u in zip(rest, zone, strict=True):
                 target.set_upper(n, None if u == float("inf") else u - eps[n])
+            if zp.PRUNE_ZONES and Ability.PRUNE_ZONE in target.abilities:
+                fixed = target.prune_zone(limits)
+                if fixed:
+                    search.log.append(f"zone {limits}: {fixed} arcs outside its route caps")
             start = start_for(limits) if start_for is not None else None
             if start is not None:
                 with contextlib.suppress(ValueError):  # outside the model: no start
@@ -187,8 +192,7 @@ def front_in_model(
                 if outcome.has_solution:  # never lose the zone's incumbent (not proven minimal)
                     points.append((target.values(), target.extract()))
                     search.log.append(f"zone {limits} stopped with an incumbent")
-                for n in rest:
-                    handle.set_upper(n, None)
+                release(handle, rest)
                 return points, f"solver stopped ({outcome.message})"
             values, schedule = target.values(), target.extract()
             if records is not None:
@@ -214,9 +218,16 @@ def front_in_model(
                 for j, other in enumerate(split)
             )
         ]
+    release(handle, rest)
+    return points, "complete"
+
+
+def release(handle: SolveHandle, rest: tuple[str, ...]) -> None:
+    """Drop the zone bounds of ``rest`` (and the arcs fixed for them) from ``handle``."""
     for n in rest:
         handle.set_upper(n, None)
-    return points, "complete"
+    if Ability.PRUNE_ZONE in handle.abilities:
+        handle.prune_zone({})
 
 
 def late_rows_harmless(

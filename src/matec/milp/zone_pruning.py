@@ -1,0 +1,62 @@
+"""Arcs a front's zone cannot use: per-AGV caps on route energy and finish time.
+
+A zone of the epsilon-constraint front (:func:`matec.milp.zones.front_in_model`) bounds some
+objectives, ``G_n <= u_n``. Every schedule of the zone is one route per AGV through its network,
+and each bound caps every AGV's route on its own:
+
+* ``G4 <= u`` (the largest energy): every AGV's energy ``<= u``;
+* ``G3 <= u`` (the total energy): AGV ``a``'s ``<= u - sum_{b != a} E_b``, with ``E_b`` the least
+  energy of any route of ``b`` in its network;
+* ``G2 <= u``: every AGV finishes by ``u``; ``G1 <= u``: ``a`` by ``u - sum_{b != a} F_b`` (``F_b``
+  the earliest finish of ``b``'s routes).
+
+An arc whose least route energy (or earliest finish) through it
+(:func:`matec.milp.network.route_minima`) exceeds its AGV's cap lies on no route of any schedule
+of the zone, so fixing it to 0 removes no schedule of the zone — the zone's minimiser and its
+emptiness are unchanged — while it cuts LP points that mix a cheap and a dear route of one AGV to
+meet an energy bound on average.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+#: Fix the arcs a zone's bounds exclude to 0 before its solve (benchmark variant ``noprune``).
+PRUNE_ZONES = True
+
+
+def route_caps(
+    minima: dict[str, tuple[Any, Any, Any]], limits: dict[str, float]
+) -> tuple[dict[str, float], dict[str, float]]:
+    """Per AGV the largest route energy and the latest finish a schedule with ``G_n <= limits[n]``
+    allows (``inf``: no cap)."""
+    inf = float("inf")
+    least_energy = {a: float(np.min(e, initial=inf)) for a, (_, e, _) in minima.items()}
+    least_finish = {a: float(np.min(f, initial=inf)) for a, (_, _, f) in minima.items()}
+    energy = {a: inf for a in minima}
+    finish = {a: inf for a in minima}
+    for a in minima:
+        others_energy = sum(v for b, v in least_energy.items() if b != a)
+        others_finish = sum(v for b, v in least_finish.items() if b != a)
+        if "G4" in limits:
+            energy[a] = min(energy[a], limits["G4"])
+        if "G3" in limits:
+            energy[a] = min(energy[a], limits["G3"] - others_energy)
+        if "G2" in limits:
+            finish[a] = min(finish[a], limits["G2"])
+        if "G1" in limits:
+            finish[a] = min(finish[a], limits["G1"] - others_finish)
+    return energy, finish
+
+
+def excluded_columns(minima: dict[str, tuple[Any, Any, Any]], limits: dict[str, float]) -> Any:
+    """The columns (arcs) no schedule with ``G_n <= limits[n]`` uses (module docstring)."""
+    energy, finish = route_caps(minima, limits)
+    out = []
+    for a, (cols, least_energy, least_finish) in minima.items():
+        over = least_energy > energy[a] + 1e-6 * max(1.0, abs(energy[a]))
+        over |= least_finish > finish[a] + 1e-6
+        out.append(np.asarray(cols)[over])
+    return np.concatenate(out) if out else np.zeros(0, dtype=np.int32)
