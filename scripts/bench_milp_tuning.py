@@ -41,11 +41,13 @@ or ``python scripts/bench_milp_tuning.py --cases congestion --variants base,befo
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import statistics
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from enum import StrEnum
 from pathlib import Path
 from typing import Any
@@ -61,11 +63,12 @@ from matec.commands.arguments import (
     positive_int,
     positive_seconds,
 )
+from matec.errors import MatecInputError
 from matec.instance import load_instance
 from matec.milp import deadlines as deadlines_module
 from matec.milp import levels as levels_module
 from matec.milp import solve as solve_module
-from matec.milp import solvers, staged, zone_pruning
+from matec.milp import solvers, staged, subsets, zone_pruning
 from matec.milp.formulation import SolverSettings
 from matec.milp.solve import solve_scenario, solve_scenario_front
 from matec.milp.upper import prioritized_schedule
@@ -123,7 +126,8 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "lexbefore": ({}, {}),  # neither the value-step gap nor the loaded-slack model
     "noprune": ({}, {}),  # front: no arcs fixed by the zones' route caps
     "nopointwit": ({}, {}),  # front: a model's points are no witnesses of the widened one
-    "frontbefore": ({}, {}),  # front: neither (the front before session 6)
+    "nosubsetcheck": ({}, {}),  # front: the others' optimum solved, not first a reachability
+    "frontbefore": ({}, {}),  # front: none of the three (the front before session 6)
 }
 
 
@@ -147,13 +151,15 @@ def run_front(
     solve_module.WITNESSES = name not in ("nowitness", "before")
     solve_module.ZONE_MODELS = name not in ("nozonemodel", "before")
     solve_module.POINT_WITNESSES = name not in ("nopointwit", "frontbefore")
+    subsets.SUBSET_FEASIBILITY = name not in ("nosubsetcheck", "frontbefore")
     staged.MERGED_SWAPS = name == "merged"
     deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
     solvers.INTEGRAL_GAP = name != "noabsgap"
     start = time.perf_counter()
-    results = solve_scenario_front(
-        instance, scenario, settings=SolverSettings(time_limit=limit), formulation=formulation
-    )
+    with timed_solves() as solves:
+        results = solve_scenario_front(
+            instance, scenario, settings=SolverSettings(time_limit=limit), formulation=formulation
+        )
     wall = time.perf_counter() - start
     points = sorted(
         (o.G1, o.G2, round(o.G3, 6), round(o.G4, 6))
@@ -162,7 +168,7 @@ def run_front(
     )
     solve_module.ZONE_CERTIFICATE = solve_module.REUSE_ZONES = solve_module.SUBSET_BOUNDS = True
     solve_module.WITNESSES = solve_module.ZONE_MODELS = solvers.INTEGRAL_GAP = True
-    zone_pruning.PRUNE_ZONES = solve_module.POINT_WITNESSES = True
+    zone_pruning.PRUNE_ZONES = solve_module.POINT_WITNESSES = subsets.SUBSET_FEASIBILITY = True
     solvers.HIGHS_OPTIONS.clear()
     first = results[0]
     g1s = [r.objectives.G1 for r in results if r.objectives is not None]
@@ -179,6 +185,42 @@ def run_front(
         "schedules": sum(r.schedule is not None for r in results),
         "solve": first.stats.get("solve_seconds"),
         "variables": first.stats.get("variables"),
+        **where_the_time_went(first.proof.get("search", []), solves),
+    }
+
+
+@contextlib.contextmanager
+def timed_solves() -> Iterator[list[tuple[float, int, str]]]:
+    """Every MILP solve inside the block (the front's zones and the smaller scenarios' levels):
+    (seconds, columns, the instance name), in order."""
+    solves: list[tuple[float, int, str]] = []
+    plain = deadlines_module.DeadlineSearch.solve
+
+    def solve(self: Any, handle: Any, weights: dict[str, float]) -> Any:
+        outcome = plain(self, handle, weights)
+        solves.append((outcome.seconds, int(handle.size()["variables"]), self.instance.name))
+        return outcome
+
+    deadlines_module.DeadlineSearch.solve = solve  # type: ignore[method-assign]
+    try:
+        yield solves
+    finally:
+        deadlines_module.DeadlineSearch.solve = plain  # type: ignore[method-assign]
+
+
+def where_the_time_went(log: list[str], solves: list[tuple[float, int, str]]) -> dict[str, Any]:
+    """Per front: its zone solves and their seconds (the first zone apart), the seconds of the
+    smaller scenarios' solves (bounds of the others), the widenings and the largest model."""
+    own = [(sec, cols) for sec, cols, key in solves if "-without-" not in key]
+    others = [sec for sec, _, key in solves if "-without-" in key]
+    return {
+        "zone_solves": len(own),
+        "first_zone_s": round(own[0][0], 2) if own else None,
+        "zones_s": round(sum(sec for sec, _ in own), 2),
+        "max_zone_s": round(max((sec for sec, _ in own), default=0.0), 2),
+        "others_s": round(sum(others), 2),
+        "widenings": sum("widening deadlines" in line for line in log),
+        "largest_model": max((cols for _, cols in own), default=0),
     }
 
 
@@ -478,12 +520,21 @@ def sweep_markdown(table: pd.DataFrame, names: list[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def check_sweep_doc(doc: Path) -> None:
+    """Refuse a ``--doc`` that cannot take the sweep's table, before any work."""
+    try:
+        text = doc.read_text(encoding="utf-8")
+    except OSError as error:
+        raise MatecInputError("--doc", f"cannot read {doc}: {error.strerror}") from None
+    if SWEEP_BEGIN not in text or SWEEP_END not in text:
+        raise MatecInputError("--doc", f"{doc} has no {SWEEP_BEGIN} ... {SWEEP_END} section")
+
+
 def write_sweep_doc(table: pd.DataFrame, names: list[str], args: argparse.Namespace) -> None:
     """Replace the section between the sweep's markers in ``args.doc`` (the command above it)."""
     doc = Path(args.doc)
+    check_sweep_doc(doc)
     text = doc.read_text(encoding="utf-8")
-    if SWEEP_BEGIN not in text or SWEEP_END not in text:
-        raise SystemExit(f"{doc} has no {SWEEP_BEGIN} ... {SWEEP_END} section")
     head, rest = text.split(SWEEP_BEGIN, 1)
     _, tail = rest.split(SWEEP_END, 1)
     command = (
@@ -527,6 +578,11 @@ def main() -> None:
     args = parse_checked(parser, files=("--out",))
     args.front = args.front or args.objective == "front"
     names = ["base"] + [v for v in args.variants.split(",") if v and v != "base"]
+    unknown = [v for v in names if v not in VARIANTS]
+    if unknown:
+        raise MatecInputError("--variants", f"unknown {unknown}; choose from {list(VARIANTS)}")
+    if args.doc:
+        check_sweep_doc(Path(args.doc))
     if args.sweep:
         run_sweep(args, names)
         return

@@ -84,3 +84,25 @@ def test_the_front_of_a_scenario_is_proven_with_the_others_bounds(reference, mon
     plain = solve_scenario_front(reference, scenario)
     assert plain[0].status == "time_limit"
     assert {tuple(r.objectives.as_dict().values()) for r in plain} <= {(217, 82, 82700, 31600)}
+
+
+def test_unreachable_proves_only_values_below_the_smaller_optimum(reference, monkeypatch):
+    """Without A1, A2 and A3 reach G4 = 31600 J at best: the feasibility check proves
+    `G4 <= 31500` unreachable and finds `G4 <= 31600` reachable; the others' bound asked only
+    above 31500 is then 31600 without solving the optimum (which a patched solve would break)."""
+    from matec.milp import solve as solve_module
+    from matec.milp.subsets import unreachable
+
+    scenario = Scenario.from_key(reference, KEY)
+    settings = SolverSettings()
+    smaller, rest = without_agv(reference, scenario, "A1")
+    hb = HorizonBounds.of(smaller, rest)
+    assert unreachable(smaller, rest, hb, "G4", 31500.0, settings)
+    assert not unreachable(smaller, rest, hb, "G4", 31600.0, settings)
+
+    def no_optimum(*args, **kwargs):
+        raise AssertionError("the optimum was solved")
+
+    monkeypatch.setattr(solve_module, "solve_scenario", no_optimum)
+    bound = others_bound(reference, scenario, "A1", ("G4",), settings, {"G4": 31500.0})
+    assert bound[3] == 31600

@@ -60,6 +60,16 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             2,
             "--objective",
         ),
+        "unknown tuning variant": (
+            ["bench_milp_tuning.py", "--variants", "base,nope"],
+            1,
+            "--variants: unknown ['nope']",
+        ),
+        "sweep doc without markers": (
+            ["bench_milp_tuning.py", "--sweep", "--doc", str(afile)],
+            1,
+            "--doc: ",
+        ),
         "zero promotion rounds": (["bench_promotion.py", "--rounds", "0"], 2, "--rounds"),
         "promotion csv onto a folder": (["bench_promotion.py", "--csv", str(folder)], 1, "--csv"),
         "unknown free-front variant": (

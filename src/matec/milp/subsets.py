@@ -34,6 +34,7 @@ from matec.vocabulary import Status
 
 if TYPE_CHECKING:
     from matec.milp.deadlines import DeadlineSearch
+    from matec.milp.horizon import HorizonBounds
 
 #: Seconds at most per objective of a smaller scenario (beyond: its relaxation bound is used).
 SUBSET_TIME_LIMIT = 20.0
@@ -58,25 +59,76 @@ def others_bound(
     agv: str,
     names: tuple[str, ...],
     settings: SolverSettings,
+    above: dict[str, float] | None = None,
 ) -> np.ndarray:
     """``(4,)`` G1..G4 lower bounds of the other AGVs' part of every schedule (see module
-    docstring); objectives not in ``names`` keep the smaller scenario's relaxation bound."""
+    docstring); objectives not in ``names`` keep the smaller scenario's relaxation bound.
+
+    ``above`` (objective -> value): for these it suffices to know whether the others can reach
+    ``G_n <= above[n]``; when :func:`unreachable` proves they cannot, the bound is the next value
+    above it (no optimum solved)."""
     from matec.milp.horizon import HorizonBounds
     from matec.milp.solve import solve_scenario
+    from matec.milp.zones import granularity
 
     smaller, rest = without_agv(instance, scenario, agv)
-    relaxed = HorizonBounds.of(smaller, rest, settings.relaxation).objectives.as_dict()
+    hb = HorizonBounds.of(smaller, rest, settings.relaxation)
+    relaxed = hb.objectives.as_dict()
     limit = min(settings.time_limit or SUBSET_TIME_LIMIT, SUBSET_TIME_LIMIT)
     sub_settings = replace(settings, time_limit=limit)
+    step = granularity(smaller)
     out = []
     for name in OBJECTIVE_NAMES:
         value = float(relaxed[name])
         if name in names:
+            target = (above or {}).get(name) if SUBSET_FEASIBILITY else None
+            if target is not None and value > target:  # the relaxation already says so
+                out.append(value)
+                continue
+            if target is not None and unreachable(smaller, rest, hb, name, target, sub_settings):
+                out.append(target + step[name])
+                continue
             result = solve_scenario(smaller, rest, objective=name, settings=sub_settings)
             if result.status == Status.OPTIMAL and result.objectives is not None:
                 value = max(value, float(result.objectives.as_dict()[name]))
         out.append(value)
     return np.array(out)
+
+
+#: Ask the smaller scenario only whether it reaches the zones' bound (:func:`unreachable`)
+#: before solving its optimum (benchmark variant ``nosubsetcheck``).
+SUBSET_FEASIBILITY = True
+
+
+def unreachable(
+    instance: Instance,
+    scenario: Scenario,
+    hb: HorizonBounds,
+    name: str,
+    value: float,
+    settings: SolverSettings,
+) -> bool:
+    """True when no schedule of ``scenario`` has ``G_name <= value`` (proven; False also when a
+    limit stopped the check).
+
+    Every such schedule has each AGV finish by the containment deadlines of ``G_name <= value``
+    (:func:`~matec.milp.horizon.containment_deadlines`), so the model with them holds it; the
+    check is one feasibility solve there, with the bound as a zone of the front (its arcs outside
+    the route caps fixed to 0, :mod:`matec.milp.zone_pruning`)."""
+    from matec.milp.deadlines import DeadlineSearch
+    from matec.milp.handles import Ability
+    from matec.milp.horizon import containment_deadlines, unit_weights
+    from matec.vocabulary import SolverStatus
+
+    needed = containment_deadlines(hb, unit_weights(name), value)
+    if needed is None:
+        return False
+    search = DeadlineSearch(instance, scenario, "staged", settings, hb)
+    handle = search.build(needed)
+    handle.set_upper(name, value)
+    if Ability.PRUNE_ZONE in handle.abilities:
+        handle.prune_zone({name: value})
+    return search.solve(handle, {}).status == SolverStatus.INFEASIBLE
 
 
 def add_others_bounds(
@@ -101,11 +153,15 @@ def add_others_bounds(
         rows = late_rows(hb, agv, deadlines[agv] - hb.times[agv] + 1)
         open_zones = [r for r in records if not late_rows_harmless(rows, r, points, names)]
         wanted = {n for r in open_zones for n in r.limits}
+        above = {n: max(r.limits[n] for r in open_zones if n in r.limits) for n in wanted}
         if any(r.point is not None for r in open_zones):
             wanted.add(names[0])
+            above.pop(names[0], None)  # a zone's minimiser needs the optimum of f1
         asked = tuple(n for n in names if n in wanted)
         try:
-            known[agv] = others_bound(search.instance, search.scenario, agv, asked, search.settings)
+            known[agv] = others_bound(
+                search.instance, search.scenario, agv, asked, search.settings, above
+            )
         except MatecInputError as error:  # the smaller instance is not a valid one: no bound
             search.log.append(f"no bounds of the others without {agv}: {error}")
             continue
