@@ -64,7 +64,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=positive_seconds,
         metavar="S",
         help="bnb only: stop after S seconds with the front found so far and the "
-        "open nodes' certified lower bounds (summary.json: exact false, gap)",
+        "open nodes' certified lower bounds (summary.json: exact false, gap); running solves "
+        "are stopped, except with --workers 0, where the one running finishes first",
     )
     run.add_argument(
         "--order",
