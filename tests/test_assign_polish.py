@@ -191,3 +191,27 @@ def test_ctrl_c_keeps_the_front_found_so_far(algorithm, tmp_path, monkeypatch, c
     instance = load_instance(path)
     for schedule in schedules:
         assert validate_schedule(load_schedule(schedule), instance).ok
+
+
+def test_the_stated_worst_case_counts_each_scenario_once(tiny) -> None:
+    """A billion-evaluation budget on 12 scenarios polishes (or MILP-evaluates) at most 12
+    scenarios: the warnings said 100,000,000 solves, 'worst case 66666667 min'."""
+    from matec.commands.heuristic import check_milp_work
+
+    budget = Budget.parse("1000000000evals")
+    assert PolishSettings().work(budget, 12).startswith("up to 12 MILP solves x 4 levels x 10 s")
+    assert "(worst case 8 min" in PolishSettings().work(budget, 12)
+    work = check_milp_work(tiny, "tiny.json", 10**9, 10.0)
+    assert work == "worst case 12 evaluations x 4 levels x 10 s = 8 min"
+
+
+def test_a_budget_spent_before_any_evaluation_says_so(capsys) -> None:
+    """No evaluation in a 1 ms budget: said as such, not 'every evaluation failed'."""
+    from conftest import INSTANCES
+    from matec.cli import main
+
+    path = str(INSTANCES / "tiny-6x6-3t-2a.json")
+    assert main(["heuristic", path, "--seed", "1", "--budget", "0.001s", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "after 0 evaluations" in out
+    assert "no evaluation within the budget 0.001s" in out and "failed" not in out

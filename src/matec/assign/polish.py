@@ -59,11 +59,12 @@ class PolishSettings:
         if self.max_tasks < 0 or not self.time_limit > 0:
             raise ValueError("max_tasks must be >= 0 and time_limit positive")
 
-    def work(self, budget: Budget) -> str:
-        """The polish phase's worst case as a sentence (the four levels at their time limit)."""
+    def work(self, budget: Budget, scenarios: int) -> str:
+        """The polish phase's worst case as a sentence (the four levels at their time limit):
+        its share of the budget, at most one solve per scenario of the instance."""
         if budget.kind == "seconds":
             return f"the last {self.share * budget.amount:g} s of the {budget.amount:g} s budget"
-        solves = round(self.share * budget.amount)
+        solves = min(round(self.share * budget.amount), scenarios)
         worst = solves * 4 * self.time_limit
         return (
             f"up to {solves} MILP solves x 4 levels x {self.time_limit:g} s "

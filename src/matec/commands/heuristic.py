@@ -98,6 +98,7 @@ def check_milp_work(
     """Refuse ``--evaluator milp`` beyond :data:`MILP_EVALUATOR_MAX_TASKS` tasks; else the
     worst-case time of the run as a sentence."""
     from matec.errors import MatecInputError
+    from matec.relaxation.enumerate import count_for
 
     n = len(instance.tasks)
     if n > MILP_EVALUATOR_MAX_TASKS:
@@ -110,6 +111,7 @@ def check_milp_work(
         )
     if evaluations is None:
         return f"each MILP evaluation takes up to 4 x {number(time_limit)} s"
+    evaluations = min(evaluations, count_for(instance))  # one solve per distinct scenario
     worst = evaluations * 4 * time_limit
     shown = (
         f"{worst:.0f} s"
@@ -146,7 +148,10 @@ def run(args: argparse.Namespace) -> int:
     evaluator = make_evaluator(args.evaluator, instance, **options)
     polish = PolishSettings(enabled=not args.no_polish, time_limit=args.milp_time_limit)
     if polish.applies(instance, evaluator, args.variant):
-        print(f"matec: exact polish: {polish.work(budget)} (--no-polish to skip)", file=sys.stderr)
+        from matec.relaxation.enumerate import count_for
+
+        work = polish.work(budget, count_for(instance))
+        print(f"matec: exact polish: {work} (--no-polish to skip)", file=sys.stderr)
     algorithm = run_nsga2 if args.algorithm == "nsga2" else run_alns
     try:
         result = algorithm(
@@ -177,6 +182,8 @@ def run(args: argparse.Namespace) -> int:
     print(
         table.to_string(index=False, float_format=number)
         if len(table)
+        else f"no evaluation within the budget {budget}"
+        if result.evaluations == 0
         else "no scenario could be planned (every evaluation failed; see --evaluator)"
     )
     if args.out:
