@@ -263,15 +263,14 @@ def test_cli_bound_writes_json_and_csv(tmp_path, capsys):
 
 
 def test_validate_against_the_bounds_writes_gaps_and_the_plot(tmp_path, capsys):
-    """`matec validate --against bounds` on the 36-task set (about 10 s): every heuristic front
-    gets certified gaps >= 0 per objective and over the grid, the files and the PNG exist."""
+    """`matec validate` on the 36-task set (about 10 s) compares with the bounds by itself (auto)
+    and says why: every heuristic front gets certified gaps >= 0 per objective and over the
+    grid, the files and the PNG exist."""
     out = tmp_path / "v"
     code = main(
         [
             "validate",
             str(INSTANCES / "paper-21x47-36t-5a.json"),
-            "--against",
-            "bounds",
             "--algorithm",
             "nsga2",
             "--variant",
@@ -287,6 +286,7 @@ def test_validate_against_the_bounds_writes_gaps_and_the_plot(tmp_path, capsys):
     assert code == 0
     text = capsys.readouterr().out
     assert "lower-bound set" in text and "nsga2-improved" in text
+    assert "1.9e+46 scenarios, too many for the exact front (at most 1,000,000" in text
     import pandas as pd
 
     table = pd.read_csv(out / "validation.csv")

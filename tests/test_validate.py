@@ -426,3 +426,14 @@ def test_exact_front_options_against_the_bounds_are_refused(option, tmp_path, ca
     assert code == 1 and err.startswith(f"matec: error: {option[0]}: "), err
     assert "--bound-time-limit" in err and err.count("\n") == 1
     assert not out.exists()
+
+
+def test_the_bounds_chosen_by_the_user_are_not_called_necessary(tmp_path, capsys):
+    """The 12-scenario tiny instance validated --against bounds says it was asked for (it said
+    "too large for the exact front")."""
+    argv = ["validate", "instances/tiny-6x6-3t-2a.json", "--against", "bounds"]
+    argv += ["--algorithm", "nsga2", "--variant", "improved", "--budget", "10evals"]
+    assert main([*argv, "--out", str(tmp_path / "v"), "--no-picture"]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first.startswith("tiny-6x6-3t-2a: --against bounds; heuristic fronts against the lower")
+    assert "too large" not in first

@@ -501,6 +501,7 @@ class BoundValidation:
     gaps: dict[str, Any]  # label -> matec.bounds.CertifiedGap
     table: pd.DataFrame  # one row per front
     settings: dict[str, Any] = field(default_factory=dict)
+    reason: str = "--against bounds"  # why the bound set is the reference
 
     def summary(self) -> str:
         """The console report."""
@@ -516,7 +517,7 @@ class BoundValidation:
         ideal = "  ".join(f"{g}>={v:g}" for g, v in zip(G, self.bounds.ideal_point, strict=True))
         return "\n".join(
             [
-                f"{self.instance}: too large for the exact front; heuristic fronts against the "
+                f"{self.instance}: {self.reason}; heuristic fronts against the "
                 f"lower-bound set ({proof}; {self.bounds.seconds:.1f} s)",
                 f"ideal-point bound: {ideal}",
                 "settings: " + ", ".join(f"{k} {v}" for k, v in self.settings.items()),
@@ -566,8 +567,10 @@ def validate_against_bounds(
     rule: str = "energy",
     bound_time_limit: float = 40.0,
     quiet: bool = True,
+    reason: str = "--against bounds",
 ) -> BoundValidation:
-    """Heuristic fronts (planner evaluator) and their certified gaps (docs/bounds.md)."""
+    """Heuristic fronts (planner evaluator) and their certified gaps (docs/bounds.md);
+    ``reason``: why the bound set is the reference (the report's first line)."""
     from matec.bounds import certified_gap, lower_bound_set
 
     algorithms = parse_choices(algorithms, ALGORITHMS, "algorithm")
@@ -609,4 +612,5 @@ def validate_against_bounds(
             "bound_time_limit": bound_time_limit,
             "wall": f"{time.perf_counter() - started:.1f}s",
         },
+        reason,
     )

@@ -143,20 +143,27 @@ def default_store(args: argparse.Namespace, home: Path, out: Path) -> Path:
 
 def run(args: argparse.Namespace) -> int:
     """Run the validation, print the table, write the files."""
+    from matec.display import big_count
     from matec.instance import load_instance
     from matec.milp.formulation import SolverSettings
     from matec.outputs import check_file, default_folder, make_folder
     from matec.refine.store import open_store
+    from matec.relaxation.enumerate import count_for
     from matec.relaxation.workload import check_enumerable
     from matec.validate import exact_front_affordable, validate_heuristics
 
     scenario_objective(args)  # a contradiction is refused before any work
     instance = load_instance(args.instance)
     against = Reference(args.against)
+    reason = "--against bounds"
     if against == Reference.AUTO:
         against = Reference.EXACT if exact_front_affordable(instance) else Reference.BOUNDS
+        reason = (
+            f"{big_count(count_for(instance))} scenarios, too many for the exact front "
+            f"(at most {EXACT_SCENARIO_LIMIT:,} with --against auto)"
+        )
     if against == Reference.BOUNDS:
-        return run_against_bounds(args, instance)
+        return run_against_bounds(args, instance, reason)
     check_enumerable(
         instance,
         command="validate",
@@ -219,8 +226,9 @@ def refuse_exact_front_options(args: argparse.Namespace) -> None:
             )
 
 
-def run_against_bounds(args: argparse.Namespace, instance) -> int:  # noqa: ANN001
-    """Heuristic fronts against the lower-bound set: certified gaps and the plot."""
+def run_against_bounds(args: argparse.Namespace, instance, reason: str) -> int:  # noqa: ANN001
+    """Heuristic fronts against the lower-bound set: certified gaps and the plot; ``reason``:
+    why the bound set is the reference."""
     from matec.outputs import default_folder, make_folder
     from matec.validate import validate_against_bounds
 
@@ -235,6 +243,7 @@ def run_against_bounds(args: argparse.Namespace, instance) -> int:  # noqa: ANN0
         rule=args.rule,
         bound_time_limit=args.bound_time_limit,
         quiet=False,
+        reason=reason,
     )
     print(result.summary())
     files = result.write(out, picture=not args.no_picture)
