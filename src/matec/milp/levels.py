@@ -71,13 +71,22 @@ def keep_start(
 #: Prove the G1 level, and after it the G3 level, by conflict-based search before their MILPs
 #: (:func:`close_by_cbs`, :func:`close_g3_by_cbs`; benchmark variant ``nocbs``)
 CBS_LEVELS = True
-#: ... only where the G1 model has at least this many binaries (smaller ones the MILP proves
-#: faster than the search starts), the automata are small and the start is above the bound
-CBS_MIN_BINARIES = 10_000
+#: ... only where the model has at least this many binaries (smaller ones the MILP proves
+#: faster than the search starts) and the automata are small
+CBS_MIN_BINARIES = 2_000
 CBS_MAX_LOCAL = 40_000
-#: the conflict-based search's budget before the MILP takes over: expanded nodes and seconds
+#: the conflict-based search's budget before the MILP takes over: expanded nodes, and CPU
+#: seconds (not wall-clock: load does not stop it earlier) growing with the model (one per
+#: CBS_BINARIES_PER_SECOND binaries, at most CBS_SECONDS)
 CBS_NODES = 500
 CBS_SECONDS = 8.0
+CBS_BINARIES_PER_SECOND = 1_000
+
+
+def cbs_seconds(handle: SolveHandle) -> float:
+    """The conflict-based search's time budget on this model: a MILP on a larger model takes
+    longer, so the search may too."""
+    return min(CBS_SECONDS, int(handle.size().get("binaries", 0)) / CBS_BINARIES_PER_SECOND)
 
 
 def close_by_cbs(
@@ -109,7 +118,7 @@ def close_by_cbs(
         search.instance,
         search.scenario,
         max_nodes=CBS_NODES,
-        time_limit=CBS_SECONDS,
+        time_limit=cbs_seconds(handle),
         stop_at_g1=round(incumbent),
     )
     proof["cbs"] = {
@@ -178,7 +187,7 @@ def close_g3_by_cbs(
         search.instance,
         search.scenario,
         max_nodes=CBS_NODES,
-        time_limit=CBS_SECONDS,
+        time_limit=cbs_seconds(handle),
         stop_at_g1=v1,
         with_g3=True,
         stop_at_g3=current,

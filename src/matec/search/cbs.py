@@ -516,12 +516,13 @@ def cbs_scenario(
 ) -> CBSResult:
     """Conflict-based search for the G1 optimum, or with ``with_g3`` the lexicographic
     (G1, G3) optimum, of one scenario (see the module docstring). Stops at ``max_nodes``
-    expanded nodes or ``time_limit`` seconds with status ``limit`` and a proven G1 lower bound;
+    expanded nodes or ``time_limit`` CPU seconds of this process (a loaded machine does not stop
+    it earlier) with status ``limit`` and a proven G1 lower bound;
     with ``stop_at_g1`` it stops (status ``limit``) as soon as that bound reaches the given
     value (a known schedule's G1 is then proven optimal); with ``with_g3`` and ``stop_at_g3``
     too, once the lexicographic bound reaches ``(stop_at_g1, stop_at_g3)`` (``bound_g3``: every
     schedule with ``G1 <= stop_at_g1`` has ``G3 >=`` it)."""
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     width = instance.grid.width
     sequences = dict(scenario.items())
     blocked = idle_blocks(instance, sequences)
@@ -594,7 +595,7 @@ def cbs_scenario(
             if not conflicts_here:
                 return result(CBSStatus.OPTIMAL, bound, "conflict-free node of least cost", node)
             if counts["nodes"] >= max_nodes or (
-                time_limit is not None and time.perf_counter() - started > time_limit
+                time_limit is not None and time.process_time() - cpu_started > time_limit
             ):
                 last_key = bound << ENERGY_BITS  # the G3 part is no bound at other G1 values
                 return result(CBSStatus.LIMIT, bound, "budget reached")
