@@ -94,8 +94,9 @@ def close_by_cbs(
 ) -> SolveOutcome | None:
     """The G1 level closed by conflict-based search (:mod:`matec.search.cbs`), or None.
 
-    Runs when the solve allows it (``search.try_cbs``: not with ``--milp-only``, nor where the
-    joint-state search certifies a stalled MILP anyway), the level is G1 alone, the model holds
+    Runs when the solve allows it (``search.try_cbs``: a lexicographic solve, not with
+    ``--milp-only``, nor where the joint-state search certifies a stalled MILP anyway), the
+    level is G1 alone, the model holds
     the start schedule's containment deadlines (built from it: every schedule with ``G1 <=``
     the start's is inside), can adopt a schedule and is large (:data:`CBS_MIN_BINARIES`). The
     search stops once the least G1 over its open nodes — a proven lower bound of every

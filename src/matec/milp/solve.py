@@ -134,9 +134,11 @@ def solve_scenario(
     certify = certifiable(instance, scenario, objective, settings)
     run_settings = search_settings(settings) if certify else settings
     search = DeadlineSearch(instance, scenario, formulation, run_settings, bounds)
-    # conflict-based search on the G1 level: not for the MILP alone, nor where the joint-state
-    # search closes a stalled MILP anyway (it is the stronger one on such tiny crowded cases)
-    search.try_cbs = settings.search_after is not None and not certify
+    # conflict-based search on the G1 and G3 levels of a lexicographic solve: not for the MILP
+    # alone, nor where the joint-state search closes a stalled MILP anyway (the stronger one on
+    # such tiny crowded cases), nor for single objectives (the front's bounds of the scenario
+    # without one AGV solve many small ones, where the search's start-up is measured to lose)
+    search.try_cbs = objective == "lex" and settings.search_after is not None and not certify
     reason = quick_start(search, levels)
     if reason:
         return _infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")
