@@ -299,3 +299,18 @@ def test_a_malformed_scheduler_address_is_one_line_at_once(
     assert_clean_refusal(code, err, expected=1)
     assert err.startswith("matec: error: --scheduler: ") and "needs a host and a port" in err
     assert time.perf_counter() - started < 10  # no connection attempt (10 s timeout)
+
+
+@pytest.mark.parametrize(
+    ("argv", "says"),
+    [
+        (["heuristic", str(TINY), "--seed", str(10**20)], "from 0 to 1e+12, got 1000"),
+        (["instance", "import", "x.map", "--tasks", str(10**13)], "from 1 to 1e+12, got 1000"),
+    ],
+)
+def test_a_too_large_count_says_the_largest(argv: list[str], says: str, capsys) -> None:
+    """A seed of 1e20 is a whole number >= 0: the refusal names the upper end it broke (it
+    said "must be a whole number >= 0, got 100000000000000000000")."""
+    code, out, err = run_cli(capsys, argv)
+    assert_clean_refusal(code, err, expected=2)
+    assert says in err.splitlines()[-1]

@@ -72,7 +72,9 @@ def nonnegative_int(text: str) -> int:
     """A whole number >= 0 (at most :data:`MAX_COUNT`), e.g. a seed or a worker count."""
     value = _whole(text)
     if not 0 <= value <= MAX_COUNT:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text}")
+        raise argparse.ArgumentTypeError(
+            f"must be a whole number from 0 to {MAX_COUNT:.0e}, got {text}"
+        )
     return value
 
 
@@ -80,7 +82,9 @@ def positive_int(text: str) -> int:
     """A whole number >= 1 (at most :data:`MAX_COUNT`), e.g. a number of tasks or threads."""
     value = _whole(text)
     if not 1 <= value <= MAX_COUNT:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text}")
+        raise argparse.ArgumentTypeError(
+            f"must be a whole number from 1 to {MAX_COUNT:.0e}, got {text}"
+        )
     return value
 
 
