@@ -247,6 +247,33 @@ def test_report_of_an_unfinished_run_says_so(tiny_run: Path, tmp_path: Path, cap
     assert not (tmp_path / "f").exists()
 
 
+@pytest.mark.timeout(120, method="thread")  # a hang in C ignores signals
+@pytest.mark.parametrize(("table", "value"), [("fronts", "nan"), ("plans", "inf"), ("fronts", "x")])
+def test_report_of_a_changed_table_names_the_value(
+    table: str, value: str, tiny_run: Path, tmp_path: Path, capsys
+) -> None:
+    """A G value in fronts.csv or plans.csv that is not a finite number (an edit after the run):
+    one line naming the file, the task and the column (a NaN made moocore's hypervolume loop
+    for ever: the report never ended); nothing is written."""
+    import shutil
+
+    changed = tmp_path / "changed"
+    shutil.copytree(tiny_run, changed)
+    frame = pd.read_csv(changed / f"{table}.csv", keep_default_na=False)
+    frame["G2"] = frame["G2"].astype(object)
+    frame.loc[1, "G2"] = value
+    frame.to_csv(changed / f"{table}.csv", index=False)
+    doc = tmp_path / "doc.md"
+    doc.write_text(f"{report.BEGIN}\n{report.END}\n", encoding="utf-8")
+    argv = ["report", "--results", str(changed), "--doc", str(doc)]
+    assert main([*argv, "--figures", str(tmp_path / "f")]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("error: --results: "), err
+    assert f"{table}.csv: G2 of a point of task {frame.loc[1, 'task']} is " in err
+    assert "not a finite number" in err
+    assert doc.read_text(encoding="utf-8") == f"{report.BEGIN}\n{report.END}\n"
+
+
 def test_a_failing_task_names_itself_and_crosses_processes() -> None:
     """A task's error comes back as one picklable error naming the task (a pool can send it)."""
     import pickle

@@ -102,3 +102,12 @@ def test_coverage_table_layout() -> None:
     assert np.isnan(table.loc["A", "A"])
     assert table.loc["A", "B"] == 0.5
     assert table.loc["B", "A"] == 0.0
+
+
+@pytest.mark.timeout(60, method="thread")  # a hang in C ignores signals
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_a_point_that_is_not_finite_is_refused(bad: float) -> None:
+    """moocore's 4-D hypervolume never returns on a NaN: the front is refused first."""
+    front = np.array([[1.0, bad, 3.0, 4.0], [2.0, 1.0, 1.0, 1.0]])
+    with pytest.raises(ValueError, match="not a finite number"):
+        hypervolumes({"a": front, "b": np.ones((1, 4))})

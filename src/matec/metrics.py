@@ -37,6 +37,8 @@ def _matrix(points: ArrayLike, dims: int | None = None) -> np.ndarray:
         raise ValueError("a front must be a 2-D array: one row per point")
     if dims is not None and array.shape[1] != dims:
         raise ValueError(f"all fronts must have {dims} objectives, got {array.shape[1]}")
+    if not np.isfinite(array).all():  # moocore's hypervolume never returns on a NaN
+        raise ValueError("a front point has an objective that is not a finite number")
     return array
 
 

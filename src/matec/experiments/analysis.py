@@ -27,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 from matec.bounds.gap import relative_width
+from matec.errors import MatecInputError
 from matec.experiments.protocol import PAPER_ARMS, Arm, ExperimentSet, Protocol, Rule
 from matec.experiments.recording import front_at
 from matec.experiments.runner import (
@@ -62,6 +63,10 @@ class Results:
         protocol = Protocol.from_dict(read_marker(folder / PROTOCOL_FILE, "--results"))
         check_finished(folder, protocol)
         tables = {t: read_table(folder, t) for t in ("runs", "fronts", "checkpoints", "plans")}
+        check_finite(folder / "fronts.csv", tables["fronts"], G)
+        plans = tables["plans"]
+        if len(plans):
+            check_finite(folder / "plans.csv", plans[plans["ok"].astype(str) == "True"], G)
         return cls(
             protocol=protocol,
             bounds=read_table(folder, "bounds"),
@@ -78,6 +83,24 @@ class Results:
         """Arms with runs, in protocol order."""
         present = set(self.runs["arm"]) if len(self.runs) else set()
         return [str(a) for a in self.protocol.arms if str(a) in present]
+
+
+def check_finite(path: Path, table: pd.DataFrame, columns: list[str]) -> None:
+    """Refuse a result table whose ``columns`` hold anything but finite numbers: one line naming
+    the file, the task of the first such row and its column (a NaN made the hypervolume loop
+    for ever)."""
+    if not len(table):
+        return
+    values = table[columns].apply(pd.to_numeric, errors="coerce").to_numpy(float)
+    bad = ~np.isfinite(values)
+    if bad.any():
+        row, column = (int(i) for i in np.argwhere(bad)[0])
+        raise MatecInputError(
+            "--results",
+            f"{path}: {columns[column]} of a point of task {table['task'].iloc[row]} is "
+            f"{table[columns[column]].iloc[row]!r}, not a finite number (the file was changed "
+            "after the run)",
+        )
 
 
 def set_label(name: str) -> tuple[int, int]:
