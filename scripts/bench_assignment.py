@@ -43,6 +43,7 @@ from matec.assign import (
     run_alns,
     run_nsga2,
 )
+from matec.assign.seeding import SeedSettings
 from matec.assign.variants import Variant
 from matec.cli import run_reporting_errors
 from matec.commands.arguments import nonnegative_int, parse_checked, positive_seconds
@@ -61,11 +62,16 @@ RUNS: dict[str, tuple[Run, Variant]] = {
     # ablation: the hybrid variant without re-planning the makespan side with promotion
     "NSGA-II_hybrid-nopromote": (run_nsga2, Variant.HYBRID),
     "ALNS_hybrid-nopromote": (run_alns, Variant.HYBRID),
+    # ablation: the hybrid variant without the capped min-max starts (matec.assign.minmax)
+    "NSGA-II_hybrid-nocap": (run_nsga2, Variant.HYBRID),
+    "ALNS_hybrid-nocap": (run_alns, Variant.HYBRID),
 }
 #: keyword arguments of a run beyond its variant
-RUN_OPTIONS: dict[str, dict[str, bool]] = {
+RUN_OPTIONS: dict[str, dict[str, object]] = {
     "NSGA-II_hybrid-nopromote": {"promote": False},
     "ALNS_hybrid-nopromote": {"promote": False},
+    "NSGA-II_hybrid-nocap": {"seeding": SeedSettings(capped=False)},
+    "ALNS_hybrid-nocap": {"seeding": SeedSettings(capped=False)},
 }
 REFERENCE = "reference"
 DEFAULT_RUNS = ["NSGA-II_hybrid", "NSGA-II_imp", "ALNS_hybrid", "ALNS_imp"]

@@ -135,14 +135,30 @@ def hybrid_starts(
     *,
     budget_seconds: float | None,
 ) -> list[Evaluation]:
-    """The hybrid variant's start solutions: every relaxation seed evaluated, then the
-    wait-balancing rounds from the lowest-G2 of them; each one's origin appended to ``seeds``."""
+    """The hybrid variant's start solutions: every relaxation seed evaluated; with routing seeds
+    (``seeding.capped``) the capped min-max solves below the lowest-G2 of them
+    (:func:`~matec.assign.minmax.capped_followups`); then the wait-balancing rounds from the
+    lowest-G2 of all; each one's origin appended to ``seeds``."""
+    from matec.assign.minmax import capped_followups
+
+    costs = costs or RelaxationCosts.from_instance(instance)
     starts = []
     for seed in relaxation_seeds(instance, seeding, costs, budget_seconds=budget_seconds):
         starts.append(evaluate(seed.sequences))
         seeds.append({"weighting": seed.weighting, "method": seed.method, "key": starts[-1].key})
+    routed = any(s["method"] == "routing" for s in seeds)
+    if seeding.capped and routed:
+        for capped in capped_followups(
+            costs,
+            starts,
+            evaluate,
+            allow_idle=instance.parameters.allow_idle_agvs,
+            budget_seconds=budget_seconds,
+        ):
+            starts.append(capped)
+            seeds.append({"weighting": "makespan", "method": "capped", "key": capped.key})
     for balanced in balanced_followups(
-        costs or RelaxationCosts.from_instance(instance),
+        costs,
         starts,
         evaluate,
         allow_idle=instance.parameters.allow_idle_agvs,

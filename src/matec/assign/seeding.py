@@ -69,6 +69,7 @@ class SeedSettings:
     solutions_per_task: int = 4  # routing mode: a descent stops after 4 x tasks solutions
     time_limit: float = 15.0  # routing mode: safety limit per weighting (seconds)
     budget_share: float = 0.5  # under a time budget: at most this share of it for the seeds
+    capped: bool = True  # routing mode: capped min-max solves follow (matec.assign.minmax)
 
     def __post_init__(self) -> None:
         counts = (

@@ -29,6 +29,8 @@ from .bounds import ScenarioBound, scenario_bound
 from .vectorised import RelaxationCosts
 
 COST_SCALE = 1000  # weighted costs are multiplied by this before rounding to integers
+#: a second above a vehicle's time cap costs as much as this many seconds of weighted time
+CAP_PENALTY = 100
 
 
 @dataclass(frozen=True)
@@ -156,6 +158,7 @@ def solve_routes(
     start: list[list[int]] | None = None,
     descent: bool = False,
     time_offsets: Sequence[int] | None = None,
+    time_caps: Sequence[int] | None = None,
 ) -> RoutesFound:
     """Minimise ``sum(w_i G_i)`` of the relaxation over the routes of ``costs`` (local search).
 
@@ -167,6 +170,10 @@ def solve_routes(
     ``time_offsets`` (seconds per vehicle) start a vehicle's clock later, so the G2 term minimises
     ``max(offset_v + time_v)``: the time a vehicle is known to lose outside the relaxation (its
     waits) counts toward the makespan.
+    ``time_caps`` (seconds per vehicle): a vehicle's clock at its end depot (its offset
+    included) should stay within its cap; each second above costs :data:`CAP_PENALTY` seconds of
+    weighted time, so the search starts from any solution and is driven under the caps (a soft
+    bound: callers check the caps on the returned routes, :func:`routes_within_caps`).
     """
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
@@ -194,10 +201,16 @@ def solve_routes(
     horizon_t = (n + 1) * max(max(row) for row in time_of) + 1 + max(offsets)
     horizon_e = (n + 1) * max(max(row) for row in energy_of) + 1
     routing.AddDimension(time_index, 0, horizon_t, not any(offsets), "time")
+    clock = routing.GetDimensionOrDie("time")
     if any(offsets):
-        clock = routing.GetDimensionOrDie("time")
         for vehicle, offset in enumerate(offsets):
             clock.CumulVar(routing.Start(vehicle)).SetValue(offset)
+    if time_caps is not None:
+        if len(time_caps) != m:
+            raise ValueError(f"time_caps needs one cap per vehicle ({m}), got {len(time_caps)}")
+        penalty = max(1, round(COST_SCALE * CAP_PENALTY * max(w["G1"], w["G2"], 1e-3)))
+        for vehicle, cap in enumerate(time_caps):
+            clock.SetCumulVarSoftUpperBound(routing.End(vehicle), int(cap), penalty)
     routing.AddDimension(energy_index, 0, horizon_e, True, "energy")
     for name, dimension in (("G2", "time"), ("G4", "energy")):
         if w[name]:
