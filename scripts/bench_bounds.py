@@ -9,6 +9,11 @@ validated value of each objective among the planner's schedules (both priority r
 * six wait-balancing rounds (:mod:`matec.assign.balancing`: the planner's waits as start
   offsets, all routes re-solved for G2) from the G1 + 30 G2 scenario, and six more on the waits
   of the plans with the critical AGV promoted,
+* the capped min-max solves (:mod:`matec.assign.minmax`: every AGV's time capped, total time
+  minimised, the cap bisected down toward the G2 bound) from the G1 + 30 G2 scenario, six
+  wait-balancing rounds on the promoted waits from the capped solve of least promoted G2, and
+  the restricted master (one route per AGV from the routes of all these scenarios, least
+  relaxation makespan),
 * the front of NSGA-II's hybrid variant (relaxation seeds, 60 planner evaluations, seed 1),
 
 each planned with both priority rules and both workstation choices, and also re-planned with
@@ -31,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import math
 import sys
 import time
 from pathlib import Path
@@ -63,9 +69,13 @@ TARGETS = {"G1": 0.03, "G2": 0.10}
 BALANCE_ROUNDS = 6
 WAIT_BALANCED = "wait-balanced G1+30G2"
 HEURISTIC_BUDGET = "60evals"
+CAPPED = "capped min-max"
+CAPPED_STEPS = 6
 
 
-def candidate_scenarios(instance: Instance, witness: str, seconds: float) -> dict[str, Scenario]:
+def candidate_scenarios(
+    instance: Instance, witness: str, seconds: float, g2_bound: float
+) -> dict[str, Scenario]:
     """The scenarios whose plans give the best known values (module docstring)."""
     out = {}
     if witness:
@@ -74,11 +84,66 @@ def candidate_scenarios(instance: Instance, witness: str, seconds: float) -> dic
         out[label] = solve_relaxation(instance, weights=weights, time_limit=seconds).scenario
     out.update(wait_balanced(instance, out["routing G1+30G2"]))
     out.update(wait_balanced(instance, out["routing G1+30G2"], promoted=True))
+    out.update(capped_min_max(instance, out["routing G1+30G2"], seconds, g2_bound))
+    out.update(master_of(instance, list(out.values()), seconds))
     return out
 
 
+def capped_min_max(
+    instance: Instance, scenario: Scenario, seconds: float, g2_bound: float
+) -> dict[str, Scenario]:
+    """The feasible capped solves below ``scenario``'s relaxation makespan (the cap bisected
+    toward ``g2_bound``), then wait-balancing rounds on the promoted waits from the one whose
+    promoted plan has the least G2."""
+    from matec.assign import make_evaluator
+    from matec.assign.minmax import CapSettings, bisect_makespan
+    from matec.heuristics.promotion import PromotionSettings
+    from matec.relaxation.vectorised import RelaxationCosts
+
+    costs = RelaxationCosts.from_instance(instance)
+    index = {t: k for k, t in enumerate(costs.task_ids)}
+    start = [[index[t] for t in s] for s in scenario.sequences]
+    settings = CapSettings(steps=CAPPED_STEPS, solutions_per_task=40, time_limit=seconds)
+    solves = bisect_makespan(
+        costs,
+        start,
+        idle=instance.parameters.allow_idle_agvs,
+        lower=math.ceil(g2_bound),
+        settings=settings,
+    )
+    out = {
+        f"{CAPPED} cap {s.cap}": Scenario(
+            costs.agv_ids, tuple(tuple(costs.task_ids[k] for k in r) for r in s.routes)
+        )
+        for s in solves
+        if s.feasible
+    }
+    if out:
+        evaluator = make_evaluator("planner", instance, promote=PromotionSettings())
+        best = min(out.values(), key=lambda s: evaluator(s).vector()[1])
+        out.update(wait_balanced(instance, best, promoted=True, label=f"{CAPPED} + wait-balanced"))
+    return out
+
+
+def master_of(instance: Instance, scenarios: list[Scenario], seconds: float) -> dict[str, Scenario]:
+    """The restricted master over the routes of ``scenarios`` (none if it finds no cover)."""
+    from matec.assign.minmax import restricted_master
+    from matec.relaxation.vectorised import RelaxationCosts
+
+    costs = RelaxationCosts.from_instance(instance)
+    index = {t: k for k, t in enumerate(costs.task_ids)}
+    pool = [tuple(index[t] for t in s) for scenario in scenarios for s in scenario.sequences]
+    found = restricted_master(
+        costs, pool, idle=instance.parameters.allow_idle_agvs, time_limit=seconds
+    )
+    if found is None:
+        return {}
+    sequences = tuple(tuple(costs.task_ids[k] for k in r) for r in found.routes)
+    return {"restricted master": Scenario(costs.agv_ids, sequences)}
+
+
 def wait_balanced(
-    instance: Instance, scenario: Scenario, *, promoted: bool = False
+    instance: Instance, scenario: Scenario, *, promoted: bool = False, label: str = ""
 ) -> dict[str, Scenario]:
     """Wait-balancing rounds (:mod:`matec.assign.balancing`) from ``scenario``, the planner's
     waits (``promoted``: the waits of its plans with the critical AGV promoted)."""
@@ -98,7 +163,8 @@ def wait_balanced(
         allow_idle=instance.parameters.allow_idle_agvs,
         settings=BalanceSettings(rounds=BALANCE_ROUNDS),
     )
-    label = f"{WAIT_BALANCED} (promoted waits)" if promoted else WAIT_BALANCED
+    label = label or WAIT_BALANCED
+    label = f"{label} (promoted waits)" if promoted else label
     return {
         f"{label} round {r}": Scenario(costs.agv_ids, e.sequences)
         for r, e in enumerate(made, start=1)
@@ -152,7 +218,8 @@ def bench_set(name: str, time_limit: float, routing_seconds: float) -> list[dict
     bound_seconds = time.perf_counter() - started
     witness = bounds.ideal["G1"].scenario
     points: list[Point] = []
-    for label, scenario in candidate_scenarios(instance, witness, routing_seconds).items():
+    candidates = candidate_scenarios(instance, witness, routing_seconds, bounds.ideal["G2"].value)
+    for label, scenario in candidates.items():
         for rule, workstation in itertools.product(("energy", "arrival"), WORKSTATION_CHOICES):
             values = validated(instance, scenario, rule, workstation)
             if values is not None:

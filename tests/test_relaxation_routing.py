@@ -73,6 +73,21 @@ def test_large_instance_improves_on_its_start():
     assert result.objectives == scenario_bound(instance, result.scenario).objectives
 
 
+def test_a_time_limit_too_short_to_search_returns_the_start():
+    """With 0.1 ms on 100 tasks the search cannot even begin (before: "OR-Tools found no
+    solution", which ended a whole benchmark on a busy machine): the start comes back, not an
+    error, and it is the start given."""
+    from conftest import INSTANCES
+    from matec.instance import load_instance
+    from matec.relaxation.routing import solve_routes
+    from matec.relaxation.vectorised import RelaxationCosts
+
+    costs = RelaxationCosts.from_instance(load_instance(INSTANCES / "paper-21x47-100t-10a.json"))
+    start = [list(range(v, costs.n_tasks, costs.n_agvs)) for v in range(costs.n_agvs)]
+    found = solve_routes(costs, {"G1": 1.0, "G2": 30.0}, idle=False, time_limit=1e-4, start=start)
+    assert [list(r) for r in found.routes] == start == [list(r) for r in found.start]
+
+
 @pytest.mark.parametrize(
     ("changes", "objective"),
     [

@@ -31,6 +31,8 @@ from .vectorised import RelaxationCosts
 COST_SCALE = 1000  # weighted costs are multiplied by this before rounding to integers
 #: a second above a vehicle's time cap costs as much as this many seconds of weighted time
 CAP_PENALTY = 100
+#: time the solver may take to read a start back (the search itself has the caller's limit)
+START_SECONDS = 60
 
 
 @dataclass(frozen=True)
@@ -236,7 +238,12 @@ def solve_routes(
     if solution_limit is not None:
         params.solution_limit = max(1, int(solution_limit))
     started = time.perf_counter()
-    routing.CloseModelWithParameters(params)
+    # the model is closed without the time limit: reading the start back (a small search of
+    # its own) must not run out of time on a busy machine, or there would be no solution at all
+    unlimited = pywrapcp.DefaultRoutingSearchParameters()
+    unlimited.CopyFrom(params)
+    unlimited.time_limit.FromSeconds(START_SECONDS)
+    routing.CloseModelWithParameters(unlimited)
     # a start in which every AGV has a task, so the "no idle AGV" constraint holds from it
     start_routes = (
         [[m + k for k in route] for route in start]
@@ -245,6 +252,9 @@ def solve_routes(
     )
     initial = routing.ReadAssignmentFromRoutes(start_routes, True)
     solution = routing.SolveFromAssignmentWithParameters(initial, params)
+    if solution is None and initial is not None:
+        # the time limit ran out before the search restored its start: the start is a solution
+        solution = initial
     seconds = time.perf_counter() - started
     if solution is None:
         raise MatecInputError("routing", f"OR-Tools found no solution (status {routing.status()})")
