@@ -74,6 +74,7 @@ RUN_OPTIONS: dict[str, dict[str, object]] = {
     "ALNS_hybrid-nocap": {"seeding": SeedSettings(capped=False)},
 }
 REFERENCE = "reference"
+COVERAGE_COLUMNS = ["instance", "seed", "hybrid", "paper", "C_hybrid_paper", "C_paper_hybrid"]
 DEFAULT_RUNS = ["NSGA-II_hybrid", "NSGA-II_imp", "ALNS_hybrid", "ALNS_imp"]
 
 
@@ -268,7 +269,9 @@ def bench(args: argparse.Namespace) -> None:
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
         runs.to_csv(args.out / "bench-runs.csv", index=False)
-        pd.DataFrame(cov_rows).to_csv(args.out / "bench-coverage.csv", index=False)
+        pd.DataFrame(cov_rows, columns=COVERAGE_COLUMNS).to_csv(
+            args.out / "bench-coverage.csv", index=False
+        )
         print(f"wrote {args.out}/bench-runs.csv and bench-coverage.csv")
 
 
@@ -411,11 +414,18 @@ def markdown_tables(runs: pd.DataFrame, cov: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
+def coverage_rows(path: Path) -> pd.DataFrame:
+    """The coverage CSV beside a runs CSV; no rows (runs without a paper variant) when empty."""
+    if path.exists() and not path.read_text(encoding="utf-8").strip():
+        return pd.DataFrame(columns=COVERAGE_COLUMNS)
+    return pd.read_csv(path)
+
+
 def report(args: argparse.Namespace) -> None:
     """Print the docs' tables from the CSV files of earlier runs (``--out`` writes them joined)."""
     runs = pd.concat([pd.read_csv(p) for p in args.report], ignore_index=True)
     cov = pd.concat(
-        [pd.read_csv(p.with_name(p.name.replace("runs", "coverage"))) for p in args.report],
+        [coverage_rows(p.with_name(p.name.replace("runs", "coverage"))) for p in args.report],
         ignore_index=True,
     )
     print(markdown_tables(runs, cov))

@@ -112,7 +112,10 @@ def brute_force(costs: RelaxationCosts, pool, offsets) -> int | None:
     for choice in itertools.product(pool, repeat=costs.n_agvs):
         if {k for r in choice for k in r} != set(range(costs.n_tasks)):
             continue
-        value = max(o + route_time(costs, v, r) for v, (o, r) in enumerate(zip(offsets, choice)))
+        value = max(
+            o + route_time(costs, v, r)
+            for v, (o, r) in enumerate(zip(offsets, choice, strict=True))
+        )
         best = value if best is None else min(best, value)
     return best
 
