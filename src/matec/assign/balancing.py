@@ -147,25 +147,20 @@ def hybrid_starts(
         starts.append(evaluate(seed.sequences))
         seeds.append({"weighting": seed.weighting, "method": seed.method, "key": starts[-1].key})
     routed = any(s["method"] == "routing" for s in seeds)
+    followups: list[tuple[Callable[..., list[Evaluation]], str]] = []
     if seeding.capped and routed:
-        for capped in capped_followups(
+        followups.append((capped_followups, "capped"))
+    followups.append((balanced_followups, "wait_balancing"))
+    for follow, method in followups:
+        for made in follow(
             costs,
             starts,
             evaluate,
             allow_idle=instance.parameters.allow_idle_agvs,
             budget_seconds=budget_seconds,
         ):
-            starts.append(capped)
-            seeds.append({"weighting": "makespan", "method": "capped", "key": capped.key})
-    for balanced in balanced_followups(
-        costs,
-        starts,
-        evaluate,
-        allow_idle=instance.parameters.allow_idle_agvs,
-        budget_seconds=budget_seconds,
-    ):
-        starts.append(balanced)
-        seeds.append({"weighting": "makespan", "method": "wait_balancing", "key": balanced.key})
+            starts.append(made)
+            seeds.append({"weighting": "makespan", "method": method, "key": made.key})
     return starts
 
 
