@@ -46,7 +46,12 @@ from matec.assign import (
 from matec.assign.seeding import SeedSettings
 from matec.assign.variants import Variant
 from matec.cli import run_reporting_errors
-from matec.commands.arguments import nonnegative_int, parse_checked, positive_seconds
+from matec.commands.arguments import (
+    nonnegative_int,
+    parse_checked,
+    positive_seconds,
+    read_result_table,
+)
 from matec.instance import Instance, load_instance
 from matec.metrics import coverage, coverage_table, hypervolumes
 
@@ -416,14 +421,17 @@ def markdown_tables(runs: pd.DataFrame, cov: pd.DataFrame) -> str:
 
 def coverage_rows(path: Path) -> pd.DataFrame:
     """The coverage CSV beside a runs CSV; no rows (runs without a paper variant) when empty."""
-    if path.exists() and not path.read_text(encoding="utf-8").strip():
+    if path.exists() and not path.read_text(encoding="utf-8", errors="replace").strip():
         return pd.DataFrame(columns=COVERAGE_COLUMNS)
-    return pd.read_csv(path)
+    return read_result_table(path, "--report", COVERAGE_COLUMNS)
 
 
 def report(args: argparse.Namespace) -> None:
     """Print the docs' tables from the CSV files of earlier runs (``--out`` writes them joined)."""
-    runs = pd.concat([pd.read_csv(p) for p in args.report], ignore_index=True)
+    columns = ["run", "seed", "instance", "T", "V", "best_G1", "best_G2", "gap_G1", "gap_G2"]
+    runs = pd.concat(
+        [read_result_table(p, "--report", columns) for p in args.report], ignore_index=True
+    )
     cov = pd.concat(
         [coverage_rows(p.with_name(p.name.replace("runs", "coverage"))) for p in args.report],
         ignore_index=True,

@@ -38,6 +38,7 @@ import pandas as pd
 
 from matec.cli import run_reporting_errors
 from matec.commands.arguments import nonnegative_int, parse_checked, positive_int
+from matec.errors import MatecInputError
 
 ROOT = Path(__file__).resolve().parents[1]
 BASELINE = "47e7055"  # the original planner and validator, before every speed-up
@@ -87,9 +88,15 @@ print(json.dumps(out))
 
 def export_commit(commit: str, into: Path) -> Path:
     """``src/`` of ``commit`` of this repository, unpacked under ``into``; returns the tree."""
-    archive = subprocess.run(
-        ["git", "-C", str(ROOT), "archive", commit, "src"], capture_output=True, check=True
-    ).stdout
+    done = subprocess.run(["git", "-C", str(ROOT), "archive", commit, "src"], capture_output=True)
+    if done.returncode:  # neither a source tree nor a commit: say what git said, no traceback
+        said = done.stderr.decode(errors="replace").strip().splitlines()
+        raise MatecInputError(
+            "--before",
+            f"{commit!r} is neither a source tree (no src/matec) nor a commit of this repository"
+            + (f" (git: {said[-1]})" if said else ""),
+        )
+    archive = done.stdout
     with tarfile.open(fileobj=BytesIO(archive)) as tar:
         tar.extractall(into, filter="data")
     return into

@@ -30,7 +30,13 @@ import pandas as pd
 from tqdm import tqdm
 
 from matec.cli import run_reporting_errors
-from matec.commands.arguments import nonnegative_int, parse_checked, positive_int, positive_seconds
+from matec.commands.arguments import (
+    nonnegative_int,
+    parse_checked,
+    positive_int,
+    positive_seconds,
+    read_result_table,
+)
 from matec.heuristics.fallback import plan_with_fallbacks
 from matec.heuristics.planner import plan
 from matec.milp.certify import ClosedBy
@@ -183,7 +189,8 @@ def main() -> None:
     )
     args = parse_checked(parser, folders=("--out",))
     if args.from_rows:
-        table = pd.read_json(args.from_rows, lines=True)
+        columns = ["seed", "solver", "status", "seconds", "agrees"]
+        table = read_result_table(args.from_rows, "--from-rows", columns, json_lines=True)
         print(f"{table.seed.nunique()} scenarios (seeds {table.seed.min()}..{table.seed.max()})")
         print(summarise(table, args.budget).to_string(index=False))
         return

@@ -72,6 +72,26 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
         ),
         "zero promotion rounds": (["bench_promotion.py", "--rounds", "0"], 2, "--rounds"),
         "promotion csv onto a folder": (["bench_promotion.py", "--csv", str(folder)], 1, "--csv"),
+        "report of a file that is no runs table": (
+            ["bench_assignment.py", "--report", str(afile)],
+            1,
+            f"--report: {afile} is not a results table of this script (no column 'run')",
+        ),
+        "report of a missing file": (
+            ["bench_assignment.py", "--report", str(folder / "nope.csv")],
+            1,
+            "--report: cannot read",
+        ),
+        "rows that are not JSON lines": (
+            ["bench_search.py", "--from-rows", str(afile)],
+            1,
+            f"--from-rows: {afile} is not a results table",
+        ),
+        "before neither a tree nor a commit": (
+            ["bench_planner_speed.py", "--before", "no-such-commit"],
+            1,
+            "--before: 'no-such-commit' is neither a source tree",
+        ),
         "unknown free-front variant": (
             ["bench_free_front.py", "--variants", "before,nope"],
             1,

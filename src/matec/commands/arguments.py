@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 from enum import StrEnum
 from itertools import combinations
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 from matec.vocabulary import ScenarioObjective
 
@@ -213,6 +213,32 @@ def parse_checked(
 def input_path(text: str) -> InputPath:
     """An argparse ``type=`` marking a file the command reads."""
     return InputPath(text)
+
+
+def read_result_table(
+    path: str | Path, option: str, columns: Sequence[str], *, json_lines: bool = False
+) -> Any:
+    """A results table an option names (a CSV, or JSON lines), as a ``pandas.DataFrame``; a
+    file that cannot be read, is not such a table or lacks one of ``columns`` is a
+    :class:`~matec.errors.MatecInputError` naming the option and the file (a script's summary
+    of earlier runs used to end in a pandas traceback)."""
+    import pandas as pd
+
+    from matec.errors import MatecInputError
+
+    try:
+        table = pd.read_json(path, lines=True) if json_lines else pd.read_csv(path)
+    except OSError as exc:
+        raise MatecInputError(option, f"cannot read {path} ({exc.strerror})") from None
+    except (UnicodeDecodeError, ValueError, pd.errors.ParserError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise MatecInputError(option, f"{path} is not a results table ({reason})") from None
+    missing = [c for c in columns if c not in table.columns]
+    if missing:
+        raise MatecInputError(
+            option, f"{path} is not a results table of this script (no column {missing[0]!r})"
+        )
+    return table
 
 
 def output_path(text: str) -> OutputPath:
