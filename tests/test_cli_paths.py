@@ -119,3 +119,39 @@ def test_milp_prints_its_gap_in_three_digits(tmp_path: Path, capsys) -> None:
     a Python repr)."""
     code, out, _ = _run(capsys, ["milp", str(TINY), "--scenario", KEY])
     assert code == 0 and out.splitlines()[-1] == "horizon      68  gap 0"
+
+
+@pytest.mark.parametrize(
+    ("argv", "name"),
+    [
+        (["bound", "{inst}", "--time-limit", "2"], "bounds.json"),
+        (["validate", "{inst}", "--budget", "5evals"], "validation.csv"),
+        (["solve", "{inst}", "--workers", "0"], "summary.json"),
+        (["solve", "{inst}", "--workers", "0"], "front-1.json"),
+        (["heuristic", "{inst}", "--seed", "1", "--budget", "5evals"], "run.json"),
+    ],
+    ids=lambda v: v if isinstance(v, str) else v[0],
+)
+def test_an_instance_in_the_output_folder_under_an_output_name_is_kept(
+    argv: list[str], name: str, tmp_path: Path, capsys
+) -> None:
+    """`matec bound out/bounds.json --out out` replaced the instance by the bounds (validate,
+    solve and heuristic likewise with their file names): refused before any work, naming --out;
+    an instance of another name in the folder is fine."""
+    inst = tmp_path / name
+    inst.write_bytes(TINY.read_bytes())
+    argv = [a.format(inst=inst) for a in argv] + ["--out", str(tmp_path)]
+    code, out, err = _run(capsys, argv)
+    assert code == 1 and out == "", (code, out, err)
+    assert err.count("\n") == 1 and err.startswith("matec: error: --out: the input instance "), err
+    assert inst.read_bytes() == TINY.read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name]
+
+
+def test_an_instance_beside_the_outputs_is_fine(tmp_path: Path, capsys) -> None:
+    """The rule is about names, not folders: `matec bound x.json --out .` runs."""
+    inst = tmp_path / "x.json"
+    inst.write_bytes(TINY.read_bytes())
+    code, _, err = _run(capsys, ["bound", str(inst), "--time-limit", "2", "--out", str(tmp_path)])
+    assert code == 0, err
+    assert inst.read_bytes() == TINY.read_bytes() and (tmp_path / "bounds.json").exists()

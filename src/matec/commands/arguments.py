@@ -8,6 +8,7 @@ option. NaN, infinities, negative counts and empty texts never reach the library
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import math
 import os
 from collections.abc import Callable, Sequence
@@ -187,6 +188,27 @@ class OutputPath(str):
     """A file the command writes, given by an option (``--out``, ``--log``, ``--store``, ...)."""
 
 
+class OutputFolder(str):
+    """A folder the command writes its files into (``--out DIR``); ``writes`` are the file
+    names it may write there (shell patterns such as ``front-*.json``)."""
+
+    writes: tuple[str, ...] = ()
+
+
+def output_folder(*writes: str) -> Callable[[str], OutputFolder]:
+    """An argparse ``type=`` marking an output folder and the file names written into it, so
+    that an input file of the same name in that folder is refused before the work."""
+
+    def parse(text: str) -> OutputFolder:
+        if not text.strip():
+            raise argparse.ArgumentTypeError("must not be empty")
+        folder = OutputFolder(text)
+        folder.writes = writes
+        return folder
+
+    return parse
+
+
 def parse_checked(
     parser: argparse.ArgumentParser,
     argv: Sequence[str] | None = None,
@@ -279,6 +301,18 @@ def check_outputs_spare_inputs(args: argparse.Namespace) -> None:
                     option,
                     f"{path!r} is the input {name} of this command and would be overwritten; "
                     "choose another file",
+                )
+    folders = [
+        ("--" + name.replace("_", "-"), v) for name, v in values if isinstance(v, OutputFolder)
+    ]
+    for option, folder in folders:
+        for name, read in inputs:
+            inside = same_file(str(Path(read).parent), str(folder))
+            if inside and any(fnmatch.fnmatch(Path(read).name, w) for w in folder.writes):
+                raise MatecInputError(
+                    option,
+                    f"the input {name} {read!r} lies in {str(folder)!r} under a name this "
+                    "command writes there and would be overwritten; choose another folder",
                 )
     for (first, one), (second, other) in combinations(outputs, 2):
         if same_file(one, other):

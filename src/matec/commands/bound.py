@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from matec.commands.arguments import positive_seconds
+from matec.commands.arguments import input_path, output_folder, positive_seconds
 
 DEFAULT_TIME_LIMIT = 40.0  # as matec.bounds.boundset.DEFAULT_TIME_LIMIT (kept import-free here)
 
@@ -21,9 +21,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "relaxation, or a dual bound at the time limit). Proofs: docs/bounds.md. Writes "
         "bounds.json and bounds.csv.",
     )
-    parser.add_argument("instance", help="instance JSON file")
+    parser.add_argument("instance", type=input_path, help="instance JSON file")
     parser.add_argument(
-        "--out", metavar="DIR", help="output folder (default out/<instance name>/bound)"
+        "--out",
+        type=output_folder("bounds.json", "bounds.csv"),
+        metavar="DIR",
+        help="output folder (default out/<instance name>/bound)",
     )
     parser.add_argument(
         "--time-limit",

@@ -10,7 +10,14 @@ from matec.assign.evaluator_kinds import (
     EvaluatorKind,
 )
 from matec.assign.variants import DEFAULT_VARIANT, Variant
-from matec.commands.arguments import budget, member_of, nonnegative_int, positive_seconds
+from matec.commands.arguments import (
+    budget,
+    input_path,
+    member_of,
+    nonnegative_int,
+    output_folder,
+    positive_seconds,
+)
 from matec.display import number
 from matec.errors import ExitCode
 
@@ -28,7 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "non-dominated points found (G1..G4). Runs are reproducible for a seed and an "
         "evaluation budget (e.g. 500evals); a time budget (60s) is not.",
     )
-    parser.add_argument("instance", help="instance JSON file")
+    parser.add_argument("instance", type=input_path, help="instance JSON file")
     search = parser.add_argument_group("search")
     search.add_argument(
         "--algorithm",
@@ -81,6 +88,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     output = parser.add_argument_group("output")
     output.add_argument(
         "--out",
+        type=output_folder("front.csv", "run.json", "front-*.json", ".matec-outputs.json"),
         metavar="DIR",
         help="write front.csv, run.json and one schedule JSON per front point "
         "(front-1.json, ...; none with --evaluator relaxation: bounds only)",

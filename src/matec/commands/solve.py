@@ -12,6 +12,7 @@ from matec.commands.arguments import (
     input_path,
     local_count,
     member_of,
+    output_folder,
     output_path,
     positive_seconds,
     scenario_objective,
@@ -44,6 +45,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("instance", type=input_path, help="instance JSON file")
     parser.add_argument(
         "--out",
+        type=output_folder(
+            "all_scenarios.csv",
+            "front-*.json",
+            "front.csv",
+            "front.png",
+            "points.csv",
+            "summary.json",
+            "results.sqlite*",
+            ".matec-outputs.json",
+        ),
         metavar="DIR",
         help="output folder (default out/<instance name as a safe folder name>)",
     )

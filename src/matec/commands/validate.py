@@ -11,6 +11,7 @@ from matec.commands.arguments import (
     local_count,
     member_of,
     nonnegative_int,
+    output_folder,
     output_path,
     positive_seconds,
     scenario_objective,
@@ -19,6 +20,19 @@ from matec.commands.solve import EXACT_TIME_LIMIT, instead_of_exact
 from matec.errors import ExitCode, MatecInputError
 from matec.validate import EXACT_SCENARIO_LIMIT, Reference
 from matec.vocabulary import ScenarioObjective
+
+#: the files ``matec validate`` may write into its output folder
+VALIDATE_WRITES = (
+    "validation.csv",
+    "route_gaps.csv",
+    "fronts.csv",
+    "fronts.png",
+    "certified_gaps.csv",
+    "bounds.json",
+    "bounds.csv",
+    "results.sqlite*",
+    ".matec-outputs.json",
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -125,7 +139,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "hit); new results are still stored",
     )
     parser.add_argument(
-        "--out", metavar="DIR", help="output folder (default out/<instance name>/validate)"
+        "--out",
+        type=output_folder(*VALIDATE_WRITES),
+        metavar="DIR",
+        help="output folder (default out/<instance name>/validate)",
     )
     parser.add_argument("--no-picture", action="store_true", help="skip fronts.png")
     parser.set_defaults(func=run)
