@@ -8,13 +8,14 @@ option. NaN, infinities, negative counts and empty texts never reach the library
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import math
 import os
 from collections.abc import Callable, Sequence
 from enum import StrEnum
 from itertools import combinations
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 from matec.vocabulary import ScenarioObjective
 
@@ -72,7 +73,9 @@ def nonnegative_int(text: str) -> int:
     """A whole number >= 0 (at most :data:`MAX_COUNT`), e.g. a seed or a worker count."""
     value = _whole(text)
     if not 0 <= value <= MAX_COUNT:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text}")
+        raise argparse.ArgumentTypeError(
+            f"must be a whole number from 0 to {MAX_COUNT:.0e}, got {text}"
+        )
     return value
 
 
@@ -80,7 +83,9 @@ def positive_int(text: str) -> int:
     """A whole number >= 1 (at most :data:`MAX_COUNT`), e.g. a number of tasks or threads."""
     value = _whole(text)
     if not 1 <= value <= MAX_COUNT:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text}")
+        raise argparse.ArgumentTypeError(
+            f"must be a whole number from 1 to {MAX_COUNT:.0e}, got {text}"
+        )
     return value
 
 
@@ -183,6 +188,27 @@ class OutputPath(str):
     """A file the command writes, given by an option (``--out``, ``--log``, ``--store``, ...)."""
 
 
+class OutputFolder(str):
+    """A folder the command writes its files into (``--out DIR``); ``writes`` are the file
+    names it may write there (shell patterns such as ``front-*.json``)."""
+
+    writes: tuple[str, ...] = ()
+
+
+def output_folder(*writes: str) -> Callable[[str], OutputFolder]:
+    """An argparse ``type=`` marking an output folder and the file names written into it, so
+    that an input file of the same name in that folder is refused before the work."""
+
+    def parse(text: str) -> OutputFolder:
+        if not text.strip():
+            raise argparse.ArgumentTypeError("must not be empty")
+        folder = OutputFolder(text)
+        folder.writes = writes
+        return folder
+
+    return parse
+
+
 def parse_checked(
     parser: argparse.ArgumentParser,
     argv: Sequence[str] | None = None,
@@ -209,6 +235,32 @@ def parse_checked(
 def input_path(text: str) -> InputPath:
     """An argparse ``type=`` marking a file the command reads."""
     return InputPath(text)
+
+
+def read_result_table(
+    path: str | Path, option: str, columns: Sequence[str], *, json_lines: bool = False
+) -> Any:
+    """A results table an option names (a CSV, or JSON lines), as a ``pandas.DataFrame``; a
+    file that cannot be read, is not such a table or lacks one of ``columns`` is a
+    :class:`~matec.errors.MatecInputError` naming the option and the file (a script's summary
+    of earlier runs used to end in a pandas traceback)."""
+    import pandas as pd
+
+    from matec.errors import MatecInputError
+
+    try:
+        table = pd.read_json(path, lines=True) if json_lines else pd.read_csv(path)
+    except OSError as exc:
+        raise MatecInputError(option, f"cannot read {path} ({exc.strerror})") from None
+    except (UnicodeDecodeError, ValueError, pd.errors.ParserError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise MatecInputError(option, f"{path} is not a results table ({reason})") from None
+    missing = [c for c in columns if c not in table.columns]
+    if missing:
+        raise MatecInputError(
+            option, f"{path} is not a results table of this script (no column {missing[0]!r})"
+        )
+    return table
 
 
 def output_path(text: str) -> OutputPath:
@@ -249,6 +301,18 @@ def check_outputs_spare_inputs(args: argparse.Namespace) -> None:
                     option,
                     f"{path!r} is the input {name} of this command and would be overwritten; "
                     "choose another file",
+                )
+    folders = [
+        ("--" + name.replace("_", "-"), v) for name, v in values if isinstance(v, OutputFolder)
+    ]
+    for option, folder in folders:
+        for name, read in inputs:
+            inside = same_file(str(Path(read).parent), str(folder))
+            if inside and any(fnmatch.fnmatch(Path(read).name, w) for w in folder.writes):
+                raise MatecInputError(
+                    option,
+                    f"the input {name} {read!r} lies in {str(folder)!r} under a name this "
+                    "command writes there and would be overwritten; choose another folder",
                 )
     for (first, one), (second, other) in combinations(outputs, 2):
         if same_file(one, other):
