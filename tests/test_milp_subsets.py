@@ -106,20 +106,3 @@ def test_unreachable_proves_only_values_below_the_smaller_optimum(reference, mon
     monkeypatch.setattr(solve_module, "solve_scenario", no_optimum)
     bound = others_bound(reference, scenario, "A1", ("G4",), settings, {"G4": 31500.0})
     assert bound[3] == 31600
-
-
-def test_least_unreached_bisects_to_the_smaller_optimum(reference, monkeypatch):
-    """Asked up to 32500 J (reachable), the bisection between the relaxation's 31400 and 32500
-    proves the others' G4 >= 31600, their optimum (31500 unreachable, 31600 reachable); with one
-    check only it keeps the relaxation bound."""
-    from matec.milp import subsets
-    from matec.milp.subsets import least_unreached
-
-    scenario = Scenario.from_key(reference, KEY)
-    settings = SolverSettings()
-    smaller, rest = without_agv(reference, scenario, "A1")
-    hb = HorizonBounds.of(smaller, rest)
-    assert least_unreached(smaller, rest, hb, "G4", 32500.0, 100.0, settings) == 31600
-    assert least_unreached(smaller, rest, hb, "G4", 31500.0, 100.0, settings) == 31600
-    monkeypatch.setattr(subsets, "SUBSET_CHECKS", 1)
-    assert least_unreached(smaller, rest, hb, "G4", 32500.0, 100.0, settings) == 31400

@@ -64,8 +64,9 @@ def others_bound(
     """``(4,)`` G1..G4 lower bounds of the other AGVs' part of every schedule (see module
     docstring); objectives not in ``names`` keep the smaller scenario's relaxation bound.
 
-    ``above`` (objective -> value): for these only values up to ``above[n]`` matter (the zones'
-    bounds), and the bound is :func:`least_unreached` (reachability checks, no optimum)."""
+    ``above`` (objective -> value): for these it suffices to know whether the others can reach
+    ``G_n <= above[n]``; when :func:`unreachable` proves they cannot, the bound is the next value
+    above it (no optimum solved)."""
     from matec.milp.horizon import HorizonBounds
     from matec.milp.solve import solve_scenario
     from matec.milp.zones import granularity
@@ -84,10 +85,8 @@ def others_bound(
             if target is not None and value > target:  # the relaxation already says so
                 out.append(value)
                 continue
-            if target is not None:
-                out.append(
-                    least_unreached(smaller, rest, hb, name, target, step[name], sub_settings)
-                )
+            if target is not None and unreachable(smaller, rest, hb, name, target, sub_settings):
+                out.append(target + step[name])
                 continue
             result = solve_scenario(smaller, rest, objective=name, settings=sub_settings)
             if result.status == Status.OPTIMAL and result.objectives is not None:
@@ -99,38 +98,6 @@ def others_bound(
 #: Ask the smaller scenario only whether it reaches the zones' bound (:func:`unreachable`)
 #: before solving its optimum (benchmark variant ``nosubsetcheck``).
 SUBSET_FEASIBILITY = True
-
-
-#: Reachability checks at most per objective of a smaller scenario (:func:`least_unreached`).
-SUBSET_CHECKS = 6
-
-
-def least_unreached(
-    instance: Instance,
-    scenario: Scenario,
-    hb: HorizonBounds,
-    name: str,
-    target: float,
-    step: float,
-    settings: SolverSettings,
-) -> float:
-    """A proven lower bound of ``G_name`` over the schedules of ``scenario``, as large as the
-    checks allow up to ``target + step``: bisection between the relaxation bound and ``target``
-    on the values ``v`` (multiples of ``step``) with :func:`unreachable` ``(G_name <= v)``; each
-    proven one raises the bound to ``v + step``, a reachable or unproven one lowers the top."""
-    low = float(hb.objectives.as_dict()[name])  # every schedule has G_name >= low
-    if unreachable(instance, scenario, hb, name, target, settings):
-        return target + step
-    high = target  # no check above here can raise the bound beyond it
-    for _ in range(SUBSET_CHECKS - 1):
-        middle = step * np.floor((low + high) / (2 * step))
-        if middle < low or middle >= high:
-            break
-        if unreachable(instance, scenario, hb, name, middle, settings):
-            low = middle + step
-        else:
-            high = middle
-    return low
 
 
 def unreachable(
