@@ -425,7 +425,15 @@ def sweep_row(instance: Any, group: str, key: str, name: str, limit: float, rep:
 
 
 def run_sweep(args: argparse.Namespace, names: list[str]) -> None:
-    """The front sweep: every variant on P_init, C_add, the slow fronts and a seeded draw."""
+    """The front sweep: every variant on P_init, C_add, the slow fronts and a seeded draw
+    (``--table-only``: the table of the rows already in ``--out``)."""
+    if args.table_only:
+        table = pd.read_csv(args.out)
+        names = [n for n in names if n in set(table.variant)]
+        print(sweep_markdown(table, names))
+        if args.doc:
+            write_sweep_doc(table, names, args)
+        return
     instance = load_instance(args.instance)
     rows: list[dict] = []
     todo = sweep_sample(instance, args.n, args.seed)
@@ -575,6 +583,9 @@ def main() -> None:
         help="fronts of P_init and C_add of matec solve, the slow fronts and --n random ones",
     )
     parser.add_argument("--doc", default="", help="sweep: write the table into this Markdown")
+    parser.add_argument(
+        "--table-only", action="store_true", help="sweep: the table of the rows in --out, no runs"
+    )
     args = parse_checked(parser, files=("--out",))
     args.front = args.front or args.objective == "front"
     names = ["base"] + [v for v in args.variants.split(",") if v and v != "base"]
