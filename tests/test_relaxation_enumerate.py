@@ -206,7 +206,9 @@ def test_cli_relax_refuses_too_large_and_missing_pyarrow(reference, capsys):
 
 
 def test_cli_relax_routing_mode(reference, capsys):
-    """--routing prints a scenario and its bound."""
+    """--routing prints a scenario and its relaxation, said to bound that scenario only (it
+    printed "bound G1=2326" on the 36-task set, whose best validated G1 is about 2030: the
+    scenario is a heuristic optimum, its value no lower bound on the instance)."""
     assert (
         main(
             [
@@ -222,7 +224,9 @@ def test_cli_relax_routing_mode(reference, capsys):
         == 0
     )
     text = capsys.readouterr().out
-    assert "scenario  A1:" in text and "G2=" in text
+    assert "scenario  A1:" in text and "its relaxation  G1=" in text and "G2=" in text
+    assert "a lower bound for this scenario only" in text and "matec bound" in text
+    assert not any(line.startswith("bound") for line in text.splitlines())
 
 
 def _path(instance: Instance):

@@ -142,7 +142,12 @@ def run_routing(args: argparse.Namespace, instance) -> int:
     )
     print(f"scenario  {result.scenario.key}")
     print(
-        "bound     " + "  ".join(f"{k}={number(v)}" for k, v in result.objectives.as_dict().items())
+        "its relaxation  "
+        + "  ".join(f"{k}={number(v)}" for k, v in result.objectives.as_dict().items())
+    )
+    print(
+        "(a lower bound for this scenario only; the search is a heuristic, so this is no bound "
+        f"on the instance: `matec bound {args.file}` gives certified ones)"
     )
     return 0
 
