@@ -66,6 +66,7 @@ class BoundMethod(StrEnum):
     SINGLE_TASK = "single_task"  # the dearest task's cheapest route
     CAPACITY = "workstation_capacity"  # one AGV at a time per workstation
     CONFIGURATION = "route_configuration"  # covering LP of the AGVs' routes within a limit
+    PARTITION = "route_partition"  # set-partitioning MIP of the AGVs' task sets within a limit
     COMBINATION = "ideal_point_combination"  # sum of w_i times the ideal-point bounds
 
 
@@ -345,7 +346,38 @@ def _makespan_candidates(
         found = _configuration_candidate(arcs, peak, weights, out, seconds)
         if found is not None:
             out.append(found)
+        if peak == "G2":  # what is left of the set's budget before G4's share
+            left = SET_BUDGET * time_limit - (time.perf_counter() - set_started)
+            partition = _partition_candidate(
+                arcs, out, left - CONFIGURATION_SHARES["G4"] * time_limit
+            )
+            if partition is not None:
+                out.append(partition)
     return out
+
+
+def _partition_candidate(arcs: ArcCosts, known: list[Bound], seconds: float) -> Bound | None:
+    """The route-partition bound on G2 above the best of ``known`` (None if none was proven)."""
+    from matec.bounds.partition import partition_bound
+
+    if seconds < 1.0:
+        return None
+    lower = max(b.value for b in known if b.weights == unit_weights("G2"))
+    try:
+        found = partition_bound(arcs, 1.0, 0.0, lower=lower, seconds=seconds)
+    except ValueError:  # a task of zero cost: the route programme's units do not apply
+        return None
+    if found is None or found.value <= lower:
+        return None
+    return Bound(
+        unit_weights("G2"),
+        found.value,
+        BoundMethod.PARTITION,
+        _status(found.proven_optimal),
+        found.seconds,
+        f"set-partitioning MIP of the AGVs' task sets ({found.steps} limits, "
+        f"{found.columns} sets)",
+    )
 
 
 def _configuration_candidate(
