@@ -121,4 +121,4 @@ def test_partition_lifts_the_36_task_10_agv_bound_above_the_covering_lp():
     assert sets is not None and len(sets) > 10_000
     assert partition_exists(sets, 36, 10, 228, 300).verdict is Partition.NONE
     balanced = solve_relaxation(instance, weights={"G1": 1.0, "G2": 30.0}, time_limit=2)
-    assert 229 <= balanced.objectives.G2
+    assert balanced.objectives.G2 >= 229

@@ -375,8 +375,7 @@ def _partition_candidate(arcs: ArcCosts, known: list[Bound], seconds: float) -> 
         BoundMethod.PARTITION,
         _status(found.proven_optimal),
         found.seconds,
-        f"set-partitioning MIP of the AGVs' task sets ({found.steps} limits, "
-        f"{found.columns} sets)",
+        f"set-partitioning MIP of the AGVs' task sets ({found.steps} limits, {found.columns} sets)",
     )
 
 

@@ -173,9 +173,7 @@ def partition_exists(
     column, task = np.nonzero(held)
     rows = np.concatenate([task, n_tasks + agv])
     entries = np.concatenate([column, np.arange(cols)])
-    matrix = sp.csc_matrix(
-        (np.ones(len(rows)), (rows, entries)), shape=(n_tasks + n_agvs, cols)
-    )
+    matrix = sp.csc_matrix((np.ones(len(rows)), (rows, entries)), shape=(n_tasks + n_agvs, cols))
     inf = highspy.kHighsInf
     lp = highspy.HighsLp()
     lp.num_col_, lp.num_row_ = cols, n_tasks + n_agvs
