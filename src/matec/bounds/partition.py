@@ -26,8 +26,9 @@ import numpy as np
 from matec.bounds.arcs import ArcCosts
 from matec.bounds.configuration import RouteCosts, route_costs
 
-#: most task sets (over all AGVs) the MIP takes; more and the bound is not attempted
-MAX_COLUMNS = 300_000
+#: most task sets (over all AGVs) the MIP takes; more and the bound is not attempted (at
+#: 185,000 sets, 36 tasks / 8 AGVs, HiGHS needs more than a minute before its first LP)
+MAX_COLUMNS = 100_000
 #: most (set, last task) states one layer of the enumeration may hold (each is grown by every
 #: task: the arrays of a layer take about ``states x tasks`` entries)
 MAX_STATES = 100_000
@@ -192,6 +193,7 @@ def partition_exists(
     h.setOptionValue("output_flag", False)
     h.setOptionValue("threads", 1)
     h.setOptionValue("time_limit", float(seconds))
+    h.setOptionValue("presolve", "off")  # it reduces nothing here and overruns the time limit
     h.passModel(lp)
     h.run()
     status = h.getModelStatus()
