@@ -10,7 +10,14 @@ import pytest
 from conftest import INSTANCES
 from matec.bounds.arcs import ArcCosts
 from matec.bounds.configuration import configuration_bound, route_costs
-from matec.bounds.partition import Partition, partition_bound, partition_exists, task_sets
+from matec.bounds.partition import (
+    Partition,
+    least_units,
+    partition_bound,
+    partition_exists,
+    task_sets,
+)
+from matec.bounds.routing import routing_bound
 from matec.instance import Instance, load_instance
 from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
@@ -80,9 +87,24 @@ def test_partition_bound_is_the_least_relaxation_g2_over_all_scenarios(first, la
     from matec.relaxation.enumerate import scenario_table
 
     instance = tasks_and_agvs("36t-10a", first, last, agvs)
-    found = partition_bound(ArcCosts.from_instance(instance), 1.0, 0.0, lower=0.0, seconds=20)
-    assert found is not None and found.proven_optimal
-    assert found.value == scenario_table(instance)["G2"].min()
+    arcs = ArcCosts.from_instance(instance)
+    least = scenario_table(instance)["G2"].min()
+    g1 = routing_bound(arcs).value  # the row on the sets' total cost must not cut a scenario
+    for total in (0.0, g1):
+        found = partition_bound(arcs, 1.0, 0.0, lower=0.0, seconds=20, total=total)
+        assert found is not None and found.proven_optimal
+        assert found.value == least
+
+
+def test_the_total_row_in_floored_units_keeps_a_unit_per_arc():
+    """Exact units: the G1 bound in units. Floored units (the cheapest step, 32 s, for a long
+    horizon): every one of the at most n + m arcs of a scenario may lose a unit, so 8 come off
+    ceil(1000 / 32) = 32."""
+    arcs = ArcCosts.from_instance(tasks_and_agvs("36t-10a", 0, 6, 2))
+    exact = route_costs(arcs, 1.0, 0.0, horizon=400)
+    assert exact.unit == 1 and least_units(arcs, exact, 1.0, 0.0, 1000.5) == 1001
+    coarse = route_costs(arcs, 1.0, 0.0, horizon=100_000)
+    assert coarse.unit == 32 and least_units(arcs, coarse, 1.0, 0.0, 1000.0) == 32 - 8
 
 
 def test_partition_bound_sees_integrality_the_covering_lp_misses():

@@ -349,22 +349,25 @@ def _makespan_candidates(
         if peak == "G2":  # what is left of the set's budget before G4's share
             left = SET_BUDGET * time_limit - (time.perf_counter() - set_started)
             partition = _partition_candidate(
-                arcs, out, left - CONFIGURATION_SHARES["G4"] * time_limit
+                arcs, out, totals["G1"].value, left - CONFIGURATION_SHARES["G4"] * time_limit
             )
             if partition is not None:
                 out.append(partition)
     return out
 
 
-def _partition_candidate(arcs: ArcCosts, known: list[Bound], seconds: float) -> Bound | None:
-    """The route-partition bound on G2 above the best of ``known`` (None if none was proven)."""
+def _partition_candidate(
+    arcs: ArcCosts, known: list[Bound], g1: float, seconds: float
+) -> Bound | None:
+    """The route-partition bound on G2 above the best of ``known`` (None if none was proven);
+    ``g1`` the G1 bound (every scenario's routes sum to at least it)."""
     from matec.bounds.partition import partition_bound
 
     if seconds < 1.0:
         return None
     lower = max(b.value for b in known if b.weights == unit_weights("G2"))
     try:
-        found = partition_bound(arcs, 1.0, 0.0, lower=lower, seconds=seconds)
+        found = partition_bound(arcs, 1.0, 0.0, lower=lower, seconds=seconds, total=g1)
     except ValueError:  # a task of zero cost: the route programme's units do not apply
         return None
     if found is None or found.value <= lower:

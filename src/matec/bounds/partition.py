@@ -154,10 +154,17 @@ class Decision:
 
 
 def partition_exists(
-    sets: TaskSets, n_tasks: int, n_agvs: int, limit: int, seconds: float
+    sets: TaskSets,
+    n_tasks: int,
+    n_agvs: int,
+    limit: int,
+    seconds: float,
+    least_total: float = 0.0,
 ) -> Decision:
     """Decide with HiGHS whether the sets of cost ``<= limit`` partition the tasks, at most one
-    set per AGV (module docstring)."""
+    set per AGV (module docstring), their costs summing to at least ``least_total`` units: the
+    chosen sets, each in its cheapest order, are a scenario, whose total relaxation cost no
+    scenario beats the G1 bound on (a row that halves HiGHS's time on the 36-task sets)."""
     import highspy
     import scipy.sparse as sp
 
@@ -195,6 +202,9 @@ def partition_exists(
     h.setOptionValue("time_limit", float(seconds))
     h.setOptionValue("presolve", "off")  # it reduces nothing here and overruns the time limit
     h.passModel(lp)
+    if least_total > 0:
+        every = np.arange(cols, dtype=np.int32)
+        h.addRow(float(least_total), inf, cols, every, sets.cost[chosen].astype(float))
     h.run()
     status = h.getModelStatus()
     if status == highspy.HighsModelStatus.kInfeasible:
@@ -203,6 +213,25 @@ def partition_exists(
         values = np.asarray(h.getSolution().col_value, dtype=float)
         return Decision(Partition.FOUND, tuple(int(c) for c in chosen[values > 0.5]))
     return Decision(Partition.UNKNOWN)
+
+
+def least_units(
+    arcs: ArcCosts, costs: RouteCosts, time_weight: float, energy_weight: float, total: float
+) -> float:
+    """``total`` (objective units) as a least sum of the sets' unit costs: exact when the units
+    divide every arc's cost, else less the at most ``n + m`` arcs' flooring of a unit each."""
+    exact = all(
+        np.allclose(costs.unit * ours, theirs)
+        for ours, theirs in (
+            (costs.start, arcs.start_cost(time_weight, energy_weight)),
+            (costs.end, arcs.end_cost(time_weight, energy_weight).T),
+        )
+    ) and np.allclose(
+        (costs.unit * costs.step)[~np.eye(costs.n_tasks, dtype=bool)],
+        arcs.inner_cost(time_weight, energy_weight)[~np.eye(costs.n_tasks, dtype=bool)],
+    )
+    slack = 0 if exact else costs.n_tasks + costs.n_agvs
+    return max(0.0, math.ceil(total / costs.unit - 1e-9) - slack)
 
 
 @dataclass(frozen=True)
@@ -228,15 +257,19 @@ def partition_bound(
     *,
     lower: float,
     seconds: float,
+    total: float = 0.0,
     max_columns: int = MAX_COLUMNS,
 ) -> PartitionBound | None:
     """Limits above ``lower`` (a known bound) decided upward, each infeasible one raising the
     bound to one unit above it, until a feasible limit closes the bisection or ``seconds`` run
-    out; None if no limit was proven infeasible (too many task sets, or no time)."""
+    out; None if no limit was proven infeasible (too many task sets, or no time). ``total``: a
+    lower bound on every scenario's summed relaxation cost (the G1 bound for time costs), in
+    objective units."""
     started = time.perf_counter()
     deadline = started + seconds
     costs = route_costs(arcs, time_weight, energy_weight, horizon=1.5 * max(lower, 1.0))
     known = max(-1, math.ceil(lower / costs.unit - 1e-9) - 1)  # no scenario fits ``known``
+    floor = least_units(arcs, costs, time_weight, energy_weight, total)
     fits: int | None = None
     # the first step 1 % above the known bound (the covering LP's threshold is often that close
     # to the partition's), then doubling; a feasible limit turns the search into a bisection
@@ -251,7 +284,7 @@ def partition_bound(
             break
         columns = int((sets.cost <= trial).sum())
         found = partition_exists(
-            sets, costs.n_tasks, costs.n_agvs, trial, deadline - time.perf_counter()
+            sets, costs.n_tasks, costs.n_agvs, trial, deadline - time.perf_counter(), floor
         )
         steps += 1
         if found.verdict is Partition.NONE:
