@@ -8,6 +8,7 @@ bounds over a grid, each with how it was obtained); ``certified_gap(front, bound
 ``routing``   the least routing cost over all scenarios: assignment MILP with route cuts (HiGHS)
 ``makespan``  G2/G4: average, single-task and workstation-capacity bounds
 ``configuration``  G2/G4: the covering LP of the AGVs' routes within a limit (bisection)
+``partition`` G2: the set-partitioning MIP of the AGVs' elementary task sets within a limit
 ``boundset``  the set, its grid, JSON and CSV
 ``gap``       certified gaps of fronts
 """
