@@ -43,9 +43,15 @@ from matec.assign import (
     run_alns,
     run_nsga2,
 )
+from matec.assign.seeding import SeedSettings
 from matec.assign.variants import Variant
 from matec.cli import run_reporting_errors
-from matec.commands.arguments import nonnegative_int, parse_checked, positive_seconds
+from matec.commands.arguments import (
+    nonnegative_int,
+    parse_checked,
+    positive_seconds,
+    read_result_table,
+)
 from matec.instance import Instance, load_instance
 from matec.metrics import coverage, coverage_table, hypervolumes
 
@@ -61,13 +67,19 @@ RUNS: dict[str, tuple[Run, Variant]] = {
     # ablation: the hybrid variant without re-planning the makespan side with promotion
     "NSGA-II_hybrid-nopromote": (run_nsga2, Variant.HYBRID),
     "ALNS_hybrid-nopromote": (run_alns, Variant.HYBRID),
+    # ablation: the hybrid variant without the capped min-max starts (matec.assign.minmax)
+    "NSGA-II_hybrid-nocap": (run_nsga2, Variant.HYBRID),
+    "ALNS_hybrid-nocap": (run_alns, Variant.HYBRID),
 }
 #: keyword arguments of a run beyond its variant
-RUN_OPTIONS: dict[str, dict[str, bool]] = {
+RUN_OPTIONS: dict[str, dict[str, object]] = {
     "NSGA-II_hybrid-nopromote": {"promote": False},
     "ALNS_hybrid-nopromote": {"promote": False},
+    "NSGA-II_hybrid-nocap": {"seeding": SeedSettings(capped=False)},
+    "ALNS_hybrid-nocap": {"seeding": SeedSettings(capped=False)},
 }
 REFERENCE = "reference"
+COVERAGE_COLUMNS = ["instance", "seed", "hybrid", "paper", "C_hybrid_paper", "C_paper_hybrid"]
 DEFAULT_RUNS = ["NSGA-II_hybrid", "NSGA-II_imp", "ALNS_hybrid", "ALNS_imp"]
 
 
@@ -262,7 +274,9 @@ def bench(args: argparse.Namespace) -> None:
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
         runs.to_csv(args.out / "bench-runs.csv", index=False)
-        pd.DataFrame(cov_rows).to_csv(args.out / "bench-coverage.csv", index=False)
+        pd.DataFrame(cov_rows, columns=COVERAGE_COLUMNS).to_csv(
+            args.out / "bench-coverage.csv", index=False
+        )
         print(f"wrote {args.out}/bench-runs.csv and bench-coverage.csv")
 
 
@@ -405,11 +419,21 @@ def markdown_tables(runs: pd.DataFrame, cov: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
+def coverage_rows(path: Path) -> pd.DataFrame:
+    """The coverage CSV beside a runs CSV; no rows (runs without a paper variant) when empty."""
+    if path.exists() and not path.read_text(encoding="utf-8", errors="replace").strip():
+        return pd.DataFrame(columns=COVERAGE_COLUMNS)
+    return read_result_table(path, "--report", COVERAGE_COLUMNS)
+
+
 def report(args: argparse.Namespace) -> None:
     """Print the docs' tables from the CSV files of earlier runs (``--out`` writes them joined)."""
-    runs = pd.concat([pd.read_csv(p) for p in args.report], ignore_index=True)
+    columns = ["run", "seed", "instance", "T", "V", "best_G1", "best_G2", "gap_G1", "gap_G2"]
+    runs = pd.concat(
+        [read_result_table(p, "--report", columns) for p in args.report], ignore_index=True
+    )
     cov = pd.concat(
-        [pd.read_csv(p.with_name(p.name.replace("runs", "coverage"))) for p in args.report],
+        [coverage_rows(p.with_name(p.name.replace("runs", "coverage"))) for p in args.report],
         ignore_index=True,
     )
     print(markdown_tables(runs, cov))

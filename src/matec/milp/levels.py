@@ -68,10 +68,156 @@ def keep_start(
     )
 
 
+#: Prove the G1 level, and after it the G3 level, by conflict-based search before their MILPs
+#: (:func:`close_by_cbs`, :func:`close_g3_by_cbs`; benchmark variant ``nocbs``)
+CBS_LEVELS = True
+#: ... only where the G1 model has at least this many binaries (smaller ones the MILP proves
+#: faster than the search starts), the automata are small and the start is above the bound
+CBS_MIN_BINARIES = 10_000
+CBS_MAX_LOCAL = 40_000
+#: the conflict-based search's budget before the MILP takes over: expanded nodes and seconds
+CBS_NODES = 500
+CBS_SECONDS = 8.0
+
+
+def close_by_cbs(
+    search: DeadlineSearch, handle: SolveHandle, weights: dict[str, float], proof: dict[str, Any]
+) -> SolveOutcome | None:
+    """The G1 level closed by conflict-based search (:mod:`matec.search.cbs`), or None.
+
+    Runs when the solve allows it (``search.try_cbs``: not with ``--milp-only``, nor where the
+    joint-state search certifies a stalled MILP anyway), the level is G1 alone, the model holds
+    the start schedule's containment deadlines (built from it: every schedule with ``G1 <=``
+    the start's is inside), can adopt a schedule and is large (:data:`CBS_MIN_BINARIES`). The
+    search stops once the least G1 over its open nodes — a proven lower bound of every
+    schedule's G1 — reaches the start's G1: the start is then optimal and becomes the model's
+    solution without a solve. A validated CBS schedule with a smaller G1 (the search found the
+    optimum below the start) becomes the start and the solution instead. Either way the
+    outcome is optimal, and ``proof["cbs"]`` says so; a search stopped by its budget leaves the
+    level to the MILP, its bound in ``proof["cbs"]`` (a floor of the level's gap).
+    """
+    from matec.search.cbs import CBSStatus, cbs_scenario
+
+    if weights != {"G1": 1.0} or search.start is None or "cbs" in proof:
+        return None
+    if not cbs_applies(search, handle):
+        return None
+    incumbent = search.start.values().G1
+    if incumbent <= search.hb.objectives.G1 + hz.tolerance(incumbent):
+        return None  # the start attains the bound: start_at_bound closes the level
+    found = cbs_scenario(
+        search.instance,
+        search.scenario,
+        max_nodes=CBS_NODES,
+        time_limit=CBS_SECONDS,
+        stop_at_g1=round(incumbent),
+    )
+    proof["cbs"] = {
+        "status": found.status.value,
+        "G1_bound": found.bound_g1,
+        "nodes": found.nodes,
+        "low_level": found.low_level,
+        "seconds": round(found.seconds, 3),
+    }
+    search.log.append(f"conflict-based search: {found.certificate} ({found.nodes} nodes)")
+    schedule = search.start
+    if found.status == CBSStatus.OPTIMAL and found.schedule is not None:
+        if incumbent > found.schedule.values().G1:
+            schedule = found.schedule
+    elif found.status != CBSStatus.LIMIT or (found.bound_g1 or 0) < incumbent:
+        return None
+    value = schedule.values().G1
+    try:
+        handle.adopt(schedule)
+    except (ValueError, KeyError):
+        search.log.append("the conflict-based search's schedule lies outside the model")
+        return None
+    search.start = schedule
+    proof["cbs"]["closed"] = True
+    return SolveOutcome(
+        SolverStatus.OPTIMAL,
+        value,
+        value,
+        found.seconds,
+        f"G1 = {value:g} proven by conflict-based search ({found.nodes} nodes)",
+    )
+
+
+def cbs_applies(search: DeadlineSearch, handle: SolveHandle) -> bool:
+    """The conditions of :func:`close_by_cbs` and :func:`close_g3_by_cbs` that do not depend on
+    the level: allowed, a model that can adopt a schedule, large, small automata."""
+    from matec.search.joint import probe_size
+
+    if not (CBS_LEVELS and search.try_cbs) or Ability.ADOPT not in handle.abilities:
+        return False
+    if int(handle.size().get("binaries", 0)) < CBS_MIN_BINARIES:
+        return False
+    return probe_size(search.instance, search.scenario) <= CBS_MAX_LOCAL
+
+
+def close_g3_by_cbs(
+    search: DeadlineSearch,
+    handle: SolveHandle,
+    fixed: dict[str, float],
+    current: float,
+    proof: dict[str, Any],
+) -> float | None:
+    """The G3 level (after a proven G1 level) closed by conflict-based search, or None.
+
+    With ``with_g3`` the search orders its nodes by ``(G1, G3)`` lexicographically (both sums
+    of per-AGV terms), so once the least key of its open nodes reaches ``(v1, current)`` every
+    schedule with ``G1 = v1`` (the proven optimum) has ``G3 >= current``: the model's current
+    solution (``G3 = current``) is optimal without a solve. A validated CBS optimum with a
+    smaller G3 becomes the solution instead. Same conditions as :func:`close_by_cbs`."""
+    from matec.search.cbs import CBSStatus, cbs_scenario
+
+    if "G1" not in fixed or not cbs_applies(search, handle):
+        return None
+    v1 = round(fixed["G1"])
+    found = cbs_scenario(
+        search.instance,
+        search.scenario,
+        max_nodes=CBS_NODES,
+        time_limit=CBS_SECONDS,
+        stop_at_g1=v1,
+        with_g3=True,
+        stop_at_g3=current,
+    )
+    proof["cbs_g3"] = {
+        "status": found.status.value,
+        "G1_bound": found.bound_g1,
+        "G3_bound": found.bound_g3,
+        "nodes": found.nodes,
+        "low_level": found.low_level,
+        "seconds": round(found.seconds, 3),
+    }
+    search.log.append(f"conflict-based search (G1, G3): {found.certificate} ({found.nodes} nodes)")
+    value = None
+    if found.status == CBSStatus.LIMIT and found.bound_g1 == v1 and found.bound_g3 is not None:
+        if found.bound_g3 >= current - hz.tolerance(current):
+            value = current
+    elif found.status == CBSStatus.OPTIMAL and found.schedule is not None:
+        g1, g3 = found.schedule.values().G1, found.schedule.values().G3
+        if round(g1) == v1 and g3 >= current - hz.tolerance(current):
+            value = current
+        elif round(g1) == v1:
+            try:
+                handle.adopt(found.schedule)
+            except (ValueError, KeyError):
+                search.log.append("the conflict-based search's schedule lies outside the model")
+                return None
+            value = g3
+    if value is not None:
+        proof["cbs_g3"]["closed"] = True
+        search.log.append(f"G3 = {value:g} proven by conflict-based search: level closed")
+    return value
+
+
 def first_level(
     search: DeadlineSearch, weights: dict[str, float]
 ) -> tuple[SolveHandle, SolveOutcome, dict[str, Any]]:
-    """Solve the first objective with deadlines grown until they provably contain the optimum."""
+    """Solve the first objective with deadlines grown until they provably contain the optimum
+    (the G1 level first tried by conflict-based search, :func:`close_by_cbs`)."""
     s = search.settings
     deadlines, origin = initial_deadlines(search, weights)
     search.log.append(f"deadlines from {origin}")
@@ -80,7 +226,11 @@ def first_level(
         attempt = search.build(deadlines)
         deadlines = attempt.deadlines
         give_start(search, attempt)
-        outcome = start_at_bound(search, attempt, weights) or search.solve(attempt, weights)
+        outcome = (
+            start_at_bound(search, attempt, weights)
+            or close_by_cbs(search, attempt, weights, proof)
+            or search.solve(attempt, weights)
+        )
         outcome = keep_start(search, attempt, weights, outcome)
         slack = max((deadlines[a] - search.hb.times[a] for a in search.hb.busy()), default=0)
         search.log.append(

@@ -1,0 +1,705 @@
+"""Conflict-based search (CBS, Sharon et al. 2015): an exact prover of the (G1, G3) levels of one
+fixed scenario, one AGV at a time.
+
+The semantics are those of the joint-state search (:mod:`matec.search.joint`): each busy AGV
+follows its automaton (:mod:`matec.search.automaton`: local states, canonical dwells, idle AGVs'
+depots removed), one transition per second; two AGVs may not end a second in one cell (vertex
+conflict; a finished AGV keeps its final cell for ever) nor swap cells (following is allowed).
+
+**Low level.** For one AGV and a set of *constraints* — vertex ``(c, t)``: not at cell ``c`` at
+second ``t`` (for its final cell this includes being parked there after finishing: finishing at
+``f`` occupies the cell at every ``t >= f``); edge ``(u, v, t)``: not moving ``u -> v`` from
+second ``t`` to ``t + 1``; ``off_from`` ``(c, t0)``: not at ``c`` at any ``t >= t0``; finish
+bounds ``finish_after < f <= finish_by`` — :func:`plan_agent` finds a path minimising the AGV's
+running time, then (``with_g3``) its energy: a layered search over the seconds, the least energy
+of each local state at each second, up to the last second ``L`` any constraint speaks of; the
+first second its finished state is reached (and may stay parked) is the least time. After ``L``
+only the ``off_from`` cells are to be avoided, for ever, so each state's optimal completion is
+an exact backward Dijkstra over the automaton without them.
+
+**High level.** A node holds per-AGV constraints and one constrained optimal path per AGV; its
+cost is the sum of the per-AGV packed costs, i.e. ``(G1, G3)`` compared lexicographically (both
+are sums of per-AGV terms, and the lexicographic minimum of independent per-AGV choices is the
+per-AGV lexicographic minimum). Nodes are expanded best first on a *key*, a proven lower bound
+of the cost of every schedule meeting the node's constraints (at least its cost). A conflict-free
+node is a valid schedule. Otherwise a conflict splits it into children, each adding constraints
+and re-planning the AGVs whose paths break them:
+
+* vertex conflict of moving AGVs ``a, b`` at ``(c, t)``: ``a`` not at ``(c, t)`` / ``b`` not at
+  ``(c, t)``;
+* swap of ``a: u -> v`` and ``b: v -> u`` from ``t``: edge ``(u, v, t)`` for ``a`` / ``(v, u, t)``
+  for ``b``;
+* ``a`` enters cell ``c`` at ``t`` where ``b`` is parked (finished at ``f_b <= t``; target
+  reasoning, Li et al. 2020): ``b`` finishes after ``t`` / ``b`` finishes by ``t`` and every other
+  AGV stays off ``c`` from ``t`` on.
+
+Improvements (ICBS, Boyarski et al. 2015; Felner et al. 2018): the children of up to
+:data:`CONFLICTS_TRIED` conflicts are computed (the first of each pair of AGVs first); a child
+with the node's cost and fewer conflicts replaces the node's paths (bypass); the split is on the
+conflict whose cheapest child rises most in G1 (cardinal first); and the node's key is raised to
+:func:`_split_bound` — for every choice of one child per evaluated conflict, the sum over AGVs
+of the largest cost of that AGV among the chosen children, least over the choices — before it
+is expanded (when that bound exceeds the key, the node goes back into the
+queue). A child's key is at least its parent's.
+
+**Optimality proof.** (i) Every valid schedule has a canonical one at least as good in G1 and G3
+(the exchange argument of :mod:`matec.search.automaton`); the exchanges keep every AGV's cell at
+every second, so they keep every vertex and edge constraint satisfied as well. (ii) *Soundness of
+the split*: a conflict-free schedule cannot have both ``a`` and ``b`` at ``(c, t)``, nor both
+moves of a swap; and either ``b`` finishes after ``t`` or it finishes by ``t``, when it is parked
+on ``c`` at every second from ``t`` on, so nobody else may be there. So every conflict-free
+canonical schedule satisfying a node's constraints satisfies those of at least one child. By
+induction from the root (no constraints), at any time every conflict-free canonical schedule
+satisfies the constraints of some open node (or of a conflict-free node already found).
+(iii) *Keys are lower bounds*: the low level is exact, so a node's cost is at most the cost of
+every schedule satisfying its constraints (each AGV's part of such a
+schedule is a constrained path of that AGV, no cheaper than the optimal one). The raised key
+too: such a schedule meets one child per evaluated conflict, so each AGV's part costs at least
+its optimum under each chosen child's constraints, hence at least the largest of them; summing
+over AGVs (packed costs add without carries) and taking the least choice bounds every such
+schedule. A
+child's schedules are its parent's, so the parent's key bounds them too. Hence the least key
+over the open nodes is a lower bound of the (G1, G3) optimum — also when the search stops at
+a budget: its G1 component is a proven lower bound of G1 — and the first conflict-free node
+popped is lexicographically optimal. (iv) Every schedule returned goes through the project
+validator; its objectives are recomputed from it.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import time
+from dataclasses import dataclass, field, replace
+from enum import StrEnum
+from fractions import Fraction
+from math import ceil
+
+import numpy as np
+
+from matec.instance import Instance
+from matec.milp.network import idle_blocks
+from matec.objectives import Objectives
+from matec.scenario import Scenario
+from matec.schedule import AGVRoute, Event, Schedule
+from matec.search.automaton import AGVAutomaton, build_automaton, energy_unit
+from matec.validator import validate_schedule
+
+#: bits of the energy part of a packed ``(time, energy)`` cost (energies in automaton units)
+ENERGY_BITS = 40
+ONE_SECOND = 1 << ENERGY_BITS
+ENERGY_MASK = ONE_SECOND - 1
+
+# constraints: vertex (cell, t), edge (from cell, to cell, t); cells numbered x + width * y
+Vertex = tuple[int, int]
+Edge = tuple[int, int, int]
+
+
+class CBSStatus(StrEnum):
+    """How a conflict-based search ended."""
+
+    OPTIMAL = "optimal"  # lexicographic (G1, G3) optimum proven
+    INFEASIBLE = "infeasible"  # every node exhausted: no schedule (only without a budget stop)
+    LIMIT = "limit"  # stopped at the node or time budget: ``bound`` is a proven lower bound
+
+
+@dataclass(frozen=True)
+class CBSResult:
+    """The outcome of :func:`cbs_scenario`."""
+
+    status: CBSStatus
+    bound_g1: int | None  # least G1 of any valid schedule, proven (None: no open node left)
+    # with_g3: the optimum's G3, or at a stop the least G3 of any schedule with G1 <= bound_g1
+    # (0: no bound)
+    bound_g3: float | None
+    schedule: Schedule | None  # the optimal schedule (validated), when optimal
+    objectives: Objectives | None
+    nodes: int  # high-level nodes expanded
+    generated: int  # high-level nodes generated
+    low_level: int  # low-level searches
+    seconds: float
+    certificate: str
+
+
+@dataclass
+class _Agent:
+    """One busy AGV's automaton as integer tables for the low level."""
+
+    auto: AGVAutomaton
+    steps: list[list[tuple[int, int, int]]]  # per state: (target, cell number, packed cost)
+    cells: list[int]
+    to_go: list[int]  # exact lexicographic (time, energy) cost-to-go, packed (-1: cannot finish)
+    finished: list[bool]
+    reverse: list[list[tuple[int, int]]] = field(default_factory=list)
+    avoided: dict[frozenset[int], list[int]] = field(default_factory=dict)
+    # the layered low level: per state its predecessors (padded with the dummy state ``n``),
+    # the energy part of each arc's cost, the predecessors' cells, and the states per cell
+    pred: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
+    pred_energy: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
+    pred_cell: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
+    at_cell: dict[int, np.ndarray] = field(default_factory=dict)
+    # the unconstrained layers (least energy per state at second t), shared by
+    # every constrained search of this AGV up to its first constrained second
+    free_energy: list[np.ndarray] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        n = len(self.cells)
+        width = max((len(r) for r in self.reverse), default=0) or 1
+        pred = np.full((n, width), n, dtype=np.int64)
+        energy = np.zeros((n, width), dtype=np.int64)
+        for s, into in enumerate(self.reverse):
+            for k, (p, cost) in enumerate(into):
+                if self.to_go[s] >= 0:  # arcs into states that cannot finish are dropped
+                    pred[s, k], energy[s, k] = p, cost & ENERGY_MASK
+        # slot-major (one row per predecessor slot): the per-second minimum runs along rows
+        self.pred = np.ascontiguousarray(pred.T)
+        self.pred_energy = np.ascontiguousarray(energy.T)
+        cells = np.array([*self.cells, -1], dtype=np.int64)
+        self.pred_cell = cells[self.pred]
+        by_cell: dict[int, list[int]] = {}
+        for s, c in enumerate(self.cells):
+            by_cell.setdefault(c, []).append(s)
+        self.at_cell = {c: np.array(v, dtype=np.int64) for c, v in by_cell.items()}
+        self.cell_array = np.asarray(self.cells, dtype=np.int64)
+        start = np.full(n + 1, UNREACHED, dtype=np.int64)
+        start[0] = 0
+        self.free_energy = [start]
+
+    def step(self, energy: np.ndarray, banned_moves: list[tuple[int, int]]) -> np.ndarray:
+        """One second of the layered search: the least energy per state after it (the dummy
+        state ``n`` unreachable)."""
+        options = energy[self.pred]
+        options += self.pred_energy
+        for u, v in banned_moves:
+            options[(self.pred_cell == u) & (self.cell_array == v)[None, :]] = UNREACHED
+        nxt = np.empty(len(energy), dtype=np.int64)
+        nxt[:-1] = options.min(axis=0)
+        np.minimum(nxt, UNREACHED, out=nxt)
+        nxt[-1] = UNREACHED
+        return nxt
+
+    def free_layers(self, upto: int) -> None:
+        """Extend the unconstrained layers to second ``upto``."""
+        while len(self.free_energy) <= upto:
+            self.free_energy.append(self.step(self.free_energy[-1], []))
+
+    def avoiding(self, cells: frozenset[int]) -> list[int]:
+        """The exact packed cost-to-go of the automaton without the states on ``cells``."""
+        if cells not in self.avoided:
+            if not cells:
+                self.avoided[cells] = self.to_go
+            else:
+                banned = [c in cells for c in self.cells]
+                self.avoided[cells] = _costs_to_go(self.reverse, self.finished, banned)
+        return self.avoided[cells]
+
+
+def _costs_to_go(
+    reverse: list[list[tuple[int, int]]], finished: list[bool], banned: list[bool]
+) -> list[int]:
+    """Backward Dijkstra of the packed costs to a finished state, avoiding ``banned`` states."""
+    n = len(finished)
+    to_go = [-1] * n
+    heap = [(0, i) for i in range(n) if finished[i] and not banned[i]]
+    while heap:
+        c, s = heapq.heappop(heap)
+        if to_go[s] >= 0:
+            continue
+        to_go[s] = c
+        for pred, cost in reverse[s]:
+            if to_go[pred] < 0 and not banned[pred]:
+                heapq.heappush(heap, (c + cost, pred))
+    return to_go
+
+
+def _agent_tables(auto: AGVAutomaton, width: int, energy: bool) -> _Agent:
+    """The integer tables of one automaton, with the exact packed cost-to-go: lexicographic
+    ``(time, energy)``, or time alone when ``energy`` is false."""
+    n = auto.size
+    cells = [x + width * y for x, y in (auto.cell(i) for i in range(n))]
+    alive = [t is not None for t in auto.time_to_go]
+    steps = [
+        [
+            (s.target, cells[s.target], ONE_SECOND + (s.energy if energy else 0))
+            for s in auto.steps[i]
+            if alive[s.target]
+        ]
+        for i in range(n)
+    ]
+    reverse: list[list[tuple[int, int]]] = [[] for _ in range(n)]
+    for i, out in enumerate(steps):
+        for target, _, cost in out:
+            reverse[target].append((i, cost))
+    finished = [auto.finished(i) for i in range(n)]
+    to_go = _costs_to_go(reverse, finished, [False] * n)
+    return _Agent(auto, steps, cells, to_go, finished, reverse)
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """The constraints of one AGV in one constraint-tree node.
+
+    ``vertex``: ``(cell, t)`` not at ``cell`` at second ``t``; ``edge``: ``(u, v, t)`` not
+    moving ``u -> v`` from ``t`` to ``t + 1``; ``off_from``: ``(cell, t0)`` not at ``cell`` at
+    any second ``t >= t0``; the finish ``f`` (first second parked for ever on the final cell)
+    must satisfy ``finish_after < f <= finish_by``.
+    """
+
+    vertex: frozenset[Vertex] = frozenset()
+    edge: frozenset[Edge] = frozenset()
+    off_from: frozenset[Vertex] = frozenset()
+    finish_after: int = -1
+    finish_by: int | None = None
+
+    def last(self) -> int:
+        """The last second a vertex, edge or finish constraint speaks of (-1: none)."""
+        return max(
+            [t for _, t in self.vertex] + [t for _, _, t in self.edge] + [self.finish_after],
+            default=-1,
+        )
+
+    def allows(self, agent: _Agent, path: list[int]) -> bool:
+        """True when ``path`` (local states per second, parked after its end) meets them all."""
+        cells = [agent.cells[s] for s in path]
+        finish = len(path) - 1
+        if finish <= self.finish_after or (self.finish_by is not None and finish > self.finish_by):
+            return False
+        final = cells[-1]
+        for c, t in self.vertex:
+            if (cells[t] if t < finish else final) == c:
+                return False
+        for u, v, t in self.edge:
+            if t + 1 <= finish and cells[t] == u and cells[t + 1] == v:
+                return False
+        return not any(c == final or c in cells[t0:] for c, t0 in self.off_from)
+
+
+#: energy of an unreachable state in the layered low level
+UNREACHED = 1 << 62
+
+
+def plan_agent(agent: _Agent, cons: Constraints) -> tuple[int, list[int]] | None:
+    """The least packed-cost path of one AGV under its constraints: (packed cost, local state
+    per second up to its finish), None when no path exists.
+
+    Layer by layer over the seconds up to the last second ``L`` any constraint speaks of: the
+    least energy (the second part of the packed cost; the first, time, is the layer) of being
+    in each local state at second ``t`` under the constraints, with the arc it came by. The
+    first second at which the finished state is reached, parked without breaking a
+    constraint later, is the least running time and its energy the least at that time. At
+    ``L + 1`` only the ``off_from`` cells remain to be avoided for ever, so the best completion
+    of each state is exact (:meth:`_Agent.avoiding`), and the least of ``(L + 1, energy) + its
+    completion`` is the optimum (layers by time: a path finishing earlier was found before)."""
+    vertex_at: dict[int, list[int]] = {}
+    for c, t in cons.vertex:
+        vertex_at.setdefault(t, []).append(c)
+    edge_at: dict[int, list[tuple[int, int]]] = {}
+    for u, v, t in cons.edge:
+        edge_at.setdefault(t, []).append((u, v))
+    off: dict[int, int] = {}
+    for c, t0 in cons.off_from:
+        off[c] = min(t0, off.get(c, t0))
+    last = max(cons.last(), max(off.values(), default=-1))
+    beyond = agent.avoiding(frozenset(off))
+    n = len(agent.cells)
+    finals = [s for s in range(n) if agent.finished[s]]
+    if agent.cells[0] in vertex_at.get(0, ()) or agent.to_go[0] < 0:
+        return None
+    # seconds before the first one a constraint changes are the unconstrained layers
+    first = min([t for t in vertex_at] + [t + 1 for t in edge_at] + list(off.values()) + [last + 1])
+    begin = max(0, first - 1)
+    agent.free_layers(begin)
+    t = 0
+    energy = agent.free_energy[0]
+    layers: list[np.ndarray] = [energy]
+    while True:
+        if t > last:  # exact completions from here
+            reach = np.flatnonzero(energy[:n] < UNREACHED)
+            totals = [
+                ((t << ENERGY_BITS) + int(energy[s]) + beyond[s], int(s))
+                for s in reach
+                if beyond[s] >= 0
+            ]
+            if not totals:
+                return None
+            best_total, best_state = min(totals)
+            if cons.finish_by is not None and (best_total >> ENERGY_BITS) > cons.finish_by:
+                return None
+            path = _backtrack(agent, layers, best_state, edge_at)
+            while not agent.finished[path[-1]]:
+                here = path[-1]
+                path.append(
+                    next(
+                        tgt
+                        for tgt, _, cost in agent.steps[here]
+                        if beyond[tgt] >= 0 and cost + beyond[tgt] == beyond[here]
+                    )
+                )
+            return best_total, path
+        for f in finals:
+            if energy[f] >= UNREACHED or t <= cons.finish_after:
+                continue
+            cell = agent.cells[f]
+            if cell in off or any(cell in vertex_at.get(u, ()) for u in range(t, last + 1)):
+                continue  # parked on a cell some constraint keeps it off later
+            return (t << ENERGY_BITS) + int(energy[f]), _backtrack(agent, layers, f, edge_at)
+        if cons.finish_by is not None and t >= cons.finish_by:
+            return None
+        if t < begin:  # still unconstrained
+            t += 1
+            energy = agent.free_energy[t]
+            layers.append(energy)
+            continue
+        nxt = agent.step(energy, edge_at.get(t, []))
+        t += 1
+        for c in vertex_at.get(t, ()):
+            if c in agent.at_cell:
+                nxt[agent.at_cell[c]] = UNREACHED
+        for c, t0 in off.items():
+            if t >= t0 and c in agent.at_cell:
+                nxt[agent.at_cell[c]] = UNREACHED
+        if t % 8 == 0 and not (nxt < UNREACHED).any():
+            return None
+        layers.append(nxt)
+        energy = nxt
+
+
+def _backtrack(
+    agent: _Agent,
+    layers: list[np.ndarray],
+    end: int,
+    edge_at: dict[int, list[tuple[int, int]]],
+) -> list[int]:
+    """The states of a least-energy path of the layered search into ``end`` at its last
+    second: backwards, each state's predecessor whose energy plus the arc's gives its own (an
+    arc a move constraint forbids is skipped)."""
+    path = [end]
+    s = end
+    for t in range(len(layers) - 1, 0, -1):
+        here, before = layers[t], layers[t - 1]
+        banned = edge_at.get(t - 1, ())
+        for k in range(agent.pred.shape[0]):
+            p = int(agent.pred[k, s])
+            if p == len(agent.cells) or (agent.cells[p], agent.cells[s]) in banned:
+                continue
+            if int(before[p]) + int(agent.pred_energy[k, s]) == int(here[s]):
+                s = p
+                break
+        else:
+            raise AssertionError("the layered search lost its path")
+        path.append(s)
+    return path[::-1]
+
+
+# a conflict: (time, kind, a, b, cell or from cell, to cell); kinds below
+VERTEX, SWAP, PARKED = 0, 1, 2
+Conflict = tuple[int, int, int, int, int, int]
+
+
+@dataclass(order=True)
+class _Node:
+    """A constraint-tree node: ``key`` is a proven lower bound of the packed cost of every
+    schedule meeting its constraints (at least ``cost``, the sum of its paths' costs)."""
+
+    key: int
+    conflicts: int
+    order: int
+    cost: int = field(compare=False)
+    constraints: list[Constraints] = field(compare=False)
+    paths: list[list[int]] = field(compare=False)
+    costs: list[int] = field(compare=False)
+    splits: list[tuple[Conflict, list[_Node]]] | None = field(default=None, compare=False)
+
+
+def find_conflicts(agents: list[_Agent], paths: list[list[int]]) -> list[Conflict]:
+    """The conflicts of the node's paths in time order.
+
+    A vertex conflict where one AGV is parked (finished, on its final cell) is ``PARKED`` with
+    that AGV as ``b``."""
+    n = len(agents)
+    horizon = max(len(p) for p in paths)
+    tracks = [
+        [agents[a].cells[s] for s in paths[a]]
+        + [agents[a].cells[paths[a][-1]]] * (horizon - len(paths[a]))
+        for a in range(n)
+    ]
+    out: list[Conflict] = []
+    for t in range(horizon):
+        for a in range(n):
+            ca = tracks[a][t]
+            for b in range(a + 1, n):
+                cb = tracks[b][t]
+                if ca == cb:
+                    if t >= len(paths[a]) - 1:
+                        out.append((t, PARKED, b, a, ca, ca))
+                    elif t >= len(paths[b]) - 1:
+                        out.append((t, PARKED, a, b, ca, ca))
+                    else:
+                        out.append((t, VERTEX, a, b, ca, ca))
+                elif t + 1 < horizon and tracks[a][t + 1] == cb and tracks[b][t + 1] == ca:
+                    out.append((t, SWAP, a, b, ca, cb))
+    return out
+
+
+def split(conflict: Conflict, constraints: list[Constraints]) -> list[list[Constraints]]:
+    """The children's constraints: every conflict-free schedule meeting ``constraints`` meets
+    those of at least one child (module docstring)."""
+    t, kind, a, b, u, v = conflict
+    out = []
+    if kind == PARKED:  # b parked on u at t: b finishes after t, or by t and nobody else on u
+        late = list(constraints)
+        late[b] = replace(late[b], finish_after=max(late[b].finish_after, t))
+        early = [
+            c if i == b else replace(c, off_from=c.off_from | {(u, t)})
+            for i, c in enumerate(constraints)
+        ]
+        fb = early[b].finish_by
+        early[b] = replace(early[b], finish_by=t if fb is None else min(fb, t))
+        return [late, early]
+    for who, move in ((a, (u, v)), (b, (v, u))):
+        cons = list(constraints)
+        if kind == VERTEX:
+            cons[who] = replace(cons[who], vertex=cons[who].vertex | {(u, t)})
+        else:
+            cons[who] = replace(cons[who], edge=cons[who].edge | {(move[0], move[1], t)})
+        out.append(cons)
+    return out
+
+
+@dataclass
+class _Search:
+    """One conflict-based search: the agents, the counters and a cache of low-level results."""
+
+    agents: list[_Agent]
+    low_level: int = 0
+    cache: dict[tuple[int, Constraints], tuple[int, list[int]] | None] = field(default_factory=dict)
+
+    def plan(self, who: int, cons: Constraints) -> tuple[int, list[int]] | None:
+        key = (who, cons)
+        if key not in self.cache:
+            self.low_level += 1
+            if len(self.cache) > CACHE_SIZE:
+                self.cache.clear()
+            self.cache[key] = plan_agent(self.agents[who], cons)
+        return self.cache[key]
+
+    def child(self, node: _Node, cons: list[Constraints]) -> _Node | None:
+        """The node with constraints ``cons``, re-planning the AGVs whose path breaks them."""
+        paths, costs = list(node.paths), list(node.costs)
+        for who, (old, new) in enumerate(zip(node.constraints, cons, strict=True)):
+            if old is new or new.allows(self.agents[who], paths[who]):
+                continue
+            found = self.plan(who, new)
+            if found is None:
+                return None
+            costs[who], paths[who] = found
+        conflicts = len(find_conflicts(self.agents, paths))
+        total = sum(costs)
+        return _Node(max(total, node.key), conflicts, 0, total, cons, paths, costs)
+
+
+#: low-level results kept (cleared when full)
+CACHE_SIZE = 200_000
+#: conflicts tried per node when looking for a cardinal one (both children dearer in G1)
+CONFLICTS_TRIED = 4
+
+
+def cbs_scenario(
+    instance: Instance,
+    scenario: Scenario,
+    *,
+    max_nodes: int = 100_000,
+    time_limit: float | None = None,
+    stop_at_g1: int | None = None,
+    with_g3: bool = False,
+    stop_at_g3: float | None = None,
+) -> CBSResult:
+    """Conflict-based search for the G1 optimum, or with ``with_g3`` the lexicographic
+    (G1, G3) optimum, of one scenario (see the module docstring). Stops at ``max_nodes``
+    expanded nodes or ``time_limit`` seconds with status ``limit`` and a proven G1 lower bound;
+    with ``stop_at_g1`` it stops (status ``limit``) as soon as that bound reaches the given
+    value (a known schedule's G1 is then proven optimal); with ``with_g3`` and ``stop_at_g3``
+    too, once the lexicographic bound reaches ``(stop_at_g1, stop_at_g3)`` (``bound_g3``: every
+    schedule with ``G1 <= stop_at_g1`` has ``G3 >=`` it)."""
+    started = time.perf_counter()
+    width = instance.grid.width
+    sequences = dict(scenario.items())
+    blocked = idle_blocks(instance, sequences)
+    busy = [(a, tasks) for a, tasks in scenario.items() if tasks]
+    agents = [
+        _agent_tables(build_automaton(instance, a, t, blocked), width, with_g3) for a, t in busy
+    ]
+    run = _Search(agents)
+    counts = {"nodes": 0, "generated": 0}
+    unit = energy_unit(instance)
+    target = None
+    if stop_at_g1 is not None:
+        target = stop_at_g1 << ENERGY_BITS
+        if with_g3 and stop_at_g3 is not None:
+            target += ceil(Fraction(str(stop_at_g3)) / unit)
+
+    def result(
+        status: CBSStatus, bound: int | None, why: str, node: _Node | None = None
+    ) -> CBSResult:
+        schedule = objectives = None
+        g3 = None
+        if status == CBSStatus.LIMIT and with_g3 and bound is not None:
+            g3 = float((last_key & ENERGY_MASK) * unit)
+        if node is not None:
+            schedule = _schedule(instance, scenario, agents, node.paths)
+            report = validate_schedule(schedule, instance)
+            if not report.ok:
+                raise AssertionError("CBS built an invalid schedule: " + report.summary())
+            objectives = report.objectives
+            schedule = schedule.with_values(objectives, solver="cbs", status=status.value)
+            g3 = objectives.G3
+        return CBSResult(
+            status,
+            bound,
+            g3,
+            schedule,
+            objectives,
+            counts["nodes"],
+            counts["generated"],
+            run.low_level,
+            time.perf_counter() - started,
+            why,
+        )
+
+    root_cons = [Constraints() for _ in agents]
+    planned = []
+    for who, cons in enumerate(root_cons):
+        found = run.plan(who, cons)
+        if found is None:
+            return result(CBSStatus.INFEASIBLE, None, "an AGV cannot complete its route even alone")
+        planned.append(found)
+    paths = [p for _, p in planned]
+    costs = [c for c, _ in planned]
+    total = sum(costs)
+    conflicts = len(find_conflicts(agents, paths))
+    root = _Node(total, conflicts, 0, total, root_cons, paths, costs)
+    heap = [root]
+    counts["generated"] = 1
+    last_key = 0
+    while heap:
+        node = heapq.heappop(heap)
+        bound, last_key = node.key >> ENERGY_BITS, node.key
+        if target is not None and node.key >= target:
+            proven = f"G1 >= {bound}"
+            if with_g3 and stop_at_g3 is not None:
+                proven = f"(G1, G3) >= ({bound}, {float((node.key & ENERGY_MASK) * unit):g})"
+            return result(CBSStatus.LIMIT, bound, f"{proven} proven")
+        if node.splits is None:
+            conflicts_here = find_conflicts(agents, node.paths)
+            if not conflicts_here:
+                return result(CBSStatus.OPTIMAL, bound, "conflict-free node of least cost", node)
+            if counts["nodes"] >= max_nodes or (
+                time_limit is not None and time.perf_counter() - started > time_limit
+            ):
+                last_key = bound << ENERGY_BITS  # the G3 part is no bound at other G1 values
+                return result(CBSStatus.LIMIT, bound, "budget reached")
+            bypass = _evaluate(run, node, conflicts_here)
+            if bypass is not None:  # same cost, fewer conflicts: the node keeps the new paths
+                node.paths, node.costs = bypass.paths, bypass.costs
+                node.conflicts, node.splits = bypass.conflicts, None
+                heapq.heappush(heap, node)
+                continue
+            splits: list[tuple[Conflict, list[_Node]]] = node.splits or []
+            if any(not kids for _, kids in splits):
+                continue  # some conflict has no feasible child: nothing meets the constraints
+            lower = _split_bound(node, splits)
+            if lower > node.key:  # a proven better bound: back into the queue
+                node.key = lower
+                heapq.heappush(heap, node)
+                continue
+        counts["nodes"] += 1
+        kids = _choose(node)
+        for k in kids:
+            counts["generated"] += 1
+            k.key = max(k.key, node.key)
+            k.order = counts["generated"]
+            heapq.heappush(heap, k)
+    return result(CBSStatus.INFEASIBLE, None, "every constraint-tree node exhausted")
+
+
+def _conflict_sample(conflicts: list[Conflict]) -> list[Conflict]:
+    """The conflicts whose splits are evaluated: the first of each pair of AGVs, then the next
+    ones in time order, at most :data:`CONFLICTS_TRIED`."""
+    firsts: dict[tuple[int, int], Conflict] = {}
+    for c in conflicts:
+        firsts.setdefault((min(c[2], c[3]), max(c[2], c[3])), c)
+    chosen = sorted(firsts.values())
+    chosen += [c for c in conflicts if c not in chosen]
+    return chosen[:CONFLICTS_TRIED]
+
+
+def _evaluate(run: _Search, node: _Node, conflicts: list[Conflict]) -> _Node | None:
+    """Compute the children of the sampled conflicts into ``node.splits``; a child with the
+    node's cost and fewer conflicts is returned at once (bypass)."""
+    node.splits = []
+    for conflict in _conflict_sample(conflicts):
+        kids = []
+        for cons in split(conflict, node.constraints):
+            kid = run.child(node, cons)
+            if kid is None:
+                continue
+            if kid.cost == node.cost and kid.conflicts < node.conflicts:
+                return kid
+            kids.append(kid)
+        node.splits.append((conflict, kids))
+    return None
+
+
+def _split_bound(node: _Node, splits: list[tuple[Conflict, list[_Node]]]) -> int:
+    """A proven lower bound of the packed cost below ``node`` from its evaluated splits.
+
+    Every schedule meeting the node's constraints meets, for each evaluated conflict, those of
+    one of its children, so each AGV costs at least the largest of its constrained optima in
+    the children so chosen (packed costs: time, then energy); the bound is the least, over the
+    choices, of the sum over AGVs of those largest costs (at least the node's key)."""
+    agents = range(len(node.costs))
+    options = [[[k.costs[i] for i in agents] for k in kids] for _, kids in splits]
+    best: int | None = None
+    for choice in itertools.product(*options):
+        total = sum(max(node.costs[i], *(c[i] for c in choice)) for i in agents)
+        if best is None or total < best:
+            best = total
+            if best <= node.key:
+                break
+    return max(node.key, best if best is not None else node.key)
+
+
+def _choose(node: _Node) -> list[_Node]:
+    """The children of the evaluated conflict to split on: the one whose cheapest child rises
+    most in running time (a cardinal conflict first), then the one with fewest children."""
+    assert node.splits is not None
+    base = node.cost >> ENERGY_BITS
+
+    def score(item: tuple[Conflict, list[_Node]]) -> tuple[int, int, int]:
+        conflict, kids = item
+        rise = min((k.cost >> ENERGY_BITS) - base for k in kids)
+        return (rise, -len(kids), -conflict[0])
+
+    return max(node.splits, key=score)[1]
+
+
+def _schedule(
+    instance: Instance, scenario: Scenario, agents: list[_Agent], paths: list[list[int]]
+) -> Schedule:
+    """The schedule of a node's paths (idle AGVs parked on their depots)."""
+    by_agv = {agent.auto.agv: (agent, path) for agent, path in zip(agents, paths, strict=True)}
+    routes = []
+    for agv_id, tasks in scenario.items():
+        if agv_id not in by_agv:
+            routes.append(AGVRoute(agv_id, (), [instance.agv(agv_id).start], []))
+            continue
+        agent, path = by_agv[agv_id]
+        auto = agent.auto
+        positions = [auto.cell(s) for s in path]
+        events = []
+        for t in range(len(path) - 1):
+            step = next(s for s in auto.steps[path[t]] if s.target == path[t + 1])
+            if step.event is not None:
+                events.append(Event(t, *step.event))
+        routes.append(AGVRoute(agv_id, tasks, positions, events))
+    return Schedule(instance.name, routes, meta={"scenario": scenario.key})
