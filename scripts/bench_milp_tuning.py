@@ -42,6 +42,7 @@ or ``python scripts/bench_milp_tuning.py --cases congestion --variants base,befo
 from __future__ import annotations
 
 import argparse
+import ast
 import contextlib
 import os
 import statistics
@@ -440,9 +441,22 @@ def run_sweep(args: argparse.Namespace, names: list[str]) -> None:
         return
     instance = load_instance(args.instance)
     rows: list[dict] = []
-    todo = sweep_sample(instance, args.n, args.seed)
     readme_points: list[tuple[float, ...]] = []
     done: set[str] = set()
+    if args.resume and Path(args.out).exists():  # the fronts already measured by every variant
+        rows = pd.read_csv(args.out).to_dict("records")
+        for row in rows:
+            row["value"] = ast.literal_eval(row["value"])
+        runs = pd.DataFrame(rows).groupby("scenario").size()
+        done = {k for k, n in runs.items() if n >= len(names) * args.repeat}
+        rows = [r for r in rows if r["scenario"] in done]
+        readme_points = [
+            p
+            for r in rows
+            if r["group"] == "readme" and r["variant"] == "base" and r["rep"] == 0
+            for p in r["value"]
+        ]
+    todo = [(g, k) for g, k in sweep_sample(instance, args.n, args.seed) if k not in done]
     while todo:
         for group, key in tqdm(todo, desc="fronts"):
             for rep in range(args.repeat):
@@ -589,6 +603,9 @@ def main() -> None:
     parser.add_argument("--doc", default="", help="sweep: write the table into this Markdown")
     parser.add_argument(
         "--table-only", action="store_true", help="sweep: the table of the rows in --out, no runs"
+    )
+    parser.add_argument(
+        "--resume", action="store_true", help="sweep: keep the fronts --out has for every variant"
     )
     args = parse_checked(parser, files=("--out",))
     args.front = args.front or args.objective == "front"
