@@ -106,3 +106,21 @@ def test_unreachable_proves_only_values_below_the_smaller_optimum(reference, mon
     monkeypatch.setattr(solve_module, "solve_scenario", no_optimum)
     bound = others_bound(reference, scenario, "A1", ("G4",), settings, {"G4": 31500.0})
     assert bound[3] == 31600
+
+
+def test_unreachable_proves_nothing_on_a_model_cut_at_max_slack(reference):
+    """`G4 <= 31500` is unreachable without A1, but with `max_slack` below the containment
+    deadlines of that bound the model would not hold every schedule: no proof."""
+    from matec.milp.horizon import containment_deadlines
+    from matec.milp.subsets import unreachable
+
+    scenario = Scenario.from_key(reference, KEY)
+    smaller, rest = without_agv(reference, scenario, "A1")
+    hb = HorizonBounds.of(smaller, rest)
+    needed = containment_deadlines(hb, {"G4": 1.0}, 31500.0)
+    slack = max(needed[a] - hb.times[a] for a in hb.busy())
+    assert slack > 0
+    assert unreachable(smaller, rest, hb, "G4", 31500.0, SolverSettings(max_slack=slack, slack=0))
+    assert not unreachable(
+        smaller, rest, hb, "G4", 31500.0, SolverSettings(max_slack=slack - 1, slack=0)
+    )

@@ -124,6 +124,8 @@ def unreachable(
     if needed is None:
         return False
     search = DeadlineSearch(instance, scenario, "staged", settings, hb)
+    if any(d > search.full(needed)[a] for a, d in needed.items()):
+        return False  # the model would be cut at max_slack: its infeasibility would prove nothing
     handle = search.build(needed)
     handle.set_upper(name, value)
     if Ability.PRUNE_ZONE in handle.abilities:
