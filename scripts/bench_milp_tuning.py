@@ -42,6 +42,7 @@ or ``python scripts/bench_milp_tuning.py --cases congestion --variants base,befo
 from __future__ import annotations
 
 import argparse
+import ast
 import contextlib
 import os
 import statistics
@@ -429,12 +430,33 @@ def sweep_row(instance: Any, group: str, key: str, name: str, limit: float, rep:
 
 
 def run_sweep(args: argparse.Namespace, names: list[str]) -> None:
-    """The front sweep: every variant on P_init, C_add, the slow fronts and a seeded draw."""
+    """The front sweep: every variant on P_init, C_add, the slow fronts and a seeded draw
+    (``--table-only``: the table of the rows already in ``--out``)."""
+    if args.table_only:
+        table = pd.read_csv(args.out)
+        names = [n for n in names if n in set(table.variant)]
+        print(sweep_markdown(table, names))
+        if args.doc:
+            write_sweep_doc(table, names, args)
+        return
     instance = load_instance(args.instance)
     rows: list[dict] = []
-    todo = sweep_sample(instance, args.n, args.seed)
     readme_points: list[tuple[float, ...]] = []
     done: set[str] = set()
+    if args.resume and Path(args.out).exists():  # the fronts already measured by every variant
+        rows = pd.read_csv(args.out).to_dict("records")
+        for row in rows:
+            row["value"] = ast.literal_eval(row["value"])
+        runs = pd.DataFrame(rows).groupby("scenario").size()
+        done = {k for k, n in runs.items() if n >= len(names) * args.repeat}
+        rows = [r for r in rows if r["scenario"] in done]
+        readme_points = [
+            p
+            for r in rows
+            if r["group"] == "readme" and r["variant"] == "base" and r["rep"] == 0
+            for p in r["value"]
+        ]
+    todo = [(g, k) for g, k in sweep_sample(instance, args.n, args.seed) if k not in done]
     while todo:
         for group, key in tqdm(todo, desc="fronts"):
             for rep in range(args.repeat):
@@ -579,6 +601,12 @@ def main() -> None:
         help="fronts of P_init and C_add of matec solve, the slow fronts and --n random ones",
     )
     parser.add_argument("--doc", default="", help="sweep: write the table into this Markdown")
+    parser.add_argument(
+        "--table-only", action="store_true", help="sweep: the table of the rows in --out, no runs"
+    )
+    parser.add_argument(
+        "--resume", action="store_true", help="sweep: keep the fronts --out has for every variant"
+    )
     args = parse_checked(parser, files=("--out",))
     args.front = args.front or args.objective == "front"
     names = ["base"] + [v for v in args.variants.split(",") if v and v != "base"]
