@@ -24,9 +24,12 @@ def test_later_levels_on_shrunk_deadlines_keep_the_optimum(tiny, monkeypatch):
     monkeypatch.setattr(upper, "prioritized_schedule", lambda *args, **kwargs: None)
     monkeypatch.setattr(joint, "probe_scenario", lambda *args, **kwargs: None)
     scenario = Scenario.from_key(tiny, "A1:K3|A2:K1,K2")
-    shrunk = solve_scenario(tiny, scenario)
+    # the MILP alone: on a busy machine the joint-state certificate would take over after
+    # search_after seconds and the levels this test looks at would not all run
+    milp_only = SolverSettings(search_after=None)
+    shrunk = solve_scenario(tiny, scenario, settings=milp_only)
     monkeypatch.setattr(levels_module, "SHRINK_LATER_LEVELS", False)
-    plain = solve_scenario(tiny, scenario)
+    plain = solve_scenario(tiny, scenario, settings=milp_only)
     assert shrunk.status == plain.status == "optimal", shrunk.certificate
     assert shrunk.objectives == plain.objectives
     assert any("later levels on deadlines" in line for line in shrunk.proof["search"])
@@ -39,7 +42,9 @@ def test_later_levels_on_shrunk_deadlines_keep_the_optimum(tiny, monkeypatch):
     needed = containment_deadlines(hb, {"G1": 1.0}, shrunk.objectives.G1)
     assert {a: shrunk.proof["deadlines"][a] for a in hb.busy()} == needed
     monkeypatch.setattr(levels_module, "SHRINK_LATER_LEVELS", True)
-    mdtsp = solve_scenario(tiny, scenario, settings=SolverSettings(relaxation="mdtsp"))
+    mdtsp = solve_scenario(
+        tiny, scenario, settings=SolverSettings(relaxation="mdtsp", search_after=None)
+    )
     assert mdtsp.objectives == shrunk.objectives
     late = mdtsp.objectives.G1 - mdtsp.proof["bound"]["G1"]  # MDTSP: each AGV's allowed delay
     assert {a: mdtsp.proof["deadlines"][a] for a in hb.busy()} == {
