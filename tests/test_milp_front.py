@@ -4,26 +4,12 @@ from __future__ import annotations
 
 import pytest
 
-from matec.grid import Grid
-from matec.instance import AGV, Instance, Parameters, Task, Workstation
 from matec.milp.solve import solve_scenario, solve_scenario_front
 from matec.scenario import Scenario
 from matec.validator import validate_schedule
+from milp_support import square
 
 pytestmark = pytest.mark.solver
-
-
-def square() -> Instance:
-    """3x4 floor, two corner pods, one workstation: the AGVs queue for the station, and who
-    goes first trades total time against the larger energy."""
-    return Instance(
-        "square",
-        Grid.from_rows(["P..P", "....", ".W.."]),
-        (Workstation("W1", (1, 2)),),
-        (AGV("A1", (0, 1)), AGV("A2", (3, 1))),
-        (Task("K1", (0, 0)), Task("K2", (3, 0))),
-        Parameters(lift_time=1, station_time=2, release_time=1),
-    )
 
 
 def test_four_objective_front_is_non_dominated_validated_and_complete():
