@@ -15,7 +15,8 @@ from their lowest-G2 seed (:func:`balanced_followups`).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Protocol, TypeVar
 
 from matec.assign.evaluators import Evaluation
 from matec.assign.operators import Sequences
@@ -101,6 +102,25 @@ def balance_by_waits(
     return made
 
 
+class TimeLimited(Protocol):
+    """Settings of a dataclass with a per-solve ``time_limit`` in seconds."""
+
+    @property
+    def time_limit(self) -> float: ...
+
+
+Limited = TypeVar("Limited", bound=TimeLimited)
+
+
+def within_budget(settings: Limited, budget_seconds: float | None, share: float) -> Limited:
+    """``settings`` with each solve's ``time_limit`` at most ``share`` of a time budget (and at
+    least 0.1 s); unchanged without a budget."""
+    if budget_seconds is None:
+        return settings
+    limit = max(0.1, min(settings.time_limit, share * budget_seconds))
+    return replace(settings, time_limit=limit)  # type: ignore[type-var]  # a dataclass
+
+
 def balanced_followups(
     costs: RelaxationCosts,
     evaluated: list[Evaluation],
@@ -114,15 +134,10 @@ def balanced_followups(
 
     Under a time budget each round's descent gets at most :data:`BUDGET_SHARE` of it.
     """
-    from dataclasses import replace
-
     start = lowest_makespan(evaluated)
     if start is None:
         return []
-    settings = settings or BalanceSettings()
-    if budget_seconds is not None:
-        limit = max(0.1, min(settings.time_limit, BUDGET_SHARE * budget_seconds))
-        settings = replace(settings, time_limit=limit)
+    settings = within_budget(settings or BalanceSettings(), budget_seconds, BUDGET_SHARE)
     return balance_by_waits(costs, start, evaluate, allow_idle=allow_idle, settings=settings)
 
 

@@ -260,17 +260,12 @@ def capped_followups(
     lowest-G2 solution of ``evaluated`` (:func:`bisect_makespan`), every feasible solve
     evaluated (one evaluation each; ``evaluate`` may raise when a budget is spent). Under a
     time budget each solve gets at most :data:`BUDGET_SHARE` of it."""
-    from dataclasses import replace
-
-    from matec.assign.balancing import lowest_makespan
+    from matec.assign.balancing import lowest_makespan, within_budget
 
     start = lowest_makespan(evaluated)
     if start is None:
         return []
-    settings = settings or CapSettings()
-    if budget_seconds is not None:
-        limit = max(0.1, min(settings.time_limit, BUDGET_SHARE * budget_seconds))
-        settings = replace(settings, time_limit=limit)
+    settings = within_budget(settings or CapSettings(), budget_seconds, BUDGET_SHARE)
     index_of = {task: k for k, task in enumerate(costs.task_ids)}
     routes = [[index_of[t] for t in sequence] for sequence in start.sequences]
     made = []
