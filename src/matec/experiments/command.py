@@ -23,10 +23,9 @@ import pandas as pd
 
 from matec.commands.arguments import local_count
 from matec.errors import ExitCode, MatecError, MatecInputError
-from matec.experiments.analysis import Results
 from matec.experiments.estimate import TaskRates, worker_seconds
 from matec.experiments.protocol import PROTOCOLS, ProtocolName
-from matec.experiments.runner import TASKS_FILE, pending_tasks
+from matec.experiments.runner import TASKS_FILE, pending_tasks, read_table
 from matec.experiments.tasks import Task
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -114,8 +113,12 @@ def check_estimate(todo: list[Task], args: argparse.Namespace) -> None:
     if not (REFERENCE / TASKS_FILE).exists():
         print(f"no time estimate: the reference run {REFERENCE} is not there", file=sys.stderr)
         return
-    reference = Results.load(REFERENCE)
-    seconds = worker_seconds(todo, TaskRates.fit(reference.runs, reference.plans, reference.tasks))
+    rates = TaskRates.fit(
+        read_table(REFERENCE, "runs"),
+        read_table(REFERENCE, "plans"),
+        pd.read_csv(REFERENCE / TASKS_FILE),
+    )
+    seconds = worker_seconds(todo, rates)
     hours = seconds / 3600
     wall = hours if args.scheduler else hours / args.workers
     print(
