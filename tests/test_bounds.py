@@ -461,3 +461,66 @@ def test_route_costs_refuse_steps_below_one_unit():
     with pytest.raises(ValueError, match="at least one unit"):
         RouteCosts(zeros, zeros, zeros, 1.0)
     RouteCosts(zeros, np.ones((2, 2), dtype=np.int64), zeros, 1.0)  # one unit is enough
+
+
+def test_exact_pricing_drops_unpriced_tasks_only_under_the_triangle_inequality():
+    """Tasks 0, 1, 2 of price 0, 0, 1 and one AGV: the route 0, 1, 2 costs 3 units, task 2
+    alone 10. Without the triangle inequality the exact pricing must keep the unpriced tasks
+    (value 1 within 3: no certificate at 3, which the route would contradict); a programme
+    over task 2 alone would claim one. On 6 tasks of the 36-task set (the inequality holds)
+    the pricing over the priced tasks never falls below the best route (every task once)."""
+    from itertools import permutations
+
+    from matec.bounds.configuration import (
+        RouteCosts,
+        _certified,
+        _exact_round,
+        _Master,
+        route_costs,
+        shortcuts,
+    )
+
+    far = 10
+    step = np.array([[far, 1, far], [far, far, 1], [far, far, far]], dtype=np.int64)
+    costs = RouteCosts(np.array([[1, far, far]]), step, np.zeros((1, 3), dtype=np.int64), 1.0)
+    master = _Master(costs)
+    master.restrict(3)
+    assert not master.shortcuts and list(master.exact_tasks(np.array([0.0, 0.0, 1.0]))) == [0, 1, 2]
+    prices = np.array([0.0, 0.0, 1.0])
+    _, within = _exact_round(master, prices, np.zeros(1), 0, float("inf"), early=False)
+    assert within is not None and within[3] == 1.0 and _certified(prices, within) == 2
+
+    instance = subset(load_instance(INSTANCES / "paper-21x47-36t-5a.json"), 6, 2)
+    six = route_costs(ArcCosts.from_instance(instance), 1.0, 0.0, horizon=300)
+    assert shortcuts(six)
+    master = _Master(six)
+    master.restrict(330)
+    rng = np.random.default_rng(11)
+    for _ in range(6):
+        prices = rng.random(6) * (rng.random(6) < 0.5)
+        assert set(master.exact_tasks(prices)) == set(np.nonzero(prices > 0)[0])
+        _, within = _exact_round(master, prices, np.zeros(2), 0, float("inf"), early=False)
+        assert within is not None
+        best = np.zeros((2, 331))
+        for size in range(1, 7):
+            for route in permutations(range(6), size):
+                for agv in range(2):
+                    cost = six.walk_cost(agv, route)
+                    if cost <= 330:
+                        best[agv, cost:] = np.maximum(best[agv, cost:], prices[list(route)].sum())
+        assert np.all(within >= best.sum(axis=0) - 1e-12)
+
+
+def test_a_column_generation_cut_short_keeps_its_last_exact_round():
+    """Two AGVs, each 22 s alone per task (two_agvs_one_station): at 21 s no route serves
+    anything, so the first prices (1, 1) beat every AGV's value 0. With no time left for
+    column generation the kept last exact round still certifies 21 (G2 >= 22)."""
+    import time
+
+    from matec.bounds.configuration import Verdict, _Master, route_costs, verdict
+
+    costs = route_costs(ArcCosts.from_instance(two_agvs_one_station()), 1.0, 0.0, horizon=40)
+    master = _Master(costs)
+    master.restrict(21)
+    found = verdict(master, time.perf_counter())
+    assert found.verdict is Verdict.UNKNOWN and found.certified == 21

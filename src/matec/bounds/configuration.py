@@ -189,6 +189,45 @@ def fleet_routes(
     return Pricing(out, values)
 
 
+def priced_routes(
+    costs: RouteCosts,
+    agvs: Sequence[int],
+    prices: np.ndarray,
+    limit: int,
+    tasks: np.ndarray,
+    predecessors: np.ndarray | None = None,
+) -> Pricing:
+    """:func:`fleet_routes` over ``tasks`` only (task indices; ``predecessors`` index into
+    them), :data:`COLUMNS_PER_AGV` walks per AGV, the walks in the indices of all tasks."""
+    if len(tasks) == 0:
+        return Pricing([[] for _ in agvs], np.zeros((len(agvs), max(0, limit + 1))))
+    some = costs.restricted(tasks)
+    found = fleet_routes(some, agvs, prices[tasks], limit, predecessors, COLUMNS_PER_AGV)
+    routes = [[(v, [int(tasks[k]) for k in walk]) for v, walk in r] for r in found.routes]
+    return Pricing(routes, found.values)
+
+
+def shortcuts(costs: RouteCosts) -> bool:
+    """Whether leaving a task out of a route never makes it dearer: the triangle inequality
+    ``start(i, l) <= start(i, j) + step(j, l)``, ``step(k, l) <= step(k, j) + step(j, l)``
+    and ``end(i, k) <= step(k, j) + end(i, j)`` for all distinct tasks ``j, k, l``."""
+    n = costs.n_tasks
+    if n < 2:
+        return True
+    far = np.iinfo(np.int64).max // 4
+    step = np.where(np.eye(n, dtype=bool), far, costs.step.astype(np.int64))
+    through = step[:, :, None] + step[None, :, :]  # (k, j, l): k -> j -> l
+    through[np.arange(n), np.arange(n), :] = far  # j == k
+    through[:, np.arange(n), np.arange(n)] = far  # j == l
+    start = costs.start.astype(np.int64)
+    end = costs.end.astype(np.int64)
+    return bool(
+        np.all((step <= through.min(axis=1)) | np.eye(n, dtype=bool))
+        and np.all(start <= (start[:, :, None] + step[None]).min(axis=1))
+        and np.all(end <= (step[None] + end[:, None, :]).min(axis=2))
+    )
+
+
 def _programme(
     costs: RouteCosts,
     agvs: Sequence[int],
@@ -210,8 +249,8 @@ def _programme(
     nodes = fleet * n
     plane = (limit + 2) * nodes
     best = np.full(2 * plane, _UNREACHED)
-    before = np.full(2 * plane, -2, dtype=np.int64)
-    entry = np.zeros(2 * plane, dtype=np.int64)  # which entry of ``before`` was extended
+    before = np.full(2 * plane, -2, dtype=np.int16)  # a task (at most MAX_TASKS), -1, -2
+    entry = np.zeros(2 * plane, dtype=np.int8)  # which entry of ``before`` was extended
     first = costs.start[list(agvs)].ravel()
     fits = np.nonzero(first <= limit)[0]
     best[(first[fits] + 1) * nodes + fits] = prices[task[fits]]
@@ -220,29 +259,38 @@ def _programme(
     origin = np.append(np.tile(pred, (fleet, 1)), np.full((nodes, 1), -1), axis=1)
     gain = prices[task][:, None]
     begin = int(first[fits].min()) if len(fits) else limit + 1
+    # entry 0 of each predecessor for the times t0 .. t0 + block - 1, less (t0 + 1) * nodes
+    # (valid once every source row is >= 0, i.e. from t0 >= max shift - 1)
+    offsets = (np.arange(block)[:, None, None] - shift[None]) * nodes + source[None]
+    unclipped = int(shift.max()) - 1
+    rows, cols = np.arange(block)[:, None], np.arange(nodes)[None, :]
+    values = np.empty((block, nodes, width + 1))
     for t0 in range(begin, limit + 1, block):
         t1 = min(limit + 1, t0 + block)
         steps = t1 - t0
-        at = np.maximum(np.arange(t0, t1)[:, None, None] - shift[None, :, :], -1) + 1
-        flat = at * nodes + source[None]  # (b, nodes, K) entry 0 of each predecessor
+        if t0 >= unclipped:
+            flat = offsets[:steps] + (t0 + 1) * nodes
+        else:
+            at = np.maximum(np.arange(t0, t1)[:, None, None] - shift[None, :, :], -1) + 1
+            flat = at * nodes + source[None]  # (b, nodes, K) entry 0 of each predecessor
         side = before[flat] == task[None, :, None]  # its best came from l: take its second
         flat += side * plane
-        values = np.empty((steps, nodes, width + 1))
-        values[:, :, :width] = best[flat] + gain[None]
         here = slice((t0 + 1) * nodes, (t1 + 1) * nodes)
-        values[:, :, width] = best[here].reshape(steps, nodes)  # the walk that starts with l
-        kind = np.zeros((steps, nodes, width + 1), dtype=np.int64)
-        kind[:, :, :width] = side
-        rows, cols = np.arange(steps)[:, None], np.arange(nodes)[None, :]
+        vals = values[:steps]
+        np.add(best[flat], gain[None], out=vals[:, :, :width])
+        vals[:, :, width] = best[here].reshape(steps, nodes)  # the walk that starts with l
+        r = rows[:steps]
         for s in range(2):
-            pick = values.argmax(axis=2)  # (b, nodes)
-            value = values[rows, cols, pick]
+            pick = vals.argmax(axis=2)  # (b, nodes)
+            value = vals[r, cols, pick]
             reached = value > _UNREACHED / 2
             at_s = slice(s * plane + here.start, s * plane + here.stop)
             best[at_s] = np.where(reached, value, _UNREACHED).ravel()
             before[at_s] = np.where(reached, origin[cols, pick], -2).ravel()
-            entry[at_s] = kind[rows, cols, pick].ravel()
-            values[rows, cols, pick] = _UNREACHED
+            from_second = side[r, cols, np.minimum(pick, width - 1)] & (pick < width)
+            entry[at_s] = from_second.ravel()
+            if s == 0:
+                vals[r, cols, pick] = _UNREACHED
     shape = (2, limit + 2, nodes)
     return best.reshape(shape), before.reshape(shape), entry.reshape(shape)
 
@@ -281,6 +329,8 @@ class _Master:
         for k in range(n):
             h.addCol(1.0, 0.0, inf, 1, np.array([k], dtype=np.int32), np.array([1.0]))
         self.h, self.inf = h, inf
+        self.shortcuts = shortcuts(self.costs)
+        self.exact_seconds = 0.0  # the longest exact round so far (an AGV's time x AGVs)
         self.walks: dict[tuple[int, tuple[int, ...]], int] = {}  # (AGV, walk) -> cost
         self.limit = -1
 
@@ -323,6 +373,15 @@ class _Master:
         n = self.costs.n_tasks
         return np.clip(duals[:n], 0.0, 1.0), np.maximum(0.0, -duals[n:])
 
+    def exact_tasks(self, prices: np.ndarray) -> np.ndarray:
+        """The tasks an exact pricing needs: those of positive price when the costs satisfy
+        the triangle inequality (docs/bounds.md), else all."""
+        return np.nonzero(prices > 0)[0] if self.shortcuts else np.arange(len(prices))
+
+    def covered(self) -> bool:
+        """Whether the last solve covered every task with route columns (no artificial)."""
+        return float(self.h.getInfo().objective_function_value) <= CERTIFICATE_MARGIN
+
     def offer(self, walks: Sequence[tuple[float, list[int]]], agv_prices: np.ndarray) -> int:
         """Each walk as a column of every AGV for which it fits and prices positive; how many
         columns were added (a walk found for one AGV often serves its neighbours too)."""
@@ -349,14 +408,26 @@ def verdict(master: _Master, deadline: float) -> Outcome:
     over its nearest predecessors among them (a heuristic: it only finds columns); when they
     find nothing, an exact round prices every AGV. Each exact round's values within
     every smaller limit ``T'`` are a certificate for the largest ``T'`` at which the prices
-    beat them: ``certified``.
+    beat them: ``certified``. A last exact round is kept for the time limit: when only
+    the time for it is left, it prices every AGV with the latest prices (the certificate a
+    column generation cut short still gives).
     """
     costs, limit = master.costs, master.limit
     m = costs.n_agvs
     group = max(1, math.ceil(m / FAST_GROUPS))
     turn, certified = 0, -1
-    while time.perf_counter() < deadline:
+    while True:
         prices, agv_prices = master.prices()
+        if master.covered():  # a fractional cover within the limit: no certificate exists
+            return Outcome(Verdict.FITS, certified)
+        if not master.exact_seconds:  # the pace of an exact round: one AGV's, measured
+            started = time.perf_counter()
+            found = priced_routes(costs, [turn], prices, limit, master.exact_tasks(prices))
+            master.exact_seconds = m * (time.perf_counter() - started)
+            master.offer(found.routes[0], agv_prices)
+        if time.perf_counter() + master.exact_seconds >= deadline:  # the last exact round
+            _, within = _exact_round(master, prices, agv_prices, turn, math.inf, early=False)
+            return Outcome(Verdict.UNKNOWN, max(certified, _certified(prices, within)))
         added = 0
         priced = np.nonzero(prices > 1e-9)[0]
         if len(priced) > NEAR_PREDECESSORS:
@@ -365,37 +436,64 @@ def verdict(master: _Master, deadline: float) -> Outcome:
             for _ in range(0, m, group):
                 agvs = [(turn + j) % m for j in range(group)]
                 turn = (turn + group) % m
-                found = fleet_routes(tasks, agvs, prices[priced], limit, near, COLUMNS_PER_AGV)
+                found = priced_routes(costs, agvs, prices, limit, priced, near)
                 for routes in found.routes:
-                    walks = [(v, [int(priced[k]) for k in walk]) for v, walk in routes]
-                    added += master.offer(walks, agv_prices)
+                    added += master.offer(routes, agv_prices)
                 if added:
                     break
         if added:
             continue
-        # exact pricing: new columns and the certificate. Every AGV's value is at least its
-        # row price (its LP columns fit), so once the AGVs priced so far leave no room for a
-        # certificate and have given columns, the others need not be priced this round.
-        within = np.zeros(limit + 1)  # the sum over AGVs of the best value within each T'
-        total, rest, complete = float(prices.sum()), float(agv_prices.sum()), True
-        for agv in [(turn + j) % m for j in range(m)]:
-            if time.perf_counter() >= deadline:
-                return Outcome(Verdict.UNKNOWN, certified)
-            found = fleet_routes(costs, [agv], prices, limit, None, COLUMNS_PER_AGV)
-            within += found.values[0]
-            rest -= agv_prices[agv]
-            added += master.offer(found.routes[0], agv_prices)
-            if added and total - within[-1] - rest <= CERTIFICATE_MARGIN:
-                complete = False
-                break
-        beaten = np.nonzero(total - within > CERTIFICATE_MARGIN)[0]
-        if complete and len(beaten):
-            certified = max(certified, int(beaten[-1]))
+        added, within = _exact_round(master, prices, agv_prices, turn, deadline, early=True)
+        certified = max(certified, _certified(prices, within))
         if certified >= limit:
             return Outcome(Verdict.ABOVE, certified)
-        if not added:
+        if not added and within is not None:
             return Outcome(Verdict.FITS, certified)
-    return Outcome(Verdict.UNKNOWN, certified)
+        if within is None and not added:  # the time ran out within the round
+            return Outcome(Verdict.UNKNOWN, certified)
+
+
+def _certified(prices: np.ndarray, within: np.ndarray | None) -> int:
+    """The largest limit whose certificate the prices give (-1: none; ``within`` None: the
+    round did not price every AGV)."""
+    if within is None:
+        return -1
+    beaten = np.nonzero(float(prices.sum()) - within > CERTIFICATE_MARGIN)[0]
+    return int(beaten[-1]) if len(beaten) else -1
+
+
+def _exact_round(
+    master: _Master,
+    prices: np.ndarray,
+    agv_prices: np.ndarray,
+    turn: int,
+    deadline: float,
+    early: bool,
+) -> tuple[int, np.ndarray | None]:
+    """An exact pricing round from AGV ``turn`` on: the columns it added and the sum over
+    AGVs of the best value within every limit ``T' <= master.limit`` (None when it stopped
+    before pricing every AGV: at ``deadline``, or with ``early``, once the AGVs priced so
+    far have given columns and leave no room for a certificate at the limit; every AGV's
+    value is at least its row price, since its LP columns fit).
+
+    With the triangle inequality, the tasks of price <= 0 are left out of the programme: it
+    still bounds every route's value (docs/bounds.md)."""
+    costs, limit, m = master.costs, master.limit, master.costs.n_agvs
+    tasks = master.exact_tasks(prices)
+    within = np.zeros(limit + 1)
+    total, rest, added = float(prices.sum()), float(agv_prices.sum()), 0
+    for agv in [(turn + j) % m for j in range(m)]:
+        if time.perf_counter() >= deadline:
+            return added, None
+        started = time.perf_counter()
+        found = priced_routes(costs, [agv], prices, limit, tasks)
+        master.exact_seconds = max(master.exact_seconds, m * (time.perf_counter() - started))
+        within += found.values[0]
+        rest -= agv_prices[agv]
+        added += master.offer(found.routes[0], agv_prices)
+        if early and added and total - within[-1] - rest <= CERTIFICATE_MARGIN:
+            return added, None
+    return added, within
 
 
 @dataclass(frozen=True)
