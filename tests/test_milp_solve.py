@@ -375,3 +375,45 @@ def test_a_later_level_stopped_early_reports_its_gap_to_the_level_floor():
     assert later_level_gap(close, 100.0, 80.0) == pytest.approx(0.05)
     proven = SolveOutcome(SolverStatus.OPTIMAL, objective=100.0, bound=100.0, seconds=1.0)
     assert later_level_gap(proven, 100.0, 80.0) == 0.0
+
+
+@pytest.mark.solver
+def test_a_solve_without_a_milp_schedule_answers_with_the_planners(tiny, monkeypatch):
+    """Where planning on the staged networks finds no start (the 21x47 scenarios: the heuristic
+    planner's schedule of a 36-task scenario was lost, `no schedule found` at the time limit) and
+    the solver stops without a schedule, the answer is the heuristic planner's validated schedule,
+    `time_limit`, with its gap to the relaxation bound; a better MILP schedule is never replaced."""
+    from matec.milp import upper
+    from matec.milp.deadlines import DeadlineSearch
+    from matec.milp.solvers import SolveOutcome
+    from matec.search import joint
+    from matec.vocabulary import SolverStatus
+
+    scenario = Scenario.from_key(tiny, KEY)
+    proven = solve_scenario(tiny, scenario, settings=SolverSettings(search_after=None))
+    monkeypatch.setattr(upper, "prioritized_schedule", lambda *args, **kwargs: None)
+    monkeypatch.setattr(joint, "probe_scenario", lambda *args, **kwargs: None)
+    monkeypatch.setattr(
+        DeadlineSearch,
+        "solve",
+        lambda self, handle, weights: SolveOutcome(SolverStatus.LIMIT, None, None, 0.0, "limit"),
+    )
+    result = solve_scenario(tiny, scenario, settings=SolverSettings(search_after=None))
+    assert result.status == "time_limit" and result.schedule is not None
+    assert "heuristic planner" in result.certificate and result.proof["incumbent"] == "planner"
+    report = validate_schedule(result.schedule, tiny)
+    assert report.ok and report.objectives == result.objectives
+    bound = hz.HorizonBounds.of(tiny, scenario).objectives.G1
+    g1 = result.objectives.G1
+    assert g1 >= proven.objectives.G1
+    assert result.gap == pytest.approx(max(0.0, g1 - bound) / g1)
+    from dataclasses import replace
+
+    from matec.milp.solve import keep_planned
+
+    search = DeadlineSearch(
+        tiny, scenario, "staged", SolverSettings(), hz.HorizonBounds.of(tiny, scenario)
+    )
+    search.planned = result.schedule
+    stopped = replace(proven, status="time_limit")  # a MILP schedule at least as good
+    assert keep_planned(search, [{"G1": 1.0}, {"G3": 1.0}], stopped) is stopped

@@ -3,8 +3,8 @@
 The model of a scenario gets per-AGV deadlines (see :mod:`matec.milp.horizon` for the maths). They
 come from a quick prioritized-planning schedule when one is found (its value bounds how late an AGV
 of an at-least-as-good schedule can finish), else — on small scenarios — from a schedule of the
-joint-state search (which proves infeasibility when none exists), else from the relaxation bound
-plus a slack.
+joint-state search (which proves infeasibility when none exists), else — on larger scenarios —
+from the heuristic planner's schedule, else from the relaxation bound plus a slack.
 """
 
 from __future__ import annotations
@@ -34,6 +34,10 @@ class DeadlineSearch:
     hb: hz.HorizonBounds
     log: list[str] = field(default_factory=list)
     start: Schedule | None = None
+    #: the heuristic planner's schedule where planning on the staged networks found none: the
+    #: answer when the MILP finds nothing better, never a source of deadlines (its value may need
+    #: far longer ones than the model the bound plus a slack gives)
+    planned: Schedule | None = None
     #: may the G1 level be closed by conflict-based search (:func:`matec.milp.levels.close_by_cbs`)
     try_cbs: bool = False
     builds: int = 0
@@ -111,6 +115,12 @@ def quick_start(search: DeadlineSearch, levels: list[dict[str, float]] | None = 
             return None
     probe = probe_scenario(search.instance, search.scenario)
     if probe is None:
+        search.planned = planner_start(search.instance, search.scenario)
+        if search.planned is not None:
+            search.log.append(
+                "no start on the staged networks; the heuristic planner's schedule "
+                f"(G1 = {search.planned.values().G1:g}) is kept as the incumbent"
+            )
         return None
     search.log.append(f"joint-state probe: {probe.certificate}")
     if probe.status == SearchStatus.INFEASIBLE:
@@ -120,6 +130,25 @@ def quick_start(search: DeadlineSearch, levels: list[dict[str, float]] | None = 
 
 
 LEX = ("G1", "G3", "G2", "G4")
+
+
+def planner_start(instance: Instance, scenario: Scenario) -> Schedule | None:
+    """The heuristic planner's validated schedule of least G1 over both workstation choices
+    (:mod:`matec.heuristics.planner`), or None: the incumbent of a scenario too large for the
+    joint-state search when planning on the staged networks fails, so a solve stopped by its time
+    limit still answers with a schedule."""
+    from matec.heuristics.planner import WORKSTATION_CHOICES, PlannerOptions, plan
+    from matec.validator import validate_schedule
+
+    best: Schedule | None = None
+    for choice in WORKSTATION_CHOICES:
+        result = plan(instance, scenario, options=PlannerOptions(workstation=choice))
+        if not result.ok or result.schedule is None:
+            continue
+        report = validate_schedule(result.schedule, instance)
+        if report.ok and (best is None or report.objectives.G1 < best.values().G1):
+            best = result.schedule.with_values(report.objectives)
+    return best
 
 
 def improve_start(search: DeadlineSearch, levels: list[dict[str, float]]) -> None:

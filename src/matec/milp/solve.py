@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
 from typing import Any
 
@@ -203,12 +203,45 @@ def solve_scenario(
     result = _result(
         search, attempt, levels, level_values, statuses, gaps, proof, objective, started
     )
+    result = keep_planned(search, levels, result)
     if result.status == Status.OPTIMAL:
         closed = any(result.proof.get(k, {}).get("closed") for k in ("cbs", "cbs_g3"))
         result.proof["closed_by"] = ClosedBy.CBS if closed else ClosedBy.MILP
     elif certify and result.status == Status.TIME_LIMIT:
         return close_by_search(instance, scenario, objective, result, started)
     return result
+
+
+def keep_planned(
+    search: DeadlineSearch, levels: list[dict[str, float]], result: MilpResult
+) -> MilpResult:
+    """Never lose the heuristic planner's schedule (:attr:`DeadlineSearch.planned`): a solve
+    stopped by a limit that found no schedule, or one worse in the lexicographic order of
+    ``levels``, answers with it; its gap is to the first level's proven lower bound (the
+    relaxation's, raised to the first level's dual bound where recorded)."""
+    planned = search.planned
+    if planned is None or result.status != Status.TIME_LIMIT or planned.objectives is None:
+        return result
+
+    def key(o: Objectives) -> tuple[float, ...]:
+        return tuple(round(hz.weighted(o, w), 6) for w in levels)
+
+    if result.objectives is not None and key(result.objectives) <= key(planned.objectives):
+        return result
+    first = levels[0]
+    value = hz.weighted(planned.objectives, first)
+    recorded = result.proof.get("first_level_bound", {}).get(next(iter(first)))
+    bound = max(hz.weighted(search.hb.objectives, first), recorded if recorded is not None else 0)
+    found = "a worse one" if result.schedule is not None else "none"
+    return replace(
+        result,
+        objectives=planned.objectives,
+        schedule=planned.with_values(planned.objectives, status=Status.TIME_LIMIT),
+        gap=max(0.0, value - bound) / max(1.0, abs(value)),
+        certificate=f"best schedule found is the heuristic planner's (the MILP found {found} "
+        "within its limits), optimality not proven",
+        proof={**result.proof, "incumbent": "planner"},
+    )
 
 
 def record_first_level_bound(
