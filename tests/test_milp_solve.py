@@ -417,3 +417,23 @@ def test_a_solve_without_a_milp_schedule_answers_with_the_planners(tiny, monkeyp
     search.planned = result.schedule
     stopped = replace(proven, status="time_limit")  # a MILP schedule at least as good
     assert keep_planned(search, [{"G1": 1.0}, {"G3": 1.0}], stopped) is stopped
+
+
+def test_prioritized_planning_spends_at_most_its_work_budget(tiny, monkeypatch):
+    """The earliest-route passes are capped by arc visits (a 100-task scenario's networks got 48
+    failing passes of minutes): with a budget below one network's arcs, one pass runs."""
+    from matec.milp import upper
+
+    passes: list[tuple[str, ...]] = []
+
+    def counted(instance, scenario, nets, order, blocked, hold=0):  # noqa: ANN001, ANN202
+        passes.append(order)
+        return None  # every pass fails, as on the 21x47 scenarios
+
+    monkeypatch.setattr(upper, "_plan_order", counted)
+    scenario = Scenario.from_key(tiny, KEY)
+    assert upper.prioritized_schedule(tiny, scenario, 8) is None
+    assert len(passes) == 2 * 4  # both orders of two AGVs, four depot holds
+    passes.clear()
+    monkeypatch.setattr(upper, "ORDER_WORK", 1)
+    assert upper.prioritized_schedule(tiny, scenario, 8) is None and len(passes) == 1

@@ -97,10 +97,17 @@ def _arc_free(arc: Arc, res: _Reservations, depots_later: set[Cell]) -> bool:
     return not (arc.kind == MOVE and (arc.to, arc.cell, arc.t) in res.moves)
 
 
+#: arc visits of the earliest-route passes one call may spend (priority orders x depot holds x
+#: the networks' arcs): the reference case's networks get all 24 passes, a 21x47 scenario's
+#: (0.8M arcs at slack 8 on 100 tasks, where every pass failed) a few
+ORDER_WORK = 4_000_000
+
+
 def prioritized_schedule(
     instance: Instance, scenario: Scenario, slack: int, max_orders: int = 6
 ) -> Schedule | None:
-    """The best valid schedule found over a few priority orders (None if every order fails)."""
+    """The best valid schedule found over a few priority orders (None if every order fails), at
+    most :data:`ORDER_WORK` arc visits of passes."""
     from matec.relaxation.bounds import scenario_bound
 
     bound = {b.agv: b.time for b in scenario_bound(instance, scenario).agvs}
@@ -116,8 +123,12 @@ def prioritized_schedule(
     busy = [a for a in scenario.agv_ids if sequences[a]]
     best: Schedule | None = None
     orders = list(permutations(sorted(busy, key=lambda a: -bound[a])))[:max_orders]
+    runs = max(1, ORDER_WORK // max(1, sum(len(net.arcs) for net in nets.values())))
     for hold in (0, 2, 4, 8):  # hold the first AGV at its depot when nobody else gets through
         for order in orders:
+            runs -= 1
+            if runs < 0:
+                return best
             schedule = _plan_order(instance, scenario, nets, order, blocked, hold)
             if schedule is None:
                 continue
