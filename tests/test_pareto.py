@@ -1,4 +1,5 @@
-"""Non-dominated filtering on moocore, cross-checked against a brute-force dominance check."""
+"""Non-dominated filtering (pairwise numpy on small sets, moocore on large ones), cross-checked
+against a brute-force dominance check."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from matec import pareto
 from matec.pareto import (
     distinct_count,
     dominates,
@@ -32,8 +34,11 @@ def brute_force_nondominated(points: np.ndarray, keep_duplicates: bool) -> np.nd
 
 @pytest.mark.parametrize("dims", [2, 3, 4])
 @pytest.mark.parametrize("keep_duplicates", [True, False])
-def test_moocore_agrees_with_brute_force(dims, keep_duplicates):
-    """Random integer points with many ties and duplicates, sizes beyond moocore's naive path."""
+@pytest.mark.parametrize("pairwise_limit", [0, pareto.PAIRWISE_LIMIT])
+def test_moocore_agrees_with_brute_force(dims, keep_duplicates, pairwise_limit, monkeypatch):
+    """Random integer points with many ties and duplicates, sizes beyond moocore's naive path;
+    every set through moocore (limit 0) and through the pairwise comparison (the default)."""
+    monkeypatch.setattr(pareto, "PAIRWISE_LIMIT", pairwise_limit)
     rng = np.random.default_rng(7 + dims)
     for size in (1, 5, 60, 250):
         points = rng.integers(0, 6, size=(size, dims)).astype(float)

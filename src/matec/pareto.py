@@ -9,11 +9,17 @@ the first copy of each vector (for reporting a front as a set of points).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
-import moocore
 import numpy as np
-import pandas as pd
 from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+#: up to this many points :func:`nondominated_mask` compares all pairs with numpy (no moocore
+#: import: the MILP's horizon bounds filter a few dozen capacity combinations per solve)
+PAIRWISE_LIMIT = 512
 
 
 def _as_matrix(points: ArrayLike) -> np.ndarray:
@@ -28,7 +34,23 @@ def nondominated_mask(points: ArrayLike, *, keep_duplicates: bool = True) -> np.
     array = _as_matrix(points)
     if len(array) == 0:
         return np.zeros(0, dtype=bool)
+    if len(array) <= PAIRWISE_LIMIT:
+        return _pairwise_nondominated(array, keep_duplicates)
+    import moocore
+
     return np.asarray(moocore.is_nondominated(array, keep_weakly=keep_duplicates), dtype=bool)
+
+
+def _pairwise_nondominated(array: np.ndarray, keep_duplicates: bool) -> np.ndarray:
+    """:func:`nondominated_mask` by comparing every pair (small sets): a row is dropped when
+    another is no worse everywhere and better somewhere, and without ``keep_duplicates`` when an
+    equal row comes before it."""
+    no_worse = np.all(array[None, :, :] <= array[:, None, :], axis=2)  # [i, j]: j <= i
+    equal = np.all(array[None, :, :] == array[:, None, :], axis=2)
+    dominated = (no_worse & ~equal).any(axis=1)
+    if not keep_duplicates:
+        dominated |= np.tril(equal, k=-1).any(axis=1)
+    return ~dominated
 
 
 def weakly_dominated_mask(points: ArrayLike, references: ArrayLike) -> np.ndarray:

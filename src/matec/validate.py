@@ -28,7 +28,6 @@ import itertools
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +40,7 @@ from matec.instance import Instance
 from matec.metrics import coverage, hypervolumes
 from matec.objectives import OBJECTIVE_NAMES
 from matec.outputs import make_folder
+from matec.vocabulary import EXACT_SCENARIO_LIMIT
 
 G = list(OBJECTIVE_NAMES)
 ALGORITHMS = ("nsga2", "alns")
@@ -456,19 +456,6 @@ def validate_heuristics(
 
 
 # ----- beyond the exact front: heuristic fronts against the lower-bound set ---------------------
-#: largest scenario count for which ``matec validate`` computes the exact front (8 tasks / 3 AGVs
-#: on 21x47, 846,720 scenarios, takes about 80 s; beyond that the bound set is used)
-EXACT_SCENARIO_LIMIT = 1_000_000
-
-
-class Reference(StrEnum):
-    """What ``matec validate`` compares the heuristic fronts with."""
-
-    AUTO = "auto"  # the exact front where affordable, else the bound set
-    EXACT = "exact"
-    BOUNDS = "bounds"
-
-
 def exact_front_affordable(instance: Instance) -> bool:
     """True when the instance has few enough scenarios for the exact front."""
     from matec.relaxation.enumerate import count_for

@@ -75,3 +75,16 @@ class Method(StrEnum):
 
 #: ``Method.AUTO`` enumerates up to this many scenarios and searches beyond.
 AUTO_ENUMERATION_LIMIT = 100_000
+
+
+class Reference(StrEnum):
+    """What ``matec validate`` compares the heuristic fronts with."""
+
+    AUTO = "auto"  # the exact front where affordable, else the bound set
+    EXACT = "exact"
+    BOUNDS = "bounds"
+
+
+#: largest scenario count for which ``matec validate`` computes the exact front (8 tasks / 3 AGVs
+#: on 21x47, 846,720 scenarios, takes about 80 s; beyond that the bound set is used)
+EXACT_SCENARIO_LIMIT = 1_000_000

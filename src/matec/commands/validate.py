@@ -18,8 +18,7 @@ from matec.commands.arguments import (
 )
 from matec.commands.solve import EXACT_TIME_LIMIT, instead_of_exact
 from matec.errors import ExitCode, MatecInputError
-from matec.validate import EXACT_SCENARIO_LIMIT, Reference
-from matec.vocabulary import ScenarioObjective
+from matec.vocabulary import EXACT_SCENARIO_LIMIT, Reference, ScenarioObjective
 
 #: the files ``matec validate`` may write into its output folder
 VALIDATE_WRITES = (

@@ -38,14 +38,17 @@ import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from functools import cache
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from matec.instance import Instance
 from matec.pareto import nondominated_mask
 from matec.relaxation.vectorised import RelaxationCosts, objective_columns
 from matec.travel import TravelGraph
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: Largest number of (station choice, order) combinations evaluated per scenario by default.
 DEFAULT_MAX_COMBINATIONS = 200_000
