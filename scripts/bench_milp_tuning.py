@@ -15,7 +15,9 @@ with none of these nor the improved start.
 ``noimprove`` (both modes) starts from the planning schedule without its local improvement;
 ``noabsgap`` solves each level to HiGHS' own absolute gap instead of one value step,
 ``noloaded`` runs the levels after G3 without the loaded-slack model, ``lexbefore`` without both;
-``nocbs`` proves the G1 and G3 levels by the MILP alone, without the conflict-based search first.
+``nocbs`` proves the G1 and G3 levels by the MILP alone, without the conflict-based search first;
+``nog4floor`` closes the G4 level only by its MILP or the plain floor (G3 / busy AGVs), without
+the per-AGV floor from G1 and G2 (:func:`matec.milp.levels.g4_floor`).
 
 With ``--cases congestion`` the lexicographic solves run on the named congestion cases of
 :func:`matec.search.generate.congestion_cases` (a corridor of three, a dead-end workstation for
@@ -127,6 +129,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "noloaded": ({}, {}),  # the levels after G3 without the loaded-slack model
     "lexbefore": ({}, {}),  # neither the value-step gap nor the loaded-slack model
     "nocbs": ({}, {}),  # the G1 level by the MILP alone, without the conflict-based search first
+    "nog4floor": ({}, {}),  # the G4 level without the per-AGV floor from G1 and G2
     "noprune": ({}, {}),  # front: no arcs fixed by the zones' route caps
     "nopointwit": ({}, {}),  # front: a model's points are no witnesses of the widened one
     "nosubsetcheck": ({}, {}),  # front: the others' optimum solved, not first a reachability
@@ -245,6 +248,7 @@ def run(
     solvers.INTEGRAL_GAP = name not in ("noabsgap", "lexbefore")
     levels_module.LOADED_SLACK = name not in ("noloaded", "lexbefore")
     levels_module.CBS_LEVELS = name != "nocbs"
+    levels_module.G4_FLOOR = name != "nog4floor"
     staged.MERGED_SWAPS = name == "merged"
     deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
     with tempfile.TemporaryDirectory() as tmp:
@@ -257,7 +261,7 @@ def run(
         wall = time.perf_counter() - start
         levels = solve_seconds_of(log) if log is not None else None
     deadlines_module.IMPROVE_START = solvers.INTEGRAL_GAP = levels_module.LOADED_SLACK = True
-    levels_module.CBS_LEVELS = True
+    levels_module.CBS_LEVELS = levels_module.G4_FLOOR = True
     o = result.objectives
     closed = closer(result)
     return {

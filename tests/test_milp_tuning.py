@@ -152,3 +152,79 @@ def _loaded_at(instance, route, t: int) -> bool:
                 return False
             lifted = False
     return lifted
+
+
+def test_least_largest_energy_against_enumeration():
+    """The greedy of :func:`~matec.milp.levels._least_largest_energy` against every whole time
+    vector: random non-decreasing energies (flat stretches and jumps), bounds and totals."""
+    import itertools
+    import random
+
+    rng = random.Random(5)
+    for _ in range(300):
+        agvs = [f"A{i}" for i in range(rng.randint(0, 3))]
+        cap = rng.randint(0, 7)
+        low = {a: rng.randint(0, cap + 1) for a in agvs}
+        steps = {a: [rng.choice((0, 0, 1, 3)) for _ in range(cap + 2)] for a in agvs}
+        base = {a: rng.randint(0, 6) for a in agvs}
+
+        def energy(a: str, t: int) -> float:
+            return float(base[a] + sum(steps[a][:t]))  # noqa: B023 - used in this iteration
+
+        total = rng.randint(0, cap * len(agvs) + 1)
+        values = [
+            max((energy(a, t) for a, t in zip(agvs, times, strict=True)), default=0.0)
+            for times in itertools.product(*(range(low[a], cap + 1) for a in agvs))
+            if sum(times) == total
+        ]
+        expected = min(values) if values else None
+        assert levels_module._least_largest_energy(agvs, low, cap, total, energy) == expected
+
+
+def _g4_floor(instance, scenario, g1: int, g2: int):
+    from matec.milp.deadlines import DeadlineSearch
+
+    hb = HorizonBounds.of(instance, scenario)
+    search = DeadlineSearch(instance, scenario, "staged", SolverSettings(), hb)
+    return levels_module.g4_floor(search, g1, g2)
+
+
+def test_g4_floor_is_at_most_the_optimum_and_often_attains_it():
+    """The G4 floor from G1 and G2 (:func:`~matec.milp.levels.g4_floor`) on the generated hard
+    scenarios and the congestion cases: never above the joint-state search's lexicographic G4
+    (a floor that ignored which AGV may run G2 seconds, the loaded seconds' identity or the
+    replays would be), at least the plain floor (G3 / busy AGVs, the bound), and equal to the
+    optimum on some cases (else it closes nothing)."""
+    from matec.search.generate import congestion_cases, generate_case
+
+    generated = [generate_case(seed) for seed in range(40)]
+    cases = [(c.instance, c.scenario) for c in generated] + list(congestion_cases().values())
+    attained = compared = 0
+    for instance, scenario in cases:
+        if instance.parameters.energy_model == "per_metre":  # waiting is free: no argument
+            assert _g4_floor(instance, scenario, 1, 1) is None
+            continue
+        if joint.build_joint(instance, scenario).bound > 200_000:
+            continue
+        best = joint.search_scenario(instance, scenario, objective="lex").objectives
+        if best is None:
+            continue
+        floor = _g4_floor(instance, scenario, round(best.G1), round(best.G2))
+        assert floor is not None
+        compared += 1
+        hb = HorizonBounds.of(instance, scenario)
+        plain = levels_module.level_floor(hb, "G4", {"G1": best.G1, "G3": best.G3})
+        assert floor <= best.G4 + 1e-6, (instance.name, scenario.key, floor, best)
+        attained += abs(floor - best.G4) < 1e-6 and floor > plain + 1e-6
+    assert compared >= 20 and attained >= 3, (compared, attained)
+
+
+def test_g4_floor_closes_the_hardest_reference_level(reference):
+    """On ``A1:K2,K3|A2:K1|A3:K5,K4`` (optimum G1 = 210, G2 = 95, G4 = 35800) only A1 can run
+    95 s (A2 or A3 doing so leaves the others less than their replay times), and A1 at 95 s with
+    its least loaded seconds uses 35,800 J: the floor is the optimum, so the G4 level is closed
+    without a solve (the solve itself: the slow ``test_milp_level_closed_by_cbs``)."""
+    scenario = Scenario.from_key(reference, "A1:K2,K3|A2:K1|A3:K5,K4")
+    assert _g4_floor(reference, scenario, 210, 95) == 35800
+    assert _g4_floor(reference, scenario, 210, 94) == 35600  # the floor follows G2
+    assert _g4_floor(reference, scenario, 210, 200) is None  # no AGV can run 200 s of 210

@@ -220,8 +220,9 @@ def test_milp_small_g1_level_closed_by_cbs(monkeypatch):
 )
 def test_milp_level_closed_by_cbs(monkeypatch, key, optimum, level):
     """Reference scenarios: the hardest lexicographic one has its G1 level closed by CBS (no G1
-    MILP), the other its G3 level (its start attains the G1 bound); optimal with the known
-    optimum (the MILP alone's) and saying who proved it."""
+    MILP; its G4 level closed by :func:`~matec.milp.levels.g4_floor`), the other its G3 level
+    (its start attains the G1 bound); optimal with the known optimum (the MILP alone's) and
+    saying who proved it."""
     from matec.milp import levels
     from matec.milp.formulation import SolverSettings
     from matec.milp.solve import solve_scenario
@@ -236,3 +237,5 @@ def test_milp_level_closed_by_cbs(monkeypatch, key, optimum, level):
     assert result.proof["closed_by"] == "cbs"
     assert result.proof[level]["closed"]
     assert validate_schedule(result.schedule, instance).ok
+    if key == "A1:K2,K3|A2:K1|A3:K5,K4":  # its G4 level closed by the floor (no G4 MILP)
+        assert "G4 = 35800 attains its bound: level skipped" in result.proof["search"]

@@ -8,6 +8,8 @@ feasibility checks where the handle can cap finishing times (:func:`descend_g2`)
 
 from __future__ import annotations
 
+import heapq
+from collections.abc import Callable
 from typing import Any
 
 from matec.errors import MatecInputError
@@ -436,3 +438,91 @@ def level_floor(hb: hz.HorizonBounds, name: str, fixed: dict[str, float]) -> flo
     if name == "G4" and "G3" in fixed:
         floor = max(floor, fixed["G3"] / busy)
     return floor
+
+
+#: Raise the G4 level's floor by the per-AGV argument of :func:`g4_floor` (benchmark variant
+#: ``nog4floor``)
+G4_FLOOR = True
+
+
+def later_level_floor(
+    search: DeadlineSearch, name: str, fixed: dict[str, float], proven: bool
+) -> float:
+    """:func:`level_floor`, raised for G4 by :func:`g4_floor` when every level before was
+    proven (``proven``: its candidates then have exactly the ``fixed`` values)."""
+    floor = level_floor(search.hb, name, fixed)
+    if name == "G4" and proven and G4_FLOOR and "G1" in fixed and "G2" in fixed:
+        by_times = g4_floor(search, round(fixed["G1"]), round(fixed["G2"]))
+        if by_times is not None:
+            floor = max(floor, by_times)
+    return floor
+
+
+def g4_floor(search: DeadlineSearch, g1: int, g2: int) -> float | None:
+    """A lower bound of G4 over the schedules with ``G1 = g1`` and ``G2 = g2`` (both proven
+    optima of their levels, so every candidate of the G4 level has exactly these values); None
+    without an argument (``per_metre`` energy, or a loaded second cheaper than an unloaded one).
+
+    Under ``per_second`` an AGV's energy is ``E_UL T + (E_L - E_UL)(L + n (tau_w + tau_r))``
+    (:func:`loaded_slack`: ``T`` its running time, ``L`` its loaded moving and waiting
+    seconds, ``n`` its tasks), so with ``L`` at least its least loaded seconds it is at least
+    ``c + E_UL T``; it is also at least the energy of a capacity replay it is at least in every
+    AGV's time and energy (:class:`~matec.milp.horizon.HorizonBounds`). Some AGV runs exactly
+    ``g2`` seconds; the others run at least their replay times, at most ``g2``, and ``g1 - g2``
+    together. The bound is the least, over the replays and the AGV that runs ``g2``, of the
+    least largest energy such times allow (:func:`_least_largest_energy`)."""
+    from matec.milp.network import idle_blocks, least_loaded_seconds
+
+    p = search.instance.parameters
+    if p.energy_model != "per_second" or p.energy_loaded < p.energy_unloaded:
+        return None
+    hb = search.hb
+    names = list(hb.times)
+    busy = hb.busy()
+    blocked = idle_blocks(search.instance, dict(search.scenario.items()))
+    dwell = p.station_time + p.release_time
+    base = {}
+    for a in busy:
+        tasks = search.scenario.tasks_of(a)
+        least = least_loaded_seconds(search.instance, a, tasks, blocked)
+        base[a] = (p.energy_loaded - p.energy_unloaded) * (least + len(tasks) * dwell)
+    times, energies = hb.rows()
+    floors = []
+    for row_times, row_energies in zip(times, energies, strict=True):
+        low = {a: int(row_times[names.index(a)]) for a in busy}
+        least = {a: float(row_energies[names.index(a)]) for a in busy}
+
+        def energy(a: str, t: int) -> float:
+            return max(least[a], base[a] + p.energy_unloaded * t)  # noqa: B023 - used at once
+
+        for top in busy:
+            others = [a for a in busy if a != top]
+            rest = _least_largest_energy(others, low, g2, g1 - g2, energy)
+            if low[top] <= g2 and rest is not None:
+                floors.append(max(energy(top, g2), rest))
+    return min(floors) if floors else None
+
+
+def _least_largest_energy(
+    agvs: list[str], low: dict[str, int], cap: int, total: int, energy: Callable[[str, int], float]
+) -> float | None:
+    """The least ``max_a energy(a, T_a)`` over whole ``low[a] <= T_a <= cap`` summing to
+    ``total`` (``energy`` non-decreasing in ``T``); None when no such times exist.
+
+    Greedy from ``T = low``: each further second goes to the AGV whose energy with it is least.
+    Exact: when the greedy's largest value ``e`` was taken, every AGV's next second cost at least
+    ``e``, so times whose largest energy is below ``e`` are at most the greedy's at that step in
+    every AGV, whose sum is below ``total``."""
+    if any(low[a] > cap for a in agvs) or not sum(low[a] for a in agvs) <= total <= cap * len(agvs):
+        return None
+    times = {a: low[a] for a in agvs}
+    largest = max((energy(a, low[a]) for a in agvs), default=0.0)
+    heap = [(energy(a, low[a] + 1), a) for a in agvs if low[a] < cap]
+    heapq.heapify(heap)
+    for _ in range(total - sum(times.values())):
+        value, a = heapq.heappop(heap)
+        largest = max(largest, value)
+        times[a] += 1
+        if times[a] < cap:
+            heapq.heappush(heap, (energy(a, times[a] + 1), a))
+    return largest

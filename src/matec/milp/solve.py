@@ -167,7 +167,8 @@ def solve_scenario(
             if name == "G3" and first_proven and all(st == SolverStatus.OPTIMAL for st in statuses):
                 attempt = lx.shrink_loaded(search, attempt, fixed)
             current = hz.weighted(attempt.values(), w)
-            floor = lx.level_floor(search.hb, next(iter(w)), fixed)
+            proven = first_proven and all(st == SolverStatus.OPTIMAL for st in statuses)
+            floor = lx.later_level_floor(search, next(iter(w)), fixed, proven)
             if current <= floor + hz.tolerance(floor):
                 search.log.append(f"{next(iter(w))} = {current:g} attains its bound: level skipped")
                 statuses.append(SolverStatus.OPTIMAL)
