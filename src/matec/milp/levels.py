@@ -481,11 +481,11 @@ def g4_floor(search: DeadlineSearch, g1: int, g2: int) -> float | None:
     busy = hb.busy()
     blocked = idle_blocks(search.instance, dict(search.scenario.items()))
     dwell = p.station_time + p.release_time
-    base = {}
+    base: dict[str, float] = {}
     for a in busy:
         tasks = search.scenario.tasks_of(a)
-        least = least_loaded_seconds(search.instance, a, tasks, blocked)
-        base[a] = (p.energy_loaded - p.energy_unloaded) * (least + len(tasks) * dwell)
+        loaded = least_loaded_seconds(search.instance, a, tasks, blocked)
+        base[a] = (p.energy_loaded - p.energy_unloaded) * (loaded + len(tasks) * dwell)
     times, energies = hb.rows()
     floors = []
     for row_times, row_energies in zip(times, energies, strict=True):
