@@ -89,3 +89,46 @@ def test_quick_start_keeps_the_improved_start_and_says_so(monkeypatch):
     assert _key(search.start.values()) <= _key(plain.start.values())
     improved = any(line.startswith("start improved") for line in search.log)
     assert improved == (_key(search.start.values()) < _key(plain.start.values()))
+
+
+def _free_by_definition(arc, res, depots_later) -> bool:
+    """The reservation rule for one arc, second by second (the oracle of ``free_arcs``)."""
+    from matec.milp.network import MOVE
+
+    if arc.kind == MOVE and (arc.to, arc.cell, arc.t) in res.moves:
+        return False  # a planned AGV makes the opposite move in the same second
+    for s in range(arc.t + 1, arc.t + arc.duration + 1):
+        if (arc.to, s) in res.cells or (arc.to in res.parked and s >= res.parked[arc.to]):
+            return False
+        if s <= 1 and arc.to in depots_later:
+            return False
+    return True
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_free_arcs_follow_the_reservations_second_by_second(seed):
+    """``free_arcs`` (all arcs at once, numpy) against the rule per arc and second on generated
+    cases: every other AGV of a planning schedule reserved (cells, moves, parking from its
+    finish), an idle block parked from 0, and the depots of AGVs planned later; both answers
+    occur."""
+    from matec.milp.upper import _Reservations, free_arcs
+
+    case, start = _case_with_start(seed)
+    instance, scenario = case.instance, case.scenario
+    busy = [a for a, tasks in scenario.items() if tasks]
+    blocked = idle_blocks(instance, dict(scenario.items()))
+    agv = busy[seed % len(busy)]
+    res = _Reservations()
+    for c in blocked:
+        res.parked[c] = 0
+    for route in start.agvs:
+        if route.id != agv and scenario.tasks_of(route.id):
+            res.add(route.positions)
+    later = {instance.agv(a).start for a in busy if a != agv}
+    hb = HorizonBounds.of(instance, scenario)
+    net = build_network(instance, agv, scenario.tasks_of(agv), hb.times[agv] + 14, blocked)
+    for depots in (set(), later):
+        got = free_arcs(net, res, depots)
+        expected = [_free_by_definition(arc, res, depots) for arc in net.arcs]
+        assert got == expected
+        assert (True in got) and (len(busy) == 1 or False in got)

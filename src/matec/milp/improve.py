@@ -18,7 +18,7 @@ from itertools import permutations
 from matec.grid import Cell
 from matec.instance import Instance
 from matec.milp.network import FINISH, AGVNetwork
-from matec.milp.upper import _arc_free, _Reservations, trace_route
+from matec.milp.upper import UNREACHED, _Reservations, free_arcs, trace_route
 from matec.objectives import Objectives
 from matec.scenario import Scenario
 from matec.schedule import AGVRoute, Event, Schedule
@@ -32,26 +32,36 @@ def cheapest_route(
     net: AGVNetwork, res: _Reservations, depots_later: set[Cell]
 ) -> tuple[list[Cell], list[Event]] | None:
     """The earliest-finishing route avoiding the reservations and, among those, the one of least
-    energy (dynamic programming over the network's nodes in time order)."""
-    cost: dict[int, float] = {net.source: 0.0}
-    pred: dict[int, int] = {net.source: -1}
+    energy (dynamic programming over the network's nodes in time order: a node's cost is final
+    when it is reached, every arc taking at least a second, and no node after the earliest
+    finish second can finish earlier)."""
+    free = free_arcs(net, res, depots_later)
+    inf = float("inf")
+    cost = [inf] * len(net.nodes)
+    cost[net.source] = 0.0
+    pred = [UNREACHED] * len(net.nodes)
+    pred[net.source] = -1
+    times = net.node_times()
+    arcs, out_arcs, last_use = net.arcs, net.out_arcs, res.last_use
     best: tuple[int, float, int] | None = None
     for n in net.time_order():
-        if n not in cost:
-            continue
         here = cost[n]
-        for j in net.out_arcs[n]:
-            arc = net.arcs[j]
+        if here == inf:
+            continue
+        if best is not None and times[n] > best[0]:
+            break
+        for j in out_arcs[n]:
+            arc = arcs[j]
             if arc.kind == FINISH:
-                if arc.t > res.last_use.get(arc.cell, -1):
+                if arc.t > last_use.get(arc.cell, -1):
                     key = (arc.t, here, j)
                     if best is None or key[:2] < best[:2]:
                         best = key
                 continue
-            if not _arc_free(arc, res, depots_later):
+            if not free[j]:
                 continue
             value = here + arc.energy
-            if value < cost.get(arc.head, float("inf")):
+            if value < cost[arc.head]:
                 cost[arc.head] = value
                 pred[arc.head] = j
     if best is None:

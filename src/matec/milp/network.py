@@ -75,6 +75,8 @@ class AGVNetwork:
     in_arcs: list[list[int]] = field(default_factory=list)
     unreachable: str | None = None  # why no route exists at all (structural), if so
     _time_order: list[int] | None = field(default=None, repr=False, compare=False)
+    _node_times: list[int] | None = field(default=None, repr=False, compare=False)
+    _arc_seconds: ArcSeconds | None = field(default=None, repr=False, compare=False)
 
     @property
     def end_cell(self) -> Cell:
@@ -84,11 +86,69 @@ class AGVNetwork:
     def time_order(self) -> list[int]:
         """Node ids sorted by time (computed once; the network is complete when asked)."""
         if self._time_order is None:
-            times = [0] * len(self.nodes)
-            for (_, _, t), n in self.nodes.items():
-                times[n] = t
+            times = self.node_times()
             self._time_order = sorted(range(len(self.nodes)), key=times.__getitem__)
         return self._time_order
+
+    def node_times(self) -> list[int]:
+        """The second of each node id (computed once, like :meth:`time_order`)."""
+        if self._node_times is None:
+            self._node_times = [0] * len(self.nodes)
+            for (_, _, t), n in self.nodes.items():
+                self._node_times[n] = t
+        return self._node_times
+
+    def arc_seconds(self) -> ArcSeconds:
+        """The arcs as arrays for the reservation checks of prioritized planning (computed
+        once; the network is complete when asked)."""
+        if self._arc_seconds is None:
+            self._arc_seconds = ArcSeconds.of(self.arcs)
+        return self._arc_seconds
+
+
+@dataclass(frozen=True)
+class ArcSeconds:
+    """Every second ``s`` an arc occupies after its start (``t + 1 .. t + duration``, on the
+    cell it goes to): the arc's index, that cell (:func:`cell_code`) and ``s``; and the moves:
+    index, from cell, to cell, start second."""
+
+    index: np.ndarray
+    cells: np.ndarray
+    seconds: np.ndarray
+    move_index: np.ndarray
+    move_from: np.ndarray
+    move_to: np.ndarray
+    move_t: np.ndarray
+
+    @classmethod
+    def of(cls, arcs: list[Arc]) -> ArcSeconds:
+        """The arrays of a network's arcs."""
+        to = np.array([cell_code(a.to) for a in arcs], dtype=np.int64)
+        start = np.array([a.t for a in arcs], dtype=np.int64)
+        duration = np.array([a.duration for a in arcs], dtype=np.int64)
+        index = np.repeat(np.arange(len(arcs), dtype=np.int64), duration)
+        first = np.cumsum(duration) - duration  # each arc's first entry
+        offset = np.arange(len(index), dtype=np.int64) - np.repeat(first, duration)
+        moves = np.array([j for j, a in enumerate(arcs) if a.kind == MOVE], dtype=np.int64)
+        origin = np.array([cell_code(arcs[j].cell) for j in moves], dtype=np.int64)
+        return cls(
+            index,
+            to[index],
+            start[index] + 1 + offset,
+            moves,
+            origin,
+            to[moves],
+            start[moves],
+        )
+
+
+#: bits of one coordinate in :func:`cell_code` (a code and a second fit one int64 together)
+CELL_BITS = 15
+
+
+def cell_code(cell: Cell) -> int:
+    """One integer per cell (coordinates below ``2 ** CELL_BITS``, far beyond any grid)."""
+    return (cell[0] << CELL_BITS) | cell[1]
 
 
 def layers_of(instance: Instance, agv_id: str, tasks: tuple[str, ...]) -> list[Layer]:

@@ -11,9 +11,17 @@ from __future__ import annotations
 
 from itertools import permutations
 
+import numpy as np
+
 from matec.grid import Cell
 from matec.instance import Instance
-from matec.milp.network import FINISH, MOVE, AGVNetwork, Arc, build_network, idle_blocks
+from matec.milp.network import (
+    FINISH,
+    AGVNetwork,
+    build_network,
+    cell_code,
+    idle_blocks,
+)
 from matec.scenario import Scenario
 from matec.schedule import AGVRoute, Event, Schedule
 from matec.validator import validate_schedule
@@ -43,34 +51,36 @@ class _Reservations:
 def _earliest_route(
     net: AGVNetwork, res: _Reservations, depots_later: set[Cell], hold: int = 0
 ) -> tuple[list[Cell], list[Event]] | None:
-    """Earliest-finishing route avoiding the reservations (dynamic programming over time)."""
-    order = net.time_order()
-    pred: dict[int, int] = {net.source: -1}
-    best: tuple[int, int] | None = None
-    for n in order:
-        if n not in pred:
+    """Earliest-finishing route avoiding the reservations (dynamic programming over time: the
+    nodes in time order, so the first finish arc met is the earliest)."""
+    free = free_arcs(net, res, depots_later)
+    pred = [UNREACHED] * len(net.nodes)
+    pred[net.source] = -1
+    arcs, out_arcs, last_use = net.arcs, net.out_arcs, res.last_use
+    for n in net.time_order():
+        if pred[n] == UNREACHED:
             continue
-        for j in net.out_arcs[n]:
-            arc = net.arcs[j]
+        for j in out_arcs[n]:
+            arc = arcs[j]
             if arc.kind == FINISH:
-                if arc.t > res.last_use.get(arc.cell, -1) and (best is None or arc.t < best[0]):
-                    best = (arc.t, j)
+                if arc.t > last_use.get(arc.cell, -1):
+                    return trace_route(net, pred, j)
                 continue
-            if arc.head in pred or not _arc_free(arc, res, depots_later):
+            if pred[arc.head] != UNREACHED or not free[j]:
                 continue
             if arc.t < hold and arc.to != arc.cell:
                 continue  # held at its start for ``hold`` seconds
             pred[arc.head] = j
-    if best is None:
-        return None
-    return trace_route(net, pred, best[1])
+    return None
 
 
-def trace_route(
-    net: AGVNetwork, pred: dict[int, int], last_arc: int
-) -> tuple[list[Cell], list[Event]]:
+#: ``pred`` of a node no route reached
+UNREACHED = -2
+
+
+def trace_route(net: AGVNetwork, pred: list[int], last_arc: int) -> tuple[list[Cell], list[Event]]:
     """The cells (one per second) and events of the path ending with ``last_arc``, followed back
-    through ``pred`` (the arc that reached each node; -1 at the start node)."""
+    through ``pred`` (per node the arc that reached it; -1 at the start node)."""
     arcs = [last_arc]
     node = net.arcs[last_arc].tail
     while pred[node] != -1:
@@ -87,14 +97,29 @@ def trace_route(
     return positions, events
 
 
-def _arc_free(arc: Arc, res: _Reservations, depots_later: set[Cell]) -> bool:
-    """The arc's cells at each of its seconds are free and it swaps with no planned AGV."""
-    for s in range(arc.t + 1, arc.t + arc.duration + 1):
-        if not res.free(arc.to, s):
-            return False
-        if s <= 1 and arc.to in depots_later:
-            return False
-    return not (arc.kind == MOVE and (arc.to, arc.cell, arc.t) in res.moves)
+def free_arcs(net: AGVNetwork, res: _Reservations, depots_later: set[Cell]) -> list[bool]:
+    """Per arc of ``net``: the cell it goes to is free at each of its seconds (no planned AGV
+    there, none parked there by then), at second 1 not the depot of an AGV planned later, and
+    it is no move a planned AGV makes the other way in the same second (a swap)."""
+    arcs = net.arc_seconds()
+    taken = np.fromiter(  # a cell code (below 2 ** (2 * CELL_BITS)) and a second in one int64
+        ((cell_code(c) << 32) | t for c, t in res.cells), dtype=np.int64, count=len(res.cells)
+    )
+    blocked = np.isin((arcs.cells << 32) | arcs.seconds, taken)
+    for c, t0 in res.parked.items():
+        blocked |= (arcs.cells == cell_code(c)) & (arcs.seconds >= t0)
+    if depots_later:
+        depots = np.array([cell_code(c) for c in depots_later], dtype=np.int64)
+        blocked |= (arcs.seconds <= 1) & np.isin(arcs.cells, depots)
+    bad = np.bincount(arcs.index[blocked], minlength=len(net.arcs)) > 0
+    # a swap needs a planned AGV on the move's target at its start and on its origin after it
+    maybe = np.isin((arcs.move_to << 32) | arcs.move_t, taken) & np.isin(
+        (arcs.move_from << 32) | (arcs.move_t + 1), taken
+    )
+    for j in arcs.move_index[maybe].tolist():
+        arc = net.arcs[j]
+        bad[j] |= (arc.to, arc.cell, arc.t) in res.moves
+    return (~bad).tolist()
 
 
 def prioritized_schedule(
