@@ -18,7 +18,9 @@ validated value of each objective among the planner's schedules (both priority r
 
 each planned with both priority rules and both workstation choices, and also re-planned with
 the makespan-critical AGV promoted (:mod:`matec.heuristics.promotion`, energy rule, "promoted
-plan" in ``best_source``), every schedule validated
+plan" in ``best_source``); then the re-planning pass (:mod:`matec.heuristics.replan`,
+``--replan-seconds`` each, "re-plan (G1)" / "re-plan (G2)" in ``best_source``) on the three best
+points of G1 with target G1 and of G2 with target G2; every schedule validated
 and its objectives recomputed by the validator; and the certified gap ``(best - bound) / bound``
 per objective, split in two: from the bound to the least collision-free relaxation value of
 the scenarios behind those points (``least_relaxation``; the bound's weakness plus what a
@@ -28,7 +30,8 @@ collisions and the workstations add). Rows go to a CSV (default
 docs/experiments.md between the
 ``bench_bounds`` markers is regenerated from that CSV.
 
-    nice .venv/bin/python scripts/bench_bounds.py [--instances 36t-5a,72t-8a] [--time-limit 40]
+    nice .venv/bin/python scripts/bench_bounds.py [--instances 36t-5a,72t-8a] [--time-limit 40] \
+        [--replan-seconds 20]
     .venv/bin/python scripts/bench_bounds.py --from-csv      # only regenerate the doc table
 """
 
@@ -45,14 +48,16 @@ import pandas as pd
 
 from matec.bounds import lower_bound_set
 from matec.cli import run_reporting_errors
-from matec.commands.arguments import parse_checked, positive_seconds
+from matec.commands.arguments import nonnegative_int, parse_checked, positive_seconds
 from matec.heuristics.planner import WORKSTATION_CHOICES, PlannerOptions, PlanResult, plan
 from matec.heuristics.promotion import plan_promoted
+from matec.heuristics.replan import ReplanSettings, replan
 from matec.instance import Instance, load_instance
 from matec.objectives import OBJECTIVE_NAMES
 from matec.relaxation.bounds import scenario_bound
 from matec.relaxation.routing import solve_relaxation
 from matec.scenario import Scenario
+from matec.schedule import Schedule
 from matec.validator import validate_schedule
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -71,6 +76,7 @@ WAIT_BALANCED = "wait-balanced G1+30G2"
 HEURISTIC_BUDGET = "60evals"
 CAPPED = "capped min-max"
 CAPPED_STEPS = 6
+REPLAN_BEST = 3
 
 
 def candidate_scenarios(
@@ -171,23 +177,50 @@ def wait_balanced(
     }
 
 
+Point = tuple[str, tuple[float, ...], Scenario, Schedule]
+
+
 def validated(
     instance: Instance, scenario: Scenario, rule: str, workstation: str
-) -> tuple[float, ...] | None:
-    """G1..G4 recomputed by the validator from the planner's schedule (None if it fails)."""
+) -> tuple[tuple[float, ...], Schedule] | None:
+    """G1..G4 recomputed by the validator from the planner's schedule, and the schedule (None
+    if it fails)."""
     result = plan(instance, scenario, rule=rule, options=PlannerOptions(workstation=workstation))
     return validated_result(instance, result)
 
 
-def validated_result(instance: Instance, result: PlanResult) -> tuple[float, ...] | None:
-    """G1..G4 of a planner result, recomputed by the validator (None if it has none)."""
+def validated_result(
+    instance: Instance, result: PlanResult
+) -> tuple[tuple[float, ...], Schedule] | None:
+    """G1..G4 of a planner result, recomputed by the validator, and its schedule (None if it
+    has none)."""
     if not result.ok or result.schedule is None:
         return None
     report = validate_schedule(result.schedule, instance)
-    return report.objectives.as_tuple() if report.ok else None
+    return (report.objectives.as_tuple(), result.schedule) if report.ok else None
 
 
-Point = tuple[str, tuple[float, ...], Scenario]
+def replanned_points(
+    instance: Instance, points: list[Point], seconds: float, per_objective: int = REPLAN_BEST
+) -> list[Point]:
+    """The re-planning pass (:mod:`matec.heuristics.replan`, ``seconds`` each) on the
+    ``per_objective`` best points of G1 (target G1) and of G2 (target G2), distinct scenarios;
+    every result validated again."""
+    out: list[Point] = []
+    for i, target in ((0, "G1"), (1, "G2")):
+        chosen: dict[str, Point] = {}
+        for point in sorted(points, key=lambda p: (p[1][i], p[1][1 - i])):
+            chosen.setdefault(point[2].key, point)
+            if len(chosen) == per_objective:
+                break
+        for label, _, scenario, schedule in chosen.values():
+            done = replan(instance, schedule, ReplanSettings(objective=target, seconds=seconds))
+            report = validate_schedule(done.schedule, instance)
+            if not report.ok:
+                raise SystemExit(f"a re-planned schedule of {label} fails validation: {report}")
+            values = report.objectives.as_tuple()
+            out.append((f"{label} + re-plan ({target})", values, scenario, done.schedule))
+    return out
 
 
 def heuristic_points(instance: Instance) -> list[Point]:
@@ -206,11 +239,13 @@ def heuristic_points(instance: Instance) -> list[Point]:
         if not report.ok:
             raise SystemExit(f"a hybrid schedule of {e.key} fails validation: {report}")
         label = f"nsga2-hybrid ({HEURISTIC_BUDGET})"
-        out.append((label, report.objectives.as_tuple(), Scenario(agvs, e.sequences)))
+        out.append((label, report.objectives.as_tuple(), Scenario(agvs, e.sequences), e.schedule))
     return out
 
 
-def bench_set(name: str, time_limit: float, routing_seconds: float) -> list[dict]:
+def bench_set(
+    name: str, time_limit: float, routing_seconds: float, replan_seconds: float = 0.0
+) -> list[dict]:
     """Rows (one per objective) of one set."""
     instance = load_instance(ROOT / "instances" / f"paper-21x47-{name}.json")
     started = time.perf_counter()
@@ -221,20 +256,26 @@ def bench_set(name: str, time_limit: float, routing_seconds: float) -> list[dict
     candidates = candidate_scenarios(instance, witness, routing_seconds, bounds.ideal["G2"].value)
     for label, scenario in candidates.items():
         for rule, workstation in itertools.product(("energy", "arrival"), WORKSTATION_CHOICES):
-            values = validated(instance, scenario, rule, workstation)
-            if values is not None:
-                points.append((f"{label} + plan ({rule}, {workstation})", values, scenario))
-        values = validated_result(instance, plan_promoted(instance, scenario))
-        if values is not None:
-            points.append((f"{label} + promoted plan (energy, nearest)", values, scenario))
+            found = validated(instance, scenario, rule, workstation)
+            if found is not None:
+                points.append(
+                    (f"{label} + plan ({rule}, {workstation})", *found[:1], scenario, found[1])
+                )
+        found = validated_result(instance, plan_promoted(instance, scenario))
+        if found is not None:
+            points.append(
+                (f"{label} + promoted plan (energy, nearest)", found[0], scenario, found[1])
+            )
     points += heuristic_points(instance)
+    if replan_seconds > 0:
+        points += replanned_points(instance, points, replan_seconds)
     relaxed = {
         p[2].key: scenario_bound(instance, p[2]).objectives.as_tuple() for p in points
     }  # the collision-free relaxation of every scenario behind a point (no waits)
     rows = []
     for i, g in enumerate(OBJECTIVE_NAMES):
         bound = bounds.ideal[g]
-        source, values, _ = min(points, key=lambda p: p[1][i])
+        source, values, _, _ = min(points, key=lambda p: p[1][i])
         best = values[i]
         least_relaxed = min(v[i] for v in relaxed.values())
         rows.append(
@@ -331,6 +372,13 @@ def main() -> None:
         default=10.0,
         help="OR-Tools time per routing run (default 10)",
     )
+    parser.add_argument(
+        "--replan-seconds",
+        type=nonnegative_int,
+        default=20.0,
+        help=f"budget of each re-planning pass on the {REPLAN_BEST} best points of G1 and of G2 "
+        "(default 20; 0: no pass)",
+    )
     parser.add_argument("--csv", type=Path, default=CSV, help="the CSV to update")
     parser.add_argument(
         "--from-csv", action="store_true", help="only regenerate the doc table from the CSV"
@@ -344,7 +392,7 @@ def main() -> None:
         rows = []
         for name in names:
             print(f"{name} ...", file=sys.stderr, flush=True)
-            rows += bench_set(name, args.time_limit, args.routing_seconds)
+            rows += bench_set(name, args.time_limit, args.routing_seconds, args.replan_seconds)
         new = pd.DataFrame(rows)
         if args.csv.exists():
             old = pd.read_csv(args.csv)
