@@ -196,6 +196,13 @@ def test_hybrid_starts_from_the_relaxation_seeds(warehouse, algorithm: str) -> N
         if variant == "hybrid":  # the makespan phase: re-planned members never worse in G2
             replanned = result.stats["makespan"]["replanned"]
             assert replanned and all(r["promoted_G2"] <= r["G2"] for r in replanned)
+            # its last step: the front's ends re-planned, each never worse on its target
+            passes = result.stats["makespan"]["replan"]["passes"]
+            assert {p["target"] for p in passes} <= {"G1", "G2"} and passes
+            for p in passes:
+                first = 0 if p["target"] == "G1" else 1
+                key = [(v[first], v[1 - first]) for v in (p["after"], p["before"])]
+                assert key[0] <= key[1]
         else:
             assert result.stats["makespan"] is None
         for evaluation in result.front:

@@ -77,6 +77,7 @@ class ALNS:
         seeding: SeedSettings | None = None,
         polish: PolishSettings | None = None,
         promote: bool = True,
+        replan: bool = True,
     ) -> None:
         self.instance = instance
         self.evaluator = evaluator
@@ -93,7 +94,12 @@ class ALNS:
             RelaxationCosts.from_instance(instance) if self.variant is Variant.HYBRID else None
         )
         self.makespan = makespan_settings(
-            instance, evaluator, self.variant, promote=promote, polish=self.polisher is not None
+            instance,
+            evaluator,
+            self.variant,
+            promote=promote,
+            polish=self.polisher is not None,
+            replan=replan,
         )
         self.operators = mutation_operators(
             self.variant, self.costs, instance.parameters.allow_idle_agvs, with_random=True
@@ -250,6 +256,7 @@ def run_alns(
     polish: PolishSettings | None = None,
     quiet: bool = True,
     promote: bool = True,
+    replan: bool = True,
 ) -> HeuristicResult:
     """Run ALNS once (convenience wrapper)."""
     budget = Budget.parse(budget) if isinstance(budget, str) else budget
@@ -261,5 +268,6 @@ def run_alns(
         seeding=seeding,
         polish=polish,
         promote=promote,
+        replan=replan,
     )
     return alns.run(budget, seed, quiet=quiet)

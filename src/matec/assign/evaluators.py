@@ -135,7 +135,7 @@ class PlannerEvaluator:
         result = self._plan(scenario)
         if not result.ok or result.schedule is None or result.objectives is None:
             return self._relaxation.unscheduled(scenario, result.message)
-        return _validated(
+        return validated_evaluation(
             self.instance, scenario, result.schedule, result.message, "planned", self._relaxation
         )
 
@@ -163,7 +163,7 @@ class MilpEvaluator:
         planned = self._planner(scenario)
         result = self._solve(self.instance, scenario, objective="lex", settings=self.settings)
         if result.status == "optimal" and result.schedule is not None:
-            return _validated(
+            return validated_evaluation(
                 self.instance,
                 scenario,
                 result.schedule,
@@ -176,7 +176,7 @@ class MilpEvaluator:
         candidates = [planned] if planned.ok else []
         if result.schedule is not None:
             candidates.append(
-                _validated(
+                validated_evaluation(
                     self.instance, scenario, result.schedule, "", "time_limit", self._relaxation
                 )
             )
@@ -202,7 +202,7 @@ def _lex(objectives: Objectives | None) -> tuple[float, ...]:
     return (objectives.G1, objectives.G3, objectives.G2, objectives.G4)
 
 
-def _validated(
+def validated_evaluation(
     instance: Instance,
     scenario: Scenario,
     schedule: Schedule,

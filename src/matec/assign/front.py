@@ -171,9 +171,10 @@ class SearchRun:
             return self.spent >= self.limit()
         return self.seconds >= self.limit()
 
-    def release_reserve(self) -> None:
-        """Make the reserved share of the budget available (the last phase begins)."""
-        self.reserve = 0.0
+    def release_reserve(self, keep: float = 0.0) -> None:
+        """Make the reserved share of the budget available but ``keep`` (the last phase, or
+        the next to last one, begins)."""
+        self.reserve = min(self.reserve, keep)
 
     def remaining_seconds(self) -> float | None:
         """Seconds left under a time budget, None under an evaluation budget."""

@@ -18,7 +18,10 @@ phase on instances beyond the exact polish's size, planner evaluator only:
    its (G2, G1) is smaller; after ``patience`` partners in a row without a gain it stops.
 
 Steps 1 and 2 repeat with the next archive members not yet re-planned (the descent's own
-points excluded) until the budget is spent or every member has been re-planned. Every point
+points excluded) until the budget is spent or every member has been re-planned. Then, with
+:attr:`MakespanSettings.replan` (the default; ``replan=False`` for the ablation), the phase's
+last :attr:`~matec.assign.replanning.FrontReplan.share` of the budget goes to re-planning the
+front's ends without the planner's waits (:mod:`matec.assign.replanning`). Every point
 is a validated schedule, as for any evaluation; ``run.json`` lists what the phase did under
 ``stats.makespan``.
 """
@@ -33,6 +36,7 @@ from matec.assign.evaluators import CachedEvaluator, Evaluation, PlannerEvaluato
 from matec.assign.front import BudgetSpent, SearchRun
 from matec.assign.operators import Sequences
 from matec.assign.repair import BALANCE, RoutingRepair
+from matec.assign.replanning import FrontReplan, replan_front
 from matec.assign.variants import Variant
 from matec.heuristics.promotion import PromotionSettings
 from matec.instance import Instance
@@ -52,10 +56,13 @@ class MakespanSettings:
         default_factory=lambda: PromotionSettings(rounds=2, leads=(20, 40))
     )
     min_tasks: int = 11  # beyond the exact polish's instances
+    replan: FrontReplan | None = field(default_factory=FrontReplan)
 
     def __post_init__(self) -> None:
         if not 0 < self.share < 1 or self.candidates < 1 or self.patience < 1:
             raise ValueError("share in (0, 1), candidates >= 1 and patience >= 1")
+        if self.replan is not None and self.replan.share >= self.share:
+            raise ValueError("the re-planning step's share must be below the phase's")
 
     def applies(self, instance: Instance, evaluator: CachedEvaluator) -> bool:
         """A planner evaluator on an instance of at least ``min_tasks`` tasks."""
@@ -71,10 +78,11 @@ def makespan_settings(
     *,
     promote: bool,
     polish: bool,
+    replan: bool = True,
 ) -> MakespanSettings | None:
     """The phase's settings when a run has it (hybrid, ``promote``, no exact polish, a planner
-    evaluator, a large enough instance), else None."""
-    settings = MakespanSettings()
+    evaluator, a large enough instance), else None; ``replan``: with the re-planning step."""
+    settings = MakespanSettings() if replan else MakespanSettings(replan=None)
     wanted = promote and variant is Variant.HYBRID and not polish
     return settings if wanted and settings.applies(instance, evaluator) else None
 
@@ -138,7 +146,7 @@ def makespan_phase(
     budget; its statistics (None without ``settings`` or ``costs``: no phase)."""
     if settings is None or costs is None:
         return None
-    search.release_reserve()
+    search.release_reserve(keep=settings.replan.share if settings.replan else 0.0)
     inner = evaluator.inner
     assert isinstance(inner, PlannerEvaluator)
     promoting = CachedEvaluator(
@@ -177,7 +185,9 @@ def makespan_phase(
     except BudgetSpent:
         pass
     ok = [e for e in promoting.cache.values() if e.ok]
+    replanned_front = replan_front(instance, search, settings.replan) if settings.replan else None
     return {
+        "replan": replanned_front,
         "replanned": [
             {"key": r["key"], "G2": r["G2"], "promoted_G2": makespan_key(r["again"])[0]}
             for r in replanned

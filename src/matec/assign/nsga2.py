@@ -114,6 +114,7 @@ class NSGA2:
         seeding: SeedSettings | None = None,
         polish: PolishSettings | None = None,
         promote: bool = True,
+        replan: bool = True,
     ) -> None:
         self.instance = instance
         self.evaluator = evaluator
@@ -130,7 +131,12 @@ class NSGA2:
             RelaxationCosts.from_instance(instance) if self.variant is Variant.HYBRID else None
         )
         self.makespan = makespan_settings(
-            instance, evaluator, self.variant, promote=promote, polish=self.polisher is not None
+            instance,
+            evaluator,
+            self.variant,
+            promote=promote,
+            polish=self.polisher is not None,
+            replan=replan,
         )
         self.table = mutation_operators(
             self.variant, self.costs, instance.parameters.allow_idle_agvs, with_random=False
@@ -250,6 +256,7 @@ def run_nsga2(
     polish: PolishSettings | None = None,
     quiet: bool = True,
     promote: bool = True,
+    replan: bool = True,
 ) -> HeuristicResult:
     """Run NSGA-II once (convenience wrapper)."""
     budget = Budget.parse(budget) if isinstance(budget, str) else budget
@@ -261,5 +268,6 @@ def run_nsga2(
         seeding=seeding,
         polish=polish,
         promote=promote,
+        replan=replan,
     )
     return nsga2.run(budget, seed, quiet=quiet)

@@ -185,7 +185,11 @@ def route_agv(
     for k, leg in enumerate(legs):
         dests = leg.dests if leg.kind != "back_to_pod" else ((leg.dests[0][0], station),)
         best: tuple[int, LegPath, str | None] | None = None
-        for dest, ws in dests:
+        to_here = space.distances_to(here)
+        # nearest first; a destination whose collision-free score cannot win is not searched
+        for dest, ws in sorted(dests, key=lambda d: (2 * to_here[d[0]], d[0])):
+            if best is not None and now + 2 * to_here[dest] >= best[0]:
+                continue
             path = find_path(
                 space, table, LegRequest(agv, here, dest, now, leg.dwell, leg.park), limits
             )
@@ -193,7 +197,7 @@ def route_agv(
                 continue
             score = path.arrival
             if leg.kind == "to_station":
-                score += space.distances_to(here)[dest]
+                score += to_here[dest]
             if best is None or score < best[0]:
                 best = (score, path, ws)
         if best is None:
