@@ -323,6 +323,7 @@ class _Master:
             h = highspy.Highs()
         h.setOptionValue("output_flag", False)
         h.setOptionValue("threads", 1)
+        h.setOptionValue("simplex_strategy", 4)  # primal: new columns keep the basis feasible
         inf, none = highspy.kHighsInf, np.array([], dtype=np.int32)
         h.addRows(n, np.ones(n), np.full(n, inf), 0, none, none, np.array([]))
         h.addRows(m, np.full(m, -inf), np.ones(m), 0, none, none, np.array([]))
