@@ -524,3 +524,20 @@ def test_a_column_generation_cut_short_keeps_its_last_exact_round():
     master.restrict(21)
     found = verdict(master, time.perf_counter())
     assert found.verdict is Verdict.UNKNOWN and found.certified == 21
+
+
+@pytest.mark.slow
+def test_route_configuration_reaches_its_threshold_on_100_tasks_8_agvs():
+    """About a minute: the covering LP of the 100-task / 8-AGV set closes at 656 (docs/
+    experiments.md; the average gives 643), below the relaxation G2 of a balanced OR-Tools
+    scenario and the validated G2 of its planned schedule."""
+    from matec.bounds.configuration import configuration_bound
+    from matec.relaxation.routing import solve_relaxation
+
+    instance = load_instance(INSTANCES / "paper-21x47-100t-8a.json")
+    found = configuration_bound(ArcCosts.from_instance(instance), 1.0, 0.0, lower=643, seconds=300)
+    balanced = solve_relaxation(instance, weights={"G1": 1.0, "G2": 30.0}, time_limit=5)
+    assert found.certified and found.proven_optimal and found.value == 656
+    assert (
+        found.value <= balanced.objectives.G2 <= planned_points(instance, [balanced.scenario])[0, 1]
+    )
