@@ -45,7 +45,7 @@ class Layer:
     successors: tuple[int, ...] = ()  # layer indices entered after the dwell; () = finish here
 
 
-@dataclass
+@dataclass(slots=True)
 class Arc:
     """One arc of an AGV's network."""
 

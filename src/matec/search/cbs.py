@@ -141,6 +141,8 @@ class _Agent:
     # the unconstrained layers (least energy per state at second t), shared by
     # every constrained search of this AGV up to its first constrained second
     free_energy: list[np.ndarray] = field(default_factory=list)
+    avoided_array: dict[frozenset[int], np.ndarray] = field(default_factory=dict)
+    finals: list[int] = field(default_factory=list)  # the finished states
 
     def __post_init__(self) -> None:
         n = len(self.cells)
@@ -164,16 +166,21 @@ class _Agent:
         start = np.full(n + 1, UNREACHED, dtype=np.int64)
         start[0] = 0
         self.free_energy = [start]
+        self.finals = [s for s in range(n) if self.finished[s]]
+        # per state its predecessor slots as lists (the backtracking reads them one by one)
+        self.pred_of = pred.tolist()
+        self.pred_energy_of = energy.tolist()
+        self._options = np.empty_like(self.pred)  # the work array of :meth:`step`
 
     def step(self, energy: np.ndarray, banned_moves: list[tuple[int, int]]) -> np.ndarray:
         """One second of the layered search: the least energy per state after it (the dummy
         state ``n`` unreachable)."""
-        options = energy[self.pred]
+        options = np.take(energy, self.pred, out=self._options, mode="clip")  # indices valid
         options += self.pred_energy
         for u, v in banned_moves:
             options[(self.pred_cell == u) & (self.cell_array == v)[None, :]] = UNREACHED
         nxt = np.empty(len(energy), dtype=np.int64)
-        nxt[:-1] = options.min(axis=0)
+        options.min(axis=0, out=nxt[:-1])
         np.minimum(nxt, UNREACHED, out=nxt)
         nxt[-1] = UNREACHED
         return nxt
@@ -182,6 +189,12 @@ class _Agent:
         """Extend the unconstrained layers to second ``upto``."""
         while len(self.free_energy) <= upto:
             self.free_energy.append(self.step(self.free_energy[-1], []))
+
+    def avoiding_array(self, cells: frozenset[int]) -> np.ndarray:
+        """:meth:`avoiding` as an int64 array."""
+        if cells not in self.avoided_array:
+            self.avoided_array[cells] = np.array(self.avoiding(cells), dtype=np.int64)
+        return self.avoided_array[cells]
 
     def avoiding(self, cells: frozenset[int]) -> list[int]:
         """The exact packed cost-to-go of the automaton without the states on ``cells``."""
@@ -302,7 +315,7 @@ def plan_agent(agent: _Agent, cons: Constraints) -> tuple[int, list[int]] | None
     last = max(cons.last(), max(off.values(), default=-1))
     beyond = agent.avoiding(frozenset(off))
     n = len(agent.cells)
-    finals = [s for s in range(n) if agent.finished[s]]
+    finals = agent.finals
     if agent.cells[0] in vertex_at.get(0, ()) or agent.to_go[0] < 0:
         return None
     # seconds before the first one a constraint changes are the unconstrained layers
@@ -315,14 +328,13 @@ def plan_agent(agent: _Agent, cons: Constraints) -> tuple[int, list[int]] | None
     while True:
         if t > last:  # exact completions from here
             reach = np.flatnonzero(energy[:n] < UNREACHED)
-            totals = [
-                ((t << ENERGY_BITS) + int(energy[s]) + beyond[s], int(s))
-                for s in reach
-                if beyond[s] >= 0
-            ]
-            if not totals:
+            to_go = agent.avoiding_array(frozenset(off))[reach]
+            can = to_go >= 0
+            if not can.any():
                 return None
-            best_total, best_state = min(totals)
+            totals = (t << ENERGY_BITS) + energy[reach[can]] + to_go[can]
+            k = int(np.argmin(totals))  # the least total, then the least state
+            best_total, best_state = int(totals[k]), int(reach[can][k])
             if cons.finish_by is not None and (best_total >> ENERGY_BITS) > cons.finish_by:
                 return None
             path = _backtrack(agent, layers, best_state, edge_at)
@@ -375,14 +387,14 @@ def _backtrack(
     arc a move constraint forbids is skipped)."""
     path = [end]
     s = end
+    dummy, cells = len(agent.cells), agent.cells
     for t in range(len(layers) - 1, 0, -1):
-        here, before = layers[t], layers[t - 1]
+        here, before = int(layers[t][s]), layers[t - 1]
         banned = edge_at.get(t - 1, ())
-        for k in range(agent.pred.shape[0]):
-            p = int(agent.pred[k, s])
-            if p == len(agent.cells) or (agent.cells[p], agent.cells[s]) in banned:
+        for p, cost in zip(agent.pred_of[s], agent.pred_energy_of[s], strict=True):
+            if p == dummy or (cells[p], cells[s]) in banned:
                 continue
-            if int(before[p]) + int(agent.pred_energy[k, s]) == int(here[s]):
+            if int(before[p]) + cost == here:
                 s = p
                 break
         else:
@@ -412,33 +424,36 @@ class _Node:
 
 
 def find_conflicts(agents: list[_Agent], paths: list[list[int]]) -> list[Conflict]:
-    """The conflicts of the node's paths in time order.
+    """The conflicts of the node's paths in time order (then by the pair of AGVs).
 
     A vertex conflict where one AGV is parked (finished, on its final cell) is ``PARKED`` with
-    that AGV as ``b``."""
+    that AGV as ``b``; a swap is two AGVs exchanging cells from ``t`` to ``t + 1``."""
     n = len(agents)
     horizon = max(len(p) for p in paths)
-    tracks = [
-        [agents[a].cells[s] for s in paths[a]]
-        + [agents[a].cells[paths[a][-1]]] * (horizon - len(paths[a]))
-        for a in range(n)
-    ]
-    out: list[Conflict] = []
-    for t in range(horizon):
-        for a in range(n):
-            ca = tracks[a][t]
-            for b in range(a + 1, n):
-                cb = tracks[b][t]
-                if ca == cb:
-                    if t >= len(paths[a]) - 1:
-                        out.append((t, PARKED, b, a, ca, ca))
-                    elif t >= len(paths[b]) - 1:
-                        out.append((t, PARKED, a, b, ca, ca))
-                    else:
-                        out.append((t, VERTEX, a, b, ca, ca))
-                elif t + 1 < horizon and tracks[a][t + 1] == cb and tracks[b][t + 1] == ca:
-                    out.append((t, SWAP, a, b, ca, cb))
-    return out
+    tracks = np.empty((n, horizon), dtype=np.int64)
+    for a in range(n):
+        cells = agents[a].cell_array[paths[a]]
+        tracks[a, : len(cells)] = cells
+        tracks[a, len(cells) :] = cells[-1]
+    found: list[tuple[int, int, int, Conflict]] = []
+    for a in range(n):
+        for b in range(a + 1, n):
+            same = tracks[a] == tracks[b]
+            swap = np.zeros(horizon, dtype=bool)
+            swap[:-1] = (tracks[a, 1:] == tracks[b, :-1]) & (tracks[b, 1:] == tracks[a, :-1])
+            swap &= ~same
+            for t in np.flatnonzero(same | swap).tolist():
+                ca, cb = int(tracks[a, t]), int(tracks[b, t])
+                if ca != cb:
+                    found.append((t, a, b, (t, SWAP, a, b, ca, cb)))
+                elif t >= len(paths[a]) - 1:
+                    found.append((t, a, b, (t, PARKED, b, a, ca, ca)))
+                elif t >= len(paths[b]) - 1:
+                    found.append((t, a, b, (t, PARKED, a, b, ca, ca)))
+                else:
+                    found.append((t, a, b, (t, VERTEX, a, b, ca, ca)))
+    found.sort(key=lambda item: item[:3])
+    return [conflict for *_, conflict in found]
 
 
 def split(conflict: Conflict, constraints: list[Constraints]) -> list[list[Constraints]]:
