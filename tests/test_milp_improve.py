@@ -128,7 +128,7 @@ def test_free_arcs_follow_the_reservations_second_by_second(seed):
     hb = HorizonBounds.of(instance, scenario)
     net = build_network(instance, agv, scenario.tasks_of(agv), hb.times[agv] + 14, blocked)
     for depots in (set(), later):
-        got = free_arcs(net, res, depots)
+        got = free_arcs(net, res, depots).tolist()
         expected = [_free_by_definition(arc, res, depots) for arc in net.arcs]
         assert got == expected
         assert (True in got) and (len(busy) == 1 or False in got)

@@ -35,7 +35,7 @@ def cheapest_route(
     energy (dynamic programming over the network's nodes in time order: a node's cost is final
     when it is reached, every arc taking at least a second, and no node after the earliest
     finish second can finish earlier)."""
-    free = free_arcs(net, res, depots_later)
+    free = free_arcs(net, res, depots_later).tolist()
     inf = float("inf")
     cost = [inf] * len(net.nodes)
     cost[net.source] = 0.0

@@ -76,7 +76,7 @@ class AGVNetwork:
     unreachable: str | None = None  # why no route exists at all (structural), if so
     _time_order: list[int] | None = field(default=None, repr=False, compare=False)
     _node_times: list[int] | None = field(default=None, repr=False, compare=False)
-    _arc_seconds: ArcSeconds | None = field(default=None, repr=False, compare=False)
+    _arc_arrays: ArcArrays | None = field(default=None, repr=False, compare=False)
 
     @property
     def end_cell(self) -> Cell:
@@ -98,57 +98,75 @@ class AGVNetwork:
                 self._node_times[n] = t
         return self._node_times
 
-    def arc_seconds(self) -> ArcSeconds:
-        """The arcs as arrays for the reservation checks of prioritized planning (computed
-        once; the network is complete when asked)."""
-        if self._arc_seconds is None:
-            self._arc_seconds = ArcSeconds.of(self.arcs)
-        return self._arc_seconds
+    def arc_arrays(self) -> ArcArrays:
+        """The arcs as arrays for prioritized planning (computed once; the network is complete
+        when asked)."""
+        if self._arc_arrays is None:
+            self._arc_arrays = ArcArrays.of(self.arcs)
+        return self._arc_arrays
 
 
 @dataclass(frozen=True)
-class ArcSeconds:
-    """Every second ``s`` an arc occupies after its start (``t + 1 .. t + duration``, on the
-    cell it goes to): the arc's index, that cell (:func:`cell_code`) and ``s``; and the moves:
-    index, from cell, to cell, start second."""
+class ArcArrays:
+    """A network's arcs as arrays, its cells numbered ``0 ..`` (``cell_ids``).
 
+    Per arc: tail and head node (-1: finish), kind, start second, the cell it leaves and the
+    one it goes to. Per second ``s`` an arc occupies after its start (``t + 1 .. t +
+    duration``, on the cell it goes to): the arc's index (``index``), that cell and ``s``.
+    ``moves``: the move arcs. ``order``: the arcs by start second (then index), the seconds
+    beginning at ``steps``. ``horizon``: the last second any arc speaks of."""
+
+    cell_ids: dict[Cell, int]
+    tail: np.ndarray
+    head: np.ndarray
+    kind: np.ndarray
+    start: np.ndarray
+    origin: np.ndarray
+    target: np.ndarray
     index: np.ndarray
     cells: np.ndarray
     seconds: np.ndarray
-    move_index: np.ndarray
-    move_from: np.ndarray
-    move_to: np.ndarray
-    move_t: np.ndarray
+    moves: np.ndarray
+    order: np.ndarray
+    steps: np.ndarray
+    horizon: int
 
     @classmethod
-    def of(cls, arcs: list[Arc]) -> ArcSeconds:
+    def of(cls, arcs: list[Arc]) -> ArcArrays:
         """The arrays of a network's arcs."""
-        to = np.array([cell_code(a.to) for a in arcs], dtype=np.int64)
-        start = np.array([a.t for a in arcs], dtype=np.int64)
-        duration = np.array([a.duration for a in arcs], dtype=np.int64)
+        ids: dict[Cell, int] = {}
+        for a in arcs:
+            ids.setdefault(a.cell, len(ids))
+            ids.setdefault(a.to, len(ids))
+
+        def column(values: list[int]) -> np.ndarray:
+            return np.array(values, dtype=np.int64)
+
+        start = column([a.t for a in arcs])
+        target = column([ids[a.to] for a in arcs])
+        duration = column([a.duration for a in arcs])
         index = np.repeat(np.arange(len(arcs), dtype=np.int64), duration)
         first = np.cumsum(duration) - duration  # each arc's first entry
-        offset = np.arange(len(index), dtype=np.int64) - np.repeat(first, duration)
-        moves = np.array([j for j, a in enumerate(arcs) if a.kind == MOVE], dtype=np.int64)
-        origin = np.array([cell_code(arcs[j].cell) for j in moves], dtype=np.int64)
+        seconds = start[index] + 1 + np.arange(len(index), dtype=np.int64) - first[index]
+        kind = column([a.kind for a in arcs])
+        order = np.argsort(start, kind="stable")
+        steps = np.flatnonzero(np.diff(start[order], prepend=-1, append=-1))
         return cls(
+            ids,
+            column([a.tail for a in arcs]),
+            column([a.head for a in arcs]),
+            kind,
+            start,
+            column([ids[a.cell] for a in arcs]),
+            target,
             index,
-            to[index],
-            start[index] + 1 + offset,
-            moves,
-            origin,
-            to[moves],
-            start[moves],
+            target[index],
+            seconds,
+            np.flatnonzero(kind == MOVE),
+            order,
+            steps,
+            int(max(seconds.max(initial=0), start.max(initial=0) + 1)),
         )
-
-
-#: bits of one coordinate in :func:`cell_code` (a code and a second fit one int64 together)
-CELL_BITS = 15
-
-
-def cell_code(cell: Cell) -> int:
-    """One integer per cell (coordinates below ``2 ** CELL_BITS``, far beyond any grid)."""
-    return (cell[0] << CELL_BITS) | cell[1]
 
 
 def layers_of(instance: Instance, agv_id: str, tasks: tuple[str, ...]) -> list[Layer]:

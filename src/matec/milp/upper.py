@@ -9,19 +9,14 @@ swaps and parking spots of the AGVs planned before it, and never parks on a cell
 
 from __future__ import annotations
 
-from itertools import permutations
+from collections.abc import Sequence
+from itertools import pairwise, permutations
 
 import numpy as np
 
 from matec.grid import Cell
 from matec.instance import Instance
-from matec.milp.network import (
-    FINISH,
-    AGVNetwork,
-    build_network,
-    cell_code,
-    idle_blocks,
-)
+from matec.milp.network import FINISH, AGVNetwork, build_network, idle_blocks
 from matec.scenario import Scenario
 from matec.schedule import AGVRoute, Event, Schedule
 from matec.validator import validate_schedule
@@ -51,26 +46,33 @@ class _Reservations:
 def _earliest_route(
     net: AGVNetwork, res: _Reservations, depots_later: set[Cell], hold: int = 0
 ) -> tuple[list[Cell], list[Event]] | None:
-    """Earliest-finishing route avoiding the reservations (dynamic programming over time: the
-    nodes in time order, so the first finish arc met is the earliest)."""
-    free = free_arcs(net, res, depots_later)
-    pred = [UNREACHED] * len(net.nodes)
+    """Earliest-finishing route avoiding the reservations: dynamic programming over the arcs in
+    order of their start second (the first arc reaching a node is its predecessor; the first
+    finish arc met is the earliest), one second at a time in numpy."""
+    arrays = net.arc_arrays()
+    finishing = arrays.kind == FINISH
+    usable = free_arcs(net, res, depots_later) & ~finishing
+    if hold:  # the first AGV held at its start for ``hold`` seconds
+        usable &= ~((arrays.start < hold) & (arrays.target != arrays.origin))
+    done = np.zeros(len(net.arcs), dtype=bool)  # finish arcs after every planned use of the cell
+    for j in np.flatnonzero(finishing).tolist():
+        done[j] = net.arcs[j].t > res.last_use.get(net.arcs[j].cell, -1)
+    reached = np.zeros(len(net.nodes), dtype=bool)
+    reached[net.source] = True
+    pred = np.full(len(net.nodes), UNREACHED, dtype=np.int64)
     pred[net.source] = -1
-    arcs, out_arcs, last_use = net.arcs, net.out_arcs, res.last_use
-    for n in net.time_order():
-        if pred[n] == UNREACHED:
-            continue
-        for j in out_arcs[n]:
-            arc = arcs[j]
-            if arc.kind == FINISH:
-                if arc.t > last_use.get(arc.cell, -1):
-                    return trace_route(net, pred, j)
-                continue
-            if pred[arc.head] != UNREACHED or not free[j]:
-                continue
-            if arc.t < hold and arc.to != arc.cell:
-                continue  # held at its start for ``hold`` seconds
-            pred[arc.head] = j
+    for lo, hi in pairwise(arrays.steps.tolist()):
+        step = arrays.order[lo:hi]
+        live = step[reached[arrays.tail[step]]]
+        finished = live[done[live]]
+        if len(finished):
+            return trace_route(net, pred, int(finished[0]))
+        go = live[usable[live]]
+        heads = arrays.head[go]
+        fresh = ~reached[heads]
+        first_heads, first = np.unique(heads[fresh], return_index=True)
+        pred[first_heads] = go[fresh][first]
+        reached[first_heads] = True
     return None
 
 
@@ -78,14 +80,16 @@ def _earliest_route(
 UNREACHED = -2
 
 
-def trace_route(net: AGVNetwork, pred: list[int], last_arc: int) -> tuple[list[Cell], list[Event]]:
+def trace_route(
+    net: AGVNetwork, pred: Sequence[int] | np.ndarray, last_arc: int
+) -> tuple[list[Cell], list[Event]]:
     """The cells (one per second) and events of the path ending with ``last_arc``, followed back
     through ``pred`` (per node the arc that reached it; -1 at the start node)."""
     arcs = [last_arc]
     node = net.arcs[last_arc].tail
     while pred[node] != -1:
-        arcs.append(pred[node])
-        node = net.arcs[pred[node]].tail
+        arcs.append(int(pred[node]))
+        node = net.arcs[arcs[-1]].tail
     arcs.reverse()
     positions = [net.arcs[arcs[0]].cell]
     events = []
@@ -97,29 +101,34 @@ def trace_route(net: AGVNetwork, pred: list[int], last_arc: int) -> tuple[list[C
     return positions, events
 
 
-def free_arcs(net: AGVNetwork, res: _Reservations, depots_later: set[Cell]) -> list[bool]:
+def free_arcs(net: AGVNetwork, res: _Reservations, depots_later: set[Cell]) -> np.ndarray:
     """Per arc of ``net``: the cell it goes to is free at each of its seconds (no planned AGV
     there, none parked there by then), at second 1 not the depot of an AGV planned later, and
     it is no move a planned AGV makes the other way in the same second (a swap)."""
-    arcs = net.arc_seconds()
-    taken = np.fromiter(  # a cell code (below 2 ** (2 * CELL_BITS)) and a second in one int64
-        ((cell_code(c) << 32) | t for c, t in res.cells), dtype=np.int64, count=len(res.cells)
-    )
-    blocked = np.isin((arcs.cells << 32) | arcs.seconds, taken)
+    arrays = net.arc_arrays()
+    ids = arrays.cell_ids
+    taken = np.zeros((len(ids), arrays.horizon + 1), dtype=bool)  # planned AGVs per second
+    for c, t in res.cells:
+        if c in ids and t <= arrays.horizon:
+            taken[ids[c], t] = True
+    parked = np.full(len(ids), arrays.horizon + 1, dtype=np.int64)  # parked there from
     for c, t0 in res.parked.items():
-        blocked |= (arcs.cells == cell_code(c)) & (arcs.seconds >= t0)
+        if c in ids:
+            parked[ids[c]] = t0
+    blocked = taken[arrays.cells, arrays.seconds] | (arrays.seconds >= parked[arrays.cells])
     if depots_later:
-        depots = np.array([cell_code(c) for c in depots_later], dtype=np.int64)
-        blocked |= (arcs.seconds <= 1) & np.isin(arcs.cells, depots)
-    bad = np.bincount(arcs.index[blocked], minlength=len(net.arcs)) > 0
+        depot = np.zeros(len(ids), dtype=bool)
+        depot[[ids[c] for c in depots_later if c in ids]] = True
+        blocked |= (arrays.seconds <= 1) & depot[arrays.cells]
+    bad = np.bincount(arrays.index[blocked], minlength=len(net.arcs)) > 0
     # a swap needs a planned AGV on the move's target at its start and on its origin after it
-    maybe = np.isin((arcs.move_to << 32) | arcs.move_t, taken) & np.isin(
-        (arcs.move_from << 32) | (arcs.move_t + 1), taken
-    )
-    for j in arcs.move_index[maybe].tolist():
+    moves = arrays.moves
+    start = arrays.start[moves]
+    maybe = taken[arrays.target[moves], start] & taken[arrays.origin[moves], start + 1]
+    for j in moves[maybe].tolist():
         arc = net.arcs[j]
         bad[j] |= (arc.to, arc.cell, arc.t) in res.moves
-    return (~bad).tolist()
+    return ~bad
 
 
 def prioritized_schedule(
