@@ -396,8 +396,8 @@ def build_network(
     if entry_e[-1] >= big or final_span < 0:
         net.unreachable = _explain_unreachable(instance, agv_id, layers, d_from, entry_e, blocked)
         return net
-    _add_nodes(net, instance, masks, d_from, d_to, entry_e, exit_l)
-    _add_arcs(net, instance, masks, _walk_limits(layers, d_from, d_to, slack))
+    windows = _add_nodes(net, instance, masks, d_from, d_to, entry_e, exit_l)
+    _add_arcs(net, instance, masks, windows, _walk_limits(layers, d_from, d_to, slack))
     return net
 
 
@@ -444,6 +444,10 @@ def _explain_unreachable(
     )
 
 
+#: the nodes of one layer and cell: (layer, cell, first second, last second, first node id)
+Window = tuple[int, Cell, int, int, int]
+
+
 def _add_nodes(
     net: AGVNetwork,
     instance: Instance,
@@ -452,8 +456,10 @@ def _add_nodes(
     d_to: list[np.ndarray],
     entry_e: list[int],
     exit_l: list[int],
-) -> None:
-    """Create every node whose time window is non-empty."""
+) -> list[Window]:
+    """Create every node whose time window is non-empty; returns the windows in node order
+    (each window's seconds are consecutive node ids)."""
+    windows = []
     for i in range(len(net.layers)):
         if entry_e[i] >= 10**9 or exit_l[i] < 0:
             continue
@@ -461,77 +467,82 @@ def _add_nodes(
         lo = entry_e[i] + d_from[i][ys, xs]
         hi = exit_l[i] - d_to[i][ys, xs]
         for x, y, a, b in zip(xs.tolist(), ys.tolist(), lo.tolist(), hi.tolist(), strict=True):
+            if a <= b:
+                windows.append((i, (x, y), a, b, len(net.nodes)))
             for t in range(a, b + 1):
                 net.nodes[(i, (x, y), t)] = len(net.nodes)
     net.source = net.nodes.get((0, instance.agv(net.agv).start, 0), -1)
+    return windows
 
 
 def _add_arcs(
     net: AGVNetwork,
     instance: Instance,
     masks: list[np.ndarray],
+    windows: list[Window],
     walks: dict[int, tuple[np.ndarray, np.ndarray, int]] | None = None,
 ) -> None:
-    """Wait, move, dwell and finish arcs between existing nodes; in a layer of ``walks`` only
-    the waits and moves ``c -> n`` on walks no longer than its limit
-    (``d_from(c) + 1 + d_to(n) <= limit``)."""
+    """Wait, move, dwell and finish arcs between existing nodes (per node: finish, wait, moves,
+    dwells, in node order); in a layer of ``walks`` only the waits and moves ``c -> n`` on walks
+    no longer than its limit (``d_from(c) + 1 + d_to(n) <= limit``)."""
     walks = walks or {}
     grid = instance.grid
     per_metre = instance.parameters.energy_model == "per_metre"
     nodes = net.nodes
-    net.out_arcs = [[] for _ in range(len(nodes))]
-    net.in_arcs = [[] for _ in range(len(nodes))]
-
-    def add(arc: Arc) -> None:
-        net.out_arcs[arc.tail].append(len(net.arcs))
-        if arc.head >= 0:
-            net.in_arcs[arc.head].append(len(net.arcs))
-        net.arcs.append(arc)
-
-    neighbours = {}
-    around: dict[Cell, list[Cell]] = {}  # the grid's neighbours of each cell, asked once
-    for (i, cell, t), nid in nodes.items():
+    out_arcs: list[list[int]] = [[] for _ in range(len(nodes))]
+    in_arcs: list[list[int]] = [[] for _ in range(len(nodes))]
+    arcs = net.arcs
+    at = {(i, cell): (a, b, first) for i, cell, a, b, first in windows}
+    for i, cell, a, b, first in windows:
         layer = net.layers[i]
         rate = _energy_rate(instance, layer.loaded)
-        if layer.kind == "end" or (layer.kind == "to_depot" and cell == layer.destination):
-            add(Arc(nid, -1, FINISH, cell, cell, t, 0, 0.0))
-            if layer.kind == "end":
-                continue
-        key = (i, cell)
-        if key not in neighbours:
-            if cell not in around:
-                around[cell] = list(grid.neighbours(cell))
-            neighbours[key] = [n for n in around[cell] if masks[i][n[1], n[0]]]
+        finish = layer.kind == "end" or (layer.kind == "to_depot" and cell == layer.destination)
         walk = walks.get(i)
-        head = nodes.get((i, cell, t + 1))
-        if head is not None and (walk is None or _on_walk(walk, cell, cell)):
-            add(Arc(nid, head, WAIT, cell, cell, t, 1, 0.0 if per_metre else rate))
-        for n in neighbours[key]:
-            head = nodes.get((i, n, t + 1))
-            if head is not None and (walk is None or _on_walk(walk, cell, n)):
-                add(Arc(nid, head, MOVE, cell, n, t, 1, rate))
-        if cell == layer.destination and layer.kind in EVENT_OF_LAYER:
+        waits = layer.kind != "end" and (walk is None or _on_walk(walk, cell, cell))
+        wait_energy = 0.0 if per_metre else rate
+        moves = []  # (to, its window) of the neighbours the layer and its walks allow
+        if layer.kind != "end":
+            for n in grid.neighbours(cell):
+                if (
+                    masks[i][n[1], n[0]]
+                    and (i, n) in at
+                    and (walk is None or _on_walk(walk, cell, n))
+                ):
+                    moves.append((n, at[(i, n)]))
+        dwells = []  # (successor layer, its window at this cell) after the leg's service
+        if layer.kind != "end" and cell == layer.destination and layer.kind in EVENT_OF_LAYER:
             event = (
                 EVENT_OF_LAYER[layer.kind],
                 layer.task or "",
                 layer.station if layer.kind == "to_station" else None,
             )
-            for s in layer.successors:
-                head = nodes.get((s, cell, t + layer.dwell))
-                if head is not None:
-                    add(
-                        Arc(
-                            nid,
-                            head,
-                            DWELL,
-                            cell,
-                            cell,
-                            t,
-                            layer.dwell,
-                            _dwell_energy(instance, layer),
-                            event,
-                        )
+            dwell_energy = _dwell_energy(instance, layer)
+            dwells = [at[(s, cell)] for s in layer.successors if (s, cell) in at]
+        for t in range(a, b + 1):
+            nid = first + t - a
+            out = out_arcs[nid]
+            if finish:
+                out.append(len(arcs))
+                arcs.append(Arc(nid, -1, FINISH, cell, cell, t, 0, 0.0))
+            if waits and t < b:
+                out.append(len(arcs))
+                in_arcs[nid + 1].append(len(arcs))
+                arcs.append(Arc(nid, nid + 1, WAIT, cell, cell, t, 1, wait_energy))
+            for n, (na, nb, nfirst) in moves:
+                if na <= t + 1 <= nb:
+                    head = nfirst + t + 1 - na
+                    out.append(len(arcs))
+                    in_arcs[head].append(len(arcs))
+                    arcs.append(Arc(nid, head, MOVE, cell, n, t, 1, rate))
+            for sa, sb, sfirst in dwells:
+                if sa <= t + layer.dwell <= sb:
+                    head = sfirst + t + layer.dwell - sa
+                    out.append(len(arcs))
+                    in_arcs[head].append(len(arcs))
+                    arcs.append(
+                        Arc(nid, head, DWELL, cell, cell, t, layer.dwell, dwell_energy, event)
                     )
+    net.out_arcs, net.in_arcs = out_arcs, in_arcs
 
 
 def _on_walk(walk: tuple[np.ndarray, np.ndarray, int], cell: Cell, to: Cell) -> bool:
