@@ -17,6 +17,7 @@ import pytest
 
 from matec.assign.evaluators import Evaluation as HeuristicPoint
 from matec.assign.front import HeuristicResult
+from matec.assign.variants import PAPER_VARIANTS, VALIDATED_VARIANTS
 from matec.cli import main
 from matec.errors import MatecError, MatecInputError
 from matec.instance import Instance, load_instance
@@ -135,8 +136,11 @@ def test_parse_choices() -> None:
 
 @pytest.fixture(scope="module")
 def planner_validation(tiny: Instance):
-    """The whole validation of the tiny case with the planner standing in for the MILP."""
-    return validate_heuristics(tiny, budget="40evals", seed=2, evaluate=planner_as_exact)
+    """The whole validation of the tiny case with the planner standing in for the MILP (the
+    paper's variants: their routes are the plain planner's; the hybrid's are improved beyond it)."""
+    return validate_heuristics(
+        tiny, variants=PAPER_VARIANTS, budget="40evals", seed=2, evaluate=planner_as_exact
+    )
 
 
 def test_with_planner_as_exact_every_gap_is_zero(planner_validation) -> None:
@@ -283,7 +287,7 @@ def test_walkthrough_names_only_constraints_that_exist() -> None:
 def test_cli_validate_with_the_milp_on_the_tiny_case(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """`matec validate` end to end with the real MILP: the table names all four heuristics, the
+    """`matec validate` end to end with the real MILP: the table names all six heuristics, the
     planner is never better than the MILP's G1 optimum, and a second run loads every MILP solve
     from the results store instead of solving again."""
     args = [
@@ -303,8 +307,9 @@ def test_cli_validate_with_the_milp_on_the_tiny_case(
     ]
     assert main(args) == 0
     out = capsys.readouterr().out
-    for label in ("nsga2-improved", "nsga2-benchmark", "alns-improved", "alns-benchmark"):
-        assert label in out
+    for algorithm in ("nsga2", "alns"):
+        for variant in VALIDATED_VARIANTS:
+            assert f"{algorithm}-{variant}" in out
     assert "exact front proven" in out and "WARNING" not in out
     gaps = pd.read_csv(tmp_path / "v" / "route_gaps.csv")
     assert len(gaps) and (gaps["milp_status"] == "optimal").all()

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from matec.assign.variants import PAPER_VARIANTS, Variant
+from matec.assign.variants import VALIDATED_VARIANTS, Variant
 from matec.errors import MatecError, MatecInputError
 from matec.instance import Instance
 from matec.metrics import coverage, hypervolumes
@@ -391,7 +391,7 @@ def validate_heuristics(
     instance: Instance,
     *,
     algorithms: Sequence[str] = ALGORITHMS,
-    variants: Sequence[str] = PAPER_VARIANTS,
+    variants: Sequence[str] = VALIDATED_VARIANTS,
     budget: str = "300evals",
     seed: int = 1,
     evaluator: str = "planner",

@@ -33,6 +33,8 @@ class CountCrossover(StrEnum):
 
 PAPER_VARIANTS = (Variant.IMPROVED, Variant.BENCHMARK)
 DEFAULT_VARIANT = Variant.HYBRID
+#: what ``matec validate`` measures by default: the default variant beside the paper's
+VALIDATED_VARIANTS = (DEFAULT_VARIANT, *PAPER_VARIANTS)
 
 
 def parse_variant(value: str) -> Variant:

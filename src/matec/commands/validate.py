@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from matec.assign.variants import VALIDATED_VARIANTS
 from matec.commands.arguments import (
     budget,
     input_path,
@@ -77,9 +78,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     heur.add_argument(
         "--variant",
-        default="improved,benchmark",
+        default=",".join(VALIDATED_VARIANTS),
         metavar="LIST",
-        help="comma-separated: improved, benchmark, hybrid (default improved,benchmark)",
+        help="comma-separated: hybrid (ours, the default of matec heuristic), improved, "
+        f"benchmark (the paper's); default {','.join(VALIDATED_VARIANTS)}",
     )
     heur.add_argument(
         "--budget",
