@@ -49,7 +49,7 @@ import pandas as pd
 from matec.bounds import lower_bound_set
 from matec.cli import run_reporting_errors
 from matec.commands.arguments import nonnegative_int, parse_checked, positive_seconds
-from matec.heuristics.planner import WORKSTATION_CHOICES, PlannerOptions, PlanResult, plan
+from matec.heuristics.planner import PlannerOptions, PlanResult, plan
 from matec.heuristics.promotion import plan_promoted
 from matec.heuristics.replan import ReplanSettings, replan
 from matec.instance import Instance, load_instance
@@ -59,6 +59,7 @@ from matec.relaxation.routing import solve_relaxation
 from matec.scenario import Scenario
 from matec.schedule import Schedule
 from matec.validator import validate_schedule
+from matec.vocabulary import WORKSTATION_CHOICES
 
 ROOT = Path(__file__).resolve().parents[1]
 SETS = [f"{n}t-{m}a" for n in (36, 72, 100) for m in (5, 8, 10)]

@@ -88,3 +88,7 @@ class Reference(StrEnum):
 #: largest scenario count for which ``matec validate`` computes the exact front (8 tasks / 3 AGVs
 #: on 21x47, 846,720 scenarios, takes about 80 s; beyond that the bound set is used)
 EXACT_SCENARIO_LIMIT = 1_000_000
+
+
+#: how the heuristic planner picks each task's workstation (``matec plan --workstation``)
+WORKSTATION_CHOICES = ("nearest", "earliest")

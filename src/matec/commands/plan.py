@@ -10,12 +10,11 @@ from matec.display import count, number
 from matec.heuristics.priority import RULES
 from matec.instance import load_instance
 from matec.scenario import Scenario
+from matec.vocabulary import WORKSTATION_CHOICES
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``matec plan``."""
-    from matec.heuristics.planner import WORKSTATION_CHOICES
-
     parser = sub.add_parser(
         "plan",
         help="route a scenario with the heuristic planner (space-time A*, priority rule)",

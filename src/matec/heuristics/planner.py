@@ -33,7 +33,6 @@ from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
 from matec.schedule import AGVRoute, Event, Schedule
 
-WORKSTATION_CHOICES = ("nearest", "earliest")
 EVENT_OF_LEG = {"to_pod": "lift", "to_station": "station", "back_to_pod": "release"}
 
 

@@ -20,6 +20,7 @@ from matec.milp.solvers import SolveOutcome
 from matec.objectives import Objectives
 from matec.scenario import Scenario
 from matec.schedule import Schedule
+from matec.vocabulary import WORKSTATION_CHOICES
 
 
 @dataclass
@@ -137,7 +138,7 @@ def planner_start(instance: Instance, scenario: Scenario) -> Schedule | None:
     (:mod:`matec.heuristics.planner`), or None: the incumbent of a scenario too large for the
     joint-state search when planning on the staged networks fails, so a solve stopped by its time
     limit still answers with a schedule."""
-    from matec.heuristics.planner import WORKSTATION_CHOICES, PlannerOptions, plan
+    from matec.heuristics.planner import PlannerOptions, plan
     from matec.validator import validate_schedule
 
     best: Schedule | None = None
