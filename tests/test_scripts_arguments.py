@@ -92,6 +92,16 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             1,
             "--before: 'no-such-commit' is neither a source tree",
         ),
+        "cli wall: unknown commit": (
+            ["bench_cli_wall.py", "--before", "no-such-commit", "--repeat", "1"],
+            1,
+            "--before: 'no-such-commit' is neither a source tree",
+        ),
+        "cli wall: no runs": (
+            ["bench_cli_wall.py", "--before", "HEAD", "--repeat", "0"],
+            2,
+            "--repeat",
+        ),
         "unknown free-front variant": (
             ["bench_free_front.py", "--variants", "before,nope"],
             1,
