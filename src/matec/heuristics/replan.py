@@ -33,7 +33,7 @@ from __future__ import annotations
 import itertools
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -190,8 +190,22 @@ def route_agv(
         for dest, ws in sorted(dests, key=lambda d: (2 * to_here[d[0]], d[0])):
             if best is not None and now + 2 * to_here[dest] >= best[0]:
                 continue
+            leg_limits = limits
+            if finish_by is not None:
+                # the latest arrival that can still finish by ``finish_by`` bounds the delay
+                slack = (
+                    finish_by
+                    - now
+                    - to_here[dest]
+                    - leg.dwell
+                    - _after(legs, rest, k, dest, to_here)
+                )
+                if slack < 0:
+                    continue
+                if slack < limits.max_delay:
+                    leg_limits = replace(limits, max_delay=slack)
             path = find_path(
-                space, table, LegRequest(agv, here, dest, now, leg.dwell, leg.park), limits
+                space, table, LegRequest(agv, here, dest, now, leg.dwell, leg.park), leg_limits
             )
             if path is None:
                 continue
@@ -219,6 +233,17 @@ def route_agv(
         if finish_by is not None and now + (rest[k] if rest else 0) > finish_by:
             return None
     return Route(tuple(cells), tuple(events))
+
+
+def _after(legs: Sequence[Leg], rest: Sequence[int], k: int, dest: int, back: list[int]) -> int:
+    """A lower bound on the seconds from the end of leg ``k`` (at ``dest``) to the finish:
+    ``rest[k]``, or after a leg to a workstation the way ``back`` to the pod, its release and
+    ``rest[k + 1]``."""
+    if not rest:
+        return 0
+    if legs[k].kind != "to_station":
+        return rest[k]
+    return back[dest] + legs[k + 1].dwell + rest[k + 1]
 
 
 def rest_after(ideal: Route, legs: Sequence[Leg], dwells: dict[str, int]) -> list[int]:
