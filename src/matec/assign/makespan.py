@@ -19,9 +19,10 @@ phase on instances beyond the exact polish's size, planner evaluator only:
 
 Steps 1 and 2 repeat with the next archive members not yet re-planned (the descent's own
 points excluded) until the budget is spent or every member has been re-planned. Then, with
-:attr:`MakespanSettings.replan` (the default; ``replan=False`` for the ablation), the phase's
-last :attr:`~matec.assign.replanning.FrontReplan.share` of the budget goes to re-planning the
-front's ends without the planner's waits (:mod:`matec.assign.replanning`). Every point
+:attr:`MakespanSettings.replan` (the default; ``replan=False`` for the ablation), a
+further :attr:`~matec.assign.replanning.FrontReplan.share` of the budget, kept after the
+phase's own, goes to re-planning the front's ends without the planner's waits
+(:mod:`matec.assign.replanning`). Every point
 is a validated schedule, as for any evaluation; ``run.json`` lists what the phase did under
 ``stats.makespan``.
 """
@@ -61,8 +62,8 @@ class MakespanSettings:
     def __post_init__(self) -> None:
         if not 0 < self.share < 1 or self.candidates < 1 or self.patience < 1:
             raise ValueError("share in (0, 1), candidates >= 1 and patience >= 1")
-        if self.replan is not None and self.replan.share >= self.share:
-            raise ValueError("the re-planning step's share must be below the phase's")
+        if self.replan is not None and self.share + self.replan.share >= 1:
+            raise ValueError("the phase's and the re-planning step's shares must add up below 1")
 
     def applies(self, instance: Instance, evaluator: CachedEvaluator) -> bool:
         """A planner evaluator on an instance of at least ``min_tasks`` tasks."""
@@ -88,10 +89,13 @@ def makespan_settings(
 
 
 def reserve_share(polisher: Any, makespan: MakespanSettings | None) -> float:
-    """The share of the budget kept for the last phase: the exact polish's or this phase's."""
+    """The share of the budget kept for the last phase: the exact polish's, or this phase's
+    and its re-planning step's."""
     if polisher is not None:
         return float(polisher.settings.share)
-    return makespan.share if makespan is not None else 0.0
+    if makespan is None:
+        return 0.0
+    return makespan.share + (makespan.replan.share if makespan.replan else 0.0)
 
 
 def makespan_key(evaluation: Evaluation) -> tuple[float, float]:
