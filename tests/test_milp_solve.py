@@ -437,3 +437,36 @@ def test_prioritized_planning_spends_at_most_its_work_budget(tiny, monkeypatch):
     passes.clear()
     monkeypatch.setattr(upper, "ORDER_WORK", 1)
     assert upper.prioritized_schedule(tiny, scenario, 8) is None and len(passes) == 1
+
+
+@pytest.mark.solver
+def test_a_model_beyond_the_available_memory_is_not_built(tiny, monkeypatch, capsys):
+    """The staged networks project the model's memory before it is built: beyond what the
+    machine has available the solve answers with its start schedule (`time_limit`, the reason,
+    the gap to the relaxation bound), and without any schedule `matec milp` says why in one
+    line and exits non-zero."""
+    from matec.errors import ExitCode
+    from matec.milp import staged, upper
+    from matec.milp.deadlines import planner_start
+    from matec.search import joint
+
+    scenario = Scenario.from_key(tiny, KEY)
+    monkeypatch.setattr(staged, "available_bytes", lambda: 10_000)
+    result = solve_scenario(tiny, scenario, settings=SolverSettings(search_after=None))
+    assert result.status == "time_limit" and result.proof["incumbent"] == "start"
+    assert "no MILP: its MILP would have about" in result.certificate
+    assert result.stats["builds"] == 0
+    report = validate_schedule(result.schedule, tiny)
+    assert report.ok and report.objectives == result.objectives
+    bound = hz.HorizonBounds.of(tiny, scenario).objectives.G1
+    assert result.gap == pytest.approx(
+        max(0.0, result.objectives.G1 - bound) / result.objectives.G1
+    )
+    assert planner_start(tiny, scenario) is not None
+    monkeypatch.setattr(upper, "prioritized_schedule", lambda *args, **kwargs: None)
+    monkeypatch.setattr(joint, "probe_scenario", lambda *args, **kwargs: None)
+    monkeypatch.setattr("matec.milp.deadlines.planner_start", lambda *args: None)
+    code = main(["milp", "instances/tiny-6x6-3t-2a.json", "--scenario", KEY])
+    err = capsys.readouterr().err
+    assert code != ExitCode.OK and "Traceback" not in err
+    assert "scenario: its MILP would have about" in err and "GB" in err

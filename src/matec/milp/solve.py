@@ -34,6 +34,7 @@ from matec.milp.deadlines import DeadlineSearch, give_start, initial_deadlines, 
 from matec.milp.formulation import MilpResult, SolverSettings
 from matec.milp.handles import Ability, SolveHandle
 from matec.milp.solvers import SolveOutcome
+from matec.milp.staged import ModelTooLarge
 from matec.milp.subsets import add_others_bounds
 from matec.milp.witnesses import (
     Witness,
@@ -142,7 +143,10 @@ def solve_scenario(
     reason = quick_start(search, levels)
     if reason:
         return _infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")
-    attempt, outcome, proof = lx.first_level(search, levels[0])
+    try:
+        attempt, outcome, proof = lx.first_level(search, levels[0])
+    except ModelTooLarge as error:
+        return without_model(search, levels, error, started)
     record_first_level_bound(search, attempt, levels[0], outcome, proof)
     # with the search's certificate at hand, stop at the first level the MILP has not proven,
     # and start no new level once search_after seconds are spent in all
@@ -214,35 +218,72 @@ def solve_scenario(
 
 
 def keep_planned(
-    search: DeadlineSearch, levels: list[dict[str, float]], result: MilpResult
+    search: DeadlineSearch,
+    levels: list[dict[str, float]],
+    result: MilpResult,
+    incumbent: Schedule | None = None,
+    why: str | None = None,
 ) -> MilpResult:
-    """Never lose the heuristic planner's schedule (:attr:`DeadlineSearch.planned`): a solve
-    stopped by a limit that found no schedule, or one worse in the lexicographic order of
-    ``levels``, answers with it; its gap is to the first level's proven lower bound (the
-    relaxation's, raised to the first level's dual bound where recorded)."""
-    planned = search.planned
-    if planned is None or result.status != Status.TIME_LIMIT or planned.objectives is None:
+    """Never lose a validated schedule found beside the MILP (default the heuristic planner's,
+    :attr:`DeadlineSearch.planned`): a solve stopped by a limit that found no schedule, or one
+    worse in the lexicographic order of ``levels``, answers with it; its gap is to the first
+    level's proven lower bound (the relaxation's, raised to the first level's dual bound where
+    recorded). ``why``: the certificate's reason (default: what the MILP found)."""
+    schedule = incumbent or search.planned
+    if schedule is None or result.status != Status.TIME_LIMIT or schedule.objectives is None:
         return result
 
     def key(o: Objectives) -> tuple[float, ...]:
         return tuple(round(hz.weighted(o, w), 6) for w in levels)
 
-    if result.objectives is not None and key(result.objectives) <= key(planned.objectives):
+    if result.objectives is not None and key(result.objectives) <= key(schedule.objectives):
         return result
     first = levels[0]
-    value = hz.weighted(planned.objectives, first)
+    value = hz.weighted(schedule.objectives, first)
     recorded = result.proof.get("first_level_bound", {}).get(next(iter(first)))
     bound = max(hz.weighted(search.hb.objectives, first), recorded if recorded is not None else 0)
     found = "a worse one" if result.schedule is not None else "none"
+    source = "planner" if schedule is search.planned else "start"
     return replace(
         result,
-        objectives=planned.objectives,
-        schedule=planned.with_values(planned.objectives, status=Status.TIME_LIMIT),
+        objectives=schedule.objectives,
+        schedule=schedule.with_values(schedule.objectives, status=Status.TIME_LIMIT),
         gap=max(0.0, value - bound) / max(1.0, abs(value)),
-        certificate=f"best schedule found is the heuristic planner's (the MILP found {found} "
-        "within its limits), optimality not proven",
-        proof={**result.proof, "incumbent": "planner"},
+        certificate=f"best schedule found is the {INCUMBENT_SOURCES[source]} "
+        f"({why or f'the MILP found {found} within its limits'}), optimality not proven",
+        proof={**result.proof, "incumbent": source},
     )
+
+
+#: who found a schedule that answers for the MILP (``proof["incumbent"]``)
+INCUMBENT_SOURCES = {
+    "planner": "heuristic planner's",
+    "start": "start schedule's (prioritized planning on the staged networks)",
+}
+
+
+def without_model(
+    search: DeadlineSearch, levels: list[dict[str, float]], error: ModelTooLarge, started: float
+) -> MilpResult:
+    """The answer when the scenario's model would not fit in memory: the start or the heuristic
+    planner's schedule, ``time_limit``, with its gap to the relaxation bound; the error itself
+    when neither exists."""
+    incumbent = search.start or search.planned
+    if incumbent is None:
+        raise error
+    empty = MilpResult(
+        status=Status.TIME_LIMIT,
+        objectives=None,
+        schedule=None,
+        gap=None,
+        horizon=int(incumbent.values().G2),
+        certificate="",
+        stats={"builds": search.builds, "total_seconds": time.perf_counter() - started},
+        proof={"bound": search.hb.objectives.as_dict(), "search": search.log},
+        scenario=search.scenario.key,
+        formulation=search.formulation,
+    )
+    return keep_planned(search, levels, empty, incumbent, f"no MILP: {error.reason}")
 
 
 def record_first_level_bound(

@@ -25,6 +25,7 @@ from typing import Any
 from matec.errors import MatecInputError
 from matec.grid import Cell
 from matec.instance import Instance
+from matec.machine import available_bytes
 from matec.milp.formulation import BuiltModel, LinearModel
 from matec.milp.network import (
     DWELL,
@@ -44,6 +45,32 @@ class InfeasibleScenario(Exception):
     """No valid schedule exists at any horizon (a structural reason, in the message)."""
 
 
+class ModelTooLarge(MatecInputError):
+    """The model of a scenario would need more memory than the machine has available."""
+
+
+#: peak bytes per network arc of a staged model built and solved (measured with `/usr/bin/time`
+#: on `matec milp --time-limit 5`: 1.55 KB per arc on a 36-task scenario's 0.90M arcs, 1.65 KB on
+#: a 100-task one's 2.55M; models/staged.md), rounded up
+BYTES_PER_ARC = 1800
+
+
+def check_model_memory(arcs: int, built: int, busy: int, available: int | None) -> None:
+    """Refuse a model whose networks, projected from the ``built`` of ``busy`` AGV networks
+    holding ``arcs`` arcs, would need more than the ``available`` bytes."""
+    if available is None or built == 0:
+        return
+    projected = arcs * busy // built
+    needed = projected * BYTES_PER_ARC
+    if needed > available:
+        raise ModelTooLarge(
+            "scenario",
+            f"its MILP would have about {projected:,} arcs and need about {needed / 1e9:.1f} GB, "
+            f"more than the {available / 1e9:.1f} GB this machine has available (fewer tasks "
+            "per AGV, or `matec plan` for a valid schedule)",
+        )
+
+
 def build_networks(
     instance: Instance,
     scenario: Scenario,
@@ -55,10 +82,14 @@ def build_networks(
 
     Raises:
         InfeasibleScenario: when some leg cannot be travelled at all (blocked by idle AGVs).
+        ModelTooLarge: when the networks built so far project a model beyond the memory
+            available (:func:`check_model_memory`).
     """
     sequences = dict(scenario.items())
     blocked = idle_blocks(instance, sequences)
-    nets = []
+    busy = sum(1 for tasks in sequences.values() if tasks)
+    available = available_bytes()
+    nets: list[AGVNetwork] = []
     for agv_id, tasks in scenario.items():
         if not tasks:
             continue
@@ -66,6 +97,7 @@ def build_networks(
         if net.unreachable:
             raise InfeasibleScenario(net.unreachable)
         nets.append(net)
+        check_model_memory(sum(len(n.arcs) for n in nets), len(nets), busy, available)
     return nets, blocked
 
 
