@@ -134,37 +134,34 @@ class ArcArrays:
     @classmethod
     def of(cls, arcs: list[Arc]) -> ArcArrays:
         """The arrays of a network's arcs."""
-        ids: dict[Cell, int] = {}
-        for a in arcs:
-            ids.setdefault(a.cell, len(ids))
-            ids.setdefault(a.to, len(ids))
-
-        def column(values: list[int]) -> np.ndarray:
-            return np.array(values, dtype=np.int64)
-
-        start = column([a.t for a in arcs])
-        target = column([ids[a.to] for a in arcs])
-        duration = column([a.duration for a in arcs])
+        table = np.array(
+            [(a.tail, a.head, a.kind, a.t, a.duration, *a.cell, *a.to) for a in arcs],
+            dtype=np.int64,
+        ).reshape(-1, 9)
+        tail, head, kind, start, duration, cx, cy, tx, ty = table.T
+        side = int(table[:, 5:].max(initial=0)) + 1
+        codes, dense = np.unique(
+            np.concatenate([cx * side + cy, tx * side + ty]), return_inverse=True
+        )
+        origin, target = dense[: len(arcs)], dense[len(arcs) :]
         index = np.repeat(np.arange(len(arcs), dtype=np.int64), duration)
         first = np.cumsum(duration) - duration  # each arc's first entry
         seconds = start[index] + 1 + np.arange(len(index), dtype=np.int64) - first[index]
-        kind = column([a.kind for a in arcs])
         order = np.argsort(start, kind="stable")
-        steps = np.flatnonzero(np.diff(start[order], prepend=-1, append=-1))
         return cls(
-            ids,
-            column([a.tail for a in arcs]),
-            column([a.head for a in arcs]),
+            {(c // side, c % side): i for i, c in enumerate(codes.tolist())},
+            tail,
+            head,
             kind,
             start,
-            column([ids[a.cell] for a in arcs]),
+            origin,
             target,
             index,
             target[index],
             seconds,
             np.flatnonzero(kind == MOVE),
             order,
-            steps,
+            np.flatnonzero(np.diff(start[order], prepend=-1, append=-1)),
             int(max(seconds.max(initial=0), start.max(initial=0) + 1)),
         )
 
@@ -493,6 +490,7 @@ def _add_arcs(
     in_arcs: list[list[int]] = [[] for _ in range(len(nodes))]
     arcs = net.arcs
     at = {(i, cell): (a, b, first) for i, cell, a, b, first in windows}
+    around: dict[Cell, list[Cell]] = {}  # the grid's neighbours of each cell, asked once
     for i, cell, a, b, first in windows:
         layer = net.layers[i]
         rate = _energy_rate(instance, layer.loaded)
@@ -502,7 +500,9 @@ def _add_arcs(
         wait_energy = 0.0 if per_metre else rate
         moves = []  # (to, its window) of the neighbours the layer and its walks allow
         if layer.kind != "end":
-            for n in grid.neighbours(cell):
+            if cell not in around:
+                around[cell] = list(grid.neighbours(cell))
+            for n in around[cell]:
                 if (
                     masks[i][n[1], n[0]]
                     and (i, n) in at
