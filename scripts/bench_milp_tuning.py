@@ -131,6 +131,8 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "nopointwit": ({}, {}),  # front: a model's points are no witnesses of the widened one
     "nosubsetcheck": ({}, {}),  # front: the others' optimum solved, not first a reachability
     "frontbefore": ({}, {}),  # front: none of the three (the front before session 6)
+    "nosubsetwitness": ({}, {}),  # front: no planning schedule before the others' check
+    "levelbefore": ({}, {}),  # the first level's former stops (no bound stop, widening test)
 }
 
 
@@ -155,6 +157,8 @@ def run_front(
     solve_module.ZONE_MODELS = name not in ("nozonemodel", "before")
     solve_module.POINT_WITNESSES = name not in ("nopointwit", "frontbefore")
     subsets.SUBSET_FEASIBILITY = name not in ("nosubsetcheck", "frontbefore")
+    levels_module.BOUND_ENDS_LEVEL = name != "levelbefore"
+    subsets.SUBSET_WITNESS = name != "nosubsetwitness"
     staged.MERGED_SWAPS = name == "merged"
     deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
     solvers.INTEGRAL_GAP = name != "noabsgap"
@@ -172,6 +176,7 @@ def run_front(
     solve_module.ZONE_CERTIFICATE = solve_module.REUSE_ZONES = solve_module.SUBSET_BOUNDS = True
     solve_module.WITNESSES = solve_module.ZONE_MODELS = solvers.INTEGRAL_GAP = True
     zone_pruning.PRUNE_ZONES = solve_module.POINT_WITNESSES = subsets.SUBSET_FEASIBILITY = True
+    levels_module.BOUND_ENDS_LEVEL = subsets.SUBSET_WITNESS = True
     solvers.HIGHS_OPTIONS.clear()
     first = results[0]
     g1s = [r.objectives.G1 for r in results if r.objectives is not None]
@@ -405,13 +410,17 @@ def readme_additions(instance: Any, points: list[tuple[float, ...]]) -> list[str
     return list(bounds["key"].to_numpy()[~init_mask(bounds) & ~covered])
 
 
-def sweep_sample(instance: Any, n: int, seed: int) -> list[tuple[str, str]]:
+def sweep_sample(
+    instance: Any, n: int, seed: int, hardest: list[str] | None = None
+) -> list[tuple[str, str]]:
     """(group, key) of the front sweep without C_add: P_init of the README command, the known
-    slow fronts, then ``n`` seeded random scenarios (each key once, first group wins)."""
+    slow fronts, the ``hardest`` keys (the predictor's ranking, ``scripts/rank_fronts.py``),
+    then ``n`` seeded random scenarios (each key once, first group wins)."""
     scenarios = list(enumerate_scenarios(instance, method="direct"))
     picks = np.random.default_rng(seed).choice(len(scenarios), n, replace=False)
     groups = [("readme", k) for k in readme_keys(instance)]
     groups += [("slow", k) for k in SLOW_FRONTS]
+    groups += [("ranked", k) for k in hardest or []]
     groups += [("random", scenarios[i].key) for i in picks]
     seen: set[str] = set()
     out = []
@@ -420,6 +429,14 @@ def sweep_sample(instance: Any, n: int, seed: int) -> list[tuple[str, str]]:
             seen.add(key)
             out.append((group, key))
     return out
+
+
+def ranked_keys(rank_csv: Path) -> list[str]:
+    """The scenario keys of ``scripts/rank_fronts.py``'s table, hardest first (its order)."""
+    try:
+        return list(pd.read_csv(rank_csv).scenario)
+    except (OSError, KeyError, pd.errors.ParserError) as error:
+        raise MatecInputError("--rank", f"cannot read the ranking {rank_csv}: {error}") from None
 
 
 def sweep_row(instance: Any, group: str, key: str, name: str, limit: float, rep: int) -> dict:
@@ -456,7 +473,8 @@ def run_sweep(args: argparse.Namespace, names: list[str]) -> None:
             if r["group"] == "readme" and r["variant"] == "base" and r["rep"] == 0
             for p in r["value"]
         ]
-    todo = [(g, k) for g, k in sweep_sample(instance, args.n, args.seed) if k not in done]
+    hardest = ranked_keys(Path(args.rank))[: args.hardest] if args.hardest else None
+    todo = [(g, k) for g, k in sweep_sample(instance, args.n, args.seed, hardest) if k not in done]
     while todo:
         for group, key in tqdm(todo, desc="fronts"):
             for rep in range(args.repeat):
@@ -563,8 +581,9 @@ def write_sweep_doc(table: pd.DataFrame, names: list[str], args: argparse.Namesp
     text = doc.read_text(encoding="utf-8")
     head, rest = text.split(SWEEP_BEGIN, 1)
     _, tail = rest.split(SWEEP_END, 1)
+    ranked = f"--hardest {args.hardest} --rank {args.rank} " if args.hardest else ""
     command = (
-        f"python scripts/bench_milp_tuning.py --sweep --n {args.n} --seed {args.seed} "
+        f"python scripts/bench_milp_tuning.py --sweep --n {args.n} --seed {args.seed} {ranked}"
         f"--variants {','.join(names)} --time-limit {args.time_limit:g} --out {args.out} "
         f"--doc {args.doc}"
     )
@@ -603,6 +622,15 @@ def main() -> None:
     parser.add_argument("--doc", default="", help="sweep: write the table into this Markdown")
     parser.add_argument(
         "--table-only", action="store_true", help="sweep: the table of the rows in --out, no runs"
+    )
+    parser.add_argument(
+        "--hardest",
+        type=nonnegative_int,
+        default=0,
+        help="sweep: also the N scenarios ranked hardest in --rank, before the random ones",
+    )
+    parser.add_argument(
+        "--rank", default=str(ROOT / "docs" / "data" / "front_rank.csv"), help="rank_fronts.py"
     )
     parser.add_argument(
         "--resume", action="store_true", help="sweep: keep the fronts --out has for every variant"

@@ -375,3 +375,30 @@ def test_a_later_level_stopped_early_reports_its_gap_to_the_level_floor():
     assert later_level_gap(close, 100.0, 80.0) == pytest.approx(0.05)
     proven = SolveOutcome(SolverStatus.OPTIMAL, objective=100.0, bound=100.0, seconds=1.0)
     assert later_level_gap(proven, 100.0, 80.0) == 0.0
+
+
+@pytest.mark.solver
+def test_a_single_objective_at_its_bound_is_proven_and_a_capped_level_ends(reference):
+    """Without A3 of `A1:K5,K4|A2:K3|A3:K1,K2`, A1 alone needs 86 s (the relaxation's G2) and
+    A2 finishes by 42 + max_slack: the containment deadlines of G2 <= 86 (86 for both) exceed
+    A2's cap. Minimising G2 alone, 86 attains the bound: proven, one model. With a later level
+    (the model must hold every optimum), the level ends unproven once widening changes nothing
+    — the former test rebuilt the same model until a solve stopped."""
+    from matec.milp import levels
+    from matec.milp.deadlines import DeadlineSearch, quick_start
+    from matec.milp.subsets import without_agv
+
+    scenario = Scenario.from_key(reference, "A1:K5,K4|A2:K3|A3:K1,K2")
+    smaller, rest = without_agv(reference, scenario, "A3")
+    settings = SolverSettings(max_slack=10, slack=0)
+    hb = hz.HorizonBounds.of(smaller, rest)
+    assert hb.objectives.G2 == 86 and hb.times["A2"] + settings.max_slack < 86
+    result = solve_scenario(smaller, rest, objective="G2", settings=settings)
+    assert result.status == "optimal" and result.objectives.G2 == 86
+    assert result.stats["builds"] == 1
+    assert validate_schedule(result.schedule, smaller).objectives.G2 == 86
+    search = DeadlineSearch(smaller, rest, "staged", settings, hb)
+    assert quick_start(search) is None
+    handle, outcome, proof = levels.first_level(search, {"G2": 1.0})
+    assert not proof["contained"] and "exceed max_slack" in proof["reason"]
+    assert search.builds <= 2 and handle.values().G2 == 86

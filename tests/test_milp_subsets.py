@@ -124,3 +124,31 @@ def test_unreachable_proves_nothing_on_a_model_cut_at_max_slack(reference):
     assert not unreachable(
         smaller, rest, hb, "G4", 31500.0, SolverSettings(max_slack=slack - 1, slack=0)
     )
+
+
+def test_the_others_planning_schedule_answers_before_any_solve(reference, monkeypatch):
+    """Without A2 of `A1:K4,K5|A2:K3,K2|A3:K1`, A1 and A3's planning schedule attains their
+    relaxation bound in all four objectives: those are their optima, nothing is solved. Without
+    A3 of `A1:K5,K4|A2:K3|A3:K1,K2` it has G2 = 87 <= 90: the others reach `G2 <= 90`, so the
+    reachability check is skipped and the optimum (86, the bound) is solved."""
+    from matec.milp import subsets
+
+    def no_solve(*args, **kwargs):
+        raise AssertionError("solved")
+
+    monkeypatch.setattr(subsets, "unreachable", no_solve)
+    monkeypatch.setattr(solve_module, "solve_scenario", no_solve)
+    scenario = Scenario.from_key(reference, "A1:K4,K5|A2:K3,K2|A3:K1")
+    smaller, rest = without_agv(reference, scenario, "A2")
+    relaxed = HorizonBounds.of(smaller, rest).objectives
+    assert subsets.planned_objectives(smaller, rest) == relaxed.as_dict()
+    bound = others_bound(reference, scenario, "A2", NAMES, SolverSettings(), {"G2": 90.0})
+    assert list(bound) == list(relaxed.as_tuple())
+    monkeypatch.undo()
+    monkeypatch.setattr(subsets, "unreachable", no_solve)
+    scenario = Scenario.from_key(reference, "A1:K5,K4|A2:K3|A3:K1,K2")
+    smaller, rest = without_agv(reference, scenario, "A3")
+    assert subsets.planned_objectives(smaller, rest)["G2"] == 87
+    settings = SolverSettings(max_slack=10, slack=0)
+    bound = others_bound(reference, scenario, "A3", ("G2",), settings, {"G2": 90.0})
+    assert bound[1] == 86 == HorizonBounds.of(smaller, rest).objectives.G2

@@ -23,6 +23,13 @@ LEX_ORDER = ("G1", "G3", "G2", "G4")
 #: (exact; measured by scripts/bench_milp_tuning.py, variant ``noshrink``)
 SHRINK_LATER_LEVELS = True
 OBJECTIVE_MODES = ("lex", "weighted", *OBJECTIVE_NAMES)
+#: The first level ends when widening to the containment deadlines changes nothing (some AGV at
+#: max_slack; the former test compared the unwidened deadlines and could rebuild the same model
+#: until a solve stopped), and — a single-objective solve — when its value attains the
+#: relaxation bound (optimal at every horizon, whatever the deadlines; a later lexicographic
+#: level needs the model to hold every optimum of this one, so it still widens). Benchmark
+#: variant ``levelbefore`` switches both off.
+BOUND_ENDS_LEVEL = True
 
 
 def start_at_bound(
@@ -224,10 +231,12 @@ def close_g3_by_cbs(
 
 
 def first_level(
-    search: DeadlineSearch, weights: dict[str, float]
+    search: DeadlineSearch, weights: dict[str, float], *, alone: bool = False
 ) -> tuple[SolveHandle, SolveOutcome, dict[str, Any]]:
     """Solve the first objective with deadlines grown until they provably contain the optimum
-    (the G1 level first tried by conflict-based search, :func:`close_by_cbs`)."""
+    (the G1 level first tried by conflict-based search, :func:`close_by_cbs`). ``alone`` (no
+    later level optimises inside this level's optima): a value attaining the relaxation bound
+    is proven whatever the deadlines (:data:`BOUND_ENDS_LEVEL`)."""
     s = search.settings
     deadlines, origin = initial_deadlines(search, weights)
     search.log.append(f"deadlines from {origin}")
@@ -262,9 +271,13 @@ def first_level(
             return attempt, outcome, proof
         value = attempt.values()
         achieved = hz.weighted(value, weights)
+        lb = hz.weighted(search.hb.objectives, weights)
+        if BOUND_ENDS_LEVEL and alone and achieved <= lb + hz.tolerance(lb):
+            proof["contained"] = True
+            proof["reason"] = "value equals the relaxation bound"
+            return attempt, outcome, proof
         needed = hz.containment_deadlines(search.hb, weights, achieved)
         if needed is None:
-            lb = hz.weighted(search.hb.objectives, weights)
             proof["contained"] = achieved <= lb + hz.tolerance(lb)
             proof["reason"] = (
                 "value equals the relaxation bound"
@@ -281,12 +294,13 @@ def first_level(
                 f"its deadline, and the model holds all such schedules"
             )
             return attempt, outcome, proof
-        capped = search.full(needed)
+        grown = {a: max(deadlines[a], needed[a]) for a in needed}
+        capped = search.full(grown if BOUND_ENDS_LEVEL else needed)
         if capped == search.full(deadlines):
             proof["reason"] = f"needed deadlines {needed} exceed max_slack {s.max_slack}"
             return attempt, outcome, proof
         search.log.append(f"widening deadlines to contain value {achieved:g}")
-        deadlines = {a: max(deadlines[a], needed[a]) for a in needed}
+        deadlines = grown
 
 
 def level_weights(objective: str, weights: dict[str, float] | None) -> list[dict[str, float]]:

@@ -142,7 +142,7 @@ def solve_scenario(
     reason = quick_start(search, levels)
     if reason:
         return _infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")
-    attempt, outcome, proof = lx.first_level(search, levels[0])
+    attempt, outcome, proof = lx.first_level(search, levels[0], alone=len(levels) == 1)
     record_first_level_bound(search, attempt, levels[0], outcome, proof)
     # with the search's certificate at hand, stop at the first level the MILP has not proven,
     # and start no new level once search_after seconds are spent in all

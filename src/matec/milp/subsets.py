@@ -66,8 +66,10 @@ def others_bound(
 
     ``above`` (objective -> value): for these it suffices to know whether the others can reach
     ``G_n <= above[n]``; when :func:`unreachable` proves they cannot, the bound is the next value
-    above it (no optimum solved)."""
-    from matec.milp.horizon import HorizonBounds
+    above it (no optimum solved). The smaller scenario's planning schedule comes first
+    (:func:`planned_objectives`): where it attains the relaxation bound, that is the optimum (no
+    solve); where it is at most ``above[n]``, the others reach it (no reachability check)."""
+    from matec.milp.horizon import HorizonBounds, tolerance
     from matec.milp.solve import solve_scenario
     from matec.milp.zones import granularity
 
@@ -77,6 +79,7 @@ def others_bound(
     limit = min(settings.time_limit or SUBSET_TIME_LIMIT, SUBSET_TIME_LIMIT)
     sub_settings = replace(settings, time_limit=limit)
     step = granularity(smaller)
+    planned = planned_objectives(smaller, rest) if SUBSET_WITNESS and names else None
     out = []
     for name in OBJECTIVE_NAMES:
         value = float(relaxed[name])
@@ -85,7 +88,14 @@ def others_bound(
             if target is not None and value > target:  # the relaxation already says so
                 out.append(value)
                 continue
-            if target is not None and unreachable(smaller, rest, hb, name, target, sub_settings):
+            if planned is not None and planned[name] <= value + tolerance(value):
+                out.append(value)  # a valid schedule attains the bound: it is the optimum
+                continue
+            if (
+                target is not None
+                and not (planned is not None and planned[name] <= target + tolerance(target))
+                and unreachable(smaller, rest, hb, name, target, sub_settings)
+            ):
                 out.append(target + step[name])
                 continue
             result = solve_scenario(smaller, rest, objective=name, settings=sub_settings)
@@ -98,6 +108,31 @@ def others_bound(
 #: Ask the smaller scenario only whether it reaches the zones' bound (:func:`unreachable`)
 #: before solving its optimum (benchmark variant ``nosubsetcheck``).
 SUBSET_FEASIBILITY = True
+
+
+#: Before any solve of the smaller scenario, its planning schedule: one attaining the
+#: relaxation bound of an objective is its optimum, one at most the zones' bound shows it
+#: reachable (benchmark variant ``nosubsetwitness``).
+SUBSET_WITNESS = True
+
+
+def planned_objectives(instance: Instance, scenario: Scenario) -> dict[str, float] | None:
+    """G1..G4 of the scenario's prioritized-planning schedule, validated and recomputed (None:
+    planning routes nobody through). A valid schedule: every optimum is at most its values."""
+    from matec.milp.upper import prioritized_schedule
+    from matec.validator import validate_schedule
+
+    planned = prioritized_schedule(instance, scenario, PLANNING_SLACK)
+    if planned is None:
+        return None
+    report = validate_schedule(planned, instance)
+    if not report.ok or report.objectives is None:
+        return None
+    return {n: float(v) for n, v in report.objectives.as_dict().items()}
+
+
+#: slack of the planning networks over each AGV's bound (s), as the front's first start
+PLANNING_SLACK = 8
 
 
 def unreachable(
