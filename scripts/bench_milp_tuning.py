@@ -132,6 +132,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "nosubsetcheck": ({}, {}),  # front: the others' optimum solved, not first a reachability
     "frontbefore": ({}, {}),  # front: none of the three (the front before session 6)
     "nosubsetwitness": ({}, {}),  # front: no planning schedule before the others' check
+    "nobisect": ({}, {}),  # front: the others' optimum of G2/G4, not a bisection on checks
     "levelbefore": ({}, {}),  # the first level's former stops (no bound stop, widening test)
 }
 
@@ -159,6 +160,7 @@ def run_front(
     subsets.SUBSET_FEASIBILITY = name not in ("nosubsetcheck", "frontbefore")
     levels_module.BOUND_ENDS_LEVEL = name != "levelbefore"
     subsets.SUBSET_WITNESS = name != "nosubsetwitness"
+    subsets.SUBSET_BISECTION = name != "nobisect"
     staged.MERGED_SWAPS = name == "merged"
     deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
     solvers.INTEGRAL_GAP = name != "noabsgap"
@@ -176,7 +178,7 @@ def run_front(
     solve_module.ZONE_CERTIFICATE = solve_module.REUSE_ZONES = solve_module.SUBSET_BOUNDS = True
     solve_module.WITNESSES = solve_module.ZONE_MODELS = solvers.INTEGRAL_GAP = True
     zone_pruning.PRUNE_ZONES = solve_module.POINT_WITNESSES = subsets.SUBSET_FEASIBILITY = True
-    levels_module.BOUND_ENDS_LEVEL = subsets.SUBSET_WITNESS = True
+    levels_module.BOUND_ENDS_LEVEL = subsets.SUBSET_WITNESS = subsets.SUBSET_BISECTION = True
     solvers.HIGHS_OPTIONS.clear()
     first = results[0]
     g1s = [r.objectives.G1 for r in results if r.objectives is not None]

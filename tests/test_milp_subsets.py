@@ -12,6 +12,7 @@ from matec.milp.horizon import HorizonBounds, late_rows
 from matec.milp.solve import solve_scenario_front
 from matec.milp.subsets import add_others_bounds, others_bound, without_agv
 from matec.milp.zones import ZoneRecord
+from matec.objectives import Objectives
 from matec.scenario import Scenario
 from matec.schedule import Schedule
 from matec.validator import validate_schedule
@@ -152,3 +153,29 @@ def test_the_others_planning_schedule_answers_before_any_solve(reference, monkey
     settings = SolverSettings(max_slack=10, slack=0)
     bound = others_bound(reference, scenario, "A3", ("G2",), settings, {"G2": 90.0})
     assert bound[1] == 86 == HorizonBounds.of(smaller, rest).objectives.G2
+
+
+def test_a_reachable_bound_is_bisected_at_the_certificates_thresholds(reference, monkeypatch):
+    """Without A1, A2 and A3 reach `G4 <= 31700` (their optimum is 31600): instead of that
+    optimum, the largest threshold they cannot reach (31500 of 31400, 31500, 31650) is found by
+    reachability checks; the bound 31600 compares with every threshold as the optimum does.
+    The thresholds are the zones' limits and each point's value less one step."""
+    from matec.milp import subsets
+
+    def no_optimum(*args, **kwargs):
+        raise AssertionError("the optimum was solved")
+
+    monkeypatch.setattr(solve_module, "solve_scenario", no_optimum)
+    scenario = Scenario.from_key(reference, KEY)
+    below = {"G4": [31400.0, 31500.0, 31650.0]}
+    bound = others_bound(
+        reference, scenario, "A1", ("G4",), SolverSettings(), {"G4": 31700.0}, below
+    )
+    assert bound[3] == 31600
+    zone = ZoneRecord((float("inf"), float("inf"), 31700.0), {"G4": 31600.0})
+    point = Objectives(G1=217, G2=82, G3=82700.0, G4=31800.0)
+    step = {"G1": 1.0, "G2": 1.0, "G3": 100.0, "G4": 100.0}
+    assert subsets.thresholds([zone], [point], ("G2", "G4"), step) == {
+        "G2": [81.0],
+        "G4": [31600.0, 31700.0],
+    }

@@ -27,7 +27,7 @@ from matec.errors import MatecInputError
 from matec.instance import Instance
 from matec.milp.formulation import SolverSettings
 from matec.milp.horizon import late_rows
-from matec.milp.zones import ZoneRecord, late_rows_harmless
+from matec.milp.zones import ZoneRecord, granularity, late_rows_harmless
 from matec.objectives import OBJECTIVE_NAMES, Objectives
 from matec.scenario import Scenario
 from matec.vocabulary import Status
@@ -60,6 +60,7 @@ def others_bound(
     names: tuple[str, ...],
     settings: SolverSettings,
     above: dict[str, float] | None = None,
+    below: dict[str, list[float]] | None = None,
 ) -> np.ndarray:
     """``(4,)`` G1..G4 lower bounds of the other AGVs' part of every schedule (see module
     docstring); objectives not in ``names`` keep the smaller scenario's relaxation bound.
@@ -68,10 +69,14 @@ def others_bound(
     ``G_n <= above[n]``; when :func:`unreachable` proves they cannot, the bound is the next value
     above it (no optimum solved). The smaller scenario's planning schedule comes first
     (:func:`planned_objectives`): where it attains the relaxation bound, that is the optimum (no
-    solve); where it is at most ``above[n]``, the others reach it (no reachability check)."""
+    solve); where it is at most ``above[n]``, the others reach it (no reachability check).
+
+    ``below`` (objective -> values, for the maxima G2 and G4): when ``above[n]`` is reachable,
+    the thresholds at which the caller compares the bound; instead of the optimum, the largest
+    of them the others provably cannot reach is found by bisection on :func:`unreachable`
+    (``SUBSET_BISECTION``), the bound being the next value above it."""
     from matec.milp.horizon import HorizonBounds, tolerance
     from matec.milp.solve import solve_scenario
-    from matec.milp.zones import granularity
 
     smaller, rest = without_agv(instance, scenario, agv)
     hb = HorizonBounds.of(smaller, rest, settings.relaxation)
@@ -98,6 +103,12 @@ def others_bound(
             ):
                 out.append(target + step[name])
                 continue
+            if SUBSET_BISECTION and target is not None and name in MAXIMA:
+                reach = min(target, planned[name]) if planned is not None else target
+                levels = sorted({c for c in (below or {}).get(name, []) if value <= c < reach})
+                found = largest_unreachable(smaller, rest, hb, name, levels, sub_settings)
+                out.append(value if found is None else max(value, found + step[name]))
+                continue
             result = solve_scenario(smaller, rest, objective=name, settings=sub_settings)
             if result.status == Status.OPTIMAL and result.objectives is not None:
                 value = max(value, float(result.objectives.as_dict()[name]))
@@ -108,6 +119,34 @@ def others_bound(
 #: Ask the smaller scenario only whether it reaches the zones' bound (:func:`unreachable`)
 #: before solving its optimum (benchmark variant ``nosubsetcheck``).
 SUBSET_FEASIBILITY = True
+#: For a reachable bound of G2 or G4, bisect on reachability checks at the caller's thresholds
+#: instead of solving the optimum (benchmark variant ``nobisect``).
+SUBSET_BISECTION = True
+#: the objectives a late AGV's row takes as ``max(own, others')`` (thresholds do not move with
+#: its lateness), where the bisection gives the same comparisons as the optimum
+MAXIMA = ("G2", "G4")
+
+
+def largest_unreachable(
+    instance: Instance,
+    scenario: Scenario,
+    hb: HorizonBounds,
+    name: str,
+    levels: list[float],
+    settings: SolverSettings,
+) -> float | None:
+    """The largest of the ascending ``levels`` that :func:`unreachable` proves no schedule
+    reaches (None: none proven). Bisection: a schedule with ``G_name <= c`` has it ``<= c'``
+    for every ``c' >= c``, so reachability is monotone; a check stopped by a limit counts as
+    reachable (only proofs raise the result)."""
+    lo, hi = -1, len(levels)  # levels[lo] proven unreachable, levels[hi] not proven
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if unreachable(instance, scenario, hb, name, levels[mid], settings):
+            lo = mid
+        else:
+            hi = mid
+    return levels[lo] if lo >= 0 else None
 
 
 #: Before any solve of the smaller scenario, its planning schedule: one attaining the
@@ -168,6 +207,23 @@ def unreachable(
     return search.solve(handle, {}).status == SolverStatus.INFEASIBLE
 
 
+def thresholds(
+    records: list[ZoneRecord],
+    points: list[Objectives],
+    names: tuple[str, ...],
+    step: dict[str, float],
+) -> dict[str, list[float]]:
+    """Per objective of ``names``, the values ``c`` at which the zone certificate compares a
+    late row with the others' bound ``b`` as ``b > c``: each zone's limit (the row leaves the
+    zone) and each point's value less one step (the point is at most the row)."""
+    out: dict[str, list[float]] = {}
+    for n in names:
+        levels = {r.limits[n] for r in records if n in r.limits}
+        levels |= {p.as_dict()[n] - step[n] for p in points}
+        out[n] = sorted(levels)
+    return out
+
+
 def add_others_bounds(
     search: DeadlineSearch,
     agvs: list[str],
@@ -197,7 +253,13 @@ def add_others_bounds(
         asked = tuple(n for n in names if n in wanted)
         try:
             known[agv] = others_bound(
-                search.instance, search.scenario, agv, asked, search.settings, above
+                search.instance,
+                search.scenario,
+                agv,
+                asked,
+                search.settings,
+                above,
+                thresholds(open_zones, points, asked, granularity(search.instance)),
             )
         except MatecInputError as error:  # the smaller instance is not a valid one: no bound
             search.log.append(f"no bounds of the others without {agv}: {error}")
