@@ -70,7 +70,7 @@ from matec.instance import load_instance
 from matec.milp import deadlines as deadlines_module
 from matec.milp import levels as levels_module
 from matec.milp import solve as solve_module
-from matec.milp import solvers, staged, subsets, zone_pruning
+from matec.milp import solvers, staged, subsets, witnesses, zone_pruning
 from matec.milp.formulation import SolverSettings
 from matec.milp.solve import solve_scenario, solve_scenario_front
 from matec.milp.upper import prioritized_schedule
@@ -96,6 +96,8 @@ SWEEP_DOC = ROOT / "models" / "staged.md"
 SWEEP_BEGIN, SWEEP_END = "<!-- front_sweep:begin -->", "<!-- front_sweep:end -->"
 #: seeds of the generated hard corridors in the congestion case set
 GENERATED_SEEDS = (3, 16)
+#: the witness pool's holds of today's default (variants ``holds04`` / ``before7`` change them)
+POOL_HOLDS = witnesses.POOL_HOLDS
 SLOW = ["A1:K2,K3|A2:K1|A3:K5,K4", "A1:K2,K3|A2:K5,K4|A3:K1", "A1:K3,K2|A2:K1|A3:K5,K4"]
 
 #: variant name -> (HiGHS options, SolverSettings overrides)
@@ -133,6 +135,8 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "frontbefore": ({}, {}),  # front: none of the three (the front before session 6)
     "nosubsetwitness": ({}, {}),  # front: no planning schedule before the others' check
     "nobisect": ({}, {}),  # front: the others' optimum of G2/G4, not a bisection on checks
+    "holds04": ({}, {}),  # front: witness pool with holds of 0 and 4 s only (before session 7)
+    "before7": ({}, {}),  # front: none of session 7's changes (the four variants above)
     "levelbefore": ({}, {}),  # the first level's former stops (no bound stop, widening test)
 }
 
@@ -158,9 +162,10 @@ def run_front(
     solve_module.ZONE_MODELS = name not in ("nozonemodel", "before")
     solve_module.POINT_WITNESSES = name not in ("nopointwit", "frontbefore")
     subsets.SUBSET_FEASIBILITY = name not in ("nosubsetcheck", "frontbefore")
-    levels_module.BOUND_ENDS_LEVEL = name != "levelbefore"
-    subsets.SUBSET_WITNESS = name != "nosubsetwitness"
-    subsets.SUBSET_BISECTION = name != "nobisect"
+    levels_module.BOUND_ENDS_LEVEL = name not in ("levelbefore", "before7")
+    subsets.SUBSET_WITNESS = name not in ("nosubsetwitness", "before7")
+    subsets.SUBSET_BISECTION = name not in ("nobisect", "before7")
+    witnesses.POOL_HOLDS = (0, 4) if name in ("holds04", "before7") else POOL_HOLDS
     staged.MERGED_SWAPS = name == "merged"
     deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
     solvers.INTEGRAL_GAP = name != "noabsgap"
@@ -179,6 +184,7 @@ def run_front(
     solve_module.WITNESSES = solve_module.ZONE_MODELS = solvers.INTEGRAL_GAP = True
     zone_pruning.PRUNE_ZONES = solve_module.POINT_WITNESSES = subsets.SUBSET_FEASIBILITY = True
     levels_module.BOUND_ENDS_LEVEL = subsets.SUBSET_WITNESS = subsets.SUBSET_BISECTION = True
+    witnesses.POOL_HOLDS = POOL_HOLDS
     solvers.HIGHS_OPTIONS.clear()
     first = results[0]
     g1s = [r.objectives.G1 for r in results if r.objectives is not None]

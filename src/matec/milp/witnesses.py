@@ -31,7 +31,10 @@ from matec.validator import validate_schedule
 
 #: Slack of the planning networks over each AGV's bound (s) and holds of the first AGV (s).
 POOL_SLACK = 14
-POOL_HOLDS = (0, 4)
+#: (8 s: on `A1:K4,K5|A2:K3,K2|A3:K1` holding A3 8 s lets A1 through first, (229, 86, 86900,
+#: 35600), the one witness of the zone G2 <= 90 the other holds miss; benchmark variant
+#: ``holds04`` keeps the former 0 and 4 s)
+POOL_HOLDS = (0, 4, 8)
 #: Scenarios with more busy AGVs than this get no pool (the orders grow factorially).
 POOL_MAX_AGVS = 4
 #: Rounds of single-AGV improvement per pool member and objective put first.
