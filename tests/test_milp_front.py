@@ -172,23 +172,3 @@ def test_a_stopped_front_keeps_schedules_with_a_bound_and_a_gap(monkeypatch, sto
     if stop_at == 2:  # the first zone was solved: its minimiser is the front's least G1
         assert min(p.G1 for p in points) == best_g1
         assert front[0].proof["bound"]["G1"] == best_g1
-
-
-@pytest.mark.solver
-@pytest.mark.slow
-def test_the_fronts_first_objective_proven_by_cbs_becomes_the_start(reference):
-    """`A1:K2,K3|A2:K4|A3:K5,K1`: the planning start has G1 = 231, conflict-based search proves
-    230 with a valid schedule, which becomes the start (the first model is built for 230) and
-    the first zone's cap; the cap is the optimum, never below it."""
-    from matec.milp import horizon as hz
-    from matec.milp.deadlines import DeadlineSearch, quick_start
-    from matec.milp.formulation import SolverSettings
-    from matec.milp.solve import first_optimum_by_cbs
-
-    scenario = Scenario.from_key(reference, "A1:K2,K3|A2:K4|A3:K5,K1")
-    hb = hz.HorizonBounds.of(reference, scenario)
-    search = DeadlineSearch(reference, scenario, "staged", SolverSettings(), hb)
-    assert quick_start(search) is None and search.start.values().G1 == 231
-    assert first_optimum_by_cbs(search) == 230
-    report = validate_schedule(search.start, reference)
-    assert report.ok and report.objectives.G1 == 230 == search.start.values().G1

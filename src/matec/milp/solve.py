@@ -392,7 +392,6 @@ def solve_scenario_front(
     reason = quick_start(search)
     if reason:
         return [_infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")]
-    first_cap = first_optimum_by_cbs(search) if names[0] == "G1" and FRONT_CBS else None
     deadlines, origin = initial_deadlines(search, {"G1": 1.0})
     search.log.append(f"deadlines from {origin}")
     pool: list[Witness] = []  # computed once some AGV is late (cheap scenarios never need it)
@@ -415,7 +414,6 @@ def solve_scenario_front(
             partial(best_in_zone, pool, weights=weights) if pool else None,
             partial(zone_model, search, handle, names, pool) if ZONE_MODELS else None,
             partial(record_stop, stops, weights),
-            first_cap,
         )
         if POINT_WITNESSES and why == "complete":  # the next model's zones start from them
             pool += point_witnesses(search.instance, points, pool)
@@ -484,43 +482,6 @@ def solve_scenario_front(
         search.log.append(f"widening deadlines of {late} for the front")
         deadlines = grown
     return _front_results(search, handle, points, names, why, started, stops)
-
-
-#: Prove the front's first objective G1 by conflict-based search before the first model
-#: (:func:`first_optimum_by_cbs`; benchmark variant ``nofrontcbs``).
-FRONT_CBS = True
-
-
-def first_optimum_by_cbs(search: DeadlineSearch) -> float | None:
-    """The G1 optimum when conflict-based search proves it within its budget (None: not tried
-    — the start attains the bound — or not proven). A validated CBS schedule below the start
-    becomes the start (so the first model's deadlines are those of the optimum); a search whose
-    proven bound reaches the start's G1 proves the start optimal."""
-    from matec.search.cbs import CBSStatus, cbs_scenario
-
-    if search.start is None:
-        return None
-    incumbent = search.start.values().G1
-    if incumbent <= search.hb.objectives.G1 + hz.tolerance(incumbent):
-        return None
-    found = cbs_scenario(
-        search.instance,
-        search.scenario,
-        max_nodes=lx.CBS_NODES,
-        time_limit=lx.CBS_SECONDS,
-        stop_at_g1=round(incumbent),
-    )
-    search.log.append(f"conflict-based search: {found.certificate} ({found.nodes} nodes)")
-    if found.status == CBSStatus.OPTIMAL and found.schedule is not None:
-        checked = check_schedule(found.schedule, search.instance)
-        if checked.objectives is None:
-            return None
-        if incumbent > checked.objectives.G1:
-            search.start = checked.schedule.with_values(checked.objectives)
-        return float(checked.objectives.G1)
-    if found.status == CBSStatus.LIMIT and (found.bound_g1 or 0) >= incumbent:
-        return float(incumbent)
-    return None
 
 
 def point_witnesses(

@@ -118,7 +118,6 @@ def front_in_model(
     start_for: Callable[[dict[str, float]], Schedule | None] | None = None,
     zone_model: Callable[[dict[str, float]], SolveHandle | None] | None = None,
     on_stop: Callable[[dict[str, float], SolveOutcome, SolveHandle], None] | None = None,
-    first_cap: float | None = None,
 ) -> tuple[list[tuple[Objectives, Schedule]], str]:
     """All non-dominated points inside one model by search zones (local upper bounds).
 
@@ -148,11 +147,6 @@ def front_in_model(
     found so far are returned, followed by that zone's incumbent if it has one (a valid schedule,
     not proven non-dominated); ``on_stop`` (if given) receives the zone's bounds, the outcome
     (with the solver's dual bound) and the model it was solved on.
-
-    ``first_cap`` (if given): a value of the first objective that some schedule in the model
-    attains and none goes below (a proven optimum of ``f1`` alone). The first zone, which has no
-    bounds, is solved with ``f1 <= first_cap`` and its route caps: its minimiser has ``f1`` at
-    the optimum, so it meets the bound and stays the minimiser.
     """
     eps = granularity(search.instance)
     rest = names[1:]
@@ -179,12 +173,8 @@ def front_in_model(
             target = small or handle
             for n, u in zip(rest, zone, strict=True):
                 target.set_upper(n, None if u == float("inf") else u - eps[n])
-            capped = {names[0]: first_cap} if first_cap is not None and not limits else {}
-            if capped:
-                target.set_upper(names[0], first_cap)
-                search.log.append(f"first zone with {names[0]} <= {first_cap:g} (proven optimum)")
             if zp.PRUNE_ZONES and Ability.PRUNE_ZONE in target.abilities:
-                fixed = target.prune_zone({**limits, **capped})
+                fixed = target.prune_zone(limits)
                 if fixed:
                     search.log.append(f"zone {limits}: {fixed} arcs outside its route caps")
             start = start_for(limits) if start_for is not None else None
@@ -192,8 +182,6 @@ def front_in_model(
                 with contextlib.suppress(ValueError):  # outside the model: no start
                     target.give_start(start)
             outcome = search.solve(target, weights)
-            if capped:
-                target.set_upper(names[0], None)
             if outcome.status == "infeasible":
                 if records is not None:
                     records.append(ZoneRecord(zone, limits))
