@@ -4,25 +4,16 @@ must."""
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
 from types import ModuleType
 
 from matec.instance import validate
 from matec.search.joint import SearchStatus, search_scenario
 from matec.vocabulary import Status
-
-ROOT = Path(__file__).resolve().parents[1]
+from script_support import load_script
 
 
 def _bench() -> ModuleType:
-    spec = importlib.util.spec_from_file_location(
-        "bench_milp_tuning", ROOT / "scripts" / "bench_milp_tuning.py"
-    )
-    assert spec is not None and spec.loader is not None
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
-    return bench
+    return load_script("bench_milp_tuning")
 
 
 def test_the_congestion_case_set_builds_valid_named_cases() -> None:

@@ -2,26 +2,17 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
 from types import ModuleType
 
 import pandas as pd
 import pytest
 
 from matec.scenario import Scenario
-
-ROOT = Path(__file__).resolve().parents[1]
+from script_support import load_script
 
 
 def _rank() -> ModuleType:
-    spec = importlib.util.spec_from_file_location(
-        "rank_fronts", ROOT / "scripts" / "rank_fronts.py"
-    )
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("rank_fronts")
 
 
 @pytest.mark.solver
