@@ -68,6 +68,7 @@ def test_the_milp_and_the_routing_bound_solve_interruptibly(tiny, monkeypatch) -
     not be seen here)."""
     from matec.bounds.arcs import ArcCosts
     from matec.bounds.routing import routing_bound
+    from matec.milp.formulation import SolverSettings
     from matec.milp.solve import solve_scenario
 
     calls: list[str] = []
@@ -82,5 +83,9 @@ def test_the_milp_and_the_routing_bound_solve_interruptibly(tiny, monkeypatch) -
     solve_scenario(tiny, Scenario.from_key(tiny, "A1:K1,K3|A2:K2"))
     milp_calls = len(calls)
     assert milp_calls > 0
+    pyomo = SolverSettings(backend="pyomo", search_after=None)
+    solve_scenario(tiny, Scenario.from_key(tiny, "A1:K1,K3|A2:K2"), settings=pyomo)
+    assert len(calls) > milp_calls  # Pyomo's persistent HiGHS too
+    milp_calls = len(calls)
     routing_bound(ArcCosts.from_instance(tiny), time_limit=10)
     assert len(calls) > milp_calls

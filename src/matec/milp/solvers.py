@@ -239,7 +239,13 @@ def _starting_highs_class() -> type:
                     cols = np.array([p[0] for p in pairs], dtype=np.int32)
                     vals = np.array([p[1] for p in pairs], dtype=np.float64)
                     self._solver_model.setSolution(len(pairs), cols, vals)
-            return super()._solve()
+            # Pyomo calls a plain run(), which holds Ctrl-C and SIGTERM until the solver returns
+            highs = self._solver_model
+            highs.run = lambda: run_interruptibly(highs)
+            try:
+                return super()._solve()
+            finally:
+                del highs.run
 
         def _set_objective(self, obj):
             # Pyomo passes an empty Hessian with every linear objective, and HiGHS prints a
