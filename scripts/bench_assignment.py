@@ -67,9 +67,9 @@ RUNS: dict[str, tuple[Run, Variant]] = {
     # ablation: the hybrid variant without re-planning the makespan side with promotion
     "NSGA-II_hybrid-nopromote": (run_nsga2, Variant.HYBRID),
     "ALNS_hybrid-nopromote": (run_alns, Variant.HYBRID),
-    # ablation: the hybrid variant without re-planning the front's ends (matec.assign.replanning)
-    "NSGA-II_hybrid-noreplan": (run_nsga2, Variant.HYBRID),
-    "ALNS_hybrid-noreplan": (run_alns, Variant.HYBRID),
+    # the hybrid variant with its front's ends re-planned (matec.assign.replanning; not default)
+    "NSGA-II_hybrid-replan": (run_nsga2, Variant.HYBRID),
+    "ALNS_hybrid-replan": (run_alns, Variant.HYBRID),
     # ablation: the hybrid variant without the capped min-max starts (matec.assign.minmax)
     "NSGA-II_hybrid-nocap": (run_nsga2, Variant.HYBRID),
     "ALNS_hybrid-nocap": (run_alns, Variant.HYBRID),
@@ -78,8 +78,8 @@ RUNS: dict[str, tuple[Run, Variant]] = {
 RUN_OPTIONS: dict[str, dict[str, object]] = {
     "NSGA-II_hybrid-nopromote": {"promote": False},
     "ALNS_hybrid-nopromote": {"promote": False},
-    "NSGA-II_hybrid-noreplan": {"replan": False},
-    "ALNS_hybrid-noreplan": {"replan": False},
+    "NSGA-II_hybrid-replan": {"replan": True},
+    "ALNS_hybrid-replan": {"replan": True},
     "NSGA-II_hybrid-nocap": {"seeding": SeedSettings(capped=False)},
     "ALNS_hybrid-nocap": {"seeding": SeedSettings(capped=False)},
 }

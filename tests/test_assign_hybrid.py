@@ -189,14 +189,16 @@ def test_hybrid_starts_from_the_relaxation_seeds(warehouse, algorithm: str) -> N
     fronts, seeds = {}, []
     for variant in ("hybrid", "improved"):
         evaluator = make_evaluator("planner", warehouse)
-        result = RUNS[algorithm](warehouse, evaluator, "15evals", seed=3, variant=variant)
+        result = RUNS[algorithm](
+            warehouse, evaluator, "15evals", seed=3, variant=variant, replan=True
+        )
         fronts[variant] = result.points()
         seeds += result.stats["seeds"]
         assert all(s["key"] in evaluator.cache for s in result.stats["seeds"])
         if variant == "hybrid":  # the makespan phase: re-planned members never worse in G2
             replanned = result.stats["makespan"]["replanned"]
             assert replanned and all(r["promoted_G2"] <= r["G2"] for r in replanned)
-            # its last step: the front's ends re-planned, each never worse on its target
+            # its last step (replan=True): the front's ends re-planned, never worse on target
             passes = result.stats["makespan"]["replan"]["passes"]
             assert {p["target"] for p in passes} <= {"G1", "G2"} and passes
             for p in passes:

@@ -77,7 +77,7 @@ class ALNS:
         seeding: SeedSettings | None = None,
         polish: PolishSettings | None = None,
         promote: bool = True,
-        replan: bool = True,
+        replan: bool = False,
     ) -> None:
         self.instance = instance
         self.evaluator = evaluator
@@ -256,7 +256,7 @@ def run_alns(
     polish: PolishSettings | None = None,
     quiet: bool = True,
     promote: bool = True,
-    replan: bool = True,
+    replan: bool = False,
 ) -> HeuristicResult:
     """Run ALNS once (convenience wrapper)."""
     budget = Budget.parse(budget) if isinstance(budget, str) else budget

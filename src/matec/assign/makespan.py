@@ -19,7 +19,7 @@ phase on instances beyond the exact polish's size, planner evaluator only:
 
 Steps 1 and 2 repeat with the next archive members not yet re-planned (the descent's own
 points excluded) until the budget is spent or every member has been re-planned. Then, with
-:attr:`MakespanSettings.replan` (the default; ``replan=False`` for the ablation), a
+:attr:`MakespanSettings.replan` (``replan=True``; off by default, it cost G2 at 90 s), a
 further :attr:`~matec.assign.replanning.FrontReplan.share` of the budget, kept after the
 phase's own, goes to re-planning the front's ends without the planner's waits
 (:mod:`matec.assign.replanning`). Every point
@@ -57,7 +57,7 @@ class MakespanSettings:
         default_factory=lambda: PromotionSettings(rounds=2, leads=(20, 40))
     )
     min_tasks: int = 11  # beyond the exact polish's instances
-    replan: FrontReplan | None = field(default_factory=FrontReplan)
+    replan: FrontReplan | None = None  # the re-planning step (off: see docs/assignment.md)
 
     def __post_init__(self) -> None:
         if not 0 < self.share < 1 or self.candidates < 1 or self.patience < 1:
@@ -79,11 +79,11 @@ def makespan_settings(
     *,
     promote: bool,
     polish: bool,
-    replan: bool = True,
+    replan: bool = False,
 ) -> MakespanSettings | None:
     """The phase's settings when a run has it (hybrid, ``promote``, no exact polish, a planner
     evaluator, a large enough instance), else None; ``replan``: with the re-planning step."""
-    settings = MakespanSettings() if replan else MakespanSettings(replan=None)
+    settings = MakespanSettings(replan=FrontReplan() if replan else None)
     wanted = promote and variant is Variant.HYBRID and not polish
     return settings if wanted and settings.applies(instance, evaluator) else None
 

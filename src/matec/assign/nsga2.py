@@ -114,7 +114,7 @@ class NSGA2:
         seeding: SeedSettings | None = None,
         polish: PolishSettings | None = None,
         promote: bool = True,
-        replan: bool = True,
+        replan: bool = False,
     ) -> None:
         self.instance = instance
         self.evaluator = evaluator
@@ -256,7 +256,7 @@ def run_nsga2(
     polish: PolishSettings | None = None,
     quiet: bool = True,
     promote: bool = True,
-    replan: bool = True,
+    replan: bool = False,
 ) -> HeuristicResult:
     """Run NSGA-II once (convenience wrapper)."""
     budget = Budget.parse(budget) if isinstance(budget, str) else budget
