@@ -144,7 +144,7 @@ def solve_scenario(
     if reason:
         return _infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")
     try:
-        attempt, outcome, proof = lx.first_level(search, levels[0])
+        attempt, outcome, proof = lx.first_level(search, levels[0], alone=len(levels) == 1)
     except ModelTooLarge as error:
         return without_model(search, levels, error, started)
     record_first_level_bound(search, attempt, levels[0], outcome, proof)
