@@ -72,7 +72,7 @@ from matec.instance import load_instance
 from matec.milp import deadlines as deadlines_module
 from matec.milp import levels as levels_module
 from matec.milp import solve as solve_module
-from matec.milp import solvers, staged, subsets, zone_pruning
+from matec.milp import solvers, staged, subsets, witnesses, zone_pruning
 from matec.milp.formulation import SolverSettings
 from matec.milp.solve import solve_scenario, solve_scenario_front
 from matec.milp.upper import prioritized_schedule
@@ -98,6 +98,8 @@ SWEEP_DOC = ROOT / "models" / "staged.md"
 SWEEP_BEGIN, SWEEP_END = "<!-- front_sweep:begin -->", "<!-- front_sweep:end -->"
 #: seeds of the generated hard corridors in the congestion case set
 GENERATED_SEEDS = (3, 16)
+#: the witness pool's holds of today's default (variants ``holds04`` / ``before7`` change them)
+POOL_HOLDS = witnesses.POOL_HOLDS
 SLOW = ["A1:K2,K3|A2:K1|A3:K5,K4", "A1:K2,K3|A2:K5,K4|A3:K1", "A1:K3,K2|A2:K1|A3:K5,K4"]
 
 #: variant name -> (HiGHS options, SolverSettings overrides)
@@ -134,6 +136,11 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "nopointwit": ({}, {}),  # front: a model's points are no witnesses of the widened one
     "nosubsetcheck": ({}, {}),  # front: the others' optimum solved, not first a reachability
     "frontbefore": ({}, {}),  # front: none of the three (the front before session 6)
+    "nosubsetwitness": ({}, {}),  # front: no planning schedule before the others' check
+    "nobisect": ({}, {}),  # front: the others' optimum of G2/G4, not a bisection on checks
+    "holds04": ({}, {}),  # front: witness pool with holds of 0 and 4 s only (before session 7)
+    "before7": ({}, {}),  # front: none of session 7's changes (the four variants above)
+    "levelbefore": ({}, {}),  # the first level's former stops (no bound stop, widening test)
 }
 
 
@@ -158,6 +165,10 @@ def run_front(
     solve_module.ZONE_MODELS = name not in ("nozonemodel", "before")
     solve_module.POINT_WITNESSES = name not in ("nopointwit", "frontbefore")
     subsets.SUBSET_FEASIBILITY = name not in ("nosubsetcheck", "frontbefore")
+    levels_module.BOUND_ENDS_LEVEL = name not in ("levelbefore", "before7")
+    subsets.SUBSET_WITNESS = name not in ("nosubsetwitness", "before7")
+    subsets.SUBSET_BISECTION = name not in ("nobisect", "before7")
+    witnesses.POOL_HOLDS = (0, 4) if name in ("holds04", "before7") else POOL_HOLDS
     staged.MERGED_SWAPS = name == "merged"
     deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
     solvers.INTEGRAL_GAP = name != "noabsgap"
@@ -175,6 +186,8 @@ def run_front(
     solve_module.ZONE_CERTIFICATE = solve_module.REUSE_ZONES = solve_module.SUBSET_BOUNDS = True
     solve_module.WITNESSES = solve_module.ZONE_MODELS = solvers.INTEGRAL_GAP = True
     zone_pruning.PRUNE_ZONES = solve_module.POINT_WITNESSES = subsets.SUBSET_FEASIBILITY = True
+    levels_module.BOUND_ENDS_LEVEL = subsets.SUBSET_WITNESS = subsets.SUBSET_BISECTION = True
+    witnesses.POOL_HOLDS = POOL_HOLDS
     solvers.HIGHS_OPTIONS.clear()
     first = results[0]
     g1s = [r.objectives.G1 for r in results if r.objectives is not None]
@@ -409,13 +422,17 @@ def readme_additions(instance: Any, points: list[tuple[float, ...]]) -> list[str
     return list(bounds["key"].to_numpy()[~init_mask(bounds) & ~covered])
 
 
-def sweep_sample(instance: Any, n: int, seed: int) -> list[tuple[str, str]]:
+def sweep_sample(
+    instance: Any, n: int, seed: int, hardest: list[str] | None = None
+) -> list[tuple[str, str]]:
     """(group, key) of the front sweep without C_add: P_init of the README command, the known
-    slow fronts, then ``n`` seeded random scenarios (each key once, first group wins)."""
+    slow fronts, the ``hardest`` keys (the predictor's ranking, ``scripts/rank_fronts.py``),
+    then ``n`` seeded random scenarios (each key once, first group wins)."""
     scenarios = list(enumerate_scenarios(instance, method="direct"))
     picks = np.random.default_rng(seed).choice(len(scenarios), n, replace=False)
     groups = [("readme", k) for k in readme_keys(instance)]
     groups += [("slow", k) for k in SLOW_FRONTS]
+    groups += [("ranked", k) for k in hardest or []]
     groups += [("random", scenarios[i].key) for i in picks]
     seen: set[str] = set()
     out = []
@@ -424,6 +441,14 @@ def sweep_sample(instance: Any, n: int, seed: int) -> list[tuple[str, str]]:
             seen.add(key)
             out.append((group, key))
     return out
+
+
+def ranked_keys(rank_csv: Path) -> list[str]:
+    """The scenario keys of ``scripts/rank_fronts.py``'s table, hardest first (its order)."""
+    try:
+        return list(pd.read_csv(rank_csv).scenario)
+    except (OSError, KeyError, pd.errors.ParserError) as error:
+        raise MatecInputError("--rank", f"cannot read the ranking {rank_csv}: {error}") from None
 
 
 def sweep_row(instance: Any, group: str, key: str, name: str, limit: float, rep: int) -> dict:
@@ -460,7 +485,8 @@ def run_sweep(args: argparse.Namespace, names: list[str]) -> None:
             if r["group"] == "readme" and r["variant"] == "base" and r["rep"] == 0
             for p in r["value"]
         ]
-    todo = [(g, k) for g, k in sweep_sample(instance, args.n, args.seed) if k not in done]
+    hardest = ranked_keys(Path(args.rank))[: args.hardest] if args.hardest else None
+    todo = [(g, k) for g, k in sweep_sample(instance, args.n, args.seed, hardest) if k not in done]
     while todo:
         for group, key in tqdm(todo, desc="fronts"):
             for rep in range(args.repeat):
@@ -567,8 +593,9 @@ def write_sweep_doc(table: pd.DataFrame, names: list[str], args: argparse.Namesp
     text = doc.read_text(encoding="utf-8")
     head, rest = text.split(SWEEP_BEGIN, 1)
     _, tail = rest.split(SWEEP_END, 1)
+    ranked = f"--hardest {args.hardest} --rank {args.rank} " if args.hardest else ""
     command = (
-        f"python scripts/bench_milp_tuning.py --sweep --n {args.n} --seed {args.seed} "
+        f"python scripts/bench_milp_tuning.py --sweep --n {args.n} --seed {args.seed} {ranked}"
         f"--variants {','.join(names)} --time-limit {args.time_limit:g} --out {args.out} "
         f"--doc {args.doc}"
     )
@@ -607,6 +634,15 @@ def main() -> None:
     parser.add_argument("--doc", default="", help="sweep: write the table into this Markdown")
     parser.add_argument(
         "--table-only", action="store_true", help="sweep: the table of the rows in --out, no runs"
+    )
+    parser.add_argument(
+        "--hardest",
+        type=nonnegative_int,
+        default=0,
+        help="sweep: also the N scenarios ranked hardest in --rank, before the random ones",
+    )
+    parser.add_argument(
+        "--rank", default=str(ROOT / "docs" / "data" / "front_rank.csv"), help="rank_fronts.py"
     )
     parser.add_argument(
         "--resume", action="store_true", help="sweep: keep the fronts --out has for every variant"

@@ -378,6 +378,33 @@ def test_a_later_level_stopped_early_reports_its_gap_to_the_level_floor():
 
 
 @pytest.mark.solver
+def test_a_single_objective_at_its_bound_is_proven_and_a_capped_level_ends(reference):
+    """Without A3 of `A1:K5,K4|A2:K3|A3:K1,K2`, A1 alone needs 86 s (the relaxation's G2) and
+    A2 finishes by 42 + max_slack: the containment deadlines of G2 <= 86 (86 for both) exceed
+    A2's cap. Minimising G2 alone, 86 attains the bound: proven, one model. With a later level
+    (the model must hold every optimum), the level ends unproven once widening changes nothing
+    — the former test rebuilt the same model until a solve stopped."""
+    from matec.milp import levels
+    from matec.milp.deadlines import DeadlineSearch, quick_start
+    from matec.milp.subsets import without_agv
+
+    scenario = Scenario.from_key(reference, "A1:K5,K4|A2:K3|A3:K1,K2")
+    smaller, rest = without_agv(reference, scenario, "A3")
+    settings = SolverSettings(max_slack=10, slack=0)
+    hb = hz.HorizonBounds.of(smaller, rest)
+    assert hb.objectives.G2 == 86 and hb.times["A2"] + settings.max_slack < 86
+    result = solve_scenario(smaller, rest, objective="G2", settings=settings)
+    assert result.status == "optimal" and result.objectives.G2 == 86
+    assert result.stats["builds"] == 1
+    assert validate_schedule(result.schedule, smaller).objectives.G2 == 86
+    search = DeadlineSearch(smaller, rest, "staged", settings, hb)
+    assert quick_start(search) is None
+    handle, outcome, proof = levels.first_level(search, {"G2": 1.0})
+    assert not proof["contained"] and "exceed max_slack" in proof["reason"]
+    assert search.builds <= 2 and handle.values().G2 == 86
+
+
+@pytest.mark.solver
 def test_a_solve_without_a_milp_schedule_answers_with_the_planners(tiny, monkeypatch):
     """Where planning on the staged networks finds no start (the 21x47 scenarios: the heuristic
     planner's schedule of a 36-task scenario was lost, `no schedule found` at the time limit) and
@@ -437,3 +464,36 @@ def test_prioritized_planning_spends_at_most_its_work_budget(tiny, monkeypatch):
     passes.clear()
     monkeypatch.setattr(upper, "ORDER_WORK", 1)
     assert upper.prioritized_schedule(tiny, scenario, 8) is None and len(passes) == 1
+
+
+@pytest.mark.solver
+def test_a_model_beyond_the_available_memory_is_not_built(tiny, monkeypatch, capsys):
+    """The staged networks project the model's memory before it is built: beyond what the
+    machine has available the solve answers with its start schedule (`time_limit`, the reason,
+    the gap to the relaxation bound), and without any schedule `matec milp` says why in one
+    line and exits non-zero."""
+    from matec.errors import ExitCode
+    from matec.milp import staged, upper
+    from matec.milp.deadlines import planner_start
+    from matec.search import joint
+
+    scenario = Scenario.from_key(tiny, KEY)
+    monkeypatch.setattr(staged, "available_bytes", lambda: 10_000)
+    result = solve_scenario(tiny, scenario, settings=SolverSettings(search_after=None))
+    assert result.status == "time_limit" and result.proof["incumbent"] == "start"
+    assert "no MILP: its MILP would have about" in result.certificate
+    assert result.stats["builds"] == 0
+    report = validate_schedule(result.schedule, tiny)
+    assert report.ok and report.objectives == result.objectives
+    bound = hz.HorizonBounds.of(tiny, scenario).objectives.G1
+    assert result.gap == pytest.approx(
+        max(0.0, result.objectives.G1 - bound) / result.objectives.G1
+    )
+    assert planner_start(tiny, scenario) is not None
+    monkeypatch.setattr(upper, "prioritized_schedule", lambda *args, **kwargs: None)
+    monkeypatch.setattr(joint, "probe_scenario", lambda *args, **kwargs: None)
+    monkeypatch.setattr("matec.milp.deadlines.planner_start", lambda *args: None)
+    code = main(["milp", "instances/tiny-6x6-3t-2a.json", "--scenario", KEY])
+    err = capsys.readouterr().err
+    assert code != ExitCode.OK and "Traceback" not in err
+    assert "scenario: its MILP would have about" in err and "GB" in err

@@ -12,6 +12,7 @@ from matec.milp.horizon import HorizonBounds, late_rows
 from matec.milp.solve import solve_scenario_front
 from matec.milp.subsets import add_others_bounds, others_bound, without_agv
 from matec.milp.zones import ZoneRecord
+from matec.objectives import Objectives
 from matec.scenario import Scenario
 from matec.schedule import Schedule
 from matec.validator import validate_schedule
@@ -124,3 +125,57 @@ def test_unreachable_proves_nothing_on_a_model_cut_at_max_slack(reference):
     assert not unreachable(
         smaller, rest, hb, "G4", 31500.0, SolverSettings(max_slack=slack - 1, slack=0)
     )
+
+
+def test_the_others_planning_schedule_answers_before_any_solve(reference, monkeypatch):
+    """Without A2 of `A1:K4,K5|A2:K3,K2|A3:K1`, A1 and A3's planning schedule attains their
+    relaxation bound in all four objectives: those are their optima, nothing is solved. Without
+    A3 of `A1:K5,K4|A2:K3|A3:K1,K2` it has G2 = 87 <= 90: the others reach `G2 <= 90`, so the
+    reachability check is skipped and the optimum (86, the bound) is solved."""
+    from matec.milp import subsets
+
+    def no_solve(*args, **kwargs):
+        raise AssertionError("solved")
+
+    monkeypatch.setattr(subsets, "unreachable", no_solve)
+    monkeypatch.setattr(solve_module, "solve_scenario", no_solve)
+    scenario = Scenario.from_key(reference, "A1:K4,K5|A2:K3,K2|A3:K1")
+    smaller, rest = without_agv(reference, scenario, "A2")
+    relaxed = HorizonBounds.of(smaller, rest).objectives
+    assert subsets.planned_objectives(smaller, rest) == relaxed.as_dict()
+    bound = others_bound(reference, scenario, "A2", NAMES, SolverSettings(), {"G2": 90.0})
+    assert list(bound) == list(relaxed.as_tuple())
+    monkeypatch.undo()
+    monkeypatch.setattr(subsets, "unreachable", no_solve)
+    scenario = Scenario.from_key(reference, "A1:K5,K4|A2:K3|A3:K1,K2")
+    smaller, rest = without_agv(reference, scenario, "A3")
+    assert subsets.planned_objectives(smaller, rest)["G2"] == 87
+    settings = SolverSettings(max_slack=10, slack=0)
+    bound = others_bound(reference, scenario, "A3", ("G2",), settings, {"G2": 90.0})
+    assert bound[1] == 86 == HorizonBounds.of(smaller, rest).objectives.G2
+
+
+def test_a_reachable_bound_is_bisected_at_the_certificates_thresholds(reference, monkeypatch):
+    """Without A1, A2 and A3 reach `G4 <= 31700` (their optimum is 31600): instead of that
+    optimum, the largest threshold they cannot reach (31500 of 31400, 31500, 31650) is found by
+    reachability checks; the bound 31600 compares with every threshold as the optimum does.
+    The thresholds are the zones' limits and each point's value less one step."""
+    from matec.milp import subsets
+
+    def no_optimum(*args, **kwargs):
+        raise AssertionError("the optimum was solved")
+
+    monkeypatch.setattr(solve_module, "solve_scenario", no_optimum)
+    scenario = Scenario.from_key(reference, KEY)
+    below = {"G4": [31400.0, 31500.0, 31650.0]}
+    bound = others_bound(
+        reference, scenario, "A1", ("G4",), SolverSettings(), {"G4": 31700.0}, below
+    )
+    assert bound[3] == 31600
+    zone = ZoneRecord((float("inf"), float("inf"), 31700.0), {"G4": 31600.0})
+    point = Objectives(G1=217, G2=82, G3=82700.0, G4=31800.0)
+    step = {"G1": 1.0, "G2": 1.0, "G3": 100.0, "G4": 100.0}
+    assert subsets.thresholds([zone], [point], ("G2", "G4"), step) == {
+        "G2": [81.0],
+        "G4": [31600.0, 31700.0],
+    }

@@ -19,9 +19,10 @@ phase on instances beyond the exact polish's size, planner evaluator only:
 
 Steps 1 and 2 repeat with the next archive members not yet re-planned (the descent's own
 points excluded) until the budget is spent or every member has been re-planned. Then, with
-:attr:`MakespanSettings.replan` (the default; ``replan=False`` for the ablation), the phase's
-last :attr:`~matec.assign.replanning.FrontReplan.share` of the budget goes to re-planning the
-front's ends without the planner's waits (:mod:`matec.assign.replanning`). Every point
+:attr:`MakespanSettings.replan` (``replan=True``; off by default, it cost G2 at 90 s), a
+further :attr:`~matec.assign.replanning.FrontReplan.share` of the budget, kept after the
+phase's own, goes to re-planning the front's ends without the planner's waits
+(:mod:`matec.assign.replanning`). Every point
 is a validated schedule, as for any evaluation; ``run.json`` lists what the phase did under
 ``stats.makespan``.
 """
@@ -56,13 +57,13 @@ class MakespanSettings:
         default_factory=lambda: PromotionSettings(rounds=2, leads=(20, 40))
     )
     min_tasks: int = 11  # beyond the exact polish's instances
-    replan: FrontReplan | None = field(default_factory=FrontReplan)
+    replan: FrontReplan | None = None  # the re-planning step (off: see docs/assignment.md)
 
     def __post_init__(self) -> None:
         if not 0 < self.share < 1 or self.candidates < 1 or self.patience < 1:
             raise ValueError("share in (0, 1), candidates >= 1 and patience >= 1")
-        if self.replan is not None and self.replan.share >= self.share:
-            raise ValueError("the re-planning step's share must be below the phase's")
+        if self.replan is not None and self.share + self.replan.share >= 1:
+            raise ValueError("the phase's and the re-planning step's shares must add up below 1")
 
     def applies(self, instance: Instance, evaluator: CachedEvaluator) -> bool:
         """A planner evaluator on an instance of at least ``min_tasks`` tasks."""
@@ -78,20 +79,23 @@ def makespan_settings(
     *,
     promote: bool,
     polish: bool,
-    replan: bool = True,
+    replan: bool = False,
 ) -> MakespanSettings | None:
     """The phase's settings when a run has it (hybrid, ``promote``, no exact polish, a planner
     evaluator, a large enough instance), else None; ``replan``: with the re-planning step."""
-    settings = MakespanSettings() if replan else MakespanSettings(replan=None)
+    settings = MakespanSettings(replan=FrontReplan() if replan else None)
     wanted = promote and variant is Variant.HYBRID and not polish
     return settings if wanted and settings.applies(instance, evaluator) else None
 
 
 def reserve_share(polisher: Any, makespan: MakespanSettings | None) -> float:
-    """The share of the budget kept for the last phase: the exact polish's or this phase's."""
+    """The share of the budget kept for the last phase: the exact polish's, or this phase's
+    and its re-planning step's."""
     if polisher is not None:
         return float(polisher.settings.share)
-    return makespan.share if makespan is not None else 0.0
+    if makespan is None:
+        return 0.0
+    return makespan.share + (makespan.replan.share if makespan.replan else 0.0)
 
 
 def makespan_key(evaluation: Evaluation) -> tuple[float, float]:
