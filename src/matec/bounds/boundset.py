@@ -44,10 +44,9 @@ DEFAULT_TIME_LIMIT = 40.0
 #: the limit once; the route-configuration bounds share the rest)
 SET_BUDGET = 1.4
 #: shares of the time limit for the route-configuration bounds on G2 and G4; G2 also gets
-#: whatever of the set's budget the routing relaxation left, less G4's share, of which it
-#: may take all but ``G4_FLOOR`` (G4 then gets what is left, at least that floor)
+#: whatever of the set's budget the routing relaxation left, G4 its share of what G2 left
+#: (nothing below a second)
 CONFIGURATION_SHARES = {"G2": 0.25, "G4": 0.25}
-G4_FLOOR = 0.1
 #: weights of the trade-off grids (the share of the second objective)
 GRID_STEPS = (0.0, 0.1, 0.25, 0.5, 0.75, 0.9, 1.0)
 
@@ -343,10 +342,8 @@ def _makespan_candidates(
     for peak, weights in (("G2", (1.0, 0.0)), ("G4", (0.0, 1.0))):
         seconds = CONFIGURATION_SHARES[peak] * time_limit
         left = SET_BUDGET * time_limit - (time.perf_counter() - set_started)
-        if peak == "G2":  # the set's budget less the time so far and G4's floor
-            seconds = max(seconds, left - G4_FLOOR * time_limit)
-        else:  # its share, or what G2 left of the budget, but at least its floor
-            seconds = max(G4_FLOOR * time_limit, min(seconds, left))
+        # G2: the set's budget less the time so far; G4: its share, or what G2 left of it
+        seconds = max(seconds, left) if peak == "G2" else min(seconds, left)
         found = _configuration_candidate(arcs, peak, weights, out, seconds)
         if found is not None:
             out.append(found)
@@ -396,6 +393,8 @@ def _configuration_candidate(
     """The route-configuration bound above the best of ``known`` (None if none was certified)."""
     from matec.bounds.configuration import configuration_bound
 
+    if seconds < 1.0:
+        return None
     lower = max(b.value for b in known if b.weights == unit_weights(peak))
     try:
         found = configuration_bound(arcs, *weights, lower=lower, seconds=seconds)

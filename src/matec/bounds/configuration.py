@@ -43,6 +43,8 @@ CERTIFICATE_MARGIN = 1e-7
 NEAR_PREDECESSORS = 12
 #: the fast pricing takes the AGVs in this many groups, one group per round
 FAST_GROUPS = 3
+#: the last exact round starts when this many times the longest round so far is left
+HARVEST_MARGIN = 1.5
 #: columns per AGV and pricing round (the best walks ending at distinct tasks)
 COLUMNS_PER_AGV = 10
 _UNREACHED = -1e18
@@ -426,7 +428,7 @@ def verdict(master: _Master, deadline: float) -> Outcome:
             found = priced_routes(costs, [turn], prices, limit, master.exact_tasks(prices))
             master.exact_seconds = m * (time.perf_counter() - started)
             master.offer(found.routes[0], agv_prices)
-        if time.perf_counter() + master.exact_seconds >= deadline:  # the last exact round
+        if time.perf_counter() + HARVEST_MARGIN * master.exact_seconds >= deadline:  # the last
             _, within = _exact_round(master, prices, agv_prices, turn, math.inf, early=False)
             return Outcome(Verdict.UNKNOWN, max(certified, _certified(prices, within)))
         added = 0
