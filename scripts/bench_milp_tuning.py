@@ -486,6 +486,8 @@ def run_sweep(args: argparse.Namespace, names: list[str]) -> None:
             for p in r["value"]
         ]
     hardest = ranked_keys(Path(args.rank))[: args.hardest] if args.hardest else None
+    if args.easiest:  # the ranking's bottom, easiest first (checks its predicted-fast classes)
+        hardest = [*(hardest or []), *ranked_keys(Path(args.rank))[::-1][: args.easiest]]
     todo = [(g, k) for g, k in sweep_sample(instance, args.n, args.seed, hardest) if k not in done]
     while todo:
         for group, key in tqdm(todo, desc="fronts"):
@@ -593,7 +595,9 @@ def write_sweep_doc(table: pd.DataFrame, names: list[str], args: argparse.Namesp
     text = doc.read_text(encoding="utf-8")
     head, rest = text.split(SWEEP_BEGIN, 1)
     _, tail = rest.split(SWEEP_END, 1)
-    ranked = f"--hardest {args.hardest} --rank {args.rank} " if args.hardest else ""
+    ranked = f"--hardest {args.hardest} " if args.hardest else ""
+    ranked += f"--easiest {args.easiest} " if args.easiest else ""
+    ranked += f"--rank {args.rank} " if ranked else ""
     command = (
         f"python scripts/bench_milp_tuning.py --sweep --n {args.n} --seed {args.seed} {ranked}"
         f"--variants {','.join(names)} --time-limit {args.time_limit:g} --out {args.out} "
@@ -640,6 +644,12 @@ def main() -> None:
         type=nonnegative_int,
         default=0,
         help="sweep: also the N scenarios ranked hardest in --rank, before the random ones",
+    )
+    parser.add_argument(
+        "--easiest",
+        type=nonnegative_int,
+        default=0,
+        help="sweep: also the N scenarios ranked easiest in --rank, after the hardest",
     )
     parser.add_argument(
         "--rank", default=str(ROOT / "docs" / "data" / "front_rank.csv"), help="rank_fronts.py"
