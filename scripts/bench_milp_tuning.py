@@ -463,6 +463,10 @@ def run_sweep(args: argparse.Namespace, names: list[str]) -> None:
     (``--table-only``: the table of the rows already in ``--out``)."""
     if args.table_only:
         table = pd.read_csv(args.out)
+        for extra in filter(None, args.also.split(",")):  # another run's fronts not in --out
+            more = pd.read_csv(extra)
+            table = pd.concat([table, more[~more.scenario.isin(table.scenario)]])
+            table.to_csv(args.out, index=False)
         names = [n for n in names if n in set(table.variant)]
         print(sweep_markdown(table, names))
         if args.doc:
@@ -644,6 +648,11 @@ def main() -> None:
         type=nonnegative_int,
         default=0,
         help="sweep: also the N scenarios ranked hardest in --rank, before the random ones",
+    )
+    parser.add_argument(
+        "--also",
+        default="",
+        help="sweep --table-only: add these CSVs' fronts that --out lacks (written to --out)",
     )
     parser.add_argument(
         "--easiest",
