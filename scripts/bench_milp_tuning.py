@@ -138,6 +138,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "frontbefore": ({}, {}),  # front: none of the three (the front before session 6)
     "nosubsetwitness": ({}, {}),  # front: no planning schedule before the others' check
     "nobisect": ({}, {}),  # front: the others' optimum of G2/G4, not a bisection on checks
+    "nolexfirst": ({}, {}),  # front: the first zone solved, not the lexicographic optimum
     "holds04": ({}, {}),  # front: witness pool with holds of 0 and 4 s only (before session 7)
     "before7": ({}, {}),  # front: none of session 7's changes (the four variants above)
     "levelbefore": ({}, {}),  # the first level's former stops (no bound stop, widening test)
@@ -169,6 +170,7 @@ def run_front(
     subsets.SUBSET_WITNESS = name not in ("nosubsetwitness", "before7")
     subsets.SUBSET_BISECTION = name not in ("nobisect", "before7")
     witnesses.POOL_HOLDS = (0, 4) if name in ("holds04", "before7") else POOL_HOLDS
+    solve_module.LEX_FIRST_ZONE = name not in ("nolexfirst", "before7")
     staged.MERGED_SWAPS = name == "merged"
     deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
     solvers.INTEGRAL_GAP = name != "noabsgap"
@@ -188,6 +190,7 @@ def run_front(
     zone_pruning.PRUNE_ZONES = solve_module.POINT_WITNESSES = subsets.SUBSET_FEASIBILITY = True
     levels_module.BOUND_ENDS_LEVEL = subsets.SUBSET_WITNESS = subsets.SUBSET_BISECTION = True
     witnesses.POOL_HOLDS = POOL_HOLDS
+    solve_module.LEX_FIRST_ZONE = True
     solvers.HIGHS_OPTIONS.clear()
     first = results[0]
     g1s = [r.objectives.G1 for r in results if r.objectives is not None]

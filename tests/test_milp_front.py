@@ -172,3 +172,46 @@ def test_a_stopped_front_keeps_schedules_with_a_bound_and_a_gap(monkeypatch, sto
     if stop_at == 2:  # the first zone was solved: its minimiser is the front's least G1
         assert min(p.G1 for p in points) == best_g1
         assert front[0].proof["bound"]["G1"] == best_g1
+
+
+def test_the_first_zone_from_the_lexicographic_optimum_gives_the_same_front(monkeypatch):
+    """With a start 4 s above the G1 bound (the planning schedule with A1 held 4 s), the first
+    zone is taken from the proven lexicographic optimum (a proven record: its point is
+    non-dominated at every horizon) instead of a zone solve; the front is the one found with
+    the first zone solved."""
+    from matec.milp import horizon as hz
+    from matec.milp import solve as solve_module
+    from matec.milp.network import build_network, idle_blocks
+    from matec.milp.upper import _plan_order
+
+    instance = square()
+    scenario = Scenario.from_key(instance, "A1:K1|A2:K2")
+    blocked = idle_blocks(instance, dict(scenario.items()))
+    hb = hz.HorizonBounds.of(instance, scenario)
+    nets = {
+        a: build_network(instance, a, t, hb.times[a] + 14, blocked) for a, t in scenario.items()
+    }
+    planned = _plan_order(instance, scenario, nets, ("A1", "A2"), blocked, 4)
+    report = validate_schedule(planned, instance)
+    assert report.ok and report.objectives.G1 > hb.objectives.G1
+    held = planned.with_values(report.objectives)
+    plain = solve_module.quick_start
+
+    def held_start(search, levels=None):  # noqa: ANN001, ANN202
+        reason = plain(search, levels)
+        search.start = held
+        return reason
+
+    monkeypatch.setattr(solve_module, "quick_start", held_start)
+    front = solve_scenario_front(instance, scenario)
+    log = front[0].proof["search"]
+    assert any(line.startswith("first zone from the lexicographic optimum") for line in log)
+    lex = solve_scenario(instance, scenario).objectives
+    assert lex in {r.objectives for r in front}
+    monkeypatch.setattr(solve_module, "LEX_FIRST_ZONE", False)
+    solved = solve_scenario_front(instance, scenario)
+    assert not any("lexicographic optimum" in line for line in solved[0].proof["search"])
+    assert {r.objectives for r in front} == {r.objectives for r in solved}
+    assert all(r.status == "optimal" for r in front + solved)
+    for r in front:
+        assert validate_schedule(r.schedule, instance).ok

@@ -472,6 +472,9 @@ def solve_scenario_front(
     pool: list[Witness] = []  # computed once some AGV is late (cheap scenarios never need it)
     pooled = False
     known: dict[tuple[float, ...], ZoneRecord] = {}
+    first = lex_first_zone(search, names) if LEX_FIRST_ZONE else None
+    if first is not None:
+        known[first.zone] = first
     stops: list[ZoneStop] = []
     while True:
         handle = search.build(deadlines)
@@ -557,6 +560,47 @@ def solve_scenario_front(
         search.log.append(f"widening deadlines of {late} for the front")
         deadlines = grown
     return _front_results(search, handle, points, names, why, started, stops)
+
+
+#: The front's first zone (no bounds) from the lexicographic solve where the start is above
+#: the G1 bound (:func:`lex_first_zone`; benchmark variant ``nolexfirst``).
+LEX_FIRST_ZONE = True
+
+
+def lex_first_zone(search: DeadlineSearch, names: tuple[str, ...]) -> ZoneRecord | None:
+    """The first zone's conclusion from the proven lexicographic optimum (G1, G3, G2, G4), or
+    None (other objectives, the start attains the G1 bound — the zone is cheap — or the
+    lexicographic solve is not proven).
+
+    The optimum has the least G1 of every schedule and is non-dominated in G1..G4 at every
+    horizon (a schedule weakly better in all four would be lexicographically at least as
+    good). The zone search needs of the first zone only such a point (it splits the zone at
+    any non-dominated point, and the certificate's conclusion — a non-dominated point of
+    least f1 — holds at every horizon), so the record is proven and no zone solve runs."""
+    if names != LEX_POINT_NAMES or search.start is None:
+        return None
+    if search.hb.objectives.G1 + hz.tolerance(search.hb.objectives.G1) >= search.start.values().G1:
+        return None
+    limit = min(search.settings.time_limit or LEX_FIRST_SECONDS, LEX_FIRST_SECONDS)
+    result = solve_scenario(
+        search.instance,
+        search.scenario,
+        formulation=search.formulation,
+        objective="lex",
+        settings=replace(search.settings, time_limit=limit),
+    )
+    if result.status != Status.OPTIMAL or result.objectives is None or result.schedule is None:
+        search.log.append(f"first zone: the lexicographic solve ended {result.status}")
+        return None
+    search.log.append(f"first zone from the lexicographic optimum {result.objectives.as_dict()}")
+    zone = tuple(float("inf") for _ in names[1:])
+    return ZoneRecord(zone, {}, result.objectives, result.schedule, proven=True)
+
+
+#: Seconds at most per solver call of that lexicographic solve (beyond: the zone is solved)
+LEX_FIRST_SECONDS = 20.0
+#: the objectives, in the front's order, in which the lexicographic optimum is non-dominated
+LEX_POINT_NAMES = OBJECTIVE_NAMES
 
 
 def point_witnesses(
