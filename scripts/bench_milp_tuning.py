@@ -664,7 +664,7 @@ def main() -> None:
         help="sweep: also the N scenarios ranked easiest in --rank, after the hardest",
     )
     parser.add_argument(
-        "--rank", default=str(ROOT / "docs" / "data" / "front_rank.csv"), help="rank_fronts.py"
+        "--rank", default="docs/data/front_rank.csv", help="sweep: scripts/rank_fronts.py rows"
     )
     parser.add_argument(
         "--resume", action="store_true", help="sweep: keep the fronts --out has for every variant"
