@@ -657,12 +657,8 @@ def main() -> None:
         default="",
         help="sweep --table-only: add these CSVs' fronts that --out lacks (written to --out)",
     )
-    parser.add_argument(
-        "--easiest",
-        type=nonnegative_int,
-        default=0,
-        help="sweep: also the N scenarios ranked easiest in --rank, after the hardest",
-    )
+    easiest = "sweep: also the N scenarios ranked easiest in --rank, after the hardest"
+    parser.add_argument("--easiest", type=nonnegative_int, default=0, help=easiest)
     parser.add_argument(
         "--rank", default="docs/data/front_rank.csv", help="sweep: scripts/rank_fronts.py rows"
     )
