@@ -175,12 +175,12 @@ class _Agent:
     def step(self, energy: np.ndarray, banned_moves: list[tuple[int, int]]) -> np.ndarray:
         """One second of the layered search: the least energy per state after it (the dummy
         state ``n`` unreachable)."""
-        options = np.take(energy, self.pred, out=self._options, mode="clip")  # indices valid
+        options = energy.take(self.pred, out=self._options, mode="clip")  # indices valid
         options += self.pred_energy
         for u, v in banned_moves:
             options[(self.pred_cell == u) & (self.cell_array == v)[None, :]] = UNREACHED
         nxt = np.empty(len(energy), dtype=np.int64)
-        options.min(axis=0, out=nxt[:-1])
+        np.minimum.reduce(options, axis=0, out=nxt[:-1])
         np.minimum(nxt, UNREACHED, out=nxt)
         nxt[-1] = UNREACHED
         return nxt
