@@ -138,6 +138,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "frontbefore": ({}, {}),  # front: none of the three (the front before session 6)
     "nosubsetwitness": ({}, {}),  # front: no planning schedule before the others' check
     "nobisect": ({}, {}),  # front: the others' optimum of G2/G4, not a bisection on checks
+    "nolexfirst": ({}, {}),  # front: the first zone solved, not the lexicographic optimum
     "holds04": ({}, {}),  # front: witness pool with holds of 0 and 4 s only (before session 7)
     "before7": ({}, {}),  # front: none of session 7's changes (the four variants above)
     "levelbefore": ({}, {}),  # the first level's former stops (no bound stop, widening test)
@@ -169,6 +170,7 @@ def run_front(
     subsets.SUBSET_WITNESS = name not in ("nosubsetwitness", "before7")
     subsets.SUBSET_BISECTION = name not in ("nobisect", "before7")
     witnesses.POOL_HOLDS = (0, 4) if name in ("holds04", "before7") else POOL_HOLDS
+    solve_module.LEX_FIRST_ZONE = name not in ("nolexfirst", "before7")
     staged.MERGED_SWAPS = name == "merged"
     deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
     solvers.INTEGRAL_GAP = name != "noabsgap"
@@ -188,6 +190,7 @@ def run_front(
     zone_pruning.PRUNE_ZONES = solve_module.POINT_WITNESSES = subsets.SUBSET_FEASIBILITY = True
     levels_module.BOUND_ENDS_LEVEL = subsets.SUBSET_WITNESS = subsets.SUBSET_BISECTION = True
     witnesses.POOL_HOLDS = POOL_HOLDS
+    solve_module.LEX_FIRST_ZONE = True
     solvers.HIGHS_OPTIONS.clear()
     first = results[0]
     g1s = [r.objectives.G1 for r in results if r.objectives is not None]
@@ -463,6 +466,10 @@ def run_sweep(args: argparse.Namespace, names: list[str]) -> None:
     (``--table-only``: the table of the rows already in ``--out``)."""
     if args.table_only:
         table = pd.read_csv(args.out)
+        for extra in filter(None, args.also.split(",")):  # another run's fronts not in --out
+            more = pd.read_csv(extra)
+            table = pd.concat([table, more[~more.scenario.isin(table.scenario)]])
+            table.to_csv(args.out, index=False)
         names = [n for n in names if n in set(table.variant)]
         print(sweep_markdown(table, names))
         if args.doc:
@@ -486,6 +493,8 @@ def run_sweep(args: argparse.Namespace, names: list[str]) -> None:
             for p in r["value"]
         ]
     hardest = ranked_keys(Path(args.rank))[: args.hardest] if args.hardest else None
+    if args.easiest:  # the ranking's bottom, easiest first (checks its predicted-fast classes)
+        hardest = [*(hardest or []), *ranked_keys(Path(args.rank))[::-1][: args.easiest]]
     todo = [(g, k) for g, k in sweep_sample(instance, args.n, args.seed, hardest) if k not in done]
     while todo:
         for group, key in tqdm(todo, desc="fronts"):
@@ -593,7 +602,9 @@ def write_sweep_doc(table: pd.DataFrame, names: list[str], args: argparse.Namesp
     text = doc.read_text(encoding="utf-8")
     head, rest = text.split(SWEEP_BEGIN, 1)
     _, tail = rest.split(SWEEP_END, 1)
-    ranked = f"--hardest {args.hardest} --rank {args.rank} " if args.hardest else ""
+    ranked = f"--hardest {args.hardest} " if args.hardest else ""
+    ranked += f"--easiest {args.easiest} " if args.easiest else ""
+    ranked += f"--rank {args.rank} " if ranked else ""
     command = (
         f"python scripts/bench_milp_tuning.py --sweep --n {args.n} --seed {args.seed} {ranked}"
         f"--variants {','.join(names)} --time-limit {args.time_limit:g} --out {args.out} "
@@ -642,7 +653,14 @@ def main() -> None:
         help="sweep: also the N scenarios ranked hardest in --rank, before the random ones",
     )
     parser.add_argument(
-        "--rank", default=str(ROOT / "docs" / "data" / "front_rank.csv"), help="rank_fronts.py"
+        "--also",
+        default="",
+        help="sweep --table-only: add these CSVs' fronts that --out lacks (written to --out)",
+    )
+    easiest = "sweep: also the N scenarios ranked easiest in --rank, after the hardest"
+    parser.add_argument("--easiest", type=nonnegative_int, default=0, help=easiest)
+    parser.add_argument(
+        "--rank", default="docs/data/front_rank.csv", help="sweep: scripts/rank_fronts.py rows"
     )
     parser.add_argument(
         "--resume", action="store_true", help="sweep: keep the fronts --out has for every variant"
