@@ -29,7 +29,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from matec.cli import run_reporting_errors
-from matec.commands.arguments import parse_checked
+from matec.commands.arguments import parse_checked, read_result_table
 from matec.instance import Instance, load_instance
 from matec.milp import horizon as hz
 from matec.milp.deadlines import DeadlineSearch, quick_start
@@ -118,12 +118,13 @@ def main() -> None:
     parser.add_argument("--check-only", action="store_true", help="only the check, from --out")
     args = parse_checked(parser, files=("--out",))
     if args.check_only:
-        rank = pd.read_csv(args.out)
+        rank = read_result_table(args.out, "--out", ("scenario", "predictor"))
     else:
         rank = rank_table(load_instance(args.instance))
         rank.to_csv(args.out, index=False)
     if Path(args.sweep_csv).exists():
-        print(check_ranking(rank, pd.read_csv(args.sweep_csv)))
+        columns = ("scenario", "variant", "wall", "status")
+        print(check_ranking(rank, read_result_table(args.sweep_csv, "--sweep-csv", columns)))
     print(f"rows: {args.out}")
 
 

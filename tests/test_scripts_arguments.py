@@ -102,6 +102,11 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             2,
             "--repeat",
         ),
+        "ranking of a file that is no ranking": (
+            ["rank_fronts.py", "--check-only", "--out", str(afile)],
+            1,
+            f"--out: {afile} is not a results table of this script (no column 'scenario')",
+        ),
         "unknown free-front variant": (
             ["bench_free_front.py", "--variants", "before,nope"],
             1,
