@@ -38,14 +38,13 @@ from matec.assign.balancing import hybrid_starts
 from matec.assign.chromosome import random_sequences
 from matec.assign.evaluators import CachedEvaluator, Evaluation
 from matec.assign.front import Budget, BudgetSpent, HeuristicResult, SearchRun
-from matec.assign.makespan import makespan_phase, makespan_settings, reserve_share
+from matec.assign.makespan import makespan_phase, reserve_share, variant_parts
 from matec.assign.operators import OperatorContext, Sequences
-from matec.assign.polish import ExactPolish, PolishSettings
+from matec.assign.polish import PolishSettings
 from matec.assign.seeding import SeedSettings
 from matec.assign.variants import Variant, mutation_operators, parse_variant
 from matec.instance import Instance
 from matec.pareto import dominates
-from matec.relaxation.vectorised import RelaxationCosts
 
 SCORE_ACCEPTED, SCORE_NEW_IN_ARCHIVE = 3.0, 1.0
 
@@ -84,23 +83,15 @@ class ALNS:
         self.variant = parse_variant(variant)
         self.settings = settings or ALNSSettings()
         self.seeding = seeding or SeedSettings()
-        polish = polish or PolishSettings()
-        self.polisher = (
-            ExactPolish(instance, polish)
-            if polish.applies(instance, evaluator, self.variant)
-            else None
-        )
-        self.costs = (
-            RelaxationCosts.from_instance(instance) if self.variant is Variant.HYBRID else None
-        )
-        self.makespan = makespan_settings(
+        parts = variant_parts(
             instance,
             evaluator,
             self.variant,
+            polish or PolishSettings(),
             promote=promote,
-            polish=self.polisher is not None,
             replan=replan,
         )
+        self.polisher, self.costs, self.makespan = parts.polisher, parts.costs, parts.makespan
         self.operators = mutation_operators(
             self.variant, self.costs, instance.parameters.allow_idle_agvs, with_random=True
         )

@@ -36,6 +36,7 @@ from typing import Any
 from matec.assign.evaluators import CachedEvaluator, Evaluation, PlannerEvaluator
 from matec.assign.front import BudgetSpent, SearchRun
 from matec.assign.operators import Sequences
+from matec.assign.polish import ExactPolish, PolishSettings
 from matec.assign.repair import BALANCE, RoutingRepair
 from matec.assign.replanning import FrontReplan, replan_front
 from matec.assign.variants import Variant
@@ -86,6 +87,36 @@ def makespan_settings(
     settings = MakespanSettings(replan=FrontReplan() if replan else None)
     wanted = promote and variant is Variant.HYBRID and not polish
     return settings if wanted and settings.applies(instance, evaluator) else None
+
+
+@dataclass(frozen=True)
+class VariantParts:
+    """What a run of NSGA-II or ALNS takes from its variant: the exact polish (where it
+    applies), the relaxation costs (hybrid) and the makespan phase (:func:`makespan_settings`)."""
+
+    polisher: ExactPolish | None
+    costs: RelaxationCosts | None
+    makespan: MakespanSettings | None
+
+
+def variant_parts(
+    instance: Instance,
+    evaluator: CachedEvaluator,
+    variant: Variant,
+    polish: PolishSettings,
+    *,
+    promote: bool,
+    replan: bool,
+) -> VariantParts:
+    """The polish, relaxation costs and makespan phase of a run of ``variant``."""
+    polisher = (
+        ExactPolish(instance, polish) if polish.applies(instance, evaluator, variant) else None
+    )
+    costs = RelaxationCosts.from_instance(instance) if variant is Variant.HYBRID else None
+    makespan = makespan_settings(
+        instance, evaluator, variant, promote=promote, polish=polisher is not None, replan=replan
+    )
+    return VariantParts(polisher, costs, makespan)
 
 
 def reserve_share(polisher: Any, makespan: MakespanSettings | None) -> float:
