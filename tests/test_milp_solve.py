@@ -7,14 +7,13 @@ import json
 import pytest
 
 from matec.cli import main
-from matec.grid import Grid
-from matec.instance import AGV, Instance, Parameters, Task, Workstation
 from matec.milp import horizon as hz
 from matec.milp.formulation import SolverSettings
 from matec.milp.solve import solve_scenario
 from matec.scenario import Scenario
 from matec.schedule import load_schedule
 from matec.validator import validate_schedule
+from milp_support import square
 
 pytestmark = pytest.mark.solver
 KEY = "A1:K3|A2:K1,K2"
@@ -110,24 +109,12 @@ def test_weighted_and_pyomo_backend_agree(tiny):
     assert validate_schedule(pyomo.schedule, tiny).ok
 
 
-def small() -> Instance:
-    """3x4 floor, two corner pods, one workstation: the AGVs queue for the station."""
-    return Instance(
-        "small",
-        Grid.from_rows(["P..P", "....", ".W.."]),
-        (Workstation("W1", (1, 2)),),
-        (AGV("A1", (0, 1)), AGV("A2", (3, 1))),
-        (Task("K1", (0, 0)), Task("K2", (3, 0))),
-        Parameters(lift_time=1, station_time=2, release_time=1),
-    )
-
-
 @pytest.mark.parametrize("solver", ["cpsat", "scip"])
 def test_other_solvers_solve_the_exported_model(solver):
     """CP-SAT / SCIP read the MPS export and reach HiGHS' lexicographic optimum, valid schedule."""
     if solver == "scip":
         pytest.importorskip("pyscipopt", reason="SCIP needs the optional extra matec[scip]")
-    instance = small()
+    instance = square()
     scenario = Scenario.from_key(instance, "A1:K1|A2:K2")
     highs = solve_scenario(instance, scenario)
     other = solve_scenario(
