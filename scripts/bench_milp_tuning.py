@@ -66,6 +66,7 @@ from matec.commands.arguments import (
     parse_checked,
     positive_int,
     positive_seconds,
+    read_result_table,
 )
 from matec.errors import MatecInputError
 from matec.instance import load_instance
@@ -448,10 +449,7 @@ def sweep_sample(
 
 def ranked_keys(rank_csv: Path) -> list[str]:
     """The scenario keys of ``scripts/rank_fronts.py``'s table, hardest first (its order)."""
-    try:
-        return list(pd.read_csv(rank_csv).scenario)
-    except (OSError, KeyError, pd.errors.ParserError) as error:
-        raise MatecInputError("--rank", f"cannot read the ranking {rank_csv}: {error}") from None
+    return list(read_result_table(rank_csv, "--rank", ("scenario",)).scenario)
 
 
 def sweep_row(instance: Any, group: str, key: str, name: str, limit: float, rep: int) -> dict:
@@ -465,9 +463,9 @@ def run_sweep(args: argparse.Namespace, names: list[str]) -> None:
     """The front sweep: every variant on P_init, C_add, the slow fronts and a seeded draw
     (``--table-only``: the table of the rows already in ``--out``)."""
     if args.table_only:
-        table = pd.read_csv(args.out)
+        table = read_result_table(args.out, "--out", ("scenario", "variant"))
         for extra in filter(None, args.also.split(",")):  # another run's fronts not in --out
-            more = pd.read_csv(extra)
+            more = read_result_table(extra, "--also", ("scenario", "variant"))
             table = pd.concat([table, more[~more.scenario.isin(table.scenario)]])
             table.to_csv(args.out, index=False)
         names = [n for n in names if n in set(table.variant)]
@@ -480,7 +478,7 @@ def run_sweep(args: argparse.Namespace, names: list[str]) -> None:
     readme_points: list[tuple[float, ...]] = []
     done: set[str] = set()
     if args.resume and Path(args.out).exists():  # the fronts already measured by every variant
-        rows = pd.read_csv(args.out).to_dict("records")
+        rows = read_result_table(args.out, "--out", ("scenario", "value")).to_dict("records")
         for row in rows:
             row["value"] = ast.literal_eval(row["value"])
         runs = pd.DataFrame(rows).groupby("scenario").size()

@@ -102,6 +102,11 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             2,
             "--repeat",
         ),
+        "sweep order from a file that is no ranking": (
+            ["bench_milp_tuning.py", "--sweep", "--rank", str(afile), "--hardest", "3"],
+            1,
+            f"--rank: {afile} is not a results table of this script (no column 'scenario')",
+        ),
         "ranking of a file that is no ranking": (
             ["rank_fronts.py", "--check-only", "--out", str(afile)],
             1,
