@@ -73,7 +73,7 @@ import time
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from fractions import Fraction
-from math import ceil
+from math import ceil, floor
 
 import numpy as np
 
@@ -255,7 +255,8 @@ class Constraints:
     ``vertex``: ``(cell, t)`` not at ``cell`` at second ``t``; ``edge``: ``(u, v, t)`` not
     moving ``u -> v`` from ``t`` to ``t + 1``; ``off_from``: ``(cell, t0)`` not at ``cell`` at
     any second ``t >= t0``; the finish ``f`` (first second parked for ever on the final cell)
-    must satisfy ``finish_after < f <= finish_by``.
+    must satisfy ``finish_after < f <= finish_by``; ``energy_by``: its energy (in automaton
+    units) is at most that.
     """
 
     vertex: frozenset[Vertex] = frozenset()
@@ -263,6 +264,8 @@ class Constraints:
     off_from: frozenset[Vertex] = frozenset()
     finish_after: int = -1
     finish_by: int | None = None
+    #: the AGV's energy is at most this many automaton energy units (needs ``finish_by``)
+    energy_by: int | None = None
 
     def last(self) -> int:
         """The last second a vertex, edge or finish constraint speaks of (-1: none)."""
@@ -277,6 +280,8 @@ class Constraints:
         finish = len(path) - 1
         if finish <= self.finish_after or (self.finish_by is not None and finish > self.finish_by):
             return False
+        if self.energy_by is not None and path_energy(agent, path) > self.energy_by:
+            return False
         final = cells[-1]
         for c, t in self.vertex:
             if (cells[t] if t < finish else final) == c:
@@ -285,6 +290,14 @@ class Constraints:
             if t + 1 <= finish and cells[t] == u and cells[t + 1] == v:
                 return False
         return not any(c == final or c in cells[t0:] for c, t0 in self.off_from)
+
+
+def path_energy(agent: _Agent, path: list[int]) -> int:
+    """The energy of a path of local states, in automaton units."""
+    return sum(
+        next(cost for tgt, _, cost in agent.steps[s] if tgt == nxt) & ENERGY_MASK
+        for s, nxt in itertools.pairwise(path)
+    )
 
 
 #: energy of an unreachable state in the layered low level
@@ -313,6 +326,11 @@ def plan_agent(agent: _Agent, cons: Constraints) -> tuple[int, list[int]] | None
     for c, t0 in cons.off_from:
         off[c] = min(t0, off.get(c, t0))
     last = max(cons.last(), max(off.values(), default=-1))
+    cap = cons.energy_by
+    if cap is not None:  # layers up to the finish bound: each holds the least energies exactly
+        if cons.finish_by is None:
+            raise ValueError("an energy bound needs a finish bound")
+        last = max(last, cons.finish_by)
     beyond = agent.avoiding(frozenset(off))
     n = len(agent.cells)
     finals = agent.finals
@@ -351,6 +369,8 @@ def plan_agent(agent: _Agent, cons: Constraints) -> tuple[int, list[int]] | None
         for f in finals:
             if energy[f] >= UNREACHED or t <= cons.finish_after:
                 continue
+            if cap is not None and energy[f] > cap:
+                continue
             cell = agent.cells[f]
             if cell in off or any(cell in vertex_at.get(u, ()) for u in range(t, last + 1)):
                 continue  # parked on a cell some constraint keeps it off later
@@ -370,6 +390,8 @@ def plan_agent(agent: _Agent, cons: Constraints) -> tuple[int, list[int]] | None
         for c, t0 in off.items():
             if t >= t0 and c in agent.at_cell:
                 nxt[agent.at_cell[c]] = UNREACHED
+        if cap is not None:  # energies only grow along a path
+            nxt[nxt > cap] = UNREACHED
         if t % 8 == 0 and not (nxt < UNREACHED).any():
             return None
         layers.append(nxt)
@@ -528,6 +550,8 @@ def cbs_scenario(
     stop_at_g1: int | None = None,
     with_g3: bool = False,
     stop_at_g3: float | None = None,
+    finish_by: int | None = None,
+    energy_by: float | None = None,
 ) -> CBSResult:
     """Conflict-based search for the G1 optimum, or with ``with_g3`` the lexicographic
     (G1, G3) optimum, of one scenario (see the module docstring). Stops at ``max_nodes``
@@ -536,7 +560,12 @@ def cbs_scenario(
     with ``stop_at_g1`` it stops (status ``limit``) as soon as that bound reaches the given
     value (a known schedule's G1 is then proven optimal); with ``with_g3`` and ``stop_at_g3``
     too, once the lexicographic bound reaches ``(stop_at_g1, stop_at_g3)`` (``bound_g3``: every
-    schedule with ``G1 <= stop_at_g1`` has ``G3 >=`` it)."""
+    schedule with ``G1 <= stop_at_g1`` has ``G3 >=`` it).
+
+    ``finish_by`` and ``energy_by`` (needs ``with_g3`` and ``finish_by``) restrict the search to
+    the schedules in which every AGV finishes by that second and uses at most that energy (J):
+    then the optimum and every bound are those over the schedules so restricted (``G2 <=
+    finish_by``, ``G4 <= energy_by``)."""
     started, cpu_started = time.perf_counter(), time.process_time()
     width = instance.grid.width
     sequences = dict(scenario.items())
@@ -582,7 +611,10 @@ def cbs_scenario(
             why,
         )
 
-    root_cons = [Constraints() for _ in agents]
+    if energy_by is not None and not (with_g3 and finish_by is not None):
+        raise ValueError("energy_by needs with_g3 and finish_by")
+    energy_units = None if energy_by is None else floor(Fraction(str(energy_by)) / unit)
+    root_cons = [Constraints(finish_by=finish_by, energy_by=energy_units) for _ in agents]
     planned = []
     for who, cons in enumerate(root_cons):
         found = run.plan(who, cons)
