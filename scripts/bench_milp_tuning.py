@@ -11,7 +11,8 @@ the fronts proven complete; the variants ``pointcert`` / ``noreuse`` are the fro
 per point (the former one) and the widened model without the smaller model's proven zones,
 ``nosubset`` the front without the bounds from the scenario without a late AGV, ``nowitness``
 without witness schedules, ``nozonemodel`` with every zone on the scenario's model, ``before``
-with none of these nor the improved start.
+with none of these nor the improved start; ``nocbszone`` solves every zone by the MILP
+(none answered first by the capped conflict-based search, :mod:`matec.milp.cbs_zones`).
 ``noimprove`` (both modes) starts from the planning schedule without its local improvement;
 ``noabsgap`` solves each level to HiGHS' own absolute gap instead of one value step,
 ``noloaded`` runs the levels after G3 without the loaded-slack model, ``lexbefore`` without both;
@@ -70,10 +71,10 @@ from matec.commands.arguments import (
 )
 from matec.errors import MatecInputError
 from matec.instance import load_instance
+from matec.milp import cbs_zones, solvers, staged, subsets, witnesses, zone_pruning
 from matec.milp import deadlines as deadlines_module
 from matec.milp import levels as levels_module
 from matec.milp import solve as solve_module
-from matec.milp import solvers, staged, subsets, witnesses, zone_pruning
 from matec.milp.formulation import SolverSettings
 from matec.milp.solve import solve_scenario, solve_scenario_front
 from matec.milp.upper import prioritized_schedule
@@ -143,6 +144,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "holds04": ({}, {}),  # front: witness pool with holds of 0 and 4 s only (before session 7)
     "before7": ({}, {}),  # front: none of session 7's changes (the four variants above)
     "levelbefore": ({}, {}),  # the first level's former stops (no bound stop, widening test)
+    "nocbszone": ({}, {}),  # front: every zone by the MILP, none by the capped CBS first
 }
 
 
@@ -172,6 +174,7 @@ def run_front(
     subsets.SUBSET_BISECTION = name not in ("nobisect", "before7")
     witnesses.POOL_HOLDS = (0, 4) if name in ("holds04", "before7") else POOL_HOLDS
     solve_module.LEX_FIRST_ZONE = name not in ("nolexfirst", "before7")
+    cbs_zones.CBS_ZONES = name not in ("nocbszone", "before", "frontbefore", "before7")
     staged.MERGED_SWAPS = name == "merged"
     deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
     solvers.INTEGRAL_GAP = name != "noabsgap"
@@ -191,7 +194,7 @@ def run_front(
     zone_pruning.PRUNE_ZONES = solve_module.POINT_WITNESSES = subsets.SUBSET_FEASIBILITY = True
     levels_module.BOUND_ENDS_LEVEL = subsets.SUBSET_WITNESS = subsets.SUBSET_BISECTION = True
     witnesses.POOL_HOLDS = POOL_HOLDS
-    solve_module.LEX_FIRST_ZONE = True
+    solve_module.LEX_FIRST_ZONE = cbs_zones.CBS_ZONES = True
     solvers.HIGHS_OPTIONS.clear()
     first = results[0]
     g1s = [r.objectives.G1 for r in results if r.objectives is not None]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from matec.milp import cbs_zones
 from matec.milp.solve import solve_scenario, solve_scenario_front
 from matec.scenario import Scenario
 from matec.validator import validate_schedule
@@ -156,6 +157,7 @@ def test_a_stopped_front_keeps_schedules_with_a_bound_and_a_gap(monkeypatch, sto
     scenario = Scenario.from_key(instance, "A1:K1|A2:K2")
     exact = solve_scenario_front(instance, scenario)
     best_g1 = min(r.objectives.G1 for r in exact)
+    monkeypatch.setattr(cbs_zones, "CBS_ZONES", False)  # every zone by a MILP solve
     _stop_at_call(monkeypatch, stop_at)
     front = solve_scenario_front(instance, scenario)
     assert front and all(r.status == "time_limit" for r in front)
@@ -203,6 +205,7 @@ def test_the_first_zone_from_the_lexicographic_optimum_gives_the_same_front(monk
         return reason
 
     monkeypatch.setattr(solve_module, "quick_start", held_start)
+    monkeypatch.setattr(cbs_zones, "CBS_ZONES", False)  # the MILP's lexicographic solve
     front = solve_scenario_front(instance, scenario)
     log = front[0].proof["search"]
     assert any(line.startswith("first zone from the lexicographic optimum") for line in log)

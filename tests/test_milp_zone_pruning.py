@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from matec.milp import zone_pruning
+from matec.milp import cbs_zones, zone_pruning
 from matec.milp.network import FINISH, AGVNetwork, build_network, route_minima
 from matec.milp.solve import solve_scenario_front
 from matec.milp.zone_pruning import excluded_columns, route_caps
@@ -95,6 +95,7 @@ def test_front_with_pruned_zones_equals_the_front_without(monkeypatch):
     every schedule valid, and the pruning did fix arcs in some zone."""
     instance = square()
     scenario = Scenario.from_key(instance, "A1:K1|A2:K2")
+    monkeypatch.setattr(cbs_zones, "CBS_ZONES", False)  # every zone by a (pruned) MILP solve
     pruned = solve_scenario_front(instance, scenario)
     monkeypatch.setattr(zone_pruning, "PRUNE_ZONES", False)
     plain = solve_scenario_front(instance, scenario)

@@ -377,37 +377,44 @@ def shrink_to_level(
 LOADED_SLACK = True
 
 
-def loaded_slack(search: DeadlineSearch, fixed: dict[str, float]) -> int | None:
-    """Loaded seconds, beyond the least, that all AGVs together may spend in a schedule with
-    ``G1 >= fixed["G1"]`` (the proven optimum) and ``G3 <= fixed["G3"]``; None without an
-    argument (per_metre energy, or a loaded second no dearer than an unloaded one).
+def least_excess_energy(search: DeadlineSearch) -> float | None:
+    """A proven lower bound of ``G3 - E_UL G1`` over every schedule, at every horizon; None
+    without an argument (per_metre energy, or a loaded second no dearer than an unloaded one).
 
     Under ``per_second`` every second of a route is an arc of one second or a dwell, so
     ``G3 - E_UL G1 = (E_L - E_UL) L + n (E_L - E_UL)(tau_w + tau_r)`` with ``L`` the loaded
     moving and waiting seconds of all AGVs and ``n`` the number of tasks (the lift dwell is
-    unloaded; station and release dwells are loaded). Hence
-    ``L <= (G3 - E_UL G1) / (E_L - E_UL) - n (tau_w + tau_r)``; each AGV needs at least its
-    least loaded seconds (:func:`~matec.milp.network.least_loaded_seconds`), and the rest is
-    the slack.
+    unloaded; station and release dwells are loaded); each AGV needs at least its least loaded
+    seconds (:func:`~matec.milp.network.least_loaded_seconds`).
     """
-    from math import floor
-
     from matec.milp.network import idle_blocks, least_loaded_seconds
 
     p = search.instance.parameters
     if p.energy_model != "per_second" or p.energy_loaded <= p.energy_unloaded:
         return None
-    if "G1" not in fixed or "G3" not in fixed:
-        return None
     diff = p.energy_loaded - p.energy_unloaded
     tasks = {a: t for a, t in search.scenario.items() if t}
-    spare = fixed["G3"] - p.energy_unloaded * fixed["G1"]
-    budget = floor(spare / diff + 1e-9) - sum(map(len, tasks.values())) * (
-        p.station_time + p.release_time
-    )
     blocked = idle_blocks(search.instance, dict(search.scenario.items()))
     least = sum(least_loaded_seconds(search.instance, a, t, blocked) for a, t in tasks.items())
-    return budget - least if budget >= least else None
+    dwells = sum(map(len, tasks.values())) * (p.station_time + p.release_time)
+    return float(diff * (least + dwells))
+
+
+def loaded_slack(search: DeadlineSearch, fixed: dict[str, float]) -> int | None:
+    """Loaded seconds, beyond the least, that all AGVs together may spend in a schedule with
+    ``G1 >= fixed["G1"]`` (the proven optimum) and ``G3 <= fixed["G3"]``; None without an
+    argument (:func:`least_excess_energy`: ``G3 - E_UL G1`` is ``(E_L - E_UL)`` per loaded
+    second, and at least the bound).
+    """
+    from math import floor
+
+    excess = least_excess_energy(search)
+    if excess is None or "G1" not in fixed or "G3" not in fixed:
+        return None
+    p = search.instance.parameters
+    spare = fixed["G3"] - p.energy_unloaded * fixed["G1"] - excess
+    slack = floor(spare / (p.energy_loaded - p.energy_unloaded) + 1e-9)
+    return slack if slack >= 0 else None
 
 
 def shrink_loaded(

@@ -28,6 +28,7 @@ from matec.errors import MatecInputError
 from matec.instance import Instance
 from matec.milp import horizon as hz
 from matec.milp import levels as lx
+from matec.milp.cbs_zones import zone_by_cbs
 from matec.milp.certify import ClosedBy, certifiable, close_by_search, search_settings
 from matec.milp.checked import check_schedule
 from matec.milp.deadlines import DeadlineSearch, give_start, initial_deadlines, quick_start
@@ -476,6 +477,8 @@ def solve_scenario_front(
     if first is not None:
         known[first.zone] = first
     stops: list[ZoneStop] = []
+    # zones the conflict-based search tried (the first one: by lex_first_zone, or cheap)
+    tried: set[tuple[float, ...]] = {tuple(float("inf") for _ in names[1:])}
     while True:
         handle = search.build(deadlines)
         give_start(search, handle)
@@ -492,6 +495,7 @@ def solve_scenario_front(
             partial(best_in_zone, pool, weights=weights) if pool else None,
             partial(zone_model, search, handle, names, pool) if ZONE_MODELS else None,
             partial(record_stop, stops, weights),
+            partial(zone_by_search, search, tried) if names == LEX_POINT_NAMES else None,
         )
         if POINT_WITNESSES and why == "complete":  # the next model's zones start from them
             pool += point_witnesses(search.instance, points, pool)
@@ -576,11 +580,17 @@ def lex_first_zone(search: DeadlineSearch, names: tuple[str, ...]) -> ZoneRecord
     horizon (a schedule weakly better in all four would be lexicographically at least as
     good). The zone search needs of the first zone only such a point (it splits the zone at
     any non-dominated point, and the certificate's conclusion — a non-dominated point of
-    least f1 — holds at every horizon), so the record is proven and no zone solve runs."""
+    least f1 — holds at every horizon), so the record is proven and no zone solve runs. The
+    conflict-based search's lexicographic optimum (:func:`matec.milp.cbs_zones.zone_by_cbs`, no
+    caps) is tried first; the MILP's lexicographic solve only where it stops."""
     if names != LEX_POINT_NAMES or search.start is None:
         return None
     if search.hb.objectives.G1 + hz.tolerance(search.hb.objectives.G1) >= search.start.values().G1:
         return None
+    zone = tuple(float("inf") for _ in names[1:])
+    record = zone_by_cbs(search, zone, {})
+    if record is not None:
+        return record
     limit = min(search.settings.time_limit or LEX_FIRST_SECONDS, LEX_FIRST_SECONDS)
     result = solve_scenario(
         search.instance,
@@ -593,8 +603,22 @@ def lex_first_zone(search: DeadlineSearch, names: tuple[str, ...]) -> ZoneRecord
         search.log.append(f"first zone: the lexicographic solve ended {result.status}")
         return None
     search.log.append(f"first zone from the lexicographic optimum {result.objectives.as_dict()}")
-    zone = tuple(float("inf") for _ in names[1:])
     return ZoneRecord(zone, {}, result.objectives, result.schedule, proven=True)
+
+
+def zone_by_search(
+    search: DeadlineSearch,
+    tried: set[tuple[float, ...]],
+    zone: tuple[float, ...],
+    limits: dict[str, float],
+) -> ZoneRecord | None:
+    """A zone's record from conflict-based search (:func:`matec.milp.cbs_zones.zone_by_cbs`),
+    tried once per zone: one the search left to the MILP is not tried again in a widened model
+    (the search is independent of the model)."""
+    if zone in tried:
+        return None
+    tried.add(zone)
+    return zone_by_cbs(search, zone, limits)
 
 
 #: Seconds at most per solver call of that lexicographic solve (beyond: the zone is solved)

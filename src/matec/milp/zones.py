@@ -118,6 +118,7 @@ def front_in_model(
     start_for: Callable[[dict[str, float]], Schedule | None] | None = None,
     zone_model: Callable[[dict[str, float]], SolveHandle | None] | None = None,
     on_stop: Callable[[dict[str, float], SolveOutcome, SolveHandle], None] | None = None,
+    by_search: Callable[[tuple[float, ...], dict[str, float]], ZoneRecord | None] | None = None,
 ) -> tuple[list[tuple[Objectives, Schedule]], str]:
     """All non-dominated points inside one model by search zones (local upper bounds).
 
@@ -141,7 +142,9 @@ def front_in_model(
     to the zone's solve as a MIP start when the model holds it. ``zone_model`` (if given) may
     return a smaller model for a zone's bounds that holds the zone's minimiser in ``handle``
     whenever there is one (deadlines every schedule of the zone meets); the zone is then solved
-    there, with the same weights.
+    there, with the same weights. ``by_search`` (if given) may answer a zone before any solve
+    with a record proven at every horizon (:func:`matec.milp.cbs_zones.zone_by_cbs`: a
+    non-dominated point of the zone's least ``f1``, or none), or return None.
 
     A zone whose solve stops at a limit ends the search (``"solver stopped ..."``): the points
     found so far are returned, followed by that zone's incumbent if it has one (a valid schedule,
@@ -163,6 +166,11 @@ def front_in_model(
         reused = (known or {}).get(zone)
         if reused is not None:
             search.log.append(f"zone {limits} taken from the smaller model")
+        elif by_search is not None:
+            reused = by_search(zone, limits)
+            if reused is not None and known is not None:
+                known[zone] = reused  # proven at every horizon: a widened model reuses it
+        if reused is not None:
             if records is not None:
                 records.append(reused)
             if reused.point is None:

@@ -1,0 +1,184 @@
+"""A front's zone answered by conflict-based search with per-AGV caps, at every horizon.
+
+A zone of the epsilon-constraint front (:func:`matec.milp.zones.front_in_model`) bounds some of
+G2..G4. Its bounds of the maxima are per-AGV caps: ``G2 <= u`` is "every AGV finishes by
+``u``", ``G4 <= u`` is "every AGV's energy is at most ``u``" (with ``per_second`` energy each
+running second costs at least the smaller rate, so such an AGV also finishes by ``u / rate``).
+:func:`matec.search.cbs.cbs_scenario` searches exactly the schedules within such caps — at every
+horizon, not inside a model's deadlines — for the lexicographic ``(G1, G3)`` optimum.
+
+:func:`zone_by_cbs` returns the zone's lexicographic ``(G1, G3, G2, G4)`` minimiser, or that
+the zone is empty, or None (the search stopped at its budget, or a ``G3`` bound it cannot
+impose is not met: the zone is left to the MILP):
+
+1. ``(G1, G3)``: the caps' optimum ``S``. None left: the zone is empty (no schedule at any
+   horizon meets its caps). A zone bounding ``G3 <= u`` too bounds G1: under ``per_second``
+   energy ``G3 >= E_UL G1 + X`` with ``X`` the least loaded excess
+   (:func:`matec.milp.levels.least_excess_energy`), so ``G1 <= (u - X) / E_UL``; the search
+   stops as empty once its bound passes that. Otherwise the zone is answered only when ``S``
+   meets ``G3 <= u``: every schedule of the zone is within the caps, so none precedes ``S`` in
+   ``(G1, G3)``.
+2. ``G2``, descending: with the finish cap ``v - 1`` (``v`` the incumbent's G2) the search either
+   finds a schedule of the same ``(G1, G3)`` (the new incumbent) or proves every schedule so
+   capped worse in ``(G1, G3)`` — its bound passes ``(G1*, G3* + one energy unit)``, or nothing
+   is left — so the level is ``v``.
+3. ``G4`` the same way, with the finish cap ``G2*`` and energy caps ``w - unit``.
+
+The point is non-dominated at every horizon (the zone is a down-set: a schedule weakly better
+in all four lies in the zone and would precede it lexicographically) and has the least ``G1``
+of the zone, which is all the zone search and its certificate ask of a zone
+(:func:`matec.milp.solve.lex_first_zone`); the record is proven at every horizon. Every
+schedule returned is validated by the search itself (its objectives recomputed).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from math import floor
+
+from matec.milp import horizon as hz
+from matec.milp.deadlines import DeadlineSearch
+from matec.milp.levels import least_excess_energy
+from matec.milp.zones import ZoneRecord
+from matec.schedule import Schedule
+
+#: Answer a front's zones by conflict-based search before the MILP (benchmark variant ``nocbszone``)
+CBS_ZONES = True
+#: expanded nodes and CPU seconds of each conflict-based search of a zone (beyond: the MILP)
+CBS_ZONE_NODES = 2_000
+CBS_ZONE_SECONDS = 4.0
+#: ... only where the automata are small (the joint-state probe's size bound)
+CBS_ZONE_MAX_LOCAL = 40_000
+#: what a capped search returns when no schedule within its caps (and stop) exists
+EMPTY = "empty"
+
+
+@dataclass(frozen=True)
+class Caps:
+    """Per-AGV caps of a search: finish by ``finish_by`` s, energy at most ``energy_by`` J."""
+
+    finish_by: int | None
+    energy_by: float | None
+
+
+def zone_caps(search: DeadlineSearch, limits: dict[str, float]) -> Caps | None:
+    """The per-AGV caps that ``limits``' G2 / G4 bounds are (None: a G4 bound without a
+    finish cap, which the search needs with an energy cap: ``per_metre`` energy)."""
+    p = search.instance.parameters
+    finish = floor(limits["G2"] + 1e-9) if "G2" in limits else None
+    energy = limits.get("G4")
+    if energy is not None and finish is None:
+        if p.energy_model != "per_second":
+            return None
+        finish = floor(energy / min(p.energy_loaded, p.energy_unloaded) + 1e-9)
+    return Caps(finish, energy)
+
+
+def zone_by_cbs(
+    search: DeadlineSearch, zone: tuple[float, ...], limits: dict[str, float]
+) -> ZoneRecord | None:
+    """The zone's conclusion by conflict-based search, proven at every horizon, or None (module
+    docstring; the MILP then solves the zone)."""
+    from matec.search.joint import probe_size
+
+    if not CBS_ZONES or set(limits) - {"G2", "G3", "G4"}:
+        return None
+    if probe_size(search.instance, search.scenario) > CBS_ZONE_MAX_LOCAL:
+        return None
+    caps = zone_caps(search, limits)
+    if caps is None:
+        return None
+    above = None
+    if "G3" in limits and (g1 := g1_cap(search, limits["G3"])) is not None:
+        above = (g1 + 1, None)
+    found = _search(search, caps, above)
+    if found is None:
+        return None
+    if not isinstance(found, Schedule):  # EMPTY
+        search.log.append(f"zone {limits} empty by conflict-based search (every horizon)")
+        return ZoneRecord(zone, limits, proven=True)
+    schedule = found
+    values = schedule.values()
+    if "G3" in limits and limits["G3"] + hz.tolerance(limits["G3"]) < values.G3:
+        search.log.append(f"zone {limits}: the caps' (G1, G3) optimum is above its G3 bound")
+        return None
+    best = _tie_break(search, caps, schedule)
+    if best is None:
+        return None
+    search.log.append(
+        f"zone {limits} by conflict-based search: {best.values().as_dict()} (every horizon)"
+    )
+    return ZoneRecord(zone, limits, best.values(), best, proven=True)
+
+
+def g1_cap(search: DeadlineSearch, g3: float) -> int | None:
+    """The largest G1 of any schedule with ``G3 <= g3``: ``G3 >= E_UL G1 + excess``
+    (:func:`matec.milp.levels.least_excess_energy`; None: no such argument)."""
+    excess = least_excess_energy(search)
+    if excess is None:
+        return None
+    return floor((g3 - excess) / search.instance.parameters.energy_unloaded + 1e-9)
+
+
+def _search(
+    search: DeadlineSearch, caps: Caps, above: tuple[int, float | None] | None = None
+) -> Schedule | str | None:
+    """One capped search: its ``(G1, G3)`` optimum, :data:`EMPTY` (none within the caps, or with
+    ``above`` none below that ``(G1, G3)``; ``G3`` None: below that G1), or None (stopped at
+    the budget)."""
+    from matec.search.cbs import CBSStatus, cbs_scenario
+
+    found = cbs_scenario(
+        search.instance,
+        search.scenario,
+        max_nodes=CBS_ZONE_NODES,
+        time_limit=CBS_ZONE_SECONDS,
+        with_g3=True,
+        stop_at_g1=None if above is None else above[0],
+        stop_at_g3=None if above is None else above[1],
+        finish_by=caps.finish_by,
+        energy_by=caps.energy_by,
+    )
+    if found.status == CBSStatus.INFEASIBLE:
+        return EMPTY
+    if found.status == CBSStatus.OPTIMAL and found.schedule is not None:
+        return found.schedule
+    if above is not None and found.bound_g1 is not None:
+        g1, g3 = above
+        if found.bound_g1 > g1 or (
+            found.bound_g1 == g1
+            and (
+                g3 is None
+                or (found.bound_g3 is not None and found.bound_g3 >= g3 - hz.tolerance(g3))
+            )
+        ):
+            return EMPTY  # every capped schedule is at least ``above`` in (G1, G3)
+    return None
+
+
+def _tie_break(search: DeadlineSearch, caps: Caps, schedule: Schedule) -> Schedule | None:
+    """The least G2, then G4, among the capped schedules of ``schedule``'s ``(G1, G3)``
+    (descending by capped searches; None: one stopped at its budget)."""
+    from matec.search.automaton import energy_unit
+
+    unit = float(energy_unit(search.instance))
+    best = schedule
+    key = (round(best.values().G1), best.values().G3)
+    for name in ("G2", "G4"):
+        while True:
+            v = best.values()
+            tighter = (
+                Caps(round(v.G2) - 1, caps.energy_by)
+                if name == "G2"
+                else Caps(round(v.G2), v.G4 - unit)
+            )
+            found = _search(search, tighter, (round(v.G1), v.G3 + unit))
+            if not isinstance(found, Schedule):  # stopped: None, or EMPTY: the level is proven
+                if found is None:
+                    return None
+                break
+            w = found.values()
+            if (round(w.G1), w.G3) != key:  # its (G1, G3) is worse: the level is proven
+                break
+            best = found
+    return best
