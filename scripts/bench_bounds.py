@@ -16,6 +16,10 @@ validated value of each objective among the planner's schedules (both priority r
   relaxation makespan),
 * the front of NSGA-II's hybrid variant (relaxation seeds, 60 planner evaluations, seed 1),
 
+* the store of best-known schedules (``--store``, default ``docs/data/best/``,
+  :mod:`matec.best_known`: found by ``scripts/search_best.py`` or by hand, each file validated
+  and its objectives recomputed here, "store <file> (how it was found)" in ``best_source``),
+
 each planned with both priority rules and both workstation choices, and also re-planned with
 the makespan-critical AGV promoted (:mod:`matec.heuristics.promotion`, energy rule, "promoted
 plan" in ``best_source``); then the re-planning pass (:mod:`matec.heuristics.replan`,
@@ -31,7 +35,7 @@ docs/experiments.md between the
 ``bench_bounds`` markers is regenerated from that CSV.
 
     nice .venv/bin/python scripts/bench_bounds.py [--instances 36t-5a,72t-8a] [--time-limit 40] \
-        [--replan-seconds 20]
+        [--replan-seconds 20] [--store docs/data/best]
     .venv/bin/python scripts/bench_bounds.py --from-csv      # only regenerate the doc table
 """
 
@@ -46,9 +50,11 @@ from pathlib import Path
 
 import pandas as pd
 
+from matec.best_known import load_best
 from matec.bounds import lower_bound_set
 from matec.cli import run_reporting_errors
 from matec.commands.arguments import nonnegative_int, parse_checked, positive_seconds
+from matec.errors import MatecInputError
 from matec.heuristics.planner import PlannerOptions, PlanResult, plan
 from matec.heuristics.promotion import plan_promoted
 from matec.heuristics.replan import ReplanSettings, replan
@@ -64,6 +70,7 @@ from matec.vocabulary import WORKSTATION_CHOICES
 ROOT = Path(__file__).resolve().parents[1]
 SETS = [f"{n}t-{m}a" for n in (36, 72, 100) for m in (5, 8, 10)]
 CSV = ROOT / "docs" / "data" / "bounds_bench.csv"
+STORE = ROOT / "docs" / "data" / "best"
 DOC = ROOT / "docs" / "experiments.md"
 BEGIN, END = "<!-- bench_bounds:begin -->", "<!-- bench_bounds:end -->"
 ROUTING_RUNS = {
@@ -244,11 +251,27 @@ def heuristic_points(instance: Instance) -> list[Point]:
     return out
 
 
+def stored_points(instance: Instance, name: str, store: Path) -> list[Point]:
+    """The store's schedules of set ``name`` (:mod:`matec.best_known`: validated, objectives
+    recomputed; a bad file stops the run with one line naming it)."""
+    agvs = tuple(a.id for a in instance.agvs)
+    out: list[Point] = []
+    for best in load_best(store, name, instance).values():
+        scenario = Scenario(agvs, tuple(best.schedule.route(a).tasks for a in agvs))
+        out.append((best.label, best.objectives.as_tuple(), scenario, best.schedule))
+    return out
+
+
 def bench_set(
-    name: str, time_limit: float, routing_seconds: float, replan_seconds: float = 0.0
+    name: str,
+    time_limit: float,
+    routing_seconds: float,
+    replan_seconds: float = 0.0,
+    store: Path = STORE,
 ) -> list[dict]:
     """Rows (one per objective) of one set."""
     instance = load_instance(ROOT / "instances" / f"paper-21x47-{name}.json")
+    stored = stored_points(instance, name, store)  # a bad store file fails before the work
     started = time.perf_counter()
     bounds = lower_bound_set(instance, time_limit=time_limit)
     bound_seconds = time.perf_counter() - started
@@ -270,6 +293,7 @@ def bench_set(
     points += heuristic_points(instance)
     if replan_seconds > 0:
         points += replanned_points(instance, points, replan_seconds)
+    points += stored
     relaxed = {
         p[2].key: scenario_bound(instance, p[2]).objectives.as_tuple() for p in points
     }  # the collision-free relaxation of every scenario behind a point (no waits)
@@ -382,10 +406,18 @@ def main() -> None:
     )
     parser.add_argument("--csv", type=Path, default=CSV, help="the CSV to update")
     parser.add_argument(
+        "--store",
+        type=Path,
+        default=STORE,
+        help="the folder of best-known schedules read as candidates (default docs/data/best)",
+    )
+    parser.add_argument(
         "--from-csv", action="store_true", help="only regenerate the doc table from the CSV"
     )
     args = parse_checked(parser, files=("--csv",))
     if not args.from_csv:
+        if not args.store.is_dir():
+            raise MatecInputError("--store", f"{args.store} is not a folder")
         names = [n.strip() for n in args.instances.split(",") if n.strip()]
         unknown = [n for n in names if n not in SETS]
         if unknown:
@@ -393,7 +425,9 @@ def main() -> None:
         rows = []
         for name in names:
             print(f"{name} ...", file=sys.stderr, flush=True)
-            rows += bench_set(name, args.time_limit, args.routing_seconds, args.replan_seconds)
+            rows += bench_set(
+                name, args.time_limit, args.routing_seconds, args.replan_seconds, args.store
+            )
         new = pd.DataFrame(rows)
         if args.csv.exists():
             old = pd.read_csv(args.csv)

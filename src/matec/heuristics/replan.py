@@ -311,8 +311,9 @@ def _agv_route(route: Route, agv_id: str, tasks: tuple[str, ...], space: Space) 
     return AGVRoute(agv_id, tasks, [cell[c] for c in route.cells], list(route.events))
 
 
-class _Pass:
-    """One run of the pass over one schedule."""
+class ReplanPass:
+    """One run of the pass over one schedule (:mod:`matec.heuristics.reassign` extends it with
+    task moves between AGVs)."""
 
     def __init__(self, instance: Instance, schedule: Schedule, settings: ReplanSettings) -> None:
         self.instance, self.settings = instance, settings
@@ -491,7 +492,7 @@ def replan(
     when nothing improves)."""
     settings = settings or ReplanSettings()
     started = time.perf_counter()
-    run = _Pass(instance, schedule, settings)
+    run = ReplanPass(instance, schedule, settings)
     before = run.state.objectives
     run.run()
     if run.accepted == 0:

@@ -1,0 +1,164 @@
+"""Longer searches for better validated schedules, kept in the store of best-known schedules.
+
+Per target (``--targets``, ``set:objective``; default the three rows of docs/experiments.md's
+certified-gap table that miss their target), ``--restarts`` runs of the task-move search
+(:mod:`matec.heuristics.reassign`: re-planning passes and task moves between AGVs, each changed
+AGV re-planned against the others' routes; ``--seconds`` each, the restart's number as seed).
+Even restarts start from the store's best of that objective (when it has one), odd ones and a
+store without one from a fresh start: the routing relaxation (``matec relax --routing``; for
+G1 weights G1, for G2 G1 + 30 G2; ``--routing-seconds``) planned with the makespan-critical AGV
+promoted (:func:`~matec.heuristics.promotion.plan_promoted`).
+
+Every improvement is validated (:func:`~matec.validator.validate_schedule`, objectives
+recomputed) and offered to the store for all four objectives as it is found
+(:func:`matec.best_known.offer_best`: written only when strictly better), so an interrupted run
+loses nothing and a rerun resumes from what the store holds. It writes only into ``--store``
+(default ``docs/data/best/``). One line per restart and per stored improvement on stderr, with
+the load average.
+
+    nice .venv/bin/python scripts/search_best.py [--targets 36t-10a:G1,72t-10a:G2] \\
+        [--seconds 300] [--restarts 4] [--store docs/data/best]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import sys
+from pathlib import Path
+
+from matec.best_known import checked_schedule, load_one, offer_best
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import nonnegative_int, parse_checked, positive_seconds
+from matec.errors import MatecInputError
+from matec.heuristics.promotion import plan_promoted
+from matec.heuristics.reassign import MoveSettings, move_search
+from matec.instance import Instance, load_instance
+from matec.objectives import OBJECTIVE_NAMES
+from matec.relaxation.routing import solve_relaxation
+from matec.schedule import Schedule
+from matec.validator import validate_schedule
+
+ROOT = Path(__file__).resolve().parents[1]
+SETS = [f"{n}t-{m}a" for n in (36, 72, 100) for m in (5, 8, 10)]
+STORE = ROOT / "docs" / "data" / "best"
+TARGETS = "36t-10a:G1,72t-10a:G2,100t-10a:G2"
+SEARCHED = ("G1", "G2")
+START_WEIGHTS = {"G1": {"G1": 1.0}, "G2": {"G1": 1.0, "G2": 30.0}}
+
+
+def parse_targets(text: str) -> list[tuple[str, str]]:
+    """``set:objective`` pairs (a bad one is a :class:`MatecInputError` on ``--targets``)."""
+    out = []
+    for part in (p.strip() for p in text.split(",")):
+        name, _, objective = part.partition(":")
+        if name not in SETS or objective not in SEARCHED:
+            raise MatecInputError(
+                "--targets",
+                f"{part!r} is not set:objective with a set of {SETS} and an objective of "
+                f"{SEARCHED}",
+            )
+        out.append((name, objective))
+    return out
+
+
+def fresh_start(instance: Instance, objective: str, seconds: float) -> Schedule:
+    """The routing relaxation's scenario planned with the critical AGV promoted, validated."""
+    scenario = solve_relaxation(
+        instance, weights=START_WEIGHTS[objective], time_limit=seconds
+    ).scenario
+    result = plan_promoted(instance, scenario)
+    if not result.ok or result.schedule is None:
+        raise SystemExit(f"{instance.name}: the planner found no schedule ({result.message})")
+    report = validate_schedule(result.schedule, instance)
+    if not report.ok:
+        raise SystemExit(f"{instance.name}: the planner's schedule fails validation")
+    return result.schedule.with_values(report.objectives)
+
+
+def load() -> str:
+    """The 1-minute load average, for the progress lines."""
+    return f"load {os.getloadavg()[0]:.1f}"
+
+
+def search_target(
+    name: str, objective: str, args: argparse.Namespace, command: str, fresh: dict
+) -> None:
+    """The restarts of one target (module docstring)."""
+    instance = load_instance(ROOT / "instances" / f"paper-21x47-{name}.json")
+    for restart in range(args.restarts):
+        stored = load_one(args.store, name, objective, instance)
+        if stored is not None and restart % 2 == 0:
+            start, origin = stored.schedule, f"the store's {stored.path.name}"
+        else:
+            if (name, objective) not in fresh:
+                fresh[name, objective] = fresh_start(instance, objective, args.routing_seconds)
+            start, origin = fresh[name, objective], f"routing {objective} + promoted plan"
+        found_by = (
+            f"search_best.py task-move search (target {objective}, seed {restart}, "
+            f"{args.seconds:g} s) from {origin}"
+        )
+
+        def keep(schedule: Schedule, found_by: str = found_by) -> None:
+            checked = checked_schedule(schedule, instance, "a found schedule", stated=False)
+            written = [
+                g
+                for g in OBJECTIVE_NAMES
+                if offer_best(args.store, name, g, instance, checked, found_by, command)
+            ]
+            if written:
+                values = checked.values()
+                print(
+                    f"  {name}: stored as best {','.join(written)}: G1 {values.G1:g}, "
+                    f"G2 {values.G2:g} ({load()})",
+                    file=sys.stderr,
+                    flush=True,
+                )
+
+        keep(start)
+        settings = MoveSettings(objective=objective, seconds=args.seconds, seed=restart)
+        done = move_search(instance, start, settings, on_improve=keep)
+        keep(done.schedule)
+        print(
+            f"{name} {objective} restart {restart} from {origin}: G1 {done.before.G1:g} -> "
+            f"{done.after.G1:g}, G2 {done.before.G2:g} -> {done.after.G2:g} ({done.moves} moves, "
+            f"{done.kept} kept, {done.replans_kept} re-plans kept, {done.seconds:.0f} s, "
+            f"{load()})",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+def main() -> None:
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--targets", default=TARGETS, help=f"comma-separated set:objective (default {TARGETS})"
+    )
+    parser.add_argument(
+        "--seconds", type=positive_seconds, default=300.0, help="budget per restart (default 300)"
+    )
+    parser.add_argument(
+        "--restarts", type=nonnegative_int, default=4, help="restarts per target (default 4)"
+    )
+    parser.add_argument(
+        "--routing-seconds",
+        type=positive_seconds,
+        default=10.0,
+        help="OR-Tools time of the fresh start's routing run (default 10)",
+    )
+    parser.add_argument(
+        "--store", type=Path, default=STORE, help="the folder of best-known schedules"
+    )
+    args = parse_checked(parser, folders=("--store",))
+    targets = parse_targets(args.targets)
+    args.store.mkdir(parents=True, exist_ok=True)
+    command = shlex.join(["scripts/search_best.py", *sys.argv[1:]])
+    fresh: dict[tuple[str, str], Schedule] = {}
+    for name, objective in targets:
+        search_target(name, objective, args, command, fresh)
+
+
+if __name__ == "__main__":
+    sys.exit(run_reporting_errors(main, prog="search_best.py"))
