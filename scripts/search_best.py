@@ -5,9 +5,11 @@ certified-gap table that miss their target), ``--restarts`` runs of the task-mov
 (:mod:`matec.heuristics.reassign`: re-planning passes and task moves between AGVs, each changed
 AGV re-planned against the others' routes; ``--seconds`` each, the restart's number as seed).
 Even restarts start from the store's best of that objective (when it has one), odd ones and a
-store without one from a fresh start: the routing relaxation (``matec relax --routing``; for
-G1 weights G1, for G2 G1 + 30 G2; ``--routing-seconds``) planned with the makespan-critical AGV
-promoted (:func:`~matec.heuristics.promotion.plan_promoted`).
+store without one from a fresh start: for G1 the routing relaxation's proven optimum (the
+scenario behind the G1 bound, :func:`~matec.bounds.routing.routing_bound`), for G2 (or when
+that is not proven in ``--routing-seconds``) ``matec relax --routing`` (G1 + 30 G2, or G1),
+planned by the planner and with the makespan-critical AGV promoted
+(:func:`~matec.heuristics.promotion.plan_promoted`), the better of the two.
 
 Every improvement is validated (:func:`~matec.validator.validate_schedule`, objectives
 recomputed) and offered to the store for all four objectives as it is found
@@ -29,14 +31,19 @@ import sys
 from pathlib import Path
 
 from matec.best_known import checked_schedule, load_one, offer_best
+from matec.bounds.arcs import ArcCosts
+from matec.bounds.routing import routing_bound
 from matec.cli import run_reporting_errors
 from matec.commands.arguments import nonnegative_int, parse_checked, positive_seconds
 from matec.errors import MatecInputError
+from matec.heuristics.planner import plan
 from matec.heuristics.promotion import plan_promoted
 from matec.heuristics.reassign import MoveSettings, move_search
+from matec.heuristics.replan import objective_key
 from matec.instance import Instance, load_instance
 from matec.objectives import OBJECTIVE_NAMES
 from matec.relaxation.routing import solve_relaxation
+from matec.scenario import Scenario
 from matec.schedule import Schedule
 from matec.validator import validate_schedule
 
@@ -63,18 +70,41 @@ def parse_targets(text: str) -> list[tuple[str, str]]:
     return out
 
 
-def fresh_start(instance: Instance, objective: str, seconds: float) -> Schedule:
-    """The routing relaxation's scenario planned with the critical AGV promoted, validated."""
-    scenario = solve_relaxation(
-        instance, weights=START_WEIGHTS[objective], time_limit=seconds
-    ).scenario
-    result = plan_promoted(instance, scenario)
-    if not result.ok or result.schedule is None:
-        raise SystemExit(f"{instance.name}: the planner found no schedule ({result.message})")
-    report = validate_schedule(result.schedule, instance)
-    if not report.ok:
-        raise SystemExit(f"{instance.name}: the planner's schedule fails validation")
-    return result.schedule.with_values(report.objectives)
+def start_scenario(instance: Instance, objective: str, seconds: float) -> tuple[Scenario, str]:
+    """The fresh start's scenario and its name: for G1 the routing relaxation's proven optimum
+    (:func:`~matec.bounds.routing.routing_bound`, the scenario behind the G1 bound) when it is
+    proven within ``seconds``, else (and for G2) ``matec relax --routing``'s scenario."""
+    if objective == "G1":
+        found = routing_bound(ArcCosts.from_instance(instance), time_limit=seconds)
+        if found.proven_optimal and found.routes is not None:
+            agvs = tuple(a.id for a in instance.agvs)
+            tasks = tuple(tuple(instance.tasks[k].id for k in r) for r in found.routes)
+            return Scenario(agvs, tasks), "the routing relaxation's optimum"
+    weights = START_WEIGHTS[objective]
+    scenario = solve_relaxation(instance, weights=weights, time_limit=seconds).scenario
+    return scenario, f"relax --routing {'+'.join(f'{w:g}{g}' for g, w in weights.items())}"
+
+
+def fresh_start(instance: Instance, objective: str, seconds: float) -> tuple[Schedule, str]:
+    """The start scenario (:func:`start_scenario`) planned by the planner and with the critical
+    AGV promoted, the better one on (objective, other), validated; and its name."""
+    scenario, origin = start_scenario(instance, objective, seconds)
+    best: tuple[tuple[float, float], Schedule, str] | None = None
+    for how, result in (
+        ("plan", plan(instance, scenario)),
+        ("promoted plan", plan_promoted(instance, scenario)),
+    ):
+        if not result.ok or result.schedule is None:
+            continue
+        report = validate_schedule(result.schedule, instance)
+        if not report.ok:
+            raise SystemExit(f"{instance.name}: the planner's schedule fails validation")
+        key = objective_key(report.objectives, objective)
+        if best is None or key < best[0]:
+            best = (key, result.schedule.with_values(report.objectives), f"{origin} + {how}")
+    if best is None:
+        raise SystemExit(f"{instance.name}: the planner found no schedule of {origin}")
+    return best[1], best[2]
 
 
 def load() -> str:
@@ -94,7 +124,7 @@ def search_target(
         else:
             if (name, objective) not in fresh:
                 fresh[name, objective] = fresh_start(instance, objective, args.routing_seconds)
-            start, origin = fresh[name, objective], f"routing {objective} + promoted plan"
+            start, origin = fresh[name, objective]
         found_by = (
             f"search_best.py task-move search (target {objective}, seed {restart}, "
             f"{args.seconds:g} s) from {origin}"
@@ -146,7 +176,7 @@ def main() -> None:
         "--routing-seconds",
         type=positive_seconds,
         default=10.0,
-        help="OR-Tools time of the fresh start's routing run (default 10)",
+        help="time of the fresh start's routing relaxation (default 10)",
     )
     parser.add_argument(
         "--store", type=Path, default=STORE, help="the folder of best-known schedules"
@@ -155,7 +185,7 @@ def main() -> None:
     targets = parse_targets(args.targets)
     args.store.mkdir(parents=True, exist_ok=True)
     command = shlex.join(["scripts/search_best.py", *sys.argv[1:]])
-    fresh: dict[tuple[str, str], Schedule] = {}
+    fresh: dict[tuple[str, str], tuple[Schedule, str]] = {}
     for name, objective in targets:
         search_target(name, objective, args, command, fresh)
 

@@ -112,6 +112,17 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             1,
             f"--out: {afile} is not a results table of this script (no column 'scenario')",
         ),
+        "search of an unknown target": (
+            ["search_best.py", "--targets", "36t-10a:G3"],
+            1,
+            "--targets: '36t-10a:G3' is not set:objective",
+        ),
+        "best-known store onto a file": (["search_best.py", "--store", str(afile)], 1, "--store"),
+        "bounds store not a folder": (
+            ["bench_bounds.py", "--store", str(folder / "nope")],
+            1,
+            "--store: ",
+        ),
         "unknown free-front variant": (
             ["bench_free_front.py", "--variants", "before,nope"],
             1,

@@ -14,8 +14,9 @@ from a complete valid schedule and alternates
 
    the source is, for G2, one of the three AGVs that finish last (the last one most often), for
    G1 one drawn by its waits (running time minus collision-free time); among all moves of a drawn
-   kind the few of least estimated finish (collision-free change plus the AGV's present waits)
-   are tried, and every changed AGV is re-planned whole (:func:`~matec.heuristics.replan.
+   kind a few of the best scored (:meth:`_MoveSearch.candidates`: for G2 the least estimated
+   finish, collision-free time plus the AGV's present waits; for G1 the least collision-free
+   change) are tried, and every changed AGV is re-planned whole (:func:`~matec.heuristics.replan.
    route_agv`, every workstation tried, against every other AGV's fixed route; both orders).
 
 A move is kept when the schedule ranks better (:func:`rank`): for G2 the running times sorted
@@ -243,26 +244,26 @@ class _MoveSearch(ReplanPass):
         return self.state.routes[agv].finish - self.relaxed[agv]
 
     def candidates(self, kind: str, src: int) -> list[tuple[float, dict[int, tuple[int, ...]]]]:
-        """Every move of ``kind`` from ``src`` with its estimated score (least first): G2 the
-        largest estimated finish of the changed AGVs, G1 the change of their estimated total;
-        moves that cannot rank better on the estimate are left out."""
+        """Every move of ``kind`` from ``src`` with its score (least first). G2: the largest
+        estimated finish of the changed AGVs (collision-free time plus present waits), moves
+        whose estimate is not below ``src``'s finish left out. G1: the change of the changed
+        AGVs' collision-free total, moves whose collision-free total (no waits at all) is not
+        below their present running times left out."""
         g2 = self.moves_settings.objective == "G2"
         links, here = self.links, self.route_of(src)
         limit = self.state.routes[src].finish
         out: list[tuple[float, dict[int, tuple[int, ...]]]] = []
 
         def add(changes: dict[int, tuple[int, ...]]) -> None:
-            estimate = {a: links.time(a, r) + self.waits(a) if r else 0 for a, r in changes.items()}
+            relaxed = {a: links.time(a, r) for a, r in changes.items()}
             if g2:
-                score = float(max(estimate.values()))
+                score = float(max(relaxed[a] + self.waits(a) for a in changes))
                 if score < limit:
                     out.append((score, changes))
                 return
-            score = float(
-                sum(estimate.values()) - sum(self.state.routes[a].finish for a in changes)
-            )
-            if score <= 0:
-                out.append((score, changes))
+            now = sum(self.state.routes[a].finish for a in changes)
+            if sum(relaxed.values()) < now:
+                out.append((float(sum(relaxed[a] - self.relaxed[a] for a in changes)), changes))
 
         if kind == "reinsert":
             for i, task in enumerate(here if len(here) > 1 else ()):
