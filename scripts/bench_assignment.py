@@ -27,9 +27,11 @@ be found while the planner's route of it misses the exact vector).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -70,21 +72,30 @@ RUNS: dict[str, tuple[Run, Variant]] = {
     # the hybrid variant with its front's ends re-planned (matec.assign.replanning; not default)
     "NSGA-II_hybrid-replan": (run_nsga2, Variant.HYBRID),
     "ALNS_hybrid-replan": (run_alns, Variant.HYBRID),
-    # ablation: the hybrid variant without the capped min-max starts (matec.assign.minmax)
+    # the previous hybrid: without the makespan chain (matec.assign.candidates), its seeds
+    # with half the time budget, then capped min-max starts and wait balancing
+    "NSGA-II_hybrid-nochain": (run_nsga2, Variant.HYBRID),
+    "ALNS_hybrid-nochain": (run_alns, Variant.HYBRID),
+    # ablation: the previous hybrid without the capped min-max starts (matec.assign.minmax)
     "NSGA-II_hybrid-nocap": (run_nsga2, Variant.HYBRID),
     "ALNS_hybrid-nocap": (run_alns, Variant.HYBRID),
 }
+PREVIOUS = SeedSettings(chain=False, budget_share=0.5)
 #: keyword arguments of a run beyond its variant
 RUN_OPTIONS: dict[str, dict[str, object]] = {
     "NSGA-II_hybrid-nopromote": {"promote": False},
     "ALNS_hybrid-nopromote": {"promote": False},
     "NSGA-II_hybrid-replan": {"replan": True},
     "ALNS_hybrid-replan": {"replan": True},
-    "NSGA-II_hybrid-nocap": {"seeding": SeedSettings(capped=False)},
-    "ALNS_hybrid-nocap": {"seeding": SeedSettings(capped=False)},
+    "NSGA-II_hybrid-nochain": {"seeding": PREVIOUS},
+    "ALNS_hybrid-nochain": {"seeding": PREVIOUS},
+    "NSGA-II_hybrid-nocap": {"seeding": replace(PREVIOUS, capped=False)},
+    "ALNS_hybrid-nocap": {"seeding": replace(PREVIOUS, capped=False)},
 }
 REFERENCE = "reference"
 COVERAGE_COLUMNS = ["instance", "seed", "hybrid", "paper", "C_hybrid_paper", "C_paper_hybrid"]
+OBJECTIVES = ["G1", "G2", "G3", "G4"]
+FRONT_COLUMNS = ["instance", "seed", "run", *OBJECTIVES]
 DEFAULT_RUNS = ["NSGA-II_hybrid", "NSGA-II_imp", "ALNS_hybrid", "ALNS_imp"]
 
 
@@ -107,6 +118,7 @@ def run_seed(
     for label in labels:
         algorithm, variant = RUNS[label]
         evaluator: CachedEvaluator = make_evaluator(evaluator_name, instance)
+        load = os.getloadavg()[0]  # the machine's 1-minute load as the run starts
         results[label] = algorithm(
             instance,
             evaluator,
@@ -116,20 +128,19 @@ def run_seed(
             quiet=quiet,
             **RUN_OPTIONS.get(label, {}),
         )
+        results[label].stats["load"] = round(load, 1)
     return results
 
 
 def gap_rows(
     instance: Instance, seed: int, results: dict[str, HeuristicResult], bound_set: object | None
 ) -> list[dict]:
-    """One row per run: front size, best G1..G4, certified gaps, HV."""
+    """One row per run: front size, best G1..G4, certified gaps, the load (HV: :func:`refresh`)."""
     from matec.bounds import certified_gap
 
-    fronts = {label: r.points() for label, r in results.items()}
-    hv = hypervolumes({k: v for k, v in fronts.items() if len(v)})
     rows = []
     for label, result in results.items():
-        points = fronts[label]
+        points = result.points()
         row = {
             "instance": instance.name,
             "T": len(instance.tasks),
@@ -137,10 +148,11 @@ def gap_rows(
             "seed": seed,
             "run": label,
             "points": len(points),
-            "HV": hv.get(label, 0.0),
+            "HV": 0.0,
             "evaluations": result.evaluations,
             "distinct": result.distinct,
             "seconds": round(result.seconds, 1),
+            "load": result.stats.get("load", np.nan),
         }
         for i, g in enumerate(("G1", "G2", "G3", "G4")):
             row[f"best_{g}"] = float(points[:, i].min()) if len(points) else np.nan
@@ -154,26 +166,50 @@ def gap_rows(
     return rows
 
 
-def hybrid_coverage_rows(
-    instance: Instance, seed: int, results: dict[str, HeuristicResult]
-) -> list[dict]:
+def front_rows(instance: Instance, seed: int, results: dict[str, HeuristicResult]) -> list[dict]:
+    """Every front point of every run (the resumable record: HV and CSS are recomputed from it)."""
+    return [
+        {
+            "instance": instance.name,
+            "seed": seed,
+            "run": label,
+            **dict(zip(OBJECTIVES, p, strict=True)),
+        }
+        for label, result in results.items()
+        for p in result.points().tolist()
+    ]
+
+
+def fronts_of(
+    runs: pd.DataFrame, fronts: pd.DataFrame, instance: str, seed: int
+) -> dict[str, np.ndarray]:
+    """The fronts of every run recorded for ``(instance, seed)`` (an empty front: no rows)."""
+    labels = runs.loc[(runs["instance"] == instance) & (runs["seed"] == seed), "run"]
+    mine = fronts[(fronts["instance"] == instance) & (fronts["seed"] == seed)]
+    return {
+        label: mine.loc[mine["run"] == label, OBJECTIVES].to_numpy(dtype=float).reshape(-1, 4)
+        for label in labels
+    }
+
+
+def hybrid_coverage_rows(instance: str, seed: int, fronts: dict[str, np.ndarray]) -> list[dict]:
     """C(hybrid, paper variant) of the same algorithm and the reverse, per seed."""
     rows = []
-    for label, result in results.items():
+    for label, mine in fronts.items():
         if RUNS[label][1] is not Variant.HYBRID:
             continue
-        for other, paper in results.items():
+        for other, paper in fronts.items():
             if RUNS[other][1] is Variant.HYBRID or algorithm_of(other) != algorithm_of(label):
                 continue
-            if len(paper.front) and len(result.front):
+            if len(paper) and len(mine):
                 rows.append(
                     {
-                        "instance": instance.name,
+                        "instance": instance,
                         "seed": seed,
                         "hybrid": label,
                         "paper": other,
-                        "C_hybrid_paper": coverage(result.points(), paper.points()),
-                        "C_paper_hybrid": coverage(paper.points(), result.points()),
+                        "C_hybrid_paper": coverage(mine, paper),
+                        "C_paper_hybrid": coverage(paper, mine),
                     }
                 )
     return rows
@@ -229,60 +265,153 @@ def load_bounds(instance: Instance, time_limit: float) -> object:
     return bounds
 
 
+class Record:
+    """The benchmark's rows so far: runs, coverages and fronts (``--out``'s three CSV files;
+    ``--resume`` reads them back and skips every (instance, seed, run) already there)."""
+
+    FILES = {"runs": "bench-runs.csv", "cov": "bench-coverage.csv", "fronts": "bench-fronts.csv"}
+
+    def __init__(self, runs: pd.DataFrame, cov: pd.DataFrame, fronts: pd.DataFrame) -> None:
+        self.runs, self.cov, self.fronts = runs, cov, fronts
+
+    @classmethod
+    def empty(cls) -> Record:
+        return cls(
+            pd.DataFrame(columns=["instance", "seed", "run"]),
+            pd.DataFrame(columns=COVERAGE_COLUMNS),
+            pd.DataFrame(columns=FRONT_COLUMNS),
+        )
+
+    @classmethod
+    def read(cls, folder: Path) -> Record:
+        """The rows in ``folder`` (none there: empty); a runs file needs its fronts file."""
+        paths = {k: folder / name for k, name in cls.FILES.items()}
+        if not paths["runs"].exists():
+            return cls.empty()
+        if not paths["fronts"].exists():
+            raise SystemExit(
+                f"--resume: {paths['runs']} has no {cls.FILES['fronts']} beside it (written by "
+                "this script since runs are resumable); rerun without --resume into a new folder"
+            )
+        runs = read_result_table(paths["runs"], "--resume", ["instance", "seed", "run"])
+        fronts = read_result_table(paths["fronts"], "--resume", FRONT_COLUMNS)
+        cov = coverage_rows(paths["cov"]) if paths["cov"].exists() else cls.empty().cov
+        return cls(runs, cov, fronts)
+
+    def done(self, instance: str, seed: int) -> set[str]:
+        """The runs recorded for ``(instance, seed)``."""
+        mine = self.runs[(self.runs["instance"] == instance) & (self.runs["seed"] == seed)]
+        return set(mine["run"])
+
+    def add(self, instance: Instance, seed: int, rows: list[dict], points: list[dict]) -> None:
+        """New runs of one (instance, seed), then its HV and coverages recomputed over all of
+        its recorded fronts."""
+        name = instance.name
+        self.runs = _joined(self.runs, pd.DataFrame(rows))
+        self.fronts = _joined(self.fronts, pd.DataFrame(points, columns=FRONT_COLUMNS))
+        fronts = fronts_of(self.runs, self.fronts, name, seed)
+        hv = hypervolumes({k: v for k, v in fronts.items() if len(v)})
+        mine = (self.runs["instance"] == name) & (self.runs["seed"] == seed)
+        self.runs.loc[mine, "HV"] = [hv.get(r, 0.0) for r in self.runs.loc[mine, "run"]]
+        kept = self.cov[~((self.cov["instance"] == name) & (self.cov["seed"] == seed))]
+        new = pd.DataFrame(hybrid_coverage_rows(name, seed, fronts), columns=COVERAGE_COLUMNS)
+        self.cov = _joined(kept, new)
+
+    def css_parts(self, instances: list[Instance], labels: list[str]) -> list[pd.DataFrame]:
+        """The Table 3 rows (C(row, column) over ``labels``) of every (instance, seed) whose
+        fronts of all ``labels`` are recorded and non-empty."""
+        parts = []
+        for instance in instances:
+            for seed in sorted(set(self.runs.loc[self.runs["instance"] == instance.name, "seed"])):
+                fronts = fronts_of(self.runs, self.fronts, instance.name, seed)
+                chosen = {k: fronts[k] for k in labels if k in fronts}
+                if len(chosen) == len(labels) and all(len(f) for f in chosen.values()):
+                    table = coverage_table(chosen).rename_axis("row").reset_index()
+                    table.insert(0, "T", len(instance.tasks))
+                    table.insert(0, "V", len(instance.agvs))
+                    parts.append(table)
+        return parts
+
+    def write(self, folder: Path) -> None:
+        """The three CSV files (written after every (instance, seed), so a stopped session
+        keeps what it finished)."""
+        folder.mkdir(parents=True, exist_ok=True)
+        for key, name in self.FILES.items():
+            getattr(self, key).to_csv(folder / name, index=False)
+
+
+def _joined(old: pd.DataFrame, new: pd.DataFrame) -> pd.DataFrame:
+    """``old`` then ``new`` (an empty side left out, so the columns' types stay)."""
+    parts = [f for f in (old, new) if len(f)]
+    return pd.concat(parts, ignore_index=True) if parts else new if len(new.columns) else old
+
+
 def bench(args: argparse.Namespace) -> None:
-    """The side-by-side benchmark on the chosen instances."""
+    """The side-by-side benchmark on the chosen instances (``--resume``: only the runs that
+    ``--out`` does not hold yet)."""
     budget = Budget.parse(args.budget)
     print(
         f"budget {budget} per run, seeds {args.seeds}, evaluator {args.evaluator}, runs "
         f"{', '.join(args.runs)}, {len(args.instances)} instance(s); gaps against matec.bounds "
         "(median over seeds); HV normalised per instance and seed over the runs' fronts"
     )
-    run_rows, cov_rows, css_parts = [], [], []
+    record = Record.read(args.out) if args.resume else Record.empty()
+    instances = []
     started = time.perf_counter()
     for path in args.instances:
         instance = load_instance(path)
+        instances.append(instance)
+        todo = {
+            seed: [r for r in args.runs if r not in record.done(instance.name, seed)]
+            for seed in args.seeds
+        }
+        skipped = sum(len(args.runs) - len(labels) for labels in todo.values())
+        if skipped:
+            print(f"  {instance.name}: {skipped} run(s) already in {args.out}, skipped")
+        if not any(todo.values()):
+            continue
         bound_set = None if args.no_bounds else load_bounds(instance, args.bound_time_limit)
-        for seed in args.seeds:
-            results = run_seed(instance, args.runs, budget, seed, args.evaluator, args.quiet)
-            run_rows += gap_rows(instance, seed, results, bound_set)
-            cov_rows += hybrid_coverage_rows(instance, seed, results)
-            fronts = {k: r.points() for k, r in results.items()}
-            if all(len(f) for f in fronts.values()):
-                table = coverage_table(fronts).rename_axis("row").reset_index()
-                table.insert(0, "T", len(instance.tasks))
-                table.insert(0, "V", len(instance.agvs))
-                css_parts.append(table)
+        for seed, labels in todo.items():
+            if not labels:
+                continue
+            results = run_seed(instance, labels, budget, seed, args.evaluator, args.quiet)
+            record.add(
+                instance,
+                seed,
+                gap_rows(instance, seed, results, bound_set),
+                front_rows(instance, seed, results),
+            )
+            if args.out:
+                record.write(args.out)
             print(
                 f"  {instance.name} seed {seed}: done, {time.perf_counter() - started:.0f} s "
                 "so far",
                 flush=True,
             )
-    runs = pd.DataFrame(run_rows)
+    names = {i.name for i in instances}
+    runs = record.runs[record.runs["instance"].isin(names) & record.runs["run"].isin(args.runs)]
+    cov = record.cov[record.cov["instance"].isin(names)]
+    css_parts = record.css_parts(instances, args.runs)
     with pd.option_context("display.width", 250, "display.max_columns", 40):
         if "gap_G1" in runs:
             print("\nmedian certified gap to the lower-bound set, % (lower is better)")
             print(gap_table(runs).to_string())
-        if cov_rows:
+        if len(cov):
             print("\nC(hybrid, paper variant of the same algorithm)")
-            print(coverage_summary(pd.DataFrame(cov_rows)).to_string(index=False))
+            print(coverage_summary(cov).to_string(index=False))
         if css_parts:
             table2, table3 = paper_tables(runs, pd.concat(css_parts, ignore_index=True), args.runs)
             print("\nTable 2 layout: mean HV (higher is better)")
             print(table2.to_string())
             print("\nTable 3 layout: mean CSS C(row, column)")
             print(table3.to_string(index=False))
-        print(
-            "\nmedian per run over all instances and seeds: "
-            f"{runs.groupby('run')[['points', 'evaluations', 'seconds']].median().to_dict()}"
-        )
+        if len(runs):
+            medians = runs.groupby("run")[["points", "evaluations", "seconds"]].median()
+            print(f"\nmedian per run over all instances and seeds: {medians.to_dict()}")
     print(f"total {time.perf_counter() - started:.0f} s")
     if args.out:
-        args.out.mkdir(parents=True, exist_ok=True)
-        runs.to_csv(args.out / "bench-runs.csv", index=False)
-        pd.DataFrame(cov_rows, columns=COVERAGE_COLUMNS).to_csv(
-            args.out / "bench-coverage.csv", index=False
-        )
-        print(f"wrote {args.out}/bench-runs.csv and bench-coverage.csv")
+        record.write(args.out)
+        print(f"wrote {args.out}/{', '.join(Record.FILES.values())}")
 
 
 def exact_instances(subsets: list[str]) -> list[Instance]:
@@ -495,6 +624,11 @@ def main() -> None:
         action="store_true",
         help="--exact-check: keep the other instances' rows of an existing bench-exact.csv",
     )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="with --out: keep its rows and make only the (instance, seed, run) not yet there",
+    )
     parser.add_argument("--quiet", action="store_true")
     parser.add_argument(
         "--report",
@@ -505,6 +639,8 @@ def main() -> None:
         "runs; the coverage file beside each, 'runs' replaced by 'coverage' in its name)",
     )
     args = parse_checked(parser, files=("--store",), folders=("--out",))
+    if args.resume and not args.out:
+        parser.error("--resume needs --out (the folder whose rows are kept)")
     if args.report:
         report(args)
     elif args.exact_check:

@@ -11,7 +11,9 @@ validated value of each objective among the planner's schedules (both priority r
   of the plans with the critical AGV promoted,
 * the capped min-max solves (:mod:`matec.assign.minmax`: every AGV's time capped, total time
   minimised, the cap bisected down toward the G2 bound) from the G1 + 30 G2 scenario, six
-  wait-balancing rounds on the promoted waits from the capped solve of least promoted G2, and
+  wait-balancing rounds on the promoted waits from the capped solve of least promoted G2 (these
+  and the G1 + 30 G2 scenario with its promoted rounds are the makespan chain,
+  :func:`matec.assign.candidates.makespan_chain`, which the hybrid variant starts from too), and
   the restricted master (one route per AGV from the routes of all these scenarios, least
   relaxation makespan),
 * the front of NSGA-II's hybrid variant (relaxation seeds, 60 planner evaluations, seed 1),
@@ -46,6 +48,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from matec.assign.candidates import START_LABEL
 from matec.bounds import lower_bound_set
 from matec.cli import run_reporting_errors
 from matec.commands.arguments import nonnegative_int, parse_checked, positive_seconds
@@ -66,16 +69,11 @@ SETS = [f"{n}t-{m}a" for n in (36, 72, 100) for m in (5, 8, 10)]
 CSV = ROOT / "docs" / "data" / "bounds_bench.csv"
 DOC = ROOT / "docs" / "experiments.md"
 BEGIN, END = "<!-- bench_bounds:begin -->", "<!-- bench_bounds:end -->"
-ROUTING_RUNS = {
-    "routing G1": {"G1": 1.0},
-    "routing G2": {"G2": 1.0},
-    "routing G1+30G2": {"G1": 1.0, "G2": 30.0},
-}
+ROUTING_RUNS = {"routing G1": {"G1": 1.0}, "routing G2": {"G2": 1.0}}  # G1 + 30 G2: the chain's
 TARGETS = {"G1": 0.03, "G2": 0.10}
 BALANCE_ROUNDS = 6
 WAIT_BALANCED = "wait-balanced G1+30G2"
 HEURISTIC_BUDGET = "60evals"
-CAPPED = "capped min-max"
 CAPPED_STEPS = 6
 REPLAN_BEST = 3
 
@@ -89,47 +87,39 @@ def candidate_scenarios(
         out["relaxation optimum"] = Scenario.from_key(instance, witness)
     for label, weights in ROUTING_RUNS.items():
         out[label] = solve_relaxation(instance, weights=weights, time_limit=seconds).scenario
-    out.update(wait_balanced(instance, out["routing G1+30G2"]))
-    out.update(wait_balanced(instance, out["routing G1+30G2"], promoted=True))
-    out.update(capped_min_max(instance, out["routing G1+30G2"], seconds, g2_bound))
+    out.update(chain_of(instance, seconds, g2_bound))
+    out.update(wait_balanced(instance, out[START_LABEL]))
     out.update(master_of(instance, list(out.values()), seconds))
     return out
 
 
-def capped_min_max(
-    instance: Instance, scenario: Scenario, seconds: float, g2_bound: float
-) -> dict[str, Scenario]:
-    """The feasible capped solves below ``scenario``'s relaxation makespan (the cap bisected
-    toward ``g2_bound``), then wait-balancing rounds on the promoted waits from the one whose
-    promoted plan has the least G2."""
+def chain_of(instance: Instance, seconds: float, g2_bound: float) -> dict[str, Scenario]:
+    """The makespan chain (:func:`matec.assign.candidates.makespan_chain`, the hybrid's starts
+    too) with the promoting planner: the G1 + 30 G2 routing solve, wait-balancing rounds on its
+    promoted waits, the capped solves (cap bisected toward ``g2_bound``) and rounds from the one
+    of least promoted G2."""
     from matec.assign import make_evaluator
-    from matec.assign.minmax import CapSettings, bisect_makespan
+    from matec.assign.balancing import BalanceSettings
+    from matec.assign.candidates import ChainSettings, makespan_chain
+    from matec.assign.minmax import CapSettings
     from matec.heuristics.promotion import PromotionSettings
     from matec.relaxation.vectorised import RelaxationCosts
 
     costs = RelaxationCosts.from_instance(instance)
-    index = {t: k for k, t in enumerate(costs.task_ids)}
-    start = [[index[t] for t in s] for s in scenario.sequences]
-    settings = CapSettings(steps=CAPPED_STEPS, solutions_per_task=40, time_limit=seconds)
-    solves = bisect_makespan(
-        costs,
-        start,
-        idle=instance.parameters.allow_idle_agvs,
-        lower=math.ceil(g2_bound),
-        settings=settings,
+    evaluator = make_evaluator("planner", instance, promote=PromotionSettings())
+    settings = ChainSettings(
+        start_seconds=seconds,
+        balance=BalanceSettings(rounds=BALANCE_ROUNDS),
+        caps=CapSettings(steps=CAPPED_STEPS, solutions_per_task=40, time_limit=seconds),
     )
-    out = {
-        f"{CAPPED} cap {s.cap}": Scenario(
-            costs.agv_ids, tuple(tuple(costs.task_ids[k] for k in r) for r in s.routes)
-        )
-        for s in solves
-        if s.feasible
-    }
-    if out:
-        evaluator = make_evaluator("planner", instance, promote=PromotionSettings())
-        best = min(out.values(), key=lambda s: evaluator(s).vector()[1])
-        out.update(wait_balanced(instance, best, promoted=True, label=f"{CAPPED} + wait-balanced"))
-    return out
+    chain = makespan_chain(
+        costs,
+        lambda s: evaluator(Scenario(costs.agv_ids, s)),
+        allow_idle=instance.parameters.allow_idle_agvs,
+        settings=settings,
+        lower=math.ceil(g2_bound),
+    )
+    return {c.label: Scenario(costs.agv_ids, c.evaluation.sequences) for c in chain}
 
 
 def master_of(instance: Instance, scenarios: list[Scenario], seconds: float) -> dict[str, Scenario]:
@@ -149,20 +139,15 @@ def master_of(instance: Instance, scenarios: list[Scenario], seconds: float) -> 
     return {"restricted master": Scenario(costs.agv_ids, sequences)}
 
 
-def wait_balanced(
-    instance: Instance, scenario: Scenario, *, promoted: bool = False, label: str = ""
-) -> dict[str, Scenario]:
-    """Wait-balancing rounds (:mod:`matec.assign.balancing`) from ``scenario``, the planner's
-    waits (``promoted``: the waits of its plans with the critical AGV promoted)."""
+def wait_balanced(instance: Instance, scenario: Scenario) -> dict[str, Scenario]:
+    """Wait-balancing rounds (:mod:`matec.assign.balancing`) from ``scenario`` on the plain
+    planner's waits (the chain's rounds are on the promoted plans' waits)."""
     from matec.assign import make_evaluator
     from matec.assign.balancing import BalanceSettings, balance_by_waits
-    from matec.heuristics.promotion import PromotionSettings
     from matec.relaxation.vectorised import RelaxationCosts
 
     costs = RelaxationCosts.from_instance(instance)
-    evaluator = make_evaluator(
-        "planner", instance, promote=PromotionSettings() if promoted else None
-    )
+    evaluator = make_evaluator("planner", instance)
     made = balance_by_waits(
         costs,
         evaluator(scenario),
@@ -170,10 +155,8 @@ def wait_balanced(
         allow_idle=instance.parameters.allow_idle_agvs,
         settings=BalanceSettings(rounds=BALANCE_ROUNDS),
     )
-    label = label or WAIT_BALANCED
-    label = f"{label} (promoted waits)" if promoted else label
     return {
-        f"{label} round {r}": Scenario(costs.agv_ids, e.sequences)
+        f"{WAIT_BALANCED} round {r}": Scenario(costs.agv_ids, e.sequences)
         for r, e in enumerate(made, start=1)
     }
 

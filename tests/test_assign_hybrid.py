@@ -194,7 +194,10 @@ def test_hybrid_starts_from_the_relaxation_seeds(warehouse, algorithm: str) -> N
         )
         fronts[variant] = result.points()
         seeds += result.stats["seeds"]
-        assert all(s["key"] in evaluator.cache for s in result.stats["seeds"])
+        # the chain's points are the promoting planner's, the seeds' the plain one's
+        assert all(
+            s["key"] in evaluator.cache for s in result.stats["seeds"] if s["method"] != "chain"
+        )
         if variant == "hybrid":  # the makespan phase: re-planned members never worse in G2
             replanned = result.stats["makespan"]["replanned"]
             assert replanned and all(r["promoted_G2"] <= r["G2"] for r in replanned)
@@ -212,6 +215,7 @@ def test_hybrid_starts_from_the_relaxation_seeds(warehouse, algorithm: str) -> N
             assert report.ok, report.summary()
             assert report.objectives.as_tuple() == evaluation.objectives.as_tuple()
     assert [s["weighting"] for s in seeds][:2] == ["total_time", "makespan"]
+    assert "chain" in {s["method"] for s in seeds}  # the makespan chain follows the seeds
     bound_g1 = scenario_bound(warehouse, Scenario.from_key(warehouse, seeds[0]["key"])).objectives
     hybrid, paper = fronts["hybrid"], fronts["improved"]
     assert hybrid[:, 0].min() <= 1.03 * bound_g1.G1
@@ -262,13 +266,17 @@ def test_hybrid_finds_every_exact_vector_of_the_reference_case(reference, algori
 
 
 def test_seed_settings_check_themselves_and_share_a_time_budget() -> None:
-    """Bad settings are refused; under a 80 s budget each of the weightings' descents gets at most
-    half the budget split evenly, under an evaluation budget the safety limit."""
+    """Bad settings are refused; under a 80 s budget and a half of it for the seeds (the
+    previous hybrid's share; the chain's hybrid takes 30 %) each of the weightings' descents
+    gets its part of that half, under an evaluation budget the safety limit."""
     with pytest.raises(ValueError):
         SeedSettings(per_weighting=0)
     with pytest.raises(ValueError):
         SeedSettings(budget_share=1.5)
-    settings = SeedSettings(time_limit=15.0)
+    with pytest.raises(ValueError, match="chain_share"):
+        SeedSettings(chain_share=1.0)
+    assert SeedSettings().budget_share + SeedSettings().chain_share < 1
+    settings = SeedSettings(time_limit=15.0, budget_share=0.5)
     assert settings.descent_seconds(None) == 15.0
     assert settings.descent_seconds(80.0) == pytest.approx(40.0 / len(WEIGHTINGS))
     assert settings.descent_seconds(10_000.0) == 15.0

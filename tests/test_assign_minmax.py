@@ -184,22 +184,30 @@ def test_capped_followups_are_validated_schedules_of_lower_relaxation_makespan(
 
 @pytest.mark.slow
 def test_hybrid_with_capped_starts_is_reproducible(warehouse) -> None:
-    """About 60 s. The hybrid's seeds include capped starts; the same seed and evaluation budget
-    give the same front twice; without them (``capped=False``) none appears."""
+    """About 60 s. The hybrid's starts include the makespan chain (capped solves among them);
+    the same seed and evaluation budget give the same front twice; without the chain
+    (``chain=False``, the previous starts) the capped starts stand alone, and with
+    ``capped=False`` as well none appears."""
     runs = [
         run_nsga2(
             warehouse, make_evaluator("planner", warehouse), "24evals", seed=3, variant="hybrid"
         )
         for _ in range(2)
     ]
-    assert "capped" in {s["method"] for s in runs[0].stats["seeds"]}
+    chained = [s["weighting"] for s in runs[0].stats["seeds"] if s["method"] == "chain"]
+    assert any(w.startswith("capped min-max cap") for w in chained)
     assert [e.key for e in runs[0].front] == [e.key for e in runs[1].front]
-    plain = run_nsga2(
-        warehouse,
-        make_evaluator("planner", warehouse),
-        "24evals",
-        seed=3,
-        variant="hybrid",
-        seeding=SeedSettings(capped=False),
-    )
-    assert "capped" not in {s["method"] for s in plain.stats["seeds"]}
+    for seeding, capped in (
+        (SeedSettings(chain=False), True),
+        (SeedSettings(chain=False, capped=False), False),
+    ):
+        plain = run_nsga2(
+            warehouse,
+            make_evaluator("planner", warehouse),
+            "24evals",
+            seed=3,
+            variant="hybrid",
+            seeding=seeding,
+        )
+        methods = {s["method"] for s in plain.stats["seeds"]}
+        assert "chain" not in methods and ("capped" in methods) == capped

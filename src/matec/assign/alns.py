@@ -31,6 +31,7 @@ is written here in the package's plug-in style instead.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -92,6 +93,7 @@ class ALNS:
             replan=replan,
         )
         self.polisher, self.costs, self.makespan = parts.polisher, parts.costs, parts.makespan
+        self.promoting = parts.promoting
         self.operators = mutation_operators(
             self.variant, self.costs, instance.parameters.allow_idle_agvs, with_random=True
         )
@@ -114,7 +116,7 @@ class ALNS:
             reserve=reserve_share(self.polisher, self.makespan),
         )
         iterations = 0
-        seeds: list[dict[str, str]] = []
+        seeds: list[dict[str, Any]] = []
         try:
             starts = self._seeds(search, seeds)
             current = starts.pop(0) if starts else search.evaluate(self._random(rng))
@@ -128,7 +130,9 @@ class ALNS:
                 current = moved
         except BudgetSpent:
             pass
-        makespan = makespan_phase(self.instance, self.costs, self.evaluator, search, self.makespan)
+        makespan = makespan_phase(
+            self.instance, self.costs, self.evaluator, search, self.makespan, self.promoting
+        )
         try:
             polished = self.polisher.run(search, self.evaluator) if self.polisher else None
         finally:
@@ -158,7 +162,7 @@ class ALNS:
     def _random(self, rng: np.random.Generator) -> Sequences:
         return random_sequences(self.task_ids, len(self.instance.agvs), self.min_tasks, rng)
 
-    def _seeds(self, search: SearchRun, seeds: list[dict[str, str]]) -> list[Evaluation]:
+    def _seeds(self, search: SearchRun, seeds: list[dict[str, Any]]) -> list[Evaluation]:
         """Hybrid: every relaxation seed evaluated (the start and restart points); else none."""
         if self.variant is not Variant.HYBRID:
             return []
@@ -169,6 +173,8 @@ class ALNS:
             search.evaluate,
             seeds,
             budget_seconds=search.budget_seconds,
+            promoted=search.evaluate_by(self.promoting) if self.promoting else None,
+            spent=search.exhausted,
         )
 
     def _restart(

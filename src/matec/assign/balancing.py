@@ -14,9 +14,10 @@ from their lowest-G2 seed (:func:`balanced_followups`).
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Protocol, TypeVar
+from typing import Any, Protocol, TypeVar
 
 from matec.assign.evaluators import Evaluation
 from matec.assign.operators import Sequences
@@ -146,36 +147,63 @@ def hybrid_starts(
     seeding: SeedSettings,
     costs: RelaxationCosts | None,
     evaluate: Callable[[Sequences], Evaluation],
-    seeds: list[dict[str, str]],
+    seeds: list[dict[str, Any]],
     *,
     budget_seconds: float | None,
+    promoted: Callable[[Sequences], Evaluation] | None = None,
+    spent: Callable[[], bool] | None = None,
 ) -> list[Evaluation]:
     """The hybrid variant's start solutions: every relaxation seed evaluated; with routing seeds
-    (``seeding.capped``) the capped min-max solves below the lowest-G2 of them
-    (:func:`~matec.assign.minmax.capped_followups`); then the wait-balancing rounds from the
-    lowest-G2 of all; each one's origin appended to ``seeds``."""
+    the makespan chain (:func:`~matec.assign.candidates.makespan_chain`, ``seeding.chain``;
+    evaluated by ``promoted``, the promoting planner, when given; under a time budget within
+    ``seeding.chain_share`` of it and what the seeds left of theirs), else (``chain=False``, the
+    previous starts) the capped min-max solves below the lowest-G2 seed (``seeding.capped``,
+    :func:`~matec.assign.minmax.capped_followups`) and the wait-balancing rounds from the
+    lowest-G2 of all; each one's origin appended to ``seeds``. ``spent``: True once the
+    caller's budget is spent (the chain then starts no further solve)."""
+    from matec.assign.candidates import hybrid_chain_settings, makespan_chain
     from matec.assign.minmax import capped_followups
 
+    began = time.perf_counter()
     costs = costs or RelaxationCosts.from_instance(instance)
-    starts = []
+    idle = instance.parameters.allow_idle_agvs
+    starts: list[Evaluation] = []
+
+    def note(weighting: str, method: str, made: Evaluation) -> None:
+        """Where a start came from, and when (seconds since the starts began)."""
+        seconds = round(time.perf_counter() - began, 1)
+        seeds.append(
+            {"weighting": weighting, "method": method, "key": made.key, "seconds": seconds}
+        )
+
     for seed in relaxation_seeds(instance, seeding, costs, budget_seconds=budget_seconds):
         starts.append(evaluate(seed.sequences))
-        seeds.append({"weighting": seed.weighting, "method": seed.method, "key": starts[-1].key})
+        note(seed.weighting, seed.method, starts[-1])
     routed = any(s["method"] == "routing" for s in seeds)
+    if routed and seeding.chain:
+        chain = makespan_chain(
+            costs,
+            promoted or evaluate,
+            allow_idle=idle,
+            settings=hybrid_chain_settings(budget_seconds),
+            seconds=None
+            if budget_seconds is None  # the seeds' share and its own, less the seeds' time
+            else (seeding.budget_share + seeding.chain_share) * budget_seconds
+            - (time.perf_counter() - began),
+            spent=spent,
+        )
+        for candidate in chain:
+            starts.append(candidate.evaluation)
+            note(candidate.label, "chain", starts[-1])
+        return starts
     followups: list[tuple[Callable[..., list[Evaluation]], str]] = []
     if seeding.capped and routed:
         followups.append((capped_followups, "capped"))
     followups.append((balanced_followups, "wait_balancing"))
     for follow, method in followups:
-        for made in follow(
-            costs,
-            starts,
-            evaluate,
-            allow_idle=instance.parameters.allow_idle_agvs,
-            budget_seconds=budget_seconds,
-        ):
+        for made in follow(costs, starts, evaluate, allow_idle=idle, budget_seconds=budget_seconds):
             starts.append(made)
-            seeds.append({"weighting": "makespan", "method": method, "key": made.key})
+            note("makespan", method, made)
     return starts
 
 

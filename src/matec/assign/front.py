@@ -193,6 +193,13 @@ class SearchRun:
         scenario = Scenario(tuple(a.id for a in self.instance.agvs), sequences)
         return self.evaluate_with(self.evaluator, scenario)
 
+    def evaluate_by(
+        self, evaluator: Callable[[Scenario], Evaluation]
+    ) -> Callable[[tuple[tuple[str, ...], ...]], Evaluation]:
+        """:meth:`evaluate` with another evaluator (same budget, same archive)."""
+        agvs = tuple(a.id for a in self.instance.agvs)
+        return lambda sequences: self.evaluate_with(evaluator, Scenario(agvs, sequences))
+
     def evaluate_with(
         self, evaluator: Callable[[Scenario], Evaluation], scenario: Scenario
     ) -> Evaluation:

@@ -43,7 +43,6 @@ from matec.assign.variants import Variant
 from matec.heuristics.promotion import PromotionSettings
 from matec.instance import Instance
 from matec.relaxation.vectorised import RelaxationCosts
-from matec.scenario import Scenario
 
 
 @dataclass(frozen=True)
@@ -97,6 +96,7 @@ class VariantParts:
     polisher: ExactPolish | None
     costs: RelaxationCosts | None
     makespan: MakespanSettings | None
+    promoting: CachedEvaluator | None = None  # the phase's promoting planner (with it)
 
 
 def variant_parts(
@@ -116,7 +116,21 @@ def variant_parts(
     makespan = makespan_settings(
         instance, evaluator, variant, promote=promote, polish=polisher is not None, replan=replan
     )
-    return VariantParts(polisher, costs, makespan)
+    return VariantParts(
+        polisher, costs, makespan, promoting_evaluator(instance, evaluator, makespan)
+    )
+
+
+def promoting_evaluator(
+    instance: Instance, evaluator: CachedEvaluator, settings: MakespanSettings | None
+) -> CachedEvaluator | None:
+    """The planner of ``evaluator`` with the critical AGV promoted (``settings.promotion``),
+    cached; None without the phase."""
+    if settings is None:
+        return None
+    inner = evaluator.inner
+    assert isinstance(inner, PlannerEvaluator)
+    return CachedEvaluator(PlannerEvaluator(instance, rule=inner.rule, promote=settings.promotion))
 
 
 def reserve_share(polisher: Any, makespan: MakespanSettings | None) -> float:
@@ -176,21 +190,17 @@ def makespan_phase(
     evaluator: CachedEvaluator,
     search: SearchRun,
     settings: MakespanSettings | None,
+    promoting: CachedEvaluator | None = None,
 ) -> dict[str, Any] | None:
     """Release the reserve and run the phase (module docstring) in the rest of ``search``'s
-    budget; its statistics (None without ``settings`` or ``costs``: no phase)."""
+    budget; its statistics (None without ``settings`` or ``costs``: no phase). ``promoting``:
+    the promoting planner to use (:func:`promoting_evaluator`, shared with the starts)."""
     if settings is None or costs is None:
         return None
     search.release_reserve(keep=settings.replan.share if settings.replan else 0.0)
-    inner = evaluator.inner
-    assert isinstance(inner, PlannerEvaluator)
-    promoting = CachedEvaluator(
-        PlannerEvaluator(instance, rule=inner.rule, promote=settings.promotion)
-    )
-    agvs = tuple(a.id for a in instance.agvs)
-
-    def evaluate(sequences: Sequences) -> Evaluation:
-        return search.evaluate_with(promoting, Scenario(agvs, sequences))
+    promoting = promoting or promoting_evaluator(instance, evaluator, settings)
+    assert promoting is not None
+    evaluate = search.evaluate_by(promoting)
 
     replanned: list[dict[str, Any]] = []
     descent: list[Evaluation] = []

@@ -24,6 +24,7 @@ paper's line 9 writes ``I_S = m1 U m2``; the archive makes the returned front in
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import moocore
 import numpy as np
@@ -129,6 +130,7 @@ class NSGA2:
             replan=replan,
         )
         self.polisher, self.costs, self.makespan = parts.polisher, parts.costs, parts.makespan
+        self.promoting = parts.promoting
         self.table = mutation_operators(
             self.variant, self.costs, instance.parameters.allow_idle_agvs, with_random=False
         )
@@ -149,7 +151,7 @@ class NSGA2:
             reserve=reserve_share(self.polisher, self.makespan),
         )
         generations = 0
-        seeds: list[dict[str, str]] = []
+        seeds: list[dict[str, Any]] = []
         try:
             population = self._initial(rng, search, seeds)
             while True:
@@ -158,7 +160,9 @@ class NSGA2:
                 generations += 1
         except BudgetSpent:
             pass
-        makespan = makespan_phase(self.instance, self.costs, self.evaluator, search, self.makespan)
+        makespan = makespan_phase(
+            self.instance, self.costs, self.evaluator, search, self.makespan, self.promoting
+        )
         try:
             polished = self.polisher.run(search, self.evaluator) if self.polisher else None
         finally:
@@ -182,7 +186,7 @@ class NSGA2:
         return random_sequences(self.task_ids, len(self.instance.agvs), self.min_tasks, rng)
 
     def _initial(
-        self, rng: np.random.Generator, search: SearchRun, seeds: list[dict[str, str]]
+        self, rng: np.random.Generator, search: SearchRun, seeds: list[dict[str, Any]]
     ) -> list[Evaluation]:
         """Random scenarios (paper); hybrid: every relaxation seed, filled up with neighbours."""
         size = self.settings.population
@@ -195,6 +199,8 @@ class NSGA2:
             search.evaluate,
             seeds,
             budget_seconds=search.budget_seconds,
+            promoted=search.evaluate_by(self.promoting) if self.promoting else None,
+            spent=search.exhausted,
         )
         for i in range(size - len(population)):
             population.append(search.evaluate(self._mutate(population[i % len(seeds)], rng)))

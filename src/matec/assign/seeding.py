@@ -20,8 +20,8 @@ is then found
   mode with a solution limit (4 per task), so the seeds depend only on the instance (reproducible
   under an evaluation budget), not on the machine's speed, as long as the safety time limit (15 s
   per weighting) is not reached. Under a time budget (never reproducible) the seeds get at most
-  half of it, split over the weightings by :data:`TIME_SHARES` (the two makespan-led ones get
-  twice the others' share: their descents converge slowest).
+  30 % of it (``budget_share``), split over the weightings by :data:`TIME_SHARES` (the two
+  makespan-led ones get twice the others' share: their descents converge slowest).
 
 Seeds are distinct scenarios, in the order of :data:`WEIGHTINGS`.
 """
@@ -68,8 +68,10 @@ class SeedSettings:
     layer_candidates: int = 5000  # exact mode: best per weighting that the layers are taken from
     solutions_per_task: int = 4  # routing mode: a descent stops after 4 x tasks solutions
     time_limit: float = 15.0  # routing mode: safety limit per weighting (seconds)
-    budget_share: float = 0.5  # under a time budget: at most this share of it for the seeds
-    capped: bool = True  # routing mode: capped min-max solves follow (matec.assign.minmax)
+    budget_share: float = 0.3  # under a time budget: at most this share of it for the seeds
+    chain: bool = True  # routing mode: the makespan chain follows (matec.assign.candidates)
+    chain_share: float = 0.4  # under a time budget: at most this share of it for the chain
+    capped: bool = True  # without the chain: capped min-max solves follow (matec.assign.minmax)
 
     def __post_init__(self) -> None:
         counts = (
@@ -85,6 +87,8 @@ class SeedSettings:
             )
         if not self.time_limit > 0 or not 0 < self.budget_share <= 1:
             raise ValueError("time_limit must be positive and budget_share in (0, 1]")
+        if not 0 < self.chain_share < 1:
+            raise ValueError("chain_share must be in (0, 1)")
 
     def descent_seconds(self, budget_seconds: float | None, weighting: str | None = None) -> float:
         """The time limit of one routing descent: the safety limit, or under a time budget its

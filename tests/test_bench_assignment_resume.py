@@ -1,0 +1,79 @@
+"""scripts/bench_assignment.py --resume: the rows already in --out are kept and only the missing
+(instance, seed, run) are made, so the many-seed table can be accumulated over sessions."""
+
+from __future__ import annotations
+
+import sys
+
+import pandas as pd
+import pytest
+
+from conftest import INSTANCES
+from script_support import load_script
+
+TINY = str(INSTANCES / "tiny-6x6-3t-2a.json")
+
+
+def _bench(monkeypatch, out, *arguments: str) -> list[tuple[int, tuple[str, ...]]]:
+    """Run the script's main with ``arguments`` (relaxation evaluator, no bounds); the (seed,
+    runs) of every run_seed call it made."""
+    bench = load_script("bench_assignment")
+    calls: list[tuple[int, tuple[str, ...]]] = []
+    real = bench.run_seed
+
+    def recording(instance, labels, budget, seed, evaluator, quiet):
+        calls.append((seed, tuple(labels)))
+        return real(instance, labels, budget, seed, evaluator, quiet)
+
+    monkeypatch.setattr(bench, "run_seed", recording)
+    argv = ["bench_assignment.py", "--instances", TINY, "--evaluator", "relaxation"]
+    argv += ["--no-bounds", "--budget", "12evals", "--quiet", "--out", str(out), *arguments]
+    monkeypatch.setattr(sys, "argv", argv)
+    bench.main()
+    return calls
+
+
+def test_resume_makes_only_the_missing_runs_and_keeps_the_rest(tmp_path, monkeypatch) -> None:
+    """A first session runs two variants on seed 1; the resumed one asked for three variants on
+    seeds 1 and 2 makes only ALNS_imp on seed 1 and all three on seed 2, keeps the first rows
+    as they were, and recomputes seed 1's coverage from the stored fronts; a third finds
+    nothing to do. Without --resume the folder's rows are replaced."""
+    out = tmp_path / "bench"
+    pair = ["NSGA-II_hybrid", "NSGA-II_imp"]
+    assert _bench(monkeypatch, out, "--runs", *pair, "--seeds", "1") == [(1, tuple(pair))]
+    first = pd.read_csv(out / "bench-runs.csv")
+    first_cov = pd.read_csv(out / "bench-coverage.csv")
+    assert len(first) == 2 and len(first_cov) == 1
+
+    three = [*pair, "ALNS_imp"]
+    calls = _bench(monkeypatch, out, "--runs", *three, "--seeds", "1", "2", "--resume")
+    assert calls == [(1, ("ALNS_imp",)), (2, tuple(three))]
+    runs = pd.read_csv(out / "bench-runs.csv")
+    assert len(runs) == 6 and not runs.duplicated(["instance", "seed", "run"]).any()
+    kept = runs[(runs["seed"] == 1) & runs["run"].isin(pair)].reset_index(drop=True)
+    columns = ["run", "points", "best_G1", "best_G2", "evaluations"]
+    pd.testing.assert_frame_equal(kept[columns], first[columns])
+    cov = pd.read_csv(out / "bench-coverage.csv")
+    assert len(cov) == 2  # NSGA-II hybrid vs imp on both seeds (ALNS has no hybrid run here)
+    again = cov[cov["seed"] == 1].reset_index(drop=True)
+    pd.testing.assert_frame_equal(again, first_cov)
+    fronts = pd.read_csv(out / "bench-fronts.csv")
+    sizes = fronts.groupby(["seed", "run"]).size()
+    assert sizes.to_dict() == runs.set_index(["seed", "run"])["points"].to_dict()
+
+    assert _bench(monkeypatch, out, "--runs", *three, "--seeds", "1", "2", "--resume") == []
+    assert len(pd.read_csv(out / "bench-runs.csv")) == 6
+
+    assert _bench(monkeypatch, out, "--runs", "NSGA-II_imp", "--seeds", "1") == [
+        (1, ("NSGA-II_imp",))
+    ]
+    assert len(pd.read_csv(out / "bench-runs.csv")) == 1
+
+
+def test_resume_needs_out(monkeypatch, capsys) -> None:
+    """--resume without --out is a usage error naming both options."""
+    bench = load_script("bench_assignment")
+    monkeypatch.setattr(sys, "argv", ["bench_assignment.py", "--resume", "--instances", TINY])
+    with pytest.raises(SystemExit) as stopped:
+        bench.main()
+    assert stopped.value.code == 2 and "--resume needs --out" in capsys.readouterr().err
