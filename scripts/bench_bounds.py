@@ -18,15 +18,14 @@ validated value of each objective among the planner's schedules (both priority r
   relaxation makespan),
 * the front of NSGA-II's hybrid variant (relaxation seeds, 60 planner evaluations, seed 1),
 
-* the store of best-known schedules (``--store``, default ``docs/data/best/``,
-  :mod:`matec.best_known`: found by ``scripts/search_best.py`` or by hand, each file validated
-  and its objectives recomputed here, "store <file> (how it was found)" in ``best_source``),
-
 each planned with both priority rules and both workstation choices, and also re-planned with
 the makespan-critical AGV promoted (:mod:`matec.heuristics.promotion`, energy rule, "promoted
 plan" in ``best_source``); then the re-planning pass (:mod:`matec.heuristics.replan`,
 ``--replan-seconds`` each, "re-plan (G1)" / "re-plan (G2)" in ``best_source``) on the three best
-points of G1 with target G1 and of G2 with target G2; every schedule validated
+points of G1 with target G1 and of G2 with target G2; the schedules of the store of best-known
+schedules (``--store``, default ``docs/data/best/``, :mod:`matec.best_known`: found by
+``scripts/search_best.py``; each file validated and its objectives recomputed here, never
+trusted; "store <file> (how it was found)" in ``best_source``); every schedule validated
 and its objectives recomputed by the validator; and the certified gap ``(best - bound) / bound``
 per objective, split in two: from the bound to the least collision-free relaxation value of
 the scenarios behind those points (``least_relaxation``; the bound's weakness plus what a
