@@ -239,3 +239,66 @@ def test_milp_level_closed_by_cbs(monkeypatch, key, optimum, level):
     assert validate_schedule(result.schedule, instance).ok
     if key == "A1:K2,K3|A2:K1|A3:K5,K4":  # its G4 level closed by the floor (no G4 MILP)
         assert "G4 = 35800 attains its bound: level skipped" in result.proof["search"]
+
+
+def test_caps_meet_the_search_g2_and_g4_optima():
+    """Per-AGV caps (``finish_by``, ``energy_by``) against the joint-state search's G2 and G4
+    optima on the hand case and generated hard scenarios: at the optimum's cap the capped
+    search finds a schedule within it (validated), one step below it finds none (``infeasible``,
+    or stopped at its budget — never a schedule); a search repeated with the low-level cache
+    of the earlier ones gives the same answer as a fresh one."""
+    from matec.search import cbs
+    from matec.search.automaton import energy_unit
+
+    cases = [hand_case()]
+    for seed in range(12):
+        case = generate_case(seed, profile=Profile.HARD)
+        if build_joint(case.instance, case.scenario).bound <= 100_000:
+            cases.append((case.instance, case.scenario))
+    checked = 0
+    for instance, scenario in cases[:6]:
+        g2 = lex_optimum(instance, scenario, "G2")
+        g4 = lex_optimum(instance, scenario, "G4")
+        if g2 is None:
+            continue
+        unit = float(energy_unit(instance))
+        slow = 10 * g2.G2 + 100  # a finish cap no schedule of G4 = g4.G4 needs to break
+        for finish_by, energy_by, fits in (
+            (g2.G2, None, True),
+            (g2.G2 - 1, None, False),
+            (slow, g4.G4, True),
+            (slow, g4.G4 - unit, False),
+        ):
+            found = cbs_scenario(
+                instance,
+                scenario,
+                max_nodes=300,
+                with_g3=True,
+                finish_by=finish_by,
+                energy_by=energy_by,
+            )
+            if fits:
+                if found.status != CBSStatus.OPTIMAL:
+                    continue  # stopped at its budget: nothing claimed
+                report = validate_schedule(found.schedule, instance)
+                assert report.ok and report.objectives == found.objectives
+                assert finish_by >= found.objectives.G2
+                assert energy_by is None or energy_by >= found.objectives.G4
+                checked += 1
+            else:
+                assert found.status != CBSStatus.OPTIMAL and found.schedule is None
+            cbs._SEARCHES.clear()
+            fresh = cbs_scenario(
+                instance,
+                scenario,
+                max_nodes=300,
+                with_g3=True,
+                finish_by=finish_by,
+                energy_by=energy_by,
+            )
+            assert (fresh.status, fresh.objectives, fresh.bound_g1) == (
+                found.status,
+                found.objectives,
+                found.bound_g1,
+            )
+    assert checked >= 4

@@ -26,6 +26,7 @@ from typing import Any
 
 from matec.errors import MatecInputError
 from matec.instance import Instance
+from matec.milp import cbs_zones
 from matec.milp import horizon as hz
 from matec.milp import levels as lx
 from matec.milp.cbs_zones import zone_by_cbs
@@ -465,6 +466,20 @@ def solve_scenario_front(
         )
     bounds = hz.HorizonBounds.of(instance, scenario, settings.relaxation)
     search = DeadlineSearch(instance, scenario, formulation, settings, bounds)
+    known: dict[tuple[float, ...], ZoneRecord] = {}
+    tried: set[tuple[float, ...]] = set()  # zones the conflict-based search tried
+    if cbs_zones.CBS_ZONES and names == LEX_POINT_NAMES:
+        found, why = front_in_model(
+            search,
+            None,
+            names,
+            {},
+            hz.replay_objectives(search.hb),
+            known=known,
+            by_search=partial(zone_by_search, search, tried),
+        )
+        if why == "complete" and found:  # every zone answered at every horizon: no model
+            return _front_results(search, None, found, names, "proven", started)
     reason = quick_start(search)
     if reason:
         return [_infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")]
@@ -472,13 +487,12 @@ def solve_scenario_front(
     search.log.append(f"deadlines from {origin}")
     pool: list[Witness] = []  # computed once some AGV is late (cheap scenarios never need it)
     pooled = False
-    known: dict[tuple[float, ...], ZoneRecord] = {}
-    first = lex_first_zone(search, names) if LEX_FIRST_ZONE else None
+    unbounded = tuple(float("inf") for _ in names[1:])
+    first = lex_first_zone(search, names) if LEX_FIRST_ZONE and unbounded not in known else None
     if first is not None:
         known[first.zone] = first
     stops: list[ZoneStop] = []
-    # zones the conflict-based search tried (the first one: by lex_first_zone, or cheap)
-    tried: set[tuple[float, ...]] = {tuple(float("inf") for _ in names[1:])}
+    tried.add(unbounded)  # tried by the search above, or by lex_first_zone's solve, or cheap
     while True:
         handle = search.build(deadlines)
         give_start(search, handle)
@@ -580,17 +594,14 @@ def lex_first_zone(search: DeadlineSearch, names: tuple[str, ...]) -> ZoneRecord
     horizon (a schedule weakly better in all four would be lexicographically at least as
     good). The zone search needs of the first zone only such a point (it splits the zone at
     any non-dominated point, and the certificate's conclusion — a non-dominated point of
-    least f1 — holds at every horizon), so the record is proven and no zone solve runs. The
-    conflict-based search's lexicographic optimum (:func:`matec.milp.cbs_zones.zone_by_cbs`, no
-    caps) is tried first; the MILP's lexicographic solve only where it stops."""
+    least f1 — holds at every horizon), so the record is proven and no zone solve runs. (The
+    conflict-based search's lexicographic optimum, :func:`matec.milp.cbs_zones.zone_by_cbs`
+    without caps, is tried before: this runs only where it stopped.)"""
     if names != LEX_POINT_NAMES or search.start is None:
         return None
     if search.hb.objectives.G1 + hz.tolerance(search.hb.objectives.G1) >= search.start.values().G1:
         return None
     zone = tuple(float("inf") for _ in names[1:])
-    record = zone_by_cbs(search, zone, {})
-    if record is not None:
-        return record
     limit = min(search.settings.time_limit or LEX_FIRST_SECONDS, LEX_FIRST_SECONDS)
     result = solve_scenario(
         search.instance,
@@ -784,15 +795,25 @@ def zone_model(
 
 def _front_results(
     search: DeadlineSearch,
-    handle: SolveHandle,
+    handle: SolveHandle | None,
     points: list[tuple[Objectives, Schedule]],
     names: tuple[str, ...],
     why: str,
     started: float,
     stops: list[ZoneStop] | None = None,
 ) -> list[MilpResult]:
+    """The front's results (``handle`` None: proven without a model, every zone answered at
+    every horizon; its horizon and deadlines are then the points' own finishes)."""
+    if handle is None:
+        deadlines = {a: 0 for a in search.hb.times}
+        for _, schedule in points:
+            for route in schedule.agvs:
+                deadlines[route.id] = max(deadlines.get(route.id, 0), route.finish)
+        horizon, size = max(deadlines.values(), default=0), {}
+    else:
+        deadlines, horizon, size = handle.deadlines, handle.horizon, handle.size()
     stats = {
-        **handle.size(),
+        **size,
         "builds": search.builds,
         "build_seconds": search.build_seconds,
         "solve_seconds": search.solve_seconds,
@@ -803,7 +824,7 @@ def _front_results(
     bound: dict[str, float] = {}
     if not proven:  # never lose the start schedule; every result says how far it may be
         bound = search.hb.objectives.as_dict()
-        bound[names[0]] = front_first_bound(search, names, points, stops or [], handle.deadlines)
+        bound[names[0]] = front_first_bound(search, names, points, stops or [], deadlines)
         if search.start is not None:
             points = [*points, (search.start.values(), search.start)]
         points = non_dominated_points(points, names)
@@ -820,7 +841,7 @@ def _front_results(
             if proven
             else f"front not proven complete: {why}"
         )
-        checked = check_schedule(schedule, search.instance, values, horizon=handle.horizon)
+        checked = check_schedule(schedule, search.instance, values, horizon=horizon)
         if checked.error is not None:
             status, cert = Status.ERROR, checked.error
         kept = None
@@ -832,11 +853,11 @@ def _front_results(
                 objectives=checked.objectives,
                 schedule=kept,
                 gap=(0.0 if proven else gap) if checked.ok else None,
-                horizon=handle.horizon,
+                horizon=horizon,
                 certificate=cert,
                 stats=dict(stats),
                 proof={
-                    "deadlines": handle.deadlines,
+                    "deadlines": deadlines,
                     "search": search.log,
                     "objectives": list(names),
                     **(
@@ -856,7 +877,7 @@ def _front_results(
                 objectives=None,
                 schedule=None,
                 gap=None,
-                horizon=handle.horizon,
+                horizon=horizon,
                 certificate=f"no point found: {why}",
                 stats=stats,
                 proof={"search": search.log, **({"bound": bound} if bound else {})},

@@ -107,9 +107,13 @@ def zone_weights(
     return weights
 
 
+#: how :func:`front_in_model` without a model ends at a zone only a model could solve
+NEEDS_MODEL = "a zone needs the model"
+
+
 def front_in_model(
     search: ZoneSolver,
-    handle: SolveHandle,
+    handle: SolveHandle | None,
     names: tuple[str, ...],
     weights: dict[str, float],
     bound_rows: Any = None,
@@ -146,6 +150,9 @@ def front_in_model(
     with a record proven at every horizon (:func:`matec.milp.cbs_zones.zone_by_cbs`: a
     non-dominated point of the zone's least ``f1``, or none), or return None.
 
+    Without a model (``handle`` None: the zones ``bound_rows`` and ``by_search`` answer) the
+    search ends with :data:`NEEDS_MODEL` at the first zone they leave open.
+
     A zone whose solve stops at a limit ends the search (``"solver stopped ..."``): the points
     found so far are returned, followed by that zone's incumbent if it has one (a valid schedule,
     not proven non-dominated); ``on_stop`` (if given) receives the zone's bounds, the outcome
@@ -176,6 +183,8 @@ def front_in_model(
             if reused.point is None:
                 continue
             values, schedule = reused.point, reused.schedule
+        elif handle is None:
+            return points, NEEDS_MODEL
         else:
             small = zone_model(limits) if zone_model is not None else None
             target = small or handle
@@ -226,7 +235,8 @@ def front_in_model(
                 for j, other in enumerate(split)
             )
         ]
-    release(handle, rest)
+    if handle is not None:
+        release(handle, rest)
     return points, "complete"
 
 

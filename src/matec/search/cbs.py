@@ -537,6 +537,33 @@ class _Search:
 
 #: low-level results kept (cleared when full)
 CACHE_SIZE = 200_000
+#: the searches of the last scenarios (their automata and low-level results), by identity
+_SEARCHES: dict[tuple[int, str, bool], tuple[Instance, _Search]] = {}
+SEARCHES_KEPT = 2
+
+
+def _search_of(instance: Instance, scenario: Scenario, with_g3: bool) -> _Search:
+    """The automata and low-level cache of one scenario, built once for the successive searches
+    of one scenario (a front's zones differ only in their caps). Both depend on nothing
+    else: a low-level result is keyed by its AGV and constraints, and the agents' own caches
+    (unconstrained layers, costs-to-go avoiding cells) hold for every constraint."""
+    key = (id(instance), scenario.key, with_g3)
+    kept = _SEARCHES.get(key)
+    if kept is not None and kept[0] is instance:
+        return kept[1]
+    width = instance.grid.width
+    blocked = idle_blocks(instance, dict(scenario.items()))
+    busy = [(a, tasks) for a, tasks in scenario.items() if tasks]
+    agents = [
+        _agent_tables(build_automaton(instance, a, t, blocked), width, with_g3) for a, t in busy
+    ]
+    run = _Search(agents)
+    while len(_SEARCHES) >= SEARCHES_KEPT:
+        del _SEARCHES[next(iter(_SEARCHES))]
+    _SEARCHES[key] = (instance, run)
+    return run
+
+
 #: conflicts tried per node when looking for a cardinal one (both children dearer in G1)
 CONFLICTS_TRIED = 4
 
@@ -567,14 +594,9 @@ def cbs_scenario(
     then the optimum and every bound are those over the schedules so restricted (``G2 <=
     finish_by``, ``G4 <= energy_by``)."""
     started, cpu_started = time.perf_counter(), time.process_time()
-    width = instance.grid.width
-    sequences = dict(scenario.items())
-    blocked = idle_blocks(instance, sequences)
-    busy = [(a, tasks) for a, tasks in scenario.items() if tasks]
-    agents = [
-        _agent_tables(build_automaton(instance, a, t, blocked), width, with_g3) for a, t in busy
-    ]
-    run = _Search(agents)
+    run = _search_of(instance, scenario, with_g3)
+    agents = run.agents
+    low_level_before = run.low_level
     counts = {"nodes": 0, "generated": 0}
     unit = energy_unit(instance)
     target = None
@@ -606,7 +628,7 @@ def cbs_scenario(
             objectives,
             counts["nodes"],
             counts["generated"],
-            run.low_level,
+            run.low_level - low_level_before,
             time.perf_counter() - started,
             why,
         )
