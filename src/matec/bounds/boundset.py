@@ -392,12 +392,18 @@ def _configuration_candidate(
 ) -> Bound | None:
     """The route-configuration bound above the best of ``known`` (None if none was certified)."""
     from matec.bounds.configuration import configuration_bound
+    from matec.bounds.partition import MAX_TASKS as PARTITION_TASKS
 
     if seconds < 1.0:
         return None
     lower = max(b.value for b in known if b.weights == unit_weights(peak))
+    # G2 beyond the partition bound's sizes: the time left after the threshold goes to
+    # ng-routes (on smaller sets the partition bound and G4 use it)
+    ng_routes = peak == "G2" and arcs.n_tasks > PARTITION_TASKS
     try:
-        found = configuration_bound(arcs, *weights, lower=lower, seconds=seconds)
+        found = configuration_bound(
+            arcs, *weights, lower=lower, seconds=seconds, ng_routes=ng_routes
+        )
     except ValueError:  # a task of zero cost: the route programme does not apply
         return None
     if not found.certified or found.value <= lower:

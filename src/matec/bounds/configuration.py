@@ -34,6 +34,7 @@ from enum import StrEnum
 import numpy as np
 
 from matec.bounds.arcs import ArcCosts
+from matec.bounds.ngroutes import Neighbourhoods, States, plain_states
 
 #: most cost units the dynamic programme spans (the unit of G4 is chosen to stay below)
 MAX_UNITS = 2000
@@ -47,6 +48,8 @@ FAST_GROUPS = 3
 HARVEST_MARGIN = 1.5
 #: columns per AGV and pricing round (the best walks ending at distinct tasks)
 COLUMNS_PER_AGV = 10
+#: entries (times x nodes x predecessors) the programme computes at once
+BLOCK_ENTRIES = 400000
 _UNREACHED = -1e18
 
 
@@ -148,29 +151,33 @@ def fleet_routes(
     limit: int,
     predecessors: np.ndarray | None = None,
     count: int = 1,
+    states: States | None = None,
 ) -> Pricing:
     """Per AGV of ``agvs``: up to ``count`` 2-cycle-free q-routes of cost ``<= limit`` and
     positive value, with distinct last tasks, best first; and the best value (0 for staying
     home) within every smaller limit too, read off the same programme.
 
-    Dynamic programme over ``best[s, t, (a, l)]`` (``s`` = 0, 1): the two largest values of
-    walks of AGV ``a`` that have just served ``l`` at cost exactly ``t`` and whose tasks before
-    ``l`` differ (``before``; -1 the start). A walk extended from ``q`` to ``l`` takes ``q``'s
-    best entry unless that one came from ``l`` itself, then ``q``'s second: no walk contains
-    ``l, q, l``. With ``predecessors`` ((n, K) task indices) only those tasks may precede
-    ``l``: a fast, incomplete pricing (never used for a certificate). All AGVs run in one
-    programme (one node per AGV and task).
+    Dynamic programme over ``best[s, t, (a, x)]`` (``s`` = 0, 1): the two largest values of
+    walks of AGV ``a`` in state ``x`` (a task ``l`` served last, and with ``states`` of
+    :mod:`.ngroutes` a memory) at cost exactly ``t`` whose tasks before ``l`` differ
+    (``before``; -1 the start). A walk extended from ``q`` to ``l`` takes the best entry of its
+    source state unless that one came from ``l`` itself, then the second: no walk contains
+    ``l, q, l`` (and with ``states``, every walk is an ng-route). With ``predecessors`` ((n, K)
+    task indices) only those tasks may precede ``l``: a fast, incomplete pricing (never used
+    for a certificate). All AGVs run in one programme (one node per AGV and state).
     """
     n, fleet = costs.n_tasks, len(agvs)
     if limit < 0 or n == 0 or fleet == 0:
         return Pricing([[] for _ in agvs], np.zeros((fleet, max(0, limit + 1))))
-    best, before, entry = _programme(costs, agvs, prices, limit, predecessors)
-    nodes = fleet * n
-    task = np.tile(np.arange(n), fleet)  # (nodes,) the task of a node
+    states = plain_states(n) if states is None else states
+    best, before, entry = _programme(costs, agvs, prices, limit, predecessors, states)
+    size = states.count
+    task = np.tile(states.task, fleet)  # (nodes,) the task of a node
+    full = (np.arange(fleet)[:, None] * size + states.full[None, :]).ravel()  # (a, l) any memory
     # within T': a walk that served l by T' - end(l); row 0 (time -1) is the padding
-    within = np.maximum.accumulate(best[0], axis=0)
+    within = np.maximum.accumulate(best[0][:, full], axis=0)
     ending = np.arange(limit + 1)[:, None] - costs.end[list(agvs)].ravel()[None, :] + 1
-    ends = within[np.maximum(ending, 0), np.arange(nodes)[None, :]]  # (limit + 1, nodes)
+    ends = within[np.maximum(ending, 0), np.arange(fleet * n)[None, :]]  # (limit + 1, a * l)
     values = np.maximum(ends.reshape(limit + 1, fleet, n).max(axis=2).T, 0.0)
     last_row = ends[-1]
     out: list[list[tuple[float, list[int]]]] = []
@@ -179,11 +186,11 @@ def fleet_routes(
         for last in a * n + np.argsort(-last_row[a * n : (a + 1) * n], kind="stable")[:count]:
             if last_row[last] <= 0:
                 break
-            t = int(np.argmax(best[0, : ending[-1, last] + 1, last]))
-            node, s = int(last), 0
+            node, s = int(full[last]), 0
+            t = int(np.argmax(best[0, : ending[-1, last] + 1, node]))
             walk = [int(task[node])]
             while before[s, t, node] >= 0:
-                q = int(before[s, t, node]) + a * n
+                q = int(states.source[node - a * size, before[s, t, node]]) + a * size
                 t, node, s = t - int(costs.step[task[q], task[node]]), q, int(entry[s, t, node])
                 walk.append(int(task[node]))
             found.append((float(last_row[last]), walk[::-1]))
@@ -198,13 +205,16 @@ def priced_routes(
     limit: int,
     tasks: np.ndarray,
     predecessors: np.ndarray | None = None,
+    memory: Neighbourhoods | None = None,
 ) -> Pricing:
     """:func:`fleet_routes` over ``tasks`` only (task indices; ``predecessors`` index into
-    them), :data:`COLUMNS_PER_AGV` walks per AGV, the walks in the indices of all tasks."""
+    them), :data:`COLUMNS_PER_AGV` walks per AGV, the walks in the indices of all tasks; with
+    ``memory``, over its ng-routes among ``tasks``."""
     if len(tasks) == 0:
         return Pricing([[] for _ in agvs], np.zeros((len(agvs), max(0, limit + 1))))
     some = costs.restricted(tasks)
-    found = fleet_routes(some, agvs, prices[tasks], limit, predecessors, COLUMNS_PER_AGV)
+    states = None if memory is None or memory.empty else memory.states(tasks)
+    found = fleet_routes(some, agvs, prices[tasks], limit, predecessors, COLUMNS_PER_AGV, states)
     routes = [[(v, [int(tasks[k]) for k in walk]) for v, walk in r] for r in found.routes]
     return Pricing(routes, found.values)
 
@@ -236,30 +246,41 @@ def _programme(
     prices: np.ndarray,
     limit: int,
     predecessors: np.ndarray | None,
+    states: States,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``best``, ``before`` and ``entry`` of :func:`fleet_routes`, each ``(2, limit + 2,
     nodes)``; time ``t`` at row ``t + 1`` (row 0 is unreached padding)."""
-    n, fleet = costs.n_tasks, len(agvs)
+    n, fleet, size = costs.n_tasks, len(agvs), states.count
     pred = np.tile(np.arange(n), (n, 1)) if predecessors is None else predecessors
     width = pred.shape[1]
-    shift = np.tile(costs.step[pred, np.arange(n)[:, None]], (fleet, 1))  # (nodes, K)
-    offset = np.repeat(np.arange(fleet) * n, n)[:, None]
-    source = np.tile(pred, (fleet, 1)) + offset  # (nodes, K) the nodes that may precede
-    task = np.tile(np.arange(n), fleet)  # (nodes,) the task of a node
+    slots = pred[states.task]  # (S, K) the tasks that may precede each state's task
+    rows_of = np.arange(size)[:, None]
+    allowed = np.tile(states.allowed[rows_of, slots], (fleet, 1))  # (nodes, K)
+    # a move the memory forbids (or a task after itself) reads any earlier cost: its gain
+    # below keeps it unreached; the shortest allowed step stays the block length
+    step_in = costs.step[slots, states.task[:, None]]
+    shortest = int(step_in[states.allowed[rows_of, slots]].min(initial=limit + 1))
+    shift = np.tile(np.where(states.allowed[rows_of, slots], step_in, shortest), (fleet, 1))
+    offset = np.repeat(np.arange(fleet) * size, size)[:, None]
+    source = np.tile(states.source[rows_of, slots], (fleet, 1)) + offset  # the source nodes
+    task = np.tile(states.task, fleet)  # (nodes,) the task of a node
     # row 0 of the time axis is a padding of unreached entries (time -1 and earlier); the
     # arrays are flat, entry (s, t, node) at s * plane + (t + 1) * nodes + node
-    nodes = fleet * n
+    nodes = fleet * size
     plane = (limit + 2) * nodes
     best = np.full(2 * plane, _UNREACHED)
     before = np.full(2 * plane, -2, dtype=np.int16)  # a task (at most MAX_TASKS), -1, -2
     entry = np.zeros(2 * plane, dtype=np.int8)  # which entry of ``before`` was extended
-    first = costs.start[list(agvs)].ravel()
+    first = costs.start[list(agvs)][:, states.task].ravel()
     fits = np.nonzero(first <= limit)[0]
     best[(first[fits] + 1) * nodes + fits] = prices[task[fits]]
     before[(first[fits] + 1) * nodes + fits] = -1
-    block = max(1, int(shift.min()))  # a block's sources all lie before the block
-    origin = np.append(np.tile(pred, (fleet, 1)), np.full((nodes, 1), -1), axis=1)
-    gain = prices[task][:, None]
+    # a block's sources all lie before the block; blocks of at most BLOCK_ENTRIES entries
+    # (larger ones run slower, out of the cache)
+    block = max(1, min(int(shift.min()), BLOCK_ENTRIES // (nodes * (width + 1))))
+    origin = np.append(np.tile(slots, (fleet, 1)), np.full((nodes, 1), -1), axis=1)
+    # a move the memory forbids gains minus infinity (its value stays unreached)
+    gain = np.where(allowed, prices[task][:, None], _UNREACHED)
     begin = int(first[fits].min()) if len(fits) else limit + 1
     # entry 0 of each predecessor for the times t0 .. t0 + block - 1, less (t0 + 1) * nodes
     # (valid once every source row is >= 0, i.e. from t0 >= max shift - 1)
@@ -275,11 +296,11 @@ def _programme(
         else:
             at = np.maximum(np.arange(t0, t1)[:, None, None] - shift[None, :, :], -1) + 1
             flat = at * nodes + source[None]  # (b, nodes, K) entry 0 of each predecessor
-        side = before[flat] == task[None, :, None]  # its best came from l: take its second
+        side = before.take(flat) == task[None, :, None]  # its best came from l: take its second
         flat += side * plane
         here = slice((t0 + 1) * nodes, (t1 + 1) * nodes)
         vals = values[:steps]
-        np.add(best[flat], gain[None], out=vals[:, :, :width])
+        np.add(best.take(flat), gain[None], out=vals[:, :, :width])
         vals[:, :, width] = best[here].reshape(steps, nodes)  # the walk that starts with l
         r = rows[:steps]
         for s in range(2):
@@ -335,6 +356,10 @@ class _Master:
         self.shortcuts = shortcuts(self.costs)
         self.exact_seconds = 0.0  # the longest exact round so far (an AGV's time x AGVs)
         self.walks: dict[tuple[int, tuple[int, ...]], int] = {}  # (AGV, walk) -> cost
+        self.keys: list[tuple[int, tuple[int, ...]]] = []  # the walks in column order
+        self.usable: list[bool] = []  # False: not an ng-route of the current memory
+        self.memory = Neighbourhoods(n)  # grows only once ``growing`` is set
+        self.growing = False
         self.limit = -1
 
     @property
@@ -348,7 +373,7 @@ class _Master:
         costs = np.fromiter(self.walks.values(), dtype=np.int64, count=len(self.walks))
         if len(costs):
             index = np.arange(self.costs.n_tasks, self.costs.n_tasks + len(costs), dtype=np.int32)
-            upper = np.where(costs <= limit, self.inf, 0.0)
+            upper = np.where((costs <= limit) & np.array(self.usable), self.inf, 0.0)
             self.h.changeColsBounds(len(index), index, np.zeros(len(index)), upper)
         for agv in range(self.costs.n_agvs):
             for k in range(self.costs.n_tasks):
@@ -359,7 +384,7 @@ class _Master:
         limit; whether it was added."""
         key = (agv, tuple(walk))
         cost = self.costs.walk_cost(agv, walk)
-        if key in self.walks or cost > self.limit:
+        if key in self.walks or cost > self.limit or not self.memory.feasible(walk):
             return False
         n = self.costs.n_tasks
         visits = np.bincount(np.asarray(walk, dtype=np.int64), minlength=n).astype(float)
@@ -367,7 +392,30 @@ class _Master:
         index = np.append(rows, n + agv).astype(np.int32)
         self.h.addCol(0.0, 0.0, self.inf, len(index), index, np.append(visits[rows], 1.0))
         self.walks[key] = cost
+        self.keys.append(key)
+        self.usable.append(True)
         return True
+
+    def grow(self) -> bool:
+        """With ``growing``: the memory grown by the cycles of the columns the last solve
+        uses, and the columns that are no longer ng-routes bounded to 0; whether it grew."""
+        if not self.growing:
+            return False
+        n = self.costs.n_tasks
+        used = np.asarray(self.h.getSolution().col_value, dtype=float)[n:]
+        grew = False
+        for column in np.nonzero(used > 1e-9)[0]:
+            walk = self.keys[int(column)][1]
+            if len(set(walk)) < len(walk):
+                grew |= self.memory.grow(walk)
+        if grew:
+            dropped = [j for j, (_, w) in enumerate(self.keys) if not self.memory.feasible(w)]
+            for j in dropped:
+                self.usable[j] = False
+            index = np.array(dropped, dtype=np.int32) + n
+            self.h.changeColsBounds(len(index), index, np.zeros(len(index)), np.zeros(len(index)))
+            self.exact_seconds = 0.0  # more states: the pace is measured again
+        return grew
 
     def prices(self) -> tuple[np.ndarray, np.ndarray]:
         """Solve; ``(task prices in [0, 1], AGV row prices >= 0)`` from the duals."""
@@ -422,10 +470,13 @@ def verdict(master: _Master, deadline: float) -> Outcome:
     while True:
         prices, agv_prices = master.prices()
         if master.covered():  # a fractional cover within the limit: no certificate exists
+            if master.grow():  # ... unless it repeats tasks the memory may forbid
+                continue
             return Outcome(Verdict.FITS, certified)
         if not master.exact_seconds:  # the pace of an exact round: one AGV's, measured
             started = time.perf_counter()
-            found = priced_routes(costs, [turn], prices, limit, master.exact_tasks(prices))
+            exact = master.exact_tasks(prices)
+            found = priced_routes(costs, [turn], prices, limit, exact, memory=master.memory)
             master.exact_seconds = m * (time.perf_counter() - started)
             master.offer(found.routes[0], agv_prices)
         if time.perf_counter() + HARVEST_MARGIN * master.exact_seconds >= deadline:  # the last
@@ -434,12 +485,15 @@ def verdict(master: _Master, deadline: float) -> Outcome:
         added = 0
         priced = np.nonzero(prices > 1e-9)[0]
         if len(priced) > NEAR_PREDECESSORS:
-            tasks = costs.restricted(priced)
-            near = np.argsort(tasks.step, axis=0)[:NEAR_PREDECESSORS].T  # (l, K) cheapest into l
+            among = costs.restricted(priced)
+            near = np.argsort(among.step, axis=0)[:NEAR_PREDECESSORS].T  # (l, K) cheapest into l
+            # with a memory, fewer AGVs at a time: a call of about the plain programme's size
+            states = master.memory.state_count() / costs.n_tasks
+            group = max(1, min(group, round(math.ceil(m / FAST_GROUPS) / states)))
             for _ in range(0, m, group):
                 agvs = [(turn + j) % m for j in range(group)]
                 turn = (turn + group) % m
-                found = priced_routes(costs, agvs, prices, limit, priced, near)
+                found = priced_routes(costs, agvs, prices, limit, priced, near, master.memory)
                 for routes in found.routes:
                     added += master.offer(routes, agv_prices)
                 if added:
@@ -451,6 +505,8 @@ def verdict(master: _Master, deadline: float) -> Outcome:
         if certified >= limit:
             return Outcome(Verdict.ABOVE, certified)
         if not added and within is not None:
+            if master.grow():
+                continue
             return Outcome(Verdict.FITS, certified)
         if within is None and not added:  # the time ran out within the round
             return Outcome(Verdict.UNKNOWN, certified)
@@ -489,7 +545,7 @@ def _exact_round(
         if time.perf_counter() >= deadline:
             return added, None
         started = time.perf_counter()
-        found = priced_routes(costs, [agv], prices, limit, tasks)
+        found = priced_routes(costs, [agv], prices, limit, tasks, memory=master.memory)
         master.exact_seconds = max(master.exact_seconds, m * (time.perf_counter() - started))
         within += found.values[0]
         rest -= agv_prices[agv]
@@ -522,20 +578,55 @@ def configuration_bound(
     *,
     lower: float,
     seconds: float,
+    ng_routes: bool = False,
 ) -> ConfigurationBound:
     """The bisection of the module docstring, starting above ``lower`` (a known bound).
 
     Within ``seconds``; when the time runs out the largest certified value is returned
     (``proven_optimal`` False). ``certified`` False: nothing above ``lower`` was certified.
+    With ``ng_routes``, once the bisection over 2-cycle-free q-routes has closed, a second one
+    from its threshold upward prices 2-cycle-free ng-routes whose memory grows where the LP's
+    columns repeat tasks (:mod:`.ngroutes`); ``proven_optimal`` then says whether that one
+    closed too.
     """
     started = time.perf_counter()
     deadline = started + seconds
     costs = route_costs(arcs, time_weight, energy_weight, horizon=1.5 * max(lower, 1.0))
-    # ``known``: G >= unit (known + 1) is established; ``fits``: the LP fits in that many units
+    # ``known``: G >= unit (known + 1) is established
     known = max(-1, math.ceil(lower / costs.unit - 1e-9) - 1)
-    fits: int | None = None
-    stride = max(2, known // 50)  # small steps up: a certificate comes faster than a fit
     master = _Master(costs)
+    search = _bisection(master, known, max(2, known // 50), deadline)
+    if ng_routes and search.closed:
+        master.growing = True
+        more = _bisection(master, search.known, 1, deadline)
+        search = _Search(
+            more.known, more.closed, search.steps + more.steps, search.certified or more.certified
+        )
+    return ConfigurationBound(
+        value=max(0.0, costs.unit * (search.known + 1)),
+        certified=search.certified,
+        proven_optimal=search.closed,
+        seconds=time.perf_counter() - started,
+        steps=search.steps,
+        columns=master.columns,
+    )
+
+
+@dataclass(frozen=True)
+class _Search:
+    """Where a bisection ended: ``G >= unit (known + 1)``; ``closed``: the LP fits at
+    ``known + 1``; ``certified``: it raised ``known``."""
+
+    known: int
+    closed: bool
+    steps: int
+    certified: bool
+
+
+def _bisection(master: _Master, known: int, stride: int, deadline: float) -> _Search:
+    """Limits from ``known + stride`` upward (the stride doubling while certified), a
+    bisection once one fits."""
+    fits: int | None = None  # the LP fits in that many units
     steps, certified = 0, False
     while time.perf_counter() < deadline and (fits is None or fits - known > 1):
         trial = known + stride if fits is None else (known + fits) // 2
@@ -550,11 +641,4 @@ def configuration_bound(
             fits = trial
         else:
             break
-    return ConfigurationBound(
-        value=max(0.0, costs.unit * (known + 1)),
-        certified=certified,
-        proven_optimal=fits is not None and fits - known <= 1,
-        seconds=time.perf_counter() - started,
-        steps=steps,
-        columns=master.columns,
-    )
+    return _Search(known, fits is not None and fits - known <= 1, steps, certified)
