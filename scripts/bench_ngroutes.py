@@ -1,0 +1,109 @@
+"""The G2 route-configuration bound with and without ng-route pricing, side by side.
+
+Per 21x47 set, :func:`matec.bounds.configuration.configuration_bound` for G2 twice with the same
+budget and the same start (the average bound, ``ceil(G1 bound / AGVs)`` with the G1 bound of
+``docs/data/bounds_bench.csv``, as the bound set starts it): over 2-cycle-free q-routes only
+("plain"), and with the ng-route bisection after that threshold ("ng", docs/bounds.md); the
+bound, whether its bisection closed, the limits tried, the columns, the seconds, the load
+average. Rows go to a CSV (default ``docs/data/ngroutes_bench.csv``) and a markdown table is
+printed (``--from-csv``: only print it).
+
+    nice .venv/bin/python scripts/bench_ngroutes.py [--instances 72t-10a,100t-8a] [--seconds 37]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from matec.bounds.arcs import ArcCosts
+from matec.bounds.configuration import configuration_bound
+from matec.cli import run_reporting_errors
+from matec.commands.arguments import parse_checked, positive_seconds
+from matec.instance import load_instance
+
+ROOT = Path(__file__).resolve().parents[1]
+SETS = [f"{n}t-{m}a" for n in (36, 72, 100) for m in (5, 8, 10)]
+BOUNDS = ROOT / "docs" / "data" / "bounds_bench.csv"
+CSV = ROOT / "docs" / "data" / "ngroutes_bench.csv"
+
+
+def bench_set(name: str, seconds: float, g1_bounds: dict[str, float]) -> list[dict]:
+    """The two variants' rows of one set."""
+    instance = load_instance(ROOT / "instances" / f"paper-21x47-{name}.json")
+    arcs = ArcCosts.from_instance(instance)
+    lower = math.ceil(g1_bounds[name] / len(instance.agvs) - 1e-9)
+    rows = []
+    for variant in ("plain", "ng"):
+        found = configuration_bound(
+            arcs, 1.0, 0.0, lower=lower, seconds=seconds, ng_routes=variant == "ng"
+        )
+        rows.append(
+            {
+                "set": name,
+                "variant": variant,
+                "start": lower,
+                "bound": found.value,
+                "closed": found.proven_optimal,
+                "limits": found.steps,
+                "columns": found.columns,
+                "seconds": round(found.seconds, 1),
+                "load": round(os.getloadavg()[0], 1),
+            }
+        )
+        print(rows[-1], file=sys.stderr, flush=True)
+    return rows
+
+
+def markdown(frame: pd.DataFrame) -> str:
+    """Per set: both variants' bound, closure, seconds and load."""
+    lines = [
+        "| set | start | plain bound | closed | s | ng bound | closed | s | load |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, rows in frame.groupby("set", sort=False):
+        plain = rows[rows["variant"] == "plain"].iloc[0]
+        ng = rows[rows["variant"] == "ng"].iloc[0]
+        lines.append(
+            f"| {name} | {plain.start:g} | {plain.bound:g} | {'yes' if plain.closed else 'no'} "
+            f"| {plain.seconds:g} | {ng.bound:g} | {'yes' if ng.closed else 'no'} "
+            f"| {ng.seconds:g} | {plain.load:g}-{ng.load:g} |"
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--instances", default="72t-10a,100t-8a", help="comma-separated sets, e.g. 72t-10a"
+    )
+    parser.add_argument(
+        "--seconds",
+        type=positive_seconds,
+        default=37.0,
+        help="budget of each bound (default 37: about what the bound set leaves G2 on 72t-10a)",
+    )
+    parser.add_argument("--csv", type=Path, default=CSV, help="the CSV to write")
+    parser.add_argument("--from-csv", action="store_true", help="only print the CSV's table")
+    args = parse_checked(parser, files=("--csv",))
+    if not args.from_csv:
+        names = [n.strip() for n in args.instances.split(",") if n.strip()]
+        unknown = [n for n in names if n not in SETS]
+        if unknown:
+            raise SystemExit(f"unknown set(s) {unknown}; choose from {SETS}")
+        known = pd.read_csv(BOUNDS)
+        g1 = known[known["objective"] == "G1"].set_index("set")["bound"].to_dict()
+        rows = [row for name in names for row in bench_set(name, args.seconds, g1)]
+        args.csv.parent.mkdir(parents=True, exist_ok=True)
+        pd.DataFrame(rows).to_csv(args.csv, index=False)
+    print(markdown(pd.read_csv(args.csv)))
+
+
+if __name__ == "__main__":
+    sys.exit(run_reporting_errors(main, prog="bench_ngroutes.py"))
