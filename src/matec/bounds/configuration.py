@@ -355,6 +355,7 @@ class _Master:
         self.h, self.inf = h, inf
         self.shortcuts = shortcuts(self.costs)
         self.exact_seconds = 0.0  # the longest exact round so far (an AGV's time x AGVs)
+        self.fast_seconds = 0.0  # the longest fast round so far
         self.walks: dict[tuple[int, tuple[int, ...]], int] = {}  # (AGV, walk) -> cost
         self.keys: list[tuple[int, tuple[int, ...]]] = []  # the walks in column order
         self.usable: list[bool] = []  # False: not an ng-route of the current memory
@@ -414,7 +415,7 @@ class _Master:
                 self.usable[j] = False
             index = np.array(dropped, dtype=np.int32) + n
             self.h.changeColsBounds(len(index), index, np.zeros(len(index)), np.zeros(len(index)))
-            self.exact_seconds = 0.0  # more states: the pace is measured again
+            self.exact_seconds = self.fast_seconds = 0.0  # more states: measured again
         return grew
 
     def prices(self) -> tuple[np.ndarray, np.ndarray]:
@@ -479,10 +480,11 @@ def verdict(master: _Master, deadline: float) -> Outcome:
             found = priced_routes(costs, [turn], prices, limit, exact, memory=master.memory)
             master.exact_seconds = m * (time.perf_counter() - started)
             master.offer(found.routes[0], agv_prices)
-        if time.perf_counter() + HARVEST_MARGIN * master.exact_seconds >= deadline:  # the last
+        left = deadline - master.fast_seconds  # a fast round may come before the last
+        if time.perf_counter() + HARVEST_MARGIN * master.exact_seconds >= left:  # the last
             _, within = _exact_round(master, prices, agv_prices, turn, math.inf, early=False)
             return Outcome(Verdict.UNKNOWN, max(certified, _certified(prices, within)))
-        added = 0
+        added, fast_started = 0, time.perf_counter()
         priced = np.nonzero(prices > 1e-9)[0]
         if len(priced) > NEAR_PREDECESSORS:
             among = costs.restricted(priced)
@@ -498,6 +500,7 @@ def verdict(master: _Master, deadline: float) -> Outcome:
                     added += master.offer(routes, agv_prices)
                 if added:
                     break
+        master.fast_seconds = max(master.fast_seconds, time.perf_counter() - fast_started)
         if added:
             continue
         added, within = _exact_round(master, prices, agv_prices, turn, deadline, early=True)
@@ -625,20 +628,30 @@ class _Search:
 
 def _bisection(master: _Master, known: int, stride: int, deadline: float) -> _Search:
     """Limits from ``known + stride`` upward (the stride doubling while certified), a
-    bisection once one fits."""
+    bisection once one fits. A fit found before the memory last grew is tried again at the
+    end: the search closes only when the LP over the final memory's routes fits there."""
     fits: int | None = None  # the LP fits in that many units
+    fitted = 0  # the memory's states when it did
     steps, certified = 0, False
-    while time.perf_counter() < deadline and (fits is None or fits - known > 1):
-        trial = known + stride if fits is None else (known + fits) // 2
+    while time.perf_counter() < deadline:
+        if fits is not None and fits - known <= 1:
+            if fitted == master.memory.state_count():
+                break
+            trial = fits
+        else:
+            trial = known + stride if fits is None else (known + fits) // 2
         master.restrict(trial)
         found = verdict(master, deadline)
         steps += 1
         if found.certified > known:
             known, certified = found.certified, True
+        if fits is not None and known >= fits:  # the fit no longer holds: search upward
+            fits, stride = None, 1
         if found.verdict is Verdict.ABOVE:
             stride *= 2
         elif found.verdict is Verdict.FITS:
-            fits = trial
+            fits, fitted = trial, master.memory.state_count()
         else:
             break
-    return _Search(known, fits is not None and fits - known <= 1, steps, certified)
+    closed = fits is not None and fits - known <= 1 and fitted == master.memory.state_count()
+    return _Search(known, closed, steps, certified)
