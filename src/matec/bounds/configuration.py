@@ -602,8 +602,12 @@ def configuration_bound(
     if ng_routes and search.closed:
         master.growing = True
         more = _bisection(master, search.known, 1, deadline)
-        search = _Search(
-            more.known, more.closed, search.steps + more.steps, search.certified or more.certified
+        steps = search.steps + more.steps
+        # no lift: the plain threshold stands, proven
+        search = (
+            _Search(more.known, more.closed, steps, True)
+            if more.known > search.known
+            else (_Search(search.known, search.closed, steps, search.certified))
         )
     return ConfigurationBound(
         value=max(0.0, costs.unit * (search.known + 1)),
