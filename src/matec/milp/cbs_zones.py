@@ -33,12 +33,12 @@ schedule returned is validated by the search itself (its objectives recomputed).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from math import floor
 
 from matec.milp import horizon as hz
 from matec.milp.deadlines import DeadlineSearch
-from matec.milp.levels import least_excess_energy
+from matec.milp.levels import least_excess_energies, least_excess_energy
 from matec.milp.zones import ZoneRecord
 from matec.schedule import Schedule
 
@@ -55,23 +55,33 @@ EMPTY = "empty"
 
 @dataclass(frozen=True)
 class Caps:
-    """Per-AGV caps of a search: finish by ``finish_by`` s, energy at most ``energy_by`` J."""
+    """Per-AGV caps of a search: finish by ``finish_by`` s, energy at most ``energy_by`` J;
+    ``agv_finish_by``: tighter finish caps of some AGVs that the energy cap implies."""
 
     finish_by: int | None
     energy_by: float | None
+    agv_finish_by: dict[str, int] = field(default_factory=dict)
 
 
 def zone_caps(search: DeadlineSearch, limits: dict[str, float]) -> Caps | None:
     """The per-AGV caps that ``limits``' G2 / G4 bounds are (None: a G4 bound without a
-    finish cap, which the search needs with an energy cap: ``per_metre`` energy)."""
+    finish cap, which the search needs with an energy cap: ``per_metre`` energy).
+
+    With ``per_second`` energy an AGV using at most ``u`` J runs at most ``u / rate`` s at the
+    smaller rate, and at most ``(u - X_a) / E_UL`` s where the excess bound ``X_a`` exists
+    (:func:`matec.milp.levels.least_excess_energies`: ``E_a >= E_UL T_a + X_a``)."""
     p = search.instance.parameters
     finish = floor(limits["G2"] + 1e-9) if "G2" in limits else None
     energy = limits.get("G4")
-    if energy is not None and finish is None:
-        if p.energy_model != "per_second":
-            return None
-        finish = floor(energy / min(p.energy_loaded, p.energy_unloaded) + 1e-9)
-    return Caps(finish, energy)
+    if energy is None:
+        return Caps(finish, None)
+    if p.energy_model != "per_second":
+        return None if finish is None else Caps(finish, energy)
+    slowest = floor(energy / min(p.energy_loaded, p.energy_unloaded) + 1e-9)
+    finish = slowest if finish is None else min(finish, slowest)
+    excess = least_excess_energies(search) or {}
+    each = {a: floor((energy - x) / p.energy_unloaded + 1e-9) for a, x in excess.items()}
+    return Caps(finish, energy, {a: v for a, v in each.items() if v < finish})
 
 
 def zone_by_cbs(
@@ -138,6 +148,7 @@ def _search(
         stop_at_g3=None if above is None else above[1],
         finish_by=caps.finish_by,
         energy_by=caps.energy_by,
+        agv_finish_by=caps.agv_finish_by,
     )
     if found.status == CBSStatus.INFEASIBLE:
         return EMPTY
@@ -168,9 +179,9 @@ def _tie_break(search: DeadlineSearch, caps: Caps, schedule: Schedule) -> Schedu
         while True:
             v = best.values()
             tighter = (
-                Caps(round(v.G2) - 1, caps.energy_by)
+                Caps(round(v.G2) - 1, caps.energy_by, caps.agv_finish_by)
                 if name == "G2"
-                else Caps(round(v.G2), v.G4 - unit)
+                else Caps(round(v.G2), v.G4 - unit, caps.agv_finish_by)
             )
             found = _search(search, tighter, (round(v.G1), v.G3 + unit))
             if not isinstance(found, Schedule):  # stopped: None, or EMPTY: the level is proven

@@ -377,14 +377,15 @@ def shrink_to_level(
 LOADED_SLACK = True
 
 
-def least_excess_energy(search: DeadlineSearch) -> float | None:
-    """A proven lower bound of ``G3 - E_UL G1`` over every schedule, at every horizon; None
-    without an argument (per_metre energy, or a loaded second no dearer than an unloaded one).
+def least_excess_energies(search: DeadlineSearch) -> dict[str, float] | None:
+    """Per busy AGV a proven lower bound of ``E_a - E_UL T_a`` (its energy less the unloaded
+    rate times its running time) over every schedule, at every horizon; None without an
+    argument (per_metre energy, or a loaded second no dearer than an unloaded one).
 
     Under ``per_second`` every second of a route is an arc of one second or a dwell, so
-    ``G3 - E_UL G1 = (E_L - E_UL) L + n (E_L - E_UL)(tau_w + tau_r)`` with ``L`` the loaded
-    moving and waiting seconds of all AGVs and ``n`` the number of tasks (the lift dwell is
-    unloaded; station and release dwells are loaded); each AGV needs at least its least loaded
+    ``E_a - E_UL T_a = (E_L - E_UL) L_a + n_a (E_L - E_UL)(tau_w + tau_r)`` with ``L_a`` the
+    AGV's loaded moving and waiting seconds and ``n_a`` its number of tasks (the lift dwell is
+    unloaded; station and release dwells are loaded); ``L_a`` is at least the AGV's least loaded
     seconds (:func:`~matec.milp.network.least_loaded_seconds`).
     """
     from matec.milp.network import idle_blocks, least_loaded_seconds
@@ -395,9 +396,23 @@ def least_excess_energy(search: DeadlineSearch) -> float | None:
     diff = p.energy_loaded - p.energy_unloaded
     tasks = {a: t for a, t in search.scenario.items() if t}
     blocked = idle_blocks(search.instance, dict(search.scenario.items()))
-    least = sum(least_loaded_seconds(search.instance, a, t, blocked) for a, t in tasks.items())
-    dwells = sum(map(len, tasks.values())) * (p.station_time + p.release_time)
-    return float(diff * (least + dwells))
+    return {
+        a: float(
+            diff
+            * (
+                least_loaded_seconds(search.instance, a, t, blocked)
+                + len(t) * (p.station_time + p.release_time)
+            )
+        )
+        for a, t in tasks.items()
+    }
+
+
+def least_excess_energy(search: DeadlineSearch) -> float | None:
+    """A proven lower bound of ``G3 - E_UL G1`` over every schedule, at every horizon: the sum
+    of :func:`least_excess_energies` (None without an argument)."""
+    each = least_excess_energies(search)
+    return None if each is None else sum(each.values())
 
 
 def loaded_slack(search: DeadlineSearch, fixed: dict[str, float]) -> int | None:

@@ -579,6 +579,7 @@ def cbs_scenario(
     stop_at_g3: float | None = None,
     finish_by: int | None = None,
     energy_by: float | None = None,
+    agv_finish_by: dict[str, int] | None = None,
 ) -> CBSResult:
     """Conflict-based search for the G1 optimum, or with ``with_g3`` the lexicographic
     (G1, G3) optimum, of one scenario (see the module docstring). Stops at ``max_nodes``
@@ -592,7 +593,9 @@ def cbs_scenario(
     ``finish_by`` and ``energy_by`` (needs ``with_g3`` and ``finish_by``) restrict the search to
     the schedules in which every AGV finishes by that second and uses at most that energy (J):
     then the optimum and every bound are those over the schedules so restricted (``G2 <=
-    finish_by``, ``G4 <= energy_by``)."""
+    finish_by``, ``G4 <= energy_by``). ``agv_finish_by`` tightens the finish bound of the
+    AGVs it names (a cap every schedule so restricted meets anyway, e.g. from the energy cap,
+    shortens the low level's layers)."""
     started, cpu_started = time.perf_counter(), time.process_time()
     run = _search_of(instance, scenario, with_g3)
     agents = run.agents
@@ -636,7 +639,15 @@ def cbs_scenario(
     if energy_by is not None and not (with_g3 and finish_by is not None):
         raise ValueError("energy_by needs with_g3 and finish_by")
     energy_units = None if energy_by is None else floor(Fraction(str(energy_by)) / unit)
-    root_cons = [Constraints(finish_by=finish_by, energy_by=energy_units) for _ in agents]
+    busy = [a for a, tasks in scenario.items() if tasks]  # the agents' order
+    tighter = agv_finish_by or {}
+    root_cons = [
+        Constraints(
+            finish_by=min(finish_by, tighter.get(a, finish_by)) if finish_by is not None else None,
+            energy_by=energy_units,
+        )
+        for a in busy
+    ]
     planned = []
     for who, cons in enumerate(root_cons):
         found = run.plan(who, cons)
