@@ -38,7 +38,7 @@ from math import floor
 
 from matec.milp import horizon as hz
 from matec.milp.deadlines import DeadlineSearch
-from matec.milp.levels import least_excess_energies, least_excess_energy
+from matec.milp.levels import later_level_floor, least_excess_energies, least_excess_energy
 from matec.milp.zones import ZoneRecord
 from matec.schedule import Schedule
 
@@ -169,7 +169,10 @@ def _search(
 
 def _tie_break(search: DeadlineSearch, caps: Caps, schedule: Schedule) -> Schedule | None:
     """The least G2, then G4, among the capped schedules of ``schedule``'s ``(G1, G3)``
-    (descending by capped searches; None: one stopped at its budget)."""
+    (descending by capped searches; None: one stopped at its budget). A level whose value
+    attains the lexicographic solve's floor given the levels before
+    (:func:`matec.milp.levels.later_level_floor`: a lower bound of every schedule with those
+    values, G4 by the per-AGV argument) needs no search."""
     from matec.search.automaton import energy_unit
 
     unit = float(energy_unit(search.instance))
@@ -178,6 +181,10 @@ def _tie_break(search: DeadlineSearch, caps: Caps, schedule: Schedule) -> Schedu
     for name in ("G2", "G4"):
         while True:
             v = best.values()
+            fixed = {"G1": v.G1, "G3": v.G3, **({"G2": v.G2} if name == "G4" else {})}
+            floor = later_level_floor(search, name, fixed, proven=True)
+            if v.as_dict()[name] <= floor + hz.tolerance(floor):
+                break  # attains a lower bound of every schedule with these values: proven
             tighter = (
                 Caps(round(v.G2) - 1, caps.energy_by, caps.agv_finish_by)
                 if name == "G2"
