@@ -404,7 +404,7 @@ class _Master:
             return False
         n = self.costs.n_tasks
         used = np.asarray(self.h.getSolution().col_value, dtype=float)[n:]
-        grew = False
+        grew, states = False, self.memory.state_count()
         for column in np.nonzero(used > 1e-9)[0]:
             walk = self.keys[int(column)][1]
             if len(set(walk)) < len(walk):
@@ -415,7 +415,11 @@ class _Master:
                 self.usable[j] = False
             index = np.array(dropped, dtype=np.int32) + n
             self.h.changeColsBounds(len(index), index, np.zeros(len(index)), np.zeros(len(index)))
-            self.exact_seconds = self.fast_seconds = 0.0  # more states: measured again
+            more = self.memory.state_count() / states  # the rounds' time grows with the states
+            self.exact_seconds, self.fast_seconds = (
+                more * self.exact_seconds,
+                more * self.fast_seconds,
+            )
         return grew
 
     def prices(self) -> tuple[np.ndarray, np.ndarray]:
@@ -482,6 +486,8 @@ def verdict(master: _Master, deadline: float) -> Outcome:
             master.offer(found.routes[0], agv_prices)
         left = deadline - master.fast_seconds  # a fast round may come before the last
         if time.perf_counter() + HARVEST_MARGIN * master.exact_seconds >= left:  # the last
+            if master.growing and time.perf_counter() + master.exact_seconds > deadline:
+                return Outcome(Verdict.UNKNOWN, certified)  # the plain threshold stands
             _, within = _exact_round(master, prices, agv_prices, turn, math.inf, early=False)
             return Outcome(Verdict.UNKNOWN, max(certified, _certified(prices, within)))
         added, fast_started = 0, time.perf_counter()
@@ -599,7 +605,8 @@ def configuration_bound(
     known = max(-1, math.ceil(lower / costs.unit - 1e-9) - 1)
     master = _Master(costs)
     search = _bisection(master, known, max(2, known // 50), deadline)
-    if ng_routes and search.closed:
+    # the ng bisection only with time for two plain exact rounds (its rounds cost more)
+    if ng_routes and search.closed and time.perf_counter() + 2 * master.exact_seconds < deadline:
         master.growing = True
         more = _bisection(master, search.known, 1, deadline)
         steps = search.steps + more.steps
