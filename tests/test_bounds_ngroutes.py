@@ -82,11 +82,12 @@ def test_neighbourhoods_forbid_the_cycles_they_grow_on():
     assert max(len(s) for s in crowded.sets) <= MAX_NEIGHBOURS
 
 
-@pytest.mark.parametrize(("first", "lifted"), [(2, 254), (18, 278)])
+@pytest.mark.parametrize(("first", "lifted"), [(2, 254), (18, 280)])
 def test_ng_routes_lift_the_covering_lp_bound_within_the_least_relaxation(first, lifted):
     """Seven tasks of the 36-task / 10-AGV set from task ``first``, two AGVs: the LP over
     2-cycle-free q-routes closes below the ng-route one, which still stays at or below the
-    least relaxation G2 over all scenarios (at 2: equal to it, 254)."""
+    least relaxation G2 over all scenarios (here equal to it: the plain LP stops at 248 and
+    268)."""
     instance = load_instance(INSTANCES / "paper-21x47-36t-10a.json")
     small = replace(instance, tasks=instance.tasks[first : first + 7], agvs=instance.agvs[:2])
     arcs = ArcCosts.from_instance(small)
