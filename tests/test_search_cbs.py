@@ -247,6 +247,8 @@ def test_caps_meet_the_search_g2_and_g4_optima():
     search finds a schedule within it (validated), one step below it finds none (``infeasible``,
     or stopped at its budget — never a schedule); a search repeated with the low-level cache
     of the earlier ones gives the same answer as a fresh one."""
+    from functools import partial
+
     from matec.search import cbs
     from matec.search.automaton import energy_unit
 
@@ -262,21 +264,17 @@ def test_caps_meet_the_search_g2_and_g4_optima():
         if g2 is None:
             continue
         unit = float(energy_unit(instance))
-        slow = 10 * g2.G2 + 100  # a finish cap no schedule of G4 = g4.G4 needs to break
+        p = instance.parameters
+        # per_second: an AGV of energy <= G4 runs at most G4 / (the smaller rate) seconds
+        slow = int(g4.G4 // min(p.energy_loaded, p.energy_unloaded))
+        capped = partial(cbs_scenario, instance, scenario, max_nodes=300, with_g3=True)
         for finish_by, energy_by, fits in (
             (g2.G2, None, True),
             (g2.G2 - 1, None, False),
             (slow, g4.G4, True),
             (slow, g4.G4 - unit, False),
         ):
-            found = cbs_scenario(
-                instance,
-                scenario,
-                max_nodes=300,
-                with_g3=True,
-                finish_by=finish_by,
-                energy_by=energy_by,
-            )
+            found = capped(finish_by=finish_by, energy_by=energy_by)
             if fits:
                 if found.status != CBSStatus.OPTIMAL:
                     continue  # stopped at its budget: nothing claimed
@@ -288,14 +286,7 @@ def test_caps_meet_the_search_g2_and_g4_optima():
             else:
                 assert found.status != CBSStatus.OPTIMAL and found.schedule is None
             cbs._SEARCHES.clear()
-            fresh = cbs_scenario(
-                instance,
-                scenario,
-                max_nodes=300,
-                with_g3=True,
-                finish_by=finish_by,
-                energy_by=energy_by,
-            )
+            fresh = capped(finish_by=finish_by, energy_by=energy_by)
             assert (fresh.status, fresh.objectives, fresh.bound_g1) == (
                 found.status,
                 found.objectives,

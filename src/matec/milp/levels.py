@@ -507,21 +507,14 @@ def g4_floor(search: DeadlineSearch, g1: int, g2: int) -> float | None:
     ``g2`` seconds; the others run at least their replay times, at most ``g2``, and ``g1 - g2``
     together. The bound is the least, over the replays and the AGV that runs ``g2``, of the
     least largest energy such times allow (:func:`_least_largest_energy`)."""
-    from matec.milp.network import idle_blocks, least_loaded_seconds
-
     p = search.instance.parameters
     if p.energy_model != "per_second" or p.energy_loaded < p.energy_unloaded:
         return None
     hb = search.hb
     names = list(hb.times)
     busy = hb.busy()
-    blocked = idle_blocks(search.instance, dict(search.scenario.items()))
-    dwell = p.station_time + p.release_time
-    base: dict[str, float] = {}
-    for a in busy:
-        tasks = search.scenario.tasks_of(a)
-        loaded = least_loaded_seconds(search.instance, a, tasks, blocked)
-        base[a] = (p.energy_loaded - p.energy_unloaded) * (loaded + len(tasks) * dwell)
+    # c = the AGV's least excess (0 when a loaded second costs what an unloaded one does)
+    base = least_excess_energies(search) or dict.fromkeys(busy, 0.0)
     times, energies = hb.rows()
     floors = []
     for row_times, row_energies in zip(times, energies, strict=True):
