@@ -73,14 +73,14 @@ RUNS: dict[str, tuple[Run, Variant]] = {
     "NSGA-II_hybrid-replan": (run_nsga2, Variant.HYBRID),
     "ALNS_hybrid-replan": (run_alns, Variant.HYBRID),
     # the previous hybrid: without the makespan chain (matec.assign.candidates), its seeds
-    # with half the time budget, then capped min-max starts and wait balancing
+    # followed by capped min-max starts and wait balancing on the plain planner's waits
     "NSGA-II_hybrid-nochain": (run_nsga2, Variant.HYBRID),
     "ALNS_hybrid-nochain": (run_alns, Variant.HYBRID),
     # ablation: the previous hybrid without the capped min-max starts (matec.assign.minmax)
     "NSGA-II_hybrid-nocap": (run_nsga2, Variant.HYBRID),
     "ALNS_hybrid-nocap": (run_alns, Variant.HYBRID),
 }
-PREVIOUS = SeedSettings(chain=False, budget_share=0.5)
+PREVIOUS = SeedSettings(chain=False)
 #: keyword arguments of a run beyond its variant
 RUN_OPTIONS: dict[str, dict[str, object]] = {
     "NSGA-II_hybrid-nopromote": {"promote": False},

@@ -12,6 +12,7 @@ from matec.assign.candidates import (
     BALANCED_LABEL,
     CAPPED_BALANCED_LABEL,
     CAPPED_LABEL,
+    GIVEN_LABEL,
     START_LABEL,
     ChainSettings,
     hybrid_chain_settings,
@@ -41,7 +42,11 @@ def warehouse() -> Instance:
 
 
 def _chain(
-    instance: Instance, settings: ChainSettings, seconds: float | None = None, most: int = 99
+    instance: Instance,
+    settings: ChainSettings,
+    seconds: float | None = None,
+    most: int = 99,
+    start: tuple[tuple[str, ...], ...] | None = None,
 ) -> list:
     """The chain's candidates, with the budget spent after ``most`` evaluations."""
     costs = RelaxationCosts.from_instance(instance)
@@ -54,6 +59,7 @@ def _chain(
             settings=settings,
             seconds=seconds,
             spent=lambda: evaluator.distinct >= most,
+            start=start,
         )
     )
 
@@ -93,6 +99,9 @@ def test_chain_stops_at_its_seconds(warehouse) -> None:
     budget, at most 10 s."""
     assert _chain(warehouse, SMALL, seconds=0.0) == []
     assert [c.label for c in _chain(warehouse, SMALL, most=1)] == [START_LABEL]
+    given = tuple(tuple(t.id for t in warehouse.tasks[v::8]) for v in range(8))
+    (first,) = _chain(warehouse, SMALL, most=1, start=given)  # the caller's start, no solve
+    assert first.label == GIVEN_LABEL and first.evaluation.sequences == given
     timed = hybrid_chain_settings(120.0)
     assert timed.start_solutions is None and timed.start_seconds == pytest.approx(9.6)
     assert timed.caps.time_limit == timed.balance.time_limit == pytest.approx(6.0)

@@ -266,9 +266,9 @@ def test_hybrid_finds_every_exact_vector_of_the_reference_case(reference, algori
 
 
 def test_seed_settings_check_themselves_and_share_a_time_budget() -> None:
-    """Bad settings are refused; under a 80 s budget and a half of it for the seeds (the
-    previous hybrid's share; the chain's hybrid takes 30 %) each of the weightings' descents
-    gets its part of that half, under an evaluation budget the safety limit."""
+    """Bad settings are refused; under a 80 s budget each of the weightings' descents gets at most
+    half the budget split evenly, under an evaluation budget the safety limit; the seeds' and
+    the makespan chain's shares leave the rest of a time budget to the search."""
     with pytest.raises(ValueError):
         SeedSettings(per_weighting=0)
     with pytest.raises(ValueError):
@@ -276,7 +276,7 @@ def test_seed_settings_check_themselves_and_share_a_time_budget() -> None:
     with pytest.raises(ValueError, match="chain_share"):
         SeedSettings(chain_share=1.0)
     assert SeedSettings().budget_share + SeedSettings().chain_share < 1
-    settings = SeedSettings(time_limit=15.0, budget_share=0.5)
+    settings = SeedSettings(time_limit=15.0)
     assert settings.descent_seconds(None) == 15.0
     assert settings.descent_seconds(80.0) == pytest.approx(40.0 / len(WEIGHTINGS))
     assert settings.descent_seconds(10_000.0) == 15.0
@@ -348,6 +348,8 @@ def test_docs_hybrid_table_is_regenerated_from_the_csv() -> None:
         "bench_assignment_120s_runs.csv",
         "bench_assignment_60s_runs.csv",
         "bench_assignment_120s_makespan_runs.csv",
+        "bench_assignment_120s_chain_runs.csv",
+        "bench_assignment_120s_chain1_runs.csv",
     ):
         runs = pd.read_csv(data / runs_name)
         coverage = pd.read_csv(data / runs_name.replace("runs", "coverage"))

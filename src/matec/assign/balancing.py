@@ -154,13 +154,13 @@ def hybrid_starts(
     spent: Callable[[], bool] | None = None,
 ) -> list[Evaluation]:
     """The hybrid variant's start solutions: every relaxation seed evaluated; with routing seeds
-    the makespan chain (:func:`~matec.assign.candidates.makespan_chain`, ``seeding.chain``;
-    evaluated by ``promoted``, the promoting planner, when given; under a time budget within
-    ``seeding.chain_share`` of it and what the seeds left of theirs), else (``chain=False``, the
-    previous starts) the capped min-max solves below the lowest-G2 seed (``seeding.capped``,
-    :func:`~matec.assign.minmax.capped_followups`) and the wait-balancing rounds from the
-    lowest-G2 of all; each one's origin appended to ``seeds``. ``spent``: True once the
-    caller's budget is spent (the chain then starts no further solve)."""
+    the makespan chain from the seed of least G2 (:func:`~matec.assign.candidates.makespan_chain`,
+    ``seeding.chain``; evaluated by ``promoted``, the promoting planner, when given; under a time
+    budget within ``seeding.chain_share`` of it and what the seeds left of theirs), else
+    (``chain=False``, the previous starts) the capped min-max solves below the lowest-G2 seed
+    (``seeding.capped``, :func:`~matec.assign.minmax.capped_followups`) and the wait-balancing
+    rounds from the lowest-G2 of all; each one's origin appended to ``seeds``. ``spent``: True
+    once the caller's budget is spent (the chain then starts no further solve)."""
     from matec.assign.candidates import hybrid_chain_settings, makespan_chain
     from matec.assign.minmax import capped_followups
 
@@ -180,7 +180,8 @@ def hybrid_starts(
         starts.append(evaluate(seed.sequences))
         note(seed.weighting, seed.method, starts[-1])
     routed = any(s["method"] == "routing" for s in seeds)
-    if routed and seeding.chain:
+    best = lowest_makespan(starts)
+    if routed and seeding.chain and best is not None:
         chain = makespan_chain(
             costs,
             promoted or evaluate,
@@ -191,6 +192,7 @@ def hybrid_starts(
             else (seeding.budget_share + seeding.chain_share) * budget_seconds
             - (time.perf_counter() - began),
             spent=spent,
+            start=best.sequences,
         )
         for candidate in chain:
             starts.append(candidate.evaluation)

@@ -4,7 +4,8 @@ values and the hybrid variant's starts (ours, not the paper's).
 From the routing relaxation of a makespan-led scalarisation (``G1 + 30 G2`` by default, OR-Tools
 guided local search, :func:`~matec.relaxation.routing.solve_routes`):
 
-1. the **start**: that solution, evaluated;
+1. the **start**: that solution (or one the caller gives: the hybrid's seed of least G2),
+   evaluated;
 2. (``balance_start``) **wait-balancing rounds** (:func:`~matec.assign.balancing.balance_by_waits`)
    from it, each on the waits of the evaluator's last plan;
 3. the **capped min-max solves** (:func:`~matec.assign.minmax.bisect_makespan`: every AGV's
@@ -36,6 +37,7 @@ from matec.relaxation.vectorised import RelaxationCosts
 #: the start's scalarisation: a balanced, makespan-oriented scenario
 START_WEIGHTS: Mapping[str, float] = {"G1": 1.0, "G2": 30.0}
 START_LABEL = "routing G1+30G2"
+GIVEN_LABEL = "given start"
 BALANCED_LABEL = "wait-balanced G1+30G2 (promoted waits)"
 CAPPED_LABEL = "capped min-max"
 CAPPED_BALANCED_LABEL = "capped min-max + wait-balanced (promoted waits)"
@@ -97,35 +99,41 @@ def makespan_chain(
     lower: int | None = None,
     seconds: float | None = None,
     spent: Callable[[], bool] | None = None,
+    start: Sequences | None = None,
 ) -> Iterator[Candidate]:
     """The chain's evaluated steps in order (module docstring); ``lower``: the capped solves'
     lowest cap (a makespan bound; default :func:`~matec.assign.minmax.average_limit`);
-    ``spent``: True once the caller's budget is spent (no routing solve starts then)."""
+    ``spent``: True once the caller's budget is spent (no routing solve starts then);
+    ``start``: the chain's start instead of the routing solve (evaluated first, label
+    :data:`GIVEN_LABEL`)."""
     from matec.relaxation.routing import solve_routes
 
     settings = settings or ChainSettings()
     clock = _Clock(seconds, spent)
     if clock.over():
         return
-    solutions = settings.start_solutions
-    found = solve_routes(
-        costs,
-        START_WEIGHTS,
-        idle=allow_idle,
-        time_limit=clock.limit(settings.start_seconds),
-        solution_limit=None if solutions is None else solutions * costs.n_tasks,
-    )
-    start = evaluate(_sequences(costs, found.routes))
-    made = [start]
-    yield Candidate(START_LABEL, start)
+    label = GIVEN_LABEL
+    if start is None:
+        solutions = settings.start_solutions
+        found = solve_routes(
+            costs,
+            START_WEIGHTS,
+            idle=allow_idle,
+            time_limit=clock.limit(settings.start_seconds),
+            solution_limit=None if solutions is None else solutions * costs.n_tasks,
+        )
+        start, label = _sequences(costs, found.routes), START_LABEL
+    first = evaluate(start)
+    made = [first]
+    yield Candidate(label, first)
     if settings.balance_start:
-        for r, e in enumerate(_rounds(costs, start, evaluate, allow_idle, settings, clock), 1):
+        for r, e in enumerate(_rounds(costs, first, evaluate, allow_idle, settings, clock), 1):
             made.append(e)
             yield Candidate(f"{BALANCED_LABEL} round {r}", e)
     capped = []
     caps = settings.caps
     index_of = {task: k for k, task in enumerate(costs.task_ids)}
-    routes = [[index_of[t] for t in s] for s in start.sequences]
+    routes = [[index_of[t] for t in s] for s in first.sequences]
     if not clock.over():
         caps = replace(caps, time_limit=clock.limit(caps.time_limit))
         for solve in bisect_makespan(costs, routes, idle=allow_idle, lower=lower, settings=caps):

@@ -20,7 +20,7 @@ is then found
   mode with a solution limit (4 per task), so the seeds depend only on the instance (reproducible
   under an evaluation budget), not on the machine's speed, as long as the safety time limit (15 s
   per weighting) is not reached. Under a time budget (never reproducible) the seeds get at most
-  30 % of it (``budget_share``), split over the weightings by :data:`TIME_SHARES` (the two
+  half of it (``budget_share``), split over the weightings by :data:`TIME_SHARES` (the two
   makespan-led ones get twice the others' share: their descents converge slowest).
 
 Seeds are distinct scenarios, in the order of :data:`WEIGHTINGS`.
@@ -68,9 +68,9 @@ class SeedSettings:
     layer_candidates: int = 5000  # exact mode: best per weighting that the layers are taken from
     solutions_per_task: int = 4  # routing mode: a descent stops after 4 x tasks solutions
     time_limit: float = 15.0  # routing mode: safety limit per weighting (seconds)
-    budget_share: float = 0.3  # under a time budget: at most this share of it for the seeds
+    budget_share: float = 0.5  # under a time budget: at most this share of it for the seeds
     chain: bool = True  # routing mode: the makespan chain follows (matec.assign.candidates)
-    chain_share: float = 0.4  # under a time budget: at most this share of it for the chain
+    chain_share: float = 0.25  # under a time budget: at most this share of it for the chain
     capped: bool = True  # without the chain: capped min-max solves follow (matec.assign.minmax)
 
     def __post_init__(self) -> None:
