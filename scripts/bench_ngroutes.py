@@ -5,8 +5,8 @@ budget and the same start (the average bound, ``ceil(G1 bound / AGVs)`` with the
 ``docs/data/bounds_bench.csv``, as the bound set starts it): over 2-cycle-free q-routes only
 ("plain"), and with the ng-route bisection after that threshold ("ng", docs/bounds.md); the
 bound, whether its bisection closed, the limits tried, the columns, the seconds, the load
-average. Rows go to a CSV (default ``docs/data/ngroutes_bench.csv``) and a markdown table is
-printed (``--from-csv``: only print it).
+average. Rows go to a CSV (default ``docs/data/ngroutes_bench.csv``; rows of the same set and
+budget replace the old ones) and a markdown table is printed (``--from-csv``: only print it).
 
     nice .venv/bin/python scripts/bench_ngroutes.py [--instances 72t-10a,100t-8a] [--seconds 37]
 """
@@ -46,6 +46,7 @@ def bench_set(name: str, seconds: float, g1_bounds: dict[str, float]) -> list[di
         rows.append(
             {
                 "set": name,
+                "budget": seconds,
                 "variant": variant,
                 "start": lower,
                 "bound": found.value,
@@ -63,15 +64,16 @@ def bench_set(name: str, seconds: float, g1_bounds: dict[str, float]) -> list[di
 def markdown(frame: pd.DataFrame) -> str:
     """Per set: both variants' bound, closure, seconds and load."""
     lines = [
-        "| set | start | plain bound | closed | s | ng bound | closed | s | load |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| set | budget (s) | start | plain bound | closed | s | ng bound | closed | s | load |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name, rows in frame.groupby("set", sort=False):
+    for (name, budget), rows in frame.groupby(["set", "budget"], sort=False):
         plain = rows[rows["variant"] == "plain"].iloc[0]
         ng = rows[rows["variant"] == "ng"].iloc[0]
         lines.append(
-            f"| {name} | {plain.start:g} | {plain.bound:g} | {'yes' if plain.closed else 'no'} "
-            f"| {plain.seconds:g} | {ng.bound:g} | {'yes' if ng.closed else 'no'} "
+            f"| {name} | {budget:g} | {plain.start:g} | {plain.bound:g} "
+            f"| {'yes' if plain.closed else 'no'} | {plain.seconds:g} | {ng.bound:g} "
+            f"| {'yes' if ng.closed else 'no'} "
             f"| {ng.seconds:g} | {plain.load:g}-{ng.load:g} |"
         )
     return "\n".join(lines)
@@ -89,7 +91,7 @@ def main() -> None:
         default=37.0,
         help="budget of each bound (default 37: about what the bound set leaves G2 on 72t-10a)",
     )
-    parser.add_argument("--csv", type=Path, default=CSV, help="the CSV to write")
+    parser.add_argument("--csv", type=Path, default=CSV, help="the CSV to update")
     parser.add_argument("--from-csv", action="store_true", help="only print the CSV's table")
     args = parse_checked(parser, files=("--csv",))
     if not args.from_csv:
@@ -99,9 +101,13 @@ def main() -> None:
             raise SystemExit(f"unknown set(s) {unknown}; choose from {SETS}")
         known = pd.read_csv(BOUNDS)
         g1 = known[known["objective"] == "G1"].set_index("set")["bound"].to_dict()
-        rows = [row for name in names for row in bench_set(name, args.seconds, g1)]
+        new = pd.DataFrame([row for name in names for row in bench_set(name, args.seconds, g1)])
+        if args.csv.exists():
+            old = pd.read_csv(args.csv)
+            same = old["set"].isin(names) & (old["budget"] == args.seconds)
+            new = pd.concat([old[~same], new], ignore_index=True)
         args.csv.parent.mkdir(parents=True, exist_ok=True)
-        pd.DataFrame(rows).to_csv(args.csv, index=False)
+        new.to_csv(args.csv, index=False)
     print(markdown(pd.read_csv(args.csv)))
 
 

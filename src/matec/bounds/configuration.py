@@ -485,9 +485,10 @@ def verdict(master: _Master, deadline: float) -> Outcome:
             master.exact_seconds = m * (time.perf_counter() - started)
             master.offer(found.routes[0], agv_prices)
         left = deadline - master.fast_seconds  # a fast round may come before the last
-        if time.perf_counter() + HARVEST_MARGIN * master.exact_seconds >= left:  # the last
-            if master.growing and time.perf_counter() + master.exact_seconds > deadline:
-                return Outcome(Verdict.UNKNOWN, certified)  # the plain threshold stands
+        if master.growing:  # no last round: the first bisection's certificate stands
+            if time.perf_counter() >= deadline:
+                return Outcome(Verdict.UNKNOWN, certified)
+        elif time.perf_counter() + HARVEST_MARGIN * master.exact_seconds >= left:  # the last
             _, within = _exact_round(master, prices, agv_prices, turn, math.inf, early=False)
             return Outcome(Verdict.UNKNOWN, max(certified, _certified(prices, within)))
         added, fast_started = 0, time.perf_counter()
@@ -504,7 +505,7 @@ def verdict(master: _Master, deadline: float) -> Outcome:
                 found = priced_routes(costs, agvs, prices, limit, priced, near, master.memory)
                 for routes in found.routes:
                     added += master.offer(routes, agv_prices)
-                if added:
+                if added or (master.growing and time.perf_counter() >= deadline):
                     break
         master.fast_seconds = max(master.fast_seconds, time.perf_counter() - fast_started)
         if added:
