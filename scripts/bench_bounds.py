@@ -11,7 +11,9 @@ validated value of each objective among the planner's schedules (both priority r
   of the plans with the critical AGV promoted,
 * the capped min-max solves (:mod:`matec.assign.minmax`: every AGV's time capped, total time
   minimised, the cap bisected down toward the G2 bound) from the G1 + 30 G2 scenario, six
-  wait-balancing rounds on the promoted waits from the capped solve of least promoted G2, and
+  wait-balancing rounds on the promoted waits from the capped solve of least promoted G2 (these
+  and the G1 + 30 G2 scenario with its promoted rounds are the makespan chain,
+  :func:`matec.assign.candidates.makespan_chain`, which the hybrid variant starts from too), and
   the restricted master (one route per AGV from the routes of all these scenarios, least
   relaxation makespan),
 * the front of NSGA-II's hybrid variant (relaxation seeds, 60 planner evaluations, seed 1),
@@ -20,7 +22,10 @@ each planned with both priority rules and both workstation choices, and also re-
 the makespan-critical AGV promoted (:mod:`matec.heuristics.promotion`, energy rule, "promoted
 plan" in ``best_source``); then the re-planning pass (:mod:`matec.heuristics.replan`,
 ``--replan-seconds`` each, "re-plan (G1)" / "re-plan (G2)" in ``best_source``) on the three best
-points of G1 with target G1 and of G2 with target G2; every schedule validated
+points of G1 with target G1 and of G2 with target G2; the schedules of the store of best-known
+schedules (``--store``, default ``docs/data/best/``, :mod:`matec.best_known`: found by
+``scripts/search_best.py``; each file validated and its objectives recomputed here, never
+trusted; "store <file> (how it was found)" in ``best_source``); every schedule validated
 and its objectives recomputed by the validator; and the certified gap ``(best - bound) / bound``
 per objective, split in two: from the bound to the least collision-free relaxation value of
 the scenarios behind those points (``least_relaxation``; the bound's weakness plus what a
@@ -31,7 +36,7 @@ docs/experiments.md between the
 ``bench_bounds`` markers is regenerated from that CSV.
 
     nice .venv/bin/python scripts/bench_bounds.py [--instances 36t-5a,72t-8a] [--time-limit 40] \
-        [--replan-seconds 20]
+        [--replan-seconds 20] [--store docs/data/best]
     .venv/bin/python scripts/bench_bounds.py --from-csv      # only regenerate the doc table
 """
 
@@ -46,9 +51,12 @@ from pathlib import Path
 
 import pandas as pd
 
+from matec.assign.candidates import START_LABEL
+from matec.best_known import load_best
 from matec.bounds import lower_bound_set
 from matec.cli import run_reporting_errors
 from matec.commands.arguments import nonnegative_int, parse_checked, positive_seconds
+from matec.errors import MatecInputError
 from matec.heuristics.planner import PlannerOptions, PlanResult, plan
 from matec.heuristics.promotion import plan_promoted
 from matec.heuristics.replan import ReplanSettings, replan
@@ -64,18 +72,14 @@ from matec.vocabulary import WORKSTATION_CHOICES
 ROOT = Path(__file__).resolve().parents[1]
 SETS = [f"{n}t-{m}a" for n in (36, 72, 100) for m in (5, 8, 10)]
 CSV = ROOT / "docs" / "data" / "bounds_bench.csv"
+STORE = ROOT / "docs" / "data" / "best"
 DOC = ROOT / "docs" / "experiments.md"
 BEGIN, END = "<!-- bench_bounds:begin -->", "<!-- bench_bounds:end -->"
-ROUTING_RUNS = {
-    "routing G1": {"G1": 1.0},
-    "routing G2": {"G2": 1.0},
-    "routing G1+30G2": {"G1": 1.0, "G2": 30.0},
-}
+ROUTING_RUNS = {"routing G1": {"G1": 1.0}, "routing G2": {"G2": 1.0}}  # G1 + 30 G2: the chain's
 TARGETS = {"G1": 0.03, "G2": 0.10}
 BALANCE_ROUNDS = 6
 WAIT_BALANCED = "wait-balanced G1+30G2"
 HEURISTIC_BUDGET = "60evals"
-CAPPED = "capped min-max"
 CAPPED_STEPS = 6
 REPLAN_BEST = 3
 
@@ -89,47 +93,39 @@ def candidate_scenarios(
         out["relaxation optimum"] = Scenario.from_key(instance, witness)
     for label, weights in ROUTING_RUNS.items():
         out[label] = solve_relaxation(instance, weights=weights, time_limit=seconds).scenario
-    out.update(wait_balanced(instance, out["routing G1+30G2"]))
-    out.update(wait_balanced(instance, out["routing G1+30G2"], promoted=True))
-    out.update(capped_min_max(instance, out["routing G1+30G2"], seconds, g2_bound))
+    out.update(chain_of(instance, seconds, g2_bound))
+    out.update(wait_balanced(instance, out[START_LABEL]))
     out.update(master_of(instance, list(out.values()), seconds))
     return out
 
 
-def capped_min_max(
-    instance: Instance, scenario: Scenario, seconds: float, g2_bound: float
-) -> dict[str, Scenario]:
-    """The feasible capped solves below ``scenario``'s relaxation makespan (the cap bisected
-    toward ``g2_bound``), then wait-balancing rounds on the promoted waits from the one whose
-    promoted plan has the least G2."""
+def chain_of(instance: Instance, seconds: float, g2_bound: float) -> dict[str, Scenario]:
+    """The makespan chain (:func:`matec.assign.candidates.makespan_chain`, the hybrid's starts
+    too) with the promoting planner: the G1 + 30 G2 routing solve, wait-balancing rounds on its
+    promoted waits, the capped solves (cap bisected toward ``g2_bound``) and rounds from the one
+    of least promoted G2."""
     from matec.assign import make_evaluator
-    from matec.assign.minmax import CapSettings, bisect_makespan
+    from matec.assign.balancing import BalanceSettings
+    from matec.assign.candidates import ChainSettings, makespan_chain
+    from matec.assign.minmax import CapSettings
     from matec.heuristics.promotion import PromotionSettings
     from matec.relaxation.vectorised import RelaxationCosts
 
     costs = RelaxationCosts.from_instance(instance)
-    index = {t: k for k, t in enumerate(costs.task_ids)}
-    start = [[index[t] for t in s] for s in scenario.sequences]
-    settings = CapSettings(steps=CAPPED_STEPS, solutions_per_task=40, time_limit=seconds)
-    solves = bisect_makespan(
-        costs,
-        start,
-        idle=instance.parameters.allow_idle_agvs,
-        lower=math.ceil(g2_bound),
-        settings=settings,
+    evaluator = make_evaluator("planner", instance, promote=PromotionSettings())
+    settings = ChainSettings(
+        start_seconds=seconds,
+        balance=BalanceSettings(rounds=BALANCE_ROUNDS),
+        caps=CapSettings(steps=CAPPED_STEPS, solutions_per_task=40, time_limit=seconds),
     )
-    out = {
-        f"{CAPPED} cap {s.cap}": Scenario(
-            costs.agv_ids, tuple(tuple(costs.task_ids[k] for k in r) for r in s.routes)
-        )
-        for s in solves
-        if s.feasible
-    }
-    if out:
-        evaluator = make_evaluator("planner", instance, promote=PromotionSettings())
-        best = min(out.values(), key=lambda s: evaluator(s).vector()[1])
-        out.update(wait_balanced(instance, best, promoted=True, label=f"{CAPPED} + wait-balanced"))
-    return out
+    chain = makespan_chain(
+        costs,
+        lambda s: evaluator(Scenario(costs.agv_ids, s)),
+        allow_idle=instance.parameters.allow_idle_agvs,
+        settings=settings,
+        lower=math.ceil(g2_bound),
+    )
+    return {c.label: Scenario(costs.agv_ids, c.evaluation.sequences) for c in chain}
 
 
 def master_of(instance: Instance, scenarios: list[Scenario], seconds: float) -> dict[str, Scenario]:
@@ -149,20 +145,15 @@ def master_of(instance: Instance, scenarios: list[Scenario], seconds: float) -> 
     return {"restricted master": Scenario(costs.agv_ids, sequences)}
 
 
-def wait_balanced(
-    instance: Instance, scenario: Scenario, *, promoted: bool = False, label: str = ""
-) -> dict[str, Scenario]:
-    """Wait-balancing rounds (:mod:`matec.assign.balancing`) from ``scenario``, the planner's
-    waits (``promoted``: the waits of its plans with the critical AGV promoted)."""
+def wait_balanced(instance: Instance, scenario: Scenario) -> dict[str, Scenario]:
+    """Wait-balancing rounds (:mod:`matec.assign.balancing`) from ``scenario`` on the plain
+    planner's waits (the chain's rounds are on the promoted plans' waits)."""
     from matec.assign import make_evaluator
     from matec.assign.balancing import BalanceSettings, balance_by_waits
-    from matec.heuristics.promotion import PromotionSettings
     from matec.relaxation.vectorised import RelaxationCosts
 
     costs = RelaxationCosts.from_instance(instance)
-    evaluator = make_evaluator(
-        "planner", instance, promote=PromotionSettings() if promoted else None
-    )
+    evaluator = make_evaluator("planner", instance)
     made = balance_by_waits(
         costs,
         evaluator(scenario),
@@ -170,10 +161,8 @@ def wait_balanced(
         allow_idle=instance.parameters.allow_idle_agvs,
         settings=BalanceSettings(rounds=BALANCE_ROUNDS),
     )
-    label = label or WAIT_BALANCED
-    label = f"{label} (promoted waits)" if promoted else label
     return {
-        f"{label} round {r}": Scenario(costs.agv_ids, e.sequences)
+        f"{WAIT_BALANCED} round {r}": Scenario(costs.agv_ids, e.sequences)
         for r, e in enumerate(made, start=1)
     }
 
@@ -244,11 +233,27 @@ def heuristic_points(instance: Instance) -> list[Point]:
     return out
 
 
+def stored_points(instance: Instance, name: str, store: Path) -> list[Point]:
+    """The store's schedules of set ``name`` (:mod:`matec.best_known`: validated, objectives
+    recomputed; a bad file stops the run with one line naming it)."""
+    agvs = tuple(a.id for a in instance.agvs)
+    out: list[Point] = []
+    for best in load_best(store, name, instance).values():
+        scenario = Scenario(agvs, tuple(best.schedule.route(a).tasks for a in agvs))
+        out.append((best.label, best.objectives.as_tuple(), scenario, best.schedule))
+    return out
+
+
 def bench_set(
-    name: str, time_limit: float, routing_seconds: float, replan_seconds: float = 0.0
+    name: str,
+    time_limit: float,
+    routing_seconds: float,
+    replan_seconds: float = 0.0,
+    store: Path = STORE,
 ) -> list[dict]:
     """Rows (one per objective) of one set."""
     instance = load_instance(ROOT / "instances" / f"paper-21x47-{name}.json")
+    stored = stored_points(instance, name, store)  # a bad store file fails before the work
     started = time.perf_counter()
     bounds = lower_bound_set(instance, time_limit=time_limit)
     bound_seconds = time.perf_counter() - started
@@ -270,6 +275,7 @@ def bench_set(
     points += heuristic_points(instance)
     if replan_seconds > 0:
         points += replanned_points(instance, points, replan_seconds)
+    points += stored
     relaxed = {
         p[2].key: scenario_bound(instance, p[2]).objectives.as_tuple() for p in points
     }  # the collision-free relaxation of every scenario behind a point (no waits)
@@ -382,10 +388,18 @@ def main() -> None:
     )
     parser.add_argument("--csv", type=Path, default=CSV, help="the CSV to update")
     parser.add_argument(
+        "--store",
+        type=Path,
+        default=STORE,
+        help="the folder of best-known schedules read as candidates (default docs/data/best)",
+    )
+    parser.add_argument(
         "--from-csv", action="store_true", help="only regenerate the doc table from the CSV"
     )
     args = parse_checked(parser, files=("--csv",))
     if not args.from_csv:
+        if not args.store.is_dir():
+            raise MatecInputError("--store", f"{args.store} is not a folder")
         names = [n.strip() for n in args.instances.split(",") if n.strip()]
         unknown = [n for n in names if n not in SETS]
         if unknown:
@@ -393,7 +407,9 @@ def main() -> None:
         rows = []
         for name in names:
             print(f"{name} ...", file=sys.stderr, flush=True)
-            rows += bench_set(name, args.time_limit, args.routing_seconds, args.replan_seconds)
+            rows += bench_set(
+                name, args.time_limit, args.routing_seconds, args.replan_seconds, args.store
+            )
         new = pd.DataFrame(rows)
         if args.csv.exists():
             old = pd.read_csv(args.csv)
