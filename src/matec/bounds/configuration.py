@@ -355,7 +355,6 @@ class _Master:
         self.h, self.inf = h, inf
         self.shortcuts = shortcuts(self.costs)
         self.exact_seconds = 0.0  # the longest exact round so far (an AGV's time x AGVs)
-        self.fast_seconds = 0.0  # the longest fast round so far
         self.walks: dict[tuple[int, tuple[int, ...]], int] = {}  # (AGV, walk) -> cost
         self.keys: list[tuple[int, tuple[int, ...]]] = []  # the walks in column order
         self.usable: list[bool] = []  # False: not an ng-route of the current memory
@@ -415,11 +414,8 @@ class _Master:
                 self.usable[j] = False
             index = np.array(dropped, dtype=np.int32) + n
             self.h.changeColsBounds(len(index), index, np.zeros(len(index)), np.zeros(len(index)))
-            more = self.memory.state_count() / states  # the rounds' time grows with the states
-            self.exact_seconds, self.fast_seconds = (
-                more * self.exact_seconds,
-                more * self.fast_seconds,
-            )
+            # the rounds' time grows with the states
+            self.exact_seconds *= self.memory.state_count() / states
         return grew
 
     def prices(self) -> tuple[np.ndarray, np.ndarray]:
@@ -484,14 +480,13 @@ def verdict(master: _Master, deadline: float) -> Outcome:
             found = priced_routes(costs, [turn], prices, limit, exact, memory=master.memory)
             master.exact_seconds = m * (time.perf_counter() - started)
             master.offer(found.routes[0], agv_prices)
-        left = deadline - master.fast_seconds  # a fast round may come before the last
         if master.growing:  # no last round: the first bisection's certificate stands
             if time.perf_counter() >= deadline:
                 return Outcome(Verdict.UNKNOWN, certified)
-        elif time.perf_counter() + HARVEST_MARGIN * master.exact_seconds >= left:  # the last
+        elif time.perf_counter() + HARVEST_MARGIN * master.exact_seconds >= deadline:  # the last
             _, within = _exact_round(master, prices, agv_prices, turn, math.inf, early=False)
             return Outcome(Verdict.UNKNOWN, max(certified, _certified(prices, within)))
-        added, fast_started = 0, time.perf_counter()
+        added = 0
         priced = np.nonzero(prices > 1e-9)[0]
         if len(priced) > NEAR_PREDECESSORS:
             among = costs.restricted(priced)
@@ -507,7 +502,6 @@ def verdict(master: _Master, deadline: float) -> Outcome:
                     added += master.offer(routes, agv_prices)
                 if added or (master.growing and time.perf_counter() >= deadline):
                     break
-        master.fast_seconds = max(master.fast_seconds, time.perf_counter() - fast_started)
         if added:
             continue
         added, within = _exact_round(master, prices, agv_prices, turn, deadline, early=True)
