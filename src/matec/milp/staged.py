@@ -66,8 +66,8 @@ def check_model_memory(arcs: int, built: int, busy: int, available: int | None) 
         raise ModelTooLarge(
             "scenario",
             f"its MILP would have about {projected:,} arcs and need about {needed / 1e9:.1f} GB, "
-            f"more than the {available / 1e9:.1f} GB this machine has available (fewer tasks "
-            "per AGV, or `matec plan` for a valid schedule)",
+            f"more than the {available / 1e9:.1f} GB available to this solve (fewer "
+            "tasks per AGV, fewer workers, or `matec plan` for a valid schedule)",
         )
 
 

@@ -27,6 +27,7 @@ from typing import Any
 
 from matec.errors import MatecInputError
 from matec.instance import Instance
+from matec.machine import share_memory
 from matec.refine.evaluation import Evaluate, Evaluation, milp_evaluate, recheck
 from matec.refine.store import ResultStore, config_of
 
@@ -45,10 +46,13 @@ class InlineExecutor(Executor):
         return future
 
 
-def _init_worker(parent: int) -> None:
+def _init_worker(parent: int, workers: int = 1) -> None:
     """Worker initializer: Ctrl-C is the main process's business (it stops the workers); SIGTERM
-    ends the worker at once; and the worker ends when its parent ``parent`` dies, even by kill -9
-    (Linux: the kernel's parent-death signal; elsewhere a watchdog thread polling the parent)."""
+    ends the worker at once; the worker ends when its parent ``parent`` dies, even by kill -9
+    (Linux: the kernel's parent-death signal; elsewhere a watchdog thread polling the parent);
+    and its models may use ``1 / workers`` of the available memory, since its ``workers``
+    siblings build theirs at the same time."""
+    share_memory(workers)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _die_with_parent(parent)
@@ -120,7 +124,10 @@ def open_executor(spec: ExecutorSpec) -> Iterator[tuple[Executor, int]]:
         yield InlineExecutor(), 1
         return
     pool = ProcessPoolExecutor(
-        spec.workers, mp_context=_pool_context(), initializer=_init_worker, initargs=(os.getpid(),)
+        spec.workers,
+        mp_context=_pool_context(),
+        initializer=_init_worker,
+        initargs=(os.getpid(), spec.workers),
     )
     try:
         yield pool, spec.workers
