@@ -31,7 +31,6 @@ import os
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -72,25 +71,29 @@ RUNS: dict[str, tuple[Run, Variant]] = {
     # the hybrid variant with its front's ends re-planned (matec.assign.replanning; not default)
     "NSGA-II_hybrid-replan": (run_nsga2, Variant.HYBRID),
     "ALNS_hybrid-replan": (run_alns, Variant.HYBRID),
-    # the previous hybrid: without the makespan chain (matec.assign.candidates), its seeds
-    # followed by capped min-max starts and wait balancing on the plain planner's waits
+    # the hybrid with the makespan chain (matec.assign.candidates) as its G2-side starts
+    "NSGA-II_hybrid-chain": (run_nsga2, Variant.HYBRID),
+    "ALNS_hybrid-chain": (run_alns, Variant.HYBRID),
+    # the default hybrid, named as in the chain's measurements: its seeds followed by capped
+    # min-max starts and wait balancing on the plain planner's waits
     "NSGA-II_hybrid-nochain": (run_nsga2, Variant.HYBRID),
     "ALNS_hybrid-nochain": (run_alns, Variant.HYBRID),
-    # ablation: the previous hybrid without the capped min-max starts (matec.assign.minmax)
+    # ablation: the hybrid without the capped min-max starts (matec.assign.minmax)
     "NSGA-II_hybrid-nocap": (run_nsga2, Variant.HYBRID),
     "ALNS_hybrid-nocap": (run_alns, Variant.HYBRID),
 }
-PREVIOUS = SeedSettings(chain=False)
 #: keyword arguments of a run beyond its variant
 RUN_OPTIONS: dict[str, dict[str, object]] = {
     "NSGA-II_hybrid-nopromote": {"promote": False},
     "ALNS_hybrid-nopromote": {"promote": False},
     "NSGA-II_hybrid-replan": {"replan": True},
     "ALNS_hybrid-replan": {"replan": True},
-    "NSGA-II_hybrid-nochain": {"seeding": PREVIOUS},
-    "ALNS_hybrid-nochain": {"seeding": PREVIOUS},
-    "NSGA-II_hybrid-nocap": {"seeding": replace(PREVIOUS, capped=False)},
-    "ALNS_hybrid-nocap": {"seeding": replace(PREVIOUS, capped=False)},
+    "NSGA-II_hybrid-chain": {"seeding": SeedSettings(chain=True)},
+    "ALNS_hybrid-chain": {"seeding": SeedSettings(chain=True)},
+    "NSGA-II_hybrid-nochain": {"seeding": SeedSettings(chain=False)},
+    "ALNS_hybrid-nochain": {"seeding": SeedSettings(chain=False)},
+    "NSGA-II_hybrid-nocap": {"seeding": SeedSettings(capped=False)},
+    "ALNS_hybrid-nocap": {"seeding": SeedSettings(capped=False)},
 }
 REFERENCE = "reference"
 COVERAGE_COLUMNS = ["instance", "seed", "hybrid", "paper", "C_hybrid_paper", "C_paper_hybrid"]

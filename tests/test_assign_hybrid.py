@@ -215,7 +215,6 @@ def test_hybrid_starts_from_the_relaxation_seeds(warehouse, algorithm: str) -> N
             assert report.ok, report.summary()
             assert report.objectives.as_tuple() == evaluation.objectives.as_tuple()
     assert [s["weighting"] for s in seeds][:2] == ["total_time", "makespan"]
-    assert "chain" in {s["method"] for s in seeds}  # the makespan chain follows the seeds
     bound_g1 = scenario_bound(warehouse, Scenario.from_key(warehouse, seeds[0]["key"])).objectives
     hybrid, paper = fronts["hybrid"], fronts["improved"]
     assert hybrid[:, 0].min() <= 1.03 * bound_g1.G1

@@ -184,24 +184,19 @@ def test_capped_followups_are_validated_schedules_of_lower_relaxation_makespan(
 
 @pytest.mark.slow
 def test_hybrid_with_capped_starts_is_reproducible(warehouse) -> None:
-    """About 60 s. The hybrid's starts include the makespan chain (capped solves among them);
-    the same seed and evaluation budget give the same front twice; without the chain
-    (``chain=False``, the previous starts) the capped starts stand alone, and with
-    ``capped=False`` as well none appears."""
+    """About 30 s. The hybrid's seeds include capped starts; the same seed and evaluation budget
+    give the same front twice; with the makespan chain (``chain=True``) its capped solves are
+    among the starts instead; with ``capped=False`` none appears."""
     runs = [
         run_nsga2(
             warehouse, make_evaluator("planner", warehouse), "24evals", seed=3, variant="hybrid"
         )
         for _ in range(2)
     ]
-    chained = [s["weighting"] for s in runs[0].stats["seeds"] if s["method"] == "chain"]
-    assert any(w.startswith("capped min-max cap") for w in chained)
+    assert "capped" in {s["method"] for s in runs[0].stats["seeds"]}
     assert [e.key for e in runs[0].front] == [e.key for e in runs[1].front]
-    for seeding, capped in (
-        (SeedSettings(chain=False), True),
-        (SeedSettings(chain=False, capped=False), False),
-    ):
-        plain = run_nsga2(
+    for seeding, method in ((SeedSettings(chain=True), "chain"), (SeedSettings(capped=False), "")):
+        other = run_nsga2(
             warehouse,
             make_evaluator("planner", warehouse),
             "24evals",
@@ -209,5 +204,7 @@ def test_hybrid_with_capped_starts_is_reproducible(warehouse) -> None:
             variant="hybrid",
             seeding=seeding,
         )
-        methods = {s["method"] for s in plain.stats["seeds"]}
-        assert "chain" not in methods and ("capped" in methods) == capped
+        seeds = other.stats["seeds"]
+        assert "capped" not in {s["method"] for s in seeds}
+        chained = [s["weighting"] for s in seeds if s["method"] == "chain"]
+        assert any(w.startswith("capped min-max cap") for w in chained) == (method == "chain")

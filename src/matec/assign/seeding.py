@@ -69,7 +69,7 @@ class SeedSettings:
     solutions_per_task: int = 4  # routing mode: a descent stops after 4 x tasks solutions
     time_limit: float = 15.0  # routing mode: safety limit per weighting (seconds)
     budget_share: float = 0.5  # under a time budget: at most this share of it for the seeds
-    chain: bool = True  # routing mode: the makespan chain follows (matec.assign.candidates)
+    chain: bool = False  # routing mode: the makespan chain follows (matec.assign.candidates)
     chain_share: float = 0.25  # under a time budget: at most this share of it for the chain
     capped: bool = True  # without the chain: capped min-max solves follow (matec.assign.minmax)
 
