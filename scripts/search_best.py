@@ -6,10 +6,13 @@ certified-gap table that miss their target), ``--restarts`` runs of the task-mov
 AGV re-planned against the others' routes; ``--seconds`` each, the restart's number as seed).
 Even restarts start from the store's best of that objective (when it has one), odd ones and a
 store without one from a fresh start: for G1 the routing relaxation's proven optimum (the
-scenario behind the G1 bound, :func:`~matec.bounds.routing.routing_bound`), for G2 (or when
-that is not proven in ``--routing-seconds``) ``matec relax --routing`` (G1 + 30 G2, or G1),
-planned by the planner and with the makespan-critical AGV promoted
-(:func:`~matec.heuristics.promotion.plan_promoted`), the better of the two.
+scenario behind the G1 bound, :func:`~matec.bounds.routing.routing_bound`; ``matec relax
+--routing`` for G1 when it is not proven in ``--routing-seconds``) planned by the planner and
+with the makespan-critical AGV promoted (:func:`~matec.heuristics.promotion.plan_promoted`),
+the better of the two; for G2 the best of the makespan chain
+(:func:`matec.assign.candidates.makespan_chain`: the G1 + 30 G2 routing start, wait-balancing
+rounds and capped min-max solves, each planned with the critical AGV promoted; bench_bounds'
+and the hybrid's G2 candidates).
 
 Every improvement is validated (:func:`~matec.validator.validate_schedule`, objectives
 recomputed) and offered to the store for all four objectives as it is found
@@ -28,6 +31,7 @@ import argparse
 import os
 import shlex
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from matec.best_known import checked_schedule, load_one, offer_best
@@ -52,7 +56,6 @@ SETS = [f"{n}t-{m}a" for n in (36, 72, 100) for m in (5, 8, 10)]
 STORE = ROOT / "docs" / "data" / "best"
 TARGETS = "36t-10a:G1,72t-10a:G2,100t-10a:G2"
 SEARCHED = ("G1", "G2")
-START_WEIGHTS = {"G1": {"G1": 1.0}, "G2": {"G1": 1.0, "G2": 30.0}}
 
 
 def parse_targets(text: str) -> list[tuple[str, str]]:
@@ -70,38 +73,66 @@ def parse_targets(text: str) -> list[tuple[str, str]]:
     return out
 
 
-def start_scenario(instance: Instance, objective: str, seconds: float) -> tuple[Scenario, str]:
-    """The fresh start's scenario and its name: for G1 the routing relaxation's proven optimum
-    (:func:`~matec.bounds.routing.routing_bound`, the scenario behind the G1 bound) when it is
-    proven within ``seconds``, else (and for G2) ``matec relax --routing``'s scenario."""
-    if objective == "G1":
-        found = routing_bound(ArcCosts.from_instance(instance), time_limit=seconds)
-        if found.proven_optimal and found.routes is not None:
-            agvs = tuple(a.id for a in instance.agvs)
-            tasks = tuple(tuple(instance.tasks[k].id for k in r) for r in found.routes)
-            return Scenario(agvs, tasks), "the routing relaxation's optimum"
-    weights = START_WEIGHTS[objective]
-    scenario = solve_relaxation(instance, weights=weights, time_limit=seconds).scenario
-    return scenario, f"relax --routing {'+'.join(f'{w:g}{g}' for g, w in weights.items())}"
+def g1_start(instance: Instance, seconds: float) -> tuple[Scenario, str]:
+    """The routing relaxation's proven optimum (:func:`~matec.bounds.routing.routing_bound`,
+    the scenario behind the G1 bound) when it is proven within ``seconds``, else ``matec relax
+    --routing``'s scenario for G1."""
+    found = routing_bound(ArcCosts.from_instance(instance), time_limit=seconds)
+    if found.proven_optimal and found.routes is not None:
+        agvs = tuple(a.id for a in instance.agvs)
+        tasks = tuple(tuple(instance.tasks[k].id for k in r) for r in found.routes)
+        return Scenario(agvs, tasks), "the routing relaxation's optimum"
+    scenario = solve_relaxation(instance, weights={"G1": 1.0}, time_limit=seconds).scenario
+    return scenario, "relax --routing G1"
+
+
+def g2_start(instance: Instance, seconds: float) -> tuple[Schedule, str]:
+    """The best (G2, G1) of the makespan chain (:func:`matec.assign.candidates.makespan_chain`,
+    bench_bounds' and the hybrid's G2 candidates) with the promoting planner, and its label."""
+    from matec.assign import make_evaluator
+    from matec.assign.candidates import ChainSettings, makespan_chain
+    from matec.heuristics.promotion import PromotionSettings
+    from matec.relaxation.vectorised import RelaxationCosts
+
+    costs = RelaxationCosts.from_instance(instance)
+    evaluator = make_evaluator("planner", instance, promote=PromotionSettings())
+    chain = makespan_chain(
+        costs,
+        lambda s: evaluator(Scenario(costs.agv_ids, s)),
+        allow_idle=instance.parameters.allow_idle_agvs,
+        settings=ChainSettings(start_seconds=seconds),
+    )
+    made = [c for c in chain if c.evaluation.ok and c.evaluation.schedule is not None]
+    if not made:
+        raise SystemExit(f"{instance.name}: the makespan chain planned no schedule")
+    best = min(made, key=lambda c: (c.evaluation.vector()[1], c.evaluation.vector()[0]))
+    assert best.evaluation.schedule is not None
+    return best.evaluation.schedule, f"the makespan chain's {best.label} + promoted plan"
 
 
 def fresh_start(instance: Instance, objective: str, seconds: float) -> tuple[Schedule, str]:
-    """The start scenario (:func:`start_scenario`) planned by the planner and with the critical
-    AGV promoted, the better one on (objective, other), validated; and its name."""
-    scenario, origin = start_scenario(instance, objective, seconds)
+    """The start of a restart without the store (module docstring), validated; and its name."""
+    if objective == "G2":
+        schedule, origin = g2_start(instance, seconds)
+        candidates = [(origin, schedule)]
+    else:
+        scenario, origin = g1_start(instance, seconds)
+        candidates = [
+            (f"{origin} + {how}", result.schedule)
+            for how, result in (
+                ("plan", plan(instance, scenario)),
+                ("promoted plan", plan_promoted(instance, scenario)),
+            )
+            if result.ok and result.schedule is not None
+        ]
     best: tuple[tuple[float, float], Schedule, str] | None = None
-    for how, result in (
-        ("plan", plan(instance, scenario)),
-        ("promoted plan", plan_promoted(instance, scenario)),
-    ):
-        if not result.ok or result.schedule is None:
-            continue
-        report = validate_schedule(result.schedule, instance)
+    for how, schedule in candidates:
+        report = validate_schedule(replace(schedule, objectives=None), instance)
         if not report.ok:
-            raise SystemExit(f"{instance.name}: the planner's schedule fails validation")
+            raise SystemExit(f"{instance.name}: the schedule of {how} fails validation")
         key = objective_key(report.objectives, objective)
         if best is None or key < best[0]:
-            best = (key, result.schedule.with_values(report.objectives), f"{origin} + {how}")
+            best = (key, schedule.with_values(report.objectives), how)
     if best is None:
         raise SystemExit(f"{instance.name}: the planner found no schedule of {origin}")
     return best[1], best[2]

@@ -17,7 +17,9 @@ from a complete valid schedule and alternates
    kind a few of the best scored (:meth:`_MoveSearch.candidates`: for G2 the least estimated
    finish, collision-free time plus the AGV's present waits; for G1 the least collision-free
    change) are tried, and every changed AGV is re-planned whole (:func:`~matec.heuristics.replan.
-   route_agv`, every workstation tried, against every other AGV's fixed route; both orders).
+   route_agv`, every workstation tried, against every other AGV's fixed route; both orders,
+   then once more with ``blockers`` of the AGVs in the way of the source's collision-free route
+   re-planned after them).
 
 A move is kept when the schedule ranks better (:func:`rank`): for G2 the running times sorted
 longest first, compared lexicographically (fewer AGVs at the makespan is progress towards a
@@ -63,6 +65,7 @@ class MoveSettings:
     replan_seconds: float = 5.0  # re-planning pass before each round of moves
     moves: int = 200  # moves tried per round
     tries: int = 4  # of a drawn kind, the moves of least estimated finish tried
+    blockers: int = 1  # AGVs in the way of the source re-planned with a move (a third order)
     seed: int = 0
     replan: ReplanSettings = field(default_factory=ReplanSettings)
 
@@ -71,6 +74,8 @@ class MoveSettings:
             raise ValueError(f"objective must be G1 or G2, got {self.objective!r}")
         if self.seconds < 0 or self.replan_seconds < 0 or self.moves < 1 or self.tries < 1:
             raise ValueError("seconds >= 0, replan_seconds >= 0, moves >= 1 and tries >= 1")
+        if self.blockers < 0:
+            raise ValueError("blockers >= 0")
 
 
 @dataclass
@@ -199,9 +204,23 @@ class _MoveSearch(ReplanPass):
         self.ideal[agv] = ideal
         self.rest[agv] = rest_after(ideal, self.legs[agv], self.dwells) if ideal else []
 
+    def move_orders(self, changed: list[int]) -> list[list[int]]:
+        """The orders a move's AGVs are re-planned in: every order of ``changed``, then (with
+        ``blockers`` > 0) the first order followed by the AGVs in the way of the first changed
+        AGV's collision-free route (:func:`~matec.heuristics.replan.blockers`), which are
+        re-planned too."""
+        orders = [list(order) for order in itertools.permutations(changed)]
+        extra = self.moves_settings.blockers
+        if extra > 0 and self.ideal[changed[0]] is not None:
+            found = self.neighbourhoods(changed[0])[-1][1:]
+            more = [b for b in found if b not in changed][:extra]
+            if more:
+                orders.append([*changed, *more])
+        return orders
+
     def try_move(self, changes: dict[int, tuple[int, ...]]) -> bool:
-        """Re-plan the AGVs of ``changes`` with their new sequences (both orders); keep the
-        best result when it ranks better than the current state, else restore."""
+        """Re-plan the AGVs of ``changes`` with their new sequences (:meth:`move_orders`); keep
+        the best result when it ranks better than the current state, else restore."""
         self.moved += 1
         saved = {
             a: (self.tasks[a], self.legs[a], self.relaxed[a], self.ideal[a], self.rest[a])
@@ -210,8 +229,8 @@ class _MoveSearch(ReplanPass):
         for agv, route in changes.items():
             self.set_tasks(agv, route)
         best, best_rank = None, self.current_rank()
-        for order in itertools.permutations(changes):
-            new = self.attempt(list(order))
+        for order in self.move_orders(list(changes)):
+            new = self.attempt(order)
             if new is None:
                 continue
             new_rank = self.rank_of([r.finish for r in new.routes], new.objectives)
