@@ -184,8 +184,8 @@ def search_target(
         print(
             f"{name} {objective} restart {restart} from {origin}: G1 {done.before.G1:g} -> "
             f"{done.after.G1:g}, G2 {done.before.G2:g} -> {done.after.G2:g} ({done.moves} moves, "
-            f"{done.kept} kept, {done.replans_kept} re-plans kept, {done.seconds:.0f} s, "
-            f"{load()})",
+            f"{done.kept} kept, {done.kicks} sideways, {done.replans_kept} re-plans kept, "
+            f"{done.seconds:.0f} s, {load()})",
             file=sys.stderr,
             flush=True,
         )

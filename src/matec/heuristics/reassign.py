@@ -32,11 +32,13 @@ is a bug and raises).
 from __future__ import annotations
 
 import itertools
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 from matec.heuristics.replan import (
+    PassState,
     ReplanPass,
     ReplanSettings,
     legs_of,
@@ -66,6 +68,7 @@ class MoveSettings:
     moves: int = 200  # moves tried per round
     tries: int = 4  # of a drawn kind, the moves of least estimated finish tried
     blockers: int = 1  # AGVs in the way of the source re-planned with a move (a third order)
+    kick_after: int = 60  # after this many moves in a row kept nothing, one sideways (0: never)
     seed: int = 0
     replan: ReplanSettings = field(default_factory=ReplanSettings)
 
@@ -74,8 +77,8 @@ class MoveSettings:
             raise ValueError(f"objective must be G1 or G2, got {self.objective!r}")
         if self.seconds < 0 or self.replan_seconds < 0 or self.moves < 1 or self.tries < 1:
             raise ValueError("seconds >= 0, replan_seconds >= 0, moves >= 1 and tries >= 1")
-        if self.blockers < 0:
-            raise ValueError("blockers >= 0")
+        if self.blockers < 0 or self.kick_after < 0:
+            raise ValueError("blockers >= 0 and kick_after >= 0")
 
 
 @dataclass
@@ -86,7 +89,8 @@ class MoveResult:
     before: Objectives
     after: Objectives
     moves: int  # task moves tried
-    kept: int  # of which kept
+    kept: int  # of which kept as improvements
+    kicks: int  # of which kept as sideways steps
     replans_kept: int  # re-planning pass improvements kept
     seconds: float
 
@@ -161,13 +165,19 @@ class _MoveSearch(ReplanPass):
         self.links = Links(self.costs)
         self.task_index = {t: k for k, t in enumerate(self.costs.task_ids)}
         self.idle = instance.parameters.allow_idle_agvs
-        self.moved = self.kept = self.replans_kept = 0
+        self.moved = self.kept = self.replans_kept = self.kicks = self.stale = 0
         self.on_improve: Callable[[Schedule], None] | None = None
+        self.best: tuple[tuple[float, ...], Schedule] | None = None
 
     def improved(self) -> None:
-        """Hand the current schedule to :attr:`on_improve` (if set)."""
+        """Keep the current schedule as the best when it ranks before the best so far (after a
+        kick it may not), and hand it to :attr:`on_improve` (if set)."""
+        rank_now = self.current_rank()
+        if self.best is not None and rank_now >= self.best[0]:
+            return
+        self.best = (rank_now, self.current_schedule())
         if self.on_improve is not None:
-            self.on_improve(self.current_schedule())
+            self.on_improve(self.best[1])
 
     def current_schedule(self) -> Schedule:
         """The current routes as a schedule, with what the search did in its meta."""
@@ -218,9 +228,14 @@ class _MoveSearch(ReplanPass):
                 orders.append([*changed, *more])
         return orders
 
-    def try_move(self, changes: dict[int, tuple[int, ...]]) -> bool:
+    def target_of(self, objectives: Objectives) -> float:
+        """The target objective's value."""
+        return objectives.G2 if self.moves_settings.objective == "G2" else objectives.G1
+
+    def try_move(self, changes: dict[int, tuple[int, ...]], kick: bool = False) -> bool:
         """Re-plan the AGVs of ``changes`` with their new sequences (:meth:`move_orders`); keep
-        the best result when it ranks better than the current state, else restore."""
+        the best result when it ranks better than the current state (``kick``: when its target
+        value is not worse, whatever the rest), else restore."""
         self.moved += 1
         saved = {
             a: (self.tasks[a], self.legs[a], self.relaxed[a], self.ideal[a], self.rest[a])
@@ -228,17 +243,27 @@ class _MoveSearch(ReplanPass):
         }
         for agv, route in changes.items():
             self.set_tasks(agv, route)
-        best, best_rank = None, self.current_rank()
+        now = self.current_rank()
+        best: PassState | None = None
+        best_rank = (math.inf,) if kick else now
         for order in self.move_orders(list(changes)):
             new = self.attempt(order)
             if new is None:
                 continue
             new_rank = self.rank_of([r.finish for r in new.routes], new.objectives)
+            if kick and (
+                self.target_of(new.objectives) > self.target_of(self.state.objectives)
+                or new_rank == now
+            ):
+                continue
             if new_rank < best_rank:
                 best, best_rank = new, new_rank
         if best is not None:
             self.state = best
-            self.kept += 1
+            if kick:
+                self.kicks += 1
+            else:
+                self.kept += 1
             self.improved()
             return True
         for agv, (tasks, legs, relaxed, ideal, rest) in saved.items():
@@ -325,7 +350,12 @@ class _MoveSearch(ReplanPass):
             picks = sorted(self.rng.permutation(len(pool))[: settings.tries])
             for k in picks:
                 tried += 1
-                if self.try_move(pool[int(k)][1]) or time.perf_counter() >= deadline:
+                kick = 0 < settings.kick_after <= self.stale
+                if self.try_move(pool[int(k)][1], kick=kick):
+                    self.stale = 0
+                    break
+                self.stale += 1
+                if time.perf_counter() >= deadline:
                     break
 
     def search(self) -> None:
@@ -357,11 +387,13 @@ def move_search(
     run = _MoveSearch(instance, schedule, settings)
     run.on_improve = on_improve
     before = run.state.objectives
+    run.improved()  # the last state, if it is the best
     run.search()
+    assert run.best is not None
     if run.kept == 0 and run.accepted == 0:
         out = schedule.with_values(before) if schedule.objectives is None else schedule
     else:
-        out = run.current_schedule()
+        out = run.best[1]
         report = validate_schedule(out, instance)
         if not report.ok:
             raise RuntimeError(f"the task-move search made an invalid schedule: {report.summary()}")
@@ -372,6 +404,7 @@ def move_search(
         out.values(),
         run.moved,
         run.kept,
+        run.kicks,
         run.replans_kept,
         time.perf_counter() - started,
     )

@@ -288,7 +288,7 @@ def blockers(table: ReservationTable, route: Route, agv: int) -> list[int]:
 
 
 @dataclass
-class _State:
+class PassState:
     """The current routes, their per-AGV energies and objectives."""
 
     routes: list[Route]
@@ -332,7 +332,7 @@ class ReplanPass:
         self.rng = np.random.default_rng(settings.seed)
         routes = routes_of(schedule, instance, self.space)
         energies = [self._energy(a, r) for a, r in enumerate(routes)]
-        self.state = _State(routes, energies, _objectives(routes, energies))
+        self.state = PassState(routes, energies, _objectives(routes, energies))
         empty = ReservationTable(self.space.n_cells)
         self.ideal = [
             route_agv(self.space, empty, a, depot, legs, settings.limits) if legs else None
@@ -392,7 +392,7 @@ class ReplanPass:
                 out.append(shuffled)
         return out
 
-    def attempt(self, order: list[int]) -> _State | None:
+    def attempt(self, order: list[int]) -> PassState | None:
         """The state with the AGVs of ``order`` re-planned in that order (None: a leg failed)."""
         routes: list[Route | None] = list(self.state.routes)
         for agv in order:
@@ -424,7 +424,7 @@ class ReplanPass:
         energies = list(self.state.energies)
         for agv in order:
             energies[agv] = self._energy(agv, new[agv])
-        return _State(new, energies, _objectives(new, energies))
+        return PassState(new, energies, _objectives(new, energies))
 
     def systematic(self) -> Iterator[list[int]]:
         """Every target, alone then with its blockers, in :meth:`orders`."""
