@@ -5,14 +5,14 @@ certified-gap table that miss their target), ``--restarts`` runs of the task-mov
 (:mod:`matec.heuristics.reassign`: re-planning passes and task moves between AGVs, each changed
 AGV re-planned against the others' routes; ``--seconds`` each, the restart's number as seed).
 Even restarts start from the store's best of that objective (when it has one), odd ones and a
-store without one from a fresh start: for G1 the routing relaxation's proven optimum (the
-scenario behind the G1 bound, :func:`~matec.bounds.routing.routing_bound`; ``matec relax
---routing`` for G1 when it is not proven in ``--routing-seconds``) planned by the planner and
-with the makespan-critical AGV promoted (:func:`~matec.heuristics.promotion.plan_promoted`),
-the better of the two; for G2 the best of the makespan chain
-(:func:`matec.assign.candidates.makespan_chain`: the G1 + 30 G2 routing start, wait-balancing
-rounds and capped min-max solves, each planned with the critical AGV promoted; bench_bounds'
-and the hybrid's G2 candidates).
+store without one from a fresh start (``--fresh-first``: the other way round). The fresh start
+of G1 is the routing relaxation's proven optimum (the scenario behind the G1 bound,
+:func:`~matec.bounds.routing.routing_bound`; ``matec relax --routing`` for G1 when it is not
+proven in ``--routing-seconds``) planned by the planner and with the makespan-critical AGV
+promoted (:func:`~matec.heuristics.promotion.plan_promoted`), the better of the two; that of G2
+the best of the makespan chain (:func:`matec.assign.candidates.makespan_chain`: the G1 + 30 G2
+routing start, wait-balancing rounds and capped min-max solves, each planned with the critical
+AGV promoted; bench_bounds' and the hybrid's G2 candidates).
 
 Every improvement is validated (:func:`~matec.validator.validate_schedule`, objectives
 recomputed) and offered to the store for all four objectives as it is found
@@ -22,7 +22,7 @@ loses nothing and a rerun resumes from what the store holds. It writes only into
 the load average.
 
     nice .venv/bin/python scripts/search_best.py [--targets 36t-10a:G1,72t-10a:G2] \\
-        [--seconds 300] [--restarts 4] [--store docs/data/best]
+        [--seconds 300] [--restarts 4] [--fresh-first] [--store docs/data/best]
 """
 
 from __future__ import annotations
@@ -150,7 +150,7 @@ def search_target(
     instance = load_instance(ROOT / "instances" / f"paper-21x47-{name}.json")
     for restart in range(args.restarts):
         stored = load_one(args.store, name, objective, instance)
-        if stored is not None and restart % 2 == 0:
+        if stored is not None and (restart + args.fresh_first) % 2 == 0:
             start, origin = stored.schedule, f"the store's {stored.path.name}"
         else:
             if (name, objective) not in fresh:
@@ -208,6 +208,11 @@ def main() -> None:
         type=positive_seconds,
         default=10.0,
         help="time of the fresh start's routing relaxation (default 10)",
+    )
+    parser.add_argument(
+        "--fresh-first",
+        action="store_true",
+        help="odd restarts from the store, even ones (the first) from a fresh start",
     )
     parser.add_argument(
         "--store", type=Path, default=STORE, help="the folder of best-known schedules"
