@@ -11,6 +11,7 @@ from a complete valid schedule and alternates
      collision-free time (:func:`~matec.assign.repair.route_time`);
    - *swap*: a task of the source and one of another AGV exchanged, each at its best position;
    - *reinsert*: a task of the source moved to its best other position in its own sequence;
+   - *eject*: a task of the source to another AGV, which hands one of its own on to a third;
 
    the source is, for G2, one of the three AGVs that finish last (the last one most often), for
    G1 one drawn by its waits (running time minus collision-free time); among all moves of a drawn
@@ -53,7 +54,9 @@ from matec.relaxation.vectorised import RelaxationCosts
 from matec.schedule import Schedule
 from matec.validator import validate_schedule
 
-MOVE_KINDS = ("relocate", "swap", "reinsert")
+MOVE_KINDS = ("relocate", "swap", "reinsert", "eject")
+#: how often each kind is drawn
+MOVE_WEIGHTS = (0.4, 0.25, 0.15, 0.2)
 #: partner AGVs drawn for the swaps of one round
 SWAP_PARTNERS = 3
 
@@ -220,6 +223,8 @@ class _MoveSearch(ReplanPass):
         AGV's collision-free route (:func:`~matec.heuristics.replan.blockers`), which are
         re-planned too."""
         orders = [list(order) for order in itertools.permutations(changed)]
+        if len(changed) > 2:
+            orders = [changed, changed[::-1]]
         extra = self.moves_settings.blockers
         if extra > 0 and self.ideal[changed[0]] is not None:
             found = self.neighbourhoods(changed[0])[-1][1:]
@@ -301,9 +306,8 @@ class _MoveSearch(ReplanPass):
         def add(changes: dict[int, tuple[int, ...]]) -> None:
             relaxed = {a: links.time(a, r) for a, r in changes.items()}
             if g2:
-                score = float(max(relaxed[a] + self.waits(a) for a in changes))
-                if score < limit:
-                    out.append((score, changes))
+                if max(relaxed.values()) < limit:
+                    out.append((float(max(relaxed[a] + self.waits(a) for a in changes)), changes))
                 return
             now = sum(self.state.routes[a].finish for a in changes)
             if sum(relaxed.values()) < now:
@@ -316,7 +320,7 @@ class _MoveSearch(ReplanPass):
                 add({src: new})
             return sorted(out, key=lambda c: c[0])
         others = [b for b in range(len(self.ids)) if b != src]
-        if kind == "swap":  # pairs of tasks: a few partner AGVs only
+        if kind in ("swap", "eject"):  # pairs of tasks: a few partner AGVs only
             others = [others[int(k)] for k in self.rng.permutation(len(others))[:SWAP_PARTNERS]]
         for i, task in enumerate(here):
             rest = here[:i] + here[i + 1 :]
@@ -327,6 +331,9 @@ class _MoveSearch(ReplanPass):
                 if kind == "relocate":
                     add({src: rest, b: links.best_insertion(b, there, task)[1]})
                     continue
+                if kind == "eject":
+                    self.ejections(src, rest, b, task, add)
+                    continue
                 for j, other in enumerate(there):
                     add(
                         {
@@ -336,12 +343,33 @@ class _MoveSearch(ReplanPass):
                     )
         return sorted(out, key=lambda c: c[0])
 
+    def ejections(
+        self,
+        src: int,
+        rest: tuple[int, ...],
+        b: int,
+        given: int,
+        add: Callable[[dict[int, tuple[int, ...]]], None],
+    ) -> None:
+        """The ejection chains through ``b``: ``b`` takes the source's task ``given`` and hands
+        one of its own tasks on to a third AGV (a few drawn), each at its best place."""
+        there = self.links.best_insertion(b, self.route_of(b), given)[1]
+        thirds = [c for c in range(len(self.ids)) if c not in (src, b)]
+        thirds = [thirds[int(k)] for k in self.rng.permutation(len(thirds))[:SWAP_PARTNERS]]
+        for j, passed in enumerate(there):
+            left = there[:j] + there[j + 1 :]
+            if passed == given:
+                continue
+            for c in thirds:
+                moved = self.links.best_insertion(c, self.route_of(c), passed)[1]
+                add({src: rest, b: left, c: moved})
+
     def move_round(self, deadline: float) -> None:
         """Up to ``moves`` moves (module docstring), until ``deadline``."""
         settings = self.moves_settings
         tried = 0
         while tried < settings.moves and time.perf_counter() < deadline:
-            kind = MOVE_KINDS[int(self.rng.choice(len(MOVE_KINDS), p=[0.5, 0.3, 0.2]))]
+            kind = MOVE_KINDS[int(self.rng.choice(len(MOVE_KINDS), p=MOVE_WEIGHTS))]
             found = self.candidates(kind, self.source())
             pool = found[: 3 * settings.tries]
             if not pool:
