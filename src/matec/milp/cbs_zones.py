@@ -33,12 +33,12 @@ schedule returned is validated by the search itself (its objectives recomputed).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from math import floor
 
 from matec.milp import horizon as hz
 from matec.milp.deadlines import DeadlineSearch
-from matec.milp.levels import least_excess_energy
+from matec.milp.levels import later_level_floor, least_excess_energies, least_excess_energy
 from matec.milp.zones import ZoneRecord
 from matec.schedule import Schedule
 
@@ -55,23 +55,33 @@ EMPTY = "empty"
 
 @dataclass(frozen=True)
 class Caps:
-    """Per-AGV caps of a search: finish by ``finish_by`` s, energy at most ``energy_by`` J."""
+    """Per-AGV caps of a search: finish by ``finish_by`` s, energy at most ``energy_by`` J;
+    ``agv_finish_by``: tighter finish caps of some AGVs that the energy cap implies."""
 
     finish_by: int | None
     energy_by: float | None
+    agv_finish_by: dict[str, int] = field(default_factory=dict)
 
 
 def zone_caps(search: DeadlineSearch, limits: dict[str, float]) -> Caps | None:
     """The per-AGV caps that ``limits``' G2 / G4 bounds are (None: a G4 bound without a
-    finish cap, which the search needs with an energy cap: ``per_metre`` energy)."""
+    finish cap, which the search needs with an energy cap: ``per_metre`` energy).
+
+    With ``per_second`` energy an AGV using at most ``u`` J runs at most ``u / rate`` s at the
+    smaller rate, and at most ``(u - X_a) / E_UL`` s where the excess bound ``X_a`` exists
+    (:func:`matec.milp.levels.least_excess_energies`: ``E_a >= E_UL T_a + X_a``)."""
     p = search.instance.parameters
     finish = floor(limits["G2"] + 1e-9) if "G2" in limits else None
     energy = limits.get("G4")
-    if energy is not None and finish is None:
-        if p.energy_model != "per_second":
-            return None
-        finish = floor(energy / min(p.energy_loaded, p.energy_unloaded) + 1e-9)
-    return Caps(finish, energy)
+    if energy is None:
+        return Caps(finish, None)
+    if p.energy_model != "per_second":
+        return None if finish is None else Caps(finish, energy)
+    slowest = floor(energy / min(p.energy_loaded, p.energy_unloaded) + 1e-9)
+    finish = slowest if finish is None else min(finish, slowest)
+    excess = least_excess_energies(search) or {}
+    each = {a: floor((energy - x) / p.energy_unloaded + 1e-9) for a, x in excess.items()}
+    return Caps(finish, energy, {a: v for a, v in each.items() if v < finish})
 
 
 def zone_by_cbs(
@@ -138,6 +148,7 @@ def _search(
         stop_at_g3=None if above is None else above[1],
         finish_by=caps.finish_by,
         energy_by=caps.energy_by,
+        agv_finish_by=caps.agv_finish_by,
     )
     if found.status == CBSStatus.INFEASIBLE:
         return EMPTY
@@ -158,7 +169,10 @@ def _search(
 
 def _tie_break(search: DeadlineSearch, caps: Caps, schedule: Schedule) -> Schedule | None:
     """The least G2, then G4, among the capped schedules of ``schedule``'s ``(G1, G3)``
-    (descending by capped searches; None: one stopped at its budget)."""
+    (descending by capped searches; None: one stopped at its budget). A level whose value
+    attains the lexicographic solve's floor given the levels before
+    (:func:`matec.milp.levels.later_level_floor`: a lower bound of every schedule with those
+    values, G4 by the per-AGV argument) needs no search."""
     from matec.search.automaton import energy_unit
 
     unit = float(energy_unit(search.instance))
@@ -167,10 +181,14 @@ def _tie_break(search: DeadlineSearch, caps: Caps, schedule: Schedule) -> Schedu
     for name in ("G2", "G4"):
         while True:
             v = best.values()
+            fixed = {"G1": v.G1, "G3": v.G3, **({"G2": v.G2} if name == "G4" else {})}
+            floor = later_level_floor(search, name, fixed, proven=True)
+            if v.as_dict()[name] <= floor + hz.tolerance(floor):
+                break  # attains a lower bound of every schedule with these values: proven
             tighter = (
-                Caps(round(v.G2) - 1, caps.energy_by)
+                Caps(round(v.G2) - 1, caps.energy_by, caps.agv_finish_by)
                 if name == "G2"
-                else Caps(round(v.G2), v.G4 - unit)
+                else Caps(round(v.G2), v.G4 - unit, caps.agv_finish_by)
             )
             found = _search(search, tighter, (round(v.G1), v.G3 + unit))
             if not isinstance(found, Schedule):  # stopped: None, or EMPTY: the level is proven
