@@ -89,3 +89,24 @@ def test_settings_are_checked():
         MoveSettings(objective="G3")
     with pytest.raises(ValueError):
         MoveSettings(moves=0)
+
+
+def test_every_candidate_move_serves_every_task_once(reference):
+    """On the reference case (5 tasks, 3 AGVs), every move of every kind from every source
+    leaves each task on exactly one AGV and no AGV without a task (idle AGVs not allowed)."""
+    from matec.heuristics.reassign import MOVE_KINDS, _MoveSearch
+
+    scenario = Scenario.from_key(reference, "A1:K1,K2|A2:K3|A3:K4,K5")
+    schedule = plan(reference, scenario).schedule
+    assert schedule is not None
+    for target in ("G1", "G2"):
+        search = _MoveSearch(reference, schedule, MoveSettings(objective=target))
+        routes = {a: search.route_of(a) for a in range(3)}
+        seen = 0
+        for kind, src in itertools.product(MOVE_KINDS, range(3)):
+            for _, changes in search.candidates(kind, src):
+                seen += 1
+                after = {**routes, **changes}
+                assert sorted(k for r in after.values() for k in r) == list(range(5))
+                assert all(after.values()) and changes != {a: routes[a] for a in changes}
+        assert seen > 0
