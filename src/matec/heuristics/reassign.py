@@ -11,13 +11,16 @@ from a complete valid schedule and alternates
      collision-free time (:func:`~matec.assign.repair.route_time`);
    - *swap*: a task of the source and one of another AGV exchanged, each at its best position;
    - *reinsert*: a task of the source moved to its best other position in its own sequence;
+   - *eject*: a task of the source to another AGV, which hands one of its own on to a third;
 
    the source is, for G2, one of the three AGVs that finish last (the last one most often), for
    G1 one drawn by its waits (running time minus collision-free time); among all moves of a drawn
    kind a few of the best scored (:meth:`_MoveSearch.candidates`: for G2 the least estimated
    finish, collision-free time plus the AGV's present waits; for G1 the least collision-free
    change) are tried, and every changed AGV is re-planned whole (:func:`~matec.heuristics.replan.
-   route_agv`, every workstation tried, against every other AGV's fixed route; both orders).
+   route_agv`, every workstation tried, against every other AGV's fixed route; both orders,
+   then once more with ``blockers`` of the AGVs in the way of the source's collision-free route
+   re-planned after them).
 
 A move is kept when the schedule ranks better (:func:`rank`): for G2 the running times sorted
 longest first, compared lexicographically (fewer AGVs at the makespan is progress towards a
@@ -30,11 +33,13 @@ is a bug and raises).
 from __future__ import annotations
 
 import itertools
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 from matec.heuristics.replan import (
+    PassState,
     ReplanPass,
     ReplanSettings,
     legs_of,
@@ -49,7 +54,9 @@ from matec.relaxation.vectorised import RelaxationCosts
 from matec.schedule import Schedule
 from matec.validator import validate_schedule
 
-MOVE_KINDS = ("relocate", "swap", "reinsert")
+MOVE_KINDS = ("relocate", "swap", "reinsert", "eject")
+#: how often each kind is drawn
+MOVE_WEIGHTS = (0.4, 0.25, 0.15, 0.2)
 #: partner AGVs drawn for the swaps of one round
 SWAP_PARTNERS = 3
 
@@ -63,6 +70,8 @@ class MoveSettings:
     replan_seconds: float = 5.0  # re-planning pass before each round of moves
     moves: int = 200  # moves tried per round
     tries: int = 4  # of a drawn kind, the moves of least estimated finish tried
+    blockers: int = 1  # AGVs in the way of the source re-planned with a move (a third order)
+    kick_after: int = 60  # after this many moves in a row kept nothing, one sideways (0: never)
     seed: int = 0
     replan: ReplanSettings = field(default_factory=ReplanSettings)
 
@@ -71,6 +80,8 @@ class MoveSettings:
             raise ValueError(f"objective must be G1 or G2, got {self.objective!r}")
         if self.seconds < 0 or self.replan_seconds < 0 or self.moves < 1 or self.tries < 1:
             raise ValueError("seconds >= 0, replan_seconds >= 0, moves >= 1 and tries >= 1")
+        if self.blockers < 0 or self.kick_after < 0:
+            raise ValueError("blockers >= 0 and kick_after >= 0")
 
 
 @dataclass
@@ -81,7 +92,8 @@ class MoveResult:
     before: Objectives
     after: Objectives
     moves: int  # task moves tried
-    kept: int  # of which kept
+    kept: int  # of which kept as improvements
+    kicks: int  # of which kept as sideways steps
     replans_kept: int  # re-planning pass improvements kept
     seconds: float
 
@@ -156,13 +168,19 @@ class _MoveSearch(ReplanPass):
         self.links = Links(self.costs)
         self.task_index = {t: k for k, t in enumerate(self.costs.task_ids)}
         self.idle = instance.parameters.allow_idle_agvs
-        self.moved = self.kept = self.replans_kept = 0
+        self.moved = self.kept = self.replans_kept = self.kicks = self.stale = 0
         self.on_improve: Callable[[Schedule], None] | None = None
+        self.best: tuple[tuple[float, ...], Schedule] | None = None
 
     def improved(self) -> None:
-        """Hand the current schedule to :attr:`on_improve` (if set)."""
+        """Keep the current schedule as the best when it ranks before the best so far (after a
+        kick it may not), and hand it to :attr:`on_improve` (if set)."""
+        rank_now = self.current_rank()
+        if self.best is not None and rank_now >= self.best[0]:
+            return
+        self.best = (rank_now, self.current_schedule())
         if self.on_improve is not None:
-            self.on_improve(self.current_schedule())
+            self.on_improve(self.best[1])
 
     def current_schedule(self) -> Schedule:
         """The current routes as a schedule, with what the search did in its meta."""
@@ -199,9 +217,30 @@ class _MoveSearch(ReplanPass):
         self.ideal[agv] = ideal
         self.rest[agv] = rest_after(ideal, self.legs[agv], self.dwells) if ideal else []
 
-    def try_move(self, changes: dict[int, tuple[int, ...]]) -> bool:
-        """Re-plan the AGVs of ``changes`` with their new sequences (both orders); keep the
-        best result when it ranks better than the current state, else restore."""
+    def move_orders(self, changed: list[int]) -> list[list[int]]:
+        """The orders a move's AGVs are re-planned in: every order of ``changed``, then (with
+        ``blockers`` > 0) the first order followed by the AGVs in the way of the first changed
+        AGV's collision-free route (:func:`~matec.heuristics.replan.blockers`), which are
+        re-planned too."""
+        orders = [list(order) for order in itertools.permutations(changed)]
+        if len(changed) > 2:
+            orders = [changed, changed[::-1]]
+        extra = self.moves_settings.blockers
+        if extra > 0 and self.ideal[changed[0]] is not None:
+            found = self.neighbourhoods(changed[0])[-1][1:]
+            more = [b for b in found if b not in changed][:extra]
+            if more:
+                orders.append([*changed, *more])
+        return orders
+
+    def target_of(self, objectives: Objectives) -> float:
+        """The target objective's value."""
+        return objectives.G2 if self.moves_settings.objective == "G2" else objectives.G1
+
+    def try_move(self, changes: dict[int, tuple[int, ...]], kick: bool = False) -> bool:
+        """Re-plan the AGVs of ``changes`` with their new sequences (:meth:`move_orders`); keep
+        the best result when it ranks better than the current state (``kick``: when its target
+        value is not worse, whatever the rest), else restore."""
         self.moved += 1
         saved = {
             a: (self.tasks[a], self.legs[a], self.relaxed[a], self.ideal[a], self.rest[a])
@@ -209,17 +248,27 @@ class _MoveSearch(ReplanPass):
         }
         for agv, route in changes.items():
             self.set_tasks(agv, route)
-        best, best_rank = None, self.current_rank()
-        for order in itertools.permutations(changes):
-            new = self.attempt(list(order))
+        now = self.current_rank()
+        best: PassState | None = None
+        best_rank = (math.inf,) if kick else now
+        for order in self.move_orders(list(changes)):
+            new = self.attempt(order)
             if new is None:
                 continue
             new_rank = self.rank_of([r.finish for r in new.routes], new.objectives)
+            if kick and (
+                self.target_of(new.objectives) > self.target_of(self.state.objectives)
+                or new_rank == now
+            ):
+                continue
             if new_rank < best_rank:
                 best, best_rank = new, new_rank
         if best is not None:
             self.state = best
-            self.kept += 1
+            if kick:
+                self.kicks += 1
+            else:
+                self.kept += 1
             self.improved()
             return True
         for agv, (tasks, legs, relaxed, ideal, rest) in saved.items():
@@ -257,9 +306,8 @@ class _MoveSearch(ReplanPass):
         def add(changes: dict[int, tuple[int, ...]]) -> None:
             relaxed = {a: links.time(a, r) for a, r in changes.items()}
             if g2:
-                score = float(max(relaxed[a] + self.waits(a) for a in changes))
-                if score < limit:
-                    out.append((score, changes))
+                if max(relaxed.values()) < limit:
+                    out.append((float(max(relaxed[a] + self.waits(a) for a in changes)), changes))
                 return
             now = sum(self.state.routes[a].finish for a in changes)
             if sum(relaxed.values()) < now:
@@ -272,7 +320,7 @@ class _MoveSearch(ReplanPass):
                 add({src: new})
             return sorted(out, key=lambda c: c[0])
         others = [b for b in range(len(self.ids)) if b != src]
-        if kind == "swap":  # pairs of tasks: a few partner AGVs only
+        if kind in ("swap", "eject"):  # pairs of tasks: a few partner AGVs only
             others = [others[int(k)] for k in self.rng.permutation(len(others))[:SWAP_PARTNERS]]
         for i, task in enumerate(here):
             rest = here[:i] + here[i + 1 :]
@@ -283,6 +331,9 @@ class _MoveSearch(ReplanPass):
                 if kind == "relocate":
                     add({src: rest, b: links.best_insertion(b, there, task)[1]})
                     continue
+                if kind == "eject":
+                    self.ejections(src, rest, b, task, add)
+                    continue
                 for j, other in enumerate(there):
                     add(
                         {
@@ -292,12 +343,33 @@ class _MoveSearch(ReplanPass):
                     )
         return sorted(out, key=lambda c: c[0])
 
+    def ejections(
+        self,
+        src: int,
+        rest: tuple[int, ...],
+        b: int,
+        given: int,
+        add: Callable[[dict[int, tuple[int, ...]]], None],
+    ) -> None:
+        """The ejection chains through ``b``: ``b`` takes the source's task ``given`` and hands
+        one of its own tasks on to a third AGV (a few drawn), each at its best place."""
+        there = self.links.best_insertion(b, self.route_of(b), given)[1]
+        thirds = [c for c in range(len(self.ids)) if c not in (src, b)]
+        thirds = [thirds[int(k)] for k in self.rng.permutation(len(thirds))[:SWAP_PARTNERS]]
+        for j, passed in enumerate(there):
+            left = there[:j] + there[j + 1 :]
+            if passed == given:
+                continue
+            for c in thirds:
+                moved = self.links.best_insertion(c, self.route_of(c), passed)[1]
+                add({src: rest, b: left, c: moved})
+
     def move_round(self, deadline: float) -> None:
         """Up to ``moves`` moves (module docstring), until ``deadline``."""
         settings = self.moves_settings
         tried = 0
         while tried < settings.moves and time.perf_counter() < deadline:
-            kind = MOVE_KINDS[int(self.rng.choice(len(MOVE_KINDS), p=[0.5, 0.3, 0.2]))]
+            kind = MOVE_KINDS[int(self.rng.choice(len(MOVE_KINDS), p=MOVE_WEIGHTS))]
             found = self.candidates(kind, self.source())
             pool = found[: 3 * settings.tries]
             if not pool:
@@ -306,7 +378,12 @@ class _MoveSearch(ReplanPass):
             picks = sorted(self.rng.permutation(len(pool))[: settings.tries])
             for k in picks:
                 tried += 1
-                if self.try_move(pool[int(k)][1]) or time.perf_counter() >= deadline:
+                kick = 0 < settings.kick_after <= self.stale
+                if self.try_move(pool[int(k)][1], kick=kick):
+                    self.stale = 0
+                    break
+                self.stale += 1
+                if time.perf_counter() >= deadline:
                     break
 
     def search(self) -> None:
@@ -338,11 +415,13 @@ def move_search(
     run = _MoveSearch(instance, schedule, settings)
     run.on_improve = on_improve
     before = run.state.objectives
+    run.improved()  # the last state, if it is the best
     run.search()
+    assert run.best is not None
     if run.kept == 0 and run.accepted == 0:
         out = schedule.with_values(before) if schedule.objectives is None else schedule
     else:
-        out = run.current_schedule()
+        out = run.best[1]
         report = validate_schedule(out, instance)
         if not report.ok:
             raise RuntimeError(f"the task-move search made an invalid schedule: {report.summary()}")
@@ -353,6 +432,7 @@ def move_search(
         out.values(),
         run.moved,
         run.kept,
+        run.kicks,
         run.replans_kept,
         time.perf_counter() - started,
     )
