@@ -60,8 +60,9 @@ from matec.errors import MatecInputError
 from matec.heuristics.planner import PlannerOptions, PlanResult, plan
 from matec.heuristics.promotion import plan_promoted
 from matec.heuristics.replan import ReplanSettings, replan
-from matec.instance import Instance, load_instance
+from matec.instance import Instance
 from matec.objectives import OBJECTIVE_NAMES
+from matec.paper_sets import PAPER_SETS, load_paper_set, parse_paper_sets
 from matec.relaxation.bounds import scenario_bound
 from matec.relaxation.routing import solve_relaxation
 from matec.scenario import Scenario
@@ -70,7 +71,6 @@ from matec.validator import validate_schedule
 from matec.vocabulary import WORKSTATION_CHOICES
 
 ROOT = Path(__file__).resolve().parents[1]
-SETS = [f"{n}t-{m}a" for n in (36, 72, 100) for m in (5, 8, 10)]
 CSV = ROOT / "docs" / "data" / "bounds_bench.csv"
 STORE = ROOT / "docs" / "data" / "best"
 DOC = ROOT / "docs" / "experiments.md"
@@ -252,7 +252,7 @@ def bench_set(
     store: Path = STORE,
 ) -> list[dict]:
     """Rows (one per objective) of one set."""
-    instance = load_instance(ROOT / "instances" / f"paper-21x47-{name}.json")
+    instance = load_paper_set(ROOT, name)
     stored = stored_points(instance, name, store)  # a bad store file fails before the work
     started = time.perf_counter()
     bounds = lower_bound_set(instance, time_limit=time_limit)
@@ -364,7 +364,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--instances",
-        default=",".join(SETS),
+        default=",".join(PAPER_SETS),
         help="comma-separated sets, e.g. 36t-5a,100t-10a (default all nine)",
     )
     parser.add_argument(
@@ -400,10 +400,7 @@ def main() -> None:
     if not args.from_csv:
         if not args.store.is_dir():
             raise MatecInputError("--store", f"{args.store} is not a folder")
-        names = [n.strip() for n in args.instances.split(",") if n.strip()]
-        unknown = [n for n in names if n not in SETS]
-        if unknown:
-            raise SystemExit(f"unknown set(s) {unknown}; choose from {SETS}")
+        names = parse_paper_sets(args.instances)
         rows = []
         for name in names:
             print(f"{name} ...", file=sys.stderr, flush=True)
@@ -414,7 +411,7 @@ def main() -> None:
         if args.csv.exists():
             old = pd.read_csv(args.csv)
             new = pd.concat([old[~old["set"].isin(names)], new], ignore_index=True)
-        new["order"] = new["set"].map(SETS.index)
+        new["order"] = new["set"].map(PAPER_SETS.index)
         new = new.sort_values(["order", "objective"]).drop(columns="order")
         args.csv.parent.mkdir(parents=True, exist_ok=True)
         new.to_csv(args.csv, index=False)

@@ -25,17 +25,16 @@ from matec.bounds.arcs import ArcCosts
 from matec.bounds.configuration import configuration_bound
 from matec.cli import run_reporting_errors
 from matec.commands.arguments import parse_checked, positive_seconds
-from matec.instance import load_instance
+from matec.paper_sets import load_paper_set, parse_paper_sets
 
 ROOT = Path(__file__).resolve().parents[1]
-SETS = [f"{n}t-{m}a" for n in (36, 72, 100) for m in (5, 8, 10)]
 BOUNDS = ROOT / "docs" / "data" / "bounds_bench.csv"
 CSV = ROOT / "docs" / "data" / "ngroutes_bench.csv"
 
 
 def bench_set(name: str, seconds: float, g1_bounds: dict[str, float]) -> list[dict]:
     """The two variants' rows of one set."""
-    instance = load_instance(ROOT / "instances" / f"paper-21x47-{name}.json")
+    instance = load_paper_set(ROOT, name)
     arcs = ArcCosts.from_instance(instance)
     lower = math.ceil(g1_bounds[name] / len(instance.agvs) - 1e-9)
     rows = []
@@ -95,10 +94,7 @@ def main() -> None:
     parser.add_argument("--from-csv", action="store_true", help="only print the CSV's table")
     args = parse_checked(parser, files=("--csv",))
     if not args.from_csv:
-        names = [n.strip() for n in args.instances.split(",") if n.strip()]
-        unknown = [n for n in names if n not in SETS]
-        if unknown:
-            raise SystemExit(f"unknown set(s) {unknown}; choose from {SETS}")
+        names = parse_paper_sets(args.instances)
         known = pd.read_csv(BOUNDS)
         g1 = known[known["objective"] == "G1"].set_index("set")["bound"].to_dict()
         new = pd.DataFrame([row for name in names for row in bench_set(name, args.seconds, g1)])

@@ -33,7 +33,8 @@ from matec.cli import run_reporting_errors
 from matec.commands.arguments import parse_checked, positive_int, positive_seconds
 from matec.heuristics.planner import PlanResult, plan
 from matec.heuristics.promotion import plan_promoted
-from matec.instance import Instance, load_instance
+from matec.instance import Instance
+from matec.paper_sets import PAPER_SETS, load_paper_set, parse_paper_sets
 from matec.relaxation.bounds import scenario_bound
 from matec.relaxation.routing import solve_relaxation
 from matec.relaxation.vectorised import RelaxationCosts
@@ -41,7 +42,7 @@ from matec.scenario import Scenario
 from matec.validator import validate_schedule
 
 ROOT = Path(__file__).resolve().parents[1]
-SETS = [f"{n}t-{m}a" for n in (36, 72, 100) for m in (8, 10)]
+SETS = [name for name in PAPER_SETS if not name.endswith("-5a")]
 CSV = ROOT / "docs" / "data" / "promotion_bench.csv"
 
 
@@ -72,7 +73,7 @@ def validated_g2(instance: Instance, result: PlanResult) -> float:
 
 def rows_of(name: str, rounds: int, seconds: float) -> list[dict]:
     """One row per balanced scenario of a set."""
-    instance = load_instance(ROOT / "instances" / f"paper-21x47-{name}.json")
+    instance = load_paper_set(ROOT, name)
     promotion = MakespanSettings().promotion
     rows = []
     for i, scenario in enumerate(balanced_scenarios(instance, rounds, seconds)):
@@ -144,9 +145,7 @@ def main() -> None:
     args = parse_checked(parser, files=("--csv",))
     if not args.from_csv:
         rows = []
-        for name in [n.strip() for n in args.instances.split(",") if n.strip()]:
-            if name not in [f"{n}t-{m}a" for n in (36, 72, 100) for m in (5, 8, 10)]:
-                raise SystemExit(f"unknown set {name!r}")
+        for name in parse_paper_sets(args.instances):
             print(f"{name} ...", flush=True)
             rows += rows_of(name, args.rounds, args.routing_seconds)
         args.csv.parent.mkdir(parents=True, exist_ok=True)

@@ -27,14 +27,13 @@ from matec.commands.arguments import parse_checked, positive_seconds
 from matec.heuristics.planner import PlanResult, plan
 from matec.heuristics.promotion import plan_promoted
 from matec.heuristics.replan import ReplanSettings, replan
-from matec.instance import load_instance
+from matec.paper_sets import load_paper_set, parse_paper_sets
 from matec.relaxation.bounds import scenario_bound
 from matec.relaxation.routing import solve_relaxation
 from matec.schedule import Schedule
 from matec.validator import validate_schedule
 
 ROOT = Path(__file__).resolve().parents[1]
-SETS = [f"{n}t-{m}a" for n in (36, 72, 100) for m in (5, 8, 10)]
 DEFAULT_SETS = "36t-10a,72t-10a,100t-8a,100t-10a"
 CSV = ROOT / "docs" / "data" / "replan_bench.csv"
 SCENARIOS = {"G1": {"G1": 1.0}, "G2": {"G1": 1.0, "G2": 30.0}}
@@ -51,7 +50,7 @@ def valid(schedule: Schedule | None, instance: object, what: str) -> tuple[float
 
 def bench_set(name: str, seconds: float, routing_seconds: float) -> list[dict]:
     """Rows of one set: per target, per planner, before and after the pass."""
-    instance = load_instance(ROOT / "instances" / f"paper-21x47-{name}.json")
+    instance = load_paper_set(ROOT, name)
     rows = []
     for target, weights in SCENARIOS.items():
         scenario = solve_relaxation(instance, weights=weights, time_limit=routing_seconds).scenario
@@ -130,10 +129,7 @@ def main() -> None:
     parser.add_argument("--from-csv", action="store_true", help="only print the table of the CSV")
     args = parse_checked(parser, files=("--csv",))
     if not args.from_csv:
-        names = [n.strip() for n in args.instances.split(",") if n.strip()]
-        unknown = [n for n in names if n not in SETS]
-        if unknown:
-            raise SystemExit(f"unknown set(s) {unknown}; choose from {SETS}")
+        names = parse_paper_sets(args.instances)
         rows = [
             row for name in names for row in bench_set(name, args.seconds, args.routing_seconds)
         ]

@@ -44,15 +44,15 @@ from matec.heuristics.planner import plan
 from matec.heuristics.promotion import plan_promoted
 from matec.heuristics.reassign import MoveSettings, move_search
 from matec.heuristics.replan import objective_key
-from matec.instance import Instance, load_instance
+from matec.instance import Instance
 from matec.objectives import OBJECTIVE_NAMES
+from matec.paper_sets import PAPER_SETS, load_paper_set
 from matec.relaxation.routing import solve_relaxation
 from matec.scenario import Scenario
 from matec.schedule import Schedule
 from matec.validator import validate_schedule
 
 ROOT = Path(__file__).resolve().parents[1]
-SETS = [f"{n}t-{m}a" for n in (36, 72, 100) for m in (5, 8, 10)]
 STORE = ROOT / "docs" / "data" / "best"
 TARGETS = "36t-10a:G1,72t-10a:G2,100t-10a:G2"
 SEARCHED = ("G1", "G2")
@@ -63,10 +63,10 @@ def parse_targets(text: str) -> list[tuple[str, str]]:
     out = []
     for part in (p.strip() for p in text.split(",")):
         name, _, objective = part.partition(":")
-        if name not in SETS or objective not in SEARCHED:
+        if name not in PAPER_SETS or objective not in SEARCHED:
             raise MatecInputError(
                 "--targets",
-                f"{part!r} is not set:objective with a set of {SETS} and an objective of "
+                f"{part!r} is not set:objective with a set of {PAPER_SETS} and an objective of "
                 f"{SEARCHED}",
             )
         out.append((name, objective))
@@ -147,7 +147,7 @@ def search_target(
     name: str, objective: str, args: argparse.Namespace, command: str, fresh: dict
 ) -> None:
     """The restarts of one target (module docstring)."""
-    instance = load_instance(ROOT / "instances" / f"paper-21x47-{name}.json")
+    instance = load_paper_set(ROOT, name)
     for restart in range(args.restarts):
         stored = load_one(args.store, name, objective, instance)
         if stored is not None and (restart + args.fresh_first) % 2 == 0:
