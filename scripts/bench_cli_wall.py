@@ -8,7 +8,8 @@ alternating which goes first, ``--repeat`` times. Per run it prints the wall sec
 seconds of the child (user + system: a busy machine disturbs them less), the command's own
 ``total_seconds`` and ``solve_seconds`` (HiGHS), the objectives and the 1-minute load average;
 then per tree the medians and the ratios after / before. It exits non-zero when the two trees
-print different objectives or a status other than optimal.
+print different objectives (``matec solve``: front points and distinct vectors) or a status
+other than optimal (``matec solve``: other than an exact front).
 
 The default command is the hardest lexicographic reference scenario (issue #16: "< 5 s"):
 
@@ -34,6 +35,8 @@ from matec.cli import run_reporting_errors
 from matec.commands.arguments import parse_checked, positive_int
 
 ROOT = Path(__file__).resolve().parents[1]
+#: what a proven run prints as its status: `matec milp`'s status, `matec solve`'s exact front
+PROVEN = ("optimal", "exact")
 HARDEST = ["milp", "instances/paper-10x10-5t-3a.json", "--scenario", "A1:K2,K3|A2:K1|A3:K5,K4"]
 
 
@@ -58,17 +61,34 @@ def run_once(tree: Path, command: list[str]) -> dict:
         found = re.search(rf"{name}=([0-9.]+)", out)
         return float(found.group(1)) if found else None
 
-    status = re.search(r"^status\s+(\S+)", out, re.MULTILINE)
-    objectives = re.search(r"^objectives\s+(.+)$", out, re.MULTILINE)
+    status, objectives = outcome(out, done.returncode)
     return {
         "wall": wall,
         "cpu": (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime),
         "total": field("total_seconds"),
         "highs": field("solve_seconds"),
-        "status": status.group(1) if status else f"exit {done.returncode}",
-        "objectives": " ".join(objectives.group(1).split()) if objectives else "",
+        "status": status,
+        "objectives": objectives,
         "load": load,
     }
+
+
+def outcome(out: str, returncode: int) -> tuple[str, str]:
+    """The status and the objectives a run printed: ``matec milp``'s ``status`` and
+    ``objectives`` lines, or ``matec solve``'s "the front is exact" and its front's sizes (the
+    exit code where neither is printed)."""
+    status = re.search(r"^status\s+(\S+)", out, re.MULTILINE) or re.search(
+        r"the front is (exact)", out
+    )
+    objectives = re.search(r"^objectives\s+(.+)$", out, re.MULTILINE) or re.search(
+        r"(\|P_final\| \(front points\)\s+\d+).*?(distinct front vectors\s+\d+)",
+        out,
+        re.DOTALL,
+    )
+    return (
+        status.group(1) if status else f"exit {returncode}",
+        " ".join(" ".join(objectives.groups()).split()) if objectives else "",
+    )
 
 
 def median(rows: list[dict], key: str) -> float:
@@ -111,8 +131,8 @@ def main(argv: list[str] | None = None) -> int:
     loads = [r["load"] for runs in rows.values() for r in runs]
     print(f"  load {min(loads):.1f} .. {max(loads):.1f}")
     results = {(r["status"], r["objectives"]) for runs in rows.values() for r in runs}
-    same = len(results) == 1 and next(iter(results))[0] == "optimal"
-    print("same optimal objectives in every run" if same else f"DIFFERENT results: {results}")
+    same = len(results) == 1 and next(iter(results))[0] in PROVEN
+    print("the same proven result in every run" if same else f"DIFFERENT results: {results}")
     return 0 if same else 1
 
 
