@@ -349,6 +349,7 @@ def test_docs_hybrid_table_is_regenerated_from_the_csv() -> None:
         "bench_assignment_120s_makespan_runs.csv",
         "bench_assignment_120s_chain_runs.csv",
         "bench_assignment_120s_chain1_runs.csv",
+        "bench_assignment_table14_runs.csv",
     ):
         runs = pd.read_csv(data / runs_name)
         coverage = pd.read_csv(data / runs_name.replace("runs", "coverage"))
