@@ -270,18 +270,26 @@ def run_solve(args: argparse.Namespace) -> int:
         finally:
             close_bar()
     result.wall = time.perf_counter() - started
-    files = write_outputs(
-        result,
-        out,
-        picture=not args.no_picture,
-        extra={
-            "instance": instance.name,
-            "instance_hash": instance.content_hash,
-            "executor": spec.describe(),
-            "settings": settings.as_dict(),
-            "store": str(store_path),
-        },
-    )
+    try:
+        files = write_outputs(
+            result,
+            out,
+            picture=not args.no_picture,
+            extra={
+                "instance": instance.name,
+                "instance_hash": instance.content_hash,
+                "executor": spec.describe(),
+                "settings": settings.as_dict(),
+                "store": str(store_path),
+            },
+        )
+    except KeyboardInterrupt:  # every solve is done: the store holds them all
+        print(
+            f"\ninterrupted while writing the outputs: every solve of {instance.name} is stored "
+            f"in {store_path}; run the same command again to write them",
+            file=sys.stderr,
+        )
+        return ExitCode.INTERRUPTED
     paper_like = (len(instance.tasks), len(instance.agvs)) == (5, 3)
     print(format_report(result, paper_reference=paper_like))
     print(f"wrote {len(files)} files to {out}/: {file_names(files)}")
