@@ -12,7 +12,9 @@ per point (the former one) and the widened model without the smaller model's pro
 ``nosubset`` the front without the bounds from the scenario without a late AGV, ``nowitness``
 without witness schedules, ``nozonemodel`` with every zone on the scenario's model, ``before``
 with none of these nor the improved start; ``nocbszone`` solves every zone by the MILP
-(none answered first by the capped conflict-based search, :mod:`matec.milp.cbs_zones`).
+(none answered first by the capped conflict-based search, :mod:`matec.milp.cbs_zones`);
+``nobudgetzone`` leaves a ``G3 <= u`` zone above the caps' optimum to the MILP (no search under
+its energy budget, :mod:`matec.search.cbs_budget`).
 ``noimprove`` (both modes) starts from the planning schedule without its local improvement;
 ``noabsgap`` solves each level to HiGHS' own absolute gap instead of one value step,
 ``noloaded`` runs the levels after G3 without the loaded-slack model, ``lexbefore`` without both;
@@ -145,6 +147,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "before7": ({}, {}),  # front: none of session 7's changes (the four variants above)
     "levelbefore": ({}, {}),  # the first level's former stops (no bound stop, widening test)
     "nocbszone": ({}, {}),  # front: every zone by the MILP, none by the capped CBS first
+    "nobudgetzone": ({}, {}),  # front: G3 zones above the caps' optimum by the MILP
 }
 
 
@@ -175,6 +178,7 @@ def run_front(
     witnesses.POOL_HOLDS = (0, 4) if name in ("holds04", "before7") else POOL_HOLDS
     solve_module.LEX_FIRST_ZONE = name not in ("nolexfirst", "before7")
     cbs_zones.CBS_ZONES = name not in ("nocbszone", "before", "frontbefore", "before7")
+    cbs_zones.CBS_BUDGET_ZONES = cbs_zones.CBS_ZONES and name != "nobudgetzone"
     staged.MERGED_SWAPS = name == "merged"
     deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
     solvers.INTEGRAL_GAP = name != "noabsgap"
@@ -194,7 +198,7 @@ def run_front(
     zone_pruning.PRUNE_ZONES = solve_module.POINT_WITNESSES = subsets.SUBSET_FEASIBILITY = True
     levels_module.BOUND_ENDS_LEVEL = subsets.SUBSET_WITNESS = subsets.SUBSET_BISECTION = True
     witnesses.POOL_HOLDS = POOL_HOLDS
-    solve_module.LEX_FIRST_ZONE = cbs_zones.CBS_ZONES = True
+    solve_module.LEX_FIRST_ZONE = cbs_zones.CBS_ZONES = cbs_zones.CBS_BUDGET_ZONES = True
     solvers.HIGHS_OPTIONS.clear()
     first = results[0]
     g1s = [r.objectives.G1 for r in results if r.objectives is not None]

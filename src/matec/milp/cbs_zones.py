@@ -33,8 +33,9 @@ schedule returned is validated by the search itself (its objectives recomputed).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from math import floor
+from typing import TYPE_CHECKING
 
 from matec.milp import horizon as hz
 from matec.milp.deadlines import DeadlineSearch
@@ -42,8 +43,14 @@ from matec.milp.levels import later_level_floor, least_excess_energies, least_ex
 from matec.milp.zones import ZoneRecord
 from matec.schedule import Schedule
 
+if TYPE_CHECKING:
+    from matec.search.cbs import CBSResult
+
 #: Answer a front's zones by conflict-based search before the MILP (benchmark variant ``nocbszone``)
 CBS_ZONES = True
+#: ... a ``G3 <= u`` zone above the caps' optimum by the search under that energy budget
+#: (:mod:`matec.search.cbs_budget`; benchmark variant ``nobudgetzone``)
+CBS_BUDGET_ZONES = True
 #: expanded nodes and CPU seconds of each conflict-based search of a zone (beyond: the MILP)
 CBS_ZONE_NODES = 2_000
 CBS_ZONE_SECONDS = 4.0
@@ -56,11 +63,13 @@ EMPTY = "empty"
 @dataclass(frozen=True)
 class Caps:
     """Per-AGV caps of a search: finish by ``finish_by`` s, energy at most ``energy_by`` J;
-    ``agv_finish_by``: tighter finish caps of some AGVs that the energy cap implies."""
+    ``agv_finish_by``: tighter finish caps of some AGVs that the energy cap implies;
+    ``total_energy_by``: the AGVs' energies sum to at most that (J; a budget, no per-AGV cap)."""
 
     finish_by: int | None
     energy_by: float | None
     agv_finish_by: dict[str, int] = field(default_factory=dict)
+    total_energy_by: float | None = None
 
 
 def zone_caps(search: DeadlineSearch, limits: dict[str, float]) -> Caps | None:
@@ -102,6 +111,12 @@ def zone_by_cbs(
     if "G3" in limits and (g1 := g1_cap(search, limits["G3"])) is not None:
         above = (g1 + 1, None)
     found = _search(search, caps, above)
+    budgeted = (
+        replace(caps, total_energy_by=limits["G3"]) if "G3" in limits and CBS_BUDGET_ZONES else None
+    )
+    if found is None and budgeted is not None:
+        caps, found = budgeted, _search(search, budgeted, above)
+        budgeted = None
     if found is None:
         return None
     if not isinstance(found, Schedule):  # EMPTY
@@ -111,7 +126,16 @@ def zone_by_cbs(
     values = schedule.values()
     if "G3" in limits and limits["G3"] + hz.tolerance(limits["G3"]) < values.G3:
         search.log.append(f"zone {limits}: the caps' (G1, G3) optimum is above its G3 bound")
-        return None
+        if budgeted is None:
+            return None
+        caps, found = budgeted, _search(search, budgeted, above)
+        if found is None:
+            search.log.append(f"zone {limits}: the search under its energy budget stopped")
+            return None
+        if not isinstance(found, Schedule):
+            search.log.append(f"zone {limits} empty by the search under its energy budget")
+            return ZoneRecord(zone, limits, proven=True)
+        schedule = found
     best = _tie_break(search, caps, schedule)
     if best is None:
         return None
@@ -136,8 +160,10 @@ def _search(
     """One capped search: its ``(G1, G3)`` optimum, :data:`EMPTY` (none within the caps, or with
     ``above`` none below that ``(G1, G3)``; ``G3`` None: below that G1), or None (stopped at
     the budget)."""
-    from matec.search.cbs import CBSStatus, cbs_scenario
+    from matec.search.cbs import cbs_scenario
 
+    if caps.total_energy_by is not None:
+        return _budget_search(search, caps, above)
     found = cbs_scenario(
         search.instance,
         search.scenario,
@@ -150,6 +176,13 @@ def _search(
         energy_by=caps.energy_by,
         agv_finish_by=caps.agv_finish_by,
     )
+    return _conclusion(found, above)
+
+
+def _conclusion(found: CBSResult, above: tuple[int, float | None] | None) -> Schedule | str | None:
+    """What a capped search's result says: its schedule, :data:`EMPTY` or None (stopped)."""
+    from matec.search.cbs import CBSStatus
+
     if found.status == CBSStatus.INFEASIBLE:
         return EMPTY
     if found.status == CBSStatus.OPTIMAL and found.schedule is not None:
@@ -186,9 +219,9 @@ def _tie_break(search: DeadlineSearch, caps: Caps, schedule: Schedule) -> Schedu
             if v.as_dict()[name] <= floor + hz.tolerance(floor):
                 break  # attains a lower bound of every schedule with these values: proven
             tighter = (
-                Caps(round(v.G2) - 1, caps.energy_by, caps.agv_finish_by)
+                replace(caps, finish_by=round(v.G2) - 1)
                 if name == "G2"
-                else Caps(round(v.G2), v.G4 - unit, caps.agv_finish_by)
+                else replace(caps, finish_by=round(v.G2), energy_by=v.G4 - unit)
             )
             found = _search(search, tighter, (round(v.G1), v.G3 + unit))
             if not isinstance(found, Schedule):  # stopped: None, or EMPTY: the level is proven
@@ -200,3 +233,83 @@ def _tie_break(search: DeadlineSearch, caps: Caps, schedule: Schedule) -> Schedu
                 break
             best = found
     return best
+
+
+def budget_caps(
+    search: DeadlineSearch, caps: Caps
+) -> tuple[dict[str, int], dict[str, float]] | str | None:
+    """Per busy AGV a finish cap and an energy cap (J) that every schedule within ``caps`` (a
+    budget ``G3 <= u``) meets, or :data:`EMPTY` (some AGV alone cannot meet them), or None (no
+    finite finish cap: ``per_metre`` energy without a ``G2`` bound).
+
+    An AGV's energy is at most the zone's G4 bound and at most ``u`` less the other AGVs' least
+    energies within the caps; under ``per_second`` its running time is at most ``(cap - X_a) /
+    E_UL`` (``X_a`` its least loaded excess, :func:`matec.milp.levels.least_excess_energies`;
+    without it the smaller rate bounds every second) and at most the G1 cap
+    (:func:`g1_cap`) less the others' least times."""
+    from matec.search.cbs_budget import least_alone
+
+    assert caps.total_energy_by is not None
+    p = search.instance.parameters
+    u = caps.total_energy_by
+    busy = [a for a, tasks in search.scenario.items() if tasks]
+    excess = least_excess_energies(search) or {}
+    slowest = min(p.energy_loaded, p.energy_unloaded)
+
+    def finish_caps(energy: dict[str, float]) -> dict[str, int] | None:
+        out = {}
+        for a in busy:
+            each = [caps.finish_by, caps.agv_finish_by.get(a)]
+            if p.energy_model == "per_second":
+                each.append(
+                    floor((energy[a] - excess[a]) / p.energy_unloaded + 1e-9)
+                    if a in excess
+                    else floor(energy[a] / slowest + 1e-9)
+                )
+            known = [f for f in each if f is not None]
+            if not known:
+                return None
+            out[a] = min(known)
+        return out
+
+    energy = {a: u if caps.energy_by is None else min(u, caps.energy_by) for a in busy}
+    finish = finish_caps(energy)
+    if finish is None:
+        return None
+    alone = least_alone(search.instance, search.scenario, finish, energy)
+    if alone is None:
+        return EMPTY
+    energy = {a: min(energy[a], u - sum(e for b, (_, e) in alone.items() if b != a)) for a in busy}
+    tighter = finish_caps(energy)
+    assert tighter is not None
+    g1 = g1_cap(search, u)
+    for a in busy:
+        finish[a] = min(finish[a], tighter[a])
+        if g1 is not None:
+            finish[a] = min(finish[a], g1 - sum(t for b, (t, _) in alone.items() if b != a))
+    return finish, energy
+
+
+def _budget_search(
+    search: DeadlineSearch, caps: Caps, above: tuple[int, float | None] | None
+) -> Schedule | str | None:
+    """:func:`_search` for caps with an energy budget (:mod:`matec.search.cbs_budget`)."""
+    from matec.search.cbs_budget import cbs_budget
+
+    each = budget_caps(search, caps)
+    if each is None or isinstance(each, str):
+        return each
+    finish, energy = each
+    assert caps.total_energy_by is not None
+    found = cbs_budget(
+        search.instance,
+        search.scenario,
+        caps.total_energy_by,
+        finish,
+        energy,
+        max_nodes=CBS_ZONE_NODES,
+        time_limit=CBS_ZONE_SECONDS,
+        stop_at_g1=None if above is None else above[0],
+        stop_at_g3=None if above is None else above[1],
+    )
+    return _conclusion(found, above)

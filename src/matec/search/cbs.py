@@ -616,12 +616,8 @@ def cbs_scenario(
         if status == CBSStatus.LIMIT and with_g3 and bound is not None:
             g3 = float((last_key & ENERGY_MASK) * unit)
         if node is not None:
-            schedule = _schedule(instance, scenario, agents, node.paths)
-            report = validate_schedule(schedule, instance)
-            if not report.ok:
-                raise AssertionError("CBS built an invalid schedule: " + report.summary())
-            objectives = report.objectives
-            schedule = schedule.with_values(objectives, solver="cbs", status=status.value)
+            schedule = validated_schedule(instance, scenario, agents, node.paths, status)
+            objectives = schedule.values()
             g3 = objectives.G3
         return CBSResult(
             status,
@@ -762,6 +758,22 @@ def _choose(node: _Node) -> list[_Node]:
         return (rise, -len(kids), -conflict[0])
 
     return max(node.splits, key=score)[1]
+
+
+def validated_schedule(
+    instance: Instance,
+    scenario: Scenario,
+    agents: list[_Agent],
+    paths: list[list[int]],
+    status: CBSStatus,
+) -> Schedule:
+    """The schedule of a node's paths, through the project validator (an invalid one is a bug:
+    AssertionError), carrying the validator's objectives."""
+    schedule = _schedule(instance, scenario, agents, paths)
+    report = validate_schedule(schedule, instance)
+    if not report.ok:
+        raise AssertionError("CBS built an invalid schedule: " + report.summary())
+    return schedule.with_values(report.objectives, solver="cbs", status=status.value)
 
 
 def _schedule(
