@@ -33,7 +33,8 @@ no schedule, bound or gap.
 ``--milp-only`` measures the MILP without the joint-state search's certificate. With
 ``--objective front`` (or ``--front``) each case's G1..G4 front is computed instead and the row
 adds the number of points and of schedules; a time-limit front is flagged lost when it carries
-no schedule, bound or gap.
+no schedule, bound or gap. Each front starts without the conflict-based searches kept from
+the run before (:func:`matec.search.cbs.forget_searches`), so no variant reuses another's.
 
 ``--repeat N`` runs the whole sample N times (variants alternating; the summary takes each
 scenario's median); ``--level-seconds`` prints every run with the HiGHS seconds of each solve
@@ -82,6 +83,7 @@ from matec.milp.solve import solve_scenario, solve_scenario_front
 from matec.milp.upper import prioritized_schedule
 from matec.relaxation.enumerate import enumerate_scenarios
 from matec.scenario import Scenario
+from matec.search.cbs import forget_searches
 from matec.search.generate import Family, Profile, congestion_cases, generate_case
 from matec.search.joint import probe_scenario
 from matec.vocabulary import Status
@@ -161,7 +163,9 @@ class CaseSet(StrEnum):
 def run_front(
     instance: Any, scenario: Scenario, name: str, limit: float, formulation: str = "staged"
 ) -> dict:
-    """The exact G1..G4 front of one scenario under variant ``name``."""
+    """The exact G1..G4 front of one scenario under variant ``name`` (without the conflict-based
+    searches kept from the run before: each variant pays for its own)."""
+    forget_searches()
     solvers.HIGHS_OPTIONS.clear()
     solvers.HIGHS_OPTIONS.update(VARIANTS[name][0])
     zone_pruning.PRUNE_ZONES = name not in ("noprune", "frontbefore")

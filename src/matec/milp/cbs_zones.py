@@ -8,16 +8,19 @@ running second costs at least the smaller rate, so such an AGV also finishes by 
 horizon, not inside a model's deadlines — for the lexicographic ``(G1, G3)`` optimum.
 
 :func:`zone_by_cbs` returns the zone's lexicographic ``(G1, G3, G2, G4)`` minimiser, or that
-the zone is empty, or None (the search stopped at its budget, or a ``G3`` bound it cannot
-impose is not met: the zone is left to the MILP):
+the zone is empty, or None (a search stopped at its budget: the zone is left to the MILP):
 
 1. ``(G1, G3)``: the caps' optimum ``S``. None left: the zone is empty (no schedule at any
    horizon meets its caps). A zone bounding ``G3 <= u`` too bounds G1: under ``per_second``
    energy ``G3 >= E_UL G1 + X`` with ``X`` the least loaded excess
    (:func:`matec.milp.levels.least_excess_energy`), so ``G1 <= (u - X) / E_UL``; the search
-   stops as empty once its bound passes that. Otherwise the zone is answered only when ``S``
-   meets ``G3 <= u``: every schedule of the zone is within the caps, so none precedes ``S`` in
-   ``(G1, G3)``.
+   stops as empty once its bound passes that. The zone is answered by ``S`` when ``S`` meets
+   ``G3 <= u``: every schedule of the zone is within the caps, so none precedes ``S`` in
+   ``(G1, G3)``. Otherwise (or when that search stopped) the search under the energy budget
+   ``u`` (:func:`matec.search.cbs_budget.cbs_budget`, per-AGV caps from :func:`budget_caps`)
+   gives the least ``(G1, G3)`` of the zone's schedules, or proves it empty; the steps below
+   then search under that budget too (a tighter-capped schedule outside it would not be of
+   the zone).
 2. ``G2``, descending: with the finish cap ``v - 1`` (``v`` the incumbent's G2) the search either
    finds a schedule of the same ``(G1, G3)`` (the new incumbent) or proves every schedule so
    capped worse in ``(G1, G3)`` — its bound passes ``(G1*, G3* + one energy unit)``, or nothing

@@ -564,6 +564,12 @@ def _search_of(instance: Instance, scenario: Scenario, with_g3: bool) -> _Search
     return run
 
 
+def forget_searches() -> None:
+    """Drop the kept searches (automata and low-level results), e.g. so that a benchmark's
+    variants each start without the work of the one before."""
+    _SEARCHES.clear()
+
+
 #: conflicts tried per node when looking for a cardinal one (both children dearer in G1)
 CONFLICTS_TRIED = 4
 
