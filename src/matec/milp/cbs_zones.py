@@ -57,6 +57,8 @@ CBS_BUDGET_ZONES = True
 #: expanded nodes and CPU seconds of each conflict-based search of a zone (beyond: the MILP)
 CBS_ZONE_NODES = 2_000
 CBS_ZONE_SECONDS = 4.0
+#: CPU seconds of a search under a zone's energy budget (its nodes cost more: whole frontiers)
+CBS_BUDGET_SECONDS = 10.0
 #: ... only where the automata are small (the joint-state probe's size bound)
 CBS_ZONE_MAX_LOCAL = 40_000
 #: what a capped search returns when no schedule within its caps (and stop) exists
@@ -311,7 +313,7 @@ def _budget_search(
         finish,
         energy,
         max_nodes=CBS_ZONE_NODES,
-        time_limit=CBS_ZONE_SECONDS,
+        time_limit=CBS_BUDGET_SECONDS,
         stop_at_g1=None if above is None else above[0],
         stop_at_g3=None if above is None else above[1],
     )

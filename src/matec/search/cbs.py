@@ -70,6 +70,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from fractions import Fraction
@@ -305,8 +306,29 @@ UNREACHED = 1 << 62
 
 
 def plan_agent(agent: _Agent, cons: Constraints) -> tuple[int, list[int]] | None:
+    """The least packed-cost path of one AGV under its constraints (:func:`_plans`), None when
+    no path exists."""
+    return next(_plans(agent, cons, frontier=False), None)
+
+
+def plan_frontier(agent: _Agent, cons: Constraints) -> list[tuple[int, list[int]]]:
+    """The frontier of one AGV under its constraints (which need an energy cap): the least-time
+    path with energy at most the cap, then the least-time path with energy below that one's,
+    and so on until none is left — packed costs of strictly rising time and falling energy.
+
+    One layered search (:func:`_plans`): after a point of energy ``e`` at second ``t`` the cap
+    becomes ``e - 1`` for the later layers; energies only grow along a path, so every path
+    below the new cap has every prefix below it, and the later layers hold its least
+    energies exactly, as a search with that cap from the start would."""
+    if cons.energy_by is None:
+        raise ValueError("a frontier needs an energy cap")
+    return list(_plans(agent, cons, frontier=True))
+
+
+def _plans(agent: _Agent, cons: Constraints, frontier: bool) -> Iterator[tuple[int, list[int]]]:
     """The least packed-cost path of one AGV under its constraints: (packed cost, local state
-    per second up to its finish), None when no path exists.
+    per second up to its finish); nothing when no path exists; with ``frontier`` every point of
+    :func:`plan_frontier`.
 
     Layer by layer over the seconds up to the last second ``L`` any constraint speaks of: the
     least energy (the second part of the packed cost; the first, time, is the layer) of being
@@ -335,7 +357,7 @@ def plan_agent(agent: _Agent, cons: Constraints) -> tuple[int, list[int]] | None
     n = len(agent.cells)
     finals = agent.finals
     if agent.cells[0] in vertex_at.get(0, ()) or agent.to_go[0] < 0:
-        return None
+        return
     # seconds before the first one a constraint changes are the unconstrained layers
     first = min([t for t in vertex_at] + [t + 1 for t in edge_at] + list(off.values()) + [last + 1])
     begin = max(0, first - 1)
@@ -349,12 +371,12 @@ def plan_agent(agent: _Agent, cons: Constraints) -> tuple[int, list[int]] | None
             to_go = agent.avoiding_array(frozenset(off))[reach]
             can = to_go >= 0
             if not can.any():
-                return None
+                return
             totals = (t << ENERGY_BITS) + energy[reach[can]] + to_go[can]
             k = int(np.argmin(totals))  # the least total, then the least state
             best_total, best_state = int(totals[k]), int(reach[can][k])
             if cons.finish_by is not None and (best_total >> ENERGY_BITS) > cons.finish_by:
-                return None
+                return
             path = _backtrack(agent, layers, best_state, edge_at)
             while not agent.finished[path[-1]]:
                 here = path[-1]
@@ -365,7 +387,9 @@ def plan_agent(agent: _Agent, cons: Constraints) -> tuple[int, list[int]] | None
                         if beyond[tgt] >= 0 and cost + beyond[tgt] == beyond[here]
                     )
                 )
-            return best_total, path
+            yield best_total, path
+            return
+        done = None  # the finished state of least energy at this second
         for f in finals:
             if energy[f] >= UNREACHED or t <= cons.finish_after:
                 continue
@@ -374,9 +398,17 @@ def plan_agent(agent: _Agent, cons: Constraints) -> tuple[int, list[int]] | None
             cell = agent.cells[f]
             if cell in off or any(cell in vertex_at.get(u, ()) for u in range(t, last + 1)):
                 continue  # parked on a cell some constraint keeps it off later
-            return (t << ENERGY_BITS) + int(energy[f]), _backtrack(agent, layers, f, edge_at)
+            if done is None or energy[f] < energy[done]:
+                done = f
+            if not frontier:
+                break
+        if done is not None:
+            yield (t << ENERGY_BITS) + int(energy[done]), _backtrack(agent, layers, done, edge_at)
+            if not frontier or cap is None or energy[done] == 0:
+                return
+            cap = int(energy[done]) - 1  # the next point: below this energy
         if cons.finish_by is not None and t >= cons.finish_by:
-            return None
+            return
         if t < begin:  # still unconstrained
             t += 1
             energy = agent.free_energy[t]
@@ -393,7 +425,7 @@ def plan_agent(agent: _Agent, cons: Constraints) -> tuple[int, list[int]] | None
         if cap is not None:  # energies only grow along a path
             nxt[nxt > cap] = UNREACHED
         if t % 8 == 0 and not (nxt < UNREACHED).any():
-            return None
+            return
         layers.append(nxt)
         energy = nxt
 

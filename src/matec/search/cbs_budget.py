@@ -10,11 +10,12 @@ node's constraints, and the high level chooses one point per AGV within the budg
 **Low level.** AGV ``a`` under constraints ``C`` (each with a finish cap and an energy cap, see
 below): its frontier ``F_a(C)`` is the list of ``(time, energy)`` points, time ascending and
 energy strictly descending, of the least-time path with energy at most ``e`` for
-``e = cap, e_1 - 1, e_2 - 1, ...`` (:func:`matec.search.cbs.plan_agent` with the energy cap
-lowered below the last point's energy, until no path is left). Every path of ``a`` meeting ``C``
-with time ``T`` and energy ``E`` is weakly dominated by a point of ``F_a(C)``: the point found
-for the cap ``E`` has time at most ``T`` and energy at most ``E`` (it is the least time under
-that cap, and its energy the least at that time).
+``e = cap, e_1 - 1, e_2 - 1, ...`` until no path is left
+(:func:`matec.search.cbs.plan_frontier`, one layered search lowering its energy cap below each
+point found). Every path of ``a`` meeting ``C`` with time ``T`` and energy ``E`` is weakly
+dominated by a point of ``F_a(C)``: the point of the last cap at least ``E`` has time at most
+``T`` (the least time under that cap) and energy at most ``E`` (else the next cap would be at
+least ``E`` too, and a path within it exists).
 
 **High level.** A node holds the AGVs' constraints and frontiers; its cost is the least packed
 ``(sum T_a, sum E_a)`` over one point per AGV with ``sum E_a <= budget`` (a multiple-choice
@@ -45,8 +46,9 @@ returned goes through the project validator, objectives recomputed.
 from __future__ import annotations
 
 import heapq
+import itertools
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from fractions import Fraction
 from math import ceil, floor
 
@@ -54,16 +56,18 @@ from matec.instance import Instance
 from matec.scenario import Scenario
 from matec.search.automaton import energy_unit
 from matec.search.cbs import (
-    CONFLICTS_TRIED,
+    CACHE_SIZE,
     ENERGY_BITS,
     ENERGY_MASK,
     CBSResult,
     CBSStatus,
+    Conflict,
     Constraints,
     _conflict_sample,
     _Search,
     _search_of,
     find_conflicts,
+    plan_frontier,
     split,
     validated_schedule,
 )
@@ -85,6 +89,8 @@ class _BudgetNode:
     constraints: list[Constraints] = field(compare=False)
     frontiers: list[list[Point]] = field(compare=False)
     paths: list[list[int]] = field(compare=False)
+    #: the children of the evaluated conflicts (one list per conflict), once evaluated
+    splits: list[list[_BudgetNode]] | None = field(default=None, compare=False)
 
 
 @dataclass
@@ -99,15 +105,10 @@ class _Frontiers:
         """``F_who(cons)`` (module docstring); ``cons`` must have an energy cap."""
         key = (who, cons)
         if key not in self.kept:
-            points: list[Point] = []
-            here = cons
-            while (found := self.run.plan(who, here)) is not None:
-                points.append(found)
-                energy = found[0] & ENERGY_MASK
-                if energy == 0:
-                    break
-                here = replace(cons, energy_by=energy - 1)
-            self.kept[key] = points
+            self.run.low_level += 1
+            if len(self.kept) > CACHE_SIZE:
+                self.kept.clear()
+            self.kept[key] = plan_frontier(self.run.agents[who], cons)
         return self.kept[key]
 
 
@@ -173,6 +174,81 @@ def _node(
     choice = choices[0]
     cost = sum(frontiers[a][i][0] for a, i in enumerate(choice))
     return _BudgetNode(max(cost, floor_), best[0], 0, cons, frontiers, best[1])
+
+
+def _children(
+    agents: list,
+    frontier: _Frontiers,
+    node: _BudgetNode,
+    conflicts: list[Conflict],
+    budget: int,
+) -> list[list[_BudgetNode]]:
+    """Per sampled conflict (:func:`matec.search.cbs._conflict_sample`) its children with a
+    choice within the budget (an AGV's frontier is recomputed only when one of its points
+    breaks the child's constraints: else it is the same frontier); stops after a conflict
+    without children."""
+    options = []
+    for conflict in _conflict_sample(conflicts):
+        kids = []
+        for cons in split(conflict, node.constraints):
+            fronts = list(node.frontiers)
+            for who, (old, new) in enumerate(zip(node.constraints, cons, strict=True)):
+                if old is not new and not all(
+                    new.allows(agents[who], path) for _, path in fronts[who]
+                ):
+                    fronts[who] = frontier.of(who, new)
+            if all(fronts):
+                kid = _node(agents, fronts, cons, budget, node.key)
+                if kid is not None:
+                    kids.append(kid)
+        options.append(kids)
+        if not kids:
+            break
+    return options
+
+
+def _staircase_max(frontiers: list[list[Point]]) -> list[Point]:
+    """The Pareto points of ``t -> max_k g_k(t)``, ``g_k(t)`` the least energy of frontier
+    ``k``'s points of time at most ``t``: a path dominated by a point of every frontier is
+    dominated by one of these (paths left empty: a bound, not a plan)."""
+    times = sorted({c >> ENERGY_BITS for f in frontiers for c, _ in f})
+    out: list[Point] = []
+    for t in times:
+        worst = -1
+        for f in frontiers:
+            below = [c & ENERGY_MASK for c, _ in f if c >> ENERGY_BITS <= t]
+            if not below:
+                worst = -1
+                break
+            worst = max(worst, min(below))
+        if worst >= 0 and (not out or worst < out[-1][0] & ENERGY_MASK):
+            out.append(((t << ENERGY_BITS) + worst, []))
+    return out
+
+
+def _split_bound(node: _BudgetNode, splits: list[list[_BudgetNode]], budget: int) -> int:
+    """A proven lower bound of every schedule of ``node`` within the budget from its evaluated
+    splits: such a schedule meets one child per conflict, so each AGV's part is dominated by a
+    point of each chosen child's frontier of it, hence by a point of their staircase maximum
+    (:func:`_staircase_max`); the knapsack over those, least over the choices (at least the
+    node's key)."""
+    best: int | None = None
+    for choice in itertools.product(*splits):
+        fronts = [
+            _staircase_max([node.frontiers[a], *(k.frontiers[a] for k in choice)])
+            for a in range(len(node.frontiers))
+        ]
+        if not all(fronts):
+            continue
+        picks = _cheapest_choices(fronts, budget)
+        if not picks:
+            continue  # no schedule of this choice within the budget
+        total = sum(fronts[a][i][0] for a, i in enumerate(picks[0]))
+        if best is None or total < best:
+            best = total
+            if best <= node.key:
+                break
+    return node.key if best is None else max(node.key, best)
 
 
 def cbs_budget(
@@ -256,40 +332,44 @@ def cbs_budget(
         node = heapq.heappop(heap)
         if target is not None and node.key >= target:
             return result(CBSStatus.LIMIT, node.key, "the target bound is proven")
-        conflicts = find_conflicts(agents, node.paths)
-        if not conflicts:
-            return result(
-                CBSStatus.OPTIMAL, node.key, "conflict-free node of least cost", node.paths
+        if node.splits is None:
+            conflicts = find_conflicts(agents, node.paths)
+            if not conflicts:
+                return result(
+                    CBSStatus.OPTIMAL, node.key, "conflict-free node of least cost", node.paths
+                )
+            if counts["nodes"] >= max_nodes or (
+                time_limit is not None and time.process_time() - cpu_started > time_limit
+            ):
+                bound = (node.key >> ENERGY_BITS) << ENERGY_BITS  # G3 no bound at other G1
+                return result(CBSStatus.LIMIT, bound, "budget reached")
+            options = _children(agents, frontier, node, conflicts, units)
+            bypass = next(
+                (
+                    k
+                    for kids in options
+                    for k in kids
+                    if k.key == node.key and k.conflicts < node.conflicts
+                ),
+                None,
             )
-        if counts["nodes"] >= max_nodes or (
-            time_limit is not None and time.process_time() - cpu_started > time_limit
-        ):
-            bound = (node.key >> ENERGY_BITS) << ENERGY_BITS  # G3 no bound at other G1
-            return result(CBSStatus.LIMIT, bound, "budget reached")
+            if bypass is not None:  # same cost, fewer conflicts: the node takes its paths
+                node.paths, node.conflicts = bypass.paths, bypass.conflicts
+                heapq.heappush(heap, node)
+                continue
+            if any(not kids for kids in options):
+                continue  # some conflict has no child within the budget: nor has the node
+            node.splits = options
+            lower = _split_bound(node, options, units)
+            if lower > node.key:  # a proven better bound: back into the queue
+                node.key = lower
+                heapq.heappush(heap, node)
+                continue
         counts["nodes"] += 1
-        options = []
-        for conflict in _conflict_sample(conflicts)[:CONFLICTS_TRIED]:
-            kids = []
-            for cons in split(conflict, node.constraints):
-                kid_fronts = list(node.frontiers)
-                for who, (old, new) in enumerate(zip(node.constraints, cons, strict=True)):
-                    if old is not new and not all(
-                        new.allows(agents[who], path) for _, path in kid_fronts[who]
-                    ):
-                        kid_fronts[who] = frontier.of(who, new)
-                if any(not f for f in kid_fronts):
-                    continue
-                kid = _node(agents, kid_fronts, cons, units, node.key)
-                if kid is not None:
-                    kids.append(kid)
-            options.append(kids)
-            if not kids:
-                break  # no child holds a schedule: neither does the node
-        if any(not kids for kids in options):
-            continue
-        chosen = max(options, key=lambda kids: (min(k.key for k in kids), -len(kids)))
+        chosen = max(node.splits, key=lambda kids: (min(k.key for k in kids), -len(kids)))
         for kid in chosen:
             counts["generated"] += 1
+            kid.key = max(kid.key, node.key)
             kid.order = counts["generated"]
             heapq.heappush(heap, kid)
     return result(CBSStatus.INFEASIBLE, None, "every constraint-tree node exhausted")
