@@ -223,12 +223,18 @@ def test_unwritable_file_option_is_one_line(
     tmp_path, capsys, schedule_file, map_file, head, option, suffix, kind
 ):
     """Every file option: a missing folder, a folder as the file, a file as the folder, a place
-    nobody can create files in (/proc, even for root)."""
+    nobody can create files in (/proc, even for root); the reason is the true one (a file as
+    the folder used to be "folder ... does not exist")."""
     if kind == "unwritable place" and not PROC.is_dir():
         pytest.skip("no /proc on this system")
     path = _bad_file_paths(tmp_path, suffix)[kind]
     code, _, err = _run(capsys, *_argv(head, schedule_file, map_file), option, str(path))
     _assert_one_line_error(code, err, option)
+    says = {
+        "missing parent": "does not exist",
+        "parent is a file": f"{str(TINY)!r} is a file, not a folder",
+    }
+    assert says.get(kind, "") in err, err
 
 
 @pytest.mark.parametrize("head,option", FOLDER_OPTIONS, ids=[h[0] for h, _ in FOLDER_OPTIONS])

@@ -74,9 +74,13 @@ def check_file(path: str | Path, option: str, *, suffixes: Iterable[str] | None 
         raise MatecInputError(option, f"{str(path)!r} is a folder, expected a file name")
     parent = path.absolute().parent
     if not parent.is_dir():
-        raise MatecInputError(
-            option, f"cannot write {str(path)!r}: folder {str(parent)!r} does not exist"
+        existing = _nearest_existing(parent)
+        why = (
+            f"{str(existing)!r} is a file, not a folder"
+            if existing.exists() and not existing.is_dir()
+            else f"folder {str(parent)!r} does not exist"
         )
+        raise MatecInputError(option, f"cannot write {str(path)!r}: {why}")
     if not _writable_dir(parent) or (path.exists() and not os.access(path, os.W_OK)):
         raise MatecInputError(option, f"cannot write {str(path)!r}: permission denied")
     _probe(path, option)
