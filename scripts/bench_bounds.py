@@ -31,9 +31,10 @@ per objective, split in two: from the bound to the least collision-free relaxati
 the scenarios behind those points (``least_relaxation``; the bound's weakness plus what a
 better assignment could gain) and from there to the best validated value (the waits that
 collisions and the workstations add). Rows go to a CSV (default
-``docs/data/bounds_bench.csv``, rows of the sets run replace their old rows), and the table in
-docs/experiments.md between the
-``bench_bounds`` markers is regenerated from that CSV.
+``docs/data/bounds_bench.csv``, rows of the sets run replace their old rows; written after every
+set, so Ctrl-C keeps the sets done), and the table in docs/experiments.md between the
+``bench_bounds`` markers is regenerated from that CSV when it is the repository's (another
+``--csv`` leaves the doc as it is).
 
     nice .venv/bin/python scripts/bench_bounds.py [--instances 36t-5a,72t-8a] [--time-limit 40] \
         [--replan-seconds 20] [--store docs/data/best]
@@ -55,7 +56,13 @@ from matec.assign.candidates import START_LABEL
 from matec.best_known import load_best
 from matec.bounds import lower_bound_set
 from matec.cli import run_reporting_errors
-from matec.commands.arguments import nonnegative_int, parse_checked, positive_seconds
+from matec.commands.arguments import (
+    nonnegative_int,
+    parse_checked,
+    positive_seconds,
+    read_result_table,
+    same_file,
+)
 from matec.errors import MatecInputError
 from matec.heuristics.planner import PlannerOptions, PlanResult, plan
 from matec.heuristics.promotion import plan_promoted
@@ -74,6 +81,23 @@ ROOT = Path(__file__).resolve().parents[1]
 CSV = ROOT / "docs" / "data" / "bounds_bench.csv"
 STORE = ROOT / "docs" / "data" / "best"
 DOC = ROOT / "docs" / "experiments.md"
+#: the columns of the CSV, in its order
+COLUMNS = (
+    "set",
+    "tasks",
+    "agvs",
+    "objective",
+    "bound",
+    "method",
+    "status",
+    "best_known",
+    "best_source",
+    "certified_gap",
+    "bound_set_seconds",
+    "bound_set_proven",
+    "least_relaxation",
+    "relaxation_part",
+)
 BEGIN, END = "<!-- bench_bounds:begin -->", "<!-- bench_bounds:end -->"
 ROUTING_RUNS = {"routing G1": {"G1": 1.0}, "routing G2": {"G2": 1.0}}  # G1 + 30 G2: the chain's
 TARGETS = {"G1": 0.03, "G2": 0.10}
@@ -397,29 +421,45 @@ def main() -> None:
         "--from-csv", action="store_true", help="only regenerate the doc table from the CSV"
     )
     args = parse_checked(parser, files=("--csv",))
+    # the CSV this run updates, read before any work: a file that is no table of this script
+    # is one line now, not a traceback after every set was computed
+    old = read_result_table(args.csv, "--csv", COLUMNS) if args.csv.exists() else None
     if not args.from_csv:
         if not args.store.is_dir():
             raise MatecInputError("--store", f"{args.store} is not a folder")
         names = parse_paper_sets(args.instances)
-        rows = []
+        for name in names:  # every set's store files, before the first set's work
+            load_best(args.store, name, load_paper_set(ROOT, name))
+        rows: list[dict] = []
         for name in names:
             print(f"{name} ...", file=sys.stderr, flush=True)
             rows += bench_set(
                 name, args.time_limit, args.routing_seconds, args.replan_seconds, args.store
             )
-        new = pd.DataFrame(rows)
-        if args.csv.exists():
-            old = pd.read_csv(args.csv)
-            new = pd.concat([old[~old["set"].isin(names)], new], ignore_index=True)
-        new["order"] = new["set"].map(PAPER_SETS.index)
-        new = new.sort_values(["order", "objective"]).drop(columns="order")
-        args.csv.parent.mkdir(parents=True, exist_ok=True)
-        new.to_csv(args.csv, index=False)
-    frame = pd.read_csv(args.csv)
+            write_rows(args.csv, old, rows)  # after every set: Ctrl-C keeps the sets done
+    elif old is None:
+        raise MatecInputError("--csv", f"cannot read {args.csv} (No such file or directory)")
+    frame = read_result_table(args.csv, "--csv", COLUMNS)
     with pd.option_context("display.width", 200, "display.max_columns", 20):
         print(frame.drop(columns=["best_source"]).to_string(index=False))
+    done = "read" if args.from_csv else "wrote"
+    if not same_file(str(args.csv), str(CSV)):  # the doc shows the repository's CSV only
+        print(f"{done} {args.csv}; the table in {DOC} is made from {CSV} only, left as it is")
+        return
     write_doc(frame)
-    print(f"wrote {args.csv} and the table in {DOC}")
+    print(f"{done} {args.csv} and wrote the table in {DOC}")
+
+
+def write_rows(csv: Path, old: pd.DataFrame | None, rows: list[dict]) -> None:
+    """``csv``: the rows of ``old`` whose sets are not in ``rows``, then ``rows``, in the
+    order of :data:`PAPER_SETS` and the objectives."""
+    new = pd.DataFrame(rows, columns=list(COLUMNS))
+    if old is not None:
+        new = pd.concat([old[~old["set"].isin(new["set"])], new], ignore_index=True)
+    new["order"] = new["set"].map(PAPER_SETS.index)
+    new = new.sort_values(["order", "objective"]).drop(columns="order")
+    csv.parent.mkdir(parents=True, exist_ok=True)
+    new.to_csv(csv, index=False)
 
 
 if __name__ == "__main__":

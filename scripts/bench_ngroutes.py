@@ -6,7 +6,7 @@ budget and the same start (the average bound, ``ceil(G1 bound / AGVs)`` with the
 ("plain"), and with the ng-route bisection after that threshold ("ng", docs/bounds.md); the
 bound, whether its bisection closed, the limits tried, the columns, the seconds, the load
 average. Rows go to a CSV (default ``docs/data/ngroutes_bench.csv``; rows of the same set and
-budget replace the old ones) and a markdown table is printed (``--from-csv``: only print it).
+budget replace the old ones; written after every set) and a markdown table is printed (``--from-csv``: only print it).
 
     nice .venv/bin/python scripts/bench_ngroutes.py [--instances 72t-10a,100t-8a] [--seconds 37]
 """
@@ -24,12 +24,26 @@ import pandas as pd
 from matec.bounds.arcs import ArcCosts
 from matec.bounds.configuration import configuration_bound
 from matec.cli import run_reporting_errors
-from matec.commands.arguments import parse_checked, positive_seconds
+from matec.commands.arguments import parse_checked, positive_seconds, read_result_table
+from matec.errors import MatecInputError
 from matec.paper_sets import load_paper_set, parse_paper_sets
 
 ROOT = Path(__file__).resolve().parents[1]
 BOUNDS = ROOT / "docs" / "data" / "bounds_bench.csv"
 CSV = ROOT / "docs" / "data" / "ngroutes_bench.csv"
+#: the columns of the CSV, in its order
+COLUMNS = (
+    "set",
+    "budget",
+    "variant",
+    "start",
+    "bound",
+    "closed",
+    "limits",
+    "columns",
+    "seconds",
+    "load",
+)
 
 
 def bench_set(name: str, seconds: float, g1_bounds: dict[str, float]) -> list[dict]:
@@ -93,18 +107,25 @@ def main() -> None:
     parser.add_argument("--csv", type=Path, default=CSV, help="the CSV to update")
     parser.add_argument("--from-csv", action="store_true", help="only print the CSV's table")
     args = parse_checked(parser, files=("--csv",))
+    # the CSV this run updates, read before any work: a file that is no table of this script
+    # is one line now, not a traceback after every set was computed
+    old = read_result_table(args.csv, "--csv", COLUMNS) if args.csv.exists() else None
     if not args.from_csv:
         names = parse_paper_sets(args.instances)
-        known = pd.read_csv(BOUNDS)
+        known = read_result_table(BOUNDS, "--csv", ["set", "objective", "bound"])
         g1 = known[known["objective"] == "G1"].set_index("set")["bound"].to_dict()
-        new = pd.DataFrame([row for name in names for row in bench_set(name, args.seconds, g1)])
-        if args.csv.exists():
-            old = pd.read_csv(args.csv)
-            same = old["set"].isin(names) & (old["budget"] == args.seconds)
-            new = pd.concat([old[~same], new], ignore_index=True)
-        args.csv.parent.mkdir(parents=True, exist_ok=True)
-        new.to_csv(args.csv, index=False)
-    print(markdown(pd.read_csv(args.csv)))
+        rows: list[dict] = []
+        for name in names:
+            rows += bench_set(name, args.seconds, g1)
+            new = pd.DataFrame(rows, columns=list(COLUMNS))
+            if old is not None:
+                same = old["set"].isin(new["set"]) & (old["budget"] == args.seconds)
+                new = pd.concat([old[~same], new], ignore_index=True)
+            args.csv.parent.mkdir(parents=True, exist_ok=True)
+            new.to_csv(args.csv, index=False)  # after every set: Ctrl-C keeps the sets done
+    elif old is None:
+        raise MatecInputError("--csv", f"cannot read {args.csv} (No such file or directory)")
+    print(markdown(read_result_table(args.csv, "--csv", COLUMNS)))
 
 
 if __name__ == "__main__":

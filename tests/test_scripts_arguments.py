@@ -127,6 +127,31 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             1,
             "--store: ",
         ),
+        "bounds csv that is no table": (
+            ["bench_bounds.py", "--from-csv", "--csv", str(afile)],
+            1,
+            f"--csv: {afile} is not a results table of this script (no column 'set')",
+        ),
+        "ng-routes csv that is no table": (
+            ["bench_ngroutes.py", "--from-csv", "--csv", str(afile)],
+            1,
+            f"--csv: {afile} is not a results table of this script (no column 'set')",
+        ),
+        "ng-routes table of a missing csv": (
+            ["bench_ngroutes.py", "--from-csv", "--csv", str(folder / "nope.csv")],
+            1,
+            "--csv: cannot read",
+        ),
+        "bounds of no set": (
+            ["bench_bounds.py", "--instances", ",", "--csv", str(folder / "x.csv")],
+            1,
+            "--instances: names no set",
+        ),
+        "ng-routes of no set": (
+            ["bench_ngroutes.py", "--instances", "", "--csv", str(folder / "x.csv")],
+            1,
+            "--instances: names no set",
+        ),
         "unknown free-front variant": (
             ["bench_free_front.py", "--variants", "before,nope"],
             1,

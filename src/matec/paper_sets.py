@@ -18,6 +18,8 @@ def parse_paper_sets(text: str, option: str = "--instances") -> list[str]:
     unknown = [n for n in names if n not in PAPER_SETS]
     if unknown:
         raise MatecInputError(option, f"unknown set(s) {unknown}; choose from {list(PAPER_SETS)}")
+    if not names:  # a run over no set used to end in a traceback on the empty table
+        raise MatecInputError(option, f"names no set; choose from {list(PAPER_SETS)}")
     return names
 
 
