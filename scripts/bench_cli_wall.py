@@ -33,15 +33,22 @@ from pathlib import Path
 
 from matec.cli import run_reporting_errors
 from matec.commands.arguments import parse_checked, positive_int
+from matec.errors import MatecInputError
 
 ROOT = Path(__file__).resolve().parents[1]
 #: what a proven run prints as its status: `matec milp`'s status, `matec solve`'s exact front
 PROVEN = ("optimal", "exact")
-HARDEST = ["milp", "instances/paper-10x10-5t-3a.json", "--scenario", "A1:K2,K3|A2:K1|A3:K5,K4"]
+HARDEST = [
+    "milp",
+    str(ROOT / "instances" / "paper-10x10-5t-3a.json"),
+    "--scenario",
+    "A1:K2,K3|A2:K1|A3:K5,K4",
+]
 
 
 def run_once(tree: Path, command: list[str]) -> dict:
-    """One run of ``matec command`` with ``tree/src`` first on the import path."""
+    """One run of ``matec command`` with ``tree/src`` first on the import path, in the current
+    folder (relative paths of the command mean what they mean to the user who typed it)."""
     env = {**os.environ, "PYTHONPATH": str(tree.resolve() / "src")}
     load = os.getloadavg()[0]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -49,7 +56,6 @@ def run_once(tree: Path, command: list[str]) -> dict:
     done = subprocess.run(
         [sys.executable, "-m", "matec.cli", *command],
         env=env,
-        cwd=ROOT,
         capture_output=True,
         text=True,
     )
@@ -97,6 +103,20 @@ def median(rows: list[dict], key: str) -> float:
     return statistics.median(values) if values else float("nan")
 
 
+def ratio(after: float, before: float) -> float:
+    """``after / before``; nan when ``before`` is 0 (a command that printed 0.000 s)."""
+    return after / before if before else float("nan")
+
+
+def source_tree(path: Path, option: str) -> Path:
+    """``path`` when it is a source tree of matec (it has ``src/matec``); a
+    :class:`~matec.errors.MatecInputError` on ``option`` otherwise (the child would import
+    the installed matec instead and measure the wrong tree)."""
+    if not (path / "src" / "matec").is_dir():
+        raise MatecInputError(option, f"{str(path)!r} is no source tree of matec (no src/matec)")
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run both trees alternately, print every run and the medians with their ratios."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -105,6 +125,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=positive_int, default=3, help="runs of each tree")
     parser.add_argument("command", nargs="*", help="the matec arguments (after --)")
     args = parse_checked(parser, argv)
+    after = source_tree(args.after, "--after")
     command = args.command or HARDEST
     rows: dict[str, list[dict]] = {"before": [], "after": []}
     with tempfile.TemporaryDirectory(prefix="matec-before-") as tmp:
@@ -112,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
         if not (before / "src" / "matec").is_dir():  # a commit: git archive, as the planner's
             planner_bench = runpy.run_path(str(Path(__file__).with_name("bench_planner_speed.py")))
             before = planner_bench["export_commit"](args.before, Path(tmp))
-        trees = {"before": before, "after": args.after}
+        trees = {"before": before, "after": after}
         print(f"matec {' '.join(command)}")
         for i in range(args.repeat):
             for name in ("before", "after") if i % 2 == 0 else ("after", "before"):
@@ -127,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nmedians over {args.repeat} runs each (after / before):")
     for key in ("wall", "cpu", "total", "highs"):
         b, a = median(rows["before"], key), median(rows["after"], key)
-        print(f"  {key:5s} before {b:6.2f}  after {a:6.2f}  ratio {a / b:5.2f}")
+        print(f"  {key:5s} before {b:6.2f}  after {a:6.2f}  ratio {ratio(a, b):5.2f}")
     loads = [r["load"] for runs in rows.values() for r in runs]
     print(f"  load {min(loads):.1f} .. {max(loads):.1f}")
     results = {(r["status"], r["objectives"]) for runs in rows.values() for r in runs}
