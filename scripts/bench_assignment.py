@@ -52,7 +52,9 @@ from matec.commands.arguments import (
     parse_checked,
     positive_seconds,
     read_result_table,
+    tasks_by_agvs,
 )
+from matec.errors import MatecInputError
 from matec.instance import Instance, load_instance
 from matec.metrics import coverage, coverage_table, hypervolumes
 
@@ -298,7 +300,7 @@ class Record:
             )
         runs = read_result_table(paths["runs"], "--resume", ["instance", "seed", "run"])
         fronts = read_result_table(paths["fronts"], "--resume", FRONT_COLUMNS)
-        cov = coverage_rows(paths["cov"]) if paths["cov"].exists() else cls.empty().cov
+        cov = coverage_rows(paths["cov"], "--resume") if paths["cov"].exists() else cls.empty().cov
         return cls(runs, cov, fronts)
 
     def done(self, instance: str, seed: int) -> set[str]:
@@ -417,6 +419,18 @@ def bench(args: argparse.Namespace) -> None:
         print(f"wrote {args.out}/{', '.join(Record.FILES.values())}")
 
 
+def subset(text: str) -> str:
+    """An argparse ``type=`` of ``--subsets``: ``reference`` or a size ``TxV``."""
+    if text != REFERENCE:
+        try:
+            tasks_by_agvs(text)
+        except argparse.ArgumentTypeError:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is neither {REFERENCE!r} nor TxV (tasks x AGVs, e.g. 8x3)"
+            ) from None
+    return text
+
+
 def exact_instances(subsets: list[str]) -> list[Instance]:
     """``reference`` (the paper's 10x10 case) and 21x47 task subsets ``TxV`` (the layout
     generator, seed 1)."""
@@ -427,7 +441,7 @@ def exact_instances(subsets: list[str]) -> list[Instance]:
         if text == REFERENCE:
             instances.append(load_instance(ROOT / "instances" / "paper-10x10-5t-3a.json"))
             continue
-        n_tasks, n_agvs = (int(v) for v in text.lower().split("x"))
+        n_tasks, n_agvs = tasks_by_agvs(text)
         name = f"paper-21x47-{n_tasks}t-{n_agvs}a-s1"
         instances.append(
             layout_instance(paper_layout(), name=name, n_tasks=n_tasks, n_agvs=n_agvs, seed=1)
@@ -461,6 +475,10 @@ def exact_check(args: argparse.Namespace) -> None:
 
     budget = Budget.parse(args.budget)
     settings = SolverSettings(time_limit=args.exact_time_limit)
+    path = args.out / "bench-exact.csv" if args.out else None
+    earlier = None  # the rows --append keeps, read before the work (not after it)
+    if path is not None and args.append and path.exists():
+        earlier = read_result_table(path, "--append", ["instance"])
     rows = []
     for instance in exact_instances(args.subsets):
         started = time.perf_counter()
@@ -500,11 +518,9 @@ def exact_check(args: argparse.Namespace) -> None:
                 )
     table = pd.DataFrame(rows)
     print(table.to_string(index=False))
-    if args.out:
+    if path is not None:
         args.out.mkdir(parents=True, exist_ok=True)
-        path = args.out / "bench-exact.csv"
-        if args.append and path.exists():  # earlier instances kept, these replaced
-            earlier = pd.read_csv(path)
+        if earlier is not None:  # earlier instances kept, these replaced
             table = pd.concat([earlier[~earlier["instance"].isin(table["instance"])], table])
         table.to_csv(path, index=False)
         print(f"wrote {path} ({len(table)} rows)")
@@ -556,24 +572,44 @@ def markdown_tables(runs: pd.DataFrame, cov: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
-def coverage_rows(path: Path) -> pd.DataFrame:
+def coverage_rows(path: Path, option: str = "--report") -> pd.DataFrame:
     """The coverage CSV beside a runs CSV; no rows (runs without a paper variant) when empty."""
     if path.exists() and not path.read_text(encoding="utf-8", errors="replace").strip():
         return pd.DataFrame(columns=COVERAGE_COLUMNS)
-    return read_result_table(path, "--report", COVERAGE_COLUMNS)
+    return read_result_table(path, option, COVERAGE_COLUMNS, numbers=COVERAGE_COLUMNS[-2:])
+
+
+def coverage_beside(runs: Path) -> Path:
+    """The coverage CSV of a runs CSV: 'runs' replaced by 'coverage' in its name."""
+    if "runs" not in runs.name:
+        raise MatecInputError(
+            "--report",
+            f"{runs} has no 'runs' in its name, so no coverage file beside it (bench-runs.csv "
+            "-> bench-coverage.csv); give the runs CSV",
+        )
+    return runs.with_name(runs.name.replace("runs", "coverage"))
 
 
 def report(args: argparse.Namespace) -> None:
     """Print the docs' tables from the CSV files of earlier runs (``--out`` writes them joined)."""
-    columns = ["run", "seed", "instance", "T", "V", "best_G1", "best_G2", "gap_G1", "gap_G2"]
+    numbers = ["seed", "T", "V", "best_G1", "best_G2", "gap_G1", "gap_G2"]
     runs = pd.concat(
-        [read_result_table(p, "--report", columns) for p in args.report], ignore_index=True
-    )
-    cov = pd.concat(
-        [coverage_rows(p.with_name(p.name.replace("runs", "coverage"))) for p in args.report],
+        [
+            read_result_table(p, "--report", ["run", "instance"], numbers=numbers)
+            for p in args.report
+        ],
         ignore_index=True,
     )
-    print(markdown_tables(runs, cov))
+    cov = pd.concat([coverage_rows(coverage_beside(p)) for p in args.report], ignore_index=True)
+    tables = markdown_tables(runs, cov)
+    if not tables.strip():
+        hybrids = [r for r, (_, variant) in RUNS.items() if variant is Variant.HYBRID]
+        raise MatecInputError(
+            "--report",
+            f"no rows of a hybrid run ({', '.join(hybrids)}) in "
+            f"{', '.join(map(str, args.report))}: the tables compare those with the paper's",
+        )
+    print(tables)
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
         runs.to_csv(args.out / "bench-runs.csv", index=False)
@@ -584,7 +620,7 @@ def report(args: argparse.Namespace) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     shipped = sorted(str(p) for p in (ROOT / "instances").glob("paper-21x47-*.json"))
-    parser.add_argument("--instances", nargs="*", default=shipped)
+    parser.add_argument("--instances", nargs="+", default=shipped)
     parser.add_argument("--runs", nargs="+", default=DEFAULT_RUNS, choices=list(RUNS))
     parser.add_argument("--budget", default="120s", help="per run (default 120s)")
     parser.add_argument("--seeds", type=nonnegative_int, nargs="+", default=[1, 2, 3, 4, 5])
@@ -603,7 +639,8 @@ def main() -> None:
     )
     parser.add_argument(
         "--subsets",
-        nargs="*",
+        type=subset,
+        nargs="+",
         default=[REFERENCE, "5x3", "6x3", "7x3", "8x3"],
         metavar="TxV",
         help="--exact-check: `reference` (the paper's 10x10 case) and 21x47 task subsets "

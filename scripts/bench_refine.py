@@ -40,6 +40,7 @@ from matec.commands.arguments import (
     parse_checked,
     positive_int,
     positive_seconds,
+    size_list,
 )
 from matec.errors import ExitCode
 
@@ -322,7 +323,12 @@ def main() -> int:
     parser.add_argument(
         "--cap", type=positive_seconds, default=600.0, help="seconds per layout size"
     )
-    parser.add_argument("--sizes", default="5x3,6x3,7x3,8x3", help="tasks x AGVs, comma-separated")
+    parser.add_argument(
+        "--sizes",
+        type=size_list,
+        default="5x3,6x3,7x3,8x3",
+        help="tasks x AGVs, comma-separated",
+    )
     parser.add_argument("--seed", type=nonnegative_int, default=1)
     parser.add_argument(
         "--store",
@@ -339,6 +345,7 @@ def main() -> int:
     parser.add_argument("--skip-bnb", action="store_true")
     parser.add_argument(
         "--bnb-sizes",
+        type=size_list,
         default="8x3,9x3",
         help="branch-and-bound vs bound-and-prune: tasks x AGVs, comma-separated",
     )
@@ -377,7 +384,7 @@ def main() -> int:
         print()
         report["reference"] = table.to_dict(orient="records")
     if not args.skip_layout:
-        sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
+        sizes = args.sizes
         print(f"21x47 layout, bound-and-prune, cap {args.cap:g} s per size:")
         table = bench_layout(sizes, args.cap, args.workers, args.seed, out, not args.no_algorithm1)
         table.to_csv(out / "layout.csv", index=False)
@@ -391,7 +398,7 @@ def main() -> int:
         report["layout"] = table.to_dict(orient="records")
         report["largest_exact"] = largest
     if not args.skip_bnb:
-        sizes = [tuple(int(v) for v in s.split("x")) for s in args.bnb_sizes.split(",")]
+        sizes = args.bnb_sizes
         print(f"21x47 layout, bound-and-prune vs branch-and-bound, cap {args.cap:g} s per run:")
         table = bench_bnb(sizes, args.cap, args.workers, args.seed, out, args.prune_max)
         table.to_csv(out / "bnb.csv", index=False)

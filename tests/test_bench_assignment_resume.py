@@ -77,3 +77,57 @@ def test_resume_needs_out(monkeypatch, capsys) -> None:
     with pytest.raises(SystemExit) as stopped:
         bench.main()
     assert stopped.value.code == 2 and "--resume needs --out" in capsys.readouterr().err
+
+
+RUNS_HEADER = "run,seed,instance,T,V,best_G1,best_G2,gap_G1,gap_G2\n"
+
+
+def _report(monkeypatch, *paths) -> None:
+    bench = load_script("bench_assignment")
+    monkeypatch.setattr(sys, "argv", ["bench_assignment.py", "--report", *map(str, paths)])
+    bench.main()
+
+
+@pytest.mark.parametrize(
+    ("name", "rows", "says"),
+    [
+        (
+            "x_runs.csv",
+            "NSGA-II_hybrid,1,x,36,5,abc,1,0.1,0.1\n",
+            "column 'best_G1' holds 'abc' (row 1), not a number",
+        ),
+        ("x_runs.csv", "NSGA-II_imp,1,x,36,5,1,1,0.1,0.1\n", "no rows of a hybrid run"),
+        ("x.csv", "NSGA-II_hybrid,1,x,36,5,1,1,0.1,0.1\n", "has no 'runs' in its name"),
+    ],
+    ids=["a value that is no number", "no hybrid run", "no coverage file beside it"],
+)
+def test_report_of_a_tampered_table_names_the_problem(
+    tmp_path, monkeypatch, name: str, rows: str, says: str
+) -> None:
+    """--report used to end in a TypeError traceback on a value that is no number, print
+    nothing and exit 0 without a hybrid run, and read the runs file itself as its coverage file
+    (then "no column 'hybrid'") when its name has no 'runs'."""
+    from matec.errors import MatecInputError
+
+    runs = tmp_path / name
+    runs.write_text(RUNS_HEADER + rows)
+    (tmp_path / "x_coverage.csv").write_text("")
+    with pytest.raises(MatecInputError) as refused:
+        _report(monkeypatch, runs)
+    assert refused.value.field == "--report" and says in refused.value.reason
+
+
+def test_exact_check_append_refuses_a_bad_table_before_any_front(tmp_path, monkeypatch) -> None:
+    """--append's bench-exact.csv is read before the exact fronts (it was read after them: a
+    KeyError traceback, the fronts' rows lost)."""
+    from matec.errors import MatecInputError
+
+    bench = load_script("bench_assignment")
+    solved = []
+    monkeypatch.setattr("matec.validate.exact_front", lambda *a, **k: solved.append(a))
+    (tmp_path / "bench-exact.csv").write_text("zzz\n1\n")
+    argv = ["bench_assignment.py", "--exact-check", "--subsets", "reference", "--append"]
+    monkeypatch.setattr(sys, "argv", [*argv, "--out", str(tmp_path)])
+    with pytest.raises(MatecInputError, match="no column 'instance'"):
+        bench.main()
+    assert solved == [] and (tmp_path / "bench-exact.csv").read_text() == "zzz\n1\n"

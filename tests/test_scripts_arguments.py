@@ -152,6 +152,22 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             1,
             "--instances: names no set",
         ),
+        "subset that is not TxV": (
+            ["bench_assignment.py", "--exact-check", "--subsets", "axb"],
+            2,
+            "argument --subsets: 'axb' is neither 'reference' nor TxV",
+        ),
+        "no instances": (["bench_assignment.py", "--instances", "--no-bounds"], 2, "--instances"),
+        "refine size that is not TxV": (
+            ["bench_refine.py", "--sizes", "5x3,5x"],
+            2,
+            "argument --sizes: '5x' is not TxV",
+        ),
+        "refine bnb size of no AGV": (
+            ["bench_refine.py", "--bnb-sizes", "8x0"],
+            2,
+            "argument --bnb-sizes: '8x0' is not TxV",
+        ),
         "unknown free-front variant": (
             ["bench_free_front.py", "--variants", "before,nope"],
             1,

@@ -89,6 +89,28 @@ def positive_int(text: str) -> int:
     return value
 
 
+def tasks_by_agvs(text: str) -> tuple[int, int]:
+    """A layout size ``TxV`` (e.g. ``8x3``): whole numbers of tasks and AGVs >= 1."""
+    parts = text.lower().split("x")
+    try:
+        sizes = tuple(positive_int(part) for part in parts)
+    except argparse.ArgumentTypeError:
+        sizes = ()
+    if len(sizes) != 2:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not TxV (tasks x AGVs, whole numbers >= 1, e.g. 8x3)"
+        )
+    return sizes[0], sizes[1]
+
+
+def size_list(text: str) -> list[tuple[int, int]]:
+    """Comma-separated layout sizes ``5x3,6x3`` (:func:`tasks_by_agvs`), at least one."""
+    parts = [part.strip() for part in text.split(",") if part.strip()]
+    if not parts:
+        raise argparse.ArgumentTypeError("must name at least one size TxV, e.g. 8x3")
+    return [tasks_by_agvs(part) for part in parts]
+
+
 def local_count(minimum: int) -> Callable[[str], int]:
     """An argparse ``type=`` for a number of local worker processes or solver threads: a whole
     number from ``minimum`` to :data:`PER_CPU` per CPU of this machine."""
@@ -238,10 +260,16 @@ def input_path(text: str) -> InputPath:
 
 
 def read_result_table(
-    path: str | Path, option: str, columns: Sequence[str], *, json_lines: bool = False
+    path: str | Path,
+    option: str,
+    columns: Sequence[str],
+    *,
+    json_lines: bool = False,
+    numbers: Sequence[str] = (),
 ) -> Any:
     """A results table an option names (a CSV, or JSON lines), as a ``pandas.DataFrame``; a
-    file that cannot be read, is not such a table or lacks one of ``columns`` is a
+    file that cannot be read, is not such a table, lacks one of ``columns`` or holds a value
+    other than a number (or an empty cell) in one of ``numbers`` is a
     :class:`~matec.errors.MatecInputError` naming the option and the file (a script's summary
     of earlier runs used to end in a pandas traceback)."""
     import pandas as pd
@@ -255,11 +283,21 @@ def read_result_table(
     except (UnicodeDecodeError, ValueError, pd.errors.ParserError) as exc:
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise MatecInputError(option, f"{path} is not a results table ({reason})") from None
-    missing = [c for c in columns if c not in table.columns]
+    missing = [c for c in (*columns, *numbers) if c not in table.columns]
     if missing:
         raise MatecInputError(
             option, f"{path} is not a results table of this script (no column {missing[0]!r})"
         )
+    for column in numbers:
+        values = pd.to_numeric(table[column], errors="coerce")
+        bad = table[column][values.isna() & table[column].notna()]
+        if len(bad):
+            raise MatecInputError(
+                option,
+                f"{path}: column {column!r} holds {str(bad.iloc[0])[:40]!r} (row "
+                f"{int(bad.index[0]) + 1}), not a number",
+            )
+        table[column] = values
     return table
 
 
