@@ -6,7 +6,8 @@ budget and the same start (the average bound, ``ceil(G1 bound / AGVs)`` with the
 ("plain"), and with the ng-route bisection after that threshold ("ng", docs/bounds.md); the
 bound, whether its bisection closed, the limits tried, the columns, the seconds, the load
 average. Rows go to a CSV (default ``docs/data/ngroutes_bench.csv``; rows of the same set and
-budget replace the old ones; written after every set) and a markdown table is printed (``--from-csv``: only print it).
+budget replace the old ones; written after every set) and a markdown table is printed
+(``--from-csv``: only print it).
 
     nice .venv/bin/python scripts/bench_ngroutes.py [--instances 72t-10a,100t-8a] [--seconds 37]
 """
