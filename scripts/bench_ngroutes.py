@@ -1,12 +1,14 @@
-"""The G2 route-configuration bound with and without ng-route pricing, side by side.
+"""The G2 route-configuration bound with and without ng-route pricing and subset-row cuts,
+side by side.
 
-Per 21x47 set, :func:`matec.bounds.configuration.configuration_bound` for G2 twice with the same
-budget and the same start (the average bound, ``ceil(G1 bound / AGVs)`` with the G1 bound of
+Per 21x47 set, :func:`matec.bounds.configuration.configuration_bound` for G2 three times with the
+same budget and the same start (the average bound, ``ceil(G1 bound / AGVs)`` with the G1 bound of
 ``docs/data/bounds_bench.csv``, as the bound set starts it): over 2-cycle-free q-routes only
-("plain"), and with the ng-route bisection after that threshold ("ng", docs/bounds.md); the
-bound, whether its bisection closed, the limits tried, the columns, the seconds, the load
-average. Rows go to a CSV (default ``docs/data/ngroutes_bench.csv``; rows of the same set and
-budget replace the old ones) and a markdown table is printed (``--from-csv``: only print it).
+("plain"), with the ng-route bisection after that threshold ("ng"), and with the subset-row
+bisection after the ng one ("ng+cuts", what the bound set runs; docs/bounds.md); the bound,
+whether its bisection closed, the limits tried, the columns, the seconds, the load average.
+Rows go to a CSV (default ``docs/data/ngroutes_bench.csv``; rows of the same set and budget
+replace the old ones) and a markdown table is printed (``--from-csv``: only print it).
 
     nice .venv/bin/python scripts/bench_ngroutes.py [--instances 72t-10a,100t-8a] [--seconds 37]
 """
@@ -38,9 +40,15 @@ def bench_set(name: str, seconds: float, g1_bounds: dict[str, float]) -> list[di
     arcs = ArcCosts.from_instance(instance)
     lower = math.ceil(g1_bounds[name] / len(instance.agvs) - 1e-9)
     rows = []
-    for variant in ("plain", "ng"):
+    for variant in ("plain", "ng", "ng+cuts"):
         found = configuration_bound(
-            arcs, 1.0, 0.0, lower=lower, seconds=seconds, ng_routes=variant == "ng"
+            arcs,
+            1.0,
+            0.0,
+            lower=lower,
+            seconds=seconds,
+            ng_routes=variant != "plain",
+            subset_rows=variant == "ng+cuts",
         )
         rows.append(
             {
@@ -61,19 +69,27 @@ def bench_set(name: str, seconds: float, g1_bounds: dict[str, float]) -> list[di
 
 
 def markdown(frame: pd.DataFrame) -> str:
-    """Per set: both variants' bound, closure, seconds and load."""
+    """Per set: each variant's bound, closure and seconds (- where a row predates the variant),
+    and the load."""
+    variants = ("plain", "ng", "ng+cuts")
+    head = " | ".join(f"{v} bound | closed | s" for v in variants)
     lines = [
-        "| set | budget (s) | start | plain bound | closed | s | ng bound | closed | s | load |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        f"| set | budget (s) | start | {head} | load |",
+        "|---|---|---|" + "---|---|---|" * len(variants) + "---|",
     ]
     for (name, budget), rows in frame.groupby(["set", "budget"], sort=False):
-        plain = rows[rows["variant"] == "plain"].iloc[0]
-        ng = rows[rows["variant"] == "ng"].iloc[0]
+        cells, loads = [], []
+        for variant in variants:
+            row = rows[rows["variant"] == variant]
+            if row.empty:
+                cells.append("- | - | -")
+                continue
+            r = row.iloc[0]
+            cells.append(f"{r.bound:g} | {'yes' if r.closed else 'no'} | {r.seconds:g}")
+            loads.append(f"{r.load:g}")
+        start = rows.iloc[0].start
         lines.append(
-            f"| {name} | {budget:g} | {plain.start:g} | {plain.bound:g} "
-            f"| {'yes' if plain.closed else 'no'} | {plain.seconds:g} | {ng.bound:g} "
-            f"| {'yes' if ng.closed else 'no'} "
-            f"| {ng.seconds:g} | {plain.load:g}-{ng.load:g} |"
+            f"| {name} | {budget:g} | {start:g} | {' | '.join(cells)} | {'-'.join(loads)} |"
         )
     return "\n".join(lines)
 

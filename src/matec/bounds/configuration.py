@@ -34,7 +34,9 @@ from enum import StrEnum
 import numpy as np
 
 from matec.bounds.arcs import ArcCosts
+from matec.bounds.layout import Layout, layout_from_states
 from matec.bounds.ngroutes import Neighbourhoods, States, plain_states
+from matec.bounds.subsetrow import CutLayout, SubsetRow, cut_layout, separate
 
 #: most cost units the dynamic programme spans (the unit of G4 is chosen to stay below)
 MAX_UNITS = 2000
@@ -152,6 +154,7 @@ def fleet_routes(
     predecessors: np.ndarray | None = None,
     count: int = 1,
     states: States | None = None,
+    layout: Layout | None = None,
 ) -> Pricing:
     """Per AGV of ``agvs``: up to ``count`` 2-cycle-free q-routes of cost ``<= limit`` and
     positive value, with distinct last tasks, best first; and the best value (0 for staying
@@ -164,34 +167,46 @@ def fleet_routes(
     source state unless that one came from ``l`` itself, then the second: no walk contains
     ``l, q, l`` (and with ``states``, every walk is an ng-route). With ``predecessors`` ((n, K)
     task indices) only those tasks may precede ``l``: a fast, incomplete pricing (never used
-    for a certificate). All AGVs run in one programme (one node per AGV and state).
+    for a certificate). All AGVs run in one programme (one node per AGV and state). A
+    ``layout`` (:mod:`.layout`) replaces ``states`` and ``predecessors``: its slots' penalties
+    are taken off the values (subset-row cuts, :mod:`.subsetrow`).
     """
     n, fleet = costs.n_tasks, len(agvs)
     if limit < 0 or n == 0 or fleet == 0:
         return Pricing([[] for _ in agvs], np.zeros((fleet, max(0, limit + 1))))
-    states = plain_states(n) if states is None else states
-    best, before, entry = _programme(costs, agvs, prices, limit, predecessors, states)
-    size = states.count
-    task = np.tile(states.task, fleet)  # (nodes,) the task of a node
-    full = (np.arange(fleet)[:, None] * size + states.full[None, :]).ravel()  # (a, l) any memory
+    if layout is None:
+        layout = layout_from_states(plain_states(n) if states is None else states, n, predecessors)
+    best, before, entry, via, source, shift = _programme(costs, agvs, prices, limit, layout)
+    size = layout.count
+    task = np.tile(layout.task, fleet)  # (nodes,) the task of a node
+    shown = np.nonzero(layout.readout)[0]  # the states read off, by task
+    width = len(shown)
+    full = (np.arange(fleet)[:, None] * size + shown[None, :]).ravel()  # (a, state read off)
     # within T': a walk that served l by T' - end(l); row 0 (time -1) is the padding
     within = np.maximum.accumulate(best[0][:, full], axis=0)
-    ending = np.arange(limit + 1)[:, None] - costs.end[list(agvs)].ravel()[None, :] + 1
-    ends = within[np.maximum(ending, 0), np.arange(fleet * n)[None, :]]  # (limit + 1, a * l)
-    values = np.maximum(ends.reshape(limit + 1, fleet, n).max(axis=2).T, 0.0)
+    last_task = layout.task[shown]
+    ending = np.arange(limit + 1)[:, None] - costs.end[list(agvs)][:, last_task].ravel()[None, :]
+    ending += 1
+    ends = within[np.maximum(ending, 0), np.arange(fleet * width)[None, :]]
+    values = np.maximum(ends.reshape(limit + 1, fleet, width).max(axis=2).T, 0.0)
     last_row = ends[-1]
     out: list[list[tuple[float, list[int]]]] = []
     for a in range(fleet):
-        found = []
-        for last in a * n + np.argsort(-last_row[a * n : (a + 1) * n], kind="stable")[:count]:
-            if last_row[last] <= 0:
+        found: list[tuple[float, list[int]]] = []
+        seen: set[int] = set()
+        for last in a * width + np.argsort(-last_row[a * width : (a + 1) * width], kind="stable"):
+            if last_row[last] <= 0 or len(found) >= count:
                 break
+            if int(task[full[last]]) in seen:
+                continue
             node, s = int(full[last]), 0
+            seen.add(int(task[node]))
             t = int(np.argmax(best[0, : ending[-1, last] + 1, node]))
             walk = [int(task[node])]
             while before[s, t, node] >= 0:
-                q = int(states.source[node - a * size, before[s, t, node]]) + a * size
-                t, node, s = t - int(costs.step[task[q], task[node]]), q, int(entry[s, t, node])
+                slot = int(via[s, t, node])
+                step, came = int(shift[node, slot]), int(source[node, slot])
+                t, node, s = t - step, came, int(entry[s, t, node])
                 walk.append(int(task[node]))
             found.append((float(last_row[last]), walk[::-1]))
         out.append(found)
@@ -245,25 +260,23 @@ def _programme(
     agvs: Sequence[int],
     prices: np.ndarray,
     limit: int,
-    predecessors: np.ndarray | None,
-    states: States,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``best``, ``before`` and ``entry`` of :func:`fleet_routes`, each ``(2, limit + 2,
-    nodes)``; time ``t`` at row ``t + 1`` (row 0 is unreached padding)."""
-    n, fleet, size = costs.n_tasks, len(agvs), states.count
-    pred = np.tile(np.arange(n), (n, 1)) if predecessors is None else predecessors
-    width = pred.shape[1]
-    slots = pred[states.task]  # (S, K) the tasks that may precede each state's task
-    rows_of = np.arange(size)[:, None]
-    allowed = np.tile(states.allowed[rows_of, slots], (fleet, 1))  # (nodes, K)
+    layout: Layout,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``best``, ``before``, ``entry`` and ``via`` (the slot extended) of :func:`fleet_routes`,
+    each ``(2, limit + 2, nodes)``, time ``t`` at row ``t + 1`` (row 0 is unreached padding);
+    and the nodes' slots' source nodes and steps."""
+    fleet, size = len(agvs), layout.count
+    slots = layout.pred  # (S, K) the tasks that may precede each state's task
+    width = slots.shape[1]
+    allowed = np.tile(layout.allowed, (fleet, 1))  # (nodes, K)
     # a move the memory forbids (or a task after itself) reads any earlier cost: its gain
     # below keeps it unreached; the shortest allowed step stays the block length
-    step_in = costs.step[slots, states.task[:, None]]
-    shortest = int(step_in[states.allowed[rows_of, slots]].min(initial=limit + 1))
-    shift = np.tile(np.where(states.allowed[rows_of, slots], step_in, shortest), (fleet, 1))
+    step_in = costs.step[slots, layout.task[:, None]]
+    shortest = int(step_in[layout.allowed].min(initial=limit + 1))
+    shift = np.tile(np.where(layout.allowed, step_in, shortest), (fleet, 1))
     offset = np.repeat(np.arange(fleet) * size, size)[:, None]
-    source = np.tile(states.source[rows_of, slots], (fleet, 1)) + offset  # the source nodes
-    task = np.tile(states.task, fleet)  # (nodes,) the task of a node
+    source = np.tile(layout.source, (fleet, 1)) + offset  # the source nodes
+    task = np.tile(layout.task, fleet)  # (nodes,) the task of a node
     # row 0 of the time axis is a padding of unreached entries (time -1 and earlier); the
     # arrays are flat, entry (s, t, node) at s * plane + (t + 1) * nodes + node
     nodes = fleet * size
@@ -271,8 +284,9 @@ def _programme(
     best = np.full(2 * plane, _UNREACHED)
     before = np.full(2 * plane, -2, dtype=np.int16)  # a task (at most MAX_TASKS), -1, -2
     entry = np.zeros(2 * plane, dtype=np.int8)  # which entry of ``before`` was extended
-    first = costs.start[list(agvs)][:, states.task].ravel()
-    fits = np.nonzero(first <= limit)[0]
+    via = np.zeros(2 * plane, dtype=np.int32)  # which slot was extended
+    first = costs.start[list(agvs)][:, layout.task].ravel()
+    fits = np.nonzero((first <= limit) & np.tile(layout.start, fleet))[0]
     best[(first[fits] + 1) * nodes + fits] = prices[task[fits]]
     before[(first[fits] + 1) * nodes + fits] = -1
     # a block's sources all lie before the block; blocks of at most BLOCK_ENTRIES entries
@@ -280,7 +294,8 @@ def _programme(
     block = max(1, min(int(shift.min()), BLOCK_ENTRIES // (nodes * (width + 1))))
     origin = np.append(np.tile(slots, (fleet, 1)), np.full((nodes, 1), -1), axis=1)
     # a move the memory forbids gains minus infinity (its value stays unreached)
-    gain = np.where(allowed, prices[task][:, None], _UNREACHED)
+    penalty = np.tile(layout.penalty, (fleet, 1))
+    gain = np.where(allowed, prices[task][:, None] - penalty, _UNREACHED)
     begin = int(first[fits].min()) if len(fits) else limit + 1
     # entry 0 of each predecessor for the times t0 .. t0 + block - 1, less (t0 + 1) * nodes
     # (valid once every source row is >= 0, i.e. from t0 >= max shift - 1)
@@ -310,12 +325,23 @@ def _programme(
             at_s = slice(s * plane + here.start, s * plane + here.stop)
             best[at_s] = np.where(reached, value, _UNREACHED).ravel()
             before[at_s] = np.where(reached, origin[cols, pick], -2).ravel()
+            via[at_s] = pick.ravel()
             from_second = side[r, cols, np.minimum(pick, width - 1)] & (pick < width)
             entry[at_s] = from_second.ravel()
             if s == 0:
                 vals[r, cols, pick] = _UNREACHED
+                if not layout.distinct:  # the second entry: another predecessor task
+                    same = origin[None, :, :width] == origin[cols, pick][:, :, None]
+                    vals[:, :, :width][same] = _UNREACHED
     shape = (2, limit + 2, nodes)
-    return best.reshape(shape), before.reshape(shape), entry.reshape(shape)
+    return (
+        best.reshape(shape),
+        before.reshape(shape),
+        entry.reshape(shape),
+        via.reshape(shape),
+        source,
+        shift,
+    )
 
 
 class Verdict(StrEnum):
@@ -360,6 +386,11 @@ class _Master:
         self.usable: list[bool] = []  # False: not an ng-route of the current memory
         self.memory = Neighbourhoods(n)  # grows only once ``growing`` is set
         self.growing = False
+        self.cuts: list[SubsetRow] = []  # subset-row cuts, added only once ``cutting`` is set
+        self.cutting = False
+        self.sigma = np.zeros(0)  # the cuts' prices of the last solve (>= 0)
+        self.layouts: dict[tuple, CutLayout] = {}
+        self.prices_now: np.ndarray | None = None
         self.limit = -1
 
     @property
@@ -390,7 +421,14 @@ class _Master:
         visits = np.bincount(np.asarray(walk, dtype=np.int64), minlength=n).astype(float)
         rows = np.nonzero(visits)[0]
         index = np.append(rows, n + agv).astype(np.int32)
-        self.h.addCol(0.0, 0.0, self.inf, len(index), index, np.append(visits[rows], 1.0))
+        entries = np.append(visits[rows], 1.0)
+        if self.cuts:
+            row = n + self.costs.n_agvs
+            charged = [(row + c, cut.coefficient(walk)) for c, cut in enumerate(self.cuts)]
+            charged = [(r, v) for r, v in charged if v]
+            index = np.append(index, [r for r, _ in charged]).astype(np.int32)
+            entries = np.append(entries, [float(v) for _, v in charged])
+        self.h.addCol(0.0, 0.0, self.inf, len(index), index, entries)
         self.walks[key] = cost
         self.keys.append(key)
         self.usable.append(True)
@@ -418,17 +456,99 @@ class _Master:
             self.exact_seconds *= self.memory.state_count() / states
         return grew
 
+    def version(self) -> tuple[int, int]:
+        """What the LP's relaxation depends on: the memory's states and the cuts."""
+        return self.memory.state_count(), len(self.cuts)
+
+    def separate(self) -> bool:
+        """With ``cutting``: the subset-row cuts the last solve violates added as rows
+        (:mod:`.subsetrow`); whether any was."""
+        if not self.cutting:
+            return False
+        n = self.costs.n_tasks
+        used = np.asarray(self.h.getSolution().col_value, dtype=float)[n:]
+        walks = [walk for _, walk in self.keys]
+        found = separate(walks, used, n, self.cuts)
+        for cut in found:
+            index, values = [], []
+            for j, walk in enumerate(walks):
+                coefficient = cut.coefficient(walk)
+                if coefficient:
+                    index.append(n + j)
+                    values.append(float(coefficient))
+            self.h.addRow(
+                -self.inf, 1.0, len(index), np.array(index, dtype=np.int32), np.array(values)
+            )
+            self.cuts.append(cut)
+        if found:
+            self.sigma = np.zeros(len(self.cuts))
+            self.exact_seconds *= 1.0 + len(found) / max(1, n)  # more states
+        return bool(found)
+
     def prices(self) -> tuple[np.ndarray, np.ndarray]:
-        """Solve; ``(task prices in [0, 1], AGV row prices >= 0)`` from the duals."""
+        """Solve; ``(task prices in [0, 1], AGV row prices >= 0)`` from the duals, and the
+        cuts' prices (>= 0) in ``sigma``."""
         self.h.run()
         duals = np.asarray(self.h.getSolution().row_dual, dtype=float)
-        n = self.costs.n_tasks
-        return np.clip(duals[:n], 0.0, 1.0), np.maximum(0.0, -duals[n:])
+        n, m = self.costs.n_tasks, self.costs.n_agvs
+        self.sigma = np.maximum(0.0, -duals[n + m :])
+        self.prices_now = np.clip(duals[:n], 0.0, 1.0)
+        return self.prices_now, np.maximum(0.0, -duals[n : n + m])
+
+    def total(self, prices: np.ndarray) -> float:
+        """The certificate's left side: the task prices less the cuts' prices."""
+        return float(prices.sum()) - float(self.sigma.sum())
 
     def exact_tasks(self, prices: np.ndarray) -> np.ndarray:
         """The tasks an exact pricing needs: those of positive price when the costs satisfy
-        the triangle inequality (docs/bounds.md), else all."""
-        return np.nonzero(prices > 0)[0] if self.shortcuts else np.arange(len(prices))
+        the triangle inequality and no cut has a price (docs/bounds.md), else all."""
+        if self.shortcuts and not np.any(self.sigma > 0):
+            return np.nonzero(prices > 0)[0]
+        return np.arange(len(prices))
+
+    def pricing(
+        self,
+        agvs: Sequence[int],
+        prices: np.ndarray,
+        tasks: np.ndarray,
+        predecessors: np.ndarray | None = None,
+    ) -> Pricing:
+        """:func:`priced_routes` within the limit over ``tasks``, with the cuts of positive
+        price charged (their parities in the states, :func:`.subsetrow.cut_layout`)."""
+        active = [c for c in np.nonzero(self.sigma > 0)[0] if c < len(self.cuts)]
+        if not active:
+            return priced_routes(
+                self.costs, agvs, prices, self.limit, tasks, predecessors, self.memory
+            )
+        index = {int(t): i for i, t in enumerate(tasks)}
+        local = [(c, self.cuts[c].restricted(index)) for c in active]
+        kept = [(c, cut) for c, cut in local if cut is not None]
+        key = (
+            tuple(tasks.tolist()),
+            tuple(int(c) for c, _ in kept),
+            self.memory.state_count(),
+            predecessors is None,
+        )
+        if key not in self.layouts:
+            if len(self.layouts) > 16:
+                self.layouts.clear()
+            states = plain_states(len(tasks)) if self.memory.empty else self.memory.states(tasks)
+            cuts = [cut for _, cut in kept]
+            self.layouts[key] = cut_layout(states, len(tasks), cuts, predecessors)
+        layout = self.layouts[key].priced(self.sigma[[c for c, _ in kept]])
+        some = self.costs.restricted(tasks)
+        found = fleet_routes(
+            some, agvs, prices[tasks], self.limit, count=COLUMNS_PER_AGV, layout=layout
+        )
+        routes = [[(v, [int(tasks[k]) for k in walk]) for v, walk in r] for r in found.routes]
+        return Pricing(routes, found.values)
+
+    def reduced(self, walk: Sequence[int], prices: np.ndarray) -> float:
+        """The walk's prices less its cuts' charges."""
+        value = float(prices[list(walk)].sum())
+        for c in np.nonzero(self.sigma > 0)[0]:
+            value -= float(self.sigma[c]) * self.cuts[c].coefficient(walk)
+        return value
 
     def covered(self) -> bool:
         """Whether the last solve covered every task with route columns (no artificial)."""
@@ -439,6 +559,8 @@ class _Master:
         columns were added (a walk found for one AGV often serves its neighbours too)."""
         added = 0
         for value, walk in walks:
+            if self.cuts and self.prices_now is not None:
+                value = min(value, self.reduced(walk, self.prices_now))
             for agv in range(self.costs.n_agvs):
                 if value > agv_prices[agv] + 1e-9:
                     added += self.add(agv, walk)
@@ -471,21 +593,22 @@ def verdict(master: _Master, deadline: float) -> Outcome:
     while True:
         prices, agv_prices = master.prices()
         if master.covered():  # a fractional cover within the limit: no certificate exists
-            if master.grow():  # ... unless it repeats tasks the memory may forbid
+            # ... unless it repeats tasks the memory may forbid, or violates cuts
+            if master.grow() or master.separate():
                 continue
             return Outcome(Verdict.FITS, certified)
         if not master.exact_seconds:  # the pace of an exact round: one AGV's, measured
             started = time.perf_counter()
             exact = master.exact_tasks(prices)
-            found = priced_routes(costs, [turn], prices, limit, exact, memory=master.memory)
+            found = master.pricing([turn], prices, exact)
             master.exact_seconds = m * (time.perf_counter() - started)
             master.offer(found.routes[0], agv_prices)
-        if master.growing:  # no last round: the first bisection's certificate stands
+        if master.growing or master.cutting:  # no last round: the first one's certificate stands
             if time.perf_counter() >= deadline:
                 return Outcome(Verdict.UNKNOWN, certified)
         elif time.perf_counter() + HARVEST_MARGIN * master.exact_seconds >= deadline:  # the last
             _, within = _exact_round(master, prices, agv_prices, turn, math.inf, early=False)
-            return Outcome(Verdict.UNKNOWN, max(certified, _certified(prices, within)))
+            return Outcome(Verdict.UNKNOWN, max(certified, _certified(master, prices, within)))
         added = 0
         priced = np.nonzero(prices > 1e-9)[0]
         if len(priced) > NEAR_PREDECESSORS:
@@ -497,31 +620,32 @@ def verdict(master: _Master, deadline: float) -> Outcome:
             for _ in range(0, m, group):
                 agvs = [(turn + j) % m for j in range(group)]
                 turn = (turn + group) % m
-                found = priced_routes(costs, agvs, prices, limit, priced, near, master.memory)
+                found = master.pricing(agvs, prices, priced, near)
                 for routes in found.routes:
                     added += master.offer(routes, agv_prices)
-                if added or (master.growing and time.perf_counter() >= deadline):
+                late = (master.growing or master.cutting) and time.perf_counter() >= deadline
+                if added or late:
                     break
         if added:
             continue
         added, within = _exact_round(master, prices, agv_prices, turn, deadline, early=True)
-        certified = max(certified, _certified(prices, within))
+        certified = max(certified, _certified(master, prices, within))
         if certified >= limit:
             return Outcome(Verdict.ABOVE, certified)
         if not added and within is not None:
-            if master.grow():
+            if master.grow() or master.separate():
                 continue
             return Outcome(Verdict.FITS, certified)
         if within is None and not added:  # the time ran out within the round
             return Outcome(Verdict.UNKNOWN, certified)
 
 
-def _certified(prices: np.ndarray, within: np.ndarray | None) -> int:
-    """The largest limit whose certificate the prices give (-1: none; ``within`` None: the
-    round did not price every AGV)."""
+def _certified(master: _Master, prices: np.ndarray, within: np.ndarray | None) -> int:
+    """The largest limit whose certificate the prices (and the cuts' prices) give (-1: none;
+    ``within`` None: the round did not price every AGV)."""
     if within is None:
         return -1
-    beaten = np.nonzero(float(prices.sum()) - within > CERTIFICATE_MARGIN)[0]
+    beaten = np.nonzero(master.total(prices) - within > CERTIFICATE_MARGIN)[0]
     return int(beaten[-1]) if len(beaten) else -1
 
 
@@ -541,15 +665,15 @@ def _exact_round(
 
     With the triangle inequality, the tasks of price <= 0 are left out of the programme: it
     still bounds every route's value (docs/bounds.md)."""
-    costs, limit, m = master.costs, master.limit, master.costs.n_agvs
+    limit, m = master.limit, master.costs.n_agvs
     tasks = master.exact_tasks(prices)
     within = np.zeros(limit + 1)
-    total, rest, added = float(prices.sum()), float(agv_prices.sum()), 0
+    total, rest, added = master.total(prices), float(agv_prices.sum()), 0
     for agv in [(turn + j) % m for j in range(m)]:
         if time.perf_counter() >= deadline:
             return added, None
         started = time.perf_counter()
-        found = priced_routes(costs, [agv], prices, limit, tasks, memory=master.memory)
+        found = master.pricing([agv], prices, tasks)
         master.exact_seconds = max(master.exact_seconds, m * (time.perf_counter() - started))
         within += found.values[0]
         rest -= agv_prices[agv]
@@ -583,6 +707,7 @@ def configuration_bound(
     lower: float,
     seconds: float,
     ng_routes: bool = False,
+    subset_rows: bool = False,
 ) -> ConfigurationBound:
     """The bisection of the module docstring, starting above ``lower`` (a known bound).
 
@@ -591,7 +716,9 @@ def configuration_bound(
     With ``ng_routes``, once the bisection over 2-cycle-free q-routes has closed, a second one
     from its threshold upward prices 2-cycle-free ng-routes whose memory grows where the LP's
     columns repeat tasks (:mod:`.ngroutes`); ``proven_optimal`` then says whether that one
-    closed too.
+    closed too. With ``subset_rows``, once that has closed, a third bisection adds the
+    subset-row cuts (:mod:`.subsetrow`) the LP violates wherever it fits, the pricing charging
+    their prices.
     """
     started = time.perf_counter()
     deadline = started + seconds
@@ -601,11 +728,17 @@ def configuration_bound(
     master = _Master(costs)
     search = _bisection(master, known, max(2, known // 50), deadline)
     # the ng bisection only with time for two plain exact rounds (its rounds cost more)
-    if ng_routes and search.closed and time.perf_counter() + 2 * master.exact_seconds < deadline:
-        master.growing = True
+    for further in ("ng", "cuts"):
+        wanted = ng_routes if further == "ng" else subset_rows
+        if not (wanted and search.closed):
+            continue
+        if time.perf_counter() + 2 * master.exact_seconds >= deadline:
+            break
+        master.growing |= further == "ng"
+        master.cutting |= further == "cuts"
         more = _bisection(master, search.known, 1, deadline)
         steps = search.steps + more.steps
-        # no lift: the plain threshold stands, proven
+        # no lift: the threshold so far stands, proven
         search = (
             _Search(more.known, more.closed, steps, True)
             if more.known > search.known
@@ -637,11 +770,11 @@ def _bisection(master: _Master, known: int, stride: int, deadline: float) -> _Se
     bisection once one fits. A fit found before the memory last grew is tried again at the
     end: the search closes only when the LP over the final memory's routes fits there."""
     fits: int | None = None  # the LP fits in that many units
-    fitted = 0  # the memory's states when it did
+    fitted = (0, 0)  # the LP's version (memory, cuts) when it did
     steps, certified = 0, False
     while time.perf_counter() < deadline:
         if fits is not None and fits - known <= 1:
-            if fitted == master.memory.state_count():
+            if fitted == master.version():
                 break
             trial = fits
         else:
@@ -656,8 +789,8 @@ def _bisection(master: _Master, known: int, stride: int, deadline: float) -> _Se
         if found.verdict is Verdict.ABOVE:
             stride *= 2
         elif found.verdict is Verdict.FITS:
-            fits, fitted = trial, master.memory.state_count()
+            fits, fitted = trial, master.version()
         else:
             break
-    closed = fits is not None and fits - known <= 1 and fitted == master.memory.state_count()
+    closed = fits is not None and fits - known <= 1 and fitted == master.version()
     return _Search(known, closed, steps, certified)
