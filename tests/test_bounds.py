@@ -488,7 +488,7 @@ def test_exact_pricing_drops_unpriced_tasks_only_under_the_triangle_inequality()
     assert not master.shortcuts and list(master.exact_tasks(np.array([0.0, 0.0, 1.0]))) == [0, 1, 2]
     prices = np.array([0.0, 0.0, 1.0])
     _, within = _exact_round(master, prices, np.zeros(1), 0, float("inf"), early=False)
-    assert within is not None and within[3] == 1.0 and _certified(prices, within) == 2
+    assert within is not None and within[3] == 1.0 and _certified(master, prices, within) == 2
 
     instance = subset(load_instance(INSTANCES / "paper-21x47-36t-5a.json"), 6, 2)
     six = route_costs(ArcCosts.from_instance(instance), 1.0, 0.0, horizon=300)

@@ -128,3 +128,18 @@ def test_a_cut_restricted_to_some_tasks_keeps_its_tasks_or_is_dropped():
     index = {4: 0, 7: 1, 9: 2}
     assert cut.restricted(index) == SubsetRow((0, 1, 2), frozenset({0, 1, 2}))
     assert cut.restricted({4: 0, 7: 1}) is None
+
+
+def test_a_priced_cut_keeps_every_task_in_the_exact_pricing():
+    """Under the triangle inequality the exact pricing leaves out the tasks of price 0, but
+    not while a cut has a price (removing a task can join two pieces within a memory)."""
+    from matec.bounds.configuration import _Master
+
+    instance = load_instance(INSTANCES / "paper-21x47-36t-5a.json")
+    small = replace(instance, tasks=instance.tasks[:6], agvs=instance.agvs[:2])
+    master = _Master(route_costs(ArcCosts.from_instance(small), 1.0, 0.0, horizon=300))
+    prices = np.array([0.0, 0.5, 0.0, 1.0, 0.2, 0.0])
+    assert master.shortcuts and list(master.exact_tasks(prices)) == [1, 3, 4]
+    master.cuts, master.sigma = [SubsetRow((1, 3, 4), frozenset({1, 2, 3, 4}))], np.array([0.3])
+    assert list(master.exact_tasks(prices)) == list(range(6))
+    assert master.total(prices) == pytest.approx(1.7 - 0.3)
