@@ -12,7 +12,9 @@ per point (the former one) and the widened model without the smaller model's pro
 ``nosubset`` the front without the bounds from the scenario without a late AGV, ``nowitness``
 without witness schedules, ``nozonemodel`` with every zone on the scenario's model, ``before``
 with none of these nor the improved start; ``nocbszone`` solves every zone by the MILP
-(none answered first by the capped conflict-based search, :mod:`matec.milp.cbs_zones`).
+(none answered first by the capped conflict-based search, :mod:`matec.milp.cbs_zones`);
+``nobudgetzone`` leaves a ``G3 <= u`` zone above the caps' optimum to the MILP (no search under
+its energy budget, :mod:`matec.search.cbs_budget`).
 ``noimprove`` (both modes) starts from the planning schedule without its local improvement;
 ``noabsgap`` solves each level to HiGHS' own absolute gap instead of one value step,
 ``noloaded`` runs the levels after G3 without the loaded-slack model, ``lexbefore`` without both;
@@ -31,7 +33,8 @@ no schedule, bound or gap.
 ``--milp-only`` measures the MILP without the joint-state search's certificate. With
 ``--objective front`` (or ``--front``) each case's G1..G4 front is computed instead and the row
 adds the number of points and of schedules; a time-limit front is flagged lost when it carries
-no schedule, bound or gap.
+no schedule, bound or gap. Each front starts without the conflict-based searches kept from
+the run before (:func:`matec.search.cbs.forget_searches`), so no variant reuses another's.
 
 ``--repeat N`` runs the whole sample N times (variants alternating; the summary takes each
 scenario's median); ``--level-seconds`` prints every run with the HiGHS seconds of each solve
@@ -80,6 +83,7 @@ from matec.milp.solve import solve_scenario, solve_scenario_front
 from matec.milp.upper import prioritized_schedule
 from matec.relaxation.enumerate import enumerate_scenarios
 from matec.scenario import Scenario
+from matec.search.cbs import forget_searches
 from matec.search.generate import Family, Profile, congestion_cases, generate_case
 from matec.search.joint import probe_scenario
 from matec.vocabulary import Status
@@ -145,6 +149,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "before7": ({}, {}),  # front: none of session 7's changes (the four variants above)
     "levelbefore": ({}, {}),  # the first level's former stops (no bound stop, widening test)
     "nocbszone": ({}, {}),  # front: every zone by the MILP, none by the capped CBS first
+    "nobudgetzone": ({}, {}),  # front: G3 zones above the caps' optimum by the MILP
 }
 
 
@@ -158,7 +163,9 @@ class CaseSet(StrEnum):
 def run_front(
     instance: Any, scenario: Scenario, name: str, limit: float, formulation: str = "staged"
 ) -> dict:
-    """The exact G1..G4 front of one scenario under variant ``name``."""
+    """The exact G1..G4 front of one scenario under variant ``name`` (without the conflict-based
+    searches kept from the run before: each variant pays for its own)."""
+    forget_searches()
     solvers.HIGHS_OPTIONS.clear()
     solvers.HIGHS_OPTIONS.update(VARIANTS[name][0])
     zone_pruning.PRUNE_ZONES = name not in ("noprune", "frontbefore")
@@ -175,6 +182,7 @@ def run_front(
     witnesses.POOL_HOLDS = (0, 4) if name in ("holds04", "before7") else POOL_HOLDS
     solve_module.LEX_FIRST_ZONE = name not in ("nolexfirst", "before7")
     cbs_zones.CBS_ZONES = name not in ("nocbszone", "before", "frontbefore", "before7")
+    cbs_zones.CBS_BUDGET_ZONES = cbs_zones.CBS_ZONES and name != "nobudgetzone"
     staged.MERGED_SWAPS = name == "merged"
     deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
     solvers.INTEGRAL_GAP = name != "noabsgap"
@@ -194,7 +202,7 @@ def run_front(
     zone_pruning.PRUNE_ZONES = solve_module.POINT_WITNESSES = subsets.SUBSET_FEASIBILITY = True
     levels_module.BOUND_ENDS_LEVEL = subsets.SUBSET_WITNESS = subsets.SUBSET_BISECTION = True
     witnesses.POOL_HOLDS = POOL_HOLDS
-    solve_module.LEX_FIRST_ZONE = cbs_zones.CBS_ZONES = True
+    solve_module.LEX_FIRST_ZONE = cbs_zones.CBS_ZONES = cbs_zones.CBS_BUDGET_ZONES = True
     solvers.HIGHS_OPTIONS.clear()
     first = results[0]
     g1s = [r.objectives.G1 for r in results if r.objectives is not None]
