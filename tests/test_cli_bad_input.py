@@ -191,6 +191,17 @@ BAD_OPTIONS = {
         ["--top", "-1"],
         ["--routing", "--time-limit", "inf"],
         ["--routing", "--weights", "G1=nan"],
+        # an option of the other mode used to be ignored (--routing --csv wrote no file, exit 0)
+        ["--objective", "G2"],
+        ["--weights", "G1=1"],
+        ["--time-limit", "9"],
+        ["--routing", "--csv", "x.csv"],
+        ["--routing", "--parquet", "x.parquet"],
+        ["--routing", "--capacity"],
+        ["--routing", "--limit", "5"],
+        ["--routing", "--top", "3"],
+        ["--routing", "--method", "direct"],
+        ["--routing", "--objective", "G3", "--weights", "G1=1"],  # minimised G1
     ],
     "bound": [["--time-limit", "nan"], ["--time-limit", "0"]],
 }

@@ -18,6 +18,12 @@ from matec.errors import MatecInputError
 from matec.objectives import OBJECTIVE_NAMES
 
 
+#: front rows printed by default
+TOP = 20
+#: the routing search's default time in seconds
+ROUTING_SECONDS = 5.0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``matec relax``."""
     parser = sub.add_parser(
@@ -59,9 +65,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--top",
         type=nonnegative_int,
-        default=20,
+        default=TOP,
         metavar="N",
-        help="front rows to print (default 20)",
+        help=f"front rows to print (default {TOP})",
     )
     parser.add_argument(
         "--limit",
@@ -98,9 +104,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     routing.add_argument(
         "--time-limit",
         type=positive_seconds,
-        default=5.0,
+        default=ROUTING_SECONDS,
         metavar="S",
-        help="routing search time in seconds (default 5)",
+        help=f"routing search time in seconds (default {ROUTING_SECONDS:g})",
     )
     parser.set_defaults(func=run)
 
@@ -121,6 +127,38 @@ def _check_outputs(args: argparse.Namespace) -> None:
             check_file(path, option)
     if args.top < 0:
         raise MatecInputError("--top", "must be >= 0")
+
+
+def _check_mode_options(args: argparse.Namespace) -> None:
+    """An option of one mode given with the other is a usage error (they used to be ignored:
+    ``--routing --csv x.csv`` wrote no file and exited 0, ``--objective G2`` without
+    ``--routing`` enumerated, ``--routing --objective G3 --weights G1=1`` minimised G1)."""
+    from matec.errors import MatecUsageError
+
+    if not args.routing:
+        for option, given in (
+            ("--objective", args.objective is not None),
+            ("--weights", args.weights is not None),
+            ("--time-limit", args.time_limit != ROUTING_SECONDS),
+        ):
+            if given:
+                raise MatecUsageError(f"{option} needs --routing (the enumeration has none)")
+        return
+    for option, given in (
+        ("--capacity", args.capacity),
+        ("--csv", args.csv is not None),
+        ("--parquet", args.parquet is not None),
+        ("--limit", args.limit is not None),
+        ("--top", args.top != TOP),
+        ("--method", args.method != "cpsat"),
+        ("--cpsat-model", args.cpsat_model != "position"),
+    ):
+        if given:
+            raise MatecUsageError(
+                f"{option} applies to the enumeration, not to --routing (one scalarisation)"
+            )
+    if args.objective is not None and args.weights is not None:
+        raise MatecUsageError("--objective and --weights contradict each other; give one of them")
 
 
 def run_routing(args: argparse.Namespace, instance) -> int:
@@ -178,6 +216,7 @@ def run(args: argparse.Namespace) -> int:
     from matec.pareto import distinct_count, front_table
     from matec.relaxation.workload import ENUMERATION_LIMIT, check_enumerable
 
+    _check_mode_options(args)
     instance = load_instance(args.file)
     _check_outputs(args)
     if args.routing:
