@@ -184,6 +184,10 @@ BAD_OPTIONS = {
         ["--budget", "0evals"],  # used to be refused only after the exact front was computed
         ["--budget", "1e308s"],
         ["--objective", "lex", "--per-scenario-front"],
+        # refused by the parser: they were refused after the output folder and store were made
+        ["--algorithm", "garbage"],
+        ["--algorithm", ","],
+        ["--variant", "hybrid,nope"],
     ],
     "relax": [
         ["--limit", "nan"],

@@ -204,21 +204,15 @@ def test_empty_exact_front_is_a_clear_error(tiny: Instance) -> None:
 def test_cli_validate_rejects_unknown_algorithms(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
-    """A bad --algorithm gives one line on stderr and exit 1."""
-    code = main(
-        [
-            "validate",
-            "instances/tiny-6x6-3t-2a.json",
-            "--algorithm",
-            "nsga3",
-            "--store",
-            str(tmp_path / "s.sqlite"),
-            "--out",
-            str(tmp_path),
-        ]
-    )
+    """A bad --algorithm is a usage error (exit 2) naming it, before anything is written (it
+    was refused after the output folder and the store were made)."""
+    out = tmp_path / "out"
+    argv = ["validate", "instances/tiny-6x6-3t-2a.json", "--algorithm", "nsga3"]
+    with pytest.raises(SystemExit) as exited:
+        main([*argv, "--store", str(tmp_path / "s.sqlite"), "--out", str(out)])
     err = capsys.readouterr().err
-    assert code == 1 and "algorithm" in err and "Traceback" not in err
+    assert exited.value.code == 2 and "argument --algorithm" in err and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []
 
 
 # ----- teaching: switch the swap constraint off, the validator catches it ------------------------

@@ -154,6 +154,22 @@ def objective_list(text: str) -> tuple[str, ...]:
     return names
 
 
+def choice_list(allowed: Sequence[str]) -> Callable[[str], list[str]]:
+    """An argparse ``type=`` for ``nsga2,alns``: a non-empty comma-separated subset of
+    ``allowed`` in the order given (repeats dropped), checked before any work."""
+
+    def parse(text: str) -> list[str]:
+        names = list(dict.fromkeys(name.strip() for name in text.split(",") if name.strip()))
+        if not names or not set(names) <= set(allowed):
+            raise argparse.ArgumentTypeError(
+                f"must be comma-separated names among {', '.join(allowed)}, got {text!r}"
+            )
+        return names
+
+    parse.__name__ = "list"
+    return parse
+
+
 def scenario_objective(args: argparse.Namespace) -> ScenarioObjective:
     """``--objective`` of solve / validate, with ``--per-scenario-front`` (its old spelling of
     ``front``); the two contradicting each other is a usage error."""

@@ -5,9 +5,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from matec.assign.variants import VALIDATED_VARIANTS
+from matec.assign import ALGORITHMS
+from matec.assign.variants import VALIDATED_VARIANTS, Variant
 from matec.commands.arguments import (
     budget,
+    choice_list,
     input_path,
     local_count,
     member_of,
@@ -72,12 +74,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     heur = parser.add_argument_group("heuristics")
     heur.add_argument(
         "--algorithm",
+        type=choice_list(ALGORITHMS),
         default="nsga2,alns",
         metavar="LIST",
         help="comma-separated: nsga2, alns (default both)",
     )
     heur.add_argument(
         "--variant",
+        type=choice_list(tuple(Variant)),
         default=",".join(VALIDATED_VARIANTS),
         metavar="LIST",
         help="comma-separated: hybrid (ours, the default of matec heuristic), improved, "
