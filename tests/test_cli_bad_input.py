@@ -145,6 +145,7 @@ BAD_OPTIONS = {
         ["--time-limit", "-1"],
         ["--weights", "G1=nan", "--objective", "weighted"],
         ["--weights", "G1=inf", "--objective", "weighted"],
+        ["--weights", "G1=1,G3=1,G1=2", "--objective", "weighted"],  # the last one was kept
         ["--mip-gap", "nan"],
         ["--threads", "0"],
         ["--threads", "100000"],  # HiGHS used to start them all and stall past its time limit

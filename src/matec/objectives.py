@@ -100,6 +100,8 @@ def parse_weights(text: str) -> dict[str, float]:
     weights: dict[str, float] = {}
     for part in text.split(","):
         name, sep, value = part.partition("=")
+        if name.strip() in weights:  # G1=1,G1=2 used to keep the last one silently
+            raise MatecInputError("--weights", f"{name.strip()} is given twice in {text!r}")
         try:
             weights[name.strip()] = float(value)
         except ValueError:
