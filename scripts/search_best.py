@@ -38,7 +38,7 @@ from matec.best_known import checked_schedule, load_one, offer_best
 from matec.bounds.arcs import ArcCosts
 from matec.bounds.routing import routing_bound
 from matec.cli import run_reporting_errors
-from matec.commands.arguments import nonnegative_int, parse_checked, positive_seconds
+from matec.commands.arguments import parse_checked, positive_int, positive_seconds
 from matec.errors import MatecInputError
 from matec.heuristics.planner import plan
 from matec.heuristics.promotion import plan_promoted
@@ -46,6 +46,7 @@ from matec.heuristics.reassign import MoveSettings, move_search
 from matec.heuristics.replan import objective_key
 from matec.instance import Instance
 from matec.objectives import OBJECTIVE_NAMES
+from matec.outputs import make_folder
 from matec.paper_sets import PAPER_SETS, load_paper_set
 from matec.relaxation.routing import solve_relaxation
 from matec.scenario import Scenario
@@ -201,7 +202,7 @@ def main() -> None:
         "--seconds", type=positive_seconds, default=300.0, help="budget per restart (default 300)"
     )
     parser.add_argument(
-        "--restarts", type=nonnegative_int, default=4, help="restarts per target (default 4)"
+        "--restarts", type=positive_int, default=4, help="restarts per target (default 4)"
     )
     parser.add_argument(
         "--routing-seconds",
@@ -219,7 +220,7 @@ def main() -> None:
     )
     args = parse_checked(parser, folders=("--store",))
     targets = parse_targets(args.targets)
-    args.store.mkdir(parents=True, exist_ok=True)
+    make_folder(args.store, "--store")
     command = shlex.join(["scripts/search_best.py", *sys.argv[1:]])
     fresh: dict[tuple[str, str], tuple[Schedule, str]] = {}
     for name, objective in targets:

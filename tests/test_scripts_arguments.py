@@ -122,6 +122,12 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             "--targets: '36t-10a:G3' is not set:objective",
         ),
         "best-known store onto a file": (["search_best.py", "--store", str(afile)], 1, "--store"),
+        "best-known store in /proc": (
+            ["search_best.py", "--store", "/proc/matec-best", "--targets", "36t-10a:G1"],
+            1,
+            "--store: cannot create folder '/proc/matec-best'",
+        ),
+        "no restart": (["search_best.py", "--restarts", "0"], 2, "--restarts"),
         "bounds store not a folder": (
             ["bench_bounds.py", "--store", str(folder / "nope")],
             1,
