@@ -21,12 +21,17 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
 from matec.cli import run_reporting_errors
-from matec.commands.arguments import nonnegative_int, parse_checked, positive_int, positive_seconds
+from matec.commands.arguments import (
+    nonnegative_int,
+    parse_checked,
+    positive_int,
+    positive_seconds,
+    sample_indices,
+)
 from matec.instance import load_instance
 from matec.milp.formulation import SolverSettings, get_builder
 from matec.milp.handles import ObjectiveTerms, model_size
@@ -79,8 +84,7 @@ def main() -> None:
     args = parse_checked(parser, files=("--out",))
     instance = load_instance(args.instance)
     scenarios = list(enumerate_scenarios(instance, method="direct"))
-    rng = np.random.default_rng(args.seed)
-    sample = [scenarios[i] for i in sorted(rng.choice(len(scenarios), args.n, replace=False))]
+    sample = [scenarios[i] for i in sorted(sample_indices(len(scenarios), args.n, args.seed))]
     settings = SolverSettings(time_limit=args.time_limit)
     names = [n for n in VARIANTS if args.full or n != "paper-none"]
     rows = []

@@ -71,6 +71,7 @@ from matec.commands.arguments import (
     positive_int,
     positive_seconds,
     read_result_table,
+    sample_indices,
 )
 from matec.errors import MatecInputError
 from matec.instance import load_instance
@@ -444,7 +445,7 @@ def sweep_sample(
     slow fronts, the ``hardest`` keys (the predictor's ranking, ``scripts/rank_fronts.py``),
     then ``n`` seeded random scenarios (each key once, first group wins)."""
     scenarios = list(enumerate_scenarios(instance, method="direct"))
-    picks = np.random.default_rng(seed).choice(len(scenarios), n, replace=False)
+    picks = sample_indices(len(scenarios), n, seed)
     groups = [("readme", k) for k in readme_keys(instance)]
     groups += [("slow", k) for k in SLOW_FRONTS]
     groups += [("ranked", k) for k in hardest or []]
@@ -669,7 +670,9 @@ def main() -> None:
     easiest = "sweep: also the N scenarios ranked easiest in --rank, after the hardest"
     parser.add_argument("--easiest", type=nonnegative_int, default=0, help=easiest)
     parser.add_argument(
-        "--rank", default="docs/data/front_rank.csv", help="sweep: scripts/rank_fronts.py rows"
+        "--rank",
+        default=str(ROOT / "docs" / "data" / "front_rank.csv"),
+        help="sweep: scripts/rank_fronts.py rows (default docs/data/front_rank.csv)",
     )
     parser.add_argument(
         "--resume", action="store_true", help="sweep: keep the fronts --out has for every variant"
@@ -693,8 +696,7 @@ def main() -> None:
         sample = [Scenario.from_key(instance, k) for k in args.keys.split("/")]
     else:
         scenarios = list(enumerate_scenarios(instance, method="direct"))
-        rng = np.random.default_rng(args.seed)
-        picks = rng.choice(len(scenarios), args.n, replace=False)
+        picks = sample_indices(len(scenarios), args.n, args.seed)
         slow = [] if args.no_slow else SLOW
         sample = [Scenario.from_key(instance, k) for k in slow] + [scenarios[i] for i in picks]
     rows = []

@@ -113,3 +113,26 @@ def test_bench_ngroutes_keeps_every_set_done_when_interrupted(monkeypatch, tmp_p
         _run_main(bench, monkeypatch, ["--instances", "72t-10a,100t-8a", "--csv", str(csv)])
     kept = pd.read_csv(csv)
     assert list(kept["set"]) == ["72t-10a"] * 2 and list(kept.columns) == list(bench.COLUMNS)
+
+
+def test_bench_milp_tuning_reads_its_default_ranking_from_any_folder(
+    monkeypatch, tmp_path: Path
+) -> None:
+    """--rank's default is the repository's docs/data/front_rank.csv wherever the script runs
+    (it was a path relative to the current folder: "cannot read docs/data/front_rank.csv")."""
+    bench = load_script("bench_milp_tuning")
+    drawn = []
+
+    class Drawn(Exception):
+        pass
+
+    def sweep_sample(instance, n, seed, hardest=None):
+        drawn.append(hardest)
+        raise Drawn
+
+    monkeypatch.setattr(bench, "sweep_sample", sweep_sample)
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(Drawn):
+        _run_main(bench, monkeypatch, ["--sweep", "--hardest", "2", "--out", "t.csv"])
+    ranked = pd.read_csv(Path(bench.ROOT) / "docs" / "data" / "front_rank.csv")
+    assert drawn == [list(ranked["scenario"][:2])]

@@ -174,6 +174,24 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             2,
             "argument --bnb-sizes: '8x0' is not TxV",
         ),
+        "more tuning scenarios than the instance has": (
+            [
+                "bench_milp_tuning.py",
+                "--instance",
+                TINY,
+                "--n",
+                "13",
+                "--out",
+                str(folder / "t.csv"),
+            ],
+            1,
+            "--n: 13 scenarios asked, the instance has only 12",
+        ),
+        "more formulation scenarios than the instance has": (
+            ["bench_milp_formulations.py", "--instance", TINY, "--n", "13"],
+            1,
+            "--n: 13 scenarios asked, the instance has only 12",
+        ),
         "unknown free-front variant": (
             ["bench_free_front.py", "--variants", "before,nope"],
             1,

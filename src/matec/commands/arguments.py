@@ -154,6 +154,19 @@ def objective_list(text: str) -> tuple[str, ...]:
     return names
 
 
+def sample_indices(population: int, n: int, seed: int, option: str = "--n") -> list[int]:
+    """``n`` distinct indices of ``range(population)`` drawn with ``seed`` (numpy's generator,
+    as the benchmarks always drew them); more than ``population`` is a
+    :class:`~matec.errors.MatecInputError` on ``option`` (it was numpy's traceback)."""
+    import numpy as np
+
+    from matec.errors import MatecInputError
+
+    if n > population:
+        raise MatecInputError(option, f"{n} scenarios asked, the instance has only {population:,}")
+    return [int(i) for i in np.random.default_rng(seed).choice(population, n, replace=False)]
+
+
 def choice_list(allowed: Sequence[str]) -> Callable[[str], list[str]]:
     """An argparse ``type=`` for ``nsga2,alns``: a non-empty comma-separated subset of
     ``allowed`` in the order given (repeats dropped), checked before any work."""

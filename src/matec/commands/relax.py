@@ -17,7 +17,6 @@ from matec.display import number
 from matec.errors import MatecInputError
 from matec.objectives import OBJECTIVE_NAMES
 
-
 #: front rows printed by default
 TOP = 20
 #: the routing search's default time in seconds
