@@ -32,8 +32,7 @@ import time
 from pathlib import Path
 
 from matec.cli import run_reporting_errors
-from matec.commands.arguments import parse_checked, positive_int
-from matec.errors import MatecInputError
+from matec.commands.arguments import parse_checked, positive_int, source_tree
 
 ROOT = Path(__file__).resolve().parents[1]
 #: what a proven run prints as its status: `matec milp`'s status, `matec solve`'s exact front
@@ -106,15 +105,6 @@ def median(rows: list[dict], key: str) -> float:
 def ratio(after: float, before: float) -> float:
     """``after / before``; nan when ``before`` is 0 (a command that printed 0.000 s)."""
     return after / before if before else float("nan")
-
-
-def source_tree(path: Path, option: str) -> Path:
-    """``path`` when it is a source tree of matec (it has ``src/matec``); a
-    :class:`~matec.errors.MatecInputError` on ``option`` otherwise (the child would import
-    the installed matec instead and measure the wrong tree)."""
-    if not (path / "src" / "matec").is_dir():
-        raise MatecInputError(option, f"{str(path)!r} is no source tree of matec (no src/matec)")
-    return path
 
 
 def main(argv: list[str] | None = None) -> int:

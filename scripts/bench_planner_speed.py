@@ -37,7 +37,7 @@ from pathlib import Path
 import pandas as pd
 
 from matec.cli import run_reporting_errors
-from matec.commands.arguments import nonnegative_int, parse_checked, positive_int
+from matec.commands.arguments import nonnegative_int, parse_checked, positive_int, source_tree
 from matec.errors import MatecInputError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -200,11 +200,12 @@ def main(argv: list[str] | None = None) -> None:
     args = parse_checked(parser, argv, folders=("--out",))
     if args.scenarios < 1 or args.rounds < 1:
         parser.error("--scenarios and --rounds must be at least 1")
+    after = source_tree(args.after, "--after")
     with tempfile.TemporaryDirectory(prefix="matec-before-") as tmp:
         before = Path(args.before)
         if not (before / "src" / "matec").is_dir():
             before = export_commit(args.before, Path(tmp))
-        trees = {"before": before, "after": args.after}
+        trees = {"before": before, "after": after}
         rows, all_same = [], True
         for name in args.cases:
             row, same = bench_case(name, trees, args)

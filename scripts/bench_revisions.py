@@ -28,7 +28,16 @@ from pathlib import Path
 import pandas as pd
 
 from matec.cli import run_reporting_errors
-from matec.commands.arguments import nonnegative_int, parse_checked, positive_int
+from matec.commands.arguments import (
+    nonnegative_int,
+    parse_checked,
+    positive_int,
+    sample_indices,
+    source_tree,
+)
+from matec.errors import MatecError
+from matec.instance import load_instance
+from matec.relaxation.enumerate import count_for
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -67,8 +76,10 @@ def run_tree(tree: Path, instance: Path, n: int, seed: int) -> dict:
         env=env,
         capture_output=True,
         text=True,
-        check=True,
     )
+    if done.returncode != 0:  # was a CalledProcessError traceback
+        last = (done.stderr.strip().splitlines() or ["no message"])[-1]
+        raise MatecError(f"the workload failed in the tree {tree}: {last}")
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
@@ -84,12 +95,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=nonnegative_int, default=7)
     parser.add_argument("--rounds", type=positive_int, default=3)
     args = parse_checked(parser, argv)
+    trees = {
+        "before": source_tree(args.before, "--before"),
+        "after": source_tree(args.after, "--after"),
+    }
+    instance = load_instance(args.instance)  # a bad file or --n: one line before any run
+    sample_indices(count_for(instance), args.n, args.seed)
     runs: dict[str, list[dict]] = {"before": [], "after": []}
     for r in range(args.rounds):
         order = ("before", "after") if r % 2 == 0 else ("after", "before")
         for side in order:
-            tree = args.before if side == "before" else args.after
-            runs[side].append(run_tree(tree, args.instance, args.n, args.seed))
+            runs[side].append(run_tree(trees[side], args.instance, args.n, args.seed))
             print(
                 f"round {r + 1}/{args.rounds} {side}: milp {runs[side][-1]['milp']:.2f} s, "
                 f"plan {runs[side][-1]['plan']:.2f} s",

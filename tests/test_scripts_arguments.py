@@ -192,6 +192,26 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             1,
             "--n: 13 scenarios asked, the instance has only 12",
         ),
+        "revisions: before no tree": (
+            ["bench_revisions.py", "--before", str(folder)],
+            1,
+            "--before: ",
+        ),
+        "revisions: after no tree": (
+            ["bench_revisions.py", "--before", str(ROOT), "--after", str(afile)],
+            1,
+            "is no source tree of matec",
+        ),
+        "revisions: more scenarios than the instance has": (
+            ["bench_revisions.py", "--before", str(ROOT), "--instance", TINY, "--n", "13"],
+            1,
+            "--n: 13 scenarios asked, the instance has only 12",
+        ),
+        "planner speed: after no tree": (
+            ["bench_planner_speed.py", "--before", str(ROOT), "--after", str(folder)],
+            1,
+            "--after: ",
+        ),
         "unknown free-front variant": (
             ["bench_free_front.py", "--variants", "before,nope"],
             1,

@@ -154,6 +154,19 @@ def objective_list(text: str) -> tuple[str, ...]:
     return names
 
 
+def source_tree(path: str | Path, option: str) -> Path:
+    """``path`` when it is a source tree of matec (it has ``src/matec``), for the benchmarks
+    that run an older tree against this one; a :class:`~matec.errors.MatecInputError` on
+    ``option`` otherwise (the child process would import the installed matec instead and
+    measure the wrong tree)."""
+    from matec.errors import MatecInputError
+
+    path = Path(path)
+    if not (path / "src" / "matec").is_dir():
+        raise MatecInputError(option, f"{str(path)!r} is no source tree of matec (no src/matec)")
+    return path
+
+
 def sample_indices(population: int, n: int, seed: int, option: str = "--n") -> list[int]:
     """``n`` distinct indices of ``range(population)`` drawn with ``seed`` (numpy's generator,
     as the benchmarks always drew them); more than ``population`` is a
