@@ -122,10 +122,95 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             "--targets: '36t-10a:G3' is not set:objective",
         ),
         "best-known store onto a file": (["search_best.py", "--store", str(afile)], 1, "--store"),
+        "best-known store in /proc": (
+            ["search_best.py", "--store", "/proc/matec-best", "--targets", "36t-10a:G1"],
+            1,
+            "--store: cannot create folder '/proc/matec-best'",
+        ),
+        "no restart": (["search_best.py", "--restarts", "0"], 2, "--restarts"),
         "bounds store not a folder": (
             ["bench_bounds.py", "--store", str(folder / "nope")],
             1,
             "--store: ",
+        ),
+        "bounds csv that is no table": (
+            ["bench_bounds.py", "--from-csv", "--csv", str(afile)],
+            1,
+            f"--csv: {afile} is not a results table of this script (no column 'set')",
+        ),
+        "ng-routes csv that is no table": (
+            ["bench_ngroutes.py", "--from-csv", "--csv", str(afile)],
+            1,
+            f"--csv: {afile} is not a results table of this script (no column 'set')",
+        ),
+        "ng-routes table of a missing csv": (
+            ["bench_ngroutes.py", "--from-csv", "--csv", str(folder / "nope.csv")],
+            1,
+            "--csv: cannot read",
+        ),
+        "bounds of no set": (
+            ["bench_bounds.py", "--instances", ",", "--csv", str(folder / "x.csv")],
+            1,
+            "--instances: names no set",
+        ),
+        "ng-routes of no set": (
+            ["bench_ngroutes.py", "--instances", "", "--csv", str(folder / "x.csv")],
+            1,
+            "--instances: names no set",
+        ),
+        "subset that is not TxV": (
+            ["bench_assignment.py", "--exact-check", "--subsets", "axb"],
+            2,
+            "argument --subsets: 'axb' is neither 'reference' nor TxV",
+        ),
+        "no instances": (["bench_assignment.py", "--instances", "--no-bounds"], 2, "--instances"),
+        "refine size that is not TxV": (
+            ["bench_refine.py", "--sizes", "5x3,5x"],
+            2,
+            "argument --sizes: '5x' is not TxV",
+        ),
+        "refine bnb size of no AGV": (
+            ["bench_refine.py", "--bnb-sizes", "8x0"],
+            2,
+            "argument --bnb-sizes: '8x0' is not TxV",
+        ),
+        "more tuning scenarios than the instance has": (
+            [
+                "bench_milp_tuning.py",
+                "--instance",
+                TINY,
+                "--n",
+                "13",
+                "--out",
+                str(folder / "t.csv"),
+            ],
+            1,
+            "--n: 13 scenarios asked, the instance has only 12",
+        ),
+        "more formulation scenarios than the instance has": (
+            ["bench_milp_formulations.py", "--instance", TINY, "--n", "13"],
+            1,
+            "--n: 13 scenarios asked, the instance has only 12",
+        ),
+        "revisions: before no tree": (
+            ["bench_revisions.py", "--before", str(folder)],
+            1,
+            "--before: ",
+        ),
+        "revisions: after no tree": (
+            ["bench_revisions.py", "--before", str(ROOT), "--after", str(afile)],
+            1,
+            "is no source tree of matec",
+        ),
+        "revisions: more scenarios than the instance has": (
+            ["bench_revisions.py", "--before", str(ROOT), "--instance", TINY, "--n", "13"],
+            1,
+            "--n: 13 scenarios asked, the instance has only 12",
+        ),
+        "planner speed: after no tree": (
+            ["bench_planner_speed.py", "--before", str(ROOT), "--after", str(folder)],
+            1,
+            "--after: ",
         ),
         "unknown free-front variant": (
             ["bench_free_front.py", "--variants", "before,nope"],
