@@ -5,12 +5,13 @@ Per 21x47 set, :func:`matec.bounds.configuration.configuration_bound` for G2 thr
 same budget and the same start (the average bound, ``ceil(G1 bound / AGVs)`` with the G1 bound of
 ``docs/data/bounds_bench.csv``, as the bound set starts it): over 2-cycle-free q-routes only
 ("plain"), with the ng-route bisection after that threshold ("ng"), and with the subset-row
-bisection after the ng one ("ng+cuts", what the bound set runs; docs/bounds.md); the bound,
+bisection after the ng one ("ng+cuts"; docs/bounds.md; ``--variants`` picks some); the bound,
 whether its bisection closed, the limits tried, the columns, the seconds, the load average.
 Rows go to a CSV (default ``docs/data/ngroutes_bench.csv``; rows of the same set and budget
 replace the old ones) and a markdown table is printed (``--from-csv``: only print it).
 
     nice .venv/bin/python scripts/bench_ngroutes.py [--instances 72t-10a,100t-8a] [--seconds 37]
+        [--variants plain,ng,ng+cuts]
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import argparse
 import math
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 import pandas as pd
@@ -34,13 +36,18 @@ BOUNDS = ROOT / "docs" / "data" / "bounds_bench.csv"
 CSV = ROOT / "docs" / "data" / "ngroutes_bench.csv"
 
 
-def bench_set(name: str, seconds: float, g1_bounds: dict[str, float]) -> list[dict]:
-    """The two variants' rows of one set."""
+VARIANTS = ("plain", "ng", "ng+cuts")
+
+
+def bench_set(
+    name: str, seconds: float, g1_bounds: dict[str, float], variants: Sequence[str] = VARIANTS
+) -> list[dict]:
+    """The variants' rows of one set."""
     instance = load_paper_set(ROOT, name)
     arcs = ArcCosts.from_instance(instance)
     lower = math.ceil(g1_bounds[name] / len(instance.agvs) - 1e-9)
     rows = []
-    for variant in ("plain", "ng", "ng+cuts"):
+    for variant in variants:
         found = configuration_bound(
             arcs,
             1.0,
@@ -71,7 +78,7 @@ def bench_set(name: str, seconds: float, g1_bounds: dict[str, float]) -> list[di
 def markdown(frame: pd.DataFrame) -> str:
     """Per set: each variant's bound, closure and seconds (- where a row predates the variant),
     and the load."""
-    variants = ("plain", "ng", "ng+cuts")
+    variants = VARIANTS
     head = " | ".join(f"{v} bound | closed | s" for v in variants)
     lines = [
         f"| set | budget (s) | start | {head} | load |",
@@ -106,14 +113,27 @@ def main() -> None:
         default=37.0,
         help="budget of each bound (default 37: about what the bound set leaves G2 on 72t-10a)",
     )
+    parser.add_argument(
+        "--variants",
+        default=",".join(VARIANTS),
+        help=f"comma-separated variants among {', '.join(VARIANTS)} (default all)",
+    )
     parser.add_argument("--csv", type=Path, default=CSV, help="the CSV to update")
     parser.add_argument("--from-csv", action="store_true", help="only print the CSV's table")
     args = parse_checked(parser, files=("--csv",))
     if not args.from_csv:
         names = parse_paper_sets(args.instances)
+        variants = [v.strip() for v in args.variants.split(",") if v.strip()]
+        unknown = [v for v in variants if v not in VARIANTS]
+        if unknown or not variants:
+            raise SystemExit(
+                f"bench_ngroutes.py: --variants: unknown {', '.join(unknown) or '(none given)'}"
+                f" (choose among {', '.join(VARIANTS)})"
+            )
         known = pd.read_csv(BOUNDS)
         g1 = known[known["objective"] == "G1"].set_index("set")["bound"].to_dict()
-        new = pd.DataFrame([row for name in names for row in bench_set(name, args.seconds, g1)])
+        rows = [row for name in names for row in bench_set(name, args.seconds, g1, variants)]
+        new = pd.DataFrame(rows)
         if args.csv.exists():
             old = pd.read_csv(args.csv)
             same = old["set"].isin(names) & (old["budget"] == args.seconds)

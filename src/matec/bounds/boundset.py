@@ -398,16 +398,12 @@ def _configuration_candidate(
         return None
     lower = max(b.value for b in known if b.weights == unit_weights(peak))
     # G2 beyond the partition bound's sizes: the time left after the threshold goes to
-    # ng-routes, then subset-row cuts (on smaller sets the partition bound and G4 use it)
+    # ng-routes (on smaller sets the partition bound and G4 use it). Not the subset-row cuts:
+    # their pricing is far slower and lifted none of these sets (docs/experiments.md)
     ng_routes = peak == "G2" and arcs.n_tasks > PARTITION_TASKS
     try:
         found = configuration_bound(
-            arcs,
-            *weights,
-            lower=lower,
-            seconds=seconds,
-            ng_routes=ng_routes,
-            subset_rows=ng_routes,
+            arcs, *weights, lower=lower, seconds=seconds, ng_routes=ng_routes
         )
     except ValueError:  # a task of zero cost: the route programme does not apply
         return None
