@@ -145,6 +145,7 @@ BAD_OPTIONS = {
         ["--time-limit", "-1"],
         ["--weights", "G1=nan", "--objective", "weighted"],
         ["--weights", "G1=inf", "--objective", "weighted"],
+        ["--weights", "G1=1,G3=1,G1=2", "--objective", "weighted"],  # the last one was kept
         ["--mip-gap", "nan"],
         ["--threads", "0"],
         ["--threads", "100000"],  # HiGHS used to start them all and stall past its time limit
@@ -184,6 +185,10 @@ BAD_OPTIONS = {
         ["--budget", "0evals"],  # used to be refused only after the exact front was computed
         ["--budget", "1e308s"],
         ["--objective", "lex", "--per-scenario-front"],
+        # refused by the parser: they were refused after the output folder and store were made
+        ["--algorithm", "garbage"],
+        ["--algorithm", ","],
+        ["--variant", "hybrid,nope"],
     ],
     "relax": [
         ["--limit", "nan"],
@@ -191,6 +196,17 @@ BAD_OPTIONS = {
         ["--top", "-1"],
         ["--routing", "--time-limit", "inf"],
         ["--routing", "--weights", "G1=nan"],
+        # an option of the other mode used to be ignored (--routing --csv wrote no file, exit 0)
+        ["--objective", "G2"],
+        ["--weights", "G1=1"],
+        ["--time-limit", "9"],
+        ["--routing", "--csv", "x.csv"],
+        ["--routing", "--parquet", "x.parquet"],
+        ["--routing", "--capacity"],
+        ["--routing", "--limit", "5"],
+        ["--routing", "--top", "3"],
+        ["--routing", "--method", "direct"],
+        ["--routing", "--objective", "G3", "--weights", "G1=1"],  # minimised G1
     ],
     "bound": [["--time-limit", "nan"], ["--time-limit", "0"]],
 }
