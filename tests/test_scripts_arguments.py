@@ -55,6 +55,7 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
         "bounds csv onto a folder": (["bench_bounds.py", "--csv", str(folder)], 1, "--csv"),
         "unknown set (bounds)": (["bench_bounds.py", "--instances", "36t-10a,99t-1a"], 1, "99t-1a"),
         "unknown set (ng-routes)": (["bench_ngroutes.py", "--instances", "7t-2a"], 1, "7t-2a"),
+        "unknown variant": (["bench_ngroutes.py", "--variants", "ng,x"], 1, "--variants"),
         "unknown set (re-plan)": (["bench_replan.py", "--instances", "../x"], 1, "--instances"),
         "unknown set (promotion)": (["bench_promotion.py", "--instances", "36t-5b"], 1, "36t-5b"),
         "negative slack": (["export_models.py", "--slack", "-2"], 2, "--slack"),
