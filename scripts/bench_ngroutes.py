@@ -5,13 +5,14 @@ Per 21x47 set, :func:`matec.bounds.configuration.configuration_bound` for G2 thr
 same budget and the same start (the average bound, ``ceil(G1 bound / AGVs)`` with the G1 bound of
 ``docs/data/bounds_bench.csv``, as the bound set starts it): over 2-cycle-free q-routes only
 ("plain"), with the ng-route bisection after that threshold ("ng"), and with the subset-row
-bisection after the ng one ("ng+cuts", what the bound set runs; docs/bounds.md); the bound,
+bisection after the ng one ("ng+cuts"; docs/bounds.md; ``--variants`` picks some); the bound,
 whether its bisection closed, the limits tried, the columns, the seconds, the load average.
 Rows go to a CSV (default ``docs/data/ngroutes_bench.csv``; rows of the same set and budget
-replace the old ones; written after every set) and a markdown table is printed
+(and variants) replace the old ones; written after every set) and a markdown table is printed
 (``--from-csv``: only print it).
 
     nice .venv/bin/python scripts/bench_ngroutes.py [--instances 72t-10a,100t-8a] [--seconds 37]
+        [--variants plain,ng,ng+cuts]
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import argparse
 import math
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 import pandas as pd
@@ -49,13 +51,18 @@ COLUMNS = (
 )
 
 
-def bench_set(name: str, seconds: float, g1_bounds: dict[str, float]) -> list[dict]:
-    """The two variants' rows of one set."""
+VARIANTS = ("plain", "ng", "ng+cuts")
+
+
+def bench_set(
+    name: str, seconds: float, g1_bounds: dict[str, float], variants: Sequence[str] = VARIANTS
+) -> list[dict]:
+    """The variants' rows of one set."""
     instance = load_paper_set(ROOT, name)
     arcs = ArcCosts.from_instance(instance)
     lower = math.ceil(g1_bounds[name] / len(instance.agvs) - 1e-9)
     rows = []
-    for variant in ("plain", "ng", "ng+cuts"):
+    for variant in variants:
         found = configuration_bound(
             arcs,
             1.0,
@@ -86,7 +93,7 @@ def bench_set(name: str, seconds: float, g1_bounds: dict[str, float]) -> list[di
 def markdown(frame: pd.DataFrame) -> str:
     """Per set: each variant's bound, closure and seconds (- where a row predates the variant),
     and the load."""
-    variants = ("plain", "ng", "ng+cuts")
+    variants = VARIANTS
     head = " | ".join(f"{v} bound | closed | s" for v in variants)
     lines = [
         f"| set | budget (s) | start | {head} | load |",
@@ -121,6 +128,11 @@ def main() -> None:
         default=37.0,
         help="budget of each bound (default 37: about what the bound set leaves G2 on 72t-10a)",
     )
+    parser.add_argument(
+        "--variants",
+        default=",".join(VARIANTS),
+        help=f"comma-separated variants among {', '.join(VARIANTS)} (default all)",
+    )
     parser.add_argument("--csv", type=Path, default=CSV, help="the CSV to update")
     parser.add_argument("--from-csv", action="store_true", help="only print the CSV's table")
     args = parse_checked(parser, files=("--csv",))
@@ -129,14 +141,26 @@ def main() -> None:
     old = read_result_table(args.csv, "--csv", COLUMNS) if args.csv.exists() else None
     if not args.from_csv:
         names = parse_paper_sets(args.instances)
+        variants = [v.strip() for v in args.variants.split(",") if v.strip()]
+        unknown = [v for v in variants if v not in VARIANTS]
+        if unknown or not variants:
+            raise MatecInputError(
+                "--variants",
+                f"unknown {', '.join(unknown) or '(none given)'} (choose among "
+                f"{', '.join(VARIANTS)})",
+            )
         known = read_result_table(BOUNDS, "--csv", ["set", "objective", "bound"])
         g1 = known[known["objective"] == "G1"].set_index("set")["bound"].to_dict()
         rows: list[dict] = []
         for name in names:
-            rows += bench_set(name, args.seconds, g1)
+            rows += bench_set(name, args.seconds, g1, variants)
             new = pd.DataFrame(rows, columns=list(COLUMNS))
             if old is not None:
-                same = old["set"].isin(new["set"]) & (old["budget"] == args.seconds)
+                same = (
+                    old["set"].isin(new["set"])
+                    & (old["budget"] == args.seconds)
+                    & old["variant"].isin(variants)
+                )
                 new = pd.concat([old[~same], new], ignore_index=True)
             args.csv.parent.mkdir(parents=True, exist_ok=True)
             new.to_csv(args.csv, index=False)  # after every set: Ctrl-C keeps the sets done
