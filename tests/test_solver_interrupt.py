@@ -14,6 +14,7 @@ import time
 import numpy as np
 import pytest
 
+from conftest import INSTANCES
 from matec.milp import solvers
 from matec.scenario import Scenario
 
@@ -89,3 +90,28 @@ def test_the_milp_and_the_routing_bound_solve_interruptibly(tiny, monkeypatch) -
     milp_calls = len(calls)
     routing_bound(ArcCosts.from_instance(tiny), time_limit=10)
     assert len(calls) > milp_calls
+
+
+def test_a_signal_stops_the_routing_search_at_once() -> None:
+    """OR-Tools' routing search holds the interpreter until its time limit: Ctrl-C 4 s into a
+    60 s guided local search (its setup takes about 1.5 s) used to wait the whole minute
+    (``matec relax --routing``, the bound set's and the heuristics' routing starts). It now
+    ends the search at its next solution and reaches the caller; the handler of SIGINT is the
+    caller's again afterwards."""
+    from matec.instance import load_instance
+    from matec.relaxation.routing import solve_routes
+    from matec.relaxation.vectorised import RelaxationCosts
+
+    instance = load_instance(INSTANCES / "paper-21x47-36t-5a.json")
+    costs = RelaxationCosts.from_instance(instance)
+    before = signal.getsignal(signal.SIGINT)
+    timer = threading.Timer(4.0, signal.raise_signal, (signal.SIGINT,))
+    started = time.perf_counter()
+    try:
+        timer.start()
+        with pytest.raises(KeyboardInterrupt):
+            solve_routes(costs, {"G1": 1.0}, idle=False, time_limit=60)
+    finally:
+        timer.cancel()
+    assert time.perf_counter() - started < 30
+    assert signal.getsignal(signal.SIGINT) is before

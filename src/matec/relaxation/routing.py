@@ -15,9 +15,11 @@ Guided local search is a heuristic: the scenario is a good relaxation point, not
 
 from __future__ import annotations
 
+import contextlib
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 from matec.errors import MatecInputError
 from matec.instance import Instance
@@ -33,6 +35,45 @@ COST_SCALE = 1000  # weighted costs are multiplied by this before rounding to in
 CAP_PENALTY = 100
 #: time the solver may take to read a start back (the search itself has the caller's limit)
 START_SECONDS = 60
+
+
+@contextlib.contextmanager
+def stopped_by_signals(routing: Any) -> Iterator[None]:
+    """While the block runs, Ctrl-C or SIGTERM finish the search of ``routing`` (an OR-Tools
+    ``RoutingModel``, before its model is closed) at its next solution, and reach the caller as
+    :class:`KeyboardInterrupt` afterwards.
+
+    The routing search holds the interpreter until its time limit: Python's signal handlers
+    would wait for it (``matec relax --routing --time-limit 300`` ignored Ctrl-C for minutes).
+    A callback at every solution (cheap: one Python call per accepted solution, the search's
+    trajectory unchanged) lets a pending signal be seen there. A signal whose handler is not
+    Python's (ignored, as in the process pool's workers, or the default) is left alone, and so
+    is every signal outside the main thread.
+    """
+    import signal
+    import threading
+
+    stop: list[int] = []
+
+    def at_solution() -> None:
+        if stop:
+            routing.solver().FinishCurrentSearch()
+
+    routing.AddAtSolutionCallback(at_solution)
+    previous: dict[int, Any] = {}
+    if threading.current_thread() is threading.main_thread():
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            handler = signal.getsignal(signum)
+            if callable(handler):
+                previous[signum] = handler
+                signal.signal(signum, lambda number, frame: stop.append(number))
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    if stop:
+        raise KeyboardInterrupt
 
 
 @dataclass(frozen=True)
@@ -243,15 +284,16 @@ def solve_routes(
     unlimited = pywrapcp.DefaultRoutingSearchParameters()
     unlimited.CopyFrom(params)
     unlimited.time_limit.FromSeconds(START_SECONDS)
-    routing.CloseModelWithParameters(unlimited)
-    # a start in which every AGV has a task, so the "no idle AGV" constraint holds from it
-    start_routes = (
-        [[m + k for k in route] for route in start]
-        if start is not None
-        else greedy_routes(arc, w, time_of, energy_of, idle)
-    )
-    initial = routing.ReadAssignmentFromRoutes(start_routes, True)
-    solution = routing.SolveFromAssignmentWithParameters(initial, params)
+    with stopped_by_signals(routing):
+        routing.CloseModelWithParameters(unlimited)
+        # a start in which every AGV has a task, so the "no idle AGV" constraint holds from it
+        start_routes = (
+            [[m + k for k in route] for route in start]
+            if start is not None
+            else greedy_routes(arc, w, time_of, energy_of, idle)
+        )
+        initial = routing.ReadAssignmentFromRoutes(start_routes, True)
+        solution = routing.SolveFromAssignmentWithParameters(initial, params)
     if solution is None and initial is not None:
         # the time limit ran out before the search restored its start: the start is a solution
         solution = initial
