@@ -70,8 +70,8 @@ def stopped_by_signals(routing: Any) -> Iterator[None]:
     try:
         yield
     finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
+        for restored, handler in previous.items():
+            signal.signal(restored, handler)
     if stop:
         raise KeyboardInterrupt
 
