@@ -193,6 +193,7 @@ BAD_OPTIONS = {
     "relax": [
         ["--limit", "nan"],
         ["--limit", "-1"],
+        ["--limit", "0.5"],  # was taken, then "more than the 0 that can be enumerated"
         ["--top", "-1"],
         ["--routing", "--time-limit", "inf"],
         ["--routing", "--weights", "G1=nan"],

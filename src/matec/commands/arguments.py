@@ -53,11 +53,13 @@ def positive_seconds(text: str) -> float:
     return value
 
 
-def positive_finite_float(text: str) -> float:
-    """A finite number > 0 (at most :data:`MAX_COUNT`), e.g. a scenario limit such as 5e6."""
+def count_limit(text: str) -> float:
+    """A limit on a count, written as a number such as 5e6: finite, from 1 to
+    :data:`MAX_COUNT` (a limit of 0.5 scenarios used to be taken and reported as "the 0 that
+    can be enumerated")."""
     value = _number(text)
-    if not 0 < value <= MAX_COUNT:
-        raise argparse.ArgumentTypeError(f"must be > 0 and <= {MAX_COUNT:.0e}, got {text}")
+    if not 1 <= value <= MAX_COUNT:
+        raise argparse.ArgumentTypeError(f"must be >= 1 and <= {MAX_COUNT:.0e}, got {text}")
     return value
 
 

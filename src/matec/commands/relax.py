@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 
 from matec.commands.arguments import (
+    count_limit,
     input_path,
     nonnegative_int,
     output_path,
-    positive_finite_float,
     positive_seconds,
     weights,
 )
@@ -70,7 +70,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--limit",
-        type=positive_finite_float,
+        type=count_limit,
         default=None,
         metavar="COUNT",
         help="largest scenario count to enumerate (default 5e6)",
