@@ -122,6 +122,26 @@ def test_cpsat_stream_stops_cleanly_when_abandoned(reference):
     assert not any(t.name == "matec-cpsat-enumeration" for t in threading.enumerate())
 
 
+def test_cpsat_stopping_early_by_itself_is_an_error_not_a_short_table(reference, monkeypatch):
+    """CP-SAT ending its search before every solution (a status other than OPTIMAL while the
+    consumer still reads) fails the stream: its status used to be ignored, so the scenarios
+    found so far would have passed for all of them."""
+    from matec.errors import MatecError
+    from matec.relaxation import enumerate as module
+
+    real = module.cpsat_solve_all
+
+    def stops_after_ten(built, on_values):  # noqa: ANN001, ANN202
+        seen = []
+        return real(
+            built, lambda values: seen.append(values) or len(seen) < 10 and on_values(values)
+        )
+
+    monkeypatch.setattr(module, "cpsat_solve_all", stops_after_ten)
+    with pytest.raises(MatecError, match="ended the scenario enumeration early"):
+        list(enumerate_scenarios(reference, method="cpsat"))
+
+
 def _bounds_by_loop(instance: Instance, keys) -> np.ndarray:
     travel = TravelGraph(instance)
     return np.array(

@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from matec.errors import MatecInputError
+from matec.errors import MatecError, MatecInputError
 from matec.instance import Instance
 from matec.objectives import OBJECTIVE_NAMES
 from matec.scenario import Scenario
@@ -242,7 +242,12 @@ def _cpsat(
 
     def run() -> None:
         try:
-            cpsat_solve_all(built, collect)
+            status = cpsat_solve_all(built, collect)
+            if status != "OPTIMAL" and not stop.is_set():  # a partial table would pass as all
+                raise MatecError(
+                    f"CP-SAT ended the scenario enumeration early (status {status}): the "
+                    "table of scenarios would be incomplete"
+                )
             if pending:
                 put(pending.copy())
         except BaseException as exc:  # handed to the consumer
