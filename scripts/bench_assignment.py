@@ -138,9 +138,14 @@ def run_seed(
 
 
 def gap_rows(
-    instance: Instance, seed: int, results: dict[str, HeuristicResult], bound_set: object | None
+    instance: Instance,
+    seed: int,
+    results: dict[str, HeuristicResult],
+    bound_set: object | None,
+    settings: dict[str, str],
 ) -> list[dict]:
-    """One row per run: front size, best G1..G4, certified gaps, the load (HV: :func:`refresh`)."""
+    """One row per run: the run's ``settings`` (budget, evaluator), front size, best G1..G4,
+    certified gaps, the load (HV: :func:`refresh`)."""
     from matec.bounds import certified_gap
 
     rows = []
@@ -152,6 +157,7 @@ def gap_rows(
             "V": len(instance.agvs),
             "seed": seed,
             "run": label,
+            **settings,
             "points": len(points),
             "HV": 0.0,
             "evaluations": result.evaluations,
@@ -303,6 +309,20 @@ class Record:
         cov = coverage_rows(paths["cov"], "--resume") if paths["cov"].exists() else cls.empty().cov
         return cls(runs, cov, fronts)
 
+    def check_settings(self, settings: dict[str, str]) -> None:
+        """Refuse to add runs made under other settings than the recorded ones (``--budget``,
+        ``--evaluator``): their rows would sit in one median. Rows of files written before these
+        columns existed carry no settings and are not checked."""
+        for column, value in settings.items():
+            if column not in self.runs:
+                continue
+            other = sorted({str(v) for v in self.runs[column].dropna()} - {value})
+            if other:
+                option = f"--{column}"
+                raise MatecInputError(
+                    option, f"the rows to resume were made with {column} {other[0]}, not {value}"
+                )
+
     def done(self, instance: str, seed: int) -> set[str]:
         """The runs recorded for ``(instance, seed)``."""
         mine = self.runs[(self.runs["instance"] == instance) & (self.runs["seed"] == seed)]
@@ -360,7 +380,9 @@ def bench(args: argparse.Namespace) -> None:
         f"{', '.join(args.runs)}, {len(args.instances)} instance(s); gaps against matec.bounds "
         "(median over seeds); HV normalised per instance and seed over the runs' fronts"
     )
+    settings = {"budget": str(budget), "evaluator": args.evaluator}
     record = Record.read(args.out) if args.resume else Record.empty()
+    record.check_settings(settings)
     instances = []
     started = time.perf_counter()
     for path in args.instances:
@@ -383,7 +405,7 @@ def bench(args: argparse.Namespace) -> None:
             record.add(
                 instance,
                 seed,
-                gap_rows(instance, seed, results, bound_set),
+                gap_rows(instance, seed, results, bound_set, settings),
                 front_rows(instance, seed, results),
             )
             if args.out:

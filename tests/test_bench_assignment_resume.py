@@ -131,3 +131,34 @@ def test_exact_check_append_refuses_a_bad_table_before_any_front(tmp_path, monke
     with pytest.raises(MatecInputError, match="no column 'instance'"):
         bench.main()
     assert solved == [] and (tmp_path / "bench-exact.csv").read_text() == "zzz\n1\n"
+
+
+def test_resume_refuses_runs_under_another_budget_or_evaluator(tmp_path, monkeypatch) -> None:
+    """The rows record their budget and evaluator; resuming with another one is refused before
+    any run (it added rows of another budget to the same medians)."""
+    from matec.errors import MatecInputError
+
+    out = tmp_path / "bench"
+    assert _bench(monkeypatch, out, "--runs", "NSGA-II_imp", "--seeds", "1") == [
+        (1, ("NSGA-II_imp",))
+    ]
+    runs = pd.read_csv(out / "bench-runs.csv")
+    assert runs[["budget", "evaluator"]].values.tolist() == [["12evals", "relaxation"]]
+    before = (out / "bench-runs.csv").read_text()
+    calls: list = []
+    with pytest.raises(MatecInputError, match="--budget.*made with budget 12evals, not 13evals"):
+        calls = _bench(
+            monkeypatch,
+            out,
+            "--runs",
+            "NSGA-II_imp",
+            "--seeds",
+            "2",
+            "--resume",
+            "--budget",
+            "13evals",
+        )
+    assert calls == [] and (out / "bench-runs.csv").read_text() == before
+    assert _bench(monkeypatch, out, "--runs", "NSGA-II_imp", "--seeds", "2", "--resume") == [
+        (2, ("NSGA-II_imp",))
+    ]
