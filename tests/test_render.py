@@ -13,6 +13,7 @@ from matplotlib.image import imread
 
 from conftest import straight_route
 from matec.cli import main
+from matec.errors import ExitCode
 from matec.instance import Instance
 from matec.render import (
     agv_colour,
@@ -176,6 +177,23 @@ def test_replay_lists_violations_of_an_invalid_schedule(reference: Instance) -> 
     assert [(v["kind"], v["t"]) for v in data["violations"]] == [
         (v.kind, v.t) for v in report.violations
     ]
+
+
+def test_cli_render_of_an_invalid_schedule_draws_it_and_exits_invalid(
+    reference: Instance, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """An invalid schedule is drawn (the picture shows the conflict) and the exit code says
+    invalid (it was 0, as for a valid one)."""
+    schedule = Schedule(
+        reference.name, [straight_route(reference, a, ts) for a, ts in REFERENCE_PLAN.items()]
+    )
+    schedule_file, png = tmp_path / "bad.json", tmp_path / "bad.png"
+    save_schedule(schedule, schedule_file)
+    code = main(
+        ["render", str(schedule_file), "instances/paper-10x10-5t-3a.json", "--png", str(png)]
+    )
+    assert code == ExitCode.INVALID == 1
+    assert capsys.readouterr().out.startswith("INVALID") and imread(png).size > 0
 
 
 def test_replay_payload_cannot_close_its_script_tag(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from matec.commands.arguments import input_path, output_path
-from matec.errors import MatecInputError, MatecUsageError
+from matec.errors import ExitCode, MatecInputError, MatecUsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -16,7 +16,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Draw the routes of a schedule over the warehouse (PNG) and/or write a "
         "self-contained HTML page that replays it second by second (open it in a browser; "
         "append #t=12 to the address to start at second 12). The schedule is validated first; "
-        "an invalid schedule is still drawn, and the replay lists its violations.",
+        "an invalid schedule is still drawn, the replay lists its violations, and the exit code "
+        "is 1 (invalid) after the pictures are written.",
     )
     parser.add_argument("schedule", type=input_path, help="schedule JSON file (matec-schedule/1)")
     parser.add_argument("instance", type=input_path, help="instance JSON file")
@@ -26,7 +27,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Validate, then write the requested pictures."""
+    """Validate, then write the requested pictures; INVALID (after drawing) when the schedule
+    breaks a rule."""
     from matec.instance import load_instance
     from matec.outputs import PICTURE_SUFFIXES, check_file
     from matec.render import draw_schedule
@@ -55,4 +57,4 @@ def run(args: argparse.Namespace) -> int:
     if args.html:
         write_schedule_html(schedule, instance, args.html)
         print(f"wrote {args.html}")
-    return 0
+    return ExitCode.OK if report.ok else ExitCode.INVALID
