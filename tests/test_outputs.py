@@ -345,3 +345,16 @@ def test_a_refused_store_leaves_no_default_output_folder(command, tmp_path, monk
     code, _, err = _run(capsys, command, str(TINY), "--store", str(tmp_path / "no" / "x.sqlite"))
     assert code == 1 and err.startswith("matec: error: --store: "), err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_solve_refuses_a_bad_out_before_loading_the_instance(monkeypatch, capsys) -> None:
+    """`matec solve --out FILE` is refused before the instance is read and its scenarios
+    counted (it was refused after them: 2-3 s of CPU, over 20 s on a busy machine)."""
+    import matec.instance
+
+    def loading(*args, **kwargs):
+        raise AssertionError("the instance was loaded before --out was checked")
+
+    monkeypatch.setattr(matec.instance, "load_instance", loading)
+    code, _, err = _run(capsys, "solve", str(TINY), "--out", str(TINY))
+    _assert_one_line_error(code, err, "--out")

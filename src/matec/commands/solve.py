@@ -162,12 +162,15 @@ def _settings(time_limit: float | None) -> SolverSettings:
 
 def run_solve(args: argparse.Namespace) -> int:
     """Run the refinement, print the front and the counts, write the files."""
+    from matec.outputs import check_file, check_folder, default_folder, make_folder
+
+    if args.out:
+        check_folder(args.out, "--out")  # refused before the imports, the instance and the sizes
     from tqdm import tqdm
 
     from matec.display import big_count, file_names
     from matec.errors import MatecInputError
     from matec.instance import load_instance
-    from matec.outputs import check_file, default_folder, make_folder
     from matec.refine.algorithm import bound_table, resolve_method, solve_front
     from matec.refine.execute import ExecutorSpec
     from matec.refine.report import format_report, write_outputs
