@@ -204,9 +204,12 @@ def test_second_run_resumes_from_the_store(tiny_run, tmp_path, capsys):
 
 def test_ctrl_c_stops_cleanly_and_the_rerun_completes(tiny_run, tmp_path):
     """SIGINT after the first stored solve: exit 130, a message naming the store; the rerun
-    reuses the stored solves and ends with the same front."""
+    reuses the stored solves and ends with the same front. The run is the tiny case's slowest
+    (every scenario's lexicographic optimum under the MDTSP bounds, about 2 s of solves): the
+    default front took 0.6 s, and the signal sometimes came after its last solve."""
     out = tmp_path / "interrupted"
     store = out / "results.sqlite"
+    slow = ["--objective", "lex", "--method", "algorithm1", "--relaxation", "mdtsp"]
     command = [
         sys.executable,
         "-m",
@@ -219,6 +222,7 @@ def test_ctrl_c_stops_cleanly_and_the_rerun_completes(tiny_run, tmp_path):
         "1",
         "--fresh",
         "--no-picture",
+        *slow,
     ]
     child = subprocess.Popen(
         command,
@@ -245,14 +249,15 @@ def test_ctrl_c_stops_cleanly_and_the_rerun_completes(tiny_run, tmp_path):
     with sqlite3.connect(store) as db:
         kept = db.execute("SELECT COUNT(*) FROM solves").fetchone()[0]
     assert kept >= 1
-    assert main(["solve", str(TINY), "--out", str(out), "--workers", "0", "--no-picture"]) == 0
+    rerun = ["solve", str(TINY), "--out", str(out), "--workers", "0", "--no-picture", *slow]
+    assert main(rerun) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["counts"]["reused"] >= 1
     assert (
         summary["counts"]["new_solves"] + summary["counts"]["reused"]
         == summary["counts"]["candidates_solved"]
     )
-    assert front_vectors(out) == front_vectors(tiny_run)
+    assert front_vectors(out) == front_vectors(tiny_run)  # on tiny, lex front = whole front
 
 
 def test_bad_scheduler_gives_one_line(capsys, tmp_path):

@@ -104,14 +104,17 @@ def test_a_signal_stops_the_routing_search_at_once() -> None:
 
     instance = load_instance(INSTANCES / "paper-21x47-36t-5a.json")
     costs = RelaxationCosts.from_instance(instance)
-    before = signal.getsignal(signal.SIGINT)
+    # Python's own Ctrl-C handler, as in a shell; a pytest-xdist worker ignores SIGINT, and an
+    # ignored signal is (rightly) left alone by the search
+    outer = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(4.0, signal.raise_signal, (signal.SIGINT,))
     started = time.perf_counter()
     try:
         timer.start()
         with pytest.raises(KeyboardInterrupt):
             solve_routes(costs, {"G1": 1.0}, idle=False, time_limit=60)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, outer)
     assert time.perf_counter() - started < 30
-    assert signal.getsignal(signal.SIGINT) is before
