@@ -75,6 +75,7 @@ from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from fractions import Fraction
 from math import ceil, floor
+from typing import Any
 
 import numpy as np
 
@@ -728,13 +729,18 @@ def cbs_scenario(
                 heapq.heappush(heap, node)
                 continue
         counts["nodes"] += 1
-        kids = _choose(node)
-        for k in kids:
-            counts["generated"] += 1
-            k.key = max(k.key, node.key)
-            k.order = counts["generated"]
-            heapq.heappush(heap, k)
+        push_children(heap, node, _choose(node), counts)
     return result(CBSStatus.INFEASIBLE, None, "every constraint-tree node exhausted")
+
+
+def push_children(heap: list, node: Any, kids: list, counts: dict[str, int]) -> None:
+    """Queue the children of an expanded constraint-tree node: each key at least its parent's
+    (a child's schedules are the parent's), ties broken by generation order."""
+    for kid in kids:
+        counts["generated"] += 1
+        kid.key = max(kid.key, node.key)
+        kid.order = counts["generated"]
+        heapq.heappush(heap, kid)
 
 
 def _conflict_sample(conflicts: list[Conflict]) -> list[Conflict]:

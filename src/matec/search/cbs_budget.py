@@ -68,6 +68,7 @@ from matec.search.cbs import (
     _search_of,
     find_conflicts,
     plan_frontier,
+    push_children,
     split,
     validated_schedule,
 )
@@ -367,11 +368,7 @@ def cbs_budget(
                 continue
         counts["nodes"] += 1
         chosen = max(node.splits, key=lambda kids: (min(k.key for k in kids), -len(kids)))
-        for kid in chosen:
-            counts["generated"] += 1
-            kid.key = max(kid.key, node.key)
-            kid.order = counts["generated"]
-            heapq.heappush(heap, kid)
+        push_children(heap, node, chosen, counts)
     return result(CBSStatus.INFEASIBLE, None, "every constraint-tree node exhausted")
 
 
