@@ -206,12 +206,15 @@ def test_the_stated_worst_case_counts_each_scenario_once(tiny) -> None:
 
 
 def test_a_budget_spent_before_any_evaluation_says_so(capsys) -> None:
-    """No evaluation in a 1 ms budget: said as such, not 'every evaluation failed'."""
+    """No evaluation in a 1 ms budget: said as such, not 'every evaluation failed', and an
+    empty front is no answer (exit 1; it was exit 0)."""
     from conftest import INSTANCES
     from matec.cli import main
 
     path = str(INSTANCES / "tiny-6x6-3t-2a.json")
-    assert main(["heuristic", path, "--seed", "1", "--budget", "0.001s", "--quiet"]) == 0
-    out = capsys.readouterr().out
-    assert "after 0 evaluations" in out
-    assert "no evaluation within the budget 0.001s" in out and "failed" not in out
+    assert main(["heuristic", path, "--seed", "1", "--budget", "0.001s", "--quiet"]) == 1
+    captured = capsys.readouterr()
+    assert "after 0 evaluations" in captured.out
+    assert "no evaluation within the budget 0.001s" in captured.out
+    assert "failed" not in captured.out
+    assert captured.err.strip().splitlines()[-1].startswith("matec: --budget: no evaluation")

@@ -37,7 +37,8 @@ class ExitCode(IntEnum):
     OK = 0
     """Finished; every result it reports is proven (or needs no proof)."""
     INVALID = 1
-    """Invalid input, work too large, or a failed validation: one line naming the reason."""
+    """Invalid input, work too large, a failed validation, or no answer (an empty heuristic
+    front): one line naming the reason."""
     USAGE = 2
     """Usage error: unknown command or option, missing or malformed argument."""
     UNPROVEN = 3

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from matec.assign.evaluator_kinds import (
     DEFAULT_EVALUATOR,
@@ -20,6 +21,10 @@ from matec.commands.arguments import (
 )
 from matec.display import number
 from matec.errors import ExitCode
+
+if TYPE_CHECKING:
+    from matec.assign import Budget
+    from matec.assign.front import HeuristicResult
 
 ALGORITHMS = ("nsga2", "alns")
 #: Per MILP solver call of ``--evaluator milp`` (the planner's schedule is kept when it runs out).
@@ -131,6 +136,13 @@ def check_milp_work(
     return f"worst case {evaluations} evaluations x 4 levels x {number(time_limit)} s = {shown}"
 
 
+def empty_front_reason(result: HeuristicResult, budget: Budget) -> str:
+    """Why a run ended without a single front point, naming the option to change."""
+    if result.evaluations == 0:
+        return f"--budget: no evaluation within the budget {budget}; raise it"
+    return "--evaluator: no scenario could be planned (every evaluation failed)"
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the search, print the front table and write the files."""
     import sys
@@ -187,13 +199,8 @@ def run(args: argparse.Namespace) -> int:
         )
     print(result.summary())
     table = result.table()
-    print(
-        table.to_string(index=False, float_format=number)
-        if len(table)
-        else f"no evaluation within the budget {budget}"
-        if result.evaluations == 0
-        else "no scenario could be planned (every evaluation failed; see --evaluator)"
-    )
+    empty = empty_front_reason(result, budget) if not len(table) else None
+    print(table.to_string(index=False, float_format=number) if empty is None else empty)
     if args.out:
         written = result.write(args.out)
         print(f"wrote {len(written)} file(s) to {args.out}")
@@ -205,4 +212,7 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return ExitCode.INTERRUPTED
+    if empty is not None:  # no point is no answer: said on stderr, and not exit 0
+        print(f"matec: {empty}", file=sys.stderr)
+        return ExitCode.INVALID
     return 0
