@@ -624,6 +624,21 @@ def write_sweep_doc(table: pd.DataFrame, names: list[str], args: argparse.Namesp
     doc.write_text(f"{head}{SWEEP_BEGIN}\n{block}{SWEEP_END}{tail}", encoding="utf-8")
 
 
+#: the options that only ``--sweep`` reads (their help starts with "sweep")
+SWEEP_OPTIONS = ("doc", "table_only", "hardest", "also", "easiest", "rank", "resume")
+
+
+def check_sweep_options(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Refuse an option that would be ignored: a sweep option without ``--sweep``, ``--rank``
+    without ``--hardest`` or ``--easiest`` (a :class:`MatecInputError` naming it)."""
+    given = [d for d in SWEEP_OPTIONS if getattr(args, d) != parser.get_default(d)]
+    if given and not args.sweep:
+        option = "--" + given[0].replace("_", "-")
+        raise MatecInputError(option, "is read only with --sweep")
+    if "rank" in given and not (args.hardest or args.easiest):
+        raise MatecInputError("--rank", "is read only with --hardest or --easiest")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--instance", default=str(ROOT / "instances" / "paper-10x10-5t-3a.json"))
@@ -678,6 +693,7 @@ def main() -> None:
         "--resume", action="store_true", help="sweep: keep the fronts --out has for every variant"
     )
     args = parse_checked(parser, files=("--out",))
+    check_sweep_options(parser, args)
     args.front = args.front or args.objective == "front"
     names = ["base"] + [v for v in args.variants.split(",") if v and v != "base"]
     unknown = [v for v in names if v not in VARIANTS]

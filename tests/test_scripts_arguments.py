@@ -75,6 +75,16 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             1,
             "--doc: ",
         ),
+        "sweep option without the sweep": (
+            ["bench_milp_tuning.py", "--hardest", "3"],
+            1,
+            "--hardest: is read only with --sweep",
+        ),
+        "ranking without a ranked pick": (
+            ["bench_milp_tuning.py", "--sweep", "--rank", str(afile)],
+            1,
+            "--rank: is read only with --hardest or --easiest",
+        ),
         "zero promotion rounds": (["bench_promotion.py", "--rounds", "0"], 2, "--rounds"),
         "promotion csv onto a folder": (["bench_promotion.py", "--csv", str(folder)], 1, "--csv"),
         "report of a file that is no runs table": (
