@@ -33,8 +33,9 @@ no schedule, bound or gap.
 ``--milp-only`` measures the MILP without the joint-state search's certificate. With
 ``--objective front`` (or ``--front``) each case's G1..G4 front is computed instead and the row
 adds the number of points and of schedules; a time-limit front is flagged lost when it carries
-no schedule, bound or gap. Each front starts without the conflict-based searches kept from
-the run before (:func:`matec.search.cbs.forget_searches`), so no variant reuses another's.
+no schedule, bound or gap. Each solve and each front starts without the conflict-based
+searches kept from the run before (:func:`matec.search.cbs.forget_searches`), so no variant
+reuses another's.
 
 ``--repeat N`` runs the whole sample N times (variants alternating; the summary takes each
 scenario's median); ``--level-seconds`` prints every run with the HiGHS seconds of each solve
@@ -270,7 +271,9 @@ def run(
     level_seconds: bool = False,
 ) -> dict:
     """One lexicographic solve of variant ``name`` under its HiGHS options and overrides
-    (``level_seconds``: also the HiGHS seconds of each solve, from a temporary solver log)."""
+    (``level_seconds``: also the HiGHS seconds of each solve, from a temporary solver log),
+    without the conflict-based searches kept from the run before."""
+    forget_searches()
     solvers.HIGHS_OPTIONS.clear()
     solvers.HIGHS_OPTIONS.update(options)
     levels_module.SHRINK_LATER_LEVELS = name != "noshrink"

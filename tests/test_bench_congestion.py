@@ -6,6 +6,8 @@ from __future__ import annotations
 
 from types import ModuleType
 
+import pytest
+
 from matec.instance import validate
 from matec.search.joint import SearchStatus, search_scenario
 from matec.vocabulary import Status
@@ -94,3 +96,23 @@ def test_matec_milp_reports_the_larger_of_relaxation_and_first_level_bound() -> 
     assert raised == {"G1": 65.0, "G2": 21.0}
     lower = _lower_bound(stopped({"bound": relaxed, "first_level_bound": {"G1": 50.0}}))
     assert lower == relaxed
+
+
+def test_every_lexicographic_run_starts_without_the_searches_kept_before(monkeypatch) -> None:
+    """Side by side, a variant must not reuse the conflict-based searches the variant before it
+    built (front mode already forgot them; the lexicographic run did not)."""
+    bench = _bench()
+    calls: list[str] = []
+
+    class Solved(Exception):
+        pass
+
+    def solve_scenario(*args, **kwargs):
+        calls.append("solve")
+        raise Solved
+
+    monkeypatch.setattr(bench, "forget_searches", lambda: calls.append("forget"))
+    monkeypatch.setattr(bench, "solve_scenario", solve_scenario)
+    with pytest.raises(Solved):
+        bench.run(None, None, "base", {}, {}, 1.0)
+    assert calls == ["forget", "solve"]
