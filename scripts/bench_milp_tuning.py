@@ -56,10 +56,11 @@ import statistics
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from enum import StrEnum
 from pathlib import Path
-from typing import Any
+from types import ModuleType
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -108,7 +109,80 @@ SWEEP_BEGIN, SWEEP_END = "<!-- front_sweep:begin -->", "<!-- front_sweep:end -->
 GENERATED_SEEDS = (3, 16)
 #: the witness pool's holds of today's default (variants ``holds04`` / ``before7`` change them)
 POOL_HOLDS = witnesses.POOL_HOLDS
+#: the variants without any zone answered by the conflict-based search
+CBS_ZONES_OFF = ("nocbszone", "before", "frontbefore", "before7")
 SLOW = ["A1:K2,K3|A2:K1|A3:K5,K4", "A1:K2,K3|A2:K5,K4|A3:K1", "A1:K3,K2|A2:K1|A3:K5,K4"]
+
+
+class Switch(NamedTuple):
+    """A module-level setting of the solver that a variant turns: ``value(variant)``."""
+
+    module: ModuleType
+    name: str
+    value: Callable[[str], object]
+
+
+def on_except(*variants: str) -> Callable[[str], bool]:
+    """A switch that is on (today's default) except in ``variants``."""
+    return lambda name: name not in variants
+
+
+#: the settings the variants of a front turn (each variant's name says which it turns off)
+FRONT_SWITCHES = (
+    Switch(zone_pruning, "PRUNE_ZONES", on_except("noprune", "frontbefore")),
+    Switch(solve_module, "ZONE_CERTIFICATE", on_except("pointcert")),
+    Switch(solve_module, "REUSE_ZONES", on_except("pointcert", "noreuse")),
+    Switch(solve_module, "SUBSET_BOUNDS", on_except("nosubset", "before")),
+    Switch(solve_module, "WITNESSES", on_except("nowitness", "before")),
+    Switch(solve_module, "ZONE_MODELS", on_except("nozonemodel", "before")),
+    Switch(solve_module, "POINT_WITNESSES", on_except("nopointwit", "frontbefore")),
+    Switch(subsets, "SUBSET_FEASIBILITY", on_except("nosubsetcheck", "frontbefore")),
+    Switch(levels_module, "BOUND_ENDS_LEVEL", on_except("levelbefore", "before7")),
+    Switch(subsets, "SUBSET_WITNESS", on_except("nosubsetwitness", "before7")),
+    Switch(subsets, "SUBSET_BISECTION", on_except("nobisect", "before7")),
+    Switch(
+        witnesses,
+        "POOL_HOLDS",
+        lambda name: (0, 4) if name in ("holds04", "before7") else POOL_HOLDS,
+    ),
+    Switch(solve_module, "LEX_FIRST_ZONE", on_except("nolexfirst", "before7")),
+    Switch(cbs_zones, "CBS_ZONES", on_except(*CBS_ZONES_OFF)),
+    Switch(cbs_zones, "CBS_BUDGET_ZONES", on_except(*CBS_ZONES_OFF, "nobudgetzone")),
+    Switch(staged, "MERGED_SWAPS", lambda name: name == "merged"),
+    Switch(deadlines_module, "IMPROVE_START", on_except("noimprove", "before")),
+    Switch(solvers, "INTEGRAL_GAP", on_except("noabsgap")),
+)
+#: the settings the variants of a lexicographic solve turn
+LEX_SWITCHES = (
+    Switch(levels_module, "SHRINK_LATER_LEVELS", on_except("noshrink")),
+    Switch(solvers, "INTEGRAL_GAP", on_except("noabsgap", "lexbefore")),
+    Switch(levels_module, "LOADED_SLACK", on_except("noloaded", "lexbefore")),
+    Switch(levels_module, "CBS_LEVELS", on_except("nocbs")),
+    Switch(levels_module, "G4_FLOOR", on_except("nog4floor")),
+    Switch(staged, "MERGED_SWAPS", lambda name: name == "merged"),
+    Switch(deadlines_module, "IMPROVE_START", on_except("noimprove", "before")),
+)
+
+
+@contextlib.contextmanager
+def variant_switched(
+    name: str, switches: Sequence[Switch], highs: dict[str, Any]
+) -> Iterator[None]:
+    """Variant ``name``'s settings and HiGHS options for one run, without the conflict-based
+    searches kept from the run before; every setting restored afterwards, also on an error."""
+    saved = [(switch, getattr(switch.module, switch.name)) for switch in switches]
+    forget_searches()
+    solvers.HIGHS_OPTIONS.clear()
+    solvers.HIGHS_OPTIONS.update(highs)
+    try:
+        for switch in switches:
+            setattr(switch.module, switch.name, switch.value(name))
+        yield
+    finally:
+        for switch, value in saved:
+            setattr(switch.module, switch.name, value)
+        solvers.HIGHS_OPTIONS.clear()
+
 
 #: variant name -> (HiGHS options, SolverSettings overrides)
 VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
@@ -167,45 +241,21 @@ def run_front(
 ) -> dict:
     """The exact G1..G4 front of one scenario under variant ``name`` (without the conflict-based
     searches kept from the run before: each variant pays for its own)."""
-    forget_searches()
-    solvers.HIGHS_OPTIONS.clear()
-    solvers.HIGHS_OPTIONS.update(VARIANTS[name][0])
-    zone_pruning.PRUNE_ZONES = name not in ("noprune", "frontbefore")
-    solve_module.ZONE_CERTIFICATE = name != "pointcert"
-    solve_module.REUSE_ZONES = name not in ("pointcert", "noreuse")
-    solve_module.SUBSET_BOUNDS = name not in ("nosubset", "before")
-    solve_module.WITNESSES = name not in ("nowitness", "before")
-    solve_module.ZONE_MODELS = name not in ("nozonemodel", "before")
-    solve_module.POINT_WITNESSES = name not in ("nopointwit", "frontbefore")
-    subsets.SUBSET_FEASIBILITY = name not in ("nosubsetcheck", "frontbefore")
-    levels_module.BOUND_ENDS_LEVEL = name not in ("levelbefore", "before7")
-    subsets.SUBSET_WITNESS = name not in ("nosubsetwitness", "before7")
-    subsets.SUBSET_BISECTION = name not in ("nobisect", "before7")
-    witnesses.POOL_HOLDS = (0, 4) if name in ("holds04", "before7") else POOL_HOLDS
-    solve_module.LEX_FIRST_ZONE = name not in ("nolexfirst", "before7")
-    cbs_zones.CBS_ZONES = name not in ("nocbszone", "before", "frontbefore", "before7")
-    cbs_zones.CBS_BUDGET_ZONES = cbs_zones.CBS_ZONES and name != "nobudgetzone"
-    staged.MERGED_SWAPS = name == "merged"
-    deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
-    solvers.INTEGRAL_GAP = name != "noabsgap"
-    start = time.perf_counter()
-    with timed_solves() as solves:
-        results = solve_scenario_front(
-            instance, scenario, settings=SolverSettings(time_limit=limit), formulation=formulation
-        )
-    wall = time.perf_counter() - start
+    with variant_switched(name, FRONT_SWITCHES, VARIANTS[name][0]):
+        start = time.perf_counter()
+        with timed_solves() as solves:
+            results = solve_scenario_front(
+                instance,
+                scenario,
+                settings=SolverSettings(time_limit=limit),
+                formulation=formulation,
+            )
+        wall = time.perf_counter() - start
     points = sorted(
         (o.G1, o.G2, round(o.G3, 6), round(o.G4, 6))
         for r in results
         if (o := r.objectives) is not None
     )
-    solve_module.ZONE_CERTIFICATE = solve_module.REUSE_ZONES = solve_module.SUBSET_BOUNDS = True
-    solve_module.WITNESSES = solve_module.ZONE_MODELS = solvers.INTEGRAL_GAP = True
-    zone_pruning.PRUNE_ZONES = solve_module.POINT_WITNESSES = subsets.SUBSET_FEASIBILITY = True
-    levels_module.BOUND_ENDS_LEVEL = subsets.SUBSET_WITNESS = subsets.SUBSET_BISECTION = True
-    witnesses.POOL_HOLDS = POOL_HOLDS
-    solve_module.LEX_FIRST_ZONE = cbs_zones.CBS_ZONES = cbs_zones.CBS_BUDGET_ZONES = True
-    solvers.HIGHS_OPTIONS.clear()
     first = results[0]
     g1s = [r.objectives.G1 for r in results if r.objectives is not None]
     return {
@@ -273,17 +323,7 @@ def run(
     """One lexicographic solve of variant ``name`` under its HiGHS options and overrides
     (``level_seconds``: also the HiGHS seconds of each solve, from a temporary solver log),
     without the conflict-based searches kept from the run before."""
-    forget_searches()
-    solvers.HIGHS_OPTIONS.clear()
-    solvers.HIGHS_OPTIONS.update(options)
-    levels_module.SHRINK_LATER_LEVELS = name != "noshrink"
-    solvers.INTEGRAL_GAP = name not in ("noabsgap", "lexbefore")
-    levels_module.LOADED_SLACK = name not in ("noloaded", "lexbefore")
-    levels_module.CBS_LEVELS = name != "nocbs"
-    levels_module.G4_FLOOR = name != "nog4floor"
-    staged.MERGED_SWAPS = name == "merged"
-    deadlines_module.IMPROVE_START = name not in ("noimprove", "before")
-    with tempfile.TemporaryDirectory() as tmp:
+    with variant_switched(name, LEX_SWITCHES, options), tempfile.TemporaryDirectory() as tmp:
         log = Path(tmp) / "highs.log" if level_seconds else None
         settings = SolverSettings(
             **{"time_limit": limit, "log_file": None if log is None else str(log), **overrides}
@@ -292,8 +332,6 @@ def run(
         result = solve_scenario(instance, scenario, formulation=formulation, settings=settings)
         wall = time.perf_counter() - start
         levels = solve_seconds_of(log) if log is not None else None
-    deadlines_module.IMPROVE_START = solvers.INTEGRAL_GAP = levels_module.LOADED_SLACK = True
-    levels_module.CBS_LEVELS = levels_module.G4_FLOOR = True
     o = result.objectives
     closed = closer(result)
     return {

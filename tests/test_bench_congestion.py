@@ -116,3 +116,38 @@ def test_every_lexicographic_run_starts_without_the_searches_kept_before(monkeyp
     with pytest.raises(Solved):
         bench.run(None, None, "base", {}, {}, 1.0)
     assert calls == ["forget", "solve"]
+
+
+def test_a_variant_turns_its_settings_for_one_run_and_restores_them(monkeypatch) -> None:
+    """Every switch names a setting its module has (a typo would set a new attribute and measure
+    nothing), every variant without HiGHS options turns at least one setting, and a run's
+    settings are back to today's defaults after it, also when it fails."""
+    from matec.milp import cbs_zones, witnesses
+
+    bench = _bench()
+    switches = (*bench.FRONT_SWITCHES, *bench.LEX_SWITCHES)
+    assert all(hasattr(s.module, s.name) for s in switches)
+    for name, (options, overrides) in bench.VARIANTS.items():
+        if name != "base" and not options and not overrides:
+            assert any(s.value(name) != s.value("base") for s in switches), name
+    seen: dict[str, object] = {}
+
+    class Solved(Exception):
+        pass
+
+    def solve_scenario_front(*args, **kwargs):
+        seen.update(zones=cbs_zones.CBS_ZONES, budget=cbs_zones.CBS_BUDGET_ZONES)
+        seen.update(holds=witnesses.POOL_HOLDS)
+        raise Solved
+
+    monkeypatch.setattr(bench, "solve_scenario_front", solve_scenario_front)
+    defaults = {"zones": True, "budget": True, "holds": witnesses.POOL_HOLDS}
+    for name, expected in (
+        ("nobudgetzone", {"zones": True, "budget": False, "holds": witnesses.POOL_HOLDS}),
+        ("before7", {"zones": False, "budget": False, "holds": (0, 4)}),
+    ):
+        with pytest.raises(Solved):
+            bench.run_front(None, None, name, 1.0)
+        assert seen == expected
+        now = {"zones": cbs_zones.CBS_ZONES, "budget": cbs_zones.CBS_BUDGET_ZONES}
+        assert {**now, "holds": witnesses.POOL_HOLDS} == defaults
