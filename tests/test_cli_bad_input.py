@@ -156,6 +156,13 @@ BAD_OPTIONS = {
         ["--front-objectives", "G1"],  # without --objective front: ignored as well
         ["--objective", "front", "--front-objectives", "G5"],
         ["--objective", "front", "--front-objectives", ""],
+        # an option of the other solver used to be ignored
+        ["--solver", "search", "--threads", "2"],
+        ["--solver", "search", "--formulation", "paper"],
+        ["--solver", "search", "--milp-only"],
+        ["--solver", "search", "--time-limit", "5"],
+        ["--max-states", "10"],
+        ["--solver", "search", "--objective", "front", "--lp", "x.lp"],  # after the export
     ],
     "solve": [
         ["--time-limit", "nan"],
@@ -175,6 +182,11 @@ BAD_OPTIONS = {
         ["--budget", "99999999999999999999evals"],  # used to run (and polish) without end
         ["--budget", "9999999999h"],  # more than the one week any time limit may be
         ["--budget", "soon"],
+        # no exact polish and no MILP evaluator: they used to be ignored
+        ["--variant", "improved", "--no-polish"],
+        ["--evaluator", "relaxation", "--no-polish"],
+        ["--variant", "benchmark", "--milp-time-limit", "3"],
+        ["--no-polish", "--milp-time-limit", "3"],
     ],
     "validate": [
         ["--seed", "-1"],
@@ -208,6 +220,7 @@ BAD_OPTIONS = {
         ["--routing", "--top", "3"],
         ["--routing", "--method", "direct"],
         ["--routing", "--objective", "G3", "--weights", "G1=1"],  # minimised G1
+        ["--method", "direct", "--cpsat-model", "circuit"],  # enumerated directly
     ],
     "bound": [["--time-limit", "nan"], ["--time-limit", "0"]],
 }
@@ -224,6 +237,28 @@ def test_bad_option_values_are_usage_errors(
     code, out, err = run_cli(capsys, argv)
     assert_clean_refusal(code, err, expected=2)
     assert out == ""
+
+
+@pytest.mark.parametrize(
+    ("command", "extra", "option"),
+    [
+        ("solve", ["--order", "lex"], "--order"),  # Algorithm 1 has no order: was ignored
+        ("solve", ["--method", "bnb", "--order", "lex"], "--order"),
+        # refused only after the output folder was made
+        ("solve", ["--method", "prune", "--time-budget", "5"], "--time-budget"),
+        ("validate", ["--against", "exact", "--bound-time-limit", "5"], "--bound-time-limit"),
+    ],
+)
+def test_an_option_of_another_method_is_refused_before_any_folder(
+    command: str, extra: list[str], option: str, tmp_path: Path, schedule_file: str, capsys
+) -> None:
+    """An option the chosen method does not use: one line naming it, exit 1, and the output
+    folder is not made."""
+    argv = _commands(str(TINY), tmp_path, schedule_file)[command] + extra
+    code, out, err = run_cli(capsys, argv)
+    assert_clean_refusal(code, err, expected=1)
+    assert err.startswith(f"matec: error: {option}: ")
+    assert not (tmp_path / command).exists()
 
 
 def test_import_refuses_bad_counts(tmp_path: Path, capsys) -> None:

@@ -123,6 +123,25 @@ def test_draw_schedule_draws_an_invalid_schedule_too(reference: Instance, tmp_pa
     assert imread(draw_schedule(schedule, reference, tmp_path / "bad.png")).size > 0
 
 
+def test_the_picture_title_shows_recomputed_objectives(
+    reference: Instance, reference_schedule: Schedule, tmp_path: Path, monkeypatch
+) -> None:
+    """A file stating G1 = 1 is titled with the G1 its routes give, and INVALID (the title
+    showed the stated values)."""
+    from dataclasses import replace
+
+    from matplotlib.axes import Axes
+
+    titles: list[str] = []
+    monkeypatch.setattr(Axes, "set_title", lambda self, text, **kw: titles.append(text))
+    real = reference_schedule.values()
+    lying = reference_schedule.with_values(replace(real, G1=1.0))
+    draw_schedule(lying, reference, tmp_path / "lying.png")
+    draw_schedule(reference_schedule, reference, tmp_path / "true.png")
+    assert f"G1={real.G1:g} " in titles[0] and "G1=1 " not in titles[0]
+    assert titles[0].endswith("INVALID") and not titles[1].endswith("INVALID")
+
+
 def test_draw_fronts_overlays_every_front(tmp_path: Path) -> None:
     """Both fronts appear in the picture; one objective alone cannot be drawn as pairs."""
     exact = np.array([[1, 4, 2, 3], [2, 3, 1, 4]])

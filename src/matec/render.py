@@ -32,6 +32,7 @@ from matec.grid import CellKind
 from matec.instance import Instance
 from matec.objectives import OBJECTIVE_NAMES
 from matec.schedule import AGVRoute, Schedule, _loaded_intervals
+from matec.validator import validate_schedule
 
 # One colour per AGV (matplotlib's tab10, then tab20's light tones); shared by PNG and HTML.
 AGV_COLOURS = (
@@ -259,9 +260,19 @@ def _task_list(tasks: Sequence[str], shown: int = 5) -> str:
     return ",".join(tasks[:shown]) + f",... ({len(tasks)} tasks)"
 
 
+def schedule_title(schedule: Schedule, instance: Instance) -> str:
+    """The picture's title: the instance and G1..G4 recomputed by the validator (never the
+    values the file states: a tampered file showed its own), and INVALID when it breaks a rule."""
+    report = validate_schedule(schedule, instance)
+    values = "  ".join(f"{k}={number(v)}" for k, v in report.objectives.as_dict().items())
+    verdict = "" if report.ok else "  INVALID"
+    return f"{schedule.instance or instance.name}  {values}{verdict}"
+
+
 @literal_text
 def draw_schedule(schedule: Schedule, instance: Instance, path: str | Path) -> Path:
-    """Write a PNG of the warehouse with every AGV's route (solid = loaded, dashed = empty)."""
+    """Write a PNG of the warehouse with every AGV's route (solid = loaded, dashed = empty),
+    titled by :func:`schedule_title`."""
     fig, ax = _warehouse_axes(instance, extra_width=2.5)
     index = {a.id: i for i, a in enumerate(instance.agvs)}
     n = max(1, len(schedule.agvs))
@@ -290,12 +301,7 @@ def draw_schedule(schedule: Schedule, instance: Instance, path: str | Path) -> P
     ax.plot([], [], color="black", linewidth=3.0, label="loaded (pod on board)")
     ax.plot([], [], color="black", linewidth=1.4, linestyle=(0, (3, 2)), label="empty")
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
-    title = f"{schedule.instance or instance.name}"
-    if schedule.objectives is not None:
-        title += "  " + "  ".join(
-            f"{k}={number(v)}" for k, v in schedule.objectives.as_dict().items()
-        )
-    ax.set_title(title, fontsize=9)
+    ax.set_title(schedule_title(schedule, instance), fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120, bbox_inches="tight")
     return Path(path)

@@ -136,6 +136,25 @@ def check_milp_work(
     return f"worst case {evaluations} evaluations x 4 levels x {number(time_limit)} s = {shown}"
 
 
+def check_milp_options(args: argparse.Namespace) -> None:
+    """``--no-polish`` and ``--milp-time-limit`` given to a run without an exact polish and
+    without ``--evaluator milp`` are a usage error naming the option (they were ignored)."""
+    from matec.errors import MatecUsageError
+
+    polish_possible = args.variant == Variant.HYBRID and args.evaluator == EvaluatorKind.PLANNER
+    if args.no_polish and not polish_possible:
+        raise MatecUsageError(
+            "--no-polish: only --variant hybrid with --evaluator planner polishes, not "
+            f"--variant {args.variant} with --evaluator {args.evaluator}"
+        )
+    solves_milps = args.evaluator == EvaluatorKind.MILP or (polish_possible and not args.no_polish)
+    if args.milp_time_limit != MILP_EVALUATOR_TIME_LIMIT and not solves_milps:
+        raise MatecUsageError(
+            "--milp-time-limit: this run solves no MILP (it applies to --evaluator milp and to "
+            "the exact polish of --variant hybrid with --evaluator planner)"
+        )
+
+
 def empty_front_reason(result: HeuristicResult, budget: Budget) -> str:
     """Why a run ended without a single front point, naming the option to change."""
     if result.evaluations == 0:
@@ -153,6 +172,7 @@ def run(args: argparse.Namespace) -> int:
     from matec.instance import load_instance
     from matec.outputs import make_folder
 
+    check_milp_options(args)
     instance = load_instance(args.instance)
     if args.out:  # created now: an unusable folder is reported before the search
         make_folder(args.out, "--out")

@@ -28,6 +28,8 @@ from matec.search.joint import DEFAULT_MAX_STATES
 from matec.vocabulary import Relaxation
 
 OBJECTIVE_CHOICES = ("lex", "weighted", "front", "G1", "G2", "G3", "G4")
+#: seconds per solver call by default (``--time-limit``)
+MILP_TIME_LIMIT = 60.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -86,9 +88,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--time-limit",
         type=positive_seconds,
-        default=60.0,
+        default=MILP_TIME_LIMIT,
         metavar="S",
-        help="seconds per solver call (default 60)",
+        help=f"seconds per solver call (default {MILP_TIME_LIMIT:g})",
     )
     parser.add_argument(
         "--mip-gap", type=fraction, default=0.0, help="relative MIP gap (default 0)"
@@ -160,6 +162,39 @@ def _check_objective_options(args: argparse.Namespace) -> None:
         raise MatecUsageError(f"--weights needs --objective weighted, not {args.objective}")
     if args.front_objectives is not None and args.objective != "front":
         raise MatecUsageError(f"--front-objectives needs --objective front, not {args.objective}")
+    _check_solver_options(args)
+
+
+def _check_solver_options(args: argparse.Namespace) -> None:
+    """The joint-state search takes none of the MILP's options, and the MILP solvers not
+    ``--max-states``: one given with the other solver is a usage error (it was ignored)."""
+    from matec.errors import MatecUsageError
+
+    if args.solver != "search":
+        if args.max_states != DEFAULT_MAX_STATES:
+            raise MatecUsageError(f"--max-states needs --solver search, not {args.solver}")
+        return
+    milp_only = {
+        "--formulation": args.formulation != "staged",
+        "--time-limit": args.time_limit != MILP_TIME_LIMIT,
+        "--mip-gap": args.mip_gap != 0.0,
+        "--threads": args.threads != 1,
+        "--presolve": args.presolve != "off",
+        "--backend": args.backend != "direct",
+        "--relaxation": args.relaxation != Relaxation.AUTO,
+        "--milp-only": args.milp_only,
+        "--log": args.log is not None,
+    }
+    for option, given in milp_only.items():
+        if given:
+            raise MatecUsageError(
+                f"{option} is an option of the MILP solvers; --solver search has no MILP"
+            )
+    if args.objective in ("weighted", "front"):  # it was refused after the --lp export
+        raise MatecUsageError(
+            f"--objective {args.objective} needs a MILP solver; --solver search minimises lex "
+            "or one objective"
+        )
 
 
 def front_point_path(out: str, point: int) -> Path:

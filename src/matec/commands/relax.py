@@ -21,6 +21,8 @@ from matec.objectives import OBJECTIVE_NAMES
 TOP = 20
 #: the routing search's default time in seconds
 ROUTING_SECONDS = 5.0
+#: the CP-SAT enumeration's default formulation
+CPSAT_MODEL = "position"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -42,8 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--cpsat-model",
         choices=("position", "circuit"),
-        default="position",
-        help="CP-SAT formulation: task positions + counts (default) or the "
+        default=CPSAT_MODEL,
+        help="CP-SAT formulation (--method cpsat only): task positions + counts (default) or the "
         "MDTSP giant-tour circuit",
     )
     parser.add_argument(
@@ -142,6 +144,8 @@ def _check_mode_options(args: argparse.Namespace) -> None:
         ):
             if given:
                 raise MatecUsageError(f"{option} needs --routing (the enumeration has none)")
+        if args.method != "cpsat" and args.cpsat_model != CPSAT_MODEL:  # it was ignored
+            raise MatecUsageError(f"--cpsat-model needs --method cpsat, not {args.method}")
         return
     for option, given in (
         ("--capacity", args.capacity),
@@ -150,7 +154,7 @@ def _check_mode_options(args: argparse.Namespace) -> None:
         ("--limit", args.limit is not None),
         ("--top", args.top != TOP),
         ("--method", args.method != "cpsat"),
-        ("--cpsat-model", args.cpsat_model != "position"),
+        ("--cpsat-model", args.cpsat_model != CPSAT_MODEL),
     ):
         if given:
             raise MatecUsageError(

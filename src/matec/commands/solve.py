@@ -29,6 +29,8 @@ if TYPE_CHECKING:
 # case's hardest scenario takes 38 s (73 s with MDTSP deadlines) on a 2-core machine, more under
 # load, so a 60 s limit could leave an exact front unproven.
 EXACT_TIME_LIMIT = 300.0
+#: bound-and-prune's default order of the candidates
+DEFAULT_ORDER = "sum"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -81,8 +83,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     run.add_argument(
         "--order",
         choices=("sum", "lex"),
-        default="sum",
-        help="bound-and-prune order: sum of normalised bounds (default) or lexicographic",
+        default=DEFAULT_ORDER,
+        help="prune only: bound order, sum of normalised bounds (default) or lexicographic",
     )
     run.add_argument(
         "--relaxation",
@@ -160,6 +162,22 @@ def _settings(time_limit: float | None) -> SolverSettings:
     return SolverSettings() if time_limit is None else SolverSettings(time_limit=time_limit)
 
 
+def check_method_options(args: argparse.Namespace, method: Method) -> None:
+    """An option of another method is refused, naming it, before any work or folder: a
+    ``--time-budget`` outside bnb used to be refused only after the output folder was made, and
+    ``--order`` outside prune was silently ignored (Algorithm 1 and bnb have no bound order)."""
+    from matec.errors import MatecInputError
+
+    if args.time_budget is not None and method != Method.BNB:
+        raise MatecInputError(
+            "--time-budget", f"needs --method bnb, got {args.time_budget:g} s with method {method}"
+        )
+    if args.order != DEFAULT_ORDER and method != Method.PRUNE:
+        raise MatecInputError(
+            "--order", f"is the bound order of --method prune; method {method} has none"
+        )
+
+
 def run_solve(args: argparse.Namespace) -> int:
     """Run the refinement, print the front and the counts, write the files."""
     from matec.outputs import check_file, check_folder, default_folder, make_folder
@@ -169,7 +187,6 @@ def run_solve(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from matec.display import big_count, file_names
-    from matec.errors import MatecInputError
     from matec.instance import load_instance
     from matec.refine.algorithm import bound_table, resolve_method, solve_front
     from matec.refine.execute import ExecutorSpec
@@ -181,6 +198,7 @@ def run_solve(args: argparse.Namespace) -> int:
     scenario_objective(args)  # a contradiction is refused before any work
     instance = load_instance(args.instance)
     method = resolve_method(instance, args.method)
+    check_method_options(args, method)  # before the size check and any folder
     if method != Method.BNB or args.time_budget is None:  # only a time budget bounds bnb's work
         check_enumerable(
             instance,
@@ -197,12 +215,6 @@ def run_solve(args: argparse.Namespace) -> int:
     mode = scenario_objective(args)
     spec = ExecutorSpec(workers=args.workers, scheduler=args.scheduler)
     started = time.perf_counter()
-    if args.time_budget is not None and (method != Method.BNB or not args.time_budget > 0):
-        raise MatecInputError(
-            "--time-budget",
-            "needs --method bnb and a positive number of "
-            f"seconds, got {args.time_budget} with method {method}",
-        )
     store = open_store(store_path, fresh=args.fresh)  # a bad store is reported before any work
     bounds = None
     if method == Method.BNB:

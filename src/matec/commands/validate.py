@@ -23,6 +23,8 @@ from matec.commands.solve import EXACT_TIME_LIMIT, instead_of_exact
 from matec.errors import ExitCode, MatecInputError
 from matec.vocabulary import EXACT_SCENARIO_LIMIT, Reference, ScenarioObjective
 
+#: seconds for the bound set's routing relaxation by default (``--bound-time-limit``)
+BOUND_TIME_LIMIT = 40.0
 #: the files ``matec validate`` may write into its output folder
 VALIDATE_WRITES = (
     "validation.csv",
@@ -67,9 +69,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--bound-time-limit",
         type=positive_seconds,
-        default=40.0,
+        default=BOUND_TIME_LIMIT,
         metavar="S",
-        help="seconds for the bound set's routing relaxation (default 40)",
+        help="against the bound set only: seconds for its routing relaxation (default "
+        f"{BOUND_TIME_LIMIT:g})",
     )
     heur = parser.add_argument_group("heuristics")
     heur.add_argument(
@@ -186,6 +189,13 @@ def run(args: argparse.Namespace) -> int:
         )
     if against == Reference.BOUNDS:
         return run_against_bounds(args, instance, reason)
+    if args.bound_time_limit != BOUND_TIME_LIMIT:  # no bound set is computed: it was ignored
+        raise MatecInputError(
+            "--bound-time-limit",
+            "applies to the bound set, and this run validates against the exact front "
+            "(--against exact, or auto within the enumeration limit); its time limit is "
+            "--time-limit",
+        )
     check_enumerable(
         instance,
         command="validate",
