@@ -155,3 +155,32 @@ def test_an_instance_beside_the_outputs_is_fine(tmp_path: Path, capsys) -> None:
     code, _, err = _run(capsys, ["bound", str(inst), "--time-limit", "2", "--out", str(tmp_path)])
     assert code == 0, err
     assert inst.read_bytes() == TINY.read_bytes() and (tmp_path / "bounds.json").exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "name"),
+    [
+        (["bound", str(TINY)], "bounds.csv"),
+        (["validate", str(TINY), "--algorithm", "nsga2"], "fronts.csv"),
+        (["solve", str(TINY), "--workers", "0"], "results.sqlite"),
+        (["heuristic", str(TINY), "--seed", "1", "--budget", "5evals"], "front-1.json"),
+    ],
+    ids=lambda v: v if isinstance(v, str) else v[0],
+)
+def test_a_link_in_the_output_folder_is_not_written_through(
+    argv: list[str], name: str, tmp_path: Path, capsys
+) -> None:
+    """A symbolic link in --out under a name the command writes (or a dangling one) would
+    have the file it points to, outside the folder, overwritten: refused before any work,
+    naming --out, the target untouched."""
+    out, outside = tmp_path / "out", tmp_path / "outside.txt"
+    out.mkdir()
+    outside.write_text("not matec's\n", encoding="utf-8")
+    (out / name).symlink_to(outside)
+    (out / "dangling.csv").symlink_to(tmp_path / "nowhere")  # a name no command writes: fine
+    code, printed, err = _run(capsys, [*argv, "--out", str(out)])
+    assert code == 1 and printed == "", (code, printed, err)
+    assert err.count("\n") == 1 and err.startswith("matec: error: --out: "), err
+    assert "symbolic link" in err and name in err
+    assert outside.read_text(encoding="utf-8") == "not matec's\n"
+    assert {p.name for p in out.iterdir()} == {"dangling.csv", name}

@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import fnmatch
 import hashlib
 import json
 import os
@@ -114,6 +115,24 @@ def check_folder(path: str | Path, option: str) -> Path:
             option, f"cannot write to folder {str(existing)!r}: permission denied"
         )
     return path
+
+
+def check_no_links(folder: str | Path, names: Iterable[str], option: str) -> None:
+    """No entry of ``folder`` whose name matches one of ``names`` (shell patterns: the files a
+    command writes there) is a symbolic link: writing it would write the file the link points
+    to, outside the folder (a :class:`~matec.errors.MatecInputError` naming ``option``)."""
+    folder = Path(folder)
+    patterns = tuple(names)
+    if not patterns or not folder.is_dir():
+        return
+    for entry in sorted(folder.iterdir()):
+        if entry.is_symlink() and any(fnmatch.fnmatch(entry.name, p) for p in patterns):
+            raise MatecInputError(
+                option,
+                f"{str(entry)!r} is a symbolic link (to {os.readlink(entry)!r}) where this "
+                "command writes a file, and would write outside the folder; remove the link "
+                "or choose another folder",
+            )
 
 
 def make_folder(path: str | Path, option: str) -> Path:

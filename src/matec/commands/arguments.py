@@ -364,12 +364,14 @@ def same_file(first: str, second: str) -> bool:
 
 
 def check_outputs_spare_inputs(args: argparse.Namespace) -> None:
-    """No output file of a command is one of its input files or another of its outputs.
+    """No output file of a command is one of its input files or another of its outputs, and
+    no file it writes into an output folder is a symbolic link there.
 
     Called before the command runs, so the work never starts; a collision is a
     :class:`~matec.errors.MatecInputError` naming the output option.
     """
     from matec.errors import MatecInputError
+    from matec.outputs import check_no_links
 
     values = vars(args).items()
     inputs = [(name, str(v)) for name, v in values if isinstance(v, InputPath)]
@@ -388,6 +390,7 @@ def check_outputs_spare_inputs(args: argparse.Namespace) -> None:
         ("--" + name.replace("_", "-"), v) for name, v in values if isinstance(v, OutputFolder)
     ]
     for option, folder in folders:
+        check_no_links(folder, folder.writes, option)
         for name, read in inputs:
             inside = same_file(str(Path(read).parent), str(folder))
             if inside and any(fnmatch.fnmatch(Path(read).name, w) for w in folder.writes):
