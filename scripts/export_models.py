@@ -24,7 +24,7 @@ from matec.instance import load_instance
 from matec.milp.formulation import FORMULATIONS, get_builder
 from matec.milp.handles import ObjectiveTerms, model_size
 from matec.milp.solvers import export_model
-from matec.outputs import folder_name
+from matec.outputs import folder_name, make_folder
 from matec.relaxation.bounds import scenario_bound
 from matec.scenario import Scenario
 
@@ -35,6 +35,13 @@ DEFAULT_SCENARIOS = ("A1:K1|A2:K2,K3|A3:K4,K5", "A1:K1,K2|A2:K3|A3:K4,K5")
 def slug(key: str) -> str:
     """A file-name form of a scenario key: ``A1-K1_A2-K2.K3_A3-K4.K5``."""
     return key.replace(":", "-").replace(",", ".").replace("|", "_")
+
+
+def shown_path(path: Path) -> str:
+    """``path`` as the table shows it: relative to the repository when it lies in it
+    (``models/...``), else absolute (a folder outside it was a ValueError traceback)."""
+    path = path.resolve()
+    return path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else path.as_posix()
 
 
 def export(instance_path: Path, keys: list[str], slack: int, out_dir: Path) -> pd.DataFrame:
@@ -58,7 +65,7 @@ def export(instance_path: Path, keys: list[str], slack: int, out_dir: Path) -> p
                     "scenario": key,
                     "slack": slack,
                     **model_size(built.model),
-                    "file": path.relative_to(ROOT).as_posix(),
+                    "file": shown_path(path),
                     "kB": round(path.stat().st_size / 1024),
                 }
             )
@@ -76,6 +83,7 @@ def main() -> None:
     )
     parser.add_argument("--out", type=Path, default=ROOT / "models")
     args = parse_checked(parser, folders=("--out",))
+    make_folder(args.out, "--out")  # a folder not there yet was an error after the models
     table = export(args.instance, args.scenario or list(DEFAULT_SCENARIOS), args.slack, args.out)
     print(table.to_string(index=False))
     table.to_csv(args.out / "exports.csv", index=False)

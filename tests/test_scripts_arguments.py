@@ -250,3 +250,22 @@ def test_bad_script_input_is_one_line_or_a_usage_error(
         assert err.count("\n") == 1 and err.startswith(f"{argv[0]}: error: "), err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
     assert afile.read_text() == "mine\n"
+
+
+def test_export_models_writes_into_a_new_folder_outside_the_repository(
+    tmp_path: Path, monkeypatch, capsys
+) -> None:
+    """`export_models.py --out DIR` with DIR outside the repository (and not there yet): the
+    models and exports.csv are written there, the table names the files by absolute path (it
+    ended in relative_to's ValueError traceback after the first model)."""
+    out = tmp_path / "new" / "models"
+    argv = ["export_models.py", "--instance", TINY, "--scenario", "A1:K1,K3|A2:K2"]
+    monkeypatch.setattr(sys, "argv", [str(SCRIPTS / argv[0]), *argv[1:], "--out", str(out)])
+    with pytest.raises(SystemExit) as exited:
+        runpy.run_path(str(SCRIPTS / argv[0]), run_name="__main__")
+    err = capsys.readouterr().err
+    assert exited.value.code == 0 and "Traceback" not in err, err
+    models = sorted(p.name for p in out.glob("*.lp"))
+    assert len(models) == 2 and all(m.startswith("tiny-6x6-3t-2a_") for m in models)
+    listed = (out / "exports.csv").read_text(encoding="utf-8")
+    assert all(str(out / m) in listed for m in models)
