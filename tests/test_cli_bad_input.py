@@ -163,6 +163,9 @@ BAD_OPTIONS = {
         ["--solver", "search", "--time-limit", "5"],
         ["--max-states", "10"],
         ["--solver", "search", "--objective", "front", "--lp", "x.lp"],  # after the export
+        ["--solver", "cpsat", "--presolve", "on"],  # HiGHS' own options
+        ["--solver", "cpsat", "--backend", "pyomo"],
+        ["--solver", "scip", "--log", "x.log"],  # no log was written
     ],
     "solve": [
         ["--time-limit", "nan"],

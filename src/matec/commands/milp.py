@@ -166,32 +166,32 @@ def _check_objective_options(args: argparse.Namespace) -> None:
 
 
 def _check_solver_options(args: argparse.Namespace) -> None:
-    """The joint-state search takes none of the MILP's options, and the MILP solvers not
-    ``--max-states``: one given with the other solver is a usage error (it was ignored)."""
+    """An option of other solvers is a usage error (it was ignored): the joint-state search
+    takes none of the MILP's options, the MILP solvers not ``--max-states``, and CP-SAT and
+    SCIP (which read the model's MPS export) none of HiGHS' own."""
     from matec.errors import MatecUsageError
 
-    if args.solver != "search":
-        if args.max_states != DEFAULT_MAX_STATES:
-            raise MatecUsageError(f"--max-states needs --solver search, not {args.solver}")
-        return
-    milp_only = {
-        "--formulation": args.formulation != "staged",
-        "--time-limit": args.time_limit != MILP_TIME_LIMIT,
-        "--mip-gap": args.mip_gap != 0.0,
-        "--threads": args.threads != 1,
-        "--presolve": args.presolve != "off",
-        "--backend": args.backend != "direct",
-        "--relaxation": args.relaxation != Relaxation.AUTO,
-        "--milp-only": args.milp_only,
-        "--log": args.log is not None,
-    }
-    for option, given in milp_only.items():
-        if given:
+    highs_only = ("highs",)
+    milps = ("highs", "cpsat", "scip")
+    given = (
+        ("--max-states", args.max_states != DEFAULT_MAX_STATES, ("search",)),
+        ("--presolve", args.presolve != "off", highs_only),
+        ("--backend", args.backend != "direct", highs_only),
+        ("--log", args.log is not None, highs_only),
+        ("--formulation", args.formulation != "staged", milps),
+        ("--time-limit", args.time_limit != MILP_TIME_LIMIT, milps),
+        ("--mip-gap", args.mip_gap != 0.0, milps),
+        ("--threads", args.threads != 1, milps),
+        ("--relaxation", args.relaxation != Relaxation.AUTO, milps),
+        ("--milp-only", args.milp_only, milps),
+    )
+    for option, set_by_user, solvers in given:
+        if set_by_user and args.solver not in solvers:
             raise MatecUsageError(
-                f"{option} is an option of the MILP solvers; --solver search has no MILP"
+                f"{option} applies to --solver {' or '.join(solvers)}, not {args.solver}"
             )
-    if args.objective in ("weighted", "front"):  # it was refused after the --lp export
-        raise MatecUsageError(
+    if args.solver == "search" and args.objective in ("weighted", "front"):
+        raise MatecUsageError(  # front was refused only after the --lp export
             f"--objective {args.objective} needs a MILP solver; --solver search minimises lex "
             "or one objective"
         )
