@@ -440,3 +440,29 @@ def test_max_hours_is_checked_by_the_parser(hours: str, tmp_path: Path) -> None:
     with pytest.raises(SystemExit) as exited:
         main(["run", "--out", str(tmp_path / "o"), "--max-hours", hours])
     assert exited.value.code == 2 and not (tmp_path / "o").exists()
+
+
+def test_sigterm_during_a_run_is_an_interrupt(tmp_path: Path, monkeypatch, capsys) -> None:
+    """`kill PID` of a run exits 130 with the line that says the finished tasks are kept, as
+    Ctrl-C does (SIGTERM ended it without a word: exit -15)."""
+    import os
+    import signal
+
+    import matec.experiments.runner as runner
+
+    class Killed(Exception):
+        """What the default SIGTERM would have done: the test process gone."""
+
+    def execute(*args: object, **kwargs: object) -> int:
+        os.kill(os.getpid(), signal.SIGTERM)
+        raise AssertionError("SIGTERM did not stop the run")
+
+    previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(Killed()))
+    try:
+        monkeypatch.setattr(runner, "execute", execute)
+        code = main(["run", "--protocol", "smoke", "--out", str(tmp_path / "o"), "--quiet"])
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    err = capsys.readouterr().err
+    assert code == 130, err
+    assert err.strip().splitlines()[-1].startswith("interrupted: the finished tasks are kept")

@@ -171,8 +171,17 @@ def _report_checked(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; one line and a non-zero exit on bad input, 130 on Ctrl-C."""
+    """Entry point; one line and a non-zero exit on bad input, 130 on Ctrl-C or SIGTERM
+    (under :func:`matec.cli.run_reporting_errors`, as every command: SIGTERM ended the run
+    without a word, exit -15)."""
+    from matec.cli import run_reporting_errors
+
     args = _parser().parse_args(argv)
+    return run_reporting_errors(lambda: _main(args), prog="experiments.py")
+
+
+def _main(args: argparse.Namespace) -> int:
+    """``run`` or ``report``, with this script's own lines for bad input and interrupts."""
     try:
         return _run(args) if args.command == "run" else _report(args)
     except MatecError as exc:
