@@ -30,6 +30,7 @@ from tqdm import tqdm
 
 from matec.cli import run_reporting_errors
 from matec.commands.arguments import parse_checked, read_result_table
+from matec.errors import MatecInputError
 from matec.instance import Instance, load_instance
 from matec.milp import horizon as hz
 from matec.milp.deadlines import DeadlineSearch, quick_start
@@ -40,6 +41,8 @@ from matec.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 RANK_CSV = ROOT / "docs" / "data" / "front_rank.csv"
+SWEEP_CSV = ROOT / "docs" / "data" / "front_sweep.csv"
+REFERENCE = ROOT / "instances" / "paper-10x10-5t-3a.json"
 #: the sweep's target (seconds); kept equal to ``bench_milp_tuning.SWEEP_TARGET``
 TARGET = 20.0
 #: predictor classes of the check (upper edges)
@@ -112,19 +115,30 @@ def check_ranking(rank: pd.DataFrame, sweep: pd.DataFrame) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--instance", default=str(ROOT / "instances" / "paper-10x10-5t-3a.json"))
+    parser.add_argument(
+        "--instance", help="the instance ranked (default the reference case; not with --check-only)"
+    )
     parser.add_argument("--out", default=str(RANK_CSV))
-    parser.add_argument("--sweep-csv", default=str(ROOT / "docs" / "data" / "front_sweep.csv"))
+    parser.add_argument(
+        "--sweep-csv",
+        help=f"the measured fronts checked against (default {SWEEP_CSV.relative_to(ROOT)}, "
+        "skipped when absent)",
+    )
     parser.add_argument("--check-only", action="store_true", help="only the check, from --out")
     args = parse_checked(parser, files=("--out",))
+    if args.check_only and args.instance is not None:
+        raise MatecInputError("--instance", "is read only without --check-only (it ranks anew)")
+    # read before the ranking: a --sweep-csv given but missing was skipped without a word
+    sweep_csv = args.sweep_csv or (SWEEP_CSV if SWEEP_CSV.exists() else None)
+    columns = ("scenario", "variant", "wall", "status")
+    sweep = None if sweep_csv is None else read_result_table(sweep_csv, "--sweep-csv", columns)
     if args.check_only:
         rank = read_result_table(args.out, "--out", ("scenario", "predictor"))
     else:
-        rank = rank_table(load_instance(args.instance))
+        rank = rank_table(load_instance(args.instance or REFERENCE))
         rank.to_csv(args.out, index=False)
-    if Path(args.sweep_csv).exists():
-        columns = ("scenario", "variant", "wall", "status")
-        print(check_ranking(rank, read_result_table(args.sweep_csv, "--sweep-csv", columns)))
+    if sweep is not None:
+        print(check_ranking(rank, sweep))
     print(f"rows: {args.out}")
 
 

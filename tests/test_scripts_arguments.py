@@ -127,6 +127,16 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             1,
             f"--out: {afile} is not a results table of this script (no column 'scenario')",
         ),
+        "ranking check of an instance": (
+            ["rank_fronts.py", "--check-only", "--instance", TINY],
+            1,
+            "--instance: is read only without --check-only",
+        ),
+        "ranking against a missing sweep": (  # was skipped without a word, the ranking written
+            ["rank_fronts.py", "--sweep-csv", str(folder / "nope.csv"), "--out", "r.csv"],
+            1,
+            "--sweep-csv: cannot read",
+        ),
         "search of an unknown target": (
             ["search_best.py", "--targets", "36t-10a:G3"],
             1,
