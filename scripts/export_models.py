@@ -33,8 +33,9 @@ DEFAULT_SCENARIOS = ("A1:K1|A2:K2,K3|A3:K4,K5", "A1:K1,K2|A2:K3|A3:K4,K5")
 
 
 def slug(key: str) -> str:
-    """A file-name form of a scenario key: ``A1-K1_A2-K2.K3_A3-K4.K5``."""
-    return key.replace(":", "-").replace(",", ".").replace("|", "_")
+    """A file-name form of a scenario key: ``A1-K1_A2-K2.K3_A3-K4.K5``, made one safe name by
+    :func:`matec.outputs.folder_name` (ids may hold '/': ``A1:K/../../x`` wrote outside --out)."""
+    return folder_name(key.replace(":", "-").replace(",", ".").replace("|", "_"))
 
 
 def shown_path(path: Path) -> str:

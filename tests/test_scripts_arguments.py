@@ -279,3 +279,25 @@ def test_export_models_writes_into_a_new_folder_outside_the_repository(
     assert len(models) == 2 and all(m.startswith("tiny-6x6-3t-2a_") for m in models)
     listed = (out / "exports.csv").read_text(encoding="utf-8")
     assert all(str(out / m) in listed for m in models)
+
+
+def test_export_models_names_files_by_safe_names_only(tmp_path: Path, monkeypatch, capsys) -> None:
+    """Task ids may hold '/' and '.': a scenario key of such ids is no path (the model of
+    `A1:K/../../x` was written two folders above --out); the shipped keys keep their names."""
+    import json
+
+    data = json.loads(Path(TINY).read_text(encoding="utf-8"))
+    data["tasks"][0]["id"] = "K/../../x"
+    instance = tmp_path / "odd.json"
+    instance.write_text(json.dumps(data), encoding="utf-8")
+    out = tmp_path / "a" / "b" / "models"
+    key = "A1:K/../../x,K3|A2:K2"
+    argv = ["export_models.py", "--instance", str(instance), "--scenario", key, "--out", str(out)]
+    monkeypatch.setattr(sys, "argv", [str(SCRIPTS / argv[0]), *argv[1:]])
+    with pytest.raises(SystemExit) as exited:
+        runpy.run_path(str(SCRIPTS / argv[0]), run_name="__main__")
+    assert exited.value.code == 0, capsys.readouterr().err
+    written = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*.lp"))
+    assert len(written) == 2 and all(w.startswith("a/b/models/tiny-6x6-3t-2a_") for w in written)
+    slug = runpy.run_path(str(SCRIPTS / "export_models.py"))["slug"]
+    assert slug("A1:K1|A2:K2,K3|A3:K4,K5") == "A1-K1_A2-K2.K3_A3-K4.K5"
