@@ -184,3 +184,30 @@ def test_a_link_in_the_output_folder_is_not_written_through(
     assert "symbolic link" in err and name in err
     assert outside.read_text(encoding="utf-8") == "not matec's\n"
     assert {p.name for p in out.iterdir()} == {"dangling.csv", name}
+
+
+@pytest.mark.parametrize(
+    ("argv", "link"),
+    [
+        (["bound", str(TINY)], "bound/bounds.json"),
+        (["solve", str(TINY), "--workers", "0"], "summary.json"),
+        (["validate", str(TINY), "--algorithm", "nsga2"], "validate/validation.csv"),
+        (["validate", str(TINY), "--algorithm", "nsga2"], "results.sqlite"),  # solve's store
+    ],
+    ids=lambda v: v if isinstance(v, str) else v[0],
+)
+def test_a_link_in_the_default_folder_is_not_written_through(
+    argv: list[str], link: str, tmp_path: Path, monkeypatch, capsys
+) -> None:
+    """Without --out the default folder out/<instance>/ is checked the same way: a link
+    there under a name the command writes is refused before any work."""
+    monkeypatch.chdir(tmp_path)
+    target = tmp_path / "outside.txt"
+    target.write_text("not matec's\n", encoding="utf-8")
+    path = tmp_path / "out" / "tiny-6x6-3t-2a" / link
+    path.parent.mkdir(parents=True)
+    path.symlink_to(target)
+    code, printed, err = _run(capsys, argv)
+    assert code == 1 and err.count("\n") == 1, (code, printed, err)
+    assert "symbolic link" in err and path.name in err
+    assert target.read_text(encoding="utf-8") == "not matec's\n"

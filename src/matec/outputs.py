@@ -135,9 +135,11 @@ def check_no_links(folder: str | Path, names: Iterable[str], option: str) -> Non
             )
 
 
-def make_folder(path: str | Path, option: str) -> Path:
-    """Create an output folder (and its parents) after :func:`check_folder`."""
+def make_folder(path: str | Path, option: str, writes: Iterable[str] = ()) -> Path:
+    """Create an output folder (and its parents) after :func:`check_folder` and, for the file
+    names ``writes`` (shell patterns), :func:`check_no_links`."""
     path = check_folder(path, option)
+    check_no_links(path, writes, option)
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

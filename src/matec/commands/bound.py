@@ -7,6 +7,8 @@ import argparse
 from matec.commands.arguments import input_path, output_folder, positive_seconds
 
 DEFAULT_TIME_LIMIT = 40.0  # as matec.bounds.boundset.DEFAULT_TIME_LIMIT (kept import-free here)
+#: the files ``matec bound`` writes into its output folder
+BOUND_WRITES = ("bounds.json", "bounds.csv")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -24,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("instance", type=input_path, help="instance JSON file")
     parser.add_argument(
         "--out",
-        type=output_folder("bounds.json", "bounds.csv"),
+        type=output_folder(*BOUND_WRITES),
         metavar="DIR",
         help="output folder (default out/<instance name>/bound)",
     )
@@ -49,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     from matec.outputs import default_folder, make_folder
 
     instance = load_instance(args.instance)
-    out = make_folder(args.out or default_folder(instance.name, "bound"), "--out")
+    out = make_folder(args.out or default_folder(instance.name, "bound"), "--out", BOUND_WRITES)
     state = {"round": 0, "bound": 0.0}
 
     def seen(round_: int, bound: float) -> None:

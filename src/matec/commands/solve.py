@@ -29,6 +29,17 @@ if TYPE_CHECKING:
 # case's hardest scenario takes 38 s (73 s with MDTSP deadlines) on a 2-core machine, more under
 # load, so a 60 s limit could leave an exact front unproven.
 EXACT_TIME_LIMIT = 300.0
+#: the files ``matec solve`` writes into its output folder
+SOLVE_WRITES = (
+    "all_scenarios.csv",
+    "front-*.json",
+    "front.csv",
+    "front.png",
+    "points.csv",
+    "summary.json",
+    "results.sqlite*",
+    ".matec-outputs.json",
+)
 #: bound-and-prune's default order of the candidates
 DEFAULT_ORDER = "sum"
 
@@ -47,16 +58,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("instance", type=input_path, help="instance JSON file")
     parser.add_argument(
         "--out",
-        type=output_folder(
-            "all_scenarios.csv",
-            "front-*.json",
-            "front.csv",
-            "front.png",
-            "points.csv",
-            "summary.json",
-            "results.sqlite*",
-            ".matec-outputs.json",
-        ),
+        type=output_folder(*SOLVE_WRITES),
         metavar="DIR",
         help="output folder (default out/<instance name as a safe folder name>)",
     )
@@ -209,7 +211,7 @@ def run_solve(args: argparse.Namespace) -> int:
             + instead_of_exact(args.instance),
         )
     store_given = check_file(args.store, "--store") if args.store else None  # before any folder
-    out = make_folder(args.out or default_folder(instance.name), "--out")
+    out = make_folder(args.out or default_folder(instance.name), "--out", SOLVE_WRITES)
     store_path = store_given or out / "results.sqlite"
     settings = _settings(args.time_limit)
     mode = scenario_objective(args)

@@ -163,7 +163,7 @@ def default_store(args: argparse.Namespace, home: Path, out: Path) -> Path:
 
     if args.out:
         return out / "results.sqlite"
-    return make_folder(home, "--store") / "results.sqlite"
+    return make_folder(home, "--store", ("results.sqlite*",)) / "results.sqlite"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -208,7 +208,7 @@ def run(args: argparse.Namespace) -> int:
     )
     home = default_folder(instance.name)
     store_given = check_file(args.store, "--store") if args.store else None  # before any folder
-    out = make_folder(args.out or home / "validate", "--out")
+    out = make_folder(args.out or home / "validate", "--out", VALIDATE_WRITES)
     store_path = store_given or default_store(args, home, out)
     with open_store(store_path, fresh=args.fresh) as store:
         result = validate_heuristics(
@@ -265,7 +265,8 @@ def run_against_bounds(args: argparse.Namespace, instance, reason: str) -> int: 
     from matec.validate import validate_against_bounds
 
     refuse_exact_front_options(args)
-    out = make_folder(args.out or default_folder(instance.name, "validate"), "--out")
+    folder = args.out or default_folder(instance.name, "validate")
+    out = make_folder(folder, "--out", VALIDATE_WRITES)
     result = validate_against_bounds(
         instance,
         algorithms=args.algorithm,
