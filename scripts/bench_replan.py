@@ -23,7 +23,8 @@ from pathlib import Path
 import pandas as pd
 
 from matec.cli import run_reporting_errors
-from matec.commands.arguments import parse_checked, positive_seconds
+from matec.commands.arguments import parse_checked, positive_seconds, read_result_table
+from matec.errors import MatecInputError
 from matec.heuristics.planner import PlanResult, plan
 from matec.heuristics.promotion import plan_promoted
 from matec.heuristics.replan import ReplanSettings, replan
@@ -37,6 +38,21 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SETS = "36t-10a,72t-10a,100t-8a,100t-10a"
 CSV = ROOT / "docs" / "data" / "replan_bench.csv"
 SCENARIOS = {"G1": {"G1": 1.0}, "G2": {"G1": 1.0, "G2": 30.0}}
+#: the options of a run and their defaults (refused with --from-csv, which only prints)
+RUN_DEFAULTS = {"--instances": DEFAULT_SETS, "--seconds": 20.0, "--routing-seconds": 10.0}
+#: the CSV's numeric columns, as the table reads them
+NUMBERS = (
+    "relaxed_G1",
+    "relaxed_G2",
+    "G1_before",
+    "G2_before",
+    "G1_after",
+    "G2_after",
+    "seconds",
+    "replans",
+    "accepted",
+    "load",
+)
 
 
 def valid(schedule: Schedule | None, instance: object, what: str) -> tuple[float, float]:
@@ -114,28 +130,38 @@ def main() -> None:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--instances", default=DEFAULT_SETS, help=f"comma-separated sets (default {DEFAULT_SETS})"
+        "--instances",
+        default=RUN_DEFAULTS["--instances"],
+        help=f"comma-separated sets (default {DEFAULT_SETS})",
     )
     parser.add_argument(
-        "--seconds", type=positive_seconds, default=20.0, help="budget of each pass (default 20)"
+        "--seconds",
+        type=positive_seconds,
+        default=RUN_DEFAULTS["--seconds"],
+        help="budget of each pass (default 20)",
     )
     parser.add_argument(
         "--routing-seconds",
         type=positive_seconds,
-        default=10.0,
+        default=RUN_DEFAULTS["--routing-seconds"],
         help="OR-Tools time per routing run (default 10)",
     )
     parser.add_argument("--csv", type=Path, default=CSV, help="the CSV to write")
     parser.add_argument("--from-csv", action="store_true", help="only print the table of the CSV")
     args = parse_checked(parser, files=("--csv",))
-    if not args.from_csv:
+    if args.from_csv:  # the options of a run would be ignored
+        for option, default in RUN_DEFAULTS.items():
+            if getattr(args, option.removeprefix("--").replace("-", "_")) != default:
+                raise MatecInputError(option, "is an option of a run, not of --from-csv")
+    else:
         names = parse_paper_sets(args.instances)
         rows = [
             row for name in names for row in bench_set(name, args.seconds, args.routing_seconds)
         ]
         args.csv.parent.mkdir(parents=True, exist_ok=True)
         pd.DataFrame(rows).to_csv(args.csv, index=False)
-    print(markdown(pd.read_csv(args.csv)), end="")
+    table = read_result_table(args.csv, "--csv", ("set", "target", "planner"), numbers=NUMBERS)
+    print(markdown(table), end="")
 
 
 if __name__ == "__main__":

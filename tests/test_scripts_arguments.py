@@ -137,6 +137,16 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             1,
             "--sweep-csv: cannot read",
         ),
+        "re-plan table of a file that is no table": (  # was an AttributeError traceback
+            ["bench_replan.py", "--from-csv", "--csv", str(afile)],
+            1,
+            f"--csv: {afile} is not a results table of this script (no column 'set')",
+        ),
+        "re-plan table with an option of a run": (  # was ignored
+            ["bench_replan.py", "--from-csv", "--seconds", "5"],
+            1,
+            "--seconds: is an option of a run",
+        ),
         "search of an unknown target": (
             ["search_best.py", "--targets", "36t-10a:G3"],
             1,
