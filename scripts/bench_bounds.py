@@ -61,6 +61,7 @@ from matec.commands.arguments import (
     parse_checked,
     positive_seconds,
     read_result_table,
+    refuse_given,
     same_file,
 )
 from matec.errors import MatecInputError
@@ -424,7 +425,18 @@ def main() -> None:
     # the CSV this run updates, read before any work: a file that is no table of this script
     # is one line now, not a traceback after every set was computed
     old = read_result_table(args.csv, "--csv", COLUMNS) if args.csv.exists() else None
-    if not args.from_csv:
+    if args.from_csv:  # the options of a run would be ignored
+        run_options = (
+            "--instances",
+            "--time-limit",
+            "--routing-seconds",
+            "--replan-seconds",
+            "--store",
+        )
+        refuse_given(parser, args, run_options, "is an option of a run, not of --from-csv")
+        if old is None:
+            raise MatecInputError("--csv", f"cannot read {args.csv} (No such file or directory)")
+    else:
         if not args.store.is_dir():
             raise MatecInputError("--store", f"{args.store} is not a folder")
         names = parse_paper_sets(args.instances)
@@ -437,8 +449,6 @@ def main() -> None:
                 name, args.time_limit, args.routing_seconds, args.replan_seconds, args.store
             )
             write_rows(args.csv, old, rows)  # after every set: Ctrl-C keeps the sets done
-    elif old is None:
-        raise MatecInputError("--csv", f"cannot read {args.csv} (No such file or directory)")
     frame = read_result_table(args.csv, "--csv", COLUMNS)
     with pd.option_context("display.width", 200, "display.max_columns", 20):
         print(frame.drop(columns=["best_source"]).to_string(index=False))

@@ -29,7 +29,12 @@ import pandas as pd
 from matec.bounds.arcs import ArcCosts
 from matec.bounds.configuration import configuration_bound
 from matec.cli import run_reporting_errors
-from matec.commands.arguments import parse_checked, positive_seconds, read_result_table
+from matec.commands.arguments import (
+    parse_checked,
+    positive_seconds,
+    read_result_table,
+    refuse_given,
+)
 from matec.errors import MatecInputError
 from matec.paper_sets import load_paper_set, parse_paper_sets
 
@@ -139,7 +144,12 @@ def main() -> None:
     # the CSV this run updates, read before any work: a file that is no table of this script
     # is one line now, not a traceback after every set was computed
     old = read_result_table(args.csv, "--csv", COLUMNS) if args.csv.exists() else None
-    if not args.from_csv:
+    if args.from_csv:  # the options of a run would be ignored
+        run_options = ("--instances", "--seconds", "--variants")
+        refuse_given(parser, args, run_options, "is an option of a run, not of --from-csv")
+        if old is None:
+            raise MatecInputError("--csv", f"cannot read {args.csv} (No such file or directory)")
+    else:
         names = parse_paper_sets(args.instances)
         variants = [v.strip() for v in args.variants.split(",") if v.strip()]
         unknown = [v for v in variants if v not in VARIANTS]
@@ -164,8 +174,6 @@ def main() -> None:
                 new = pd.concat([old[~same], new], ignore_index=True)
             args.csv.parent.mkdir(parents=True, exist_ok=True)
             new.to_csv(args.csv, index=False)  # after every set: Ctrl-C keeps the sets done
-    elif old is None:
-        raise MatecInputError("--csv", f"cannot read {args.csv} (No such file or directory)")
     print(markdown(read_result_table(args.csv, "--csv", COLUMNS)))
 
 

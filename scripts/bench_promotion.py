@@ -30,7 +30,13 @@ from matec.assign import make_evaluator
 from matec.assign.balancing import BalanceSettings, balance_by_waits
 from matec.assign.makespan import MakespanSettings
 from matec.cli import run_reporting_errors
-from matec.commands.arguments import parse_checked, positive_int, positive_seconds
+from matec.commands.arguments import (
+    parse_checked,
+    positive_int,
+    positive_seconds,
+    read_result_table,
+    refuse_given,
+)
 from matec.heuristics.planner import PlanResult, plan
 from matec.heuristics.promotion import plan_promoted
 from matec.instance import Instance
@@ -44,6 +50,19 @@ from matec.validator import validate_schedule
 ROOT = Path(__file__).resolve().parents[1]
 SETS = [name for name in PAPER_SETS if not name.endswith("-5a")]
 CSV = ROOT / "docs" / "data" / "promotion_bench.csv"
+#: the options of a run (refused with --from-csv, which only prints)
+RUN_OPTIONS = ("--instances", "--rounds", "--routing-seconds")
+#: the CSV's numeric columns the table reads
+NUMBERS = (
+    "relaxation_G2",
+    "energy_G2",
+    "makespan_rule_G2",
+    "promoted_G2",
+    "critical_wait",
+    "mean_wait",
+    "plain_seconds",
+    "promoted_seconds",
+)
 
 
 def balanced_scenarios(instance: Instance, rounds: int, seconds: float) -> list[Scenario]:
@@ -143,7 +162,9 @@ def main() -> None:
     parser.add_argument("--csv", type=Path, default=CSV, help="the CSV to write")
     parser.add_argument("--from-csv", action="store_true", help="only print the table")
     args = parse_checked(parser, files=("--csv",))
-    if not args.from_csv:
+    if args.from_csv:  # the options of a run would be ignored
+        refuse_given(parser, args, RUN_OPTIONS, "is an option of a run, not of --from-csv")
+    else:
         rows = []
         for name in parse_paper_sets(args.instances):
             print(f"{name} ...", flush=True)
@@ -151,7 +172,7 @@ def main() -> None:
         args.csv.parent.mkdir(parents=True, exist_ok=True)
         pd.DataFrame(rows).to_csv(args.csv, index=False)
         print(f"wrote {args.csv}")
-    print(markdown(pd.read_csv(args.csv)))
+    print(markdown(read_result_table(args.csv, "--csv", ["set"], numbers=NUMBERS)))
 
 
 if __name__ == "__main__":

@@ -23,8 +23,12 @@ from pathlib import Path
 import pandas as pd
 
 from matec.cli import run_reporting_errors
-from matec.commands.arguments import parse_checked, positive_seconds, read_result_table
-from matec.errors import MatecInputError
+from matec.commands.arguments import (
+    parse_checked,
+    positive_seconds,
+    read_result_table,
+    refuse_given,
+)
 from matec.heuristics.planner import PlanResult, plan
 from matec.heuristics.promotion import plan_promoted
 from matec.heuristics.replan import ReplanSettings, replan
@@ -38,8 +42,8 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SETS = "36t-10a,72t-10a,100t-8a,100t-10a"
 CSV = ROOT / "docs" / "data" / "replan_bench.csv"
 SCENARIOS = {"G1": {"G1": 1.0}, "G2": {"G1": 1.0, "G2": 30.0}}
-#: the options of a run and their defaults (refused with --from-csv, which only prints)
-RUN_DEFAULTS = {"--instances": DEFAULT_SETS, "--seconds": 20.0, "--routing-seconds": 10.0}
+#: the options of a run (refused with --from-csv, which only prints)
+RUN_OPTIONS = ("--instances", "--seconds", "--routing-seconds")
 #: the CSV's numeric columns, as the table reads them
 NUMBERS = (
     "relaxed_G1",
@@ -131,28 +135,26 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--instances",
-        default=RUN_DEFAULTS["--instances"],
+        default=DEFAULT_SETS,
         help=f"comma-separated sets (default {DEFAULT_SETS})",
     )
     parser.add_argument(
         "--seconds",
         type=positive_seconds,
-        default=RUN_DEFAULTS["--seconds"],
+        default=20.0,
         help="budget of each pass (default 20)",
     )
     parser.add_argument(
         "--routing-seconds",
         type=positive_seconds,
-        default=RUN_DEFAULTS["--routing-seconds"],
+        default=10.0,
         help="OR-Tools time per routing run (default 10)",
     )
     parser.add_argument("--csv", type=Path, default=CSV, help="the CSV to write")
     parser.add_argument("--from-csv", action="store_true", help="only print the table of the CSV")
     args = parse_checked(parser, files=("--csv",))
     if args.from_csv:  # the options of a run would be ignored
-        for option, default in RUN_DEFAULTS.items():
-            if getattr(args, option.removeprefix("--").replace("-", "_")) != default:
-                raise MatecInputError(option, "is an option of a run, not of --from-csv")
+        refuse_given(parser, args, RUN_OPTIONS, "is an option of a run, not of --from-csv")
     else:
         names = parse_paper_sets(args.instances)
         rows = [

@@ -147,6 +147,26 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             1,
             "--seconds: is an option of a run",
         ),
+        "promotion table of a file that is no table": (  # was an AttributeError traceback
+            ["bench_promotion.py", "--from-csv", "--csv", str(afile)],
+            1,
+            f"--csv: {afile} is not a results table of this script (no column 'set')",
+        ),
+        "promotion table with an option of a run": (  # the --from-csv runs ignored them
+            ["bench_promotion.py", "--from-csv", "--rounds", "2"],
+            1,
+            "--rounds: is an option of a run",
+        ),
+        "bounds table with an option of a run": (
+            ["bench_bounds.py", "--from-csv", "--time-limit", "5"],
+            1,
+            "--time-limit: is an option of a run",
+        ),
+        "ng-route table with an option of a run": (
+            ["bench_ngroutes.py", "--from-csv", "--variants", "ng"],
+            1,
+            "--variants: is an option of a run",
+        ),
         "search of an unknown target": (
             ["search_best.py", "--targets", "36t-10a:G3"],
             1,

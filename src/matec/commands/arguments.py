@@ -298,6 +298,21 @@ def parse_checked(
     return args
 
 
+def refuse_given(
+    parser: argparse.ArgumentParser, args: argparse.Namespace, options: Sequence[str], why: str
+) -> None:
+    """Each of ``options`` whose value is not the parser's default (given as a value, not as a
+    text to convert) is a :class:`~matec.errors.MatecInputError` naming it, ``why`` saying
+    why it does not apply: an option another option makes meaningless is refused, not ignored
+    (e.g. a benchmark's run options with ``--from-csv``, which only prints)."""
+    from matec.errors import MatecInputError
+
+    for option in options:
+        dest = option.removeprefix("--").replace("-", "_")
+        if getattr(args, dest) != parser.get_default(dest):
+            raise MatecInputError(option, why)
+
+
 def input_path(text: str) -> InputPath:
     """An argparse ``type=`` marking a file the command reads."""
     return InputPath(text)
