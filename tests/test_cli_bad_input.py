@@ -299,6 +299,43 @@ def test_work_too_large_is_refused_in_seconds(argv: list[str], tmp_path: Path, c
     assert not (tmp_path / "o" / "results.sqlite").exists()
 
 
+def _many_tasks(tasks: int) -> dict:
+    """An instance of ``tasks`` tasks and 2 AGVs: rows of pods between free rows."""
+    width = 41
+    rows = ["W" + "." * (width - 1)]
+    while sum(row.count("P") for row in rows) < tasks:
+        rows += ["." + "P." * (width // 2), "." * width]
+    pods = [[x, y] for y, row in enumerate(rows) for x, c in enumerate(row) if c == "P"]
+    return {
+        "format": "matec-instance/1",
+        "name": f"many-{tasks}",
+        "grid": rows,
+        "workstations": [{"id": "W1", "cell": [0, 0]}],
+        "agvs": [{"id": "A1", "start": [2, 0]}, {"id": "A2", "start": [4, 0]}],
+        "tasks": [{"id": f"K{i + 1}", "pod": pod} for i, pod in enumerate(pods)],
+    }
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["solve", "--workers", "0"],
+        ["validate", "--against", "exact"],
+        ["validate", "--time-limit", "5"],  # auto: the bound set, its reason names the count
+        ["relax"],
+    ],
+)
+def test_more_scenarios_than_a_float_holds_is_one_line(argv, tmp_path: Path, capsys) -> None:
+    """200 tasks on 2 AGVs give 1.6e+377 scenarios, beyond the largest float: the size check's line
+    (it was an OverflowError traceback from the count's display)."""
+    path = tmp_path / "many.json"
+    path.write_text(json.dumps(_many_tasks(200)), encoding="utf-8")
+    extra = ["--out", str(tmp_path / "o")] if argv[0] != "relax" else []
+    code, out, err = run_cli(capsys, [argv[0], str(path), *argv[1:], *extra])
+    assert_clean_refusal(code, err, expected=1)
+    assert "1.6e+377 scenarios" in err or err.startswith("matec: error: --time-limit: ")
+
+
 #: every option whose values are a vocabulary (a StrEnum), with the values it must list.
 VOCABULARY_OPTIONS = [
     (["heuristic", str(TINY), "--variant"], "hybrid"),

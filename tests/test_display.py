@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from matec.display import count, number, safe
+import math
+
+from matec.display import big_count, count, number, safe
 
 
 def test_safe_escapes_terminal_controls_and_keeps_text() -> None:
@@ -30,3 +32,17 @@ def test_count_is_singular_for_one() -> None:
     assert count(2, "workstation") == "2 workstations"
     assert count(1000, "task") == "1,000 tasks"
     assert count(0, "AGV") == "0 AGVs"
+
+
+def test_big_count_beyond_the_largest_float() -> None:
+    """Scenario counts of hundreds of tasks exceed 1.8e308 (500 tasks: 1.2e+1134), and of
+    thousands the digits str() converts: shown like the floats below (it was an OverflowError
+    traceback in every message of the size check)."""
+    assert big_count(999_999_999) == "999,999,999"
+    assert big_count(19 * 10**45) == "1.9e+46" == f"{19e45:.2g}"
+    assert big_count(10**308) == "1e+308"
+    assert big_count(2 * 10**308) == "2e+308"
+    assert big_count(199 * 10**398) == "2e+400"
+    assert big_count(10**400 - 1) == "1e+400"
+    assert big_count(math.factorial(500)) == "1.2e+1134"
+    assert big_count(math.factorial(10_000)) == "2.8e+35659"

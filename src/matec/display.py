@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 import unicodedata
 from collections.abc import Sequence
 from pathlib import Path
@@ -49,8 +50,21 @@ def number(value: float | int) -> str:
 
 
 def big_count(value: int) -> str:
-    """Exact with thousands separators below 10^9, else scientific (``2.1e+45``)."""
-    return f"{value:,}" if value < 10**9 else f"{float(value):.2g}"
+    """Exact with thousands separators below 10^9, else scientific (``2.1e+45``), also beyond
+    the largest float (500 tasks give 1e+1100 scenarios: ``float()`` was an OverflowError
+    traceback) and beyond the digits ``str()`` converts."""
+    if value < 10**9:
+        return f"{value:,}"
+    if value <= sys.float_info.max:
+        return f"{float(value):.2g}"
+    exponent = int(math.log10(value)) - 1  # log10 of an int needs neither float() nor str()
+    leading = round(value / 10**exponent)  # 2 or 3 digits: 10..100
+    if leading >= 100:
+        exponent, leading = exponent + 1, round(value / 10 ** (exponent + 1))
+    mantissa = f"{leading / 10:.2g}"
+    if mantissa == "10":  # rounded up to the next power of ten
+        exponent, mantissa = exponent + 1, "1"
+    return f"{mantissa}e+{exponent + 1}"
 
 
 def file_names(paths: Sequence[Path]) -> str:
