@@ -211,3 +211,15 @@ def test_a_link_in_the_default_folder_is_not_written_through(
     assert code == 1 and err.count("\n") == 1, (code, printed, err)
     assert "symbolic link" in err and path.name in err
     assert target.read_text(encoding="utf-8") == "not matec's\n"
+
+
+@pytest.mark.parametrize(("name", "head"), [("model.LP", "\\* Source Pyomo"), ("model.Mps", "*")])
+def test_a_model_export_in_capitals_is_written(
+    name: str, head: str, tmp_path: Path, capsys
+) -> None:
+    """`--lp model.LP` passes the suffix check (any case) and is written in that format (Pyomo
+    could not infer the format: a ValueError traceback)."""
+    path = tmp_path / name
+    code, out, err = _run(capsys, ["milp", str(TINY), "--scenario", KEY, "--lp", str(path)])
+    assert code == 0 and "Traceback" not in err, err
+    assert path.read_text(encoding="utf-8").startswith(head)

@@ -61,7 +61,7 @@ def export_model(model: Any, path: str | Path) -> Path:
         from matec.errors import MatecInputError
 
         raise MatecInputError(str(path), "model export needs a .lp or .mps file name")
-    model.write(str(path), io_options={"symbolic_solver_labels": True})
+    model.write(str(path), format=fmt, io_options={"symbolic_solver_labels": True})
     return path
 
 
