@@ -671,13 +671,16 @@ SWEEP_OPTIONS = ("doc", "table_only", "hardest", "also", "easiest", "rank", "res
 
 def check_sweep_options(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     """Refuse an option that would be ignored: a sweep option without ``--sweep``, ``--rank``
-    without ``--hardest`` or ``--easiest`` (a :class:`MatecInputError` naming it)."""
+    without ``--hardest`` or ``--easiest``, ``--also`` without ``--table-only`` (a
+    :class:`MatecInputError` naming it)."""
     given = [d for d in SWEEP_OPTIONS if getattr(args, d) != parser.get_default(d)]
     if given and not args.sweep:
         option = "--" + given[0].replace("_", "-")
         raise MatecInputError(option, "is read only with --sweep")
     if "rank" in given and not (args.hardest or args.easiest):
         raise MatecInputError("--rank", "is read only with --hardest or --easiest")
+    if "also" in given and not args.table_only:  # a run's sweep ignored it
+        raise MatecInputError("--also", "is read only with --table-only")
 
 
 def main() -> None:

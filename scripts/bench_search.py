@@ -36,6 +36,7 @@ from matec.commands.arguments import (
     positive_int,
     positive_seconds,
     read_result_table,
+    refuse_given,
 )
 from matec.heuristics.fallback import plan_with_fallbacks
 from matec.heuristics.planner import plan
@@ -188,7 +189,11 @@ def main() -> None:
         "bench_search_rows.jsonl",
     )
     args = parse_checked(parser, folders=("--out",))
-    if args.from_rows:
+    if args.from_rows:  # the options of a run would be ignored (--budget is the summary's)
+        run_options = ("--cases", "--first-seed", "--profile", "--formulations", "--time-limit")
+        refuse_given(
+            parser, args, (*run_options, "--out"), "is an option of a run, not of --from-rows"
+        )
         columns = ["seed", "solver", "status", "seconds", "agrees"]
         table = read_result_table(args.from_rows, "--from-rows", columns, json_lines=True)
         print(f"{table.seed.nunique()} scenarios (seeds {table.seed.min()}..{table.seed.max()})")

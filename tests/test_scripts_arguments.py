@@ -167,6 +167,16 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             1,
             "--variants: is an option of a run",
         ),
+        "search summary with an option of a run": (  # was ignored
+            ["bench_search.py", "--from-rows", str(afile), "--cases", "3"],
+            1,
+            "--cases: is an option of a run, not of --from-rows",
+        ),
+        "sweep run with the table's --also": (  # a run's sweep ignored it
+            ["bench_milp_tuning.py", "--sweep", "--also", str(afile)],
+            1,
+            "--also: is read only with --table-only",
+        ),
         "search of an unknown target": (
             ["search_best.py", "--targets", "36t-10a:G3"],
             1,
