@@ -466,3 +466,36 @@ def test_sigterm_during_a_run_is_an_interrupt(tmp_path: Path, monkeypatch, capsy
     err = capsys.readouterr().err
     assert code == 130, err
     assert err.strip().splitlines()[-1].startswith("interrupted: the finished tasks are kept")
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_the_running_tasks_of_a_local_pool() -> None:
+    """Ctrl-C during a run on 2 local workers ends within seconds and leaves no worker: the
+    running tasks are stopped (only the waiting ones were cancelled, so Ctrl-C waited for the
+    running ones to finish, here a million scenarios each)."""
+    import multiprocessing
+    import signal
+    import time
+
+    from matec.experiments.runner import _local
+    from matec.experiments.tasks import PriorityTask
+
+    def interrupt(*_: object) -> None:
+        raise KeyboardInterrupt
+
+    tasks = [PriorityTask("small-10x10-5t-3a", c, 10**6) for c in (1, 2, 3)]
+    previous = signal.signal(signal.SIGALRM, interrupt)
+    signal.setitimer(signal.ITIMER_REAL, 15, 15)  # again every 15 s: a wait is interrupted too
+    started = time.perf_counter()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            for _ in _local(tasks, 2):
+                raise AssertionError("a task of a million scenarios finished")
+        elapsed = time.perf_counter() - started
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+        for child in multiprocessing.active_children():  # the workers the old code left running
+            child.terminate()
+    assert elapsed < 25, elapsed  # the first interrupt, not the second one 15 s later
+    assert not multiprocessing.active_children()

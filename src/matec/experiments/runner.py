@@ -191,15 +191,16 @@ def _local(tasks: list[Task], workers: int) -> Iterator[tuple[Task, Rows, float]
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
+    from matec.refine.execute import terminate_pool
+
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
         futures = [pool.submit(timed_task, task) for task in tasks]
         try:
             for future in as_completed(futures):
                 yield future.result()
-        except BaseException:
-            for future in futures:
-                future.cancel()
+        except BaseException:  # Ctrl-C, SIGTERM, a failed task: the running tasks are stopped
+            terminate_pool(pool)  # (cancelling only the waiting ones left Ctrl-C waiting for them)
             raise
 
 

@@ -132,7 +132,7 @@ def open_executor(spec: ExecutorSpec) -> Iterator[tuple[Executor, int]]:
     try:
         yield pool, spec.workers
     except BaseException:
-        _terminate(pool)
+        terminate_pool(pool)
         raise
     else:
         pool.shutdown(wait=True)
@@ -178,7 +178,7 @@ def _dask_client(address: str) -> Any:
         raise MatecInputError("--scheduler", f"cannot reach {address!r} ({exc})") from None
 
 
-def _terminate(pool: ProcessPoolExecutor) -> None:
+def terminate_pool(pool: ProcessPoolExecutor) -> None:
     """Stop a process pool now: cancel what waits, kill what runs."""
     processes = list(getattr(pool, "_processes", {}).values())  # no public API before 3.14
     pool.shutdown(wait=False, cancel_futures=True)
