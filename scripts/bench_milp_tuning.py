@@ -73,6 +73,7 @@ from matec.commands.arguments import (
     positive_int,
     positive_seconds,
     read_result_table,
+    refuse_given,
     sample_indices,
 )
 from matec.errors import MatecInputError
@@ -666,21 +667,19 @@ def write_sweep_doc(table: pd.DataFrame, names: list[str], args: argparse.Namesp
 
 
 #: the options that only ``--sweep`` reads (their help starts with "sweep")
-SWEEP_OPTIONS = ("doc", "table_only", "hardest", "also", "easiest", "rank", "resume")
+SWEEP_OPTIONS = ("--doc", "--table-only", "--hardest", "--also", "--easiest", "--rank", "--resume")
 
 
 def check_sweep_options(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
-    """Refuse an option that would be ignored: a sweep option without ``--sweep``, ``--rank``
-    without ``--hardest`` or ``--easiest``, ``--also`` without ``--table-only`` (a
-    :class:`MatecInputError` naming it)."""
-    given = [d for d in SWEEP_OPTIONS if getattr(args, d) != parser.get_default(d)]
-    if given and not args.sweep:
-        option = "--" + given[0].replace("_", "-")
-        raise MatecInputError(option, "is read only with --sweep")
-    if "rank" in given and not (args.hardest or args.easiest):
-        raise MatecInputError("--rank", "is read only with --hardest or --easiest")
-    if "also" in given and not args.table_only:  # a run's sweep ignored it
-        raise MatecInputError("--also", "is read only with --table-only")
+    """Refuse an option that would be ignored (:func:`~matec.commands.arguments.refuse_given`):
+    a sweep option without ``--sweep``, ``--rank`` without ``--hardest`` or ``--easiest``,
+    ``--also`` without ``--table-only``."""
+    if not args.sweep:
+        refuse_given(parser, args, SWEEP_OPTIONS, "is read only with --sweep")
+    if not (args.hardest or args.easiest):
+        refuse_given(parser, args, ["--rank"], "is read only with --hardest or --easiest")
+    if not args.table_only:  # a run's sweep ignored it
+        refuse_given(parser, args, ["--also"], "is read only with --table-only")
 
 
 def main() -> None:
