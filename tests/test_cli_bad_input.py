@@ -406,3 +406,22 @@ def test_a_too_large_count_says_the_largest(argv: list[str], says: str, capsys) 
     code, out, err = run_cli(capsys, argv)
     assert_clean_refusal(code, err, expected=2)
     assert says in err.splitlines()[-1]
+
+
+@pytest.mark.parametrize(
+    ("argv", "says"),
+    [
+        (["schedule", "check", "{instance}", "{schedule}"], "an instance, not a schedule"),
+        (["render", "{instance}", "{schedule}", "--png", "{png}"], "a schedule, not an instance"),
+        (["plan", "{schedule}"], "a schedule, not an instance"),
+    ],
+)
+def test_files_given_in_the_wrong_order_say_so(argv, says, tmp_path: Path, capsys) -> None:
+    """An instance where a schedule is expected (or the other way round): one line naming the
+    format and the likely mistake (it said "name: unknown key" without naming any file)."""
+    schedule = tmp_path / "s.json"
+    schedule.write_text(json.dumps({"format": "matec-schedule/1", "agvs": []}), encoding="utf-8")
+    files = {"instance": str(TINY), "schedule": str(schedule), "png": str(tmp_path / "x.png")}
+    code, out, err = run_cli(capsys, [a.format(**files) for a in argv])
+    assert_clean_refusal(code, err, expected=1)
+    assert err.startswith("matec: error: format: must be ") and says in err, err

@@ -462,9 +462,15 @@ def instance_from_dict(data: Any) -> Instance:
     """Parse and validate the JSON object of an instance."""
     _expect(data, dict, "instance", "a JSON object")
     _check_text(data, "")
+    if "format" in data and data["format"] != FORMAT:  # before the keys: say what file it is
+        other = data["format"] if isinstance(data["format"], str) else ""
+        hint = " (a schedule, not an instance: check the order of the arguments)"
+        raise MatecInputError(
+            "format",
+            f"must be {FORMAT!r}, got {_show(data['format'])}"
+            + (hint if other.startswith("matec-schedule/") else ""),
+        )
     _check_keys(data, _TOP_KEYS, _REQUIRED, "")
-    if data["format"] != FORMAT:
-        raise MatecInputError("format", f"must be {FORMAT!r}, got {data['format']!r}")
     name = _expect(data["name"], str, "name", "a string")
     description = _expect(data.get("description", ""), str, "description", "a string")
     return Instance(

@@ -157,11 +157,17 @@ def schedule_from_dict(data: Any) -> Schedule:
     """Parse the JSON object of a schedule (structure only; rules are the validator's job)."""
     if not isinstance(data, dict):
         raise MatecInputError("schedule", "must be a JSON object")
+    if data.get("format") != FORMAT:  # before the keys: an instance file said "name: unknown key"
+        other = data.get("format")
+        hint = (
+            " (an instance, not a schedule: check the order of the arguments)"
+            if isinstance(other, str) and other.startswith("matec-instance/")
+            else ""
+        )
+        raise MatecInputError("format", f"must be {FORMAT!r}{hint}")
     for key in data:
         if key not in {"format", "instance", "agvs", "objectives", "meta"}:
             raise MatecInputError(key, "unknown key")
-    if data.get("format") != FORMAT:
-        raise MatecInputError("format", f"must be {FORMAT!r}")
     if not isinstance(data.get("instance", ""), str):
         raise MatecInputError("instance", "must be the instance name (string)")
     if not isinstance(data.get("agvs"), list):
