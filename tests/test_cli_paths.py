@@ -223,3 +223,19 @@ def test_a_model_export_in_capitals_is_written(
     code, out, err = _run(capsys, ["milp", str(TINY), "--scenario", KEY, "--lp", str(path)])
     assert code == 0 and "Traceback" not in err, err
     assert path.read_text(encoding="utf-8").startswith(head)
+
+
+def test_a_front_written_onto_the_instance_is_refused(tmp_path: Path, capsys) -> None:
+    """`matec milp x-2.json --objective front --out x.json` writes its points to x-1.json,
+    x-2.json, ...: refused before the solve, the instance kept (it was overwritten by point
+    2); a folder where point 1 goes is refused before the solve too (it failed after it)."""
+    inst = tmp_path / "x-2.json"
+    inst.write_bytes(TINY.read_bytes())
+    argv = ["milp", str(inst), "--scenario", KEY, "--objective", "front"]
+    code, out, err = _run(capsys, [*argv, "--out", str(tmp_path / "x.json")])
+    assert code == 1 and out == "", (code, out, err)
+    assert err.startswith("matec: error: --out: the front's files x-1.json, ...") and "x-2" in err
+    assert inst.read_bytes() == TINY.read_bytes()
+    (tmp_path / "y-1.json").mkdir()
+    code, out, err = _run(capsys, [*argv, "--out", str(tmp_path / "y.json")])
+    assert code == 1 and out == "" and "is a folder" in err, (code, out, err)

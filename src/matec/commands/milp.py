@@ -21,7 +21,7 @@ from matec.commands.arguments import (
 )
 from matec.commands.progress import heartbeat
 from matec.display import number
-from matec.errors import ExitCode
+from matec.errors import ExitCode, MatecInputError
 from matec.milp.formulation import SOLVERS, MilpResult
 from matec.objectives import OBJECTIVE_NAMES
 from matec.search.joint import DEFAULT_MAX_STATES
@@ -145,7 +145,15 @@ def _check_outputs(args: argparse.Namespace) -> None:
     """Every file this run would write can be written (checked before the solve starts)."""
     from matec.outputs import check_file
 
-    if args.out:
+    if args.out and args.objective == "front":  # the points go to OUT-1.json, OUT-2.json, ...
+        check_file(front_point_path(args.out, 1), "--out")
+        if is_front_point_file(args.instance, args.out):
+            raise MatecInputError(
+                "--out",
+                f"the front's files {front_point_path(args.out, 1).name}, ... would overwrite "
+                f"the input instance {args.instance!r}; choose another file name",
+            )
+    elif args.out:
         check_file(args.out, "--out")
     if args.lp:
         check_file(args.lp, "--lp", suffixes=(".lp", ".mps"))
@@ -202,6 +210,16 @@ def front_point_path(out: str, point: int) -> Path:
     ``sched-1.json`` in the same folder (the number never goes into a folder name)."""
     path = Path(out)
     return path.with_name(f"{path.stem}-{point}{path.suffix}")
+
+
+def is_front_point_file(path: str, out: str) -> bool:
+    """True when ``path`` is one of the files :func:`front_point_path` makes of ``out``."""
+    from matec.commands.arguments import same_file
+
+    name, stem, suffix = Path(path).name, Path(out).stem, Path(out).suffix
+    number = name.removeprefix(f"{stem}-").removesuffix(suffix)
+    numbered = name == f"{stem}-{number}{suffix}" and number.isdigit()
+    return numbered and same_file(str(Path(path).parent), str(Path(out).parent))
 
 
 def _lower_bound(result: MilpResult) -> dict[str, float] | None:
