@@ -165,12 +165,12 @@ def main() -> None:
     if args.from_csv:  # the options of a run would be ignored
         refuse_given(parser, args, RUN_OPTIONS, "is an option of a run, not of --from-csv")
     else:
-        rows = []
+        rows: list[dict] = []
+        args.csv.parent.mkdir(parents=True, exist_ok=True)
         for name in parse_paper_sets(args.instances):
             print(f"{name} ...", flush=True)
             rows += rows_of(name, args.rounds, args.routing_seconds)
-        args.csv.parent.mkdir(parents=True, exist_ok=True)
-        pd.DataFrame(rows).to_csv(args.csv, index=False)
+            pd.DataFrame(rows).to_csv(args.csv, index=False)  # after every set: Ctrl-C keeps them
         print(f"wrote {args.csv}")
     print(markdown(read_result_table(args.csv, "--csv", ["set"], numbers=NUMBERS)))
 

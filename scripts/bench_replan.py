@@ -156,12 +156,11 @@ def main() -> None:
     if args.from_csv:  # the options of a run would be ignored
         refuse_given(parser, args, RUN_OPTIONS, "is an option of a run, not of --from-csv")
     else:
-        names = parse_paper_sets(args.instances)
-        rows = [
-            row for name in names for row in bench_set(name, args.seconds, args.routing_seconds)
-        ]
+        rows: list[dict] = []
         args.csv.parent.mkdir(parents=True, exist_ok=True)
-        pd.DataFrame(rows).to_csv(args.csv, index=False)
+        for name in parse_paper_sets(args.instances):
+            rows += bench_set(name, args.seconds, args.routing_seconds)
+            pd.DataFrame(rows).to_csv(args.csv, index=False)  # after every set: Ctrl-C keeps them
     table = read_result_table(args.csv, "--csv", ("set", "target", "planner"), numbers=NUMBERS)
     print(markdown(table), end="")
 

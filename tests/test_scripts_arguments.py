@@ -341,3 +341,29 @@ def test_export_models_names_files_by_safe_names_only(tmp_path: Path, monkeypatc
     assert len(written) == 2 and all(w.startswith("a/b/models/tiny-6x6-3t-2a_") for w in written)
     slug = runpy.run_path(str(SCRIPTS / "export_models.py"))["slug"]
     assert slug("A1:K1|A2:K2,K3|A3:K4,K5") == "A1-K1_A2-K2.K3_A3-K4.K5"
+
+
+@pytest.mark.parametrize(
+    ("script", "work"), [("bench_replan", "bench_set"), ("bench_promotion", "rows_of")]
+)
+def test_an_interrupted_benchmark_keeps_the_sets_done(
+    script: str, work: str, tmp_path: Path, monkeypatch
+) -> None:
+    """Ctrl-C in the second set: the CSV holds the first set's rows (it was written only after
+    the last set, so an interrupt lost every set)."""
+    from script_support import load_script
+
+    module = load_script(script)
+
+    def one_set(name: str, *args: object) -> list[dict]:
+        if name == "72t-10a":
+            raise KeyboardInterrupt
+        return [{"set": name, "value": 1}]
+
+    monkeypatch.setattr(module, work, one_set)
+    csv = tmp_path / "rows.csv"
+    argv = [script, "--instances", "36t-10a,72t-10a", "--csv", str(csv)]
+    monkeypatch.setattr(sys, "argv", argv)
+    with pytest.raises(KeyboardInterrupt):
+        module.main()
+    assert csv.read_text(encoding="utf-8").splitlines() == ["set,value", "36t-10a,1"]
