@@ -434,8 +434,6 @@ def main() -> None:
             "--store",
         )
         refuse_given(parser, args, run_options, "is an option of a run, not of --from-csv")
-        if old is None:
-            raise MatecInputError("--csv", f"cannot read {args.csv} (No such file or directory)")
     else:
         if not args.store.is_dir():
             raise MatecInputError("--store", f"{args.store} is not a folder")

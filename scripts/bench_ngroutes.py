@@ -147,8 +147,6 @@ def main() -> None:
     if args.from_csv:  # the options of a run would be ignored
         run_options = ("--instances", "--seconds", "--variants")
         refuse_given(parser, args, run_options, "is an option of a run, not of --from-csv")
-        if old is None:
-            raise MatecInputError("--csv", f"cannot read {args.csv} (No such file or directory)")
     else:
         names = parse_paper_sets(args.instances)
         variants = [v.strip() for v in args.variants.split(",") if v.strip()]

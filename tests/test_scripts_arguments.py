@@ -209,6 +209,11 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             1,
             "--csv: cannot read",
         ),
+        "bounds table of a missing csv": (
+            ["bench_bounds.py", "--from-csv", "--csv", str(folder / "nope.csv")],
+            1,
+            "--csv: cannot read",
+        ),
         "bounds of no set": (
             ["bench_bounds.py", "--instances", ",", "--csv", str(folder / "x.csv")],
             1,
