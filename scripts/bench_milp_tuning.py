@@ -128,8 +128,14 @@ def on_except(*variants: str) -> Callable[[str], bool]:
     return lambda name: name not in variants
 
 
+#: the settings the variants of both kinds of run turn
+MODEL_SWITCHES = (
+    Switch(staged, "MERGED_SWAPS", lambda name: name == "merged"),
+    Switch(deadlines_module, "IMPROVE_START", on_except("noimprove", "before")),
+)
 #: the settings the variants of a front turn (each variant's name says which it turns off)
 FRONT_SWITCHES = (
+    *MODEL_SWITCHES,
     Switch(zone_pruning, "PRUNE_ZONES", on_except("noprune", "frontbefore")),
     Switch(solve_module, "ZONE_CERTIFICATE", on_except("pointcert")),
     Switch(solve_module, "REUSE_ZONES", on_except("pointcert", "noreuse")),
@@ -149,19 +155,16 @@ FRONT_SWITCHES = (
     Switch(solve_module, "LEX_FIRST_ZONE", on_except("nolexfirst", "before7")),
     Switch(cbs_zones, "CBS_ZONES", on_except(*CBS_ZONES_OFF)),
     Switch(cbs_zones, "CBS_BUDGET_ZONES", on_except(*CBS_ZONES_OFF, "nobudgetzone")),
-    Switch(staged, "MERGED_SWAPS", lambda name: name == "merged"),
-    Switch(deadlines_module, "IMPROVE_START", on_except("noimprove", "before")),
     Switch(solvers, "INTEGRAL_GAP", on_except("noabsgap")),
 )
 #: the settings the variants of a lexicographic solve turn
 LEX_SWITCHES = (
+    *MODEL_SWITCHES,
     Switch(levels_module, "SHRINK_LATER_LEVELS", on_except("noshrink")),
     Switch(solvers, "INTEGRAL_GAP", on_except("noabsgap", "lexbefore")),
     Switch(levels_module, "LOADED_SLACK", on_except("noloaded", "lexbefore")),
     Switch(levels_module, "CBS_LEVELS", on_except("nocbs")),
     Switch(levels_module, "G4_FLOOR", on_except("nog4floor")),
-    Switch(staged, "MERGED_SWAPS", lambda name: name == "merged"),
-    Switch(deadlines_module, "IMPROVE_START", on_except("noimprove", "before")),
 )
 
 
