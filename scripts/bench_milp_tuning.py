@@ -19,6 +19,9 @@ its energy budget, :mod:`matec.search.cbs_budget`).
 ``noabsgap`` solves each level to HiGHS' own absolute gap instead of one value step,
 ``noloaded`` runs the levels after G3 without the loaded-slack model, ``lexbefore`` without both;
 ``nocbs`` proves the G1 and G3 levels by the MILP alone, without the conflict-based search first;
+``nocbstail`` the G2 and G4 levels by the MILP alone (:func:`matec.milp.levels.close_tail_by_cbs`),
+``tail4`` with 4 CPU s per capped search there instead of 1.5; ``cbs20`` gives the searches of
+the G1 and G3 levels up to 20 CPU s and 5,000 nodes (instead of 8 s and 500);
 ``nog4floor`` closes the G4 level only by its MILP or the plain floor (G3 / busy AGVs), without
 the per-AGV floor from G1 and G2 (:func:`matec.milp.levels.g4_floor`).
 
@@ -110,6 +113,10 @@ SWEEP_BEGIN, SWEEP_END = "<!-- front_sweep:begin -->", "<!-- front_sweep:end -->
 GENERATED_SEEDS = (3, 16)
 #: the witness pool's holds of today's default (variants ``holds04`` / ``before7`` change them)
 POOL_HOLDS = witnesses.POOL_HOLDS
+#: today's CPU seconds of each capped search of the G2 and G4 levels (variant ``tail4``: 4 s)
+TAIL_SECONDS = levels_module.CBS_TAIL_SECONDS
+#: today's budget of the G1 and G3 levels' searches (variant ``cbs20``: 20 CPU s, 5,000 nodes)
+CBS_SECONDS, CBS_NODES = levels_module.CBS_SECONDS, levels_module.CBS_NODES
 #: the variants without any zone answered by the conflict-based search
 CBS_ZONES_OFF = ("nocbszone", "before", "frontbefore", "before7")
 SLOW = ["A1:K2,K3|A2:K1|A3:K5,K4", "A1:K2,K3|A2:K5,K4|A3:K1", "A1:K3,K2|A2:K1|A3:K5,K4"]
@@ -164,6 +171,12 @@ LEX_SWITCHES = (
     Switch(solvers, "INTEGRAL_GAP", on_except("noabsgap", "lexbefore")),
     Switch(levels_module, "LOADED_SLACK", on_except("noloaded", "lexbefore")),
     Switch(levels_module, "CBS_LEVELS", on_except("nocbs")),
+    Switch(levels_module, "CBS_TAIL", on_except("nocbstail")),
+    Switch(levels_module, "CBS_SECONDS", lambda name: 20.0 if name == "cbs20" else CBS_SECONDS),
+    Switch(levels_module, "CBS_NODES", lambda name: 5_000 if name == "cbs20" else CBS_NODES),
+    Switch(
+        levels_module, "CBS_TAIL_SECONDS", lambda name: 4.0 if name == "tail4" else TAIL_SECONDS
+    ),
     Switch(levels_module, "G4_FLOOR", on_except("nog4floor")),
 )
 
@@ -217,6 +230,9 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "noloaded": ({}, {}),  # the levels after G3 without the loaded-slack model
     "lexbefore": ({}, {}),  # neither the value-step gap nor the loaded-slack model
     "nocbs": ({}, {}),  # the G1 level by the MILP alone, without the conflict-based search first
+    "nocbstail": ({}, {}),  # the G2 and G4 levels by the MILP alone, not first by the CBS
+    "tail4": ({}, {}),  # ... first by capped searches of 4 CPU s each (not 1.5 s)
+    "cbs20": ({}, {}),  # the G1 and G3 levels' searches up to 20 CPU s and 5,000 nodes
     "nog4floor": ({}, {}),  # the G4 level without the per-AGV floor from G1 and G2
     "noprune": ({}, {}),  # front: no arcs fixed by the zones' route caps
     "nopointwit": ({}, {}),  # front: a model's points are no witnesses of the widened one

@@ -209,6 +209,43 @@ def test_milp_small_g1_level_closed_by_cbs(monkeypatch):
         assert ("cbs" in result.proof) == on
 
 
+#: generated hard scenarios whose G2 and G4 levels no floor closes
+TAIL_SEEDS = (4, 18, 35, 37)
+
+
+@pytest.mark.solver
+def test_milp_g2_and_g4_levels_closed_by_cbs(monkeypatch):
+    """With the size threshold and the joint-state certificate off, the G2 and G4 levels after
+    proven G1 and G3 levels are closed by the capped searches
+    (:func:`~matec.milp.levels.close_tail_by_cbs`) on the hand case and generated hard
+    scenarios: all four levels equal the joint-state search's lexicographic optimum, every
+    schedule is valid, the proof says the levels were closed so; with the closure off the MILP
+    gives the same optimum."""
+    from matec.milp import certify, levels
+    from matec.milp.formulation import SolverSettings
+    from matec.milp.solve import solve_scenario
+
+    cases = [hand_case()]
+    for seed in TAIL_SEEDS:  # levels not closed by their floors (most generated ones are)
+        case = generate_case(seed, profile=Profile.HARD)
+        cases.append((case.instance, case.scenario))
+    monkeypatch.setattr(levels, "CBS_MIN_BINARIES", 0)
+    monkeypatch.setattr(certify, "CERTIFY_MAX_STATES", 0)
+    closed = 0
+    for instance, scenario in cases:
+        best = lex_optimum(instance, scenario, "lex")
+        for on in (True, False):
+            monkeypatch.setattr(levels, "CBS_TAIL", on)
+            result = solve_scenario(instance, scenario, settings=SolverSettings(time_limit=60))
+            assert result.status == "optimal", result.certificate
+            assert result.objectives == best, (scenario.key, on)
+            assert validate_schedule(result.schedule, instance).ok
+            tail = result.proof.get("cbs_tail", {}).get("closed", False)
+            assert on or not tail
+            closed += tail
+    assert closed >= len(TAIL_SEEDS), closed
+
+
 @pytest.mark.slow
 @pytest.mark.solver
 @pytest.mark.parametrize(

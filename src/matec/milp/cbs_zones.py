@@ -141,7 +141,7 @@ def zone_by_cbs(
             search.log.append(f"zone {limits} empty by the search under its energy budget")
             return ZoneRecord(zone, limits, proven=True)
         schedule = found
-    best = _tie_break(search, caps, schedule)
+    best = tie_break(search, caps, schedule)
     if best is None:
         return None
     search.log.append(
@@ -160,11 +160,14 @@ def g1_cap(search: DeadlineSearch, g3: float) -> int | None:
 
 
 def _search(
-    search: DeadlineSearch, caps: Caps, above: tuple[int, float | None] | None = None
+    search: DeadlineSearch,
+    caps: Caps,
+    above: tuple[int, float | None] | None = None,
+    seconds: float | None = None,
 ) -> Schedule | str | None:
     """One capped search: its ``(G1, G3)`` optimum, :data:`EMPTY` (none within the caps, or with
     ``above`` none below that ``(G1, G3)``; ``G3`` None: below that G1), or None (stopped at
-    the budget)."""
+    the budget: ``seconds`` CPU s, default :data:`CBS_ZONE_SECONDS`)."""
     from matec.search.cbs import cbs_scenario
 
     if caps.total_energy_by is not None:
@@ -173,7 +176,7 @@ def _search(
         search.instance,
         search.scenario,
         max_nodes=CBS_ZONE_NODES,
-        time_limit=CBS_ZONE_SECONDS,
+        time_limit=CBS_ZONE_SECONDS if seconds is None else seconds,
         with_g3=True,
         stop_at_g1=None if above is None else above[0],
         stop_at_g3=None if above is None else above[1],
@@ -205,9 +208,12 @@ def _conclusion(found: CBSResult, above: tuple[int, float | None] | None) -> Sch
     return None
 
 
-def _tie_break(search: DeadlineSearch, caps: Caps, schedule: Schedule) -> Schedule | None:
+def tie_break(
+    search: DeadlineSearch, caps: Caps, schedule: Schedule, seconds: float | None = None
+) -> Schedule | None:
     """The least G2, then G4, among the capped schedules of ``schedule``'s ``(G1, G3)``
-    (descending by capped searches; None: one stopped at its budget). A level whose value
+    (descending by capped searches of at most ``seconds`` CPU s each; None: one stopped at its
+    budget). A level whose value
     attains the lexicographic solve's floor given the levels before
     (:func:`matec.milp.levels.later_level_floor`: a lower bound of every schedule with those
     values, G4 by the per-AGV argument) needs no search."""
@@ -228,7 +234,7 @@ def _tie_break(search: DeadlineSearch, caps: Caps, schedule: Schedule) -> Schedu
                 if name == "G2"
                 else replace(caps, finish_by=round(v.G2), energy_by=v.G4 - unit)
             )
-            found = _search(search, tighter, (round(v.G1), v.G3 + unit))
+            found = _search(search, tighter, (round(v.G1), v.G3 + unit), seconds)
             if not isinstance(found, Schedule):  # stopped: None, or EMPTY: the level is proven
                 if found is None:
                     return None

@@ -9,6 +9,7 @@ feasibility checks where the handle can cap finishing times (:func:`descend_g2`)
 from __future__ import annotations
 
 import heapq
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -18,6 +19,8 @@ from matec.milp.deadlines import DeadlineSearch, give_start, initial_deadlines
 from matec.milp.handles import Ability, SolveHandle
 from matec.milp.solvers import SolveOutcome
 from matec.objectives import OBJECTIVE_NAMES
+from matec.schedule import Schedule
+from matec.validator import validate_schedule
 from matec.vocabulary import SolverStatus
 
 LEX_ORDER = ("G1", "G3", "G2", "G4")
@@ -80,6 +83,10 @@ def keep_start(
 #: Prove the G1 level, and after it the G3 level, by conflict-based search before their MILPs
 #: (:func:`close_by_cbs`, :func:`close_g3_by_cbs`; benchmark variant ``nocbs``)
 CBS_LEVELS = True
+#: ... and the G2 and G4 levels after proven G1 and G3 levels (:func:`close_tail_by_cbs`), each
+#: capped search at most CBS_TAIL_SECONDS CPU s (the MILP of a small model is often quicker)
+CBS_TAIL = True
+CBS_TAIL_SECONDS = 1.5
 #: ... only where the model has at least this many binaries (smaller ones the MILP proves
 #: faster than the search starts) and the automata are small
 CBS_MIN_BINARIES = 2_000
@@ -230,6 +237,47 @@ def close_g3_by_cbs(
         proof["cbs_g3"]["closed"] = True
         search.log.append(f"G3 = {value:g} proven by conflict-based search: level closed")
     return value
+
+
+def close_tail_by_cbs(
+    search: DeadlineSearch, handle: SolveHandle, fixed: dict[str, float], proof: dict[str, Any]
+) -> Schedule | None:
+    """The G2 and G4 levels (after proven G1 and G3 levels) closed by conflict-based search:
+    the schedule of least G2, then least G4, among those of the proven ``(G1, G3)``, adopted
+    as the model's solution; or None (a search stopped at its budget, or its schedule lies
+    outside the model: the MILP solves the levels).
+
+    The capped searches of :func:`matec.milp.cbs_zones.tie_break` without caps: with the
+    finish cap ``v - 1`` (``v`` the incumbent's G2) a search finds a schedule of the same
+    ``(G1, G3)`` — the new incumbent — or proves every schedule so capped worse in ``(G1,
+    G3)``, so the level is ``v``; then G4 with energy caps below the incumbent's. Each answer
+    holds at every horizon, so inside the model too. Same conditions as :func:`close_by_cbs`
+    (benchmark variant ``nocbstail``)."""
+    from matec.milp.cbs_zones import Caps, tie_break
+
+    if not CBS_TAIL or {"G1", "G3"} - set(fixed) or not cbs_applies(search, handle):
+        return None
+    current = handle.extract()
+    report = validate_schedule(current, search.instance)
+    if not report.ok:
+        return None
+    cpu = time.process_time()
+    found = tie_break(
+        search, Caps(None, None), current.with_values(report.objectives), CBS_TAIL_SECONDS
+    )
+    proof["cbs_tail"] = {"closed": found is not None, "seconds": time.process_time() - cpu}
+    if found is None:
+        search.log.append("conflict-based search of the G2 and G4 levels stopped: the MILP")
+        return None
+    try:
+        handle.adopt(found)
+    except (ValueError, KeyError):
+        search.log.append("the conflict-based search's schedule lies outside the model")
+        proof["cbs_tail"]["closed"] = False
+        return None
+    v = found.values()
+    search.log.append(f"G2 = {v.G2:g}, G4 = {v.G4:g} proven by conflict-based search")
+    return found
 
 
 def first_level(

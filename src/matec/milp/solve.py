@@ -180,6 +180,17 @@ def solve_scenario(
                 statuses.append(SolverStatus.OPTIMAL)
                 gaps.append(0.0)
                 level_values.append(current)
+            elif (
+                proven
+                and levels[-2:] == [{"G2": 1.0}, {"G4": 1.0}]
+                and w is levels[-2]
+                and (tail := lx.close_tail_by_cbs(search, attempt, fixed, proof)) is not None
+            ):
+                for value in (tail.values().G2, tail.values().G4):
+                    statuses.append(SolverStatus.OPTIMAL)
+                    gaps.append(0.0)
+                    level_values.append(value)
+                break
             elif next(iter(w)) == "G2" and Ability.CAP_FINISH in attempt.abilities:
                 value, status = lx.descend_g2(search, attempt, current)
                 statuses.append(status)
@@ -212,7 +223,7 @@ def solve_scenario(
     )
     result = keep_planned(search, levels, result)
     if result.status == Status.OPTIMAL:
-        closed = any(result.proof.get(k, {}).get("closed") for k in ("cbs", "cbs_g3"))
+        closed = any(result.proof.get(k, {}).get("closed") for k in ("cbs", "cbs_g3", "cbs_tail"))
         result.proof["closed_by"] = ClosedBy.CBS if closed else ClosedBy.MILP
     elif certify and result.status == Status.TIME_LIMIT:
         return close_by_search(instance, scenario, objective, result, started)
