@@ -230,6 +230,9 @@ def test_ctrl_c_stops_cleanly_and_the_rerun_completes(tiny_run, tmp_path):
         stderr=subprocess.PIPE,
         text=True,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        # Ctrl-C as in a shell: a child inherits an ignored SIGINT (a pytest-xdist worker's),
+        # and Python then never raises KeyboardInterrupt in it
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     deadline = time.monotonic() + 120
     stored = 0
