@@ -21,7 +21,9 @@ its energy budget, :mod:`matec.search.cbs_budget`).
 ``nocbs`` proves the G1 and G3 levels by the MILP alone, without the conflict-based search first;
 ``nocbstail`` the G2 and G4 levels by the MILP alone (:func:`matec.milp.levels.close_tail_by_cbs`),
 ``tail4`` with 4 CPU s per capped search there instead of 1.5; ``cbs20`` gives the searches of
-the G1 and G3 levels up to 20 CPU s and 5,000 nodes (instead of 8 s and 500);
+the G1 and G3 levels up to 20 CPU s and 5,000 nodes (instead of 8 s and 500); ``nobeside``
+runs those searches before the level's MILP with that budget, also where a core is spare
+(:func:`matec.milp.levels.search_level`: by default they run beside the MILP there);
 ``nog4floor`` closes the G4 level only by its MILP or the plain floor (G3 / busy AGVs), without
 the per-AGV floor from G1 and G2 (:func:`matec.milp.levels.g4_floor`).
 
@@ -172,6 +174,7 @@ LEX_SWITCHES = (
     Switch(levels_module, "LOADED_SLACK", on_except("noloaded", "lexbefore")),
     Switch(levels_module, "CBS_LEVELS", on_except("nocbs")),
     Switch(levels_module, "CBS_TAIL", on_except("nocbstail")),
+    Switch(levels_module, "CBS_BESIDE", on_except("nobeside")),
     Switch(levels_module, "CBS_SECONDS", lambda name: 20.0 if name == "cbs20" else CBS_SECONDS),
     Switch(levels_module, "CBS_NODES", lambda name: 5_000 if name == "cbs20" else CBS_NODES),
     Switch(
@@ -233,6 +236,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "nocbstail": ({}, {}),  # the G2 and G4 levels by the MILP alone, not first by the CBS
     "tail4": ({}, {}),  # ... first by capped searches of 4 CPU s each (not 1.5 s)
     "cbs20": ({}, {}),  # the G1 and G3 levels' searches up to 20 CPU s and 5,000 nodes
+    "nobeside": ({}, {}),  # the G1 and G3 levels' searches before their MILP, not beside it
     "nog4floor": ({}, {}),  # the G4 level without the per-AGV floor from G1 and G2
     "noprune": ({}, {}),  # front: no arcs fixed by the zones' route caps
     "nopointwit": ({}, {}),  # front: a model's points are no witnesses of the widened one

@@ -15,7 +15,7 @@ def meminfo(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     path = tmp_path / "meminfo"
     path.write_text("MemTotal: 24000000 kB\nMemAvailable: 8000000 kB\n")
     monkeypatch.setattr(machine, "MEMINFO", path)
-    monkeypatch.setattr(machine, "_memory_share", 1)
+    monkeypatch.setattr(machine, "_solves", 1)
     return path
 
 
@@ -30,7 +30,7 @@ def test_each_pool_worker_plans_with_its_share(meminfo: Path, monkeypatch) -> No
     monkeypatch.setattr(execute, "_die_with_parent", lambda parent: None)
     execute._init_worker(0, 2)
     assert machine.available_bytes() == 4_000_000 * 1024
-    machine.share_memory(0)  # nonsense shares count as one
+    machine.share_machine(0)  # nonsense shares count as one
     assert machine.available_bytes() == 8_000_000 * 1024
 
 

@@ -199,6 +199,7 @@ def test_milp_small_g1_level_closed_by_cbs(monkeypatch):
     best = lex_optimum(instance, scenario, "lex")
     monkeypatch.setattr(levels, "CBS_MIN_BINARIES", 0)
     monkeypatch.setattr(certify, "CERTIFY_MAX_STATES", 0)
+    monkeypatch.setattr(levels, "CBS_BESIDE", False)  # before the MILP: who closes is certain
     for on in (True, False):
         monkeypatch.setattr(levels, "CBS_LEVELS", on)
         result = solve_scenario(instance, scenario, settings=SolverSettings(time_limit=60))
@@ -231,6 +232,7 @@ def test_milp_g2_and_g4_levels_closed_by_cbs(monkeypatch):
         cases.append((case.instance, case.scenario))
     monkeypatch.setattr(levels, "CBS_MIN_BINARIES", 0)
     monkeypatch.setattr(certify, "CERTIFY_MAX_STATES", 0)
+    monkeypatch.setattr(levels, "CBS_BESIDE", False)  # before the MILP: who closes is certain
     closed = 0
     for instance, scenario in cases:
         best = lex_optimum(instance, scenario, "lex")
@@ -244,6 +246,41 @@ def test_milp_g2_and_g4_levels_closed_by_cbs(monkeypatch):
             assert on or not tail
             closed += tail
     assert closed >= len(TAIL_SEEDS), closed
+
+
+@pytest.mark.solver
+def test_milp_levels_with_the_search_beside_the_milp(monkeypatch):
+    """Where a core is spare the G1, G3 and G2 levels' searches run beside their MILPs
+    (:func:`~matec.milp.levels.search_level`): on the hand case and the generated hard
+    scenarios all four levels still equal the joint-state search's lexicographic optimum
+    whoever finishes first, every schedule is valid, and the proofs say the searches ran beside
+    the MILP; with the machine shared by two solves they run before it, as without a spare
+    core."""
+    from matec import machine
+    from matec.milp import certify, levels
+    from matec.milp.formulation import SolverSettings
+    from matec.milp.solve import solve_scenario
+
+    cases = [hand_case()]
+    for seed in TAIL_SEEDS:
+        case = generate_case(seed, profile=Profile.HARD)
+        cases.append((case.instance, case.scenario))
+    monkeypatch.setattr(levels, "CBS_MIN_BINARIES", 0)
+    monkeypatch.setattr(certify, "CERTIFY_MAX_STATES", 0)
+    monkeypatch.setattr(machine, "cores", lambda: 2)
+    for solves in (1, 2):
+        monkeypatch.setattr(machine, "_solves", solves)
+        for instance, scenario in cases:
+            result = solve_scenario(instance, scenario, settings=SolverSettings(time_limit=60))
+            assert result.status == "optimal", result.certificate
+            assert result.objectives == lex_optimum(instance, scenario, "lex")
+            assert validate_schedule(result.schedule, instance).ok
+            ran = [
+                result.proof[k]["beside_milp"]
+                for k in ("cbs", "cbs_g3", "cbs_tail")
+                if k in result.proof
+            ]
+            assert ran and all(r == (solves == 1) for r in ran), (scenario.key, solves)
 
 
 @pytest.mark.slow

@@ -42,6 +42,52 @@ def _hard_knapsack(seconds: float):  # noqa: ANN202 - a highspy.Highs
     return h
 
 
+def test_a_task_beside_the_solve_cancels_it_and_the_next_solve_runs_whole() -> None:
+    """Inside :func:`~matec.milp.solvers.beside` the task runs while HiGHS solves (the solver is
+    still running when the task looks), its True cancels the solve at once and makes the block
+    moot; a later solve of the same model is not stopped by that cancel (HiGHS keeps a raised
+    interrupt across runs unless lowered) and runs to its own limit."""
+    h = _hard_knapsack(2.0)
+    seen: list[bool] = []
+
+    def task(solver_done) -> bool:  # noqa: ANN001 - the solve's done check
+        time.sleep(0.3)
+        seen.append(solver_done())
+        return True
+
+    started = time.perf_counter()
+    with solvers.beside(task):
+        assert not solvers.moot()
+        solvers.run_interruptibly(h)
+        assert solvers.moot()
+        solvers.run_interruptibly(h)  # the task ran once: this solve runs alone, to its limit
+    assert seen == [False]
+    assert not solvers.moot()
+    statuses = h.getModelStatus()
+    assert statuses == statuses.kTimeLimit
+    assert 2.0 < time.perf_counter() - started < 15
+    solvers.run_interruptibly(h)
+    assert h.getModelStatus() == statuses.kTimeLimit  # not interrupted
+
+
+def test_a_task_that_does_not_answer_leaves_the_solve_alone() -> None:
+    """A task returning False (it stopped once the solver had) leaves the solve to finish."""
+    h = _hard_knapsack(1.0)
+    polls: list[int] = []
+
+    def task(solver_done) -> bool:  # noqa: ANN001
+        while not solver_done():
+            polls.append(1)
+            time.sleep(0.01)
+        return False
+
+    with solvers.beside(task):
+        solvers.run_interruptibly(h)
+        assert not solvers.moot()
+    assert len(polls) > 10
+    assert h.getModelStatus() == h.getModelStatus().kTimeLimit
+
+
 def test_a_signal_stops_a_long_solve_at_once() -> None:
     """A signal 0.5 s into a 60 s solve reaches the caller within seconds, the solver stopped."""
 

@@ -2,24 +2,39 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 MEMINFO = Path("/proc/meminfo")
 
-#: how many solves of this machine may be building models at once (set in each pool worker by
-#: :func:`share_memory`): each gets that share of the available memory
-_memory_share = 1
+#: how many solves of this machine may run at once (set in each pool worker by
+#: :func:`share_machine`): each gets that share of the available memory and of the cores
+_solves = 1
 
 
-def share_memory(solves: int) -> None:
-    """Give each model of this process ``1 / solves`` of the available memory (a pool of
-    ``solves`` workers building models side by side)."""
-    global _memory_share
-    _memory_share = max(1, int(solves))
+def share_machine(solves: int) -> None:
+    """Give each solve of this process ``1 / solves`` of the available memory and of the cores
+    (a pool of ``solves`` workers solving side by side)."""
+    global _solves
+    _solves = max(1, int(solves))
+
+
+def cores() -> int:
+    """The cores this process may run on (its CPU affinity where the system says)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def spare_core() -> bool:
+    """True when this process's share of the cores (:func:`share_machine`) leaves one free
+    beside a single-threaded solver: work may then run beside it without slowing it."""
+    return cores() // _solves >= 2
 
 
 def available_bytes() -> int | None:
-    """This process's share (:func:`share_memory`) of the memory the kernel can give new work
+    """This process's share (:func:`share_machine`) of the memory the kernel can give new work
     without swapping (``MemAvailable``), or None where the system does not say (then no size
     check refuses anything)."""
     try:
@@ -32,5 +47,5 @@ def available_bytes() -> int | None:
             kilobytes = value.split()
             if not (kilobytes and kilobytes[0].isdigit()):
                 return None
-            return int(kilobytes[0]) * 1024 // _memory_share
+            return int(kilobytes[0]) * 1024 // _solves
     return None

@@ -45,6 +45,7 @@ from matec.milp.deadlines import DeadlineSearch
 from matec.milp.levels import later_level_floor, least_excess_energies, least_excess_energy
 from matec.milp.zones import ZoneRecord
 from matec.schedule import Schedule
+from matec.search.cbs import Budget
 
 if TYPE_CHECKING:
     from matec.search.cbs import CBSResult
@@ -163,20 +164,22 @@ def _search(
     search: DeadlineSearch,
     caps: Caps,
     above: tuple[int, float | None] | None = None,
-    seconds: float | None = None,
+    budget: Budget | None = None,
 ) -> Schedule | str | None:
     """One capped search: its ``(G1, G3)`` optimum, :data:`EMPTY` (none within the caps, or with
     ``above`` none below that ``(G1, G3)``; ``G3`` None: below that G1), or None (stopped at
-    the budget: ``seconds`` CPU s, default :data:`CBS_ZONE_SECONDS`)."""
+    its ``budget``, default :data:`CBS_ZONE_NODES` and :data:`CBS_ZONE_SECONDS`)."""
     from matec.search.cbs import cbs_scenario
 
     if caps.total_energy_by is not None:
-        return _budget_search(search, caps, above)
+        return _budget_search(search, caps, above, budget)
+    budget = budget or Budget(CBS_ZONE_NODES, CBS_ZONE_SECONDS)
     found = cbs_scenario(
         search.instance,
         search.scenario,
-        max_nodes=CBS_ZONE_NODES,
-        time_limit=CBS_ZONE_SECONDS if seconds is None else seconds,
+        max_nodes=budget.nodes,
+        time_limit=budget.seconds,
+        stop=budget.stop,
         with_g3=True,
         stop_at_g1=None if above is None else above[0],
         stop_at_g3=None if above is None else above[1],
@@ -209,11 +212,11 @@ def _conclusion(found: CBSResult, above: tuple[int, float | None] | None) -> Sch
 
 
 def tie_break(
-    search: DeadlineSearch, caps: Caps, schedule: Schedule, seconds: float | None = None
+    search: DeadlineSearch, caps: Caps, schedule: Schedule, budget: Budget | None = None
 ) -> Schedule | None:
     """The least G2, then G4, among the capped schedules of ``schedule``'s ``(G1, G3)``
-    (descending by capped searches of at most ``seconds`` CPU s each; None: one stopped at its
-    budget). A level whose value
+    (descending by capped searches, each within ``budget``, default that of :func:`_search`;
+    None: one stopped at its budget). A level whose value
     attains the lexicographic solve's floor given the levels before
     (:func:`matec.milp.levels.later_level_floor`: a lower bound of every schedule with those
     values, G4 by the per-AGV argument) needs no search."""
@@ -234,7 +237,7 @@ def tie_break(
                 if name == "G2"
                 else replace(caps, finish_by=round(v.G2), energy_by=v.G4 - unit)
             )
-            found = _search(search, tighter, (round(v.G1), v.G3 + unit), seconds)
+            found = _search(search, tighter, (round(v.G1), v.G3 + unit), budget)
             if not isinstance(found, Schedule):  # stopped: None, or EMPTY: the level is proven
                 if found is None:
                     return None
@@ -302,9 +305,13 @@ def budget_caps(
 
 
 def _budget_search(
-    search: DeadlineSearch, caps: Caps, above: tuple[int, float | None] | None
+    search: DeadlineSearch,
+    caps: Caps,
+    above: tuple[int, float | None] | None,
+    budget: Budget | None = None,
 ) -> Schedule | str | None:
-    """:func:`_search` for caps with an energy budget (:mod:`matec.search.cbs_budget`)."""
+    """:func:`_search` for caps with an energy budget (:mod:`matec.search.cbs_budget`; default
+    budget :data:`CBS_ZONE_NODES` and :data:`CBS_BUDGET_SECONDS`)."""
     from matec.search.cbs_budget import cbs_budget
 
     each = budget_caps(search, caps)
@@ -312,14 +319,16 @@ def _budget_search(
         return each
     finish, energy = each
     assert caps.total_energy_by is not None
+    budget = budget or Budget(CBS_ZONE_NODES, CBS_BUDGET_SECONDS)
     found = cbs_budget(
         search.instance,
         search.scenario,
         caps.total_energy_by,
         finish,
         energy,
-        max_nodes=CBS_ZONE_NODES,
-        time_limit=CBS_BUDGET_SECONDS,
+        max_nodes=budget.nodes,
+        time_limit=budget.seconds,
+        stop=budget.stop,
         stop_at_g1=None if above is None else above[0],
         stop_at_g3=None if above is None else above[1],
     )

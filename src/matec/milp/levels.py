@@ -11,7 +11,8 @@ from __future__ import annotations
 import heapq
 import time
 from collections.abc import Callable
-from typing import Any
+from functools import partial
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from matec.errors import MatecInputError
 from matec.milp import horizon as hz
@@ -20,8 +21,15 @@ from matec.milp.handles import Ability, SolveHandle
 from matec.milp.solvers import SolveOutcome
 from matec.objectives import OBJECTIVE_NAMES
 from matec.schedule import Schedule
+from matec.search.cbs import Budget
 from matec.validator import validate_schedule
 from matec.vocabulary import SolverStatus
+
+if TYPE_CHECKING:
+    from matec.search.cbs import CBSResult
+
+R = TypeVar("R")
+T = TypeVar("T")
 
 LEX_ORDER = ("G1", "G3", "G2", "G4")
 #: rebuild the model with the first level's containment deadlines before the later levels
@@ -99,16 +107,59 @@ CBS_SECONDS = 8.0
 CBS_BINARIES_PER_SECOND = 1_000
 
 
+#: Where a core is spare beside the solver's (:func:`matec.machine.spare_core`), the G1 and G3
+#: levels' searches run beside the level's MILP instead of before it, without a time budget:
+#: whichever proves the level first ends it (benchmark variant ``nobeside``)
+CBS_BESIDE = True
+#: ... at most this many expanded nodes (the search's memory)
+CBS_BESIDE_NODES = 100_000
+
+
 def cbs_seconds(handle: SolveHandle) -> float:
     """The conflict-based search's time budget on this model: a MILP on a larger model takes
     longer, so the search may too."""
     return min(CBS_SECONDS, int(handle.size().get("binaries", 0)) / CBS_BINARIES_PER_SECOND)
 
 
+def search_level(
+    search: DeadlineSearch,
+    run: Callable[[Budget], R],
+    alone: Budget,
+    proves: Callable[[R], bool],
+    milp: Callable[[], T] | None,
+) -> tuple[R, T | None]:
+    """A level's conflict-based search ``run`` and, where it ran beside the level's MILP
+    ``milp``, that MILP's result.
+
+    Beside (:data:`CBS_BESIDE`, a spare core, HiGHS, a ``milp`` given): the search has
+    :data:`CBS_BESIDE_NODES` nodes and no time budget, and stops once the MILP's solve has; a
+    search that ``proves`` the level cancels that solve (a stopped one then; the MILP's result
+    is still returned). Otherwise the search runs first with the budget ``alone``, and the
+    MILP's result is None."""
+    from matec.machine import spare_core
+    from matec.milp.solvers import beside
+
+    if milp is None or not (CBS_BESIDE and search.settings.solver == "highs" and spare_core()):
+        return run(alone), None
+    answers: list[R] = []
+
+    def task(solver_done: Callable[[], bool]) -> bool:
+        answers.append(run(Budget(CBS_BESIDE_NODES, None, solver_done)))
+        return proves(answers[0])
+
+    with beside(task):
+        result = milp()
+    if not answers:  # the MILP never reached the solver: the search alone
+        return run(alone), result
+    search.log.append("conflict-based search beside the MILP")
+    return answers[0], result
+
+
 def close_by_cbs(
     search: DeadlineSearch, handle: SolveHandle, weights: dict[str, float], proof: dict[str, Any]
 ) -> SolveOutcome | None:
-    """The G1 level closed by conflict-based search (:mod:`matec.search.cbs`), or None.
+    """The G1 level closed by conflict-based search (:mod:`matec.search.cbs`), or the outcome
+    of the MILP it ran beside (:func:`search_level`), or None.
 
     Runs when the solve allows it (``search.try_cbs``: a lexicographic solve, not with
     ``--milp-only``, nor where the joint-state search certifies a stalled MILP anyway), the
@@ -131,12 +182,28 @@ def close_by_cbs(
     incumbent = search.start.values().G1
     if incumbent <= search.hb.objectives.G1 + hz.tolerance(incumbent):
         return None  # the start attains the bound: start_at_bound closes the level
-    found = cbs_scenario(
-        search.instance,
-        search.scenario,
-        max_nodes=CBS_NODES,
-        time_limit=cbs_seconds(handle),
-        stop_at_g1=round(incumbent),
+
+    def proves(found: CBSResult) -> bool:
+        if found.status == CBSStatus.OPTIMAL:
+            return found.schedule is not None
+        return found.status == CBSStatus.LIMIT and (found.bound_g1 or 0) >= incumbent
+
+    def run(budget: Budget) -> CBSResult:
+        return cbs_scenario(
+            search.instance,
+            search.scenario,
+            max_nodes=budget.nodes,
+            time_limit=budget.seconds,
+            stop=budget.stop,
+            stop_at_g1=round(incumbent),
+        )
+
+    found, milp = search_level(
+        search,
+        run,
+        Budget(CBS_NODES, cbs_seconds(handle)),
+        proves,
+        partial(search.solve, handle, weights),
     )
     proof["cbs"] = {
         "status": found.status.value,
@@ -144,14 +211,14 @@ def close_by_cbs(
         "nodes": found.nodes,
         "low_level": found.low_level,
         "seconds": round(found.seconds, 3),
+        "beside_milp": milp is not None,
     }
     search.log.append(f"conflict-based search: {found.certificate} ({found.nodes} nodes)")
+    if not proves(found):
+        return milp
     schedule = search.start
-    if found.status == CBSStatus.OPTIMAL and found.schedule is not None:
-        if incumbent > found.schedule.values().G1:
-            schedule = found.schedule
-    elif found.status != CBSStatus.LIMIT or (found.bound_g1 or 0) < incumbent:
-        return None
+    if found.schedule is not None and incumbent > found.schedule.values().G1:
+        schedule = found.schedule  # the optimum, below the start
     value = schedule.values().G1
     try:
         handle.adopt(schedule)
@@ -187,8 +254,9 @@ def close_g3_by_cbs(
     fixed: dict[str, float],
     current: float,
     proof: dict[str, Any],
-) -> float | None:
-    """The G3 level (after a proven G1 level) closed by conflict-based search, or None.
+) -> SolveOutcome | None:
+    """The G3 level (after a proven G1 level) closed by conflict-based search, or the outcome
+    of the MILP it ran beside (:func:`search_level`), or None.
 
     With ``with_g3`` the search orders its nodes by ``(G1, G3)`` lexicographically (both sums
     of per-AGV terms), so once the least key of its open nodes reaches ``(v1, current)`` every
@@ -200,14 +268,38 @@ def close_g3_by_cbs(
     if "G1" not in fixed or not cbs_applies(search, handle):
         return None
     v1 = round(fixed["G1"])
-    found = cbs_scenario(
-        search.instance,
-        search.scenario,
-        max_nodes=CBS_NODES,
-        time_limit=cbs_seconds(handle),
-        stop_at_g1=v1,
-        with_g3=True,
-        stop_at_g3=current,
+    # the current solution (a MILP stopped beside the search may leave another)
+    held = handle.extract().with_values(handle.values())
+
+    def closes(found: CBSResult) -> Schedule | None:
+        """The schedule of the proven level, or None."""
+        if found.status == CBSStatus.OPTIMAL and found.schedule is not None:
+            if round(found.schedule.values().G1) != v1:
+                return None
+            g3 = found.schedule.values().G3
+            return found.schedule if g3 < current - hz.tolerance(current) else held
+        if found.status != CBSStatus.LIMIT or found.bound_g1 != v1 or found.bound_g3 is None:
+            return None
+        return held if found.bound_g3 >= current - hz.tolerance(current) else None
+
+    def run(budget: Budget) -> CBSResult:
+        return cbs_scenario(
+            search.instance,
+            search.scenario,
+            max_nodes=budget.nodes,
+            time_limit=budget.seconds,
+            stop=budget.stop,
+            stop_at_g1=v1,
+            with_g3=True,
+            stop_at_g3=current,
+        )
+
+    found, milp = search_level(
+        search,
+        run,
+        Budget(CBS_NODES, cbs_seconds(handle)),
+        lambda found: closes(found) is not None,
+        partial(search.solve, handle, {"G3": 1.0}),
     )
     proof["cbs_g3"] = {
         "status": found.status.value,
@@ -216,68 +308,82 @@ def close_g3_by_cbs(
         "nodes": found.nodes,
         "low_level": found.low_level,
         "seconds": round(found.seconds, 3),
+        "beside_milp": milp is not None,
     }
     search.log.append(f"conflict-based search (G1, G3): {found.certificate} ({found.nodes} nodes)")
-    value = None
-    if found.status == CBSStatus.LIMIT and found.bound_g1 == v1 and found.bound_g3 is not None:
-        if found.bound_g3 >= current - hz.tolerance(current):
-            value = current
-    elif found.status == CBSStatus.OPTIMAL and found.schedule is not None:
-        g1, g3 = found.schedule.values().G1, found.schedule.values().G3
-        if round(g1) == v1 and g3 >= current - hz.tolerance(current):
-            value = current
-        elif round(g1) == v1:
-            try:
-                handle.adopt(found.schedule)
-            except (ValueError, KeyError):
-                search.log.append("the conflict-based search's schedule lies outside the model")
-                return None
-            value = g3
-    if value is not None:
-        proof["cbs_g3"]["closed"] = True
-        search.log.append(f"G3 = {value:g} proven by conflict-based search: level closed")
-    return value
+    schedule = closes(found)
+    if schedule is None:
+        return milp
+    if schedule is not held or milp is not None:  # a stopped MILP may hold another solution
+        try:
+            handle.adopt(schedule)
+        except (ValueError, KeyError):
+            search.log.append("the conflict-based search's schedule lies outside the model")
+            return None
+    value = current if schedule is held else schedule.values().G3
+    proof["cbs_g3"]["closed"] = True
+    search.log.append(f"G3 = {value:g} proven by conflict-based search: level closed")
+    return SolveOutcome(
+        SolverStatus.OPTIMAL,
+        value,
+        value,
+        found.seconds,
+        f"G3 = {value:g} proven by conflict-based search ({found.nodes} nodes)",
+    )
 
 
 def close_tail_by_cbs(
-    search: DeadlineSearch, handle: SolveHandle, fixed: dict[str, float], proof: dict[str, Any]
-) -> Schedule | None:
+    search: DeadlineSearch,
+    handle: SolveHandle,
+    fixed: dict[str, float],
+    proof: dict[str, Any],
+    g2_milp: Callable[[], T] | None = None,
+) -> tuple[Schedule | None, T | None]:
     """The G2 and G4 levels (after proven G1 and G3 levels) closed by conflict-based search:
     the schedule of least G2, then least G4, among those of the proven ``(G1, G3)``, adopted
     as the model's solution; or None (a search stopped at its budget, or its schedule lies
-    outside the model: the MILP solves the levels).
+    outside the model: the MILP solves the levels). Second, the result of the G2 level's MILP
+    ``g2_milp`` where the search ran beside it (:func:`search_level`; else None).
 
     The capped searches of :func:`matec.milp.cbs_zones.tie_break` without caps: with the
     finish cap ``v - 1`` (``v`` the incumbent's G2) a search finds a schedule of the same
     ``(G1, G3)`` — the new incumbent — or proves every schedule so capped worse in ``(G1,
     G3)``, so the level is ``v``; then G4 with energy caps below the incumbent's. Each answer
-    holds at every horizon, so inside the model too. Same conditions as :func:`close_by_cbs`
-    (benchmark variant ``nocbstail``)."""
-    from matec.milp.cbs_zones import Caps, tie_break
+    holds at every horizon, so inside the model too. Same conditions as :func:`close_by_cbs`,
+    each search alone at most :data:`CBS_TAIL_SECONDS` (benchmark variant ``nocbstail``)."""
+    from matec.milp.cbs_zones import CBS_ZONE_NODES, Caps, tie_break
 
     if not CBS_TAIL or {"G1", "G3"} - set(fixed) or not cbs_applies(search, handle):
-        return None
+        return None, None
     current = handle.extract()
     report = validate_schedule(current, search.instance)
     if not report.ok:
-        return None
-    cpu = time.process_time()
-    found = tie_break(
-        search, Caps(None, None), current.with_values(report.objectives), CBS_TAIL_SECONDS
+        return None, None
+    cpu = time.thread_time()
+    found, milp = search_level(
+        search,
+        partial(tie_break, search, Caps(None, None), current.with_values(report.objectives)),
+        Budget(CBS_ZONE_NODES, CBS_TAIL_SECONDS),
+        lambda found: found is not None,
+        g2_milp,
     )
-    proof["cbs_tail"] = {"closed": found is not None, "seconds": time.process_time() - cpu}
+    proof["cbs_tail"] = {
+        "closed": found is not None,
+        "seconds": time.thread_time() - cpu,
+        "beside_milp": milp is not None,
+    }
     if found is None:
         search.log.append("conflict-based search of the G2 and G4 levels stopped: the MILP")
-        return None
+        return None, milp
     try:
         handle.adopt(found)
     except (ValueError, KeyError):
         search.log.append("the conflict-based search's schedule lies outside the model")
         proof["cbs_tail"]["closed"] = False
-        return None
+        return None, None
     v = found.values()
     search.log.append(f"G2 = {v.G2:g}, G4 = {v.G4:g} proven by conflict-based search")
-    return found
+    return found, milp
 
 
 def first_level(
@@ -377,6 +483,8 @@ def descend_g2(
     """Minimise G2 by feasibility checks ``G2 <= v - 1`` (finish arcs after ``v - 1`` switched
     off), descending from the incumbent until infeasible: exact, and on these models faster
     than minimising the auxiliary maximum."""
+    from matec.milp.solvers import moot
+
     value = current
     while True:
         handle.cap_finish(value - 1)
@@ -386,7 +494,7 @@ def descend_g2(
             handle.restore()
             search.log.append(f"G2 <= {value - 1:g} infeasible: G2 = {value:g}")
             return value, SolverStatus.OPTIMAL
-        if not outcome.has_solution:
+        if not outcome.has_solution or moot():  # stopped, or a search beside it has answered
             handle.cap_finish(value)
             handle.restore()
             return value, SolverStatus.FEASIBLE

@@ -175,6 +175,7 @@ def solve_scenario(
             current = hz.weighted(attempt.values(), w)
             proven = first_proven and all(st == SolverStatus.OPTIMAL for st in statuses)
             floor = lx.later_level_floor(search, next(iter(w)), fixed, proven)
+            tail: tuple[Schedule | None, tuple[float, SolverStatus] | None] = (None, None)
             if current <= floor + hz.tolerance(floor):
                 search.log.append(f"{next(iter(w))} = {current:g} attains its bound: level skipped")
                 statuses.append(SolverStatus.OPTIMAL)
@@ -184,31 +185,39 @@ def solve_scenario(
                 proven
                 and levels[-2:] == [{"G2": 1.0}, {"G4": 1.0}]
                 and w is levels[-2]
-                and (tail := lx.close_tail_by_cbs(search, attempt, fixed, proof)) is not None
+                and (
+                    tail := lx.close_tail_by_cbs(
+                        search,
+                        attempt,
+                        fixed,
+                        proof,
+                        partial(lx.descend_g2, search, attempt, current)
+                        if Ability.CAP_FINISH in attempt.abilities
+                        else None,
+                    )
+                )[0]
+                is not None
             ):
-                for value in (tail.values().G2, tail.values().G4):
+                by_search = tail[0].values()
+                for value in (by_search.G2, by_search.G4):
                     statuses.append(SolverStatus.OPTIMAL)
                     gaps.append(0.0)
                     level_values.append(value)
                 break
             elif next(iter(w)) == "G2" and Ability.CAP_FINISH in attempt.abilities:
-                value, status = lx.descend_g2(search, attempt, current)
+                value, status = tail[1] or lx.descend_g2(search, attempt, current)
                 statuses.append(status)
                 # stopped early: the level's floor is still a proven lower bound of G2
                 gaps.append(
                     0.0 if status == SolverStatus.OPTIMAL else (value - floor) / max(1.0, value)
                 )
                 level_values.append(value)
-            elif (
-                next(iter(w)) == "G3"
-                and first_proven
-                and (g3 := lx.close_g3_by_cbs(search, attempt, fixed, current, proof)) is not None
-            ):
-                statuses.append(SolverStatus.OPTIMAL)
-                gaps.append(0.0)
-                level_values.append(g3)
             else:
-                nxt = search.solve(attempt, w)
+                nxt = (
+                    next(iter(w)) == "G3"
+                    and first_proven
+                    and lx.close_g3_by_cbs(search, attempt, fixed, current, proof)
+                ) or search.solve(attempt, w)
                 statuses.append(nxt.status)
                 if not nxt.has_solution:
                     gaps.append(nxt.gap)

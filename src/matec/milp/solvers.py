@@ -12,7 +12,8 @@ from __future__ import annotations
 import contextlib
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from contextvars import ContextVar
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -65,13 +66,73 @@ def export_model(model: Any, path: str | Path) -> Path:
     return path
 
 
+#: work of the calling thread beside a HiGHS solve (:func:`beside`)
+BesideTask = Callable[[Callable[[], bool]], bool]
+
+
+@dataclass
+class _Beside:
+    """The task of a :func:`beside` block: has it run, and has its answer made the block moot."""
+
+    task: BesideTask
+    ran: bool = False
+    answered: bool = False
+
+
+_BESIDE: ContextVar[_Beside | None] = ContextVar("beside", default=None)
+
+
+@contextlib.contextmanager
+def beside(task: BesideTask) -> Iterator[None]:
+    """Inside the block, the first HiGHS solve runs ``task(solver_done)`` in this thread while
+    the solver works in its own (two cores busy: for where one is spare,
+    :func:`matec.machine.spare_core`). ``solver_done()`` is true once the solver has stopped;
+    the task returns True when its own answer makes the solve moot, and the solve is then
+    cancelled (a stopped outcome; the caller holds the task's answer) and :func:`moot` true
+    for the rest of the block."""
+    token = _BESIDE.set(_Beside(task))
+    try:
+        yield
+    finally:
+        _BESIDE.reset(token)
+
+
+def moot() -> bool:
+    """True inside a :func:`beside` block once its task has answered: a routine of several
+    solves may stop."""
+    state = _BESIDE.get()
+    return state is not None and state.answered
+
+
+def _lower_interrupt(event: Any) -> None:
+    """HiGHS keeps the interrupt of a cancelled run raised in the runs after it: lower it at
+    each of its checks, before highspy's own check raises it for a cancelled one."""
+    event.interrupt(False)
+
+
 def run_interruptibly(h: Any) -> None:
-    """``h.run()`` of a ``highspy.Highs`` in HiGHS's solver thread while this thread waits, so
-    that Ctrl-C or SIGTERM stop the solver at once and reach the caller (a plain ``run()``
-    holds them until the solver returns: up to its whole time limit)."""
-    h.HandleUserInterrupt = True
+    """``h.run()`` of a ``highspy.Highs`` in HiGHS's solver thread while this thread waits (or
+    runs the task of :func:`beside`), so that Ctrl-C or SIGTERM stop the solver at once and
+    reach the caller (a plain ``run()`` holds them until the solver returns: up to its whole
+    time limit)."""
+    if not getattr(h, "matec_interrupts", False):
+        h.HandleUserInterrupt = False  # its check is subscribed again after this one
+        h.cbSimplexInterrupt += _lower_interrupt
+        h.cbIpmInterrupt += _lower_interrupt
+        h.cbPdlpInterrupt += _lower_interrupt
+        h.cbMipInterrupt += _lower_interrupt
+        h.matec_interrupts = True
+    h.HandleUserInterrupt = True  # highspy's check, after the one above: raise when cancelled
+    state = _BESIDE.get()
+    task = None
+    if state is not None and not state.ran:
+        state.ran, task = True, state.task
     h.startSolve()
     try:
+        if task is not None and task(lambda: not h.is_solver_running()):
+            assert state is not None
+            state.answered = True
+            h.cancelSolve()
         while not h.wait(0.1)[0]:
             pass
     except BaseException:

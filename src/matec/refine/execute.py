@@ -27,7 +27,7 @@ from typing import Any
 
 from matec.errors import MatecInputError
 from matec.instance import Instance
-from matec.machine import share_memory
+from matec.machine import share_machine
 from matec.refine.evaluation import Evaluate, Evaluation, milp_evaluate, recheck
 from matec.refine.store import ResultStore, config_of
 
@@ -50,9 +50,9 @@ def _init_worker(parent: int, workers: int = 1) -> None:
     """Worker initializer: Ctrl-C is the main process's business (it stops the workers); SIGTERM
     ends the worker at once; the worker ends when its parent ``parent`` dies, even by kill -9
     (Linux: the kernel's parent-death signal; elsewhere a watchdog thread polling the parent);
-    and its models may use ``1 / workers`` of the available memory, since its ``workers``
-    siblings build theirs at the same time."""
-    share_memory(workers)
+    and its solves may use ``1 / workers`` of the available memory and cores, since its
+    ``workers`` siblings solve at the same time."""
+    share_machine(workers)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _die_with_parent(parent)

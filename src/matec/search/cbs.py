@@ -70,7 +70,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from fractions import Fraction
@@ -103,6 +103,17 @@ class CBSStatus(StrEnum):
     OPTIMAL = "optimal"  # lexicographic (G1, G3) optimum proven
     INFEASIBLE = "infeasible"  # every node exhausted: no schedule (only without a budget stop)
     LIMIT = "limit"  # stopped at the node or time budget: ``bound`` is a proven lower bound
+
+
+@dataclass(frozen=True)
+class Budget:
+    """What stops a search short of its answer: ``nodes`` expanded nodes, ``seconds`` CPU
+    seconds of its thread (None: no such limit), or ``stop()`` turning true (e.g. a solver
+    beside it has finished)."""
+
+    nodes: int
+    seconds: float | None = None
+    stop: Callable[[], bool] | None = None
 
 
 @dataclass(frozen=True)
@@ -619,11 +630,13 @@ def cbs_scenario(
     finish_by: int | None = None,
     energy_by: float | None = None,
     agv_finish_by: dict[str, int] | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> CBSResult:
     """Conflict-based search for the G1 optimum, or with ``with_g3`` the lexicographic
     (G1, G3) optimum, of one scenario (see the module docstring). Stops at ``max_nodes``
-    expanded nodes or ``time_limit`` CPU seconds of this process (a loaded machine does not stop
-    it earlier) with status ``limit`` and a proven G1 lower bound;
+    expanded nodes, ``time_limit`` CPU seconds of this thread (a loaded machine does not stop it
+    earlier, nor a solver running beside it) or once ``stop()`` is true, with status ``limit``
+    and a proven G1 lower bound;
     with ``stop_at_g1`` it stops (status ``limit``) as soon as that bound reaches the given
     value (a known schedule's G1 is then proven optimal); with ``with_g3`` and ``stop_at_g3``
     too, once the lexicographic bound reaches ``(stop_at_g1, stop_at_g3)`` (``bound_g3``: every
@@ -635,7 +648,7 @@ def cbs_scenario(
     finish_by``, ``G4 <= energy_by``). ``agv_finish_by`` tightens the finish bound of the
     AGVs it names (a cap every schedule so restricted meets anyway, e.g. from the energy cap,
     shortens the low level's layers)."""
-    started, cpu_started = time.perf_counter(), time.process_time()
+    started, cpu_started = time.perf_counter(), time.thread_time()
     run = _search_of(instance, scenario, with_g3)
     agents = run.agents
     low_level_before = run.low_level
@@ -709,9 +722,7 @@ def cbs_scenario(
             conflicts_here = find_conflicts(agents, node.paths)
             if not conflicts_here:
                 return result(CBSStatus.OPTIMAL, bound, "conflict-free node of least cost", node)
-            if counts["nodes"] >= max_nodes or (
-                time_limit is not None and time.process_time() - cpu_started > time_limit
-            ):
+            if out_of_budget(counts["nodes"], max_nodes, cpu_started, time_limit, stop):
                 last_key = bound << ENERGY_BITS  # the G3 part is no bound at other G1 values
                 return result(CBSStatus.LIMIT, bound, "budget reached")
             bypass = _evaluate(run, node, conflicts_here)
@@ -731,6 +742,22 @@ def cbs_scenario(
         counts["nodes"] += 1
         push_children(heap, node, _choose(node), counts)
     return result(CBSStatus.INFEASIBLE, None, "every constraint-tree node exhausted")
+
+
+def out_of_budget(
+    nodes: int,
+    max_nodes: int,
+    cpu_started: float,
+    time_limit: float | None,
+    stop: Callable[[], bool] | None,
+) -> bool:
+    """True once a search has expanded ``max_nodes`` nodes, spent ``time_limit`` CPU seconds of
+    its thread since ``cpu_started`` (:func:`time.thread_time`), or ``stop()`` says so."""
+    if nodes >= max_nodes:
+        return True
+    if time_limit is not None and time.thread_time() - cpu_started > time_limit:
+        return True
+    return stop is not None and stop()
 
 
 def push_children(heap: list, node: Any, kids: list, counts: dict[str, int]) -> None:

@@ -48,6 +48,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from fractions import Fraction
 from math import ceil, floor
@@ -67,6 +68,7 @@ from matec.search.cbs import (
     _Search,
     _search_of,
     find_conflicts,
+    out_of_budget,
     plan_frontier,
     push_children,
     split,
@@ -263,6 +265,7 @@ def cbs_budget(
     time_limit: float | None = None,
     stop_at_g1: int | None = None,
     stop_at_g3: float | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> CBSResult:
     """The lexicographic ``(G1, G3)`` optimum of ``scenario`` over the schedules with ``G3 <=
     budget`` (J), every busy AGV ``a`` finishing by ``agv_finish_by[a]`` and using at most
@@ -270,11 +273,12 @@ def cbs_budget(
     module docstring), by conflict-based search with per-AGV frontiers.
 
     Status ``optimal`` (with the validated schedule), ``infeasible`` (no such schedule), or
-    ``limit`` at ``max_nodes`` expanded nodes, ``time_limit`` CPU seconds, or once the bound
+    ``limit`` at ``max_nodes`` expanded nodes, ``time_limit`` CPU seconds (of this thread), once
+    ``stop()`` is true, or once the bound
     reaches ``(stop_at_g1, stop_at_g3)`` (``stop_at_g3`` None: ``stop_at_g1`` alone); at a limit
     ``bound_g1`` is a proven lower bound of G1 over those schedules (and ``bound_g3``, at the
     stop of a reached target, of G3 among those with ``G1 <= bound_g1``)."""
-    started, cpu_started = time.perf_counter(), time.process_time()
+    started, cpu_started = time.perf_counter(), time.thread_time()
     run = _search_of(instance, scenario, True)
     agents = run.agents
     low_before = run.low_level
@@ -339,9 +343,7 @@ def cbs_budget(
                 return result(
                     CBSStatus.OPTIMAL, node.key, "conflict-free node of least cost", node.paths
                 )
-            if counts["nodes"] >= max_nodes or (
-                time_limit is not None and time.process_time() - cpu_started > time_limit
-            ):
+            if out_of_budget(counts["nodes"], max_nodes, cpu_started, time_limit, stop):
                 bound = (node.key >> ENERGY_BITS) << ENERGY_BITS  # G3 no bound at other G1
                 return result(CBSStatus.LIMIT, bound, "budget reached")
             options = _children(agents, frontier, node, conflicts, units)
