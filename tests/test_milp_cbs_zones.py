@@ -94,3 +94,42 @@ def test_per_metre_energy_leaves_a_g4_zone_to_the_milp():
     instance = replace(instance, parameters=replace(instance.parameters, energy_model="per_metre"))
     scenario = Scenario.from_key(instance, "A1:K1|A2:K2")
     assert cbs_zones.zone_by_cbs(_search(instance, scenario), (1.0,), {"G4": 5000.0}) is None
+
+
+@pytest.mark.parametrize("race", [False, True])
+def test_zones_answered_beside_their_milp_give_the_milp_front(monkeypatch, race):
+    """With the zones' searches before any model cut to nothing (every zone reaches the MILP),
+    the capped search beside each zone's solve (a spare core) gives the same proven front as the
+    MILP alone. ``race``: the real race (whoever finishes first); else a search that ignores
+    the solve's end, so that it answers every zone it can and the solve is cancelled: the
+    log says so."""
+    from matec import machine
+    from matec.milp import solve as solve_module
+    from matec.search.cbs import Budget
+
+    instance = load_instance(TINY)
+    scenario = Scenario.from_key(instance, "A1:K3,K2|A2:K1")
+    monkeypatch.setattr(cbs_zones, "CBS_ZONES", False)
+    milp = _proven(instance, solve_scenario_front(instance, scenario))
+    monkeypatch.setattr(cbs_zones, "CBS_ZONES", True)
+    monkeypatch.setattr(cbs_zones, "CBS_ZONE_NODES", 0)
+    monkeypatch.setattr(machine, "cores", lambda: 2)
+    monkeypatch.setattr(machine, "_solves", 1)
+    calls: list[Budget] = []
+    real = cbs_zones.zone_by_cbs
+
+    def spy(search, zone, limits, budget=None):  # noqa: ANN001, ANN202
+        if budget is not None:
+            calls.append(budget)
+            if not race:
+                budget = Budget(budget.nodes)
+        return real(search, zone, limits, budget)
+
+    monkeypatch.setattr(solve_module, "zone_by_cbs", spy)
+    results = solve_scenario_front(instance, scenario)
+    assert _proven(instance, results) == milp
+    assert calls and all(b.stop is not None for b in calls)
+    answered = sum(
+        "answered by the search beside its solve" in line for line in results[0].proof["search"]
+    )
+    assert race or answered > 0

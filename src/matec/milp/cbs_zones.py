@@ -100,10 +100,15 @@ def zone_caps(search: DeadlineSearch, limits: dict[str, float]) -> Caps | None:
 
 
 def zone_by_cbs(
-    search: DeadlineSearch, zone: tuple[float, ...], limits: dict[str, float]
+    search: DeadlineSearch,
+    zone: tuple[float, ...],
+    limits: dict[str, float],
+    budget: Budget | None = None,
 ) -> ZoneRecord | None:
     """The zone's conclusion by conflict-based search, proven at every horizon, or None (module
-    docstring; the MILP then solves the zone)."""
+    docstring; the MILP then solves the zone). ``budget``: that of each search (default:
+    :data:`CBS_ZONE_NODES` with :data:`CBS_ZONE_SECONDS`, or :data:`CBS_BUDGET_SECONDS` under
+    an energy budget)."""
     from matec.search.joint import probe_size
 
     if not CBS_ZONES or set(limits) - {"G2", "G3", "G4"}:
@@ -116,12 +121,12 @@ def zone_by_cbs(
     above = None
     if "G3" in limits and (g1 := g1_cap(search, limits["G3"])) is not None:
         above = (g1 + 1, None)
-    found = _search(search, caps, above)
+    found = _search(search, caps, above, budget)
     budgeted = (
         replace(caps, total_energy_by=limits["G3"]) if "G3" in limits and CBS_BUDGET_ZONES else None
     )
     if found is None and budgeted is not None:
-        caps, found = budgeted, _search(search, budgeted, above)
+        caps, found = budgeted, _search(search, budgeted, above, budget)
         budgeted = None
     if found is None:
         return None
@@ -134,7 +139,7 @@ def zone_by_cbs(
         search.log.append(f"zone {limits}: the caps' (G1, G3) optimum is above its G3 bound")
         if budgeted is None:
             return None
-        caps, found = budgeted, _search(search, budgeted, above)
+        caps, found = budgeted, _search(search, budgeted, above, budget)
         if found is None:
             search.log.append(f"zone {limits}: the search under its energy budget stopped")
             return None
@@ -142,7 +147,7 @@ def zone_by_cbs(
             search.log.append(f"zone {limits} empty by the search under its energy budget")
             return ZoneRecord(zone, limits, proven=True)
         schedule = found
-    best = tie_break(search, caps, schedule)
+    best = tie_break(search, caps, schedule, budget)
     if best is None:
         return None
     search.log.append(

@@ -107,9 +107,10 @@ CBS_SECONDS = 8.0
 CBS_BINARIES_PER_SECOND = 1_000
 
 
-#: Where a core is spare beside the solver's (:func:`matec.machine.spare_core`), the G1 and G3
-#: levels' searches run beside the level's MILP instead of before it, without a time budget:
-#: whichever proves the level first ends it (benchmark variant ``nobeside``)
+#: Where a core is spare beside the solver's (:func:`matec.machine.spare_core`), the G1, G3 and
+#: G2 levels' searches run beside the level's MILP instead of before it, without a time
+#: budget, and so do a front's zone searches beside a zone's MILP: whichever proves the level
+#: or the zone first ends it (benchmark variant ``nobeside``)
 CBS_BESIDE = True
 #: ... at most this many expanded nodes (the search's memory)
 CBS_BESIDE_NODES = 100_000
@@ -119,6 +120,13 @@ def cbs_seconds(handle: SolveHandle) -> float:
     """The conflict-based search's time budget on this model: a MILP on a larger model takes
     longer, so the search may too."""
     return min(CBS_SECONDS, int(handle.size().get("binaries", 0)) / CBS_BINARIES_PER_SECOND)
+
+
+def beside_applies(search: DeadlineSearch) -> bool:
+    """May a search run beside the MILP (:data:`CBS_BESIDE`, HiGHS, a spare core)?"""
+    from matec.machine import spare_core
+
+    return CBS_BESIDE and search.settings.solver == "highs" and spare_core()
 
 
 def search_level(
@@ -136,10 +144,9 @@ def search_level(
     search that ``proves`` the level cancels that solve (a stopped one then; the MILP's result
     is still returned). Otherwise the search runs first with the budget ``alone``, and the
     MILP's result is None."""
-    from matec.machine import spare_core
     from matec.milp.solvers import beside
 
-    if milp is None or not (CBS_BESIDE and search.settings.solver == "highs" and spare_core()):
+    if milp is None or not beside_applies(search):
         return run(alone), None
     answers: list[R] = []
 

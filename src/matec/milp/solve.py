@@ -512,6 +512,7 @@ def solve_scenario_front(
     if first is not None:
         known[first.zone] = first
     stops: list[ZoneStop] = []
+    beside_zones = cbs_zones.CBS_ZONES and names == LEX_POINT_NAMES and lx.beside_applies(search)
     tried.add(unbounded)  # tried by the search above, or by lex_first_zone's solve, or cheap
     while True:
         handle = search.build(deadlines)
@@ -530,6 +531,7 @@ def solve_scenario_front(
             partial(zone_model, search, handle, names, pool) if ZONE_MODELS else None,
             partial(record_stop, stops, weights),
             partial(zone_by_search, search, tried) if names == LEX_POINT_NAMES else None,
+            partial(zone_by_cbs, search) if beside_zones else None,
         )
         if POINT_WITNESSES and why == "complete":  # the next model's zones start from them
             pool += point_witnesses(search.instance, points, pool)

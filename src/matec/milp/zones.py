@@ -24,6 +24,7 @@ from matec.milp.handles import Ability, SolveHandle
 from matec.milp.solvers import SolveOutcome
 from matec.objectives import OBJECTIVE_NAMES, Objectives
 from matec.schedule import Schedule
+from matec.search.cbs import Budget
 
 
 class ZoneSolver(Protocol):
@@ -123,6 +124,8 @@ def front_in_model(
     zone_model: Callable[[dict[str, float]], SolveHandle | None] | None = None,
     on_stop: Callable[[dict[str, float], SolveOutcome, SolveHandle], None] | None = None,
     by_search: Callable[[tuple[float, ...], dict[str, float]], ZoneRecord | None] | None = None,
+    beside: Callable[[tuple[float, ...], dict[str, float], Budget], ZoneRecord | None]
+    | None = None,
 ) -> tuple[list[tuple[Objectives, Schedule]], str]:
     """All non-dominated points inside one model by search zones (local upper bounds).
 
@@ -148,7 +151,10 @@ def front_in_model(
     whenever there is one (deadlines every schedule of the zone meets); the zone is then solved
     there, with the same weights. ``by_search`` (if given) may answer a zone before any solve
     with a record proven at every horizon (:func:`matec.milp.cbs_zones.zone_by_cbs`: a
-    non-dominated point of the zone's least ``f1``, or none), or return None.
+    non-dominated point of the zone's least ``f1``, or none), or return None. ``beside`` (if
+    given) is such a search run beside a zone's solve (:func:`matec.milp.solvers.beside`: a
+    core is spare), stopped once the solve has; its record, when it has one first, answers
+    the zone and the solve is cancelled.
 
     Without a model (``handle`` None: the zones ``bound_rows`` and ``by_search`` answer) the
     search ends with :data:`NEEDS_MODEL` at the first zone they leave open.
@@ -177,33 +183,19 @@ def front_in_model(
             reused = by_search(zone, limits)
             if reused is not None and known is not None:
                 known[zone] = reused  # proven at every horizon: a widened model reuses it
-        if reused is not None:
-            if records is not None:
-                records.append(reused)
-            if reused.point is None:
-                continue
-            values, schedule = reused.point, reused.schedule
-        elif handle is None:
+        if reused is None and handle is None:
             return points, NEEDS_MODEL
-        else:
-            small = zone_model(limits) if zone_model is not None else None
-            target = small or handle
-            for n, u in zip(rest, zone, strict=True):
-                target.set_upper(n, None if u == float("inf") else u - eps[n])
-            if zp.PRUNE_ZONES and Ability.PRUNE_ZONE in target.abilities:
-                fixed = target.prune_zone(limits)
-                if fixed:
-                    search.log.append(f"zone {limits}: {fixed} arcs outside its route caps")
-            start = start_for(limits) if start_for is not None else None
-            if start is not None:
-                with contextlib.suppress(ValueError):  # outside the model: no start
-                    target.give_start(start)
-            outcome = search.solve(target, weights)
-            if outcome.status == "infeasible":
-                if records is not None:
-                    records.append(ZoneRecord(zone, limits))
-                continue
-            if outcome.status != "optimal":
+        if reused is None:
+            assert handle is not None
+            target = zone_target(search, handle, rest, limits, zone_model, start_for)
+            outcome, reused = solve_beside(search, target, weights, zone, limits, beside)
+            if reused is not None:
+                search.log.append(f"zone {limits} answered by the search beside its solve")
+                if known is not None:
+                    known[zone] = reused
+            elif outcome.status == "infeasible":
+                reused = ZoneRecord(zone, limits)
+            elif outcome.status != "optimal":
                 if on_stop is not None:
                     on_stop(limits, outcome, target)
                 if outcome.has_solution:  # never lose the zone's incumbent (not proven minimal)
@@ -211,9 +203,13 @@ def front_in_model(
                     search.log.append(f"zone {limits} stopped with an incumbent")
                 release(handle, rest)
                 return points, f"solver stopped ({outcome.message})"
-            values, schedule = target.values(), target.extract()
-            if records is not None:
-                records.append(ZoneRecord(zone, limits, values, schedule))
+            else:
+                reused = ZoneRecord(zone, limits, target.values(), target.extract())
+        if records is not None:
+            records.append(reused)
+        if reused.point is None:
+            continue
+        values, schedule = reused.point, reused.schedule
         assert schedule is not None
         points.append((values, schedule))
         found = tuple(values.as_dict()[n] for n in rest)
@@ -238,6 +234,57 @@ def front_in_model(
     if handle is not None:
         release(handle, rest)
     return points, "complete"
+
+
+def zone_target(
+    search: ZoneSolver,
+    handle: SolveHandle,
+    rest: tuple[str, ...],
+    limits: dict[str, float],
+    zone_model: Callable[[dict[str, float]], SolveHandle | None] | None,
+    start_for: Callable[[dict[str, float]], Schedule | None] | None,
+) -> SolveHandle:
+    """The model a zone is solved on (``zone_model``'s smaller one, else ``handle``), with the
+    zone's bounds on ``rest`` set (None: unbounded), the arcs outside its route caps fixed and
+    ``start_for``'s start given."""
+    target = (zone_model(limits) if zone_model is not None else None) or handle
+    for n in rest:
+        target.set_upper(n, limits.get(n))
+    if zp.PRUNE_ZONES and Ability.PRUNE_ZONE in target.abilities:
+        fixed = target.prune_zone(limits)
+        if fixed:
+            search.log.append(f"zone {limits}: {fixed} arcs outside its route caps")
+    start = start_for(limits) if start_for is not None else None
+    if start is not None:
+        with contextlib.suppress(ValueError):  # outside the model: no start
+            target.give_start(start)
+    return target
+
+
+def solve_beside(
+    search: ZoneSolver,
+    target: SolveHandle,
+    weights: dict[str, float],
+    zone: tuple[float, ...],
+    limits: dict[str, float],
+    beside: Callable[[tuple[float, ...], dict[str, float], Budget], ZoneRecord | None] | None,
+) -> tuple[SolveOutcome, ZoneRecord | None]:
+    """A zone's solve, and the record of the search ``beside`` it (None: none given, or it
+    stopped once the solve had); a record cancels the solve."""
+    if beside is None:
+        return search.solve(target, weights), None
+    from matec.milp.levels import CBS_BESIDE_NODES
+    from matec.milp.solvers import beside as run_beside
+
+    answers: list[ZoneRecord | None] = []
+
+    def task(solver_done: Callable[[], bool]) -> bool:
+        answers.append(beside(zone, limits, Budget(CBS_BESIDE_NODES, None, solver_done)))
+        return answers[0] is not None
+
+    with run_beside(task):
+        outcome = search.solve(target, weights)
+    return outcome, answers[0] if answers else None
 
 
 def release(handle: SolveHandle, rest: tuple[str, ...]) -> None:
