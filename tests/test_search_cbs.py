@@ -250,14 +250,14 @@ def test_milp_g2_and_g4_levels_closed_by_cbs(monkeypatch):
 
 @pytest.mark.solver
 def test_milp_levels_with_the_search_beside_the_milp(monkeypatch):
-    """Where a core is spare the G1, G3 and G2 levels' searches run beside their MILPs
+    """Where a core is spare, the G1, G3 and G2 levels' searches that stop at their budget
+    (here at once: no nodes) run again beside their MILPs
     (:func:`~matec.milp.levels.search_level`): on the hand case and the generated hard
     scenarios all four levels still equal the joint-state search's lexicographic optimum
-    whoever finishes first, every schedule is valid, and the proofs say the searches ran beside
-    the MILP; with the machine shared by two solves they run before it, as without a spare
-    core."""
+    whoever finishes first, every schedule is valid, and the proofs say which searches ran
+    beside the MILP; with the machine shared by two solves none does."""
     from matec import machine
-    from matec.milp import certify, levels
+    from matec.milp import cbs_zones, certify, levels
     from matec.milp.formulation import SolverSettings
     from matec.milp.solve import solve_scenario
 
@@ -268,7 +268,10 @@ def test_milp_levels_with_the_search_beside_the_milp(monkeypatch):
     monkeypatch.setattr(levels, "CBS_MIN_BINARIES", 0)
     monkeypatch.setattr(certify, "CERTIFY_MAX_STATES", 0)
     monkeypatch.setattr(machine, "cores", lambda: 2)
+    monkeypatch.setattr(levels, "CBS_NODES", 0)
+    monkeypatch.setattr(cbs_zones, "CBS_ZONE_NODES", 0)  # the G2 and G4 levels' searches
     for solves in (1, 2):
+        beside = 0
         monkeypatch.setattr(machine, "_solves", solves)
         for instance, scenario in cases:
             result = solve_scenario(instance, scenario, settings=SolverSettings(time_limit=60))
@@ -280,7 +283,9 @@ def test_milp_levels_with_the_search_beside_the_milp(monkeypatch):
                 for k in ("cbs", "cbs_g3", "cbs_tail")
                 if k in result.proof
             ]
-            assert ran and all(r == (solves == 1) for r in ran), (scenario.key, solves)
+            assert ran, scenario.key
+            beside += sum(ran)
+        assert (beside > 0) == (solves == 1), beside
 
 
 @pytest.mark.slow

@@ -108,9 +108,9 @@ CBS_BINARIES_PER_SECOND = 1_000
 
 
 #: Where a core is spare beside the solver's (:func:`matec.machine.spare_core`), the G1, G3 and
-#: G2 levels' searches run beside the level's MILP instead of before it, without a time
-#: budget, and so do a front's zone searches beside a zone's MILP: whichever proves the level
-#: or the zone first ends it (benchmark variant ``nobeside``)
+#: G2 levels' searches that stop at their budget run again beside the level's MILP, without a
+#: time budget, and so do a front's zone searches beside a zone's MILP: whichever proves the
+#: level or the zone first ends it (:func:`search_level`; benchmark variant ``nobeside``)
 CBS_BESIDE = True
 #: ... at most this many expanded nodes (the search's memory)
 CBS_BESIDE_NODES = 100_000
@@ -139,15 +139,18 @@ def search_level(
     """A level's conflict-based search ``run`` and, where it ran beside the level's MILP
     ``milp``, that MILP's result.
 
-    Beside (:data:`CBS_BESIDE`, a spare core, HiGHS, a ``milp`` given): the search has
-    :data:`CBS_BESIDE_NODES` nodes and no time budget, and stops once the MILP's solve has; a
-    search that ``proves`` the level cancels that solve (a stopped one then; the MILP's result
-    is still returned). Otherwise the search runs first with the budget ``alone``, and the
-    MILP's result is None."""
+    The search runs first alone, with the budget ``alone``; if it does not ``prove`` the level
+    and may run beside the MILP (:func:`beside_applies`, a ``milp`` given), it runs again
+    beside the MILP (its low-level results cached) with :data:`CBS_BESIDE_NODES` nodes and no
+    time budget, until the MILP's solve has stopped; proving the level first, it cancels that
+    solve (a stopped one then; the MILP's result is still returned). HiGHS notices a cancel
+    only between its stages (not inside presolve or the root LP), so a search quick enough to
+    prove alone does not start the MILP at all. Otherwise the MILP's result is None."""
     from matec.milp.solvers import beside
 
-    if milp is None or not beside_applies(search):
-        return run(alone), None
+    first = run(alone)
+    if proves(first) or milp is None or not beside_applies(search):
+        return first, None
     answers: list[R] = []
 
     def task(solver_done: Callable[[], bool]) -> bool:
@@ -156,8 +159,8 @@ def search_level(
 
     with beside(task):
         result = milp()
-    if not answers:  # the MILP never reached the solver: the search alone
-        return run(alone), result
+    if not answers:  # the MILP never reached the solver
+        return first, result
     search.log.append("conflict-based search beside the MILP")
     return answers[0], result
 
