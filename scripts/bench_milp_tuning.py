@@ -22,8 +22,10 @@ its energy budget, :mod:`matec.search.cbs_budget`).
 ``nocbstail`` the G2 and G4 levels by the MILP alone (:func:`matec.milp.levels.close_tail_by_cbs`),
 ``tail4`` with 4 CPU s per capped search there instead of 1.5; ``cbs20`` gives the searches of
 the G1 and G3 levels up to 20 CPU s and 5,000 nodes (instead of 8 s and 500); ``nobeside``
-runs those searches before the level's MILP with that budget, also where a core is spare
-(:func:`matec.milp.levels.search_level`: by default they run beside the MILP there);
+runs those searches (and a front's zone searches) only before the MILP, also where a core is
+spare (:func:`matec.milp.levels.search_level`: by default a search that stops after a head
+start of 1 CPU s runs again beside the MILP there), ``head8`` with the head start the whole
+budget;
 ``nog4floor`` closes the G4 level only by its MILP or the plain floor (G3 / busy AGVs), without
 the per-AGV floor from G1 and G2 (:func:`matec.milp.levels.g4_floor`).
 
@@ -119,6 +121,7 @@ POOL_HOLDS = witnesses.POOL_HOLDS
 TAIL_SECONDS = levels_module.CBS_TAIL_SECONDS
 #: today's budget of the G1 and G3 levels' searches (variant ``cbs20``: 20 CPU s, 5,000 nodes)
 CBS_SECONDS, CBS_NODES = levels_module.CBS_SECONDS, levels_module.CBS_NODES
+BESIDE_HEAD = levels_module.CBS_BESIDE_HEAD_SECONDS
 #: the variants without any zone answered by the conflict-based search
 CBS_ZONES_OFF = ("nocbszone", "before", "frontbefore", "before7")
 SLOW = ["A1:K2,K3|A2:K1|A3:K5,K4", "A1:K2,K3|A2:K5,K4|A3:K1", "A1:K3,K2|A2:K1|A3:K5,K4"]
@@ -175,6 +178,11 @@ LEX_SWITCHES = (
     Switch(levels_module, "CBS_LEVELS", on_except("nocbs")),
     Switch(levels_module, "CBS_TAIL", on_except("nocbstail")),
     Switch(levels_module, "CBS_BESIDE", on_except("nobeside")),
+    Switch(
+        levels_module,
+        "CBS_BESIDE_HEAD_SECONDS",
+        lambda name: CBS_SECONDS if name == "head8" else BESIDE_HEAD,
+    ),
     Switch(levels_module, "CBS_SECONDS", lambda name: 20.0 if name == "cbs20" else CBS_SECONDS),
     Switch(levels_module, "CBS_NODES", lambda name: 5_000 if name == "cbs20" else CBS_NODES),
     Switch(
@@ -236,7 +244,8 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "nocbstail": ({}, {}),  # the G2 and G4 levels by the MILP alone, not first by the CBS
     "tail4": ({}, {}),  # ... first by capped searches of 4 CPU s each (not 1.5 s)
     "cbs20": ({}, {}),  # the G1 and G3 levels' searches up to 20 CPU s and 5,000 nodes
-    "nobeside": ({}, {}),  # the G1 and G3 levels' searches before their MILP, not beside it
+    "nobeside": ({}, {}),  # the levels' and zones' searches before their MILP, not beside it
+    "head8": ({}, {}),  # ... beside it after their whole budget alone (not a 1 s head start)
     "nog4floor": ({}, {}),  # the G4 level without the per-AGV floor from G1 and G2
     "noprune": ({}, {}),  # front: no arcs fixed by the zones' route caps
     "nopointwit": ({}, {}),  # front: a model's points are no witnesses of the widened one

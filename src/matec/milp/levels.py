@@ -114,6 +114,11 @@ CBS_BINARIES_PER_SECOND = 1_000
 CBS_BESIDE = True
 #: ... at most this many expanded nodes (the search's memory)
 CBS_BESIDE_NODES = 100_000
+#: ... after a head start alone of at most this many CPU seconds (within its budget alone):
+#: HiGHS notices a cancel only between its stages, not inside presolve or the root LP, so a
+#: search that proves in its head start never waits for a MILP (benchmark variant ``head8``:
+#: the whole budget alone first)
+CBS_BESIDE_HEAD_SECONDS = 1.0
 
 
 def cbs_seconds(handle: SolveHandle) -> float:
@@ -139,17 +144,22 @@ def search_level(
     """A level's conflict-based search ``run`` and, where it ran beside the level's MILP
     ``milp``, that MILP's result.
 
-    The search runs first alone, with the budget ``alone``; if it does not ``prove`` the level
-    and may run beside the MILP (:func:`beside_applies`, a ``milp`` given), it runs again
+    The search runs first alone, with the budget ``alone``; where it may run beside the MILP
+    (:func:`beside_applies`, a ``milp`` given) that budget is cut to a head start of
+    :data:`CBS_BESIDE_HEAD_SECONDS`. If it does not ``prove`` the level there, it runs again
     beside the MILP (its low-level results cached) with :data:`CBS_BESIDE_NODES` nodes and no
     time budget, until the MILP's solve has stopped; proving the level first, it cancels that
-    solve (a stopped one then; the MILP's result is still returned). HiGHS notices a cancel
-    only between its stages (not inside presolve or the root LP), so a search quick enough to
-    prove alone does not start the MILP at all. Otherwise the MILP's result is None."""
+    solve (a stopped one then; the MILP's result is still returned). Otherwise the MILP's
+    result is None."""
+    from dataclasses import replace
+
     from matec.milp.solvers import beside
 
+    together = milp is not None and beside_applies(search)
+    if together and alone.seconds is not None:
+        alone = replace(alone, seconds=min(alone.seconds, CBS_BESIDE_HEAD_SECONDS))
     first = run(alone)
-    if proves(first) or milp is None or not beside_applies(search):
+    if proves(first) or milp is None or not together:
         return first, None
     answers: list[R] = []
 
