@@ -175,6 +175,8 @@ def solve_scenario(
             current = hz.weighted(attempt.values(), w)
             proven = first_proven and all(st == SolverStatus.OPTIMAL for st in statuses)
             floor = lx.later_level_floor(search, next(iter(w)), fixed, proven)
+            capped = Ability.CAP_FINISH in attempt.abilities
+            g2_milp = partial(lx.descend_g2, search, attempt, current) if capped else None
             tail: tuple[Schedule | None, tuple[float, SolverStatus] | None] = (None, None)
             if current <= floor + hz.tolerance(floor):
                 search.log.append(f"{next(iter(w))} = {current:g} attains its bound: level skipped")
@@ -185,17 +187,7 @@ def solve_scenario(
                 proven
                 and levels[-2:] == [{"G2": 1.0}, {"G4": 1.0}]
                 and w is levels[-2]
-                and (
-                    tail := lx.close_tail_by_cbs(
-                        search,
-                        attempt,
-                        fixed,
-                        proof,
-                        partial(lx.descend_g2, search, attempt, current)
-                        if Ability.CAP_FINISH in attempt.abilities
-                        else None,
-                    )
-                )[0]
+                and (tail := lx.close_tail_by_cbs(search, attempt, fixed, proof, g2_milp))[0]
                 is not None
             ):
                 by_search = tail[0].values()
@@ -204,8 +196,8 @@ def solve_scenario(
                     gaps.append(0.0)
                     level_values.append(value)
                 break
-            elif next(iter(w)) == "G2" and Ability.CAP_FINISH in attempt.abilities:
-                value, status = tail[1] or lx.descend_g2(search, attempt, current)
+            elif next(iter(w)) == "G2" and g2_milp is not None:
+                value, status = tail[1] or g2_milp()
                 statuses.append(status)
                 # stopped early: the level's floor is still a proven lower bound of G2
                 gaps.append(
