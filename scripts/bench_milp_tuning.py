@@ -24,8 +24,8 @@ its energy budget, :mod:`matec.search.cbs_budget`).
 the G1 and G3 levels up to 20 CPU s and 5,000 nodes (instead of 8 s and 500); ``nobeside``
 runs those searches (and a front's zone searches) only before the MILP, also where a core is
 spare (:func:`matec.milp.levels.search_level`: by default a search that stops after a head
-start of 1 CPU s runs again beside the MILP there), ``head8`` with the head start the whole
-budget;
+start of 1 CPU s runs again beside the MILP there), ``head8`` with a head start of 8 CPU s
+(a level's whole budget; a front's zone searches before a solve 8 s each, not 4 s and 10 s);
 ``nog4floor`` closes the G4 level only by its MILP or the plain floor (G3 / busy AGVs), without
 the per-AGV floor from G1 and G2 (:func:`matec.milp.levels.g4_floor`).
 
@@ -245,7 +245,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "tail4": ({}, {}),  # ... first by capped searches of 4 CPU s each (not 1.5 s)
     "cbs20": ({}, {}),  # the G1 and G3 levels' searches up to 20 CPU s and 5,000 nodes
     "nobeside": ({}, {}),  # the levels' and zones' searches before their MILP, not beside it
-    "head8": ({}, {}),  # ... beside it after their whole budget alone (not a 1 s head start)
+    "head8": ({}, {}),  # ... beside it after a head start of 8 s alone (not 1 s)
     "nog4floor": ({}, {}),  # the G4 level without the per-AGV floor from G1 and G2
     "noprune": ({}, {}),  # front: no arcs fixed by the zones' route caps
     "nopointwit": ({}, {}),  # front: a model's points are no witnesses of the widened one
