@@ -25,7 +25,7 @@ the G1 and G3 levels up to 20 CPU s and 5,000 nodes (instead of 8 s and 500); ``
 runs those searches (and a front's zone searches) only before the MILP, also where a core is
 spare (:func:`matec.milp.levels.search_level`: by default a search that stops after a head
 start of 1 CPU s runs again beside the MILP there), ``head8`` with a head start of 8 CPU s
-(a level's whole budget; a front's zone searches before a solve 8 s each, not 4 s and 10 s);
+(a level's whole budget);
 ``nog4floor`` closes the G4 level only by its MILP or the plain floor (G3 / busy AGVs), without
 the per-AGV floor from G1 and G2 (:func:`matec.milp.levels.g4_floor`).
 

@@ -100,11 +100,10 @@ def test_per_metre_energy_leaves_a_g4_zone_to_the_milp():
 def test_zones_answered_beside_their_milp_give_the_milp_front(monkeypatch, race):
     """With the zones' searches before any model cut to nothing (every zone reaches the MILP),
     the capped search beside each zone's solve (a spare core) gives the same proven front as the
-    MILP alone, and the searches before a solve had only the head start. ``race``: the real
-    race (whoever finishes first); else a search beside the solve that ignores the solve's end,
-    so that it answers every zone it can and the solve is cancelled: the log says so."""
+    MILP alone. ``race``: the real race (whoever finishes first); else a search beside the
+    solve that ignores the solve's end, so that it answers every zone it can and the solve is
+    cancelled: the log says so."""
     from matec import machine
-    from matec.milp import levels
     from matec.milp import solve as solve_module
     from matec.search.cbs import Budget
 
@@ -120,18 +119,16 @@ def test_zones_answered_beside_their_milp_give_the_milp_front(monkeypatch, race)
     real = cbs_zones.zone_by_cbs
 
     def spy(search, zone, limits, budget=None):  # noqa: ANN001, ANN202
-        assert budget is not None
-        calls.append(budget)
-        if budget.stop is not None and not race:
-            budget = Budget(budget.nodes)
+        if budget is not None:
+            calls.append(budget)
+            if not race:
+                budget = Budget(budget.nodes)
         return real(search, zone, limits, budget)
 
     monkeypatch.setattr(solve_module, "zone_by_cbs", spy)
     results = solve_scenario_front(instance, scenario)
     assert _proven(instance, results) == milp
-    before = [b for b in calls if b.stop is None]
-    assert before and all(b == Budget(0, levels.CBS_BESIDE_HEAD_SECONDS) for b in before)
-    assert len(before) < len(calls)  # and beside the solves
+    assert calls and all(b.stop is not None for b in calls)  # beside a solve, no time budget
     answered = sum(
         "answered by the search beside its solve" in line for line in results[0].proof["search"]
     )

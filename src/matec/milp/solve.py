@@ -57,7 +57,6 @@ from matec.milp.zones import (
 from matec.objectives import OBJECTIVE_NAMES, Objectives
 from matec.scenario import Scenario
 from matec.schedule import Schedule
-from matec.search.cbs import Budget
 from matec.vocabulary import SolverStatus, Status
 
 #: Front certificate per zone (:func:`matec.milp.zones.zone_uncovered_agvs`) rather than per
@@ -482,8 +481,6 @@ def solve_scenario_front(
     known: dict[tuple[float, ...], ZoneRecord] = {}
     tried: set[tuple[float, ...]] = set()  # zones the conflict-based search tried
     beside_zones = cbs_zones.CBS_ZONES and names == LEX_POINT_NAMES and lx.beside_applies(search)
-    # with a search beside each zone's MILP, the searches before it get a head start only
-    head = Budget(cbs_zones.CBS_ZONE_NODES, lx.CBS_BESIDE_HEAD_SECONDS) if beside_zones else None
     if cbs_zones.CBS_ZONES and names == LEX_POINT_NAMES:
         found, why = front_in_model(
             search,
@@ -492,7 +489,7 @@ def solve_scenario_front(
             {},
             hz.replay_objectives(search.hb),
             known=known,
-            by_search=partial(zone_by_search, search, tried, budget=head),
+            by_search=partial(zone_by_search, search, tried),
         )
         if why == "complete" and found:  # every zone answered at every horizon: no model
             return _front_results(search, None, found, names, "proven", started)
@@ -525,9 +522,7 @@ def solve_scenario_front(
             partial(best_in_zone, pool, weights=weights) if pool else None,
             partial(zone_model, search, handle, names, pool) if ZONE_MODELS else None,
             partial(record_stop, stops, weights),
-            partial(zone_by_search, search, tried, budget=head)
-            if names == LEX_POINT_NAMES
-            else None,
+            partial(zone_by_search, search, tried) if names == LEX_POINT_NAMES else None,
             partial(zone_by_cbs, search) if beside_zones else None,
         )
         if POINT_WITNESSES and why == "complete":  # the next model's zones start from them
@@ -641,16 +636,14 @@ def zone_by_search(
     tried: set[tuple[float, ...]],
     zone: tuple[float, ...],
     limits: dict[str, float],
-    budget: Budget | None = None,
 ) -> ZoneRecord | None:
-    """A zone's record from conflict-based search (:func:`matec.milp.cbs_zones.zone_by_cbs`,
-    each search within ``budget``, default the zone searches' own), tried once per zone: one
-    the search left to the MILP is not tried again before a solve in a widened model (the
-    search is independent of the model)."""
+    """A zone's record from conflict-based search (:func:`matec.milp.cbs_zones.zone_by_cbs`),
+    tried once per zone: one the search left to the MILP is not tried again before a solve in
+    a widened model (the search is independent of the model; beside a solve it may be)."""
     if zone in tried:
         return None
     tried.add(zone)
-    return zone_by_cbs(search, zone, limits, budget)
+    return zone_by_cbs(search, zone, limits)
 
 
 #: Seconds at most per solver call of that lexicographic solve (beyond: the zone is solved)
