@@ -182,9 +182,7 @@ def _search(
     found = cbs_scenario(
         search.instance,
         search.scenario,
-        max_nodes=budget.nodes,
-        time_limit=budget.seconds,
-        stop=budget.stop,
+        budget=budget,
         with_g3=True,
         stop_at_g1=None if above is None else above[0],
         stop_at_g3=None if above is None else above[1],
@@ -331,9 +329,7 @@ def _budget_search(
         caps.total_energy_by,
         finish,
         energy,
-        max_nodes=budget.nodes,
-        time_limit=budget.seconds,
-        stop=budget.stop,
+        within=budget,
         stop_at_g1=None if above is None else above[0],
         stop_at_g3=None if above is None else above[1],
     )

@@ -136,13 +136,13 @@ def beside_applies(search: DeadlineSearch) -> bool:
 
 def search_level(
     search: DeadlineSearch,
-    run: Callable[[Budget], R],
+    run: Callable[..., R],
     alone: Budget,
     proves: Callable[[R], bool],
     milp: Callable[[], T] | None,
 ) -> tuple[R, T | None]:
-    """A level's conflict-based search ``run`` and, where it ran beside the level's MILP
-    ``milp``, that MILP's result.
+    """A level's conflict-based search ``run`` (called with its ``budget``) and, where it ran
+    beside the level's MILP ``milp``, that MILP's result.
 
     The search runs first alone, with the budget ``alone``; where it may run beside the MILP
     (:func:`beside_applies`, a ``milp`` given) that budget is cut to a head start of
@@ -158,13 +158,13 @@ def search_level(
     together = milp is not None and beside_applies(search)
     if together and alone.seconds is not None:
         alone = replace(alone, seconds=min(alone.seconds, CBS_BESIDE_HEAD_SECONDS))
-    first = run(alone)
+    first = run(budget=alone)
     if proves(first) or milp is None or not together:
         return first, None
     answers: list[R] = []
 
     def task(solver_done: Callable[[], bool]) -> bool:
-        answers.append(run(Budget(CBS_BESIDE_NODES, None, solver_done)))
+        answers.append(run(budget=Budget(CBS_BESIDE_NODES, None, solver_done)))
         return proves(answers[0])
 
     with beside(task):
@@ -208,19 +208,9 @@ def close_by_cbs(
             return found.schedule is not None
         return found.status == CBSStatus.LIMIT and (found.bound_g1 or 0) >= incumbent
 
-    def run(budget: Budget) -> CBSResult:
-        return cbs_scenario(
-            search.instance,
-            search.scenario,
-            max_nodes=budget.nodes,
-            time_limit=budget.seconds,
-            stop=budget.stop,
-            stop_at_g1=round(incumbent),
-        )
-
     found, milp = search_level(
         search,
-        run,
+        partial(cbs_scenario, search.instance, search.scenario, stop_at_g1=round(incumbent)),
         Budget(CBS_NODES, cbs_seconds(handle)),
         proves,
         partial(search.solve, handle, weights),
@@ -302,21 +292,16 @@ def close_g3_by_cbs(
             return None
         return held if found.bound_g3 >= current - hz.tolerance(current) else None
 
-    def run(budget: Budget) -> CBSResult:
-        return cbs_scenario(
+    found, milp = search_level(
+        search,
+        partial(
+            cbs_scenario,
             search.instance,
             search.scenario,
-            max_nodes=budget.nodes,
-            time_limit=budget.seconds,
-            stop=budget.stop,
             stop_at_g1=v1,
             with_g3=True,
             stop_at_g3=current,
-        )
-
-    found, milp = search_level(
-        search,
-        run,
+        ),
         Budget(CBS_NODES, cbs_seconds(handle)),
         lambda found: closes(found) is not None,
         partial(search.solve, handle, {"G3": 1.0}),

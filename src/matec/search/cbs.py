@@ -631,6 +631,7 @@ def cbs_scenario(
     energy_by: float | None = None,
     agv_finish_by: dict[str, int] | None = None,
     stop: Callable[[], bool] | None = None,
+    budget: Budget | None = None,
 ) -> CBSResult:
     """Conflict-based search for the G1 optimum, or with ``with_g3`` the lexicographic
     (G1, G3) optimum, of one scenario (see the module docstring). Stops at ``max_nodes``
@@ -647,7 +648,10 @@ def cbs_scenario(
     then the optimum and every bound are those over the schedules so restricted (``G2 <=
     finish_by``, ``G4 <= energy_by``). ``agv_finish_by`` tightens the finish bound of the
     AGVs it names (a cap every schedule so restricted meets anyway, e.g. from the energy cap,
-    shortens the low level's layers)."""
+    shortens the low level's layers). ``budget`` (if given) stands for ``max_nodes``,
+    ``time_limit`` and ``stop``."""
+    if budget is not None:
+        max_nodes, time_limit, stop = budget.nodes, budget.seconds, budget.stop
     started, cpu_started = time.perf_counter(), time.thread_time()
     run = _search_of(instance, scenario, with_g3)
     agents = run.agents

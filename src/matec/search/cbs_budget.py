@@ -60,6 +60,7 @@ from matec.search.cbs import (
     CACHE_SIZE,
     ENERGY_BITS,
     ENERGY_MASK,
+    Budget,
     CBSResult,
     CBSStatus,
     Conflict,
@@ -266,6 +267,7 @@ def cbs_budget(
     stop_at_g1: int | None = None,
     stop_at_g3: float | None = None,
     stop: Callable[[], bool] | None = None,
+    within: Budget | None = None,
 ) -> CBSResult:
     """The lexicographic ``(G1, G3)`` optimum of ``scenario`` over the schedules with ``G3 <=
     budget`` (J), every busy AGV ``a`` finishing by ``agv_finish_by[a]`` and using at most
@@ -277,7 +279,10 @@ def cbs_budget(
     ``stop()`` is true, or once the bound
     reaches ``(stop_at_g1, stop_at_g3)`` (``stop_at_g3`` None: ``stop_at_g1`` alone); at a limit
     ``bound_g1`` is a proven lower bound of G1 over those schedules (and ``bound_g3``, at the
-    stop of a reached target, of G3 among those with ``G1 <= bound_g1``)."""
+    stop of a reached target, of G3 among those with ``G1 <= bound_g1``). ``within`` (if given)
+    stands for ``max_nodes``, ``time_limit`` and ``stop``."""
+    if within is not None:
+        max_nodes, time_limit, stop = within.nodes, within.seconds, within.stop
     started, cpu_started = time.perf_counter(), time.thread_time()
     run = _search_of(instance, scenario, True)
     agents = run.agents
