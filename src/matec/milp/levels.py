@@ -153,14 +153,29 @@ def search_level(
     result is None."""
     from dataclasses import replace
 
-    from matec.milp.solvers import beside
-
     together = milp is not None and beside_applies(search)
     if together and alone.seconds is not None:
         alone = replace(alone, seconds=min(alone.seconds, CBS_BESIDE_HEAD_SECONDS))
     first = run(budget=alone)
     if proves(first) or milp is None or not together:
         return first, None
+    answers, result = run_beside(run, proves, milp)
+    if not answers:  # the MILP never reached the solver
+        return first, result
+    search.log.append("conflict-based search beside the MILP")
+    return answers[0], result
+
+
+def run_beside(
+    run: Callable[..., R], proves: Callable[[R], bool], milp: Callable[[], T]
+) -> tuple[list[R], T]:
+    """``milp()`` with the search ``run`` beside its first solve
+    (:func:`~matec.milp.solvers.beside`; called with the ``budget`` of :data:`CBS_BESIDE_NODES`
+    nodes and no time limit, stopped once the solve has): the search's answer (none: the MILP
+    never reached the solver) and the MILP's result. An answer that ``proves`` cancels the
+    solve."""
+    from matec.milp.solvers import beside
+
     answers: list[R] = []
 
     def task(solver_done: Callable[[], bool]) -> bool:
@@ -169,10 +184,7 @@ def search_level(
 
     with beside(task):
         result = milp()
-    if not answers:  # the MILP never reached the solver
-        return first, result
-    search.log.append("conflict-based search beside the MILP")
-    return answers[0], result
+    return answers, result
 
 
 def close_by_cbs(
@@ -215,34 +227,53 @@ def close_by_cbs(
         proves,
         partial(search.solve, handle, weights),
     )
-    proof["cbs"] = {
-        "status": found.status.value,
-        "G1_bound": found.bound_g1,
-        "nodes": found.nodes,
-        "low_level": found.low_level,
-        "seconds": round(found.seconds, 3),
-        "beside_milp": milp is not None,
-    }
+    proof["cbs"] = search_record(found, milp is not None)
     search.log.append(f"conflict-based search: {found.certificate} ({found.nodes} nodes)")
     if not proves(found):
         return milp
     schedule = search.start
     if found.schedule is not None and incumbent > found.schedule.values().G1:
         schedule = found.schedule  # the optimum, below the start
-    value = schedule.values().G1
+    if not adopted(search, handle, schedule):
+        return None
+    search.start = schedule
+    proof["cbs"]["closed"] = True
+    return proven_level("G1", schedule.values().G1, found)
+
+
+def search_record(found: CBSResult, beside_milp: bool, with_g3: bool = False) -> dict[str, Any]:
+    """What ``proof`` keeps of a level's conflict-based search (``with_g3``: its G3 bound too)."""
+    record: dict[str, Any] = {"status": found.status.value, "G1_bound": found.bound_g1}
+    if with_g3:
+        record["G3_bound"] = found.bound_g3
+    return {
+        **record,
+        "nodes": found.nodes,
+        "low_level": found.low_level,
+        "seconds": round(found.seconds, 3),
+        "beside_milp": beside_milp,
+    }
+
+
+def adopted(search: DeadlineSearch, handle: SolveHandle, schedule: Schedule) -> bool:
+    """Make the search's ``schedule`` the model's solution; False (logged) where it lies
+    outside the model."""
     try:
         handle.adopt(schedule)
     except (ValueError, KeyError):
         search.log.append("the conflict-based search's schedule lies outside the model")
-        return None
-    search.start = schedule
-    proof["cbs"]["closed"] = True
+        return False
+    return True
+
+
+def proven_level(name: str, value: float, found: CBSResult) -> SolveOutcome:
+    """The optimal outcome of a level ``name = value`` proven by the search ``found``."""
     return SolveOutcome(
         SolverStatus.OPTIMAL,
         value,
         value,
         found.seconds,
-        f"G1 = {value:g} proven by conflict-based search ({found.nodes} nodes)",
+        f"{name} = {value:g} proven by conflict-based search ({found.nodes} nodes)",
     )
 
 
@@ -306,35 +337,18 @@ def close_g3_by_cbs(
         lambda found: closes(found) is not None,
         partial(search.solve, handle, {"G3": 1.0}),
     )
-    proof["cbs_g3"] = {
-        "status": found.status.value,
-        "G1_bound": found.bound_g1,
-        "G3_bound": found.bound_g3,
-        "nodes": found.nodes,
-        "low_level": found.low_level,
-        "seconds": round(found.seconds, 3),
-        "beside_milp": milp is not None,
-    }
+    proof["cbs_g3"] = search_record(found, milp is not None, with_g3=True)
     search.log.append(f"conflict-based search (G1, G3): {found.certificate} ({found.nodes} nodes)")
     schedule = closes(found)
     if schedule is None:
         return milp
-    if schedule is not held or milp is not None:  # a stopped MILP may hold another solution
-        try:
-            handle.adopt(schedule)
-        except (ValueError, KeyError):
-            search.log.append("the conflict-based search's schedule lies outside the model")
-            return None
+    # a stopped MILP may hold another solution
+    if (schedule is not held or milp is not None) and not adopted(search, handle, schedule):
+        return None
     value = current if schedule is held else schedule.values().G3
     proof["cbs_g3"]["closed"] = True
     search.log.append(f"G3 = {value:g} proven by conflict-based search: level closed")
-    return SolveOutcome(
-        SolverStatus.OPTIMAL,
-        value,
-        value,
-        found.seconds,
-        f"G3 = {value:g} proven by conflict-based search ({found.nodes} nodes)",
-    )
+    return proven_level("G3", value, found)
 
 
 def close_tail_by_cbs(
@@ -380,10 +394,7 @@ def close_tail_by_cbs(
     if found is None:
         search.log.append("conflict-based search of the G2 and G4 levels stopped: the MILP")
         return None, milp
-    try:
-        handle.adopt(found)
-    except (ValueError, KeyError):
-        search.log.append("the conflict-based search's schedule lies outside the model")
+    if not adopted(search, handle, found):
         proof["cbs_tail"]["closed"] = False
         return None, None
     v = found.values()

@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import Any, Protocol
 
 import numpy as np
@@ -273,17 +274,13 @@ def solve_beside(
     stopped once the solve had); a record cancels the solve."""
     if beside is None:
         return search.solve(target, weights), None
-    from matec.milp.levels import CBS_BESIDE_NODES
-    from matec.milp.solvers import beside as run_beside
+    from matec.milp.levels import run_beside
 
-    answers: list[ZoneRecord | None] = []
-
-    def task(solver_done: Callable[[], bool]) -> bool:
-        answers.append(beside(zone, limits, Budget(CBS_BESIDE_NODES, None, solver_done)))
-        return answers[0] is not None
-
-    with run_beside(task):
-        outcome = search.solve(target, weights)
+    answers, outcome = run_beside(
+        lambda budget: beside(zone, limits, budget),
+        lambda record: record is not None,
+        partial(search.solve, target, weights),
+    )
     return outcome, answers[0] if answers else None
 
 

@@ -630,14 +630,13 @@ def cbs_scenario(
     finish_by: int | None = None,
     energy_by: float | None = None,
     agv_finish_by: dict[str, int] | None = None,
-    stop: Callable[[], bool] | None = None,
     budget: Budget | None = None,
 ) -> CBSResult:
     """Conflict-based search for the G1 optimum, or with ``with_g3`` the lexicographic
     (G1, G3) optimum, of one scenario (see the module docstring). Stops at ``max_nodes``
     expanded nodes, ``time_limit`` CPU seconds of this thread (a loaded machine does not stop it
-    earlier, nor a solver running beside it) or once ``stop()`` is true, with status ``limit``
-    and a proven G1 lower bound;
+    earlier, nor a solver running beside it) or once ``budget``'s ``stop()`` is true, with
+    status ``limit`` and a proven G1 lower bound;
     with ``stop_at_g1`` it stops (status ``limit``) as soon as that bound reaches the given
     value (a known schedule's G1 is then proven optimal); with ``with_g3`` and ``stop_at_g3``
     too, once the lexicographic bound reaches ``(stop_at_g1, stop_at_g3)`` (``bound_g3``: every
@@ -648,8 +647,9 @@ def cbs_scenario(
     then the optimum and every bound are those over the schedules so restricted (``G2 <=
     finish_by``, ``G4 <= energy_by``). ``agv_finish_by`` tightens the finish bound of the
     AGVs it names (a cap every schedule so restricted meets anyway, e.g. from the energy cap,
-    shortens the low level's layers). ``budget`` (if given) stands for ``max_nodes``,
-    ``time_limit`` and ``stop``."""
+    shortens the low level's layers). ``budget`` (if given) stands for ``max_nodes`` and
+    ``time_limit``, and adds its ``stop()``."""
+    stop = None
     if budget is not None:
         max_nodes, time_limit, stop = budget.nodes, budget.seconds, budget.stop
     started, cpu_started = time.perf_counter(), time.thread_time()

@@ -48,7 +48,6 @@ from __future__ import annotations
 import heapq
 import itertools
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from fractions import Fraction
 from math import ceil, floor
@@ -266,7 +265,6 @@ def cbs_budget(
     time_limit: float | None = None,
     stop_at_g1: int | None = None,
     stop_at_g3: float | None = None,
-    stop: Callable[[], bool] | None = None,
     within: Budget | None = None,
 ) -> CBSResult:
     """The lexicographic ``(G1, G3)`` optimum of ``scenario`` over the schedules with ``G3 <=
@@ -276,11 +274,12 @@ def cbs_budget(
 
     Status ``optimal`` (with the validated schedule), ``infeasible`` (no such schedule), or
     ``limit`` at ``max_nodes`` expanded nodes, ``time_limit`` CPU seconds (of this thread), once
-    ``stop()`` is true, or once the bound
+    ``within``'s ``stop()`` is true, or once the bound
     reaches ``(stop_at_g1, stop_at_g3)`` (``stop_at_g3`` None: ``stop_at_g1`` alone); at a limit
     ``bound_g1`` is a proven lower bound of G1 over those schedules (and ``bound_g3``, at the
     stop of a reached target, of G3 among those with ``G1 <= bound_g1``). ``within`` (if given)
-    stands for ``max_nodes``, ``time_limit`` and ``stop``."""
+    stands for ``max_nodes`` and ``time_limit``, and adds its ``stop()``."""
+    stop = None
     if within is not None:
         max_nodes, time_limit, stop = within.nodes, within.seconds, within.stop
     started, cpu_started = time.perf_counter(), time.thread_time()
