@@ -14,7 +14,9 @@ without witness schedules, ``nozonemodel`` with every zone on the scenario's mod
 with none of these nor the improved start; ``nocbszone`` solves every zone by the MILP
 (none answered first by the capped conflict-based search, :mod:`matec.milp.cbs_zones`);
 ``nobudgetzone`` leaves a ``G3 <= u`` zone above the caps' optimum to the MILP (no search under
-its energy budget, :mod:`matec.search.cbs_budget`).
+its energy budget, :mod:`matec.search.cbs_budget`), ``capsfirst`` searches such a zone
+within the caps alone first and under its budget only where that optimum is above the bound
+(the order before session 13).
 ``noimprove`` (both modes) starts from the planning schedule without its local improvement;
 ``noabsgap`` solves each level to HiGHS' own absolute gap instead of one value step,
 ``noloaded`` runs the levels after G3 without the loaded-slack model, ``lexbefore`` without both;
@@ -24,9 +26,12 @@ its energy budget, :mod:`matec.search.cbs_budget`).
 the G1 and G3 levels up to 20 CPU s and 5,000 nodes (instead of 8 s and 500); ``nobeside``
 runs those searches (and a front's zone searches) only before the MILP, also where a core is
 spare (:func:`matec.milp.levels.search_level`: by default a search that stops after a head
-start of 1 CPU s runs again beside the MILP there), ``head8`` with a head start of 8 CPU s
-(a level's whole budget);
-``nog4floor`` closes the G4 level only by its MILP or the plain floor (G3 / busy AGVs), without
+start of 1 CPU s per 10,000 columns of the level's model, at least 1, runs again beside the
+MILP there), ``head8`` with a head start of 8 CPU s (a level's whole budget), ``head1`` of
+1 CPU s on every model (session 12's);
+``nopairs`` runs the G1 searches without the bounds of the conflicting pairs' own searches
+(:func:`matec.search.cbs._pairs_bound`); ``nog4floor`` closes the G4 level only by its MILP
+or the plain floor (G3 / busy AGVs), without
 the per-AGV floor from G1 and G2 (:func:`matec.milp.levels.g4_floor`).
 
 With ``--cases congestion`` the lexicographic solves run on the named congestion cases of
@@ -94,6 +99,8 @@ from matec.milp.solve import solve_scenario, solve_scenario_front
 from matec.milp.upper import prioritized_schedule
 from matec.relaxation.enumerate import enumerate_scenarios
 from matec.scenario import Scenario
+from matec.search import cbs as cbs_module
+from matec.search import cbs_budget as cbs_budget_module
 from matec.search.cbs import forget_searches
 from matec.search.generate import Family, Profile, congestion_cases, generate_case
 from matec.search.joint import probe_scenario
@@ -122,6 +129,7 @@ TAIL_SECONDS = levels_module.CBS_TAIL_SECONDS
 #: today's budget of the G1 and G3 levels' searches (variant ``cbs20``: 20 CPU s, 5,000 nodes)
 CBS_SECONDS, CBS_NODES = levels_module.CBS_SECONDS, levels_module.CBS_NODES
 BESIDE_HEAD = levels_module.CBS_BESIDE_HEAD_SECONDS
+HEAD_COLUMNS = levels_module.CBS_HEAD_COLUMNS_PER_SECOND
 #: the variants without any zone answered by the conflict-based search
 CBS_ZONES_OFF = ("nocbszone", "before", "frontbefore", "before7")
 SLOW = ["A1:K2,K3|A2:K1|A3:K5,K4", "A1:K2,K3|A2:K5,K4|A3:K1", "A1:K3,K2|A2:K1|A3:K5,K4"]
@@ -167,7 +175,9 @@ FRONT_SWITCHES = (
     Switch(solve_module, "LEX_FIRST_ZONE", on_except("nolexfirst", "before7")),
     Switch(cbs_zones, "CBS_ZONES", on_except(*CBS_ZONES_OFF)),
     Switch(cbs_zones, "CBS_BUDGET_ZONES", on_except(*CBS_ZONES_OFF, "nobudgetzone")),
+    Switch(cbs_zones, "CBS_BUDGET_FIRST", on_except(*CBS_ZONES_OFF, "capsfirst")),
     Switch(solvers, "INTEGRAL_GAP", on_except("noabsgap")),
+    Switch(cbs_module, "PAIR_BOUNDS", on_except("nopairs")),
 )
 #: the settings the variants of a lexicographic solve turn
 LEX_SWITCHES = (
@@ -183,12 +193,18 @@ LEX_SWITCHES = (
         "CBS_BESIDE_HEAD_SECONDS",
         lambda name: CBS_SECONDS if name == "head8" else BESIDE_HEAD,
     ),
+    Switch(
+        levels_module,
+        "CBS_HEAD_COLUMNS_PER_SECOND",
+        lambda name: float("inf") if name == "head1" else HEAD_COLUMNS,
+    ),
     Switch(levels_module, "CBS_SECONDS", lambda name: 20.0 if name == "cbs20" else CBS_SECONDS),
     Switch(levels_module, "CBS_NODES", lambda name: 5_000 if name == "cbs20" else CBS_NODES),
     Switch(
         levels_module, "CBS_TAIL_SECONDS", lambda name: 4.0 if name == "tail4" else TAIL_SECONDS
     ),
     Switch(levels_module, "G4_FLOOR", on_except("nog4floor")),
+    Switch(cbs_module, "PAIR_BOUNDS", on_except("nopairs")),
 )
 
 
@@ -246,6 +262,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "cbs20": ({}, {}),  # the G1 and G3 levels' searches up to 20 CPU s and 5,000 nodes
     "nobeside": ({}, {}),  # the levels' and zones' searches before their MILP, not beside it
     "head8": ({}, {}),  # ... beside it after a head start of 8 s alone (not 1 s)
+    "head1": ({}, {}),  # ... after 1 s alone on every model (not 1 s per 10k columns)
     "nog4floor": ({}, {}),  # the G4 level without the per-AGV floor from G1 and G2
     "noprune": ({}, {}),  # front: no arcs fixed by the zones' route caps
     "nopointwit": ({}, {}),  # front: a model's points are no witnesses of the widened one
@@ -259,6 +276,8 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "levelbefore": ({}, {}),  # the first level's former stops (no bound stop, widening test)
     "nocbszone": ({}, {}),  # front: every zone by the MILP, none by the capped CBS first
     "nobudgetzone": ({}, {}),  # front: G3 zones above the caps' optimum by the MILP
+    "nopairs": ({}, {}),  # the G1 searches without the pairs' bounds (before session 13)
+    "capsfirst": ({}, {}),  # front: a G3 zone by the caps' search first, then under its budget
 }
 
 
@@ -276,7 +295,7 @@ def run_front(
     searches kept from the run before: each variant pays for its own)."""
     with variant_switched(name, FRONT_SWITCHES, VARIANTS[name][0]):
         start = time.perf_counter()
-        with timed_solves() as solves:
+        with timed_solves() as solves, timed_searches() as searches:
             results = solve_scenario_front(
                 instance,
                 scenario,
@@ -305,6 +324,7 @@ def run_front(
         "solve": first.stats.get("solve_seconds"),
         "variables": first.stats.get("variables"),
         **where_the_time_went(first.proof.get("search", []), solves),
+        **search_time(searches),
     }
 
 
@@ -325,6 +345,46 @@ def timed_solves() -> Iterator[list[tuple[float, int, str]]]:
         yield solves
     finally:
         deadlines_module.DeadlineSearch.solve = plain  # type: ignore[method-assign]
+
+
+@contextlib.contextmanager
+def timed_searches() -> Iterator[list[tuple[float, bool]]]:
+    """Every conflict-based search inside the block (:func:`matec.search.cbs.cbs_scenario` and
+    :func:`matec.search.cbs_budget.cbs_budget`, all called in the solving thread): (wall
+    seconds, whether it ran beside a solve, i.e. was given a ``stop()``), in order."""
+    searches: list[tuple[float, bool]] = []
+    patched = [(cbs_module, "cbs_scenario"), (cbs_budget_module, "cbs_budget")]
+    plain = [getattr(module, name) for module, name in patched]
+
+    def timed(search: Callable[..., Any]) -> Callable[..., Any]:
+        def run(*args: Any, **kwargs: Any) -> Any:
+            start = time.perf_counter()
+            try:
+                return search(*args, **kwargs)
+            finally:
+                budget = kwargs.get("budget") or kwargs.get("within")
+                beside = budget is not None and budget.stop is not None
+                searches.append((time.perf_counter() - start, beside))
+
+        return run
+
+    for (module, name), search in zip(patched, plain, strict=True):
+        setattr(module, name, timed(search))
+    try:
+        yield searches
+    finally:
+        for (module, name), search in zip(patched, plain, strict=True):
+            setattr(module, name, search)
+
+
+def search_time(searches: list[tuple[float, bool]]) -> dict[str, Any]:
+    """Per front: its conflict-based searches, the seconds of those alone (no solve beside them:
+    the wall they add) and of those beside a solve."""
+    return {
+        "searches": len(searches),
+        "search_alone_s": round(sum(s for s, beside in searches if not beside), 2),
+        "search_beside_s": round(sum(s for s, beside in searches if beside), 2),
+    }
 
 
 def where_the_time_went(log: list[str], solves: list[tuple[float, int, str]]) -> dict[str, Any]:

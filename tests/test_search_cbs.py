@@ -151,6 +151,23 @@ def test_stop_at_g1_proves_a_known_value():
     )
 
 
+def test_pair_bounds_prove_a_g1_level_the_plain_search_does_not(monkeypatch):
+    """The reference scenario whose G1 level no search proved before (the MILP's optimum: 232):
+    with the conflicting pairs' bounds the G1 search proves it within 400 nodes, its schedule
+    valid; without them it stops at that budget, its bound below the optimum."""
+    from matec.search import cbs
+
+    instance = load_instance("instances/paper-10x10-5t-3a.json")
+    scenario = Scenario.from_key(instance, "A1:K1,K3|A2:K5|A3:K2,K4")
+    found = cbs_scenario(instance, scenario, max_nodes=400)
+    assert found.status == CBSStatus.OPTIMAL and found.objectives.G1 == found.bound_g1 == 232
+    report = validate_schedule(found.schedule, instance)
+    assert report.ok and report.objectives == found.objectives
+    monkeypatch.setattr(cbs, "PAIR_BOUNDS", False)
+    plain = cbs_scenario(instance, scenario, max_nodes=400)
+    assert plain.status == CBSStatus.LIMIT and plain.bound_g1 < 232
+
+
 def test_low_level_meets_its_constraints():
     """The constrained low level returns paths meeting every kind of constraint, and its cost
     never drops when a constraint is added."""

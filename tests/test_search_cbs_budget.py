@@ -102,21 +102,26 @@ def test_budget_optima_are_the_fronts_least_points_within_the_budget(monkeypatch
 
 @pytest.mark.parametrize(("path", "key"), CASES)
 def test_g3_zones_by_the_budget_search_give_the_milp_front(monkeypatch, path, key):
-    """With the budget search the front is the all-MILP front, and on some case it answered a
-    zone above the caps' optimum (its log says so); without it (``CBS_BUDGET_ZONES`` off) the
-    same front."""
+    """With the budget search (first, the default, or after the caps' search) the front is the
+    all-MILP front, and on some case it answered a ``G3`` zone (first) or one above the caps'
+    optimum (after; the logs say so); without it (``CBS_BUDGET_ZONES`` off) the same front."""
     instance, scenario = _case(path, key)
     milp = {q.as_tuple() for q in _milp_front(instance, scenario, monkeypatch)}
-    results = solve_scenario_front(instance, scenario)
-    assert all(r.status == "optimal" for r in results)
-    for r in results:
-        report = validate_schedule(r.schedule, instance)
-        assert report.ok and report.objectives == r.objectives
-    assert {r.objectives.as_tuple() for r in results} == milp
-    log = results[0].proof["search"]
-    if isinstance(path, int):  # a G3 zone above the caps' optimum, answered by the search
-        i = next(i for i, line in enumerate(log) if "above its G3 bound" in line)
-        assert "by conflict-based search" in log[i + 1] or "energy budget" in log[i + 1]
+    for first in (True, False):
+        monkeypatch.setattr(cbs_zones, "CBS_BUDGET_FIRST", first)
+        results = solve_scenario_front(instance, scenario)
+        assert all(r.status == "optimal" for r in results)
+        for r in results:
+            report = validate_schedule(r.schedule, instance)
+            assert report.ok and report.objectives == r.objectives
+        assert {r.objectives.as_tuple() for r in results} == milp
+        log = results[0].proof["search"]
+        if isinstance(path, int) and first:  # a G3 zone answered by the budget's search
+            assert any("'G3'" in line and "by conflict-based search" in line for line in log)
+            assert not any("above its G3 bound" in line for line in log)  # no caps' search
+        elif isinstance(path, int):  # a G3 zone above the caps' optimum, answered by it
+            i = next(i for i, line in enumerate(log) if "above its G3 bound" in line)
+            assert "by conflict-based search" in log[i + 1] or "energy budget" in log[i + 1]
     monkeypatch.setattr(cbs_zones, "CBS_BUDGET_ZONES", False)
     without = solve_scenario_front(instance, scenario)
     assert {r.objectives.as_tuple() for r in without} == milp

@@ -20,7 +20,9 @@ the zone is empty, or None (a search stopped at its budget: the zone is left to 
    ``u`` (:func:`matec.search.cbs_budget.cbs_budget`, per-AGV caps from :func:`budget_caps`)
    gives the least ``(G1, G3)`` of the zone's schedules, or proves it empty; the steps below
    then search under that budget too (a tighter-capped schedule outside it would not be of
-   the zone).
+   the zone). By default (:data:`CBS_BUDGET_FIRST`) the search under the budget runs first,
+   and the caps alone only where it stopped: on the fronts measured, the caps' optimum of a
+   ``G3`` zone was above its bound while the budget's search answered in under a second.
 2. ``G2``, descending: with the finish cap ``v - 1`` (``v`` the incumbent's G2) the search either
    finds a schedule of the same ``(G1, G3)`` (the new incumbent) or proves every schedule so
    capped worse in ``(G1, G3)`` — its bound passes ``(G1*, G3* + one energy unit)``, or nothing
@@ -55,6 +57,9 @@ CBS_ZONES = True
 #: ... a ``G3 <= u`` zone above the caps' optimum by the search under that energy budget
 #: (:mod:`matec.search.cbs_budget`; benchmark variant ``nobudgetzone``)
 CBS_BUDGET_ZONES = True
+#: ... and searches such a zone under its energy budget first, before the caps alone (their
+#: optimum is mostly above the bound; benchmark variant ``capsfirst``)
+CBS_BUDGET_FIRST = True
 #: expanded nodes and CPU seconds of each conflict-based search of a zone (beyond: the MILP)
 CBS_ZONE_NODES = 2_000
 CBS_ZONE_SECONDS = 4.0
@@ -121,10 +126,15 @@ def zone_by_cbs(
     above = None
     if "G3" in limits and (g1 := g1_cap(search, limits["G3"])) is not None:
         above = (g1 + 1, None)
-    found = _search(search, caps, above, budget)
     budgeted = (
         replace(caps, total_energy_by=limits["G3"]) if "G3" in limits and CBS_BUDGET_ZONES else None
     )
+    found = None
+    if budgeted is not None and CBS_BUDGET_FIRST:  # tried once: not again after the caps
+        found = _search(search, budgeted, above, budget)
+        caps, budgeted = (caps if found is None else budgeted), None
+    if found is None:
+        found = _search(search, caps, above, budget)
     if found is None and budgeted is not None:
         caps, found = budgeted, _search(search, budgeted, above, budget)
         budgeted = None

@@ -114,17 +114,27 @@ CBS_BINARIES_PER_SECOND = 1_000
 CBS_BESIDE = True
 #: ... at most this many expanded nodes (the search's memory)
 CBS_BESIDE_NODES = 100_000
-#: ... after a head start alone of at most this many CPU seconds (within its budget alone):
-#: HiGHS notices a cancel only between its stages, not inside presolve or the root LP, so a
-#: search that proves in its head start never waits for a MILP (benchmark variant ``head8``:
-#: the whole budget alone first)
+#: ... after a head start alone of at least this many CPU seconds, one more per
+#: CBS_HEAD_COLUMNS_PER_SECOND columns of the level's model (within its budget alone): HiGHS
+#: notices a cancel only between its stages, not inside presolve or the root LP, whose time
+#: grows with the model (24 s on a G1 model of 51k columns), so a search that proves in its
+#: head start never waits for a MILP (benchmark variants ``head1``: 1 s on every model,
+#: ``head8``: the whole budget alone first)
 CBS_BESIDE_HEAD_SECONDS = 1.0
+CBS_HEAD_COLUMNS_PER_SECOND = 10_000
 
 
 def cbs_seconds(handle: SolveHandle) -> float:
     """The conflict-based search's time budget on this model: a MILP on a larger model takes
     longer, so the search may too."""
     return min(CBS_SECONDS, int(handle.size().get("binaries", 0)) / CBS_BINARIES_PER_SECOND)
+
+
+def head_seconds(handle: SolveHandle) -> float:
+    """The search's head start alone before the MILP on this model joins it (at most its
+    budget alone: :func:`search_level`)."""
+    columns = int(handle.size().get("variables", 0))
+    return max(CBS_BESIDE_HEAD_SECONDS, columns / CBS_HEAD_COLUMNS_PER_SECOND)
 
 
 def beside_applies(search: DeadlineSearch) -> bool:
@@ -140,22 +150,23 @@ def search_level(
     alone: Budget,
     proves: Callable[[R], bool],
     milp: Callable[[], T] | None,
+    head: float,
 ) -> tuple[R, T | None]:
     """A level's conflict-based search ``run`` (called with its ``budget``) and, where it ran
     beside the level's MILP ``milp``, that MILP's result.
 
     The search runs first alone, with the budget ``alone``; where it may run beside the MILP
-    (:func:`beside_applies`, a ``milp`` given) that budget is cut to a head start of
-    :data:`CBS_BESIDE_HEAD_SECONDS`. If it does not ``prove`` the level there, it runs again
-    beside the MILP (its low-level results cached) with :data:`CBS_BESIDE_NODES` nodes and no
-    time budget, until the MILP's solve has stopped; proving the level first, it cancels that
-    solve (a stopped one then; the MILP's result is still returned). Otherwise the MILP's
-    result is None."""
+    (:func:`beside_applies`, a ``milp`` given) that budget is cut to a head start of ``head``
+    CPU seconds (:func:`head_seconds` of the MILP's model). If it does not ``prove`` the level
+    there, it runs again beside the MILP (its low-level results cached) with
+    :data:`CBS_BESIDE_NODES` nodes and no time budget, until the MILP's solve has stopped;
+    proving the level first, it cancels that solve (a stopped one then; the MILP's result is
+    still returned). Otherwise the MILP's result is None."""
     from dataclasses import replace
 
     together = milp is not None and beside_applies(search)
     if together and alone.seconds is not None:
-        alone = replace(alone, seconds=min(alone.seconds, CBS_BESIDE_HEAD_SECONDS))
+        alone = replace(alone, seconds=min(alone.seconds, head))
     first = run(budget=alone)
     if proves(first) or milp is None or not together:
         return first, None
@@ -226,6 +237,7 @@ def close_by_cbs(
         Budget(CBS_NODES, cbs_seconds(handle)),
         proves,
         partial(search.solve, handle, weights),
+        head_seconds(handle),
     )
     proof["cbs"] = search_record(found, milp is not None)
     search.log.append(f"conflict-based search: {found.certificate} ({found.nodes} nodes)")
@@ -336,6 +348,7 @@ def close_g3_by_cbs(
         Budget(CBS_NODES, cbs_seconds(handle)),
         lambda found: closes(found) is not None,
         partial(search.solve, handle, {"G3": 1.0}),
+        head_seconds(handle),
     )
     proof["cbs_g3"] = search_record(found, milp is not None, with_g3=True)
     search.log.append(f"conflict-based search (G1, G3): {found.certificate} ({found.nodes} nodes)")
@@ -385,6 +398,7 @@ def close_tail_by_cbs(
         Budget(CBS_ZONE_NODES, CBS_TAIL_SECONDS),
         lambda found: found is not None,
         g2_milp,
+        head_seconds(handle),
     )
     proof["cbs_tail"] = {
         "closed": found is not None,

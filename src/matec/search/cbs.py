@@ -40,7 +40,10 @@ conflict whose cheapest child rises most in G1 (cardinal first); and the node's 
 :func:`_split_bound` — for every choice of one child per evaluated conflict, the sum over AGVs
 of the largest cost of that AGV among the chosen children, least over the choices — before it
 is expanded (when that bound exceeds the key, the node goes back into the
-queue). A child's key is at least its parent's.
+queue). A child's key is at least its parent's. In the G1 search the key is raised first by
+the conflicting pairs' own searches (the weighted dependency graph, Li et al. 2019,
+:func:`_pairs_bound`): two AGVs alone under the node's constraints, a small budgeted
+conflict-based search whose least key bounds their joint cost.
 
 **Optimality proof.** (i) Every valid schedule has a canonical one at least as good in G1 and G3
 (the exchange argument of :mod:`matec.search.automaton`); the exchanges keep every AGV's cell at
@@ -57,7 +60,11 @@ schedule is a constrained path of that AGV, no cheaper than the optimal one). Th
 too: such a schedule meets one child per evaluated conflict, so each AGV's part costs at least
 its optimum under each chosen child's constraints, hence at least the largest of them; summing
 over AGVs (packed costs add without carries) and taking the least choice bounds every such
-schedule. A
+schedule. The pairs' bound too: the parts of two AGVs in such a schedule are a conflict-free
+pair of paths under their constraints, so they cost at least the least key of the pair's own
+search (a lower bound by this very argument), i.e. ``x_a + x_b >= d_ab`` with ``x`` the AGVs'
+costs above their optimal paths'; any set of such inequalities with no AGV in more than ``k``
+of them sums to ``k * sum x >= sum d``. A
 child's schedules are its parent's, so the parent's key bounds them too. Hence the least key
 over the open nodes is a lower bound of the (G1, G3) optimum — also when the search stops at
 a budget: its G1 component is a proven lower bound of G1 — and the first conflict-free node
@@ -156,6 +163,7 @@ class _Agent:
     free_energy: list[np.ndarray] = field(default_factory=list)
     avoided_array: dict[frozenset[int], np.ndarray] = field(default_factory=dict)
     finals: list[int] = field(default_factory=list)  # the finished states
+    moves: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)  # :meth:`move_slots`
 
     def __post_init__(self) -> None:
         n = len(self.cells)
@@ -190,13 +198,22 @@ class _Agent:
         state ``n`` unreachable)."""
         options = energy.take(self.pred, out=self._options, mode="clip")  # indices valid
         options += self.pred_energy
-        for u, v in banned_moves:
-            options[(self.pred_cell == u) & (self.cell_array == v)[None, :]] = UNREACHED
+        for move in banned_moves:
+            options.flat[self.move_slots(move)] = UNREACHED
         nxt = np.empty(len(energy), dtype=np.int64)
         np.minimum.reduce(options, axis=0, out=nxt[:-1])
         np.minimum(nxt, UNREACHED, out=nxt)
         nxt[-1] = UNREACHED
         return nxt
+
+    def move_slots(self, move: tuple[int, int]) -> np.ndarray:
+        """The flat indices of :meth:`step`'s options that are the move ``u -> v`` (cached)."""
+        if move not in self.moves:
+            u, v = move
+            self.moves[move] = np.flatnonzero(
+                (self.pred_cell == u) & (self.cell_array == v)[None, :]
+            )
+        return self.moves[move]
 
     def free_layers(self, upto: int) -> None:
         """Extend the unconstrained layers to second ``upto``."""
@@ -287,14 +304,17 @@ class Constraints:
             default=-1,
         )
 
-    def allows(self, agent: _Agent, path: list[int]) -> bool:
-        """True when ``path`` (local states per second, parked after its end) meets them all."""
+    def allows(self, agent: _Agent, path: list[int], cost: int | None = None) -> bool:
+        """True when ``path`` (local states per second, parked after its end) meets them all;
+        ``cost``: its packed cost if known (its energy part is then not summed again)."""
         cells = [agent.cells[s] for s in path]
         finish = len(path) - 1
         if finish <= self.finish_after or (self.finish_by is not None and finish > self.finish_by):
             return False
-        if self.energy_by is not None and path_energy(agent, path) > self.energy_by:
-            return False
+        if self.energy_by is not None:
+            energy = path_energy(agent, path) if cost is None else cost & ENERGY_MASK
+            if energy > self.energy_by:
+                return False
         final = cells[-1]
         for c, t in self.vertex:
             if (cells[t] if t < finish else final) == c:
@@ -549,14 +569,17 @@ def split(conflict: Conflict, constraints: list[Constraints]) -> list[list[Const
 
 @dataclass
 class _Search:
-    """One conflict-based search: the agents, the counters and a cache of low-level results."""
+    """One conflict-based search: the agents, the counters, a cache of low-level results (keyed
+    by the agent's identity: a search over some of the agents shares it) and one of the pair
+    bounds (:func:`_pair_bound`)."""
 
     agents: list[_Agent]
     low_level: int = 0
     cache: dict[tuple[int, Constraints], tuple[int, list[int]] | None] = field(default_factory=dict)
+    pairs: dict[tuple[int, int, Constraints, Constraints], int | None] = field(default_factory=dict)
 
     def plan(self, who: int, cons: Constraints) -> tuple[int, list[int]] | None:
-        key = (who, cons)
+        key = (id(self.agents[who]), cons)
         if key not in self.cache:
             self.low_level += 1
             if len(self.cache) > CACHE_SIZE:
@@ -568,7 +591,7 @@ class _Search:
         """The node with constraints ``cons``, re-planning the AGVs whose path breaks them."""
         paths, costs = list(node.paths), list(node.costs)
         for who, (old, new) in enumerate(zip(node.constraints, cons, strict=True)):
-            if old is new or new.allows(self.agents[who], paths[who]):
+            if old is new or new.allows(self.agents[who], paths[who], costs[who]):
                 continue
             found = self.plan(who, new)
             if found is None:
@@ -665,7 +688,11 @@ def cbs_scenario(
             target += ceil(Fraction(str(stop_at_g3)) / unit)
 
     def result(
-        status: CBSStatus, bound: int | None, why: str, node: _Node | None = None
+        status: CBSStatus,
+        bound: int | None,
+        why: str,
+        last_key: int = 0,
+        node: _Node | None = None,
     ) -> CBSResult:
         schedule = objectives = None
         g3 = None
@@ -706,29 +733,78 @@ def cbs_scenario(
         if found is None:
             return result(CBSStatus.INFEASIBLE, None, "an AGV cannot complete its route even alone")
         planned.append(found)
-    paths = [p for _, p in planned]
-    costs = [c for c, _ in planned]
+    root = _root(run, root_cons, [p for _, p in planned], [c for c, _ in planned])
+    ending, last_key, node = _best_first(
+        run,
+        root,
+        target,
+        lambda nodes: out_of_budget(nodes, max_nodes, cpu_started, time_limit, stop),
+        counts,
+        PAIR_BOUNDS and not with_g3,
+    )
+    bound = last_key >> ENERGY_BITS
+    if ending == _Ending.TARGET:
+        proven = f"G1 >= {bound}"
+        if with_g3 and stop_at_g3 is not None:
+            proven = f"(G1, G3) >= ({bound}, {float((last_key & ENERGY_MASK) * unit):g})"
+        return result(CBSStatus.LIMIT, bound, f"{proven} proven", last_key)
+    if ending == _Ending.OPTIMAL:
+        return result(CBSStatus.OPTIMAL, bound, "conflict-free node of least cost", node=node)
+    if ending == _Ending.BUDGET:  # the G3 part is no bound at other G1 values
+        return result(CBSStatus.LIMIT, bound, "budget reached", bound << ENERGY_BITS)
+    return result(CBSStatus.INFEASIBLE, None, "every constraint-tree node exhausted")
+
+
+class _Ending(StrEnum):
+    """How :func:`_best_first` ended."""
+
+    TARGET = "target"  # the least key reached the target
+    OPTIMAL = "optimal"  # a conflict-free node of least key
+    BUDGET = "budget"  # out of budget
+    EXHAUSTED = "exhausted"  # no node left: nothing meets the root's constraints
+
+
+def _root(run: _Search, cons: list[Constraints], paths: list[list[int]], costs: list[int]) -> _Node:
+    """The root node of a search: each AGV's optimal path under its constraints."""
     total = sum(costs)
-    conflicts = len(find_conflicts(agents, paths))
-    root = _Node(total, conflicts, 0, total, root_cons, paths, costs)
+    return _Node(total, len(find_conflicts(run.agents, paths)), 0, total, cons, paths, costs)
+
+
+def _best_first(
+    run: _Search,
+    root: _Node,
+    target: int | None,
+    spent: Callable[[int], bool],
+    counts: dict[str, int],
+    pair_bounds: bool,
+) -> tuple[_Ending, int, _Node | None]:
+    """The best-first search of the constraint tree below ``root`` (module docstring): how it
+    ended, the last key popped (a proven lower bound of every schedule meeting the root's
+    constraints, except when exhausted) and, when optimal, the conflict-free node. ``spent``:
+    true once the expanded nodes (``counts["nodes"]``) exhaust the budget; ``pair_bounds``:
+    raise keys by :func:`_pairs_bound`."""
     heap = [root]
-    counts["generated"] = 1
+    counts["generated"] += 1
     last_key = 0
     while heap:
         node = heapq.heappop(heap)
-        bound, last_key = node.key >> ENERGY_BITS, node.key
+        last_key = node.key
         if target is not None and node.key >= target:
-            proven = f"G1 >= {bound}"
-            if with_g3 and stop_at_g3 is not None:
-                proven = f"(G1, G3) >= ({bound}, {float((node.key & ENERGY_MASK) * unit):g})"
-            return result(CBSStatus.LIMIT, bound, f"{proven} proven")
+            return _Ending.TARGET, last_key, None
         if node.splits is None:
-            conflicts_here = find_conflicts(agents, node.paths)
+            conflicts_here = find_conflicts(run.agents, node.paths)
             if not conflicts_here:
-                return result(CBSStatus.OPTIMAL, bound, "conflict-free node of least cost", node)
-            if out_of_budget(counts["nodes"], max_nodes, cpu_started, time_limit, stop):
-                last_key = bound << ENERGY_BITS  # the G3 part is no bound at other G1 values
-                return result(CBSStatus.LIMIT, bound, "budget reached")
+                return _Ending.OPTIMAL, last_key, node
+            if spent(counts["nodes"]):
+                return _Ending.BUDGET, last_key, None
+            if pair_bounds:
+                lower = _pairs_bound(run, node, conflicts_here)
+                if lower is None:
+                    continue  # two AGVs cannot both meet their constraints
+                if lower > node.key:  # a proven better bound: back into the queue
+                    node.key = lower
+                    heapq.heappush(heap, node)
+                    continue
             bypass = _evaluate(run, node, conflicts_here)
             if bypass is not None:  # same cost, fewer conflicts: the node keeps the new paths
                 node.paths, node.costs = bypass.paths, bypass.costs
@@ -745,7 +821,64 @@ def cbs_scenario(
                 continue
         counts["nodes"] += 1
         push_children(heap, node, _choose(node), counts)
-    return result(CBSStatus.INFEASIBLE, None, "every constraint-tree node exhausted")
+    return _Ending.EXHAUSTED, last_key, None
+
+
+#: raise a node's key by the searches of its conflicting pairs of AGVs alone (benchmark
+#: variant ``nopairs``), each up to :data:`PAIR_NODES` expanded nodes; in the G1 search only
+#: (with G3 the pairs' searches spend their nodes on energy ties: fewer nodes, no better bound
+#: in the same CPU seconds)
+PAIR_BOUNDS = True
+PAIR_NODES = 16
+
+
+def _pair_bound(run: _Search, node: _Node, a: int, b: int) -> int | None:
+    """A proven lower bound of the packed cost of AGVs ``a`` and ``b`` together in every schedule
+    meeting ``node``'s constraints (None: no such pair of paths): the least key of their
+    conflict-based search alone under those constraints, stopped after :data:`PAIR_NODES`
+    nodes (cached by the pair and its constraints)."""
+    cons = (node.constraints[a], node.constraints[b])
+    key = (a, b, *cons)
+    if key not in run.pairs:
+        pair = _Search([run.agents[a], run.agents[b]], cache=run.cache)
+        root = _root(
+            pair, list(cons), [node.paths[a], node.paths[b]], [node.costs[a], node.costs[b]]
+        )
+        counts = {"nodes": 0, "generated": 0}
+        ending, least, _ = _best_first(
+            pair, root, None, lambda nodes: nodes >= PAIR_NODES, counts, False
+        )
+        run.low_level += pair.low_level
+        if len(run.pairs) > CACHE_SIZE:
+            run.pairs.clear()
+        run.pairs[key] = None if ending == _Ending.EXHAUSTED else least
+    return run.pairs[key]
+
+
+def _pairs_bound(run: _Search, node: _Node, conflicts: list[Conflict]) -> int | None:
+    """A proven lower bound of the packed cost of every schedule meeting ``node``'s constraints
+    from its conflicting pairs (None: some pair cannot meet them; the weighted dependency graph
+    of Li et al. 2019): with ``x_a >= 0`` an AGV's cost above its optimal path's, each pair
+    needs ``x_a + x_b >= d_ab`` (its :func:`_pair_bound` above the two paths' costs), so
+    ``sum x`` is at least the ``d`` of any set of disjoint pairs and at least ``sum d / k`` over
+    all pairs with no AGV in more than ``k`` of them (rounded up: costs are integers)."""
+    extra: dict[tuple[int, int], int] = {}
+    for a, b in sorted({(min(c[2], c[3]), max(c[2], c[3])) for c in conflicts}):
+        least = _pair_bound(run, node, a, b)
+        if least is None:
+            return None
+        if least > node.costs[a] + node.costs[b]:
+            extra[(a, b)] = least - node.costs[a] - node.costs[b]
+    if not extra:
+        return node.cost
+    matched: set[int] = set()
+    disjoint = 0
+    for (a, b), d in sorted(extra.items(), key=lambda item: -item[1]):
+        if a not in matched and b not in matched:
+            matched |= {a, b}
+            disjoint += d
+    degree = max(sum(who in pair for pair in extra) for who in range(len(node.costs)))
+    return node.cost + max(disjoint, -(-sum(extra.values()) // degree))
 
 
 def out_of_budget(

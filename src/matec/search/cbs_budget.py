@@ -197,7 +197,7 @@ def _children(
             fronts = list(node.frontiers)
             for who, (old, new) in enumerate(zip(node.constraints, cons, strict=True)):
                 if old is not new and not all(
-                    new.allows(agents[who], path) for _, path in fronts[who]
+                    new.allows(agents[who], path, cost) for cost, path in fronts[who]
                 ):
                     fronts[who] = frontier.of(who, new)
             if all(fronts):
