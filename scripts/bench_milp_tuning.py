@@ -16,7 +16,8 @@ with none of these nor the improved start; ``nocbszone`` solves every zone by th
 ``nobudgetzone`` leaves a ``G3 <= u`` zone above the caps' optimum to the MILP (no search under
 its energy budget, :mod:`matec.search.cbs_budget`), ``capsfirst`` searches such a zone
 within the caps alone first and under its budget only where that optimum is above the bound
-(the order before session 13).
+(the order before session 13); ``before13`` is ``capsfirst``, ``nopairs`` and ``head1`` at
+once.
 ``noimprove`` (both modes) starts from the planning schedule without its local improvement;
 ``noabsgap`` solves each level to HiGHS' own absolute gap instead of one value step,
 ``noloaded`` runs the levels after G3 without the loaded-slack model, ``lexbefore`` without both;
@@ -29,9 +30,9 @@ spare (:func:`matec.milp.levels.search_level`: by default a search that stops af
 start of 1 CPU s per 10,000 columns of the level's model, at least 1, runs again beside the
 MILP there), ``head8`` with a head start of 8 CPU s (a level's whole budget), ``head1`` of
 1 CPU s on every model (session 12's);
-``nopairs`` runs the G1 searches without the bounds of the conflicting pairs' own searches
-(:func:`matec.search.cbs._pairs_bound`); ``nog4floor`` closes the G4 level only by its MILP
-or the plain floor (G3 / busy AGVs), without
+``nopairs`` runs the searches without the bounds of the conflicting pairs' own searches
+(:func:`matec.search.cbs._pairs_bound`), ``g1pairs`` with them in the G1 searches only;
+``nog4floor`` closes the G4 level only by its MILP or the plain floor (G3 / busy AGVs), without
 the per-AGV floor from G1 and G2 (:func:`matec.milp.levels.g4_floor`).
 
 With ``--cases congestion`` the lexicographic solves run on the named congestion cases of
@@ -175,9 +176,15 @@ FRONT_SWITCHES = (
     Switch(solve_module, "LEX_FIRST_ZONE", on_except("nolexfirst", "before7")),
     Switch(cbs_zones, "CBS_ZONES", on_except(*CBS_ZONES_OFF)),
     Switch(cbs_zones, "CBS_BUDGET_ZONES", on_except(*CBS_ZONES_OFF, "nobudgetzone")),
-    Switch(cbs_zones, "CBS_BUDGET_FIRST", on_except(*CBS_ZONES_OFF, "capsfirst")),
+    Switch(cbs_zones, "CBS_BUDGET_FIRST", on_except(*CBS_ZONES_OFF, "capsfirst", "before13")),
     Switch(solvers, "INTEGRAL_GAP", on_except("noabsgap")),
-    Switch(cbs_module, "PAIR_BOUNDS", on_except("nopairs")),
+    Switch(cbs_module, "PAIR_BOUNDS", on_except("nopairs", "before13")),
+    Switch(cbs_module, "PAIR_BOUNDS_G3", on_except("g1pairs")),
+    Switch(
+        levels_module,
+        "CBS_HEAD_COLUMNS_PER_SECOND",
+        lambda name: float("inf") if name in ("head1", "before13") else HEAD_COLUMNS,
+    ),
 )
 #: the settings the variants of a lexicographic solve turn
 LEX_SWITCHES = (
@@ -196,7 +203,7 @@ LEX_SWITCHES = (
     Switch(
         levels_module,
         "CBS_HEAD_COLUMNS_PER_SECOND",
-        lambda name: float("inf") if name == "head1" else HEAD_COLUMNS,
+        lambda name: float("inf") if name in ("head1", "before13") else HEAD_COLUMNS,
     ),
     Switch(levels_module, "CBS_SECONDS", lambda name: 20.0 if name == "cbs20" else CBS_SECONDS),
     Switch(levels_module, "CBS_NODES", lambda name: 5_000 if name == "cbs20" else CBS_NODES),
@@ -204,7 +211,8 @@ LEX_SWITCHES = (
         levels_module, "CBS_TAIL_SECONDS", lambda name: 4.0 if name == "tail4" else TAIL_SECONDS
     ),
     Switch(levels_module, "G4_FLOOR", on_except("nog4floor")),
-    Switch(cbs_module, "PAIR_BOUNDS", on_except("nopairs")),
+    Switch(cbs_module, "PAIR_BOUNDS", on_except("nopairs", "before13")),
+    Switch(cbs_module, "PAIR_BOUNDS_G3", on_except("g1pairs")),
 )
 
 
@@ -276,7 +284,9 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "levelbefore": ({}, {}),  # the first level's former stops (no bound stop, widening test)
     "nocbszone": ({}, {}),  # front: every zone by the MILP, none by the capped CBS first
     "nobudgetzone": ({}, {}),  # front: G3 zones above the caps' optimum by the MILP
-    "nopairs": ({}, {}),  # the G1 searches without the pairs' bounds (before session 13)
+    "nopairs": ({}, {}),  # the searches without the pairs' bounds (before session 13)
+    "g1pairs": ({}, {}),  # ... with them in the G1 searches only
+    "before13": ({}, {}),  # none of session 13's: capsfirst, nopairs and head1 at once
     "capsfirst": ({}, {}),  # front: a G3 zone by the caps' search first, then under its budget
 }
 

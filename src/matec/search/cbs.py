@@ -740,7 +740,7 @@ def cbs_scenario(
         target,
         lambda nodes: out_of_budget(nodes, max_nodes, cpu_started, time_limit, stop),
         counts,
-        PAIR_BOUNDS and not with_g3,
+        PAIR_BOUNDS and (not with_g3 or (PAIR_BOUNDS_G3 and finish_by is None)),
     )
     bound = last_key >> ENERGY_BITS
     if ending == _Ending.TARGET:
@@ -825,11 +825,14 @@ def _best_first(
 
 
 #: raise a node's key by the searches of its conflicting pairs of AGVs alone (benchmark
-#: variant ``nopairs``), each up to :data:`PAIR_NODES` expanded nodes; in the G1 search only
-#: (with G3 the pairs' searches spend their nodes on energy ties: fewer nodes, no better bound
-#: in the same CPU seconds)
+#: variant ``nopairs``), each up to :data:`PAIR_NODES` expanded nodes
 PAIR_BOUNDS = True
 PAIR_NODES = 16
+#: ... also with G3 where no AGV is capped (the G3 level, a front's first zone; variant
+#: ``g1pairs``: the G1 search only). Capped searches (a front's zones, the G2 and G4 levels)
+#: run without: measured there, the pairs' searches spent their nodes on energy ties for no
+#: better bound in the same CPU seconds.
+PAIR_BOUNDS_G3 = True
 
 
 def _pair_bound(run: _Search, node: _Node, a: int, b: int) -> int | None:
