@@ -39,9 +39,9 @@ with the node's cost and fewer conflicts replaces the node's paths (bypass); the
 conflict whose cheapest child rises most in G1 (cardinal first); and the node's key is raised to
 :func:`_split_bound` — for every choice of one child per evaluated conflict, the sum over AGVs
 of the largest cost of that AGV among the chosen children, least over the choices — before it
-is expanded (when that bound exceeds the key, the node goes back into the
-queue). A child's key is at least its parent's. In the G1 search the key is raised first by
-the conflicting pairs' own searches (the weighted dependency graph, Li et al. 2019,
+is expanded (when that bound exceeds the key, the node goes back into the queue). A child's
+key is at least its parent's. Without per-AGV caps (:data:`PAIR_BOUNDS_G3`) the key is raised
+first by the conflicting pairs' own searches (the weighted dependency graph, Li et al. 2019,
 :func:`_pairs_bound`): two AGVs alone under the node's constraints, a small budgeted
 conflict-based search whose least key bounds their joint cost.
 
@@ -798,7 +798,7 @@ def _best_first(
             if spent(counts["nodes"]):
                 return _Ending.BUDGET, last_key, None
             if pair_bounds:
-                lower = _pairs_bound(run, node, conflicts_here)
+                lower = _pairs_bound(run, node, conflicts_here, lambda: spent(counts["nodes"]))
                 if lower is None:
                     continue  # two AGVs cannot both meet their constraints
                 if lower > node.key:  # a proven better bound: back into the queue
@@ -835,11 +835,12 @@ PAIR_NODES = 16
 PAIR_BOUNDS_G3 = True
 
 
-def _pair_bound(run: _Search, node: _Node, a: int, b: int) -> int | None:
+def _pair_bound(run: _Search, node: _Node, a: int, b: int, stop: Callable[[], bool]) -> int | None:
     """A proven lower bound of the packed cost of AGVs ``a`` and ``b`` together in every schedule
     meeting ``node``'s constraints (None: no such pair of paths): the least key of their
     conflict-based search alone under those constraints, stopped after :data:`PAIR_NODES`
-    nodes (cached by the pair and its constraints)."""
+    nodes or once ``stop()`` (the search's own budget) is true; cached by the pair and its
+    constraints."""
     cons = (node.constraints[a], node.constraints[b])
     key = (a, b, *cons)
     if key not in run.pairs:
@@ -849,7 +850,7 @@ def _pair_bound(run: _Search, node: _Node, a: int, b: int) -> int | None:
         )
         counts = {"nodes": 0, "generated": 0}
         ending, least, _ = _best_first(
-            pair, root, None, lambda nodes: nodes >= PAIR_NODES, counts, False
+            pair, root, None, lambda nodes: nodes >= PAIR_NODES or stop(), counts, False
         )
         run.low_level += pair.low_level
         if len(run.pairs) > CACHE_SIZE:
@@ -858,7 +859,9 @@ def _pair_bound(run: _Search, node: _Node, a: int, b: int) -> int | None:
     return run.pairs[key]
 
 
-def _pairs_bound(run: _Search, node: _Node, conflicts: list[Conflict]) -> int | None:
+def _pairs_bound(
+    run: _Search, node: _Node, conflicts: list[Conflict], stop: Callable[[], bool]
+) -> int | None:
     """A proven lower bound of the packed cost of every schedule meeting ``node``'s constraints
     from its conflicting pairs (None: some pair cannot meet them; the weighted dependency graph
     of Li et al. 2019): with ``x_a >= 0`` an AGV's cost above its optimal path's, each pair
@@ -867,7 +870,7 @@ def _pairs_bound(run: _Search, node: _Node, conflicts: list[Conflict]) -> int | 
     all pairs with no AGV in more than ``k`` of them (rounded up: costs are integers)."""
     extra: dict[tuple[int, int], int] = {}
     for a, b in sorted({(min(c[2], c[3]), max(c[2], c[3])) for c in conflicts}):
-        least = _pair_bound(run, node, a, b)
+        least = _pair_bound(run, node, a, b, stop)
         if least is None:
             return None
         if least > node.costs[a] + node.costs[b]:
