@@ -153,6 +153,15 @@ def on_except(*variants: str) -> Callable[[str], bool]:
 MODEL_SWITCHES = (
     Switch(staged, "MERGED_SWAPS", lambda name: name == "merged"),
     Switch(deadlines_module, "IMPROVE_START", on_except("noimprove", "before")),
+    # the conflict-based searches' pair bounds and head start (a front's first zone is a
+    # lexicographic solve)
+    Switch(cbs_module, "PAIR_BOUNDS", on_except("nopairs", "before13")),
+    Switch(cbs_module, "PAIR_BOUNDS_G3", on_except("g1pairs")),
+    Switch(
+        levels_module,
+        "CBS_HEAD_COLUMNS_PER_SECOND",
+        lambda name: float("inf") if name in ("head1", "before13") else HEAD_COLUMNS,
+    ),
 )
 #: the settings the variants of a front turn (each variant's name says which it turns off)
 FRONT_SWITCHES = (
@@ -178,13 +187,6 @@ FRONT_SWITCHES = (
     Switch(cbs_zones, "CBS_BUDGET_ZONES", on_except(*CBS_ZONES_OFF, "nobudgetzone")),
     Switch(cbs_zones, "CBS_BUDGET_FIRST", on_except(*CBS_ZONES_OFF, "capsfirst", "before13")),
     Switch(solvers, "INTEGRAL_GAP", on_except("noabsgap")),
-    Switch(cbs_module, "PAIR_BOUNDS", on_except("nopairs", "before13")),
-    Switch(cbs_module, "PAIR_BOUNDS_G3", on_except("g1pairs")),
-    Switch(
-        levels_module,
-        "CBS_HEAD_COLUMNS_PER_SECOND",
-        lambda name: float("inf") if name in ("head1", "before13") else HEAD_COLUMNS,
-    ),
 )
 #: the settings the variants of a lexicographic solve turn
 LEX_SWITCHES = (
@@ -200,19 +202,12 @@ LEX_SWITCHES = (
         "CBS_BESIDE_HEAD_SECONDS",
         lambda name: CBS_SECONDS if name == "head8" else BESIDE_HEAD,
     ),
-    Switch(
-        levels_module,
-        "CBS_HEAD_COLUMNS_PER_SECOND",
-        lambda name: float("inf") if name in ("head1", "before13") else HEAD_COLUMNS,
-    ),
     Switch(levels_module, "CBS_SECONDS", lambda name: 20.0 if name == "cbs20" else CBS_SECONDS),
     Switch(levels_module, "CBS_NODES", lambda name: 5_000 if name == "cbs20" else CBS_NODES),
     Switch(
         levels_module, "CBS_TAIL_SECONDS", lambda name: 4.0 if name == "tail4" else TAIL_SECONDS
     ),
     Switch(levels_module, "G4_FLOOR", on_except("nog4floor")),
-    Switch(cbs_module, "PAIR_BOUNDS", on_except("nopairs", "before13")),
-    Switch(cbs_module, "PAIR_BOUNDS_G3", on_except("g1pairs")),
 )
 
 
