@@ -60,6 +60,18 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
         "unknown set (promotion)": (["bench_promotion.py", "--instances", "36t-5b"], 1, "36t-5b"),
         "negative slack": (["export_models.py", "--slack", "-2"], 2, "--slack"),
         "zero repeats": (["bench_milp_tuning.py", "--repeat", "0"], 2, "--repeat"),
+        "trace time limit nan": (
+            ["trace_solve.py", "A1:K1", "--time-limit", "nan"],
+            2,
+            "--time-limit",
+        ),
+        "trace bad scenario": (["trace_solve.py", "A9:K1"], 1, "unknown AGV id 'A9'"),
+        "trace unknown variant": (["trace_solve.py", "A1:K1", "--variant", "x"], 2, "--variant"),
+        "trace missing instance": (
+            ["trace_solve.py", "A1:K1", "--instance", str(folder / "nope.json")],
+            1,
+            "nope.json: cannot read file",
+        ),
         "unknown tuning objective": (
             ["bench_milp_tuning.py", "--objective", "G9"],
             2,
