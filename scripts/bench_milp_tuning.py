@@ -17,7 +17,8 @@ with none of these nor the improved start; ``nocbszone`` solves every zone by th
 its energy budget, :mod:`matec.search.cbs_budget`), ``capsfirst`` searches such a zone
 within the caps alone first and under its budget only where that optimum is above the bound
 (the order before session 13); ``before13`` is ``capsfirst``, ``nopairs`` and ``head1`` at
-once.
+once; ``noothers`` (both modes) starts without the other AGVs' G1 bounds by conflict-based
+search (:func:`matec.milp.subsets.search_others`).
 ``noimprove`` (both modes) starts from the planning schedule without its local improvement;
 ``noabsgap`` solves each level to HiGHS' own absolute gap instead of one value step,
 ``noloaded`` runs the levels after G3 without the loaded-slack model, ``lexbefore`` without both;
@@ -162,6 +163,7 @@ MODEL_SWITCHES = (
         "CBS_HEAD_COLUMNS_PER_SECOND",
         lambda name: float("inf") if name in ("head1", "before13") else HEAD_COLUMNS,
     ),
+    Switch(subsets, "OTHERS_BY_SEARCH", on_except("noothers")),
 )
 #: the settings the variants of a front turn (each variant's name says which it turns off)
 FRONT_SWITCHES = (
@@ -283,6 +285,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "g1pairs": ({}, {}),  # ... with them in the G1 searches only
     "before13": ({}, {}),  # none of session 13's: capsfirst, nopairs and head1 at once
     "capsfirst": ({}, {}),  # front: a G3 zone by the caps' search first, then under its budget
+    "noothers": ({}, {}),  # no others' G1 by conflict-based search before the model (session 14)
 }
 
 

@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from matec.milp import solve as solve_module
+from matec.milp import subsets
 from matec.milp.deadlines import DeadlineSearch, quick_start
 from matec.milp.formulation import SolverSettings
-from matec.milp.horizon import HorizonBounds, late_rows
-from matec.milp.solve import solve_scenario_front
-from matec.milp.subsets import add_others_bounds, others_bound, without_agv
+from matec.milp.horizon import HorizonBounds, containment_deadlines, late_rows, unit_weights
+from matec.milp.solve import solve_scenario, solve_scenario_front
+from matec.milp.subsets import add_others_bounds, others_bound, search_others, without_agv
 from matec.milp.zones import ZoneRecord
 from matec.objectives import Objectives
 from matec.scenario import Scenario
@@ -71,6 +72,58 @@ def test_others_bound_is_the_smaller_optimum_and_raises_the_late_rows(reference)
     assert np.array_equal(late_rows(search.hb, "A2", 10), late_rows(hb, "A2", 10))
 
 
+#: a scenario whose AGVs A2 and A3 delay each other (without A1: G1 = 140 s, relaxation 130 s)
+SEARCHED = "A1:K5,K2|A2:K4|A3:K3,K1"
+
+
+def test_the_others_g1_by_search_is_their_optimum_and_shortens_the_deadlines(reference):
+    """Before any model, conflict-based search gives every AGV its others' G1 optimum (the
+    smaller scenario's own MILP optimum) and a G3 bound at most the others' G3 optimum; A1's
+    containment deadline at G1 <= 233 (the start's value) shrinks by 4 s, no other grows."""
+    scenario = Scenario.from_key(reference, SEARCHED)
+    settings = SolverSettings()
+    hb = HorizonBounds.of(reference, scenario)
+    search = DeadlineSearch(reference, scenario, "staged", settings, hb)
+    search_others(search)
+    assert set(search.others_g1) == {"A1", "A2", "A3"}
+    assert search.log[-1].startswith("the others' G1 by conflict-based search")
+    for agv, (g1, proven) in search.others_g1.items():
+        smaller, rest = without_agv(reference, scenario, agv)
+        exact = solve_scenario(smaller, rest, objective="G1", settings=settings)
+        assert proven and exact.status == "optimal" and g1 == exact.objectives.G1
+        assert search.hb.others[agv][0] == g1
+        least_g3 = solve_scenario(smaller, rest, objective="G3", settings=settings)
+        assert least_g3.status == "optimal"
+        assert search.hb.others[agv][2] <= least_g3.objectives.G3 + 1e-6
+    smaller, rest = without_agv(reference, scenario, "A1")
+    relaxed = HorizonBounds.of(smaller, rest).objectives
+    assert search.others_g1["A1"][0] == 140 > relaxed.G1
+    assert search.hb.others["A1"][2] > relaxed.G3  # ten seconds more cost energy too
+    weights = unit_weights("G1")
+    before = containment_deadlines(hb, weights, 233)
+    after = containment_deadlines(search.hb, weights, 233)
+    assert after["A1"] == before["A1"] - 4
+    assert all(after[a] <= before[a] for a in before)
+
+
+def test_a_stopped_search_of_the_others_gives_a_bound_and_no_optimum(reference, monkeypatch):
+    """With one node per search the others' G1 is only the search's proven bound (at most the
+    optimum, marked unproven), and the others' bounds for a late AGV then still solve G1."""
+    monkeypatch.setattr(subsets, "OTHERS_SEARCH_NODES", 1)
+    scenario = Scenario.from_key(reference, SEARCHED)
+    settings = SolverSettings()
+    search = DeadlineSearch(
+        reference, scenario, "staged", settings, HorizonBounds.of(reference, scenario)
+    )
+    search_others(search)
+    g1, proven = search.others_g1["A1"]
+    assert not proven and g1 <= 140
+    solved = others_bound(reference, scenario, "A1", ("G1",), settings)
+    assert solved[0] == 140
+    # proven: the G1 optimum is taken as given (a wrong one shows up as given)
+    assert others_bound(reference, scenario, "A1", ("G1",), settings, g1_optimum=150)[0] == 150
+
+
 @pytest.mark.slow
 def test_the_front_of_a_scenario_is_proven_with_the_others_bounds(reference, monkeypatch):
     """`A1:K3|A2:K1,K4|A3:K5,K2`: one non-dominated point, proven at the first deadlines once
@@ -82,6 +135,7 @@ def test_the_front_of_a_scenario_is_proven_with_the_others_bounds(reference, mon
     assert results[0].objectives.as_dict() == {"G1": 217, "G2": 82, "G3": 82700, "G4": 31600}
     assert validate_schedule(results[0].schedule, reference).ok
     monkeypatch.setattr(solve_module, "SUBSET_BOUNDS", False)
+    monkeypatch.setattr(subsets, "OTHERS_BY_SEARCH", False)
     plain = solve_scenario_front(reference, scenario)
     assert plain[0].status == "time_limit"
     assert {tuple(r.objectives.as_dict().values()) for r in plain} <= {(217, 82, 82700, 31600)}

@@ -74,6 +74,25 @@ def test_route_caps_split_sums_by_the_others_least_values():
     assert set(excluded_columns(minima, {"G1": 31.0, "G2": 21.0})) == {1, 3}
 
 
+def test_route_caps_take_the_others_bound_where_it_is_larger():
+    """A bound on the other AGVs' part as a whole (A2 alone needs 22 s and 315 J, its routes'
+    least values 20 s and 300 J) tightens A1's caps; a smaller one changes nothing."""
+    minima = {
+        "A1": (np.array([0, 1]), np.array([100.0, 140.0]), np.array([10.0, 12.0])),
+        "A2": (np.array([2, 3]), np.array([300.0, 320.0]), np.array([20.0, 25.0])),
+    }
+    energy, finish = route_caps(minima, {"G1": 33.0, "G3": 450.0}, {"A1": (22.0, 315.0)})
+    assert energy["A1"] == 135.0 and finish["A1"] == 11.0
+    assert energy["A2"] == 350.0 and finish["A2"] == 23.0  # no bound of A1's part: its least
+    assert route_caps(minima, {"G1": 33.0, "G3": 450.0}, {"A1": (5.0, 50.0)}) == route_caps(
+        minima, {"G1": 33.0, "G3": 450.0}
+    )
+    assert set(excluded_columns(minima, {"G3": 450.0}, {"A1": (22.0, 315.0)})) == {1}
+    assert set(excluded_columns(minima, {"G3": 450.0})) == set()
+    assert set(excluded_columns(minima, {"G1": 32.0}, {"A1": (22.0, 315.0)})) == {1, 3}
+    assert set(excluded_columns(minima, {"G1": 32.0})) == {3}
+
+
 def test_excluded_arcs_are_those_on_no_route_within_the_cap():
     """For a range of caps the excluded columns of one AGV are exactly the arcs that no
     enumerated route of energy at most the cap uses."""

@@ -270,10 +270,12 @@ def budget_caps(
     finite finish cap: ``per_metre`` energy without a ``G2`` bound).
 
     An AGV's energy is at most the zone's G4 bound and at most ``u`` less the other AGVs' least
-    energies within the caps; under ``per_second`` its running time is at most ``(cap - X_a) /
-    E_UL`` (``X_a`` its least loaded excess, :func:`matec.milp.levels.least_excess_energies`;
-    without it the smaller rate bounds every second) and at most the G1 cap
-    (:func:`g1_cap`) less the others' least times."""
+    energies within the caps (or the bound of their part as a whole where it is larger,
+    :meth:`~matec.milp.deadlines.DeadlineSearch.others_least`); under ``per_second`` its
+    running time is at most ``(cap - X_a) / E_UL`` (``X_a`` its least loaded excess,
+    :func:`matec.milp.levels.least_excess_energies`; without it the smaller rate bounds every
+    second) and at most the G1 cap
+    (:func:`g1_cap`) less the others' least times (or their part's bound)."""
     from matec.search.cbs_budget import least_alone
 
     assert caps.total_energy_by is not None
@@ -306,14 +308,22 @@ def budget_caps(
     alone = least_alone(search.instance, search.scenario, finish, energy)
     if alone is None:
         return EMPTY
-    energy = {a: min(energy[a], u - sum(e for b, (_, e) in alone.items() if b != a)) for a in busy}
+    others = search.others_least()  # the others' part as a whole, where it is bounded
+    least = {
+        a: (
+            max(sum(t for b, (t, _) in alone.items() if b != a), others.get(a, (0, 0))[0]),
+            max(sum(e for b, (_, e) in alone.items() if b != a), others.get(a, (0, 0))[1]),
+        )
+        for a in busy
+    }
+    energy = {a: min(energy[a], u - least[a][1]) for a in busy}
     tighter = finish_caps(energy)
     assert tighter is not None
     g1 = g1_cap(search, u)
     for a in busy:
         finish[a] = min(finish[a], tighter[a])
         if g1 is not None:
-            finish[a] = min(finish[a], g1 - sum(t for b, (t, _) in alone.items() if b != a))
+            finish[a] = min(finish[a], floor(g1 - least[a][0]))
     return finish, energy
 
 

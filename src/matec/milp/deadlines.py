@@ -41,9 +41,20 @@ class DeadlineSearch:
     planned: Schedule | None = None
     #: may the G1 level be closed by conflict-based search (:func:`matec.milp.levels.close_by_cbs`)
     try_cbs: bool = False
+    #: AGV -> (least G1 of the other AGVs alone, proven optimal?) by conflict-based search
+    #: (:func:`matec.milp.subsets.search_others`)
+    others_g1: dict[str, tuple[int, bool]] = field(default_factory=dict)
+    #: AGVs whose others' bounds the smaller scenario's solves gave
+    #: (:func:`matec.milp.subsets.add_others_bounds`)
+    others_solved: set[str] = field(default_factory=set)
     builds: int = 0
     build_seconds: float = 0.0
     solve_seconds: float = 0.0
+
+    def others_least(self) -> dict[str, tuple[float, float]]:
+        """AGV -> least G1 and least G3 of the other AGVs' part of every schedule (the others'
+        bounds known so far, :mod:`matec.milp.subsets`)."""
+        return {a: (float(row[0]), float(row[2])) for a, row in (self.hb.others or {}).items()}
 
     def deadlines_for_slack(self, slack: int) -> dict[str, int]:
         """Every busy AGV's bound plus ``slack``."""

@@ -285,6 +285,10 @@ class FreeZoneSolver:
     _models: dict[Any, SolveHandle] = field(default_factory=dict)
     _zone: dict[str, Any] = field(default_factory=dict)
 
+    def others_least(self) -> dict[str, tuple[float, float]]:
+        """No bounds of the other AGVs' part (the free model has no fixed scenario)."""
+        return {}
+
     def solve(self, handle: SolveHandle, weights: dict[str, float]) -> SolveOutcome:
         """Solve ``handle`` for ``weights`` (timed); an optimal solution joins the pool."""
         handle.set_objective(weights)

@@ -71,9 +71,12 @@ class SolveHandle(Protocol):
     def restore(self) -> None:
         """Back to the solution before the last :meth:`cap_finish` (needs CAP_FINISH)."""
 
-    def prune_zone(self, limits: dict[str, float]) -> int:
+    def prune_zone(
+        self, limits: dict[str, float], others: dict[str, tuple[float, float]] | None = None
+    ) -> int:
         """Fix to 0 the arcs no schedule with ``G_n <= limits[n]`` uses, freeing those of the call
-        before (:mod:`matec.milp.zone_pruning`; needs PRUNE_ZONE); the number fixed."""
+        before (:mod:`matec.milp.zone_pruning`; ``others``: AGV -> least G1 and G3 of the other
+        AGVs' part; needs PRUNE_ZONE); the number fixed."""
 
 
 def _unable(handle: object, ability: Ability) -> NotImplementedError:
@@ -251,7 +254,9 @@ class PyomoHandle:
     def restore(self) -> None:
         raise _unable(self, Ability.CAP_FINISH)
 
-    def prune_zone(self, limits: dict[str, float]) -> int:
+    def prune_zone(
+        self, limits: dict[str, float], others: dict[str, tuple[float, float]] | None = None
+    ) -> int:
         raise _unable(self, Ability.PRUNE_ZONE)
 
 
@@ -305,12 +310,14 @@ class DirectHandle:
         """Back to the last solution that met the cap in force (after an infeasible check)."""
         self.solver.x = self._kept
 
-    def prune_zone(self, limits: dict[str, float]) -> int:
+    def prune_zone(
+        self, limits: dict[str, float], others: dict[str, tuple[float, float]] | None = None
+    ) -> int:
         from matec.milp.zone_pruning import excluded_columns
 
         if self.lm.route_minima is None:
             raise _unable(self, Ability.PRUNE_ZONE)
-        cols = excluded_columns(self.lm.route_minima(), limits) if limits else []
+        cols = excluded_columns(self.lm.route_minima(), limits, others) if limits else []
         self.solver.exclude(cols)
         return len(cols)
 

@@ -37,7 +37,7 @@ from matec.milp.formulation import MilpResult, SolverSettings
 from matec.milp.handles import Ability, SolveHandle
 from matec.milp.solvers import SolveOutcome
 from matec.milp.staged import ModelTooLarge
-from matec.milp.subsets import add_others_bounds
+from matec.milp.subsets import add_others_bounds, search_others
 from matec.milp.witnesses import (
     Witness,
     best_in_zone,
@@ -137,6 +137,7 @@ def solve_scenario(
     certify = certifiable(instance, scenario, objective, settings)
     run_settings = search_settings(settings) if certify else settings
     search = DeadlineSearch(instance, scenario, formulation, run_settings, bounds)
+    search_others(search)
     # conflict-based search on the G1 and G3 levels of a lexicographic solve: not for the MILP
     # alone, nor where the joint-state search closes a stalled MILP anyway (the stronger one on
     # such tiny crowded cases), nor for single objectives (the front's bounds of the scenario
@@ -478,6 +479,7 @@ def solve_scenario_front(
         )
     bounds = hz.HorizonBounds.of(instance, scenario, settings.relaxation)
     search = DeadlineSearch(instance, scenario, formulation, settings, bounds)
+    search_others(search)
     known: dict[tuple[float, ...], ZoneRecord] = {}
     tried: set[tuple[float, ...]] = set()  # zones the conflict-based search tried
     beside_zones = cbs_zones.CBS_ZONES and names == LEX_POINT_NAMES and lx.beside_applies(search)

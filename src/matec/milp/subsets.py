@@ -12,7 +12,15 @@ proven at every horizon — bounds their part of every schedule of the scenario,
 * ``sum_{b != a} energy_b >= G3*``, ``max_{b != a} energy_b >= G4*``.
 
 An objective whose smaller solve is not proven keeps the smaller scenario's relaxation bound
-(a valid bound in any case). :func:`matec.milp.horizon.late_rows` combines these with AGV ``a``'s
+(a valid bound in any case).
+
+Before any model, :func:`search_others` gives every AGV its others' G1 by conflict-based search
+(exact, or the search's proven bound where its budget stops it; on the reference case about
+0.05 s per AGV), and from it a G3 bound: under ``per_second`` each other AGV ``b`` uses at least
+its bound's energy ``E_b`` plus ``r = min(E_L, E_UL)`` per second beyond its bound's time
+``T_b``, so ``sum_{b != a} energy_b >= sum E_b + r (G1* - sum T_b)``. Every deadline and zone
+argument then starts from these (a late AGV no longer leaves the others their relaxation's
+times). :func:`matec.milp.horizon.late_rows` combines these with AGV ``a``'s
 own lateness: a late ``a`` no longer leaves the others free to improve their maxima.
 """
 
@@ -53,6 +61,59 @@ def without_agv(instance: Instance, scenario: Scenario, agv: str) -> tuple[Insta
     return smaller, Scenario.from_lists(smaller, rest)
 
 
+#: Bound the others' G1 by conflict-based search before the first model (benchmark variant
+#: ``noothers``).
+OTHERS_BY_SEARCH = True
+#: the budget of each such search (CPU seconds, expanded nodes); at a stop its bound is used
+OTHERS_SEARCH_SECONDS = 1.0
+OTHERS_SEARCH_NODES = 5_000
+
+
+def search_others(search: DeadlineSearch) -> None:
+    """Give ``search.hb`` every busy AGV's others' G1 bound by conflict-based search, and the G3
+    bound it implies (module docstring); only with three or more busy AGVs (with two, the other
+    one alone is its relaxation bound) and automata small enough for the search."""
+    from matec.milp.horizon import HorizonBounds
+    from matec.milp.levels import CBS_MAX_LOCAL
+    from matec.search.cbs import CBSStatus, cbs_scenario
+    from matec.search.joint import probe_size
+
+    hb = search.hb
+    busy = hb.busy()
+    if not OTHERS_BY_SEARCH or len(busy) < 3:
+        return
+    if probe_size(search.instance, search.scenario) > CBS_MAX_LOCAL:
+        return
+    rows = dict(hb.others or {})
+    for agv in busy:
+        try:
+            smaller, rest = without_agv(search.instance, search.scenario, agv)
+        except MatecInputError:  # the smaller instance is not a valid one: no bound
+            continue
+        found = cbs_scenario(
+            smaller, rest, max_nodes=OTHERS_SEARCH_NODES, time_limit=OTHERS_SEARCH_SECONDS
+        )
+        if found.bound_g1 is None:
+            continue  # no schedule of the others (the solve itself finds out)
+        search.others_g1[agv] = (found.bound_g1, found.status == CBSStatus.OPTIMAL)
+        small = HorizonBounds.of(smaller, rest, "mdtsp")
+        g1 = max(found.bound_g1, sum(small.times.values()))
+        g3 = sum(small.energies.values()) + small.second_cost * (g1 - sum(small.times.values()))
+        relaxed = HorizonBounds.of(smaller, rest, search.settings.relaxation).objectives
+        row = np.array([g1, relaxed.G2, max(g3, relaxed.G3), relaxed.G4], dtype=np.float64)
+        rows[agv] = np.maximum(rows[agv], row) if agv in rows else row
+    if not search.others_g1:
+        return
+    search.hb = replace(hb, others=rows)
+    search.log.append(
+        "the others' G1 by conflict-based search: "
+        + ", ".join(
+            f"without {a} {'=' if proven else '>='} {g1}"
+            for a, (g1, proven) in search.others_g1.items()
+        )
+    )
+
+
 def others_bound(
     instance: Instance,
     scenario: Scenario,
@@ -61,6 +122,7 @@ def others_bound(
     settings: SolverSettings,
     above: dict[str, float] | None = None,
     below: dict[str, list[float]] | None = None,
+    g1_optimum: int | None = None,
 ) -> np.ndarray:
     """``(4,)`` G1..G4 lower bounds of the other AGVs' part of every schedule (see module
     docstring); objectives not in ``names`` keep the smaller scenario's relaxation bound.
@@ -74,7 +136,10 @@ def others_bound(
     ``below`` (objective -> values, for the maxima G2 and G4): when ``above[n]`` is reachable,
     the thresholds at which the caller compares the bound; instead of the optimum, the largest
     of them the others provably cannot reach is found by bisection on :func:`unreachable`
-    (``SUBSET_BISECTION``), the bound being the next value above it."""
+    (``SUBSET_BISECTION``), the bound being the next value above it.
+
+    ``g1_optimum``: the others' G1 optimum when already proven (:func:`search_others`; no
+    solve of G1)."""
     from matec.milp.horizon import HorizonBounds, tolerance
     from matec.milp.solve import solve_scenario
 
@@ -88,6 +153,9 @@ def others_bound(
     out = []
     for name in OBJECTIVE_NAMES:
         value = float(relaxed[name])
+        if name == "G1" and g1_optimum is not None:
+            out.append(max(value, float(g1_optimum)))
+            continue
         if name in names:
             target = (above or {}).get(name) if SUBSET_FEASIBILITY else None
             if target is not None and value > target:  # the relaxation already says so
@@ -239,10 +307,12 @@ def add_others_bounds(
     minimiser."""
     hb = search.hb
     known = dict(hb.others or {})
-    todo = [a for a in agvs if a not in known]
+    todo = [a for a in agvs if a not in search.others_solved]
     if len(hb.busy()) < 3 or not todo:
         return False
+    added = False
     for agv in todo:
+        search.others_solved.add(agv)
         rows = late_rows(hb, agv, deadlines[agv] - hb.times[agv] + 1)
         open_zones = [r for r in records if not late_rows_harmless(rows, r, points, names)]
         wanted = {n for r in open_zones for n in r.limits}
@@ -251,8 +321,9 @@ def add_others_bounds(
             wanted.add(names[0])
             above.pop(names[0], None)  # a zone's minimiser needs the optimum of f1
         asked = tuple(n for n in names if n in wanted)
+        searched, proven = search.others_g1.get(agv, (None, False))
         try:
-            known[agv] = others_bound(
+            solved = others_bound(
                 search.instance,
                 search.scenario,
                 agv,
@@ -260,15 +331,18 @@ def add_others_bounds(
                 search.settings,
                 above,
                 thresholds(open_zones, points, asked, granularity(search.instance)),
+                g1_optimum=searched if proven else None,
             )
         except MatecInputError as error:  # the smaller instance is not a valid one: no bound
             search.log.append(f"no bounds of the others without {agv}: {error}")
             continue
+        known[agv] = np.maximum(known[agv], solved) if agv in known else solved
+        added = True
         search.log.append(
             f"bounds of the others without {agv}: "
             + ", ".join(f"{n} >= {v:g}" for n, v in zip(OBJECTIVE_NAMES, known[agv], strict=True))
         )
-    if len(known) == len(hb.others or {}):
+    if not added:
         return False
     search.hb = replace(hb, others=known)
     return True

@@ -10,6 +10,10 @@ and each bound caps every AGV's route on its own:
 * ``G2 <= u``: every AGV finishes by ``u``; ``G1 <= u``: ``a`` by ``u - sum_{b != a} F_b`` (``F_b``
   the earliest finish of ``b``'s routes).
 
+Where the other AGVs' part of every schedule is bounded as a whole (``sum_{b != a} finish_b >=
+g1_a``, ``sum_{b != a} energy_b >= g3_a``: the scenario without ``a``, :mod:`matec.milp.subsets`),
+the larger of the two sums is taken: both bound the same part of every schedule.
+
 An arc whose least route energy (or earliest finish) through it
 (:func:`matec.milp.network.route_minima`) exceeds its AGV's cap lies on no route of any schedule
 of the zone, so fixing it to 0 removes no schedule of the zone — the zone's minimiser and its
@@ -28,18 +32,21 @@ PRUNE_ZONES = True
 
 
 def route_caps(
-    minima: dict[str, tuple[Any, Any, Any]], limits: dict[str, float]
+    minima: dict[str, tuple[Any, Any, Any]],
+    limits: dict[str, float],
+    others: dict[str, tuple[float, float]] | None = None,
 ) -> tuple[dict[str, float], dict[str, float]]:
     """Per AGV the largest route energy and the latest finish a schedule with ``G_n <= limits[n]``
-    allows (``inf``: no cap)."""
+    allows (``inf``: no cap); ``others``: AGV -> least G1 and G3 of the other AGVs' part."""
     inf = float("inf")
     least_energy = {a: float(np.min(e, initial=inf)) for a, (_, e, _) in minima.items()}
     least_finish = {a: float(np.min(f, initial=inf)) for a, (_, _, f) in minima.items()}
     energy = {a: inf for a in minima}
     finish = {a: inf for a in minima}
     for a in minima:
-        others_energy = sum(v for b, v in least_energy.items() if b != a)
-        others_finish = sum(v for b, v in least_finish.items() if b != a)
+        others_finish, others_energy = (others or {}).get(a, (0.0, 0.0))
+        others_energy = max(others_energy, sum(v for b, v in least_energy.items() if b != a))
+        others_finish = max(others_finish, sum(v for b, v in least_finish.items() if b != a))
         if "G4" in limits:
             energy[a] = min(energy[a], limits["G4"])
         if "G3" in limits:
@@ -51,9 +58,13 @@ def route_caps(
     return energy, finish
 
 
-def excluded_columns(minima: dict[str, tuple[Any, Any, Any]], limits: dict[str, float]) -> Any:
+def excluded_columns(
+    minima: dict[str, tuple[Any, Any, Any]],
+    limits: dict[str, float],
+    others: dict[str, tuple[float, float]] | None = None,
+) -> Any:
     """The columns (arcs) no schedule with ``G_n <= limits[n]`` uses (module docstring)."""
-    energy, finish = route_caps(minima, limits)
+    energy, finish = route_caps(minima, limits, others)
     out = []
     for a, (cols, least_energy, least_finish) in minima.items():
         over = least_energy > energy[a] + 1e-6 * max(1.0, abs(energy[a]))

@@ -37,6 +37,9 @@ class ZoneSolver(Protocol):
     def solve(self, handle: SolveHandle, weights: dict[str, float]) -> SolveOutcome:
         """Solve ``handle`` for ``weights`` (and count the seconds)."""
 
+    def others_least(self) -> dict[str, tuple[float, float]]:
+        """AGV -> least G1 and G3 of the other AGVs' part of every schedule (may be empty)."""
+
 
 @dataclass(frozen=True)
 class ZoneRecord:
@@ -252,7 +255,7 @@ def zone_target(
     for n in rest:
         target.set_upper(n, limits.get(n))
     if zp.PRUNE_ZONES and Ability.PRUNE_ZONE in target.abilities:
-        fixed = target.prune_zone(limits)
+        fixed = target.prune_zone(limits, search.others_least())
         if fixed:
             search.log.append(f"zone {limits}: {fixed} arcs outside its route caps")
     start = start_for(limits) if start_for is not None else None
