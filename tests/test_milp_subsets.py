@@ -124,11 +124,14 @@ def test_a_stopped_search_of_the_others_gives_a_bound_and_no_optimum(reference, 
     assert others_bound(reference, scenario, "A1", ("G1",), settings, g1_optimum=150)[0] == 150
 
 
-@pytest.mark.slow
 def test_the_front_of_a_scenario_is_proven_with_the_others_bounds(reference, monkeypatch):
     """`A1:K3|A2:K1,K4|A3:K5,K2`: one non-dominated point, proven at the first deadlines once
     the others' bounds without A1 close the zones a late A1 could otherwise reach; without them
-    the widened model exceeds max_slack and the front stays unproven."""
+    the widened model exceeds max_slack and the front stays unproven. Every zone by the MILP:
+    the conflict-based search answers each of this front's zones without any model."""
+    from matec.milp import cbs_zones
+
+    monkeypatch.setattr(cbs_zones, "CBS_ZONES", False)
     scenario = Scenario.from_key(reference, KEY)
     results = solve_scenario_front(reference, scenario)
     assert [r.status for r in results] == ["optimal"]
