@@ -71,8 +71,13 @@ def test_zone_model_shrinks_the_deadlines_its_bounds_imply(searched):
 @pytest.mark.slow
 def test_front_with_a_point_outside_the_first_model_is_proven(reference, monkeypatch):
     """`A1:K3,K4,K2|A2:K1|A3:K5` has two non-dominated points; the second needs A2 or A3 later
-    than the first model allows. Proven with the witnesses; without them the widened model
-    stops at max_slack unproven."""
+    than the first model allows. Proven with the witnesses (two zones empty in the first model
+    hold their minimisers); without them by the other AGVs' bounds, which keep the widened
+    model within max_slack: the same two points either way. Every zone by the MILP: the
+    conflict-based search answers this front's zones without any model."""
+    from matec.milp import cbs_zones
+
+    monkeypatch.setattr(cbs_zones, "CBS_ZONES", False)
     scenario = Scenario.from_key(reference, KEY)
     results = solve_scenario_front(reference, scenario)
     assert [r.status for r in results] == ["optimal", "optimal"]
@@ -81,6 +86,12 @@ def test_front_with_a_point_outside_the_first_model_is_proven(reference, monkeyp
         (208, 114, 80900, 46500),
     ]
     assert all(validate_schedule(r.schedule, reference).ok for r in results)
+    assert "witnesses in 2 zone(s) empty in the model" in results[0].proof["search"]
     monkeypatch.setattr(solve_module, "WITNESSES", False)
     plain = solve_scenario_front(reference, scenario, settings=SolverSettings(time_limit=60))
-    assert plain[0].status == "time_limit"
+    assert [r.status for r in plain] == ["optimal", "optimal"]
+    assert [r.objectives for r in plain] == [r.objectives for r in results]
+    assert all(validate_schedule(r.schedule, reference).ok for r in plain)
+    log = plain[0].proof["search"]
+    assert not any("witness" in line for line in log)
+    assert any(line.startswith("bounds of the others without") for line in log)

@@ -316,7 +316,8 @@ def test_milp_levels_with_the_search_beside_the_milp(monkeypatch):
 )
 def test_milp_level_closed_by_cbs(monkeypatch, key, optimum, level):
     """Reference scenarios: the hardest lexicographic one has its G1 level closed by CBS (no G1
-    MILP; its G4 level closed by :func:`~matec.milp.levels.g4_floor`), the other its G3 level
+    MILP; its G4 level closed without a MILP too: by :func:`~matec.milp.levels.g4_floor` or by
+    the capped searches of the G2 and G4 levels), the other its G3 level
     (its start attains the G1 bound); optimal with the known optimum (the MILP alone's) and
     saying who proved it."""
     from matec.milp import levels
@@ -333,8 +334,12 @@ def test_milp_level_closed_by_cbs(monkeypatch, key, optimum, level):
     assert result.proof["closed_by"] == "cbs"
     assert result.proof[level]["closed"]
     assert validate_schedule(result.schedule, instance).ok
-    if key == "A1:K2,K3|A2:K1|A3:K5,K4":  # its G4 level closed by the floor (no G4 MILP)
-        assert "G4 = 35800 attains its bound: level skipped" in result.proof["search"]
+    if key == "A1:K2,K3|A2:K1|A3:K5,K4":  # its G4 level without a MILP (floor or search)
+        closed = (
+            "G4 = 35800 attains its bound: level skipped",
+            "G2 = 95, G4 = 35800 proven by conflict-based search",
+        )
+        assert any(line in closed for line in result.proof["search"])
 
 
 def test_caps_meet_the_search_g2_and_g4_optima():
