@@ -74,6 +74,7 @@ validator; its objectives are recomputed from it.
 
 from __future__ import annotations
 
+import functools
 import heapq
 import itertools
 import time
@@ -509,11 +510,19 @@ class _Node:
     splits: list[tuple[Conflict, list[_Node]]] | None = field(default=None, compare=False)
 
 
-def find_conflicts(agents: list[_Agent], paths: list[list[int]]) -> list[Conflict]:
-    """The conflicts of the node's paths in time order (then by the pair of AGVs).
+@functools.cache
+def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs ``a < b`` of ``n`` AGVs, as two index arrays."""
+    first, second = np.triu_indices(n, 1)
+    return first, second
 
-    A vertex conflict where one AGV is parked (finished, on its final cell) is ``PARKED`` with
-    that AGV as ``b``; a swap is two AGVs exchanging cells from ``t`` to ``t + 1``."""
+
+def _meetings(
+    agents: list[_Agent], paths: list[list[int]]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per pair of AGVs ``a < b`` (rows, in :func:`_pairs` order) and second, whether the two
+    are on one cell or exchange cells to the next second; and the two AGVs' cells (each AGV
+    stays on its last cell after its path)."""
     n = len(agents)
     horizon = max(len(p) for p in paths)
     tracks = np.empty((n, horizon), dtype=np.int64)
@@ -521,23 +530,38 @@ def find_conflicts(agents: list[_Agent], paths: list[list[int]]) -> list[Conflic
         cells = agents[a].cell_array[paths[a]]
         tracks[a, : len(cells)] = cells
         tracks[a, len(cells) :] = cells[-1]
+    first, second = _pairs(n)
+    at_a, at_b = tracks[first], tracks[second]
+    same = at_a == at_b
+    swap = np.zeros_like(same)
+    swap[:, :-1] = (at_a[:, 1:] == at_b[:, :-1]) & (at_b[:, 1:] == at_a[:, :-1])
+    return same | swap, at_a, at_b
+
+
+def count_conflicts(agents: list[_Agent], paths: list[list[int]]) -> int:
+    """The number of :func:`find_conflicts` of the node's paths (without listing them)."""
+    return int(np.count_nonzero(_meetings(agents, paths)[0]))
+
+
+def find_conflicts(agents: list[_Agent], paths: list[list[int]]) -> list[Conflict]:
+    """The conflicts of the node's paths in time order (then by the pair of AGVs).
+
+    A vertex conflict where one AGV is parked (finished, on its final cell) is ``PARKED`` with
+    that AGV as ``b``; a swap is two AGVs exchanging cells from ``t`` to ``t + 1``."""
+    meet, at_a, at_b = _meetings(agents, paths)
+    first, second = _pairs(len(agents))
     found: list[tuple[int, int, int, Conflict]] = []
-    for a in range(n):
-        for b in range(a + 1, n):
-            same = tracks[a] == tracks[b]
-            swap = np.zeros(horizon, dtype=bool)
-            swap[:-1] = (tracks[a, 1:] == tracks[b, :-1]) & (tracks[b, 1:] == tracks[a, :-1])
-            swap &= ~same
-            for t in np.flatnonzero(same | swap).tolist():
-                ca, cb = int(tracks[a, t]), int(tracks[b, t])
-                if ca != cb:
-                    found.append((t, a, b, (t, SWAP, a, b, ca, cb)))
-                elif t >= len(paths[a]) - 1:
-                    found.append((t, a, b, (t, PARKED, b, a, ca, ca)))
-                elif t >= len(paths[b]) - 1:
-                    found.append((t, a, b, (t, PARKED, a, b, ca, ca)))
-                else:
-                    found.append((t, a, b, (t, VERTEX, a, b, ca, ca)))
+    for row, t in zip(*(i.tolist() for i in np.nonzero(meet)), strict=True):
+        a, b = int(first[row]), int(second[row])
+        ca, cb = int(at_a[row, t]), int(at_b[row, t])
+        if ca != cb:
+            found.append((t, a, b, (t, SWAP, a, b, ca, cb)))
+        elif t >= len(paths[a]) - 1:
+            found.append((t, a, b, (t, PARKED, b, a, ca, ca)))
+        elif t >= len(paths[b]) - 1:
+            found.append((t, a, b, (t, PARKED, a, b, ca, ca)))
+        else:
+            found.append((t, a, b, (t, VERTEX, a, b, ca, ca)))
     found.sort(key=lambda item: item[:3])
     return [conflict for *_, conflict in found]
 
@@ -597,7 +621,7 @@ class _Search:
             if found is None:
                 return None
             costs[who], paths[who] = found
-        conflicts = len(find_conflicts(self.agents, paths))
+        conflicts = count_conflicts(self.agents, paths)
         total = sum(costs)
         return _Node(max(total, node.key), conflicts, 0, total, cons, paths, costs)
 
@@ -767,7 +791,7 @@ class _Ending(StrEnum):
 def _root(run: _Search, cons: list[Constraints], paths: list[list[int]], costs: list[int]) -> _Node:
     """The root node of a search: each AGV's optimal path under its constraints."""
     total = sum(costs)
-    return _Node(total, len(find_conflicts(run.agents, paths)), 0, total, cons, paths, costs)
+    return _Node(total, count_conflicts(run.agents, paths), 0, total, cons, paths, costs)
 
 
 def _best_first(

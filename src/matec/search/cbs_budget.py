@@ -67,6 +67,7 @@ from matec.search.cbs import (
     _conflict_sample,
     _Search,
     _search_of,
+    count_conflicts,
     find_conflicts,
     out_of_budget,
     plan_frontier,
@@ -170,7 +171,7 @@ def _node(
     best: tuple[int, list[list[int]]] | None = None
     for choice in choices:
         paths = [frontiers[a][i][1] for a, i in enumerate(choice)]
-        conflicts = len(find_conflicts(agents, paths))
+        conflicts = count_conflicts(agents, paths)
         if best is None or conflicts < best[0]:
             best = (conflicts, paths)
     assert best is not None
