@@ -129,6 +129,16 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             2,
             "--repeat",
         ),
+        "cbs speed: unknown commit": (
+            ["bench_cbs_speed.py", "--before", "no-such-commit"],
+            1,
+            "--before: 'no-such-commit' is neither a source tree",
+        ),
+        "cbs speed: no runs": (
+            ["bench_cbs_speed.py", "--before", "HEAD", "--repeat", "0"],
+            2,
+            "--repeat",
+        ),
         "sweep order from a file that is no ranking": (
             ["bench_milp_tuning.py", "--sweep", "--rank", str(afile), "--hardest", "3"],
             1,

@@ -372,8 +372,10 @@ def _plans(agent: _Agent, cons: Constraints, frontier: bool) -> Iterator[tuple[i
     of each state is exact (:meth:`_Agent.avoiding`), and the least of ``(L + 1, energy) + its
     completion`` is the optimum (layers by time: a path finishing earlier was found before)."""
     vertex_at: dict[int, list[int]] = {}
+    banned_until: dict[int, int] = {}  # per cell the last second it is banned at
     for c, t in cons.vertex:
         vertex_at.setdefault(t, []).append(c)
+        banned_until[c] = max(t, banned_until.get(c, t))
     edge_at: dict[int, list[tuple[int, int]]] = {}
     for u, v, t in cons.edge:
         edge_at.setdefault(t, []).append((u, v))
@@ -429,7 +431,7 @@ def _plans(agent: _Agent, cons: Constraints, frontier: bool) -> Iterator[tuple[i
             if cap is not None and energy[f] > cap:
                 continue
             cell = agent.cells[f]
-            if cell in off or any(cell in vertex_at.get(u, ()) for u in range(t, last + 1)):
+            if cell in off or banned_until.get(cell, -1) >= t:
                 continue  # parked on a cell some constraint keeps it off later
             if done is None or energy[f] < energy[done]:
                 done = f
