@@ -137,7 +137,6 @@ def solve_scenario(
     certify = certifiable(instance, scenario, objective, settings)
     run_settings = search_settings(settings) if certify else settings
     search = DeadlineSearch(instance, scenario, formulation, run_settings, bounds)
-    search_others(search)
     # conflict-based search on the G1 and G3 levels of a lexicographic solve: not for the MILP
     # alone, nor where the joint-state search closes a stalled MILP anyway (the stronger one on
     # such tiny crowded cases), nor for single objectives (the front's bounds of the scenario
@@ -146,6 +145,7 @@ def solve_scenario(
     reason = quick_start(search, levels)
     if reason:
         return _infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")
+    search_others(search)
     try:
         attempt, outcome, proof = lx.first_level(search, levels[0], alone=len(levels) == 1)
     except ModelTooLarge as error:
@@ -479,7 +479,6 @@ def solve_scenario_front(
         )
     bounds = hz.HorizonBounds.of(instance, scenario, settings.relaxation)
     search = DeadlineSearch(instance, scenario, formulation, settings, bounds)
-    search_others(search)
     known: dict[tuple[float, ...], ZoneRecord] = {}
     tried: set[tuple[float, ...]] = set()  # zones the conflict-based search tried
     beside_zones = cbs_zones.CBS_ZONES and names == LEX_POINT_NAMES and lx.beside_applies(search)
@@ -498,6 +497,7 @@ def solve_scenario_front(
     reason = quick_start(search)
     if reason:
         return [_infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")]
+    search_others(search)
     deadlines, origin = initial_deadlines(search, {"G1": 1.0})
     search.log.append(f"deadlines from {origin}")
     pool: list[Witness] = []  # computed once some AGV is late (cheap scenarios never need it)

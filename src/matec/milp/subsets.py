@@ -12,16 +12,16 @@ proven at every horizon — bounds their part of every schedule of the scenario,
 * ``sum_{b != a} energy_b >= G3*``, ``max_{b != a} energy_b >= G4*``.
 
 An objective whose smaller solve is not proven keeps the smaller scenario's relaxation bound
-(a valid bound in any case).
+(a valid bound in any case). :func:`matec.milp.horizon.late_rows` combines these with AGV
+``a``'s own lateness: a late ``a`` no longer leaves the others free to improve their maxima.
 
-Before any model, :func:`search_others` gives every AGV its others' G1 by conflict-based search
-(exact, or the search's proven bound where its budget stops it; on the reference case about
-0.05 s per AGV), and from it a G3 bound: under ``per_second`` each other AGV ``b`` uses at least
-its bound's energy ``E_b`` plus ``r = min(E_L, E_UL)`` per second beyond its bound's time
-``T_b``, so ``sum_{b != a} energy_b >= sum E_b + r (G1* - sum T_b)``. Every deadline and zone
-argument then starts from these (a late AGV no longer leaves the others their relaxation's
-times). :func:`matec.milp.horizon.late_rows` combines these with AGV ``a``'s
-own lateness: a late ``a`` no longer leaves the others free to improve their maxima.
+Before any model (after the start schedule, where that leaves some AGV enough slack to
+matter), :func:`search_others` gives every AGV its others' G1 by conflict-based search (exact,
+or the search's proven bound where its budget stops it; cheap: the automata are those of the
+full scenario's searches), and from it a G3 bound: under ``per_second`` each other AGV ``b``
+uses at least its bound's energy ``E_b`` plus ``r = min(E_L, E_UL)`` per second beyond its
+bound's time ``T_b``, so ``sum_{b != a} energy_b >= sum E_b + r (G1* - sum T_b)``. Every
+deadline and zone argument then starts from these.
 """
 
 from __future__ import annotations
@@ -67,13 +67,17 @@ OTHERS_BY_SEARCH = True
 #: the budget of each such search (CPU seconds, expanded nodes); at a stop its bound is used
 OTHERS_SEARCH_SECONDS = 1.0
 OTHERS_SEARCH_NODES = 5_000
+#: ... only where the start's G1 lets some AGV finish at least this many seconds after its
+#: bound (a smaller model is solved faster than the searches start)
+OTHERS_MIN_SLACK = 8
 
 
 def search_others(search: DeadlineSearch) -> None:
     """Give ``search.hb`` every busy AGV's others' G1 bound by conflict-based search, and the G3
     bound it implies (module docstring); only with three or more busy AGVs (with two, the other
-    one alone is its relaxation bound) and automata small enough for the search."""
-    from matec.milp.horizon import HorizonBounds
+    one alone is its relaxation bound), automata small enough for the search, and a start
+    (if any) whose G1 leaves some AGV :data:`OTHERS_MIN_SLACK` seconds."""
+    from matec.milp.horizon import HorizonBounds, containment_deadlines, unit_weights
     from matec.milp.levels import CBS_MAX_LOCAL
     from matec.search.cbs import CBSStatus, cbs_scenario
     from matec.search.joint import probe_size
@@ -82,6 +86,10 @@ def search_others(search: DeadlineSearch) -> None:
     busy = hb.busy()
     if not OTHERS_BY_SEARCH or len(busy) < 3:
         return
+    if search.start is not None:
+        needed = containment_deadlines(hb, unit_weights("G1"), search.start.values().G1)
+        if needed is not None and max(needed[a] - hb.times[a] for a in busy) < OTHERS_MIN_SLACK:
+            return
     if probe_size(search.instance, search.scenario) > CBS_MAX_LOCAL:
         return
     rows = dict(hb.others or {})

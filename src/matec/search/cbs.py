@@ -644,23 +644,57 @@ def _search_of(instance: Instance, scenario: Scenario, with_g3: bool) -> _Search
     kept = _SEARCHES.get(key)
     if kept is not None and kept[0] is instance:
         return kept[1]
-    width = instance.grid.width
     blocked = idle_blocks(instance, dict(scenario.items()))
     busy = [(a, tasks) for a, tasks in scenario.items() if tasks]
-    agents = [
-        _agent_tables(build_automaton(instance, a, t, blocked), width, with_g3) for a, t in busy
-    ]
-    run = _Search(agents)
+    run = _Search([_agent_of(instance, a, t, blocked, with_g3) for a, t in busy])
     while len(_SEARCHES) >= SEARCHES_KEPT:
         del _SEARCHES[next(iter(_SEARCHES))]
     _SEARCHES[key] = (instance, run)
     return run
 
 
+#: the automata built last, by what an automaton depends on, and their agents
+_AUTOMATA: dict[tuple, tuple[tuple[object, ...], AGVAutomaton]] = {}
+_AGENTS: dict[tuple[int, bool], tuple[AGVAutomaton, _Agent]] = {}
+AUTOMATA_KEPT = 24
+
+
+def _agent_of(
+    instance: Instance, agv: str, tasks: tuple[str, ...], blocked: frozenset, with_g3: bool
+) -> _Agent:
+    """One AGV's agent, built once for every search with the same automaton: an automaton
+    depends only on the grid, the parameters, the workstations, the AGV, its tasks and the
+    blocked cells, so the scenario without another AGV (:mod:`matec.milp.subsets`) shares the
+    full scenario's (kept with the objects themselves: an identity match is the same data)."""
+    parts: tuple[object, ...] = (
+        instance.grid,
+        instance.parameters,
+        instance.workstations,
+        instance.agv(agv),
+        *(instance.task(k) for k in tasks),
+    )
+    key = (*(id(x) for x in parts), agv, tuple(tasks), blocked)
+    kept = _AUTOMATA.get(key)
+    if kept is None or not all(a is b for a, b in zip(kept[0], parts, strict=True)):
+        if len(_AUTOMATA) >= AUTOMATA_KEPT:
+            _AUTOMATA.clear()
+            _AGENTS.clear()
+        kept = (parts, build_automaton(instance, agv, tasks, blocked))
+        _AUTOMATA[key] = kept
+    auto = kept[1]
+    agent = _AGENTS.get((id(auto), with_g3))
+    if agent is None or agent[0] is not auto:
+        agent = (auto, _agent_tables(auto, instance.grid.width, with_g3))
+        _AGENTS[(id(auto), with_g3)] = agent
+    return agent[1]
+
+
 def forget_searches() -> None:
-    """Drop the kept searches (automata and low-level results), e.g. so that a benchmark's
-    variants each start without the work of the one before."""
+    """Drop the kept searches and agents (automata and low-level results), e.g. so that a
+    benchmark's variants each start without the work of the one before."""
     _SEARCHES.clear()
+    _AUTOMATA.clear()
+    _AGENTS.clear()
 
 
 #: conflicts tried per node when looking for a cardinal one (both children dearer in G1)
