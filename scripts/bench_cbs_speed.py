@@ -111,13 +111,15 @@ def compare(runs: dict[str, list[list[dict]]]) -> tuple[pd.DataFrame, list[str]]
 def main(argv: list[str] | None = None) -> int:
     """Run both trees alternately; print per search both trees' CPU seconds and the ratio."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--before", required=True, help="a commit, or an older source tree")
+    parser.add_argument("--before", help="a commit, or an older source tree (required)")
     parser.add_argument("--repeat", type=positive_int, default=1, help="runs of each tree")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parse_checked(parser, argv)
     if args.child:
         print(json.dumps(run_searches()))
         return 0
+    if args.before is None:
+        parser.error("--before is required (a commit, or an older source tree)")
     with tempfile.TemporaryDirectory(prefix="matec-before-") as tmp:
         before = Path(args.before)
         if not (before / "src" / "matec").is_dir():  # a commit: git archive, as the planner's

@@ -552,10 +552,16 @@ def find_conflicts(agents: list[_Agent], paths: list[list[int]]) -> list[Conflic
     that AGV as ``b``; a swap is two AGVs exchanging cells from ``t`` to ``t + 1``."""
     meet, at_a, at_b = _meetings(agents, paths)
     first, second = _pairs(len(agents))
+    rows, seconds = np.nonzero(meet)
     found: list[tuple[int, int, int, Conflict]] = []
-    for row, t in zip(*(i.tolist() for i in np.nonzero(meet)), strict=True):
-        a, b = int(first[row]), int(second[row])
-        ca, cb = int(at_a[row, t]), int(at_b[row, t])
+    for t, a, b, ca, cb in zip(
+        seconds.tolist(),
+        first[rows].tolist(),
+        second[rows].tolist(),
+        at_a[rows, seconds].tolist(),
+        at_b[rows, seconds].tolist(),
+        strict=True,
+    ):
         if ca != cb:
             found.append((t, a, b, (t, SWAP, a, b, ca, cb)))
         elif t >= len(paths[a]) - 1:
