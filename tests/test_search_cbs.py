@@ -394,3 +394,33 @@ def test_caps_meet_the_search_g2_and_g4_optima():
                 found.bound_g1,
             )
     assert checked >= 4
+
+
+def test_the_scenario_without_an_agv_shares_the_full_scenarios_agents(reference):
+    """An automaton depends on the grid, parameters, workstations, AGV, tasks and blocked
+    cells only: the scenario without A1 reuses A2's and A3's agents of the full scenario (the
+    others' bounds then cost no new automata), the energy-packed search gets its own tables, and
+    other energy rates their own automaton."""
+    from dataclasses import replace
+
+    from matec.milp.subsets import without_agv
+    from matec.search.cbs import _search_of, forget_searches
+
+    forget_searches()
+    scenario = Scenario.from_key(reference, "A1:K5,K2|A2:K4|A3:K3,K1")
+    full = _search_of(reference, scenario, False)
+    smaller, rest = without_agv(reference, scenario, "A1")
+    part = _search_of(smaller, rest, False)
+    assert part.agents[0] is full.agents[1] and part.agents[1] is full.agents[2]
+    energy = _search_of(reference, scenario, True)
+    assert energy.agents[0] is not full.agents[0]
+    assert energy.agents[0].auto is full.agents[0].auto  # one automaton, two tables
+    dearer = replace(
+        reference,
+        parameters=replace(
+            reference.parameters, energy_loaded=reference.parameters.energy_loaded * 2
+        ),
+    )
+    other = _search_of(dearer, Scenario.from_key(dearer, scenario.key), True)
+    assert other.agents[0].auto is not full.agents[0].auto
+    assert cbs_scenario(smaller, rest).objectives.G1 == 140  # A2 and A3 alone (subsets tests)

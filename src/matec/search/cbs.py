@@ -659,10 +659,12 @@ def _search_of(instance: Instance, scenario: Scenario, with_g3: bool) -> _Search
     return run
 
 
-#: the automata built last, by what an automaton depends on, and their agents
+#: the automata built last, by what an automaton depends on, and their agents; at most
+#: :data:`AUTOMATA_KEPT` (an agent's caches hold layers of its states per second: a few
+#: scenarios' worth, as :data:`SEARCHES_KEPT`)
 _AUTOMATA: dict[tuple, tuple[tuple[object, ...], AGVAutomaton]] = {}
 _AGENTS: dict[tuple[int, bool], tuple[AGVAutomaton, _Agent]] = {}
-AUTOMATA_KEPT = 24
+AUTOMATA_KEPT = 8
 
 
 def _agent_of(
