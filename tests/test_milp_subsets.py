@@ -108,7 +108,8 @@ def test_the_others_g1_by_search_is_their_optimum_and_shortens_the_deadlines(ref
 
 def test_a_stopped_search_of_the_others_gives_a_bound_and_no_optimum(reference, monkeypatch):
     """With one node per search the others' G1 is only the search's proven bound (at most the
-    optimum, marked unproven), and the others' bounds for a late AGV then still solve G1."""
+    optimum, marked unproven: :func:`add_others_bounds` passes only a proven one on); the
+    others' bound solves G1 itself unless given an optimum, which it takes as given."""
     monkeypatch.setattr(subsets, "OTHERS_SEARCH_NODES", 1)
     scenario = Scenario.from_key(reference, SEARCHED)
     settings = SolverSettings()
