@@ -68,7 +68,6 @@ def test_zone_model_shrinks_the_deadlines_its_bounds_imply(searched):
     assert tight is not None and tight.deadlines["A2"] == tight.deadlines["A3"] == 40
 
 
-@pytest.mark.slow
 def test_front_with_a_point_outside_the_first_model_is_proven(reference, monkeypatch):
     """`A1:K3,K4,K2|A2:K1|A3:K5` has two non-dominated points; the second needs A2 or A3 later
     than the first model allows. Proven with the witnesses (two zones empty in the first model

@@ -305,7 +305,6 @@ def test_milp_levels_with_the_search_beside_the_milp(monkeypatch):
         assert (beside > 0) == (solves == 1), beside
 
 
-@pytest.mark.slow
 @pytest.mark.solver
 @pytest.mark.parametrize(
     ("key", "optimum", "level"),
