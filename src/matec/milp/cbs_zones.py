@@ -45,6 +45,7 @@ from typing import TYPE_CHECKING
 from matec.milp import horizon as hz
 from matec.milp.deadlines import DeadlineSearch
 from matec.milp.levels import later_level_floor, least_excess_energies, least_excess_energy
+from matec.milp.zone_pruning import others_part
 from matec.milp.zones import ZoneRecord
 from matec.schedule import Schedule
 from matec.search.cbs import Budget
@@ -308,14 +309,8 @@ def budget_caps(
     alone = least_alone(search.instance, search.scenario, finish, energy)
     if alone is None:
         return EMPTY
-    others = search.others_least()  # the others' part as a whole, where it is bounded
-    least = {
-        a: (
-            max(sum(t for b, (t, _) in alone.items() if b != a), others.get(a, (0, 0))[0]),
-            max(sum(e for b, (_, e) in alone.items() if b != a), others.get(a, (0, 0))[1]),
-        )
-        for a in busy
-    }
+    whole = search.others_least()  # the others' part as a whole, where it is bounded
+    least = {a: others_part(alone, a, whole) for a in busy}
     energy = {a: min(energy[a], u - least[a][1]) for a in busy}
     tighter = finish_caps(energy)
     assert tighter is not None

@@ -104,10 +104,11 @@ def search_others(search: DeadlineSearch) -> None:
         if found.bound_g1 is None:
             continue  # no schedule of the others (the solve itself finds out)
         search.others_g1[agv] = (found.bound_g1, found.status == CBSStatus.OPTIMAL)
-        small = HorizonBounds.of(smaller, rest, "mdtsp")
+        small = HorizonBounds.of(smaller, rest, search.settings.relaxation)
+        relaxed = small.objectives
+        # the MDTSP's per-AGV times and energies (the same with or without the replays)
         g1 = max(found.bound_g1, sum(small.times.values()))
         g3 = sum(small.energies.values()) + small.second_cost * (g1 - sum(small.times.values()))
-        relaxed = HorizonBounds.of(smaller, rest, search.settings.relaxation).objectives
         row = np.array([g1, relaxed.G2, max(g3, relaxed.G3), relaxed.G4], dtype=np.float64)
         rows[agv] = np.maximum(rows[agv], row) if agv in rows else row
     if not search.others_g1:

@@ -23,12 +23,27 @@ meet an energy bound on average.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 #: Fix the arcs a zone's bounds exclude to 0 before its solve (benchmark variant ``noprune``).
 PRUNE_ZONES = True
+
+
+def others_part(
+    least: Mapping[str, tuple[float, float]],
+    agv: str,
+    whole: Mapping[str, tuple[float, float]] | None = None,
+) -> tuple[float, float]:
+    """The least running time and energy of the AGVs other than ``agv`` together: the sums of
+    their own least values (``least``: AGV -> (time, energy)), or the bound of their part as a
+    whole where larger (``whole``: AGV -> (G1, G3) of the others, :mod:`matec.milp.subsets`)."""
+    time = sum(t for b, (t, _) in least.items() if b != agv)
+    energy = sum(e for b, (_, e) in least.items() if b != agv)
+    whole_time, whole_energy = (whole or {}).get(agv, (0.0, 0.0))
+    return max(time, whole_time), max(energy, whole_energy)
 
 
 def route_caps(
@@ -39,14 +54,14 @@ def route_caps(
     """Per AGV the largest route energy and the latest finish a schedule with ``G_n <= limits[n]``
     allows (``inf``: no cap); ``others``: AGV -> least G1 and G3 of the other AGVs' part."""
     inf = float("inf")
-    least_energy = {a: float(np.min(e, initial=inf)) for a, (_, e, _) in minima.items()}
-    least_finish = {a: float(np.min(f, initial=inf)) for a, (_, _, f) in minima.items()}
+    least = {
+        a: (float(np.min(f, initial=inf)), float(np.min(e, initial=inf)))
+        for a, (_, e, f) in minima.items()
+    }
     energy = {a: inf for a in minima}
     finish = {a: inf for a in minima}
     for a in minima:
-        others_finish, others_energy = (others or {}).get(a, (0.0, 0.0))
-        others_energy = max(others_energy, sum(v for b, v in least_energy.items() if b != a))
-        others_finish = max(others_finish, sum(v for b, v in least_finish.items() if b != a))
+        others_finish, others_energy = others_part(least, a, others)
         if "G4" in limits:
             energy[a] = min(energy[a], limits["G4"])
         if "G3" in limits:

@@ -659,11 +659,10 @@ def _search_of(instance: Instance, scenario: Scenario, with_g3: bool) -> _Search
     return run
 
 
-#: the automata built last, by what an automaton depends on, and their agents; at most
-#: :data:`AUTOMATA_KEPT` (an agent's caches hold layers of its states per second: a few
-#: scenarios' worth, as :data:`SEARCHES_KEPT`)
-_AUTOMATA: dict[tuple, tuple[tuple[object, ...], AGVAutomaton]] = {}
-_AGENTS: dict[tuple[int, bool], tuple[AGVAutomaton, _Agent]] = {}
+#: the automata built last, by what an automaton depends on, with the objects they came from
+#: and their agents (by ``with_g3``); at most :data:`AUTOMATA_KEPT` (an agent's caches hold
+#: layers of its states per second: a few scenarios' worth, as :data:`SEARCHES_KEPT`)
+_AUTOMATA: dict[tuple, tuple[tuple[object, ...], AGVAutomaton, dict[bool, _Agent]]] = {}
 AUTOMATA_KEPT = 8
 
 
@@ -686,15 +685,12 @@ def _agent_of(
     if kept is None or not all(a is b for a, b in zip(kept[0], parts, strict=True)):
         if len(_AUTOMATA) >= AUTOMATA_KEPT:
             _AUTOMATA.clear()
-            _AGENTS.clear()
-        kept = (parts, build_automaton(instance, agv, tasks, blocked))
+        kept = (parts, build_automaton(instance, agv, tasks, blocked), {})
         _AUTOMATA[key] = kept
-    auto = kept[1]
-    agent = _AGENTS.get((id(auto), with_g3))
-    if agent is None or agent[0] is not auto:
-        agent = (auto, _agent_tables(auto, instance.grid.width, with_g3))
-        _AGENTS[(id(auto), with_g3)] = agent
-    return agent[1]
+    _, auto, agents = kept
+    if with_g3 not in agents:
+        agents[with_g3] = _agent_tables(auto, instance.grid.width, with_g3)
+    return agents[with_g3]
 
 
 def forget_searches() -> None:
@@ -702,7 +698,6 @@ def forget_searches() -> None:
     benchmark's variants each start without the work of the one before."""
     _SEARCHES.clear()
     _AUTOMATA.clear()
-    _AGENTS.clear()
 
 
 #: conflicts tried per node when looking for a cardinal one (both children dearer in G1)
