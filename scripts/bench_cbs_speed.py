@@ -27,7 +27,7 @@ from pathlib import Path
 import pandas as pd
 
 from matec.cli import run_reporting_errors
-from matec.commands.arguments import parse_checked, positive_int, source_tree
+from matec.commands.arguments import parse_checked, positive_int
 
 ROOT = Path(__file__).resolve().parents[1]
 INSTANCE = ROOT / "instances" / "paper-10x10-5t-3a.json"
@@ -121,11 +121,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.before is None:
         parser.error("--before is required (a commit, or an older source tree)")
     with tempfile.TemporaryDirectory(prefix="matec-before-") as tmp:
-        before = Path(args.before)
-        if not (before / "src" / "matec").is_dir():  # a commit: git archive, as the planner's
-            planner_bench = runpy.run_path(str(Path(__file__).with_name("bench_planner_speed.py")))
-            before = planner_bench["export_commit"](args.before, Path(tmp))
-        source_tree(before, "--before")
+        planner_bench = runpy.run_path(str(Path(__file__).with_name("bench_planner_speed.py")))
+        before = planner_bench["before_tree"](args.before, Path(tmp))
         runs: dict[str, list[list[dict]]] = {"before": [], "this": []}
         for r in range(args.repeat):
             order = [("before", before), ("this", ROOT)]

@@ -119,11 +119,8 @@ def main(argv: list[str] | None = None) -> int:
     command = args.command or HARDEST
     rows: dict[str, list[dict]] = {"before": [], "after": []}
     with tempfile.TemporaryDirectory(prefix="matec-before-") as tmp:
-        before = Path(args.before)
-        if not (before / "src" / "matec").is_dir():  # a commit: git archive, as the planner's
-            planner_bench = runpy.run_path(str(Path(__file__).with_name("bench_planner_speed.py")))
-            before = planner_bench["export_commit"](args.before, Path(tmp))
-        trees = {"before": before, "after": after}
+        planner_bench = runpy.run_path(str(Path(__file__).with_name("bench_planner_speed.py")))
+        trees = {"before": planner_bench["before_tree"](args.before, Path(tmp)), "after": after}
         print(f"matec {' '.join(command)}")
         for i in range(args.repeat):
             for name in ("before", "after") if i % 2 == 0 else ("after", "before"):

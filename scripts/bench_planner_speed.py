@@ -102,6 +102,13 @@ def export_commit(commit: str, into: Path) -> Path:
     return into
 
 
+def before_tree(before: str, into: Path) -> Path:
+    """``--before`` as a source tree: the path itself when it is one, else the commit's ``src/``
+    unpacked under ``into`` (:func:`export_commit`)."""
+    path = Path(before)
+    return path if (path / "src" / "matec").is_dir() else export_commit(before, into)
+
+
 def run_tree(tree: Path, instance: Path, n: int, seed: int) -> dict:
     """One run of the workload with ``tree/src`` first on the import path."""
     env = {**os.environ, "PYTHONPATH": str(tree.resolve() / "src")}
@@ -202,10 +209,7 @@ def main(argv: list[str] | None = None) -> None:
         parser.error("--scenarios and --rounds must be at least 1")
     after = source_tree(args.after, "--after")
     with tempfile.TemporaryDirectory(prefix="matec-before-") as tmp:
-        before = Path(args.before)
-        if not (before / "src" / "matec").is_dir():
-            before = export_commit(args.before, Path(tmp))
-        trees = {"before": before, "after": after}
+        trees = {"before": before_tree(args.before, Path(tmp)), "after": after}
         rows, all_same = [], True
         for name in args.cases:
             row, same = bench_case(name, trees, args)
