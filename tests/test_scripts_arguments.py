@@ -134,6 +134,7 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             1,
             "--before: 'no-such-commit' is neither a source tree",
         ),
+        "cbs speed: no tree to compare": (["bench_cbs_speed.py"], 2, "--before is required"),
         "cbs speed: no runs": (
             ["bench_cbs_speed.py", "--before", "HEAD", "--repeat", "0"],
             2,
