@@ -118,6 +118,27 @@ def test_front_at_a_checkpoint_is_the_front_of_that_budget(algorithm: str) -> No
     assert len(recorder.front(1)) == 1
 
 
+def test_the_record_holds_the_evaluations_of_a_second_evaluator() -> None:
+    """A phase that evaluates with its own planner (the hybrid's promoting one, the exact
+    polish) spends the same budget: the record counts its evaluations and archives its points,
+    so the recorded front after the run is the search's front (the hybrid's history lost these
+    once and its rerun differed by 5 points)."""
+    from matec.assign.front import Budget, SearchRun
+
+    instance = ExperimentSet.parse(SMALL).instance(2)
+    recorder = RecordingEvaluator(PlannerEvaluator(instance), checkpoints=(2,))
+    search = SearchRun(instance, recorder, Budget.parse("5evals"))
+    agvs = tuple(a.id for a in instance.agvs)
+    scenarios = [random_scenario(instance, np.random.default_rng(seed)) for seed in (1, 2)]
+    search.evaluate(scenarios[0].sequences)
+    search.evaluate_with(make_evaluator("planner", instance), Scenario(agvs, scenarios[1].sequences))
+    assert len(search.archive) == 2  # neither point dominates the other
+    assert recorder.requests == search.spent == 2
+    assert sorted(recorder.checkpoint_seconds) == [2]
+    searched = np.array([e.vector() for e in search.archive.items()])
+    assert np.array_equal(recorder.front(2), searched[np.lexsort(searched.T[::-1])])
+
+
 def test_arc_ablation_keeps_the_parents_counts() -> None:
     """INHERIT: same permutations as ARC, the counts of the parent of the PMX segment."""
     mother = Chromosome(("K1", "K2", "K3", "K4", "K5", "K6"), (4, 1, 1))

@@ -266,6 +266,12 @@ class CachedEvaluator:
             hit = self.cache[key] = self.inner(scenario)
         return hit
 
+    def count_foreign(self, evaluation: Evaluation) -> Evaluation:
+        """Count an evaluation another evaluator made on this one's behalf (a search phase with
+        its own planner, same budget): one request, so ``requests`` stays the search's count."""
+        self.requests += 1
+        return evaluation
+
 
 def make_evaluator(name: str, instance: Instance, **options: Any) -> CachedEvaluator:
     """A cached evaluator by name (``relaxation``, ``planner`` or ``milp``)."""

@@ -204,7 +204,8 @@ class SearchRun:
         self, evaluator: Callable[[Scenario], Evaluation], scenario: Scenario
     ) -> Evaluation:
         """Evaluate a scenario with a given evaluator, counted against the same budget and
-        entered into the same archive; raises :class:`BudgetSpent` if there is no budget left."""
+        entered into the same archive (and counted by the search's own evaluator, so a recording
+        one sees it); raises :class:`BudgetSpent` if there is no budget left."""
         if self.exhausted():
             raise BudgetSpent
         try:
@@ -212,6 +213,8 @@ class SearchRun:
         except KeyboardInterrupt:
             self.close()
             raise SearchInterrupted(self) from None
+        if evaluator is not self.evaluator:
+            self.evaluator.count_foreign(evaluation)
         self.spent += 1
         self.last_added = self.archive.add(evaluation)
         self._tick()

@@ -6,7 +6,9 @@ and it removes the members it dominates). :class:`RecordingEvaluator` keeps the 
 the search and writes down, for every point that was ever a member, the request at which it entered
 and the request at which it left. The front after ``c`` requests is then the members with
 ``entered <= c < left``: one run under a budget ``B`` gives the fronts of all budgets ``c <= B``.
-It also notes the wall time at each checkpoint (HV against seconds).
+It also notes the wall time at each checkpoint (HV against seconds). A search phase that evaluates
+with another evaluator on the same budget (:meth:`matec.assign.front.SearchRun.evaluate_with`)
+reports each of those evaluations here too (:meth:`RecordingEvaluator.count_foreign`).
 """
 
 from __future__ import annotations
@@ -44,7 +46,14 @@ class RecordingEvaluator(CachedEvaluator):
     started: float = field(default_factory=time.perf_counter)
 
     def __call__(self, scenario: Scenario) -> Evaluation:
-        evaluation = super().__call__(scenario)
+        return self._record(super().__call__(scenario))
+
+    def count_foreign(self, evaluation: Evaluation) -> Evaluation:
+        """Record an evaluation of another of the search's evaluators (the hybrid's promoting
+        planner, the exact polish) like one of this evaluator's own."""
+        return self._record(super().count_foreign(evaluation))
+
+    def _record(self, evaluation: Evaluation) -> Evaluation:
         self._archive(evaluation)
         if self.requests in self.checkpoints:
             self.checkpoint_seconds[self.requests] = time.perf_counter() - self.started
