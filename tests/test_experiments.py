@@ -18,11 +18,23 @@ from matec.errors import MatecInputError
 from matec.experiments import report
 from matec.experiments.analysis import Results
 from matec.experiments.command import main
-from matec.experiments.protocol import PAPER_ARMS, PROTOCOLS, Arm, ExperimentSet, Protocol
+from matec.experiments.protocol import (
+    PAPER_ARMS,
+    PROTOCOLS,
+    Arm,
+    ExperimentSet,
+    Protocol,
+    ProtocolName,
+)
 from matec.experiments.recording import RecordingEvaluator
 from matec.experiments.runner import execute, read_table
 from matec.experiments.statistics import Verdict, holm, kruskal, paired, pairwise
-from matec.experiments.tasks import plan_scenario, priority_scenarios, random_scenario
+from matec.experiments.tasks import (
+    plan_scenario,
+    priority_scenarios,
+    protocol_tasks,
+    random_scenario,
+)
 from matec.instance import load_instance
 from matec.objectives import OBJECTIVE_NAMES
 from matec.scenario import Scenario
@@ -131,7 +143,8 @@ def test_the_record_holds_the_evaluations_of_a_second_evaluator() -> None:
     agvs = tuple(a.id for a in instance.agvs)
     scenarios = [random_scenario(instance, np.random.default_rng(seed)) for seed in (1, 2)]
     search.evaluate(scenarios[0].sequences)
-    search.evaluate_with(make_evaluator("planner", instance), Scenario(agvs, scenarios[1].sequences))
+    second = make_evaluator("planner", instance)
+    search.evaluate_with(second, Scenario(agvs, scenarios[1].sequences))
     assert len(search.archive) == 2  # neither point dominates the other
     assert recorder.requests == search.spent == 2
     assert sorted(recorder.checkpoint_seconds) == [2]
@@ -437,14 +450,20 @@ def test_the_estimate_reproduces_the_reference_runs_worker_time() -> None:
 
 
 @pytest.mark.parametrize(
-    "argv", [["--protocol", "paper"], ["--protocol", "hour", "--max-hours", "1"]]
+    "argv", [["--protocol", "paper"], ["--protocol", "hour", "--max-hours", "0.25"]]
 )
 def test_a_local_run_longer_than_max_hours_is_refused_before_anything_is_written(
-    argv: list[str], tmp_path: Path, capsys
+    argv: list[str], tmp_path: Path, capsys, monkeypatch
 ) -> None:
-    """The paper's protocol on 2 local workers (about 900 h by the estimate) and the hour
-    protocol under a 1 h limit: exit 1, one error line naming --max-hours after the estimate,
-    and no output folder."""
+    """The paper's protocol on 2 local workers (about 130 h by the estimate) and the hour
+    protocol (about 1 h) under a 0.25 h limit: exit 1, one error line naming --max-hours after
+    the estimate, and no output folder (a run that starts fails at once)."""
+    from matec.experiments import runner
+
+    def started(*args, **kwargs):
+        raise AssertionError("the run started")
+
+    monkeypatch.setattr(runner, "execute", started)
     out = tmp_path / "run"
     code = main(["run", *argv, "--workers", "2", "--out", str(out), "--quiet"])
     err = capsys.readouterr().err
@@ -453,6 +472,24 @@ def test_a_local_run_longer_than_max_hours_is_refused_before_anything_is_written
     assert lines[-2].startswith("estimate: ") and " h on 2 local worker(s)" in lines[-2], err
     assert lines[-1].startswith("error: --max-hours: the run is estimated at "), err
     assert not out.exists()
+
+
+def test_a_reference_run_without_finished_tasks_gives_no_estimate(
+    tmp_path: Path, monkeypatch, capsys
+) -> None:
+    """A reference folder whose tasks.csv lists nothing (it is being rerun) has no rates: the
+    run says so instead of estimating 0.0 worker hours, and is not refused for it."""
+    from matec.experiments import command
+
+    reference = tmp_path / "reference"
+    reference.mkdir()
+    (reference / "tasks.csv").write_text("task,kind,seconds\n")
+    monkeypatch.setattr(command, "REFERENCE", reference)
+    args = command._parser().parse_args(["run", "--protocol", "paper", "--max-hours", "1"])
+    command.check_estimate(protocol_tasks(PROTOCOLS[ProtocolName.PAPER]), args)
+    err = capsys.readouterr().err
+    assert "no time estimate" in err and "assignment, priority, bound" in err, err
+    assert "0.0 worker hours" not in err
 
 
 @pytest.mark.parametrize("hours", ["0", "-3", "nan", "inf", "many"])

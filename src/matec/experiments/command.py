@@ -118,6 +118,14 @@ def check_estimate(todo: list[Task], args: argparse.Namespace) -> None:
         read_table(REFERENCE, "plans"),
         pd.read_csv(REFERENCE / TASKS_FILE),
     )
+    if rates.unfitted():
+        print(
+            f"no time estimate: the reference run {REFERENCE} has no finished "
+            + ", ".join(rates.unfitted())
+            + " tasks to fit",
+            file=sys.stderr,
+        )
+        return
     seconds = worker_seconds(todo, rates)
     hours = seconds / 3600
     wall = hours if args.scheduler else hours / args.workers

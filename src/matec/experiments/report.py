@@ -108,11 +108,14 @@ def verdict_word(comparison: Comparison, larger_is_better: bool = True) -> str:
 
 
 def protocols_section(results: an.Results) -> str:
-    """The named protocols and their rough worker time, extrapolated from this run."""
+    """The named protocols and their rough worker time, extrapolated from this run ("-" when
+    it has no finished task of some kind to fit)."""
     rates = TaskRates.fit(results.runs, results.plans, results.tasks)
     rows = []
     for name, p in PROTOCOLS.items():
-        seconds = worker_seconds(protocol_tasks(p), rates)
+        hours = (
+            "-" if rates.unfitted() else f"{worker_seconds(protocol_tasks(p), rates) / 3600:,.1f}"
+        )
         rows.append(
             [
                 f"`{name}`",
@@ -123,7 +126,7 @@ def protocols_section(results: an.Results) -> str:
                 f"{p.runs:,}",
                 f"{p.evaluations:,}",
                 f"{p.plans:,}",
-                f"{seconds / 3600:,.1f}",
+                hours,
                 p.description,
             ]
         )
