@@ -18,7 +18,8 @@ its energy budget, :mod:`matec.search.cbs_budget`), ``capsfirst`` searches such 
 within the caps alone first and under its budget only where that optimum is above the bound
 (the order before session 13); ``before13`` is ``capsfirst``, ``nopairs`` and ``head1`` at
 once; ``noothers`` (both modes) starts without the other AGVs' G1 bounds by conflict-based
-search (:func:`matec.milp.subsets.search_others`).
+search (:func:`matec.milp.subsets.search_others`); ``nolayers`` (both modes) plans every child
+of the searches from the unconstrained layers, not from its parent's (``cbs.REUSE_LAYERS``).
 ``noimprove`` (both modes) starts from the planning schedule without its local improvement;
 ``noabsgap`` solves each level to HiGHS' own absolute gap instead of one value step,
 ``noloaded`` runs the levels after G3 without the loaded-slack model, ``lexbefore`` without both;
@@ -164,6 +165,7 @@ MODEL_SWITCHES = (
         lambda name: float("inf") if name in ("head1", "before13") else HEAD_COLUMNS,
     ),
     Switch(subsets, "OTHERS_BY_SEARCH", on_except("noothers")),
+    Switch(cbs_module, "REUSE_LAYERS", on_except("nolayers")),
 )
 #: the settings the variants of a front turn (each variant's name says which it turns off)
 FRONT_SWITCHES = (
@@ -286,6 +288,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "before13": ({}, {}),  # none of session 13's: capsfirst, nopairs and head1 at once
     "capsfirst": ({}, {}),  # front: a G3 zone by the caps' search first, then under its budget
     "noothers": ({}, {}),  # no others' G1 by conflict-based search before the model (session 14)
+    "nolayers": ({}, {}),  # the searches' low level without the parent's layers (session 15)
 }
 
 

@@ -202,6 +202,57 @@ def test_low_level_meets_its_constraints():
         assert not cons.allows(agent, path) or planned[0] == cost
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_a_child_planned_from_its_parents_layers_is_planned_as_from_scratch(seed: int) -> None:
+    """Chains of constraints as the tree adds them (vertex, move, off-from, finish bounds, an
+    energy cap) on a path's own cells: the plan that starts from its parent's kept layers is
+    the plan of an agent that keeps none, path for path, and most children do share layers."""
+    import random
+    from dataclasses import replace
+
+    from matec.search.automaton import build_automaton
+    from matec.search.cbs import ENERGY_MASK, _agent_tables, first_change
+
+    instance = load_instance("instances/paper-10x10-5t-3a.json")
+    auto = build_automaton(instance, "A1", ("K5", "K2"), frozenset())
+    sharing, fresh = (_agent_tables(auto, instance.grid.width, True) for _ in range(2))
+    rng = random.Random(seed)
+    shared = 0
+    for _ in range(12):
+        parent = Constraints()
+        found = plan_agent(sharing, parent)
+        for _ in range(6):
+            assert found is not None
+            cells = [sharing.cells[s] for s in found[1]]
+            t = rng.randrange(1, len(cells) - 1)
+            kind = rng.choice(["vertex", "edge", "off", "after", "by", "energy"])
+            if kind == "vertex":
+                child = replace(parent, vertex=parent.vertex | {(cells[t], t)})
+            elif kind == "edge":
+                child = replace(parent, edge=parent.edge | {(cells[t], cells[t + 1], t)})
+            elif kind == "off":
+                child = replace(parent, off_from=parent.off_from | {(cells[t], t)})
+            elif kind == "after":
+                child = replace(parent, finish_after=max(parent.finish_after, len(cells) - 1))
+            elif kind == "by":
+                child = replace(parent, finish_by=len(cells) + 3)
+            else:
+                by = parent.finish_by or len(cells) + 3
+                child = replace(parent, finish_by=by, energy_by=(found[0] & ENERGY_MASK) + 5)
+            shared += bool(sharing.shared_layers(child, parent))
+            again = plan_agent(sharing, child, parent)
+            assert again == plan_agent(fresh, child), (kind, t)
+            if again is None:
+                break
+            assert child.allows(sharing, again[1])
+            parent, found = child, again
+    assert shared >= 20, shared
+    vertex = Constraints(vertex=frozenset({(3, 7)}))
+    assert first_change(Constraints(), vertex) == 7
+    assert first_change(vertex, replace(vertex, edge=frozenset({(3, 4, 7)}))) == 8
+    assert first_change(vertex, replace(vertex, finish_after=20)) > 10**6
+
+
 @pytest.mark.solver
 def test_milp_small_g1_level_closed_by_cbs(monkeypatch):
     """With the size threshold off (and the joint-state certificate, which would take this tiny

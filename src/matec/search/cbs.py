@@ -77,6 +77,7 @@ from __future__ import annotations
 import functools
 import heapq
 import itertools
+import sys
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
@@ -165,6 +166,9 @@ class _Agent:
     avoided_array: dict[frozenset[int], np.ndarray] = field(default_factory=dict)
     finals: list[int] = field(default_factory=list)  # the finished states
     moves: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)  # :meth:`move_slots`
+    # the layers of the last plans, by their constraints (:meth:`keep_layers`)
+    kept_layers: dict[Constraints, list[np.ndarray]] = field(default_factory=dict)
+    kept_size: int = 0  # the kept layers' int64 entries
 
     def __post_init__(self) -> None:
         n = len(self.cells)
@@ -220,6 +224,30 @@ class _Agent:
         """Extend the unconstrained layers to second ``upto``."""
         while len(self.free_energy) <= upto:
             self.free_energy.append(self.step(self.free_energy[-1], []))
+
+    def keep_layers(self, cons: Constraints, layers: list[np.ndarray]) -> None:
+        """Keep the layers of a plan under ``cons`` for the plans of its children (the
+        least recently kept dropped beyond :data:`LAYER_BYTES`, counted as if none were
+        shared)."""
+        if not REUSE_LAYERS:
+            return
+        size = len(self.cells) + 1
+        old = self.kept_layers.pop(cons, None)
+        if old is not None:
+            self.kept_size -= len(old) * size
+        self.kept_layers[cons] = layers
+        self.kept_size += len(layers) * size
+        while self.kept_size * 8 > LAYER_BYTES and len(self.kept_layers) > 1:
+            self.kept_size -= len(self.kept_layers.pop(next(iter(self.kept_layers)))) * size
+
+    def shared_layers(self, cons: Constraints, parent: Constraints | None) -> list[np.ndarray]:
+        """The layers a plan under ``cons`` can take from its parent's plan under ``parent``
+        (kept by :meth:`keep_layers`): those before the first second the two differ at
+        (:func:`first_change`); none when the energy caps differ or nothing is kept."""
+        if parent is None or parent.energy_by != cons.energy_by:
+            return []
+        kept = self.kept_layers.get(parent)
+        return [] if kept is None else kept[: first_change(parent, cons)]
 
     def avoiding_array(self, cells: frozenset[int]) -> np.ndarray:
         """:meth:`avoiding` as an int64 array."""
@@ -326,6 +354,17 @@ class Constraints:
         return not any(c == final or c in cells[t0:] for c, t0 in self.off_from)
 
 
+def first_change(old: Constraints, new: Constraints) -> int:
+    """The first layer of the low level (:func:`_plans`) that two sets of constraints with the
+    same energy cap may give differently: a vertex constraint at ``t`` acts on layer ``t``,
+    a move constraint from ``t`` on layer ``t + 1``, an ``off_from`` from ``t0`` on the layers
+    from ``t0``; the finish bounds act on no layer. Every layer before it is the same."""
+    seconds = [t for _, t in old.vertex ^ new.vertex]
+    seconds += [t + 1 for _, _, t in old.edge ^ new.edge]
+    seconds += [t0 for _, t0 in old.off_from ^ new.off_from]
+    return min(seconds, default=sys.maxsize)
+
+
 def path_energy(agent: _Agent, path: list[int]) -> int:
     """The energy of a path of local states, in automaton units."""
     return sum(
@@ -338,10 +377,13 @@ def path_energy(agent: _Agent, path: list[int]) -> int:
 UNREACHED = 1 << 62
 
 
-def plan_agent(agent: _Agent, cons: Constraints) -> tuple[int, list[int]] | None:
+def plan_agent(
+    agent: _Agent, cons: Constraints, parent: Constraints | None = None
+) -> tuple[int, list[int]] | None:
     """The least packed-cost path of one AGV under its constraints (:func:`_plans`), None when
-    no path exists."""
-    return next(_plans(agent, cons, frontier=False), None)
+    no path exists; ``parent``: constraints of an earlier plan whose layers may be shared
+    (:meth:`_Agent.shared_layers`)."""
+    return next(_plans(agent, cons, frontier=False, shared=agent.shared_layers(cons, parent)), None)
 
 
 def plan_frontier(agent: _Agent, cons: Constraints) -> list[tuple[int, list[int]]]:
@@ -358,10 +400,13 @@ def plan_frontier(agent: _Agent, cons: Constraints) -> list[tuple[int, list[int]
     return list(_plans(agent, cons, frontier=True))
 
 
-def _plans(agent: _Agent, cons: Constraints, frontier: bool) -> Iterator[tuple[int, list[int]]]:
+def _plans(
+    agent: _Agent, cons: Constraints, frontier: bool, shared: list[np.ndarray] | None = None
+) -> Iterator[tuple[int, list[int]]]:
     """The least packed-cost path of one AGV under its constraints: (packed cost, local state
     per second up to its finish); nothing when no path exists; with ``frontier`` every point of
-    :func:`plan_frontier`.
+    :func:`plan_frontier`; ``shared``: the first layers, when known from another plan
+    (:meth:`_Agent.shared_layers`; not with ``frontier``, whose cap falls as it goes).
 
     Layer by layer over the seconds up to the last second ``L`` any constraint speaks of: the
     least energy (the second part of the packed cost; the first, time, is the layer) of being
@@ -397,6 +442,9 @@ def _plans(agent: _Agent, cons: Constraints, frontier: bool) -> Iterator[tuple[i
     first = min([t for t in vertex_at] + [t + 1 for t in edge_at] + list(off.values()) + [last + 1])
     begin = max(0, first - 1)
     agent.free_layers(begin)
+    known = agent.free_energy[: begin + 1]
+    if shared and len(shared) > len(known) and not frontier:
+        known = shared
     t = 0
     energy = agent.free_energy[0]
     layers: list[np.ndarray] = [energy]
@@ -412,6 +460,8 @@ def _plans(agent: _Agent, cons: Constraints, frontier: bool) -> Iterator[tuple[i
             best_total, best_state = int(totals[k]), int(reach[can][k])
             if cons.finish_by is not None and (best_total >> ENERGY_BITS) > cons.finish_by:
                 return
+            if not frontier:
+                agent.keep_layers(cons, layers)
             path = _backtrack(agent, layers, best_state, edge_at)
             while not agent.finished[path[-1]]:
                 here = path[-1]
@@ -438,15 +488,17 @@ def _plans(agent: _Agent, cons: Constraints, frontier: bool) -> Iterator[tuple[i
             if not frontier:
                 break
         if done is not None:
+            if not frontier:
+                agent.keep_layers(cons, layers)
             yield (t << ENERGY_BITS) + int(energy[done]), _backtrack(agent, layers, done, edge_at)
             if not frontier or cap is None or energy[done] == 0:
                 return
             cap = int(energy[done]) - 1  # the next point: below this energy
         if cons.finish_by is not None and t >= cons.finish_by:
             return
-        if t < begin:  # still unconstrained
+        if t + 1 < len(known):  # unconstrained, or as in the plan the layers are shared with
             t += 1
-            energy = agent.free_energy[t]
+            energy = known[t]
             layers.append(energy)
             continue
         nxt = agent.step(energy, edge_at.get(t, []))
@@ -610,13 +662,17 @@ class _Search:
     cache: dict[tuple[int, Constraints], tuple[int, list[int]] | None] = field(default_factory=dict)
     pairs: dict[tuple[int, int, Constraints, Constraints], int | None] = field(default_factory=dict)
 
-    def plan(self, who: int, cons: Constraints) -> tuple[int, list[int]] | None:
+    def plan(
+        self, who: int, cons: Constraints, parent: Constraints | None = None
+    ) -> tuple[int, list[int]] | None:
+        """AGV ``who``'s least-cost path under ``cons`` (cached); ``parent``: the constraints
+        of the path it replaces, whose layers it may share."""
         key = (id(self.agents[who]), cons)
         if key not in self.cache:
             self.low_level += 1
             if len(self.cache) > CACHE_SIZE:
                 self.cache.clear()
-            self.cache[key] = plan_agent(self.agents[who], cons)
+            self.cache[key] = plan_agent(self.agents[who], cons, parent)
         return self.cache[key]
 
     def child(self, node: _Node, cons: list[Constraints]) -> _Node | None:
@@ -625,7 +681,7 @@ class _Search:
         for who, (old, new) in enumerate(zip(node.constraints, cons, strict=True)):
             if old is new or new.allows(self.agents[who], paths[who], costs[who]):
                 continue
-            found = self.plan(who, new)
+            found = self.plan(who, new, old)
             if found is None:
                 return None
             costs[who], paths[who] = found
@@ -636,6 +692,11 @@ class _Search:
 
 #: low-level results kept (cleared when full)
 CACHE_SIZE = 200_000
+#: a child's plan starts from its parent's layers up to its new constraint (benchmark variant
+#: ``nolayers``: from the unconstrained ones); the last plans' layers kept per agent, up to
+#: this many bytes (about 100 plans of the reference case's automata)
+REUSE_LAYERS = True
+LAYER_BYTES = 32 << 20
 #: the searches of the last scenarios (their automata and low-level results), by identity
 _SEARCHES: dict[tuple[int, str, bool], tuple[Instance, _Search]] = {}
 SEARCHES_KEPT = 2
