@@ -114,6 +114,24 @@ def test_front_schedules_are_numbered_in_the_file_name_only(tmp_path: Path, caps
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.d"]
 
 
+def test_front_files_of_an_earlier_larger_front_are_named_not_left_unsaid(
+    tmp_path: Path, capsys
+) -> None:
+    """A front written over the files of an earlier one with more points: the run says which
+    files it did not write (they would pass for points of this front), and leaves them."""
+    for i in (1, 2, 3):
+        (tmp_path / f"sched-{i}.json").write_text("{}", encoding="utf-8")
+    argv = ["milp", str(TINY), "--scenario", KEY, "--objective", "front"]
+    code, text, err = _run(
+        capsys, [*argv, "--front-objectives", "G1", "--out", str(tmp_path / "sched.json")]
+    )
+    assert code == 0, err
+    assert "--- point 1 of 1" in text and "--- point 2" not in text
+    assert "note: sched-2.json, sched-3.json not written by this run" in err, err
+    assert (tmp_path / "sched-2.json").read_text(encoding="utf-8") == "{}"
+    assert (tmp_path / "sched-1.json").read_text(encoding="utf-8") != "{}"
+
+
 def test_milp_prints_its_gap_in_three_digits(tmp_path: Path, capsys) -> None:
     """The gap line is `gap 0` for a proven result (never `0.0228310502283105`-like digits or
     a Python repr)."""

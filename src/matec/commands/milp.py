@@ -132,7 +132,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--out",
         type=output_path,
         metavar="SCHEDULE.json",
-        help="write the schedule here (front: one file per point, suffixed -1, -2, ...)",
+        help="write the schedule here (front: one file per point, suffixed -1, -2, ...; files "
+        "of an earlier front with more points are named in a note, never removed)",
     )
     parser.add_argument(
         "--lp", type=output_path, metavar="PATH", help="export the model (.lp or .mps) and continue"
@@ -210,6 +211,19 @@ def front_point_path(out: str, point: int) -> Path:
     ``sched-1.json`` in the same folder (the number never goes into a folder name)."""
     path = Path(out)
     return path.with_name(f"{path.stem}-{point}{path.suffix}")
+
+
+def stale_point_files(out: str, points: int, written: set[int]) -> list[Path]:
+    """Files of :func:`front_point_path` that exist but this run did not write: a point
+    without a schedule, or the points beyond this front's ``points`` left by an earlier run
+    with more (they are named, never removed)."""
+    stale = [front_point_path(out, i) for i in range(1, points + 1) if i not in written]
+    stale = [p for p in stale if p.exists()]
+    beyond = points + 1
+    while front_point_path(out, beyond).exists():
+        stale.append(front_point_path(out, beyond))
+        beyond += 1
+    return stale
 
 
 def is_front_point_file(path: str, out: str) -> bool:
@@ -345,13 +359,20 @@ def run(args: argparse.Namespace) -> int:
                 settings=settings,
                 formulation=args.formulation,
             )
+        written = set()
         for i, r in enumerate(results, 1):
             print(f"--- point {i} of {len(results)}", file=note)
             _print_result(r, args.json)
             if args.out and r.schedule is not None:
                 path = front_point_path(args.out, i)
                 save_schedule(r.schedule, path)
+                written.add(i)
                 print(f"schedule     {path}", file=note)
+        if args.out:
+            stale = stale_point_files(args.out, len(results), written)
+            if stale:
+                names = ", ".join(p.name for p in stale)
+                print(f"note: {names} not written by this run (left as they were)", file=sys.stderr)
         return exit_code([r.status for r in results])
     if args.solver == "search":
         from matec.search.joint import solve_by_search
