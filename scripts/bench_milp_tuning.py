@@ -19,7 +19,9 @@ within the caps alone first and under its budget only where that optimum is abov
 (the order before session 13); ``before13`` is ``capsfirst``, ``nopairs`` and ``head1`` at
 once; ``noothers`` (both modes) starts without the other AGVs' G1 bounds by conflict-based
 search (:func:`matec.milp.subsets.search_others`); ``nolayers`` (both modes) plans every child
-of the searches from the unconstrained layers, not from its parent's (``cbs.REUSE_LAYERS``).
+of the searches from the unconstrained layers, not from its parent's (``cbs.REUSE_LAYERS``);
+``thread`` (both modes) runs a solve that has a search beside it in HiGHS's own thread, cancelled
+when HiGHS next looks, not in a child process ended at once (:mod:`matec.milp.child_solve`).
 ``noimprove`` (both modes) starts from the planning schedule without its local improvement;
 ``noabsgap`` solves each level to HiGHS' own absolute gap instead of one value step,
 ``noloaded`` runs the levels after G3 without the loaded-slack model, ``lexbefore`` without both;
@@ -93,7 +95,7 @@ from matec.commands.arguments import (
 )
 from matec.errors import MatecInputError
 from matec.instance import load_instance
-from matec.milp import cbs_zones, solvers, staged, subsets, witnesses, zone_pruning
+from matec.milp import cbs_zones, child_solve, solvers, staged, subsets, witnesses, zone_pruning
 from matec.milp import deadlines as deadlines_module
 from matec.milp import levels as levels_module
 from matec.milp import solve as solve_module
@@ -166,6 +168,7 @@ MODEL_SWITCHES = (
     ),
     Switch(subsets, "OTHERS_BY_SEARCH", on_except("noothers")),
     Switch(cbs_module, "REUSE_LAYERS", on_except("nolayers")),
+    Switch(child_solve, "SOLVE_IN_CHILD", on_except("thread")),
 )
 #: the settings the variants of a front turn (each variant's name says which it turns off)
 FRONT_SWITCHES = (
@@ -289,6 +292,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "capsfirst": ({}, {}),  # front: a G3 zone by the caps' search first, then under its budget
     "noothers": ({}, {}),  # no others' G1 by conflict-based search before the model (session 14)
     "nolayers": ({}, {}),  # the searches' low level without the parent's layers (session 15)
+    "thread": ({}, {}),  # a solve with a search beside it in HiGHS's thread, not a child process
 }
 
 

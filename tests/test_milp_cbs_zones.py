@@ -96,15 +96,20 @@ def test_per_metre_energy_leaves_a_g4_zone_to_the_milp():
     assert cbs_zones.zone_by_cbs(_search(instance, scenario), (1.0,), {"G4": 5000.0}) is None
 
 
+@pytest.mark.parametrize("in_child", [True, False])
 @pytest.mark.parametrize("race", [False, True])
-def test_zones_answered_beside_their_milp_give_the_milp_front(monkeypatch, race):
+def test_zones_answered_beside_their_milp_give_the_milp_front(monkeypatch, race, in_child):
     """With the zones' searches before any model cut to nothing (every zone reaches the MILP),
     the capped search beside each zone's solve (a spare core) gives the same proven front as the
     MILP alone. ``race``: the real race (whoever finishes first); else a search beside the
     solve that ignores the solve's end, so that it answers every zone it can and the solve is
-    cancelled: the log says so."""
+    cancelled: the log says so. ``in_child``: the solve in a forked child process, ended at
+    once (:mod:`matec.milp.child_solve`); else in HiGHS's thread, cancelled."""
     from matec import machine
+    from matec.milp import child_solve
     from matec.milp import solve as solve_module
+
+    monkeypatch.setattr(child_solve, "SOLVE_IN_CHILD", in_child)
     from matec.search.cbs import Budget
 
     instance = load_instance(TINY)

@@ -164,3 +164,126 @@ def test_a_signal_stops_the_routing_search_at_once() -> None:
         timer.cancel()
         signal.signal(signal.SIGINT, outer)
     assert time.perf_counter() - started < 30
+
+
+def _small_knapsack():  # noqa: ANN202 - a highspy.Highs
+    """A 30-item knapsack HiGHS closes in well under a second."""
+    import highspy
+
+    rng = np.random.default_rng(1)
+    n = 30
+    weights, values = rng.integers(10, 100, n), rng.integers(10, 100, n)
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("threads", 1)
+    h.setOptionValue("time_limit", 30.0)
+    cols = np.arange(n, dtype=np.int32)
+    for _ in range(n):
+        h.addVar(0, 1)
+    h.changeColsIntegrality(n, cols, np.array([highspy.HighsVarType.kInteger] * n))
+    h.changeColsCost(n, cols, -values.astype(float))
+    h.addRow(-highspy.kHighsInf, float(weights.sum() // 3), n, cols, weights.astype(float))
+    return h
+
+
+def _waiting(solver_done) -> bool:  # noqa: ANN001 - the solve's done check
+    """A beside task that waits for the solve and does not answer."""
+    while not solver_done():
+        time.sleep(0.01)
+    return False
+
+
+def test_a_solve_in_a_child_process_reports_what_a_solve_here_does() -> None:
+    """The forked child's run (:func:`~matec.milp.child_solve.run_in_child`) of a model gives the
+    same status, objective, bound and columns as running it in this process, and leaves no
+    process behind."""
+    import multiprocessing
+
+    from matec.milp.child_solve import HighsRun, run_in_child
+
+    h = _small_knapsack()
+    child = run_in_child(h, _waiting)
+    assert not multiprocessing.active_children()
+    h.run()
+    here = HighsRun.read(h)
+    assert child.status == here.status == h.getModelStatus().kOptimal
+    assert child.feasible and not child.ended_by_task
+    assert child.objective == pytest.approx(here.objective)
+    assert child.dual_bound == pytest.approx(here.dual_bound)
+    assert child.x is not None and here.x is not None
+    assert np.allclose(child.x, here.x)
+    assert float(np.dot(-h.getLp().col_cost_, np.round(child.x))) == pytest.approx(-here.objective)
+
+
+def test_a_task_that_answers_ends_the_child_solve_at_once() -> None:
+    """A task answering 0.3 s into a 60 s solve ends the child process: the run is ended (no
+    solution, no bound) within seconds and no process is left."""
+    import multiprocessing
+
+    from matec.milp.child_solve import run_in_child
+
+    h = _hard_knapsack(60.0)
+    seen: list[bool] = []
+
+    def task(solver_done) -> bool:  # noqa: ANN001
+        time.sleep(0.3)
+        seen.append(solver_done())
+        return True
+
+    started = time.perf_counter()
+    run = run_in_child(h, task)
+    assert time.perf_counter() - started < 10
+    assert seen == [False]
+    assert run.ended_by_task and not run.feasible and run.dual_bound is None
+    assert not multiprocessing.active_children()
+
+
+def test_a_child_solve_that_dies_is_an_error_not_a_hang() -> None:
+    """A child killed before it reports is a RuntimeError naming its exit code (no wait for a
+    report that never comes)."""
+    import multiprocessing
+    import os
+
+    from matec.milp.child_solve import run_in_child
+
+    def kill_the_child(solver_done) -> bool:  # noqa: ANN001
+        for child in multiprocessing.active_children():
+            os.kill(child.pid, signal.SIGKILL)
+        return _waiting(solver_done)
+
+    started = time.perf_counter()
+    with pytest.raises(RuntimeError, match="exit code -9"):
+        run_in_child(_hard_knapsack(60.0), kill_the_child)
+    assert time.perf_counter() - started < 10
+    assert not multiprocessing.active_children()
+
+
+def test_ctrl_c_beside_a_child_solve_ends_the_child_and_reaches_the_caller() -> None:
+    """KeyboardInterrupt raised in the beside task reaches the caller, the child ended."""
+    import multiprocessing
+
+    from matec.milp.child_solve import run_in_child
+
+    def interrupted(solver_done) -> bool:  # noqa: ANN001, ARG001
+        time.sleep(0.2)
+        raise KeyboardInterrupt
+
+    started = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        run_in_child(_hard_knapsack(60.0), interrupted)
+    assert time.perf_counter() - started < 10
+    assert not multiprocessing.active_children()
+
+
+def test_a_daemonic_process_solves_in_its_own_thread(monkeypatch) -> None:
+    """multiprocessing forbids a daemonic process (a Dask worker) children: there the solve
+    stays in HiGHS's thread."""
+    import types
+
+    from matec.milp import child_solve
+
+    monkeypatch.setattr(child_solve, "SOLVE_IN_CHILD", True)
+    assert child_solve.available()
+    daemonic = types.SimpleNamespace(daemon=True)
+    monkeypatch.setattr(child_solve.multiprocessing, "current_process", lambda: daemonic)
+    assert not child_solve.available()

@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from matec.milp import child_solve
+from matec.milp.child_solve import HighsRun
 from matec.milp.formulation import SolverSettings
 from matec.vocabulary import SolverStatus
 
@@ -104,6 +106,23 @@ def moot() -> bool:
     return state is not None and state.answered
 
 
+def take_beside_task() -> BesideTask | None:
+    """The task of the enclosing :func:`beside` block if no solve has run it yet (it is then
+    this solve's: the block's answer is recorded by :func:`answered`), else None."""
+    state = _BESIDE.get()
+    if state is None or state.ran:
+        return None
+    state.ran = True
+    return state.task
+
+
+def answered() -> None:
+    """The task of the enclosing :func:`beside` block has answered: the block is moot."""
+    state = _BESIDE.get()
+    assert state is not None, "answered() outside a beside block"
+    state.answered = True
+
+
 def _lower_interrupt(event: Any) -> None:
     """HiGHS keeps the interrupt of a cancelled run raised in the runs after it: lower it at
     each of its checks, before highspy's own check raises it for a cancelled one."""
@@ -123,15 +142,11 @@ def run_interruptibly(h: Any) -> None:
         h.cbMipInterrupt += _lower_interrupt
         h.matec_interrupts = True
     h.HandleUserInterrupt = True  # highspy's check, after the one above: raise when cancelled
-    state = _BESIDE.get()
-    task = None
-    if state is not None and not state.ran:
-        state.ran, task = True, state.task
+    task = take_beside_task()
     h.startSolve()
     try:
         if task is not None and task(lambda: not h.is_solver_running()):
-            assert state is not None
-            state.answered = True
+            answered()
             h.cancelSolve()
         while not h.wait(0.1)[0]:
             pass
@@ -582,9 +597,6 @@ class DirectHighs:
                 self.h.changeColsBounds(len(cols), cols, np.zeros(len(cols)), upper)
 
     def solve(self) -> SolveOutcome:
-        import highspy
-        import numpy as np
-
         start = self._start if self._start is not None else self.x
         if start is not None and len(start) == self.h.getNumCol():
             self.h.setSolution(
@@ -592,14 +604,31 @@ class DirectHighs:
             )
         self._start = None
         began = time.perf_counter()
-        run_interruptibly(self.h)
+        run = self._run()
         seconds = time.perf_counter() - began
-        status = self.h.getModelStatus()
-        info = self.h.getInfo()
-        has = info.primal_solution_status == highspy.SolutionStatus.kSolutionStatusFeasible
+        if run.x is not None:
+            self.x = run.x
+        return self._outcome(run, seconds)
+
+    def _run(self) -> HighsRun:
+        """Run HiGHS: in a forked child where a search runs beside this solve
+        (:mod:`matec.milp.child_solve`: it ends at once when the search answers), else in
+        HiGHS's own thread (:func:`run_interruptibly`)."""
+        task = take_beside_task() if child_solve.available() else None
+        if task is None:
+            run_interruptibly(self.h)
+            return HighsRun.read(self.h)
+        run = child_solve.run_in_child(self.h, task)
+        if run.ended_by_task:
+            answered()
+        return run
+
+    def _outcome(self, run: HighsRun, seconds: float) -> SolveOutcome:
+        """The outcome of ``run``, a solve of ``seconds``."""
+        import highspy
+
+        status, has = run.status, run.feasible
         ms = highspy.HighsModelStatus
-        if has:
-            self.x = np.array(self.h.getSolution().col_value)
         if status == ms.kOptimal and has:
             kind = SolverStatus.OPTIMAL if self.settings.mip_gap == 0 else SolverStatus.FEASIBLE
         elif status in (ms.kInfeasible, ms.kUnboundedOrInfeasible):
@@ -608,12 +637,11 @@ class DirectHighs:
             kind = SolverStatus.FEASIBLE if has else SolverStatus.LIMIT
         else:
             kind = SolverStatus.ERROR
-        obj = info.objective_function_value if has else None
-        bound = info.mip_dual_bound if abs(info.mip_dual_bound) < 1e30 else None
+        bound = run.dual_bound
         step = getattr(self, "step", None)
         if bound is not None and step:  # the least multiple of the step at or above the bound
             bound = step * np.ceil(bound / step - 1e-6)
-        return SolveOutcome(kind, obj, bound, seconds, self.h.modelStatusToString(status))
+        return SolveOutcome(kind, run.objective, bound, seconds, run.message)
 
     def agv_values(self) -> tuple[list[float], list[float]]:
         """Per-AGV running times and energies of the current solution."""
