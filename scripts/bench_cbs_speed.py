@@ -8,9 +8,10 @@ differ in any search's status, bound or nodes (a speed-up must not change the se
 
 Each tree runs in its own interpreter (``--before``: a git commit of this repository, exported
 with ``git archive`` into a temporary folder, or a path to a source tree), alternating which
-goes first, ``--repeat`` times (the least CPU seconds per search are kept):
+goes first, ``--repeat`` times (the least CPU seconds per search are kept); ``--out`` writes
+the printed table as a CSV too (with a last row ``total``):
 
-    .venv/bin/python scripts/bench_cbs_speed.py --before c7ca3ea --repeat 2
+    .venv/bin/python scripts/bench_cbs_speed.py --before c7ca3ea --repeat 2 --out speed.csv
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from pathlib import Path
 import pandas as pd
 
 from matec.cli import run_reporting_errors
-from matec.commands.arguments import parse_checked, positive_int
+from matec.commands.arguments import output_path, parse_checked, positive_int
 
 ROOT = Path(__file__).resolve().parents[1]
 INSTANCE = ROOT / "instances" / "paper-10x10-5t-3a.json"
@@ -113,8 +114,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--before", help="a commit, or an older source tree (required)")
     parser.add_argument("--repeat", type=positive_int, default=1, help="runs of each tree")
+    parser.add_argument("--out", type=output_path, help="also write the table to this CSV")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
-    args = parse_checked(parser, argv)
+    args = parse_checked(parser, argv, files=("--out",))
     if args.child:
         print(json.dumps(run_searches()))
         return 0
@@ -137,6 +139,10 @@ def main(argv: list[str] | None = None) -> int:
         f"total CPU s: before {total_before:.2f}, this {total_this:.2f}, "
         f"ratio {total_this / max(total_before, 1e-9):.3f}"
     )
+    if args.out is not None:
+        total = {"search": "total", "before_cpu_s": total_before, "this_cpu_s": total_this}
+        total["ratio"] = round(total_this / max(total_before, 1e-9), 3)
+        pd.concat([table, pd.DataFrame([total])]).to_csv(args.out, index=False)
     for line in differ:
         print(f"DIFFERENT: {line}", file=sys.stderr)
     return 1 if differ else 0

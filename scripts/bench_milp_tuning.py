@@ -164,7 +164,7 @@ MODEL_SWITCHES = (
     Switch(
         levels_module,
         "CBS_HEAD_COLUMNS_PER_SECOND",
-        lambda name: float("inf") if name in ("head1", "before13") else HEAD_COLUMNS,
+        lambda name: float("inf") if name in ("head1", "before13", "head025") else HEAD_COLUMNS,
     ),
     Switch(subsets, "OTHERS_BY_SEARCH", on_except("noothers")),
     Switch(cbs_module, "REUSE_LAYERS", on_except("nolayers")),
@@ -207,7 +207,7 @@ LEX_SWITCHES = (
     Switch(
         levels_module,
         "CBS_BESIDE_HEAD_SECONDS",
-        lambda name: CBS_SECONDS if name == "head8" else BESIDE_HEAD,
+        lambda name: {"head8": CBS_SECONDS, "head025": 0.25}.get(name, BESIDE_HEAD),
     ),
     Switch(levels_module, "CBS_SECONDS", lambda name: 20.0 if name == "cbs20" else CBS_SECONDS),
     Switch(levels_module, "CBS_NODES", lambda name: 5_000 if name == "cbs20" else CBS_NODES),
@@ -273,6 +273,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "nobeside": ({}, {}),  # the levels' and zones' searches before their MILP, not beside it
     "head8": ({}, {}),  # ... beside it after a head start of 8 s alone (not 1 s)
     "head1": ({}, {}),  # ... after 1 s alone on every model (not 1 s per 10k columns)
+    "head025": ({}, {}),  # ... after 0.25 s alone on every model
     "nog4floor": ({}, {}),  # the G4 level without the per-AGV floor from G1 and G2
     "noprune": ({}, {}),  # front: no arcs fixed by the zones' route caps
     "nopointwit": ({}, {}),  # front: a model's points are no witnesses of the widened one

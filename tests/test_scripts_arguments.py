@@ -135,6 +135,11 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             "--before: 'no-such-commit' is neither a source tree",
         ),
         "cbs speed: no tree to compare": (["bench_cbs_speed.py"], 2, "--before is required"),
+        "cbs speed: csv onto a folder": (
+            ["bench_cbs_speed.py", "--before", "HEAD", "--out", str(folder)],
+            1,
+            "--out",
+        ),
         "cbs speed: no runs": (
             ["bench_cbs_speed.py", "--before", "HEAD", "--repeat", "0"],
             2,
