@@ -21,7 +21,9 @@ once; ``noothers`` (both modes) starts without the other AGVs' G1 bounds by conf
 search (:func:`matec.milp.subsets.search_others`); ``nolayers`` (both modes) plans every child
 of the searches from the unconstrained layers, not from its parent's (``cbs.REUSE_LAYERS``);
 ``thread`` (both modes) runs a solve that has a search beside it in HiGHS's own thread, cancelled
-when HiGHS next looks, not in a child process ended at once (:mod:`matec.milp.child_solve`).
+when HiGHS next looks, not in a child process ended at once (:mod:`matec.milp.child_solve`),
+and with the head start by model size (the search's 0.25 s alone is for a solve in a child);
+``headbymodel`` solves in the child after that head start by model size.
 ``noimprove`` (both modes) starts from the planning schedule without its local improvement;
 ``noabsgap`` solves each level to HiGHS' own absolute gap instead of one value step,
 ``noloaded`` runs the levels after G3 without the loaded-slack model, ``lexbefore`` without both;
@@ -134,6 +136,7 @@ TAIL_SECONDS = levels_module.CBS_TAIL_SECONDS
 #: today's budget of the G1 and G3 levels' searches (variant ``cbs20``: 20 CPU s, 5,000 nodes)
 CBS_SECONDS, CBS_NODES = levels_module.CBS_SECONDS, levels_module.CBS_NODES
 BESIDE_HEAD = levels_module.CBS_BESIDE_HEAD_SECONDS
+CHILD_HEAD = levels_module.CBS_CHILD_HEAD_SECONDS
 HEAD_COLUMNS = levels_module.CBS_HEAD_COLUMNS_PER_SECOND
 #: the variants without any zone answered by the conflict-based search
 CBS_ZONES_OFF = ("nocbszone", "before", "frontbefore", "before7")
@@ -164,11 +167,16 @@ MODEL_SWITCHES = (
     Switch(
         levels_module,
         "CBS_HEAD_COLUMNS_PER_SECOND",
-        lambda name: float("inf") if name in ("head1", "before13", "head025") else HEAD_COLUMNS,
+        lambda name: float("inf") if name in ("head1", "before13") else HEAD_COLUMNS,
     ),
     Switch(subsets, "OTHERS_BY_SEARCH", on_except("noothers")),
     Switch(cbs_module, "REUSE_LAYERS", on_except("nolayers")),
     Switch(child_solve, "SOLVE_IN_CHILD", on_except("thread")),
+    Switch(
+        levels_module,
+        "CBS_CHILD_HEAD_SECONDS",
+        lambda name: None if name in ("headbymodel", "head1", "head8", "before13") else CHILD_HEAD,
+    ),
 )
 #: the settings the variants of a front turn (each variant's name says which it turns off)
 FRONT_SWITCHES = (
@@ -207,7 +215,7 @@ LEX_SWITCHES = (
     Switch(
         levels_module,
         "CBS_BESIDE_HEAD_SECONDS",
-        lambda name: {"head8": CBS_SECONDS, "head025": 0.25}.get(name, BESIDE_HEAD),
+        lambda name: CBS_SECONDS if name == "head8" else BESIDE_HEAD,
     ),
     Switch(levels_module, "CBS_SECONDS", lambda name: 20.0 if name == "cbs20" else CBS_SECONDS),
     Switch(levels_module, "CBS_NODES", lambda name: 5_000 if name == "cbs20" else CBS_NODES),
@@ -273,7 +281,6 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "nobeside": ({}, {}),  # the levels' and zones' searches before their MILP, not beside it
     "head8": ({}, {}),  # ... beside it after a head start of 8 s alone (not 1 s)
     "head1": ({}, {}),  # ... after 1 s alone on every model (not 1 s per 10k columns)
-    "head025": ({}, {}),  # ... after 0.25 s alone on every model
     "nog4floor": ({}, {}),  # the G4 level without the per-AGV floor from G1 and G2
     "noprune": ({}, {}),  # front: no arcs fixed by the zones' route caps
     "nopointwit": ({}, {}),  # front: a model's points are no witnesses of the widened one
@@ -294,6 +301,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "noothers": ({}, {}),  # no others' G1 by conflict-based search before the model (session 14)
     "nolayers": ({}, {}),  # the searches' low level without the parent's layers (session 15)
     "thread": ({}, {}),  # a solve with a search beside it in HiGHS's thread, not a child process
+    "headbymodel": ({}, {}),  # ... in a child, after the head start by model size (not 0.25 s)
 }
 
 

@@ -228,3 +228,25 @@ def test_g4_floor_closes_the_hardest_reference_level(reference):
     assert _g4_floor(reference, scenario, 210, 95) == 35800
     assert _g4_floor(reference, scenario, 210, 94) == 35600  # the floor follows G2
     assert _g4_floor(reference, scenario, 210, 200) is None  # no AGV can run 200 s of 210
+
+
+def test_the_head_start_is_short_only_where_a_moot_solve_ends_at_once(tiny, monkeypatch):
+    """A search runs alone 0.25 s before the MILP joins it where that solve runs in a child
+    process ended at once (the direct backend); in HiGHS's thread (Pyomo's backend, or no
+    child processes) it runs at least 1 s, one more per 10,000 columns."""
+    from matec.milp import child_solve, levels
+    from matec.milp.handles import build_handle
+
+    scenario = Scenario.from_key(tiny, "A1:K3|A2:K1,K2")
+    hb = HorizonBounds.of(tiny, scenario)
+    deadlines = {a: t + 4 for a, t in hb.times.items() if t > 0}
+    direct, _ = build_handle(tiny, scenario, "staged", deadlines, SolverSettings())
+    pyomo, _ = build_handle(tiny, scenario, "staged", deadlines, SolverSettings(backend="pyomo"))
+    monkeypatch.setattr(child_solve, "SOLVE_IN_CHILD", True)
+    assert levels.head_seconds(direct) == levels.CBS_CHILD_HEAD_SECONDS == 0.25
+    assert levels.head_seconds(pyomo) == 1.0
+    monkeypatch.setattr(levels, "CBS_HEAD_COLUMNS_PER_SECOND", 10)
+    columns = int(pyomo.size()["variables"])
+    assert levels.head_seconds(pyomo) == pytest.approx(max(1.0, columns / 10))
+    monkeypatch.setattr(child_solve, "SOLVE_IN_CHILD", False)
+    assert levels.head_seconds(direct) == pytest.approx(max(1.0, direct.size()["variables"] / 10))

@@ -122,6 +122,11 @@ CBS_BESIDE_NODES = 100_000
 #: ``head8``: the whole budget alone first)
 CBS_BESIDE_HEAD_SECONDS = 1.0
 CBS_HEAD_COLUMNS_PER_SECOND = 10_000
+#: ... but where the solve runs in a child process that ends at once (the direct backend:
+#: :mod:`matec.milp.child_solve`) a moot solve costs nothing: a head start of this many CPU
+#: seconds on every model, for the searches that prove at once (None: the rule above;
+#: benchmark variant ``headbymodel``)
+CBS_CHILD_HEAD_SECONDS: float | None = 0.25
 
 
 def cbs_seconds(handle: SolveHandle) -> float:
@@ -133,6 +138,15 @@ def cbs_seconds(handle: SolveHandle) -> float:
 def head_seconds(handle: SolveHandle) -> float:
     """The search's head start alone before the MILP on this model joins it (at most its
     budget alone: :func:`search_level`)."""
+    from matec.milp import child_solve
+    from matec.milp.handles import DirectHandle
+
+    if (
+        CBS_CHILD_HEAD_SECONDS is not None
+        and isinstance(handle, DirectHandle)
+        and child_solve.available()
+    ):
+        return CBS_CHILD_HEAD_SECONDS
     columns = int(handle.size().get("variables", 0))
     return max(CBS_BESIDE_HEAD_SECONDS, columns / CBS_HEAD_COLUMNS_PER_SECOND)
 
