@@ -782,6 +782,54 @@ def write_sweep_doc(table: pd.DataFrame, names: list[str], args: argparse.Namesp
     doc.write_text(f"{head}{SWEEP_BEGIN}\n{block}{SWEEP_END}{tail}", encoding="utf-8")
 
 
+#: the wall time issue 16 asks of a solve, by objective: a lexicographic optimum, a front
+TARGET_SECONDS = {"lex": 5.0, "front": 20.0}
+
+
+def print_summary(table: pd.DataFrame, names: list[str], target: float) -> None:
+    """Print the wall time per scenario and variant (the median over repetitions), then per
+    variant the median, mean and max, the median ratio to ``base``, how many runs ended under
+    ``target`` seconds, how many were proven and how many found ``base``'s value."""
+    if table.rep.nunique() > 1:  # per scenario and variant the median over the repetitions
+        table = table.groupby(["scenario", "variant"], as_index=False).agg(
+            wall=("wall", "median"), status=("status", "first"), value=("value", "first")
+        )
+    wide = table.pivot(index="scenario", columns="variant", values="wall")[names]
+    print(wide.round(2).to_string())
+    base = table[table.variant == "base"].set_index("scenario")
+    under = f"< {target:g} s"
+    print(
+        f"\n{'variant':>10} {'median':>7} {'mean':>7} {'max':>7} {'ratio med':>9} "
+        f"{under:>7} {'proven':>6} {'same opt':>8}"
+    )
+    for name in names:
+        sub = table[table.variant == name].set_index("scenario")
+        ratio = (sub.wall / base.wall).dropna()
+        same = sum(sub.value[k] == base.value[k] for k in sub.index)
+        print(
+            f"{name:>10} {sub.wall.median():7.2f} {sub.wall.mean():7.2f} {sub.wall.max():7.2f} "
+            f"{statistics.median(ratio):9.2f} {(sub.wall < target).sum():7d} "
+            f"{(sub.status == 'optimal').sum():6d} {same:4d}/{len(sub)}"
+        )
+
+
+def print_summary_of(args: argparse.Namespace) -> None:
+    """``--table-only`` without ``--sweep``: :func:`print_summary` of the rows in ``--out``
+    (a run of this script), its variants in their order there."""
+    path = Path(args.out)
+    if not path.is_file():
+        raise MatecInputError("--out", f"{path} is not a file of rows of this script")
+    try:
+        table = pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as error:
+        raise MatecInputError("--out", f"{path} is not a CSV: {error}") from None
+    missing = {"scenario", "rep", "variant", "wall", "status", "value"} - set(table.columns)
+    if missing or "base" not in set(table.variant):
+        raise MatecInputError("--out", f"{path} lacks columns {sorted(missing)} or variant base")
+    names = ["base"] + [v for v in dict.fromkeys(table.variant) if v != "base"]
+    print_summary(table, names, TARGET_SECONDS["front" if args.front else "lex"])
+
+
 #: the options that only ``--sweep`` reads (their help starts with "sweep")
 SWEEP_OPTIONS = ("--doc", "--table-only", "--hardest", "--also", "--easiest", "--rank", "--resume")
 
@@ -791,7 +839,8 @@ def check_sweep_options(parser: argparse.ArgumentParser, args: argparse.Namespac
     a sweep option without ``--sweep``, ``--rank`` without ``--hardest`` or ``--easiest``,
     ``--also`` without ``--table-only``."""
     if not args.sweep:
-        refuse_given(parser, args, SWEEP_OPTIONS, "is read only with --sweep")
+        ignored = [o for o in SWEEP_OPTIONS if o != "--table-only"]
+        refuse_given(parser, args, ignored, "is read only with --sweep")
     if not (args.hardest or args.easiest):
         refuse_given(parser, args, ["--rank"], "is read only with --hardest or --easiest")
     if not args.table_only:  # a run's sweep ignored it
@@ -828,7 +877,9 @@ def main() -> None:
     )
     parser.add_argument("--doc", default="", help="sweep: write the table into this Markdown")
     parser.add_argument(
-        "--table-only", action="store_true", help="sweep: the table of the rows in --out, no runs"
+        "--table-only",
+        action="store_true",
+        help="the summary (with --sweep: the sweep's table) of the rows in --out, no runs",
     )
     parser.add_argument(
         "--hardest",
@@ -862,6 +913,9 @@ def main() -> None:
         check_sweep_doc(Path(args.doc))
     if args.sweep:
         run_sweep(args, names)
+        return
+    if args.table_only:
+        print_summary_of(args)
         return
     if args.cases == CaseSet.CONGESTION:
         run_congestion(args, names)
@@ -899,26 +953,7 @@ def main() -> None:
     if args.level_seconds:
         shown = ["scenario", "rep", "variant", "wall", "solve", "levels", "load"]
         print(table[shown].round({"wall": 1, "solve": 1}).to_string(index=False) + "\n")
-    if args.repeat > 1:  # per scenario and variant the median over the repetitions
-        table = table.groupby(["scenario", "variant"], as_index=False).agg(
-            wall=("wall", "median"), status=("status", "first"), value=("value", "first")
-        )
-    wide = table.pivot(index="scenario", columns="variant", values="wall")[names]
-    print(wide.round(2).to_string())
-    base = table[table.variant == "base"].set_index("scenario")
-    print(
-        f"\n{'variant':>10} {'median':>7} {'mean':>7} {'max':>7} {'ratio med':>9} "
-        f"{'proven':>6} {'same opt':>8}"
-    )
-    for name in names:
-        sub = table[table.variant == name].set_index("scenario")
-        ratio = (sub.wall / base.wall).dropna()
-        same = sum(sub.value[k] == base.value[k] for k in sub.index)
-        print(
-            f"{name:>10} {sub.wall.median():7.2f} {sub.wall.mean():7.2f} {sub.wall.max():7.2f} "
-            f"{statistics.median(ratio):9.2f} {(sub.status == 'optimal').sum():6d} "
-            f"{same:4d}/{len(sub)}"
-        )
+    print_summary(table, names, TARGET_SECONDS["front" if args.front else "lex"])
     print(f"raw rows: {args.out}")
 
 

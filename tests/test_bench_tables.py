@@ -136,3 +136,34 @@ def test_bench_milp_tuning_reads_its_default_ranking_from_any_folder(
         _run_main(bench, monkeypatch, ["--sweep", "--hardest", "2", "--out", "t.csv"])
     ranked = pd.read_csv(Path(bench.ROOT) / "docs" / "data" / "front_rank.csv")
     assert drawn == [list(ranked["scenario"][:2])]
+
+
+def test_bench_milp_tuning_summarises_its_rows_without_a_run(
+    monkeypatch, tmp_path: Path, capsys
+) -> None:
+    """--table-only without --sweep prints the summary of the rows in --out: per variant the
+    median, the runs under the issue's target (20 s for a front), the proven ones and the
+    ones with base's value, the variants in the rows' order."""
+    bench = load_script("bench_milp_tuning")
+    rows = [
+        ("s1", "thread", 30.0, "optimal", "v1"),
+        ("s1", "base", 10.0, "optimal", "v1"),
+        ("s2", "base", 25.0, "time_limit", "v2"),
+        ("s2", "thread", 15.0, "optimal", "v3"),
+    ]
+    csv = tmp_path / "rows.csv"
+    pd.DataFrame(
+        [
+            {"scenario": k, "rep": 0, "variant": v, "wall": w, "status": st, "value": val}
+            for k, v, w, st, val in rows
+        ]
+    ).to_csv(csv, index=False)
+    monkeypatch.setattr(bench, "run_front", None)  # no run: a call would fail
+    _run_main(bench, monkeypatch, ["--front", "--table-only", "--out", str(csv)])
+    lines = capsys.readouterr().out.splitlines()
+    head = next(line for line in lines if line.split()[:1] == ["variant"] and "median" in line)
+    assert "< 20 s" in head
+    summary = {line.split()[0]: line.split()[1:] for line in lines[lines.index(head) + 1 :]}
+    # median, mean, max, ratio median, under 20 s, proven, same value
+    assert summary["base"] == ["17.50", "17.50", "25.00", "1.00", "1", "1", "2/2"]
+    assert summary["thread"] == ["22.50", "22.50", "30.00", "1.80", "1", "2", "1/2"]

@@ -200,6 +200,16 @@ def _cases(folder: Path, afile: Path) -> dict[str, tuple[list[str], int, str]]:
             1,
             "--cases: is an option of a run, not of --from-rows",
         ),
+        "summary of rows that are not this script's": (
+            ["bench_milp_tuning.py", "--table-only", "--out", str(afile)],
+            1,
+            "lacks columns",
+        ),
+        "summary of no rows": (
+            ["bench_milp_tuning.py", "--table-only", "--out", str(folder / "none.csv")],
+            1,
+            "none.csv is not a file of rows",
+        ),
         "sweep run with the table's --also": (  # a run's sweep ignored it
             ["bench_milp_tuning.py", "--sweep", "--also", str(afile)],
             1,
