@@ -2,11 +2,12 @@
 
 HiGHS 1.16 looks at its interrupt callbacks in the MIP's branch-and-bound and in a plain LP's
 simplex, not inside the MIP's root LP: a solve cancelled there goes on for as long as that LP
-takes (7 s of a 26 s lexicographic solve, measured in models/staged.md, "A solve that ends at
-once"). Where a search runs beside the solve (:func:`matec.milp.solvers.beside`) and proves the
-level first, the solve is moot; run in a child process forked from this one, it is ended with a
-signal. The fork copies the model, its options and its MIP start as they stand: nothing is
-serialised on the way in, and only the run's status, values and column values come back.
+takes (7 s of a 22 s lexicographic solve, models/staged.md, "Where the slowest lexicographic
+scenario waits"; this module: "A solve that ends at once"). Where a search runs beside the
+solve (:func:`matec.milp.solvers.beside`) and proves the level first, the solve is moot; run in
+a child process forked from this one, it is ended with a signal. The fork copies the model, its
+options and its MIP start as they stand: nothing is serialised on the way in, and only the
+run's status, values and column values come back.
 """
 
 from __future__ import annotations
