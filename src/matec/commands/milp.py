@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import TextIO
 
 from matec.commands.arguments import (
     fraction,
@@ -305,6 +306,34 @@ def _print_result(result: MilpResult, as_json: bool) -> None:
     print(f"horizon      {result.horizon}  gap {gap}")
 
 
+def _notes(args: argparse.Namespace) -> TextIO:
+    """Where the lines besides the results go: stderr with ``--json`` (stdout holds only the
+    JSON), else stdout."""
+    return sys.stderr if args.json else sys.stdout
+
+
+def _report_front(results: list[MilpResult], args: argparse.Namespace) -> None:
+    """Print a front's points and write their schedules to ``--out``'s point files (naming
+    the files of an earlier front this run did not write)."""
+    from matec.schedule import save_schedule
+
+    note = _notes(args)
+    written = set()
+    for i, r in enumerate(results, 1):
+        print(f"--- point {i} of {len(results)}", file=note)
+        _print_result(r, args.json)
+        if args.out and r.schedule is not None:
+            path = front_point_path(args.out, i)
+            save_schedule(r.schedule, path)
+            written.add(i)
+            print(f"schedule     {path}", file=note)
+    if args.out:
+        stale = stale_point_files(args.out, len(results), written)
+        if stale:
+            names = ", ".join(p.name for p in stale)
+            print(f"note: {names} not written by this run (left as they were)", file=sys.stderr)
+
+
 def exit_code(statuses: list[str]) -> ExitCode:
     """OK when every solve is proven optimal, UNPROVEN when one hit a limit, else INVALID."""
     if statuses and all(s == "optimal" for s in statuses):
@@ -318,9 +347,8 @@ def run(args: argparse.Namespace) -> int:
     """Solve and report; the exit code says whether the result is proven (:func:`exit_code`)."""
     from matec.instance import load_instance
     from matec.milp.formulation import SolverSettings
-    from matec.milp.solve import solve_scenario, solve_scenario_front
+    from matec.milp.solve import MilpInterrupted, solve_scenario, solve_scenario_front
     from matec.scenario import Scenario
-    from matec.schedule import save_schedule
 
     _check_objective_options(args)
     instance = load_instance(args.instance)
@@ -345,34 +373,25 @@ def run(args: argparse.Namespace) -> int:
         )
         print(
             f"model written to {args.lp} (objective G1, deadlines {deadlines})",
-            file=sys.stderr if args.json else sys.stdout,
+            file=_notes(args),
         )
-    note = sys.stderr if args.json else sys.stdout  # with --json stdout holds only the JSON
     what = f"MILP of {scenario.key} (time limit {args.time_limit:g} s per solver call)"
     if args.objective == "front":
-        names = args.front_objectives or OBJECTIVE_NAMES
-        with heartbeat(what):
-            results = solve_scenario_front(
-                instance,
-                scenario,
-                objectives=names,
-                settings=settings,
-                formulation=args.formulation,
-            )
-        written = set()
-        for i, r in enumerate(results, 1):
-            print(f"--- point {i} of {len(results)}", file=note)
-            _print_result(r, args.json)
-            if args.out and r.schedule is not None:
-                path = front_point_path(args.out, i)
-                save_schedule(r.schedule, path)
-                written.add(i)
-                print(f"schedule     {path}", file=note)
-        if args.out:
-            stale = stale_point_files(args.out, len(results), written)
-            if stale:
-                names = ", ".join(p.name for p in stale)
-                print(f"note: {names} not written by this run (left as they were)", file=sys.stderr)
+        try:
+            with heartbeat(what):
+                results = solve_scenario_front(
+                    instance,
+                    scenario,
+                    objectives=args.front_objectives or OBJECTIVE_NAMES,
+                    settings=settings,
+                    formulation=args.formulation,
+                )
+        except MilpInterrupted as stop:  # the points found so far are reported and written
+            _report_front(stop.results, args)
+            what = f"{len(stop.results)} point(s) of the front found so far"
+            print(_INTERRUPTED_NOTE.format(what=what), file=sys.stderr)
+            return ExitCode.INTERRUPTED
+        _report_front(results, args)
         return exit_code([r.status for r in results])
     if args.solver == "search":
         from matec.search.joint import solve_by_search
@@ -382,17 +401,33 @@ def run(args: argparse.Namespace) -> int:
                 instance, scenario, objective=args.objective, max_states=args.max_states
             )
     else:
-        with heartbeat(what):
-            result = solve_scenario(
-                instance,
-                scenario,
-                formulation=args.formulation,
-                objective=args.objective,
-                settings=settings,
-                weights=args.weights,
-            )
+        try:
+            with heartbeat(what):
+                result = solve_scenario(
+                    instance,
+                    scenario,
+                    formulation=args.formulation,
+                    objective=args.objective,
+                    settings=settings,
+                    weights=args.weights,
+                )
+        except MilpInterrupted as stop:  # the best schedule so far is reported, written
+            _report_one(stop.results[0], args)
+            print(_INTERRUPTED_NOTE.format(what="the best schedule found so far"), file=sys.stderr)
+            return ExitCode.INTERRUPTED
+    _report_one(result, args)
+    return exit_code([result.status])
+
+
+#: what ``matec milp`` says on stderr when Ctrl-C or SIGTERM stopped it
+_INTERRUPTED_NOTE = "matec milp: interrupted: {what} reported (valid, not proven optimal)"
+
+
+def _report_one(result: MilpResult, args: argparse.Namespace) -> None:
+    """Print one result and write its schedule to ``--out``."""
+    from matec.schedule import save_schedule
+
     _print_result(result, args.json)
     if args.out and result.schedule is not None:
         save_schedule(result.schedule, args.out)
-        print(f"schedule     {args.out}", file=note)
-    return exit_code([result.status])
+        print(f"schedule     {args.out}", file=_notes(args))

@@ -113,6 +113,22 @@ def _infeasible(
     )
 
 
+#: why an interrupted solve is not proven (:class:`MilpInterrupted`)
+INTERRUPTED = "interrupted (Ctrl-C or SIGTERM)"
+
+
+class MilpInterrupted(KeyboardInterrupt):
+    """Ctrl-C (or SIGTERM) during :func:`solve_scenario` or :func:`solve_scenario_front`,
+    with what was found up to then (``results``: the start or planner's schedule of a
+    lexicographic solve; a front's zone points and start schedule, non-dominated), each
+    validated, ``time_limit`` with the relaxation's bound and a gap. A caller that does not
+    handle it sees a KeyboardInterrupt; ``matec milp`` reports and writes them."""
+
+    def __init__(self, results: list[MilpResult]) -> None:
+        super().__init__(results)  # as its args: a worker process can send it back pickled
+        self.results = results
+
+
 def solve_scenario(
     instance: Instance,
     scenario: Scenario,
@@ -122,7 +138,8 @@ def solve_scenario(
     settings: SolverSettings | None = None,
     weights: dict[str, float] | None = None,
 ) -> MilpResult:
-    """Solve one fixed scenario exactly (see the module docstring)."""
+    """Solve one fixed scenario exactly (see the module docstring); Ctrl-C raises
+    :class:`MilpInterrupted` with the start schedule where there is one."""
     settings = settings or SolverSettings()
     levels = lx.level_weights(objective, weights)
     started = time.perf_counter()
@@ -142,6 +159,27 @@ def solve_scenario(
     # such tiny crowded cases), nor for single objectives (the front's bounds of the scenario
     # without one AGV solve many small ones, where the search's start-up is measured to lose)
     search.try_cbs = objective == "lex" and settings.search_after is not None and not certify
+    try:
+        return _solve_by_levels(search, levels, objective, settings, certify, started)
+    except KeyboardInterrupt:
+        kept = incumbent_only(search, levels, started, INTERRUPTED)
+        if kept is None:
+            raise
+        raise MilpInterrupted([kept]) from None
+
+
+def _solve_by_levels(
+    search: DeadlineSearch,
+    levels: list[dict[str, float]],
+    objective: str,
+    settings: SolverSettings,
+    certify: bool,
+    started: float,
+) -> MilpResult:
+    """:func:`solve_scenario` from the start schedule on: level after level, then the
+    search's certificate where ``certify`` (``settings``: the caller's, before
+    :func:`~matec.milp.certify.search_settings`)."""
+    instance, scenario, formulation = search.instance, search.scenario, search.formulation
     reason = quick_start(search, levels)
     if reason:
         return _infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")
@@ -280,12 +318,22 @@ INCUMBENT_SOURCES = {
 def without_model(
     search: DeadlineSearch, levels: list[dict[str, float]], error: ModelTooLarge, started: float
 ) -> MilpResult:
-    """The answer when the scenario's model would not fit in memory: the start or the heuristic
-    planner's schedule, ``time_limit``, with its gap to the relaxation bound; the error itself
-    when neither exists."""
+    """The answer when the scenario's model would not fit in memory (:func:`incumbent_only`);
+    the error itself when there is no schedule."""
+    kept = incumbent_only(search, levels, started, f"no MILP: {error.reason}")
+    if kept is None:
+        raise error
+    return kept
+
+
+def incumbent_only(
+    search: DeadlineSearch, levels: list[dict[str, float]], started: float, why: str
+) -> MilpResult | None:
+    """The start or the heuristic planner's schedule as the answer, ``time_limit``, with its
+    gap to the relaxation bound and ``why`` in its certificate (None: neither exists)."""
     incumbent = search.start or search.planned
     if incumbent is None:
-        raise error
+        return None
     empty = MilpResult(
         status=Status.TIME_LIMIT,
         objectives=None,
@@ -298,7 +346,7 @@ def without_model(
         scenario=search.scenario.key,
         formulation=search.formulation,
     )
-    return keep_planned(search, levels, empty, incumbent, f"no MILP: {error.reason}")
+    return keep_planned(search, levels, empty, incumbent, why)
 
 
 def record_first_level_bound(
@@ -463,7 +511,8 @@ def solve_scenario_front(
     Each returned result carries one non-dominated point with its validated schedule, sorted by
     the objectives. Its status is ``optimal`` when the set is proven complete at every horizon
     (:func:`matec.milp.zones.zone_uncovered_agvs`), else ``time_limit``. A structurally infeasible
-    scenario gives one ``infeasible`` result.
+    scenario gives one ``infeasible`` result. Ctrl-C raises :class:`MilpInterrupted` with the
+    points found so far.
     """
     names = check_names(objectives)
     settings = settings or SolverSettings()
@@ -479,16 +528,41 @@ def solve_scenario_front(
         )
     bounds = hz.HorizonBounds.of(instance, scenario, settings.relaxation)
     search = DeadlineSearch(instance, scenario, formulation, settings, bounds)
+    searched: list[list[ZoneRecord]] = []  # every zone search's records, as they come
+    try:
+        return _front_by_zones(search, names, settings, started, searched)
+    except KeyboardInterrupt:
+        points = [
+            (r.point, r.schedule)
+            for rs in searched
+            for r in rs
+            if r.point is not None and r.schedule is not None
+        ]
+        why = f"{INTERRUPTED} after {sum(map(len, searched))} zone(s)"
+        raise MilpInterrupted(_front_results(search, None, points, names, why, started)) from None
+
+
+def _front_by_zones(
+    search: DeadlineSearch,
+    names: tuple[str, ...],
+    settings: SolverSettings,
+    started: float,
+    searched: list[list[ZoneRecord]],
+) -> list[MilpResult]:
+    """:func:`solve_scenario_front`'s zone searches, model after model, each search's records
+    appended to ``searched`` before it starts (so an interrupt finds the points so far)."""
     known: dict[tuple[float, ...], ZoneRecord] = {}
     tried: set[tuple[float, ...]] = set()  # zones the conflict-based search tried
     beside_zones = cbs_zones.CBS_ZONES and names == LEX_POINT_NAMES and lx.beside_applies(search)
     if cbs_zones.CBS_ZONES and names == LEX_POINT_NAMES:
+        searched.append([])
         found, why = front_in_model(
             search,
             None,
             names,
             {},
             hz.replay_objectives(search.hb),
+            searched[-1],
             known=known,
             by_search=partial(zone_by_search, search, tried),
         )
@@ -496,7 +570,8 @@ def solve_scenario_front(
             return _front_results(search, None, found, names, "proven", started)
     reason = quick_start(search)
     if reason:
-        return [_infeasible(scenario, formulation, reason, time.perf_counter() - started, "search")]
+        seconds = time.perf_counter() - started
+        return [_infeasible(search.scenario, search.formulation, reason, seconds, "search")]
     search_others(search)
     deadlines, origin = initial_deadlines(search, {"G1": 1.0})
     search.log.append(f"deadlines from {origin}")
@@ -506,6 +581,7 @@ def solve_scenario_front(
     first = lex_first_zone(search, names) if LEX_FIRST_ZONE and unbounded not in known else None
     if first is not None:
         known[first.zone] = first
+        searched.append([first])
     stops: list[ZoneStop] = []
     tried.add(unbounded)  # tried by the search above, or by lex_first_zone's solve, or cheap
     while True:
@@ -513,6 +589,7 @@ def solve_scenario_front(
         give_start(search, handle)
         weights = zone_weights(search, handle, names)
         records: list[ZoneRecord] = []
+        searched.append(records)
         points, why = front_in_model(
             search,
             handle,
@@ -840,7 +917,8 @@ def _front_results(
     bound: dict[str, float] = {}
     if not proven:  # never lose the start schedule; every result says how far it may be
         bound = search.hb.objectives.as_dict()
-        bound[names[0]] = front_first_bound(search, names, points, stops or [], deadlines)
+        if not why.startswith(INTERRUPTED):  # its points need not hold the first zone's
+            bound[names[0]] = front_first_bound(search, names, points, stops or [], deadlines)
         if search.start is not None:
             points = [*points, (search.start.values(), search.start)]
         points = non_dominated_points(points, names)
