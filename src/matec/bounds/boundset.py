@@ -27,7 +27,7 @@ from matec.bounds.makespan import (
     single_task_bound,
     station_windows,
 )
-from matec.bounds.routing import RoutingBound, routing_bound
+from matec.bounds.routing import RoutingBound, RoutingInterrupted, routing_bound
 from matec.errors import MatecInputError
 from matec.instance import Instance
 from matec.objectives import OBJECTIVE_NAMES
@@ -56,6 +56,7 @@ class BoundStatus(StrEnum):
 
     OPTIMAL = "proven_optimum"  # the relaxation's optimum itself
     TIME_LIMIT = "dual_bound_at_time_limit"  # the solver's dual bound when the time ran out
+    INTERRUPTED = "dual_bound_at_interrupt"  # the bound its rounds had proven at Ctrl-C
 
 
 class BoundMethod(StrEnum):
@@ -233,6 +234,17 @@ def _status(proven: bool) -> BoundStatus:
     return BoundStatus.OPTIMAL if proven else BoundStatus.TIME_LIMIT
 
 
+class BoundSetInterrupted(KeyboardInterrupt):
+    """Ctrl-C (or SIGTERM) during :func:`lower_bound_set`, with the bounds proven up to then
+    (``bounds``: each valid, its status saying how far its relaxation got; none for an
+    objective not reached yet). A caller that does not handle it sees a KeyboardInterrupt;
+    ``matec bound`` prints them."""
+
+    def __init__(self, bounds: list[Bound]) -> None:
+        super().__init__(bounds)
+        self.bounds = bounds
+
+
 def _routing_candidates(
     instance: Instance,
     arcs: ArcCosts,
@@ -240,18 +252,28 @@ def _routing_candidates(
     on_round: Callable[[int, float], None] | None = None,
 ) -> list[Bound]:
     """G1 and G3 from one routing solve on the unloaded metres (both are affine in them)."""
+    try:
+        solved: RoutingBound = routing_bound(
+            arcs,
+            time_weight=1.0,
+            energy_weight=0.0,
+            time_limit=time_limit,
+            integral=True,
+            on_round=on_round,
+        )
+    except RoutingInterrupted as stop:
+        kept = _from_routing(instance, arcs, stop.bound, BoundStatus.INTERRUPTED)
+        raise BoundSetInterrupted(kept) from None
+    return _from_routing(instance, arcs, solved, _status(solved.proven_optimal))
+
+
+def _from_routing(
+    instance: Instance, arcs: ArcCosts, solved: RoutingBound, status: BoundStatus
+) -> list[Bound]:
+    """The G1 and G3 bounds of one routing bound on the unloaded metres."""
     p = instance.parameters
-    solved: RoutingBound = routing_bound(
-        arcs,
-        time_weight=1.0,
-        energy_weight=0.0,
-        time_limit=time_limit,
-        integral=True,
-        on_round=on_round,
-    )
     g1 = solved.value
     metres = g1 - float(arcs.task_time.sum())  # the tasks' own seconds are the same always
-    status = _status(solved.proven_optimal)
     detail = f"least unloaded metres {metres:g} ({solved.rounds} MILP rounds, {solved.cuts} cuts)"
     g3 = p.energy_unloaded * metres + float(arcs.task_energy.sum())
     key = ""
@@ -270,12 +292,13 @@ def _makespan_candidates(
     totals: dict[str, Bound],
     time_limit: float,
     set_started: float,
-) -> list[Bound]:
-    """G2 and G4 by the average, single-task and capacity arguments (:mod:`.makespan`)."""
+    out: list[Bound],
+) -> None:
+    """G2 and G4 by the average, single-task and capacity arguments (:mod:`.makespan`),
+    appended to ``out`` one by one (an interrupt keeps those found)."""
     from matec.relaxation.capacity import StationCosts
 
     p, m = instance.parameters, arcs.n_agvs
-    out = []
     started = time.perf_counter()
     for total, peak in (("G1", "G2"), ("G3", "G4")):
         source = totals[total]
@@ -354,7 +377,6 @@ def _makespan_candidates(
             )
             if partition is not None:
                 out.append(partition)
-    return out
 
 
 def _partition_candidate(
@@ -498,8 +520,11 @@ def lower_bound_set(
     arcs = ArcCosts.from_instance(instance)
     candidates = _routing_candidates(instance, arcs, time_limit, on_round)
     totals = {"G1": candidates[0], "G3": candidates[1]}
-    candidates += _makespan_candidates(instance, arcs, totals, time_limit, started)
-    enumerated = _enumerated(instance)
+    try:
+        _makespan_candidates(instance, arcs, totals, time_limit, started, candidates)
+        enumerated = _enumerated(instance)
+    except KeyboardInterrupt:
+        raise BoundSetInterrupted(candidates) from None
     if enumerated is not None:
         vectors, relaxation = enumerated
         for i, g in enumerate(OBJECTIVE_NAMES):

@@ -60,6 +60,17 @@ class RoutingBound:
             raise ValueError("a proven optimum comes with its routes")
 
 
+class RoutingInterrupted(KeyboardInterrupt):
+    """Ctrl-C (or SIGTERM) during :func:`routing_bound` after its first solve, with the bound
+    its rounds had proven by then (``bound``: every round's optimum or dual bound is a lower
+    bound, module docstring; not the relaxation's optimum). A caller that does not handle it
+    sees a KeyboardInterrupt."""
+
+    def __init__(self, bound: RoutingBound) -> None:
+        super().__init__(bound)
+        self.bound = bound
+
+
 class _Model:
     """The assignment MILP in highspy, with columns for s, z, e, o (see the module docstring)."""
 
@@ -244,56 +255,66 @@ def routing_bound(
     if status == "infeasible":
         raise ValueError("the routing relaxation has no solution (too few tasks for the AGVs?)")
     rounds, cuts = 1, 0
-    while status == "optimal" and x is not None:  # LP rounds: cycle cuts of fractional support
-        found = _fractional_cycles(model, x)
-        if not found or time.perf_counter() - started >= LP_SHARE * time_limit:
-            break
-        cuts += _cut(model, found, [])
-        rounds += 1
-        status, bound, primal, x = model.solve(math.inf)
-        best = max(best, bound)
-        if on_round:
-            on_round(rounds, best)
-    model.make_integral(integral)
-    status, x = "optimal", (x if x is not None and _is_integral(x) else None)
-    while True:
-        if x is not None and status == "optimal":
-            paths, cycles = _pieces(model, x)
-            foreign = [(i, tasks, j) for i, tasks, j in paths if i != j]
-            if not cycles and not foreign:  # a scenario: its cost is an upper bound too
-                routes: list[tuple[int, ...]] = [()] * model.m
-                for i, tasks, _ in paths:
-                    routes[i] = tuple(tasks)
-                return _finish(
-                    best,
-                    _closed(best, primal, integral),
-                    rounds,
-                    cuts,
-                    started,
-                    tuple(routes),
-                    integral,
-                )
-            repaired = repair(model, paths, cycles)
-            if _closed(best, model.route_cost(repaired), integral):
-                return _finish(
-                    best, True, rounds, cuts, started, tuple(tuple(r) for r in repaired), integral
-                )
-            cuts += _cut(model, cycles, foreign)
-            model.start_from(repaired)
-        elif status != "optimal":
-            break
-        left = time_limit - (time.perf_counter() - started)
-        if left <= 0:
-            break
-        rounds += 1
-        status, bound, primal, x = model.solve(left)
-        best = max(best, bound)
-        if on_round:
-            on_round(rounds, best)
-        if x is None and status == "optimal":
-            break
-        if x is not None and not _is_integral(x):
-            break
+    try:  # Ctrl-C keeps the bound proven so far (RoutingInterrupted)
+        while status == "optimal" and x is not None:  # LP rounds: cycle cuts of fractional support
+            found = _fractional_cycles(model, x)
+            if not found or time.perf_counter() - started >= LP_SHARE * time_limit:
+                break
+            cuts += _cut(model, found, [])
+            status, bound, primal, x = model.solve(math.inf)
+            rounds += 1  # rounds solved (an interrupted one does not count)
+            best = max(best, bound)
+            if on_round:
+                on_round(rounds, best)
+        model.make_integral(integral)
+        status, x = "optimal", (x if x is not None and _is_integral(x) else None)
+        while True:
+            if x is not None and status == "optimal":
+                paths, cycles = _pieces(model, x)
+                foreign = [(i, tasks, j) for i, tasks, j in paths if i != j]
+                if not cycles and not foreign:  # a scenario: its cost is an upper bound too
+                    routes: list[tuple[int, ...]] = [()] * model.m
+                    for i, tasks, _ in paths:
+                        routes[i] = tuple(tasks)
+                    return _finish(
+                        best,
+                        _closed(best, primal, integral),
+                        rounds,
+                        cuts,
+                        started,
+                        tuple(routes),
+                        integral,
+                    )
+                repaired = repair(model, paths, cycles)
+                if _closed(best, model.route_cost(repaired), integral):
+                    return _finish(
+                        best,
+                        True,
+                        rounds,
+                        cuts,
+                        started,
+                        tuple(tuple(r) for r in repaired),
+                        integral,
+                    )
+                cuts += _cut(model, cycles, foreign)
+                model.start_from(repaired)
+            elif status != "optimal":
+                break
+            left = time_limit - (time.perf_counter() - started)
+            if left <= 0:
+                break
+            status, bound, primal, x = model.solve(left)
+            rounds += 1
+            best = max(best, bound)
+            if on_round:
+                on_round(rounds, best)
+            if x is None and status == "optimal":
+                break
+            if x is not None and not _is_integral(x):
+                break
+    except KeyboardInterrupt:
+        proven_so_far = _finish(best, False, rounds, cuts, started, None, integral)
+        raise RoutingInterrupted(proven_so_far) from None
     return _finish(best, False, rounds, cuts, started, None, integral)
 
 

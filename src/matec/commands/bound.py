@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from matec.commands.arguments import input_path, output_folder, positive_seconds
 
@@ -46,7 +47,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Compute, print and write the bound set."""
     from matec.bounds import lower_bound_set
+    from matec.bounds.boundset import BoundSetInterrupted
     from matec.commands.progress import heartbeat
+    from matec.errors import ExitCode
     from matec.instance import load_instance
     from matec.outputs import default_folder, make_folder
 
@@ -57,15 +60,47 @@ def run(args: argparse.Namespace) -> int:
     def seen(round_: int, bound: float) -> None:
         state.update(round=round_, bound=bound)
 
-    with heartbeat(
-        "lower-bound set",
-        detail=lambda: f"routing relaxation round {state['round']}, G1 >= {state['bound']:g}",
-    ):
-        bounds = lower_bound_set(instance, time_limit=args.time_limit, on_round=seen)
+    try:
+        with heartbeat(
+            "lower-bound set",
+            detail=lambda: f"routing relaxation round {state['round']}, G1 >= {state['bound']:g}",
+        ):
+            bounds = lower_bound_set(instance, time_limit=args.time_limit, on_round=seen)
+    except BoundSetInterrupted as stop:  # the bounds proven so far are printed, not written
+        print(format_kept_bounds(stop.bounds))
+        print(
+            f"matec bound: interrupted: {len(stop.bounds)} bound(s) proven so far printed; "
+            f"nothing written to {out}/ (an incomplete set)",
+            file=sys.stderr,
+        )
+        return ExitCode.INTERRUPTED
     print(format_bound_set(bounds))
     paths = bounds.write(out)
     print(f"wrote {', '.join(p.name for p in paths)} to {out}/")
     return 0
+
+
+def format_kept_bounds(kept) -> str:  # noqa: ANN001 - a list of matec.bounds.Bound
+    """The bounds an interrupted set had proven, one line each (the best per objective first)."""
+    import pandas as pd
+
+    rows = [
+        {
+            "objective": next(g for g, w in b.weights.items() if w),
+            "bound": b.value,
+            "method": str(b.method),
+            "status": str(b.status),
+            "detail": b.detail,
+        }
+        for b in kept
+    ]
+    if not rows:
+        return "no bound was proven before the interrupt"
+    table = pd.DataFrame(rows).sort_values(["objective", "bound"], ascending=[True, False])
+    with pd.option_context("display.width", 200, "display.max_colwidth", 60):
+        return "lower bounds proven before the interrupt:\n" + table.to_string(
+            index=False, float_format=lambda v: f"{v:.6g}"
+        )
 
 
 def format_bound_set(bounds) -> str:  # noqa: ANN001 - a matec.bounds.BoundSet
