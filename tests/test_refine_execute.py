@@ -145,3 +145,23 @@ def test_dask_cluster_gives_the_same_front(tiny, tiny_inline, method):
     assert result.distinct_vectors == tiny_inline.distinct_vectors
     for point in result.front:
         assert validate_schedule(schedule_from_dict(point.schedule), tiny).ok
+
+
+def test_a_dask_worker_shares_the_machine_among_its_threads():
+    """A solve on a Dask worker of 2 threads takes half the machine's memory and cores, as a
+    pool worker of 2 does (before, each assumed the whole machine)."""
+    distributed = pytest.importorskip("distributed")
+    from matec.machine import solves_side_by_side
+    from matec.refine.execute import share_dask_worker
+
+    with (
+        distributed.LocalCluster(
+            n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        assert client.submit(solves_side_by_side, pure=False).result() == 1
+        client.submit(share_dask_worker, pure=False).result()
+        assert client.submit(solves_side_by_side, pure=False).result() == 2
+    share_dask_worker()  # not on a worker: nothing changes here
+    assert solves_side_by_side() == 1

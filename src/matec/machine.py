@@ -19,6 +19,11 @@ def share_machine(solves: int) -> None:
     _solves = max(1, int(solves))
 
 
+def solves_side_by_side() -> int:
+    """How many solves this process's share assumes run at once (:func:`share_machine`)."""
+    return _solves
+
+
 def cores() -> int:
     """The cores this process may run on (its CPU affinity where the system says)."""
     try:

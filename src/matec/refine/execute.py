@@ -194,7 +194,22 @@ def run_one(
     evaluate: Evaluate, instance: Instance, key: str, mode: str, settings: Any
 ) -> Evaluation:
     """The unit of work shipped to an executor: one scenario's solve(s)."""
+    share_dask_worker()
     return evaluate(instance, key, mode, settings)
+
+
+def share_dask_worker() -> None:
+    """On a Dask worker, give each solve ``1 / threads`` of the machine (:func:`share_machine`:
+    the worker's threads solve side by side, as a pool's workers do); elsewhere nothing."""
+    if "distributed" not in sys.modules:  # no Dask worker imports nothing of it
+        return
+    from distributed import get_worker
+
+    try:
+        worker = get_worker()
+    except ValueError:  # not in a Dask worker
+        return
+    share_machine(worker.state.nthreads)
 
 
 class DeadlineReached(Exception):  # noqa: N818 - a signal, not an error
