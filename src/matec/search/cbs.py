@@ -94,6 +94,7 @@ from matec.objectives import Objectives
 from matec.scenario import Scenario
 from matec.schedule import AGVRoute, Event, Schedule
 from matec.search.automaton import AGVAutomaton, build_automaton, energy_unit
+from matec.search.layer_step import UNREACHED, layer_step
 from matec.validator import validate_schedule
 
 #: bits of the energy part of a packed ``(time, energy)`` cost (energies in automaton units)
@@ -196,20 +197,26 @@ class _Agent:
         # per state its predecessor slots as lists (the backtracking reads them one by one)
         self.pred_of = pred.tolist()
         self.pred_energy_of = energy.tolist()
-        self._options = np.empty_like(self.pred)  # the work array of :meth:`step`
 
-    def step(self, energy: np.ndarray, banned_moves: list[tuple[int, int]]) -> np.ndarray:
-        """One second of the layered search: the least energy per state after it (the dummy
-        state ``n`` unreachable)."""
-        options = energy.take(self.pred, out=self._options, mode="clip")  # indices valid
-        options += self.pred_energy
-        for move in banned_moves:
-            options.flat[self.move_slots(move)] = UNREACHED
+    def step(
+        self, energy: np.ndarray, banned_moves: list[tuple[int, int]], cap: int | None = None
+    ) -> tuple[np.ndarray, bool]:
+        """One second of the layered search (:func:`matec.search.layer_step.layer_step`): the
+        least energy per state after it, with the states above ``cap`` and the dummy state
+        ``n`` unreachable, and whether any state is reached."""
+        slots = (
+            np.concatenate([self.move_slots(m) for m in banned_moves]) if banned_moves else NO_SLOTS
+        )
         nxt = np.empty(len(energy), dtype=np.int64)
-        np.minimum.reduce(options, axis=0, out=nxt[:-1])
-        np.minimum(nxt, UNREACHED, out=nxt)
-        nxt[-1] = UNREACHED
-        return nxt
+        reached = layer_step(
+            energy,
+            self.pred,
+            self.pred_energy,
+            slots,
+            UNREACHED if cap is None else cap,
+            nxt,
+        )
+        return nxt, reached
 
     def move_slots(self, move: tuple[int, int]) -> np.ndarray:
         """The flat indices of :meth:`step`'s options that are the move ``u -> v`` (cached)."""
@@ -223,7 +230,7 @@ class _Agent:
     def free_layers(self, upto: int) -> None:
         """Extend the unconstrained layers to second ``upto``."""
         while len(self.free_energy) <= upto:
-            self.free_energy.append(self.step(self.free_energy[-1], []))
+            self.free_energy.append(self.step(self.free_energy[-1], [])[0])
 
     def keep_layers(self, cons: Constraints, layers: list[np.ndarray]) -> None:
         """Keep the layers of a plan under ``cons`` for the plans of its children (the
@@ -373,8 +380,8 @@ def path_energy(agent: _Agent, path: list[int]) -> int:
     )
 
 
-#: energy of an unreachable state in the layered low level
-UNREACHED = 1 << 62
+#: no banned move slots (:meth:`_Agent.step`)
+NO_SLOTS = np.zeros(0, dtype=np.int64)
 
 
 def plan_agent(
@@ -501,7 +508,8 @@ def _plans(
             energy = known[t]
             layers.append(energy)
             continue
-        nxt = agent.step(energy, edge_at.get(t, []))
+        # energies only grow along a path: the states above the cap are dropped at once
+        nxt, reached = agent.step(energy, edge_at.get(t, []), cap)
         t += 1
         for c in vertex_at.get(t, ()):
             if c in agent.at_cell:
@@ -509,9 +517,7 @@ def _plans(
         for c, t0 in off.items():
             if t >= t0 and c in agent.at_cell:
                 nxt[agent.at_cell[c]] = UNREACHED
-        if cap is not None:  # energies only grow along a path
-            nxt[nxt > cap] = UNREACHED
-        if t % 8 == 0 and not (nxt < UNREACHED).any():
+        if not reached:
             return
         layers.append(nxt)
         energy = nxt
