@@ -22,11 +22,12 @@ pytestmark = pytest.mark.solver
 
 
 def _hard_knapsack(seconds: float):  # noqa: ANN202 - a highspy.Highs
-    """A 150-item, 15-row multi-knapsack that HiGHS does not close in a minute (one thread)."""
+    """A 300-item, 30-row multi-knapsack that HiGHS does not close in a minute (one thread;
+    HiGHS 1.16 closes the 150-item, 15-row one in 4 s)."""
     import highspy
 
     rng = np.random.default_rng(0)
-    n, m = 150, 15
+    n, m = 300, 30
     weights, values = rng.integers(10, 100, (m, n)), rng.integers(10, 100, n)
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
