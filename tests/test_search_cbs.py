@@ -239,7 +239,8 @@ def test_a_child_planned_from_its_parents_layers_is_planned_as_from_scratch(seed
             else:
                 by = parent.finish_by or len(cells) + 3
                 child = replace(parent, finish_by=by, energy_by=(found[0] & ENERGY_MASK) + 5)
-            shared += bool(sharing.shared_layers(child, parent))
+            layers = sharing.shared_layers(child, parent)
+            shared += layers is not None and len(layers) > 0
             again = plan_agent(sharing, child, parent)
             assert again == plan_agent(fresh, child), (kind, t)
             if again is None:

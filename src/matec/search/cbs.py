@@ -77,6 +77,7 @@ from __future__ import annotations
 import functools
 import heapq
 import itertools
+import operator
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -94,7 +95,7 @@ from matec.objectives import Objectives
 from matec.scenario import Scenario
 from matec.schedule import AGVRoute, Event, Schedule
 from matec.search.automaton import AGVAutomaton, build_automaton, energy_unit
-from matec.search.layer_step import UNREACHED, layer_step
+from matec.search.layered import BEYOND, DONE, UNREACHED, advance, backtrack, layer_step
 from matec.validator import validate_schedule
 
 #: bits of the energy part of a packed ``(time, energy)`` cost (energies in automaton units)
@@ -161,14 +162,17 @@ class _Agent:
     pred_energy: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
     pred_cell: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
     at_cell: dict[int, np.ndarray] = field(default_factory=dict)
-    # the unconstrained layers (least energy per state at second t), shared by
-    # every constrained search of this AGV up to its first constrained second
-    free_energy: list[np.ndarray] = field(default_factory=list)
+    # the unconstrained layers (least energy per state at second t, the first ``free_count``
+    # rows), shared by every constrained search of this AGV up to its first constrained second
+    free_energy: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
+    free_count: int = 1
     avoided_array: dict[frozenset[int], np.ndarray] = field(default_factory=dict)
+    # per set of avoided cells, per state the next state of its completion
+    completion_next: dict[frozenset[int], dict[int, int]] = field(default_factory=dict)
     finals: list[int] = field(default_factory=list)  # the finished states
     moves: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)  # :meth:`move_slots`
     # the layers of the last plans, by their constraints (:meth:`keep_layers`)
-    kept_layers: dict[Constraints, list[np.ndarray]] = field(default_factory=dict)
+    kept_layers: dict[Constraints, np.ndarray] = field(default_factory=dict)
     kept_size: int = 0  # the kept layers' int64 entries
 
     def __post_init__(self) -> None:
@@ -190,33 +194,10 @@ class _Agent:
             by_cell.setdefault(c, []).append(s)
         self.at_cell = {c: np.array(v, dtype=np.int64) for c, v in by_cell.items()}
         self.cell_array = np.asarray(self.cells, dtype=np.int64)
-        start = np.full(n + 1, UNREACHED, dtype=np.int64)
-        start[0] = 0
-        self.free_energy = [start]
+        self.free_energy = np.full((64, n + 1), UNREACHED, dtype=np.int64)
+        self.free_energy[0, 0] = 0
         self.finals = [s for s in range(n) if self.finished[s]]
-        # per state its predecessor slots as lists (the backtracking reads them one by one)
-        self.pred_of = pred.tolist()
-        self.pred_energy_of = energy.tolist()
-
-    def step(
-        self, energy: np.ndarray, banned_moves: list[tuple[int, int]], cap: int | None = None
-    ) -> tuple[np.ndarray, bool]:
-        """One second of the layered search (:func:`matec.search.layer_step.layer_step`): the
-        least energy per state after it, with the states above ``cap`` and the dummy state
-        ``n`` unreachable, and whether any state is reached."""
-        slots = (
-            np.concatenate([self.move_slots(m) for m in banned_moves]) if banned_moves else NO_SLOTS
-        )
-        nxt = np.empty(len(energy), dtype=np.int64)
-        reached = layer_step(
-            energy,
-            self.pred,
-            self.pred_energy,
-            slots,
-            UNREACHED if cap is None else cap,
-            nxt,
-        )
-        return nxt, reached
+        self.final_array = np.asarray(self.finals, dtype=np.int64)
 
     def move_slots(self, move: tuple[int, int]) -> np.ndarray:
         """The flat indices of :meth:`step`'s options that are the move ``u -> v`` (cached)."""
@@ -227,12 +208,20 @@ class _Agent:
             )
         return self.moves[move]
 
-    def free_layers(self, upto: int) -> None:
-        """Extend the unconstrained layers to second ``upto``."""
-        while len(self.free_energy) <= upto:
-            self.free_energy.append(self.step(self.free_energy[-1], [])[0])
+    def free_layers(self, upto: int) -> np.ndarray:
+        """The unconstrained layers up to second ``upto`` (extended as needed)."""
+        if len(self.free_energy) <= upto:
+            grown = np.empty((2 * upto + 2, len(self.cells) + 1), dtype=np.int64)
+            grown[: self.free_count] = self.free_energy[: self.free_count]
+            self.free_energy = grown
+        while self.free_count <= upto:
+            t = self.free_count
+            free = self.free_energy
+            layer_step(free[t - 1], self.pred, self.pred_energy, NO_SLOTS, UNREACHED, free[t])
+            self.free_count += 1
+        return self.free_energy[: upto + 1]
 
-    def keep_layers(self, cons: Constraints, layers: list[np.ndarray]) -> None:
+    def keep_layers(self, cons: Constraints, layers: np.ndarray) -> None:
         """Keep the layers of a plan under ``cons`` for the plans of its children (the
         least recently kept dropped beyond :data:`LAYER_BYTES`, counted as if none were
         shared)."""
@@ -247,20 +236,33 @@ class _Agent:
         while self.kept_size * 8 > LAYER_BYTES and len(self.kept_layers) > 1:
             self.kept_size -= len(self.kept_layers.pop(next(iter(self.kept_layers)))) * size
 
-    def shared_layers(self, cons: Constraints, parent: Constraints | None) -> list[np.ndarray]:
+    def shared_layers(self, cons: Constraints, parent: Constraints | None) -> np.ndarray | None:
         """The layers a plan under ``cons`` can take from its parent's plan under ``parent``
         (kept by :meth:`keep_layers`): those before the first second the two differ at
         (:func:`first_change`); none when the energy caps differ or nothing is kept."""
         if parent is None or parent.energy_by != cons.energy_by:
-            return []
+            return None
         kept = self.kept_layers.get(parent)
-        return [] if kept is None else kept[: first_change(parent, cons)]
+        return None if kept is None else kept[: first_change(parent, cons)]
 
     def avoiding_array(self, cells: frozenset[int]) -> np.ndarray:
         """:meth:`avoiding` as an int64 array."""
         if cells not in self.avoided_array:
             self.avoided_array[cells] = np.array(self.avoiding(cells), dtype=np.int64)
         return self.avoided_array[cells]
+
+    def completion_step(self, cells: frozenset[int], state: int) -> int:
+        """The next state of the exact completion from ``state`` avoiding ``cells`` (the first
+        step whose cost plus its cost-to-go is the state's; cached)."""
+        known = self.completion_next.setdefault(cells, {})
+        if state not in known:
+            to_go = self.avoiding(cells)
+            known[state] = next(
+                target
+                for target, _, cost in self.steps[state]
+                if to_go[target] >= 0 and cost + to_go[target] == to_go[state]
+            )
+        return known[state]
 
     def avoiding(self, cells: frozenset[int]) -> list[int]:
         """The exact packed cost-to-go of the automaton without the states on ``cells``."""
@@ -408,146 +410,188 @@ def plan_frontier(agent: _Agent, cons: Constraints) -> list[tuple[int, list[int]
 
 
 def _plans(
-    agent: _Agent, cons: Constraints, frontier: bool, shared: list[np.ndarray] | None = None
+    agent: _Agent, cons: Constraints, frontier: bool, shared: np.ndarray | None = None
 ) -> Iterator[tuple[int, list[int]]]:
     """The least packed-cost path of one AGV under its constraints: (packed cost, local state
     per second up to its finish); nothing when no path exists; with ``frontier`` every point of
     :func:`plan_frontier`; ``shared``: the first layers, when known from another plan
     (:meth:`_Agent.shared_layers`; not with ``frontier``, whose cap falls as it goes).
 
-    Layer by layer over the seconds up to the last second ``L`` any constraint speaks of: the
-    least energy (the second part of the packed cost; the first, time, is the layer) of being
-    in each local state at second ``t`` under the constraints, with the arc it came by. The
-    first second at which the finished state is reached, parked without breaking a
-    constraint later, is the least running time and its energy the least at that time. At
-    ``L + 1`` only the ``off_from`` cells remain to be avoided for ever, so the best completion
-    of each state is exact (:meth:`_Agent.avoiding`), and the least of ``(L + 1, energy) + its
-    completion`` is the optimum (layers by time: a path finishing earlier was found before)."""
-    vertex_at: dict[int, list[int]] = {}
-    banned_until: dict[int, int] = {}  # per cell the last second it is banned at
-    for c, t in cons.vertex:
-        vertex_at.setdefault(t, []).append(c)
-        banned_until[c] = max(t, banned_until.get(c, t))
-    edge_at: dict[int, list[tuple[int, int]]] = {}
-    for u, v, t in cons.edge:
-        edge_at.setdefault(t, []).append((u, v))
-    off: dict[int, int] = {}
-    for c, t0 in cons.off_from:
-        off[c] = min(t0, off.get(c, t0))
-    last = max(cons.last(), max(off.values(), default=-1))
-    cap = cons.energy_by
-    if cap is not None:  # layers up to the finish bound: each holds the least energies exactly
-        if cons.finish_by is None:
-            raise ValueError("an energy bound needs a finish bound")
-        last = max(last, cons.finish_by)
-    beyond = agent.avoiding(frozenset(off))
-    n = len(agent.cells)
-    finals = agent.finals
-    if agent.cells[0] in vertex_at.get(0, ()) or agent.to_go[0] < 0:
+    Layer by layer over the seconds up to the last second ``L`` any constraint speaks of
+    (:func:`matec.search.layered.advance`): the least energy (the second part of the packed
+    cost; the first, time, is the layer) of being in each local state at second ``t`` under
+    the constraints. The first second at which the finished state is reached, parked without
+    breaking a constraint later, is the least running time and its energy the least at that
+    time. At ``L + 1`` only the ``off_from`` cells remain to be avoided for ever, so the best
+    completion of each state is exact (:meth:`_Agent.avoiding`), and the least of
+    ``(L + 1, energy) + its completion`` is the optimum (layers by time: a path finishing
+    earlier was found before)."""
+    rules = _PlanRules.of(agent, cons)
+    if rules is None:
         return
+    n = len(agent.cells)
     # seconds before the first one a constraint changes are the unconstrained layers
-    first = min([t for t in vertex_at] + [t + 1 for t in edge_at] + list(off.values()) + [last + 1])
-    begin = max(0, first - 1)
-    agent.free_layers(begin)
-    known = agent.free_energy[: begin + 1]
-    if shared and len(shared) > len(known) and not frontier:
+    known = agent.free_layers(max(0, rules.first - 1))
+    if shared is not None and len(shared) > len(known) and not frontier:
         known = shared
-    t = 0
-    energy = agent.free_energy[0]
-    layers: list[np.ndarray] = [energy]
+    known = known[: rules.last + 2]
+    layers = np.empty((max(rules.last + 2, len(known)), n + 1), dtype=np.int64)
+    layers[: len(known)] = known
+    t, check_finals, cap = 0, True, rules.cap
     while True:
-        if t > last:  # exact completions from here
-            reach = np.flatnonzero(energy[:n] < UNREACHED)
-            to_go = agent.avoiding_array(frozenset(off))[reach]
-            can = to_go >= 0
-            if not can.any():
-                return
-            totals = (t << ENERGY_BITS) + energy[reach[can]] + to_go[can]
-            k = int(np.argmin(totals))  # the least total, then the least state
-            best_total, best_state = int(totals[k]), int(reach[can][k])
-            if cons.finish_by is not None and (best_total >> ENERGY_BITS) > cons.finish_by:
-                return
+        outcome, t, done = advance(
+            layers,
+            t,
+            len(known),
+            check_finals,
+            agent.pred,
+            agent.pred_energy,
+            np.array([cap, rules.last, cons.finish_after, rules.finish_by], dtype=np.int64),
+            agent.final_array,
+            rules.final_free_from,
+            frontier,
+            *rules.vertex,
+            *rules.edge,
+            *rules.off,
+        )
+        if outcome == DONE:
+            energy = int(layers[t, done])
             if not frontier:
-                agent.keep_layers(cons, layers)
-            path = _backtrack(agent, layers, best_state, edge_at)
-            while not agent.finished[path[-1]]:
-                here = path[-1]
-                path.append(
-                    next(
-                        tgt
-                        for tgt, _, cost in agent.steps[here]
-                        if beyond[tgt] >= 0 and cost + beyond[tgt] == beyond[here]
-                    )
-                )
-            yield best_total, path
-            return
-        done = None  # the finished state of least energy at this second
-        for f in finals:
-            if energy[f] >= UNREACHED or t <= cons.finish_after:
-                continue
-            if cap is not None and energy[f] > cap:
-                continue
-            cell = agent.cells[f]
-            if cell in off or banned_until.get(cell, -1) >= t:
-                continue  # parked on a cell some constraint keeps it off later
-            if done is None or energy[f] < energy[done]:
-                done = f
-            if not frontier:
-                break
-        if done is not None:
-            if not frontier:
-                agent.keep_layers(cons, layers)
-            yield (t << ENERGY_BITS) + int(energy[done]), _backtrack(agent, layers, done, edge_at)
-            if not frontier or cap is None or energy[done] == 0:
+                agent.keep_layers(cons, layers[: t + 1])
+            yield (t << ENERGY_BITS) + energy, _backtrack(agent, layers, t, done, rules)
+            if not frontier or cons.energy_by is None or energy == 0:
                 return
-            cap = int(energy[done]) - 1  # the next point: below this energy
-        if cons.finish_by is not None and t >= cons.finish_by:
-            return
-        if t + 1 < len(known):  # unconstrained, or as in the plan the layers are shared with
-            t += 1
-            energy = known[t]
-            layers.append(energy)
+            cap, check_finals = energy - 1, False  # the next point: below this energy
             continue
-        # energies only grow along a path: the states above the cap are dropped at once
-        nxt, reached = agent.step(energy, edge_at.get(t, []), cap)
-        t += 1
-        for c in vertex_at.get(t, ()):
-            if c in agent.at_cell:
-                nxt[agent.at_cell[c]] = UNREACHED
-        for c, t0 in off.items():
-            if t >= t0 and c in agent.at_cell:
-                nxt[agent.at_cell[c]] = UNREACHED
-        if not reached:
-            return
-        layers.append(nxt)
-        energy = nxt
+        if outcome == BEYOND:  # exact completions from here
+            completed = _completion(agent, cons, layers, t, rules, keep=not frontier)
+            if completed is not None:
+                yield completed
+        return
 
 
-def _backtrack(
-    agent: _Agent,
-    layers: list[np.ndarray],
-    end: int,
-    edge_at: dict[int, list[tuple[int, int]]],
-) -> list[int]:
-    """The states of a least-energy path of the layered search into ``end`` at its last
-    second: backwards, each state's predecessor whose energy plus the arc's gives its own (an
-    arc a move constraint forbids is skipped)."""
-    path = [end]
-    s = end
-    dummy, cells = len(agent.cells), agent.cells
-    for t in range(len(layers) - 1, 0, -1):
-        here, before = int(layers[t][s]), layers[t - 1]
-        banned = edge_at.get(t - 1, ())
-        for p, cost in zip(agent.pred_of[s], agent.pred_energy_of[s], strict=True):
-            if p == dummy or (cells[p], cells[s]) in banned:
-                continue
-            if int(before[p]) + cost == here:
-                s = p
-                break
-        else:
-            raise AssertionError("the layered search lost its path")
-        path.append(s)
-    return path[::-1]
+@dataclass(frozen=True)
+class _PlanRules:
+    """One plan's constraints as :func:`matec.search.layered.advance` takes them: the energy
+    cap, the last constrained second, the finish bound, the first second any constraint
+    changes, the cells avoided for ever after, per finished state the first second it may
+    stay parked from, and per second the banned states and arc slots (compressed rows)."""
+
+    cap: int
+    last: int
+    finish_by: int
+    first: int
+    off_cells: frozenset[int]
+    final_free_from: np.ndarray
+    vertex: tuple[np.ndarray, np.ndarray]
+    edge: tuple[np.ndarray, np.ndarray]
+    off: tuple[np.ndarray, np.ndarray]
+    edge_at: dict[int, list[tuple[int, int]]]
+
+    @classmethod
+    def of(cls, agent: _Agent, cons: Constraints) -> _PlanRules | None:
+        """The rules of ``cons`` for ``agent``; None when the start itself is banned or the
+        AGV cannot finish."""
+        vertex_at: dict[int, list[int]] = {}
+        banned_until: dict[int, int] = {}  # per cell the last second it is banned at
+        for c, t in cons.vertex:
+            vertex_at.setdefault(t, []).append(c)
+            banned_until[c] = max(t, banned_until.get(c, t))
+        edge_at: dict[int, list[tuple[int, int]]] = {}
+        for u, v, t in cons.edge:
+            edge_at.setdefault(t, []).append((u, v))
+        off: dict[int, int] = {}
+        for c, t0 in cons.off_from:
+            off[c] = min(t0, off.get(c, t0))
+        last = max(cons.last(), max(off.values(), default=-1))
+        if cons.energy_by is not None:  # layers up to the finish bound: each exact
+            if cons.finish_by is None:
+                raise ValueError("an energy bound needs a finish bound")
+            last = max(last, cons.finish_by)
+        if agent.cells[0] in vertex_at.get(0, ()) or agent.to_go[0] < 0:
+            return None
+        first = min(
+            [t for t in vertex_at] + [t + 1 for t in edge_at] + list(off.values()) + [last + 1]
+        )
+        free_from = [
+            UNREACHED if c in off else banned_until.get(c, -1) + 1
+            for c in (agent.cells[f] for f in agent.finals)
+        ]
+        seconds = last + 3
+        at_cell = agent.at_cell
+        off_states = [(at_cell[c], t0) for c, t0 in off.items() if c in at_cell]
+        return cls(
+            cap=UNREACHED if cons.energy_by is None else cons.energy_by,
+            last=last,
+            finish_by=UNREACHED if cons.finish_by is None else cons.finish_by,
+            first=first,
+            off_cells=frozenset(off),
+            final_free_from=np.array(free_from, dtype=np.int64),
+            vertex=_by_second(
+                [(t, at_cell[c]) for t, cs in vertex_at.items() for c in cs if c in at_cell],
+                seconds,
+            ),
+            edge=_by_second(
+                [(t, agent.move_slots(m)) for t, ms in edge_at.items() for m in ms], seconds
+            ),
+            off=(
+                np.concatenate([s for s, _ in off_states]) if off_states else NO_SLOTS,
+                np.repeat([t0 for _, t0 in off_states], [len(s) for s, _ in off_states]).astype(
+                    np.int64
+                ),
+            ),
+            edge_at=edge_at,
+        )
+
+
+def _by_second(
+    entries: list[tuple[int, np.ndarray]], seconds: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Arrays per second as compressed rows ``(ptr, values)``: second ``t``'s values are
+    ``values[ptr[t]:ptr[t + 1]]`` (``seconds``: more than the last second)."""
+    ptr = np.zeros(seconds + 1, dtype=np.int64)
+    if not entries:
+        return ptr, NO_SLOTS
+    entries.sort(key=operator.itemgetter(0))
+    for t, values in entries:
+        ptr[t + 1] += len(values)
+    np.cumsum(ptr, out=ptr)
+    return ptr, np.concatenate([values for _, values in entries])
+
+
+def _completion(
+    agent: _Agent, cons: Constraints, layers: np.ndarray, t: int, rules: _PlanRules, keep: bool
+) -> tuple[int, list[int]] | None:
+    """Past the last constrained second ``t - 1``: the least of each reached state's energy
+    plus its exact completion avoiding the ``off_from`` cells (the least total, then the
+    least state), and its path; None when none can finish (in time); ``keep``: the layers
+    kept for the children's plans (:meth:`_Agent.keep_layers`)."""
+    energy = layers[t]
+    reach = np.flatnonzero(energy[: len(agent.cells)] < UNREACHED)
+    to_go = agent.avoiding_array(rules.off_cells)[reach]
+    can = to_go >= 0
+    if not can.any():
+        return None
+    totals = (t << ENERGY_BITS) + energy[reach[can]] + to_go[can]
+    k = int(np.argmin(totals))
+    best_total, best_state = int(totals[k]), int(reach[can][k])
+    if cons.finish_by is not None and (best_total >> ENERGY_BITS) > cons.finish_by:
+        return None
+    if keep:
+        agent.keep_layers(cons, layers[: t + 1])
+    path = _backtrack(agent, layers, t, best_state, rules)
+    while not agent.finished[path[-1]]:
+        path.append(agent.completion_step(rules.off_cells, path[-1]))
+    return best_total, path
+
+
+def _backtrack(agent: _Agent, layers: np.ndarray, t: int, end: int, rules: _PlanRules) -> list[int]:
+    """The states of a least-energy path of the layered search into ``end`` at second ``t``
+    (:func:`matec.search.layered.backtrack`)."""
+    path = np.empty(t + 1, dtype=np.int64)
+    if not backtrack(layers, t, end, agent.pred, agent.pred_energy, *rules.edge, path):
+        raise AssertionError("the layered search lost its path")
+    return path.tolist()
 
 
 # a conflict: (time, kind, a, b, cell or from cell, to cell); kinds below
