@@ -6,7 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from matec.search.layered import BEYOND, DONE, NO_PATH, UNREACHED, advance, backtrack, layer_step
+from matec.search.layered import (
+    BEYOND,
+    DONE,
+    NO_PATH,
+    UNREACHED,
+    advance,
+    backtrack,
+    best_completion,
+    layer_step,
+)
 
 
 def numpy_step(energy, pred, pred_energy, banned_slots, cap):
@@ -221,3 +230,21 @@ def test_a_second_known_from_an_earlier_plan_is_not_recomputed() -> None:
     )
     assert outcome == (DONE, 2, 1)
     assert layers[:3, :2].tolist() == [[0, UNREACHED], [0, UNREACHED], [1, 1]]
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_the_best_completion_is_numpys_argmin(seed: int) -> None:
+    """The least total over the states reached that can finish, the least state on ties."""
+    rng = np.random.default_rng(seed)
+    states = int(rng.integers(1, 40))
+    energy = rng.integers(0, 6, size=states + 1)
+    energy[rng.random(states + 1) < 0.3] = UNREACHED
+    to_go = rng.integers(-1, 4, size=states)
+    reach = np.flatnonzero((energy[:states] < UNREACHED) & (to_go >= 0))
+    got = best_completion(energy, to_go, 100)
+    if len(reach) == 0:
+        assert got == (-1, -1)
+        return
+    totals = 100 + energy[reach] + to_go[reach]
+    k = int(np.argmin(totals))
+    assert got == (int(totals[k]), int(reach[k]))

@@ -95,7 +95,16 @@ from matec.objectives import Objectives
 from matec.scenario import Scenario
 from matec.schedule import AGVRoute, Event, Schedule
 from matec.search.automaton import AGVAutomaton, build_automaton, energy_unit
-from matec.search.layered import BEYOND, DONE, UNREACHED, advance, backtrack, layer_step
+from matec.search.layered import (
+    BEYOND,
+    DONE,
+    UNREACHED,
+    advance,
+    backtrack,
+    best_completion,
+    layer_step,
+)
+from matec.search.meetings import count_meetings
 from matec.validator import validate_schedule
 
 #: bits of the energy part of a packed ``(time, energy)`` cost (energies in automaton units)
@@ -167,8 +176,10 @@ class _Agent:
     free_energy: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
     free_count: int = 1
     avoided_array: dict[frozenset[int], np.ndarray] = field(default_factory=dict)
-    # per set of avoided cells, per state the next state of its completion
-    completion_next: dict[frozenset[int], dict[int, int]] = field(default_factory=dict)
+    # per set of avoided cells, per state the rest of its completion (:meth:`completion_tail`)
+    completion_tails: dict[frozenset[int], dict[int, list[int]]] = field(default_factory=dict)
+    # the cells per second of the paths planned last (:meth:`track`)
+    tracks: dict[int, tuple[list[int], np.ndarray]] = field(default_factory=dict)
     finals: list[int] = field(default_factory=list)  # the finished states
     moves: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)  # :meth:`move_slots`
     # the layers of the last plans, by their constraints (:meth:`keep_layers`)
@@ -251,18 +262,35 @@ class _Agent:
             self.avoided_array[cells] = np.array(self.avoiding(cells), dtype=np.int64)
         return self.avoided_array[cells]
 
-    def completion_step(self, cells: frozenset[int], state: int) -> int:
-        """The next state of the exact completion from ``state`` avoiding ``cells`` (the first
-        step whose cost plus its cost-to-go is the state's; cached)."""
-        known = self.completion_next.setdefault(cells, {})
-        if state not in known:
+    def completion_tail(self, cells: frozenset[int], state: int) -> list[int]:
+        """The states after ``state`` of its exact completion avoiding ``cells``, up to a
+        finished state: each the first step whose cost plus its cost-to-go is the state's
+        (cached)."""
+        tails = self.completion_tails.setdefault(cells, {})
+        if state not in tails:
             to_go = self.avoiding(cells)
-            known[state] = next(
-                target
-                for target, _, cost in self.steps[state]
-                if to_go[target] >= 0 and cost + to_go[target] == to_go[state]
-            )
-        return known[state]
+            tail, here = [], state
+            while not self.finished[here]:
+                here = next(
+                    target
+                    for target, _, cost in self.steps[here]
+                    if to_go[target] >= 0 and cost + to_go[target] == to_go[here]
+                )
+                tail.append(here)
+            tails[state] = tail
+        return tails[state]
+
+    def track(self, path: list[int]) -> np.ndarray:
+        """The cells of ``path`` per second, cached by the path's identity (a plan's path is
+        never changed once planned; the cache holds the path, so no other object takes its
+        identity while it is cached)."""
+        kept = self.tracks.get(id(path))
+        if kept is None or kept[0] is not path:
+            if len(self.tracks) >= TRACKS_KEPT:
+                self.tracks.clear()
+            kept = (path, self.cell_array[path])
+            self.tracks[id(path)] = kept
+        return kept[1]
 
     def avoiding(self, cells: frozenset[int]) -> list[int]:
         """The exact packed cost-to-go of the automaton without the states on ``cells``."""
@@ -566,22 +594,17 @@ def _completion(
     plus its exact completion avoiding the ``off_from`` cells (the least total, then the
     least state), and its path; None when none can finish (in time); ``keep``: the layers
     kept for the children's plans (:meth:`_Agent.keep_layers`)."""
-    energy = layers[t]
-    reach = np.flatnonzero(energy[: len(agent.cells)] < UNREACHED)
-    to_go = agent.avoiding_array(rules.off_cells)[reach]
-    can = to_go >= 0
-    if not can.any():
+    best_total, best_state = best_completion(
+        layers[t], agent.avoiding_array(rules.off_cells), t << ENERGY_BITS
+    )
+    if best_state < 0:
         return None
-    totals = (t << ENERGY_BITS) + energy[reach[can]] + to_go[can]
-    k = int(np.argmin(totals))
-    best_total, best_state = int(totals[k]), int(reach[can][k])
     if cons.finish_by is not None and (best_total >> ENERGY_BITS) > cons.finish_by:
         return None
     if keep:
         agent.keep_layers(cons, layers[: t + 1])
     path = _backtrack(agent, layers, t, best_state, rules)
-    while not agent.finished[path[-1]]:
-        path.append(agent.completion_step(rules.off_cells, path[-1]))
+    path.extend(agent.completion_tail(rules.off_cells, best_state))
     return best_total, path
 
 
@@ -627,14 +650,8 @@ def _meetings(
     """Per pair of AGVs ``a < b`` (rows, in :func:`_pairs` order) and second, whether the two
     are on one cell or exchange cells to the next second; and the two AGVs' cells (each AGV
     stays on its last cell after its path)."""
-    n = len(agents)
-    horizon = max(len(p) for p in paths)
-    tracks = np.empty((n, horizon), dtype=np.int64)
-    for a in range(n):
-        cells = agents[a].cell_array[paths[a]]
-        tracks[a, : len(cells)] = cells
-        tracks[a, len(cells) :] = cells[-1]
-    first, second = _pairs(n)
+    tracks = _tracks(agents, paths)
+    first, second = _pairs(len(agents))
     at_a, at_b = tracks[first], tracks[second]
     same = at_a == at_b
     swap = np.zeros_like(same)
@@ -642,9 +659,20 @@ def _meetings(
     return same | swap, at_a, at_b
 
 
+def _tracks(agents: list[_Agent], paths: list[list[int]]) -> np.ndarray:
+    """Per AGV its cell per second, each on its last cell after its path."""
+    tracks = np.empty((len(agents), max(len(p) for p in paths)), dtype=np.int64)
+    for a, (agent, path) in enumerate(zip(agents, paths, strict=True)):
+        cells = agent.track(path)
+        tracks[a, : len(cells)] = cells
+        tracks[a, len(cells) :] = cells[-1]
+    return tracks
+
+
 def count_conflicts(agents: list[_Agent], paths: list[list[int]]) -> int:
-    """The number of :func:`find_conflicts` of the node's paths (without listing them)."""
-    return int(np.count_nonzero(_meetings(agents, paths)[0]))
+    """The number of :func:`find_conflicts` of the node's paths (without listing them;
+    :func:`matec.search.meetings.count_meetings`)."""
+    return count_meetings(_tracks(agents, paths))
 
 
 def find_conflicts(agents: list[_Agent], paths: list[list[int]]) -> list[Conflict]:
@@ -742,6 +770,8 @@ class _Search:
 
 #: low-level results kept (cleared when full)
 CACHE_SIZE = 200_000
+#: paths' cells kept per agent (:meth:`_Agent.track`; cleared when full)
+TRACKS_KEPT = 50_000
 #: a child's plan starts from its parent's layers up to its new constraint (benchmark variant
 #: ``nolayers``: from the unconstrained ones); the last plans' layers kept per agent, up to
 #: this many bytes (about 100 plans of the reference case's automata)

@@ -18,10 +18,9 @@ bans from ``t`` to ``t + 1``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
-from numba import njit
+
+from matec.search.jit import compiled
 
 #: energy of an unreachable state in the layered low level
 UNREACHED = 1 << 62
@@ -30,16 +29,7 @@ UNREACHED = 1 << 62
 DONE, BEYOND, NO_PATH = 0, 1, 2
 
 
-def _compiled(function: Callable) -> Callable:
-    """``function`` compiled, its machine code cached beside this module like the bytecode
-    (compiled anew in each process where no cache folder is writable)."""
-    try:
-        return njit(cache=True, nogil=True)(function)
-    except RuntimeError:  # numba: "cannot cache function ...: no locator available"
-        return njit(nogil=True)(function)
-
-
-@_compiled
+@compiled
 def layer_step(
     energy: np.ndarray,
     pred: np.ndarray,
@@ -78,7 +68,7 @@ def layer_step(
     return reached
 
 
-@_compiled
+@compiled
 def advance(
     layers: np.ndarray,
     t: int,
@@ -149,7 +139,7 @@ def advance(
             return NO_PATH, t, -1
 
 
-@_compiled
+@compiled
 def backtrack(
     layers: np.ndarray,
     t: int,
@@ -183,3 +173,16 @@ def backtrack(
         s = found
         path[second - 1] = s
     return True
+
+
+@compiled
+def best_completion(energy: np.ndarray, to_go: np.ndarray, now: int) -> tuple[int, int]:
+    """The least ``now + energy[s] + to_go[s]`` over the states reached that can finish
+    (``to_go[s] >= 0``), the least state on ties: ``(total, state)``; ``(-1, -1)`` when none."""
+    best, state = -1, -1
+    for s in range(len(to_go)):
+        if energy[s] < UNREACHED and to_go[s] >= 0:
+            total = now + energy[s] + to_go[s]
+            if state < 0 or total < best:
+                best, state = total, s
+    return best, state
