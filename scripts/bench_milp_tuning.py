@@ -23,7 +23,9 @@ of the searches from the unconstrained layers, not from its parent's (``cbs.REUS
 ``thread`` (both modes) runs a solve that has a search beside it in HiGHS's own thread, cancelled
 when HiGHS next looks, not in a child process ended at once (:mod:`matec.milp.child_solve`),
 and with the head start by model size (the search's 0.25 s alone is for a solve in a child);
-``headbymodel`` solves in the child after that head start by model size.
+``headbymodel`` solves in the child after that head start by model size; ``g1withg3``
+(both modes) orders the G1 level's search by (G1, G3) and stops it at the start's (G1, G3),
+so that where it gets there it closes the G3 level too (``levels.CBS_G1_WITH_G3``).
 ``noimprove`` (both modes) starts from the planning schedule without its local improvement;
 ``noabsgap`` solves each level to HiGHS' own absolute gap instead of one value step,
 ``noloaded`` runs the levels after G3 without the loaded-slack model, ``lexbefore`` without both;
@@ -172,6 +174,7 @@ MODEL_SWITCHES = (
     Switch(subsets, "OTHERS_BY_SEARCH", on_except("noothers")),
     Switch(cbs_module, "REUSE_LAYERS", on_except("nolayers")),
     Switch(child_solve, "SOLVE_IN_CHILD", on_except("thread")),
+    Switch(levels_module, "CBS_G1_WITH_G3", lambda name: name == "g1withg3"),
     Switch(
         levels_module,
         "CBS_CHILD_HEAD_SECONDS",
@@ -302,6 +305,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "nolayers": ({}, {}),  # the searches' low level without the parent's layers (session 15)
     "thread": ({}, {}),  # a solve with a search beside it in HiGHS's thread, not a child process
     "headbymodel": ({}, {}),  # ... in a child, after the head start by model size (not 0.25 s)
+    "g1withg3": ({}, {}),  # the G1 level's search by (G1, G3), closing the G3 level too
 }
 
 

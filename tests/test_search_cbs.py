@@ -279,6 +279,33 @@ def test_milp_small_g1_level_closed_by_cbs(monkeypatch):
         assert ("cbs" in result.proof) == on
 
 
+@pytest.mark.solver
+def test_a_g1_search_by_g1_and_g3_closes_the_g3_level_with_the_same_optimum(monkeypatch):
+    """With the G1 level's search ordered by (G1, G3) (``levels.CBS_G1_WITH_G3``, bench
+    variant ``g1withg3``) that search closes the G3 level too on generated hard scenarios
+    (no second search: the proof's two records are one), with the joint-state search's
+    lexicographic optimum and a valid schedule."""
+    from matec.milp import certify, levels
+    from matec.milp.formulation import SolverSettings
+    from matec.milp.solve import solve_scenario
+
+    monkeypatch.setattr(levels, "CBS_MIN_BINARIES", 0)
+    monkeypatch.setattr(certify, "CERTIFY_MAX_STATES", 0)
+    monkeypatch.setattr(levels, "CBS_BESIDE", False)
+    monkeypatch.setattr(levels, "CBS_G1_WITH_G3", True)
+    for seed in (4, 35):
+        case = generate_case(seed, profile=Profile.HARD)
+        result = solve_scenario(
+            case.instance, case.scenario, settings=SolverSettings(time_limit=60)
+        )
+        assert result.status == "optimal", result.certificate
+        assert result.objectives == lex_optimum(case.instance, case.scenario, "lex")
+        assert validate_schedule(result.schedule, case.instance).ok
+        assert result.proof["cbs"]["G3_bound"] == result.objectives.G3
+        assert result.proof["cbs_g3"] == result.proof["cbs"]
+        assert any("closes the G3 level" in line for line in result.proof["search"])
+
+
 #: generated hard scenarios whose G2 and G4 levels no floor closes
 TAIL_SEEDS = (4, 18, 35, 37)
 

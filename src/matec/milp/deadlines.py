@@ -10,7 +10,7 @@ from the heuristic planner's schedule, else from the relaxation bound plus a sla
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from matec.instance import Instance
 from matec.milp import horizon as hz
@@ -21,6 +21,9 @@ from matec.objectives import Objectives
 from matec.scenario import Scenario
 from matec.schedule import Schedule
 from matec.vocabulary import WORKSTATION_CHOICES
+
+if TYPE_CHECKING:  # the search imports the MILP's modules
+    from matec.search.cbs import CBSResult
 
 
 @dataclass
@@ -47,6 +50,9 @@ class DeadlineSearch:
     #: AGVs whose others' bounds the smaller scenario's solves gave
     #: (:func:`matec.milp.subsets.add_others_bounds`)
     others_solved: set[str] = field(default_factory=set)
+    #: the G1 level's conflict-based search where it was ordered by (G1, G3)
+    #: (:data:`matec.milp.levels.CBS_G1_WITH_G3`): it may close the G3 level too
+    g1_search: CBSResult | None = None
     builds: int = 0
     build_seconds: float = 0.0
     solve_seconds: float = 0.0

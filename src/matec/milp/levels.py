@@ -91,6 +91,10 @@ def keep_start(
 #: Prove the G1 level, and after it the G3 level, by conflict-based search before their MILPs
 #: (:func:`close_by_cbs`, :func:`close_g3_by_cbs`; benchmark variant ``nocbs``)
 CBS_LEVELS = True
+#: ... the G1 level's search ordered by (G1, G3) and stopped at the start's (G1, G3): where it
+#: gets there the G3 level is closed by the same search (:func:`close_g3_by_cbs`; benchmark
+#: variant ``g1withg3``)
+CBS_G1_WITH_G3 = False
 #: ... and the G2 and G4 levels after proven G1 and G3 levels (:func:`close_tail_by_cbs`), each
 #: capped search at most CBS_TAIL_SECONDS CPU s (the MILP of a small model is often quicker)
 CBS_TAIL = True
@@ -236,9 +240,11 @@ def close_by_cbs(
         return None
     if not cbs_applies(search, handle):
         return None
-    incumbent = search.start.values().G1
+    start = search.start.values()
+    incumbent = start.G1
     if incumbent <= search.hb.objectives.G1 + hz.tolerance(incumbent):
         return None  # the start attains the bound: start_at_bound closes the level
+    by_g3 = CBS_G1_WITH_G3
 
     def proves(found: CBSResult) -> bool:
         if found.status == CBSStatus.OPTIMAL:
@@ -247,13 +253,22 @@ def close_by_cbs(
 
     found, milp = search_level(
         search,
-        partial(cbs_scenario, search.instance, search.scenario, stop_at_g1=round(incumbent)),
+        partial(
+            cbs_scenario,
+            search.instance,
+            search.scenario,
+            stop_at_g1=round(incumbent),
+            with_g3=by_g3,
+            stop_at_g3=start.G3 if by_g3 else None,
+        ),
         Budget(CBS_NODES, cbs_seconds(handle)),
         proves,
         partial(search.solve, handle, weights),
         head_seconds(handle),
     )
-    proof["cbs"] = search_record(found, milp is not None)
+    if by_g3:
+        search.g1_search = found
+    proof["cbs"] = search_record(found, milp is not None, with_g3=by_g3)
     search.log.append(f"conflict-based search: {found.certificate} ({found.nodes} nodes)")
     if not proves(found):
         return milp
@@ -329,8 +344,10 @@ def close_g3_by_cbs(
     of per-AGV terms), so once the least key of its open nodes reaches ``(v1, current)`` every
     schedule with ``G1 = v1`` (the proven optimum) has ``G3 >= current``: the model's current
     solution (``G3 = current``) is optimal without a solve. A validated CBS optimum with a
-    smaller G3 becomes the solution instead. Same conditions as :func:`close_by_cbs`."""
-    from matec.search.cbs import CBSStatus, cbs_scenario
+    smaller G3 becomes the solution instead. Same conditions as :func:`close_by_cbs`. Where
+    the G1 level's search was ordered by (G1, G3) (:data:`CBS_G1_WITH_G3`) and got that far,
+    it closes the level without another search."""
+    from matec.search.cbs import CBSStatus
 
     if "G1" not in fixed or not cbs_applies(search, handle):
         return None
@@ -349,7 +366,37 @@ def close_g3_by_cbs(
             return None
         return held if found.bound_g3 >= current - hz.tolerance(current) else None
 
-    found, milp = search_level(
+    if search.g1_search is not None and closes(search.g1_search) is not None:
+        found, milp = search.g1_search, None  # the G1 level's (G1, G3) search got there
+        search.log.append("the G1 level's conflict-based search (G1, G3) closes the G3 level")
+    else:
+        found, milp = search_g3(search, handle, v1, current, closes)
+    proof["cbs_g3"] = search_record(found, milp is not None, with_g3=True)
+    search.log.append(f"conflict-based search (G1, G3): {found.certificate} ({found.nodes} nodes)")
+    schedule = closes(found)
+    if schedule is None:
+        return milp
+    # a stopped MILP may hold another solution
+    if (schedule is not held or milp is not None) and not adopted(search, handle, schedule):
+        return None
+    value = current if schedule is held else schedule.values().G3
+    proof["cbs_g3"]["closed"] = True
+    search.log.append(f"G3 = {value:g} proven by conflict-based search: level closed")
+    return proven_level("G3", value, found)
+
+
+def search_g3(
+    search: DeadlineSearch,
+    handle: SolveHandle,
+    v1: int,
+    current: float,
+    closes: Callable[[CBSResult], Schedule | None],
+) -> tuple[CBSResult, SolveOutcome | None]:
+    """The G3 level's (G1, G3) search, stopped at ``(v1, current)``, and the result of the
+    level's MILP where it ran beside it (:func:`search_level`)."""
+    from matec.search.cbs import cbs_scenario
+
+    return search_level(
         search,
         partial(
             cbs_scenario,
@@ -364,18 +411,6 @@ def close_g3_by_cbs(
         partial(search.solve, handle, {"G3": 1.0}),
         head_seconds(handle),
     )
-    proof["cbs_g3"] = search_record(found, milp is not None, with_g3=True)
-    search.log.append(f"conflict-based search (G1, G3): {found.certificate} ({found.nodes} nodes)")
-    schedule = closes(found)
-    if schedule is None:
-        return milp
-    # a stopped MILP may hold another solution
-    if (schedule is not held or milp is not None) and not adopted(search, handle, schedule):
-        return None
-    value = current if schedule is held else schedule.values().G3
-    proof["cbs_g3"]["closed"] = True
-    search.log.append(f"G3 = {value:g} proven by conflict-based search: level closed")
-    return proven_level("G3", value, found)
 
 
 def close_tail_by_cbs(
