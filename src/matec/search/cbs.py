@@ -180,6 +180,7 @@ class _Agent:
     completion_tails: dict[frozenset[int], dict[int, list[int]]] = field(default_factory=dict)
     # the cells per second of the paths planned last (:meth:`track`)
     tracks: dict[int, tuple[list[int], np.ndarray]] = field(default_factory=dict)
+    tracks_size: int = 0  # the seconds of the paths in ``tracks``
     finals: list[int] = field(default_factory=list)  # the finished states
     moves: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)  # :meth:`move_slots`
     # the layers of the last plans, by their constraints (:meth:`keep_layers`)
@@ -211,7 +212,8 @@ class _Agent:
         self.final_array = np.asarray(self.finals, dtype=np.int64)
 
     def move_slots(self, move: tuple[int, int]) -> np.ndarray:
-        """The flat indices of :meth:`step`'s options that are the move ``u -> v`` (cached)."""
+        """The flat slots (``slot * states + state``, :mod:`matec.search.layered`) of the arcs
+        that are the move ``u -> v`` (cached)."""
         if move not in self.moves:
             u, v = move
             self.moves[move] = np.flatnonzero(
@@ -286,10 +288,12 @@ class _Agent:
         identity while it is cached)."""
         kept = self.tracks.get(id(path))
         if kept is None or kept[0] is not path:
-            if len(self.tracks) >= TRACKS_KEPT:
+            if self.tracks_size > TRACK_ENTRIES:
                 self.tracks.clear()
+                self.tracks_size = 0
             kept = (path, self.cell_array[path])
             self.tracks[id(path)] = kept
+            self.tracks_size += len(path)
         return kept[1]
 
     def avoiding(self, cells: frozenset[int]) -> list[int]:
@@ -410,7 +414,7 @@ def path_energy(agent: _Agent, path: list[int]) -> int:
     )
 
 
-#: no banned move slots (:meth:`_Agent.step`)
+#: no banned move slots (the unconstrained layers)
 NO_SLOTS = np.zeros(0, dtype=np.int64)
 
 
@@ -514,7 +518,6 @@ class _PlanRules:
     vertex: tuple[np.ndarray, np.ndarray]
     edge: tuple[np.ndarray, np.ndarray]
     off: tuple[np.ndarray, np.ndarray]
-    edge_at: dict[int, list[tuple[int, int]]]
 
     @classmethod
     def of(cls, agent: _Agent, cons: Constraints) -> _PlanRules | None:
@@ -568,7 +571,6 @@ class _PlanRules:
                     np.int64
                 ),
             ),
-            edge_at=edge_at,
         )
 
 
@@ -770,8 +772,9 @@ class _Search:
 
 #: low-level results kept (cleared when full)
 CACHE_SIZE = 200_000
-#: paths' cells kept per agent (:meth:`_Agent.track`; cleared when full)
-TRACKS_KEPT = 50_000
+#: paths' cells kept per agent, in seconds of path (:meth:`_Agent.track`; cleared when full:
+#: about 40 MB with the paths' lists)
+TRACK_ENTRIES = 1_000_000
 #: a child's plan starts from its parent's layers up to its new constraint (benchmark variant
 #: ``nolayers``: from the unconstrained ones); the last plans' layers kept per agent, up to
 #: this many bytes (about 100 plans of the reference case's automata)
