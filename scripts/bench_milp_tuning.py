@@ -25,7 +25,9 @@ when HiGHS next looks, not in a child process ended at once (:mod:`matec.milp.ch
 and with the head start by model size (the search's 0.25 s alone is for a solve in a child);
 ``headbymodel`` solves in the child after that head start by model size; ``g1withg3``
 (both modes) orders the G1 level's search by (G1, G3) and stops it at the start's (G1, G3),
-so that where it gets there it closes the G3 level too (``levels.CBS_G1_WITH_G3``).
+so that where it gets there it closes the G3 level too (``levels.CBS_G1_WITH_G3``);
+``budget3`` (front) gives a search under a zone's energy budget 3 CPU s alone before the
+models, not ``cbs_zones.CBS_BUDGET_SECONDS`` (the zone's MILP has it beside it later).
 ``noimprove`` (both modes) starts from the planning schedule without its local improvement;
 ``noabsgap`` solves each level to HiGHS' own absolute gap instead of one value step,
 ``noloaded`` runs the levels after G3 without the loaded-slack model, ``lexbefore`` without both;
@@ -140,6 +142,7 @@ CBS_SECONDS, CBS_NODES = levels_module.CBS_SECONDS, levels_module.CBS_NODES
 BESIDE_HEAD = levels_module.CBS_BESIDE_HEAD_SECONDS
 CHILD_HEAD = levels_module.CBS_CHILD_HEAD_SECONDS
 HEAD_COLUMNS = levels_module.CBS_HEAD_COLUMNS_PER_SECOND
+BUDGET_SECONDS = cbs_zones.CBS_BUDGET_SECONDS
 #: the variants without any zone answered by the conflict-based search
 CBS_ZONES_OFF = ("nocbszone", "before", "frontbefore", "before7")
 SLOW = ["A1:K2,K3|A2:K1|A3:K5,K4", "A1:K2,K3|A2:K5,K4|A3:K1", "A1:K3,K2|A2:K1|A3:K5,K4"]
@@ -204,6 +207,11 @@ FRONT_SWITCHES = (
     Switch(cbs_zones, "CBS_ZONES", on_except(*CBS_ZONES_OFF)),
     Switch(cbs_zones, "CBS_BUDGET_ZONES", on_except(*CBS_ZONES_OFF, "nobudgetzone")),
     Switch(cbs_zones, "CBS_BUDGET_FIRST", on_except(*CBS_ZONES_OFF, "capsfirst", "before13")),
+    Switch(
+        cbs_zones,
+        "CBS_BUDGET_SECONDS",
+        lambda name: 3.0 if name == "budget3" else BUDGET_SECONDS,
+    ),
     Switch(solvers, "INTEGRAL_GAP", on_except("noabsgap")),
 )
 #: the settings the variants of a lexicographic solve turn
@@ -306,6 +314,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "thread": ({}, {}),  # a solve with a search beside it in HiGHS's thread, not a child process
     "headbymodel": ({}, {}),  # ... in a child, after the head start by model size (not 0.25 s)
     "g1withg3": ({}, {}),  # the G1 level's search by (G1, G3), closing the G3 level too
+    "budget3": ({}, {}),  # front: 3 CPU s (not 10) alone per search under a zone's energy budget
 }
 
 
