@@ -145,20 +145,9 @@ def test_compiled_layers_and_path_are_the_python_ones(seed: int) -> None:
     expected_layers = np.full((seconds, states + 1), -1, dtype=np.int64)
     expected_layers[0] = start
     expected = python_advance(
-        expected_layers,
-        pred,
-        pred_energy,
-        cap,
-        last,
-        finish_after,
-        finish_by,
-        finals,
-        free_from,
-        least_final,
-        vertex_at,
-        edge_at,
-        off,
-    )
+        expected_layers, pred, pred_energy, cap, last, finish_after, finish_by, finals,
+        free_from, least_final, vertex_at, edge_at, off,
+    )  # fmt: skip
     layers = np.full((seconds, states + 1), -1, dtype=np.int64)
     layers[0] = start
     off_states = np.array(list(off), dtype=np.int64)
