@@ -27,7 +27,9 @@ and with the head start by model size (the search's 0.25 s alone is for a solve 
 (both modes) orders the G1 level's search by (G1, G3) and stops it at the start's (G1, G3),
 so that where it gets there it closes the G3 level too (``levels.CBS_G1_WITH_G3``);
 ``budget3`` (front) gives a search under a zone's energy budget 3 CPU s alone before the
-models, not ``cbs_zones.CBS_BUDGET_SECONDS`` (the zone's MILP has it beside it later).
+models, not ``cbs_zones.CBS_BUDGET_SECONDS`` (the zone's MILP has it beside it later);
+``noknown`` (both modes) searches every uncapped search again instead of answering it from
+the optimum an earlier search of the scenario proved (``cbs.REUSE_OPTIMA``).
 ``noimprove`` (both modes) starts from the planning schedule without its local improvement;
 ``noabsgap`` solves each level to HiGHS' own absolute gap instead of one value step,
 ``noloaded`` runs the levels after G3 without the loaded-slack model, ``lexbefore`` without both;
@@ -176,6 +178,7 @@ MODEL_SWITCHES = (
     ),
     Switch(subsets, "OTHERS_BY_SEARCH", on_except("noothers")),
     Switch(cbs_module, "REUSE_LAYERS", on_except("nolayers")),
+    Switch(cbs_module, "REUSE_OPTIMA", on_except("noknown")),
     Switch(child_solve, "SOLVE_IN_CHILD", on_except("thread")),
     Switch(levels_module, "CBS_G1_WITH_G3", lambda name: name == "g1withg3"),
     Switch(
@@ -315,6 +318,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "headbymodel": ({}, {}),  # ... in a child, after the head start by model size (not 0.25 s)
     "g1withg3": ({}, {}),  # the G1 level's search by (G1, G3), closing the G3 level too
     "budget3": ({}, {}),  # front: 3 CPU s (not 10) alone per search under a zone's energy budget
+    "noknown": ({}, {}),  # every uncapped search searched again, not answered from a known optimum
 }
 
 

@@ -154,9 +154,11 @@ def test_stop_at_g1_proves_a_known_value():
 def test_pair_bounds_prove_a_g1_level_the_plain_search_does_not(monkeypatch):
     """The reference scenario whose G1 level no search proved before (the MILP's optimum: 232):
     with the conflicting pairs' bounds the G1 search proves it within 400 nodes, its schedule
-    valid; without them it stops at that budget, its bound below the optimum."""
+    valid; without them it stops at that budget, its bound below the optimum (each search
+    searches: the first's optimum does not answer the second)."""
     from matec.search import cbs
 
+    monkeypatch.setattr(cbs, "REUSE_OPTIMA", False)
     instance = load_instance("instances/paper-10x10-5t-3a.json")
     scenario = Scenario.from_key(instance, "A1:K1,K3|A2:K5|A3:K2,K4")
     found = cbs_scenario(instance, scenario, max_nodes=400)
@@ -502,3 +504,53 @@ def test_the_scenario_without_an_agv_shares_the_full_scenarios_agents(reference)
     other = _search_of(dearer, Scenario.from_key(dearer, scenario.key), True)
     assert other.agents[0].auto is not full.agents[0].auto
     assert cbs_scenario(smaller, rest).objectives.G1 == 140  # A2 and A3 alone (subsets tests)
+
+
+def test_an_optimum_proven_once_answers_the_later_searches_as_they_would(monkeypatch):
+    """After an uncapped (G1, G3) search proves the optimum, later uncapped searches of the
+    scenario (either order, stops below, at and above the optimum) are answered at once, with
+    no nodes, and say what a fresh search says where it stops at the same place: the optimum
+    below its stop, a limit whose bound is the optimum at or above it (a fresh search's bound
+    there is the key it popped, at least its stop). A capped search still searches."""
+    from matec.search import cbs
+
+    instance, scenario = hand_case()
+    cbs.forget_searches()
+    optimum = cbs_scenario(instance, scenario, with_g3=True)
+    assert optimum.status == CBSStatus.OPTIMAL and optimum.nodes > 0
+    g1, g3 = round(optimum.objectives.G1), optimum.objectives.G3
+    asks = [
+        {"with_g3": True},
+        {},
+        {"stop_at_g1": g1 + 1},
+        {"with_g3": True, "stop_at_g1": g1 + 1},
+        {"with_g3": True, "stop_at_g1": g1, "stop_at_g3": g3 + 100},
+        {"stop_at_g1": g1},
+        {"with_g3": True, "stop_at_g1": g1, "stop_at_g3": g3},
+        {"with_g3": True, "stop_at_g1": g1 - 1},
+    ]
+    for ask in asks:
+        known = cbs_scenario(instance, scenario, **ask)
+        assert known.nodes == 0 and "earlier search" in known.certificate, ask
+        if known.status == CBSStatus.OPTIMAL:
+            assert known.objectives == optimum.objectives
+            assert validate_schedule(known.schedule, instance).ok
+        else:
+            assert known.status == CBSStatus.LIMIT and known.schedule is None
+            assert known.bound_g1 == g1, ask
+            assert known.bound_g3 == (g3 if ask.get("with_g3") else None), ask
+        monkeypatch.setattr(cbs, "_OPTIMA", {})
+        cbs.forget_searches()
+        fresh = cbs_scenario(instance, scenario, **ask)
+        assert fresh.status == known.status, ask
+        if fresh.status == CBSStatus.OPTIMAL:
+            assert g1 == fresh.objectives.G1
+            if ask.get("with_g3"):
+                assert fresh.objectives == optimum.objectives
+        else:
+            assert fresh.bound_g1 <= known.bound_g1, ask
+        monkeypatch.undo()
+        cbs._OPTIMA.clear()
+        cbs_scenario(instance, scenario, with_g3=True)  # the optimum known again
+    capped = cbs_scenario(instance, scenario, with_g3=True, finish_by=round(optimum.objectives.G2))
+    assert capped.nodes > 0 or capped.low_level > 0

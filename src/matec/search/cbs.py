@@ -842,6 +842,7 @@ def forget_searches() -> None:
     benchmark's variants each start without the work of the one before."""
     _SEARCHES.clear()
     _AUTOMATA.clear()
+    _OPTIMA.clear()
 
 
 #: conflicts tried per node when looking for a cardinal one (both children dearer in G1)
@@ -878,7 +879,16 @@ def cbs_scenario(
     finish_by``, ``G4 <= energy_by``). ``agv_finish_by`` tightens the finish bound of the
     AGVs it names (a cap every schedule so restricted meets anyway, e.g. from the energy cap,
     shortens the low level's layers). ``budget`` (if given) stands for ``max_nodes`` and
-    ``time_limit``, and adds its ``stop()``."""
+    ``time_limit``, and adds its ``stop()``.
+
+    A search without caps whose optimum an earlier one proved (:func:`known_optimum`) is
+    answered from it at once, with no nodes."""
+    uncapped = finish_by is None and energy_by is None and not agv_finish_by
+    uncapped = uncapped and REUSE_OPTIMA
+    if uncapped:
+        known = known_optimum(instance, scenario, with_g3, stop_at_g1, stop_at_g3)
+        if known is not None:
+            return known
     stop = None
     if budget is not None:
         max_nodes, time_limit, stop = budget.nodes, budget.seconds, budget.stop
@@ -956,10 +966,79 @@ def cbs_scenario(
             proven = f"(G1, G3) >= ({bound}, {float((last_key & ENERGY_MASK) * unit):g})"
         return result(CBSStatus.LIMIT, bound, f"{proven} proven", last_key)
     if ending == _Ending.OPTIMAL:
-        return result(CBSStatus.OPTIMAL, bound, "conflict-free node of least cost", node=node)
+        optimum = result(CBSStatus.OPTIMAL, bound, "conflict-free node of least cost", node=node)
+        if uncapped:
+            _remember_optimum(instance, scenario, with_g3, optimum)
+        return optimum
     if ending == _Ending.BUDGET:  # the G3 part is no bound at other G1 values
         return result(CBSStatus.LIMIT, bound, "budget reached", bound << ENERGY_BITS)
     return result(CBSStatus.INFEASIBLE, None, "every constraint-tree node exhausted")
+
+
+#: a search without caps is answered from the optimum an earlier one proved (benchmark variant
+#: ``noknown``: searched again)
+REUSE_OPTIMA = True
+#: the optima proven by searches without caps, by instance identity and scenario: per order
+#: (``with_g3``) the result (:func:`known_optimum`)
+_OPTIMA: dict[tuple[int, str], tuple[Instance, dict[bool, CBSResult]]] = {}
+
+
+#: ... at most this many scenarios (the oldest dropped)
+OPTIMA_KEPT = 1_000
+
+
+def _remember_optimum(
+    instance: Instance, scenario: Scenario, with_g3: bool, found: CBSResult
+) -> None:
+    """Keep a search's proven optimum for :func:`known_optimum`."""
+    key = (id(instance), scenario.key)
+    if key not in _OPTIMA and len(_OPTIMA) >= OPTIMA_KEPT:
+        _OPTIMA.pop(next(iter(_OPTIMA)))
+    kept = _OPTIMA.get(key)
+    if kept is None or kept[0] is not instance:
+        kept = _OPTIMA[key] = (instance, {})
+    kept[1][with_g3] = found
+
+
+def known_optimum(
+    instance: Instance,
+    scenario: Scenario,
+    with_g3: bool,
+    stop_at_g1: int | None,
+    stop_at_g3: float | None,
+) -> CBSResult | None:
+    """What a search without caps finds, where an earlier one proved the optimum: the (G1, G3)
+    optimum answers both orders (its G1 is the least), the G1 optimum a G1 search. Below the
+    search's stop (``stop_at_g1``, with ``with_g3`` and ``stop_at_g3`` the pair) that optimum
+    itself; at or above it status ``limit``, the optimum's (G1, G3) the proven bound (every
+    schedule is at least that). None: no such optimum known."""
+    kept = _OPTIMA.get((id(instance), scenario.key))
+    if kept is None or kept[0] is not instance:
+        return None
+    found = kept[1].get(True) or (None if with_g3 else kept[1].get(False))
+    if found is None or found.objectives is None:
+        return None
+    why = f"{found.certificate}, proven by an earlier search"
+    answer = replace(found, nodes=0, generated=0, low_level=0, seconds=0.0, certificate=why)
+    if stop_at_g1 is None:
+        return answer
+    g1, g3 = round(found.objectives.G1), found.objectives.G3
+    unit = energy_unit(instance)
+    below = g1 < stop_at_g1
+    if with_g3 and stop_at_g3 is not None and g1 == stop_at_g1:
+        below = round(Fraction(str(g3)) / unit) < ceil(Fraction(str(stop_at_g3)) / unit)
+    if below:
+        return answer
+    bound_g3 = g3 if with_g3 else None
+    proven = f"(G1, G3) >= ({g1}, {g3:g})" if with_g3 else f"G1 >= {g1}"
+    return replace(
+        answer,
+        status=CBSStatus.LIMIT,
+        bound_g3=bound_g3,
+        schedule=None,
+        objectives=None,
+        certificate=f"{proven} proven by an earlier search",
+    )
 
 
 class _Ending(StrEnum):
