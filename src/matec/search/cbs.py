@@ -883,8 +883,7 @@ def cbs_scenario(
 
     A search without caps whose optimum an earlier one proved (:func:`known_optimum`) is
     answered from it at once, with no nodes."""
-    uncapped = finish_by is None and energy_by is None and not agv_finish_by
-    uncapped = uncapped and REUSE_OPTIMA
+    uncapped = REUSE_OPTIMA and finish_by is None and energy_by is None and not agv_finish_by
     if uncapped:
         known = known_optimum(instance, scenario, with_g3, stop_at_g1, stop_at_g3)
         if known is not None:
@@ -981,8 +980,6 @@ REUSE_OPTIMA = True
 #: the optima proven by searches without caps, by instance identity and scenario: per order
 #: (``with_g3``) the result (:func:`known_optimum`)
 _OPTIMA: dict[tuple[int, str], tuple[Instance, dict[bool, CBSResult]]] = {}
-
-
 #: ... at most this many scenarios (the oldest dropped)
 OPTIMA_KEPT = 1_000
 
