@@ -287,7 +287,7 @@ class _Agent:
         never changed once planned; the cache holds the path, so no other object takes its
         identity while it is cached)."""
         kept = self.tracks.get(id(path))
-        if kept is None or kept[0] is not path:
+        if kept is None:
             if self.tracks_size > TRACK_ENTRIES:
                 self.tracks.clear()
                 self.tracks_size = 0
@@ -466,8 +466,8 @@ def _plans(
     known = agent.free_layers(max(0, rules.first - 1))
     if shared is not None and len(shared) > len(known) and not frontier:
         known = shared
-    known = known[: rules.last + 2]
-    layers = np.empty((max(rules.last + 2, len(known)), n + 1), dtype=np.int64)
+    known = known[: rules.last + 2]  # no layer after L + 1 is read
+    layers = np.empty((rules.last + 2, n + 1), dtype=np.int64)
     layers[: len(known)] = known
     t, check_finals, cap = 0, True, rules.cap
     while True:
